@@ -1,0 +1,447 @@
+"""Stage 4, derive: `Graph` -> `StateSpace`, the model `L x' = A x + B u`.
+
+Every section signal is a linear form in the states `x`, the inputs `u` and the
+outputs `y` of the static blocks.  Dynamic blocks send their state, sources
+their input, connections their gain times the signal they receive.  The static
+blocks' outputs are then eliminated by one linear solve, and the summation of
+each dynamic block gives its rows of `A` and `B`.  Everything is exact sympy
+arithmetic on sparse entries; no whole-matrix `simplify`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from .check import Block, CheckedModel
+from .diagnostics import DiagnosticSink, Span
+from .expressions import is_matrix
+from .lower import Element, Graph
+
+Key = tuple[str, str]  # ("x", block) | ("u", input) | ("y", static block)
+Form = dict[Key, sp.ImmutableMatrix]
+
+HALF = sp.Rational(1, 2)
+
+
+@dataclass(frozen=True)
+class StateBlock:
+    """Where a dynamic block's states sit in `x`."""
+
+    name: str
+    offset: int
+    dim: int
+    left: str
+    right: str
+
+
+@dataclass(frozen=True)
+class SectionSignals:
+    label: str
+    upper: sp.ImmutableMatrix  # left to right, as a function of x and u
+    lower: sp.ImmutableMatrix  # right to left
+
+    @property
+    def power(self) -> sp.Expr:
+        """Power flowing left to right through the section: upper' lower."""
+        return sp.Add(*[a * b for a, b in zip(self.upper, self.lower)])
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    states: tuple[sp.Symbol, ...]
+    inputs: tuple[sp.Symbol, ...]
+    blocks: tuple[StateBlock, ...]
+    L: sp.ImmutableSparseMatrix
+    A: sp.ImmutableSparseMatrix
+    B: sp.ImmutableSparseMatrix
+    A_s: sp.ImmutableSparseMatrix
+    A_w: sp.ImmutableSparseMatrix
+    energy: sp.Expr
+    dissipation: sp.Expr
+    y: sp.ImmutableMatrix
+    kinematic: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    initial: tuple[sp.Expr, ...]
+    kinematic_initial: tuple[sp.Expr, ...]
+    sections: tuple[SectionSignals, ...]
+    static_outputs: tuple[tuple[str, sp.ImmutableMatrix], ...]
+
+
+class _AlgebraicLoop(Exception):
+    def __init__(self, element: Element):
+        self.element = element
+
+
+def _identity(n: int) -> sp.ImmutableMatrix:
+    return sp.ImmutableMatrix(sp.eye(n))
+
+
+def _add_into(total: Form, form: Form, sign: int = 1) -> None:
+    for key, coefficient in form.items():
+        term = coefficient if sign == 1 else -coefficient
+        total[key] = total[key] + term if key in total else term
+
+
+def _scaled(gain: sp.MatrixBase, form: Form) -> Form:
+    return {key: sp.ImmutableMatrix(gain * coefficient) for key, coefficient in form.items()}
+
+
+class _Deriver:
+    def __init__(self, graph: Graph):
+        self.graph = graph
+        self.model: CheckedModel = graph.model
+        self.sink = DiagnosticSink()
+        self.upper_memo: dict[str, Form] = {}
+        self.lower_memo: dict[str, Form] = {}
+        self.active: set[tuple[str, str]] = set()
+        self.dims = {s.label: s.dim for s in graph.sections}
+
+    # ---- section signals --------------------------------------------------------
+
+    def _own(self, element: Element, dim: int) -> Form:
+        if element.kind == "dynamic":
+            return {("x", element.name): _identity(dim)}
+        if element.kind == "static":
+            return {("y", element.name): _identity(dim)}
+        if element.kind == "source":
+            if element.name == "0":
+                return {}
+            return {("u", element.name): sp.ImmutableMatrix(_identity(dim) * element.sign)}
+        raise AssertionError(element.kind)
+
+    def upper(self, label: str) -> Form:
+        """The signal on the upper line of a section: the sum of what its left side sends right."""
+        return self._signal(label, "upper")
+
+    def lower(self, label: str) -> Form:
+        return self._signal(label, "lower")
+
+    def _signal(self, label: str, line: str) -> Form:
+        memo = self.upper_memo if line == "upper" else self.lower_memo
+        if label in memo:
+            return memo[label]
+        section = self.graph.section(label)
+        total: Form = {}
+        for element_id in (section.left if line == "upper" else section.right):
+            element = self.graph.element(element_id)
+            if element.kind in ("connection", "gyrator"):
+                if (element.id, line) in self.active:
+                    raise _AlgebraicLoop(element)
+                self.active.add((element.id, line))
+                try:
+                    if line == "upper":
+                        _add_into(total, _scaled(element.gain, self.upper(element.left)))
+                    else:
+                        _add_into(total, _scaled(element.gain.T, self.lower(element.right)))
+                finally:
+                    self.active.discard((element.id, line))
+            else:
+                _add_into(total, self._own(element, section.dim))
+        memo[label] = total
+        return total
+
+    # ---- static blocks --------------------------------------------------------
+
+    def static_solution(self) -> dict[str, Form]:
+        statics = [e for e in self.graph.elements if e.kind == "static"]
+        if not statics:
+            return {}
+        raw: dict[str, Form] = {}
+        for element in statics:
+            block = self.model.block(element.name)
+            conductance = self.conductance(block)
+            drive: Form = {}
+            _add_into(drive, self.upper(element.left))
+            _add_into(drive, self.lower(element.right), -1)
+            raw[element.name] = _scaled(conductance, drive)
+        coupled = any(key[0] == "y" for form in raw.values() for key in form)
+        if not coupled:
+            return raw
+        return self.solve_statics(statics, raw)
+
+    def conductance(self, block: Block) -> sp.ImmutableMatrix:
+        g = block.arg("G")
+        if g is not None:
+            value = g.value
+        else:
+            r = block.arg("R")
+            value = r.value
+            if is_matrix(value):
+                if value.det() == 0:
+                    raise _Singular(block, r.span)
+                value = value.inv()
+            else:
+                if value == 0:
+                    raise _Singular(block, r.span)
+                value = 1 / value
+        return sp.ImmutableMatrix(value) if is_matrix(value) else sp.ImmutableMatrix(sp.eye(block.dim) * value)
+
+    def solve_statics(self, statics: list[Element], raw: dict[str, Form]) -> dict[str, Form]:
+        offsets, total = {}, 0
+        for element in statics:
+            offsets[element.name] = total
+            total += self.model.block(element.name).dim
+        other_keys = sorted({key for form in raw.values() for key in form if key[0] != "y"})
+        key_offsets, width = {}, 0
+        for key in other_keys:
+            key_offsets[key] = width
+            width += self.key_dim(key)
+        system = sp.eye(total)
+        rhs = sp.zeros(total, max(width, 1))
+        for element in statics:
+            row = offsets[element.name]
+            for key, coefficient in raw[element.name].items():
+                rows, cols = coefficient.shape
+                if key[0] == "y":
+                    col = offsets[key[1]]
+                    system[row:row + rows, col:col + cols] = system[row:row + rows, col:col + cols] - coefficient
+                else:
+                    col = key_offsets[key]
+                    rhs[row:row + rows, col:col + cols] = coefficient
+        determinant = sp.simplify(system.det(method="berkowitz")) if total <= 8 else None
+        if determinant == 0:
+            raise _LoopError([self.model.block(e.name) for e in statics])
+        try:
+            solution = system.LUsolve(rhs)
+        except ValueError:
+            raise _LoopError([self.model.block(e.name) for e in statics]) from None
+        result: dict[str, Form] = {}
+        for element in statics:
+            row, dim = offsets[element.name], self.model.block(element.name).dim
+            form: Form = {}
+            for key in other_keys:
+                col = key_offsets[key]
+                block = sp.ImmutableMatrix(solution[row:row + dim, col:col + self.key_dim(key)]).applyfunc(
+                    sp.cancel)
+                if any(entry != 0 for entry in block):
+                    form[key] = block
+            result[element.name] = form
+        return result
+
+    def key_dim(self, key: Key) -> int:
+        kind, name = key
+        if kind == "u":
+            return next(i.dim for i in self.model.inputs if i.name == name)
+        return self.model.block(name).dim
+
+    def eliminate(self, form: Form, statics: dict[str, Form]) -> Form:
+        result: Form = {}
+        for key, coefficient in form.items():
+            if key[0] == "y":
+                _add_into(result, _scaled(coefficient, statics[key[1]]))
+            else:
+                _add_into(result, {key: coefficient})
+        return result
+
+    # ---- sources inside a summation ---------------------------------------------
+
+    def source_form(self, block: Block) -> Form:
+        source = block.arg("source")
+        if source is None:
+            return {}
+        value = source.value
+        entries = list(value) if is_matrix(value) else [value]
+        input_symbols = {s for i in self.model.inputs for s in i.symbols}
+        form: Form = {}
+        for model_input in self.model.inputs:
+            coefficient = sp.zeros(block.dim, model_input.dim)
+            for row, entry in enumerate(entries):
+                for col, symbol in enumerate(model_input.symbols):
+                    coefficient[row, col] = sp.diff(entry, symbol)
+            if any(c != 0 for c in coefficient):
+                form[("u", model_input.name)] = sp.ImmutableMatrix(coefficient)
+        for row, entry in enumerate(entries):
+            rebuilt = sum((form[("u", i.name)][row, col] * s for i in self.model.inputs
+                           if ("u", i.name) in form for col, s in enumerate(i.symbols)), sp.Integer(0))
+            remainder = sp.expand(entry - rebuilt)
+            coefficients_free = all(not (c.free_symbols & input_symbols)
+                                    for f in form.values() for c in f)
+            if remainder != 0 or not coefficients_free:
+                self.sink.error("P404", f"the source of `{block.name}` must be linear in the inputs", source.span,
+                                "not of the form `k * INPUT`",
+                                ["a source is a sum of inputs times coefficients; turn constants into inputs"])
+                return {}
+        return form
+
+    # ---- checks at the defaults -------------------------------------------------
+
+    def check_energy_coefficient(self, block: Block, matrix: sp.MatrixBase, defaults) -> None:
+        argument = block.arg("L")
+        numeric = matrix.subs(defaults)
+        if numeric.free_symbols:
+            return
+        values = np.array(numeric.evalf(), dtype=float)
+        smallest = float(np.min(np.linalg.eigvalsh(values)))
+        if smallest <= 0:
+            shown = f"{float(values[0, 0]):g}" if block.dim == 1 else f"has eigenvalue {smallest:g}"
+            message = (f"energy coefficient of `{block.name}` is {shown} at the defaults"
+                       if block.dim == 1 else f"energy matrix of `{block.name}` {shown} at the defaults")
+            self.sink.error("P403", message + "; it must be positive", argument.span, "not positive",
+                            ["an energy coefficient (inductance, capacity, mass, inertia) is positive: "
+                             "check the sign and the parameter's value"])
+
+    # ---- the state space ------------------------------------------------------
+
+    def run(self) -> StateSpace:
+        model = self.model
+        try:
+            statics = self.static_solution()
+        except _AlgebraicLoop as loop:
+            self._loop_error(loop.element)
+        except _LoopError as loop:
+            first, *rest = loop.blocks
+            self.sink.error("P401", "algebraic loop that cannot be solved through static block" + (
+                "s " if rest else " ") + ", ".join(f"`{b.name}`" for b in loop.blocks), first.span,
+                "the static equations are singular",
+                ["the outputs of these static blocks are not determined by the states: change a gain or "
+                 "a resistance, or add a dynamic block to the loop"], [("also in the loop", b.span) for b in rest])
+        except _Singular as singular:
+            self.sink.error("P405", f"static block `{singular.block.name}` has zero resistance", singular.span,
+                            "zero", ["a zero resistance is a direct connection: remove the block"])
+        self.sink.raise_if_any()
+
+        blocks: list[StateBlock] = []
+        offset = 0
+        for element in self.graph.elements:
+            if element.kind == "dynamic":
+                dim = model.block(element.name).dim
+                blocks.append(StateBlock(element.name, offset, dim, element.left, element.right))
+                offset += dim
+        n_states = offset
+        input_offsets, m = {}, 0
+        for model_input in model.inputs:
+            input_offsets[model_input.name] = m
+            m += model_input.dim
+        state_offsets = {b.name: b.offset for b in blocks}
+
+        l_entries: dict[tuple[int, int], sp.Expr] = {}
+        a_entries: dict[tuple[int, int], sp.Expr] = {}
+        b_entries: dict[tuple[int, int], sp.Expr] = {}
+        defaults = model.defaults
+        for state_block in blocks:
+            block = model.block(state_block.name)
+            base = state_block.offset
+            energy = block.arg("L").value
+            energy = energy if is_matrix(energy) else sp.ImmutableMatrix([[energy]])
+            self.check_energy_coefficient(block, energy, defaults)
+            for i in range(block.dim):
+                for j in range(block.dim):
+                    if energy[i, j] != 0:
+                        l_entries[(base + i, base + j)] = energy[i, j]
+            summation: Form = {}
+            _add_into(summation, self.upper(state_block.left))
+            _add_into(summation, self.lower(state_block.right), -1)
+            resistance = block.arg("R")
+            if resistance is not None:
+                value = resistance.value
+                value = value if is_matrix(value) else sp.ImmutableMatrix([[value]])
+                _add_into(summation, {("x", block.name): sp.ImmutableMatrix(value)}, -1)
+            _add_into(summation, self.source_form(block))
+            for (kind, name), coefficient in self.eliminate(summation, statics).items():
+                target, col0 = (a_entries, state_offsets[name]) if kind == "x" else (b_entries, input_offsets[name])
+                for i in range(coefficient.rows):
+                    for j in range(coefficient.cols):
+                        value = coefficient[i, j]
+                        if value != 0:
+                            key = (base + i, col0 + j)
+                            target[key] = target[key] + value if key in target else value
+        self.sink.raise_if_any()
+
+        states = tuple(s for b in blocks for s in model.block(b.name).symbols)
+        inputs = tuple(s for i in model.inputs for s in i.symbols)
+        L = _sparse(n_states, n_states, l_entries)
+        A = _sparse(n_states, n_states, a_entries)
+        B = _sparse(n_states, m, b_entries)
+        A_s, A_w = _split(n_states, a_entries)
+        energy = HALF * _quadratic(l_entries, states)
+        dissipation = _quadratic(dict(A_s.todok()), states)
+        y = sp.ImmutableMatrix(B.T * sp.Matrix(states)) if m else sp.ImmutableMatrix.zeros(0, 1)
+        kinematic, kinematic_initial = [], []
+        for block in model.blocks:
+            if block.kind == "kinematic":
+                rate = block.arg("rate").value
+                rates = list(rate) if is_matrix(rate) else [rate]
+                init = block.arg("init")
+                inits = [sp.Integer(0)] * block.dim if init is None else (
+                    list(init.value) if is_matrix(init.value) else [init.value])
+                kinematic.extend(zip(block.symbols, rates))
+                kinematic_initial.extend(inits)
+        initial = []
+        for state_block in blocks:
+            init = model.block(state_block.name).arg("init")
+            if init is None:
+                initial.extend([sp.Integer(0)] * state_block.dim)
+            else:
+                initial.extend(list(init.value) if is_matrix(init.value) else [init.value])
+        sections = tuple(self.section_signals(section.label, statics, states, inputs, state_offsets,
+                                              input_offsets) for section in self.graph.sections)
+        static_outputs = tuple((name, self.to_vector(form, states, inputs, state_offsets, input_offsets,
+                                                     model.block(name).dim)) for name, form in statics.items())
+        return StateSpace(states, inputs, tuple(blocks), L, A, B, A_s, A_w, energy, dissipation, y,
+                          tuple(kinematic), tuple(initial), tuple(kinematic_initial), sections, static_outputs)
+
+    def to_vector(self, form: Form, states, inputs, state_offsets, input_offsets, dim: int) -> sp.ImmutableMatrix:
+        vector = sp.zeros(dim, 1)
+        for (kind, name), coefficient in form.items():
+            symbols = states if kind == "x" else inputs
+            start = state_offsets[name] if kind == "x" else input_offsets[name]
+            values = sp.Matrix(symbols[start:start + coefficient.cols])
+            vector += coefficient * values
+        return sp.ImmutableMatrix(vector)
+
+    def section_signals(self, label, statics, states, inputs, state_offsets, input_offsets) -> SectionSignals:
+        dim = self.dims[label]
+        upper = self.to_vector(self.eliminate(self.upper(label), statics), states, inputs, state_offsets,
+                               input_offsets, dim)
+        lower = self.to_vector(self.eliminate(self.lower(label), statics), states, inputs, state_offsets,
+                               input_offsets, dim)
+        return SectionSignals(label, upper, lower)
+
+    def _loop_error(self, element: Element) -> None:
+        self.sink.error("P401", f"algebraic loop through connection block `{element.name}`", element.span,
+                        "this connection feeds itself",
+                        ["a loop made of connection blocks only has no solution in integral causality: put an "
+                         "elaboration block in the loop"])
+
+
+class _LoopError(Exception):
+    def __init__(self, blocks: list[Block]):
+        self.blocks = blocks
+
+
+class _Singular(Exception):
+    def __init__(self, block: Block, span: Span):
+        self.block = block
+        self.span = span
+
+
+def _sparse(rows: int, cols: int, entries: dict) -> sp.ImmutableSparseMatrix:
+    return sp.ImmutableSparseMatrix(rows, cols, {k: v for k, v in entries.items() if v != 0})
+
+
+def _split(n: int, entries: dict) -> tuple[sp.ImmutableSparseMatrix, sp.ImmutableSparseMatrix]:
+    """A_s = (A + A')/2 and A_w = (A - A')/2, entry by entry, exactly."""
+    symmetric, skew = {}, {}
+    for (i, j) in set(entries) | {(j, i) for (i, j) in entries}:
+        a, b = entries.get((i, j), sp.Integer(0)), entries.get((j, i), sp.Integer(0))
+        s, w = HALF * (a + b), HALF * (a - b)
+        if s != 0 and sp.expand(s) == 0:
+            s = sp.Integer(0)
+        if w != 0 and sp.expand(w) == 0:
+            w = sp.Integer(0)
+        if s != 0:
+            symmetric[(i, j)] = s
+        if w != 0:
+            skew[(i, j)] = w
+    return _sparse(n, n, symmetric), _sparse(n, n, skew)
+
+
+def _quadratic(entries: dict, states) -> sp.Expr:
+    return sp.Add(*[value * states[i] * states[j] for (i, j), value in sorted(entries.items())])
+
+
+def derive(graph: Graph) -> StateSpace:
+    """Derive `L`, `A`, `B` and the energy decomposition of a POG graph."""
+    return _Deriver(graph).run()

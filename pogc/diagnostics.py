@@ -1,0 +1,177 @@
+"""Positioned diagnostics: the one error currency of every stage.
+
+A stage collects `Diagnostic` records and raises them together as a `PogError`;
+the CLI renders them (full, rustc-like, or one line per error) and exits 2.
+Error codes are stable and listed once, in `CODES`.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+# Stable error codes.  P1xx syntax, P2xx names, P3xx structure and
+# dimensions, P4xx physics and algebra, P5xx command line and files.
+CODES: dict[str, str] = {
+    "P101": "unexpected token",
+    "P102": "unexpected character",
+    "P103": "unexpected end of file",
+    "P104": "unterminated string",
+    "P105": "malformed number",
+    "P201": "unknown name",
+    "P202": "duplicate name",
+    "P203": "invalid or reserved name",
+    "P204": "wrong kind of name here",
+    "P205": "wrong number of arguments",
+    "P206": "unknown block kind or argument",
+    "P207": "circular definition",
+    "P208": "missing model declaration",
+    "P301": "dimension mismatch",
+    "P302": "section not connected on both sides",
+    "P303": "block used more than once or never",
+    "P304": "invalid dimension",
+    "P305": "expression of the wrong shape",
+    "P306": "source is not an input",
+    "P401": "algebraic loop that cannot be solved",
+    "P402": "dependent states",
+    "P403": "non-positive energy coefficient",
+    "P404": "input enters non-linearly",
+    "P405": "expression cannot be evaluated",
+    "P406": "negative dissipation",
+    "P501": "cannot read file",
+    "P502": "bad command-line value",
+    "P503": "unknown name on the command line",
+}
+
+
+@dataclass(frozen=True)
+class Span:
+    """A region of a source file; lines and columns are 1-based, end exclusive."""
+
+    file: str
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+
+    @staticmethod
+    def point(file: str, line: int, column: int) -> "Span":
+        return Span(file, line, column, line, column + 1)
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    code: str
+    message: str
+    span: Span | None = None
+    label: str = ""
+    hints: tuple[str, ...] = ()
+    notes: tuple[tuple[str, Span], ...] = ()  # secondary locations
+
+    def __post_init__(self) -> None:
+        if self.code not in CODES:
+            raise ValueError(f"unregistered diagnostic code {self.code}")
+
+
+class PogError(Exception):
+    """Raised by every stage; carries one or more positioned diagnostics."""
+
+    def __init__(self, diagnostics: list[Diagnostic] | tuple[Diagnostic, ...], sources: dict[str, str] | None = None):
+        self.diagnostics = tuple(diagnostics)
+        self.sources = dict(sources or {})
+        super().__init__(self.render_short())
+
+    def render_short(self) -> str:
+        return "\n".join(render_short(d) for d in self.diagnostics)
+
+    def render(self, sources: dict[str, str] | None = None) -> str:
+        texts = {**self.sources, **(sources or {})}
+        return render_all(self.diagnostics, texts)
+
+
+class DiagnosticSink:
+    """Collects diagnostics within one stage and raises them together."""
+
+    def __init__(self) -> None:
+        self.items: list[Diagnostic] = []
+
+    def error(self, code: str, message: str, span: Span | None = None, label: str = "",
+              hints: tuple[str, ...] | list[str] = (), notes=()) -> None:
+        self.items.append(Diagnostic(code, message, span, label, tuple(hints), tuple(notes)))
+
+    def __bool__(self) -> bool:
+        return bool(self.items)
+
+    def raise_if_any(self, sources: dict[str, str] | None = None) -> None:
+        if self.items:
+            raise PogError(sorted_diagnostics(self.items), sources)
+
+
+def sorted_diagnostics(items) -> list[Diagnostic]:
+    def key(d: Diagnostic):
+        s = d.span
+        return (s is None, s.file if s else "", s.line if s else 0, s.column if s else 0, d.code, d.message)
+    unique = list(dict.fromkeys(items))
+    return sorted(unique, key=key)
+
+
+def render_short(d: Diagnostic) -> str:
+    message = d.message.replace("`", "'")
+    if d.span is None:
+        return f"pogc: error[{d.code}] {message}"
+    return f"{d.span.file}:{d.span.line}:{d.span.column}: error[{d.code}] {message}"
+
+
+def _snippet(span: Span, text: str, label: str) -> list[str]:
+    lines = text.splitlines()
+    if not 1 <= span.line <= len(lines) + 1:
+        return []
+    source_line = lines[span.line - 1] if span.line <= len(lines) else ""
+    source_line = source_line.replace("\t", " ")
+    gutter = len(str(span.line))
+    start = max(span.column, 1)
+    if span.end_line == span.line:
+        width = max(span.end_column - span.column, 1)
+    else:
+        width = max(len(source_line) - start + 1, 1)
+    pad = " " * gutter
+    caret = " " * (start - 1) + "^" * width
+    return [
+        f"{pad} |",
+        f"{span.line} | {source_line}",
+        f"{pad} | {caret}" + (f" {label}" if label else ""),
+    ]
+
+
+def render_full(d: Diagnostic, sources: dict[str, str]) -> str:
+    out = [f"error[{d.code}]: {d.message}"]
+    gutter = " "
+    if d.span is not None:
+        gutter = " " * len(str(d.span.line))
+        out.append(f"{gutter}--> {d.span.file}:{d.span.line}:{d.span.column}")
+        text = sources.get(d.span.file)
+        if text is not None:
+            out.extend(_snippet(d.span, text, d.label))
+    for note, span in d.notes:
+        out.append(f"{gutter} = note: {note} at {span.file}:{span.line}:{span.column}")
+    for hint in d.hints:
+        out.append(f"{gutter} = help: {hint}")
+    return "\n".join(out)
+
+
+def render_all(diagnostics, sources: dict[str, str]) -> str:
+    blocks = [render_full(d, sources) for d in diagnostics]
+    count = len(diagnostics)
+    summary = "error: 1 error" if count == 1 else f"error: {count} errors"
+    return "\n\n".join(blocks) + f"\n\n{summary}\n"
+
+
+def render_json(diagnostics) -> str:
+    records = []
+    for d in diagnostics:
+        record = {"code": d.code, "message": d.message, "hints": list(d.hints)}
+        if d.span is not None:
+            record.update(file=d.span.file, line=d.span.line, column=d.span.column,
+                          end_line=d.span.end_line, end_column=d.span.end_column)
+        records.append(record)
+    return json.dumps(records, indent=2)

@@ -1,0 +1,288 @@
+"""Renderings of a derived model: text for a terminal, LaTeX for a paper, JSON for scripts.
+
+All three are pure functions of a `Model` and print deterministically: terms in
+the order of the state vector, sympy's canonical order inside each coefficient.
+"""
+
+from __future__ import annotations
+
+import json
+
+import sympy as sp
+from sympy.printing.str import StrPrinter
+
+from .expressions import is_matrix
+from .model import Model
+
+
+# ---- expressions as text ------------------------------------------------------
+
+class _ParseablePrinter(StrPrinter):
+    """sympy's str printer, but every symbol comes out in a form `sympy.sympify` reads back."""
+
+    def _print_Symbol(self, expr):
+        return expr.name if expr.name.isidentifier() else f"Symbol('{expr.name}')"
+
+    def _print_Dummy(self, expr):
+        return expr.name
+
+
+def expr_text(expr) -> str:
+    return _ParseablePrinter({"order": None}).doprint(expr)
+
+
+class _ReadablePrinter(StrPrinter):
+    def _print_Dummy(self, expr):
+        return expr.name
+
+
+def readable(expr) -> str:
+    return _ReadablePrinter().doprint(expr)
+
+
+def _term(coefficient, variable: str, first: bool) -> str:
+    negative = coefficient.could_extract_minus_sign()
+    magnitude = -coefficient if negative else coefficient
+    numerator, denominator = sp.fraction(magnitude)
+    if numerator == 1:
+        body = variable
+    elif isinstance(numerator, sp.Add):
+        body = f"({readable(numerator)})*{variable}"
+    else:
+        body = f"{readable(numerator)}*{variable}"
+    if denominator != 1:
+        shown = readable(denominator)
+        body += f"/({shown})" if isinstance(denominator, (sp.Add, sp.Mul)) else f"/{shown}"
+    if first:
+        return f"-{body}" if negative else body
+    return f" - {body}" if negative else f" + {body}"
+
+
+def _linear_combination(pairs) -> str:
+    text = ""
+    for coefficient, variable in pairs:
+        if coefficient != 0:
+            text += _term(coefficient, variable, not text)
+    return text or "0"
+
+
+def equations(model: Model) -> list[str]:
+    """One line per state: `L x_k' = sum of A x + B u`, in the order of x."""
+    states, inputs = model.states, model.inputs
+    L, A, B = model.L.todok(), model.A.todok(), model.B.todok()
+    lines = []
+    for i, name in enumerate(states):
+        lhs = _linear_combination((L.get((i, j), 0), f"{states[j]}'") for j in range(len(states)))
+        rhs_pairs = [(A.get((i, j), 0), states[j]) for j in range(len(states))]
+        rhs_pairs += [(B.get((i, k), 0), inputs[k]) for k in range(len(inputs))]
+        lines.append(f"{lhs} = {_linear_combination(rhs_pairs)}")
+    return lines
+
+
+def _nonzero_pairs(matrix) -> list[tuple[int, int, sp.Expr]]:
+    return sorted((i, j, v) for (i, j), v in matrix.todok().items() if v != 0)
+
+
+def to_text(model: Model) -> str:
+    out = [f"model {model.name}"]
+    if model.doc:
+        out.append("  " + model.doc.splitlines()[0])
+    if model.dims:
+        out.append("dims       " + ", ".join(f"{k} = {v}" for k, v in model.dims.items()))
+    out.append(f"states     x = [{', '.join(model.states)}]  ({len(model.states)})")
+    out.append(f"inputs     u = [{', '.join(model.inputs)}]")
+    for name, rate in model.kinematic.items():
+        out.append(f"kinematic  {name}' = {readable(rate)}")
+    for function in model.functions.values():
+        args = ", ".join(p.name for p in function.params)
+        out.append(f"function   {function.name}({args}) = {readable(function.body)}")
+    out.append("")
+    out.append("state equations  L x' = A x + B u")
+    out.extend("  " + line for line in equations(model))
+    out.append("")
+    out.append("energy matrix L (nonzero entries)")
+    out.extend(f"  L[{model.states[i]}, {model.states[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model.L))
+    out.append("input matrix B (nonzero entries)")
+    out.extend(f"  B[{model.states[i]}, {model.inputs[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model.B))
+    out.append("dissipation A_s (nonzero entries)")
+    out.extend(f"  A_s[{model.states[i]}, {model.states[j]}] = {readable(v)}"
+               for i, j, v in _nonzero_pairs(model.A_s))
+    out.append("redistribution A_w (upper triangle; A_w' = -A_w)")
+    out.extend(f"  A_w[{model.states[i]}, {model.states[j]}] = {readable(v)}"
+               for i, j, v in _nonzero_pairs(model.A_w) if i < j)
+    out.append("")
+    out.append(f"stored energy  E = {readable(model.energy)}")
+    out.append(f"dissipation    x' A_s x = {readable(model.dissipation)}")
+    out.append(f"outputs        y = B' x = [{', '.join(readable(v) for v in model.y)}]")
+    return "\n".join(out) + "\n"
+
+
+# ---- JSON --------------------------------------------------------------------
+
+def _dense(matrix) -> list[list[str]]:
+    return [[expr_text(matrix[i, j]) for j in range(matrix.cols)] for i in range(matrix.rows)]
+
+
+def to_json(model: Model) -> str:
+    checked = model.checked
+    data = {
+        "model": model.name,
+        "doc": model.doc,
+        "file": model.file,
+        "dims": dict(model.dims),
+        "params": {p.name: {"default": expr_text(p.default), "sign": p.sign, "unit": p.unit, "doc": p.doc}
+                   for p in checked.params},
+        "inputs": [{"name": s.name, "block": i.name, "kind": i.kind, "unit": i.unit, "doc": i.doc,
+                    "default": expr_text(i.default[k] if is_matrix(i.default) else i.default)}
+                   for i in checked.inputs for k, s in enumerate(i.symbols)],
+        "states": list(model.states),
+        "kinematic": {name: expr_text(rate) for name, rate in model.kinematic.items()},
+        "initial": {name: expr_text(value) for name, value in model.initial.items()},
+        "functions": {f.name: {"params": [p.name for p in f.params], "body": expr_text(f.body)}
+                      for f in model.functions.values()},
+        "L": _dense(model.L),
+        "A": _dense(model.A),
+        "B": _dense(model.B),
+        "A_s": _dense(model.A_s),
+        "A_w": _dense(model.A_w),
+        "energy": expr_text(model.energy),
+        "dissipation": expr_text(model.dissipation),
+        "y": [expr_text(v) for v in model.y],
+    }
+    return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
+
+
+# ---- LaTeX ---------------------------------------------------------------------
+
+def _latex(expr) -> str:
+    return sp.latex(expr)
+
+
+def bold_name(name: str) -> str:
+    """`Q_i` -> `\\mathbf{Q}_{i}`; greek letters get `\\boldsymbol`."""
+    base, _, sub = name.partition("_")
+    rendered = _latex(sp.Symbol(base))
+    head = f"\\boldsymbol{{{rendered}}}" if rendered.startswith("\\") else f"\\mathbf{{{rendered}}}"
+    return head + (f"_{{{_latex(sp.Symbol(sub))}}}" if sub else "")
+
+
+def _scaled_latex(coefficient, body: str) -> str:
+    if coefficient == 1:
+        return body
+    if coefficient == -1:
+        return "-" + body
+    text = _latex(coefficient)
+    if isinstance(coefficient, sp.Add):
+        text = f"\\left({text}\\right)"
+    return f"{text} {body}"
+
+
+def _is_zero(block) -> bool:
+    return all(v == 0 for v in block)
+
+
+def _uniform_diagonal(block):
+    rows, cols = block.shape
+    if rows != cols:
+        return None
+    value = block[0, 0]
+    for i in range(rows):
+        for j in range(cols):
+            if block[i, j] != (value if i == j else 0):
+                return None
+    return value
+
+
+def _match_named(block, named) -> str | None:
+    for name, value in named:
+        for transposed in (False, True):
+            candidate = value.T if transposed else value
+            if candidate.shape != block.shape:
+                continue
+            pivot = next((k for k, v in enumerate(candidate) if v != 0), None)
+            if pivot is None:
+                continue
+            factor = sp.cancel(block[pivot] / candidate[pivot])
+            if all(sp.expand(b - factor * c) == 0 for b, c in zip(block, candidate)):
+                body = bold_name(name) + ("^{T}" if transposed else "")
+                return _scaled_latex(factor, body)
+    return None
+
+
+def _block_latex(block, label: str, named) -> str:
+    if block.shape == (1, 1):
+        return _latex(block[0, 0])
+    if _is_zero(block):
+        return "0"
+    diagonal = _uniform_diagonal(block)
+    if diagonal is not None:
+        return _scaled_latex(diagonal, f"\\mathbf{{I}}_{{{label}}}")
+    found = _match_named(block, named)
+    if found is not None:
+        return found
+    rows = [" & ".join(_latex(block[i, j]) for j in range(block.cols)) for i in range(block.rows)]
+    return "\\begin{bmatrix} " + " \\\\ ".join(rows) + " \\end{bmatrix}"
+
+
+def _block_matrix(matrix, row_groups, col_groups, named) -> str:
+    lines = []
+    for r0, rdim, rlabel in row_groups:
+        cells = []
+        for c0, cdim, clabel in col_groups:
+            block = matrix[r0:r0 + rdim, c0:c0 + cdim]
+            cells.append(_block_latex(sp.Matrix(block), rlabel if rdim == cdim else rlabel, named))
+        lines.append("  " + " & ".join(cells))
+    return "\\begin{bmatrix}\n" + " \\\\\n".join(lines) + "\n\\end{bmatrix}"
+
+
+def to_latex(model: Model) -> str:
+    space, checked = model.space, model.checked
+    state_groups = [(b.offset, b.dim, checked.block(b.name).dim_label) for b in space.blocks]
+    input_groups, offset = [], 0
+    for model_input in checked.inputs:
+        input_groups.append((offset, model_input.dim, str(model_input.dim)))
+        offset += model_input.dim
+    named = [(name, value) for name, value in checked.lets if is_matrix(value)]
+
+    def vector(names_dims) -> str:
+        return " & ".join(bold_name(n) if d > 1 else _latex(sp.Symbol(n)) for n, d in names_dims)
+
+    x = vector([(b.name, b.dim) for b in space.blocks])
+    u = vector([(i.name, i.dim) for i in checked.inputs])
+    L = _block_matrix(space.L, state_groups, state_groups, named)
+    B = _block_matrix(space.B, state_groups, input_groups, named)
+    A = _block_matrix(space.A, state_groups, state_groups, named)
+    out = [f"% {model.name}: derived by pogc from {model.file}",
+           "% state space  L \\dot{x} = A x + B u,  y = B^T x",
+           "\\begin{equation}",
+           f"\\mathbf{{x}} = \\begin{{bmatrix}} {x} \\end{{bmatrix}}^{{T}}, \\qquad "
+           f"\\mathbf{{u}} = \\begin{{bmatrix}} {u} \\end{{bmatrix}}^{{T}}",
+           "\\end{equation}",
+           "\\begin{equation}",
+           f"\\mathbf{{L}} = {L},",
+           f"\\qquad \\mathbf{{B}} = {B}",
+           "\\end{equation}",
+           "\\begin{equation}",
+           f"\\mathbf{{A}} = {A}",
+           "\\end{equation}"]
+    where = []
+    for name, value in checked.lets:
+        if is_matrix(value):
+            entries = " \\\\ ".join(" & ".join(_latex(value[i, j]) for j in range(value.cols))
+                                    for i in range(value.rows))
+            where.append(f"{bold_name(name)} = \\begin{{bmatrix}} {entries} \\end{{bmatrix}}")
+    for function in checked.functions:
+        call = sp.Function(function.name)(*[sp.Symbol(p.name) for p in function.params])
+        body = function.body.xreplace({p: sp.Symbol(p.name) for p in function.params})
+        where.append(f"{_latex(call)} = {_latex(body)}")
+    for symbol, rate in space.kinematic:
+        where.append(f"\\dot{{{_latex(symbol)}}} = {_latex(rate)}")
+    if where:
+        out.append("% where")
+        out.append("\\begin{gather}")
+        out.append(" \\\\\n".join(where))
+        out.append("\\end{gather}")
+    return "\n".join(out) + "\n"
+
+
+FORMATS = {"text": to_text, "latex": to_latex, "json": to_json}

@@ -1,0 +1,319 @@
+"""Stage 3, lower: `CheckedModel` -> `Graph`, the POG scheme as sections and elements.
+
+Chains are read left to right into power sections, each with what is attached
+on its left and on its right.  This stage infers the dimension of every section,
+checks that every section is connected on both sides and that every block is
+used exactly once, and checks the across/through alternation that keeps the
+states independent.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import ast
+from .check import CONNECTION, ELABORATION, Block, CheckedModel
+from .diagnostics import DiagnosticSink, Span
+from .expressions import describe_shape, is_matrix
+
+
+@dataclass(frozen=True)
+class Element:
+    """A block or an end source placed in the scheme, between two sections."""
+
+    id: str
+    kind: str  # dynamic | static | connection | gyrator | source
+    name: str  # block name, input name, or "0" for a zero source
+    left: str | None  # section label
+    right: str | None
+    sign: int  # sources: +1 or -1
+    gain: sp.ImmutableMatrix | None  # connections: K as a matrix of the section dimensions
+    span: Span  # where the element is placed in a chain
+
+
+@dataclass(frozen=True)
+class Section:
+    label: str
+    dim: int
+    kind: str | None  # kind of the upper-line signal: across, through, or unknown
+    left: tuple[str, ...]  # ids of the elements attached on the left
+    right: tuple[str, ...]
+    doc: str
+    span: Span  # first place the section appears
+
+
+@dataclass(frozen=True)
+class Graph:
+    model: CheckedModel
+    sections: tuple[Section, ...]
+    elements: tuple[Element, ...]
+
+    def element(self, element_id: str) -> Element:
+        return self._elements[element_id]
+
+    def section(self, label: str) -> Section:
+        return self._sections[label]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_elements", {e.id: e for e in self.elements})
+        object.__setattr__(self, "_sections", {s.label: s for s in self.sections})
+
+    @property
+    def dynamic_blocks(self) -> tuple[Block, ...]:
+        return tuple(self.model.block(e.name) for e in self.elements if e.kind == "dynamic")
+
+
+def _article(kind: str) -> str:
+    return f"an {kind}" if kind == "across" else f"a {kind}"
+
+
+def _label(section: str) -> str:
+    return f"({section})"
+
+
+class _Lowerer:
+    def __init__(self, model: CheckedModel):
+        self.model = model
+        self.sink = DiagnosticSink()
+        self.blocks = {b.name: b for b in model.blocks}
+        self.inputs = {i.name: i for i in model.inputs}
+        self.elements: list[Element] = []
+        self.section_spans: dict[str, Span] = {}
+        self.left: dict[str, list[str]] = {}
+        self.right: dict[str, list[str]] = {}
+        self.placed: dict[str, Span] = {}
+
+    # ---- placing chains ----------------------------------------------------------
+
+    def see_section(self, ref: ast.SectionRef) -> str:
+        self.section_spans.setdefault(ref.label, ref.span)
+        self.left.setdefault(ref.label, [])
+        self.right.setdefault(ref.label, [])
+        return ref.label
+
+    def place_source(self, source: ast.EndSource, section: str, side: str) -> None:
+        if source.name is None:
+            name, element_id = "0", f"0@{section}:{side}"
+        else:
+            name = source.name.id
+            if name not in self.inputs:
+                known = [n for n in self.inputs]
+                close = difflib.get_close_matches(name, known, n=1)
+                what = "is not an input" if name in self.blocks or any(
+                    p.name == name for p in self.model.params) else "is not declared"
+                self.sink.error("P306", f"`{name}` {what}: a chain can only start or end with an input",
+                                source.name.span, "not an input",
+                                [f"did you mean `{close[0]}`?" if close else
+                                 "declare it with `input NAME = VALUE`, or end the chain with `0`"])
+                return
+            element_id = f"{name}@{section}:{side}"
+        left, right = (None, section) if side == "left" else (section, None)
+        self.elements.append(Element(element_id, "source", name, left, right, source.sign, None, source.span))
+        (self.left if side == "left" else self.right)[section].append(element_id)
+
+    def place_block(self, name: ast.Name, left: str, right: str) -> None:
+        block = self.blocks.get(name.id)
+        if block is None:
+            close = difflib.get_close_matches(name.id, list(self.blocks), n=1)
+            declared = any(n == name.id for n in [p.name for p in self.model.params] + list(self.inputs))
+            message = f"`{name.id}` is not a block" if declared else f"unknown block `{name.id}`"
+            self.sink.error("P201", message, name.span, "not a block",
+                            [f"did you mean `{close[0]}`?" if close else "declare it with `block NAME: KIND(...)`"])
+            return
+        if block.kind == "kinematic":
+            self.sink.error("P204", f"`{name.id}` is a kinematic state and cannot sit in a chain", name.span,
+                            "kinematic", ["kinematic states store no energy: they are not part of the scheme"])
+            return
+        if name.id in self.placed:
+            self.sink.error("P303", f"block `{name.id}` is used twice in the scheme", name.span, "used again",
+                            ["each block sits between exactly one pair of sections; declare a second block"],
+                            [("first used", self.placed[name.id])])
+            return
+        self.placed[name.id] = name.span
+        self.elements.append(Element(name.id, block.kind, name.id, left, right, 1, None, name.span))
+        self.right[left].append(name.id)
+        self.left[right].append(name.id)
+
+    def place_chains(self) -> None:
+        for chain in self.model.chains:
+            labels = [self.see_section(ref) for ref in chain.sections]
+            if chain.left is not None:
+                self.place_source(chain.left, labels[0], "left")
+            for index, name in enumerate(chain.blocks):
+                self.place_block(name, labels[index], labels[index + 1])
+            if chain.right is not None:
+                self.place_source(chain.right, labels[-1], "right")
+        for block in self.model.blocks:
+            if block.kind != "kinematic" and block.name not in self.placed:
+                self.sink.error("P303", f"block `{block.name}` is declared but not used in any chain", block.span,
+                                "never used", ["place it between two sections in a `chain`, or remove it"])
+
+    def check_connected(self) -> None:
+        for label, span in self.section_spans.items():
+            for side, attached in (("left", self.left[label]), ("right", self.right[label])):
+                if attached:
+                    continue
+                end = "start the chain with `INPUT ->`" if side == "left" else "end the chain with `<- INPUT`"
+                self.sink.error("P302", f"section `{_label(label)}` has nothing on its {side}", span,
+                                f"open on the {side}",
+                                [f"{end} (or `0` for a signal held at zero), or continue another chain from "
+                                 f"`{_label(label)}`"])
+
+    # ---- dimensions -----------------------------------------------------------
+
+    def infer_dims(self) -> dict[str, int]:
+        fixed: dict[str, tuple[int, str, Span]] = {}
+        parent = {label: label for label in self.section_spans}
+
+        def find(label: str) -> str:
+            while parent[label] != label:
+                parent[label] = parent[parent[label]]
+                label = parent[label]
+            return label
+
+        def fix(label: str, dim: int, why: str, span: Span) -> None:
+            root = find(label)
+            if root in fixed:
+                have, have_why, have_span = fixed[root]
+                if have != dim:
+                    self.sink.error("P301", f"dimension mismatch at section `{_label(label)}`: {why}, but "
+                                            f"{have_why}", span, f"{dim} here, {have} there",
+                                    ["to join a vector to a scalar, put a fan-out or fan-in connection between "
+                                     "them, e.g. `connection(ones(n))` and `connection(ones(n)')`"],
+                                    [(f"{have} set here", have_span)])
+                return
+            fixed[root] = (dim, why, span)
+
+        def union(a: str, b: str, span: Span, why: str) -> None:
+            ra, rb = find(a), find(b)
+            if ra == rb:
+                return
+            parent[rb] = ra
+            if rb in fixed:
+                dim, fix_why, fix_span = fixed.pop(rb)
+                fix(ra, dim, fix_why, fix_span)
+
+        for element in self.elements:
+            if element.kind in ELABORATION:
+                block = self.blocks[element.name]
+                n = block.dim
+                why = f"`{block.name}` has {n} element{'s' if n > 1 else ''}"
+                fix(element.left, n, why, element.span)
+                fix(element.right, n, why, element.span)
+            elif element.kind == "source" and element.name != "0":
+                n = self.inputs[element.name].dim
+                section = element.right if element.left is None else element.left
+                fix(section, n, f"input `{element.name}` has {n} entr{'ies' if n > 1 else 'y'}", element.span)
+        for element in self.elements:
+            if element.kind in CONNECTION:
+                gain = self.blocks[element.name].arg("K").value
+                if is_matrix(gain):
+                    rows, cols = gain.shape
+                    what = f"`{element.name}` (K is {describe_shape(gain)})"
+                    fix(element.left, cols, f"{what} takes {cols} on its left", element.span)
+                    fix(element.right, rows, f"{what} gives {rows} on its right", element.span)
+                else:
+                    union(element.left, element.right, element.span, f"`{element.name}` has a scalar gain")
+        return {label: (fixed[find(label)][0] if find(label) in fixed else 1) for label in self.section_spans}
+
+    # ---- across / through alternation ----------------------------------------------
+
+    def infer_kinds(self) -> dict[str, str | None]:
+        """Each section's upper-line kind; a contradiction means dependent states."""
+        parent: dict[str, tuple[str, int]] = {label: (label, 0) for label in self.section_spans}
+
+        def find(label: str) -> tuple[str, int]:
+            root, parity = label, 0
+            while parent[root][0] != root:
+                parity ^= parent[root][1]
+                root = parent[root][0]
+            return root, parity
+
+        anchors: dict[str, tuple[int, str, Span]] = {}
+
+        def relate(a: str, b: str, flip: int) -> None:
+            (ra, pa), (rb, pb) = find(a), find(b)
+            if ra == rb:
+                return
+            parent[rb] = (ra, pa ^ pb ^ flip)
+            if rb in anchors:
+                value, origin, span = anchors.pop(rb)
+                anchor_root(ra, value ^ pa ^ pb ^ flip, origin, span)
+
+        def anchor_root(root: str, value: int, origin: str, span: Span) -> None:
+            if root in anchors:
+                have, have_origin, have_span = anchors[root]
+                if have != value:
+                    self.sink.error("P402", f"dependent states: {origin}, which contradicts that {have_origin}", span,
+                                    "variable kinds do not alternate here",
+                                    ["two energy stores of the same kind joined only by connection blocks "
+                                     "have dependent states: merge them into one block, or put a static "
+                                     "(dissipative) block or a store of the other kind between them",
+                                     "a connection that turns an across variable into a through one (pressure "
+                                     "to force in the mobility analogy) is a `gyrator(K)`"],
+                                    [("the other side", have_span)])
+                return
+            anchors[root] = (value, origin, span)
+
+        def anchor(label: str, kind: str, origin: str, span: Span) -> None:
+            root, parity = find(label)
+            anchor_root(root, (kind == "through") ^ parity, origin, span)
+
+        other = {"across": "through", "through": "across"}
+        for element in self.elements:
+            if element.kind in ELABORATION or element.kind == "gyrator":
+                relate(element.left, element.right, 1)
+            elif element.kind == "connection":
+                relate(element.left, element.right, 0)
+        for element in self.elements:
+            if element.kind == "dynamic":
+                block = self.blocks[element.name]
+                if block.state_kind:
+                    origin = f"`{block.name}` stores {_article(block.state_kind)} state"
+                    anchor(element.right, block.state_kind, origin, element.span)
+            elif element.kind == "source" and element.name != "0":
+                kind = self.inputs[element.name].kind
+                if kind:
+                    origin = f"input `{element.name}` is {_article(kind)} variable"
+                    if element.left is None:
+                        anchor(element.right, kind, origin, element.span)
+                    else:
+                        anchor(element.left, other[kind], origin, element.span)
+        kinds = {}
+        for label in self.section_spans:
+            root, parity = find(label)
+            kinds[label] = (("across", "through")[anchors[root][0] ^ parity]) if root in anchors else None
+        return kinds
+
+    # ---- result ---------------------------------------------------------------
+
+    def run(self) -> Graph:
+        self.place_chains()
+        if not self.sink:
+            self.check_connected()
+        if self.sink:
+            self.sink.raise_if_any()
+        dims = self.infer_dims()
+        kinds = self.infer_kinds()
+        self.sink.raise_if_any()
+        elements = []
+        for element in self.elements:
+            if element.kind in CONNECTION:
+                gain = self.blocks[element.name].arg("K").value
+                if not is_matrix(gain):
+                    gain = sp.ImmutableMatrix(sp.eye(dims[element.left]) * gain)
+                element = Element(element.id, element.kind, element.name, element.left, element.right,
+                                  element.sign, sp.ImmutableMatrix(gain), element.span)
+            elements.append(element)
+        docs = dict(self.model.section_docs)
+        sections = tuple(Section(label, dims[label], kinds[label], tuple(self.left[label]), tuple(self.right[label]),
+                                 docs.get(label, ""), span) for label, span in self.section_spans.items())
+        return Graph(self.model, sections, tuple(elements))
+
+
+def lower(model: CheckedModel) -> Graph:
+    """Build the POG graph of a checked model; raises `PogError` on structural errors."""
+    return _Lowerer(model).run()
