@@ -568,6 +568,11 @@ class _Checker:
                                     f"{dim} element{'s' if dim > 1 else ''}", span, "wrong shape",
                             [f"give a scalar, a vector of {dim} or a {dim}x{dim} matrix"])
             return None
+        if key == "source" and not self.linear_in_inputs(value):
+            self.sink.error("P404", f"the source of `{name}` must be linear in the inputs", span,
+                            "not of the form `k * INPUT`",
+                            ["a source is a sum of inputs times coefficients; make a constant an input"])
+            return None
         # init, source, rate: one value per element
         if not is_matrix(value):
             return sp.ImmutableMatrix([value] * dim) if dim > 1 else value
@@ -577,6 +582,17 @@ class _Checker:
                                 f"element{'s' if dim > 1 else ''}", span, "wrong shape",
                         [f"give a scalar or a column vector of {dim}"])
         return None
+
+    def linear_in_inputs(self, value: Value) -> bool:
+        inputs = [s for n, v in self.symbols.items() if isinstance(self.decls[n], ast.InputDecl)
+                  for s in (v if is_matrix(v) else [v])]
+        for entry in (value if is_matrix(value) else [value]):
+            coefficients = [sp.diff(entry, u) for u in inputs]
+            if any(c.free_symbols & set(inputs) for c in coefficients):
+                return False
+            if sp.expand(entry - sum((c * u for c, u in zip(coefficients, inputs)), sp.Integer(0))) != 0:
+                return False
+        return True
 
     # ---- the whole model -----------------------------------------------------
 

@@ -93,6 +93,10 @@ def _compile(path: str, settings):
     return compile_source(read_source(path), path, settings)
 
 
+def _count(number: int, noun: str) -> str:
+    return f"{number} {noun}" + ("" if number == 1 else "s")
+
+
 def run_check(args) -> int:
     settings = _settings(args.set)
     status = 0
@@ -103,7 +107,8 @@ def run_check(args) -> int:
             _report(error, args.error_format)
             status = 2
             continue
-        print(f"ok: {path}: model `{model.name}`, {len(model.states)} states, {len(model.inputs)} inputs")
+        print(f"ok: {path}: model `{model.name}`, {_count(len(model.states), 'state')}, "
+              f"{_count(len(model.inputs), 'input')}")
     return status
 
 

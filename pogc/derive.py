@@ -70,8 +70,9 @@ class StateSpace:
 
 
 class _AlgebraicLoop(Exception):
-    def __init__(self, element: Element):
+    def __init__(self, element: Element, others: list[Element]):
         self.element = element
+        self.others = others
 
 
 def _identity(n: int) -> sp.ImmutableMatrix:
@@ -128,7 +129,9 @@ class _Deriver:
             element = self.graph.element(element_id)
             if element.kind in ("connection", "gyrator"):
                 if (element.id, line) in self.active:
-                    raise _AlgebraicLoop(element)
+                    others = sorted({self.graph.element(e) for e, _ in self.active if e != element.id},
+                                    key=lambda e: (e.span.line, e.span.column))
+                    raise _AlgebraicLoop(element, others)
                 self.active.add((element.id, line))
                 try:
                     if line == "upper":
@@ -238,31 +241,17 @@ class _Deriver:
     # ---- sources inside a summation ---------------------------------------------
 
     def source_form(self, block: Block) -> Form:
+        """The inputs entering a block's summation; linearity was checked with the model."""
         source = block.arg("source")
         if source is None:
             return {}
-        value = source.value
-        entries = list(value) if is_matrix(value) else [value]
-        input_symbols = {s for i in self.model.inputs for s in i.symbols}
+        entries = list(source.value) if is_matrix(source.value) else [source.value]
         form: Form = {}
         for model_input in self.model.inputs:
-            coefficient = sp.zeros(block.dim, model_input.dim)
-            for row, entry in enumerate(entries):
-                for col, symbol in enumerate(model_input.symbols):
-                    coefficient[row, col] = sp.diff(entry, symbol)
+            coefficient = sp.ImmutableMatrix(block.dim, model_input.dim,
+                                             lambda i, j: sp.diff(entries[i], model_input.symbols[j]))
             if any(c != 0 for c in coefficient):
-                form[("u", model_input.name)] = sp.ImmutableMatrix(coefficient)
-        for row, entry in enumerate(entries):
-            rebuilt = sum((form[("u", i.name)][row, col] * s for i in self.model.inputs
-                           if ("u", i.name) in form for col, s in enumerate(i.symbols)), sp.Integer(0))
-            remainder = sp.expand(entry - rebuilt)
-            coefficients_free = all(not (c.free_symbols & input_symbols)
-                                    for f in form.values() for c in f)
-            if remainder != 0 or not coefficients_free:
-                self.sink.error("P404", f"the source of `{block.name}` must be linear in the inputs", source.span,
-                                "not of the form `k * INPUT`",
-                                ["a source is a sum of inputs times coefficients; turn constants into inputs"])
-                return {}
+                form[("u", model_input.name)] = coefficient
         return form
 
     # ---- checks at the defaults -------------------------------------------------
@@ -285,11 +274,17 @@ class _Deriver:
     # ---- the state space ------------------------------------------------------
 
     def run(self) -> StateSpace:
+        try:
+            return self._run()
+        except _AlgebraicLoop as loop:
+            self._loop_error(loop.element, loop.others)
+        self.sink.raise_if_any()
+        raise AssertionError("unreachable")
+
+    def _run(self) -> StateSpace:
         model = self.model
         try:
             statics = self.static_solution()
-        except _AlgebraicLoop as loop:
-            self._loop_error(loop.element)
         except _LoopError as loop:
             first, *rest = loop.blocks
             self.sink.error("P401", "algebraic loop that cannot be solved through static block" + (
@@ -399,11 +394,12 @@ class _Deriver:
                                input_offsets, dim)
         return SectionSignals(label, upper, lower)
 
-    def _loop_error(self, element: Element) -> None:
+    def _loop_error(self, element: Element, others: list[Element]) -> None:
         self.sink.error("P401", f"algebraic loop through connection block `{element.name}`", element.span,
                         "this connection feeds itself",
                         ["a loop made of connection blocks only has no solution in integral causality: put an "
-                         "elaboration block in the loop"])
+                         "elaboration block in the loop"],
+                        [(f"the loop goes through `{other.name}`", other.span) for other in others])
 
 
 class _LoopError(Exception):

@@ -83,8 +83,12 @@ def _nonzero_pairs(matrix) -> list[tuple[int, int, sp.Expr]]:
     return sorted((i, j, v) for (i, j), v in matrix.todok().items() if v != 0)
 
 
+def regenerate_command(model: Model, fmt: str) -> str:
+    return f"pogc derive {model.file}" + ("" if fmt == "text" else f" --format {fmt}")
+
+
 def to_text(model: Model) -> str:
-    out = [f"model {model.name}"]
+    out = [f"# derived by pogc; regenerate with: {regenerate_command(model, 'text')}", f"model {model.name}"]
     if model.doc:
         out.append("  " + model.doc.splitlines()[0])
     if model.dims:
@@ -126,6 +130,7 @@ def _dense(matrix) -> list[list[str]]:
 def to_json(model: Model) -> str:
     checked = model.checked
     data = {
+        "generated_by": regenerate_command(model, "json"),
         "model": model.name,
         "doc": model.doc,
         "file": model.file,
@@ -252,7 +257,7 @@ def to_latex(model: Model) -> str:
     L = _block_matrix(space.L, state_groups, state_groups, named)
     B = _block_matrix(space.B, state_groups, input_groups, named)
     A = _block_matrix(space.A, state_groups, state_groups, named)
-    out = [f"% {model.name}: derived by pogc from {model.file}",
+    out = [f"% {model.name}: derived by pogc; regenerate with: {regenerate_command(model, 'latex')}",
            "% state space  L \\dot{x} = A x + B u,  y = B^T x",
            "\\begin{equation}",
            f"\\mathbf{{x}} = \\begin{{bmatrix}} {x} \\end{{bmatrix}}^{{T}}, \\qquad "

@@ -232,35 +232,41 @@ class _Lowerer:
                 root = parent[root][0]
             return root, parity
 
-        anchors: dict[str, tuple[int, str, Span]] = {}
+        # per component: (value at the root, description, span, stored kind of a dynamic block or None)
+        anchors: dict[str, list[tuple[int, str, Span, str | None]]] = {}
 
         def relate(a: str, b: str, flip: int) -> None:
             (ra, pa), (rb, pb) = find(a), find(b)
             if ra == rb:
                 return
             parent[rb] = (ra, pa ^ pb ^ flip)
-            if rb in anchors:
-                value, origin, span = anchors.pop(rb)
-                anchor_root(ra, value ^ pa ^ pb ^ flip, origin, span)
+            for value, origin, span, stored in anchors.pop(rb, []):
+                anchor_root(ra, value ^ pa ^ pb ^ flip, origin, span, stored)
 
-        def anchor_root(root: str, value: int, origin: str, span: Span) -> None:
-            if root in anchors:
-                have, have_origin, have_span = anchors[root]
-                if have != value:
-                    self.sink.error("P402", f"dependent states: {origin}, which contradicts that {have_origin}", span,
-                                    "variable kinds do not alternate here",
-                                    ["two energy stores of the same kind joined only by connection blocks "
-                                     "have dependent states: merge them into one block, or put a static "
-                                     "(dissipative) block or a store of the other kind between them",
-                                     "a connection that turns an across variable into a through one (pressure "
-                                     "to force in the mobility analogy) is a `gyrator(K)`"],
-                                    [("the other side", have_span)])
+        def anchor_root(root: str, value: int, origin: str, span: Span, stored: str | None) -> None:
+            existing = anchors.setdefault(root, [])
+            against = [a for a in existing if a[0] != value]
+            if against:
+                same_store = [a for a in against if stored and a[3] == stored]
+                _, other_origin, other_span, other_stored = (same_store or against)[0]
+                if same_store:
+                    message = (f"dependent states: {other_origin.split(' ')[0]} and {origin.split(' ')[0]} both "
+                               f"store {_article(stored)} state and are joined only by connection blocks")
+                else:
+                    message = f"dependent states: {origin}, which contradicts that {other_origin}"
+                self.sink.error("P402", message, span, "variable kinds do not alternate here",
+                                ["two energy stores of the same kind joined only by connection blocks "
+                                 "have dependent states: merge them into one block, or put a static "
+                                 "(dissipative) block or a store of the other kind between them",
+                                 "a connection that turns an across variable into a through one (pressure "
+                                 "to force in the mobility analogy) is a `gyrator(K)`"],
+                                [("the other side", other_span)])
                 return
-            anchors[root] = (value, origin, span)
+            existing.append((value, origin, span, stored))
 
-        def anchor(label: str, kind: str, origin: str, span: Span) -> None:
+        def anchor(label: str, kind: str, origin: str, span: Span, stored: str | None = None) -> None:
             root, parity = find(label)
-            anchor_root(root, (kind == "through") ^ parity, origin, span)
+            anchor_root(root, (kind == "through") ^ parity, origin, span, stored)
 
         other = {"across": "through", "through": "across"}
         for element in self.elements:
@@ -273,7 +279,7 @@ class _Lowerer:
                 block = self.blocks[element.name]
                 if block.state_kind:
                     origin = f"`{block.name}` stores {_article(block.state_kind)} state"
-                    anchor(element.right, block.state_kind, origin, element.span)
+                    anchor(element.right, block.state_kind, origin, element.span, block.state_kind)
             elif element.kind == "source" and element.name != "0":
                 kind = self.inputs[element.name].kind
                 if kind:
@@ -285,7 +291,7 @@ class _Lowerer:
         kinds = {}
         for label in self.section_spans:
             root, parity = find(label)
-            kinds[label] = (("across", "through")[anchors[root][0] ^ parity]) if root in anchors else None
+            kinds[label] = (("across", "through")[anchors[root][0][0] ^ parity]) if anchors.get(root) else None
         return kinds
 
     # ---- result ---------------------------------------------------------------

@@ -111,6 +111,8 @@ def _describe_found(token: Token) -> str:
 
 
 def _expected_list(expected) -> str:
+    if {"NAME", "NUMBER", "LPAR"} <= set(expected):
+        return "an expression"
     names = sorted({_friendly(e) for e in expected if not e.startswith("__ANON") or e in _FRIENDLY})
     if not names:
         return "something else"
@@ -352,6 +354,13 @@ def _diagnose(error: UnexpectedInput, file: str, text: str, postlexer: _BracketP
                           ((f"the `{opener.value}` opened here", _span(file, opener)),))
     hints: tuple[str, ...] = ()
     notes: tuple = ()
+    closer_names = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
+    if token.type == "_NL" and open_brackets and closer_names[open_brackets[-1].type] in error.expected:
+        opener = open_brackets[-1]
+        closer = {"LPAR": ")", "LSQB": "]", "LBRACE": "}"}[opener.type]
+        return Diagnostic("P101", f"expected `{closer}`, found end of line", _line_end_span(file, text, token.line),
+                          f"expected `{closer}` here", (f"every `{opener.value}` needs a matching `{closer}`",),
+                          ((f"the `{opener.value}` opened here", _span(file, opener)),))
     if token.type == "_NL":
         span = _line_end_span(file, text, token.line)
         label = f"expected {expected} here"
