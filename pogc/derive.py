@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
+from sympy.polys.matrices import DomainMatrix
 
 from .check import Block, CheckedModel
 from .diagnostics import DiagnosticSink, Span
@@ -203,21 +204,21 @@ class _Deriver:
                 else:
                     col = key_offsets[key]
                     rhs[row:row + rows, col:col + cols] = coefficient
-        determinant = sp.simplify(system.det(method="berkowitz")) if total <= 8 else None
-        if determinant == 0:
+        # Exact arithmetic over the field of rational functions of the parameters: the
+        # determinant is zero exactly when the loop is singular, and the solution comes
+        # out in canonical form (no nested fractions to cancel afterwards).
+        matrix, right = DomainMatrix.from_Matrix(system).unify(DomainMatrix.from_Matrix(rhs))
+        matrix, right = matrix.to_field(), right.to_field()
+        if matrix.det() == matrix.domain.zero:
             raise _LoopError([self.model.block(e.name) for e in statics])
-        try:
-            solution = system.LUsolve(rhs)
-        except ValueError:
-            raise _LoopError([self.model.block(e.name) for e in statics]) from None
+        solution = matrix.lu_solve(right).to_Matrix()
         result: dict[str, Form] = {}
         for element in statics:
             row, dim = offsets[element.name], self.model.block(element.name).dim
             form: Form = {}
             for key in other_keys:
                 col = key_offsets[key]
-                block = sp.ImmutableMatrix(solution[row:row + dim, col:col + self.key_dim(key)]).applyfunc(
-                    sp.cancel)
+                block = sp.ImmutableMatrix(solution[row:row + dim, col:col + self.key_dim(key)])
                 if any(entry != 0 for entry in block):
                     form[key] = block
             result[element.name] = form

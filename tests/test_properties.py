@@ -1,0 +1,144 @@
+"""Property tests: the parser never crashes, and passive schemes give passive state spaces."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import pogc
+from conftest import MODELS
+
+SOURCES = [path.read_text() for path in sorted(MODELS.glob("*.pog"))]
+SNIPPETS = ["(", ")", "[", "]", "{", "}", "->", "<-", "'", ":", "=", ",", "#", '"', "0", "1e", "n", "block",
+            "chain", "dynamic(", "static(", "\n", " ", "*", "^", "-", "x[", "for", "range(", "$", "\\"]
+
+
+def compile_or_positioned_error(text: str) -> None:
+    try:
+        pogc.compile_source(text, "fuzz.pog")
+    except pogc.PogError as error:
+        assert error.diagnostics
+        for diagnostic in error.diagnostics:
+            if diagnostic.span is not None:
+                assert diagnostic.span.file == "fuzz.pog"
+                assert diagnostic.span.line >= 1 and diagnostic.span.column >= 1
+        error.render()  # rendering never fails either
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from(list("abn01()[]{}:=,+-*/^'#\"\n ->.<") + ["block ", "chain ", "dynamic",
+                                                                          "param ", "input ", "model "]),
+                max_size=40))
+def test_random_text_gives_a_model_or_a_positioned_error(pieces):
+    compile_or_positioned_error("".join(pieces))
+
+
+@st.composite
+def mutated_source(draw):
+    text = draw(st.sampled_from(SOURCES))
+    for _ in range(draw(st.integers(1, 4))):
+        position = draw(st.integers(0, len(text)))
+        action = draw(st.sampled_from(["delete", "insert", "duplicate"]))
+        if action == "delete":
+            length = draw(st.integers(1, 8))
+            text = text[:position] + text[position + length:]
+        elif action == "insert":
+            text = text[:position] + draw(st.sampled_from(SNIPPETS)) + text[position:]
+        else:
+            length = draw(st.integers(1, 20))
+            text = text[:position] + text[position:position + length] * 2 + text[position + length:]
+    return text
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated_source())
+def test_mutated_models_give_a_model_or_a_positioned_error(text):
+    compile_or_positioned_error(text)
+
+
+# ---- random passive chains ---------------------------------------------------------
+
+@st.composite
+def passive_scheme(draw):
+    """A random chain of dynamic, static and connection blocks, with parallel branches,
+    all coefficients positive: a passive POG scheme."""
+    lines = ["model random"]
+    blocks, chain = [], []
+    count = draw(st.integers(1, 7))
+    params = 0
+
+    def param(low=0.1, high=10.0):
+        nonlocal params
+        params += 1
+        value = draw(st.floats(low, high, allow_nan=False))
+        lines.append(f"param p{params}: positive = {value!r}")
+        return f"p{params}"
+
+    def block(kind_choice):
+        index = len(blocks)
+        name = f"b{index}"
+        if kind_choice == "dynamic":
+            args = [param()]
+            if draw(st.booleans()):
+                args.append(param())
+            lines.append(f"block {name}: dynamic({', '.join(args)})")
+        elif kind_choice == "static":
+            lines.append(f"block {name}: static({param()})")
+        else:
+            sign = draw(st.sampled_from(["", "-"]))
+            lines.append(f"block {name}: connection({sign}{param()})")
+        blocks.append(name)
+        return name
+
+    lines.append("input u1 = 1")
+    lines.append("input u2 = 0")
+    kinds = [draw(st.sampled_from(["dynamic", "dynamic", "static", "connection"])) for _ in range(count)]
+    if "dynamic" not in kinds:
+        kinds[0] = "dynamic"
+    sections = list(range(1, count + 2))
+    chain = [f"(1)"]
+    for kind, section in zip(kinds, sections[1:]):
+        chain.append(block(kind))
+        chain.append(f"({section})")
+    right = draw(st.sampled_from(["<- u2", "<- 0", "<- -u2"]))
+    lines.append("chain { u1 -> " + " ".join(chain) + f" {right} }}")
+    # parallel branches: an extra dynamic or static block between two existing sections
+    for _ in range(draw(st.integers(0, 2))):
+        a = draw(st.integers(1, count))
+        b = draw(st.integers(a + 1, count + 1))
+        kind = draw(st.sampled_from(["dynamic", "static"]))
+        name = block(kind)
+        lines.append(f"chain {{ ({a}) {name} ({b}) }}")
+    return "\n".join(lines) + "\n"
+
+
+def _numeric(matrix, defaults) -> np.ndarray:
+    return np.array(sp.Matrix(matrix).subs(defaults).evalf(), dtype=float)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(passive_scheme())
+def test_random_passive_schemes_are_passive(text):
+    try:
+        model = pogc.compile_source(text, "random.pog")
+    except pogc.PogError as error:
+        # the only refusals a passive scheme may get are structural ones we generate on purpose
+        codes = {d.code for d in error.diagnostics}
+        assert codes <= {"P401"}, (codes, text)
+        return
+    A, A_s, A_w = sp.Matrix(model.A), sp.Matrix(model.A_s), sp.Matrix(model.A_w)
+    zero = sp.zeros(*A.shape)
+    assert (A_s + A_w - A).applyfunc(sp.cancel) == zero
+    assert A_s.T == A_s
+    assert A_w.T == -A_w
+    L = _numeric(model.L, model.defaults)
+    assert np.all(np.linalg.eigvalsh(L) > 0)
+    symmetric = _numeric(A_s, model.defaults)
+    scale = max(1.0, float(np.max(np.abs(symmetric))))
+    assert np.max(np.linalg.eigvalsh(symmetric)) <= 1e-9 * scale, text
+    # the redistribution part does no work, identically
+    x = model.x
+    assert sp.cancel((x.T * A_w * x)[0]) == 0
