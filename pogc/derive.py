@@ -259,7 +259,7 @@ class _Deriver:
 
     def check_energy_coefficient(self, block: Block, matrix: sp.MatrixBase, defaults) -> None:
         argument = block.arg("L")
-        numeric = matrix.subs(defaults)
+        numeric = matrix.xreplace({s: defaults[s] for s in matrix.free_symbols if s in defaults})
         if numeric.free_symbols:
             return
         values = np.array(numeric.evalf(), dtype=float)

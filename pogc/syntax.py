@@ -454,9 +454,10 @@ def _number_diagnostic(token: Token, file: str) -> Diagnostic:
 
 def parse(text: str, file: str = "<string>") -> ast.Module:
     """Parse a `.pog` source text; raises `PogError` listing every syntax error."""
-    first = _first_error(text, file)
-    if first is None:
+    try:
         return _parse_text(text, file)
+    except (UnexpectedInput, _MalformedNumber):
+        first = _first_error(text, file)
     diagnostics = []
     lines = text.split("\n")
     for start, end in _statement_chunks(text):
