@@ -556,7 +556,7 @@ class _Checker:
         if key in ("L", "R", "G"):
             if not is_matrix(value):
                 return sp.ImmutableMatrix(sp.eye(dim) * value) if dim > 1 else value
-            if value.shape == (dim, 1) and dim > 1:
+            if value.shape in ((dim, 1), (1, dim)) and dim > 1:
                 return sp.ImmutableMatrix(sp.diag(*value))
             if value.shape == (dim, dim):
                 if (value - value.T).applyfunc(sp.expand) != sp.zeros(dim, dim):

@@ -1,0 +1,162 @@
+"""Unit tests of each stage on small inputs: parse, check, lower, derive."""
+
+import pytest
+import sympy as sp
+
+from pogc import ast
+from pogc.check import check
+from pogc.lower import lower
+from pogc.syntax import _statement_chunks, parse
+
+# ---- parse -----------------------------------------------------------------
+
+
+def test_parse_builds_frozen_nodes_with_spans():
+    module = parse("param R: positive = 1.5 [Ohm] \"doc\"\n", "a.pog")
+    (param,) = module.statements
+    assert isinstance(param, ast.ParamDecl)
+    assert (param.name.id, param.attribute.id, param.unit, param.doc) == ("R", "positive", "Ohm", "doc")
+    assert param.value.value == sp.Rational(3, 2)
+    assert (param.name.span.line, param.name.span.column) == (1, 7)
+    with pytest.raises(AttributeError):
+        param.unit = "V"
+
+
+def test_expression_precedence_and_transpose():
+    (let,) = parse("let x = -a + b*c^2' / d\n").statements
+    value = let.value
+    assert value.op == "+" and value.left.op == "-"
+    product = value.right
+    assert product.op == "/" and product.left.op == "*"
+    assert product.left.right.op == "^" and product.left.right.right.op == "'"
+
+
+def test_chains_span_lines_inside_braces_and_record_sources():
+    module = parse("chain gas {\n  -P -> (1) a (2)\n     b (x) <- 0\n}\n")
+    (chain,) = module.statements
+    assert chain.name.id == "gas"
+    assert chain.left.sign == -1 and chain.left.name.id == "P"
+    assert [s.label for s in chain.sections] == ["1", "2", "x"]
+    assert [b.id for b in chain.blocks] == ["a", "b"]
+    assert chain.right.name is None
+
+
+def test_statement_chunks_follow_brackets_and_keywords():
+    text = "param a = (1 +\n  2)\nblock b: dynamic(1,\nblock c: static(1)\n# comment\n\nlet d = \"(\"\n"
+    assert _statement_chunks(text) == [(1, 2), (3, 3), (4, 4), (7, 7)]
+
+
+# ---- check -----------------------------------------------------------------
+
+def _checked(text, **overrides):
+    return check(parse(text, "t.pog"), overrides)
+
+
+def test_parameter_symbols_carry_the_declared_sign():
+    model = _checked("param a: positive = 1\nparam b: nonnegative = 0\nparam c = -2\n")
+    a, b, c = (p.symbol for p in model.params)
+    assert a.is_positive and b.is_nonnegative and c.is_positive is None and c.is_real
+
+
+def test_defaults_are_exact_and_may_use_other_parameters_and_dims():
+    model = _checked("dim n = 3\nparam a = 0.1\nparam b = a * n + 1/3\n")
+    assert [p.default for p in model.params] == [sp.Rational(1, 10), sp.Rational(1, 10) * 3 + sp.Rational(1, 3)]
+
+
+def test_overrides_set_dims_and_defaults():
+    model = _checked("dim n = 3\nparam a = 1\nblock x[n]: dynamic(a)\n", n=5, a="0.25")
+    assert model.dims[0].value == 5 and model.params[0].default == sp.Rational(1, 4)
+    assert model.block("x").symbols == tuple(sp.Symbol(f"x[{k}]", real=True) for k in range(5))
+
+
+def test_vectors_and_comprehensions_and_functions():
+    model = _checked("dim n = 3\nfn f(a) = a^2\nlet v = [f(k) for k in range(n)]\nlet M = [1, 2; 3, 4]'\n")
+    lets = dict(model.lets)
+    f = model.functions[0].symbol
+    assert lets["v"] == sp.Matrix([f(0), f(1), f(2)])
+    assert lets["M"] == sp.Matrix([[1, 3], [2, 4]])
+
+
+def test_block_arguments_take_canonical_shapes():
+    model = _checked("dim n = 2\nparam L: positive = 1\nblock x[n]: dynamic([L, 2*L], R = 3)\n")
+    block = model.block("x")
+    assert block.arg("L").value == sp.diag(sp.Symbol("L", positive=True), 2 * sp.Symbol("L", positive=True))
+    assert block.arg("R").value == 3 * sp.eye(2)
+
+
+# ---- lower -----------------------------------------------------------------
+
+def _graph(text):
+    return lower(_checked(text))
+
+
+def test_sections_record_both_sides_and_parallel_branches():
+    graph = _graph("input V = 1\nblock a: dynamic(1)\nblock b: dynamic(1)\nblock c: static(1)\n"
+                   "chain { V -> (1) a (2) b (3) <- 0 }\nchain { (2) c (3) }\n")
+    section = graph.section("2")
+    assert section.left == ("a",) and section.right == ("b", "c")
+    assert graph.section("3").left == ("b", "c")
+
+
+def test_dimensions_flow_through_scalar_connections():
+    graph = _graph("dim n = 3\ninput V[n] = 1\nblock k: connection(2)\nblock a[n]: dynamic(1)\n"
+                   "chain { V -> (1) k (2) a (3) <- 0 }\n")
+    assert [s.dim for s in graph.sections] == [3, 3, 3]
+    assert graph.element("k").gain == 2 * sp.eye(3)
+
+
+def test_kinds_propagate_from_one_declaration():
+    graph = _graph("input V: across = 1\nblock i: dynamic(1)\nblock v: dynamic(1)\nblock k: gyrator(2)\n"
+                   "block w: dynamic(1)\nchain { V -> (1) i (2) v (3) k (4) w (5) <- 0 }\n")
+    assert [s.kind for s in graph.sections] == ["across", "through", "across", "through", "across"]
+
+
+# ---- derive ----------------------------------------------------------------
+
+def _model(text):
+    import pogc
+    return pogc.compile_source(text, "t.pog")
+
+
+def test_adjacent_static_blocks_are_solved_together():
+    model = _model("param R1: positive = 1\nparam R2: positive = 2\nparam C: positive = 1\ninput V = 1\n"
+                   "block s1: static(R1)\nblock s2: static(R2)\nblock v: dynamic(C)\n"
+                   "chain { V -> (1) s1 (2) s2 (3) v (4) <- 0 }\n")
+    R1, R2 = sp.symbols("R1 R2", positive=True)
+    # y1 = (V - y2)/R1 and y2 = (y1 - v)/R2 give y2 = (V - R1 v)/(1 + R1 R2), and C v' = y2
+    assert sp.cancel(model.A[0, 0] + R1 / (1 + R1 * R2)) == 0
+    assert sp.cancel(model.B[0, 0] - 1 / (1 + R1 * R2)) == 0
+    (name, output), = model.space.static_outputs[1:]
+    assert name == "s2"
+
+
+def test_coupled_inductors_give_a_full_energy_matrix():
+    model = _model("param L1: positive = 2\nparam L2: positive = 3\nparam M: positive = 1\ninput V[2] = 1\n"
+                   "block i[2]: dynamic([L1, M; M, L2], R = 1)\nchain { V -> (1) i (2) <- 0 }\n")
+    L1, L2, M = sp.symbols("L1 L2 M", positive=True)
+    assert sp.Matrix(model.L) == sp.Matrix([[L1, M], [M, L2]])
+    assert sp.Matrix(model.B) == sp.eye(2)
+
+
+def test_source_inside_a_summation_enters_B():
+    model = _model("param eta: positive = 0.5\ninput Q = 0\ninput P = 1\nblock p: dynamic(1, source = eta*Q)\n"
+                   "chain { P -> (1) p (2) <- 0 }\n")
+    eta = sp.Symbol("eta", positive=True)
+    assert sp.Matrix(model.B) == sp.Matrix([[eta, 1]])
+
+
+def test_modulated_gain_lands_in_the_skew_part_only():
+    model = _model("input V = 1\nblock a: dynamic(1)\nblock k: connection(2 + sin(t))\nblock b: dynamic(1)\n"
+                   "chain { V -> (1) a (2) k (3) b (4) <- 0 }\n")
+    t = sp.Symbol("t", real=True)
+    assert model.A[1, 0] == 2 + sp.sin(t) and model.A[0, 1] == -(2 + sp.sin(t))
+    assert model.A_s.nnz() == 0
+
+
+def test_section_power_is_the_product_of_its_two_signals():
+    model = _model("param R: positive = 1\ninput V = 1\nblock i: dynamic(1, R)\nblock v: dynamic(1)\n"
+                   "chain { V -> (1) i (2) v (3) <- 0 }\n")
+    i, v = sp.symbols("i v", real=True)
+    V = sp.Symbol("V", real=True)
+    powers = {s.label: s.power for s in model.space.sections}
+    assert powers == {"1": V * i, "2": i * v, "3": 0}
