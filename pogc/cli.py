@@ -11,10 +11,19 @@ import sys
 from fractions import Fraction
 
 from .diagnostics import Diagnostic, PogError, render_json
+from pathlib import Path
+
 from .formats import FORMATS
 from .pipeline import compile_source, read_source
+from .render import TARGETS, render_all
+from .writer import stale_files, write_files
 
 EXAMPLES = {
+    "gen": ("examples:\n  pogc gen models/engine.pog --target all -o generated\n"
+            "  pogc gen models/*.pog --target all -o generated --check"),
+    "simulate": ("examples:\n  pogc simulate models/rlc.pog --t-end 0.5 --dt 1e-4 --csv rlc.csv --plot rlc.png\n"
+                 "  pogc simulate models/engine.pog --target c --t-end 1 --dt 1e-5 --method midpoint \\\n"
+                 "      --input 'R_t=pwl(0:140, 0.3:140, 0.3:40, 0.6:40, 0.6:140)' --csv engine.csv --plot engine.png"),
     "check": "example:\n  pogc check models/engine.pog models/rlc.pog",
     "derive": ("examples:\n  pogc derive models/engine.pog\n"
                "  pogc derive models/engine.pog --format latex --set n=6\n"
@@ -77,7 +86,115 @@ def build_parser() -> argparse.ArgumentParser:
                         help="text for a terminal, latex for a paper, json for scripts (default: text)")
     derive.add_argument("--set", action="append", metavar="NAME=VALUE",
                         help="override a dim, param or input default, e.g. --set n=6 (repeatable)")
+    gen = commands.add_parser("gen", parents=[common], help="generate simulators (Python, C) and state spaces",
+                              description="Write the generated files of each model: a Python simulator module "
+                                          "(python), a C99 library with its command-line driver (c), the state "
+                                          "space as text, LaTeX and JSON (state-space), or all of them.",
+                              epilog=EXAMPLES["gen"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    gen.add_argument("files", nargs="+", metavar="FILE", help="model files")
+    gen.add_argument("--target", choices=TARGETS + ("all",), default="all", help="what to generate (default: all)")
+    gen.add_argument("-o", "--output", default="generated", metavar="DIR",
+                     help="output directory (default: generated)")
+    gen.add_argument("--check", action="store_true",
+                     help="write nothing; exit 1 and name the files that differ from what would be written")
+    gen.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
+
+    sim = commands.add_parser("simulate", parents=[common], help="generate, build and run a simulation",
+                              description="Generate the model's simulator, build it (C) or import it (Python), "
+                                          "run it and write the trajectory as CSV and/or a plot.",
+                              epilog=EXAMPLES["simulate"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    sim.add_argument("file", metavar="FILE", help="model file")
+    sim.add_argument("--target", choices=("python", "c"), default="python", help="simulator to run (default: python)")
+    sim.add_argument("--t-end", type=float, required=True, metavar="T", help="end time [s]")
+    sim.add_argument("--dt", type=float, required=True, metavar="H", help="time step (output step for adaptive) [s]")
+    sim.add_argument("--method", choices=("rk4", "midpoint", "adaptive"), default="rk4",
+                     help="rk4 (fixed step), midpoint (fixed step, exact power balance), adaptive (scipy solve_ivp)")
+    sim.add_argument("--every", type=int, default=1, metavar="K", help="write every K-th step (default 1)")
+    sim.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
+    sim.add_argument("--input", action="append", metavar="NAME=SPEC",
+                     help="drive an input or a parameter with a signal: a number, step(T,V0,V1), "
+                          "ramp(T0,T1,V0,V1), pwl(T:V,...), csv(PATH[,COLUMN]) (repeatable)")
+    sim.add_argument("--csv", metavar="OUT.csv", help="write the trajectory here")
+    sim.add_argument("--plot", metavar="OUT.png", help="plot the main states and the power balance here")
+    sim.add_argument("--plot-states", metavar="NAMES", help="comma-separated blocks to plot (default: the first four)")
     return parser
+
+
+def run_gen(args) -> int:
+    settings = _settings(args.set)
+    targets = TARGETS if args.target == "all" else (args.target,)
+    directory = Path(args.output)
+    stale, files = [], {}
+    for path in args.files:
+        model = _compile(path, settings)
+        files.update(render_all(model, targets))
+    if args.check:
+        stale = stale_files(files, directory)
+        for path in stale:
+            print(f"stale: {path}")
+        return 1 if stale else 0
+    for path in write_files(files, directory):
+        print(f"wrote {path}")
+    return 0
+
+
+def _positive(value: float, option: str) -> None:
+    if not value > 0 or value != value or value == float("inf"):
+        raise PogError([Diagnostic("P502", f"`{option}` must be a positive number, not {value}", None,
+                                   hints=("for example `--t-end 0.2 --dt 1e-5`",))])
+
+
+def run_simulate(args) -> int:
+    from .plot import plot
+    from .signals import parse_assignments
+    from .simulate import simulate
+
+    _positive(args.t_end, "--t-end")
+    _positive(args.dt, "--dt")
+    if args.every < 1:
+        raise PogError([Diagnostic("P502", "`--every` must be 1 or more", None, hints=("--every 10",))])
+    steps = round(args.t_end / args.dt)
+    if steps < 1 or abs(steps * args.dt - args.t_end) > 1e-9 * max(1.0, args.t_end):
+        raise PogError([Diagnostic("P502", f"`--t-end {args.t_end}` is not a whole number of steps "
+                                           f"`--dt {args.dt}`", None, hints=("pick --dt that divides --t-end",))])
+    model = _compile(args.file, _settings(args.set))
+    names = model.inputs + tuple(model.params)
+    signals = parse_assignments(args.input, names, Path.cwd())
+    groups = [g.strip() for g in args.plot_states.split(",")] if args.plot_states else None
+    known = {b.name for b in model.space.blocks}
+    for group in groups or ():
+        if group not in known:
+            raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is not a dynamic block", None,
+                                       hints=("the dynamic blocks are " + ", ".join(sorted(known)),))])
+    trajectory = simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
+    if args.csv:
+        write_files_plain(Path(args.csv), trajectory.to_csv())
+    if args.plot:
+        plot(model, trajectory, Path(args.plot), groups)
+    final = trajectory.data[-1]
+    energy = trajectory.column("E")
+    residual = energy[-1] - energy[0] - final[trajectory.columns.index("W_in")] + final[
+        trajectory.columns.index("W_diss")]
+    print(f"simulated `{model.name}` to t = {args.t_end:g} s with {args.method} ({args.target}): "
+          f"{len(trajectory.data)} rows; energy balance residual {residual:.3g}")
+    for path in (args.csv, args.plot):
+        if path:
+            print(f"wrote {path}")
+    return 0
+
+
+def write_files_plain(path: Path, text: str) -> None:
+    """Atomic write of a user-named output (the CSV): never half-written."""
+    import os
+    import tempfile
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent if str(path.parent) else "."))
+        with os.fdopen(handle, "w", encoding="utf-8") as stream:
+            stream.write(text)
+        os.replace(temporary, path)
+    except OSError as error:
+        raise PogError([Diagnostic("P505", f"cannot write `{path}`: {error.strerror or error}", None,
+                                   hints=("check that the directory exists and is writable",))]) from None
 
 
 def _report(error: PogError, style: str) -> None:
@@ -122,7 +239,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"check": run_check, "derive": run_derive}[args.command](args)
+        return {"check": run_check, "derive": run_derive, "gen": run_gen,
+                "simulate": run_simulate}[args.command](args)
     except PogError as error:
         _report(error, args.error_format)
         return 2

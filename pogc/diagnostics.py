@@ -41,6 +41,10 @@ CODES: dict[str, str] = {
     "P501": "cannot read file",
     "P502": "bad command-line value",
     "P503": "unknown name on the command line",
+    "P504": "refusing to overwrite a file pogc did not generate",
+    "P505": "cannot write file",
+    "P506": "bad signal specification",
+    "P507": "simulation failed",
 }
 
 

@@ -1,39 +1,59 @@
 """`generated/` holds the compiler's output for every model, and must equal what it writes today.
 
-Refresh after a deliberate change with:  pytest tests/test_generated.py --update-generated
-and review the diff.
+Refresh after a deliberate change (and review the diff) with either of
+
+    pogc gen models/*.pog --target all -o generated
+    pytest tests/test_generated.py --update-generated
 """
+
+import subprocess
+import sys
 
 import pytest
 
 import pogc
 from conftest import MODELS, ROOT
-from pogc.formats import FORMATS
+from pogc.render import TARGETS, render_all
+from pogc.writer import write_files
 
 GENERATED = ROOT / "generated"
-EXTENSIONS = {"text": "txt", "latex": "tex", "json": "json"}
-CASES = [(path.stem, fmt) for path in sorted(MODELS.glob("*.pog")) for fmt in FORMATS]
+STEMS = [path.stem for path in sorted(MODELS.glob("*.pog"))]
 
 
-@pytest.mark.parametrize("stem,fmt", CASES, ids=[f"{s}-{f}" for s, f in CASES])
-def test_generated_state_space_is_current(stem, fmt, update_generated):
+def produced(stem: str) -> dict[str, str]:
     source = f"models/{stem}.pog"
-    model = pogc.compile_source((ROOT / source).read_text(), source)
-    produced = FORMATS[fmt](model)
-    target = GENERATED / f"{stem}_state_space.{EXTENSIONS[fmt]}"
+    return render_all(pogc.compile_source((ROOT / source).read_text(), source), TARGETS)
+
+
+@pytest.mark.parametrize("stem", STEMS)
+def test_generated_files_are_current(stem, update_generated):
+    files = produced(stem)
     if update_generated:
-        GENERATED.mkdir(exist_ok=True)
-        target.write_text(produced)
-    assert target.exists(), f"{target} is missing: run pytest {__file__} --update-generated"
-    assert target.read_text() == produced, f"{target} is stale: run pytest tests/test_generated.py --update-generated"
+        write_files(files, GENERATED)
+    for name, text in files.items():
+        target = GENERATED / name
+        assert target.exists(), f"{target} is missing: run `pogc gen models/*.pog --target all -o generated`"
+        assert target.read_text() == text, f"{target} is stale: run `pogc gen models/*.pog --target all -o generated`"
 
 
-def test_output_does_not_depend_on_hash_seed():
-    """The same bytes under different PYTHONHASHSEEDs (sets and dicts iterate differently)."""
-    import subprocess
-    import sys
-    script = ("import pogc, pogc.formats as f; m = pogc.load('models/engine.pog', n=3); "
-              "print(f.to_text(m) + f.to_latex(m) + f.to_json(m))")
-    outputs = {subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, check=True,
-                              env={"PYTHONHASHSEED": seed, "PATH": ""}).stdout for seed in ("0", "1", "12345")}
-    assert len(outputs) == 1
+def test_generated_holds_nothing_else():
+    expected = {name for stem in STEMS for name in produced(stem)}
+    present = {p.name for p in GENERATED.iterdir() if p.is_file()}
+    assert present - expected == set(), "generated/ has files no model produces"
+
+
+def test_output_does_not_depend_on_hash_seed_or_model_order():
+    """The same bytes under different PYTHONHASHSEEDs and when models compile in another order."""
+    script = ("import pogc, sys\n"
+              "from pogc.render import TARGETS, render_all\n"
+              "out = {}\n"
+              "for stem in sys.argv[1:]:\n"
+              "    m = pogc.load(f'models/{stem}.pog')\n"
+              "    out.update(render_all(m, TARGETS))\n"
+              "print(''.join(out[k] for k in sorted(out)))\n")
+    runs = set()
+    for seed, order in (("0", ["engine", "rlc"]), ("1", ["rlc", "engine"]), ("4242", ["engine", "rlc"])):
+        result = subprocess.run([sys.executable, "-c", script, *order], cwd=ROOT, capture_output=True, text=True,
+                                check=True, env={"PYTHONHASHSEED": seed, "PATH": ""})
+        runs.add(result.stdout)
+    assert len(runs) == 1

@@ -1,0 +1,175 @@
+"""Stage 5, codegen: `Model` -> `SimulatorSpec`, plain strings and tuples for the templates.
+
+Every expression of the state space is printed here with sympy's code printers
+(C99, Python `math`, NumPy), in strict mode so that anything they cannot
+print is an error rather than a comment in the output, after common
+subexpression elimination.  The templates only iterate what this builds.
+
+Variables in the generated code: `z` is the simulation state (the energy states
+`x` followed by the kinematic states), `u` the inputs, `p` the parameters, `t`
+the time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+from sympy.printing.numpy import NumPyPrinter
+from sympy.printing.pycode import PythonCodePrinter
+
+from .expressions import TIME, is_matrix
+from .model import Model
+
+
+@dataclass(frozen=True)
+class Code:
+    """Expressions after cse: temporaries to compute first, then one result per entry."""
+
+    temporaries: tuple[tuple[str, str], ...]
+    results: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Entry:
+    row: int
+    col: int
+    index: int  # position of the value in the block's results
+
+
+@dataclass(frozen=True)
+class Language:
+    name: str
+    symbols: dict  # sympy symbol -> code symbol
+    printer: object
+
+
+@dataclass(frozen=True)
+class SimulatorSpec:
+    model: str
+    doc: str
+    source: str
+    states: tuple[str, ...]
+    kinematic: tuple[str, ...]
+    inputs: tuple[str, ...]
+    params: tuple[str, ...]
+    param_defaults: tuple[str, ...]  # as float literals
+    param_units: tuple[str, ...]
+    param_docs: tuple[str, ...]
+    input_defaults: tuple[str, ...]
+    outputs: tuple[str, ...]  # y_<input> for y = B'x, then the model's named outputs
+    n_states: int
+    n_z: int
+    l_diagonal: bool
+    l_entries: tuple[Entry, ...]
+    a_entries: tuple[Entry, ...]
+    b_entries: tuple[Entry, ...]
+    a_sym_entries: tuple[Entry, ...]
+    code: dict  # block name -> Code, for one language
+
+
+def _float_literal(value: sp.Expr) -> str:
+    number = float(value)
+    text = repr(number)
+    return text if ("." in text or "e" in text or "inf" in text or "nan" in text) else text + ".0"
+
+
+def _symbol_map(model: Model, language: str) -> dict:
+    mapping = {}
+    z = list(model.space.states) + [s for s, _ in model.space.kinematic]
+    for k, symbol in enumerate(z):
+        mapping[symbol] = sp.Symbol(f"z[{k}]", real=True)
+    for k, symbol in enumerate(model.space.inputs):
+        mapping[symbol] = sp.Symbol(f"u[{k}]", real=True)
+    for k, param in enumerate(model.checked.params):
+        mapping[param.symbol] = sp.Symbol(f"p->{param.name}" if language == "c" else f"p[{k}]", real=True)
+    mapping[TIME] = sp.Symbol("t", real=True)
+    return mapping
+
+
+class _PythonPrinter(PythonCodePrinter):
+    """`math` functions; the `math.` prefix without the module-level import bookkeeping."""
+
+
+def _printer(language: str):
+    if language == "c":
+        return C99CodePrinter({"strict": True})
+    if language == "numpy":
+        return NumPyPrinter({"strict": True, "fully_qualified_modules": True})
+    return _PythonPrinter({"strict": True, "fully_qualified_modules": True})
+
+
+def _code(expressions: list, mapping: dict, language: str, inline) -> Code:
+    prepared = [inline(sp.sympify(e)).xreplace(mapping) for e in expressions]
+    temporaries, reduced = sp.cse(prepared, symbols=sp.numbered_symbols("_c"), optimizations=None, order="none")
+    printer = _printer(language)
+    return Code(tuple((str(name), printer.doprint(value)) for name, value in temporaries),
+                tuple(printer.doprint(value) for value in reduced))
+
+
+def _entries(matrix) -> tuple[list[Entry], list]:
+    entries, values = [], []
+    for (i, j), value in sorted(matrix.todok().items()):
+        if value != 0:
+            entries.append(Entry(i, j, len(values)))
+            values.append(value)
+    return entries, values
+
+
+def blocks_of(model: Model) -> dict[str, list]:
+    """The expressions of each generated function, in terms of the model's symbols."""
+    space = model.space
+    x = sp.Matrix(space.states)
+    u = sp.Matrix(space.inputs)
+    A, B = sp.SparseMatrix(space.A), sp.SparseMatrix(space.B)
+    f = A * x + (B * u if u.rows else sp.zeros(x.rows, 1))
+    rates = [rate for _, rate in space.kinematic]
+    y = list(space.y)
+    named = []
+    for output in model.checked.outputs:
+        named.extend(list(output.value) if is_matrix(output.value) else [output.value])
+    supplied = sp.Add(*[a * b for a, b in zip(y, u)]) if u.rows else sp.Integer(0)
+    inputs = {s: (i.default[k] if is_matrix(i.default) else i.default)
+              for i in model.checked.inputs for k, s in enumerate(i.symbols)}
+    initial = [sp.sympify(v).xreplace(inputs) for v in list(space.initial) + list(space.kinematic_initial)]
+    return {
+        "f": list(f) + rates,
+        "outputs": y + named,
+        "power": [space.energy, -space.dissipation, supplied],
+        "initial": initial,
+    }
+
+
+def spec_for(model: Model, language: str) -> SimulatorSpec:
+    """Everything a template for `language` (`c`, `python` or `numpy`) needs."""
+    mapping = _symbol_map(model, "c" if language == "c" else "python")
+    space, checked = model.space, model.checked
+    l_entries, l_values = _entries(space.L)
+    a_entries, a_values = _entries(space.A)
+    b_entries, b_values = _entries(space.B)
+    s_entries, s_values = _entries(space.A_s)
+    code = {name: _code(values, mapping, language, model.inline) for name, values in blocks_of(model).items()}
+    code["L"] = _code(l_values, mapping, language, model.inline)
+    code["A"] = _code(a_values, mapping, language, model.inline)
+    code["B"] = _code(b_values, mapping, language, model.inline)
+    code["A_s"] = _code(s_values, mapping, language, model.inline)
+    outputs = tuple(f"y_{name}" for name in model.inputs)
+    for output in checked.outputs:
+        dim = output.value.shape[0] if is_matrix(output.value) else 1
+        outputs += (output.name,) if dim == 1 else tuple(f"{output.name}[{k}]" for k in range(dim))
+    input_defaults = tuple(_float_literal(i.default[k] if is_matrix(i.default) else i.default.xreplace(
+        {p.symbol: p.default for p in checked.params})) for i in checked.inputs for k in range(i.dim))
+    return SimulatorSpec(
+        model=model.name, doc=model.doc, source=model.file,
+        states=model.states, kinematic=model.kinematic_states, inputs=model.inputs,
+        params=tuple(p.name for p in checked.params),
+        param_defaults=tuple(_float_literal(p.default) for p in checked.params),
+        param_units=tuple(p.unit for p in checked.params),
+        param_docs=tuple(p.doc for p in checked.params),
+        input_defaults=input_defaults,
+        outputs=outputs,
+        n_states=len(model.states), n_z=len(model.states) + len(model.kinematic_states),
+        l_diagonal=all(e.row == e.col for e in l_entries),
+        l_entries=tuple(l_entries), a_entries=tuple(a_entries), b_entries=tuple(b_entries),
+        a_sym_entries=tuple(s_entries), code=code)

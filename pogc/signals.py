@@ -1,0 +1,143 @@
+"""Signals for inputs and time-varying parameters, from the command line's specs.
+
+Every signal is a piecewise-linear table of (time, value) points, constant
+outside them; a repeated time is a step (the later value holds from that
+instant).  Specs:
+
+    3.5                        constant
+    step(T, BEFORE, AFTER)     a step at time T
+    ramp(T0, T1, V0, V1)       V0 until T0, linear to V1 at T1, then V1
+    pwl(T:V, T:V, ...)         piecewise linear through the points
+    csv(PATH[, COLUMN])        time in the first column, the value in COLUMN (default 2, counted from 1)
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import re
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+
+from .diagnostics import Diagnostic, PogError
+
+KINDS = ("step", "ramp", "pwl", "csv")
+
+
+@dataclass(frozen=True)
+class Signal:
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+
+    def __call__(self, t: float) -> float:
+        times, values = self.times, self.values
+        k = -1
+        for index, time in enumerate(times):
+            if time <= t:
+                k = index
+        if k < 0:
+            return values[0]
+        if k >= len(times) - 1:
+            return values[-1]
+        t0, t1, v0, v1 = times[k], times[k + 1], values[k], values[k + 1]
+        return v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+
+
+def _error(option: str, message: str, hint: str) -> PogError:
+    return PogError([Diagnostic("P506", f"bad signal `{option}`: {message}", None, hints=(hint,))])
+
+
+def _number(text: str, option: str) -> float:
+    try:
+        return float(Fraction(text.strip()))
+    except (ValueError, ZeroDivisionError):
+        raise _error(option, f"`{text.strip()}` is not a number", "numbers look like `0.1`, `250` or `4.5e-4`") from None
+
+
+def parse_signal(spec: str, option: str, base: Path | None = None) -> Signal:
+    text = spec.strip()
+    call = re.fullmatch(r"([A-Za-z_]\w*)\s*\((.*)\)", text, flags=re.S)
+    if call is None:
+        value = _number(text, option)
+        return Signal((0.0,), (value,))
+    kind, inner = call.group(1), call.group(2)
+    args = [a.strip() for a in inner.split(",")] if inner.strip() else []
+    if kind not in KINDS:
+        close = difflib.get_close_matches(kind, KINDS, n=1)
+        raise _error(option, f"unknown signal kind `{kind}`",
+                     f"did you mean `{close[0]}`?" if close else "signals are a number, step(...), ramp(...), "
+                                                                  "pwl(...) or csv(...)")
+    if kind == "step":
+        if len(args) != 3:
+            raise _error(option, "`step` takes 3 numbers", "step(TIME, BEFORE, AFTER), e.g. step(0.1, 140, 60)")
+        at, before, after = (_number(a, option) for a in args)
+        return Signal((at, at), (before, after))
+    if kind == "ramp":
+        if len(args) != 4:
+            raise _error(option, "`ramp` takes 4 numbers", "ramp(T0, T1, V0, V1), e.g. ramp(0.1, 0.2, 140, 60)")
+        t0, t1, v0, v1 = (_number(a, option) for a in args)
+        if t1 <= t0:
+            raise _error(option, "the ramp ends before it starts", "give T0 < T1")
+        return Signal((t0, t1), (v0, v1))
+    if kind == "pwl":
+        if not args:
+            raise _error(option, "`pwl` needs points", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
+        points = []
+        for arg in args:
+            time, sep, value = arg.partition(":")
+            if not sep:
+                raise _error(option, f"`{arg}` is not TIME:VALUE", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
+            points.append((_number(time, option), _number(value, option)))
+        return _table(points, option)
+    # csv
+    if not 1 <= len(args) <= 2:
+        raise _error(option, "`csv` takes a path and an optional column", "csv(throttle.csv) or csv(data.csv, 3)")
+    path = Path(args[0])
+    if base is not None and not path.is_absolute():
+        path = base / path
+    column = int(_number(args[1], option)) if len(args) == 2 else 2
+    if column < 2:
+        raise _error(option, "the value column is 2 or more (column 1 is the time)", "csv(PATH, 2)")
+    try:
+        rows = list(csv.reader(path.read_text(encoding="utf-8").splitlines()))
+    except OSError as error:
+        raise _error(option, f"cannot read `{path}`: {error.strerror}", "check the path") from None
+    points = []
+    for number, row in enumerate(rows, 1):
+        if not row or row[0].strip().startswith("#"):
+            continue
+        try:
+            points.append((float(row[0]), float(row[column - 1])))
+        except (ValueError, IndexError):
+            if points or number > 1:
+                raise _error(option, f"line {number} of `{path}` has no number in columns 1 and {column}",
+                             "a signal file has `time,value` rows (one header line is allowed)") from None
+    if not points:
+        raise _error(option, f"`{path}` holds no data", "a signal file has `time,value` rows")
+    return _table(points, option)
+
+
+def _table(points, option: str) -> Signal:
+    times = [t for t, _ in points]
+    if any(b < a for a, b in zip(times, times[1:])):
+        raise _error(option, "the times decrease", "list the points in time order")
+    return Signal(tuple(times), tuple(v for _, v in points))
+
+
+def parse_assignments(items, names: tuple[str, ...], base: Path | None = None) -> dict[str, Signal]:
+    """`NAME=SPEC` strings to signals; NAME must be one of `names` (inputs and parameters)."""
+    signals = {}
+    for item in items or ():
+        name, sep, spec = item.partition("=")
+        name = name.strip()
+        option = f"--input {item}"
+        if not sep:
+            raise _error(option, "expected NAME=SPEC", "for example `--input R_t=step(0.1, 140, 60)`")
+        if name not in names:
+            close = difflib.get_close_matches(name, names, n=1)
+            raise PogError([Diagnostic("P503", f"`{name}` in `{option}` is not an input or parameter of the model",
+                                       None, hints=(f"did you mean `{close[0]}`?" if close else
+                                                    "the names are " + ", ".join(names),))])
+        signals[name] = parse_signal(spec, option, base)
+    return signals
