@@ -276,7 +276,7 @@ int rlc_step_midpoint(double t, double h, double *z, const double *u, const rlc_
     for (i = 0; i < N; ++i) {
         double row_a = 0.0, row_b = 0.0;
         for (j = 0; j < N; ++j) {
-            row_a += A[i * N + j] * xm[j];
+            row_a += (A[i * N + j] + A[j * N + i]) / 2 * xm[j]; /* x' A_m x = x' A_s x */
         }
         for (k = 0; k < RLC_N_INPUTS; ++k) {
             row_b += B[i * NU + k] * um[k];

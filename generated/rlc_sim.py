@@ -75,8 +75,14 @@ def initial_state(p):
 
 # ---- the right-hand side ------------------------------------------------------
 
+def _floats(values):
+    # Python floats are several times faster than numpy scalars in scalar arithmetic
+    return values.tolist() if isinstance(values, numpy.ndarray) else values
+
+
 def rhs(t, z, u, p):
     """z' for one state (plain floats: the fast path for scipy's solve_ivp)."""
+    z, u, p = _floats(z), _floats(u), _floats(p)
 
 
     return [
@@ -236,8 +242,8 @@ def _driver(p, u, signals):
 
 def _with_batch(array, shape):
     array = numpy.asarray(array, dtype=float)
-    return numpy.broadcast_to(array.reshape(array.shape[:1] + (1,) * (len(shape) - array.ndim + 1)),
-                              array.shape[:1] + shape).copy()
+    padded = array.reshape(array.shape + (1,) * (len(shape) - (array.ndim - 1)))
+    return numpy.broadcast_to(padded, array.shape[:1] + shape).copy()
 
 
 def _rk4_step(t, h, z, drive):
@@ -282,18 +288,20 @@ def _midpoint_step(t, h, z, drive, tolerance=1e-14, iterations=50):
         if change <= tolerance * max(1.0, float(numpy.max(numpy.abs(midpoint)))):
             break
     xm = numpy.moveaxis((x0 + x1) / 2, 0, -1)[..., None]
-    dissipated = -h * (numpy.swapaxes(xm, -1, -2) @ A @ xm)[..., 0, 0]
+    # x' A_m x = x' A_s x exactly; the symmetric part avoids summing the skew terms that cancel
+    symmetric = (A + numpy.swapaxes(A, -1, -2)) / 2
+    dissipated = -h * (numpy.swapaxes(xm, -1, -2) @ symmetric @ xm)[..., 0, 0]
     supplied = h * (numpy.swapaxes(xm, -1, -2) @ B @ ub)[..., 0, 0]
     return z1, supplied, dissipated
 
 
-def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, every=1, ivp_method="RK45",
+def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, every=1, ivp_method="LSODA",
              rtol=1e-8, atol=1e-10, progress=None):
     """Run the model from 0 to `t_end`.
 
     method: "rk4" (fixed step `dt`), "midpoint" (fixed step, keeps the discrete
-    power balance exactly) or "adaptive" (scipy's solve_ivp with `ivp_method`,
-    output every `dt`).  `p` (N_PARAMS,) or (N_PARAMS, n) for a batch of n runs;
+    power balance exactly) or "adaptive" (scipy's LSODA, or solve_ivp with
+    another `ivp_method`, output every `dt`).  `p` (N_PARAMS,) or (N_PARAMS, n) for a batch of n runs;
     `z0` defaults to the model's initial state; `u` to the default inputs;
     `signals` maps input or parameter names to `Signal`s.  Returns a dict of
     arrays: t, z, outputs, E (stored energy), P_diss, P_in, W_diss and W_in
@@ -342,36 +350,58 @@ def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, eve
                    numpy.array(w_diss_rows))
 
 
+def _rows(times, states, drive):
+    """Outputs and powers at every output time, in one vectorised evaluation."""
+    pairs = [drive(t) for t in times]
+    extra = states.ndim - 2  # batch axes
+
+    def stacked(arrays):
+        array = numpy.moveaxis(numpy.array([numpy.broadcast_to(a, a.shape) for a in arrays], dtype=float), 0, 1)
+        return array.reshape(array.shape + (1,) * (extra + 2 - array.ndim))
+
+    z = numpy.moveaxis(states, 0, 1)
+    u, p = stacked([pair[0] for pair in pairs]), stacked([pair[1] for pair in pairs])
+    t = numpy.asarray(times, dtype=float).reshape((len(times),) + (1,) * extra)
+    return numpy.moveaxis(outputs(t, z, u, p), 0, 1), numpy.moveaxis(power(t, z, u, p), 0, 1)
+
+
 def _result(times, states, drive, w_in, w_diss):
-    rows_out, rows_power = [], []
-    for t, z in zip(times, states):
-        ut, pt = drive(t)
-        rows_out.append(outputs(t, z, ut, pt))
-        rows_power.append(power(t, z, ut, pt))
-    rows_power = numpy.array(rows_power)
-    return {"t": times, "z": states, "outputs": numpy.array(rows_out), "E": rows_power[:, 0],
+    rows_out, rows_power = _rows(times, states, drive)
+    return {"t": times, "z": states, "outputs": rows_out, "E": rows_power[:, 0],
             "P_diss": rows_power[:, 1], "P_in": rows_power[:, 2], "W_in": w_in, "W_diss": w_diss}
 
 
 def _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every):
-    from scipy.integrate import solve_ivp
+    from scipy.integrate import odeint, solve_ivp
 
     if z.ndim != 1:
         raise ValueError("method='adaptive' runs one simulation at a time; use rk4 or midpoint for a batch")
 
+    u0, p0 = drive(0.0)
+    constant = _floats(u0), _floats(p0)
+    varying = drive(1.0)[1] is not p0 or drive(1.0)[0] is not u0
+
     def fun(t, state):
-        ut, pt = drive(t)
-        return rhs(t, state, ut, pt)
+        if varying:
+            ut, pt = drive(t)
+            return rhs(t, state, ut, pt)
+        return rhs(t, state, *constant)
 
     steps = int(round(t_end / dt))
     grid = numpy.arange(0, steps + 1, every, dtype=float) * dt
     if grid[-1] != steps * dt:
         grid = numpy.append(grid, steps * dt)
-    solution = solve_ivp(fun, (0.0, grid[-1]), z, method=ivp_method, t_eval=grid, rtol=rtol, atol=atol)
-    if not solution.success:
-        raise RuntimeError(f"solve_ivp failed: {solution.message}")
-    states = solution.y.T
-    powers = numpy.array([power(t, s, *drive(t)) for t, s in zip(grid, states)])
+    if ivp_method == "LSODA":
+        # the same LSODA as solve_ivp's, driven from Fortran: half the overhead per step
+        states, info = odeint(fun, z, grid, tfirst=True, rtol=rtol, atol=atol, full_output=True)
+        if info["message"] != "Integration successful.":
+            raise RuntimeError(f"LSODA failed: {info['message']}")
+    else:
+        solution = solve_ivp(fun, (0.0, grid[-1]), z, method=ivp_method, t_eval=grid, rtol=rtol, atol=atol)
+        if not solution.success:
+            raise RuntimeError(f"solve_ivp failed: {solution.message}")
+        states = solution.y.T
+    powers = _rows(grid, states, drive)[1]
     w_in = numpy.concatenate([[0.0], numpy.cumsum(numpy.diff(grid) * (powers[1:, 2] + powers[:-1, 2]) / 2)])
     w_diss = numpy.concatenate([[0.0], numpy.cumsum(numpy.diff(grid) * (powers[1:, 1] + powers[:-1, 1]) / 2)])
     return _result(grid, states, drive, w_in, w_diss)

@@ -1,0 +1,145 @@
+"""The generated simulators against baselines measured in the same run.
+
+1. generated C (RK4, h = 10 us, 1 s of engine time, n = 4) against the same
+   equations written by hand in C (bench/hand_engine.c), same compiler flags;
+2. generated Python (solve_ivp on the generated rhs) against the path without
+   pogc: sympy `lambdify` of L^-1 (A x + B u) handed to solve_ivp, equal
+   tolerances and method;
+3. the batch mode (1000 parameter sets in one call) against 1000 single runs.
+
+    python bench/simulators.py
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+import pogc
+from pogc.render import render
+from pogc.simulate import C_FLAGS, build_c, compiler
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def best_of(runs: int, action) -> float:
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        action()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def c_versus_hand(model) -> None:
+    generated = build_c(model)
+    with tempfile.TemporaryDirectory() as scratch:
+        hand = Path(scratch) / "hand_engine"
+        subprocess.run([compiler(), *C_FLAGS, "-o", str(hand), str(ROOT / "bench" / "hand_engine.c"), "-lm"],
+                       check=True)
+        out = Path(scratch) / "out.csv"
+        run_generated = lambda: subprocess.run([str(generated), "--t-end", "1", "--dt", "1e-5", "--every", "1000000",
+                                                "--csv", str(out)], check=True)
+        run_hand = lambda: subprocess.run([str(hand), "1.0", "1e-5"], check=True, capture_output=True)
+        t_generated, t_hand = best_of(5, run_generated), best_of(5, run_hand)
+        final_generated = np.loadtxt(out, delimiter=",", skiprows=1)[-1, 1:model.space.A.rows + 2]
+        final_hand = np.array(subprocess.run([str(hand), "1.0", "1e-5"], capture_output=True, text=True,
+                                             check=True).stdout.split(","), dtype=float)
+        agreement = np.max(np.abs(final_generated - final_hand) / np.maximum(np.abs(final_hand), 1e-300))
+    print("C, RK4, h = 10 us, 1 s of engine time, n = 4 (best of 5, including process start)")
+    print(f"  generated C   {t_generated:8.4f} s")
+    print(f"  hand-written  {t_hand:8.4f} s")
+    print(f"  ratio generated / hand-written: {t_generated / t_hand:.2f}   (final states agree to {agreement:.1e})")
+
+
+def load_module(model):
+    (name, text), = render(model, "python").items()
+    directory = Path(tempfile.mkdtemp())
+    (directory / name).write_text(text)
+    spec = importlib.util.spec_from_file_location(f"bench_{model.name}", directory / name)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def lambdify_path(model):
+    """What a user writes without pogc: x' = L^-1 (A x + B u) as one sympy expression, lambdified."""
+    defaults = model.defaults
+    x = sp.Matrix(model.space.states)
+    u = sp.Matrix(model.space.inputs)
+    L = sp.Matrix(model.L)
+    f = L.inv() * (model.inline(sp.Matrix(model.A)) * x + sp.Matrix(model.B) * u)
+    rates = [rate for _, rate in model.space.kinematic]
+    symbols = list(model.space.states) + [s for s, _ in model.space.kinematic]
+    expression = (list(f) + rates)
+    expression = [e.subs(defaults) for e in expression]
+    function = sp.lambdify([sp.Symbol("t", real=True), symbols, list(model.space.inputs)], expression, "numpy")
+    return lambda t, z, u_values: function(t, z, u_values)
+
+
+def python_versus_lambdify(model, module) -> None:
+    t_end, dt, tolerance = 0.05, 1e-3, dict(rtol=1e-8, atol=1e-8)
+    p, u = module.params(), module.inputs()
+    z0 = module.initial_state(p)
+    grid = np.arange(0, round(t_end / dt) + 1) * dt
+    naive = lambdify_path(model)
+    finals = {}
+
+    def generated(ivp_method):
+        def run():
+            finals[ivp_method] = module.simulate(t_end, dt, "adaptive", ivp_method=ivp_method, **tolerance)["z"][-1]
+        return run
+
+    def without_pogc():
+        solution = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, t_eval=grid, method="RK45", **tolerance)
+        finals["lambdify"] = solution.y[:, -1]
+
+    t_naive = best_of(3, without_pogc)
+    t_default = best_of(3, generated("LSODA"))
+    t_same = best_of(3, generated("RK45"))
+    difference = max(np.max(np.abs(finals[k] - finals["lambdify"]) / np.maximum(np.abs(finals["lambdify"]), 1.0))
+                     for k in ("LSODA", "RK45"))
+    print(f"Python, solve_ivp, rtol = atol = 1e-8, {t_end} s of engine time, output every {dt} s (best of 3)")
+    print(f"  without pogc: lambdify of L^-1(Ax+Bu), RK45   {t_naive:8.4f} s")
+    print(f"  generated simulator, default (LSODA, odeint)  {t_default:8.4f} s   ratio {t_naive / t_default:.2f}")
+    print(f"  generated simulator, same method (RK45)       {t_same:8.4f} s   ratio {t_naive / t_same:.2f}")
+    print(f"  (final states agree to {difference:.1e}, relative)")
+
+
+def batch_versus_single(module) -> None:
+    count, t_end, dt = 1000, 0.001, 1e-5
+    rng = np.random.default_rng(1)
+    base = module.params()
+    batch = np.repeat(base[:, None], count, axis=1)
+    batch[module.PARAMS.index("R_t")] = rng.uniform(40, 240, count)
+    start = time.perf_counter()
+    together = module.simulate(t_end, dt, "rk4", p=batch, every=100)
+    t_batch = time.perf_counter() - start
+    start = time.perf_counter()
+    singles = [module.simulate(t_end, dt, "rk4", p=batch[:, k], every=100)["z"][-1] for k in range(count)]
+    t_single = time.perf_counter() - start
+    agreement = np.max(np.abs(together["z"][-1].T - np.array(singles)))
+    print(f"Python batch: {count} parameter sets, RK4, {int(t_end / dt)} steps of {dt:g} s")
+    print(f"  one batched call   {t_batch:8.3f} s")
+    print(f"  {count} single runs   {t_single:8.3f} s")
+    print(f"  ratio single / batch: {t_single / t_batch:.1f}   (largest difference {agreement:.1e})")
+
+
+def main() -> None:
+    model = pogc.load(ROOT / "models" / "engine.pog")
+    module = load_module(model)
+    c_versus_hand(model)
+    python_versus_lambdify(model, module)
+    batch_versus_single(module)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
