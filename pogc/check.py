@@ -136,6 +136,7 @@ class CheckedModel:
     blocks: tuple[Block, ...]
     chains: tuple[ast.ChainDecl, ...]
     section_docs: tuple[tuple[str, str], ...]
+    section_decls: tuple[ast.SectionDecl, ...]
     outputs: tuple[Output, ...]
     lets: tuple[tuple[str, Value], ...]
     functions: tuple[UserFunction, ...]
@@ -637,11 +638,12 @@ class _Checker:
         model_name = models[0].name.id if models else _stem(self.module.file)
         model_doc = models[0].doc if models else ""
         chains = tuple(s for s in self.module.statements if isinstance(s, ast.ChainDecl))
-        section_docs = tuple((s.section.label, s.doc) for s in self.module.statements
-                             if isinstance(s, ast.SectionDecl))
+        section_decls = tuple(s for s in self.module.statements if isinstance(s, ast.SectionDecl))
+        section_docs = tuple((s.section.label, s.doc) for s in section_decls)
         self.sink.raise_if_any()
         return CheckedModel(model_name, model_doc, self.module.file, tuple(dims), tuple(params), tuple(inputs),
-                            tuple(blocks), chains, section_docs, tuple(outputs), tuple(lets), tuple(functions))
+                            tuple(blocks), chains, section_docs, section_decls, tuple(outputs), tuple(lets),
+                            tuple(functions))
 
 
 def _stem(file: str) -> str:

@@ -8,7 +8,7 @@ Error codes are stable and listed once, in `CODES`.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 # Stable error codes.  P1xx syntax, P2xx names, P3xx structure and
 # dimensions, P4xx physics and algebra, P5xx command line and files.

@@ -151,6 +151,15 @@ class _Lowerer:
                 self.sink.error("P303", f"block `{block.name}` is declared but not used in any chain", block.span,
                                 "never used", ["place it between two sections in a `chain`, or remove it"])
 
+    def check_documented_sections(self) -> None:
+        for statement in self.model.section_decls:
+            label = statement.section.label
+            if label not in self.section_spans:
+                close = difflib.get_close_matches(label, list(self.section_spans), n=1)
+                self.sink.error("P201", f"section `{_label(label)}` is not in any chain", statement.section.span,
+                                "unknown section", [f"did you mean `{_label(close[0])}`?" if close else
+                                                    "document the sections that the chains use"])
+
     def check_connected(self) -> None:
         for label, span in self.section_spans.items():
             for side, attached in (("left", self.left[label]), ("right", self.right[label])):
@@ -298,6 +307,7 @@ class _Lowerer:
 
     def run(self) -> Graph:
         self.place_chains()
+        self.check_documented_sections()
         if not self.sink:
             self.check_connected()
         if self.sink:
