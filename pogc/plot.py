@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import io
 
 from .simulate import Trajectory
 
@@ -18,7 +18,8 @@ def _columns_for(group: str, trajectory: Trajectory) -> list[str]:
     return [c for c in trajectory.columns if c.startswith(group + "[")]
 
 
-def plot(model, trajectory: Trajectory, path: Path, groups: list[str] | None = None) -> None:
+def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner: str = "") -> bytes:
+    """The plot as PNG bytes (the banner goes into the PNG's description)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -50,5 +51,7 @@ def plot(model, trajectory: Trajectory, path: Path, groups: list[str] | None = N
     balance.legend(fontsize="small", ncols=2)
     balance.grid(alpha=0.3)
     figure.suptitle(f"{model.name}: simulation")
-    figure.savefig(path, dpi=110)
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110, metadata={"Description": banner, "Software": "pogc"})
     plt.close(figure)
+    return buffer.getvalue()

@@ -36,8 +36,8 @@ class Trajectory:
     def column(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]
 
-    def to_csv(self) -> str:
-        lines = [",".join(self.columns)]
+    def to_csv(self, banner: str = "") -> str:
+        lines = ([banner] if banner else []) + [",".join(self.columns)]
         lines.extend(",".join(repr(float(v)) for v in row) for row in self.data)
         return "\n".join(lines) + "\n"
 
