@@ -19,6 +19,10 @@ from .render import TARGETS, render_all
 from .writer import stale_files, write_files, write_output
 
 EXAMPLES = {
+    "report": ("examples:\n  pogc report models/drivetrain.pog\n"
+               "  pogc report models/engine.pog --simulate --target c --t-end 1 --dt 1e-5 --method midpoint \\\n"
+               "      --every 100 --input 'R_t=pwl(0:140, 0.3:140, 0.3:40, 0.6:40, 0.6:140)' \\\n"
+               "      -o generated/engine_report.html -o generated/engine_report.md"),
     "gen": ("examples:\n  pogc gen models/engine.pog --target all -o generated\n"
             "  pogc gen models/*.pog --target all -o generated --check"),
     "simulate": ("examples:\n  pogc simulate models/rlc.pog --t-end 0.5 --dt 1e-4 --csv rlc.csv --plot rlc.png\n"
@@ -117,7 +121,85 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--csv", metavar="OUT.csv", help="write the trajectory here")
     sim.add_argument("--plot", metavar="OUT.png", help="plot the main states and the power balance here")
     sim.add_argument("--plot-states", metavar="NAMES", help="comma-separated blocks to plot (default: the first four)")
+    report = commands.add_parser("report", parents=[common], help="the energy-dissipation report of a model",
+                                 description="Where the model stores, dissipates and redistributes energy, the "
+                                             "power through every section, passivity, the modes of L^-1 A, and with "
+                                             "--simulate the energy books of a run.",
+                                 epilog=EXAMPLES["report"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    report.add_argument("file", metavar="FILE", help="model file")
+    report.add_argument("--format", choices=("text", "md", "html"),
+                        help="text, md (Markdown with LaTeX) or html (self-contained); default: from -o, else text")
+    report.add_argument("-o", "--output", action="append", metavar="PATH",
+                        help="write here instead of stdout; the format follows the extension (repeatable)")
+    report.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
+    report.add_argument("--simulate", action="store_true", help="add the energy books of a simulation")
+    report.add_argument("--target", choices=("python", "c"), default="python", help="simulator for --simulate")
+    report.add_argument("--t-end", type=float, metavar="T", help="end time of the simulation [s]")
+    report.add_argument("--dt", type=float, metavar="H", help="time step of the simulation [s]")
+    report.add_argument("--method", choices=("rk4", "midpoint", "adaptive"), default="midpoint",
+                        help="integrator for --simulate (default: midpoint, which keeps the balance exactly)")
+    report.add_argument("--every", type=int, default=1, metavar="K", help="keep every K-th step")
+    report.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
     return parser
+
+
+def _report_command(args) -> str:
+    import shlex
+    parts = ["pogc", "report", args.file]
+    for item in args.set or ():
+        parts += ["--set", item]
+    if args.simulate:
+        parts += ["--simulate", "--target", args.target, "--t-end", f"{args.t_end:g}", "--dt", f"{args.dt:g}",
+                  "--method", args.method, "--every", str(args.every)]
+        for item in args.input or ():
+            parts += ["--input", item]
+    for path in args.output or ():
+        parts += ["-o", path]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def run_report(args) -> int:
+    from .report import analyse, with_simulation
+    from .report_render import render_report
+    from .signals import parse_assignments
+
+    formats = {".txt": "text", ".md": "md", ".html": "html", ".htm": "html"}
+    outputs = args.output or []
+    for path in outputs:
+        if Path(path).suffix.lower() not in formats and not args.format:
+            raise PogError([Diagnostic("P502", f"cannot tell the format of `{path}` from its extension", None,
+                                       hints=("use .txt, .md or .html, or give --format",))])
+    if args.simulate:
+        if args.t_end is None or args.dt is None:
+            raise PogError([Diagnostic("P502", "`--simulate` needs `--t-end` and `--dt`", None,
+                                       hints=("for example `--simulate --t-end 1 --dt 1e-4`",))])
+        _check_steps(args.t_end, args.dt, args.every)
+    model = _compile(args.file, _settings(args.set))
+    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd())
+    report = analyse(model)
+    if args.simulate:
+        from .simulate import simulate  # noqa: F401  (fails early if the simulator cannot be built)
+        report = with_simulation(report, args.target, args.t_end, args.dt, args.method, signals, args.every)
+    command = _report_command(args)
+    if not outputs:
+        sys.stdout.write(render_report(report, args.format or "text", command))
+        return 0
+    for path in outputs:
+        style = args.format or formats[Path(path).suffix.lower()]
+        write_output(Path(path), render_report(report, style, command))
+        print(f"wrote {path}")
+    return 0
+
+
+def _check_steps(t_end: float, dt: float, every: int) -> None:
+    _positive(t_end, "--t-end")
+    _positive(dt, "--dt")
+    if every < 1:
+        raise PogError([Diagnostic("P502", "`--every` must be 1 or more", None, hints=("--every 10",))])
+    steps = round(t_end / dt)
+    if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, t_end):
+        raise PogError([Diagnostic("P502", f"`--t-end {t_end:g}` is not a whole number of steps `--dt {dt:g}`",
+                                   None, hints=("pick --dt that divides --t-end",))])
 
 
 def run_gen(args) -> int:
@@ -149,14 +231,7 @@ def run_simulate(args) -> int:
     from .signals import parse_assignments
     from .simulate import simulate
 
-    _positive(args.t_end, "--t-end")
-    _positive(args.dt, "--dt")
-    if args.every < 1:
-        raise PogError([Diagnostic("P502", "`--every` must be 1 or more", None, hints=("--every 10",))])
-    steps = round(args.t_end / args.dt)
-    if steps < 1 or abs(steps * args.dt - args.t_end) > 1e-9 * max(1.0, args.t_end):
-        raise PogError([Diagnostic("P502", f"`--t-end {args.t_end}` is not a whole number of steps "
-                                           f"`--dt {args.dt}`", None, hints=("pick --dt that divides --t-end",))])
+    _check_steps(args.t_end, args.dt, args.every)
     model = _compile(args.file, _settings(args.set))
     names = model.inputs + tuple(model.params)
     signals = parse_assignments(args.input, names, Path.cwd())
@@ -226,8 +301,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"check": run_check, "derive": run_derive, "gen": run_gen,
-                "simulate": run_simulate}[args.command](args)
+        return {"check": run_check, "derive": run_derive, "gen": run_gen, "simulate": run_simulate,
+                "report": run_report}[args.command](args)
     except PogError as error:
         _report(error, args.error_format)
         return 2

@@ -10,6 +10,12 @@ from .diagnostics import Diagnostic, PogError
 from .render import is_generated
 
 
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def stale_files(files: dict[str, str], directory: Path) -> list[str]:
     """Paths whose content on disk differs from what would be written (missing ones included)."""
     stale = []
@@ -53,6 +59,7 @@ def write_files(files: dict[str, str], directory: Path) -> list[str]:
             try:
                 with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
                     stream.write(files[relative])
+                os.chmod(temporary, _umask_mode())  # mkstemp makes it private; a generated file is not
                 os.replace(temporary, target)
             except BaseException:
                 os.unlink(temporary)
@@ -83,6 +90,7 @@ def write_output(path: Path, data: bytes | str) -> None:
         try:
             with os.fdopen(handle, "wb") as stream:
                 stream.write(payload)
+            os.chmod(temporary, _umask_mode())
             os.replace(temporary, path)
         except BaseException:
             if os.path.exists(temporary):

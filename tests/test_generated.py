@@ -37,7 +37,8 @@ def test_generated_files_are_current(stem, update_generated):
 
 
 def test_generated_holds_nothing_else():
-    expected = {name for stem in STEMS for name in produced(stem)}
+    # the engine's report is checked by tests/test_report.py, against the command in its banner
+    expected = {name for stem in STEMS for name in produced(stem)} | {"engine_report.html", "engine_report.md"}
     present = {p.name for p in GENERATED.iterdir() if p.is_file()}
     assert present - expected == set(), "generated/ has files no model produces"
 

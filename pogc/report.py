@@ -1,0 +1,380 @@
+"""The energy-dissipation report as data: where energy is stored, lost and moved.
+
+`analyse(model)` reads the structure from the symbolic model: stored energy per
+dynamic block, dissipation per element (each resistance and each static
+block), the redistribution pairs of `A_w` named by the connection or chain link
+they come from, the power through every section, passivity (proven under the
+parameter assumptions where the structure allows, otherwise checked at the
+defaults) and the modes of `L^-1 A` at the initial state.  `with_simulation`
+adds what a run of the generated simulator shows.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, replace
+
+import numpy as np
+import sympy as sp
+
+from .expressions import TIME, is_matrix
+from .model import Model
+
+PROVEN, DEFAULTS, NOT = "proven", "defaults", "not"
+
+
+@dataclass(frozen=True)
+class StoredEnergy:
+    block: str
+    doc: str
+    unit: str
+    coefficient: sp.Expr  # the energy coefficient L of the block (a matrix for coupled elements)
+    sections: tuple[str, str]
+    states: tuple[str, ...]
+    expression: sp.Expr  # 1/2 x' L x over the block
+    per_element: tuple[sp.Expr, ...]
+
+
+@dataclass(frozen=True)
+class Dissipation:
+    element: str
+    kind: str  # "resistance" (of a dynamic block) or "static block"
+    sections: tuple[str, str]
+    coefficient: sp.Expr  # R of a dynamic block, G of a static block
+    expression: sp.Expr  # dissipated power, >= 0 for a passive element
+    sign: str  # PROVEN (nonnegative under the assumptions), DEFAULTS, or NOT (negative at the defaults)
+
+
+@dataclass(frozen=True)
+class Redistribution:
+    state_i: str
+    state_j: str
+    coefficient: sp.Expr  # A_w[i, j]
+    via: tuple[str, ...]  # the connection blocks between them (empty: a direct chain link)
+    sections: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class SectionPower:
+    label: str
+    doc: str
+    upper: tuple[sp.Expr, ...]
+    lower: tuple[sp.Expr, ...]
+    expression: sp.Expr
+
+
+@dataclass(frozen=True)
+class Passivity:
+    verdict: str  # PROVEN, DEFAULTS or NOT
+    energy_matrix: str  # how L > 0 was established
+    dissipation: str  # how A_s <= 0 was established
+    offenders: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Mode:
+    eigenvalue: complex
+    time_constant: float | None  # s; None for a marginal mode
+    natural_frequency: float | None  # Hz, for oscillating modes
+    damping: float | None
+
+
+@dataclass(frozen=True)
+class Modal:
+    point: str
+    modes: tuple[Mode, ...]
+    stiffness_ratio: float | None
+    rk4_step: float | None  # largest stable RK4 step for the fastest mode, with a margin
+
+
+@dataclass(frozen=True)
+class Simulation:
+    target: str
+    method: str
+    t_end: float
+    dt: float
+    times: np.ndarray
+    stored: tuple[tuple[str, np.ndarray], ...]  # per block, over time
+    dissipated: tuple[tuple[str, np.ndarray], ...]  # cumulative, per element
+    supplied: tuple[tuple[str, np.ndarray], ...]  # cumulative, per source
+    section_power: tuple[tuple[str, np.ndarray], ...]
+    section_mean: tuple[tuple[str, float], ...]
+    residual: np.ndarray  # E - E0 - W_in + W_diss, from the integrator's own accounting
+    relative_residual: float
+    energy_scale: float
+
+    def ranking(self) -> list[tuple[str, float, float]]:
+        """Elements by dissipated energy: (name, energy, share of the total)."""
+        finals = [(name, float(values[-1])) for name, values in self.dissipated]
+        total = sum(v for _, v in finals) or 1.0
+        return sorted(((n, v, v / total) for n, v in finals), key=lambda item: -item[1])
+
+
+@dataclass(frozen=True)
+class Report:
+    model: Model
+    stored: tuple[StoredEnergy, ...]
+    dissipations: tuple[Dissipation, ...]
+    dissipation_covers_A_s: bool  # the element terms add up to -x' A_s x
+    redistribution: tuple[Redistribution, ...]
+    skew_vanishes: bool  # x' A_w x = 0 symbolically
+    sources: tuple[tuple[str, sp.Expr], ...]  # input and the power it supplies, u_j y_j
+    passivity: Passivity
+    modal: Modal
+    sections: tuple[SectionPower, ...]
+    simulation: Simulation | None = None
+
+
+# ---- structure --------------------------------------------------------------------
+
+def _as_matrix(value) -> sp.Matrix:
+    return sp.Matrix(value) if is_matrix(value) else sp.Matrix([[value]])
+
+
+def _stored(model: Model) -> tuple[StoredEnergy, ...]:
+    result = []
+    for state_block in model.space.blocks:
+        block = model.checked.block(state_block.name)
+        L = _as_matrix(block.arg("L").value)
+        x = sp.Matrix(block.symbols)
+        per_element = tuple(sp.expand(x[i] * (L.row(i) * x)[0] / 2) for i in range(block.dim))
+        result.append(StoredEnergy(block.name, block.doc, block.unit, block.arg("L").value,
+                                   (state_block.left, state_block.right), tuple(s.name for s in block.symbols),
+                                   sp.Add(*per_element), per_element))
+    return tuple(result)
+
+
+def _sign(matrix: sp.Matrix, defaults) -> str:
+    """Whether a coefficient (R or G) is nonnegative: proven, at the defaults, or not."""
+    entries = [matrix[i, i] for i in range(matrix.rows)]
+    diagonal = all(matrix[i, j] == 0 for i in range(matrix.rows) for j in range(matrix.cols) if i != j)
+    if diagonal and all(e.is_nonnegative for e in entries):
+        return PROVEN
+    if not diagonal:
+        minors = [matrix[:k, :k].det() for k in range(1, matrix.rows + 1)]
+        if all(m.is_positive for m in minors):
+            return PROVEN
+    numeric = np.array(matrix.xreplace(defaults).evalf(), dtype=float)
+    smallest = float(np.min(np.linalg.eigvalsh((numeric + numeric.T) / 2)))
+    return DEFAULTS if smallest >= 0 else NOT
+
+
+def _dissipations(model: Model) -> tuple[Dissipation, ...]:
+    defaults = model.defaults
+    signals = {s.label: s for s in model.space.sections}
+    result = []
+    for element in model.graph.elements:
+        block = model.checked.block(element.name) if element.kind in ("dynamic", "static") else None
+        if block is None:
+            continue
+        if element.kind == "dynamic":
+            resistance = block.arg("R")
+            if resistance is None or resistance.value == 0:
+                continue
+            R = _as_matrix(resistance.value)
+            x = sp.Matrix(block.symbols)
+            power = sp.expand((x.T * R * x)[0])
+            result.append(Dissipation(block.name, "resistance", (element.left, element.right), resistance.value,
+                                      power, _sign(R, defaults)))
+        else:
+            drive = sp.Matrix(signals[element.left].upper) - sp.Matrix(signals[element.right].lower)
+            if block.arg("G") is not None:
+                G = _as_matrix(block.arg("G").value)
+            else:
+                R = _as_matrix(block.arg("R").value)
+                G = R.inv() if R.shape != (1, 1) else sp.Matrix([[1 / R[0, 0]]])
+            power = sp.expand((drive.T * G * drive)[0])
+            coefficient = G[0, 0] if G.shape == (1, 1) else sp.ImmutableMatrix(G)
+            result.append(Dissipation(block.name, "static block", (element.left, element.right), coefficient,
+                                      power, _sign(G, defaults)))
+    return tuple(result)
+
+
+def _path(model: Model, start: str, goal: str) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
+    """Connection blocks and sections joining two dynamic blocks with no elaboration block between."""
+    graph = model.graph
+    begin = graph.element(start)
+    queue = deque([(label, (), (label,)) for label in (begin.left, begin.right)])
+    seen = set()
+    while queue:
+        label, via, sections = queue.popleft()
+        if label in seen:
+            continue
+        seen.add(label)
+        section = graph.section(label)
+        for element_id in section.left + section.right:
+            element = graph.element(element_id)
+            if element.name == goal:
+                return via, sections
+            if element.kind in ("connection", "gyrator"):
+                other = element.right if element.left == label else element.left
+                queue.append((other, via + (element.name,), sections + (other,)))
+    return None
+
+
+def _redistribution(model: Model) -> tuple[Redistribution, ...]:
+    owner = {}
+    for state_block in model.space.blocks:
+        for k in range(state_block.dim):
+            owner[state_block.offset + k] = state_block.name
+    result = []
+    for (i, j), value in sorted(model.A_w.todok().items()):
+        if i >= j or value == 0:
+            continue
+        found = _path(model, owner[i], owner[j])
+        via, sections = found if found is not None else (("(through static blocks)",), ())
+        result.append(Redistribution(model.states[i], model.states[j], value, via, sections))
+    return tuple(result)
+
+
+def _sections(model: Model) -> tuple[SectionPower, ...]:
+    docs = {s.label: s.doc for s in model.graph.sections}
+    return tuple(SectionPower(s.label, docs.get(s.label, ""), tuple(s.upper), tuple(s.lower), sp.expand(s.power))
+                 for s in model.space.sections)
+
+
+def _sources(model: Model) -> tuple[tuple[str, sp.Expr], ...]:
+    y = list(model.y)
+    return tuple((u.name, sp.expand(u * y[k])) for k, u in enumerate(model.space.inputs))
+
+
+def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
+    defaults = model.defaults
+    # L > 0: every block's energy coefficient, by Sylvester's criterion under the assumptions
+    energy_status = PROVEN
+    for state_block in model.space.blocks:
+        L = _as_matrix(model.checked.block(state_block.name).arg("L").value)
+        minors = [L[:k, :k].det() for k in range(1, L.rows + 1)]
+        if not all(m.is_positive for m in minors):
+            energy_status = DEFAULTS  # positive at the defaults: derive refuses the model otherwise
+    energy_text = ("L > 0 proven: every energy coefficient is positive under the parameter assumptions "
+                   "(Sylvester's criterion on each block)" if energy_status == PROVEN else
+                   "L > 0 at the defaults only: some energy coefficient has no proven sign")
+    offenders = tuple(d.element for d in dissipations if d.sign == NOT)
+    if covers and all(d.sign == PROVEN for d in dissipations):
+        status, text = PROVEN, ("A_s <= 0 proven by the structure: -x' A_s x is the sum of the element dissipations "
+                                "below, each a quadratic form with a nonnegative coefficient")
+    else:
+        numeric = _numeric(model.A_s, model, _operating_point(model))
+        largest = float(np.max(np.linalg.eigvalsh((numeric + numeric.T) / 2))) if numeric.size else 0.0
+        scale = max(1.0, float(np.max(np.abs(numeric)))) if numeric.size else 1.0
+        if largest <= 1e-12 * scale and not offenders:
+            unproven = [d.element for d in dissipations if d.sign != PROVEN]
+            reason = ("the coefficients of " + ", ".join(f"`{n}`" for n in unproven) + " have no proven sign"
+                      if unproven else "the element terms do not cover A_s (a static block touches a source)")
+            status, text = DEFAULTS, f"A_s <= 0 at the defaults (largest eigenvalue {largest:.3g}); not proven: {reason}"
+        else:
+            status = NOT
+            named = ", ".join(f"`{n}`" for n in offenders) if offenders else "the scheme"
+            text = f"A_s has a positive eigenvalue ({largest:.3g}) at the defaults: {named} supplies energy"
+    verdict = NOT if NOT in (energy_status, status) else (PROVEN if status == energy_status == PROVEN else DEFAULTS)
+    return Passivity(verdict, energy_text, text, offenders)
+
+
+# ---- numbers at a point ---------------------------------------------------------------
+
+def _operating_point(model: Model) -> dict:
+    """Defaults, the initial state, t = 0, inputs at their defaults."""
+    point = dict(model.defaults)
+    inputs = {s: (i.default[k] if is_matrix(i.default) else i.default)
+              for i in model.checked.inputs for k, s in enumerate(i.symbols)}
+    point.update({s: sp.sympify(v).xreplace(model.defaults) for s, v in inputs.items()})
+    z = list(model.space.states) + [s for s, _ in model.space.kinematic]
+    values = list(model.space.initial) + list(model.space.kinematic_initial)
+    point.update({s: sp.sympify(v).xreplace(point) for s, v in zip(z, values)})
+    point[TIME] = sp.Integer(0)
+    return point
+
+
+def _numeric(matrix, model: Model, point) -> np.ndarray:
+    dense = model.inline(sp.Matrix(matrix)).xreplace(point)
+    return np.array(dense.evalf(), dtype=float)
+
+
+def _modal(model: Model) -> Modal:
+    point = _operating_point(model)
+    L, A = _numeric(model.L, model, point), _numeric(model.A, model, point)
+    eigenvalues = np.linalg.eigvals(np.linalg.solve(L, A)) if L.size else np.array([])
+    largest = float(np.max(np.abs(eigenvalues))) if eigenvalues.size else 0.0
+    modes = []
+    for value in sorted(eigenvalues, key=lambda v: (abs(v), v.real, v.imag)):
+        if value.imag < -1e-12 * max(largest, 1.0):
+            continue  # listed with its conjugate
+        marginal = abs(value.real) <= 1e-9 * max(largest, 1.0)
+        time_constant = None if marginal else -1.0 / value.real
+        oscillating = abs(value.imag) > 1e-12 * max(largest, 1.0)
+        frequency = abs(value) / (2 * np.pi) if oscillating else None
+        damping = -value.real / abs(value) if oscillating and abs(value) > 0 else None
+        modes.append(Mode(complex(value), time_constant, frequency, damping))
+    decaying = [abs(m.eigenvalue.real) for m in modes if m.time_constant is not None and m.time_constant > 0]
+    stiffness = max(decaying) / min(decaying) if len(decaying) > 1 else None
+    step = 2.5 / largest if largest > 0 else None  # RK4's stability region reaches about 2.8 on both axes
+    kinematic = ", ".join(f"{s.name} = {v}" for (s, _), v in zip(model.space.kinematic, model.space.kinematic_initial))
+    where = "the initial state" + (f" ({kinematic})" if kinematic else "") + ", t = 0, parameters and inputs at " \
+            "their defaults"
+    return Modal(where, tuple(modes), stiffness, step)
+
+
+def analyse(model: Model) -> Report:
+    """The structural part of the report, from the symbolic model alone."""
+    dissipations = _dissipations(model)
+    x = model.x
+    total = sp.Add(*[d.expression for d in dissipations])
+    covers = sp.cancel(sp.expand(total + model.dissipation)) == 0
+    skew = sp.expand((x.T * sp.Matrix(model.A_w) * x)[0]) if x.rows else sp.Integer(0)
+    return Report(model, _stored(model), dissipations, covers, _redistribution(model), model.inline(skew) == 0,
+                  _sources(model), _passivity(model, dissipations, covers), _modal(model), _sections(model))
+
+
+# ---- from a simulation ------------------------------------------------------------------
+
+def _evaluator(model: Model, expressions):
+    """Vectorised numeric evaluation of expressions in (t, z, u, p)."""
+    z = list(model.space.states) + [s for s, _ in model.space.kinematic]
+    u = list(model.space.inputs)
+    p = [param.symbol for param in model.checked.params]
+    function = sp.lambdify([TIME, z, u, p], [model.inline(sp.sympify(e)) for e in expressions], "numpy")
+
+    def evaluate(t, Z, U, P):
+        values = function(t, list(Z), list(U), list(P))
+        return [np.broadcast_to(np.asarray(v, dtype=float), t.shape) for v in values]
+    return evaluate
+
+
+def _cumulative(times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.diff(times) * (values[1:] + values[:-1]) / 2)])
+
+
+def with_simulation(report: Report, target: str, t_end: float, dt: float, method: str, signals, every: int = 1):
+    from .simulate import simulate
+
+    model = report.model
+    trajectory = simulate(model, target, t_end, dt, method, signals, every)
+    times = trajectory.column("t")
+    z_names = model.states + model.kinematic_states
+    Z = np.array([trajectory.column(n) for n in z_names])
+    defaults_u = [float(sp.sympify(i.default[k] if is_matrix(i.default) else i.default).xreplace(model.defaults))
+                  for i in model.checked.inputs for k in range(i.dim)]
+    U = np.array([[signals[n](t) if n in signals else d for t in times] for n, d in zip(model.inputs, defaults_u)])
+    P = np.array([[signals[p.name](t) if p.name in signals else float(p.default) for t in times]
+                  for p in model.checked.params])
+    if not U.size:
+        U = np.zeros((0, len(times)))
+    stored_values = _evaluator(model, [s.expression for s in report.stored])(times, Z, U, P)
+    power_values = _evaluator(model, [d.expression for d in report.dissipations])(times, Z, U, P)
+    section_values = _evaluator(model, [s.expression for s in report.sections])(times, Z, U, P)
+    supplied_values = _evaluator(model, [e for _, e in report.sources])(times, Z, U, P)
+    energy = trajectory.column("E")
+    residual = energy - energy[0] - trajectory.column("W_in") + trajectory.column("W_diss")
+    scale = max(float(np.max(np.abs(energy))), float(np.max(np.abs(trajectory.column("W_in")))),
+                float(np.max(np.abs(trajectory.column("W_diss")))), 1e-300)
+    span = times[-1] - times[0]
+    simulation = Simulation(
+        target, method, t_end, dt, times,
+        tuple((s.block, v) for s, v in zip(report.stored, stored_values)),
+        tuple((d.element, _cumulative(times, v)) for d, v in zip(report.dissipations, power_values)),
+        tuple((name, _cumulative(times, v)) for (name, _), v in zip(report.sources, supplied_values)),
+        tuple((s.label, v) for s, v in zip(report.sections, section_values)),
+        tuple((s.label, float(_cumulative(times, v)[-1] / span)) for s, v in zip(report.sections, section_values)),
+        residual, float(np.max(np.abs(residual)) / scale), scale)
+    return replace(report, simulation=simulation)

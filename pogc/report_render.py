@@ -1,0 +1,172 @@
+"""The report in text, Markdown (with LaTeX math) and self-contained HTML (plots as inline SVG).
+
+`view` turns a `Report` into plain strings and tables; the templates in
+`templates/report/` lay them out.
+"""
+
+from __future__ import annotations
+
+import html
+import io
+
+import numpy as np
+import sympy as sp
+
+from .formats import readable
+from .render import environment
+from .report import DEFAULTS, NOT, PROVEN, Report
+
+VERDICTS = {PROVEN: "passive (proven under the parameter assumptions)",
+            DEFAULTS: "passive at the defaults (not proven)",
+            NOT: "not passive"}
+SIGNS = {PROVEN: "≥ 0 proven", DEFAULTS: "≥ 0 at the defaults only", NOT: "negative at the defaults"}
+
+
+def _number(value: float | None, unit: str = "") -> str:
+    if value is None:
+        return "—"
+    text = f"{value + 0.0:.4g}"  # no "-0"
+    return f"{text} {unit}".strip()
+
+
+def _complex(value: complex) -> str:
+    if abs(value.imag) < 1e-12 * max(abs(value), 1.0):
+        return f"{value.real:.4g}"
+    return f"{value.real:.4g} ± {abs(value.imag):.4g}j"
+
+
+def _sections(labels) -> str:
+    return "–".join(f"({label})" for label in labels)
+
+
+def _expr(expr, style: str) -> str:
+    if style == "md":
+        return f"${sp.latex(expr)}$"
+    text = readable(expr)
+    return html.escape(text) if style == "html" else text
+
+
+def _matrix_html(matrix, rows, cols) -> str:
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
+    body = []
+    for i, name in enumerate(rows):
+        cells = "".join(f"<td>{'' if matrix[i, j] == 0 else html.escape(readable(matrix[i, j]))}</td>"
+                        for j in range(matrix.cols))
+        body.append(f"<tr><th>{html.escape(name)}</th>{cells}</tr>")
+    return f'<table class="matrix"><tr><th></th>{head}</tr>{"".join(body)}</table>'
+
+
+def _plots(report: Report) -> list[tuple[str, str]]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    matplotlib.rcParams["svg.hashsalt"] = "pogc"
+    import matplotlib.pyplot as plt
+
+    simulation = report.simulation
+    t = simulation.times
+    figures = []
+
+    def finish(figure, title):
+        buffer = io.StringIO()
+        figure.savefig(buffer, format="svg", metadata={"Date": None, "Creator": "pogc"})
+        plt.close(figure)
+        text = buffer.getvalue()
+        figures.append((title, text[text.index("<svg"):]))
+
+    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
+    axis.stackplot(t, *[values for _, values in simulation.stored], labels=[n for n, _ in simulation.stored])
+    axis.set(xlabel="time [s]", ylabel="stored energy", title="stored energy by block (stacked)")
+    axis.legend(fontsize="small", ncols=4, loc="lower right")
+    finish(figure, "Stored energy by block")
+
+    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
+    for name, values in simulation.dissipated:
+        axis.plot(t, values, label=name)
+    axis.set(xlabel="time [s]", ylabel="energy", title="energy dissipated by element")
+    axis.legend(fontsize="small", ncols=4)
+    finish(figure, "Dissipated energy by element")
+
+    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
+    for name, values in simulation.section_power:
+        axis.plot(t, values, label=f"({name})", linewidth=0.8)
+    axis.set(xlabel="time [s]", ylabel="power", title="power through each section")
+    axis.legend(fontsize="x-small", ncols=7)
+    finish(figure, "Power per section")
+
+    figure, axis = plt.subplots(figsize=(8, 2.6), layout="constrained")
+    axis.plot(t, simulation.residual, color="black", linewidth=0.8)
+    axis.set(xlabel="time [s]", ylabel="ΔE − supplied + dissipated",
+             title=f"energy balance residual ({simulation.method})")
+    finish(figure, "Balance residual")
+    return figures
+
+
+def view(report: Report, style: str) -> dict:
+    model = report.model
+    units = {b.name: b.unit for b in model.checked.blocks}
+    e = lambda expr: _expr(expr, style)
+    data = {
+        "name": model.name, "doc": model.doc, "file": model.file,
+        "states": ", ".join(model.states), "inputs": ", ".join(model.inputs),
+        "stored": [dict(block=s.block, doc=s.doc, unit=s.unit, coefficient=e(s.coefficient),
+                        sections=_sections(s.sections), expression=e(s.expression)) for s in report.stored],
+        "stored_total": e(model.energy),
+        "dissipations": [dict(element=d.element, kind=d.kind, coefficient=e(d.coefficient), expression=e(d.expression),
+                              sections=_sections(d.sections), sign=SIGNS[d.sign]) for d in report.dissipations],
+        "covers": report.dissipation_covers_A_s,
+        "dissipation_total": e(sp.expand(-model.dissipation)),
+        "redistribution": [dict(pair=f"{r.state_i} ↔ {r.state_j}", coefficient=e(r.coefficient),
+                                via=", ".join(r.via) if r.via else "direct chain link",
+                                sections=_sections(r.sections)) for r in report.redistribution],
+        "skew_vanishes": report.skew_vanishes,
+        "sources": [dict(name=name, power=e(power)) for name, power in report.sources],
+        "verdict": VERDICTS[report.passivity.verdict],
+        "verdict_key": report.passivity.verdict,
+        "energy_matrix": report.passivity.energy_matrix,
+        "dissipation_check": report.passivity.dissipation,
+        "offenders": ", ".join(report.passivity.offenders),
+        "modal_point": report.modal.point,
+        "modes": [dict(eigenvalue=_complex(m.eigenvalue), time_constant=_number(m.time_constant, "s"),
+                       frequency=_number(m.natural_frequency, "Hz"), damping=_number(m.damping))
+                  for m in report.modal.modes],
+        "stiffness": _number(report.modal.stiffness_ratio),
+        "rk4_step": _number(report.modal.rk4_step, "s"),
+        "sections": [dict(label=f"({s.label})", doc=s.doc, upper=", ".join(e(v) for v in s.upper),
+                          lower=", ".join(e(v) for v in s.lower), power=e(s.expression)) for s in report.sections],
+        "simulation": None,
+        "units": units,
+    }
+    if style == "html":
+        data["matrices"] = [("L", _matrix_html(model.L, model.states, model.states)),
+                            ("A", _matrix_html(model.A, model.states, model.states)),
+                            ("B", _matrix_html(model.B, model.states, model.inputs))]
+    if style == "md":
+        from .formats import to_latex
+        data["latex"] = to_latex(model)
+    simulation = report.simulation
+    if simulation is not None:
+        means = dict(simulation.section_mean)
+        for row, section in zip(data["sections"], report.sections):
+            row["mean"] = _number(means[section.label])
+        data["simulation"] = dict(
+            target=simulation.target, method=simulation.method, t_end=_number(simulation.t_end, "s"),
+            dt=_number(simulation.dt, "s"), rows=len(simulation.times),
+            residual=_number(float(simulation.residual[-1])), relative=f"{simulation.relative_residual:.2e}",
+            scale=_number(simulation.energy_scale),
+            stored=[dict(block=n, start=_number(float(v[0])), end=_number(float(v[-1])),
+                         change=_number(float(v[-1] - v[0]))) for n, v in simulation.stored],
+            ranking=[dict(element=n, energy=_number(v), share=f"{100 * share:.1f} %")
+                     for n, v, share in simulation.ranking()],
+            supplied=[dict(name=n, energy=_number(float(v[-1]))) for n, v in simulation.supplied],
+            plots=_plots(report) if style == "html" else [],
+        )
+    return data
+
+
+EXTENSIONS = {"text": "txt", "md": "md", "html": "html"}
+
+
+def render_report(report: Report, style: str, command: str) -> str:
+    template = environment().get_template(f"report/report.{EXTENSIONS[style]}.j2")
+    return template.render(r=view(report, style), command=command)

@@ -1,0 +1,171 @@
+"""The energy-dissipation report: its terms against hand derivations, its verdicts, its formats."""
+
+import shlex
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import pogc
+from conftest import MODELS, ROOT
+from pogc.cli import main
+from pogc.report import DEFAULTS, NOT, PROVEN, analyse, with_simulation
+from pogc.report_render import render_report
+from pogc.signals import Signal
+
+P, R = dict(positive=True), dict(real=True)
+STEMS = [p.stem for p in sorted(MODELS.glob("*.pog"))]
+
+
+@pytest.fixture(scope="module")
+def reports():
+    return {stem: analyse(pogc.load(MODELS / f"{stem}.pog")) for stem in STEMS}
+
+
+def test_rlc_terms_are_the_hand_derived_ones(reports):
+    report = reports["rlc"]
+    Rr, L, C = sp.symbols("R L C", **P)
+    i, v = sp.symbols("i v", **R)
+    assert [(s.block, s.expression) for s in report.stored] == [("i", L * i**2 / 2), ("v", C * v**2 / 2)]
+    assert [(d.element, d.kind, d.expression) for d in report.dissipations] == [("i", "resistance", Rr * i**2)]
+    assert [(r.state_i, r.state_j, r.coefficient, r.sections) for r in report.redistribution] == [("i", "v", -1, ("2",))]
+
+
+def test_drivetrain_damper_dissipates_on_the_twist_rate(reports):
+    report = reports["drivetrain"]
+    d_s = sp.Symbol("d_s", **P)
+    w_1, w_2 = sp.symbols("w_1 w_2", **R)
+    damper = next(d for d in report.dissipations if d.element == "damping")
+    assert damper.kind == "static block" and damper.sections == ("2", "3")
+    assert sp.expand(damper.expression - d_s * (w_1 - w_2)**2) == 0
+
+
+def test_engine_crank_coupling_is_redistribution_through_piston_and_crank(reports):
+    report = reports["engine"]
+    crank = [r for r in report.redistribution if r.state_j == "omega_m"]
+    assert [r.state_i for r in crank] == [f"P_c[{k}]" for k in range(4)]
+    assert all(r.via == ("piston", "crank") and r.sections == ("6", "11", "12") for r in crank)
+    assert report.skew_vanishes
+
+
+@pytest.mark.parametrize("stem", STEMS)
+def test_terms_add_up_to_the_quadratic_forms(reports, stem):
+    report = reports[stem]
+    model = report.model
+    assert sp.expand(sp.Add(*[s.expression for s in report.stored]) - model.energy) == 0
+    assert report.dissipation_covers_A_s
+    assert sp.expand(sp.Add(*[d.expression for d in report.dissipations]) + model.dissipation) == 0
+    assert report.passivity.verdict == PROVEN
+
+
+def test_negative_resistance_is_not_passive_and_is_named(compile_text):
+    model = compile_text("model bad\nparam R_neg: real = -2\nparam L: positive = 1\ninput V = 1\n"
+                         "block i: dynamic(L, R_neg)\nblock v: dynamic(1, 0.5)\nchain { V -> (1) i (2) v (3) <- 0 }\n")
+    report = analyse(model)
+    assert report.passivity.verdict == NOT
+    assert report.passivity.offenders == ("i",)
+    text = render_report(report, "text", "pogc report bad.pog")
+    assert "VERDICT: not passive" in text and "`i` supplies energy" in text
+
+
+def test_parameter_of_unknown_sign_is_passive_at_the_defaults_only(compile_text):
+    model = compile_text("model maybe\nparam R: real = 2\ninput V = 1\nblock i: dynamic(1, R)\n"
+                         "chain { V -> (1) i (2) <- 0 }\n")
+    report = analyse(model)
+    assert report.passivity.verdict == DEFAULTS
+    assert "`i`" in report.passivity.dissipation and "not proven" in report.passivity.dissipation
+
+
+def test_modes_of_the_rlc_are_its_analytic_ones(reports):
+    (mode,) = reports["rlc"].modal.modes  # R = 10, L = 0.1, C = 1e-3
+    assert mode.eigenvalue == pytest.approx(complex(-50, np.sqrt(10000 - 2500)))
+    assert mode.time_constant == pytest.approx(0.02)
+    assert mode.natural_frequency == pytest.approx(100 / (2 * np.pi))
+    assert mode.damping == pytest.approx(0.5)
+
+
+def test_midpoint_balances_the_books_and_rk4_shows_its_residual(reports):
+    report = reports["drivetrain"]
+    signals = {"tau_m": Signal((0.0, 0.1, 0.1), (0.0, 0.0, 1.0))}
+    midpoint = with_simulation(report, "python", 1.0, 1e-3, "midpoint", signals).simulation
+    rk4 = with_simulation(report, "python", 1.0, 1e-3, "rk4", signals).simulation
+    assert midpoint.relative_residual < 1e-10
+    assert rk4.relative_residual > 10 * midpoint.relative_residual
+    ranking = midpoint.ranking()
+    assert {name for name, _, _ in ranking} == {"w_1", "w_2", "damping"}
+    assert ranking[0][1] >= ranking[-1][1] > 0
+    supplied = dict(midpoint.supplied)["tau_m"][-1]
+    dissipated = sum(values[-1] for _, values in midpoint.dissipated)
+    stored = sum(values[-1] - values[0] for _, values in midpoint.stored)
+    assert stored == pytest.approx(supplied - dissipated, rel=1e-3)  # per-element trapezoid sums
+
+
+@pytest.mark.parametrize("style", ["text", "md", "html"])
+def test_every_format_renders(reports, style):
+    report = with_simulation(reports["rlc"], "python", 0.05, 1e-4, "midpoint", {})
+    out = render_report(report, style, "pogc report models/rlc.pog")
+    assert "generated by pogc: pogc report models/rlc.pog" in out.splitlines()[0] + out.splitlines()[1]
+    assert "passive (proven" in out
+    if style == "md":
+        assert "$\\frac{L i^{2}}{2}$" in out
+    if style == "html":
+        assert out.count("<svg") == 4 and "<script" not in out and "http" not in out.split("<svg")[0]
+
+
+def test_generated_engine_report_is_current(tmp_path):
+    """Rerun the command in the banner of generated/engine_report.md and compare both files."""
+    banner = (ROOT / "generated" / "engine_report.md").read_text().splitlines()[0]
+    command = shlex.split(banner.removeprefix("<!-- generated by pogc: ").removesuffix(" -->"))
+    assert command[:2] == ["pogc", "report"]
+    args, outputs = [], []
+    iterator = iter(command[2:])
+    for item in iterator:
+        if item == "-o":
+            target = next(iterator)
+            outputs.append(target)
+            args += ["-o", str(tmp_path / target.split("/")[-1])]
+        else:
+            args.append(item)
+    if "--target" in args and args[args.index("--target") + 1] == "c" and not shutil.which("cc"):
+        pytest.skip("no C compiler")
+    assert main(["report", *args]) == 0
+    for target in outputs:
+        produced = (tmp_path / target.split("/")[-1]).read_text()
+        expected = (ROOT / target).read_text()
+        assert produced.replace(str(tmp_path) + "/", "generated/") == expected, target
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["--simulate", "--t-end", "1"], "`--simulate` needs `--t-end` and `--dt`"),
+    (["-o", "report.pdf"], "cannot tell the format of `report.pdf`"),
+])
+def test_report_option_errors(args, fragment, capsys):
+    assert main(["report", "models/rlc.pog", *args]) == 2
+    assert fragment in capsys.readouterr().err
+
+
+def _chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+@pytest.mark.skipif(_chromium() is None, reason="no Chromium: `apt-get install chromium` to run the screenshot test")
+def test_html_report_renders_in_headless_chromium(tmp_path, reports):
+    report = with_simulation(reports["drivetrain"], "python", 0.5, 1e-3, "midpoint", {})
+    page = tmp_path / "report.html"
+    page.write_text(render_report(report, "html", "pogc report models/drivetrain.pog"))
+    shot = tmp_path / "shot.png"
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1200,3000", f"--screenshot={shot}"]
+    run = subprocess.run([_chromium(), *flags, page.as_uri()], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    data = shot.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000  # a rendered page, not a blank one
+    dumped = subprocess.run([_chromium(), *flags[:-1], "--dump-dom", page.as_uri()], capture_output=True, text=True,
+                            timeout=120)
+    assert dumped.stdout.count("<svg") == 4 and 'id="verdict"' in dumped.stdout
