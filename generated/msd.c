@@ -33,7 +33,7 @@ void msd_default_params(msd_params *p)
 
 void msd_default_inputs(double *u)
 {
-    u[0] = 0.0;
+    u[0] = 1.0;
     (void)u;
 }
 

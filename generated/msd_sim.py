@@ -46,7 +46,7 @@ DEFAULT_PARAMS = {
     "k": 4.0,  # [N/m] stiffness
 }
 DEFAULT_INPUTS = {
-    "F": 0.0,
+    "F": 1.0,
 }
 
 

@@ -1,0 +1,366 @@
+"""Stage 5b, diagram: `Model` -> `Diagram`, the POG scheme as a Gain / Integrator / Sum block diagram.
+
+Backend-neutral: the Simulink, bdsim (and later Xcos) templates only lay it
+out.  Per dynamic elaboration block: a Sum with the scheme's signs, a Gain
+`L^-1`, an Integrator with its initial condition and a Gain `R` in feedback.
+Per static block: a Sum and a Gain `G`.  Per connection block: a Gain `K`
+forward and a Gain `K'` backward; a modulated gain `K(theta)` becomes Fcn
+blocks for its entries, multiplied into the signal (Product) and summed.
+Sources are Constants holding the input's name, a workspace variable.
+Signals are vectors where the blocks are.  Positions follow the scheme: left
+to right in section order, the upper line above the lower one, each chain
+below the one before.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .expressions import TIME, is_matrix
+from .model import Model
+
+
+@dataclass(frozen=True)
+class Block:
+    name: str
+    kind: str  # constant | sum | gain | integrator | fcn | mux | product | outport
+    inputs: int
+    width: int  # width of the output signal (outports: of the input)
+    value: object = None  # constant: expression; gain: matrix; integrator: initial vector; fcn: expression
+    signs: str = ""  # sum: one sign per input ("" for a single input: the sum of its elements)
+    args: tuple[sp.Symbol, ...] = ()  # fcn: the scalar signals muxed into its input u, in order
+    position: tuple[int, int, int, int] = (0, 0, 30, 30)  # left, top, right, bottom (pixels, y down)
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class Line:
+    source: str
+    source_port: int  # 1-based
+    target: str
+    target_port: int  # 1-based
+
+
+@dataclass(frozen=True)
+class Diagram:
+    name: str
+    source: str
+    blocks: tuple[Block, ...]
+    lines: tuple[Line, ...]
+    params: tuple[tuple[str, sp.Expr, str], ...]  # name, default, doc
+    inputs: tuple[tuple[str, sp.Expr], ...]  # input name and its default value
+    outputs: tuple[tuple[str, str, int], ...]  # outport, state name, width
+
+    def block(self, name: str) -> Block:
+        return next(b for b in self.blocks if b.name == name)
+
+
+Signal = tuple[str, int, int]  # block, port, sign
+
+
+class _Builder:
+    def __init__(self, model: Model):
+        self.model = model
+        self.blocks: list[Block] = []
+        self.lines: list[Line] = []
+        self.names: set[str] = {b.name for b in model.checked.blocks} | {f"u_{i.name}" for i in model.checked.inputs}
+        self.built: set[str] = set()
+        self.upper_memo: dict[str, tuple[str, int]] = {}
+        self.lower_memo: dict[str, tuple[str, int]] = {}
+        self.column: dict[str, int] = {}
+        self.row: dict[str, int] = {}
+        state_symbols = list(model.space.states) + [s for s, _ in model.space.kinematic]
+        self.dynamic_symbols = set(state_symbols) | {TIME}
+        self.dims = {s.label: s.dim for s in model.graph.sections}
+        self._layout()
+
+    # ---- layout -------------------------------------------------------------------
+
+    def _layout(self) -> None:
+        for index, chain in enumerate(self.model.checked.chains):
+            start = self.column.get(chain.sections[0].label, 0)
+            for k, section in enumerate(chain.sections):
+                self.column.setdefault(section.label, start + k)
+                self.row.setdefault(section.label, index)
+
+    def place(self, section: str, level: int, shift: int = 0) -> tuple[int, int, int, int]:
+        """A block near a section: level 0 the upper line, 1 the element itself, 2 the lower line."""
+        x = 60 + 260 * self.column.get(section, 0) + 70 * shift
+        y = 60 + 420 * self.row.get(section, 0) + 120 * level
+        return (x, y, x + 40, y + 40)
+
+    # ---- blocks and lines -------------------------------------------------------------
+
+    def unique(self, name: str) -> str:
+        candidate, k = name, 1
+        while candidate in self.names:
+            k += 1
+            candidate = f"{name}_{k}"
+        self.names.add(candidate)
+        return candidate
+
+    def add(self, block: Block) -> str:
+        self.blocks.append(block)
+        return block.name
+
+    def connect(self, source: tuple[str, int], target: str, port: int) -> None:
+        self.lines.append(Line(source[0], source[1], target, port))
+
+    def combine(self, signals: list[Signal], width: int, name: str, position) -> tuple[str, int] | None:
+        """One signal from several signed ones: the signal itself, or a Sum."""
+        if not signals:
+            return None
+        if len(signals) == 1 and signals[0][2] == 1:
+            return signals[0][:2]
+        block = self.add(Block(self.unique(name), "sum", len(signals), width,
+                               signs="".join("+" if s == 1 else "-" for _, _, s in signals), position=position))
+        for port, (source, source_port, _) in enumerate(signals, 1):
+            self.connect((source, source_port), block, port)
+        return (block, 1)
+
+    def zero(self, width: int, position) -> tuple[str, int]:
+        value = sp.zeros(width, 1) if width > 1 else sp.Integer(0)
+        return (self.add(Block(self.unique("zero"), "constant", 0, width, value, position=position)), 1)
+
+    # ---- the scheme's signals ---------------------------------------------------------------
+
+    def upper(self, label: str) -> tuple[str, int]:
+        if label not in self.upper_memo:
+            section = self.model.graph.section(label)
+            signals = [self.forward(self.model.graph.element(e), label) for e in section.left]
+            found = self.combine([s for s in signals if s is not None], section.dim, f"upper_{label}",
+                                 self.place(label, 0))
+            self.upper_memo[label] = found or self.zero(section.dim, self.place(label, 0))
+        return self.upper_memo[label]
+
+    def lower(self, label: str) -> tuple[str, int]:
+        if label not in self.lower_memo:
+            section = self.model.graph.section(label)
+            signals = [self.backward(self.model.graph.element(e), label) for e in section.right]
+            found = self.combine([s for s in signals if s is not None], section.dim, f"lower_{label}",
+                                 self.place(label, 2))
+            self.lower_memo[label] = found or self.zero(section.dim, self.place(label, 2))
+        return self.lower_memo[label]
+
+    def forward(self, element, label: str) -> Signal | None:
+        if element.kind in ("dynamic", "static"):
+            return (*self.element_output(element), 1)
+        if element.kind == "source":
+            return None if element.name == "0" else (*self.source(element.name), element.sign)
+        return (*self.gain(element, element.gain, self.upper(element.left), f"{element.name}_fwd",
+                           self.place(element.right, 0, -1)), 1)
+
+    def backward(self, element, label: str) -> Signal | None:
+        if element.kind in ("dynamic", "static"):
+            return (*self.element_output(element), 1)
+        if element.kind == "source":
+            return None if element.name == "0" else (*self.source(element.name), element.sign)
+        return (*self.gain(element, element.gain.T, self.lower(element.right), f"{element.name}_bwd",
+                           self.place(element.left, 2, 1)), 1)
+
+    def source(self, name: str) -> tuple[str, int]:
+        block = f"u_{name}"
+        if block not in self.built:
+            model_input = next(i for i in self.model.checked.inputs if i.name == name)
+            self.built.add(block)
+            value = model_input.value
+            self.add(Block(block, "constant", 0, model_input.dim, value, position=(10, 10, 40, 40),
+                           label=model_input.doc))
+        return (block, 1)
+
+    def element_output(self, element) -> tuple[str, int]:
+        # dynamic and static blocks are built when first needed; their output feeds both sides
+        if element.name in self.built:
+            return (element.name, 1)
+        self.built.add(element.name)
+        block = self.model.checked.block(element.name)
+        if element.kind == "dynamic":
+            init = block.arg("init")
+            value = sp.Matrix(init.value) if init is not None and is_matrix(init.value) else (
+                init.value if init is not None else sp.Integer(0))
+            if block.dim > 1 and not is_matrix(value):
+                value = sp.Matrix([value] * block.dim)
+            self.add(Block(element.name, "integrator", 1, block.dim, value,
+                           position=self.place(element.left, 1, 2), label=block.doc))
+            self.pending.append(element)
+        else:
+            self.add(Block(element.name, "gain", 1, block.dim, self.conductance(block),
+                           position=self.place(element.left, 1, 2), label=block.doc))
+            self.pending.append(element)
+        return (element.name, 1)
+
+    def conductance(self, block) -> sp.Expr:
+        g = block.arg("G")
+        if g is not None:
+            return g.value
+        r = block.arg("R").value
+        return sp.Matrix(r).inv() if is_matrix(r) else 1 / r
+
+    # ---- gains --------------------------------------------------------------------------
+
+    def gain(self, element, K: sp.MatrixBase, signal: tuple[str, int], name: str, position) -> tuple[str, int]:
+        K = sp.Matrix(K)
+        rows, cols = K.shape
+        value = K[0, 0] if K.shape == (1, 1) else K
+        if not (K.free_symbols & self.dynamic_symbols):
+            block = self.add(Block(self.unique(name), "gain", 1, rows, self.model.inline(sp.Matrix(K)) if
+                                   is_matrix(value) else self.model.inline(value), position=position,
+                                   label=f"{element.name}: {'K' if name.endswith('fwd') else 'K^T'}"))
+            self.connect(signal, block, 1)
+            return (block, 1)
+        return self.modulated(K, signal, name, position)
+
+    def modulated(self, K: sp.Matrix, signal: tuple[str, int], name: str, position) -> tuple[str, int]:
+        """y = K(z, t) x: an Fcn per entry, a Product with x, a Sum of the elements, per row."""
+        rows, cols = K.shape
+        row_outputs = []
+        for i in range(rows):
+            entries = [self.model.inline(K[i, j]) for j in range(cols)]
+            fcns = [self.fcn(e, f"{name}_k{i}_{j}", position) for j, e in enumerate(entries)]
+            if cols > 1:
+                mux = self.add(Block(self.unique(f"{name}_row{i}"), "mux", cols, cols, position=position))
+                for port, f in enumerate(fcns, 1):
+                    self.connect(f, mux, port)
+                gains = (mux, 1)
+            else:
+                gains = fcns[0]
+            product = self.add(Block(self.unique(f"{name}_prod{i}"), "product", 2, cols, position=position))
+            self.connect(gains, product, 1)
+            self.connect(signal, product, 2)
+            if cols > 1:
+                total = self.add(Block(self.unique(f"{name}_sum{i}"), "sum", 1, 1, signs="", position=position))
+                self.connect((product, 1), total, 1)
+                row_outputs.append((total, 1))
+            else:
+                row_outputs.append((product, 1))
+        if rows == 1:
+            return row_outputs[0]
+        mux = self.add(Block(self.unique(f"{name}_out"), "mux", rows, rows, position=position))
+        for port, output in enumerate(row_outputs, 1):
+            self.connect(output, mux, port)
+        return (mux, 1)
+
+    def fcn(self, expression: sp.Expr, name: str, position) -> tuple[str, int]:
+        """A scalar function of the states and time: an Fcn fed by a Mux of the scalars it uses."""
+        if not (expression.free_symbols & self.dynamic_symbols):
+            return (self.add(Block(self.unique(name), "constant", 0, 1, expression, position=position)), 1)
+        args = tuple(sorted(expression.free_symbols & self.dynamic_symbols, key=lambda s: s.name))
+        block = self.add(Block(self.unique(name), "fcn", 1, 1, expression, args=args, position=position))
+        sources = [self.scalar(s, position) for s in args]
+        if len(sources) == 1:
+            self.connect(sources[0], block, 1)
+        else:
+            mux = self.add(Block(self.unique(f"{name}_in"), "mux", len(sources), len(sources), position=position))
+            for port, source in enumerate(sources, 1):
+                self.connect(source, mux, port)
+            self.connect((mux, 1), block, 1)
+        return (block, 1)
+
+    def scalar(self, symbol: sp.Symbol, position) -> tuple[str, int]:
+        if symbol == TIME:
+            if "clock" not in self.built:
+                self.built.add("clock")
+                self.names.add("clock")
+                self.add(Block("clock", "clock", 0, 1, position=(10, 60, 40, 90)))
+            return ("clock", 1)
+        for name, rate in self.model.kinematic.items():
+            if name == symbol.name:
+                return (name, 1)
+        for state_block in self.model.space.blocks:
+            block = self.model.checked.block(state_block.name)
+            if symbol in block.symbols:
+                element = self.model.graph.element(block.name)
+                output = self.element_output(element)
+                if block.dim == 1:
+                    return output
+                index = block.symbols.index(symbol)
+                selector = self.unique(f"{block.name}_{index}")
+                self.add(Block(selector, "gain", 1, 1, sp.Matrix([[1 if k == index else 0
+                                                                    for k in range(block.dim)]]),
+                               position=position))
+                self.connect(output, selector, 1)
+                return (selector, 1)
+        raise AssertionError(symbol)
+
+    # ---- the elaboration blocks' inner structure ------------------------------------------
+
+    def finish_dynamic(self, element) -> None:
+        block = self.model.checked.block(element.name)
+        dim = block.dim
+        signals: list[Signal] = [(*self.upper(element.left), 1), (*self.lower(element.right), -1)]
+        resistance = block.arg("R")
+        if resistance is not None and resistance.value != 0:
+            feedback = self.add(Block(self.unique(f"{element.name}_R"), "gain", 1, dim, resistance.value,
+                                      position=self.place(element.left, 2, 2), label="R"))
+            self.connect((element.name, 1), feedback, 1)
+            signals.append((feedback, 1, -1))
+        source = block.arg("source")
+        if source is not None:
+            for model_input in self.model.checked.inputs:
+                entries = list(source.value) if is_matrix(source.value) else [source.value]
+                coefficient = sp.Matrix(dim, model_input.dim, lambda i, j: sp.diff(entries[i], model_input.symbols[j]))
+                if any(c != 0 for c in coefficient):
+                    gain = self.add(Block(self.unique(f"{element.name}_src_{model_input.name}"), "gain", 1, dim,
+                                          coefficient[0, 0] if coefficient.shape == (1, 1) else coefficient,
+                                          position=self.place(element.left, 0, 2)))
+                    self.connect(self.source(model_input.name), gain, 1)
+                    signals.append((gain, 1, 1))
+        total = self.add(Block(self.unique(f"{element.name}_sum"), "sum", len(signals), dim,
+                               signs="".join("+" if s == 1 else "-" for _, _, s in signals),
+                               position=self.place(element.left, 1, 0)))
+        for port, (source_block, source_port, _) in enumerate(signals, 1):
+            self.connect((source_block, source_port), total, port)
+        energy = block.arg("L").value
+        inverse = sp.Matrix(energy).inv() if is_matrix(energy) else 1 / energy
+        gain = self.add(Block(self.unique(f"{element.name}_invL"), "gain", 1, dim, inverse,
+                              position=self.place(element.left, 1, 1), label="1/L"))
+        self.connect((total, 1), gain, 1)
+        self.connect((gain, 1), element.name, 1)
+
+    def finish_static(self, element) -> None:
+        block = self.model.checked.block(element.name)
+        total = self.add(Block(self.unique(f"{element.name}_sum"), "sum", 2, block.dim, signs="+-",
+                               position=self.place(element.left, 1, 1)))
+        self.connect(self.upper(element.left), total, 1)
+        self.connect(self.lower(element.right), total, 2)
+        self.connect((total, 1), element.name, 1)
+
+    def build(self) -> Diagram:
+        model = self.model
+        self.pending = []
+        for element in model.graph.elements:
+            if element.kind in ("dynamic", "static"):
+                self.element_output(element)
+        for name, rate in model.kinematic.items():
+            self.built.add(name)
+            self.add(Block(name, "integrator", 1, 1, dict(zip(model.kinematic_states,
+                                                              model.space.kinematic_initial))[name],
+                           position=(10, 110, 40, 140)))
+        done = set()
+        while len(done) < len(self.pending):
+            for element in list(self.pending):
+                if element.id in done:
+                    continue
+                done.add(element.id)
+                (self.finish_dynamic if element.kind == "dynamic" else self.finish_static)(element)
+        for name, rate in model.kinematic.items():
+            self.connect(self.fcn(model.inline(rate), f"{name}_rate", (10, 160, 40, 190)), name, 1)
+        outputs = []
+        for state_block in model.space.blocks:
+            outport = self.add(Block(self.unique(f"out_{state_block.name}"), "outport", 1, state_block.dim,
+                                     position=self.place(state_block.left, 3, 2)))
+            self.connect((state_block.name, 1), outport, 1)
+            outputs.append((outport, state_block.name, state_block.dim))
+        for name in model.kinematic_states:
+            outport = self.add(Block(self.unique(f"out_{name}"), "outport", 1, 1, position=(10, 200, 40, 230)))
+            self.connect((name, 1), outport, 1)
+            outputs.append((outport, name, 1))
+        params = tuple((p.name, p.default, p.doc) for p in model.checked.params)
+        inputs = tuple((i.name, i.default) for i in model.checked.inputs)
+        return Diagram(model.name, model.file, tuple(self.blocks), tuple(self.lines), params, inputs, tuple(outputs))
+
+
+def build_diagram(model: Model) -> Diagram:
+    return _Builder(model).build()

@@ -1,0 +1,193 @@
+"""A reader for the Simulink `.mdl` files pogc writes, and a MATLAB-expression evaluator for their values.
+
+The reader follows the documented structure (sections `Name { key value ... }`,
+`Line` with `Branch`es) and turns a model into the block dicts of
+`tests/support/blocks.py`, so that the diagram can be re-simulated without
+MATLAB.  The evaluator is a small recursive-descent parser of the MATLAB
+subset pogc prints: numbers, workspace names, + - * / ^ and their element-wise
+forms, unary minus, parentheses, function calls, `u(k)` and `[a, b; c, d]`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+TOKEN = re.compile(r'"(?:\\.|[^"\\])*"|\[[^\]]*\]|[{}]|[^\s{}"\[\]]+')
+
+
+def parse_mdl(text: str):
+    tokens = TOKEN.findall("\n".join(line for line in text.splitlines() if not line.lstrip().startswith("#")))
+    position = 0
+
+    def section():
+        nonlocal position
+        entries = []
+        while tokens[position] != "}":
+            key = tokens[position]
+            if tokens[position + 1] == "{":
+                position += 2
+                entries.append((key, section()))
+                position += 1
+            else:
+                value = tokens[position + 1]
+                entries.append((key, value[1:-1] if value.startswith('"') else value))
+                position += 2
+        return entries
+
+    assert tokens[0] == "Model" and tokens[1] == "{"
+    position = 2
+    model = section()
+    return model
+
+
+def system_of(model):
+    return next(value for key, value in model if key == "System")
+
+
+def blocks_and_lines(system):
+    blocks, lines = [], []
+    for key, value in system:
+        if key == "Block":
+            blocks.append(dict(value))
+        elif key == "Line":
+            entries = dict((k, v) for k, v in value if k != "Branch")
+            source = (entries["SrcBlock"], int(entries["SrcPort"]))
+            if "DstBlock" in entries:
+                lines.append((*source, entries["DstBlock"], int(entries["DstPort"])))
+            for k, branch in value:
+                if k == "Branch":
+                    branch = dict(branch)
+                    lines.append((*source, branch["DstBlock"], int(branch["DstPort"])))
+    return blocks, lines
+
+
+class MatlabExpression:
+    FUNCTIONS = {"sin": np.sin, "cos": np.cos, "tan": np.tan, "sqrt": np.sqrt, "exp": np.exp, "log": np.log,
+                 "abs": np.abs}
+    TOKENS = re.compile(r"\s*(\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|[A-Za-z_]\w*|\.\*|\./|\.\^|[-+*/^(),;\[\]])")
+
+    def __init__(self, text: str):
+        self.tokens = [t for t in self.TOKENS.findall(text)]
+        assert "".join(self.tokens).replace(" ", "") == text.replace(" ", ""), f"cannot read {text!r}"
+        self.text = text
+
+    def evaluate(self, workspace: dict, u=None):
+        self.position, self.workspace, self.u = 0, workspace, u
+        value = self.sum()
+        assert self.position == len(self.tokens), f"trailing input in {self.text!r}"
+        return value
+
+    def peek(self):
+        return self.tokens[self.position] if self.position < len(self.tokens) else None
+
+    def take(self, expected=None):
+        token = self.peek()
+        assert expected is None or token == expected, f"expected {expected} in {self.text!r}"
+        self.position += 1
+        return token
+
+    def sum(self):
+        value = self.product()
+        while self.peek() in ("+", "-"):
+            value = value + self.product() if self.take() == "+" else value - self.product()
+        return value
+
+    def product(self):
+        value = self.unary()
+        while self.peek() in ("*", "/", ".*", "./"):
+            op = self.take()
+            right = self.unary()
+            if op == "*" and np.ndim(value) == 2 and np.ndim(right) == 2:
+                value = value @ right
+            else:
+                value = value * right if op in ("*", ".*") else value / right
+        return value
+
+    def unary(self):
+        if self.peek() == "-":
+            self.take()
+            return -self.unary()
+        if self.peek() == "+":
+            self.take()
+            return self.unary()
+        return self.power()
+
+    def power(self):
+        value = self.atom()
+        if self.peek() in ("^", ".^"):
+            self.take()
+            return value ** self.unary()
+        return value
+
+    def atom(self):
+        token = self.take()
+        if token == "(":
+            value = self.sum()
+            self.take(")")
+            return value
+        if token == "[":
+            rows, row = [], [self.sum()]
+            while self.peek() in (",", ";"):
+                if self.take() == ";":
+                    rows.append(row)
+                    row = []
+                row.append(self.sum())
+            rows.append(row)
+            self.take("]")
+            return np.array(rows, dtype=float)
+        if re.match(r"[\d.]", token):
+            return float(token)
+        if self.peek() == "(":
+            self.take("(")
+            argument = self.sum()
+            self.take(")")
+            if token == "u":
+                return self.u[int(argument) - 1]
+            return self.FUNCTIONS[token](argument)
+        if token == "pi":
+            return math.pi
+        return self.workspace[token]
+
+
+def read_init(text: str) -> dict:
+    """The `NAME = EXPR;` lines of an init script, evaluated in order."""
+    workspace = {}
+    for line in text.splitlines():
+        line = line.split("%", 1)[0].strip()
+        if "=" in line:
+            name, expression = line.rstrip(";").split("=", 1)
+            workspace[name.strip()] = MatlabExpression(expression.strip()).evaluate(workspace)
+    return workspace
+
+
+KINDS = {"Constant": "constant", "Clock": "clock", "Sum": "sum", "Gain": "gain", "Integrator": "integrator",
+         "Fcn": "fcn", "Mux": "mux", "Product": "product", "Outport": "outport"}
+
+
+def to_block_system(mdl_text: str, init_text: str):
+    """Blocks and lines of an .mdl as the dicts of tests/support/blocks.py, values evaluated."""
+    workspace = read_init(init_text)
+    blocks, lines = blocks_and_lines(system_of(parse_mdl(mdl_text)))
+    result = {}
+    for block in blocks:
+        kind = KINDS[block["BlockType"]]
+        inputs = int(block["Ports"].strip("[]").split(",")[0])
+        params = {"inputs": inputs}
+        if kind == "constant":
+            params["value"] = MatlabExpression(block["Value"]).evaluate(workspace)
+        elif kind == "sum":
+            signs = block["Inputs"].replace("|", "")
+            params["signs"] = "" if inputs == 1 else signs
+        elif kind == "gain":
+            gain = MatlabExpression(block["Gain"]).evaluate(workspace)
+            params["gain"] = gain if block.get("Multiplication") == "Matrix(K*u)" else gain
+        elif kind == "integrator":
+            params["x0"] = np.ravel(MatlabExpression(block["InitialCondition"]).evaluate(workspace))
+        elif kind == "fcn":
+            params["expression"] = MatlabExpression(block["Expr"])
+        result[block["Name"]] = (kind, params)
+    fcn = lambda params, u: float(params["expression"].evaluate(workspace, u))
+    return result, lines, fcn

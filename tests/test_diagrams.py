@@ -1,0 +1,110 @@
+"""The block diagrams (Simulink .mdl, bdsim) re-simulated, against the generated Python simulator."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import pogc
+from conftest import MODELS
+from pogc.diagram import build_diagram
+from pogc.render import render
+from pogc.simulate import simulate_python
+from support.blocks import BlockSystem
+from support.mdl import blocks_and_lines, parse_mdl, system_of, to_block_system
+
+CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), ("engine", 0.02)]
+
+
+def reference(model, t_end):
+    """The generated Python simulator (RK4, 2000 steps), sampled every 100 steps."""
+    return simulate_python(model, t_end, t_end / 2000, "rk4", {}, every=100)
+
+
+def load(stem):
+    # the engine with ambient pressure as the zero of pressure: the same dynamics, whose 1e-4 pressure
+    # swings are not lost against 1e5 in a double (see tests/test_simulators.py)
+    return pogc.load(MODELS / f"{stem}.pog", **({"P_a": 0} if stem == "engine" else {}))
+
+
+def compare(model, t_end, integrator_states, times):
+    expected = reference(model, t_end)
+    checked = 0
+    for block in model.space.blocks:
+        names = model.checked.block(block.name)
+        columns = [s.name for s in names.symbols]
+        wanted = np.column_stack([expected.column(c) for c in columns])
+        got = integrator_states[block.name].reshape(len(times), -1)
+        scale = np.maximum(np.max(np.abs(wanted), axis=0), 1e-12)
+        assert np.max(np.abs(got - wanted) / scale) < 1e-6, block.name
+        checked += 1
+    assert checked == len(model.space.blocks)
+    moving = [c for c in expected.columns[1:len(model.states) + 1] if np.ptp(expected.column(c)) > 0]
+    assert moving, "the reference trajectory is constant: the comparison would prove nothing"
+
+
+@pytest.mark.parametrize("stem,t_end", CASES)
+def test_mdl_parses_back_connects_every_port_once_and_simulates_like_pogc(stem, t_end):
+    model = load(stem)
+    files = render(model, "simulink")
+    blocks, lines, fcn = to_block_system(files[f"{stem}.mdl"], files[f"{stem}_init.m"])
+    names = set(blocks)
+    for source, _, target, _ in lines:
+        assert source in names and target in names
+    system = BlockSystem(blocks, lines, fcn)  # asserts every input port is connected exactly once
+    times = np.linspace(0, t_end, 21)
+    compare(model, t_end, system.simulate(t_end, times), times)
+
+
+@pytest.mark.parametrize("stem", ["rlc", "engine"])
+def test_matlab_build_script_adds_the_same_blocks_and_lines_as_the_mdl(stem):
+    model = pogc.load(MODELS / f"{stem}.pog")
+    files = render(model, "simulink")
+    blocks, lines = blocks_and_lines(system_of(parse_mdl(files[f"{stem}.mdl"])))
+    script = files[f"{stem}_build.m"]
+    added = [line for line in script.splitlines() if line.startswith("add_block(")]
+    wired = [line for line in script.splitlines() if line.startswith("add_line(")]
+    assert len(added) == len(blocks) and len(wired) == len(lines)
+    for source, port, target, target_port in lines:
+        assert f"add_line(sys, '{source}/{port}', '{target}/{target_port}'" in script
+
+
+def _bdsim_available():
+    try:
+        import bdsim  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not _bdsim_available(), reason="bdsim is not installed (pip install bdsim)")
+@pytest.mark.parametrize("stem,t_end", CASES)
+def test_bdsim_script_runs_and_matches_pogc(stem, t_end, tmp_path):
+    model = load(stem)
+    (name, text), = render(model, "bdsim").items()
+    (tmp_path / name).write_text(text)
+    spec = importlib.util.spec_from_file_location(f"bd_{stem}", tmp_path / name)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    result = module.run(t_end=t_end, dt=t_end / 20)
+    times = np.linspace(0, t_end, 21)
+    states = {}
+    diagram = build_diagram(model)
+    integrators = [b.name for b in diagram.blocks if b.kind == "integrator"]
+    offset = 0
+    for name in integrators:
+        width = diagram.block(name).width
+        values = result.x[:, offset:offset + width]
+        states[name] = np.array([np.interp(times, result.t, values[:, k]) for k in range(width)]).T
+        offset += width
+    compare(model, t_end, states, times)
+
+
+def test_diagram_has_the_papers_three_kinds_of_block_per_dynamic_element():
+    diagram = build_diagram(pogc.load(MODELS / "rlc.pog"))
+    kinds = {b.name: b.kind for b in diagram.blocks}
+    assert kinds["i"] == "integrator" and kinds["i_sum"] == "sum" and kinds["i_invL"] == "gain"
+    assert kinds["i_R"] == "gain"
+    assert diagram.block("i_sum").signs == "+--"  # V - v - R i
+    assert diagram.block("i_invL").value == 1 / sp.Symbol("L", positive=True)
