@@ -19,6 +19,7 @@ from .render import TARGETS, render_all
 from .writer import stale_files, write_files, write_output
 
 EXAMPLES = {
+    "diagram": "example:\n  pogc diagram models/engine.pog -o engine_scheme.svg",
     "report": ("examples:\n  pogc report models/drivetrain.pog\n"
                "  pogc report models/engine.pog --simulate --target c --t-end 1 --dt 1e-5 --method midpoint \\\n"
                "      --every 100 --input 'R_t=pwl(0:140, 0.3:140, 0.3:40, 0.6:40, 0.6:140)' \\\n"
@@ -140,7 +141,23 @@ def build_parser() -> argparse.ArgumentParser:
                         help="integrator for --simulate (default: midpoint, which keeps the balance exactly)")
     report.add_argument("--every", type=int, default=1, metavar="K", help="keep every K-th step")
     report.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
+    drawing = commands.add_parser("diagram", parents=[common], help="draw the POG scheme as SVG",
+                                  description="Draw the model's POG scheme as in the paper's figures: sections, "
+                                              "elaboration blocks with their summation, connection blocks, the "
+                                              "upper and lower lines, parallel branches below.",
+                                  epilog=EXAMPLES["diagram"], formatter_class=argparse.RawDescriptionHelpFormatter)
+    drawing.add_argument("file", metavar="FILE", help="model file")
+    drawing.add_argument("-o", "--output", required=True, metavar="OUT.svg", help="the SVG file to write")
+    drawing.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
     return parser
+
+
+def run_diagram(args) -> int:
+    from .scheme import draw_scheme
+    model = _compile(args.file, _settings(args.set))
+    write_output(Path(args.output), draw_scheme(model))
+    print(f"wrote {args.output}")
+    return 0
 
 
 def _report_command(args) -> str:
@@ -302,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return {"check": run_check, "derive": run_derive, "gen": run_gen, "simulate": run_simulate,
-                "report": run_report}[args.command](args)
+                "report": run_report, "diagram": run_diagram}[args.command](args)
     except PogError as error:
         _report(error, args.error_format)
         return 2

@@ -198,7 +198,8 @@ def _uniform_diagonal(block):
     return value
 
 
-def _match_named(block, named) -> str | None:
+def named_factor(block, named) -> tuple[sp.Expr, str, bool] | None:
+    """`block == factor * M` (or `M'`) for a named matrix `M`: (factor, name, transposed)."""
     for name, value in named:
         for transposed in (False, True):
             candidate = value.T if transposed else value
@@ -209,9 +210,16 @@ def _match_named(block, named) -> str | None:
                 continue
             factor = sp.cancel(block[pivot] / candidate[pivot])
             if all(sp.expand(b - factor * c) == 0 for b, c in zip(block, candidate)):
-                body = bold_name(name) + ("^{T}" if transposed else "")
-                return _scaled_latex(factor, body)
+                return factor, name, transposed
     return None
+
+
+def _match_named(block, named) -> str | None:
+    found = named_factor(block, named)
+    if found is None:
+        return None
+    factor, name, transposed = found
+    return _scaled_latex(factor, bold_name(name) + ("^{T}" if transposed else ""))
 
 
 def _block_latex(block, label: str, named) -> str:

@@ -138,6 +138,9 @@ def view(report: Report, style: str) -> dict:
         "units": units,
     }
     if style == "html":
+        from .scheme import draw_scheme
+        scheme = draw_scheme(model)
+        data["scheme"] = scheme[scheme.index("<svg"):]
         data["matrices"] = [("L", _matrix_html(model.L, model.states, model.states)),
                             ("A", _matrix_html(model.A, model.states, model.states)),
                             ("B", _matrix_html(model.B, model.states, model.inputs))]

@@ -108,3 +108,30 @@ def test_diagram_has_the_papers_three_kinds_of_block_per_dynamic_element():
     assert kinds["i_R"] == "gain"
     assert diagram.block("i_sum").signs == "+--"  # V - v - R i
     assert diagram.block("i_invL").value == 1 / sp.Symbol("L", positive=True)
+
+
+@pytest.mark.parametrize("stem", ["engine", "drivetrain", "rlc"])
+def test_scheme_drawing_is_valid_svg_with_every_section_and_block(stem):
+    import xml.etree.ElementTree as ET
+
+    from pogc.scheme import draw_scheme
+    model = pogc.load(MODELS / f"{stem}.pog")
+    svg = draw_scheme(model)
+    root = ET.fromstring(svg)
+    texts = [t.text for t in root.iter("{http://www.w3.org/2000/svg}text")]
+    for section in model.graph.sections:
+        assert section.label in texts
+    for block in model.checked.blocks:
+        if block.kind != "kinematic":
+            assert any(t and t.startswith(block.name) for t in texts), block.name
+    assert svg == draw_scheme(pogc.load(MODELS / f"{stem}.pog"))  # the same bytes every time
+
+
+def test_engine_scheme_has_the_mechanical_branch_below_the_cylinders():
+    import xml.etree.ElementTree as ET
+
+    from pogc.scheme import draw_scheme
+    root = ET.fromstring(draw_scheme(pogc.load(MODELS / "engine.pog")))
+    position = {t.text: (float(t.get("x")), float(t.get("y"))) for t in root.iter("{http://www.w3.org/2000/svg}text")}
+    assert position["piston (gyrator)"][1] > position["P_c[n]"][1] + 150  # a row below
+    assert position["11"][0] > position["6"][0]  # and starting at the cylinders' section

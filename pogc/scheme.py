@@ -1,0 +1,203 @@
+"""The POG scheme drawn as in the paper's figures, as SVG: `pogc diagram FILE -o scheme.svg`.
+
+pogc lays the scheme out on the POG grid itself: each chain is a row, read left
+to right; every section is a dashed vertical line with its number, crossing the
+upper line (signals travelling right) and the lower line (travelling left).
+An elaboration block is a summation circle, whose minus input (from the lower
+line) carries the black dot, and a box with its transfer function; its output
+leaves on the upper line to the right and on the lower line to the left.  A
+connection block is a box across both lines: K forward on top, K' backward
+below.  A chain that starts at a section of another chain (a parallel branch)
+is drawn below it, joined to that section.
+"""
+
+from __future__ import annotations
+
+from html import escape
+
+import sympy as sp
+
+from .expressions import is_matrix
+from .formats import named_factor, readable
+from .model import Model
+
+ROW = 230  # vertical distance between chains
+GAP = 60  # distance between the upper and the lower line
+ELABORATION_WIDTH, CONNECTION_WIDTH, SOURCE_WIDTH = 190, 110, 70
+
+
+def _text(value) -> str:
+    return readable(value).replace("**", "^")
+
+
+def _gain_label(model: Model, gain: sp.Expr) -> str:
+    named = [(n, v) for n, v in model.checked.lets if is_matrix(v)]
+    if is_matrix(gain) and named:
+        found = named_factor(sp.Matrix(gain), named)
+        if found is not None:
+            factor, name, transposed = found
+            body = name + ("ᵀ" if transposed else "")
+            return body if factor == 1 else f"-{body}" if factor == -1 else f"{_text(factor)}·{body}"
+    if is_matrix(gain):
+        return f"{gain.rows}×{gain.cols} matrix"
+    return _text(gain)
+
+
+def _transfer(model: Model, block) -> str:
+    if block.kind == "dynamic":
+        L = block.arg("L").value
+        R = block.arg("R")
+        l_text = _text(L[0, 0] if is_matrix(L) and L.is_diagonal() and len(set(L.diagonal())) == 1 else L)
+        r_text = "" if R is None else _text(R.value[0, 0] if is_matrix(R.value) and R.value.is_diagonal() and
+                                            len(set(R.value.diagonal())) == 1 else R.value)
+        denominator = f"{l_text} s" + (f" + {r_text}" if r_text and r_text != "0" else "")
+        return f"1/({denominator})"
+    if block.arg("G") is not None:
+        return _text(block.arg("G").value)
+    return f"1/{_text(block.arg('R').value)}"
+
+
+class _Canvas:
+    def __init__(self) -> None:
+        self.items: list[str] = []
+        self.width = 0.0
+        self.height = 0.0
+
+    def grow(self, x: float, y: float) -> None:
+        self.width, self.height = max(self.width, x), max(self.height, y)
+
+    def line(self, x1, y1, x2, y2, arrow=False, dashed=False, css="wire") -> None:
+        extra = ' marker-end="url(#arrow)"' if arrow else ""
+        dash = ' stroke-dasharray="5,4"' if dashed else ""
+        self.items.append(f'<line class="{css}" x1="{x1:g}" y1="{y1:g}" x2="{x2:g}" y2="{y2:g}"{dash}{extra}/>')
+        self.grow(max(x1, x2), max(y1, y2))
+
+    def path(self, points, arrow=False) -> None:
+        d = " ".join(("M" if k == 0 else "L") + f"{x:g},{y:g}" for k, (x, y) in enumerate(points))
+        extra = ' marker-end="url(#arrow)"' if arrow else ""
+        self.items.append(f'<path class="wire" d="{d}"{extra}/>')
+        for x, y in points:
+            self.grow(x, y)
+
+    def rect(self, x, y, w, h, css="box") -> None:
+        self.items.append(f'<rect class="{css}" x="{x:g}" y="{y:g}" width="{w:g}" height="{h:g}"/>')
+        self.grow(x + w, y + h)
+
+    def circle(self, x, y, r, css="sum") -> None:
+        self.items.append(f'<circle class="{css}" cx="{x:g}" cy="{y:g}" r="{r:g}"/>')
+        self.grow(x + r, y + r)
+
+    def text(self, x, y, content, css="label", anchor="middle") -> None:
+        self.items.append(f'<text class="{css}" x="{x:g}" y="{y:g}" text-anchor="{anchor}">{escape(content)}</text>')
+        self.grow(x + 4 * len(content), y)
+
+
+def draw_scheme(model: Model) -> str:
+    """The SVG text of the model's POG scheme."""
+    canvas = _Canvas()
+    graph = model.graph
+    section_x: dict[str, float] = {}
+    section_row: dict[str, int] = {}
+    chains = model.checked.chains
+    for row, chain in enumerate(chains):
+        top = 70 + ROW * row
+        first = chain.sections[0].label
+        x = section_x.get(first, 40 + (SOURCE_WIDTH if chain.left is not None else 0))
+        shared = first in section_x
+        if shared:  # a parallel branch: the upper signal is copied down, the lower one summed up
+            parent_top = 70 + ROW * section_row[first]
+            canvas.path([(x + 8, parent_top), (x + 8, top - 50), (x + 8, top), (x + 14, top)], arrow=True)
+            canvas.path([(x + 14, top + GAP), (x - 8, top + GAP), (x - 8, parent_top + GAP + 4)], arrow=True)
+            canvas.circle(x + 8, parent_top, 3, "dot")
+            canvas.circle(x - 8, parent_top + GAP, 3, "dot")
+            x += 14
+        positions = [x]
+        for name in chain.blocks:
+            element = graph.element(name.id)
+            x += _width(model, element)
+            positions.append(x)
+        for ref, px in zip(chain.sections, positions):
+            section_x.setdefault(ref.label, px)
+            section_row.setdefault(ref.label, row)
+        for index, name in enumerate(chain.blocks):
+            _element(canvas, model, graph.element(name.id), positions[index], positions[index + 1], top)
+        for index, (ref, px) in enumerate(zip(chain.sections, positions)):
+            if index == 0 and shared:
+                continue  # drawn with the chain it belongs to
+            canvas.line(px, top - 28, px, top + GAP + 22, dashed=True, css="section")
+            canvas.circle(px, top - 40, 11, "number")
+            canvas.text(px, top - 36, ref.label, "number-text")
+        if chain.left is not None:
+            label = "0" if chain.left.name is None else ("-" if chain.left.sign < 0 else "") + chain.left.name.id
+            canvas.line(positions[0] - SOURCE_WIDTH + 10, top, positions[0], top, arrow=True)
+            canvas.line(positions[0], top + GAP, positions[0] - SOURCE_WIDTH + 10, top + GAP, arrow=True)
+            canvas.text(positions[0] - SOURCE_WIDTH + 6, top + 4, label, "source", anchor="end")
+        if chain.right is not None:
+            label = "0" if chain.right.name is None else ("-" if chain.right.sign < 0 else "") + chain.right.name.id
+            end = positions[-1]
+            canvas.line(end, top, end + SOURCE_WIDTH - 10, top, arrow=True)
+            canvas.line(end + SOURCE_WIDTH - 10, top + GAP, end, top + GAP, arrow=True)
+            canvas.text(end + SOURCE_WIDTH - 4, top + GAP + 4, label, "source", anchor="start")
+        canvas.text(20, top + GAP + 45, (chain.name.id if chain.name else f"chain {row + 1}"), "chain", "start")
+    width, height = canvas.width + 80, canvas.height + 30
+    style = ("<style>.wire{stroke:#222;stroke-width:1.3;fill:none}.box{fill:#fff;stroke:#222;stroke-width:1.3}"
+             ".cbox{fill:#f4f4f4;stroke:#222;stroke-width:1.3}.sum{fill:#fff;stroke:#222;stroke-width:1.3}"
+             ".dot{fill:#000}.section{stroke:#777;stroke-width:1}.number{fill:#fff;stroke:#777}"
+             "text{font-family:sans-serif;font-size:12px;fill:#111}.number-text{font-size:11px}"
+             ".state{font-style:italic;font-size:13px}.source{font-weight:bold}.chain{fill:#777;font-size:11px}"
+             ".gain{font-size:12px}</style>")
+    defs = ('<defs><marker id="arrow" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="7" markerHeight="7" '
+            'orient="auto-start-reverse"><path d="M0,0 L10,5 L0,10 z" fill="#222"/></marker></defs>')
+    title = f"<title>POG scheme of {escape(model.name)} (pogc)</title>"
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:g}" height="{height:g}" '
+            f'viewBox="0 0 {width:g} {height:g}">\n<!-- generated by pogc from {escape(model.file)}: do not edit; '
+            f'regenerate with `pogc diagram {escape(model.file)} -o FILE` -->\n{title}{style}{defs}\n'
+            + "\n".join(canvas.items) + "\n</svg>\n")
+
+
+def _width(model: Model, element) -> float:
+    if element.kind in ("connection", "gyrator"):
+        return CONNECTION_WIDTH
+    text = _transfer(model, model.checked.block(element.name))
+    return max(ELABORATION_WIDTH, 7.2 * len(text) + 110)
+
+
+def _element(canvas: _Canvas, model: Model, element, left: float, right: float, top: float) -> None:
+    bottom = top + GAP
+    block = model.checked.block(element.name)
+    vector = f"[{block.dim_label}]" if block.dim > 1 else ""
+    if element.kind in ("connection", "gyrator"):
+        width = right - left - 30
+        canvas.line(left, top, left + 15, top, arrow=True)
+        canvas.line(right - 15, top, right, top, arrow=True)
+        canvas.line(right, bottom, right - 15, bottom, arrow=True)
+        canvas.line(left + 15, bottom, left, bottom, arrow=True)
+        canvas.rect(left + 15, top - 16, width, GAP + 32, "cbox")
+        label = _gain_label(model, element.gain if element.gain.shape != (1, 1) else element.gain[0, 0])
+        scalar = element.gain.shape[0] == element.gain.shape[1] and element.gain == element.gain[0, 0] * sp.eye(
+            element.gain.shape[0])
+        if scalar:
+            label = _text(element.gain[0, 0])
+        back = label if scalar else (label[:-1] if label.endswith("ᵀ") else label + "ᵀ")
+        canvas.text(left + 15 + width / 2, top + 4, label, "gain")
+        canvas.text(left + 15 + width / 2, bottom + 4, back, "gain")
+        canvas.text(left + 15 + width / 2, bottom + 30, element.name + (" (gyrator)" if element.kind == "gyrator"
+                                                                        else ""), "chain")
+        return
+    sum_x = left + 30
+    box_left, box_right = left + 50, right - 40
+    node = right - 25
+    canvas.line(left, top, sum_x - 9, top, arrow=True)
+    canvas.circle(sum_x, top, 9)
+    canvas.line(sum_x + 9, top, box_left, top, arrow=True)
+    canvas.rect(box_left, top - 17, box_right - box_left, 34)
+    canvas.text((box_left + box_right) / 2, top + 4, _transfer(model, block), "gain")
+    canvas.line(box_right, top, right, top, arrow=True)
+    canvas.circle(node, top, 2.5, "dot")
+    canvas.path([(node, top), (node, bottom), (left, bottom)], arrow=True)  # the output, leftwards
+    # the lower-line input from the right enters the summation from below, with the minus dot
+    canvas.path([(right, bottom), (right - 8, bottom), (right - 8, top + GAP / 2), (sum_x, top + GAP / 2),
+                 (sum_x, top + 10)], arrow=True)
+    canvas.circle(sum_x - 5, top + 14, 3, "dot")
+    name = element.name + vector if element.kind == "dynamic" else element.name
+    canvas.text((box_left + box_right) / 2, top - 24, name, "state" if element.kind == "dynamic" else "gain")
