@@ -137,3 +137,96 @@ def bdsim_context(diagram: Diagram, banner: str) -> dict:
                 params=[(name, python(value), doc) for name, value, doc in diagram.params],
                 inputs=[(name, python(value)) for name, value in diagram.inputs],
                 integrators=[variables[b.name] for b in diagram.blocks if b.kind == "integrator"])
+
+
+# ---- Xcos -----------------------------------------------------------------------------
+
+XCOS = {  # interface function, simulation function, its type, block type, dependsOnU, dependsOnT
+    "constant": ("CONST_m", "cstblk4", "C_OR_FORTRAN", "d", 0, 0),
+    "sum": ("SUMMATION", "summation", "C_OR_FORTRAN", "c", 1, 0),
+    "gain": ("GAINBLK_f", "gain", "DEFAULT", "c", 1, 0),
+    "integrator": ("INTEGRAL_m", "integral_func", "C_OR_FORTRAN", "c", 0, 1),
+    "fcn": ("EXPRESSION", "evaluate_expr", "C_OR_FORTRAN", "c", 1, 0),
+    "mux": ("MUX", "multiplex", "C_OR_FORTRAN", "c", 1, 0),
+    "product": ("PRODUCT", "product", "C_OR_FORTRAN", "c", 1, 0),
+    "clock": ("TIME_f", "timblk", "DEFAULT", "c", 0, 1),
+    "outport": ("TOWS_c", "tows_c", "C_OR_FORTRAN", "d", 0, 0),
+}
+
+
+def _scilab(value) -> str:
+    return matlab(value)
+
+
+class _ScilabExpressionPrinter(OctaveCodePrinter):
+    """Scalar Scilab for the EXPRESSION block, whose evaluator knows no `sqrt`: powers of one half instead."""
+
+    def _print_Pow(self, expr):
+        if expr.exp in (sp.S.Half, -sp.S.Half):
+            return f"({self._print(expr.base)})^({'0.5' if expr.exp > 0 else '-0.5'})"
+        return super()._print_Pow(expr)
+
+
+def _scalar_scilab(expression) -> str:
+    text = _ScilabExpressionPrinter({"strict": True, "inline": True}).doprint(sp.sympify(expression))
+    return text.replace(".*", "*").replace("./", "/").replace(".^", "^")
+
+
+def xcos_context(diagram: Diagram, banner: str, buffer: int = 100001, period: str = "1e-3") -> dict:
+    counter = iter(range(1, 1_000_000))
+    next_id = lambda: f"pogc:{next(counter)}"
+    cells, links, ports = [], [], {}
+    outports = {o[0]: o[1] for o in diagram.outputs}
+    clock_ports = []
+    for block in diagram.blocks:
+        iface, simfun, simtype, btype, dep_u, dep_t = XCOS[block.kind]
+        if block.kind == "constant":
+            exprs = [_scilab(block.value)]
+        elif block.kind == "sum":
+            signs = block.signs or "+"
+            exprs = ["1", "[" + ";".join("1" if s == "+" else "-1" for s in signs) + "]", "0"]
+        elif block.kind == "gain":
+            exprs = [_scilab(block.value)]
+        elif block.kind == "integrator":
+            exprs = [_scilab(block.value), "0", "0", "1", "-1"]
+        elif block.kind == "fcn":
+            mapping = {s: sp.Symbol(f"u{k}") for k, s in enumerate(block.args, 1)}
+            exprs = [str(len(block.args)), _scalar_scilab(block.value.xreplace(mapping)), "0"]
+        elif block.kind == "mux":
+            exprs = [str(block.inputs)]
+        elif block.kind == "product":
+            exprs = ["[1;1]"]
+        elif block.kind == "clock":
+            exprs = []
+        else:
+            exprs = [str(buffer), f"x_{outports[block.name]}", "0"]
+        block_id = next_id()
+        left, top, right, bottom = block.position
+        cells.append(dict(tag="BasicBlock", id=block_id, iface=iface, simfun=simfun, simtype=simtype, btype=btype,
+                          dep_u=dep_u, dep_t=dep_t, exprs=exprs, x=left, y=top, w=right - left, h=bottom - top,
+                          name=block.name))
+        inputs = [next_id() for _ in range(block.inputs)]
+        outputs = [] if block.kind == "outport" else [next_id()]
+        for k, port in enumerate(inputs, 1):
+            cells.append(dict(tag="ExplicitInputPort", id=port, parent=block_id, ordering=k))
+        for k, port in enumerate(outputs, 1):
+            cells.append(dict(tag="ExplicitOutputPort", id=port, parent=block_id, ordering=k))
+        if block.kind == "outport":
+            control = next_id()
+            cells.append(dict(tag="ControlPort", id=control, parent=block_id, ordering=1))
+            clock_ports.append(control)
+        ports[block.name] = (inputs, outputs)
+    clock_id = next_id()
+    cells.append(dict(tag="BasicBlock", id=clock_id, iface="SampleCLK", simfun="sampleclk", simtype="C_OR_FORTRAN",
+                      btype="d", dep_u=0, dep_t=0, exprs=[period, "0"], x=10, y=10, w=40, h=40, name="sample_clock"))
+    command = next_id()
+    cells.append(dict(tag="CommandPort", id=command, parent=clock_id, ordering=1))
+    for line in diagram.lines:
+        links.append(dict(tag="ExplicitLink", id=next_id(), source=ports[line.source][1][line.source_port - 1],
+                          target=ports[line.target][0][line.target_port - 1]))
+    for control in clock_ports:
+        links.append(dict(tag="CommandControlLink", id=next_id(), source=command, target=control))
+    context = [f"{name}={_scilab(value)}" for name, value, _ in diagram.params]
+    context += [f"{name}={_scilab(value)}" for name, value in diagram.inputs]
+    return dict(d=diagram, cells=cells, links=links, context=context, banner=banner,
+                outputs=[(f"x_{state}", state, width) for _, state, width in diagram.outputs])

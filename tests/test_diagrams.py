@@ -135,3 +135,68 @@ def test_engine_scheme_has_the_mechanical_branch_below_the_cylinders():
     position = {t.text: (float(t.get("x")), float(t.get("y"))) for t in root.iter("{http://www.w3.org/2000/svg}text")}
     assert position["piston (gyrator)"][1] > position["P_c[n]"][1] + 150  # a row below
     assert position["11"][0] > position["6"][0]  # and starting at the cylinders' section
+
+
+# ---- Xcos, simulated by Scilab --------------------------------------------------------------
+
+XCOS_CASES = {"rlc": (0.05, 1e-5), "dc_motor": (0.05, 1e-5), "drivetrain": (0.2, 1e-5), "msd": (2.0, 1e-4),
+              "engine": (0.02, 1e-5)}
+
+
+def _scilab_command():
+    import shutil
+    if shutil.which("scilab-adv-cli") and shutil.which("xvfb-run"):
+        return ["xvfb-run", "-a", "scilab-adv-cli", "-nb", "-f"]
+    return None
+
+
+@pytest.fixture(scope="module")
+def xcos_runs(tmp_path_factory):
+    """Every model's .xcos imported and simulated by Scilab in one session; the states as CSV."""
+    import subprocess
+
+    command = _scilab_command()
+    if command is None:
+        pytest.skip("Scilab and xvfb are not installed (apt-get install scilab xvfb)")
+    directory = tmp_path_factory.mktemp("xcos")
+    script = ["loadXcosLibs(); loadScicos();"]
+    for stem, (t_end, _) in XCOS_CASES.items():
+        model = load(stem)
+        (name, text), = render(model, "xcos").items()
+        (directory / name).write_text(text)
+        script.append(f'if ~importXcosDiagram("{directory / name}") then mprintf("IMPORT-FAILED {stem}\\n"); end')
+        script.append(f"scs_m.props.tf = {t_end!r};")
+        script.append("Info = scicos_simulate(scs_m, list(), 'nw');")
+        for block in model.space.blocks:
+            script.append(f'csvWrite([x_{block.name}.time, x_{block.name}.values], '
+                          f'"{directory / f"{stem}__{block.name}.csv"}");')
+        script.append(f'mprintf("POGC-DONE {stem}\\n");')
+    script.append("exit;")
+    (directory / "run.sce").write_text("\n".join(script) + "\n")
+    run = subprocess.run([*command, str(directory / "run.sce")], capture_output=True, text=True, timeout=600)
+    return directory, run.stdout + run.stderr
+
+
+@pytest.mark.parametrize("stem", list(XCOS_CASES))
+def test_xcos_diagram_simulated_by_scilab_matches_pogc(stem, xcos_runs):
+    directory, output = xcos_runs
+    assert f"POGC-DONE {stem}" in output and f"IMPORT-FAILED {stem}" not in output, output[-2000:]
+    model = load(stem)
+    t_end, dt = XCOS_CASES[stem]
+    every = int(round(1e-3 / dt))
+    expected = simulate_python(model, t_end, dt, "rk4", {}, every=every)
+    grid = expected.column("t")
+    compared = 0
+    for block in model.space.blocks:
+        data = np.loadtxt(directory / f"{stem}__{block.name}.csv", delimiter=",", ndmin=2)
+        times, values = data[:, 0], data[:, 1:]
+        index = {round(t / 1e-3): k for k, t in enumerate(times)}
+        rows = [(k, index[round(t / 1e-3)]) for k, t in enumerate(grid) if round(t / 1e-3) in index]
+        assert len(rows) >= 10
+        columns = [s.name for s in model.checked.block(block.name).symbols]
+        wanted = np.column_stack([expected.column(c) for c in columns])[[r for r, _ in rows]]
+        got = values[[x for _, x in rows]]
+        scale = np.maximum(np.max(np.abs(wanted), axis=0), 1e-12)
+        assert np.max(np.abs(got - wanted) / scale) < 1e-6, block.name
+        compared += int(np.ptp(wanted) > 0)
+    assert compared > 0, "every compared trajectory is constant: a silent zero would pass"
