@@ -155,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
 def run_diagram(args) -> int:
     from .scheme import draw_scheme
     model = _compile(args.file, _settings(args.set))
-    write_output(Path(args.output), draw_scheme(model))
+    write_output(Path(args.output), draw_scheme(model, f"pogc diagram {args.file} -o {args.output}"))
     print(f"wrote {args.output}")
     return 0
 

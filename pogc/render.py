@@ -74,7 +74,7 @@ def render(model: Model, target: str) -> dict[str, str]:
                 f"{name}_main.c": env.get_template("c/main.c.j2").render(**context)}
     if target == "scheme":
         from .scheme import draw_scheme
-        return {f"{name}_scheme.svg": draw_scheme(model)}
+        return {f"{name}_scheme.svg": draw_scheme(model, f"pogc gen {model.file} --target scheme")}
     if target in ("simulink", "bdsim", "xcos"):
         from .diagram import build_diagram
         from .diagram_render import bdsim_context, simulink_context, xcos_context
