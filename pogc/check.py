@@ -8,6 +8,7 @@ failed poisons its uses silently, so one typo gives one error.
 
 from __future__ import annotations
 
+import difflib
 import keyword
 from dataclasses import dataclass
 from fractions import Fraction
@@ -233,7 +234,6 @@ class _Checker:
         for name in self.overrides:
             decl = self.decls.get(name)
             if not isinstance(decl, (ast.DimDecl, ast.ParamDecl, ast.InputDecl)):
-                import difflib
                 close = difflib.get_close_matches(name, [n for n, d in self.decls.items() if isinstance(
                     d, (ast.DimDecl, ast.ParamDecl, ast.InputDecl))], n=1)
                 hint = [f"did you mean `{close[0]}`?"] if close else ["only `dim`, `param` and `input` values "
@@ -471,7 +471,6 @@ class _Checker:
         kind_name = decl.kind.id
         kind = BLOCK_KINDS.get(kind_name)
         if kind is None:
-            import difflib
             close = difflib.get_close_matches(kind_name, list(BLOCK_KINDS), n=1)
             hint = f"did you mean `{close[0]}`?" if close else "block kinds are " + ", ".join(
                 f"`{k}`" for k in BLOCK_KINDS)

@@ -195,7 +195,6 @@ def run_report(args) -> int:
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd())
     report = analyse(model)
     if args.simulate:
-        from .simulate import simulate  # noqa: F401  (fails early if the simulator cannot be built)
         report = with_simulation(report, args.target, args.t_end, args.dt, args.method, signals, args.every)
     command = _report_command(args)
     if not outputs:

@@ -39,13 +39,6 @@ class Entry:
 
 
 @dataclass(frozen=True)
-class Language:
-    name: str
-    symbols: dict  # sympy symbol -> code symbol
-    printer: object
-
-
-@dataclass(frozen=True)
 class SimulatorSpec:
     model: str
     doc: str
@@ -88,16 +81,12 @@ def _symbol_map(model: Model, language: str) -> dict:
     return mapping
 
 
-class _PythonPrinter(PythonCodePrinter):
-    """`math` functions; the `math.` prefix without the module-level import bookkeeping."""
-
-
 def _printer(language: str):
     if language == "c":
         return C99CodePrinter({"strict": True})
     if language == "numpy":
         return NumPyPrinter({"strict": True, "fully_qualified_modules": True})
-    return _PythonPrinter({"strict": True, "fully_qualified_modules": True})
+    return PythonCodePrinter({"strict": True, "fully_qualified_modules": True})
 
 
 def _code(expressions: list, mapping: dict, language: str, inline) -> Code:

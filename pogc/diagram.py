@@ -67,6 +67,7 @@ class _Builder:
         self.lines: list[Line] = []
         self.names: set[str] = {b.name for b in model.checked.blocks} | {f"u_{i.name}" for i in model.checked.inputs}
         self.built: set[str] = set()
+        self.pending: list = []  # elaboration blocks whose inner structure is still to be built
         self.upper_memo: dict[str, tuple[str, int]] = {}
         self.lower_memo: dict[str, tuple[str, int]] = {}
         self.column: dict[str, int] = {}
@@ -329,7 +330,6 @@ class _Builder:
 
     def build(self) -> Diagram:
         model = self.model
-        self.pending = []
         for element in model.graph.elements:
             if element.kind in ("dynamic", "static"):
                 self.element_output(element)

@@ -125,7 +125,7 @@ def bdsim_context(diagram: Diagram, banner: str) -> dict:
         elif block.kind == "mux":
             call = f"bd.MUX({block.inputs}, name={block.name!r})"
         elif block.kind == "product":
-            call = f"bd.PROD('**', matrix=False, name={block.name!r})"
+            call = f"bd.PROD('**', name={block.name!r})"  # element-wise: the inputs are vectors
         else:
             call = f"bd.NULL(1, name={block.name!r})"  # a sink: the integrators hold the states
         # `pogc...` names are reserved in models, so these cannot shadow a parameter

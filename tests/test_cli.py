@@ -92,7 +92,7 @@ def test_check_reports_every_file_and_fails_if_one_fails(tmp_path, capsys):
     assert "unknown name `x`" in captured.err
 
 
-@pytest.mark.parametrize("command", [[], ["check"], ["derive"]])
+@pytest.mark.parametrize("command", [[], ["check"], ["derive"], ["gen"], ["simulate"], ["report"], ["diagram"]])
 def test_help_says_what_and_shows_an_example(command):
     result = run(*command, "--help")
     assert result.returncode == 0
