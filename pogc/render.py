@@ -85,7 +85,7 @@ def render(model: Model, target: str) -> dict[str, str]:
         if target == "bdsim":
             context = bdsim_context(diagram, banner(model, "bdsim", "#"))
             return {f"{name}_bdsim.py": env.get_template("bdsim/diagram.py.j2").render(**context)}
-        context = simulink_context(diagram, banner(model, "simulink", "#"), banner(model, "simulink", "%"))
+        context = simulink_context(diagram, banner(model, "simulink", "").strip(), banner(model, "simulink", "%"))
         return {f"{name}.mdl": env.get_template("simulink/model.mdl.j2").render(**context),
                 f"{name}_build.m": env.get_template("simulink/build.m.j2").render(**context),
                 f"{name}_init.m": env.get_template("simulink/init.m.j2").render(**context)}

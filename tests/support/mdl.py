@@ -19,7 +19,7 @@ TOKEN = re.compile(r'"(?:\\.|[^"\\])*"|\[[^\]]*\]|[{}]|[^\s{}"\[\]]+')
 
 
 def parse_mdl(text: str):
-    tokens = TOKEN.findall("\n".join(line for line in text.splitlines() if not line.lstrip().startswith("#")))
+    tokens = TOKEN.findall(text)
     position = 0
 
     def section():
