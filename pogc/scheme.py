@@ -50,7 +50,11 @@ def _transfer(model: Model, block) -> str:
         l_text = _text(L[0, 0] if is_matrix(L) and L.is_diagonal() and len(set(L.diagonal())) == 1 else L)
         r_text = "" if R is None else _text(R.value[0, 0] if is_matrix(R.value) and R.value.is_diagonal() and
                                             len(set(R.value.diagonal())) == 1 else R.value)
-        denominator = f"{l_text} s" + (f" + {r_text}" if r_text and r_text != "0" else "")
+        s_symbol = sp.Symbol("s")
+        l_value = sp.sympify(l_text if isinstance(L, str) else (L[0, 0] if is_matrix(L) and L.is_diagonal()
+                                                                  and len(set(L.diagonal())) == 1 else L))
+        storage = _text(l_value * s_symbol) if not is_matrix(l_value) else f"{l_text} s"
+        denominator = storage + (f" + {r_text}" if r_text and r_text != "0" else "")
         return f"1/({denominator})"
     if block.arg("G") is not None:
         return _text(block.arg("G").value)
@@ -111,19 +115,30 @@ def draw_scheme(model: Model, command: str | None = None) -> str:
             canvas.path([(x + 14, top + GAP), (x - 8, top + GAP), (x - 8, parent_top + GAP + 4)], arrow=True)
             canvas.circle(x + 8, parent_top, 3, "dot")
             canvas.circle(x - 8, parent_top + GAP, 3, "dot")
-            x += 14
         positions = [x]
         for name in chain.blocks:
             element = graph.element(name.id)
             x += _width(model, element)
             positions.append(x)
+        last = chain.sections[-1].label
+        shared_end = last in section_x and len(chain.sections) > 1
+        if shared_end:  # the branch ends at another chain's section: align with it where it is further right
+            goal = section_x[last]
+            if goal > positions[-1]:
+                scale = (goal - positions[0]) / (positions[-1] - positions[0])
+                positions = [positions[0] + (p - positions[0]) * scale for p in positions]
+            end, parent_top = positions[-1], 70 + ROW * section_row[last]
+            canvas.path([(end, top), (end + 8, top), (end + 8, parent_top + 4)], arrow=True)
+            canvas.circle(end + 8, parent_top, 3, "dot")
+            canvas.path([(end + 16, parent_top + GAP), (end + 16, top + GAP), (end, top + GAP)], arrow=True)
+            canvas.circle(end + 16, parent_top + GAP, 3, "dot")
         for ref, px in zip(chain.sections, positions):
             section_x.setdefault(ref.label, px)
             section_row.setdefault(ref.label, row)
         for index, name in enumerate(chain.blocks):
             _element(canvas, model, graph.element(name.id), positions[index], positions[index + 1], top)
         for index, (ref, px) in enumerate(zip(chain.sections, positions)):
-            if index == 0 and shared:
+            if (index == 0 and shared) or (index == len(positions) - 1 and shared_end):
                 continue  # drawn with the chain it belongs to
             canvas.line(px, top - 28, px, top + GAP + 22, dashed=True, css="section")
             canvas.circle(px, top - 40, 11, "number")
