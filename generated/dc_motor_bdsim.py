@@ -2,40 +2,47 @@
 """The POG scheme `dc_motor` (from models/dc_motor.pog) as a bdsim block diagram.
 
     python dc_motor_bdsim.py              # runs 1 s and prints the final states
-    import dc_motor_bdsim as m; bd, sim = m.build(); out = m.run(t_end=1.0)
+    import dc_motor_bdsim as m; out = m.run(t_end=1.0, R_a=...)
 """
 
 import math
 
 import numpy
 
-# parameters and inputs at the model's defaults
-R_a = 6/5  # armature resistance
-L_a = 1/400  # armature inductance
-K_m = 1/20  # torque constant (= back-EMF constant)
-J = 1/5000  # motor and load inertia
-b = 1/10000  # viscous friction
-V = 12  # input
-tau_L = 0  # input
+# parameters and inputs at the model's defaults; change them here or in `run(**overrides)`
+DEFAULTS = {
+    "R_a": 6/5,  # armature resistance
+    "L_a": 1/400,  # armature inductance
+    "K_m": 1/20,  # torque constant (= back-EMF constant)
+    "J": 1/5000,  # motor and load inertia
+    "b": 1/10000,  # viscous friction
+    "V": 12,  # input
+    "tau_L": 0,  # input
+}
 
 
-def build():
+def build(**overrides):
     import bdsim
+
+    unknown = sorted(set(overrides) - set(DEFAULTS))
+    if unknown:
+        raise KeyError(f"unknown parameter(s) {unknown}")
+    P = {**DEFAULTS, **overrides}
 
     sim = bdsim.BDSim(graphics=False, progress=False, sysargs=False, quiet=True, toolboxes=False)
     bd = sim.blockdiagram()
     pogc_block0 = bd.INTEGRATOR(x0=0, name='i')
     pogc_block1 = bd.INTEGRATOR(x0=0, name='w')
-    pogc_block2 = bd.CONSTANT(V, name='u_V')
-    pogc_block3 = bd.GAIN(K_m, name='motor_bwd')
-    pogc_block4 = bd.GAIN(R_a, name='i_R')
+    pogc_block2 = bd.CONSTANT(P["V"], name='u_V')
+    pogc_block3 = bd.GAIN(P["K_m"], name='motor_bwd')
+    pogc_block4 = bd.GAIN(P["R_a"], name='i_R')
     pogc_block5 = bd.SUM('+--', name='i_sum')
-    pogc_block6 = bd.GAIN(1/L_a, name='i_invL')
-    pogc_block7 = bd.GAIN(K_m, name='motor_fwd')
-    pogc_block8 = bd.CONSTANT(tau_L, name='u_tau_L')
-    pogc_block9 = bd.GAIN(b, name='w_R')
+    pogc_block6 = bd.GAIN(1/P["L_a"], name='i_invL')
+    pogc_block7 = bd.GAIN(P["K_m"], name='motor_fwd')
+    pogc_block8 = bd.CONSTANT(P["tau_L"], name='u_tau_L')
+    pogc_block9 = bd.GAIN(P["b"], name='w_R')
     pogc_block10 = bd.SUM('+--', name='w_sum')
-    pogc_block11 = bd.GAIN(1/J, name='w_invL')
+    pogc_block11 = bd.GAIN(1/P["J"], name='w_invL')
     pogc_block12 = bd.NULL(1, name='out_i')
     pogc_block13 = bd.NULL(1, name='out_w')
     bd.connect(pogc_block1[0], pogc_block3[0])
@@ -58,9 +65,9 @@ def build():
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10):
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
     """Simulate; returns bdsim's result (t, x with names in xnames)."""
-    bd, sim = build()
+    bd, sim = build(**overrides)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

@@ -2,45 +2,52 @@
 """The POG scheme `drivetrain` (from models/drivetrain.pog) as a bdsim block diagram.
 
     python drivetrain_bdsim.py              # runs 1 s and prints the final states
-    import drivetrain_bdsim as m; bd, sim = m.build(); out = m.run(t_end=1.0)
+    import drivetrain_bdsim as m; out = m.run(t_end=1.0, J_1=...)
 """
 
 import math
 
 import numpy
 
-# parameters and inputs at the model's defaults
-J_1 = 1/50  # motor inertia
-b_1 = 1/1000  # motor bearing friction
-k_s = 500  # shaft stiffness
-d_s = 1/2  # shaft damping
-J_2 = 1/10  # load inertia
-b_2 = 1/200  # load friction
-tau_m = 1  # input
-tau_L = 0  # input
+# parameters and inputs at the model's defaults; change them here or in `run(**overrides)`
+DEFAULTS = {
+    "J_1": 1/50,  # motor inertia
+    "b_1": 1/1000,  # motor bearing friction
+    "k_s": 500,  # shaft stiffness
+    "d_s": 1/2,  # shaft damping
+    "J_2": 1/10,  # load inertia
+    "b_2": 1/200,  # load friction
+    "tau_m": 1,  # input
+    "tau_L": 0,  # input
+}
 
 
-def build():
+def build(**overrides):
     import bdsim
+
+    unknown = sorted(set(overrides) - set(DEFAULTS))
+    if unknown:
+        raise KeyError(f"unknown parameter(s) {unknown}")
+    P = {**DEFAULTS, **overrides}
 
     sim = bdsim.BDSim(graphics=False, progress=False, sysargs=False, quiet=True, toolboxes=False)
     bd = sim.blockdiagram()
     pogc_block0 = bd.INTEGRATOR(x0=0, name='w_1')
     pogc_block1 = bd.INTEGRATOR(x0=0, name='tau_s')
     pogc_block2 = bd.INTEGRATOR(x0=0, name='w_2')
-    pogc_block3 = bd.GAIN(d_s, name='damping')
-    pogc_block4 = bd.CONSTANT(tau_m, name='u_tau_m')
+    pogc_block3 = bd.GAIN(P["d_s"], name='damping')
+    pogc_block4 = bd.CONSTANT(P["tau_m"], name='u_tau_m')
     pogc_block5 = bd.SUM('++', name='lower_2')
-    pogc_block6 = bd.GAIN(b_1, name='w_1_R')
+    pogc_block6 = bd.GAIN(P["b_1"], name='w_1_R')
     pogc_block7 = bd.SUM('+--', name='w_1_sum')
-    pogc_block8 = bd.GAIN(1/J_1, name='w_1_invL')
+    pogc_block8 = bd.GAIN(1/P["J_1"], name='w_1_invL')
     pogc_block9 = bd.SUM('+-', name='tau_s_sum')
-    pogc_block10 = bd.GAIN(k_s, name='tau_s_invL')
+    pogc_block10 = bd.GAIN(P["k_s"], name='tau_s_invL')
     pogc_block11 = bd.SUM('++', name='upper_3')
-    pogc_block12 = bd.CONSTANT(tau_L, name='u_tau_L')
-    pogc_block13 = bd.GAIN(b_2, name='w_2_R')
+    pogc_block12 = bd.CONSTANT(P["tau_L"], name='u_tau_L')
+    pogc_block13 = bd.GAIN(P["b_2"], name='w_2_R')
     pogc_block14 = bd.SUM('+--', name='w_2_sum')
-    pogc_block15 = bd.GAIN(1/J_2, name='w_2_invL')
+    pogc_block15 = bd.GAIN(1/P["J_2"], name='w_2_invL')
     pogc_block16 = bd.SUM('+-', name='damping_sum')
     pogc_block17 = bd.NULL(1, name='out_w_1')
     pogc_block18 = bd.NULL(1, name='out_tau_s')
@@ -75,9 +82,9 @@ def build():
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10):
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
     """Simulate; returns bdsim's result (t, x with names in xnames)."""
-    bd, sim = build()
+    bd, sim = build(**overrides)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

@@ -2,94 +2,101 @@
 """The POG scheme `engine` (from models/engine.pog) as a bdsim block diagram.
 
     python engine_bdsim.py              # runs 1 s and prints the final states
-    import engine_bdsim as m; bd, sim = m.build(); out = m.run(t_end=1.0)
+    import engine_bdsim as m; out = m.run(t_end=1.0, R_f=...)
 """
 
 import math
 
 import numpy
 
-# parameters and inputs at the model's defaults
-R_f = 140  # air filter resistance (paper: R_f + R_t = 280, split evenly)
-R_t = 140  # throttle resistance; its steps are the tip-in / tip-out
-L_1 = 1/10  # inertia of the air column in filter and throttle body
-C_i = 1  # intake manifold capacity (choice: not in the paper)
-L_i = 1/100  # intake valve inertia
-R_i = 1  # intake valve resistance
-C_c = 9/20000  # cylinder capacity (the paper's 450, in its units)
-L_e = 1/100  # exhaust valve inertia
-R_e = 13/1000  # exhaust valve resistance
-C_e = 6/5  # exhaust manifold capacity
-L_2 = 1/100  # inertia of the gas column in the muffler
-R_m = 99/10  # muffler resistance
-J_m = 12987/10000  # motor (crank shaft) inertia
-A = 161/10000  # piston area
-l_1 = 21/500  # crank radius (choice)
-l_2 = 129/1000  # connecting-rod length (choice)
-omega_0 = 157  # initial shaft speed, 1500 rpm (choice)
-P_a = 101325  # input
-tau_e = 0  # input
+# parameters and inputs at the model's defaults; change them here or in `run(**overrides)`
+DEFAULTS = {
+    "R_f": 140,  # air filter resistance (paper: R_f + R_t = 280, split evenly)
+    "R_t": 140,  # throttle resistance; its steps are the tip-in / tip-out
+    "L_1": 1/10,  # inertia of the air column in filter and throttle body
+    "C_i": 1,  # intake manifold capacity (choice: not in the paper)
+    "L_i": 1/100,  # intake valve inertia
+    "R_i": 1,  # intake valve resistance
+    "C_c": 9/20000,  # cylinder capacity (the paper's 450, in its units)
+    "L_e": 1/100,  # exhaust valve inertia
+    "R_e": 13/1000,  # exhaust valve resistance
+    "C_e": 6/5,  # exhaust manifold capacity
+    "L_2": 1/100,  # inertia of the gas column in the muffler
+    "R_m": 99/10,  # muffler resistance
+    "J_m": 12987/10000,  # motor (crank shaft) inertia
+    "A": 161/10000,  # piston area
+    "l_1": 21/500,  # crank radius (choice)
+    "l_2": 129/1000,  # connecting-rod length (choice)
+    "omega_0": 157,  # initial shaft speed, 1500 rpm (choice)
+    "P_a": 101325,  # input
+    "tau_e": 0,  # input
+}
 
 
-def build():
+def build(**overrides):
     import bdsim
+
+    unknown = sorted(set(overrides) - set(DEFAULTS))
+    if unknown:
+        raise KeyError(f"unknown parameter(s) {unknown}")
+    P = {**DEFAULTS, **overrides}
 
     sim = bdsim.BDSim(graphics=False, progress=False, sysargs=False, quiet=True, toolboxes=False)
     bd = sim.blockdiagram()
     pogc_block0 = bd.INTEGRATOR(x0=0, name='Q_in')
-    pogc_block1 = bd.INTEGRATOR(x0=P_a, name='P_i')
+    pogc_block1 = bd.INTEGRATOR(x0=P["P_a"], name='P_i')
     pogc_block2 = bd.INTEGRATOR(x0=numpy.array([0, 0, 0, 0], dtype=float), name='Q_i')
-    pogc_block3 = bd.INTEGRATOR(x0=numpy.array([P_a, P_a, P_a, P_a], dtype=float), name='P_c')
+    pogc_block3 = bd.INTEGRATOR(x0=numpy.array([P["P_a"], P["P_a"], P["P_a"], P["P_a"]], dtype=float), name='P_c')
     pogc_block4 = bd.INTEGRATOR(x0=numpy.array([0, 0, 0, 0], dtype=float), name='Q_e')
-    pogc_block5 = bd.INTEGRATOR(x0=P_a, name='P_e')
+    pogc_block5 = bd.INTEGRATOR(x0=P["P_a"], name='P_e')
     pogc_block6 = bd.INTEGRATOR(x0=0, name='Q_out')
-    pogc_block7 = bd.INTEGRATOR(x0=omega_0, name='omega_m')
+    pogc_block7 = bd.INTEGRATOR(x0=P["omega_0"], name='omega_m')
     pogc_block8 = bd.INTEGRATOR(x0=0, name='theta')
-    pogc_block9 = bd.CONSTANT(P_a, name='u_P_a')
-    pogc_block10 = bd.GAIN(R_f + R_t, name='Q_in_R')
+    pogc_block9 = bd.CONSTANT(P["P_a"], name='u_P_a')
+    pogc_block10 = bd.GAIN(P["R_f"] + P["R_t"], name='Q_in_R')
     pogc_block11 = bd.SUM('+--', name='Q_in_sum')
-    pogc_block12 = bd.GAIN(1/L_1, name='Q_in_invL')
+    pogc_block12 = bd.GAIN(1/P["L_1"], name='Q_in_invL')
     pogc_block13 = bd.GAIN(numpy.array([[1, 1, 1, 1]], dtype=float), premul=True, name='fan_in_bwd')
     pogc_block14 = bd.SUM('+-', name='P_i_sum')
-    pogc_block15 = bd.GAIN(1/C_i, name='P_i_invL')
+    pogc_block15 = bd.GAIN(1/P["C_i"], name='P_i_invL')
     pogc_block16 = bd.GAIN(numpy.array([1, 1, 1, 1], dtype=float), name='fan_in_fwd')
-    pogc_block17 = bd.GAIN(numpy.array([[R_i, 0, 0, 0], [0, R_i, 0, 0], [0, 0, R_i, 0], [0, 0, 0, R_i]], dtype=float), premul=True, name='Q_i_R')
+    pogc_block17 = bd.GAIN(numpy.array([[P["R_i"], 0, 0, 0], [0, P["R_i"], 0, 0], [0, 0, P["R_i"], 0], [0, 0, 0, P["R_i"]]], dtype=float), premul=True, name='Q_i_R')
     pogc_block18 = bd.SUM('+--', name='Q_i_sum')
-    pogc_block19 = bd.GAIN(numpy.array([[1/L_i, 0, 0, 0], [0, 1/L_i, 0, 0], [0, 0, 1/L_i, 0], [0, 0, 0, 1/L_i]], dtype=float), premul=True, name='Q_i_invL')
-    pogc_block20 = bd.FUNCTION(lambda v: (lambda u: l_1*(l_1*math.cos(u[0])/math.sqrt(-l_1**2*math.sin(u[0])**2 + l_2**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k0_0')
+    pogc_block19 = bd.GAIN(numpy.array([[1/P["L_i"], 0, 0, 0], [0, 1/P["L_i"], 0, 0], [0, 0, 1/P["L_i"], 0], [0, 0, 0, 1/P["L_i"]]], dtype=float), premul=True, name='Q_i_invL')
+    pogc_block20 = bd.FUNCTION(lambda v: (lambda u: P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k0_0')
     pogc_block21 = bd.PROD('**', name='crank_bwd_prod0')
-    pogc_block22 = bd.FUNCTION(lambda v: (lambda u: -l_1*(-l_1*math.cos(u[0])/math.sqrt(-l_1**2*math.sin(u[0])**2 + l_2**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k1_0')
+    pogc_block22 = bd.FUNCTION(lambda v: (lambda u: -P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k1_0')
     pogc_block23 = bd.PROD('**', name='crank_bwd_prod1')
-    pogc_block24 = bd.FUNCTION(lambda v: (lambda u: l_1*(l_1*math.cos(u[0])/math.sqrt(-l_1**2*math.sin(u[0])**2 + l_2**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k2_0')
+    pogc_block24 = bd.FUNCTION(lambda v: (lambda u: P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k2_0')
     pogc_block25 = bd.PROD('**', name='crank_bwd_prod2')
-    pogc_block26 = bd.FUNCTION(lambda v: (lambda u: -l_1*(-l_1*math.cos(u[0])/math.sqrt(-l_1**2*math.sin(u[0])**2 + l_2**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k3_0')
+    pogc_block26 = bd.FUNCTION(lambda v: (lambda u: -P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k3_0')
     pogc_block27 = bd.PROD('**', name='crank_bwd_prod3')
     pogc_block28 = bd.MUX(4, name='crank_bwd_out')
-    pogc_block29 = bd.GAIN(numpy.array([[A, 0, 0, 0], [0, A, 0, 0], [0, 0, A, 0], [0, 0, 0, A]], dtype=float), premul=True, name='piston_bwd')
+    pogc_block29 = bd.GAIN(numpy.array([[P["A"], 0, 0, 0], [0, P["A"], 0, 0], [0, 0, P["A"], 0], [0, 0, 0, P["A"]]], dtype=float), premul=True, name='piston_bwd')
     pogc_block30 = bd.SUM('++', name='lower_6')
     pogc_block31 = bd.SUM('+-', name='P_c_sum')
-    pogc_block32 = bd.GAIN(numpy.array([[1/C_c, 0, 0, 0], [0, 1/C_c, 0, 0], [0, 0, 1/C_c, 0], [0, 0, 0, 1/C_c]], dtype=float), premul=True, name='P_c_invL')
+    pogc_block32 = bd.GAIN(numpy.array([[1/P["C_c"], 0, 0, 0], [0, 1/P["C_c"], 0, 0], [0, 0, 1/P["C_c"], 0], [0, 0, 0, 1/P["C_c"]]], dtype=float), premul=True, name='P_c_invL')
     pogc_block33 = bd.GAIN(numpy.array([1, 1, 1, 1], dtype=float), name='fan_out_bwd')
-    pogc_block34 = bd.GAIN(numpy.array([[R_e, 0, 0, 0], [0, R_e, 0, 0], [0, 0, R_e, 0], [0, 0, 0, R_e]], dtype=float), premul=True, name='Q_e_R')
+    pogc_block34 = bd.GAIN(numpy.array([[P["R_e"], 0, 0, 0], [0, P["R_e"], 0, 0], [0, 0, P["R_e"], 0], [0, 0, 0, P["R_e"]]], dtype=float), premul=True, name='Q_e_R')
     pogc_block35 = bd.SUM('+--', name='Q_e_sum')
-    pogc_block36 = bd.GAIN(numpy.array([[1/L_e, 0, 0, 0], [0, 1/L_e, 0, 0], [0, 0, 1/L_e, 0], [0, 0, 0, 1/L_e]], dtype=float), premul=True, name='Q_e_invL')
+    pogc_block36 = bd.GAIN(numpy.array([[1/P["L_e"], 0, 0, 0], [0, 1/P["L_e"], 0, 0], [0, 0, 1/P["L_e"], 0], [0, 0, 0, 1/P["L_e"]]], dtype=float), premul=True, name='Q_e_invL')
     pogc_block37 = bd.GAIN(numpy.array([[1, 1, 1, 1]], dtype=float), premul=True, name='fan_out_fwd')
     pogc_block38 = bd.SUM('+-', name='P_e_sum')
-    pogc_block39 = bd.GAIN(1/C_e, name='P_e_invL')
-    pogc_block40 = bd.GAIN(R_m, name='Q_out_R')
+    pogc_block39 = bd.GAIN(1/P["C_e"], name='P_e_invL')
+    pogc_block40 = bd.GAIN(P["R_m"], name='Q_out_R')
     pogc_block41 = bd.SUM('+--', name='Q_out_sum')
-    pogc_block42 = bd.GAIN(1/L_2, name='Q_out_invL')
-    pogc_block43 = bd.GAIN(numpy.array([[A, 0, 0, 0], [0, A, 0, 0], [0, 0, A, 0], [0, 0, 0, A]], dtype=float), premul=True, name='piston_fwd')
-    pogc_block44 = bd.FUNCTION(lambda v: (lambda u: l_1*(l_1*math.cos(u[0])/math.sqrt(-l_1**2*math.sin(u[0])**2 + l_2**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_0')
-    pogc_block45 = bd.FUNCTION(lambda v: (lambda u: -l_1*(-l_1*math.cos(u[0])/math.sqrt(-l_1**2*math.sin(u[0])**2 + l_2**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_1')
-    pogc_block46 = bd.FUNCTION(lambda v: (lambda u: l_1*(l_1*math.cos(u[0])/math.sqrt(-l_1**2*math.sin(u[0])**2 + l_2**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_2')
-    pogc_block47 = bd.FUNCTION(lambda v: (lambda u: -l_1*(-l_1*math.cos(u[0])/math.sqrt(-l_1**2*math.sin(u[0])**2 + l_2**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_3')
+    pogc_block42 = bd.GAIN(1/P["L_2"], name='Q_out_invL')
+    pogc_block43 = bd.GAIN(numpy.array([[P["A"], 0, 0, 0], [0, P["A"], 0, 0], [0, 0, P["A"], 0], [0, 0, 0, P["A"]]], dtype=float), premul=True, name='piston_fwd')
+    pogc_block44 = bd.FUNCTION(lambda v: (lambda u: P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_0')
+    pogc_block45 = bd.FUNCTION(lambda v: (lambda u: -P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_1')
+    pogc_block46 = bd.FUNCTION(lambda v: (lambda u: P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_2')
+    pogc_block47 = bd.FUNCTION(lambda v: (lambda u: -P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_3')
     pogc_block48 = bd.MUX(4, name='crank_fwd_row0')
     pogc_block49 = bd.PROD('**', name='crank_fwd_prod0')
     pogc_block50 = bd.FUNCTION(lambda u: numpy.sum(u), nin=1, nout=1, name='crank_fwd_sum0')
-    pogc_block51 = bd.CONSTANT(tau_e, name='u_tau_e')
+    pogc_block51 = bd.CONSTANT(P["tau_e"], name='u_tau_e')
     pogc_block52 = bd.SUM('+-', name='omega_m_sum')
-    pogc_block53 = bd.GAIN(1/J_m, name='omega_m_invL')
+    pogc_block53 = bd.GAIN(1/P["J_m"], name='omega_m_invL')
     pogc_block54 = bd.FUNCTION(lambda v: (lambda u: u[0])(numpy.ravel(v)), nin=1, nout=1, name='theta_rate')
     pogc_block55 = bd.NULL(1, name='out_Q_in')
     pogc_block56 = bd.NULL(1, name='out_P_i')
@@ -190,9 +197,9 @@ def build():
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10):
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
     """Simulate; returns bdsim's result (t, x with names in xnames)."""
-    bd, sim = build()
+    bd, sim = build(**overrides)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

@@ -2,34 +2,41 @@
 """The POG scheme `msd` (from models/msd.pog) as a bdsim block diagram.
 
     python msd_bdsim.py              # runs 1 s and prints the final states
-    import msd_bdsim as m; bd, sim = m.build(); out = m.run(t_end=1.0)
+    import msd_bdsim as m; out = m.run(t_end=1.0, m=...)
 """
 
 import math
 
 import numpy
 
-# parameters and inputs at the model's defaults
-m = 1  # mass
-c = 2/5  # damping
-k = 4  # stiffness
-F = 1  # input
+# parameters and inputs at the model's defaults; change them here or in `run(**overrides)`
+DEFAULTS = {
+    "m": 1,  # mass
+    "c": 2/5,  # damping
+    "k": 4,  # stiffness
+    "F": 1,  # input
+}
 
 
-def build():
+def build(**overrides):
     import bdsim
+
+    unknown = sorted(set(overrides) - set(DEFAULTS))
+    if unknown:
+        raise KeyError(f"unknown parameter(s) {unknown}")
+    P = {**DEFAULTS, **overrides}
 
     sim = bdsim.BDSim(graphics=False, progress=False, sysargs=False, quiet=True, toolboxes=False)
     bd = sim.blockdiagram()
     pogc_block0 = bd.INTEGRATOR(x0=0, name='v')
     pogc_block1 = bd.INTEGRATOR(x0=0, name='F_k')
-    pogc_block2 = bd.CONSTANT(F, name='u_F')
-    pogc_block3 = bd.GAIN(c, name='v_R')
+    pogc_block2 = bd.CONSTANT(P["F"], name='u_F')
+    pogc_block3 = bd.GAIN(P["c"], name='v_R')
     pogc_block4 = bd.SUM('+--', name='v_sum')
-    pogc_block5 = bd.GAIN(1/m, name='v_invL')
+    pogc_block5 = bd.GAIN(1/P["m"], name='v_invL')
     pogc_block6 = bd.CONSTANT(0, name='zero')
     pogc_block7 = bd.SUM('+-', name='F_k_sum')
-    pogc_block8 = bd.GAIN(k, name='F_k_invL')
+    pogc_block8 = bd.GAIN(P["k"], name='F_k_invL')
     pogc_block9 = bd.NULL(1, name='out_v')
     pogc_block10 = bd.NULL(1, name='out_F_k')
     bd.connect(pogc_block0[0], pogc_block3[0])
@@ -48,9 +55,9 @@ def build():
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10):
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
     """Simulate; returns bdsim's result (t, x with names in xnames)."""
-    bd, sim = build()
+    bd, sim = build(**overrides)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

@@ -2,34 +2,41 @@
 """The POG scheme `rlc` (from models/rlc.pog) as a bdsim block diagram.
 
     python rlc_bdsim.py              # runs 1 s and prints the final states
-    import rlc_bdsim as m; bd, sim = m.build(); out = m.run(t_end=1.0)
+    import rlc_bdsim as m; out = m.run(t_end=1.0, R=...)
 """
 
 import math
 
 import numpy
 
-# parameters and inputs at the model's defaults
-R = 10  # series resistance
-L = 1/10  # inductance
-C = 1/1000  # capacitance
-V = 1  # input
+# parameters and inputs at the model's defaults; change them here or in `run(**overrides)`
+DEFAULTS = {
+    "R": 10,  # series resistance
+    "L": 1/10,  # inductance
+    "C": 1/1000,  # capacitance
+    "V": 1,  # input
+}
 
 
-def build():
+def build(**overrides):
     import bdsim
+
+    unknown = sorted(set(overrides) - set(DEFAULTS))
+    if unknown:
+        raise KeyError(f"unknown parameter(s) {unknown}")
+    P = {**DEFAULTS, **overrides}
 
     sim = bdsim.BDSim(graphics=False, progress=False, sysargs=False, quiet=True, toolboxes=False)
     bd = sim.blockdiagram()
     pogc_block0 = bd.INTEGRATOR(x0=0, name='i')
     pogc_block1 = bd.INTEGRATOR(x0=0, name='v')
-    pogc_block2 = bd.CONSTANT(V, name='u_V')
-    pogc_block3 = bd.GAIN(R, name='i_R')
+    pogc_block2 = bd.CONSTANT(P["V"], name='u_V')
+    pogc_block3 = bd.GAIN(P["R"], name='i_R')
     pogc_block4 = bd.SUM('+--', name='i_sum')
-    pogc_block5 = bd.GAIN(1/L, name='i_invL')
+    pogc_block5 = bd.GAIN(1/P["L"], name='i_invL')
     pogc_block6 = bd.CONSTANT(0, name='zero')
     pogc_block7 = bd.SUM('+-', name='v_sum')
-    pogc_block8 = bd.GAIN(1/C, name='v_invL')
+    pogc_block8 = bd.GAIN(1/P["C"], name='v_invL')
     pogc_block9 = bd.NULL(1, name='out_i')
     pogc_block10 = bd.NULL(1, name='out_v')
     bd.connect(pogc_block0[0], pogc_block3[0])
@@ -48,9 +55,9 @@ def build():
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10):
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
     """Simulate; returns bdsim's result (t, x with names in xnames)."""
-    bd, sim = build()
+    bd, sim = build(**overrides)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

@@ -25,9 +25,12 @@ from .syntax import KEYWORDS
 C_KEYWORDS = frozenset("""auto break case char const continue default do double else enum extern float for
 goto if inline int long register restrict return short signed sizeof static struct switch typedef union
 unsigned void volatile while _Bool _Complex _Imaginary NAN INFINITY main errno""".split())
+# Names become MATLAB and Scilab workspace variables in the block diagrams, too.
+MATLAB_SCILAB_KEYWORDS = frozenset("""end function endfunction persistent otherwise elseif classdef parfor spmd
+methods properties events enumeration then select""".split())
 ATTRIBUTE_WORDS = frozenset({"across", "through", "positive", "nonnegative", "real"})
 RESERVED = (KEYWORDS | C_KEYWORDS | frozenset(keyword.kwlist) | BUILTIN_FUNCTIONS | frozenset(BUILTIN_CONSTANTS)
-            | ATTRIBUTE_WORDS)
+            | ATTRIBUTE_WORDS | MATLAB_SCILAB_KEYWORDS)
 
 PARAM_SIGNS = {"positive": {"positive": True}, "nonnegative": {"nonnegative": True}, "real": {"real": True}}
 SIGNAL_KINDS = ("across", "through")

@@ -97,9 +97,20 @@ def simulink_context(diagram: Diagram, banner_mdl: str, banner_m: str) -> dict:
                 inputs=[(name, matlab(value)) for name, value in diagram.inputs])
 
 
+def _in_table(diagram: Diagram, value):
+    """Parameters and inputs read from the script's table `P`, so no model name shadows a name of the script."""
+    names = {name for name, _, _ in diagram.params} | {name for name, _ in diagram.inputs}
+    value = sp.sympify(value) if not is_matrix(value) else value
+    mapping = {s: sp.Symbol(f'P["{s.name}"]') for s in value.free_symbols if s.name in names}
+    return value.xreplace(mapping)
+
+
 def bdsim_context(diagram: Diagram, banner: str) -> dict:
     blocks = []
+    from dataclasses import replace
     for block in diagram.blocks:
+        if block.value is not None:
+            block = replace(block, value=_in_table(diagram, block.value))
         if block.kind == "constant":
             call = f"bd.CONSTANT({python(block.value)}, name={block.name!r})"
         elif block.kind == "clock":
