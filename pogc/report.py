@@ -127,6 +127,13 @@ class Report:
 
 # ---- structure --------------------------------------------------------------------
 
+def _uniform(value):
+    """A scalar for `c * I` (the same coefficient on every element of a vector block), else the value."""
+    if is_matrix(value) and value.rows == value.cols and value == value[0, 0] * sp.eye(value.rows):
+        return value[0, 0]
+    return value
+
+
 def _as_matrix(value) -> sp.Matrix:
     return sp.Matrix(value) if is_matrix(value) else sp.Matrix([[value]])
 
@@ -138,7 +145,7 @@ def _stored(model: Model) -> tuple[StoredEnergy, ...]:
         L = _as_matrix(block.arg("L").value)
         x = sp.Matrix(block.symbols)
         per_element = tuple(sp.expand(x[i] * (L.row(i) * x)[0] / 2) for i in range(block.dim))
-        result.append(StoredEnergy(block.name, block.doc, block.unit, block.arg("L").value,
+        result.append(StoredEnergy(block.name, block.doc, block.unit, _uniform(block.arg("L").value),
                                    (state_block.left, state_block.right), tuple(s.name for s in block.symbols),
                                    sp.Add(*per_element), per_element))
     return tuple(result)
@@ -174,8 +181,8 @@ def _dissipations(model: Model) -> tuple[Dissipation, ...]:
             R = _as_matrix(resistance.value)
             x = sp.Matrix(block.symbols)
             power = sp.expand((x.T * R * x)[0])
-            result.append(Dissipation(block.name, "resistance", (element.left, element.right), resistance.value,
-                                      power, _sign(R, defaults)))
+            result.append(Dissipation(block.name, "resistance", (element.left, element.right),
+                                      _uniform(resistance.value), power, _sign(R, defaults)))
         else:
             drive = sp.Matrix(signals[element.left].upper) - sp.Matrix(signals[element.right].lower)
             if block.arg("G") is not None:
@@ -184,7 +191,7 @@ def _dissipations(model: Model) -> tuple[Dissipation, ...]:
                 R = _as_matrix(block.arg("R").value)
                 G = R.inv() if R.shape != (1, 1) else sp.Matrix([[1 / R[0, 0]]])
             power = sp.expand((drive.T * G * drive)[0])
-            coefficient = G[0, 0] if G.shape == (1, 1) else sp.ImmutableMatrix(G)
+            coefficient = G[0, 0] if G.shape == (1, 1) else _uniform(sp.ImmutableMatrix(G))
             result.append(Dissipation(block.name, "static block", (element.left, element.right), coefficient,
                                       power, _sign(G, defaults)))
     return tuple(result)

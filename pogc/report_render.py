@@ -110,7 +110,9 @@ def view(report: Report, style: str) -> dict:
         "name": model.name, "doc": model.doc, "file": model.file,
         "states": ", ".join(model.states), "inputs": ", ".join(model.inputs),
         "stored": [dict(block=s.block, doc=s.doc, unit=s.unit, coefficient=e(s.coefficient),
-                        sections=_sections(s.sections), expression=e(s.expression)) for s in report.stored],
+                        sections=_sections(s.sections), expression=e(s.expression),
+                        elements=[dict(state=name, expression=e(term)) for name, term in zip(s.states, s.per_element)]
+                        if len(s.states) > 1 else []) for s in report.stored],
         "stored_total": e(model.energy),
         "dissipations": [dict(element=d.element, kind=d.kind, coefficient=e(d.coefficient), expression=e(d.expression),
                               sections=_sections(d.sections), sign=SIGNS[d.sign]) for d in report.dissipations],
