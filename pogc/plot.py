@@ -8,8 +8,21 @@ from .simulate import Trajectory
 
 
 def default_groups(model, limit: int = 4) -> list[str]:
-    """The first dynamic blocks of the scheme (a vector block is one panel)."""
-    return [b.name for b in model.space.blocks][:limit]
+    """Main states: the first two blocks, the first vector block storing an across variable, the last block.
+
+    For the engine: Q_in, P_i, the cylinder pressures P_c and the shaft speed omega_m.
+    """
+    blocks = [model.checked.block(b.name) for b in model.space.blocks]
+    vectors = [b for b in blocks if b.dim > 1]
+    across = [b for b in vectors if b.state_kind == "across"] or vectors
+    picked = blocks[:2] + across[:1] + blocks[-1:]
+    names = list(dict.fromkeys(b.name for b in picked))
+    for block in blocks:
+        if len(names) >= min(limit, len(blocks)):
+            break
+        if block.name not in names:
+            names.append(block.name)
+    return names[:limit]
 
 
 def _columns_for(group: str, trajectory: Trajectory) -> list[str]:

@@ -112,3 +112,9 @@ def test_simulate_never_overwrites_a_file_it_did_not_write(tmp_path, capsys):
     ours = tmp_path / "ours.csv"
     for _ in range(2):  # its own output it may replace
         assert main(["simulate", "models/rlc.pog", "--t-end", "0.01", "--dt", "1e-3", "--csv", str(ours)]) == 0
+
+
+def test_default_plot_shows_the_engines_main_states():
+    import pogc
+    from pogc.plot import default_groups
+    assert default_groups(pogc.load(ROOT / "models" / "engine.pog")) == ["Q_in", "P_i", "P_c", "omega_m"]
