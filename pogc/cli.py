@@ -16,7 +16,7 @@ from pathlib import Path
 from .formats import FORMATS
 from .pipeline import compile_source, read_source
 from .render import TARGETS, render_all
-from .writer import stale_files, write_files, write_output
+from .writer import check_output, stale_files, write_files, write_output
 
 EXAMPLES = {
     "diagram": "example:\n  pogc diagram models/engine.pog -o engine_scheme.svg",
@@ -191,6 +191,11 @@ def run_report(args) -> int:
             raise PogError([Diagnostic("P502", "`--simulate` needs `--t-end` and `--dt`", None,
                                        hints=("for example `--simulate --t-end 1 --dt 1e-4`",))])
         _check_steps(args.t_end, args.dt, args.every)
+    for path in (args.csv, args.plot):
+        if path:
+            check_output(Path(path))
+    for path in outputs:
+        check_output(Path(path))
     model = _compile(args.file, _settings(args.set))
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd())
     report = analyse(model)
@@ -248,6 +253,9 @@ def run_simulate(args) -> int:
     from .simulate import simulate
 
     _check_steps(args.t_end, args.dt, args.every)
+    for path in (args.csv, args.plot):
+        if path:
+            check_output(Path(path))
     model = _compile(args.file, _settings(args.set))
     names = model.inputs + tuple(model.params)
     signals = parse_assignments(args.input, names, Path.cwd())
