@@ -191,9 +191,6 @@ def run_report(args) -> int:
             raise PogError([Diagnostic("P502", "`--simulate` needs `--t-end` and `--dt`", None,
                                        hints=("for example `--simulate --t-end 1 --dt 1e-4`",))])
         _check_steps(args.t_end, args.dt, args.every)
-    for path in (args.csv, args.plot):
-        if path:
-            check_output(Path(path))
     for path in outputs:
         check_output(Path(path))
     model = _compile(args.file, _settings(args.set))
