@@ -58,7 +58,7 @@ def baseline(n: int) -> float:
     X = sp.Matrix(x)
     energy = sp.expand((X.T * L * X)[0] / 2)
     dissipation = sp.expand((X.T * A_s * X)[0])
-    assert energy != 0 and dissipation != 0
+    assert energy != 0 and dissipation != 0 and A_w.T == -A_w
     return time.perf_counter() - start
 
 

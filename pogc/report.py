@@ -246,7 +246,6 @@ def _sources(model: Model) -> tuple[tuple[str, sp.Expr], ...]:
 
 
 def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
-    defaults = model.defaults
     # L > 0: every block's energy coefficient, by Sylvester's criterion under the assumptions
     energy_status = PROVEN
     for state_block in model.space.blocks:

@@ -9,7 +9,6 @@ from __future__ import annotations
 import html
 import io
 
-import numpy as np
 import sympy as sp
 
 from .formats import readable

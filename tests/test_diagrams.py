@@ -71,11 +71,8 @@ def test_matlab_build_script_adds_the_same_blocks_and_lines_as_the_mdl(stem):
 
 
 def _bdsim_available():
-    try:
-        import bdsim  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    import importlib.util
+    return importlib.util.find_spec("bdsim") is not None
 
 
 @pytest.mark.skipif(not _bdsim_available(), reason="bdsim is not installed (pip install bdsim)")

@@ -1,9 +1,6 @@
 """Property tests: the parser never crashes, and passive schemes give passive state spaces."""
 
-from pathlib import Path
-
 import numpy as np
-import pytest
 import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -66,7 +63,7 @@ def passive_scheme(draw):
     """A random chain of dynamic, static and connection blocks, with parallel branches,
     all coefficients positive: a passive POG scheme."""
     lines = ["model random"]
-    blocks, chain = [], []
+    blocks = []
     count = draw(st.integers(1, 7))
     params = 0
 
@@ -99,7 +96,7 @@ def passive_scheme(draw):
     if "dynamic" not in kinds:
         kinds[0] = "dynamic"
     sections = list(range(1, count + 2))
-    chain = [f"(1)"]
+    chain = ["(1)"]
     for kind, section in zip(kinds, sections[1:]):
         chain.append(block(kind))
         chain.append(f"({section})")
