@@ -92,6 +92,11 @@ class Input:
     def value(self) -> Value:
         return self.symbols[0] if self.dim == 1 else sp.ImmutableMatrix(self.symbols)
 
+    @property
+    def default_entries(self) -> tuple[sp.Expr, ...]:
+        """The default of each entry, as expressions (of the parameters)."""
+        return tuple(self.default) if is_matrix(self.default) else (self.default,)
+
 
 @dataclass(frozen=True)
 class Arg:

@@ -119,8 +119,7 @@ def blocks_of(model: Model) -> dict[str, list]:
     for output in model.checked.outputs:
         named.extend(list(output.value) if is_matrix(output.value) else [output.value])
     supplied = sp.Add(*[a * b for a, b in zip(y, u)]) if u.rows else sp.Integer(0)
-    inputs = {s: (i.default[k] if is_matrix(i.default) else i.default)
-              for i in model.checked.inputs for k, s in enumerate(i.symbols)}
+    inputs = {s: d for i in model.checked.inputs for s, d in zip(i.symbols, i.default_entries)}
     initial = [sp.sympify(v).xreplace(inputs) for v in list(space.initial) + list(space.kinematic_initial)]
     return {
         "f": list(f) + rates,
@@ -147,8 +146,8 @@ def spec_for(model: Model, language: str) -> SimulatorSpec:
     for output in checked.outputs:
         dim = output.value.shape[0] if is_matrix(output.value) else 1
         outputs += (output.name,) if dim == 1 else tuple(f"{output.name}[{k}]" for k in range(dim))
-    input_defaults = tuple(_float_literal(i.default[k] if is_matrix(i.default) else i.default.xreplace(
-        {p.symbol: p.default for p in checked.params})) for i in checked.inputs for k in range(i.dim))
+    input_defaults = tuple(_float_literal(d.xreplace(checked.defaults)) for i in checked.inputs
+                           for d in i.default_entries)
     return SimulatorSpec(
         model=model.name, doc=model.doc, source=model.file,
         states=model.states, kinematic=model.kinematic_states, inputs=model.inputs,

@@ -90,6 +90,24 @@ def _scaled(gain: sp.MatrixBase, form: Form) -> Form:
     return {key: sp.ImmutableMatrix(gain * coefficient) for key, coefficient in form.items()}
 
 
+def source_coefficients(block: Block, inputs) -> dict[str, sp.ImmutableMatrix]:
+    """The coefficient matrix of each input entering a block's summation (`source = ...`).
+
+    Linearity in the inputs was checked with the model, so derivatives give the coefficients.
+    """
+    source = block.arg("source")
+    if source is None:
+        return {}
+    entries = list(source.value) if is_matrix(source.value) else [source.value]
+    found = {}
+    for model_input in inputs:
+        coefficient = sp.ImmutableMatrix(block.dim, model_input.dim,
+                                         lambda i, j: sp.diff(entries[i], model_input.symbols[j]))
+        if any(c != 0 for c in coefficient):
+            found[model_input.name] = coefficient
+    return found
+
+
 class _Deriver:
     def __init__(self, graph: Graph):
         self.graph = graph
@@ -242,18 +260,7 @@ class _Deriver:
     # ---- sources inside a summation ---------------------------------------------
 
     def source_form(self, block: Block) -> Form:
-        """The inputs entering a block's summation; linearity was checked with the model."""
-        source = block.arg("source")
-        if source is None:
-            return {}
-        entries = list(source.value) if is_matrix(source.value) else [source.value]
-        form: Form = {}
-        for model_input in self.model.inputs:
-            coefficient = sp.ImmutableMatrix(block.dim, model_input.dim,
-                                             lambda i, j: sp.diff(entries[i], model_input.symbols[j]))
-            if any(c != 0 for c in coefficient):
-                form[("u", model_input.name)] = coefficient
-        return form
+        return {("u", name): c for name, c in source_coefficients(block, self.model.inputs).items()}
 
     # ---- checks at the defaults -------------------------------------------------
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from .derive import source_coefficients
 from .expressions import TIME, is_matrix
 from .model import Model
 
@@ -297,17 +298,12 @@ class _Builder:
                                       position=self.place(element.left, 2, 2), label="R"))
             self.connect((element.name, 1), feedback, 1)
             signals.append((feedback, 1, -1))
-        source = block.arg("source")
-        if source is not None:
-            for model_input in self.model.checked.inputs:
-                entries = list(source.value) if is_matrix(source.value) else [source.value]
-                coefficient = sp.Matrix(dim, model_input.dim, lambda i, j: sp.diff(entries[i], model_input.symbols[j]))
-                if any(c != 0 for c in coefficient):
-                    gain = self.add(Block(self.unique(f"{element.name}_src_{model_input.name}"), "gain", 1, dim,
-                                          coefficient[0, 0] if coefficient.shape == (1, 1) else coefficient,
-                                          position=self.place(element.left, 0, 2)))
-                    self.connect(self.source(model_input.name), gain, 1)
-                    signals.append((gain, 1, 1))
+        for name, coefficient in source_coefficients(block, self.model.checked.inputs).items():
+            gain = self.add(Block(self.unique(f"{element.name}_src_{name}"), "gain", 1, dim,
+                                  coefficient[0, 0] if coefficient.shape == (1, 1) else coefficient,
+                                  position=self.place(element.left, 0, 2)))
+            self.connect(self.source(name), gain, 1)
+            signals.append((gain, 1, 1))
         total = self.add(Block(self.unique(f"{element.name}_sum"), "sum", len(signals), dim,
                                signs="".join("+" if s == 1 else "-" for _, _, s in signals),
                                position=self.place(element.left, 1, 0)))

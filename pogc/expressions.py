@@ -56,6 +56,16 @@ def describe_shape(value) -> str:
     return f"a {rows}x{cols} matrix"
 
 
+def uniform_scalar(value):
+    """`c` for `c * I` (the same coefficient on every element), the value itself for a scalar, else None."""
+    if not is_matrix(value):
+        return value
+    rows, cols = value.shape
+    if rows != cols or value != value[0, 0] * sp.eye(rows):
+        return None
+    return value[0, 0]
+
+
 def normalise(value):
     if is_matrix(value):
         if value.shape == (1, 1):

@@ -11,7 +11,7 @@ import json
 import sympy as sp
 from sympy.printing.str import StrPrinter
 
-from .expressions import is_matrix
+from .expressions import is_matrix, uniform_scalar
 from .model import Model
 
 
@@ -138,8 +138,8 @@ def to_json(model: Model) -> str:
         "params": {p.name: {"default": expr_text(p.default), "sign": p.sign, "unit": p.unit, "doc": p.doc}
                    for p in checked.params},
         "inputs": [{"name": s.name, "block": i.name, "kind": i.kind, "unit": i.unit, "doc": i.doc,
-                    "default": expr_text(i.default[k] if is_matrix(i.default) else i.default)}
-                   for i in checked.inputs for k, s in enumerate(i.symbols)],
+                    "default": expr_text(d)}
+                   for i in checked.inputs for s, d in zip(i.symbols, i.default_entries)],
         "states": list(model.states),
         "kinematic": {name: expr_text(rate) for name, rate in model.kinematic.items()},
         "initial": {name: expr_text(value) for name, value in model.initial.items()},
@@ -186,18 +186,6 @@ def _is_zero(block) -> bool:
     return all(v == 0 for v in block)
 
 
-def _uniform_diagonal(block):
-    rows, cols = block.shape
-    if rows != cols:
-        return None
-    value = block[0, 0]
-    for i in range(rows):
-        for j in range(cols):
-            if block[i, j] != (value if i == j else 0):
-                return None
-    return value
-
-
 def named_factor(block, named) -> tuple[sp.Expr, str, bool] | None:
     """`block == factor * M` (or `M'`) for a named matrix `M`: (factor, name, transposed)."""
     for name, value in named:
@@ -227,7 +215,7 @@ def _block_latex(block, label: str, named) -> str:
         return _latex(block[0, 0])
     if _is_zero(block):
         return "0"
-    diagonal = _uniform_diagonal(block)
+    diagonal = uniform_scalar(block)
     if diagonal is not None:
         return _scaled_latex(diagonal, f"\\mathbf{{I}}_{{{label}}}")
     found = _match_named(block, named)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import sympy as sp
 
-from .expressions import TIME, is_matrix
+from .expressions import TIME, is_matrix, uniform_scalar
 from .model import Model
 
 PROVEN, DEFAULTS, NOT = "proven", "defaults", "not"
@@ -128,10 +128,9 @@ class Report:
 # ---- structure --------------------------------------------------------------------
 
 def _uniform(value):
-    """A scalar for `c * I` (the same coefficient on every element of a vector block), else the value."""
-    if is_matrix(value) and value.rows == value.cols and value == value[0, 0] * sp.eye(value.rows):
-        return value[0, 0]
-    return value
+    """The coefficient of a vector block as `c` when it is `c * I`."""
+    scalar = uniform_scalar(value)
+    return value if scalar is None else scalar
 
 
 def _as_matrix(value) -> sp.Matrix:
@@ -282,8 +281,7 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
 def _operating_point(model: Model) -> dict:
     """Defaults, the initial state, t = 0, inputs at their defaults."""
     point = dict(model.defaults)
-    inputs = {s: (i.default[k] if is_matrix(i.default) else i.default)
-              for i in model.checked.inputs for k, s in enumerate(i.symbols)}
+    inputs = {s: d for i in model.checked.inputs for s, d in zip(i.symbols, i.default_entries)}
     point.update({s: sp.sympify(v).xreplace(model.defaults) for s, v in inputs.items()})
     z = list(model.space.states) + [s for s, _ in model.space.kinematic]
     values = list(model.space.initial) + list(model.space.kinematic_initial)
@@ -359,8 +357,8 @@ def with_simulation(report: Report, target: str, t_end: float, dt: float, method
     times = trajectory.column("t")
     z_names = model.states + model.kinematic_states
     Z = np.array([trajectory.column(n) for n in z_names])
-    defaults_u = [float(sp.sympify(i.default[k] if is_matrix(i.default) else i.default).xreplace(model.defaults))
-                  for i in model.checked.inputs for k in range(i.dim)]
+    defaults_u = [float(sp.sympify(d).xreplace(model.defaults)) for i in model.checked.inputs
+                  for d in i.default_entries]
     U = np.array([[signals[n](t) if n in signals else d for t in times] for n, d in zip(model.inputs, defaults_u)])
     P = np.array([[signals[p.name](t) if p.name in signals else float(p.default) for t in times]
                   for p in model.checked.params])

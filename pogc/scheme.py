@@ -17,7 +17,7 @@ from html import escape
 
 import sympy as sp
 
-from .expressions import is_matrix
+from .expressions import is_matrix, uniform_scalar
 from .formats import named_factor, readable
 from .model import Model
 
@@ -45,17 +45,13 @@ def _gain_label(model: Model, gain: sp.Expr) -> str:
 
 def _transfer(model: Model, block) -> str:
     if block.kind == "dynamic":
-        L = block.arg("L").value
+        L = uniform_scalar(block.arg("L").value)
+        storage = "L s" if L is None else _text(L * sp.Symbol("s"))
         R = block.arg("R")
-        l_text = _text(L[0, 0] if is_matrix(L) and L.is_diagonal() and len(set(L.diagonal())) == 1 else L)
-        r_text = "" if R is None else _text(R.value[0, 0] if is_matrix(R.value) and R.value.is_diagonal() and
-                                            len(set(R.value.diagonal())) == 1 else R.value)
-        s_symbol = sp.Symbol("s")
-        l_value = sp.sympify(l_text if isinstance(L, str) else (L[0, 0] if is_matrix(L) and L.is_diagonal()
-                                                                  and len(set(L.diagonal())) == 1 else L))
-        storage = _text(l_value * s_symbol) if not is_matrix(l_value) else f"{l_text} s"
-        denominator = storage + (f" + {r_text}" if r_text and r_text != "0" else "")
-        return f"1/({denominator})"
+        resistance = None if R is None else uniform_scalar(R.value)
+        if R is not None and resistance is None:
+            return f"1/({storage} + R)"
+        return f"1/({storage})" if resistance in (None, 0) else f"1/({storage} + {_text(resistance)})"
     if block.arg("G") is not None:
         return _text(block.arg("G").value)
     return f"1/{_text(block.arg('R').value)}"
