@@ -5,7 +5,7 @@
     >>> engine.L, engine.A, engine.B
 """
 
-from .diagnostics import Diagnostic, PogError, Span
+from .language.diagnostics import Diagnostic, PogError, Span
 from .model import Model
 from .pipeline import compile_source, load
 

@@ -10,12 +10,12 @@ import re
 import sys
 from fractions import Fraction
 
-from .diagnostics import Diagnostic, PogError, render_json
+from .language.diagnostics import Diagnostic, PogError, render_json
 from pathlib import Path
 
-from .formats import FORMATS
+from .targets.state_space import FORMATS
 from .pipeline import compile_source, read_source
-from .render import TARGETS, render_all
+from .targets import TARGETS, render_all
 from .writer import check_output, stale_files, write_files, write_output
 
 EXAMPLES = {
@@ -153,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run_diagram(args) -> int:
-    from .scheme import draw_scheme
+    from .targets.scheme import draw_scheme
     model = _compile(args.file, _settings(args.set))
     write_output(Path(args.output), draw_scheme(model, f"pogc diagram {args.file} -o {args.output}"))
     print(f"wrote {args.output}")
@@ -176,8 +176,8 @@ def _report_command(args) -> str:
 
 
 def run_report(args) -> int:
-    from .report import analyse, with_simulation
-    from .report_render import render_report
+    from .report.analysis import analyse, with_simulation
+    from .report.view import render_report
     from .signals import parse_assignments
 
     formats = {".txt": "text", ".md": "md", ".html": "html", ".htm": "html"}
@@ -245,7 +245,7 @@ def _positive(value: float, option: str) -> None:
 
 
 def run_simulate(args) -> int:
-    from .plot import plot
+    from .report.plots import plot
     from .signals import parse_assignments
     from .simulate import simulate
 

@@ -8,10 +8,10 @@ from typing import Mapping
 
 import sympy as sp
 
-from .check import CheckedModel
-from .derive import StateSpace
-from .expressions import UserFunction
-from .lower import Graph
+from .language.check import CheckedModel
+from .language.derive import StateSpace
+from .language.expressions import UserFunction
+from .language.lower import Graph
 
 
 @dataclass(frozen=True)

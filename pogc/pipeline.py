@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping
 
-from .check import check
-from .derive import derive
-from .diagnostics import Diagnostic, PogError
-from .lower import lower
+from .language.check import check
+from .language.derive import derive
+from .language.diagnostics import Diagnostic, PogError
+from .language.lower import lower
 from .model import Model
-from .syntax import parse
+from .language.syntax import parse
 
 
 def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None) -> Model:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
-from .diagnostics import Diagnostic, PogError
+from .language.diagnostics import Diagnostic, PogError
 
 KINDS = ("step", "ramp", "pwl", "csv")
 

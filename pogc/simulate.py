@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .diagnostics import Diagnostic, PogError
+from .language.diagnostics import Diagnostic, PogError
 from .model import Model
-from .render import render
+from .targets import render
 from .signals import Signal
 
 METHODS = ("rk4", "midpoint", "adaptive")

@@ -6,8 +6,8 @@ import os
 import tempfile
 from pathlib import Path
 
-from .diagnostics import Diagnostic, PogError
-from .render import is_generated
+from .language.diagnostics import Diagnostic, PogError
+from .targets import is_generated
 
 
 def _umask_mode() -> int:

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import pogc
-from pogc.diagnostics import CODES, Diagnostic, PogError, render_all
+from pogc.language.diagnostics import CODES, Diagnostic, PogError, render_all
 
 INVALID = Path(__file__).parent / "invalid"
 MARK = re.compile(r"#\s*error:\s*(P\d{3})")

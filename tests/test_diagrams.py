@@ -8,8 +8,8 @@ import sympy as sp
 
 import pogc
 from conftest import MODELS
-from pogc.diagram import build_diagram
-from pogc.render import render
+from pogc.targets.block_diagram import build_diagram
+from pogc.targets import render
 from pogc.simulate import simulate_python
 from support.blocks import BlockSystem
 from support.mdl import blocks_and_lines, parse_mdl, system_of, to_block_system
@@ -111,7 +111,7 @@ def test_diagram_has_the_papers_three_kinds_of_block_per_dynamic_element():
 def test_scheme_drawing_is_valid_svg_with_every_section_and_block(stem):
     import xml.etree.ElementTree as ET
 
-    from pogc.scheme import draw_scheme
+    from pogc.targets.scheme import draw_scheme
     model = pogc.load(MODELS / f"{stem}.pog")
     svg = draw_scheme(model)
     root = ET.fromstring(svg)
@@ -127,7 +127,7 @@ def test_scheme_drawing_is_valid_svg_with_every_section_and_block(stem):
 def test_engine_scheme_has_the_mechanical_branch_below_the_cylinders():
     import xml.etree.ElementTree as ET
 
-    from pogc.scheme import draw_scheme
+    from pogc.targets.scheme import draw_scheme
     root = ET.fromstring(draw_scheme(pogc.load(MODELS / "engine.pog")))
     position = {t.text: (float(t.get("x")), float(t.get("y"))) for t in root.iter("{http://www.w3.org/2000/svg}text")}
     assert position["piston (gyrator)"][1] > position["P_c[n]"][1] + 150  # a row below

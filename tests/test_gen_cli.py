@@ -116,5 +116,5 @@ def test_simulate_never_overwrites_a_file_it_did_not_write(tmp_path, capsys):
 
 def test_default_plot_shows_the_engines_main_states():
     import pogc
-    from pogc.plot import default_groups
+    from pogc.report.plots import default_groups
     assert default_groups(pogc.load(ROOT / "models" / "engine.pog")) == ["Q_in", "P_i", "P_c", "omega_m"]

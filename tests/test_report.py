@@ -12,7 +12,7 @@ import pogc
 from conftest import MODELS, ROOT
 from pogc.cli import main
 from pogc.report import DEFAULTS, NOT, PROVEN, analyse, with_simulation
-from pogc.report_render import render_report
+from pogc.report.view import render_report
 from pogc.signals import Signal
 
 P, R = dict(positive=True), dict(real=True)

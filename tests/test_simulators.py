@@ -211,7 +211,7 @@ def test_c_driver_rejects_bad_options(engine):
 def test_a_batch_of_parameter_sets_equals_single_runs(tmp_path):
     import importlib.util
 
-    from pogc.render import render
+    from pogc.targets import render
     model = pogc.load(MODELS / "drivetrain.pog")
     (name, text), = render(model, "python").items()
     (tmp_path / name).write_text(text)

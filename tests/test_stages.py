@@ -3,10 +3,10 @@
 import pytest
 import sympy as sp
 
-from pogc import ast
-from pogc.check import check
-from pogc.lower import lower
-from pogc.syntax import _statement_chunks, parse
+from pogc.language import ast
+from pogc.language.check import check
+from pogc.language.lower import lower
+from pogc.language.syntax import _statement_chunks, parse
 
 # ---- parse -----------------------------------------------------------------
 

@@ -11,8 +11,8 @@ import json
 import sympy as sp
 from sympy.printing.str import StrPrinter
 
-from .expressions import is_matrix, uniform_scalar
-from .model import Model
+from ..language.expressions import is_matrix, uniform_scalar
+from ..model import Model
 
 
 # ---- expressions as text ------------------------------------------------------

@@ -17,9 +17,9 @@ from html import escape
 
 import sympy as sp
 
-from .expressions import is_matrix, uniform_scalar
-from .formats import named_factor, readable
-from .model import Model
+from ..language.expressions import is_matrix, uniform_scalar
+from .state_space import named_factor, readable
+from ..model import Model
 
 ROW = 230  # vertical distance between chains
 GAP = 60  # distance between the upper and the lower line

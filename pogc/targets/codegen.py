@@ -19,8 +19,8 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from .expressions import TIME, is_matrix
-from .model import Model
+from ..language.expressions import TIME, is_matrix
+from ..model import Model
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """The abstract syntax of a `.pog` file: frozen dataclasses, each with its span.
 
-Built by `pogc.syntax` from lark's parse tree; nothing here knows about sympy.
+Built by `pogc.language.syntax` from lark's parse tree; nothing here knows about sympy.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 
-from .simulate import Trajectory
+from ..simulate import Trajectory
 
 
 def default_groups(model, limit: int = 4) -> list[str]:

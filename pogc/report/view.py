@@ -11,9 +11,9 @@ import io
 
 import sympy as sp
 
-from .formats import readable
-from .render import environment
-from .report import DEFAULTS, NOT, PROVEN, Report
+from ..targets.state_space import readable
+from ..targets import environment
+from .analysis import DEFAULTS, NOT, PROVEN, Report
 
 VERDICTS = {PROVEN: "passive (proven under the parameter assumptions)",
             DEFAULTS: "passive at the defaults (not proven)",
@@ -139,14 +139,14 @@ def view(report: Report, style: str) -> dict:
         "units": units,
     }
     if style == "html":
-        from .scheme import draw_scheme
+        from ..targets.scheme import draw_scheme
         scheme = draw_scheme(model)
         data["scheme"] = scheme[scheme.index("<svg"):]
         data["matrices"] = [("L", _matrix_html(model.L, model.states, model.states)),
                             ("A", _matrix_html(model.A, model.states, model.states)),
                             ("B", _matrix_html(model.B, model.states, model.inputs))]
     if style == "md":
-        from .formats import to_latex
+        from ..targets.state_space import to_latex
         data["latex"] = to_latex(model)
     simulation = report.simulation
     if simulation is not None:

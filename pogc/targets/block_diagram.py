@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .derive import source_coefficients
-from .expressions import TIME, is_matrix
-from .model import Model
+from ..language.derive import source_coefficients
+from ..language.expressions import TIME, is_matrix
+from ..model import Model
 
 
 @dataclass(frozen=True)

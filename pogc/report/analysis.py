@@ -17,8 +17,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import sympy as sp
 
-from .expressions import TIME, is_matrix, uniform_scalar
-from .model import Model
+from ..language.expressions import TIME, is_matrix, uniform_scalar
+from ..model import Model
 
 PROVEN, DEFAULTS, NOT = "proven", "defaults", "not"
 
@@ -350,7 +350,7 @@ def _cumulative(times: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def with_simulation(report: Report, target: str, t_end: float, dt: float, method: str, signals, every: int = 1):
-    from .simulate import simulate
+    from ..simulate import simulate
 
     model = report.model
     trajectory = simulate(model, target, t_end, dt, method, signals, every)

@@ -10,8 +10,8 @@ import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from .diagram import Block, Diagram
-from .expressions import is_matrix
+from .block_diagram import Block, Diagram
+from ..language.expressions import is_matrix
 
 SIMULINK_LIBRARY = {
     "constant": "simulink/Sources/Constant", "clock": "simulink/Sources/Clock",

@@ -18,7 +18,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from . import ast
 from .diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
-from .resources import grammar_text
+from ..resources import grammar_text
 
 STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "block", "chain", "section")
 KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range"))
