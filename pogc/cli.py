@@ -7,19 +7,19 @@ from __future__ import annotations
 
 import argparse
 import re
+import shlex
 import sys
 from fractions import Fraction
-
-from .language.diagnostics import Diagnostic, PogError, render_json
 from pathlib import Path
 
+from . import pipeline
+from .language.diagnostics import Diagnostic, PogError, render_json
+from .targets import TARGETS, target_names
 from .targets.state_space import FORMATS
-from .pipeline import compile_source, read_source
-from .targets import TARGETS, render_all
 from .writer import check_output, stale_files, write_files, write_output
 
 EXAMPLES = {
-    "diagram": "example:\n  pogc diagram models/engine.pog -o engine_scheme.svg",
+    "scheme": "example:\n  pogc scheme models/engine.pog -o engine_scheme.svg",
     "report": ("examples:\n  pogc report models/drivetrain.pog\n"
                "  pogc report models/engine.pog --simulate --target c --t-end 1 --dt 1e-5 --method midpoint \\\n"
                "      --every 100 --input 'R_t=pwl(0:140, 0.3:140, 0.3:40, 0.6:40, 0.6:140)' \\\n"
@@ -91,13 +91,14 @@ def build_parser() -> argparse.ArgumentParser:
                         help="text for a terminal, latex for a paper, json for scripts (default: text)")
     derive.add_argument("--set", action="append", metavar="NAME=VALUE",
                         help="override a dim, param or input default, e.g. --set n=6 (repeatable)")
-    gen = commands.add_parser("gen", parents=[common], help="generate simulators (Python, C) and state spaces",
-                              description="Write the generated files of each model: a Python simulator module "
-                                          "(python), a C99 library with its command-line driver (c), the state "
-                                          "space as text, LaTeX and JSON (state-space), or all of them.",
+    targets = "\n".join(f"  {name:<12} {target.summary}" for name, target in TARGETS.items())
+    gen = commands.add_parser("gen", parents=[common], help="generate simulators, diagrams and state spaces",
+                              description="Write the generated files of each model for one target, or all of "
+                                          "them.\n\ntargets:\n" + targets + "\n  all          every target above",
                               epilog=EXAMPLES["gen"], formatter_class=argparse.RawDescriptionHelpFormatter)
     gen.add_argument("files", nargs="+", metavar="FILE", help="model files")
-    gen.add_argument("--target", choices=TARGETS + ("all",), default="all", help="what to generate (default: all)")
+    gen.add_argument("--target", choices=target_names() + ("all",), default="all",
+                     help="what to generate (default: all)")
     gen.add_argument("-o", "--output", default="generated", metavar="DIR",
                      help="output directory (default: generated)")
     gen.add_argument("--check", action="store_true",
@@ -141,27 +142,28 @@ def build_parser() -> argparse.ArgumentParser:
                         help="integrator for --simulate (default: midpoint, which keeps the balance exactly)")
     report.add_argument("--every", type=int, default=1, metavar="K", help="keep every K-th step")
     report.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
-    drawing = commands.add_parser("diagram", parents=[common], help="draw the POG scheme as SVG",
+    drawing = commands.add_parser("scheme", aliases=["diagram"], parents=[common], help="draw the POG scheme as SVG",
                                   description="Draw the model's POG scheme as in the paper's figures: sections, "
                                               "elaboration blocks with their summation, connection blocks, the "
                                               "upper and lower lines, parallel branches below.",
-                                  epilog=EXAMPLES["diagram"], formatter_class=argparse.RawDescriptionHelpFormatter)
+                                  epilog=EXAMPLES["scheme"], formatter_class=argparse.RawDescriptionHelpFormatter)
     drawing.add_argument("file", metavar="FILE", help="model file")
     drawing.add_argument("-o", "--output", required=True, metavar="OUT.svg", help="the SVG file to write")
     drawing.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
     return parser
 
 
-def run_diagram(args) -> int:
+def run_scheme(args) -> int:
     from .targets.scheme import draw_scheme
+
+    check_output(Path(args.output))
     model = _compile(args.file, _settings(args.set))
-    write_output(Path(args.output), draw_scheme(model, f"pogc diagram {args.file} -o {args.output}"))
+    write_output(Path(args.output), draw_scheme(model, f"pogc {args.command} {args.file} -o {args.output}"))
     print(f"wrote {args.output}")
     return 0
 
 
 def _report_command(args) -> str:
-    import shlex
     parts = ["pogc", "report", args.file]
     for item in args.set or ():
         parts += ["--set", item]
@@ -176,7 +178,6 @@ def _report_command(args) -> str:
 
 
 def run_report(args) -> int:
-    from .report.analysis import analyse, with_simulation
     from .report.view import render_report
     from .signals import parse_assignments
 
@@ -195,9 +196,10 @@ def run_report(args) -> int:
         check_output(Path(path))
     model = _compile(args.file, _settings(args.set))
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd())
-    report = analyse(model)
+    trajectory = None
     if args.simulate:
-        report = with_simulation(report, args.target, args.t_end, args.dt, args.method, signals, args.every)
+        trajectory = pipeline.simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
+    report = pipeline.analyse(model, trajectory, signals)
     command = _report_command(args)
     if not outputs:
         sys.stdout.write(render_report(report, args.format or "text", command))
@@ -222,12 +224,10 @@ def _check_steps(t_end: float, dt: float, every: int) -> None:
 
 def run_gen(args) -> int:
     settings = _settings(args.set)
-    targets = TARGETS if args.target == "all" else (args.target,)
     directory = Path(args.output)
-    stale, files = [], {}
+    files: dict[str, str | bytes] = {}
     for path in args.files:
-        model = _compile(path, settings)
-        files.update(render_all(model, targets))
+        files.update(pipeline.generate(_compile(path, settings), (args.target,)))
     if args.check:
         stale = stale_files(files, directory)
         for path in stale:
@@ -247,7 +247,6 @@ def _positive(value: float, option: str) -> None:
 def run_simulate(args) -> int:
     from .report.plots import plot
     from .signals import parse_assignments
-    from .simulate import simulate
 
     _check_steps(args.t_end, args.dt, args.every)
     for path in (args.csv, args.plot):
@@ -257,12 +256,12 @@ def run_simulate(args) -> int:
     names = model.inputs + tuple(model.params)
     signals = parse_assignments(args.input, names, Path.cwd())
     groups = [g.strip() for g in args.plot_states.split(",")] if args.plot_states else None
-    known = {b.name for b in model.space.blocks}
+    known = {b.name for b in model.state_blocks}
     for group in groups or ():
         if group not in known:
             raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is not a dynamic block", None,
                                        hints=("the dynamic blocks are " + ", ".join(sorted(known)),))])
-    trajectory = simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
+    trajectory = pipeline.simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
     command = f"pogc simulate {args.file}"
     if args.csv:
         write_output(Path(args.csv), trajectory.to_csv(f"# generated by pogc: {command}"))
@@ -290,7 +289,7 @@ def _report(error: PogError, style: str) -> None:
 
 
 def _compile(path: str, settings):
-    return compile_source(read_source(path), path, settings)
+    return pipeline.compile_source(pipeline.read_source(path), path, settings)
 
 
 def _count(number: int, noun: str) -> str:
@@ -323,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return {"check": run_check, "derive": run_derive, "gen": run_gen, "simulate": run_simulate,
-                "report": run_report, "diagram": run_diagram}[args.command](args)
+                "report": run_report, "scheme": run_scheme, "diagram": run_scheme}[args.command](args)
     except PogError as error:
         _report(error, args.error_format)
         return 2

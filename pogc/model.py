@@ -3,20 +3,27 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from types import MappingProxyType
 from typing import Mapping
 
 import sympy as sp
 
-from .language.check import CheckedModel
-from .language.derive import StateSpace
-from .language.expressions import UserFunction
-from .language.lower import Graph
+from . import kinds
+from .language.checked import Block, CheckedModel, Input, Output, Param
+from .language.derive import SectionSignals, StateBlock, StateSpace, source_coefficients
+from .language.expressions import TIME, UserFunction, Value
+from .language.lower import Element, Graph, Section
 
 
 @dataclass(frozen=True)
 class Model:
-    """A POG model and its state space `L x' = A x + B u`, `y = B' x`."""
+    """A POG model and its state space `L x' = A x + B u`, `y = B' x`.
+
+    Back ends ask the model, not its intermediate forms: the questions they
+    need answered are the methods and properties below.  The three forms
+    (`checked`, `graph`, `space`) stay reachable for tests and scripts.
+    """
 
     name: str
     doc: str
@@ -26,15 +33,106 @@ class Model:
     space: StateSpace
 
     # names, in the order of x and u
-    @property
+    @cached_property
     def states(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.space.states)
 
     @property
+    def z(self) -> tuple[sp.Symbol, ...]:
+        """The simulation state: the energy states `x`, then the kinematic states."""
+        return self.space.states + tuple(s for s, _ in self.space.kinematic)
+
+    @property
+    def z_initial(self) -> tuple[sp.Expr, ...]:
+        return self.space.initial + self.space.kinematic_initial
+
+    # the scheme
+    @property
+    def blocks(self) -> tuple[Block, ...]:
+        return self.checked.blocks
+
+    def block(self, name: str) -> Block:
+        return self.checked.block(name)
+
+    @property
+    def state_blocks(self) -> tuple[StateBlock, ...]:
+        """Where each energy store's states sit in `x`."""
+        return self.space.blocks
+
+    @property
+    def elements(self) -> tuple[Element, ...]:
+        return self.graph.elements
+
+    def element(self, element_id: str) -> Element:
+        return self.graph.element(element_id)
+
+    @property
+    def sections(self) -> tuple[Section, ...]:
+        return self.graph.sections
+
+    def section(self, label: str) -> Section:
+        return self.graph.section(label)
+
+    @property
+    def section_signals(self) -> tuple[SectionSignals, ...]:
+        return self.space.sections
+
+    @property
+    def chains(self) -> tuple[tuple[str, ...], ...]:
+        """Each chain's section labels, left to right."""
+        return self.graph.chains
+
+    def conductance(self, block: Block) -> sp.ImmutableMatrix:
+        """G of a static block (as a matrix); the derivation has ruled out a zero resistance."""
+        return kinds.conductance(block.values(), block.dim)
+
+    def sources_of(self, block: Block) -> dict[str, sp.ImmutableMatrix]:
+        """The coefficient of each input in a block's `source = ...` term."""
+        return source_coefficients(block, self.checked.inputs)
+
+    # declarations
+    @property
+    def param_records(self) -> tuple[Param, ...]:
+        return self.checked.params
+
+    @property
+    def input_records(self) -> tuple[Input, ...]:
+        return self.checked.inputs
+
+    def input(self, name: str) -> Input:
+        return self.checked.input(name)
+
+    @property
+    def outputs(self) -> tuple[Output, ...]:
+        return self.checked.outputs
+
+    @property
+    def lets(self) -> tuple[tuple[str, Value], ...]:
+        return self.checked.lets
+
+    @property
+    def matrix_lets(self) -> tuple[tuple[str, sp.MatrixBase], ...]:
+        """The named vectors and matrices, which LaTeX and drawings print by name."""
+        return tuple((name, value) for name, value in self.checked.lets if isinstance(value, sp.MatrixBase))
+
+    @cached_property
+    def input_defaults(self) -> Mapping[sp.Symbol, sp.Expr]:
+        """The default of every input entry, as an expression of the parameters."""
+        return MappingProxyType({s: d for i in self.checked.inputs for s, d in zip(i.symbols, i.default_entries)})
+
+    def operating_point(self) -> dict[sp.Symbol, sp.Expr]:
+        """Parameters and inputs at their defaults, the initial state, t = 0: exact values by symbol."""
+        point: dict[sp.Symbol, sp.Expr] = dict(self.defaults)
+        point.update({s: sp.sympify(v).xreplace(self.defaults) for s, v in self.input_defaults.items()})
+        point.update({s: sp.sympify(v).xreplace(point) for s, v in zip(self.z, self.z_initial)})
+        point[TIME] = sp.Integer(0)
+        return point
+
+    @cached_property
     def inputs(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.space.inputs)
 
-    @property
+    @cached_property
     def kinematic_states(self) -> tuple[str, ...]:
         return tuple(s.name for s, _ in self.space.kinematic)
 

@@ -1,27 +1,46 @@
-"""The compiler in one place: source text -> parse -> check -> lower -> derive -> Model."""
+"""The compiler in one place.
+
+    source text -parse-> ast.Module -check-> CheckedModel -lower-> Graph -derive-> StateSpace = Model
+    Model -generate-> {path: text | bytes}        (pogc.targets)
+    Model -simulate-> Trajectory                  (pogc.simulate, on a generated simulator)
+    Model (+ Trajectory) -analyse-> Report        (pogc.report)
+
+Every command of the CLI is arguments -> these functions -> the writer.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping, Sequence
 
+from .kinds import UnsupportedKind
 from .language.check import check
 from .language.derive import derive
 from .language.diagnostics import Diagnostic, PogError
 from .language.lower import lower
-from .model import Model
 from .language.syntax import parse
+from .model import Model
+
+if TYPE_CHECKING:
+    from .report import Report
+    from .signals import Signal
+    from .simulate import Trajectory
+    from .targets import Files
 
 
 def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None) -> Model:
     """Compile the text of a `.pog` file; raises `PogError` with positioned diagnostics."""
+    from .targets import reserved_names
+
     try:
         module = parse(text, file)
-        checked = check(module, overrides)
+        checked = check(module, overrides, reserved_names())
         graph = lower(checked)
         space = derive(graph)
     except PogError as error:
         raise PogError(error.diagnostics, {file: text}) from None
+    except UnsupportedKind as error:
+        raise PogError([Diagnostic("P508", str(error), None)], {file: text}) from None
     return Model(checked.name, checked.doc, file, checked, graph, space)
 
 
@@ -37,3 +56,45 @@ def read_source(path: str | Path) -> str:
 def load(path: str | Path, **overrides) -> Model:
     """Load and compile a `.pog` file; keyword arguments override dims, params and input defaults."""
     return compile_source(read_source(path), str(path), overrides)
+
+
+def unsupported(model: Model, error: UnsupportedKind) -> PogError:
+    """A back end without a rule for a kind the model uses: one error at the first block of that kind."""
+    block = next((b for b in model.blocks if b.kind == error.kind_name), None)
+    where = f"block `{block.name}` is of kind `{error.kind_name}`, but " if block else ""
+    return PogError([Diagnostic("P508", f"{where}{error}", block.span if block else None,
+                                "no rule for this kind" if block else "",
+                                hints=("this is a gap in pogc, not in the model: please report it; "
+                                       "docs/design.md says which tables a kind needs",))])
+
+
+def generate(model: Model, targets: Sequence[str]) -> "Files":
+    """The files of the given targets (`all`: every registered one), by path relative to the output directory."""
+    from . import targets as registry
+
+    try:
+        return registry.generate(model, targets)
+    except UnsupportedKind as error:
+        raise unsupported(model, error) from None
+
+
+def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
+             signals: "Mapping[str, Signal] | None" = None, every: int = 1) -> "Trajectory":
+    """Run the model's generated simulator (`python` or `c`)."""
+    from . import simulate as simulation
+
+    return simulation.simulate(model, target, t_end, dt, method, dict(signals or {}), every)
+
+
+def analyse(model: Model, trajectory: "Trajectory | None" = None,
+            signals: "Mapping[str, Signal] | None" = None) -> "Report":
+    """The energy-dissipation report; with a trajectory (and the signals that drove it), its energy books too."""
+    from . import report
+
+    try:
+        result = report.analyse(model)
+    except UnsupportedKind as error:
+        raise unsupported(model, error) from None
+    if trajectory is not None:
+        result = report.with_trajectory(result, trajectory, dict(signals or {}))
+    return result

@@ -21,7 +21,7 @@ import numpy as np
 
 from .language.diagnostics import Diagnostic, PogError
 from .model import Model
-from .targets import render
+from .targets import Files, render
 from .signals import Signal
 
 METHODS = ("rk4", "midpoint", "adaptive")
@@ -32,6 +32,10 @@ C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 class Trajectory:
     columns: tuple[str, ...]
     data: np.ndarray  # one row per output time
+    target: str = ""  # what made it: the simulator, its method, end time and step
+    method: str = ""
+    t_end: float = float("nan")
+    dt: float = float("nan")
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]
@@ -52,16 +56,17 @@ def _fail(message: str, hint: str) -> PogError:
     return PogError([Diagnostic("P507", message, None, hints=(hint,))])
 
 
-def _materialise(files: dict[str, str], extra: str = "") -> Path:
+def _materialise(files: Files, extra: str = "") -> Path:
+    payloads = {name: text.encode("utf-8") if isinstance(text, str) else text for name, text in files.items()}
     digest = hashlib.sha256()
-    for name in sorted(files):
-        digest.update(name.encode() + b"\0" + files[name].encode() + b"\0")
+    for name in sorted(payloads):
+        digest.update(name.encode() + b"\0" + payloads[name] + b"\0")
     digest.update(extra.encode())
     directory = cache_dir() / digest.hexdigest()[:24]
     if not directory.is_dir():
         staging = Path(tempfile.mkdtemp(prefix="staging-", dir=str(_ensure(cache_dir()))))
-        for name, text in files.items():
-            (staging / name).write_text(text, encoding="utf-8")
+        for name, payload in payloads.items():
+            (staging / name).write_bytes(payload)
         try:
             staging.rename(directory)
         except OSError:  # built concurrently by another run
@@ -118,7 +123,7 @@ def simulate_python(model: Model, t_end: float, dt: float, method: str, signals:
         progress.close()
     data = np.column_stack([result["t"], result["z"], result["outputs"], result["E"], result["P_diss"],
                             result["P_in"], result["W_in"], result["W_diss"]])
-    return Trajectory(columns_of(model, module.OUTPUTS), data)
+    return Trajectory(columns_of(model, module.OUTPUTS), data, "python", method, t_end, dt)
 
 
 def compiler() -> str:
@@ -175,7 +180,7 @@ def simulate_c(model: Model, t_end: float, dt: float, method: str, signals: dict
         with open(os.path.join(scratch, "out.csv"), encoding="utf-8") as stream:
             header = stream.readline().strip().split(",")
         data = np.loadtxt(os.path.join(scratch, "out.csv"), delimiter=",", skiprows=1, ndmin=2)
-    return Trajectory(tuple(header), data)
+    return Trajectory(tuple(header), data, "c", method, t_end, dt)
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",

@@ -13,7 +13,7 @@ import pytest
 
 import pogc
 from conftest import MODELS, ROOT
-from pogc.targets import TARGETS, render_all
+from pogc.targets import TARGETS, generate as render_all
 from pogc.writer import write_files
 
 GENERATED = ROOT / "generated"
@@ -46,7 +46,7 @@ def test_generated_holds_nothing_else():
 def test_output_does_not_depend_on_hash_seed_or_model_order():
     """The same bytes under different PYTHONHASHSEEDs and when models compile in another order."""
     script = ("import pogc, sys\n"
-              "from pogc.targets import TARGETS, render_all\n"
+              "from pogc.targets import TARGETS, generate as render_all\n"
               "out = {}\n"
               "for stem in sys.argv[1:]:\n"
               "    m = pogc.load(f'models/{stem}.pog')\n"

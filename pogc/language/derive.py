@@ -16,7 +16,9 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from .check import Block, CheckedModel
+from .. import kinds
+from ..kinds import KindTable
+from .checked import Block, CheckedModel
 from .diagnostics import DiagnosticSink, Span
 from .expressions import is_matrix
 from .lower import Element, Graph
@@ -91,21 +93,21 @@ def _scaled(gain: sp.MatrixBase, form: Form) -> Form:
 
 
 def source_coefficients(block: Block, inputs) -> dict[str, sp.ImmutableMatrix]:
-    """The coefficient matrix of each input entering a block's summation (`source = ...`).
-
-    Linearity in the inputs was checked with the model, so derivatives give the coefficients.
-    """
+    """The coefficient matrix of each input entering a block's summation (`source = ...`)."""
     source = block.arg("source")
-    if source is None:
-        return {}
-    entries = list(source.value) if is_matrix(source.value) else [source.value]
-    found = {}
-    for model_input in inputs:
-        coefficient = sp.ImmutableMatrix(block.dim, model_input.dim,
-                                         lambda i, j: sp.diff(entries[i], model_input.symbols[j]))
-        if any(c != 0 for c in coefficient):
-            found[model_input.name] = coefficient
-    return found
+    return kinds.source_coefficients(None if source is None else source.value, block.dim,
+                                     [(i.name, i.symbols) for i in inputs])
+
+
+# What an element sends into the sections beside it, as a linear form: an energy
+# store its state, a static block its output, a connection its gain times the
+# signal on its other side (`None`: handled by `_signal`, which follows the gain).
+SENDS: KindTable = KindTable("the derivation (what an element sends into its sections)", {
+    "dynamic": lambda element, dim: {("x", element.name): _identity(dim)},
+    "static": lambda element, dim: {("y", element.name): _identity(dim)},
+    "connection": None,
+    "gyrator": None,
+}, applies_to=lambda kind: kind.in_chain)
 
 
 class _Deriver:
@@ -121,15 +123,11 @@ class _Deriver:
     # ---- section signals --------------------------------------------------------
 
     def _own(self, element: Element, dim: int) -> Form:
-        if element.kind == "dynamic":
-            return {("x", element.name): _identity(dim)}
-        if element.kind == "static":
-            return {("y", element.name): _identity(dim)}
-        if element.kind == "source":
+        if element.is_source:
             if element.name == "0":
                 return {}
             return {("u", element.name): sp.ImmutableMatrix(_identity(dim) * element.sign)}
-        raise AssertionError(element.kind)
+        return SENDS[element.kind](element, dim)
 
     def upper(self, label: str) -> Form:
         """The signal on the upper line of a section: the sum of what its left side sends right."""
@@ -146,7 +144,7 @@ class _Deriver:
         total: Form = {}
         for element_id in (section.left if line == "upper" else section.right):
             element = self.graph.element(element_id)
-            if element.kind in ("connection", "gyrator"):
+            if not element.is_source and SENDS[element.kind] is None:
                 if (element.id, line) in self.active:
                     others = sorted({self.graph.element(e) for e, _ in self.active if e != element.id},
                                     key=lambda e: (e.span.line, e.span.column))
@@ -167,7 +165,7 @@ class _Deriver:
     # ---- static blocks --------------------------------------------------------
 
     def static_solution(self) -> dict[str, Form]:
-        statics = [e for e in self.graph.elements if e.kind == "static"]
+        statics = [e for e in self.graph.elements if e.is_elaboration and not e.stores_energy]
         if not statics:
             return {}
         raw: dict[str, Form] = {}
@@ -184,21 +182,10 @@ class _Deriver:
         return self.solve_statics(statics, raw)
 
     def conductance(self, block: Block) -> sp.ImmutableMatrix:
-        g = block.arg("G")
-        if g is not None:
-            value = g.value
-        else:
-            r = block.arg("R")
-            value = r.value
-            if is_matrix(value):
-                if value.det() == 0:
-                    raise _Singular(block, r.span)
-                value = value.inv()
-            else:
-                if value == 0:
-                    raise _Singular(block, r.span)
-                value = 1 / value
-        return sp.ImmutableMatrix(value) if is_matrix(value) else sp.ImmutableMatrix(sp.eye(block.dim) * value)
+        try:
+            return kinds.conductance(block.values(), block.dim)
+        except kinds.ZeroResistance:
+            raise _Singular(block, block.arg("R").span) from None
 
     def solve_statics(self, statics: list[Element], raw: dict[str, Form]) -> dict[str, Form]:
         offsets, total = {}, 0
@@ -245,7 +232,7 @@ class _Deriver:
     def key_dim(self, key: Key) -> int:
         kind, name = key
         if kind == "u":
-            return next(i.dim for i in self.model.inputs if i.name == name)
+            return self.model.input(name).dim
         return self.model.block(name).dim
 
     def eliminate(self, form: Form, statics: dict[str, Form]) -> Form:
@@ -308,7 +295,7 @@ class _Deriver:
         blocks: list[StateBlock] = []
         offset = 0
         for element in self.graph.elements:
-            if element.kind == "dynamic":
+            if element.stores_energy:
                 dim = model.block(element.name).dim
                 blocks.append(StateBlock(element.name, offset, dim, element.left, element.right))
                 offset += dim
@@ -363,7 +350,7 @@ class _Deriver:
         y = sp.ImmutableMatrix(B.T * sp.Matrix(states)) if m else sp.ImmutableMatrix.zeros(0, 1)
         kinematic, kinematic_initial = [], []
         for block in model.blocks:
-            if block.kind == "kinematic":
+            if not block.facts.in_chain:  # a kinematic state: x' = rate
                 rate = block.arg("rate").value
                 rates = list(rate) if is_matrix(rate) else [rate]
                 init = block.arg("init")

@@ -45,6 +45,7 @@ CODES: dict[str, str] = {
     "P505": "cannot write file",
     "P506": "bad signal specification",
     "P507": "simulation failed",
+    "P508": "a stage or target has no rule for a block kind",
 }
 
 

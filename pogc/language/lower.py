@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from . import ast
-from .check import CONNECTION, ELABORATION, Block, CheckedModel
+from ..kinds import KINDS, SOURCE
+from .checked import Block, ChainEnd, CheckedModel, Placement, SectionRef
 from .diagnostics import DiagnosticSink, Span
 from .expressions import describe_shape, is_matrix
 
@@ -25,13 +25,29 @@ class Element:
     """A block or an end source placed in the scheme, between two sections."""
 
     id: str
-    kind: str  # dynamic | static | connection | gyrator | source
+    kind: str  # a block kind (`pogc.kinds.KINDS`) or `pogc.kinds.SOURCE`
     name: str  # block name, input name, or "0" for a zero source
     left: str | None  # section label
     right: str | None
     sign: int  # sources: +1 or -1
     gain: sp.ImmutableMatrix | None  # connections: K as a matrix of the section dimensions
     span: Span  # where the element is placed in a chain
+
+    @property
+    def is_source(self) -> bool:
+        return self.kind == SOURCE
+
+    @property
+    def is_elaboration(self) -> bool:
+        return not self.is_source and KINDS[self.kind].is_elaboration
+
+    @property
+    def is_connection(self) -> bool:
+        return not self.is_source and KINDS[self.kind].is_connection
+
+    @property
+    def stores_energy(self) -> bool:
+        return not self.is_source and KINDS[self.kind].stores_energy
 
 
 @dataclass(frozen=True)
@@ -62,8 +78,14 @@ class Graph:
         object.__setattr__(self, "_sections", {s.label: s for s in self.sections})
 
     @property
-    def dynamic_blocks(self) -> tuple[Block, ...]:
-        return tuple(self.model.block(e.name) for e in self.elements if e.kind == "dynamic")
+    def energy_stores(self) -> tuple[Block, ...]:
+        """The blocks whose states make up `x`, in scheme order."""
+        return tuple(self.model.block(e.name) for e in self.elements if e.stores_energy)
+
+    @property
+    def chains(self) -> tuple[tuple[str, ...], ...]:
+        """The section labels of each chain, left to right (for layouts)."""
+        return tuple(tuple(s.label for s in chain.sections) for chain in self.model.chains)
 
 
 def _article(kind: str) -> str:
@@ -88,54 +110,54 @@ class _Lowerer:
 
     # ---- placing chains ----------------------------------------------------------
 
-    def see_section(self, ref: ast.SectionRef) -> str:
+    def see_section(self, ref: SectionRef) -> str:
         self.section_spans.setdefault(ref.label, ref.span)
         self.left.setdefault(ref.label, [])
         self.right.setdefault(ref.label, [])
         return ref.label
 
-    def place_source(self, source: ast.EndSource, section: str, side: str) -> None:
+    def place_source(self, source: ChainEnd, section: str, side: str) -> None:
         if source.name is None:
             name, element_id = "0", f"0@{section}:{side}"
         else:
-            name = source.name.id
+            name = source.name
             if name not in self.inputs:
                 known = [n for n in self.inputs]
                 close = difflib.get_close_matches(name, known, n=1)
                 what = "is not an input" if name in self.blocks or any(
                     p.name == name for p in self.model.params) else "is not declared"
                 self.sink.error("P306", f"`{name}` {what}: a chain can only start or end with an input",
-                                source.name.span, "not an input",
+                                source.name_span, "not an input",
                                 [f"did you mean `{close[0]}`?" if close else
                                  "declare it with `input NAME = VALUE`, or end the chain with `0`"])
                 return
             element_id = f"{name}@{section}:{side}"
         left, right = (None, section) if side == "left" else (section, None)
-        self.elements.append(Element(element_id, "source", name, left, right, source.sign, None, source.span))
+        self.elements.append(Element(element_id, SOURCE, name, left, right, source.sign, None, source.span))
         (self.left if side == "left" else self.right)[section].append(element_id)
 
-    def place_block(self, name: ast.Name, left: str, right: str) -> None:
-        block = self.blocks.get(name.id)
+    def place_block(self, name: Placement, left: str, right: str) -> None:
+        block = self.blocks.get(name.name)
         if block is None:
-            close = difflib.get_close_matches(name.id, list(self.blocks), n=1)
-            declared = any(n == name.id for n in [p.name for p in self.model.params] + list(self.inputs))
-            message = f"`{name.id}` is not a block" if declared else f"unknown block `{name.id}`"
+            close = difflib.get_close_matches(name.name, list(self.blocks), n=1)
+            declared = any(n == name.name for n in [p.name for p in self.model.params] + list(self.inputs))
+            message = f"`{name.name}` is not a block" if declared else f"unknown block `{name.name}`"
             self.sink.error("P201", message, name.span, "not a block",
                             [f"did you mean `{close[0]}`?" if close else "declare it with `block NAME: KIND(...)`"])
             return
-        if block.kind == "kinematic":
-            self.sink.error("P204", f"`{name.id}` is a kinematic state and cannot sit in a chain", name.span,
-                            "kinematic", ["kinematic states store no energy: they are not part of the scheme"])
+        if not block.facts.in_chain:
+            self.sink.error("P204", f"`{name.name}` is a {block.kind} block and cannot sit in a chain", name.span,
+                            block.kind, [f"{block.facts.doc}: it is not part of the scheme"])
             return
-        if name.id in self.placed:
-            self.sink.error("P303", f"block `{name.id}` is used twice in the scheme", name.span, "used again",
+        if name.name in self.placed:
+            self.sink.error("P303", f"block `{name.name}` is used twice in the scheme", name.span, "used again",
                             ["each block sits between exactly one pair of sections; declare a second block"],
-                            [("first used", self.placed[name.id])])
+                            [("first used", self.placed[name.name])])
             return
-        self.placed[name.id] = name.span
-        self.elements.append(Element(name.id, block.kind, name.id, left, right, 1, None, name.span))
-        self.right[left].append(name.id)
-        self.left[right].append(name.id)
+        self.placed[name.name] = name.span
+        self.elements.append(Element(name.name, block.kind, name.name, left, right, 1, None, name.span))
+        self.right[left].append(name.name)
+        self.left[right].append(name.name)
 
     def place_chains(self) -> None:
         for chain in self.model.chains:
@@ -147,16 +169,16 @@ class _Lowerer:
             if chain.right is not None:
                 self.place_source(chain.right, labels[-1], "right")
         for block in self.model.blocks:
-            if block.kind != "kinematic" and block.name not in self.placed:
+            if block.facts.in_chain and block.name not in self.placed:
                 self.sink.error("P303", f"block `{block.name}` is declared but not used in any chain", block.span,
                                 "never used", ["place it between two sections in a `chain`, or remove it"])
 
     def check_documented_sections(self) -> None:
-        for statement in self.model.section_decls:
-            label = statement.section.label
+        for statement in self.model.section_docs:
+            label = statement.label
             if label not in self.section_spans:
                 close = difflib.get_close_matches(label, list(self.section_spans), n=1)
-                self.sink.error("P201", f"section `{_label(label)}` is not in any chain", statement.section.span,
+                self.sink.error("P201", f"section `{_label(label)}` is not in any chain", statement.span,
                                 "unknown section", [f"did you mean `{_label(close[0])}`?" if close else
                                                     "document the sections that the chains use"])
 
@@ -206,18 +228,18 @@ class _Lowerer:
                 fix(ra, dim, fix_why, fix_span)
 
         for element in self.elements:
-            if element.kind in ELABORATION:
+            if element.is_elaboration:
                 block = self.blocks[element.name]
                 n = block.dim
                 why = f"`{block.name}` has {n} element{'s' if n > 1 else ''}"
                 fix(element.left, n, why, element.span)
                 fix(element.right, n, why, element.span)
-            elif element.kind == "source" and element.name != "0":
+            elif element.is_source and element.name != "0":
                 n = self.inputs[element.name].dim
                 section = element.right if element.left is None else element.left
                 fix(section, n, f"input `{element.name}` has {n} entr{'ies' if n > 1 else 'y'}", element.span)
         for element in self.elements:
-            if element.kind in CONNECTION:
+            if element.is_connection:
                 gain = self.blocks[element.name].arg("K").value
                 if is_matrix(gain):
                     rows, cols = gain.shape
@@ -279,17 +301,15 @@ class _Lowerer:
 
         other = {"across": "through", "through": "across"}
         for element in self.elements:
-            if element.kind in ELABORATION or element.kind == "gyrator":
-                relate(element.left, element.right, 1)
-            elif element.kind == "connection":
-                relate(element.left, element.right, 0)
+            if not element.is_source:
+                relate(element.left, element.right, 1 if KINDS[element.kind].swaps else 0)
         for element in self.elements:
-            if element.kind == "dynamic":
+            if element.stores_energy:
                 block = self.blocks[element.name]
                 if block.state_kind:
                     origin = f"`{block.name}` stores {_article(block.state_kind)} state"
                     anchor(element.right, block.state_kind, origin, element.span, block.state_kind)
-            elif element.kind == "source" and element.name != "0":
+            elif element.is_source and element.name != "0":
                 kind = self.inputs[element.name].kind
                 if kind:
                     origin = f"input `{element.name}` is {_article(kind)} variable"
@@ -317,14 +337,14 @@ class _Lowerer:
         self.sink.raise_if_any()
         elements = []
         for element in self.elements:
-            if element.kind in CONNECTION:
+            if element.is_connection:
                 gain = self.blocks[element.name].arg("K").value
                 if not is_matrix(gain):
                     gain = sp.ImmutableMatrix(sp.eye(dims[element.left]) * gain)
                 element = Element(element.id, element.kind, element.name, element.left, element.right,
                                   element.sign, sp.ImmutableMatrix(gain), element.span)
             elements.append(element)
-        docs = dict(self.model.section_docs)
+        docs = {d.label: d.doc for d in self.model.section_docs}
         sections = tuple(Section(label, dims[label], kinds[label], tuple(self.left[label]), tuple(self.right[label]),
                                  docs.get(label, ""), span) for label, span in self.section_spans.items())
         return Graph(self.model, sections, tuple(elements))

@@ -5,20 +5,27 @@ dynamic block, dissipation per element (each resistance and each static
 block), the redistribution pairs of `A_w` named by the connection or chain link
 they come from, the power through every section, passivity (proven under the
 parameter assumptions where the structure allows, otherwise checked at the
-defaults) and the modes of `L^-1 A` at the initial state.  `with_simulation`
-adds what a run of the generated simulator shows.
+defaults) and the modes of `L^-1 A` at the initial state.  `with_trajectory`
+adds the energy books of a simulated trajectory that is handed to it (this
+module never runs a simulator).
 """
 
 from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Callable, Mapping
 
 import numpy as np
 import sympy as sp
 
+from ..kinds import KindTable
 from ..language.expressions import TIME, is_matrix, uniform_scalar
 from ..model import Model
+
+if TYPE_CHECKING:
+    from ..signals import Signal
+    from ..simulate import Trajectory
 
 PROVEN, DEFAULTS, NOT = "proven", "defaults", "not"
 
@@ -139,8 +146,8 @@ def _as_matrix(value) -> sp.Matrix:
 
 def _stored(model: Model) -> tuple[StoredEnergy, ...]:
     result = []
-    for state_block in model.space.blocks:
-        block = model.checked.block(state_block.name)
+    for state_block in model.state_blocks:
+        block = model.block(state_block.name)
         L = _as_matrix(block.arg("L").value)
         x = sp.Matrix(block.symbols)
         per_element = tuple(sp.expand(x[i] * (L.row(i) * x)[0] / 2) for i in range(block.dim))
@@ -165,41 +172,50 @@ def _sign(matrix: sp.Matrix, defaults) -> str:
     return DEFAULTS if smallest >= 0 else NOT
 
 
+def _resistance_term(model: Model, element, block) -> Dissipation | None:
+    """An energy store's internal resistance: x' R x."""
+    resistance = block.arg("R")
+    if resistance is None or resistance.value == 0:
+        return None
+    R = _as_matrix(resistance.value)
+    x = sp.Matrix(block.symbols)
+    power = sp.expand((x.T * R * x)[0])
+    return Dissipation(block.name, "resistance", (element.left, element.right), _uniform(resistance.value), power,
+                       _sign(R, model.defaults))
+
+
+def _static_term(model: Model, element, block) -> Dissipation | None:
+    """A static block: Δ' G Δ, with Δ the difference of the signals on its two sides."""
+    signals = {s.label: s for s in model.section_signals}
+    drive = sp.Matrix(signals[element.left].upper) - sp.Matrix(signals[element.right].lower)
+    G = sp.Matrix(model.conductance(block))
+    power = sp.expand((drive.T * G * drive)[0])
+    coefficient = G[0, 0] if G.shape == (1, 1) else _uniform(sp.ImmutableMatrix(G))
+    return Dissipation(block.name, "static block", (element.left, element.right), coefficient, power,
+                       _sign(G, model.defaults))
+
+
+# The dissipation term of each kind of element (None: it stores and dissipates nothing).
+DISSIPATION: KindTable[Callable | None] = KindTable("the report's dissipation table", {
+    "dynamic": _resistance_term, "static": _static_term, "connection": None, "gyrator": None,
+}, applies_to=lambda kind: kind.in_chain)
+
+
 def _dissipations(model: Model) -> tuple[Dissipation, ...]:
-    defaults = model.defaults
-    signals = {s.label: s for s in model.space.sections}
     result = []
-    for element in model.graph.elements:
-        block = model.checked.block(element.name) if element.kind in ("dynamic", "static") else None
-        if block is None:
+    for element in model.elements:
+        if element.is_source:
             continue
-        if element.kind == "dynamic":
-            resistance = block.arg("R")
-            if resistance is None or resistance.value == 0:
-                continue
-            R = _as_matrix(resistance.value)
-            x = sp.Matrix(block.symbols)
-            power = sp.expand((x.T * R * x)[0])
-            result.append(Dissipation(block.name, "resistance", (element.left, element.right),
-                                      _uniform(resistance.value), power, _sign(R, defaults)))
-        else:
-            drive = sp.Matrix(signals[element.left].upper) - sp.Matrix(signals[element.right].lower)
-            if block.arg("G") is not None:
-                G = _as_matrix(block.arg("G").value)
-            else:
-                R = _as_matrix(block.arg("R").value)
-                G = R.inv() if R.shape != (1, 1) else sp.Matrix([[1 / R[0, 0]]])
-            power = sp.expand((drive.T * G * drive)[0])
-            coefficient = G[0, 0] if G.shape == (1, 1) else _uniform(sp.ImmutableMatrix(G))
-            result.append(Dissipation(block.name, "static block", (element.left, element.right), coefficient,
-                                      power, _sign(G, defaults)))
+        rule = DISSIPATION[element.kind]
+        term = None if rule is None else rule(model, element, model.block(element.name))
+        if term is not None:
+            result.append(term)
     return tuple(result)
 
 
 def _path(model: Model, start: str, goal: str) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
     """Connection blocks and sections joining two dynamic blocks with no elaboration block between."""
-    graph = model.graph
-    begin = graph.element(start)
+    begin = model.element(start)
     queue = deque([(label, (), (label,)) for label in (begin.left, begin.right)])
     seen = set()
     while queue:
@@ -207,12 +223,12 @@ def _path(model: Model, start: str, goal: str) -> tuple[tuple[str, ...], tuple[s
         if label in seen:
             continue
         seen.add(label)
-        section = graph.section(label)
+        section = model.section(label)
         for element_id in section.left + section.right:
-            element = graph.element(element_id)
+            element = model.element(element_id)
             if element.name == goal:
                 return via, sections
-            if element.kind in ("connection", "gyrator"):
+            if element.is_connection:
                 other = element.right if element.left == label else element.left
                 queue.append((other, via + (element.name,), sections + (other,)))
     return None
@@ -220,7 +236,7 @@ def _path(model: Model, start: str, goal: str) -> tuple[tuple[str, ...], tuple[s
 
 def _redistribution(model: Model) -> tuple[Redistribution, ...]:
     owner = {}
-    for state_block in model.space.blocks:
+    for state_block in model.state_blocks:
         for k in range(state_block.dim):
             owner[state_block.offset + k] = state_block.name
     result = []
@@ -234,9 +250,9 @@ def _redistribution(model: Model) -> tuple[Redistribution, ...]:
 
 
 def _sections(model: Model) -> tuple[SectionPower, ...]:
-    docs = {s.label: s.doc for s in model.graph.sections}
+    docs = {s.label: s.doc for s in model.sections}
     return tuple(SectionPower(s.label, docs.get(s.label, ""), tuple(s.upper), tuple(s.lower), sp.expand(s.power))
-                 for s in model.space.sections)
+                 for s in model.section_signals)
 
 
 def _sources(model: Model) -> tuple[tuple[str, sp.Expr], ...]:
@@ -247,8 +263,8 @@ def _sources(model: Model) -> tuple[tuple[str, sp.Expr], ...]:
 def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
     # L > 0: every block's energy coefficient, by Sylvester's criterion under the assumptions
     energy_status = PROVEN
-    for state_block in model.space.blocks:
-        L = _as_matrix(model.checked.block(state_block.name).arg("L").value)
+    for state_block in model.state_blocks:
+        L = _as_matrix(model.block(state_block.name).arg("L").value)
         minors = [L[:k, :k].det() for k in range(1, L.rows + 1)]
         if not all(m.is_positive for m in minors):
             energy_status = DEFAULTS  # positive at the defaults: derive refuses the model otherwise
@@ -260,7 +276,7 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
         status, text = PROVEN, ("A_s <= 0 proven by the structure: -x' A_s x is the sum of the element dissipations "
                                 "below, each a quadratic form with a nonnegative coefficient")
     else:
-        numeric = _numeric(model.A_s, model, _operating_point(model))
+        numeric = _numeric(model.A_s, model, model.operating_point())
         largest = float(np.max(np.linalg.eigvalsh((numeric + numeric.T) / 2))) if numeric.size else 0.0
         scale = max(1.0, float(np.max(np.abs(numeric)))) if numeric.size else 1.0
         if largest <= 1e-12 * scale and not offenders:
@@ -278,25 +294,13 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
 
 # ---- numbers at a point ---------------------------------------------------------------
 
-def _operating_point(model: Model) -> dict:
-    """Defaults, the initial state, t = 0, inputs at their defaults."""
-    point = dict(model.defaults)
-    inputs = {s: d for i in model.checked.inputs for s, d in zip(i.symbols, i.default_entries)}
-    point.update({s: sp.sympify(v).xreplace(model.defaults) for s, v in inputs.items()})
-    z = list(model.space.states) + [s for s, _ in model.space.kinematic]
-    values = list(model.space.initial) + list(model.space.kinematic_initial)
-    point.update({s: sp.sympify(v).xreplace(point) for s, v in zip(z, values)})
-    point[TIME] = sp.Integer(0)
-    return point
-
-
 def _numeric(matrix, model: Model, point) -> np.ndarray:
     dense = model.inline(sp.Matrix(matrix)).xreplace(point)
     return np.array(dense.evalf(), dtype=float)
 
 
 def _modal(model: Model) -> Modal:
-    point = _operating_point(model)
+    point = model.operating_point()
     L, A = _numeric(model.L, model, point), _numeric(model.A, model, point)
     eigenvalues = np.linalg.eigvals(np.linalg.solve(L, A)) if L.size else np.array([])
     largest = float(np.max(np.abs(eigenvalues))) if eigenvalues.size else 0.0
@@ -334,9 +338,9 @@ def analyse(model: Model) -> Report:
 
 def _evaluator(model: Model, expressions):
     """Vectorised numeric evaluation of expressions in (t, z, u, p)."""
-    z = list(model.space.states) + [s for s, _ in model.space.kinematic]
+    z = list(model.z)
     u = list(model.space.inputs)
-    p = [param.symbol for param in model.checked.params]
+    p = [param.symbol for param in model.param_records]
     function = sp.lambdify([TIME, z, u, p], [model.inline(sp.sympify(e)) for e in expressions], "numpy")
 
     def evaluate(t, Z, U, P):
@@ -349,19 +353,16 @@ def _cumulative(times: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.diff(times) * (values[1:] + values[:-1]) / 2)])
 
 
-def with_simulation(report: Report, target: str, t_end: float, dt: float, method: str, signals, every: int = 1):
-    from ..simulate import simulate
-
+def with_trajectory(report: Report, trajectory: "Trajectory", signals: "Mapping[str, Signal]") -> Report:
+    """The report with the energy books of a simulated run; `signals` are the ones that drove it."""
     model = report.model
-    trajectory = simulate(model, target, t_end, dt, method, signals, every)
     times = trajectory.column("t")
     z_names = model.states + model.kinematic_states
     Z = np.array([trajectory.column(n) for n in z_names])
-    defaults_u = [float(sp.sympify(d).xreplace(model.defaults)) for i in model.checked.inputs
-                  for d in i.default_entries]
+    defaults_u = [float(sp.sympify(d).xreplace(model.defaults)) for d in model.input_defaults.values()]
     U = np.array([[signals[n](t) if n in signals else d for t in times] for n, d in zip(model.inputs, defaults_u)])
     P = np.array([[signals[p.name](t) if p.name in signals else float(p.default) for t in times]
-                  for p in model.checked.params])
+                  for p in model.param_records])
     if not U.size:
         U = np.zeros((0, len(times)))
     stored_values = _evaluator(model, [s.expression for s in report.stored])(times, Z, U, P)
@@ -374,7 +375,7 @@ def with_simulation(report: Report, target: str, t_end: float, dt: float, method
                 float(np.max(np.abs(trajectory.column("W_diss")))), 1e-300)
     span = times[-1] - times[0]
     simulation = Simulation(
-        target, method, t_end, dt, times,
+        trajectory.target, trajectory.method, trajectory.t_end, trajectory.dt, times,
         tuple((s.block, v) for s, v in zip(report.stored, stored_values)),
         tuple((d.element, _cumulative(times, v)) for d, v in zip(report.dissipations, power_values)),
         tuple((name, _cumulative(times, v)) for (name, _), v in zip(report.sources, supplied_values)),

@@ -1,10 +1,16 @@
-"""The simulation plot: the main states, one panel each, and a power-balance panel."""
+"""The plots: the simulation plot of `pogc simulate --plot` (PNG) and the report's figures (SVG).
+
+matplotlib is imported only when a plot is drawn.
+"""
 
 from __future__ import annotations
 
 import io
+from typing import TYPE_CHECKING
 
-from ..simulate import Trajectory
+if TYPE_CHECKING:
+    from ..simulate import Trajectory
+    from .analysis import Report
 
 
 def default_groups(model, limit: int = 4) -> list[str]:
@@ -12,7 +18,7 @@ def default_groups(model, limit: int = 4) -> list[str]:
 
     For the engine: Q_in, P_i, the cylinder pressures P_c and the shaft speed omega_m.
     """
-    blocks = [model.checked.block(b.name) for b in model.space.blocks]
+    blocks = [model.block(b.name) for b in model.state_blocks]
     vectors = [b for b in blocks if b.dim > 1]
     across = [b for b in vectors if b.state_kind == "across"] or vectors
     picked = blocks[:2] + across[:1] + blocks[-1:]
@@ -25,13 +31,13 @@ def default_groups(model, limit: int = 4) -> list[str]:
     return names[:limit]
 
 
-def _columns_for(group: str, trajectory: Trajectory) -> list[str]:
+def _columns_for(group: str, trajectory: "Trajectory") -> list[str]:
     if group in trajectory.columns:
         return [group]
     return [c for c in trajectory.columns if c.startswith(group + "[")]
 
 
-def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner: str = "") -> bytes:
+def plot(model, trajectory: "Trajectory", groups: list[str] | None = None, banner: str = "") -> bytes:
     """The plot as PNG bytes (the banner goes into the PNG's description)."""
     import matplotlib
 
@@ -39,7 +45,7 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     import matplotlib.pyplot as plt
 
     groups = groups or default_groups(model)
-    units = {b.name: b.unit for b in model.checked.blocks}
+    units = {b.name: b.unit for b in model.blocks}
     t = trajectory.column("t")
     figure, axes = plt.subplots(len(groups) + 1, 1, figsize=(8, 2.2 * (len(groups) + 1)), sharex=True,
                                 layout="constrained")
@@ -68,3 +74,50 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     figure.savefig(buffer, format="png", dpi=110, metadata={"Description": banner, "Software": "pogc"})
     plt.close(figure)
     return buffer.getvalue()
+
+
+def report_figures(report: "Report") -> list[tuple[str, str]]:
+    """The report's figures of a simulated run: (title, SVG text) each."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    matplotlib.rcParams["svg.hashsalt"] = "pogc"
+    import matplotlib.pyplot as plt
+
+    simulation = report.simulation
+    t = simulation.times
+    figures = []
+
+    def finish(figure, title):
+        buffer = io.StringIO()
+        figure.savefig(buffer, format="svg", metadata={"Date": None, "Creator": "pogc"})
+        plt.close(figure)
+        text = buffer.getvalue()
+        figures.append((title, text[text.index("<svg"):]))
+
+    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
+    axis.stackplot(t, *[values for _, values in simulation.stored], labels=[n for n, _ in simulation.stored])
+    axis.set(xlabel="time [s]", ylabel="stored energy", title="stored energy by block (stacked)")
+    axis.legend(fontsize="small", ncols=4, loc="lower right")
+    finish(figure, "Stored energy by block")
+
+    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
+    for name, values in simulation.dissipated:
+        axis.plot(t, values, label=name)
+    axis.set(xlabel="time [s]", ylabel="energy", title="energy dissipated by element")
+    axis.legend(fontsize="small", ncols=4)
+    finish(figure, "Dissipated energy by element")
+
+    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
+    for name, values in simulation.section_power:
+        axis.plot(t, values, label=f"({name})", linewidth=0.8)
+    axis.set(xlabel="time [s]", ylabel="power", title="power through each section")
+    axis.legend(fontsize="x-small", ncols=7)
+    finish(figure, "Power per section")
+
+    figure, axis = plt.subplots(figsize=(8, 2.6), layout="constrained")
+    axis.plot(t, simulation.residual, color="black", linewidth=0.8)
+    axis.set(xlabel="time [s]", ylabel="ΔE − supplied + dissipated",
+             title=f"energy balance residual ({simulation.method})")
+    finish(figure, "Balance residual")
+    return figures

@@ -1,4 +1,4 @@
-"""The report in text, Markdown (with LaTeX math) and self-contained HTML (plots as inline SVG).
+"""The report in text, Markdown (with LaTeX math) and self-contained HTML (plots as inline SVG, from `plots`).
 
 `view` turns a `Report` into plain strings and tables; the templates in
 `templates/report/` lay them out.
@@ -7,13 +7,13 @@
 from __future__ import annotations
 
 import html
-import io
 
 import sympy as sp
 
-from ..targets.state_space import readable
-from ..targets import environment
+from ..targets.printers import readable
+from ..targets.templates import environment
 from .analysis import DEFAULTS, NOT, PROVEN, Report
+from .plots import report_figures
 
 VERDICTS = {PROVEN: "passive (proven under the parameter assumptions)",
             DEFAULTS: "passive at the defaults (not proven)",
@@ -55,55 +55,9 @@ def _matrix_html(matrix, rows, cols) -> str:
     return f'<table class="matrix"><tr><th></th>{head}</tr>{"".join(body)}</table>'
 
 
-def _plots(report: Report) -> list[tuple[str, str]]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    matplotlib.rcParams["svg.hashsalt"] = "pogc"
-    import matplotlib.pyplot as plt
-
-    simulation = report.simulation
-    t = simulation.times
-    figures = []
-
-    def finish(figure, title):
-        buffer = io.StringIO()
-        figure.savefig(buffer, format="svg", metadata={"Date": None, "Creator": "pogc"})
-        plt.close(figure)
-        text = buffer.getvalue()
-        figures.append((title, text[text.index("<svg"):]))
-
-    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    axis.stackplot(t, *[values for _, values in simulation.stored], labels=[n for n, _ in simulation.stored])
-    axis.set(xlabel="time [s]", ylabel="stored energy", title="stored energy by block (stacked)")
-    axis.legend(fontsize="small", ncols=4, loc="lower right")
-    finish(figure, "Stored energy by block")
-
-    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    for name, values in simulation.dissipated:
-        axis.plot(t, values, label=name)
-    axis.set(xlabel="time [s]", ylabel="energy", title="energy dissipated by element")
-    axis.legend(fontsize="small", ncols=4)
-    finish(figure, "Dissipated energy by element")
-
-    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    for name, values in simulation.section_power:
-        axis.plot(t, values, label=f"({name})", linewidth=0.8)
-    axis.set(xlabel="time [s]", ylabel="power", title="power through each section")
-    axis.legend(fontsize="x-small", ncols=7)
-    finish(figure, "Power per section")
-
-    figure, axis = plt.subplots(figsize=(8, 2.6), layout="constrained")
-    axis.plot(t, simulation.residual, color="black", linewidth=0.8)
-    axis.set(xlabel="time [s]", ylabel="ΔE − supplied + dissipated",
-             title=f"energy balance residual ({simulation.method})")
-    finish(figure, "Balance residual")
-    return figures
-
-
 def view(report: Report, style: str) -> dict:
     model = report.model
-    units = {b.name: b.unit for b in model.checked.blocks}
+    units = {b.name: b.unit for b in model.blocks}
     e = lambda expr: _expr(expr, style)
     data = {
         "name": model.name, "doc": model.doc, "file": model.file,
@@ -163,7 +117,7 @@ def view(report: Report, style: str) -> dict:
             ranking=[dict(element=n, energy=_number(v), share=f"{100 * share:.1f} %")
                      for n, v, share in simulation.ranking()],
             supplied=[dict(name=n, energy=_number(float(v[-1]))) for n, v in simulation.supplied],
-            plots=_plots(report) if style == "html" else [],
+            plots=report_figures(report) if style == "html" else [],
         )
     return data
 

@@ -1,7 +1,7 @@
-"""Stage 5b, diagram: `Model` -> `Diagram`, the POG scheme as a Gain / Integrator / Sum block diagram.
+"""The block diagram shared by the simulink, xcos and bdsim targets: `Model` -> `Diagram`.
 
-Backend-neutral: the Simulink, bdsim (and later Xcos) templates only lay it
-out.  Per dynamic elaboration block: a Sum with the scheme's signs, a Gain
+The POG scheme as a Gain / Integrator / Sum block diagram, backend-neutral:
+each diagram target prints its `PRIMITIVES` through a table of its own.  Per dynamic elaboration block: a Sum with the scheme's signs, a Gain
 `L^-1`, an Integrator with its initial condition and a Gain `R` in feedback.
 Per static block: a Sum and a Gain `G`.  Per connection block: a Gain `K`
 forward and a Gain `K'` backward; a modulated gain `K(theta)` becomes Fcn
@@ -15,18 +15,24 @@ below the one before.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import sympy as sp
 
-from ..language.derive import source_coefficients
+from ..kinds import KindTable
 from ..language.expressions import TIME, is_matrix
 from ..model import Model
+
+# The diagram's own block kinds; every diagram target has a rule for each.
+PRIMITIVES = ("constant", "clock", "sum", "gain", "integrator", "fcn", "mux", "product", "outport")
 
 
 @dataclass(frozen=True)
 class Block:
+    """One block of the diagram (a Simulink block, an Xcos cell, a bdsim block)."""
+
     name: str
-    kind: str  # constant | sum | gain | integrator | fcn | mux | product | outport
+    kind: str  # one of PRIMITIVES
     inputs: int
     width: int  # width of the output signal (outports: of the input)
     value: object = None  # constant: expression; gain: matrix; integrator: initial vector; fcn: expression
@@ -61,31 +67,47 @@ class Diagram:
 Signal = tuple[str, int, int]  # block, port, sign
 
 
+@dataclass(frozen=True)
+class ElementRule:
+    """How one POG block kind becomes diagram blocks.
+
+    `output` makes the block that carries the element's output (an Integrator,
+    a Gain) and `finish` wires its inputs once every output exists; a kind
+    with neither is a gain between its sections (K forward, K' backward).
+    """
+
+    output: Callable[["_Builder", object, object], None] | None = None
+    finish: Callable[["_Builder", object], None] | None = None
+
+    @property
+    def is_gain(self) -> bool:
+        return self.output is None
+
+
 class _Builder:
     def __init__(self, model: Model):
         self.model = model
         self.blocks: list[Block] = []
         self.lines: list[Line] = []
-        self.names: set[str] = {b.name for b in model.checked.blocks} | {f"u_{i.name}" for i in model.checked.inputs}
+        self.names: set[str] = {b.name for b in model.blocks} | {f"u_{i.name}" for i in model.input_records}
         self.built: set[str] = set()
         self.pending: list = []  # elaboration blocks whose inner structure is still to be built
         self.upper_memo: dict[str, tuple[str, int]] = {}
         self.lower_memo: dict[str, tuple[str, int]] = {}
         self.column: dict[str, int] = {}
         self.row: dict[str, int] = {}
-        state_symbols = list(model.space.states) + [s for s, _ in model.space.kinematic]
-        self.dynamic_symbols = set(state_symbols) | {TIME}
-        self.dims = {s.label: s.dim for s in model.graph.sections}
+        self.dynamic_symbols = set(model.z) | {TIME}
+        self.dims = {s.label: s.dim for s in model.sections}
         self._layout()
 
     # ---- layout -------------------------------------------------------------------
 
     def _layout(self) -> None:
-        for index, chain in enumerate(self.model.checked.chains):
-            start = self.column.get(chain.sections[0].label, 0)
-            for k, section in enumerate(chain.sections):
-                self.column.setdefault(section.label, start + k)
-                self.row.setdefault(section.label, index)
+        for index, chain in enumerate(self.model.chains):
+            start = self.column.get(chain[0], 0)
+            for k, label in enumerate(chain):
+                self.column.setdefault(label, start + k)
+                self.row.setdefault(label, index)
 
     def place(self, section: str, level: int, shift: int = 0) -> tuple[int, int, int, int]:
         """A block near a section: level 0 the upper line, 1 the element itself, 2 the lower line."""
@@ -130,8 +152,8 @@ class _Builder:
 
     def upper(self, label: str) -> tuple[str, int]:
         if label not in self.upper_memo:
-            section = self.model.graph.section(label)
-            signals = [self.forward(self.model.graph.element(e), label) for e in section.left]
+            section = self.model.section(label)
+            signals = [self.forward(self.model.element(e), label) for e in section.left]
             found = self.combine([s for s in signals if s is not None], section.dim, f"upper_{label}",
                                  self.place(label, 0))
             self.upper_memo[label] = found or self.zero(section.dim, self.place(label, 0))
@@ -139,33 +161,33 @@ class _Builder:
 
     def lower(self, label: str) -> tuple[str, int]:
         if label not in self.lower_memo:
-            section = self.model.graph.section(label)
-            signals = [self.backward(self.model.graph.element(e), label) for e in section.right]
+            section = self.model.section(label)
+            signals = [self.backward(self.model.element(e), label) for e in section.right]
             found = self.combine([s for s in signals if s is not None], section.dim, f"lower_{label}",
                                  self.place(label, 2))
             self.lower_memo[label] = found or self.zero(section.dim, self.place(label, 2))
         return self.lower_memo[label]
 
     def forward(self, element, label: str) -> Signal | None:
-        if element.kind in ("dynamic", "static"):
-            return (*self.element_output(element), 1)
-        if element.kind == "source":
+        if element.is_source:
             return None if element.name == "0" else (*self.source(element.name), element.sign)
+        if not ELEMENTS[element.kind].is_gain:
+            return (*self.element_output(element), 1)
         return (*self.gain(element, element.gain, self.upper(element.left), f"{element.name}_fwd",
                            self.place(element.right, 0, -1)), 1)
 
     def backward(self, element, label: str) -> Signal | None:
-        if element.kind in ("dynamic", "static"):
-            return (*self.element_output(element), 1)
-        if element.kind == "source":
+        if element.is_source:
             return None if element.name == "0" else (*self.source(element.name), element.sign)
+        if not ELEMENTS[element.kind].is_gain:
+            return (*self.element_output(element), 1)
         return (*self.gain(element, element.gain.T, self.lower(element.right), f"{element.name}_bwd",
                            self.place(element.left, 2, 1)), 1)
 
     def source(self, name: str) -> tuple[str, int]:
         block = f"u_{name}"
         if block not in self.built:
-            model_input = next(i for i in self.model.checked.inputs if i.name == name)
+            model_input = self.model.input(name)
             self.built.add(block)
             value = model_input.value
             self.add(Block(block, "constant", 0, model_input.dim, value, position=(10, 10, 40, 40),
@@ -177,28 +199,25 @@ class _Builder:
         if element.name in self.built:
             return (element.name, 1)
         self.built.add(element.name)
-        block = self.model.checked.block(element.name)
-        if element.kind == "dynamic":
-            init = block.arg("init")
-            value = sp.Matrix(init.value) if init is not None and is_matrix(init.value) else (
-                init.value if init is not None else sp.Integer(0))
-            if block.dim > 1 and not is_matrix(value):
-                value = sp.Matrix([value] * block.dim)
-            self.add(Block(element.name, "integrator", 1, block.dim, value,
-                           position=self.place(element.left, 1, 2), label=block.doc))
-            self.pending.append(element)
-        else:
-            self.add(Block(element.name, "gain", 1, block.dim, self.conductance(block),
-                           position=self.place(element.left, 1, 2), label=block.doc))
-            self.pending.append(element)
+        rule = ELEMENTS[element.kind]
+        rule.output(self, element, self.model.block(element.name))
+        self.pending.append(element)
         return (element.name, 1)
 
-    def conductance(self, block) -> sp.Expr:
-        g = block.arg("G")
-        if g is not None:
-            return g.value
-        r = block.arg("R").value
-        return sp.Matrix(r).inv() if is_matrix(r) else 1 / r
+    def integrator_output(self, element, block) -> None:
+        init = block.arg("init")
+        value = sp.Matrix(init.value) if init is not None and is_matrix(init.value) else (
+            init.value if init is not None else sp.Integer(0))
+        if block.dim > 1 and not is_matrix(value):
+            value = sp.Matrix([value] * block.dim)
+        self.add(Block(element.name, "integrator", 1, block.dim, value,
+                       position=self.place(element.left, 1, 2), label=block.doc))
+
+    def conductance_output(self, element, block) -> None:
+        G = self.model.conductance(block)
+        value = G[0, 0] if block.dim == 1 else G
+        self.add(Block(element.name, "gain", 1, block.dim, value,
+                       position=self.place(element.left, 1, 2), label=block.doc))
 
     # ---- gains --------------------------------------------------------------------------
 
@@ -270,10 +289,10 @@ class _Builder:
         for name, rate in self.model.kinematic.items():
             if name == symbol.name:
                 return (name, 1)
-        for state_block in self.model.space.blocks:
-            block = self.model.checked.block(state_block.name)
+        for state_block in self.model.state_blocks:
+            block = self.model.block(state_block.name)
             if symbol in block.symbols:
-                element = self.model.graph.element(block.name)
+                element = self.model.element(block.name)
                 output = self.element_output(element)
                 if block.dim == 1:
                     return output
@@ -289,7 +308,7 @@ class _Builder:
     # ---- the elaboration blocks' inner structure ------------------------------------------
 
     def finish_dynamic(self, element) -> None:
-        block = self.model.checked.block(element.name)
+        block = self.model.block(element.name)
         dim = block.dim
         signals: list[Signal] = [(*self.upper(element.left), 1), (*self.lower(element.right), -1)]
         resistance = block.arg("R")
@@ -298,7 +317,7 @@ class _Builder:
                                       position=self.place(element.left, 2, 2), label="R"))
             self.connect((element.name, 1), feedback, 1)
             signals.append((feedback, 1, -1))
-        for name, coefficient in source_coefficients(block, self.model.checked.inputs).items():
+        for name, coefficient in self.model.sources_of(block).items():
             gain = self.add(Block(self.unique(f"{element.name}_src_{name}"), "gain", 1, dim,
                                   coefficient[0, 0] if coefficient.shape == (1, 1) else coefficient,
                                   position=self.place(element.left, 0, 2)))
@@ -317,7 +336,7 @@ class _Builder:
         self.connect((gain, 1), element.name, 1)
 
     def finish_static(self, element) -> None:
-        block = self.model.checked.block(element.name)
+        block = self.model.block(element.name)
         total = self.add(Block(self.unique(f"{element.name}_sum"), "sum", 2, block.dim, signs="+-",
                                position=self.place(element.left, 1, 1)))
         self.connect(self.upper(element.left), total, 1)
@@ -326,8 +345,8 @@ class _Builder:
 
     def build(self) -> Diagram:
         model = self.model
-        for element in model.graph.elements:
-            if element.kind in ("dynamic", "static"):
+        for element in model.elements:
+            if not element.is_source and not ELEMENTS[element.kind].is_gain:
                 self.element_output(element)
         for name, rate in model.kinematic.items():
             self.built.add(name)
@@ -340,11 +359,11 @@ class _Builder:
                 if element.id in done:
                     continue
                 done.add(element.id)
-                (self.finish_dynamic if element.kind == "dynamic" else self.finish_static)(element)
+                ELEMENTS[element.kind].finish(self, element)
         for name, rate in model.kinematic.items():
             self.connect(self.fcn(model.inline(rate), f"{name}_rate", (10, 160, 40, 190)), name, 1)
         outputs = []
-        for state_block in model.space.blocks:
+        for state_block in model.state_blocks:
             outport = self.add(Block(self.unique(f"out_{state_block.name}"), "outport", 1, state_block.dim,
                                      position=self.place(state_block.left, 3, 2)))
             self.connect((state_block.name, 1), outport, 1)
@@ -353,9 +372,17 @@ class _Builder:
             outport = self.add(Block(self.unique(f"out_{name}"), "outport", 1, 1, position=(10, 200, 40, 230)))
             self.connect((name, 1), outport, 1)
             outputs.append((outport, name, 1))
-        params = tuple((p.name, p.default, p.doc) for p in model.checked.params)
-        inputs = tuple((i.name, i.default) for i in model.checked.inputs)
+        params = tuple((p.name, p.default, p.doc) for p in model.param_records)
+        inputs = tuple((i.name, i.default) for i in model.input_records)
         return Diagram(model.name, model.file, tuple(self.blocks), tuple(self.lines), params, inputs, tuple(outputs))
+
+
+ELEMENTS: KindTable[ElementRule] = KindTable("the block diagram", {
+    "dynamic": ElementRule(_Builder.integrator_output, _Builder.finish_dynamic),
+    "static": ElementRule(_Builder.conductance_output, _Builder.finish_static),
+    "connection": ElementRule(),
+    "gyrator": ElementRule(),
+}, applies_to=lambda kind: kind.in_chain)
 
 
 def build_diagram(model: Model) -> Diagram:

@@ -1,4 +1,4 @@
-"""Stage 5, codegen: `Model` -> `SimulatorSpec`, plain strings and tuples for the templates.
+"""What the simulator targets share: `Model` -> `SimulatorSpec`, plain strings and tuples for the templates.
 
 Every expression of the state space is printed here with sympy's code printers
 (C99, Python `math`, NumPy), in strict mode so that anything they cannot
@@ -70,12 +70,11 @@ def _float_literal(value: sp.Expr) -> str:
 
 def _symbol_map(model: Model, language: str) -> dict:
     mapping = {}
-    z = list(model.space.states) + [s for s, _ in model.space.kinematic]
-    for k, symbol in enumerate(z):
+    for k, symbol in enumerate(model.z):
         mapping[symbol] = sp.Symbol(f"z[{k}]", real=True)
     for k, symbol in enumerate(model.space.inputs):
         mapping[symbol] = sp.Symbol(f"u[{k}]", real=True)
-    for k, param in enumerate(model.checked.params):
+    for k, param in enumerate(model.param_records):
         mapping[param.symbol] = sp.Symbol(f"p->{param.name}" if language == "c" else f"p[{k}]", real=True)
     mapping[TIME] = sp.Symbol("t", real=True)
     return mapping
@@ -116,11 +115,10 @@ def blocks_of(model: Model) -> dict[str, list]:
     rates = [rate for _, rate in space.kinematic]
     y = list(space.y)
     named = []
-    for output in model.checked.outputs:
+    for output in model.outputs:
         named.extend(list(output.value) if is_matrix(output.value) else [output.value])
     supplied = sp.Add(*[a * b for a, b in zip(y, u)]) if u.rows else sp.Integer(0)
-    inputs = {s: d for i in model.checked.inputs for s, d in zip(i.symbols, i.default_entries)}
-    initial = [sp.sympify(v).xreplace(inputs) for v in list(space.initial) + list(space.kinematic_initial)]
+    initial = [sp.sympify(v).xreplace(model.input_defaults) for v in model.z_initial]
     return {
         "f": list(f) + rates,
         "outputs": y + named,
@@ -132,7 +130,7 @@ def blocks_of(model: Model) -> dict[str, list]:
 def spec_for(model: Model, language: str) -> SimulatorSpec:
     """Everything a template for `language` (`c`, `python` or `numpy`) needs."""
     mapping = _symbol_map(model, "c" if language == "c" else "python")
-    space, checked = model.space, model.checked
+    space = model.space
     l_entries, l_values = _entries(space.L)
     a_entries, a_values = _entries(space.A)
     b_entries, b_values = _entries(space.B)
@@ -143,18 +141,18 @@ def spec_for(model: Model, language: str) -> SimulatorSpec:
     code["B"] = _code(b_values, mapping, language, model.inline)
     code["A_s"] = _code(s_values, mapping, language, model.inline)
     outputs = tuple(f"y_{name}" for name in model.inputs)
-    for output in checked.outputs:
+    for output in model.outputs:
         dim = output.value.shape[0] if is_matrix(output.value) else 1
         outputs += (output.name,) if dim == 1 else tuple(f"{output.name}[{k}]" for k in range(dim))
-    input_defaults = tuple(_float_literal(d.xreplace(checked.defaults)) for i in checked.inputs
-                           for d in i.default_entries)
+    input_defaults = tuple(_float_literal(sp.sympify(d).xreplace(model.defaults))
+                           for d in model.input_defaults.values())
     return SimulatorSpec(
         model=model.name, doc=model.doc, source=model.file,
         states=model.states, kinematic=model.kinematic_states, inputs=model.inputs,
-        params=tuple(p.name for p in checked.params),
-        param_defaults=tuple(_float_literal(p.default) for p in checked.params),
-        param_units=tuple(p.unit for p in checked.params),
-        param_docs=tuple(p.doc for p in checked.params),
+        params=tuple(p.name for p in model.param_records),
+        param_defaults=tuple(_float_literal(p.default) for p in model.param_records),
+        param_units=tuple(p.unit for p in model.param_records),
+        param_docs=tuple(p.doc for p in model.param_records),
         input_defaults=input_defaults,
         outputs=outputs,
         n_states=len(model.states), n_z=len(model.states) + len(model.kinematic_states),

@@ -1,4 +1,4 @@
-"""The POG scheme drawn as in the paper's figures, as SVG: `pogc diagram FILE -o scheme.svg`.
+"""Target `scheme`: the POG scheme drawn as in the paper's figures, as SVG (`pogc scheme FILE -o scheme.svg`).
 
 pogc lays the scheme out on the POG grid itself: each chain is a row, read left
 to right; every section is a dashed vertical line with its number, crossing the
@@ -17,9 +17,11 @@ from html import escape
 
 import sympy as sp
 
+from ..kinds import KindTable
 from ..language.expressions import is_matrix, uniform_scalar
-from .state_space import named_factor, readable
 from ..model import Model
+from .printers import named_factor, readable
+from .registry import Comment, Target
 
 ROW = 230  # vertical distance between chains
 GAP = 60  # distance between the upper and the lower line
@@ -31,7 +33,7 @@ def _text(value) -> str:
 
 
 def _gain_label(model: Model, gain: sp.Expr) -> str:
-    named = [(n, v) for n, v in model.checked.lets if is_matrix(v)]
+    named = model.matrix_lets
     if is_matrix(gain) and named:
         found = named_factor(sp.Matrix(gain), named)
         if found is not None:
@@ -43,18 +45,29 @@ def _gain_label(model: Model, gain: sp.Expr) -> str:
     return _text(gain)
 
 
-def _transfer(model: Model, block) -> str:
-    if block.kind == "dynamic":
-        L = uniform_scalar(block.arg("L").value)
-        storage = "L s" if L is None else _text(L * sp.Symbol("s"))
-        R = block.arg("R")
-        resistance = None if R is None else uniform_scalar(R.value)
-        if R is not None and resistance is None:
-            return f"1/({storage} + R)"
-        return f"1/({storage})" if resistance in (None, 0) else f"1/({storage} + {_text(resistance)})"
+def _store_transfer(block) -> str:
+    L = uniform_scalar(block.arg("L").value)
+    storage = "L s" if L is None else _text(L * sp.Symbol("s"))
+    R = block.arg("R")
+    resistance = None if R is None else uniform_scalar(R.value)
+    if R is not None and resistance is None:
+        return f"1/({storage} + R)"
+    return f"1/({storage})" if resistance in (None, 0) else f"1/({storage} + {_text(resistance)})"
+
+
+def _static_transfer(block) -> str:
     if block.arg("G") is not None:
         return _text(block.arg("G").value)
     return f"1/{_text(block.arg('R').value)}"
+
+
+# The transfer function written in an elaboration block's box.
+TRANSFER: KindTable = KindTable("the scheme drawing (transfer functions)", {
+    "dynamic": _store_transfer, "static": _static_transfer}, applies_to=lambda kind: kind.is_elaboration)
+
+
+def _transfer(model: Model, block) -> str:
+    return TRANSFER[block.kind](block)
 
 
 class _Canvas:
@@ -94,9 +107,9 @@ class _Canvas:
 
 def draw_scheme(model: Model, command: str | None = None) -> str:
     """The SVG text of the model's POG scheme; `command` is what regenerates it (for the banner)."""
+    # `diagram` is the older name of `pogc scheme`; kept here so the checked-in reports stay byte-identical
     command = command or f"pogc diagram {model.file} -o FILE"
     canvas = _Canvas()
-    graph = model.graph
     section_x: dict[str, float] = {}
     section_row: dict[str, int] = {}
     chains = model.checked.chains
@@ -113,7 +126,7 @@ def draw_scheme(model: Model, command: str | None = None) -> str:
             canvas.circle(x - 8, parent_top + GAP, 3, "dot")
         positions = [x]
         for name in chain.blocks:
-            element = graph.element(name.id)
+            element = model.element(name.name)
             x += _width(model, element)
             positions.append(x)
         last = chain.sections[-1].label
@@ -132,7 +145,8 @@ def draw_scheme(model: Model, command: str | None = None) -> str:
             section_x.setdefault(ref.label, px)
             section_row.setdefault(ref.label, row)
         for index, name in enumerate(chain.blocks):
-            _element(canvas, model, graph.element(name.id), positions[index], positions[index + 1], top)
+            DRAWING[element_kind(model, name.name)](canvas, model, model.element(name.name), positions[index],
+                                                    positions[index + 1], top)
         for index, (ref, px) in enumerate(zip(chain.sections, positions)):
             if (index == 0 and shared) or (index == len(positions) - 1 and shared_end):
                 continue  # drawn with the chain it belongs to
@@ -140,17 +154,17 @@ def draw_scheme(model: Model, command: str | None = None) -> str:
             canvas.circle(px, top - 40, 11, "number")
             canvas.text(px, top - 36, ref.label, "number-text")
         if chain.left is not None:
-            label = "0" if chain.left.name is None else ("-" if chain.left.sign < 0 else "") + chain.left.name.id
+            label = "0" if chain.left.name is None else ("-" if chain.left.sign < 0 else "") + chain.left.name
             canvas.line(positions[0] - SOURCE_WIDTH + 10, top, positions[0], top, arrow=True)
             canvas.line(positions[0], top + GAP, positions[0] - SOURCE_WIDTH + 10, top + GAP, arrow=True)
             canvas.text(positions[0] - SOURCE_WIDTH + 6, top + 4, label, "source", anchor="end")
         if chain.right is not None:
-            label = "0" if chain.right.name is None else ("-" if chain.right.sign < 0 else "") + chain.right.name.id
+            label = "0" if chain.right.name is None else ("-" if chain.right.sign < 0 else "") + chain.right.name
             end = positions[-1]
             canvas.line(end, top, end + SOURCE_WIDTH - 10, top, arrow=True)
             canvas.line(end + SOURCE_WIDTH - 10, top + GAP, end, top + GAP, arrow=True)
             canvas.text(end + SOURCE_WIDTH - 4, top + GAP + 4, label, "source", anchor="start")
-        canvas.text(20, top + GAP + 45, (chain.name.id if chain.name else f"chain {row + 1}"), "chain", "start")
+        canvas.text(20, top + GAP + 45, (chain.name if chain.name else f"chain {row + 1}"), "chain", "start")
     width, height = canvas.width + 80, canvas.height + 30
     style = ("<style>.wire{stroke:#222;stroke-width:1.3;fill:none}.box{fill:#fff;stroke:#222;stroke-width:1.3}"
              ".cbox{fill:#f4f4f4;stroke:#222;stroke-width:1.3}.sum{fill:#fff;stroke:#222;stroke-width:1.3}"
@@ -167,35 +181,43 @@ def draw_scheme(model: Model, command: str | None = None) -> str:
             + "\n".join(canvas.items) + "\n</svg>\n")
 
 
+def element_kind(model: Model, name: str) -> str:
+    return model.element(name).kind
+
+
 def _width(model: Model, element) -> float:
-    if element.kind in ("connection", "gyrator"):
+    if element.is_connection:
         return CONNECTION_WIDTH
-    text = _transfer(model, model.checked.block(element.name))
+    text = _transfer(model, model.block(element.name))
     return max(ELABORATION_WIDTH, 7.2 * len(text) + 110)
 
 
-def _element(canvas: _Canvas, model: Model, element, left: float, right: float, top: float) -> None:
+def _connection(canvas: _Canvas, model: Model, element, left: float, right: float, top: float) -> None:
+    """A box across both lines: K forward on top, K' backward below."""
     bottom = top + GAP
-    block = model.checked.block(element.name)
+    width = right - left - 30
+    canvas.line(left, top, left + 15, top, arrow=True)
+    canvas.line(right - 15, top, right, top, arrow=True)
+    canvas.line(right, bottom, right - 15, bottom, arrow=True)
+    canvas.line(left + 15, bottom, left, bottom, arrow=True)
+    canvas.rect(left + 15, top - 16, width, GAP + 32, "cbox")
+    label = _gain_label(model, element.gain if element.gain.shape != (1, 1) else element.gain[0, 0])
+    scalar = element.gain.shape[0] == element.gain.shape[1] and element.gain == element.gain[0, 0] * sp.eye(
+        element.gain.shape[0])
+    if scalar:
+        label = _text(element.gain[0, 0])
+    back = label if scalar else (label[:-1] if label.endswith("ᵀ") else label + "ᵀ")
+    canvas.text(left + 15 + width / 2, top + 4, label, "gain")
+    canvas.text(left + 15 + width / 2, bottom + 4, back, "gain")
+    swaps = " (gyrator)" if model.block(element.name).facts.swaps else ""
+    canvas.text(left + 15 + width / 2, bottom + 30, element.name + swaps, "chain")
+
+
+def _elaboration(canvas: _Canvas, model: Model, element, left: float, right: float, top: float) -> None:
+    """A summation circle (the minus input with the black dot) and a box with the transfer function."""
+    bottom = top + GAP
+    block = model.block(element.name)
     vector = f"[{block.dim_label}]" if block.dim > 1 else ""
-    if element.kind in ("connection", "gyrator"):
-        width = right - left - 30
-        canvas.line(left, top, left + 15, top, arrow=True)
-        canvas.line(right - 15, top, right, top, arrow=True)
-        canvas.line(right, bottom, right - 15, bottom, arrow=True)
-        canvas.line(left + 15, bottom, left, bottom, arrow=True)
-        canvas.rect(left + 15, top - 16, width, GAP + 32, "cbox")
-        label = _gain_label(model, element.gain if element.gain.shape != (1, 1) else element.gain[0, 0])
-        scalar = element.gain.shape[0] == element.gain.shape[1] and element.gain == element.gain[0, 0] * sp.eye(
-            element.gain.shape[0])
-        if scalar:
-            label = _text(element.gain[0, 0])
-        back = label if scalar else (label[:-1] if label.endswith("ᵀ") else label + "ᵀ")
-        canvas.text(left + 15 + width / 2, top + 4, label, "gain")
-        canvas.text(left + 15 + width / 2, bottom + 4, back, "gain")
-        canvas.text(left + 15 + width / 2, bottom + 30, element.name + (" (gyrator)" if element.kind == "gyrator"
-                                                                        else ""), "chain")
-        return
     sum_x = left + 30
     box_left, box_right = left + 50, right - 40
     node = right - 25
@@ -211,5 +233,26 @@ def _element(canvas: _Canvas, model: Model, element, left: float, right: float, 
     canvas.path([(right, bottom), (right - 8, bottom), (right - 8, top + GAP / 2), (sum_x, top + GAP / 2),
                  (sum_x, top + 10)], arrow=True)
     canvas.circle(sum_x - 5, top + 14, 3, "dot")
-    name = element.name + vector if element.kind == "dynamic" else element.name
-    canvas.text((box_left + box_right) / 2, top - 24, name, "state" if element.kind == "dynamic" else "gain")
+    name = element.name + vector if block.facts.stores_state else element.name
+    canvas.text((box_left + box_right) / 2, top - 24, name, "state" if block.facts.stores_state else "gain")
+
+
+DRAWING: KindTable = KindTable("the scheme drawing", {
+    "dynamic": _elaboration, "static": _elaboration, "connection": _connection, "gyrator": _connection},
+    applies_to=lambda kind: kind.in_chain)
+
+SVG_BANNER = Comment("<desc>", "</desc>")
+
+
+def _files(model: Model) -> dict[str, str | bytes]:
+    return {f"{model.name}_scheme.svg": draw_scheme(model, f"pogc gen {model.file} --target scheme")}
+
+
+def _recognise(path: str, head: str) -> bool:
+    # `pogc scheme -o` writes the same banner with its own command, so any command is accepted
+    return path.endswith(".svg") and any(line.startswith("<desc>generated by pogc from ") and
+                                         line.endswith("</desc>") for line in head.splitlines()[:3])
+
+
+TARGET = Target("scheme", "the POG scheme drawn as SVG, as in the paper's figures", _files,
+                         {".svg": SVG_BANNER}, recognise=_recognise)

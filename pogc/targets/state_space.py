@@ -1,4 +1,4 @@
-"""Renderings of a derived model: text for a terminal, LaTeX for a paper, JSON for scripts.
+"""Target `state-space`: the derived model as text for a terminal, LaTeX for a paper, JSON for scripts.
 
 All three are pure functions of a `Model` and print deterministically: terms in
 the order of the state vector, sympy's canonical order inside each coefficient.
@@ -9,35 +9,11 @@ from __future__ import annotations
 import json
 
 import sympy as sp
-from sympy.printing.str import StrPrinter
 
 from ..language.expressions import is_matrix, uniform_scalar
 from ..model import Model
-
-
-# ---- expressions as text ------------------------------------------------------
-
-class _ParseablePrinter(StrPrinter):
-    """sympy's str printer, but every symbol comes out in a form `sympy.sympify` reads back."""
-
-    def _print_Symbol(self, expr):
-        return expr.name if expr.name.isidentifier() else f"Symbol('{expr.name}')"
-
-    def _print_Dummy(self, expr):
-        return expr.name
-
-
-def expr_text(expr) -> str:
-    return _ParseablePrinter({"order": None}).doprint(expr)
-
-
-class _ReadablePrinter(StrPrinter):
-    def _print_Dummy(self, expr):
-        return expr.name
-
-
-def readable(expr) -> str:
-    return _ReadablePrinter().doprint(expr)
+from .printers import expr_text, named_factor, readable
+from .registry import Target
 
 
 def _term(coefficient, variable: str, first: bool) -> str:
@@ -128,7 +104,6 @@ def _dense(matrix) -> list[list[str]]:
 
 
 def to_json(model: Model) -> str:
-    checked = model.checked
     data = {
         "generated_by": regenerate_command(model, "json"),
         "model": model.name,
@@ -136,10 +111,10 @@ def to_json(model: Model) -> str:
         "file": model.file,
         "dims": dict(model.dims),
         "params": {p.name: {"default": expr_text(p.default), "sign": p.sign, "unit": p.unit, "doc": p.doc}
-                   for p in checked.params},
+                   for p in model.param_records},
         "inputs": [{"name": s.name, "block": i.name, "kind": i.kind, "unit": i.unit, "doc": i.doc,
                     "default": expr_text(d)}
-                   for i in checked.inputs for s, d in zip(i.symbols, i.default_entries)],
+                   for i in model.input_records for s, d in zip(i.symbols, i.default_entries)],
         "states": list(model.states),
         "kinematic": {name: expr_text(rate) for name, rate in model.kinematic.items()},
         "initial": {name: expr_text(value) for name, value in model.initial.items()},
@@ -186,22 +161,6 @@ def _is_zero(block) -> bool:
     return all(v == 0 for v in block)
 
 
-def named_factor(block, named) -> tuple[sp.Expr, str, bool] | None:
-    """`block == factor * M` (or `M'`) for a named matrix `M`: (factor, name, transposed)."""
-    for name, value in named:
-        for transposed in (False, True):
-            candidate = value.T if transposed else value
-            if candidate.shape != block.shape:
-                continue
-            pivot = next((k for k, v in enumerate(candidate) if v != 0), None)
-            if pivot is None:
-                continue
-            factor = sp.cancel(block[pivot] / candidate[pivot])
-            if all(sp.expand(b - factor * c) == 0 for b, c in zip(block, candidate)):
-                return factor, name, transposed
-    return None
-
-
 def _match_named(block, named) -> str | None:
     found = named_factor(block, named)
     if found is None:
@@ -237,22 +196,21 @@ def _block_matrix(matrix, row_groups, col_groups, named) -> str:
 
 
 def to_latex(model: Model) -> str:
-    space, checked = model.space, model.checked
-    state_groups = [(b.offset, b.dim, checked.block(b.name).dim_label) for b in space.blocks]
+    state_groups = [(b.offset, b.dim, model.block(b.name).dim_label) for b in model.state_blocks]
     input_groups, offset = [], 0
-    for model_input in checked.inputs:
+    for model_input in model.input_records:
         input_groups.append((offset, model_input.dim, str(model_input.dim)))
         offset += model_input.dim
-    named = [(name, value) for name, value in checked.lets if is_matrix(value)]
+    named = model.matrix_lets
 
     def vector(names_dims) -> str:
         return " & ".join(bold_name(n) if d > 1 else _latex(sp.Symbol(n)) for n, d in names_dims)
 
-    x = vector([(b.name, b.dim) for b in space.blocks])
-    u = vector([(i.name, i.dim) for i in checked.inputs])
-    L = _block_matrix(space.L, state_groups, state_groups, named)
-    B = _block_matrix(space.B, state_groups, input_groups, named)
-    A = _block_matrix(space.A, state_groups, state_groups, named)
+    x = vector([(b.name, b.dim) for b in model.state_blocks])
+    u = vector([(i.name, i.dim) for i in model.input_records])
+    L = _block_matrix(model.L, state_groups, state_groups, named)
+    B = _block_matrix(model.B, state_groups, input_groups, named)
+    A = _block_matrix(model.A, state_groups, state_groups, named)
     out = [f"% {model.name}: derived by pogc; regenerate with: {regenerate_command(model, 'latex')}",
            "% state space  L \\dot{x} = A x + B u,  y = B^T x",
            "\\begin{equation}",
@@ -267,16 +225,15 @@ def to_latex(model: Model) -> str:
            f"\\mathbf{{A}} = {A}",
            "\\end{equation}"]
     where = []
-    for name, value in checked.lets:
-        if is_matrix(value):
-            entries = " \\\\ ".join(" & ".join(_latex(value[i, j]) for j in range(value.cols))
-                                    for i in range(value.rows))
-            where.append(f"{bold_name(name)} = \\begin{{bmatrix}} {entries} \\end{{bmatrix}}")
-    for function in checked.functions:
+    for name, value in model.matrix_lets:
+        entries = " \\\\ ".join(" & ".join(_latex(value[i, j]) for j in range(value.cols))
+                                for i in range(value.rows))
+        where.append(f"{bold_name(name)} = \\begin{{bmatrix}} {entries} \\end{{bmatrix}}")
+    for function in model.functions.values():
         call = sp.Function(function.name)(*[sp.Symbol(p.name) for p in function.params])
         body = function.body.xreplace({p: sp.Symbol(p.name) for p in function.params})
         where.append(f"{_latex(call)} = {_latex(body)}")
-    for symbol, rate in space.kinematic:
+    for symbol, rate in model.space.kinematic:
         where.append(f"\\dot{{{_latex(symbol)}}} = {_latex(rate)}")
     if where:
         out.append("% where")
@@ -287,3 +244,27 @@ def to_latex(model: Model) -> str:
 
 
 FORMATS = {"text": to_text, "latex": to_latex, "json": to_json}
+EXTENSIONS = {"text": "txt", "latex": "tex", "json": "json"}
+
+
+def _files(model: Model) -> dict[str, str | bytes]:
+    return {f"{model.name}_state_space.{EXTENSIONS[fmt]}": render(model) for fmt, render in FORMATS.items()}
+
+
+_OPENINGS = {".txt": "# derived by pogc; regenerate with: pogc derive ",
+             ".tex": "% {name}: derived by pogc; regenerate with: pogc derive ",
+             ".json": '"generated_by": "pogc derive '}
+
+
+def _recognise(path: str, head: str) -> bool:
+    # the state space carries the command that prints it (`pogc derive`), not `pogc gen`
+    for suffix, opening in _OPENINGS.items():
+        if path.endswith(suffix):
+            prefix, _, rest = opening.partition("{name}")
+            lines = [line.strip() for line in head.splitlines()[:3]]
+            return any(line.startswith(prefix) and rest in line for line in lines)
+    return False
+
+
+TARGET = Target("state-space", "the state space L, A, B, A_s, A_w as text, LaTeX and JSON", _files,
+                         {}, recognise=_recognise)

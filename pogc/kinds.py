@@ -1,0 +1,235 @@
+"""The block kinds of the language, as one table of facts.
+
+Every stage reads a block's behaviour from here instead of comparing kind
+names: which arguments it takes and in what shape, whether it stores a state,
+whether it sits in a chain, whether it swaps the across and through variables,
+its conductance and its source terms.  Code that must do something different
+per kind (the derivation's signal, the report's dissipation term, a drawing)
+keeps a `KindTable`; a kind missing from one is a clear error naming the table
+and the kind, never a silent omission, and `tests/test_kinds.py` checks every
+kind against every table, target and the report.
+
+Adding a kind: one `Kind` entry below (with an `example` model that uses it),
+then an entry in each `KindTable` the tests name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Generic, Iterator, Mapping, TypeVar
+
+import sympy as sp
+
+# The roles a kind can play in the scheme.
+ELABORATION = "elaboration"  # a summation and a transfer function between two sections
+CONNECTION = "connection"  # a gain between two sections, storing and dissipating nothing
+AUXILIARY = "auxiliary"  # not placed in a chain (kinematic states)
+
+# Not a block kind: the element a chain's end source becomes in the POG graph.
+SOURCE = "source"
+
+# How an argument is brought to its canonical shape by `check`.
+SQUARE = "square"  # DIM x DIM: a scalar means c*I, a vector a diagonal, a matrix must be symmetric
+PER_ELEMENT = "per-element"  # DIM x 1: a scalar is repeated
+GAIN = "gain"  # as written: the section dimensions follow from it
+SIGNAL_KIND = "signal-kind"  # the word `across` or `through`
+
+
+@dataclass(frozen=True)
+class Argument:
+    name: str
+    shape: str
+    doc: str
+    linear_in_inputs: bool = False  # a source term must be linear in the inputs (P404)
+
+
+@dataclass(frozen=True)
+class Kind:
+    """The facts of one block kind."""
+
+    name: str
+    doc: str  # one line, shown in hints
+    role: str  # ELABORATION, CONNECTION or AUXILIARY
+    arguments: tuple[Argument, ...]
+    positional: tuple[str, ...]  # the order of positional arguments
+    required: tuple[str, ...]
+    exactly_one_of: tuple[str, ...] = ()  # e.g. a static block's R or G
+    stores_state: bool = False  # it names a state symbol per element (usable in expressions)
+    stores_energy: bool = False  # its state enters x with an energy coefficient L
+    swaps: bool = False  # across and through are exchanged between its two sections
+    example: str = ""  # a small model that uses the kind, for the kind x target tests
+
+    @property
+    def in_chain(self) -> bool:
+        return self.role != AUXILIARY
+
+    @property
+    def is_elaboration(self) -> bool:
+        return self.role == ELABORATION
+
+    @property
+    def is_connection(self) -> bool:
+        return self.role == CONNECTION
+
+    @property
+    def allowed(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.arguments)
+
+    def argument(self, name: str) -> Argument:
+        return next(a for a in self.arguments if a.name == name)
+
+
+_EXAMPLE_HEAD = '''model {name} "example of the `{kind}` kind"
+param a: positive = 2
+input V: across = 1
+'''
+
+KINDS: dict[str, Kind] = {}
+
+
+def register(kind: Kind) -> Kind:
+    """Add a kind to the language (tests use this to add a throw-away one)."""
+    if kind.name in KINDS:
+        raise ValueError(f"block kind `{kind.name}` is already registered")
+    KINDS[kind.name] = kind
+    return kind
+
+
+def unregister(name: str) -> None:
+    KINDS.pop(name)
+
+
+DYNAMIC = register(Kind(
+    "dynamic", "dynamic elaboration block: L x' = x1 - x2 - R x", ELABORATION,
+    (Argument("L", SQUARE, "energy coefficient"), Argument("R", SQUARE, "internal resistance"),
+     Argument("init", PER_ELEMENT, "initial state"), Argument("state", SIGNAL_KIND, "kind of the stored variable"),
+     Argument("source", PER_ELEMENT, "source inside the summation", linear_in_inputs=True)),
+    positional=("L", "R"), required=("L",), stores_state=True, stores_energy=True, swaps=True,
+    example=_EXAMPLE_HEAD.format(name="dynamic_example", kind="dynamic")
+    + "block i: dynamic(a, 1, state = through, source = V)\nblock v: dynamic(1, state = across)\n"
+      "chain { V -> (1) i (2) v (3) <- 0 }\n"))
+
+STATIC = register(Kind(
+    "static", "static elaboration block: y = (x1 - x2) / R", ELABORATION,
+    (Argument("R", SQUARE, "resistance"), Argument("G", SQUARE, "conductance")),
+    positional=("R",), required=(), exactly_one_of=("R", "G"), swaps=True,
+    example=_EXAMPLE_HEAD.format(name="static_example", kind="static")
+    + "block r: static(a)\nblock g: static(G = a)\nblock v: dynamic(1, state = across)\n"
+      "chain { V -> (1) r (2) v (3) <- 0 }\nchain { (2) g (4) <- 0 }\n"))
+
+CONNECTION_KIND = register(Kind(
+    "connection", "connection block: x2 = K x1, y1 = K' y2", CONNECTION,
+    (Argument("K", GAIN, "gain"),), positional=("K",), required=("K",),
+    example=_EXAMPLE_HEAD.format(name="connection_example", kind="connection")
+    + "block i: dynamic(a, 1, state = through)\nblock k: connection(a)\nblock v: dynamic(1, state = across)\n"
+      "chain { V -> (1) i (2) k (3) v (4) <- 0 }\n"))
+
+GYRATOR = register(Kind(
+    "gyrator", "connection block that swaps across and through variables", CONNECTION,
+    (Argument("K", GAIN, "gain"),), positional=("K",), required=("K",), swaps=True,
+    example=_EXAMPLE_HEAD.format(name="gyrator_example", kind="gyrator")
+    + "block i: dynamic(a, 1, state = through)\nblock k: gyrator(a)\nblock w: dynamic(1, state = through)\n"
+      "chain { V -> (1) i (2) k (3) w (4) <- 0 }\n"))
+
+KINEMATIC = register(Kind(
+    "kinematic", "kinematic state that stores no energy: x' = rate", AUXILIARY,
+    (Argument("rate", PER_ELEMENT, "rate of the state"), Argument("init", PER_ELEMENT, "initial state")),
+    positional=("rate",), required=("rate",), stores_state=True,
+    example=_EXAMPLE_HEAD.format(name="kinematic_example", kind="kinematic")
+    + "block i: dynamic(a, 1, state = through)\nblock theta: kinematic(i)\nblock k: connection(cos(theta))\n"
+      "block v: dynamic(1, state = across)\nchain { V -> (1) i (2) k (3) v (4) <- 0 }\n"))
+
+
+def kind(name: str) -> Kind | None:
+    return KINDS.get(name)
+
+
+# ---- facts computed from a block's arguments ---------------------------------------
+
+
+class ZeroResistance(Exception):
+    """A static block whose resistance is zero (or singular): a direct connection, not a block."""
+
+
+def as_square(value, dim: int) -> sp.ImmutableMatrix:
+    """A coefficient (scalar c meaning c*I, or a matrix) as a DIM x DIM matrix."""
+    if isinstance(value, sp.MatrixBase):
+        return sp.ImmutableMatrix(value)
+    return sp.ImmutableMatrix(sp.eye(dim) * value)
+
+
+def conductance(arguments: Mapping[str, object], dim: int) -> sp.ImmutableMatrix:
+    """G of a static block, from its `G` or as the inverse of its `R`."""
+    if "G" in arguments:
+        return as_square(arguments["G"], dim)
+    resistance = arguments["R"]
+    if isinstance(resistance, sp.MatrixBase):
+        if resistance.det() == 0:
+            raise ZeroResistance()
+        return sp.ImmutableMatrix(resistance.inv())
+    if resistance == 0:
+        raise ZeroResistance()
+    return as_square(1 / resistance, dim)  # type: ignore[operator]
+
+
+def source_coefficients(source, dim: int, inputs) -> dict[str, sp.ImmutableMatrix]:
+    """The coefficient matrix of each input in a `source = ...` term, by input name.
+
+    `inputs` are (name, symbols) pairs.  Linearity in the inputs was checked by
+    `check`, so derivatives give the coefficients exactly.
+    """
+    if source is None:
+        return {}
+    entries = list(source) if isinstance(source, sp.MatrixBase) else [source]
+    found = {}
+    for name, symbols in inputs:
+        coefficient = sp.ImmutableMatrix(dim, len(symbols), lambda i, j: sp.diff(entries[i], symbols[j]))
+        if any(c != 0 for c in coefficient):
+            found[name] = coefficient
+    return found
+
+
+# ---- per-kind rules of one stage or back end ---------------------------------------------
+
+Rule = TypeVar("Rule")
+TABLES: list["KindTable"] = []
+
+
+class UnsupportedKind(Exception):
+    """A stage or back end met a block kind it has no rule for."""
+
+    def __init__(self, owner: str, kind_name: str, what: str = "block kind"):
+        super().__init__(f"{owner} has no rule for {what} `{kind_name}`")
+        self.owner = owner
+        self.kind_name = kind_name
+        self.what = what
+
+
+@dataclass
+class KindTable(Generic[Rule]):
+    """What one stage or back end does for each kind; a missing kind raises `UnsupportedKind`."""
+
+    owner: str  # e.g. "the report's dissipation table"
+    rules: dict[str, Rule] = field(default_factory=dict)
+    applies_to: Callable[[Kind], bool] = lambda kind: True  # kinds this table must cover
+
+    def __post_init__(self) -> None:
+        TABLES.append(self)
+
+    def __getitem__(self, kind_name: str) -> Rule:
+        try:
+            return self.rules[kind_name]
+        except KeyError:
+            raise UnsupportedKind(self.owner, kind_name) from None
+
+    def __contains__(self, kind_name: str) -> bool:
+        return kind_name in self.rules
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.rules)
+
+    def teach(self, kind_name: str, rule: Rule) -> None:
+        self.rules[kind_name] = rule
+
+    def forget(self, kind_name: str) -> None:
+        self.rules.pop(kind_name, None)

@@ -1,0 +1,195 @@
+"""Checking block declarations against the facts of their kind (`pogc.kinds`).
+
+Arguments are matched positionally or by name, each brought to its canonical
+shape (`DIM x DIM` for coefficients, `DIM x 1` for per-element values), and
+a source term is checked to be linear in the inputs.
+"""
+
+from __future__ import annotations
+
+import difflib
+
+import sympy as sp
+
+from .. import kinds
+from ..kinds import KINDS, Kind
+from . import ast
+from .checked import Arg, Block
+from .diagnostics import DiagnosticSink, Span
+from .expressions import Poisoned, EvalError, Scope, Value, describe_shape, evaluate, is_matrix
+
+SIGNAL_KINDS = ("across", "through")
+
+
+def dims_label(node: ast.Expr | None, value: int) -> str:
+    """How a block's dimension is written (`n`), for the LaTeX identity blocks `I_n`."""
+    if node is None:
+        return "1"
+    if isinstance(node, ast.Name):
+        return node.id
+    return str(value)
+
+
+def _plural(count: int, word: str) -> str:
+    return f"{count} {word}" + ("s" if count > 1 else "")
+
+
+class Blocks:
+    """The block-checking part of the checker."""
+
+    sink: DiagnosticSink
+    decls: dict[str, ast.Statement]
+    symbols: dict[str, object]
+
+    def block_dim(self, decl: ast.BlockDecl | ast.InputDecl) -> int:
+        raise NotImplementedError
+
+    def expression(self, node: ast.Expr, scope: Scope) -> Value | None:
+        try:
+            return evaluate(node, scope)
+        except EvalError as error:
+            self.sink.items.append(error.diagnostic)
+        except Poisoned:
+            pass
+        return None
+
+    def block_kind(self, decl: ast.BlockDecl) -> Kind | None:
+        found = KINDS.get(decl.kind.id)
+        if found is None:
+            close = difflib.get_close_matches(decl.kind.id, list(KINDS), n=1)
+            hint = f"did you mean `{close[0]}`?" if close else "block kinds are " + ", ".join(
+                f"`{k}`" for k in KINDS)
+            self.sink.error("P206", f"unknown block kind `{decl.kind.id}`", decl.kind.span, "not a block kind",
+                            [hint])
+        return found
+
+    def match_arguments(self, decl: ast.BlockDecl, kind: Kind) -> dict[str, ast.Argument] | None:
+        """Each argument under its name; None after an error (reported)."""
+        raw: dict[str, ast.Argument] = {}
+        ok = True
+        for index, argument in enumerate(decl.args):
+            if argument.keyword is None:
+                if any(a.keyword is not None for a in raw.values()):
+                    self.sink.error("P206", "a positional argument cannot follow a named one", argument.span,
+                                    "positional after named")
+                    ok = False
+                    continue
+                if index >= len(kind.positional):
+                    self.sink.error("P205", f"`{kind.name}` takes at most "
+                                            f"{_plural(len(kind.positional), 'positional argument')}",
+                                    argument.span, "one too many",
+                                    [f"its arguments are {', '.join(kind.allowed)}; name the others, "
+                                     f"as in `init = 0`"])
+                    ok = False
+                    continue
+                key = kind.positional[index]
+            else:
+                key = argument.keyword.id
+                if key not in kind.allowed:
+                    self.sink.error("P206", f"`{kind.name}` has no argument `{key}`", argument.keyword.span,
+                                    "unknown argument", [f"its arguments are {', '.join(kind.allowed)}"])
+                    ok = False
+                    continue
+            if key in raw:
+                self.sink.error("P202", f"argument `{key}` is given twice", argument.span, "given again")
+                ok = False
+                continue
+            raw[key] = argument
+        for key in kind.required:
+            if key not in raw:
+                self.sink.error("P205", f"`{kind.name}` block `{decl.name.id}` needs its `{key}` argument",
+                                decl.span, f"missing `{key}`", [kind.doc])
+                ok = False
+        if kind.exactly_one_of and sum(key in raw for key in kind.exactly_one_of) != 1:
+            names = [f"`{key}` ({kind.argument(key).doc})" for key in kind.exactly_one_of]
+            self.sink.error("P205", f"{kind.name} block `{decl.name.id}` needs exactly one of "
+                                    f"{' and '.join(names)}", decl.span,
+                            "give " + " or ".join(f"`{key}`" for key in kind.exactly_one_of))
+            ok = False
+        return raw if ok else None
+
+    def check_block(self, decl: ast.BlockDecl, scope: Scope) -> Block | None:
+        kind = self.block_kind(decl)
+        if kind is None:
+            return None
+        dim = self.block_dim(decl)
+        raw = self.match_arguments(decl, kind)
+        if raw is None:
+            return None
+        ok = True
+        state_kind = None
+        args: dict[str, Arg] = {}
+        for key, argument in raw.items():
+            spec = kind.argument(key)
+            if spec.shape == kinds.SIGNAL_KIND:
+                node = argument.value
+                if isinstance(node, ast.Name) and node.id in SIGNAL_KINDS:
+                    state_kind = node.id
+                else:
+                    self.sink.error("P206", f"`{key}` is `across` or `through`", argument.value.span,
+                                    "not a signal kind", ["a capacity or inertia stores an `across` state, "
+                                                          "an inductance a `through` state"])
+                    ok = False
+                continue
+            value = self.expression(argument.value, scope)
+            if value is None:
+                ok = False
+                continue
+            shaped = self.shape_argument(decl.name.id, spec, value, dim, argument.value.span)
+            if shaped is None:
+                ok = False
+                continue
+            args[key] = Arg(shaped, argument.value.span)
+        if not ok:
+            return None
+        symbols: tuple[sp.Symbol, ...] = ()
+        if kind.stores_state:
+            value = self.symbols[decl.name.id]
+            symbols = tuple(value) if is_matrix(value) else (value,)  # type: ignore[arg-type]
+        return Block(decl.name.id, kind.name, dim, dims_label(decl.dims, dim), symbols, tuple(args.items()),
+                     state_kind, decl.unit, decl.doc, decl.span)
+
+    def shape_argument(self, name: str, spec: kinds.Argument, value: Value, dim: int, span: Span) -> Value | None:
+        """Bring an argument to its canonical shape (see `pogc.kinds`); None after an error."""
+        key = spec.name
+        if spec.shape == kinds.GAIN:
+            return value
+        if spec.shape == kinds.SQUARE:
+            if not is_matrix(value):
+                return sp.ImmutableMatrix(sp.eye(dim) * value) if dim > 1 else value
+            if value.shape in ((dim, 1), (1, dim)) and dim > 1:
+                return sp.ImmutableMatrix(sp.diag(*value))
+            if value.shape == (dim, dim):
+                if (value - value.T).applyfunc(sp.expand) != sp.zeros(dim, dim):
+                    self.sink.error("P305", f"`{key}` of `{name}` must be symmetric", span, "not symmetric",
+                                    ["energy and dissipation matrices are symmetric: use `(M + M')/2`"])
+                    return None
+                return value
+            self.sink.error("P301", f"`{key}` of `{name}` is {describe_shape(value)}, but the block has "
+                                    f"{_plural(dim, 'element')}", span, "wrong shape",
+                            [f"give a scalar, a vector of {dim} or a {dim}x{dim} matrix"])
+            return None
+        if spec.linear_in_inputs and not self.linear_in_inputs(value):
+            self.sink.error("P404", f"the {key} of `{name}` must be linear in the inputs", span,
+                            "not of the form `k * INPUT`",
+                            ["a source is a sum of inputs times coefficients; make a constant an input"])
+            return None
+        if not is_matrix(value):
+            return sp.ImmutableMatrix([value] * dim) if dim > 1 else value
+        if value.shape == (dim, 1):
+            return value
+        self.sink.error("P301", f"`{key}` of `{name}` is {describe_shape(value)}, but the block has "
+                                f"{_plural(dim, 'element')}", span, "wrong shape",
+                        [f"give a scalar or a column vector of {dim}"])
+        return None
+
+    def linear_in_inputs(self, value: Value) -> bool:
+        inputs = [s for n, v in self.symbols.items() if isinstance(self.decls[n], ast.InputDecl)
+                  for s in (v if is_matrix(v) else [v])]  # type: ignore[attr-defined]
+        for entry in (value if is_matrix(value) else [value]):  # type: ignore[union-attr]
+            coefficients = [sp.diff(entry, u) for u in inputs]
+            if any(c.free_symbols & set(inputs) for c in coefficients):
+                return False
+            if sp.expand(entry - sum((c * u for c, u in zip(coefficients, inputs)), sp.Integer(0))) != 0:
+                return False
+        return True

@@ -1,0 +1,179 @@
+"""The records `check` produces: every name resolved, every value a sympy expression.
+
+Nothing here refers to the syntax tree: the chains are kept as names and
+sections with their spans, so later stages need no AST node.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import sympy as sp
+
+from ..kinds import KINDS, Kind
+from .diagnostics import Span
+from .expressions import UserFunction, Value, is_matrix
+
+
+@dataclass(frozen=True)
+class Dim:
+    name: str
+    value: int
+    doc: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    symbol: sp.Symbol
+    default: sp.Expr
+    sign: str
+    unit: str
+    doc: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Input:
+    name: str
+    dim: int
+    kind: str | None
+    symbols: tuple[sp.Symbol, ...]
+    default: Value
+    unit: str
+    doc: str
+    span: Span
+
+    @property
+    def value(self) -> Value:
+        return self.symbols[0] if self.dim == 1 else sp.ImmutableMatrix(self.symbols)
+
+    @property
+    def default_entries(self) -> tuple[sp.Expr, ...]:
+        """The default of each entry, as expressions (of the parameters)."""
+        return tuple(self.default) if is_matrix(self.default) else (self.default,)
+
+
+@dataclass(frozen=True)
+class Arg:
+    value: Value
+    span: Span
+
+
+@dataclass(frozen=True)
+class Block:
+    name: str
+    kind: str  # a key of `pogc.kinds.KINDS`
+    dim: int
+    dim_label: str
+    symbols: tuple[sp.Symbol, ...]  # the states of blocks whose kind stores one
+    args: tuple[tuple[str, Arg], ...]
+    state_kind: str | None
+    unit: str
+    doc: str
+    span: Span
+
+    def arg(self, name: str) -> Arg | None:
+        return dict(self.args).get(name)
+
+    def values(self) -> dict[str, Value]:
+        """The arguments' values by name, for the facts in `pogc.kinds`."""
+        return {key: arg.value for key, arg in self.args}
+
+    @property
+    def facts(self) -> Kind:
+        return KINDS[self.kind]
+
+    @property
+    def value(self) -> Value:
+        return self.symbols[0] if self.dim == 1 else sp.ImmutableMatrix(self.symbols)
+
+
+@dataclass(frozen=True)
+class Output:
+    name: str
+    value: Value
+    unit: str
+    doc: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class SectionRef:
+    label: str  # "6" or "intake"
+    span: Span
+
+
+@dataclass(frozen=True)
+class ChainEnd:
+    """A source at one end of a chain: an input, or `0` (a line held at zero)."""
+
+    name: str | None  # None: the zero source
+    sign: int
+    span: Span  # the whole end, sign included
+    name_span: Span | None
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A block named in a chain, where it is named."""
+
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Chain:
+    name: str | None
+    sections: tuple[SectionRef, ...]  # one more than blocks
+    blocks: tuple[Placement, ...]
+    left: ChainEnd | None
+    right: ChainEnd | None
+
+
+@dataclass(frozen=True)
+class SectionDoc:
+    label: str
+    doc: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class CheckedModel:
+    name: str
+    doc: str
+    file: str
+    dims: tuple[Dim, ...]
+    params: tuple[Param, ...]
+    inputs: tuple[Input, ...]
+    blocks: tuple[Block, ...]
+    chains: tuple[Chain, ...]
+    section_docs: tuple[SectionDoc, ...]
+    outputs: tuple[Output, ...]
+    lets: tuple[tuple[str, Value], ...]
+    functions: tuple[UserFunction, ...]
+    _blocks: Mapping[str, Block] = field(init=False, repr=False, compare=False)
+    _inputs: Mapping[str, Input] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_blocks", MappingProxyType({b.name: b for b in self.blocks}))
+        object.__setattr__(self, "_inputs", MappingProxyType({i.name: i for i in self.inputs}))
+
+    def block(self, name: str) -> Block:
+        return self._blocks[name]
+
+    def input(self, name: str) -> Input:
+        return self._inputs[name]
+
+    def has_block(self, name: str) -> bool:
+        return name in self._blocks
+
+    def has_input(self, name: str) -> bool:
+        return name in self._inputs
+
+    @property
+    def defaults(self) -> dict[sp.Symbol, sp.Expr]:
+        return {p.symbol: p.default for p in self.params}

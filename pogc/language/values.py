@@ -1,0 +1,151 @@
+"""Constant evaluation: dimensions and parameter defaults, with `--set` overrides.
+
+Each value is computed once, on first use, in any declaration order; a cycle
+is an error at the declaration, and a value that failed poisons its uses so a
+single mistake is reported once.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import sympy as sp
+
+from . import ast
+from .diagnostics import DiagnosticSink
+from .expressions import EvalError, Poisoned, Scope, describe_shape, evaluate, fail, is_matrix, unknown_name
+
+
+def to_fraction(value) -> Fraction:
+    """An override value as an exact fraction; floats go through their shortest repr."""
+    if isinstance(value, Fraction):
+        return value
+    if isinstance(value, bool):
+        raise ValueError("a boolean is not a number")
+    if isinstance(value, int):
+        return Fraction(value)
+    if isinstance(value, float):
+        return Fraction(repr(value))
+    if isinstance(value, sp.Rational):
+        return Fraction(int(value.p), int(value.q))
+    if isinstance(value, str):
+        return Fraction(value.strip())
+    raise ValueError(f"{value!r} is not a number")
+
+
+def override_number(value) -> sp.Rational:
+    """An override as an exact sympy rational; `ValueError` or `ZeroDivisionError` when it is not a number."""
+    fraction = to_fraction(value)
+    return sp.Rational(fraction.numerator, fraction.denominator)
+
+
+class Values:
+    """The constant-evaluating part of the checker."""
+
+    overrides: dict[str, object]
+    sink: DiagnosticSink
+    decls: dict[str, ast.Statement]
+    values: dict[str, object]
+    in_progress: set[str]
+    failed: set[str]
+    dim_values: dict[str, int]
+
+    def known_names(self) -> list[str]:
+        raise NotImplementedError
+
+
+    def _guarded(self, name: str, compute):
+        if name in self.failed:
+            raise Poisoned()
+        if name in self.values:
+            return self.values[name]
+        if name in self.in_progress:
+            decl = self.decls[name]
+            raise fail("P207", f"`{name}` is defined in terms of itself", decl.name.span, "circular definition",
+                       ["break the cycle with a numeric value"])
+        self.in_progress.add(name)
+        try:
+            value = compute()
+        except EvalError as error:
+            self.failed.add(name)
+            self.sink.items.append(error.diagnostic)
+            raise Poisoned() from None
+        except Poisoned:
+            self.failed.add(name)
+            raise
+        finally:
+            self.in_progress.discard(name)
+        self.values[name] = value
+        return value
+
+    def constant_scope(self, what: str) -> Scope:
+        def resolve(name: ast.Name):
+            decl = self.decls.get(name.id)
+            if decl is None:
+                raise unknown_name(name, scope)
+            if isinstance(decl, ast.DimDecl):
+                return sp.Integer(self.dim(name.id))
+            if isinstance(decl, ast.ParamDecl):
+                return self.default(name.id)
+            raise fail("P204", f"`{name.id}` cannot be used in {what}", name.span, "not a constant",
+                       ["only numbers, `dim`s and `param`s are allowed here"])
+        scope = Scope(resolve, self.known_names)
+        return scope
+
+    def dim(self, name: str) -> int:
+        key = "dim:" + name
+        if key in self.dim_values:
+            return self.dim_values[key]
+
+        def compute():
+            decl = self.decls[name]
+            if name in self.overrides:
+                try:
+                    value = override_number(self.overrides[name])
+                except (ValueError, ZeroDivisionError):
+                    raise fail("P502", f"`{name}` must be a whole number", decl.name.span) from None
+            else:
+                value = evaluate(decl.value, self.constant_scope("a dimension"))
+            if is_matrix(value) or not value.is_Integer or value < 1:
+                span = decl.value.span if name not in self.overrides else decl.name.span
+                raise fail("P304", f"dimension `{name}` must be a positive whole number, not `{value}`", span,
+                           "not a positive integer")
+            return int(value)
+        value = self._guarded(name, compute)
+        self.dim_values[key] = value
+        return value
+
+    def default(self, name: str) -> sp.Expr:
+        decl = self.decls[name]
+
+        def compute():
+            if name in self.overrides:
+                try:
+                    return override_number(self.overrides[name])
+                except (ValueError, ZeroDivisionError):
+                    raise fail("P502", f"the value given for `{name}` is not a number", decl.name.span) from None
+            value = evaluate(decl.value, self.constant_scope("a parameter value"))
+            if is_matrix(value):
+                raise fail("P305", f"parameter `{name}` must be a scalar, not {describe_shape(value)}",
+                           decl.value.span, "not a scalar", ["use `let` for vectors and matrices"])
+            if not value.is_number or not value.is_real or not value.is_finite:
+                raise fail("P405", f"the value of `{name}` is not a finite real number", decl.value.span)
+            return value
+        return self._guarded(name, compute)
+
+    def block_dim(self, decl: ast.BlockDecl | ast.InputDecl) -> int:
+        """The `[DIM]` of a block or input: 1 when absent, and 1 after an error (reported here)."""
+        if decl.dims is None:
+            return 1
+        try:
+            value = evaluate(decl.dims, self.constant_scope("a dimension"))
+        except EvalError as error:
+            self.sink.items.append(error.diagnostic)
+            return 1
+        except Poisoned:
+            return 1
+        if is_matrix(value) or not value.is_Integer or value < 1:
+            self.sink.error("P304", f"the dimension of `{decl.name.id}` must be a positive whole number, "
+                                    f"not `{value}`", decl.dims.span, "not a positive integer")
+            return 1
+        return int(value)

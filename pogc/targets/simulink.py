@@ -1,0 +1,105 @@
+"""Target `simulink`: the block diagram as a Simulink `.mdl`, a MATLAB script that builds it, and an init script.
+
+Values are printed with sympy's Octave printer (MATLAB syntax), strict, with
+the model's parameters as workspace variables.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+from sympy.printing.octave import OctaveCodePrinter
+
+from ..language.expressions import is_matrix
+from ..model import Model
+from .block_diagram import Block, Diagram, build_diagram
+from .registry import Comment, Rules, Target, banner_text
+from .templates import render_template
+
+COMMENT = Comment("% ")
+MDL_BANNER = Comment('Description\t\t"', open_ended=True)
+# MATLAB's keywords (`iskeyword`): names become workspace variables.
+RESERVED = frozenset("""break case catch classdef continue else elseif end enumeration events for function global
+if methods otherwise parfor persistent properties return spmd switch try while""".split())
+
+LIBRARY = Rules("the simulink target (library blocks)", {
+    "constant": "simulink/Sources/Constant", "clock": "simulink/Sources/Clock",
+    "sum": "simulink/Math Operations/Sum", "gain": "simulink/Math Operations/Gain",
+    "integrator": "simulink/Continuous/Integrator", "fcn": "simulink/User-Defined Functions/Fcn",
+    "mux": "simulink/Signal Routing/Mux", "product": "simulink/Math Operations/Product",
+    "outport": "simulink/Sinks/Out1",
+})
+TYPES = Rules("the simulink target (block types)", {
+    "constant": "Constant", "clock": "Clock", "sum": "Sum", "gain": "Gain", "integrator": "Integrator",
+    "fcn": "Fcn", "mux": "Mux", "product": "Product", "outport": "Outport"})
+
+
+def matlab(value) -> str:
+    printer = OctaveCodePrinter({"strict": True, "inline": True})
+    if is_matrix(value):
+        rows = ["; ".join(", ".join(printer.doprint(sp.sympify(value[i, j])) for j in range(value.cols))
+                          for i in range(value.rows))]
+        return f"[{rows[0]}]"
+    return printer.doprint(sp.sympify(value))
+
+
+def _fcn_matlab(block: Block) -> str:
+    mapping = {s: sp.Symbol(f"u({k})") for k, s in enumerate(block.args, 1)}
+    return matlab(block.value.xreplace(mapping))
+
+
+def _gain(block: Block) -> list[tuple[str, str]]:
+    pairs = [("Gain", matlab(block.value))]
+    if is_matrix(block.value):
+        pairs.append(("Multiplication", "Matrix(K*u)"))
+    return pairs
+
+
+# (Simulink parameter, value) pairs of each primitive, values as MATLAB expressions.
+PARAMETERS = Rules("the simulink target", {
+    "constant": lambda block: [("Value", matlab(block.value))],
+    "clock": lambda block: [],
+    "sum": lambda block: [("Inputs", block.signs or "+")],
+    "gain": _gain,
+    "integrator": lambda block: [("InitialCondition", matlab(block.value))],
+    "fcn": lambda block: [("Expr", _fcn_matlab(block))],
+    "mux": lambda block: [("Inputs", str(block.inputs))],
+    "product": lambda block: [("Inputs", "2"), ("Multiplication", "Element-wise(.*)")],
+    "outport": lambda block: [],
+})
+
+
+def simulink_params(block: Block) -> list[tuple[str, str]]:
+    return PARAMETERS[block.kind](block)
+
+
+def branches(diagram: Diagram) -> list[tuple[str, int, list[tuple[str, int]]]]:
+    """Lines grouped by their source port, in order: fan-out is one Line with Branches."""
+    grouped: dict[tuple[str, int], list[tuple[str, int]]] = {}
+    for line in diagram.lines:
+        grouped.setdefault((line.source, line.source_port), []).append((line.target, line.target_port))
+    return [(source, port, targets) for (source, port), targets in grouped.items()]
+
+
+def simulink_context(diagram: Diagram, banner_mdl: str, banner_m: str) -> dict:
+    blocks = []
+    outports = [o[0] for o in diagram.outputs]
+    for sid, block in enumerate(diagram.blocks, 1):
+        outputs = 0 if block.kind == "outport" else 1
+        extra = [("Port", str(1 + outports.index(block.name)))] if block.kind == "outport" else []
+        blocks.append(dict(name=block.name, type=TYPES[block.kind], library=LIBRARY[block.kind],
+                           sid=sid, ports=[block.inputs, outputs], position=list(block.position),
+                           params=simulink_params(block) + extra))
+    return dict(d=diagram, blocks=blocks, lines=branches(diagram), banner_mdl=banner_mdl, banner_m=banner_m,
+                params=[(name, matlab(value), doc) for name, value, doc in diagram.params],
+                inputs=[(name, matlab(value)) for name, value in diagram.inputs])
+
+
+def _files(model: Model) -> dict[str, str | bytes]:
+    context = simulink_context(build_diagram(model), banner_text(model, "simulink"), TARGET.banner(model, ".m"))
+    return {f"{model.name}.mdl": render_template("simulink/model.mdl.j2", **context),
+            f"{model.name}_build.m": render_template("simulink/build.m.j2", **context),
+            f"{model.name}_init.m": render_template("simulink/init.m.j2", **context)}
+
+
+TARGET = Target("simulink", "the POG scheme as a Simulink .mdl, with build and init scripts", _files,
+                         {".m": COMMENT, ".mdl": MDL_BANNER}, RESERVED, "MATLAB")

@@ -1,0 +1,45 @@
+"""The jinja2 environment of every template in `templates/`: strict, no autoescape, trailing newline kept.
+
+Templates receive plain data (strings and tuples) and only lay it out; the
+filters here are the few shapes several templates share.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import jinja2
+
+from ..resources import resource_dir
+from .codegen import Code
+
+
+def _code_lines(code: Code, indent: str, terminator: str = "", declare: str = "") -> str:
+    return "\n".join(f"{indent}{declare}{name} = {value}{terminator}" for name, value in code.temporaries)
+
+
+def _results(code: Code) -> str:
+    return ", ".join(code.results)
+
+
+def _pytuple(names) -> str:
+    items = [repr(str(n)) for n in names]
+    return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
+
+
+def _cstring(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+
+
+@lru_cache(maxsize=1)
+def environment() -> jinja2.Environment:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(resource_dir("templates"))),
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                             autoescape=False)
+    env.globals.update(code_lines=_code_lines, results=_results)
+    env.filters.update(pytuple=_pytuple, cstring=_cstring)
+    return env
+
+
+def render_template(path: str, **context) -> str:
+    return environment().get_template(path).render(**context)
