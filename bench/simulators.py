@@ -24,8 +24,8 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 import pogc
-from pogc.targets import render
 from pogc.simulate import C_FLAGS, build_c, compiler
+from pogc.targets import render
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -67,8 +67,9 @@ def _settings(items) -> dict[str, Fraction]:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pogc", description="pogc compiles Power-Oriented Graphs (.pog files) into their "
                      "state space L x' = A x + B u.",
-                     epilog="run `pogc COMMAND --help` for each command", formatter_class=argparse.RawDescriptionHelpFormatter)
-    common = argparse.ArgumentParser(add_help=False)
+                     epilog="run `pogc COMMAND --help` for each command",
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    common = _Parser(add_help=False)
     common.add_argument("--error-format", choices=("full", "short", "json"), default="full",
                         help="how errors are printed: full (with source), short (file:line:col), json")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

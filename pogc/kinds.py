@@ -15,8 +15,9 @@ then an entry in each `KindTable` the tests name.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Callable, Generic, Iterator, Mapping, TypeVar
+from typing import Generic, TypeVar
 
 import sympy as sp
 
@@ -192,7 +193,7 @@ def source_coefficients(source, dim: int, inputs) -> dict[str, sp.ImmutableMatri
 # ---- per-kind rules of one stage or back end ---------------------------------------------
 
 Rule = TypeVar("Rule")
-TABLES: list["KindTable"] = []
+TABLES: list[KindTable] = []
 
 
 class UnsupportedKind(Exception):

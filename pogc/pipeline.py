@@ -10,8 +10,9 @@ Every command of the CLI is arguments -> these functions -> the writer.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 from .kinds import UnsupportedKind
 from .language.check import check
@@ -68,7 +69,7 @@ def unsupported(model: Model, error: UnsupportedKind) -> PogError:
                                        "docs/design.md says which tables a kind needs",))])
 
 
-def generate(model: Model, targets: Sequence[str]) -> "Files":
+def generate(model: Model, targets: Sequence[str]) -> Files:
     """The files of the given targets (`all`: every registered one), by path relative to the output directory."""
     from . import targets as registry
 
@@ -79,15 +80,15 @@ def generate(model: Model, targets: Sequence[str]) -> "Files":
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
-             signals: "Mapping[str, Signal] | None" = None, every: int = 1) -> "Trajectory":
+             signals: Mapping[str, Signal] | None = None, every: int = 1) -> Trajectory:
     """Run the model's generated simulator (`python` or `c`)."""
     from . import simulate as simulation
 
     return simulation.simulate(model, target, t_end, dt, method, dict(signals or {}), every)
 
 
-def analyse(model: Model, trajectory: "Trajectory | None" = None,
-            signals: "Mapping[str, Signal] | None" = None) -> "Report":
+def analyse(model: Model, trajectory: Trajectory | None = None,
+            signals: Mapping[str, Signal] | None = None) -> Report:
     """The energy-dissipation report; with a trajectory (and the signals that drove it), its energy books too."""
     from . import report
 

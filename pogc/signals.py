@@ -52,7 +52,8 @@ def _number(text: str, option: str) -> float:
     try:
         return float(Fraction(text.strip()))
     except (ValueError, ZeroDivisionError):
-        raise _error(option, f"`{text.strip()}` is not a number", "numbers look like `0.1`, `250` or `4.5e-4`") from None
+        raise _error(option, f"`{text.strip()}` is not a number",
+                     "numbers look like `0.1`, `250` or `4.5e-4`") from None
 
 
 def parse_signal(spec: str, option: str, base: Path | None = None) -> Signal:
@@ -85,10 +86,10 @@ def parse_signal(spec: str, option: str, base: Path | None = None) -> Signal:
             raise _error(option, "`pwl` needs points", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
         points = []
         for arg in args:
-            time, sep, value = arg.partition(":")
+            time_text, sep, value_text = arg.partition(":")
             if not sep:
                 raise _error(option, f"`{arg}` is not TIME:VALUE", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
-            points.append((_number(time, option), _number(value, option)))
+            points.append((_number(time_text, option), _number(value_text, option)))
         return _table(points, option)
     # csv
     if not 1 <= len(args) <= 2:

@@ -21,8 +21,8 @@ import numpy as np
 
 from .language.diagnostics import Diagnostic, PogError
 from .model import Model
-from .targets import Files, render
 from .signals import Signal
+from .targets import Files, render
 
 METHODS = ("rk4", "midpoint", "adaptive")
 C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
@@ -118,7 +118,8 @@ def simulate_python(model: Model, t_end: float, dt: float, method: str, signals:
     try:
         result = module.simulate(t_end, dt, method, signals=converted, every=every, progress=progress)
     except (ValueError, RuntimeError, np.linalg.LinAlgError) as error:
-        raise _fail(f"the simulation of `{model.name}` failed: {error}", "try a smaller --dt or another --method") from None
+        raise _fail(f"the simulation of `{model.name}` failed: {error}",
+                    "try a smaller --dt or another --method") from None
     finally:
         progress.close()
     data = np.column_stack([result["t"], result["z"], result["outputs"], result["E"], result["P_diss"],

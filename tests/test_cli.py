@@ -6,9 +6,9 @@ import sys
 
 import pytest
 import sympy as sp
+from conftest import ROOT
 
 import pogc
-from conftest import ROOT
 from pogc.cli import main
 
 

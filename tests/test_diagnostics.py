@@ -70,3 +70,39 @@ def test_every_code_is_registered_and_unregistered_ones_are_refused():
 def test_rendering_counts_errors():
     d = Diagnostic("P201", "unknown name `x`")
     assert render_all([d, d], {}).endswith("error: 2 errors\n")
+
+
+GOLDEN = Path(__file__).parent / "golden" / "diagnostics"
+
+
+@pytest.mark.parametrize("path", sorted(INVALID.glob("*.pog")), ids=lambda p: p.stem)
+def test_rendered_diagnostics_match_their_golden_files(path, update_generated):
+    """The full, short and JSON renderings of every invalid model, pinned (refresh: pytest --update-generated)."""
+    from pogc.language.diagnostics import render_json
+
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(path.read_text(), f"tests/invalid/{path.name}")
+    rendered = {".txt": raised.value.render(), ".short": raised.value.render_short() + "\n",
+                ".json": render_json(raised.value.diagnostics) + "\n"}
+    for suffix, text in rendered.items():
+        golden = GOLDEN / (path.stem + suffix)
+        if update_generated:
+            golden.parent.mkdir(parents=True, exist_ok=True)
+            golden.write_text(text)
+        assert golden.read_text() == text, f"{golden} differs: refresh with `pytest --update-generated`"
+
+
+def test_a_secondary_location_is_drawn_in_the_snippet_with_its_label():
+    text = "param x = 1\ninput V = 1\nparam x = 2\nblock i: dynamic(1)\nchain { V -> (1) i (2) <- 0 }\n"
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(text, "dup.pog")
+    assert raised.value.render().splitlines()[:9] == [
+        "error[P202]: `x` is declared twice",
+        " --> dup.pog:3:7",
+        "  |",
+        "1 | param x = 1",
+        "  |       - first declared",
+        "2 | input V = 1",
+        "3 | param x = 2",
+        "  |       ^ declared again here",
+        "  |"]

@@ -5,14 +5,14 @@ import importlib.util
 import numpy as np
 import pytest
 import sympy as sp
-
-import pogc
 from conftest import MODELS
-from pogc.targets.block_diagram import build_diagram
-from pogc.targets import render
-from pogc.simulate import simulate_python
 from support.blocks import BlockSystem
 from support.mdl import blocks_and_lines, parse_mdl, system_of, to_block_system
+
+import pogc
+from pogc.simulate import simulate_python
+from pogc.targets import render
+from pogc.targets.block_diagram import build_diagram
 
 CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), ("engine", 0.02)]
 

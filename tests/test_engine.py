@@ -7,9 +7,9 @@ phi(theta_k), theta_k = theta + 4 pi k / n (docs/engine.md).
 
 import pytest
 import sympy as sp
+from conftest import MODELS
 
 import pogc
-from conftest import MODELS
 
 S = sp.Symbol
 POSITIVE = dict(positive=True)

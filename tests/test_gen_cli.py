@@ -4,8 +4,8 @@ import shutil
 
 import numpy as np
 import pytest
-
 from conftest import ROOT
+
 from pogc.cli import main
 
 

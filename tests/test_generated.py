@@ -10,10 +10,11 @@ import subprocess
 import sys
 
 import pytest
+from conftest import MODELS, ROOT
 
 import pogc
-from conftest import MODELS, ROOT
-from pogc.targets import TARGETS, generate as render_all
+from pogc.targets import TARGETS
+from pogc.targets import generate as render_all
 from pogc.writer import write_files
 
 GENERATED = ROOT / "generated"

@@ -3,9 +3,9 @@
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 import pogc
-from conftest import ROOT
 from pogc.resources import resource_dir
 
 

@@ -2,11 +2,11 @@
 
 import numpy as np
 import sympy as sp
+from conftest import MODELS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import pogc
-from conftest import MODELS
 
 SOURCES = [path.read_text() for path in sorted(MODELS.glob("*.pog"))]
 SNIPPETS = ["(", ")", "[", "]", "{", "}", "->", "<-", "'", ":", "=", ",", "#", '"', "0", "1e", "n", "block",

@@ -7,9 +7,9 @@ import subprocess
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import MODELS, ROOT
 
 import pogc
-from conftest import MODELS, ROOT
 from pogc.cli import main
 from pogc.report import DEFAULTS, NOT, PROVEN, analyse, with_simulation
 from pogc.report.view import render_report
@@ -30,7 +30,8 @@ def test_rlc_terms_are_the_hand_derived_ones(reports):
     i, v = sp.symbols("i v", **R)
     assert [(s.block, s.expression) for s in report.stored] == [("i", L * i**2 / 2), ("v", C * v**2 / 2)]
     assert [(d.element, d.kind, d.expression) for d in report.dissipations] == [("i", "resistance", Rr * i**2)]
-    assert [(r.state_i, r.state_j, r.coefficient, r.sections) for r in report.redistribution] == [("i", "v", -1, ("2",))]
+    assert [(r.state_i, r.state_j, r.coefficient, r.sections)
+            for r in report.redistribution] == [("i", "v", -1, ("2",))]
 
 
 def test_drivetrain_damper_dissipates_on_the_twist_rate(reports):

@@ -6,10 +6,10 @@ import subprocess
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import MODELS
 from scipy.integrate import solve_ivp
 
 import pogc
-from conftest import MODELS
 from pogc.signals import Signal
 from pogc.simulate import build_c, simulate, simulate_python
 
@@ -134,8 +134,8 @@ def balance_residual(trajectory):
 
 
 def test_midpoint_closes_the_power_balance_on_the_engine(engine):
-    trajectory = simulate_python(engine, 0.05, 1e-5, "midpoint", {"R_t": Signal((0.0, 0.02, 0.02), (140.0, 140.0, 40.0))},
-                                 every=50)
+    signals = {"R_t": Signal((0.0, 0.02, 0.02), (140.0, 140.0, 40.0))}
+    trajectory = simulate_python(engine, 0.05, 1e-5, "midpoint", signals, every=50)
     assert trajectory.column("W_in")[-1] != 0
     assert balance_residual(trajectory) < 1e-10
 

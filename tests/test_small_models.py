@@ -1,9 +1,9 @@
 """The small models a user tries first, each against its hand derivation."""
 
 import sympy as sp
+from conftest import MODELS
 
 import pogc
-from conftest import MODELS
 
 P = dict(positive=True)
 R = dict(real=True)

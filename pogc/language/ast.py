@@ -10,7 +10,6 @@ from fractions import Fraction
 
 from .diagnostics import Span
 
-
 # ---- expressions -----------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -29,36 +28,36 @@ class Name:
 @dataclass(frozen=True)
 class Unary:
     op: str  # "-" or "+" or "'" (transpose)
-    operand: "Expr"
+    operand: Expr
     span: Span
 
 
 @dataclass(frozen=True)
 class Binary:
     op: str  # + - * / ^
-    left: "Expr"
-    right: "Expr"
+    left: Expr
+    right: Expr
     span: Span
 
 
 @dataclass(frozen=True)
 class Call:
     function: Name
-    args: tuple["Expr", ...]
+    args: tuple[Expr, ...]
     span: Span
 
 
 @dataclass(frozen=True)
 class MatrixLiteral:
-    rows: tuple[tuple["Expr", ...], ...]
+    rows: tuple[tuple[Expr, ...], ...]
     span: Span
 
 
 @dataclass(frozen=True)
 class Comprehension:
-    body: "Expr"
+    body: Expr
     index: Name
-    count: "Expr"
+    count: Expr
     span: Span
 
 

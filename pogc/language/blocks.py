@@ -8,6 +8,7 @@ a source term is checked to be linear in the inputs.
 from __future__ import annotations
 
 import difflib
+from typing import Any
 
 import sympy as sp
 
@@ -16,7 +17,7 @@ from ..kinds import KINDS, Kind
 from . import ast
 from .checked import Arg, Block
 from .diagnostics import DiagnosticSink, Span
-from .expressions import Poisoned, EvalError, Scope, Value, describe_shape, evaluate, is_matrix
+from .expressions import EvalError, Poisoned, Scope, Value, describe_shape, evaluate, is_matrix
 
 SIGNAL_KINDS = ("across", "through")
 
@@ -38,8 +39,8 @@ class Blocks:
     """The block-checking part of the checker."""
 
     sink: DiagnosticSink
-    decls: dict[str, ast.Statement]
-    symbols: dict[str, object]
+    decls: dict[str, Any]
+    symbols: dict[str, Any]
 
     def block_dim(self, decl: ast.BlockDecl | ast.InputDecl) -> int:
         raise NotImplementedError
@@ -145,7 +146,7 @@ class Blocks:
         symbols: tuple[sp.Symbol, ...] = ()
         if kind.stores_state:
             value = self.symbols[decl.name.id]
-            symbols = tuple(value) if is_matrix(value) else (value,)  # type: ignore[arg-type]
+            symbols = tuple(value) if is_matrix(value) else (value,)
         return Block(decl.name.id, kind.name, dim, dims_label(decl.dims, dim), symbols, tuple(args.items()),
                      state_kind, decl.unit, decl.doc, decl.span)
 
@@ -185,8 +186,8 @@ class Blocks:
 
     def linear_in_inputs(self, value: Value) -> bool:
         inputs = [s for n, v in self.symbols.items() if isinstance(self.decls[n], ast.InputDecl)
-                  for s in (v if is_matrix(v) else [v])]  # type: ignore[attr-defined]
-        for entry in (value if is_matrix(value) else [value]):  # type: ignore[union-attr]
+                  for s in (v if is_matrix(v) else [v])]
+        for entry in (value if is_matrix(value) else [value]):
             coefficients = [sp.diff(entry, u) for u in inputs]
             if any(c.free_symbols & set(inputs) for c in coefficients):
                 return False

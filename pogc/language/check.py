@@ -9,18 +9,28 @@ silently, so one typo gives one error.
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import sympy as sp
 
 from ..kinds import KINDS
 from . import ast
 from .blocks import SIGNAL_KINDS, Blocks
-from .checked import (Block, Chain, ChainEnd, CheckedModel, Dim, Input, Output, Param, Placement, SectionDoc,
-                      SectionRef)
+from .checked import Block, Chain, ChainEnd, CheckedModel, Dim, Input, Output, Param, Placement, SectionDoc, SectionRef
 from .diagnostics import DiagnosticSink
-from .expressions import (EvalError, Poisoned, Scope, UserFunction, Value, describe_shape, evaluate, fail,
-                          is_matrix, unknown_name)
+from .expressions import (
+    EvalError,
+    Poisoned,
+    Scope,
+    UserFunction,
+    Value,
+    describe_shape,
+    evaluate,
+    fail,
+    is_matrix,
+    unknown_name,
+)
 from .names import Names
 from .values import Values, override_number, to_fraction
 
@@ -41,14 +51,14 @@ class _Checker(Names, Values, Blocks):
         self.overrides = dict(overrides)
         self.reserved = reserved
         self.sink = DiagnosticSink()
-        self.decls: dict[str, ast.Statement] = {}
+        self.decls: dict[str, Any] = {}
         self.order: list[str] = []
         self.values: dict[str, object] = {}
         self.in_progress: set[str] = set()
         self.failed: set[str] = set()
         self.defaults: dict[str, sp.Expr] = {}
         self.dim_values: dict[str, int] = {}
-        self.symbols: dict[str, object] = {}
+        self.symbols: dict[str, Any] = {}
 
     def known_names(self) -> list[str]:
         return list(self.decls)

@@ -6,9 +6,9 @@ sections with their spans, so later stages need no AST node.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
 
 import sympy as sp
 

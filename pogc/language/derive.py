@@ -348,7 +348,8 @@ class _Deriver:
         energy = HALF * _quadratic(l_entries, states)
         dissipation = _quadratic(dict(A_s.todok()), states)
         y = sp.ImmutableMatrix(B.T * sp.Matrix(states)) if m else sp.ImmutableMatrix.zeros(0, 1)
-        kinematic, kinematic_initial = [], []
+        kinematic: list[tuple[sp.Symbol, sp.Expr]] = []
+        kinematic_initial: list[sp.Expr] = []
         for block in model.blocks:
             if not block.facts.in_chain:  # a kinematic state: x' = rate
                 rate = block.arg("rate").value

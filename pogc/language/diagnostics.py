@@ -60,7 +60,7 @@ class Span:
     end_column: int
 
     @staticmethod
-    def point(file: str, line: int, column: int) -> "Span":
+    def point(file: str, line: int, column: int) -> Span:
         return Span(file, line, column, line, column + 1)
 
 
@@ -127,38 +127,66 @@ def render_short(d: Diagnostic) -> str:
     return f"{d.span.file}:{d.span.line}:{d.span.column}: error[{d.code}] {message}"
 
 
-def _snippet(span: Span, text: str, label: str) -> list[str]:
-    lines = text.splitlines()
-    if not 1 <= span.line <= len(lines) + 1:
-        return []
-    source_line = lines[span.line - 1] if span.line <= len(lines) else ""
-    source_line = source_line.replace("\t", " ")
-    gutter = len(str(span.line))
+def _underline(span: Span, source_line: str, mark: str) -> tuple[int, int]:
+    """Start column and width of the marks under a span on its first line."""
     start = max(span.column, 1)
     if span.end_line == span.line:
         width = max(span.end_column - span.column, 1)
     else:
         width = max(len(source_line) - start + 1, 1)
+    return start, width
+
+
+def _snippet(labels: list[tuple[Span, str, str]], text: str, gutter: int) -> list[str]:
+    """Source lines with their labels drawn under them: `^` for the primary one, `-` for secondary ones.
+
+    Lines far apart are separated by `...`, as rustc does.
+    """
+    lines = text.splitlines()
     pad = " " * gutter
-    caret = " " * (start - 1) + "^" * width
-    return [
-        f"{pad} |",
-        f"{span.line} | {source_line}",
-        f"{pad} | {caret}" + (f" {label}" if label else ""),
-    ]
+    out = [f"{pad} |"]
+    by_line: dict[int, list[tuple[Span, str, str]]] = {}
+    for label in labels:
+        by_line.setdefault(label[0].line, []).append(label)
+    previous = None
+    for number in sorted(by_line):
+        if not 1 <= number <= len(lines) + 1:
+            continue
+        if previous is not None and number == previous + 2:  # one line between: show it rather than `...`
+            out.append(f"{previous + 1:>{gutter}} | {lines[previous].replace(chr(9), ' ')}")
+        elif previous is not None and number > previous + 2:
+            out.append("...")
+        previous = number
+        source_line = (lines[number - 1] if number <= len(lines) else "").replace("\t", " ")
+        out.append(f"{number:>{gutter}} | {source_line}")
+        for span, mark, text_label in sorted(by_line[number], key=lambda item: item[0].column):
+            start, width = _underline(span, source_line, mark)
+            out.append(f"{pad} | " + " " * (start - 1) + mark * width + (f" {text_label}" if text_label else ""))
+    return out
 
 
 def render_full(d: Diagnostic, sources: dict[str, str]) -> str:
     out = [f"error[{d.code}]: {d.message}"]
-    gutter = " "
+    text = sources.get(d.span.file) if d.span is not None else None
+    # secondary locations in the same file are drawn in the snippet; others get a snippet of their own
+    inline = [(span, "-", note) for note, span in d.notes if text is not None and span.file == d.span.file]
+    elsewhere = [(note, span) for note, span in d.notes if (note, span) not in {(n, s) for s, _, n in inline}]
+    lines = [d.span.line] if d.span is not None else []
+    lines += [span.line for span, _, _ in inline] + [span.line for _, span in elsewhere]
+    gutter = " " * len(str(max(lines))) if lines else " "
     if d.span is not None:
-        gutter = " " * len(str(d.span.line))
         out.append(f"{gutter}--> {d.span.file}:{d.span.line}:{d.span.column}")
-        text = sources.get(d.span.file)
         if text is not None:
-            out.extend(_snippet(d.span, text, d.label))
-    for note, span in d.notes:
-        out.append(f"{gutter} = note: {note} at {span.file}:{span.line}:{span.column}")
+            out.extend(_snippet([(d.span, "^", d.label)] + inline, text, len(gutter)))
+    for note, span in elsewhere:
+        other = sources.get(span.file)
+        if other is not None:
+            out.append(f"{gutter}::: {span.file}:{span.line}:{span.column}")
+            out.extend(_snippet([(span, "-", note)], other, len(gutter)))
+        else:
+            out.append(f"{gutter} = note: {note} at {span.file}:{span.line}:{span.column}")
+    if d.hints and (inline or any(sources.get(span.file) for _, span in elsewhere) or text is not None):
+        out.append(f"{gutter} |")
     for hint in d.hints:
         out.append(f"{gutter} = help: {hint}")
     return "\n".join(out)
@@ -171,12 +199,21 @@ def render_all(diagnostics, sources: dict[str, str]) -> str:
     return "\n\n".join(blocks) + f"\n\n{summary}\n"
 
 
+def _span_record(span: Span) -> dict:
+    return dict(file=span.file, line=span.line, column=span.column, end_line=span.end_line,
+                end_column=span.end_column)
+
+
 def render_json(diagnostics) -> str:
+    """One record per diagnostic: code, message, the primary position and label, secondary labels, help."""
     records = []
     for d in diagnostics:
-        record = {"code": d.code, "message": d.message, "hints": list(d.hints)}
+        record: dict = {"code": d.code, "message": d.message}
         if d.span is not None:
-            record.update(file=d.span.file, line=d.span.line, column=d.span.column,
-                          end_line=d.span.end_line, end_column=d.span.end_column)
+            record.update(_span_record(d.span))
+        record["label"] = d.label
+        record["labels"] = [dict(_span_record(span), message=note) for note, span in d.notes]
+        record["help"] = list(d.hints)
+        record["hints"] = list(d.hints)  # the name used before `help`; kept for scripts that read it
         records.append(record)
     return json.dumps(records, indent=2)

@@ -8,15 +8,16 @@ an immutable sympy matrix; a 1x1 matrix is always turned back into a scalar.
 from __future__ import annotations
 
 import difflib
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Callable, Mapping
+from typing import Any
 
 import sympy as sp
 
 from . import ast
 from .diagnostics import Diagnostic, Span
 
-Value = sp.Expr | sp.ImmutableMatrix
+Value = Any  # a sympy expression or an ImmutableMatrix; sympy's types do not say more
 
 TIME = sp.Symbol("t", real=True)
 
@@ -120,7 +121,7 @@ class Scope:
         self._known = known_names
         self._locals = dict(locals_ or {})
 
-    def child(self, **bindings) -> "Scope":
+    def child(self, **bindings) -> Scope:
         return Scope(self._resolve, self._known, {**self._locals, **bindings})
 
     def lookup(self, name: ast.Name):
@@ -269,7 +270,7 @@ def _call_builtin(node: ast.Call, scope: Scope):
         if not node.args:
             raise fail("P205", "`diag` needs at least one argument", node.span)
         values = [evaluate(a, scope) for a in node.args]
-        entries = []
+        entries: list[Any] = []
         for value, arg in zip(values, node.args):
             if is_matrix(value):
                 if 1 not in value.shape:

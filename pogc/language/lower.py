@@ -10,7 +10,7 @@ states independent.
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import sympy as sp
 
@@ -72,6 +72,9 @@ class Graph:
 
     def section(self, label: str) -> Section:
         return self._sections[label]
+
+    _elements: dict[str, Element] = field(init=False, repr=False, compare=False)
+    _sections: dict[str, Section] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_elements", {e.id: e for e in self.elements})

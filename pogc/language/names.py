@@ -8,7 +8,8 @@ hands to `check` (so this package never imports a target).
 from __future__ import annotations
 
 import difflib
-from typing import Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from . import ast
 from .diagnostics import DiagnosticSink
@@ -36,7 +37,7 @@ class Names:
     overrides: dict[str, object]
     reserved: Mapping[str, str]
     sink: DiagnosticSink
-    decls: dict[str, ast.Statement]
+    decls: dict[str, Any]  # the named statements (not chains or sections)
     order: list[str]
 
     def refuse_reserved(self, name: ast.Name, what: str) -> bool:

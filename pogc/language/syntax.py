@@ -16,9 +16,9 @@ from functools import lru_cache
 from lark import Lark, Token, Transformer, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
+from ..resources import grammar_text
 from . import ast
 from .diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
-from ..resources import grammar_text
 
 STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "block", "chain", "section")
 KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range"))
@@ -387,7 +387,7 @@ def _statement_chunks(text: str) -> list[tuple[int, int]]:
     start = None
     depth = 0
     in_long_string = False
-    keyword_start = re.compile(r"(%s)\b" % "|".join(STATEMENT_KEYWORDS))
+    keyword_start = re.compile(r"({})\b".format("|".join(STATEMENT_KEYWORDS)))
     for number, line in enumerate(lines, 1):
         if start is not None and not in_long_string and keyword_start.match(line):
             chunks.append((start, number - 1))

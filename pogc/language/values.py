@@ -8,6 +8,7 @@ single mistake is reported once.
 from __future__ import annotations
 
 from fractions import Fraction
+from typing import Any
 
 import sympy as sp
 
@@ -44,7 +45,7 @@ class Values:
 
     overrides: dict[str, object]
     sink: DiagnosticSink
-    decls: dict[str, ast.Statement]
+    decls: dict[str, Any]  # the named statements (not chains or sections)
     values: dict[str, object]
     in_progress: set[str]
     failed: set[str]

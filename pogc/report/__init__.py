@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 from .analysis import DEFAULTS, NOT, PROVEN, Report, analyse, with_trajectory
 

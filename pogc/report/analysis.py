@@ -13,8 +13,9 @@ module never runs a simulator).
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Callable, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -216,7 +217,8 @@ def _dissipations(model: Model) -> tuple[Dissipation, ...]:
 def _path(model: Model, start: str, goal: str) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
     """Connection blocks and sections joining two dynamic blocks with no elaboration block between."""
     begin = model.element(start)
-    queue = deque([(label, (), (label,)) for label in (begin.left, begin.right)])
+    queue: deque[tuple[str, tuple[str, ...], tuple[str, ...]]] = deque(
+        [(label, (), (label,)) for label in (begin.left, begin.right)])
     seen = set()
     while queue:
         label, via, sections = queue.popleft()
@@ -283,7 +285,8 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
             unproven = [d.element for d in dissipations if d.sign != PROVEN]
             reason = ("the coefficients of " + ", ".join(f"`{n}`" for n in unproven) + " have no proven sign"
                       if unproven else "the element terms do not cover A_s (a static block touches a source)")
-            status, text = DEFAULTS, f"A_s <= 0 at the defaults (largest eigenvalue {largest:.3g}); not proven: {reason}"
+            status = DEFAULTS
+            text = f"A_s <= 0 at the defaults (largest eigenvalue {largest:.3g}); not proven: {reason}"
         else:
             status = NOT
             named = ", ".join(f"`{n}`" for n in offenders) if offenders else "the scheme"
@@ -353,7 +356,7 @@ def _cumulative(times: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.diff(times) * (values[1:] + values[:-1]) / 2)])
 
 
-def with_trajectory(report: Report, trajectory: "Trajectory", signals: "Mapping[str, Signal]") -> Report:
+def with_trajectory(report: Report, trajectory: Trajectory, signals: Mapping[str, Signal]) -> Report:
     """The report with the energy books of a simulated run; `signals` are the ones that drove it."""
     model = report.model
     times = trajectory.column("t")

@@ -31,13 +31,13 @@ def default_groups(model, limit: int = 4) -> list[str]:
     return names[:limit]
 
 
-def _columns_for(group: str, trajectory: "Trajectory") -> list[str]:
+def _columns_for(group: str, trajectory: Trajectory) -> list[str]:
     if group in trajectory.columns:
         return [group]
     return [c for c in trajectory.columns if c.startswith(group + "[")]
 
 
-def plot(model, trajectory: "Trajectory", groups: list[str] | None = None, banner: str = "") -> bytes:
+def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner: str = "") -> bytes:
     """The plot as PNG bytes (the banner goes into the PNG's description)."""
     import matplotlib
 
@@ -76,7 +76,7 @@ def plot(model, trajectory: "Trajectory", groups: list[str] | None = None, banne
     return buffer.getvalue()
 
 
-def report_figures(report: "Report") -> list[tuple[str, str]]:
+def report_figures(report: Report) -> list[tuple[str, str]]:
     """The report's figures of a simulated run: (title, SVG text) each."""
     import matplotlib
 

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import html
+from typing import Any
 
 import sympy as sp
 
@@ -55,11 +56,11 @@ def _matrix_html(matrix, rows, cols) -> str:
     return f'<table class="matrix"><tr><th></th>{head}</tr>{"".join(body)}</table>'
 
 
-def view(report: Report, style: str) -> dict:
+def view(report: Report, style: str) -> dict[str, Any]:
     model = report.model
     units = {b.name: b.unit for b in model.blocks}
     e = lambda expr: _expr(expr, style)
-    data = {
+    data: dict[str, Any] = {
         "name": model.name, "doc": model.doc, "file": model.file,
         "states": ", ".join(model.states), "inputs": ", ".join(model.inputs),
         "stored": [dict(block=s.block, doc=s.doc, unit=s.unit, coefficient=e(s.coefficient),

@@ -8,8 +8,18 @@ from __future__ import annotations
 
 from ..model import Model
 from . import bdsim, c, python, scheme, simulink, state_space, xcos
-from .registry import (BANNER_MARK, TARGETS, Files, Target, banner_text, is_generated, register, reserved_names,
-                       target_names, unregister)
+from .registry import (
+    BANNER_MARK,
+    TARGETS,
+    Files,
+    Target,
+    banner_text,
+    is_generated,
+    register,
+    reserved_names,
+    target_names,
+    unregister,
+)
 
 # The built-in targets, in the order of `pogc gen --help` and `--target all`.
 for _module in (python, c, state_space, simulink, xcos, bdsim, scheme):

@@ -77,7 +77,7 @@ CALLS = Rules("the bdsim target", {
 
 
 def bdsim_context(diagram: Diagram, banner: str) -> dict:
-    blocks = []
+    blocks: list[dict[str, str]] = []
     for block in diagram.blocks:
         if block.value is not None:
             block = replace(block, value=_in_table(diagram, block.value))

@@ -1,7 +1,8 @@
 """The block diagram shared by the simulink, xcos and bdsim targets: `Model` -> `Diagram`.
 
 The POG scheme as a Gain / Integrator / Sum block diagram, backend-neutral:
-each diagram target prints its `PRIMITIVES` through a table of its own.  Per dynamic elaboration block: a Sum with the scheme's signs, a Gain
+each diagram target prints its `PRIMITIVES` through a table of its own.
+Per dynamic elaboration block: a Sum with the scheme's signs, a Gain
 `L^-1`, an Integrator with its initial condition and a Gain `R` in feedback.
 Per static block: a Sum and a Gain `G`.  Per connection block: a Gain `K`
 forward and a Gain `K'` backward; a modulated gain `K(theta)` becomes Fcn
@@ -14,8 +15,9 @@ below the one before.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any
 
 import sympy as sp
 
@@ -35,7 +37,7 @@ class Block:
     kind: str  # one of PRIMITIVES
     inputs: int
     width: int  # width of the output signal (outports: of the input)
-    value: object = None  # constant: expression; gain: matrix; integrator: initial vector; fcn: expression
+    value: Any = None  # constant: expression; gain: matrix; integrator: initial vector; fcn: expression
     signs: str = ""  # sum: one sign per input ("" for a single input: the sum of its elements)
     args: tuple[sp.Symbol, ...] = ()  # fcn: the scalar signals muxed into its input u, in order
     position: tuple[int, int, int, int] = (0, 0, 30, 30)  # left, top, right, bottom (pixels, y down)
@@ -76,8 +78,8 @@ class ElementRule:
     with neither is a gain between its sections (K forward, K' backward).
     """
 
-    output: Callable[["_Builder", object, object], None] | None = None
-    finish: Callable[["_Builder", object], None] | None = None
+    output: Callable[[_Builder, object, object], None] | None = None
+    finish: Callable[[_Builder, object], None] | None = None
 
     @property
     def is_gain(self) -> bool:
@@ -286,7 +288,7 @@ class _Builder:
                 self.names.add("clock")
                 self.add(Block("clock", "clock", 0, 1, position=(10, 60, 40, 90)))
             return ("clock", 1)
-        for name, rate in self.model.kinematic.items():
+        for name in self.model.kinematic_states:
             if name == symbol.name:
                 return (name, 1)
         for state_block in self.model.state_blocks:
@@ -348,12 +350,12 @@ class _Builder:
         for element in model.elements:
             if not element.is_source and not ELEMENTS[element.kind].is_gain:
                 self.element_output(element)
-        for name, rate in model.kinematic.items():
+        for name in model.kinematic_states:
             self.built.add(name)
             self.add(Block(name, "integrator", 1, 1, dict(zip(model.kinematic_states,
                                                               model.space.kinematic_initial))[name],
                            position=(10, 110, 40, 140)))
-        done = set()
+        done: set[str] = set()
         while len(done) < len(self.pending):
             for element in list(self.pending):
                 if element.id in done:

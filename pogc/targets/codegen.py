@@ -97,7 +97,8 @@ def _code(expressions: list, mapping: dict, language: str, inline) -> Code:
 
 
 def _entries(matrix) -> tuple[list[Entry], list]:
-    entries, values = [], []
+    entries: list[Entry] = []
+    values: list[sp.Expr] = []
     for (i, j), value in sorted(matrix.todok().items()):
         if value != 0:
             entries.append(Entry(i, j, len(values)))

@@ -13,8 +13,9 @@ from __future__ import annotations
 import io
 import re
 import zipfile
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Generic, Mapping, TypeVar
+from typing import TYPE_CHECKING, Generic, TypeVar
 
 from ..kinds import UnsupportedKind
 
@@ -29,7 +30,7 @@ ZIP_MARKER = "pogc-generated.txt"
 HEAD_LINES = 3  # a banner sits on one of a file's first lines
 
 
-def banner_text(model: "Model", target: str) -> str:
+def banner_text(model: Model, target: str) -> str:
     """The banner of every file `pogc gen` writes, without comment syntax."""
     command = f"pogc gen {model.file} --target {target}"
     return f"{BANNER_MARK} from {model.file}: do not edit; regenerate with `{command}`"
@@ -56,13 +57,13 @@ class Comment:
 class Target:
     name: str
     summary: str  # one line, for `pogc gen --help`
-    files: Callable[["Model"], Files]  # relative path -> text or bytes
+    files: Callable[[Model], Files]  # relative path -> text or bytes
     comments: Mapping[str, Comment]  # by file suffix (".py", ".m"): the banner's syntax there
     reserved: frozenset[str] = frozenset()  # identifiers of the generated language that no model name may take
     language: str = ""  # "Python", "C": names who reserves a name in messages
     recognise: Callable[[str, str], bool] | None = None  # (path, head) -> pogc wrote it; default: the banner
 
-    def banner(self, model: "Model", suffix: str) -> str:
+    def banner(self, model: Model, suffix: str) -> str:
         """The banner line for a file of this target ending in `suffix`."""
         return self.comments[suffix].wrap(banner_text(model, self.name))
 

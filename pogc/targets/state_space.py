@@ -10,7 +10,7 @@ import json
 
 import sympy as sp
 
-from ..language.expressions import is_matrix, uniform_scalar
+from ..language.expressions import uniform_scalar
 from ..model import Model
 from .printers import expr_text, named_factor, readable
 from .registry import Target
@@ -47,7 +47,7 @@ def equations(model: Model) -> list[str]:
     states, inputs = model.states, model.inputs
     L, A, B = model.L.todok(), model.A.todok(), model.B.todok()
     lines = []
-    for i, name in enumerate(states):
+    for i in range(len(states)):
         lhs = _linear_combination((L.get((i, j), 0), f"{states[j]}'") for j in range(len(states)))
         rhs_pairs = [(A.get((i, j), 0), states[j]) for j in range(len(states))]
         rhs_pairs += [(B.get((i, k), 0), inputs[k]) for k in range(len(inputs))]
@@ -188,9 +188,9 @@ def _block_matrix(matrix, row_groups, col_groups, named) -> str:
     lines = []
     for r0, rdim, rlabel in row_groups:
         cells = []
-        for c0, cdim, clabel in col_groups:
+        for c0, cdim, _ in col_groups:
             block = matrix[r0:r0 + rdim, c0:c0 + cdim]
-            cells.append(_block_latex(sp.Matrix(block), rlabel if rdim == cdim else rlabel, named))
+            cells.append(_block_latex(sp.Matrix(block), rlabel, named))
         lines.append("  " + " & ".join(cells))
     return "\\begin{bmatrix}\n" + " \\\\\n".join(lines) + "\n\\end{bmatrix}"
 

@@ -18,7 +18,7 @@ class BlockSystem:
         for src, sport, dst, dport in lines:
             assert dport not in self.inputs[dst], f"input {dst}/{dport} is connected twice"
             self.inputs[dst][dport] = (src, sport)
-        for name, (kind, params) in blocks.items():
+        for name, (_, params) in blocks.items():
             count = params.get("inputs", 0)
             for port in range(1, count + 1):
                 assert port in self.inputs[name], f"input {name}/{port} is not connected"
