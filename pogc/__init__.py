@@ -3,10 +3,13 @@
     >>> import pogc
     >>> engine = pogc.load("models/engine.pog", n=6)
     >>> engine.L, engine.A, engine.B
+    >>> files = pogc.generate(engine, ["c"])                    # {path: text}
+    >>> run = pogc.simulate(engine, "python", 0.1, 1e-5, "midpoint")
+    >>> report = pogc.analyse(engine, run)                     # with the run's energy books
 """
 
 from .language.diagnostics import Diagnostic, PogError, Span
 from .model import Model
-from .pipeline import compile_source, load
+from .pipeline import analyse, compile_source, generate, load, simulate
 
-__all__ = ["Diagnostic", "Model", "PogError", "Span", "compile_source", "load"]
+__all__ = ["Diagnostic", "Model", "PogError", "Span", "analyse", "compile_source", "generate", "load", "simulate"]
