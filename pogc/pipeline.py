@@ -71,10 +71,10 @@ def unsupported(model: Model, error: UnsupportedKind) -> PogError:
 
 def generate(model: Model, targets: Sequence[str]) -> Files:
     """The files of the given targets (`all`: every registered one), by path relative to the output directory."""
-    from . import targets as registry
+    from .targets import generate as files_of
 
     try:
-        return registry.generate(model, targets)
+        return files_of(model, targets)
     except UnsupportedKind as error:
         raise unsupported(model, error) from None
 
@@ -82,20 +82,21 @@ def generate(model: Model, targets: Sequence[str]) -> Files:
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
              signals: Mapping[str, Signal] | None = None, every: int = 1) -> Trajectory:
     """Run the model's generated simulator (`python` or `c`)."""
-    from . import simulate as simulation
+    # `pogc.simulate` is this function at the package face, so the module is reached by its full path
+    from .simulate import simulate as run
 
-    return simulation.simulate(model, target, t_end, dt, method, dict(signals or {}), every)
+    return run(model, target, t_end, dt, method, dict(signals or {}), every)
 
 
 def analyse(model: Model, trajectory: Trajectory | None = None,
             signals: Mapping[str, Signal] | None = None) -> Report:
     """The energy-dissipation report; with a trajectory (and the signals that drove it), its energy books too."""
-    from . import report
+    from .report.analysis import analyse as structure, with_trajectory
 
     try:
-        result = report.analyse(model)
+        result = structure(model)
     except UnsupportedKind as error:
         raise unsupported(model, error) from None
     if trajectory is not None:
-        result = report.with_trajectory(result, trajectory, dict(signals or {}))
+        result = with_trajectory(result, trajectory, dict(signals or {}))
     return result

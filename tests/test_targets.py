@@ -109,3 +109,20 @@ def test_targets_never_import_the_report_the_cli_or_the_simulator():
         for module in _imports(path):
             assert not module.startswith(("pogc.report", "pogc.cli", "pogc.simulate", "pogc.pipeline")), \
                 (path.name, module)
+
+
+def test_the_pipeline_at_the_package_face(tmp_path):
+    import numpy as np
+
+    import pogc
+
+    model = pogc.load(ROOT / "models" / "rlc.pog")
+    assert set(pogc.generate(model, ["c"])) == {"rlc.h", "rlc.c", "rlc_main.c"}
+    assert len(pogc.generate(model, ["all"])) == 13
+    run = pogc.simulate(model, "python", 0.05, 1e-4, "midpoint")
+    assert (run.target, run.method, run.dt) == ("python", "midpoint", 1e-4)
+    current = run.column("i")
+    assert np.ptp(current) > 1e-3  # the source charges the loop: something moved
+    report = pogc.analyse(model, run)
+    assert report.simulation is not None and report.simulation.relative_residual < 1e-10
+    assert pogc.analyse(model).simulation is None
