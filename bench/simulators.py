@@ -24,7 +24,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 import pogc
-from pogc.simulate import C_FLAGS, build_c, compiler
+from pogc.simulation import C_FLAGS, build_c, compiler
 from pogc.targets import render
 
 ROOT = Path(__file__).resolve().parent.parent

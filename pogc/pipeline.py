@@ -2,7 +2,7 @@
 
     source text -parse-> ast.Module -check-> CheckedModel -lower-> Graph -derive-> StateSpace = Model
     Model -generate-> {path: text | bytes}        (pogc.targets)
-    Model -simulate-> Trajectory                  (pogc.simulate, on a generated simulator)
+    Model -simulate-> Trajectory                  (pogc.simulation, on a generated simulator)
     Model (+ Trajectory) -analyse-> Report        (pogc.report)
 
 Every command of the CLI is arguments -> these functions -> the writer.
@@ -25,7 +25,7 @@ from .model import Model
 if TYPE_CHECKING:
     from .report import Report
     from .signals import Signal
-    from .simulate import Trajectory
+    from .simulation import Trajectory
     from .targets import Files
 
 
@@ -82,8 +82,7 @@ def generate(model: Model, targets: Sequence[str]) -> Files:
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
              signals: Mapping[str, Signal] | None = None, every: int = 1) -> Trajectory:
     """Run the model's generated simulator (`python` or `c`)."""
-    # `pogc.simulate` is this function at the package face, so the module is reached by its full path
-    from .simulate import simulate as run
+    from .simulation import simulate as run
 
     return run(model, target, t_end, dt, method, dict(signals or {}), every)
 
@@ -91,7 +90,8 @@ def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "
 def analyse(model: Model, trajectory: Trajectory | None = None,
             signals: Mapping[str, Signal] | None = None) -> Report:
     """The energy-dissipation report; with a trajectory (and the signals that drove it), its energy books too."""
-    from .report.analysis import analyse as structure, with_trajectory
+    from .report.analysis import analyse as structure
+    from .report.analysis import with_trajectory
 
     try:
         result = structure(model)

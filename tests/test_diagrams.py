@@ -10,7 +10,7 @@ from support.blocks import BlockSystem
 from support.mdl import blocks_and_lines, parse_mdl, system_of, to_block_system
 
 import pogc
-from pogc.simulate import simulate_python
+from pogc.simulation import simulate_python
 from pogc.targets import render
 from pogc.targets.block_diagram import build_diagram
 

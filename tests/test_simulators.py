@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 
 import pogc
 from pogc.signals import Signal
-from pogc.simulate import build_c, simulate, simulate_python
+from pogc.simulation import build_c, simulate, simulate_python
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                               reason="no C compiler on this machine")

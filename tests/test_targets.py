@@ -100,14 +100,14 @@ def _imports(path: Path) -> set[str]:
 def test_the_language_package_never_imports_a_target_or_the_report():
     for path in sorted((ROOT / "pogc" / "language").glob("*.py")):
         for module in _imports(path):
-            assert not module.startswith(("pogc.targets", "pogc.report", "pogc.simulate", "pogc.cli",
+            assert not module.startswith(("pogc.targets", "pogc.report", "pogc.simulation", "pogc.cli",
                                           "pogc.pipeline", "pogc.model")), (path.name, module)
 
 
 def test_targets_never_import_the_report_the_cli_or_the_simulator():
     for path in sorted((ROOT / "pogc" / "targets").glob("*.py")):
         for module in _imports(path):
-            assert not module.startswith(("pogc.report", "pogc.cli", "pogc.simulate", "pogc.pipeline")), \
+            assert not module.startswith(("pogc.report", "pogc.cli", "pogc.simulation", "pogc.pipeline")), \
                 (path.name, module)
 
 

@@ -26,7 +26,7 @@ from ..model import Model
 
 if TYPE_CHECKING:
     from ..signals import Signal
-    from ..simulate import Trajectory
+    from ..simulation import Trajectory
 
 PROVEN, DEFAULTS, NOT = "proven", "defaults", "not"
 

@@ -9,7 +9,7 @@ import io
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from ..simulate import Trajectory
+    from ..simulation import Trajectory
     from .analysis import Report
 
 

@@ -11,10 +11,9 @@ from sympy.printing.pycode import PythonCodePrinter
 from ..language.expressions import is_matrix
 from ..model import Model
 from .block_diagram import Block, Diagram, build_diagram
-from .registry import Comment, Rules, Target
+from .python import COMMENT
+from .registry import Rules, Target
 from .templates import render_template
-
-COMMENT = Comment("# ")
 
 
 def python(value) -> str:

@@ -4,10 +4,18 @@ from __future__ import annotations
 
 from ..model import Model
 from .codegen import spec_for
-from .registry import Comment, Target
-from .templates import render_template
+from .registry import Comment, Target, visible
+from .templates import escaper, render_template
 
-COMMENT = Comment("// ")
+
+@escaper("c_comment")
+def comment(text: str) -> str:
+    """Text inside a `//` or `/* */` comment: one line, no `*/` or `/*`, no trigraph, no line splice."""
+    inert = visible(text).replace("\\\\", "\\x5c")  # a backslash followed by a newline would splice lines
+    return inert.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
+
+
+COMMENT = Comment("// ", escape=comment)
 RESERVED = frozenset("""auto break case char const continue default do double else enum extern float for
 goto if inline int long register restrict return short signed sizeof static struct switch typedef union
 unsigned void volatile while _Bool _Complex _Imaginary NAN INFINITY main errno""".split())

@@ -6,10 +6,23 @@ import keyword
 
 from ..model import Model
 from .codegen import spec_for
-from .registry import Comment, Target
-from .templates import render_template
+from .registry import Comment, Target, visible
+from .templates import escaper, render_template
 
-COMMENT = Comment("# ")
+
+@escaper("py_comment")
+def comment(text: str) -> str:
+    """Text for the rest of a `#` comment line: one line, nothing Python's tokenizer reads as a line end."""
+    return visible(text)
+
+
+@escaper("py_doc")
+def docstring(text: str) -> str:
+    """Text inside a `\"\"\"` docstring: newlines kept, quotes and backslashes escaped, so it cannot close it."""
+    return visible(text, keep_newlines=True).replace('"', '\\"')
+
+
+COMMENT = Comment("# ", escape=comment)
 RESERVED = frozenset(keyword.kwlist)
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import io
 import re
+import unicodedata
 import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -30,8 +31,30 @@ ZIP_MARKER = "pogc-generated.txt"
 HEAD_LINES = 3  # a banner sits on one of a file's first lines
 
 
+def visible(text: str, keep_newlines: bool = False) -> str:
+    """Model text made inert on one line (or several, with `keep_newlines`) of any generated file.
+
+    A backslash is doubled, and every control, format (bidi overrides among
+    them), line- or paragraph-separator character becomes a `\\xNN` or `\\uXXXX`
+    escape written out as text; printable text is unchanged.  Each target adds
+    what its own comment or string syntax needs on top.
+    """
+    out = []
+    for character in text:
+        if character == "\\":
+            out.append("\\\\")
+        elif character == "\n" and keep_newlines:
+            out.append(character)
+        elif unicodedata.category(character) in ("Cc", "Cf", "Zl", "Zp", "Cs", "Co", "Cn"):
+            code = ord(character)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
+        else:
+            out.append(character)
+    return "".join(out)
+
+
 def banner_text(model: Model, target: str) -> str:
-    """The banner of every file `pogc gen` writes, without comment syntax."""
+    """The banner of every file `pogc gen` writes, without comment syntax or escaping (see `Comment`)."""
     command = f"pogc gen {model.file} --target {target}"
     return f"{BANNER_MARK} from {model.file}: do not edit; regenerate with `{command}`"
 
@@ -48,9 +71,10 @@ class Comment:
     start: str
     end: str = ""
     open_ended: bool = False  # the banner line may continue after `end` (the .mdl's Description)
+    escape: Callable[[str], str] = visible  # what the banner's text needs in this syntax
 
     def wrap(self, text: str) -> str:
-        return f"{self.start}{text}{self.end}"
+        return f"{self.start}{self.escape(text)}{self.end}"
 
 
 @dataclass(frozen=True)

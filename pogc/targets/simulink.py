@@ -12,11 +12,24 @@ from sympy.printing.octave import OctaveCodePrinter
 from ..language.expressions import is_matrix
 from ..model import Model
 from .block_diagram import Block, Diagram, build_diagram
-from .registry import Comment, Rules, Target, banner_text
-from .templates import render_template
+from .registry import Comment, Rules, Target, banner_text, visible
+from .templates import escaper, render_template
 
-COMMENT = Comment("% ")
-MDL_BANNER = Comment('Description\t\t"', open_ended=True)
+
+@escaper("m_comment")
+def comment(text: str) -> str:
+    """Text for the rest of a MATLAB `%` comment line."""
+    return visible(text)
+
+
+@escaper("mdl_string")
+def mdl_string(text: str) -> str:
+    """Text inside a quoted `.mdl` parameter value."""
+    return visible(text).replace('"', "'")
+
+
+COMMENT = Comment("% ", escape=comment)
+MDL_BANNER = Comment('Description\t\t"', open_ended=True, escape=mdl_string)
 # MATLAB's keywords (`iskeyword`): names become workspace variables.
 RESERVED = frozenset("""break case catch classdef continue else elseif end enumeration events for function global
 if methods otherwise parfor persistent properties return spmd switch try while""".split())

@@ -7,13 +7,14 @@ the order of the state vector, sympy's canonical order inside each coefficient.
 from __future__ import annotations
 
 import json
+import unicodedata
 
 import sympy as sp
 
 from ..language.expressions import uniform_scalar
 from ..model import Model
 from .printers import expr_text, named_factor, readable
-from .registry import Target
+from .registry import Target, visible
 
 
 def _term(coefficient, variable: str, first: bool) -> str:
@@ -60,13 +61,13 @@ def _nonzero_pairs(matrix) -> list[tuple[int, int, sp.Expr]]:
 
 
 def regenerate_command(model: Model, fmt: str) -> str:
-    return f"pogc derive {model.file}" + ("" if fmt == "text" else f" --format {fmt}")
+    return f"pogc derive {visible(model.file)}" + ("" if fmt == "text" else f" --format {fmt}")
 
 
 def to_text(model: Model) -> str:
     out = [f"# derived by pogc; regenerate with: {regenerate_command(model, 'text')}", f"model {model.name}"]
     if model.doc:
-        out.append("  " + model.doc.splitlines()[0])
+        out.append("  " + visible(model.doc.split("\n")[0]))
     if model.dims:
         out.append("dims       " + ", ".join(f"{k} = {v}" for k, v in model.dims.items()))
     out.append(f"states     x = [{', '.join(model.states)}]  ({len(model.states)})")
@@ -129,7 +130,9 @@ def to_json(model: Model) -> str:
         "dissipation": expr_text(model.dissipation),
         "y": [expr_text(v) for v in model.y],
     }
-    return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
+    text = json.dumps(data, indent=2, ensure_ascii=False)
+    # separators and bidi controls are legal in JSON strings but not in JavaScript or an editor: escape them
+    return "".join(f"\\u{ord(c):04x}" if unicodedata.category(c) in ("Cf", "Zl", "Zp") else c for c in text) + "\n"
 
 
 # ---- LaTeX ---------------------------------------------------------------------

@@ -6,6 +6,7 @@ filters here are the few shapes several templates share.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 
 import jinja2
@@ -28,7 +29,22 @@ def _pytuple(names) -> str:
 
 
 def _cstring(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+    escaped = text.replace("\\", "\\\\").replace('"', '\\"').replace("?", "\\?")  # `\?` stops trigraphs
+    return '"' + "".join(c if c.isprintable() else "".join(f"\\{b:03o}" for b in c.encode()) for c in escaped) + '"'
+
+
+# Escaping filters, one per context of a generated language, defined by the target that owns the
+# language (`py_doc` in python.py, `c_comment` in c.py, ...) and applied in the templates to every
+# piece of model text: docs, units, the file name.
+FILTERS: dict[str, Callable[[str], str]] = {}
+
+
+def escaper(name: str) -> Callable[[Callable[[str], str]], Callable[[str], str]]:
+    """Register an escaping function as the template filter `name`."""
+    def register(function: Callable[[str], str]) -> Callable[[str], str]:
+        FILTERS[name] = function
+        return function
+    return register
 
 
 @lru_cache(maxsize=1)
@@ -37,7 +53,7 @@ def environment() -> jinja2.Environment:
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                              autoescape=False)
     env.globals.update(code_lines=_code_lines, results=_results)
-    env.filters.update(pytuple=_pytuple, cstring=_cstring)
+    env.filters.update(pytuple=_pytuple, cstring=_cstring, **FILTERS)
     return env
 
 

@@ -9,11 +9,23 @@ from sympy.printing.octave import OctaveCodePrinter
 
 from ..model import Model
 from .block_diagram import Block, Diagram, build_diagram
-from .registry import Comment, Rules, Target
+from .registry import Comment, Rules, Target, visible
 from .simulink import matlab
-from .templates import render_template
+from .templates import escaper, render_template
 
-XML_BANNER = Comment("<?pogc ", " ?>")
+
+@escaper("xml_comment")
+def comment(text: str) -> str:
+    """Text inside an XML `<!-- -->` comment: no `--` (nor a final `-`), no control character."""
+    return visible(text).replace("--", "- -").replace("--", "- -")
+
+
+def instruction(text: str) -> str:
+    """Text inside the `<?pogc ?>` processing instruction that holds the banner: no `?>`."""
+    return visible(text).replace("?>", "? >")
+
+
+XML_BANNER = Comment("<?pogc ", " ?>", escape=instruction)
 # Scilab's keywords: parameters become variables of the diagram's context.
 RESERVED = frozenset("""abort break case catch continue do else elseif end endfunction for function if resume
 return select then try while""".split())

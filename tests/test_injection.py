@@ -1,0 +1,97 @@
+"""Model text is data in every generated language: docs, units and the file name cannot become code.
+
+Each payload tries to end the comment or string it lands in and run a
+statement after it; the generated Python must compile and import without
+running it, the generated C must compile with -Wall -Werror and define no
+symbol of the payload's, and the other outputs must keep the payload inside
+their comments.
+"""
+
+import importlib.util
+import shutil
+import subprocess
+
+import pytest
+
+import pogc
+
+ESCAPE_PYTHON = '\\"\\"\\"\\nraise SystemExit(77)\\n\\"\\"\\"'  # a one-line .pog string holding """ ... """
+NEWLINE_CODE = "x\\nraise SystemExit(78)  # "
+C_COMMENT = "Ohm */ int injected_symbol = 1; /* "
+PAYLOADS = [ESCAPE_PYTHON, NEWLINE_CODE, "100 % \\n disp(66) %", "-- --> </script> ?> ]]>", "back\\\\slash\\\\",
+            "quote \\\" and ' ??/", "nul \x00 bidi \u202e\u2066 sep \u2028 cr \r end"]
+
+
+def hostile_model(doc: str, unit: str) -> str:
+    return (f'model hostile "{doc}"\n'
+            f'param R: positive = 2 [{unit}] "{doc}"\n'
+            f'param C: positive = 1 [F] "{doc}"\n'
+            f'input V: across = 1 [V] "{doc}"\n'
+            f'block i: dynamic(1, R, state = through) [A] "{doc}"\n'
+            f'block v: dynamic(C, state = across) [V] "{doc}"\n'
+            f'chain {{ V -> (1) i (2) v (3) <- 0 }}\n'
+            f'section (2) "{doc}"\n')
+
+
+FILE_NAMES = ["models/hostile.pog", "models/evil\nraise SystemExit(79)\n.pog", "m/*/x.pog", "a%b--c\\.pog"]
+
+
+@pytest.fixture(params=range(len(PAYLOADS)), ids=lambda k: f"payload{k}")
+def hostile(request):
+    doc = PAYLOADS[request.param]
+    unit = C_COMMENT if request.param == 0 else "Ohm"
+    name = FILE_NAMES[request.param % len(FILE_NAMES)]
+    return pogc.compile_source(hostile_model(doc, unit), name)
+
+
+def test_generated_python_compiles_and_imports_without_running_the_payload(hostile, tmp_path):
+    for target in ("python", "bdsim"):
+        for relative, text in pogc.generate(hostile, [target]).items():
+            compile(text, relative, "exec")  # a payload that escaped would be a syntax error or a statement
+            assert "\x00" not in text and "\u202e" not in text and "\r" not in text
+    path = tmp_path / "hostile_sim.py"
+    path.write_text(pogc.generate(hostile, ["python"])["hostile_sim.py"])
+    spec = importlib.util.spec_from_file_location("hostile_sim", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # SystemExit(77/78/79) if a payload were live
+    assert module.STATES == ("i", "v")
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_generated_c_compiles_strictly_and_defines_nothing_of_the_payload(hostile, tmp_path):
+    for relative, text in pogc.generate(hostile, ["c"]).items():
+        (tmp_path / relative).write_text(text)
+        assert "\x00" not in text and "\r" not in text
+    for source in ("hostile.c", "hostile_main.c"):
+        built = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-c", source],
+                               cwd=tmp_path, capture_output=True, text=True)
+        assert built.returncode == 0, built.stderr
+    symbols = subprocess.run(["nm", "hostile.o"], cwd=tmp_path, capture_output=True, text=True).stdout
+    assert "injected_symbol" not in symbols
+
+
+def test_comment_payloads_stay_inside_their_comments(hostile):
+    files = pogc.generate(hostile, ["simulink", "xcos", "state-space", "scheme"])
+    for relative, text in files.items():
+        assert "\x00" not in text and "\u2028" not in text and "\r" not in text, relative
+        if relative.endswith(".m"):
+            # every line that mentions the payload is a comment (or the tail of one after a statement)
+            for line in text.splitlines():
+                if "disp(66)" in line or "SystemExit" in line:
+                    assert "%" in line and line.index("%") < line.find("disp(66)" if "disp(66)" in line
+                                                                       else "SystemExit"), line
+        if relative.endswith(".xcos"):
+            import xml.etree.ElementTree as ElementTree
+
+            ElementTree.fromstring(text.encode())  # well-formed: no comment or instruction was closed early
+        if relative.endswith(".tex"):
+            for line in text.splitlines():
+                assert "SystemExit" not in line or line.startswith("%"), line
+
+
+def test_escaping_leaves_ordinary_text_alone():
+    from pogc.targets import c, python, simulink, xcos
+
+    text = "inlet pressure [Pa], at 20 °C; see eq. (6)"
+    for escape in (python.comment, python.docstring, c.comment, simulink.comment, xcos.comment):
+        assert escape(text) == text
