@@ -227,8 +227,16 @@ def run_gen(args) -> int:
     settings = _settings(args.set)
     directory = Path(args.output)
     files: dict[str, str | bytes] = {}
+    seen: dict[str, str] = {}
     for path in args.files:
-        files.update(pipeline.generate(_compile(path, settings), (args.target,)))
+        model = _compile(path, settings)
+        if model.name in seen:  # their files would have the same names: one would silently replace the other
+            raise PogError([Diagnostic("P509", f"`{seen[model.name]}` and `{path}` both declare model "
+                                               f"`{model.name}`", None,
+                                       hints=("rename one model, or generate them into different `-o` "
+                                              "directories",))])
+        seen[model.name] = path
+        files.update(pipeline.generate(model, (args.target,)))
     if args.check:
         stale = stale_files(files, directory)
         for path in stale:

@@ -118,3 +118,13 @@ def test_default_plot_shows_the_engines_main_states():
     import pogc
     from pogc.report.plots import default_groups
     assert default_groups(pogc.load(ROOT / "models" / "engine.pog")) == ["Q_in", "P_i", "P_c", "omega_m"]
+
+
+def test_gen_refuses_two_models_of_the_same_name(tmp_path, capsys):
+    copy = tmp_path / "rlc_copy.pog"
+    copy.write_text((ROOT / "models" / "rlc.pog").read_text())
+    out = tmp_path / "out"
+    assert main(["gen", "models/rlc.pog", str(copy), "--target", "c", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "error[P509]" in err and "models/rlc.pog" in err and "rlc_copy.pog" in err and "`rlc`" in err
+    assert not out.exists()  # nothing written

@@ -46,6 +46,7 @@ CODES: dict[str, str] = {
     "P506": "bad signal specification",
     "P507": "simulation failed",
     "P508": "a stage or target has no rule for a block kind",
+    "P509": "two models of the same name in one command",
 }
 
 
