@@ -15,7 +15,7 @@ then an entry in each `KindTable` the tests name.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Generic, TypeVar
 
@@ -100,7 +100,7 @@ def unregister(name: str) -> None:
     KINDS.pop(name)
 
 
-DYNAMIC = register(Kind(
+register(Kind(
     "dynamic", "dynamic elaboration block: L x' = x1 - x2 - R x", ELABORATION,
     (Argument("L", SQUARE, "energy coefficient"), Argument("R", SQUARE, "internal resistance"),
      Argument("init", PER_ELEMENT, "initial state"), Argument("state", SIGNAL_KIND, "kind of the stored variable"),
@@ -110,7 +110,7 @@ DYNAMIC = register(Kind(
     + "block i: dynamic(a, 1, state = through, source = V)\nblock v: dynamic(1, state = across)\n"
       "chain { V -> (1) i (2) v (3) <- 0 }\n"))
 
-STATIC = register(Kind(
+register(Kind(
     "static", "static elaboration block: y = (x1 - x2) / R", ELABORATION,
     (Argument("R", SQUARE, "resistance"), Argument("G", SQUARE, "conductance")),
     positional=("R",), required=(), exactly_one_of=("R", "G"), swaps=True,
@@ -118,31 +118,27 @@ STATIC = register(Kind(
     + "block r: static(a)\nblock g: static(G = a)\nblock v: dynamic(1, state = across)\n"
       "chain { V -> (1) r (2) v (3) <- 0 }\nchain { (2) g (4) <- 0 }\n"))
 
-CONNECTION_KIND = register(Kind(
+register(Kind(
     "connection", "connection block: x2 = K x1, y1 = K' y2", CONNECTION,
     (Argument("K", GAIN, "gain"),), positional=("K",), required=("K",),
     example=_EXAMPLE_HEAD.format(name="connection_example", kind="connection")
     + "block i: dynamic(a, 1, state = through)\nblock k: connection(a)\nblock v: dynamic(1, state = across)\n"
       "chain { V -> (1) i (2) k (3) v (4) <- 0 }\n"))
 
-GYRATOR = register(Kind(
+register(Kind(
     "gyrator", "connection block that swaps across and through variables", CONNECTION,
     (Argument("K", GAIN, "gain"),), positional=("K",), required=("K",), swaps=True,
     example=_EXAMPLE_HEAD.format(name="gyrator_example", kind="gyrator")
     + "block i: dynamic(a, 1, state = through)\nblock k: gyrator(a)\nblock w: dynamic(1, state = through)\n"
       "chain { V -> (1) i (2) k (3) w (4) <- 0 }\n"))
 
-KINEMATIC = register(Kind(
+register(Kind(
     "kinematic", "kinematic state that stores no energy: x' = rate", AUXILIARY,
     (Argument("rate", PER_ELEMENT, "rate of the state"), Argument("init", PER_ELEMENT, "initial state")),
     positional=("rate",), required=("rate",), stores_state=True,
     example=_EXAMPLE_HEAD.format(name="kinematic_example", kind="kinematic")
     + "block i: dynamic(a, 1, state = through)\nblock theta: kinematic(i)\nblock k: connection(cos(theta))\n"
       "block v: dynamic(1, state = across)\nchain { V -> (1) i (2) k (3) v (4) <- 0 }\n"))
-
-
-def kind(name: str) -> Kind | None:
-    return KINDS.get(name)
 
 
 # ---- facts computed from a block's arguments ---------------------------------------
@@ -225,9 +221,6 @@ class KindTable(Generic[Rule]):
 
     def __contains__(self, kind_name: str) -> bool:
         return kind_name in self.rules
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self.rules)
 
     def teach(self, kind_name: str, rule: Rule) -> None:
         self.rules[kind_name] = rule

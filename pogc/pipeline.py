@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 from .kinds import UnsupportedKind
 from .language.check import check
+from .language.checked import Block
 from .language.derive import derive
 from .language.diagnostics import Diagnostic, PogError
 from .language.lower import lower
@@ -40,8 +41,8 @@ def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, ob
         space = derive(graph)
     except PogError as error:
         raise PogError(error.diagnostics, {file: text}) from None
-    except UnsupportedKind as error:
-        raise PogError([Diagnostic("P508", str(error), None)], {file: text}) from None
+    except UnsupportedKind as error:  # only after check: the kinds come from its blocks
+        raise PogError(unsupported(checked.blocks, error).diagnostics, {file: text}) from None
     return Model(checked.name, checked.doc, file, checked, graph, space)
 
 
@@ -59,9 +60,9 @@ def load(path: str | Path, **overrides) -> Model:
     return compile_source(read_source(path), str(path), overrides)
 
 
-def unsupported(model: Model, error: UnsupportedKind) -> PogError:
-    """A back end without a rule for a kind the model uses: one error at the first block of that kind."""
-    block = next((b for b in model.blocks if b.kind == error.kind_name), None)
+def unsupported(blocks: Sequence[Block], error: UnsupportedKind) -> PogError:
+    """A stage or back end without a rule for a kind the model uses: one error at the first block of that kind."""
+    block = next((b for b in blocks if b.kind == error.kind_name), None)
     where = f"block `{block.name}` is of kind `{error.kind_name}`, but " if block else ""
     return PogError([Diagnostic("P508", f"{where}{error}", block.span if block else None,
                                 "no rule for this kind" if block else "",
@@ -76,7 +77,7 @@ def generate(model: Model, targets: Sequence[str]) -> Files:
     try:
         return files_of(model, targets)
     except UnsupportedKind as error:
-        raise unsupported(model, error) from None
+        raise unsupported(model.blocks, error) from None
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
@@ -96,7 +97,7 @@ def analyse(model: Model, trajectory: Trajectory | None = None,
     try:
         result = structure(model)
     except UnsupportedKind as error:
-        raise unsupported(model, error) from None
+        raise unsupported(model.blocks, error) from None
     if trajectory is not None:
         result = with_trajectory(result, trajectory, dict(signals or {}))
     return result

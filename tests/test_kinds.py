@@ -83,7 +83,8 @@ def test_the_derivation_not_taught_a_kind_fails_naming_it(dummy_kind):
     with pytest.raises(PogError) as raised:
         dummy_kind("the derivation")
     (diagnostic,) = raised.value.diagnostics
-    assert diagnostic.code == "P508" and "`dummy`" in diagnostic.message and "derivation" in diagnostic.message
+    assert diagnostic.code == "P508" and "`r` is of kind `dummy`" in diagnostic.message
+    assert "derivation" in diagnostic.message and diagnostic.span.line == 4
 
 
 def test_a_kind_taught_everywhere_works_everywhere(dummy_kind):

@@ -168,12 +168,6 @@ class CheckedModel:
     def input(self, name: str) -> Input:
         return self._inputs[name]
 
-    def has_block(self, name: str) -> bool:
-        return name in self._blocks
-
-    def has_input(self, name: str) -> bool:
-        return name in self._inputs
-
     @property
     def defaults(self) -> dict[sp.Symbol, sp.Expr]:
         return {p.symbol: p.default for p in self.params}

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from ..kinds import KINDS, SOURCE
-from .checked import Block, ChainEnd, CheckedModel, Placement, SectionRef
+from .checked import ChainEnd, CheckedModel, Placement, SectionRef
 from .diagnostics import DiagnosticSink, Span
 from .expressions import describe_shape, is_matrix
 
@@ -79,11 +79,6 @@ class Graph:
     def __post_init__(self) -> None:
         object.__setattr__(self, "_elements", {e.id: e for e in self.elements})
         object.__setattr__(self, "_sections", {s.label: s for s in self.sections})
-
-    @property
-    def energy_stores(self) -> tuple[Block, ...]:
-        """The blocks whose states make up `x`, in scheme order."""
-        return tuple(self.model.block(e.name) for e in self.elements if e.stores_energy)
 
     @property
     def chains(self) -> tuple[tuple[str, ...], ...]:
