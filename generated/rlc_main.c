@@ -152,6 +152,59 @@ static void write_row(FILE *out, double t, const double *z, const double *u, con
     fprintf(out, ",%.17g,%.17g,%.17g,%.17g,%.17g\n", power[0], power[1], power[2], w_in, w_diss);
 }
 
+/* Why the state at time t (after a step h) is not finite: the first bad state and the likely cause.
+   Printed as one line starting "not finite:", which pogc turns into its own error. */
+static void report_not_finite(double t, double h, const double *z, const double *u, const rlc_params *p)
+{
+    double *L;
+    const char *state = "?";
+    int k;
+    for (k = RLC_N_Z - 1; k >= 0; --k) {
+        if (!isfinite(z[k])) {
+            state = rlc_z_names[k];
+        }
+    }
+    fprintf(stderr, "not finite: state `%s` is not finite at t = %.6g", state, t);
+    for (k = 0; k < RLC_N_INPUTS; ++k) {
+        if (!isfinite(u[k])) {
+            fprintf(stderr, ": input `%s` is not a number at t = %.6g\n", rlc_input_names[k], t);
+            return;
+        }
+    }
+    for (k = 0; k < RLC_N_PARAMS; ++k) {
+        if (!isfinite(rlc_get_param(p, k))) {
+            fprintf(stderr, ": parameter `%s` is not a number at t = %.6g\n", rlc_param_names[k], t);
+            return;
+        }
+    }
+    L = malloc(sizeof(double) * RLC_N_STATES * RLC_N_STATES);
+    if (L != NULL) {
+        rlc_L(p, L);
+        for (k = 0; k < RLC_N_STATES; ++k) {
+            double coefficient = L[k * RLC_N_STATES + k];
+            if (!isfinite(coefficient) || coefficient <= 0) {
+                fprintf(stderr, ": the energy coefficient of `%s` (L[%d,%d]) reaches %.3g at t = %.6g; it must "
+                        "stay above zero\n", rlc_z_names[k], k, k, coefficient, t);
+                free(L);
+                return;
+            }
+        }
+        free(L);
+    }
+    fprintf(stderr, ": the step dt = %.6g is probably above the stability limit of the method\n", h);
+}
+
+static int all_finite(const double *values, int count)
+{
+    int k;
+    for (k = 0; k < count; ++k) {
+        if (!isfinite(values[k])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 int main(int argc, char **argv)
 {
     rlc_params params;
@@ -299,6 +352,11 @@ int main(int argc, char **argv)
                 u_t[k] = u[k];
             }
             apply_signals(t_next, &signals, u_t, &p_t);
+        }
+        if (!all_finite(z, RLC_N_Z)) {
+            report_not_finite(t_next, dt, z, u_t, &p_t);
+            status = 3;
+            break;
         }
         if ((step + 1) % every == 0 || step + 1 == steps) {
             write_row(out, t_next, z, u_t, &p_t, w_in, w_diss);

@@ -177,6 +177,8 @@ class Signal:
         self.values = numpy.asarray(values, dtype=float)
         if self.times.ndim != 1 or self.times.shape != self.values.shape or not len(self.times):
             raise ValueError("a signal needs as many times as values, at least one")
+        if not (numpy.isfinite(self.times).all() and numpy.isfinite(self.values).all()):
+            raise ValueError("signal times and values must be finite numbers")
         if numpy.any(numpy.diff(self.times) < 0):
             raise ValueError("signal times must not decrease")
 
@@ -216,6 +218,36 @@ def from_csv(path, column=1):
 
 
 # ---- integrators --------------------------------------------------------------
+
+class NotFinite(FloatingPointError):
+    """The run reached a value that is not a finite number; the message says when, which state and why."""
+
+
+def _not_finite(t, h, z, drive):
+    """Why the state at time t (after a step h) is not finite: the first bad state and the likely cause."""
+    rows = numpy.reshape(numpy.asarray(z, dtype=float), (N_Z, -1))
+    bad = [Z_NAMES[k] for k in range(N_Z) if not numpy.isfinite(rows[k]).all()]
+    message = f"state `{bad[0] if bad else '?'}` is not finite at t = {t:.6g}"
+    for when in (t - h, t - h / 2, t):
+        u_t, p_t = drive(when)
+        u_rows = numpy.reshape(numpy.asarray(u_t, dtype=float), (N_INPUTS, -1))
+        p_rows = numpy.reshape(numpy.asarray(p_t, dtype=float), (N_PARAMS, -1))
+        names = [INPUTS[k] for k in range(N_INPUTS) if not numpy.isfinite(u_rows[k]).all()]
+        names += [PARAMS[k] for k in range(N_PARAMS) if not numpy.isfinite(p_rows[k]).all()]
+        if names:
+            return f"{message}: input or parameter `{names[0]}` is not a number at t = {max(when, 0.0):.6g}"
+        L = numpy.reshape(L_matrix(p_t), (N_STATES, N_STATES, -1))
+        for k in range(N_STATES):
+            if not (numpy.isfinite(L[k, k]).all() and (L[k, k] > 0).all()):
+                return (f"{message}: the energy coefficient of `{STATES[k]}` (L[{k},{k}]) reaches "
+                        f"{float(numpy.min(L[k, k])):.3g} at t = {max(when, 0.0):.6g}; it must stay above zero")
+    return f"{message}: the step dt = {h:.6g} is probably above the stability limit of the method"
+
+
+def _check_finite(t, h, z, drive):
+    if not numpy.isfinite(z).all():
+        raise NotFinite(_not_finite(t, h, z, drive))
+
 
 def _driver(p, u, signals):
     """Inputs and parameters at time t, with the signals applied."""
@@ -306,8 +338,14 @@ def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, eve
     `signals` maps input or parameter names to `Signal`s.  Returns a dict of
     arrays: t, z, outputs, E (stored energy), P_diss, P_in, W_diss and W_in
     (energy dissipated and supplied since t = 0).  `progress(done, total)` is
-    called now and then during fixed-step runs.
+    called now and then during fixed-step runs.  A state, input or parameter
+    that is not a finite number stops the run with `NotFinite`, saying why.
     """
+    with numpy.errstate(all="ignore"):  # a division by zero or an overflow is caught as NotFinite
+        return _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, atol, progress)
+
+
+def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, atol, progress):
     p = params() if p is None else numpy.asarray(p, dtype=float)
     u = inputs() if u is None else numpy.asarray(u, dtype=float)
     drive = _driver(p, u, signals)
@@ -315,6 +353,12 @@ def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, eve
     z = initial_state(p_start) if z0 is None else numpy.asarray(z0, dtype=float)
     shape = numpy.broadcast_shapes(numpy.shape(z)[1:], numpy.shape(p)[1:])
     z = _with_batch(z, shape)
+    for names, values in ((PARAMS, p), (INPUTS, u)):
+        for name, value in zip(names, values):
+            if not numpy.isfinite(value).all():
+                raise ValueError(f"`{name}` is not a finite number")
+    if not numpy.isfinite(z).all():
+        raise NotFinite(_not_finite(0.0, dt, z, drive))
     steps = int(round(t_end / dt))
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, abs(t_end)):
         raise ValueError(f"t_end = {t_end} must be a positive whole number of steps dt = {dt}")
@@ -338,6 +382,7 @@ def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, eve
         else:
             z_next, supplied, dissipated = _midpoint_step(t, dt, z, drive)
             w_in, w_diss = w_in + supplied, w_diss + dissipated
+        _check_finite(t + dt, dt, z_next, drive)
         z = z_next
         if progress is not None and ((k + 1) % max(1, steps // 200) == 0 or k + 1 == steps):
             progress(k + 1, steps)
@@ -392,8 +437,9 @@ def _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every):
     if grid[-1] != steps * dt:
         grid = numpy.append(grid, steps * dt)
     if ivp_method == "LSODA":
-        # the same LSODA as solve_ivp's, driven from Fortran: half the overhead per step
-        states, info = odeint(fun, z, grid, tfirst=True, rtol=rtol, atol=atol, full_output=True)
+        # the same LSODA as solve_ivp's, driven from Fortran: half the overhead per step.  Its
+        # default of 500 steps per output interval is too few when one interval is the whole run.
+        states, info = odeint(fun, z, grid, tfirst=True, rtol=rtol, atol=atol, full_output=True, mxstep=1_000_000)
         if info["message"] != "Integration successful.":
             raise RuntimeError(f"LSODA failed: {info['message']}")
     else:
@@ -401,6 +447,9 @@ def _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every):
         if not solution.success:
             raise RuntimeError(f"solve_ivp failed: {solution.message}")
         states = solution.y.T
+    for k in range(len(grid)):
+        if not numpy.isfinite(states[k]).all():
+            raise NotFinite(_not_finite(grid[k], grid[k] - grid[k - 1] if k else dt, states[k], drive))
     powers = _rows(grid, states, drive)[1]
     w_in = numpy.concatenate([[0.0], numpy.cumsum(numpy.diff(grid) * (powers[1:, 2] + powers[:-1, 2]) / 2)])
     w_diss = numpy.concatenate([[0.0], numpy.cumsum(numpy.diff(grid) * (powers[1:, 1] + powers[:-1, 1]) / 2)])

@@ -9,11 +9,16 @@ import argparse
 import re
 import shlex
 import sys
+import time
 from fractions import Fraction
 from pathlib import Path
 
+import numpy as np
+
 from . import pipeline
 from .language.diagnostics import Diagnostic, PogError, render_json
+from .language.values import number_from_text
+from .limits import DEFAULT_LIMITS, LIMIT_NAMES, Limits, parse_limit
 from .targets import TARGETS, target_names
 from .targets.state_space import FORMATS
 from .writer import check_output, stale_files, write_files, write_output
@@ -50,10 +55,10 @@ def _parse_setting(text: str) -> tuple[str, Fraction]:
         raise PogError([Diagnostic("P502", f"`--set {text}` is not of the form NAME=VALUE", None,
                                    hints=("for example `--set n=6` or `--set R_t=250`",))])
     try:
-        return name, Fraction(value.strip())
-    except (ValueError, ZeroDivisionError):
-        raise PogError([Diagnostic("P502", f"`{value.strip()}` is not a number (in `--set {text}`)", None,
-                                   hints=("values are numbers such as `6`, `0.25` or `4.5e-4`",))]) from None
+        return name, number_from_text(value)
+    except (ValueError, ZeroDivisionError) as why:
+        raise PogError([Diagnostic("P502", f"{why} (in `--set {text}`)", None,
+                                   hints=("values are finite numbers such as `6`, `0.25` or `4.5e-4`",))]) from None
 
 
 def _settings(items) -> dict[str, Fraction]:
@@ -72,6 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     common = _Parser(add_help=False)
     common.add_argument("--error-format", choices=("full", "short", "json"), default="full",
                         help="how errors are printed: full (with source), short (file:line:col), json")
+    common.add_argument("--limit", action="append", metavar="NAME=N",
+                        help="raise a bound on the work a model may ask for (repeatable); the limits are "
+                             + ", ".join(f"{name} (default {getattr(DEFAULT_LIMITS, field):_})"
+                                         for name, field in LIMIT_NAMES.items()))
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     commands.required = True
 
@@ -158,7 +167,7 @@ def run_scheme(args) -> int:
     from .targets.scheme import draw_scheme
 
     check_output(Path(args.output))
-    model = _compile(args.file, _settings(args.set))
+    model = _compile(args.file, _settings(args.set), _limits(args))
     write_output(Path(args.output), draw_scheme(model, f"pogc {args.command} {args.file} -o {args.output}"))
     print(f"wrote {args.output}")
     return 0
@@ -195,10 +204,12 @@ def run_report(args) -> int:
         _check_steps(args.t_end, args.dt, args.every)
     for path in outputs:
         check_output(Path(path))
-    model = _compile(args.file, _settings(args.set))
-    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd())
+    limits = _limits(args)
+    model = _compile(args.file, _settings(args.set), limits)
+    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), limits)
     trajectory = None
     if args.simulate:
+        _plan(model, args, signals, limits)
         trajectory = pipeline.simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
     report = pipeline.analyse(model, trajectory, signals)
     command = _report_command(args)
@@ -223,13 +234,66 @@ def _check_steps(t_end: float, dt: float, every: int) -> None:
                                    None, hints=("pick --dt that divides --t-end",))])
 
 
+# Above this many steps, a short pilot run times the simulator and the estimate is shown first.
+_PILOT_ABOVE = 200_000
+_PILOT_STEPS = 2_000
+
+
+def _plan(model, args, signals, limits: Limits) -> None:
+    """Refuse a simulation above the step limit, and say what a long one will cost before it starts."""
+    from .simulation import step_warning
+
+    steps = round(args.t_end / args.dt)
+    rows = steps // args.every + 1
+    columns = len(model.states) + len(model.kinematic_states) + len(model.inputs) + len(model.outputs) + 6
+    size = rows * columns * 22  # bytes of CSV: a double's repr and its comma
+    if steps > limits.steps:
+        raise PogError([Diagnostic("P611", f"`--t-end {args.t_end:g} --dt {args.dt:g}` is {steps:_} steps, more than "
+                                   f"the limit of {limits.steps:_}; its output would be about {_bytes(size)}", None,
+                                   hints=("a larger --dt (with --method midpoint, which is stable at any step), "
+                                          "or a shorter --t-end",
+                                          f"raise the limit with `--limit steps={steps}` if you mean it"))])
+    warning = step_warning(model, args.method, args.dt)
+    if warning:
+        sys.stderr.write(f"warning: {warning}\n")
+    if steps > _PILOT_ABOVE:
+        pilot = min(_PILOT_STEPS, steps)
+        if args.target == "c":
+            from .simulation import build_c
+
+            build_c(model)  # not part of the run's time
+        start = time.monotonic()
+        pipeline.simulate(model, args.target, args.dt * pilot, args.dt, args.method, signals, args.every)
+        seconds = (time.monotonic() - start) * steps / pilot
+        sys.stderr.write(f"pogc: {steps:_} steps, about {seconds:.3g} s and {_bytes(size)} of output\n")
+
+
+def _bytes(size: int) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if size >= scale:
+            return f"{size / scale:.3g} {unit}"
+    return f"{size} bytes"
+
+
+def _check_balance(trajectory) -> None:
+    """Warn when the energy balance does not close: the result is then not to be trusted."""
+    energy, w_in, w_diss = (trajectory.column(name) for name in ("E", "W_in", "W_diss"))
+    moved = max(float(np.ptp(energy)), float(np.max(np.abs(w_in))), float(np.max(np.abs(w_diss))), 1e-300)
+    residual = abs(energy[-1] - energy[0] - w_in[-1] + w_diss[-1])
+    if not residual <= 1e-3 * moved:
+        sys.stderr.write(f"warning: the energy balance residual {residual:.3g} is {residual / moved:.2g} of the "
+                         "energy moved: the step is too large for this method, or the model is stiff; try a "
+                         "smaller --dt or --method midpoint\n")
+
+
 def run_gen(args) -> int:
     settings = _settings(args.set)
     directory = Path(args.output)
     files: dict[str, str | bytes] = {}
     seen: dict[str, str] = {}
+    limits = _limits(args)
     for path in args.files:
-        model = _compile(path, settings)
+        model = _compile(path, settings, limits)
         if model.name in seen:  # their files would have the same names: one would silently replace the other
             raise PogError([Diagnostic("P509", f"`{seen[model.name]}` and `{path}` both declare model "
                                                f"`{model.name}`", None,
@@ -261,16 +325,19 @@ def run_simulate(args) -> int:
     for path in (args.csv, args.plot):
         if path:
             check_output(Path(path))
-    model = _compile(args.file, _settings(args.set))
+    limits = _limits(args)
+    model = _compile(args.file, _settings(args.set), limits)
     names = model.inputs + tuple(model.params)
-    signals = parse_assignments(args.input, names, Path.cwd())
+    signals = parse_assignments(args.input, names, Path.cwd(), limits)
     groups = [g.strip() for g in args.plot_states.split(",")] if args.plot_states else None
     known = {b.name for b in model.state_blocks}
     for group in groups or ():
         if group not in known:
             raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is not a dynamic block", None,
                                        hints=("the dynamic blocks are " + ", ".join(sorted(known)),))])
+    _plan(model, args, signals, limits)
     trajectory = pipeline.simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
+    _check_balance(trajectory)
     command = f"pogc simulate {args.file}"
     if args.csv:
         write_output(Path(args.csv), trajectory.to_csv(f"# generated by pogc: {command}"))
@@ -297,8 +364,20 @@ def _report(error: PogError, style: str) -> None:
         sys.stderr.write(error.render())
 
 
-def _compile(path: str, settings):
-    return pipeline.compile_source(pipeline.read_source(path), path, settings)
+def _limits(args) -> Limits:
+    settings = {}
+    for text in getattr(args, "limit", None) or ():
+        try:
+            field, value = parse_limit(text)
+        except ValueError as why:
+            raise PogError([Diagnostic("P502", f"{why} (in `--limit {text}`)", None,
+                                       hints=("for example `--limit dimension=5000`",))]) from None
+        settings[field] = value
+    return DEFAULT_LIMITS.raised(settings)
+
+
+def _compile(path: str, settings, limits: Limits = DEFAULT_LIMITS):
+    return pipeline.compile_source(pipeline.read_source(path, limits), path, settings, limits)
 
 
 def _count(number: int, noun: str) -> str:
@@ -307,10 +386,11 @@ def _count(number: int, noun: str) -> str:
 
 def run_check(args) -> int:
     settings = _settings(args.set)
+    limits = _limits(args)
     status = 0
     for path in args.files:
         try:
-            model = _compile(path, settings)
+            model = _compile(path, settings, limits)
         except PogError as error:
             _report(error, args.error_format)
             status = 2
@@ -321,7 +401,7 @@ def run_check(args) -> int:
 
 
 def run_derive(args) -> int:
-    model = _compile(args.file, _settings(args.set))
+    model = _compile(args.file, _settings(args.set), _limits(args))
     sys.stdout.write(FORMATS[args.format](model))
     return 0
 

@@ -15,12 +15,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .kinds import UnsupportedKind
-from .language.check import check
+from .language.check import check, require_state
 from .language.checked import Block
 from .language.derive import derive
 from .language.diagnostics import Diagnostic, PogError
 from .language.lower import lower
 from .language.syntax import parse
+from .limits import DEFAULT_LIMITS, Limits
 from .model import Model
 
 if TYPE_CHECKING:
@@ -30,34 +31,40 @@ if TYPE_CHECKING:
     from .targets import Files
 
 
-def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None) -> Model:
+def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None,
+                   limits: Limits = DEFAULT_LIMITS) -> Model:
     """Compile the text of a `.pog` file; raises `PogError` with positioned diagnostics."""
     from .targets import reserved_names
 
     try:
-        module = parse(text, file)
-        checked = check(module, overrides, reserved_names())
+        module = parse(text, file, limits)
+        checked = check(module, overrides, reserved_names(), limits)
+        require_state(module, checked)
         graph = lower(checked)
         space = derive(graph)
     except PogError as error:
-        raise PogError(error.diagnostics, {file: text}) from None
+        raise PogError(error.diagnostics, {file: text}, error.omitted) from None
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks
         raise PogError(unsupported(checked.blocks, error).diagnostics, {file: text}) from None
     return Model(checked.name, checked.doc, file, checked, graph, space)
 
 
-def read_source(path: str | Path) -> str:
+def read_source(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> str:
+    """The text of a model file; at most a little more than the size limit is read, so `parse` can refuse it."""
     try:
-        return Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as stream:
+            data = stream.read(limits.source_size + 1)
+        # past the limit the text is cut, maybe inside a character; `parse` refuses it by its size anyway
+        return data.decode("utf-8", "replace" if len(data) > limits.source_size else "strict")
     except (OSError, UnicodeDecodeError) as error:
         reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
         raise PogError([Diagnostic("P501", f"cannot read `{path}`: {reason}", None,
                                    hints=("check the path; model files end in `.pog`",))]) from None
 
 
-def load(path: str | Path, **overrides) -> Model:
+def load(path: str | Path, limits: Limits = DEFAULT_LIMITS, **overrides) -> Model:
     """Load and compile a `.pog` file; keyword arguments override dims, params and input defaults."""
-    return compile_source(read_source(path), str(path), overrides)
+    return compile_source(read_source(path, limits), str(path), overrides, limits)
 
 
 def unsupported(blocks: Sequence[Block], error: UnsupportedKind) -> PogError:

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import csv
 import difflib
+import math
 import re
 from dataclasses import dataclass
-from fractions import Fraction
 from pathlib import Path
 
 from .language.diagnostics import Diagnostic, PogError
+from .language.values import number_from_text
+from .limits import DEFAULT_LIMITS, Limits, hint
 
 KINDS = ("step", "ramp", "pwl", "csv")
 
@@ -50,13 +52,12 @@ def _error(option: str, message: str, hint: str) -> PogError:
 
 def _number(text: str, option: str) -> float:
     try:
-        return float(Fraction(text.strip()))
-    except (ValueError, ZeroDivisionError):
-        raise _error(option, f"`{text.strip()}` is not a number",
-                     "numbers look like `0.1`, `250` or `4.5e-4`") from None
+        return float(number_from_text(text))
+    except (ValueError, ZeroDivisionError) as why:
+        raise _error(option, str(why), "numbers are finite and look like `0.1`, `250` or `4.5e-4`") from None
 
 
-def parse_signal(spec: str, option: str, base: Path | None = None) -> Signal:
+def parse_signal(spec: str, option: str, base: Path | None = None, limits: Limits = DEFAULT_LIMITS) -> Signal:
     text = spec.strip()
     call = re.fullmatch(r"([A-Za-z_]\w*)\s*\((.*)\)", text, flags=re.S)
     if call is None:
@@ -98,25 +99,48 @@ def parse_signal(spec: str, option: str, base: Path | None = None) -> Signal:
     if base is not None and not path.is_absolute():
         path = base / path
     column = int(_number(args[1], option)) if len(args) == 2 else 2
+    if column > 10_000:
+        raise _error(option, f"column {column} is beyond any signal file", "csv(PATH, 2)")
     if column < 2:
         raise _error(option, "the value column is 2 or more (column 1 is the time)", "csv(PATH, 2)")
-    try:
-        rows = list(csv.reader(path.read_text(encoding="utf-8").splitlines()))
-    except OSError as error:
-        raise _error(option, f"cannot read `{path}`: {error.strerror}", "check the path") from None
+    rows = csv.reader(_read_signal_file(path, option, limits).splitlines())
     points = []
     for number, row in enumerate(rows, 1):
         if not row or row[0].strip().startswith("#"):
             continue
         try:
-            points.append((float(row[0]), float(row[column - 1])))
+            point = (float(row[0]), float(row[column - 1]))
         except (ValueError, IndexError):
             if points or number > 1:
                 raise _error(option, f"line {number} of `{path}` has no number in columns 1 and {column}",
                              "a signal file has `time,value` rows (one header line is allowed)") from None
+            continue
+        if not all(math.isfinite(v) for v in point):
+            raise _error(option, f"line {number} of `{path}` holds `{row[0].strip()}, {row[column - 1].strip()}`, "
+                         "which is not a pair of finite numbers", "fill the gap or remove the line")
+        points.append(point)
     if not points:
         raise _error(option, f"`{path}` holds no data", "a signal file has `time,value` rows")
     return _table(points, option)
+
+
+def _read_signal_file(path: Path, option: str, limits: Limits) -> str:
+    """The text of a signal file: a regular file of at most `limits.input_file_size` bytes, in UTF-8."""
+    try:
+        if path.exists() and not path.is_file():  # a device or a fifo could be read forever
+            raise _error(option, f"`{path}` is not a regular file", "give the path of a CSV file")
+        with open(path, "rb") as stream:
+            data = stream.read(limits.input_file_size + 1)
+    except OSError as error:
+        raise _error(option, f"cannot read `{path}`: {error.strerror}", "check the path") from None
+    if len(data) > limits.input_file_size:
+        raise PogError([Diagnostic("P612", f"`{path}` (in `{option}`) is larger than the limit of "
+                                   f"{limits.input_file_size:_} bytes", None, hints=(hint("input_file_size"),))])
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise _error(option, f"`{path}` is not a text file (byte {error.start + 1} is not UTF-8)",
+                     "a signal file is CSV text with `time,value` rows") from None
 
 
 def _table(points, option: str) -> Signal:
@@ -126,7 +150,8 @@ def _table(points, option: str) -> Signal:
     return Signal(tuple(times), tuple(v for _, v in points))
 
 
-def parse_assignments(items, names: tuple[str, ...], base: Path | None = None) -> dict[str, Signal]:
+def parse_assignments(items, names: tuple[str, ...], base: Path | None = None,
+                      limits: Limits = DEFAULT_LIMITS) -> dict[str, Signal]:
     """`NAME=SPEC` strings to signals; NAME must be one of `names` (inputs and parameters)."""
     signals = {}
     for item in items or ():
@@ -140,5 +165,5 @@ def parse_assignments(items, names: tuple[str, ...], base: Path | None = None) -
             raise PogError([Diagnostic("P503", f"`{name}` in `{option}` is not an input or parameter of the model",
                                        None, hints=(f"did you mean `{close[0]}`?" if close else
                                                     "the names are " + ", ".join(names),))])
-        signals[name] = parse_signal(spec, option, base)
+        signals[name] = parse_signal(spec, option, base, limits)
     return signals

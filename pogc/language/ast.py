@@ -63,6 +63,45 @@ class Comprehension:
 
 Expr = Number | Name | Unary | Binary | Call | MatrixLiteral | Comprehension
 
+# A left operand with the same precedence continues the chain `a + b - c + ...`
+# rather than nesting: the evaluator folds such a chain in a loop, so a sum of
+# a thousand terms is as shallow as a sum of two.
+CHAINED = {"+": "+-", "-": "+-", "*": "*/", "/": "*/"}
+
+
+def operands(node: Expr) -> tuple[Expr, ...]:
+    """The direct sub-expressions of an expression node."""
+    if isinstance(node, Unary):
+        return (node.operand,)
+    if isinstance(node, Binary):
+        return (node.left, node.right)
+    if isinstance(node, Call):
+        return node.args
+    if isinstance(node, MatrixLiteral):
+        return tuple(e for row in node.rows for e in row)
+    if isinstance(node, Comprehension):
+        return (node.body, node.count)
+    return ()
+
+
+def continues_chain(parent: Expr, child: Expr) -> bool:
+    return (isinstance(parent, Binary) and isinstance(child, Binary) and child is parent.left
+            and parent.op in CHAINED and child.op in CHAINED[parent.op])
+
+
+def measure(node: Expr) -> tuple[int, int]:
+    """(number of nodes, nesting depth) of an expression, without recursion: the tree may be hostile."""
+    size = 0
+    deepest = 0
+    stack: list[tuple[Expr, int]] = [(node, 1)]
+    while stack:
+        current, depth = stack.pop()
+        size += 1
+        deepest = max(deepest, depth)
+        for child in operands(current):
+            stack.append((child, depth if continues_chain(current, child) else depth + 1))
+    return size, deepest
+
 
 # ---- declarations ------------------------------------------------------------
 
@@ -184,3 +223,16 @@ Statement = (ModelDecl | DimDecl | ParamDecl | InputDecl | OutputDecl | LetDecl 
 class Module:
     file: str
     statements: tuple[Statement, ...]
+
+
+def expressions_of(statement: Statement) -> tuple[Expr, ...]:
+    """The expressions a statement holds, for the checks that bound them."""
+    if isinstance(statement, (DimDecl, ParamDecl, OutputDecl, LetDecl)):
+        return (statement.value,)
+    if isinstance(statement, InputDecl):
+        return tuple(e for e in (statement.dims, statement.value) if e is not None)
+    if isinstance(statement, FnDecl):
+        return (statement.body,)
+    if isinstance(statement, BlockDecl):
+        return tuple(e for e in (statement.dims,) if e is not None) + tuple(a.value for a in statement.args)
+    return ()

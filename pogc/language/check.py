@@ -15,10 +15,11 @@ from typing import Any
 import sympy as sp
 
 from ..kinds import KINDS
+from ..limits import DEFAULT_LIMITS, Limits, hint
 from . import ast
 from .blocks import SIGNAL_KINDS, Blocks
 from .checked import Block, Chain, ChainEnd, CheckedModel, Dim, Input, Output, Param, Placement, SectionDoc, SectionRef
-from .diagnostics import DiagnosticSink
+from .diagnostics import Diagnostic, DiagnosticSink, PogError, Span
 from .expressions import (
     EvalError,
     Poisoned,
@@ -46,8 +47,10 @@ def state_symbols(name: str, dim: int) -> tuple[sp.Symbol, ...]:
 
 
 class _Checker(Names, Values, Blocks):
-    def __init__(self, module: ast.Module, overrides: Mapping[str, object], reserved: Mapping[str, str]):
+    def __init__(self, module: ast.Module, overrides: Mapping[str, object], reserved: Mapping[str, str],
+                 limits: Limits):
         self.module = module
+        self.limits = limits
         self.overrides = dict(overrides)
         self.reserved = reserved
         self.sink = DiagnosticSink()
@@ -87,7 +90,7 @@ class _Checker(Names, Values, Blocks):
                 return self._guarded(name.id, lambda: self.function(decl, scope))
             raise fail("P204", f"`{name.id}` is an output and cannot be used in an expression", name.span,
                        "an output", ["use a `let` for values shared by several expressions"])
-        scope = Scope(resolve, self.known_names)
+        scope = Scope(resolve, self.known_names, limits=self.limits)
         return scope
 
     def function(self, decl: ast.FnDecl, scope: Scope) -> UserFunction:
@@ -104,8 +107,12 @@ class _Checker(Names, Values, Blocks):
         return UserFunction(decl.name.id, params, body, decl.span)
 
     def make_symbols(self) -> None:
+        counts: dict[str, int] = {}
         for name in self.order:
             decl = self.decls[name]
+            stores = isinstance(decl, ast.BlockDecl) and decl.kind.id in KINDS and KINDS[decl.kind.id].stores_state
+            if (stores or isinstance(decl, ast.InputDecl)) and not self.within_state_limit(decl, counts):
+                return
             if isinstance(decl, ast.ParamDecl):
                 sign = decl.attribute.id if decl.attribute else "real"
                 if sign not in PARAM_SIGNS:
@@ -119,6 +126,16 @@ class _Checker(Names, Values, Blocks):
             elif isinstance(decl, ast.BlockDecl) and decl.kind.id in KINDS and KINDS[decl.kind.id].stores_state:
                 syms = state_symbols(name, self.block_dim(decl))
                 self.symbols[name] = syms[0] if len(syms) == 1 else sp.ImmutableMatrix(syms)
+
+    def within_state_limit(self, decl: ast.BlockDecl | ast.InputDecl, counts: dict[str, int]) -> bool:
+        """Count the states (or input entries) of a declaration; past the limit, report it and say no."""
+        what = "states" if isinstance(decl, ast.BlockDecl) else "input entries"
+        counts[what] = counts.get(what, 0) + self.block_dim(decl)
+        if counts[what] <= self.limits.states:
+            return True
+        self.sink.error("P610", f"with `{decl.name.id}` the model has {counts[what]:_} {what}, more than the limit "
+                        f"of {self.limits.states:_}", decl.name.span, "the limit is passed here", [hint("states")])
+        return False
 
     # ---- declarations --------------------------------------------------------
 
@@ -162,10 +179,11 @@ class _Checker(Names, Values, Blocks):
             default: Value = sp.Integer(0) if dim == 1 else sp.ImmutableMatrix.zeros(dim, 1)
             if name in self.overrides:
                 try:
-                    number = override_number(self.overrides[name])
+                    number = override_number(self.overrides[name], self.limits)
                     default = number if dim == 1 else sp.ImmutableMatrix([number] * dim)
-                except (ValueError, ZeroDivisionError):
-                    self.sink.error("P502", f"the value given for `{name}` is not a number", decl.name.span)
+                except (ValueError, ZeroDivisionError) as why:
+                    self.sink.error("P502", f"the value given for `{name}` is not usable: {why}", decl.name.span,
+                                    hints=["values are finite numbers such as `6`, `0.25` or `4.5e-4`"])
             elif decl.value is not None:
                 found = self.expression(decl.value, scope)
                 if found is not None:
@@ -182,9 +200,22 @@ class _Checker(Names, Values, Blocks):
 
     # ---- the whole model -----------------------------------------------------
 
+    def warm(self, names: list[str], compute) -> None:
+        """Compute values in dependency order, so that later uses find them done; errors are kept by `_guarded`."""
+        for name in names:
+            try:
+                compute(name)
+            except Poisoned:
+                pass
+            except EvalError as error:
+                self.sink.items.append(error.diagnostic)
+
     def run(self) -> CheckedModel:
         self.declare_names()
         self.check_override_names()
+        order = self.evaluation_order()
+        self.warm([n for n in order if isinstance(self.decls[n], ast.DimDecl)], self.dim)
+        self.warm([n for n in order if isinstance(self.decls[n], ast.ParamDecl)], self.default)
         dims = []
         for name in self.order:
             decl = self.decls[name]
@@ -198,6 +229,8 @@ class _Checker(Names, Values, Blocks):
         self.make_symbols()
         params = self.check_params()
         scope = self.main_scope()
+        self.warm([n for n in order if isinstance(self.decls[n], (ast.LetDecl, ast.FnDecl))],
+                  lambda name: scope.lookup(ast.Name(name, self.decls[name].name.span)))
         inputs = self.check_inputs(scope)
         blocks, outputs, lets, functions = [], [], [], []
         for name in self.order:
@@ -248,10 +281,26 @@ def _chain(chain: ast.ChainDecl) -> Chain:
 
 
 def check(module: ast.Module, overrides: Mapping[str, object] | None = None,
-          reserved: Mapping[str, str] | None = None) -> CheckedModel:
+          reserved: Mapping[str, str] | None = None, limits: Limits = DEFAULT_LIMITS) -> CheckedModel:
     """Resolve and evaluate a parsed module; raises `PogError` with every problem found.
 
     `reserved` maps the names the generated languages reserve to who needs them
     (`pogc.targets.reserved_names()`); the language's own words are always refused.
     """
-    return _Checker(module, overrides or {}, reserved or {}).run()
+    return _Checker(module, overrides or {}, reserved or {}, limits).run()
+
+
+def require_state(module: ast.Module, checked: CheckedModel) -> None:
+    """A model to derive needs a state: one without (an empty file, declarations only) is P307.
+
+    `check` itself accepts such a file, since its declarations are sound; it is
+    the whole model that has nothing to derive, simulate or generate.
+    """
+    if any(block.facts.stores_state for block in checked.blocks):
+        return
+    models = [s for s in module.statements if isinstance(s, ast.ModelDecl)]
+    where = models[0].name.span if models else Span.point(module.file, 1, 1)
+    raise PogError([Diagnostic("P307", "the model has no state: there is nothing to derive, simulate or generate",
+                               where, "no energy store or other state in this model",
+                               ("declare at least one block that stores a state, such as "
+                                "`block x: dynamic(C, state = across)`, and connect it in a `chain`",))])

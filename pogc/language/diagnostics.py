@@ -11,7 +11,8 @@ import json
 from dataclasses import dataclass
 
 # Stable error codes.  P1xx syntax, P2xx names, P3xx structure and
-# dimensions, P4xx physics and algebra, P5xx command line and files.
+# dimensions, P4xx physics and algebra, P5xx command line and files, P6xx
+# limits on the work one model may ask for (pogc.limits).
 CODES: dict[str, str] = {
     "P101": "unexpected token",
     "P102": "unexpected character",
@@ -32,6 +33,7 @@ CODES: dict[str, str] = {
     "P304": "invalid dimension",
     "P305": "expression of the wrong shape",
     "P306": "source is not an input",
+    "P307": "model has no state",
     "P401": "algebraic loop that cannot be solved",
     "P402": "dependent states",
     "P403": "non-positive energy coefficient",
@@ -47,6 +49,19 @@ CODES: dict[str, str] = {
     "P507": "simulation failed",
     "P508": "a stage or target has no rule for a block kind",
     "P509": "two models of the same name in one command",
+    "P510": "simulation reached a value that is not finite",
+    "P601": "model file too large",
+    "P602": "too many statements",
+    "P603": "expression too large",
+    "P604": "expression nested too deeply",
+    "P605": "number literal with too many digits",
+    "P606": "number literal beyond the double range",
+    "P607": "exact number too large",
+    "P608": "dimension too large",
+    "P609": "matrix too large",
+    "P610": "too many states",
+    "P611": "too many simulation steps",
+    "P612": "signal file too large",
 }
 
 
@@ -82,17 +97,22 @@ class Diagnostic:
 class PogError(Exception):
     """Raised by every stage; carries one or more positioned diagnostics."""
 
-    def __init__(self, diagnostics: list[Diagnostic] | tuple[Diagnostic, ...], sources: dict[str, str] | None = None):
+    def __init__(self, diagnostics: list[Diagnostic] | tuple[Diagnostic, ...], sources: dict[str, str] | None = None,
+                 omitted: int = 0):
         self.diagnostics = tuple(diagnostics)
         self.sources = dict(sources or {})
+        self.omitted = omitted  # errors found but not listed (past `--limit errors`)
         super().__init__(self.render_short())
 
     def render_short(self) -> str:
-        return "\n".join(render_short(d) for d in self.diagnostics)
+        lines = [render_short(d) for d in self.diagnostics]
+        if self.omitted:
+            lines.append(f"pogc: {_more(self.omitted)}")
+        return "\n".join(lines)
 
     def render(self, sources: dict[str, str] | None = None) -> str:
         texts = {**self.sources, **(sources or {})}
-        return render_all(self.diagnostics, texts)
+        return render_all(self.diagnostics, texts, self.omitted)
 
 
 class DiagnosticSink:
@@ -193,10 +213,17 @@ def render_full(d: Diagnostic, sources: dict[str, str]) -> str:
     return "\n".join(out)
 
 
-def render_all(diagnostics, sources: dict[str, str]) -> str:
+def _more(omitted: int) -> str:
+    return (f"and {omitted:_} more error{'s' if omitted != 1 else ''} not shown "
+            "(`--limit errors=N` shows more)")
+
+
+def render_all(diagnostics, sources: dict[str, str], omitted: int = 0) -> str:
     blocks = [render_full(d, sources) for d in diagnostics]
-    count = len(diagnostics)
-    summary = "error: 1 error" if count == 1 else f"error: {count} errors"
+    count = len(diagnostics) + omitted
+    summary = "error: 1 error" if count == 1 else f"error: {count:_} errors"
+    if omitted:
+        summary += f", {_more(omitted)}"
     return "\n\n".join(blocks) + f"\n\n{summary}\n"
 
 

@@ -14,6 +14,7 @@ from typing import Any
 
 import sympy as sp
 
+from ..limits import DEFAULT_LIMITS, Limits, hint
 from . import ast
 from .diagnostics import Diagnostic, Span
 
@@ -116,13 +117,14 @@ class Scope:
     """Resolves names to values; `lookup` returns a Value, a UserFunction, or raises."""
 
     def __init__(self, resolve: Callable[[ast.Name], object], known_names: Callable[[], list[str]],
-                 locals_: Mapping[str, object] | None = None):
+                 locals_: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS):
         self._resolve = resolve
         self._known = known_names
         self._locals = dict(locals_ or {})
+        self.limits = limits
 
     def child(self, **bindings) -> Scope:
-        return Scope(self._resolve, self._known, {**self._locals, **bindings})
+        return Scope(self._resolve, self._known, {**self._locals, **bindings}, self.limits)
 
     def lookup(self, name: ast.Name):
         if name.id in self._locals:
@@ -146,7 +148,67 @@ def unknown_name(name: ast.Name, scope: Scope, what: str = "name") -> EvalError:
 
 
 def evaluate(node: ast.Expr, scope: Scope) -> Value:
-    """Build the sympy value of an expression node."""
+    """Build the sympy value of an expression node.
+
+    Recursion follows the nesting depth, which the parser bounds; a chain
+    `a + b - c + ...` is folded in a loop, however long.  Whatever sympy raises
+    on a value it cannot build becomes a positioned error.
+    """
+    try:
+        value = _evaluate(node, scope)
+    except (ValueError, TypeError, ArithmeticError, sp.ShapeError, sp.NonSquareMatrixError) as error:
+        raise fail("P405", f"cannot evaluate this expression: {_reason(error)}", node.span,
+                   "cannot be evaluated") from None
+    return _bounded(value, node, scope.limits)
+
+
+def _reason(error: Exception) -> str:
+    text = str(error).splitlines()[0] if str(error) else type(error).__name__
+    return text if len(text) < 120 else text[:117] + "..."
+
+
+def value_depth(value) -> int:
+    """The nesting depth of a sympy value (the deepest of its entries), without recursion."""
+    roots = list(value) if is_matrix(value) else [value]
+    depth: dict[Any, int] = {}
+    for root in roots:
+        stack = [(root, False)]
+        while stack:
+            current, expanded = stack.pop()
+            if current in depth:
+                continue
+            args = current.args if isinstance(current, sp.Basic) else ()
+            if not args:
+                depth[current] = 1
+            elif expanded:
+                depth[current] = 1 + max(depth[a] for a in args)
+            else:
+                stack.append((current, True))
+                stack.extend((a, False) for a in args if a not in depth)
+    return max((depth[r] for r in roots), default=1)
+
+
+def _bounded(value, node: ast.Expr, limits: Limits):
+    """The value, if its exact numbers fit the limit on their size and it nests no deeper than allowed."""
+    numbers = value.atoms(sp.Rational) if isinstance(value, (sp.Basic, sp.MatrixBase)) else ()
+    if isinstance(value, sp.Rational):
+        numbers = {value}
+    for number in numbers:
+        bits = max(abs(int(number.p)).bit_length(), int(number.q).bit_length())
+        if bits > limits.number_bits:
+            raise fail("P607", f"this reaches an exact number of {bits:_} bits, more than the limit of "
+                       f"{limits.number_bits:_} (a double holds up to 2^1024)", node.span, "number too large",
+                       [hint("number_bits")])
+    if isinstance(value, (sp.Basic, sp.MatrixBase)):
+        depth = value_depth(value)
+        if depth > limits.expression_depth:
+            raise fail("P604", f"this value nests {depth:_} deep once the `let`s and functions it uses are "
+                       f"substituted, more than the limit of {limits.expression_depth:_}", node.span,
+                       "nested too deeply", [hint("expression_depth")])
+    return value
+
+
+def _evaluate(node: ast.Expr, scope: Scope) -> Value:
     if isinstance(node, ast.Number):
         return sp.Rational(node.value.numerator, node.value.denominator)
     if isinstance(node, ast.Name):
@@ -156,14 +218,14 @@ def evaluate(node: ast.Expr, scope: Scope) -> Value:
                        "a function", [f"call it as `{node.id}(...)`"])
         return value
     if isinstance(node, ast.Unary):
-        operand = evaluate(node.operand, scope)
+        operand = _evaluate(node.operand, scope)
         if node.op == "-":
             return normalise(-operand)
         if node.op == "'":
             return normalise(operand.T) if is_matrix(operand) else operand
         return operand
     if isinstance(node, ast.Binary):
-        return _binary(node, evaluate(node.left, scope), evaluate(node.right, scope))
+        return _chain(node, scope)
     if isinstance(node, ast.Call):
         return _call(node, scope)
     if isinstance(node, ast.MatrixLiteral):
@@ -173,12 +235,25 @@ def evaluate(node: ast.Expr, scope: Scope) -> Value:
     raise TypeError(f"unknown expression node {node!r}")
 
 
+def _chain(node: ast.Binary, scope: Scope):
+    """A binary node and the chain of same-precedence operations on its left, folded left to right."""
+    links = [node]
+    while isinstance(links[-1].left, ast.Binary) and ast.continues_chain(links[-1], links[-1].left):
+        links.append(links[-1].left)
+    value = _evaluate(links[-1].left, scope)
+    for link in reversed(links):
+        value = _binary(link, value, _evaluate(link.right, scope), scope.limits)
+        if getattr(value, "is_Rational", False):  # numbers grow here; a full check is done per statement
+            _bounded(value, link, scope.limits)
+    return value
+
+
 def _shape_error(node: ast.Binary, left, right, why: str) -> EvalError:
     return fail("P305", f"cannot {why} {describe_shape(left)} and {describe_shape(right)}", node.span,
                 "shapes do not fit")
 
 
-def _binary(node: ast.Binary, left, right):
+def _binary(node: ast.Binary, left, right, limits: Limits):
     op = node.op
     if op in "+-":
         if is_matrix(left) != is_matrix(right) or shape_of(left) != shape_of(right):
@@ -187,6 +262,9 @@ def _binary(node: ast.Binary, left, right):
     if op == "*":
         if is_matrix(left) and is_matrix(right) and left.shape[1] != right.shape[0]:
             raise _shape_error(node, left, right, "multiply")
+        work = left.shape[0] * left.shape[1] * (right.shape[1] if is_matrix(right) else 1) if is_matrix(left) \
+            else (right.shape[0] * right.shape[1] if is_matrix(right) else 1)
+        _check_entries(work, node.span, limits, "this product takes")
         return normalise(left * right)
     if op == "/":
         if is_matrix(right):
@@ -201,16 +279,49 @@ def _binary(node: ast.Binary, left, right):
                        ["for a matrix product use `*`"])
         if left == 0 and right.is_negative:
             raise fail("P405", "zero raised to a negative power", node.span)
+        _check_power(node, left, right, limits)
         return left ** right
     raise TypeError(op)
 
 
+def _check_power(node: ast.Binary, base, exponent, limits: Limits) -> None:
+    """Refuse `^` on exact numbers whose result would not fit, before sympy computes it."""
+    if not (base.is_Rational and exponent.is_Rational) or base in (0, 1, -1):
+        return
+    size = max(abs(int(base.p)).bit_length(), int(base.q).bit_length())
+    if abs(exponent) * size > 2 * limits.number_bits:
+        raise fail("P607", f"`^` here would reach an exact number of about {int(abs(exponent) * size):_} bits, "
+                   f"more than the limit of {limits.number_bits:_}", node.span, "number too large",
+                   [hint("number_bits")])
+
+
+def _check_entries(count: int, span: Span, limits: Limits, what: str = "this makes") -> None:
+    if count > limits.matrix_entries:
+        raise fail("P609", f"{what} {count:_} matrix entries, more than the limit of {limits.matrix_entries:_}",
+                   span, "matrix too large", [hint("matrix_entries")])
+
+
 def _integer(node: ast.Expr, scope: Scope, what: str) -> int:
-    value = evaluate(node, scope)
+    value = _evaluate(node, scope)
     if is_matrix(value) or not value.is_Integer:
         raise fail("P304", f"{what} must be a whole number, not `{value}`", node.span, "not an integer",
                    ["use a number or a `dim`"])
     return int(value)
+
+
+def _size(node: ast.Expr, scope: Scope, what: str) -> int:
+    """A size given in the model (of `ones`, `range`, ...): a positive whole number within the limit."""
+    size = _integer(node, scope, what)
+    if size < 1:
+        raise fail("P304", f"{what} must be positive, not {size}", node.span, "not a positive size")
+    check_dimension(size, node.span, scope.limits, what)
+    return size
+
+
+def check_dimension(size: int, span: Span, limits: Limits, what: str = "this dimension") -> None:
+    if size > limits.dimension:
+        raise fail("P608", f"{what} is {size:_}, more than the limit of {limits.dimension:_}", span,
+                   "dimension too large", [hint("dimension")])
 
 
 def _call(node: ast.Call, scope: Scope):
@@ -233,7 +344,7 @@ def _arity(node: ast.Call, *counts: int) -> None:
 
 def _call_user(node: ast.Call, function: UserFunction, scope: Scope):
     _arity(node, len(function.params))
-    args = [evaluate(a, scope) for a in node.args]
+    args = [_evaluate(a, scope) for a in node.args]
     for arg, arg_node in zip(args, node.args):
         if is_matrix(arg):
             raise fail("P305", f"`{function.name}` takes scalars, got {describe_shape(arg)}", arg_node.span,
@@ -245,31 +356,32 @@ def _call_builtin(node: ast.Call, scope: Scope):
     name = node.function.id
     if name in UNARY_FUNCTIONS:
         _arity(node, 1)
-        return normalise(_elementwise(UNARY_FUNCTIONS[name])(evaluate(node.args[0], scope)))
+        return normalise(_elementwise(UNARY_FUNCTIONS[name])(_evaluate(node.args[0], scope)))
     if name in ("min", "max", "atan2"):
         _arity(node, 2)
-        a, b = (evaluate(arg, scope) for arg in node.args)
+        a, b = (_evaluate(arg, scope) for arg in node.args)
         if is_matrix(a) or is_matrix(b):
             raise fail("P305", f"`{name}` takes scalars", node.span, "not scalars")
+        if name != "atan2" and (a.is_extended_real is False or b.is_extended_real is False):
+            raise fail("P405", f"`{name}` compares real numbers, and this one is not real", node.span,
+                       "not real")
         return {"min": sp.Min, "max": sp.Max, "atan2": sp.atan2}[name](a, b)
     if name in ("ones", "zeros"):
         _arity(node, 1, 2)
-        rows = _integer(node.args[0], scope, f"the size in `{name}`")
-        cols = _integer(node.args[1], scope, f"the size in `{name}`") if len(node.args) == 2 else 1
-        if rows < 1 or cols < 1:
-            raise fail("P304", f"`{name}` needs positive sizes", node.span)
+        rows = _size(node.args[0], scope, f"the size in `{name}`")
+        cols = _size(node.args[1], scope, f"the size in `{name}`") if len(node.args) == 2 else 1
+        _check_entries(rows * cols, node.span, scope.limits)
         make = sp.ones if name == "ones" else sp.zeros
         return normalise(make(rows, cols))
     if name == "eye":
         _arity(node, 1)
-        size = _integer(node.args[0], scope, "the size in `eye`")
-        if size < 1:
-            raise fail("P304", "`eye` needs a positive size", node.span)
+        size = _size(node.args[0], scope, "the size in `eye`")
+        _check_entries(size * size, node.span, scope.limits)
         return normalise(sp.eye(size))
     if name == "diag":
         if not node.args:
             raise fail("P205", "`diag` needs at least one argument", node.span)
-        values = [evaluate(a, scope) for a in node.args]
+        values = [_evaluate(a, scope) for a in node.args]
         entries: list[Any] = []
         for value, arg in zip(values, node.args):
             if is_matrix(value):
@@ -278,6 +390,7 @@ def _call_builtin(node: ast.Call, scope: Scope):
                 entries.extend(list(value))
             else:
                 entries.append(value)
+        _check_entries(len(entries) ** 2, node.span, scope.limits)
         return normalise(sp.diag(*entries))
     raise TypeError(name)
 
@@ -286,7 +399,7 @@ def _matrix(node: ast.MatrixLiteral, scope: Scope):
     rows = []
     width = None
     for row in node.rows:
-        values = [evaluate(e, scope) for e in row]
+        values = [_evaluate(e, scope) for e in row]
         for value, element in zip(values, row):
             if is_matrix(value):
                 raise fail("P305", "matrix literals take scalar entries", element.span,
@@ -301,35 +414,43 @@ def _matrix(node: ast.MatrixLiteral, scope: Scope):
 
 
 def _comprehension(node: ast.Comprehension, scope: Scope):
-    count = _integer(node.count, scope, "the count in `range`")
-    if count < 1:
-        raise fail("P304", "`range` needs a positive count", node.count.span)
+    count = _size(node.count, scope, "the count in `range`")
     entries = []
     for k in range(count):
-        value = evaluate(node.body, scope.child(**{node.index.id: sp.Integer(k)}))
+        value = _evaluate(node.body, scope.child(**{node.index.id: sp.Integer(k)}))
         if is_matrix(value):
             raise fail("P305", "each entry of `[... for k in range(n)]` must be a scalar", node.body.span)
         entries.append(value)
     return normalise(sp.ImmutableMatrix(entries))
 
 
+def free_names(node: ast.Expr, bound: frozenset[str] = frozenset()) -> set[str]:
+    """The names an expression takes from its surroundings (not a comprehension's own index)."""
+    found: set[str] = set()
+    stack = [(node, bound)]
+    while stack:
+        current, hidden = stack.pop()
+        if isinstance(current, ast.Name):
+            if current.id not in hidden:
+                found.add(current.id)
+        elif isinstance(current, ast.Call):
+            if current.function.id not in hidden:
+                found.add(current.function.id)
+        if isinstance(current, ast.Comprehension):
+            stack.append((current.count, hidden))
+            stack.append((current.body, hidden | {current.index.id}))
+        else:
+            stack.extend((child, hidden) for child in ast.operands(current))
+    return found
+
+
 def names_in(node: ast.Expr):
-    """Every `Name` referenced by an expression (for dependency checks)."""
-    if isinstance(node, ast.Name):
-        yield node
-    elif isinstance(node, ast.Unary):
-        yield from names_in(node.operand)
-    elif isinstance(node, ast.Binary):
-        yield from names_in(node.left)
-        yield from names_in(node.right)
-    elif isinstance(node, ast.Call):
-        yield node.function
-        for a in node.args:
-            yield from names_in(a)
-    elif isinstance(node, ast.MatrixLiteral):
-        for row in node.rows:
-            for e in row:
-                yield from names_in(e)
-    elif isinstance(node, ast.Comprehension):
-        yield from names_in(node.body)
-        yield from names_in(node.count)
+    """Every `Name` referenced by an expression (for dependency checks), without recursion."""
+    stack = [node]
+    while stack:
+        current = stack.pop()
+        if isinstance(current, ast.Name):
+            yield current
+        elif isinstance(current, ast.Call):
+            yield current.function
+        stack.extend(reversed(ast.operands(current)))

@@ -13,9 +13,11 @@ import re
 from fractions import Fraction
 from functools import lru_cache
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
+from lark.visitors import Transformer_NonRecursive
 
+from ..limits import DEFAULT_LIMITS, Limits, hint
 from ..resources import grammar_text
 from . import ast
 from .diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
@@ -140,11 +142,6 @@ def _string_value(token: Token) -> str:
     return re.sub(r"\\(.)", lambda m: {"n": "\n", "t": "\t"}.get(m.group(1), m.group(1)), body)
 
 
-class _MalformedNumber(Exception):
-    def __init__(self, token: Token):
-        self.token = token
-
-
 def _binary(op: str):
     def build(self, meta, items):
         return ast.Binary(op, items[0], items[1], self.sp(meta))
@@ -152,10 +149,18 @@ def _binary(op: str):
 
 
 @v_args(meta=True)
-class _ToAst(Transformer):
-    def __init__(self, file: str):
+class _ToAst(Transformer_NonRecursive):
+    """Parse tree -> AST, without recursion (a hostile file may nest ten thousand deep).
+
+    Problems found on the way (a number too long to hold) are collected in
+    `problems` and the node is replaced by a harmless one, so one pass finds them all.
+    """
+
+    def __init__(self, file: str, limits: Limits):
         super().__init__(visit_tokens=False)
         self.file = file
+        self.limits = limits
+        self.problems: list[Diagnostic] = []
 
     def sp(self, m) -> Span:
         return _span(self.file, m)
@@ -258,8 +263,8 @@ class _ToAst(Transformer):
 
     def source_number(self, meta, items):
         token = items[0]
-        if _number_value(token) != 0:
-            raise _MalformedNumber(token)
+        if self.number_value(token) != 0:
+            self.problems.append(_number_diagnostic(token, self.file))
         return ast.EndSource(+1, None, self.sp(meta))
 
     def section_ref(self, meta, items):
@@ -268,7 +273,15 @@ class _ToAst(Transformer):
     # expressions
     def number(self, meta, items):
         token = items[0]
-        return ast.Number(_number_value(token), str(token), self.sp(meta))
+        return ast.Number(self.number_value(token), str(token), self.sp(meta))
+
+    def number_value(self, token: Token) -> Fraction:
+        problem = number_problem(token.value, self.limits)
+        if problem is None:
+            return Fraction(token.value)
+        code, message, label, field = problem
+        self.problems.append(Diagnostic(code, message, _span(self.file, token), label, (hint(field),)))
+        return Fraction(0)
 
     def name(self, meta, items):
         return self.name_of(items[0])
@@ -303,22 +316,57 @@ class _ToAst(Transformer):
         return ast.Comprehension(body, self.name_of(index), count, self.sp(meta))
 
 
-def _number_value(token: Token) -> Fraction:
-    return Fraction(token.value)
+_LITERAL = re.compile(r"(?P<whole>[0-9]*)(?:\.(?P<fraction>[0-9]*))?(?:[eE](?P<exponent>[+-]?[0-9]+))?")
+
+
+def number_problem(text: str, limits: Limits) -> tuple[str, str, str, str] | None:
+    """Why a number literal is refused (code, message, label, limit), or None.
+
+    Checked on the text, before any conversion: `Fraction("1e999999999")`
+    would build a billion-digit integer.
+    """
+    parts = _LITERAL.fullmatch(text)
+    if parts is None:
+        return None  # not a decimal literal: left to the grammar
+    whole, fraction = parts["whole"] or "", parts["fraction"] or ""
+    exponent_text = parts["exponent"] or "0"
+    if len(whole) + len(fraction) > limits.number_digits:
+        return ("P605", f"number literal with {len(whole) + len(fraction):_} digits", "too many digits",
+                "number_digits")
+    if len(exponent_text.lstrip("+-").lstrip("0")) > 6:
+        return "P606", "number literal far beyond the double range", "exponent too large", "number_exponent"
+    significant = (whole + fraction).lstrip("0")
+    if not significant:
+        return None  # zero, however written
+    leading = len(whole.lstrip("0")) - 1 if whole.lstrip("0") else -(len(fraction) - len(fraction.lstrip("0")) + 1)
+    magnitude = int(exponent_text) + leading
+    if abs(magnitude) > limits.number_exponent:
+        return ("P606", f"number literal of magnitude 1e{magnitude} is beyond the double range",
+                "cannot be a double", "number_exponent")
+    return None
 
 
 # ---- errors -------------------------------------------------------------------
 
 def _line_end_span(file: str, text: str, line: int) -> Span:
-    lines = text.splitlines()
-    source_line = lines[line - 1] if 0 < line <= len(lines) else ""
+    source_line = _line(text, line)
     code = source_line.split("#", 1)[0].rstrip()
     return Span.point(file, line, len(code) + 1)
 
 
+def _line(text: str, number: int) -> str:
+    """Line `number` (1-based) of a text, found without splitting the whole of it."""
+    start = 0
+    for _ in range(number - 1):
+        start = text.find("\n", start) + 1
+        if start == 0:
+            return ""
+    end = text.find("\n", start)
+    return text[start:] if end < 0 else text[start:end]
+
+
 def _end_of_file_span(file: str, text: str) -> Span:
-    lines = text.splitlines() or [""]
-    return _line_end_span(file, text, len(lines))
+    return _line_end_span(file, text, max(len(text.splitlines()), 1))
 
 
 def _diagnose(error: UnexpectedInput, file: str, text: str, postlexer: _BracketPostLexer) -> Diagnostic:
@@ -426,24 +474,25 @@ def _statement_chunks(text: str) -> list[tuple[int, int]]:
     return chunks
 
 
-def _parse_text(text: str, file: str):
+def _parse_text(text: str, file: str, limits: Limits) -> tuple[ast.Module, list[Diagnostic]]:
+    """The module and the problems its literals have; lark's `UnexpectedInput` when it does not parse."""
     parser, _ = _parser()
     tree = parser.parse(text)
+    builder = _ToAst(file, limits)
     try:
-        return _ToAst(file).transform(tree)
+        module = builder.transform(tree)
     except VisitError as wrapped:  # lark wraps exceptions raised inside a Transformer
         raise wrapped.orig_exc from None
+    return module, builder.problems
 
 
-def _first_error(text: str, file: str) -> Diagnostic | None:
+def _errors_of(text: str, file: str, limits: Limits) -> list[Diagnostic]:
+    """Every problem of a text that holds one statement: lark's first error, or those of its literals."""
     parser, postlexer = _parser()
     try:
-        _parse_text(text, file)
+        return _parse_text(text, file, limits)[1]
     except UnexpectedInput as error:
-        return _diagnose(error, file, text, postlexer)
-    except _MalformedNumber as error:
-        return _number_diagnostic(error.token, file)
-    return None
+        return [_diagnose(error, file, text, postlexer)]
 
 
 def _number_diagnostic(token: Token, file: str) -> Diagnostic:
@@ -452,22 +501,86 @@ def _number_diagnostic(token: Token, file: str) -> Diagnostic:
                       ("declare the source with `input NAME = VALUE` and name it here",))
 
 
-def parse(text: str, file: str = "<string>") -> ast.Module:
-    """Parse a `.pog` source text; raises `PogError` listing every syntax error."""
-    try:
-        return _parse_text(text, file)
-    except (UnexpectedInput, _MalformedNumber):
-        first = _first_error(text, file)
-    diagnostics = []
+def _moved(span: Span, lines: int) -> Span:
+    return Span(span.file, span.line + lines, span.column, span.end_line + lines, span.end_column)
+
+
+def _shifted(diagnostic: Diagnostic, lines: int) -> Diagnostic:
+    """A diagnostic found in a statement parsed on its own, moved to where the statement is in the file."""
+    if not lines:
+        return diagnostic
+    return Diagnostic(diagnostic.code, diagnostic.message,
+                      _moved(diagnostic.span, lines) if diagnostic.span else None, diagnostic.label,
+                      diagnostic.hints, tuple((note, _moved(span, lines)) for note, span in diagnostic.notes))
+
+
+def _size_error(text: str, file: str, limits: Limits) -> Diagnostic | None:
+    size = len(text.encode("utf-8", "surrogatepass"))
+    if size <= limits.source_size:
+        return None
+    line = text.count("\n", 0, limits.source_size) + 1  # where (about) the limit is crossed
+    return Diagnostic("P601", f"the model file is larger than the limit of {limits.source_size:_} bytes",
+                      Span.point(file, line, 1), "the limit is reached on this line", (hint("source_size"),))
+
+
+def _recovered(text: str, file: str, limits: Limits) -> tuple[list[Diagnostic], int]:
+    """The syntax errors of a file that does not parse, statement by statement, and how many were left out.
+
+    Each statement is parsed on its own and its errors moved to its lines, so
+    the work is linear in the file; past `limits.errors` they are only counted.
+    """
+    diagnostics: list[Diagnostic] = []
+    omitted = 0
     lines = text.split("\n")
     for start, end in _statement_chunks(text):
-        piece = "\n" * (start - 1) + "\n".join(lines[start - 1:end]) + "\n"
-        found = _first_error(piece, file)
-        if found is not None:
+        piece = "\n".join(lines[start - 1:end]) + "\n"
+        for found in _errors_of(piece, file, limits):
             if found.code == "P103":  # the piece ended early: say where it ends in the file
-                found = Diagnostic("P103", "statement is not complete", _line_end_span(file, text, end),
+                found = Diagnostic("P103", "statement is not complete", _line_end_span(file, piece, end - start + 1),
                                    "the statement ends here", ("finish the statement or remove it",))
-            diagnostics.append(found)
-    if not diagnostics:
-        diagnostics = [first]
-    raise PogError(sorted_diagnostics(diagnostics), {file: text})
+            if len(diagnostics) < limits.errors:
+                diagnostics.append(_shifted(found, start - 1))
+            else:
+                omitted += 1
+    return diagnostics, omitted
+
+
+def _bounds_errors(module: ast.Module, limits: Limits) -> list[Diagnostic]:
+    """The statements and expressions that exceed the limits, before anything evaluates them."""
+    problems = []
+    if len(module.statements) > limits.statements:
+        extra = module.statements[limits.statements]
+        problems.append(Diagnostic("P602", f"the model has {len(module.statements):_} statements, more than the "
+                                   f"limit of {limits.statements:_}", extra.span, "the limit is passed here",
+                                   (hint("statements"),)))
+    for statement in module.statements:
+        for expression in ast.expressions_of(statement):
+            size, depth = ast.measure(expression)
+            if size > limits.expression_size:
+                problems.append(Diagnostic("P603", f"expression of {size:_} terms, more than the limit of "
+                                           f"{limits.expression_size:_}", expression.span, "too large",
+                                           ("split it with `let`", hint("expression_size"))))
+            elif depth > limits.expression_depth:
+                problems.append(Diagnostic("P604", f"expression nested {depth:_} deep, more than the limit of "
+                                           f"{limits.expression_depth:_}", expression.span, "nested too deeply",
+                                           ("name inner parts with `let`", hint("expression_depth"))))
+    return problems
+
+
+def parse(text: str, file: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> ast.Module:
+    """Parse a `.pog` source text; raises `PogError` listing every syntax error."""
+    too_large = _size_error(text, file, limits)
+    if too_large is not None:
+        raise PogError([too_large], {file: text})
+    try:
+        module, problems = _parse_text(text, file, limits)
+    except UnexpectedInput:
+        diagnostics, omitted = _recovered(text, file, limits)
+        if not diagnostics:  # every statement parses alone, but not together
+            diagnostics = _errors_of(text, file, limits)
+        raise PogError(sorted_diagnostics(diagnostics), {file: text}, omitted) from None
+    problems += _bounds_errors(module, limits)
+    if problems:
+        raise PogError(sorted_diagnostics(problems[:limits.errors]), {file: text},
+                       max(len(problems) - limits.errors, 0))
+    return module

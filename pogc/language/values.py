@@ -7,36 +7,88 @@ single mistake is reported once.
 
 from __future__ import annotations
 
+import math
+import re
+import sys
 from fractions import Fraction
 from typing import Any
 
 import sympy as sp
 
+from ..limits import DEFAULT_LIMITS, Limits
 from . import ast
 from .diagnostics import DiagnosticSink
-from .expressions import EvalError, Poisoned, Scope, describe_shape, evaluate, fail, is_matrix, unknown_name
+from .expressions import (
+    EvalError,
+    Poisoned,
+    Scope,
+    check_dimension,
+    describe_shape,
+    evaluate,
+    fail,
+    free_names,
+    is_matrix,
+    unknown_name,
+)
+from .syntax import number_problem
+
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_RATIO = re.compile(r"([+-]?[0-9]+)\s*/\s*([0-9]+)")
 
 
-def to_fraction(value) -> Fraction:
-    """An override value as an exact fraction; floats go through their shortest repr."""
-    if isinstance(value, Fraction):
-        return value
+def number_from_text(text: str, limits: Limits = DEFAULT_LIMITS) -> Fraction:
+    """A number written on the command line (`250`, `-4.5e-4`, `1/3`) as an exact, finite fraction.
+
+    The text is checked before it is converted (`1e999999999` would take
+    forever to build) and the value must be a finite double; `ValueError` says why not.
+    """
+    text = text.strip()
+    ratio = _RATIO.fullmatch(text)
+    if ratio is not None:
+        top, bottom = ratio.groups()
+        if max(len(top), len(bottom)) > limits.number_digits:
+            raise ValueError(f"`{text}` has more than {limits.number_digits} digits")
+        if int(bottom) == 0:
+            raise ValueError(f"`{text}` divides by zero")
+        value = Fraction(int(top), int(bottom))
+    elif _DECIMAL.fullmatch(text):
+        problem = number_problem(text.lstrip("+-"), limits)
+        if problem is not None:
+            raise ValueError(f"`{text}`: {problem[1]}")
+        value = Fraction(text)
+    else:
+        raise ValueError(f"`{text}` is not a number")
+    return finite(value, text)
+
+
+def finite(value: Fraction, text: str = "") -> Fraction:
+    if abs(value) > Fraction(sys.float_info.max):
+        raise ValueError(f"`{text or value}` is beyond the double range")
+    return value
+
+
+def to_fraction(value, limits: Limits = DEFAULT_LIMITS) -> Fraction:
+    """An override value as an exact, finite fraction; floats go through their shortest repr."""
     if isinstance(value, bool):
         raise ValueError("a boolean is not a number")
+    if isinstance(value, Fraction):
+        return finite(value)
     if isinstance(value, int):
-        return Fraction(value)
+        return finite(Fraction(value))
     if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"{value} is not a finite number")
         return Fraction(repr(value))
     if isinstance(value, sp.Rational):
-        return Fraction(int(value.p), int(value.q))
+        return finite(Fraction(int(value.p), int(value.q)))
     if isinstance(value, str):
-        return Fraction(value.strip())
+        return number_from_text(value, limits)
     raise ValueError(f"{value!r} is not a number")
 
 
-def override_number(value) -> sp.Rational:
+def override_number(value, limits: Limits = DEFAULT_LIMITS) -> sp.Rational:
     """An override as an exact sympy rational; `ValueError` or `ZeroDivisionError` when it is not a number."""
-    fraction = to_fraction(value)
+    fraction = to_fraction(value, limits)
     return sp.Rational(fraction.numerator, fraction.denominator)
 
 
@@ -50,10 +102,60 @@ class Values:
     in_progress: set[str]
     failed: set[str]
     dim_values: dict[str, int]
+    limits: Limits
 
     def known_names(self) -> list[str]:
         raise NotImplementedError
 
+
+    def dependencies(self, name: str) -> set[str]:
+        """The declared names the value of a dim, param, let or fn is computed from."""
+        decl = self.decls[name]
+        if name in self.overrides and isinstance(decl, (ast.DimDecl, ast.ParamDecl)):
+            return set()
+        if isinstance(decl, (ast.DimDecl, ast.ParamDecl, ast.LetDecl)):
+            found = free_names(decl.value)
+        elif isinstance(decl, ast.FnDecl):
+            found = free_names(decl.body, frozenset(p.id for p in decl.params))
+        else:
+            return set()
+        return {n for n in found if n in self.decls}
+
+    def evaluation_order(self) -> list[str]:
+        """The dims, params, lets and fns, each after what it uses, found without recursion.
+
+        Evaluating in this order keeps the evaluator's recursion to one
+        expression however long a chain of `let`s is.  A cycle is reported here,
+        at its first member, and its members are poisoned.
+        """
+        order: list[str] = []
+        state: dict[str, int] = {}  # 1: on the path, 2: done
+        for root in self.decls:
+            if root in state:
+                continue
+            path = [(root, iter(sorted(self.dependencies(root))))]
+            state[root] = 1
+            while path:
+                name, pending = path[-1]
+                following = next(pending, None)
+                if following is None:
+                    path.pop()
+                    state[name] = 2
+                    order.append(name)
+                elif state.get(following) == 1:
+                    self.report_cycle(following, [n for n, _ in path])
+                elif following not in state:
+                    state[following] = 1
+                    path.append((following, iter(sorted(self.dependencies(following)))))
+        return order
+
+    def report_cycle(self, start: str, path: list[str]) -> None:
+        members = path[path.index(start):]
+        if start not in self.failed:
+            decl = self.decls[start]
+            self.sink.error("P207", f"`{start}` is defined in terms of itself", decl.name.span,
+                            "circular definition", ["break the cycle with a numeric value"])
+        self.failed.update(members)
 
     def _guarded(self, name: str, compute):
         if name in self.failed:
@@ -90,7 +192,7 @@ class Values:
                 return self.default(name.id)
             raise fail("P204", f"`{name.id}` cannot be used in {what}", name.span, "not a constant",
                        ["only numbers, `dim`s and `param`s are allowed here"])
-        scope = Scope(resolve, self.known_names)
+        scope = Scope(resolve, self.known_names, limits=self.limits)
         return scope
 
     def dim(self, name: str) -> int:
@@ -102,15 +204,17 @@ class Values:
             decl = self.decls[name]
             if name in self.overrides:
                 try:
-                    value = override_number(self.overrides[name])
-                except (ValueError, ZeroDivisionError):
-                    raise fail("P502", f"`{name}` must be a whole number", decl.name.span) from None
+                    value = override_number(self.overrides[name], self.limits)
+                except (ValueError, ZeroDivisionError) as why:
+                    raise fail("P502", f"`{name}` must be a whole number ({why})", decl.name.span) from None
             else:
                 value = evaluate(decl.value, self.constant_scope("a dimension"))
             if is_matrix(value) or not value.is_Integer or value < 1:
                 span = decl.value.span if name not in self.overrides else decl.name.span
                 raise fail("P304", f"dimension `{name}` must be a positive whole number, not `{value}`", span,
                            "not a positive integer")
+            check_dimension(int(value), decl.value.span if name not in self.overrides else decl.name.span,
+                            self.limits, f"dimension `{name}`")
             return int(value)
         value = self._guarded(name, compute)
         self.dim_values[key] = value
@@ -122,15 +226,19 @@ class Values:
         def compute():
             if name in self.overrides:
                 try:
-                    return override_number(self.overrides[name])
-                except (ValueError, ZeroDivisionError):
-                    raise fail("P502", f"the value given for `{name}` is not a number", decl.name.span) from None
+                    return override_number(self.overrides[name], self.limits)
+                except (ValueError, ZeroDivisionError) as why:
+                    raise fail("P502", f"the value given for `{name}` is not usable: {why}", decl.name.span,
+                               hints=["values are finite numbers such as `6`, `0.25` or `4.5e-4`"]) from None
             value = evaluate(decl.value, self.constant_scope("a parameter value"))
             if is_matrix(value):
                 raise fail("P305", f"parameter `{name}` must be a scalar, not {describe_shape(value)}",
                            decl.value.span, "not a scalar", ["use `let` for vectors and matrices"])
             if not value.is_number or not value.is_real or not value.is_finite:
                 raise fail("P405", f"the value of `{name}` is not a finite real number", decl.value.span)
+            if abs(value) > sys.float_info.max:
+                raise fail("P405", f"the value of `{name}` is beyond the double range", decl.value.span,
+                           "too large for a double")
             return value
         return self._guarded(name, compute)
 
@@ -148,5 +256,10 @@ class Values:
         if is_matrix(value) or not value.is_Integer or value < 1:
             self.sink.error("P304", f"the dimension of `{decl.name.id}` must be a positive whole number, "
                                     f"not `{value}`", decl.dims.span, "not a positive integer")
+            return 1
+        try:
+            check_dimension(int(value), decl.dims.span, self.limits, f"the dimension of `{decl.name.id}`")
+        except EvalError as error:
+            self.sink.items.append(error.diagnostic)
             return 1
         return int(value)

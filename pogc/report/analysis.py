@@ -326,6 +326,11 @@ def _modal(model: Model) -> Modal:
     return Modal(where, tuple(modes), stiffness, step)
 
 
+def rk4_step_limit(model: Model) -> float | None:
+    """The largest stable RK4 step for the model's fastest mode at its defaults (with a margin), if it has one."""
+    return _modal(model).rk4_step
+
+
 def analyse(model: Model) -> Report:
     """The structural part of the report, from the symbolic model alone."""
     dissipations = _dissipations(model)

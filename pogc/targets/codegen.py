@@ -80,9 +80,19 @@ def _symbol_map(model: Model, language: str) -> dict:
     return mapping
 
 
+class _PortableC99(C99CodePrinter):
+    """C99 without the `M_PI`-style macros, which strict C99 (`-std=c99`) does not define."""
+
+    def _print_NumberSymbol(self, expr) -> str:
+        return repr(float(expr))  # the shortest literal that reads back as the same double
+
+    _print_Pi = _print_NumberSymbol
+    _print_Exp1 = _print_NumberSymbol
+
+
 def _printer(language: str):
     if language == "c":
-        return C99CodePrinter({"strict": True})
+        return _PortableC99({"strict": True, "math_macros": {}})
     if language == "numpy":
         return NumPyPrinter({"strict": True, "fully_qualified_modules": True})
     return PythonCodePrinter({"strict": True, "fully_qualified_modules": True})
