@@ -361,7 +361,7 @@ def _report(error: PogError, style: str) -> None:
     elif style == "short":
         sys.stderr.write(error.render_short() + "\n")
     else:
-        sys.stderr.write(error.render())
+        sys.stderr.write(error.render(_SOURCES))
 
 
 def _limits(args) -> Limits:
@@ -376,8 +376,14 @@ def _limits(args) -> Limits:
     return DEFAULT_LIMITS.raised(settings)
 
 
+# The text of each model read in this run, so that errors of later stages (generation, the report) show it too.
+_SOURCES: dict[str, str] = {}
+
+
 def _compile(path: str, settings, limits: Limits = DEFAULT_LIMITS):
-    return pipeline.compile_source(pipeline.read_source(path, limits), path, settings, limits)
+    text = pipeline.read_source(path, limits)
+    _SOURCES[path] = text
+    return pipeline.compile_source(text, path, settings, limits)
 
 
 def _count(number: int, noun: str) -> str:

@@ -21,6 +21,7 @@ import numpy as np
 import sympy as sp
 
 from ..kinds import KindTable
+from ..language.diagnostics import Diagnostic, PogError
 from ..language.expressions import TIME, is_matrix, uniform_scalar
 from ..model import Model
 
@@ -158,7 +159,7 @@ def _stored(model: Model) -> tuple[StoredEnergy, ...]:
     return tuple(result)
 
 
-def _sign(matrix: sp.Matrix, defaults) -> str:
+def _sign(matrix: sp.Matrix, defaults, model: Model) -> str:
     """Whether a coefficient (R or G) is nonnegative: proven, at the defaults, or not."""
     entries = [matrix[i, i] for i in range(matrix.rows)]
     diagonal = all(matrix[i, j] == 0 for i in range(matrix.rows) for j in range(matrix.cols) if i != j)
@@ -168,7 +169,7 @@ def _sign(matrix: sp.Matrix, defaults) -> str:
         minors = [matrix[:k, :k].det() for k in range(1, matrix.rows + 1)]
         if all(m.is_positive for m in minors):
             return PROVEN
-    numeric = np.array(matrix.xreplace(defaults).evalf(), dtype=float)
+    numeric = _floats(matrix.xreplace(defaults), model, "a dissipation coefficient")
     smallest = float(np.min(np.linalg.eigvalsh((numeric + numeric.T) / 2)))
     return DEFAULTS if smallest >= 0 else NOT
 
@@ -182,7 +183,7 @@ def _resistance_term(model: Model, element, block) -> Dissipation | None:
     x = sp.Matrix(block.symbols)
     power = sp.expand((x.T * R * x)[0])
     return Dissipation(block.name, "resistance", (element.left, element.right), _uniform(resistance.value), power,
-                       _sign(R, model.defaults))
+                       _sign(R, model.defaults, model))
 
 
 def _static_term(model: Model, element, block) -> Dissipation | None:
@@ -193,7 +194,7 @@ def _static_term(model: Model, element, block) -> Dissipation | None:
     power = sp.expand((drive.T * G * drive)[0])
     coefficient = G[0, 0] if G.shape == (1, 1) else _uniform(sp.ImmutableMatrix(G))
     return Dissipation(block.name, "static block", (element.left, element.right), coefficient, power,
-                       _sign(G, model.defaults))
+                       _sign(G, model.defaults, model))
 
 
 # The dissipation term of each kind of element (None: it stores and dissipates nothing).
@@ -297,15 +298,45 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
 
 # ---- numbers at a point ---------------------------------------------------------------
 
-def _numeric(matrix, model: Model, point) -> np.ndarray:
+def _numeric(matrix, model: Model, point, what: str = "the state space") -> np.ndarray:
     dense = model.inline(sp.Matrix(matrix)).xreplace(point)
-    return np.array(dense.evalf(), dtype=float)
+    return _floats(dense, model, what)
+
+
+def _floats(matrix, model: Model, what: str) -> np.ndarray:
+    """A symbolic matrix at a point as doubles; P405 at the block concerned when an entry is not a finite real."""
+    try:
+        numeric = np.array(matrix.evalf(), dtype=float)
+    except (TypeError, ValueError):  # a complex entry: a root or a logarithm of a negative number
+        numeric = None
+    if numeric is not None and np.isfinite(numeric).all():
+        return numeric
+    bad = next(((i, j) for i in range(matrix.rows) for j in range(matrix.cols)
+                if not (numeric is not None and np.isfinite(numeric[i, j]))), (0, 0))
+    raise _not_finite(model, what, bad[0])
+
+
+def _finite(numeric: np.ndarray, model: Model, what: str) -> np.ndarray:
+    if np.isfinite(numeric).all():
+        return numeric
+    raise _not_finite(model, what, int(np.argwhere(~np.isfinite(numeric))[0][0]))
+
+
+def _not_finite(model: Model, what: str, row: int) -> PogError:
+    bad = (row,)
+    block = next((b for b in model.state_blocks if b.offset <= bad[0] < b.offset + b.dim), None)
+    record = model.block(block.name) if block is not None else None
+    where = f" in the row of `{block.name}`" if block is not None else ""
+    return PogError([Diagnostic("P405", f"{what} at the defaults has an entry that is not a finite real number{where}",
+                               record.span if record is not None else None, "its parameters overflow a double here",
+                               ("the parameters' defaults are too large or too small for doubles, or a root or "
+                                "logarithm of a negative value appears; rescale the units",))])
 
 
 def _modal(model: Model) -> Modal:
     point = model.operating_point()
     L, A = _numeric(model.L, model, point), _numeric(model.A, model, point)
-    eigenvalues = np.linalg.eigvals(np.linalg.solve(L, A)) if L.size else np.array([])
+    eigenvalues = np.linalg.eigvals(_finite(np.linalg.solve(L, A), model, "L^-1 A")) if L.size else np.array([])
     largest = float(np.max(np.abs(eigenvalues))) if eigenvalues.size else 0.0
     modes = []
     for value in sorted(eigenvalues, key=lambda v: (abs(v), v.real, v.imag)):

@@ -1,0 +1,196 @@
+"""The long fuzzing run: many hostile models, each with a time and a memory bound.
+
+    python bench/fuzz.py --cases 100000 --minutes 70 --jobs 2 --out /tmp/pogc-fuzz
+
+Case k is `tests/support/fuzzing.case(random.Random(k))`, so any finding is
+reproduced from its seed alone.  Each worker process runs cases in turn and
+reports, per case, the verdict (ok, a clean error, a crash), the seconds it
+took and the peak memory of the process after it; a case that pushes the peak
+past `--memory-mb` or runs past `--budget` seconds is a finding too, and its
+worker is replaced by a fresh one.  Every `--simulate-every`-th case that
+compiles is also simulated briefly with the Python simulator, and every
+tenth of those with the C one.  Findings are written to `--out` as
+`seed-K.pog` with `seed-K.txt` (what happened); the summary goes to stdout.
+
+The suite's bounded version is tests/test_fuzz.py; docs/trust.md has the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import resource
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections import Counter
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
+
+
+class _Overtime(Exception):
+    pass
+
+
+def _on_alarm(signum, frame):
+    raise _Overtime()
+
+
+def _peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: kB
+
+
+def worker(seeds: list[int], budget: float, memory_mb: float, simulate_every: int) -> None:
+    """Run the cases of `seeds`, one JSON line each on stdout; exit after a case that broke a bound."""
+    from support.fuzzing import case, run_case
+
+    # a safety net well above the bound, so a runaway case cannot take the machine with it
+    limit = int(4 * memory_mb * 2**20) + 2**31
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    signal.signal(signal.SIGALRM, _on_alarm)
+    compiled = 0
+    for seed in seeds:
+        text = case(random.Random(seed))
+        before = _peak_mb()
+        signal.setitimer(signal.ITIMER_REAL, 3 * budget)  # past this the case is stopped, and counted as overtime
+        start = time.monotonic()
+        try:
+            outcome = run_case(text)
+            targets: tuple[str, ...] = ()
+            if outcome.verdict == "ok":
+                compiled += 1
+                if compiled % simulate_every == 0:
+                    targets = ("python", "c") if compiled % (10 * simulate_every) == 0 else ("python",)
+            if targets:
+                outcome = run_case(text, generate=False, simulate=targets)
+            verdict, detail, seconds = outcome.verdict, outcome.detail, time.monotonic() - start
+        except _Overtime:
+            verdict, detail, seconds = "overtime", f"stopped after {3 * budget:g} s", time.monotonic() - start
+        except MemoryError:
+            verdict, detail, seconds = "memory", "MemoryError under the address-space limit", time.monotonic() - start
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        peak = _peak_mb()
+        if verdict not in ("overtime", "memory"):
+            if seconds > budget:
+                verdict, detail = "overtime", f"{seconds:.1f} s (budget {budget:g} s)"
+            elif peak > memory_mb and peak > before:
+                verdict, detail = "memory", f"peak {peak:.0f} MB (bound {memory_mb:g} MB)"
+        print(json.dumps({"seed": seed, "verdict": verdict, "seconds": round(seconds, 4), "peak_mb": round(peak),
+                          "detail": detail}), flush=True)
+        if verdict in ("overtime", "memory"):
+            return  # the process is no longer a clean measurement
+
+
+def _spawn(seeds: list[int], args) -> subprocess.Popen:
+    command = [sys.executable, __file__, "--worker", "--budget", str(args.budget), "--memory-mb", str(args.memory_mb),
+               "--simulate-every", str(args.simulate_every)]
+    process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    assert process.stdin is not None
+    process.stdin.write(" ".join(map(str, seeds)))
+    process.stdin.close()
+    return process
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cases", type=int, default=100_000, help="stop after this many cases")
+    parser.add_argument("--minutes", type=float, default=None, help="stop after this long, even if cases remain")
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--budget", type=float, default=10.0, help="seconds per case")
+    parser.add_argument("--memory-mb", type=float, default=1024.0, help="peak memory per case")
+    parser.add_argument("--simulate-every", type=int, default=20, help="simulate every N-th case that compiles")
+    parser.add_argument("--chunk", type=int, default=500, help="cases handed to a worker at a time")
+    parser.add_argument("--out", type=Path, default=Path("fuzz-findings"))
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.worker:
+        worker([int(s) for s in sys.stdin.read().split()], args.budget, args.memory_mb, args.simulate_every)
+        return 0
+    return run(args)
+
+
+def run(args) -> int:
+    """Hand chunks of seeds to `--jobs` workers (one thread each watches one), replacing workers that stop."""
+    from support.fuzzing import case
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    deadline = time.monotonic() + 60 * args.minutes if args.minutes else float("inf")
+    pending = list(range(args.first_seed + args.cases - 1, args.first_seed - 1, -1))  # popped from the end
+    lock = threading.Lock()
+    counts: Counter[str] = Counter()
+    totals = {"done": 0, "slowest": 0.0, "peak": 0.0}
+    start = time.monotonic()
+
+    def record(entry: dict) -> None:
+        with lock:
+            counts[entry["verdict"]] += 1
+            totals["done"] += 1
+            totals["slowest"] = max(totals["slowest"], entry.get("seconds", 0.0))
+            totals["peak"] = max(totals["peak"], entry.get("peak_mb", 0.0))
+            if totals["done"] % 5000 == 0:
+                _progress(totals["done"], counts, start)
+        if entry["verdict"] not in ("ok", "error"):
+            _keep(args.out, entry, case(random.Random(entry["seed"])))
+
+    def job() -> None:
+        while time.monotonic() < deadline:
+            with lock:
+                seeds = [pending.pop() for _ in range(min(args.chunk, len(pending)))]
+            if not seeds:
+                return
+            process = _spawn(seeds, args)
+            seen: set[int] = set()
+            assert process.stdout is not None
+            for line in process.stdout:
+                entry = json.loads(line)
+                seen.add(entry["seed"])
+                record(entry)
+                if time.monotonic() > deadline:
+                    process.kill()
+                    break
+            process.wait()
+            rest = [s for s in seeds if s not in seen]
+            if rest and process.returncode not in (0, -signal.SIGKILL):
+                # the interpreter itself died inside a case: that case is a finding
+                record({"seed": rest[0], "verdict": "died", "detail": f"exit {process.returncode}"})
+                rest = rest[1:]
+            with lock:
+                pending.extend(reversed(rest))
+
+    threads = [threading.Thread(target=job) for _ in range(args.jobs)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    elapsed = time.monotonic() - start
+    findings = sum(v for k, v in counts.items() if k not in ("ok", "error"))
+    print(json.dumps({"cases": totals["done"], "seconds": round(elapsed),
+                      "cases_per_second": round(totals["done"] / elapsed, 1), "verdicts": dict(counts),
+                      "slowest_case_s": totals["slowest"], "peak_memory_mb": totals["peak"], "findings": findings,
+                      "budget_s": args.budget, "memory_bound_mb": args.memory_mb}, indent=2))
+    return 1 if findings else 0
+
+
+def _progress(done: int, counts: Counter, start: float) -> None:
+    sys.stderr.write(f"{done} cases in {time.monotonic() - start:.0f} s: {dict(counts)}\n")
+
+
+def _keep(out: Path, record: dict, text: str) -> None:
+    stem = out / f"seed-{record['seed']}"
+    stem.with_suffix(".pog").write_text(text, encoding="utf-8", errors="surrogatepass")
+    stem.with_suffix(".txt").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    sys.stderr.write(f"finding: seed {record['seed']}: {record['verdict']}\n")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

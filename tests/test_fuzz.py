@@ -1,0 +1,45 @@
+"""Fuzzing: whatever a `.pog` file holds, pogc answers with a positioned error or a correct result, in bounded time.
+
+The suite runs a bounded number of cases (grammar-derived and mutated, see
+tests/support/fuzzing.py); `python bench/fuzz.py` is the long run, with a memory
+bound per case, and its findings are the regression cases of tests/test_trust.py.
+"""
+
+import random
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from support.fuzzing import grammar_case, mutated_case, run_case
+
+BUDGET_SECONDS = 10.0  # per case: the same bound as the long run's
+
+
+def _assert_clean(text: str) -> None:
+    outcome = run_case(text)
+    assert outcome.verdict != "crash", f"{outcome.detail}\n--- input ---\n{text!r}"
+    assert outcome.seconds < BUDGET_SECONDS, f"{outcome.seconds:.1f} s for {text!r}"
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.large_base_example])
+@given(st.randoms(use_true_random=False))
+def test_grammar_derived_models_are_answered_cleanly(rng):
+    _assert_clean(grammar_case(rng))
+
+
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.large_base_example])
+@given(st.randoms(use_true_random=False))
+def test_mutated_models_are_answered_cleanly(rng):
+    _assert_clean(mutated_case(rng))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_case_is_reproduced_from_its_seed(seed):
+    assert mutated_case(random.Random(seed)) == mutated_case(random.Random(seed))
+    assert grammar_case(random.Random(seed)) == grammar_case(random.Random(seed))
+
+
+def test_the_fuzzer_reaches_models_that_compile():
+    # a fuzzer whose cases all fail to parse would test the parser only
+    verdicts = [run_case(mutated_case(random.Random(seed)), generate=False).verdict for seed in range(200)]
+    assert verdicts.count("ok") >= 10 and verdicts.count("error") >= 50
