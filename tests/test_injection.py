@@ -8,9 +8,12 @@ their comments.
 """
 
 import importlib.util
+import os
 import shutil
 import subprocess
+import sys
 
+import numpy as np
 import pytest
 
 import pogc
@@ -95,3 +98,52 @@ def test_escaping_leaves_ordinary_text_alone():
     text = "inlet pressure [Pa], at 20 °C; see eq. (6)"
     for escape in (python.comment, python.docstring, c.comment, simulink.comment, xcos.comment):
         assert escape(text) == text
+
+
+# Every side effect a simulation could have outside its own memory, as Python's audit events name them.
+_WATCHED = ("subprocess.Popen", "os.system", "os.exec", "os.posix_spawn", "os.spawn", "os.fork", "os.forkpty",
+            "socket.__new__", "socket.connect", "socket.bind", "os.mkdir", "os.rename", "os.replace",
+            "os.remove", "os.rmdir", "os.symlink", "os.link", "os.truncate", "os.chmod", "shutil.rmtree")
+_WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_TRUNC
+_effects: list | None = None  # None: not recording (an audit hook cannot be removed once added)
+
+
+def _audit(event: str, args) -> None:
+    if _effects is None:
+        return
+    if event == "open":
+        path, mode, flags = (tuple(args) + (None, None, None))[:3]
+        writes = isinstance(mode, str) and any(c in mode for c in "wax+")
+        if writes or (isinstance(flags, int) and flags & _WRITE_FLAGS):
+            _effects.append((event, path))
+    elif event in _WATCHED:
+        _effects.append((event, args[:1]))
+
+
+sys.addaudithook(_audit)
+
+
+def test_simulating_a_hostile_model_writes_no_file_runs_no_process_and_opens_no_socket(hostile, tmp_path,
+                                                                                       monkeypatch):
+    global _effects
+    monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
+    _effects = []
+    try:
+        trajectory = pogc.simulate(hostile, "python", 0.01, 0.001, "midpoint")
+        pogc.analyse(hostile, trajectory)
+    finally:
+        seen, _effects = _effects, None
+    assert seen == []
+    assert np.ptp(trajectory.column("i")) > 0  # it did run
+
+
+def test_the_side_effect_watch_sees_what_it_watches(tmp_path):
+    global _effects
+    _effects = []
+    try:
+        (tmp_path / "written").write_text("x")
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        os.mkdir(tmp_path / "made")
+    finally:
+        seen, _effects = _effects, None
+    assert [event for event, _ in seen] == ["open", "subprocess.Popen", "os.mkdir"]

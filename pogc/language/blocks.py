@@ -145,6 +145,8 @@ class Blocks:
             return None
         symbols: tuple[sp.Symbol, ...] = ()
         if kind.stores_state:
+            if decl.name.id not in self.symbols:  # past the limit on states: already reported
+                return None
             value = self.symbols[decl.name.id]
             symbols = tuple(value) if is_matrix(value) else (value,)
         return Block(decl.name.id, kind.name, dim, dims_label(decl.dims, dim), symbols, tuple(args.items()),

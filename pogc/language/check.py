@@ -112,7 +112,7 @@ class _Checker(Names, Values, Blocks):
             decl = self.decls[name]
             stores = isinstance(decl, ast.BlockDecl) and decl.kind.id in KINDS and KINDS[decl.kind.id].stores_state
             if (stores or isinstance(decl, ast.InputDecl)) and not self.within_state_limit(decl, counts):
-                return
+                continue  # past the limit: no symbols, so the block or input is left out (reported once)
             if isinstance(decl, ast.ParamDecl):
                 sign = decl.attribute.id if decl.attribute else "real"
                 if sign not in PARAM_SIGNS:
@@ -130,9 +130,12 @@ class _Checker(Names, Values, Blocks):
     def within_state_limit(self, decl: ast.BlockDecl | ast.InputDecl, counts: dict[str, int]) -> bool:
         """Count the states (or input entries) of a declaration; past the limit, report it and say no."""
         what = "states" if isinstance(decl, ast.BlockDecl) else "input entries"
-        counts[what] = counts.get(what, 0) + self.block_dim(decl)
+        before = counts.get(what, 0)
+        counts[what] = before + self.block_dim(decl)
         if counts[what] <= self.limits.states:
             return True
+        if before > self.limits.states:
+            return False  # already reported
         self.sink.error("P610", f"with `{decl.name.id}` the model has {counts[what]:_} {what}, more than the limit "
                         f"of {self.limits.states:_}", decl.name.span, "the limit is passed here", [hint("states")])
         return False
@@ -164,7 +167,7 @@ class _Checker(Names, Values, Blocks):
         inputs = []
         for name in self.order:
             decl = self.decls[name]
-            if not isinstance(decl, ast.InputDecl):
+            if not isinstance(decl, ast.InputDecl) or name not in self.symbols:  # (past the limit: reported)
                 continue
             value = self.symbols[name]
             dim = value.shape[0] if is_matrix(value) else 1
@@ -291,16 +294,16 @@ def check(module: ast.Module, overrides: Mapping[str, object] | None = None,
 
 
 def require_state(module: ast.Module, checked: CheckedModel) -> None:
-    """A model to derive needs a state: one without (an empty file, declarations only) is P307.
+    """A model to derive needs an energy store: one without (an empty file, declarations only) is P307.
 
     `check` itself accepts such a file, since its declarations are sound; it is
     the whole model that has nothing to derive, simulate or generate.
     """
-    if any(block.facts.stores_state for block in checked.blocks):
+    if any(block.facts.stores_energy for block in checked.blocks):
         return
     models = [s for s in module.statements if isinstance(s, ast.ModelDecl)]
     where = models[0].name.span if models else Span.point(module.file, 1, 1)
-    raise PogError([Diagnostic("P307", "the model has no state: there is nothing to derive, simulate or generate",
-                               where, "no energy store or other state in this model",
+    raise PogError([Diagnostic("P307", "the model stores no energy: there is nothing to derive, simulate or generate",
+                               where, "no energy store in this model",
                                ("declare at least one block that stores a state, such as "
                                 "`block x: dynamic(C, state = across)`, and connect it in a `chain`",))])

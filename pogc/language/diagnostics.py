@@ -33,7 +33,7 @@ CODES: dict[str, str] = {
     "P304": "invalid dimension",
     "P305": "expression of the wrong shape",
     "P306": "source is not an input",
-    "P307": "model has no state",
+    "P307": "model stores no energy",
     "P401": "algebraic loop that cannot be solved",
     "P402": "dependent states",
     "P403": "non-positive energy coefficient",

@@ -285,8 +285,18 @@ def _binary(node: ast.Binary, left, right, limits: Limits):
 
 
 def _check_power(node: ast.Binary, base, exponent, limits: Limits) -> None:
-    """Refuse `^` on exact numbers whose result would not fit, before sympy computes it."""
-    if not (base.is_Rational and exponent.is_Rational) or base in (0, 1, -1):
+    """Refuse `^` on exact numbers whose result would not fit, before sympy computes it.
+
+    An exponent above the bit limit is refused whatever the base: once the
+    parameters' exact defaults are put in (the report, the operating point),
+    `x^(10^9)` would be such a number.
+    """
+    if base.is_Rational and base in (0, 1, -1):
+        return
+    if exponent.is_Rational and abs(exponent) > limits.number_bits:
+        raise fail("P607", f"the exponent {exponent} is larger than the limit of {limits.number_bits:_}", node.span,
+                   "exponent too large", [hint("number_bits")])
+    if not (base.is_Rational and exponent.is_Rational):
         return
     size = max(abs(int(base.p)).bit_length(), int(base.q).bit_length())
     if abs(exponent) * size > 2 * limits.number_bits:

@@ -12,7 +12,8 @@ from typing import Any
 import sympy as sp
 
 from ..targets.printers import readable
-from ..targets.templates import environment
+from ..targets.registry import visible
+from ..targets.templates import environment, escaper
 from .analysis import DEFAULTS, NOT, PROVEN, Report
 from .plots import report_figures
 
@@ -20,6 +21,44 @@ VERDICTS = {PROVEN: "passive (proven under the parameter assumptions)",
             DEFAULTS: "passive at the defaults (not proven)",
             NOT: "not passive"}
 SIGNS = {PROVEN: "≥ 0 proven", DEFAULTS: "≥ 0 at the defaults only", NOT: "negative at the defaults"}
+
+
+# Model text in the reports: inert on a terminal (text), and neither HTML nor Markdown markup in the
+# Markdown report, where a renderer would otherwise act on a doc string's `<script>` or `![](...)`.
+_MARKDOWN_PUNCTUATION = frozenset("`*_[]!#|~")
+
+
+@escaper("plain")
+def plain(text: str) -> str:
+    return visible(str(text), keep_newlines=True)
+
+
+@escaper("md_text")
+def md_text(text: str) -> str:
+    out = []
+    for character in visible(str(text), keep_newlines=True):
+        if character in _MARKDOWN_PUNCTUATION:
+            out.append("\\" + character)
+        else:
+            out.append(html.escape(character, quote=False))
+    return "".join(out)
+
+
+@escaper("md_cell")
+def md_cell(text: str) -> str:
+    return md_text(str(text).replace("\n", " "))
+
+
+@escaper("md_code")
+def md_code(text: str) -> str:
+    """A code span: nothing in it is markup, and a backtick (which would end it) becomes a quote."""
+    return "`" + visible(str(text)).replace("`", "'") + "`"
+
+
+@escaper("md_comment")
+def md_comment(text: str) -> str:
+    """Text inside `<!-- -->`: it cannot close the comment (`-->`, `--!>`) or open another."""
+    return visible(str(text)).replace("<", "&lt;").replace(">", "&gt;")
 
 
 def _number(value: float | None, unit: str = "") -> str:
@@ -102,7 +141,8 @@ def view(report: Report, style: str) -> dict[str, Any]:
                             ("B", _matrix_html(model.B, model.states, model.inputs))]
     if style == "md":
         from ..targets.state_space import to_latex
-        data["latex"] = to_latex(model)
+        # without its `%` comment lines, which Markdown would show as text (and which carry the file name)
+        data["latex"] = "".join(line for line in to_latex(model).splitlines(keepends=True) if not line.startswith("%"))
     simulation = report.simulation
     if simulation is not None:
         means = dict(simulation.section_mean)

@@ -43,6 +43,8 @@ def escaper(name: str) -> Callable[[Callable[[str], str]], Callable[[str], str]]
     """Register an escaping function as the template filter `name`."""
     def register(function: Callable[[str], str]) -> Callable[[str], str]:
         FILTERS[name] = function
+        if environment.cache_info().currsize:  # registered after the environment was built
+            environment().filters[name] = function
         return function
     return register
 

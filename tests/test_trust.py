@@ -1,0 +1,311 @@
+"""A `.pog` file is untrusted input: each finding of issue #9 as the exact input and the answer pogc gives now.
+
+Code execution through model text is in tests/test_injection.py; the fuzzing
+run that looks for new findings is tests/test_fuzz.py (and bench/fuzz.py).
+"""
+
+import os
+import re
+import shutil
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import pogc
+from pogc.cli import main
+
+BASE = """model m
+param R: positive = 2 [Ohm] "r"
+input V: across = 1 [V] "v"
+block i: dynamic(1, R, state = through) [A] "i"
+chain { V -> (1) i (2) <- 0 }
+"""
+
+
+def codes(text: str, **overrides) -> list[str]:
+    with pytest.raises(pogc.PogError) as caught:
+        pogc.compile_source(text, "t.pog", overrides)
+    for d in caught.value.diagnostics:
+        assert d.span is not None and d.span.file == "t.pog", d
+    return [d.code for d in caught.value.diagnostics]
+
+
+def output_value(text: str):
+    model = pogc.compile_source(text, "t.pog")
+    return model.outputs[0].value
+
+
+# ---- ordinary inputs that used to exhaust the recursion ----------------------------------
+
+def test_a_sum_of_500_terms_compiles_and_generates():
+    model = pogc.compile_source(BASE + "output o = " + " + ".join(["R"] * 500) + "\n", "t.pog")
+    assert model.outputs[0].value == 500 * model.checked.params[0].symbol
+    pogc.generate(model, ["all"])
+
+
+def test_a_chain_of_200_lets_each_using_the_next_compiles():
+    lets = "".join(f"let a{k} = a{k + 1} + 1\n" for k in range(200)) + "let a200 = R\n"
+    value = output_value(BASE + lets + "output o = a0\n")
+    assert value == pogc.compile_source(BASE, "t.pog").checked.params[0].symbol + 200
+
+
+def test_a_cycle_through_200_lets_is_one_error():
+    lets = "".join(f"let a{k} = a{(k + 1) % 200} + 1\n" for k in range(200))
+    assert codes(BASE + lets) == ["P207"]
+
+
+def test_10000_unary_minus_signs_are_too_deep():
+    assert codes(BASE + "let s = " + "-" * 10_000 + "R\n") == ["P604"]
+
+
+def test_lets_that_nest_too_deep_once_substituted_are_refused_where_the_limit_is_passed():
+    lets = "".join(f"let a{k} = sin(a{k + 1})\n" for k in range(200)) + "let a200 = R\n"
+    assert set(codes(BASE + lets + "output o = a0\n")) == {"P604"}
+
+
+# ---- empty models -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("text", ["", "# only a comment\n", "model m\nparam R = 1\n"],
+                         ids=["empty", "comment", "declarations"])
+def test_a_model_without_state_is_P307_for_every_command(text, tmp_path, capsys):
+    path = tmp_path / "empty.pog"
+    path.write_text(text)
+    for command in (["check", str(path)], ["gen", str(path), "-o", str(tmp_path / "out")],
+                    ["simulate", str(path), "--t-end", "1", "--dt", "0.1"], ["report", str(path)]):
+        assert main(command) == 2, command
+        err = capsys.readouterr().err
+        assert "error[P307]" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+# ---- numbers --------------------------------------------------------------------------------
+
+def test_an_integer_literal_of_4301_digits_is_P605():
+    assert codes(BASE + "let s = " + "1" * 4301 + "\n") == ["P605"]
+
+
+@pytest.mark.parametrize("literal, code", [("1e400", "P606"), ("1e100000000", "P606"), ("1e-400", "P606")])
+def test_literals_beyond_the_double_range_are_refused(literal, code):
+    assert codes(BASE + f"let s = {literal}\n") == [code]
+
+
+@pytest.mark.parametrize("expression", ["10^10^10", "10^300*10^300", "2^1025", "(1/7)^400"])
+def test_exact_numbers_beyond_the_double_range_are_P607(expression):
+    assert codes(BASE + f"let s = {expression}\n") == ["P607"]
+
+
+def test_a_default_that_overflows_a_double_is_refused_at_check():
+    assert codes(BASE.replace("= 2 [Ohm]", "= 10^300*10^300 [Ohm]")) == ["P607"]
+
+
+@pytest.mark.parametrize("call", ["min(sqrt(-1), 1)", "max(1, log(-2))"])
+def test_min_and_max_of_a_non_real_value_are_P405(call):
+    assert codes(BASE + f"output o = {call} * i\n") == ["P405"]
+
+
+@pytest.mark.parametrize("value", ["1e400", "1e999999999", "inf", "nan", "1/0", "9" * 200])
+def test_set_refuses_values_that_are_not_finite_doubles_quickly(value, capsys):
+    assert main(["check", "models/rlc.pog", "--set", f"R={value}"]) == 2
+    err = capsys.readouterr().err
+    assert "error[P502]" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("value", [float("inf"), float("nan"), "1e400"])
+def test_the_api_refuses_non_finite_overrides(value):
+    assert codes(BASE, R=value) == ["P502"]
+
+
+@pytest.mark.parametrize("spec", ["V=1e400", "V=step(1e400, 0, 1)", "V=ramp(0, 1, 0, 1e999999999)", "V=nan",
+                                  "V=pwl(0:1, 1:inf)"])
+def test_signals_refuse_values_that_are_not_finite(spec, capsys):
+    assert main(["simulate", "models/rlc.pog", "--t-end", "0.01", "--dt", "0.001", "--input", spec]) == 2
+    err = capsys.readouterr().err
+    assert "error[P506]" in err and "Traceback" not in err
+
+
+def test_csv_signals_refuse_nan_binary_and_devices(tmp_path, capsys):
+    (tmp_path / "nan.csv").write_text("t,v\n0,1\n0.5,nan\n")
+    (tmp_path / "big.csv").write_text("0,1e400\n")
+    (tmp_path / "binary.csv").write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe\x00")
+    for spec, fragment in [("csv(nan.csv)", "line 3"), ("csv(big.csv)", "line 1"), ("csv(binary.csv)", "not a text"),
+                           ("csv(/dev/zero)", "not a regular file")]:
+        os.chdir(tmp_path)
+        try:
+            status = main(["simulate", str(ROOT / "models/rlc.pog"), "--t-end", "0.01", "--dt", "0.001",
+                           "--input", f"V={spec}"])
+        finally:
+            os.chdir(ROOT)
+        err = capsys.readouterr().err
+        assert status == 2 and "error[P506]" in err and fragment in err, err
+
+
+# ---- limits ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("statement, code", [
+    ("dim n = 10^9", "P608"), ("let s = ones(10^9)", "P608"), ("let s = [k for k in range(10^7)]", "P608"),
+    ("let s = eye(100000)", "P608"), ("let s = zeros(1e5, 1e5)", "P608"), ("dim n = 100000", "P608"),
+    ("let s = ones(1000, 1000) * ones(1000, 1000)", "P609"), ("block q[1000]: dynamic(1, state = across)", "P610"),
+])
+def test_sizes_beyond_the_limits_are_refused_before_the_work(statement, code):
+    assert code in codes(BASE + statement + "\n")
+
+
+def test_a_limit_can_be_raised_from_the_command_line(tmp_path, capsys):
+    path = tmp_path / "wide.pog"
+    path.write_text(BASE + "dim n = 1500\nlet s = ones(n)\n")
+    assert main(["check", str(path)]) == 2
+    assert "error[P608]" in capsys.readouterr().err
+    assert main(["check", str(path), "--limit", "dimension=2000"]) == 0
+    assert main(["check", str(path), "--limit", "dimensions=2000"]) == 2
+    assert "unknown limit `dimensions`" in capsys.readouterr().err
+
+
+def test_a_simulation_beyond_the_step_limit_is_refused_with_its_size(capsys):
+    assert main(["simulate", "models/rlc.pog", "--t-end", "1e12", "--dt", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "error[P611]" in err and "1_000_000_000_000 steps" in err and "GB" in err
+
+
+def test_a_model_file_above_the_size_limit_is_P601(tmp_path, capsys):
+    path = tmp_path / "huge.pog"
+    path.write_text('model m "' + "x" * 5_000_000 + '"\n' + BASE[8:])
+    assert main(["check", str(path), "--error-format", "short"]) == 2
+    assert "error[P601]" in capsys.readouterr().err
+
+
+def test_syntax_errors_are_listed_up_to_the_cap_then_counted():
+    with pytest.raises(pogc.PogError) as caught:
+        pogc.compile_source("model m\n" + "param = = =\n" * 20_000, "t.pog")
+    assert len(caught.value.diagnostics) == 50 and caught.value.omitted == 20_000 - 50
+    assert caught.value.diagnostics[-1].span.line == 51
+    assert "and 19_950 more errors not shown" in caught.value.render()
+
+
+# ---- simulation guards ------------------------------------------------------------------------
+
+def test_an_energy_coefficient_driven_to_zero_stops_the_run_naming_it(capsys):
+    for target in ("python", "c"):
+        if target == "c" and shutil.which("cc") is None:
+            continue
+        status = main(["simulate", "models/rlc.pog", "--target", target, "--t-end", "0.02", "--dt", "1e-4",
+                       "--input", "C=ramp(0, 0.01, 1e-3, 0)"])
+        err = capsys.readouterr().err
+        assert status == 2 and "error[P510]" in err, err
+        assert "energy coefficient of `v`" in err and "t = 0.01" in err, err
+
+
+def test_a_step_above_the_rk4_stability_limit_is_a_warning_and_the_blow_up_an_error(capsys):
+    model = pogc.load(ROOT / "models/msd.pog")
+    limit = pogc.analyse(model).modal.rk4_step
+    dt = 4 * limit
+    status = main(["simulate", "models/msd.pog", "--t-end", f"{4000 * dt!r}", "--dt", f"{dt!r}"])
+    err = capsys.readouterr().err
+    assert "warning: --dt" in err and "above the RK4 stability limit" in err
+    assert status == 2 and "error[P510]" in err and "not finite" in err
+
+
+def test_the_generated_adaptive_simulator_takes_as_many_steps_as_one_interval_needs():
+    model = pogc.load(ROOT / "models/rlc.pog")
+    from pogc.simulation import load_simulator
+
+    simulator = load_simulator(model)
+    result = simulator.simulate(1.0, 1.0, "adaptive")
+    assert result["z"].shape == (2, 2) and np.isfinite(result["z"]).all()
+    assert abs(result["z"][-1] - result["z"][0]).max() > 1e-3  # it moved
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_the_engine_with_16_cylinders_builds_as_strict_c99():
+    model = pogc.load(ROOT / "models/engine.pog", n=16)
+    assert not any("M_PI" in text for text in pogc.generate(model, ["c"]).values())
+    trajectory = pogc.simulate(model, "c", 1e-4, 1e-5, "midpoint")
+    assert np.isfinite(trajectory.data).all()
+
+
+# ---- the simulator cache ----------------------------------------------------------------------
+
+def test_the_python_simulator_reads_nothing_from_the_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
+    pogc.simulate(pogc.load(ROOT / "models/rlc.pog"), "python", 0.01, 0.001)
+    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").iterdir())
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_an_altered_cache_entry_is_rebuilt_not_run(tmp_path, monkeypatch):
+    monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
+    model = pogc.load(ROOT / "models/rlc.pog")
+    from pogc.simulation import build_c
+
+    executable = build_c(model)
+    reference = pogc.simulate(model, "c", 0.01, 0.001).data
+    executable.write_bytes(b"#!/bin/sh\necho hijacked > " + str(tmp_path / "ran").encode() + b"\n")
+    (executable.parent / "rlc.c").write_text("/* altered */\n")
+    again = pogc.simulate(model, "c", 0.01, 0.001).data
+    assert not (tmp_path / "ran").exists() and np.array_equal(again, reference)
+    assert "altered" not in (executable.parent / "rlc.c").read_text()
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX permissions")
+def test_a_cache_others_can_write_or_none_can_be_made_is_P505(tmp_path, monkeypatch, capsys):
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    monkeypatch.setenv("POGC_CACHE_DIR", str(shared))
+    command = ["simulate", "models/rlc.pog", "--target", "c", "--t-end", "0.01", "--dt", "0.001"]
+    assert main(command) == 2
+    err = capsys.readouterr().err
+    assert "error[P505]" in err and "other users can write" in err
+    (tmp_path / "a-file").write_text("")
+    monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "a-file" / "pogc"))  # cannot be made, even by root
+    assert main(command) == 2
+    err = capsys.readouterr().err
+    assert "error[P505]" in err and "Traceback" not in err
+
+
+# ---- files ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name, content", [
+    ("out.csv", "t,x\n# this file was generated by pogc once, then edited by hand\n"),
+    ("report.md", "my notes\n<!-- generated by pogc: pogc report x.pog -->\n"),
+    ("report.txt", "see: # generated by pogc: pogc report a.pog\n"),
+])
+def test_a_file_that_only_mentions_pogc_is_not_overwritten(name, content, tmp_path, capsys):
+    path = tmp_path / name
+    path.write_text(content)
+    if name.endswith(".csv"):
+        command = ["simulate", "models/rlc.pog", "--t-end", "0.01", "--dt", "0.001", "--csv", str(path)]
+    else:
+        command = ["report", "models/rlc.pog", "-o", str(path)]
+    assert main(command) == 2
+    assert "error[P504]" in capsys.readouterr().err and path.read_text() == content
+
+
+def test_a_markdown_report_banner_cannot_be_closed_by_the_file_name(tmp_path):
+    from pogc.report.view import render_report
+
+    model = pogc.compile_source(BASE.replace('"r"', '"<img src=x onerror=alert(1)> ![x](javascript:y)"'),
+                                "a --> <script>x</script>.pog")
+    text = render_report(pogc.analyse(model), "md", "pogc report 'a --> <script>x</script>.pog'")
+    banner, rest = text.split("\n", 1)
+    assert banner.startswith("<!-- ") and banner.endswith(" -->") and banner.count("-->") == 1
+    outside_code = re.sub(r"`[^`]*`", "", rest)  # a code span shows its text as it is: no markup in it
+    assert "<script>" not in outside_code and "<img" not in outside_code and "](javascript" not in outside_code
+
+
+# ---- findings of the long fuzzing run (bench/fuzz.py), by seed ---------------------------------
+
+def test_fuzz_2275_params_declared_after_blocks_past_the_state_limit_are_still_checked():
+    text = ("model vector\ndim n = 1000\nblock Q_i[n]: dynamic(L)\nparam L: positive = 1\ninput Q = 1\n"
+            "block P_i: dynamic(C)\nparam C: positive = 1\nchain { Q -> (1) P_i (2) Q_i (3) <- 0 }    # error: P301\n")
+    assert codes(text) == ["P610"]
+
+
+def test_fuzz_3581_a_model_with_only_a_kinematic_state_stores_no_energy():
+    assert codes('\n\nblock x : kinematic ( 100 \' ) [] "doc" \n') == ["P307"]
+
+
+def test_fuzz_8567_an_exponent_beyond_the_bit_limit_is_refused_even_on_a_symbol():
+    text = (ROOT / "models/engine.pog").read_text().replace("l_1^2*sin(a)^2", "l_1^10^9*sin(a)^2")
+    assert codes(text) == ["P607"]
