@@ -12,6 +12,8 @@ import sys
 import numpy as np
 import pytest
 from conftest import ROOT
+from hypothesis import given
+from hypothesis import strategies as st
 
 import pogc
 from pogc.cli import main
@@ -309,3 +311,25 @@ def test_fuzz_3581_a_model_with_only_a_kinematic_state_stores_no_energy():
 def test_fuzz_8567_an_exponent_beyond_the_bit_limit_is_refused_even_on_a_symbol():
     text = (ROOT / "models/engine.pog").read_text().replace("l_1^2*sin(a)^2", "l_1^10^9*sin(a)^2")
     assert codes(text) == ["P607"]
+
+
+# ---- strings: the unrolled patterns of the grammar (no memory per character) ------------------
+
+_PLAIN_STRINGS = (r'"""(.|\n)*?"""', r'"(\\.|[^"\\\n])*"')  # the obvious forms, which cost ~150 bytes per character
+
+
+@given(st.text(alphabet='"\\a\n', max_size=14))
+def test_the_grammar_string_patterns_match_exactly_what_the_plain_ones_match(text):
+    from pogc.language.syntax import _parser
+
+    parser, _ = _parser()
+    (terminal,) = [t for t in parser.terminals if t.name == "STRING"]
+    unrolled = re.compile(terminal.pattern.value)
+    plain = re.compile("|".join(f"(?:{p})" for p in _PLAIN_STRINGS))
+    expected, found = plain.match(text), unrolled.match(text)
+    assert (expected.end() if expected else None) == (found.end() if found else None)
+
+
+def test_a_doc_string_near_the_size_limit_compiles():
+    text = 'model m "' + "x" * 3_000_000 + '"\n' + BASE[8:]
+    assert pogc.compile_source(text, "t.pog").doc == "x" * 3_000_000
