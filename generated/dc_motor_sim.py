@@ -167,7 +167,7 @@ def outputs(t, z, u, p):
 
 
 def power(t, z, u, p):
-    """(stored energy 1/2 x'Lx, dissipated power -x'A_s x, supplied power x'Bu)."""
+    """(stored energy 1/2 x'Lx, dissipated power, supplied power u'y)."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = z[0]**2
     _c1 = z[1]**2

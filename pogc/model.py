@@ -188,12 +188,50 @@ class Model:
 
     @property
     def dissipation(self) -> sp.Expr:
-        """x' A_s x: the power dissipated is its negative."""
+        """x' A_s x, the storage side of the balance; all the power dissipated is `dissipated`."""
         return self.space.dissipation
 
     @property
     def y(self) -> sp.ImmutableMatrix:
+        """What each source sees, y = C x + D u, so that u' y is the power it delivers."""
         return self.space.y
+
+    @property
+    def C(self) -> sp.ImmutableSparseMatrix:
+        """The output matrix: B' unless a static block touches a source."""
+        return self.space.C
+
+    @property
+    def D(self) -> sp.ImmutableSparseMatrix:
+        """The feedthrough of y = C x + D u (zero unless a static block touches a source)."""
+        return self.space.D
+
+    @property
+    def D_s(self) -> sp.ImmutableSparseMatrix:
+        return self.space.D_s
+
+    @property
+    def D_w(self) -> sp.ImmutableSparseMatrix:
+        return self.space.D_w
+
+    @property
+    def has_feedthrough(self) -> bool:
+        return self.space.feedthrough != 0
+
+    @property
+    def supplied(self) -> sp.Expr:
+        """Power delivered by the sources, u' y."""
+        return self.space.supplied
+
+    @property
+    def dissipated(self) -> sp.Expr:
+        """All the power dissipated: -x' A_s x + u' (C - B') x + u' D_s u, so that u' y = dE/dt + dissipated."""
+        return self.space.dissipated
+
+    @property
+    def feedthrough(self) -> sp.Expr:
+        """u' (C - B') x + u' D_s u: the part of the dissipation the sources drive directly."""
+        return self.space.feedthrough
 
     @property
     def kinematic(self) -> Mapping[str, sp.Expr]:

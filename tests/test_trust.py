@@ -333,3 +333,8 @@ def test_the_grammar_string_patterns_match_exactly_what_the_plain_ones_match(tex
 def test_a_doc_string_near_the_size_limit_compiles():
     text = 'model m "' + "x" * 3_000_000 + '"\n' + BASE[8:]
     assert pogc.compile_source(text, "t.pog").doc == "x" * 3_000_000
+
+
+def test_fuzz_33172_an_energy_coefficient_that_is_zero_at_t_0_is_refused():
+    text = (ROOT / "models/dc_motor.pog").read_text().replace("dynamic(L_a, R_a", "dynamic(t, R_a")
+    assert codes(text) == ["P403"]

@@ -20,7 +20,7 @@ from .. import kinds
 from ..kinds import KindTable
 from .checked import Block, CheckedModel
 from .diagnostics import DiagnosticSink, Span
-from .expressions import is_matrix
+from .expressions import TIME, is_matrix
 from .lower import Element, Graph
 
 Key = tuple[str, str]  # ("x", block) | ("u", input) | ("y", static block)
@@ -63,13 +63,43 @@ class StateSpace:
     A_s: sp.ImmutableSparseMatrix
     A_w: sp.ImmutableSparseMatrix
     energy: sp.Expr
-    dissipation: sp.Expr
-    y: sp.ImmutableMatrix
+    dissipation: sp.Expr  # x' A_s x (the storage side: dE/dt = x' A_s x + x' B u)
+    y: sp.ImmutableMatrix  # what each source sees: y = C x + D u
+    C: sp.ImmutableSparseMatrix  # B' unless a static block touches a source
+    D: sp.ImmutableSparseMatrix  # the feedthrough, D = D_s + D_w
+    D_s: sp.ImmutableSparseMatrix
+    D_w: sp.ImmutableSparseMatrix
     kinematic: tuple[tuple[sp.Symbol, sp.Expr], ...]
     initial: tuple[sp.Expr, ...]
     kinematic_initial: tuple[sp.Expr, ...]
     sections: tuple[SectionSignals, ...]
     static_outputs: tuple[tuple[str, sp.ImmutableMatrix], ...]
+
+    @property
+    def supplied(self) -> sp.Expr:
+        """Power the sources deliver: u' y."""
+        return sp.Add(*[a * b for a, b in zip(self.inputs, self.y)])
+
+    @property
+    def feedthrough(self) -> sp.Expr:
+        """u' (C - B') x + u' D_s u: what the sources deliver beyond x' B u, all of it dissipated at once.
+
+        Zero unless a static block touches a source; then the books are
+        u' y = dE/dt + P_d with P_d = -x' A_s x + feedthrough.
+        """
+        x, u = list(self.states), list(self.inputs)
+        if not u or (not self.D.nnz() and self.C == self.B.T):
+            return sp.Integer(0)
+        # term by term over the nonzero entries, unexpanded: after an elimination through static
+        # blocks the entries are rational functions, and expanding their products can take minutes
+        cross = [value * u[i] * x[j] for (i, j), value in (self.C - self.B.T).todok().items()]
+        direct = [value * u[i] * u[j] for (i, j), value in self.D_s.todok().items()]
+        return sp.Add(*cross, *direct)
+
+    @property
+    def dissipated(self) -> sp.Expr:
+        """All the power dissipated: -x' A_s x plus the feedthrough's share."""
+        return -self.dissipation + self.feedthrough
 
 
 class _AlgebraicLoop(Exception):
@@ -253,7 +283,8 @@ class _Deriver:
 
     def check_energy_coefficient(self, block: Block, matrix: sp.MatrixBase, defaults) -> None:
         argument = block.arg("L")
-        numeric = matrix.xreplace({s: defaults[s] for s in matrix.free_symbols if s in defaults})
+        # at the defaults and at t = 0, where every simulation starts
+        numeric = matrix.xreplace({s: defaults[s] for s in matrix.free_symbols if s in defaults}).xreplace({TIME: 0})
         if numeric.free_symbols:
             return
         values = np.array(numeric.evalf(), dtype=float)
@@ -347,7 +378,9 @@ class _Deriver:
         A_s, A_w = _split(n_states, a_entries)
         energy = HALF * _quadratic(l_entries, states)
         dissipation = _quadratic(dict(A_s.todok()), states)
-        y = sp.ImmutableMatrix(B.T * sp.Matrix(states)) if m else sp.ImmutableMatrix.zeros(0, 1)
+        C, D = self.outputs(blocks, statics, state_offsets, input_offsets, n_states, m)
+        D_s, D_w = _split(m, dict(D.todok()))
+        y = sp.ImmutableMatrix(C * sp.Matrix(states) + D * sp.Matrix(inputs)) if m else sp.ImmutableMatrix.zeros(0, 1)
         kinematic: list[tuple[sp.Symbol, sp.Expr]] = []
         kinematic_initial: list[sp.Expr] = []
         for block in model.blocks:
@@ -370,8 +403,43 @@ class _Deriver:
                                               input_offsets) for section in self.graph.sections)
         static_outputs = tuple((name, self.to_vector(form, states, inputs, state_offsets, input_offsets,
                                                      model.block(name).dim)) for name, form in statics.items())
-        return StateSpace(states, inputs, tuple(blocks), L, A, B, A_s, A_w, energy, dissipation, y,
+        return StateSpace(states, inputs, tuple(blocks), L, A, B, A_s, A_w, energy, dissipation, y, C, D, D_s, D_w,
                           tuple(kinematic), tuple(initial), tuple(kinematic_initial), sections, static_outputs)
+
+    def outputs(self, blocks: list[StateBlock], statics: dict[str, Form], state_offsets, input_offsets,
+                n_states: int, m: int) -> tuple[sp.ImmutableSparseMatrix, sp.ImmutableSparseMatrix]:
+        """C and D of y = C x + D u: the signal each source sees, times its sign, so that u' y is its power.
+
+        A source on the left end of a chain sees the lower signal of its
+        section, one on the right end the upper signal (with the opposite sign:
+        it receives what flows right); a `source = ...` term of a dynamic block
+        sees that block's state.  Through a static block at the source, y takes
+        a part of u itself (D) and C is no longer B'.
+        """
+        seen: dict[str, Form] = {i.name: {} for i in self.model.inputs}
+        for element in self.graph.elements:
+            if not element.is_source or element.name == "0":
+                continue
+            if element.right is not None:  # a left end: its section is on its right
+                _add_into(seen[element.name], self.lower(element.right), element.sign)
+            else:
+                _add_into(seen[element.name], self.upper(element.left), -element.sign)
+        for state_block in blocks:
+            block = self.model.block(state_block.name)
+            for name, coefficient in source_coefficients(block, self.model.inputs).items():
+                _add_into(seen[name], {("x", block.name): sp.ImmutableMatrix(coefficient.T)})
+        c_entries: dict[tuple[int, int], sp.Expr] = {}
+        d_entries: dict[tuple[int, int], sp.Expr] = {}
+        for name, form in seen.items():
+            row0 = input_offsets[name]
+            for (kind, key), coefficient in self.eliminate(form, statics).items():
+                target, col0 = (c_entries, state_offsets[key]) if kind == "x" else (d_entries, input_offsets[key])
+                for i in range(coefficient.rows):
+                    for j in range(coefficient.cols):
+                        if coefficient[i, j] != 0:
+                            where = (row0 + i, col0 + j)
+                            target[where] = target.get(where, sp.Integer(0)) + coefficient[i, j]
+        return _sparse(m, n_states, c_entries), _sparse(m, m, d_entries)
 
     def to_vector(self, form: Form, states, inputs, state_offsets, input_offsets, dim: int) -> sp.ImmutableMatrix:
         vector = sp.zeros(dim, 1)

@@ -12,6 +12,7 @@ module never runs a simulator).
 
 from __future__ import annotations
 
+import random
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
@@ -191,7 +192,7 @@ def _static_term(model: Model, element, block) -> Dissipation | None:
     signals = {s.label: s for s in model.section_signals}
     drive = sp.Matrix(signals[element.left].upper) - sp.Matrix(signals[element.right].lower)
     G = sp.Matrix(model.conductance(block))
-    power = sp.expand((drive.T * G * drive)[0])
+    power = tidy((drive.T * G * drive)[0])
     coefficient = G[0, 0] if G.shape == (1, 1) else _uniform(sp.ImmutableMatrix(G))
     return Dissipation(block.name, "static block", (element.left, element.right), coefficient, power,
                        _sign(G, model.defaults, model))
@@ -254,13 +255,25 @@ def _redistribution(model: Model) -> tuple[Redistribution, ...]:
 
 def _sections(model: Model) -> tuple[SectionPower, ...]:
     docs = {s.label: s.doc for s in model.sections}
-    return tuple(SectionPower(s.label, docs.get(s.label, ""), tuple(s.upper), tuple(s.lower), sp.expand(s.power))
+    return tuple(SectionPower(s.label, docs.get(s.label, ""), tuple(s.upper), tuple(s.lower), tidy(s.power))
                  for s in model.section_signals)
 
 
 def _sources(model: Model) -> tuple[tuple[str, sp.Expr], ...]:
     y = list(model.y)
-    return tuple((u.name, sp.expand(u * y[k])) for k, u in enumerate(model.space.inputs))
+    return tuple((u.name, tidy(u * y[k])) for k, u in enumerate(model.space.inputs))
+
+
+def tidy(expression: sp.Expr) -> sp.Expr:
+    """Expanded when that stays small, that is when no denominator is a sum; else as built (a product of short factors).
+
+    After an elimination through static blocks the coefficients are rational
+    functions of the parameters, and expanding products of them is what once
+    made a report take minutes.
+    """
+    if any(p.exp.is_negative and p.base.is_Add for p in expression.atoms(sp.Pow)):
+        return expression
+    return sp.expand(expression)
 
 
 def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
@@ -275,25 +288,37 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
                    "(Sylvester's criterion on each block)" if energy_status == PROVEN else
                    "L > 0 at the defaults only: some energy coefficient has no proven sign")
     offenders = tuple(d.element for d in dissipations if d.sign == NOT)
+    # what must be negative semidefinite: A_s, or with feedthrough the whole port form of the dissipation
+    form = "[A_s, (B - C')/2; (B' - C)/2, -D_s] <= 0" if model.has_feedthrough else "A_s <= 0"
+    dissipated = "-x' A_s x + u' (C - B') x + u' D_s u" if model.has_feedthrough else "-x' A_s x"
     if covers and all(d.sign == PROVEN for d in dissipations):
-        status, text = PROVEN, ("A_s <= 0 proven by the structure: -x' A_s x is the sum of the element dissipations "
-                                "below, each a quadratic form with a nonnegative coefficient")
+        status, text = PROVEN, (f"{form} proven by the structure: the power dissipated, {dissipated}, is the sum "
+                                "of the element dissipations below, each a quadratic form with a nonnegative "
+                                "coefficient")
     else:
-        numeric = _numeric(model.A_s, model, model.operating_point())
+        numeric = _numeric(_port_form(model), model, model.operating_point(), "the dissipation form")
         largest = float(np.max(np.linalg.eigvalsh((numeric + numeric.T) / 2))) if numeric.size else 0.0
         scale = max(1.0, float(np.max(np.abs(numeric)))) if numeric.size else 1.0
         if largest <= 1e-12 * scale and not offenders:
             unproven = [d.element for d in dissipations if d.sign != PROVEN]
             reason = ("the coefficients of " + ", ".join(f"`{n}`" for n in unproven) + " have no proven sign"
-                      if unproven else "the element terms do not cover A_s (a static block touches a source)")
+                      if unproven else "the element terms do not add up to the power dissipated")
             status = DEFAULTS
-            text = f"A_s <= 0 at the defaults (largest eigenvalue {largest:.3g}); not proven: {reason}"
+            text = f"{form} at the defaults (largest eigenvalue {largest:.3g}); not proven: {reason}"
         else:
             status = NOT
             named = ", ".join(f"`{n}`" for n in offenders) if offenders else "the scheme"
-            text = f"A_s has a positive eigenvalue ({largest:.3g}) at the defaults: {named} supplies energy"
+            text = f"{form} fails: a positive eigenvalue ({largest:.3g}) at the defaults; {named} supplies energy"
     verdict = NOT if NOT in (energy_status, status) else (PROVEN if status == energy_status == PROVEN else DEFAULTS)
     return Passivity(verdict, energy_text, text, offenders)
+
+
+def _port_form(model: Model) -> sp.Matrix:
+    """The symmetric matrix Q with  power dissipated = -[x; u]' Q [x; u]  (A_s alone without feedthrough)."""
+    if not model.has_feedthrough:
+        return sp.Matrix(model.A_s)
+    cross = (sp.Matrix(model.B) - sp.Matrix(model.C).T) / 2
+    return sp.Matrix(sp.BlockMatrix([[sp.Matrix(model.A_s), cross], [cross.T, -sp.Matrix(model.D_s)]]))
 
 
 # ---- numbers at a point ---------------------------------------------------------------
@@ -336,7 +361,10 @@ def _not_finite(model: Model, what: str, row: int) -> PogError:
 def _modal(model: Model) -> Modal:
     point = model.operating_point()
     L, A = _numeric(model.L, model, point), _numeric(model.A, model, point)
-    eigenvalues = np.linalg.eigvals(_finite(np.linalg.solve(L, A), model, "L^-1 A")) if L.size else np.array([])
+    try:
+        eigenvalues = np.linalg.eigvals(_finite(np.linalg.solve(L, A), model, "L^-1 A")) if L.size else np.array([])
+    except np.linalg.LinAlgError:  # L singular at this point: derive checks it at the defaults, not everywhere
+        raise _not_finite(model, "L (singular here)", 0) from None
     largest = float(np.max(np.abs(eigenvalues))) if eigenvalues.size else 0.0
     modes = []
     for value in sorted(eigenvalues, key=lambda v: (abs(v), v.real, v.imag)):
@@ -365,12 +393,62 @@ def rk4_step_limit(model: Model) -> float | None:
 def analyse(model: Model) -> Report:
     """The structural part of the report, from the symbolic model alone."""
     dissipations = _dissipations(model)
-    x = model.x
+    x = list(model.space.states)
     total = sp.Add(*[d.expression for d in dissipations])
-    covers = sp.cancel(sp.expand(total + model.dissipation)) == 0
-    skew = sp.expand((x.T * sp.Matrix(model.A_w) * x)[0]) if x.rows else sp.Integer(0)
-    return Report(model, _stored(model), dissipations, covers, _redistribution(model), model.inline(skew) == 0,
+    covers = identical(model, total, model.dissipated)
+    skew = sp.Add(*[value * x[i] * x[j] for (i, j), value in model.A_w.todok().items()])
+    return Report(model, _stored(model), dissipations, covers, _redistribution(model), identical(model, skew, 0),
                   _sources(model), _passivity(model, dissipations, covers), _modal(model), _sections(model))
+
+
+# ---- identities, decided at random points -------------------------------------------------
+
+_TRIALS = 3
+_DIGITS = 60
+
+
+def identical(model: Model, left, right) -> bool:
+    """Whether two expressions are the same function of the model's symbols.
+
+    Decided by evaluating both at random points, exactly where the values are
+    rational and to 60 digits where functions such as `sin` keep them
+    irrational: the cost is that of evaluating the expressions, not of
+    expanding and cancelling them (which can take minutes after an
+    elimination through static blocks).  Positive and nonnegative symbols get
+    values of their sign; the points are drawn from a fixed seed, so the verdict
+    is the same on every run.  A wrong "identical" needs the difference to
+    vanish at every point by chance, for a rational function of small degree
+    practically impossible.
+    """
+    difference = model.inline(sp.sympify(left) - sp.sympify(right))
+    if difference == 0:
+        return True
+    symbols = sorted(difference.free_symbols, key=lambda s: s.name)
+    rng = random.Random(1)
+    agreed = 0
+    for _ in range(10 * _TRIALS):
+        point = {s: _sample(s, rng) for s in symbols}
+        value = difference.xreplace(point)
+        if value.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+            continue  # a pole: try another point
+        if value.is_Rational:
+            if value != 0:
+                return False
+        else:
+            scale = max(abs(sp.N(sp.sympify(left).xreplace(point), _DIGITS)), 1)
+            if abs(sp.N(value, _DIGITS)) > sp.Float(10) ** (10 - _DIGITS) * scale:
+                return False
+        agreed += 1
+        if agreed == _TRIALS:
+            return True
+    return False
+
+
+def _sample(symbol: sp.Symbol, rng: random.Random) -> sp.Rational:
+    value = sp.Rational(rng.randint(1, 997), rng.randint(1, 991))
+    if symbol.is_nonnegative or symbol.is_positive:
+        return value
+    return value if rng.random() < 0.5 else -value
 
 
 # ---- from a simulation ------------------------------------------------------------------

@@ -14,7 +14,7 @@ import sympy as sp
 from ..targets.printers import readable
 from ..targets.registry import visible
 from ..targets.templates import environment, escaper
-from .analysis import DEFAULTS, NOT, PROVEN, Report
+from .analysis import DEFAULTS, NOT, PROVEN, Report, tidy
 from .plots import report_figures
 
 VERDICTS = {PROVEN: "passive (proven under the parameter assumptions)",
@@ -59,6 +59,21 @@ def md_code(text: str) -> str:
 def md_comment(text: str) -> str:
     """Text inside `<!-- -->`: it cannot close the comment (`-->`, `--!>`) or open another."""
     return visible(str(text)).replace("<", "&lt;").replace(">", "&gt;")
+
+
+# The power balance and the name of the power dissipated, per style; with feedthrough (a static
+# block at a source) the sources' power u'y exceeds what reaches the stores, x'Bu.
+_BALANCE = {
+    "text": {False: "dE/dt = x' A_s x + x' B u",
+             True: "u' y = dE/dt + P_d,  P_d = -x' A_s x + u' (C - B') x + u' D_s u,  y = C x + D u"},
+    "html": {False: "dE/dt = x' A_s x + x' B u",
+             True: "u' y = dE/dt + P_d,  P_d = −x' A_s x + u' (C − B') x + u' D_s u,  y = C x + D u"},
+    "md": {False: r"\frac{dE}{dt} = x^T A_s x + x^T B u",
+           True: r"u^T y = \frac{dE}{dt} + P_d, \quad P_d = -x^T A_s x + u^T (C - B^T) x + u^T D_s u, "
+                 r"\quad y = C x + D u"},
+}
+_DISSIPATED = {"text": {False: "-x' A_s x", True: "P_d"}, "html": {False: "−x' A_s x", True: "P_d"},
+               "md": {False: "$-x^T A_s x$", True: "$P_d$"}}
 
 
 def _number(value: float | None, unit: str = "") -> str:
@@ -110,7 +125,9 @@ def view(report: Report, style: str) -> dict[str, Any]:
         "dissipations": [dict(element=d.element, kind=d.kind, coefficient=e(d.coefficient), expression=e(d.expression),
                               sections=_sections(d.sections), sign=SIGNS[d.sign]) for d in report.dissipations],
         "covers": report.dissipation_covers_A_s,
-        "dissipation_total": e(sp.expand(-model.dissipation)),
+        "dissipation_total": e(tidy(model.dissipated)),
+        "balance": _BALANCE[style][model.has_feedthrough],
+        "dissipated": _DISSIPATED[style][model.has_feedthrough],
         "redistribution": [dict(pair=f"{r.state_i} ↔ {r.state_j}", coefficient=e(r.coefficient),
                                 via=", ".join(r.via) if r.via else "direct chain link",
                                 sections=_sections(r.sections)) for r in report.redistribution],

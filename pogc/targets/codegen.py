@@ -130,12 +130,15 @@ def blocks_of(model: Model) -> dict[str, list]:
         named.extend(list(output.value) if is_matrix(output.value) else [output.value])
     supplied = sp.Add(*[a * b for a, b in zip(y, u)]) if u.rows else sp.Integer(0)
     initial = [sp.sympify(v).xreplace(model.input_defaults) for v in model.z_initial]
-    return {
+    blocks = {
         "f": list(f) + rates,
         "outputs": y + named,
-        "power": [space.energy, -space.dissipation, supplied],
+        "power": [space.energy, space.dissipated, supplied],
         "initial": initial,
     }
+    if model.has_feedthrough:  # the midpoint rule adds it, at the midpoint, to what it supplies and dissipates
+        blocks["feedthrough"] = [space.feedthrough]
+    return blocks
 
 
 def spec_for(model: Model, language: str) -> SimulatorSpec:

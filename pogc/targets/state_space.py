@@ -92,9 +92,19 @@ def to_text(model: Model) -> str:
     out.extend(f"  A_w[{model.states[i]}, {model.states[j]}] = {readable(v)}"
                for i, j, v in _nonzero_pairs(model.A_w) if i < j)
     out.append("")
+    if model.has_feedthrough:  # a static block at a source: y = C x + D u, and C is not B'
+        out.append("output matrix C (nonzero entries; it is B' where no static block touches a source)")
+        out.extend(f"  C[{model.inputs[i]}, {model.states[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model.C))
+        out.append("feedthrough D (nonzero entries)")
+        out.extend(f"  D[{model.inputs[i]}, {model.inputs[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model.D))
+        out.append("")
     out.append(f"stored energy  E = {readable(model.energy)}")
     out.append(f"dissipation    x' A_s x = {readable(model.dissipation)}")
-    out.append(f"outputs        y = B' x = [{', '.join(readable(v) for v in model.y)}]")
+    if model.has_feedthrough:
+        out.append(f"dissipated     P_d = -x' A_s x + u' (C - B') x + u' D_s u = {readable(model.dissipated)}")
+        out.append(f"outputs        y = C x + D u = [{', '.join(readable(v) for v in model.y)}]")
+    else:
+        out.append(f"outputs        y = B' x = [{', '.join(readable(v) for v in model.y)}]")
     return "\n".join(out) + "\n"
 
 
@@ -126,8 +136,13 @@ def to_json(model: Model) -> str:
         "B": _dense(model.B),
         "A_s": _dense(model.A_s),
         "A_w": _dense(model.A_w),
+        "C": _dense(model.C),
+        "D": _dense(model.D),
+        "D_s": _dense(model.D_s),
+        "D_w": _dense(model.D_w),
         "energy": expr_text(model.energy),
         "dissipation": expr_text(model.dissipation),
+        "dissipated": expr_text(model.dissipated),
         "y": [expr_text(v) for v in model.y],
     }
     text = json.dumps(data, indent=2, ensure_ascii=False)
@@ -227,6 +242,11 @@ def to_latex(model: Model) -> str:
            "\\begin{equation}",
            f"\\mathbf{{A}} = {A}",
            "\\end{equation}"]
+    if model.has_feedthrough:
+        out[1] = "% state space  L \\dot{x} = A x + B u,  y = C x + D u"
+        C = _block_matrix(model.C, input_groups, state_groups, named)
+        D = _block_matrix(model.D, input_groups, input_groups, named)
+        out += ["\\begin{equation}", f"\\mathbf{{C}} = {C},", f"\\qquad \\mathbf{{D}} = {D}", "\\end{equation}"]
     where = []
     for name, value in model.matrix_lets:
         entries = " \\\\ ".join(" & ".join(_latex(value[i, j]) for j in range(value.cols))
