@@ -163,6 +163,9 @@ class _Checker(Names, Values, Blocks):
             params.append(Param(name, symbol, value, sign, decl.unit, decl.doc, decl.span))
         return params
 
+    def param_symbols(self) -> set[sp.Symbol]:
+        return {self.symbols[n] for n in self.order if isinstance(self.decls[n], ast.ParamDecl) and n in self.symbols}
+
     def check_inputs(self, scope: Scope) -> list[Input]:
         inputs = []
         for name in self.order:
@@ -189,6 +192,12 @@ class _Checker(Names, Values, Blocks):
                                     hints=["values are finite numbers such as `6`, `0.25` or `4.5e-4`"])
             elif decl.value is not None:
                 found = self.expression(decl.value, scope)
+                params = self.param_symbols()
+                if found is not None and not found.free_symbols <= params:
+                    others = sorted(str(s) for s in found.free_symbols - params)
+                    self.sink.error("P204", f"the default of input `{name}` uses `{others[0]}`", decl.value.span,
+                                    "not a constant", ["an input's default is made of numbers, `dim`s and `param`s"])
+                    found = None
                 if found is not None:
                     if not is_matrix(found) and dim > 1:
                         found = sp.ImmutableMatrix([found] * dim)

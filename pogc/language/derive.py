@@ -283,8 +283,8 @@ class _Deriver:
 
     def check_energy_coefficient(self, block: Block, matrix: sp.MatrixBase, defaults) -> None:
         argument = block.arg("L")
-        # at the defaults and at t = 0, where every simulation starts
-        numeric = matrix.xreplace({s: defaults[s] for s in matrix.free_symbols if s in defaults}).xreplace({TIME: 0})
+        # where every simulation starts: the defaults, t = 0 and the initial state
+        numeric = matrix.xreplace(self.starting_point()).xreplace(defaults)
         if numeric.free_symbols:
             return
         values = np.array(numeric.evalf(), dtype=float)
@@ -296,6 +296,18 @@ class _Deriver:
             self.sink.error("P403", message + "; it must be positive", argument.span, "not positive",
                             ["an energy coefficient (inductance, capacity, mass, inertia) is positive: "
                              "check the sign and the parameter's value"])
+
+    def starting_point(self) -> dict:
+        """t = 0 and every state at its initial value (which may use parameters)."""
+        point: dict = {TIME: sp.Integer(0)}
+        for block in self.model.blocks:
+            if not block.facts.stores_state:
+                continue
+            init = block.arg("init")
+            values = [sp.Integer(0)] * block.dim if init is None else (
+                list(init.value) if is_matrix(init.value) else [init.value])
+            point.update(zip(block.symbols, values))
+        return point
 
     # ---- the state space ------------------------------------------------------
 

@@ -363,8 +363,12 @@ def _modal(model: Model) -> Modal:
     L, A = _numeric(model.L, model, point), _numeric(model.A, model, point)
     try:
         eigenvalues = np.linalg.eigvals(_finite(np.linalg.solve(L, A), model, "L^-1 A")) if L.size else np.array([])
-    except np.linalg.LinAlgError:  # L singular at this point: derive checks it at the defaults, not everywhere
-        raise _not_finite(model, "L (singular here)", 0) from None
+    except np.linalg.LinAlgError:  # derive checks L at the start; a parameter's signal can still make it singular
+        block = next(b for b in model.state_blocks
+                     if any(abs(L[b.offset + k, b.offset + k]) == 0 for k in range(b.dim)))
+        raise PogError([Diagnostic("P403", f"the energy matrix L is singular at {point_text(model)}",
+                                   model.block(block.name).span, "its energy coefficient is zero there",
+                                   ("an energy coefficient must stay positive",))]) from None
     largest = float(np.max(np.abs(eigenvalues))) if eigenvalues.size else 0.0
     modes = []
     for value in sorted(eigenvalues, key=lambda v: (abs(v), v.real, v.imag)):
@@ -383,6 +387,10 @@ def _modal(model: Model) -> Modal:
     where = "the initial state" + (f" ({kinematic})" if kinematic else "") + ", t = 0, parameters and inputs at " \
             "their defaults"
     return Modal(where, tuple(modes), stiffness, step)
+
+
+def point_text(model: Model) -> str:
+    return "the initial state, t = 0, with parameters and inputs at their defaults"
 
 
 def rk4_step_limit(model: Model) -> float | None:
