@@ -42,9 +42,30 @@ def _read(path: Path) -> bytes | None:
         return None
 
 
+# A simulation CSV has no banner (its header is its first line, as every CSV reader expects); it is
+# recognised by that header: the time first, the energy books last.
+CSV_BOOKS = ("E", "P_diss", "P_in", "W_in", "W_diss")
+
+
+def csv_header(data: bytes) -> str:
+    return data.split(b"\n", 1)[0].decode("utf-8", "replace").rstrip("\r")
+
+
+def is_pogc_csv(data: bytes, header: str | None = None) -> bool:
+    """A trajectory pogc wrote (with exactly this header, if one is given)."""
+    first = csv_header(data)
+    if header is not None:
+        return first == header
+    columns = first.split(",")
+    return columns[0] == "t" and tuple(columns[-len(CSV_BOOKS):]) == CSV_BOOKS
+
+
 def written_by_pogc(path: Path, data: bytes) -> bool:
-    """Whether an existing file is one pogc wrote: a target's banner, an output's banner, a zip's marker."""
+    """Whether an existing file is one pogc wrote: a target's banner, an output's banner, a CSV's header, a zip's
+    marker."""
     if is_generated(str(path), data):
+        return True
+    if path.suffix.lower() == ".csv" and is_pogc_csv(data):
         return True
     if data.startswith(b"\x89PNG"):
         return _PNG_BANNER in data[:4096]
@@ -112,9 +133,17 @@ def check_output(path: Path) -> None:
                                    hints=("choose another file name, or move the file away",))])
 
 
-def write_output(path: Path, data: bytes | str) -> None:
-    """Write one user-named output atomically; refuse to replace a file pogc did not write."""
+def write_output(path: Path, data: bytes | str, replaceable=None) -> None:
+    """Write one user-named output atomically; refuse to replace a file pogc did not write.
+
+    `replaceable(existing bytes)` narrows what may be replaced: a simulation CSV
+    replaces only a pogc CSV of the same columns.
+    """
     check_output(path)
+    current = _read(path) if path.exists() else None
+    if current is not None and replaceable is not None and not replaceable(current):
+        raise PogError([Diagnostic("P504", f"refusing to overwrite `{path}`: it holds other columns than this run's",
+                                   None, hints=("choose another file name, or move the file away",))])
     try:
         _replace(path, payload(data))
     except OSError as error:

@@ -28,6 +28,16 @@ def load(stem):
     return pogc.load(MODELS / f"{stem}.pog", **({"P_a": 0} if stem == "engine" else {}))
 
 
+def moved(wanted):
+    """Per column, how far the trajectory moves: the scale of an error that matters.
+
+    Not its largest absolute value, which for a pressure near 1e5 swinging by
+    1e-4 would let any error below 0.1 pass; a column that does not move is
+    held to a billionth of its size.
+    """
+    return np.maximum(np.ptp(wanted, axis=0), np.maximum(1e-9 * np.max(np.abs(wanted), axis=0), 1e-12))
+
+
 def compare(model, t_end, integrator_states, times):
     expected = reference(model, t_end)
     checked = 0
@@ -36,8 +46,7 @@ def compare(model, t_end, integrator_states, times):
         columns = [s.name for s in names.symbols]
         wanted = np.column_stack([expected.column(c) for c in columns])
         got = integrator_states[block.name].reshape(len(times), -1)
-        scale = np.maximum(np.max(np.abs(wanted), axis=0), 1e-12)
-        assert np.max(np.abs(got - wanted) / scale) < 1e-6, block.name
+        assert np.max(np.abs(got - wanted) / moved(wanted)) < 1e-6, block.name
         checked += 1
     assert checked == len(model.space.blocks)
     moving = [c for c in expected.columns[1:len(model.states) + 1] if np.ptp(expected.column(c)) > 0]
@@ -193,7 +202,6 @@ def test_xcos_diagram_simulated_by_scilab_matches_pogc(stem, xcos_runs):
         columns = [s.name for s in model.checked.block(block.name).symbols]
         wanted = np.column_stack([expected.column(c) for c in columns])[[r for r, _ in rows]]
         got = values[[x for _, x in rows]]
-        scale = np.maximum(np.max(np.abs(wanted), axis=0), 1e-12)
-        assert np.max(np.abs(got - wanted) / scale) < 1e-6, block.name
+        assert np.max(np.abs(got - wanted) / moved(wanted)) < 1e-6, block.name
         compared += int(np.ptp(wanted) > 0)
     assert compared > 0, "every compared trajectory is constant: a silent zero would pass"

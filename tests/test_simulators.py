@@ -40,8 +40,14 @@ def states(trajectory, model):
 
 
 def relative_difference(a, b):
-    scale = np.maximum(np.max(np.abs(b), axis=0), 1e-300)
-    return float(np.max(np.abs(a - b) / scale))
+    """The largest difference relative to how far `b` moves, per column, once the rounding a double makes at
+    b's size is forgiven (1e-12 of it: a few thousand ulps, what thousands of steps accumulate).
+
+    Not relative to b's size: for a pressure of 1e5 swinging by 1e-4 that would let any error below 0.1 pass.
+    """
+    moved = np.maximum(np.ptp(b, axis=0), 1e-300)
+    excess = np.maximum(np.abs(a - b) - 1e-12 * np.max(np.abs(b), axis=0), 0.0)
+    return float(np.max(excess / moved))
 
 
 # ---- Python and C agree --------------------------------------------------------------
@@ -226,3 +232,10 @@ def test_a_batch_of_parameter_sets_equals_single_runs(tmp_path):
         single = module.simulate(0.05, 1e-4, "rk4", p=module.params(k_s=k))
         np.testing.assert_allclose(batch["z"][:, :, index], single["z"], rtol=1e-13, atol=1e-15)
     assert np.ptp(batch["z"][-1, 1, :]) > 0  # the shaft torques differ
+
+
+def test_the_comparison_sees_a_one_percent_error_in_a_small_swing_on_a_large_value():
+    t = np.linspace(0, 1, 101)[:, None]
+    pressure = 101325 + 1e-4 * np.sin(2 * np.pi * t)  # the engine's: ambient plus a tiny swing
+    assert relative_difference(pressure, pressure) == 0
+    assert relative_difference(pressure + 2e-6, pressure) > 1e-3  # 1 % of the swing

@@ -66,8 +66,8 @@ def regenerate_command(model: Model, fmt: str) -> str:
 
 def to_text(model: Model) -> str:
     out = [f"# derived by pogc; regenerate with: {regenerate_command(model, 'text')}", f"model {model.name}"]
-    if model.doc:
-        out.append("  " + visible(model.doc.split("\n")[0]))
+    for line in model.doc.split("\n") if model.doc else ():
+        out.append("  " + visible(line))
     if model.dims:
         out.append("dims       " + ", ".join(f"{k} = {v}" for k, v in model.dims.items()))
     out.append(f"states     x = [{', '.join(model.states)}]  ({len(model.states)})")
