@@ -2,22 +2,65 @@
 
 from __future__ import annotations
 
+import re
+
 import sympy as sp
 from sympy.printing.str import StrPrinter
 
 
 class _ParseablePrinter(StrPrinter):
-    """sympy's str printer, but every symbol comes out in a form `sympy.sympify` reads back."""
+    """sympy's str printer, with every symbol and function written as its key in a symbol table.
+
+    Read back with `parse_expr(text, local_dict=table)`, a key is the model's
+    own symbol whatever its name: `I`, `E`, `N`, `S` or `gamma` are not taken
+    for sympy's objects, and `Q_i[0]` (not an identifier) has a key of its own.
+    Euler's number is written `exp(1)`, so a model symbol `E` cannot be confused with it.
+    """
+
+    def __init__(self, keys: dict[str, str]):
+        super().__init__({"order": None})
+        self.keys = keys
 
     def _print_Symbol(self, expr):
-        return expr.name if expr.name.isidentifier() else f"Symbol('{expr.name}')"
+        return self.keys.get(expr.name, expr.name)
 
     def _print_Dummy(self, expr):
-        return expr.name
+        return self.keys.get(expr.name, expr.name)
+
+    def _print_Exp1(self, expr):
+        return "exp(1)"
+
+    def _print_Function(self, expr):
+        name = type(expr).__name__
+        if name in self.keys:
+            return f"{self.keys[name]}({', '.join(self._print(a) for a in expr.args)})"
+        return super()._print_Function(expr)
 
 
-def expr_text(expr) -> str:
-    return _ParseablePrinter({"order": None}).doprint(expr)
+# Names sympy's parser itself calls while it reads (numbers become `Integer(2)`): a model symbol may not
+# stand in for them, so such a name is written under another key.
+_PARSER_NAMES = frozenset({"Integer", "Rational", "Float", "Symbol", "Function", "Number"})
+
+
+def symbol_keys(names) -> dict[str, str]:
+    """A distinct identifier for each name: the name itself when it is one, else a spelling of it that is."""
+    keys: dict[str, str] = {}
+    taken = {n for n in names if n.isidentifier()} | _PARSER_NAMES
+    for name in names:
+        if name.isidentifier() and name not in _PARSER_NAMES:
+            keys[name] = name
+            continue
+        key = re.sub(r"\W", "_", name)
+        key = key if key[:1].isalpha() or key[:1] == "_" else "_" + key
+        while key in taken:
+            key += "_"
+        taken.add(key)
+        keys[name] = key
+    return keys
+
+
+def expr_text(expr, keys: dict[str, str] | None = None) -> str:
+    return _ParseablePrinter(keys or {}).doprint(expr)
 
 
 class _ReadablePrinter(StrPrinter):

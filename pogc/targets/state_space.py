@@ -10,10 +10,12 @@ import json
 import unicodedata
 
 import sympy as sp
+from sympy.parsing.sympy_parser import parse_expr
 
-from ..language.expressions import uniform_scalar
+from ..language.expressions import TIME, uniform_scalar
 from ..model import Model
-from .printers import expr_text, named_factor, readable
+from .printers import expr_text as printed
+from .printers import named_factor, readable, symbol_keys
 from .registry import Target, visible
 
 
@@ -110,11 +112,47 @@ def to_text(model: Model) -> str:
 
 # ---- JSON --------------------------------------------------------------------
 
-def _dense(matrix) -> list[list[str]]:
-    return [[expr_text(matrix[i, j]) for j in range(matrix.cols)] for i in range(matrix.rows)]
+def _assumptions(symbol) -> dict[str, bool]:
+    return {key: True for key in ("positive", "nonnegative", "real") if getattr(symbol, f"is_{key}") is True} \
+        if symbol.is_positive or symbol.is_nonnegative else ({"real": True} if symbol.is_real else {})
+
+
+def symbol_table(model: Model) -> dict[str, dict]:
+    """Every symbol and function the JSON's expressions use, by the key they are written with.
+
+    `{"name": ..., "assumptions": {...}}` for a symbol, `{"function": ...}` for
+    a model function (kept unevaluated, real-valued).  See `read_expression`.
+    """
+    symbols = list(model.z) + list(model.space.inputs) + [p.symbol for p in model.param_records] + [TIME]
+    functions = list(model.functions.values())
+    dummies = [p for f in functions for p in f.params]
+    names = [s.name for s in symbols] + [f.name for f in functions] + [d.name for d in dummies]
+    keys = symbol_keys(list(dict.fromkeys(names)))
+    table: dict[str, dict] = {}
+    for symbol in symbols + dummies:
+        table.setdefault(keys[symbol.name], {"name": symbol.name, "assumptions": _assumptions(symbol)})
+    for function in functions:
+        table[keys[function.name]] = {"function": function.name, "assumptions": {"real": True}}
+    return table
+
+
+def read_expression(text: str, table: dict[str, dict]):
+    """An expression of the JSON back as sympy: exactly the model's, for any name (the documented reader)."""
+    local = {key: sp.Function(entry["function"], **entry["assumptions"]) if "function" in entry
+             else sp.Symbol(entry["name"], **entry["assumptions"]) for key, entry in table.items()}
+    return parse_expr(text, local_dict=local)
 
 
 def to_json(model: Model) -> str:
+    table = symbol_table(model)
+    keys = {entry.get("name", entry.get("function")): key for key, entry in table.items()}
+
+    def expr_text(expr) -> str:
+        return printed(expr, keys)
+
+    def _dense(matrix) -> list[list[str]]:
+        return [[expr_text(matrix[i, j]) for j in range(matrix.cols)] for i in range(matrix.rows)]
+
     data = {
         "generated_by": regenerate_command(model, "json"),
         "model": model.name,
@@ -144,6 +182,7 @@ def to_json(model: Model) -> str:
         "dissipation": expr_text(model.dissipation),
         "dissipated": expr_text(model.dissipated),
         "y": [expr_text(v) for v in model.y],
+        "symbols": table,
     }
     text = json.dumps(data, indent=2, ensure_ascii=False)
     # separators and bidi controls are legal in JSON strings but not in JavaScript or an editor: escape them
