@@ -205,3 +205,23 @@ def test_xcos_diagram_simulated_by_scilab_matches_pogc(stem, xcos_runs):
         assert np.max(np.abs(got - wanted) / moved(wanted)) < 1e-6, block.name
         compared += int(np.ptp(wanted) > 0)
     assert compared > 0, "every compared trajectory is constant: a silent zero would pass"
+
+
+@pytest.mark.parametrize("text", ["u(1).*2", "u(1)./2", "u(1).^2", "max(u(1), 0)", "sign(u(1))", "[u(1); 1]"])
+def test_the_mdl_reader_rejects_what_a_fcn_block_rejects(text):
+    from support.mdl import MatlabExpression
+
+    with pytest.raises(AssertionError):
+        MatlabExpression(text, fcn=True)
+    MatlabExpression("sgn(u(1))*abs(u(1))^2/2", fcn=True)  # and reads what it accepts
+
+
+def test_min_and_max_reach_a_fcn_block_as_abs():
+    import sympy as sp
+
+    from pogc.targets.simulink import _fcn_matlab
+
+    x = sp.Symbol("x", real=True)
+    block = type("FcnBlock", (), {"args": (x,), "value": sp.Max(x, 0) + sp.Min(x, 1)})()
+    text = _fcn_matlab(block)
+    assert "max" not in text and "min" not in text and "abs" in text

@@ -171,3 +171,35 @@ def test_html_report_renders_in_headless_chromium(tmp_path, reports):
     dumped = subprocess.run([_chromium(), *flags[:-1], "--dump-dom", page.as_uri()], capture_output=True, text=True,
                             timeout=120)
     assert dumped.stdout.count("<svg") == 5 and 'id="verdict"' in dumped.stdout
+
+
+def _rendered_outside_math(markdown: str) -> tuple[list[str], str]:
+    """Math blocks and everything else of a Markdown text, as a CommonMark renderer with dollar math sees it."""
+    from markdown_it import MarkdownIt
+    from mdit_py_plugins.dollarmath import dollarmath_plugin
+
+    parser = MarkdownIt("commonmark").enable("table").use(dollarmath_plugin)
+    math, text = [], []
+
+    def walk(tokens):
+        for token in tokens:
+            if token.type in ("math_block", "math_inline", "math_block_eqno"):
+                math.append(token.content)
+            elif token.children:
+                walk(token.children)
+            elif token.content:
+                text.append(token.content)
+    walk(parser.parse(markdown))
+    return math, "\n".join(text)
+
+
+@pytest.mark.parametrize("path", ["models/engine.pog", "models/rlc.pog", "tests/models/bridge.pog"])
+def test_markdown_math_is_all_inside_math_blocks(path):
+    from pogc.report.view import render_report
+
+    markdown = render_report(pogc.analyse(pogc.load(path)), "md", "pogc report x")
+    math, text = _rendered_outside_math(markdown)
+    assert len([m for m in math if "bmatrix" in m]) >= 2  # the state space, as display math
+    for stray in ("\\begin{", "\\end{", "\\frac", "\\mathbf", "^{T}", "\\qquad"):
+        assert stray not in text, stray
+    assert not [line for line in markdown.splitlines() if line.startswith("%")]

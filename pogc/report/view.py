@@ -76,6 +76,18 @@ _DISSIPATED = {"text": {False: "-x' A_s x", True: "P_d"}, "html": {False: "−x'
                "md": {False: "$-x^T A_s x$", True: "$P_d$"}}
 
 
+def markdown_math(latex: str) -> str:
+    """LaTeX of the state space as display math that GitHub and Jupyter render: `$$ ... $$` blocks.
+
+    The `%` comment lines go (Markdown would show them as text), an `equation`
+    is a `$$` block and a `gather` a `gathered` inside one.
+    """
+    replacements = {"\\begin{equation}": "$$", "\\end{equation}": "$$\n",
+                    "\\begin{gather}": "$$\n\\begin{gathered}", "\\end{gather}": "\\end{gathered}\n$$\n"}
+    lines = [replacements.get(line, line) for line in latex.splitlines() if not line.startswith("%")]
+    return "\n".join(lines) + "\n"
+
+
 def _number(value: float | None, unit: str = "") -> str:
     if value is None:
         return "—"
@@ -158,8 +170,7 @@ def view(report: Report, style: str) -> dict[str, Any]:
                             ("B", _matrix_html(model.B, model.states, model.inputs))]
     if style == "md":
         from ..targets.state_space import to_latex
-        # without its `%` comment lines, which Markdown would show as text (and which carry the file name)
-        data["latex"] = "".join(line for line in to_latex(model).splitlines(keepends=True) if not line.startswith("%"))
+        data["latex"] = markdown_math(to_latex(model))
     simulation = report.simulation
     if simulation is not None:
         means = dict(simulation.section_mean)

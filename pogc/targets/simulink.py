@@ -6,6 +6,8 @@ the model's parameters as workspace variables.
 
 from __future__ import annotations
 
+import re
+
 import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 
@@ -55,9 +57,28 @@ def matlab(value) -> str:
     return printer.doprint(sp.sympify(value))
 
 
+# What Simulink's Fcn block accepts ("Fcn: apply specified expression to input"): scalar operators and
+# a fixed list of functions, not MATLAB's element-wise operators.
+FCN_FUNCTIONS = frozenset({"abs", "acos", "asin", "atan", "atan2", "ceil", "cos", "cosh", "exp", "fabs", "floor",
+                           "hypot", "ln", "log", "log10", "pow", "power", "rem", "sgn", "sin", "sinh", "sqrt", "tan",
+                           "tanh"})
+
+
 def _fcn_matlab(block: Block) -> str:
     mapping = {s: sp.Symbol(f"u({k})") for k, s in enumerate(block.args, 1)}
-    return matlab(block.value.xreplace(mapping))
+    value = block.value.xreplace(mapping)
+    # min and max are not in the Fcn block's list: (a + b -+ |a - b|) / 2 is
+    value = value.replace(sp.Min, lambda *args: _fold(args, -1)).replace(sp.Max, lambda *args: _fold(args, +1))
+    text = matlab(value)
+    text = text.replace(".*", "*").replace("./", "/").replace(".^", "^")  # scalars: the same operation
+    return re.sub(r"\bsign\(", "sgn(", text)
+
+
+def _fold(args, sign: int):
+    result = args[0]
+    for other in args[1:]:
+        result = (result + other + sign * sp.Abs(result - other)) / 2
+    return result
 
 
 def _gain(block: Block) -> list[tuple[str, str]]:

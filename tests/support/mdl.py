@@ -66,13 +66,24 @@ def blocks_and_lines(system):
 
 class MatlabExpression:
     FUNCTIONS = {"sin": np.sin, "cos": np.cos, "tan": np.tan, "sqrt": np.sqrt, "exp": np.exp, "log": np.log,
-                 "abs": np.abs}
+                 "abs": np.abs, "sgn": np.sign}
     TOKENS = re.compile(r"\s*(\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|[A-Za-z_]\w*|\.\*|\./|\.\^|[-+*/^(),;\[\]])")
 
-    def __init__(self, text: str):
+    # Simulink's Fcn block: scalar operators and these functions only (its documentation's list)
+    FCN_FUNCTIONS = {"abs", "acos", "asin", "atan", "atan2", "ceil", "cos", "cosh", "exp", "fabs", "floor",
+                     "hypot", "ln", "log", "log10", "pow", "power", "rem", "sgn", "sin", "sinh", "sqrt", "tan",
+                     "tanh"}
+
+    def __init__(self, text: str, fcn: bool = False):
         self.tokens = [t for t in self.TOKENS.findall(text)]
         assert "".join(self.tokens).replace(" ", "") == text.replace(" ", ""), f"cannot read {text!r}"
         self.text = text
+        if fcn:  # what Simulink would reject in a Fcn block
+            for token in self.tokens:
+                assert token not in (".*", "./", ".^", "[", "]", ";"), f"{token!r} is not allowed in a Fcn: {text!r}"
+            called = {t for t, following in zip(self.tokens, self.tokens[1:] + [""]) if following == "("
+                      and re.fullmatch(r"[A-Za-z_]\w*", t)}
+            assert called <= self.FCN_FUNCTIONS | {"u"}, f"{called - self.FCN_FUNCTIONS} not in a Fcn: {text!r}"
 
     def evaluate(self, workspace: dict, u=None):
         self.position, self.workspace, self.u = 0, workspace, u
@@ -187,7 +198,7 @@ def to_block_system(mdl_text: str, init_text: str):
         elif kind == "integrator":
             params["x0"] = np.ravel(MatlabExpression(block["InitialCondition"]).evaluate(workspace))
         elif kind == "fcn":
-            params["expression"] = MatlabExpression(block["Expr"])
+            params["expression"] = MatlabExpression(block["Expr"], fcn=True)
         result[block["Name"]] = (kind, params)
     fcn = lambda params, u: float(params["expression"].evaluate(workspace, u))
     return result, lines, fcn
