@@ -34,6 +34,7 @@ CODES: dict[str, str] = {
     "P305": "expression of the wrong shape",
     "P306": "source is not an input",
     "P307": "model stores no energy",
+    "P309": "variable kinds contradict",
     "P401": "algebraic loop that cannot be solved",
     "P402": "dependent states",
     "P403": "non-positive energy coefficient",

@@ -10,6 +10,7 @@ states independent.
 from __future__ import annotations
 
 import difflib
+from collections import deque
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -261,41 +262,37 @@ class _Lowerer:
                 root = parent[root][0]
             return root, parity
 
-        # per component: (value at the root, description, span, stored kind of a dynamic block or None)
-        anchors: dict[str, list[tuple[int, str, Span, str | None]]] = {}
+        # per component: (value at the root, description, span, stored kind of a store or None, section, element)
+        anchors: dict[str, list[tuple[int, str, Span, str | None, str, str]]] = {}
+        broken: set[str] = set()  # components already reported: one error each, not a cascade
 
         def relate(a: str, b: str, flip: int) -> None:
             (ra, pa), (rb, pb) = find(a), find(b)
             if ra == rb:
                 return
             parent[rb] = (ra, pa ^ pb ^ flip)
-            for value, origin, span, stored in anchors.pop(rb, []):
-                anchor_root(ra, value ^ pa ^ pb ^ flip, origin, span, stored)
+            if rb in broken:
+                broken.add(ra)
+            for value, origin, span, stored, label, name in anchors.pop(rb, []):
+                anchor_root(ra, value ^ pa ^ pb ^ flip, origin, span, stored, label, name)
 
-        def anchor_root(root: str, value: int, origin: str, span: Span, stored: str | None) -> None:
+        def anchor_root(root: str, value: int, origin: str, span: Span, stored: str | None, label: str,
+                        name: str) -> None:
+            if root in broken:
+                return
             existing = anchors.setdefault(root, [])
             against = [a for a in existing if a[0] != value]
             if against:
-                same_store = [a for a in against if stored and a[3] == stored]
-                _, other_origin, other_span, other_stored = (same_store or against)[0]
-                if same_store:
-                    message = (f"dependent states: {other_origin.split(' ')[0]} and {origin.split(' ')[0]} both "
-                               f"store {_article(stored)} state and are joined only by connection blocks")
-                else:
-                    message = f"dependent states: {origin}, which contradicts that {other_origin}"
-                self.sink.error("P402", message, span, "variable kinds do not alternate here",
-                                ["two energy stores of the same kind joined only by connection blocks "
-                                 "have dependent states: merge them into one block, or put a static "
-                                 "(dissipative) block or a store of the other kind between them",
-                                 "a connection that turns an across variable into a through one (pressure "
-                                 "to force in the mobility analogy) is a `gyrator(K)`"],
-                                [("the other side", other_span)])
+                broken.add(root)
+                # the nearest contradicting declaration, a store of the same kind first
+                nearest = min(against, key=lambda a: (not (stored and a[3] == stored),
+                                                      len(self.path_between(a[5], name))))
+                self.report_contradiction((origin, span, stored, label, name), nearest[1:])
                 return
-            existing.append((value, origin, span, stored))
-
-        def anchor(label: str, kind: str, origin: str, span: Span, stored: str | None = None) -> None:
+            existing.append((value, origin, span, stored, label, name))
+        def anchor(label: str, kind: str, origin: str, span: Span, stored: str | None = None, name: str = "") -> None:
             root, parity = find(label)
-            anchor_root(root, (kind == "through") ^ parity, origin, span, stored)
+            anchor_root(root, (kind == "through") ^ parity, origin, span, stored, label, name)
 
         other = {"across": "through", "through": "across"}
         for element in self.elements:
@@ -306,20 +303,88 @@ class _Lowerer:
                 block = self.blocks[element.name]
                 if block.state_kind:
                     origin = f"`{block.name}` stores {_article(block.state_kind)} state"
-                    anchor(element.right, block.state_kind, origin, element.span, block.state_kind)
+                    anchor(element.right, block.state_kind, origin, element.span, block.state_kind, element.id)
             elif element.is_source and element.name != "0":
                 kind = self.inputs[element.name].kind
                 if kind:
                     origin = f"input `{element.name}` is {_article(kind)} variable"
                     if element.left is None:
-                        anchor(element.right, kind, origin, element.span)
+                        anchor(element.right, kind, origin, element.span, None, element.id)
                     else:
-                        anchor(element.left, other[kind], origin, element.span)
+                        anchor(element.left, other[kind], origin, element.span, None, element.id)
         kinds = {}
         for label in self.section_spans:
             root, parity = find(label)
             kinds[label] = (("across", "through")[anchors[root][0][0] ^ parity]) if anchors.get(root) else None
         return kinds
+
+    def report_contradiction(self, new: tuple, old: tuple) -> None:
+        """Two declarations that give one section both kinds: dependent states, or a kind that contradicts.
+
+        Two stores of the same kind joined only by connection blocks (or side
+        by side) hold dependent states (P402).  Anything else is a declared kind
+        that contradicts its neighbours (P309): said at a gyrator on the way
+        between them if there is one (the likeliest mislabel), else at the
+        later declaration, with the other as the secondary location.
+        """
+        origin, span, stored, label, name = new
+        other_origin, other_span, other_stored, other_label, other_name = old
+        path = self.path_between(other_name, name)
+        between = [self.element_by_id(e) for e in path]
+        if stored and stored == other_stored and all(e.is_connection and not KINDS[e.kind].swaps for e in between):
+            joined = (" and are joined only by connection block" + ("s " if len(between) > 1 else " ")
+                      + ", ".join(f"`{e.name}`" for e in between)) if between else " and sit side by side"
+            self.sink.error("P402", f"dependent states: {other_origin.split(' ')[0]} and {origin.split(' ')[0]} both "
+                                    f"store {_article(stored)} state{joined}", span,
+                            "their states are tied algebraically",
+                            ["merge them into one block, or put a static (dissipative) block or a store of the "
+                             "other kind between them"], [("the other store", other_span)])
+            return
+        gyrators = [e for e in between if e.kind == "gyrator"]
+        if gyrators:
+            blamed = gyrators[0]
+            self.sink.error("P309", f"variable kinds contradict at gyrator `{blamed.name}`: {other_origin} and "
+                                    f"{origin}, which with `{blamed.name}` turning across into through cannot both "
+                                    "hold", blamed.span, "a gyrator swaps across and through",
+                            [f"if `{blamed.name}` only scales its variable (a transformer, a motor constant "
+                             f"between current and torque), declare it `connection(...)`"],
+                            [(f"{other_origin}", other_span), (f"{origin}", span)])
+            return
+        self.sink.error("P309", f"variable kinds contradict: {origin}, but {other_origin}, and the blocks between "
+                                "them do not turn one kind into the other", span, "contradicts its neighbours",
+                        ["check the `state = across|through` of the two, or the input's kind; an energy store "
+                         "takes the other kind than it stores, so two stores of one kind need a block of the "
+                         "other kind or a `gyrator(...)` between them"],
+                        [(other_origin, other_span)])
+
+    def element_by_id(self, element_id: str) -> Element:
+        return next(e for e in self.elements if e.id == element_id)
+
+    def path_between(self, start: str, goal: str) -> list[str]:
+        """The elements strictly between two elements of the scheme, along the shortest path of sections."""
+        first = self.element_by_id(start)
+        by_section: dict[str, list[Element]] = {}
+        for element in self.elements:
+            for label in (element.left, element.right):
+                if label is not None:
+                    by_section.setdefault(label, []).append(element)
+        starts = [label for label in (first.left, first.right) if label is not None]
+        queue: deque[tuple[str, list[str]]] = deque((label, []) for label in starts)
+        seen: set[str] = set()
+        while queue:
+            label, via = queue.popleft()
+            if label in seen:
+                continue
+            seen.add(label)
+            for element in by_section.get(label, []):
+                if element.id == goal:
+                    return via
+                if element.id == start or element.is_source:
+                    continue
+                following = element.right if element.left == label else element.left
+                if following is not None:
+                    queue.append((following, via + [element.id]))
+        return []
 
     # ---- result ---------------------------------------------------------------
 
