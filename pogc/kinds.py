@@ -145,7 +145,15 @@ register(Kind(
 
 
 class ZeroResistance(Exception):
-    """A static block whose resistance is zero (or singular): a direct connection, not a block."""
+    """A static block whose gain would be the inverse of zero (or of a singular matrix).
+
+    `argument` says which: `R = 0` where the block takes an across variable is
+    a direct connection; `G = 0` where it takes a through one, an open circuit.
+    """
+
+    def __init__(self, argument: str = "R"):
+        super().__init__(argument)
+        self.argument = argument
 
 
 def as_square(value, dim: int) -> sp.ImmutableMatrix:
@@ -155,18 +163,27 @@ def as_square(value, dim: int) -> sp.ImmutableMatrix:
     return sp.ImmutableMatrix(sp.eye(dim) * value)
 
 
-def conductance(arguments: Mapping[str, object], dim: int) -> sp.ImmutableMatrix:
-    """G of a static block, from its `G` or as the inverse of its `R`."""
-    if "G" in arguments:
-        return as_square(arguments["G"], dim)
-    resistance = arguments["R"]
-    if isinstance(resistance, sp.MatrixBase):
-        if resistance.det() == 0:
-            raise ZeroResistance()
-        return sp.ImmutableMatrix(resistance.inv())
-    if resistance == 0:
-        raise ZeroResistance()
-    return as_square(1 / resistance, dim)  # type: ignore[operator]
+def conductance(arguments: Mapping[str, object], dim: int, takes: str | None = None) -> sp.ImmutableMatrix:
+    """The gain of a static block, from what it receives to what it sends: `y = gain (x1 - x2)`.
+
+    `R` and `G` are the physical resistance and conductance, whichever way the
+    block is turned.  A block that receives an across variable (a pressure
+    difference) sends a through one (a flow): the gain is `G`, or `R⁻¹`.  One
+    that receives a through variable (a current difference, at a shunt) sends an
+    across one: the gain is `R`, or `G⁻¹`.  `takes` is the kind the block receives,
+    known from the declared kinds; unknown, the block is read the first way.
+    """
+    through = takes == "through"
+    if ("G" in arguments) != through:  # G across-in, or R through-in: the value is the gain itself
+        return as_square(arguments["G" if "G" in arguments else "R"], dim)
+    value = arguments["R" if "R" in arguments else "G"]
+    if isinstance(value, sp.MatrixBase):
+        if value.det() == 0:
+            raise ZeroResistance("R" if "R" in arguments else "G")
+        return sp.ImmutableMatrix(value.inv())
+    if value == 0:
+        raise ZeroResistance("R" if "R" in arguments else "G")
+    return as_square(1 / value, dim)  # type: ignore[operator]
 
 
 def source_coefficients(source, dim: int, inputs) -> dict[str, sp.ImmutableMatrix]:

@@ -83,8 +83,8 @@ class Model:
         return self.graph.chains
 
     def conductance(self, block: Block) -> sp.ImmutableMatrix:
-        """G of a static block (as a matrix); the derivation has ruled out a zero resistance."""
-        return kinds.conductance(block.values(), block.dim)
+        """The gain of a static block, y = gain (x1 - x2), in its orientation (see `kinds.conductance`)."""
+        return kinds.conductance(block.values(), block.dim, self.section(self.element(block.name).left).kind)
 
     def sources_of(self, block: Block) -> dict[str, sp.ImmutableMatrix]:
         """The coefficient of each input in a block's `source = ...` term."""

@@ -35,7 +35,8 @@ block outlet: static(G = G_2)
 chain { P_a -> (1) inlet (2) P (3) outlet (4) <- P_b }
 """
 
-# series conductance, shunt resistance (a static of through in, across out: y = R_2 (i_in - i_out)),
+# series conductance, shunt resistance (a static of through in, across out: y = R_2 (i_in - i_out),
+# written `R = R_2`: the physical resistance, whichever way the block is turned),
 # series conductance, capacitor: the statics are eliminated together
 LADDER = """model ladder "series, shunt, series, then a capacitor"
 param G_1: positive = 2
@@ -44,7 +45,7 @@ param G_3: positive = 5
 param C: positive = 1
 input V: across = 1
 block a: static(G = G_1)
-block b: static(G = R_2)
+block b: static(R = R_2)
 block c: static(G = G_3)
 block v: dynamic(C, state = across)
 chain { V -> (1) a (2) b (3) c (4) v (5) <- 0 }
@@ -150,3 +151,19 @@ def test_the_identity_check_tells_a_wrong_book_from_a_right_one():
     assert identical(model, total, model.dissipated)
     p1 = next(s for s in model.space.states if s.name == "p1")
     assert not identical(model, total, model.dissipated + sp.Rational(1, 10**12) * p1 ** 2)
+
+
+@pytest.mark.parametrize("argument", ["R = R_L", "G = 1/R_L"])
+def test_a_resistor_after_an_inductor_takes_its_physical_resistance(argument):
+    # current in, voltage out: y = R_L i, so L i' = V - R_L i, written with R (or G) as on the circuit
+    model = pogc.compile_source(f"""model load
+param L: positive = 0.1
+param R_L: positive = 5
+input V: across = 1
+block i: dynamic(L, state = through)
+block load: static({argument})
+chain {{ V -> (1) i (2) load (3) <- 0 }}
+""", "load.pog")
+    s = symbols(model)
+    assert sp.simplify(model.A[0, 0] + s["R_L"]) == 0 and model.L[0, 0] == s["L"]
+    assert sp.simplify(model.dissipated - s["R_L"] * s["i"] ** 2) == 0

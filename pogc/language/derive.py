@@ -212,10 +212,11 @@ class _Deriver:
         return self.solve_statics(statics, raw)
 
     def conductance(self, block: Block) -> sp.ImmutableMatrix:
+        left = next(e.left for e in self.graph.elements if e.name == block.name and not e.is_source)
         try:
-            return kinds.conductance(block.values(), block.dim)
-        except kinds.ZeroResistance:
-            raise _Singular(block, block.arg("R").span) from None
+            return kinds.conductance(block.values(), block.dim, self.graph.section(left).kind)
+        except kinds.ZeroResistance as zero:
+            raise _Singular(block, block.arg(zero.argument).span, zero.argument) from None
 
     def solve_statics(self, statics: list[Element], raw: dict[str, Form]) -> dict[str, Form]:
         offsets, total = {}, 0
@@ -331,8 +332,13 @@ class _Deriver:
                 ["the outputs of these static blocks are not determined by the states: change a gain or "
                  "a resistance, or add a dynamic block to the loop"], [("also in the loop", b.span) for b in rest])
         except _Singular as singular:
-            self.sink.error("P405", f"static block `{singular.block.name}` has zero resistance", singular.span,
-                            "zero", ["a zero resistance is a direct connection: remove the block"])
+            if singular.argument == "R":
+                self.sink.error("P405", f"static block `{singular.block.name}` has zero resistance", singular.span,
+                                "zero", ["a zero resistance is a direct connection: remove the block"])
+            else:
+                self.sink.error("P405", f"static block `{singular.block.name}` has zero conductance where it takes "
+                                        "a through variable", singular.span, "zero",
+                                ["a zero conductance is an open circuit: remove the branch"])
         self.sink.raise_if_any()
 
         blocks: list[StateBlock] = []
@@ -484,9 +490,10 @@ class _LoopError(Exception):
 
 
 class _Singular(Exception):
-    def __init__(self, block: Block, span: Span):
+    def __init__(self, block: Block, span: Span, argument: str = "R"):
         self.block = block
         self.span = span
+        self.argument = argument
 
 
 def _sparse(rows: int, cols: int, entries: dict) -> sp.ImmutableSparseMatrix:
