@@ -37,6 +37,27 @@ def _columns_for(group: str, trajectory: Trajectory) -> list[str]:
     return [c for c in trajectory.columns if c.startswith(group + "[")]
 
 
+def _distinct_traces(trajectory: Trajectory, columns: list[str]) -> list[tuple[str, object]]:
+    """The columns to draw, those that coincide drawn once and labelled together (`P_c[0] = P_c[2]`).
+
+    Two traces exactly on top of each other would otherwise look like one, with
+    nothing to say where the other went (the engine's cylinders 0 and 2).
+    """
+    import numpy as np
+
+    traces: list[tuple[list[str], object]] = []
+    for column in columns:
+        values = trajectory.column(column)
+        scale = max(float(np.ptp(values)), 1e-300)
+        for names, drawn in traces:
+            if np.max(np.abs(values - drawn)) <= 1e-9 * scale:
+                names.append(column)
+                break
+        else:
+            traces.append(([column], values))
+    return [(" = ".join(names), values) for names, values in traces]
+
+
 def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner: str = "") -> bytes:
     """The plot as PNG bytes (the banner goes into the PNG's description)."""
     import matplotlib
@@ -50,12 +71,13 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     figure, axes = plt.subplots(len(groups) + 1, 1, figsize=(8, 2.2 * (len(groups) + 1)), sharex=True,
                                 layout="constrained")
     for axis, group in zip(axes, groups):
-        for column in _columns_for(group, trajectory):
-            axis.plot(t, trajectory.column(column), label=column, linewidth=1)
+        traces = _distinct_traces(trajectory, _columns_for(group, trajectory))
+        for label, values in traces:
+            axis.plot(t, values, label=label, linewidth=1)
         unit = units.get(group, "")
         axis.set_ylabel(f"{group}" + (f" [{unit}]" if unit else ""))
-        if len(_columns_for(group, trajectory)) > 1:
-            axis.legend(fontsize="small", ncols=4)
+        if len(traces) > 1 or " = " in traces[0][0]:  # beside the axes, not over the data
+            axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
         axis.grid(alpha=0.3)
     energy = trajectory.column("E")
     stored = energy - energy[0]
@@ -65,9 +87,9 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     balance.plot(t, supplied, label="supplied energy", linestyle="--")
     balance.plot(t, dissipated, label="dissipated energy", linestyle=":")
     balance.plot(t, stored - supplied + dissipated, label="balance residual", color="black", linewidth=0.8)
-    balance.set_ylabel("energy")
+    balance.set_ylabel("energy [J in SI units]")
     balance.set_xlabel("time [s]")
-    balance.legend(fontsize="small", ncols=2)
+    balance.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     balance.grid(alpha=0.3)
     figure.suptitle(f"{model.name}: simulation")
     buffer = io.BytesIO()
