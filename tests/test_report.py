@@ -203,3 +203,14 @@ def test_markdown_math_is_all_inside_math_blocks(path):
     for stray in ("\\begin{", "\\end{", "\\frac", "\\mathbf", "^{T}", "\\qquad"):
         assert stray not in text, stray
     assert not [line for line in markdown.splitlines() if line.startswith("%")]
+
+
+def test_a_shared_denominator_is_named_once_and_the_terms_shrink():
+    from pogc.report.view import render_report
+
+    report = pogc.analyse(pogc.load("tests/models/bridge.pog"))
+    text = render_report(report, "text", "pogc report bridge")
+    assert "where (denominators shared by the terms below)\n  Δ1 = " in text
+    assert text.count("Δ1") > 10 and len(text) < 100_000  # 240 kB when every term spelled it out
+    math, rest = _rendered_outside_math(render_report(report, "md", "pogc report bridge"))
+    assert any(m.startswith("\\begin{aligned}\\Delta_{1}") for m in math)

@@ -122,10 +122,32 @@ def _matrix_html(matrix, rows, cols) -> str:
     return f'<table class="matrix"><tr><th></th>{head}</tr>{"".join(body)}</table>'
 
 
+def _shared_denominators(report: Report, style: str) -> dict[sp.Expr, sp.Symbol]:
+    """A name (Δ1, Δ2, ...) for each denominator that is a sum, in the order the report first meets them.
+
+    After static blocks are eliminated the same long denominator (the
+    determinant of the eliminated system) appears in almost every term;
+    written once under "where", the terms become readable.
+    """
+    expressions = ([s.expression for s in report.stored] + [d.expression for d in report.dissipations]
+                   + [d.coefficient for d in report.dissipations] + [p for _, p in report.sources]
+                   + [s.expression for s in report.sections] + [v for s in report.sections for v in s.upper + s.lower]
+                   + [r.coefficient for r in report.redistribution] + [report.model.dissipated])
+    found: dict[sp.Expr, None] = {}
+    for expression in expressions:
+        powers = sorted(sp.sympify(expression).atoms(sp.Pow), key=sp.default_sort_key)
+        for power in powers:
+            if power.exp.is_negative and power.base.is_Add:
+                found.setdefault(power.base, None)
+    template = "\\Delta_{{{k}}}" if style == "md" else "Δ{k}"
+    return {base: sp.Symbol(template.format(k=k), positive=True) for k, base in enumerate(found, 1)}
+
+
 def view(report: Report, style: str) -> dict[str, Any]:
     model = report.model
     units = {b.name: b.unit for b in model.blocks}
-    e = lambda expr: _expr(expr, style)
+    named = _shared_denominators(report, style)
+    e = lambda expr: _expr(sp.sympify(expr).xreplace(named) if named else expr, style)
     data: dict[str, Any] = {
         "name": model.name, "doc": model.doc, "file": model.file,
         "states": ", ".join(model.states), "inputs": ", ".join(model.inputs),
@@ -160,6 +182,7 @@ def view(report: Report, style: str) -> dict[str, Any]:
                           lower=", ".join(e(v) for v in s.lower), power=e(s.expression)) for s in report.sections],
         "simulation": None,
         "units": units,
+        "where": [dict(name=_expr(symbol, style), value=_expr(base, style)) for base, symbol in named.items()],
     }
     if style == "html":
         from ..targets.scheme import draw_scheme
