@@ -6,6 +6,7 @@ bound per case, and its findings are the regression cases of tests/test_trust.py
 """
 
 import random
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -43,3 +44,12 @@ def test_the_fuzzer_reaches_models_that_compile():
     # a fuzzer whose cases all fail to parse would test the parser only
     verdicts = [run_case(mutated_case(random.Random(seed)), generate=False).verdict for seed in range(200)]
     assert verdicts.count("ok") >= 10 and verdicts.count("error") >= 50
+
+
+FINDINGS = sorted((Path(__file__).parent / "fuzz_findings").glob("*.pog"))
+
+
+@pytest.mark.parametrize("path", FINDINGS, ids=[p.stem for p in FINDINGS])
+def test_every_input_the_long_run_found_is_now_answered_cleanly(path):
+    # each crashed pogc once (`python bench/fuzz.py`, docs/trust.md); tests/test_trust.py names the fixes
+    _assert_clean(path.read_text(encoding="utf-8"))
