@@ -13,6 +13,7 @@ import sympy as sp
 
 import pogc
 from pogc.report.analysis import PROVEN, analyse
+from pogc.signals import Signal
 
 RC_SOURCE = """model rc_source "a capacitor charged through the source's resistance"
 param R_s: positive = 2 [Ohm] "source resistance"
@@ -49,6 +50,18 @@ block b: static(R = R_2)
 block c: static(G = G_3)
 block v: dynamic(C, state = across)
 chain { V -> (1) a (2) b (3) c (4) v (5) <- 0 }
+"""
+
+
+# a current source with its shunt conductance (a static that receives a through variable and sends the
+# voltage across it, e = (I - i) / G_n) driving an inductive load
+NORTON = """model norton "a Norton current source and its shunt conductance, driving an inductor"
+param G_n: positive = 4 "shunt conductance"
+param L: positive = 0.5 "load inductance"
+input I: through = 2 "source current"
+block shunt: static(G = G_n)
+block i: dynamic(L, state = through) "load current"
+chain { I -> (1) shunt (2) i (3) <- 0 }
 """
 
 
@@ -97,7 +110,17 @@ def test_a_ladder_eliminated_through_series_and_shunt_statics():
     assert C not in model.D.free_symbols
 
 
-@pytest.mark.parametrize("text", [RC_SOURCE, VALVES, LADDER], ids=["rc_source", "valves", "ladder"])
+def test_a_norton_source_sees_the_voltage_across_its_shunt():
+    model = pogc.compile_source(NORTON, "norton.pog")
+    s = symbols(model)
+    current, i, G_n, L = s["I"], s["i"], s["G_n"], s["L"]
+    assert sp.simplify(model.y[0] - (current - i) / G_n) == 0  # the voltage across the source
+    assert sp.simplify(model.A[0, 0] * i + model.B[0, 0] * current - (current - i) / G_n) == 0
+    assert model.L[0, 0] == L and sp.simplify(model.dissipated - (current - i) ** 2 / G_n) == 0
+    assert analyse(model).passivity.verdict == PROVEN
+
+
+@pytest.mark.parametrize("text", [RC_SOURCE, VALVES, LADDER, NORTON], ids=["rc_source", "valves", "ladder", "norton"])
 @pytest.mark.parametrize("target", ["python", "c"])
 def test_the_midpoint_books_close_with_the_feedthrough(text, target):
     if target == "c" and shutil.which("cc") is None:
@@ -167,3 +190,19 @@ chain {{ V -> (1) i (2) load (3) <- 0 }}
     s = symbols(model)
     assert sp.simplify(model.A[0, 0] + s["R_L"]) == 0 and model.L[0, 0] == s["L"]
     assert sp.simplify(model.dissipated - s["R_L"] * s["i"] ** 2) == 0
+
+
+@pytest.mark.parametrize("path", ["models/rlc.pog", "models/msd.pog", "models/dc_motor.pog", "models/drivetrain.pog",
+                                  "models/engine.pog", "tests/models/bridge.pog"])
+def test_the_midpoint_books_close_for_every_model(path):
+    # the engine with ambient pressure as the zero of pressure: the same dynamics, whose stored energy is
+    # then not 1e10 against swings a double cannot resolve (see tests/test_simulators.py)
+    model = pogc.load(path, **({"P_a": 0} if "engine" in path else {}))
+    signals = {model.inputs[0]: Signal((0.0, 0.01, 0.01), (0.0, 0.0, 1.0))} if "engine" not in path else {}
+    run = pogc.simulate(model, "python", 0.05, 1e-4, "midpoint", signals)
+    energy, w_in, w_diss = (run.column(n) for n in ("E", "W_in", "W_diss"))
+    moved = max(np.ptp(energy), np.max(np.abs(w_in)), np.max(np.abs(w_diss)))
+    assert moved > 0
+    # 1e-10 of the energy moved, above the rounding of E itself (the engine's shaft holds 1.6e4 and moves 3e-4)
+    allowed = 1e-10 * moved + 1e-12 * np.max(np.abs(energy))
+    assert np.max(np.abs(energy - energy[0] - w_in + w_diss)) <= allowed
