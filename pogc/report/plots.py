@@ -117,29 +117,33 @@ def report_figures(report: Report) -> list[tuple[str, str]]:
         text = buffer.getvalue()
         figures.append((title, text[text.index("<svg"):]))
 
+    # the change, not the level: a store holding 1e10 (a volume at ambient pressure) would flatten the
+    # others, and a stacked plot would hide how each one moves
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    axis.stackplot(t, *[values for _, values in simulation.stored], labels=[n for n, _ in simulation.stored])
-    axis.set(xlabel="time [s]", ylabel="stored energy", title="stored energy by block (stacked)")
-    axis.legend(fontsize="small", ncols=4, loc="lower right")
+    for name, values in simulation.stored:
+        axis.plot(t, values - values[0], label=name)
+    axis.set(xlabel="time [s]", ylabel="E(t) − E(0) [J in SI units]", title="change of stored energy by block")
+    axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     finish(figure, "Stored energy by block")
 
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
     for name, values in simulation.dissipated:
         axis.plot(t, values, label=name)
-    axis.set(xlabel="time [s]", ylabel="energy", title="energy dissipated by element")
-    axis.legend(fontsize="small", ncols=4)
+    axis.set(xlabel="time [s]", ylabel="energy [J in SI units]", title="energy dissipated by element")
+    axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     finish(figure, "Dissipated energy by element")
 
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
     for name, values in simulation.section_power:
         axis.plot(t, values, label=f"({name})", linewidth=0.8)
-    axis.set(xlabel="time [s]", ylabel="power", title="power through each section")
-    axis.legend(fontsize="x-small", ncols=7)
+    axis.set(xlabel="time [s]", ylabel="power [W in SI units]", title="power through each section")
+    axis.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0,
+                ncols=2 if len(simulation.section_power) > 10 else 1)
     finish(figure, "Power per section")
 
     figure, axis = plt.subplots(figsize=(8, 2.6), layout="constrained")
     axis.plot(t, simulation.residual, color="black", linewidth=0.8)
-    axis.set(xlabel="time [s]", ylabel="ΔE − supplied + dissipated",
+    axis.set(xlabel="time [s]", ylabel="ΔE − supplied + dissipated [J]",
              title=f"energy balance residual ({simulation.method})")
     finish(figure, "Balance residual")
     return figures
