@@ -206,3 +206,11 @@ def test_the_midpoint_books_close_for_every_model(path):
     # 1e-10 of the energy moved, above the rounding of E itself (the engine's shaft holds 1.6e4 and moves 3e-4)
     allowed = 1e-10 * moved + 1e-12 * np.max(np.abs(energy))
     assert np.max(np.abs(energy - energy[0] - w_in + w_diss)) <= allowed
+
+
+def test_the_report_prints_an_eliminated_term_as_one_fraction():
+    from pogc.report.view import render_report
+
+    text = render_report(analyse(pogc.compile_source(LADDER, "ladder.pog")), "text", "pogc report ladder")
+    assert "Δ1 = G_1*R_2 + G_3*R_2 + 1" in text
+    assert "R_2*(G_1*V + G_3*v)**2/Δ1**2" in text  # the shunt's dissipation: its voltage squared over R_2

@@ -143,11 +143,22 @@ def _shared_denominators(report: Report, style: str) -> dict[sp.Expr, sp.Symbol]
     return {base: sp.Symbol(template.format(k=k), positive=True) for k, base in enumerate(found, 1)}
 
 
+def _readable_form(expression: sp.Expr) -> sp.Expr:
+    """One fraction for each sum, inside powers and at the top, with the named denominators as symbols.
+
+    A ladder's shunt term comes out as `R_2*(G_1*V + G_3*v)**2/Δ1**2` instead of
+    a sum of four fractions squared.  Only for printing: the report's
+    identities are checked on the forms as derived.
+    """
+    expression = expression.replace(lambda e: e.is_Pow and e.base.is_Add, lambda e: sp.Pow(sp.cancel(e.base), e.exp))
+    return sp.cancel(expression) if expression.is_Add else expression
+
+
 def view(report: Report, style: str) -> dict[str, Any]:
     model = report.model
     units = {b.name: b.unit for b in model.blocks}
     named = _shared_denominators(report, style)
-    e = lambda expr: _expr(sp.sympify(expr).xreplace(named) if named else expr, style)
+    e = lambda expr: _expr(_readable_form(sp.sympify(expr).xreplace(named)) if named else expr, style)
     data: dict[str, Any] = {
         "name": model.name, "doc": model.doc, "file": model.file,
         "states": ", ".join(model.states), "inputs": ", ".join(model.inputs),
