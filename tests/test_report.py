@@ -214,3 +214,11 @@ def test_a_shared_denominator_is_named_once_and_the_terms_shrink():
     assert text.count("Δ1") > 10 and len(text) < 100_000  # 240 kB when every term spelled it out
     math, rest = _rendered_outside_math(render_report(report, "md", "pogc report bridge"))
     assert any(m.startswith("\\begin{aligned}\\Delta_{1}") for m in math)
+
+
+def test_coinciding_traces_are_drawn_once_with_both_names():
+    from pogc.report.plots import _merged
+
+    t = np.linspace(0, 1, 50)
+    merged = _merged([("(3)", np.sin(t)), ("(4)", np.sin(t)), ("(5)", np.cos(t))])
+    assert [name for name, _ in merged] == ["(3) = (4)", "(5)"]

@@ -6,7 +6,7 @@ matplotlib is imported only when a plot is drawn.
 from __future__ import annotations
 
 import io
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ..simulation import Trajectory
@@ -37,17 +37,21 @@ def _columns_for(group: str, trajectory: Trajectory) -> list[str]:
     return [c for c in trajectory.columns if c.startswith(group + "[")]
 
 
-def _distinct_traces(trajectory: Trajectory, columns: list[str]) -> list[tuple[str, object]]:
-    """The columns to draw, those that coincide drawn once and labelled together (`P_c[0] = P_c[2]`).
+def _distinct_traces(trajectory: Trajectory, columns: list[str]) -> list[tuple[str, Any]]:
+    """The columns to draw, those that coincide drawn once and labelled together (`P_c[0] = P_c[2]`)."""
+    return _merged([(column, trajectory.column(column)) for column in columns])
+
+
+def _merged(series) -> list[tuple[str, Any]]:
+    """(label, values) pairs, those that coincide drawn once and labelled together.
 
     Two traces exactly on top of each other would otherwise look like one, with
     nothing to say where the other went (the engine's cylinders 0 and 2).
     """
     import numpy as np
 
-    traces: list[tuple[list[str], object]] = []
-    for column in columns:
-        values = trajectory.column(column)
+    traces: list[tuple[list[str], Any]] = []
+    for column, values in series:
         scale = max(float(np.ptp(values)), 1e-300)
         for names, drawn in traces:
             if np.max(np.abs(values - drawn)) <= 1e-9 * scale:
@@ -120,22 +124,22 @@ def report_figures(report: Report) -> list[tuple[str, str]]:
     # the change, not the level: a store holding 1e10 (a volume at ambient pressure) would flatten the
     # others, and a stacked plot would hide how each one moves
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    for name, values in simulation.stored:
-        axis.plot(t, values - values[0], label=name)
+    for name, values in _merged([(name, values - values[0]) for name, values in simulation.stored]):
+        axis.plot(t, values, label=name)
     axis.set(xlabel="time [s]", ylabel="E(t) − E(0) [J in SI units]", title="change of stored energy by block")
     axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     finish(figure, "Stored energy by block")
 
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    for name, values in simulation.dissipated:
+    for name, values in _merged(simulation.dissipated):
         axis.plot(t, values, label=name)
     axis.set(xlabel="time [s]", ylabel="energy [J in SI units]", title="energy dissipated by element")
     axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     finish(figure, "Dissipated energy by element")
 
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    for name, values in simulation.section_power:
-        axis.plot(t, values, label=f"({name})", linewidth=0.8)
+    for name, values in _merged([(f"({label})", values) for label, values in simulation.section_power]):
+        axis.plot(t, values, label=name, linewidth=0.8)
     axis.set(xlabel="time [s]", ylabel="power [W in SI units]", title="power through each section")
     axis.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0,
                 ncols=2 if len(simulation.section_power) > 10 else 1)
