@@ -5,7 +5,8 @@
 For the bridge of static blocks (tests/models/bridge.pog) and an RC ladder of
 200 states: the time to compile (parse → derive, the baseline), the time of
 `pogc.analyse` (the report's structure: books, identities, passivity, modes),
-and their ratio.  For the bridge, also the check the report used before —
+their ratio, and the size of the text report (how readable its terms are,
+in one number).  For the bridge, also the check the report used before —
 `cancel(expand(element terms - dissipated))` — stopped after `--old-limit`
 seconds if it has not finished.
 """
@@ -46,15 +47,18 @@ def main() -> None:
 
     cases = {"bridge (tests/models/bridge.pog)": (ROOT / "tests/models/bridge.pog").read_text(),
              "RC ladder, 200 states": rc_ladder(200)}
-    print(f"{'model':34s} {'compile s':>10s} {'analyse s':>10s} {'analyse / compile':>18s}")
+    from pogc.report.view import render_report
+
+    print(f"{'model':34s} {'compile s':>10s} {'analyse s':>10s} {'analyse / compile':>18s} {'text report kB':>15s}")
     for name, text in cases.items():
         start = time.perf_counter()
         model = pogc.compile_source(text, "bench.pog")
         compiled = time.perf_counter() - start
         start = time.perf_counter()
-        pogc.analyse(model)
+        report = pogc.analyse(model)
         analysed = time.perf_counter() - start
-        print(f"{name:34s} {compiled:10.2f} {analysed:10.2f} {analysed / compiled:18.2f}")
+        size = len(render_report(report, "text", "pogc report").encode()) / 1000
+        print(f"{name:34s} {compiled:10.2f} {analysed:10.2f} {analysed / compiled:18.2f} {size:15.0f}")
     done = multiprocessing.Value("d", -1.0)
     process = multiprocessing.Process(target=_old_check, args=(str(ROOT / "tests/models/bridge.pog"), done))
     process.start()

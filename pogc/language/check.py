@@ -168,6 +168,7 @@ class _Checker(Names, Values, Blocks):
 
     def check_inputs(self, scope: Scope) -> list[Input]:
         inputs = []
+        params = self.param_symbols()  # what an input's default may be made of, besides numbers
         for name in self.order:
             decl = self.decls[name]
             if not isinstance(decl, ast.InputDecl) or name not in self.symbols:  # (past the limit: reported)
@@ -192,7 +193,6 @@ class _Checker(Names, Values, Blocks):
                                     hints=["values are finite numbers such as `6`, `0.25` or `4.5e-4`"])
             elif decl.value is not None:
                 found = self.expression(decl.value, scope)
-                params = self.param_symbols()
                 if found is not None and not found.free_symbols <= params:
                     others = sorted(str(s) for s in found.free_symbols - params)
                     self.sink.error("P204", f"the default of input `{name}` uses `{others[0]}`", decl.value.span,

@@ -191,8 +191,6 @@ def value_depth(value) -> int:
 def _bounded(value, node: ast.Expr, limits: Limits):
     """The value, if its exact numbers fit the limit on their size and it nests no deeper than allowed."""
     numbers = value.atoms(sp.Rational) if isinstance(value, (sp.Basic, sp.MatrixBase)) else ()
-    if isinstance(value, sp.Rational):
-        numbers = {value}
     for number in numbers:
         bits = max(abs(int(number.p)).bit_length(), int(number.q).bit_length())
         if bits > limits.number_bits:
@@ -262,9 +260,7 @@ def _binary(node: ast.Binary, left, right, limits: Limits):
     if op == "*":
         if is_matrix(left) and is_matrix(right) and left.shape[1] != right.shape[0]:
             raise _shape_error(node, left, right, "multiply")
-        work = left.shape[0] * left.shape[1] * (right.shape[1] if is_matrix(right) else 1) if is_matrix(left) \
-            else (right.shape[0] * right.shape[1] if is_matrix(right) else 1)
-        _check_entries(work, node.span, limits, "this product takes")
+        _check_entries(_multiplications(left, right), node.span, limits, "this product takes")
         return normalise(left * right)
     if op == "/":
         if is_matrix(right):
@@ -282,6 +278,13 @@ def _binary(node: ast.Binary, left, right, limits: Limits):
         _check_power(node, left, right, limits)
         return left ** right
     raise TypeError(op)
+
+
+def _multiplications(left, right) -> int:
+    """How many scalar multiplications `left * right` takes (m k n for matrices, the entries for a scaling)."""
+    rows, inner = shape_of(left)
+    return rows * inner * shape_of(right)[1] if is_matrix(left) and is_matrix(right) else \
+        max(rows * inner, shape_of(right)[0] * shape_of(right)[1])
 
 
 def _check_power(node: ast.Binary, base, exponent, limits: Limits) -> None:
