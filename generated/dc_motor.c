@@ -125,10 +125,10 @@ void dc_motor_outputs(double t, const double *z, const double *u, const dc_motor
 
 void dc_motor_power(double t, const double *z, const double *u, const dc_motor_params *p, double *power)
 {
-    const double _c0 = pow(z[1], 2);
-    const double _c1 = pow(z[0], 2);
-    power[0] = (1.0/2.0)*_c0*p->J + (1.0/2.0)*_c1*p->L_a;
-    power[1] = _c0*p->b + _c1*p->R_a;
+    const double _c0 = pow(z[0], 2);
+    const double _c1 = pow(z[1], 2);
+    power[0] = (1.0/2.0)*_c0*p->L_a + (1.0/2.0)*_c1*p->J;
+    power[1] = _c0*p->R_a + _c1*p->b;
     power[2] = u[0]*z[0] - u[1]*z[1];
     (void)t; (void)z; (void)u; (void)p;
 }

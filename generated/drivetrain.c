@@ -139,8 +139,8 @@ void drivetrain_power(double t, const double *z, const double *u, const drivetra
 {
     const double _c0 = pow(z[0], 2);
     const double _c1 = pow(z[2], 2);
-    power[0] = (1.0/2.0)*_c0*p->J_1 + (1.0/2.0)*_c1*p->J_2 + (1.0/2.0)*pow(z[1], 2)/p->k_s;
-    power[1] = -_c0*(-p->b_1 - p->d_s) - _c1*(-p->b_2 - p->d_s) - 2*p->d_s*z[0]*z[2];
+    power[0] = (1.0/2.0)*_c0*p->J_1 + (1.0/2.0)*pow(z[1], 2)/p->k_s + (1.0/2.0)*_c1*p->J_2;
+    power[1] = -_c0*(-p->b_1 - p->d_s) - 2*p->d_s*z[0]*z[2] - _c1*(-p->b_2 - p->d_s);
     power[2] = u[0]*z[0] - u[1]*z[2];
     (void)t; (void)z; (void)u; (void)p;
 }

@@ -183,7 +183,7 @@ def power(t, z, u, p):
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = z[0]**2
     _c1 = z[2]**2
-    return numpy.array(numpy.broadcast_arrays((1/2)*_c0*p[0] + (1/2)*_c1*p[4] + (1/2)*z[1]**2/p[2], -_c0*(-p[1] - p[3]) - _c1*(-p[3] - p[5]) - 2*p[3]*z[0]*z[2], u[0]*z[0] - u[1]*z[2]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays((1/2)*_c0*p[0] + (1/2)*z[1]**2/p[2] + (1/2)*_c1*p[4], -_c0*(-p[1] - p[3]) - 2*p[3]*z[0]*z[2] - _c1*(-p[3] - p[5]), u[0]*z[0] - u[1]*z[2]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------

@@ -306,21 +306,21 @@ void engine_outputs(double t, const double *z, const double *u, const engine_par
 
 void engine_power(double t, const double *z, const double *u, const engine_params *p, double *power)
 {
-    const double _c0 = (1.0/2.0)*p->C_c;
-    const double _c1 = pow(z[0], 2);
-    const double _c2 = pow(z[15], 2);
-    const double _c3 = pow(z[10], 2);
-    const double _c4 = (1.0/2.0)*p->L_e;
-    const double _c5 = pow(z[11], 2);
-    const double _c6 = pow(z[12], 2);
-    const double _c7 = pow(z[13], 2);
-    const double _c8 = pow(z[2], 2);
-    const double _c9 = (1.0/2.0)*p->L_i;
-    const double _c10 = pow(z[3], 2);
-    const double _c11 = pow(z[4], 2);
-    const double _c12 = pow(z[5], 2);
-    power[0] = _c0*pow(z[6], 2) + _c0*pow(z[7], 2) + _c0*pow(z[8], 2) + _c0*pow(z[9], 2) + (1.0/2.0)*_c1*p->L_1 + _c10*_c9 + _c11*_c9 + _c12*_c9 + (1.0/2.0)*_c2*p->L_2 + _c3*_c4 + _c4*_c5 + _c4*_c6 + _c4*_c7 + _c8*_c9 + (1.0/2.0)*p->C_e*pow(z[14], 2) + (1.0/2.0)*p->C_i*pow(z[1], 2) + (1.0/2.0)*p->J_m*pow(z[16], 2);
-    power[1] = -_c1*(-p->R_f - p->R_t) + _c10*p->R_i + _c11*p->R_i + _c12*p->R_i + _c2*p->R_m + _c3*p->R_e + _c5*p->R_e + _c6*p->R_e + _c7*p->R_e + _c8*p->R_i;
+    const double _c0 = pow(z[0], 2);
+    const double _c1 = pow(z[2], 2);
+    const double _c2 = (1.0/2.0)*p->L_i;
+    const double _c3 = pow(z[3], 2);
+    const double _c4 = pow(z[4], 2);
+    const double _c5 = pow(z[5], 2);
+    const double _c6 = (1.0/2.0)*p->C_c;
+    const double _c7 = pow(z[10], 2);
+    const double _c8 = (1.0/2.0)*p->L_e;
+    const double _c9 = pow(z[11], 2);
+    const double _c10 = pow(z[12], 2);
+    const double _c11 = pow(z[13], 2);
+    const double _c12 = pow(z[15], 2);
+    power[0] = (1.0/2.0)*_c0*p->L_1 + (1.0/2.0)*p->C_i*pow(z[1], 2) + _c1*_c2 + _c2*_c3 + _c2*_c4 + _c2*_c5 + _c6*pow(z[6], 2) + _c6*pow(z[7], 2) + _c6*pow(z[8], 2) + _c6*pow(z[9], 2) + _c7*_c8 + _c8*_c9 + _c10*_c8 + _c11*_c8 + (1.0/2.0)*p->C_e*pow(z[14], 2) + (1.0/2.0)*_c12*p->L_2 + (1.0/2.0)*p->J_m*pow(z[16], 2);
+    power[1] = -_c0*(-p->R_f - p->R_t) + _c1*p->R_i + _c3*p->R_i + _c4*p->R_i + _c5*p->R_i + _c7*p->R_e + _c9*p->R_e + _c10*p->R_e + _c11*p->R_e + _c12*p->R_m;
     power[2] = u[0]*(z[0] - z[15]) - u[1]*z[16];
     (void)t; (void)z; (void)u; (void)p;
 }

@@ -14,6 +14,9 @@ from .language.checked import Block, CheckedModel, Input, Output, Param
 from .language.derive import SectionSignals, StateBlock, StateSpace, source_coefficients
 from .language.expressions import TIME, UserFunction, Value
 from .language.lower import Element, Graph, Section
+from .language.sparse import Sparse
+
+_MATRICES = frozenset({"L", "A", "B", "A_s", "A_w", "C", "D", "D_s", "D_w"})
 
 
 @dataclass(frozen=True)
@@ -163,23 +166,23 @@ class Model:
 
     @property
     def L(self) -> sp.ImmutableSparseMatrix:
-        return self.space.L
+        return self.space.L.matrix
 
     @property
     def A(self) -> sp.ImmutableSparseMatrix:
-        return self.space.A
+        return self.space.A.matrix
 
     @property
     def B(self) -> sp.ImmutableSparseMatrix:
-        return self.space.B
+        return self.space.B.matrix
 
     @property
     def A_s(self) -> sp.ImmutableSparseMatrix:
-        return self.space.A_s
+        return self.space.A_s.matrix
 
     @property
     def A_w(self) -> sp.ImmutableSparseMatrix:
-        return self.space.A_w
+        return self.space.A_w.matrix
 
     @property
     def energy(self) -> sp.Expr:
@@ -199,24 +202,51 @@ class Model:
     @property
     def C(self) -> sp.ImmutableSparseMatrix:
         """The output matrix: B' unless a static block touches a source."""
-        return self.space.C
+        return self.space.C.matrix
 
     @property
     def D(self) -> sp.ImmutableSparseMatrix:
         """The feedthrough of y = C x + D u (zero unless a static block touches a source)."""
-        return self.space.D
+        return self.space.D.matrix
 
     @property
     def D_s(self) -> sp.ImmutableSparseMatrix:
-        return self.space.D_s
+        return self.space.D_s.matrix
 
     @property
     def D_w(self) -> sp.ImmutableSparseMatrix:
-        return self.space.D_w
+        return self.space.D_w.matrix
+
+    def sparse(self, name: str) -> Sparse:
+        """One of L, A, B, A_s, A_w, C, D, D_s, D_w as its nonzero entries (what printers should walk)."""
+        if name not in _MATRICES:
+            raise KeyError(name)
+        return getattr(self.space, name)
 
     @property
     def has_feedthrough(self) -> bool:
-        return self.space.feedthrough != 0
+        return bool(self.space.feedthrough_terms)
+
+    # the same sums term by term, in the order of the states, for printing (see `printers.sum_text`)
+    @property
+    def energy_terms(self) -> tuple[sp.Expr, ...]:
+        return self.space.energy_terms
+
+    @property
+    def dissipation_terms(self) -> tuple[sp.Expr, ...]:
+        return self.space.dissipation_terms
+
+    @property
+    def dissipated_terms(self) -> tuple[sp.Expr, ...]:
+        return self.space.dissipated_terms
+
+    @property
+    def supplied_terms(self) -> tuple[sp.Expr, ...]:
+        return self.space.supplied_terms
+
+    @property
+    def feedthrough_terms(self) -> tuple[sp.Expr, ...]:
+        return self.space.feedthrough_terms
 
     @property
     def supplied(self) -> sp.Expr:

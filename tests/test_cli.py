@@ -41,7 +41,9 @@ def test_json_matrices_parse_back_with_sympy(capsys):
     model = pogc.load(ROOT / "models/engine.pog")
     names = {**model.symbols, **{name: f.symbol for name, f in model.functions.items()}}
     for key in ("L", "A", "B", "A_s", "A_w"):
-        parsed = sp.Matrix([[sp.sympify(entry, locals=names) for entry in row] for row in data[key]])
+        rows, cols = data[key]["shape"]
+        parsed = sp.Matrix(sp.SparseMatrix(rows, cols, {(i, j): sp.sympify(entry, locals=names)
+                                                        for i, j, entry in data[key]["entries"]}))
         expected = sp.Matrix(getattr(model, key))
         assert (parsed - expected).applyfunc(sp.expand) == sp.zeros(*expected.shape), key
 

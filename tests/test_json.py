@@ -1,6 +1,6 @@
 """`pogc derive --format json` reads back into exactly the model's matrices, whatever the names are called.
 
-The JSON carries a symbol table; `read_expression(text, table)` — `parse_expr`
+The JSON carries a symbol table; `read_expression, read_matrix(text, table)` — `parse_expr`
 with the table as its local names, documented in docs/simulators.md — gives
 back the model's own symbols, so sympy's `I`, `E`, `N`, `S`, `gamma` ... are
 never taken for the model's, nor the model's for them.
@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 
 import pogc
-from pogc.targets.state_space import read_expression, to_json
+from pogc.targets.state_space import read_expression, read_matrix, to_json
 
 # names sympy's parser knows as something else: numbers, constants, functions, classes
 CLASHING = ["I", "E", "N", "Q", "S", "O", "gamma", "beta", "zeta", "Symbol", "Function", "Integer", "Rational",
@@ -40,7 +40,7 @@ def same(parsed, original) -> bool:
 
 def read_back(model, key):
     data = json.loads(to_json(model))
-    return sp.Matrix([[read_expression(e, data["symbols"]) for e in row] for row in data[key]]), data
+    return sp.Matrix(read_matrix(data[key], data["symbols"])), data
 
 
 @pytest.mark.parametrize("name", CLASHING)

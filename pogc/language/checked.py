@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from types import MappingProxyType
 
 import sympy as sp
@@ -77,7 +78,11 @@ class Block:
     span: Span
 
     def arg(self, name: str) -> Arg | None:
-        return dict(self.args).get(name)
+        return self._args_by_name.get(name)
+
+    @cached_property
+    def _args_by_name(self) -> dict[str, Arg]:
+        return dict(self.args)
 
     def values(self) -> dict[str, Value]:
         """The arguments' values by name, for the facts in `pogc.kinds`."""

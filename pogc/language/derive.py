@@ -10,7 +10,9 @@ arithmetic on sparse entries; no whole-matrix `simplify`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import sympy as sp
@@ -22,6 +24,7 @@ from .checked import Block, CheckedModel
 from .diagnostics import DiagnosticSink, Span
 from .expressions import TIME, is_matrix
 from .lower import Element, Graph
+from .sparse import Sparse
 
 Key = tuple[str, str]  # ("x", block) | ("u", input) | ("y", static block)
 Form = dict[Key, sp.ImmutableMatrix]
@@ -57,49 +60,73 @@ class StateSpace:
     states: tuple[sp.Symbol, ...]
     inputs: tuple[sp.Symbol, ...]
     blocks: tuple[StateBlock, ...]
-    L: sp.ImmutableSparseMatrix
-    A: sp.ImmutableSparseMatrix
-    B: sp.ImmutableSparseMatrix
-    A_s: sp.ImmutableSparseMatrix
-    A_w: sp.ImmutableSparseMatrix
-    energy: sp.Expr
-    dissipation: sp.Expr  # x' A_s x (the storage side: dE/dt = x' A_s x + x' B u)
+    L: Sparse
+    A: Sparse
+    B: Sparse
+    A_s: Sparse
+    A_w: Sparse
+    energy_terms: tuple[sp.Expr, ...]  # 1/2 x' L x term by term, in the order of the states
+    dissipation_terms: tuple[sp.Expr, ...]  # x' A_s x (the storage side: dE/dt = x' A_s x + x' B u), likewise
     y: sp.ImmutableMatrix  # what each source sees: y = C x + D u
-    C: sp.ImmutableSparseMatrix  # B' unless a static block touches a source
-    D: sp.ImmutableSparseMatrix  # the feedthrough, D = D_s + D_w
-    D_s: sp.ImmutableSparseMatrix
-    D_w: sp.ImmutableSparseMatrix
+    C: Sparse  # B' unless a static block touches a source
+    D: Sparse  # the feedthrough, D = D_s + D_w
+    D_s: Sparse
+    D_w: Sparse
     kinematic: tuple[tuple[sp.Symbol, sp.Expr], ...]
     initial: tuple[sp.Expr, ...]
     kinematic_initial: tuple[sp.Expr, ...]
     sections: tuple[SectionSignals, ...]
     static_outputs: tuple[tuple[str, sp.ImmutableMatrix], ...]
 
-    @property
-    def supplied(self) -> sp.Expr:
-        """Power the sources deliver: u' y."""
-        return sp.Add(*[a * b for a, b in zip(self.inputs, self.y)])
+    # The quadratic forms are kept as terms in the order of the states so that printers can write a
+    # sum of 10 000 terms as it is, without sympy's term ordering (quadratic in the number of symbols).
+    @cached_property
+    def energy(self) -> sp.Expr:
+        return sp.Add(*self.energy_terms)
 
-    @property
-    def feedthrough(self) -> sp.Expr:
+    @cached_property
+    def dissipation(self) -> sp.Expr:
+        return sp.Add(*self.dissipation_terms)
+
+    @cached_property
+    def supplied_terms(self) -> tuple[sp.Expr, ...]:
+        """Power the sources deliver, u' y, one term per input entry."""
+        return tuple(a * b for a, b in zip(self.inputs, self.y))
+
+    @cached_property
+    def supplied(self) -> sp.Expr:
+        return sp.Add(*self.supplied_terms)
+
+    @cached_property
+    def feedthrough_terms(self) -> tuple[sp.Expr, ...]:
         """u' (C - B') x + u' D_s u: what the sources deliver beyond x' B u, all of it dissipated at once.
 
-        Zero unless a static block touches a source; then the books are
+        Empty unless a static block touches a source; then the books are
         u' y = dE/dt + P_d with P_d = -x' A_s x + feedthrough.
         """
         x, u = list(self.states), list(self.inputs)
-        if not u or (not self.D.nnz() and self.C == self.B.T):
-            return sp.Integer(0)
+        if not u or (not self.D.nnz() and self.C.same_as(self.B.T)):
+            return ()
         # term by term over the nonzero entries, unexpanded: after an elimination through static
         # blocks the entries are rational functions, and expanding their products can take minutes
-        cross = [value * u[i] * x[j] for (i, j), value in (self.C - self.B.T).todok().items()]
-        direct = [value * u[i] * u[j] for (i, j), value in self.D_s.todok().items()]
-        return sp.Add(*cross, *direct)
+        B_T = self.B.T
+        cross = [(self.C.get(i, j) - B_T.get(i, j)) * u[i] * x[j]
+                 for (i, j) in sorted(set(self.C.entries) | set(B_T.entries))]
+        direct = [value * u[i] * u[j] for i, j, value in self.D_s]
+        return tuple(term for term in cross + direct if term != 0)
 
-    @property
-    def dissipated(self) -> sp.Expr:
+    @cached_property
+    def feedthrough(self) -> sp.Expr:
+        return sp.Add(*self.feedthrough_terms)
+
+    @cached_property
+    def dissipated_terms(self) -> tuple[sp.Expr, ...]:
         """All the power dissipated: -x' A_s x plus the feedthrough's share."""
-        return -self.dissipation + self.feedthrough
+        return tuple(-term for term in self.dissipation_terms) + self.feedthrough_terms
+
+    @cached_property
+    def dissipated(self) -> sp.Expr:
+        return sp.Add(*self.dissipated_terms)
 
 
 class _AlgebraicLoop(Exception):
@@ -285,7 +312,7 @@ class _Deriver:
     def check_energy_coefficient(self, block: Block, matrix: sp.MatrixBase, defaults) -> None:
         argument = block.arg("L")
         # where every simulation starts: the defaults, t = 0 and the initial state
-        numeric = matrix.xreplace(self.starting_point()).xreplace(defaults)
+        numeric = matrix.xreplace(self.starting_point).xreplace(defaults)
         if numeric.free_symbols:
             return
         values = np.array(numeric.evalf(), dtype=float)
@@ -298,6 +325,7 @@ class _Deriver:
                             ["an energy coefficient (inductance, capacity, mass, inertia) is positive: "
                              "check the sign and the parameter's value"])
 
+    @cached_property
     def starting_point(self) -> dict:
         """t = 0 and every state at its initial value (which may use parameters)."""
         point: dict = {TIME: sp.Integer(0)}
@@ -390,15 +418,17 @@ class _Deriver:
 
         states = tuple(s for b in blocks for s in model.block(b.name).symbols)
         inputs = tuple(s for i in model.inputs for s in i.symbols)
-        L = _sparse(n_states, n_states, l_entries)
-        A = _sparse(n_states, n_states, a_entries)
-        B = _sparse(n_states, m, b_entries)
+        L = Sparse.of(n_states, n_states, l_entries)
+        A = Sparse.of(n_states, n_states, a_entries)
+        B = Sparse.of(n_states, m, b_entries)
         A_s, A_w = _split(n_states, a_entries)
-        energy = HALF * _quadratic(l_entries, states)
-        dissipation = _quadratic(dict(A_s.todok()), states)
+        energy_terms = _quadratic_terms(l_entries, states, HALF)
+        dissipation_terms = _quadratic_terms(A_s.entries, states)
         C, D = self.outputs(blocks, statics, state_offsets, input_offsets, n_states, m)
-        D_s, D_w = _split(m, dict(D.todok()))
-        y = sp.ImmutableMatrix(C * sp.Matrix(states) + D * sp.Matrix(inputs)) if m else sp.ImmutableMatrix.zeros(0, 1)
+        D_s, D_w = _split(m, D.entries)
+        y = sp.ImmutableMatrix(m, 1, [sp.Add(*[value * states[j] for j, value in c_row],
+                                             *[value * inputs[j] for j, value in d_row])
+                                      for c_row, d_row in zip(C.by_row, D.by_row)])
         kinematic: list[tuple[sp.Symbol, sp.Expr]] = []
         kinematic_initial: list[sp.Expr] = []
         for block in model.blocks:
@@ -421,11 +451,12 @@ class _Deriver:
                                               input_offsets) for section in self.graph.sections)
         static_outputs = tuple((name, self.to_vector(form, states, inputs, state_offsets, input_offsets,
                                                      model.block(name).dim)) for name, form in statics.items())
-        return StateSpace(states, inputs, tuple(blocks), L, A, B, A_s, A_w, energy, dissipation, y, C, D, D_s, D_w,
+        return StateSpace(states, inputs, tuple(blocks), L, A, B, A_s, A_w, energy_terms, dissipation_terms,
+                          y, C, D, D_s, D_w,
                           tuple(kinematic), tuple(initial), tuple(kinematic_initial), sections, static_outputs)
 
     def outputs(self, blocks: list[StateBlock], statics: dict[str, Form], state_offsets, input_offsets,
-                n_states: int, m: int) -> tuple[sp.ImmutableSparseMatrix, sp.ImmutableSparseMatrix]:
+                n_states: int, m: int) -> tuple[Sparse, Sparse]:
         """C and D of y = C x + D u: the signal each source sees, times its sign, so that u' y is its power.
 
         A source on the left end of a chain sees the lower signal of its
@@ -457,7 +488,7 @@ class _Deriver:
                         if coefficient[i, j] != 0:
                             where = (row0 + i, col0 + j)
                             target[where] = target.get(where, sp.Integer(0)) + coefficient[i, j]
-        return _sparse(m, n_states, c_entries), _sparse(m, m, d_entries)
+        return Sparse.of(m, n_states, c_entries), Sparse.of(m, m, d_entries)
 
     def to_vector(self, form: Form, states, inputs, state_offsets, input_offsets, dim: int) -> sp.ImmutableMatrix:
         vector = sp.zeros(dim, 1)
@@ -496,11 +527,7 @@ class _Singular(Exception):
         self.argument = argument
 
 
-def _sparse(rows: int, cols: int, entries: dict) -> sp.ImmutableSparseMatrix:
-    return sp.ImmutableSparseMatrix(rows, cols, {k: v for k, v in entries.items() if v != 0})
-
-
-def _split(n: int, entries: dict) -> tuple[sp.ImmutableSparseMatrix, sp.ImmutableSparseMatrix]:
+def _split(n: int, entries) -> tuple[Sparse, Sparse]:
     """A_s = (A + A')/2 and A_w = (A - A')/2, entry by entry, exactly."""
     symmetric, skew = {}, {}
     for (i, j) in set(entries) | {(j, i) for (i, j) in entries}:
@@ -514,11 +541,28 @@ def _split(n: int, entries: dict) -> tuple[sp.ImmutableSparseMatrix, sp.Immutabl
             symmetric[(i, j)] = s
         if w != 0:
             skew[(i, j)] = w
-    return _sparse(n, n, symmetric), _sparse(n, n, skew)
+    return Sparse.of(n, n, symmetric), Sparse.of(n, n, skew)
 
 
-def _quadratic(entries: dict, states) -> sp.Expr:
-    return sp.Add(*[value * states[i] * states[j] for (i, j), value in sorted(entries.items())])
+ONE = sp.Integer(1)
+
+
+def _quadratic_terms(entries: Mapping, states, scale: sp.Expr = ONE) -> tuple[sp.Expr, ...]:
+    """scale x' M x as its terms, one per pair {i, j} in the order of the states.
+
+    The entries (i, j) and (j, i) are added as sympy adds them, so the sum of
+    the terms is exactly the `Add` of all the entries.
+    """
+    terms = []
+    for (i, j), value in sorted(entries.items()):
+        if i > j and (j, i) in entries:
+            continue  # added with (j, i)
+        term = scale * value * states[i] * states[j]
+        if i != j and (j, i) in entries:
+            term = sp.Add(term, scale * entries[(j, i)] * states[j] * states[i])
+        if term != 0:
+            terms.append(term)
+    return tuple(terms)
 
 
 def derive(graph: Graph) -> StateSpace:

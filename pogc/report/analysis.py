@@ -244,7 +244,7 @@ def _redistribution(model: Model) -> tuple[Redistribution, ...]:
         for k in range(state_block.dim):
             owner[state_block.offset + k] = state_block.name
     result = []
-    for (i, j), value in sorted(model.A_w.todok().items()):
+    for i, j, value in model.sparse("A_w").nonzeros:
         if i >= j or value == 0:
             continue
         found = _path(model, owner[i], owner[j])
@@ -404,7 +404,7 @@ def analyse(model: Model) -> Report:
     x = list(model.space.states)
     total = sp.Add(*[d.expression for d in dissipations])
     covers = identical(model, total, model.dissipated)
-    skew = sp.Add(*[value * x[i] * x[j] for (i, j), value in model.A_w.todok().items()])
+    skew = sp.Add(*[value * x[i] * x[j] for i, j, value in model.sparse("A_w").nonzeros])
     return Report(model, _stored(model), dissipations, covers, _redistribution(model), identical(model, skew, 0),
                   _sources(model), _passivity(model, dissipations, covers), _modal(model), _sections(model))
 

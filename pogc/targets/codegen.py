@@ -20,7 +20,9 @@ from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 from ..language.expressions import TIME, is_matrix
+from ..language.sparse import Sparse
 from ..model import Model
+from .printers import sum_text
 
 
 @dataclass(frozen=True)
@@ -98,46 +100,57 @@ def _printer(language: str):
     return PythonCodePrinter({"strict": True, "fully_qualified_modules": True})
 
 
+@dataclass(frozen=True)
+class Terms:
+    """A sum to be printed term by term in this order (the quadratic forms; see `printers.sum_text`)."""
+
+    terms: tuple[sp.Expr, ...]
+
+
 def _code(expressions: list, mapping: dict, language: str, inline) -> Code:
-    prepared = [inline(sp.sympify(e)).xreplace(mapping) for e in expressions]
-    temporaries, reduced = sp.cse(prepared, symbols=sp.numbered_symbols("_c"), optimizations=None, order="none")
+    """cse over every expression (a `Terms` counts as its terms), then each result printed."""
+    spans: list[tuple[int, int, bool]] = []
+    flat: list[sp.Expr] = []
+    for expression in expressions:
+        parts = expression.terms if isinstance(expression, Terms) else (expression,)
+        spans.append((len(flat), len(parts), isinstance(expression, Terms)))
+        flat.extend(inline(sp.sympify(e)).xreplace(mapping) for e in parts)
+    temporaries, reduced = sp.cse(flat, symbols=sp.numbered_symbols("_c"), optimizations=None, order="none")
     printer = _printer(language)
-    return Code(tuple((str(name), printer.doprint(value)) for name, value in temporaries),
-                tuple(printer.doprint(value) for value in reduced))
+    results = tuple(sum_text(reduced[start:start + count], printer.doprint) if is_sum else printer.doprint(
+        reduced[start]) for start, count, is_sum in spans)
+    return Code(tuple((str(name), printer.doprint(value)) for name, value in temporaries), results)
 
 
-def _entries(matrix) -> tuple[list[Entry], list]:
+def _entries(matrix: Sparse) -> tuple[list[Entry], list]:
     entries: list[Entry] = []
     values: list[sp.Expr] = []
-    for (i, j), value in sorted(matrix.todok().items()):
-        if value != 0:
-            entries.append(Entry(i, j, len(values)))
-            values.append(value)
+    for i, j, value in matrix.nonzeros:
+        entries.append(Entry(i, j, len(values)))
+        values.append(value)
     return entries, values
 
 
 def blocks_of(model: Model) -> dict[str, list]:
     """The expressions of each generated function, in terms of the model's symbols."""
     space = model.space
-    x = sp.Matrix(space.states)
-    u = sp.Matrix(space.inputs)
-    A, B = sp.SparseMatrix(space.A), sp.SparseMatrix(space.B)
-    f = A * x + (B * u if u.rows else sp.zeros(x.rows, 1))
+    x, u = space.states, space.inputs
+    f = [sp.Add(*[value * x[j] for j, value in a_row], *[value * u[j] for j, value in b_row])
+         for a_row, b_row in zip(space.A.by_row, space.B.by_row)]
     rates = [rate for _, rate in space.kinematic]
     y = list(space.y)
     named = []
     for output in model.outputs:
         named.extend(list(output.value) if is_matrix(output.value) else [output.value])
-    supplied = sp.Add(*[a * b for a, b in zip(y, u)]) if u.rows else sp.Integer(0)
     initial = [sp.sympify(v).xreplace(model.input_defaults) for v in model.z_initial]
     blocks = {
-        "f": list(f) + rates,
+        "f": f + rates,
         "outputs": y + named,
-        "power": [space.energy, space.dissipated, supplied],
+        "power": [Terms(space.energy_terms), Terms(space.dissipated_terms), Terms(space.supplied_terms)],
         "initial": initial,
     }
     if model.has_feedthrough:  # the midpoint rule adds it, at the midpoint, to what it supplies and dissipates
-        blocks["feedthrough"] = [space.feedthrough]
+        blocks["feedthrough"] = [Terms(space.feedthrough_terms)]
     return blocks
 
 

@@ -72,6 +72,25 @@ def readable(expr) -> str:
     return _ReadablePrinter().doprint(expr)
 
 
+def sum_text(terms, print_term, zero: str = "0") -> str:
+    """A sum written term by term in the order given, with `print_term` for each term.
+
+    sympy's printers sort the terms of a sum by monomials over all its symbols,
+    which is quadratic in their number: the energy of a 10 000-state model is
+    printed this way instead, in the order of the states.
+    """
+    text = ""
+    for term in terms:
+        printed = print_term(term)
+        if not text:
+            text = printed
+        elif printed.startswith("-"):
+            text += " - " + printed[1:]
+        else:
+            text += " + " + printed
+    return text or zero
+
+
 
 def named_factor(block, named) -> tuple[sp.Expr, str, bool] | None:
     """`block == factor * M` (or `M'`) for a named matrix `M`: (factor, name, transposed)."""

@@ -13,9 +13,10 @@ import sympy as sp
 from sympy.parsing.sympy_parser import parse_expr
 
 from ..language.expressions import TIME, uniform_scalar
+from ..language.sparse import Sparse
 from ..model import Model
 from .printers import expr_text as printed
-from .printers import named_factor, readable, symbol_keys
+from .printers import named_factor, readable, sum_text, symbol_keys
 from .registry import Target, visible
 
 
@@ -46,20 +47,18 @@ def _linear_combination(pairs) -> str:
 
 
 def equations(model: Model) -> list[str]:
-    """One line per state: `L x_k' = sum of A x + B u`, in the order of x."""
+    """One line per state: `L x_k' = sum of A x + B u`, in the order of x (a walk over the nonzeros)."""
     states, inputs = model.states, model.inputs
-    L, A, B = model.L.todok(), model.A.todok(), model.B.todok()
     lines = []
-    for i in range(len(states)):
-        lhs = _linear_combination((L.get((i, j), 0), f"{states[j]}'") for j in range(len(states)))
-        rhs_pairs = [(A.get((i, j), 0), states[j]) for j in range(len(states))]
-        rhs_pairs += [(B.get((i, k), 0), inputs[k]) for k in range(len(inputs))]
-        lines.append(f"{lhs} = {_linear_combination(rhs_pairs)}")
+    for l_row, a_row, b_row in zip(*(model.sparse(name).by_row for name in ("L", "A", "B"))):
+        lhs = _linear_combination((value, f"{states[j]}'") for j, value in l_row)
+        rhs = [(value, states[j]) for j, value in a_row] + [(value, inputs[k]) for k, value in b_row]
+        lines.append(f"{lhs} = {_linear_combination(rhs)}")
     return lines
 
 
-def _nonzero_pairs(matrix) -> list[tuple[int, int, sp.Expr]]:
-    return sorted((i, j, v) for (i, j), v in matrix.todok().items() if v != 0)
+def _nonzero_pairs(model: Model, name: str) -> tuple[tuple[int, int, sp.Expr], ...]:
+    return model.sparse(name).nonzeros
 
 
 def regenerate_command(model: Model, fmt: str) -> str:
@@ -84,26 +83,29 @@ def to_text(model: Model) -> str:
     out.extend("  " + line for line in equations(model))
     out.append("")
     out.append("energy matrix L (nonzero entries)")
-    out.extend(f"  L[{model.states[i]}, {model.states[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model.L))
+    out.extend(f"  L[{model.states[i]}, {model.states[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model, "L"))
     out.append("input matrix B (nonzero entries)")
-    out.extend(f"  B[{model.states[i]}, {model.inputs[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model.B))
+    out.extend(f"  B[{model.states[i]}, {model.inputs[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model, "B"))
     out.append("dissipation A_s (nonzero entries)")
     out.extend(f"  A_s[{model.states[i]}, {model.states[j]}] = {readable(v)}"
-               for i, j, v in _nonzero_pairs(model.A_s))
+               for i, j, v in _nonzero_pairs(model, "A_s"))
     out.append("redistribution A_w (upper triangle; A_w' = -A_w)")
     out.extend(f"  A_w[{model.states[i]}, {model.states[j]}] = {readable(v)}"
-               for i, j, v in _nonzero_pairs(model.A_w) if i < j)
+               for i, j, v in _nonzero_pairs(model, "A_w") if i < j)
     out.append("")
     if model.has_feedthrough:  # a static block at a source: y = C x + D u, and C is not B'
         out.append("output matrix C (nonzero entries; it is B' where no static block touches a source)")
-        out.extend(f"  C[{model.inputs[i]}, {model.states[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model.C))
+        out.extend(f"  C[{model.inputs[i]}, {model.states[j]}] = {readable(v)}"
+                   for i, j, v in _nonzero_pairs(model, "C"))
         out.append("feedthrough D (nonzero entries)")
-        out.extend(f"  D[{model.inputs[i]}, {model.inputs[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model.D))
+        out.extend(f"  D[{model.inputs[i]}, {model.inputs[j]}] = {readable(v)}"
+                   for i, j, v in _nonzero_pairs(model, "D"))
         out.append("")
-    out.append(f"stored energy  E = {readable(model.energy)}")
-    out.append(f"dissipation    x' A_s x = {readable(model.dissipation)}")
+    out.append(f"stored energy  E = {sum_text(model.energy_terms, readable)}")
+    out.append(f"dissipation    x' A_s x = {sum_text(model.dissipation_terms, readable)}")
     if model.has_feedthrough:
-        out.append(f"dissipated     P_d = -x' A_s x + u' (C - B') x + u' D_s u = {readable(model.dissipated)}")
+        out.append("dissipated     P_d = -x' A_s x + u' (C - B') x + u' D_s u = "
+                   + sum_text(model.dissipated_terms, readable))
         out.append(f"outputs        y = C x + D u = [{', '.join(readable(v) for v in model.y)}]")
     else:
         out.append(f"outputs        y = B' x = [{', '.join(readable(v) for v in model.y)}]")
@@ -143,6 +145,13 @@ def read_expression(text: str, table: dict[str, dict]):
     return parse_expr(text, local_dict=local)
 
 
+def read_matrix(data: dict, table: dict[str, dict]) -> sp.ImmutableSparseMatrix:
+    """A matrix of the JSON (`{"shape": [rows, cols], "entries": [[i, j, text], ...]}`) back as sympy."""
+    rows, cols = data["shape"]
+    entries = {(i, j): read_expression(text, table) for i, j, text in data["entries"]}
+    return sp.ImmutableSparseMatrix(rows, cols, entries)
+
+
 def to_json(model: Model) -> str:
     table = symbol_table(model)
     keys = {entry.get("name", entry.get("function")): key for key, entry in table.items()}
@@ -150,8 +159,10 @@ def to_json(model: Model) -> str:
     def expr_text(expr) -> str:
         return printed(expr, keys)
 
-    def _dense(matrix) -> list[list[str]]:
-        return [[expr_text(matrix[i, j]) for j in range(matrix.cols)] for i in range(matrix.rows)]
+    def _sparse(name: str) -> dict:
+        matrix = model.sparse(name)
+        return {"shape": [matrix.rows, matrix.cols],
+                "entries": [[i, j, expr_text(value)] for i, j, value in matrix.nonzeros]}
 
     data = {
         "generated_by": regenerate_command(model, "json"),
@@ -169,18 +180,18 @@ def to_json(model: Model) -> str:
         "initial": {name: expr_text(value) for name, value in model.initial.items()},
         "functions": {f.name: {"params": [p.name for p in f.params], "body": expr_text(f.body)}
                       for f in model.functions.values()},
-        "L": _dense(model.L),
-        "A": _dense(model.A),
-        "B": _dense(model.B),
-        "A_s": _dense(model.A_s),
-        "A_w": _dense(model.A_w),
-        "C": _dense(model.C),
-        "D": _dense(model.D),
-        "D_s": _dense(model.D_s),
-        "D_w": _dense(model.D_w),
-        "energy": expr_text(model.energy),
-        "dissipation": expr_text(model.dissipation),
-        "dissipated": expr_text(model.dissipated),
+        "L": _sparse("L"),
+        "A": _sparse("A"),
+        "B": _sparse("B"),
+        "A_s": _sparse("A_s"),
+        "A_w": _sparse("A_w"),
+        "C": _sparse("C"),
+        "D": _sparse("D"),
+        "D_s": _sparse("D_s"),
+        "D_w": _sparse("D_w"),
+        "energy": sum_text(model.energy_terms, expr_text),
+        "dissipation": sum_text(model.dissipation_terms, expr_text),
+        "dissipated": sum_text(model.dissipated_terms, expr_text),
         "y": [expr_text(v) for v in model.y],
         "symbols": table,
     }
@@ -241,15 +252,54 @@ def _block_latex(block, label: str, named) -> str:
     return "\\begin{bmatrix} " + " \\\\ ".join(rows) + " \\end{bmatrix}"
 
 
-def _block_matrix(matrix, row_groups, col_groups, named) -> str:
+def _block_matrix(matrix: Sparse, row_groups, col_groups, named) -> str:
+    """The matrix by blocks of the state and input groups, from its nonzero entries only."""
+    row_group = [k for k, (_, dim, _) in enumerate(row_groups) for _ in range(dim)]
+    col_group = [k for k, (_, dim, _) in enumerate(col_groups) for _ in range(dim)]
+    cells: dict[tuple[int, int], dict] = {}
+    for i, j, value in matrix.nonzeros:
+        r, c = row_group[i], col_group[j]
+        cells.setdefault((r, c), {})[(i - row_groups[r][0], j - col_groups[c][0])] = value
     lines = []
-    for r0, rdim, rlabel in row_groups:
-        cells = []
-        for c0, cdim, _ in col_groups:
-            block = matrix[r0:r0 + rdim, c0:c0 + cdim]
-            cells.append(_block_latex(sp.Matrix(block), rlabel, named))
-        lines.append("  " + " & ".join(cells))
+    for r, (_, rdim, rlabel) in enumerate(row_groups):
+        row = []
+        for c, (_, cdim, _) in enumerate(col_groups):
+            entries = cells.get((r, c))
+            row.append("0" if entries is None else
+                       _block_latex(sp.Matrix(sp.SparseMatrix(rdim, cdim, entries)), rlabel, named))
+        lines.append("  " + " & ".join(row))
     return "\\begin{bmatrix}\n" + " \\\\\n".join(lines) + "\n\\end{bmatrix}"
+
+
+# amsmath's matrices take at most 10 columns (its MaxMatrixCols); a model with more state blocks
+# is written as its state equations, one line per state, which is also what a reader can follow
+MAX_MATRIX_COLUMNS = 10
+
+
+def _vector(entries: list[str]) -> str:
+    if len(entries) <= MAX_MATRIX_COLUMNS:
+        return "\\begin{bmatrix} " + " & ".join(entries) + " \\end{bmatrix}^{T}"
+    return "\\begin{bmatrix} " + " \\\\ ".join(entries) + " \\end{bmatrix}"
+
+
+def _latex_combination(pairs) -> str:
+    text = ""
+    for value, variable in pairs:
+        term = _scaled_latex(value, variable)
+        text = term if not text else (f"{text} - {term[1:]}" if term.startswith("-") else f"{text} + {term}")
+    return text or "0"
+
+
+def _latex_equations(model: Model) -> list[str]:
+    states = [_latex(sp.Symbol(name)) for name in model.states]
+    inputs = [_latex(sp.Symbol(name)) for name in model.inputs]
+    lines = []
+    for l_row, a_row, b_row in zip(*(model.sparse(name).by_row for name in ("L", "A", "B"))):
+        lhs = _latex_combination((value, f"\\dot{{{states[j]}}}") for j, value in l_row)
+        rhs = _latex_combination([(value, states[j]) for j, value in a_row]
+                                 + [(value, inputs[k]) for k, value in b_row])
+        lines.append(f"{lhs} &= {rhs}")
+    return ["\\begin{align}", " \\\\\n".join(lines), "\\end{align}"]
 
 
 def to_latex(model: Model) -> str:
@@ -261,30 +311,32 @@ def to_latex(model: Model) -> str:
     named = model.matrix_lets
 
     def vector(names_dims) -> str:
-        return " & ".join(bold_name(n) if d > 1 else _latex(sp.Symbol(n)) for n, d in names_dims)
+        return _vector([bold_name(n) if d > 1 else _latex(sp.Symbol(n)) for n, d in names_dims])
 
     x = vector([(b.name, b.dim) for b in model.state_blocks])
     u = vector([(i.name, i.dim) for i in model.input_records])
-    L = _block_matrix(model.L, state_groups, state_groups, named)
-    B = _block_matrix(model.B, state_groups, input_groups, named)
-    A = _block_matrix(model.A, state_groups, state_groups, named)
     out = [f"% {model.name}: derived by pogc; regenerate with: {regenerate_command(model, 'latex')}",
            "% state space  L \\dot{x} = A x + B u,  y = B^T x",
            "\\begin{equation}",
-           f"\\mathbf{{x}} = \\begin{{bmatrix}} {x} \\end{{bmatrix}}^{{T}}, \\qquad "
-           f"\\mathbf{{u}} = \\begin{{bmatrix}} {u} \\end{{bmatrix}}^{{T}}",
-           "\\end{equation}",
-           "\\begin{equation}",
-           f"\\mathbf{{L}} = {L},",
-           f"\\qquad \\mathbf{{B}} = {B}",
-           "\\end{equation}",
-           "\\begin{equation}",
-           f"\\mathbf{{A}} = {A}",
+           f"\\mathbf{{x}} = {x}, \\qquad \\mathbf{{u}} = {u}",
            "\\end{equation}"]
+    if len(state_groups) > MAX_MATRIX_COLUMNS:
+        out += _latex_equations(model)
+    else:
+        L = _block_matrix(model.sparse("L"), state_groups, state_groups, named)
+        B = _block_matrix(model.sparse("B"), state_groups, input_groups, named)
+        A = _block_matrix(model.sparse("A"), state_groups, state_groups, named)
+        out += ["\\begin{equation}",
+                f"\\mathbf{{L}} = {L},",
+                f"\\qquad \\mathbf{{B}} = {B}",
+                "\\end{equation}",
+                "\\begin{equation}",
+                f"\\mathbf{{A}} = {A}",
+                "\\end{equation}"]
     if model.has_feedthrough:
         out[1] = "% state space  L \\dot{x} = A x + B u,  y = C x + D u"
-        C = _block_matrix(model.C, input_groups, state_groups, named)
-        D = _block_matrix(model.D, input_groups, input_groups, named)
+        C = _block_matrix(model.sparse("C"), input_groups, state_groups, named)
+        D = _block_matrix(model.sparse("D"), input_groups, input_groups, named)
         out += ["\\begin{equation}", f"\\mathbf{{C}} = {C},", f"\\qquad \\mathbf{{D}} = {D}", "\\end{equation}"]
     where = []
     for name, value in model.matrix_lets:
