@@ -1,24 +1,44 @@
-"""How long `pogc` takes to derive a large model, against a baseline measured in the same run.
+"""How pogc's compile time and memory grow with the size of a model, against baselines measured in the same run.
 
 The model is an LC ladder of N energy stores (inductors with series resistance
-alternating with capacitors, one modulated coupling in the middle), written as
-a `.pog` text.  The baseline is what a user does without pogc: the same L, A,
-B typed in directly as dense sympy matrices, with A_s, A_w, the energy and the
-dissipation computed from them.  pogc does more (parses, checks, propagates
-section signals), so the ratio says what that costs.
+alternating with capacitors, one time-modulated connection), written as a
+`.pog` text.  Two measurements per size:
 
-    python bench/derive_ladder.py            # N = 50, 100, 200, 400
-    python bench/derive_ladder.py 300        # one size
+* in this process, `pogc.compile_source` (parse, check, lower, derive) against
+  the path without pogc: the same L, A, B typed in as sympy matrices by hand
+  (dense up to 400 states, as a user would; sparse dictionaries beyond), with
+  A_s, A_w, the energy and the dissipation computed from them;
+* as a user runs it, whole processes: `pogc derive` (which prints the text),
+  `pogc gen --target c`, and `pogc gen --target all` (every output format),
+  with their wall time and peak memory; the ratio of each to the start-up of
+  a process that only imports sympy, numpy and lark (`floor`).
+
+Then time(2N)/time(N) at each doubling and the exponent of a power law fitted
+to the times (1 is linear).
+
+    python bench/derive_ladder.py                    # N = 625 ... 10 000
+    python bench/derive_ladder.py 100 200 400        # chosen sizes
+    python bench/derive_ladder.py --no-all 1000      # skip `gen --target all`
 """
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
+import math
+import os
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import sympy as sp
 
 import pogc
+from pogc.limits import DEFAULT_LIMITS, Limits
+
+POGC = [sys.executable, "-m", "pogc"]
 
 
 def ladder_source(n: int) -> str:
@@ -38,14 +58,23 @@ def ladder_source(n: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def limits_for(n: int) -> Limits:
+    """The default limits, raised where a ladder of n states passes them."""
+    return dataclasses.replace(DEFAULT_LIMITS, states=max(DEFAULT_LIMITS.states, n),
+                               statements=max(DEFAULT_LIMITS.statements, 4 * n))
+
+
+def limit_options(n: int) -> list[str]:
+    limits = limits_for(n)
+    return ["--limit", f"states={limits.states}", "--limit", f"statements={limits.statements}"]
+
+
 def baseline(n: int) -> float:
-    """Dense sympy matrices typed in by hand, and the energy decomposition from them."""
+    """The matrices typed in by hand, and the energy decomposition from them."""
     start = time.perf_counter()
     x = sp.symbols(f"x0:{n}", real=True)
-    L = sp.zeros(n, n)
-    A = sp.zeros(n, n)
-    B = sp.zeros(n, 1)
     t = sp.Symbol("t", real=True)
+    L, A, B = {}, {}, {(0, 0): sp.Integer(1)}
     for k in range(n):
         L[k, k] = sp.Symbol(f"L{k}" if k % 2 == 0 else f"C{k}", positive=True)
         if k % 2 == 0:
@@ -53,31 +82,88 @@ def baseline(n: int) -> float:
         if k + 1 < n:
             gain = 1 + sp.cos(t) / 2 if k == n // 2 else 1
             A[k, k + 1], A[k + 1, k] = -gain, gain
-    B[0, 0] = 1
-    A_s, A_w = (A + A.T) / 2, (A - A.T) / 2
-    X = sp.Matrix(x)
-    energy = sp.expand((X.T * L * X)[0] / 2)
-    dissipation = sp.expand((X.T * A_s * X)[0])
-    assert energy != 0 and dissipation != 0 and A_w.T == -A_w
+    if n <= 400:  # dense, as the matrices are written on paper
+        Lm, Am, X = sp.Matrix(sp.SparseMatrix(n, n, L)), sp.Matrix(sp.SparseMatrix(n, n, A)), sp.Matrix(x)
+        A_s, A_w = (Am + Am.T) / 2, (Am - Am.T) / 2
+        energy = sp.expand((X.T * Lm * X)[0] / 2)
+        dissipation = sp.expand((X.T * A_s * X)[0])
+        assert A_w.T == -A_w and sp.SparseMatrix(n, 1, B).shape == (n, 1)
+    else:  # sparse dictionaries, entry by entry
+        A_s = {(i, j): (v + A.get((j, i), 0)) / 2 for (i, j), v in A.items()}
+        A_w = {(i, j): (v - A.get((j, i), 0)) / 2 for (i, j), v in A.items()}
+        energy = sp.Add(*[v * x[i] * x[j] / 2 for (i, j), v in L.items()])
+        dissipation = sp.Add(*[v * x[i] * x[j] for (i, j), v in A_s.items()])
+        assert all(A_w[i, j] == -A_w[j, i] for (i, j) in A_w)
+    assert energy != 0 and dissipation != 0
     return time.perf_counter() - start
 
 
-def pogc_time(n: int) -> tuple[float, int]:
+def compile_time(n: int) -> tuple[float, int, int]:
     source = ladder_source(n)
     start = time.perf_counter()
-    model = pogc.compile_source(source, "ladder.pog")
+    model = pogc.compile_source(source, "ladder.pog", limits=limits_for(n))
     elapsed = time.perf_counter() - start
-    return elapsed, len(model.states)
+    nonzeros = sum(model.sparse(name).nnz() for name in ("L", "A", "B"))
+    return elapsed, len(model.states), nonzeros
 
 
-def main(sizes: list[int]) -> None:
-    pogc_time(10)  # warm the parser's cache: the grammar is built once per process
-    print(f"{'states':>7} {'pogc derive [s]':>16} {'dense sympy baseline [s]':>25} {'ratio':>7}")
-    for n in sizes:
-        elapsed, states = pogc_time(n)
-        base = baseline(n)
-        print(f"{states:>7} {elapsed:>16.3f} {base:>25.3f} {elapsed / base:>7.2f}")
+def run(command: list[str]) -> tuple[float, float]:
+    """Wall time [s] and peak resident memory [MiB] of one process."""
+    start = time.perf_counter()
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(process.pid, 0)
+    elapsed = time.perf_counter() - start
+    process.returncode = os.waitstatus_to_exitcode(status)
+    if process.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} failed: {process.stderr.read().decode() if process.stderr else ''}")
+    return elapsed, usage.ru_maxrss / 1024
+
+
+def fitted_exponent(sizes: list[int], times: list[float]) -> float:
+    """The slope of log(time) against log(size), by least squares."""
+    xs, ys = [math.log(s) for s in sizes], [math.log(t) for t in times]
+    mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+    return sum((a - mx) * (b - my) for a, b in zip(xs, ys)) / sum((a - mx) ** 2 for a in xs)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("sizes", type=int, nargs="*", default=[625, 1250, 2500, 5000, 10000])
+    parser.add_argument("--no-all", action="store_true", help="skip `pogc gen --target all`")
+    args = parser.parse_args()
+    floor, _ = min(run([sys.executable, "-c", "import sympy, numpy, lark"]) for _ in range(3))
+    print(f"floor: a process importing sympy, numpy and lark takes {floor:.2f} s")
+    compile_time(10)  # the grammar is built once per process
+    print(f"{'states':>7} {'nonzeros':>9} {'compile [s]':>12} {'by hand [s]':>12} {'ratio':>6} "
+          f"{'derive [s]':>11} {'MiB':>6} {'gen c [s]':>10} {'MiB':>6}"
+          + ("" if args.no_all else f" {'gen all [s]':>12} {'MiB':>6} {'µs/nz':>6}"))
+    rows = []
+    with tempfile.TemporaryDirectory() as scratch:
+        for n in args.sizes:
+            path = Path(scratch) / f"ladder{n}.pog"
+            path.write_text(ladder_source(n))
+            elapsed, states, nonzeros = compile_time(n)
+            by_hand = baseline(n)
+            derive = run([*POGC, "derive", str(path), *limit_options(n)])
+            gen_c = run([*POGC, "gen", str(path), "--target", "c", "-o", f"{scratch}/c{n}", *limit_options(n)])
+            line = (f"{states:>7} {nonzeros:>9} {elapsed:>12.2f} {by_hand:>12.2f} {elapsed / by_hand:>6.2f} "
+                    f"{derive[0]:>11.2f} {derive[1]:>6.0f} {gen_c[0]:>10.2f} {gen_c[1]:>6.0f}")
+            every = None
+            if not args.no_all:
+                every = run([*POGC, "gen", str(path), "--target", "all", "-o", f"{scratch}/all{n}",
+                             *limit_options(n)])
+                line += f" {every[0]:>12.2f} {every[1]:>6.0f} {1e6 * every[0] / nonzeros:>6.0f}"
+            print(line, flush=True)
+            rows.append((n, derive[0], gen_c[0], every[0] if every else None))
+    if len(rows) < 2:
+        return
+    for column, label in ((1, "pogc derive"), (2, "pogc gen --target c"), (3, "pogc gen --target all")):
+        if rows[0][column] is None:
+            continue
+        ratios = [f"{b[column] / a[column]:.2f}" for a, b in zip(rows, rows[1:])]
+        exponent = fitted_exponent([r[0] for r in rows], [r[column] for r in rows])
+        print(f"{label}: time(next)/time(previous) {' '.join(ratios)}; fitted exponent {exponent:.2f}")
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [50, 100, 200, 400])
+    main()

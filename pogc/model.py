@@ -285,6 +285,8 @@ class Model:
     def inline(self, expression):
         """Replace calls of the model's `fn` functions by their bodies."""
         functions = self.functions
+        if not functions:
+            return expression
 
         def expand(node):
             function = functions[node.func.__name__]

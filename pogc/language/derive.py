@@ -491,13 +491,14 @@ class _Deriver:
         return Sparse.of(m, n_states, c_entries), Sparse.of(m, m, d_entries)
 
     def to_vector(self, form: Form, states, inputs, state_offsets, input_offsets, dim: int) -> sp.ImmutableMatrix:
-        vector = sp.zeros(dim, 1)
+        # entry by entry rather than with matrix arithmetic, which costs more than the sums for small blocks
+        terms: list[list[sp.Expr]] = [[] for _ in range(dim)]
         for (kind, name), coefficient in form.items():
             symbols = states if kind == "x" else inputs
             start = state_offsets[name] if kind == "x" else input_offsets[name]
-            values = sp.Matrix(symbols[start:start + coefficient.cols])
-            vector += coefficient * values
-        return sp.ImmutableMatrix(vector)
+            for (i, j), value in coefficient.todok().items():
+                terms[i].append(value * symbols[start + j])
+        return sp.ImmutableMatrix(dim, 1, [sp.Add(*row) for row in terms])
 
     def section_signals(self, label, statics, states, inputs, state_offsets, input_offsets) -> SectionSignals:
         dim = self.dims[label]

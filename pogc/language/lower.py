@@ -256,11 +256,15 @@ class _Lowerer:
         parent: dict[str, tuple[str, int]] = {label: (label, 0) for label in self.section_spans}
 
         def find(label: str) -> tuple[str, int]:
-            root, parity = label, 0
+            path, root = [], label
             while parent[root][0] != root:
-                parity ^= parent[root][1]
+                path.append(root)
                 root = parent[root][0]
-            return root, parity
+            parity = 0
+            for node in reversed(path):  # compress: each node on the path now points at the root
+                parity ^= parent[node][1]
+                parent[node] = (root, parity)
+            return root, parent[label][1] if path else 0
 
         # per component: (value at the root, description, span, stored kind of a store or None, section, element)
         anchors: dict[str, list[tuple[int, str, Span, str | None, str, str]]] = {}
@@ -281,8 +285,9 @@ class _Lowerer:
             if root in broken:
                 return
             existing = anchors.setdefault(root, [])
-            against = [a for a in existing if a[0] != value]
-            if against:
+            # the anchors of a component not yet broken all agree, so the first stands for them all
+            if existing and existing[0][0] != value:
+                against = existing
                 broken.add(root)
                 # the nearest contradicting declaration, a store of the same kind first
                 nearest = min(against, key=lambda a: (not (stored and a[3] == stored),

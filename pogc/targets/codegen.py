@@ -107,19 +107,40 @@ class Terms:
     terms: tuple[sp.Expr, ...]
 
 
-def _code(expressions: list, mapping: dict, language: str, inline) -> Code:
-    """cse over every expression (a `Terms` counts as its terms), then each result printed."""
+@dataclass(frozen=True)
+class _Reduced:
+    """A block's expressions after cse, before printing: the same for every language of one symbol map."""
+
+    temporaries: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    reduced: tuple[sp.Expr, ...]
+    spans: tuple[tuple[int, int, bool], ...]  # per expression: first reduced entry, count, is a Terms
+
+
+def _reduce(expressions: list, mapping: dict, inline) -> _Reduced:
+    """cse over every expression (a `Terms` counts as its terms)."""
     spans: list[tuple[int, int, bool]] = []
     flat: list[sp.Expr] = []
     for expression in expressions:
         parts = expression.terms if isinstance(expression, Terms) else (expression,)
         spans.append((len(flat), len(parts), isinstance(expression, Terms)))
         flat.extend(inline(sp.sympify(e)).xreplace(mapping) for e in parts)
-    temporaries, reduced = sp.cse(flat, symbols=sp.numbered_symbols("_c"), optimizations=None, order="none")
+    # cse never names an atom (a number, a symbol), so only the rest is handed to it: the same result,
+    # without cse's per-expression cost on the many plain entries of a large model
+    compound = [k for k, e in enumerate(flat) if not e.is_Atom]
+    temporaries, found = sp.cse([flat[k] for k in compound], symbols=sp.numbered_symbols("_c"),
+                                optimizations=None, order="none")
+    reduced = list(flat)
+    for k, value in zip(compound, found):
+        reduced[k] = value
+    return _Reduced(tuple(temporaries), tuple(reduced), tuple(spans))
+
+
+def _print(block: _Reduced, language: str) -> Code:
     printer = _printer(language)
+    reduced = block.reduced
     results = tuple(sum_text(reduced[start:start + count], printer.doprint) if is_sum else printer.doprint(
-        reduced[start]) for start, count, is_sum in spans)
-    return Code(tuple((str(name), printer.doprint(value)) for name, value in temporaries), results)
+        reduced[start]) for start, count, is_sum in block.spans)
+    return Code(tuple((str(name), printer.doprint(value)) for name, value in block.temporaries), results)
 
 
 def _entries(matrix: Sparse) -> tuple[list[Entry], list]:
@@ -156,17 +177,30 @@ def blocks_of(model: Model) -> dict[str, list]:
 
 def spec_for(model: Model, language: str) -> SimulatorSpec:
     """Everything a template for `language` (`c`, `python` or `numpy`) needs."""
-    mapping = _symbol_map(model, "c" if language == "c" else "python")
+    return specs_for(model, language)[0]
+
+
+def specs_for(model: Model, *languages: str) -> tuple[SimulatorSpec, ...]:
+    """`spec_for` each language; cse runs once for the languages that share a symbol map (python, numpy)."""
     space = model.space
     l_entries, l_values = _entries(space.L)
     a_entries, a_values = _entries(space.A)
     b_entries, b_values = _entries(space.B)
     s_entries, s_values = _entries(space.A_s)
-    code = {name: _code(values, mapping, language, model.inline) for name, values in blocks_of(model).items()}
-    code["L"] = _code(l_values, mapping, language, model.inline)
-    code["A"] = _code(a_values, mapping, language, model.inline)
-    code["B"] = _code(b_values, mapping, language, model.inline)
-    code["A_s"] = _code(s_values, mapping, language, model.inline)
+    blocks = {**blocks_of(model), "L": l_values, "A": a_values, "B": b_values, "A_s": s_values}
+    reduced: dict[str, dict[str, _Reduced]] = {}
+    specs = []
+    for language in languages:
+        symbols = "c" if language == "c" else "python"
+        if symbols not in reduced:
+            mapping = _symbol_map(model, symbols)
+            reduced[symbols] = {name: _reduce(values, mapping, model.inline) for name, values in blocks.items()}
+        code = {name: _print(block, language) for name, block in reduced[symbols].items()}
+        specs.append(_spec(model, code, l_entries, a_entries, b_entries, s_entries))
+    return tuple(specs)
+
+
+def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) -> SimulatorSpec:
     outputs = tuple(f"y_{name}" for name in model.inputs)
     for output in model.outputs:
         dim = output.value.shape[0] if is_matrix(output.value) else 1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import keyword
 
 from ..model import Model
-from .codegen import spec_for
+from .codegen import specs_for
 from .registry import Comment, Target, visible
 from .templates import escaper, render_template
 
@@ -27,8 +27,8 @@ RESERVED = frozenset(keyword.kwlist)
 
 
 def _files(model: Model) -> dict[str, str | bytes]:
-    vector = spec_for(model, "numpy")
-    text = render_template("python/simulator.py.j2", s=vector, c=vector.code, c_scalar=spec_for(model, "python").code,
+    vector, scalar = specs_for(model, "numpy", "python")
+    text = render_template("python/simulator.py.j2", s=vector, c=vector.code, c_scalar=scalar.code,
                            module=f"{model.name}_sim", banner=TARGET.banner(model, ".py"))
     return {f"{model.name}_sim.py": text}
 

@@ -7,6 +7,7 @@ the order of the state vector, sympy's canonical order inside each coefficient.
 from __future__ import annotations
 
 import json
+import re
 import unicodedata
 
 import sympy as sp
@@ -197,7 +198,16 @@ def to_json(model: Model) -> str:
     }
     text = json.dumps(data, indent=2, ensure_ascii=False)
     # separators and bidi controls are legal in JSON strings but not in JavaScript or an editor: escape them
-    return "".join(f"\\u{ord(c):04x}" if unicodedata.category(c) in ("Cf", "Zl", "Zp") else c for c in text) + "\n"
+    # (all of them are outside ASCII, so only those characters are looked at)
+    return _NON_ASCII.sub(_escape_invisible, text) + "\n"
+
+
+_NON_ASCII = re.compile(r"[^\x00-\x7f]")
+
+
+def _escape_invisible(match: re.Match) -> str:
+    c = match.group()
+    return f"\\u{ord(c):04x}" if unicodedata.category(c) in ("Cf", "Zl", "Zp") else c
 
 
 # ---- LaTeX ---------------------------------------------------------------------

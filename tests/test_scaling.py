@@ -1,0 +1,90 @@
+"""A structural guard against accidental quadratic loops: work is counted, not timed.
+
+Compiling and printing a ladder of 2N states must make at most a little more
+than twice the Python function calls of a ladder of N states.  A loop over all
+entries of a sparse matrix, a list rebuilt on every access or a linear search
+per element makes the ratio tend to 4; sympy's global term ordering of a sum
+of N terms did too.  (Timings are in `bench/derive_ladder.py`, not here.)
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import sympy as sp
+
+import pogc
+from pogc.targets import codegen, state_space
+from tests.support.networks import lc_ladder, rc_ladder
+
+POGC = str(Path(pogc.__file__).parent)
+HERE = __file__
+
+
+def _calls(work) -> int:
+    """Calls of pogc's functions, and of builtins from them (a dict look-up in a loop counts).
+
+    sympy's own calls are left out: their number depends on how much its cache
+    holds, which changes with the size of the model but is not pogc's work.
+    """
+    count = 0
+
+    def profile(frame, event, arg):
+        nonlocal count
+        if event in ("call", "c_call") and frame.f_code.co_filename.startswith((POGC, HERE)):
+            count += 1
+
+    sp.core.cache.clear_cache()  # the same cache state for both sizes
+    sys.setprofile(profile)
+    try:
+        work()
+    finally:
+        sys.setprofile(None)
+    return count
+
+
+def _compile_and_print(source: str) -> None:
+    model = pogc.compile_source(source, "ladder.pog")
+    state_space.to_text(model)
+    state_space.to_json(model)
+    state_space.to_latex(model)
+    codegen.specs_for(model, "c", "numpy", "python")
+
+
+SCALE = 10_000  # states: the size the performance goals are set for
+
+
+def _quadratic_share(ladder, n: int, work=_compile_and_print) -> float:
+    """Counts at n, 2n, 4n fitted as a*N + b*N**2: the share b*N/a the quadratic term would have at SCALE.
+
+    c(4n) - 3 c(2n) + 2 c(n) = 6 b n**2 exactly for such a count (an N log N
+    term adds only a multiple of n), so b is isolated from the linear work.
+    """
+    c1, c2, c4 = (_calls(lambda: work(ladder(k * n))) for k in (1, 2, 4))
+    b = (c4 - 3 * c2 + 2 * c1) / (6 * n * n)
+    a = (c1 - b * n * n) / n
+    return b * SCALE / a
+
+
+def test_an_lc_ladder_costs_linear_work_in_its_states():
+    _compile_and_print(lc_ladder(4))  # the parser's tables, built once per process, are not counted
+    assert _quadratic_share(lc_ladder, 50) < 0.1
+
+
+def test_an_rc_ladder_of_static_blocks_costs_linear_work():
+    _compile_and_print(rc_ladder(4))
+    assert _quadratic_share(rc_ladder, 25) < 0.1
+
+
+def test_the_guard_catches_a_quadratic_loop():
+    """One dictionary look-up for every column of every row, as `equations()` walked them, is caught."""
+    def quadratic(source: str) -> None:
+        model = pogc.compile_source(source, "ladder.pog")
+        n = len(model.states)
+        rows = model.sparse("A").entries
+        for i in range(n):
+            for j in range(n):
+                rows.get((i, j), 0)
+
+    assert _quadratic_share(lc_ladder, 50, quadratic) > 1
