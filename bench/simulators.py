@@ -5,7 +5,11 @@
 2. generated Python (solve_ivp on the generated rhs) against the path without
    pogc: sympy `lambdify` of L^-1 (A x + B u) handed to solve_ivp, equal
    tolerances and method;
-3. the batch mode (1000 parameter sets in one call) against 1000 single runs.
+3. the batch mode (1000 parameter sets in one call) against 1000 single runs;
+4. the generated C called from Python as a library (ctypes, no process, no CSV) against the lambdify +
+   solve_ivp path, at equal accuracy: the C run's RK4 step and the baseline's tolerance are each chosen
+   so that their error against a converged reference (DOP853 at 1e-13) is the same size; then a batch of
+   1000 parameter sets in one C call against 1000 such baseline runs.
 
     python bench/simulators.py
 """
@@ -24,7 +28,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 import pogc
-from pogc.simulation import C_FLAGS, build_c, compiler
+from pogc.simulation import C_FLAGS, CLibrary, build_c, compiler
 from pogc.targets import render
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -70,9 +74,13 @@ def load_module(model):
     return module
 
 
-def lambdify_path(model):
-    """What a user writes without pogc: x' = L^-1 (A x + B u) as one sympy expression, lambdified."""
-    defaults = model.defaults
+def lambdify_path(model, keep=()):
+    """What a user writes without pogc: x' = L^-1 (A x + B u) as one sympy expression, lambdified.
+
+    Parameters named in `keep` stay symbols, passed as a fourth argument (for a sweep).
+    """
+    kept = [q.symbol for q in model.param_records if q.name in keep]
+    defaults = {k: v for k, v in model.defaults.items() if k not in kept}
     x = sp.Matrix(model.space.states)
     u = sp.Matrix(model.space.inputs)
     L = sp.Matrix(model.L)
@@ -81,6 +89,10 @@ def lambdify_path(model):
     symbols = list(model.space.states) + [s for s, _ in model.space.kinematic]
     expression = (list(f) + rates)
     expression = [e.subs(defaults) for e in expression]
+    if kept:
+        swept = sp.lambdify([sp.Symbol("t", real=True), symbols, list(model.space.inputs), kept], expression,
+                            "numpy")
+        return lambda t, z, u_values, values: swept(t, z, u_values, values)
     function = sp.lambdify([sp.Symbol("t", real=True), symbols, list(model.space.inputs)], expression, "numpy")
     return lambda t, z, u_values: function(t, z, u_values)
 
@@ -133,12 +145,82 @@ def batch_versus_single(module) -> None:
     print(f"  ratio single / batch: {t_single / t_batch:.1f}   (largest difference {agreement:.1e})")
 
 
+def scaled_error(states: np.ndarray, reference: np.ndarray, moved: np.ndarray) -> float:
+    """The largest difference at the end, relative to how far each state moves over the run."""
+    return float(np.max(np.abs(states - reference) / moved))
+
+
+def c_library_versus_lambdify(model) -> None:
+    t_end = 0.05
+    library = CLibrary(model)
+    naive = lambdify_path(model)
+    module = load_module(model)
+    p, u = module.params(), module.inputs()
+    z0 = module.initial_state(p)
+    n_z = len(z0)
+    exact = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="DOP853", rtol=1e-13, atol=1e-13,
+                      dense_output=True)
+    grid = np.linspace(0, t_end, 501)
+    moved = np.maximum(np.ptp(exact.sol(grid), axis=1), 1e-300)
+    final = exact.y[:, -1]
+    dt = 1e-5
+    rows = {}
+
+    def c_run():
+        rows["c"] = library.run_batch(t_end, dt, "rk4", [library.defaults()], every=int(round(t_end / dt)))[0]
+
+    t_c = best_of(5, c_run)
+    e_c = scaled_error(rows["c"][-1, 1:1 + n_z], final, moved)
+    chosen = None
+    for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12):
+        solution = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="RK45", rtol=rtol,
+                             atol=rtol * np.max(np.abs(z0)) * 1e-6)
+        error = scaled_error(solution.y[:, -1], final, moved)
+        if error <= e_c:
+            chosen = (rtol, error)
+            break
+        looser = (rtol, error)
+    assert chosen is not None, "the baseline does not reach the C run's accuracy"
+    rtol, e_naive = chosen
+    atol = rtol * np.max(np.abs(z0)) * 1e-6
+
+    def naive_run():
+        solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="RK45", rtol=rtol, atol=atol)
+
+    t_naive = best_of(3, naive_run)
+    print(f"C library from Python vs lambdify + solve_ivp RK45, {t_end} s of engine time, equal accuracy "
+          f"(error relative to each state's range, against DOP853 at 1e-13)")
+    print(f"  generated C through ctypes, RK4 h = {dt:g}   {t_c:8.4f} s   error {e_c:.1e}")
+    print(f"  without pogc, RK45 rtol = {rtol:g}           {t_naive:8.4f} s   error {e_naive:.1e}"
+          f"   (rtol = {looser[0]:g} gives {looser[1]:.1e})")
+    print(f"  ratio without pogc / C library: {t_naive / t_c:.1f}")
+    count, t_short = 1000, 0.005
+    rng = np.random.default_rng(1)
+    names = [q.name for q in model.param_records]
+    sets = np.repeat(library.defaults()[None, :], count, axis=0)
+    sets[:, names.index("R_t")] = rng.uniform(40, 240, count)
+    start = time.perf_counter()
+    batch = library.run_batch(t_short, dt, "rk4", sets, every=int(round(t_short / dt)))
+    t_batch = time.perf_counter() - start
+    naive_by_param = lambdify_path(model, keep=("R_t",))
+    start = time.perf_counter()
+    finals = [solve_ivp(lambda t, z, r=r: naive_by_param(t, z, u, [r]), (0, t_short), z0, method="RK45",
+                        rtol=rtol, atol=atol).y[:, -1] for r in sets[:, names.index("R_t")]]
+    t_singles = time.perf_counter() - start
+    agreement = max(scaled_error(batch[k, -1, 1:1 + n_z], finals[k], moved) for k in range(count))
+    print(f"C library batch: {count} parameter sets (R_t), {t_short} s each, RK4 h = {dt:g}, the loop in C")
+    print(f"  one batched call                          {t_batch:8.3f} s")
+    print(f"  {count} runs without pogc (RK45 rtol = {rtol:g})   {t_singles:8.3f} s")
+    print(f"  ratio: {t_singles / t_batch:.0f}   (largest difference {agreement:.1e} of a state's range)")
+
+
 def main() -> None:
     model = pogc.load(ROOT / "models" / "engine.pog")
     module = load_module(model)
     c_versus_hand(model)
     python_versus_lambdify(model, module)
     batch_versus_single(module)
+    c_library_versus_lambdify(pogc.load(ROOT / "models" / "engine.pog", P_a=0))
 
 
 if __name__ == "__main__":

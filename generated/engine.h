@@ -69,4 +69,36 @@ void engine_step_rk4(double t, double h, double *z, const double *u, const engin
 int engine_step_midpoint(double t, double h, double *z, const double *u, const engine_params *p,
                                engine_drive drive, void *context, double *supplied, double *dissipated);
 
+
+/* ---- runs (engine_run.c): the simulation loop, for the command-line driver and for callers ---- */
+
+/* A signal: u[index] (is_input) or parameter number `index`, linear between (times, values), constant
+   outside them, a repeated time a step. */
+typedef struct {
+    int is_input;
+    int index;
+    long count;
+    const double *times;
+    const double *values;
+} engine_signal;
+/* One output row: t, z, the outputs, E, P_diss, P_in, W_in, W_diss (ENGINE_N_COLUMNS values). */
+#define ENGINE_N_COLUMNS (1 + ENGINE_N_Z + ENGINE_N_OUTPUTS + 5)
+typedef void (*engine_sink)(void *context, const double *row);
+typedef void (*engine_progress)(long done, long total);
+enum { ENGINE_RK4 = 0, ENGINE_MIDPOINT = 1 };
+/* The rows a run writes: t = 0, every `every`-th step, and the last step; 0 if t_end is not a whole
+   number of steps h. */
+long engine_rows(double t_end, double h, long every);
+/* Runs from t = 0 to t_end with steps h from the initial state, handing each output row to sink.  Returns 0;
+   1 if the arguments are wrong, 2 if the midpoint system is singular, 3 if a value is not finite (then
+   `message` says where and why).  progress (may be NULL) is called about 200 times. */
+int engine_run(const engine_params *params, const double *u, const engine_signal *signals,
+              int n_signals, double t_end, double h, int method, long every, engine_sink sink,
+              void *context, engine_progress progress, char *message, int message_size);
+/* `runs` runs, the loop in C: run k takes params[k * N_PARAMS ...], u[k * N_INPUTS ...] and
+   signals[k * n_signals ...], and writes its rows at out[k * rows * N_COLUMNS].  Returns as engine_run
+   for the first run that fails, whose number is then in *failed.  progress (may be NULL) as for one run. */
+int engine_run_batch(long runs, const double *params, const double *u, const engine_signal *signals,
+                    int n_signals, double t_end, double h, int method, long every, double *out,
+                    engine_progress progress, long *failed, char *message, int message_size);
 #endif

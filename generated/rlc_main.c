@@ -17,58 +17,10 @@
 #include <string.h>
 
 typedef struct {
-    int is_input; /* else a parameter */
-    int index;
     long count;
     double *times;
     double *values;
 } signal_table;
-
-typedef struct {
-    int count;
-    signal_table tables[RLC_N_INPUTS + RLC_N_PARAMS + 1];
-} signal_set;
-
-static double table_value(const signal_table *table, double t)
-{
-    long lo = 0, hi = table->count;
-    /* the last point with time <= t */
-    while (lo < hi) {
-        long mid = lo + (hi - lo) / 2;
-        if (table->times[mid] <= t) {
-            lo = mid + 1;
-        } else {
-            hi = mid;
-        }
-    }
-    if (lo == 0) {
-        return table->values[0];
-    }
-    if (lo >= table->count) {
-        return table->values[table->count - 1];
-    }
-    {
-        double t0 = table->times[lo - 1], t1 = table->times[lo];
-        double v0 = table->values[lo - 1], v1 = table->values[lo];
-        return v0 + (v1 - v0) * (t - t0) / (t1 - t0);
-    }
-}
-
-static void apply_signals(double t, void *context, double *u, rlc_params *p)
-{
-    const signal_set *set = (const signal_set *)context;
-    int k;
-    for (k = 0; k < set->count; ++k) {
-        const signal_table *table = &set->tables[k];
-        double value = table_value(table, t);
-        if (table->is_input) {
-            u[table->index] = value;
-        } else {
-            rlc_set_param(p, table->index, value);
-        }
-    }
-    (void)u;
-}
 
 static int fail(const char *message, const char *detail)
 {
@@ -135,91 +87,37 @@ static int read_table(const char *path, signal_table *table)
     return table->count > 0 ? 0 : -1;
 }
 
-static void write_row(FILE *out, double t, const double *z, const double *u, const rlc_params *p,
-                      double w_in, double w_diss)
+static void write_row(void *context, const double *row)
 {
-    double y[RLC_N_OUTPUTS > 0 ? RLC_N_OUTPUTS : 1], power[3];
+    FILE *out = (FILE *)context;
     int k;
-    rlc_outputs(t, z, u, p, y);
-    rlc_power(t, z, u, p, power);
-    fprintf(out, "%.17g", t);
-    for (k = 0; k < RLC_N_Z; ++k) {
-        fprintf(out, ",%.17g", z[k]);
+    fprintf(out, "%.17g", row[0]);
+    for (k = 1; k < RLC_N_COLUMNS; ++k) {
+        fprintf(out, ",%.17g", row[k]);
     }
-    for (k = 0; k < RLC_N_OUTPUTS; ++k) {
-        fprintf(out, ",%.17g", y[k]);
-    }
-    fprintf(out, ",%.17g,%.17g,%.17g,%.17g,%.17g\n", power[0], power[1], power[2], w_in, w_diss);
+    fputc('\n', out);
 }
 
-/* Why the state at time t (after a step h) is not finite: the first bad state and the likely cause.
-   Printed as one line starting "not finite:", which pogc turns into its own error. */
-static void report_not_finite(double t, double h, const double *z, const double *u, const rlc_params *p)
+static void print_progress(long done, long total)
 {
-    double *L;
-    const char *state = "?";
-    int k;
-    for (k = RLC_N_Z - 1; k >= 0; --k) {
-        if (!isfinite(z[k])) {
-            state = rlc_z_names[k];
-        }
-    }
-    fprintf(stderr, "not finite: state `%s` is not finite at t = %.6g", state, t);
-    for (k = 0; k < RLC_N_INPUTS; ++k) {
-        if (!isfinite(u[k])) {
-            fprintf(stderr, ": input `%s` is not a number at t = %.6g\n", rlc_input_names[k], t);
-            return;
-        }
-    }
-    for (k = 0; k < RLC_N_PARAMS; ++k) {
-        if (!isfinite(rlc_get_param(p, k))) {
-            fprintf(stderr, ": parameter `%s` is not a number at t = %.6g\n", rlc_param_names[k], t);
-            return;
-        }
-    }
-    L = malloc(sizeof(double) * RLC_N_STATES * RLC_N_STATES);
-    if (L != NULL) {
-        rlc_L(p, L);
-        for (k = 0; k < RLC_N_STATES; ++k) {
-            double coefficient = L[k * RLC_N_STATES + k];
-            if (!isfinite(coefficient) || coefficient <= 0) {
-                fprintf(stderr, ": the energy coefficient of `%s` (L[%d,%d]) reaches %.3g at t = %.6g; it must "
-                        "stay above zero\n", rlc_z_names[k], k, k, coefficient, t);
-                free(L);
-                return;
-            }
-        }
-        free(L);
-    }
-    fprintf(stderr, ": the step dt = %.6g is probably above the stability limit of the method\n", h);
-}
-
-static int all_finite(const double *values, int count)
-{
-    int k;
-    for (k = 0; k < count; ++k) {
-        if (!isfinite(values[k])) {
-            return 0;
-        }
-    }
-    return 1;
+    fprintf(stderr, "progress %ld %ld\n", done, total);
 }
 
 int main(int argc, char **argv)
 {
     rlc_params params;
-    signal_set signals;
-    double u[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1], z[RLC_N_Z];
-    double t_end = -1.0, dt = -1.0, w_in = 0.0, w_diss = 0.0;
-    double previous[3];
+    signal_table tables[RLC_N_INPUTS + RLC_N_PARAMS + 1];
+    rlc_signal signals[RLC_N_INPUTS + RLC_N_PARAMS + 1];
+    double u[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1];
+    double t_end = -1.0, dt = -1.0;
     const char *method = "rk4", *csv = NULL;
-    long steps, step, every = 1;
-    int k, status = 0, progress = 0;
+    char message[512];
+    long every = 1;
+    int k, status, n_signals = 0, progress = 0;
     FILE *out = stdout;
 
     rlc_default_params(&params);
     rlc_default_inputs(u);
-    signals.count = 0;
     for (k = 1; k < argc; ++k) {
         const char *option = argv[k];
         const char *value = k + 1 < argc ? argv[k + 1] : NULL;
@@ -270,21 +168,24 @@ int main(int argc, char **argv)
                 }
                 rlc_set_param(&params, index, number);
             } else {
-                signal_table *table = &signals.tables[signals.count];
+                signal_table *table = &tables[n_signals];
                 int input = find_name(rlc_input_names, RLC_N_INPUTS, name);
                 int param = find_name(rlc_param_names, RLC_N_PARAMS, name);
                 if (input < 0 && param < 0) {
                     return fail("unknown input or parameter", name);
                 }
-                if (signals.count >= RLC_N_INPUTS + RLC_N_PARAMS) {
+                if (n_signals >= RLC_N_INPUTS + RLC_N_PARAMS) {
                     return fail("too many signals", name);
                 }
-                table->is_input = input >= 0;
-                table->index = input >= 0 ? input : param;
                 if (read_table(equals + 1, table) != 0) {
                     return fail("cannot read the signal file", equals + 1);
                 }
-                signals.count += 1;
+                signals[n_signals].is_input = input >= 0;
+                signals[n_signals].index = input >= 0 ? input : param;
+                signals[n_signals].count = table->count;
+                signals[n_signals].times = table->times;
+                signals[n_signals].values = table->values;
+                n_signals += 1;
             }
         } else {
             return fail("unknown option", option);
@@ -293,8 +194,7 @@ int main(int argc, char **argv)
     if (t_end <= 0 || dt <= 0) {
         return fail("--t-end and --dt are required", NULL);
     }
-    steps = lround(t_end / dt);
-    if (steps < 1 || fabs(steps * dt - t_end) > 1e-9 * (t_end > 1 ? t_end : 1)) {
+    if (rlc_rows(t_end, dt, every) == 0) {
         return fail("--t-end must be a whole number of steps --dt", NULL);
     }
     if (csv != NULL) {
@@ -311,66 +211,20 @@ int main(int argc, char **argv)
         fprintf(out, ",%s", rlc_output_names[k]);
     }
     fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
-    {
-        double u_t[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1];
-        rlc_params p_t = params;
-        for (k = 0; k < RLC_N_INPUTS; ++k) {
-            u_t[k] = u[k];
-        }
-        apply_signals(0.0, &signals, u_t, &p_t);
-        rlc_initial_state(&p_t, z);
-        rlc_power(0.0, z, u_t, &p_t, previous);
-        write_row(out, 0.0, z, u_t, &p_t, w_in, w_diss);
-    }
-    for (step = 0; step < steps; ++step) {
-        double t = step * dt, t_next = (step + 1) * dt;
-        double u_t[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1];
-        rlc_params p_t = params;
-        if (strcmp(method, "rk4") == 0) {
-            double next[3];
-            rlc_step_rk4(t, dt, z, u, &params, apply_signals, &signals);
-            for (k = 0; k < RLC_N_INPUTS; ++k) {
-                u_t[k] = u[k];
-            }
-            apply_signals(t_next, &signals, u_t, &p_t);
-            rlc_power(t_next, z, u_t, &p_t, next);
-            w_in += dt / 2 * (previous[2] + next[2]);
-            w_diss += dt / 2 * (previous[1] + next[1]);
-            for (k = 0; k < 3; ++k) {
-                previous[k] = next[k];
-            }
-        } else {
-            double supplied, dissipated;
-            if (rlc_step_midpoint(t, dt, z, u, &params, apply_signals, &signals, &supplied, &dissipated)
-                != 0) {
-                status = fail("singular midpoint system", NULL);
-                break;
-            }
-            w_in += supplied;
-            w_diss += dissipated;
-            for (k = 0; k < RLC_N_INPUTS; ++k) {
-                u_t[k] = u[k];
-            }
-            apply_signals(t_next, &signals, u_t, &p_t);
-        }
-        if (!all_finite(z, RLC_N_Z)) {
-            report_not_finite(t_next, dt, z, u_t, &p_t);
-            status = 3;
-            break;
-        }
-        if ((step + 1) % every == 0 || step + 1 == steps) {
-            write_row(out, t_next, z, u_t, &p_t, w_in, w_diss);
-        }
-        if (progress && ((step + 1) % (steps / 200 > 0 ? steps / 200 : 1) == 0 || step + 1 == steps)) {
-            fprintf(stderr, "progress %ld %ld\n", step + 1, steps);
-        }
+    status = rlc_run(&params, u, signals, n_signals, t_end, dt,
+           strcmp(method, "rk4") == 0 ? RLC_RK4 : RLC_MIDPOINT, every,
+           write_row, out, progress ? print_progress : NULL, message, (int)sizeof message);
+    if (status == 3) {
+        fprintf(stderr, "not finite: %s\n", message);
+    } else if (status != 0) {
+        status = fail(message, NULL);
     }
     if (out != stdout) {
         fclose(out);
     }
-    for (k = 0; k < signals.count; ++k) {
-        free(signals.tables[k].times);
-        free(signals.tables[k].values);
+    for (k = 0; k < n_signals; ++k) {
+        free(tables[k].times);
+        free(tables[k].values);
     }
     return status;
 }

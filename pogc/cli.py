@@ -262,9 +262,9 @@ def _plan(model, args, signals, limits: Limits) -> None:
     if steps > _PILOT_ABOVE:
         pilot = min(_PILOT_STEPS, steps)
         if args.target == "c":
-            from .simulation import build_c
+            from .simulation import build_library
 
-            build_c(model)  # not part of the run's time
+            build_library(model)  # not part of the run's time
         start = time.monotonic()
         pipeline.simulate(model, args.target, args.dt * pilot, args.dt, args.method, signals, args.every)
         seconds = (time.monotonic() - start) * steps / pilot

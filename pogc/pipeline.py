@@ -27,7 +27,7 @@ from .model import Model
 if TYPE_CHECKING:
     from .report import Report
     from .signals import Signal
-    from .simulation import Trajectory
+    from .simulation import Batch, Trajectory
     from .targets import Files
 
 
@@ -93,6 +93,19 @@ def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "
     from .simulation import simulate as run
 
     return run(model, target, t_end, dt, method, dict(signals or {}), every)
+
+
+def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: str = "rk4", params=None,
+                   signals=None, every: int = 1) -> Batch:
+    """Many runs at once: one per parameter set (`[{name: value}, ...]` or an array (runs, N_PARAMS)).
+
+    `signals` is one `{name: Signal}` for every run, or a list with one per
+    run.  With `target="c"` the loop over the runs is in C.
+    """
+    from .simulation import simulate_batch as run
+
+    return run(model, target, t_end, dt, method, params, signals if signals is None or isinstance(signals, list)
+               else [signals], every)
 
 
 def analyse(model: Model, trajectory: Trajectory | None = None,

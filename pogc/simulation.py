@@ -6,6 +6,7 @@ is compiled once and a changed model never runs a stale binary.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
@@ -23,6 +24,7 @@ from .language.diagnostics import Diagnostic, PogError
 from .model import Model
 from .signals import Signal
 from .targets import Files, render
+from .targets.codegen import output_names
 
 METHODS = ("rk4", "midpoint", "adaptive")
 C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
@@ -223,13 +225,24 @@ def compiler() -> str:
 
 def build_c(model: Model, flags: tuple[str, ...] = C_FLAGS) -> Path:
     """Compile the C simulator and its driver; returns the executable (cached by source)."""
+    return _build(model, f"{model.name}_sim", ("-o",), (f"{model.name}_main.c",), flags)
+
+
+def build_library(model: Model, flags: tuple[str, ...] = C_FLAGS) -> Path:
+    """Compile the C simulator and its runs into a shared library for ctypes (cached by source)."""
+    return _build(model, f"lib{model.name}.so", ("-shared", "-fPIC", "-o"), (), flags)
+
+
+def _build(model: Model, product: str, output: tuple[str, ...], extra: tuple[str, ...],
+           flags: tuple[str, ...]) -> Path:
     cc = compiler()
     files = render(model, "c")
     directory = _materialise(files, " ".join((cc,) + flags))
-    executable = directory / f"{model.name}_sim"
-    recorded = directory / f"{model.name}_sim.sha256"
-    if not _verified(executable, recorded):
-        command = [cc, *flags, "-o", str(executable) + ".tmp", f"{model.name}.c", f"{model.name}_main.c", "-lm"]
+    target = directory / product
+    recorded = directory / f"{product}.sha256"
+    if not _verified(target, recorded):
+        sources = [f"{model.name}.c", f"{model.name}_run.c", *extra]
+        command = [cc, *flags, *output, str(target) + ".tmp", *sources, "-lm"]
         try:
             built = subprocess.run(command, cwd=directory, capture_output=True, text=True)
         except OSError as error:
@@ -239,12 +252,12 @@ def build_c(model: Model, flags: tuple[str, ...] = C_FLAGS) -> Path:
             raise _fail(f"the C compiler rejected the generated simulator of `{model.name}`:\n{built.stderr}",
                         "this is a bug in pogc: please report it with the model")
         try:
-            binary = Path(str(executable) + ".tmp").read_bytes()
-            os.replace(str(executable) + ".tmp", executable)
+            binary = Path(str(target) + ".tmp").read_bytes()
+            os.replace(str(target) + ".tmp", target)
             recorded.write_text(_digest(binary) + "\n", encoding="ascii")
         except OSError as error:
             raise _cache_error(directory, error.strerror or str(error)) from None
-    return executable
+    return target
 
 
 def _verified(executable: Path, recorded: Path) -> bool:
@@ -257,39 +270,211 @@ def _verified(executable: Path, recorded: Path) -> bool:
 
 def simulate_c(model: Model, t_end: float, dt: float, method: str, signals: dict[str, Signal],
                every: int = 1) -> Trajectory:
-    if method == "adaptive":
-        raise PogError([Diagnostic("P502", "`--method adaptive` is available for `--target python` only", None,
-                                   hints=("use --method rk4 or midpoint with the C target",))])
-    executable = build_c(model)
-    with tempfile.TemporaryDirectory(prefix="pogc-run-") as scratch:
-        args = [str(executable), "--t-end", repr(t_end), "--dt", repr(dt), "--method", method,
-                "--every", str(every), "--csv", os.path.join(scratch, "out.csv"), "--progress", "1"]
-        for name, signal in signals.items():
-            path = os.path.join(scratch, f"{name}.csv")
-            with open(path, "w", encoding="utf-8") as stream:
-                stream.writelines(f"{t!r},{v!r}\n" for t, v in zip(signal.times, signal.values))
-            args += ["--signal", f"{name}={path}"]
-        progress = _Progress()
-        process = subprocess.Popen(args, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
-        messages = []
-        for line in process.stderr:
-            if line.startswith("progress "):
-                done, total = (int(v) for v in line.split()[1:3])
-                progress(done, total)
-            else:
-                messages.append(line)
-        process.wait()
-        progress.close()
-        if process.returncode != 0:
-            reasons = [m[len("not finite: "):].strip() for m in messages if m.startswith("not finite: ")]
-            if reasons:
-                raise not_finite(model, reasons[0], method, dt)
-            raise _fail(f"the C simulator of `{model.name}` failed: {''.join(messages).strip()}",
+    """One run of the C simulator, called in this process through ctypes (no CSV in between)."""
+    library = CLibrary(model)
+    data = library.run_batch(t_end, dt, method, [library.defaults()], [signals], every, progress=_Progress())
+    return Trajectory(library.columns, data[0], "c", method, t_end, dt)
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Many runs of one model on the same time grid: data[run, row, column]."""
+
+    columns: tuple[str, ...]
+    data: np.ndarray
+    target: str = ""
+    method: str = ""
+    t_end: float = float("nan")
+    dt: float = float("nan")
+
+    def __len__(self) -> int:
+        return self.data.shape[0]
+
+    def run(self, k: int) -> Trajectory:
+        return Trajectory(self.columns, self.data[k], self.target, self.method, self.t_end, self.dt)
+
+    def column(self, name: str) -> np.ndarray:
+        """One column of every run: (runs, rows)."""
+        return self.data[:, :, self.columns.index(name)]
+
+
+class _Signal(ctypes.Structure):
+    _fields_ = [("is_input", ctypes.c_int), ("index", ctypes.c_int), ("count", ctypes.c_long),
+                ("times", ctypes.POINTER(ctypes.c_double)), ("values", ctypes.POINTER(ctypes.c_double))]
+
+
+_PROGRESS = ctypes.CFUNCTYPE(None, ctypes.c_long, ctypes.c_long)
+_C_METHODS = {"rk4": 0, "midpoint": 1}
+
+
+class CLibrary:
+    """The generated C simulator of a model as a shared library, called with numpy arrays."""
+
+    def __init__(self, model: Model):
+        self.model = model
+        self.path = build_library(model)
+        self.lib = ctypes.CDLL(str(self.path))
+        prefix = model.name
+        self._rows = getattr(self.lib, f"{prefix}_rows")
+        self._rows.restype = ctypes.c_long
+        self._rows.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_long]
+        self._batch = getattr(self.lib, f"{prefix}_run_batch")
+        self._batch.restype = ctypes.c_int
+        double_p = ctypes.POINTER(ctypes.c_double)
+        self._batch.argtypes = [ctypes.c_long, double_p, double_p, ctypes.POINTER(_Signal), ctypes.c_int,
+                                ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_long, double_p,
+                                _PROGRESS, ctypes.POINTER(ctypes.c_long), ctypes.c_char_p, ctypes.c_int]
+        self.n_params = len(model.param_records)
+        self.n_inputs = len(model.inputs)
+        self.params = tuple(p.name for p in model.param_records)
+        self.columns = self._columns()
+
+    def _columns(self) -> tuple[str, ...]:
+        return columns_of(self.model, output_names(self.model))
+
+    def defaults(self) -> np.ndarray:
+        """The default parameter vector, in the order of the model's parameters."""
+        buffer = (ctypes.c_double * max(1, self.n_params))()
+        getattr(self.lib, f"{self.model.name}_default_params")(buffer)
+        return np.array(buffer[:self.n_params], dtype=float)
+
+    def default_inputs(self) -> np.ndarray:
+        buffer = (ctypes.c_double * max(1, self.n_inputs))()
+        getattr(self.lib, f"{self.model.name}_default_inputs")(buffer)
+        return np.array(buffer[:self.n_inputs], dtype=float)
+
+    def _signal_tables(self, runs: list[dict[str, Signal]]) -> tuple[ctypes.Array, int, list]:
+        names = sorted(runs[0]) if runs else []
+        if any(sorted(signals) != names for signals in runs):
+            raise _fail("every run of a batch needs signals for the same names", "give each run the same keys")
+        keep: list = []
+        tables = (_Signal * max(1, len(runs) * len(names)))()
+        inputs = {name: k for k, name in enumerate(self.model.inputs)}
+        params = {name: k for k, name in enumerate(self.params)}
+        for r, signals in enumerate(runs):
+            for k, name in enumerate(names):
+                if name not in inputs and name not in params:
+                    raise _fail(f"`{name}` is neither an input nor a parameter of `{self.model.name}`",
+                                "drive an input or a parameter by its name")
+                times = np.ascontiguousarray(signals[name].times, dtype=float)
+                values = np.ascontiguousarray(signals[name].values, dtype=float)
+                keep += [times, values]
+                entry = tables[r * len(names) + k]
+                entry.is_input = int(name in inputs)
+                entry.index = inputs[name] if name in inputs else params[name]
+                entry.count = len(times)
+                entry.times = times.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+                entry.values = values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        return tables, len(names), keep
+
+    def run_batch(self, t_end: float, dt: float, method: str, params, signals: list[dict[str, Signal]] | None = None,
+                  every: int = 1, inputs=None, progress=None) -> np.ndarray:
+        """(runs, rows, columns): one run per row of `params` (runs, N_PARAMS), the loop in C."""
+        if method not in _C_METHODS:
+            raise PogError([Diagnostic("P502", f"`--method {method}` is available for `--target python` only", None,
+                                       hints=("use --method rk4 or midpoint with the C target",))])
+        p = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=float)))
+        runs = p.shape[0]
+        if p.shape[1] != self.n_params:
+            raise _fail(f"each parameter set needs {self.n_params} values, not {p.shape[1]}",
+                        "give the parameters in the order of the model's declarations")
+        u = self.default_inputs() if inputs is None else np.asarray(inputs, dtype=float)
+        u = np.ascontiguousarray(np.broadcast_to(u, (runs, self.n_inputs)))
+        signal_runs = list(signals) if signals is not None else [{}] * runs
+        if len(signal_runs) == 1 and runs > 1:
+            signal_runs *= runs
+        tables, n_signals, keep = self._signal_tables(signal_runs)
+        rows = self._rows(t_end, dt, every)
+        if rows <= 0:
+            raise _fail(f"t_end = {t_end} must be a positive whole number of steps dt = {dt}",
+                        "choose --t-end as a multiple of --dt")
+        out = np.empty((runs, rows, len(self.columns)))
+        failed = ctypes.c_long(-1)
+        message = ctypes.create_string_buffer(512)
+        double_p = ctypes.POINTER(ctypes.c_double)
+        callback = _PROGRESS(progress) if progress is not None else _PROGRESS()
+        try:
+            status = self._batch(runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p), tables, n_signals,
+                                 t_end, dt, _C_METHODS[method], every, out.ctypes.data_as(double_p), callback,
+                                 ctypes.byref(failed), message, len(message))
+        finally:
+            del keep
+            if progress is not None:
+                progress.close()
+        text = message.value.decode("utf-8", "replace")
+        if status == 3:
+            raise not_finite(self.model, text, method, dt)
+        if status != 0:
+            raise _fail(f"the C simulator of `{self.model.name}` failed: {text}",
                         "try a smaller --dt or another --method")
-        with open(os.path.join(scratch, "out.csv"), encoding="utf-8") as stream:
-            header = stream.readline().strip().split(",")
-        data = np.loadtxt(os.path.join(scratch, "out.csv"), delimiter=",", skiprows=1, ndmin=2)
-    return Trajectory(tuple(header), data, "c", method, t_end, dt)
+        return out
+
+
+def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
+                   params=None, signals: list[dict[str, Signal]] | None = None, every: int = 1) -> Batch:
+    """Many runs: `params` a list of {name: value} (over the defaults) or an array (runs, N_PARAMS).
+
+    `signals` is one mapping for all runs or one per run (with the same names).
+    With `target="c"` the loop over the runs is in C; with `"python"` the
+    runs without signals are one vectorised call.
+    """
+    names = tuple(p.name for p in model.param_records)
+    defaults = np.array([float(p.default) for p in model.param_records], dtype=float)
+    matrix = _parameter_sets(params, names, defaults)
+    signal_runs = list(signals or [{}])
+    if target == "c":
+        library = CLibrary(model)
+        data = library.run_batch(t_end, dt, method, matrix, signal_runs, every)
+        return Batch(library.columns, data, "c", method, t_end, dt)
+    if target != "python":
+        raise _fail(f"there is no simulator for target `{target}`", "use python or c")
+    module = load_simulator(model)
+    columns = columns_of(model, module.OUTPUTS)
+    if len(signal_runs) == 1:
+        converted = {key: module.Signal(s.times, s.values) for key, s in signal_runs[0].items()}
+        result = _python_run(model, module, t_end, dt, method, converted, every, matrix.T)
+        data = np.stack([_python_rows(result, k) for k in range(matrix.shape[0])])
+    else:
+        data = np.stack([_python_rows(_python_run(model, module, t_end, dt, method,
+                                                  {key: module.Signal(s.times, s.values) for key, s in run.items()},
+                                                  every, row), None) for row, run in zip(matrix, signal_runs)])
+    return Batch(columns, data, "python", method, t_end, dt)
+
+
+def _parameter_sets(params, names: tuple[str, ...], defaults: np.ndarray) -> np.ndarray:
+    if params is None:
+        return defaults[None, :]
+    if isinstance(params, np.ndarray) or (params and not isinstance(params[0], dict)):
+        return np.atleast_2d(np.asarray(params, dtype=float))
+    rows = []
+    for overrides in params:
+        unknown = sorted(set(overrides) - set(names))
+        if unknown:
+            raise _fail(f"unknown parameter `{unknown[0]}`", "set a parameter the model declares")
+        rows.append([float(overrides.get(name, value)) for name, value in zip(names, defaults)])
+    return np.array(rows, dtype=float)
+
+
+def _python_run(model: Model, module, t_end: float, dt: float, method: str, signals: dict, every: int, p):
+    try:
+        return module.simulate(t_end, dt, method, p=p, signals=signals, every=every)
+    except module.NotFinite as error:
+        raise not_finite(model, str(error), method, dt) from None
+    except (ValueError, RuntimeError, np.linalg.LinAlgError) as error:
+        raise _fail(f"the simulation of `{model.name}` failed: {error}",
+                    "try a smaller --dt or another --method") from None
+
+
+def _python_rows(result: dict, k: int | None) -> np.ndarray:
+    """The columns of run k of a batched result (or of a single run), as rows."""
+    def part(array):
+        array = np.asarray(array)
+        return array if k is None else array[..., k]
+    pieces = [result["t"], part(result["z"]), part(result["outputs"]), part(result["E"]), part(result["P_diss"]),
+              part(result["P_in"]), part(result["W_in"]), part(result["W_diss"])]
+    return np.column_stack([np.broadcast_to(piece.reshape(len(result["t"]), -1), (len(result["t"]), piece.size
+                                                                                  // len(result["t"])))
+                            for piece in pieces])
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",

@@ -12,8 +12,8 @@ from pogc.cli import main
 def test_gen_writes_banner_files_and_check_reports_stale_ones(tmp_path, capsys):
     assert main(["gen", "models/rlc.pog", "--target", "all", "-o", str(tmp_path)]) == 0
     written = sorted(p.name for p in tmp_path.iterdir())
-    assert written == sorted(["rlc.c", "rlc.h", "rlc_main.c", "rlc_sim.py", "rlc.mdl", "rlc_build.m", "rlc_init.m",
-                              "rlc.xcos", "rlc_bdsim.py", "rlc_scheme.svg", "rlc_state_space.json",
+    assert written == sorted(["rlc.c", "rlc.h", "rlc_main.c", "rlc_run.c", "rlc_sim.py", "rlc.mdl", "rlc_build.m",
+                              "rlc_init.m", "rlc.xcos", "rlc_bdsim.py", "rlc_scheme.svg", "rlc_state_space.json",
                               "rlc_state_space.tex", "rlc_state_space.txt"])
     for name in ("rlc.c", "rlc_sim.py", "rlc.mdl", "rlc_build.m", "rlc_bdsim.py", "rlc.xcos", "rlc_scheme.svg"):
         first = " ".join((tmp_path / name).read_text().splitlines()[:3])

@@ -65,7 +65,7 @@ def test_generated_c_compiles_strictly_and_defines_nothing_of_the_payload(hostil
     for relative, text in pogc.generate(hostile, ["c"]).items():
         (tmp_path / relative).write_text(text)
         assert "\x00" not in text and "\r" not in text
-    for source in ("hostile.c", "hostile_main.c"):
+    for source in ("hostile.c", "hostile_run.c", "hostile_main.c"):
         built = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-c", source],
                                cwd=tmp_path, capture_output=True, text=True)
         assert built.returncode == 0, built.stderr

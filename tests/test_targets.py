@@ -117,8 +117,8 @@ def test_the_pipeline_at_the_package_face(tmp_path):
     import pogc
 
     model = pogc.load(ROOT / "models" / "rlc.pog")
-    assert set(pogc.generate(model, ["c"])) == {"rlc.h", "rlc.c", "rlc_main.c"}
-    assert len(pogc.generate(model, ["all"])) == 13
+    assert set(pogc.generate(model, ["c"])) == {"rlc.h", "rlc.c", "rlc_run.c", "rlc_main.c"}
+    assert len(pogc.generate(model, ["all"])) == 14
     run = pogc.simulate(model, "python", 0.05, 1e-4, "midpoint")
     assert (run.target, run.method, run.dt) == ("python", "midpoint", 1e-4)
     current = run.column("i")

@@ -1,4 +1,4 @@
-"""Target `c`: the model's simulator as a C99 library (`NAME.h`, `NAME.c`) and a command-line driver."""
+"""Target `c`: the model's simulator as a C99 library (`NAME.h`, `NAME.c`, its runs `NAME_run.c`) and a driver."""
 
 from __future__ import annotations
 
@@ -26,6 +26,7 @@ def _files(model: Model) -> dict[str, str | bytes]:
     context = dict(s=spec, c=spec.code, prefix=model.name, banner=TARGET.banner(model, ".c"))
     return {f"{model.name}.h": render_template("c/model.h.j2", **context),
             f"{model.name}.c": render_template("c/model.c.j2", **context),
+            f"{model.name}_run.c": render_template("c/run.c.j2", **context),
             f"{model.name}_main.c": render_template("c/main.c.j2", **context)}
 
 

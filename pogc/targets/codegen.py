@@ -200,11 +200,17 @@ def specs_for(model: Model, *languages: str) -> tuple[SimulatorSpec, ...]:
     return tuple(specs)
 
 
-def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) -> SimulatorSpec:
+def output_names(model: Model) -> tuple[str, ...]:
+    """y_<input> for y = C x + D u, then the model's named outputs (a vector's entries as name[k])."""
     outputs = tuple(f"y_{name}" for name in model.inputs)
     for output in model.outputs:
         dim = output.value.shape[0] if is_matrix(output.value) else 1
         outputs += (output.name,) if dim == 1 else tuple(f"{output.name}[{k}]" for k in range(dim))
+    return outputs
+
+
+def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) -> SimulatorSpec:
+    outputs = output_names(model)
     input_defaults = tuple(_float_literal(sp.sympify(d).xreplace(model.defaults))
                            for d in model.input_defaults.values())
     return SimulatorSpec(

@@ -1,0 +1,96 @@
+"""The generated C as a shared library called from Python: single runs, batches, and the driver on the same code."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pogc
+from pogc.signals import Signal
+from pogc.simulation import CLibrary, build_c, simulate_batch
+from tests.test_simulators import needs_cc, relative_difference
+
+MODELS = Path(__file__).resolve().parent.parent / "models"
+STEMS = sorted(p.stem for p in MODELS.glob("*.pog"))
+
+
+def _driven(model) -> tuple[str, float]:
+    """A parameter to vary across a batch (the first one with a nonzero default) and its default."""
+    for param in model.param_records:
+        if float(param.default) != 0:
+            return param.name, float(param.default)
+    raise AssertionError("no parameter to vary")
+
+
+@needs_cc
+@pytest.mark.parametrize("method", ["rk4", "midpoint"])
+@pytest.mark.parametrize("stem", STEMS)
+def test_c_and_python_batches_agree_with_each_other_and_with_single_runs(stem, method):
+    model = pogc.load(MODELS / f"{stem}.pog")
+    name, default = _driven(model)
+    sets = [{name: default * factor} for factor in (0.5, 1.0, 2.0)]
+    signals = {model.inputs[0]: Signal((0.0, 0.002, 0.002), (0.0, 0.0, 1.0))} if model.inputs else {}
+    c = simulate_batch(model, "c", 0.01, 1e-5, method, sets, [signals], every=50)
+    python = simulate_batch(model, "python", 0.01, 1e-5, method, sets, [signals], every=50)
+    assert c.columns == python.columns and c.data.shape == python.data.shape == (3, 21, len(c.columns))
+    for k in range(3):
+        assert relative_difference(c.data[k], python.data[k]) < 1e-12
+        single = pogc.simulate(pogc.load(MODELS / f"{stem}.pog", **sets[k]), "c", 0.01, 1e-5, method, signals,
+                               every=50)
+        assert relative_difference(c.data[k], single.data) < 1e-12
+    moved = np.ptp(c.data[:, -1, 1:1 + len(model.states)], axis=0)
+    assert moved.max() > 0  # the parameter sets give different trajectories
+
+
+@needs_cc
+def test_each_run_of_a_batch_can_have_its_own_signals():
+    model = pogc.load(MODELS / "rlc.pog")
+    source = model.inputs[0]
+    runs = [{source: Signal((0.0, 1.0), (level, level))} for level in (1.0, 2.0)]
+    batch = simulate_batch(model, "c", 0.02, 1e-5, "rk4", [{}, {}], runs, every=100)
+    first, second = batch.run(0), batch.run(1)
+    current = model.states[0]
+    assert np.ptp(first.column(current)) > 0
+    # a linear circuit from rest: twice the voltage, twice the current
+    np.testing.assert_allclose(second.column(current), 2 * first.column(current), rtol=1e-12,
+                               atol=1e-12 * np.ptp(first.column(current)))
+
+
+@needs_cc
+@pytest.mark.parametrize("method", ["rk4", "midpoint"])
+def test_the_command_line_driver_runs_the_same_code_as_the_library(method, tmp_path):
+    model = pogc.load(MODELS / "engine.pog")
+    signal = tmp_path / "R_t.csv"
+    signal.write_text("0,140\n0.005,140\n0.005,60\n")
+    executable = build_c(model)
+    run = subprocess.run([str(executable), "--t-end", "0.01", "--dt", "1e-5", "--method", method, "--every", "50",
+                          "--signal", f"R_t={signal}"], capture_output=True, text=True, check=True)
+    lines = run.stdout.splitlines()
+    from_driver = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    library = CLibrary(model)
+    tables = {"R_t": Signal((0.0, 0.005, 0.005), (140.0, 140.0, 60.0))}
+    from_library = library.run_batch(0.01, 1e-5, method, [library.defaults()], [tables], every=50)[0]
+    assert tuple(lines[0].split(",")) == library.columns
+    assert np.array_equal(from_driver, from_library)  # %.17g reads back to the same doubles
+
+
+@needs_cc
+def test_a_library_run_that_is_not_finite_is_a_positioned_error():
+    model = pogc.load(MODELS / "msd.pog")
+    dt = 4 * pogc.analyse(model).modal.rk4_step  # far above the stability limit: the run blows up
+    with pytest.raises(pogc.PogError) as raised:
+        simulate_batch(model, "c", 4000 * dt, dt, "rk4", [{}, {}])
+    (diagnostic,) = raised.value.diagnostics
+    assert diagnostic.code == "P510" and "not finite" in diagnostic.message
+
+
+@needs_cc
+def test_a_batch_refuses_parameter_sets_of_the_wrong_size():
+    model = pogc.load(MODELS / "rlc.pog")
+    with pytest.raises(pogc.PogError):
+        simulate_batch(model, "c", 0.01, 1e-5, "rk4", np.zeros((2, len(model.param_records) + 1)))
+    with pytest.raises(pogc.PogError):
+        simulate_batch(model, "c", 0.01, 1e-5, "rk4", [{"no_such_parameter": 1.0}])
