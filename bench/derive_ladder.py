@@ -19,6 +19,8 @@ to the times (1 is linear).
     python bench/derive_ladder.py                    # N = 625 ... 10 000
     python bench/derive_ladder.py 100 200 400        # chosen sizes
     python bench/derive_ladder.py --no-all 1000      # skip `gen --target all`
+
+The start-up line is `pogc check models/engine.pog` (best of 3) against the same floor.
 """
 
 from __future__ import annotations
@@ -133,6 +135,9 @@ def main() -> None:
     args = parser.parse_args()
     floor, _ = min(run([sys.executable, "-c", "import sympy, numpy, lark"]) for _ in range(3))
     print(f"floor: a process importing sympy, numpy and lark takes {floor:.2f} s")
+    engine = str(Path(__file__).resolve().parent.parent / "models" / "engine.pog")
+    check, _ = min(run([*POGC, "check", engine]) for _ in range(3))
+    print(f"start-up: `pogc check models/engine.pog` takes {check:.2f} s, {check / floor:.2f} x the floor")
     compile_time(10)  # the grammar is built once per process
     print(f"{'states':>7} {'nonzeros':>9} {'compile [s]':>12} {'by hand [s]':>12} {'ratio':>6} "
           f"{'derive [s]':>11} {'MiB':>6} {'gen c [s]':>10} {'MiB':>6}"
