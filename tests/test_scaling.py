@@ -16,7 +16,7 @@ import sympy as sp
 
 import pogc
 from pogc.targets import codegen, state_space
-from tests.support.networks import lc_ladder, rc_ladder
+from support.networks import lc_ladder, rc_ladder
 
 POGC = str(Path(pogc.__file__).parent)
 HERE = __file__
