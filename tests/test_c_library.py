@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_simulators import needs_cc, relative_difference
 
 import pogc
 from pogc.signals import Signal
 from pogc.simulation import CLibrary, build_c, simulate_batch
-from test_simulators import needs_cc, relative_difference
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 STEMS = sorted(p.stem for p in MODELS.glob("*.pog"))

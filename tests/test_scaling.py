@@ -13,10 +13,10 @@ import sys
 from pathlib import Path
 
 import sympy as sp
+from support.networks import lc_ladder, rc_ladder
 
 import pogc
 from pogc.targets import codegen, state_space
-from support.networks import lc_ladder, rc_ladder
 
 POGC = str(Path(pogc.__file__).parent)
 HERE = __file__
