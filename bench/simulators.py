@@ -7,9 +7,9 @@
    tolerances and method;
 3. the batch mode (1000 parameter sets in one call) against 1000 single runs;
 4. the generated C called from Python as a library (ctypes, no process, no CSV) against the lambdify +
-   solve_ivp path, at equal accuracy: the C run's RK4 step and the baseline's tolerance are each chosen
-   so that their error against a converged reference (DOP853 at 1e-13) is the same size; then a batch of
-   1000 parameter sets in one C call against 1000 such baseline runs.
+   solve_ivp path, at equal accuracy: each at its cheapest setting (RK4 step, RK45 tolerance) whose
+   error against a converged reference (DOP853 at 1e-13) is within 1e-6 of each state's range; then a
+   batch of 1000 parameter sets in one C call against 1000 such baseline runs.
 
     python bench/simulators.py
 """
@@ -150,7 +150,15 @@ def scaled_error(states: np.ndarray, reference: np.ndarray, moved: np.ndarray) -
     return float(np.max(np.abs(states - reference) / moved))
 
 
-def c_library_versus_lambdify(model) -> None:
+def c_library_versus_lambdify(model, target: float = 1e-6) -> None:
+    """Work at equal accuracy: each side at its cheapest setting whose error is within `target`.
+
+    The error is the largest difference at the end of the run against a
+    converged DOP853 run (1e-13), relative to how far each state moves.  The C
+    side tries RK4 steps from large to small, the baseline RK45 tolerances from
+    loose to tight; both errors are printed, and the next cheaper setting's
+    error to show it misses the target.
+    """
     t_end = 0.05
     library = CLibrary(model)
     naive = lambdify_path(model)
@@ -160,39 +168,34 @@ def c_library_versus_lambdify(model) -> None:
     n_z = len(z0)
     exact = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="DOP853", rtol=1e-13, atol=1e-13,
                       dense_output=True)
-    grid = np.linspace(0, t_end, 501)
-    moved = np.maximum(np.ptp(exact.sol(grid), axis=1), 1e-300)
+    moved = np.maximum(np.ptp(exact.sol(np.linspace(0, t_end, 501)), axis=1), 1e-300)
     final = exact.y[:, -1]
-    dt = 1e-5
-    rows = {}
 
-    def c_run():
-        rows["c"] = library.run_batch(t_end, dt, "rk4", [library.defaults()], every=int(round(t_end / dt)))[0]
+    def c_error(h: float) -> float:
+        rows = library.run_batch(t_end, h, "rk4", [library.defaults()], every=int(round(t_end / h)))[0]
+        return scaled_error(rows[-1, 1:1 + n_z], final, moved)
 
-    t_c = best_of(5, c_run)
-    e_c = scaled_error(rows["c"][-1, 1:1 + n_z], final, moved)
-    chosen = None
-    for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12):
-        solution = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="RK45", rtol=rtol,
-                             atol=rtol * np.max(np.abs(z0)) * 1e-6)
-        error = scaled_error(solution.y[:, -1], final, moved)
-        if error <= e_c:
-            chosen = (rtol, error)
-            break
-        looser = (rtol, error)
-    assert chosen is not None, "the baseline does not reach the C run's accuracy"
-    rtol, e_naive = chosen
-    atol = rtol * np.max(np.abs(z0)) * 1e-6
+    def naive_solution(rtol: float, span: float = t_end, function=None):
+        rhs = function or (lambda t, z: naive(t, z, u))
+        return solve_ivp(rhs, (0, span), z0, method="RK45", rtol=rtol, atol=rtol * 1e-6 * np.max(np.abs(z0)))
 
-    def naive_run():
-        solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="RK45", rtol=rtol, atol=atol)
-
-    t_naive = best_of(3, naive_run)
-    print(f"C library from Python vs lambdify + solve_ivp RK45, {t_end} s of engine time, equal accuracy "
-          f"(error relative to each state's range, against DOP853 at 1e-13)")
-    print(f"  generated C through ctypes, RK4 h = {dt:g}   {t_c:8.4f} s   error {e_c:.1e}")
-    print(f"  without pogc, RK45 rtol = {rtol:g}           {t_naive:8.4f} s   error {e_naive:.1e}"
-          f"   (rtol = {looser[0]:g} gives {looser[1]:.1e})")
+    steps = [2.5e-4, 1e-4, 5e-5, 2e-5, 1e-5]
+    tolerances = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
+    c_errors = [c_error(h) for h in steps]
+    naive_errors = [scaled_error(naive_solution(r).y[:, -1], final, moved) for r in tolerances]
+    k_c = next(k for k, e in enumerate(c_errors) if e <= target)
+    k_n = next(k for k, e in enumerate(naive_errors) if e <= target)
+    h, rtol = steps[k_c], tolerances[k_n]
+    every = int(round(t_end / h))
+    t_c = best_of(5, lambda: library.run_batch(t_end, h, "rk4", [library.defaults()], every=every))
+    t_naive = best_of(3, lambda: naive_solution(rtol))
+    print(f"C library from Python vs lambdify + solve_ivp RK45, {t_end} s of engine time, each at its cheapest "
+          f"setting within {target:g} of each state's range (against DOP853 at 1e-13)")
+    missed_c = f"h = {steps[k_c - 1]:g} gives {c_errors[k_c - 1]:.1e}" if k_c else "the largest step tried"
+    missed_n = f"rtol = {tolerances[k_n - 1]:g} gives {naive_errors[k_n - 1]:.1e}" if k_n else "the loosest tried"
+    print(f"  generated C through ctypes, RK4 h = {h:g}   {t_c:8.4f} s   error {c_errors[k_c]:.1e}   ({missed_c})")
+    print(f"  without pogc, RK45 rtol = {rtol:g}        {t_naive:8.4f} s   error {naive_errors[k_n]:.1e}"
+          f"   ({missed_n})")
     print(f"  ratio without pogc / C library: {t_naive / t_c:.1f}")
     count, t_short = 1000, 0.005
     rng = np.random.default_rng(1)
@@ -200,17 +203,17 @@ def c_library_versus_lambdify(model) -> None:
     sets = np.repeat(library.defaults()[None, :], count, axis=0)
     sets[:, names.index("R_t")] = rng.uniform(40, 240, count)
     start = time.perf_counter()
-    batch = library.run_batch(t_short, dt, "rk4", sets, every=int(round(t_short / dt)))
+    batch = library.run_batch(t_short, h, "rk4", sets, every=int(round(t_short / h)))
     t_batch = time.perf_counter() - start
     naive_by_param = lambdify_path(model, keep=("R_t",))
     start = time.perf_counter()
-    finals = [solve_ivp(lambda t, z, r=r: naive_by_param(t, z, u, [r]), (0, t_short), z0, method="RK45",
-                        rtol=rtol, atol=atol).y[:, -1] for r in sets[:, names.index("R_t")]]
+    finals = [naive_solution(rtol, t_short, lambda t, z, r=r: naive_by_param(t, z, u, [r])).y[:, -1]
+              for r in sets[:, names.index("R_t")]]
     t_singles = time.perf_counter() - start
     agreement = max(scaled_error(batch[k, -1, 1:1 + n_z], finals[k], moved) for k in range(count))
-    print(f"C library batch: {count} parameter sets (R_t), {t_short} s each, RK4 h = {dt:g}, the loop in C")
+    print(f"C library batch: {count} parameter sets (R_t), {t_short} s each, the same settings, the loop in C")
     print(f"  one batched call                          {t_batch:8.3f} s")
-    print(f"  {count} runs without pogc (RK45 rtol = {rtol:g})   {t_singles:8.3f} s")
+    print(f"  {count} runs without pogc                      {t_singles:8.3f} s")
     print(f"  ratio: {t_singles / t_batch:.0f}   (largest difference {agreement:.1e} of a state's range)")
 
 
