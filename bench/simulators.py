@@ -9,7 +9,9 @@
 4. the generated C called from Python as a library (ctypes, no process, no CSV) against the lambdify +
    solve_ivp path, at equal accuracy: each at its cheapest setting (RK4 step, RK45 tolerance) whose
    error against a converged reference (DOP853 at 1e-13) is within 1e-6 of each state's range; then a
-   batch of 1000 parameter sets in one C call against 1000 such baseline runs.
+   batch of 1000 parameter sets in one C call against 1000 such baseline runs;
+5. the generated C's adaptive method (Dormand-Prince 5(4)) against solve_ivp's RK45, the same pair of
+   formulas, at equal tolerances, on the engine and on a stiff-ish RC ladder.
 
     python bench/simulators.py
 """
@@ -217,6 +219,52 @@ def c_library_versus_lambdify(model, target: float = 1e-6) -> None:
     print(f"  ratio: {t_singles / t_batch:.0f}   (largest difference {agreement:.1e} of a state's range)")
 
 
+def stiffish_ladder(sections: int = 20) -> str:
+    """An RC ladder whose conductances span three decades: time constants from 1e-3 to 1 (stiff-ish)."""
+    lines = ["model stiffish", "input V: across = 1"]
+    chain = ["V ->"]
+    for k in range(sections):
+        lines += [f"param G_{k}: positive = {10 ** (k % 4)}", f"param C_{k}: positive = {1 + k % 5}",
+                  f"block g{k}: static(G = G_{k})", f"block c{k}: dynamic(C_{k}, state = across)"]
+        chain.append(f"({2 * k}) g{k} ({2 * k + 1}) c{k}")
+    chain.append(f"({2 * sections}) <- 0")
+    lines.append("chain { " + " ".join(chain) + " }")
+    return "\n".join(lines) + "\n"
+
+
+def adaptive_versus_rk45(model, label: str, t_end: float) -> None:
+    """The generated C's Dormand-Prince 5(4) against solve_ivp's RK45 (the same pair) at equal tolerances."""
+    library = CLibrary(model)
+    naive = lambdify_path(model)
+    module = load_module(model)
+    p, u = module.params(), module.inputs()
+    z0 = module.initial_state(p)
+    n_z = len(z0)
+    dt = t_end / 100
+    grid = np.arange(101) * dt
+    exact = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="DOP853", rtol=1e-13, atol=1e-13,
+                      t_eval=grid).y.T
+    moved = np.maximum(np.ptp(exact, axis=0), 1e-300)
+    print(f"Adaptive, {label}: generated C (Dormand-Prince 5(4), ctypes) against solve_ivp RK45 on the lambdified "
+          f"rhs, the same rtol and atol = rtol * 1e-2, output every {dt:g} s over {t_end:g} s")
+    for rtol in (1e-6, 1e-9):
+        atol = rtol * 1e-2
+        rows = {}
+
+        def c_run():
+            rows["c"] = library.run_batch(t_end, dt, "adaptive", [library.defaults()], rtol=rtol, atol=atol)[0]
+
+        def naive_run():
+            rows["naive"] = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="RK45", rtol=rtol,
+                                      atol=atol, t_eval=grid).y.T
+
+        t_c, t_naive = best_of(3, c_run), best_of(3, naive_run)
+        e_c = float(np.max(np.abs(rows["c"][:, 1:1 + n_z] - exact) / moved))
+        e_naive = float(np.max(np.abs(rows["naive"] - exact) / moved))
+        print(f"  rtol {rtol:g}: C {t_c:8.4f} s (error {e_c:.1e})   RK45 {t_naive:8.4f} s (error {e_naive:.1e})"
+              f"   ratio {t_naive / t_c:.1f}")
+
+
 def main() -> None:
     model = pogc.load(ROOT / "models" / "engine.pog")
     module = load_module(model)
@@ -224,6 +272,8 @@ def main() -> None:
     python_versus_lambdify(model, module)
     batch_versus_single(module)
     c_library_versus_lambdify(pogc.load(ROOT / "models" / "engine.pog", P_a=0))
+    adaptive_versus_rk45(pogc.load(ROOT / "models" / "engine.pog", P_a=0), "the engine (P_a = 0)", 0.05)
+    adaptive_versus_rk45(pogc.compile_source(stiffish_ladder(), "stiffish.pog"), "a stiff-ish RC ladder", 5.0)
 
 
 if __name__ == "__main__":

@@ -85,20 +85,25 @@ typedef struct {
 #define ENGINE_N_COLUMNS (1 + ENGINE_N_Z + ENGINE_N_OUTPUTS + 5)
 typedef void (*engine_sink)(void *context, const double *row);
 typedef void (*engine_progress)(long done, long total);
-enum { ENGINE_RK4 = 0, ENGINE_MIDPOINT = 1 };
+enum { ENGINE_RK4 = 0, ENGINE_MIDPOINT = 1, ENGINE_ADAPTIVE = 2 };
 /* The rows a run writes: t = 0, every `every`-th step, and the last step; 0 if t_end is not a whole
    number of steps h. */
 long engine_rows(double t_end, double h, long every);
-/* Runs from t = 0 to t_end with steps h from the initial state, handing each output row to sink.  Returns 0;
-   1 if the arguments are wrong, 2 if the midpoint system is singular, 3 if a value is not finite (then
-   `message` says where and why).  progress (may be NULL) is called about 200 times. */
+/* Runs from t = 0 to t_end with steps h from the initial state, handing each output row to sink.  With
+   ENGINE_ADAPTIVE, h is the output interval and Dormand-Prince 5(4) chooses its own steps, each within
+   atol + rtol |z| per state (rtol and atol are ignored by the fixed-step methods); the rows come from its
+   dense output.  Returns 0; 1 if the arguments are wrong (or the adaptive step collapses), 2 if the
+   midpoint system is singular, 3 if a value is not finite (then `message` says where and why).  progress
+   (may be NULL) is called about 200 times. */
 int engine_run(const engine_params *params, const double *u, const engine_signal *signals,
-              int n_signals, double t_end, double h, int method, long every, engine_sink sink,
-              void *context, engine_progress progress, char *message, int message_size);
+              int n_signals, double t_end, double h, int method, long every, double rtol, double atol,
+              engine_sink sink, void *context, engine_progress progress, char *message,
+              int message_size);
 /* `runs` runs, the loop in C: run k takes params[k * N_PARAMS ...], u[k * N_INPUTS ...] and
    signals[k * n_signals ...], and writes its rows at out[k * rows * N_COLUMNS].  Returns as engine_run
    for the first run that fails, whose number is then in *failed.  progress (may be NULL) as for one run. */
 int engine_run_batch(long runs, const double *params, const double *u, const engine_signal *signals,
-                    int n_signals, double t_end, double h, int method, long every, double *out,
-                    engine_progress progress, long *failed, char *message, int message_size);
+                    int n_signals, double t_end, double h, int method, long every, double rtol,
+                    double atol, double *out, engine_progress progress, long *failed, char *message,
+                    int message_size);
 #endif

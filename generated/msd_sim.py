@@ -327,13 +327,14 @@ def _midpoint_step(t, h, z, drive, tolerance=1e-14, iterations=50):
     return z1, supplied, dissipated
 
 
-def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, every=1, ivp_method="LSODA",
+def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, every=1, ivp_method="DOPRI5",
              rtol=1e-8, atol=1e-10, progress=None):
     """Run the model from 0 to `t_end`.
 
     method: "rk4" (fixed step `dt`), "midpoint" (fixed step, keeps the discrete
-    power balance exactly) or "adaptive" (scipy's LSODA, or solve_ivp with
-    another `ivp_method`, output every `dt`).  `p` (N_PARAMS,) or (N_PARAMS, n) for a batch of n runs;
+    power balance exactly) or "adaptive" (output every `dt`: Dormand-Prince 5(4)
+    with each step within atol + rtol |z|, the same method as the generated C's;
+    or `ivp_method="LSODA"`, scipy's stiff-capable solver, or another solve_ivp method).  `p` (N_PARAMS,) or (N_PARAMS, n) for a batch of n runs;
     `z0` defaults to the model's initial state; `u` to the default inputs;
     `signals` maps input or parameter names to `Signal`s.  Returns a dict of
     arrays: t, z, outputs, E (stored energy), P_diss, P_in, W_diss and W_in
@@ -363,6 +364,8 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, abs(t_end)):
         raise ValueError(f"t_end = {t_end} must be a positive whole number of steps dt = {dt}")
     if method == "adaptive":
+        if ivp_method == "DOPRI5":
+            return _dopri5_runs(t_end, dt, z, drive, rtol, atol, every, progress)
         return _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every)
     if method not in ("rk4", "midpoint"):
         raise ValueError(f"unknown method {method!r}: use rk4, midpoint or adaptive")
@@ -414,6 +417,130 @@ def _result(times, states, drive, w_in, w_diss):
     rows_out, rows_power = _rows(times, states, drive)
     return {"t": times, "z": states, "outputs": rows_out, "E": rows_power[:, 0],
             "P_diss": rows_power[:, 1], "P_in": rows_power[:, 2], "W_in": w_in, "W_diss": w_diss}
+
+
+# Dormand and Prince's coefficients (Hairer, Norsett and Wanner, Solving ODEs I, II.5) and the dense
+# output of Hairer's DOPRI5: the same method, step control and output as the generated C's.
+_DP_C = (0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0)
+_DP_A = ((),
+         (1.0 / 5,),
+         (3.0 / 40, 9.0 / 40),
+         (44.0 / 45, -56.0 / 15, 32.0 / 9),
+         (19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729),
+         (9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656),
+         (35.0 / 384, 0.0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84))
+_DP_E = numpy.array([71.0 / 57600, 0.0, -71.0 / 16695, 71.0 / 1920, -17253.0 / 339200, 22.0 / 525, -1.0 / 40])
+_DP_D = numpy.array([-12715105075.0 / 11282082432.0, 0.0, 87487479700.0 / 32700410799.0,
+                     -10690763975.0 / 1880347072.0, 701980252875.0 / 199316789632.0,
+                     -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0])
+
+
+def _dopri5_runs(t_end, dt, z, drive, rtol, atol, every, progress):
+    """Dormand-Prince 5(4) for each run of a batch in turn (each chooses its own steps)."""
+    if z.ndim == 1:
+        return _dopri5(t_end, dt, z, drive, rtol, atol, every, progress)
+    shape = z.shape[1:]
+    results = []
+    for index in numpy.ndindex(*shape):
+        def one(t, index=index):
+            u, p = drive(t)
+            return (numpy.broadcast_to(u, u.shape[:1] + shape)[(slice(None),) + index]
+                    if numpy.ndim(u) > 1 else u,
+                    numpy.broadcast_to(p, p.shape[:1] + shape)[(slice(None),) + index]
+                    if numpy.ndim(p) > 1 else p)
+        results.append(_dopri5(t_end, dt, z[(slice(None),) + index], one, rtol, atol, every, progress))
+    stacked = {"t": results[0]["t"]}  # the output grid is the same for every run
+    for key in results[0]:
+        if key != "t":
+            stacked[key] = numpy.stack([r[key] for r in results], axis=-1).reshape(results[0][key].shape + shape)
+    return stacked
+
+
+def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
+    if not (rtol > 0 and atol > 0):
+        raise ValueError("the adaptive method needs rtol > 0 and atol > 0")
+
+    def f(t, state):
+        u, p = drive(t)
+        return numpy.array(rhs(t, state, u, p), dtype=float)
+
+    def books(t, state):
+        u, p = drive(t)
+        return power(t, state, u, p)
+
+    steps = int(round(t_end / dt))
+    outputs = steps // every + (steps % every != 0)
+    t_last = steps * dt
+    t, z = 0.0, numpy.array(z, dtype=float)
+    times, states, w_in_rows, w_diss_rows = [0.0], [z.copy()], [0.0], [0.0]
+    previous = books(0.0, z)
+    w_in = w_diss = 0.0
+    k = numpy.zeros((7, N_Z))
+    k[0] = f(0.0, z)
+    scale = atol + rtol * numpy.abs(z)
+    d0, d1 = float(numpy.sum((z / scale) ** 2)), float(numpy.sum((k[0] / scale) ** 2))
+    h = 1e-6 if d0 < 1e-10 or d1 < 1e-10 else 0.01 * math.sqrt(d0 / d1)
+    h = min(h, dt * every)
+    output, tried, rejected = 1, 0, False
+    while output <= outputs:
+        tried += 1
+        if tried > 100_000_000:
+            raise RuntimeError(f"more than 1e8 steps before t = {t_end:.6g}")
+        if t + 1.01 * h >= t_last:  # land on the end, without a sliver of a last step
+            h = t_last - t
+        for j in range(1, 7):
+            stage = z + h * sum(a * k[m] for m, a in enumerate(_DP_A[j]))
+            if j == 6:
+                y1 = stage
+            k[j] = f(t + _DP_C[j] * h, stage)
+        scale = atol + rtol * numpy.maximum(numpy.abs(z), numpy.abs(y1))
+        with numpy.errstate(all="ignore"):
+            error = math.sqrt(float(numpy.sum((h * (_DP_E @ k) / scale) ** 2)) / N_Z)
+        if not error <= 1.0:  # rejected (a NaN too): a smaller step
+            h *= max(0.2, 0.9 * error ** -0.2) if math.isfinite(error) else 0.2
+            rejected = True
+            if h < 1e-14 * max(t, 1.0):
+                if numpy.isfinite(y1).all():
+                    raise RuntimeError(f"the adaptive step fell below 1e-14 at t = {t:.6g}: the model is too "
+                                       "stiff for it")
+                raise NotFinite(_not_finite(t, h, y1, drive))
+            continue
+        if not numpy.isfinite(y1).all():
+            raise NotFinite(_not_finite(t + h, h, y1, drive))
+        following = books(t + h, y1)
+        while output <= outputs:
+            at = min(output * every, steps)
+            t_out = at * dt
+            if (t + h < t_last) if at == steps else (t_out > t + h):
+                break
+            theta = (t_out - t) / h
+            theta1 = 1.0 - theta
+            difference = y1 - z
+            spline = h * k[0] - difference
+            fifth = h * (_DP_D @ k)
+            dense = y1.copy() if at == steps else z + theta * (difference + theta1 * (
+                spline + theta * (difference - h * k[6] - spline + theta1 * fifth)))
+            at_output = books(t_out, dense)
+            times.append(t_out)
+            states.append(dense)
+            w_in_rows.append(w_in + (t_out - t) / 2 * (previous[2] + at_output[2]))
+            w_diss_rows.append(w_diss + (t_out - t) / 2 * (previous[1] + at_output[1]))
+            if progress is not None:
+                progress(at, steps)
+            output += 1
+        w_in += h / 2 * (previous[2] + following[2])
+        w_diss += h / 2 * (previous[1] + following[1])
+        previous = following
+        z = y1
+        k[0] = k[6]
+        t += h
+        factor = min(5.0, max(0.2, 0.9 * error ** -0.2)) if error > 0 else 5.0
+        if rejected:
+            factor = min(factor, 1.0)
+        rejected = False
+        h = min(h * factor, dt * every)
+    return _result(numpy.array(times), numpy.array(states), drive, numpy.array(w_in_rows),
+                   numpy.array(w_diss_rows))
 
 
 def _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every):

@@ -71,20 +71,25 @@ typedef struct {
 #define RLC_N_COLUMNS (1 + RLC_N_Z + RLC_N_OUTPUTS + 5)
 typedef void (*rlc_sink)(void *context, const double *row);
 typedef void (*rlc_progress)(long done, long total);
-enum { RLC_RK4 = 0, RLC_MIDPOINT = 1 };
+enum { RLC_RK4 = 0, RLC_MIDPOINT = 1, RLC_ADAPTIVE = 2 };
 /* The rows a run writes: t = 0, every `every`-th step, and the last step; 0 if t_end is not a whole
    number of steps h. */
 long rlc_rows(double t_end, double h, long every);
-/* Runs from t = 0 to t_end with steps h from the initial state, handing each output row to sink.  Returns 0;
-   1 if the arguments are wrong, 2 if the midpoint system is singular, 3 if a value is not finite (then
-   `message` says where and why).  progress (may be NULL) is called about 200 times. */
+/* Runs from t = 0 to t_end with steps h from the initial state, handing each output row to sink.  With
+   RLC_ADAPTIVE, h is the output interval and Dormand-Prince 5(4) chooses its own steps, each within
+   atol + rtol |z| per state (rtol and atol are ignored by the fixed-step methods); the rows come from its
+   dense output.  Returns 0; 1 if the arguments are wrong (or the adaptive step collapses), 2 if the
+   midpoint system is singular, 3 if a value is not finite (then `message` says where and why).  progress
+   (may be NULL) is called about 200 times. */
 int rlc_run(const rlc_params *params, const double *u, const rlc_signal *signals,
-           int n_signals, double t_end, double h, int method, long every, rlc_sink sink,
-           void *context, rlc_progress progress, char *message, int message_size);
+           int n_signals, double t_end, double h, int method, long every, double rtol, double atol,
+           rlc_sink sink, void *context, rlc_progress progress, char *message,
+           int message_size);
 /* `runs` runs, the loop in C: run k takes params[k * N_PARAMS ...], u[k * N_INPUTS ...] and
    signals[k * n_signals ...], and writes its rows at out[k * rows * N_COLUMNS].  Returns as rlc_run
    for the first run that fails, whose number is then in *failed.  progress (may be NULL) as for one run. */
 int rlc_run_batch(long runs, const double *params, const double *u, const rlc_signal *signals,
-                 int n_signals, double t_end, double h, int method, long every, double *out,
-                 rlc_progress progress, long *failed, char *message, int message_size);
+                 int n_signals, double t_end, double h, int method, long every, double rtol,
+                 double atol, double *out, rlc_progress progress, long *failed, char *message,
+                 int message_size);
 #endif

@@ -2,11 +2,12 @@
 /*
  * Command-line driver of the `rlc` simulator: runs it and writes CSV.
  *
- *   rlc_sim --t-end 0.2 --dt 1e-5 [--method rk4|midpoint] [--every K]
+ *   rlc_sim --t-end 0.2 --dt 1e-5 [--method rk4|midpoint|adaptive] [--rtol R --atol A] [--every K]
  *       [--set NAME=VALUE ...] [--signal NAME=FILE ...] [--csv OUT] [--progress 1]
  *
  * A signal file holds "time,value" lines (linear between them, constant outside,
- * a repeated time is a step); NAME is an input or a parameter.
+ * a repeated time is a step); NAME is an input or a parameter.  With --method adaptive, --dt is the
+ * output interval and Dormand-Prince 5(4) keeps each step within --atol + --rtol |z| (1e-10, 1e-8).
  */
 #include "rlc.h"
 
@@ -109,7 +110,7 @@ int main(int argc, char **argv)
     signal_table tables[RLC_N_INPUTS + RLC_N_PARAMS + 1];
     rlc_signal signals[RLC_N_INPUTS + RLC_N_PARAMS + 1];
     double u[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1];
-    double t_end = -1.0, dt = -1.0;
+    double t_end = -1.0, dt = -1.0, rtol = 1e-8, atol = 1e-10;
     const char *method = "rk4", *csv = NULL;
     char message[512];
     long every = 1;
@@ -140,10 +141,16 @@ int main(int argc, char **argv)
             }
             every = (long)number;
         } else if (strcmp(option, "--method") == 0) {
-            if (strcmp(value, "rk4") != 0 && strcmp(value, "midpoint") != 0) {
-                return fail("--method is rk4 or midpoint, not", value);
+            if (strcmp(value, "rk4") != 0 && strcmp(value, "midpoint") != 0 && strcmp(value, "adaptive") != 0) {
+                return fail("--method is rk4, midpoint or adaptive, not", value);
             }
             method = value;
+        } else if (strcmp(option, "--rtol") == 0 || strcmp(option, "--atol") == 0) {
+            double number;
+            if (parse_number(value, &number) != 0 || !(number > 0)) {
+                return fail("--rtol and --atol need a positive number, not", value);
+            }
+            *(strcmp(option, "--rtol") == 0 ? &rtol : &atol) = number;
         } else if (strcmp(option, "--progress") == 0) {
             progress = strcmp(value, "0") != 0;
         } else if (strcmp(option, "--csv") == 0) {
@@ -212,8 +219,9 @@ int main(int argc, char **argv)
     }
     fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
     status = rlc_run(&params, u, signals, n_signals, t_end, dt,
-           strcmp(method, "rk4") == 0 ? RLC_RK4 : RLC_MIDPOINT, every,
-           write_row, out, progress ? print_progress : NULL, message, (int)sizeof message);
+           strcmp(method, "rk4") == 0 ? RLC_RK4
+           : strcmp(method, "midpoint") == 0 ? RLC_MIDPOINT : RLC_ADAPTIVE,
+           every, rtol, atol, write_row, out, progress ? print_progress : NULL, message, (int)sizeof message);
     if (status == 3) {
         fprintf(stderr, "not finite: %s\n", message);
     } else if (status != 0) {

@@ -136,6 +136,193 @@ static void emit(double t, const double *z, const double *u, const rlc_params *p
     sink(context, row);
 }
 
+/* ---- the adaptive method: Dormand-Prince 5(4), error per step within atol + rtol |z|, dense output ---- */
+
+static void inputs_at(double t, const double *base, const rlc_params *params, signal_set *set,
+                      double *u_t, rlc_params *p_t)
+{
+    int k;
+    *p_t = *params;
+    for (k = 0; k < RLC_N_INPUTS; ++k) {
+        u_t[k] = base[k];
+    }
+    apply_signals(t, set, u_t, p_t);
+}
+
+static void rhs_at(double t, const double *z, const double *base, const rlc_params *params,
+                   signal_set *set, double *dz)
+{
+    double u_t[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1];
+    rlc_params p_t;
+    inputs_at(t, base, params, set, u_t, &p_t);
+    rlc_rhs(t, z, u_t, &p_t, dz);
+}
+
+static void power_at(double t, const double *z, const double *base, const rlc_params *params,
+                     signal_set *set, double *power, double *u_t, rlc_params *p_t)
+{
+    inputs_at(t, base, params, set, u_t, p_t);
+    rlc_power(t, z, u_t, p_t, power);
+}
+
+/* Dormand and Prince's coefficients (Hairer, Norsett and Wanner, Solving ODEs I, II.5), and the dense
+   output of Hairer's DOPRI5 */
+static const double DP_C[7] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0};
+static const double DP_A[7][6] = {
+    {0, 0, 0, 0, 0, 0},
+    {1.0 / 5, 0, 0, 0, 0, 0},
+    {3.0 / 40, 9.0 / 40, 0, 0, 0, 0},
+    {44.0 / 45, -56.0 / 15, 32.0 / 9, 0, 0, 0},
+    {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729, 0, 0},
+    {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656, 0},
+    {35.0 / 384, 0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84}};
+static const double DP_E[7] = {71.0 / 57600, 0, -71.0 / 16695, 71.0 / 1920, -17253.0 / 339200, 22.0 / 525,
+                               -1.0 / 40};
+static const double DP_D[7] = {-12715105075.0 / 11282082432.0, 0, 87487479700.0 / 32700410799.0,
+                               -10690763975.0 / 1880347072.0, 701980252875.0 / 199316789632.0,
+                               -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0};
+
+static int run_adaptive(const rlc_params *params, const double *base, signal_set *set, double t_end,
+                        double dt, long every, double rtol, double atol, rlc_sink sink, void *context,
+                        rlc_progress progress, char *message, int message_size)
+{
+    double z[RLC_N_Z], y1[RLC_N_Z], stage[RLC_N_Z], dense[RLC_N_Z], k[7][RLC_N_Z];
+    double u_t[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1], previous[3], next[3], at_output[3];
+    double t = 0.0, h, w_in = 0.0, w_diss = 0.0, d0 = 0.0, d1 = 0.0;
+    rlc_params p_t;
+    long steps = lround(t_end / dt), outputs = steps / every + (steps % every != 0), output = 1, tried = 0;
+    double t_last = steps * dt;
+    int i, j, rejected = 0;
+    inputs_at(0.0, base, params, set, u_t, &p_t);
+    rlc_initial_state(&p_t, z);
+    if (!all_finite(z, RLC_N_Z)) {
+        explain_not_finite(0.0, dt, z, u_t, &p_t, message, message_size);
+        return 3;
+    }
+    rlc_power(0.0, z, u_t, &p_t, previous);
+    emit(0.0, z, u_t, &p_t, w_in, w_diss, sink, context);
+    rhs_at(0.0, z, base, params, set, k[0]);
+    for (i = 0; i < RLC_N_Z; ++i) { /* the first step from the sizes of z and z' (Hairer's estimate) */
+        double scale = atol + rtol * fabs(z[i]);
+        d0 += (z[i] / scale) * (z[i] / scale);
+        d1 += (k[0][i] / scale) * (k[0][i] / scale);
+    }
+    h = (d0 < 1e-10 || d1 < 1e-10) ? 1e-6 : 0.01 * sqrt(d0 / d1);
+    if (h > dt * every) {
+        h = dt * every;
+    }
+    while (output <= outputs) {
+        double error = 0.0, factor;
+        if (++tried > 100000000L) {
+            snprintf(message, (size_t)message_size, "more than 1e8 steps before t = %.6g", t_end);
+            return 1;
+        }
+        if (t + 1.01 * h >= t_last) { /* land on the end, without a sliver of a last step */
+            h = t_last - t;
+        }
+        for (j = 1; j < 7; ++j) {
+            for (i = 0; i < RLC_N_Z; ++i) {
+                double sum = 0.0;
+                int m;
+                for (m = 0; m < j; ++m) {
+                    sum += DP_A[j][m] * k[m][i];
+                }
+                stage[i] = z[i] + h * sum;
+            }
+            if (j == 6) {
+                for (i = 0; i < RLC_N_Z; ++i) {
+                    y1[i] = stage[i];
+                }
+            }
+            rhs_at(t + DP_C[j] * h, stage, base, params, set, k[j]);
+        }
+        for (i = 0; i < RLC_N_Z; ++i) {
+            double estimate = 0.0, scale = atol + rtol * (fabs(z[i]) > fabs(y1[i]) ? fabs(z[i]) : fabs(y1[i]));
+            int m;
+            for (m = 0; m < 7; ++m) {
+                estimate += DP_E[m] * k[m][i];
+            }
+            estimate *= h / scale;
+            error += estimate * estimate;
+        }
+        error = sqrt(error / RLC_N_Z);
+        if (!(error <= 1.0)) { /* rejected (a NaN too): a smaller step */
+            factor = isfinite(error) ? 0.9 * pow(error, -0.2) : 0.2;
+            h *= factor < 0.2 ? 0.2 : factor;
+            rejected = 1;
+            if (h < 1e-14 * (t > 1 ? t : 1)) {
+                explain_not_finite(t, h, y1, u_t, &p_t, message, message_size);
+                if (all_finite(y1, RLC_N_Z)) {
+                    snprintf(message, (size_t)message_size, "the adaptive step fell below 1e-14 at t = %.6g: "
+                             "the model is too stiff for it", t);
+                    return 1;
+                }
+                return 3;
+            }
+            continue;
+        }
+        if (!all_finite(y1, RLC_N_Z)) {
+            power_at(t + h, y1, base, params, set, next, u_t, &p_t);
+            explain_not_finite(t + h, h, y1, u_t, &p_t, message, message_size);
+            return 3;
+        }
+        power_at(t + h, y1, base, params, set, next, u_t, &p_t);
+        /* the output times this step reaches, from its dense output (the last one is the step's end) */
+        while (output <= outputs) {
+            long at = output * every < steps ? output * every : steps;
+            double t_out = at * dt, theta, theta1;
+            if (at == steps ? t + h < t_last : t_out > t + h) {
+                break;
+            }
+            theta = (t_out - t) / h;
+            theta1 = 1.0 - theta;
+            for (i = 0; i < RLC_N_Z; ++i) {
+                double difference = y1[i] - z[i], spline = h * k[0][i] - difference, fifth = 0.0;
+                int m;
+                for (m = 0; m < 7; ++m) {
+                    fifth += DP_D[m] * k[m][i];
+                }
+                fifth *= h;
+                dense[i] = z[i] + theta * (difference + theta1 * (spline + theta * (difference - h * k[6][i] - spline
+                                                                                    + theta1 * fifth)));
+            }
+            if (at == steps) {
+                for (i = 0; i < RLC_N_Z; ++i) {
+                    dense[i] = y1[i];
+                }
+            }
+            power_at(t_out, dense, base, params, set, at_output, u_t, &p_t);
+            emit(t_out, dense, u_t, &p_t, w_in + (t_out - t) / 2 * (previous[2] + at_output[2]),
+                 w_diss + (t_out - t) / 2 * (previous[1] + at_output[1]), sink, context);
+            if (progress != NULL) {
+                progress(at, steps);
+            }
+            output += 1;
+        }
+        w_in += h / 2 * (previous[2] + next[2]);
+        w_diss += h / 2 * (previous[1] + next[1]);
+        for (i = 0; i < 3; ++i) {
+            previous[i] = next[i];
+        }
+        for (i = 0; i < RLC_N_Z; ++i) {
+            z[i] = y1[i];
+            k[0][i] = k[6][i];
+        }
+        t += h;
+        factor = error > 0 ? 0.9 * pow(error, -0.2) : 5.0;
+        factor = factor > 5.0 ? 5.0 : (factor < 0.2 ? 0.2 : factor);
+        if (rejected && factor > 1.0) {
+            factor = 1.0;
+        }
+        rejected = 0;
+        h *= factor;
+        if (h > dt * every) {
+            h = dt * every;
+        }
+    }
+    return 0;
+}
+
 long rlc_rows(double t_end, double h, long every)
 {
     long steps;
@@ -150,8 +337,9 @@ long rlc_rows(double t_end, double h, long every)
 }
 
 int rlc_run(const rlc_params *params, const double *u, const rlc_signal *signals,
-           int n_signals, double t_end, double h, int method, long every, rlc_sink sink,
-           void *context, rlc_progress progress, char *message, int message_size)
+           int n_signals, double t_end, double h, int method, long every, double rtol, double atol,
+           rlc_sink sink, void *context, rlc_progress progress, char *message,
+           int message_size)
 {
     signal_set set;
     double z[RLC_N_Z], base[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1], u_t[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1];
@@ -160,14 +348,23 @@ int rlc_run(const rlc_params *params, const double *u, const rlc_signal *signals
     long steps, step;
     int k;
     if (rlc_rows(t_end, h, every) == 0 || (method != RLC_RK4
-                                                     && method != RLC_MIDPOINT)) {
+                                                     && method != RLC_MIDPOINT
+                                                     && method != RLC_ADAPTIVE)) {
         snprintf(message, (size_t)message_size, "t_end must be a positive whole number of steps h, every >= 1 "
-                 "and the method rk4 or midpoint");
+                 "and the method rk4, midpoint or adaptive");
         return 1;
     }
     steps = lround(t_end / h);
     set.signals = signals;
     set.count = n_signals;
+    if (method == RLC_ADAPTIVE) {
+        if (!(rtol > 0) || !(atol > 0)) {
+            snprintf(message, (size_t)message_size, "the adaptive method needs rtol > 0 and atol > 0");
+            return 1;
+        }
+        return run_adaptive(params, u, &set, t_end, h, every, rtol, atol, sink, context, progress, message,
+                            message_size);
+    }
     for (k = 0; k < RLC_N_INPUTS; ++k) {
         base[k] = u[k];
         u_t[k] = u[k];
@@ -234,8 +431,9 @@ static void into_array(void *context, const double *row)
 }
 
 int rlc_run_batch(long runs, const double *params, const double *u, const rlc_signal *signals,
-                 int n_signals, double t_end, double h, int method, long every, double *out,
-                 rlc_progress progress, long *failed, char *message, int message_size)
+                 int n_signals, double t_end, double h, int method, long every, double rtol,
+                 double atol, double *out, rlc_progress progress, long *failed, char *message,
+                 int message_size)
 {
     long rows = rlc_rows(t_end, h, every), run;
     for (run = 0; run < runs; ++run) {
@@ -248,8 +446,8 @@ int rlc_run_batch(long runs, const double *params, const double *u, const rlc_si
         }
         sink.next = out + run * rows * RLC_N_COLUMNS;
         status = rlc_run(&p, u + run * RLC_N_INPUTS, n_signals > 0 ? signals + run * n_signals : NULL,
-                 n_signals, t_end, h, method,
-                 every, into_array, &sink, progress, message, message_size);
+                 n_signals, t_end, h, method, every, rtol, atol, into_array, &sink, progress,
+                 message, message_size);
         if (status != 0) {
             *failed = run;
             return status;

@@ -128,7 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--dt", type=float, required=True, metavar="H", help="time step (output step for adaptive) [s]")
     sim.add_argument("--method", choices=("rk4", "midpoint", "adaptive"), default="rk4",
                      help="rk4 (fixed step), midpoint (fixed step, exact power balance), adaptive (scipy solve_ivp)")
-    sim.add_argument("--every", type=int, default=1, metavar="K", help="write every K-th step (default 1)")
+    sim.add_argument("--every", type=int, default=None, metavar="K",
+                     help=f"write every K-th step (default: every step up to {MAX_ROWS:_} rows, "
+                          "then as many steps per row as keeps the rows within that)")
     sim.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
     sim.add_argument("--input", action="append", metavar="NAME=SPEC",
                      help="drive an input or a parameter with a signal: a number, step(T,V0,V1), "
@@ -153,7 +155,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--dt", type=float, metavar="H", help="time step of the simulation [s]")
     report.add_argument("--method", choices=("rk4", "midpoint", "adaptive"), default="midpoint",
                         help="integrator for --simulate (default: midpoint, which keeps the balance exactly)")
-    report.add_argument("--every", type=int, default=1, metavar="K", help="keep every K-th step")
+    report.add_argument("--every", type=int, default=None, metavar="K",
+                        help=f"keep every K-th step (default: at most {MAX_ROWS:_} rows)")
     report.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
     drawing = commands.add_parser("scheme", aliases=["diagram"], parents=[common], help="draw the POG scheme as SVG",
                                   description="Draw the model's POG scheme as in the paper's figures: sections, "
@@ -204,7 +207,7 @@ def run_report(args) -> int:
         if args.t_end is None or args.dt is None:
             raise PogError([Diagnostic("P502", "`--simulate` needs `--t-end` and `--dt`", None,
                                        hints=("for example `--simulate --t-end 1 --dt 1e-4`",))])
-        _check_steps(args.t_end, args.dt, args.every)
+        args.every = _check_steps(args.t_end, args.dt, args.every)
     for path in outputs:
         check_output(Path(path))
     limits = _limits(args)
@@ -226,16 +229,21 @@ def run_report(args) -> int:
     return 0
 
 
-def _check_steps(t_end: float, dt: float, every: int) -> None:
+def _check_steps(t_end: float, dt: float, every: int | None) -> int:
+    """Check the time grid; returns the output cadence (`--every`, or the default that bounds the rows)."""
     _positive(t_end, "--t-end")
     _positive(dt, "--dt")
-    if every < 1:
+    if every is not None and every < 1:
         raise PogError([Diagnostic("P502", "`--every` must be 1 or more", None, hints=("--every 10",))])
     steps = round(t_end / dt)
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, t_end):
         raise PogError([Diagnostic("P502", f"`--t-end {t_end:g}` is not a whole number of steps `--dt {dt:g}`",
                                    None, hints=("pick --dt that divides --t-end",))])
+    return every if every is not None else max(1, -(-steps // MAX_ROWS))
 
+
+# The rows a run writes unless --every says otherwise: what a plot resolves, and a CSV of a few MB.
+MAX_ROWS = 10_000
 
 # Above this many steps, a short pilot run times the simulator and the estimate is shown first.
 _PILOT_ABOVE = 200_000
@@ -324,7 +332,7 @@ def run_simulate(args) -> int:
     from .report.plots import plot
     from .signals import parse_assignments
 
-    _check_steps(args.t_end, args.dt, args.every)
+    args.every = _check_steps(args.t_end, args.dt, args.every)
     for path in (args.csv, args.plot):
         if path:
             check_output(Path(path))

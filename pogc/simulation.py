@@ -304,7 +304,8 @@ class _Signal(ctypes.Structure):
 
 
 _PROGRESS = ctypes.CFUNCTYPE(None, ctypes.c_long, ctypes.c_long)
-_C_METHODS = {"rk4": 0, "midpoint": 1}
+_C_METHODS = {"rk4": 0, "midpoint": 1, "adaptive": 2}
+RTOL, ATOL = 1e-8, 1e-10  # the adaptive method's defaults, in both simulators
 
 
 class CLibrary:
@@ -322,8 +323,9 @@ class CLibrary:
         self._batch.restype = ctypes.c_int
         double_p = ctypes.POINTER(ctypes.c_double)
         self._batch.argtypes = [ctypes.c_long, double_p, double_p, ctypes.POINTER(_Signal), ctypes.c_int,
-                                ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_long, double_p,
-                                _PROGRESS, ctypes.POINTER(ctypes.c_long), ctypes.c_char_p, ctypes.c_int]
+                                ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_long, ctypes.c_double,
+                                ctypes.c_double, double_p, _PROGRESS, ctypes.POINTER(ctypes.c_long), ctypes.c_char_p,
+                                ctypes.c_int]
         self.n_params = len(model.param_records)
         self.n_inputs = len(model.inputs)
         self.params = tuple(p.name for p in model.param_records)
@@ -368,7 +370,7 @@ class CLibrary:
         return tables, len(names), keep
 
     def run_batch(self, t_end: float, dt: float, method: str, params, signals: list[dict[str, Signal]] | None = None,
-                  every: int = 1, inputs=None, progress=None) -> np.ndarray:
+                  every: int = 1, inputs=None, progress=None, rtol: float = RTOL, atol: float = ATOL) -> np.ndarray:
         """(runs, rows, columns): one run per row of `params` (runs, N_PARAMS), the loop in C."""
         if method not in _C_METHODS:
             raise PogError([Diagnostic("P502", f"`--method {method}` is available for `--target python` only", None,
@@ -395,7 +397,8 @@ class CLibrary:
         callback = _PROGRESS(progress) if progress is not None else _PROGRESS()
         try:
             status = self._batch(runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p), tables, n_signals,
-                                 t_end, dt, _C_METHODS[method], every, out.ctypes.data_as(double_p), callback,
+                                 t_end, dt, _C_METHODS[method], every, rtol, atol, out.ctypes.data_as(double_p),
+                                 callback,
                                  ctypes.byref(failed), message, len(message))
         finally:
             del keep

@@ -94,3 +94,59 @@ def test_a_batch_refuses_parameter_sets_of_the_wrong_size():
         simulate_batch(model, "c", 0.01, 1e-5, "rk4", np.zeros((2, len(model.param_records) + 1)))
     with pytest.raises(pogc.PogError):
         simulate_batch(model, "c", 0.01, 1e-5, "rk4", [{"no_such_parameter": 1.0}])
+
+
+# ---- the adaptive method: Dormand-Prince 5(4), the same in both simulators ----------------------------
+
+def _gauge_or(stem):
+    # the engine with the ambient pressure as zero: at 101 325 Pa its pressures swing by 1e-9 of their size,
+    # and the adaptive steps would follow the rounding of each simulator's arithmetic there
+    return pogc.load(MODELS / f"{stem}.pog", **({"P_a": 0} if stem == "engine" else {}))
+
+
+@needs_cc
+@pytest.mark.parametrize("stem", STEMS)
+def test_the_adaptive_method_is_the_same_in_c_and_python(stem):
+    model = _gauge_or(stem)
+    name, default = _driven(model)
+    sets = [{name: default}, {name: 1.5 * default}]
+    c = simulate_batch(model, "c", 0.05, 1e-3, "adaptive", sets)
+    python = simulate_batch(model, "python", 0.05, 1e-3, "adaptive", sets)
+    assert c.data.shape == python.data.shape == (2, 51, len(c.columns))
+    for k in range(2):
+        assert relative_difference(c.data[k], python.data[k]) < 1e-12
+    single = pogc.simulate(model, "c", 0.05, 1e-3, "adaptive")
+    assert relative_difference(single.data, c.data[0]) < 1e-12
+    assert np.ptp(single.data[:, 1:1 + len(model.states)], axis=0).max() > 0
+
+
+@needs_cc
+def test_the_adaptive_method_meets_its_tolerance_against_a_converged_reference():
+    from scipy.integrate import solve_ivp
+
+    model = pogc.load(MODELS / "engine.pog", P_a=0)
+    library = CLibrary(model)
+    rows = {}
+    for rtol in (1e-5, 1e-8):
+        rows[rtol] = library.run_batch(0.05, 1e-3, "adaptive", [library.defaults()], rtol=rtol, atol=rtol * 1e-2)[0]
+    from pogc.simulation import load_simulator
+    module = load_simulator(model)
+    p, u = module.params(), module.inputs()
+    reference = solve_ivp(lambda t, z: module.rhs(t, z, u, p), (0, 0.05), module.initial_state(p), method="DOP853",
+                          rtol=1e-13, atol=1e-13, t_eval=rows[1e-8][:, 0]).y.T
+    n_z = reference.shape[1]
+    moved = np.ptp(reference, axis=0).max()
+    errors = {rtol: np.abs(r[:, 1:1 + n_z] - reference).max() / moved for rtol, r in rows.items()}
+    assert errors[1e-8] < 1e-6 and errors[1e-5] < 1e-3
+    assert errors[1e-8] < errors[1e-5] / 10  # a tighter tolerance is closer: the control works
+
+
+@needs_cc
+def test_the_adaptive_books_close(tmp_path):
+    model = pogc.load(MODELS / "rlc.pog")
+    source = model.inputs[0]
+    run = pogc.simulate(model, "c", 0.1, 1e-3, "adaptive", {source: Signal((0.0, 1.0), (1.0, 1.0))})
+    stored = run.column("E") - run.column("E")[0]
+    residual = stored - run.column("W_in") + run.column("W_diss")
+    assert np.ptp(run.column("W_in")) > 0
+    assert np.max(np.abs(residual)) < 1e-3 * np.ptp(run.column("W_in"))

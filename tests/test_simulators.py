@@ -207,7 +207,7 @@ def test_c_driver_rejects_bad_options(engine):
     executable = build_c(engine)
     for args, message in ((["--t-end", "x", "--dt", "1e-5"], "--t-end needs a positive number"),
                           (["--t-end", "1", "--dt", "1e-5", "--set", "nope=1"], "unknown parameter"),
-                          (["--t-end", "1", "--dt", "1e-5", "--method", "euler"], "rk4 or midpoint")):
+                          (["--t-end", "1", "--dt", "1e-5", "--method", "euler"], "rk4, midpoint or adaptive")):
         run = subprocess.run([str(executable), *args], capture_output=True, text=True)
         assert run.returncode == 2 and message in run.stderr
 

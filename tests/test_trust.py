@@ -165,9 +165,13 @@ def test_a_limit_can_be_raised_from_the_command_line(tmp_path, capsys):
 
 
 def test_a_simulation_beyond_the_step_limit_is_refused_with_its_size(capsys):
-    assert main(["simulate", "models/rlc.pog", "--t-end", "1e12", "--dt", "1"]) == 2
+    assert main(["simulate", "models/rlc.pog", "--t-end", "1e12", "--dt", "1", "--every", "1"]) == 2
     err = capsys.readouterr().err
     assert "error[P611]" in err and "1_000_000_000_000 steps" in err and "GB" in err
+    # by default a run writes at most 10 000 rows, so its output is small whatever its length
+    assert main(["simulate", "models/rlc.pog", "--t-end", "1e12", "--dt", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "error[P611]" in err and "GB" not in err and "MB" in err
 
 
 def test_a_model_file_above_the_size_limit_is_P601(tmp_path, capsys):
