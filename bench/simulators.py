@@ -189,7 +189,8 @@ def c_library_versus_lambdify(model, target: float = 1e-6) -> None:
     k_n = next(k for k, e in enumerate(naive_errors) if e <= target)
     h, rtol = steps[k_c], tolerances[k_n]
     every = int(round(t_end / h))
-    t_c = best_of(5, lambda: library.run_batch(t_end, h, "rk4", [library.defaults()], every=every))
+    # the baseline keeps no energy books, so neither does the C run timed against it
+    t_c = best_of(5, lambda: library.run_batch(t_end, h, "rk4", [library.defaults()], every=every, books=False))
     t_naive = best_of(3, lambda: naive_solution(rtol))
     print(f"C library from Python vs lambdify + solve_ivp RK45, {t_end} s of engine time, each at its cheapest "
           f"setting within {target:g} of each state's range (against DOP853 at 1e-13)")
@@ -205,7 +206,7 @@ def c_library_versus_lambdify(model, target: float = 1e-6) -> None:
     sets = np.repeat(library.defaults()[None, :], count, axis=0)
     sets[:, names.index("R_t")] = rng.uniform(40, 240, count)
     start = time.perf_counter()
-    batch = library.run_batch(t_short, h, "rk4", sets, every=int(round(t_short / h)))
+    batch = library.run_batch(t_short, h, "rk4", sets, every=int(round(t_short / h)), books=False)
     t_batch = time.perf_counter() - start
     naive_by_param = lambdify_path(model, keep=("R_t",))
     start = time.perf_counter()
@@ -252,7 +253,8 @@ def adaptive_versus_rk45(model, label: str, t_end: float) -> None:
         rows = {}
 
         def c_run():
-            rows["c"] = library.run_batch(t_end, dt, "adaptive", [library.defaults()], rtol=rtol, atol=atol)[0]
+            rows["c"] = library.run_batch(t_end, dt, "adaptive", [library.defaults()], rtol=rtol, atol=atol,
+                                          books=False)[0]
 
         def naive_run():
             rows["naive"] = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="RK45", rtol=rtol,

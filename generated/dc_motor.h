@@ -74,6 +74,9 @@ typedef struct {
 typedef void (*dc_motor_sink)(void *context, const double *row);
 typedef void (*dc_motor_progress)(long done, long total);
 enum { DC_MOTOR_RK4 = 0, DC_MOTOR_MIDPOINT = 1, DC_MOTOR_ADAPTIVE = 2 };
+/* Or'ed into the method: keep no energy books (W_in and W_diss are NaN; RK4 and adaptive then evaluate
+   the power only at the output rows). */
+#define DC_MOTOR_NO_BOOKS 16
 /* The rows a run writes: t = 0, every `every`-th step, and the last step; 0 if t_end is not a whole
    number of steps h. */
 long dc_motor_rows(double t_end, double h, long every);

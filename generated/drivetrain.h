@@ -75,6 +75,9 @@ typedef struct {
 typedef void (*drivetrain_sink)(void *context, const double *row);
 typedef void (*drivetrain_progress)(long done, long total);
 enum { DRIVETRAIN_RK4 = 0, DRIVETRAIN_MIDPOINT = 1, DRIVETRAIN_ADAPTIVE = 2 };
+/* Or'ed into the method: keep no energy books (W_in and W_diss are NaN; RK4 and adaptive then evaluate
+   the power only at the output rows). */
+#define DRIVETRAIN_NO_BOOKS 16
 /* The rows a run writes: t = 0, every `every`-th step, and the last step; 0 if t_end is not a whole
    number of steps h. */
 long drivetrain_rows(double t_end, double h, long every);

@@ -86,6 +86,9 @@ typedef struct {
 typedef void (*engine_sink)(void *context, const double *row);
 typedef void (*engine_progress)(long done, long total);
 enum { ENGINE_RK4 = 0, ENGINE_MIDPOINT = 1, ENGINE_ADAPTIVE = 2 };
+/* Or'ed into the method: keep no energy books (W_in and W_diss are NaN; RK4 and adaptive then evaluate
+   the power only at the output rows). */
+#define ENGINE_NO_BOOKS 16
 /* The rows a run writes: t = 0, every `every`-th step, and the last step; 0 if t_end is not a whole
    number of steps h. */
 long engine_rows(double t_end, double h, long every);

@@ -72,6 +72,9 @@ typedef struct {
 typedef void (*msd_sink)(void *context, const double *row);
 typedef void (*msd_progress)(long done, long total);
 enum { MSD_RK4 = 0, MSD_MIDPOINT = 1, MSD_ADAPTIVE = 2 };
+/* Or'ed into the method: keep no energy books (W_in and W_diss are NaN; RK4 and adaptive then evaluate
+   the power only at the output rows). */
+#define MSD_NO_BOOKS 16
 /* The rows a run writes: t = 0, every `every`-th step, and the last step; 0 if t_end is not a whole
    number of steps h. */
 long msd_rows(double t_end, double h, long every);

@@ -183,7 +183,8 @@ static const double DP_D[7] = {-12715105075.0 / 11282082432.0, 0, 87487479700.0 
                                -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0};
 
 static int run_adaptive(const msd_params *params, const double *base, signal_set *set, double t_end,
-                        double dt, long every, double rtol, double atol, msd_sink sink, void *context,
+                        double dt, long every, double rtol, double atol, int books, msd_sink sink,
+                        void *context,
                         msd_progress progress, char *message, int message_size)
 {
     double z[MSD_N_Z], y1[MSD_N_Z], stage[MSD_N_Z], dense[MSD_N_Z], k[7][MSD_N_Z];
@@ -193,6 +194,9 @@ static int run_adaptive(const msd_params *params, const double *base, signal_set
     long steps = lround(t_end / dt), outputs = steps / every + (steps % every != 0), output = 1, tried = 0;
     double t_last = steps * dt;
     int i, j, rejected = 0;
+    if (!books) {
+        w_in = w_diss = NAN;
+    }
     inputs_at(0.0, base, params, set, u_t, &p_t);
     msd_initial_state(&p_t, z);
     if (!all_finite(z, MSD_N_Z)) {
@@ -266,7 +270,9 @@ static int run_adaptive(const msd_params *params, const double *base, signal_set
             explain_not_finite(t + h, h, y1, u_t, &p_t, message, message_size);
             return 3;
         }
-        power_at(t + h, y1, base, params, set, next, u_t, &p_t);
+        if (books) {
+            power_at(t + h, y1, base, params, set, next, u_t, &p_t);
+        }
         /* the output times this step reaches, from its dense output (the last one is the step's end) */
         while (output <= outputs) {
             long at = output * every < steps ? output * every : steps;
@@ -291,18 +297,25 @@ static int run_adaptive(const msd_params *params, const double *base, signal_set
                     dense[i] = y1[i];
                 }
             }
-            power_at(t_out, dense, base, params, set, at_output, u_t, &p_t);
-            emit(t_out, dense, u_t, &p_t, w_in + (t_out - t) / 2 * (previous[2] + at_output[2]),
-                 w_diss + (t_out - t) / 2 * (previous[1] + at_output[1]), sink, context);
+            if (books) {
+                power_at(t_out, dense, base, params, set, at_output, u_t, &p_t);
+                emit(t_out, dense, u_t, &p_t, w_in + (t_out - t) / 2 * (previous[2] + at_output[2]),
+                     w_diss + (t_out - t) / 2 * (previous[1] + at_output[1]), sink, context);
+            } else {
+                inputs_at(t_out, base, params, set, u_t, &p_t);
+                emit(t_out, dense, u_t, &p_t, NAN, NAN, sink, context);
+            }
             if (progress != NULL) {
                 progress(at, steps);
             }
             output += 1;
         }
-        w_in += h / 2 * (previous[2] + next[2]);
-        w_diss += h / 2 * (previous[1] + next[1]);
-        for (i = 0; i < 3; ++i) {
-            previous[i] = next[i];
+        if (books) {
+            w_in += h / 2 * (previous[2] + next[2]);
+            w_diss += h / 2 * (previous[1] + next[1]);
+            for (i = 0; i < 3; ++i) {
+                previous[i] = next[i];
+            }
         }
         for (i = 0; i < MSD_N_Z; ++i) {
             z[i] = y1[i];
@@ -347,6 +360,8 @@ int msd_run(const msd_params *params, const double *u, const msd_signal *signals
     msd_params base_params = *params, p_t;
     long steps, step;
     int k;
+    int books = !(method & MSD_NO_BOOKS);
+    method &= ~MSD_NO_BOOKS;
     if (msd_rows(t_end, h, every) == 0 || (method != MSD_RK4
                                                      && method != MSD_MIDPOINT
                                                      && method != MSD_ADAPTIVE)) {
@@ -357,12 +372,15 @@ int msd_run(const msd_params *params, const double *u, const msd_signal *signals
     steps = lround(t_end / h);
     set.signals = signals;
     set.count = n_signals;
+    if (!books) { /* the energy columns are not kept: no power evaluation per step */
+        w_in = w_diss = NAN;
+    }
     if (method == MSD_ADAPTIVE) {
         if (!(rtol > 0) || !(atol > 0)) {
             snprintf(message, (size_t)message_size, "the adaptive method needs rtol > 0 and atol > 0");
             return 1;
         }
-        return run_adaptive(params, u, &set, t_end, h, every, rtol, atol, sink, context, progress, message,
+        return run_adaptive(params, u, &set, t_end, h, every, rtol, atol, books, sink, context, progress, message,
                             message_size);
     }
     for (k = 0; k < MSD_N_INPUTS; ++k) {
@@ -388,11 +406,13 @@ int msd_run(const msd_params *params, const double *u, const msd_signal *signals
             double next[3];
             msd_step_rk4(t, h, z, base, &base_params, apply_signals, &set);
             apply_signals(t_next, &set, u_t, &p_t);
-            msd_power(t_next, z, u_t, &p_t, next);
-            w_in += h / 2 * (previous[2] + next[2]);
-            w_diss += h / 2 * (previous[1] + next[1]);
-            for (k = 0; k < 3; ++k) {
-                previous[k] = next[k];
+            if (books) {
+                msd_power(t_next, z, u_t, &p_t, next);
+                w_in += h / 2 * (previous[2] + next[2]);
+                w_diss += h / 2 * (previous[1] + next[1]);
+                for (k = 0; k < 3; ++k) {
+                    previous[k] = next[k];
+                }
             }
         } else {
             double supplied, dissipated;
@@ -401,7 +421,7 @@ int msd_run(const msd_params *params, const double *u, const msd_signal *signals
                 snprintf(message, (size_t)message_size, "singular midpoint system at t = %.6g", t);
                 return 2;
             }
-            w_in += supplied;
+            w_in += supplied; /* NaN stays NaN without books */
             w_diss += dissipated;
             apply_signals(t_next, &set, u_t, &p_t);
         }

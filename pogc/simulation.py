@@ -305,6 +305,7 @@ class _Signal(ctypes.Structure):
 
 _PROGRESS = ctypes.CFUNCTYPE(None, ctypes.c_long, ctypes.c_long)
 _C_METHODS = {"rk4": 0, "midpoint": 1, "adaptive": 2}
+_NO_BOOKS = 16  # NAME_NO_BOOKS
 RTOL, ATOL = 1e-8, 1e-10  # the adaptive method's defaults, in both simulators
 
 
@@ -370,8 +371,12 @@ class CLibrary:
         return tables, len(names), keep
 
     def run_batch(self, t_end: float, dt: float, method: str, params, signals: list[dict[str, Signal]] | None = None,
-                  every: int = 1, inputs=None, progress=None, rtol: float = RTOL, atol: float = ATOL) -> np.ndarray:
-        """(runs, rows, columns): one run per row of `params` (runs, N_PARAMS), the loop in C."""
+                  every: int = 1, inputs=None, progress=None, rtol: float = RTOL, atol: float = ATOL,
+                  books: bool = True) -> np.ndarray:
+        """(runs, rows, columns): one run per row of `params` (runs, N_PARAMS), the loop in C.
+
+        `books=False` keeps no energy books (W_in, W_diss are NaN), sparing a power evaluation per step.
+        """
         if method not in _C_METHODS:
             raise PogError([Diagnostic("P502", f"`--method {method}` is available for `--target python` only", None,
                                        hints=("use --method rk4 or midpoint with the C target",))])
@@ -397,7 +402,8 @@ class CLibrary:
         callback = _PROGRESS(progress) if progress is not None else _PROGRESS()
         try:
             status = self._batch(runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p), tables, n_signals,
-                                 t_end, dt, _C_METHODS[method], every, rtol, atol, out.ctypes.data_as(double_p),
+                                 t_end, dt, _C_METHODS[method] | (0 if books else _NO_BOOKS), every, rtol, atol,
+                                 out.ctypes.data_as(double_p),
                                  callback,
                                  ctypes.byref(failed), message, len(message))
         finally:

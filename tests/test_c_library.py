@@ -150,3 +150,16 @@ def test_the_adaptive_books_close(tmp_path):
     residual = stored - run.column("W_in") + run.column("W_diss")
     assert np.ptp(run.column("W_in")) > 0
     assert np.max(np.abs(residual)) < 1e-3 * np.ptp(run.column("W_in"))
+
+
+@needs_cc
+@pytest.mark.parametrize("method", ["rk4", "midpoint", "adaptive"])
+def test_a_run_without_books_has_the_same_trajectory_and_no_energy_columns(method):
+    model = pogc.load(MODELS / "drivetrain.pog")
+    library = CLibrary(model)
+    with_books = library.run_batch(0.02, 1e-4, method, [library.defaults()], every=10)[0]
+    without = library.run_batch(0.02, 1e-4, method, [library.defaults()], every=10, books=False)[0]
+    w_columns = [library.columns.index("W_in"), library.columns.index("W_diss")]
+    kept = [k for k in range(len(library.columns)) if k not in w_columns]
+    assert np.array_equal(with_books[:, kept], without[:, kept])
+    assert np.isnan(without[:, w_columns]).all() and np.isfinite(with_books[:, w_columns]).all()
