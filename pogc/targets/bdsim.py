@@ -30,9 +30,12 @@ def _fcn_python(block: Block) -> str:
     return python(block.value.xreplace(mapping))
 
 
-def _in_table(diagram: Diagram, value):
+def _table_names(diagram: Diagram) -> frozenset[str]:
+    return frozenset({name for name, _, _ in diagram.params} | {name for name, _ in diagram.inputs})
+
+
+def _in_table(names: frozenset[str], value):
     """Parameters and inputs read from the script's table `P`, so no model name shadows a name of the script."""
-    names = {name for name, _, _ in diagram.params} | {name for name, _ in diagram.inputs}
     value = sp.sympify(value) if not is_matrix(value) else value
     mapping = {s: sp.Symbol(f'P["{s.name}"]') for s in value.free_symbols if s.name in names}
     return value.xreplace(mapping)
@@ -77,9 +80,10 @@ CALLS = Rules("the bdsim target", {
 
 def bdsim_context(diagram: Diagram, banner: str) -> dict:
     blocks: list[dict[str, str]] = []
+    names = _table_names(diagram)
     for block in diagram.blocks:
         if block.value is not None:
-            block = replace(block, value=_in_table(diagram, block.value))
+            block = replace(block, value=_in_table(names, block.value))
         # `pogc...` names are reserved in models, so these cannot shadow a parameter
         blocks.append(dict(name=block.name, call=CALLS[block.kind](block), variable=f"pogc_block{len(blocks)}"))
     variables = {b["name"]: b["variable"] for b in blocks}

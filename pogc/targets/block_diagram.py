@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import sympy as sp
@@ -288,24 +289,29 @@ class _Builder:
                 self.names.add("clock")
                 self.add(Block("clock", "clock", 0, 1, position=(10, 60, 40, 90)))
             return ("clock", 1)
-        for name in self.model.kinematic_states:
-            if name == symbol.name:
-                return (name, 1)
+        if symbol.name in self.model.kinematic_states:
+            return (symbol.name, 1)
+        block = self._owners.get(symbol)
+        if block is None:
+            raise AssertionError(symbol)
+        output = self.element_output(self.model.element(block.name))
+        if block.dim == 1:
+            return output
+        index = block.symbols.index(symbol)
+        selector = self.unique(f"{block.name}_{index}")
+        self.add(Block(selector, "gain", 1, 1, sp.Matrix([[1 if k == index else 0 for k in range(block.dim)]]),
+                       position=position))
+        self.connect(output, selector, 1)
+        return (selector, 1)
+
+    @cached_property
+    def _owners(self) -> dict:
+        """The block storing each energy state (a dict: a linear search per symbol is quadratic)."""
+        owners = {}
         for state_block in self.model.state_blocks:
             block = self.model.block(state_block.name)
-            if symbol in block.symbols:
-                element = self.model.element(block.name)
-                output = self.element_output(element)
-                if block.dim == 1:
-                    return output
-                index = block.symbols.index(symbol)
-                selector = self.unique(f"{block.name}_{index}")
-                self.add(Block(selector, "gain", 1, 1, sp.Matrix([[1 if k == index else 0
-                                                                    for k in range(block.dim)]]),
-                               position=position))
-                self.connect(output, selector, 1)
-                return (selector, 1)
-        raise AssertionError(symbol)
+            owners.update({symbol: block for symbol in block.symbols})
+        return owners
 
     # ---- the elaboration blocks' inner structure ------------------------------------------
 

@@ -116,10 +116,10 @@ def branches(diagram: Diagram) -> list[tuple[str, int, list[tuple[str, int]]]]:
 
 def simulink_context(diagram: Diagram, banner_mdl: str, banner_m: str) -> dict:
     blocks = []
-    outports = [o[0] for o in diagram.outputs]
+    port_of = {o[0]: k for k, o in reversed(list(enumerate(diagram.outputs, 1)))}  # the first, as list.index
     for sid, block in enumerate(diagram.blocks, 1):
         outputs = 0 if block.kind == "outport" else 1
-        extra = [("Port", str(1 + outports.index(block.name)))] if block.kind == "outport" else []
+        extra = [("Port", str(port_of[block.name]))] if block.kind == "outport" else []
         blocks.append(dict(name=block.name, type=TYPES[block.kind], library=LIBRARY[block.kind],
                            sid=sid, ports=[block.inputs, outputs], position=list(block.position),
                            params=simulink_params(block) + extra))
