@@ -40,24 +40,10 @@ import sympy as sp
 import pogc
 from pogc.limits import DEFAULT_LIMITS, Limits
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from support.networks import lc_ladder as ladder_source  # noqa: E402  (the ladder the scaling test counts)
+
 POGC = [sys.executable, "-m", "pogc"]
-
-
-def ladder_source(n: int) -> str:
-    lines = ["model ladder", "input V: across = 1", "param theta0 = 0"]
-    chain = ["V -> (0)"]
-    for k in range(n):
-        if k % 2 == 0:
-            lines += [f"param L{k}: positive = 1", f"param R{k}: positive = 0.1",
-                      f"block x{k}: dynamic(L{k}, R{k}, state = through)"]
-        else:
-            lines += [f"param C{k}: positive = 1", f"block x{k}: dynamic(C{k}, state = across)"]
-        chain.append(f"x{k} ({k + 1})")
-        if k == n // 2:
-            lines.append(f"block k{k}: connection(1 + cos(t)/2)")
-            chain.append(f"k{k} (m{k})")
-    lines.append("chain { " + " ".join(chain) + " <- 0 }")
-    return "\n".join(lines) + "\n"
 
 
 def limits_for(n: int) -> Limits:

@@ -152,6 +152,19 @@ def scaled_error(states: np.ndarray, reference: np.ndarray, moved: np.ndarray) -
     return float(np.max(np.abs(states - reference) / moved))
 
 
+def _sides(model):
+    """The C library, the lambdified baseline, the default inputs and the initial state."""
+    module = load_module(model)
+    p = module.params()
+    return CLibrary(model), lambdify_path(model), module.inputs(), module.initial_state(p)
+
+
+def _converged(naive, u, z0, t_end: float, **options):
+    """The reference: DOP853 at 1e-13 on the baseline's rhs."""
+    return solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="DOP853", rtol=1e-13, atol=1e-13,
+                     **options)
+
+
 def c_library_versus_lambdify(model, target: float = 1e-6) -> None:
     """Work at equal accuracy: each side at its cheapest setting whose error is within `target`.
 
@@ -162,14 +175,9 @@ def c_library_versus_lambdify(model, target: float = 1e-6) -> None:
     error to show it misses the target.
     """
     t_end = 0.05
-    library = CLibrary(model)
-    naive = lambdify_path(model)
-    module = load_module(model)
-    p, u = module.params(), module.inputs()
-    z0 = module.initial_state(p)
+    library, naive, u, z0 = _sides(model)
     n_z = len(z0)
-    exact = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="DOP853", rtol=1e-13, atol=1e-13,
-                      dense_output=True)
+    exact = _converged(naive, u, z0, t_end, dense_output=True)
     moved = np.maximum(np.ptp(exact.sol(np.linspace(0, t_end, 501)), axis=1), 1e-300)
     final = exact.y[:, -1]
 
@@ -235,16 +243,11 @@ def stiffish_ladder(sections: int = 20) -> str:
 
 def adaptive_versus_rk45(model, label: str, t_end: float) -> None:
     """The generated C's Dormand-Prince 5(4) against solve_ivp's RK45 (the same pair) at equal tolerances."""
-    library = CLibrary(model)
-    naive = lambdify_path(model)
-    module = load_module(model)
-    p, u = module.params(), module.inputs()
-    z0 = module.initial_state(p)
+    library, naive, u, z0 = _sides(model)
     n_z = len(z0)
     dt = t_end / 100
     grid = np.arange(101) * dt
-    exact = solve_ivp(lambda t, z: naive(t, z, u), (0, t_end), z0, method="DOP853", rtol=1e-13, atol=1e-13,
-                      t_eval=grid).y.T
+    exact = _converged(naive, u, z0, t_end, t_eval=grid).y.T
     moved = np.maximum(np.ptp(exact, axis=0), 1e-300)
     print(f"Adaptive, {label}: generated C (Dormand-Prince 5(4), ctypes) against solve_ivp RK45 on the lambdified "
           f"rhs, the same rtol and atol = rtol * 1e-2, output every {dt:g} s over {t_end:g} s")

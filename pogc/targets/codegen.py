@@ -175,6 +175,10 @@ def blocks_of(model: Model) -> dict[str, list]:
     return blocks
 
 
+# Blocks a language's templates do not print: the C library computes x' A_s x from A (see model.c.j2).
+_UNUSED = {"c": frozenset({"A_s"})}
+
+
 def spec_for(model: Model, language: str) -> SimulatorSpec:
     """Everything a template for `language` (`c`, `python` or `numpy`) needs."""
     return specs_for(model, language)[0]
@@ -194,7 +198,8 @@ def specs_for(model: Model, *languages: str) -> tuple[SimulatorSpec, ...]:
         symbols = "c" if language == "c" else "python"
         if symbols not in reduced:
             mapping = _symbol_map(model, symbols)
-            reduced[symbols] = {name: _reduce(values, mapping, model.inline) for name, values in blocks.items()}
+            reduced[symbols] = {name: _reduce(values, mapping, model.inline) for name, values in blocks.items()
+                                if name not in _UNUSED.get(symbols, ())}
         code = {name: _print(block, language) for name, block in reduced[symbols].items()}
         specs.append(_spec(model, code, l_entries, a_entries, b_entries, s_entries))
     return tuple(specs)
