@@ -107,3 +107,24 @@ def test_python_api_errors_are_pog_errors():
     with pytest.raises(pogc.PogError) as raised:
         pogc.load(ROOT / "models/engine.pog", n=-1)
     assert raised.value.diagnostics[0].code == "P304"
+
+
+def test_a_long_run_writes_at_most_ten_thousand_rows_unless_asked(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "models/rlc.pog", "--t-end", "0.5", "--dt", "1e-5", "--csv", str(out)]) == 0
+    rows = [line for line in out.read_text().splitlines() if line and line[0].isdigit()]
+    assert len(rows) == 10_001  # 50 000 steps, every fifth written, t = 0 included
+    assert main(["simulate", "models/rlc.pog", "--t-end", "0.5", "--dt", "1e-5", "--every", "1",
+                 "--csv", str(out)]) == 0
+    assert sum(1 for line in out.read_text().splitlines() if line and line[0].isdigit()) == 50_001
+
+
+@pytest.mark.skipif(not any(__import__("shutil").which(c) for c in ("cc", "gcc")), reason="no C compiler")
+def test_the_adaptive_method_runs_from_the_command_line_on_both_targets(tmp_path, capsys):
+    for target in ("python", "c"):
+        out = tmp_path / f"{target}.csv"
+        assert main(["simulate", "models/msd.pog", "--target", target, "--method", "adaptive", "--t-end", "1",
+                     "--dt", "0.01", "--input", "F=1", "--csv", str(out)]) == 0
+        assert f"with adaptive ({target}): 101 rows" in capsys.readouterr().out
+    python, c = ((tmp_path / f"{t}.csv").read_text().splitlines()[-1] for t in ("python", "c"))
+    assert python.split(",")[0] == c.split(",")[0] == "1.0"
