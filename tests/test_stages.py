@@ -2,6 +2,7 @@
 
 import pytest
 import sympy as sp
+from conftest import ROOT
 
 from pogc.language import ast
 from pogc.language.check import check
@@ -160,3 +161,19 @@ def test_section_power_is_the_product_of_its_two_signals():
     V = sp.Symbol("V", real=True)
     powers = {s.label: s.power for s in model.space.sections}
     assert powers == {"1": V * i, "2": i * v, "3": 0}
+
+
+def test_the_stored_parser_tables_are_current(update_generated):
+    """grammars/pog.lark.tables spares each process building the LALR tables (refresh: pytest --update-generated)."""
+    from pogc.language import parser_tables
+    from pogc.language.syntax import _BracketPostLexer
+
+    if update_generated:
+        parser_tables.write(_BracketPostLexer())
+    stored = parser_tables.tables_path().read_bytes()
+    assert stored.split(b"\n")[1] == parser_tables.key(), "stale: refresh with `pytest --update-generated`"
+    loaded = parser_tables.load(_BracketPostLexer())
+    built = parser_tables.build(_BracketPostLexer())
+    text = (ROOT / "models" / "engine.pog").read_text()
+    assert loaded.parse(text) == built.parse(text)
+    assert loaded.source_path == "<deserialized>"  # from the stored tables, not rebuilt

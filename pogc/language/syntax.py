@@ -18,8 +18,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from lark.visitors import Transformer_NonRecursive
 
 from ..limits import DEFAULT_LIMITS, Limits, hint
-from ..resources import grammar_text
-from . import ast
+from . import ast, parser_tables
 from .diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
 
 STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "block", "chain", "section")
@@ -80,9 +79,7 @@ class _BracketPostLexer:
 @lru_cache(maxsize=1)
 def _parser() -> tuple[Lark, _BracketPostLexer]:
     postlexer = _BracketPostLexer()
-    parser = Lark(grammar_text(), parser="lalr", lexer="contextual", postlex=postlexer,
-                  propagate_positions=True, maybe_placeholders=True)
-    return parser, postlexer
+    return parser_tables.load(postlexer), postlexer
 
 
 def terminal_names() -> dict[str, str]:

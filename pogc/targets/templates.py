@@ -8,11 +8,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import lru_cache
-
-import jinja2
+from typing import TYPE_CHECKING
 
 from ..resources import resource_dir
-from .codegen import Code
+
+if TYPE_CHECKING:  # jinja2 is imported when a template is first rendered: `pogc check` needs none
+    import jinja2
+
+    from .codegen import Code
 
 
 def _code_lines(code: Code, indent: str, terminator: str = "", declare: str = "") -> str:
@@ -51,6 +54,8 @@ def escaper(name: str) -> Callable[[Callable[[str], str]], Callable[[str], str]]
 
 @lru_cache(maxsize=1)
 def environment() -> jinja2.Environment:
+    import jinja2
+
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(resource_dir("templates"))),
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                              autoescape=False)

@@ -1,0 +1,66 @@
+"""The LALR tables of the grammar, stored next to it so that a process does not rebuild them (70 ms of 0.6 s).
+
+`grammars/pog.lark.tables` holds lark's own serialisation of the parser
+(`Lark.memo_serialize`: plain dicts, lists, strings and numbers, written with
+`marshal`, which builds no objects but those), under a key made of the grammar
+text, the lark and Python versions and the parser options.  A file whose key
+does not match — an edited grammar, another lark — is ignored and the parser is
+built in memory; nothing is written at run time.  `tests/test_stages.py`
+checks that the stored tables are current; `pytest --update-generated`
+rewrites them (`write()`), with the golden files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import marshal
+import sys
+
+import lark
+from lark import Lark
+from lark.grammar import Rule
+from lark.lexer import TerminalDef
+
+from ..resources import grammar_text, resource_dir
+
+OPTIONS = dict(parser="lalr", lexer="contextual", propagate_positions=True, maybe_placeholders=True)
+_HEADER = b"pogc parser tables\n"
+
+
+def tables_path():
+    return resource_dir("grammars") / "pog.lark.tables"
+
+
+def key() -> bytes:
+    text = "\0".join([grammar_text(), lark.__version__, f"{sys.version_info[0]}.{sys.version_info[1]}",
+                      repr(sorted(OPTIONS.items()))])
+    return hashlib.sha256(text.encode("utf-8")).hexdigest().encode("ascii")
+
+
+def build(postlex) -> Lark:
+    return Lark(grammar_text(), postlex=postlex, **OPTIONS)
+
+
+def serialised(postlex) -> bytes:
+    data, memo = build(postlex).memo_serialize([TerminalDef, Rule])
+    data["options"] = {k: v for k, v in data["options"].items() if k != "postlex"}  # given again on load
+    return _HEADER + key() + b"\n" + marshal.dumps({"data": data, "memo": memo})
+
+
+def load(postlex) -> Lark:
+    """The parser from the stored tables when they are current, else built from the grammar."""
+    try:
+        blob = tables_path().read_bytes()
+    except OSError:
+        return build(postlex)
+    head = _HEADER + key() + b"\n"
+    if not blob.startswith(head):
+        return build(postlex)
+    try:
+        return Lark.__new__(Lark)._load(marshal.loads(blob[len(head):]), postlex=postlex)
+    except (ValueError, EOFError, TypeError, KeyError):
+        return build(postlex)
+
+
+def write(postlex) -> None:
+    tables_path().write_bytes(serialised(postlex))
