@@ -194,7 +194,7 @@ def test_c_simulator_is_clean_under_sanitizers(engine, tmp_path):
     executable = build_c(engine, flags)
     signal = tmp_path / "R_t.csv"
     signal.write_text("0,140\n0.01,140\n0.01,60\n")
-    for method in ("rk4", "midpoint"):
+    for method in ("rk4", "midpoint", "adaptive"):
         run = subprocess.run([str(executable), "--t-end", "0.02", "--dt", "1e-5", "--method", method,
                               "--signal", f"R_t={signal}", "--every", "100"], capture_output=True, text=True)
         assert run.returncode == 0, run.stderr
