@@ -203,17 +203,10 @@ def simulate_python(model: Model, t_end: float, dt: float, method: str, signals:
     converted = {key: module.Signal(s.times, s.values) for key, s in signals.items()}
     progress = _Progress()
     try:
-        result = module.simulate(t_end, dt, method, signals=converted, every=every, progress=progress)
-    except module.NotFinite as error:
-        raise not_finite(model, str(error), method, dt) from None
-    except (ValueError, RuntimeError, np.linalg.LinAlgError) as error:
-        raise _fail(f"the simulation of `{model.name}` failed: {error}",
-                    "try a smaller --dt or another --method") from None
+        result = _python_run(model, module, t_end, dt, method, converted, every, None, progress)
     finally:
         progress.close()
-    data = np.column_stack([result["t"], result["z"], result["outputs"], result["E"], result["P_diss"],
-                            result["P_in"], result["W_in"], result["W_diss"]])
-    return Trajectory(columns_of(model, module.OUTPUTS), data, "python", method, t_end, dt)
+    return Trajectory(columns_of(model, module.OUTPUTS), _python_rows(result, None), "python", method, t_end, dt)
 
 
 def compiler() -> str:
@@ -464,9 +457,10 @@ def _parameter_sets(params, names: tuple[str, ...], defaults: np.ndarray) -> np.
     return np.array(rows, dtype=float)
 
 
-def _python_run(model: Model, module, t_end: float, dt: float, method: str, signals: dict, every: int, p):
+def _python_run(model: Model, module, t_end: float, dt: float, method: str, signals: dict, every: int, p,
+                progress=None):
     try:
-        return module.simulate(t_end, dt, method, p=p, signals=signals, every=every)
+        return module.simulate(t_end, dt, method, p=p, signals=signals, every=every, progress=progress)
     except module.NotFinite as error:
         raise not_finite(model, str(error), method, dt) from None
     except (ValueError, RuntimeError, np.linalg.LinAlgError) as error:
