@@ -19,4 +19,8 @@ def test_installed_package_carries_its_resources():
     if package.parent == ROOT:
         pytest.skip("pogc is imported from the source tree, not from an installed wheel")
     assert (package / "grammars" / "pog.lark").read_text() == (ROOT / "grammars" / "pog.lark").read_text()
+    tables = Path("grammars") / "pog.lark.tables"
+    assert (package / tables).read_bytes() == (ROOT / tables).read_bytes()
     assert (package / "templates").is_dir()
+    from pogc.language import syntax
+    assert syntax._parser()[0].source_path == "<deserialized>"  # the installed tables are current and used
