@@ -170,10 +170,11 @@ def test_the_stored_parser_tables_are_current(update_generated):
 
     if update_generated:
         parser_tables.write(_BracketPostLexer())
-    stored = parser_tables.tables_path().read_bytes()
-    assert stored.split(b"\n")[1] == parser_tables.key(), "stale: refresh with `pytest --update-generated`"
+    stored = parser_tables.tables_path().read_bytes().split(b"\n")
+    assert stored[1] == parser_tables.grammar_key(), "stale: refresh with `pytest --update-generated`"
     loaded = parser_tables.load(_BracketPostLexer())
     built = parser_tables.build(_BracketPostLexer())
     text = (ROOT / "models" / "engine.pog").read_text()
     assert loaded.parse(text) == built.parse(text)
-    assert loaded.source_path == "<deserialized>"  # from the stored tables, not rebuilt
+    if stored[2] == parser_tables.environment_key():  # written with this lark and Python: it is used
+        assert loaded.source_path == "<deserialized>"

@@ -2,10 +2,10 @@
 
 `grammars/pog.lark.tables` holds lark's own serialisation of the parser
 (`Lark.memo_serialize`: plain dicts, lists, strings and numbers, written with
-`marshal`, which builds no objects but those), under a key made of the grammar
-text, the lark and Python versions and the parser options.  A file whose key
-does not match — an edited grammar, another lark — is ignored and the parser is
-built in memory; nothing is written at run time.  `tests/test_stages.py`
+`marshal`, which builds no objects but those), under two keys: one of the
+grammar text and the parser options, one of the lark and Python versions.  A
+file whose keys do not match — an edited grammar, another lark — is ignored and
+the parser is built in memory; nothing is written at run time.  `tests/test_stages.py`
 checks that the stored tables are current; `pytest --update-generated`
 rewrites them (`write()`), with the golden files.
 """
@@ -31,10 +31,20 @@ def tables_path():
     return resource_dir("grammars") / "pog.lark.tables"
 
 
-def key() -> bytes:
-    text = "\0".join([grammar_text(), lark.__version__, f"{sys.version_info[0]}.{sys.version_info[1]}",
-                      repr(sorted(OPTIONS.items()))])
+def grammar_key() -> bytes:
+    """Of the grammar and the options: a stored file with another one is stale (refresh it)."""
+    text = grammar_text() + "\0" + repr(sorted(OPTIONS.items()))
     return hashlib.sha256(text.encode("utf-8")).hexdigest().encode("ascii")
+
+
+def environment_key() -> bytes:
+    """Of the lark and Python versions the file was written with: another one only means building instead."""
+    text = f"{lark.__version__}\0{sys.version_info[0]}.{sys.version_info[1]}"
+    return hashlib.sha256(text.encode("utf-8")).hexdigest().encode("ascii")
+
+
+def _head() -> bytes:
+    return _HEADER + grammar_key() + b"\n" + environment_key() + b"\n"
 
 
 def build(postlex) -> Lark:
@@ -44,7 +54,7 @@ def build(postlex) -> Lark:
 def serialised(postlex) -> bytes:
     data, memo = build(postlex).memo_serialize([TerminalDef, Rule])
     data["options"] = {k: v for k, v in data["options"].items() if k != "postlex"}  # given again on load
-    return _HEADER + key() + b"\n" + marshal.dumps({"data": data, "memo": memo})
+    return _head() + marshal.dumps({"data": data, "memo": memo})
 
 
 def load(postlex) -> Lark:
@@ -53,7 +63,7 @@ def load(postlex) -> Lark:
         blob = tables_path().read_bytes()
     except OSError:
         return build(postlex)
-    head = _HEADER + key() + b"\n"
+    head = _head()
     if not blob.startswith(head):
         return build(postlex)
     try:
@@ -63,4 +73,15 @@ def load(postlex) -> Lark:
 
 
 def write(postlex) -> None:
+    """Rewrite the stored tables if they are stale.
+
+    lark numbers the tokens in an order that changes from process to process
+    (any numbering parses the same), so tables that are current are left as
+    they are: refreshing twice writes the same bytes.
+    """
+    try:
+        if tables_path().read_bytes().startswith(_head()):
+            return
+    except OSError:
+        pass
     tables_path().write_bytes(serialised(postlex))
