@@ -20,7 +20,8 @@ to the times (1 is linear).
     python bench/derive_ladder.py 100 200 400        # chosen sizes
     python bench/derive_ladder.py --no-all 1000      # skip `gen --target all`
 
-The start-up line is `pogc check models/engine.pog` (best of 3) against the same floor.
+The start-up line is `pogc check models/engine.pog` (best of 5) against the same floor (best of 5),
+with pogc's bytecode compiled first, as an install does.
 """
 
 from __future__ import annotations
@@ -119,10 +120,14 @@ def main() -> None:
     parser.add_argument("sizes", type=int, nargs="*", default=[625, 1250, 2500, 5000, 10000])
     parser.add_argument("--no-all", action="store_true", help="skip `pogc gen --target all`")
     args = parser.parse_args()
-    floor, _ = min(run([sys.executable, "-c", "import sympy, numpy, lark"]) for _ in range(3))
+    # bytecode for pogc's modules, as an installed package has (this machine sets PYTHONDONTWRITEBYTECODE,
+    # so an edited checkout would otherwise compile its sources in every process)
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(Path(pogc.__file__).parent)], check=True,
+                   stdout=subprocess.DEVNULL)
+    floor, _ = min(run([sys.executable, "-c", "import sympy, numpy, lark"]) for _ in range(5))
     print(f"floor: a process importing sympy, numpy and lark takes {floor:.2f} s")
     engine = str(Path(__file__).resolve().parent.parent / "models" / "engine.pog")
-    check, _ = min(run([*POGC, "check", engine]) for _ in range(3))
+    check, _ = min(run([*POGC, "check", engine]) for _ in range(5))
     print(f"start-up: `pogc check models/engine.pog` takes {check:.2f} s, {check / floor:.2f} x the floor")
     compile_time(10)  # the grammar is built once per process
     print(f"{'states':>7} {'nonzeros':>9} {'compile [s]':>12} {'by hand [s]':>12} {'ratio':>6} "
