@@ -165,6 +165,23 @@ static void power_at(double t, const double *z, const double *base, const drivet
     drivetrain_power(t, z, u_t, p_t, power);
 }
 
+/* The start of every run: the initial state at t = 0 (with the signals applied), checked, its powers
+   and the first row.  Returns 0, or 3 if the initial state is not finite. */
+static int start(const drivetrain_params *params, const double *base, signal_set *set, double h, double w,
+                 double *z, double *u_t, drivetrain_params *p_t, double *power, drivetrain_sink sink,
+                 void *context, char *message, int message_size)
+{
+    inputs_at(0.0, base, params, set, u_t, p_t);
+    drivetrain_initial_state(p_t, z);
+    if (!all_finite(z, DRIVETRAIN_N_Z)) {
+        explain_not_finite(0.0, h, z, u_t, p_t, message, message_size);
+        return 3;
+    }
+    drivetrain_power(0.0, z, u_t, p_t, power);
+    emit(0.0, z, u_t, p_t, w, w, sink, context);
+    return 0;
+}
+
 /* Dormand and Prince's coefficients (Hairer, Norsett and Wanner, Solving ODEs I, II.5), and the dense
    output of Hairer's DOPRI5 */
 static const double DP_C[7] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0};
@@ -197,14 +214,9 @@ static int run_adaptive(const drivetrain_params *params, const double *base, sig
     if (!books) {
         w_in = w_diss = NAN;
     }
-    inputs_at(0.0, base, params, set, u_t, &p_t);
-    drivetrain_initial_state(&p_t, z);
-    if (!all_finite(z, DRIVETRAIN_N_Z)) {
-        explain_not_finite(0.0, dt, z, u_t, &p_t, message, message_size);
+    if (start(params, base, set, dt, w_in, z, u_t, &p_t, previous, sink, context, message, message_size) != 0) {
         return 3;
     }
-    drivetrain_power(0.0, z, u_t, &p_t, previous);
-    emit(0.0, z, u_t, &p_t, w_in, w_diss, sink, context);
     rhs_at(0.0, z, base, params, set, k[0]);
     for (i = 0; i < DRIVETRAIN_N_Z; ++i) { /* the first step from the sizes of z and z' (Hairer's estimate) */
         double scale = atol + rtol * fabs(z[i]);
@@ -385,27 +397,17 @@ int drivetrain_run(const drivetrain_params *params, const double *u, const drive
     }
     for (k = 0; k < DRIVETRAIN_N_INPUTS; ++k) {
         base[k] = u[k];
-        u_t[k] = u[k];
     }
-    p_t = base_params;
-    apply_signals(0.0, &set, u_t, &p_t);
-    drivetrain_initial_state(&p_t, z);
-    if (!all_finite(z, DRIVETRAIN_N_Z)) {
-        explain_not_finite(0.0, h, z, u_t, &p_t, message, message_size);
+    if (start(&base_params, base, &set, h, w_in, z, u_t, &p_t, previous, sink, context, message, message_size)
+        != 0) {
         return 3;
     }
-    drivetrain_power(0.0, z, u_t, &p_t, previous);
-    emit(0.0, z, u_t, &p_t, w_in, w_diss, sink, context);
     for (step = 0; step < steps; ++step) {
         double t = step * h, t_next = (step + 1) * h;
-        p_t = base_params;
-        for (k = 0; k < DRIVETRAIN_N_INPUTS; ++k) {
-            u_t[k] = base[k];
-        }
         if (method == DRIVETRAIN_RK4) {
             double next[3];
             drivetrain_step_rk4(t, h, z, base, &base_params, apply_signals, &set);
-            apply_signals(t_next, &set, u_t, &p_t);
+            inputs_at(t_next, base, &base_params, &set, u_t, &p_t);
             if (books) {
                 drivetrain_power(t_next, z, u_t, &p_t, next);
                 w_in += h / 2 * (previous[2] + next[2]);
@@ -423,7 +425,7 @@ int drivetrain_run(const drivetrain_params *params, const double *u, const drive
             }
             w_in += supplied; /* NaN stays NaN without books */
             w_diss += dissipated;
-            apply_signals(t_next, &set, u_t, &p_t);
+            inputs_at(t_next, base, &base_params, &set, u_t, &p_t);
         }
         if (!all_finite(z, DRIVETRAIN_N_Z)) {
             explain_not_finite(t_next, h, z, u_t, &p_t, message, message_size);

@@ -323,10 +323,7 @@ class CLibrary:
         self.n_params = len(model.param_records)
         self.n_inputs = len(model.inputs)
         self.params = tuple(p.name for p in model.param_records)
-        self.columns = self._columns()
-
-    def _columns(self) -> tuple[str, ...]:
-        return columns_of(self.model, output_names(self.model))
+        self.columns = columns_of(model, output_names(model))
 
     def defaults(self) -> np.ndarray:
         """The default parameter vector, in the order of the model's parameters."""
@@ -371,8 +368,8 @@ class CLibrary:
         `books=False` keeps no energy books (W_in, W_diss are NaN), sparing a power evaluation per step.
         """
         if method not in _C_METHODS:
-            raise PogError([Diagnostic("P502", f"`--method {method}` is available for `--target python` only", None,
-                                       hints=("use --method rk4 or midpoint with the C target",))])
+            raise PogError([Diagnostic("P502", f"unknown method `{method}`", None,
+                                       hints=("use rk4, midpoint or adaptive",))])
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=float)))
         runs = p.shape[0]
         if p.shape[1] != self.n_params:
@@ -380,9 +377,12 @@ class CLibrary:
                         "give the parameters in the order of the model's declarations")
         u = self.default_inputs() if inputs is None else np.asarray(inputs, dtype=float)
         u = np.ascontiguousarray(np.broadcast_to(u, (runs, self.n_inputs)))
-        signal_runs = list(signals) if signals is not None else [{}] * runs
-        if len(signal_runs) == 1 and runs > 1:
+        signal_runs = list(signals) if signals is not None else [{}]
+        if len(signal_runs) == 1:
             signal_runs *= runs
+        if len(signal_runs) != runs:
+            raise _fail(f"{runs} parameter sets but {len(signal_runs)} sets of signals",
+                        "give one set of signals for every run, or one for them all")
         tables, n_signals, keep = self._signal_tables(signal_runs)
         rows = self._rows(t_end, dt, every)
         if rows <= 0:
@@ -396,9 +396,7 @@ class CLibrary:
         try:
             status = self._batch(runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p), tables, n_signals,
                                  t_end, dt, _C_METHODS[method] | (0 if books else _NO_BOOKS), every, rtol, atol,
-                                 out.ctypes.data_as(double_p),
-                                 callback,
-                                 ctypes.byref(failed), message, len(message))
+                                 out.ctypes.data_as(double_p), callback, ctypes.byref(failed), message, len(message))
         finally:
             del keep
             if progress is not None:
@@ -424,6 +422,11 @@ def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: s
     defaults = np.array([float(p.default) for p in model.param_records], dtype=float)
     matrix = _parameter_sets(params, names, defaults)
     signal_runs = list(signals or [{}])
+    if matrix.shape[0] == 1 and len(signal_runs) > 1:  # one parameter set under several signals
+        matrix = np.repeat(matrix, len(signal_runs), axis=0)
+    if len(signal_runs) not in (1, matrix.shape[0]):
+        raise _fail(f"{matrix.shape[0]} parameter sets but {len(signal_runs)} sets of signals",
+                    "give one set of signals for every run, or one for them all")
     if target == "c":
         library = CLibrary(model)
         data = library.run_batch(t_end, dt, method, matrix, signal_runs, every)
@@ -473,11 +476,10 @@ def _python_rows(result: dict, k: int | None) -> np.ndarray:
     def part(array):
         array = np.asarray(array)
         return array if k is None else array[..., k]
+    rows = len(result["t"])
     pieces = [result["t"], part(result["z"]), part(result["outputs"]), part(result["E"]), part(result["P_diss"]),
               part(result["P_in"]), part(result["W_in"]), part(result["W_diss"])]
-    return np.column_stack([np.broadcast_to(piece.reshape(len(result["t"]), -1), (len(result["t"]), piece.size
-                                                                                  // len(result["t"])))
-                            for piece in pieces])
+    return np.column_stack([np.reshape(piece, (rows, -1)) for piece in pieces])
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",

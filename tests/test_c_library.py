@@ -94,6 +94,15 @@ def test_a_batch_refuses_parameter_sets_of_the_wrong_size():
         simulate_batch(model, "c", 0.01, 1e-5, "rk4", np.zeros((2, len(model.param_records) + 1)))
     with pytest.raises(pogc.PogError):
         simulate_batch(model, "c", 0.01, 1e-5, "rk4", [{"no_such_parameter": 1.0}])
+    source = model.inputs[0]
+    three = [{source: Signal((0.0, 1.0), (v, v))} for v in (1.0, 2.0, 3.0)]
+    for target in ("c", "python"):  # two parameter sets cannot be paired with three signal sets
+        with pytest.raises(pogc.PogError, match="2 parameter sets but 3 sets of signals"):
+            simulate_batch(model, target, 0.01, 1e-5, "rk4", [{}, {}], three)
+    # one parameter set under several signal sets is a run per signal set, in both simulators
+    c = simulate_batch(model, "c", 0.01, 1e-5, "rk4", None, three, every=100)
+    python = simulate_batch(model, "python", 0.01, 1e-5, "rk4", None, three, every=100)
+    assert len(c) == len(python) == 3 and relative_difference(c.data[2], python.data[2]) < 1e-12
 
 
 # ---- the adaptive method: Dormand-Prince 5(4), the same in both simulators ----------------------------

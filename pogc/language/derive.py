@@ -239,7 +239,7 @@ class _Deriver:
         return self.solve_statics(statics, raw)
 
     def conductance(self, block: Block) -> sp.ImmutableMatrix:
-        left = next(e.left for e in self.graph.elements if e.name == block.name and not e.is_source)
+        left = self.graph.element(block.name).left
         try:
             return kinds.conductance(block.values(), block.dim, self.graph.section(left).kind)
         except kinds.ZeroResistance as zero:
