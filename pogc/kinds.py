@@ -34,6 +34,11 @@ SQUARE = "square"  # DIM x DIM: a scalar means c*I, a vector a diagonal, a matri
 PER_ELEMENT = "per-element"  # DIM x 1: a scalar is repeated
 GAIN = "gain"  # as written: the section dimensions follow from it
 SIGNAL_KIND = "signal-kind"  # the word `across` or `through`
+LAW = "law"  # an expression of a name the block binds (`delta`, `q`): a scalar, or a vector for DIM x 1
+
+# The symbol a static block's `law` is written in: the block's own input, `x1 - x2`.  Not a name
+# a model can spell (names are ASCII), so it never meets a parameter of the same name.
+DELTA = sp.Symbol("Δ", real=True)
 
 
 @dataclass(frozen=True)
@@ -41,7 +46,7 @@ class Argument:
     name: str
     shape: str
     doc: str
-    linear_in_inputs: bool = False  # a source term must be linear in the inputs (P404)
+    binds: str = ""  # LAW: the local name it binds (`delta` to DELTA, `q` to the block's state)
 
 
 @dataclass(frozen=True)
@@ -101,19 +106,24 @@ def unregister(name: str) -> None:
 
 
 register(Kind(
-    "dynamic", "dynamic elaboration block: L x' = x1 - x2 - R x", ELABORATION,
-    (Argument("L", SQUARE, "energy coefficient"), Argument("R", SQUARE, "internal resistance"),
+    "dynamic", "dynamic elaboration block: L x' = x1 - x2 - R x, or q' = x1 - x2 - R x with x = dE/dq",
+    ELABORATION,
+    (Argument("L", SQUARE, "energy coefficient"),
+     Argument("energy", LAW, "stored energy E(q) of the energy variable q", binds="q"),
+     Argument("R", SQUARE, "internal resistance"),
      Argument("init", PER_ELEMENT, "initial state"), Argument("state", SIGNAL_KIND, "kind of the stored variable"),
-     Argument("source", PER_ELEMENT, "source inside the summation", linear_in_inputs=True)),
-    positional=("L", "R"), required=("L",), stores_state=True, stores_energy=True, swaps=True,
+     Argument("source", PER_ELEMENT, "source inside the summation")),
+    positional=("L", "R"), required=(), exactly_one_of=("L", "energy"), stores_state=True, stores_energy=True,
+    swaps=True,
     example=_EXAMPLE_HEAD.format(name="dynamic_example", kind="dynamic")
     + "block i: dynamic(a, 1, state = through, source = V)\nblock v: dynamic(1, state = across)\n"
       "chain { V -> (1) i (2) v (3) <- 0 }\n"))
 
 register(Kind(
-    "static", "static elaboration block: y = (x1 - x2) / R", ELABORATION,
-    (Argument("R", SQUARE, "resistance"), Argument("G", SQUARE, "conductance")),
-    positional=("R",), required=(), exactly_one_of=("R", "G"), swaps=True,
+    "static", "static elaboration block: y = (x1 - x2) / R, or y = f(delta) with delta = x1 - x2", ELABORATION,
+    (Argument("R", SQUARE, "resistance"), Argument("G", SQUARE, "conductance"),
+     Argument("law", LAW, "characteristic y = f(delta) of the block's input delta", binds="delta")),
+    positional=("R",), required=(), exactly_one_of=("R", "G", "law"), swaps=True,
     example=_EXAMPLE_HEAD.format(name="static_example", kind="static")
     + "block r: static(a)\nblock g: static(G = a)\nblock v: dynamic(1, state = across)\n"
       "chain { V -> (1) r (2) v (3) <- 0 }\nchain { (2) g (4) <- 0 }\n"))
@@ -189,10 +199,10 @@ def conductance(arguments: Mapping[str, object], dim: int, takes: str | None = N
 def source_coefficients(source, dim: int, inputs) -> dict[str, sp.ImmutableMatrix]:
     """The coefficient matrix of each input in a `source = ...` term, by input name.
 
-    `inputs` are (name, symbols) pairs.  Linearity in the inputs was checked by
-    `check`, so derivatives give the coefficients exactly.
+    `inputs` are (name, symbols) pairs.  Only a source linear in the inputs
+    has coefficients (see `source_is_linear`); any other is a nonlinear term.
     """
-    if source is None:
+    if source is None or not source_is_linear(source, [s for _, symbols in inputs for s in symbols]):
         return {}
     entries = list(source) if isinstance(source, sp.MatrixBase) else [source]
     found = {}
@@ -201,6 +211,34 @@ def source_coefficients(source, dim: int, inputs) -> dict[str, sp.ImmutableMatri
         if any(c != 0 for c in coefficient):
             found[name] = coefficient
     return found
+
+
+def source_is_linear(source, inputs) -> bool:
+    """A `source = ...` that is a sum of inputs times coefficients free of inputs: it becomes columns of B.
+
+    Any other source (a constant, a function of the states or of time, a
+    product of inputs) is a nonlinear term of the summation.
+    """
+    wanted = set(inputs)
+    entries = list(source) if isinstance(source, sp.MatrixBase) else [source]
+    if all(entry == 0 for entry in entries):
+        return True
+    for entry in entries:
+        if entry == 0:
+            continue
+        coefficients = [sp.diff(entry, u) for u in inputs]
+        if not any(c != 0 for c in coefficients) or any(c.free_symbols & wanted for c in coefficients):
+            return False
+        if sp.expand(entry - sum((c * u for c, u in zip(coefficients, inputs)), sp.Integer(0))) != 0:
+            return False
+    return True
+
+
+def is_nonlinear(arguments: Mapping[str, object], inputs) -> bool:
+    """A block that takes the nonlinear path of the derivation (`law`, `energy`, or a nonlinear source)."""
+    if "law" in arguments or "energy" in arguments:
+        return True
+    return arguments.get("source") is not None and not source_is_linear(arguments["source"], inputs)
 
 
 # ---- per-kind rules of one stage or back end ---------------------------------------------

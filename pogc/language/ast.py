@@ -27,14 +27,14 @@ class Name:
 
 @dataclass(frozen=True)
 class Unary:
-    op: str  # "-" or "+" or "'" (transpose)
+    op: str  # "-" or "+" or "'" (transpose) or "not"
     operand: Expr
     span: Span
 
 
 @dataclass(frozen=True)
 class Binary:
-    op: str  # + - * / ^
+    op: str  # + - * / ^, a comparison (< <= > >= == !=), `and` or `or`
     left: Expr
     right: Expr
     span: Span

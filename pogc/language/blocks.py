@@ -104,7 +104,7 @@ class Blocks:
         if kind.exactly_one_of and sum(key in raw for key in kind.exactly_one_of) != 1:
             names = [f"`{key}` ({kind.argument(key).doc})" for key in kind.exactly_one_of]
             self.sink.error("P205", f"{kind.name} block `{decl.name.id}` needs exactly one of "
-                                    f"{' and '.join(names)}", decl.span,
+                                    f"{', '.join(names[:-1])} and {names[-1]}", decl.span,
                             "give " + " or ".join(f"`{key}`" for key in kind.exactly_one_of))
             ok = False
         return raw if ok else None
@@ -131,6 +131,13 @@ class Blocks:
                                     "not a signal kind", ["a capacity or inertia stores an `across` state, "
                                                           "an inductance a `through` state"])
                     ok = False
+                continue
+            if spec.shape == kinds.LAW:
+                law = self.law(decl, spec, argument, scope, dim)
+                if law is None:
+                    ok = False
+                else:
+                    args[key] = Arg(law, argument.value.span)
                 continue
             value = self.expression(argument.value, scope)
             if value is None:
@@ -172,11 +179,6 @@ class Blocks:
                                     f"{_plural(dim, 'element')}", span, "wrong shape",
                             [f"give a scalar, a vector of {dim} or a {dim}x{dim} matrix"])
             return None
-        if spec.linear_in_inputs and not self.linear_in_inputs(value):
-            self.sink.error("P404", f"the {key} of `{name}` must be linear in the inputs", span,
-                            "not of the form `k * INPUT`",
-                            ["a source is a sum of inputs times coefficients; make a constant an input"])
-            return None
         if not is_matrix(value):
             return sp.ImmutableMatrix([value] * dim) if dim > 1 else value
         if value.shape == (dim, 1):
@@ -186,13 +188,65 @@ class Blocks:
                         [f"give a scalar or a column vector of {dim}"])
         return None
 
-    def linear_in_inputs(self, value: Value) -> bool:
-        inputs = [s for n, v in self.symbols.items() if isinstance(self.decls[n], ast.InputDecl)
-                  for s in (v if is_matrix(v) else [v])]
-        for entry in (value if is_matrix(value) else [value]):
-            coefficients = [sp.diff(entry, u) for u in inputs]
-            if any(c.free_symbols & set(inputs) for c in coefficients):
+    def law(self, decl: ast.BlockDecl, spec: kinds.Argument, argument: ast.Argument, scope: Scope,
+            dim: int) -> Value | None:
+        """A `law` (in `delta`) or an `energy` (in `q`), checked; None after an error (reported)."""
+        name = decl.name.id
+        if spec.binds == "q":
+            if name not in self.symbols:  # past the limit on states: already reported
+                return None
+            bound = self.symbols[name]
+        else:
+            bound = kinds.DELTA
+        value = self.expression(argument.value, scope.child(**{spec.binds: bound}))
+        if value is None:
+            return None
+        span = argument.value.span
+        if spec.binds == "q":
+            if is_matrix(value):
+                self.sink.error("P301", f"the energy of `{name}` is {describe_shape(value)}; it is one number",
+                                span, "not a scalar", ["the stored energy of a vector block is a scalar "
+                                                       "function of its vector `q`, such as `q' * q / 2`"])
+                return None
+            return value if self.energy_is_sound(name, value, span) else None
+        if not is_matrix(value):
+            return value
+        if value.shape == (dim, 1):
+            return value
+        self.sink.error("P301", f"the law of `{name}` is {describe_shape(value)}, but the block has "
+                                f"{_plural(dim, 'element')}", span, "wrong shape",
+                        [f"give one law for every element, or a column vector of {dim} laws"])
+        return None
+
+    def energy_is_sound(self, name: str, energy: Value, span: Span) -> bool:
+        """A stored energy depends on its own `q`, and besides only on parameters, kinematic states and `t`.
+
+        Another store's state would couple two energies outside the scheme;
+        an input would make its modulation power `dE/du u'` need a derivative
+        of the input, which a signal does not have.
+        """
+        own = set(self.symbols[name]) if is_matrix(self.symbols[name]) else {self.symbols[name]}
+        free = energy.free_symbols
+        if not free & own:
+            self.sink.error("P403", f"the energy of `{name}` does not depend on its energy variable `q`", span,
+                            "no `q` here", ["a dynamic block stores E(q): write it in `q`, such as `q^2 / (2 * C)`"])
+            return False
+        for other, value in self.symbols.items():
+            decl = self.decls[other]
+            symbols = set(value) if is_matrix(value) else {value}
+            if other == name or not free & symbols:
+                continue
+            if isinstance(decl, ast.InputDecl):
+                self.sink.error("P404", f"the energy of `{name}` depends on the input `{other}`", span,
+                                "an input in a stored energy",
+                                ["its modulation power would need the input's derivative: drive a kinematic "
+                                 "state with the input (`block s: kinematic(rate)`) and write the energy in it"])
                 return False
-            if sp.expand(entry - sum((c * u for c, u in zip(coefficients, inputs)), sp.Integer(0))) != 0:
+            kind = KINDS.get(decl.kind.id) if isinstance(decl, ast.BlockDecl) else None
+            if kind is not None and kind.stores_energy:
+                self.sink.error("P404", f"the energy of `{name}` depends on the state of `{other}`, another "
+                                        "energy store", span, "another store's state",
+                                ["each dynamic block stores its own energy: couple stores through the scheme "
+                                 "(a connection block), or use a kinematic state"])
                 return False
         return True

@@ -26,7 +26,7 @@ from .expressions import TIME, is_matrix
 from .lower import Element, Graph
 from .sparse import Sparse
 
-Key = tuple[str, str]  # ("x", block) | ("u", input) | ("y", static block)
+Key = tuple[str, str]  # ("x", block) | ("u", input) | ("y", static block) | ("n", static block with a law)
 Form = dict[Key, sp.ImmutableMatrix]
 
 HALF = sp.Rational(1, 2)
@@ -56,6 +56,77 @@ class SectionSignals:
 
 
 @dataclass(frozen=True)
+class Store:
+    """A dynamic block with a stored energy E(q): its state is q, its power variable x = dE/dq."""
+
+    name: str
+    offset: int
+    energy: sp.Expr  # E(q), in the block's state symbols
+    power_variables: tuple[sp.Symbol, ...]  # x_{name}: the symbols A multiplies
+    gradient: tuple[sp.Expr, ...]  # dE/dq, entry by entry
+    modulation: sp.Expr  # dE/dt through the kinematic states and time: power the modulation brings
+
+
+@dataclass(frozen=True)
+class Resistor:
+    """A static block with a law y = f(delta), per element."""
+
+    name: str
+    outputs: tuple[sp.Symbol, ...]  # y_{name}: the symbols its output is written as
+    deltas: tuple[sp.Expr, ...]  # its input x1 - x2, in power variables, inputs and earlier outputs
+    laws: tuple[sp.Expr, ...]  # f, in `kinds.DELTA` (and the states, inputs, time)
+    values: tuple[sp.Expr, ...]  # f(delta): the output in power variables, inputs and earlier outputs
+    span: Span
+
+
+@dataclass(frozen=True)
+class Nonlinear:
+    """What a model with nonlinear blocks adds to `L x' = A x + B u`: `L x' = A x + B u + N`.
+
+    `A` and `B` keep the linear couplings exactly as for a linear model; `x`
+    is the vector of power variables (a store with `energy` contributes
+    x = dE/dq and its state is q).  `N` collects the outputs of the static
+    blocks with a law, each a symbol `y_{block}` whose value `resistors` gives
+    in evaluation order (explicit: each depends only on earlier ones), and the
+    nonlinear sources.
+    """
+
+    stores: tuple[Store, ...]
+    resistors: tuple[Resistor, ...]
+    N: Sparse  # n x 1: the nonlinear terms of each row, in power variables, inputs and resistor outputs
+    sources: tuple[tuple[str, int, sp.Expr], ...]  # (block, row, value): nonlinear sources, by row
+    power_variables: tuple[sp.Expr, ...]
+    y_extra: tuple[sp.Expr, ...]  # what each source sees through the resistors, added to C x + D u
+    block_dissipation: tuple[tuple[str, sp.Expr], ...]  # (block, power it dissipates), every dissipating block
+    supplied_terms: tuple[sp.Expr, ...]  # the nonlinear sources' power x' s, then the modulation power
+
+    @cached_property
+    def opened(self) -> dict:
+        """Each resistor output in power variables, inputs and time (earlier outputs substituted)."""
+        values: dict = {}
+        for resistor in self.resistors:
+            for symbol, value in zip(resistor.outputs, resistor.values):
+                values[symbol] = value.xreplace(values)
+        return values
+
+    @cached_property
+    def gradients(self) -> dict:
+        return {x: g for store in self.stores for x, g in zip(store.power_variables, store.gradient)}
+
+    def open(self, value):
+        """In power variables, inputs and time: what a discrete-gradient step evaluates at its own x."""
+        return sp.sympify(value).xreplace(self.opened)
+
+    def close(self, value):
+        """In the states, inputs and time."""
+        return self.open(value).xreplace(self.gradients)
+
+    @cached_property
+    def dissipated_terms(self) -> tuple[sp.Expr, ...]:
+        return tuple(power for _, power in self.block_dissipation)
+
+
+@dataclass(frozen=True)
 class StateSpace:
     states: tuple[sp.Symbol, ...]
     inputs: tuple[sp.Symbol, ...]
@@ -77,6 +148,7 @@ class StateSpace:
     kinematic_initial: tuple[sp.Expr, ...]
     sections: tuple[SectionSignals, ...]
     static_outputs: tuple[tuple[str, sp.ImmutableMatrix], ...]
+    nonlinear: Nonlinear | None = None  # None: a linear model, whose books are the quadratic forms above
 
     # The quadratic forms are kept as terms in the order of the states so that printers can write a
     # sum of 10 000 terms as it is, without sympy's term ordering (quadratic in the number of symbols).
@@ -90,8 +162,9 @@ class StateSpace:
 
     @cached_property
     def supplied_terms(self) -> tuple[sp.Expr, ...]:
-        """Power the sources deliver, u' y, one term per input entry."""
-        return tuple(a * b for a, b in zip(self.inputs, self.y))
+        """Power the sources deliver, u' y, one term per input entry (and the nonlinear model's own sources)."""
+        terms = tuple(a * b for a, b in zip(self.inputs, self.y))
+        return terms if self.nonlinear is None else terms + self.nonlinear.supplied_terms
 
     @cached_property
     def supplied(self) -> sp.Expr:
@@ -104,9 +177,9 @@ class StateSpace:
         Empty unless a static block touches a source; then the books are
         u' y = dE/dt + P_d with P_d = -x' A_s x + feedthrough.
         """
-        x, u = list(self.states), list(self.inputs)
-        if not u or (not self.D.nnz() and self.C.same_as(self.B.T)):
-            return ()
+        x, u = list(self.power_variables), list(self.inputs)
+        if self.nonlinear is not None or not u or (not self.D.nnz() and self.C.same_as(self.B.T)):
+            return ()  # a nonlinear model books each static block's power instead (`dissipated_terms`)
         # term by term over the nonzero entries, unexpanded: after an elimination through static
         # blocks the entries are rational functions, and expanding their products can take minutes
         B_T = self.B.T
@@ -121,8 +194,19 @@ class StateSpace:
 
     @cached_property
     def dissipated_terms(self) -> tuple[sp.Expr, ...]:
-        """All the power dissipated: -x' A_s x plus the feedthrough's share."""
+        """All the power dissipated: -x' A_s x plus the feedthrough's share (a nonlinear model: block by block)."""
+        if self.nonlinear is not None:
+            return self.nonlinear.dissipated_terms
         return tuple(-term for term in self.dissipation_terms) + self.feedthrough_terms
+
+    @property
+    def power_variables(self) -> tuple[sp.Expr, ...]:
+        """What A multiplies: each store's power variable, its state or, for a store with `energy`, x = dE/dq."""
+        return self.states if self.nonlinear is None else self.nonlinear.power_variables
+
+    def closed(self, value):
+        """An expression of the derivation in the states, inputs and time only (nonlinear symbols replaced)."""
+        return value if self.nonlinear is None else self.nonlinear.close(value)
 
     @cached_property
     def dissipated(self) -> sp.Expr:
@@ -133,6 +217,13 @@ class _AlgebraicLoop(Exception):
     def __init__(self, element: Element, others: list[Element]):
         self.element = element
         self.others = others
+
+
+def _symbols(name: str, dim: int) -> tuple[sp.Symbol, ...]:
+    """Symbols of the derivation's own (power variables, law outputs): braces keep them apart from model names."""
+    if dim == 1:
+        return (sp.Symbol(name, real=True),)
+    return tuple(sp.Symbol(f"{name}[{k}]", real=True) for k in range(dim))
 
 
 def _identity(n: int) -> sp.ImmutableMatrix:
@@ -176,6 +267,9 @@ class _Deriver:
         self.lower_memo: dict[str, Form] = {}
         self.active: set[tuple[str, str]] = set()
         self.dims = {s.label: s.dim for s in graph.sections}
+        self.laws = {b.name for b in self.model.blocks if b.arg("law") is not None}
+        self.output_symbols = {b.name: _symbols(f"y_{{{b.name}}}", b.dim) for b in self.model.blocks
+                               if b.name in self.laws}
 
     # ---- section signals --------------------------------------------------------
 
@@ -184,6 +278,8 @@ class _Deriver:
             if element.name == "0":
                 return {}
             return {("u", element.name): sp.ImmutableMatrix(_identity(dim) * element.sign)}
+        if element.name in self.laws:  # a static block with a law sends its output, kept as a symbol
+            return {("n", element.name): _identity(dim)}
         return SENDS[element.kind](element, dim)
 
     def upper(self, label: str) -> Form:
@@ -222,7 +318,8 @@ class _Deriver:
     # ---- static blocks --------------------------------------------------------
 
     def static_solution(self) -> dict[str, Form]:
-        statics = [e for e in self.graph.elements if e.is_elaboration and not e.stores_energy]
+        statics = [e for e in self.graph.elements if e.is_elaboration and not e.stores_energy
+                   and e.name not in self.laws]
         if not statics:
             return {}
         raw: dict[str, Form] = {}
@@ -291,7 +388,7 @@ class _Deriver:
         kind, name = key
         if kind == "u":
             return self.model.input(name).dim
-        return self.model.block(name).dim
+        return self.model.block(name).dim  # "x", "y" and "n" are a block's
 
     def eliminate(self, form: Form, statics: dict[str, Form]) -> Form:
         result: Form = {}
@@ -386,17 +483,27 @@ class _Deriver:
         l_entries: dict[tuple[int, int], sp.Expr] = {}
         a_entries: dict[tuple[int, int], sp.Expr] = {}
         b_entries: dict[tuple[int, int], sp.Expr] = {}
+        n_terms: dict[int, list[sp.Expr]] = {}
+        sources: list[tuple[str, int, sp.Expr]] = []
         defaults = model.defaults
+        power_variables: list[sp.Expr] = []
+        l_by_block: dict[str, dict[tuple[int, int], sp.Expr]] = {}
         for state_block in blocks:
             block = model.block(state_block.name)
             base = state_block.offset
-            energy = block.arg("L").value
-            energy = energy if is_matrix(energy) else sp.ImmutableMatrix([[energy]])
-            self.check_energy_coefficient(block, energy, defaults)
+            if block.arg("energy") is not None:  # q' = summation: L is the identity on its rows
+                power_variables.extend(_symbols(f"x_{{{block.name}}}", block.dim))
+                energy = sp.ImmutableMatrix(_identity(block.dim))
+            else:
+                power_variables.extend(block.symbols)
+                energy = block.arg("L").value
+                energy = energy if is_matrix(energy) else sp.ImmutableMatrix([[energy]])
+                self.check_energy_coefficient(block, energy, defaults)
+            own = l_by_block[block.name] = {}
             for i in range(block.dim):
                 for j in range(block.dim):
                     if energy[i, j] != 0:
-                        l_entries[(base + i, base + j)] = energy[i, j]
+                        own[(base + i, base + j)] = l_entries[(base + i, base + j)] = energy[i, j]
             summation: Form = {}
             _add_into(summation, self.upper(state_block.left))
             _add_into(summation, self.lower(state_block.right), -1)
@@ -406,7 +513,16 @@ class _Deriver:
                 value = value if is_matrix(value) else sp.ImmutableMatrix([[value]])
                 _add_into(summation, {("x", block.name): sp.ImmutableMatrix(value)}, -1)
             _add_into(summation, self.source_form(block))
+            for k, value in enumerate(self.nonlinear_source(block)):
+                if value != 0:
+                    n_terms.setdefault(base + k, []).append(value)
+                    sources.append((block.name, base + k, value))
             for (kind, name), coefficient in self.eliminate(summation, statics).items():
+                if kind == "n":
+                    for i, term in enumerate(coefficient * sp.ImmutableMatrix(self.output_symbols[name])):
+                        if term != 0:
+                            n_terms.setdefault(base + i, []).append(term)
+                    continue
                 target, col0 = (a_entries, state_offsets[name]) if kind == "x" else (b_entries, input_offsets[name])
                 for i in range(coefficient.rows):
                     for j in range(coefficient.cols):
@@ -418,17 +534,25 @@ class _Deriver:
 
         states = tuple(s for b in blocks for s in model.block(b.name).symbols)
         inputs = tuple(s for i in model.inputs for s in i.symbols)
+        self.power_vars = tuple(power_variables)
         L = Sparse.of(n_states, n_states, l_entries)
         A = Sparse.of(n_states, n_states, a_entries)
         B = Sparse.of(n_states, m, b_entries)
         A_s, A_w = _split(n_states, a_entries)
-        energy_terms = _quadratic_terms(l_entries, states, HALF)
-        dissipation_terms = _quadratic_terms(A_s.entries, states)
-        C, D = self.outputs(blocks, statics, state_offsets, input_offsets, n_states, m)
+        stores = self.stores(blocks, kinematic_rates(model))
+        energies = {store.name: store.energy for store in stores}
+        energy_terms: tuple[sp.Expr, ...] = ()
+        for state_block in blocks:  # L is block-diagonal: block by block is the order of the states
+            if state_block.name in energies:
+                energy_terms += (energies[state_block.name],)
+                continue
+            energy_terms += _quadratic_terms(l_by_block[state_block.name], states, HALF)
+        dissipation_terms = _quadratic_terms(A_s.entries, self.power_vars)
+        C, D, y_extra = self.outputs(blocks, statics, state_offsets, input_offsets, n_states, m)
         D_s, D_w = _split(m, D.entries)
-        y = sp.ImmutableMatrix(m, 1, [sp.Add(*[value * states[j] for j, value in c_row],
-                                             *[value * inputs[j] for j, value in d_row])
-                                      for c_row, d_row in zip(C.by_row, D.by_row)])
+        y = sp.ImmutableMatrix(m, 1, [sp.Add(*[value * self.power_vars[j] for j, value in c_row],
+                                             *[value * inputs[j] for j, value in d_row], extra)
+                                      for c_row, d_row, extra in zip(C.by_row, D.by_row, y_extra)])
         kinematic: list[tuple[sp.Symbol, sp.Expr]] = []
         kinematic_initial: list[sp.Expr] = []
         for block in model.blocks:
@@ -447,16 +571,126 @@ class _Deriver:
                 initial.extend([sp.Integer(0)] * state_block.dim)
             else:
                 initial.extend(list(init.value) if is_matrix(init.value) else [init.value])
-        sections = tuple(self.section_signals(section.label, statics, states, inputs, state_offsets,
+        sections = tuple(self.section_signals(section.label, statics, self.power_vars, inputs, state_offsets,
                                               input_offsets) for section in self.graph.sections)
-        static_outputs = tuple((name, self.to_vector(form, states, inputs, state_offsets, input_offsets,
+        static_outputs = tuple((name, self.to_vector(form, self.power_vars, inputs, state_offsets, input_offsets,
                                                      model.block(name).dim)) for name, form in statics.items())
+        nonlinear = None
+        if self.laws or sources or any(model.block(b.name).arg("energy") is not None for b in blocks):
+            resistors = self.resistors(statics, inputs, state_offsets, input_offsets)
+            N = Sparse.of(n_states, 1, {(row, 0): sp.Add(*terms) for row, terms in n_terms.items()})
+            books = self.block_dissipation(blocks, statics, resistors, inputs, state_offsets, input_offsets)
+            supplied = tuple(self.power_vars[row] * value for _, row, value in sources) + tuple(
+                store.modulation for store in stores if store.modulation != 0)
+            nonlinear = Nonlinear(stores, resistors, N, tuple(sources), self.power_vars, tuple(y_extra), books,
+                                  supplied)
         return StateSpace(states, inputs, tuple(blocks), L, A, B, A_s, A_w, energy_terms, dissipation_terms,
                           y, C, D, D_s, D_w,
-                          tuple(kinematic), tuple(initial), tuple(kinematic_initial), sections, static_outputs)
+                          tuple(kinematic), tuple(initial), tuple(kinematic_initial), sections, static_outputs,
+                          nonlinear)
+
+    # ---- nonlinear blocks ------------------------------------------------------
+
+    def nonlinear_source(self, block: Block) -> tuple[sp.Expr, ...]:
+        """A `source = ...` that is not linear in the inputs, entry by entry (empty when it is)."""
+        source = block.arg("source")
+        inputs = [s for i in self.model.inputs for s in i.symbols]
+        if source is None or kinds.source_is_linear(source.value, inputs):
+            return ()
+        return tuple(source.value) if is_matrix(source.value) else (source.value,)
+
+    def stores(self, blocks: list[StateBlock], rates: dict) -> tuple[Store, ...]:
+        found = []
+        for state_block in blocks:
+            block = self.model.block(state_block.name)
+            argument = block.arg("energy")
+            if argument is None:
+                continue
+            energy = argument.value
+            gradient = tuple(sp.diff(energy, q) for q in block.symbols)
+            modulation = sp.Add(*[sp.diff(energy, theta) * rate for theta, rate in rates.items()
+                                  if theta in energy.free_symbols], sp.diff(energy, TIME))
+            variables = self.power_vars[state_block.offset:state_block.offset + block.dim]
+            found.append(Store(block.name, state_block.offset, energy, variables, gradient, modulation))
+        return tuple(found)
+
+    def resistors(self, statics: dict[str, Form], inputs, state_offsets, input_offsets) -> tuple[Resistor, ...]:
+        """The static blocks with a law, each after the ones its input depends on; a loop among them is P406."""
+        deltas: dict[str, Form] = {}
+        for name in sorted(self.laws, key=lambda n: self.model.blocks.index(self.model.block(n))):
+            element = self.graph.element(name)
+            drive: Form = {}
+            _add_into(drive, self.upper(element.left))
+            _add_into(drive, self.lower(element.right), -1)
+            deltas[name] = self.eliminate(drive, statics)
+        order: list[str] = []
+        state: dict[str, int] = {}
+        for root in deltas:
+            if root in state:
+                continue
+            path = [(root, iter(sorted(key[1] for key in deltas[root] if key[0] == "n")))]
+            state[root] = 1
+            while path:
+                name, pending = path[-1]
+                following = next(pending, None)
+                if following is None:
+                    path.pop()
+                    state[name] = 2
+                    order.append(name)
+                elif state.get(following) == 1:
+                    members = [n for n, _ in path][[n for n, _ in path].index(following):]
+                    self._law_loop_error(members)
+                elif following not in state:
+                    state[following] = 1
+                    path.append((following, iter(sorted(key[1] for key in deltas[following] if key[0] == "n"))))
+        found = []
+        for name in order:
+            block = self.model.block(name)
+            delta = self.to_vector(deltas[name], self.power_vars, inputs, state_offsets, input_offsets, block.dim)
+            law = block.arg("law").value
+            laws = tuple(law) if is_matrix(law) else (law,) * block.dim
+            values = tuple(f.xreplace({kinds.DELTA: d}) for f, d in zip(laws, delta))
+            found.append(Resistor(name, self.output_symbols[name], tuple(delta), laws, values, block.span))
+        return tuple(found)
+
+    def _law_loop_error(self, members: list[str]) -> None:
+        first, *rest = [self.model.block(name) for name in members]
+        self.sink.error("P406", "algebraic loop through static block" + ("s " if rest else " ") + ", ".join(
+            f"`{b.name}`" for b in [first, *rest]) + " with a law", first.span,
+                        "its input depends on its own output",
+                        ["pogc solves nonlinear static blocks one after the other: put a dynamic block (a small "
+                         "capacity or inertia) between them, or make the other blocks of the loop linear"],
+                        [("also in the loop", b.span) for b in rest])
+        self.sink.raise_if_any()
+
+    def block_dissipation(self, blocks: list[StateBlock], statics: dict[str, Form], resistors, inputs,
+                          state_offsets, input_offsets) -> tuple[tuple[str, sp.Expr], ...]:
+        """The power each dissipating block takes, from its own signals: delta' y, or x' R x inside a store."""
+        powers: dict[str, sp.Expr] = {}
+        for resistor in resistors:
+            powers[resistor.name] = sp.Add(*[d * y for d, y in zip(resistor.deltas, resistor.outputs)])
+        for name, form in statics.items():
+            element = self.graph.element(name)
+            drive: Form = {}
+            _add_into(drive, self.upper(element.left))
+            _add_into(drive, self.lower(element.right), -1)
+            dim = self.model.block(name).dim
+            delta = self.to_vector(self.eliminate(drive, statics), self.power_vars, inputs, state_offsets,
+                                   input_offsets, dim)
+            output = self.to_vector(form, self.power_vars, inputs, state_offsets, input_offsets, dim)
+            powers[name] = sp.Add(*[d * y for d, y in zip(delta, output)])
+        for state_block in blocks:
+            resistance = self.model.block(state_block.name).arg("R")
+            if resistance is None:
+                continue
+            x = sp.ImmutableMatrix(self.power_vars[state_block.offset:state_block.offset + state_block.dim])
+            value = resistance.value if is_matrix(resistance.value) else sp.ImmutableMatrix([[resistance.value]])
+            powers[state_block.name] = (x.T * value * x)[0, 0]
+        order = [b.name for b in self.model.blocks]
+        return tuple((name, powers[name]) for name in sorted(powers, key=order.index) if powers[name] != 0)
 
     def outputs(self, blocks: list[StateBlock], statics: dict[str, Form], state_offsets, input_offsets,
-                n_states: int, m: int) -> tuple[Sparse, Sparse]:
+                n_states: int, m: int) -> tuple[Sparse, Sparse, list[sp.Expr]]:
         """C and D of y = C x + D u: the signal each source sees, times its sign, so that u' y is its power.
 
         A source on the left end of a chain sees the lower signal of its
@@ -479,23 +713,31 @@ class _Deriver:
                 _add_into(seen[name], {("x", block.name): sp.ImmutableMatrix(coefficient.T)})
         c_entries: dict[tuple[int, int], sp.Expr] = {}
         d_entries: dict[tuple[int, int], sp.Expr] = {}
+        extra: list[sp.Expr] = [sp.Integer(0)] * m  # through static blocks with a law: their outputs
         for name, form in seen.items():
             row0 = input_offsets[name]
             for (kind, key), coefficient in self.eliminate(form, statics).items():
+                if kind == "n":
+                    for i, term in enumerate(coefficient * sp.ImmutableMatrix(self.output_symbols[key])):
+                        extra[row0 + i] = extra[row0 + i] + term
+                    continue
                 target, col0 = (c_entries, state_offsets[key]) if kind == "x" else (d_entries, input_offsets[key])
                 for i in range(coefficient.rows):
                     for j in range(coefficient.cols):
                         if coefficient[i, j] != 0:
                             where = (row0 + i, col0 + j)
                             target[where] = target.get(where, sp.Integer(0)) + coefficient[i, j]
-        return Sparse.of(m, n_states, c_entries), Sparse.of(m, m, d_entries)
+        return Sparse.of(m, n_states, c_entries), Sparse.of(m, m, d_entries), extra
 
     def to_vector(self, form: Form, states, inputs, state_offsets, input_offsets, dim: int) -> sp.ImmutableMatrix:
         # entry by entry rather than with matrix arithmetic, which costs more than the sums for small blocks
         terms: list[list[sp.Expr]] = [[] for _ in range(dim)]
         for (kind, name), coefficient in form.items():
-            symbols = states if kind == "x" else inputs
-            start = state_offsets[name] if kind == "x" else input_offsets[name]
+            if kind == "n":
+                symbols, start = self.output_symbols[name], 0
+            else:
+                symbols = states if kind == "x" else inputs
+                start = state_offsets[name] if kind == "x" else input_offsets[name]
             for (i, j), value in coefficient.todok().items():
                 terms[i].append(value * symbols[start + j])
         return sp.ImmutableMatrix(dim, 1, [sp.Add(*row) for row in terms])
@@ -564,6 +806,16 @@ def _quadratic_terms(entries: Mapping, states, scale: sp.Expr = ONE) -> tuple[sp
         if term != 0:
             terms.append(term)
     return tuple(terms)
+
+
+def kinematic_rates(model: CheckedModel) -> dict[sp.Symbol, sp.Expr]:
+    """Each kinematic state's rate."""
+    rates: dict[sp.Symbol, sp.Expr] = {}
+    for block in model.blocks:
+        if not block.facts.in_chain:
+            rate = block.arg("rate").value
+            rates.update(zip(block.symbols, list(rate) if is_matrix(rate) else [rate]))
+    return rates
 
 
 def derive(graph: Graph) -> StateSpace:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import sympy as sp
+from sympy.core.relational import Relational
+from sympy.logic.boolalg import BooleanAtom, BooleanFunction
 
 from ..limits import DEFAULT_LIMITS, Limits, hint
 from . import ast
@@ -89,7 +91,7 @@ UNARY_FUNCTIONS: dict[str, Callable] = {
     "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh, "exp": sp.exp, "log": sp.log,
     "sqrt": sp.sqrt, "abs": sp.Abs, "sign": sp.sign,
 }
-OTHER_FUNCTIONS = ("min", "max", "atan2", "ones", "zeros", "eye", "diag")
+OTHER_FUNCTIONS = ("min", "max", "atan2", "ones", "zeros", "eye", "diag", "if", "sat")
 BUILTIN_FUNCTIONS = frozenset(UNARY_FUNCTIONS) | frozenset(OTHER_FUNCTIONS)
 BUILTIN_CONSTANTS = {"pi": sp.pi, "t": TIME}
 
@@ -159,7 +161,24 @@ def evaluate(node: ast.Expr, scope: Scope) -> Value:
     except (ValueError, TypeError, ArithmeticError, sp.ShapeError, sp.NonSquareMatrixError) as error:
         raise fail("P405", f"cannot evaluate this expression: {_reason(error)}", node.span,
                    "cannot be evaluated") from None
+    if is_condition(value):
+        raise _condition_misplaced(node)
     return _bounded(value, node, scope.limits)
+
+
+COMPARISONS: dict[str, Callable] = {"<": sp.Lt, "<=": sp.Le, ">": sp.Gt, ">=": sp.Ge, "==": sp.Eq, "!=": sp.Ne}
+LOGICAL: dict[str, Callable] = {"and": sp.And, "or": sp.Or}
+
+
+def is_condition(value) -> bool:
+    """A truth value (a comparison, `and`/`or`/`not` of them): only `if` takes one."""
+    # not `Boolean`: sympy's symbols are Booleans too
+    return isinstance(value, (Relational, BooleanFunction, BooleanAtom))
+
+
+def _condition_misplaced(node: ast.Expr) -> EvalError:
+    return fail("P305", "a condition is only allowed as the first argument of `if`", node.span,
+                "a condition, not a number", ["write `if(CONDITION, VALUE_IF_TRUE, VALUE_OTHERWISE)`"])
 
 
 def _reason(error: Exception) -> str:
@@ -221,6 +240,8 @@ def _evaluate(node: ast.Expr, scope: Scope) -> Value:
             return normalise(-operand)
         if node.op == "'":
             return normalise(operand.T) if is_matrix(operand) else operand
+        if node.op == "not":
+            return sp.Not(_condition(node.operand, operand, "not"))
         return operand
     if isinstance(node, ast.Binary):
         return _chain(node, scope)
@@ -251,8 +272,26 @@ def _shape_error(node: ast.Binary, left, right, why: str) -> EvalError:
                 "shapes do not fit")
 
 
+def _condition(node: ast.Expr, value, operator: str):
+    if not is_condition(value):
+        raise fail("P305", f"`{operator}` takes conditions (comparisons), not numbers", node.span,
+                   "not a condition", ["compare with `<`, `<=`, `>`, `>=`, `==` or `!=`"])
+    return value
+
+
 def _binary(node: ast.Binary, left, right, limits: Limits):
     op = node.op
+    if op in LOGICAL:
+        return LOGICAL[op](_condition(node.left, left, op), _condition(node.right, right, op))
+    for operand, side in ((left, node.left), (right, node.right)):
+        if is_condition(operand):
+            raise _condition_misplaced(side)
+    if op in COMPARISONS:
+        if is_matrix(left) or is_matrix(right):
+            raise fail("P305", f"`{op}` compares scalars", node.span, "not scalars")
+        if left.is_extended_real is False or right.is_extended_real is False:
+            raise fail("P405", f"`{op}` compares real numbers, and this one is not real", node.span, "not real")
+        return COMPARISONS[op](left, right)
     if op in "+-":
         if is_matrix(left) != is_matrix(right) or shape_of(left) != shape_of(right):
             raise _shape_error(node, left, right, "add" if op == "+" else "subtract")
@@ -379,6 +418,12 @@ def _call_builtin(node: ast.Call, scope: Scope):
             raise fail("P405", f"`{name}` compares real numbers, and this one is not real", node.span,
                        "not real")
         return {"min": sp.Min, "max": sp.Max, "atan2": sp.atan2}[name](a, b)
+    if name == "if":
+        return _if(node, scope)
+    if name == "sat":
+        _arity(node, 3)
+        x, low, high = (_scalar_argument(arg, scope, name) for arg in node.args)
+        return sp.Min(sp.Max(x, low), high)
     if name in ("ones", "zeros"):
         _arity(node, 1, 2)
         rows = _size(node.args[0], scope, f"the size in `{name}`")
@@ -406,6 +451,30 @@ def _call_builtin(node: ast.Call, scope: Scope):
         _check_entries(len(entries) ** 2, node.span, scope.limits)
         return normalise(sp.diag(*entries))
     raise TypeError(name)
+
+
+def _scalar_argument(node: ast.Expr, scope: Scope, function: str):
+    value = _evaluate(node, scope)
+    if is_condition(value):
+        raise _condition_misplaced(node)
+    if is_matrix(value):
+        raise fail("P305", f"`{function}` takes scalars, got {describe_shape(value)}", node.span, "not a scalar",
+                   ["build a vector with `[f(x) for k in range(n)]`"])
+    if value.is_extended_real is False:
+        raise fail("P405", f"`{function}` takes real numbers, and this one is not real", node.span, "not real")
+    return value
+
+
+def _if(node: ast.Call, scope: Scope):
+    """`if(c, a, b)`: a Piecewise, built from the tree; a condition that is already decided picks its branch."""
+    _arity(node, 3)
+    condition = _condition(node.args[0], _evaluate(node.args[0], scope), "if")
+    when_true, otherwise = (_scalar_argument(arg, scope, "if") for arg in node.args[1:])
+    if condition is sp.true:
+        return when_true
+    if condition is sp.false:
+        return otherwise
+    return sp.Piecewise((when_true, condition), (otherwise, True))
 
 
 def _matrix(node: ast.MatrixLiteral, scope: Scope):

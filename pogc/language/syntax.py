@@ -22,7 +22,7 @@ from . import ast, parser_tables
 from .diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
 
 STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "block", "chain", "section")
-KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range"))
+KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range", "and", "or", "not"))
 
 _OPENERS = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 _CLOSERS = {v: k for k, v in _OPENERS.items()}
@@ -292,6 +292,14 @@ class _ToAst(Transformer_NonRecursive):
     mul = _binary("*")
     div = _binary("/")
     pow = _binary("^")
+    or_ = _binary("or")
+    and_ = _binary("and")
+
+    def compare(self, meta, items):
+        return ast.Binary(str(items[1]), items[0], items[2], self.sp(meta))
+
+    def not_(self, meta, items):
+        return ast.Unary("not", items[0], self.sp(meta))
 
     def neg(self, meta, items):
         return ast.Unary("-", items[0], self.sp(meta))

@@ -155,11 +155,14 @@ def _entries(matrix: Sparse) -> tuple[list[Entry], list]:
 def blocks_of(model: Model) -> dict[str, list]:
     """The expressions of each generated function, in terms of the model's symbols."""
     space = model.space
-    x, u = space.states, space.inputs
+    x, u = space.power_variables, space.inputs
     f = [sp.Add(*[value * x[j] for j, value in a_row], *[value * u[j] for j, value in b_row])
          for a_row, b_row in zip(space.A.by_row, space.B.by_row)]
+    if space.nonlinear is not None:  # + N, everything in the states (x = dE/dq, the laws' outputs substituted)
+        extra = space.nonlinear.N
+        f = [space.closed(row + extra.get(i, 0)) for i, row in enumerate(f)]
     rates = [rate for _, rate in space.kinematic]
-    y = list(space.y)
+    y = [space.closed(value) for value in space.y]
     named = []
     for output in model.outputs:
         named.extend(list(output.value) if is_matrix(output.value) else [output.value])
@@ -167,7 +170,8 @@ def blocks_of(model: Model) -> dict[str, list]:
     blocks = {
         "f": f + rates,
         "outputs": y + named,
-        "power": [Terms(space.energy_terms), Terms(space.dissipated_terms), Terms(space.supplied_terms)],
+        "power": [Terms(tuple(space.closed(term) for term in terms))
+                  for terms in (space.energy_terms, space.dissipated_terms, space.supplied_terms)],
         "initial": initial,
     }
     if model.has_feedthrough:  # the midpoint rule adds it, at the midpoint, to what it supplies and dissipates
