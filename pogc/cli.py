@@ -126,8 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--target", choices=("python", "c"), default="python", help="simulator to run (default: python)")
     sim.add_argument("--t-end", type=float, required=True, metavar="T", help="end time [s]")
     sim.add_argument("--dt", type=float, required=True, metavar="H", help="time step (output step for adaptive) [s]")
-    sim.add_argument("--method", choices=("rk4", "midpoint", "adaptive"), default="rk4",
-                     help="rk4 (fixed step), midpoint (fixed step, exact power balance), adaptive (scipy solve_ivp)")
+    sim.add_argument("--method", choices=("rk4", "midpoint", "gradient", "adaptive"), default="rk4",
+                     help="rk4 (fixed step), midpoint (fixed step, exact power balance for quadratic energies), "
+                          "gradient (fixed step, discrete gradient: exact balance for any stored energy; the "
+                          "midpoint rule on a linear model), adaptive (Dormand-Prince 5(4))")
     sim.add_argument("--every", type=int, default=None, metavar="K",
                      help=f"write every K-th step (default: every step up to {MAX_ROWS:_} rows, "
                           "then as many steps per row as keeps the rows within that)")
@@ -153,8 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--target", choices=("python", "c"), default="python", help="simulator for --simulate")
     report.add_argument("--t-end", type=float, metavar="T", help="end time of the simulation [s]")
     report.add_argument("--dt", type=float, metavar="H", help="time step of the simulation [s]")
-    report.add_argument("--method", choices=("rk4", "midpoint", "adaptive"), default="midpoint",
-                        help="integrator for --simulate (default: midpoint, which keeps the balance exactly)")
+    report.add_argument("--method", choices=("rk4", "midpoint", "gradient", "adaptive"), default="midpoint",
+                        help="integrator for --simulate (default: midpoint, which keeps the balance exactly "
+                             "for quadratic energies; gradient does for any)")
     report.add_argument("--every", type=int, default=None, metavar="K",
                         help=f"keep every K-th step (default: at most {MAX_ROWS:_} rows)")
     report.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")

@@ -12,7 +12,7 @@ import sympy as sp
 from . import kinds
 from .language.checked import Block, CheckedModel, Input, Output, Param
 from .language.derive import SectionSignals, StateBlock, StateSpace, source_coefficients
-from .language.expressions import TIME, UserFunction, Value
+from .language.expressions import TIME, UserFunction, Value, is_matrix
 from .language.lower import Element, Graph, Section
 from .language.sparse import Sparse
 
@@ -88,6 +88,27 @@ class Model:
     def conductance(self, block: Block) -> sp.ImmutableMatrix:
         """The gain of a static block, y = gain (x1 - x2), in its orientation (see `kinds.conductance`)."""
         return kinds.conductance(block.values(), block.dim, self.section(self.element(block.name).left).kind)
+
+    @property
+    def is_nonlinear_model(self) -> bool:
+        """A model with a law, a stored energy or a nonlinear source: `L x' = A x + B u + N`."""
+        return self.space.nonlinear is not None
+
+    def is_nonlinear(self, block: Block) -> bool:
+        """A block on the nonlinear path (`law`, `energy`, or a source not linear in the inputs)."""
+        return kinds.is_nonlinear(block.values(), self.space.inputs)
+
+    def store(self, name: str):
+        """The `Store` of a dynamic block with `energy` (its E, dE/dq and modulation), or None."""
+        nonlinear = self.space.nonlinear
+        return None if nonlinear is None else next((s for s in nonlinear.stores if s.name == name), None)
+
+    def nonlinear_source(self, block: Block) -> tuple[sp.Expr, ...]:
+        """A block's `source = ...` entry by entry when it is a nonlinear term (empty otherwise)."""
+        source = block.arg("source")
+        if source is None or kinds.source_is_linear(source.value, self.space.inputs):
+            return ()
+        return tuple(source.value) if is_matrix(source.value) else (source.value,)
 
     def sources_of(self, block: Block) -> dict[str, sp.ImmutableMatrix]:
         """The coefficient of each input in a block's `source = ...` term."""

@@ -26,7 +26,7 @@ from .signals import Signal
 from .targets import Files, render
 from .targets.codegen import output_names
 
-METHODS = ("rk4", "midpoint", "adaptive")
+METHODS = ("rk4", "midpoint", "gradient", "adaptive")
 C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 
 
@@ -297,7 +297,7 @@ class _Signal(ctypes.Structure):
 
 
 _PROGRESS = ctypes.CFUNCTYPE(None, ctypes.c_long, ctypes.c_long)
-_C_METHODS = {"rk4": 0, "midpoint": 1, "adaptive": 2}
+_C_METHODS = {"rk4": 0, "midpoint": 1, "adaptive": 2, "gradient": 3}
 _NO_BOOKS = 16  # NAME_NO_BOOKS
 RTOL, ATOL = 1e-8, 1e-10  # the adaptive method's defaults, in both simulators
 
@@ -395,7 +395,8 @@ class CLibrary:
         callback = _PROGRESS(progress) if progress is not None else _PROGRESS()
         try:
             status = self._batch(runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p), tables, n_signals,
-                                 t_end, dt, _C_METHODS[method] | (0 if books else _NO_BOOKS), every, rtol, atol,
+                                 t_end, dt, _C_METHODS[scheme(self.model, method)] | (0 if books else _NO_BOOKS),
+                                 every, rtol, atol,
                                  out.ctypes.data_as(double_p), callback, ctypes.byref(failed), message, len(message))
         finally:
             del keep
@@ -460,13 +461,20 @@ def _parameter_sets(params, names: tuple[str, ...], defaults: np.ndarray) -> np.
     return np.array(rows, dtype=float)
 
 
+def scheme(model: Model, method: str) -> str:
+    """The method the generated simulator runs: for quadratic energies (a linear model) the discrete
+    gradient is the midpoint rule itself, which the linear simulators implement directly."""
+    return "midpoint" if method == "gradient" and not model.is_nonlinear_model else method
+
+
 def _python_run(model: Model, module, t_end: float, dt: float, method: str, signals: dict, every: int, p,
                 progress=None):
     try:
-        return module.simulate(t_end, dt, method, p=p, signals=signals, every=every, progress=progress)
+        return module.simulate(t_end, dt, scheme(model, method), p=p, signals=signals, every=every,
+                               progress=progress)
     except module.NotFinite as error:
         raise not_finite(model, str(error), method, dt) from None
-    except (ValueError, RuntimeError, np.linalg.LinAlgError) as error:
+    except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError) as error:
         raise _fail(f"the simulation of `{model.name}` failed: {error}",
                     "try a smaller --dt or another --method") from None
 

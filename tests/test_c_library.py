@@ -32,7 +32,10 @@ def test_c_and_python_batches_agree_with_each_other_and_with_single_runs(stem, m
     model = pogc.load(MODELS / f"{stem}.pog")
     name, default = _driven(model)
     sets = [{name: default * factor} for factor in (0.5, 1.0, 2.0)]
-    signals = {model.inputs[0]: Signal((0.0, 0.002, 0.002), (0.0, 0.0, 1.0))} if model.inputs else {}
+    signals = {}
+    if model.inputs:  # a step at t = 0.002, to twice the input's default (to 1 from a zero default)
+        level = float(model.input_defaults[model.space.inputs[0]].xreplace(model.defaults))
+        signals = {model.inputs[0]: Signal((0.0, 0.002, 0.002), (level, level, 2 * level if level else 1.0))}
     c = simulate_batch(model, "c", 0.01, 1e-5, method, sets, [signals], every=50)
     python = simulate_batch(model, "python", 0.01, 1e-5, method, sets, [signals], every=50)
     assert c.columns == python.columns and c.data.shape == python.data.shape == (3, 21, len(c.columns))

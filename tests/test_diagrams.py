@@ -14,7 +14,8 @@ from pogc.simulation import simulate_python
 from pogc.targets import render
 from pogc.targets.block_diagram import build_diagram
 
-CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), ("engine", 0.02)]
+CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), ("engine", 0.02),
+         ("tank_orifice", 20.0), ("duffing", 5.0), ("friction_drive", 0.5), ("pendulum", 3.0)]
 
 
 def reference(model, t_end):

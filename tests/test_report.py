@@ -57,8 +57,11 @@ def test_terms_add_up_to_the_quadratic_forms(reports, stem):
     model = report.model
     assert sp.expand(sp.Add(*[s.expression for s in report.stored]) - model.energy) == 0
     assert report.dissipation_covers_A_s
-    assert sp.expand(sp.Add(*[d.expression for d in report.dissipations]) + model.dissipation) == 0
-    assert report.passivity.verdict == PROVEN
+    # a nonlinear model's dissipation is not a quadratic form: the blocks' powers, in the states
+    dissipated = model.space.closed(model.dissipated) if model.is_nonlinear_model else -model.dissipation
+    assert sp.expand(sp.Add(*[d.expression for d in report.dissipations]) - dissipated) == 0
+    # the orifice's law reads both pressures besides delta: its sign is sampled, not proven
+    assert report.passivity.verdict == (DEFAULTS if stem == "orifice_eq6" else PROVEN)
 
 
 def test_negative_resistance_is_not_passive_and_is_named(compile_text):

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
-from ..kinds import KindTable
+from ..kinds import DELTA, KindTable
 from ..language.diagnostics import Diagnostic, PogError
 from ..language.expressions import TIME, is_matrix, uniform_scalar
 from ..model import Model
@@ -53,6 +53,7 @@ class Dissipation:
     coefficient: sp.Expr  # R of a dynamic block, G of a static block
     expression: sp.Expr  # dissipated power, >= 0 for a passive element
     sign: str  # PROVEN (nonnegative under the assumptions), DEFAULTS, or NOT (negative at the defaults)
+    note: str = ""  # how the sign of a law was decided
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,13 @@ def _stored(model: Model) -> tuple[StoredEnergy, ...]:
     result = []
     for state_block in model.state_blocks:
         block = model.block(state_block.name)
+        store = model.store(block.name)
+        if store is not None:  # E(q) itself; its "coefficient" column shows dE/dq
+            gradient = store.gradient[0] if len(store.gradient) == 1 else sp.ImmutableMatrix(store.gradient)
+            result.append(StoredEnergy(block.name, block.doc, block.unit, gradient, (state_block.left,
+                                       state_block.right), tuple(s.name for s in block.symbols), store.energy,
+                                       (store.energy,) if block.dim == 1 else ()))
+            continue
         L = _as_matrix(block.arg("L").value)
         x = sp.Matrix(block.symbols)
         per_element = tuple(sp.expand(x[i] * (L.row(i) * x)[0] / 2) for i in range(block.dim))
@@ -176,26 +184,101 @@ def _sign(matrix: sp.Matrix, defaults, model: Model) -> str:
 
 
 def _resistance_term(model: Model, element, block) -> Dissipation | None:
-    """An energy store's internal resistance: x' R x."""
+    """An energy store's internal resistance: x' R x (x its power variable, dE/dq for a store with `energy`)."""
     resistance = block.arg("R")
     if resistance is None or resistance.value == 0:
         return None
     R = _as_matrix(resistance.value)
-    x = sp.Matrix(block.symbols)
+    store = model.store(block.name)
+    x = sp.Matrix(block.symbols if store is None else store.gradient)
     power = sp.expand((x.T * R * x)[0])
     return Dissipation(block.name, "resistance", (element.left, element.right), _uniform(resistance.value), power,
                        _sign(R, model.defaults, model))
 
 
 def _static_term(model: Model, element, block) -> Dissipation | None:
-    """A static block: Δ' G Δ, with Δ the difference of the signals on its two sides."""
+    """A static block: Δ' G Δ, with Δ the difference of the signals on its two sides (Δ·f(Δ) with a law)."""
     signals = {s.label: s for s in model.section_signals}
-    drive = sp.Matrix(signals[element.left].upper) - sp.Matrix(signals[element.right].lower)
+    closed = model.space.closed
+    drive = sp.Matrix([closed(v) for v in signals[element.left].upper]) - sp.Matrix(
+        [closed(v) for v in signals[element.right].lower])
+    if block.arg("law") is not None:
+        return _law_term(model, element, block, drive)
     G = sp.Matrix(model.conductance(block))
     power = tidy((drive.T * G * drive)[0])
     coefficient = G[0, 0] if G.shape == (1, 1) else _uniform(sp.ImmutableMatrix(G))
     return Dissipation(block.name, "static block", (element.left, element.right), coefficient, power,
                        _sign(G, model.defaults, model))
+
+
+def _law_term(model: Model, element, block, drive: sp.Matrix) -> Dissipation:
+    """A static block with a law: Δ·f(Δ), its sign proven by cases where sympy can, else sampled."""
+    law = block.arg("law").value
+    laws = list(law) if is_matrix(law) else [law] * block.dim
+    power = sp.Add(*[d * f.xreplace({DELTA: d}) for d, f in zip(drive, laws)])
+    signs = [_law_sign(model, f, d * f.xreplace({DELTA: d})) for d, f in zip(drive, laws)]
+    sign = NOT if any(s[0] == NOT for s in signs) else PROVEN if all(s[0] == PROVEN for s in signs) else DEFAULTS
+    note = next((s[1] for s in signs if s[0] == sign and s[1]), "")
+    coefficient = laws[0] if len(set(laws)) == 1 else sp.ImmutableMatrix(laws)
+    return Dissipation(block.name, "static block with a law", (element.left, element.right),
+                       coefficient.xreplace({DELTA: sp.Symbol("Δ")}), power, sign, note)
+
+
+def _law_sign(model: Model, law: sp.Expr, power: sp.Expr) -> tuple[str, str]:
+    """Whether Δ·f(Δ) ≥ 0: proven (by the cases Δ > 0 and Δ < 0 under the assumptions), or sampled.
+
+    `power` is Δ·f(Δ) in the states.  A law of Δ alone is sampled over Δ; one
+    that also reads states, inputs or time is sampled through them, near the
+    initial state and the inputs' defaults (Δ then follows from the states).
+    """
+    magnitude = sp.Symbol("s", positive=True)
+    cases = [(sign * magnitude) * law.xreplace({DELTA: sign * magnitude}) for sign in (1, -1)]
+    if all(model.inline(case).is_nonnegative for case in cases):
+        return PROVEN, "proven for Δ > 0 and Δ < 0 under the parameter assumptions"
+    if not (law.free_symbols - {DELTA}) - set(model.defaults):
+        found = _negative_point(model, DELTA * law, {DELTA: _DELTAS})
+        where = "at 400 values of Δ, |Δ| from 1e-6 to 1e6, the parameters at their defaults"
+    else:
+        found = _negative_point(model, power, _neighbourhood(model, power))
+        where = ("at 400 points with each state within [x0/2, 2 x0] of its initial value x0 (±1 where x0 = 0), "
+                 "each input likewise about its default, t in [0, 10], the parameters at their defaults")
+    if found is not None:
+        return NOT, f"Δ·f(Δ) < 0 at {found}"
+    return DEFAULTS, f"sampled: Δ·f(Δ) ≥ 0 {where}"
+
+
+_MAGNITUDES = np.logspace(-6, 6, 200)
+_DELTAS = np.concatenate([_MAGNITUDES, -_MAGNITUDES])
+
+
+def _neighbourhood(model: Model, expression: sp.Expr) -> dict:
+    """Deterministic samples of each state, input and t in `expression`, about the initial state and defaults."""
+    point = model.operating_point()
+    rng = np.random.default_rng(12)
+    samples = {}
+    for symbol in sorted(expression.free_symbols - set(model.defaults), key=lambda s: s.name):
+        if symbol == TIME:
+            samples[symbol] = rng.uniform(0.0, 10.0, _DELTAS.size)
+            continue
+        centre = float(sp.sympify(point.get(symbol, 0)).xreplace(model.defaults))
+        low, high = (-1.0, 1.0) if centre == 0 else sorted((centre / 2, 2 * centre))
+        samples[symbol] = rng.uniform(low, high, _DELTAS.size)
+    return samples
+
+
+def _negative_point(model: Model, power: sp.Expr, samples: dict) -> str | None:
+    """A sample where `power` < 0, as text, or None."""
+    symbols = list(samples)
+    function = sp.lambdify(symbols, model.inline(power).xreplace(model.defaults), "numpy")
+    with np.errstate(all="ignore"):
+        values = np.broadcast_to(np.asarray(function(*samples.values()), dtype=complex), _DELTAS.shape)
+    real = values.real
+    bad = np.flatnonzero((real < 0) & np.isfinite(real) & (np.abs(values.imag) <= 1e-12 * np.abs(values)))
+    if not bad.size:
+        return None
+    k = int(bad[0])
+    shown = [f"{'Δ' if s == DELTA else s} = {samples[s][k]:.3g}" for s in symbols]
+    return ", ".join(shown) + f" (Δ·f(Δ) = {real[k]:.3g})"
 
 
 # The dissipation term of each kind of element (None: it stores and dissipates nothing).
@@ -255,13 +338,22 @@ def _redistribution(model: Model) -> tuple[Redistribution, ...]:
 
 def _sections(model: Model) -> tuple[SectionPower, ...]:
     docs = {s.label: s.doc for s in model.sections}
-    return tuple(SectionPower(s.label, docs.get(s.label, ""), tuple(s.upper), tuple(s.lower), tidy(s.power))
+    closed = model.space.closed
+    return tuple(SectionPower(s.label, docs.get(s.label, ""), tuple(closed(v) for v in s.upper),
+                              tuple(closed(v) for v in s.lower), tidy(closed(s.power)))
                  for s in model.section_signals)
 
 
 def _sources(model: Model) -> tuple[tuple[str, sp.Expr], ...]:
-    y = list(model.y)
-    return tuple((u.name, tidy(u * y[k])) for k, u in enumerate(model.space.inputs))
+    y = [model.space.closed(v) for v in model.y]
+    found = tuple((u.name, tidy(u * y[k])) for k, u in enumerate(model.space.inputs))
+    nonlinear = model.space.nonlinear
+    if nonlinear is None:
+        return found
+    x = nonlinear.power_variables
+    found += tuple((f"{name} (source)", model.space.closed(x[row] * value)) for name, row, value in nonlinear.sources)
+    return found + tuple((f"{store.name} (modulation)", store.modulation) for store in nonlinear.stores
+                         if store.modulation != 0)
 
 
 def tidy(expression: sp.Expr) -> sp.Expr:
@@ -313,6 +405,61 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
     return Passivity(verdict, energy_text, text, offenders)
 
 
+def _bounded_below(model: Model, energy: sp.Expr) -> bool:
+    """E(q) ≥ 0 proven under the assumptions (also through 1 - cos a = 2 sin²(a/2), a pendulum's height)."""
+    energy = model.inline(energy)
+    if energy.is_nonnegative:
+        return True
+    rewritten = energy.replace(sp.cos, lambda a: 1 - 2 * sp.sin(a / 2) ** 2)
+    return bool(sp.expand(rewritten).is_nonnegative or sp.factor(rewritten).is_nonnegative)
+
+
+def _nonlinear_passivity(model: Model, dissipations) -> Passivity:
+    """Passivity of `L x' = A x + B u + N`: every store's energy bounded below and every block dissipating.
+
+    Stated honestly: proven only when each store's energy is proven
+    nonnegative and each dissipation term proven; a law seen negative at a
+    sampled point makes the model not passive; internal sources (a source of
+    the states or of time) supply energy of their own, so the model is not
+    passive from its inputs alone.
+    """
+    nonlinear = model.space.nonlinear
+    assert nonlinear is not None
+    stores = {store.name: store for store in nonlinear.stores}
+    unproven_stores = []
+    for state_block in model.state_blocks:
+        store = stores.get(state_block.name)
+        if store is not None:
+            if not _bounded_below(model, store.energy):
+                unproven_stores.append(state_block.name)
+            continue
+        L = _as_matrix(model.block(state_block.name).arg("L").value)
+        if not all(L[:k, :k].det().is_positive for k in range(1, L.rows + 1)):
+            unproven_stores.append(state_block.name)
+    energy_text = ("every stored energy proven nonnegative under the parameter assumptions (E(q) ≥ 0, and "
+                   "L > 0 for the quadratic stores)" if not unproven_stores else
+                   "stored energy not proven bounded below for " + ", ".join(f"`{n}`" for n in unproven_stores))
+    offenders = tuple(d.element for d in dissipations if d.sign == NOT)
+    sources = tuple(dict.fromkeys(name for name, _, _ in nonlinear.sources))
+    if offenders:
+        notes = "; ".join(f"`{d.element}`: {d.note or 'negative at the defaults'}" for d in dissipations
+                          if d.sign == NOT)
+        status, text = NOT, f"a block supplies energy: {notes}"
+    elif sources:
+        status, text = NOT, ("internal sources (" + ", ".join(f"`{n}`" for n in sources) + ") supply energy of "
+                             "their own: the model is not passive from its inputs alone")
+        offenders = sources
+    elif all(d.sign == PROVEN for d in dissipations):
+        status, text = PROVEN, ("every dissipating block proven: its power (Δ·f(Δ) for a law, a quadratic form "
+                                "otherwise) is nonnegative, and they add up to the power dissipated")
+    else:
+        unproven = ", ".join(f"`{d.element}`" for d in dissipations if d.sign != PROVEN)
+        status, text = DEFAULTS, f"passive at the sampled points only: {unproven} not proven"
+    energy_status = PROVEN if not unproven_stores else DEFAULTS
+    verdict = NOT if status == NOT else (PROVEN if status == energy_status == PROVEN else DEFAULTS)
+    return Passivity(verdict, energy_text, text, offenders)
+
+
 def _port_form(model: Model) -> sp.Matrix:
     """The symmetric matrix Q with  power dissipated = -[x; u]' Q [x; u]  (A_s alone without feedthrough)."""
     if not model.has_feedthrough:
@@ -358,9 +505,26 @@ def _not_finite(model: Model, what: str, row: int) -> PogError:
                                 "logarithm of a negative value appears; rescale the units",))])
 
 
+def _jacobian(model: Model) -> sp.Matrix:
+    """∂(L x')/∂x of a nonlinear model, the rows closed in the states (its linearisation's `A`)."""
+    space = model.space
+    nonlinear = space.nonlinear
+    assert nonlinear is not None
+    x, u = space.power_variables, space.inputs
+    rows = [space.closed(sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row], nonlinear.N.get(i, 0)))
+            for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
+    return sp.Matrix([[sp.diff(row, state) for state in space.states] for row in rows])
+
+
 def _modal(model: Model) -> Modal:
     point = model.operating_point()
-    L, A = _numeric(model.L, model, point), _numeric(model.A, model, point)
+    if model.is_nonlinear_model:  # the modes of the linearisation at the initial state
+        try:
+            L, A = _numeric(model.L, model, point), _numeric(_jacobian(model), model, point, "the linearisation")
+        except PogError:
+            return Modal("the initial state, where the nonlinear model has no finite linearisation", (), None, None)
+    else:
+        L, A = _numeric(model.L, model, point), _numeric(model.A, model, point)
     try:
         eigenvalues = np.linalg.eigvals(_finite(np.linalg.solve(L, A), model, "L^-1 A")) if L.size else np.array([])
     except np.linalg.LinAlgError:  # derive checks L at the start; a parameter's signal can still make it singular
@@ -403,10 +567,12 @@ def analyse(model: Model) -> Report:
     dissipations = _dissipations(model)
     x = list(model.space.states)
     total = sp.Add(*[d.expression for d in dissipations])
-    covers = identical(model, total, model.dissipated)
+    covers = identical(model, total, model.space.closed(model.dissipated))
     skew = sp.Add(*[value * x[i] * x[j] for i, j, value in model.sparse("A_w").nonzeros])
+    passivity = _nonlinear_passivity(model, dissipations) if model.is_nonlinear_model else _passivity(
+        model, dissipations, covers)
     return Report(model, _stored(model), dissipations, covers, _redistribution(model), identical(model, skew, 0),
-                  _sources(model), _passivity(model, dissipations, covers), _modal(model), _sections(model))
+                  _sources(model), passivity, _modal(model), _sections(model))
 
 
 # ---- identities, decided at random points -------------------------------------------------

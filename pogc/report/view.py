@@ -63,7 +63,7 @@ def md_comment(text: str) -> str:
 
 # The power balance and the name of the power dissipated, per style; with feedthrough (a static
 # block at a source) the sources' power u'y exceeds what reaches the stores, x'Bu.
-_BALANCE = {
+_BALANCE: dict[str, dict[bool | str, str]] = {
     "text": {False: "dE/dt = x' A_s x + x' B u",
              True: "u' y = dE/dt + P_d,  P_d = -x' A_s x + u' (C - B') x + u' D_s u,  y = C x + D u"},
     "html": {False: "dE/dt = x' A_s x + x' B u",
@@ -72,8 +72,15 @@ _BALANCE = {
            True: r"u^T y = \frac{dE}{dt} + P_d, \quad P_d = -x^T A_s x + u^T (C - B^T) x + u^T D_s u, "
                  r"\quad y = C x + D u"},
 }
-_DISSIPATED = {"text": {False: "-x' A_s x", True: "P_d"}, "html": {False: "−x' A_s x", True: "P_d"},
-               "md": {False: "$-x^T A_s x$", True: "$P_d$"}}
+_DISSIPATED: dict[str, dict[bool | str, str]] = {"text": {False: "-x' A_s x", True: "P_d", "nonlinear": "P_d"},
+               "html": {False: "−x' A_s x", True: "P_d", "nonlinear": "P_d"},
+               "md": {False: "$-x^T A_s x$", True: "$P_d$", "nonlinear": "$P_d$"}}
+# A nonlinear model: x is the vector of power variables (dE/dq for a store with `energy`).
+_NONLINEAR_BALANCE = {
+    "text": "dE/dt = x' (L x') = P_in - P_d,  P_in = u' y + the sources' x' s,  P_d = the sum of the blocks' powers",
+    "html": "dE/dt = x' (L x') = P_in − P_d,  P_in = u' y + the sources' x' s,  P_d = the sum of the blocks' powers",
+    "md": r"\frac{dE}{dt} = x^T L \dot{x} = P_{in} - P_d, \quad P_{in} = u^T y + x^T s, "
+          r"\quad P_d = \textstyle\sum \text{block powers}"}
 
 
 def markdown_math(latex: str) -> str:
@@ -166,13 +173,15 @@ def view(report: Report, style: str) -> dict[str, Any]:
                         sections=_sections(s.sections), expression=e(s.expression),
                         elements=[dict(state=name, expression=e(term)) for name, term in zip(s.states, s.per_element)]
                         if len(s.states) > 1 else []) for s in report.stored],
-        "stored_total": e(model.energy),
+        "stored_total": e(model.space.closed(model.energy)),
+        "nonlinear": model.is_nonlinear_model,
         "dissipations": [dict(element=d.element, kind=d.kind, coefficient=e(d.coefficient), expression=e(d.expression),
-                              sections=_sections(d.sections), sign=SIGNS[d.sign]) for d in report.dissipations],
+                              sections=_sections(d.sections), sign=SIGNS[d.sign] + (f" ({d.note})" if d.note else ""))
+                         for d in report.dissipations],
         "covers": report.dissipation_covers_A_s,
-        "dissipation_total": e(tidy(model.dissipated)),
-        "balance": _BALANCE[style][model.has_feedthrough],
-        "dissipated": _DISSIPATED[style][model.has_feedthrough],
+        "dissipation_total": e(tidy(model.space.closed(model.dissipated))),
+        "balance": _NONLINEAR_BALANCE[style] if model.is_nonlinear_model else _BALANCE[style][model.has_feedthrough],
+        "dissipated": _DISSIPATED[style]["nonlinear" if model.is_nonlinear_model else model.has_feedthrough],
         "redistribution": [dict(pair=f"{r.state_i} ↔ {r.state_j}", coefficient=e(r.coefficient),
                                 via=", ".join(r.via) if r.via else "direct chain link",
                                 sections=_sections(r.sections)) for r in report.redistribution],

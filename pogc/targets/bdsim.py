@@ -83,7 +83,8 @@ def bdsim_context(diagram: Diagram, banner: str) -> dict:
     names = _table_names(diagram)
     for block in diagram.blocks:
         if block.value is not None:
-            block = replace(block, value=_in_table(names, block.value))
+            # a Fcn's arguments are its input signals, even an input's name
+            block = replace(block, value=_in_table(names - {a.name for a in block.args}, block.value))
         # `pogc...` names are reserved in models, so these cannot shadow a parameter
         blocks.append(dict(name=block.name, call=CALLS[block.kind](block), variable=f"pogc_block{len(blocks)}"))
     variables = {b["name"]: b["variable"] for b in blocks}

@@ -22,7 +22,7 @@ from typing import Any
 
 import sympy as sp
 
-from ..kinds import KindTable
+from ..kinds import DELTA, KindTable
 from ..language.expressions import TIME, is_matrix
 from ..model import Model
 
@@ -100,6 +100,10 @@ class _Builder:
         self.column: dict[str, int] = {}
         self.row: dict[str, int] = {}
         self.dynamic_symbols = set(model.z) | {TIME}
+        # what a nonlinear block's Fcn reads as signals: the inputs too (a law may use an input, such as a
+        # throttle area), so that the law follows the source block rather than the input's default
+        self.signal_symbols = self.dynamic_symbols | set(model.space.inputs)
+        self.sends: dict[str, tuple[str, int]] = {}  # an element whose output is not its own block
         self.dims = {s.label: s.dim for s in model.sections}
         self._layout()
 
@@ -200,12 +204,12 @@ class _Builder:
     def element_output(self, element) -> tuple[str, int]:
         # dynamic and static blocks are built when first needed; their output feeds both sides
         if element.name in self.built:
-            return (element.name, 1)
+            return self.sends.get(element.name, (element.name, 1))
         self.built.add(element.name)
         rule = ELEMENTS[element.kind]
         rule.output(self, element, self.model.block(element.name))
         self.pending.append(element)
-        return (element.name, 1)
+        return self.sends.get(element.name, (element.name, 1))
 
     def integrator_output(self, element, block) -> None:
         init = block.arg("init")
@@ -215,8 +219,15 @@ class _Builder:
             value = sp.Matrix([value] * block.dim)
         self.add(Block(element.name, "integrator", 1, block.dim, value,
                        position=self.place(element.left, 1, 2), label=block.doc))
+        store = self.model.store(block.name)
+        if store is not None:  # the integrator holds q; the block sends x = dE/dq
+            self.sends[element.name] = self.functions(
+                [self.model.inline(g) for g in store.gradient], f"{element.name}_x", self.place(element.left, 1, 3))
 
     def conductance_output(self, element, block) -> None:
+        if block.arg("law") is not None:  # wired in `finish_static`, once delta exists
+            self.sends[element.name] = (self.unique(f"{element.name}_law"), 1)
+            return
         G = self.model.conductance(block)
         value = G[0, 0] if block.dim == 1 else G
         self.add(Block(element.name, "gain", 1, block.dim, value,
@@ -291,10 +302,17 @@ class _Builder:
             return ("clock", 1)
         if symbol.name in self.model.kinematic_states:
             return (symbol.name, 1)
+        if symbol in self.input_symbols:
+            name, index = self.input_symbols[symbol]
+            output = self.source(name)
+            if self.model.input(name).dim == 1:
+                return output
+            return self.select(output, index, self.model.input(name).dim, f"u_{name}_{index}", position)
         block = self._owners.get(symbol)
         if block is None:
             raise AssertionError(symbol)
-        output = self.element_output(self.model.element(block.name))
+        self.element_output(self.model.element(block.name))
+        output = (block.name, 1)  # the integrator: a store with `energy` sends another signal
         if block.dim == 1:
             return output
         index = block.symbols.index(symbol)
@@ -303,6 +321,51 @@ class _Builder:
                        position=position))
         self.connect(output, selector, 1)
         return (selector, 1)
+
+    def select(self, signal: tuple[str, int], index: int, width: int, name: str, position) -> tuple[str, int]:
+        selector = self.unique(name)
+        self.add(Block(selector, "gain", 1, 1, sp.Matrix([[1 if k == index else 0 for k in range(width)]]),
+                       position=position))
+        self.connect(signal, selector, 1)
+        return (selector, 1)
+
+    @cached_property
+    def input_symbols(self) -> dict:
+        return {symbol: (i.name, k) for i in self.model.input_records for k, symbol in enumerate(i.symbols)}
+
+    def functions(self, expressions: list, name: str, position, given=None, block_name: str | None = None):
+        """Scalar functions of signals as one signal: an Fcn per entry (Mux-ed for a vector).
+
+        `given` maps symbols that are no model value (a law's delta) to the
+        signal carrying them.
+        """
+        given = given or {}
+        outputs = [self.function(e, f"{name}_{k}" if len(expressions) > 1 else name, position, given,
+                                 block_name if len(expressions) == 1 else None) for k, e in enumerate(expressions)]
+        if len(outputs) == 1:
+            return outputs[0]
+        mux = self.add(Block(block_name or self.unique(name), "mux", len(outputs), len(outputs), position=position))
+        for port, output in enumerate(outputs, 1):
+            self.connect(output, mux, port)
+        return (mux, 1)
+
+    def function(self, expression: sp.Expr, name: str, position, given, block_name: str | None):
+        symbols = expression.free_symbols & (self.signal_symbols | set(given))
+        if not symbols:
+            return (self.add(Block(block_name or self.unique(name), "constant", 0, 1, expression,
+                                   position=position)), 1)
+        args = tuple(sorted(symbols, key=lambda s: s.name))
+        block = self.add(Block(block_name or self.unique(name), "fcn", 1, 1, expression, args=args,
+                               position=position))
+        sources = [given[s] if s in given else self.scalar(s, position) for s in args]
+        if len(sources) == 1:
+            self.connect(sources[0], block, 1)
+        else:
+            mux = self.add(Block(self.unique(f"{name}_in"), "mux", len(sources), len(sources), position=position))
+            for port, source in enumerate(sources, 1):
+                self.connect(source, mux, port)
+            self.connect((mux, 1), block, 1)
+        return (block, 1)
 
     @cached_property
     def _owners(self) -> dict:
@@ -323,8 +386,12 @@ class _Builder:
         if resistance is not None and resistance.value != 0:
             feedback = self.add(Block(self.unique(f"{element.name}_R"), "gain", 1, dim, resistance.value,
                                       position=self.place(element.left, 2, 2), label="R"))
-            self.connect((element.name, 1), feedback, 1)
+            self.connect(self.element_output(element), feedback, 1)
             signals.append((feedback, 1, -1))
+        nonlinear_source = self.model.nonlinear_source(block)
+        if nonlinear_source:
+            signals.append((*self.functions([self.model.inline(v) for v in nonlinear_source],
+                                            f"{element.name}_src", self.place(element.left, 0, 2)), 1))
         for name, coefficient in self.model.sources_of(block).items():
             gain = self.add(Block(self.unique(f"{element.name}_src_{name}"), "gain", 1, dim,
                                   coefficient[0, 0] if coefficient.shape == (1, 1) else coefficient,
@@ -336,6 +403,9 @@ class _Builder:
                                position=self.place(element.left, 1, 0)))
         for port, (source_block, source_port, _) in enumerate(signals, 1):
             self.connect((source_block, source_port), total, port)
+        if block.arg("energy") is not None:  # q' is the summation itself
+            self.connect((total, 1), element.name, 1)
+            return
         energy = block.arg("L").value
         inverse = sp.Matrix(energy).inv() if is_matrix(energy) else 1 / energy
         gain = self.add(Block(self.unique(f"{element.name}_invL"), "gain", 1, dim, inverse,
@@ -349,7 +419,17 @@ class _Builder:
                                position=self.place(element.left, 1, 1)))
         self.connect(self.upper(element.left), total, 1)
         self.connect(self.lower(element.right), total, 2)
-        self.connect((total, 1), element.name, 1)
+        law = block.arg("law")
+        if law is None:
+            self.connect((total, 1), element.name, 1)
+            return
+        laws = list(law.value) if is_matrix(law.value) else [law.value] * block.dim
+        position = self.place(element.left, 1, 2)
+        deltas = [(total, 1)] if block.dim == 1 else [
+            self.select((total, 1), k, block.dim, f"{element.name}_delta{k}", position) for k in range(block.dim)]
+        expressions = [self.model.inline(f).xreplace({DELTA: _delta(k)}) for k, f in enumerate(laws)]
+        self.functions(expressions, f"{element.name}_law", position,
+                       {_delta(k): deltas[k] for k in range(block.dim)}, self.sends[element.name][0])
 
     def build(self) -> Diagram:
         model = self.model
@@ -391,6 +471,11 @@ ELEMENTS: KindTable[ElementRule] = KindTable("the block diagram", {
     "connection": ElementRule(),
     "gyrator": ElementRule(),
 }, applies_to=lambda kind: kind.in_chain)
+
+
+def _delta(k: int) -> sp.Symbol:
+    """The input of a law's element k, as a symbol of its Fcn (not a name a model can spell)."""
+    return sp.Symbol(f"Δ{k}", real=True)
 
 
 def build_diagram(model: Model) -> Diagram:

@@ -62,6 +62,8 @@ class SimulatorSpec:
     b_entries: tuple[Entry, ...]
     a_sym_entries: tuple[Entry, ...]
     code: dict  # block name -> Code, for one language
+    nonlinear: bool = False  # a nonlinear model: the implicit steps use Newton (`_implicit_blocks`)
+    stores: tuple[StoreSpec, ...] = ()  # its stores with `energy`
 
 
 def _float_literal(value: sp.Expr) -> str:
@@ -79,6 +81,10 @@ def _symbol_map(model: Model, language: str) -> dict:
     for k, param in enumerate(model.param_records):
         mapping[param.symbol] = sp.Symbol(f"p->{param.name}" if language == "c" else f"p[{k}]", real=True)
     mapping[TIME] = sp.Symbol("t", real=True)
+    nonlinear = model.space.nonlinear
+    for store in nonlinear.stores if nonlinear is not None else ():
+        for k, variable in enumerate(store.power_variables):
+            mapping[variable] = sp.Symbol(f"e[{store.offset + k}]", real=True)
     return mapping
 
 
@@ -92,11 +98,28 @@ class _PortableC99(C99CodePrinter):
     _print_Exp1 = _print_NumberSymbol
 
 
+class _NumPy(NumPyPrinter):
+    """NumPy with `min`/`max` as nested `numpy.minimum`/`numpy.maximum` (sympy's own needs `functools`)."""
+
+    def _fold(self, expr, function: str) -> str:
+        args = [self._print(a) for a in expr.args]
+        text = args[-1]
+        for arg in reversed(args[:-1]):
+            text = f"numpy.{function}({arg}, {text})"
+        return text
+
+    def _print_Min(self, expr) -> str:
+        return self._fold(expr, "minimum")
+
+    def _print_Max(self, expr) -> str:
+        return self._fold(expr, "maximum")
+
+
 def _printer(language: str):
     if language == "c":
         return _PortableC99({"strict": True, "math_macros": {}})
     if language == "numpy":
-        return NumPyPrinter({"strict": True, "fully_qualified_modules": True})
+        return _NumPy({"strict": True, "fully_qualified_modules": True})
     return PythonCodePrinter({"strict": True, "fully_qualified_modules": True})
 
 
@@ -116,7 +139,12 @@ class _Reduced:
     spans: tuple[tuple[int, int, bool], ...]  # per expression: first reduced entry, count, is a Terms
 
 
-def _reduce(expressions: list, mapping: dict, inline) -> _Reduced:
+# The temporaries' prefix per block: `L` is printed in the same function as `f` (the rhs), so its
+# temporaries need names of their own.
+_PREFIX = {"L": "_l"}
+
+
+def _reduce(expressions: list, mapping: dict, inline, prefix: str = "_c") -> _Reduced:
     """cse over every expression (a `Terms` counts as its terms)."""
     spans: list[tuple[int, int, bool]] = []
     flat: list[sp.Expr] = []
@@ -127,7 +155,7 @@ def _reduce(expressions: list, mapping: dict, inline) -> _Reduced:
     # cse never names an atom (a number, a symbol), so only the rest is handed to it: the same result,
     # without cse's per-expression cost on the many plain entries of a large model
     compound = [k for k, e in enumerate(flat) if not e.is_Atom]
-    temporaries, found = sp.cse([flat[k] for k in compound], symbols=sp.numbered_symbols("_c"),
+    temporaries, found = sp.cse([flat[k] for k in compound], symbols=sp.numbered_symbols(prefix),
                                 optimizations=None, order="none")
     reduced = list(flat)
     for k, value in zip(compound, found):
@@ -176,7 +204,40 @@ def blocks_of(model: Model) -> dict[str, list]:
     }
     if model.has_feedthrough:  # the midpoint rule adds it, at the midpoint, to what it supplies and dissipates
         blocks["feedthrough"] = [Terms(space.feedthrough_terms)]
+    if space.nonlinear is not None:
+        blocks.update(_implicit_blocks(model))
     return blocks
+
+
+def _implicit_blocks(model: Model) -> dict[str, list]:
+    """What the implicit steps of a nonlinear model evaluate (see simulators.md, "Nonlinear models").
+
+    `f_open` and `power_open` take the power variables of the stores with
+    `energy` as an argument `e` (the laws' outputs substituted), so that one
+    step can evaluate them at the midpoint's gradient or at a discrete
+    gradient; `energies` is each such store's E, `gradients` its dE/dq.
+    """
+    space = model.space
+    nonlinear = space.nonlinear
+    assert nonlinear is not None
+    x, u = space.power_variables, space.inputs
+    f = [nonlinear.open(sp.Add(*[value * x[j] for j, value in a_row], *[value * u[j] for j, value in b_row],
+                               nonlinear.N.get(i, 0)))
+         for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
+    return {
+        "f_open": f + [rate for _, rate in space.kinematic],
+        "power_open": [Terms(tuple(nonlinear.open(term) for term in terms))
+                       for terms in (space.dissipated_terms, space.supplied_terms)],
+        "energies": [store.energy for store in nonlinear.stores],
+        "gradients": [g for store in nonlinear.stores for g in store.gradient],
+    }
+
+
+@dataclass(frozen=True)
+class StoreSpec:
+    offset: int  # its first state in z
+    dim: int
+    index: int  # its place in `energies`
 
 
 # Blocks a language's templates do not print: the C library computes x' A_s x from A (see model.c.j2).
@@ -202,7 +263,8 @@ def specs_for(model: Model, *languages: str) -> tuple[SimulatorSpec, ...]:
         symbols = "c" if language == "c" else "python"
         if symbols not in reduced:
             mapping = _symbol_map(model, symbols)
-            reduced[symbols] = {name: _reduce(values, mapping, model.inline) for name, values in blocks.items()
+            reduced[symbols] = {name: _reduce(values, mapping, model.inline, _PREFIX.get(name, "_c"))
+                                for name, values in blocks.items()
                                 if name not in _UNUSED.get(symbols, ())}
         code = {name: _print(block, language) for name, block in reduced[symbols].items()}
         specs.append(_spec(model, code, l_entries, a_entries, b_entries, s_entries))
@@ -234,4 +296,6 @@ def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) 
         n_states=len(model.states), n_z=len(model.states) + len(model.kinematic_states),
         l_diagonal=all(e.row == e.col for e in l_entries),
         l_entries=tuple(l_entries), a_entries=tuple(a_entries), b_entries=tuple(b_entries),
-        a_sym_entries=tuple(s_entries), code=code)
+        a_sym_entries=tuple(s_entries), code=code, nonlinear=model.space.nonlinear is not None,
+        stores=tuple(StoreSpec(store.offset, len(store.gradient), k)
+                     for k, store in enumerate(model.space.nonlinear.stores)) if model.space.nonlinear else ())

@@ -46,6 +46,8 @@ def _gain_label(model: Model, gain: sp.Expr) -> str:
 
 
 def _store_transfer(block) -> str:
+    if block.arg("energy") is not None:  # integrate to q, then x = dE/dq
+        return "∂E/∂q ∘ 1/s"
     L = uniform_scalar(block.arg("L").value)
     storage = "L s" if L is None else _text(L * sp.Symbol("s"))
     R = block.arg("R")
@@ -56,6 +58,8 @@ def _store_transfer(block) -> str:
 
 
 def _static_transfer(block) -> str:
+    if block.arg("law") is not None:
+        return "f(Δ)"
     if block.arg("G") is not None:
         return _text(block.arg("G").value)
     return f"1/{_text(block.arg('R').value)}"
@@ -225,6 +229,8 @@ def _elaboration(canvas: _Canvas, model: Model, element, left: float, right: flo
     canvas.circle(sum_x, top, 9)
     canvas.line(sum_x + 9, top, box_left, top, arrow=True)
     canvas.rect(box_left, top - 17, box_right - box_left, 34)
+    if model.is_nonlinear(block):  # a double border marks a nonlinear block, as in the POG papers
+        canvas.rect(box_left + 3, top - 14, box_right - box_left - 6, 28)
     canvas.text((box_left + box_right) / 2, top + 4, _transfer(model, block), "gain")
     canvas.line(box_right, top, right, top, arrow=True)
     canvas.circle(node, top, 2.5, "dot")

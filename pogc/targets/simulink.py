@@ -71,6 +71,9 @@ def _fcn_matlab(block: Block) -> str:
     value = value.replace(sp.Min, lambda *args: _fold(args, -1)).replace(sp.Max, lambda *args: _fold(args, +1))
     text = matlab(value)
     text = text.replace(".*", "*").replace("./", "/").replace(".^", "^")  # scalars: the same operation
+    # the Fcn block's logic is C's (a condition is 1 or 0): `!`, `&&`, `||` and `!=` for MATLAB's `~`, `&`, `|`
+    text = text.replace("~=", "!=").replace("~", "!")
+    text = re.sub(r"(?<![&|])([&|])(?![&|])", r"\1\1", text)
     return re.sub(r"\bsign\(", "sgn(", text)
 
 

@@ -13,6 +13,7 @@ import unicodedata
 import sympy as sp
 from sympy.parsing.sympy_parser import parse_expr
 
+from ..kinds import DELTA
 from ..language.expressions import TIME, uniform_scalar
 from ..language.sparse import Sparse
 from ..model import Model
@@ -48,14 +49,52 @@ def _linear_combination(pairs) -> str:
 
 
 def equations(model: Model) -> list[str]:
-    """One line per state: `L x_k' = sum of A x + B u`, in the order of x (a walk over the nonzeros)."""
+    """One line per state: `L x_k' = sum of A x + B u (+ N_k)`, in the order of x (a walk over the nonzeros).
+
+    A multiplies the power variables: the states, except for a store with
+    `energy`, whose state is q and whose power variable is x_{block} = dE/dq.
+    """
     states, inputs = model.states, model.inputs
+    columns = [str(v) for v in model.space.power_variables]
+    nonlinear = model.space.nonlinear
     lines = []
-    for l_row, a_row, b_row in zip(*(model.sparse(name).by_row for name in ("L", "A", "B"))):
+    for k, (l_row, a_row, b_row) in enumerate(zip(*(model.sparse(name).by_row for name in ("L", "A", "B")))):
         lhs = _linear_combination((value, f"{states[j]}'") for j, value in l_row)
-        rhs = [(value, states[j]) for j, value in a_row] + [(value, inputs[k]) for k, value in b_row]
-        lines.append(f"{lhs} = {_linear_combination(rhs)}")
+        rhs = [(value, columns[j]) for j, value in a_row] + [(value, inputs[k]) for k, value in b_row]
+        text = _linear_combination(rhs)
+        extra = nonlinear.N.get(k, 0) if nonlinear is not None else 0
+        if extra != 0:
+            shown = readable(extra)
+            text = shown if text == "0" else (f"{text} - {shown[1:]}" if shown.startswith("-") and " " not in
+                                              shown else f"{text} + {shown}")
+        lines.append(f"{lhs} = {text}")
     return lines
+
+
+def nonlinear_lines(model: Model) -> list[str]:
+    """The nonlinear part of the text: each store's energy and power variable, each law in evaluation order."""
+    nonlinear = model.space.nonlinear
+    if nonlinear is None:
+        return []
+    out = []
+    if nonlinear.stores:
+        out.append("stores with a stored energy (state q, power variable x = dE/dq)")
+        for store in nonlinear.stores:
+            out.append(f"  {store.name}: E = {readable(store.energy)}")
+            for variable, gradient in zip(store.power_variables, store.gradient):
+                out.append(f"    {variable} = {readable(gradient)}")
+            if store.modulation != 0:
+                out.append(f"    modulation power dE/dt|q = {readable(store.modulation)}")
+    if nonlinear.resistors:
+        out.append("static blocks with a law, in evaluation order (y = f(Δ), Δ = x1 - x2)")
+        for resistor in nonlinear.resistors:
+            for output, delta, law in zip(resistor.outputs, resistor.deltas, resistor.laws):
+                out.append(f"  {output} = f(Δ) = {readable(law)},  Δ = {readable(delta)}")
+    if nonlinear.sources:
+        out.append("nonlinear sources (in the summation of their block)")
+        out.extend(f"  {name}: {readable(value)}" for name, row, value in nonlinear.sources)
+    out.append("")
+    return out
 
 
 def _nonzero_pairs(model: Model, name: str) -> tuple[tuple[int, int, sp.Expr], ...]:
@@ -80,9 +119,12 @@ def to_text(model: Model) -> str:
         args = ", ".join(p.name for p in function.params)
         out.append(f"function   {function.name}({args}) = {readable(function.body)}")
     out.append("")
-    out.append("state equations  L x' = A x + B u")
+    nonlinear = model.space.nonlinear
+    out.append("state equations  L x' = A x + B u" + ("" if nonlinear is None else
+                                                       " + N  (A acts on the power variables)"))
     out.extend("  " + line for line in equations(model))
     out.append("")
+    out.extend(nonlinear_lines(model))
     out.append("energy matrix L (nonzero entries)")
     out.extend(f"  L[{model.states[i]}, {model.states[j]}] = {readable(v)}" for i, j, v in _nonzero_pairs(model, "L"))
     out.append("input matrix B (nonzero entries)")
@@ -104,7 +146,13 @@ def to_text(model: Model) -> str:
         out.append("")
     out.append(f"stored energy  E = {sum_text(model.energy_terms, readable)}")
     out.append(f"dissipation    x' A_s x = {sum_text(model.dissipation_terms, readable)}")
-    if model.has_feedthrough:
+    if nonlinear is not None:
+        out.append("dissipated     P_d, block by block:")
+        out.extend(f"  {name}: {readable(power)}" for name, power in nonlinear.block_dissipation)
+        if nonlinear.supplied_terms:
+            out.append(f"supplied       besides u' y: {sum_text(nonlinear.supplied_terms, readable)}")
+        out.append(f"outputs        y = [{', '.join(readable(v) for v in model.y)}]")
+    elif model.has_feedthrough:
         out.append("dissipated     P_d = -x' A_s x + u' (C - B') x + u' D_s u = "
                    + sum_text(model.dissipated_terms, readable))
         out.append(f"outputs        y = C x + D u = [{', '.join(readable(v) for v in model.y)}]")
@@ -127,6 +175,10 @@ def symbol_table(model: Model) -> dict[str, dict]:
     a model function (kept unevaluated, real-valued).  See `read_expression`.
     """
     symbols = list(model.z) + list(model.space.inputs) + [p.symbol for p in model.param_records] + [TIME]
+    nonlinear = model.space.nonlinear
+    if nonlinear is not None:  # the derivation's own symbols: power variables, the laws' outputs and delta
+        symbols += [v for store in nonlinear.stores for v in store.power_variables]
+        symbols += [y for resistor in nonlinear.resistors for y in resistor.outputs] + [DELTA]
     functions = list(model.functions.values())
     dummies = [p for f in functions for p in f.params]
     names = [s.name for s in symbols] + [f.name for f in functions] + [d.name for d in dummies]
@@ -196,6 +248,26 @@ def to_json(model: Model) -> str:
         "y": [expr_text(v) for v in model.y],
         "symbols": table,
     }
+    nonlinear = model.space.nonlinear
+    if nonlinear is not None:
+        N = nonlinear.N
+        del data["symbols"]  # added again below: the table stays last
+        data["nonlinear"] = {
+            "power_variables": [expr_text(v) for v in nonlinear.power_variables],
+            "stores": [{"block": store.name, "energy": expr_text(store.energy),
+                        "power_variables": [expr_text(v) for v in store.power_variables],
+                        "gradient": [expr_text(g) for g in store.gradient],
+                        "modulation": expr_text(store.modulation)} for store in nonlinear.stores],
+            "laws": [{"block": r.name, "outputs": [expr_text(y) for y in r.outputs],
+                      "delta": [expr_text(d) for d in r.deltas], "law": [expr_text(f) for f in r.laws],
+                      "value": [expr_text(v) for v in r.values]} for r in nonlinear.resistors],
+            "N": {"shape": [N.rows, N.cols], "entries": [[i, j, expr_text(v)] for i, j, v in N.nonzeros]},
+            "sources": [{"block": name, "row": row, "value": expr_text(value)}
+                        for name, row, value in nonlinear.sources],
+            "dissipated_by_block": {name: expr_text(power) for name, power in nonlinear.block_dissipation},
+            "supplied_besides_inputs": [expr_text(term) for term in nonlinear.supplied_terms],
+        }
+        data["symbols"] = table
     text = json.dumps(data, indent=2, ensure_ascii=False)
     # separators and bidi controls are legal in JSON strings but not in JavaScript or an editor: escape them
     # (all of them are outside ASCII, so only those characters are looked at)
@@ -359,6 +431,18 @@ def to_latex(model: Model) -> str:
         where.append(f"{_latex(call)} = {_latex(body)}")
     for symbol, rate in model.space.kinematic:
         where.append(f"\\dot{{{_latex(symbol)}}} = {_latex(rate)}")
+    nonlinear = model.space.nonlinear
+    if nonlinear is not None:
+        out[1] = out[1].replace("= A x + B u", "= A x + B u + N") + " (A acts on the power variables)"
+        terms = _vector([_latex(nonlinear.N.get(k, 0)) for k in range(len(model.states))])
+        out += ["\\begin{equation}", f"\\mathbf{{N}} = {terms}", "\\end{equation}"]
+        delta = sp.Symbol("Delta")
+        for store in nonlinear.stores:
+            where.append(f"E_{{{_latex(sp.Symbol(store.name))}}} = {_latex(store.energy)}")
+            where.extend(f"{_latex(v)} = {_latex(g)}" for v, g in zip(store.power_variables, store.gradient))
+        for resistor in nonlinear.resistors:
+            where.extend(f"{_latex(y)} = {_latex(f.xreplace({DELTA: delta}))}, \\quad \\Delta = {_latex(d)}"
+                         for y, f, d in zip(resistor.outputs, resistor.laws, resistor.deltas))
     if where:
         out.append("% where")
         out.append("\\begin{gather}")

@@ -66,8 +66,12 @@ def blocks_and_lines(system):
 
 class MatlabExpression:
     FUNCTIONS = {"sin": np.sin, "cos": np.cos, "tan": np.tan, "sqrt": np.sqrt, "exp": np.exp, "log": np.log,
-                 "abs": np.abs, "sgn": np.sign}
-    TOKENS = re.compile(r"\s*(\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|[A-Za-z_]\w*|\.\*|\./|\.\^|[-+*/^(),;\[\]])")
+                 "abs": np.abs, "sgn": np.sign, "tanh": np.tanh, "sinh": np.sinh, "cosh": np.cosh, "atan": np.arctan,
+                 "asin": np.arcsin, "acos": np.arccos}
+    TOKENS = re.compile(r"\s*(\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|[A-Za-z_]\w*|\.\*|\./|\.\^"
+                        r"|==|!=|~=|<=|>=|&&|\|\||[-+*/^(),;\[\]<>!~&|])")
+    COMPARE = {"==": np.equal, "!=": np.not_equal, "~=": np.not_equal, "<": np.less, "<=": np.less_equal,
+               ">": np.greater, ">=": np.greater_equal}
 
     # Simulink's Fcn block: scalar operators and these functions only (its documentation's list)
     FCN_FUNCTIONS = {"abs", "acos", "asin", "atan", "atan2", "ceil", "cos", "cosh", "exp", "fabs", "floor",
@@ -80,14 +84,15 @@ class MatlabExpression:
         self.text = text
         if fcn:  # what Simulink would reject in a Fcn block
             for token in self.tokens:
-                assert token not in (".*", "./", ".^", "[", "]", ";"), f"{token!r} is not allowed in a Fcn: {text!r}"
+                assert token not in (".*", "./", ".^", "[", "]", ";", "~", "&", "|"), \
+                    f"{token!r} is not allowed in a Fcn: {text!r}"
             called = {t for t, following in zip(self.tokens, self.tokens[1:] + [""]) if following == "("
                       and re.fullmatch(r"[A-Za-z_]\w*", t)}
             assert called <= self.FCN_FUNCTIONS | {"u"}, f"{called - self.FCN_FUNCTIONS} not in a Fcn: {text!r}"
 
     def evaluate(self, workspace: dict, u=None):
         self.position, self.workspace, self.u = 0, workspace, u
-        value = self.sum()
+        value = self.disjunction()
         assert self.position == len(self.tokens), f"trailing input in {self.text!r}"
         return value
 
@@ -99,6 +104,30 @@ class MatlabExpression:
         assert expected is None or token == expected, f"expected {expected} in {self.text!r}"
         self.position += 1
         return token
+
+    # Simulink's Fcn: || below &&, below the comparisons (which give 1 or 0), below + and -
+    def disjunction(self):
+        value = self.conjunction()
+        while self.peek() in ("||", "|"):
+            self.take()
+            right = self.conjunction()
+            value = np.logical_or(value, right).astype(float)
+        return value
+
+    def conjunction(self):
+        value = self.comparison()
+        while self.peek() in ("&&", "&"):
+            self.take()
+            right = self.comparison()
+            value = np.logical_and(value, right).astype(float)
+        return value
+
+    def comparison(self):
+        value = self.sum()
+        if self.peek() in self.COMPARE:
+            operator = self.COMPARE[self.take()]
+            value = operator(value, self.sum()).astype(float)
+        return value
 
     def sum(self):
         value = self.product()
@@ -118,6 +147,9 @@ class MatlabExpression:
         return value
 
     def unary(self):
+        if self.peek() in ("!", "~"):
+            self.take()
+            return np.logical_not(self.unary()).astype(float)
         if self.peek() == "-":
             self.take()
             return -self.unary()
@@ -136,7 +168,7 @@ class MatlabExpression:
     def atom(self):
         token = self.take()
         if token == "(":
-            value = self.sum()
+            value = self.disjunction()
             self.take(")")
             return value
         if token == "[":
