@@ -15,7 +15,8 @@ from pogc.targets import render
 from pogc.targets.block_diagram import build_diagram
 
 CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), ("engine", 0.02),
-         ("tank_orifice", 20.0), ("duffing", 5.0), ("friction_drive", 0.5), ("pendulum", 3.0)]
+         ("tank_orifice", 20.0), ("duffing", 5.0), ("friction_drive", 0.5), ("pendulum", 3.0),
+         ("orifice_eq6", 0.05)]
 
 
 def reference(model, t_end):
@@ -147,7 +148,13 @@ def test_engine_scheme_has_the_mechanical_branch_below_the_cylinders():
 # ---- Xcos, simulated by Scilab --------------------------------------------------------------
 
 XCOS_CASES = {"rlc": (0.05, 1e-5), "dc_motor": (0.05, 1e-5), "drivetrain": (0.2, 1e-5), "msd": (2.0, 1e-4),
-              "engine": (0.02, 1e-5)}
+              "engine": (0.02, 1e-5), "tank_orifice": (2.0, 1e-3), "duffing": (1.0, 1e-3),
+              "friction_drive": (0.5, 1e-4), "pendulum": (1.0, 1e-3), "orifice_eq6": (0.05, 1e-5)}
+# Scilab's own error, as a share of the range moved: 1e-6 everywhere but on the tank, whose Torricelli law
+# (`abs(u1)^(0.5)*sign(u1)` in an EXPRESSION block) Scilab integrates with a rate 1.75e-6 too high at any
+# horizon and either tolerance (1e-10 in the diagram, checked); pogc's simulators agree with the analytic
+# solution to 1e-11 there (tests/test_nonlinear.py)
+XCOS_TOLERANCE = {"tank_orifice": 1e-5}
 
 
 def _scilab_command():
@@ -203,7 +210,7 @@ def test_xcos_diagram_simulated_by_scilab_matches_pogc(stem, xcos_runs):
         columns = [s.name for s in model.checked.block(block.name).symbols]
         wanted = np.column_stack([expected.column(c) for c in columns])[[r for r, _ in rows]]
         got = values[[x for _, x in rows]]
-        assert np.max(np.abs(got - wanted) / moved(wanted)) < 1e-6, block.name
+        assert np.max(np.abs(got - wanted) / moved(wanted)) < XCOS_TOLERANCE.get(stem, 1e-6), block.name
         compared += int(np.ptp(wanted) > 0)
     assert compared > 0, "every compared trajectory is constant: a silent zero would pass"
 

@@ -655,7 +655,7 @@ class _Deriver:
 
     def _law_loop_error(self, members: list[str]) -> None:
         first, *rest = [self.model.block(name) for name in members]
-        self.sink.error("P406", "algebraic loop through static block" + ("s " if rest else " ") + ", ".join(
+        self.sink.error("P407", "algebraic loop through static block" + ("s " if rest else " ") + ", ".join(
             f"`{b.name}`" for b in [first, *rest]) + " with a law", first.span,
                         "its input depends on its own output",
                         ["pogc solves nonlinear static blocks one after the other: put a dynamic block (a small "

@@ -64,7 +64,9 @@ def _scalar_scilab(expression) -> str:
 
 def _fcn(block: Block, buffer: int, outports) -> list[str]:
     mapping = {s: sp.Symbol(f"u{k}") for k, s in enumerate(block.args, 1)}
-    return [str(len(block.args)), _scalar_scilab(block.value.xreplace(mapping)), "0"]
+    # one input port, a vector (the Mux of the arguments) whose entries are u1, u2, ...: EXPRESSION
+    # reads "number of inputs" above 1 as that many scalar ports
+    return ["1", _scalar_scilab(block.value.xreplace(mapping)), "0"]
 
 
 def _sum(block: Block, buffer: int, outports) -> list[str]:
