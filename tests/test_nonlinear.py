@@ -113,6 +113,60 @@ def test_python_and_c_agree_on_every_example(stem, method):
     assert relative_difference(c.data, python.data) < 1e-12
 
 
+VARIABLE_CAPACITY = """model varcap "A capacitor whose plates move with a kinematic angle: C(theta)"
+param C0: positive = 1e-3
+param w0: positive = 20
+input I: through = 0
+block theta: kinematic(w0)
+block v: dynamic(energy = q^2 / (2 * C0 * (2 + sin(theta))), R = 2e-3, state = across, init = 2e-3)
+chain { I -> (1) v (2) <- 0 }
+"""
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_a_moving_energy_coefficient_books_the_power_of_the_motion(compile_text, target):
+    model = compile_text(VARIABLE_CAPACITY)
+    (store,) = model.space.nonlinear.stores
+    assert store.modulation != 0
+    run = pogc.simulate(model, target, 1.0, 1e-4, "rk4", every=100)
+    energy, supplied = run.column("E"), run.column("W_in")
+    residual = energy - energy[0] - supplied + run.column("W_diss")
+    scale = np.max(np.abs(energy))
+    assert np.ptp(supplied) > 0.1 * scale  # no input: what is supplied is the motion's work on the charge
+    # RK4's books are the trapezoid rule on the power, second order: 5e-7 of the energy here, a hundred
+    # thousand times less than the motion's work that a missing modulation term would leave out
+    assert np.max(np.abs(residual)) < 2e-6 * scale
+    # the charge leaks through R as q' = -R x, with x = q / C(theta)
+    times = run.column("t")
+    wanted = reference(lambda t, z: [-2e-3 * z[0] / (1e-3 * (2 + math.sin(20 * t)))], [2e-3], times)
+    assert relative_difference(run.column("v")[:, None], wanted) < 1e-8
+
+
+VECTOR_LAW = """model vector_law "Two capacitors, each discharged through its own piecewise law"
+dim n = 2
+param C: positive = 1
+input I[n]: through = 0
+block v[n]: dynamic(C, state = across, init = [1; -2])
+block r[n]: static(law = sat(delta, -0.5, 0.5) + if(delta > 0, delta, 0.1 * delta))
+chain { I -> (1) v (2) r (3) <- 0 }
+"""
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_a_vector_law_applies_to_each_element(compile_text, target):
+    model = compile_text(VECTOR_LAW)
+    (resistor,) = model.space.nonlinear.resistors
+    assert len(resistor.values) == 2
+    run = pogc.simulate(model, target, 3.0, 1e-4, "rk4", every=100)
+
+    def law(x):
+        return min(max(x, -0.5), 0.5) + (x if x > 0 else 0.1 * x)
+    wanted = reference(lambda t, z: [-law(z[0]), -law(z[1])], [1.0, -2.0], run.column("t"))
+    got = np.column_stack([run.column("v[0]"), run.column("v[1]")])
+    assert np.min(np.ptp(wanted, axis=0)) > 0.5
+    assert relative_difference(got, wanted) < 1e-6  # the kinks cost RK4 an order at each crossing
+
+
 # ---- the paper's eq. (6), pointwise ------------------------------------------------------------------
 
 ORIFICE = dict(gamma=1.4, R_air=287.0, T=298.0, C_D=0.8, Pi_lin=0.97, A=2e-5)

@@ -341,7 +341,7 @@ def test_a_doc_string_near_the_size_limit_compiles():
 
 def test_fuzz_33172_an_energy_coefficient_that_is_zero_at_t_0_is_refused():
     text = (ROOT / "models/dc_motor.pog").read_text().replace("dynamic(L_a, R_a", "dynamic(t, R_a")
-    assert codes(text) == ["P403"]
+    assert codes(text) == ["P408"]  # it moves with time (once zero at t = 0: P403)
 
 
 @pytest.mark.parametrize("path, old, new", [
@@ -349,8 +349,8 @@ def test_fuzz_33172_an_energy_coefficient_that_is_zero_at_t_0_is_refused():
     ("models/dc_motor.pog", "dynamic(J, b", "dynamic(i, b"),  # seed 87303: L is another block's state
     ("models/rlc.pog", "dynamic(C, state", "dynamic(i, state"),  # seed 87392
 ], ids=["46627", "87303", "87392"])
-def test_fuzz_an_energy_coefficient_that_is_a_state_is_checked_at_the_initial_state(path, old, new):
-    assert codes((ROOT / path).read_text().replace(old, new)) == ["P403"]
+def test_fuzz_an_energy_coefficient_that_is_a_state_is_refused(path, old, new):
+    assert codes((ROOT / path).read_text().replace(old, new)) == ["P408"]  # once P403, at the initial state
 
 
 def test_fuzz_66058_an_input_default_that_uses_the_input_itself_is_refused():

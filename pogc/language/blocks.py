@@ -17,7 +17,7 @@ from ..kinds import KINDS, Kind
 from . import ast
 from .checked import Arg, Block
 from .diagnostics import DiagnosticSink, Span
-from .expressions import EvalError, Poisoned, Scope, Value, describe_shape, evaluate, is_matrix
+from .expressions import TIME, EvalError, Poisoned, Scope, Value, describe_shape, evaluate, is_matrix
 
 SIGNAL_KINDS = ("across", "through")
 
@@ -147,6 +147,10 @@ class Blocks:
             if shaped is None:
                 ok = False
                 continue
+            if key == "L" and kind.stores_energy and not self.coefficient_is_constant(decl.name.id, shaped,
+                                                                                    argument.value.span):
+                ok = False
+                continue
             args[key] = Arg(shaped, argument.value.span)
         if not ok:
             return None
@@ -217,6 +221,26 @@ class Blocks:
                                 f"{_plural(dim, 'element')}", span, "wrong shape",
                         [f"give one law for every element, or a column vector of {dim} laws"])
         return None
+
+    def coefficient_is_constant(self, name: str, value: Value, span: Span) -> bool:
+        """An energy coefficient L of parameters only: one that moves stores E = x' L x / 2 no longer.
+
+        With L(theta), q = L x and x' (L x') = dE/dt - x' L' x / 2: the power the
+        motion exchanges is lost in `L x' = A x + B u`.  The energy form books it.
+        """
+        free = value.free_symbols
+        moving = [other for other, symbols in self.symbols.items()
+                  if not isinstance(self.decls[other], ast.ParamDecl)
+                  and free & (set(symbols) if is_matrix(symbols) else {symbols})]
+        if not moving and TIME not in free:
+            return True
+        what = f"`{moving[0]}`" if moving else "time"
+        self.sink.error("P408", f"the energy coefficient of `{name}` moves: it depends on {what}", span,
+                        "not constant",
+                        ["write the block with its stored energy in its energy variable q, "
+                         "`dynamic(energy = q^2 / (2 * C), ...)` with C this coefficient: its state is then q = C x, "
+                         "and the power exchanged through the motion is booked (docs/language.md, stored energies)"])
+        return False
 
     def energy_is_sound(self, name: str, energy: Value, span: Span) -> bool:
         """A stored energy depends on its own `q`, and besides only on parameters, kinematic states and `t`.

@@ -42,6 +42,7 @@ CODES: dict[str, str] = {
     "P405": "expression cannot be evaluated",
     "P406": "negative dissipation",
     "P407": "algebraic loop through static blocks with a law",
+    "P408": "energy coefficient that moves (depends on a state, an input or time)",
     "P501": "cannot read file",
     "P502": "bad command-line value",
     "P503": "unknown name on the command line",
