@@ -26,7 +26,7 @@ def _driven(model) -> tuple[str, float]:
 
 
 @needs_cc
-@pytest.mark.parametrize("method", ["rk4", "midpoint"])
+@pytest.mark.parametrize("method", ["rk4", "midpoint", "gradient"])
 @pytest.mark.parametrize("stem", STEMS)
 def test_c_and_python_batches_agree_with_each_other_and_with_single_runs(stem, method):
     model = pogc.load(MODELS / f"{stem}.pog")

@@ -308,3 +308,13 @@ def test_gradient_on_a_linear_model_is_the_midpoint_rule():
     a = pogc.simulate(model, "python", 0.01, 1e-5, "gradient", every=100)
     b = pogc.simulate(model, "python", 0.01, 1e-5, "midpoint", every=100)
     assert np.array_equal(a.data, b.data)
+
+
+def test_the_scheme_marks_nonlinear_blocks_with_a_double_border():
+    from pogc.targets.scheme import draw_scheme
+
+    tank, rlc = draw_scheme(load("tank_orifice")), draw_scheme(load("rlc"))
+    assert "f(Δ)" in tank and "f(Δ)" not in rlc
+    # one box per elaboration block, and one more inside each nonlinear one
+    assert tank.count('class="box"') == 3 and rlc.count('class="box"') == 2
+    assert "∂E/∂q" in draw_scheme(load("duffing"))

@@ -139,3 +139,63 @@ def test_random_passive_schemes_are_passive(text):
     # the redistribution part does no work, identically
     x = model.x
     assert sp.cancel((x.T * A_w * x)[0]) == 0
+
+
+# ---- nonlinear schemes ----------------------------------------------------------------------------
+
+MONOTONE_LAWS = ["{k} * delta", "{k} * tanh(delta / {a})", "{k} * sign(delta) * sqrt(abs(delta))",
+                 "{k} * delta^3 + {a} * delta", "sat(delta, -{a}, {a}) + {k} * delta"]
+ENERGIES = ["{k} * q^2 / 2", "{k} * q^2 / 2 + {a} * q^4 / 4", "{k} * (cosh(q) - 1)"]
+
+
+@st.composite
+def nonlinear_scheme(draw):
+    """A random passive scheme as `passive_scheme`, where static blocks may have a monotone law through
+    the origin and dynamic blocks a convex stored energy: a passive nonlinear POG scheme."""
+    text = draw(passive_scheme())
+    lines = []
+    for line in text.splitlines():
+        if line.startswith("block ") and (": static(" in line or ": dynamic(" in line) and draw(st.booleans()):
+            name, _, rest = line[len("block "):].partition(": ")
+            k, a = (repr(draw(st.floats(0.1, 10.0))) for _ in range(2))
+            if rest.startswith("static("):
+                line = f"block {name}: static(law = {draw(st.sampled_from(MONOTONE_LAWS)).format(k=k, a=a)})"
+            else:
+                energy = draw(st.sampled_from(ENERGIES)).format(k=k, a=a)
+                line = f"block {name}: dynamic(energy = {energy}, init = {round(draw(st.floats(-1.0, 1.0)), 3)!r})"
+        lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(nonlinear_scheme())
+def test_random_nonlinear_schemes_keep_the_power_balance_and_are_passive(text):
+    """x' (L x') = supplied - dissipated identically (the books are the scheme's own power), A_w stays
+    skew, and the report proves passivity: every law is monotone through 0, every energy convex."""
+    from pogc.report import PROVEN, analyse
+
+    try:
+        model = pogc.compile_source(text, "random.pog")
+    except pogc.PogError as error:
+        codes = {d.code for d in error.diagnostics}
+        assert codes <= {"P401", "P407"}, (codes, text)  # loops we generate on purpose
+        return
+    A_w = sp.Matrix(model.A_w)
+    assert A_w.T == -A_w
+    space = model.space
+    x, u = list(space.power_variables), list(space.inputs)
+    extra = space.nonlinear.N if space.nonlinear is not None else None
+    rows = [sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row],
+                   extra.get(i, 0) if extra is not None else 0)
+            for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
+    # the power into the stores, x' (A x + B u + N), against the books, at random points
+    parts = [space.closed(sp.Add(*[xi * row for xi, row in zip(x, rows)])), space.closed(space.supplied),
+             space.closed(space.dissipated)]
+    rng = np.random.default_rng(3)
+    symbols = sorted(set().union(*(p.free_symbols for p in parts)) - set(model.defaults), key=lambda s: s.name)
+    function = sp.lambdify(symbols, [model.inline(p).xreplace(model.defaults) for p in parts], "numpy")
+    for _ in range(5):
+        stored, supplied, dissipated = (float(v) for v in function(*rng.uniform(-2, 2, len(symbols))))
+        scale = abs(stored) + abs(supplied) + abs(dissipated) + 1e-300
+        assert abs(stored - (supplied - dissipated)) < 1e-12 * scale, text
+    assert analyse(model).passivity.verdict == PROVEN, text

@@ -8,6 +8,7 @@ a source term is checked to be linear in the inputs.
 from __future__ import annotations
 
 import difflib
+from functools import cached_property
 from typing import Any
 
 import sympy as sp
@@ -222,17 +223,25 @@ class Blocks:
                         [f"give one law for every element, or a column vector of {dim} laws"])
         return None
 
+    @cached_property
+    def symbol_owners(self) -> dict[sp.Symbol, str]:
+        """Whose each symbol is (a parameter, an input, a block's state): one look-up per symbol, not a scan."""
+        owners = {}
+        for owner, value in self.symbols.items():
+            for symbol in (value if is_matrix(value) else [value]):
+                owners[symbol] = owner
+        return owners
+
     def coefficient_is_constant(self, name: str, value: Value, span: Span) -> bool:
         """An energy coefficient L of parameters only: one that moves stores E = x' L x / 2 no longer.
 
         With L(theta), q = L x and x' (L x') = dE/dt - x' L' x / 2: the power the
         motion exchanges is lost in `L x' = A x + B u`.  The energy form books it.
         """
-        free = value.free_symbols
-        moving = [other for other, symbols in self.symbols.items()
-                  if not isinstance(self.decls[other], ast.ParamDecl)
-                  and free & (set(symbols) if is_matrix(symbols) else {symbols})]
-        if not moving and TIME not in free:
+        owners = self.symbol_owners
+        moving = sorted({owners[symbol] for symbol in value.free_symbols if symbol in owners
+                         and not isinstance(self.decls[owners[symbol]], ast.ParamDecl)})
+        if not moving and TIME not in value.free_symbols:
             return True
         what = f"`{moving[0]}`" if moving else "time"
         self.sink.error("P408", f"the energy coefficient of `{name}` moves: it depends on {what}", span,
@@ -249,17 +258,14 @@ class Blocks:
         an input would make its modulation power `dE/du u'` need a derivative
         of the input, which a signal does not have.
         """
-        own = set(self.symbols[name]) if is_matrix(self.symbols[name]) else {self.symbols[name]}
+        owners = self.symbol_owners
         free = energy.free_symbols
-        if not free & own:
+        if not any(owners.get(symbol) == name for symbol in free):
             self.sink.error("P403", f"the energy of `{name}` does not depend on its energy variable `q`", span,
                             "no `q` here", ["a dynamic block stores E(q): write it in `q`, such as `q^2 / (2 * C)`"])
             return False
-        for other, value in self.symbols.items():
+        for other in sorted({owners[symbol] for symbol in free if symbol in owners} - {name}):
             decl = self.decls[other]
-            symbols = set(value) if is_matrix(value) else {value}
-            if other == name or not free & symbols:
-                continue
             if isinstance(decl, ast.InputDecl):
                 self.sink.error("P404", f"the energy of `{name}` depends on the input `{other}`", span,
                                 "an input in a stored energy",

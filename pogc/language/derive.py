@@ -268,6 +268,7 @@ class _Deriver:
         self.active: set[tuple[str, str]] = set()
         self.dims = {s.label: s.dim for s in graph.sections}
         self.laws = {b.name for b in self.model.blocks if b.arg("law") is not None}
+        self.input_symbols = [s for i in self.model.inputs for s in i.symbols]
         self.output_symbols = {b.name: _symbols(f"y_{{{b.name}}}", b.dim) for b in self.model.blocks
                                if b.name in self.laws}
 
@@ -594,8 +595,7 @@ class _Deriver:
     def nonlinear_source(self, block: Block) -> tuple[sp.Expr, ...]:
         """A `source = ...` that is not linear in the inputs, entry by entry (empty when it is)."""
         source = block.arg("source")
-        inputs = [s for i in self.model.inputs for s in i.symbols]
-        if source is None or kinds.source_is_linear(source.value, inputs):
+        if source is None or kinds.source_is_linear(source.value, self.input_symbols):
             return ()
         return tuple(source.value) if is_matrix(source.value) else (source.value,)
 

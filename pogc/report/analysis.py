@@ -406,11 +406,13 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
 
 
 def _bounded_below(model: Model, energy: sp.Expr) -> bool:
-    """E(q) ≥ 0 proven under the assumptions (also through 1 - cos a = 2 sin²(a/2), a pendulum's height)."""
+    """E(q) ≥ 0 proven under the assumptions (also through 1 - cos a = 2 sin²(a/2), a pendulum's height,
+    and cosh a - 1 = 2 sinh²(a/2))."""
     energy = model.inline(energy)
     if energy.is_nonnegative:
         return True
-    rewritten = energy.replace(sp.cos, lambda a: 1 - 2 * sp.sin(a / 2) ** 2)
+    rewritten = energy.replace(sp.cos, lambda a: 1 - 2 * sp.sin(a / 2) ** 2).replace(
+        sp.cosh, lambda a: 1 + 2 * sp.sinh(a / 2) ** 2)
     return bool(sp.expand(rewritten).is_nonnegative or sp.factor(rewritten).is_nonnegative)
 
 
@@ -597,7 +599,8 @@ def identical(model: Model, left, right) -> bool:
     difference = model.inline(sp.sympify(left) - sp.sympify(right))
     if difference == 0:
         return True
-    symbols = sorted(difference.free_symbols, key=lambda s: s.name)
+    # every symbol of both sides, not only of the difference: the scale below evaluates `left`
+    symbols = sorted(difference.free_symbols | model.inline(sp.sympify(left)).free_symbols, key=lambda s: s.name)
     rng = random.Random(1)
     agreed = 0
     for _ in range(10 * _TRIALS):
@@ -609,7 +612,7 @@ def identical(model: Model, left, right) -> bool:
             if value != 0:
                 return False
         else:
-            scale = max(abs(sp.N(sp.sympify(left).xreplace(point), _DIGITS)), 1)
+            scale = max(abs(sp.N(model.inline(sp.sympify(left)).xreplace(point), _DIGITS)), 1)
             if abs(sp.N(value, _DIGITS)) > sp.Float(10) ** (10 - _DIGITS) * scale:
                 return False
         agreed += 1
