@@ -515,7 +515,13 @@ def _jacobian(model: Model) -> sp.Matrix:
     x, u = space.power_variables, space.inputs
     rows = [space.closed(sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row], nonlinear.N.get(i, 0)))
             for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
-    return sp.Matrix([[sp.diff(row, state) for state in space.states] for row in rows])
+    # row by row over the states each row reads: the entries that can be nonzero, not all N x N
+    column = {state: k for k, state in enumerate(space.states)}
+    jacobian = sp.zeros(len(rows), len(space.states))
+    for i, row in enumerate(rows):
+        for state in row.free_symbols & set(column):
+            jacobian[i, column[state]] = sp.diff(row, state)
+    return jacobian
 
 
 def _modal(model: Model) -> Modal:
