@@ -1,6 +1,6 @@
 """The compiler in one place.
 
-    source text -parse-> ast.Module -check-> CheckedModel -lower-> Graph -derive-> StateSpace = Model
+    source text -parse-> ast.Module -compose-> ast.Module -check-> CheckedModel -lower-> Graph -derive-> StateSpace
     Model -generate-> {path: text | bytes}        (pogc.targets)
     Model -simulate-> Trajectory                  (pogc.simulation, on a generated simulator)
     Model (+ Trajectory) -analyse-> Report        (pogc.report)
@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 from .kinds import UnsupportedKind
 from .language.check import check, require_state
 from .language.checked import Block
+from .language.compose import compose
 from .language.derive import derive
 from .language.diagnostics import Diagnostic, PogError
 from .language.lower import lower
@@ -32,20 +33,29 @@ if TYPE_CHECKING:
 
 
 def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None,
-                   limits: Limits = DEFAULT_LIMITS) -> Model:
-    """Compile the text of a `.pog` file; raises `PogError` with positioned diagnostics."""
+                   limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = ()) -> Model:
+    """Compile the text of a `.pog` file; raises `PogError` with positioned diagnostics.
+
+    `search_path`: directories where `import` looks after the importing file's
+    own (then `$POGC_PATH`).
+    """
     from .targets import reserved_names
 
+    sources = {file: text}
     try:
         module = parse(text, file, limits)
+        composed = compose(module, lambda source, name: parse(source, name, limits), tuple(search_path),
+                           overrides, limits)
+        sources.update(composed.sources)
+        module = composed.module
         checked = check(module, overrides, reserved_names(), limits)
         require_state(module, checked)
         graph = lower(checked)
         space = derive(graph)
     except PogError as error:
-        raise PogError(error.diagnostics, {file: text}, error.omitted) from None
+        raise PogError(error.diagnostics, {**error.sources, **sources}, error.omitted) from None
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks
-        raise PogError(unsupported(checked.blocks, error).diagnostics, {file: text}) from None
+        raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
     return Model(checked.name, checked.doc, file, checked, graph, space)
 
 
@@ -62,9 +72,10 @@ def read_source(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> str:
                                    hints=("check the path; model files end in `.pog`",))]) from None
 
 
-def load(path: str | Path, limits: Limits = DEFAULT_LIMITS, **overrides) -> Model:
-    """Load and compile a `.pog` file; keyword arguments override dims, params and input defaults."""
-    return compile_source(read_source(path, limits), str(path), overrides, limits)
+def load(path: str | Path, limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = (), **overrides) -> Model:
+    """Load and compile a `.pog` file; keyword arguments override dims, params and input defaults
+    (an instance's parameter by its dotted name: `**{"intake.throttle.A": 2e-4}`)."""
+    return compile_source(read_source(path, limits), str(path), overrides, limits, search_path)
 
 
 def unsupported(blocks: Sequence[Block], error: UnsupportedKind) -> PogError:

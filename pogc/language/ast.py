@@ -203,7 +203,7 @@ class ChainDecl:
     name: Name | None
     left: EndSource | None
     sections: tuple[SectionRef, ...]  # len(blocks) + 1 of them
-    blocks: tuple[Name, ...]
+    blocks: tuple[Name | Repeated, ...]  # `compose` leaves only names
     right: EndSource | None
     span: Span
 
@@ -215,8 +215,46 @@ class SectionDecl:
     span: Span
 
 
+@dataclass(frozen=True)
+class ImportDecl:
+    path: str
+    alias: Name
+    span: Span
+
+
+@dataclass(frozen=True)
+class SubsystemDecl:
+    name: Name
+    params: tuple[tuple[Name, Expr], ...]  # each with its default
+    doc: str
+    span: Span
+    body: tuple[Statement, ...] = ()  # the statements up to its `end` (grouped by `compose`)
+
+
+@dataclass(frozen=True)
+class PortDecl:
+    section: SectionRef
+    kind: Name | None
+    doc: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class EndDecl:
+    span: Span
+
+
+@dataclass(frozen=True)
+class Repeated:
+    """`NAME * COUNT` in a chain: COUNT copies of a two-port block in series."""
+
+    name: Name
+    count: Expr
+    span: Span
+
+
 Statement = (ModelDecl | DimDecl | ParamDecl | InputDecl | OutputDecl | LetDecl | FnDecl
-             | BlockDecl | ChainDecl | SectionDecl)
+             | BlockDecl | ChainDecl | SectionDecl | ImportDecl | SubsystemDecl | PortDecl | EndDecl)
 
 
 @dataclass(frozen=True)
@@ -235,4 +273,8 @@ def expressions_of(statement: Statement) -> tuple[Expr, ...]:
         return (statement.body,)
     if isinstance(statement, BlockDecl):
         return tuple(e for e in (statement.dims,) if e is not None) + tuple(a.value for a in statement.args)
+    if isinstance(statement, SubsystemDecl):
+        return tuple(value for _, value in statement.params)
+    if isinstance(statement, ChainDecl):
+        return tuple(b.count for b in statement.blocks if isinstance(b, Repeated))
     return ()

@@ -27,6 +27,8 @@ CODES: dict[str, str] = {
     "P206": "unknown block kind or argument",
     "P207": "circular definition",
     "P208": "missing model declaration",
+    "P209": "statement out of place (subsystem, port, end, import)",
+    "P210": "import cycle or recursive subsystem",
     "P301": "dimension mismatch",
     "P302": "section not connected on both sides",
     "P303": "block used more than once or never",

@@ -21,6 +21,12 @@ LANGUAGE_RESERVED = KEYWORDS | BUILTIN_FUNCTIONS | frozenset(BUILTIN_CONSTANTS) 
 SETTABLE = (ast.DimDecl, ast.ParamDecl, ast.InputDecl)
 
 
+def identifier(name: str) -> str:
+    """A model name as an identifier of the generated languages: an instance's `intake.throttle.A` is
+    `intake_throttle_A` (the checker refuses two names that come out the same)."""
+    return name.replace(".", "_")
+
+
 def why_reserved(name: str, reserved: Mapping[str, str]) -> str | None:
     """Who needs this name (a sentence fragment), or None when the name is free."""
     if name in LANGUAGE_RESERVED:
@@ -54,8 +60,9 @@ class Names:
             self.sink.error("P208", "more than one `model` declaration", extra.span, "second model name",
                             ["one file describes one model"], [("the first is", models[0].span)])
         for statement in self.module.statements:
-            if isinstance(statement, (ast.ModelDecl, ast.ChainDecl, ast.SectionDecl)):
-                continue
+            if not isinstance(statement, (ast.DimDecl, ast.ParamDecl, ast.InputDecl, ast.OutputDecl, ast.LetDecl,
+                                          ast.FnDecl, ast.BlockDecl)):
+                continue  # `compose` leaves no import, subsystem or port behind
             name = statement.name
             if self.refuse_reserved(name, "a model entity"):
                 continue
@@ -70,6 +77,26 @@ class Names:
             if isinstance(statement, ast.FnDecl):
                 for local in statement.params:
                     self.refuse_reserved(local, "a function argument")
+        self.refuse_identifier_clashes()
+
+    def refuse_identifier_clashes(self) -> None:
+        """Two names that become one identifier in generated code (`a.b` and `a_b`) are P202."""
+        seen: dict[str, str] = {}
+        for name in self.order:
+            key = identifier(name)
+            if key == name and "." not in name and key not in seen:
+                seen[key] = name
+                continue
+            if key in seen and seen[key] != name:
+                first = self.decls[seen[key]]
+                self.sink.error("P202", f"`{name}` and `{seen[key]}` are both `{key}` in generated code",
+                                self.decls[name].name.span, "the same identifier",
+                                ["rename one of them: an instance's names become identifiers with `_` for `.`"],
+                                [("the other one", first.name.span)])
+                continue
+            seen[key] = name
+            if why_reserved(key, self.reserved) is not None and key != name:
+                self.refuse_reserved(ast.Name(key, self.decls[name].name.span), "a model entity")
 
     def known_names(self) -> list[str]:
         return list(self.decls)

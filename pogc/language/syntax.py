@@ -21,8 +21,9 @@ from ..limits import DEFAULT_LIMITS, Limits, hint
 from . import ast, parser_tables
 from .diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
 
-STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "block", "chain", "section")
-KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range", "and", "or", "not"))
+STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "block", "chain", "section",
+                      "import", "subsystem", "port", "end")
+KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range", "and", "or", "not", "as"))
 
 _OPENERS = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 _CLOSERS = {v: k for k, v in _OPENERS.items()}
@@ -243,8 +244,44 @@ class _ToAst(Transformer_NonRecursive):
     def chain_body(self, meta, items):
         left, *middle, right = items
         sections = tuple(middle[0::2])
-        blocks = tuple(self.name_of(t) for t in middle[1::2])
+        blocks = tuple(middle[1::2])
         return left, sections, blocks, right
+
+    def placed(self, meta, items):
+        return self.name_of(items[0])
+
+    def repeated(self, meta, items):
+        return ast.Repeated(self.name_of(items[0]), items[1], self.sp(meta))
+
+    def count_number(self, meta, items):
+        return self.number(meta, items)
+
+    def count_name(self, meta, items):
+        return self.name_of(items[0])
+
+    def repeat_count(self, meta, items):
+        return items[0]
+
+    # composition
+    def import_decl(self, meta, items):
+        path, alias = items
+        return ast.ImportDecl(_string_value(path), self.name_of(alias), self.sp(meta))
+
+    def subsystem_decl(self, meta, items):
+        name, *rest = items
+        doc = rest.pop()
+        params = tuple(p for p in rest if p is not None)
+        return ast.SubsystemDecl(self.name_of(name), params, _doc(doc), self.sp(meta))
+
+    def sub_param(self, meta, items):
+        return (self.name_of(items[0]), items[1])
+
+    def port_decl(self, meta, items):
+        section, kind, doc = items
+        return ast.PortDecl(section, kind, _doc(doc), self.sp(meta))
+
+    def end_decl(self, meta, items):
+        return ast.EndDecl(self.sp(meta))
 
     def left_source(self, meta, items):
         return items[0]

@@ -16,7 +16,7 @@ below the one before.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
 
@@ -24,6 +24,7 @@ import sympy as sp
 
 from ..kinds import DELTA, KindTable
 from ..language.expressions import TIME, is_matrix
+from ..language.names import identifier
 from ..model import Model
 
 # The diagram's own block kinds; every diagram target has a rule for each.
@@ -462,7 +463,8 @@ class _Builder:
             outputs.append((outport, name, 1))
         params = tuple((p.name, p.default, p.doc) for p in model.param_records)
         inputs = tuple((i.name, i.default) for i in model.input_records)
-        return Diagram(model.name, model.file, tuple(self.blocks), tuple(self.lines), params, inputs, tuple(outputs))
+        return _as_identifiers(Diagram(model.name, model.file, tuple(self.blocks), tuple(self.lines), params,
+                                       inputs, tuple(outputs)))
 
 
 ELEMENTS: KindTable[ElementRule] = KindTable("the block diagram", {
@@ -471,6 +473,30 @@ ELEMENTS: KindTable[ElementRule] = KindTable("the block diagram", {
     "connection": ElementRule(),
     "gyrator": ElementRule(),
 }, applies_to=lambda kind: kind.in_chain)
+
+
+def _as_identifiers(diagram: Diagram) -> Diagram:
+    """An instance's dotted names (`cell_1.i`) as the identifiers the diagram languages take (`cell_1_i`):
+    workspace variables, context variables, block names.  A model without instances is returned as it is."""
+    names = [b.name for b in diagram.blocks] + [n for n, _, _ in diagram.params] + [n for n, _ in diagram.inputs]
+    if not any("." in name for name in names):
+        return diagram
+
+    def value(v):
+        if v is None or not isinstance(v, (sp.Basic, sp.MatrixBase)):
+            return v
+        dotted = {s: sp.Symbol(identifier(s.name), **s.assumptions0) for s in v.free_symbols
+                  if isinstance(s, sp.Symbol) and "." in s.name}
+        return v.xreplace(dotted) if dotted else v
+
+    blocks = tuple(replace(b, name=identifier(b.name), value=value(b.value),
+                           args=tuple(value(a) for a in b.args)) for b in diagram.blocks)
+    lines = tuple(replace(line, source=identifier(line.source), target=identifier(line.target))
+                  for line in diagram.lines)
+    params = tuple((identifier(n), value(d), doc) for n, d, doc in diagram.params)
+    inputs = tuple((identifier(n), value(d)) for n, d in diagram.inputs)
+    outputs = tuple((identifier(o), identifier(state), width) for o, state, width in diagram.outputs)
+    return replace(diagram, blocks=blocks, lines=lines, params=params, inputs=inputs, outputs=outputs)
 
 
 def _delta(k: int) -> sp.Symbol:

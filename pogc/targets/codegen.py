@@ -20,6 +20,7 @@ from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 from ..language.expressions import TIME, is_matrix
+from ..language.names import identifier
 from ..language.sparse import Sparse
 from ..model import Model
 from .printers import sum_text
@@ -79,7 +80,8 @@ def _symbol_map(model: Model, language: str) -> dict:
     for k, symbol in enumerate(model.space.inputs):
         mapping[symbol] = sp.Symbol(f"u[{k}]", real=True)
     for k, param in enumerate(model.param_records):
-        mapping[param.symbol] = sp.Symbol(f"p->{param.name}" if language == "c" else f"p[{k}]", real=True)
+        mapping[param.symbol] = sp.Symbol(f"p->{identifier(param.name)}" if language == "c" else f"p[{k}]",
+                                          real=True)
     mapping[TIME] = sp.Symbol("t", real=True)
     nonlinear = model.space.nonlinear
     for store in nonlinear.stores if nonlinear is not None else ():

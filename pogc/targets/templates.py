@@ -10,6 +10,7 @@ from collections.abc import Callable
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
+from ..language.names import identifier
 from ..resources import resource_dir
 
 if TYPE_CHECKING:  # jinja2 is imported when a template is first rendered: `pogc check` needs none
@@ -60,7 +61,7 @@ def environment() -> jinja2.Environment:
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                              autoescape=False)
     env.globals.update(code_lines=_code_lines, results=_results)
-    env.filters.update(pytuple=_pytuple, cstring=_cstring, **FILTERS)
+    env.filters.update(pytuple=_pytuple, cstring=_cstring, ident=identifier, **FILTERS)
     return env
 
 

@@ -1,0 +1,521 @@
+"""Stage 1b, compose: `ast.Module` (with imports, subsystems, instances, `cell * N`) -> a flat `ast.Module`.
+
+A subsystem is a piece of scheme with parameters and two ports (its left and
+right boundary sections).  `block p: pipe(L = 2)` is an instance: composing
+replaces it by the subsystem's statements with every name prefixed `p.` (a
+block named `self` takes the instance's own name), its parameters declared
+as `p.L` (a `param` when its value is a constant of the parameters, so
+`--set p.L=...` reaches it; else a `let`), its inner sections labelled
+`p.LABEL`, and its ports wired to the two sections between which the
+instance is placed in a chain.  `cell * N` places N copies `cell_1` ...
+`cell_N` in series, joined by sections `cell_1|cell_2`, ...  Imports bring
+another file's subsystems under a namespace: `import "lib/pipes.pog" as
+pipes`, `block p: pipes.pipe(...)`.
+
+Every statement keeps its span, so a later error points into the file that
+holds it; the texts of the imported files travel with the result for the
+rendering of errors.  Nothing here evaluates a model's text: names are
+renamed in the syntax tree, and a repetition count is a number or a `dim`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import sympy as sp
+
+from ..limits import DEFAULT_LIMITS, Limits
+from . import ast
+from .diagnostics import DiagnosticSink, PogError, Span
+from .expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS, EvalError, Poisoned, Scope, evaluate, fail
+
+SEARCH_PATH_VARIABLE = "POGC_PATH"
+MAX_DEPTH = 32  # nesting of instances: deeper is a recursive subsystem
+BODY_STATEMENTS = (ast.ParamDecl, ast.LetDecl, ast.FnDecl, ast.BlockDecl, ast.ChainDecl, ast.SectionDecl,
+                   ast.OutputDecl, ast.DimDecl, ast.PortDecl)
+
+
+@dataclass(frozen=True)
+class Subsystem:
+    decl: ast.SubsystemDecl
+    ports: tuple[ast.PortDecl, ...]
+    scope: FileScope  # the file it is declared in: what its instances of other subsystems resolve to
+
+
+@dataclass
+class FileScope:
+    file: str
+    subsystems: dict[str, Subsystem] = field(default_factory=dict)  # local names and `alias.name`
+    aliases: dict[str, ast.ImportDecl] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Composed:
+    module: ast.Module
+    sources: Mapping[str, str]  # every file read, by the name its spans carry
+
+
+Parser = Callable[[str, str], ast.Module]
+
+
+class _Composer:
+    def __init__(self, parser: Parser, search_path: tuple[str, ...], overrides: Mapping[str, object],
+                 limits: Limits):
+        self.parse = parser
+        self.search_path = search_path
+        self.overrides = overrides
+        self.limits = limits
+        self.sink = DiagnosticSink()
+        self.sources: dict[str, str] = {}
+        self.loaded: dict[str, FileScope] = {}  # by resolved path
+        self.loading: list[tuple[str, ast.ImportDecl | None]] = []
+
+    # ---- files and imports ---------------------------------------------------------------
+
+    def file_scope(self, module: ast.Module, library: bool) -> tuple[FileScope, list[ast.Statement]]:
+        scope = FileScope(module.file)
+        top: list[ast.Statement] = []
+        body: list[ast.Statement] | None = None
+        header: ast.SubsystemDecl | None = None
+        for statement in module.statements:
+            if isinstance(statement, ast.SubsystemDecl):
+                if header is not None:
+                    self.sink.error("P209", "a subsystem inside a subsystem", statement.span, "nested",
+                                    ["close the first one with `end`; a subsystem may use another as a block"],
+                                    [("this subsystem is still open", header.span)])
+                    continue
+                header, body = statement, []
+            elif isinstance(statement, ast.EndDecl):
+                if header is None or body is None:
+                    self.sink.error("P209", "`end` without a subsystem", statement.span, "nothing to end")
+                    continue
+                self.define(scope, replace(header, body=tuple(body)))
+                header, body = None, None
+            elif body is not None:
+                if isinstance(statement, BODY_STATEMENTS):
+                    body.append(statement)
+                else:
+                    self.sink.error("P209", f"`{_keyword(statement)}` cannot be inside a subsystem", statement.span,
+                                    "not allowed here", ["a subsystem holds params, lets, fns, blocks, chains, "
+                                                         "sections, outputs and ports; sources come in through "
+                                                         "its ports, inputs through its parameters"])
+            elif isinstance(statement, ast.PortDecl):
+                self.sink.error("P209", "`port` outside a subsystem", statement.span, "no subsystem here",
+                                ["a port is a boundary section of a subsystem: declare it between "
+                                 "`subsystem NAME(...)` and `end`"])
+            elif isinstance(statement, ast.ImportDecl):
+                self.import_file(scope, statement)
+            elif library:
+                self.sink.error("P209", "an imported file holds subsystems and imports only", statement.span,
+                                "not in a library", [f"move this statement into the model that imports "
+                                                     f"`{module.file}`, or into a subsystem"])
+            else:
+                top.append(statement)
+        if header is not None:
+            self.sink.error("P209", f"subsystem `{header.name.id}` has no `end`", header.span, "never closed",
+                            ["close it with a line `end` after its last statement"])
+        return scope, top
+
+    def define(self, scope: FileScope, decl: ast.SubsystemDecl) -> None:
+        name = decl.name
+        if "." in name.id:
+            self.sink.error("P203", f"`{name.id}`: a subsystem's name has no dot", name.span, "dotted name")
+            return
+        if name.id in scope.subsystems:
+            self.sink.error("P202", f"subsystem `{name.id}` is declared twice", name.span, "declared again here",
+                            ["rename one of them"], [("first declared", scope.subsystems[name.id].decl.name.span)])
+            return
+        ports = tuple(s for s in decl.body if isinstance(s, ast.PortDecl))
+        if len(ports) != 2:
+            self.sink.error("P209", f"subsystem `{name.id}` has {len(ports)} port{'s' if len(ports) != 1 else ''}; "
+                                    "it needs two", decl.span, "two ports",
+                            ["declare its left and right boundary sections with `port (a)` and `port (b)`: an "
+                             "instance sits between two sections of a chain, like a block"])
+            return
+        scope.subsystems[name.id] = Subsystem(decl, ports, scope)
+
+    def resolve(self, path: str, importer: str) -> Path | None:
+        candidates = [Path(importer).parent / path] if importer and not importer.startswith("<") else []
+        variable = os.environ.get(SEARCH_PATH_VARIABLE, "")
+        directories = list(self.search_path) + [d for d in variable.split(os.pathsep) if d]
+        candidates += [Path(d) / path for d in directories]
+        if not candidates:
+            candidates = [Path(path)]
+        return next((c for c in candidates if c.is_file()), None)
+
+    def import_file(self, scope: FileScope, decl: ast.ImportDecl) -> None:
+        alias = decl.alias.id
+        if "." in alias:
+            self.sink.error("P203", f"`{alias}`: a namespace has no dot", decl.alias.span, "dotted name")
+            return
+        if alias in scope.aliases:
+            self.sink.error("P202", f"the namespace `{alias}` is imported twice", decl.alias.span,
+                            "imported again here", ["give each import its own name after `as`"],
+                            [("first imported", scope.aliases[alias].alias.span)])
+            return
+        found = self.resolve(decl.path, scope.file)
+        if found is None:
+            where = ", ".join(self.search_path) or "none"
+            self.sink.error("P501", f"cannot import `{decl.path}`: no such file", decl.span, "not found",
+                            [f"the path is relative to `{scope.file}`, then the --path directories ({where}) "
+                             f"and ${SEARCH_PATH_VARIABLE}"])
+            return
+        key = str(found.resolve())
+        open_files = [k for k, _ in self.loading]
+        if key in open_files:
+            start = open_files.index(key)
+            cycle = self.loading[start:]
+            notes = [(f"`{Path(k).name}` is imported here", d.span) for k, d in cycle[1:] if d is not None]
+            self.sink.error("P210", f"import cycle: `{decl.path}` imports, directly or not, the file that imports "
+                                    "it", decl.span, "closes the cycle",
+                            ["move what both files need into a third one that imports neither"], notes)
+            return
+        if key not in self.loaded:
+            try:
+                text = found.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as error:
+                self.sink.error("P501", f"cannot import `{decl.path}`: {error}", decl.span, "unreadable")
+                return
+            display = os.path.relpath(found) if not os.path.isabs(decl.path) else str(found)
+            self.sources[display] = text
+            try:
+                module = self.parse(text, display)
+            except PogError as error:
+                self.sink.items.extend(error.diagnostics)
+                self.sources.update(error.sources)
+                return
+            self.loading.append((key, decl))
+            try:
+                library, _ = self.file_scope(module, library=True)
+            finally:
+                self.loading.pop()
+            self.loaded[key] = library
+        scope.aliases[alias] = decl
+        for name, subsystem in self.loaded[key].subsystems.items():
+            if "." not in name:
+                scope.subsystems[f"{alias}.{name}"] = subsystem
+
+    # ---- instances ------------------------------------------------------------------------
+
+    def expand(self, statements: list[ast.Statement], scope: FileScope, depth: int = 0) -> list[ast.Statement]:
+        """The statements with every repetition unrolled and every instance replaced by its statements."""
+        statements = self.unroll(statements)
+        instances = {s.name.id: s for s in statements
+                     if isinstance(s, ast.BlockDecl) and s.kind.id in scope.subsystems}
+        placements = self.placements(statements, instances)
+        constants = {s.name.id for s in statements if isinstance(s, (ast.ParamDecl, ast.DimDecl))}
+        result: list[ast.Statement] = []
+        for statement in statements:
+            if isinstance(statement, ast.BlockDecl) and statement.name.id in instances:
+                where = placements.get(statement.name.id)
+                if where is None:
+                    continue  # reported by `placements`
+                if depth >= MAX_DEPTH:
+                    self.sink.error("P210", f"instances nested deeper than {MAX_DEPTH}: a subsystem that "
+                                            "contains itself", statement.span, "recursive",
+                                    ["a subsystem cannot be an instance of itself, directly or not"])
+                    continue
+                result.extend(self.instance(statement, scope.subsystems[statement.kind.id], where, depth,
+                                            constants))
+            elif isinstance(statement, ast.ChainDecl):
+                result.extend(self.split(statement, instances))
+            else:
+                result.append(statement)
+        return result
+
+    def placements(self, statements, instances) -> dict[str, tuple[ast.SectionRef, ast.SectionRef]]:
+        found: dict[str, tuple[ast.SectionRef, ast.SectionRef]] = {}
+        spans: dict[str, Span] = {}
+        for chain in (s for s in statements if isinstance(s, ast.ChainDecl)):
+            for k, block in enumerate(chain.blocks):
+                assert isinstance(block, ast.Name)
+                if block.id not in instances:
+                    continue
+                if block.id in found:
+                    self.sink.error("P303", f"instance `{block.id}` is placed twice", block.span, "placed again",
+                                    ["an instance is one piece of the scheme: declare another one"],
+                                    [("first placed", spans[block.id])])
+                    continue
+                found[block.id] = (chain.sections[k], chain.sections[k + 1])
+                spans[block.id] = block.span
+        for name, decl in instances.items():
+            if name not in found:
+                self.sink.error("P303", f"instance `{name}` is never placed in a chain", decl.name.span, "unused",
+                                [f"place it between two sections, as in `chain {{ (1) {name} (2) }}`"])
+        return found
+
+    def split(self, chain: ast.ChainDecl, instances) -> list[ast.ChainDecl]:
+        """A chain cut where instances sit: their ports take those sections instead."""
+        pieces: list[ast.ChainDecl] = []
+        sections: list[ast.SectionRef] = [chain.sections[0]]
+        blocks: list[ast.Name | ast.Repeated] = []
+        left = chain.left
+        for k, block in enumerate(chain.blocks):
+            assert isinstance(block, ast.Name)
+            if block.id in instances:
+                pieces.append(replace(chain, left=left, sections=tuple(sections), blocks=tuple(blocks), right=None))
+                sections, blocks, left = [chain.sections[k + 1]], [], None
+            else:
+                blocks.append(block)
+                sections.append(chain.sections[k + 1])
+        pieces.append(replace(chain, left=left, sections=tuple(sections), blocks=tuple(blocks), right=chain.right))
+        kept = [p for p in pieces if p.blocks or p.left is not None or p.right is not None]
+        return [replace(p, name=chain.name if k == 0 else None) for k, p in enumerate(kept)]
+
+    def unroll(self, statements: list[ast.Statement]) -> list[ast.Statement]:
+        """`cell * N` as N copies of `cell`'s declaration in series."""
+        repeated = {b.name.id: b for s in statements if isinstance(s, ast.ChainDecl)
+                    for b in s.blocks if isinstance(b, ast.Repeated)}
+        if not repeated:
+            return statements
+        decls = {s.name.id: s for s in statements if isinstance(s, ast.BlockDecl)}
+        counts: dict[str, int] = {}
+        for name, use in repeated.items():
+            if name not in decls:
+                self.sink.error("P201", f"unknown block `{name}`", use.name.span, "not declared",
+                                ["declare it with `block` first"])
+                continue
+            count = self.count(use.count, statements)
+            if count is not None:
+                counts[name] = count
+        result: list[ast.Statement] = []
+        for statement in statements:
+            if isinstance(statement, ast.BlockDecl) and statement.name.id in repeated:
+                for k in range(1, counts.get(statement.name.id, 0) + 1):
+                    result.append(replace(statement, name=replace(statement.name, id=f"{statement.name.id}_{k}")))
+            elif isinstance(statement, ast.ChainDecl):
+                result.append(self.unrolled_chain(statement, counts))
+            else:
+                result.append(statement)
+        return result
+
+    def unrolled_chain(self, chain: ast.ChainDecl, counts: dict[str, int]) -> ast.ChainDecl:
+        sections: list[ast.SectionRef] = [chain.sections[0]]
+        blocks: list[ast.Name | ast.Repeated] = []
+        for k, block in enumerate(chain.blocks):
+            if not isinstance(block, ast.Repeated):
+                blocks.append(block)
+                sections.append(chain.sections[k + 1])
+                continue
+            n = counts.get(block.name.id, 0)
+            for copy in range(1, n + 1):
+                name = f"{block.name.id}_{copy}"
+                blocks.append(ast.Name(name, block.name.span))
+                sections.append(chain.sections[k + 1] if copy == n else
+                                 ast.SectionRef(f"{name}|{block.name.id}_{copy + 1}", block.span))
+        return replace(chain, sections=tuple(sections), blocks=tuple(blocks))
+
+    def count(self, node: ast.Expr, statements) -> int | None:
+        """A repetition count: a whole number >= 1 of numbers and dims (which `--set` may change)."""
+        dims = {s.name.id: s for s in statements if isinstance(s, ast.DimDecl)}
+
+        def resolve(name: ast.Name):
+            if name.id not in dims:
+                raise fail("P304", f"a repetition count is a number or a `dim`, and `{name.id}` is neither",
+                           name.span, "not a dim", ["declare `dim N = ...` and repeat `cell * N`"])
+            if name.id in self.overrides:
+                return sp.sympify(self.overrides[name.id])
+            return evaluate(dims[name.id].value, scope)
+        scope = Scope(resolve, lambda: list(dims), limits=self.limits)
+        try:
+            value = evaluate(node, scope)
+        except EvalError as error:
+            self.sink.items.append(error.diagnostic)
+            return None
+        except Poisoned:
+            return None
+        if not getattr(value, "is_Integer", False) or value < 1:
+            self.sink.error("P304", f"a repetition count must be a whole number of at least 1, not `{value}`",
+                            node.span, "not a count")
+            return None
+        if value > self.limits.dimension:
+            self.sink.error("P608", f"the repetition count {value} is more than the limit of "
+                                    f"{self.limits.dimension:_}", node.span, "too many copies",
+                            ["raise it with `--limit dimension=N`"])
+            return None
+        return int(value)
+
+    def instance(self, decl: ast.BlockDecl, subsystem: Subsystem, where, depth: int,
+                 constants: set[str]) -> list[ast.Statement]:
+        """The statements of one instance, renamed into its namespace, its ports wired to `where`."""
+        prefix = decl.name.id
+        header = subsystem.decl
+        signature = {name.id: value for name, value in header.params}
+        given: dict[str, ast.Expr] = {}
+        for argument in decl.args:
+            if argument.keyword is None:
+                self.sink.error("P205", f"the arguments of subsystem `{header.name.id}` are named",
+                                argument.span, "positional",
+                                [f"its parameters are {', '.join(signature) or 'none'}: write `NAME = VALUE`"])
+                continue
+            if argument.keyword.id not in signature:
+                self.sink.error("P206", f"subsystem `{header.name.id}` has no parameter `{argument.keyword.id}`",
+                                argument.keyword.span, "unknown parameter",
+                                [f"its parameters are {', '.join(signature) or 'none'}"],
+                                [("declared here", header.span)])
+                continue
+            given[argument.keyword.id] = argument.value
+        body = [s for s in header.body if not isinstance(s, ast.PortDecl)]
+        local = set(signature) | {_declared(s) for s in body if _declared(s) is not None}
+        for statement in body:
+            declared = _declared(statement)
+            if declared is not None and "." in declared:
+                self.sink.error("P203", f"`{declared}`: names declared in a subsystem have no dot",
+                                statement.span, "dotted name")
+        rename = _Renamer(prefix, local, header.name.id, self.sink)
+        ports = {port.section.label: section for port, section in zip(subsystem.ports, where)}
+        statements: list[ast.Statement] = []
+        constants = set(constants)
+        for name, default in header.params:
+            # an argument is an expression of the outer scope, a default one of the subsystem's
+            value = given[name.id] if name.id in given else rename.expr(default)
+            target = ast.Name(f"{prefix}.{name.id}", name.span)
+            if self.is_constant(value, constants):  # a parameter: `--set p.L=...` reaches it
+                constants.add(target.id)
+                statements.append(ast.ParamDecl(target, None, value, "", f"parameter `{name.id}` of `{prefix}`",
+                                                decl.span))
+            else:
+                statements.append(ast.LetDecl(target, value, f"parameter `{name.id}` of `{prefix}`", decl.span))
+        for statement in body:
+            statements.append(rename.statement(statement, ports))
+        return self.expand(statements, subsystem.scope, depth + 1)
+
+    def is_constant(self, value: ast.Expr, constants: set[str]) -> bool:
+        """A value `check` takes as a parameter's default: numbers, params and dims, built-in functions."""
+        stack = [value]
+        while stack:
+            node = stack.pop()
+            if isinstance(node, ast.Call) and node.function.id not in BUILTIN_FUNCTIONS:
+                return False
+            if isinstance(node, ast.Name) and node.id not in constants and node.id not in BUILTIN_CONSTANTS:
+                return False
+            if isinstance(node, ast.Comprehension):
+                return False
+            stack.extend(ast.operands(node))
+        return True
+
+
+class _Renamer:
+    """A subsystem's statements in an instance's namespace: its own names prefixed, ports mapped."""
+
+    def __init__(self, prefix: str, local: set[str], subsystem: str, sink: DiagnosticSink):
+        self.prefix = prefix
+        self.local = local
+        self.subsystem = subsystem
+        self.sink = sink
+
+    def name(self, name: ast.Name) -> ast.Name:
+        if name.id == "self":
+            return replace(name, id=self.prefix)
+        return replace(name, id=f"{self.prefix}.{name.id}")
+
+    def reference(self, name: ast.Name, bound: frozenset[str]) -> ast.Name:
+        if name.id in bound or name.id in BUILTIN_CONSTANTS or name.id in BUILTIN_FUNCTIONS:
+            return name
+        if name.id in self.local or name.id == "self":
+            return self.name(name)
+        self.sink.error("P201", f"unknown name `{name.id}` in subsystem `{self.subsystem}`", name.span,
+                        "not declared in the subsystem",
+                        ["a subsystem sees its own parameters, blocks, lets and fns only: pass the value in as a "
+                         "parameter"])
+        return name
+
+    def expr(self, node: ast.Expr, bound: frozenset[str] = frozenset()) -> ast.Expr:
+        # iterative over the tree: a hostile subsystem may nest deeply
+        if isinstance(node, ast.Name):
+            return self.reference(node, bound)
+        if isinstance(node, ast.Number):
+            return node
+        if isinstance(node, ast.Unary):
+            return replace(node, operand=self.expr(node.operand, bound))
+        if isinstance(node, ast.Binary):
+            return self.binary(node, bound)
+        if isinstance(node, ast.Call):
+            function = node.function
+            renamed = function if function.id in BUILTIN_FUNCTIONS else self.reference(function, bound)
+            return replace(node, function=renamed, args=tuple(self.expr(a, bound) for a in node.args))
+        if isinstance(node, ast.MatrixLiteral):
+            return replace(node, rows=tuple(tuple(self.expr(e, bound) for e in row) for row in node.rows))
+        if isinstance(node, ast.Comprehension):
+            return replace(node, body=self.expr(node.body, bound | {node.index.id}),
+                           count=self.expr(node.count, bound))
+        raise TypeError(node)
+
+    def binary(self, node: ast.Binary, bound: frozenset[str]) -> ast.Expr:
+        links = [node]
+        while isinstance(links[-1].left, ast.Binary) and ast.continues_chain(links[-1], links[-1].left):
+            links.append(links[-1].left)
+        value = self.expr(links[-1].left, bound)
+        for link in reversed(links):
+            value = replace(link, left=value, right=self.expr(link.right, bound))
+        return value
+
+    def section(self, ref: ast.SectionRef, ports) -> ast.SectionRef:
+        if ref.label in ports:
+            return ports[ref.label]
+        return replace(ref, label=f"{self.prefix}.{ref.label}")
+
+    def statement(self, statement: ast.Statement, ports) -> ast.Statement:
+        if isinstance(statement, (ast.ParamDecl, ast.LetDecl, ast.DimDecl, ast.OutputDecl)):
+            return replace(statement, name=self.name(statement.name), value=self.expr(statement.value))
+        if isinstance(statement, ast.FnDecl):
+            bound = frozenset(p.id for p in statement.params)
+            return replace(statement, name=self.name(statement.name), body=self.expr(statement.body, bound))
+        if isinstance(statement, ast.BlockDecl):
+            args = []
+            for argument in statement.args:
+                # a law's `delta` and an energy's `q` are the block's own, not the subsystem's
+                bound = frozenset({"delta", "q"}) if argument.keyword is not None and \
+                    argument.keyword.id in ("law", "energy") else frozenset()
+                if argument.keyword is not None and argument.keyword.id == "state":
+                    args.append(argument)
+                else:
+                    args.append(replace(argument, value=self.expr(argument.value, bound)))
+            kind = statement.kind  # a kind, or a subsystem resolved in the subsystem's own file
+            return replace(statement, name=self.name(statement.name), kind=kind, args=tuple(args),
+                           dims=self.expr(statement.dims) if statement.dims is not None else None)
+        if isinstance(statement, ast.ChainDecl):
+            blocks = tuple(self.name(b) if isinstance(b, ast.Name) else replace(b, name=self.name(b.name))
+                           for b in statement.blocks)
+            return replace(statement, name=self.name(statement.name) if statement.name else None,
+                           sections=tuple(self.section(s, ports) for s in statement.sections), blocks=blocks)
+        if isinstance(statement, ast.SectionDecl):
+            return replace(statement, section=self.section(statement.section, ports))
+        raise TypeError(statement)
+
+
+def _declared(statement: ast.Statement) -> str | None:
+    if isinstance(statement, (ast.ParamDecl, ast.LetDecl, ast.DimDecl, ast.OutputDecl, ast.FnDecl,
+                              ast.BlockDecl)):
+        return statement.name.id
+    return None
+
+
+def _keyword(statement: ast.Statement) -> str:
+    return {ast.ModelDecl: "model", ast.InputDecl: "input", ast.ImportDecl: "import",
+            ast.SubsystemDecl: "subsystem"}.get(type(statement), type(statement).__name__)
+
+
+def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (),
+            overrides: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS) -> Composed:
+    """The module with its imports, subsystems, instances and repetitions expanded into plain statements."""
+    if not any(isinstance(s, (ast.ImportDecl, ast.SubsystemDecl, ast.PortDecl, ast.EndDecl)) for s in
+               module.statements) and not any(isinstance(b, ast.Repeated) for s in module.statements
+                                              if isinstance(s, ast.ChainDecl) for b in s.blocks):
+        return Composed(module, {})  # nothing to compose: the same module, untouched
+    composer = _Composer(parser, search_path, overrides or {}, limits)
+    composer.loading.append((str(Path(module.file).resolve()), None))
+    scope, top = composer.file_scope(module, library=False)
+    for statement in top:
+        name = _declared(statement) if not isinstance(statement, ast.InputDecl) else statement.name.id
+        if name is not None and "." in name:
+            composer.sink.error("P203", f"`{name}`: a dotted name belongs to an instance; declare plain names",
+                                statement.span, "dotted name")
+    statements = composer.expand(top, scope) if not composer.sink.items else top
+    if composer.sink.items:
+        raise PogError(composer.sink.items, composer.sources)
+    return Composed(replace(module, statements=tuple(statements)), composer.sources)
+
