@@ -78,6 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     common = _Parser(add_help=False)
     common.add_argument("--error-format", choices=("full", "short", "json"), default="full",
                         help="how errors are printed: full (with source), short (file:line:col), json")
+    common.add_argument("--path", action="append", metavar="DIR", default=[],
+                        help="a directory where `import` looks for files after the importing file's own "
+                             "(repeatable; then $POGC_PATH)")
     common.add_argument("--limit", action="append", metavar="NAME=N",
                         help="raise a bound on the work a model may ask for (repeatable); the limits are "
                              + ", ".join(f"{name} (default {getattr(DEFAULT_LIMITS, field):_})"
@@ -395,10 +398,14 @@ def _limits(args) -> Limits:
 _SOURCES: dict[str, str] = {}
 
 
+# The --path directories of this run, where `import` looks.
+_SEARCH_PATH: list[str] = []
+
+
 def _compile(path: str, settings, limits: Limits = DEFAULT_LIMITS):
     text = pipeline.read_source(path, limits)
     _SOURCES[path] = text
-    return pipeline.compile_source(text, path, settings, limits)
+    return pipeline.compile_source(text, path, settings, limits, tuple(_SEARCH_PATH))
 
 
 def _count(number: int, noun: str) -> str:
@@ -430,6 +437,7 @@ def run_derive(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    _SEARCH_PATH[:] = args.path
     try:
         return {"check": run_check, "derive": run_derive, "gen": run_gen, "simulate": run_simulate,
                 "report": run_report, "scheme": run_scheme, "diagram": run_scheme}[args.command](args)

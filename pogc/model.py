@@ -136,8 +136,10 @@ class Model:
 
     @property
     def matrix_lets(self) -> tuple[tuple[str, sp.MatrixBase], ...]:
-        """The named vectors and matrices, which LaTeX and drawings print by name."""
-        return tuple((name, value) for name, value in self.checked.lets if isinstance(value, sp.MatrixBase))
+        """The named vectors and matrices, which LaTeX and drawings print by name (not an instance's
+        parameters, `p.K`: they stand for the caller's own values)."""
+        return tuple((name, value) for name, value in self.checked.lets
+                     if isinstance(value, sp.MatrixBase) and "." not in name)
 
     @cached_property
     def input_defaults(self) -> Mapping[sp.Symbol, sp.Expr]:

@@ -207,21 +207,31 @@ class _Composer:
                      if isinstance(s, ast.BlockDecl) and s.kind.id in scope.subsystems}
         placements = self.placements(statements, instances)
         constants = {s.name.id for s in statements if isinstance(s, (ast.ParamDecl, ast.DimDecl))}
-        result: list[ast.Statement] = []
+        expansions: dict[str, list[ast.Statement]] = {}
         for statement in statements:
-            if isinstance(statement, ast.BlockDecl) and statement.name.id in instances:
-                where = placements.get(statement.name.id)
-                if where is None:
-                    continue  # reported by `placements`
+            if isinstance(statement, ast.BlockDecl) and statement.name.id in placements:
                 if depth >= MAX_DEPTH:
                     self.sink.error("P210", f"instances nested deeper than {MAX_DEPTH}: a subsystem that "
                                             "contains itself", statement.span, "recursive",
                                     ["a subsystem cannot be an instance of itself, directly or not"])
                     continue
-                result.extend(self.instance(statement, scope.subsystems[statement.kind.id], where, depth,
-                                            constants))
+                expansions[statement.name.id] = self.instance(
+                    statement, scope.subsystems[statement.kind.id], placements[statement.name.id], depth, constants)
+        spines = {name: _spine(body, placements[name]) for name, body in expansions.items()}
+        # an instance's other chains (parallel branches) follow the chain it sits in, for the layout
+        branches = {name: [s for s in body if isinstance(s, ast.ChainDecl) and s is not spines[name]]
+                    for name, body in expansions.items()}
+        result: list[ast.Statement] = []
+        for statement in statements:
+            if isinstance(statement, ast.BlockDecl) and statement.name.id in instances:
+                result.extend(s for s in expansions.get(statement.name.id, ())
+                              if not isinstance(s, ast.ChainDecl))
             elif isinstance(statement, ast.ChainDecl):
-                result.extend(self.split(statement, instances))
+                pieces = self.split(statement, instances, spines)
+                result.extend(pieces)
+                for block in statement.blocks:
+                    if isinstance(block, ast.Name):
+                        result.extend(branches.get(block.id, ()))
             else:
                 result.append(statement)
         return result
@@ -247,15 +257,21 @@ class _Composer:
                                 [f"place it between two sections, as in `chain {{ (1) {name} (2) }}`"])
         return found
 
-    def split(self, chain: ast.ChainDecl, instances) -> list[ast.ChainDecl]:
-        """A chain cut where instances sit: their ports take those sections instead."""
+    def split(self, chain: ast.ChainDecl, instances, spines) -> list[ast.ChainDecl]:
+        """A chain with its instances in place: an instance with a spine (one inner chain from its left port to
+        its right one) is spliced in, any other cuts the chain, its ports taking those sections."""
         pieces: list[ast.ChainDecl] = []
         sections: list[ast.SectionRef] = [chain.sections[0]]
         blocks: list[ast.Name | ast.Repeated] = []
         left = chain.left
         for k, block in enumerate(chain.blocks):
             assert isinstance(block, ast.Name)
-            if block.id in instances:
+            spine = spines.get(block.id)
+            if spine is not None:
+                blocks.extend(spine.blocks)
+                sections.extend(spine.sections[1:-1])
+                sections.append(chain.sections[k + 1])
+            elif block.id in instances:
                 pieces.append(replace(chain, left=left, sections=tuple(sections), blocks=tuple(blocks), right=None))
                 sections, blocks, left = [chain.sections[k + 1]], [], None
             else:
@@ -345,11 +361,15 @@ class _Composer:
         header = subsystem.decl
         signature = {name.id: value for name, value in header.params}
         given: dict[str, ast.Expr] = {}
+        init: ast.Argument | None = None
         for argument in decl.args:
             if argument.keyword is None:
                 self.sink.error("P205", f"the arguments of subsystem `{header.name.id}` are named",
                                 argument.span, "positional",
                                 [f"its parameters are {', '.join(signature) or 'none'}: write `NAME = VALUE`"])
+                continue
+            if argument.keyword.id == "init" and "init" not in signature:
+                init = argument  # the initial state of the subsystem's own block, `self`
                 continue
             if argument.keyword.id not in signature:
                 self.sink.error("P206", f"subsystem `{header.name.id}` has no parameter `{argument.keyword.id}`",
@@ -370,18 +390,45 @@ class _Composer:
         statements: list[ast.Statement] = []
         constants = set(constants)
         for name, default in header.params:
-            # an argument is an expression of the outer scope, a default one of the subsystem's
-            value = given[name.id] if name.id in given else rename.expr(default)
             target = ast.Name(f"{prefix}.{name.id}", name.span)
-            if self.is_constant(value, constants):  # a parameter: `--set p.L=...` reaches it
+            if name.id in given:
+                # the value given, an expression of the outer scope, stands for the parameter (a `let`): the
+                # derivation shows the caller's symbols, and `--set` reaches the caller's parameters
+                statements.append(ast.LetDecl(target, given[name.id], f"parameter `{name.id}` of `{prefix}`",
+                                              given[name.id].span))
+                continue
+            value = rename.expr(default)
+            if self.is_constant(value, constants):  # its own parameter: `--set p.L=...` reaches it
                 constants.add(target.id)
                 statements.append(ast.ParamDecl(target, None, value, "", f"parameter `{name.id}` of `{prefix}`",
                                                 decl.span))
             else:
                 statements.append(ast.LetDecl(target, value, f"parameter `{name.id}` of `{prefix}`", decl.span))
+        own = [s for s in body if isinstance(s, ast.BlockDecl) and s.name.id == "self"]
+        if init is not None and not own:
+            self.sink.error("P206", f"`init` sets the state of a subsystem's own block, and `{header.name.id}` has "
+                                    "none", init.span, "no block `self`",
+                            ["name the block the instance stands for `self`, or give the initial state as a "
+                             "parameter of the subsystem"], [("declared here", header.span)])
         for statement in body:
-            statements.append(rename.statement(statement, ports))
+            renamed = rename.statement(statement, ports)
+            if isinstance(renamed, ast.BlockDecl):
+                renamed = self.as_part_of(renamed, decl)
+                if init is not None and renamed.name.id == prefix:
+                    renamed = replace(renamed, args=tuple(a for a in renamed.args if a.keyword is None
+                                                          or a.keyword.id != "init") + (init,))
+            statements.append(renamed)
         return self.expand(statements, subsystem.scope, depth + 1)
+
+    @staticmethod
+    def as_part_of(block: ast.BlockDecl, instance: ast.BlockDecl) -> ast.BlockDecl:
+        """An instance `p[n]` makes its blocks vectors of n; its own block (`self`) takes its unit and doc."""
+        if instance.dims is not None and block.dims is None:
+            block = replace(block, dims=instance.dims)
+        if block.name.id == instance.name.id:
+            block = replace(block, unit=instance.unit or block.unit, doc=instance.doc or block.doc,
+                            name=replace(block.name, span=instance.name.span))
+        return block
 
     def is_constant(self, value: ast.Expr, constants: set[str]) -> bool:
         """A value `check` takes as a parameter's default: numbers, params and dims, built-in functions."""
@@ -485,6 +532,17 @@ class _Renamer:
         if isinstance(statement, ast.SectionDecl):
             return replace(statement, section=self.section(statement.section, ports))
         raise TypeError(statement)
+
+
+def _spine(body: list[ast.Statement], where) -> ast.ChainDecl | None:
+    """The instance's chain from its left port to its right one, with no sources: spliced into the outer chain."""
+    left, right = where
+    for statement in body:
+        if (isinstance(statement, ast.ChainDecl) and statement.left is None and statement.right is None
+                and statement.sections[0].label == left.label and statement.sections[-1].label == right.label
+                and statement.name is None):
+            return statement
+    return None
 
 
 def _declared(statement: ast.Statement) -> str | None:
