@@ -106,3 +106,27 @@ def test_a_secondary_location_is_drawn_in_the_snippet_with_its_label():
         "3 | param x = 2",
         "  |       ^ declared again here",
         "  |"]
+
+
+IMPORTS = INVALID / "imports"
+
+
+def _marks(directory: Path) -> set[tuple[str, int, str]]:
+    return {(path.name, line, code) for path in directory.glob("*.pog")
+            for line, code in expected_errors(path.read_text())}
+
+
+@pytest.mark.parametrize("case", sorted(p for p in IMPORTS.iterdir() if p.is_dir()), ids=lambda p: p.name)
+def test_import_errors_are_marked_in_every_file_they_involve(case):
+    """Each case is a directory: `model.pog` and what it imports; the marks are in every file an error
+    points at, its own place and its secondary labels (the other file of a cycle, of a port mismatch)."""
+    with pytest.raises(PogError) as raised:
+        pogc.load(case / "model.pog")
+    found = set()
+    for diagnostic in raised.value.diagnostics:
+        found.add((Path(diagnostic.span.file).name, diagnostic.span.line, diagnostic.code))
+        found |= {(Path(span.file).name, span.line, diagnostic.code) for _, span in diagnostic.notes}
+    assert found == _marks(case)
+    rendered = raised.value.render()
+    for file in {Path(d.span.file) for d in raised.value.diagnostics}:
+        assert f"--> {file}" in rendered or f"::: {file}" in rendered  # each file's lines are shown

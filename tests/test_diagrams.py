@@ -10,13 +10,14 @@ from support.blocks import BlockSystem
 from support.mdl import blocks_and_lines, parse_mdl, system_of, to_block_system
 
 import pogc
+from pogc.language.names import identifier
 from pogc.simulation import simulate_python
 from pogc.targets import render
 from pogc.targets.block_diagram import build_diagram
 
 CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), ("engine", 0.02),
          ("tank_orifice", 20.0), ("duffing", 5.0), ("friction_drive", 0.5), ("pendulum", 3.0),
-         ("orifice_eq6", 0.05)]
+         ("orifice_eq6", 0.05), ("ladder", 2e-3)]
 
 
 def reference(model, t_end):
@@ -47,7 +48,7 @@ def compare(model, t_end, integrator_states, times):
         names = model.checked.block(block.name)
         columns = [s.name for s in names.symbols]
         wanted = np.column_stack([expected.column(c) for c in columns])
-        got = integrator_states[block.name].reshape(len(times), -1)
+        got = integrator_states[identifier(block.name)].reshape(len(times), -1)  # the diagram's own name
         assert np.max(np.abs(got - wanted) / moved(wanted)) < 1e-6, block.name
         checked += 1
     assert checked == len(model.space.blocks)
@@ -149,7 +150,8 @@ def test_engine_scheme_has_the_mechanical_branch_below_the_cylinders():
 
 XCOS_CASES = {"rlc": (0.05, 1e-5), "dc_motor": (0.05, 1e-5), "drivetrain": (0.2, 1e-5), "msd": (2.0, 1e-4),
               "engine": (0.02, 1e-5), "tank_orifice": (2.0, 1e-3), "duffing": (1.0, 1e-3),
-              "friction_drive": (0.5, 1e-4), "pendulum": (1.0, 1e-3), "orifice_eq6": (0.05, 1e-5)}
+              "friction_drive": (0.5, 1e-4), "pendulum": (1.0, 1e-3), "orifice_eq6": (0.05, 1e-5),
+              "ladder": (0.02, 1e-6)}
 # Scilab's own error, as a share of the range moved: 1e-6 everywhere but on the tank, whose Torricelli law
 # (`abs(u1)^(0.5)*sign(u1)` in an EXPRESSION block) Scilab integrates with a rate 1.75e-6 too high at any
 # horizon and either tolerance (1e-10 in the diagram, checked); pogc's simulators agree with the analytic
@@ -182,7 +184,8 @@ def xcos_runs(tmp_path_factory):
         script.append(f"scs_m.props.tf = {t_end!r};")
         script.append("Info = scicos_simulate(scs_m, list(), 'nw');")
         for block in model.space.blocks:
-            script.append(f'csvWrite([x_{block.name}.time, x_{block.name}.values], '
+            variable = f"x_{identifier(block.name)}"  # an instance's `cell_1.i` is Scilab's `x_cell_1_i`
+            script.append(f'csvWrite([{variable}.time, {variable}.values], '
                           f'"{directory / f"{stem}__{block.name}.csv"}");')
         script.append(f'mprintf("POGC-DONE {stem}\\n");')
     script.append("exit;")

@@ -15,7 +15,7 @@ SNIPPETS = ["(", ")", "[", "]", "{", "}", "->", "<-", "'", ":", "=", ",", "#", '
 
 def compile_or_positioned_error(text: str) -> None:
     try:
-        pogc.compile_source(text, "fuzz.pog")
+        pogc.compile_source(text, "fuzz.pog", search_path=(str(MODELS),))  # the engine imports models/lib
     except pogc.PogError as error:
         assert error.diagnostics
         for diagnostic in error.diagnostics:

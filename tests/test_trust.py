@@ -28,9 +28,9 @@ chain { V -> (1) i (2) <- 0 }
 
 def codes(text: str, **overrides) -> list[str]:
     with pytest.raises(pogc.PogError) as caught:
-        pogc.compile_source(text, "t.pog", overrides)
-    for d in caught.value.diagnostics:
-        assert d.span is not None and d.span.file == "t.pog", d
+        pogc.compile_source(text, "t.pog", overrides, search_path=(str(ROOT / "models"),))  # models/lib
+    for d in caught.value.diagnostics:  # in the model, or in the library block it passed a value to
+        assert d.span is not None and (d.span.file == "t.pog" or d.span.file.startswith("models/lib/")), d
     return [d.code for d in caught.value.diagnostics]
 
 
@@ -345,7 +345,8 @@ def test_fuzz_33172_an_energy_coefficient_that_is_zero_at_t_0_is_refused():
 
 
 @pytest.mark.parametrize("path, old, new", [
-    ("models/engine.pog", "dynamic(L_2, R_m", "dynamic(theta, R_m"),  # seed 46627: L is a kinematic state
+    # seed 46627: L is a kinematic state
+    ("models/engine.pog", "fluid.pipe(L = L_2, R = R_m", "fluid.pipe(L = theta, R = R_m"),
     ("models/dc_motor.pog", "dynamic(J, b", "dynamic(i, b"),  # seed 87303: L is another block's state
     ("models/rlc.pog", "dynamic(C, state", "dynamic(i, state"),  # seed 87392
 ], ids=["46627", "87303", "87392"])

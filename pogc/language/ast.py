@@ -225,7 +225,7 @@ class ImportDecl:
 @dataclass(frozen=True)
 class SubsystemDecl:
     name: Name
-    params: tuple[tuple[Name, Expr], ...]  # each with its default
+    params: tuple[tuple[Name, Expr, Name | None], ...]  # each with its default and its sign (`positive`)
     doc: str
     span: Span
     body: tuple[Statement, ...] = ()  # the statements up to its `end` (grouped by `compose`)
@@ -274,7 +274,7 @@ def expressions_of(statement: Statement) -> tuple[Expr, ...]:
     if isinstance(statement, BlockDecl):
         return tuple(e for e in (statement.dims,) if e is not None) + tuple(a.value for a in statement.args)
     if isinstance(statement, SubsystemDecl):
-        return tuple(value for _, value in statement.params)
+        return tuple(value for _, value, _ in statement.params)
     if isinstance(statement, ChainDecl):
         return tuple(b.count for b in statement.blocks if isinstance(b, Repeated))
     return ()

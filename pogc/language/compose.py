@@ -169,8 +169,8 @@ class _Composer:
             start = open_files.index(key)
             cycle = self.loading[start:]
             notes = [(f"`{Path(k).name}` is imported here", d.span) for k, d in cycle[1:] if d is not None]
-            self.sink.error("P210", f"import cycle: `{decl.path}` imports, directly or not, the file that imports "
-                                    "it", decl.span, "closes the cycle",
+            names = " → ".join([Path(k).name for k, _ in cycle] + [Path(key).name])
+            self.sink.error("P210", f"import cycle: {names}", decl.span, "closes the cycle",
                             ["move what both files need into a third one that imports neither"], notes)
             return
         if key not in self.loaded:
@@ -359,7 +359,7 @@ class _Composer:
         """The statements of one instance, renamed into its namespace, its ports wired to `where`."""
         prefix = decl.name.id
         header = subsystem.decl
-        signature = {name.id: value for name, value in header.params}
+        signature = {name.id: value for name, value, _ in header.params}
         given: dict[str, ast.Expr] = {}
         init: ast.Argument | None = None
         for argument in decl.args:
@@ -389,7 +389,7 @@ class _Composer:
         ports = {port.section.label: section for port, section in zip(subsystem.ports, where)}
         statements: list[ast.Statement] = []
         constants = set(constants)
-        for name, default in header.params:
+        for name, default, sign in header.params:
             target = ast.Name(f"{prefix}.{name.id}", name.span)
             if name.id in given:
                 # the value given, an expression of the outer scope, stands for the parameter (a `let`): the
@@ -400,7 +400,7 @@ class _Composer:
             value = rename.expr(default)
             if self.is_constant(value, constants):  # its own parameter: `--set p.L=...` reaches it
                 constants.add(target.id)
-                statements.append(ast.ParamDecl(target, None, value, "", f"parameter `{name.id}` of `{prefix}`",
+                statements.append(ast.ParamDecl(target, sign, value, "", f"parameter `{name.id}` of `{prefix}`",
                                                 decl.span))
             else:
                 statements.append(ast.LetDecl(target, value, f"parameter `{name.id}` of `{prefix}`", decl.span))

@@ -274,7 +274,8 @@ class _ToAst(Transformer_NonRecursive):
         return ast.SubsystemDecl(self.name_of(name), params, _doc(doc), self.sp(meta))
 
     def sub_param(self, meta, items):
-        return (self.name_of(items[0]), items[1])
+        name, attribute, value = items
+        return (self.name_of(name), value, attribute)
 
     def port_decl(self, meta, items):
         section, kind, doc = items

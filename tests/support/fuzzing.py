@@ -27,6 +27,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 FILE = "fuzz.pog"
+LIBRARY_ROOT = str(ROOT / "models")  # where the models' imports (`lib/...`) are found
 
 NAMES = ("R", "C", "L", "x", "i", "v", "n", "k", "V", "P_a", "theta", "phi", "K_n", "w", "tau", "a", "b")
 KINDS = ("dynamic", "static", "connection", "gyrator", "kinematic")
@@ -200,7 +201,7 @@ def run_case(text: str, generate: bool = True, simulate: tuple[str, ...] = ()) -
 
     start = time.monotonic()
     try:
-        model = pogc.compile_source(text, FILE)
+        model = pogc.compile_source(text, FILE, search_path=(LIBRARY_ROOT,))  # the engine imports models/lib
         if generate:
             pogc.generate(model, ["all"])
             pogc.analyse(model)
