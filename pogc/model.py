@@ -34,6 +34,7 @@ class Model:
     checked: CheckedModel
     graph: Graph
     space: StateSpace
+    instances: tuple[tuple[str, str], ...] = ()  # (instance, subsystem) of a composed model, outermost first
 
     # names, in the order of x and u
     @cached_property

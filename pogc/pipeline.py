@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from .kinds import UnsupportedKind
 from .language.check import check, require_state
 from .language.checked import Block
-from .language.compose import compose
+from .language.compose import check_port_kinds, compose
 from .language.derive import derive
 from .language.diagnostics import Diagnostic, PogError
 from .language.lower import lower
@@ -51,12 +51,13 @@ def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, ob
         checked = check(module, overrides, reserved_names(), limits)
         require_state(module, checked)
         graph = lower(checked)
+        check_port_kinds(composed, lambda label: graph.section(label).kind)
         space = derive(graph)
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, **sources}, error.omitted) from None
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks
         raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
-    return Model(checked.name, checked.doc, file, checked, graph, space)
+    return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances)
 
 
 def read_source(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> str:

@@ -215,3 +215,20 @@ def test_the_library_drawings_are_current():
     result = subprocess.run([sys.executable, str(ROOT / "docs" / "library" / "draw.py"), "--check"],
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_the_report_books_each_instance_and_each_subsystem():
+    from pogc.report import analyse, with_simulation
+
+    model = pogc.load(MODELS / "ladder.pog", N=3)
+    report = analyse(model)
+    assert [g.name for g in report.instances] == ["cell_1", "cell_2", "cell_3"]  # one-block ones are their block
+    (lc,) = report.subsystems
+    assert lc.name == "lc" and lc.instances == ("cell_1", "cell_2", "cell_3")
+    assert sp.expand(lc.stored - sum(g.stored for g in report.instances)) == 0
+    assert sp.expand(lc.stored - sp.Add(*[s.expression for s in report.stored if s.block.startswith("cell_")])) == 0
+    simulated = with_simulation(report, "python", 5e-3, 1e-6, "gradient", {})
+    from pogc.report.view import view
+    rows = view(simulated, "text")["groups"]
+    assert [r["name"] for r in rows] == ["cell_1", "cell_2", "cell_3", "lc"] and all(r["final"] for r in rows)
+    assert not analyse(pogc.load(MODELS / "engine.pog")).instances  # the engine's elements are single blocks

@@ -53,9 +53,21 @@ class FileScope:
 
 
 @dataclass(frozen=True)
+class PortKind:
+    """A port's declared kind, to check against the section it was wired to once kinds are known."""
+
+    section: str  # the outer section's label
+    kind: str  # across or through: the kind of the section's upper-line signal
+    port: ast.PortDecl
+    instance: ast.BlockDecl
+
+
+@dataclass(frozen=True)
 class Composed:
     module: ast.Module
     sources: Mapping[str, str]  # every file read, by the name its spans carry
+    port_kinds: tuple[PortKind, ...] = ()
+    instances: tuple[tuple[str, str], ...] = ()  # (instance, subsystem), outermost first
 
 
 Parser = Callable[[str, str], ast.Module]
@@ -72,6 +84,8 @@ class _Composer:
         self.sources: dict[str, str] = {}
         self.loaded: dict[str, FileScope] = {}  # by resolved path
         self.loading: list[tuple[str, ast.ImportDecl | None]] = []
+        self.port_kinds: list[PortKind] = []
+        self.instances: list[tuple[str, str]] = []
 
     # ---- files and imports ---------------------------------------------------------------
 
@@ -129,6 +143,10 @@ class _Composer:
                             ["rename one of them"], [("first declared", scope.subsystems[name.id].decl.name.span)])
             return
         ports = tuple(s for s in decl.body if isinstance(s, ast.PortDecl))
+        for port in ports:
+            if port.kind is not None and port.kind.id not in ("across", "through"):
+                self.sink.error("P206", f"a port is `across` or `through`, not `{port.kind.id}`", port.kind.span,
+                                "not a kind", ["the kind of the signal on the section's upper line"])
         if len(ports) != 2:
             self.sink.error("P209", f"subsystem `{name.id}` has {len(ports)} port{'s' if len(ports) != 1 else ''}; "
                                     "it needs two", decl.span, "two ports",
@@ -359,6 +377,7 @@ class _Composer:
         """The statements of one instance, renamed into its namespace, its ports wired to `where`."""
         prefix = decl.name.id
         header = subsystem.decl
+        self.instances.append((prefix, decl.kind.id))
         signature = {name.id: value for name, value, _ in header.params}
         given: dict[str, ast.Expr] = {}
         init: ast.Argument | None = None
@@ -387,6 +406,9 @@ class _Composer:
                                 statement.span, "dotted name")
         rename = _Renamer(prefix, local, header.name.id, self.sink)
         ports = {port.section.label: section for port, section in zip(subsystem.ports, where)}
+        for port, section in zip(subsystem.ports, where):
+            if port.kind is not None and port.kind.id in ("across", "through"):
+                self.port_kinds.append(PortKind(section.label, port.kind.id, port, decl))
         statements: list[ast.Statement] = []
         constants = set(constants)
         for name, default, sign in header.params:
@@ -575,5 +597,21 @@ def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (
     statements = composer.expand(top, scope) if not composer.sink.items else top
     if composer.sink.items:
         raise PogError(composer.sink.items, composer.sources)
-    return Composed(replace(module, statements=tuple(statements)), composer.sources)
+    return Composed(replace(module, statements=tuple(statements)), composer.sources, tuple(composer.port_kinds),
+                    tuple(composer.instances))
+
+
+def check_port_kinds(composed: Composed, section_kind: Callable[[str], str | None]) -> None:
+    """A port declared across or through, wired to a section that carries the other kind: P309 (both files)."""
+    sink = DiagnosticSink()
+    for port in composed.port_kinds:
+        found = section_kind(port.section)
+        if found is not None and found != port.kind:
+            sink.error("P309", f"port ({port.port.section.label}) of `{port.instance.kind.id}` takes an {port.kind} "
+                               f"variable, but instance `{port.instance.name.id}` is wired to section "
+                               f"({port.section}), which carries a {found} one", port.instance.span,
+                       "the other kind here", ["turn one kind into the other with a block between them (an "
+                                               "elaboration block or a gyrator), or use another subsystem"],
+                       [(f"declared {port.kind}", port.port.span)])
+    sink.raise_if_any()
 

@@ -122,6 +122,20 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Group:
+    """The books of one instance of a subsystem (its blocks, nested instances included), or of all the
+    instances of one subsystem."""
+
+    name: str  # the instance, or the subsystem
+    subsystem: str
+    instances: tuple[str, ...]
+    stores: tuple[str, ...]  # its blocks in `Report.stored`
+    dissipators: tuple[str, ...]  # its elements in `Report.dissipations`
+    stored: sp.Expr
+    dissipated: sp.Expr
+
+
+@dataclass(frozen=True)
 class Report:
     model: Model
     stored: tuple[StoredEnergy, ...]
@@ -134,6 +148,8 @@ class Report:
     modal: Modal
     sections: tuple[SectionPower, ...]
     simulation: Simulation | None = None
+    instances: tuple[Group, ...] = ()  # a composed model's books per instance
+    subsystems: tuple[Group, ...] = ()  # and per subsystem
 
 
 # ---- structure --------------------------------------------------------------------
@@ -579,8 +595,37 @@ def analyse(model: Model) -> Report:
     skew = sp.Add(*[value * x[i] * x[j] for i, j, value in model.sparse("A_w").nonzeros])
     passivity = _nonlinear_passivity(model, dissipations) if model.is_nonlinear_model else _passivity(
         model, dissipations, covers)
-    return Report(model, _stored(model), dissipations, covers, _redistribution(model), identical(model, skew, 0),
-                  _sources(model), passivity, _modal(model), _sections(model))
+    stored = _stored(model)
+    instances, subsystems = _groups(model, stored, dissipations)
+    return Report(model, stored, dissipations, covers, _redistribution(model), identical(model, skew, 0),
+                  _sources(model), passivity, _modal(model), _sections(model), None, instances, subsystems)
+
+
+def _groups(model: Model, stored, dissipations) -> tuple[tuple[Group, ...], tuple[Group, ...]]:
+    """The books of each instance (a block belongs to every instance its name is inside: `a.b.c` to `a.b`
+    and to `a`; `self` blocks carry the instance's own name) and of each subsystem."""
+    def members(instance: str, names):
+        return tuple(n for n in names if n == instance or n.startswith(instance + "."))
+    store_names, element_names = [s.block for s in stored], [d.element for d in dissipations]
+    energy = {s.block: s.expression for s in stored}
+    power = {d.element: d.expression for d in dissipations}
+    instances = []
+    for name, subsystem in model.instances:
+        stores, dissipators = members(name, store_names), members(name, element_names)
+        if len(set(stores) | set(dissipators)) < 2 and not any(n != name for n in stores + dissipators):
+            continue  # a one-block instance is its block (`self`): the element tables already book it
+        instances.append(Group(name, subsystem, (name,), stores, dissipators,
+                               sp.Add(*[energy[n] for n in stores]), sp.Add(*[power[n] for n in dissipators])))
+    subsystems = []
+    for subsystem in dict.fromkeys(g.subsystem for g in instances):
+        # the outermost instances of it only: a nested one is inside another and counted there
+        chosen = [g for g in instances if g.subsystem == subsystem]
+        outer = [g for g in chosen if not any(g.name.startswith(o.name + ".") for o in chosen if o is not g)]
+        stores = tuple(n for g in outer for n in g.stores)
+        dissipators = tuple(n for g in outer for n in g.dissipators)
+        subsystems.append(Group(subsystem, subsystem, tuple(g.name for g in outer), stores, dissipators,
+                                sp.Add(*[energy[n] for n in stores]), sp.Add(*[power[n] for n in dissipators])))
+    return tuple(instances), tuple(subsystems)
 
 
 # ---- identities, decided at random points -------------------------------------------------

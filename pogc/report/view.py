@@ -200,6 +200,11 @@ def view(report: Report, style: str) -> dict[str, Any]:
         "rk4_step": _number(report.modal.rk4_step, "s"),
         "sections": [dict(label=f"({s.label})", doc=s.doc, upper=", ".join(e(v) for v in s.upper),
                           lower=", ".join(e(v) for v in s.lower), power=e(s.expression)) for s in report.sections],
+        "groups": [dict(name=g.name, subsystem=g.subsystem, kind=kind, count=len(g.instances),
+                        stored=e(g.stored), dissipated=e(g.dissipated), stores=", ".join(g.stores) or "—",
+                        dissipators=", ".join(g.dissipators) or "—", final="")
+                   for kind, groups in (("instance", report.instances), ("subsystem", report.subsystems))
+                   for g in groups],
         "simulation": None,
         "units": units,
         "where": [dict(name=_expr(symbol, style), value=_expr(base, style)) for base, symbol in named.items()],
@@ -231,6 +236,11 @@ def view(report: Report, style: str) -> dict[str, Any]:
             supplied=[dict(name=n, energy=_number(float(v[-1]))) for n, v in simulation.supplied],
             plots=report_figures(report) if style == "html" else [],
         )
+        stored_end = {n: float(v[-1]) for n, v in simulation.stored}
+        dissipated_end = {n: float(v[-1]) for n, v in simulation.dissipated}
+        for row, group in zip(data["groups"], report.instances + report.subsystems):
+            row["final"] = (f"stored {_number(sum(stored_end[n] for n in group.stores))}, dissipated "
+                            f"{_number(sum(dissipated_end[n] for n in group.dissipators))}")
     return data
 
 
