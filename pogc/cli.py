@@ -418,6 +418,12 @@ def run_check(args) -> int:
     status = 0
     for path in args.files:
         try:
+            text = pipeline.read_source(path, limits)
+            if pipeline.is_library(text, path, limits):
+                _SOURCES[path] = text
+                count = pipeline.check_library(text, path, limits, tuple(_SEARCH_PATH))
+                print(f"ok: {path}: a library of {_count(count, 'subsystem')}, each instantiated with its defaults")
+                continue
             model = _compile(path, settings, limits)
         except PogError as error:
             _report(error, args.error_format)

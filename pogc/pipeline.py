@@ -11,6 +11,7 @@ Every command of the CLI is arguments -> these functions -> the writer.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -19,7 +20,7 @@ from .language.check import check, require_state
 from .language.checked import Block
 from .language.compose import check_port_kinds, compose
 from .language.derive import derive
-from .language.diagnostics import Diagnostic, PogError
+from .language.diagnostics import Diagnostic, PogError, Span
 from .language.lower import lower
 from .language.syntax import parse
 from .limits import DEFAULT_LIMITS, Limits
@@ -58,6 +59,50 @@ def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, ob
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks
         raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
     return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances)
+
+
+def is_library(text: str, file: str, limits: Limits = DEFAULT_LIMITS) -> bool:
+    """A file of subsystems and imports only, such as models/lib/fluid.pog: `check` checks its subsystems."""
+    from .language import ast
+
+    module = parse(text, file, limits)
+    depth, top, subsystems = 0, [], 0
+    for statement in module.statements:
+        if isinstance(statement, ast.SubsystemDecl):
+            depth, subsystems = depth + 1, subsystems + 1
+        elif isinstance(statement, ast.EndDecl):
+            depth -= 1
+        elif depth == 0:
+            top.append(statement)
+    return subsystems > 0 and all(isinstance(s, ast.ImportDecl) for s in top)
+
+
+def check_library(text: str, file: str, limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = ()) -> int:
+    """Check every subsystem of a library file, instantiated with its defaults between two sections;
+    raises `PogError` with every problem, in the file it is in.  Returns how many subsystems it checked."""
+    from .language import ast
+    from .targets import reserved_names
+
+    module = parse(text, file, limits)
+    names = [s.name.id for s in module.statements if isinstance(s, ast.SubsystemDecl)]
+    sources = {file: text}
+    problems: list[Diagnostic] = []
+    for name in names:
+        where = Span.point(file, 1, 1)
+        probe = (ast.BlockDecl(ast.Name("probe", where), None, ast.Name(name, where), (), "", "", where),
+                 ast.ChainDecl(None, None, (ast.SectionRef("a", where), ast.SectionRef("b", where)),
+                               (ast.Name("probe", where),), None, where))
+        try:
+            composed = compose(replace(module, statements=module.statements + probe),
+                               lambda source, label: parse(source, label, limits), tuple(search_path), None, limits)
+            sources.update(composed.sources)
+            check(composed.module, None, reserved_names(), limits)
+        except PogError as error:
+            sources.update(error.sources)
+            problems.extend(d for d in error.diagnostics if d not in problems)
+    if problems:
+        raise PogError(problems, sources)
+    return len(names)
 
 
 def read_source(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> str:

@@ -232,3 +232,11 @@ def test_the_report_books_each_instance_and_each_subsystem():
     rows = view(simulated, "text")["groups"]
     assert [r["name"] for r in rows] == ["cell_1", "cell_2", "cell_3", "lc"] and all(r["final"] for r in rows)
     assert not analyse(pogc.load(MODELS / "engine.pog")).instances  # the engine's elements are single blocks
+
+
+def test_check_of_a_library_file_instantiates_each_subsystem(capsys):
+    assert main(["check", str(MODELS / "lib" / "fluid.pog"), str(MODELS / "lib" / "mechanical.pog")]) == 0
+    assert "a library of 5 subsystems" in capsys.readouterr().out
+    assert main(["check", str(ROOT / "tests" / "invalid" / "imports" / "inside" / "lib.pog"),
+                 "--error-format", "short"]) == 2
+    assert "lib.pog:4:28: error[P201] unknown name 'R_ext' in subsystem 'leaky'" in capsys.readouterr().err
