@@ -24,6 +24,7 @@ from .checked import Block, CheckedModel
 from .diagnostics import DiagnosticSink, Span
 from .expressions import TIME, is_matrix
 from .lower import Element, Graph
+from .order import dependency_order
 from .sparse import Sparse
 
 Key = tuple[str, str]  # ("x", block) | ("u", input) | ("y", static block) | ("n", static block with a law)
@@ -615,34 +616,16 @@ class _Deriver:
         return tuple(found)
 
     def resistors(self, statics: dict[str, Form], inputs, state_offsets, input_offsets) -> tuple[Resistor, ...]:
-        """The static blocks with a law, each after the ones its input depends on; a loop among them is P406."""
+        """The static blocks with a law, each after the ones its input depends on; a loop among them is P407."""
         deltas: dict[str, Form] = {}
-        for name in sorted(self.laws, key=lambda n: self.model.blocks.index(self.model.block(n))):
+        for name in [b.name for b in self.model.blocks if b.name in self.laws]:
             element = self.graph.element(name)
             drive: Form = {}
             _add_into(drive, self.upper(element.left))
             _add_into(drive, self.lower(element.right), -1)
             deltas[name] = self.eliminate(drive, statics)
-        order: list[str] = []
-        state: dict[str, int] = {}
-        for root in deltas:
-            if root in state:
-                continue
-            path = [(root, iter(sorted(key[1] for key in deltas[root] if key[0] == "n")))]
-            state[root] = 1
-            while path:
-                name, pending = path[-1]
-                following = next(pending, None)
-                if following is None:
-                    path.pop()
-                    state[name] = 2
-                    order.append(name)
-                elif state.get(following) == 1:
-                    members = [n for n, _ in path][[n for n, _ in path].index(following):]
-                    self._law_loop_error(members)
-                elif following not in state:
-                    state[following] = 1
-                    path.append((following, iter(sorted(key[1] for key in deltas[following] if key[0] == "n"))))
+        order = dependency_order(deltas, lambda name: (key[1] for key in deltas[name] if key[0] == "n"),
+                                 lambda start, path: self._law_loop_error(path[path.index(start):]))
         found = []
         for name in order:
             block = self.model.block(name)

@@ -30,6 +30,7 @@ from .expressions import (
     is_matrix,
     unknown_name,
 )
+from .order import dependency_order
 from .syntax import number_problem
 
 _DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
@@ -128,26 +129,7 @@ class Values:
         expression however long a chain of `let`s is.  A cycle is reported here,
         at its first member, and its members are poisoned.
         """
-        order: list[str] = []
-        state: dict[str, int] = {}  # 1: on the path, 2: done
-        for root in self.decls:
-            if root in state:
-                continue
-            path = [(root, iter(sorted(self.dependencies(root))))]
-            state[root] = 1
-            while path:
-                name, pending = path[-1]
-                following = next(pending, None)
-                if following is None:
-                    path.pop()
-                    state[name] = 2
-                    order.append(name)
-                elif state.get(following) == 1:
-                    self.report_cycle(following, [n for n, _ in path])
-                elif following not in state:
-                    state[following] = 1
-                    path.append((following, iter(sorted(self.dependencies(following)))))
-        return order
+        return dependency_order(self.decls, self.dependencies, self.report_cycle)
 
     def report_cycle(self, start: str, path: list[str]) -> None:
         members = path[path.index(start):]

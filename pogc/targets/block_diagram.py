@@ -280,19 +280,7 @@ class _Builder:
 
     def fcn(self, expression: sp.Expr, name: str, position) -> tuple[str, int]:
         """A scalar function of the states and time: an Fcn fed by a Mux of the scalars it uses."""
-        if not (expression.free_symbols & self.dynamic_symbols):
-            return (self.add(Block(self.unique(name), "constant", 0, 1, expression, position=position)), 1)
-        args = tuple(sorted(expression.free_symbols & self.dynamic_symbols, key=lambda s: s.name))
-        block = self.add(Block(self.unique(name), "fcn", 1, 1, expression, args=args, position=position))
-        sources = [self.scalar(s, position) for s in args]
-        if len(sources) == 1:
-            self.connect(sources[0], block, 1)
-        else:
-            mux = self.add(Block(self.unique(f"{name}_in"), "mux", len(sources), len(sources), position=position))
-            for port, source in enumerate(sources, 1):
-                self.connect(source, mux, port)
-            self.connect((mux, 1), block, 1)
-        return (block, 1)
+        return self.function(expression, name, position, {}, None, self.dynamic_symbols)
 
     def scalar(self, symbol: sp.Symbol, position) -> tuple[str, int]:
         if symbol == TIME:
@@ -350,8 +338,11 @@ class _Builder:
             self.connect(output, mux, port)
         return (mux, 1)
 
-    def function(self, expression: sp.Expr, name: str, position, given, block_name: str | None):
-        symbols = expression.free_symbols & (self.signal_symbols | set(given))
+    def function(self, expression: sp.Expr, name: str, position, given, block_name: str | None,
+                 signals: set | None = None):
+        """An Fcn of the signals it reads (`signals`, the states, time and inputs by default; `given` maps
+        the symbols that are no model value, a law's delta, to their signals), or a Constant of none."""
+        symbols = expression.free_symbols & ((self.signal_symbols if signals is None else signals) | set(given))
         if not symbols:
             return (self.add(Block(block_name or self.unique(name), "constant", 0, 1, expression,
                                    position=position)), 1)
