@@ -6,12 +6,14 @@ Exit codes: 0 success, 2 bad input (a model error, a bad option, a missing file)
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import shlex
 import sys
 import time
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -164,6 +166,34 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--every", type=int, default=None, metavar="K",
                         help=f"keep every K-th step (default: at most {MAX_ROWS:_} rows)")
     report.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
+    point = commands.add_parser("equilibrium", parents=[common], help="an operating point: f(x, u) = 0",
+                                description="Solve L x' = 0 (and the kinematic rates = 0) for the states at "
+                                            "given inputs: exactly for a linear model, by Newton's method from "
+                                            "the initial state otherwise; the states a singular case leaves "
+                                            "free are named.",
+                                epilog="example:\n  pogc equilibrium models/dc_motor.pog --input V=12",
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    point.add_argument("file", metavar="FILE", help="model file")
+    point.add_argument("--input", action="append", metavar="NAME=VALUE", help="an input's value (repeatable)")
+    point.add_argument("--fix", action="append", metavar="NAME=VALUE", help="hold a state at a value (repeatable)")
+    point.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
+    point.add_argument("--format", choices=("text", "json"), default="text", help="text or json")
+    linear = commands.add_parser("linearize", parents=[common], help="the linearised model A, B, C, D at a point",
+                                 description="dz' = A dz + B du, dy = C dz + D du at the initial state, at an "
+                                             "equilibrium, or at the states of a JSON file, for the chosen "
+                                             "inputs and outputs (y_<input>: what each source sees; the "
+                                             "model's outputs).",
+                                 epilog="example:\n  pogc linearize models/dc_motor.pog --at equilibrium "
+                                        "--inputs V --outputs speed",
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    linear.add_argument("file", metavar="FILE", help="model file")
+    linear.add_argument("--at", default="initial", metavar="POINT",
+                        help="initial (default), equilibrium, or a JSON file of {state: value}")
+    linear.add_argument("--input", action="append", metavar="NAME=VALUE", help="an input's value (repeatable)")
+    linear.add_argument("--inputs", metavar="NAMES", help="comma-separated inputs (default: all)")
+    linear.add_argument("--outputs", metavar="NAMES", help="comma-separated outputs (default: all)")
+    linear.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
+    linear.add_argument("--format", choices=("text", "json", "latex"), default="text", help="text, json or latex")
     drawing = commands.add_parser("scheme", aliases=["diagram"], parents=[common], help="draw the POG scheme as SVG",
                                   description="Draw the model's POG scheme as in the paper's figures: sections, "
                                               "elaboration blocks with their summation, connection blocks, the "
@@ -434,6 +464,69 @@ def run_check(args) -> int:
     return status
 
 
+def _values(items, what: str) -> dict[str, float]:
+    found = {}
+    for text in items or ():
+        name, value = _parse_setting(text)
+        found[name] = float(value)
+    return found
+
+
+def run_equilibrium(args) -> int:
+    from .linearize import equilibrium
+
+    model = _compile(args.file, _settings(args.set), _limits(args))
+    point = equilibrium(model, _values(args.input, "input"), _values(args.fix, "state"))
+    if args.format == "json":
+        sys.stdout.write(json.dumps({"model": model.name, "states": point.states, "inputs": point.inputs,
+                                     "free": list(point.free), "residual": point.residual}, indent=2) + "\n")
+        return 0
+    print(f"equilibrium of `{model.name}` at " + (", ".join(f"{k} = {v:.6g}" for k, v in point.inputs.items())
+                                                  or "no inputs"))
+    for name, value in point.states.items():
+        print(f"  {name} = {value:.12g}")
+    if point.free:
+        print("a line (or more) of equilibria: " + ", ".join(point.free) + " are not determined by the equations; "
+              "they are shown at one point of it; hold them with --fix NAME=VALUE")
+    return 0
+
+
+def run_linearize(args) -> int:
+    from .linearize import linearize
+
+    model = _compile(args.file, _settings(args.set), _limits(args))
+    at: Any = args.at
+    if args.at not in ("initial", "equilibrium"):
+        try:
+            at = json.loads(Path(args.at).read_text())
+        except (OSError, ValueError) as error:
+            raise PogError([Diagnostic("P501", f"cannot read the point `{args.at}`: {error}", None,
+                                       hints=("give initial, equilibrium, or a JSON file {\"state\": value, ...} "
+                                              "(`pogc equilibrium --format json` writes one under \"states\")",))]) \
+                from None
+        at = at.get("states", at) if isinstance(at, dict) else at
+    split = lambda text: [n.strip() for n in text.split(",") if n.strip()] if text else None  # noqa: E731
+    result = linearize(model, at, _values(args.input, "input"), split(args.inputs), split(args.outputs))
+    matrices = {"A": result.A, "B": result.B, "C": result.C, "D": result.D}
+    if args.format == "json":
+        sys.stdout.write(json.dumps({"model": model.name, "states": result.states, "inputs": result.inputs,
+                                     "outputs": result.outputs, "point": result.point,
+                                     **{k: v.tolist() for k, v in matrices.items()}}, indent=2) + "\n")
+    elif args.format == "latex":
+        for name, value in matrices.items():
+            rows = " \\\\ ".join(" & ".join(f"{x:.6g}" for x in row) for row in value)
+            print(f"{name} = \\begin{{bmatrix}} {rows} \\end{{bmatrix}}")
+    else:
+        print(f"linearisation of `{model.name}`: dz' = A dz + B du, dy = C dz + D du")
+        print(f"  z = [{', '.join(result.states)}]\n  u = [{', '.join(result.inputs)}]\n"
+              f"  y = [{', '.join(result.outputs)}]")
+        for name, value in matrices.items():
+            print(f"{name} =")
+            for row in value:
+                print("  " + "  ".join(f"{x:12.6g}" for x in row))
+    return 0
+
+
 def run_derive(args) -> int:
     model = _compile(args.file, _settings(args.set), _limits(args))
     sys.stdout.write(FORMATS[args.format](model))
@@ -446,7 +539,8 @@ def main(argv: list[str] | None = None) -> int:
     _SEARCH_PATH[:] = args.path
     try:
         return {"check": run_check, "derive": run_derive, "gen": run_gen, "simulate": run_simulate,
-                "report": run_report, "scheme": run_scheme, "diagram": run_scheme}[args.command](args)
+                "report": run_report, "scheme": run_scheme, "diagram": run_scheme,
+                "equilibrium": run_equilibrium, "linearize": run_linearize}[args.command](args)
     except PogError as error:
         _report(error, args.error_format)
         return 2

@@ -1,0 +1,217 @@
+"""Operating points and linearisation: `Model` -> `Equilibrium`, `Model` (+ a point) -> `Linearization`.
+
+The state equations are `L x' = F(x, u, t)` (for a linear model `F = A x + B u`)
+with the kinematic states beside them, `theta' = rate(x, u)`.  An equilibrium
+solves `F = 0` and `rate = 0` for the states, at given inputs and parameters:
+exactly, by a linear solve, when `F` is linear in the states; otherwise by
+Newton's method from the initial state.  Where the Jacobian is singular (a
+free shaft with no friction has a line of equilibria) the states it leaves
+free are named, and fixing them (`fixed=`, `--fix NAME=VALUE`) removes them
+from the unknowns.  The linearisation at a point is
+`dz' = A dz + B du`, `dy = C dz + D du` with `A = L^-1 dF/dz`, `B = L^-1 dF/du`,
+differentiated symbolically and evaluated at the point; for a linear model
+without kinematic states it is `L^-1 A`, `L^-1 B` exactly.  A kinematic state
+is kept as a state of the linearisation (the engine's crank angle: see
+docs/control.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from .language.diagnostics import Diagnostic, PogError
+from .language.expressions import TIME, is_matrix
+from .model import Model
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    states: Mapping[str, float]  # every simulation state (energy and kinematic) at the operating point
+    free: tuple[str, ...]  # states the equations leave undetermined (fixed at their initial value)
+    inputs: Mapping[str, float]
+    residual: float  # the largest |F| left, relative to the size of F's terms
+
+
+@dataclass(frozen=True)
+class Linearization:
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    point: Mapping[str, float]
+
+    def to_control(self):
+        """The linearisation as a `control.StateSpace` (python-control), named states, inputs and outputs."""
+        import control
+
+        return control.ss(self.A, self.B, self.C, self.D, states=list(self.states), inputs=list(self.inputs),
+                          outputs=list(self.outputs))
+
+
+def _fail(message: str, hint: str, code: str = "P507") -> PogError:
+    return PogError([Diagnostic(code, message, None, hints=(hint,))])
+
+
+def _rows(model: Model) -> list[sp.Expr]:
+    """F of `L x' = F`, then the kinematic rates: in the states, inputs, parameters and time."""
+    space = model.space
+    x, u = space.power_variables, space.inputs
+    extra = space.nonlinear.N if space.nonlinear is not None else None
+    rows = [space.closed(sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row],
+                                extra.get(i, 0) if extra is not None else 0))
+            for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
+    return [model.inline(r) for r in rows + [rate for _, rate in space.kinematic]]
+
+
+def _input_values(model: Model, inputs: Mapping[str, float] | None) -> dict[sp.Symbol, float]:
+    given = dict(inputs or {})
+    unknown = sorted(set(given) - set(model.inputs))
+    if unknown:
+        raise _fail(f"the model has no input `{unknown[0]}`", f"its inputs are {', '.join(model.inputs)}", "P503")
+    values = {}
+    for symbol, name, default in zip(model.space.inputs, model.inputs, model.input_defaults.values()):
+        values[symbol] = float(given[name]) if name in given else float(sp.sympify(default).xreplace(model.defaults))
+    return values
+
+
+def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
+                fixed: Mapping[str, float] | None = None, iterations: int = 50) -> Equilibrium:
+    """The states where `L x' = 0` and the kinematic rates vanish, at the given inputs (else their defaults)."""
+    names = model.states + model.kinematic_states
+    fixed = dict(fixed or {})
+    unknown = sorted(set(fixed) - set(names))
+    if unknown:
+        raise _fail(f"the model has no state `{unknown[0]}` to fix", f"its states are {', '.join(names)}", "P503")
+    u = _input_values(model, inputs)
+    point = {**{p.symbol: p.default for p in model.param_records}, TIME: sp.Integer(0)}
+    as_numbers = {symbol: sp.Float(value) for symbol, value in u.items()}  # sympy values: a row may be `u` itself
+    rows = [sp.sympify(r).xreplace(point).xreplace(as_numbers) for r in _rows(model)]
+    z = list(model.z)
+    start = [float(sp.sympify(v).xreplace(model.input_defaults).xreplace(model.defaults)) for v in model.z_initial]
+    values = dict(zip(names, start))
+    values.update({k: float(v) for k, v in fixed.items()})
+    free_names = [n for n in names if n not in fixed]
+    unknowns = [z[names.index(n)] for n in free_names]
+    known = {z[names.index(n)]: sp.Float(values[n]) for n in names if n in fixed}
+    rows = [r.xreplace(known) for r in rows]
+    jacobian = _almost_everywhere(sp.Matrix([[sp.diff(r, s) for s in unknowns] for r in rows]))
+    evaluate = sp.lambdify([unknowns], [rows, jacobian], "numpy")
+    guess = np.array([values[n] for n in free_names], dtype=float)
+    with np.errstate(all="ignore"):  # a law without a derivative at a point is caught below as not finite
+        guess, free = _newton(evaluate, guess, len(rows), free_names, iterations)
+        F, _ = evaluate(guess)
+    F = np.asarray(F, dtype=float).reshape(-1)
+    scale = max(1.0, float(np.max(np.abs(guess), initial=0.0)))
+    residual = float(np.max(np.abs(F), initial=0.0)) / scale
+    if not np.isfinite(residual) or residual > 1e-8:
+        raise _fail(f"no equilibrium of `{model.name}` found from the initial state: |F| is still {residual:.3g} "
+                    "of the states' size", "give other input values, or fix some states with --fix NAME=VALUE")
+    # on a line of equilibria the point found is one of them: the least-squares steps do not move along the
+    # free directions of a linear model (they keep their initial values); fix them to choose another
+    values.update(zip(free_names, (float(v) for v in guess)))
+    return Equilibrium(values, free, {n: u[s] for n, s in zip(model.inputs, model.space.inputs)}, residual)
+
+
+def _newton(evaluate, guess: np.ndarray, rows: int, names: Sequence[str], iterations: int):
+    """Newton's method with least-squares steps (a singular Jacobian names the free states) and halving."""
+    free: tuple[str, ...] = ()
+    for _ in range(iterations):
+        F, J = evaluate(guess)
+        F = np.asarray(F, dtype=float).reshape(-1)
+        J = np.asarray(J, dtype=float).reshape(rows, len(names))
+        if not (np.isfinite(F).all() and np.isfinite(J).all()):
+            break  # at a point where a law has no derivative (sqrt|p| at 0): the residual decides below
+        step, _, rank, _ = np.linalg.lstsq(J, -F, rcond=None)
+        if rank < len(names):
+            free = _free_states(J, names)
+        # halve the step until |F| decreases: Newton alone cycles on laws like sqrt|p| at their root
+        for _ in range(40):
+            trial = np.asarray(evaluate(guess + step)[0], dtype=float).reshape(-1)
+            if np.all(np.isfinite(trial)) and np.max(np.abs(trial), initial=0.0) < np.max(np.abs(F), initial=0.0):
+                break
+            step = step / 2
+        guess = guess + step
+        if np.max(np.abs(step), initial=0.0) <= 1e-14 * max(1.0, float(np.max(np.abs(guess), initial=0.0))):
+            break
+    return guess, free
+
+
+def _almost_everywhere(matrix: sp.Matrix) -> sp.Matrix:
+    """Derivatives where they exist: sign(x)' is 0 away from 0 (sympy writes 2 DiracDelta(x))."""
+    return matrix.replace(sp.DiracDelta, lambda *args: sp.Integer(0))
+
+
+def _free_states(J: np.ndarray, names: Sequence[str]) -> tuple[str, ...]:
+    """The states along the null space of the Jacobian: what the equations leave undetermined."""
+    _, singular, vt = np.linalg.svd(J)
+    rank = int(np.sum(singular > 1e-10 * max(1.0, float(singular[0]) if singular.size else 1.0)))
+    null = vt[rank:]
+    return tuple(n for k, n in enumerate(names) if np.any(np.abs(null[:, k]) > 1e-8)) if null.size else ()
+
+
+def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: Mapping[str, float] | None = None,
+              input_names: Sequence[str] | None = None, output_names: Sequence[str] | None = None) -> Linearization:
+    """`dz' = A dz + B du, dy = C dz + D du` at a point: "initial", "equilibrium" or a mapping of the states."""
+    names = model.states + model.kinematic_states
+    u = _input_values(model, inputs)
+    if at == "equilibrium":
+        point_values = dict(equilibrium(model, inputs).states)
+    elif at == "initial":
+        point_values = dict(zip(names, (float(sp.sympify(v).xreplace(model.input_defaults).xreplace(model.defaults))
+                                        for v in model.z_initial)))
+    elif isinstance(at, Mapping):
+        missing = [n for n in names if n not in at]
+        if missing:
+            raise _fail(f"the point does not give the state `{missing[0]}`", "give every state, or use "
+                        "`initial` or `equilibrium`", "P502")
+        point_values = {n: float(at[n]) for n in names}
+    else:
+        raise _fail(f"unknown point `{at}`", "use initial, equilibrium or a state file", "P502")
+    chosen_inputs = list(input_names) if input_names is not None else list(model.inputs)
+    for name in chosen_inputs:
+        if name not in model.inputs:
+            raise _fail(f"the model has no input `{name}`", f"its inputs are {', '.join(model.inputs)}", "P503")
+    outputs = _outputs(model)
+    chosen_outputs = list(output_names) if output_names is not None else [n for n, _ in outputs]
+    known_outputs = dict(outputs)
+    for name in chosen_outputs:
+        if name not in known_outputs:
+            raise _fail(f"the model has no output `{name}`", f"its outputs are {', '.join(known_outputs)}", "P503")
+    z = list(model.z)
+    u_symbols = [model.space.inputs[model.inputs.index(n)] for n in chosen_inputs]
+    point = {**{s: sp.Float(point_values[n]) for s, n in zip(z, names)}, **{k: sp.Float(v) for k, v in u.items()},
+             **{p.symbol: p.default for p in model.param_records}, TIME: sp.Integer(0)}
+    rows = _rows(model)
+    n = len(model.states)
+    L = sp.Matrix(model.L).xreplace(point)
+    J_z = _almost_everywhere(sp.Matrix([[sp.diff(r, s) for s in z] for r in rows])).xreplace(point)
+    J_u = _almost_everywhere(sp.Matrix([[sp.diff(r, s) for s in u_symbols] for r in rows])).xreplace(point)
+    scale = sp.diag(L.inv(), sp.eye(len(z) - n)) if len(z) > n else L.inv()
+    A = np.array((scale * J_z).evalf(), dtype=float).reshape(len(z), len(z))
+    B = np.array((scale * J_u).evalf(), dtype=float).reshape(len(z), len(u_symbols))
+    y = [model.inline(known_outputs[name]) for name in chosen_outputs]
+    C = np.array(sp.Matrix([[sp.diff(e, s) for s in z] for e in y]).xreplace(point).evalf(),
+                 dtype=float).reshape(len(y), len(z))
+    D = np.array(sp.Matrix([[sp.diff(e, s) for s in u_symbols] for e in y]).xreplace(point).evalf(),
+                 dtype=float).reshape(len(y), len(u_symbols))
+    for matrix, what in ((A, "A"), (B, "B"), (C, "C"), (D, "D")):
+        if not np.isfinite(matrix).all():
+            raise _fail(f"the linearisation's {what} is not finite at this point", "a law or an energy is not "
+                        "differentiable there (a sign or an absolute value at zero): choose another point")
+    return Linearization(tuple(names), tuple(chosen_inputs), tuple(chosen_outputs), A, B, C, D, point_values)
+
+
+def _outputs(model: Model) -> list[tuple[str, sp.Expr]]:
+    """y_<input> (what each source sees), then the named outputs, in the states, inputs and parameters."""
+    found = [(f"y_{name}", model.space.closed(v)) for name, v in zip(model.inputs, model.y)]
+    for output in model.outputs:
+        values = list(output.value) if is_matrix(output.value) else [output.value]
+        found += [(output.name if len(values) == 1 else f"{output.name}[{k}]", v) for k, v in enumerate(values)]
+    return found

@@ -1,0 +1,105 @@
+"""Operating points and linearisation (issue #14, its first part): against L^-1 A and L^-1 B, against finite
+differences of the generated simulator, against python-control's own step response, and on equilibria."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import sympy as sp
+from conftest import MODELS
+
+import pogc
+from pogc.cli import main
+from pogc.language.diagnostics import PogError
+from pogc.linearize import equilibrium, linearize
+from pogc.simulation import load_simulator
+
+LINEAR = ["rlc", "dc_motor", "drivetrain", "msd", "ladder", "engine"]
+
+
+def numeric(matrix, model) -> np.ndarray:
+    return np.array(model.inline(sp.Matrix(matrix)).xreplace(model.operating_point()).evalf(), dtype=float)
+
+
+@pytest.mark.parametrize("stem", LINEAR)
+def test_the_linearisation_of_a_linear_model_is_L_inverse_A_and_B(stem):
+    model = pogc.load(MODELS / f"{stem}.pog")
+    result = linearize(model)
+    n = len(model.states)
+    L, A, B = numeric(model.L, model), numeric(model.A, model), numeric(model.B, model)
+    np.testing.assert_allclose(result.A[:n, :n], np.linalg.solve(L, A), rtol=1e-12, atol=1e-12 * np.abs(A).max())
+    np.testing.assert_allclose(result.B[:n], np.linalg.solve(L, B), rtol=1e-12, atol=1e-12 * max(np.abs(B).max(), 1))
+    assert result.states[:n] == model.states and result.inputs == model.inputs
+
+
+@pytest.mark.parametrize("stem", ["duffing", "pendulum", "friction_drive", "orifice_eq6"])
+def test_the_linearisation_of_a_nonlinear_model_matches_finite_differences_of_its_simulator(stem):
+    model = pogc.load(MODELS / f"{stem}.pog")
+    result = linearize(model)
+    module = load_simulator(model)
+    p, u = module.params(), module.inputs()
+    z0 = np.asarray(module.initial_state(p), dtype=float)
+    A = np.zeros_like(result.A)
+    for j in range(len(z0)):
+        h = 1e-6 * max(1.0, abs(z0[j]))
+        plus, minus = z0.copy(), z0.copy()
+        plus[j] += h
+        minus[j] -= h
+        A[:, j] = (np.array(module.rhs(0.0, plus, u, p)) - np.array(module.rhs(0.0, minus, u, p))) / (2 * h)
+    scale = np.abs(result.A).max()
+    assert scale > 0
+    assert np.max(np.abs(A - result.A)) < 1e-6 * scale
+
+
+def test_python_controls_step_response_matches_pogcs_simulation():
+    control = pytest.importorskip("control")
+    model = pogc.load(MODELS / "rlc.pog")  # at rest, with V = 1 from t = 0: a unit step
+    system = linearize(model, at={"i": 0.0, "v": 0.0}).to_control()
+    assert isinstance(system, control.StateSpace) and system.state_labels == ["i", "v"]
+    run = pogc.simulate(model, "python", 0.05, 1e-6, "rk4", every=500)
+    times = run.column("t")
+    response = control.forced_response(system, times, np.ones((1, len(times))), X0=[0.0, 0.0],
+                                       return_x=True)
+    states = np.asarray(response.states).T
+    wanted = np.column_stack([run.column("i"), run.column("v")])
+    moved = np.ptp(wanted, axis=0)
+    assert moved.min() > 0.01
+    assert np.max(np.abs(states - wanted) / moved) < 1e-8
+
+
+def test_a_unique_equilibrium_is_the_hand_solution():
+    model = pogc.load(MODELS / "dc_motor.pog")
+    point = equilibrium(model, {"V": 12.0})
+    R_a, K_m, b = 1.2, 0.05, 1e-4  # models/dc_motor.pog: i = V b / (R_a b + K_m^2), w = K_m i / b
+    i = 12.0 * b / (R_a * b + K_m ** 2)
+    assert point.states["i"] == pytest.approx(i, rel=1e-12)
+    assert point.states["w"] == pytest.approx(K_m * i / b, rel=1e-12)
+    assert point.free == ()
+
+
+FREE_SHAFT = ("model free_shaft\nparam J: positive = 2\ninput tau: through = 0\n"
+              "block w: dynamic(J, state = across, init = 3)\nchain { tau -> (1) w (2) <- 0 }\n")
+
+
+def test_a_line_of_equilibria_names_its_free_states_and_can_be_fixed(compile_text):
+    model = compile_text(FREE_SHAFT)
+    point = equilibrium(model)
+    assert point.free == ("w",) and point.states["w"] == 3.0  # every speed is an equilibrium: kept at init
+    assert equilibrium(model, fixed={"w": -1.5}).states["w"] == -1.5
+    with pytest.raises(PogError) as raised:
+        equilibrium(model, {"tau": 1.0})  # a torque on a free shaft: no equilibrium at all
+    assert "no equilibrium" in raised.value.diagnostics[0].message
+
+
+def test_the_cli_writes_an_equilibrium_and_linearises_there(tmp_path, capsys):
+    assert main(["equilibrium", str(MODELS / "dc_motor.pog"), "--input", "V=12", "--format", "json"]) == 0
+    point = json.loads(capsys.readouterr().out)
+    (tmp_path / "point.json").write_text(json.dumps(point))
+    assert main(["linearize", str(MODELS / "dc_motor.pog"), "--at", str(tmp_path / "point.json"),
+                 "--inputs", "V", "--outputs", "speed", "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["inputs"] == ["V"] and data["outputs"] == ["speed"] and np.array(data["C"]).tolist() == [[0, 1]]
+    assert main(["linearize", str(MODELS / "dc_motor.pog"), "--outputs", "nothing"]) == 2
+    assert "no output `nothing`" in capsys.readouterr().err
