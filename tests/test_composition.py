@@ -240,3 +240,10 @@ def test_check_of_a_library_file_instantiates_each_subsystem(capsys):
     assert main(["check", str(ROOT / "tests" / "invalid" / "imports" / "inside" / "lib.pog"),
                  "--error-format", "short"]) == 2
     assert "lib.pog:4:28: error[P201] unknown name 'R_ext' in subsystem 'leaky'" in capsys.readouterr().err
+
+
+def test_fuzz_a_block_declared_twice_once_as_an_instance_is_a_duplicate_name(compile_text):
+    text = CELL + "model m\ninput V: across = 1\nblock a: dynamic(1)\nblock a: cell()\nchain { V -> (1) a (2) <- 0 }\n"
+    with pytest.raises(PogError) as raised:
+        compile_text(text)
+    assert "P202" in {d.code for d in raised.value.diagnostics}

@@ -103,3 +103,18 @@ def test_the_cli_writes_an_equilibrium_and_linearises_there(tmp_path, capsys):
     assert data["inputs"] == ["V"] and data["outputs"] == ["speed"] and np.array(data["C"]).tolist() == [[0, 1]]
     assert main(["linearize", str(MODELS / "dc_motor.pog"), "--outputs", "nothing"]) == 2
     assert "no output `nothing`" in capsys.readouterr().err
+
+
+def test_the_report_gives_dc_gains_and_zeros_of_each_input_output_pair():
+    from pogc.report import analyse
+
+    report = analyse(pogc.load(MODELS / "dc_motor.pog"))
+    pairs = {(t.input, t.output): t for t in report.io.pairs}
+    R_a, L_a, K_m, b = 1.2, 2.5e-3, 0.05, 1e-4
+    assert pairs[("V", "speed")].dc_gain == pytest.approx(K_m / (R_a * b + K_m ** 2), rel=1e-9)
+    assert pairs[("V", "speed")].zeros == ()
+    # the load torque acts on the rotor directly; its zero is the armature's -R_a / L_a
+    (zero,) = pairs[("tau_L", "speed")].zeros
+    assert zero == pytest.approx(-R_a / L_a, rel=1e-9)
+    assert pairs[("tau_L", "speed")].magnitude[0] == pytest.approx(abs(pairs[("tau_L", "speed")].dc_gain),
+                                                                    rel=1e-2)

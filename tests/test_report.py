@@ -115,7 +115,8 @@ def test_every_format_renders(reports, style):
     if style == "md":
         assert "$\\frac{L i^{2}}{2}$" in out
     if style == "html":
-        assert out.count("<svg") == 5 and "<script" not in out and "http" not in out.split("<svg")[0]
+        # the scheme, four plots of the run and the frequency response
+        assert out.count("<svg") == 6 and "<script" not in out and "http" not in out.split("<svg")[0]
         assert "POG scheme of rlc" in out
 
 
@@ -173,7 +174,7 @@ def test_html_report_renders_in_headless_chromium(tmp_path, reports):
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000  # a rendered page, not a blank one
     dumped = subprocess.run([_chromium(), *flags[:-1], "--dump-dom", page.as_uri()], capture_output=True, text=True,
                             timeout=120)
-    assert dumped.stdout.count("<svg") == 5 and 'id="verdict"' in dumped.stdout
+    assert dumped.stdout.count("<svg") == 6 and 'id="verdict"' in dumped.stdout  # with the Bode plot
 
 
 def _rendered_outside_math(markdown: str) -> tuple[list[str], str]:

@@ -223,11 +223,21 @@ class _Composer:
         statements = self.unroll(statements)
         instances = {s.name.id: s for s in statements
                      if isinstance(s, ast.BlockDecl) and s.kind.id in scope.subsystems}
+        seen: dict[str, ast.BlockDecl] = {}
+        for statement in statements:  # an instance's name declared again: `check` would see only one of them
+            if isinstance(statement, ast.BlockDecl):
+                first = seen.setdefault(statement.name.id, statement)
+                if first is not statement and statement.name.id in instances:
+                    self.sink.error("P202", f"`{statement.name.id}` is declared twice", statement.name.span,
+                                    "declared again here", ["rename one of them"],
+                                    [("first declared", first.name.span)])
         placements = self.placements(statements, instances)
         constants = {s.name.id for s in statements if isinstance(s, (ast.ParamDecl, ast.DimDecl))}
         expansions: dict[str, list[ast.Statement]] = {}
         for statement in statements:
-            if isinstance(statement, ast.BlockDecl) and statement.name.id in placements:
+            # the instance itself: a block of the same name (declared twice) is `check`'s P202
+            if (isinstance(statement, ast.BlockDecl) and statement.name.id in placements
+                    and instances[statement.name.id] is statement):
                 if depth >= MAX_DEPTH:
                     self.sink.error("P210", f"instances nested deeper than {MAX_DEPTH}: a subsystem that "
                                             "contains itself", statement.span, "recursive",
@@ -241,7 +251,7 @@ class _Composer:
                     for name, body in expansions.items()}
         result: list[ast.Statement] = []
         for statement in statements:
-            if isinstance(statement, ast.BlockDecl) and statement.name.id in instances:
+            if isinstance(statement, ast.BlockDecl) and instances.get(statement.name.id) is statement:
                 result.extend(s for s in expansions.get(statement.name.id, ())
                               if not isinstance(s, ast.ChainDecl))
             elif isinstance(statement, ast.ChainDecl):

@@ -122,6 +122,24 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Transfer:
+    """One input-output pair of the linearisation at the initial state."""
+
+    input: str
+    output: str
+    dc_gain: float | None  # None: a pole at zero (an integrator), the gain at rest is unbounded
+    zeros: tuple[complex, ...]
+    magnitude: np.ndarray  # |G(j w)| on `InputOutput.frequencies`
+
+
+@dataclass(frozen=True)
+class InputOutput:
+    point: str
+    pairs: tuple[Transfer, ...]
+    frequencies: np.ndarray  # rad/s, for the Bode plot
+
+
+@dataclass(frozen=True)
 class Group:
     """The books of one instance of a subsystem (its blocks, nested instances included), or of all the
     instances of one subsystem."""
@@ -150,6 +168,7 @@ class Report:
     simulation: Simulation | None = None
     instances: tuple[Group, ...] = ()  # a composed model's books per instance
     subsystems: tuple[Group, ...] = ()  # and per subsystem
+    io: InputOutput | None = None  # the input-output view of the linearisation (None: not finite there)
 
 
 # ---- structure --------------------------------------------------------------------
@@ -598,7 +617,71 @@ def analyse(model: Model) -> Report:
     stored = _stored(model)
     instances, subsystems = _groups(model, stored, dissipations)
     return Report(model, stored, dissipations, covers, _redistribution(model), identical(model, skew, 0),
-                  _sources(model), passivity, _modal(model), _sections(model), None, instances, subsystems)
+                  _sources(model), passivity, _modal(model), _sections(model), None, instances, subsystems,
+                  _input_output(model))
+
+
+MAX_PAIRS = 12  # input-output pairs listed; the Bode plot draws the first four
+
+
+def _input_output(model: Model) -> InputOutput | None:
+    """DC gains, zeros and the frequency response of each input to each output, at the initial state.
+
+    The outputs are the model's named outputs, or the signals the sources see
+    where it names none.
+    """
+    from ..linearize import linearize
+
+    names = [o.name for o in model.outputs if not is_matrix(o.value)] or [f"y_{n}" for n in model.inputs]
+    if not model.inputs or not names:
+        return None
+    try:
+        lin = linearize(model, "initial", None, None, names)
+    except (PogError, ValueError, ZeroDivisionError, TypeError):
+        return None
+    A, B, C, D = lin.A, lin.B, lin.C, lin.D
+    poles = np.linalg.eigvals(A) if A.size else np.array([])
+    moving = np.abs(poles[np.abs(poles) > 1e-12 * max(1.0, float(np.max(np.abs(poles), initial=0.0)))])
+    low, high = (float(moving.min()) / 10, float(moving.max()) * 10) if moving.size else (1e-2, 1e2)
+    frequencies = np.logspace(np.log10(low), np.log10(high), 200)
+    singular = not A.size or np.linalg.cond(A) > 1e12
+    pairs: list[Transfer] = []
+    for i, output in enumerate(lin.outputs):
+        for j, name in enumerate(lin.inputs):
+            if len(pairs) == MAX_PAIRS:
+                break
+            b, c, d = B[:, j:j + 1], C[i:i + 1, :], D[i, j]
+            dc = None if singular else float(d - (c @ np.linalg.solve(A, b))[0, 0])
+            response = np.array([abs((c @ np.linalg.solve(1j * w * np.eye(len(A)) - A, b))[0, 0] + d)
+                                 for w in frequencies])
+            pairs.append(Transfer(name, output, dc, _zeros(A, b, c, d, poles), response))
+    return InputOutput(point_text(model), tuple(pairs), frequencies)
+
+
+def _zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray, d: float, poles: np.ndarray) -> tuple[complex, ...]:
+    """The zeros of one pair's transfer function: the finite generalised eigenvalues of [[A, b], [c, d]]
+    against diag(I, 0), less those a pole cancels (the modes this input does not reach or this output does
+    not see), each conjugate pair once."""
+    from scipy.linalg import eigvals
+
+    n = len(A)
+    pencil = np.block([[A, b], [c, np.array([[d]])]])
+    mass = np.block([[np.eye(n), np.zeros((n, 1))], [np.zeros((1, n)), np.zeros((1, 1))]])
+    with np.errstate(all="ignore"):
+        values = eigvals(pencil, mass)
+    scale = max(1.0, float(np.max(np.abs(A), initial=0.0)))
+    finite = [complex(v) for v in values if np.isfinite(v) and abs(v) < 1e8 * scale]
+    remaining = list(poles)
+    kept = []
+    for zero in finite:
+        match = next((k for k, p in enumerate(remaining) if abs(p - zero) <= 1e-6 * max(1.0, abs(p))), None)
+        if match is None:
+            kept.append(zero)
+        else:
+            remaining.pop(match)
+    kept = [z if abs(z.real) > 1e-9 * max(1.0, abs(z)) else complex(0.0, z.imag) for z in kept]
+    return tuple(sorted({complex(round(z.real, 12), abs(round(z.imag, 12))) for z in kept},
+                        key=lambda v: (abs(v), v.real, v.imag)))
 
 
 def _groups(model: Model, stored, dissipations) -> tuple[tuple[Group, ...], tuple[Group, ...]]:

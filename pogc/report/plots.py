@@ -102,6 +102,28 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     return buffer.getvalue()
 
 
+def bode_figure(report: Report) -> str | None:
+    """The magnitude of the first input-output pairs' frequency response, as SVG text."""
+    if report.io is None or not report.io.pairs:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    matplotlib.rcParams["svg.hashsalt"] = "pogc"
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
+    for pair in report.io.pairs[:4]:
+        axis.loglog(report.io.frequencies, pair.magnitude, label=f"{pair.input} → {pair.output}")
+    axis.set(xlabel="frequency [rad/s]", ylabel="|G(jω)|", title="frequency response at the initial state")
+    axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    buffer = io.StringIO()
+    figure.savefig(buffer, format="svg", metadata={"Date": None, "Creator": "pogc"})
+    plt.close(figure)
+    text = buffer.getvalue()
+    return text[text.index("<svg"):]
+
+
 def report_figures(report: Report) -> list[tuple[str, str]]:
     """The report's figures of a simulated run: (title, SVG text) each."""
     import matplotlib

@@ -15,7 +15,7 @@ from ..targets.printers import readable
 from ..targets.registry import visible
 from ..targets.templates import environment, escaper
 from .analysis import DEFAULTS, NOT, PROVEN, Report, tidy
-from .plots import report_figures
+from .plots import bode_figure, report_figures
 
 VERDICTS = {PROVEN: "passive (proven under the parameter assumptions)",
             DEFAULTS: "passive at the defaults (not proven)",
@@ -205,6 +205,12 @@ def view(report: Report, style: str) -> dict[str, Any]:
                         dissipators=", ".join(g.dissipators) or "—", final="")
                    for kind, groups in (("instance", report.instances), ("subsystem", report.subsystems))
                    for g in groups],
+        "io": None if report.io is None else dict(
+            point=report.io.point,
+            pairs=[dict(input=t.input, output=t.output, dc=_number(t.dc_gain) if t.dc_gain is not None else
+                        "unbounded (a pole at 0)", zeros=", ".join(_complex(z) for z in t.zeros) or "none")
+                   for t in report.io.pairs],
+            plot=bode_figure(report) if style == "html" else None),
         "simulation": None,
         "units": units,
         "where": [dict(name=_expr(symbol, style), value=_expr(base, style)) for base, symbol in named.items()],

@@ -190,6 +190,8 @@ def _positioned(error, text: str) -> str:
     """Empty if every diagnostic points into the file; else which one does not."""
     lines = text.count("\n") + 2
     for d in error.diagnostics:
+        if d.span is not None and d.span.file.startswith("models/lib/") and d.span.line >= 1:
+            continue  # in a library file the model imports (the engine's elements): positioned there
         if d.span is None or d.span.file != FILE or not 1 <= d.span.line <= lines or d.span.column < 1:
             return f"unpositioned diagnostic: {d.code} {d.message} at {d.span}"
     return ""
