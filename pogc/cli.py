@@ -449,12 +449,11 @@ def run_check(args) -> int:
     for path in args.files:
         try:
             text = pipeline.read_source(path, limits)
-            if pipeline.is_library(text, path, limits):
-                _SOURCES[path] = text
-                count = pipeline.check_library(text, path, limits, tuple(_SEARCH_PATH))
-                print(f"ok: {path}: a library of {_count(count, 'subsystem')}, each instantiated with its defaults")
+            _SOURCES[path] = text
+            model = pipeline.check_source(text, path, settings, limits, tuple(_SEARCH_PATH))
+            if isinstance(model, int):
+                print(f"ok: {path}: a library of {_count(model, 'subsystem')}, each instantiated with its defaults")
                 continue
-            model = _compile(path, settings, limits)
         except PogError as error:
             _report(error, args.error_format)
             status = 2

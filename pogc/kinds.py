@@ -234,11 +234,17 @@ def source_is_linear(source, inputs) -> bool:
     return True
 
 
+def nonlinear_source(arguments: Mapping[str, object], inputs) -> tuple[sp.Expr, ...]:
+    """A block's `source = ...` entry by entry when it is a nonlinear term of N (empty when it is linear)."""
+    source = arguments.get("source")
+    if source is None or source_is_linear(source, inputs):
+        return ()
+    return tuple(source) if isinstance(source, sp.MatrixBase) else (source,)
+
+
 def is_nonlinear(arguments: Mapping[str, object], inputs) -> bool:
     """A block that takes the nonlinear path of the derivation (`law`, `energy`, or a nonlinear source)."""
-    if "law" in arguments or "energy" in arguments:
-        return True
-    return arguments.get("source") is not None and not source_is_linear(arguments["source"], inputs)
+    return "law" in arguments or "energy" in arguments or bool(nonlinear_source(arguments, inputs))
 
 
 # ---- per-kind rules of one stage or back end ---------------------------------------------

@@ -62,12 +62,18 @@ def _fail(message: str, hint: str, code: str = "P507") -> PogError:
 def _rows(model: Model) -> list[sp.Expr]:
     """F of `L x' = F`, then the kinematic rates: in the states, inputs, parameters and time."""
     space = model.space
-    x, u = space.power_variables, space.inputs
-    extra = space.nonlinear.N if space.nonlinear is not None else None
-    rows = [space.closed(sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row],
-                                extra.get(i, 0) if extra is not None else 0))
-            for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
-    return [model.inline(r) for r in rows + [rate for _, rate in space.kinematic]]
+    return [model.inline(space.closed(r)) for r in space.rows] + [model.inline(r) for _, r in space.kinematic]
+
+
+def jacobian(rows: Sequence[sp.Expr], symbols: Sequence[sp.Symbol]) -> sp.Matrix:
+    """d rows / d symbols, each row by the symbols it reads (the entries that can be nonzero, not N x N),
+    where the derivatives exist (sign(x)' is 0 away from 0, which sympy writes 2 DiracDelta(x))."""
+    column = {symbol: k for k, symbol in enumerate(symbols)}
+    found = sp.zeros(len(rows), len(symbols))
+    for i, row in enumerate(rows):
+        for symbol in sp.sympify(row).free_symbols & set(column):
+            found[i, column[symbol]] = sp.diff(row, symbol)
+    return found.replace(sp.DiracDelta, lambda *args: sp.Integer(0))
 
 
 def _input_values(model: Model, inputs: Mapping[str, float] | None) -> dict[sp.Symbol, float]:
@@ -101,8 +107,7 @@ def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
     unknowns = [z[names.index(n)] for n in free_names]
     known = {z[names.index(n)]: sp.Float(values[n]) for n in names if n in fixed}
     rows = [r.xreplace(known) for r in rows]
-    jacobian = _almost_everywhere(sp.Matrix([[sp.diff(r, s) for s in unknowns] for r in rows]))
-    evaluate = sp.lambdify([unknowns], [rows, jacobian], "numpy")
+    evaluate = sp.lambdify([unknowns], [rows, jacobian(rows, unknowns)], "numpy")
     guess = np.array([values[n] for n in free_names], dtype=float)
     with np.errstate(all="ignore"):  # a law without a derivative at a point is caught below as not finite
         guess, free = _newton(evaluate, guess, len(rows), free_names, iterations)
@@ -141,11 +146,6 @@ def _newton(evaluate, guess: np.ndarray, rows: int, names: Sequence[str], iterat
         if np.max(np.abs(step), initial=0.0) <= 1e-14 * max(1.0, float(np.max(np.abs(guess), initial=0.0))):
             break
     return guess, free
-
-
-def _almost_everywhere(matrix: sp.Matrix) -> sp.Matrix:
-    """Derivatives where they exist: sign(x)' is 0 away from 0 (sympy writes 2 DiracDelta(x))."""
-    return matrix.replace(sp.DiracDelta, lambda *args: sp.Integer(0))
 
 
 def _free_states(J: np.ndarray, names: Sequence[str]) -> tuple[str, ...]:
@@ -191,16 +191,14 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
     rows = _rows(model)
     n = len(model.states)
     L = sp.Matrix(model.L).xreplace(point)
-    J_z = _almost_everywhere(sp.Matrix([[sp.diff(r, s) for s in z] for r in rows])).xreplace(point)
-    J_u = _almost_everywhere(sp.Matrix([[sp.diff(r, s) for s in u_symbols] for r in rows])).xreplace(point)
+    J_z = jacobian(rows, z).xreplace(point)
+    J_u = jacobian(rows, u_symbols).xreplace(point)
     scale = sp.diag(L.inv(), sp.eye(len(z) - n)) if len(z) > n else L.inv()
     A = np.array((scale * J_z).evalf(), dtype=float).reshape(len(z), len(z))
     B = np.array((scale * J_u).evalf(), dtype=float).reshape(len(z), len(u_symbols))
     y = [model.inline(known_outputs[name]) for name in chosen_outputs]
-    C = np.array(sp.Matrix([[sp.diff(e, s) for s in z] for e in y]).xreplace(point).evalf(),
-                 dtype=float).reshape(len(y), len(z))
-    D = np.array(sp.Matrix([[sp.diff(e, s) for s in u_symbols] for e in y]).xreplace(point).evalf(),
-                 dtype=float).reshape(len(y), len(u_symbols))
+    C = np.array(jacobian(y, z).xreplace(point).evalf(), dtype=float).reshape(len(y), len(z))
+    D = np.array(jacobian(y, u_symbols).xreplace(point).evalf(), dtype=float).reshape(len(y), len(u_symbols))
     for matrix, what in ((A, "A"), (B, "B"), (C, "C"), (D, "D")):
         if not np.isfinite(matrix).all():
             raise _fail(f"the linearisation's {what} is not finite at this point", "a law or an energy is not "

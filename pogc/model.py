@@ -12,7 +12,7 @@ import sympy as sp
 from . import kinds
 from .language.checked import Block, CheckedModel, Input, Output, Param
 from .language.derive import SectionSignals, StateBlock, StateSpace, source_coefficients
-from .language.expressions import TIME, UserFunction, Value, is_matrix
+from .language.expressions import TIME, UserFunction, Value
 from .language.lower import Element, Graph, Section
 from .language.sparse import Sparse
 
@@ -106,10 +106,7 @@ class Model:
 
     def nonlinear_source(self, block: Block) -> tuple[sp.Expr, ...]:
         """A block's `source = ...` entry by entry when it is a nonlinear term (empty otherwise)."""
-        source = block.arg("source")
-        if source is None or kinds.source_is_linear(source.value, self.space.inputs):
-            return ()
-        return tuple(source.value) if is_matrix(source.value) else (source.value,)
+        return kinds.nonlinear_source(block.values(), self.space.inputs)
 
     def sources_of(self, block: Block) -> dict[str, sp.ImmutableMatrix]:
         """The coefficient of each input in a block's `source = ...` term."""

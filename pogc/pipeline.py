@@ -40,11 +40,19 @@ def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, ob
     `search_path`: directories where `import` looks after the importing file's
     own (then `$POGC_PATH`).
     """
+    try:
+        module = parse(text, file, limits)
+    except PogError as error:
+        raise PogError(error.diagnostics, {**error.sources, file: text}, error.omitted) from None
+    return _compile_module(module, text, file, overrides, limits, search_path)
+
+
+def _compile_module(module, text: str, file: str, overrides, limits: Limits, search_path: Sequence[str]) -> Model:
+    """The stages after parse, on the parsed module of `text`."""
     from .targets import reserved_names
 
     sources = {file: text}
     try:
-        module = parse(text, file, limits)
         composed = compose(module, lambda source, name: parse(source, name, limits), tuple(search_path),
                            overrides, limits)
         sources.update(composed.sources)
@@ -61,11 +69,23 @@ def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, ob
     return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances)
 
 
-def is_library(text: str, file: str, limits: Limits = DEFAULT_LIMITS) -> bool:
-    """A file of subsystems and imports only, such as models/lib/fluid.pog: `check` checks its subsystems."""
+def check_source(text: str, file: str, overrides: Mapping[str, object] | None = None,
+                 limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = ()) -> Model | int:
+    """What `pogc check` does with a file: a model is compiled (the `Model`); a library of subsystems has
+    each subsystem checked (how many).  Parsed once; raises `PogError` with every problem."""
+    try:
+        module = parse(text, file, limits)
+    except PogError as error:
+        raise PogError(error.diagnostics, {**error.sources, file: text}, error.omitted) from None
+    if _is_library(module):
+        return _check_library(module, text, file, limits, search_path)
+    return _compile_module(module, text, file, overrides, limits, search_path)
+
+
+def _is_library(module) -> bool:
+    """A file of subsystems and imports only, such as models/lib/fluid.pog."""
     from .language import ast
 
-    module = parse(text, file, limits)
     depth, top, subsystems = 0, [], 0
     for statement in module.statements:
         if isinstance(statement, ast.SubsystemDecl):
@@ -77,13 +97,12 @@ def is_library(text: str, file: str, limits: Limits = DEFAULT_LIMITS) -> bool:
     return subsystems > 0 and all(isinstance(s, ast.ImportDecl) for s in top)
 
 
-def check_library(text: str, file: str, limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = ()) -> int:
-    """Check every subsystem of a library file, instantiated with its defaults between two sections;
-    raises `PogError` with every problem, in the file it is in.  Returns how many subsystems it checked."""
+def _check_library(module, text: str, file: str, limits: Limits, search_path: Sequence[str]) -> int:
+    """Every subsystem of a library, instantiated with its defaults between two sections, through compose and
+    check; every problem in the file it is in.  Returns how many subsystems it checked."""
     from .language import ast
     from .targets import reserved_names
 
-    module = parse(text, file, limits)
     names = [s.name.id for s in module.statements if isinstance(s, ast.SubsystemDecl)]
     sources = {file: text}
     problems: list[Diagnostic] = []

@@ -154,8 +154,8 @@ XCOS_CASES = {"rlc": (0.05, 1e-5), "dc_motor": (0.05, 1e-5), "drivetrain": (0.2,
               "ladder": (0.02, 1e-6)}
 # Scilab's own error, as a share of the range moved: 1e-6 everywhere but on the tank, whose Torricelli law
 # (`abs(u1)^(0.5)*sign(u1)` in an EXPRESSION block) Scilab integrates with a rate 1.75e-6 too high at any
-# horizon and either tolerance (1e-10 in the diagram, checked); pogc's simulators agree with the analytic
-# solution to 1e-11 there (tests/test_nonlinear.py)
+# horizon (measured by this test: 1.7e-6 at t = 2 s and 20 s, with the diagram's 1e-10 tolerances); pogc's
+# simulators hold the analytic solution to 1e-9 of the range there (tests/test_nonlinear.py)
 XCOS_TOLERANCE = {"tank_orifice": 1e-5}
 
 

@@ -183,11 +183,7 @@ def test_random_nonlinear_schemes_keep_the_power_balance_and_are_passive(text):
     A_w = sp.Matrix(model.A_w)
     assert A_w.T == -A_w
     space = model.space
-    x, u = list(space.power_variables), list(space.inputs)
-    extra = space.nonlinear.N if space.nonlinear is not None else None
-    rows = [sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row],
-                   extra.get(i, 0) if extra is not None else 0)
-            for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
+    x, rows = list(space.power_variables), space.rows
     # the power into the stores, x' (A x + B u + N), against the books, at random points
     parts = [space.closed(sp.Add(*[xi * row for xi, row in zip(x, rows)])), space.closed(space.supplied),
              space.closed(space.dissipated)]

@@ -200,6 +200,16 @@ class StateSpace:
             return self.nonlinear.dissipated_terms
         return tuple(-term for term in self.dissipation_terms) + self.feedthrough_terms
 
+    @cached_property
+    def rows(self) -> tuple[sp.Expr, ...]:
+        """The right side of each row of `L x' = A x + B u (+ N)`, in the power variables, the inputs and (a
+        nonlinear model) the laws' outputs: what the simulators, the linearisation and the report evaluate."""
+        x, u = self.power_variables, self.inputs
+        N = self.nonlinear.N if self.nonlinear is not None else None
+        return tuple(sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row],
+                            *([N.get(i, 0)] if N is not None else []))
+                     for i, (a_row, b_row) in enumerate(zip(self.A.by_row, self.B.by_row)))
+
     @property
     def power_variables(self) -> tuple[sp.Expr, ...]:
         """What A multiplies: each store's power variable, its state or, for a store with `energy`, x = dE/dq."""
@@ -317,6 +327,13 @@ class _Deriver:
         memo[label] = total
         return total
 
+    def drive(self, element: Element) -> Form:
+        """What a static block receives, upper(left) - lower(right): its delta, before elimination."""
+        drive: Form = {}
+        _add_into(drive, self.upper(element.left))
+        _add_into(drive, self.lower(element.right), -1)
+        return drive
+
     # ---- static blocks --------------------------------------------------------
 
     def static_solution(self) -> dict[str, Form]:
@@ -328,10 +345,7 @@ class _Deriver:
         for element in statics:
             block = self.model.block(element.name)
             conductance = self.conductance(block)
-            drive: Form = {}
-            _add_into(drive, self.upper(element.left))
-            _add_into(drive, self.lower(element.right), -1)
-            raw[element.name] = _scaled(conductance, drive)
+            raw[element.name] = _scaled(conductance, self.drive(element))
         coupled = any(key[0] == "y" for form in raw.values() for key in form)
         if not coupled:
             return raw
@@ -515,7 +529,7 @@ class _Deriver:
                 value = value if is_matrix(value) else sp.ImmutableMatrix([[value]])
                 _add_into(summation, {("x", block.name): sp.ImmutableMatrix(value)}, -1)
             _add_into(summation, self.source_form(block))
-            for k, value in enumerate(self.nonlinear_source(block)):
+            for k, value in enumerate(kinds.nonlinear_source(block.values(), self.input_symbols)):
                 if value != 0:
                     n_terms.setdefault(base + k, []).append(value)
                     sources.append((block.name, base + k, value))
@@ -593,13 +607,6 @@ class _Deriver:
 
     # ---- nonlinear blocks ------------------------------------------------------
 
-    def nonlinear_source(self, block: Block) -> tuple[sp.Expr, ...]:
-        """A `source = ...` that is not linear in the inputs, entry by entry (empty when it is)."""
-        source = block.arg("source")
-        if source is None or kinds.source_is_linear(source.value, self.input_symbols):
-            return ()
-        return tuple(source.value) if is_matrix(source.value) else (source.value,)
-
     def stores(self, blocks: list[StateBlock], rates: dict) -> tuple[Store, ...]:
         found = []
         for state_block in blocks:
@@ -620,10 +627,7 @@ class _Deriver:
         deltas: dict[str, Form] = {}
         for name in [b.name for b in self.model.blocks if b.name in self.laws]:
             element = self.graph.element(name)
-            drive: Form = {}
-            _add_into(drive, self.upper(element.left))
-            _add_into(drive, self.lower(element.right), -1)
-            deltas[name] = self.eliminate(drive, statics)
+            deltas[name] = self.eliminate(self.drive(element), statics)
         order = dependency_order(deltas, lambda name: (key[1] for key in deltas[name] if key[0] == "n"),
                                  lambda start, path: self._law_loop_error(path[path.index(start):]))
         found = []
@@ -654,11 +658,8 @@ class _Deriver:
             powers[resistor.name] = sp.Add(*[d * y for d, y in zip(resistor.deltas, resistor.outputs)])
         for name, form in statics.items():
             element = self.graph.element(name)
-            drive: Form = {}
-            _add_into(drive, self.upper(element.left))
-            _add_into(drive, self.lower(element.right), -1)
             dim = self.model.block(name).dim
-            delta = self.to_vector(self.eliminate(drive, statics), self.power_vars, inputs, state_offsets,
+            delta = self.to_vector(self.eliminate(self.drive(element), statics), self.power_vars, inputs, state_offsets,
                                    input_offsets, dim)
             output = self.to_vector(form, self.power_vars, inputs, state_offsets, input_offsets, dim)
             powers[name] = sp.Add(*[d * y for d, y in zip(delta, output)])

@@ -544,19 +544,10 @@ def _not_finite(model: Model, what: str, row: int) -> PogError:
 
 def _jacobian(model: Model) -> sp.Matrix:
     """∂(L x')/∂x of a nonlinear model, the rows closed in the states (its linearisation's `A`)."""
+    from ..linearize import jacobian
+
     space = model.space
-    nonlinear = space.nonlinear
-    assert nonlinear is not None
-    x, u = space.power_variables, space.inputs
-    rows = [space.closed(sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row], nonlinear.N.get(i, 0)))
-            for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
-    # row by row over the states each row reads: the entries that can be nonzero, not all N x N
-    column = {state: k for k, state in enumerate(space.states)}
-    jacobian = sp.zeros(len(rows), len(space.states))
-    for i, row in enumerate(rows):
-        for state in row.free_symbols & set(column):
-            jacobian[i, column[state]] = sp.diff(row, state)
-    return jacobian
+    return jacobian([space.closed(row) for row in space.rows], space.states)
 
 
 def _modal(model: Model) -> Modal:
@@ -645,16 +636,18 @@ def _input_output(model: Model) -> InputOutput | None:
     low, high = (float(moving.min()) / 10, float(moving.max()) * 10) if moving.size else (1e-2, 1e2)
     frequencies = np.logspace(np.log10(low), np.log10(high), 200)
     singular = not A.size or np.linalg.cond(A) > 1e12
+    dc_gains = None if singular else D - C @ np.linalg.solve(A, B)
+    # G(jw) = C (jw I - A)^-1 B + D: one solve per frequency for every pair at once
+    identity = np.eye(len(A))
+    response = np.abs(np.array([C @ np.linalg.solve(1j * w * identity - A, B) + D for w in frequencies]))
     pairs: list[Transfer] = []
     for i, output in enumerate(lin.outputs):
         for j, name in enumerate(lin.inputs):
             if len(pairs) == MAX_PAIRS:
                 break
-            b, c, d = B[:, j:j + 1], C[i:i + 1, :], D[i, j]
-            dc = None if singular else float(d - (c @ np.linalg.solve(A, b))[0, 0])
-            response = np.array([abs((c @ np.linalg.solve(1j * w * np.eye(len(A)) - A, b))[0, 0] + d)
-                                 for w in frequencies])
-            pairs.append(Transfer(name, output, dc, _zeros(A, b, c, d, poles), response))
+            dc = None if dc_gains is None else float(dc_gains[i, j])
+            zeros = _zeros(A, B[:, j:j + 1], C[i:i + 1, :], D[i, j], poles)
+            pairs.append(Transfer(name, output, dc, zeros, response[:, i, j]))
     return InputOutput(point_text(model), tuple(pairs), frequencies)
 
 

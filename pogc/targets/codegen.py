@@ -185,12 +185,8 @@ def _entries(matrix: Sparse) -> tuple[list[Entry], list]:
 def blocks_of(model: Model) -> dict[str, list]:
     """The expressions of each generated function, in terms of the model's symbols."""
     space = model.space
-    x, u = space.power_variables, space.inputs
-    f = [sp.Add(*[value * x[j] for j, value in a_row], *[value * u[j] for j, value in b_row])
-         for a_row, b_row in zip(space.A.by_row, space.B.by_row)]
-    if space.nonlinear is not None:  # + N, everything in the states (x = dE/dq, the laws' outputs substituted)
-        extra = space.nonlinear.N
-        f = [space.closed(row + extra.get(i, 0)) for i, row in enumerate(f)]
+    # a nonlinear model's rows in the states: x = dE/dq and the laws' outputs substituted
+    f = [space.closed(row) for row in space.rows]
     rates = [rate for _, rate in space.kinematic]
     y = [space.closed(value) for value in space.y]
     named = []
@@ -222,10 +218,7 @@ def _implicit_blocks(model: Model) -> dict[str, list]:
     space = model.space
     nonlinear = space.nonlinear
     assert nonlinear is not None
-    x, u = space.power_variables, space.inputs
-    f = [nonlinear.open(sp.Add(*[value * x[j] for j, value in a_row], *[value * u[j] for j, value in b_row],
-                               nonlinear.N.get(i, 0)))
-         for i, (a_row, b_row) in enumerate(zip(space.A.by_row, space.B.by_row))]
+    f = [nonlinear.open(row) for row in space.rows]
     return {
         "f_open": f + [rate for _, rate in space.kinematic],
         "power_open": [Terms(tuple(nonlinear.open(term) for term in terms))
