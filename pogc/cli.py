@@ -21,7 +21,7 @@ from . import pipeline
 from .language.diagnostics import Diagnostic, PogError, render_json
 from .language.values import number_from_text
 from .limits import DEFAULT_LIMITS, LIMIT_NAMES, Limits, parse_limit
-from .targets import TARGETS, target_names
+from .targets import TARGETS, all_target_names, target_names
 from .targets.registry import visible
 from .targets.state_space import FORMATS
 from .writer import check_output, is_pogc_csv, stale_files, write_files, write_output
@@ -110,7 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     targets = "\n".join(f"  {name:<12} {target.summary}" for name, target in TARGETS.items())
     gen = commands.add_parser("gen", parents=[common], help="generate simulators, diagrams and state spaces",
                               description="Write the generated files of each model for one target, or all of "
-                                          "them.\n\ntargets:\n" + targets + "\n  all          every target above",
+                                          "them.\n\ntargets:\n" + targets + "\n  all          every target above but "
+                                          + ", ".join(n for n in target_names() if n not in all_target_names()),
                               epilog=EXAMPLES["gen"], formatter_class=argparse.RawDescriptionHelpFormatter)
     gen.add_argument("files", nargs="+", metavar="FILE", help="model files")
     gen.add_argument("--target", choices=target_names() + ("all",), default="all",

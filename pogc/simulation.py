@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import toolchain
 from .language.diagnostics import Diagnostic, PogError
 from .model import Model
 from .signals import Signal
@@ -27,6 +28,7 @@ from .targets import Files, render
 from .targets.codegen import output_names
 
 METHODS = ("rk4", "midpoint", "gradient", "adaptive")
+NO_COMPILER = "install gcc or clang, set CC, or use --target python"
 C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 
 
@@ -210,10 +212,7 @@ def simulate_python(model: Model, t_end: float, dt: float, method: str, signals:
 
 
 def compiler() -> str:
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return candidate
-    raise _fail("no C compiler found", "install gcc or clang, set CC, or use --target python")
+    return toolchain.compiler(NO_COMPILER)
 
 
 def build_c(model: Model, flags: tuple[str, ...] = C_FLAGS) -> Path:
@@ -240,7 +239,7 @@ def _build(model: Model, product: str, output: tuple[str, ...], extra: tuple[str
             built = subprocess.run(command, cwd=directory, capture_output=True, text=True)
         except OSError as error:
             raise _fail(f"cannot run the C compiler `{cc}`: {error.strerror or error}",
-                        "install gcc or clang, set CC, or use --target python") from None
+                        NO_COMPILER) from None
         if built.returncode != 0:
             raise _fail(f"the C compiler rejected the generated simulator of `{model.name}`:\n{built.stderr}",
                         "this is a bug in pogc: please report it with the model")

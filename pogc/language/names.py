@@ -78,6 +78,18 @@ class Names:
                 for local in statement.params:
                     self.refuse_reserved(local, "a function argument")
         self.refuse_identifier_clashes()
+        self.refuse_conjugate_output_clashes()
+
+    def refuse_conjugate_output_clashes(self) -> None:
+        """Each input `V` has an output `y_V` (y = B'x) in every simulator, CSV and FMU: no other may take it."""
+        for name in self.order:
+            statement = self.decls[name]
+            if not isinstance(statement, ast.InputDecl) or f"y_{name}" not in self.decls:
+                continue
+            other = self.decls[f"y_{name}"]
+            self.sink.error("P202", f"`y_{name}` is the name of input `{name}`'s conjugate output", other.name.span,
+                            "taken by the output y = B'x", [f"rename `y_{name}` or `{name}`"],
+                            [("the input", statement.name.span)])
 
     def refuse_identifier_clashes(self) -> None:
         """Two names that become one identifier in generated code (`a.b` and `a_b`) are P202."""

@@ -7,12 +7,13 @@ of `pogc gen --help` and of `--target all`.
 from __future__ import annotations
 
 from ..model import Model
-from . import bdsim, c, python, scheme, simulink, state_space, xcos
+from . import bdsim, c, fmu, python, scheme, simulink, state_space, xcos
 from .registry import (
     BANNER_MARK,
     TARGETS,
     Files,
     Target,
+    all_target_names,
     banner_text,
     is_generated,
     register,
@@ -22,11 +23,11 @@ from .registry import (
 )
 
 # The built-in targets, in the order of `pogc gen --help` and `--target all`.
-for _module in (python, c, state_space, simulink, xcos, bdsim, scheme):
+for _module in (python, c, fmu, state_space, simulink, xcos, bdsim, scheme):
     register(_module.TARGET)
 
-__all__ = ["BANNER_MARK", "TARGETS", "Files", "Target", "banner_text", "generate", "is_generated", "register",
-           "render", "reserved_names", "target_names", "unregister"]
+__all__ = ["BANNER_MARK", "TARGETS", "Files", "Target", "all_target_names", "banner_text", "generate",
+           "is_generated", "register", "render", "reserved_names", "target_names", "unregister"]
 
 
 def render(model: Model, target: str) -> Files:
@@ -40,8 +41,8 @@ def render(model: Model, target: str) -> Files:
 
 
 def generate(model: Model, targets) -> Files:
-    """The files of several targets; `all` means every registered one."""
-    names = target_names() if "all" in targets else tuple(targets)
+    """The files of several targets; `all` means every registered one but those kept out of it (the FMU)."""
+    names = all_target_names() if "all" in targets else tuple(targets)
     files: Files = {}
     for name in names:
         files.update(render(model, name))

@@ -86,6 +86,7 @@ class Target:
     reserved: frozenset[str] = frozenset()  # identifiers of the generated language that no model name may take
     language: str = ""  # "Python", "C": names who reserves a name in messages
     recognise: Callable[[str, str], bool] | None = None  # (path, head) -> pogc wrote it; default: the banner
+    in_all: bool = True  # part of `--target all` (and so of generated/)
 
     def banner(self, model: Model, suffix: str) -> str:
         """The banner line for a file of this target ending in `suffix`."""
@@ -121,6 +122,11 @@ def unregister(name: str) -> None:
 
 def target_names() -> tuple[str, ...]:
     return tuple(TARGETS)
+
+
+def all_target_names() -> tuple[str, ...]:
+    """What `--target all` means: the targets whose files are pogc's alone (not the FMU, which holds a binary)."""
+    return tuple(name for name, target in TARGETS.items() if target.in_all)
 
 
 def reserved_names() -> dict[str, str]:

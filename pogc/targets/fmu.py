@@ -1,0 +1,242 @@
+"""Target `fmu`: an FMI 2.0 Functional Mock-up Unit (Model Exchange and Co-Simulation) from the C simulator.
+
+One zip, `NAME.fmu`: the `modelDescription.xml` (every state, input, output,
+parameter with its unit and description, and the energy books), the sources
+(the C target's library and an FMI 2.0 interface, `fmi2.c`, that declares the
+standard's types itself, so any C99 compiler builds it), and a binary for this
+platform built with the C compiler pogc finds.  See docs/simulators.md, "FMU".
+
+The archive is deterministic: fixed entry order, times and modes, a GUID
+derived from the sources.  It is not part of `--target all` (its binary is
+the compiler's, not pogc's alone), so `generated/` holds no FMU.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import platform
+import re
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import sympy as sp
+
+from .. import toolchain
+from ..language.checked import Block
+from ..language.diagnostics import Diagnostic, PogError
+from ..model import Model
+from . import c
+from .codegen import SimulatorSpec, spec_for
+from .registry import ZIP_MARKER, Target, banner_text, visible
+from .templates import escaper, render_template
+from .xcos import XML_BANNER
+
+# pogc's own variables, next to the model's: only an instance named `pogc` could clash (a P202 here)
+TOOL = "pogc"
+BUILD_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-shared", "-fPIC",
+               "-fvisibility=hidden")
+# FMI 2.0's names of the platforms, and each one's shared-library suffix
+PLATFORMS = {("Linux", "x86_64"): ("linux64", ".so"), ("Linux", "i686"): ("linux32", ".so"),
+             ("Darwin", "x86_64"): ("darwin64", ".dylib"), ("Darwin", "arm64"): ("darwin64", ".dylib"),
+             ("Windows", "AMD64"): ("win64", ".dll")}
+_STRUCTURED = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?(\.[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?)*")
+_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+@escaper("xml_attr")
+def xml_attribute(text: str) -> str:
+    """A quoted XML attribute value: one line, markup and quotes as entities."""
+    inert = visible(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return '"' + inert.replace('"', "&quot;") + '"'
+
+
+@dataclass(frozen=True)
+class Variable:
+    index: int  # 1-based, its place in ModelVariables (what ModelStructure refers to)
+    name: str
+    vr: int
+    causality: str
+    variability: str
+    initial: str
+    start: str | None
+    unit: str
+    description: str
+    type: str = "Real"
+    derivative: int = 0  # the index of the state this is the derivative of
+
+
+def _literal(value: float) -> str:
+    return repr(float(value))
+
+
+def _owners(model: Model) -> dict[str, Block]:
+    return {str(symbol): block for block in model.blocks for symbol in block.symbols}
+
+
+def _describe(kind: str, doc: str) -> str:
+    return f"{kind}: {doc}" if doc else kind
+
+
+def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[str, int], list[int]]:
+    """The model variables in value-reference order, the offsets of each group, and which states are calculated."""
+    nz, nu, ny = spec.n_z, len(spec.inputs), len(spec.outputs)
+    offsets = {"z": 0, "dz": nz, "u": 2 * nz, "y": 2 * nz + nu, "books": 2 * nz + nu + ny}
+    offsets["p"] = offsets["books"] + 3
+    offsets["max_step"] = offsets["p"] + len(spec.params)
+    owners = _owners(model)
+    variables: list[Variable] = []
+
+    def add(**fields) -> Variable:
+        variable = Variable(index=len(variables) + 1, **fields)
+        variables.append(variable)
+        return variable
+
+    calculated = []
+    state_index = {}
+    names = spec.states + spec.kinematic
+    for k, (name, value) in enumerate(zip(names, model.z_initial)):
+        initial = sp.sympify(value).xreplace(model.input_defaults)
+        block = owners.get(name)
+        kind = "kinematic state" if k >= spec.n_states else "energy state"
+        description = _describe(f"{kind} of block {block.name}" if block is not None else kind,
+                                block.doc if block is not None else "")
+        constant = initial.is_number
+        calculated.append(0 if constant else 1)
+        state_index[name] = add(name=name, vr=k, causality="local", variability="continuous",
+                                initial="exact" if constant else "calculated",
+                                start=_literal(initial) if constant else None,
+                                unit=block.unit if block is not None else "", description=description).index
+    for k, name in enumerate(names):
+        add(name=f"der({name})", vr=offsets["dz"] + k, causality="local", variability="continuous", initial="",
+            start=None, unit="", description=f"the rate of {name}", derivative=state_index[name])
+    records = {record.name: record for record in model.input_records}
+    for k, name in enumerate(spec.inputs):
+        record = records.get(name.split("[")[0])
+        add(name=name, vr=offsets["u"] + k, causality="input", variability="continuous", initial="",
+            start=spec.input_defaults[k], unit=record.unit if record else "", description=record.doc if record else "")
+    outputs = {output.name: output for output in model.outputs}
+    for k, name in enumerate(spec.outputs):
+        output = outputs.get(name.split("[")[0])
+        if output is not None:
+            unit, description = output.unit, output.doc
+        else:
+            unit, description = "", f"the power-conjugate output of input {name[2:]} (y = B'x)"
+        add(name=name, vr=offsets["y"] + k, causality="output", variability="continuous", initial="",
+            start=None, unit=unit, description=description)
+    for k, (name, description) in enumerate((
+            ("E", "stored energy 1/2 x'Lx (or the sum of the stores' E)"),
+            ("P_diss", "dissipated power"), ("P_in", "power supplied by the inputs"))):
+        add(name=f"{TOOL}.{name}", vr=offsets["books"] + k, causality="local", variability="continuous",
+            initial="", start=None, unit="", description=description)
+    for k, name in enumerate(spec.params):
+        add(name=name, vr=offsets["p"] + k, causality="parameter", variability="fixed", initial="exact",
+            start=spec.param_defaults[k], unit=spec.param_units[k], description=spec.param_docs[k])
+    add(name=f"{TOOL}.max_step", vr=offsets["max_step"], causality="parameter", variability="fixed",
+        initial="exact", start="0.0", unit="s",
+        description="Co-Simulation: the longest step inside a communication step (0: one step per communication step)")
+    add(name=f"{TOOL}.method", vr=0, causality="parameter", variability="fixed", initial="exact", start="0",
+        unit="", description="Co-Simulation: 0 RK4, 1 the implicit midpoint rule", type="Integer")
+    return variables, offsets, calculated
+
+
+def _check_names(model: Model, variables: list[Variable]) -> None:
+    """No two variables of one name (the checker refuses every clash it can see; this is the FMU's own guard)."""
+    seen: set[str] = set()
+    for variable in variables:
+        if variable.name in seen:
+            raise PogError([Diagnostic("P202", f"the FMU of `{model.name}` would have two variables named "
+                                       f"`{variable.name}`", None, hints=("rename it in the model",))])
+        seen.add(variable.name)
+
+
+def _structure(variables: list[Variable], calculated: list[int]) -> dict:
+    outputs = [v.index for v in variables if v.causality == "output"]
+    derivatives = [v.index for v in variables if v.derivative]
+    states = [v.index for v, flag in zip(variables, calculated) if flag]
+    return dict(outputs=outputs, derivatives=derivatives,
+                initial_unknowns=sorted(outputs + derivatives + states))
+
+
+def _guid(sources: dict[str, str]) -> str:
+    digest = hashlib.sha256("\0".join(f"{name}\0{text}" for name, text in sorted(sources.items())).encode())
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "pogc:" + digest.hexdigest())) + "}"
+
+
+def _platform() -> tuple[str, str] | None:
+    return PLATFORMS.get((platform.system(), platform.machine()))
+
+
+def _build(model: Model, sources: dict[str, str], suffix: str) -> bytes:
+    """The shared library, built in a private temporary directory."""
+    cc = toolchain.compiler("install gcc or clang, or set CC: the FMU carries a binary built with it")
+    with tempfile.TemporaryDirectory(prefix="pogc-fmu-") as directory:
+        root = Path(directory)
+        for name, text in sources.items():
+            (root / name).write_text(text, encoding="utf-8")
+        product = root / f"{model.name}{suffix}"
+        command = [cc, *BUILD_FLAGS, "-o", str(product), *sorted(n for n in sources if n.endswith(".c")), "-lm"]
+        try:
+            built = subprocess.run(command, cwd=root, capture_output=True, text=True)
+        except OSError as error:
+            raise PogError([Diagnostic("P507", f"cannot run the C compiler `{cc}`: {error.strerror or error}", None,
+                                       hints=("install gcc or clang, or set CC",))]) from None
+        if built.returncode != 0:
+            raise PogError([Diagnostic("P507", f"the C compiler rejected the FMU of `{model.name}`:\n{built.stderr}",
+                                       None, hints=("this is a bug in pogc: please report it with the model",))])
+        return product.read_bytes()
+
+
+def _archive(entries: dict[str, bytes]) -> bytes:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name in sorted(entries, key=lambda n: (n != "modelDescription.xml", n)):
+            info = zipfile.ZipInfo(name, _ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
+            info.create_system = 3  # unix, so that the modes above are read as such everywhere
+            archive.writestr(info, entries[name])
+    return buffer.getvalue()
+
+
+def fmu_entries(model: Model, binary: bool = True) -> dict[str, bytes]:
+    """The FMU's entries by path; `binary=False` leaves out `binaries/` (a source FMU)."""
+    spec = spec_for(model, "c")
+    variables, offsets, calculated = _variables(model, spec)
+    _check_names(model, variables)
+    c_banner = TARGET.banner(model, ".c")
+    context = dict(s=spec, c=spec.code, prefix=model.name, banner=c_banner)
+    model_sources = {f"{model.name}.h": render_template("c/model.h.j2", **context),
+                     f"{model.name}.c": render_template("c/model.c.j2", **context)}
+    guid = _guid(model_sources | {"variables": repr(variables)})
+    glue = render_template("fmu/fmi2.c.j2", s=spec, prefix=model.name, banner=c_banner, guid=guid, v=offsets,
+                           calculated=[str(flag) for flag in calculated])
+    sources = model_sources | {"fmi2.c": glue}
+    naming = "structured" if all(_STRUCTURED.fullmatch(v.name) or v.name.startswith("der(") for v in variables) \
+        else "flat"
+    units = sorted({v.unit for v in variables if v.unit})
+    description = render_template("fmu/modelDescription.xml.j2", s=spec, prefix=model.name, guid=guid,
+                                  banner=TARGET.banner(model, ".xml"), naming=naming,
+                                  units=units, variables=variables,
+                                  sources=sorted(n for n in sources if n.endswith(".c")),
+                                  **_structure(variables, calculated))
+    entries = {"modelDescription.xml": description.encode("utf-8"),
+               ZIP_MARKER: (banner_text(model, "fmu") + "\n").encode("utf-8")}
+    entries.update({f"sources/{name}": text.encode("utf-8") for name, text in sources.items()})
+    where = _platform()
+    if binary and where is not None:
+        directory, suffix = where
+        entries[f"binaries/{directory}/{model.name}{suffix}"] = _build(model, sources, suffix)
+    return entries
+
+
+def _files(model: Model) -> dict[str, str | bytes]:
+    return {f"{model.name}.fmu": _archive(fmu_entries(model))}
+
+
+TARGET = Target("fmu", "an FMI 2.0 FMU (Model Exchange and Co-Simulation; sources and a binary for this platform)",
+                _files, {".xml": XML_BANNER, ".c": c.COMMENT, ".h": c.COMMENT}, c.RESERVED, "C", in_all=False)

@@ -1,0 +1,196 @@
+"""The FMU target against fmpy: validation, Co-Simulation and Model Exchange runs against pogc's own simulator."""
+
+import io
+import os
+import shutil
+import subprocess
+import xml.etree.ElementTree as ElementTree
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pogc
+from pogc.cli import main
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import simulate_fmu  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+MODELS = sorted(p.name for p in (ROOT / "models").glob("*.pog"))
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and not os.environ.get("CC"), reason="no C compiler")
+
+# (model, t_end, dt): every model with a step pogc's RK4 is stable at
+RUNS = {"engine.pog": (0.01, 1e-5), "msd.pog": (2.0, 1e-3), "rlc.pog": (0.02, 1e-5), "dc_motor.pog": (0.5, 1e-4),
+        "drivetrain.pog": (1.0, 1e-3), "ladder.pog": (0.01, 1e-6), "duffing.pog": (5.0, 1e-3),
+        "pendulum.pog": (3.0, 1e-3), "friction_drive.pog": (2.0, 1e-3), "tank_orifice.pog": (20.0, 1e-2),
+        "orifice_eq6.pog": (0.05, 1e-5)}
+
+
+def _fmu(model, directory: Path) -> Path:
+    path = directory / f"{model.name}.fmu"
+    path.write_bytes(pogc.generate(model, ["fmu"])[f"{model.name}.fmu"])
+    return path
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """Every model's FMU, built once for the module."""
+    directory = tmp_path_factory.mktemp("fmu")
+    models = {name: pogc.load(ROOT / "models" / name) for name in MODELS}
+    return models, {name: _fmu(model, directory) for name, model in models.items()}
+
+
+def _scale(values: np.ndarray) -> float:
+    spread = float(np.ptp(values))
+    assert spread > 0, "nothing moved: the comparison would prove nothing"
+    return spread
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_fmpy_validates_the_fmu_of_every_model(built, name):
+    _, fmus = built
+    assert validate_fmu(str(fmus[name])) == []
+
+
+def test_every_model_has_a_comparison_run():
+    assert sorted(RUNS) == MODELS
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_co_simulation_equals_pogc_rk4_with_the_same_step(built, name):
+    models, fmus = built
+    model = models[name]
+    t_end, dt = RUNS[name]
+    ours = pogc.simulate(model, "c", t_end, dt, "rk4")
+    names = list(model.states + model.kinematic_states)
+    theirs = simulate_fmu(str(fmus[name]), fmi_type="CoSimulation", stop_time=t_end, output_interval=dt,
+                          output=names)
+    assert len(theirs) == len(ours.data)
+    moved = False
+    for state in names:
+        column = ours.column(state)
+        spread = float(np.ptp(column))
+        moved = moved or spread > 0
+        assert np.max(np.abs(theirs[state] - column)) <= 1e-8 * max(spread, 1e-300) + 1e-12 * np.max(np.abs(column))
+    assert moved
+
+
+def test_co_simulation_takes_parameters_inputs_and_the_midpoint_rule(built):
+    models, fmus = built
+    model = pogc.load(ROOT / "models" / "msd.pog", c=2.0, F=3.0)
+    ours = pogc.simulate(model, "c", 2.0, 1e-3, "midpoint")
+    theirs = simulate_fmu(str(fmus["msd.pog"]), fmi_type="CoSimulation", stop_time=2.0, output_interval=1e-3,
+                          start_values={"c": 2.0, "F": 3.0, "pogc.method": 1}, output=["v", "F_k"])
+    for state in ("v", "F_k"):
+        assert np.max(np.abs(theirs[state] - ours.column(state))) <= 1e-10 * _scale(ours.column(state))
+
+
+def test_co_simulation_subdivides_a_long_communication_step(built):
+    models, fmus = built
+    ours = pogc.simulate(models["msd.pog"], "c", 2.0, 1e-3, "rk4")
+    theirs = simulate_fmu(str(fmus["msd.pog"]), fmi_type="CoSimulation", stop_time=2.0, output_interval=1e-2,
+                          start_values={"pogc.max_step": 1e-3}, output=["v"])
+    assert np.max(np.abs(theirs["v"] - ours.column("v")[::10])) <= 1e-10 * _scale(ours.column("v"))
+
+
+@pytest.mark.parametrize("name", ["msd.pog", "duffing.pog", "engine.pog"])
+def test_model_exchange_with_cvode_follows_pogc_adaptive(built, name):
+    models, fmus = built
+    model = models[name]
+    t_end, dt = RUNS[name]
+    every = 10
+    ours = pogc.simulate(model, "c", t_end, dt * every, "adaptive")
+    state = (model.states + model.kinematic_states)[-1] if name != "engine.pog" else "omega_m"
+    theirs = simulate_fmu(str(fmus[name]), fmi_type="ModelExchange", solver="CVode", stop_time=t_end,
+                          output_interval=dt * every, relative_tolerance=1e-10, output=[state])
+    # CVode's own tolerance bounds the agreement: the check is that ME serves the same derivatives
+    assert np.max(np.abs(theirs[state] - ours.column(state))) <= 1e-5 * _scale(ours.column(state))
+
+
+def test_model_description_lists_every_variable_with_units_and_descriptions(built):
+    models, fmus = built
+    model = models["engine.pog"]
+    with zipfile.ZipFile(fmus["engine.pog"]) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+        listed = set(archive.namelist())
+    variables = {v.get("name"): v for v in root.iter("ScalarVariable")}
+    causality = {name: v.get("causality") for name, v in variables.items()}
+    assert {n for n, c in causality.items() if c == "input"} == set(model.inputs)
+    assert {n for n, c in causality.items() if c == "parameter"} == {p.name for p in model.param_records} | {
+        "pogc.max_step", "pogc.method"}
+    assert {f"der({s})" for s in model.states + model.kinematic_states} <= set(variables)
+    for record in model.param_records:
+        variable = variables[record.name]
+        assert variable.find("Real").get("unit", "") == record.unit
+        assert variable.get("description", "") == record.doc
+    units = {u.get("name") for u in root.iter("Unit")}
+    assert {p.unit for p in model.param_records if p.unit} <= units
+    assert {"sources/engine.c", "sources/engine.h", "sources/fmi2.c", "binaries/linux64/engine.so"} <= listed
+
+
+def test_the_fmu_is_the_same_bytes_on_every_build():
+    model = pogc.load(ROOT / "models" / "rlc.pog")
+    assert pogc.generate(model, ["fmu"]) == pogc.generate(model, ["fmu"])
+
+
+def test_the_sources_build_against_the_standard_headers_and_export_only_fmi(built, tmp_path):
+    _, fmus = built
+    headers = Path(fmpy.__file__).parent / "c-code"
+    with zipfile.ZipFile(fmus["duffing.pog"]) as archive:
+        archive.extractall(tmp_path)
+    sources = sorted(str(p) for p in (tmp_path / "sources").glob("*.c"))
+    library = tmp_path / "standard.so"
+    built_ = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-shared", "-fPIC",
+                             "-fvisibility=hidden", "-DPOGC_FMI2_HEADERS", f"-I{headers}", f"-I{tmp_path / 'sources'}",
+                             "-o", str(library), *sources, "-lm"], capture_output=True, text=True)
+    assert built_.returncode == 0, built_.stderr
+    for binary in (library, tmp_path / "binaries" / "linux64" / "duffing.so"):
+        exported = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True,
+                                  text=True).stdout.split()
+        functions = {word for word in exported if word.startswith("fmi2")}
+        assert len(functions) == 44  # FMI 2.0's common, Model Exchange and Co-Simulation functions
+        assert not [word for word in exported if word.startswith("duffing_")]
+
+
+def test_gen_writes_the_fmu_and_replaces_only_its_own(tmp_path, capsys):
+    assert main(["gen", "models/rlc.pog", "--target", "fmu", "-o", str(tmp_path)]) == 0
+    first = (tmp_path / "rlc.fmu").read_bytes()
+    assert main(["gen", "models/rlc.pog", "--target", "fmu", "-o", str(tmp_path)]) == 0  # its own: replaced
+    assert (tmp_path / "rlc.fmu").read_bytes() == first
+    (tmp_path / "rlc.fmu").write_bytes(b"PK\x03\x04 a user's zip")
+    assert main(["gen", "models/rlc.pog", "--target", "fmu", "-o", str(tmp_path)]) == 2
+    assert (tmp_path / "rlc.fmu").read_bytes() == b"PK\x03\x04 a user's zip"
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_target_all_leaves_the_fmu_out():
+    model = pogc.load(ROOT / "models" / "rlc.pog")
+    assert not [name for name in pogc.generate(model, ["all"]) if name.endswith(".fmu")]
+
+
+def test_hostile_text_stays_inside_the_model_description(tmp_path):
+    from test_injection import PAYLOADS, hostile_model
+
+    for k, doc in enumerate(PAYLOADS):
+        model = pogc.compile_source(hostile_model(doc, "Ohm */ int injected_symbol = 1; /* "), "m/*/x.pog")
+        data = pogc.generate(model, ["fmu"])["hostile.fmu"]
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            root = ElementTree.fromstring(archive.read("modelDescription.xml"))  # well-formed
+            binary = archive.read("binaries/linux64/hostile.so")
+        descriptions = [v.get("description") for v in root.iter("ScalarVariable") if v.get("name") == "R"]
+        assert descriptions and "\n" not in descriptions[0] and "\x00" not in descriptions[0], k
+        assert b"injected_symbol" not in binary
+
+
+def test_no_model_name_can_take_an_fmu_variable_name(compile_text):
+    for text, clash in (("input V: across = 1\nblock y_V: dynamic(1, 1, state = through)\n"
+                         "chain { V -> (1) y_V (2) <- 0 }\n", "y_V"),
+                        ("input V: across = 1\nblock pogc: dynamic(1, 1, state = through)\n"
+                         "chain { V -> (1) pogc (2) <- 0 }\n", "pogc")):
+        with pytest.raises(pogc.PogError) as raised:
+            compile_text("model clash\n" + text)
+        assert [d.code for d in raised.value.diagnostics] in (["P202"], ["P203"])
+        assert raised.value.diagnostics[0].span.line == 3, clash
