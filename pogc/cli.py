@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import shlex
 import sys
@@ -194,6 +195,12 @@ def build_parser() -> argparse.ArgumentParser:
     linear.add_argument("--inputs", metavar="NAMES", help="comma-separated inputs (default: all)")
     linear.add_argument("--outputs", metavar="NAMES", help="comma-separated outputs (default: all)")
     linear.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
+    linear.add_argument("--average", action="append", metavar="STATE[=PERIOD]",
+                        help="average a kinematic state out over its period (a number, `pi`, `4*pi`; default "
+                             "2*pi): a mean-value model without it")
+    linear.add_argument("--symbolic", action="store_true",
+                        help="the Jacobians L dx' = A dz + B du, dy = C dz + D du in the states, inputs and "
+                             "parameters, before a point is put in")
     linear.add_argument("--format", choices=("text", "json", "latex"), default="text", help="text, json or latex")
     drawing = commands.add_parser("scheme", aliases=["diagram"], parents=[common], help="draw the POG scheme as SVG",
                                   description="Draw the model's POG scheme as in the paper's figures: sections, "
@@ -491,26 +498,57 @@ def run_equilibrium(args) -> int:
     return 0
 
 
+_PERIOD = re.compile(r"\s*(?:(?P<factor>[0-9.eE+-]+)\s*\*?\s*)?pi\s*")
+
+
+def _period(text: str, option: str) -> float:
+    """A period: a number, or a multiple of pi (`pi`, `4*pi`, `4pi`)."""
+    match = _PERIOD.fullmatch(text)
+    try:
+        value = float(match.group("factor") or 1) * math.pi if match else float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value > 0):
+        raise PogError([Diagnostic("P502", f"bad period `{text}` in `{option}`", None,
+                                   hints=("a positive number or a multiple of pi: --average theta=4*pi",))])
+    return value
+
+
+def _averages(items) -> dict[str, float]:
+    found = {}
+    for text in items or ():
+        name, _, period = text.partition("=")
+        found[name.strip()] = _period(period, f"--average {text}") if period else 2 * math.pi
+    return found
+
+
+def _point(args) -> Any:
+    if args.at in ("initial", "equilibrium"):
+        return args.at
+    try:
+        at = json.loads(Path(args.at).read_text())
+    except (OSError, ValueError) as error:
+        raise PogError([Diagnostic("P501", f"cannot read the point `{args.at}`: {error}", None,
+                                   hints=("give initial, equilibrium, or a JSON file {\"state\": value, ...} "
+                                          "(`pogc equilibrium --format json` writes one under \"states\")",))]) \
+            from None
+    return at.get("states", at) if isinstance(at, dict) else at
+
+
 def run_linearize(args) -> int:
-    from .linearize import linearize
+    from .linearize import AVERAGE_SAMPLES, linearize
 
     model = _compile(args.file, _settings(args.set), _limits(args))
-    at: Any = args.at
-    if args.at not in ("initial", "equilibrium"):
-        try:
-            at = json.loads(Path(args.at).read_text())
-        except (OSError, ValueError) as error:
-            raise PogError([Diagnostic("P501", f"cannot read the point `{args.at}`: {error}", None,
-                                       hints=("give initial, equilibrium, or a JSON file {\"state\": value, ...} "
-                                              "(`pogc equilibrium --format json` writes one under \"states\")",))]) \
-                from None
-        at = at.get("states", at) if isinstance(at, dict) else at
     split = lambda text: [n.strip() for n in text.split(",") if n.strip()] if text else None  # noqa: E731
-    result = linearize(model, at, _values(args.input, "input"), split(args.inputs), split(args.outputs))
+    if args.symbolic:
+        return _print_symbolic(model, split(args.inputs), split(args.outputs), args.format)
+    result = linearize(model, _point(args), _values(args.input, "input"), split(args.inputs), split(args.outputs),
+                       _averages(args.average))
     matrices = {"A": result.A, "B": result.B, "C": result.C, "D": result.D}
     if args.format == "json":
         sys.stdout.write(json.dumps({"model": model.name, "states": result.states, "inputs": result.inputs,
                                      "outputs": result.outputs, "point": result.point,
+                                     "averaged": dict(result.averaged),
                                      **{k: v.tolist() for k, v in matrices.items()}}, indent=2) + "\n")
     elif args.format == "latex":
         for name, value in matrices.items():
@@ -520,10 +558,47 @@ def run_linearize(args) -> int:
         print(f"linearisation of `{model.name}`: dz' = A dz + B du, dy = C dz + D du")
         print(f"  z = [{', '.join(result.states)}]\n  u = [{', '.join(result.inputs)}]\n"
               f"  y = [{', '.join(result.outputs)}]")
+        for name, period in result.averaged.items():
+            print(f"  averaged over {name} in [0, {period:.12g}) ({AVERAGE_SAMPLES} points)")
         for name, value in matrices.items():
             print(f"{name} =")
             for row in value:
                 print("  " + "  ".join(f"{x:12.6g}" for x in row))
+    return 0
+
+
+def _print_symbolic(model, inputs, outputs, fmt: str) -> int:
+    import sympy as sp
+
+    from .linearize import linearize_symbolic
+    from .targets.printers import expr_text, readable
+
+    result = linearize_symbolic(model, inputs, outputs)
+    matrices = {"L": result.L, "A": result.A, "B": result.B, "C": result.C, "D": result.D}
+    entries = {name: [(i, j, value) for (i, j), value in sorted(matrix.todok().items())]
+               for name, matrix in matrices.items()}
+    if fmt == "json":
+        sys.stdout.write(json.dumps({"model": model.name, "states": result.states, "inputs": result.inputs,
+                                     "outputs": result.outputs, **{name: {
+                                         "shape": list(matrices[name].shape),
+                                         "entries": [[i, j, expr_text(v)] for i, j, v in found]}
+                                         for name, found in entries.items()}}, indent=2) + "\n")
+    elif fmt == "latex":
+        for name, matrix in matrices.items():
+            print(f"{name} = {sp.latex(matrix)}")
+    else:
+        print(f"symbolic linearisation of `{model.name}`: L dx' = A dz + B du, dy = C dz + D du "
+              "(at a point z, u)")
+        print(f"  z = [{', '.join(result.states)}]\n  u = [{', '.join(result.inputs)}]\n"
+              f"  y = [{', '.join(result.outputs)}]")
+        names = {"L": (result.states, result.states), "A": (result.states, result.states),
+                 "B": (result.states, result.inputs), "C": (result.outputs, result.states),
+                 "D": (result.outputs, result.inputs)}
+        for name, found in entries.items():
+            rows, cols = names[name]
+            print(f"{name} (nonzero entries)" + ("" if found else ": none"))
+            for i, j, value in found:
+                print(f"  {name}[{rows[i]}, {cols[j]}] = {readable(value)}")
     return 0
 
 

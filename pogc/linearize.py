@@ -11,14 +11,15 @@ from the unknowns.  The linearisation at a point is
 `dz' = A dz + B du`, `dy = C dz + D du` with `A = L^-1 dF/dz`, `B = L^-1 dF/du`,
 differentiated symbolically and evaluated at the point; for a linear model
 without kinematic states it is `L^-1 A`, `L^-1 B` exactly.  A kinematic state
-is kept as a state of the linearisation (the engine's crank angle: see
-docs/control.md).
+is kept as a state of the linearisation, or averaged out over its period (the
+engine's crank angle: see docs/control.md).  `linearize_symbolic` gives the
+Jacobians before a point is put in.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
@@ -46,6 +47,7 @@ class Linearization:
     C: np.ndarray
     D: np.ndarray
     point: Mapping[str, float]
+    averaged: Mapping[str, float] = field(default_factory=dict)  # kinematic states averaged out, with their period
 
     def to_control(self):
         """The linearisation as a `control.StateSpace` (python-control), named states, inputs and outputs."""
@@ -156,54 +158,137 @@ def _free_states(J: np.ndarray, names: Sequence[str]) -> tuple[str, ...]:
     return tuple(n for k, n in enumerate(names) if np.any(np.abs(null[:, k]) > 1e-8)) if null.size else ()
 
 
+def _chosen(model: Model, input_names: Sequence[str] | None, output_names: Sequence[str] | None
+            ) -> tuple[list[str], list[str], dict[str, sp.Expr]]:
+    chosen_inputs = list(input_names) if input_names is not None else list(model.inputs)
+    for name in chosen_inputs:
+        if name not in model.inputs:
+            raise _fail(f"the model has no input `{name}`", f"its inputs are {', '.join(model.inputs)}", "P503")
+    known_outputs = dict(_outputs(model))
+    chosen_outputs = list(output_names) if output_names is not None else list(known_outputs)
+    for name in chosen_outputs:
+        if name not in known_outputs:
+            raise _fail(f"the model has no output `{name}`", f"its outputs are {', '.join(known_outputs)}", "P503")
+    return chosen_inputs, chosen_outputs, known_outputs
+
+
+def _averaged(model: Model, average: Mapping[str, float] | None) -> dict[str, float]:
+    chosen = dict(average or {})
+    for name, period in chosen.items():
+        if name not in model.kinematic_states:
+            raise _fail(f"`{name}` is not a kinematic state of `{model.name}`", "only a kinematic state (a crank "
+                        "angle) can be averaged out: " + (", ".join(model.kinematic_states) or "this model has none"),
+                        "P503")
+        if not (np.isfinite(period) and period > 0):
+            raise _fail(f"the period of `{name}` must be a positive number, not {period:g}", "for example "
+                        f"--average {name}=12.566370614359172 (4 pi)", "P502")
+    if len(chosen) > 1:
+        raise _fail("only one kinematic state can be averaged out at a time", "average the fastest one", "P502")
+    return chosen
+
+
+AVERAGE_SAMPLES = 360  # equally spaced angles: the trapezoid rule, spectrally accurate for a smooth periodic A
+
+
 def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: Mapping[str, float] | None = None,
-              input_names: Sequence[str] | None = None, output_names: Sequence[str] | None = None) -> Linearization:
-    """`dz' = A dz + B du, dy = C dz + D du` at a point: "initial", "equilibrium" or a mapping of the states."""
+              input_names: Sequence[str] | None = None, output_names: Sequence[str] | None = None,
+              average: Mapping[str, float] | None = None) -> Linearization:
+    """`dz' = A dz + B du, dy = C dz + D du` at a point: "initial", "equilibrium" or a mapping of the states.
+
+    `average={"theta": period}` averages A, B, C, D over one period of that kinematic state (the mean over
+    `AVERAGE_SAMPLES` equally spaced values, the other states at the point) and leaves it out of the states:
+    a mean-value model, for a controller slower than one cycle.
+    """
     names = model.states + model.kinematic_states
     u = _input_values(model, inputs)
+    averaged = _averaged(model, average)
     if at == "equilibrium":
         point_values = dict(equilibrium(model, inputs).states)
     elif at == "initial":
         point_values = dict(zip(names, (float(sp.sympify(v).xreplace(model.input_defaults).xreplace(model.defaults))
                                         for v in model.z_initial)))
     elif isinstance(at, Mapping):
-        missing = [n for n in names if n not in at]
+        missing = [n for n in names if n not in at and n not in averaged]
         if missing:
             raise _fail(f"the point does not give the state `{missing[0]}`", "give every state, or use "
                         "`initial` or `equilibrium`", "P502")
-        point_values = {n: float(at[n]) for n in names}
+        point_values = {n: float(at.get(n, 0.0)) for n in names}
     else:
         raise _fail(f"unknown point `{at}`", "use initial, equilibrium or a state file", "P502")
-    chosen_inputs = list(input_names) if input_names is not None else list(model.inputs)
-    for name in chosen_inputs:
-        if name not in model.inputs:
-            raise _fail(f"the model has no input `{name}`", f"its inputs are {', '.join(model.inputs)}", "P503")
-    outputs = _outputs(model)
-    chosen_outputs = list(output_names) if output_names is not None else [n for n, _ in outputs]
-    known_outputs = dict(outputs)
-    for name in chosen_outputs:
-        if name not in known_outputs:
-            raise _fail(f"the model has no output `{name}`", f"its outputs are {', '.join(known_outputs)}", "P503")
+    chosen_inputs, chosen_outputs, known_outputs = _chosen(model, input_names, output_names)
     z = list(model.z)
     u_symbols = [model.space.inputs[model.inputs.index(n)] for n in chosen_inputs]
-    point = {**{s: sp.Float(point_values[n]) for s, n in zip(z, names)}, **{k: sp.Float(v) for k, v in u.items()},
-             **{p.symbol: p.default for p in model.param_records}, TIME: sp.Integer(0)}
+    point = {**{s: sp.Float(point_values[n]) for s, n in zip(z, names) if n not in averaged},
+             **{k: sp.Float(v) for k, v in u.items()}, **{p.symbol: p.default for p in model.param_records},
+             TIME: sp.Integer(0)}
     rows = _rows(model)
     n = len(model.states)
     L = sp.Matrix(model.L).xreplace(point)
-    J_z = jacobian(rows, z).xreplace(point)
-    J_u = jacobian(rows, u_symbols).xreplace(point)
     scale = sp.diag(L.inv(), sp.eye(len(z) - n)) if len(z) > n else L.inv()
-    A = np.array((scale * J_z).evalf(), dtype=float).reshape(len(z), len(z))
-    B = np.array((scale * J_u).evalf(), dtype=float).reshape(len(z), len(u_symbols))
     y = [model.inline(known_outputs[name]) for name in chosen_outputs]
-    C = np.array(jacobian(y, z).xreplace(point).evalf(), dtype=float).reshape(len(y), len(z))
-    D = np.array(jacobian(y, u_symbols).xreplace(point).evalf(), dtype=float).reshape(len(y), len(u_symbols))
+    symbolic = [scale * jacobian(rows, z).xreplace(point), scale * jacobian(rows, u_symbols).xreplace(point),
+                jacobian(y, z).xreplace(point), jacobian(y, u_symbols).xreplace(point)]
+    shapes = [(len(z), len(z)), (len(z), len(u_symbols)), (len(y), len(z)), (len(y), len(u_symbols))]
+    if averaged:
+        ((name, period),) = averaged.items()
+        symbolic, keep = _average(symbolic, shapes, z[names.index(name)], period), \
+            [k for k, other in enumerate(names) if other != name]
+    else:
+        symbolic = [np.array(m.evalf(), dtype=float).reshape(shape) for m, shape in zip(symbolic, shapes)]
+        keep = list(range(len(names)))
+    A, B, C, D = symbolic
+    A, B, C = A[np.ix_(keep, keep)], B[keep, :], C[:, keep]
     for matrix, what in ((A, "A"), (B, "B"), (C, "C"), (D, "D")):
         if not np.isfinite(matrix).all():
             raise _fail(f"the linearisation's {what} is not finite at this point", "a law or an energy is not "
                         "differentiable there (a sign or an absolute value at zero): choose another point")
-    return Linearization(tuple(names), tuple(chosen_inputs), tuple(chosen_outputs), A, B, C, D, point_values)
+    kept = tuple(names[k] for k in keep)
+    return Linearization(kept, tuple(chosen_inputs), tuple(chosen_outputs), A, B, C, D,
+                         {k: v for k, v in point_values.items() if k in kept}, averaged)
+
+
+def _average(matrices: list[sp.Matrix], shapes, angle: sp.Symbol, period: float) -> list[np.ndarray]:
+    """Each matrix, a function of `angle` alone, averaged over [0, period)."""
+    evaluate = sp.lambdify([angle], [sp.Matrix(m) for m in matrices], "numpy")
+    totals = [np.zeros(shape) for shape in shapes]
+    with np.errstate(all="ignore"):  # caught as not finite by the caller
+        for value in np.arange(AVERAGE_SAMPLES) * (period / AVERAGE_SAMPLES):
+            for total, sample, shape in zip(totals, evaluate(float(value)), shapes):
+                total += np.asarray(sample, dtype=float).reshape(shape)
+    return [total / AVERAGE_SAMPLES for total in totals]
+
+
+@dataclass(frozen=True)
+class SymbolicLinearization:
+    """`L dx' = A dz + B du`, `dy = C dz + D du` with the entries in the states, inputs and parameters: the
+    Jacobians at a general point (L is not inverted: an inverse of a full L blows up symbolically)."""
+
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    L: sp.ImmutableMatrix  # the energy matrix, with 1 on the diagonal for the kinematic states
+    A: sp.ImmutableMatrix
+    B: sp.ImmutableMatrix
+    C: sp.ImmutableMatrix
+    D: sp.ImmutableMatrix
+
+
+def linearize_symbolic(model: Model, input_names: Sequence[str] | None = None,
+                       output_names: Sequence[str] | None = None) -> SymbolicLinearization:
+    """The linearisation before any point is put in; for a linear model A and B are the model's own."""
+    chosen_inputs, chosen_outputs, known_outputs = _chosen(model, input_names, output_names)
+    z = list(model.z)
+    u_symbols = [model.space.inputs[model.inputs.index(n)] for n in chosen_inputs]
+    rows = _rows(model)
+    n = len(model.states)
+    L = sp.Matrix(model.L)
+    L = sp.diag(L, sp.eye(len(z) - n)) if len(z) > n else L
+    y = [model.inline(known_outputs[name]) for name in chosen_outputs]
+    return SymbolicLinearization(model.states + model.kinematic_states, tuple(chosen_inputs), tuple(chosen_outputs),
+                                 sp.ImmutableMatrix(L), sp.ImmutableMatrix(jacobian(rows, z)),
+                                 sp.ImmutableMatrix(jacobian(rows, u_symbols)).reshape(len(z), len(u_symbols)),
+                                 sp.ImmutableMatrix(jacobian(y, z)).reshape(len(y), len(z)),
+                                 sp.ImmutableMatrix(jacobian(y, u_symbols)).reshape(len(y), len(u_symbols)))
 
 
 def _outputs(model: Model) -> list[tuple[str, sp.Expr]]:

@@ -118,3 +118,72 @@ def test_the_report_gives_dc_gains_and_zeros_of_each_input_output_pair():
     assert zero == pytest.approx(-R_a / L_a, rel=1e-9)
     assert pairs[("tau_L", "speed")].magnitude[0] == pytest.approx(abs(pairs[("tau_L", "speed")].dc_gain),
                                                                     rel=1e-2)
+
+
+@pytest.mark.parametrize("stem", LINEAR)
+def test_the_symbolic_linearisation_of_a_linear_model_is_its_own_A_and_B(stem):
+    from pogc.linearize import linearize_symbolic
+
+    model = pogc.load(MODELS / f"{stem}.pog")
+    result = linearize_symbolic(model)
+    n = len(model.states)
+    assert result.L[:n, :n] == sp.Matrix(model.L)
+    assert sp.simplify(model.inline(result.A[:n, :n] - sp.Matrix(model.A))) == sp.zeros(n, n)
+    assert sp.simplify(model.inline(result.B[:n, :] - sp.Matrix(model.B))) == sp.zeros(*model.B.shape)
+
+
+@pytest.mark.parametrize("stem", ["duffing", "pendulum", "friction_drive", "orifice_eq6"])
+def test_the_symbolic_linearisation_at_the_initial_state_is_the_numeric_one(stem):
+    from pogc.linearize import linearize_symbolic
+
+    model = pogc.load(MODELS / f"{stem}.pog")
+    symbolic, numeric_ = linearize_symbolic(model), linearize(model)
+    point = {**{s: sp.Float(numeric_.point[n]) for s, n in zip(model.z, numeric_.states)},
+             **model.operating_point()}
+    L = np.array(symbolic.L.xreplace(point).evalf(), dtype=float)
+    A = np.linalg.solve(L, np.array(model.inline(symbolic.A).xreplace(point).evalf(), dtype=float))
+    assert np.abs(A).max() > 0
+    np.testing.assert_allclose(A, numeric_.A, rtol=1e-12, atol=1e-12 * np.abs(A).max())
+
+
+def test_averaging_a_kinematic_state_gives_the_hand_mean_over_a_turn():
+    model = pogc.load(MODELS.parent / "tests" / "models" / "crank.pog")
+    averaged = linearize(model, average={"theta": 2 * np.pi})
+    assert averaged.states == ("i",) and averaged.averaged == {"theta": 2 * np.pi}
+    L, R, K, R_l = 0.01, 1.0, 2.0, 4.0
+    assert averaged.A[0, 0] == pytest.approx(-(R + K ** 2 * R_l / 2) / L, rel=1e-12)
+    frozen = linearize(model)  # at theta = 0.3: the gain of that angle
+    assert frozen.A[0, 0] == pytest.approx(-(R + K ** 2 * R_l * np.cos(0.3) ** 2) / L, rel=1e-12)
+
+
+def test_the_averaged_engine_is_the_mean_of_the_frozen_ones_and_its_crank_gains_vanish():
+    model = pogc.load(MODELS / "engine.pog", n=2)
+    averaged = linearize(model, average={"theta": 2 * np.pi})
+    start = linearize(model)
+    angles = np.arange(360) * (2 * np.pi / 360)
+    mean = np.zeros_like(start.A)
+    for angle in angles[::15]:  # 24 frozen linearisations, through the point instead of the average's sampling
+        mean += linearize(model, {**start.point, "theta": float(angle)}).A / 24
+    keep = [k for k, name in enumerate(start.states) if name != "theta"]
+    # every crank coupling of the linear skeleton (speed <-> cylinder pressures) is a crank gain phi, whose
+    # mean over a turn is zero (the volume returns); the rest does not depend on the angle
+    np.testing.assert_allclose(averaged.A, mean[np.ix_(keep, keep)], rtol=1e-9,
+                               atol=1e-9 * np.abs(averaged.A).max())
+    speed = averaged.states.index("omega_m")
+    cylinders = [k for k, name in enumerate(averaged.states) if name.startswith("P_c")]
+    frozen = linearize(model, {**start.point, "theta": 1.0})
+    coupling = np.abs(frozen.A[np.ix_([frozen.states.index("omega_m")], cylinders)]).max()
+    assert coupling > 0
+    assert np.abs(averaged.A[np.ix_([speed], cylinders)]).max() < 1e-9 * coupling
+
+
+def test_the_cli_prints_the_symbolic_and_the_averaged_linearisation(capsys):
+    assert main(["linearize", "models/pendulum.pog", "--symbolic"]) == 0
+    out = capsys.readouterr().out
+    assert "A[w, theta] = -g*l*m*cos(theta)" in out
+    assert main(["linearize", str(MODELS.parent / "tests" / "models" / "crank.pog"), "--average", "theta=2*pi",
+                 "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["A"] == [[pytest.approx(-900.0)]] and data["averaged"] == {"theta": pytest.approx(2 * np.pi)}
+    assert main(["linearize", "models/engine.pog", "--average", "omega_m"]) == 2
+    assert main(["linearize", "models/engine.pog", "--average", "theta=-1"]) == 2
