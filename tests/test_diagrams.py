@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 from conftest import MODELS
 from support.blocks import BlockSystem
-from support.mdl import blocks_and_lines, parse_mdl, system_of, to_block_system
+from support.mdl import levels, parse_mdl, system_of, to_block_system
 
 import pogc
 from pogc.language.names import identifier
@@ -69,17 +69,38 @@ def test_mdl_parses_back_connects_every_port_once_and_simulates_like_pogc(stem, 
     compare(model, t_end, system.simulate(t_end, times), times)
 
 
-@pytest.mark.parametrize("stem", ["rlc", "engine"])
+@pytest.mark.parametrize("stem", ["rlc", "engine", "ladder"])
 def test_matlab_build_script_adds_the_same_blocks_and_lines_as_the_mdl(stem):
     model = pogc.load(MODELS / f"{stem}.pog")
     files = render(model, "simulink")
-    blocks, lines = blocks_and_lines(system_of(parse_mdl(files[f"{stem}.mdl"])))
     script = files[f"{stem}_build.m"]
     added = [line for line in script.splitlines() if line.startswith("add_block(")]
     wired = [line for line in script.splitlines() if line.startswith("add_line(")]
-    assert len(added) == len(blocks) and len(wired) == len(lines)
-    for source, port, target, target_port in lines:
-        assert f"add_line(sys, '{source}/{port}', '{target}/{target_port}'" in script
+    found = list(levels(system_of(parse_mdl(files[f"{stem}.mdl"]))))
+    assert len(added) == sum(len(names) for _, names, _ in found)
+    assert len(wired) == sum(len(lines) for _, _, lines in found)
+    for where, names, lines in found:
+        system = f"[sys '{where}']" if where else "sys"
+        for name in names:
+            assert f"[sys '{where}/{name}']" in script
+        for source, port, target, target_port in lines:
+            assert f"add_line({system}, '{source}/{port}', '{target}/{target_port}'" in script
+
+
+def test_an_instance_of_two_blocks_or_more_is_a_simulink_subsystem():
+    model = pogc.load(MODELS / "ladder.pog", N=3)
+    files = render(model, "simulink")
+    found = {where: names for where, names, _ in levels(system_of(parse_mdl(files["ladder.mdl"])))}
+    assert set(found) == {"", "/cell_1", "/cell_2", "/cell_3"}
+    assert {"cell_1", "cell_2", "cell_3", "load", "u_V"} <= set(found[""])
+    assert {"cell_2_i", "cell_2_v", "cell_2_i_sum", "cell_2_in1", "cell_2_out1"} <= set(found["/cell_2"])
+    import xml.etree.ElementTree as ET
+
+    superblocks = ET.fromstring(render(model, "xcos")["ladder.xcos"]).iter("SuperBlock")
+    assert sorted(b.get("value") for b in superblocks) == ["cell_1", "cell_2", "cell_3"]
+    # the engine's instances are one block each (the library's `self` elements): no SubSystem
+    engine = render(pogc.load(MODELS / "engine.pog"), "simulink")
+    assert [where for where, _, _ in levels(system_of(parse_mdl(engine["engine.mdl"])))] == [""]
 
 
 def _bdsim_available():
@@ -180,6 +201,8 @@ def xcos_runs(tmp_path_factory):
         model = load(stem)
         (name, text), = render(model, "xcos").items()
         (directory / name).write_text(text)
+        # a Scilab error waits for input at its prompt: each model's run is caught, so that the session ends
+        script.append("try")
         script.append(f'if ~importXcosDiagram("{directory / name}") then mprintf("IMPORT-FAILED {stem}\\n"); end')
         script.append(f"scs_m.props.tf = {t_end!r};")
         script.append("Info = scicos_simulate(scs_m, list(), 'nw');")
@@ -188,6 +211,7 @@ def xcos_runs(tmp_path_factory):
             script.append(f'csvWrite([{variable}.time, {variable}.values], '
                           f'"{directory / f"{stem}__{block.name}.csv"}");')
         script.append(f'mprintf("POGC-DONE {stem}\\n");')
+        script.append(f'catch\n mprintf("POGC-FAILED {stem}: %s\\n", lasterror());\nend')
     script.append("exit;")
     (directory / "run.sce").write_text("\n".join(script) + "\n")
     run = subprocess.run([*command, str(directory / "run.sce")], capture_output=True, text=True, timeout=600)

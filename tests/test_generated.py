@@ -13,7 +13,6 @@ import pytest
 from conftest import MODELS, ROOT
 
 import pogc
-from pogc.targets import TARGETS
 from pogc.targets import generate as render_all
 from pogc.writer import write_files
 
@@ -23,7 +22,7 @@ STEMS = [path.stem for path in sorted(MODELS.glob("*.pog"))]
 
 def produced(stem: str) -> dict[str, str]:
     source = f"models/{stem}.pog"
-    return render_all(pogc.compile_source((ROOT / source).read_text(), source), TARGETS)
+    return render_all(pogc.compile_source((ROOT / source).read_text(), source), ["all"])
 
 
 @pytest.mark.parametrize("stem", STEMS)
@@ -47,11 +46,11 @@ def test_generated_holds_nothing_else():
 def test_output_does_not_depend_on_hash_seed_or_model_order():
     """The same bytes under different PYTHONHASHSEEDs and when models compile in another order."""
     script = ("import pogc, sys\n"
-              "from pogc.targets import TARGETS, generate as render_all\n"
+              "from pogc.targets import generate as render_all\n"
               "out = {}\n"
               "for stem in sys.argv[1:]:\n"
               "    m = pogc.load(f'models/{stem}.pog')\n"
-              "    out.update(render_all(m, TARGETS))\n"
+              "    out.update(render_all(m, ['all']))\n"
               "print(''.join(out[k] for k in sorted(out)))\n")
     runs = set()
     for seed, order in (("0", ["engine", "rlc"]), ("1", ["rlc", "engine"]), ("4242", ["engine", "rlc"])):

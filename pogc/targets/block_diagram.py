@@ -27,8 +27,10 @@ from ..language.expressions import TIME, is_matrix
 from ..language.names import identifier
 from ..model import Model
 
-# The diagram's own block kinds; every diagram target has a rule for each.
+# The diagram's own block kinds; every diagram target has a rule for each.  `port_in` and `port_out` are a
+# subsystem's boundary (see `nest`): a target that nests the diagram prints them, a flat one never sees them.
 PRIMITIVES = ("constant", "clock", "sum", "gain", "integrator", "fcn", "mux", "product", "outport")
+PORTS = ("port_in", "port_out")
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class Block:
     args: tuple[sp.Symbol, ...] = ()  # fcn: the scalar signals muxed into its input u, in order
     position: tuple[int, int, int, int] = (0, 0, 30, 30)  # left, top, right, bottom (pixels, y down)
     label: str = ""
+    group: str = ""  # the (dotted) instance whose subsystem holds it; "" the top level (see `instance_groups`)
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,7 @@ class Diagram:
     params: tuple[tuple[str, sp.Expr, str], ...]  # name, default, doc
     inputs: tuple[tuple[str, sp.Expr], ...]  # input name and its default value
     outputs: tuple[tuple[str, str, int], ...]  # outport, state name, width
+    groups: tuple[tuple[str, str], ...] = ()  # (instance, subsystem) of each group, outermost first
 
     def block(self, name: str) -> Block:
         return next(b for b in self.blocks if b.name == name)
@@ -454,8 +458,11 @@ class _Builder:
             outputs.append((outport, name, 1))
         params = tuple((p.name, p.default, p.doc) for p in model.param_records)
         inputs = tuple((i.name, i.default) for i in model.input_records)
-        return _as_identifiers(Diagram(model.name, model.file, tuple(self.blocks), tuple(self.lines), params,
-                                       inputs, tuple(outputs)))
+        groups = instance_groups(model)
+        blocks = tuple(replace(b, group=group_of(b.name, groups)) if b.kind != "outport" else b
+                       for b in self.blocks)
+        return _as_identifiers(Diagram(model.name, model.file, blocks, tuple(self.lines), params, inputs,
+                                       tuple(outputs), tuple((name, groups[name]) for name in groups)))
 
 
 ELEMENTS: KindTable[ElementRule] = KindTable("the block diagram", {
@@ -464,6 +471,29 @@ ELEMENTS: KindTable[ElementRule] = KindTable("the block diagram", {
     "connection": ElementRule(),
     "gyrator": ElementRule(),
 }, applies_to=lambda kind: kind.in_chain)
+
+
+def instance_groups(model: Model) -> dict[str, str]:
+    """The instances that become a subsystem of the diagram (a Simulink SubSystem, an Xcos superblock): those
+    of two blocks or more, by dotted name, outermost first, with their subsystem's name.  A one-block
+    instance (the library's `self` elements: the engine's volumes and pipes) stays a block of its parent."""
+    counts: dict[str, int] = {}
+    for block in model.blocks:
+        parts = block.name.split(".")
+        for k in range(1, len(parts)):
+            prefix = ".".join(parts[:k])
+            counts[prefix] = counts.get(prefix, 0) + 1
+    return {name: subsystem for name, subsystem in model.instances if counts.get(name, 0) >= 2}
+
+
+def group_of(name: str, groups: dict[str, str]) -> str:
+    """The innermost group whose blocks' names `name` (a diagram block's, before identifiers) starts with."""
+    parts = name.split(".")
+    for k in range(len(parts) - 1, 0, -1):
+        prefix = ".".join(parts[:k])
+        if prefix in groups:
+            return prefix
+    return ""
 
 
 def _as_identifiers(diagram: Diagram) -> Diagram:
@@ -488,6 +518,108 @@ def _as_identifiers(diagram: Diagram) -> Diagram:
     inputs = tuple((identifier(n), value(d)) for n, d in diagram.inputs)
     outputs = tuple((identifier(o), identifier(state), width) for o, state, width in diagram.outputs)
     return replace(diagram, blocks=blocks, lines=lines, params=params, inputs=inputs, outputs=outputs)
+
+
+@dataclass(frozen=True)
+class Level:
+    """One level of a nested diagram: the top, or an instance's subsystem (a Simulink SubSystem, an Xcos
+    superblock).  Its `blocks` are the diagram's blocks of that group and its boundary, `port_in` blocks
+    first and `port_out` blocks last (each `value` its port number); a line's end may be a nested level's
+    `name`, its port then the level's port."""
+
+    path: str  # the instance, dotted ("" for the top)
+    name: str  # its block's name in the parent (an identifier)
+    subsystem: str
+    blocks: tuple[Block, ...]
+    levels: tuple[Level, ...]
+    lines: tuple[Line, ...]
+    inputs: int
+    outputs: int
+    position: tuple[int, int, int, int] = (0, 0, 90, 40)  # of its block in the parent
+
+
+@dataclass
+class _Open:
+    path: str
+    name: str
+    subsystem: str
+    parent: str | None
+    blocks: list[Block]
+    lines: list[Line]
+    inports: dict[tuple[str, int], int]
+    outports: dict[tuple[str, int], int]
+
+
+def nest(diagram: Diagram, shared_outputs: bool = True) -> Level:
+    """The diagram as levels, one per group (`Diagram.groups`): each line that crosses a boundary leaves
+    through a `port_out` of every level it leaves and enters through a `port_in` of every level it enters
+    (one port per signal and level, however many blocks inside use it).  With `shared_outputs=False` a
+    signal leaves through a port of its own for each line (Xcos: a superblock's output port holds one link;
+    fan-out is a SPLIT block a regular block's port gets on import, but a superblock's does not)."""
+    names = {b.name for b in diagram.blocks}
+    levels = {"": _Open("", diagram.name, "", None, [], [], {}, {})}
+    for path, subsystem in diagram.groups:
+        parent = max((p for p in levels if p and path.startswith(p + ".")), key=len, default="")
+        name = identifier(path)
+        levels[path] = _Open(path, name + "_sub" if name in names else name, subsystem, parent, [], [], {}, {})
+    group = {b.name: b.group for b in diagram.blocks}
+    for block in diagram.blocks:
+        levels[block.group].blocks.append(block)
+    ports_in: dict[str, list[Block]] = {path: [] for path in levels}
+
+    def chain(path: str) -> list[str]:
+        found = [path]
+        while levels[found[-1]].parent is not None:
+            found.append(levels[found[-1]].parent)
+        return found[::-1]
+
+    for index, line in enumerate(diagram.lines):
+        key = (line.source, line.source_port)
+        out_key = key if shared_outputs else (line.source, index)
+        up, down = chain(group[line.source]), chain(group[line.target])
+        common = 0
+        while common < min(len(up), len(down)) and up[common] == down[common]:
+            common += 1
+        signal = key
+        for path in reversed(up[common:]):  # out of the source's levels, the innermost first
+            level = levels[path]
+            if out_key not in level.outports:
+                level.outports[out_key] = len(level.outports) + 1
+                port = Block(f"{level.name}_out{level.outports[out_key]}", "port_out", 1, 0,
+                             level.outports[out_key])
+                level.blocks.append(port)
+                level.lines.append(Line(*signal, port.name, 1))
+            signal = (level.name, level.outports[out_key])
+        for path in down[common:]:  # into the target's levels, the outermost first
+            level = levels[path]
+            if key not in level.inports:
+                level.inports[key] = len(level.inports) + 1
+                ports_in[path].append(Block(f"{level.name}_in{level.inports[key]}", "port_in", 0, 0,
+                                            level.inports[key]))
+                levels[level.parent].lines.append(Line(*signal, level.name, level.inports[key]))
+            signal = (f"{level.name}_in{level.inports[key]}", 1)
+        levels[down[-1]].lines.append(Line(*signal, line.target, line.target_port))
+
+    def close(path: str) -> Level:
+        level = levels[path]
+        children = tuple(close(p) for p in levels if levels[p].parent == path)
+        inner = [b.position for b in level.blocks] + [c.position for c in children]
+        left = min((p[0] for p in inner), default=100)
+        top = min((p[1] for p in inner), default=100)
+        right = max((p[2] for p in inner), default=200)
+        placed = [replace(b, position=(left - 80, top + 40 * k, left - 50, top + 40 * k + 14))
+                  for k, b in enumerate(ports_in[path])]
+        k_out = 0
+        for block in level.blocks:
+            if block.kind == "port_out":
+                block = replace(block, position=(right + 50, top + 40 * k_out, right + 80, top + 40 * k_out + 14))
+                k_out += 1
+            placed.append(block)
+        height = 20 + 20 * max(len(level.inports), len(level.outports), 1)
+        return Level(path, level.name, level.subsystem, tuple(placed), children, tuple(level.lines),
+                     len(level.inports), len(level.outports), (left, top, left + 90, top + height))
+
+    return close("")
 
 
 def _delta(k: int) -> sp.Symbol:

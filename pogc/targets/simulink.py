@@ -13,7 +13,7 @@ from sympy.printing.octave import OctaveCodePrinter
 
 from ..language.expressions import is_matrix
 from ..model import Model
-from .block_diagram import Block, Diagram, build_diagram
+from .block_diagram import Block, Diagram, Level, build_diagram, nest
 from .registry import Comment, Rules, Target, banner_text, visible
 from .templates import escaper, render_template
 
@@ -41,11 +41,12 @@ LIBRARY = Rules("the simulink target (library blocks)", {
     "sum": "simulink/Math Operations/Sum", "gain": "simulink/Math Operations/Gain",
     "integrator": "simulink/Continuous/Integrator", "fcn": "simulink/User-Defined Functions/Fcn",
     "mux": "simulink/Signal Routing/Mux", "product": "simulink/Math Operations/Product",
-    "outport": "simulink/Sinks/Out1",
+    "outport": "simulink/Sinks/Out1", "port_in": "simulink/Sources/In1", "port_out": "simulink/Sinks/Out1",
 })
 TYPES = Rules("the simulink target (block types)", {
     "constant": "Constant", "clock": "Clock", "sum": "Sum", "gain": "Gain", "integrator": "Integrator",
-    "fcn": "Fcn", "mux": "Mux", "product": "Product", "outport": "Outport"})
+    "fcn": "Fcn", "mux": "Mux", "product": "Product", "outport": "Outport", "port_in": "Inport",
+    "port_out": "Outport"})
 
 
 def matlab(value) -> str:
@@ -102,6 +103,8 @@ PARAMETERS = Rules("the simulink target", {
     "mux": lambda block: [("Inputs", str(block.inputs))],
     "product": lambda block: [("Inputs", "2"), ("Multiplication", "Element-wise(.*)")],
     "outport": lambda block: [],
+    "port_in": lambda block: [("Port", str(block.value))],
+    "port_out": lambda block: [("Port", str(block.value))],
 })
 
 
@@ -109,24 +112,46 @@ def simulink_params(block: Block) -> list[tuple[str, str]]:
     return PARAMETERS[block.kind](block)
 
 
-def branches(diagram: Diagram) -> list[tuple[str, int, list[tuple[str, int]]]]:
-    """Lines grouped by their source port, in order: fan-out is one Line with Branches."""
+def _block_entry(block: Block, port_of: dict[str, int]) -> dict:
+    outputs = 0 if block.kind in ("outport", "port_out") else 1
+    extra = [("Port", str(port_of[block.name]))] if block.kind == "outport" else []
+    return dict(name=block.name, type=TYPES[block.kind], library=LIBRARY[block.kind], sid=0,
+                ports=[block.inputs, outputs], position=list(block.position),
+                params=simulink_params(block) + extra, system=None, label="")
+
+
+def _view(level: Level, port_of: dict[str, int], where: str | None = None) -> dict:
+    """A level for the templates: its blocks (each SubSystem's `system` nested), its lines by source port
+    (fan-out is one Line with Branches), and `where` it is below the model ("" the top, "/cell_1" a
+    SubSystem: the build script's paths)."""
+    where = "" if where is None else where
+    blocks = [_block_entry(b, port_of) for b in level.blocks]
+    for child in level.levels:
+        blocks.append(dict(name=child.name, type="SubSystem", library="built-in/Subsystem", sid=0,
+                           ports=[child.inputs, child.outputs], position=list(child.position), params=[],
+                           system=_view(child, port_of, f"{where}/{child.name}"), label=child.subsystem))
     grouped: dict[tuple[str, int], list[tuple[str, int]]] = {}
-    for line in diagram.lines:
+    for line in level.lines:
         grouped.setdefault((line.source, line.source_port), []).append((line.target, line.target_port))
-    return [(source, port, targets) for (source, port), targets in grouped.items()]
+    return dict(name=level.name, where=where, blocks=blocks,
+                lines=[(source, port, targets) for (source, port), targets in grouped.items()])
+
+
+def _number(view: dict, sid: int = 0) -> int:
+    """SIDs in a fixed walk: a level's blocks, each SubSystem's contents after its own block."""
+    for block in view["blocks"]:
+        sid += 1
+        block["sid"] = sid
+        if block["system"] is not None:
+            sid = _number(block["system"], sid)
+    return sid
 
 
 def simulink_context(diagram: Diagram, banner_mdl: str, banner_m: str) -> dict:
-    blocks = []
     port_of = {o[0]: k for k, o in reversed(list(enumerate(diagram.outputs, 1)))}  # the first, as list.index
-    for sid, block in enumerate(diagram.blocks, 1):
-        outputs = 0 if block.kind == "outport" else 1
-        extra = [("Port", str(port_of[block.name]))] if block.kind == "outport" else []
-        blocks.append(dict(name=block.name, type=TYPES[block.kind], library=LIBRARY[block.kind],
-                           sid=sid, ports=[block.inputs, outputs], position=list(block.position),
-                           params=simulink_params(block) + extra))
-    return dict(d=diagram, blocks=blocks, lines=branches(diagram), banner_mdl=banner_mdl, banner_m=banner_m,
+    system = _view(nest(diagram), port_of)
+    _number(system)
+    return dict(d=diagram, system=system, banner_mdl=banner_mdl, banner_m=banner_m,
                 params=[(name, matlab(value), doc) for name, value, doc in diagram.params],
                 inputs=[(name, matlab(value)) for name, value in diagram.inputs])
 

@@ -8,7 +8,7 @@ import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 
 from ..model import Model
-from .block_diagram import Block, Diagram, build_diagram
+from .block_diagram import Block, Diagram, Level, build_diagram, nest
 from .registry import Comment, Rules, Target, visible
 from .simulink import matlab
 from .templates import escaper, render_template
@@ -41,7 +41,11 @@ CELLS = Rules("the xcos target", {
     "product": ("PRODUCT", "product", "C_OR_FORTRAN", "c", 1, 0),
     "clock": ("TIME_f", "timblk", "DEFAULT", "c", 0, 1),
     "outport": ("TOWS_c", "tows_c", "C_OR_FORTRAN", "d", 0, 0),
+    "port_in": ("IN_f", "input", "DEFAULT", "c", 0, 0),
+    "port_out": ("OUT_f", "output", "DEFAULT", "c", 0, 0),
 })
+# The element a cell is written as: a superblock's boundary has elements of its own.
+TAGS = {"port_in": "ExplicitInBlock", "port_out": "ExplicitOutBlock"}
 
 
 def _scilab(value) -> str:
@@ -85,29 +89,28 @@ EXPRS = Rules("the xcos target (dialog values)", {
     "product": lambda block, buffer, outports: ["[1;1]"],
     "clock": lambda block, buffer, outports: [],
     "outport": lambda block, buffer, outports: [str(buffer), f"x_{outports[block.name]}", "0"],
+    "port_in": lambda block, buffer, outports: [str(block.value)],
+    "port_out": lambda block, buffer, outports: [str(block.value)],
 })
 
 
-def xcos_context(diagram: Diagram, banner: str, buffer: int = 100001, period: str = "1e-3") -> dict:
-    counter = count(1)
-
-    def next_id() -> str:
-        return f"pogc:{next(counter)}"
+def _level_cells(level: Level, parent: str, next_id, buffer: int, outports: dict[str, str],
+                 clock_ports: list[str]) -> tuple[list[dict], list[dict]]:
+    """The cells and links of one level; a nested level is a SuperBlock cell holding its own."""
     cells: list[dict] = []
     links: list[dict] = []
     ports: dict[str, tuple[list[str], list[str]]] = {}
-    outports = {o[0]: o[1] for o in diagram.outputs}
-    clock_ports = []
-    for block in diagram.blocks:
+    for block in level.blocks:
         iface, simfun, simtype, btype, dep_u, dep_t = CELLS[block.kind]
         exprs = EXPRS[block.kind](block, buffer, outports)
         block_id = next_id()
         left, top, right, bottom = block.position
-        cells.append(dict(tag="BasicBlock", id=block_id, iface=iface, simfun=simfun, simtype=simtype, btype=btype,
-                          dep_u=dep_u, dep_t=dep_t, exprs=exprs, x=left, y=top, w=right - left, h=bottom - top,
-                          name=block.name))
+        cells.append(dict(tag=TAGS.get(block.kind, "BasicBlock"), id=block_id, parent=parent, iface=iface,
+                          simfun=simfun, simtype=simtype, btype=btype, dep_u=dep_u, dep_t=dep_t, exprs=exprs,
+                          ipar=block.value if block.kind in TAGS else None, x=left, y=top, w=right - left,
+                          h=bottom - top, name=block.name, child=None))
         inputs = [next_id() for _ in range(block.inputs)]
-        outputs = [] if block.kind == "outport" else [next_id()]
+        outputs = [] if block.kind in ("outport", "port_out") else [next_id()]
         for k, port in enumerate(inputs, 1):
             cells.append(dict(tag="ExplicitInputPort", id=port, parent=block_id, ordering=k))
         for k, port in enumerate(outputs, 1):
@@ -117,16 +120,55 @@ def xcos_context(diagram: Diagram, banner: str, buffer: int = 100001, period: st
             cells.append(dict(tag="ControlPort", id=control, parent=block_id, ordering=1))
             clock_ports.append(control)
         ports[block.name] = (inputs, outputs)
+    for child in level.levels:
+        block_id, root, inner_parent = next_id(), next_id(), next_id()
+        inner_cells, inner_links = _level_cells(child, inner_parent, next_id, buffer, outports, clock_ports)
+        left, top, right, bottom = child.position
+        cells.append(dict(tag="SuperBlock", id=block_id, parent=parent, iface="SUPER_f", simfun="super",
+                          simtype="DEFAULT", btype="h", dep_u=0, dep_t=0, exprs=[], ipar=None, x=left, y=top,
+                          w=right - left, h=bottom - top, name=child.name,
+                          child=dict(root=root, parent=inner_parent, cells=inner_cells, links=inner_links,
+                                     title=f"{child.name}: {child.subsystem}")))
+        inputs = [next_id() for _ in range(child.inputs)]
+        outputs = [next_id() for _ in range(child.outputs)]
+        for k, port in enumerate(inputs, 1):
+            cells.append(dict(tag="ExplicitInputPort", id=port, parent=block_id, ordering=k))
+        for k, port in enumerate(outputs, 1):
+            cells.append(dict(tag="ExplicitOutputPort", id=port, parent=block_id, ordering=k))
+        ports[child.name] = (inputs, outputs)
+    for line in level.lines:
+        links.append(dict(tag="ExplicitLink", id=None, parent=parent,  # numbered after the clock: `_number_links`
+                          source=ports[line.source][1][line.source_port - 1],
+                          target=ports[line.target][0][line.target_port - 1]))
+    return cells, links
+
+
+def _number_links(cells: list[dict], links: list[dict], next_id) -> None:
+    """Ids for a level's links, then for those of each superblock in it, in order."""
+    for link in links:
+        link["id"] = next_id()
+    for cell in cells:
+        if cell.get("child"):
+            _number_links(cell["child"]["cells"], cell["child"]["links"], next_id)
+
+
+def xcos_context(diagram: Diagram, banner: str, buffer: int = 100001, period: str = "1e-3") -> dict:
+    counter = count(1)
+
+    def next_id() -> str:
+        return f"pogc:{next(counter)}"
+    outports = {o[0]: o[1] for o in diagram.outputs}
+    clock_ports: list[str] = []
+    cells, links = _level_cells(nest(diagram, shared_outputs=False), "0:2:0", next_id, buffer, outports, clock_ports)
     clock_id = next_id()
-    cells.append(dict(tag="BasicBlock", id=clock_id, iface="SampleCLK", simfun="sampleclk", simtype="C_OR_FORTRAN",
-                      btype="d", dep_u=0, dep_t=0, exprs=[period, "0"], x=10, y=10, w=40, h=40, name="sample_clock"))
+    cells.append(dict(tag="BasicBlock", id=clock_id, parent="0:2:0", iface="SampleCLK", simfun="sampleclk",
+                      simtype="C_OR_FORTRAN", btype="d", dep_u=0, dep_t=0, exprs=[period, "0"], ipar=None, x=10,
+                      y=10, w=40, h=40, name="sample_clock", child=None))
     command = next_id()
     cells.append(dict(tag="CommandPort", id=command, parent=clock_id, ordering=1))
-    for line in diagram.lines:
-        links.append(dict(tag="ExplicitLink", id=next_id(), source=ports[line.source][1][line.source_port - 1],
-                          target=ports[line.target][0][line.target_port - 1]))
-    for control in clock_ports:
-        links.append(dict(tag="CommandControlLink", id=next_id(), source=command, target=control))
+    _number_links(cells, links, next_id)
+    for control in clock_ports:  # the outports are all at the top level
+        links.append(dict(tag="CommandControlLink", id=next_id(), parent="0:2:0", source=command, target=control))
     context = [f"{name}={_scilab(value)}" for name, value, _ in diagram.params]
     context += [f"{name}={_scilab(value)}" for name, value in diagram.inputs]
     return dict(d=diagram, cells=cells, links=links, context=context, banner=banner,

@@ -47,11 +47,11 @@ def system_of(model):
     return next(value for key, value in model if key == "System")
 
 
-def blocks_and_lines(system):
+def _own_blocks_and_lines(system):
     blocks, lines = [], []
     for key, value in system:
         if key == "Block":
-            blocks.append(dict(value))
+            blocks.append(value)
         elif key == "Line":
             entries = dict((k, v) for k, v in value if k != "Branch")
             source = (entries["SrcBlock"], int(entries["SrcPort"]))
@@ -62,6 +62,49 @@ def blocks_and_lines(system):
                     branch = dict(branch)
                     lines.append((*source, branch["DstBlock"], int(branch["DstPort"])))
     return blocks, lines
+
+
+def levels(system, where: str = ""):
+    """Each system of the model as (where it is below the top: "" or "/cell_1", its block names, its lines)."""
+    raw_blocks, lines = _own_blocks_and_lines(system)
+    names = [dict(b)["Name"] for b in raw_blocks]
+    yield where, names, lines
+    for raw in raw_blocks:
+        block = dict(raw)
+        if block["BlockType"] == "SubSystem":
+            yield from levels(block["System"], f"{where}/{block['Name']}")
+
+
+def blocks_and_lines(system, top: bool = True):
+    """The blocks and lines of a system with its SubSystems flattened: a line into a SubSystem's port k goes
+    to its Inport k, one out of port k comes from its Outport k (both then pass the signal through, as the
+    `outport` kind of blocks.py does); names are unique across the levels, as pogc writes them."""
+    raw_blocks, lines = _own_blocks_and_lines(system)
+    blocks, inports, outports = [], {}, {}
+    for raw in raw_blocks:
+        block = dict((k, v) for k, v in raw if k != "System")
+        if block["BlockType"] != "SubSystem":
+            if block["BlockType"] == "Inport":
+                block = {**block, "BlockType": "Outport", "Ports": "[1, 1]", "Passthrough": "in"}
+            blocks.append(block)
+            continue
+        inner = next(v for k, v in raw if k == "System")
+        inner_blocks, inner_lines = blocks_and_lines(inner, top=False)
+        for b in inner_blocks:
+            if b.get("Passthrough") == "in" and b.get("Level") is None:
+                inports[(block["Name"], int(b["Port"]))] = b["Name"]
+            if b["BlockType"] == "Outport" and b.get("Passthrough") is None and b.get("Level") is None:
+                outports[(block["Name"], int(b["Port"]))] = b["Name"]
+        blocks.extend({**b, "Level": b.get("Level", block["Name"])} for b in inner_blocks)
+        lines.extend(inner_lines)
+    resolved = []
+    for source, port, target, target_port in lines:
+        if (source, port) in outports:
+            source, port = outports[(source, port)], 1
+        if (target, target_port) in inports:
+            target, target_port = inports[(target, target_port)], 1
+        resolved.append((source, port, target, target_port))
+    return blocks, resolved
 
 
 class MatlabExpression:
