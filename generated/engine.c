@@ -61,7 +61,7 @@ void engine_default_params(engine_params *p)
     p->R_f = 140.0;
     p->R_t = 140.0;
     p->L_1 = 0.1;
-    p->C_i = 1.0;
+    p->C_i = 0.0025;
     p->L_i = 0.01;
     p->R_i = 1.0;
     p->C_c = 0.00045;
@@ -80,7 +80,7 @@ void engine_default_params(engine_params *p)
 
 void engine_default_inputs(double *u)
 {
-    u[0] = 101325.0;
+    u[0] = 0.0;
     u[1] = 0.0;
     (void)u;
 }
@@ -137,20 +137,20 @@ void engine_initial_state(const engine_params *p, double *z)
 {
 
     z[0] = 0;
-    z[1] = 101325;
+    z[1] = 0;
     z[2] = 0;
     z[3] = 0;
     z[4] = 0;
     z[5] = 0;
-    z[6] = 101325;
-    z[7] = 101325;
-    z[8] = 101325;
-    z[9] = 101325;
+    z[6] = 0;
+    z[7] = 0;
+    z[8] = 0;
+    z[9] = 0;
     z[10] = 0;
     z[11] = 0;
     z[12] = 0;
     z[13] = 0;
-    z[14] = 101325;
+    z[14] = 0;
     z[15] = 0;
     z[16] = p->omega_0;
     z[17] = 0;

@@ -19,7 +19,7 @@ typedef struct {
     double R_f; /* [Ohm] air filter resistance (paper: R_f + R_t = 280, split evenly) */
     double R_t; /* [Ohm] throttle resistance; its steps are the tip-in / tip-out */
     double L_1; /* [H] inertia of the air column in filter and throttle body */
-    double C_i; /* [m^3/Pa] intake manifold capacity (choice: not in the paper) */
+    double C_i; /* [m^3/Pa] intake manifold capacity (choice: 5.5 C_c, as 2.5 l of manifold to 0.45 l of cylinder) */
     double L_i; /* [H] intake valve inertia */
     double R_i; /* [Ohm] intake valve resistance */
     double C_c; /* [cm^3/Pa] cylinder capacity (the paper's 450, in its units) */

@@ -14,7 +14,7 @@ DEFAULTS = {
     "R_f": 140,  # air filter resistance (paper: R_f + R_t = 280, split evenly)
     "R_t": 140,  # throttle resistance; its steps are the tip-in / tip-out
     "L_1": 1/10,  # inertia of the air column in filter and throttle body
-    "C_i": 1,  # intake manifold capacity (choice: not in the paper)
+    "C_i": 1/400,  # intake manifold capacity (choice: 5.5 C_c, as 2.5 l of manifold to 0.45 l of cylinder)
     "L_i": 1/100,  # intake valve inertia
     "R_i": 1,  # intake valve resistance
     "C_c": 9/20000,  # cylinder capacity (the paper's 450, in its units)
@@ -28,7 +28,7 @@ DEFAULTS = {
     "l_1": 21/500,  # crank radius (choice)
     "l_2": 129/1000,  # connecting-rod length (choice)
     "omega_0": 157,  # initial shaft speed, 1500 rpm (choice)
-    "P_a": 101325,  # input
+    "P_a": 0,  # input
     "tau_e": 0,  # input
 }
 

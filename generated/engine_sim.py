@@ -76,7 +76,7 @@ DEFAULT_PARAMS = {
     "R_f": 140.0,  # [Ohm] air filter resistance (paper: R_f + R_t = 280, split evenly)
     "R_t": 140.0,  # [Ohm] throttle resistance; its steps are the tip-in / tip-out
     "L_1": 0.1,  # [H] inertia of the air column in filter and throttle body
-    "C_i": 1.0,  # [m^3/Pa] intake manifold capacity (choice: not in the paper)
+    "C_i": 0.0025,  # [m^3/Pa] intake manifold capacity (choice: 5.5 C_c, as 2.5 l of manifold to 0.45 l of cylinder)
     "L_i": 0.01,  # [H] intake valve inertia
     "R_i": 1.0,  # [Ohm] intake valve resistance
     "C_c": 0.00045,  # [cm^3/Pa] cylinder capacity (the paper's 450, in its units)
@@ -92,7 +92,7 @@ DEFAULT_PARAMS = {
     "omega_0": 157.0,  # [rad/s] initial shaft speed, 1500 rpm (choice)
 }
 DEFAULT_INPUTS = {
-    "P_a": 101325.0,
+    "P_a": 0.0,
     "tau_e": 0.0,
 }
 
@@ -117,7 +117,7 @@ def initial_state(p):
     """The initial z of the model, for a parameter vector (or a batch of them)."""
     p = numpy.asarray(p, dtype=float)
 
-    return numpy.array(numpy.broadcast_arrays(0, 101325, 0, 0, 0, 0, 101325, 101325, 101325, 101325, 0, 0, 0, 0, 101325, 0, p[16], 0), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, p[16], 0), dtype=float)
 
 
 # ---- the right-hand side ------------------------------------------------------
@@ -338,6 +338,24 @@ def outputs(t, z, u, p):
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
 
     return numpy.array(numpy.broadcast_arrays(z[0] - z[15], -z[16], z[0], z[16]), dtype=float)
+
+
+def _power_scalar(t, z, u, p):
+    """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
+    _c0 = z[0]**2
+    _c1 = z[2]**2
+    _c2 = (1/2)*p[4]
+    _c3 = z[3]**2
+    _c4 = z[4]**2
+    _c5 = z[5]**2
+    _c6 = (1/2)*p[6]
+    _c7 = z[10]**2
+    _c8 = (1/2)*p[7]
+    _c9 = z[11]**2
+    _c10 = z[12]**2
+    _c11 = z[13]**2
+    _c12 = z[15]**2
+    return ((1/2)*_c0*p[2] + (1/2)*p[3]*z[1]**2 + _c1*_c2 + _c2*_c3 + _c2*_c4 + _c2*_c5 + _c6*z[6]**2 + _c6*z[7]**2 + _c6*z[8]**2 + _c6*z[9]**2 + _c7*_c8 + _c8*_c9 + _c10*_c8 + _c11*_c8 + (1/2)*p[9]*z[14]**2 + (1/2)*_c12*p[10] + (1/2)*p[12]*z[16]**2, -_c0*(-p[0] - p[1]) + _c1*p[5] + _c3*p[5] + _c4*p[5] + _c5*p[5] + _c7*p[8] + _c9*p[8] + _c10*p[8] + _c11*p[8] + _c12*p[11], u[0]*(z[0] - z[15]) - u[1]*z[16])
 
 
 def power(t, z, u, p):
@@ -564,6 +582,8 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
         return _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every)
     if method not in ("rk4", "midpoint"):
         raise ValueError(f"unknown method {method!r}: use rk4, midpoint or adaptive")
+    if method == "rk4" and not shape:
+        return _rk4_run(steps, dt, z, drive, every, progress)
     times, states = [0.0], [z]
     w_in = numpy.zeros(shape)
     w_diss = numpy.zeros(shape)
@@ -587,6 +607,42 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
         if (k + 1) % every == 0 or k + 1 == steps:
             times.append((k + 1) * dt)
             states.append(z)
+            w_in_rows.append(w_in)
+            w_diss_rows.append(w_diss)
+    return _result(numpy.array(times), numpy.array(states), drive, numpy.array(w_in_rows),
+                   numpy.array(w_diss_rows))
+
+
+def _rk4_run(steps, dt, z, drive, every, progress):
+    """One run of RK4 in plain floats: the same steps and books as the batch loop, without numpy's cost per
+    operation (which dominates for a model of few states and many branches)."""
+    z = [float(v) for v in z]
+    n = len(z)
+    times, states = [0.0], [list(z)]
+    w_in = w_diss = 0.0
+    w_in_rows, w_diss_rows = [0.0], [0.0]
+    previous = _power_scalar(0.0, z, *(_floats(a) for a in drive(0.0)))
+    for k in range(steps):
+        t = k * dt
+        u0, p0 = (_floats(a) for a in drive(t))
+        um, pm = (_floats(a) for a in drive(t + dt / 2))
+        u1, p1 = (_floats(a) for a in drive(t + dt))
+        k1 = rhs(t, z, u0, p0)
+        k2 = rhs(t + dt / 2, [z[i] + dt / 2 * k1[i] for i in range(n)], um, pm)
+        k3 = rhs(t + dt / 2, [z[i] + dt / 2 * k2[i] for i in range(n)], um, pm)
+        k4 = rhs(t + dt, [z[i] + dt * k3[i] for i in range(n)], u1, p1)
+        z = [z[i] + dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(n)]
+        following = _power_scalar(t + dt, z, u1, p1)
+        w_in = w_in + dt / 2 * (previous[2] + following[2])
+        w_diss = w_diss + dt / 2 * (previous[1] + following[1])
+        previous = following
+        if not all(math.isfinite(v) for v in z):
+            raise NotFinite(_not_finite(t + dt, dt, numpy.array(z), drive))
+        if progress is not None and ((k + 1) % max(1, steps // 200) == 0 or k + 1 == steps):
+            progress(k + 1, steps)
+        if (k + 1) % every == 0 or k + 1 == steps:
+            times.append((k + 1) * dt)
+            states.append(list(z))
             w_in_rows.append(w_in)
             w_diss_rows.append(w_diss)
     return _result(numpy.array(times), numpy.array(states), drive, numpy.array(w_in_rows),

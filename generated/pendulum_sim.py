@@ -159,6 +159,12 @@ def outputs(t, z, u, p):
     return numpy.array(numpy.broadcast_arrays(z[0]), dtype=float)
 
 
+def _power_scalar(t, z, u, p):
+    """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
+    _c0 = z[0]**2
+    return ((1/2)*_c0*p[0]*p[1]**2 + p[0]*p[1]*p[2]*(1 - math.cos(z[1])), _c0*p[3], u[0]*z[0])
+
+
 def power(t, z, u, p):
     """(stored energy 1/2 x'Lx, dissipated power, supplied power u'y)."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
@@ -485,6 +491,8 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
         return _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every)
     if method not in ("rk4", "midpoint", "gradient"):
         raise ValueError(f"unknown method {method!r}: use rk4, midpoint, gradient or adaptive")
+    if method == "rk4" and not shape:
+        return _rk4_run(steps, dt, z, drive, every, progress)
     times, states = [0.0], [z]
     w_in = numpy.zeros(shape)
     w_diss = numpy.zeros(shape)
@@ -508,6 +516,42 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
         if (k + 1) % every == 0 or k + 1 == steps:
             times.append((k + 1) * dt)
             states.append(z)
+            w_in_rows.append(w_in)
+            w_diss_rows.append(w_diss)
+    return _result(numpy.array(times), numpy.array(states), drive, numpy.array(w_in_rows),
+                   numpy.array(w_diss_rows))
+
+
+def _rk4_run(steps, dt, z, drive, every, progress):
+    """One run of RK4 in plain floats: the same steps and books as the batch loop, without numpy's cost per
+    operation (which dominates for a model of few states and many branches)."""
+    z = [float(v) for v in z]
+    n = len(z)
+    times, states = [0.0], [list(z)]
+    w_in = w_diss = 0.0
+    w_in_rows, w_diss_rows = [0.0], [0.0]
+    previous = _power_scalar(0.0, z, *(_floats(a) for a in drive(0.0)))
+    for k in range(steps):
+        t = k * dt
+        u0, p0 = (_floats(a) for a in drive(t))
+        um, pm = (_floats(a) for a in drive(t + dt / 2))
+        u1, p1 = (_floats(a) for a in drive(t + dt))
+        k1 = rhs(t, z, u0, p0)
+        k2 = rhs(t + dt / 2, [z[i] + dt / 2 * k1[i] for i in range(n)], um, pm)
+        k3 = rhs(t + dt / 2, [z[i] + dt / 2 * k2[i] for i in range(n)], um, pm)
+        k4 = rhs(t + dt, [z[i] + dt * k3[i] for i in range(n)], u1, p1)
+        z = [z[i] + dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(n)]
+        following = _power_scalar(t + dt, z, u1, p1)
+        w_in = w_in + dt / 2 * (previous[2] + following[2])
+        w_diss = w_diss + dt / 2 * (previous[1] + following[1])
+        previous = following
+        if not all(math.isfinite(v) for v in z):
+            raise NotFinite(_not_finite(t + dt, dt, numpy.array(z), drive))
+        if progress is not None and ((k + 1) % max(1, steps // 200) == 0 or k + 1 == steps):
+            progress(k + 1, steps)
+        if (k + 1) % every == 0 or k + 1 == steps:
+            times.append((k + 1) * dt)
+            states.append(list(z))
             w_in_rows.append(w_in)
             w_diss_rows.append(w_diss)
     return _result(numpy.array(times), numpy.array(states), drive, numpy.array(w_in_rows),

@@ -143,7 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
     sim.add_argument("--input", action="append", metavar="NAME=SPEC",
                      help="drive an input or a parameter with a signal: a number, step(T,V0,V1), "
-                          "ramp(T0,T1,V0,V1), pwl(T:V,...), csv(PATH[,COLUMN]) (repeatable)")
+                          "ramp(T0,T1,V0,V1), pwl(T:V,...), csv(PATH[,COLUMN]), noise(MEAN,COV,HOLD,SEED) "
+                          "(repeatable)")
     sim.add_argument("--csv", metavar="OUT.csv", help="write the trajectory here")
     sim.add_argument("--plot", metavar="OUT.png", help="plot the main states and the power balance here")
     sim.add_argument("--plot-states", metavar="NAMES", help="comma-separated blocks to plot (default: the first four)")
@@ -168,6 +169,59 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--every", type=int, default=None, metavar="K",
                         help=f"keep every K-th step (default: at most {MAX_ROWS:_} rows)")
     report.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
+    def run_options(command, default_target: str = "c") -> None:
+        command.add_argument("file", metavar="FILE", help="model file")
+        command.add_argument("--target", choices=("c", "python"), default=default_target,
+                             help=f"simulator to run (default: {default_target})")
+        command.add_argument("--t-end", type=float, metavar="T", help="end time [s]")
+        command.add_argument("--dt", type=float, required=True, metavar="H", help="time step [s]")
+        command.add_argument("--method", choices=("rk4", "midpoint", "gradient", "adaptive"), default="rk4",
+                             help="as for simulate (default: rk4)")
+        command.add_argument("--every", type=int, default=1, metavar="K", help="keep every K-th step (default: 1)")
+        command.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
+        command.add_argument("--set-file", metavar="FILE.pog", help="overrides, one `NAME = VALUE` a line "
+                             "(what `pogc fit -o` writes)")
+        command.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
+
+    sweep = commands.add_parser("sweep", parents=[common], help="many simulations over a grid or samples",
+                                description="Run the model for every point of a parameter grid (--grid) or for "
+                                            "random samples (--samples, --dist) and write a table of metrics "
+                                            "(CSV, or Parquet for a .parquet name).  Runs are batched (the loop "
+                                            "in C) and spread over all cores, or over a Dask cluster with "
+                                            "--scheduler.",
+                                epilog="examples:\n  pogc sweep models/msd.pog --t-end 5 --dt 1e-3 --grid c=0.1:1:10 "
+                                       "--grid k=2:8:4 --metric max:v -o sweep.csv\n"
+                                       "  pogc sweep models/msd.pog --t-end 5 --dt 1e-3 --samples 1000 "
+                                       "--dist 'k=normal(4,0.4)' --seed 1 -o mc.parquet --scheduler tcp://HOST:8786",
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    run_options(sweep)
+    sweep.add_argument("--grid", action="append", metavar="NAME=LO:HI:N", help="a parameter's values "
+                       "(LO:HI:N, or V1,V2,...); several --grid make a full grid (repeatable)")
+    sweep.add_argument("--samples", type=int, metavar="N", help="this many random samples of --dist")
+    sweep.add_argument("--dist", action="append", metavar="NAME=DIST", help="uniform(LO,HI), normal(MEAN,SD) "
+                       "or lognormal(MEDIAN,SIGMA) (repeatable)")
+    sweep.add_argument("--seed", type=int, default=0, help="the samples' seed (default: 0)")
+    sweep.add_argument("--metric", action="append", metavar="KIND:COLUMN", help="final, max, min, mean or ptp "
+                       "of a column (repeatable; default: the final states, outputs and energy books)")
+    sweep.add_argument("-o", "--output", metavar="TABLE", help="write the table here (.csv or .parquet; "
+                       "default: CSV on standard output)")
+    sweep.add_argument("--workers", type=int, metavar="N", help="processes on this machine (default: one per core)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler")
+
+    fit = commands.add_parser("fit", parents=[common], help="calibrate parameters against a measured trajectory",
+                              description="Fit parameters so that the simulated columns match a measured CSV "
+                                          "(a `t` column and columns named as the trajectory's), by nonlinear "
+                                          "least squares; print the estimates with 95 % confidence intervals "
+                                          "and write them as an override file that --set-file reads.",
+                              epilog="example:\n  pogc fit models/msd.pog --data measured.csv --params c,k "
+                                     "--dt 1e-3 -o fitted.pog\n  pogc simulate models/msd.pog --set-file "
+                                     "fitted.pog --t-end 5 --dt 1e-3",
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    run_options(fit)
+    fit.add_argument("--data", required=True, metavar="MEASURED.csv", help="the measured trajectory")
+    fit.add_argument("--params", required=True, metavar="NAMES", help="comma-separated parameters to fit")
+    fit.add_argument("--bounds", action="append", metavar="NAME=LO:HI", help="a parameter's bounds (repeatable)")
+    fit.add_argument("-o", "--output", metavar="FITTED.pog", help="write the estimates here (for --set-file)")
     point = commands.add_parser("equilibrium", parents=[common], help="an operating point: f(x, u) = 0",
                                 description="Solve L x' = 0 (and the kinematic rates = 0) for the states at "
                                             "given inputs: exactly for a linear model, by Newton's method from "
@@ -210,6 +264,11 @@ def build_parser() -> argparse.ArgumentParser:
     drawing.add_argument("file", metavar="FILE", help="model file")
     drawing.add_argument("-o", "--output", required=True, metavar="OUT.svg", help="the SVG file to write")
     drawing.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
+    for command in commands.choices.values():  # every command that takes --set reads a --set-file too
+        dests = {action.dest for action in command._actions}
+        if "set" in dests and "set_file" not in dests:
+            command.add_argument("--set-file", metavar="FILE.pog", help="overrides, one `NAME = VALUE` a line "
+                                 "(what `pogc fit -o` writes); --set wins over it")
     return parser
 
 
@@ -217,7 +276,7 @@ def run_scheme(args) -> int:
     from .targets.scheme import draw_scheme
 
     check_output(Path(args.output))
-    model = _compile(args.file, _settings(args.set), _limits(args))
+    model = _compile(args.file, _overrides(args), _limits(args))
     write_output(Path(args.output), draw_scheme(model, f"pogc {args.command} {args.file} -o {args.output}"))
     print(f"wrote {args.output}")
     return 0
@@ -255,7 +314,7 @@ def run_report(args) -> int:
     for path in outputs:
         check_output(Path(path))
     limits = _limits(args)
-    model = _compile(args.file, _settings(args.set), limits)
+    model = _compile(args.file, _overrides(args), limits)
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), limits)
     trajectory = None
     if args.simulate:
@@ -342,7 +401,7 @@ def _check_balance(trajectory) -> None:
 
 
 def run_gen(args) -> int:
-    settings = _settings(args.set)
+    settings = _overrides(args)
     directory = Path(args.output)
     files: dict[str, str | bytes] = {}
     seen: dict[str, str] = {}
@@ -381,7 +440,7 @@ def run_simulate(args) -> int:
         if path:
             check_output(Path(path))
     limits = _limits(args)
-    model = _compile(args.file, _settings(args.set), limits)
+    model = _compile(args.file, _overrides(args), limits)
     names = model.inputs + tuple(model.params)
     signals = parse_assignments(args.input, names, Path.cwd(), limits)
     groups = [g.strip() for g in args.plot_states.split(",")] if args.plot_states else None
@@ -451,7 +510,7 @@ def _count(number: int, noun: str) -> str:
 
 
 def run_check(args) -> int:
-    settings = _settings(args.set)
+    settings = _overrides(args)
     limits = _limits(args)
     status = 0
     for path in args.files:
@@ -482,7 +541,7 @@ def _values(items, what: str) -> dict[str, float]:
 def run_equilibrium(args) -> int:
     from .linearize import equilibrium
 
-    model = _compile(args.file, _settings(args.set), _limits(args))
+    model = _compile(args.file, _overrides(args), _limits(args))
     point = equilibrium(model, _values(args.input, "input"), _values(args.fix, "state"))
     if args.format == "json":
         sys.stdout.write(json.dumps({"model": model.name, "states": point.states, "inputs": point.inputs,
@@ -538,7 +597,7 @@ def _point(args) -> Any:
 def run_linearize(args) -> int:
     from .linearize import AVERAGE_SAMPLES, linearize
 
-    model = _compile(args.file, _settings(args.set), _limits(args))
+    model = _compile(args.file, _overrides(args), _limits(args))
     split = lambda text: [n.strip() for n in text.split(",") if n.strip()] if text else None  # noqa: E731
     if args.symbolic:
         return _print_symbolic(model, split(args.inputs), split(args.outputs), args.format)
@@ -602,8 +661,150 @@ def _print_symbolic(model, inputs, outputs, fmt: str) -> int:
     return 0
 
 
+def _overrides(args) -> dict[str, Fraction]:
+    """--set-file's values, then --set's over them."""
+    from .studies import read_overrides
+
+    found: dict[str, Fraction] = {}
+    path = getattr(args, "set_file", None)
+    if path:
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise PogError([Diagnostic("P501", f"cannot read `{path}`: {getattr(error, 'strerror', None) or error}",
+                                       None, hints=("give the file `pogc fit -o` wrote",))]) from None
+        for name, value in read_overrides(text, path).items():
+            found.update([_parse_setting(f"{name}={value}")])
+    found.update(_settings(args.set))
+    return found
+
+
+def _study(args, model, names: tuple[str, ...], metrics=()):
+    from .signals import parse_assignments
+    from .studies import Study
+
+    limits = _limits(args)
+    args.every = _check_steps(args.t_end, args.dt, args.every)
+    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), limits)
+    unknown = [n for n in names if n not in model.params]
+    if unknown:
+        raise PogError([Diagnostic("P503", f"`{unknown[0]}` is not a parameter of `{model.name}`", None,
+                                   hints=("its parameters are " + ", ".join(model.params),))])
+    return Study(_SOURCES[args.file], args.file, tuple(sorted(_overrides(args).items())), tuple(_SEARCH_PATH),
+                 args.target, args.t_end, args.dt, args.method, args.every,
+                 tuple((n, sig.times, sig.values) for n, sig in signals.items()), names, tuple(metrics))
+
+
+def run_sweep(args) -> int:
+    from .simulation import Progress, columns_of
+    from .studies import (
+        default_metrics,
+        grid_sets,
+        parse_distributions,
+        parse_grid,
+        parse_metrics,
+        run_study,
+        sample_sets,
+        table_csv,
+        table_parquet,
+    )
+    from .targets.codegen import output_names
+
+    if args.t_end is None:
+        raise PogError([Diagnostic("P502", "`pogc sweep` needs `--t-end`", None, hints=("for example --t-end 2",))])
+    if bool(args.grid) == bool(args.samples or args.dist):
+        raise PogError([Diagnostic("P502", "give either --grid or --samples with --dist", None,
+                                   hints=("--grid R_t=40:140:11, or --samples 1000 --dist 'R_t=uniform(40,140)'",))])
+    if args.samples is not None and (args.samples < 1 or not args.dist):
+        raise PogError([Diagnostic("P502", "--samples needs a positive count and at least one --dist", None,
+                                   hints=("--samples 1000 --dist 'R_t=normal(140,10)'",))])
+    if args.output:
+        check_output(Path(args.output))
+    model = _compile(args.file, _overrides(args), _limits(args))
+    names, rows = grid_sets(parse_grid(args.grid)) if args.grid else sample_sets(
+        args.samples, parse_distributions(args.dist), args.seed)
+    columns = columns_of(model, output_names(model))
+    metrics = parse_metrics(args.metric, columns) if args.metric else default_metrics(columns, model.states)
+    study = _study(args, model, names, metrics)
+    progress = Progress()
+    try:
+        values = run_study(study, rows, args.workers, args.scheduler, progress)
+    finally:
+        progress.close()
+    banner = "generated by pogc: " + shlex.join(["pogc", "sweep", *sys.argv[2:]] if sys.argv[1:2] == ["sweep"]
+                                               else ["pogc", "sweep", args.file])
+    if args.output and args.output.endswith(".parquet"):
+        write_output(Path(args.output), table_parquet(names, rows, metrics, values, banner))
+    else:
+        text = table_csv(names, rows, metrics, values, banner)
+        if args.output:
+            write_output(Path(args.output), text)
+        else:
+            sys.stdout.write(text)
+    if args.output:
+        print(f"wrote {args.output}: {len(rows)} runs, {len(metrics)} metrics")
+    return 0
+
+
+def run_fit(args) -> int:
+    from .simulation import columns_of
+    from .studies import fit, override_file, read_measured
+    from .targets.codegen import output_names
+
+    if args.output:
+        check_output(Path(args.output))
+    model = _compile(args.file, _overrides(args), _limits(args))
+    try:
+        text = Path(args.data).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise PogError([Diagnostic("P501", f"cannot read `{args.data}`: {getattr(error, 'strerror', None) or error}",
+                                   None, hints=("give a CSV with a `t` column",))]) from None
+    times, measured = read_measured(text, args.data, columns_of(model, output_names(model)))
+    names = tuple(n.strip() for n in args.params.split(",") if n.strip())
+    if args.t_end is None:
+        steps = math.ceil(times[-1] / args.dt - 1e-9)
+        args.t_end = steps * args.dt
+    if not names:
+        raise PogError([Diagnostic("P502", "--params names no parameter", None, hints=("--params R_t,R_i",))])
+    study = _study(args, model, names)
+    records = {p.name: p for p in model.param_records}
+    defaults = {name: float(record.default) for name, record in records.items()}
+    low = np.array([0.0 if records[n].sign in ("positive", "nonnegative") else -np.inf for n in names])
+    high = np.full(len(names), np.inf)
+    for text_bound in args.bounds or ():
+        name, _, rest = text_bound.partition("=")
+        lo, sep, hi = rest.partition(":")
+        try:
+            values = (float(lo) if lo else None, float(hi) if hi else None)
+        except ValueError:
+            values = (float("nan"), float("nan"))
+        if name not in names or not sep or any(v is not None and not math.isfinite(v) for v in values):
+            raise PogError([Diagnostic("P502", f"bad bounds `{text_bound}`", None,
+                                       hints=("--bounds NAME=LO:HI for a fitted parameter, LO or HI may be empty",))])
+        k = names.index(name)
+        low[k] = values[0] if values[0] is not None else low[k]
+        high[k] = values[1] if values[1] is not None else high[k]
+        if not low[k] < high[k]:
+            raise PogError([Diagnostic("P502", f"the bounds `{text_bound}` are empty", None,
+                                       hints=("give LO < HI",))])
+    start = np.clip(np.array([defaults[n] for n in names]), low + 1e-300, high)
+    result = fit(study, start, (low, high), times, measured)
+    banner = "generated by pogc: " + shlex.join(["pogc", "fit", args.file, "--data", args.data, "--params",
+                                                 args.params])
+    print(f"fit of {', '.join(names)} to {result.points} measured values of {', '.join(measured)} "
+          f"({result.evaluations} batch runs): {result.message}")
+    print(f"  residual rms {result.residual_rms:.4g} of each column's range")
+    for name, value, spread, lo, hi in zip(names, result.estimates, result.standard_errors, result.lower,
+                                           result.upper):
+        print(f"  {name} = {value:.8g}  (standard error {spread:.3g}; 95 % interval [{lo:.6g}, {hi:.6g}])")
+    if args.output:
+        write_output(Path(args.output), override_file(result, banner))
+        print(f"wrote {args.output}: use it with --set-file {args.output}")
+    return 0
+
+
 def run_derive(args) -> int:
-    model = _compile(args.file, _settings(args.set), _limits(args))
+    model = _compile(args.file, _overrides(args), _limits(args))
     sys.stdout.write(FORMATS[args.format](model))
     return 0
 
@@ -615,7 +816,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return {"check": run_check, "derive": run_derive, "gen": run_gen, "simulate": run_simulate,
                 "report": run_report, "scheme": run_scheme, "diagram": run_scheme,
-                "equilibrium": run_equilibrium, "linearize": run_linearize}[args.command](args)
+                "equilibrium": run_equilibrium, "linearize": run_linearize, "sweep": run_sweep,
+                "fit": run_fit}[args.command](args)
     except PogError as error:
         _report(error, args.error_format)
         return 2

@@ -46,9 +46,18 @@ class Model:
         """The simulation state: the energy states `x`, then the kinematic states."""
         return self.space.states + tuple(s for s, _ in self.space.kinematic)
 
-    @property
+    @cached_property
     def z_initial(self) -> tuple[sp.Expr, ...]:
-        return self.space.initial + self.space.kinematic_initial
+        """The initial state, each value in parameters and inputs only: an `init` may read another state's
+        initial value (a cylinder's mass at its initial crank angle), put in here, in dependency order."""
+        values = tuple(sp.sympify(v) for v in self.space.initial + self.space.kinematic_initial)
+        states = set(self.z)
+        for _ in range(len(values)):
+            if not any(v.free_symbols & states for v in values):
+                break
+            known = dict(zip(self.z, values))
+            values = tuple(v.xreplace(known) if v.free_symbols & states else v for v in values)
+        return values
 
     # the scheme
     @property
@@ -148,7 +157,7 @@ class Model:
         """Parameters and inputs at their defaults, the initial state, t = 0: exact values by symbol."""
         point: dict[sp.Symbol, sp.Expr] = dict(self.defaults)
         point.update({s: sp.sympify(v).xreplace(self.defaults) for s, v in self.input_defaults.items()})
-        point.update({s: sp.sympify(v).xreplace(point) for s, v in zip(self.z, self.z_initial)})
+        point.update({s: self.inline(sp.sympify(v)).xreplace(point) for s, v in zip(self.z, self.z_initial)})
         point[TIME] = sp.Integer(0)
         return point
 
@@ -320,4 +329,9 @@ class Model:
         while previous != expression:
             previous = expression
             expression = expression.replace(is_user_call, expand)
+        # a derivative of a call (a moving store's dE/dtheta through `fn volume(a)`) is sympy's unevaluated
+        # Subs(Derivative(volume(x), x), x, a) until the body is in: take it now
+        if expression.has(sp.Derivative, sp.Subs):
+            expression = expression.replace(lambda node: isinstance(node, (sp.Derivative, sp.Subs)),
+                                            lambda node: node.doit())
         return expression

@@ -13,6 +13,7 @@ instant).  Specs:
 
 from __future__ import annotations
 
+import bisect
 import csv
 import difflib
 import math
@@ -24,7 +25,8 @@ from .language.diagnostics import Diagnostic, PogError
 from .language.values import number_from_text
 from .limits import DEFAULT_LIMITS, Limits, hint
 
-KINDS = ("step", "ramp", "pwl", "csv")
+KINDS = ("step", "ramp", "pwl", "csv", "noise")
+NOISE_HOLDS = 20_000  # values a `noise` signal draws; it holds the last one after them
 
 
 @dataclass(frozen=True)
@@ -34,10 +36,7 @@ class Signal:
 
     def __call__(self, t: float) -> float:
         times, values = self.times, self.values
-        k = -1
-        for index, time in enumerate(times):
-            if time <= t:
-                k = index
+        k = bisect.bisect_right(times, t) - 1  # the last point with time <= t (the C driver's search)
         if k < 0:
             return values[0]
         if k >= len(times) - 1:
@@ -82,6 +81,8 @@ def parse_signal(spec: str, option: str, base: Path | None = None, limits: Limit
         if t1 <= t0:
             raise _error(option, "the ramp ends before it starts", "give T0 < T1")
         return Signal((t0, t1), (v0, v1))
+    if kind == "noise":
+        return _noise(args, option)
     if kind == "pwl":
         if not args:
             raise _error(option, "`pwl` needs points", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
@@ -122,6 +123,28 @@ def parse_signal(spec: str, option: str, base: Path | None = None, limits: Limit
     if not points:
         raise _error(option, f"`{path}` holds no data", "a signal file has `time,value` rows")
     return _table(points, option)
+
+
+def _noise(args: list[str], option: str) -> Signal:
+    """noise(MEAN, COV, HOLD, SEED): values drawn from a normal distribution of mean MEAN and standard
+    deviation COV * |MEAN|, each held for HOLD seconds, from a generator seeded with SEED (numpy's PCG64):
+    the same seed gives the same values on every run and machine."""
+    if len(args) != 4:
+        raise _error(option, "`noise` takes 4 numbers", "noise(MEAN, COV, HOLD, SEED), e.g. noise(1, 0.03, 0.06, 7)")
+    mean, cov, hold, seed = (_number(a, option) for a in args)
+    if cov < 0 or hold <= 0:
+        raise _error(option, "the spread is negative or the hold not positive", "noise(1, 0.03, 0.06, 7)")
+    if seed != int(seed) or not 0 <= seed < 2**63:
+        raise _error(option, f"the seed `{args[3]}` is not a whole number in [0, 2^63)", "noise(1, 0.03, 0.06, 7)")
+    import numpy as np
+
+    draws = np.random.default_rng(int(seed)).normal(mean, cov * abs(mean), NOISE_HOLDS)
+    times: list[float] = [0.0]
+    values: list[float] = [float(draws[0])]
+    for k in range(1, NOISE_HOLDS):  # a step at each k * HOLD: the time twice, the value before and after
+        times += [k * hold, k * hold]
+        values += [float(draws[k - 1]), float(draws[k])]
+    return Signal(tuple(times), tuple(values))
 
 
 def _read_signal_file(path: Path, option: str, limits: Limits) -> str:

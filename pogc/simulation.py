@@ -130,7 +130,7 @@ def columns_of(model: Model, outputs: tuple[str, ...]) -> tuple[str, ...]:
     return ("t",) + model.states + model.kinematic_states + outputs + ("E", "P_diss", "P_in", "W_in", "W_diss")
 
 
-class _Progress:
+class Progress:
     """A progress bar on stderr, shown only for runs longer than a second, on a terminal."""
 
     def __init__(self) -> None:
@@ -203,7 +203,7 @@ def simulate_python(model: Model, t_end: float, dt: float, method: str, signals:
                     every: int = 1) -> Trajectory:
     module = load_simulator(model)
     converted = {key: module.Signal(s.times, s.values) for key, s in signals.items()}
-    progress = _Progress()
+    progress = Progress()
     try:
         result = _python_run(model, module, t_end, dt, method, converted, every, None, progress)
     finally:
@@ -264,7 +264,7 @@ def simulate_c(model: Model, t_end: float, dt: float, method: str, signals: dict
                every: int = 1) -> Trajectory:
     """One run of the C simulator, called in this process through ctypes (no CSV in between)."""
     library = CLibrary(model)
-    data = library.run_batch(t_end, dt, method, [library.defaults()], [signals], every, progress=_Progress())
+    data = library.run_batch(t_end, dt, method, [library.defaults()], [signals], every, progress=Progress())
     return Trajectory(library.columns, data[0], "c", method, t_end, dt)
 
 

@@ -25,6 +25,13 @@ def _driven(model) -> tuple[str, float]:
     raise AssertionError("no parameter to vary")
 
 
+# The full engine: 100 steps, not 1000 (its Python batch of implicit steps is slow: numpy per branch), and
+# 1e-10 (its laws switch between choked and unchoked flow and its valves open and close: a rounding
+# difference between C and NumPy near a switch moves the Newton iterates by more than 1e-12).
+HORIZON = {"engine_full": (0.001, 5)}
+TOLERANCE = {"engine_full": 1e-10}
+
+
 @needs_cc
 @pytest.mark.parametrize("method", ["rk4", "midpoint", "gradient"])
 @pytest.mark.parametrize("stem", STEMS)
@@ -32,17 +39,20 @@ def test_c_and_python_batches_agree_with_each_other_and_with_single_runs(stem, m
     model = pogc.load(MODELS / f"{stem}.pog")
     name, default = _driven(model)
     sets = [{name: default * factor} for factor in (0.5, 1.0, 2.0)]
+    t_end, every = HORIZON.get(stem, (0.01, 50))
+    tolerance = TOLERANCE.get(stem, 1e-12)
     signals = {}
-    if model.inputs:  # a step at t = 0.002, to twice the input's default (to 1 from a zero default)
+    if model.inputs:  # a step at t_end / 5, to twice the input's default (to 1 from a zero default)
         level = float(model.input_defaults[model.space.inputs[0]].xreplace(model.defaults))
-        signals = {model.inputs[0]: Signal((0.0, 0.002, 0.002), (level, level, 2 * level if level else 1.0))}
-    c = simulate_batch(model, "c", 0.01, 1e-5, method, sets, [signals], every=50)
-    python = simulate_batch(model, "python", 0.01, 1e-5, method, sets, [signals], every=50)
+        at = t_end / 5
+        signals = {model.inputs[0]: Signal((0.0, at, at), (level, level, 2 * level if level else 1.0))}
+    c = simulate_batch(model, "c", t_end, 1e-5, method, sets, [signals], every=every)
+    python = simulate_batch(model, "python", t_end, 1e-5, method, sets, [signals], every=every)
     assert c.columns == python.columns and c.data.shape == python.data.shape == (3, 21, len(c.columns))
     for k in range(3):
-        assert relative_difference(c.data[k], python.data[k]) < 1e-12
-        single = pogc.simulate(pogc.load(MODELS / f"{stem}.pog", **sets[k]), "c", 0.01, 1e-5, method, signals,
-                               every=50)
+        assert relative_difference(c.data[k], python.data[k]) < tolerance
+        single = pogc.simulate(pogc.load(MODELS / f"{stem}.pog", **sets[k]), "c", t_end, 1e-5, method, signals,
+                               every=every)
         assert relative_difference(c.data[k], single.data) < 1e-12
     moved = np.ptp(c.data[:, -1, 1:1 + len(model.states)], axis=0)
     assert moved.max() > 0  # the parameter sets give different trajectories
@@ -126,7 +136,7 @@ def test_the_adaptive_method_is_the_same_in_c_and_python(stem):
     python = simulate_batch(model, "python", 0.05, 1e-3, "adaptive", sets)
     assert c.data.shape == python.data.shape == (2, 51, len(c.columns))
     for k in range(2):
-        assert relative_difference(c.data[k], python.data[k]) < 1e-12
+        assert relative_difference(c.data[k], python.data[k]) < TOLERANCE.get(stem, 1e-12)
     single = pogc.simulate(model, "c", 0.05, 1e-3, "adaptive")
     assert relative_difference(single.data, c.data[0]) < 1e-12
     assert np.ptp(single.data[:, 1:1 + len(model.states)], axis=0).max() > 0

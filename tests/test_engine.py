@@ -101,7 +101,7 @@ def test_paper_parameter_values():
     assert (p["C_e"], p["R_m"], p["J_m"], p["A"]) == (sp.Rational(6, 5), sp.Rational(99, 10),
                                                       sp.Rational(12987, 10000), sp.Rational(161, 10000))
     assert model.dims["n"] == 4
-    assert model.checked.inputs[0].default == 101325
+    assert model.checked.inputs[0].default == 0  # deviations from ambient (docs/engine.md, "Values")
 
 
 def test_crank_pushes_forward_after_top_dead_centre():

@@ -60,8 +60,12 @@ def test_terms_add_up_to_the_quadratic_forms(reports, stem):
     # a nonlinear model's dissipation is not a quadratic form: the blocks' powers, in the states
     dissipated = model.space.closed(model.dissipated) if model.is_nonlinear_model else -model.dissipation
     assert sp.expand(sp.Add(*[d.expression for d in report.dissipations]) - dissipated) == 0
-    # the orifice's law reads both pressures besides delta: its sign is sampled, not proven
-    assert report.passivity.verdict == (DEFAULTS if stem == "orifice_eq6" else PROVEN)
+    # the orifice's law reads both pressures besides delta: its sign is sampled, not proven; the full
+    # engine burns fuel (its combustion source and crank torque supply energy): not passive, and named
+    expected = {"orifice_eq6": DEFAULTS, "engine_full": NOT}.get(stem, PROVEN)
+    assert report.passivity.verdict == expected
+    if stem == "engine_full":
+        assert "P_c" in report.passivity.offenders
 
 
 def test_negative_resistance_is_not_passive_and_is_named(compile_text):

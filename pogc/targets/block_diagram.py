@@ -110,6 +110,7 @@ class _Builder:
         self.signal_symbols = self.dynamic_symbols | set(model.space.inputs)
         self.sends: dict[str, tuple[str, int]] = {}  # an element whose output is not its own block
         self.dims = {s.label: s.dim for s in model.sections}
+        self.initial = dict(zip(model.z, model.z_initial))
         self._layout()
 
     # ---- layout -------------------------------------------------------------------
@@ -217,11 +218,9 @@ class _Builder:
         return self.sends.get(element.name, (element.name, 1))
 
     def integrator_output(self, element, block) -> None:
-        init = block.arg("init")
-        value = sp.Matrix(init.value) if init is not None and is_matrix(init.value) else (
-            init.value if init is not None else sp.Integer(0))
-        if block.dim > 1 and not is_matrix(value):
-            value = sp.Matrix([value] * block.dim)
+        # the model's initial state: an `init` that reads another state's is resolved there
+        values = [self.model.inline(self.initial[s]) for s in block.symbols]
+        value: Any = sp.Matrix(values) if block.dim > 1 else values[0]
         self.add(Block(element.name, "integrator", 1, block.dim, value,
                        position=self.place(element.left, 1, 2), label=block.doc))
         store = self.model.store(block.name)
@@ -434,8 +433,8 @@ class _Builder:
                 self.element_output(element)
         for name in model.kinematic_states:
             self.built.add(name)
-            self.add(Block(name, "integrator", 1, 1, dict(zip(model.kinematic_states,
-                                                              model.space.kinematic_initial))[name],
+            symbol = model.z[len(model.states) + model.kinematic_states.index(name)]
+            self.add(Block(name, "integrator", 1, 1, model.inline(self.initial[symbol]),
                            position=(10, 110, 40, 140)))
         done: set[str] = set()
         while len(done) < len(self.pending):
