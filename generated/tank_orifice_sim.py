@@ -529,12 +529,19 @@ def _rk4_run(steps, dt, z, drive, every, progress):
         u0, p0 = (_floats(a) for a in drive(t))
         um, pm = (_floats(a) for a in drive(t + dt / 2))
         u1, p1 = (_floats(a) for a in drive(t + dt))
-        k1 = rhs(t, z, u0, p0)
-        k2 = rhs(t + dt / 2, [z[i] + dt / 2 * k1[i] for i in range(n)], um, pm)
-        k3 = rhs(t + dt / 2, [z[i] + dt / 2 * k2[i] for i in range(n)], um, pm)
-        k4 = rhs(t + dt, [z[i] + dt * k3[i] for i in range(n)], u1, p1)
-        z = [z[i] + dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(n)]
-        following = _power_scalar(t + dt, z, u1, p1)
+        try:
+            k1 = rhs(t, z, u0, p0)
+            k2 = rhs(t + dt / 2, [z[i] + dt / 2 * k1[i] for i in range(n)], um, pm)
+            k3 = rhs(t + dt / 2, [z[i] + dt / 2 * k2[i] for i in range(n)], um, pm)
+            k4 = rhs(t + dt, [z[i] + dt * k3[i] for i in range(n)], u1, p1)
+            z = [z[i] + dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(n)]
+            following = _power_scalar(t + dt, z, u1, p1)
+        except (ArithmeticError, ValueError):  # plain floats raise where numpy gives inf or nan: take numpy's step
+            with numpy.errstate(all="ignore"):
+                stepped = _rk4_step(t, dt, numpy.array(z), drive)
+            _check_finite(t + dt, dt, stepped, drive)
+            z = [float(v) for v in stepped]
+            following = _power_scalar(t + dt, z, u1, p1)
         w_in = w_in + dt / 2 * (previous[2] + following[2])
         w_diss = w_diss + dt / 2 * (previous[1] + following[1])
         previous = following

@@ -19,7 +19,9 @@ needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc")
 
 @pytest.fixture(scope="module")
 def engine():
-    return pogc.load(MODELS / "engine.pog")
+    """The engine in absolute pressures (its default P_a = 0 gives deviations): the ambient 1e5 Pa on the
+    pistons turns the shaft, which these checks need to see move."""
+    return pogc.load(MODELS / "engine.pog", P_a=101325)
 
 
 @pytest.fixture(scope="module")

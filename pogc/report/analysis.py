@@ -386,7 +386,11 @@ def _sources(model: Model) -> tuple[tuple[str, sp.Expr], ...]:
     if nonlinear is None:
         return found
     x = nonlinear.power_variables
-    found += tuple((f"{name} (source)", model.space.closed(x[row] * value)) for name, row, value in nonlinear.sources)
+    states = model.states
+    count = {name: sum(1 for other, _, _ in nonlinear.sources if other == name) for name, _, _ in nonlinear.sources}
+    # a vector block's sources by element: its state's name (`P_c[2]`) where the block has several
+    found += tuple((f"{states[row] if count[name] > 1 else name} (source)", model.space.closed(x[row] * value))
+                   for name, row, value in nonlinear.sources)
     return found + tuple((f"{store.name} (modulation)", store.modulation) for store in nonlinear.stores
                          if store.modulation != 0)
 
@@ -765,7 +769,8 @@ def _evaluator(model: Model, expressions):
     function = sp.lambdify([TIME, z, u, p], [model.inline(sp.sympify(e)) for e in expressions], "numpy")
 
     def evaluate(t, Z, U, P):
-        values = function(t, list(Z), list(U), list(P))
+        with np.errstate(all="ignore"):  # a law's branch not taken may be NaN where it is not taken
+            values = function(t, list(Z), list(U), list(P))
         return [np.broadcast_to(np.asarray(v, dtype=float), t.shape) for v in values]
     return evaluate
 

@@ -161,6 +161,16 @@ def _readable_form(expression: sp.Expr) -> sp.Expr:
     return sp.cancel(expression) if expression.is_Add else expression
 
 
+# A total longer than this, as printed, is not written out: it would be a page of one formula (the full
+# engine's is 14 000 characters of LaTeX); the table below lists its terms.
+TOTAL_CHARACTERS = 1500
+
+
+def _total(expression, show) -> str:
+    shown = show(tidy(expression))
+    return shown if len(shown) <= TOTAL_CHARACTERS else "the sum of the element terms below"
+
+
 def view(report: Report, style: str) -> dict[str, Any]:
     model = report.model
     units = {b.name: b.unit for b in model.blocks}
@@ -179,7 +189,7 @@ def view(report: Report, style: str) -> dict[str, Any]:
                               sections=_sections(d.sections), sign=SIGNS[d.sign] + (f" ({d.note})" if d.note else ""))
                          for d in report.dissipations],
         "covers": report.dissipation_covers_A_s,
-        "dissipation_total": e(tidy(model.space.closed(model.dissipated))),
+        "dissipation_total": _total(model.space.closed(model.dissipated), e),
         "balance": _NONLINEAR_BALANCE[style] if model.is_nonlinear_model else _BALANCE[style][model.has_feedthrough],
         "dissipated": _DISSIPATED[style]["nonlinear" if model.is_nonlinear_model else model.has_feedthrough],
         "redistribution": [dict(pair=f"{r.state_i} ↔ {r.state_j}", coefficient=e(r.coefficient),

@@ -114,12 +114,17 @@ def grammar_case(rng: random.Random, budget: int = 400) -> str:
 
 # ---- mutations ----------------------------------------------------------------
 
+# Models whose every target takes longer to generate than a case's budget (the full engine: about 10 s of
+# sympy's cse over its laws); its own tests cover it, and mutations of the others reach the same code.
+HEAVY = frozenset({"engine_full.pog"})
+
+
 @lru_cache(maxsize=2)
 def seeds(valid: bool | None = None) -> tuple[str, ...]:
-    """The models to mutate: those of models/ (valid), of tests/invalid/, or both (None)."""
+    """The models to mutate: those of models/ (valid, less the heavy ones), of tests/invalid/, or both (None)."""
     paths = []
     if valid in (True, None):
-        paths += sorted((ROOT / "models").glob("*.pog"))
+        paths += [p for p in sorted((ROOT / "models").glob("*.pog")) if p.name not in HEAVY]
     if valid in (False, None):
         paths += sorted((ROOT / "tests" / "invalid").glob("*.pog"))
     return tuple(p.read_text(encoding="utf-8") for p in paths)
