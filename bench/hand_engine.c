@@ -13,9 +13,9 @@
 #define PI 3.14159265358979323846
 #define NZ (3 * NCYL + 6)
 
-static const double R_f = 140, R_t = 140, L_1 = 0.1, C_i = 1.0, L_i = 0.01, R_i = 1, C_c = 4.5e-4,
+static const double R_f = 140, R_t = 140, L_1 = 0.1, C_i = 2.5e-3, L_i = 0.01, R_i = 1, C_c = 4.5e-4,
                     L_e = 0.01, R_e = 0.013, C_e = 1.2, L_2 = 0.01, R_m = 9.9, J_m = 1.2987, A = 0.0161,
-                    l_1 = 0.042, l_2 = 0.129, P_a = 101325, tau_e = 0, omega_0 = 157;
+                    l_1 = 0.042, l_2 = 0.129, P_a = 0, tau_e = 0, omega_0 = 157;
 
 static double phi(double a)
 {

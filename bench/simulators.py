@@ -11,7 +11,9 @@
    error against a converged reference (DOP853 at 1e-13) is within 1e-6 of each state's range; then a
    batch of 1000 parameter sets in one C call against 1000 such baseline runs;
 5. the generated C's adaptive method (Dormand-Prince 5(4)) against solve_ivp's RK45, the same pair of
-   formulas, at equal tolerances, on the engine and on a stiff-ish RC ladder.
+   formulas, at equal tolerances, on the engine and on a stiff-ish RC ladder;
+6. the generated Python's single-run RK4 in plain floats against its own batch path on a batch of one,
+   on the full engine.
 
     python bench/simulators.py
 """
@@ -270,6 +272,22 @@ def adaptive_versus_rk45(model, label: str, t_end: float) -> None:
               f"   ratio {t_naive / t_c:.1f}")
 
 
+def python_single_run_versus_batch_path(model, t_end: float = 0.02, dt: float = 2e-5) -> None:
+    """The generated Python's single-run RK4, in plain floats, against the same module's batch path run on a
+    batch axis of one (NumPy arrays), the same steps and books, on the full engine (many branches)."""
+    module = load_module(model)
+    p, u = module.params(), module.inputs()
+    single = module.simulate(t_end, dt, "rk4", p=p, u=u, every=50)
+    batched = module.simulate(t_end, dt, "rk4", p=p[:, None], u=u[:, None], every=50)
+    difference = float(np.max(np.abs(single["z"] - batched["z"][..., 0])))
+    t_single = best_of(3, lambda: module.simulate(t_end, dt, "rk4", p=p, u=u, every=50))
+    t_batch = best_of(1, lambda: module.simulate(t_end, dt, "rk4", p=p[:, None], u=u[:, None], every=50))
+    print(f"Python RK4, one run of the full engine, {round(t_end / dt)} steps of {dt:g} s")
+    print(f"  plain floats (the single-run path)   {t_single:8.3f} s")
+    print(f"  NumPy arrays (a batch of one)         {t_batch:8.3f} s")
+    print(f"  ratio: {t_batch / t_single:.0f}   (largest difference {difference:.1e})")
+
+
 def main() -> None:
     model = pogc.load(ROOT / "models" / "engine.pog")
     module = load_module(model)
@@ -279,6 +297,7 @@ def main() -> None:
     c_library_versus_lambdify(pogc.load(ROOT / "models" / "engine.pog", P_a=0))
     adaptive_versus_rk45(pogc.load(ROOT / "models" / "engine.pog", P_a=0), "the engine (P_a = 0)", 0.05)
     adaptive_versus_rk45(pogc.compile_source(stiffish_ladder(), "stiffish.pog"), "a stiff-ish RC ladder", 5.0)
+    python_single_run_versus_batch_path(pogc.load(ROOT / "models" / "engine_full.pog"))
 
 
 if __name__ == "__main__":

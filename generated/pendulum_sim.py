@@ -546,9 +546,9 @@ def _rk4_run(steps, dt, z, drive, every, progress):
         except (ArithmeticError, ValueError):  # plain floats raise where numpy gives inf or nan: take numpy's step
             with numpy.errstate(all="ignore"):
                 stepped = _rk4_step(t, dt, numpy.array(z), drive)
-            _check_finite(t + dt, dt, stepped, drive)
-            z = [float(v) for v in stepped]
-            following = _power_scalar(t + dt, z, u1, p1)
+                _check_finite(t + dt, dt, stepped, drive)
+                z = [float(v) for v in stepped]
+                following = tuple(float(v) for v in power(t + dt, stepped, *drive(t + dt)))
         w_in = w_in + dt / 2 * (previous[2] + following[2])
         w_diss = w_diss + dt / 2 * (previous[1] + following[1])
         previous = following
