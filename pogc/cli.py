@@ -55,7 +55,7 @@ class _Parser(argparse.ArgumentParser):
 def _parse_setting(text: str) -> tuple[str, Fraction]:
     name, sep, value = text.partition("=")
     name = name.strip()
-    if not sep or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+    if not sep or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", name):  # `c1.C_c`
         raise PogError([Diagnostic("P502", f"`--set {text}` is not of the form NAME=VALUE", None,
                                    hints=("for example `--set n=6` or `--set R_t=250`",))])
     try:

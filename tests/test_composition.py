@@ -247,3 +247,18 @@ def test_fuzz_a_block_declared_twice_once_as_an_instance_is_a_duplicate_name(com
     with pytest.raises(PogError) as raised:
         compile_text(text)
     assert "P202" in {d.code for d in raised.value.diagnostics}
+
+
+def test_an_instance_parameter_is_set_from_the_command_line(tmp_path, capsys):
+    from pogc.cli import main
+
+    model = tmp_path / "inst.pog"
+    model.write_text('model inst\nimport "lib/fluid.pog" as fluid\ninput V: across = 1\n'
+                     'block p: fluid.pipe(L = 2)\nblock c: fluid.volume()\nchain { V -> (1) p (2) c (3) <- 0 }\n')
+    import json
+
+    assert main(["derive", str(model), "--path", str(MODELS), "--set", "p.R=3", "--set", "c.C=0.5",
+                 "--format", "json"]) == 0
+    params = json.loads(capsys.readouterr().out)["params"]
+    assert params["p.R"]["default"] == "3" and params["c.C"]["default"] == "1/2"
+    assert main(["derive", str(model), "--path", str(MODELS), "--set", "p.nope=3"]) == 2  # a positioned P2xx
