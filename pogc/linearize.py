@@ -215,20 +215,15 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
         point_values = {n: float(at.get(n, 0.0)) for n in names}
     else:
         raise _fail(f"unknown point `{at}`", "use initial, equilibrium or a state file", "P502")
-    chosen_inputs, chosen_outputs, known_outputs = _chosen(model, input_names, output_names)
+    general = linearize_symbolic(model, input_names, output_names)
     z = list(model.z)
-    u_symbols = [model.space.inputs[model.inputs.index(n)] for n in chosen_inputs]
     point = {**{s: sp.Float(point_values[n]) for s, n in zip(z, names) if n not in averaged},
              **{k: sp.Float(v) for k, v in u.items()}, **{p.symbol: p.default for p in model.param_records},
              TIME: sp.Integer(0)}
-    rows = _rows(model)
-    n = len(model.states)
-    L = sp.Matrix(model.L).xreplace(point)
-    scale = sp.diag(L.inv(), sp.eye(len(z) - n)) if len(z) > n else L.inv()
-    y = [model.inline(known_outputs[name]) for name in chosen_outputs]
-    symbolic = [scale * jacobian(rows, z).xreplace(point), scale * jacobian(rows, u_symbols).xreplace(point),
-                jacobian(y, z).xreplace(point), jacobian(y, u_symbols).xreplace(point)]
-    shapes = [(len(z), len(z)), (len(z), len(u_symbols)), (len(y), len(z)), (len(y), len(u_symbols))]
+    scale = general.L.xreplace(point).inv()  # L is constant (P408), the kinematic rows have 1
+    symbolic = [scale * general.A.xreplace(point), scale * general.B.xreplace(point), general.C.xreplace(point),
+                general.D.xreplace(point)]
+    shapes = [m.shape for m in symbolic]
     if averaged:
         ((name, period),) = averaged.items()
         symbolic, keep = _average(symbolic, shapes, z[names.index(name)], period), \
@@ -243,7 +238,7 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
             raise _fail(f"the linearisation's {what} is not finite at this point", "a law or an energy is not "
                         "differentiable there (a sign or an absolute value at zero): choose another point")
     kept = tuple(names[k] for k in keep)
-    return Linearization(kept, tuple(chosen_inputs), tuple(chosen_outputs), A, B, C, D,
+    return Linearization(kept, general.inputs, general.outputs, A, B, C, D,
                          {k: v for k, v in point_values.items() if k in kept}, averaged)
 
 

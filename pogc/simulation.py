@@ -10,7 +10,6 @@ import ctypes
 import hashlib
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -235,14 +234,7 @@ def _build(model: Model, product: str, output: tuple[str, ...], extra: tuple[str
     if not _verified(target, recorded):
         sources = [f"{model.name}.c", f"{model.name}_run.c", *extra]
         command = [cc, *flags, *output, str(target) + ".tmp", *sources, "-lm"]
-        try:
-            built = subprocess.run(command, cwd=directory, capture_output=True, text=True)
-        except OSError as error:
-            raise _fail(f"cannot run the C compiler `{cc}`: {error.strerror or error}",
-                        NO_COMPILER) from None
-        if built.returncode != 0:
-            raise _fail(f"the C compiler rejected the generated simulator of `{model.name}`:\n{built.stderr}",
-                        "this is a bug in pogc: please report it with the model")
+        toolchain.build(command, directory, f"the generated simulator of `{model.name}`", NO_COMPILER)
         try:
             binary = Path(str(target) + ".tmp").read_bytes()
             os.replace(str(target) + ".tmp", target)

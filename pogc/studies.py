@@ -143,7 +143,7 @@ def parse_metrics(specs: Sequence[str], columns: Sequence[str]) -> tuple[Metric,
     return tuple(found)
 
 
-def default_metrics(columns: Sequence[str], states: Sequence[str]) -> tuple[Metric, ...]:
+def default_metrics(columns: Sequence[str]) -> tuple[Metric, ...]:
     """The final value of every state and named output, and the energy books' totals."""
     chosen = [c for c in columns[1:] if c not in ("E", "P_diss", "P_in", "W_in", "W_diss") and not
               c.startswith("y_")]

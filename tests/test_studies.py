@@ -147,3 +147,14 @@ def test_set_file_errors_are_positioned(tmp_path, capsys):
 def test_readme_and_docs_name_the_studies():
     text = (ROOT / "docs" / "studies.md").read_text()
     assert "pogc sweep" in text and "pogc fit" in text and "--scheduler" in text
+
+
+def test_a_file_name_with_a_newline_cannot_add_an_override(tmp_path, capsys):
+    data = _measured(tmp_path, {"c": 0.55, "k": 3.2})
+    hostile = tmp_path / "m\nk = 1e9\n.csv"
+    hostile.write_text(data.read_text())
+    fitted = tmp_path / "fitted.pog"
+    assert main(["fit", str(MSD), "--data", str(hostile), "--params", "c", "--dt", "1e-3", "-o", str(fitted)]) == 0
+    from pogc.studies import read_overrides
+
+    assert set(read_overrides(fitted.read_text(), str(fitted))) == {"c"}

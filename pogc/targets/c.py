@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..model import Model
-from .codegen import spec_for
+from .codegen import SimulatorSpec, spec_for
 from .registry import Comment, Target, visible
 from .templates import escaper, render_template
 
@@ -21,13 +21,19 @@ goto if inline int long register restrict return short signed sizeof static stru
 unsigned void volatile while _Bool _Complex _Imaginary NAN INFINITY main errno""".split())
 
 
+# The library's files (what the FMU wraps too), then the runs and the driver.
+LIBRARY = (("c/model.h.j2", ".h"), ("c/model.c.j2", ".c"))
+PROGRAM = (("c/run.c.j2", "_run.c"), ("c/main.c.j2", "_main.c"))
+
+
+def sources(model: Model, spec: SimulatorSpec, banner: str, templates=LIBRARY + PROGRAM) -> dict[str, str]:
+    """The C files of `model` from these templates, by file name."""
+    context = dict(s=spec, c=spec.code, prefix=model.name, banner=banner)
+    return {f"{model.name}{suffix}": render_template(template, **context) for template, suffix in templates}
+
+
 def _files(model: Model) -> dict[str, str | bytes]:
-    spec = spec_for(model, "c")
-    context = dict(s=spec, c=spec.code, prefix=model.name, banner=TARGET.banner(model, ".c"))
-    return {f"{model.name}.h": render_template("c/model.h.j2", **context),
-            f"{model.name}.c": render_template("c/model.c.j2", **context),
-            f"{model.name}_run.c": render_template("c/run.c.j2", **context),
-            f"{model.name}_main.c": render_template("c/main.c.j2", **context)}
+    return dict(sources(model, spec_for(model, "c"), TARGET.banner(model, ".c")))
 
 
 TARGET = Target("c", "a C99 simulator library and its command-line driver", _files,

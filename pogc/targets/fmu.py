@@ -17,7 +17,6 @@ import hashlib
 import io
 import platform
 import re
-import subprocess
 import tempfile
 import uuid
 import zipfile
@@ -38,6 +37,7 @@ from .xcos import XML_BANNER
 
 # pogc's own variables, next to the model's: only an instance named `pogc` could clash (a P202 here)
 TOOL = "pogc"
+NO_COMPILER = "install gcc or clang, or set CC: the FMU carries a binary built with it"
 BUILD_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-shared", "-fPIC",
                "-fvisibility=hidden")
 # FMI 2.0's names of the platforms, and each one's shared-library suffix
@@ -173,21 +173,14 @@ def _platform() -> tuple[str, str] | None:
 
 def _build(model: Model, sources: dict[str, str], suffix: str) -> bytes:
     """The shared library, built in a private temporary directory."""
-    cc = toolchain.compiler("install gcc or clang, or set CC: the FMU carries a binary built with it")
+    cc = toolchain.compiler(NO_COMPILER)
     with tempfile.TemporaryDirectory(prefix="pogc-fmu-") as directory:
         root = Path(directory)
         for name, text in sources.items():
             (root / name).write_text(text, encoding="utf-8")
         product = root / f"{model.name}{suffix}"
         command = [cc, *BUILD_FLAGS, "-o", str(product), *sorted(n for n in sources if n.endswith(".c")), "-lm"]
-        try:
-            built = subprocess.run(command, cwd=root, capture_output=True, text=True)
-        except OSError as error:
-            raise PogError([Diagnostic("P507", f"cannot run the C compiler `{cc}`: {error.strerror or error}", None,
-                                       hints=("install gcc or clang, or set CC",))]) from None
-        if built.returncode != 0:
-            raise PogError([Diagnostic("P507", f"the C compiler rejected the FMU of `{model.name}`:\n{built.stderr}",
-                                       None, hints=("this is a bug in pogc: please report it with the model",))])
+        toolchain.build(command, root, f"the FMU of `{model.name}`", NO_COMPILER)
         return product.read_bytes()
 
 
@@ -203,15 +196,13 @@ def _archive(entries: dict[str, bytes]) -> bytes:
     return buffer.getvalue()
 
 
-def fmu_entries(model: Model, binary: bool = True) -> dict[str, bytes]:
-    """The FMU's entries by path; `binary=False` leaves out `binaries/` (a source FMU)."""
+def fmu_entries(model: Model) -> dict[str, bytes]:
+    """The FMU's entries by path (without `binaries/` on a platform FMI 2.0 has no name for)."""
     spec = spec_for(model, "c")
     variables, offsets, calculated = _variables(model, spec)
     _check_names(model, variables)
     c_banner = TARGET.banner(model, ".c")
-    context = dict(s=spec, c=spec.code, prefix=model.name, banner=c_banner)
-    model_sources = {f"{model.name}.h": render_template("c/model.h.j2", **context),
-                     f"{model.name}.c": render_template("c/model.c.j2", **context)}
+    model_sources = c.sources(model, spec, c_banner, c.LIBRARY)
     guid = _guid(model_sources | {"variables": repr(variables)})
     glue = render_template("fmu/fmi2.c.j2", s=spec, prefix=model.name, banner=c_banner, guid=guid, v=offsets,
                            calculated=[str(flag) for flag in calculated])
@@ -228,7 +219,7 @@ def fmu_entries(model: Model, binary: bool = True) -> dict[str, bytes]:
                ZIP_MARKER: (banner_text(model, "fmu") + "\n").encode("utf-8")}
     entries.update({f"sources/{name}": text.encode("utf-8") for name, text in sources.items()})
     where = _platform()
-    if binary and where is not None:
+    if where is not None:
         directory, suffix = where
         entries[f"binaries/{directory}/{model.name}{suffix}"] = _build(model, sources, suffix)
     return entries

@@ -94,6 +94,14 @@ EXPRS = Rules("the xcos target (dialog values)", {
 })
 
 
+def _port_cells(cells: list[dict], owner: str, inputs: int, outputs: int, next_id) -> tuple[list[str], list[str]]:
+    """A block's input and output port cells, appended to `cells`; their ids."""
+    found = ([next_id() for _ in range(inputs)], [next_id() for _ in range(outputs)])
+    for tag, ids in zip(("ExplicitInputPort", "ExplicitOutputPort"), found):
+        cells.extend(dict(tag=tag, id=port, parent=owner, ordering=k) for k, port in enumerate(ids, 1))
+    return found
+
+
 def _level_cells(level: Level, parent: str, next_id, buffer: int, outports: dict[str, str],
                  clock_ports: list[str]) -> tuple[list[dict], list[dict]]:
     """The cells and links of one level; a nested level is a SuperBlock cell holding its own."""
@@ -109,17 +117,12 @@ def _level_cells(level: Level, parent: str, next_id, buffer: int, outports: dict
                           simfun=simfun, simtype=simtype, btype=btype, dep_u=dep_u, dep_t=dep_t, exprs=exprs,
                           ipar=block.value if block.kind in TAGS else None, x=left, y=top, w=right - left,
                           h=bottom - top, name=block.name, child=None))
-        inputs = [next_id() for _ in range(block.inputs)]
-        outputs = [] if block.kind in ("outport", "port_out") else [next_id()]
-        for k, port in enumerate(inputs, 1):
-            cells.append(dict(tag="ExplicitInputPort", id=port, parent=block_id, ordering=k))
-        for k, port in enumerate(outputs, 1):
-            cells.append(dict(tag="ExplicitOutputPort", id=port, parent=block_id, ordering=k))
+        ports[block.name] = _port_cells(cells, block_id, block.inputs,
+                                        0 if block.kind in ("outport", "port_out") else 1, next_id)
         if block.kind == "outport":
             control = next_id()
             cells.append(dict(tag="ControlPort", id=control, parent=block_id, ordering=1))
             clock_ports.append(control)
-        ports[block.name] = (inputs, outputs)
     for child in level.levels:
         block_id, root, inner_parent = next_id(), next_id(), next_id()
         inner_cells, inner_links = _level_cells(child, inner_parent, next_id, buffer, outports, clock_ports)
@@ -129,13 +132,7 @@ def _level_cells(level: Level, parent: str, next_id, buffer: int, outports: dict
                           w=right - left, h=bottom - top, name=child.name,
                           child=dict(root=root, parent=inner_parent, cells=inner_cells, links=inner_links,
                                      title=f"{child.name}: {child.subsystem}")))
-        inputs = [next_id() for _ in range(child.inputs)]
-        outputs = [next_id() for _ in range(child.outputs)]
-        for k, port in enumerate(inputs, 1):
-            cells.append(dict(tag="ExplicitInputPort", id=port, parent=block_id, ordering=k))
-        for k, port in enumerate(outputs, 1):
-            cells.append(dict(tag="ExplicitOutputPort", id=port, parent=block_id, ordering=k))
-        ports[child.name] = (inputs, outputs)
+        ports[child.name] = _port_cells(cells, block_id, child.inputs, child.outputs, next_id)
     for line in level.lines:
         links.append(dict(tag="ExplicitLink", id=None, parent=parent,  # numbered after the clock: `_number_links`
                           source=ports[line.source][1][line.source_port - 1],
