@@ -84,8 +84,8 @@ def _input_values(model: Model, inputs: Mapping[str, float] | None) -> dict[sp.S
     if unknown:
         raise _fail(f"the model has no input `{unknown[0]}`", f"its inputs are {', '.join(model.inputs)}", "P503")
     values = {}
-    for symbol, name, default in zip(model.space.inputs, model.inputs, model.input_defaults.values()):
-        values[symbol] = float(given[name]) if name in given else float(sp.sympify(default).xreplace(model.defaults))
+    for symbol, name in zip(model.space.inputs, model.inputs):
+        values[symbol] = float(given[name]) if name in given else float(model.numeric_input_defaults[symbol])
     return values
 
 
@@ -98,11 +98,12 @@ def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
     if unknown:
         raise _fail(f"the model has no state `{unknown[0]}` to fix", f"its states are {', '.join(names)}", "P503")
     u = _input_values(model, inputs)
-    point = {**{p.symbol: p.default for p in model.param_records}, TIME: sp.Integer(0)}
+    point = {**model.numeric_defaults, TIME: sp.Integer(0)}
     as_numbers = {symbol: sp.Float(value) for symbol, value in u.items()}  # sympy values: a row may be `u` itself
     rows = [sp.sympify(r).xreplace(point).xreplace(as_numbers) for r in _rows(model)]
     z = list(model.z)
-    start = [float(sp.sympify(v).xreplace(model.input_defaults).xreplace(model.defaults)) for v in model.z_initial]
+    start = [float(sp.sympify(v).xreplace({**model.numeric_input_defaults, **model.numeric_defaults}))
+             for v in model.z_initial]
     values = dict(zip(names, start))
     values.update({k: float(v) for k, v in fixed.items()})
     free_names = [n for n in names if n not in fixed]
@@ -205,7 +206,8 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
     if at == "equilibrium":
         point_values = dict(equilibrium(model, inputs).states)
     elif at == "initial":
-        point_values = dict(zip(names, (float(sp.sympify(v).xreplace(model.input_defaults).xreplace(model.defaults))
+        numbers = {**model.numeric_input_defaults, **model.numeric_defaults}
+        point_values = dict(zip(names, (float(sp.sympify(v).xreplace(numbers))
                                         for v in model.z_initial)))
     elif isinstance(at, Mapping):
         missing = [n for n in names if n not in at and n not in averaged]
@@ -218,7 +220,7 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
     general = linearize_symbolic(model, input_names, output_names)
     z = list(model.z)
     point = {**{s: sp.Float(point_values[n]) for s, n in zip(z, names) if n not in averaged},
-             **{k: sp.Float(v) for k, v in u.items()}, **{p.symbol: p.default for p in model.param_records},
+             **{k: sp.Float(v) for k, v in u.items()}, **model.numeric_defaults,
              TIME: sp.Integer(0)}
     scale = general.L.xreplace(point).inv()  # L is constant (P408), the kinematic rows have 1
     symbolic = [scale * general.A.xreplace(point), scale * general.B.xreplace(point), general.C.xreplace(point),

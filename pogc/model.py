@@ -12,7 +12,7 @@ import sympy as sp
 from . import kinds
 from .language.checked import Block, CheckedModel, Input, Output, Param
 from .language.derive import SectionSignals, StateBlock, StateSpace, source_coefficients
-from .language.expressions import TIME, UserFunction, Value
+from .language.expressions import NUMERIC_DIGITS, TIME, UserFunction, Value, substitute
 from .language.lower import Element, Graph, Section
 from .language.sparse import Sparse
 
@@ -56,7 +56,7 @@ class Model:
             if not any(v.free_symbols & states for v in values):
                 break
             known = dict(zip(self.z, values))
-            values = tuple(v.xreplace(known) if v.free_symbols & states else v for v in values)
+            values = tuple(substitute(v, known) if v.free_symbols & states else v for v in values)
         return values
 
     # the scheme
@@ -154,9 +154,10 @@ class Model:
         return MappingProxyType({s: d for i in self.checked.inputs for s, d in zip(i.symbols, i.default_entries)})
 
     def operating_point(self) -> dict[sp.Symbol, sp.Expr]:
-        """Parameters and inputs at their defaults, the initial state, t = 0: exact values by symbol."""
-        point: dict[sp.Symbol, sp.Expr] = dict(self.defaults)
-        point.update({s: sp.sympify(v).xreplace(self.defaults) for s, v in self.input_defaults.items()})
+        """Parameters and inputs at their defaults, the initial state, t = 0: values by symbol, as Floats
+        (`expressions.as_numbers`: exact ones can make sympy's evaluation unbounded)."""
+        point: dict[sp.Symbol, sp.Expr] = dict(self.numeric_defaults)
+        point.update(self.numeric_input_defaults)
         point.update({s: self.inline(sp.sympify(v)).xreplace(point) for s, v in zip(self.z, self.z_initial)})
         point[TIME] = sp.Integer(0)
         return point
@@ -311,6 +312,17 @@ class Model:
     @property
     def defaults(self) -> dict[sp.Symbol, sp.Expr]:
         return self.checked.defaults
+
+    @property
+    def numeric_defaults(self) -> Mapping[sp.Symbol, sp.Expr]:
+        """The defaults as Floats: what to put into an expression whose value is wanted as a number."""
+        return self.checked.numeric_defaults
+
+    @cached_property
+    def numeric_input_defaults(self) -> Mapping[sp.Symbol, sp.Expr]:
+        """The inputs' defaults at the parameters' defaults, as Floats (or what is left of them)."""
+        return MappingProxyType({s: sp.sympify(d).xreplace(self.numeric_defaults).evalf(NUMERIC_DIGITS)
+                                 for s, d in self.input_defaults.items()})
 
     def inline(self, expression):
         """Replace calls of the model's `fn` functions by their bodies."""

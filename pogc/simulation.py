@@ -9,6 +9,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import secrets
 import shutil
 import sys
 import tempfile
@@ -232,15 +233,22 @@ def _build(model: Model, product: str, output: tuple[str, ...], extra: tuple[str
     target = directory / product
     recorded = directory / f"{product}.sha256"
     if not _verified(target, recorded):
+        # names of this process's own: two runs building the same entry at once (a sweep's workers, parallel
+        # tests) must not write into one file, and each puts a whole file in place
+        scratch = f".{os.getpid()}-{secrets.token_hex(4)}.tmp"
+        built, digest = Path(str(target) + scratch), Path(str(recorded) + scratch)
         sources = [f"{model.name}.c", f"{model.name}_run.c", *extra]
-        command = [cc, *flags, *output, str(target) + ".tmp", *sources, "-lm"]
-        toolchain.build(command, directory, f"the generated simulator of `{model.name}`", NO_COMPILER)
+        command = [cc, *flags, *output, str(built), *sources, "-lm"]
         try:
-            binary = Path(str(target) + ".tmp").read_bytes()
-            os.replace(str(target) + ".tmp", target)
-            recorded.write_text(_digest(binary) + "\n", encoding="ascii")
+            toolchain.build(command, directory, f"the generated simulator of `{model.name}`", NO_COMPILER)
+            digest.write_text(_digest(built.read_bytes()) + "\n", encoding="ascii")
+            os.replace(built, target)
+            os.replace(digest, recorded)
         except OSError as error:
             raise _cache_error(directory, error.strerror or str(error)) from None
+        finally:
+            for leftover in (built, digest):
+                leftover.unlink(missing_ok=True)
     return target
 
 

@@ -14,6 +14,10 @@ from hypothesis import strategies as st
 from support.fuzzing import grammar_case, mutated_case, run_case
 
 BUDGET_SECONDS = 10.0  # per case: the same bound as the long run's
+# The suite's cases are the same on every run (derandomize): a new finding is for `bench/fuzz.py` to make,
+# not for a CI run to stumble on, and hypothesis's shrinking of a slow case could outlast the suite's budget.
+CASES = {"deadline": None, "derandomize": True,
+         "suppress_health_check": [HealthCheck.too_slow, HealthCheck.large_base_example]}
 
 
 def _assert_clean(text: str) -> None:
@@ -22,13 +26,13 @@ def _assert_clean(text: str) -> None:
     assert outcome.seconds < BUDGET_SECONDS, f"{outcome.seconds:.1f} s for {text!r}"
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.large_base_example])
+@settings(max_examples=150, **CASES)
 @given(st.randoms(use_true_random=False))
 def test_grammar_derived_models_are_answered_cleanly(rng):
     _assert_clean(grammar_case(rng))
 
 
-@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.large_base_example])
+@settings(max_examples=250, **CASES)
 @given(st.randoms(use_true_random=False))
 def test_mutated_models_are_answered_cleanly(rng):
     _assert_clean(mutated_case(rng))

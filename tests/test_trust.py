@@ -8,9 +8,11 @@ import os
 import re
 import shutil
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+import sympy as sp
 from conftest import ROOT
 from hypothesis import given
 from hypothesis import strategies as st
@@ -253,6 +255,35 @@ def test_an_altered_cache_entry_is_rebuilt_not_run(tmp_path, monkeypatch):
     assert "altered" not in (executable.parent / "rlc.c").read_text()
 
 
+def _build_in_a_process(cache: str) -> str:
+    os.environ["POGC_CACHE_DIR"] = cache
+    from pogc.simulation import build_library
+
+    return str(build_library(pogc.load(ROOT / "models/rlc.pog")))
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_runs_building_one_cache_entry_at_once_each_get_a_whole_verified_library(tmp_path, monkeypatch):
+    """A sweep's workers or parallel test processes may build the same model at the same moment: each writes
+    under a name of its own and puts a whole file in place, so none runs a half-written library."""
+    import multiprocessing
+
+    cache = str(tmp_path / "cache")
+    with multiprocessing.get_context("spawn").Pool(4) as pool:
+        paths = pool.map(_build_in_a_process, [cache] * 4)
+    assert len(set(paths)) == 1
+    entry = Path(paths[0]).parent
+    assert not [p.name for p in entry.iterdir() if p.name.endswith(".tmp")]  # no scratch file left behind
+    monkeypatch.setenv("POGC_CACHE_DIR", cache)
+    from pogc.simulation import _verified
+
+    assert _verified(Path(paths[0]), Path(paths[0] + ".sha256"))
+    model = pogc.load(ROOT / "models/rlc.pog")
+    run = pogc.simulate(model, "c", 0.01, 0.001)
+    assert np.ptp(run.data[:, 1]) > 0 and np.allclose(run.data, pogc.simulate(model, "python", 0.01, 0.001).data,
+                                                      rtol=0, atol=1e-9 * np.ptp(run.data))
+
+
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX permissions")
 def test_a_cache_others_can_write_or_none_can_be_made_is_P505(tmp_path, monkeypatch, capsys):
     shared = tmp_path / "shared"
@@ -315,6 +346,66 @@ def test_fuzz_3581_a_model_with_only_a_kinematic_state_stores_no_energy():
 def test_fuzz_8567_an_exponent_beyond_the_bit_limit_is_refused_even_on_a_symbol():
     text = (ROOT / "models/engine.pog").read_text().replace("l_1^2*sin(a)^2", "l_1^10^9*sin(a)^2")
     assert codes(text) == ["P607"]
+
+
+# ---- exponents that grow only once numbers are put in ------------------------------------------
+# An exponent that is a parameter, a state or a quotient passes the evaluator's bit limit (it is not a
+# number there), and sympy then computed `3^(10^9)` exactly wherever the defaults went in: the energy
+# check, the operating point, the report's samples, the generated literals.  The fuzzer's mutation of
+# orifice_eq6.pog (`P^(1e308 / gamma)`) hung `pogc report`.  Numbers now go in as Floats.
+
+HOSTILE = ("model hostile\nparam C: positive = 3\nparam g: positive = 1.4\nparam k: positive = 1000000000\n"
+           "input V = {default}\nblock v: dynamic({L}, init = {init}, source = {source})\n"
+           "block r: static(law = {law})\nchain {{ V -> (1) r (2) v (3) <- 0 }}\noutput y = {output}\n")
+
+
+def _hostile(default="1", L="C", init="0", source="0", law="delta", output="v") -> str:
+    return HOSTILE.format(default=default, L=L, init=init, source=source, law=law, output=output)
+
+
+@pytest.mark.parametrize("text, code", [
+    (_hostile(L="C^k"), "P403"),
+    (_hostile(L="C^(10^9/g)"), "P403"),
+    (_hostile(init="C^k"), "P405"),
+    (_hostile(default="C^k"), "P405"),
+    (_hostile(default="1000000000", init="3^V"), "P405"),
+    ("model m\ninput V = 1\nblock i: dynamic(1, init = 1000000000)\nblock r: static(R = 1)\n"
+     "block v: dynamic(1, init = 3^i)\nblock r2: static(R = 1)\nchain { V -> (1) i (2) r (3) v (4) r2 (5) <- 0 }\n",
+     "P405"),
+], ids=["L-power", "L-quotient", "init", "input-default", "init-reads-input", "init-reads-state"])
+def test_a_start_or_energy_that_is_no_finite_number_at_the_defaults_is_refused_at_check(text, code):
+    assert codes(text) == [code]
+
+
+@pytest.mark.parametrize("text", [
+    _hostile(law="delta*C^k"),
+    _hostile(law="delta*(1 + delta^2)^(10^9/g)"),
+    _hostile(output="v*C^k"),
+    _hostile(source="C^k"),
+    (ROOT / "models/orifice_eq6.pog").read_text().replace("P^(1 / gamma)", "P^(1e308 / gamma)"),
+], ids=["law", "law-quotient", "output", "source", "fuzz-orifice"])
+def test_a_huge_power_inside_the_model_is_answered_by_every_command(text, tmp_path, capsys):
+    path = tmp_path / "hostile.pog"
+    path.write_text(text)
+    assert main(["check", str(path)]) == 0
+    for command in (["gen", str(path), "--target", "all", "-o", str(tmp_path / "out")],
+                    ["report", str(path), "-o", str(tmp_path / "report.md")],
+                    ["simulate", str(path), "--t-end", "0.001", "--dt", "0.0001"],
+                    ["linearize", str(path)]):
+        status = main(command)
+        err = capsys.readouterr().err
+        assert status in (0, 2) and "Traceback" not in err, (command, err)
+        assert status == 0 or "error[P5" in err, (command, err)  # a run that overflows: P507/P510, said so
+
+
+def test_numbers_go_into_an_expression_as_floats_of_bounded_cost():
+    from pogc.language.expressions import as_numbers, substitute
+
+    x, y = sp.symbols("x y")
+    assert substitute(2 * x + y ** 2, {x: 5, y: sp.Rational(1, 2)}) == sp.Rational(41, 4)  # exact where small
+    huge = substitute(3 ** x, {x: 10 ** 9})
+    assert isinstance(huge, sp.Float) and huge > sp.Float(10) ** 400_000_000  # a Float power: no big integer
+    assert float((x ** (y / 7)).xreplace(as_numbers({x: sp.Rational(97, 100), y: 5 * 10 ** 9}))) == 0.0
 
 
 # ---- strings: the unrolled patterns of the grammar (no memory per character) ------------------

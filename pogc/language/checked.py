@@ -15,7 +15,7 @@ import sympy as sp
 
 from ..kinds import KINDS, Kind
 from .diagnostics import Span
-from .expressions import UserFunction, Value, is_matrix
+from .expressions import UserFunction, Value, as_numbers, is_matrix
 
 
 @dataclass(frozen=True)
@@ -176,3 +176,8 @@ class CheckedModel:
     @property
     def defaults(self) -> dict[sp.Symbol, sp.Expr]:
         return {p.symbol: p.default for p in self.params}
+
+    @cached_property
+    def numeric_defaults(self) -> Mapping[sp.Symbol, sp.Expr]:
+        """The defaults as Floats, for evaluating an expression at them (`expressions.as_numbers`: why)."""
+        return MappingProxyType(as_numbers(self.defaults))

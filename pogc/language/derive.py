@@ -10,11 +10,11 @@ arithmetic on sparse entries; no whole-matrix `simplify`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 
-import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
@@ -22,7 +22,7 @@ from .. import kinds
 from ..kinds import KindTable
 from .checked import Block, CheckedModel
 from .diagnostics import DiagnosticSink, Span
-from .expressions import TIME, is_matrix
+from .expressions import NUMERIC_DIGITS, TIME, is_matrix, substitute
 from .lower import Element, Graph
 from .order import dependency_order
 from .sparse import Sparse
@@ -425,18 +425,62 @@ class _Deriver:
     def check_energy_coefficient(self, block: Block, matrix: sp.MatrixBase, defaults) -> None:
         argument = block.arg("L")
         # where every simulation starts: the defaults, t = 0 and the initial state
-        numeric = matrix.xreplace(self.starting_point).xreplace(defaults)
+        numeric = substitute(matrix, self.starting_point).xreplace(defaults)
         if numeric.free_symbols:
             return
-        values = np.array(numeric.evalf(), dtype=float)
-        smallest = float(np.min(np.linalg.eigvalsh(values)))
+        if not all(_finite_real(entry) for entry in numeric):
+            self.sink.error("P403", f"energy {'coefficient' if block.dim == 1 else 'matrix'} of `{block.name}` is "
+                            "not a finite real number at the defaults", argument.span, "not finite",
+                            ["an energy coefficient (inductance, capacity, mass, inertia) is a positive number: "
+                             "check the expression and the parameters' values"])
+            return
+        smallest = _smallest_eigenvalue(numeric)
         if smallest <= 0:
-            shown = f"{float(values[0, 0]):g}" if block.dim == 1 else f"has eigenvalue {smallest:g}"
+            shown = f"{smallest:g}" if block.dim == 1 else f"has eigenvalue {smallest:g}"
             message = (f"energy coefficient of `{block.name}` is {shown} at the defaults"
                        if block.dim == 1 else f"energy matrix of `{block.name}` {shown} at the defaults")
             self.sink.error("P403", message + "; it must be positive", argument.span, "not positive",
                             ["an energy coefficient (inductance, capacity, mass, inertia) is positive: "
                              "check the sign and the parameter's value"])
+
+    def check_starting_values(self) -> None:
+        """Every input's default and every initial state is a finite real number at the defaults (P405): each
+        simulation starts there, and the generated code writes them as doubles.  Evaluated in Floats
+        (`expressions.as_numbers`), an `init` that reads another state once that state's value is known."""
+        numbers: dict = {**self.model.numeric_defaults, TIME: sp.Integer(0)}
+        for record in self.model.inputs:
+            values = [sp.sympify(d).xreplace(numbers).evalf(NUMERIC_DIGITS) for d in record.default_entries]
+            numbers.update(zip(record.symbols, values))
+            if any(not _finite_real(v) for v in values if v.is_number):
+                self.sink.error("P405", f"the default of input `{record.name}` is not a finite real number at the "
+                                "parameters' defaults", record.span, "not a finite number",
+                                ["an input's default is a number a simulation can start from: check the "
+                                 "expression and the parameters it reads"])
+        pending = [(block, list(zip(block.symbols, self._initial_entries(block))))
+                   for block in self.model.blocks if block.facts.stores_state]
+        for _ in range(len(pending) + 1):
+            waiting = []
+            for block, entries in pending:
+                values = [(s, sp.sympify(v).xreplace(numbers).evalf(NUMERIC_DIGITS)) for s, v in entries]
+                if any(not v.is_number for _, v in values):
+                    waiting.append((block, entries))
+                    continue
+                numbers.update(values)
+                if not all(_finite_real(v) for _, v in values):
+                    init = block.arg("init")
+                    self.sink.error("P405", f"the initial value of `{block.name}` is not a finite real number at "
+                                    "the defaults", init.span if init else block.span, "not a finite number",
+                                    ["a simulation starts from it: check the expression and what it reads"])
+            if len(waiting) == len(pending):
+                break
+            pending = waiting
+
+    @staticmethod
+    def _initial_entries(block: Block) -> list:
+        init = block.arg("init")
+        if init is None:
+            return [sp.Integer(0)] * block.dim
+        return list(init.value) if is_matrix(init.value) else [init.value] * block.dim
 
     @cached_property
     def starting_point(self) -> dict:
@@ -463,6 +507,7 @@ class _Deriver:
 
     def _run(self) -> StateSpace:
         model = self.model
+        self.check_starting_values()
         try:
             statics = self.static_solution()
         except _LoopError as loop:
@@ -501,7 +546,7 @@ class _Deriver:
         b_entries: dict[tuple[int, int], sp.Expr] = {}
         n_terms: dict[int, list[sp.Expr]] = {}
         sources: list[tuple[str, int, sp.Expr]] = []
-        defaults = model.defaults
+        defaults = model.numeric_defaults
         power_variables: list[sp.Expr] = []
         l_by_block: dict[str, dict[tuple[int, int], sp.Expr]] = {}
         for state_block in blocks:
@@ -805,3 +850,22 @@ def kinematic_rates(model: CheckedModel) -> dict[sp.Symbol, sp.Expr]:
 def derive(graph: Graph) -> StateSpace:
     """Derive `L`, `A`, `B` and the energy decomposition of a POG graph."""
     return _Deriver(graph).run()
+
+
+def _smallest_eigenvalue(matrix: sp.MatrixBase) -> float:
+    """Of a numeric symmetric matrix.  A diagonal one (a scalar block, the engine's cylinders) needs no NumPy,
+    so that `pogc check` of most models never imports it (start-up, #11)."""
+    size = matrix.shape[0]
+    if size <= 64 and all(matrix[i, j] == 0 for i in range(size) for j in range(size) if i != j):
+        return min(float(matrix[i, i].evalf()) for i in range(size))
+    import numpy as np
+
+    return float(np.min(np.linalg.eigvalsh(np.array(matrix.evalf(), dtype=float))))
+
+
+def _finite_real(value: sp.Expr) -> bool:
+    try:
+        number = complex(value)
+    except (TypeError, ValueError, OverflowError):
+        return False
+    return math.isfinite(number.real) and abs(number.imag) <= 1e-12 * max(abs(number.real), 1e-300)

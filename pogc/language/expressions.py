@@ -45,6 +45,49 @@ def is_matrix(value) -> bool:
     return isinstance(value, sp.MatrixBase)
 
 
+# Digits of the Floats that stand for exact values wherever an expression is wanted as a number.
+NUMERIC_DIGITS = 30
+
+
+def as_numbers(values: Mapping[sp.Symbol, Any]) -> dict[sp.Symbol, sp.Expr]:
+    """Exact values as Floats of `NUMERIC_DIGITS` digits, to put into an expression whose value is wanted as a
+    number (a check at the defaults, an operating point, a literal of generated code).
+
+    Exact values would have sympy evaluate the expression exactly, at once: `C^k` at C = 3, k = 10^9 is an
+    integer of 1.6e9 bits, and `p^(10^9/gamma)` a root of one (both hung pogc; the fuzzer found them).  A
+    Float operation costs the same at any magnitude, and 30 digits round to the same double as the exact value.
+    """
+    return {symbol: value if isinstance(value, sp.Float) else sp.Float(value, NUMERIC_DIGITS)
+            for symbol, value in values.items()}
+
+
+def substitute(expression, values: Mapping, limits: Limits = DEFAULT_LIMITS):
+    """`expression.xreplace(values)`, exact, except that a power of two exact numbers whose exact value would
+    pass the bit limit is computed in Floats instead (`as_numbers`: an `init` of `3^i`, with `i` starting at
+    10^9, is such a power once `i`'s initial value is put in).  The substituted tree is built unevaluated and
+    then evaluated from the leaves up, so that sympy meets each power with its numbers known."""
+    with sp.evaluate(False):
+        raw = sp.sympify(expression).xreplace(dict(values))
+    return _evaluate_bounded(raw, limits)
+
+
+def _evaluate_bounded(node, limits: Limits):
+    if not node.args or not isinstance(node, sp.Basic):
+        return node
+    args = [_evaluate_bounded(a, limits) for a in node.args]
+    if isinstance(node, sp.Pow) and _too_large(args[0], args[1], limits):
+        return sp.Float(args[0], NUMERIC_DIGITS) ** sp.Float(args[1], NUMERIC_DIGITS)
+    return node.func(*args)
+
+
+def _too_large(base, exponent, limits: Limits) -> bool:
+    """Whether sympy's exact `base ** exponent` would pass the bit limit (`_check_power`'s rule)."""
+    if not (base.is_Rational and exponent.is_Rational) or base in (0, 1, -1):
+        return False
+    size = max(abs(int(base.p)).bit_length(), int(base.q).bit_length())
+    return abs(exponent) > limits.number_bits or abs(exponent.p) * size > 2 * limits.number_bits
+
+
 def shape_of(value) -> tuple[int, int]:
     return value.shape if is_matrix(value) else (1, 1)
 

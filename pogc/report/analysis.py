@@ -228,7 +228,7 @@ def _resistance_term(model: Model, element, block) -> Dissipation | None:
     x = sp.Matrix(block.symbols if store is None else store.gradient)
     power = sp.expand((x.T * R * x)[0])
     return Dissipation(block.name, "resistance", (element.left, element.right), _uniform(resistance.value), power,
-                       _sign(R, model.defaults, model))
+                       _sign(R, model.numeric_defaults, model))
 
 
 def _static_term(model: Model, element, block) -> Dissipation | None:
@@ -243,7 +243,7 @@ def _static_term(model: Model, element, block) -> Dissipation | None:
     power = tidy((drive.T * G * drive)[0])
     coefficient = G[0, 0] if G.shape == (1, 1) else _uniform(sp.ImmutableMatrix(G))
     return Dissipation(block.name, "static block", (element.left, element.right), coefficient, power,
-                       _sign(G, model.defaults, model))
+                       _sign(G, model.numeric_defaults, model))
 
 
 def _law_term(model: Model, element, block, drive: sp.Matrix) -> Dissipation:
@@ -295,7 +295,7 @@ def _neighbourhood(model: Model, expression: sp.Expr) -> dict:
         if symbol == TIME:
             samples[symbol] = rng.uniform(0.0, 10.0, _DELTAS.size)
             continue
-        centre = float(sp.sympify(point.get(symbol, 0)).xreplace(model.defaults))
+        centre = float(sp.sympify(point.get(symbol, 0)).xreplace(model.numeric_defaults))
         low, high = (-1.0, 1.0) if centre == 0 else sorted((centre / 2, 2 * centre))
         samples[symbol] = rng.uniform(low, high, _DELTAS.size)
     return samples
@@ -304,7 +304,7 @@ def _neighbourhood(model: Model, expression: sp.Expr) -> dict:
 def _negative_point(model: Model, power: sp.Expr, samples: dict) -> str | None:
     """A sample where `power` < 0, as text, or None."""
     symbols = list(samples)
-    function = sp.lambdify(symbols, model.inline(power).xreplace(model.defaults), "numpy")
+    function = sp.lambdify(symbols, model.inline(power).xreplace(model.numeric_defaults), "numpy")
     with np.errstate(all="ignore"):
         values = np.broadcast_to(np.asarray(function(*samples.values()), dtype=complex), _DELTAS.shape)
     real = values.real
@@ -785,7 +785,7 @@ def with_trajectory(report: Report, trajectory: Trajectory, signals: Mapping[str
     times = trajectory.column("t")
     z_names = model.states + model.kinematic_states
     Z = np.array([trajectory.column(n) for n in z_names])
-    defaults_u = [float(sp.sympify(d).xreplace(model.defaults)) for d in model.input_defaults.values()]
+    defaults_u = [float(d) for d in model.numeric_input_defaults.values()]
     U = np.array([[signals[n](t) if n in signals else d for t in times] for n, d in zip(model.inputs, defaults_u)])
     P = np.array([[signals[p.name](t) if p.name in signals else float(p.default) for t in times]
                   for p in model.param_records])

@@ -19,7 +19,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from ..language.expressions import TIME, is_matrix
+from ..language.expressions import TIME, is_matrix, substitute
 from ..language.names import identifier
 from ..language.sparse import Sparse
 from ..model import Model
@@ -192,7 +192,7 @@ def blocks_of(model: Model) -> dict[str, list]:
     named = []
     for output in model.outputs:
         named.extend(list(output.value) if is_matrix(output.value) else [output.value])
-    initial = [sp.sympify(v).xreplace(model.input_defaults) for v in model.z_initial]
+    initial = [substitute(v, model.input_defaults) for v in model.z_initial]
     blocks = {
         "f": f + rates,
         "outputs": y + named,
@@ -277,8 +277,7 @@ def output_names(model: Model) -> tuple[str, ...]:
 
 def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) -> SimulatorSpec:
     outputs = output_names(model)
-    input_defaults = tuple(_float_literal(sp.sympify(d).xreplace(model.defaults))
-                           for d in model.input_defaults.values())
+    input_defaults = tuple(_float_literal(d) for d in model.numeric_input_defaults.values())
     return SimulatorSpec(
         model=model.name, doc=model.doc, source=model.file,
         states=model.states, kinematic=model.kinematic_states, inputs=model.inputs,

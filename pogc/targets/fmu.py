@@ -23,11 +23,10 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import sympy as sp
-
 from .. import toolchain
 from ..language.checked import Block
 from ..language.diagnostics import Diagnostic, PogError
+from ..language.expressions import substitute
 from ..model import Model
 from . import c
 from .codegen import SimulatorSpec, spec_for
@@ -100,7 +99,7 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
     state_index = {}
     names = spec.states + spec.kinematic
     for k, (name, value) in enumerate(zip(names, model.z_initial)):
-        initial = sp.sympify(value).xreplace(model.input_defaults)
+        initial = substitute(value, model.input_defaults)
         block = owners.get(name)
         kind = "kinematic state" if k >= spec.n_states else "energy state"
         description = _describe(f"{kind} of block {block.name}" if block is not None else kind,
