@@ -10,8 +10,7 @@ alternating with capacitors, one time-modulated connection), written as a
   A_s, A_w, the energy and the dissipation computed from them;
 * as a user runs it, whole processes: `pogc derive` (which prints the text),
   `pogc gen --target c`, and `pogc gen --target all` (every output format),
-  with their wall time and peak memory; the ratio of each to the start-up of
-  a process that only imports sympy, numpy and lark (`floor`).
+  with their wall time and peak memory.
 
 Then time(2N)/time(N) at each doubling and the exponent of a power law fitted
 to the times (1 is linear).
@@ -20,9 +19,8 @@ to the times (1 is linear).
     python bench/derive_ladder.py 100 200 400        # chosen sizes
     python bench/derive_ladder.py --no-all 1000      # skip `gen --target all`
 
-The start-up line is `pogc check models/engine.pog` (best of 5) against the same floor (best of 5),
-with pogc's bytecode compiled first, as an install does; then the parser from its stored tables against
-the parser built from the grammar.
+pogc's bytecode is compiled first, as an install does.  Start-up (`pogc check`
+against the imports it cannot avoid) is `bench/startup.py`.
 """
 
 from __future__ import annotations
@@ -40,8 +38,6 @@ from pathlib import Path
 import sympy as sp
 
 import pogc
-from pogc.language import parser_tables
-from pogc.language.syntax import _BracketPostLexer
 from pogc.limits import DEFAULT_LIMITS, Limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
@@ -111,15 +107,6 @@ def run(command: list[str]) -> tuple[float, float]:
     return elapsed, usage.ru_maxrss / 1024
 
 
-def parser_time(make) -> float:
-    times = []
-    for _ in range(5):
-        start = time.perf_counter()
-        make(_BracketPostLexer())
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def fitted_exponent(sizes: list[int], times: list[float]) -> float:
     """The slope of log(time) against log(size), by least squares."""
     xs, ys = [math.log(s) for s in sizes], [math.log(t) for t in times]
@@ -136,13 +123,6 @@ def main() -> None:
     # so an edited checkout would otherwise compile its sources in every process)
     subprocess.run([sys.executable, "-m", "compileall", "-q", str(Path(pogc.__file__).parent)], check=True,
                    stdout=subprocess.DEVNULL)
-    floor, _ = min(run([sys.executable, "-c", "import sympy, numpy, lark"]) for _ in range(5))
-    print(f"floor: a process importing sympy, numpy and lark takes {floor:.2f} s")
-    engine = str(Path(__file__).resolve().parent.parent / "models" / "engine.pog")
-    check, _ = min(run([*POGC, "check", engine]) for _ in range(5))
-    print(f"start-up: `pogc check models/engine.pog` takes {check:.2f} s, {check / floor:.2f} x the floor")
-    print(f"parser: loading the stored tables takes {1e3 * parser_time(parser_tables.load):.1f} ms, building "
-          f"them from the grammar {1e3 * parser_time(parser_tables.build):.1f} ms (best of 5)")
     compile_time(10)  # the grammar is built once per process
     print(f"{'states':>7} {'nonzeros':>9} {'compile [s]':>12} {'by hand [s]':>12} {'ratio':>6} "
           f"{'derive [s]':>11} {'MiB':>6} {'gen c [s]':>10} {'MiB':>6}"

@@ -16,8 +16,6 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from . import pipeline
 from .language.diagnostics import Diagnostic, PogError, render_json
 from .language.values import number_from_text
@@ -391,6 +389,8 @@ def _bytes(size: int) -> str:
 
 def _check_balance(trajectory) -> None:
     """Warn when the energy balance does not close: the result is then not to be trusted."""
+    import numpy as np  # here, not at the top: `pogc check` never needs NumPy (start-up, #11)
+
     energy, w_in, w_diss = (trajectory.column(name) for name in ("E", "W_in", "W_diss"))
     moved = max(float(np.ptp(energy)), float(np.max(np.abs(w_in))), float(np.max(np.abs(w_diss))), 1e-300)
     residual = abs(energy[-1] - energy[0] - w_in[-1] + w_diss[-1])
@@ -663,11 +663,11 @@ def _print_symbolic(model, inputs, outputs, fmt: str) -> int:
 
 def _overrides(args) -> dict[str, Fraction]:
     """--set-file's values, then --set's over them."""
-    from .studies import read_overrides
-
     found: dict[str, Fraction] = {}
     path = getattr(args, "set_file", None)
     if path:
+        from .studies import read_overrides  # only here: the studies need NumPy, and `pogc check` does not
+
         try:
             text = Path(path).read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as error:
@@ -751,6 +751,8 @@ def run_sweep(args) -> int:
 
 
 def run_fit(args) -> int:
+    import numpy as np
+
     from .simulation import columns_of
     from .studies import fit, override_file, read_measured
     from .targets.codegen import output_names

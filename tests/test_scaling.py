@@ -9,9 +9,12 @@ of N terms did too.  (Timings are in `bench/derive_ladder.py`, not here.)
 
 from __future__ import annotations
 
+import ast
+import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import sympy as sp
 from support.networks import lc_ladder, rc_ladder
 
@@ -19,6 +22,7 @@ import pogc
 from pogc.targets import codegen, state_space
 
 POGC = str(Path(pogc.__file__).parent)
+ROOT = Path(__file__).resolve().parent.parent
 HERE = __file__
 
 
@@ -88,3 +92,21 @@ def test_the_guard_catches_a_quadratic_loop():
                 rows.get((i, j), 0)
 
     assert _quadratic_share(lc_ladder, 50, quadratic) > 1
+
+
+HEAVY_LIBRARIES = {"numpy", "scipy", "matplotlib", "jinja2", "pandas"}
+
+
+@pytest.mark.parametrize("command", [["check", "models/engine.pog"], ["derive", "models/engine.pog"]])
+def test_checking_and_deriving_import_no_numerical_or_template_library(command):
+    """Start-up guard (#11): what `pogc check` and `pogc derive` import is sympy's and lark's floor and pogc;
+    NumPy, SciPy, matplotlib and jinja2 only where a simulation, a plot or a template needs them."""
+    probe = ("import contextlib, io, sys\nimport pogc.cli\n"
+             "with contextlib.redirect_stdout(io.StringIO()):\n"
+             f"    status = pogc.cli.main({command!r})\n"
+             "print(status, sorted({name.split('.')[0] for name in sys.modules}))")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT, check=True)
+    status, loaded = done.stdout.split(" ", 1)
+    assert status == "0"
+    assert "sympy" in loaded and "lark" in loaded  # the probe sees the imports
+    assert not HEAVY_LIBRARIES & set(ast.literal_eval(loaded))

@@ -1,0 +1,88 @@
+"""Start-up: how long `pogc check` takes as a user types it, against the imports it cannot avoid, same run.
+
+Each command is a whole process, run in turns (one of each per round, so that
+a busy spell of the machine falls on all of them alike); the median and the
+best of the rounds are printed.  The floor is what any checker built on sympy
+and lark pays before it reads a line: the two imports and sympy's first sum
+(`Add` imports `sympy.tensor` and `sympy.combinatorics` the first time it
+runs).  The ratio and the difference of `pogc check` to that floor are pogc's
+own part.  pogc's bytecode is compiled first, as an install does (this machine
+sets PYTHONDONTWRITEBYTECODE, so an edited checkout would otherwise be
+compiled from source in every process).
+
+    python bench/startup.py            # 21 rounds
+    python bench/startup.py --rounds 41
+
+Then the parser: loaded from its stored LALR tables against built from the
+grammar, in this process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pogc
+from pogc.language import parser_tables
+from pogc.language.syntax import _BracketPostLexer
+
+ROOT = Path(__file__).resolve().parent.parent
+POGC = [found] if (found := shutil.which("pogc")) else [sys.executable, "-m", "pogc"]  # the console script a user types
+FLOOR = "import sympy, lark; sympy.Symbol('x') + sympy.Symbol('y')"
+
+COMMANDS = {
+    "python -c pass": [sys.executable, "-c", "pass"],
+    "import lark": [sys.executable, "-c", "import lark"],
+    "import sympy": [sys.executable, "-c", "import sympy"],
+    "floor: sympy, lark, one sum": [sys.executable, "-c", FLOOR],
+    "import sympy, numpy, lark": [sys.executable, "-c", "import sympy, numpy, lark"],
+    "pogc check models/rlc.pog": [*POGC, "check", str(ROOT / "models" / "rlc.pog")],
+    "pogc check models/engine.pog": [*POGC, "check", str(ROOT / "models" / "engine.pog")],
+}
+
+
+def wall_time(command: list[str]) -> float:
+    start = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def parser_time(make) -> float:
+    times = []
+    for _ in range(5):
+        start = time.perf_counter()
+        make(_BracketPostLexer())
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--rounds", type=int, default=21)
+    args = parser.parse_args()
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(Path(pogc.__file__).parent)], check=True,
+                   stdout=subprocess.DEVNULL)
+    times: dict[str, list[float]] = {label: [] for label in COMMANDS}
+    for command in COMMANDS.values():  # one warm-up each: the file cache
+        wall_time(command)
+    for _ in range(args.rounds):
+        for label, command in COMMANDS.items():
+            times[label].append(wall_time(command))
+    print(f"{'process':<30} {'median [s]':>10} {'best [s]':>9}   ({args.rounds} rounds, in turns)")
+    for label, found in times.items():
+        print(f"{label:<30} {statistics.median(found):>10.3f} {min(found):>9.3f}")
+    floor = statistics.median(times["floor: sympy, lark, one sum"])
+    for label in ("pogc check models/rlc.pog", "pogc check models/engine.pog"):
+        check = statistics.median(times[label])
+        print(f"{label}: {check / floor:.2f} x the floor, {1e3 * (check - floor):.0f} ms above it (medians)")
+    print(f"parser: loading the stored tables takes {1e3 * parser_time(parser_tables.load):.1f} ms, building "
+          f"them from the grammar {1e3 * parser_time(parser_tables.build):.1f} ms (best of 5)")
+
+
+if __name__ == "__main__":
+    main()
