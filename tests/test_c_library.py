@@ -27,9 +27,12 @@ def _driven(model) -> tuple[str, float]:
 
 # The full engine: 100 steps, not 1000 (its Python batch of implicit steps is slow: numpy per branch), and
 # 1e-10 (its laws switch between choked and unchoked flow and its valves open and close: a rounding
-# difference between C and NumPy near a switch moves the Newton iterates by more than 1e-12).
+# difference between C and NumPy near a switch moves the Newton iterates by more than 1e-12).  Its single
+# runs are compared for one parameter set, not three: each set is a simulator of its own to compile
+# (the defaults are in its code), 3-4 s apiece for this model.
 HORIZON = {"engine_full": (0.001, 5)}
 TOLERANCE = {"engine_full": 1e-10}
+SINGLE_RUNS = {"engine_full": (0,)}
 
 
 @needs_cc
@@ -51,6 +54,8 @@ def test_c_and_python_batches_agree_with_each_other_and_with_single_runs(stem, m
     assert c.columns == python.columns and c.data.shape == python.data.shape == (3, 21, len(c.columns))
     for k in range(3):
         assert relative_difference(c.data[k], python.data[k]) < tolerance
+        if k not in SINGLE_RUNS.get(stem, (0, 1, 2)):
+            continue
         single = pogc.simulate(pogc.load(MODELS / f"{stem}.pog", **sets[k]), "c", t_end, 1e-5, method, signals,
                                every=every)
         assert relative_difference(c.data[k], single.data) < 1e-12

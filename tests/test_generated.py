@@ -6,6 +6,7 @@ Refresh after a deliberate change (and review the diff) with either of
     pytest tests/test_generated.py --update-generated
 """
 
+import functools
 import subprocess
 import sys
 
@@ -20,6 +21,7 @@ GENERATED = ROOT / "generated"
 STEMS = [path.stem for path in sorted(MODELS.glob("*.pog"))]
 
 
+@functools.cache  # two tests compare with it; each model is compiled once per session
 def produced(stem: str) -> dict[str, str]:
     source = f"models/{stem}.pog"
     return render_all(pogc.compile_source((ROOT / source).read_text(), source), ["all"])
