@@ -178,3 +178,15 @@ def test_the_stored_parser_tables_are_current(update_generated):
     assert loaded.parse(text) == built.parse(text)
     if stored[2] == parser_tables.environment_key():  # written with this lark and Python: it is used
         assert loaded.source_path == "<deserialized>"
+
+
+def test_inline_expands_calls_inside_calls_and_takes_the_derivative_of_a_call():
+    model = _model("param a: positive = 2\nfn g(y) = y^2 + a\nfn f(y) = sin(g(y)) * g(a)\n"
+                   "fn volume(q) = 1 + q^2\ninput V = 1\n"
+                   "block i: dynamic(1, R = f(i) + g(f(i)))\nchain { V -> (1) i (2) <- 0 }\n"
+                   "output o = i * volume(i)\n")
+    a, i = model.symbols["a"], model.symbols["i"]
+    f = sp.sin(i ** 2 + a) * (a ** 2 + a)
+    assert sp.simplify(model.inline(model.A[0, 0]) + f + f ** 2 + a) == 0
+    derivative = sp.Derivative(model.outputs[0].value, i).doit()  # d/di of i * volume(i): a Subs of volume'
+    assert model.inline(derivative).free_symbols == {i} and sp.expand(model.inline(derivative)) == 1 + 3 * i ** 2
