@@ -3,6 +3,7 @@
 import shlex
 import shutil
 import subprocess
+import warnings
 
 import numpy as np
 import pytest
@@ -230,3 +231,13 @@ def test_coinciding_traces_are_drawn_once_with_both_names():
     t = np.linspace(0, 1, 50)
     merged = _merged([("(3)", np.sin(t)), ("(4)", np.sin(t)), ("(5)", np.cos(t))])
     assert [name for name, _ in merged] == ["(3) = (4)", "(5)"]
+
+
+def test_poles_past_the_double_range_leave_the_frequency_response_out_without_a_warning(capsys):
+    # R/L = 1e308: the modes are finite, ten times the fastest is not (the fuzzer's long run printed NumPy's
+    # warnings from the frequency axis and the solves)
+    model = pogc.load(ROOT / "models/rlc.pog", R=1e300, L=1e-8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        report = pogc.analyse(model)
+    assert report.io is None and report.modal.modes  # the modes are still there

@@ -638,12 +638,17 @@ def _input_output(model: Model) -> InputOutput | None:
     poles = np.linalg.eigvals(A) if A.size else np.array([])
     moving = np.abs(poles[np.abs(poles) > 1e-12 * max(1.0, float(np.max(np.abs(poles), initial=0.0)))])
     low, high = (float(moving.min()) / 10, float(moving.max()) * 10) if moving.size else (1e-2, 1e2)
+    if not (np.isfinite(poles).all() and 0 < low and np.isfinite(high)):
+        return None  # poles past the double range (a hostile model's): no frequency axis to draw
     frequencies = np.logspace(np.log10(low), np.log10(high), 200)
     singular = not A.size or np.linalg.cond(A) > 1e12
     dc_gains = None if singular else D - C @ np.linalg.solve(A, B)
     # G(jw) = C (jw I - A)^-1 B + D: one solve per frequency for every pair at once
     identity = np.eye(len(A))
-    response = np.abs(np.array([C @ np.linalg.solve(1j * w * identity - A, B) + D for w in frequencies]))
+    with np.errstate(all="ignore"):
+        response = np.abs(np.array([C @ np.linalg.solve(1j * w * identity - A, B) + D for w in frequencies]))
+    if not np.isfinite(response).all():
+        return None  # a gain past the double range: the table and the plot would show inf
     pairs: list[Transfer] = []
     for i, output in enumerate(lin.outputs):
         for j, name in enumerate(lin.inputs):
