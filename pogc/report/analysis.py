@@ -297,6 +297,8 @@ def _neighbourhood(model: Model, expression: sp.Expr) -> dict:
             continue
         centre = float(sp.sympify(point.get(symbol, 0)).xreplace(model.numeric_defaults))
         low, high = (-1.0, 1.0) if centre == 0 else sorted((centre / 2, 2 * centre))
+        if not np.isfinite(high - low):  # a start near the double's limit (fuzz seed 2067949): stay below it
+            low, high = sorted((centre / 2, centre))
         samples[symbol] = rng.uniform(low, high, _DELTAS.size)
     return samples
 
@@ -655,7 +657,10 @@ def _input_output(model: Model) -> InputOutput | None:
             if len(pairs) == MAX_PAIRS:
                 break
             dc = None if dc_gains is None else float(dc_gains[i, j])
-            zeros = _zeros(A, B[:, j:j + 1], C[i:i + 1, :], D[i, j], poles)
+            try:
+                zeros = _zeros(A, B[:, j:j + 1], C[i:i + 1, :], D[i, j], poles)
+            except np.linalg.LinAlgError:  # LAPACK's QZ did not converge (fuzz seed 2063240): no view to give
+                return None
             pairs.append(Transfer(name, output, dc, zeros, response[:, i, j]))
     return InputOutput(point_text(model), tuple(pairs), frequencies)
 
