@@ -89,6 +89,12 @@ def _input_values(model: Model, inputs: Mapping[str, float] | None) -> dict[sp.S
     return values
 
 
+def _initial_state(model: Model) -> list[float]:
+    """Every state's and kinematic state's initial value at the defaults."""
+    numbers = {**model.numeric_input_defaults, **model.numeric_defaults}
+    return [float(sp.sympify(v).xreplace(numbers)) for v in model.z_initial]
+
+
 def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
                 fixed: Mapping[str, float] | None = None, iterations: int = 50) -> Equilibrium:
     """The states where `L x' = 0` and the kinematic rates vanish, at the given inputs (else their defaults)."""
@@ -102,9 +108,7 @@ def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
     as_numbers = {symbol: sp.Float(value) for symbol, value in u.items()}  # sympy values: a row may be `u` itself
     rows = [sp.sympify(r).xreplace(point).xreplace(as_numbers) for r in _rows(model)]
     z = list(model.z)
-    start = [float(sp.sympify(v).xreplace({**model.numeric_input_defaults, **model.numeric_defaults}))
-             for v in model.z_initial]
-    values = dict(zip(names, start))
+    values = dict(zip(names, _initial_state(model)))
     values.update({k: float(v) for k, v in fixed.items()})
     free_names = [n for n in names if n not in fixed]
     unknowns = [z[names.index(n)] for n in free_names]
@@ -206,9 +210,7 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
     if at == "equilibrium":
         point_values = dict(equilibrium(model, inputs).states)
     elif at == "initial":
-        numbers = {**model.numeric_input_defaults, **model.numeric_defaults}
-        point_values = dict(zip(names, (float(sp.sympify(v).xreplace(numbers))
-                                        for v in model.z_initial)))
+        point_values = dict(zip(names, _initial_state(model)))
     elif isinstance(at, Mapping):
         missing = [n for n in names if n not in at and n not in averaged]
         if missing:

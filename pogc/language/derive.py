@@ -456,7 +456,7 @@ class _Deriver:
                                 "parameters' defaults", record.span, "not a finite number",
                                 ["an input's default is a number a simulation can start from: check the "
                                  "expression and the parameters it reads"])
-        pending = [(block, list(zip(block.symbols, self._initial_entries(block))))
+        pending = [(block, list(zip(block.symbols, _initial_entries(block))))
                    for block in self.model.blocks if block.facts.stores_state]
         for _ in range(len(pending) + 1):
             waiting = []
@@ -475,13 +475,6 @@ class _Deriver:
                 break
             pending = waiting
 
-    @staticmethod
-    def _initial_entries(block: Block) -> list:
-        init = block.arg("init")
-        if init is None:
-            return [sp.Integer(0)] * block.dim
-        return list(init.value) if is_matrix(init.value) else [init.value] * block.dim
-
     @cached_property
     def starting_point(self) -> dict:
         """t = 0 and every state at its initial value (which may use parameters)."""
@@ -489,10 +482,7 @@ class _Deriver:
         for block in self.model.blocks:
             if not block.facts.stores_state:
                 continue
-            init = block.arg("init")
-            values = [sp.Integer(0)] * block.dim if init is None else (
-                list(init.value) if is_matrix(init.value) else [init.value])
-            point.update(zip(block.symbols, values))
+            point.update(zip(block.symbols, _initial_entries(block)))
         return point
 
     # ---- the state space ------------------------------------------------------
@@ -620,18 +610,9 @@ class _Deriver:
             if not block.facts.in_chain:  # a kinematic state: x' = rate
                 rate = block.arg("rate").value
                 rates = list(rate) if is_matrix(rate) else [rate]
-                init = block.arg("init")
-                inits = [sp.Integer(0)] * block.dim if init is None else (
-                    list(init.value) if is_matrix(init.value) else [init.value])
                 kinematic.extend(zip(block.symbols, rates))
-                kinematic_initial.extend(inits)
-        initial = []
-        for state_block in blocks:
-            init = model.block(state_block.name).arg("init")
-            if init is None:
-                initial.extend([sp.Integer(0)] * state_block.dim)
-            else:
-                initial.extend(list(init.value) if is_matrix(init.value) else [init.value])
+                kinematic_initial.extend(_initial_entries(block))
+        initial = [value for state_block in blocks for value in _initial_entries(model.block(state_block.name))]
         sections = tuple(self.section_signals(section.label, statics, self.power_vars, inputs, state_offsets,
                                               input_offsets) for section in self.graph.sections)
         static_outputs = tuple((name, self.to_vector(form, self.power_vars, inputs, state_offsets, input_offsets,
@@ -850,6 +831,15 @@ def kinematic_rates(model: CheckedModel) -> dict[sp.Symbol, sp.Expr]:
 def derive(graph: Graph) -> StateSpace:
     """Derive `L`, `A`, `B` and the energy decomposition of a POG graph."""
     return _Deriver(graph).run()
+
+
+def _initial_entries(block: Block) -> list:
+    """A block's initial value per element (0 where it has no `init`; the checker has made a vector block's
+    scalar `init` a column)."""
+    init = block.arg("init")
+    if init is None:
+        return [sp.Integer(0)] * block.dim
+    return list(init.value) if is_matrix(init.value) else [init.value]
 
 
 def _smallest_eigenvalue(matrix: sp.MatrixBase) -> float:

@@ -54,7 +54,7 @@ def as_numbers(values: Mapping[sp.Symbol, Any]) -> dict[sp.Symbol, sp.Expr]:
     number (a check at the defaults, an operating point, a literal of generated code).
 
     Exact values would have sympy evaluate the expression exactly, at once: `C^k` at C = 3, k = 10^9 is an
-    integer of 1.6e9 bits, and `p^(10^9/gamma)` a root of one (both hung pogc; the fuzzer found them).  A
+    integer of 1.6e9 bits, and `p^(10^9/gamma)` a root of one (both hung pogc; a fuzz case led to them).  A
     Float operation costs the same at any magnitude, and 30 digits round to the same double as the exact value.
     """
     return {symbol: value if isinstance(value, sp.Float) else sp.Float(value, NUMERIC_DIGITS)
@@ -81,11 +81,15 @@ def _evaluate_bounded(node, limits: Limits):
 
 
 def _too_large(base, exponent, limits: Limits) -> bool:
-    """Whether sympy's exact `base ** exponent` would pass the bit limit (`_check_power`'s rule)."""
+    """Whether sympy's exact `base ** exponent` would pass the bit limit (the rule `_check_power` refuses by)."""
     if not (base.is_Rational and exponent.is_Rational) or base in (0, 1, -1):
         return False
-    size = max(abs(int(base.p)).bit_length(), int(base.q).bit_length())
-    return abs(exponent) > limits.number_bits or abs(exponent.p) * size > 2 * limits.number_bits
+    return abs(exponent) > limits.number_bits or _power_bits(base, exponent) > 2 * limits.number_bits
+
+
+def _power_bits(base: sp.Rational, exponent: sp.Rational):
+    """About how many bits the exact `base ** exponent` has."""
+    return abs(exponent) * max(abs(int(base.p)).bit_length(), int(base.q).bit_length())
 
 
 def shape_of(value) -> tuple[int, int]:
@@ -383,9 +387,9 @@ def _check_power(node: ast.Binary, base, exponent, limits: Limits) -> None:
                    "exponent too large", [hint("number_bits")])
     if not (base.is_Rational and exponent.is_Rational):
         return
-    size = max(abs(int(base.p)).bit_length(), int(base.q).bit_length())
-    if abs(exponent) * size > 2 * limits.number_bits:
-        raise fail("P607", f"`^` here would reach an exact number of about {int(abs(exponent) * size):_} bits, "
+    bits = _power_bits(base, exponent)
+    if bits > 2 * limits.number_bits:
+        raise fail("P607", f"`^` here would reach an exact number of about {int(bits):_} bits, "
                    f"more than the limit of {limits.number_bits:_}", node.span, "number too large",
                    [hint("number_bits")])
 
