@@ -18,6 +18,8 @@ to the times (1 is linear).
     python bench/derive_ladder.py                    # N = 625 ... 10 000
     python bench/derive_ladder.py 100 200 400        # chosen sizes
     python bench/derive_ladder.py --no-all 1000      # skip `gen --target all`
+    python bench/derive_ladder.py --composed --no-all   # models/ladder.pog --set N=n/2 (subsystems, imports,
+                                                        # `cell * N`): the composed path, n states
 
 pogc's bytecode is compiled first, as an install does.  Start-up (`pogc check`
 against the imports it cannot avoid) is `bench/startup.py`.
@@ -86,10 +88,15 @@ def baseline(n: int) -> float:
     return time.perf_counter() - start
 
 
-def compile_time(n: int) -> tuple[float, int, int]:
-    source = ladder_source(n)
+COMPOSED = Path(__file__).resolve().parent.parent / "models" / "ladder.pog"
+
+
+def compile_time(n: int, composed: bool = False) -> tuple[float, int, int]:
     start = time.perf_counter()
-    model = pogc.compile_source(source, "ladder.pog", limits=limits_for(n))
+    if composed:  # two states per section
+        model = pogc.load(COMPOSED, limits_for(n), N=n // 2)
+    else:
+        model = pogc.compile_source(ladder_source(n), "ladder.pog", limits=limits_for(n))
     elapsed = time.perf_counter() - start
     nonzeros = sum(model.sparse(name).nnz() for name in ("L", "A", "B"))
     return elapsed, len(model.states), nonzeros
@@ -118,6 +125,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("sizes", type=int, nargs="*", default=[625, 1250, 2500, 5000, 10000])
     parser.add_argument("--no-all", action="store_true", help="skip `pogc gen --target all`")
+    parser.add_argument("--composed", action="store_true",
+                        help="models/ladder.pog with --set N=n/2 (the composed path) instead of a flat ladder")
     args = parser.parse_args()
     # bytecode for pogc's modules, as an installed package has (this machine sets PYTHONDONTWRITEBYTECODE,
     # so an edited checkout would otherwise compile its sources in every process)
@@ -132,16 +141,18 @@ def main() -> None:
         for n in args.sizes:
             path = Path(scratch) / f"ladder{n}.pog"
             path.write_text(ladder_source(n))
-            elapsed, states, nonzeros = compile_time(n)
+            options = limit_options(n)
+            if args.composed:
+                path, options = COMPOSED, options + ["--set", f"N={n // 2}"]
+            elapsed, states, nonzeros = compile_time(n, args.composed)
             by_hand = baseline(n)
-            derive = run([*POGC, "derive", str(path), *limit_options(n)])
-            gen_c = run([*POGC, "gen", str(path), "--target", "c", "-o", f"{scratch}/c{n}", *limit_options(n)])
+            derive = run([*POGC, "derive", str(path), *options])
+            gen_c = run([*POGC, "gen", str(path), "--target", "c", "-o", f"{scratch}/c{n}", *options])
             line = (f"{states:>7} {nonzeros:>9} {elapsed:>12.2f} {by_hand:>12.2f} {elapsed / by_hand:>6.2f} "
                     f"{derive[0]:>11.2f} {derive[1]:>6.0f} {gen_c[0]:>10.2f} {gen_c[1]:>6.0f}")
             every = None
             if not args.no_all:
-                every = run([*POGC, "gen", str(path), "--target", "all", "-o", f"{scratch}/all{n}",
-                             *limit_options(n)])
+                every = run([*POGC, "gen", str(path), "--target", "all", "-o", f"{scratch}/all{n}", *options])
                 line += f" {every[0]:>12.2f} {every[1]:>6.0f} {1e6 * every[0] / nonzeros:>6.0f}"
             print(line, flush=True)
             rows.append((n, derive[0], gen_c[0], every[0] if every else None))

@@ -13,7 +13,11 @@
 5. the generated C's adaptive method (Dormand-Prince 5(4)) against solve_ivp's RK45, the same pair of
    formulas, at equal tolerances, on the engine and on a stiff-ish RC ladder;
 6. the generated Python's single-run RK4 in plain floats against its own batch path on a batch of one,
-   on the full engine.
+   on the full engine;
+7. the public API (`pogc.simulate`, `pogc.simulate_batch` with target "c") against the kept library
+   (`CLibrary.run_batch`, the same work) and against the baseline of part 4 at the same settings: a call
+   on a kept `Model`, a call on a freshly loaded one (its simulator found in the cache by its key), and
+   1000 single calls against one batch of 1000.
 
     python bench/simulators.py
 """
@@ -228,6 +232,56 @@ def c_library_versus_lambdify(model, target: float = 1e-6) -> None:
     print(f"  one batched call                          {t_batch:8.3f} s")
     print(f"  {count} runs without pogc                      {t_singles:8.3f} s")
     print(f"  ratio: {t_singles / t_batch:.0f}   (largest difference {agreement:.1e} of a state's range)")
+    return h, t_naive, t_singles / count
+
+
+def public_api(model, h: float, t_naive: float, t_naive_short: float) -> None:
+    """What a user calls, against the kept library doing the same work, and the baseline of part 4."""
+    t_end, t_short, count = 0.05, 0.005, 1000
+    every = int(round(t_end / h))
+    library = CLibrary(model)
+    pogc.simulate(model, "c", t_end, h, "rk4", every=every)  # the model's first call: finds its simulator
+    t_public = best_of(5, lambda: pogc.simulate(model, "c", t_end, h, "rk4", every=every))
+    t_library = best_of(5, lambda: library.run_batch(t_end, h, "rk4", [library.defaults()], every=every))
+
+    def fresh():
+        again = pogc.load(ROOT / "models" / "engine.pog", P_a=0)
+        pogc.simulate(again, "c", t_end, h, "rk4", every=every)
+    t_load = best_of(3, lambda: pogc.load(ROOT / "models" / "engine.pog", P_a=0))
+    t_fresh = best_of(3, fresh)
+    print(f"Public API, C, RK4 h = {h:g}, {t_end} s of engine time (the settings of part 4), best of 5")
+    print(f"  pogc.simulate on a kept Model        {t_public:8.4f} s")
+    print(f"  CLibrary.run_batch, the same run     {t_library:8.4f} s   public / library: {t_public / t_library:.2f}")
+    print(f"  without pogc (part 4's RK45)         {t_naive:8.4f} s   without pogc / public: {t_naive / t_public:.1f}")
+    print(f"  pogc.load + pogc.simulate, cached    {t_fresh:8.4f} s   (of which the load {t_load:.4f} s; the "
+          "simulator found by the model's key, not rendered)")
+    values = np.random.default_rng(1).uniform(40, 240, count)
+    short_every = int(round(t_short / h))
+    column = list(library.params).index("R_t")
+
+    def with_r_t(value: float) -> np.ndarray:
+        params = library.defaults()
+        params[column] = value
+        return params
+
+    start = time.perf_counter()
+    for value in values:
+        library.run_batch(t_short, h, "rk4", [with_r_t(value)], every=short_every)
+    t_library_singles = time.perf_counter() - start
+    start = time.perf_counter()
+    for value in values:
+        pogc.simulate_batch(model, "c", t_short, h, "rk4", params=[{"R_t": float(value)}], every=short_every)
+    t_public_singles = time.perf_counter() - start
+    start = time.perf_counter()
+    pogc.simulate_batch(model, "c", t_short, h, "rk4", params=[{"R_t": float(v)} for v in values], every=short_every)
+    t_public_batch = time.perf_counter() - start
+    print(f"Public API, {count} runs of {t_short} s (R_t varied), the same settings")
+    print(f"  {count} pogc.simulate_batch calls of one run   {t_public_singles:8.3f} s   against {count} "
+          f"CLibrary.run_batch calls: {t_public_singles / t_library_singles:.2f}")
+    print(f"  one pogc.simulate_batch of {count} runs      {t_public_batch:8.3f} s   {count} single calls / batch: "
+          f"{t_public_singles / t_public_batch:.1f}")
+    print(f"  {count} runs without pogc (part 4)            {t_naive_short * count:8.3f} s   without pogc / "
+          f"public batch: {t_naive_short * count / t_public_batch:.0f}")
 
 
 def stiffish_ladder(sections: int = 20) -> str:
@@ -294,10 +348,11 @@ def main() -> None:
     c_versus_hand(model)
     python_versus_lambdify(model, module)
     batch_versus_single(module)
-    c_library_versus_lambdify(pogc.load(ROOT / "models" / "engine.pog", P_a=0))
+    h, t_naive, t_naive_short = c_library_versus_lambdify(pogc.load(ROOT / "models" / "engine.pog", P_a=0))
     adaptive_versus_rk45(pogc.load(ROOT / "models" / "engine.pog", P_a=0), "the engine (P_a = 0)", 0.05)
     adaptive_versus_rk45(pogc.compile_source(stiffish_ladder(), "stiffish.pog"), "a stiff-ish RC ladder", 5.0)
     python_single_run_versus_batch_path(pogc.load(ROOT / "models" / "engine_full.pog"))
+    public_api(pogc.load(ROOT / "models" / "engine.pog", P_a=0), h, t_naive, t_naive_short)
 
 
 if __name__ == "__main__":

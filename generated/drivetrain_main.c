@@ -5,6 +5,8 @@
  *   drivetrain_sim --t-end 0.2 --dt 1e-5 [--method rk4|midpoint|adaptive] [--rtol R --atol A] [--every K]
  *       [--set NAME=VALUE ...] [--signal NAME=FILE ...] [--csv OUT] [--progress 1]
  *
+ * Without --every, every K-th step is written so that the CSV has at most 10000 rows (as
+ * `pogc simulate` does); --every 1 writes every step.
  * A signal file holds "time,value" lines (linear between them, constant outside,
  * a repeated time is a step); NAME is an input or a parameter.  With --method adaptive, --dt is the
  * output interval and Dormand-Prince 5(4) keeps each step within --atol + --rtol |z| (1e-10, 1e-8).
@@ -113,7 +115,7 @@ int main(int argc, char **argv)
     double t_end = -1.0, dt = -1.0, rtol = 1e-8, atol = 1e-10;
     const char *method = "rk4", *csv = NULL;
     char message[512];
-    long every = 1;
+    long every = 0; /* not given: chosen below from the number of steps */
     int k, status, n_signals = 0, progress = 0;
     FILE *out = stdout;
 
@@ -136,8 +138,8 @@ int main(int argc, char **argv)
             }
         } else if (strcmp(option, "--every") == 0) {
             double number;
-            if (parse_number(value, &number) != 0 || number < 1 || number != floor(number)) {
-                return fail("--every needs a positive whole number, not", value);
+            if (parse_number(value, &number) != 0 || number < 1 || number > 1e15 || number != floor(number)) {
+                return fail("--every needs a positive whole number (at most 1e15), not", value);
             }
             every = (long)number;
         } else if (strcmp(option, "--method") == 0) {
@@ -200,6 +202,13 @@ int main(int argc, char **argv)
     }
     if (t_end <= 0 || dt <= 0) {
         return fail("--t-end and --dt are required", NULL);
+    }
+    if (!(t_end / dt < 1e15)) {
+        return fail("--t-end / --dt is more than 1e15 steps", NULL);
+    }
+    if (every == 0) {
+        every = (long)ceil(floor(t_end / dt + 0.5) / 10000.0);
+        every = every < 1 ? 1 : every;
     }
     if (drivetrain_rows(t_end, dt, every) == 0) {
         return fail("--t-end must be a whole number of steps --dt", NULL);

@@ -19,7 +19,7 @@ from typing import Any
 from . import pipeline
 from .language.diagnostics import Diagnostic, PogError, render_json
 from .language.values import number_from_text
-from .limits import DEFAULT_LIMITS, LIMIT_NAMES, Limits, parse_limit
+from .limits import DEFAULT_LIMITS, DEFAULT_ROWS, LIMIT_NAMES, Limits, parse_limit
 from .targets import TARGETS, all_target_names, target_names
 from .targets.registry import visible
 from .targets.state_space import FORMATS
@@ -343,8 +343,7 @@ def _check_steps(t_end: float, dt: float, every: int | None) -> int:
     return every if every is not None else max(1, -(-steps // MAX_ROWS))
 
 
-# The rows a run writes unless --every says otherwise: what a plot resolves, and a CSV of a few MB.
-MAX_ROWS = 10_000
+MAX_ROWS = DEFAULT_ROWS
 
 # Above this many steps, a short pilot run times the simulator and the estimate is shown first.
 _PILOT_ABOVE = 200_000
@@ -365,15 +364,11 @@ def _plan(model, args, signals, limits: Limits) -> None:
                                    hints=("a larger --dt (with --method midpoint, which is stable at any step), "
                                           "or a shorter --t-end",
                                           f"raise the limit with `--limit steps={steps}` if you mean it"))])
-    warning = step_warning(model, args.method, args.dt)
+    warning = step_warning(model, args.method, args.dt, args.target)
     if warning:
         sys.stderr.write(f"warning: {warning}\n")
     if steps > _PILOT_ABOVE:
         pilot = min(_PILOT_STEPS, steps)
-        if args.target == "c":
-            from .simulation import build_library
-
-            build_library(model)  # not part of the run's time
         start = time.monotonic()
         pipeline.simulate(model, args.target, args.dt * pilot, args.dt, args.method, signals, args.every)
         seconds = (time.monotonic() - start) * steps / pilot

@@ -38,6 +38,10 @@ class Limits:
 
 DEFAULT_LIMITS = Limits()
 
+# The rows a run writes unless `--every` says otherwise (`pogc simulate` and the generated C driver alike):
+# what a plot resolves, and a CSV of a few MB.  Not a limit: a default cadence, which --every overrides.
+DEFAULT_ROWS = 10_000
+
 # What each limit is called on the command line and what it bounds, for messages and --help.
 LIMIT_NAMES: dict[str, str] = {f.name.replace("_", "-"): f.name for f in dataclasses.fields(Limits)}
 

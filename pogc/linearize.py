@@ -92,7 +92,7 @@ def _input_values(model: Model, inputs: Mapping[str, float] | None) -> dict[sp.S
 def _initial_state(model: Model) -> list[float]:
     """Every state's and kinematic state's initial value at the defaults."""
     numbers = {**model.numeric_input_defaults, **model.numeric_defaults}
-    return [float(sp.sympify(v).xreplace(numbers)) for v in model.z_initial]
+    return [float(model.inline(sp.sympify(v)).xreplace(numbers)) for v in model.z_initial]  # an init may call a fn
 
 
 def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,

@@ -35,6 +35,14 @@ class Model:
     graph: Graph
     space: StateSpace
     instances: tuple[tuple[str, str], ...] = ()  # (instance, subsystem) of a composed model, outermost first
+    # What the model was compiled from, as a digest (`pipeline.content_key`): equal keys, equal generated code,
+    # so the simulator cache finds a model's simulator without rendering it.  Empty: not known (no cache look-up).
+    key: str = ""
+
+    @cached_property
+    def memo(self) -> dict:
+        """This model's later stages kept for reuse (its simulators, by target): a kept `Model` builds each once."""
+        return {}
 
     # names, in the order of x and u
     @cached_property

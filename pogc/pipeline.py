@@ -10,8 +10,10 @@ Every command of the CLI is arguments -> these functions -> the writer.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from fractions import Fraction
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -66,7 +68,25 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
         raise PogError(error.diagnostics, {**error.sources, **sources}, error.omitted) from None
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks
         raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
-    return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances)
+    return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances,
+                 content_key(file, sources, overrides))
+
+
+_KEYED_VALUES = (bool, int, float, str, Fraction)
+
+
+def content_key(file: str, sources: Mapping[str, str], overrides: Mapping[str, object] | None) -> str:
+    """A digest of everything a compilation reads: the file's name, the text of it and of every file it
+    imported, the overrides.  pogc is deterministic, so equal keys mean equal models and generated code.  An
+    override whose text would not tell its value apart (an arbitrary object) gives no key ("")."""
+    settings = sorted((overrides or {}).items())
+    if not all(isinstance(value, _KEYED_VALUES) for _, value in settings):
+        return ""
+    digest = hashlib.sha256()
+    for part in (file, *(f"{path}\0{text}" for path, text in sorted(sources.items())),
+                 *(f"{name}={type(value).__name__}:{value!r}" for name, value in settings)):
+        digest.update(part.encode("utf-8", "surrogatepass") + b"\0\1")
+    return digest.hexdigest()
 
 
 def check_source(text: str, file: str, overrides: Mapping[str, object] | None = None,

@@ -17,3 +17,13 @@ def resource_dir(name: str) -> Path:
 
 def grammar_text() -> str:
     return (resource_dir("grammars") / "pog.lark").read_text(encoding="utf-8")
+
+
+def library_root() -> Path | None:
+    """The directory whose `lib/` is pogc's block library, so that `import "lib/fluid.pog" as fluid` resolves
+    after an install as in the checkout: the packaged copy (`pogc/models/lib`), else the checkout's
+    `models/lib`.  The last directory an import looks in."""
+    for candidate in (_PACKAGE / "models", _PACKAGE.parent / "models"):
+        if (candidate / "lib").is_dir():
+            return candidate
+    return None

@@ -7,6 +7,7 @@ is compiled once and a changed model never runs a stale binary.
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
 import secrets
@@ -23,8 +24,9 @@ import numpy as np
 from . import toolchain
 from .language.diagnostics import Diagnostic, PogError
 from .model import Model
+from .resources import resource_dir
 from .signals import Signal
-from .targets import Files, render
+from .targets import TARGETS, Files, render
 from .targets.codegen import output_names
 
 METHODS = ("rk4", "midpoint", "gradient", "adaptive")
@@ -126,6 +128,83 @@ def _holds(directory: Path, payloads: dict[str, bytes]) -> bool:
         return False
 
 
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """A digest of pogc's own code, templates and grammar: what, with a model, decides the generated text."""
+    package = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for folder, pattern in ((package, "*.py"), (resource_dir("templates"), "*"), (resource_dir("grammars"), "*")):
+        for path in sorted(p for p in folder.rglob(pattern) if p.is_file() and "__pycache__" not in p.parts):
+            digest.update(str(path.relative_to(folder)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+_INDEX_HEADER = "pogc cache index 1"
+
+
+def _index_key(model: Model, target: str, extra: str) -> str:
+    """Where a model's rendered files are recorded: its content key, the target and its options, pogc's
+    code.  Empty when the model has no key (then the files are rendered to be found)."""
+    if not model.key:
+        return ""
+    files = TARGETS[target].files
+    parts = (model.key, target, f"{files.__module__}.{files.__qualname__}", extra, code_digest())
+    return _digest("\0".join(parts).encode("utf-8", "surrogatepass"))
+
+
+def _lookup(key: str) -> Path | None:
+    """The cache directory the index names for this key, if every file it lists still has its recorded
+    digest (anything else, a missing or altered entry, is a miss: the files are rendered again)."""
+    root = _private_cache()
+    try:
+        with open(root / "index" / key, encoding="utf-8") as stream:
+            lines = stream.read(1 << 16).splitlines()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if len(lines) < 2 or lines[0] != _INDEX_HEADER or not lines[1].isalnum():
+        return None
+    directory = root / lines[1]
+    for line in lines[2:]:
+        recorded, _, name = line.partition("  ")
+        if not name or "/" in name or name.startswith(".") or not _has_digest(directory / name, recorded):
+            return None
+    return directory
+
+
+def _record(key: str, directory: Path, files: Files) -> None:
+    """Index the cache directory just materialised under the model's key (a whole file put in place)."""
+    index = _private_cache() / "index"
+    lines = [_INDEX_HEADER, directory.name]
+    for name, text in sorted(files.items()):
+        lines.append(f"{_digest(text.encode('utf-8') if isinstance(text, str) else text)}  {name}")
+    scratch = index / f".{os.getpid()}-{secrets.token_hex(4)}.tmp"
+    try:
+        index.mkdir(mode=0o700, exist_ok=True)
+        scratch.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        os.replace(scratch, index / key)
+    except OSError:
+        scratch.unlink(missing_ok=True)  # an index that cannot be written costs a rendering next time, no more
+
+
+def rendered(model: Model, target: str, extra: str = "") -> Path:
+    """The cache directory holding the files of `target` for this model.
+
+    Found by the model's key, without rendering, when this pogc rendered them before on this machine (the
+    files' digests are checked on every look-up); rendered, materialised and indexed otherwise.  `extra`
+    names what else the directory's use depends on (the compiler and its flags).
+    """
+    key = _index_key(model, target, extra)
+    if key:
+        found = _lookup(key)
+        if found is not None:
+            return found
+    files = render(model, target)
+    directory = _materialise(files, extra)
+    if key:
+        _record(key, directory, files)
+    return directory
+
+
 def columns_of(model: Model, outputs: tuple[str, ...]) -> tuple[str, ...]:
     return ("t",) + model.states + model.kinematic_states + outputs + ("E", "P_diss", "P_in", "W_in", "W_diss")
 
@@ -152,16 +231,12 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def step_warning(model: Model, method: str, dt: float) -> str | None:
-    """A warning when a fixed RK4 step is above the stability limit the report computes."""
+def step_warning(model: Model, method: str, dt: float, target: str = "c") -> str | None:
+    """A warning when a fixed RK4 step is above the stability limit of the model's fastest mode at its
+    defaults (`rk4_step_limit`, on the simulator that will run)."""
     if method != "rk4":
         return None  # the implicit midpoint rule is stable at any step; the adaptive one picks its own
-    from .report.analysis import rk4_step_limit
-
-    try:
-        limit = rk4_step_limit(model)
-    except (ArithmeticError, ValueError, TypeError, np.linalg.LinAlgError):
-        return None  # no numeric modes at the defaults: nothing to warn about
+    limit = rk4_step_limit(model, target)
     if limit is None or dt <= limit:
         return None
     return (f"--dt {dt:g} is above the RK4 stability limit of about {limit:.3g} s for the fastest mode of "
@@ -169,9 +244,69 @@ def step_warning(model: Model, method: str, dt: float) -> str | None:
             "--method midpoint")
 
 
-def not_finite(model: Model, message: str, method: str, dt: float) -> PogError:
+# RK4's stability region reaches about 2.8 along both axes; 2.5 leaves a margin (as the report's modes do)
+RK4_REACH = 2.5
+
+
+def rk4_step_limit(model: Model, target: str = "c") -> float | None:
+    """The largest stable RK4 step for the fastest mode at the defaults (with a margin), or None.
+
+    Numeric, from the generated simulator the run will use: the eigenvalues of the Jacobian of its
+    right-hand side over the energy states at the initial state (t = 0, parameters and inputs at their
+    defaults, kinematic states held), by central differences.  The report's modes are the same quantity,
+    derived symbolically; this costs 2n calls of the right-hand side and is kept with the model.
+    """
+    memo = model.memo
+    if ("rk4_step", target) not in memo:
+        memo[("rk4_step", target)] = _step_limit(model, target)
+    return memo[("rk4_step", target)]
+
+
+def _step_limit(model: Model, target: str) -> float | None:
+    n = len(model.states)
+    if n == 0:
+        return None
+    if target == "c":
+        library = c_library(model)
+        z0, rates = library.initial_state(), library.rates
+    else:
+        module = load_simulator(model)
+        p, u = module.params(), module.inputs()
+        z0 = np.asarray(module.initial_state(p), dtype=float).reshape(-1)
+        rates = lambda z: np.asarray(module.rhs(0.0, z, u, p), dtype=float)  # noqa: E731
+    with np.errstate(all="ignore"):
+        jacobian = _central_differences(rates, z0, n)
+        if jacobian is None:
+            return None
+        try:
+            eigenvalues = np.linalg.eigvals(jacobian)
+        except np.linalg.LinAlgError:
+            return None
+    largest = float(np.max(np.abs(eigenvalues)))
+    return RK4_REACH / largest if np.isfinite(largest) and largest > 0 else None
+
+
+def _central_differences(rates, z0: np.ndarray, n: int) -> np.ndarray | None:
+    """d(rates)/dz over the first n entries of z, n x n; None where a value is not finite (no modes to give)."""
+    x0 = np.abs(z0[:n])
+    fallback = float(np.max(x0)) if np.any(x0 > 0) else 1.0
+    jacobian = np.empty((n, n))
+    for j in range(n):
+        h = 1e-6 * (x0[j] if x0[j] > 0 else fallback)
+        up, down = z0.copy(), z0.copy()
+        up[j] += h
+        down[j] -= h
+        try:
+            column = (rates(up)[:n] - rates(down)[:n]) / (up[j] - down[j])
+        except (ArithmeticError, ValueError):
+            return None
+        jacobian[:, j] = column
+    return jacobian if np.isfinite(jacobian).all() else None
+
+
+def not_finite(model: Model, message: str, method: str, dt: float, target: str = "c") -> PogError:
     """P510: the simulator stopped at a value that is not finite; the message says when and where."""
-    warning = step_warning(model, method, dt)
+    warning = step_warning(model, method, dt, target)
     hints = [warning] if warning else []
     hints.append("check the inputs and parameter signals, or try a smaller --dt or --method midpoint")
     return PogError([Diagnostic("P510", f"the simulation of `{model.name}` stopped: {message}", None,
@@ -179,14 +314,24 @@ def not_finite(model: Model, message: str, method: str, dt: float) -> PogError:
 
 
 def load_simulator(model: Model):
-    """The generated Python simulator as a module, executed from the text pogc just generated.
+    """The generated Python simulator as a module, kept with the model (one per `Model`).
 
-    Nothing is read back from disk, so no file can stand in for the
-    generated code, and simulating writes no file.
+    Its text comes from the simulator cache (`rendered`: by the model's key, checked against the digest
+    recorded when pogc wrote it), so a model is rendered once on a machine.
     """
-    files = render(model, "python")
-    ((name, text),) = files.items()
-    source = text.encode("utf-8") if isinstance(text, str) else text
+    memo = model.memo
+    if "python" not in memo:
+        directory = rendered(model, "python", "python")
+        name = f"{model.name}_sim.py"
+        try:
+            source = (directory / name).read_bytes()
+        except OSError as error:
+            raise _cache_error(directory, error.strerror or str(error)) from None
+        memo["python"] = _module_from(model, name, source)
+    return memo["python"]
+
+
+def _module_from(model: Model, name: str, source: bytes):
     module_name = f"pogc_sim_{model.name}_{_digest(source)[:16]}"
     module = types.ModuleType(module_name)
     module.__file__ = f"<pogc: {name}>"
@@ -228,8 +373,7 @@ def build_library(model: Model, flags: tuple[str, ...] = C_FLAGS) -> Path:
 def _build(model: Model, product: str, output: tuple[str, ...], extra: tuple[str, ...],
            flags: tuple[str, ...]) -> Path:
     cc = compiler()
-    files = render(model, "c")
-    directory = _materialise(files, " ".join((cc,) + flags))
+    directory = rendered(model, "c", " ".join((cc,) + flags))
     target = directory / product
     recorded = directory / f"{product}.sha256"
     if not _verified(target, recorded):
@@ -252,6 +396,13 @@ def _build(model: Model, product: str, output: tuple[str, ...], extra: tuple[str
     return target
 
 
+def _has_digest(path: Path, digest: str) -> bool:
+    try:
+        return _digest(path.read_bytes()) == digest
+    except OSError:
+        return False
+
+
 def _verified(executable: Path, recorded: Path) -> bool:
     """Whether the cached executable is the one pogc built (its hash was recorded at build time)."""
     try:
@@ -260,10 +411,18 @@ def _verified(executable: Path, recorded: Path) -> bool:
         return False
 
 
+def c_library(model: Model) -> CLibrary:
+    """The model's C simulator as a loaded library, kept with the model (one per `Model`)."""
+    memo = model.memo
+    if "c" not in memo:
+        memo["c"] = CLibrary(model)
+    return memo["c"]
+
+
 def simulate_c(model: Model, t_end: float, dt: float, method: str, signals: dict[str, Signal],
                every: int = 1) -> Trajectory:
     """One run of the C simulator, called in this process through ctypes (no CSV in between)."""
-    library = CLibrary(model)
+    library = c_library(model)
     data = library.run_batch(t_end, dt, method, [library.defaults()], [signals], every, progress=Progress())
     return Trajectory(library.columns, data[0], "c", method, t_end, dt)
 
@@ -321,6 +480,7 @@ class CLibrary:
                                 ctypes.c_int]
         self.n_params = len(model.param_records)
         self.n_inputs = len(model.inputs)
+        self.n_z = len(model.z)
         self.params = tuple(p.name for p in model.param_records)
         self.columns = columns_of(model, output_names(model))
 
@@ -329,6 +489,25 @@ class CLibrary:
         buffer = (ctypes.c_double * max(1, self.n_params))()
         getattr(self.lib, f"{self.model.name}_default_params")(buffer)
         return np.array(buffer[:self.n_params], dtype=float)
+
+    def initial_state(self) -> np.ndarray:
+        """z at t = 0 for the default parameters."""
+        params = (ctypes.c_double * max(1, self.n_params))()
+        getattr(self.lib, f"{self.model.name}_default_params")(params)
+        z = (ctypes.c_double * max(1, self.n_z))()
+        getattr(self.lib, f"{self.model.name}_initial_state")(params, z)
+        return np.array(z[:self.n_z], dtype=float)
+
+    def rates(self, z: np.ndarray) -> np.ndarray:
+        """z' at t = 0, for the default parameters and inputs."""
+        params = (ctypes.c_double * max(1, self.n_params))()
+        getattr(self.lib, f"{self.model.name}_default_params")(params)
+        u = (ctypes.c_double * max(1, self.n_inputs))()
+        getattr(self.lib, f"{self.model.name}_default_inputs")(u)
+        state = (ctypes.c_double * max(1, self.n_z))(*np.asarray(z, dtype=float))
+        dz = (ctypes.c_double * max(1, self.n_z))()
+        getattr(self.lib, f"{self.model.name}_rhs")(ctypes.c_double(0.0), state, u, params, dz)
+        return np.array(dz[:self.n_z], dtype=float)
 
     def default_inputs(self) -> np.ndarray:
         buffer = (ctypes.c_double * max(1, self.n_inputs))()
@@ -428,7 +607,7 @@ def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: s
         raise _fail(f"{matrix.shape[0]} parameter sets but {len(signal_runs)} sets of signals",
                     "give one set of signals for every run, or one for them all")
     if target == "c":
-        library = CLibrary(model)
+        library = c_library(model)
         data = library.run_batch(t_end, dt, method, matrix, signal_runs, every)
         return Batch(library.columns, data, "c", method, t_end, dt)
     if target != "python":
@@ -472,7 +651,7 @@ def _python_run(model: Model, module, t_end: float, dt: float, method: str, sign
         return module.simulate(t_end, dt, scheme(model, method), p=p, signals=signals, every=every,
                                progress=progress)
     except module.NotFinite as error:
-        raise not_finite(model, str(error), method, dt) from None
+        raise not_finite(model, str(error), method, dt, "python") from None
     except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError) as error:
         raise _fail(f"the simulation of `{model.name}` failed: {error}",
                     "try a smaller --dt or another --method") from None

@@ -96,6 +96,24 @@ def test_the_command_line_driver_runs_the_same_code_as_the_library(method, tmp_p
 
 
 @needs_cc
+def test_the_driver_writes_at_most_10000_rows_unless_told_otherwise():
+    """As `pogc simulate` does (#25): a CSV row per step was 34x the run itself."""
+    executable = build_c(pogc.load(MODELS / "rlc.pog"))
+
+    def rows(*options: str) -> int:
+        run = subprocess.run([str(executable), "--t-end", "1", "--dt", "1e-5", *options], capture_output=True,
+                             text=True, check=True)
+        return len(run.stdout.splitlines()) - 1  # the header
+
+    assert rows() == 10_001  # t = 0 and every 10th of 100 000 steps
+    assert rows("--every", "1") == 100_001
+    assert rows("--every", "30000") == 5  # 0, 30 000, 60 000, 90 000 and the last step
+    refused = subprocess.run([str(executable), "--t-end", "1", "--dt", "1e-5", "--every", "9.3e18"],
+                             capture_output=True, text=True)
+    assert refused.returncode != 0 and "--every" in refused.stderr
+
+
+@needs_cc
 def test_a_library_run_that_is_not_finite_is_a_positioned_error():
     model = pogc.load(MODELS / "msd.pog")
     dt = 4 * pogc.analyse(model).modal.rk4_step  # far above the stability limit: the run blows up

@@ -187,3 +187,15 @@ def test_the_cli_prints_the_symbolic_and_the_averaged_linearisation(capsys):
     assert data["A"] == [[pytest.approx(-900.0)]] and data["averaged"] == {"theta": pytest.approx(2 * np.pi)}
     assert main(["linearize", "models/engine.pog", "--average", "omega_m"]) == 2
     assert main(["linearize", "models/engine.pog", "--average", "theta=-1"]) == 2
+
+
+def test_an_init_that_calls_a_fn_linearizes_and_finds_its_equilibrium():
+    """`init = start(0.4)` ended linearize and equilibrium in `TypeError: Cannot convert expression to float`
+    (as the full engine's initial crank angles did, #31): the function's body is put in first."""
+    model = pogc.load(MODELS.parent / "tests" / "models" / "init_fn.pog")
+    lin = linearize(model, "initial", None, None, ())
+    theta0 = 0.4 / 2 + np.sin(0.4) / 10
+    assert lin.A[0, 1] == pytest.approx(-(9.81 / 0.8) * np.cos(theta0), rel=1e-12)
+    assert lin.A[1, 0] == pytest.approx(1.0)
+    found = equilibrium(model)
+    assert abs(found.states["theta"]) < 1e-9 and abs(found.states["w"]) < 1e-9

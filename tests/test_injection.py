@@ -7,11 +7,13 @@ symbol of the payload's, and the other outputs must keep the payload inside
 their comments.
 """
 
+import dataclasses
 import importlib.util
 import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -117,24 +119,42 @@ def _audit(event: str, args) -> None:
         if writes or (isinstance(flags, int) and flags & _WRITE_FLAGS):
             _effects.append((event, path))
     elif event in _WATCHED:
-        _effects.append((event, args[:1]))
+        _effects.append((event, args[:2]))
 
 
 sys.addaudithook(_audit)
 
 
-def test_simulating_a_hostile_model_writes_no_file_runs_no_process_and_opens_no_socket(hostile, tmp_path,
-                                                                                       monkeypatch):
+def _inside(args, root: Path) -> bool:
+    """Whether every path among an event's arguments is in `root` (a process or a socket has none)."""
+    paths = [a for a in args if isinstance(a, (str, bytes, os.PathLike))]
+    return bool(paths) and all(Path(os.fsdecode(a)).resolve().is_relative_to(root.resolve()) for a in paths)
+
+
+def test_simulating_a_hostile_model_writes_only_into_the_cache_runs_no_process_and_opens_no_socket(
+        hostile, tmp_path, monkeypatch):
+    """The Python simulator is written once into the private cache (found by the model's key next time) and
+    nothing else: no other file, no process, no socket."""
     global _effects
-    monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("POGC_CACHE_DIR", str(cache))
     _effects = []
     try:
         trajectory = pogc.simulate(hostile, "python", 0.01, 0.001, "midpoint")
         pogc.analyse(hostile, trajectory)
     finally:
         seen, _effects = _effects, None
-    assert seen == []
+    outside = [effect for effect in seen if not _inside(effect[1] if effect[0] != "open" else (effect[1],), cache)]
+    assert outside == []
+    assert any(event == "open" for event, _ in seen)  # the watch saw the cache being written
     assert np.ptp(trajectory.column("i")) > 0  # it did run
+    _effects = []
+    try:
+        pogc.simulate(dataclasses.replace(hostile), "python", 0.01, 0.001, "midpoint")  # the same key, no memo
+    finally:
+        seen, _effects = _effects, None
+    # the same model again: its simulator read from the cache, nothing written (the cache root is made if missing)
+    assert all(event == "os.mkdir" and Path(args[0]) == cache for event, args in seen), seen
 
 
 def test_the_side_effect_watch_sees_what_it_watches(tmp_path):

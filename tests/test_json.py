@@ -67,3 +67,33 @@ def test_a_plain_sympify_would_have_misread_the_names():
     model = pogc.compile_source(clashing_model("I"), "clash.pog")
     parsed, _ = read_back(model, "L")
     assert parsed[0, 0] == model.checked.params[0].symbol and parsed[0, 0].is_positive
+
+
+@pytest.mark.parametrize("text", [
+    "__import__('os').system('touch MARKER')",
+    "(lambda: __import__('os').system('touch MARKER'))()",
+    "x.__class__.__base__",
+    "[c for c in ().__class__.__base__.__subclasses__()]",
+    "exec('import os')",
+    "Symbol('x')",
+    "sin(x, key=1)",
+    "x if x else 1",
+    "10**10**10",
+    "(" * 5000 + "x" + ")" * 5000,
+    "x" + " + x" * 300_000,
+])
+def test_a_tampered_expression_is_refused_and_nothing_of_it_runs(text, tmp_path, monkeypatch):
+    """The documented reader runs nothing of the file (#30): sympy's parse_expr would run these."""
+    monkeypatch.chdir(tmp_path)
+    table = {"x": {"name": "x", "assumptions": {"real": True}}}
+    with pytest.raises(ValueError):
+        read_expression(text, table)
+    assert not (tmp_path / "MARKER").exists()
+
+
+def test_the_reader_builds_what_pogc_prints():
+    table = {"x": {"name": "x", "assumptions": {"real": True}}, "f": {"function": "f", "assumptions": {"real": True}}}
+    x, f = sp.Symbol("x", real=True), sp.Function("f", real=True)
+    expression = sp.Piecewise((sp.sqrt(x) * f(x) ** sp.Rational(2, 3), (x > 1) & (x <= 2)), (-sp.pi, True))
+    assert read_expression(str(expression), table) == expression
+    assert read_expression("0.500000000000000000000000000000", table) == sp.Float("0.5", 30)

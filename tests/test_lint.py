@@ -1,5 +1,6 @@
 """ruff and mypy stay clean on the package, the tests and the benchmarks (settings in pyproject.toml)."""
 
+import re
 import shutil
 import subprocess
 import sys
@@ -19,3 +20,23 @@ def test_linters_are_clean(command):
         pytest.skip(f"{module} is not installed (pip install '.[test]')")
     result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+# A clock read in a test: what a timed assertion is made of.  A subprocess's `timeout=` is a hang guard
+# (it fails only when a program never answers) and stays; the fuzz harness times its cases for bench/fuzz.py.
+_CLOCKS = re.compile(r"\btime\.(perf_counter|monotonic|time|process_time|thread_time)\b|\btimeit\b"
+                     r"|\bpytest-timeout\b|@pytest\.mark\.timeout")
+
+
+def test_no_test_asserts_on_wall_clock_time():
+    """Timed assertions fail on a busy machine (three fuzz cases at 10 s each did, #31): bound work by counts
+    or by pogc's own limits, and keep time budgets in bench/."""
+    offenders = [f"{path.relative_to(ROOT)}:{number}: {line.strip()}"
+                 for path in sorted((ROOT / "tests").rglob("*.py")) if path.name not in ("fuzzing.py", "test_lint.py")
+                 for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+                 if _CLOCKS.search(line)]
+    assert offenders == []
+
+
+def test_the_clock_rule_sees_a_clock():
+    assert _CLOCKS.search("    start = time.perf_counter()") and _CLOCKS.search("assert time.monotonic() - t < 1")

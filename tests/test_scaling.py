@@ -110,3 +110,21 @@ def test_checking_and_deriving_import_no_numerical_or_template_library(command):
     assert status == "0"
     assert "sympy" in loaded and "lark" in loaded  # the probe sees the imports
     assert not HEAVY_LIBRARIES & set(ast.literal_eval(loaded))
+
+
+def test_compiling_and_generating_c_clears_no_sympy_cache(monkeypatch):
+    """`sympy.evaluate(False)` clears every sympy cache on entry and exit: once per state, it made the composed
+    ladder grow faster than the flat one (#29).  The count of clears is the same at every size: none."""
+    import sympy.core.parameters as parameters
+
+    from pogc.targets import render
+
+    clears = []
+    original = parameters.clear_cache
+    monkeypatch.setattr(parameters, "clear_cache", lambda: (clears.append(1), original()))
+    counts = []
+    for n in (4, 16):
+        clears.clear()
+        render(pogc.load(ROOT / "models/ladder.pog", N=n), "c")
+        counts.append(len(clears))
+    assert counts == [0, 0], counts

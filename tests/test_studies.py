@@ -158,3 +158,25 @@ def test_a_file_name_with_a_newline_cannot_add_an_override(tmp_path, capsys):
     from pogc.studies import read_overrides
 
     assert set(read_overrides(fitted.read_text(), str(fitted))) == {"c"}
+
+
+def test_two_sweeps_of_one_model_at_once_share_a_fresh_cache(tmp_path):
+    """Two `pogc sweep` processes, each with a pool of two workers, all building the same simulator into one
+    empty cache at once (a `BrokenProcessPool` was seen once with workers sharing the user's cache, #25):
+    both finish, with the same table."""
+    import os
+    import subprocess
+    import sys
+
+    environment = {**os.environ, "POGC_CACHE_DIR": str(tmp_path / "cache")}
+    tables = [tmp_path / f"sweep{k}.csv" for k in range(2)]
+    processes = [subprocess.Popen([sys.executable, "-m", "pogc", "sweep", str(MSD), "--t-end", "2", "--dt", "1e-3",
+                                   "--grid", "c=0.2:0.8:4", "--grid", "k=2:6:3", "--workers", "2", "-o", str(table)],
+                                  env=environment, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for table in tables]
+    for process in processes:
+        out, err = process.communicate()
+        assert process.returncode == 0, out + err
+    first, second = (table.read_text(encoding="utf-8") for table in tables)
+    assert first.split("\n", 1)[1] == second.split("\n", 1)[1]  # the same rows (the banners name the files)
+    assert len(first.splitlines()) > 12

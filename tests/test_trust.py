@@ -234,10 +234,18 @@ def test_the_engine_with_16_cylinders_builds_as_strict_c99():
 
 # ---- the simulator cache ----------------------------------------------------------------------
 
-def test_the_python_simulator_reads_nothing_from_the_cache(tmp_path, monkeypatch):
+def test_an_altered_python_simulator_in_the_cache_is_never_run(tmp_path, monkeypatch):
+    """The Python simulator is kept in the private cache (found by the model's key, #25); a file there whose
+    bytes are not the ones recorded is rendered again, never executed."""
     monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
-    pogc.simulate(pogc.load(ROOT / "models/rlc.pog"), "python", 0.01, 0.001)
-    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").iterdir())
+    reference = pogc.simulate(pogc.load(ROOT / "models/rlc.pog"), "python", 0.01, 0.001).data
+    (cached,) = (tmp_path / "cache").glob("*/rlc_sim.py")
+    marker = tmp_path / "ran"
+    cached.write_text(f"open({str(marker)!r}, 'w').write('hijacked')\n" + cached.read_text(encoding="utf-8"),
+                      encoding="utf-8")
+    again = pogc.simulate(pogc.load(ROOT / "models/rlc.pog"), "python", 0.01, 0.001).data
+    assert not marker.exists() and np.array_equal(again, reference)
+    assert "hijacked" not in cached.read_text(encoding="utf-8")
 
 
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
@@ -250,9 +258,12 @@ def test_an_altered_cache_entry_is_rebuilt_not_run(tmp_path, monkeypatch):
     reference = pogc.simulate(model, "c", 0.01, 0.001).data
     executable.write_bytes(b"#!/bin/sh\necho hijacked > " + str(tmp_path / "ran").encode() + b"\n")
     (executable.parent / "rlc.c").write_text("/* altered */\n")
-    again = pogc.simulate(model, "c", 0.01, 0.001).data
+    # a model compiled again (the kept one holds its loaded library): found by its key, the entry checked
+    again_model = pogc.load(ROOT / "models/rlc.pog")
+    again = pogc.simulate(again_model, "c", 0.01, 0.001).data
     assert not (tmp_path / "ran").exists() and np.array_equal(again, reference)
     assert "altered" not in (executable.parent / "rlc.c").read_text()
+    assert build_c(again_model) == executable and b"hijacked" not in executable.read_bytes()
 
 
 def _build_in_a_process(cache: str) -> str:
@@ -448,3 +459,54 @@ def test_fuzz_an_energy_coefficient_that_is_a_state_is_refused(path, old, new):
 def test_fuzz_66058_an_input_default_that_uses_the_input_itself_is_refused():
     text = (ROOT / "models/rlc.pog").read_text().replace("across = 1        [V]", "across = 1    *    [V]")
     assert codes(text) == ["P204"]
+
+
+# ---- #30: no override value reaches code execution ------------------------------------------------
+
+PAYLOADS = ["__import__('os').system('touch MARKER') or 3", "exec('open(\"MARKER\", \"w\")') or 3",
+            "Symbol('N') + 2", "lambda: 3", "3 if True else 4"]
+
+
+@pytest.mark.parametrize("payload", PAYLOADS)
+def test_an_api_override_is_a_number_or_refused_and_never_runs(payload, tmp_path, monkeypatch):
+    """`pogc.load(..., N="__import__('os')...")` ran the string (compose.count sympified it): now every
+    override is read as a number by `values.override_number` or refused with P502; an audit hook sees no
+    `exec`, `compile` or `os.system` while the model is loaded."""
+    monkeypatch.chdir(tmp_path)
+    events: list[str] = []
+    watching = [True]
+
+    def hook(event, args):
+        if watching[0] and event in ("exec", "compile", "os.system", "subprocess.Popen", "open") and \
+                (event != "open" or "MARKER" in str(args[0])):
+            events.append(event)
+
+    sys.addaudithook(hook)  # audit hooks cannot be removed: this one stops watching when the test ends
+    try:
+        with pytest.raises(pogc.PogError) as error:
+            pogc.load(ROOT / "models/ladder.pog", N=payload)
+    finally:
+        watching[0] = False
+    assert events == [] and not (tmp_path / "MARKER").exists()
+    assert [d.code for d in error.value.diagnostics] == ["P502"], error.value.diagnostics
+
+
+def test_a_numeric_text_override_still_counts_repetitions():
+    assert len(pogc.load(ROOT / "models/ladder.pog", N="3").states) == len(
+        pogc.load(ROOT / "models/ladder.pog", N=3).states)
+
+
+@pytest.mark.parametrize("command", [["check"], ["derive"], ["gen", "--target", "all"], ["report"],
+                                     ["simulate", "--target", "python", "--t-end", "0.01", "--dt", "1e-5"],
+                                     ["linearize"], ["equilibrium"]])
+def test_defaults_that_are_exact_constants_pass_every_command(command, tmp_path, capsys):
+    """`2*pi*50`, `sqrt(2)`, `2^(1/3)` as defaults ended every command in `TypeError: cannot create mpf`
+    (as_numbers made a Float of an expression, #24, #30)."""
+    verb, *options = command
+    out = ["-o", str(tmp_path / ("gen" if verb == "gen" else "report.md"))] if verb in ("gen", "report") else []
+    status = main([verb, str(ROOT / "tests/models/exact_constants.pog"), *options, *out])
+    captured = capsys.readouterr()
+    assert status == 0, captured.err
+    if verb == "gen":
+        simulator = (tmp_path / "gen" / "exact_constants_sim.py").read_text(encoding="utf-8")
+        assert '"R": 314.1592653589793' in simulator and '"C": 1.2599210498948732' in simulator

@@ -25,12 +25,12 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import sympy as sp
-
 from ..limits import DEFAULT_LIMITS, Limits
+from ..resources import library_root
 from . import ast
 from .diagnostics import DiagnosticSink, PogError, Span
 from .expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS, EvalError, Poisoned, Scope, evaluate, fail
+from .values import override_number
 
 SEARCH_PATH_VARIABLE = "POGC_PATH"
 MAX_DEPTH = 32  # nesting of instances: deeper is a recursive subsystem
@@ -162,6 +162,8 @@ class _Composer:
         candidates += [Path(d) / path for d in directories]
         if not candidates:
             candidates = [Path(path)]
+        library = library_root()
+        candidates += [library / path] if library is not None else []
         return next((c for c in candidates if c.is_file()), None)
 
     def import_file(self, scope: FileScope, decl: ast.ImportDecl) -> None:
@@ -178,8 +180,9 @@ class _Composer:
         if found is None:
             where = ", ".join(self.search_path) or "none"
             self.sink.error("P501", f"cannot import `{decl.path}`: no such file", decl.span, "not found",
-                            [f"the path is relative to `{scope.file}`, then the --path directories ({where}) "
-                             f"and ${SEARCH_PATH_VARIABLE}"])
+                            [f"the path is relative to `{scope.file}`, then the --path directories ({where}), "
+                             f"${SEARCH_PATH_VARIABLE} and pogc's block library (`lib/fluid.pog`, "
+                             "`lib/mechanical.pog`)"])
             return
         key = str(found.resolve())
         open_files = [k for k, _ in self.loading]
@@ -360,8 +363,13 @@ class _Composer:
             if name.id not in dims:
                 raise fail("P304", f"a repetition count is a number or a `dim`, and `{name.id}` is neither",
                            name.span, "not a dim", ["declare `dim N = ...` and repeat `cell * N`"])
-            if name.id in self.overrides:
-                return sp.sympify(self.overrides[name.id])
+            if name.id in self.overrides:  # never sympify: an override string from the API is not code
+                try:
+                    return override_number(self.overrides[name.id], self.limits)
+                except (ValueError, ZeroDivisionError) as why:
+                    raise fail("P502", f"the value given for `{name.id}` is not usable: {why}",
+                               dims[name.id].name.span, "set here",
+                               ["a dim is a whole number such as `3` or `20`"]) from None
             return evaluate(dims[name.id].value, scope)
         scope = Scope(resolve, lambda: list(dims), limits=self.limits)
         try:

@@ -57,27 +57,54 @@ def as_numbers(values: Mapping[sp.Symbol, Any]) -> dict[sp.Symbol, sp.Expr]:
     integer of 1.6e9 bits, and `p^(10^9/gamma)` a root of one (both hung pogc; a fuzz case led to them).  A
     Float operation costs the same at any magnitude, and 30 digits round to the same double as the exact value.
     """
-    return {symbol: value if isinstance(value, sp.Float) else sp.Float(value, NUMERIC_DIGITS)
-            for symbol, value in values.items()}
+    return {symbol: _as_number(value) for symbol, value in values.items()}
+
+
+def _as_number(value) -> sp.Expr:
+    """One exact value as a Float: a rational directly, a constant expression (`2*pi*50`, `sqrt(2)`,
+    `2^(1/3)`: exact, and no rational) by evaluating it to `NUMERIC_DIGITS` digits."""
+    if isinstance(value, sp.Float):
+        return value
+    value = sp.sympify(value)
+    if value.is_Rational:
+        return sp.Float(value, NUMERIC_DIGITS)
+    return value.evalf(NUMERIC_DIGITS)
 
 
 def substitute(expression, values: Mapping, limits: Limits = DEFAULT_LIMITS):
     """`expression.xreplace(values)`, exact, except that a power of two exact numbers whose exact value would
     pass the bit limit is computed in Floats instead (`as_numbers`: an `init` of `3^i`, with `i` starting at
-    10^9, is such a power once `i`'s initial value is put in).  The substituted tree is built unevaluated and
-    then evaluated from the leaves up, so that sympy meets each power with its numbers known."""
-    with sp.evaluate(False):
-        raw = sp.sympify(expression).xreplace(dict(values))
-    return _evaluate_bounded(raw, limits)
+    10^9, is such a power once `i`'s initial value is put in).
+
+    One walk replaces the leaves and rebuilds each node whose arguments changed from the leaves up, so that
+    sympy meets each power with its numbers known.  No `sympy.evaluate(False)`: entering and leaving it clears
+    every sympy cache, once per call (4000 clears on a 1000-state ladder, growing faster than the model)."""
+    table = {key: sp.sympify(value) for key, value in values.items()}
+    done: dict = {}
+
+    def walk(node):
+        if node in table:
+            return table[node]
+        if not isinstance(node, sp.Basic) or not node.args:
+            return node
+        if node in done:
+            return done[node]
+        args = [walk(a) for a in node.args]
+        if all(new is old for new, old in zip(args, node.args)):
+            result = node
+        elif isinstance(node, sp.Pow) and _too_large(args[0], args[1], limits):
+            result = sp.Float(args[0], NUMERIC_DIGITS) ** sp.Float(args[1], NUMERIC_DIGITS)
+        else:
+            result = node.func(*args)
+        done[node] = result
+        return result
+
+    return walk(sp.sympify(expression))
 
 
-def _evaluate_bounded(node, limits: Limits):
-    if not node.args or not isinstance(node, sp.Basic):
-        return node
-    args = [_evaluate_bounded(a, limits) for a in node.args]
-    if isinstance(node, sp.Pow) and _too_large(args[0], args[1], limits):
-        return sp.Float(args[0], NUMERIC_DIGITS) ** sp.Float(args[1], NUMERIC_DIGITS)
-    return node.func(*args)
+def power_too_large(base, exponent, limits: Limits = DEFAULT_LIMITS) -> bool:
+    """Whether sympy's exact `base ** exponent` would pass the bit limit (the rule `_check_power` refuses by)."""
+    return _too_large(sp.sympify(base), sp.sympify(exponent), limits)
 
 
 def _too_large(base, exponent, limits: Limits) -> bool:

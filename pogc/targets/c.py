@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..limits import DEFAULT_ROWS
 from ..model import Model
 from .codegen import SimulatorSpec, spec_for
 from .registry import Comment, Target, visible
@@ -28,7 +29,7 @@ PROGRAM = (("c/run.c.j2", "_run.c"), ("c/main.c.j2", "_main.c"))
 
 def sources(model: Model, spec: SimulatorSpec, banner: str, templates=LIBRARY + PROGRAM) -> dict[str, str]:
     """The C files of `model` from these templates, by file name."""
-    context = dict(s=spec, c=spec.code, prefix=model.name, banner=banner)
+    context = dict(s=spec, c=spec.code, prefix=model.name, banner=banner, default_rows=DEFAULT_ROWS)
     return {f"{model.name}{suffix}": render_template(template, **context) for template, suffix in templates}
 
 

@@ -11,7 +11,7 @@ from sympy.printing.str import StrPrinter
 class _ParseablePrinter(StrPrinter):
     """sympy's str printer, with every symbol and function written as its key in a symbol table.
 
-    Read back with `parse_expr(text, local_dict=table)`, a key is the model's
+    Read back with `state_space.read_expression(text, table)` (which runs nothing), a key is the model's
     own symbol whatever its name: `I`, `E`, `N`, `S` or `gamma` are not taken
     for sympy's objects, and `Q_i[0]` (not an identifier) has a key of its own.
     Euler's number is written `exp(1)`, so a model symbol `E` cannot be confused with it.

@@ -11,7 +11,6 @@ import re
 import unicodedata
 
 import sympy as sp
-from sympy.parsing.sympy_parser import parse_expr
 
 from ..kinds import DELTA
 from ..language.expressions import TIME, uniform_scalar
@@ -19,6 +18,7 @@ from ..language.sparse import Sparse
 from ..model import Model
 from .printers import expr_text as printed
 from .printers import named_factor, readable, sum_text, symbol_keys
+from .reader import read
 from .registry import Target, visible
 
 
@@ -192,10 +192,14 @@ def symbol_table(model: Model) -> dict[str, dict]:
 
 
 def read_expression(text: str, table: dict[str, dict]):
-    """An expression of the JSON back as sympy: exactly the model's, for any name (the documented reader)."""
+    """An expression of the JSON back as sympy: exactly the model's, for any name (the documented reader).
+
+    Nothing of the file runs: `reader.read` builds the expression from an allowlist (sympy's `parse_expr`
+    would evaluate a tampered file's text as Python).  A text that is not such an expression is a
+    `ValueError`."""
     local = {key: sp.Function(entry["function"], **entry["assumptions"]) if "function" in entry
              else sp.Symbol(entry["name"], **entry["assumptions"]) for key, entry in table.items()}
-    return parse_expr(text, local_dict=local)
+    return read(text, local)
 
 
 def read_matrix(data: dict, table: dict[str, dict]) -> sp.ImmutableSparseMatrix:
