@@ -36,27 +36,30 @@ if TYPE_CHECKING:
 
 
 def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None,
-                   limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = ()) -> Model:
+                   limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = (), root: str | None = None) -> Model:
     """Compile the text of a `.pog` file; raises `PogError` with positioned diagnostics.
 
     `search_path`: directories where `import` looks after the importing file's
-    own (then `$POGC_PATH`).
+    own (then `$POGC_PATH`, then pogc's block library).  `root`: where the
+    model's relative imports may lead (default: the file's directory; see
+    docs/trust.md).
     """
     try:
         module = parse(text, file, limits)
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, file: text}, error.omitted) from None
-    return _compile_module(module, text, file, overrides, limits, search_path)
+    return _compile_module(module, text, file, overrides, limits, search_path, root)
 
 
-def _compile_module(module, text: str, file: str, overrides, limits: Limits, search_path: Sequence[str]) -> Model:
+def _compile_module(module, text: str, file: str, overrides, limits: Limits, search_path: Sequence[str],
+                    root: str | None = None) -> Model:
     """The stages after parse, on the parsed module of `text`."""
     from .targets import reserved_names
 
     sources = {file: text}
     try:
         composed = compose(module, lambda source, name: parse(source, name, limits), tuple(search_path),
-                           overrides, limits)
+                           overrides, limits, root)
         sources.update(composed.sources)
         module = composed.module
         checked = check(module, overrides, reserved_names(), limits)
@@ -89,8 +92,8 @@ def content_key(file: str, sources: Mapping[str, str], overrides: Mapping[str, o
     return digest.hexdigest()
 
 
-def check_source(text: str, file: str, overrides: Mapping[str, object] | None = None,
-                 limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = ()) -> Model | int:
+def check_source(text: str, file: str, overrides: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS,
+                 search_path: Sequence[str] = (), root: str | None = None) -> Model | int:
     """What `pogc check` does with a file: a model is compiled (the `Model`); a library of subsystems has
     each subsystem checked (how many).  Parsed once; raises `PogError` with every problem."""
     try:
@@ -98,8 +101,8 @@ def check_source(text: str, file: str, overrides: Mapping[str, object] | None = 
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, file: text}, error.omitted) from None
     if _is_library(module):
-        return _check_library(module, text, file, limits, search_path)
-    return _compile_module(module, text, file, overrides, limits, search_path)
+        return _check_library(module, text, file, limits, search_path, root)
+    return _compile_module(module, text, file, overrides, limits, search_path, root)
 
 
 def _is_library(module) -> bool:
@@ -117,7 +120,8 @@ def _is_library(module) -> bool:
     return subsystems > 0 and all(isinstance(s, ast.ImportDecl) for s in top)
 
 
-def _check_library(module, text: str, file: str, limits: Limits, search_path: Sequence[str]) -> int:
+def _check_library(module, text: str, file: str, limits: Limits, search_path: Sequence[str],
+                   root: str | None = None) -> int:
     """Every subsystem of a library, instantiated with its defaults between two sections, through compose and
     check; every problem in the file it is in.  Returns how many subsystems it checked."""
     from .language import ast
@@ -133,7 +137,8 @@ def _check_library(module, text: str, file: str, limits: Limits, search_path: Se
                                (ast.Name("probe", where),), None, where))
         try:
             composed = compose(replace(module, statements=module.statements + probe),
-                               lambda source, label: parse(source, label, limits), tuple(search_path), None, limits)
+                               lambda source, label: parse(source, label, limits), tuple(search_path), None, limits,
+                               root)
             sources.update(composed.sources)
             check(composed.module, None, reserved_names(), limits)
         except PogError as error:
@@ -157,10 +162,11 @@ def read_source(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> str:
                                    hints=("check the path; model files end in `.pog`",))]) from None
 
 
-def load(path: str | Path, limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = (), **overrides) -> Model:
+def load(path: str | Path, limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = (), root: str | None = None,
+         **overrides) -> Model:
     """Load and compile a `.pog` file; keyword arguments override dims, params and input defaults
     (an instance's parameter by its dotted name: `**{"intake.throttle.A": 2e-4}`)."""
-    return compile_source(read_source(path, limits), str(path), overrides, limits, search_path)
+    return compile_source(read_source(path, limits), str(path), overrides, limits, search_path, root)
 
 
 def unsupported(blocks: Sequence[Block], error: UnsupportedKind) -> PogError:

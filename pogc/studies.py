@@ -178,20 +178,22 @@ class Study:
     signals: tuple[tuple[str, tuple[float, ...], tuple[float, ...]], ...]
     names: tuple[str, ...]  # the parameters the rows give
     metrics: tuple[Metric, ...]
+    root: str | None = None  # --root: where the model's relative imports may lead
 
 
 @functools.lru_cache(maxsize=4)
-def _compiled(source: str, file: str, settings: tuple[tuple[str, object], ...], search_path: tuple[str, ...]):
+def _compiled(source: str, file: str, settings: tuple[tuple[str, object], ...], search_path: tuple[str, ...],
+              root: str | None = None):
     from .pipeline import compile_source
 
-    return compile_source(source, file, dict(settings), search_path=search_path)
+    return compile_source(source, file, dict(settings), search_path=search_path, root=root)
 
 
 def run_chunk(study: Study, rows: np.ndarray) -> np.ndarray:
     """The metrics of some runs of the study (one batch call), rows (runs, len(names))."""
     from .simulation import simulate_batch
 
-    model = _compiled(study.source, study.file, study.settings, study.search_path)
+    model = _compiled(study.source, study.file, study.settings, study.search_path, study.root)
     params = [dict(zip(study.names, (float(v) for v in row))) for row in rows]
     signals = {name: Signal(times, values) for name, times, values in study.signals}
     batch = simulate_batch(model, study.target, study.t_end, study.dt, study.method, params, [signals], study.every)
@@ -361,7 +363,7 @@ def fit(study: Study, start: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], 
 
     from .simulation import simulate_batch
 
-    model = _compiled(study.source, study.file, study.settings, study.search_path)
+    model = _compiled(study.source, study.file, study.settings, study.search_path, study.root)
     signals = {name: Signal(ts, vs) for name, ts, vs in study.signals}
     columns = list(measured)
     scales = np.array([np.ptp(measured[c]) or 1.0 for c in columns])

@@ -130,3 +130,28 @@ def test_import_errors_are_marked_in_every_file_they_involve(case):
     rendered = raised.value.render()
     for file in {Path(d.span.file) for d in raised.value.diagnostics}:
         assert f"--> {file}" in rendered or f"::: {file}" in rendered  # each file's lines are shown
+
+
+@pytest.mark.parametrize("stem", ["control_characters", "control_characters_syntax"])
+def test_model_text_reaches_the_terminal_as_text_in_every_form(stem, capsys):
+    """A comment, a string or a token holding ESC sequences (retitle, clear, colour, a fake `ok`), BEL, C1, DEL,
+    bidi overrides: each is shown as `\\u{1b}` in the full, short and JSON forms (#24), and the snippet's marks
+    stay under the token they mark."""
+    from pogc.cli import main
+
+    path = str(INVALID / f"{stem}.pog")
+    for form in ("full", "short", "json"):
+        assert main(["check", path, "--error-format", form]) == 2
+        err = capsys.readouterr().err
+        assert all(c == "\n" or c.isprintable() for c in err), repr(err)
+        if form == "full" or stem.endswith("syntax"):  # the snippet; the message quotes the token
+            assert "\\u{1b}" in err, err
+    golden = (GOLDEN / f"{stem}.txt").read_text(encoding="utf-8")
+    assert all(c == "\n" or c.isprintable() for c in golden)
+
+
+def test_terminal_text_keeps_text_and_shows_the_rest():
+    from pogc.language.diagnostics import terminal_text
+
+    assert terminal_text("Ωmega ü `x`") == "Ωmega ü `x`"
+    assert terminal_text("a\x1b[2Jb\u202e\u2028\x7f\x9b\n") == "a\\u{1b}[2Jb\\u{202e}\\u{2028}\\u{7f}\\u{9b}\\u{a}"

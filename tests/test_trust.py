@@ -510,3 +510,114 @@ def test_defaults_that_are_exact_constants_pass_every_command(command, tmp_path,
     if verb == "gen":
         simulator = (tmp_path / "gen" / "exact_constants_sim.py").read_text(encoding="utf-8")
         assert '"R": 314.1592653589793' in simulator and '"C": 1.2599210498948732' in simulator
+
+
+# ---- #24: a model reads only its own files ---------------------------------------------------------
+
+MARKER = "MARKER-6f1d2c-NOT-TO-BE-SHOWN"
+RLC = (ROOT / "models/rlc.pog").read_text(encoding="utf-8")
+LIBRARY_FILE = (f"# {MARKER}\nsubsystem wire(R: positive = 1) \"a resistor\"\n    port (a) \"in\"\n"
+                f"    port (b) \"out\"\n    block r: static(R)\n    chain {{ (a) r (b) }}\nend\n")
+
+
+def _importing(tmp_path: Path, target: str) -> Path:
+    (tmp_path / "outside").mkdir(exist_ok=True)
+    (tmp_path / "outside" / "secret.pog").write_text(LIBRARY_FILE, encoding="utf-8")
+    model = tmp_path / "project" / "model.pog"
+    model.parent.mkdir(exist_ok=True)
+    model.write_text(f'import "{target}" as x\n' + RLC, encoding="utf-8")
+    return model
+
+
+def _check(model: Path, capsys, *options: str) -> tuple[int, str]:
+    status = main(["check", str(model), *options])
+    captured = capsys.readouterr()
+    return status, captured.out + captured.err
+
+
+@pytest.mark.parametrize("target", ["../outside/secret.pog", "/etc/passwd", "/proc/self/environ", "~/.bashrc",
+                                    "../../../../../../../../etc/passwd"])
+def test_an_import_that_leaves_the_root_is_refused_unread(target, tmp_path, capsys):
+    status, output = _check(_importing(tmp_path, target), capsys)
+    assert status == 2 and "error[P211]" in output, output
+    assert MARKER not in output and "root:x:" not in output and "PATH=" not in output
+
+
+def test_a_link_that_points_outside_the_root_is_refused(tmp_path, capsys):
+    model = _importing(tmp_path, "inside.pog")
+    (model.parent / "inside.pog").symlink_to(tmp_path / "outside" / "secret.pog")
+    status, output = _check(model, capsys)
+    assert status == 2 and "error[P211]" in output and "leads outside" in output and MARKER not in output
+
+
+@pytest.mark.parametrize("kind", ["fifo", "directory", "not-pog", "device"])
+def test_an_import_of_something_that_is_not_a_model_file_is_refused(kind, tmp_path, capsys):
+    name = {"fifo": "pipe.pog", "directory": "folder.pog", "not-pog": "notes.txt", "device": "null.pog"}[kind]
+    model = _importing(tmp_path, name)
+    target = model.parent / name
+    if kind == "fifo":
+        os.mkfifo(target)  # opening it would wait for a writer forever
+    elif kind == "directory":
+        target.mkdir()
+    elif kind == "device":
+        target.symlink_to("/dev/null")
+    else:
+        target.write_text(LIBRARY_FILE, encoding="utf-8")
+    status, output = _check(model, capsys, "--root", "/") if kind == "device" else _check(model, capsys)
+    assert status == 2 and "error[P211]" in output, output
+    assert MARKER not in output
+
+
+def test_root_widens_where_imports_may_lead(tmp_path, capsys):
+    model = _importing(tmp_path, "../outside/secret.pog")
+    status, output = _check(model, capsys, "--root", str(tmp_path))
+    assert status == 0, output
+    assert main(["check", str(model), "--path", str(tmp_path / "outside")]) == 2  # --path is not a root for ../
+    capsys.readouterr()
+
+
+def test_an_import_path_of_300_characters_is_a_positioned_error(tmp_path, capsys):
+    status, output = _check(_importing(tmp_path, "a" * 300 + ".pog"), capsys)
+    assert status == 2 and ("error[P501]" in output or "error[P211]" in output) and "Traceback" not in output
+
+
+def test_an_import_larger_than_the_size_limit_is_refused_before_it_is_read_whole(tmp_path, capsys):
+    model = _importing(tmp_path, "big.pog")
+    with open(model.parent / "big.pog", "wb") as stream:  # sparse: 6 GB on the file system, no disk used
+        stream.truncate(6 * 10 ** 9)
+    status, output = _check(model, capsys)
+    assert status == 2 and "error[P601]" in output and "Traceback" not in output
+
+
+def _doubling(depth: int) -> str:
+    """Subsystems s0 ... s{depth}, each placing two instances of the one below: 2^depth resistors."""
+    lines = ['model deep "subsystems that each place two of the one below"', 'input V: through = 1 [A] "source"',
+             'subsystem s0(R: positive = 1) "a resistor"', '    port (a) "in"', '    port (b) "out"',
+             '    block r: static(R)', '    chain { (a) r (b) }', 'end']
+    for k in range(1, depth + 1):
+        lines += [f'subsystem s{k}() "two of s{k - 1}"', '    port (a) "in"', '    port (b) "out"',
+                  f'    block x: s{k - 1}()', f'    block y: s{k - 1}()', '    chain { (a) x (m) y (b) }', 'end']
+    lines += [f'block top: s{depth}()', 'block c: dynamic(1, state = across) [V] "a store"',
+              'chain { V -> (1) top (2) c (3) <- 0 }']
+    return "\n".join(lines) + "\n"
+
+
+def test_a_composition_that_doubles_at_each_of_40_levels_is_refused_before_it_expands():
+    """2^40 resistors: the statement count is found from the subsystem graph first (#24), so the refusal costs
+    what reading 40 subsystems costs, not what expanding a trillion would."""
+    with pytest.raises(pogc.PogError) as raised:
+        pogc.compile_source(_doubling(40), "deep.pog")
+    (diagnostic,) = raised.value.diagnostics
+    assert diagnostic.code == "P602" and "4_398_046_511_106 statements" in diagnostic.message
+    assert diagnostic.span.line == _doubling(40).count("\n") - 2  # at the outermost instance, `top`
+
+
+def test_a_small_doubling_composition_still_compiles():
+    assert len(pogc.compile_source(_doubling(3), "deep.pog").states) == 1
+
+
+def test_a_repetition_counts_in_the_bound_too():
+    text = _doubling(4).replace("chain { V -> (1) top (2) c (3) <- 0 }", "chain { V -> (1) top * 2000 (2) c (3) <- 0 }")
+    with pytest.raises(pogc.PogError) as raised:
+        pogc.compile_source(text, "deep.pog", limits=pogc.limits.DEFAULT_LIMITS.raised({"dimension": 10_000}))
+    assert [d.code for d in raised.value.diagnostics] == ["P602"]

@@ -21,11 +21,12 @@ renamed in the syntax tree, and a repetition count is a number or a `dim`.
 from __future__ import annotations
 
 import os
+import stat
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..limits import DEFAULT_LIMITS, Limits
+from ..limits import DEFAULT_LIMITS, Limits, hint
 from ..resources import library_root
 from . import ast
 from .diagnostics import DiagnosticSink, PogError, Span
@@ -75,9 +76,11 @@ Parser = Callable[[str, str], ast.Module]
 
 class _Composer:
     def __init__(self, parser: Parser, search_path: tuple[str, ...], overrides: Mapping[str, object],
-                 limits: Limits):
+                 limits: Limits, root: Path):
         self.parse = parser
         self.search_path = search_path
+        self.root = root  # where the model's own relative imports may lead (docs/trust.md)
+        self.regions: dict[str, Path] = {}  # each imported file's region, by the name its spans carry
         self.overrides = overrides
         self.limits = limits
         self.sink = DiagnosticSink()
@@ -155,16 +158,53 @@ class _Composer:
             return
         scope.subsystems[name.id] = Subsystem(decl, ports, scope)
 
-    def resolve(self, path: str, importer: str) -> Path | None:
-        candidates = [Path(importer).parent / path] if importer and not importer.startswith("<") else []
+    def places(self, importer: str) -> list[tuple[Path, Path]]:
+        """Where an import of `importer` looks, in order, each with the region it must stay inside: the importing
+        file's directory (within the region that file was admitted under: the compilation root for the model),
+        each `--path` and `$POGC_PATH` directory, and the block library (each its own region)."""
+        own = Path(importer).parent if importer and not importer.startswith("<") else Path(".")
         variable = os.environ.get(SEARCH_PATH_VARIABLE, "")
-        directories = list(self.search_path) + [d for d in variable.split(os.pathsep) if d]
-        candidates += [Path(d) / path for d in directories]
-        if not candidates:
-            candidates = [Path(path)]
+        directories = [Path(d) for d in list(self.search_path) + [d for d in variable.split(os.pathsep) if d]]
         library = library_root()
-        candidates += [library / path] if library is not None else []
-        return next((c for c in candidates if c.is_file()), None)
+        places = [(own, self.regions.get(importer, self.root))] + [(d, d) for d in directories]
+        return places + ([(library, library)] if library is not None else [])
+
+    def resolve(self, decl: ast.ImportDecl, importer: str) -> tuple[Path, Path] | None:
+        """The file an import names and the region it was found in; None (with the error) when there is none or
+        the rule refuses it.  The rule (docs/trust.md): a relative path, to a regular `.pog` file that stays,
+        symbolic links followed, inside the region of the place it was found in.  Nothing is read here, and a
+        refused file is never read: no byte of it can reach a message."""
+        path = decl.path
+        if os.path.isabs(path) or path.startswith("~"):
+            self.refuse(decl, f"`{path}` is an absolute path", "import by a path relative to the importing file, "
+                        "or put the library's directory on the search path with --path DIR")
+            return None
+        for directory, region in self.places(importer):
+            candidate = directory / path
+            try:
+                if not os.path.lexists(candidate):
+                    continue
+                found, inside = candidate.resolve(), region.resolve()
+                mode = found.stat().st_mode
+            except (OSError, RuntimeError) as error:  # a name too long, a loop of links
+                self.sink.error("P501", f"cannot import `{path}`: {getattr(error, 'strerror', None) or error}",
+                                decl.span, "unreadable")
+                return None
+            if not found.is_relative_to(inside):
+                self.refuse(decl, f"`{path}` leads outside `{region}`, where imports of this file may look",
+                            "keep imported files inside the model's directory tree, or widen it with --root DIR "
+                            "or add the directory with --path DIR")
+            elif not stat.S_ISREG(mode):
+                self.refuse(decl, f"`{path}` is not a regular file", "import a `.pog` file")
+            elif found.suffix != ".pog":
+                self.refuse(decl, f"`{path}` is not a `.pog` file", "import a model library, a file ending in .pog")
+            else:
+                return candidate, region
+            return None
+        return None
+
+    def refuse(self, decl: ast.ImportDecl, why: str, advice: str) -> None:
+        self.sink.error("P211", f"cannot import {why}", decl.span, "refused", [advice])
 
     def import_file(self, scope: FileScope, decl: ast.ImportDecl) -> None:
         alias = decl.alias.id
@@ -176,7 +216,11 @@ class _Composer:
                             "imported again here", ["give each import its own name after `as`"],
                             [("first imported", scope.aliases[alias].alias.span)])
             return
-        found = self.resolve(decl.path, scope.file)
+        errors = len(self.sink.items)
+        resolved = self.resolve(decl, scope.file)
+        if resolved is None and len(self.sink.items) > errors:
+            return
+        found, region = resolved if resolved is not None else (None, None)
         if found is None:
             where = ", ".join(self.search_path) or "none"
             self.sink.error("P501", f"cannot import `{decl.path}`: no such file", decl.span, "not found",
@@ -196,11 +240,19 @@ class _Composer:
             return
         if key not in self.loaded:
             try:
-                text = found.read_text(encoding="utf-8")
+                with open(found, "rb") as stream:
+                    data = stream.read(self.limits.source_size + 1)
+                if len(data) > self.limits.source_size:
+                    self.sink.error("P601", f"`{decl.path}` is larger than the limit of {self.limits.source_size:_} "
+                                            "bytes", decl.span, "too large", [hint("source_size")])
+                    return
+                text = data.decode("utf-8")
             except (OSError, UnicodeDecodeError) as error:
-                self.sink.error("P501", f"cannot import `{decl.path}`: {error}", decl.span, "unreadable")
+                reason = error.strerror if isinstance(error, OSError) and error.strerror else "not UTF-8 text"
+                self.sink.error("P501", f"cannot import `{decl.path}`: {reason}", decl.span, "unreadable")
                 return
-            display = os.path.relpath(found) if not os.path.isabs(decl.path) else str(found)
+            display = os.path.relpath(found)
+            self.regions[display] = region
             self.sources[display] = text
             try:
                 module = self.parse(text, display)
@@ -266,6 +318,55 @@ class _Composer:
             else:
                 result.append(statement)
         return result
+
+    # ---- the size of an expansion, before it happens ---------------------------------------------
+
+    def bound(self, top: list[ast.Statement], scope: FileScope) -> None:
+        """P602 at the first top-level instance (or repetition) whose expansion takes the model past the
+        statement limit, found from the subsystem graph before anything expands: a size multiplies down the
+        tree (`cell * N` included), so subsystems that each place two of the one below grow as 2^depth."""
+        sizes: dict[int, int] = {}
+        factors = self.repetitions(top, top)
+        total = sum(1 for s in top if not isinstance(s, ast.BlockDecl))
+        for statement in top:
+            if not isinstance(statement, ast.BlockDecl):
+                continue
+            total += factors.get(statement.name.id, 1) * self.size_of(statement, scope, sizes, ())
+            if total > self.limits.statements:
+                self.sink.error("P602", f"`{statement.name.id}` takes the model past {total:_} statements once its "
+                                        f"instances are expanded, more than the limit of {self.limits.statements:_}",
+                                statement.span, "expands too far", [hint("statements")])
+                return
+
+    def size_of(self, block: ast.BlockDecl, scope: FileScope, sizes: dict[int, int], open_: tuple[int, ...]) -> int:
+        """The statements one block expands to: 1, or its subsystem's body with every instance in it expanded."""
+        subsystem = scope.subsystems.get(block.kind.id)
+        if subsystem is None:
+            return 1
+        key = id(subsystem)
+        if key in open_:
+            return 1  # a subsystem that contains itself: the expansion reports it (P210)
+        if key not in sizes:
+            body = [s for s in subsystem.decl.body if not isinstance(s, ast.PortDecl)]
+            factors = self.repetitions(body, body)
+            size = len(subsystem.decl.params) + sum(1 for s in body if not isinstance(s, ast.BlockDecl))
+            size += sum(factors.get(s.name.id, 1) * self.size_of(s, subsystem.scope, sizes, open_ + (key,))
+                        for s in body if isinstance(s, ast.BlockDecl))
+            sizes[key] = size
+        return sizes[key]
+
+    def repetitions(self, statements, scope_statements) -> dict[str, int]:
+        """The copies `cell * N` places of each repeated block; a count that is not yet valid counts once (the
+        expansion reports it, so its error is not given twice)."""
+        found: dict[str, int] = {}
+        for chain in (s for s in statements if isinstance(s, ast.ChainDecl)):
+            for block in chain.blocks:
+                if isinstance(block, ast.Repeated):
+                    before = len(self.sink.items)
+                    count = self.count(block.count, scope_statements)
+                    del self.sink.items[before:]
+                    found[block.name.id] = count if count is not None else 1
+        return found
 
     def placements(self, statements, instances) -> dict[str, tuple[ast.SectionRef, ast.SectionRef]]:
         found: dict[str, tuple[ast.SectionRef, ast.SectionRef]] = {}
@@ -598,13 +699,19 @@ def _keyword(statement: ast.Statement) -> str:
 
 
 def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (),
-            overrides: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS) -> Composed:
-    """The module with its imports, subsystems, instances and repetitions expanded into plain statements."""
+            overrides: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS,
+            root: str | None = None) -> Composed:
+    """The module with its imports, subsystems, instances and repetitions expanded into plain statements.
+
+    `root`: the directory the model's own relative imports may lead into (default: the model file's directory;
+    the working directory for text without a file)."""
     if not any(isinstance(s, (ast.ImportDecl, ast.SubsystemDecl, ast.PortDecl, ast.EndDecl)) for s in
                module.statements) and not any(isinstance(b, ast.Repeated) for s in module.statements
                                               if isinstance(s, ast.ChainDecl) for b in s.blocks):
         return Composed(module, {})  # nothing to compose: the same module, untouched
-    composer = _Composer(parser, search_path, overrides or {}, limits)
+    if root is None:
+        root = str(Path(module.file).parent) if module.file and not module.file.startswith("<") else "."
+    composer = _Composer(parser, search_path, overrides or {}, limits, Path(root))
     composer.loading.append((str(Path(module.file).resolve()), None))
     scope, top = composer.file_scope(module, library=False)
     for statement in top:
@@ -612,6 +719,8 @@ def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (
         if name is not None and "." in name:
             composer.sink.error("P203", f"`{name}`: a dotted name belongs to an instance; declare plain names",
                                 statement.span, "dotted name")
+    if not composer.sink.items:
+        composer.bound(top, scope)
     statements = composer.expand(top, scope) if not composer.sink.items else top
     if composer.sink.items:
         raise PogError(composer.sink.items, composer.sources)

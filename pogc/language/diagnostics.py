@@ -8,6 +8,7 @@ Error codes are stable and listed once, in `CODES`.
 from __future__ import annotations
 
 import json
+import unicodedata
 from dataclasses import dataclass
 
 # Stable error codes.  P1xx syntax, P2xx names, P3xx structure and
@@ -29,6 +30,7 @@ CODES: dict[str, str] = {
     "P208": "missing model declaration",
     "P209": "statement out of place (subsystem, port, end, import)",
     "P210": "import cycle or recursive subsystem",
+    "P211": "import outside the model's root, or of something that is not a model file",
     "P301": "dimension mismatch",
     "P302": "section not connected on both sides",
     "P303": "block used more than once or never",
@@ -146,21 +148,51 @@ def sorted_diagnostics(items) -> list[Diagnostic]:
     return sorted(unique, key=key)
 
 
+# What a terminal must never be sent from model text: C0 and C1 controls (ESC starts the sequences that retitle,
+# clear or recolour it), DEL, format characters (the bidi overrides among them), line and paragraph separators,
+# surrogates, private-use and unassigned code points.
+_NOT_TEXT = frozenset(("Cc", "Cf", "Zl", "Zp", "Cs", "Co", "Cn"))
+
+
+def terminal_text(text: str) -> str:
+    """Text as it may be printed: every character that is not text shown as `\\u{1b}`, as rustc does.
+
+    Applied to everything a diagnostic carries (message, label, help, file name) and to the source lines of
+    its snippet, in the full, short and JSON forms, so that a model can neither move the cursor, retitle or
+    clear the terminal, nor print a line of its own (a newline inside a message is shown too)."""
+    if text.isprintable():
+        return text
+    return "".join(f"\\u{{{ord(c):x}}}" if unicodedata.category(c) in _NOT_TEXT else c for c in text)
+
+
+def _displayed(line: str) -> tuple[str, list[int]]:
+    """A source line as shown (tabs as one space, the rest through `terminal_text`) and, for each character
+    of the line and one past its end, the column where it is shown, so that the marks stay under it."""
+    shown, columns = [], []
+    width = 0
+    for character in line:
+        columns.append(width)
+        piece = " " if character == "\t" else terminal_text(character)
+        shown.append(piece)
+        width += len(piece)
+    columns.append(width)
+    return "".join(shown), columns
+
+
 def render_short(d: Diagnostic) -> str:
-    message = d.message.replace("`", "'")
+    message = terminal_text(d.message.replace("`", "'"))
     if d.span is None:
         return f"pogc: error[{d.code}] {message}"
-    return f"{d.span.file}:{d.span.line}:{d.span.column}: error[{d.code}] {message}"
+    return f"{terminal_text(d.span.file)}:{d.span.line}:{d.span.column}: error[{d.code}] {message}"
 
 
-def _underline(span: Span, source_line: str, mark: str) -> tuple[int, int]:
-    """Start column and width of the marks under a span on its first line."""
-    start = max(span.column, 1)
-    if span.end_line == span.line:
-        width = max(span.end_column - span.column, 1)
-    else:
-        width = max(len(source_line) - start + 1, 1)
-    return start, width
+def _underline(span: Span, columns: list[int]) -> tuple[int, int]:
+    """Start column (1-based, as shown) and width of the marks under a span on its first line."""
+    last = len(columns) - 1  # the column one past the line's end
+    first = min(max(span.column, 1) - 1, last)
+    end = min(max(span.end_column - 1, first + 1), last) if span.end_line == span.line else last
+    start = columns[first]
+    return start + 1, max(columns[end] - start, 1) if end > first else 1
 
 
 def _snippet(labels: list[tuple[Span, str, str]], text: str, gutter: int) -> list[str]:
@@ -168,7 +200,8 @@ def _snippet(labels: list[tuple[Span, str, str]], text: str, gutter: int) -> lis
 
     Lines far apart are separated by `...`, as rustc does.
     """
-    lines = text.splitlines()
+    # lines as the parser counts them: at "\n" only (splitlines() would also cut at U+2028 and shift them)
+    lines = [line[:-1] if line.endswith("\r") else line for line in text.split("\n")]
     pad = " " * gutter
     out = [f"{pad} |"]
     by_line: dict[int, list[tuple[Span, str, str]]] = {}
@@ -179,20 +212,21 @@ def _snippet(labels: list[tuple[Span, str, str]], text: str, gutter: int) -> lis
         if not 1 <= number <= len(lines) + 1:
             continue
         if previous is not None and number == previous + 2:  # one line between: show it rather than `...`
-            out.append(f"{previous + 1:>{gutter}} | {lines[previous].replace(chr(9), ' ')}")
+            out.append(f"{previous + 1:>{gutter}} | {_displayed(lines[previous])[0]}")
         elif previous is not None and number > previous + 2:
             out.append("...")
         previous = number
-        source_line = (lines[number - 1] if number <= len(lines) else "").replace("\t", " ")
+        source_line, columns = _displayed(lines[number - 1] if number <= len(lines) else "")
         out.append(f"{number:>{gutter}} | {source_line}")
         for span, mark, text_label in sorted(by_line[number], key=lambda item: item[0].column):
-            start, width = _underline(span, source_line, mark)
-            out.append(f"{pad} | " + " " * (start - 1) + mark * width + (f" {text_label}" if text_label else ""))
+            start, width = _underline(span, columns)
+            shown = f" {terminal_text(text_label)}" if text_label else ""
+            out.append(f"{pad} | " + " " * (start - 1) + mark * width + shown)
     return out
 
 
 def render_full(d: Diagnostic, sources: dict[str, str]) -> str:
-    out = [f"error[{d.code}]: {d.message}"]
+    out = [f"error[{d.code}]: {terminal_text(d.message)}"]
     text = sources.get(d.span.file) if d.span is not None else None
     # secondary locations in the same file are drawn in the snippet; others get a snippet of their own
     inline = [(span, "-", note) for note, span in d.notes if text is not None and span.file == d.span.file]
@@ -201,20 +235,21 @@ def render_full(d: Diagnostic, sources: dict[str, str]) -> str:
     lines += [span.line for span, _, _ in inline] + [span.line for _, span in elsewhere]
     gutter = " " * len(str(max(lines))) if lines else " "
     if d.span is not None:
-        out.append(f"{gutter}--> {d.span.file}:{d.span.line}:{d.span.column}")
+        out.append(f"{gutter}--> {terminal_text(d.span.file)}:{d.span.line}:{d.span.column}")
         if text is not None:
             out.extend(_snippet([(d.span, "^", d.label)] + inline, text, len(gutter)))
     for note, span in elsewhere:
         other = sources.get(span.file)
         if other is not None:
-            out.append(f"{gutter}::: {span.file}:{span.line}:{span.column}")
+            out.append(f"{gutter}::: {terminal_text(span.file)}:{span.line}:{span.column}")
             out.extend(_snippet([(span, "-", note)], other, len(gutter)))
         else:
-            out.append(f"{gutter} = note: {note} at {span.file}:{span.line}:{span.column}")
+            where = f"{terminal_text(span.file)}:{span.line}:{span.column}"
+            out.append(f"{gutter} = note: {terminal_text(note)} at {where}")
     if d.hints and (inline or any(sources.get(span.file) for _, span in elsewhere) or text is not None):
         out.append(f"{gutter} |")
     for hint in d.hints:
-        out.append(f"{gutter} = help: {hint}")
+        out.append(f"{gutter} = help: {terminal_text(hint)}")
     return "\n".join(out)
 
 
@@ -233,7 +268,7 @@ def render_all(diagnostics, sources: dict[str, str], omitted: int = 0) -> str:
 
 
 def _span_record(span: Span) -> dict:
-    return dict(file=span.file, line=span.line, column=span.column, end_line=span.end_line,
+    return dict(file=terminal_text(span.file), line=span.line, column=span.column, end_line=span.end_line,
                 end_column=span.end_column)
 
 
@@ -241,12 +276,12 @@ def render_json(diagnostics) -> str:
     """One record per diagnostic: code, message, the primary position and label, secondary labels, help."""
     records = []
     for d in diagnostics:
-        record: dict = {"code": d.code, "message": d.message}
+        record: dict = {"code": d.code, "message": terminal_text(d.message)}
         if d.span is not None:
             record.update(_span_record(d.span))
-        record["label"] = d.label
-        record["labels"] = [dict(_span_record(span), message=note) for note, span in d.notes]
-        record["help"] = list(d.hints)
-        record["hints"] = list(d.hints)  # the name used before `help`; kept for scripts that read it
+        record["label"] = terminal_text(d.label)
+        record["labels"] = [dict(_span_record(span), message=terminal_text(note)) for note, span in d.notes]
+        record["help"] = [terminal_text(hint) for hint in d.hints]
+        record["hints"] = record["help"]  # the name used before `help`; kept for scripts that read it
         records.append(record)
     return json.dumps(records, indent=2)
