@@ -759,6 +759,7 @@ def run_sweep(args) -> int:
 def run_fit(args) -> int:
     import numpy as np
 
+    from .signals import read_data_file
     from .simulation import columns_of
     from .studies import fit, override_file, read_measured
     from .targets.codegen import output_names
@@ -767,11 +768,8 @@ def run_fit(args) -> int:
         check_output(Path(args.output))
     settings = _overrides(args)
     model = _compile(args.file, settings, _limits(args))
-    try:
-        text = Path(args.data).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise PogError([Diagnostic("P501", f"cannot read `{args.data}`: {getattr(error, 'strerror', None) or error}",
-                                   None, hints=("give a CSV with a `t` column",))]) from None
+    # bounded and checked as a signal file is: a regular file, at most the input-file-size limit, UTF-8
+    text = read_data_file(Path(args.data), "--data", _limits(args))
     times, measured = read_measured(text, args.data, columns_of(model, output_names(model)))
     names = tuple(n.strip() for n in args.params.split(",") if n.strip())
     if args.t_end is None:

@@ -226,6 +226,8 @@ def source_is_linear(source, inputs) -> bool:
     for entry in entries:
         if entry == 0:
             continue
+        if not sp.sympify(entry).free_symbols & wanted:
+            return False  # no input in it: a constant, or a function of the states or of time (no diff needed)
         coefficients = [sp.diff(entry, u) for u in inputs]
         if not any(c != 0 for c in coefficients) or any(c.free_symbols & wanted for c in coefficients):
             return False

@@ -49,6 +49,25 @@ def _error(option: str, message: str, hint: str) -> PogError:
     return PogError([Diagnostic("P506", f"bad signal `{option}`: {message}", None, hints=(hint,))])
 
 
+# A number in a data file: ASCII digits only.  float() also takes `1_000`, `nan`, `inf` and digits of every
+# script (`١٢`, fullwidth `１`), which no CSV writer means as a number.
+_DATA_NUMBER = re.compile(r"\s*[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\s*", re.ASCII)
+
+
+def data_number(text: str) -> float:
+    """A value of a CSV data file as a float; ValueError unless it is written as a number in ASCII.  A number
+    beyond the double range is inf: the caller, which knows the line, refuses what is not finite."""
+    if _DATA_NUMBER.fullmatch(text) is None:
+        raise ValueError(f"`{text.strip()[:40]}` is not a number")
+    return float(text)
+
+
+def read_data_file(path: Path, option: str, limits: Limits) -> str:
+    """The text of a data file (a signal, measured data): a regular file of at most `limits.input_file_size`
+    bytes, UTF-8, a byte-order mark dropped (spreadsheets write one)."""
+    return _read_signal_file(path, option, limits).removeprefix("\ufeff")
+
+
 def _number(text: str, option: str) -> float:
     try:
         return float(number_from_text(text))
@@ -104,13 +123,13 @@ def parse_signal(spec: str, option: str, base: Path | None = None, limits: Limit
         raise _error(option, f"column {column} is beyond any signal file", "csv(PATH, 2)")
     if column < 2:
         raise _error(option, "the value column is 2 or more (column 1 is the time)", "csv(PATH, 2)")
-    rows = csv.reader(_read_signal_file(path, option, limits).splitlines())
+    rows = csv.reader(read_data_file(path, option, limits).splitlines())
     points = []
     for number, row in enumerate(rows, 1):
         if not row or row[0].strip().startswith("#"):
             continue
         try:
-            point = (float(row[0]), float(row[column - 1]))
+            point = (data_number(row[0]), data_number(row[column - 1]))
         except (ValueError, IndexError):
             if points or number > 1:
                 raise _error(option, f"line {number} of `{path}` has no number in columns 1 and {column}",

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .language.diagnostics import Diagnostic, PogError
-from .signals import Signal
+from .signals import Signal, data_number
 
 METRIC_KINDS = ("final", "max", "min", "mean", "ptp")
 DISTRIBUTIONS = ("uniform", "normal", "lognormal")
@@ -330,6 +330,11 @@ def read_measured(text: str, path: str, columns: Sequence[str]) -> tuple[np.ndar
     header = [h.strip() for h in lines[0].split(",")]
     if header[0] != "t":
         raise _fail("P502", f"the first column of `{path}` is `{header[0]}`, not `t`", "a header `t,NAME,...`")
+    if len(header) < 2:
+        raise _fail("P502", f"`{path}` has a `t` column and nothing measured", "a header `t,NAME,...`")
+    twice = next((h for k, h in enumerate(header) if h in header[:k]), None)
+    if twice is not None:
+        raise _fail("P502", f"`{path}` has the column `{twice}` twice", "name each column once")
     unknown = [h for h in header[1:] if h not in columns]
     if unknown:
         raise _fail("P503", f"`{path}` has a column `{unknown[0]}` the trajectory has not",
@@ -337,9 +342,10 @@ def read_measured(text: str, path: str, columns: Sequence[str]) -> tuple[np.ndar
     rows = []
     for number, line in enumerate(lines[1:], 2):
         try:
-            values = [float(v) for v in line.split(",")]
+            values = [data_number(v) for v in line.split(",")]
         except ValueError:
-            raise _fail("P502", f"row {number} of `{path}` is not numbers: `{line[:60]}`", "numbers only") from None
+            raise _fail("P502", f"row {number} of `{path}` is not numbers: `{line[:60]}`",
+                        "finite numbers in ASCII digits only, such as `0.25` or `4.5e-4`") from None
         if len(values) != len(header) or not all(math.isfinite(v) for v in values):
             raise _fail("P502", f"row {number} of `{path}` has {len(values)} finite values, not {len(header)}",
                         "every row gives every column")

@@ -180,3 +180,46 @@ def test_two_sweeps_of_one_model_at_once_share_a_fresh_cache(tmp_path):
     first, second = (table.read_text(encoding="utf-8") for table in tables)
     assert first.split("\n", 1)[1] == second.split("\n", 1)[1]  # the same rows (the banners name the files)
     assert len(first.splitlines()) > 12
+
+
+@pytest.mark.parametrize("content, expected", [
+    ("t,t\n0,0\n1,1\n2,2\n", "twice"),
+    ("t,v,v\n0,0,0\n1,1,1\n2,2,2\n", "twice"),
+    ("t\n0\n1\n2\n", "nothing measured"),
+    ("t,v\n0,0\n1,١\n2,2\n", "not numbers"),  # an Arabic-Indic digit: float() would take it
+    ("t,v\n0,0\n1,1_000\n2,2\n", "not numbers"),
+    ("t,v\n0,0\n1,nan\n2,2\n", "not numbers"),
+    ("t,v\n0,0\n1,=cmd|' /C calc'!A0\n2,2\n", "not numbers"),  # a formula cell: refused, never written back
+    (b"t,v\n0,0\n1,\xff\n2,2\n", "not a text file"),
+])
+def test_fit_data_files_are_refused_with_a_clear_error(content, expected, tmp_path, capsys):
+    """Data files as spreadsheets and hostile hands write them (#24 item 6, #30 items 7-8)."""
+    data = tmp_path / "data.csv"
+    data.write_bytes(content if isinstance(content, bytes) else content.encode("utf-8"))
+    status = main(["fit", str(MSD), "--data", str(data), "--params", "c", "--dt", "1e-3", "-o",
+                   str(tmp_path / "fitted.pog")])
+    err = capsys.readouterr().err
+    assert status == 2 and expected in err and "Traceback" not in err, err
+    assert not (tmp_path / "fitted.pog").exists()
+
+
+def test_a_byte_order_mark_is_not_part_of_the_first_column(tmp_path, capsys):
+    """Excel's "CSV UTF-8" opens with a BOM: `\\ufefft` was not `t`."""
+    run = pogc.simulate(pogc.load(MSD, c=0.5), "c", 2.0, 1e-3, "rk4", every=100)
+    rows = "\n".join(f"{t!r},{v!r}" for t, v in zip(run.column("t").tolist(), run.column("v").tolist()))
+    data = tmp_path / "data.csv"
+    data.write_bytes(b"\xef\xbb\xbf" + f"t,v\n{rows}\n".encode())
+    assert main(["fit", str(MSD), "--data", str(data), "--params", "c", "--dt", "1e-3", "-o",
+                 str(tmp_path / "fitted.pog")]) == 0, capsys.readouterr().err
+    (line,) = [t for t in (tmp_path / "fitted.pog").read_text().splitlines() if t.startswith("c = ")]
+    assert abs(float(line.split("=")[1].split("#")[0]) - 0.5) < 1e-9
+
+
+def test_a_data_file_past_the_size_limit_is_refused_before_it_is_read_whole(tmp_path, capsys):
+    data = tmp_path / "data.csv"
+    with open(data, "wb") as stream:
+        stream.write(b"t,v\n")
+        stream.truncate(10 ** 9)  # sparse: what 10^7 rows of a logger take, without the disk
+    status = main(["fit", str(MSD), "--data", str(data), "--params", "c", "--dt", "1e-3"])
+    err = capsys.readouterr().err
+    assert status == 2 and "error[P612]" in err, err

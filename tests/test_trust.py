@@ -129,12 +129,21 @@ def test_signals_refuse_values_that_are_not_finite(spec, capsys):
     assert "error[P506]" in err and "Traceback" not in err
 
 
+def test_a_signal_file_with_a_byte_order_mark_reads_as_without(tmp_path, capsys):
+    (tmp_path / "bom.csv").write_bytes(b"\xef\xbb\xbf" + b"0,1\n0.005,2\n")
+    (tmp_path / "plain.csv").write_bytes(b"0,1\n0.005,2\n")
+    from pogc.signals import parse_signal
+
+    assert parse_signal("csv(bom.csv)", "--input", tmp_path) == parse_signal("csv(plain.csv)", "--input", tmp_path)
+
+
 def test_csv_signals_refuse_nan_binary_and_devices(tmp_path, capsys):
     (tmp_path / "nan.csv").write_text("t,v\n0,1\n0.5,nan\n")
     (tmp_path / "big.csv").write_text("0,1e400\n")
     (tmp_path / "binary.csv").write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe\x00")
+    (tmp_path / "digits.csv").write_text("t,v\n0,1\n0.5,\u0661\n", encoding="utf-8")  # float() takes U+0661
     for spec, fragment in [("csv(nan.csv)", "line 3"), ("csv(big.csv)", "line 1"), ("csv(binary.csv)", "not a text"),
-                           ("csv(/dev/zero)", "not a regular file")]:
+                           ("csv(/dev/zero)", "not a regular file"), ("csv(digits.csv)", "line 3")]:
         os.chdir(tmp_path)
         try:
             status = main(["simulate", str(ROOT / "models/rlc.pog"), "--t-end", "0.01", "--dt", "0.001",
