@@ -51,12 +51,14 @@ POGC = [sys.executable, "-m", "pogc"]
 def limits_for(n: int) -> Limits:
     """The default limits, raised where a ladder of n states passes them."""
     return dataclasses.replace(DEFAULT_LIMITS, states=max(DEFAULT_LIMITS.states, n),
-                               statements=max(DEFAULT_LIMITS.statements, 4 * n))
+                               statements=max(DEFAULT_LIMITS.statements, 8 * n),  # a composed cell is ~11
+                               dimension=max(DEFAULT_LIMITS.dimension, n))
 
 
 def limit_options(n: int) -> list[str]:
     limits = limits_for(n)
-    return ["--limit", f"states={limits.states}", "--limit", f"statements={limits.statements}"]
+    return ["--limit", f"states={limits.states}", "--limit", f"statements={limits.statements}",
+            "--limit", f"dimension={limits.dimension}"]
 
 
 def baseline(n: int) -> float:

@@ -423,7 +423,9 @@ def simulate_c(model: Model, t_end: float, dt: float, method: str, signals: dict
                every: int = 1) -> Trajectory:
     """One run of the C simulator, called in this process through ctypes (no CSV in between)."""
     library = c_library(model)
-    data = library.run_batch(t_end, dt, method, [library.defaults()], [signals], every, progress=Progress())
+    progress = Progress()  # called back from C about 200 times a run: only where a bar is drawn
+    data = library.run_batch(t_end, dt, method, [library.defaults()], [signals], every,
+                             progress=progress if progress.enabled else None)
     return Trajectory(library.columns, data[0], "c", method, t_end, dt)
 
 
@@ -597,8 +599,7 @@ def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: s
     With `target="c"` the loop over the runs is in C; with `"python"` the
     runs without signals are one vectorised call.
     """
-    names = tuple(p.name for p in model.param_records)
-    defaults = np.array([float(p.default) for p in model.param_records], dtype=float)
+    names, defaults = _parameter_defaults(model)
     matrix = _parameter_sets(params, names, defaults)
     signal_runs = list(signals or [{}])
     if matrix.shape[0] == 1 and len(signal_runs) > 1:  # one parameter set under several signals
@@ -623,6 +624,16 @@ def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: s
                                                   {key: module.Signal(s.times, s.values) for key, s in run.items()},
                                                   every, row), None) for row, run in zip(matrix, signal_runs)])
     return Batch(columns, data, "python", method, t_end, dt)
+
+
+def _parameter_defaults(model: Model) -> tuple[tuple[str, ...], np.ndarray]:
+    """The parameters' names and defaults as doubles, kept with the model (a batch call asks each time)."""
+    memo = model.memo
+    if "parameter defaults" not in memo:
+        memo["parameter defaults"] = (tuple(p.name for p in model.param_records),
+                                      np.array([float(p.default) for p in model.param_records], dtype=float))
+    names, defaults = memo["parameter defaults"]
+    return names, defaults.copy()
 
 
 def _parameter_sets(params, names: tuple[str, ...], defaults: np.ndarray) -> np.ndarray:

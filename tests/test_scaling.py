@@ -128,3 +128,21 @@ def test_compiling_and_generating_c_clears_no_sympy_cache(monkeypatch):
         render(pogc.load(ROOT / "models/ladder.pog", N=n), "c")
         counts.append(len(clears))
     assert counts == [0, 0], counts
+
+
+def test_a_substitution_costs_its_expression_not_the_table(monkeypatch):
+    """`substitute` is called once per state with the model's whole starting point: a copy (or a sympify) of
+    the table per call made the composed ladder quadratic (bench/derive_ladder.py --composed, #29)."""
+    from pogc.language import expressions
+
+    x = sp.Symbol("x")
+    calls = []
+    real = sp.sympify
+    monkeypatch.setattr(expressions.sp, "sympify", lambda value, *a, **k: (calls.append(1), real(value, *a, **k))[1])
+    counts = []
+    for size in (10, 10_000):
+        table = {x: sp.Integer(2), **{sp.Symbol(f"y{k}"): sp.Integer(k) for k in range(size)}}
+        calls.clear()
+        assert expressions.substitute(x ** 2 + 1, table) == 5
+        counts.append(len(calls))
+    assert counts[0] == counts[1], counts

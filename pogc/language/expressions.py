@@ -79,12 +79,11 @@ def substitute(expression, values: Mapping, limits: Limits = DEFAULT_LIMITS):
     One walk replaces the leaves and rebuilds each node whose arguments changed from the leaves up, so that
     sympy meets each power with its numbers known.  No `sympy.evaluate(False)`: entering and leaving it clears
     every sympy cache, once per call (4000 clears on a 1000-state ladder, growing faster than the model)."""
-    table = {key: sp.sympify(value) for key, value in values.items()}
-    done: dict = {}
+    done: dict = {}  # `values` is read, not copied: a call costs what its expression costs, not the model
 
     def walk(node):
-        if node in table:
-            return table[node]
+        if node in values:
+            return sp.sympify(values[node])
         if not isinstance(node, sp.Basic) or not node.args:
             return node
         if node in done:
