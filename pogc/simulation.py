@@ -161,8 +161,8 @@ def _lookup(key: str) -> Path | None:
             lines = stream.read(1 << 16).splitlines()
     except (OSError, UnicodeDecodeError):
         return None
-    if len(lines) < 2 or lines[0] != _INDEX_HEADER or not lines[1].isalnum():
-        return None
+    if len(lines) < 3 or lines[0] != _INDEX_HEADER or not lines[1].isalnum():
+        return None  # a record names its directory and at least one file with its digest
     directory = root / lines[1]
     for line in lines[2:]:
         recorded, _, name = line.partition("  ")
