@@ -140,7 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "gradient (fixed step, discrete gradient: exact balance for any stored energy; the "
                           "midpoint rule on a linear model), adaptive (Dormand-Prince 5(4))")
     sim.add_argument("--every", type=int, default=None, metavar="K",
-                     help=f"write every K-th step (default: every step up to {MAX_ROWS:_} rows, "
+                     help=f"write every K-th step (default: every step up to {DEFAULT_ROWS:_} rows, "
                           "then as many steps per row as keeps the rows within that)")
     sim.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
     sim.add_argument("--input", action="append", metavar="NAME=SPEC",
@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="integrator for --simulate (default: midpoint, which keeps the balance exactly "
                              "for quadratic energies; gradient does for any)")
     report.add_argument("--every", type=int, default=None, metavar="K",
-                        help=f"keep every K-th step (default: at most {MAX_ROWS:_} rows)")
+                        help=f"keep every K-th step (default: at most {DEFAULT_ROWS:_} rows)")
     report.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
     def run_options(command, default_target: str = "c") -> None:
         command.add_argument("file", metavar="FILE", help="model file")
@@ -344,10 +344,8 @@ def _check_steps(t_end: float, dt: float, every: int | None) -> int:
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, t_end):
         raise PogError([Diagnostic("P502", f"`--t-end {t_end:g}` is not a whole number of steps `--dt {dt:g}`",
                                    None, hints=("pick --dt that divides --t-end",))])
-    return every if every is not None else max(1, -(-steps // MAX_ROWS))
+    return every if every is not None else max(1, -(-steps // DEFAULT_ROWS))
 
-
-MAX_ROWS = DEFAULT_ROWS
 
 # Above this many steps, a short pilot run times the simulator and the estimate is shown first.
 _PILOT_ABOVE = 200_000

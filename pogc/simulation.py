@@ -90,13 +90,25 @@ def _digest(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def _payload(text: str | bytes) -> bytes:
+    return text.encode("utf-8") if isinstance(text, str) else text
+
+
+def _kept(model: Model, key, make):
+    """What `make()` gives, computed once per `Model` and kept in its memo (its simulators, their step limit)."""
+    memo = model.memo
+    if key not in memo:
+        memo[key] = make()
+    return memo[key]
+
+
 def _materialise(files: Files, extra: str = "") -> Path:
     """A cache directory holding exactly these files, keyed by their content.
 
     An existing directory is used only if every file in it still has the
     bytes asked for; anything else (a half-written or altered entry) is rebuilt.
     """
-    payloads = {name: text.encode("utf-8") if isinstance(text, str) else text for name, text in files.items()}
+    payloads = {name: _payload(text) for name, text in files.items()}
     digest = hashlib.sha256()
     for name in sorted(payloads):
         digest.update(name.encode() + b"\0" + payloads[name] + b"\0")
@@ -176,7 +188,7 @@ def _record(key: str, directory: Path, files: Files) -> None:
     index = _private_cache() / "index"
     lines = [_INDEX_HEADER, directory.name]
     for name, text in sorted(files.items()):
-        lines.append(f"{_digest(text.encode('utf-8') if isinstance(text, str) else text)}  {name}")
+        lines.append(f"{_digest(_payload(text))}  {name}")
     scratch = index / f".{os.getpid()}-{secrets.token_hex(4)}.tmp"
     try:
         index.mkdir(mode=0o700, exist_ok=True)
@@ -256,10 +268,7 @@ def rk4_step_limit(model: Model, target: str = "c") -> float | None:
     defaults, kinematic states held), by central differences.  The report's modes are the same quantity,
     derived symbolically; this costs 2n calls of the right-hand side and is kept with the model.
     """
-    memo = model.memo
-    if ("rk4_step", target) not in memo:
-        memo[("rk4_step", target)] = _step_limit(model, target)
-    return memo[("rk4_step", target)]
+    return _kept(model, ("rk4_step", target), lambda: _step_limit(model, target))
 
 
 def _step_limit(model: Model, target: str) -> float | None:
@@ -319,19 +328,17 @@ def load_simulator(model: Model):
     Its text comes from the simulator cache (`rendered`: by the model's key, checked against the digest
     recorded when pogc wrote it), so a model is rendered once on a machine.
     """
-    memo = model.memo
-    if "python" not in memo:
-        directory = rendered(model, "python", "python")
-        name = f"{model.name}_sim.py"
-        try:
-            source = (directory / name).read_bytes()
-        except OSError as error:
-            raise _cache_error(directory, error.strerror or str(error)) from None
-        memo["python"] = _module_from(model, name, source)
-    return memo["python"]
+    return _kept(model, "python", lambda: _cached_module(model))
 
 
-def _module_from(model: Model, name: str, source: bytes):
+def _cached_module(model: Model):
+    """Executed from the text of the cache directory `rendered` found or wrote."""
+    directory = rendered(model, "python", "python")
+    name = f"{model.name}_sim.py"
+    try:
+        source = (directory / name).read_bytes()
+    except OSError as error:
+        raise _cache_error(directory, error.strerror or str(error)) from None
     module_name = f"pogc_sim_{model.name}_{_digest(source)[:16]}"
     module = types.ModuleType(module_name)
     module.__file__ = f"<pogc: {name}>"
@@ -406,17 +413,14 @@ def _has_digest(path: Path, digest: str) -> bool:
 def _verified(executable: Path, recorded: Path) -> bool:
     """Whether the cached executable is the one pogc built (its hash was recorded at build time)."""
     try:
-        return _digest(executable.read_bytes()) == recorded.read_text(encoding="ascii").strip()
+        return _has_digest(executable, recorded.read_text(encoding="ascii").strip())
     except (OSError, UnicodeDecodeError):
         return False
 
 
 def c_library(model: Model) -> CLibrary:
     """The model's C simulator as a loaded library, kept with the model (one per `Model`)."""
-    memo = model.memo
-    if "c" not in memo:
-        memo["c"] = CLibrary(model)
-    return memo["c"]
+    return _kept(model, "c", lambda: CLibrary(model))
 
 
 def simulate_c(model: Model, t_end: float, dt: float, method: str, signals: dict[str, Signal],
@@ -488,33 +492,31 @@ class CLibrary:
 
     def defaults(self) -> np.ndarray:
         """The default parameter vector, in the order of the model's parameters."""
-        buffer = (ctypes.c_double * max(1, self.n_params))()
-        getattr(self.lib, f"{self.model.name}_default_params")(buffer)
-        return np.array(buffer[:self.n_params], dtype=float)
+        return np.array(self._default_buffer("params", self.n_params)[:self.n_params], dtype=float)
+
+    def _default_buffer(self, what: str, size: int) -> ctypes.Array:
+        """The model's default parameters (`params`, as its struct of doubles) or inputs, as C fills them."""
+        buffer = (ctypes.c_double * max(1, size))()
+        getattr(self.lib, f"{self.model.name}_default_{what}")(buffer)
+        return buffer
 
     def initial_state(self) -> np.ndarray:
         """z at t = 0 for the default parameters."""
-        params = (ctypes.c_double * max(1, self.n_params))()
-        getattr(self.lib, f"{self.model.name}_default_params")(params)
         z = (ctypes.c_double * max(1, self.n_z))()
-        getattr(self.lib, f"{self.model.name}_initial_state")(params, z)
+        getattr(self.lib, f"{self.model.name}_initial_state")(self._default_buffer("params", self.n_params), z)
         return np.array(z[:self.n_z], dtype=float)
 
     def rates(self, z: np.ndarray) -> np.ndarray:
         """z' at t = 0, for the default parameters and inputs."""
-        params = (ctypes.c_double * max(1, self.n_params))()
-        getattr(self.lib, f"{self.model.name}_default_params")(params)
-        u = (ctypes.c_double * max(1, self.n_inputs))()
-        getattr(self.lib, f"{self.model.name}_default_inputs")(u)
+        params = self._default_buffer("params", self.n_params)
+        u = self._default_buffer("inputs", self.n_inputs)
         state = (ctypes.c_double * max(1, self.n_z))(*np.asarray(z, dtype=float))
         dz = (ctypes.c_double * max(1, self.n_z))()
         getattr(self.lib, f"{self.model.name}_rhs")(ctypes.c_double(0.0), state, u, params, dz)
         return np.array(dz[:self.n_z], dtype=float)
 
     def default_inputs(self) -> np.ndarray:
-        buffer = (ctypes.c_double * max(1, self.n_inputs))()
-        getattr(self.lib, f"{self.model.name}_default_inputs")(buffer)
-        return np.array(buffer[:self.n_inputs], dtype=float)
+        return np.array(self._default_buffer("inputs", self.n_inputs)[:self.n_inputs], dtype=float)
 
     def _signal_tables(self, runs: list[dict[str, Signal]]) -> tuple[ctypes.Array, int, list]:
         names = sorted(runs[0]) if runs else []
@@ -628,11 +630,9 @@ def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: s
 
 def _parameter_defaults(model: Model) -> tuple[tuple[str, ...], np.ndarray]:
     """The parameters' names and defaults as doubles, kept with the model (a batch call asks each time)."""
-    memo = model.memo
-    if "parameter defaults" not in memo:
-        memo["parameter defaults"] = (tuple(p.name for p in model.param_records),
-                                      np.array([float(p.default) for p in model.param_records], dtype=float))
-    names, defaults = memo["parameter defaults"]
+    names, defaults = _kept(model, "parameter defaults", lambda: (
+        tuple(p.name for p in model.param_records),
+        np.array([float(p.default) for p in model.param_records], dtype=float)))
     return names, defaults.copy()
 
 

@@ -170,10 +170,10 @@ class _Composer:
         return places + ([(library, library)] if library is not None else [])
 
     def resolve(self, decl: ast.ImportDecl, importer: str) -> tuple[Path, Path] | None:
-        """The file an import names and the region it was found in; None (with the error) when there is none or
-        the rule refuses it.  The rule (docs/trust.md): a relative path, to a regular `.pog` file that stays,
-        symbolic links followed, inside the region of the place it was found in.  Nothing is read here, and a
-        refused file is never read: no byte of it can reach a message."""
+        """The file an import names and the region it was found in; None, with the error recorded, when there is
+        none (P501) or the rule refuses it (P211).  The rule (docs/trust.md): a relative path, to a regular
+        `.pog` file that stays, symbolic links followed, inside the region of the place it was found in.
+        Nothing is read here, and a refused file is never read: no byte of it can reach a message."""
         path = decl.path
         if os.path.isabs(path) or path.startswith("~"):
             self.refuse(decl, f"`{path}` is an absolute path", "import by a path relative to the importing file, "
@@ -201,6 +201,10 @@ class _Composer:
             else:
                 return candidate, region
             return None
+        where = ", ".join(self.search_path) or "none"
+        self.sink.error("P501", f"cannot import `{path}`: no such file", decl.span, "not found",
+                        [f"the path is relative to `{importer}`, then the --path directories ({where}), "
+                         f"${SEARCH_PATH_VARIABLE} and pogc's block library (`lib/fluid.pog`, `lib/mechanical.pog`)"])
         return None
 
     def refuse(self, decl: ast.ImportDecl, why: str, advice: str) -> None:
@@ -216,18 +220,10 @@ class _Composer:
                             "imported again here", ["give each import its own name after `as`"],
                             [("first imported", scope.aliases[alias].alias.span)])
             return
-        errors = len(self.sink.items)
         resolved = self.resolve(decl, scope.file)
-        if resolved is None and len(self.sink.items) > errors:
+        if resolved is None:
             return
-        found, region = resolved if resolved is not None else (None, None)
-        if found is None:
-            where = ", ".join(self.search_path) or "none"
-            self.sink.error("P501", f"cannot import `{decl.path}`: no such file", decl.span, "not found",
-                            [f"the path is relative to `{scope.file}`, then the --path directories ({where}), "
-                             f"${SEARCH_PATH_VARIABLE} and pogc's block library (`lib/fluid.pog`, "
-                             "`lib/mechanical.pog`)"])
-            return
+        found, region = resolved
         key = str(found.resolve())
         open_files = [k for k, _ in self.loading]
         if key in open_files:
@@ -326,7 +322,7 @@ class _Composer:
         statement limit, found from the subsystem graph before anything expands: a size multiplies down the
         tree (`cell * N` included), so subsystems that each place two of the one below grow as 2^depth."""
         sizes: dict[int, int] = {}
-        factors = self.repetitions(top, top)
+        factors = self.repetitions(top)
         total = sum(1 for s in top if not isinstance(s, ast.BlockDecl))
         for statement in top:
             if not isinstance(statement, ast.BlockDecl):
@@ -348,14 +344,14 @@ class _Composer:
             return 1  # a subsystem that contains itself: the expansion reports it (P210)
         if key not in sizes:
             body = [s for s in subsystem.decl.body if not isinstance(s, ast.PortDecl)]
-            factors = self.repetitions(body, body)
+            factors = self.repetitions(body)
             size = len(subsystem.decl.params) + sum(1 for s in body if not isinstance(s, ast.BlockDecl))
             size += sum(factors.get(s.name.id, 1) * self.size_of(s, subsystem.scope, sizes, open_ + (key,))
                         for s in body if isinstance(s, ast.BlockDecl))
             sizes[key] = size
         return sizes[key]
 
-    def repetitions(self, statements, scope_statements) -> dict[str, int]:
+    def repetitions(self, statements) -> dict[str, int]:
         """The copies `cell * N` places of each repeated block; a count that is not yet valid counts once (the
         expansion reports it, so its error is not given twice)."""
         found: dict[str, int] = {}
@@ -363,7 +359,7 @@ class _Composer:
             for block in chain.blocks:
                 if isinstance(block, ast.Repeated):
                     before = len(self.sink.items)
-                    count = self.count(block.count, scope_statements)
+                    count = self.count(block.count, statements)
                     del self.sink.items[before:]
                     found[block.name.id] = count if count is not None else 1
         return found

@@ -151,7 +151,7 @@ def sorted_diagnostics(items) -> list[Diagnostic]:
 # What a terminal must never be sent from model text: C0 and C1 controls (ESC starts the sequences that retitle,
 # clear or recolour it), DEL, format characters (the bidi overrides among them), line and paragraph separators,
 # surrogates, private-use and unassigned code points.
-_NOT_TEXT = frozenset(("Cc", "Cf", "Zl", "Zp", "Cs", "Co", "Cn"))
+NOT_TEXT = frozenset(("Cc", "Cf", "Zl", "Zp", "Cs", "Co", "Cn"))  # also what `registry.visible` escapes
 
 
 def terminal_text(text: str) -> str:
@@ -162,7 +162,7 @@ def terminal_text(text: str) -> str:
     clear the terminal, nor print a line of its own (a newline inside a message is shown too)."""
     if text.isprintable():
         return text
-    return "".join(f"\\u{{{ord(c):x}}}" if unicodedata.category(c) in _NOT_TEXT else c for c in text)
+    return "".join(f"\\u{{{ord(c):x}}}" if unicodedata.category(c) in NOT_TEXT else c for c in text)
 
 
 def _displayed(line: str) -> tuple[str, list[int]]:

@@ -13,18 +13,18 @@ from collections.abc import Callable, Mapping
 
 import sympy as sp
 
-from ..language.expressions import power_too_large
+from ..language.expressions import UNARY_FUNCTIONS, power_too_large
 
 MAX_TEXT = 1_000_000  # characters of one expression
 MAX_NODES = 200_000  # nodes of its syntax tree
 
-# what sympy's str printer writes for the functions a model's expressions use
+# what sympy's str printer writes for the functions a model's expressions use: the language's own, by their
+# sympy names (`abs` is printed `Abs`), and what `min`, `max`, `atan2`, `if`, `sat` and a moving store's
+# derivative become
 FUNCTIONS: Mapping[str, Callable] = {
-    "sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "acos": sp.acos, "atan": sp.atan,
-    "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh, "exp": sp.exp, "log": sp.log, "sqrt": sp.sqrt,
-    "Abs": sp.Abs, "sign": sp.sign, "Max": sp.Max, "Min": sp.Min, "atan2": sp.atan2, "Piecewise": sp.Piecewise,
-    "Derivative": sp.Derivative, "Subs": sp.Subs, "Heaviside": sp.Heaviside, "floor": sp.floor,
-    "ceiling": sp.ceiling, "Mod": sp.Mod, "Eq": sp.Eq, "Ne": sp.Ne,
+    **{function.__name__: function for function in UNARY_FUNCTIONS.values()},
+    "Max": sp.Max, "Min": sp.Min, "atan2": sp.atan2, "Piecewise": sp.Piecewise, "Derivative": sp.Derivative,
+    "Subs": sp.Subs, "Heaviside": sp.Heaviside, "Eq": sp.Eq, "Ne": sp.Ne,
 }
 CONSTANTS: Mapping[str, sp.Basic] = {"pi": sp.pi, "oo": sp.oo, "zoo": sp.zoo, "nan": sp.nan}
 

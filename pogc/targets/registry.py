@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Generic, TypeVar
 
 from ..kinds import UnsupportedKind
+from ..language.diagnostics import NOT_TEXT
 
 if TYPE_CHECKING:
     from ..model import Model
@@ -45,7 +46,7 @@ def visible(text: str, keep_newlines: bool = False) -> str:
             out.append("\\\\")
         elif character == "\n" and keep_newlines:
             out.append(character)
-        elif unicodedata.category(character) in ("Cc", "Cf", "Zl", "Zp", "Cs", "Co", "Cn"):
+        elif unicodedata.category(character) in NOT_TEXT:
             code = ord(character)
             out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
         else:
