@@ -11,19 +11,19 @@ import math
 import re
 import shlex
 import sys
-import time
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 from . import pipeline
-from .language.diagnostics import Diagnostic, PogError, render_json
-from .language.values import number_from_text
-from .limits import DEFAULT_LIMITS, DEFAULT_ROWS, LIMIT_NAMES, Limits, parse_limit
+from .language.diagnostics import Diagnostic, PogError, render_as
+from .language.numbers import number_from_text
+from .limits import DEFAULT_LIMITS, DEFAULT_ROWS, Limits
+from .options import METHODS, Parser, add_simulate, check_steps, common_options, limits_of
 from .targets import TARGETS, all_target_names, target_names
 from .targets.registry import visible
 from .targets.state_space import FORMATS
-from .writer import check_output, is_pogc_csv, stale_files, write_files, write_output
+from .writer import check_output, stale_files, write_files, write_output
 
 EXAMPLES = {
     "scheme": "example:\n  pogc scheme models/engine.pog -o engine_scheme.svg",
@@ -33,21 +33,11 @@ EXAMPLES = {
                "      -o generated/engine_report.html -o generated/engine_report.md"),
     "gen": ("examples:\n  pogc gen models/engine.pog --target all -o generated\n"
             "  pogc gen models/*.pog --target all -o generated --check"),
-    "simulate": ("examples:\n  pogc simulate models/rlc.pog --t-end 0.5 --dt 1e-4 --csv rlc.csv --plot rlc.png\n"
-                 "  pogc simulate models/engine.pog --target c --t-end 1 --dt 1e-5 --method midpoint \\\n"
-                 "      --input 'R_t=pwl(0:140, 0.3:140, 0.3:40, 0.6:40, 0.6:140)' --csv engine.csv --plot engine.png"),
     "check": "example:\n  pogc check models/engine.pog models/rlc.pog",
     "derive": ("examples:\n  pogc derive models/engine.pog\n"
                "  pogc derive models/engine.pog --format latex --set n=6\n"
                "  pogc derive models/rlc.pog --format json --set R=2.5"),
 }
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse's own errors: same shape as ours, exit 2
-        self.print_usage(sys.stderr)
-        sys.stderr.write(f"error[P502]: {message}\n  = help: run `{self.prog} --help` for the options\n")
-        raise SystemExit(2)
 
 
 def _parse_setting(text: str) -> tuple[str, Fraction]:
@@ -72,25 +62,12 @@ def _settings(items) -> dict[str, Fraction]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="pogc", description="pogc compiles Power-Oriented Graphs (.pog files) into their "
+    parser = Parser(prog="pogc", description="pogc compiles Power-Oriented Graphs (.pog files) into their "
                      "state space L x' = A x + B u.",
                      epilog="run `pogc COMMAND --help` for each command",
                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    common = _Parser(add_help=False)
-    common.add_argument("--error-format", choices=("full", "short", "json"), default="full",
-                        help="how errors are printed: full (with source), short (file:line:col), json")
-    common.add_argument("--path", action="append", metavar="DIR", default=[],
-                        help="a directory where `import` looks for files after the importing file's own "
-                             "(repeatable; then $POGC_PATH, then pogc's block library)")
-    common.add_argument("--root", metavar="DIR", default=None,
-                        help="where the model's relative imports may lead (default: the model file's "
-                             "directory tree); an import that leaves it, an absolute path, a device or a file "
-                             "that is not .pog is refused (P211)")
-    common.add_argument("--limit", action="append", metavar="NAME=N",
-                        help="raise a bound on the work a model may ask for (repeatable); the limits are "
-                             + ", ".join(f"{name} (default {getattr(DEFAULT_LIMITS, field):_})"
-                                         for name, field in LIMIT_NAMES.items()))
-    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    common = common_options()
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     commands.required = True
 
     check = commands.add_parser("check", parents=[common], help="check .pog files and report every error",
@@ -127,29 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="write nothing; exit 1 and name the files that differ from what would be written")
     gen.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
 
-    sim = commands.add_parser("simulate", parents=[common], help="generate, build and run a simulation",
-                              description="Generate the model's simulator, build it (C) or import it (Python), "
-                                          "run it and write the trajectory as CSV and/or a plot.",
-                              epilog=EXAMPLES["simulate"], formatter_class=argparse.RawDescriptionHelpFormatter)
-    sim.add_argument("file", metavar="FILE", help="model file")
-    sim.add_argument("--target", choices=("python", "c"), default="python", help="simulator to run (default: python)")
-    sim.add_argument("--t-end", type=float, required=True, metavar="T", help="end time [s]")
-    sim.add_argument("--dt", type=float, required=True, metavar="H", help="time step (output step for adaptive) [s]")
-    sim.add_argument("--method", choices=("rk4", "midpoint", "gradient", "adaptive"), default="rk4",
-                     help="rk4 (fixed step), midpoint (fixed step, exact power balance for quadratic energies), "
-                          "gradient (fixed step, discrete gradient: exact balance for any stored energy; the "
-                          "midpoint rule on a linear model), adaptive (Dormand-Prince 5(4))")
-    sim.add_argument("--every", type=int, default=None, metavar="K",
-                     help=f"write every K-th step (default: every step up to {DEFAULT_ROWS:_} rows, "
-                          "then as many steps per row as keeps the rows within that)")
-    sim.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
-    sim.add_argument("--input", action="append", metavar="NAME=SPEC",
-                     help="drive an input or a parameter with a signal: a number, step(T,V0,V1), "
-                          "ramp(T0,T1,V0,V1), pwl(T:V,...), csv(PATH[,COLUMN]), noise(MEAN,COV,HOLD,SEED) "
-                          "(repeatable)")
-    sim.add_argument("--csv", metavar="OUT.csv", help="write the trajectory here")
-    sim.add_argument("--plot", metavar="OUT.png", help="plot the main states and the power balance here")
-    sim.add_argument("--plot-states", metavar="NAMES", help="comma-separated blocks to plot (default: the first four)")
+    add_simulate(commands, common)
     report = commands.add_parser("report", parents=[common], help="the energy-dissipation report of a model",
                                  description="Where the model stores, dissipates and redistributes energy, the "
                                              "power through every section, passivity, the modes of L^-1 A, and with "
@@ -165,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--target", choices=("python", "c"), default="python", help="simulator for --simulate")
     report.add_argument("--t-end", type=float, metavar="T", help="end time of the simulation [s]")
     report.add_argument("--dt", type=float, metavar="H", help="time step of the simulation [s]")
-    report.add_argument("--method", choices=("rk4", "midpoint", "gradient", "adaptive"), default="midpoint",
+    report.add_argument("--method", choices=METHODS, default="midpoint",
                         help="integrator for --simulate (default: midpoint, which keeps the balance exactly "
                              "for quadratic energies; gradient does for any)")
     report.add_argument("--every", type=int, default=None, metavar="K",
@@ -177,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
                              help=f"simulator to run (default: {default_target})")
         command.add_argument("--t-end", type=float, metavar="T", help="end time [s]")
         command.add_argument("--dt", type=float, required=True, metavar="H", help="time step [s]")
-        command.add_argument("--method", choices=("rk4", "midpoint", "gradient", "adaptive"), default="rk4",
+        command.add_argument("--method", choices=METHODS, default="rk4",
                              help="as for simulate (default: rk4)")
         command.add_argument("--every", type=int, default=1, metavar="K", help="keep every K-th step (default: 1)")
         command.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a default (repeatable)")
@@ -278,7 +233,7 @@ def run_scheme(args) -> int:
     from .targets.scheme import draw_scheme
 
     check_output(Path(args.output))
-    model = _compile(args.file, _overrides(args), _limits(args))
+    model = _compile(args.file, _overrides(args), limits_of(args))
     write_output(Path(args.output), draw_scheme(model, f"pogc {args.command} {args.file} -o {args.output}"))
     print(f"wrote {args.output}")
     return 0
@@ -299,7 +254,9 @@ def _report_command(args) -> str:
 
 
 def run_report(args) -> int:
+    from . import simulation
     from .report.view import render_report
+    from .runs import plan
     from .signals import parse_assignments
 
     formats = {".txt": "text", ".md": "md", ".html": "html", ".htm": "html"}
@@ -312,15 +269,15 @@ def run_report(args) -> int:
         if args.t_end is None or args.dt is None:
             raise PogError([Diagnostic("P502", "`--simulate` needs `--t-end` and `--dt`", None,
                                        hints=("for example `--simulate --t-end 1 --dt 1e-4`",))])
-        args.every = _check_steps(args.t_end, args.dt, args.every)
+        args.every = check_steps(args.t_end, args.dt, args.every)
     for path in outputs:
         check_output(Path(path))
-    limits = _limits(args)
+    limits = limits_of(args)
     model = _compile(args.file, _overrides(args), limits)
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), limits)
     trajectory = None
     if args.simulate:
-        _plan(model, args, signals, limits)
+        plan(simulation.runner(model, args.target), args, signals, limits)
         trajectory = pipeline.simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
     report = pipeline.analyse(model, trajectory, signals)
     command = _report_command(args)
@@ -334,75 +291,12 @@ def run_report(args) -> int:
     return 0
 
 
-def _check_steps(t_end: float, dt: float, every: int | None) -> int:
-    """Check the time grid; returns the output cadence (`--every`, or the default that bounds the rows)."""
-    _positive(t_end, "--t-end")
-    _positive(dt, "--dt")
-    if every is not None and every < 1:
-        raise PogError([Diagnostic("P502", "`--every` must be 1 or more", None, hints=("--every 10",))])
-    steps = round(t_end / dt)
-    if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, t_end):
-        raise PogError([Diagnostic("P502", f"`--t-end {t_end:g}` is not a whole number of steps `--dt {dt:g}`",
-                                   None, hints=("pick --dt that divides --t-end",))])
-    return every if every is not None else max(1, -(-steps // DEFAULT_ROWS))
-
-
-# Above this many steps, a short pilot run times the simulator and the estimate is shown first.
-_PILOT_ABOVE = 200_000
-_PILOT_STEPS = 2_000
-
-
-def _plan(model, args, signals, limits: Limits) -> None:
-    """Refuse a simulation above the step limit, and say what a long one will cost before it starts."""
-    from .simulation import step_warning
-
-    steps = round(args.t_end / args.dt)
-    rows = steps // args.every + 1
-    columns = len(model.states) + len(model.kinematic_states) + len(model.inputs) + len(model.outputs) + 6
-    size = rows * columns * 22  # bytes of CSV: a double's repr and its comma
-    if steps > limits.steps:
-        raise PogError([Diagnostic("P611", f"`--t-end {args.t_end:g} --dt {args.dt:g}` is {steps:_} steps, more than "
-                                   f"the limit of {limits.steps:_}; its output would be about {_bytes(size)}", None,
-                                   hints=("a larger --dt (with --method midpoint, which is stable at any step), "
-                                          "or a shorter --t-end",
-                                          f"raise the limit with `--limit steps={steps}` if you mean it"))])
-    warning = step_warning(model, args.method, args.dt, args.target)
-    if warning:
-        sys.stderr.write(f"warning: {warning}\n")
-    if steps > _PILOT_ABOVE:
-        pilot = min(_PILOT_STEPS, steps)
-        start = time.monotonic()
-        pipeline.simulate(model, args.target, args.dt * pilot, args.dt, args.method, signals, args.every)
-        seconds = (time.monotonic() - start) * steps / pilot
-        sys.stderr.write(f"pogc: {steps:_} steps, about {seconds:.3g} s and {_bytes(size)} of output\n")
-
-
-def _bytes(size: int) -> str:
-    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
-        if size >= scale:
-            return f"{size / scale:.3g} {unit}"
-    return f"{size} bytes"
-
-
-def _check_balance(trajectory) -> None:
-    """Warn when the energy balance does not close: the result is then not to be trusted."""
-    import numpy as np  # here, not at the top: `pogc check` never needs NumPy (start-up, #11)
-
-    energy, w_in, w_diss = (trajectory.column(name) for name in ("E", "W_in", "W_diss"))
-    moved = max(float(np.ptp(energy)), float(np.max(np.abs(w_in))), float(np.max(np.abs(w_diss))), 1e-300)
-    residual = abs(energy[-1] - energy[0] - w_in[-1] + w_diss[-1])
-    if not residual <= 1e-3 * moved:
-        sys.stderr.write(f"warning: the energy balance residual {residual:.3g} is {residual / moved:.2g} of the "
-                         "energy moved: the step is too large for this method, or the model is stiff; try a "
-                         "smaller --dt or --method midpoint\n")
-
-
 def run_gen(args) -> int:
     settings = _overrides(args)
     directory = Path(args.output)
     files: dict[str, str | bytes] = {}
     seen: dict[str, str] = {}
-    limits = _limits(args)
+    limits = limits_of(args)
     for path in args.files:
         model = _compile(path, settings, limits)
         if model.name in seen:  # their files would have the same names: one would silently replace the other
@@ -422,20 +316,16 @@ def run_gen(args) -> int:
     return 0
 
 
-def _positive(value: float, option: str) -> None:
-    if not value > 0 or value != value or value == float("inf"):
-        raise PogError([Diagnostic("P502", f"`{option}` must be a positive number, not {value}", None,
-                                   hints=("for example `--t-end 0.2 --dt 1e-5`",))])
-
-
 def run_simulate(args) -> int:
+    from . import runcard, simulation  # here, not at the top: `pogc check` never needs NumPy (start-up, #11)
+    from .runs import simulate_and_write
     from .signals import parse_assignments
 
-    args.every = _check_steps(args.t_end, args.dt, args.every)
+    args.every = check_steps(args.t_end, args.dt, args.every)
     for path in (args.csv, args.plot):
         if path:
             check_output(Path(path))
-    limits = _limits(args)
+    limits = limits_of(args)
     model = _compile(args.file, _overrides(args), limits)
     names = model.inputs + tuple(model.params)
     signals = parse_assignments(args.input, names, Path.cwd(), limits)
@@ -445,48 +335,22 @@ def run_simulate(args) -> int:
         if group not in known:
             raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is not a dynamic block", None,
                                        hints=("the dynamic blocks are " + ", ".join(sorted(known)),))])
-    _plan(model, args, signals, limits)
-    trajectory = pipeline.simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
-    _check_balance(trajectory)
+    runner = simulation.runner(model, args.target)
+    if isinstance(runner, simulation.CLibrary):
+        runcard.record(args, model, runner.kernel)  # the next run of this command line starts warm
     command = visible(f"pogc simulate {args.file}")  # one inert line, whatever the file is called
-    if args.csv:
-        text = trajectory.to_csv()  # the header first: pandas, spreadsheets and numpy read it as it is
-        write_output(Path(args.csv), text, lambda old: is_pogc_csv(old, text.split("\n", 1)[0]))
-    if args.plot:
-        from .report.plots import plot  # the report's modules only when a plot is asked for
+    return simulate_and_write(runner, args, signals, limits, lambda trajectory: _plot(model, trajectory, groups,
+                                                                                      command))
 
-        write_output(Path(args.plot), plot(model, trajectory, groups, f"generated by pogc: {command}"))
-    final = trajectory.data[-1]
-    energy = trajectory.column("E")
-    residual = energy[-1] - energy[0] - final[trajectory.columns.index("W_in")] + final[
-        trajectory.columns.index("W_diss")]
-    print(f"simulated `{model.name}` to t = {args.t_end:g} s with {args.method} ({args.target}): "
-          f"{len(trajectory.data)} rows; energy balance residual {residual:.3g}")
-    for path in (args.csv, args.plot):
-        if path:
-            print(f"wrote {path}")
-    return 0
+
+def _plot(model, trajectory, groups, command: str) -> bytes:
+    from .report.plots import plot  # the report's modules only when a plot is asked for
+
+    return plot(model, trajectory, groups, f"generated by pogc: {command}")
 
 
 def _report(error: PogError, style: str) -> None:
-    if style == "json":
-        sys.stderr.write(render_json(error.diagnostics) + "\n")
-    elif style == "short":
-        sys.stderr.write(error.render_short() + "\n")
-    else:
-        sys.stderr.write(error.render(_SOURCES))
-
-
-def _limits(args) -> Limits:
-    settings = {}
-    for text in getattr(args, "limit", None) or ():
-        try:
-            field, value = parse_limit(text)
-        except ValueError as why:
-            raise PogError([Diagnostic("P502", f"{why} (in `--limit {text}`)", None,
-                                       hints=("for example `--limit dimension=5000`",))]) from None
-        settings[field] = value
-    return DEFAULT_LIMITS.raised(settings)
+    sys.stderr.write(render_as(error, style, _SOURCES))
 
 
 # The text of each model read in this run, so that errors of later stages (generation, the report) show it too.
@@ -514,7 +378,7 @@ def _count(number: int, noun: str) -> str:
 
 def run_check(args) -> int:
     settings = _overrides(args)
-    limits = _limits(args)
+    limits = limits_of(args)
     status = 0
     for path in args.files:
         try:
@@ -544,7 +408,7 @@ def _values(items, what: str) -> dict[str, float]:
 def run_equilibrium(args) -> int:
     from .linearize import equilibrium
 
-    model = _compile(args.file, _overrides(args), _limits(args))
+    model = _compile(args.file, _overrides(args), limits_of(args))
     point = equilibrium(model, _values(args.input, "input"), _values(args.fix, "state"))
     if args.format == "json":
         sys.stdout.write(json.dumps({"model": model.name, "states": point.states, "inputs": point.inputs,
@@ -600,7 +464,7 @@ def _point(args) -> Any:
 def run_linearize(args) -> int:
     from .linearize import AVERAGE_SAMPLES, linearize
 
-    model = _compile(args.file, _overrides(args), _limits(args))
+    model = _compile(args.file, _overrides(args), limits_of(args))
     split = lambda text: [n.strip() for n in text.split(",") if n.strip()] if text else None  # noqa: E731
     if args.symbolic:
         return _print_symbolic(model, split(args.inputs), split(args.outputs), args.format)
@@ -686,8 +550,8 @@ def _study(args, model, settings: dict[str, Fraction], names: tuple[str, ...], m
     from .signals import parse_assignments
     from .studies import Study
 
-    limits = _limits(args)
-    args.every = _check_steps(args.t_end, args.dt, args.every)
+    limits = limits_of(args)
+    args.every = check_steps(args.t_end, args.dt, args.every)
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), limits)
     unknown = [n for n in names if n not in model.params]
     if unknown:
@@ -725,7 +589,7 @@ def run_sweep(args) -> int:
     if args.output:
         check_output(Path(args.output))
     settings = _overrides(args)
-    model = _compile(args.file, settings, _limits(args))
+    model = _compile(args.file, settings, limits_of(args))
     names, rows = grid_sets(parse_grid(args.grid)) if args.grid else sample_sets(
         args.samples, parse_distributions(args.dist), args.seed)
     columns = columns_of(model, output_names(model))
@@ -765,9 +629,9 @@ def run_fit(args) -> int:
     if args.output:
         check_output(Path(args.output))
     settings = _overrides(args)
-    model = _compile(args.file, settings, _limits(args))
+    model = _compile(args.file, settings, limits_of(args))
     # bounded and checked as a signal file is: a regular file, at most the input-file-size limit, UTF-8
-    text = read_data_file(Path(args.data), "--data", _limits(args))
+    text = read_data_file(Path(args.data), "--data", limits_of(args))
     times, measured = read_measured(text, args.data, columns_of(model, output_names(model)))
     names = tuple(n.strip() for n in args.params.split(",") if n.strip())
     if args.t_end is None:
@@ -813,7 +677,7 @@ def run_fit(args) -> int:
 
 
 def run_derive(args) -> int:
-    model = _compile(args.file, _overrides(args), _limits(args))
+    model = _compile(args.file, _overrides(args), limits_of(args))
     sys.stdout.write(FORMATS[args.format](model))
     return 0
 
@@ -835,5 +699,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
-def entry_point() -> None:
-    raise SystemExit(main())
+def entry_point() -> None:  # the process starts in `pogc.launch` (a warm run needs none of this module)
+    from .launch import entry_point as start
+
+    start()

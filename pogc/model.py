@@ -38,6 +38,7 @@ class Model:
     # What the model was compiled from, as a digest (`pipeline.content_key`): equal keys, equal generated code,
     # so the simulator cache finds a model's simulator without rendering it.  Empty: not known (no cache look-up).
     key: str = ""
+    looked_at: tuple[str, ...] = ()  # every path its imports looked at (`Composed.looked_at`)
 
     @cached_property
     def memo(self) -> dict:

@@ -72,7 +72,7 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks
         raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
     return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances,
-                 content_key(file, sources, overrides))
+                 content_key(file, sources, overrides), composed.looked_at)
 
 
 _KEYED_VALUES = (bool, int, float, str, Fraction)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .language.diagnostics import Diagnostic, PogError
-from .language.values import number_from_text
+from .language.numbers import number_from_text
 from .limits import DEFAULT_LIMITS, Limits, hint
 
 KINDS = ("step", "ramp", "pwl", "csv", "noise")

@@ -15,7 +15,6 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from .language.diagnostics import Diagnostic, PogError
-from .targets import is_generated
 
 # The banners of the outputs that are not `gen` targets, each a whole line in the place pogc writes it:
 # the first line of a text report or a CSV file, of a Markdown report, or the second of an HTML one.
@@ -63,9 +62,11 @@ def is_pogc_csv(data: bytes, header: str | None = None) -> bool:
 def written_by_pogc(path: Path, data: bytes) -> bool:
     """Whether an existing file is one pogc wrote: a target's banner, an output's banner, a CSV's header, a zip's
     marker."""
-    if is_generated(str(path), data):
-        return True
     if path.suffix.lower() == ".csv" and is_pogc_csv(data):
+        return True  # first: a warm `pogc simulate` replaces its CSV with no target imported
+    from .targets import is_generated  # the targets know their banners; they import the whole back end
+
+    if is_generated(str(path), data):
         return True
     if data.startswith(b"PAR1"):  # a sweep's Parquet table: its schema metadata holds the banner
         from .studies import is_pogc_parquet

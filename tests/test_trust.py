@@ -295,9 +295,9 @@ def test_runs_building_one_cache_entry_at_once_each_get_a_whole_verified_library
     entry = Path(paths[0]).parent
     assert not [p.name for p in entry.iterdir() if p.name.endswith(".tmp")]  # no scratch file left behind
     monkeypatch.setenv("POGC_CACHE_DIR", cache)
-    from pogc.simulation import _verified
+    from pogc.cache import verified
 
-    assert _verified(Path(paths[0]), Path(paths[0] + ".sha256"))
+    assert verified(Path(paths[0]), Path(paths[0] + ".sha256"))
     model = pogc.load(ROOT / "models/rlc.pog")
     run = pogc.simulate(model, "c", 0.01, 0.001)
     assert np.ptp(run.data[:, 1]) > 0 and np.allclose(run.data, pogc.simulate(model, "python", 0.01, 0.001).data,

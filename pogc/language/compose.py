@@ -69,6 +69,8 @@ class Composed:
     sources: Mapping[str, str]  # every file read, by the name its spans carry
     port_kinds: tuple[PortKind, ...] = ()
     instances: tuple[tuple[str, str], ...] = ()  # (instance, subsystem), outermost first
+    # every path an import looked at, found or not, in order: what a warm run checks is unchanged
+    looked_at: tuple[str, ...] = ()
 
 
 Parser = Callable[[str, str], ast.Module]
@@ -89,6 +91,7 @@ class _Composer:
         self.loading: list[tuple[str, ast.ImportDecl | None]] = []
         self.port_kinds: list[PortKind] = []
         self.instances: list[tuple[str, str]] = []
+        self.looked_at: dict[str, None] = {}
 
     # ---- files and imports ---------------------------------------------------------------
 
@@ -181,6 +184,7 @@ class _Composer:
             return None
         for directory, region in self.places(importer):
             candidate = directory / path
+            self.looked_at[str(candidate)] = None
             try:
                 if not os.path.lexists(candidate):
                     continue
@@ -721,7 +725,7 @@ def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (
     if composer.sink.items:
         raise PogError(composer.sink.items, composer.sources)
     return Composed(replace(module, statements=tuple(statements)), composer.sources, tuple(composer.port_kinds),
-                    tuple(composer.instances))
+                    tuple(composer.instances), tuple(composer.looked_at))
 
 
 def check_port_kinds(composed: Composed, section_kind: Callable[[str], str | None]) -> None:

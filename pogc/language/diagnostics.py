@@ -285,3 +285,12 @@ def render_json(diagnostics) -> str:
         record["hints"] = record["help"]  # the name used before `help`; kept for scripts that read it
         records.append(record)
     return json.dumps(records, indent=2)
+
+
+def render_as(error: PogError, style: str, sources: dict[str, str] | None = None) -> str:
+    """An error as the command line prints it: `json`, `short` (file:line:col) or `full` (with source)."""
+    if style == "json":
+        return render_json(error.diagnostics) + "\n"
+    if style == "short":
+        return error.render_short() + "\n"
+    return error.render(sources)

@@ -20,6 +20,7 @@ from lark.visitors import Transformer_NonRecursive
 from ..limits import DEFAULT_LIMITS, Limits, hint
 from . import ast, parser_tables
 from .diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
+from .numbers import number_problem
 
 STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "block", "chain", "section",
                       "import", "subsystem", "port", "end")
@@ -357,36 +358,6 @@ class _ToAst(Transformer_NonRecursive):
     def comprehension(self, meta, items):
         body, index, count = items
         return ast.Comprehension(body, self.name_of(index), count, self.sp(meta))
-
-
-_LITERAL = re.compile(r"(?P<whole>[0-9]*)(?:\.(?P<fraction>[0-9]*))?(?:[eE](?P<exponent>[+-]?[0-9]+))?")
-
-
-def number_problem(text: str, limits: Limits) -> tuple[str, str, str, str] | None:
-    """Why a number literal is refused (code, message, label, limit), or None.
-
-    Checked on the text, before any conversion: `Fraction("1e999999999")`
-    would build a billion-digit integer.
-    """
-    parts = _LITERAL.fullmatch(text)
-    if parts is None:
-        return None  # not a decimal literal: left to the grammar
-    whole, fraction = parts["whole"] or "", parts["fraction"] or ""
-    exponent_text = parts["exponent"] or "0"
-    if len(whole) + len(fraction) > limits.number_digits:
-        return ("P605", f"number literal with {len(whole) + len(fraction):_} digits", "too many digits",
-                "number_digits")
-    if len(exponent_text.lstrip("+-").lstrip("0")) > 6:
-        return "P606", "number literal far beyond the double range", "exponent too large", "number_exponent"
-    significant = (whole + fraction).lstrip("0")
-    if not significant:
-        return None  # zero, however written
-    leading = len(whole.lstrip("0")) - 1 if whole.lstrip("0") else -(len(fraction) - len(fraction.lstrip("0")) + 1)
-    magnitude = int(exponent_text) + leading
-    if abs(magnitude) > limits.number_exponent:
-        return ("P606", f"number literal of magnitude 1e{magnitude} is beyond the double range",
-                "cannot be a double", "number_exponent")
-    return None
 
 
 # ---- errors -------------------------------------------------------------------

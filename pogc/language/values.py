@@ -8,7 +8,6 @@ single mistake is reported once.
 from __future__ import annotations
 
 import math
-import re
 import sys
 from fractions import Fraction
 from typing import Any
@@ -30,42 +29,8 @@ from .expressions import (
     is_matrix,
     unknown_name,
 )
+from .numbers import finite, number_from_text
 from .order import dependency_order
-from .syntax import number_problem
-
-_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
-_RATIO = re.compile(r"([+-]?[0-9]+)\s*/\s*([0-9]+)")
-
-
-def number_from_text(text: str, limits: Limits = DEFAULT_LIMITS) -> Fraction:
-    """A number written on the command line (`250`, `-4.5e-4`, `1/3`) as an exact, finite fraction.
-
-    The text is checked before it is converted (`1e999999999` would take
-    forever to build) and the value must be a finite double; `ValueError` says why not.
-    """
-    text = text.strip()
-    ratio = _RATIO.fullmatch(text)
-    if ratio is not None:
-        top, bottom = ratio.groups()
-        if max(len(top), len(bottom)) > limits.number_digits:
-            raise ValueError(f"`{text}` has more than {limits.number_digits} digits")
-        if int(bottom) == 0:
-            raise ValueError(f"`{text}` divides by zero")
-        value = Fraction(int(top), int(bottom))
-    elif _DECIMAL.fullmatch(text):
-        problem = number_problem(text.lstrip("+-"), limits)
-        if problem is not None:
-            raise ValueError(f"`{text}`: {problem[1]}")
-        value = Fraction(text)
-    else:
-        raise ValueError(f"`{text}` is not a number")
-    return finite(value, text)
-
-
-def finite(value: Fraction, text: str = "") -> Fraction:
-    if abs(value) > Fraction(sys.float_info.max):
-        raise ValueError(f"`{text or value}` is beyond the double range")
-    return value
 
 
 def to_fraction(value, limits: Limits = DEFAULT_LIMITS) -> Fraction:

@@ -1,0 +1,103 @@
+"""A run as the command line makes it, once a simulator is at hand: plan it, run it, check its energy
+balance, write the trajectory, say what was done.
+
+Shared by the cold path (`pogc.cli`: a model compiled in this process) and the warm start (`pogc.launch`:
+a run card's library, no compiler imported), so both print and write the same.  Light on purpose.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from .language.diagnostics import Diagnostic, PogError
+from .limits import Limits
+from .writer import is_pogc_csv, write_output
+
+if TYPE_CHECKING:
+    from .runtime import Trajectory
+    from .signals import Signal
+
+# Above this many steps, a short pilot run times the simulator and the estimate is shown first.
+PILOT_ABOVE = 200_000
+PILOT_STEPS = 2_000
+
+
+class Runner(Protocol):
+    """A simulator ready to run (`runtime.Library`, or the CLI's Python one)."""
+
+    name: str
+    columns: tuple[str, ...]
+
+    def step_warning(self, method: str, dt: float) -> str | None: ...
+
+    def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1
+            ) -> Trajectory: ...
+
+
+def plan(runner: Runner, args, signals: dict[str, Signal], limits: Limits) -> None:
+    """Refuse a simulation above the step limit, and say what a long one will cost before it starts."""
+    steps = round(args.t_end / args.dt)
+    rows = steps // args.every + 1
+    size = rows * len(runner.columns) * 22  # bytes of CSV: a double's repr and its comma
+    if steps > limits.steps:
+        raise PogError([Diagnostic("P611", f"`--t-end {args.t_end:g} --dt {args.dt:g}` is {steps:_} steps, more than "
+                                   f"the limit of {limits.steps:_}; its output would be about {_bytes(size)}", None,
+                                   hints=("a larger --dt (with --method midpoint, which is stable at any step), "
+                                          "or a shorter --t-end",
+                                          f"raise the limit with `--limit steps={steps}` if you mean it"))])
+    warning = runner.step_warning(args.method, args.dt)
+    if warning:
+        sys.stderr.write(f"warning: {warning}\n")
+    if steps > PILOT_ABOVE:
+        pilot = min(PILOT_STEPS, steps)
+        start = time.monotonic()
+        runner.run(args.dt * pilot, args.dt, args.method, signals, args.every)
+        seconds = (time.monotonic() - start) * steps / pilot
+        sys.stderr.write(f"pogc: {steps:_} steps, about {seconds:.3g} s and {_bytes(size)} of output\n")
+
+
+def _bytes(size: int) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if size >= scale:
+            return f"{size / scale:.3g} {unit}"
+    return f"{size} bytes"
+
+
+def check_balance(trajectory: Trajectory) -> None:
+    """Warn when the energy balance does not close: the result is then not to be trusted."""
+    energy, w_in, w_diss = (trajectory.column(name) for name in ("E", "W_in", "W_diss"))
+    moved = max(float(np.ptp(energy)), float(np.max(np.abs(w_in))), float(np.max(np.abs(w_diss))), 1e-300)
+    residual = abs(energy[-1] - energy[0] - w_in[-1] + w_diss[-1])
+    if not residual <= 1e-3 * moved:
+        sys.stderr.write(f"warning: the energy balance residual {residual:.3g} is {residual / moved:.2g} of the "
+                         "energy moved: the step is too large for this method, or the model is stiff; try a "
+                         "smaller --dt or --method midpoint\n")
+
+
+def simulate_and_write(runner: Runner, args, signals: dict[str, Signal], limits: Limits,
+                       plot: Callable[[Trajectory], bytes] | None = None) -> int:
+    """`pogc simulate` after its model: the run, its checks, its CSV (and the plot `plot` draws)."""
+    plan(runner, args, signals, limits)
+    trajectory = runner.run(args.t_end, args.dt, args.method, signals, args.every)
+    check_balance(trajectory)
+    if args.csv:
+        text = trajectory.to_csv()  # the header first: pandas, spreadsheets and numpy read it as it is
+        write_output(Path(args.csv), text, lambda old: is_pogc_csv(old, text.split("\n", 1)[0]))
+    if args.plot and plot is not None:
+        write_output(Path(args.plot), plot(trajectory))
+    final = trajectory.data[-1]
+    energy = trajectory.column("E")
+    residual = energy[-1] - energy[0] - final[trajectory.columns.index("W_in")] + final[
+        trajectory.columns.index("W_diss")]
+    print(f"simulated `{runner.name}` to t = {args.t_end:g} s with {args.method} ({args.target}): "
+          f"{len(trajectory.data)} rows; energy balance residual {residual:.3g}")
+    for path in (args.csv, args.plot):
+        if path:
+            print(f"wrote {path}")
+    return 0
