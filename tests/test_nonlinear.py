@@ -215,7 +215,7 @@ def test_orifice_law_is_eq6_pointwise_and_continuous_at_the_choke():
 
 @pytest.mark.parametrize("target", TARGETS)
 def test_orifice_conserves_mass_and_equalises_the_pressures(target):
-    run = pogc.simulate(load("orifice_eq6"), target, 0.3, 1e-5, "gradient", every=1000)
+    run = pogc.simulate(load("orifice_eq6"), target, 0.3, 6e-5, "gradient", every=125)
     p_1, p_2 = run.column("p_1"), run.column("p_2")
     mass = 2e-3 * p_1 + 1e-3 * p_2  # V p / (R T), times R T
     assert np.max(np.abs(mass - mass[0])) < 1e-12 * mass[0]
