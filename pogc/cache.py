@@ -12,6 +12,7 @@ import functools
 import hashlib
 import os
 import secrets
+import stat
 from pathlib import Path
 
 from .language.diagnostics import Diagnostic, PogError
@@ -45,7 +46,25 @@ def private_cache() -> Path:
         raise cache_error(root, "it belongs to another user")
     if info.st_mode & 0o022:
         raise cache_error(root, "other users can write into it (`chmod go-w` it, or pick another)")
+    _check_parents(root)
     return root
+
+
+def _check_parents(root: Path) -> None:
+    """Each directory above the cache belongs to the user or to root, and not everyone can rename what is in it
+    (not writable by all, or sticky as /tmp is): else another user could put a cache of theirs in place.  A
+    group-writable parent is let be (a home under umask 002 has one, its group the user's own)."""
+    if not hasattr(os, "getuid"):
+        return
+    for parent in root.resolve().parents:
+        try:
+            info = parent.stat()
+        except OSError as error:
+            raise cache_error(root, f"`{parent}`: {error.strerror or error}") from None
+        if info.st_uid not in (0, os.getuid()):
+            raise cache_error(root, f"`{parent}` above it belongs to another user")
+        if info.st_mode & 0o002 and not info.st_mode & stat.S_ISVTX:
+            raise cache_error(root, f"other users can write into `{parent}` above it, and so replace the cache")
 
 
 def digest(data: bytes) -> str:

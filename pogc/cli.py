@@ -19,11 +19,11 @@ from . import pipeline
 from .language.diagnostics import Diagnostic, PogError, render_as
 from .language.numbers import number_from_text
 from .limits import DEFAULT_LIMITS, DEFAULT_ROWS, Limits
-from .options import METHODS, Parser, add_simulate, check_steps, common_options, limits_of
+from .options import METHODS, Parser, add_simulate, check_steps, common_options, limits_of, positive
 from .targets import TARGETS, all_target_names, target_names
 from .targets.registry import visible
 from .targets.state_space import FORMATS
-from .writer import check_output, stale_files, write_files, write_output
+from .writer import check_output, said_written, stale_files, write_files, write_output
 
 EXAMPLES = {
     "scheme": "example:\n  pogc scheme models/engine.pog -o engine_scheme.svg",
@@ -235,7 +235,7 @@ def run_scheme(args) -> int:
     check_output(Path(args.output))
     model = _compile(args.file, _overrides(args), limits_of(args))
     write_output(Path(args.output), draw_scheme(model, f"pogc {args.command} {args.file} -o {args.output}"))
-    print(f"wrote {args.output}")
+    said_written(args.output)
     return 0
 
 
@@ -287,7 +287,7 @@ def run_report(args) -> int:
     for path in outputs:
         style = args.format or formats[Path(path).suffix.lower()]
         write_output(Path(path), render_report(report, style, command))
-        print(f"wrote {path}")
+        said_written(path)
     return 0
 
 
@@ -451,9 +451,12 @@ def _averages(items) -> dict[str, float]:
 def _point(args) -> Any:
     if args.at in ("initial", "equilibrium"):
         return args.at
+    from .signals import read_data_file
+
+    text = read_data_file(Path(args.at), "--at", limits_of(args), "a JSON point")  # a regular file, bounded, UTF-8
     try:
-        at = json.loads(Path(args.at).read_text())
-    except (OSError, ValueError) as error:
+        at = json.loads(text)
+    except (ValueError, RecursionError) as error:
         raise PogError([Diagnostic("P501", f"cannot read the point `{args.at}`: {error}", None,
                                    hints=("give initial, equilibrium, or a JSON file {\"state\": value, ...} "
                                           "(`pogc equilibrium --format json` writes one under \"states\")",))]) \
@@ -533,13 +536,11 @@ def _overrides(args) -> dict[str, Fraction]:
     found: dict[str, Fraction] = {}
     path = getattr(args, "set_file", None)
     if path:
+        from .signals import read_data_file
         from .studies import read_overrides  # only here: the studies need NumPy, and `pogc check` does not
 
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as error:
-            raise PogError([Diagnostic("P501", f"cannot read `{path}`: {getattr(error, 'strerror', None) or error}",
-                                       None, hints=("give the file `pogc fit -o` wrote",))]) from None
+        # bounded and checked as a data file is: a regular file, at most the input-file-size limit, UTF-8
+        text = read_data_file(Path(path), "--set-file", limits_of(args), "overrides")
         for name, value in read_overrides(text, path).items():
             found.update([_parse_setting(f"{name}={value}")])
     found.update(_settings(args.set))
@@ -547,11 +548,16 @@ def _overrides(args) -> dict[str, Fraction]:
 
 
 def _study(args, model, settings: dict[str, Fraction], names: tuple[str, ...], metrics=()):
+    from .runs import refuse_above_limits
     from .signals import parse_assignments
+    from .simulation import columns_of
     from .studies import Study
+    from .targets.codegen import output_names
 
     limits = limits_of(args)
     args.every = check_steps(args.t_end, args.dt, args.every)
+    columns = len(columns_of(model, output_names(model)))
+    refuse_above_limits(args, columns, limits)
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), limits)
     unknown = [n for n in names if n not in model.params]
     if unknown:
@@ -560,7 +566,7 @@ def _study(args, model, settings: dict[str, Fraction], names: tuple[str, ...], m
     return Study(_SOURCES[args.file], args.file, tuple(sorted(settings.items())), tuple(_SEARCH_PATH),
                  args.target, args.t_end, args.dt, args.method, args.every,
                  tuple((n, sig.times, sig.values) for n, sig in signals.items()), names, tuple(metrics),
-                 _root())
+                 _root(), (round(args.t_end / args.dt) // args.every + 1) * columns * 8)
 
 
 def run_sweep(args) -> int:
@@ -586,10 +592,22 @@ def run_sweep(args) -> int:
     if args.samples is not None and (args.samples < 1 or not args.dist):
         raise PogError([Diagnostic("P502", "--samples needs a positive count and at least one --dist", None,
                                    hints=("--samples 1000 --dist 'R_t=normal(140,10)'",))])
+    if args.seed < 0 or args.seed >= 2 ** 128:
+        raise PogError([Diagnostic("P502", f"`--seed {args.seed}` is not a whole number from 0 to 2^128 - 1", None,
+                                   hints=("--seed 1",))])
+    if args.workers is not None and args.workers < 1:
+        raise PogError([Diagnostic("P502", f"`--workers {args.workers}` is not a positive count", None,
+                                   hints=("--workers 4, or leave it out for one process per core",))])
+    limits = limits_of(args)
+    runs = math.prod(len(values) for values in parse_grid(args.grid).values()) if args.grid else args.samples
+    if runs > limits.runs:
+        raise PogError([Diagnostic("P611", f"the sweep is {runs:_} runs, more than the limit of {limits.runs:_}",
+                                   None, hints=("fewer grid points or samples",
+                                                f"raise the limit with `--limit runs={runs}` if you mean it"))])
     if args.output:
         check_output(Path(args.output))
     settings = _overrides(args)
-    model = _compile(args.file, settings, limits_of(args))
+    model = _compile(args.file, settings, limits)
     names, rows = grid_sets(parse_grid(args.grid)) if args.grid else sample_sets(
         args.samples, parse_distributions(args.dist), args.seed)
     columns = columns_of(model, output_names(model))
@@ -614,7 +632,7 @@ def run_sweep(args) -> int:
         else:
             sys.stdout.write(text)
     if args.output:
-        print(f"wrote {args.output}: {len(rows)} runs, {len(metrics)} metrics")
+        said_written(args.output, f": {len(rows)} runs, {len(metrics)} metrics")
     return 0
 
 
@@ -631,10 +649,11 @@ def run_fit(args) -> int:
     settings = _overrides(args)
     model = _compile(args.file, settings, limits_of(args))
     # bounded and checked as a signal file is: a regular file, at most the input-file-size limit, UTF-8
-    text = read_data_file(Path(args.data), "--data", limits_of(args))
+    text = read_data_file(Path(args.data), "--data", limits_of(args), "measured data")
     times, measured = read_measured(text, args.data, columns_of(model, output_names(model)))
     names = tuple(n.strip() for n in args.params.split(",") if n.strip())
     if args.t_end is None:
+        positive(args.dt, "--dt")
         steps = math.ceil(times[-1] / args.dt - 1e-9)
         args.t_end = steps * args.dt
     if not names:
@@ -672,7 +691,7 @@ def run_fit(args) -> int:
         print(f"  {name} = {value:.8g}  (standard error {spread:.3g}; 95 % interval [{lo:.6g}, {hi:.6g}])")
     if args.output:
         write_output(Path(args.output), override_file(result, banner))
-        print(f"wrote {args.output}: use it with --set-file {args.output}")
+        said_written(args.output, f": use it with --set-file {args.output}")
     return 0
 
 

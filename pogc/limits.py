@@ -29,6 +29,8 @@ class Limits:
     matrix_entries: int = 1_000_000      # entries of one matrix, and multiplications of one matrix product
     states: int = 1000                   # state variables of one model
     steps: int = 10_000_000              # steps of one simulation
+    runs: int = 1_000_000                # simulations of one sweep (grid points or samples)
+    run_memory: int = 1_000_000_000      # bytes the rows of one simulation's trajectory may take
     input_file_size: int = 100_000_000   # bytes of one CSV signal file
     errors: int = 50                     # syntax errors reported before the rest are only counted
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from .language.diagnostics import Diagnostic, PogError
 from .limits import Limits
-from .writer import is_pogc_csv, write_output
+from .writer import STDOUT, is_pogc_csv, said_written, write_output
 
 if TYPE_CHECKING:
     from .runtime import Trajectory
@@ -40,17 +40,31 @@ class Runner(Protocol):
             ) -> Trajectory: ...
 
 
-def plan(runner: Runner, args, signals: dict[str, Signal], limits: Limits) -> None:
-    """Refuse a simulation above the step limit, and say what a long one will cost before it starts."""
+def refuse_above_limits(args, columns: int, limits: Limits) -> None:
+    """P611 for a run of more steps than the limit, or whose rows would take more memory than its limit (every
+    command that simulates: simulate, report --simulate, sweep and fit, before the model runs)."""
     steps = round(args.t_end / args.dt)
     rows = steps // args.every + 1
-    size = rows * len(runner.columns) * 22  # bytes of CSV: a double's repr and its comma
+    size = rows * columns * 22  # bytes of CSV: a double's repr and its comma
     if steps > limits.steps:
         raise PogError([Diagnostic("P611", f"`--t-end {args.t_end:g} --dt {args.dt:g}` is {steps:_} steps, more than "
                                    f"the limit of {limits.steps:_}; its output would be about {_bytes(size)}", None,
                                    hints=("a larger --dt (with --method midpoint, which is stable at any step), "
                                           "or a shorter --t-end",
                                           f"raise the limit with `--limit steps={steps}` if you mean it"))])
+    memory = rows * columns * 8
+    if memory > limits.run_memory:
+        raise PogError([Diagnostic("P611", f"the {rows:_} rows of {columns} columns this run keeps would take "
+                                   f"{_bytes(memory)}, more than the limit of {_bytes(limits.run_memory)}", None,
+                                   hints=("keep fewer rows with a larger --every",
+                                          f"raise the limit with `--limit run-memory={memory}` if you mean it"))])
+
+
+def plan(runner: Runner, args, signals: dict[str, Signal], limits: Limits) -> None:
+    """Refuse a simulation above the limits, and say what a long one will cost before it starts."""
+    refuse_above_limits(args, len(runner.columns), limits)
+    steps = round(args.t_end / args.dt)
+    size = (steps // args.every + 1) * len(runner.columns) * 22
     warning = runner.step_warning(args.method, args.dt)
     if warning:
         sys.stderr.write(f"warning: {warning}\n")
@@ -95,9 +109,10 @@ def simulate_and_write(runner: Runner, args, signals: dict[str, Signal], limits:
     energy = trajectory.column("E")
     residual = energy[-1] - energy[0] - final[trajectory.columns.index("W_in")] + final[
         trajectory.columns.index("W_diss")]
-    print(f"simulated `{runner.name}` to t = {args.t_end:g} s with {args.method} ({args.target}): "
-          f"{len(trajectory.data)} rows; energy balance residual {residual:.3g}")
+    summary = sys.stderr if STDOUT in (args.csv, args.plot) else sys.stdout  # not into the CSV on stdout
+    summary.write(f"simulated `{runner.name}` to t = {args.t_end:g} s with {args.method} ({args.target}): "
+                  f"{len(trajectory.data)} rows; energy balance residual {residual:.3g}\n")
+    summary.flush()
     for path in (args.csv, args.plot):
-        if path:
-            print(f"wrote {path}")
+        said_written(path)
     return 0

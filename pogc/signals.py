@@ -62,10 +62,11 @@ def data_number(text: str) -> float:
     return float(text)
 
 
-def read_data_file(path: Path, option: str, limits: Limits) -> str:
-    """The text of a data file (a signal, measured data): a regular file of at most `limits.input_file_size`
-    bytes, UTF-8, a byte-order mark dropped (spreadsheets write one)."""
-    return _read_signal_file(path, option, limits).removeprefix("\ufeff")
+def read_data_file(path: Path, option: str, limits: Limits, kind: str = "signal") -> str:
+    """The text of a file a command line names (a signal, measured data, overrides, a point): a regular file
+    of at most `limits.input_file_size` bytes, UTF-8, a byte-order mark dropped (spreadsheets write one).
+    `kind` names it in the messages: `signal` (P506), anything else (P501)."""
+    return _read_signal_file(path, option, limits, kind).removeprefix("\ufeff")
 
 
 def _number(text: str, option: str) -> float:
@@ -166,23 +167,30 @@ def _noise(args: list[str], option: str) -> Signal:
     return Signal(tuple(times), tuple(values))
 
 
-def _read_signal_file(path: Path, option: str, limits: Limits) -> str:
+def _read_signal_file(path: Path, option: str, limits: Limits, kind: str = "signal") -> str:
     """The text of a signal file: a regular file of at most `limits.input_file_size` bytes, in UTF-8."""
+    def error(message: str, advice: str) -> PogError:
+        if kind == "signal":
+            return _error(option, message, advice)
+        return PogError([Diagnostic("P501", f"{message} (`{option}`: {kind})", None, hints=(advice,))])
+
     try:
         if path.exists() and not path.is_file():  # a device or a fifo could be read forever
-            raise _error(option, f"`{path}` is not a regular file", "give the path of a CSV file")
+            raise error(f"`{path}` is not a regular file", f"give the path of {'a CSV' if kind == 'signal' else 'a'}"
+                                                            " file")
         with open(path, "rb") as stream:
             data = stream.read(limits.input_file_size + 1)
-    except OSError as error:
-        raise _error(option, f"cannot read `{path}`: {error.strerror}", "check the path") from None
+    except OSError as why:
+        raise error(f"cannot read `{path}`: {why.strerror}", "check the path") from None
     if len(data) > limits.input_file_size:
         raise PogError([Diagnostic("P612", f"`{path}` (in `{option}`) is larger than the limit of "
                                    f"{limits.input_file_size:_} bytes", None, hints=(hint("input_file_size"),))])
     try:
         return data.decode("utf-8")
-    except UnicodeDecodeError as error:
-        raise _error(option, f"`{path}` is not a text file (byte {error.start + 1} is not UTF-8)",
-                     "a signal file is CSV text with `time,value` rows") from None
+    except UnicodeDecodeError as undecodable:
+        raise error(f"`{path}` is not a text file (byte {undecodable.start + 1} is not UTF-8)",
+                    "a signal file is CSV text with `time,value` rows" if kind == "signal" else "give a text file"
+                    ) from None
 
 
 def _table(points, option: str) -> Signal:

@@ -28,5 +28,14 @@ def build(command: list[str], directory: Path, what: str, hint: str) -> None:
         raise PogError([Diagnostic("P507", f"cannot run the C compiler `{command[0]}`: {error.strerror or error}",
                                    None, hints=(hint,))]) from None
     if built.returncode != 0:
-        raise PogError([Diagnostic("P507", f"the C compiler rejected {what}:\n{built.stderr}", None,
+        if _out_of_space(built.stderr):  # the machine's trouble, not the sources'
+            raise PogError([Diagnostic("P505", f"cannot build {what} in `{directory}`: no space left on the device",
+                                       None, hints=("free some space, or set POGC_CACHE_DIR to another disk",))])
+        raise PogError([Diagnostic("P507", f"the C compiler rejected {what}:\n{built.stderr[:20_000]}", None,
                                    hints=("this is a bug in pogc: please report it with the model",))])
+
+
+def _out_of_space(errors: str) -> bool:
+    # gcc, clang and ld say it in their own words; each names ENOSPC's text or the disk being full
+    lowered = errors.lower()
+    return "no space left on device" in lowered or "disk full" in lowered or "enospc" in lowered

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import re
+import stat
+import sys
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -34,11 +36,38 @@ def payload(data: str | bytes) -> bytes:
     return data.encode("utf-8") if isinstance(data, str) else data
 
 
+# `-o -`, `--csv -`: the output goes to standard output.
+STDOUT = "-"
+# What is read of an existing file to tell whether pogc wrote it: all of it up to _WHOLE (a zip or a Parquet
+# table is told by its end), else its head, where every banner is.
+_WHOLE = 64 << 20
+_HEAD = 1 << 20
+
+
 def _read(path: Path) -> bytes | None:
     try:
-        return path.read_bytes()
+        with open(path, "rb") as stream:
+            data = stream.read(_WHOLE + 1)
     except OSError:
         return None
+    return data if len(data) <= _WHOLE else data[:_HEAD]
+
+
+def _is_stream(path: Path) -> bool:
+    """A device, a FIFO or a socket (`/dev/null`, `/dev/stdout`, a named pipe): written in place, as a shell's
+    `>` does, never read; nothing a user keeps is there to be lost."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not stat.S_ISREG(mode) and not stat.S_ISDIR(mode)
+
+
+def _same_size(path: Path, data: bytes) -> bool:
+    try:
+        return os.path.getsize(path) == len(data)
+    except OSError:
+        return False
 
 
 # A simulation CSV has no banner (its header is its first line, as every CSV reader expects); it is
@@ -68,9 +97,9 @@ def written_by_pogc(path: Path, data: bytes) -> bool:
 
     if is_generated(str(path), data):
         return True
-    if data.startswith(b"PAR1"):  # a sweep's Parquet table: its schema metadata holds the banner
+    if data.startswith(b"PAR1"):  # a sweep's Parquet table: its schema metadata (at its end) holds the banner
         from .studies import is_pogc_parquet
-        return is_pogc_parquet(data)
+        return is_pogc_parquet(path)
     if data.startswith(b"\x89PNG"):
         return _PNG_BANNER in data[:4096]
     head = data[:4096].decode("utf-8", "replace").split("\n")[:2]
@@ -82,7 +111,8 @@ def written_by_pogc(path: Path, data: bytes) -> bool:
 def stale_files(files: Mapping[str, str | bytes], directory: Path) -> list[str]:
     """Paths whose content on disk differs from what would be written (missing ones included)."""
     return [str(directory / relative) for relative in sorted(files)
-            if _read(directory / relative) != payload(files[relative])]
+            if not _same_size(directory / relative, payload(files[relative]))
+            or _read(directory / relative) != payload(files[relative])]
 
 
 def _replace(target: Path, data: bytes) -> None:
@@ -96,6 +126,27 @@ def _replace(target: Path, data: bytes) -> None:
     except BaseException:
         if os.path.exists(temporary):
             os.unlink(temporary)
+        raise
+
+
+def _replace_all(targets: list[tuple[Path, bytes]]) -> None:
+    """All or none: every file written aside first (where a full disk or a quota fails), then each renamed
+    into place; a failure before the renames leaves every target as it was."""
+    staged: list[tuple[str, Path]] = []
+    try:
+        for target, data in targets:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=str(target.parent))
+            staged.append((temporary, target))
+            with os.fdopen(handle, "wb") as stream:
+                stream.write(data)
+            os.chmod(temporary, _umask_mode())
+        for temporary, target in staged:
+            os.replace(temporary, target)
+    except BaseException:
+        for temporary, _ in staged:
+            if os.path.exists(temporary):
+                os.unlink(temporary)
         raise
 
 
@@ -117,20 +168,23 @@ def write_files(files: Mapping[str, str | bytes], directory: Path) -> list[str]:
     changed = stale_files(files, directory)
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        for relative in sorted(files):
-            target = directory / relative
-            if str(target) in changed:
-                _replace(target, payload(files[relative]))
+        stale = set(changed)
+        _replace_all([(directory / relative, payload(files[relative])) for relative in sorted(files)
+                      if str(directory / relative) in stale])
     except OSError as error:
         raise PogError([Diagnostic("P505", f"cannot write to `{directory}`: {error.strerror or error}", None,
-                                   hints=("check that the directory is writable",))]) from None
+                                   hints=("check that the directory is writable and has space; no file was "
+                                          "replaced",))]) from None
     return changed
 
 
 def check_output(path: Path) -> None:
-    """Refuse, before any work is done, to replace a file pogc did not write."""
-    if not path.exists():
+    """Refuse, before any work is done, to replace a file pogc did not write (or to write into a directory)."""
+    if str(path) == STDOUT or not path.exists() or _is_stream(path):
         return
+    if path.is_dir():
+        raise PogError([Diagnostic("P505", f"cannot write `{path}`: it is a directory", None,
+                                   hints=("name a file in it",))])
     current = _read(path)
     if current is None or not written_by_pogc(path, current):
         raise PogError([Diagnostic("P504", f"refusing to overwrite `{path}`: it was not generated by pogc", None,
@@ -144,6 +198,9 @@ def write_output(path: Path, data: bytes | str, replaceable=None) -> None:
     replaces only a pogc CSV of the same columns.
     """
     check_output(path)
+    if str(path) == STDOUT or _is_stream(path):
+        _write_stream(path, payload(data))
+        return
     current = _read(path) if path.exists() else None
     if current is not None and replaceable is not None and not replaceable(current):
         raise PogError([Diagnostic("P504", f"refusing to overwrite `{path}`: it holds other columns than this run's",
@@ -153,3 +210,23 @@ def write_output(path: Path, data: bytes | str, replaceable=None) -> None:
     except OSError as error:
         raise PogError([Diagnostic("P505", f"cannot write `{path}`: {error.strerror or error}", None,
                                    hints=("check that the directory exists and is writable",))]) from None
+
+
+def _write_stream(path: Path, data: bytes) -> None:
+    try:
+        if str(path) == STDOUT:
+            sys.stdout.flush()
+            sys.stdout.buffer.write(data)
+            sys.stdout.buffer.flush()
+            return
+        with open(path, "wb") as stream:
+            stream.write(data)
+    except OSError as error:
+        raise PogError([Diagnostic("P505", f"cannot write `{path}`: {error.strerror or error}", None,
+                                   hints=("check the device or pipe, or write to a file",))]) from None
+
+
+def said_written(path: str | None, what: str = "") -> None:
+    """`wrote PATH` on standard output, unless the output itself went there (`-`) or there was none."""
+    if path and path != STDOUT:
+        print(f"wrote {path}{what}")

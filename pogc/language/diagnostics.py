@@ -217,12 +217,34 @@ def _snippet(labels: list[tuple[Span, str, str]], text: str, gutter: int) -> lis
             out.append("...")
         previous = number
         source_line, columns = _displayed(lines[number - 1] if number <= len(lines) else "")
+        labelled = sorted(by_line[number], key=lambda item: item[0].column)
+        marks = [_underline(span, columns) for span, _, _ in labelled]
+        source_line, marks = _window(source_line, marks)
         out.append(f"{number:>{gutter}} | {source_line}")
-        for span, mark, text_label in sorted(by_line[number], key=lambda item: item[0].column):
-            start, width = _underline(span, columns)
+        for (_, mark, text_label), (start, width) in zip(labelled, marks):
             shown = f" {terminal_text(text_label)}" if text_label else ""
             out.append(f"{pad} | " + " " * (start - 1) + mark * width + shown)
     return out
+
+
+# The widest source line a snippet shows; a longer one is cut to a window at its first label, `…` each side.
+SNIPPET_WIDTH = 320
+
+
+def _window(line: str, marks: list[tuple[int, int]]) -> tuple[str, list[tuple[int, int]]]:
+    if len(line) <= SNIPPET_WIDTH:
+        return line, marks
+    first = min(start for start, _ in marks) if marks else 1
+    low = max(1, first - 20)  # display columns, 1-based, of the window [low, high)
+    high = min(len(line) + 1, low + SNIPPET_WIDTH)
+    shift = 1 if low > 1 else 0  # the leading `…`
+    shown = ("…" if low > 1 else "") + line[low - 1:high - 1] + ("…" if high <= len(line) else "")
+    kept = []
+    for start, width in marks:
+        begin = min(max(start, low), high - 1)
+        end = min(max(start + width, begin + 1), high)
+        kept.append((begin - low + 1 + shift, end - begin))
+    return shown, kept
 
 
 def render_full(d: Diagnostic, sources: dict[str, str]) -> str:

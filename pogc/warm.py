@@ -1,0 +1,51 @@
+"""The warm start of `pogc simulate`: a command line's run card, its library, the run (see pogc.launch)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from . import runcard
+from .language.diagnostics import PogError, render_as
+from .options import Parser, check_steps, limits_of, simulate_parser
+from .runs import simulate_and_write
+from .runtime import Library
+from .signals import parse_assignments
+from .writer import check_output
+
+
+class _NotWarm(Exception):
+    pass
+
+
+class _Quiet(Parser):
+    def error(self, message: str):  # the CLI will say it, from the start
+        raise _NotWarm(message)
+
+
+def warm(argv: list[str]) -> int | None:
+    """The exit status of a warm run of this command line, or None when it is not one."""
+    if "-h" in argv or "--help" in argv:
+        return None
+    try:
+        args = simulate_parser(_Quiet).parse_args(argv)
+    except _NotWarm:
+        return None
+    if args.target != "c" or args.plot or args.plot_states:
+        return None
+    found = runcard.find(args)
+    if found is None:
+        return None
+    kernel, names = found
+    try:
+        args.every = check_steps(args.t_end, args.dt, args.every)
+        if args.csv:
+            check_output(Path(args.csv))
+        limits = limits_of(args)
+        signals = parse_assignments(args.input, names, Path.cwd(), limits)
+        return simulate_and_write(Library(kernel), args, signals, limits)
+    except PogError as error:
+        sys.stderr.write(render_as(error, args.error_format))
+        return 2
+    except BrokenPipeError:
+        return 0
