@@ -253,3 +253,24 @@ def test_a_long_source_line_is_shown_as_a_window_at_its_error():
     shown = caught.value.render({"t.pog": text})
     assert "2 | …1+1+" in shown and "1+q\n" in shown and "^ not declared" in shown
     assert max(len(line) for line in shown.splitlines()) < 400
+
+
+def _import_chain(folder: Path, length: int) -> Path:
+    for k in range(length):
+        ahead = f'import "f{k + 1}.pog" as g\n' if k + 1 < length else ""
+        (folder / f"f{k}.pog").write_text(ahead + f"subsystem s{k}(R: positive = 1)\n    port (a)\n    port (b)\n"
+                                          "    block r: static(R)\n    chain { (a) r (b) }\nend\n")
+    top = folder / "top.pog"
+    top.write_text('model top\nimport "f0.pog" as g\ninput V: across = 1\n'
+                   "block i: dynamic(1, 1, state = through)\nchain { V -> (1) i (2) <- 0 }\n")
+    return top
+
+
+def test_a_chain_of_imports_is_bounded_by_a_limit_not_by_the_stack(tmp_path, capsys):
+    """#30 item 3: 500 files each importing the next was a RecursionError traceback."""
+    top = _import_chain(tmp_path, 500)
+    err = refused(capsys, ["check", str(top)])
+    assert "error[P613]" in err and "f99.pog:1:1" in err and "--limit import-depth=N" in err
+    err = refused(capsys, ["check", str(top), "--limit", "import-depth=5000"])  # raised past the stack
+    assert "error[P613]" in err and "Python's stack" in err
+    assert main(["check", str(_import_chain(tmp_path, 40))]) == 0

@@ -29,7 +29,7 @@ from pathlib import Path
 from ..limits import DEFAULT_LIMITS, Limits, hint
 from ..resources import library_root
 from . import ast
-from .diagnostics import DiagnosticSink, PogError, Span
+from .diagnostics import Diagnostic, DiagnosticSink, PogError, Span
 from .expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS, EvalError, Poisoned, Scope, evaluate, fail
 from .values import override_number
 
@@ -237,6 +237,12 @@ class _Composer:
             names = " → ".join([Path(k).name for k, _ in cycle] + [Path(key).name])
             self.sink.error("P210", f"import cycle: {names}", decl.span, "closes the cycle",
                             ["move what both files need into a third one that imports neither"], notes)
+            return
+        if key not in self.loaded and len(self.loading) > self.limits.import_depth:
+            self.sink.error("P613", f"`{decl.path}` is imported {len(self.loading)} files deep, deeper than the "
+                                    f"limit of {self.limits.import_depth:_}", decl.span, "too deep",
+                            ["import the libraries side by side from one file rather than each from the last",
+                             hint("import_depth")])
             return
         if key not in self.loaded:
             try:
@@ -713,7 +719,12 @@ def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (
         root = str(Path(module.file).parent) if module.file and not module.file.startswith("<") else "."
     composer = _Composer(parser, search_path, overrides or {}, limits, Path(root))
     composer.loading.append((str(Path(module.file).resolve()), None))
-    scope, top = composer.file_scope(module, library=False)
+    try:
+        scope, top = composer.file_scope(module, library=False)
+    except RecursionError:  # an import chain within a raised `import-depth` that Python's stack cannot hold
+        raise PogError([Diagnostic("P613", "the imports are nested deeper than Python's stack allows", None,
+                                   hints=("import the libraries side by side from one file rather than each "
+                                          "from the last, or lower `--limit import-depth`",))]) from None
     for statement in top:
         name = _declared(statement) if not isinstance(statement, ast.InputDecl) else statement.name.id
         if name is not None and "." in name:

@@ -67,8 +67,9 @@ CODES: dict[str, str] = {
     "P608": "dimension too large",
     "P609": "matrix too large",
     "P610": "too many states",
-    "P611": "too many simulation steps",
+    "P611": "too many simulation steps, runs, or rows",
     "P612": "signal file too large",
+    "P613": "imports nested too deeply",
 }
 
 
