@@ -32,6 +32,7 @@ class Limits:
     runs: int = 1_000_000                # simulations of one sweep (grid points or samples)
     run_memory: int = 1_000_000_000      # bytes the rows of one simulation's trajectory may take
     input_file_size: int = 100_000_000   # bytes of one CSV signal file
+    static_network: int = 12             # static blocks coupled in one network, eliminated exactly together
     import_depth: int = 100              # files importing files importing files ... (each level is a frame)
     errors: int = 50                     # syntax errors reported before the rest are only counted
 

@@ -66,7 +66,7 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
         require_state(module, checked)
         graph = lower(checked)
         check_port_kinds(composed, lambda label: graph.section(label).kind)
-        space = derive(graph)
+        space = derive(graph, limits)
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, **sources}, error.omitted) from None
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks

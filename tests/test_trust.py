@@ -630,3 +630,42 @@ def test_a_repetition_counts_in_the_bound_too():
     with pytest.raises(pogc.PogError) as raised:
         pogc.compile_source(text, "deep.pog", limits=pogc.limits.DEFAULT_LIMITS.raised({"dimension": 10_000}))
     assert [d.code for d in raised.value.diagnostics] == ["P602"]
+
+
+def _series_of_statics(count: int) -> str:
+    lines = ["model c", "input V: through = 1"]
+    for k in range(count):
+        lines += [f"param R{k}: positive = {k + 1}", f"block r{k}: static(R{k})"]
+    lines += ["block c: dynamic(1, state = across)",
+              "chain { V -> (1) " + " ".join(f"r{k} ({k + 2})" for k in range(count)) + f" c ({count + 2}) <- 0 }}"]
+    return "\n".join(lines) + "\n"
+
+
+def test_a_static_network_is_eliminated_fraction_free_and_bounded_by_a_limit(monkeypatch):
+    """#30 item 2: ten static blocks in one chain took 17 s (LU over the field of rational functions, a gcd at each
+    step), twelve did not end in ten minutes, 1024 were a RecursionError; the 11 of tests/models/bridge.pog
+    took 13 s.  Fraction-free elimination (one division per entry at the end) gives the same canonical
+    entries (the bridge in 3 s), and a network above `static-network` (12) is P614 at its first block, before
+    any elimination: the exact result itself grows quickly (16 in series still take minutes)."""
+    from sympy.polys.matrices import DomainMatrix
+
+    from pogc.language import derive
+
+    model = pogc.compile_source(_series_of_statics(8), "c.pog")
+    (entry,) = model.A  # the eight statics alternate as a ladder: a rational function of all of them
+    assert len(entry.free_symbols) == 8 and entry.xreplace({s: 1 for s in entry.free_symbols}) < 0
+
+    def over_the_field(system, rhs):  # the elimination as it was: LU over the field of rational functions
+        matrix, right = DomainMatrix.from_Matrix(system).unify(DomainMatrix.from_Matrix(rhs))
+        return matrix.to_field().lu_solve(right.to_field()).to_Matrix()
+
+    monkeypatch.setattr(derive, "_solve_exactly", over_the_field)
+    assert pogc.compile_source(_series_of_statics(8), "c.pog").A == model.A  # the same canonical entries
+    monkeypatch.undo()
+    with pytest.raises(pogc.PogError) as raised:
+        pogc.compile_source(_series_of_statics(14), "c.pog")
+    (diagnostic,) = raised.value.diagnostics
+    assert diagnostic.code == "P614" and diagnostic.span.line == 4  # `block r0`
+    with pytest.raises(pogc.PogError) as raised:
+        pogc.compile_source(_doubling(10), "deep.pog")
+    assert [d.code for d in raised.value.diagnostics] == ["P614"]

@@ -17,9 +17,11 @@ from functools import cached_property
 
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
+from sympy.polys.matrices.exceptions import DMNonInvertibleMatrixError
 
 from .. import kinds
 from ..kinds import KindTable
+from ..limits import DEFAULT_LIMITS, Limits, hint
 from .checked import Block, CheckedModel
 from .diagnostics import DiagnosticSink, Span
 from .expressions import NUMERIC_DIGITS, TIME, is_matrix, substitute
@@ -270,8 +272,9 @@ SENDS: KindTable = KindTable("the derivation (what an element sends into its sec
 
 
 class _Deriver:
-    def __init__(self, graph: Graph):
+    def __init__(self, graph: Graph, limits: Limits = DEFAULT_LIMITS):
         self.graph = graph
+        self.limits = limits
         self.model: CheckedModel = graph.model
         self.sink = DiagnosticSink()
         self.upper_memo: dict[str, Form] = {}
@@ -349,6 +352,8 @@ class _Deriver:
         coupled = any(key[0] == "y" for form in raw.values() for key in form)
         if not coupled:
             return raw
+        if len(statics) > self.limits.static_network:
+            raise _TooLarge([self.model.block(e.name) for e in statics])
         return self.solve_statics(statics, raw)
 
     def conductance(self, block: Block) -> sp.ImmutableMatrix:
@@ -383,11 +388,9 @@ class _Deriver:
         # Exact arithmetic over the field of rational functions of the parameters: the
         # determinant is zero exactly when the loop is singular, and the solution comes
         # out in canonical form (no nested fractions to cancel afterwards).
-        matrix, right = DomainMatrix.from_Matrix(system).unify(DomainMatrix.from_Matrix(rhs))
-        matrix, right = matrix.to_field(), right.to_field()
-        if matrix.det() == matrix.domain.zero:
+        solution = _solve_exactly(system, rhs)
+        if solution is None:
             raise _LoopError([self.model.block(e.name) for e in statics])
-        solution = matrix.lu_solve(right).to_Matrix()
         result: dict[str, Form] = {}
         for element in statics:
             row, dim = offsets[element.name], self.model.block(element.name).dim
@@ -507,6 +510,12 @@ class _Deriver:
                 "the static equations are singular",
                 ["the outputs of these static blocks are not determined by the states: change a gain or "
                  "a resistance, or add a dynamic block to the loop"], [("also in the loop", b.span) for b in rest])
+        except _TooLarge as large:
+            self.sink.error("P614", f"{len(large.blocks)} static blocks are coupled in one network, more than the "
+                            f"limit of {self.limits.static_network} pogc eliminates symbolically", large.blocks[0].span,
+                            "the first of them", ["the exact elimination grows quickly with the network (a bridge "
+                                                  "of 11 takes seconds, 16 in series minutes)",
+                                                  hint("static_network")])
         except _Singular as singular:
             if singular.argument == "R":
                 self.sink.error("P405", f"static block `{singular.block.name}` has zero resistance", singular.span,
@@ -773,11 +782,43 @@ class _LoopError(Exception):
         self.blocks = blocks
 
 
+class _TooLarge(Exception):
+    def __init__(self, blocks: list[Block]):
+        self.blocks = blocks
+
+
 class _Singular(Exception):
     def __init__(self, block: Block, span: Span, argument: str = "R"):
         self.block = block
         self.span = span
         self.argument = argument
+
+
+def _solve_exactly(system: sp.Matrix, rhs: sp.Matrix) -> sp.Matrix | None:
+    """X with system X = rhs, exactly, each entry a canonical rational function of the parameters (numerator
+    and denominator coprime, as the field's arithmetic leaves them); None when the system is singular.
+
+    Fraction-free: each row of [system | rhs] cleared of its denominators, solved over the polynomial ring
+    (the adjugate from the characteristic polynomial: no gcd on the way), then one division per entry in
+    the field.  LU over the field cancels a gcd at every step, and those grow with the network: ten
+    static blocks in one chain took 17 s that way."""
+    matrix, right = DomainMatrix.from_Matrix(system).unify(DomainMatrix.from_Matrix(rhs))
+    matrix, right = matrix.to_field(), right.to_field()
+    field = matrix.domain
+    if not (field.is_QQ or field.is_FractionField):  # coefficients beyond rational functions (EX): LU
+        if matrix.det() == field.zero:
+            return None
+        return matrix.lu_solve(right).to_Matrix()
+    size = matrix.shape[0]
+    _, rows = matrix.hstack(right).clear_denoms_rowwise(convert=True)
+    try:
+        numerators, denominator = rows[:, :size].solve_den(rows[:, size:], method="charpoly")
+    except DMNonInvertibleMatrixError:  # a singular loop
+        return None
+    scale = field.convert_from(denominator, numerators.domain)
+    entries = [[field.convert_from(entry, numerators.domain) / scale for entry in row]
+               for row in numerators.to_list()]
+    return DomainMatrix(entries, numerators.shape, field).to_Matrix()
 
 
 def _split(n: int, entries) -> tuple[Sparse, Sparse]:
@@ -828,9 +869,9 @@ def kinematic_rates(model: CheckedModel) -> dict[sp.Symbol, sp.Expr]:
     return rates
 
 
-def derive(graph: Graph) -> StateSpace:
+def derive(graph: Graph, limits: Limits = DEFAULT_LIMITS) -> StateSpace:
     """Derive `L`, `A`, `B` and the energy decomposition of a POG graph."""
-    return _Deriver(graph).run()
+    return _Deriver(graph, limits).run()
 
 
 def _initial_entries(block: Block) -> list:

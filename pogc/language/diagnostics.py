@@ -70,6 +70,7 @@ CODES: dict[str, str] = {
     "P611": "too many simulation steps, runs, or rows",
     "P612": "signal file too large",
     "P613": "imports nested too deeply",
+    "P614": "static network too large to eliminate",
 }
 
 
