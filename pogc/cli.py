@@ -256,7 +256,7 @@ def _report_command(args) -> str:
 def run_report(args) -> int:
     from . import simulation
     from .report.view import render_report
-    from .runs import plan
+    from .runs import plan, refuse_above_limits
     from .signals import parse_assignments
 
     formats = {".txt": "text", ".md": "md", ".html": "html", ".htm": "html"}
@@ -277,8 +277,10 @@ def run_report(args) -> int:
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), limits)
     trajectory = None
     if args.simulate:
-        plan(simulation.runner(model, args.target), args, signals, limits)
-        trajectory = pipeline.simulate(model, args.target, args.t_end, args.dt, args.method, signals, args.every)
+        refuse_above_limits(args, len(simulation.columns_of(model)), limits)
+        runner = simulation.runner(model, args.target)
+        plan(runner, args, signals)
+        trajectory = runner.run(args.t_end, args.dt, args.method, signals, args.every)
     report = pipeline.analyse(model, trajectory, signals)
     command = _report_command(args)
     if not outputs:
@@ -318,7 +320,7 @@ def run_gen(args) -> int:
 
 def run_simulate(args) -> int:
     from . import runcard, simulation  # here, not at the top: `pogc check` never needs NumPy (start-up, #11)
-    from .runs import simulate_and_write
+    from .runs import refuse_above_limits, simulate_and_write
     from .signals import parse_assignments
 
     args.every = check_steps(args.t_end, args.dt, args.every)
@@ -335,12 +337,12 @@ def run_simulate(args) -> int:
         if group not in known:
             raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is not a dynamic block", None,
                                        hints=("the dynamic blocks are " + ", ".join(sorted(known)),))])
+    refuse_above_limits(args, len(simulation.columns_of(model)), limits)  # before a simulator is built
     runner = simulation.runner(model, args.target)
     if isinstance(runner, simulation.CLibrary):
         runcard.record(args, model, runner.kernel)  # the next run of this command line starts warm
     command = visible(f"pogc simulate {args.file}")  # one inert line, whatever the file is called
-    return simulate_and_write(runner, args, signals, limits, lambda trajectory: _plot(model, trajectory, groups,
-                                                                                      command))
+    return simulate_and_write(runner, args, signals, lambda trajectory: _plot(model, trajectory, groups, command))
 
 
 def _plot(model, trajectory, groups, command: str) -> bytes:
@@ -552,12 +554,10 @@ def _study(args, model, settings: dict[str, Fraction], names: tuple[str, ...], m
     from .signals import parse_assignments
     from .simulation import columns_of
     from .studies import Study
-    from .targets.codegen import output_names
 
     limits = limits_of(args)
     args.every = check_steps(args.t_end, args.dt, args.every)
-    columns = len(columns_of(model, output_names(model)))
-    refuse_above_limits(args, columns, limits)
+    run_bytes = refuse_above_limits(args, len(columns_of(model)), limits)
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), limits)
     unknown = [n for n in names if n not in model.params]
     if unknown:
@@ -566,7 +566,7 @@ def _study(args, model, settings: dict[str, Fraction], names: tuple[str, ...], m
     return Study(_SOURCES[args.file], args.file, tuple(sorted(settings.items())), tuple(_SEARCH_PATH),
                  args.target, args.t_end, args.dt, args.method, args.every,
                  tuple((n, sig.times, sig.values) for n, sig in signals.items()), names, tuple(metrics),
-                 _root(), (round(args.t_end / args.dt) // args.every + 1) * columns * 8)
+                 _root(), run_bytes)
 
 
 def run_sweep(args) -> int:
@@ -582,7 +582,6 @@ def run_sweep(args) -> int:
         table_csv,
         table_parquet,
     )
-    from .targets.codegen import output_names
 
     if args.t_end is None:
         raise PogError([Diagnostic("P502", "`pogc sweep` needs `--t-end`", None, hints=("for example --t-end 2",))])
@@ -599,7 +598,8 @@ def run_sweep(args) -> int:
         raise PogError([Diagnostic("P502", f"`--workers {args.workers}` is not a positive count", None,
                                    hints=("--workers 4, or leave it out for one process per core",))])
     limits = limits_of(args)
-    runs = math.prod(len(values) for values in parse_grid(args.grid).values()) if args.grid else args.samples
+    grid = parse_grid(args.grid) if args.grid else None
+    runs = math.prod(len(values) for values in grid.values()) if grid is not None else args.samples
     if runs > limits.runs:
         raise PogError([Diagnostic("P611", f"the sweep is {runs:_} runs, more than the limit of {limits.runs:_}",
                                    None, hints=("fewer grid points or samples",
@@ -608,9 +608,9 @@ def run_sweep(args) -> int:
         check_output(Path(args.output))
     settings = _overrides(args)
     model = _compile(args.file, settings, limits)
-    names, rows = grid_sets(parse_grid(args.grid)) if args.grid else sample_sets(
+    names, rows = grid_sets(grid) if grid is not None else sample_sets(
         args.samples, parse_distributions(args.dist), args.seed)
-    columns = columns_of(model, output_names(model))
+    columns = columns_of(model)
     metrics = parse_metrics(args.metric, columns) if args.metric else default_metrics(columns)
     study = _study(args, model, settings, names, metrics)
     progress = Progress()
@@ -642,7 +642,6 @@ def run_fit(args) -> int:
     from .signals import read_data_file
     from .simulation import columns_of
     from .studies import fit, override_file, read_measured
-    from .targets.codegen import output_names
 
     if args.output:
         check_output(Path(args.output))
@@ -650,7 +649,7 @@ def run_fit(args) -> int:
     model = _compile(args.file, settings, limits_of(args))
     # bounded and checked as a signal file is: a regular file, at most the input-file-size limit, UTF-8
     text = read_data_file(Path(args.data), "--data", limits_of(args), "measured data")
-    times, measured = read_measured(text, args.data, columns_of(model, output_names(model)))
+    times, measured = read_measured(text, args.data, columns_of(model))
     names = tuple(n.strip() for n in args.params.split(",") if n.strip())
     if args.t_end is None:
         positive(args.dt, "--dt")
@@ -718,7 +717,3 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
-def entry_point() -> None:  # the process starts in `pogc.launch` (a warm run needs none of this module)
-    from .launch import entry_point as start
-
-    start()

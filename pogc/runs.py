@@ -40,11 +40,16 @@ class Runner(Protocol):
             ) -> Trajectory: ...
 
 
-def refuse_above_limits(args, columns: int, limits: Limits) -> None:
-    """P611 for a run of more steps than the limit, or whose rows would take more memory than its limit (every
-    command that simulates: simulate, report --simulate, sweep and fit, before the model runs)."""
+def _steps_and_rows(args) -> tuple[int, int]:
     steps = round(args.t_end / args.dt)
-    rows = steps // args.every + 1
+    return steps, steps // args.every + 1
+
+
+def refuse_above_limits(args, columns: int, limits: Limits) -> int:
+    """P611 for a run of more steps than the limit, or whose rows would take more memory than its limit (every
+    command that simulates: simulate, report --simulate, sweep and fit, before a simulator is built).  Returns
+    the bytes the run's rows take."""
+    steps, rows = _steps_and_rows(args)
     size = rows * columns * 22  # bytes of CSV: a double's repr and its comma
     if steps > limits.steps:
         raise PogError([Diagnostic("P611", f"`--t-end {args.t_end:g} --dt {args.dt:g}` is {steps:_} steps, more than "
@@ -58,13 +63,14 @@ def refuse_above_limits(args, columns: int, limits: Limits) -> None:
                                    f"{_bytes(memory)}, more than the limit of {_bytes(limits.run_memory)}", None,
                                    hints=("keep fewer rows with a larger --every",
                                           f"raise the limit with `--limit run-memory={memory}` if you mean it"))])
+    return memory
 
 
-def plan(runner: Runner, args, signals: dict[str, Signal], limits: Limits) -> None:
-    """Refuse a simulation above the limits, and say what a long one will cost before it starts."""
-    refuse_above_limits(args, len(runner.columns), limits)
-    steps = round(args.t_end / args.dt)
-    size = (steps // args.every + 1) * len(runner.columns) * 22
+def plan(runner: Runner, args, signals: dict[str, Signal]) -> None:
+    """Say what the run risks (RK4 above its stability limit) and what a long one will cost before it starts;
+    `refuse_above_limits` came first."""
+    steps, rows = _steps_and_rows(args)
+    size = rows * len(runner.columns) * 22
     warning = runner.step_warning(args.method, args.dt)
     if warning:
         sys.stderr.write(f"warning: {warning}\n")
@@ -94,10 +100,11 @@ def check_balance(trajectory: Trajectory) -> None:
                          "smaller --dt or --method midpoint\n")
 
 
-def simulate_and_write(runner: Runner, args, signals: dict[str, Signal], limits: Limits,
+def simulate_and_write(runner: Runner, args, signals: dict[str, Signal],
                        plot: Callable[[Trajectory], bytes] | None = None) -> int:
-    """`pogc simulate` after its model: the run, its checks, its CSV (and the plot `plot` draws)."""
-    plan(runner, args, signals, limits)
+    """`pogc simulate` after its model and `refuse_above_limits`: the run, its checks, its CSV (and the plot
+    `plot` draws)."""
+    plan(runner, args, signals)
     trajectory = runner.run(args.t_end, args.dt, args.method, signals, args.every)
     check_balance(trajectory)
     if args.csv:

@@ -146,7 +146,10 @@ def rendered(model: Model, target: str, extra: str = "") -> Path:
     return directory
 
 
-def columns_of(model: Model, outputs: tuple[str, ...]) -> tuple[str, ...]:
+def columns_of(model: Model, outputs: tuple[str, ...] | None = None) -> tuple[str, ...]:
+    """The columns of the model's trajectories: t, the states, the outputs (`output_names` unless given), the
+    energy books."""
+    outputs = output_names(model) if outputs is None else outputs
     return ("t",) + model.states + model.kinematic_states + outputs + BOOKS
 
 
@@ -275,7 +278,7 @@ class CLibrary(Library):
 def kernel_of(model: Model) -> Kernel:
     """The model's library and the facts of the model that running it needs (a run card keeps them)."""
     return Kernel(model.name, build_library(model), tuple(p.name for p in model.param_records), model.inputs,
-                  len(model.states), len(model.z), columns_of(model, output_names(model)), model.is_nonlinear_model)
+                  len(model.states), len(model.z), columns_of(model), model.is_nonlinear_model)
 
 
 def c_library(model: Model) -> CLibrary:

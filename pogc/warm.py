@@ -8,7 +8,7 @@ from pathlib import Path
 from . import runcard
 from .language.diagnostics import PogError, render_as
 from .options import Parser, check_steps, limits_of, simulate_parser
-from .runs import simulate_and_write
+from .runs import refuse_above_limits, simulate_and_write
 from .runtime import Library
 from .signals import parse_assignments
 from .writer import check_output
@@ -43,7 +43,8 @@ def warm(argv: list[str]) -> int | None:
             check_output(Path(args.csv))
         limits = limits_of(args)
         signals = parse_assignments(args.input, names, Path.cwd(), limits)
-        return simulate_and_write(Library(kernel), args, signals, limits)
+        refuse_above_limits(args, len(kernel.columns), limits)
+        return simulate_and_write(Library(kernel), args, signals)
     except PogError as error:
         sys.stderr.write(render_as(error, args.error_format))
         return 2

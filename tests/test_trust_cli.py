@@ -70,7 +70,7 @@ def test_sweeps_refuse_designs_above_the_runs_limit_and_bad_seeds_and_workers(ca
     assert not Path(out).exists()
 
 
-def test_a_chunk_holds_no_more_trajectories_than_its_memory(capsys):
+def test_a_chunk_holds_no_more_trajectories_than_its_memory():
     from pogc.studies import CHUNK_MEMORY, chunks
 
     rows = __import__("numpy").zeros((1000, 1))
