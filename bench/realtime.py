@@ -40,7 +40,7 @@ import json, sys, time
 marks = [("start", time.perf_counter())]
 from pathlib import Path
 from pogc import runcard
-from pogc.options import simulate_parser
+from pogc.commands.options import simulate_parser
 from pogc.runtime import Library
 from pogc.signals import parse_assignments
 marks.append(("imports", time.perf_counter()))

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import sys
 
+from .commands import load
+
 
 def entry_point() -> None:
     try:
@@ -23,11 +25,7 @@ def entry_point() -> None:
 
 def main(argv: list[str]) -> int:
     if argv[:1] == ["simulate"]:
-        from .warm import warm  # the warm start's modules (NumPy, ctypes) only for a run
-
-        status = warm(argv)
+        status = load("pogc.warm").warm(argv)  # the warm start's modules (NumPy, ctypes) only for a run
         if status is not None:
             return status
-    from .cli import main as cold  # the compiler, only when the run is not warm
-
-    return cold(argv)
+    return int(load("pogc.cli").main(argv))  # the compiler, only when the run is not warm

@@ -20,6 +20,16 @@ _MATRICES = frozenset({"L", "A", "B", "A_s", "A_w", "C", "D", "D_s", "D_w"})
 
 
 @dataclass(frozen=True)
+class Origin:
+    """What a model was compiled from, as plain data: a sweep's worker compiles the model again from it."""
+
+    source: str  # the text of its file
+    overrides: tuple[tuple[str, object], ...] = ()
+    search_path: tuple[str, ...] = ()
+    root: str | None = None
+
+
+@dataclass(frozen=True)
 class Model:
     """A POG model and its state space `L x' = A x + B u`, `y = B' x`.
 
@@ -39,6 +49,7 @@ class Model:
     # so the simulator cache finds a model's simulator without rendering it.  Empty: not known (no cache look-up).
     key: str = ""
     looked_at: tuple[str, ...] = ()  # every path its imports looked at (`Composed.looked_at`)
+    origin: Origin | None = None
 
     @cached_property
     def memo(self) -> dict:

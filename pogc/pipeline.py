@@ -1,11 +1,11 @@
-"""The compiler in one place.
+"""The compiler in one place: source text to a `Model`, and a `Model` to generated files.
 
     source text -parse-> ast.Module -compose-> ast.Module -check-> CheckedModel -lower-> Graph -derive-> StateSpace
     Model -generate-> {path: text | bytes}        (pogc.targets)
-    Model -simulate-> Trajectory                  (pogc.simulation, on a generated simulator)
-    Model (+ Trajectory) -analyse-> Report        (pogc.report)
 
-Every command of the CLI is arguments -> these functions -> the writer.
+What is done with a model past that (simulate, analyse, equilibrium, linearize, sweep, fit, scheme) is
+`pogc.api`, which imports NumPy; this module does not, so `pogc check` and `pogc derive` start light.
+Every command is arguments -> these functions (or pogc.api's) -> the writer.
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from .kinds import UnsupportedKind
+from .language import ast
 from .language.check import check, require_state
 from .language.checked import Block
 from .language.compose import check_port_kinds, compose
@@ -26,13 +26,9 @@ from .language.diagnostics import Diagnostic, PogError, Span
 from .language.lower import lower
 from .language.syntax import parse
 from .limits import DEFAULT_LIMITS, Limits
-from .model import Model
-
-if TYPE_CHECKING:
-    from .report import Report
-    from .signals import Signal
-    from .simulation import Batch, Trajectory
-    from .targets import Files
+from .model import Model, Origin
+from .targets import Files, reserved_names
+from .targets import generate as files_of
 
 
 def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None,
@@ -54,8 +50,6 @@ def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, ob
 def _compile_module(module, text: str, file: str, overrides, limits: Limits, search_path: Sequence[str],
                     root: str | None = None) -> Model:
     """The stages after parse, on the parsed module of `text`."""
-    from .targets import reserved_names
-
     sources = {file: text}
     try:
         composed = compose(module, lambda source, name: parse(source, name, limits), tuple(search_path),
@@ -71,8 +65,9 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
         raise PogError(error.diagnostics, {**error.sources, **sources}, error.omitted) from None
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks
         raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
+    origin = Origin(text, tuple(sorted((overrides or {}).items())), tuple(search_path), root)
     return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances,
-                 content_key(file, sources, overrides), composed.looked_at)
+                 content_key(file, sources, overrides), composed.looked_at, origin)
 
 
 _KEYED_VALUES = (bool, int, float, str, Fraction)
@@ -107,8 +102,6 @@ def check_source(text: str, file: str, overrides: Mapping[str, object] | None = 
 
 def _is_library(module) -> bool:
     """A file of subsystems and imports only, such as models/lib/fluid.pog."""
-    from .language import ast
-
     depth, top, subsystems = 0, [], 0
     for statement in module.statements:
         if isinstance(statement, ast.SubsystemDecl):
@@ -124,9 +117,6 @@ def _check_library(module, text: str, file: str, limits: Limits, search_path: Se
                    root: str | None = None) -> int:
     """Every subsystem of a library, instantiated with its defaults between two sections, through compose and
     check; every problem in the file it is in.  Returns how many subsystems it checked."""
-    from .language import ast
-    from .targets import reserved_names
-
     names = [s.name.id for s in module.statements if isinstance(s, ast.SubsystemDecl)]
     sources = {file: text}
     problems: list[Diagnostic] = []
@@ -181,45 +171,7 @@ def unsupported(blocks: Sequence[Block], error: UnsupportedKind) -> PogError:
 
 def generate(model: Model, targets: Sequence[str]) -> Files:
     """The files of the given targets (`all`: every registered one), by path relative to the output directory."""
-    from .targets import generate as files_of
-
     try:
         return files_of(model, targets)
     except UnsupportedKind as error:
         raise unsupported(model.blocks, error) from None
-
-
-def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
-             signals: Mapping[str, Signal] | None = None, every: int = 1) -> Trajectory:
-    """Run the model's generated simulator (`python` or `c`)."""
-    from .simulation import simulate as run
-
-    return run(model, target, t_end, dt, method, dict(signals or {}), every)
-
-
-def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: str = "rk4", params=None,
-                   signals=None, every: int = 1) -> Batch:
-    """Many runs at once: one per parameter set (`[{name: value}, ...]` or an array (runs, N_PARAMS)).
-
-    `signals` is one `{name: Signal}` for every run, or a list with one per
-    run.  With `target="c"` the loop over the runs is in C.
-    """
-    from .simulation import simulate_batch as run
-
-    return run(model, target, t_end, dt, method, params, signals if signals is None or isinstance(signals, list)
-               else [signals], every)
-
-
-def analyse(model: Model, trajectory: Trajectory | None = None,
-            signals: Mapping[str, Signal] | None = None) -> Report:
-    """The energy-dissipation report; with a trajectory (and the signals that drove it), its energy books too."""
-    from .report.analysis import analyse as structure
-    from .report.analysis import with_trajectory
-
-    try:
-        result = structure(model)
-    except UnsupportedKind as error:
-        raise unsupported(model.blocks, error) from None
-    if trajectory is not None:
-        result = with_trajectory(result, trajectory, dict(signals or {}))
-    return result

@@ -40,19 +40,19 @@ class Runner(Protocol):
             ) -> Trajectory: ...
 
 
-def _steps_and_rows(args) -> tuple[int, int]:
-    steps = round(args.t_end / args.dt)
-    return steps, steps // args.every + 1
+def _steps_and_rows(t_end: float, dt: float, every: int) -> tuple[int, int]:
+    steps = round(t_end / dt)
+    return steps, steps // every + 1
 
 
-def refuse_above_limits(args, columns: int, limits: Limits) -> int:
+def refuse_above_limits(t_end: float, dt: float, every: int, columns: int, limits: Limits) -> int:
     """P611 for a run of more steps than the limit, or whose rows would take more memory than its limit (every
     command that simulates: simulate, report --simulate, sweep and fit, before a simulator is built).  Returns
     the bytes the run's rows take."""
-    steps, rows = _steps_and_rows(args)
+    steps, rows = _steps_and_rows(t_end, dt, every)
     size = rows * columns * 22  # bytes of CSV: a double's repr and its comma
     if steps > limits.steps:
-        raise PogError([Diagnostic("P611", f"`--t-end {args.t_end:g} --dt {args.dt:g}` is {steps:_} steps, more than "
+        raise PogError([Diagnostic("P611", f"`--t-end {t_end:g} --dt {dt:g}` is {steps:_} steps, more than "
                                    f"the limit of {limits.steps:_}; its output would be about {_bytes(size)}", None,
                                    hints=("a larger --dt (with --method midpoint, which is stable at any step), "
                                           "or a shorter --t-end",
@@ -69,7 +69,7 @@ def refuse_above_limits(args, columns: int, limits: Limits) -> int:
 def plan(runner: Runner, args, signals: dict[str, Signal]) -> None:
     """Say what the run risks (RK4 above its stability limit) and what a long one will cost before it starts;
     `refuse_above_limits` came first."""
-    steps, rows = _steps_and_rows(args)
+    steps, rows = _steps_and_rows(args.t_end, args.dt, args.every)
     size = rows * len(runner.columns) * 22
     warning = runner.step_warning(args.method, args.dt)
     if warning:

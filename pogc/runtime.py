@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .language.diagnostics import Diagnostic, PogError
+from .methods import METHODS, scheme_for
 
 if TYPE_CHECKING:
     from .signals import Signal
@@ -74,7 +75,6 @@ class _Signal(ctypes.Structure):
 
 
 _PROGRESS = ctypes.CFUNCTYPE(None, ctypes.c_long, ctypes.c_long)
-_C_METHODS = {"rk4": 0, "midpoint": 1, "adaptive": 2, "gradient": 3}
 _NO_BOOKS = 16  # NAME_NO_BOOKS
 RTOL, ATOL = 1e-8, 1e-10  # the adaptive method's defaults, in both simulators
 
@@ -134,11 +134,6 @@ def stopped(name: str, message: str, warning: str | None) -> PogError:
     return PogError([Diagnostic("P510", f"the simulation of `{name}` stopped: {message}", None,
                                 hints=tuple(hints))])
 
-
-def scheme_for(nonlinear: bool, method: str) -> str:
-    """The method the generated simulator runs: for quadratic energies (a linear model) the discrete
-    gradient is the midpoint rule itself, which the linear simulators implement directly."""
-    return "midpoint" if method == "gradient" and not nonlinear else method
 
 
 @dataclass(frozen=True)
@@ -272,7 +267,7 @@ class Library:
         return Trajectory(self.columns, data[0], "c", method, t_end, dt)
 
     def _method_flags(self, method: str, books: bool) -> int:
-        return _C_METHODS[scheme_for(self.kernel.nonlinear, method)] | (0 if books else _NO_BOOKS)
+        return METHODS[scheme_for(self.kernel.nonlinear, method)].c_code | (0 if books else _NO_BOOKS)
 
     def run_batch(self, t_end: float, dt: float, method: str, params, signals: list[dict[str, Signal]] | None = None,
                   every: int = 1, inputs=None, progress=None, rtol: float = RTOL, atol: float = ATOL,
@@ -281,9 +276,9 @@ class Library:
 
         `books=False` keeps no energy books (W_in, W_diss are NaN), sparing a power evaluation per step.
         """
-        if method not in _C_METHODS:
+        if method not in METHODS:
             raise PogError([Diagnostic("P502", f"unknown method `{method}`", None,
-                                       hints=("use rk4, midpoint or adaptive",))])
+                                       hints=("use " + ", ".join(METHODS),))])
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=float)))
         runs = p.shape[0]
         if p.shape[1] != self.n_params:

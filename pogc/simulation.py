@@ -19,6 +19,7 @@ import numpy as np
 
 from . import cache, toolchain
 from .language.diagnostics import PogError
+from .methods import scheme_for
 from .model import Model
 from .runtime import (  # what a run gives back, re-exported: pogc.simulation is where users look
     BOOKS,
@@ -30,7 +31,6 @@ from .runtime import (  # what a run gives back, re-exported: pogc.simulation is
     fail,
     jacobian_step_limit,
     rk4_warning,
-    scheme_for,
     stopped,
 )
 from .signals import Signal

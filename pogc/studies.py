@@ -26,7 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from .language.diagnostics import Diagnostic, PogError
+from .overrides import override_lines
+from .pipeline import compile_source
 from .signals import Signal, data_number
+from .simulation import simulate_batch
+from .writer import recognise
 
 METRIC_KINDS = ("final", "max", "min", "mean", "ptp")
 DISTRIBUTIONS = ("uniform", "normal", "lognormal")
@@ -186,15 +190,11 @@ class Study:
 @functools.lru_cache(maxsize=4)
 def _compiled(source: str, file: str, settings: tuple[tuple[str, object], ...], search_path: tuple[str, ...],
               root: str | None = None):
-    from .pipeline import compile_source
-
     return compile_source(source, file, dict(settings), search_path=search_path, root=root)
 
 
 def run_chunk(study: Study, rows: np.ndarray) -> np.ndarray:
     """The metrics of some runs of the study (one batch call), rows (runs, len(names))."""
-    from .simulation import simulate_batch
-
     model = _compiled(study.source, study.file, study.settings, study.search_path, study.root)
     params = [dict(zip(study.names, (float(v) for v in row))) for row in rows]
     signals = {name: Signal(times, values) for name, times, values in study.signals}
@@ -282,6 +282,22 @@ def run_study(study: Study, rows: np.ndarray, workers: int | None = None, schedu
 
 # ---- tables -----------------------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class Sweep:
+    """A sweep's result: the parameter values of each run (`rows`, one column per name) and its metrics."""
+
+    names: tuple[str, ...]
+    rows: np.ndarray
+    metrics: tuple[Metric, ...]
+    values: np.ndarray  # (runs, len(metrics))
+
+    def csv(self, banner: str) -> str:
+        return table_csv(self.names, self.rows, self.metrics, self.values, banner)
+
+    def parquet(self, banner: str) -> bytes:
+        return table_parquet(self.names, self.rows, self.metrics, self.values, banner)
+
+
 def table_csv(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metric], values: np.ndarray,
               banner: str) -> str:
     header = ",".join(["run", *names, *(m.name for m in metrics)])
@@ -310,6 +326,11 @@ def table_parquet(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metr
     buffer = io.BytesIO()
     pq.write_table(table, buffer, compression="zstd")
     return buffer.getvalue()
+
+
+@recognise
+def _parquet(path: Path, data: bytes) -> bool:  # a sweep's table: its schema metadata (at its end) holds the banner
+    return data.startswith(b"PAR1") and is_pogc_parquet(path)
 
 
 def is_pogc_parquet(source: bytes | Path) -> bool:
@@ -385,8 +406,6 @@ def fit(study: Study, start: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], 
     from scipy.optimize import least_squares
     from scipy.stats import t as student
 
-    from .simulation import simulate_batch
-
     model = _compiled(study.source, study.file, study.settings, study.search_path, study.root)
     signals = {name: Signal(ts, vs) for name, ts, vs in study.signals}
     columns = list(measured)
@@ -440,51 +459,6 @@ def fit(study: Study, start: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], 
 
 def override_file(result: FitResult, banner: str) -> str:
     """The estimates as the `NAME = VALUE` lines `--set-file` reads, with their intervals as comments."""
-    lines = [f"# {banner}",
-             f"# least squares over {result.points} measured values; residual rms {result.residual_rms:.3g} of "
-             "each column's range; 95 % confidence intervals (linearised)"]
-    for name, value, low, high in zip(result.names, result.estimates, result.lower, result.upper):
-        lines.append(f"{name} = {float(value)!r}  # [{low:.6g}, {high:.6g}]")
-    return "\n".join(lines) + "\n"
-
-
-_SETTING_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*")  # `c1.C_c`, as `--set` takes
-
-
-def read_overrides(text: str, path: str) -> dict[str, str]:
-    """`NAME = VALUE` lines (comments after `#`); a bad line, name or value is an error at its line and column.
-    Read by splitting, not by a pattern: the work is linear in the line, whatever it holds."""
-    from .language.diagnostics import Span
-    from .language.numbers import number_from_text
-
-    def error(message: str, number: int, start: int, end: int, label: str, hint: str) -> PogError:
-        return PogError([Diagnostic("P502", message, Span(path, number, start, number, end), label, (hint,))],
-                        {path: text})
-
-    found: dict[str, str] = {}
-    for number, line in enumerate(text.split("\n"), 1):
-        content = line.partition("#")[0].rstrip()
-        if not content.strip():
-            continue
-        column = len(content) - len(content.lstrip()) + 1
-        name, sep, value = content.partition("=")
-        name, value = name.strip(), value.strip()
-        if not sep or not value:
-            raise error("an override is `NAME = VALUE`", number, column, len(content) + 1, "not NAME = VALUE",
-                        "for example `R_t = 123.4`")
-        if not _SETTING_NAME.fullmatch(name):
-            raise error(f"`{name[:40]}` is not a name", number, column, column + len(name), "not a name",
-                        "a parameter's name, an instance's with dots: `R_t`, `c1.C_c`")
-        if name in found:
-            raise error(f"`{name}` is set twice", number, column, column + len(name), "set again here",
-                        "keep one line per name")
-        after = content[content.index("=") + 1:]
-        start = content.index("=") + 2 + len(after) - len(after.lstrip())  # the value's column
-        try:
-            number_from_text(value)
-        except (ValueError, ZeroDivisionError) as why:
-            short = value if len(value) <= 40 else value[:40] + "…"
-            raise error(str(why).replace(value, short), number, start, start + len(value), "not a number",
-                        "values are finite numbers such as `6`, `0.25` or `4.5e-4`") from None
-        found[name] = value
-    return found
+    return override_lines(result.names, result.estimates, result.lower, result.upper, banner,
+                          f"least squares over {result.points} measured values; residual rms "
+                          f"{result.residual_rms:.3g} of each column's range; 95 % confidence intervals (linearised)")

@@ -6,8 +6,8 @@ import sys
 from pathlib import Path
 
 from . import runcard
+from .commands.options import Parser, check_steps, limits_of, simulate_parser
 from .language.diagnostics import PogError, render_as
-from .options import Parser, check_steps, limits_of, simulate_parser
 from .runs import refuse_above_limits, simulate_and_write
 from .runtime import Library
 from .signals import parse_assignments
@@ -43,7 +43,7 @@ def warm(argv: list[str]) -> int | None:
             check_output(Path(args.csv))
         limits = limits_of(args)
         signals = parse_assignments(args.input, names, Path.cwd(), limits)
-        refuse_above_limits(args, len(kernel.columns), limits)
+        refuse_above_limits(args.t_end, args.dt, args.every, len(kernel.columns), limits)
         return simulate_and_write(Library(kernel), args, signals)
     except PogError as error:
         sys.stderr.write(render_as(error, args.error_format))

@@ -218,7 +218,8 @@ def test_the_library_drawings_are_current():
 
 
 def test_the_report_books_each_instance_and_each_subsystem():
-    from pogc.report import analyse, with_simulation
+    from pogc.api import simulate
+    from pogc.report import analyse, with_trajectory
 
     model = pogc.load(MODELS / "ladder.pog", N=3)
     report = analyse(model)
@@ -227,7 +228,7 @@ def test_the_report_books_each_instance_and_each_subsystem():
     assert lc.name == "lc" and lc.instances == ("cell_1", "cell_2", "cell_3")
     assert sp.expand(lc.stored - sum(g.stored for g in report.instances)) == 0
     assert sp.expand(lc.stored - sp.Add(*[s.expression for s in report.stored if s.block.startswith("cell_")])) == 0
-    simulated = with_simulation(report, "python", 5e-3, 1e-6, "gradient", {})
+    simulated = with_trajectory(report, simulate(report.model, "python", 5e-3, 1e-6, "gradient"), {})
     from pogc.report.view import view
     rows = view(simulated, "text")["groups"]
     assert [r["name"] for r in rows] == ["cell_1", "cell_2", "cell_3", "lc"] and all(r["final"] for r in rows)

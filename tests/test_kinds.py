@@ -3,7 +3,7 @@
 import pytest
 
 import pogc
-from pogc import kinds, pipeline
+from pogc import api, kinds, pipeline
 from pogc.kinds import KINDS, TABLES, Kind
 from pogc.language.diagnostics import PogError
 from pogc.report import analyse
@@ -36,7 +36,7 @@ def test_every_kind_through_every_target(kind, target):
 @pytest.mark.parametrize("kind", sorted(KINDS))
 def test_every_kind_through_the_report(kind):
     model = pogc.compile_source(KINDS[kind].example, f"{kind}.pog")
-    report = pipeline.analyse(model)
+    report = api.analyse(model)
     for style in ("text", "md", "html"):
         assert model.name in render_report(report, style, "pogc report")
 
@@ -67,7 +67,7 @@ def dummy_kind():
 @pytest.mark.parametrize("owner, run", [
     ("the block diagram", lambda model: pipeline.generate(model, ("simulink",))),
     ("the scheme drawing", lambda model: pipeline.generate(model, ("scheme",))),
-    ("the report's dissipation table", lambda model: pipeline.analyse(model)),
+    ("the report's dissipation table", lambda model: api.analyse(model)),
 ])
 def test_a_back_end_not_taught_a_kind_fails_naming_it(dummy_kind, owner, run):
     model = dummy_kind(owner)

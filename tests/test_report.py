@@ -11,13 +11,19 @@ import sympy as sp
 from conftest import MODELS, ROOT
 
 import pogc
+from pogc.api import simulate
 from pogc.cli import main
-from pogc.report import DEFAULTS, NOT, PROVEN, analyse, with_simulation
+from pogc.report import DEFAULTS, NOT, PROVEN, analyse, with_trajectory
 from pogc.report.view import render_report
 from pogc.signals import Signal
 
 P, R = dict(positive=True), dict(real=True)
 STEMS = [p.stem for p in sorted(MODELS.glob("*.pog"))]
+
+
+def with_simulation(report, target, t_end, dt, method, signals):
+    """The report with the energy books of a run (as `pogc report --simulate` makes it)."""
+    return with_trajectory(report, simulate(report.model, target, t_end, dt, method, signals), signals)
 
 
 @pytest.fixture(scope="module")

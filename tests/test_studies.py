@@ -155,7 +155,7 @@ def test_a_file_name_with_a_newline_cannot_add_an_override(tmp_path, capsys):
     hostile.write_text(data.read_text())
     fitted = tmp_path / "fitted.pog"
     assert main(["fit", str(MSD), "--data", str(hostile), "--params", "c", "--dt", "1e-3", "-o", str(fitted)]) == 0
-    from pogc.studies import read_overrides
+    from pogc.overrides import read_overrides
 
     assert set(read_overrides(fitted.read_text(), str(fitted))) == {"c"}
 

@@ -39,9 +39,9 @@ def zip_target():
 
 
 def test_a_new_target_is_in_the_help_in_all_and_in_the_writers_banner_check(throwaway_target, tmp_path, capsys):
-    from pogc.cli import build_parser
-
-    help_text = build_parser()._subparsers._group_actions[0].choices["gen"].format_help()
+    with pytest.raises(SystemExit):
+        main(["gen", "--help"])
+    help_text = capsys.readouterr().out
     assert "names" in help_text and "the state names, one per line" in help_text
     assert main(["gen", "models/rlc.pog", "--target", "all", "-o", str(tmp_path)]) == 0
     written = (tmp_path / "rlc.names").read_text()

@@ -318,3 +318,25 @@ def render_as(error: PogError, style: str, sources: dict[str, str] | None = None
     if style == "short":
         return error.render_short() + "\n"
     return error.render(sources)
+
+
+def visible(text: str, keep_newlines: bool = False) -> str:
+    """Model text made inert on one line (or several, with `keep_newlines`) of any generated file.
+
+    A backslash is doubled, and every control, format (bidi overrides among
+    them), line- or paragraph-separator character becomes a `\\xNN` or `\\uXXXX`
+    escape written out as text; printable text is unchanged.  Each target adds
+    what its own comment or string syntax needs on top.
+    """
+    out = []
+    for character in text:
+        if character == "\\":
+            out.append("\\\\")
+        elif character == "\n" and keep_newlines:
+            out.append(character)
+        elif unicodedata.category(character) in NOT_TEXT:
+            code = ord(character)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}")
+        else:
+            out.append(character)
+    return "".join(out)

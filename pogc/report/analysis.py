@@ -24,6 +24,7 @@ import sympy as sp
 from ..kinds import DELTA, KindTable
 from ..language.diagnostics import Diagnostic, PogError
 from ..language.expressions import TIME, is_matrix, uniform_scalar
+from ..linearize import jacobian, linearize
 from ..model import Model
 
 if TYPE_CHECKING:
@@ -550,8 +551,6 @@ def _not_finite(model: Model, what: str, row: int) -> PogError:
 
 def _jacobian(model: Model) -> sp.Matrix:
     """∂(L x')/∂x of a nonlinear model, the rows closed in the states (its linearisation's `A`)."""
-    from ..linearize import jacobian
-
     space = model.space
     return jacobian([space.closed(row) for row in space.rows], space.states)
 
@@ -627,8 +626,6 @@ def _input_output(model: Model) -> InputOutput | None:
     The outputs are the model's named outputs, or the signals the sources see
     where it names none.
     """
-    from ..linearize import linearize
-
     names = [o.name for o in model.outputs if not is_matrix(o.value)] or [f"y_{n}" for n in model.inputs]
     if not model.inputs or not names:
         return None

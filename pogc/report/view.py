@@ -13,6 +13,8 @@ import sympy as sp
 
 from ..targets.printers import readable
 from ..targets.registry import visible
+from ..targets.scheme import draw_scheme
+from ..targets.state_space import to_latex
 from ..targets.templates import environment, escaper
 from .analysis import DEFAULTS, NOT, PROVEN, Report, tidy
 from .plots import bode_figure, report_figures
@@ -226,14 +228,12 @@ def view(report: Report, style: str) -> dict[str, Any]:
         "where": [dict(name=_expr(symbol, style), value=_expr(base, style)) for base, symbol in named.items()],
     }
     if style == "html":
-        from ..targets.scheme import draw_scheme
         scheme = draw_scheme(model)
         data["scheme"] = scheme[scheme.index("<svg"):]
         data["matrices"] = [("L", _matrix_html(model.L, model.states, model.states)),
                             ("A", _matrix_html(model.A, model.states, model.states)),
                             ("B", _matrix_html(model.B, model.states, model.inputs))]
     if style == "md":
-        from ..targets.state_space import to_latex
         data["latex"] = markdown_math(to_latex(model))
     simulation = report.simulation
     if simulation is not None:

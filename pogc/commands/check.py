@@ -1,0 +1,40 @@
+"""`pogc check FILE...`: parse and check each model, derive its state space, report every error."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..language.diagnostics import PogError
+from .invocation import Invocation
+from .options import add_overrides
+
+DESCRIPTION = "Parse and check each model, derive its state space, and report every error found, with its position."
+EPILOG = "example:\n  pogc check models/engine.pog models/rlc.pog"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("files", nargs="+", metavar="FILE", help="model files")
+    add_overrides(parser)
+
+
+def _count(number: int, noun: str) -> str:
+    return f"{number} {noun}" + ("" if number == 1 else "s")
+
+
+def run(args, invocation: Invocation) -> int:
+    """Every file is checked, whatever the ones before it held: one error report per bad file, exit 2."""
+    settings = invocation.overrides(args)
+    status = 0
+    for path in args.files:
+        try:
+            model = invocation.check(path, settings)
+        except PogError as error:
+            invocation.report(error)
+            status = 2
+            continue
+        if isinstance(model, int):
+            print(f"ok: {path}: a library of {_count(model, 'subsystem')}, each instantiated with its defaults")
+        else:
+            print(f"ok: {path}: model `{model.name}`, {_count(len(model.states), 'state')}, "
+                  f"{_count(len(model.inputs), 'input')}")
+    return status

@@ -1,0 +1,56 @@
+"""`pogc simulate FILE --t-end T --dt H`: build the model's simulator, run it, write the trajectory.
+
+Its options are `options.add_simulate_arguments`, which the warm start (`pogc.warm`) parses with too.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .. import runcard
+from ..language.diagnostics import Diagnostic, PogError
+from ..report.plots import plot
+from ..runs import refuse_above_limits, simulate_and_write
+from ..signals import parse_assignments
+from ..simulation import CLibrary, columns_of, runner
+from ..writer import check_output, output_banner
+from .invocation import Invocation
+from .options import add_simulate_arguments, check_steps
+
+DESCRIPTION = ("Generate the model's simulator, build it (C) or import it (Python), run it and write the "
+               "trajectory as CSV and/or a plot.")
+EPILOG = ("examples:\n  pogc simulate models/rlc.pog --t-end 0.5 --dt 1e-4 --csv rlc.csv --plot rlc.png\n"
+          "  pogc simulate models/engine.pog --target c --t-end 1 --dt 1e-5 --method midpoint \\\n"
+          "      --input 'R_t=pwl(0:140, 0.3:140, 0.3:40, 0.6:40, 0.6:140)' --csv engine.csv --plot engine.png")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_simulate_arguments(parser)
+
+
+def _plot_groups(model, text: str | None) -> list[str] | None:
+    groups = [g.strip() for g in text.split(",")] if text else None
+    known = {b.name for b in model.state_blocks}
+    for group in groups or ():
+        if group not in known:
+            raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is not a dynamic block", None,
+                                       hints=("the dynamic blocks are " + ", ".join(sorted(known)),))])
+    return groups
+
+
+def run(args, invocation: Invocation) -> int:
+    args.every = check_steps(args.t_end, args.dt, args.every)
+    for path in (args.csv, args.plot):
+        if path:
+            check_output(Path(path))
+    model = invocation.compile(args.file, invocation.overrides(args))
+    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits)
+    groups = _plot_groups(model, args.plot_states)
+    # before a simulator is built
+    refuse_above_limits(args.t_end, args.dt, args.every, len(columns_of(model)), invocation.limits)
+    simulator = runner(model, args.target)
+    if isinstance(simulator, CLibrary):
+        runcard.record(args, model, simulator.kernel)  # the next run of this command line starts warm
+    banner = output_banner(["pogc", "simulate", args.file])
+    return simulate_and_write(simulator, args, signals, lambda trajectory: plot(model, trajectory, groups, banner))

@@ -1,0 +1,91 @@
+"""`pogc sweep FILE --grid ... | --samples N --dist ...`: many runs, a table of their metrics."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..api import sweep
+from ..language.diagnostics import Diagnostic, PogError
+from ..runtime import Progress
+from ..signals import parse_assignments
+from ..studies import parse_distributions, parse_grid
+from ..writer import check_output, output_banner, said_written, write_output
+from .invocation import Invocation
+from .options import add_study_arguments, check_steps
+
+DESCRIPTION = ("Run the model for every point of a parameter grid (--grid) or for random samples (--samples, "
+               "--dist) and write a table of metrics (CSV, or Parquet for a .parquet name).  Runs are batched (the "
+               "loop in C) and spread over all cores, or over a Dask cluster with --scheduler.")
+EPILOG = ("examples:\n  pogc sweep models/msd.pog --t-end 5 --dt 1e-3 --grid c=0.1:1:10 --grid k=2:8:4 "
+          "--metric max:v -o sweep.csv\n"
+          "  pogc sweep models/msd.pog --t-end 5 --dt 1e-3 --samples 1000 --dist 'k=normal(4,0.4)' --seed 1 "
+          "-o mc.parquet --scheduler tcp://HOST:8786")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_study_arguments(parser)
+    parser.add_argument("--grid", action="append", metavar="NAME=LO:HI:N", help="a parameter's values "
+                        "(LO:HI:N, or V1,V2,...); several --grid make a full grid (repeatable)")
+    parser.add_argument("--samples", type=int, metavar="N", help="this many random samples of --dist")
+    parser.add_argument("--dist", action="append", metavar="NAME=DIST", help="uniform(LO,HI), normal(MEAN,SD) "
+                        "or lognormal(MEDIAN,SIGMA) (repeatable)")
+    parser.add_argument("--seed", type=int, default=0, help="the samples' seed (default: 0)")
+    parser.add_argument("--metric", action="append", metavar="KIND:COLUMN", help="final, max, min, mean or ptp "
+                        "of a column (repeatable; default: the final states, outputs and energy books)")
+    parser.add_argument("-o", "--output", metavar="TABLE", help="write the table here (.csv or .parquet; "
+                        "default: CSV on standard output)")
+    parser.add_argument("--workers", type=int, metavar="N", help="processes on this machine (default: one per core)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler (which "
+                        "pogc trusts with code, as Dask does: see docs/trust.md)")
+
+
+def _refuse(message: str, hint: str) -> PogError:
+    return PogError([Diagnostic("P502", message, None, hints=(hint,))])
+
+
+def _check_options(args) -> None:
+    if args.t_end is None:
+        raise _refuse("`pogc sweep` needs `--t-end`", "for example --t-end 2")
+    if bool(args.grid) == bool(args.samples or args.dist):
+        raise _refuse("give either --grid or --samples with --dist",
+                      "--grid R_t=40:140:11, or --samples 1000 --dist 'R_t=uniform(40,140)'")
+    if args.samples is not None and (args.samples < 1 or not args.dist):
+        raise _refuse("--samples needs a positive count and at least one --dist",
+                      "--samples 1000 --dist 'R_t=normal(140,10)'")
+    if args.seed < 0 or args.seed >= 2 ** 128:
+        raise _refuse(f"`--seed {args.seed}` is not a whole number from 0 to 2^128 - 1", "--seed 1")
+    if args.workers is not None and args.workers < 1:
+        raise _refuse(f"`--workers {args.workers}` is not a positive count",
+                      "--workers 4, or leave it out for one process per core")
+    args.every = check_steps(args.t_end, args.dt, args.every)
+
+
+def run(args, invocation: Invocation) -> int:
+    _check_options(args)
+    grid = parse_grid(args.grid) if args.grid else None
+    distributions = parse_distributions(args.dist) if grid is None else None
+    if args.output:
+        check_output(Path(args.output))
+    model = invocation.compile(args.file, invocation.overrides(args))
+    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits)
+    progress = Progress()
+    try:
+        result = sweep(model, args.t_end, args.dt, grid, args.samples if grid is None else None, distributions,
+                       args.seed, args.metric, args.target, args.method, args.every, signals, args.workers,
+                       args.scheduler, progress, invocation.limits)
+    finally:
+        progress.close()
+    design = [f"--grid={g}" for g in args.grid or ()] or [f"--samples={args.samples}", f"--seed={args.seed}",
+                                                           *(f"--dist={d}" for d in args.dist)]
+    banner = output_banner(["pogc", "sweep", args.file, f"--t-end={args.t_end:g}", f"--dt={args.dt:g}", *design])
+    if args.output and args.output.endswith(".parquet"):
+        write_output(Path(args.output), result.parquet(banner))
+    elif args.output:
+        write_output(Path(args.output), result.csv(banner))
+    else:
+        sys.stdout.write(result.csv(banner))
+    if args.output:
+        said_written(args.output, f": {len(result.rows)} runs, {len(result.metrics)} metrics")
+    return 0
