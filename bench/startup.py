@@ -12,6 +12,10 @@ compiled from source in every process).
 
     python bench/startup.py            # 21 rounds
     python bench/startup.py --rounds 41
+    python bench/startup.py --against /tmp/base   # also another checkout (git worktree add /tmp/base REV)
+
+With `--against`, `python -m pogc check models/engine.pog` of this checkout and of the other one run in
+the same turns, each with its own tree first on PYTHONPATH, and their ratio is printed.
 
 Then the parser: loaded from its stored LALR tables against built from the
 grammar, in this process.
@@ -20,6 +24,7 @@ grammar, in this process.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import statistics
 import subprocess
@@ -46,10 +51,26 @@ COMMANDS = {
 }
 
 
-def wall_time(command: list[str]) -> float:
+ENVIRONMENTS: dict[str, dict[str, str]] = {}  # a command's environment, where it is not this process's
+
+
+def wall_time(label: str, command: list[str]) -> float:
     start = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, env=ENVIRONMENTS.get(label))
     return time.perf_counter() - start
+
+
+def add_comparison(other: Path) -> tuple[str, str]:
+    """`python -m pogc check` of this tree and of `other`, each importing its own pogc."""
+    labels = []
+    for tree in (ROOT, other.resolve()):
+        subprocess.run([sys.executable, "-m", "compileall", "-q", str(tree / "pogc")], check=True,
+                       stdout=subprocess.DEVNULL)
+        label = f"python -m pogc check engine ({'this tree' if tree == ROOT else tree})"
+        COMMANDS[label] = [sys.executable, "-m", "pogc", "check", str(ROOT / "models" / "engine.pog")]
+        ENVIRONMENTS[label] = {**os.environ, "PYTHONPATH": str(tree)}
+        labels.append(label)
+    return labels[0], labels[1]
 
 
 def parser_time(make) -> float:
@@ -64,15 +85,17 @@ def parser_time(make) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rounds", type=int, default=21)
+    parser.add_argument("--against", type=Path, metavar="DIR", help="another checkout to compare with")
     args = parser.parse_args()
+    compared = add_comparison(args.against) if args.against else None
     subprocess.run([sys.executable, "-m", "compileall", "-q", str(Path(pogc.__file__).parent)], check=True,
                    stdout=subprocess.DEVNULL)
     times: dict[str, list[float]] = {label: [] for label in COMMANDS}
-    for command in COMMANDS.values():  # one warm-up each: the file cache
-        wall_time(command)
+    for label, command in COMMANDS.items():  # one warm-up each: the file cache
+        wall_time(label, command)
     for _ in range(args.rounds):
         for label, command in COMMANDS.items():
-            times[label].append(wall_time(command))
+            times[label].append(wall_time(label, command))
     print(f"{'process':<30} {'median [s]':>10} {'best [s]':>9}   ({args.rounds} rounds, in turns)")
     for label, found in times.items():
         print(f"{label:<30} {statistics.median(found):>10.3f} {min(found):>9.3f}")
@@ -80,6 +103,9 @@ def main() -> None:
     for label in ("pogc check models/rlc.pog", "pogc check models/engine.pog"):
         check = statistics.median(times[label])
         print(f"{label}: {check / floor:.2f} x the floor, {1e3 * (check - floor):.0f} ms above it (medians)")
+    if compared:
+        mine, theirs = (statistics.median(times[label]) for label in compared)
+        print(f"this tree / {args.against}: {mine / theirs:.3f} (medians), {1e3 * (mine - theirs):+.0f} ms")
     print(f"parser: loading the stored tables takes {1e3 * parser_time(parser_tables.load):.1f} ms, building "
           f"them from the grammar {1e3 * parser_time(parser_tables.build):.1f} ms (best of 5)")
 

@@ -24,10 +24,10 @@ import numpy as np
 from .kinds import UnsupportedKind
 from .language.diagnostics import Diagnostic, PogError
 from .limits import DEFAULT_LIMITS, Limits
-from .linearize import Equilibrium, Linearization, SymbolicLinearization, linearize_symbolic
-from .linearize import equilibrium as solve_equilibrium
-from .linearize import linearize as linearize_at
 from .model import Model
+from .operating import Equilibrium, Linearization, SymbolicLinearization, linearize_symbolic
+from .operating import equilibrium as solve_equilibrium
+from .operating import linearize as linearize_at
 from .pipeline import unsupported
 from .report.analysis import Report, with_trajectory
 from .report.analysis import analyse as structure

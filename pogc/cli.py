@@ -48,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     invocation = Invocation(DEFAULT_LIMITS, error_format=args.error_format)  # until --limit is read
     try:
         invocation = Invocation.of(args)
+        assert module is not None  # parse_args exits on an unknown command
         return module.run(args, invocation)
     except PogError as error:
         invocation.report(error)

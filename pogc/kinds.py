@@ -5,12 +5,12 @@ names: which arguments it takes and in what shape, whether it stores a state,
 whether it sits in a chain, whether it swaps the across and through variables,
 its conductance and its source terms.  Code that must do something different
 per kind (the derivation's signal, the report's dissipation term, a drawing)
-keeps a `KindTable`; a kind missing from one is a clear error naming the table
+keeps a `DispatchTable`; a kind missing from one is a clear error naming the table
 and the kind, never a silent omission, and `tests/test_kinds.py` checks every
 kind against every table, target and the report.
 
 Adding a kind: one `Kind` entry below (with an `example` model that uses it),
-then an entry in each `KindTable` the tests name.
+then an entry in each `DispatchTable` the tests name.
 """
 
 from __future__ import annotations
@@ -252,7 +252,7 @@ def is_nonlinear(arguments: Mapping[str, object], inputs) -> bool:
 # ---- per-kind rules of one stage or back end ---------------------------------------------
 
 Rule = TypeVar("Rule")
-TABLES: list[KindTable] = []
+TABLES: list[DispatchTable] = []
 
 
 class UnsupportedKind(Exception):
@@ -266,21 +266,25 @@ class UnsupportedKind(Exception):
 
 
 @dataclass
-class KindTable(Generic[Rule]):
-    """What one stage or back end does for each kind; a missing kind raises `UnsupportedKind`."""
+class DispatchTable(Generic[Rule]):
+    """What one stage or back end does for each name it meets (sqlglot's TRANSFORMS): each block kind, or each
+    primitive of the block diagram (`over="diagram block"`); a missing one raises `UnsupportedKind`.  The tables
+    over block kinds are listed in `TABLES`, which tests/test_kinds.py holds to every kind they apply to."""
 
     owner: str  # e.g. "the report's dissipation table"
     rules: dict[str, Rule] = field(default_factory=dict)
     applies_to: Callable[[Kind], bool] = lambda kind: True  # kinds this table must cover
+    over: str = "block kind"
 
     def __post_init__(self) -> None:
-        TABLES.append(self)
+        if self.over == "block kind":
+            TABLES.append(self)
 
     def __getitem__(self, kind_name: str) -> Rule:
         try:
             return self.rules[kind_name]
         except KeyError:
-            raise UnsupportedKind(self.owner, kind_name) from None
+            raise UnsupportedKind(self.owner, kind_name, self.over) from None
 
     def __contains__(self, kind_name: str) -> bool:
         return kind_name in self.rules

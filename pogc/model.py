@@ -117,7 +117,7 @@ class Model:
 
     def conductance(self, block: Block) -> sp.ImmutableMatrix:
         """The gain of a static block, y = gain (x1 - x2), in its orientation (see `kinds.conductance`)."""
-        return kinds.conductance(block.values(), block.dim, self.section(self.element(block.name).left).kind)
+        return kinds.conductance(block.values(), block.dim, self.section(self.element(block.name).left_section).kind)
 
     @property
     def is_nonlinear_model(self) -> bool:

@@ -89,31 +89,41 @@ def parse_signal(spec: str, option: str, base: Path | None = None, limits: Limit
         raise _error(option, f"unknown signal kind `{kind}`",
                      f"did you mean `{close[0]}`?" if close else "signals are a number, step(...), ramp(...), "
                                                                   "pwl(...) or csv(...)")
-    if kind == "step":
-        if len(args) != 3:
-            raise _error(option, "`step` takes 3 numbers", "step(TIME, BEFORE, AFTER), e.g. step(0.1, 140, 60)")
-        at, before, after = (_number(a, option) for a in args)
-        return Signal((at, at), (before, after))
-    if kind == "ramp":
-        if len(args) != 4:
-            raise _error(option, "`ramp` takes 4 numbers", "ramp(T0, T1, V0, V1), e.g. ramp(0.1, 0.2, 140, 60)")
-        t0, t1, v0, v1 = (_number(a, option) for a in args)
-        if t1 <= t0:
-            raise _error(option, "the ramp ends before it starts", "give T0 < T1")
-        return Signal((t0, t1), (v0, v1))
-    if kind == "noise":
-        return _noise(args, option)
-    if kind == "pwl":
-        if not args:
-            raise _error(option, "`pwl` needs points", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
-        points = []
-        for arg in args:
-            time_text, sep, value_text = arg.partition(":")
-            if not sep:
-                raise _error(option, f"`{arg}` is not TIME:VALUE", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
-            points.append((_number(time_text, option), _number(value_text, option)))
-        return _table(points, option)
-    # csv
+    if kind == "csv":
+        return _csv_signal(args, option, base, limits)
+    return _FORMS[kind](args, option)
+
+
+def _step(args: list[str], option: str) -> Signal:
+    if len(args) != 3:
+        raise _error(option, "`step` takes 3 numbers", "step(TIME, BEFORE, AFTER), e.g. step(0.1, 140, 60)")
+    at, before, after = (_number(a, option) for a in args)
+    return Signal((at, at), (before, after))
+
+
+def _ramp(args: list[str], option: str) -> Signal:
+    if len(args) != 4:
+        raise _error(option, "`ramp` takes 4 numbers", "ramp(T0, T1, V0, V1), e.g. ramp(0.1, 0.2, 140, 60)")
+    t0, t1, v0, v1 = (_number(a, option) for a in args)
+    if t1 <= t0:
+        raise _error(option, "the ramp ends before it starts", "give T0 < T1")
+    return Signal((t0, t1), (v0, v1))
+
+
+def _pwl(args: list[str], option: str) -> Signal:
+    if not args:
+        raise _error(option, "`pwl` needs points", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
+    points = []
+    for arg in args:
+        time_text, sep, value_text = arg.partition(":")
+        if not sep:
+            raise _error(option, f"`{arg}` is not TIME:VALUE", "pwl(T:V, T:V, ...), e.g. pwl(0:140, 0.1:60)")
+        points.append((_number(time_text, option), _number(value_text, option)))
+    return _table(points, option)
+
+
+def _csv_signal(args: list[str], option: str, base: Path | None, limits: Limits) -> Signal:
+    """csv(PATH[, COLUMN]): `time,value` rows of a file (one header line allowed, `#` lines skipped)."""
     if not 1 <= len(args) <= 2:
         raise _error(option, "`csv` takes a path and an optional column", "csv(throttle.csv) or csv(data.csv, 3)")
     path = Path(args[0])
@@ -125,7 +135,7 @@ def parse_signal(spec: str, option: str, base: Path | None = None, limits: Limit
     if column < 2:
         raise _error(option, "the value column is 2 or more (column 1 is the time)", "csv(PATH, 2)")
     rows = csv.reader(read_data_file(path, option, limits).splitlines())
-    points = []
+    points: list[tuple[float, float]] = []
     for number, row in enumerate(rows, 1):
         if not row or row[0].strip().startswith("#"):
             continue
@@ -198,6 +208,10 @@ def _table(points, option: str) -> Signal:
     if any(b < a for a, b in zip(times, times[1:])):
         raise _error(option, "the times decrease", "list the points in time order")
     return Signal(tuple(times), tuple(v for _, v in points))
+
+
+# The signal kinds but csv (which reads a file), by name: each takes the call's arguments as text.
+_FORMS = {"step": _step, "ramp": _ramp, "pwl": _pwl, "noise": _noise}
 
 
 def parse_assignments(items, names: tuple[str, ...], base: Path | None = None,

@@ -12,8 +12,8 @@ from collections.abc import Callable
 
 import sympy as sp
 
-from .linearize import AVERAGE_SAMPLES, Equilibrium, Linearization, SymbolicLinearization
 from .model import Model
+from .operating import AVERAGE_SAMPLES, Equilibrium, Linearization, SymbolicLinearization
 from .studies import FitResult
 from .targets.printers import expr_text, readable
 

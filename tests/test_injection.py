@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import pogc
+from pogc.targets import all_target_names
 
 ESCAPE_PYTHON = '\\"\\"\\"\\nraise SystemExit(77)\\n\\"\\"\\"'  # a one-line .pog string holding """ ... """
 NEWLINE_CODE = "x\\nraise SystemExit(78)  # "
@@ -76,7 +77,9 @@ def test_generated_c_compiles_strictly_and_defines_nothing_of_the_payload(hostil
 
 
 def test_comment_payloads_stay_inside_their_comments(hostile):
-    files = pogc.generate(hostile, ["simulink", "xcos", "state-space", "scheme"])
+    others = [name for name in all_target_names() if name not in ("python", "c")]  # those have tests of their own
+    files = {path: text for path, text in pogc.generate(hostile, others).items() if isinstance(text, str)}
+    assert {path.rsplit(".", 1)[-1] for path in files} >= {"m", "mdl", "xcos", "tex", "json", "svg", "py"}
     for relative, text in files.items():
         assert "\x00" not in text and "\u2028" not in text and "\r" not in text, relative
         if relative.endswith(".m"):

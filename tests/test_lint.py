@@ -1,5 +1,6 @@
 """ruff and mypy stay clean on the package, the tests and the benchmarks (settings in pyproject.toml)."""
 
+import ast
 import re
 import shutil
 import subprocess
@@ -40,3 +41,27 @@ def test_no_test_asserts_on_wall_clock_time():
 
 def test_the_clock_rule_sees_a_clock():
     assert _CLOCKS.search("    start = time.perf_counter()") and _CLOCKS.search("assert time.monotonic() - t < 1")
+
+
+LONGEST_FUNCTION = 80  # lines, the decorators and docstring included (#23); complexity is ruff's C901 (20)
+
+
+def long_functions(paths) -> list[str]:
+    found = []
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                start = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+                if node.end_lineno - start + 1 > LONGEST_FUNCTION:
+                    found.append(f"{path.name}:{node.lineno} {node.name} ({node.end_lineno - start + 1} lines)")
+    return found
+
+
+def test_no_function_of_the_package_is_longer_than_a_screen():
+    assert long_functions(sorted((ROOT / "pogc").rglob("*.py"))) == []
+
+
+def test_the_length_rule_sees_a_long_function(tmp_path):
+    planted = tmp_path / "long.py"
+    planted.write_text("def f():\n" + "    x = 1\n" * LONGEST_FUNCTION + "\n\ndef g():\n    return 1\n")
+    assert long_functions([planted]) == [f"long.py:1 f ({LONGEST_FUNCTION + 1} lines)"]

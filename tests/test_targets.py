@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT
 
 from pogc.cli import main
-from pogc.targets import registry
+from pogc.targets import TARGETS, all_target_names, registry
 from pogc.targets.registry import ZIP_MARKER, Comment, Target, banner_text
 
 
@@ -118,7 +118,8 @@ def test_the_pipeline_at_the_package_face(tmp_path):
 
     model = pogc.load(ROOT / "models" / "rlc.pog")
     assert set(pogc.generate(model, ["c"])) == {"rlc.h", "rlc.c", "rlc_run.c", "rlc_main.c"}
-    assert len(pogc.generate(model, ["all"])) == 14
+    every = pogc.generate(model, ["all"])  # each target's own files, none replacing another's
+    assert len(every) == sum(len(pogc.generate(model, [name])) for name in all_target_names()) > len(TARGETS) // 2
     run = pogc.simulate(model, "python", 0.05, 1e-4, "midpoint")
     assert (run.target, run.method, run.dt) == ("python", "midpoint", 1e-4)
     current = run.column("i")

@@ -115,7 +115,7 @@ class _Checker(Names, Values, Blocks):
                 continue  # past the limit: no symbols, so the block or input is left out (reported once)
             if isinstance(decl, ast.ParamDecl):
                 sign = decl.attribute.id if decl.attribute else "real"
-                if sign not in PARAM_SIGNS:
+                if decl.attribute is not None and sign not in PARAM_SIGNS:
                     self.sink.error("P206", f"unknown parameter attribute `{sign}`", decl.attribute.span,
                                     "not an attribute", ["use `positive`, `nonnegative` or `real`"])
                     sign = "real"

@@ -80,6 +80,12 @@ class Block:
     def arg(self, name: str) -> Arg | None:
         return self._args_by_name.get(name)
 
+    def required(self, name: str) -> Arg:
+        """An argument `check` made sure the block has (its kind requires it, or a test just saw it)."""
+        found = self._args_by_name.get(name)
+        assert found is not None, f"block `{self.name}` has no argument `{name}`"
+        return found
+
     @cached_property
     def _args_by_name(self) -> dict[str, Arg]:
         return dict(self.args)

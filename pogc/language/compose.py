@@ -523,7 +523,7 @@ class _Composer:
                 continue
             given[argument.keyword.id] = argument.value
         body = [s for s in header.body if not isinstance(s, ast.PortDecl)]
-        local = set(signature) | {_declared(s) for s in body if _declared(s) is not None}
+        local = set(signature) | {name for name in map(_declared, body) if name is not None}
         for statement in body:
             declared = _declared(statement)
             if declared is not None and "." in declared:

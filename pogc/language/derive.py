@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
+from types import MappingProxyType
 
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 from sympy.polys.matrices.exceptions import DMNonInvertibleMatrixError
 
 from .. import kinds
-from ..kinds import KindTable
+from ..kinds import DispatchTable
 from ..limits import DEFAULT_LIMITS, Limits, hint
 from .checked import Block, CheckedModel
 from .diagnostics import DiagnosticSink, Span
@@ -263,12 +264,49 @@ def source_coefficients(block: Block, inputs) -> dict[str, sp.ImmutableMatrix]:
 # What an element sends into the sections beside it, as a linear form: an energy
 # store its state, a static block its output, a connection its gain times the
 # signal on its other side (`None`: handled by `_signal`, which follows the gain).
-SENDS: KindTable = KindTable("the derivation (what an element sends into its sections)", {
+SENDS: DispatchTable = DispatchTable("the derivation (what an element sends into its sections)", {
     "dynamic": lambda element, dim: {("x", element.name): _identity(dim)},
     "static": lambda element, dim: {("y", element.name): _identity(dim)},
     "connection": None,
     "gyrator": None,
 }, applies_to=lambda kind: kind.in_chain)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where each state and input sits in x and u, the variables a form combines, and the static blocks solved:
+    what every step after the elimination reads."""
+
+    blocks: tuple[StateBlock, ...]
+    n_states: int
+    m: int
+    state_offsets: Mapping[str, int]
+    input_offsets: Mapping[str, int]
+    states: tuple[sp.Symbol, ...]  # x
+    inputs: tuple[sp.Symbol, ...]  # u
+    power_vars: tuple[sp.Symbol, ...]  # what A multiplies: x, or x_{name} for a block with an `energy`
+    statics: Mapping[str, Form]
+
+
+@dataclass(frozen=True)
+class _Assembly:
+    """The entries of L, A, B and N, collected by `_Deriver._assemble` alone and read by the steps after it."""
+
+    l_entries: dict[tuple[int, int], sp.Expr] = field(default_factory=dict)
+    a_entries: dict[tuple[int, int], sp.Expr] = field(default_factory=dict)
+    b_entries: dict[tuple[int, int], sp.Expr] = field(default_factory=dict)
+    n_terms: dict[int, list[sp.Expr]] = field(default_factory=dict)
+    sources: list[tuple[str, int, sp.Expr]] = field(default_factory=list)  # (block, row, value): nonlinear ones
+    l_by_block: dict[str, dict[tuple[int, int], sp.Expr]] = field(default_factory=dict)
+
+
+def _add_entries(target: dict[tuple[int, int], sp.Expr], coefficient: sp.MatrixBase, row0: int, col0: int) -> None:
+    for i in range(coefficient.rows):
+        for j in range(coefficient.cols):
+            value = coefficient[i, j]
+            if value != 0:
+                key = (row0 + i, col0 + j)
+                target[key] = target[key] + value if key in target else value
 
 
 class _Deriver:
@@ -320,9 +358,9 @@ class _Deriver:
                 self.active.add((element.id, line))
                 try:
                     if line == "upper":
-                        _add_into(total, _scaled(element.gain, self.upper(element.left)))
+                        _add_into(total, _scaled(element.connection_gain, self.upper(element.left_section)))
                     else:
-                        _add_into(total, _scaled(element.gain.T, self.lower(element.right)))
+                        _add_into(total, _scaled(element.connection_gain.T, self.lower(element.right_section)))
                 finally:
                     self.active.discard((element.id, line))
             else:
@@ -333,8 +371,8 @@ class _Deriver:
     def drive(self, element: Element) -> Form:
         """What a static block receives, upper(left) - lower(right): its delta, before elimination."""
         drive: Form = {}
-        _add_into(drive, self.upper(element.left))
-        _add_into(drive, self.lower(element.right), -1)
+        _add_into(drive, self.upper(element.left_section))
+        _add_into(drive, self.lower(element.right_section), -1)
         return drive
 
     # ---- static blocks --------------------------------------------------------
@@ -357,11 +395,11 @@ class _Deriver:
         return self.solve_statics(statics, raw)
 
     def conductance(self, block: Block) -> sp.ImmutableMatrix:
-        left = self.graph.element(block.name).left
+        left = self.graph.element(block.name).left_section
         try:
             return kinds.conductance(block.values(), block.dim, self.graph.section(left).kind)
         except kinds.ZeroResistance as zero:
-            raise _Singular(block, block.arg(zero.argument).span, zero.argument) from None
+            raise _Singular(block, block.required(zero.argument).span, zero.argument) from None
 
     def solve_statics(self, statics: list[Element], raw: dict[str, Form]) -> dict[str, Form]:
         offsets, total = {}, 0
@@ -409,7 +447,7 @@ class _Deriver:
             return self.model.input(name).dim
         return self.model.block(name).dim  # "x", "y" and "n" are a block's
 
-    def eliminate(self, form: Form, statics: dict[str, Form]) -> Form:
+    def eliminate(self, form: Form, statics: Mapping[str, Form]) -> Form:
         result: Form = {}
         for key, coefficient in form.items():
             if key[0] == "y":
@@ -426,7 +464,7 @@ class _Deriver:
     # ---- checks at the defaults -------------------------------------------------
 
     def check_energy_coefficient(self, block: Block, matrix: sp.MatrixBase, defaults) -> None:
-        argument = block.arg("L")
+        argument = block.required("L")
         # where every simulation starts: the defaults, t = 0 and the initial state
         numeric = substitute(matrix, self.starting_point).xreplace(defaults)
         if numeric.free_symbols:
@@ -499,10 +537,19 @@ class _Deriver:
         raise AssertionError("unreachable")
 
     def _run(self) -> StateSpace:
-        model = self.model
+        """The steps, each over what the ones before it gave (nothing is left in a field for a later one)."""
         self.check_starting_values()
+        statics = self._solved_statics()
+        self.sink.raise_if_any()
+        layout = self._layout(statics)
+        assembly = self._assemble(layout)
+        self.sink.raise_if_any()
+        return self._state_space(layout, assembly)
+
+    def _solved_statics(self) -> dict[str, Form]:
+        """The static blocks' outputs in the states and inputs; a singular or too large network is reported."""
         try:
-            statics = self.static_solution()
+            return self.static_solution()
         except _LoopError as loop:
             first, *rest = loop.blocks
             self.sink.error("P401", "algebraic loop that cannot be solved through static block" + (
@@ -524,127 +571,143 @@ class _Deriver:
                 self.sink.error("P405", f"static block `{singular.block.name}` has zero conductance where it takes "
                                         "a through variable", singular.span, "zero",
                                 ["a zero conductance is an open circuit: remove the branch"])
-        self.sink.raise_if_any()
+        return {}
 
+    def _layout(self, statics: dict[str, Form]) -> _Layout:
         blocks: list[StateBlock] = []
+        power_variables: list[sp.Symbol] = []
         offset = 0
         for element in self.graph.elements:
             if element.stores_energy:
-                dim = model.block(element.name).dim
-                blocks.append(StateBlock(element.name, offset, dim, element.left, element.right))
-                offset += dim
-        n_states = offset
+                block = self.model.block(element.name)
+                blocks.append(StateBlock(element.name, offset, block.dim, element.left_section,
+                                         element.right_section))
+                offset += block.dim
+                power_variables.extend(_symbols(f"x_{{{block.name}}}", block.dim) if block.arg("energy") is not None
+                                       else block.symbols)
         input_offsets, m = {}, 0
-        for model_input in model.inputs:
+        for model_input in self.model.inputs:
             input_offsets[model_input.name] = m
             m += model_input.dim
-        state_offsets = {b.name: b.offset for b in blocks}
+        return _Layout(tuple(blocks), offset, m, MappingProxyType({b.name: b.offset for b in blocks}),
+                       MappingProxyType(input_offsets),
+                       tuple(s for b in blocks for s in self.model.block(b.name).symbols),
+                       tuple(s for i in self.model.inputs for s in i.symbols), tuple(power_variables),
+                       MappingProxyType(statics))
 
-        l_entries: dict[tuple[int, int], sp.Expr] = {}
-        a_entries: dict[tuple[int, int], sp.Expr] = {}
-        b_entries: dict[tuple[int, int], sp.Expr] = {}
-        n_terms: dict[int, list[sp.Expr]] = {}
-        sources: list[tuple[str, int, sp.Expr]] = []
-        defaults = model.numeric_defaults
-        power_variables: list[sp.Expr] = []
-        l_by_block: dict[str, dict[tuple[int, int], sp.Expr]] = {}
-        for state_block in blocks:
-            block = model.block(state_block.name)
+    def _energy_matrix(self, block: Block) -> sp.ImmutableMatrix:
+        """L's block of a dynamic block (checked positive at the defaults); the identity for an `energy` one,
+        whose rows are q' = summation."""
+        if block.arg("energy") is not None:
+            return sp.ImmutableMatrix(_identity(block.dim))
+        energy = block.required("L").value
+        energy = energy if is_matrix(energy) else sp.ImmutableMatrix([[energy]])
+        self.check_energy_coefficient(block, energy, self.model.numeric_defaults)
+        return energy
+
+    def _summation(self, state_block: StateBlock, block: Block) -> Form:
+        """What a dynamic block's summation adds up: its two sections, its own resistance, its sources."""
+        summation: Form = {}
+        _add_into(summation, self.upper(state_block.left))
+        _add_into(summation, self.lower(state_block.right), -1)
+        resistance = block.arg("R")
+        if resistance is not None:
+            value = resistance.value
+            value = value if is_matrix(value) else sp.ImmutableMatrix([[value]])
+            _add_into(summation, {("x", block.name): sp.ImmutableMatrix(value)}, -1)
+        _add_into(summation, self.source_form(block))
+        return summation
+
+    def _assemble(self, layout: _Layout) -> _Assembly:
+        """L, A and B entry by entry, the nonlinear terms N row by row, the sources that are not linear."""
+        assembly = _Assembly()
+        for state_block in layout.blocks:
+            block = self.model.block(state_block.name)
             base = state_block.offset
-            if block.arg("energy") is not None:  # q' = summation: L is the identity on its rows
-                power_variables.extend(_symbols(f"x_{{{block.name}}}", block.dim))
-                energy = sp.ImmutableMatrix(_identity(block.dim))
-            else:
-                power_variables.extend(block.symbols)
-                energy = block.arg("L").value
-                energy = energy if is_matrix(energy) else sp.ImmutableMatrix([[energy]])
-                self.check_energy_coefficient(block, energy, defaults)
-            own = l_by_block[block.name] = {}
+            energy = self._energy_matrix(block)
+            own = assembly.l_by_block[block.name] = {}
             for i in range(block.dim):
                 for j in range(block.dim):
                     if energy[i, j] != 0:
-                        own[(base + i, base + j)] = l_entries[(base + i, base + j)] = energy[i, j]
-            summation: Form = {}
-            _add_into(summation, self.upper(state_block.left))
-            _add_into(summation, self.lower(state_block.right), -1)
-            resistance = block.arg("R")
-            if resistance is not None:
-                value = resistance.value
-                value = value if is_matrix(value) else sp.ImmutableMatrix([[value]])
-                _add_into(summation, {("x", block.name): sp.ImmutableMatrix(value)}, -1)
-            _add_into(summation, self.source_form(block))
+                        own[(base + i, base + j)] = assembly.l_entries[(base + i, base + j)] = energy[i, j]
             for k, value in enumerate(kinds.nonlinear_source(block.values(), self.input_symbols)):
                 if value != 0:
-                    n_terms.setdefault(base + k, []).append(value)
-                    sources.append((block.name, base + k, value))
-            for (kind, name), coefficient in self.eliminate(summation, statics).items():
+                    assembly.n_terms.setdefault(base + k, []).append(value)
+                    assembly.sources.append((block.name, base + k, value))
+            for (kind, name), coefficient in self.eliminate(self._summation(state_block, block),
+                                                            layout.statics).items():
                 if kind == "n":
                     for i, term in enumerate(coefficient * sp.ImmutableMatrix(self.output_symbols[name])):
                         if term != 0:
-                            n_terms.setdefault(base + i, []).append(term)
+                            assembly.n_terms.setdefault(base + i, []).append(term)
                     continue
-                target, col0 = (a_entries, state_offsets[name]) if kind == "x" else (b_entries, input_offsets[name])
-                for i in range(coefficient.rows):
-                    for j in range(coefficient.cols):
-                        value = coefficient[i, j]
-                        if value != 0:
-                            key = (base + i, col0 + j)
-                            target[key] = target[key] + value if key in target else value
-        self.sink.raise_if_any()
+                target, col0 = (assembly.a_entries, layout.state_offsets[name]) if kind == "x" else \
+                    (assembly.b_entries, layout.input_offsets[name])
+                _add_entries(target, coefficient, base, col0)
+        return assembly
 
-        states = tuple(s for b in blocks for s in model.block(b.name).symbols)
-        inputs = tuple(s for i in model.inputs for s in i.symbols)
-        self.power_vars = tuple(power_variables)
-        L = Sparse.of(n_states, n_states, l_entries)
-        A = Sparse.of(n_states, n_states, a_entries)
-        B = Sparse.of(n_states, m, b_entries)
-        A_s, A_w = _split(n_states, a_entries)
-        stores = self.stores(blocks, kinematic_rates(model))
+    def _energy_terms(self, layout: _Layout, assembly: _Assembly, stores: tuple[Store, ...]) -> tuple[sp.Expr, ...]:
         energies = {store.name: store.energy for store in stores}
-        energy_terms: tuple[sp.Expr, ...] = ()
-        for state_block in blocks:  # L is block-diagonal: block by block is the order of the states
+        terms: tuple[sp.Expr, ...] = ()
+        for state_block in layout.blocks:  # L is block-diagonal: block by block is the order of the states
             if state_block.name in energies:
-                energy_terms += (energies[state_block.name],)
-                continue
-            energy_terms += _quadratic_terms(l_by_block[state_block.name], states, HALF)
-        dissipation_terms = _quadratic_terms(A_s.entries, self.power_vars)
-        C, D, y_extra = self.outputs(blocks, statics, state_offsets, input_offsets, n_states, m)
-        D_s, D_w = _split(m, D.entries)
-        y = sp.ImmutableMatrix(m, 1, [sp.Add(*[value * self.power_vars[j] for j, value in c_row],
-                                             *[value * inputs[j] for j, value in d_row], extra)
-                                      for c_row, d_row, extra in zip(C.by_row, D.by_row, y_extra)])
+                terms += (energies[state_block.name],)
+            else:
+                terms += _quadratic_terms(assembly.l_by_block[state_block.name], layout.states, HALF)
+        return terms
+
+    def _kinematic(self) -> tuple[tuple[tuple[sp.Symbol, sp.Expr], ...], tuple[sp.Expr, ...]]:
+        """The kinematic states (x' = rate, outside every chain) and their initial values."""
         kinematic: list[tuple[sp.Symbol, sp.Expr]] = []
-        kinematic_initial: list[sp.Expr] = []
-        for block in model.blocks:
-            if not block.facts.in_chain:  # a kinematic state: x' = rate
-                rate = block.arg("rate").value
-                rates = list(rate) if is_matrix(rate) else [rate]
-                kinematic.extend(zip(block.symbols, rates))
-                kinematic_initial.extend(_initial_entries(block))
-        initial = [value for state_block in blocks for value in _initial_entries(model.block(state_block.name))]
-        sections = tuple(self.section_signals(section.label, statics, self.power_vars, inputs, state_offsets,
-                                              input_offsets) for section in self.graph.sections)
-        static_outputs = tuple((name, self.to_vector(form, self.power_vars, inputs, state_offsets, input_offsets,
-                                                     model.block(name).dim)) for name, form in statics.items())
-        nonlinear = None
-        if self.laws or sources or any(model.block(b.name).arg("energy") is not None for b in blocks):
-            resistors = self.resistors(statics, inputs, state_offsets, input_offsets)
-            N = Sparse.of(n_states, 1, {(row, 0): sp.Add(*terms) for row, terms in n_terms.items()})
-            books = self.block_dissipation(blocks, statics, resistors, inputs, state_offsets, input_offsets)
-            supplied = tuple(self.power_vars[row] * value for _, row, value in sources) + tuple(
-                store.modulation for store in stores if store.modulation != 0)
-            nonlinear = Nonlinear(stores, resistors, N, tuple(sources), self.power_vars, tuple(y_extra), books,
-                                  supplied)
-        return StateSpace(states, inputs, tuple(blocks), L, A, B, A_s, A_w, energy_terms, dissipation_terms,
-                          y, C, D, D_s, D_w,
-                          tuple(kinematic), tuple(initial), tuple(kinematic_initial), sections, static_outputs,
-                          nonlinear)
+        initial: list[sp.Expr] = []
+        for block in self.model.blocks:
+            if not block.facts.in_chain:
+                rate = block.required("rate").value
+                kinematic.extend(zip(block.symbols, list(rate) if is_matrix(rate) else [rate]))
+                initial.extend(_initial_entries(block))
+        return tuple(kinematic), tuple(initial)
+
+    def _nonlinear(self, layout: _Layout, assembly: _Assembly, stores: tuple[Store, ...],
+                   y_extra: list[sp.Expr]) -> Nonlinear | None:
+        """The laws, stores and nonlinear sources, with the energy books of each block; None for a linear model."""
+        if not (self.laws or assembly.sources or stores):
+            return None
+        resistors = self.resistors(layout)
+        N = Sparse.of(layout.n_states, 1, {(row, 0): sp.Add(*terms) for row, terms in assembly.n_terms.items()})
+        books = self.block_dissipation(layout, resistors)
+        supplied = tuple(layout.power_vars[row] * value for _, row, value in assembly.sources) + tuple(
+            store.modulation for store in stores if store.modulation != 0)
+        return Nonlinear(stores, resistors, N, tuple(assembly.sources), layout.power_vars, tuple(y_extra), books,
+                         supplied)
+
+    def _state_space(self, layout: _Layout, assembly: _Assembly) -> StateSpace:
+        n, m = layout.n_states, layout.m
+        L = Sparse.of(n, n, assembly.l_entries)
+        A = Sparse.of(n, n, assembly.a_entries)
+        B = Sparse.of(n, m, assembly.b_entries)
+        A_s, A_w = _split(n, assembly.a_entries)
+        stores = self.stores(layout, kinematic_rates(self.model))
+        C, D, y_extra = self.outputs(layout)
+        D_s, D_w = _split(m, D.entries)
+        y = sp.ImmutableMatrix(m, 1, [sp.Add(*[value * layout.power_vars[j] for j, value in c_row],
+                                             *[value * layout.inputs[j] for j, value in d_row], extra)
+                                      for c_row, d_row, extra in zip(C.by_row, D.by_row, y_extra)])
+        kinematic, kinematic_initial = self._kinematic()
+        initial = tuple(value for b in layout.blocks for value in _initial_entries(self.model.block(b.name)))
+        sections = tuple(self.section_signals(section.label, layout) for section in self.graph.sections)
+        static_outputs = tuple((name, self.to_vector(form, layout, self.model.block(name).dim))
+                               for name, form in layout.statics.items())
+        nonlinear = self._nonlinear(layout, assembly, stores, y_extra)
+        return StateSpace(layout.states, layout.inputs, layout.blocks, L, A, B, A_s, A_w,
+                          self._energy_terms(layout, assembly, stores),
+                          _quadratic_terms(A_s.entries, layout.power_vars), y, C, D, D_s, D_w, kinematic, initial,
+                          kinematic_initial, sections, static_outputs, nonlinear)
 
     # ---- nonlinear blocks ------------------------------------------------------
 
-    def stores(self, blocks: list[StateBlock], rates: dict) -> tuple[Store, ...]:
+    def stores(self, layout: _Layout, rates: dict) -> tuple[Store, ...]:
         found = []
-        for state_block in blocks:
+        for state_block in layout.blocks:
             block = self.model.block(state_block.name)
             argument = block.arg("energy")
             if argument is None:
@@ -653,23 +716,23 @@ class _Deriver:
             gradient = tuple(sp.diff(energy, q) for q in block.symbols)
             modulation = sp.Add(*[sp.diff(energy, theta) * rate for theta, rate in rates.items()
                                   if theta in energy.free_symbols], sp.diff(energy, TIME))
-            variables = self.power_vars[state_block.offset:state_block.offset + block.dim]
+            variables = layout.power_vars[state_block.offset:state_block.offset + block.dim]
             found.append(Store(block.name, state_block.offset, energy, variables, gradient, modulation))
         return tuple(found)
 
-    def resistors(self, statics: dict[str, Form], inputs, state_offsets, input_offsets) -> tuple[Resistor, ...]:
+    def resistors(self, layout: _Layout) -> tuple[Resistor, ...]:
         """The static blocks with a law, each after the ones its input depends on; a loop among them is P407."""
         deltas: dict[str, Form] = {}
         for name in [b.name for b in self.model.blocks if b.name in self.laws]:
             element = self.graph.element(name)
-            deltas[name] = self.eliminate(self.drive(element), statics)
+            deltas[name] = self.eliminate(self.drive(element), layout.statics)
         order = dependency_order(deltas, lambda name: (key[1] for key in deltas[name] if key[0] == "n"),
                                  lambda start, path: self._law_loop_error(path[path.index(start):]))
         found = []
         for name in order:
             block = self.model.block(name)
-            delta = self.to_vector(deltas[name], self.power_vars, inputs, state_offsets, input_offsets, block.dim)
-            law = block.arg("law").value
+            delta = self.to_vector(deltas[name], layout, block.dim)
+            law = block.required("law").value
             laws = tuple(law) if is_matrix(law) else (law,) * block.dim
             values = tuple(f.xreplace({kinds.DELTA: d}) for f, d in zip(laws, delta))
             found.append(Resistor(name, self.output_symbols[name], tuple(delta), laws, values, block.span))
@@ -685,31 +748,28 @@ class _Deriver:
                         [("also in the loop", b.span) for b in rest])
         self.sink.raise_if_any()
 
-    def block_dissipation(self, blocks: list[StateBlock], statics: dict[str, Form], resistors, inputs,
-                          state_offsets, input_offsets) -> tuple[tuple[str, sp.Expr], ...]:
+    def block_dissipation(self, layout: _Layout, resistors) -> tuple[tuple[str, sp.Expr], ...]:
         """The power each dissipating block takes, from its own signals: delta' y, or x' R x inside a store."""
         powers: dict[str, sp.Expr] = {}
         for resistor in resistors:
             powers[resistor.name] = sp.Add(*[d * y for d, y in zip(resistor.deltas, resistor.outputs)])
-        for name, form in statics.items():
+        for name, form in layout.statics.items():
             element = self.graph.element(name)
             dim = self.model.block(name).dim
-            delta = self.to_vector(self.eliminate(self.drive(element), statics), self.power_vars, inputs, state_offsets,
-                                   input_offsets, dim)
-            output = self.to_vector(form, self.power_vars, inputs, state_offsets, input_offsets, dim)
+            delta = self.to_vector(self.eliminate(self.drive(element), layout.statics), layout, dim)
+            output = self.to_vector(form, layout, dim)
             powers[name] = sp.Add(*[d * y for d, y in zip(delta, output)])
-        for state_block in blocks:
+        for state_block in layout.blocks:
             resistance = self.model.block(state_block.name).arg("R")
             if resistance is None:
                 continue
-            x = sp.ImmutableMatrix(self.power_vars[state_block.offset:state_block.offset + state_block.dim])
+            x = sp.ImmutableMatrix(layout.power_vars[state_block.offset:state_block.offset + state_block.dim])
             value = resistance.value if is_matrix(resistance.value) else sp.ImmutableMatrix([[resistance.value]])
             powers[state_block.name] = (x.T * value * x)[0, 0]
         order = [b.name for b in self.model.blocks]
         return tuple((name, powers[name]) for name in sorted(powers, key=order.index) if powers[name] != 0)
 
-    def outputs(self, blocks: list[StateBlock], statics: dict[str, Form], state_offsets, input_offsets,
-                n_states: int, m: int) -> tuple[Sparse, Sparse, list[sp.Expr]]:
+    def outputs(self, layout: _Layout) -> tuple[Sparse, Sparse, list[sp.Expr]]:
         """C and D of y = C x + D u: the signal each source sees, times its sign, so that u' y is its power.
 
         A source on the left end of a chain sees the lower signal of its
@@ -725,48 +785,44 @@ class _Deriver:
             if element.right is not None:  # a left end: its section is on its right
                 _add_into(seen[element.name], self.lower(element.right), element.sign)
             else:
-                _add_into(seen[element.name], self.upper(element.left), -element.sign)
-        for state_block in blocks:
+                _add_into(seen[element.name], self.upper(element.left_section), -element.sign)
+        for state_block in layout.blocks:
             block = self.model.block(state_block.name)
             for name, coefficient in source_coefficients(block, self.model.inputs).items():
                 _add_into(seen[name], {("x", block.name): sp.ImmutableMatrix(coefficient.T)})
         c_entries: dict[tuple[int, int], sp.Expr] = {}
         d_entries: dict[tuple[int, int], sp.Expr] = {}
-        extra: list[sp.Expr] = [sp.Integer(0)] * m  # through static blocks with a law: their outputs
+        extra: list[sp.Expr] = [sp.Integer(0)] * layout.m  # through static blocks with a law: their outputs
         for name, form in seen.items():
-            row0 = input_offsets[name]
-            for (kind, key), coefficient in self.eliminate(form, statics).items():
+            row0 = layout.input_offsets[name]
+            for (kind, key), coefficient in self.eliminate(form, layout.statics).items():
                 if kind == "n":
                     for i, term in enumerate(coefficient * sp.ImmutableMatrix(self.output_symbols[key])):
                         extra[row0 + i] = extra[row0 + i] + term
                     continue
-                target, col0 = (c_entries, state_offsets[key]) if kind == "x" else (d_entries, input_offsets[key])
-                for i in range(coefficient.rows):
-                    for j in range(coefficient.cols):
-                        if coefficient[i, j] != 0:
-                            where = (row0 + i, col0 + j)
-                            target[where] = target.get(where, sp.Integer(0)) + coefficient[i, j]
-        return Sparse.of(m, n_states, c_entries), Sparse.of(m, m, d_entries), extra
+                target, col0 = (c_entries, layout.state_offsets[key]) if kind == "x" else \
+                    (d_entries, layout.input_offsets[key])
+                _add_entries(target, coefficient, row0, col0)
+        return Sparse.of(layout.m, layout.n_states, c_entries), Sparse.of(layout.m, layout.m, d_entries), extra
 
-    def to_vector(self, form: Form, states, inputs, state_offsets, input_offsets, dim: int) -> sp.ImmutableMatrix:
+    def to_vector(self, form: Form, layout: _Layout, dim: int) -> sp.ImmutableMatrix:
+        """A form as a vector in the power variables, the inputs and the laws' outputs."""
         # entry by entry rather than with matrix arithmetic, which costs more than the sums for small blocks
         terms: list[list[sp.Expr]] = [[] for _ in range(dim)]
         for (kind, name), coefficient in form.items():
             if kind == "n":
                 symbols, start = self.output_symbols[name], 0
             else:
-                symbols = states if kind == "x" else inputs
-                start = state_offsets[name] if kind == "x" else input_offsets[name]
+                symbols = layout.power_vars if kind == "x" else layout.inputs
+                start = layout.state_offsets[name] if kind == "x" else layout.input_offsets[name]
             for (i, j), value in coefficient.todok().items():
                 terms[i].append(value * symbols[start + j])
         return sp.ImmutableMatrix(dim, 1, [sp.Add(*row) for row in terms])
 
-    def section_signals(self, label, statics, states, inputs, state_offsets, input_offsets) -> SectionSignals:
+    def section_signals(self, label: str, layout: _Layout) -> SectionSignals:
         dim = self.dims[label]
-        upper = self.to_vector(self.eliminate(self.upper(label), statics), states, inputs, state_offsets,
-                               input_offsets, dim)
-        lower = self.to_vector(self.eliminate(self.lower(label), statics), states, inputs, state_offsets,
-                               input_offsets, dim)
+        upper = self.to_vector(self.eliminate(self.upper(label), layout.statics), layout, dim)
+        lower = self.to_vector(self.eliminate(self.lower(label), layout.statics), layout, dim)
         return SectionSignals(label, upper, lower)
 
     def _loop_error(self, element: Element, others: list[Element]) -> None:
@@ -864,7 +920,7 @@ def kinematic_rates(model: CheckedModel) -> dict[sp.Symbol, sp.Expr]:
     rates: dict[sp.Symbol, sp.Expr] = {}
     for block in model.blocks:
         if not block.facts.in_chain:
-            rate = block.arg("rate").value
+            rate = block.required("rate").value
             rates.update(zip(block.symbols, list(rate) if is_matrix(rate) else [rate]))
     return rates
 

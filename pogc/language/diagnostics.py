@@ -253,7 +253,8 @@ def render_full(d: Diagnostic, sources: dict[str, str]) -> str:
     out = [f"error[{d.code}]: {terminal_text(d.message)}"]
     text = sources.get(d.span.file) if d.span is not None else None
     # secondary locations in the same file are drawn in the snippet; others get a snippet of their own
-    inline = [(span, "-", note) for note, span in d.notes if text is not None and span.file == d.span.file]
+    inline = [(span, "-", note) for note, span in d.notes
+              if text is not None and d.span is not None and span.file == d.span.file]
     elsewhere = [(note, span) for note, span in d.notes if (note, span) not in {(n, s) for s, _, n in inline}]
     lines = [d.span.line] if d.span is not None else []
     lines += [span.line for span, _, _ in inline] + [span.line for _, span in elsewhere]

@@ -597,15 +597,3 @@ def free_names(node: ast.Expr, bound: frozenset[str] = frozenset()) -> set[str]:
         else:
             stack.extend((child, hidden) for child in ast.operands(current))
     return found
-
-
-def names_in(node: ast.Expr):
-    """Every `Name` referenced by an expression (for dependency checks), without recursion."""
-    stack = [node]
-    while stack:
-        current = stack.pop()
-        if isinstance(current, ast.Name):
-            yield current
-        elif isinstance(current, ast.Call):
-            yield current.function
-        stack.extend(reversed(ast.operands(current)))

@@ -39,6 +39,23 @@ class Element:
         return self.kind == SOURCE
 
     @property
+    def left_section(self) -> str:
+        """The section on its left: a block always has one (an end source has one side only)."""
+        assert self.left is not None, f"`{self.name}` ends the chain on its left"
+        return self.left
+
+    @property
+    def right_section(self) -> str:
+        assert self.right is not None, f"`{self.name}` ends the chain on its right"
+        return self.right
+
+    @property
+    def connection_gain(self) -> sp.ImmutableMatrix:
+        """K of a connection block, as a matrix of its two sections' dimensions (`lower` sets it)."""
+        assert self.gain is not None, f"`{self.name}` is not a connection block"
+        return self.gain
+
+    @property
     def is_elaboration(self) -> bool:
         return not self.is_source and KINDS[self.kind].is_elaboration
 
@@ -231,97 +248,51 @@ class _Lowerer:
                 block = self.blocks[element.name]
                 n = block.dim
                 why = f"`{block.name}` has {n} element{'s' if n > 1 else ''}"
-                fix(element.left, n, why, element.span)
-                fix(element.right, n, why, element.span)
+                fix(element.left_section, n, why, element.span)
+                fix(element.right_section, n, why, element.span)
             elif element.is_source and element.name != "0":
                 n = self.inputs[element.name].dim
-                section = element.right if element.left is None else element.left
+                section = element.right_section if element.left is None else element.left
                 fix(section, n, f"input `{element.name}` has {n} entr{'ies' if n > 1 else 'y'}", element.span)
         for element in self.elements:
             if element.is_connection:
-                gain = self.blocks[element.name].arg("K").value
+                gain = self.blocks[element.name].required("K").value
                 if is_matrix(gain):
                     rows, cols = gain.shape
                     what = f"`{element.name}` (K is {describe_shape(gain)})"
-                    fix(element.left, cols, f"{what} takes {cols} on its left", element.span)
-                    fix(element.right, rows, f"{what} gives {rows} on its right", element.span)
+                    fix(element.left_section, cols, f"{what} takes {cols} on its left", element.span)
+                    fix(element.right_section, rows, f"{what} gives {rows} on its right", element.span)
                 else:
-                    union(element.left, element.right, element.span, f"`{element.name}` has a scalar gain")
+                    union(element.left_section, element.right_section, element.span,
+                          f"`{element.name}` has a scalar gain")
         return {label: (fixed[find(label)][0] if find(label) in fixed else 1) for label in self.section_spans}
 
     # ---- across / through alternation ----------------------------------------------
 
     def infer_kinds(self) -> dict[str, str | None]:
         """Each section's upper-line kind; a contradiction means dependent states."""
-        parent: dict[str, tuple[str, int]] = {label: (label, 0) for label in self.section_spans}
-
-        def find(label: str) -> tuple[str, int]:
-            path, root = [], label
-            while parent[root][0] != root:
-                path.append(root)
-                root = parent[root][0]
-            parity = 0
-            for node in reversed(path):  # compress: each node on the path now points at the root
-                parity ^= parent[node][1]
-                parent[node] = (root, parity)
-            return root, parent[label][1] if path else 0
-
-        # per component: (value at the root, description, span, stored kind of a store or None, section, element)
-        anchors: dict[str, list[tuple[int, str, Span, str | None, str, str]]] = {}
-        broken: set[str] = set()  # components already reported: one error each, not a cascade
-
-        def relate(a: str, b: str, flip: int) -> None:
-            (ra, pa), (rb, pb) = find(a), find(b)
-            if ra == rb:
-                return
-            parent[rb] = (ra, pa ^ pb ^ flip)
-            if rb in broken:
-                broken.add(ra)
-            for value, origin, span, stored, label, name in anchors.pop(rb, []):
-                anchor_root(ra, value ^ pa ^ pb ^ flip, origin, span, stored, label, name)
-
-        def anchor_root(root: str, value: int, origin: str, span: Span, stored: str | None, label: str,
-                        name: str) -> None:
-            if root in broken:
-                return
-            existing = anchors.setdefault(root, [])
-            # the anchors of a component not yet broken all agree, so the first stands for them all
-            if existing and existing[0][0] != value:
-                against = existing
-                broken.add(root)
-                # the nearest contradicting declaration, a store of the same kind first
-                nearest = min(against, key=lambda a: (not (stored and a[3] == stored),
-                                                      len(self.path_between(a[5], name))))
-                self.report_contradiction((origin, span, stored, label, name), nearest[1:])
-                return
-            existing.append((value, origin, span, stored, label, name))
-        def anchor(label: str, kind: str, origin: str, span: Span, stored: str | None = None, name: str = "") -> None:
-            root, parity = find(label)
-            anchor_root(root, (kind == "through") ^ parity, origin, span, stored, label, name)
-
+        union = _KindUnion(list(self.section_spans), self.report_contradiction,
+                           lambda a, b: len(self.path_between(a, b)))
         other = {"across": "through", "through": "across"}
         for element in self.elements:
             if not element.is_source:
-                relate(element.left, element.right, 1 if KINDS[element.kind].swaps else 0)
+                union.relate(element.left_section, element.right_section, 1 if KINDS[element.kind].swaps else 0)
         for element in self.elements:
             if element.stores_energy:
                 block = self.blocks[element.name]
                 if block.state_kind:
                     origin = f"`{block.name}` stores {_article(block.state_kind)} state"
-                    anchor(element.right, block.state_kind, origin, element.span, block.state_kind, element.id)
+                    union.anchor(element.right_section, block.state_kind, origin, element.span, block.state_kind,
+                                 element.id)
             elif element.is_source and element.name != "0":
                 kind = self.inputs[element.name].kind
                 if kind:
                     origin = f"input `{element.name}` is {_article(kind)} variable"
                     if element.left is None:
-                        anchor(element.right, kind, origin, element.span, None, element.id)
+                        union.anchor(element.right_section, kind, origin, element.span, None, element.id)
                     else:
-                        anchor(element.left, other[kind], origin, element.span, None, element.id)
-        kinds = {}
-        for label in self.section_spans:
-            root, parity = find(label)
-            kinds[label] = (("across", "through")[anchors[root][0][0] ^ parity]) if anchors.get(root) else None
-        return kinds
+                        union.anchor(element.left, other[kind], origin, element.span, None, element.id)
+        return {label: union.kind_of(label) for label in self.section_spans}
 
     def report_contradiction(self, new: tuple, old: tuple) -> None:
         """Two declarations that give one section both kinds: dependent states, or a kind that contradicts.
@@ -406,9 +377,9 @@ class _Lowerer:
         elements = []
         for element in self.elements:
             if element.is_connection:
-                gain = self.blocks[element.name].arg("K").value
+                gain = self.blocks[element.name].required("K").value
                 if not is_matrix(gain):
-                    gain = sp.ImmutableMatrix(sp.eye(dims[element.left]) * gain)
+                    gain = sp.ImmutableMatrix(sp.eye(dims[element.left_section]) * gain)
                 element = Element(element.id, element.kind, element.name, element.left, element.right,
                                   element.sign, sp.ImmutableMatrix(gain), element.span)
             elements.append(element)
@@ -421,3 +392,60 @@ class _Lowerer:
 def lower(model: CheckedModel) -> Graph:
     """Build the POG graph of a checked model; raises `PogError` on structural errors."""
     return _Lowerer(model).run()
+
+
+class _KindUnion:
+    """Sections joined by the blocks between them, each with its parity to its component's root (a block that
+    swaps across and through flips it); a component anchored to a kind by a store or an input gives every
+    section of it a kind, and two anchors that disagree are one contradiction (reported once per component)."""
+
+    def __init__(self, labels: list[str], report, distance):
+        self.parent: dict[str, tuple[str, int]] = {label: (label, 0) for label in labels}
+        # per component: (value at the root, description, span, stored kind of a store or None, section, element)
+        self.anchors: dict[str, list[tuple[int, str, Span, str | None, str, str]]] = {}
+        self.broken: set[str] = set()  # components already reported: one error each, not a cascade
+        self.report = report
+        self.distance = distance  # between two elements, along the scheme
+
+    def find(self, label: str) -> tuple[str, int]:
+        path, root = [], label
+        while self.parent[root][0] != root:
+            path.append(root)
+            root = self.parent[root][0]
+        parity = 0
+        for node in reversed(path):  # compress: each node on the path now points at the root
+            parity ^= self.parent[node][1]
+            self.parent[node] = (root, parity)
+        return root, self.parent[label][1] if path else 0
+
+    def relate(self, a: str, b: str, flip: int) -> None:
+        (ra, pa), (rb, pb) = self.find(a), self.find(b)
+        if ra == rb:
+            return
+        self.parent[rb] = (ra, pa ^ pb ^ flip)
+        if rb in self.broken:
+            self.broken.add(ra)
+        for value, origin, span, stored, label, name in self.anchors.pop(rb, []):
+            self.anchor_root(ra, value ^ pa ^ pb ^ flip, origin, span, stored, label, name)
+
+    def anchor_root(self, root: str, value: int, origin: str, span: Span, stored: str | None, label: str,
+                    name: str) -> None:
+        if root in self.broken:
+            return
+        existing = self.anchors.setdefault(root, [])
+        # the anchors of a component not yet broken all agree, so the first stands for them all
+        if existing and existing[0][0] != value:
+            self.broken.add(root)
+            # the nearest contradicting declaration, a store of the same kind first
+            nearest = min(existing, key=lambda a: (not (stored and a[3] == stored), self.distance(a[5], name)))
+            self.report((origin, span, stored, label, name), nearest[1:])
+            return
+        existing.append((value, origin, span, stored, label, name))
+
+    def anchor(self, label: str, kind: str, origin: str, span: Span, stored: str | None = None, name: str = "") -> None:
+        root, parity = self.find(label)
+        self.anchor_root(root, (kind == "through") ^ parity, origin, span, stored, label, name)
+
+    def kind_of(self, label: str) -> str | None:
+        root, parity = self.find(label)
+        return ("across", "through")[self.anchors[root][0][0] ^ parity] if self.anchors.get(root) else None

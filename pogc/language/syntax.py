@@ -385,7 +385,8 @@ def _end_of_file_span(file: str, text: str) -> Span:
 
 def _diagnose(error: UnexpectedInput, file: str, text: str, postlexer: _BracketPostLexer) -> Diagnostic:
     if isinstance(error, UnexpectedCharacters):
-        char = text[error.pos_in_stream] if error.pos_in_stream < len(text) else ""
+        position = error.pos_in_stream or 0
+        char = text[position] if position < len(text) else ""
         span = Span.point(file, error.line, error.column)
         if char == '"':
             return Diagnostic("P104", "unterminated string", span, "this string has no closing `\"`",
@@ -407,10 +408,11 @@ def _diagnose(error: UnexpectedInput, file: str, text: str, postlexer: _BracketP
     open_brackets = postlexer.open_brackets
     previous = postlexer.previous
     # A token on a later line inside an open bracket: the bracket was never closed.
-    if (open_brackets and previous is not None and token.type != "$END" and token.line > previous.end_line):
+    previous_line = previous.end_line if previous is not None and previous.end_line is not None else None
+    if open_brackets and previous_line is not None and token.type != "$END" and token.line > previous_line:
         opener = open_brackets[-1]
         closer = {"LPAR": ")", "LSQB": "]", "LBRACE": "}"}[opener.type]
-        at = _line_end_span(file, text, previous.end_line)
+        at = _line_end_span(file, text, previous_line)
         return Diagnostic("P101", f"expected `{closer}`, found end of line", at, f"expected `{closer}` here",
                           (f"every `{opener.value}` needs a matching `{closer}`",),
                           ((f"the `{opener.value}` opened here", _span(file, opener)),))

@@ -21,11 +21,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
-from ..kinds import DELTA, KindTable
+from ..kinds import DELTA, DispatchTable
 from ..language.diagnostics import Diagnostic, PogError
 from ..language.expressions import TIME, is_matrix, uniform_scalar
-from ..linearize import jacobian, linearize
 from ..model import Model
+from ..operating import jacobian, linearize
 
 if TYPE_CHECKING:
     from ..signals import Signal
@@ -195,10 +195,10 @@ def _stored(model: Model) -> tuple[StoredEnergy, ...]:
                                        state_block.right), tuple(s.name for s in block.symbols), store.energy,
                                        (store.energy,) if block.dim == 1 else ()))
             continue
-        L = _as_matrix(block.arg("L").value)
+        L = _as_matrix(block.required("L").value)
         x = sp.Matrix(block.symbols)
         per_element = tuple(sp.expand(x[i] * (L.row(i) * x)[0] / 2) for i in range(block.dim))
-        result.append(StoredEnergy(block.name, block.doc, block.unit, _uniform(block.arg("L").value),
+        result.append(StoredEnergy(block.name, block.doc, block.unit, _uniform(block.required("L").value),
                                    (state_block.left, state_block.right), tuple(s.name for s in block.symbols),
                                    sp.Add(*per_element), per_element))
     return tuple(result)
@@ -320,7 +320,7 @@ def _negative_point(model: Model, power: sp.Expr, samples: dict) -> str | None:
 
 
 # The dissipation term of each kind of element (None: it stores and dissipates nothing).
-DISSIPATION: KindTable[Callable | None] = KindTable("the report's dissipation table", {
+DISSIPATION: DispatchTable[Callable | None] = DispatchTable("the report's dissipation table", {
     "dynamic": _resistance_term, "static": _static_term, "connection": None, "gyrator": None,
 }, applies_to=lambda kind: kind.in_chain)
 
@@ -341,7 +341,7 @@ def _path(model: Model, start: str, goal: str) -> tuple[tuple[str, ...], tuple[s
     """Connection blocks and sections joining two dynamic blocks with no elaboration block between."""
     begin = model.element(start)
     queue: deque[tuple[str, tuple[str, ...], tuple[str, ...]]] = deque(
-        [(label, (), (label,)) for label in (begin.left, begin.right)])
+        [(label, (), (label,)) for label in (begin.left_section, begin.right_section)])
     seen = set()
     while queue:
         label, via, sections = queue.popleft()
@@ -354,7 +354,7 @@ def _path(model: Model, start: str, goal: str) -> tuple[tuple[str, ...], tuple[s
             if element.name == goal:
                 return via, sections
             if element.is_connection:
-                other = element.right if element.left == label else element.left
+                other = element.right_section if element.left == label else element.left_section
                 queue.append((other, via + (element.name,), sections + (other,)))
     return None
 
@@ -414,7 +414,7 @@ def _passivity(model: Model, dissipations, covers: bool) -> Passivity:
     # L > 0: every block's energy coefficient, by Sylvester's criterion under the assumptions
     energy_status = PROVEN
     for state_block in model.state_blocks:
-        L = _as_matrix(model.block(state_block.name).arg("L").value)
+        L = _as_matrix(model.block(state_block.name).required("L").value)
         minors = [L[:k, :k].det() for k in range(1, L.rows + 1)]
         if not all(m.is_positive for m in minors):
             energy_status = DEFAULTS  # positive at the defaults: derive refuses the model otherwise
@@ -477,7 +477,7 @@ def _nonlinear_passivity(model: Model, dissipations) -> Passivity:
             if not _bounded_below(model, store.energy):
                 unproven_stores.append(state_block.name)
             continue
-        L = _as_matrix(model.block(state_block.name).arg("L").value)
+        L = _as_matrix(model.block(state_block.name).required("L").value)
         if not all(L[:k, :k].det().is_positive for k in range(1, L.rows + 1)):
             unproven_stores.append(state_block.name)
     energy_text = ("every stored energy proven nonnegative under the parameter assumptions (E(q) ≥ 0, and "

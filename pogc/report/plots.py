@@ -133,6 +133,7 @@ def report_figures(report: Report) -> list[tuple[str, str]]:
     import matplotlib.pyplot as plt
 
     simulation = report.simulation
+    assert simulation is not None, "report_figures draws a report with a run"
     t = simulation.times
     figures = []
 

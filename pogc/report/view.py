@@ -235,29 +235,35 @@ def view(report: Report, style: str) -> dict[str, Any]:
                             ("B", _matrix_html(model.B, model.states, model.inputs))]
     if style == "md":
         data["latex"] = markdown_math(to_latex(model))
-    simulation = report.simulation
-    if simulation is not None:
-        means = dict(simulation.section_mean)
-        for row, section in zip(data["sections"], report.sections):
-            row["mean"] = _number(means[section.label])
-        data["simulation"] = dict(
-            target=simulation.target, method=simulation.method, t_end=_number(simulation.t_end, "s"),
-            dt=_number(simulation.dt, "s"), rows=len(simulation.times),
-            residual=_number(float(simulation.residual[-1])), relative=f"{simulation.relative_residual:.2e}",
-            scale=_number(simulation.energy_scale),
-            stored=[dict(block=n, start=_number(float(v[0])), end=_number(float(v[-1])),
-                         change=_number(float(v[-1] - v[0]))) for n, v in simulation.stored],
-            ranking=[dict(element=n, energy=_number(v), share=f"{100 * share:.1f} %")
-                     for n, v, share in simulation.ranking()],
-            supplied=[dict(name=n, energy=_number(float(v[-1]))) for n, v in simulation.supplied],
-            plots=report_figures(report) if style == "html" else [],
-        )
-        stored_end = {n: float(v[-1]) for n, v in simulation.stored}
-        dissipated_end = {n: float(v[-1]) for n, v in simulation.dissipated}
-        for row, group in zip(data["groups"], report.instances + report.subsystems):
-            row["final"] = (f"stored {_number(sum(stored_end[n] for n in group.stores))}, dissipated "
-                            f"{_number(sum(dissipated_end[n] for n in group.dissipators))}")
+    if report.simulation is not None:
+        _add_simulation(data, report, style)
     return data
+
+
+def _add_simulation(data: dict[str, Any], report: Report, style: str) -> None:
+    """The energy books of the report's run: its table, the mean power of each section, each group's total."""
+    simulation = report.simulation
+    assert simulation is not None
+    means = dict(simulation.section_mean)
+    for row, section in zip(data["sections"], report.sections):
+        row["mean"] = _number(means[section.label])
+    data["simulation"] = dict(
+        target=simulation.target, method=simulation.method, t_end=_number(simulation.t_end, "s"),
+        dt=_number(simulation.dt, "s"), rows=len(simulation.times),
+        residual=_number(float(simulation.residual[-1])), relative=f"{simulation.relative_residual:.2e}",
+        scale=_number(simulation.energy_scale),
+        stored=[dict(block=n, start=_number(float(v[0])), end=_number(float(v[-1])),
+                     change=_number(float(v[-1] - v[0]))) for n, v in simulation.stored],
+        ranking=[dict(element=n, energy=_number(v), share=f"{100 * share:.1f} %")
+                 for n, v, share in simulation.ranking()],
+        supplied=[dict(name=n, energy=_number(float(v[-1]))) for n, v in simulation.supplied],
+        plots=report_figures(report) if style == "html" else [],
+    )
+    stored_end = {n: float(v[-1]) for n, v in simulation.stored}
+    dissipated_end = {n: float(v[-1]) for n, v in simulation.dissipated}
+    for row, group in zip(data["groups"], report.instances + report.subsystems):
+        row["final"] = (f"stored {_number(sum(stored_end[n] for n in group.stores))}, dissipated "
+                        f"{_number(sum(dissipated_end[n] for n in group.dissipators))}")
 
 
 EXTENSIONS = {"text": "txt", "md": "md", "html": "html"}

@@ -8,11 +8,12 @@ from dataclasses import replace
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
+from ..kinds import DispatchTable
 from ..language.expressions import is_matrix
 from ..model import Model
 from .block_diagram import Block, Diagram, build_diagram
 from .python import COMMENT
-from .registry import Rules, Target
+from .registry import Target
 from .templates import render_template
 
 
@@ -64,7 +65,7 @@ def _integrator(block: Block) -> str:
 
 
 # The bdsim call that makes each primitive.
-CALLS = Rules("the bdsim target", {
+CALLS = DispatchTable("the bdsim target", over="diagram block", rules={
     "constant": lambda block: f"bd.CONSTANT({python(block.value)}, name={block.name!r})",
     "clock": lambda block: f"bd.TIME(name={block.name!r})",
     "sum": _sum,

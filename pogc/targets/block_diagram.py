@@ -22,7 +22,7 @@ from typing import Any
 
 import sympy as sp
 
-from ..kinds import DELTA, KindTable
+from ..kinds import DELTA, DispatchTable
 from ..language.expressions import TIME, is_matrix
 from ..language.names import identifier
 from ..model import Model
@@ -212,8 +212,9 @@ class _Builder:
         if element.name in self.built:
             return self.sends.get(element.name, (element.name, 1))
         self.built.add(element.name)
-        rule = ELEMENTS[element.kind]
-        rule.output(self, element, self.model.block(element.name))
+        output = ELEMENTS[element.kind].output
+        assert output is not None, f"`{element.name}` is a gain, not built"
+        output(self, element, self.model.block(element.name))
         self.pending.append(element)
         return self.sends.get(element.name, (element.name, 1))
 
@@ -401,7 +402,7 @@ class _Builder:
         if block.arg("energy") is not None:  # q' is the summation itself
             self.connect((total, 1), element.name, 1)
             return
-        energy = block.arg("L").value
+        energy = block.required("L").value
         inverse = sp.Matrix(energy).inv() if is_matrix(energy) else 1 / energy
         gain = self.add(Block(self.unique(f"{element.name}_invL"), "gain", 1, dim, inverse,
                               position=self.place(element.left, 1, 1), label="1/L"))
@@ -442,7 +443,9 @@ class _Builder:
                 if element.id in done:
                     continue
                 done.add(element.id)
-                ELEMENTS[element.kind].finish(self, element)
+                finish = ELEMENTS[element.kind].finish
+                assert finish is not None, f"`{element.name}` was built, so its kind finishes"
+                finish(self, element)
         for name, rate in model.kinematic.items():
             self.connect(self.fcn(model.inline(rate), f"{name}_rate", (10, 160, 40, 190)), name, 1)
         outputs = []
@@ -464,7 +467,7 @@ class _Builder:
                                        tuple(outputs), tuple((name, groups[name]) for name in groups)))
 
 
-ELEMENTS: KindTable[ElementRule] = KindTable("the block diagram", {
+ELEMENTS: DispatchTable[ElementRule] = DispatchTable("the block diagram", {
     "dynamic": ElementRule(_Builder.integrator_output, _Builder.finish_dynamic),
     "static": ElementRule(_Builder.conductance_output, _Builder.finish_static),
     "connection": ElementRule(),
@@ -568,8 +571,10 @@ def nest(diagram: Diagram, shared_outputs: bool = True) -> Level:
 
     def chain(path: str) -> list[str]:
         found = [path]
-        while levels[found[-1]].parent is not None:
-            found.append(levels[found[-1]].parent)
+        parent = levels[path].parent
+        while parent is not None:
+            found.append(parent)
+            parent = levels[parent].parent
         return found[::-1]
 
     for index, line in enumerate(diagram.lines):
@@ -595,6 +600,7 @@ def nest(diagram: Diagram, shared_outputs: bool = True) -> Level:
                 level.inports[key] = len(level.inports) + 1
                 ports_in[path].append(Block(f"{level.name}_in{level.inports[key]}", "port_in", 0, 0,
                                             level.inports[key]))
+                assert level.parent is not None, "the top level takes no input port"
                 levels[level.parent].lines.append(Line(*signal, level.name, level.inports[key]))
             signal = (f"{level.name}_in{level.inports[key]}", 1)
         levels[down[-1]].lines.append(Line(*signal, line.target, line.target_port))

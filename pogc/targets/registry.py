@@ -14,11 +14,10 @@ import io
 import re
 import zipfile
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Generic, TypeVar
+from typing import TYPE_CHECKING
 
-from ..kinds import UnsupportedKind
 from ..language.diagnostics import visible
 from ..writer import recognise
 
@@ -135,24 +134,3 @@ def is_generated(path: str, data: bytes) -> bool:
     return any(target.owns(path, head) for target in TARGETS.values())
 
 
-Rule = TypeVar("Rule")
-
-
-@dataclass
-class Rules(Generic[Rule]):
-    """A target's dispatch table over the block diagram's primitives (sqlglot's TRANSFORMS).
-
-    A primitive without a rule is an error naming the target and the primitive.
-    """
-
-    owner: str
-    rules: dict[str, Rule] = field(default_factory=dict)
-
-    def __getitem__(self, primitive: str) -> Rule:
-        try:
-            return self.rules[primitive]
-        except KeyError:
-            raise UnsupportedKind(self.owner, primitive, "diagram block") from None
-
-    def __contains__(self, primitive: str) -> bool:
-        return primitive in self.rules

@@ -17,7 +17,7 @@ from html import escape
 
 import sympy as sp
 
-from ..kinds import KindTable
+from ..kinds import DispatchTable
 from ..language.expressions import is_matrix, uniform_scalar
 from ..model import Model
 from .printers import named_factor, readable
@@ -66,7 +66,7 @@ def _static_transfer(block) -> str:
 
 
 # The transfer function written in an elaboration block's box.
-TRANSFER: KindTable = KindTable("the scheme drawing (transfer functions)", {
+TRANSFER: DispatchTable = DispatchTable("the scheme drawing (transfer functions)", {
     "dynamic": _store_transfer, "static": _static_transfer}, applies_to=lambda kind: kind.is_elaboration)
 
 
@@ -243,7 +243,7 @@ def _elaboration(canvas: _Canvas, model: Model, element, left: float, right: flo
     canvas.text((box_left + box_right) / 2, top - 24, name, "state" if block.facts.stores_state else "gain")
 
 
-DRAWING: KindTable = KindTable("the scheme drawing", {
+DRAWING: DispatchTable = DispatchTable("the scheme drawing", {
     "dynamic": _elaboration, "static": _elaboration, "connection": _connection, "gyrator": _connection},
     applies_to=lambda kind: kind.in_chain)
 

@@ -11,10 +11,11 @@ import re
 import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 
+from ..kinds import DispatchTable
 from ..language.expressions import is_matrix
 from ..model import Model
 from .block_diagram import Block, Diagram, Level, build_diagram, nest
-from .registry import Comment, Rules, Target, banner_text, visible
+from .registry import Comment, Target, banner_text, visible
 from .templates import escaper, render_template
 
 
@@ -36,14 +37,14 @@ MDL_BANNER = Comment('Description\t\t"', open_ended=True, escape=mdl_string)
 RESERVED = frozenset("""break case catch classdef continue else elseif end enumeration events for function global
 if methods otherwise parfor persistent properties return spmd switch try while""".split())
 
-LIBRARY = Rules("the simulink target (library blocks)", {
+LIBRARY = DispatchTable("the simulink target (library blocks)", over="diagram block", rules={
     "constant": "simulink/Sources/Constant", "clock": "simulink/Sources/Clock",
     "sum": "simulink/Math Operations/Sum", "gain": "simulink/Math Operations/Gain",
     "integrator": "simulink/Continuous/Integrator", "fcn": "simulink/User-Defined Functions/Fcn",
     "mux": "simulink/Signal Routing/Mux", "product": "simulink/Math Operations/Product",
     "outport": "simulink/Sinks/Out1", "port_in": "simulink/Sources/In1", "port_out": "simulink/Sinks/Out1",
 })
-TYPES = Rules("the simulink target (block types)", {
+TYPES = DispatchTable("the simulink target (block types)", over="diagram block", rules={
     "constant": "Constant", "clock": "Clock", "sum": "Sum", "gain": "Gain", "integrator": "Integrator",
     "fcn": "Fcn", "mux": "Mux", "product": "Product", "outport": "Outport", "port_in": "Inport",
     "port_out": "Outport"})
@@ -56,13 +57,6 @@ def matlab(value) -> str:
                           for i in range(value.rows))]
         return f"[{rows[0]}]"
     return printer.doprint(sp.sympify(value))
-
-
-# What Simulink's Fcn block accepts ("Fcn: apply specified expression to input"): scalar operators and
-# a fixed list of functions, not MATLAB's element-wise operators.
-FCN_FUNCTIONS = frozenset({"abs", "acos", "asin", "atan", "atan2", "ceil", "cos", "cosh", "exp", "fabs", "floor",
-                           "hypot", "ln", "log", "log10", "pow", "power", "rem", "sgn", "sin", "sinh", "sqrt", "tan",
-                           "tanh"})
 
 
 def _fcn_matlab(block: Block) -> str:
@@ -93,7 +87,7 @@ def _gain(block: Block) -> list[tuple[str, str]]:
 
 
 # (Simulink parameter, value) pairs of each primitive, values as MATLAB expressions.
-PARAMETERS = Rules("the simulink target", {
+PARAMETERS = DispatchTable("the simulink target", over="diagram block", rules={
     "constant": lambda block: [("Value", matlab(block.value))],
     "clock": lambda block: [],
     "sum": lambda block: [("Inputs", block.signs or "+")],

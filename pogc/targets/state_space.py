@@ -211,7 +211,7 @@ def read_matrix(data: dict, table: dict[str, dict]) -> sp.ImmutableSparseMatrix:
 
 def to_json(model: Model) -> str:
     table = symbol_table(model)
-    keys = {entry.get("name", entry.get("function")): key for key, entry in table.items()}
+    keys = {str(entry.get("name", entry.get("function"))): key for key, entry in table.items()}
 
     def expr_text(expr) -> str:
         return printed(expr, keys)

@@ -7,9 +7,10 @@ from itertools import count
 import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 
+from ..kinds import DispatchTable
 from ..model import Model
 from .block_diagram import Block, Diagram, Level, build_diagram, nest
-from .registry import Comment, Rules, Target, visible
+from .registry import Comment, Target, visible
 from .simulink import matlab
 from .templates import escaper, render_template
 
@@ -31,7 +32,7 @@ RESERVED = frozenset("""abort break case catch continue do else elseif end endfu
 return select then try while""".split())
 
 # interface function, simulation function, its type, block type, dependsOnU, dependsOnT
-CELLS = Rules("the xcos target", {
+CELLS = DispatchTable("the xcos target", over="diagram block", rules={
     "constant": ("CONST_m", "cstblk4", "C_OR_FORTRAN", "d", 0, 0),
     "sum": ("SUMMATION", "summation", "C_OR_FORTRAN", "c", 1, 0),
     "gain": ("GAINBLK_f", "gain", "DEFAULT", "c", 1, 0),
@@ -79,7 +80,7 @@ def _sum(block: Block, buffer: int, outports) -> list[str]:
 
 
 # The `exprs` (dialog values) of each primitive's cell.
-EXPRS = Rules("the xcos target (dialog values)", {
+EXPRS = DispatchTable("the xcos target (dialog values)", over="diagram block", rules={
     "constant": lambda block, buffer, outports: [_scilab(block.value)],
     "sum": _sum,
     "gain": lambda block, buffer, outports: [_scilab(block.value)],
