@@ -6,6 +6,7 @@
  */
 #include "msd.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -388,8 +389,9 @@ int msd_run(const msd_params *params, const double *u, const msd_signal *signals
         w_in = w_diss = NAN;
     }
     if (method == MSD_ADAPTIVE) {
-        if (!(rtol > 0) || !(atol > 0)) {
-            snprintf(message, (size_t)message_size, "the adaptive method needs rtol > 0 and atol > 0");
+        if (!(rtol >= 100.0 * DBL_EPSILON) || !(atol > 0) || !isfinite(rtol) || !isfinite(atol)) {
+            snprintf(message, (size_t)message_size, "the adaptive method needs rtol of at least 2.2e-14 (100 times "
+                     "the machine epsilon: less cannot be met in double precision) and atol > 0");
             return 1;
         }
         return run_adaptive(params, u, &set, t_end, h, every, rtol, atol, books, sink, context, progress, message,

@@ -14,6 +14,7 @@
 #include "orifice_eq6.h"
 
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -24,6 +25,17 @@ typedef struct {
     double *times;
     double *values;
 } signal_table;
+
+/* What one run is asked for on the command line. */
+typedef struct {
+    double t_end, dt, rtol, atol;
+    const char *method, *csv;
+    long every; /* 0: not given, chosen from the number of steps */
+    int progress;
+} run_options;
+
+#define SIGNAL_FILE_BYTES 100000000L /* as pogc's input-file-size limit */
+#define SMALLEST_RTOL (100.0 * DBL_EPSILON) /* a tolerance below this is not met in double precision */
 
 static int fail(const char *message, const char *detail)
 {
@@ -50,11 +62,47 @@ static int parse_number(const char *text, double *value)
     return (end == text || *end != '\0' || errno != 0) ? -1 : 0;
 }
 
-static int read_table(const char *path, signal_table *table)
+/* A line of at most `size - 1` characters into `line`; the bytes it took are added to `*bytes` (a longer
+ * line is read to its end and returned cut, so that it parses as no number).  0 at the end of the file. */
+static int read_line(FILE *file, char *line, size_t size, long *bytes, int *binary)
+{
+    size_t length = 0;
+    int c, any = 0;
+    while ((c = getc(file)) != EOF) {
+        any = 1;
+        *bytes += 1;
+        if (c == '\0') { /* not text: no need to read on (a device such as /dev/zero never ends) */
+            *binary = 1;
+            break;
+        }
+        if (c == '\n' || *bytes > SIGNAL_FILE_BYTES) {
+            break;
+        }
+        if (length + 1 < size) {
+            line[length++] = (char)c;
+        }
+    }
+    line[length] = '\0';
+    return any;
+}
+
+static void free_table(signal_table *table)
+{
+    free(table->times);
+    free(table->values);
+    table->times = table->values = NULL;
+    table->count = 0;
+}
+
+/* The `time,value` rows of a signal file; at most SIGNAL_FILE_BYTES are read (a device such as /dev/zero
+ * ends there).  0, or -1 with the table freed and `why` saying what is wrong. */
+static int read_table(const char *path, signal_table *table, const char **why)
 {
     FILE *file = fopen(path, "r");
     char line[512];
-    long capacity = 64;
+    long capacity = 64, bytes = 0;
+    int binary = 0;
+    *why = "cannot read the signal file";
     if (file == NULL) {
         return -1;
     }
@@ -63,31 +111,48 @@ static int read_table(const char *path, signal_table *table)
     table->values = malloc(sizeof(double) * (size_t)capacity);
     if (table->times == NULL || table->values == NULL) {
         fclose(file);
+        free_table(table);
         return -1;
     }
-    while (fgets(line, sizeof line, file) != NULL) {
+    while (read_line(file, line, sizeof line, &bytes, &binary)) {
         double t, v;
-        if (line[0] == '#' || line[0] == '\n' || sscanf(line, "%lf , %lf", &t, &v) != 2) {
+        if (bytes > SIGNAL_FILE_BYTES || binary) {
+            *why = binary ? "the signal file is not text" : "the signal file is larger than 100 MB";
+            fclose(file);
+            free_table(table);
+            return -1;
+        }
+        if (line[0] == '#' || line[0] == '\0' || sscanf(line, "%lf , %lf", &t, &v) != 2) {
             continue;
         }
         if (table->count == capacity) {
             double *times, *values;
             capacity *= 2;
             times = realloc(table->times, sizeof(double) * (size_t)capacity);
+            if (times != NULL) {
+                table->times = times;
+            }
             values = realloc(table->values, sizeof(double) * (size_t)capacity);
+            if (values != NULL) {
+                table->values = values;
+            }
             if (times == NULL || values == NULL) {
                 fclose(file);
+                free_table(table);
                 return -1;
             }
-            table->times = times;
-            table->values = values;
         }
         table->times[table->count] = t;
         table->values[table->count] = v;
         table->count += 1;
     }
     fclose(file);
-    return table->count > 0 ? 0 : -1;
+    if (table->count == 0) {
+        *why = "the signal file holds no `time,value` row";
+        free_table(table);
+        return -1;
+    }
+    return 0;
 }
 
 static void write_row(void *context, const double *row)
@@ -106,118 +171,120 @@ static void print_progress(long done, long total)
     fprintf(stderr, "progress %ld %ld\n", done, total);
 }
 
-int main(int argc, char **argv)
+/* One `--set NAME=VALUE` or `--signal NAME=FILE`; a signal's table is added to `tables` and `signals`. */
+static int parse_assignment(const char *option, const char *value, orifice_eq6_params *params,
+                            signal_table *tables, orifice_eq6_signal *signals, int *n_signals)
 {
-    orifice_eq6_params params;
-    signal_table tables[ORIFICE_EQ6_N_INPUTS + ORIFICE_EQ6_N_PARAMS + 1];
-    orifice_eq6_signal signals[ORIFICE_EQ6_N_INPUTS + ORIFICE_EQ6_N_PARAMS + 1];
-    double u[ORIFICE_EQ6_N_INPUTS > 0 ? ORIFICE_EQ6_N_INPUTS : 1];
-    double t_end = -1.0, dt = -1.0, rtol = 1e-8, atol = 1e-10;
-    const char *method = "rk4", *csv = NULL;
-    char message[512];
-    long every = 0; /* not given: chosen below from the number of steps */
-    int k, status, n_signals = 0, progress = 0;
-    FILE *out = stdout;
-
-    orifice_eq6_default_params(&params);
-    orifice_eq6_default_inputs(u);
-    for (k = 1; k < argc; ++k) {
-        const char *option = argv[k];
-        const char *value = k + 1 < argc ? argv[k + 1] : NULL;
-        if (value == NULL) {
-            return fail("missing value after", option);
-        }
-        ++k;
-        if (strcmp(option, "--t-end") == 0) {
-            if (parse_number(value, &t_end) != 0 || !(t_end > 0)) {
-                return fail("--t-end needs a positive number, not", value);
-            }
-        } else if (strcmp(option, "--dt") == 0) {
-            if (parse_number(value, &dt) != 0 || !(dt > 0)) {
-                return fail("--dt needs a positive number, not", value);
-            }
-        } else if (strcmp(option, "--every") == 0) {
-            double number;
-            if (parse_number(value, &number) != 0 || number < 1 || number > 1e15 || number != floor(number)) {
-                return fail("--every needs a positive whole number (at most 1e15), not", value);
-            }
-            every = (long)number;
-        } else if (strcmp(option, "--method") == 0) {
-            if (strcmp(value, "rk4") != 0 && strcmp(value, "midpoint") != 0 && strcmp(value, "gradient") != 0
-                && strcmp(value, "adaptive") != 0) {
-                return fail("--method is rk4, midpoint, gradient or adaptive, not", value);
-            }
-            method = value;
-        } else if (strcmp(option, "--rtol") == 0 || strcmp(option, "--atol") == 0) {
-            double number;
-            if (parse_number(value, &number) != 0 || !(number > 0)) {
-                return fail("--rtol and --atol need a positive number, not", value);
-            }
-            *(strcmp(option, "--rtol") == 0 ? &rtol : &atol) = number;
-        } else if (strcmp(option, "--progress") == 0) {
-            progress = strcmp(value, "0") != 0;
-        } else if (strcmp(option, "--csv") == 0) {
-            csv = value;
-        } else if (strcmp(option, "--set") == 0 || strcmp(option, "--signal") == 0) {
-            char name[128];
-            const char *equals = strchr(value, '=');
-            int index;
-            if (equals == NULL || (size_t)(equals - value) >= sizeof name) {
-                return fail("expected NAME=VALUE, got", value);
-            }
-            memcpy(name, value, (size_t)(equals - value));
-            name[equals - value] = '\0';
-            if (strcmp(option, "--set") == 0) {
-                double number;
-                index = find_name(orifice_eq6_param_names, ORIFICE_EQ6_N_PARAMS, name);
-                if (index < 0) {
-                    return fail("unknown parameter", name);
-                }
-                if (parse_number(equals + 1, &number) != 0) {
-                    return fail("not a number", equals + 1);
-                }
-                orifice_eq6_set_param(&params, index, number);
-            } else {
-                signal_table *table = &tables[n_signals];
-                int input = find_name(orifice_eq6_input_names, ORIFICE_EQ6_N_INPUTS, name);
-                int param = find_name(orifice_eq6_param_names, ORIFICE_EQ6_N_PARAMS, name);
-                if (input < 0 && param < 0) {
-                    return fail("unknown input or parameter", name);
-                }
-                if (n_signals >= ORIFICE_EQ6_N_INPUTS + ORIFICE_EQ6_N_PARAMS) {
-                    return fail("too many signals", name);
-                }
-                if (read_table(equals + 1, table) != 0) {
-                    return fail("cannot read the signal file", equals + 1);
-                }
-                signals[n_signals].is_input = input >= 0;
-                signals[n_signals].index = input >= 0 ? input : param;
-                signals[n_signals].count = table->count;
-                signals[n_signals].times = table->times;
-                signals[n_signals].values = table->values;
-                n_signals += 1;
-            }
-        } else {
-            return fail("unknown option", option);
-        }
+    char name[128];
+    const char *equals = strchr(value, '='), *why = NULL;
+    signal_table *table = &tables[*n_signals];
+    int input, param;
+    if (equals == NULL || (size_t)(equals - value) >= sizeof name) {
+        return fail("expected NAME=VALUE, got", value);
     }
-    if (t_end <= 0 || dt <= 0) {
+    memcpy(name, value, (size_t)(equals - value));
+    name[equals - value] = '\0';
+    if (strcmp(option, "--set") == 0) {
+        double number;
+        int index = find_name(orifice_eq6_param_names, ORIFICE_EQ6_N_PARAMS, name);
+        if (index < 0) {
+            return fail("unknown parameter", name);
+        }
+        if (parse_number(equals + 1, &number) != 0) {
+            return fail("not a number", equals + 1);
+        }
+        orifice_eq6_set_param(params, index, number);
+        return 0;
+    }
+    input = find_name(orifice_eq6_input_names, ORIFICE_EQ6_N_INPUTS, name);
+    param = find_name(orifice_eq6_param_names, ORIFICE_EQ6_N_PARAMS, name);
+    if (input < 0 && param < 0) {
+        return fail("unknown input or parameter", name);
+    }
+    if (*n_signals >= ORIFICE_EQ6_N_INPUTS + ORIFICE_EQ6_N_PARAMS) {
+        return fail("too many signals", name);
+    }
+    if (read_table(equals + 1, table, &why) != 0) {
+        return fail(why, equals + 1);
+    }
+    signals[*n_signals].is_input = input >= 0;
+    signals[*n_signals].index = input >= 0 ? input : param;
+    signals[*n_signals].count = table->count;
+    signals[*n_signals].times = table->times;
+    signals[*n_signals].values = table->values;
+    *n_signals += 1;
+    return 0;
+}
+
+static int parse_option(const char *option, const char *value, run_options *o)
+{
+    double number;
+    if (strcmp(option, "--t-end") == 0) {
+        if (parse_number(value, &o->t_end) != 0 || !(o->t_end > 0) || !isfinite(o->t_end)) {
+            return fail("--t-end needs a positive number, not", value);
+        }
+    } else if (strcmp(option, "--dt") == 0) {
+        if (parse_number(value, &o->dt) != 0 || !(o->dt > 0) || !isfinite(o->dt)) {
+            return fail("--dt needs a positive number, not", value);
+        }
+    } else if (strcmp(option, "--every") == 0) {
+        if (parse_number(value, &number) != 0 || number < 1 || number > 1e15 || number != floor(number)) {
+            return fail("--every needs a positive whole number (at most 1e15), not", value);
+        }
+        o->every = (long)number;
+    } else if (strcmp(option, "--method") == 0) {
+        if (strcmp(value, "rk4") != 0 && strcmp(value, "midpoint") != 0 && strcmp(value, "gradient") != 0
+            && strcmp(value, "adaptive") != 0) {
+            return fail("--method is rk4, midpoint, gradient or adaptive, not", value);
+        }
+        o->method = value;
+    } else if (strcmp(option, "--rtol") == 0 || strcmp(option, "--atol") == 0) {
+        if (parse_number(value, &number) != 0 || !(number > 0) || !isfinite(number)) {
+            return fail("--rtol and --atol need a positive number, not", value);
+        }
+        if (strcmp(option, "--rtol") == 0 && number < SMALLEST_RTOL) {
+            return fail("--rtol below 2.2e-14 (100 times the machine epsilon) cannot be met in double "
+                        "precision, not", value);
+        }
+        *(strcmp(option, "--rtol") == 0 ? &o->rtol : &o->atol) = number;
+    } else if (strcmp(option, "--progress") == 0) {
+        o->progress = strcmp(value, "0") != 0;
+    } else if (strcmp(option, "--csv") == 0) {
+        o->csv = value;
+    } else {
+        return fail("unknown option", option);
+    }
+    return 0;
+}
+
+static int check_grid(run_options *o)
+{
+    if (o->t_end <= 0 || o->dt <= 0) {
         return fail("--t-end and --dt are required", NULL);
     }
-    if (!(t_end / dt < 1e15)) {
+    if (!(o->t_end / o->dt < 1e15)) {
         return fail("--t-end / --dt is more than 1e15 steps", NULL);
     }
-    if (every == 0) {
-        every = (long)ceil(floor(t_end / dt + 0.5) / 10000.0);
-        every = every < 1 ? 1 : every;
+    if (o->every == 0) {
+        o->every = (long)ceil(floor(o->t_end / o->dt + 0.5) / 10000.0);
+        o->every = o->every < 1 ? 1 : o->every;
     }
-    if (orifice_eq6_rows(t_end, dt, every) == 0) {
+    if (orifice_eq6_rows(o->t_end, o->dt, o->every) == 0) {
         return fail("--t-end must be a whole number of steps --dt", NULL);
     }
-    if (csv != NULL) {
-        out = fopen(csv, "w");
+    return 0;
+}
+
+static int run(const run_options *o, const orifice_eq6_params *params, double *u, orifice_eq6_signal *signals,
+               int n_signals)
+{
+    char message[512];
+    int k, status;
+    FILE *out = stdout;
+    if (o->csv != NULL) {
+        out = fopen(o->csv, "w");
         if (out == NULL) {
-            return fail("cannot write", csv);
+            return fail("cannot write", o->csv);
         }
     }
     fprintf(out, "t");
@@ -228,22 +295,53 @@ int main(int argc, char **argv)
         fprintf(out, ",%s", orifice_eq6_output_names[k]);
     }
     fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
-    status = orifice_eq6_run(&params, u, signals, n_signals, t_end, dt,
-                   strcmp(method, "rk4") == 0 ? ORIFICE_EQ6_RK4
-                   : strcmp(method, "midpoint") == 0 ? ORIFICE_EQ6_MIDPOINT
-                   : strcmp(method, "gradient") == 0 ? ORIFICE_EQ6_GRADIENT : ORIFICE_EQ6_ADAPTIVE,
-                   every, rtol, atol, write_row, out, progress ? print_progress : NULL, message, (int)sizeof message);
+    status = orifice_eq6_run(params, u, signals, n_signals, o->t_end, o->dt,
+                   strcmp(o->method, "rk4") == 0 ? ORIFICE_EQ6_RK4
+                   : strcmp(o->method, "midpoint") == 0 ? ORIFICE_EQ6_MIDPOINT
+                   : strcmp(o->method, "gradient") == 0 ? ORIFICE_EQ6_GRADIENT : ORIFICE_EQ6_ADAPTIVE,
+                   o->every, o->rtol, o->atol, write_row, out, o->progress ? print_progress : NULL, message,
+                   (int)sizeof message);
     if (status == 3) {
         fprintf(stderr, "not finite: %s\n", message);
     } else if (status != 0) {
         status = fail(message, NULL);
     }
-    if (out != stdout) {
-        fclose(out);
+    if (out != stdout && fclose(out) != 0 && status == 0) {
+        status = fail("cannot finish writing", o->csv);
     }
-    for (k = 0; k < n_signals; ++k) {
-        free(tables[k].times);
-        free(tables[k].values);
+    return status;
+}
+
+int main(int argc, char **argv)
+{
+    orifice_eq6_params params;
+    signal_table tables[ORIFICE_EQ6_N_INPUTS + ORIFICE_EQ6_N_PARAMS + 1];
+    orifice_eq6_signal signals[ORIFICE_EQ6_N_INPUTS + ORIFICE_EQ6_N_PARAMS + 1];
+    double u[ORIFICE_EQ6_N_INPUTS > 0 ? ORIFICE_EQ6_N_INPUTS : 1];
+    run_options o = {-1.0, -1.0, 1e-8, 1e-10, "rk4", NULL, 0, 0};
+    int k, status = 0, n_signals = 0;
+
+    orifice_eq6_default_params(&params);
+    orifice_eq6_default_inputs(u);
+    for (k = 1; k < argc && status == 0; k += 2) {
+        const char *option = argv[k];
+        const char *value = k + 1 < argc ? argv[k + 1] : NULL;
+        if (value == NULL) {
+            status = fail("missing value after", option);
+        } else if (strcmp(option, "--set") == 0 || strcmp(option, "--signal") == 0) {
+            status = parse_assignment(option, value, &params, tables, signals, &n_signals);
+        } else {
+            status = parse_option(option, value, &o);
+        }
+    }
+    if (status == 0) {
+        status = check_grid(&o);
+    }
+    if (status == 0) {
+        status = run(&o, &params, u, signals, n_signals);
+    }
+    for (k = 0; k < n_signals; ++k) { /* every path ends here: nothing read is left allocated */
+        free_table(&tables[k]);
     }
     return status;
 }

@@ -543,6 +543,9 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, abs(t_end)):
         raise ValueError(f"t_end = {t_end} must be a positive whole number of steps dt = {dt}")
     if method == "adaptive":
+        if not (100 * numpy.finfo(float).eps <= rtol < numpy.inf and 0 < atol < numpy.inf):
+            raise ValueError(f"the adaptive method needs rtol of at least 2.2e-14 (100 times the machine epsilon: "
+                             f"less cannot be met in double precision) and a positive atol, not {rtol!r}, {atol!r}")
         if ivp_method == "DOPRI5":
             return _dopri5_runs(t_end, dt, z, drive, rtol, atol, every, progress)
         return _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every)

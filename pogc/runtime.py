@@ -77,6 +77,7 @@ class _Signal(ctypes.Structure):
 _PROGRESS = ctypes.CFUNCTYPE(None, ctypes.c_long, ctypes.c_long)
 _NO_BOOKS = 16  # NAME_NO_BOOKS
 RTOL, ATOL = 1e-8, 1e-10  # the adaptive method's defaults, in both simulators
+SMALLEST_RTOL = 100 * float(np.finfo(float).eps)  # below this no step meets the tolerance in double precision
 
 
 # RK4's stability region reaches about 2.8 along both axes; 2.5 leaves a margin (as the report's modes do)
@@ -279,6 +280,11 @@ class Library:
         if method not in METHODS:
             raise PogError([Diagnostic("P502", f"unknown method `{method}`", None,
                                        hints=("use " + ", ".join(METHODS),))])
+        if method == "adaptive" and not (SMALLEST_RTOL <= rtol < np.inf and 0 < atol < np.inf):
+            raise PogError([Diagnostic("P502", f"the adaptive method needs rtol of at least {SMALLEST_RTOL:.2g} and a "
+                                       f"positive atol, not rtol={rtol:g}, atol={atol:g}", None,
+                                       hints=("a relative tolerance below 100 times the machine epsilon cannot be "
+                                              "met in double precision",))])
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=float)))
         runs = p.shape[0]
         if p.shape[1] != self.n_params:
