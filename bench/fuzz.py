@@ -1,8 +1,11 @@
-"""The long fuzzing run: many hostile models, each with a time and a memory bound.
+"""The long fuzzing run: many hostile inputs, each with a time and a memory bound.
 
     python bench/fuzz.py --cases 100000 --minutes 70 --jobs 2 --out /tmp/pogc-fuzz
 
-Case k is `tests/support/fuzzing.case(random.Random(k))`, so any finding is
+Case k is `tests/support/fuzzing.any_case(k)`: for 7 seeds in 10 a model text
+(`case(random.Random(k))`), for 2 a command line of any command with hostile
+option values (`option_case`, run in the worker's process as `pogc ARGV`), for
+1 keyword overrides of `pogc.load` (`override_case`); any finding is
 reproduced from its seed alone.  Each worker process runs cases in turn and
 reports, per case, the verdict (ok, a clean error, a crash), the seconds it
 took and the peak memory of the process after it; a case that pushes the peak
@@ -20,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import resource
 import signal
 import subprocess
@@ -50,27 +52,39 @@ def _peak_mb() -> float:
 
 def worker(seeds: list[int], budget: float, memory_mb: float, simulate_every: int) -> None:
     """Run the cases of `seeds`, one JSON line each on stdout; exit after a case that broke a bound."""
-    from support.fuzzing import case, run_case
+    import shutil
+    import tempfile
+
+    from support.fuzzing import any_case, run_case, run_option_case, run_override_case
 
     # a safety net well above the bound, so a runaway case cannot take the machine with it
     limit = int(4 * memory_mb * 2**20) + 2**31
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     signal.signal(signal.SIGALRM, _on_alarm)
     compiled = 0
+    scratch = Path(tempfile.mkdtemp(prefix="pogc-fuzz-"))  # where a command line's outputs go
     for seed in seeds:
-        text = case(random.Random(seed))
+        kind, payload = any_case(seed)
         before = _peak_mb()
         signal.setitimer(signal.ITIMER_REAL, 3 * budget)  # past this the case is stopped, and counted as overtime
         start = time.monotonic()
         try:
-            outcome = run_case(text)
-            targets: tuple[str, ...] = ()
-            if outcome.verdict == "ok":
-                compiled += 1
-                if compiled % simulate_every == 0:
-                    targets = ("python", "c") if compiled % (10 * simulate_every) == 0 else ("python",)
-            if targets:
-                outcome = run_case(text, generate=False, simulate=targets)
+            if kind == "options":
+                outputs = scratch / str(seed)
+                outputs.mkdir()
+                outcome = run_option_case(payload, str(outputs))
+                shutil.rmtree(outputs, ignore_errors=True)
+            elif kind == "overrides":
+                outcome = run_override_case(*payload)
+            else:
+                outcome = run_case(payload)
+                targets: tuple[str, ...] = ()
+                if outcome.verdict == "ok":
+                    compiled += 1
+                    if compiled % simulate_every == 0:
+                        targets = ("python", "c") if compiled % (10 * simulate_every) == 0 else ("python",)
+                if targets:
+                    outcome = run_case(payload, generate=False, simulate=targets)
             verdict, detail, seconds = outcome.verdict, outcome.detail, time.monotonic() - start
         except _Overtime:
             verdict, detail, seconds = "overtime", f"stopped after {3 * budget:g} s", time.monotonic() - start
@@ -84,8 +98,8 @@ def worker(seeds: list[int], budget: float, memory_mb: float, simulate_every: in
                 verdict, detail = "overtime", f"{seconds:.1f} s (budget {budget:g} s)"
             elif peak > memory_mb and peak > before:
                 verdict, detail = "memory", f"peak {peak:.0f} MB (bound {memory_mb:g} MB)"
-        print(json.dumps({"seed": seed, "verdict": verdict, "seconds": round(seconds, 4), "peak_mb": round(peak),
-                          "detail": detail}), flush=True)
+        print(json.dumps({"seed": seed, "kind": kind, "verdict": verdict, "seconds": round(seconds, 4),
+                          "peak_mb": round(peak), "detail": detail}), flush=True)
         if verdict in ("overtime", "memory"):
             return  # the process is no longer a clean measurement
 
@@ -121,26 +135,28 @@ def main() -> int:
 
 def run(args) -> int:
     """Hand chunks of seeds to `--jobs` workers (one thread each watches one), replacing workers that stop."""
-    from support.fuzzing import case
+    from support.fuzzing import any_case
 
     args.out.mkdir(parents=True, exist_ok=True)
     deadline = time.monotonic() + 60 * args.minutes if args.minutes else float("inf")
     pending = list(range(args.first_seed + args.cases - 1, args.first_seed - 1, -1))  # popped from the end
     lock = threading.Lock()
     counts: Counter[str] = Counter()
+    kinds: Counter[str] = Counter()
     totals = {"done": 0, "slowest": 0.0, "peak": 0.0}
     start = time.monotonic()
 
     def record(entry: dict) -> None:
         with lock:
             counts[entry["verdict"]] += 1
+            kinds[f"{entry.get('kind', 'model')} {entry['verdict']}"] += 1
             totals["done"] += 1
             totals["slowest"] = max(totals["slowest"], entry.get("seconds", 0.0))
             totals["peak"] = max(totals["peak"], entry.get("peak_mb", 0.0))
             if totals["done"] % 5000 == 0:
                 _progress(totals["done"], counts, start)
         if entry["verdict"] not in ("ok", "error"):
-            _keep(args.out, entry, case(random.Random(entry["seed"])))
+            _keep(args.out, entry, any_case(entry["seed"]))
 
     def job() -> None:
         while time.monotonic() < deadline:
@@ -176,6 +192,7 @@ def run(args) -> int:
     findings = sum(v for k, v in counts.items() if k not in ("ok", "error"))
     print(json.dumps({"cases": totals["done"], "seconds": round(elapsed),
                       "cases_per_second": round(totals["done"] / elapsed, 1), "verdicts": dict(counts),
+                      "by_kind": dict(sorted(kinds.items())),
                       "slowest_case_s": totals["slowest"], "peak_memory_mb": totals["peak"], "findings": findings,
                       "budget_s": args.budget, "memory_bound_mb": args.memory_mb}, indent=2))
     return 1 if findings else 0
@@ -185,9 +202,13 @@ def _progress(done: int, counts: Counter, start: float) -> None:
     sys.stderr.write(f"{done} cases in {time.monotonic() - start:.0f} s: {dict(counts)}\n")
 
 
-def _keep(out: Path, record: dict, text: str) -> None:
+def _keep(out: Path, record: dict, found: tuple[str, object]) -> None:
     stem = out / f"seed-{record['seed']}"
-    stem.with_suffix(".pog").write_text(text, encoding="utf-8", errors="surrogatepass")
+    kind, payload = found
+    if kind == "model":
+        stem.with_suffix(".pog").write_text(str(payload), encoding="utf-8", errors="surrogatepass")
+    else:
+        record = {**record, "input": repr(payload)}
     stem.with_suffix(".txt").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
     sys.stderr.write(f"finding: seed {record['seed']}: {record['verdict']}\n")
 

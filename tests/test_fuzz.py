@@ -13,7 +13,16 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from support.fuzzing import grammar_case, mutated_case, run_case
+from support.fuzzing import (
+    any_case,
+    grammar_case,
+    mutated_case,
+    option_case,
+    override_case,
+    run_case,
+    run_option_case,
+    run_override_case,
+)
 
 # The suite's cases are the same on every run (derandomize): a new finding is for `bench/fuzz.py` to make,
 # not for a CI run to stumble on, and hypothesis's shrinking of a slow case could outlast the suite's budget.
@@ -38,8 +47,34 @@ def test_mutated_models_are_answered_cleanly(rng):
     _assert_clean(mutated_case(rng))
 
 
+@settings(max_examples=60, **CASES)
+@given(rng=st.randoms(use_true_random=False))
+def test_hostile_command_lines_get_pogcs_own_answer(tmp_path_factory, rng):
+    argv = option_case(rng)
+    outcome = run_option_case(argv, str(tmp_path_factory.mktemp("outputs")))
+    assert outcome.verdict != "crash", f"{outcome.detail}\n--- command line ---\npogc {argv!r}"
+
+
+@settings(max_examples=150, **CASES)
+@given(st.randoms(use_true_random=False))
+def test_hostile_api_overrides_are_a_result_or_a_pog_error(rng):
+    model, overrides = override_case(rng)
+    outcome = run_override_case(model, overrides)
+    assert outcome.verdict != "crash", f"{outcome.detail}\n--- pogc.load({model!r}, **{overrides!r})"
+
+
+def test_the_option_fuzzer_reaches_commands_that_run(tmp_path):
+    # every command is drawn, and some command lines get past their checks to a result
+    cases = [option_case(random.Random(seed)) for seed in range(400)]
+    assert {argv[0] for argv in cases} == {"check", "derive", "gen", "simulate", "report", "sweep", "fit",
+                                           "equilibrium", "linearize", "scheme"}
+    verdicts = [run_option_case(argv, str(tmp_path)).verdict for argv in cases[:40]]
+    assert verdicts.count("ok") >= 3 and verdicts.count("error") >= 10
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_a_case_is_reproduced_from_its_seed(seed):
+    assert any_case(seed * 7 + 8) == any_case(seed * 7 + 8)  # a command line, and overrides
     assert mutated_case(random.Random(seed)) == mutated_case(random.Random(seed))
     assert grammar_case(random.Random(seed)) == grammar_case(random.Random(seed))
 

@@ -22,7 +22,7 @@ import re
 import time
 import traceback
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -229,3 +229,218 @@ def run_case(text: str, generate: bool = True, simulate: tuple[str, ...] = ()) -
             return Outcome("crash", time.monotonic() - start, traceback.format_exc())
     return Outcome("ok", time.monotonic() - start)
 
+
+
+# ---- command lines and the API's overrides -----------------------------------------------------------
+#
+# The other inputs a user hands pogc: a command line (any command's options, drawn from the commands'
+# own parsers, with hostile values) and keyword overrides of `pogc.load`.  The question is the same:
+# a clean answer (exit 0, 1 or 2 with pogc's own message; a result or a PogError) and nothing else —
+# no traceback, no raw control character on the terminal, no process started from a value.
+
+OPTION_MODELS = ("rlc.pog", "msd.pog", "dc_motor.pog", "tank_orifice.pog", "ladder.pog")
+HOSTILE_VALUES = (
+    "0", "1", "-1", "2", "1e-3", "1e-4", "0.5", "3", "1e308", "-1e308", "1e-320", "1e400", "nan", "inf", "-inf",
+    "9" * 400, "0x10", "1_000", "١", "", " ", "=", "==", ",", ":", "x=", "=1", "R=", "R=1", "V=1", "c=0.5", "n=3",
+    "N=2", "x.y=1", "R=nan", "R=1e999", "n=1e9", "N=-1", "c=0:1:1000000000", "c=0.1:1:5", "k=1,2,3",
+    "k=normal(4,0.4)", "k=uniform(1,0)", "k=lognormal(1,1e308)", "max:v", "final:i", "ptp:nothing", "mean:",
+    "V=step(0.001,0,1)", "V=pwl(0:1, 1e308:2)", "V=pwl(1:0, 0:1)", "V=ramp(1,0,0,1)", "V=noise(1,1,0,1)",
+    "V=noise(1,1e308,1e-300,1)", "V=csv(/dev/zero)", "V=csv(/proc/self/environ, 2)", "V=csv(/etc/passwd)",
+    "/dev/zero", "/dev/null", "/proc/self/environ", "/etc/passwd", "-", "a" * 5000, "\x1b]0;TITLE\x07",
+    "\x1b[2J", "\u202e", "\x00", "dimension=1", "steps=1", "runs=0", "states=-1", "bogus=3", "theta=4*pi",
+    "theta=pi", "theta=0", "equilibrium", "initial", "__import__('os').system('echo pwned')",
+    "$(echo pwned)", "1; echo pwned", "`echo pwned`", "{'i': 1}", "[1, 2]",
+)
+# Not drawn: a cluster's address (a network), the process count (set to 1 below), help (its text is
+# tested elsewhere), the import path and root (the trust tests' own subject, tests/test_trust.py).
+SKIPPED_OPTIONS = frozenset({"--scheduler", "--workers", "--help", "-h", "--path", "--root"})
+
+
+def _command_options() -> dict[str, list[tuple[str, bool, tuple[str, ...] | None]]]:
+    """Each command's options as (flag, takes a value, its choices), read from the command's own parser."""
+    from pogc import cli, commands
+
+    found = {}
+    for name, info in commands.COMMANDS.items():
+        parser = cli.build_parser(info, commands.load(info.module))
+        sub = next(a for a in parser._actions if a.dest == "command").choices[name]
+        found[name] = [(action.option_strings[-1], action.nargs != 0,
+                        tuple(action.choices) if action.choices else None)
+                       for action in sub._actions if action.option_strings
+                       and not SKIPPED_OPTIONS & set(action.option_strings)]
+    return found
+
+
+@lru_cache(maxsize=1)
+def command_options() -> dict[str, list[tuple[str, bool, tuple[str, ...] | None]]]:
+    return _command_options()
+
+
+def _value(rng: random.Random, choices: tuple[str, ...] | None, outputs: str) -> str:
+    if choices and rng.random() < 0.6:
+        return rng.choice(choices)
+    if rng.random() < 0.1:
+        return rng.choice((f"{outputs}/out.csv", f"{outputs}/out.png", f"{outputs}/report.html", f"{outputs}/x.svg",
+                           f"{outputs}/fit.pog", f"{outputs}/table.parquet", outputs, "/dev/full",
+                           f"{outputs}/missing/x.csv"))
+    return rng.choice(HOSTILE_VALUES)
+
+
+def option_case(rng: random.Random, outputs: str = "OUT") -> list[str]:
+    """A command line: a command, a shipped model, a few of the command's options with hostile values (a
+    simulation's grid small, so that most cases run).  `outputs` is the directory output options point into:
+    a case never names a file outside it but devices."""
+    command = rng.choice(sorted(command_options()))
+    argv = [command, str(ROOT / "models" / rng.choice(OPTION_MODELS))]
+    if command in ("simulate", "sweep", "fit", "report"):
+        if rng.random() < 0.8:
+            argv += ["--t-end", rng.choice(("0.01", "0.1", "1")), "--dt", rng.choice(("1e-3", "1e-2", "1e-4"))]
+        if command == "report" and rng.random() < 0.5:
+            argv.append("--simulate")
+    options = command_options()[command]
+    for _ in range(rng.randrange(0, 5)):
+        flag, takes_value, choices = rng.choice(options)
+        argv.append(flag)
+        if takes_value:
+            argv.append(_value(rng, choices, outputs))
+    if rng.random() < 0.1:
+        argv.insert(rng.randrange(1, len(argv) + 1), rng.choice(HOSTILE_VALUES))  # a stray argument
+    # the work of one case stays small whatever the options asked for: these come last, so they win (and a
+    # sweep runs in this process: a pool of fresh interpreters per case would measure their start-up)
+    bounds = ["--limit", "steps=20000", "--limit", "runs=50", "--limit", "run-memory=50000000"]
+    return argv + bounds + (["--workers", "1"] if command == "sweep" else [])
+
+
+_STARTED_EVENTS = ("os.system", "os.exec", "os.posix_spawn", "os.spawn", "subprocess.Popen", "pty.spawn")
+_started: list[str] = []
+_watching = False
+
+
+def _watch_processes() -> None:
+    """An audit hook (once per process) that records every process started; a case may start only pogc's own
+    C compiler.  A hook cannot be removed, so it only records."""
+    global _watching
+    if _watching:
+        return
+    import sys
+
+    def hook(event: str, args) -> None:
+        if event.startswith(_STARTED_EVENTS):
+            _started.append(f"{event} {args!r}"[:300])
+
+    sys.addaudithook(hook)
+    _watching = True
+
+
+def _compiler_only(started: list[str]) -> str:
+    """Empty when every process started was the C compiler pogc runs; else the first other one."""
+    import shutil
+
+    compilers = {name for name in ("cc", "gcc", "clang") if shutil.which(name)}
+    compilers |= {shutil.which(name) for name in compilers}
+    for entry in started:
+        if not any(f"'{compiler}'" in entry or f"b'{compiler}'" in entry for compiler in compilers if compiler):
+            return entry
+    return ""
+
+
+def run_option_case(argv: list[str], outputs: str) -> Outcome:
+    """Run `pogc ARGV` in this process, in the directory `outputs`; what it printed must be pogc's answer."""
+    import contextlib
+    import io
+    import os
+
+    import pogc.cli
+
+    _watch_processes()
+    argv = [arg.replace("OUT", outputs) for arg in argv]
+    out, err = io.StringIO(), io.StringIO()
+    start = time.monotonic()
+    here = os.getcwd()
+    del _started[:]
+    try:
+        os.chdir(outputs)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                status = pogc.cli.main(argv)
+            except SystemExit as stop:  # argparse: --help (0) or a usage error (2)
+                status = stop.code if isinstance(stop.code, int) else 2
+    except Exception:  # noqa: BLE001 - anything but an exit status is what is looked for
+        return Outcome("crash", time.monotonic() - start, traceback.format_exc())
+    finally:
+        os.chdir(here)
+    seconds = time.monotonic() - start
+    text = err.getvalue()
+    if status not in (0, 1, 2):
+        return Outcome("crash", seconds, f"exit status {status}: {text[-2000:]}")
+    if "Traceback" in text or any(c in text for c in "\x1b\x07\x00\u202e"):
+        return Outcome("crash", seconds, f"not pogc's own answer on stderr: {text[-2000:]!r}")
+    if status == 2 and not ("error[" in text or "error:" in text or '"code": "P' in text):
+        return Outcome("crash", seconds, f"exit 2 without an error message: {text[-2000:]!r}")
+    started = _compiler_only(_started)
+    if started:
+        return Outcome("crash", seconds, f"a process other than the C compiler was started: {started}")
+    return Outcome("error" if status == 2 else "ok", seconds)
+
+
+OVERRIDE_VALUES: tuple = (
+    0, 1, -1, 3, 10**9, 10**400, 2**1024, 0.5, 1e308, -1e308, 5e-324, float("nan"), float("inf"), float("-inf"),
+    True, False, None, "", "1", "2.5", "nan", "1e999", "__import__('os').system('echo pwned') or 3",
+    "exec('raise SystemExit(9)')", "lambda: 1", "x", "R", "1/0", "10^10^10", "9" * 500, b"1", [1, 2], (3,), {"a": 1},
+    object(), complex(1, 1), 1j, range(3), slice(1), Ellipsis, type, print, "\x1b[2J",
+)
+
+
+def override_case(rng: random.Random) -> tuple[str, dict]:
+    """A shipped model and keyword overrides of `pogc.load`: names of the model's (or not), hostile values."""
+    from fractions import Fraction
+
+    model = rng.choice(OPTION_MODELS)
+    names = ("R", "L", "C", "V", "c", "k", "m", "n", "N", "A", "theta", "x", "i.L", "cell.R", "__class__", "",
+             "1", "a-b", "R" * 300)
+    overrides = {}
+    for _ in range(rng.randrange(1, 4)):
+        value = rng.choice(OVERRIDE_VALUES + (Fraction(rng.randrange(-10, 10), rng.randrange(1, 9)),))
+        own = _declared_names(model)
+        overrides[rng.choice(own) if own and rng.random() < 0.7 else rng.choice(names)] = value
+    return model, overrides
+
+
+@cache
+def _declared_names(model: str) -> tuple[str, ...]:
+    """The dims, params and inputs a shipped model declares (what an override may name)."""
+    names = re.findall(r"^\s*(?:dim|param|input)\s+([A-Za-z_][A-Za-z0-9_]*)", (ROOT / "models" / model).read_text(),
+                       flags=re.M)
+    return tuple(names)
+
+
+def run_override_case(model: str, overrides: dict) -> Outcome:
+    """`pogc.load(model, **overrides)`, then the state space as JSON: a result or a PogError, nothing run."""
+    import pogc
+    from pogc.targets.state_space import to_json
+
+    _watch_processes()
+    del _started[:]
+    start = time.monotonic()
+    try:
+        to_json(pogc.load(ROOT / "models" / model, **overrides))
+    except pogc.PogError:
+        verdict = "error"
+    except Exception:  # noqa: BLE001
+        return Outcome("crash", time.monotonic() - start, traceback.format_exc())
+    else:
+        verdict = "ok"
+    if _started:
+        return Outcome("crash", time.monotonic() - start, f"a process was started: {_started[0]}")
+    return Outcome(verdict, time.monotonic() - start)
+
+
+def any_case(seed: int) -> tuple[str, object]:
+    """Case `seed` of the long run: a model text (7 in 10), a command line (2 in 10) or overrides (1 in 10)."""
+    rng = random.Random(seed)
+    kind = seed % 10
+    if kind < 7:
+        return "model", case(rng)
+    if kind < 9:
+        return "options", option_case(rng)
+    return "overrides", override_case(rng)
