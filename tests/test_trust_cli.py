@@ -274,3 +274,19 @@ def test_a_chain_of_imports_is_bounded_by_a_limit_not_by_the_stack(tmp_path, cap
     err = refused(capsys, ["check", str(top), "--limit", "import-depth=5000"])  # raised past the stack
     assert "error[P613]" in err and "Python's stack" in err
     assert main(["check", str(_import_chain(tmp_path, 40))]) == 0
+
+
+@pytest.mark.parametrize("argv", [
+    ["linearize", "models/tank_orifice.pog", "\u202e"],              # the long fuzz run's seed 2000008
+    ["check", "models/rlc.pog", "--frobnicate\x1b]0;TITLE\x07"],
+    ["\x1b[2Jsimulate"],                                               # an unknown command, echoed as a choice
+    ["derive", "models/rlc.pog", "--format", "\x1b[31mred"],
+])
+def test_argparse_errors_show_what_was_typed_as_text(argv, capsys):
+    """argparse quotes the argument it refuses; a bidi override or an escape sequence in it reached the terminal
+    raw (the terminal rule of docs/trust.md covers every message, not only the diagnostics pogc builds)."""
+    with pytest.raises(SystemExit) as stopped:
+        main(argv)
+    err = capsys.readouterr().err
+    assert stopped.value.code == 2 and "error[P502]" in err
+    assert not any(c in err for c in "\x1b\x07\u202e") and ("\\u{" in err or "\\x1b" in err)  # shown, not run

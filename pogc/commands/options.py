@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..language.diagnostics import Diagnostic, PogError
+from ..language.diagnostics import Diagnostic, PogError, terminal_text
 from ..limits import DEFAULT_LIMITS, DEFAULT_ROWS, LIMIT_NAMES, Limits, parse_limit
 from ..methods import method_help, method_names
 
@@ -21,7 +21,9 @@ SIMULATORS = ("python", "c")  # the generated simulators a run can use (targets 
 class Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's own errors: same shape as ours, exit 2
         self.print_usage(sys.stderr)
-        sys.stderr.write(f"error[P502]: {message}\n  = help: run `{self.prog} --help` for the options\n")
+        # the message quotes what was typed (`unrecognized arguments: ...`): shown as text, as every diagnostic is
+        sys.stderr.write(f"error[P502]: {terminal_text(message)}\n  = help: run `{self.prog} --help` for the "
+                         "options\n")
         raise SystemExit(2)
 
 
