@@ -36,7 +36,7 @@ from .signals import Signal
 from .simulation import Batch, Trajectory, columns_of
 from .simulation import simulate as run
 from .simulation import simulate_batch as run_batch
-from .studies import FitResult, Study, Sweep, default_metrics, grid_sets, parse_metrics, run_study, sample_sets
+from .studies import Cluster, FitResult, Study, Sweep, default_metrics, grid_sets, parse_metrics, run_study, sample_sets
 from .studies import fit as least_squares
 from .targets.scheme import draw_scheme
 
@@ -115,14 +115,15 @@ def study(model: Model, names: Sequence[str], t_end: float, dt: float, target: s
 def sweep(model: Model, t_end: float, dt: float, grid: Mapping[str, Sequence[float] | np.ndarray] | None = None,
           samples: int | None = None, distributions: Mapping[str, tuple[str, float, float]] | None = None,
           seed: int = 0, metrics: Sequence[str] | None = None, target: str = "c", method: str = "rk4", every: int = 1,
-          signals: Mapping[str, Signal] | None = None, workers: int | None = None, scheduler: str | None = None,
+          signals: Mapping[str, Signal] | None = None, workers: int | None = None,
+          scheduler: str | Cluster | None = None,
           progress: Callable[[int, int], None] | None = None, limits: Limits = DEFAULT_LIMITS) -> Sweep:
     """Run the model at every point of a full `grid` ({name: values}), or at `samples` random draws of
     `distributions` ({name: ("uniform" | "normal" | "lognormal", a, b)}), and take `metrics` ("KIND:COLUMN":
     final, max, min, mean or ptp; default the final states, outputs and energy books) of each run.
 
-    The runs go to a process per core (`workers`), or to the Dask cluster of `scheduler` (which pogc
-    trusts as Dask does: see docs/trust.md)."""
+    The runs go to a process per core (`workers`), or to the Dask cluster of `scheduler` (an address, or a
+    `pogc.studies.Cluster` with TLS files and timeouts; pogc trusts it as Dask does: see docs/trust.md)."""
     if (grid is None) == (samples is None):
         raise PogError([Diagnostic("P502", "a sweep is over a grid or over samples, one of the two", None,
                                    hints=("give grid={name: values}, or samples=N with distributions",))])

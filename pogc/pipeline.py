@@ -22,7 +22,7 @@ from .language.check import check, require_state
 from .language.checked import Block
 from .language.compose import check_port_kinds, compose
 from .language.derive import derive
-from .language.diagnostics import Diagnostic, PogError, Span
+from .language.diagnostics import Diagnostic, PogError, Span, shown_path
 from .language.lower import lower
 from .language.syntax import parse
 from .limits import DEFAULT_LIMITS, Limits
@@ -146,9 +146,9 @@ def read_source(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> str:
             data = stream.read(limits.source_size + 1)
         # past the limit the text is cut, maybe inside a character; `parse` refuses it by its size anyway
         return data.decode("utf-8", "replace" if len(data) > limits.source_size else "strict")
-    except (OSError, UnicodeDecodeError) as error:
+    except (OSError, UnicodeDecodeError, ValueError) as error:  # ValueError: a NUL in the path
         reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
-        raise PogError([Diagnostic("P501", f"cannot read `{path}`: {reason}", None,
+        raise PogError([Diagnostic("P501", f"cannot read `{shown_path(path)}`: {reason}", None,
                                    hints=("check the path; model files end in `.pog`",))]) from None
 
 

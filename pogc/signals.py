@@ -21,7 +21,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from .language.diagnostics import Diagnostic, PogError
+from .language.diagnostics import Diagnostic, PogError, shown_path
 from .language.numbers import number_from_text
 from .limits import DEFAULT_LIMITS, Limits, hint
 
@@ -190,8 +190,9 @@ def _read_signal_file(path: Path, option: str, limits: Limits, kind: str = "sign
                                                             " file")
         with open(path, "rb") as stream:
             data = stream.read(limits.input_file_size + 1)
-    except OSError as why:
-        raise error(f"cannot read `{path}`: {why.strerror}", "check the path") from None
+    except (OSError, ValueError) as why:  # ValueError: a NUL in the path
+        reason = why.strerror if isinstance(why, OSError) and why.strerror else str(why)
+        raise error(f"cannot read `{shown_path(path)}`: {reason}", "check the path") from None
     if len(data) > limits.input_file_size:
         raise PogError([Diagnostic("P612", f"`{path}` (in `{option}`) is larger than the limit of "
                                    f"{limits.input_file_size:_} bytes", None, hints=(hint("input_file_size"),))])

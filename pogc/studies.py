@@ -14,6 +14,7 @@ least squares; each Jacobian is one batch of finite-difference runs.
 
 from __future__ import annotations
 
+import asyncio
 import functools
 import itertools
 import math
@@ -225,7 +226,34 @@ def chunks(rows: np.ndarray, workers: int, run_bytes: int = 0) -> list[np.ndarra
     return [rows[k:k + size] for k in range(0, len(rows), size)]
 
 
-def run_study(study: Study, rows: np.ndarray, workers: int | None = None, scheduler: str | None = None,
+@dataclass(frozen=True)
+class Cluster:
+    """A Dask scheduler to run a study on, and how far to trust and wait for it.
+
+    A cluster is trusted as Dask trusts it: what its workers return is unpickled in this process, so a
+    worker that is not pogc's can run code here (docs/trust.md).  TLS (`tls://` with the certificate
+    files, or Dask's own configuration) authenticates the scheduler and encrypts the traffic; the
+    timeouts bound the waiting; each chunk's result is checked to be the table pogc computes before
+    it is used."""
+
+    address: str
+    tls_ca: str | None = None  # the CA that signed the scheduler's certificate (PEM)
+    tls_cert: str | None = None  # this client's certificate (PEM), and its key
+    tls_key: str | None = None
+    connect_timeout: float = 30.0  # seconds to reach the scheduler and hear it answer as one
+    chunk_timeout: float = 600.0  # seconds without any chunk finishing before the sweep stops
+
+    def security(self):
+        """Dask's Security for the TLS files given; None to use Dask's configuration (`distributed.comm.tls`)."""
+        if not (self.tls_ca or self.tls_cert or self.tls_key):
+            return None
+        from distributed.security import Security
+
+        return Security(tls_ca_file=self.tls_ca, tls_client_cert=self.tls_cert, tls_client_key=self.tls_key,
+                        require_encryption=True)
+
+
+def run_study(study: Study, rows: np.ndarray, workers: int | None = None, scheduler: str | Cluster | None = None,
               progress: Callable[[int, int], None] | None = None) -> np.ndarray:
     """The metrics of every row: here (a process per core; `workers=1` in this process) or on a Dask cluster."""
     workers = workers or os.cpu_count() or 1
@@ -240,25 +268,8 @@ def run_study(study: Study, rows: np.ndarray, workers: int | None = None, schedu
 
     results: list[np.ndarray | None] = [None] * len(pieces)
     if scheduler is not None:
-        try:
-            from dask.distributed import Client, as_completed
-        except ImportError:
-            raise _fail("P502", "`--scheduler` needs Dask's distributed scheduler",
-                        "pip install 'dask[distributed]' (or pogc[cluster])") from None
-        try:
-            client = Client(scheduler, timeout=30)
-        except OSError as error:
-            raise _fail("P505", f"cannot reach the Dask scheduler `{scheduler}`: {error}",
-                        "give the address it prints, e.g. tcp://10.0.0.5:8786") from None
-        try:
-            futures = [client.submit(run_chunk, study, piece, pure=False) for piece in pieces]
-            position = {future.key: k for k, future in enumerate(futures)}
-            for future in as_completed(futures):
-                k = position[future.key]
-                results[k] = future.result()
-                advance(len(pieces[k]))
-        finally:
-            client.close()
+        cluster = scheduler if isinstance(scheduler, Cluster) else Cluster(scheduler)
+        _run_on_cluster(study, pieces, cluster, results, advance)
     elif workers == 1 or len(pieces) <= 1:
         for k, piece in enumerate(pieces):
             results[k] = run_chunk(study, piece)
@@ -278,6 +289,103 @@ def run_study(study: Study, rows: np.ndarray, workers: int | None = None, schedu
     if not pieces:
         return np.zeros((0, len(study.metrics)))
     return np.vstack([r for r in results if r is not None])
+
+
+def _runs(pieces: list[np.ndarray], chunks_left) -> str:
+    """The runs (row numbers of the table) of some chunks, as ranges: `runs 0-9, 20-29`."""
+    starts = np.cumsum([0] + [len(piece) for piece in pieces])
+    ranges = [f"{starts[k]}-{starts[k + 1] - 1}" if len(pieces[k]) > 1 else f"{starts[k]}" for k in sorted(chunks_left)]
+    return "runs " + ", ".join(ranges[:8]) + (f" and {len(ranges) - 8} more chunks" if len(ranges) > 8 else "")
+
+
+def _connect(cluster: Cluster):
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise _fail("P502", "`--scheduler` needs Dask's distributed scheduler",
+                    "pip install 'dask[distributed]' (or pogc[cluster])") from None
+    try:
+        # Dask's Client waits without a bound for a peer that accepts and never answers: ask first, bounded
+        asyncio.run(_probe(cluster))
+        return Client(cluster.address, timeout=cluster.connect_timeout, security=cluster.security(),
+                      set_as_default=False)
+    except (Exception, MemoryError) as error:  # noqa: BLE001 - whatever a peer that is no scheduler makes Dask raise
+        why = "no answer" if isinstance(error, TimeoutError) else f"{type(error).__name__}: {str(error)[:300]}"
+        raise _fail("P505", f"cannot reach the Dask scheduler `{cluster.address}` within "
+                    f"{cluster.connect_timeout:g} s: {why}",
+                    "give the address it prints, e.g. tcp://10.0.0.5:8786 (tls://... with --tls-ca, --tls-cert "
+                    "and --tls-key for a secured one)") from None
+
+
+async def _probe(cluster: Cluster) -> None:
+    """Connect and ask the scheduler who it is, each step within the connection timeout; a peer that answers
+    garbage, nothing, or a frame no memory holds fails here, before a Client is made."""
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    security = cluster.security() or Security()  # None: Dask's configuration
+    comm = await asyncio.wait_for(connect(cluster.address, timeout=cluster.connect_timeout,
+                                          **security.get_connection_args("client")), cluster.connect_timeout)
+    try:
+        await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), cluster.connect_timeout)
+        answer = await asyncio.wait_for(comm.read(), cluster.connect_timeout)
+    finally:
+        comm.abort()
+    if not (isinstance(answer, dict) and answer.get("type") == "Scheduler"):
+        raise ValueError(f"it answered as {str(answer.get('type') if isinstance(answer, dict) else answer)[:60]!r}, "
+                         "not as a Dask scheduler")
+
+
+def _run_on_cluster(study: Study, pieces: list[np.ndarray], cluster: Cluster, results: list,
+                    advance: Callable[[int], None]) -> None:
+    """Each chunk one task (Dask retries a task whose worker died); a chunk that fails, a result that is not
+    the chunk's table, or no chunk finishing for `chunk_timeout` seconds stops the sweep with the runs missing."""
+    from dask.distributed import wait
+    from distributed import KilledWorker
+
+    client = _connect(cluster)
+    try:
+        futures = [client.submit(run_chunk, study, piece, pure=False, retries=2) for piece in pieces]
+        position = {future.key: k for k, future in enumerate(futures)}
+        pending = set(futures)
+        while pending:
+            try:
+                with client.as_current():  # `wait` asks for the current client; this one is not the default
+                    finished, pending = wait(pending, timeout=cluster.chunk_timeout, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                raise _fail("P505", f"no chunk of the sweep finished on `{cluster.address}` within "
+                            f"{cluster.chunk_timeout:g} s; " + _runs(pieces, {position[f.key] for f in pending}) +
+                            " were not computed", "check that the cluster has workers running pogc, or give a "
+                            "longer --chunk-timeout") from None
+            for future in finished:
+                k = position[future.key]
+                try:
+                    value = future.result()
+                except KilledWorker:
+                    raise _fail("P505", f"the workers of `{cluster.address}` running {_runs(pieces, {k})} died "
+                                "(Dask gave up after its retries); the table would be incomplete",
+                                "look at the workers' logs (memory?), then run the sweep again") from None
+                except PogError:
+                    raise
+                except Exception as error:  # noqa: BLE001 - a worker's own failure, named with its chunk
+                    raise _fail("P505", f"{_runs(pieces, {k})} failed on `{cluster.address}`: "
+                                f"{type(error).__name__}: {str(error)[:300]}",
+                                "the workers must run the same pogc as this machine") from None
+                results[k] = _checked_result(value, pieces[k], study, cluster.address)
+                advance(len(pieces[k]))
+    finally:
+        client.close()
+
+
+def _checked_result(value, piece: np.ndarray, study: Study, address: str) -> np.ndarray:
+    """What a worker returned, used only if it is the chunk's table: float64, one row per run, one column per
+    metric.  (It was unpickled already: this catches a wrong or stale worker, not a hostile one.)"""
+    shape = (len(piece), len(study.metrics))
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == shape:
+        return value
+    found = f"{type(value).__name__}" + (f" {value.dtype} {value.shape}" if isinstance(value, np.ndarray) else "")
+    raise _fail("P505", f"`{address}` returned {found} for {len(piece)} runs, not their {shape[0]} x {shape[1]} "
+                "table of metrics", "the workers must run the same pogc as this machine")
 
 
 # ---- tables -----------------------------------------------------------------------------------------

@@ -7,10 +7,12 @@ the suite's: a busy machine failed three cases at 10 s), and its findings are
 the regression cases of tests/test_trust.py.
 """
 
+import json
 import random
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from support.fuzzing import (
@@ -92,3 +94,14 @@ FINDINGS = sorted((Path(__file__).parent / "fuzz_findings").glob("*.pog"))
 def test_every_input_the_long_run_found_is_now_answered_cleanly(path):
     # each crashed pogc once (`python bench/fuzz.py`, docs/trust.md); tests/test_trust.py names the fixes
     _assert_clean(path.read_text(encoding="utf-8"))
+
+
+COMMAND_LINES = json.loads((Path(__file__).parent / "fuzz_findings" / "command_lines.json").read_text())
+
+
+@pytest.mark.parametrize("found", COMMAND_LINES, ids=[str(found["seed"]) for found in COMMAND_LINES])
+def test_every_command_line_the_long_run_found_is_now_answered_cleanly(found, tmp_path):
+    # each was a traceback once (`was`: where and what); a NUL in a path, a name too long, 1e308 / 1e-320 steps
+    outcome = run_option_case([arg.replace("models/", str(ROOT / "models") + "/", 1) if arg.startswith("models/")
+                               else arg for arg in found["argv"]], str(tmp_path))
+    assert outcome.verdict == "error", f"{found['was']}: {outcome.detail}"

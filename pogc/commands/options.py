@@ -112,6 +112,9 @@ def check_steps(t_end: float, dt: float, every: int | None) -> int:
     positive(dt, "--dt")
     if every is not None and every < 1:
         raise PogError([Diagnostic("P502", "`--every` must be 1 or more", None, hints=("--every 10",))])
+    if not t_end / dt < 1e15:  # a number of steps no run reaches (or no float holds: 1e308 / 1e-320)
+        raise PogError([Diagnostic("P611", f"`--t-end {t_end:g} --dt {dt:g}` is more than 1e15 steps", None,
+                                   hints=("a larger --dt or a shorter --t-end",))])
     steps = round(t_end / dt)
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, t_end):
         raise PogError([Diagnostic("P502", f"`--t-end {t_end:g}` is not a whole number of steps `--dt {dt:g}`",

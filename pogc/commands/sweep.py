@@ -10,10 +10,10 @@ from ..api import sweep
 from ..language.diagnostics import Diagnostic, PogError
 from ..runtime import Progress
 from ..signals import parse_assignments
-from ..studies import parse_distributions, parse_grid
+from ..studies import Cluster, parse_distributions, parse_grid
 from ..writer import check_output, output_banner, said_written, write_output
 from .invocation import Invocation
-from .options import add_study_arguments, check_steps
+from .options import add_study_arguments, check_steps, positive
 
 DESCRIPTION = ("Run the model for every point of a parameter grid (--grid) or for random samples (--samples, "
                "--dist) and write a table of metrics (CSV, or Parquet for a .parquet name).  Runs are batched (the "
@@ -37,8 +37,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", metavar="TABLE", help="write the table here (.csv or .parquet; "
                         "default: CSV on standard output)")
     parser.add_argument("--workers", type=int, metavar="N", help="processes on this machine (default: one per core)")
-    parser.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler (which "
-                        "pogc trusts with code, as Dask does: see docs/trust.md)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler, "
+                        "tcp://HOST:PORT or tls://HOST:PORT; pogc trusts its workers with code, as Dask does (what "
+                        "they return is unpickled here): see docs/trust.md")
+    parser.add_argument("--tls-ca", metavar="CA.pem", help="with tls://: the CA that signed the scheduler's "
+                        "certificate (default: Dask's configuration)")
+    parser.add_argument("--tls-cert", metavar="CERT.pem", help="with tls://: this client's certificate")
+    parser.add_argument("--tls-key", metavar="KEY.pem", help="with tls://: this client's key (unless in --tls-cert)")
+    parser.add_argument("--connect-timeout", type=float, default=30.0, metavar="S",
+                        help="seconds to reach the scheduler (default: 30)")
+    parser.add_argument("--chunk-timeout", type=float, default=600.0, metavar="S",
+                        help="stop when no chunk of runs finishes for this long (default: 600)")
 
 
 def _refuse(message: str, hint: str) -> PogError:
@@ -59,7 +68,18 @@ def _check_options(args) -> None:
     if args.workers is not None and args.workers < 1:
         raise _refuse(f"`--workers {args.workers}` is not a positive count",
                       "--workers 4, or leave it out for one process per core")
+    for option, value in (("--connect-timeout", args.connect_timeout), ("--chunk-timeout", args.chunk_timeout)):
+        positive(value, option)
+    if not args.scheduler and (args.tls_ca or args.tls_cert or args.tls_key):
+        raise _refuse("--tls-ca, --tls-cert and --tls-key are for a cluster: give --scheduler tls://HOST:PORT",
+                      "--scheduler tls://10.0.0.5:8786 --tls-ca ca.pem --tls-cert me.pem --tls-key me.key")
     args.every = check_steps(args.t_end, args.dt, args.every)
+
+
+def cluster_of(args) -> Cluster | None:
+    if not args.scheduler:
+        return None
+    return Cluster(args.scheduler, args.tls_ca, args.tls_cert, args.tls_key, args.connect_timeout, args.chunk_timeout)
 
 
 def run(args, invocation: Invocation) -> int:
@@ -74,7 +94,7 @@ def run(args, invocation: Invocation) -> int:
     try:
         result = sweep(model, args.t_end, args.dt, grid, args.samples if grid is None else None, distributions,
                        args.seed, args.metric, args.target, args.method, args.every, signals, args.workers,
-                       args.scheduler, progress, invocation.limits)
+                       cluster_of(args), progress, invocation.limits)
     finally:
         progress.close()
     design = [f"--grid={g}" for g in args.grid or ()] or [f"--samples={args.samples}", f"--seed={args.seed}",

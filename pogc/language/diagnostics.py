@@ -341,3 +341,9 @@ def visible(text: str, keep_newlines: bool = False) -> str:
         else:
             out.append(character)
     return "".join(out)
+
+
+def shown_path(path: object, width: int = 160) -> str:
+    """A path as a message names it: a very long one (a 5 000-character argument) is cut in the middle."""
+    text = str(path)
+    return text if len(text) <= width else text[:width // 2] + "…" + text[-width // 2:]
