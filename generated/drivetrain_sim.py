@@ -298,6 +298,8 @@ def _driver(p, u, signals):
             for index, signal in p_signals:
                 pt[index] = signal(t)
         return ut, pt
+    # the signals' points: where the adaptive method ends a step (a slope or a value changes there)
+    at.breakpoints = numpy.unique(numpy.concatenate([s.times for _, s in u_signals + p_signals] or [numpy.empty(0)]))
     return at
 
 
@@ -408,6 +410,7 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
     w_diss = numpy.zeros(shape)
     w_in_rows, w_diss_rows = [w_in], [w_diss]
     previous_power = power(0.0, z, *drive(0.0))
+    size = numpy.abs(z)  # each state's largest |value| so far: the implicit steps' scale
     for k in range(steps):
         t = k * dt
         if method == "rk4":
@@ -525,6 +528,7 @@ def _dopri5_runs(t_end, dt, z, drive, rtol, atol, every, progress):
                     if numpy.ndim(u) > 1 else u,
                     numpy.broadcast_to(p, p.shape[:1] + shape)[(slice(None),) + index]
                     if numpy.ndim(p) > 1 else p)
+        one.breakpoints = getattr(drive, "breakpoints", numpy.empty(0))
         results.append(_dopri5(t_end, dt, z[(slice(None),) + index], one, rtol, atol, every, progress))
     stacked = {"t": results[0]["t"]}  # the output grid is the same for every run
     for key in results[0]:
@@ -559,17 +563,24 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
     h = 1e-6 if d0 < 1e-10 or d1 < 1e-10 else 0.01 * math.sqrt(d0 / d1)
     h = min(h, dt * every)
     output, tried, rejected = 1, 0, False
+    points = getattr(drive, "breakpoints", numpy.empty(0))
     while output <= outputs:
         tried += 1
         if tried > 100_000_000:
             raise RuntimeError(f"more than 1e8 steps before t = {t_end:.6g}")
+        later = int(numpy.searchsorted(points, t, side="right"))
+        breakpoint = float(points[later]) if later < len(points) else math.inf
+        landing = False
         if t + 1.01 * h >= t_last:  # land on the end, without a sliver of a last step
             h = t_last - t
+        if breakpoint < t_last and t + 1.01 * h >= breakpoint:  # and on a signal's point, the same way
+            h, landing = breakpoint - t, True
+        end = math.nextafter(breakpoint, -math.inf) if landing else t + h  # a step signal's jump is the next step's
         for j in range(1, 7):
             stage = z + h * sum(a * k[m] for m, a in enumerate(_DP_A[j]))
             if j == 6:
                 y1 = stage
-            k[j] = f(t + _DP_C[j] * h, stage)
+            k[j] = f(end if _DP_C[j] == 1.0 else t + _DP_C[j] * h, stage)
         scale = atol + rtol * numpy.maximum(numpy.abs(z), numpy.abs(y1))
         with numpy.errstate(all="ignore"):
             error = math.sqrt(float(numpy.sum((h * (_DP_E @ k) / scale) ** 2)) / N_Z)
@@ -584,7 +595,7 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
             continue
         if not numpy.isfinite(y1).all():
             raise NotFinite(_not_finite(t + h, h, y1, drive))
-        following = books(t + h, y1)
+        following = books(end, y1)
         while output <= outputs:
             at = min(output * every, steps)
             t_out = at * dt
@@ -610,7 +621,10 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
         previous = following
         z = y1
         k[0] = k[6]
-        t += h
+        t = breakpoint if landing else t + h
+        if landing:  # past the point the signal's slope (or value) differs: z' again from there
+            k[0] = f(t, z)
+            previous = books(t, z)
         factor = min(5.0, max(0.2, 0.9 * error ** -0.2)) if error > 0 else 5.0
         if rejected:
             factor = min(factor, 1.0)

@@ -94,11 +94,13 @@ void engine_full_step_rk4(double t, double h, double *z, const double *u, const 
 int engine_full_step_midpoint(double t, double h, double *z, const double *u, const engine_full_params *p,
                                     engine_full_drive drive, void *context, double *supplied, double *dissipated);
 /* One implicit step of a nonlinear model, solved by Newton's method (finite-difference Jacobian): scheme 0
-   the midpoint rule, 1 the discrete gradient (the energy balance closes to rounding).  Returns 0, -1 if
-   the Jacobian is singular, -2 if Newton does not converge (*worst is then the state that still moves). */
+   the midpoint rule, 1 the discrete gradient (the energy balance closes to rounding).  `size` (or NULL):
+   each state's size so far in the run, which its tests are relative to.  Returns 0, -1 if the Jacobian is
+   singular, -2 if Newton does not converge (*worst is then the state that still moves, *stalled its last
+   change relative to its size). */
 int engine_full_step_implicit(double t, double h, double *z, const double *u, const engine_full_params *p,
-                                    engine_full_drive drive, void *context, int scheme, double *supplied,
-                                    double *dissipated, int *worst);
+                                    engine_full_drive drive, void *context, int scheme, const double *size,
+                                    double *supplied, double *dissipated, int *worst, double *stalled);
 
 
 /* ---- runs (engine_full_run.c): the simulation loop, for the command-line driver and for callers ---- */

@@ -42,6 +42,30 @@ static double signal_value(const engine_full_signal *signal, double t)
     }
 }
 
+/* The first time after t at which a signal's slope or value changes (one of its points), or INFINITY: the
+   adaptive method ends a step there, as it would at a discontinuity it could not see. */
+static double next_breakpoint(const signal_set *set, double t)
+{
+    double found = INFINITY;
+    int k;
+    for (k = 0; k < set->count; ++k) {
+        const engine_full_signal *signal = &set->signals[k];
+        long lo = 0, hi = signal->count;
+        while (lo < hi) { /* the first point with time > t */
+            long mid = lo + (hi - lo) / 2;
+            if (signal->times[mid] <= t) {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        if (lo < signal->count && signal->times[lo] < found) {
+            found = signal->times[lo];
+        }
+    }
+    return found;
+}
+
 static void apply_signals(double t, void *context, double *u, engine_full_params *p)
 {
     const signal_set *set = (const signal_set *)context;
@@ -207,11 +231,11 @@ static int run_adaptive(const engine_full_params *params, const double *base, si
 {
     double z[ENGINE_FULL_N_Z], y1[ENGINE_FULL_N_Z], stage[ENGINE_FULL_N_Z], dense[ENGINE_FULL_N_Z], k[7][ENGINE_FULL_N_Z];
     double u_t[ENGINE_FULL_N_INPUTS > 0 ? ENGINE_FULL_N_INPUTS : 1], previous[3], next[3], at_output[3];
-    double t = 0.0, h, w_in = 0.0, w_diss = 0.0, d0 = 0.0, d1 = 0.0;
+    double t = 0.0, h, w_in = 0.0, w_diss = 0.0, d0 = 0.0, d1 = 0.0, breakpoint = INFINITY;
     engine_full_params p_t;
     long steps = lround(t_end / dt), outputs = steps / every + (steps % every != 0), output = 1, tried = 0;
     double t_last = steps * dt;
-    int i, j, rejected = 0;
+    int i, j, rejected = 0, landing = 0;
     if (!books) {
         w_in = w_diss = NAN;
     }
@@ -234,8 +258,14 @@ static int run_adaptive(const engine_full_params *params, const double *base, si
             snprintf(message, (size_t)message_size, "more than 1e8 steps before t = %.6g", t_end);
             return 1;
         }
+        breakpoint = next_breakpoint(set, t);
+        landing = 0;
         if (t + 1.01 * h >= t_last) { /* land on the end, without a sliver of a last step */
             h = t_last - t;
+        }
+        if (breakpoint < t_last && t + 1.01 * h >= breakpoint) { /* and on a signal's point, the same way */
+            h = breakpoint - t;
+            landing = 1;
         }
         for (j = 1; j < 7; ++j) {
             for (i = 0; i < ENGINE_FULL_N_Z; ++i) {
@@ -251,7 +281,10 @@ static int run_adaptive(const engine_full_params *params, const double *base, si
                     y1[i] = stage[i];
                 }
             }
-            rhs_at(t + DP_C[j] * h, stage, base, params, set, k[j]);
+            /* a step that ends on a signal's point sees the signal's value before it (a step signal's jump is
+               the next step's) */
+            rhs_at(landing && DP_C[j] == 1.0 ? nextafter(breakpoint, -INFINITY) : t + DP_C[j] * h, stage, base,
+                   params, set, k[j]);
         }
         for (i = 0; i < ENGINE_FULL_N_Z; ++i) {
             double estimate = 0.0, scale = atol + rtol * (fabs(z[i]) > fabs(y1[i]) ? fabs(z[i]) : fabs(y1[i]));
@@ -283,8 +316,8 @@ static int run_adaptive(const engine_full_params *params, const double *base, si
             explain_not_finite(t + h, h, y1, u_t, &p_t, message, message_size);
             return 3;
         }
-        if (books) {
-            power_at(t + h, y1, base, params, set, next, u_t, &p_t);
+        if (books) { /* the power at the step's end, before a signal's point the step lands on */
+            power_at(landing ? nextafter(breakpoint, -INFINITY) : t + h, y1, base, params, set, next, u_t, &p_t);
         }
         /* the output times this step reaches, from its dense output (the last one is the step's end) */
         while (output <= outputs) {
@@ -334,7 +367,13 @@ static int run_adaptive(const engine_full_params *params, const double *base, si
             z[i] = y1[i];
             k[0][i] = k[6][i];
         }
-        t += h;
+        t = landing ? breakpoint : t + h;
+        if (landing) { /* past the point the signal's slope (or value) differs: z' again from there */
+            rhs_at(t, z, base, params, set, k[0]);
+            if (books) {
+                power_at(t, z, base, params, set, previous, u_t, &p_t);
+            }
+        }
         factor = error > 0 ? 0.9 * pow(error, -0.2) : 5.0;
         factor = factor > 5.0 ? 5.0 : (factor < 0.2 ? 0.2 : factor);
         if (rejected && factor > 1.0) {
@@ -370,6 +409,7 @@ int engine_full_run(const engine_full_params *params, const double *u, const eng
     signal_set set;
     double z[ENGINE_FULL_N_Z], base[ENGINE_FULL_N_INPUTS > 0 ? ENGINE_FULL_N_INPUTS : 1], u_t[ENGINE_FULL_N_INPUTS > 0 ? ENGINE_FULL_N_INPUTS : 1];
     double previous[3], w_in = 0.0, w_diss = 0.0;
+    double size[ENGINE_FULL_N_Z]; /* each state's largest |value| so far: the implicit steps' scale */
     engine_full_params base_params = *params, p_t;
     long steps, step;
     int k;
@@ -405,6 +445,9 @@ int engine_full_run(const engine_full_params *params, const double *u, const eng
         != 0) {
         return 3;
     }
+    for (k = 0; k < ENGINE_FULL_N_Z; ++k) {
+        size[k] = fabs(z[k]);
+    }
     for (step = 0; step < steps; ++step) {
         double t = step * h, t_next = (step + 1) * h;
         if (method == ENGINE_FULL_RK4) {
@@ -421,14 +464,20 @@ int engine_full_run(const engine_full_params *params, const double *u, const eng
             }
         } else {
             double supplied, dissipated;
+            double stalled = 0.0;
             int worst = 0, status = engine_full_step_implicit(t, h, z, base, &base_params, apply_signals, &set,
-                           method == ENGINE_FULL_GRADIENT, &supplied, &dissipated, &worst);
+                           method == ENGINE_FULL_GRADIENT, size, &supplied, &dissipated, &worst,
+                           &stalled);
             if (status == -2) {
                 snprintf(message, (size_t)message_size, "Newton's method did not converge in the %s step at "
-                         "t = %.6g (h = %.3g): state `%s` still moves; try a smaller step, or rk4 / adaptive",
+                         "t = %.6g (h = %.3g): state `%s` still changes by %.2g of its size after 50 iterations "
+                         "(a law without a derivative there?); try rk4 or adaptive",
                          method == ENGINE_FULL_GRADIENT ? "gradient" : "midpoint", t, h,
-                         engine_full_z_names[worst]);
+                         engine_full_z_names[worst], stalled);
                 return 2;
+            }
+            for (k = 0; k < ENGINE_FULL_N_Z; ++k) { /* each state's size so far: what the step's tests are relative to */
+                size[k] = fabs(z[k]) > size[k] ? fabs(z[k]) : size[k];
             }
             if (status != 0) {
                 snprintf(message, (size_t)message_size, "singular Jacobian in the implicit step at t = %.6g", t);

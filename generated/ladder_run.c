@@ -42,6 +42,30 @@ static double signal_value(const ladder_signal *signal, double t)
     }
 }
 
+/* The first time after t at which a signal's slope or value changes (one of its points), or INFINITY: the
+   adaptive method ends a step there, as it would at a discontinuity it could not see. */
+static double next_breakpoint(const signal_set *set, double t)
+{
+    double found = INFINITY;
+    int k;
+    for (k = 0; k < set->count; ++k) {
+        const ladder_signal *signal = &set->signals[k];
+        long lo = 0, hi = signal->count;
+        while (lo < hi) { /* the first point with time > t */
+            long mid = lo + (hi - lo) / 2;
+            if (signal->times[mid] <= t) {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        if (lo < signal->count && signal->times[lo] < found) {
+            found = signal->times[lo];
+        }
+    }
+    return found;
+}
+
 static void apply_signals(double t, void *context, double *u, ladder_params *p)
 {
     const signal_set *set = (const signal_set *)context;
@@ -207,11 +231,11 @@ static int run_adaptive(const ladder_params *params, const double *base, signal_
 {
     double z[LADDER_N_Z], y1[LADDER_N_Z], stage[LADDER_N_Z], dense[LADDER_N_Z], k[7][LADDER_N_Z];
     double u_t[LADDER_N_INPUTS > 0 ? LADDER_N_INPUTS : 1], previous[3], next[3], at_output[3];
-    double t = 0.0, h, w_in = 0.0, w_diss = 0.0, d0 = 0.0, d1 = 0.0;
+    double t = 0.0, h, w_in = 0.0, w_diss = 0.0, d0 = 0.0, d1 = 0.0, breakpoint = INFINITY;
     ladder_params p_t;
     long steps = lround(t_end / dt), outputs = steps / every + (steps % every != 0), output = 1, tried = 0;
     double t_last = steps * dt;
-    int i, j, rejected = 0;
+    int i, j, rejected = 0, landing = 0;
     if (!books) {
         w_in = w_diss = NAN;
     }
@@ -234,8 +258,14 @@ static int run_adaptive(const ladder_params *params, const double *base, signal_
             snprintf(message, (size_t)message_size, "more than 1e8 steps before t = %.6g", t_end);
             return 1;
         }
+        breakpoint = next_breakpoint(set, t);
+        landing = 0;
         if (t + 1.01 * h >= t_last) { /* land on the end, without a sliver of a last step */
             h = t_last - t;
+        }
+        if (breakpoint < t_last && t + 1.01 * h >= breakpoint) { /* and on a signal's point, the same way */
+            h = breakpoint - t;
+            landing = 1;
         }
         for (j = 1; j < 7; ++j) {
             for (i = 0; i < LADDER_N_Z; ++i) {
@@ -251,7 +281,10 @@ static int run_adaptive(const ladder_params *params, const double *base, signal_
                     y1[i] = stage[i];
                 }
             }
-            rhs_at(t + DP_C[j] * h, stage, base, params, set, k[j]);
+            /* a step that ends on a signal's point sees the signal's value before it (a step signal's jump is
+               the next step's) */
+            rhs_at(landing && DP_C[j] == 1.0 ? nextafter(breakpoint, -INFINITY) : t + DP_C[j] * h, stage, base,
+                   params, set, k[j]);
         }
         for (i = 0; i < LADDER_N_Z; ++i) {
             double estimate = 0.0, scale = atol + rtol * (fabs(z[i]) > fabs(y1[i]) ? fabs(z[i]) : fabs(y1[i]));
@@ -283,8 +316,8 @@ static int run_adaptive(const ladder_params *params, const double *base, signal_
             explain_not_finite(t + h, h, y1, u_t, &p_t, message, message_size);
             return 3;
         }
-        if (books) {
-            power_at(t + h, y1, base, params, set, next, u_t, &p_t);
+        if (books) { /* the power at the step's end, before a signal's point the step lands on */
+            power_at(landing ? nextafter(breakpoint, -INFINITY) : t + h, y1, base, params, set, next, u_t, &p_t);
         }
         /* the output times this step reaches, from its dense output (the last one is the step's end) */
         while (output <= outputs) {
@@ -334,7 +367,13 @@ static int run_adaptive(const ladder_params *params, const double *base, signal_
             z[i] = y1[i];
             k[0][i] = k[6][i];
         }
-        t += h;
+        t = landing ? breakpoint : t + h;
+        if (landing) { /* past the point the signal's slope (or value) differs: z' again from there */
+            rhs_at(t, z, base, params, set, k[0]);
+            if (books) {
+                power_at(t, z, base, params, set, previous, u_t, &p_t);
+            }
+        }
         factor = error > 0 ? 0.9 * pow(error, -0.2) : 5.0;
         factor = factor > 5.0 ? 5.0 : (factor < 0.2 ? 0.2 : factor);
         if (rejected && factor > 1.0) {

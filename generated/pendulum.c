@@ -253,7 +253,7 @@ enum { POGC_N_STORES = 1, POGC_N_ENERGIES = 1 > 0 ? 1 : 1 };
 /* The midpoint and the stores' power variables over a step: dE/dq at the midpoint (scheme 0), or the
    discrete gradient (scheme 1; Itoh-Abe: one entry of q at a time, exact for E(q1) - E(q0)). */
 static void pogc_power_variables(double t, const double *z0, const double *z1, const pendulum_params *p,
-                                 int scheme, double *zm, double *e)
+                                 int scheme, const double *size, double *zm, double *e)
 {
     double before[PENDULUM_N_Z], after[PENDULUM_N_Z], middle[PENDULUM_N_Z], E_before[POGC_N_ENERGIES], E_after[POGC_N_ENERGIES];
     double g[PENDULUM_N_STATES];
@@ -280,8 +280,9 @@ static void pogc_power_variables(double t, const double *z0, const double *z1, c
                 before[j] = j < k ? z1[j] : z0[j];
                 after[j] = j <= k ? z1[j] : z0[j];
             }
-            /* a difference quotient loses its digits as dq -> 0: there the gradient at the middle */
-            if (fabs(dq) <= 1e-7 * (1.0 + fabs(z0[k]) + fabs(z1[k]))) {
+            /* a difference quotient loses its digits as dq -> 0: there the gradient at the middle; "small" is
+               relative to the quantity's own size over the run, so that its units decide nothing */
+            if (fabs(dq) <= 1e-7 * (fabs(z0[k]) + fabs(z1[k]) + size[k])) {
                 for (j = 0; j < PENDULUM_N_Z; ++j) {
                     middle[j] = (before[j] + after[j]) / 2;
                 }
@@ -298,11 +299,11 @@ static void pogc_power_variables(double t, const double *z0, const double *z1, c
 
 /* L (x1 - x0) - h F(z_m, e, u_m) on the energy rows, z1 - z0 - h rate(z_m) on the kinematic ones */
 static void pogc_residual(double t, double h, const double *z0, const double *z1, const double *um,
-                          const pendulum_params *pm, const double *L, int scheme, double *r)
+                          const pendulum_params *pm, const double *L, int scheme, const double *size, double *r)
 {
     double zm[PENDULUM_N_Z], e[PENDULUM_N_STATES], F[PENDULUM_N_Z];
     int i, j;
-    pogc_power_variables(t, z0, z1, pm, scheme, zm, e);
+    pogc_power_variables(t, z0, z1, pm, scheme, size, zm, e);
     pendulum_open_rhs(t, zm, e, um, pm, F);
     for (i = 0; i < PENDULUM_N_Z; ++i) {
         double left = 0.0;
@@ -318,14 +319,17 @@ static void pogc_residual(double t, double h, const double *z0, const double *z1
 }
 
 int pendulum_step_implicit(double t, double h, double *z, const double *u, const pendulum_params *p,
-                                 pendulum_drive drive, void *context, int scheme, double *supplied,
-                                 double *dissipated, int *worst)
+                                 pendulum_drive drive, void *context, int scheme, const double *size,
+                                 double *supplied, double *dissipated, int *worst, double *stalled)
 {
     enum { N = PENDULUM_N_STATES, NZ = PENDULUM_N_Z, NU = (PENDULUM_N_INPUTS > 0 ? PENDULUM_N_INPUTS : 1) };
-    double um[NU], L[N * N], z1[NZ], r[NZ], shifted[NZ], r_shifted[NZ], J[NZ * NZ], dz[NZ];
+    double um[NU], L[N * N], z1[NZ], r[NZ], shifted[NZ], r_shifted[NZ], J[NZ * NZ], dz[NZ], w[NZ];
     double zm[NZ], e[N], books[2], previous = INFINITY, change = INFINITY;
     pendulum_params pm;
     int i, j, iteration, converged = 0;
+    for (i = 0; i < NZ; ++i) { /* each state's size: over the run when the caller keeps it, else its value */
+        w[i] = size != NULL && size[i] > fabs(z[i]) ? size[i] : fabs(z[i]);
+    }
     pogc_drive_at(t + h / 2, u, p, drive, context, um, &pm);
     pendulum_L(&pm, L);
     pendulum_rhs(t + h / 2, z, um, &pm, dz);
@@ -333,14 +337,16 @@ int pendulum_step_implicit(double t, double h, double *z, const double *u, const
         z1[i] = z[i] + h * dz[i];
     }
     for (iteration = 0; iteration < 50; ++iteration) {
-        pogc_residual(t + h / 2, h, z, z1, um, &pm, L, scheme, r);
+        pogc_residual(t + h / 2, h, z, z1, um, &pm, L, scheme, w, r);
         for (j = 0; j < NZ; ++j) {
-            double delta = 1.4901161193847656e-08 * (fabs(z1[j]) > 1.0 ? fabs(z1[j]) : 1.0);
+            /* a difference of sqrt(eps) of the state's size (1 only for a state that has been 0 all along) */
+            double typical = fabs(z1[j]) > w[j] ? fabs(z1[j]) : w[j];
+            double delta = 1.4901161193847656e-08 * (typical > 0.0 ? typical : 1.0);
             for (i = 0; i < NZ; ++i) {
                 shifted[i] = z1[i];
             }
             shifted[j] = z1[j] + delta;
-            pogc_residual(t + h / 2, h, z, shifted, um, &pm, L, scheme, r_shifted);
+            pogc_residual(t + h / 2, h, z, shifted, um, &pm, L, scheme, w, r_shifted);
             for (i = 0; i < NZ; ++i) {
                 J[i * NZ + j] = (r_shifted[i] - r[i]) / delta;
             }
@@ -356,23 +362,27 @@ int pendulum_step_implicit(double t, double h, double *z, const double *u, const
         for (i = 0; i < NZ; ++i) {
             double scaled;
             z1[i] += dz[i];
-            scaled = fabs(dz[i]) / (fabs(z[i]) + fabs(z1[i]) + 1e-300);
+            scaled = fabs(dz[i]) / (fabs(z[i]) + fabs(z1[i]) + w[i] + 1e-300); /* of the state's size */
             if (scaled > change) {
                 change = scaled;
                 *worst = i;
             }
         }
-        /* converged, or at the floor of rounding (no progress once the change is tiny) */
+        /* converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
+           state's size over the run, not of its value, which may be passing through zero */
         if (change <= 1e-15 || (change <= 1e-10 && change >= previous)) {
             converged = 1;
             break;
         }
         previous = change;
     }
+    if (stalled != NULL) {
+        *stalled = change;
+    }
     if (!converged && change > 1e-10) {
         return -2;
     }
-    pogc_power_variables(t + h / 2, z, z1, &pm, scheme, zm, e);
+    pogc_power_variables(t + h / 2, z, z1, &pm, scheme, w, zm, e);
     pendulum_open_power(t + h / 2, zm, e, um, &pm, books);
     for (i = 0; i < NZ; ++i) {
         z[i] = z1[i];
@@ -386,5 +396,5 @@ int pendulum_step_midpoint(double t, double h, double *z, const double *u, const
                                  pendulum_drive drive, void *context, double *supplied, double *dissipated)
 {
     int worst;
-    return pendulum_step_implicit(t, h, z, u, p, drive, context, 0, supplied, dissipated, &worst);
+    return pendulum_step_implicit(t, h, z, u, p, drive, context, 0, NULL, supplied, dissipated, &worst, NULL);
 }

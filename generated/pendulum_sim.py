@@ -277,6 +277,8 @@ def _driver(p, u, signals):
             for index, signal in p_signals:
                 pt[index] = signal(t)
         return ut, pt
+    # the signals' points: where the adaptive method ends a step (a slope or a value changes there)
+    at.breakpoints = numpy.unique(numpy.concatenate([s.times for _, s in u_signals + p_signals] or [numpy.empty(0)]))
     return at
 
 
@@ -377,9 +379,10 @@ def _gradients(t, z, p):
     return e
 
 
-def _power_variables(t, z0, z1, p, scheme):
+def _power_variables(t, z0, z1, p, scheme, size):
     """The midpoint and the stores' power variables over a step: dE/dq at the midpoint, or the
-    discrete gradient (Itoh-Abe: one entry of q at a time, exact for E(q1) - E(q0))."""
+    discrete gradient (Itoh-Abe: one entry of q at a time, exact for E(q1) - E(q0)).  `size`: each
+    state's size so far in the run, which "a small change" is relative to."""
     zm = (z0 + z1) / 2
     e = _gradients(t, zm, p)
     if scheme != "gradient":
@@ -391,27 +394,31 @@ def _power_variables(t, z0, z1, p, scheme):
             before[offset:k], after[offset:k + 1] = z1[offset:k], z1[offset:k + 1]
             before[k:offset + dim], after[k + 1:offset + dim] = z0[k:offset + dim], z0[k + 1:offset + dim]
             dq = z1[k] - z0[k]
-            # a difference quotient loses its digits as dq -> 0: there the gradient at the middle
-            small = numpy.abs(dq) <= 1e-7 * (1.0 + numpy.abs(z0[k]) + numpy.abs(z1[k]))
+            # a difference quotient loses its digits as dq -> 0: there the gradient at the middle; "small" is
+            # relative to the quantity's own size over the run, so that its units decide nothing
+            small = numpy.abs(dq) <= 1e-7 * (numpy.abs(z0[k]) + numpy.abs(z1[k]) + size[k])
             quotient = (_energies(t, after, p)[index] - _energies(t, before, p)[index]) / numpy.where(small, 1.0, dq)
             e[k] = numpy.where(small, _gradients(t, (before + after) / 2, p)[k], quotient)
     return zm, e
 
 
-def _newton_step(t, h, z, drive, scheme, iterations=50):
+def _newton_step(t, h, z, drive, scheme, size, iterations=50):
     """One implicit step, solved for z1 by Newton's method with a finite-difference Jacobian:
 
         L (x1 - x0) = h F(z_m, e, u_m),   kinematic: z1 - z0 = h rate(z_m),   z_m = (z0 + z1) / 2
 
     with e = dE/dq(z_m) ("midpoint") or the discrete gradient ("gradient").  Returns
-    the new state and the energy supplied and dissipated over the step, at the same e.
+    the new state and the energy supplied and dissipated over the step, at the same e.  `size`: each
+    state's largest |value| so far in the run; the differences and the convergence test are relative to it.
     """
     um, pm = drive(t + h / 2)
     L = numpy.moveaxis(L_matrix(pm, z.shape[1:]), (0, 1), (-2, -1))
     n = N_STATES
 
+    size = numpy.maximum(size, numpy.abs(z))
+
     def residual(z1):
-        zm, e = _power_variables(t + h / 2, z, z1, pm, scheme)
+        zm, e = _power_variables(t + h / 2, z, z1, pm, scheme, size)
         F = _open_rhs(t + h / 2, zm, e, um, pm)
         r = -h * F
         step = numpy.moveaxis(z1[:n] - z[:n], 0, -1)[..., None]
@@ -425,16 +432,19 @@ def _newton_step(t, h, z, drive, scheme, iterations=50):
         r = residual(z1)
         J = numpy.zeros((N_Z, N_Z) + r.shape[1:])
         for j in range(N_Z):
-            delta = 1.4901161193847656e-08 * numpy.maximum(1.0, numpy.abs(z1[j]))
+            # sqrt(eps) of the state's size (1 only for a state that has been 0 all along)
+            typical = numpy.maximum(numpy.abs(z1[j]), size[j])
+            delta = 1.4901161193847656e-08 * numpy.where(typical > 0, typical, 1.0)
             shifted = numpy.array(z1, copy=True)
             shifted[j] = z1[j] + delta
             J[:, j] = (residual(shifted) - r) / delta
         dz = -numpy.moveaxis(numpy.linalg.solve(numpy.moveaxis(J, (0, 1), (-2, -1)),
                                                 numpy.moveaxis(r, 0, -1)[..., None])[..., 0], -1, 0)
         z1 = z1 + dz
-        scale = numpy.abs(z) + numpy.abs(z1) + 1e-300
+        scale = numpy.abs(z) + numpy.abs(z1) + size + 1e-300  # of each state's size
         change = float(numpy.max(numpy.abs(dz) / scale))
-        # converged, or at the floor of rounding (no progress once the change is tiny)
+        # converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
+        # state's size over the run, not of its value, which may be passing through zero
         if change <= 1e-15 or (change <= 1e-10 and change >= previous):
             break
         previous = change
@@ -442,9 +452,9 @@ def _newton_step(t, h, z, drive, scheme, iterations=50):
         if change > 1e-10:
             worst = int(numpy.argmax(numpy.max(numpy.abs(dz) / scale, axis=tuple(range(1, dz.ndim)))))
             raise NoConvergence(f"Newton's method did not converge in the {scheme} step at t = {t:.6g} "
-                                f"(h = {h:.3g}): state `{Z_NAMES[worst]}` still moves by {change:.3g} of its size; "
-                                "try a smaller step, or rk4 / adaptive")
-    zm, e = _power_variables(t + h / 2, z, z1, pm, scheme)
+                                f"(h = {h:.3g}): state `{Z_NAMES[worst]}` still changes by {change:.2g} of its size "
+                                "after 50 iterations (a law without a derivative there?); try rk4 or adaptive")
+    zm, e = _power_variables(t + h / 2, z, z1, pm, scheme, size)
     dissipated, supplied = h * _open_power(t + h / 2, zm, e, um, pm)
     return z1, supplied, dissipated
 
@@ -501,6 +511,7 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
     w_diss = numpy.zeros(shape)
     w_in_rows, w_diss_rows = [w_in], [w_diss]
     previous_power = power(0.0, z, *drive(0.0))
+    size = numpy.abs(z)  # each state's largest |value| so far: the implicit steps' scale
     for k in range(steps):
         t = k * dt
         if method == "rk4":
@@ -510,7 +521,8 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
             w_diss = w_diss + dt / 2 * (previous_power[1] + next_power[1])
             previous_power = next_power
         else:
-            z_next, supplied, dissipated = _newton_step(t, dt, z, drive, method)
+            z_next, supplied, dissipated = _newton_step(t, dt, z, drive, method, size)
+            size = numpy.maximum(size, numpy.abs(z_next))
             w_in, w_diss = w_in + supplied, w_diss + dissipated
         _check_finite(t + dt, dt, z_next, drive)
         z = z_next
@@ -618,6 +630,7 @@ def _dopri5_runs(t_end, dt, z, drive, rtol, atol, every, progress):
                     if numpy.ndim(u) > 1 else u,
                     numpy.broadcast_to(p, p.shape[:1] + shape)[(slice(None),) + index]
                     if numpy.ndim(p) > 1 else p)
+        one.breakpoints = getattr(drive, "breakpoints", numpy.empty(0))
         results.append(_dopri5(t_end, dt, z[(slice(None),) + index], one, rtol, atol, every, progress))
     stacked = {"t": results[0]["t"]}  # the output grid is the same for every run
     for key in results[0]:
@@ -652,17 +665,24 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
     h = 1e-6 if d0 < 1e-10 or d1 < 1e-10 else 0.01 * math.sqrt(d0 / d1)
     h = min(h, dt * every)
     output, tried, rejected = 1, 0, False
+    points = getattr(drive, "breakpoints", numpy.empty(0))
     while output <= outputs:
         tried += 1
         if tried > 100_000_000:
             raise RuntimeError(f"more than 1e8 steps before t = {t_end:.6g}")
+        later = int(numpy.searchsorted(points, t, side="right"))
+        breakpoint = float(points[later]) if later < len(points) else math.inf
+        landing = False
         if t + 1.01 * h >= t_last:  # land on the end, without a sliver of a last step
             h = t_last - t
+        if breakpoint < t_last and t + 1.01 * h >= breakpoint:  # and on a signal's point, the same way
+            h, landing = breakpoint - t, True
+        end = math.nextafter(breakpoint, -math.inf) if landing else t + h  # a step signal's jump is the next step's
         for j in range(1, 7):
             stage = z + h * sum(a * k[m] for m, a in enumerate(_DP_A[j]))
             if j == 6:
                 y1 = stage
-            k[j] = f(t + _DP_C[j] * h, stage)
+            k[j] = f(end if _DP_C[j] == 1.0 else t + _DP_C[j] * h, stage)
         scale = atol + rtol * numpy.maximum(numpy.abs(z), numpy.abs(y1))
         with numpy.errstate(all="ignore"):
             error = math.sqrt(float(numpy.sum((h * (_DP_E @ k) / scale) ** 2)) / N_Z)
@@ -677,7 +697,7 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
             continue
         if not numpy.isfinite(y1).all():
             raise NotFinite(_not_finite(t + h, h, y1, drive))
-        following = books(t + h, y1)
+        following = books(end, y1)
         while output <= outputs:
             at = min(output * every, steps)
             t_out = at * dt
@@ -703,7 +723,10 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
         previous = following
         z = y1
         k[0] = k[6]
-        t += h
+        t = breakpoint if landing else t + h
+        if landing:  # past the point the signal's slope (or value) differs: z' again from there
+            k[0] = f(t, z)
+            previous = books(t, z)
         factor = min(5.0, max(0.2, 0.9 * error ** -0.2)) if error > 0 else 5.0
         if rejected:
             factor = min(factor, 1.0)

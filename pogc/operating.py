@@ -18,8 +18,9 @@ Jacobians before a point is put in.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -117,46 +118,96 @@ def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
     evaluate = sp.lambdify([unknowns], [rows, jacobian(rows, unknowns)], "numpy")
     guess = np.array([values[n] for n in free_names], dtype=float)
     with np.errstate(all="ignore"):  # a law without a derivative at a point is caught below as not finite
-        guess, free = _newton(evaluate, guess, len(rows), free_names, iterations)
-        F, _ = evaluate(guess)
-    F = np.asarray(F, dtype=float).reshape(-1)
-    scale = max(1.0, float(np.max(np.abs(guess), initial=0.0)))
-    residual = float(np.max(np.abs(F), initial=0.0)) / scale
-    if not np.isfinite(residual) or residual > 1e-8:
+        guess, free, residual = _newton(_System(evaluate, len(rows), len(free_names)), guess, free_names, iterations)
+    if not np.isfinite(residual) or residual > 1e-9:
         raise _fail(f"no equilibrium of `{model.name}` found from the initial state: |F| is still {residual:.3g} "
-                    "of the states' size", "give other input values, or fix some states with --fix NAME=VALUE")
+                    "of the size of its terms", "give other input values, or fix some states with --fix NAME=VALUE")
     # on a line of equilibria the point found is one of them: the least-squares steps do not move along the
     # free directions of a linear model (they keep their initial values); fix them to choose another
     values.update(zip(free_names, (float(v) for v in guess)))
     return Equilibrium(values, free, {n: u[s] for n, s in zip(model.inputs, model.space.inputs)}, residual)
 
 
-def _newton(evaluate, guess: np.ndarray, rows: int, names: Sequence[str], iterations: int):
-    """Newton's method with least-squares steps (a singular Jacobian names the free states) and halving."""
+@dataclass(frozen=True)
+class _System:
+    """F(z) = 0 and its Jacobian, in the model's own units; the solver works in scaled ones."""
+
+    evaluate: Callable[[np.ndarray], Any]  # z -> [F, J], lambdified
+    rows: int
+    unknowns: int
+
+    def residual(self, z: np.ndarray) -> np.ndarray:
+        return np.asarray(self.evaluate(z)[0], dtype=float).reshape(-1)
+
+    def jacobian(self, z: np.ndarray, scale: np.ndarray) -> np.ndarray:
+        """dF/dz at z; where a law has no derivative there (sqrt|p| at p = 0) at a point a little beside it, a
+        millionth of each state's scale away: the equations' slope near the point, which Newton needs."""
+        for nudge in (0.0, 1e-6, 1e-3):
+            at = z + nudge * scale
+            J = np.asarray(self.evaluate(at)[1], dtype=float).reshape(self.rows, self.unknowns)
+            if np.isfinite(J).all():
+                return J
+        return J
+
+
+def _column_scales(F: np.ndarray, J: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Each unknown's size, in its own units: its value where it has one, else what the equations say it must
+    be to balance their other terms (|F_i| / |dF_i/dz_j|: a tank's pressure from the supply's, a pipe's flow
+    from the pressure across its resistance), else 1."""
+    scale = np.abs(z).astype(float)
+    for j in np.flatnonzero(scale == 0):
+        column = np.abs(J[:, j])
+        usable = np.isfinite(column) & (column > 0) & (np.abs(F) > 0)
+        scale[j] = float(np.max(np.abs(F[usable]) / column[usable])) if usable.any() else 1.0
+    return scale
+
+
+def _row_scales(F: np.ndarray, J: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Each equation's size: its largest term at the unknowns' scales (or its value), so that rows in Pa and
+    rows in m^3/s weigh alike."""
+    terms = np.where(np.isfinite(J), np.abs(J), 0.0) * scale[None, :]
+    size = np.maximum(np.max(terms, axis=1, initial=0.0), np.abs(np.where(np.isfinite(F), F, 0.0)))
+    return np.where(size > 0, size, 1.0)
+
+
+def _newton(system: _System, guess: np.ndarray, names: Sequence[str], iterations: int):
+    """Newton's method on the scaled equations (rows by their size, unknowns by theirs: nothing depends on the
+    units the model is written in), with least-squares steps (a singular Jacobian names the free states)
+    and halving.  Returns the point, the free states and the scaled residual there."""
+    F = system.residual(guess)
+    start_scale = _column_scales(F, system.jacobian(guess, np.ones_like(guess)), guess)
+    rows = _row_scales(F, system.jacobian(guess, start_scale), start_scale)
     free: tuple[str, ...] = ()
     for _ in range(iterations):
-        F, J = evaluate(guess)
-        F = np.asarray(F, dtype=float).reshape(-1)
-        J = np.asarray(J, dtype=float).reshape(rows, len(names))
+        scale = np.maximum(start_scale, np.abs(guess))
+        F = system.residual(guess)
+        J = system.jacobian(guess, scale)
         if not (np.isfinite(F).all() and np.isfinite(J).all()):
-            break  # at a point where a law has no derivative (sqrt|p| at 0): the residual decides below
-        step, _, rank, _ = np.linalg.lstsq(J, -F, rcond=None)
+            break
+        rows = np.maximum(rows, _row_scales(F, J, scale))
+        scaled = J * scale[None, :] / rows[:, None]
+        step, _, rank, _ = np.linalg.lstsq(scaled, -F / rows, rcond=None)
         if rank < len(names):
-            free = _free_states(J, names)
+            free = _free_states(scaled, names)
+        step = step * scale
         # halve the step until |F| decreases: Newton alone cycles on laws like sqrt|p| at their root
-        for _ in range(40):
-            trial = np.asarray(evaluate(guess + step)[0], dtype=float).reshape(-1)
-            if np.all(np.isfinite(trial)) and np.max(np.abs(trial), initial=0.0) < np.max(np.abs(F), initial=0.0):
+        size = np.max(np.abs(F / rows), initial=0.0)
+        for _ in range(60):
+            trial = system.residual(guess + step) / rows
+            if np.all(np.isfinite(trial)) and np.max(np.abs(trial), initial=0.0) < size:
                 break
             step = step / 2
         guess = guess + step
-        if np.max(np.abs(step), initial=0.0) <= 1e-14 * max(1.0, float(np.max(np.abs(guess), initial=0.0))):
+        if np.max(np.abs(step) / scale, initial=0.0) <= 1e-15 or size <= 1e-16:
             break
-    return guess, free
+    F = system.residual(guess)
+    scale = np.maximum(start_scale, np.abs(guess))
+    rows = np.maximum(rows, _row_scales(F, system.jacobian(guess, scale), scale))
+    return guess, free, float(np.max(np.abs(F) / rows, initial=0.0))
 
 
 def _free_states(J: np.ndarray, names: Sequence[str]) -> tuple[str, ...]:
-    """The states along the null space of the Jacobian: what the equations leave undetermined."""
+    """The states along the null space of the (scaled) Jacobian: what the equations leave undetermined."""
     _, singular, vt = np.linalg.svd(J)
     rank = int(np.sum(singular > 1e-10 * max(1.0, float(singular[0]) if singular.size else 1.0)))
     null = vt[rank:]

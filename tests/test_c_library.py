@@ -30,8 +30,12 @@ def _driven(model) -> tuple[str, float]:
 # difference between C and NumPy near a switch moves the Newton iterates by more than 1e-12).  Its single
 # runs are compared for one parameter set, not three: each set is a simulator of its own to compile
 # (the defaults are in its code), 3-4 s apiece for this model.
+# With the gradient method 1e-8: its cylinders' gas masses (1e-5 kg) now take the exact difference quotient
+# (the switch to the midpoint rule is relative to each quantity's size, #32; it was absolute, so these masses
+# always had the midpoint rule), and a quotient of energies over a change a millionth of the mass carries
+# the rounding of libm's and NumPy's exp and pow amplified: 2.3e-9 between the two targets.
 HORIZON = {"engine_full": (0.001, 5)}
-TOLERANCE = {"engine_full": 1e-10}
+TOLERANCE = {"engine_full": 1e-10, ("engine_full", "gradient"): 1e-8}
 SINGLE_RUNS = {"engine_full": (0,)}
 
 
@@ -43,7 +47,7 @@ def test_c_and_python_batches_agree_with_each_other_and_with_single_runs(stem, m
     name, default = _driven(model)
     sets = [{name: default * factor} for factor in (0.5, 1.0, 2.0)]
     t_end, every = HORIZON.get(stem, (0.01, 50))
-    tolerance = TOLERANCE.get(stem, 1e-12)
+    tolerance = TOLERANCE.get((stem, method), TOLERANCE.get(stem, 1e-12))
     signals = {}
     if model.inputs:  # a step at t_end / 5, to twice the input's default (to 1 from a zero default)
         level = float(model.input_defaults[model.space.inputs[0]].xreplace(model.defaults))
