@@ -255,9 +255,8 @@ class Cluster:
 
 def run_study(study: Study, rows: np.ndarray, workers: int | None = None, scheduler: str | Cluster | None = None,
               progress: Callable[[int, int], None] | None = None) -> np.ndarray:
-    """The metrics of every row: here (a process per core; `workers=1` in this process) or on a Dask cluster."""
-    workers = workers or os.cpu_count() or 1
-    pieces = chunks(rows, workers, study.run_bytes)
+    """The metrics of every row: here (a process per core; `workers=1` in this process) or on a Dask cluster
+    (in chunks for its worker threads, however many cores this machine has)."""
     done = 0
 
     def advance(count: int) -> None:
@@ -266,11 +265,13 @@ def run_study(study: Study, rows: np.ndarray, workers: int | None = None, schedu
         if progress is not None:
             progress(done, len(rows))
 
-    results: list[np.ndarray | None] = [None] * len(pieces)
     if scheduler is not None:
-        cluster = scheduler if isinstance(scheduler, Cluster) else Cluster(scheduler)
-        _run_on_cluster(study, pieces, cluster, results, advance)
-    elif workers == 1 or len(pieces) <= 1:
+        return _run_on_cluster(study, rows, scheduler if isinstance(scheduler, Cluster) else Cluster(scheduler),
+                               advance)
+    workers = workers or os.cpu_count() or 1
+    pieces = chunks(rows, workers, study.run_bytes)
+    results: list[np.ndarray | None] = [None] * len(pieces)
+    if workers == 1 or len(pieces) <= 1:
         for k, piece in enumerate(pieces):
             results[k] = run_chunk(study, piece)
             advance(len(piece))
@@ -336,15 +337,18 @@ async def _probe(cluster: Cluster) -> None:
                          "not as a Dask scheduler")
 
 
-def _run_on_cluster(study: Study, pieces: list[np.ndarray], cluster: Cluster, results: list,
-                    advance: Callable[[int], None]) -> None:
-    """Each chunk one task (Dask retries a task whose worker died); a chunk that fails, a result that is not
-    the chunk's table, or no chunk finishing for `chunk_timeout` seconds stops the sweep with the runs missing."""
+def _run_on_cluster(study: Study, rows: np.ndarray, cluster: Cluster, advance: Callable[[int], None]) -> np.ndarray:
+    """About four chunks per worker thread of the cluster, each one task (Dask retries a task whose worker
+    died); a chunk that fails, a result that is not the chunk's table, or no chunk finishing for
+    `chunk_timeout` seconds stops the sweep with the runs missing."""
     from dask.distributed import wait
     from distributed import KilledWorker
 
     client = _connect(cluster)
     try:
+        threads = sum(client.nthreads().values())  # 400 runs on 64 workers were 8 chunks: the client's cores
+        pieces = chunks(rows, max(1, threads), study.run_bytes)
+        results: list[np.ndarray | None] = [None] * len(pieces)
         futures = [client.submit(run_chunk, study, piece, pure=False, retries=2) for piece in pieces]
         position = {future.key: k for k, future in enumerate(futures)}
         pending = set(futures)
@@ -375,6 +379,9 @@ def _run_on_cluster(study: Study, pieces: list[np.ndarray], cluster: Cluster, re
                 advance(len(pieces[k]))
     finally:
         client.close()
+    if not pieces:
+        return np.zeros((0, len(study.metrics)))
+    return np.vstack([r for r in results if r is not None])
 
 
 def _checked_result(value, piece: np.ndarray, study: Study, address: str) -> np.ndarray:
@@ -399,17 +406,18 @@ class Sweep:
     metrics: tuple[Metric, ...]
     values: np.ndarray  # (runs, len(metrics))
 
-    def csv(self, banner: str) -> str:
-        return table_csv(self.names, self.rows, self.metrics, self.values, banner)
+    def csv(self) -> str:
+        return table_csv(self.names, self.rows, self.metrics, self.values)
 
     def parquet(self, banner: str) -> bytes:
         return table_parquet(self.names, self.rows, self.metrics, self.values, banner)
 
 
-def table_csv(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metric], values: np.ndarray,
-              banner: str) -> str:
+def table_csv(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metric], values: np.ndarray) -> str:
+    """The header row first, as every CSV reader's defaults expect (pandas, pyarrow, a spreadsheet): pogc knows
+    its own table by that header (`run`, the parameters, `KIND:COLUMN` metrics), not by a banner line."""
     header = ",".join(["run", *names, *(m.name for m in metrics)])
-    lines = [f"# {banner}", header]
+    lines = [header]
     for k, (row, result) in enumerate(zip(rows, values)):
         lines.append(",".join([str(k), *(repr(float(v)) for v in row), *(repr(float(v)) for v in result)]))
     return "\n".join(lines) + "\n"
@@ -434,6 +442,17 @@ def table_parquet(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metr
     buffer = io.BytesIO()
     pq.write_table(table, buffer, compression="zstd")
     return buffer.getvalue()
+
+
+_SWEEP_HEADER = re.compile(r"run(,[A-Za-z_][\w.]*)*(,(?:" + "|".join(METRIC_KINDS) + r"):[^,:\s]+)+")
+
+
+@recognise
+def _sweep_table(path: Path, data: bytes) -> bool:  # a sweep's CSV: its header row says what it is
+    lines = data[:1 << 16].decode("utf-8", "replace").split("\n", 2)
+    header = lines[0].rstrip("\r")
+    return path.suffix.lower() == ".csv" and _SWEEP_HEADER.fullmatch(header) is not None and (
+        len(lines) < 2 or not lines[1] or lines[1].startswith("0,"))
 
 
 @recognise

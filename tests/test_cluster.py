@@ -180,3 +180,18 @@ def test_a_result_that_is_not_the_chunks_table_is_refused(value):
 def test_the_cluster_options_are_checked_before_anything_runs(options, says, capsys):
     assert main(["sweep", str(MSD), "--t-end", "1", "--dt", "1e-3", "--grid", "c=0.2,0.4", *options]) == 2
     assert says in capsys.readouterr().err
+
+
+def test_the_chunks_follow_the_clusters_threads_not_this_machines_cores():
+    """400 runs on 4 or 64 workers were 8 chunks (#27 item 5): `workers or os.cpu_count()`, the client's
+    cores.  Now about four chunks per worker thread of the cluster."""
+    from pogc.studies import chunks
+
+    rows = _rows(40)
+    calls: list[int] = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=3, processes=True, dashboard_address=None) \
+            as cluster:
+        remote = run_study(_study(), rows, scheduler=cluster.scheduler_address,
+                           progress=lambda done, total: calls.append(done))
+    assert len(calls) == len(chunks(rows, 6)) == 20 and calls[-1] == 40  # 6 threads, not 2 cores (8 chunks)
+    assert np.array_equal(remote, run_study(_study(), rows, workers=1))

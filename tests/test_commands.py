@@ -108,7 +108,7 @@ def test_every_verb_of_the_command_line_is_a_function_of_the_api(tmp_path, capsy
     assert main(["sweep", "models/msd.pog", "--t-end", "2", "--dt", "1e-3", "--grid", "c=0.1,0.5,1",
                  "--metric", "max:v", "--workers", "1", "-o", str(table)]) == 0
     swept = pogc.sweep(msd, 2.0, 1e-3, grid={"c": [0.1, 0.5, 1.0]}, metrics=["max:v"], workers=1)
-    rows = np.loadtxt(table, delimiter=",", comments="#", skiprows=2)
+    rows = np.loadtxt(table, delimiter=",", skiprows=1)
     assert np.array_equal(rows[:, 2], swept.values[:, 0]) and np.ptp(swept.values) > 1e-3  # the damping moved it
     drawing = tmp_path / "motor.svg"
     assert main(["scheme", "models/dc_motor.pog", "-o", str(drawing)]) == 0

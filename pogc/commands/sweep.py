@@ -102,10 +102,10 @@ def run(args, invocation: Invocation) -> int:
     banner = output_banner(["pogc", "sweep", args.file, f"--t-end={args.t_end:g}", f"--dt={args.dt:g}", *design])
     if args.output and args.output.endswith(".parquet"):
         write_output(Path(args.output), result.parquet(banner))
-    elif args.output:
-        write_output(Path(args.output), result.csv(banner))
+    elif args.output:  # a CSV opens with its header row; its provenance is the Parquet table's, or the shell's
+        write_output(Path(args.output), result.csv())
     else:
-        sys.stdout.write(result.csv(banner))
+        sys.stdout.write(result.csv())
     if args.output:
         said_written(args.output, f": {len(result.rows)} runs, {len(result.metrics)} metrics")
     return 0
