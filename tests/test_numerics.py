@@ -112,8 +112,9 @@ def test_the_python_simulator_takes_the_same_implicit_steps_as_the_c_one():
 
 @pytest.mark.parametrize("spec", ["pwl(0:0, 0.3:1.2, 0.31:-0.8, 0.7:0.4, 1.5:0.4)", "step(0.4,1,-1)"])
 def test_an_adaptive_run_ends_a_step_at_each_point_of_a_signal(spec):
-    """Steps that straddled a pwl kink or a step made the C and Python targets differ by 4e-7 and both miss
-    solve_ivp's run (between the points, at rtol 1e-12) by 2e-7 of the range; a step now ends at each point,
+    """Steps that straddled a pwl kink or a step missed solve_ivp's run (between the points, at rtol 1e-12) by
+    1.9e-7 and 9.6e-8 of the range, and let the C and Python targets differ (6.7e-13 here, 4e-7 on the
+    issue's input; `python bench/numerics.py --tree` of the code before); a step now ends at each point,
     sees the signal's value before it, and the next one starts from z' after it."""
     from scipy.integrate import solve_ivp
 

@@ -58,11 +58,12 @@ def add_overrides(parser: argparse.ArgumentParser, example: str = "") -> None:
                         "(what `pogc fit -o` writes); --set wins over it")
 
 
-def add_signals(parser: argparse.ArgumentParser) -> None:
+def add_signals(parser: argparse.ArgumentParser, brief: bool = False) -> None:
     parser.add_argument("--input", action="append", metavar="NAME=SPEC",
-                        help="drive an input or a parameter with a signal: a number, step(T,V0,V1), "
-                             "ramp(T0,T1,V0,V1), pwl(T:V,...), csv(PATH[,COLUMN]), noise(MEAN,COV,HOLD,SEED) "
-                             "(repeatable)")
+                        help="a signal, as for simulate" if brief else
+                        "drive an input or a parameter with a signal: a number, step(T,V0,V1), "
+                        "ramp(T0,T1,V0,V1), pwl(T:V,...), csv(PATH[,COLUMN]), noise(MEAN,COV,HOLD,SEED) "
+                        "(repeatable)")
 
 
 def add_simulator(parser: argparse.ArgumentParser, default: str, what: str = "simulator to run") -> None:
@@ -148,7 +149,7 @@ def add_study_arguments(parser: argparse.ArgumentParser) -> None:
     add_grid(parser, t_end_required=False, every_default=1)
     add_method(parser, "rk4")
     add_overrides(parser)
-    parser.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
+    add_signals(parser, brief=True)
 
 
 def names_of(text: str | None) -> list[str] | None:

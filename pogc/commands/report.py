@@ -17,7 +17,7 @@ from ..signals import parse_assignments
 from ..simulation import columns_of, runner
 from ..writer import check_output, said_written, write_output
 from .invocation import Invocation
-from .options import add_file, add_method, add_overrides, add_simulator, check_steps
+from .options import add_file, add_method, add_overrides, add_signals, add_simulator, check_steps
 
 DESCRIPTION = ("Where the model stores, dissipates and redistributes energy, the power through every section, "
                "passivity, the modes of L^-1 A, and with --simulate the energy books of a run.")
@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_method(parser, "midpoint", ", which keeps the balance exactly for quadratic energies; gradient does for any")
     parser.add_argument("--every", type=int, default=None, metavar="K",
                         help=f"keep every K-th step (default: at most {DEFAULT_ROWS:_} rows)")
-    parser.add_argument("--input", action="append", metavar="NAME=SPEC", help="a signal, as for simulate")
+    add_signals(parser, brief=True)
 
 
 def command_line(args) -> str:

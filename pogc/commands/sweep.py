@@ -82,6 +82,12 @@ def cluster_of(args) -> Cluster | None:
     return Cluster(args.scheduler, args.tls_ca, args.tls_cert, args.tls_key, args.connect_timeout, args.chunk_timeout)
 
 
+def _banner(args) -> str:
+    design = [f"--grid={g}" for g in args.grid or ()] or [f"--samples={args.samples}", f"--seed={args.seed}",
+                                                           *(f"--dist={d}" for d in args.dist)]
+    return output_banner(["pogc", "sweep", args.file, f"--t-end={args.t_end:g}", f"--dt={args.dt:g}", *design])
+
+
 def run(args, invocation: Invocation) -> int:
     _check_options(args)
     grid = parse_grid(args.grid) if args.grid else None
@@ -97,12 +103,9 @@ def run(args, invocation: Invocation) -> int:
                        cluster_of(args), progress, invocation.limits)
     finally:
         progress.close()
-    design = [f"--grid={g}" for g in args.grid or ()] or [f"--samples={args.samples}", f"--seed={args.seed}",
-                                                           *(f"--dist={d}" for d in args.dist)]
-    banner = output_banner(["pogc", "sweep", args.file, f"--t-end={args.t_end:g}", f"--dt={args.dt:g}", *design])
-    if args.output and args.output.endswith(".parquet"):
-        write_output(Path(args.output), result.parquet(banner))
-    elif args.output:  # a CSV opens with its header row; its provenance is the Parquet table's, or the shell's
+    if args.output and args.output.endswith(".parquet"):  # the command that made it, in the table's metadata
+        write_output(Path(args.output), result.parquet(_banner(args)))
+    elif args.output:  # a CSV opens with its header row, as every reader expects
         write_output(Path(args.output), result.csv())
     else:
         sys.stdout.write(result.csv())
