@@ -13,7 +13,11 @@ alternating with capacitors, one time-modulated connection), written as a
   with their wall time and peak memory.
 
 Then time(2N)/time(N) at each doubling and the exponent of a power law fitted
-to the times (1 is linear).
+to the times (1 is linear).  Beside the seconds, each size prints `gen c` over
+`derive` and both in floors: the floor is bench/startup.py's (a process that
+imports sympy and lark and adds two symbols), timed three times just before
+each size (the median), so that a figure from a busy machine still says what
+it would be on a quiet one (the floor takes 0.36-0.48 s there).
 
     python bench/derive_ladder.py                    # N = 625 ... 10 000
     python bench/derive_ladder.py 100 200 400        # chosen sizes
@@ -31,6 +35,7 @@ import argparse
 import dataclasses
 import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -46,6 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from support.networks import lc_ladder as ladder_source  # noqa: E402  (the ladder the scaling test counts)
 
 POGC = [sys.executable, "-m", "pogc"]
+FLOOR = [sys.executable, "-c", "import sympy, lark; sympy.Symbol('x') + sympy.Symbol('y')"]  # bench/startup.py's
 
 
 def limits_for(n: int) -> Limits:
@@ -136,7 +142,8 @@ def main() -> None:
                    stdout=subprocess.DEVNULL)
     compile_time(10)  # the grammar is built once per process
     print(f"{'states':>7} {'nonzeros':>9} {'compile [s]':>12} {'by hand [s]':>12} {'ratio':>6} "
-          f"{'derive [s]':>11} {'MiB':>6} {'gen c [s]':>10} {'MiB':>6}"
+          f"{'derive [s]':>11} {'MiB':>6} {'gen c [s]':>10} {'MiB':>6} {'gen/derive':>10} "
+          f"{'floor [s]':>9} {'derive [floors]':>15} {'gen c [floors]':>14}"
           + ("" if args.no_all else f" {'gen all [s]':>12} {'MiB':>6} {'µs/nz':>6}"))
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
@@ -148,10 +155,12 @@ def main() -> None:
                 path, options = COMPOSED, options + ["--set", f"N={n // 2}"]
             elapsed, states, nonzeros = compile_time(n, args.composed)
             by_hand = baseline(n)
+            floor = statistics.median(run(FLOOR)[0] for _ in range(3))
             derive = run([*POGC, "derive", str(path), *options])
             gen_c = run([*POGC, "gen", str(path), "--target", "c", "-o", f"{scratch}/c{n}", *options])
             line = (f"{states:>7} {nonzeros:>9} {elapsed:>12.2f} {by_hand:>12.2f} {elapsed / by_hand:>6.2f} "
-                    f"{derive[0]:>11.2f} {derive[1]:>6.0f} {gen_c[0]:>10.2f} {gen_c[1]:>6.0f}")
+                    f"{derive[0]:>11.2f} {derive[1]:>6.0f} {gen_c[0]:>10.2f} {gen_c[1]:>6.0f} "
+                    f"{gen_c[0] / derive[0]:>10.2f} {floor:>9.3f} {derive[0] / floor:>15.1f} {gen_c[0] / floor:>14.1f}")
             every = None
             if not args.no_all:
                 every = run([*POGC, "gen", str(path), "--target", "all", "-o", f"{scratch}/all{n}", *options])

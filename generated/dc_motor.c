@@ -80,8 +80,8 @@ void dc_motor_rhs(double t, const double *z, const double *u, const dc_motor_par
 {
 
 
-    dz[0] = (-p->K_m*z[1] - p->R_a*z[0] + u[0]) / (p->L_a);
-    dz[1] = (p->K_m*z[0] - p->b*z[1] - u[1]) / (p->J);
+    dz[0] = (u[0] - z[0]*p->R_a - z[1]*p->K_m) / (p->L_a);
+    dz[1] = (-u[1] + z[0]*p->K_m - z[1]*p->b) / (p->J);
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -127,8 +127,8 @@ void dc_motor_power(double t, const double *z, const double *u, const dc_motor_p
 {
     const double _c0 = pow(z[0], 2);
     const double _c1 = pow(z[1], 2);
-    power[0] = (1.0/2.0)*_c0*p->L_a + (1.0/2.0)*_c1*p->J;
-    power[1] = _c0*p->R_a + _c1*p->b;
+    power[0] = 1.0/2.0*p->L_a*_c0 + 1.0/2.0*p->J*_c1;
+    power[1] = p->R_a*_c0 + p->b*_c1;
     power[2] = u[0]*z[0] - u[1]*z[1];
     (void)t; (void)z; (void)u; (void)p;
 }

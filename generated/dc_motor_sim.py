@@ -92,8 +92,8 @@ def rhs(t, z, u, p):
 
 
     return [
-        (-p[0]*z[0] - p[2]*z[1] + u[0]) / (p[1]),
-        (p[2]*z[0] - p[4]*z[1] - u[1]) / (p[3]),
+        (u[0] - z[0]*p[0] - z[1]*p[2]) / (p[1]),
+        (-u[1] + z[0]*p[2] - z[1]*p[4]) / (p[3]),
     ]
 
 
@@ -110,8 +110,8 @@ def rhs_batch(t, z, u, p):
     dz = numpy.zeros((N_Z,) + _batch_shape(z, u, p))
 
 
-    dz[0] = (-p[0]*z[0] - p[2]*z[1] + u[0]) / (p[1])
-    dz[1] = (p[2]*z[0] - p[4]*z[1] - u[1]) / (p[3])
+    dz[0] = (u[0] - z[0]*p[0] - z[1]*p[2]) / (p[1])
+    dz[1] = (-u[1] + z[0]*p[2] - z[1]*p[4]) / (p[3])
     return dz
 
 
@@ -170,7 +170,7 @@ def _power_scalar(t, z, u, p):
     """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
     _c0 = z[0]**2
     _c1 = z[1]**2
-    return ((1/2)*_c0*p[1] + (1/2)*_c1*p[3], _c0*p[0] + _c1*p[4], u[0]*z[0] - u[1]*z[1])
+    return (1/2*p[1]*_c0 + 1/2*p[3]*_c1, p[0]*_c0 + p[4]*_c1, u[0]*z[0] - u[1]*z[1])
 
 
 def power(t, z, u, p):
@@ -178,7 +178,7 @@ def power(t, z, u, p):
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = z[0]**2
     _c1 = z[1]**2
-    return numpy.array(numpy.broadcast_arrays((1/2)*_c0*p[1] + (1/2)*_c1*p[3], _c0*p[0] + _c1*p[4], u[0]*z[0] - u[1]*z[1]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(1/2*p[1]*_c0 + 1/2*p[3]*_c1, p[0]*_c0 + p[4]*_c1, u[0]*z[0] - u[1]*z[1]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------

@@ -86,9 +86,9 @@ void drivetrain_rhs(double t, const double *z, const double *u, const drivetrain
 {
 
 
-    dz[0] = (p->d_s*z[2] + u[0] + z[0]*(-p->b_1 - p->d_s) - z[1]) / (p->J_1);
-    dz[1] = (z[0] - z[2]) / (1.0/p->k_s);
-    dz[2] = (p->d_s*z[0] - u[1] + z[1] + z[2]*(-p->b_2 - p->d_s)) / (p->J_2);
+    dz[0] = (u[0] - z[1] + (-p->b_1 - p->d_s)*z[0] + z[2]*p->d_s) / (p->J_1);
+    dz[1] = (z[0] - z[2]) / ((1.0/p->k_s));
+    dz[2] = (z[1] - u[1] + z[0]*p->d_s + (-p->b_2 - p->d_s)*z[2]) / (p->J_2);
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -97,7 +97,7 @@ void drivetrain_L(const drivetrain_params *p, double *L)
     memset(L, 0, sizeof(double) * DRIVETRAIN_N_STATES * DRIVETRAIN_N_STATES);
 
     L[0] = p->J_1;
-    L[4] = 1.0/p->k_s;
+    L[4] = (1.0/p->k_s);
     L[8] = p->J_2;
     (void)p;
 }
@@ -128,10 +128,10 @@ void drivetrain_B(double t, const double *z, const drivetrain_params *p, double 
 
 void drivetrain_outputs(double t, const double *z, const double *u, const drivetrain_params *p, double *y)
 {
-    const double _c0 = -z[2];
+
     y[0] = z[0];
-    y[1] = _c0;
-    y[2] = _c0 + z[0];
+    y[1] = -z[2];
+    y[2] = z[0] - z[2];
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 
@@ -139,8 +139,8 @@ void drivetrain_power(double t, const double *z, const double *u, const drivetra
 {
     const double _c0 = pow(z[0], 2);
     const double _c1 = pow(z[2], 2);
-    power[0] = (1.0/2.0)*_c0*p->J_1 + (1.0/2.0)*pow(z[1], 2)/p->k_s + (1.0/2.0)*_c1*p->J_2;
-    power[1] = -_c0*(-p->b_1 - p->d_s) - 2*p->d_s*z[0]*z[2] - _c1*(-p->b_2 - p->d_s);
+    power[0] = 1.0/2.0*p->J_1*_c0 + (1.0/2.0)*pow(z[1], 2)/p->k_s + 1.0/2.0*p->J_2*_c1;
+    power[1] = -(-p->b_1 - p->d_s)*_c0 - 2*z[0]*z[2]*p->d_s - (-p->b_2 - p->d_s)*_c1;
     power[2] = u[0]*z[0] - u[1]*z[2];
     (void)t; (void)z; (void)u; (void)p;
 }

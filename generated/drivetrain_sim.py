@@ -95,9 +95,9 @@ def rhs(t, z, u, p):
 
 
     return [
-        (p[3]*z[2] + u[0] + z[0]*(-p[1] - p[3]) - z[1]) / (p[0]),
+        (u[0] - z[1] + (-p[1] - p[3])*z[0] + z[2]*p[3]) / (p[0]),
         (z[0] - z[2]) / (1/p[2]),
-        (p[3]*z[0] - u[1] + z[1] + z[2]*(-p[3] - p[5])) / (p[4]),
+        (z[1] - u[1] + z[0]*p[3] + (-p[5] - p[3])*z[2]) / (p[4]),
     ]
 
 
@@ -114,9 +114,9 @@ def rhs_batch(t, z, u, p):
     dz = numpy.zeros((N_Z,) + _batch_shape(z, u, p))
 
 
-    dz[0] = (p[3]*z[2] + u[0] + z[0]*(-p[1] - p[3]) - z[1]) / (p[0])
+    dz[0] = (u[0] - z[1] + (-p[1] - p[3])*z[0] + z[2]*p[3]) / (p[0])
     dz[1] = (z[0] - z[2]) / (p[2]**(-1.0))
-    dz[2] = (p[3]*z[0] - u[1] + z[1] + z[2]*(-p[3] - p[5])) / (p[4])
+    dz[2] = (z[1] - u[1] + z[0]*p[3] + (-p[5] - p[3])*z[2]) / (p[4])
     return dz
 
 
@@ -145,7 +145,7 @@ def A_matrix(t, z, p):
     A[1, 2] = -1
     A[2, 0] = p[3]
     A[2, 1] = 1
-    A[2, 2] = -p[3] - p[5]
+    A[2, 2] = -p[5] - p[3]
     return A
 
 
@@ -157,7 +157,7 @@ def A_s_matrix(t, z, p):
     A_s[0, 0] = -p[1] - p[3]
     A_s[0, 2] = p[3]
     A_s[2, 0] = p[3]
-    A_s[2, 2] = -p[3] - p[5]
+    A_s[2, 2] = -p[5] - p[3]
     return A_s
 
 
@@ -174,15 +174,15 @@ def B_matrix(t, z, p):
 def outputs(t, z, u, p):
     """The outputs OUTPUTS: y = B'x (the signal each source sees), then the model's named outputs."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
-    _c0 = -z[2]
-    return numpy.array(numpy.broadcast_arrays(z[0], _c0, _c0 + z[0]), dtype=float)
+
+    return numpy.array(numpy.broadcast_arrays(z[0], -z[2], z[0] - z[2]), dtype=float)
 
 
 def _power_scalar(t, z, u, p):
     """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
     _c0 = z[0]**2
     _c1 = z[2]**2
-    return ((1/2)*_c0*p[0] + (1/2)*z[1]**2/p[2] + (1/2)*_c1*p[4], -_c0*(-p[1] - p[3]) - 2*p[3]*z[0]*z[2] - _c1*(-p[3] - p[5]), u[0]*z[0] - u[1]*z[2])
+    return (1/2*p[0]*_c0 + (1/2)*z[1]**2/p[2] + 1/2*p[4]*_c1, -(-p[1] - p[3])*_c0 - 2*z[0]*z[2]*p[3] - (-p[5] - p[3])*_c1, u[0]*z[0] - u[1]*z[2])
 
 
 def power(t, z, u, p):
@@ -190,7 +190,7 @@ def power(t, z, u, p):
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = z[0]**2
     _c1 = z[2]**2
-    return numpy.array(numpy.broadcast_arrays((1/2)*_c0*p[0] + (1/2)*z[1]**2/p[2] + (1/2)*_c1*p[4], -_c0*(-p[1] - p[3]) - 2*p[3]*z[0]*z[2] - _c1*(-p[3] - p[5]), u[0]*z[0] - u[1]*z[2]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(1/2*p[0]*_c0 + (1/2)*z[1]**2/p[2] + 1/2*p[4]*_c1, -(-p[1] - p[3])*_c0 - 2*z[0]*z[2]*p[3] - (-p[5] - p[3])*_c1, u[0]*z[0] - u[1]*z[2]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------

@@ -73,7 +73,7 @@ void duffing_rhs(double t, const double *z, const double *u, const duffing_param
 {
 
 
-    dz[0] = (-p->b*z[0] - p->k1*z[1] - p->k3*pow(z[1], 3) + u[0]) / (p->m);
+    dz[0] = (u[0] - z[1]*p->k1 - z[0]*p->b - pow(z[1], 3)*p->k3) / (p->m);
     dz[1] = (z[0]) / (1);
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -109,15 +109,15 @@ void duffing_outputs(double t, const double *z, const double *u, const duffing_p
 {
 
     y[0] = z[0];
-    y[1] = p->k1*z[1] + p->k3*pow(z[1], 3);
+    y[1] = z[1]*p->k1 + pow(z[1], 3)*p->k3;
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 
 void duffing_power(double t, const double *z, const double *u, const duffing_params *p, double *power)
 {
     const double _c0 = pow(z[0], 2);
-    power[0] = (1.0/2.0)*_c0*p->m + (1.0/2.0)*p->k1*pow(z[1], 2) + (1.0/4.0)*p->k3*pow(z[1], 4);
-    power[1] = _c0*p->b;
+    power[0] = 1.0/2.0*p->m*_c0 + 1.0/2.0*pow(z[1], 2)*p->k1 + 1.0/4.0*pow(z[1], 4)*p->k3;
+    power[1] = p->b*_c0;
     power[2] = u[0]*z[0];
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -215,7 +215,7 @@ static void duffing_open_rhs(double t, const double *z, const double *e, const d
                               const duffing_params *p, double *F)
 {
 
-    F[0] = -e[1] - p->b*z[0] + u[0];
+    F[0] = u[0] - e[1] - z[0]*p->b;
     F[1] = z[0];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -225,7 +225,7 @@ static void duffing_open_power(double t, const double *z, const double *e, const
                                 const duffing_params *p, double *out)
 {
 
-    out[0] = p->b*pow(z[0], 2);
+    out[0] = pow(z[0], 2)*p->b;
     out[1] = u[0]*z[0];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -234,7 +234,7 @@ static void duffing_open_power(double t, const double *z, const double *e, const
 static void duffing_energies(double t, const double *z, const duffing_params *p, double *E)
 {
 
-    E[0] = (1.0/2.0)*p->k1*pow(z[1], 2) + (1.0/4.0)*p->k3*pow(z[1], 4);
+    E[0] = 1.0/2.0*pow(z[1], 2)*p->k1 + 1.0/4.0*pow(z[1], 4)*p->k3;
     (void)t; (void)z; (void)p; (void)E;
 }
 
@@ -242,7 +242,7 @@ static void duffing_energies(double t, const double *z, const duffing_params *p,
 static void duffing_gradients(double t, const double *z, const duffing_params *p, double *e)
 {
 
-    e[1] = p->k1*z[1] + p->k3*pow(z[1], 3);
+    e[1] = z[1]*p->k1 + pow(z[1], 3)*p->k3;
     (void)t; (void)z; (void)p; (void)e;
 }
 
@@ -372,7 +372,7 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
         }
         /* converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
            state's size over the run, not of its value, which may be passing through zero */
-        if (change <= 1e-15 || (change <= 1e-10 && change >= previous)) {
+        if (change <= 1e-15 || (change <= 1e-8 && change >= previous)) {
             converged = 1;
             break;
         }
@@ -381,7 +381,7 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
     if (stalled != NULL) {
         *stalled = change;
     }
-    if (!converged && change > 1e-10) {
+    if (!converged && change > 1e-8) {
         return -2;
     }
     pogc_power_variables(t + h / 2, z, z1, &pm, scheme, w, zm, e);

@@ -238,18 +238,20 @@ double engine_full_get_param(const engine_full_params *p, int index)
 
 void engine_full_initial_state(const engine_full_params *p, double *z)
 {
-    const double _c0 = 1/(p->R_g*p->T);
-    const double _c1 = _c0*p->p_i0;
-    const double _c2 = (1.0/2.0)*3.141592653589793*pow(p->B, 2)*p->l_1;
-    const double _c3 = _c2/(p->r_c - 1);
-    const double _c4 = _c1*_c3;
-    const double _c5 = _c1*(_c2 + _c3);
-    z[0] = _c1*p->V_i;
-    z[1] = _c4;
-    z[2] = _c5;
-    z[3] = _c4;
-    z[4] = _c5;
-    z[5] = (206703.0/2.0)*_c0*p->V_e;
+    const double _c0 = (1.0/p->R_g);
+    const double _c1 = (1.0/p->T);
+    const double _c2 = p->p_i0*_c0*_c1;
+    const double _c3 = pow(p->B, 2);
+    const double _c4 = (1.0/(-1 + p->r_c));
+    const double _c5 = 3.141592653589793*p->l_1*_c3*_c4;
+    const double _c6 = 1.0/2.0*_c5*p->p_i0*_c0*_c1;
+    const double _c7 = (1.0/2.0*3.141592653589793*p->l_1*_c3 + 1.0/2.0*_c5)*_c2;
+    z[0] = _c2*p->V_i;
+    z[1] = _c6;
+    z[2] = _c7;
+    z[3] = _c6;
+    z[4] = _c7;
+    z[5] = 206703.0/2.0*p->V_e*_c0*_c1;
     z[6] = p->omega_0;
     z[7] = 0;
     (void)p;
@@ -257,464 +259,454 @@ void engine_full_initial_state(const engine_full_params *p, double *z)
 
 void engine_full_rhs(double t, const double *z, const double *u, const engine_full_params *p, double *dz)
 {
-    const double _c0 = 1.0/u[3];
-    const double _c1 = p->R_g*p->T;
-    const double _c2 = z[0]/p->V_i;
-    const double _c3 = _c1*_c2;
-    const double _c4 = _c0*_c3;
-    const double _c5 = 1.0/p->gamma;
-    const double _c6 = p->gamma - 1;
-    const double _c7 = 1.0/_c6;
-    const double _c8 = _c5*_c6;
-    const double _c9 = sqrt(2)*sqrt(p->gamma);
-    const double _c10 = _c9*pow(p->Pi_lin, _c5)*sqrt(_c7*(1 - pow(p->Pi_lin, _c8)))/(1 - p->Pi_lin);
-    const double _c11 = pow(2/(p->gamma + 1), _c7*p->gamma);
-    const double _c12 = pow(_c11, _c5)*_c9*sqrt(_c7*(1 - pow(_c11, _c8)));
-    const double _c13 = sqrt(p->R_g);
-    const double _c14 = sqrt(p->T);
-    const double _c15 = u[3]/(_c13*_c14);
-    const double _c16 = (1.0/180.0)*3.141592653589793;
-    const double _c17 = (1.0/4.0)*3.141592653589793;
-    const double _c18 = p->C_Dt*(_c17*pow(p->D_th, 2)*(1 - cos(_c16*fmin(90, fmax(p->a_0, u[0])))/cos(_c16*p->a_0)) + p->A_leak);
-    const double _c19 = p->V_i/z[0];
-    const double _c20 = 1/(p->R_g*p->T);
-    const double _c21 = _c20*u[3];
-    const double _c22 = _c19*_c21;
-    const double _c23 = _c13*_c14;
-    const double _c24 = _c2*_c23;
-    const double _c25 = sin(z[7]);
-    const double _c26 = sqrt(-pow(_c25, 2)*pow(p->l_1, 2) + pow(p->l_2, 2));
-    const double _c27 = p->l_1*cos(z[7]);
-    const double _c28 = pow(p->B, 2);
-    const double _c29 = _c17*_c28;
-    const double _c30 = _c28*p->l_1;
-    const double _c31 = (1.0/2.0)*3.141592653589793*_c30;
-    const double _c32 = _c31/(p->r_c - 1);
-    const double _c33 = _c29*(-_c26 + _c27 + p->l_1 + p->l_2) + _c32;
-    const double _c34 = 1.0/_c33;
-    const double _c35 = _c34*z[4];
-    const double _c36 = _c19*_c35;
-    const double _c37 = 1.0/3.141592653589793;
-    const double _c38 = (1.0/2.0)*z[7];
-    const double _c39 = cos(_c38);
-    const double _c40 = -_c39;
-    const double _c41 = sin(_c38);
-    const double _c42 = atan2(_c40, _c41);
-    const double _c43 = -360*_c37*_c42;
-    const double _c44 = 2*3.141592653589793;
-    const double _c45 = _c44/(p->IVC - p->IVO);
-    const double _c46 = (1.0/2.0)*p->L_iv;
-    const double _c47 = 360*_c37;
-    const double _c48 = _c42*_c47;
-    const double _c49 = 3.141592653589793*p->C_Dv;
-    const double _c50 = _c49*p->D_iv;
-    const double _c51 = _c50*((_c48 > p->IVO && _c48 < p->IVC) ? (
-   _c46*(1 - cos(_c45*(-_c43 - p->IVO)))
+    const double _c0 = sqrt(p->R_g);
+    const double _c1 = sqrt(p->T);
+    const double _c2 = (1.0/p->V_i);
+    const double _c3 = (1.0/(p->IVC - p->IVO));
+    const double _c4 = (1.0/3.141592653589793);
+    const double _c5 = 1.0/2.0*z[7];
+    const double _c6 = cos(_c5);
+    const double _c7 = -_c6;
+    const double _c8 = sin(_c5);
+    const double _c9 = 360*atan2(_c7, _c8)*_c4;
+    const double _c10 = 3.141592653589793*_c3;
+    const double _c11 = ((p->IVC > _c9 && p->IVO < _c9) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c9)*_c10))*p->L_iv
 )
 : (
    0
 ));
-    const double _c52 = _c1*_c35;
-    const double _c53 = 1.0/z[4];
-    const double _c54 = _c2*_c33;
-    const double _c55 = _c53*_c54;
-    const double _c56 = _c23*_c35;
-    const double _c57 = ((_c3 >= _c52) ? (
-   _c24*_c51*((_c36 > p->Pi_lin) ? (
-      _c10*(1 - _c36)
+    const double _c12 = sqrt(2);
+    const double _c13 = (1.0/p->gamma);
+    const double _c14 = pow(p->Pi_lin, _c13);
+    const double _c15 = sqrt(p->gamma);
+    const double _c16 = -1 + p->gamma;
+    const double _c17 = (1.0/_c16);
+    const double _c18 = _c13*_c16;
+    const double _c19 = sqrt((1 - pow(p->Pi_lin, _c18))*_c17);
+    const double _c20 = (1.0/(1 - p->Pi_lin));
+    const double _c21 = (1.0/z[0]);
+    const double _c22 = pow(p->B, 2);
+    const double _c23 = sin(z[7]);
+    const double _c24 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c23, 2);
+    const double _c25 = -sqrt(_c24);
+    const double _c26 = cos(z[7]);
+    const double _c27 = p->l_1*_c26;
+    const double _c28 = p->l_1 + p->l_2 + _c25;
+    const double _c29 = 3.141592653589793*_c22;
+    const double _c30 = 3.141592653589793*p->l_1*_c22;
+    const double _c31 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c30;
+    const double _c32 = 1.0/4.0*(_c27 + _c28)*_c29 + _c31;
+    const double _c33 = (1.0/_c32);
+    const double _c34 = z[4]*p->V_i*_c21*_c33;
+    const double _c35 = _c12*_c14*_c15*_c19*_c20;
+    const double _c36 = _c12*_c15;
+    const double _c37 = pow(2/(1 + p->gamma), p->gamma*_c17);
+    const double _c38 = (pow(_c37, _c13)*sqrt((1 - pow(_c37, _c18))*_c17))*_c36;
+    const double _c39 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c0*_c1*_c2;
+    const double _c40 = z[0]*p->R_g*p->T*_c2;
+    const double _c41 = p->R_g*p->T*_c33;
+    const double _c42 = _c41*z[4];
+    const double _c43 = (1.0/z[4]);
+    const double _c44 = z[0]*_c43*_c2*_c32;
+    const double _c45 = ((_c40 >= _c42) ? (
+   ((p->Pi_lin < _c34) ? (
+      (1 - _c34)*_c35
    )
    : (
-      ((_c11 < _c36) ? (
-         pow(_c36, _c5)*_c9*sqrt(_c7*(1 - pow(_c36, _c8)))
+      ((_c37 < _c34) ? (
+         (sqrt((1 - pow(_c34, _c18))*_c17)*pow(_c34, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   ))*_c39*_c11
 )
 : (
-   -_c51*_c56*((_c55 > p->Pi_lin) ? (
-      _c10*(1 - _c55)
+   -(3.141592653589793*((p->Pi_lin < _c44) ? (
+      (1 - _c44)*_c35
    )
    : (
-      ((_c11 < _c55) ? (
-         pow(_c55, _c5)*_c9*sqrt(_c7*(1 - pow(_c55, _c8)))
+      ((_c37 < _c44) ? (
+         (sqrt((1 - pow(_c44, _c18))*_c17)*pow(_c44, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   )))*z[4]*p->C_Dv*p->D_iv*_c0*_c1*_c33*_c11
 ));
-    const double _c58 = _c29*(-_c26 - _c27 + p->l_1 + p->l_2) + _c32;
-    const double _c59 = 1.0/_c58;
-    const double _c60 = _c59*z[1];
-    const double _c61 = _c19*_c60;
-    const double _c62 = -_c41;
-    const double _c63 = atan2(_c62, _c40);
-    const double _c64 = -360*_c37*_c63;
-    const double _c65 = _c47*_c63;
-    const double _c66 = _c50*((_c65 > p->IVO && _c65 < p->IVC) ? (
-   _c46*(1 - cos(_c45*(-_c64 - p->IVO)))
-)
-: (
-   0
-));
-    const double _c67 = _c1*_c60;
-    const double _c68 = 1.0/z[1];
-    const double _c69 = _c2*_c58;
-    const double _c70 = _c68*_c69;
-    const double _c71 = _c23*_c60;
-    const double _c72 = ((_c3 >= _c67) ? (
-   _c24*_c66*((_c61 > p->Pi_lin) ? (
-      _c10*(1 - _c61)
-   )
-   : (
-      ((_c11 < _c61) ? (
-         pow(_c61, _c5)*_c9*sqrt(_c7*(1 - pow(_c61, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-)
-: (
-   -_c66*_c71*((_c70 > p->Pi_lin) ? (
-      _c10*(1 - _c70)
-   )
-   : (
-      ((_c11 < _c70) ? (
-         pow(_c70, _c5)*_c9*sqrt(_c7*(1 - pow(_c70, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-));
-    const double _c73 = _c34*z[2];
-    const double _c74 = _c19*_c73;
-    const double _c75 = atan2(_c39, _c62);
-    const double _c76 = -360*_c37*_c75;
-    const double _c77 = _c47*_c75;
-    const double _c78 = _c50*((_c77 > p->IVO && _c77 < p->IVC) ? (
-   _c46*(1 - cos(_c45*(-_c76 - p->IVO)))
+    const double _c46 = -_c8;
+    const double _c47 = 360*atan2(_c46, _c7)*_c4;
+    const double _c48 = ((p->IVC > _c47 && p->IVO < _c47) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c47)*_c10))*p->L_iv
 )
 : (
    0
 ));
-    const double _c79 = _c1*_c73;
-    const double _c80 = 1.0/z[2];
-    const double _c81 = _c54*_c80;
-    const double _c82 = _c23*_c73;
-    const double _c83 = ((_c3 >= _c79) ? (
-   _c24*_c78*((_c74 > p->Pi_lin) ? (
-      _c10*(1 - _c74)
+    const double _c49 = 1.0/4.0*(-_c27 + _c28)*_c29 + _c31;
+    const double _c50 = (1.0/_c49);
+    const double _c51 = z[1]*p->V_i*_c21*_c50;
+    const double _c52 = p->R_g*p->T*_c50;
+    const double _c53 = _c52*z[1];
+    const double _c54 = (1.0/z[1]);
+    const double _c55 = z[0]*_c54*_c2*_c49;
+    const double _c56 = ((_c40 >= _c53) ? (
+   ((p->Pi_lin < _c51) ? (
+      (1 - _c51)*_c35
    )
    : (
-      ((_c11 < _c74) ? (
-         pow(_c74, _c5)*_c9*sqrt(_c7*(1 - pow(_c74, _c8)))
+      ((_c37 < _c51) ? (
+         (sqrt((1 - pow(_c51, _c18))*_c17)*pow(_c51, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   ))*_c39*_c48
 )
 : (
-   -_c78*_c82*((_c81 > p->Pi_lin) ? (
-      _c10*(1 - _c81)
+   -(3.141592653589793*((p->Pi_lin < _c55) ? (
+      (1 - _c55)*_c35
    )
    : (
-      ((_c11 < _c81) ? (
-         pow(_c81, _c5)*_c9*sqrt(_c7*(1 - pow(_c81, _c8)))
+      ((_c37 < _c55) ? (
+         (sqrt((1 - pow(_c55, _c18))*_c17)*pow(_c55, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   )))*z[1]*p->C_Dv*p->D_iv*_c0*_c1*_c50*_c48
 ));
-    const double _c84 = _c59*z[3];
-    const double _c85 = _c19*_c84;
-    const double _c86 = atan2(_c41, _c39);
-    const double _c87 = -360*_c37*_c86;
-    const double _c88 = _c47*_c86;
-    const double _c89 = _c50*((_c88 > p->IVO && _c88 < p->IVC) ? (
-   _c46*(1 - cos(_c45*(-_c87 - p->IVO)))
-)
-: (
-   0
-));
-    const double _c90 = _c1*_c84;
-    const double _c91 = 1.0/z[3];
-    const double _c92 = _c69*_c91;
-    const double _c93 = _c23*_c84;
-    const double _c94 = ((_c3 >= _c90) ? (
-   _c24*_c89*((_c85 > p->Pi_lin) ? (
-      _c10*(1 - _c85)
-   )
-   : (
-      ((_c11 < _c85) ? (
-         pow(_c85, _c5)*_c9*sqrt(_c7*(1 - pow(_c85, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-)
-: (
-   -_c89*_c93*((_c92 > p->Pi_lin) ? (
-      _c10*(1 - _c92)
-   )
-   : (
-      ((_c11 < _c92) ? (
-         _c9*pow(_c92, _c5)*sqrt(_c7*(1 - pow(_c92, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-));
-    const double _c95 = z[5]/p->V_e;
-    const double _c96 = _c58*_c95;
-    const double _c97 = _c68*_c96;
-    const double _c98 = _c44/(p->EVC - p->EVO);
-    const double _c99 = (1.0/2.0)*p->L_ev;
-    const double _c100 = _c49*p->D_ev*p->k_ev;
-    const double _c101 = _c100*((_c65 > p->EVO && _c65 < p->EVC) ? (
-   _c99*(1 - cos(_c98*(-_c64 - p->EVO)))
+    const double _c57 = 360*atan2(_c6, _c46)*_c4;
+    const double _c58 = ((p->IVC > _c57 && p->IVO < _c57) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c57)*_c10))*p->L_iv
 )
 : (
    0
 ));
-    const double _c102 = _c1*_c95;
-    const double _c103 = p->V_e/z[5];
-    const double _c104 = _c103*_c60;
-    const double _c105 = _c23*_c95;
-    const double _c106 = ((_c102 <= _c67) ? (
-   _c101*_c71*((_c97 > p->Pi_lin) ? (
-      _c10*(1 - _c97)
+    const double _c59 = z[2]*p->V_i*_c21*_c33;
+    const double _c60 = _c41*z[2];
+    const double _c61 = (1.0/z[2]);
+    const double _c62 = z[0]*_c61*_c2*_c32;
+    const double _c63 = ((_c40 >= _c60) ? (
+   ((p->Pi_lin < _c59) ? (
+      (1 - _c59)*_c35
    )
    : (
-      ((_c11 < _c97) ? (
-         _c9*pow(_c97, _c5)*sqrt(_c7*(1 - pow(_c97, _c8)))
+      ((_c37 < _c59) ? (
+         (sqrt((1 - pow(_c59, _c18))*_c17)*pow(_c59, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   ))*_c39*_c58
 )
 : (
-   -_c101*_c105*((_c104 > p->Pi_lin) ? (
-      _c10*(1 - _c104)
+   -(3.141592653589793*((p->Pi_lin < _c62) ? (
+      (1 - _c62)*_c35
    )
    : (
-      ((_c104 > _c11) ? (
-         pow(_c104, _c5)*_c9*sqrt(_c7*(1 - pow(_c104, _c8)))
+      ((_c37 < _c62) ? (
+         (sqrt((1 - pow(_c62, _c18))*_c17)*pow(_c62, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   )))*z[2]*p->C_Dv*p->D_iv*_c0*_c1*_c33*_c58
 ));
-    const double _c107 = 1.0/p->burn_deg;
-    const double _c108 = p->SOC_idle + (-p->SOC_idle + p->SOC_wot)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + (1.0/13.0)*u[0]));
-    const double _c109 = _c107*(-_c108 - _c87);
-    const double _c110 = p->m_w + 1;
-    const double _c111 = 180*_c107*_c110*_c37*p->a_w;
-    const double _c112 = _c2*_c20*_c8*p->Q_HV*p->eta_cb*p->eta_v*u[1]*z[6]*(1 - p->q_wall)*(_c31 + _c32)*((z[6] > (1.0/30.0)*3.141592653589793*p->n_cut && u[0] < p->a_0 + 1) ? (
+    const double _c64 = 360*atan2(_c8, _c6)*_c4;
+    const double _c65 = ((p->IVC > _c64 && p->IVO < _c64) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c64)*_c10))*p->L_iv
+)
+: (
+   0
+));
+    const double _c66 = z[3]*p->V_i*_c21*_c50;
+    const double _c67 = _c52*z[3];
+    const double _c68 = (1.0/z[3]);
+    const double _c69 = z[0]*_c68*_c2*_c49;
+    const double _c70 = ((_c40 >= _c67) ? (
+   ((p->Pi_lin < _c66) ? (
+      (1 - _c66)*_c35
+   )
+   : (
+      ((_c37 < _c66) ? (
+         (sqrt((1 - pow(_c66, _c18))*_c17)*pow(_c66, _c13))*_c36
+      )
+      : (
+         _c38
+      ))
+   ))*_c39*_c65
+)
+: (
+   -(3.141592653589793*((p->Pi_lin < _c69) ? (
+      (1 - _c69)*_c35
+   )
+   : (
+      ((_c37 < _c69) ? (
+         (sqrt((1 - pow(_c69, _c18))*_c17)*pow(_c69, _c13))*_c36
+      )
+      : (
+         _c38
+      ))
+   )))*z[3]*p->C_Dv*p->D_iv*_c0*_c1*_c50*_c65
+));
+    const double _c71 = (1.0/_c0);
+    const double _c72 = (1.0/_c1);
+    const double _c73 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
+    const double _c74 = (1.0/u[3]);
+    const double _c75 = z[0]*p->R_g*p->T*_c74*_c2;
+    const double _c76 = u[3]*_c71*_c72;
+    const double _c77 = (1.0/p->R_g);
+    const double _c78 = (1.0/p->T);
+    const double _c79 = u[3]*p->V_i*_c21*_c77*_c78;
+    const double _c80 = (1.0/(p->EVC - p->EVO));
+    const double _c81 = 3.141592653589793*_c80;
+    const double _c82 = ((p->EVC > _c47 && p->EVO < _c47) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c47)*_c81))*p->L_ev
+)
+: (
+   0
+));
+    const double _c83 = (1.0/p->V_e);
+    const double _c84 = z[5]*_c54*_c83*_c49;
+    const double _c85 = z[5]*p->R_g*p->T*_c83;
+    const double _c86 = (1.0/z[5]);
+    const double _c87 = z[1]*p->V_e*_c86*_c50;
+    const double _c88 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c83;
+    const double _c89 = ((_c85 <= _c53) ? (
+   (3.141592653589793*((p->Pi_lin < _c84) ? (
+      (1 - _c84)*_c35
+   )
+   : (
+      ((_c37 < _c84) ? (
+         (sqrt((1 - pow(_c84, _c18))*_c17)*pow(_c84, _c13))*_c36
+      )
+      : (
+         _c38
+      ))
+   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c50*_c82
+)
+: (
+   -((p->Pi_lin < _c87) ? (
+      (1 - _c87)*_c35
+   )
+   : (
+      ((_c37 < _c87) ? (
+         (sqrt((1 - pow(_c87, _c18))*_c17)*pow(_c87, _c13))*_c36
+      )
+      : (
+         _c38
+      ))
+   ))*_c88*_c82
+));
+    const double _c90 = (1.0/p->AFR);
+    const double _c91 = (1.0/p->lambda_r);
+    const double _c92 = 1 - p->q_wall;
+    const double _c93 = 1.0/2.0*_c30 + _c31;
+    const double _c94 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && u[0] < 1 + p->a_0) ? (
    0
 )
 : (
    1
-))/(p->AFR*p->lambda_r);
-    const double _c113 = _c33*_c95;
-    const double _c114 = _c113*_c80;
-    const double _c115 = _c100*((_c77 > p->EVO && _c77 < p->EVC) ? (
-   _c99*(1 - cos(_c98*(-_c76 - p->EVO)))
+));
+    const double _c95 = (1.0/p->burn_deg);
+    const double _c96 = -(p->SOC_wot - p->SOC_idle)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + 1.0/13.0*u[0]));
+    const double _c97 = -p->SOC_idle + _c96;
+    const double _c98 = (_c64 + _c97)*_c95;
+    const double _c99 = 1 + p->m_w;
+    const double _c100 = p->a_w*_c4*_c95*_c99;
+    const double _c101 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c90*_c77*_c78*_c2*_c13*_c91*_c92*_c16*_c93*_c94;
+    const double _c102 = ((p->EVC > _c57 && p->EVO < _c57) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c57)*_c81))*p->L_ev
 )
 : (
    0
 ));
-    const double _c116 = _c103*_c73;
-    const double _c117 = ((_c102 <= _c79) ? (
-   _c115*_c82*((_c114 > p->Pi_lin) ? (
-      _c10*(1 - _c114)
+    const double _c103 = z[5]*_c61*_c83*_c32;
+    const double _c104 = z[2]*p->V_e*_c86*_c33;
+    const double _c105 = ((_c85 <= _c60) ? (
+   (3.141592653589793*((p->Pi_lin < _c103) ? (
+      (1 - _c103)*_c35
    )
    : (
-      ((_c11 < _c114) ? (
-         pow(_c114, _c5)*_c9*sqrt(_c7*(1 - pow(_c114, _c8)))
+      ((_c37 < _c103) ? (
+         (sqrt((1 - pow(_c103, _c18))*_c17)*pow(_c103, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c33*_c102
 )
 : (
-   -_c105*_c115*((_c116 > p->Pi_lin) ? (
-      _c10*(1 - _c116)
+   -((p->Pi_lin < _c104) ? (
+      (1 - _c104)*_c35
    )
    : (
-      ((_c11 < _c116) ? (
-         pow(_c116, _c5)*_c9*sqrt(_c7*(1 - pow(_c116, _c8)))
+      ((_c37 < _c104) ? (
+         (sqrt((1 - pow(_c104, _c18))*_c17)*pow(_c104, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   ))*_c88*_c102
 ));
-    const double _c118 = _c107*(-_c108 - _c43);
-    const double _c119 = _c91*_c96;
-    const double _c120 = _c100*((_c88 > p->EVO && _c88 < p->EVC) ? (
-   _c99*(1 - cos(_c98*(-_c87 - p->EVO)))
-)
-: (
-   0
-));
-    const double _c121 = _c103*_c84;
-    const double _c122 = ((_c102 <= _c90) ? (
-   _c120*_c93*((_c119 > p->Pi_lin) ? (
-      _c10*(1 - _c119)
-   )
-   : (
-      ((_c11 < _c119) ? (
-         pow(_c119, _c5)*_c9*sqrt(_c7*(1 - pow(_c119, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-)
-: (
-   -_c105*_c120*((_c121 > p->Pi_lin) ? (
-      _c10*(1 - _c121)
-   )
-   : (
-      ((_c11 < _c121) ? (
-         pow(_c121, _c5)*_c9*sqrt(_c7*(1 - pow(_c121, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-));
-    const double _c123 = _c107*(-_c108 - _c64);
-    const double _c124 = _c113*_c53;
-    const double _c125 = _c100*((_c48 > p->EVO && _c48 < p->EVC) ? (
-   _c99*(1 - cos(_c98*(-_c43 - p->EVO)))
+    const double _c106 = (_c9 + _c97)*_c95;
+    const double _c107 = ((p->EVC > _c64 && p->EVO < _c64) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c64)*_c81))*p->L_ev
 )
 : (
    0
 ));
-    const double _c126 = _c103*_c35;
-    const double _c127 = ((_c102 <= _c52) ? (
-   _c125*_c56*((_c124 > p->Pi_lin) ? (
-      _c10*(1 - _c124)
+    const double _c108 = z[5]*_c68*_c83*_c49;
+    const double _c109 = z[3]*p->V_e*_c86*_c50;
+    const double _c110 = ((_c85 <= _c67) ? (
+   (3.141592653589793*((p->Pi_lin < _c108) ? (
+      (1 - _c108)*_c35
    )
    : (
-      ((_c11 < _c124) ? (
-         pow(_c124, _c5)*_c9*sqrt(_c7*(1 - pow(_c124, _c8)))
+      ((_c37 < _c108) ? (
+         (sqrt((1 - pow(_c108, _c18))*_c17)*pow(_c108, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c50*_c107
 )
 : (
-   -_c105*_c125*((_c126 > p->Pi_lin) ? (
-      _c10*(1 - _c126)
+   -((p->Pi_lin < _c109) ? (
+      (1 - _c109)*_c35
    )
    : (
-      ((_c11 < _c126) ? (
-         pow(_c126, _c5)*_c9*sqrt(_c7*(1 - pow(_c126, _c8)))
+      ((_c37 < _c109) ? (
+         (sqrt((1 - pow(_c109, _c18))*_c17)*pow(_c109, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   ))*_c88*_c107
 ));
-    const double _c128 = _c107*(-_c108 - _c76);
-    const double _c129 = _c103*_c21;
-    const double _c130 = _c0*_c102;
-    const double _c131 = _c27/_c26;
-    const double _c132 = _c131 + 1;
-    const double _c133 = -u[3];
-    const double _c134 = _c25*_c29*p->l_1*(1 - _c131);
+    const double _c111 = (_c47 + _c97)*_c95;
+    const double _c112 = ((p->EVC > _c9 && p->EVO < _c9) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c9)*_c81))*p->L_ev
+)
+: (
+   0
+));
+    const double _c113 = z[5]*_c43*_c83*_c32;
+    const double _c114 = z[4]*p->V_e*_c86*_c33;
+    const double _c115 = ((_c85 <= _c42) ? (
+   (3.141592653589793*((p->Pi_lin < _c113) ? (
+      (1 - _c113)*_c35
+   )
+   : (
+      ((_c37 < _c113) ? (
+         (sqrt((1 - pow(_c113, _c18))*_c17)*pow(_c113, _c13))*_c36
+      )
+      : (
+         _c38
+      ))
+   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c33*_c112
+)
+: (
+   -((p->Pi_lin < _c114) ? (
+      (1 - _c114)*_c35
+   )
+   : (
+      ((_c37 < _c114) ? (
+         (sqrt((1 - pow(_c114, _c18))*_c17)*pow(_c114, _c13))*_c36
+      )
+      : (
+         _c38
+      ))
+   ))*_c88*_c112
+));
+    const double _c116 = (_c57 + _c97)*_c95;
+    const double _c117 = u[3]*p->V_e*_c86*_c77*_c78;
+    const double _c118 = z[5]*p->R_g*p->T*_c74*_c83;
+    const double _c119 = (1.0/(sqrt(_c24)));
+    const double _c120 = p->l_1*_c119*_c26;
+    const double _c121 = 1 - _c120;
+    const double _c122 = 3.141592653589793*p->l_1*_c22*_c121*_c23;
+    const double _c123 = 1 + _c120;
+    const double _c124 = 3.141592653589793*p->l_1*_c22*_c123*_c23;
 
-    dz[0] = (-_c57 - _c72 - _c83 - _c94 + ((_c3 <= u[3]) ? (
-   _c15*_c18*((_c4 > p->Pi_lin) ? (
-      _c10*(1 - _c4)
+    dz[0] = (-_c45 - _c56 - _c63 - _c70 + ((u[3] >= _c40) ? (
+   ((p->Pi_lin < _c75) ? (
+      (1 - _c75)*_c35
    )
    : (
-      ((_c11 < _c4) ? (
-         pow(_c4, _c5)*_c9*sqrt(_c7*(1 - pow(_c4, _c8)))
+      ((_c75 > _c37) ? (
+         (sqrt((1 - pow(_c75, _c18))*_c17)*pow(_c75, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   ))*_c76*p->C_Dt*_c73
 )
 : (
-   -_c18*_c24*((_c22 > p->Pi_lin) ? (
-      _c10*(1 - _c22)
+   -((p->Pi_lin < _c79) ? (
+      (1 - _c79)*_c35
    )
    : (
-      ((_c11 < _c22) ? (
-         pow(_c22, _c5)*_c9*sqrt(_c7*(1 - pow(_c22, _c8)))
+      ((_c79 > _c37) ? (
+         (sqrt((1 - pow(_c79, _c18))*_c17)*pow(_c79, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c73
 ))) / (1);
-    dz[1] = (-_c106 + _c112*((_c109 > 0 && _c109 < 3.0/2.0) ? (
-   pow(_c109, p->m_w)*_c111*exp(-pow(_c109, _c110)*p->a_w)
+    dz[1] = (-_c89 + ((_c98 > 0 && _c98 < 3.0/2.0) ? (
+   180*(pow(_c98, p->m_w)*exp(-pow(_c98, _c99)*p->a_w))*_c100
 )
 : (
    0
-)) + _c72) / (1);
-    dz[2] = (_c112*((_c118 > 0 && _c118 < 3.0/2.0) ? (
-   _c111*pow(_c118, p->m_w)*exp(-pow(_c118, _c110)*p->a_w)
+))*_c101 + _c56) / (1);
+    dz[2] = (-_c105 + ((_c106 > 0 && _c106 < 3.0/2.0) ? (
+   180*(pow(_c106, p->m_w)*exp(-pow(_c106, _c99)*p->a_w))*_c100
 )
 : (
    0
-)) - _c117 + _c83) / (1);
-    dz[3] = (_c112*((_c123 > 0 && _c123 < 3.0/2.0) ? (
-   _c111*pow(_c123, p->m_w)*exp(-pow(_c123, _c110)*p->a_w)
+))*_c101 + _c63) / (1);
+    dz[3] = (-_c110 + ((_c111 > 0 && _c111 < 3.0/2.0) ? (
+   180*(pow(_c111, p->m_w)*exp(-pow(_c111, _c99)*p->a_w))*_c100
 )
 : (
    0
-)) - _c122 + _c94) / (1);
-    dz[4] = (_c112*((_c128 > 0 && _c128 < 3.0/2.0) ? (
-   _c111*pow(_c128, p->m_w)*exp(-pow(_c128, _c110)*p->a_w)
+))*_c101 + _c70) / (1);
+    dz[4] = (-_c115 + ((_c116 > 0 && _c116 < 3.0/2.0) ? (
+   180*(pow(_c116, p->m_w)*exp(-pow(_c116, _c99)*p->a_w))*_c100
 )
 : (
    0
-)) - _c127 + _c57) / (1);
-    dz[5] = (_c106 + _c117 + _c122 + _c127 - ((_c102 >= u[3]) ? (
-   _c105*p->A_tail*((_c129 > p->Pi_lin) ? (
-      _c10*(1 - _c129)
+))*_c101 + _c45) / (1);
+    dz[5] = (-((u[3] <= _c85) ? (
+   ((p->Pi_lin < _c117) ? (
+      (1 - _c117)*_c35
    )
    : (
-      ((_c11 < _c129) ? (
-         pow(_c129, _c5)*_c9*sqrt(_c7*(1 - pow(_c129, _c8)))
+      ((_c117 > _c37) ? (
+         (sqrt((1 - pow(_c117, _c18))*_c17)*pow(_c117, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
+   ))*z[5]*p->A_tail*_c0*_c1*_c83
 )
 : (
-   -_c15*p->A_tail*((_c130 > p->Pi_lin) ? (
-      _c10*(1 - _c130)
+   -((p->Pi_lin < _c118) ? (
+      (1 - _c118)*_c35
    )
    : (
-      ((_c11 < _c130) ? (
-         pow(_c130, _c5)*_c9*sqrt(_c7*(1 - pow(_c130, _c8)))
+      ((_c118 > _c37) ? (
+         (sqrt((1 - pow(_c118, _c18))*_c17)*pow(_c118, _c13))*_c36
       )
       : (
-         _c12
+         _c38
       ))
-   ))
-))) / (1);
-    dz[6] = ((1.0/4.0)*3.141592653589793*_c132*_c25*_c28*p->l_1*(_c133 + _c67) + (1.0/4.0)*3.141592653589793*_c132*_c25*_c28*p->l_1*(_c133 + _c90) - _c134*(_c133 + _c52) - _c134*(_c133 + _c79) - 50000*_c30*p->k_f*((9.0/2000.0)*_c37*z[6] + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2) + 97.0/100.0)*tanh(z[6]) - u[2]) / (p->J_dyno + p->J_e);
+   ))*_c76*p->A_tail
+)) + _c89 + _c105 + _c110 + _c115) / (1);
+    dz[6] = (-u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c4 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c22 - 1.0/4.0*(-u[3] + _c60)*_c122 - 1.0/4.0*(-u[3] + _c42)*_c122 + 1.0/4.0*(-u[3] + _c53)*_c124 + 1.0/4.0*(-u[3] + _c67)*_c124) / (p->J_dyno + p->J_e);
     dz[7] = z[6];
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -750,583 +742,583 @@ void engine_full_B(double t, const double *z, const engine_full_params *p, doubl
 
 void engine_full_outputs(double t, const double *z, const double *u, const engine_full_params *p, double *y)
 {
-    const double _c0 = 1.0/u[3];
-    const double _c1 = p->R_g*p->T;
-    const double _c2 = z[0]/p->V_i;
-    const double _c3 = _c1*_c2;
-    const double _c4 = _c0*_c3;
-    const double _c5 = 1.0/p->gamma;
-    const double _c6 = p->gamma - 1;
-    const double _c7 = 1.0/_c6;
-    const double _c8 = _c5*_c6;
-    const double _c9 = sqrt(2)*sqrt(p->gamma);
-    const double _c10 = _c9*pow(p->Pi_lin, _c5)*sqrt(_c7*(1 - pow(p->Pi_lin, _c8)))/(1 - p->Pi_lin);
-    const double _c11 = pow(2/(p->gamma + 1), _c7*p->gamma);
-    const double _c12 = pow(_c11, _c5)*_c9*sqrt(_c7*(1 - pow(_c11, _c8)));
-    const double _c13 = sqrt(p->R_g);
-    const double _c14 = sqrt(p->T);
-    const double _c15 = u[3]/(_c13*_c14);
-    const double _c16 = (1.0/180.0)*3.141592653589793;
-    const double _c17 = (1.0/4.0)*3.141592653589793;
-    const double _c18 = p->C_Dt*(_c17*pow(p->D_th, 2)*(1 - cos(_c16*fmin(90, fmax(p->a_0, u[0])))/cos(_c16*p->a_0)) + p->A_leak);
-    const double _c19 = u[3]/(p->R_g*p->T);
-    const double _c20 = _c19*p->V_i/z[0];
-    const double _c21 = _c13*_c14;
-    const double _c22 = ((_c3 <= u[3]) ? (
-   _c15*_c18*((_c4 > p->Pi_lin) ? (
-      _c10*(1 - _c4)
+    const double _c0 = sqrt(p->R_g);
+    const double _c1 = sqrt(p->T);
+    const double _c2 = (1.0/p->V_e);
+    const double _c3 = sqrt(2);
+    const double _c4 = (1.0/p->gamma);
+    const double _c5 = pow(p->Pi_lin, _c4);
+    const double _c6 = sqrt(p->gamma);
+    const double _c7 = -1 + p->gamma;
+    const double _c8 = (1.0/_c7);
+    const double _c9 = _c4*_c7;
+    const double _c10 = sqrt((1 - pow(p->Pi_lin, _c9))*_c8);
+    const double _c11 = (1.0/(1 - p->Pi_lin));
+    const double _c12 = (1.0/z[5]);
+    const double _c13 = (1.0/p->R_g);
+    const double _c14 = (1.0/p->T);
+    const double _c15 = u[3]*p->V_e*_c12*_c13*_c14;
+    const double _c16 = _c3*_c5*_c6*_c10*_c11;
+    const double _c17 = _c3*_c6;
+    const double _c18 = pow(2/(1 + p->gamma), p->gamma*_c8);
+    const double _c19 = (pow(_c18, _c4)*sqrt((1 - pow(_c18, _c9))*_c8))*_c17;
+    const double _c20 = z[5]*p->R_g*p->T*_c2;
+    const double _c21 = (1.0/_c0);
+    const double _c22 = (1.0/_c1);
+    const double _c23 = (1.0/u[3]);
+    const double _c24 = z[5]*p->R_g*p->T*_c23*_c2;
+    const double _c25 = u[3]*_c21*_c22;
+    const double _c26 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
+    const double _c27 = (1.0/p->V_i);
+    const double _c28 = z[0]*p->R_g*p->T*_c23*_c27;
+    const double _c29 = z[0]*p->R_g*p->T*_c27;
+    const double _c30 = (1.0/z[0]);
+    const double _c31 = u[3]*p->V_i*_c30*_c13*_c14;
+    const double _c32 = ((u[3] >= _c29) ? (
+   ((p->Pi_lin < _c28) ? (
+      (1 - _c28)*_c16
    )
    : (
-      ((_c11 < _c4) ? (
-         pow(_c4, _c5)*_c9*sqrt(_c7*(1 - pow(_c4, _c8)))
+      ((_c28 > _c18) ? (
+         (sqrt((1 - pow(_c28, _c9))*_c8)*pow(_c28, _c4))*_c17
       )
       : (
-         _c12
+         _c19
       ))
-   ))
+   ))*_c25*p->C_Dt*_c26
 )
 : (
-   -_c18*_c2*_c21*((_c20 > p->Pi_lin) ? (
-      _c10*(1 - _c20)
+   -((p->Pi_lin < _c31) ? (
+      (1 - _c31)*_c16
    )
    : (
-      ((_c11 < _c20) ? (
-         pow(_c20, _c5)*_c9*sqrt(_c7*(1 - pow(_c20, _c8)))
+      ((_c31 > _c18) ? (
+         (sqrt((1 - pow(_c31, _c9))*_c8)*pow(_c31, _c4))*_c17
       )
       : (
-         _c12
+         _c19
       ))
-   ))
+   ))*z[0]*p->C_Dt*_c0*_c1*_c27*_c26
 ));
-    const double _c23 = _c19*p->V_e/z[5];
-    const double _c24 = z[5]/p->V_e;
-    const double _c25 = _c1*_c24;
-    const double _c26 = _c0*_c25;
-    const double _c27 = pow(p->B, 2);
-    const double _c28 = sin(z[7]);
-    const double _c29 = sqrt(-pow(_c28, 2)*pow(p->l_1, 2) + pow(p->l_2, 2));
-    const double _c30 = p->l_1*cos(z[7]);
-    const double _c31 = _c30/_c29;
-    const double _c32 = _c31 + 1;
-    const double _c33 = -u[3];
-    const double _c34 = _c17*_c27;
-    const double _c35 = (1.0/2.0)*3.141592653589793*_c27*p->l_1/(p->r_c - 1);
-    const double _c36 = _c1/(_c34*(-_c29 - _c30 + p->l_1 + p->l_2) + _c35);
-    const double _c37 = _c36*z[1];
-    const double _c38 = _c36*z[3];
-    const double _c39 = _c1/(_c34*(-_c29 + _c30 + p->l_1 + p->l_2) + _c35);
-    const double _c40 = _c39*z[2];
-    const double _c41 = _c28*_c34*p->l_1*(1 - _c31);
-    const double _c42 = _c39*z[4];
+    const double _c33 = pow(p->B, 2);
+    const double _c34 = sin(z[7]);
+    const double _c35 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c34, 2);
+    const double _c36 = (1.0/(sqrt(_c35)));
+    const double _c37 = cos(z[7]);
+    const double _c38 = p->l_1*_c36*_c37;
+    const double _c39 = 1 - _c38;
+    const double _c40 = -sqrt(_c35);
+    const double _c41 = p->l_1*_c37;
+    const double _c42 = p->l_1 + p->l_2 + _c40;
+    const double _c43 = 3.141592653589793*_c33;
+    const double _c44 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c33;
+    const double _c45 = (1.0/(1.0/4.0*(_c41 + _c42)*_c43 + _c44));
+    const double _c46 = p->R_g*p->T*_c45;
+    const double _c47 = _c46*z[2];
+    const double _c48 = 3.141592653589793*p->l_1*_c33*_c39*_c34;
+    const double _c49 = _c46*z[4];
+    const double _c50 = 1 + _c38;
+    const double _c51 = (1.0/(1.0/4.0*(-_c41 + _c42)*_c43 + _c44));
+    const double _c52 = p->R_g*p->T*_c51;
+    const double _c53 = _c52*z[1];
+    const double _c54 = 3.141592653589793*p->l_1*_c33*_c50*_c34;
+    const double _c55 = _c52*z[3];
     y[0] = 0;
     y[1] = 0;
     y[2] = -z[6];
-    y[3] = _c22 - ((_c25 >= u[3]) ? (
-   _c21*_c24*p->A_tail*((_c23 > p->Pi_lin) ? (
-      _c10*(1 - _c23)
+    y[3] = -((u[3] <= _c20) ? (
+   ((p->Pi_lin < _c15) ? (
+      (1 - _c15)*_c16
    )
    : (
-      ((_c11 < _c23) ? (
-         pow(_c23, _c5)*_c9*sqrt(_c7*(1 - pow(_c23, _c8)))
+      ((_c15 > _c18) ? (
+         (sqrt((1 - pow(_c15, _c9))*_c8)*pow(_c15, _c4))*_c17
       )
       : (
-         _c12
+         _c19
       ))
-   ))
+   ))*z[5]*p->A_tail*_c0*_c1*_c2
 )
 : (
-   -_c15*p->A_tail*((_c26 > p->Pi_lin) ? (
-      _c10*(1 - _c26)
+   -((p->Pi_lin < _c24) ? (
+      (1 - _c24)*_c16
    )
    : (
-      ((_c11 < _c26) ? (
-         pow(_c26, _c5)*_c9*sqrt(_c7*(1 - pow(_c26, _c8)))
+      ((_c24 > _c18) ? (
+         (sqrt((1 - pow(_c24, _c9))*_c8)*pow(_c24, _c4))*_c17
       )
       : (
-         _c12
+         _c19
       ))
-   ))
-));
-    y[4] = _c22;
-    y[5] = 30*z[6]/3.141592653589793;
-    y[6] = _c3;
-    y[7] = _c25;
-    y[8] = (1.0/4.0)*3.141592653589793*_c27*_c28*_c32*p->l_1*(_c33 + _c37) + (1.0/4.0)*3.141592653589793*_c27*_c28*_c32*p->l_1*(_c33 + _c38) - _c41*(_c33 + _c40) - _c41*(_c33 + _c42);
-    y[9] = _c37;
-    y[10] = _c40;
-    y[11] = _c38;
-    y[12] = _c42;
+   ))*_c25*p->A_tail
+)) + _c32;
+    y[4] = _c32;
+    y[5] = 30*(1.0/3.141592653589793)*z[6];
+    y[6] = _c29;
+    y[7] = _c20;
+    y[8] = -1.0/4.0*(-u[3] + _c47)*_c48 - 1.0/4.0*(-u[3] + _c49)*_c48 + 1.0/4.0*(-u[3] + _c53)*_c54 + 1.0/4.0*(-u[3] + _c55)*_c54;
+    y[9] = _c53;
+    y[10] = _c47;
+    y[11] = _c55;
+    y[12] = _c49;
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 
 void engine_full_power(double t, const double *z, const double *u, const engine_full_params *p, double *power)
 {
-    const double _c0 = 1.0/p->V_i;
-    const double _c1 = p->R_g*p->T;
-    const double _c2 = (1.0/2.0)*_c1;
-    const double _c3 = pow(z[1], 2);
-    const double _c4 = pow(p->l_1, 2);
-    const double _c5 = sin(z[7]);
-    const double _c6 = sqrt(-_c4*pow(_c5, 2) + pow(p->l_2, 2));
+    const double _c0 = (1.0/p->V_i);
+    const double _c1 = pow(z[1], 2);
+    const double _c2 = pow(p->B, 2);
+    const double _c3 = pow(p->l_1, 2);
+    const double _c4 = sin(z[7]);
+    const double _c5 = pow(p->l_2, 2) - pow(_c4, 2)*_c3;
+    const double _c6 = -sqrt(_c5);
     const double _c7 = cos(z[7]);
-    const double _c8 = _c7*p->l_1;
-    const double _c9 = pow(p->B, 2);
-    const double _c10 = (1.0/4.0)*3.141592653589793;
-    const double _c11 = _c10*_c9;
-    const double _c12 = _c9*p->l_1;
-    const double _c13 = (1.0/2.0)*3.141592653589793*_c12;
-    const double _c14 = _c13/(p->r_c - 1);
-    const double _c15 = _c11*(-_c6 - _c8 + p->l_1 + p->l_2) + _c14;
-    const double _c16 = 1.0/_c15;
-    const double _c17 = _c16*_c2;
-    const double _c18 = pow(z[2], 2);
-    const double _c19 = _c11*(-_c6 + _c8 + p->l_1 + p->l_2) + _c14;
-    const double _c20 = 1.0/_c19;
-    const double _c21 = _c2*_c20;
-    const double _c22 = pow(z[3], 2);
-    const double _c23 = pow(z[4], 2);
-    const double _c24 = 1.0/p->V_e;
-    const double _c25 = pow(z[6], 2);
-    const double _c26 = -u[3];
-    const double _c27 = _c0*z[0];
-    const double _c28 = _c1*_c27;
-    const double _c29 = 1.0/u[3];
-    const double _c30 = _c28*_c29;
-    const double _c31 = 1.0/p->gamma;
-    const double _c32 = p->gamma - 1;
-    const double _c33 = 1.0/_c32;
-    const double _c34 = _c31*_c32;
-    const double _c35 = sqrt(2)*sqrt(p->gamma);
-    const double _c36 = _c35*pow(p->Pi_lin, _c31)*sqrt(_c33*(1 - pow(p->Pi_lin, _c34)))/(1 - p->Pi_lin);
-    const double _c37 = pow(2/(p->gamma + 1), _c33*p->gamma);
-    const double _c38 = _c35*pow(_c37, _c31)*sqrt(_c33*(1 - pow(_c37, _c34)));
-    const double _c39 = sqrt(p->R_g);
-    const double _c40 = sqrt(p->T);
-    const double _c41 = u[3]/(_c39*_c40);
-    const double _c42 = (1.0/180.0)*3.141592653589793;
-    const double _c43 = p->C_Dt*(_c10*pow(p->D_th, 2)*(1 - cos(_c42*fmin(90, fmax(p->a_0, u[0])))/cos(_c42*p->a_0)) + p->A_leak);
-    const double _c44 = p->V_i/z[0];
-    const double _c45 = u[3]/(p->R_g*p->T);
-    const double _c46 = _c44*_c45;
-    const double _c47 = _c39*_c40;
-    const double _c48 = _c27*_c47;
-    const double _c49 = ((_c28 <= u[3]) ? (
-   _c41*_c43*((_c30 > p->Pi_lin) ? (
-      _c36*(1 - _c30)
+    const double _c8 = p->l_1*_c7;
+    const double _c9 = p->l_1 + p->l_2 + _c6;
+    const double _c10 = 3.141592653589793*_c2;
+    const double _c11 = 3.141592653589793*p->l_1*_c2;
+    const double _c12 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c11;
+    const double _c13 = 1.0/4.0*(-_c8 + _c9)*_c10 + _c12;
+    const double _c14 = (1.0/_c13);
+    const double _c15 = p->R_g*p->T*_c14;
+    const double _c16 = pow(z[2], 2);
+    const double _c17 = 1.0/4.0*(_c8 + _c9)*_c10 + _c12;
+    const double _c18 = (1.0/_c17);
+    const double _c19 = p->R_g*p->T*_c18;
+    const double _c20 = pow(z[3], 2);
+    const double _c21 = pow(z[4], 2);
+    const double _c22 = (1.0/p->V_e);
+    const double _c23 = pow(z[6], 2);
+    const double _c24 = z[0]*p->R_g*p->T*_c0;
+    const double _c25 = (1.0/(sqrt(p->R_g)));
+    const double _c26 = (1.0/(sqrt(p->T)));
+    const double _c27 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
+    const double _c28 = sqrt(2);
+    const double _c29 = (1.0/p->gamma);
+    const double _c30 = pow(p->Pi_lin, _c29);
+    const double _c31 = sqrt(p->gamma);
+    const double _c32 = -1 + p->gamma;
+    const double _c33 = (1.0/_c32);
+    const double _c34 = _c29*_c32;
+    const double _c35 = sqrt((1 - pow(p->Pi_lin, _c34))*_c33);
+    const double _c36 = (1.0/(1 - p->Pi_lin));
+    const double _c37 = (1.0/u[3]);
+    const double _c38 = z[0]*p->R_g*p->T*_c37*_c0;
+    const double _c39 = _c28*_c30*_c31*_c35*_c36;
+    const double _c40 = _c28*_c31;
+    const double _c41 = pow(2/(1 + p->gamma), p->gamma*_c33);
+    const double _c42 = (pow(_c41, _c29)*sqrt((1 - pow(_c41, _c34))*_c33))*_c40;
+    const double _c43 = u[3]*_c25*_c26;
+    const double _c44 = sqrt(p->R_g);
+    const double _c45 = sqrt(p->T);
+    const double _c46 = (1.0/z[0]);
+    const double _c47 = (1.0/p->R_g);
+    const double _c48 = (1.0/p->T);
+    const double _c49 = u[3]*p->V_i*_c46*_c47*_c48;
+    const double _c50 = ((u[3] >= _c24) ? (
+   ((p->Pi_lin < _c38) ? (
+      (1 - _c38)*_c39
    )
    : (
-      ((_c30 > _c37) ? (
-         pow(_c30, _c31)*_c35*sqrt(_c33*(1 - pow(_c30, _c34)))
+      ((_c38 > _c41) ? (
+         (sqrt((1 - pow(_c38, _c34))*_c33)*pow(_c38, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   ))*_c43*p->C_Dt*_c27
 )
 : (
-   -_c43*_c48*((_c46 > p->Pi_lin) ? (
-      _c36*(1 - _c46)
+   -((p->Pi_lin < _c49) ? (
+      (1 - _c49)*_c39
    )
    : (
-      ((_c37 < _c46) ? (
-         _c35*pow(_c46, _c31)*sqrt(_c33*(1 - pow(_c46, _c34)))
+      ((_c49 > _c41) ? (
+         (sqrt((1 - pow(_c49, _c34))*_c33)*pow(_c49, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   ))*z[0]*p->C_Dt*_c44*_c45*_c0*_c27
 ));
-    const double _c50 = _c16*z[1];
-    const double _c51 = _c1*_c50;
-    const double _c52 = -_c28;
-    const double _c53 = _c44*_c50;
-    const double _c54 = 1.0/3.141592653589793;
-    const double _c55 = (1.0/2.0)*z[7];
-    const double _c56 = sin(_c55);
-    const double _c57 = -_c56;
-    const double _c58 = cos(_c55);
-    const double _c59 = -_c58;
-    const double _c60 = atan2(_c57, _c59);
-    const double _c61 = -360*_c54*_c60;
-    const double _c62 = 2*3.141592653589793;
-    const double _c63 = _c62/(p->IVC - p->IVO);
-    const double _c64 = (1.0/2.0)*p->L_iv;
-    const double _c65 = 360*_c54;
-    const double _c66 = _c60*_c65;
-    const double _c67 = 3.141592653589793*p->C_Dv;
-    const double _c68 = _c67*p->D_iv;
-    const double _c69 = _c68*((_c66 > p->IVO && _c66 < p->IVC) ? (
-   _c64*(1 - cos(_c63*(-_c61 - p->IVO)))
+    const double _c51 = z[1]*p->R_g*p->T*_c14;
+    const double _c52 = (1.0/(p->IVC - p->IVO));
+    const double _c53 = (1.0/3.141592653589793);
+    const double _c54 = 1.0/2.0*z[7];
+    const double _c55 = sin(_c54);
+    const double _c56 = -_c55;
+    const double _c57 = cos(_c54);
+    const double _c58 = -_c57;
+    const double _c59 = 360*atan2(_c56, _c58)*_c53;
+    const double _c60 = 3.141592653589793*_c52;
+    const double _c61 = ((p->IVC > _c59 && p->IVO < _c59) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c59)*_c60))*p->L_iv
 )
 : (
    0
 ));
-    const double _c70 = 1.0/z[1];
-    const double _c71 = _c15*_c27;
-    const double _c72 = _c70*_c71;
-    const double _c73 = _c47*_c50;
-    const double _c74 = _c20*z[2];
-    const double _c75 = _c1*_c74;
-    const double _c76 = _c44*_c74;
-    const double _c77 = atan2(_c58, _c57);
-    const double _c78 = -360*_c54*_c77;
-    const double _c79 = _c65*_c77;
-    const double _c80 = _c68*((_c79 > p->IVO && _c79 < p->IVC) ? (
-   _c64*(1 - cos(_c63*(-_c78 - p->IVO)))
+    const double _c62 = z[1]*p->V_i*_c46*_c14;
+    const double _c63 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c44*_c45*_c0;
+    const double _c64 = (1.0/z[1]);
+    const double _c65 = z[0]*_c64*_c0*_c13;
+    const double _c66 = z[2]*p->R_g*p->T*_c18;
+    const double _c67 = 360*atan2(_c57, _c56)*_c53;
+    const double _c68 = ((p->IVC > _c67 && p->IVO < _c67) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c67)*_c60))*p->L_iv
 )
 : (
    0
 ));
-    const double _c81 = 1.0/z[2];
-    const double _c82 = _c19*_c27;
-    const double _c83 = _c81*_c82;
-    const double _c84 = _c47*_c74;
-    const double _c85 = _c16*z[3];
-    const double _c86 = _c1*_c85;
-    const double _c87 = _c44*_c85;
-    const double _c88 = atan2(_c56, _c58);
-    const double _c89 = -360*_c54*_c88;
-    const double _c90 = _c65*_c88;
-    const double _c91 = _c68*((_c90 > p->IVO && _c90 < p->IVC) ? (
-   _c64*(1 - cos(_c63*(-_c89 - p->IVO)))
+    const double _c69 = z[2]*p->V_i*_c46*_c18;
+    const double _c70 = (1.0/z[2]);
+    const double _c71 = z[0]*_c70*_c0*_c17;
+    const double _c72 = z[3]*p->R_g*p->T*_c14;
+    const double _c73 = 360*atan2(_c55, _c57)*_c53;
+    const double _c74 = ((p->IVC > _c73 && p->IVO < _c73) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c73)*_c60))*p->L_iv
 )
 : (
    0
 ));
-    const double _c92 = 1.0/z[3];
-    const double _c93 = _c71*_c92;
-    const double _c94 = _c47*_c85;
-    const double _c95 = _c20*z[4];
-    const double _c96 = _c1*_c95;
-    const double _c97 = _c44*_c95;
-    const double _c98 = atan2(_c59, _c56);
-    const double _c99 = -360*_c54*_c98;
-    const double _c100 = _c65*_c98;
-    const double _c101 = _c68*((_c100 > p->IVO && _c100 < p->IVC) ? (
-   _c64*(1 - cos(_c63*(-_c99 - p->IVO)))
+    const double _c75 = z[3]*p->V_i*_c46*_c14;
+    const double _c76 = (1.0/z[3]);
+    const double _c77 = z[0]*_c76*_c0*_c13;
+    const double _c78 = z[4]*p->R_g*p->T*_c18;
+    const double _c79 = 360*atan2(_c58, _c55)*_c53;
+    const double _c80 = ((p->IVC > _c79 && p->IVO < _c79) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c79)*_c60))*p->L_iv
 )
 : (
    0
 ));
-    const double _c102 = 1.0/z[4];
-    const double _c103 = _c102*_c82;
-    const double _c104 = _c47*_c95;
-    const double _c105 = _c24*z[5];
-    const double _c106 = _c1*_c105;
-    const double _c107 = -_c106;
-    const double _c108 = _c105*_c15;
-    const double _c109 = _c108*_c70;
-    const double _c110 = _c62/(p->EVC - p->EVO);
-    const double _c111 = (1.0/2.0)*p->L_ev;
-    const double _c112 = _c67*p->D_ev*p->k_ev;
-    const double _c113 = _c112*((_c66 > p->EVO && _c66 < p->EVC) ? (
-   _c111*(1 - cos(_c110*(-_c61 - p->EVO)))
+    const double _c81 = z[4]*p->V_i*_c46*_c18;
+    const double _c82 = (1.0/z[4]);
+    const double _c83 = z[0]*_c82*_c0*_c17;
+    const double _c84 = z[5]*p->R_g*p->T*_c22;
+    const double _c85 = -_c84;
+    const double _c86 = (1.0/(p->EVC - p->EVO));
+    const double _c87 = 3.141592653589793*_c86;
+    const double _c88 = ((p->EVC > _c59 && p->EVO < _c59) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c59)*_c87))*p->L_ev
 )
 : (
    0
 ));
-    const double _c114 = p->V_e/z[5];
-    const double _c115 = _c114*_c50;
-    const double _c116 = _c105*_c47;
-    const double _c117 = _c105*_c19;
-    const double _c118 = _c117*_c81;
-    const double _c119 = _c112*((_c79 > p->EVO && _c79 < p->EVC) ? (
-   _c111*(1 - cos(_c110*(-_c78 - p->EVO)))
+    const double _c89 = z[5]*_c64*_c22*_c13;
+    const double _c90 = (1.0/z[5]);
+    const double _c91 = z[1]*p->V_e*_c90*_c14;
+    const double _c92 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c22;
+    const double _c93 = ((p->EVC > _c67 && p->EVO < _c67) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c67)*_c87))*p->L_ev
 )
 : (
    0
 ));
-    const double _c120 = _c114*_c74;
-    const double _c121 = _c108*_c92;
-    const double _c122 = _c112*((_c90 > p->EVO && _c90 < p->EVC) ? (
-   _c111*(1 - cos(_c110*(-_c89 - p->EVO)))
+    const double _c94 = z[5]*_c70*_c22*_c17;
+    const double _c95 = z[2]*p->V_e*_c90*_c18;
+    const double _c96 = ((p->EVC > _c73 && p->EVO < _c73) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c73)*_c87))*p->L_ev
 )
 : (
    0
 ));
-    const double _c123 = _c114*_c85;
-    const double _c124 = _c102*_c117;
-    const double _c125 = _c112*((_c100 > p->EVO && _c100 < p->EVC) ? (
-   _c111*(1 - cos(_c110*(-_c99 - p->EVO)))
+    const double _c97 = z[5]*_c76*_c22*_c13;
+    const double _c98 = z[3]*p->V_e*_c90*_c14;
+    const double _c99 = ((p->EVC > _c79 && p->EVO < _c79) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c79)*_c87))*p->L_ev
 )
 : (
    0
 ));
-    const double _c126 = _c114*_c95;
-    const double _c127 = _c114*_c45;
-    const double _c128 = _c106*_c29;
-    const double _c129 = ((_c106 >= u[3]) ? (
-   _c116*p->A_tail*((_c127 > p->Pi_lin) ? (
-      _c36*(1 - _c127)
+    const double _c100 = z[5]*_c82*_c22*_c17;
+    const double _c101 = z[4]*p->V_e*_c90*_c18;
+    const double _c102 = u[3]*p->V_e*_c90*_c47*_c48;
+    const double _c103 = z[5]*p->R_g*p->T*_c37*_c22;
+    const double _c104 = ((u[3] <= _c84) ? (
+   ((p->Pi_lin < _c102) ? (
+      (1 - _c102)*_c39
    )
    : (
-      ((_c127 > _c37) ? (
-         pow(_c127, _c31)*_c35*sqrt(_c33*(1 - pow(_c127, _c34)))
+      ((_c102 > _c41) ? (
+         (sqrt((1 - pow(_c102, _c34))*_c33)*pow(_c102, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   ))*z[5]*p->A_tail*_c44*_c45*_c22
 )
 : (
-   -_c41*p->A_tail*((_c128 > p->Pi_lin) ? (
-      _c36*(1 - _c128)
+   -((p->Pi_lin < _c103) ? (
+      (1 - _c103)*_c39
    )
    : (
-      ((_c128 > _c37) ? (
-         pow(_c128, _c31)*_c35*sqrt(_c33*(1 - pow(_c128, _c34)))
+      ((_c103 > _c41) ? (
+         (sqrt((1 - pow(_c103, _c34))*_c33)*pow(_c103, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   ))*_c43*p->A_tail
 ));
-    const double _c130 = 1.0/p->burn_deg;
-    const double _c131 = p->SOC_idle + (-p->SOC_idle + p->SOC_wot)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + (1.0/13.0)*u[0]));
-    const double _c132 = _c130*(-_c131 - _c89);
-    const double _c133 = p->m_w + 1;
-    const double _c134 = 180*_c130*_c133*_c54*p->a_w;
-    const double _c135 = _c27*_c34*p->Q_HV*p->eta_cb*p->eta_v*u[1]*z[6]*(1 - p->q_wall)*(_c13 + _c14)*((z[6] > (1.0/30.0)*3.141592653589793*p->n_cut && u[0] < p->a_0 + 1) ? (
+    const double _c105 = (1.0/p->AFR);
+    const double _c106 = (1.0/p->lambda_r);
+    const double _c107 = 1 - p->q_wall;
+    const double _c108 = 1.0/2.0*_c11 + _c12;
+    const double _c109 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && u[0] < 1 + p->a_0) ? (
    0
 )
 : (
    1
-))/(p->AFR*p->lambda_r);
-    const double _c136 = _c130*(-_c131 - _c99);
-    const double _c137 = _c130*(-_c131 - _c61);
-    const double _c138 = _c130*(-_c131 - _c78);
-    const double _c139 = 1.0/_c6;
-    const double _c140 = _c139*_c8;
-    const double _c141 = _c140 + 1;
-    const double _c142 = _c5*p->l_1;
-    const double _c143 = _c11*_c142*(1 - _c140);
-    const double _c144 = _c139*_c4*_c5*_c7;
-    const double _c145 = (1.0/8.0)*3.141592653589793*_c1*_c9;
-    const double _c146 = _c145*(_c142 + _c144)/pow(_c15, 2);
-    const double _c147 = _c145*(-_c142 + _c144)/pow(_c19, 2);
-    power[0] = _c0*_c2*pow(z[0], 2) + _c17*_c22 + _c17*_c3 + _c18*_c21 + _c21*_c23 + _c2*_c24*pow(z[5], 2) + _c25*((1.0/2.0)*p->J_dyno + (1.0/2.0)*p->J_e);
-    power[1] = _c49*(-_c26 - _c28) + (-_c51 - _c52)*((_c28 >= _c51) ? (
-   _c48*_c69*((_c53 > p->Pi_lin) ? (
-      _c36*(1 - _c53)
+));
+    const double _c110 = (1.0/p->burn_deg);
+    const double _c111 = -(p->SOC_wot - p->SOC_idle)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + 1.0/13.0*u[0]));
+    const double _c112 = -p->SOC_idle + _c111;
+    const double _c113 = (_c73 + _c112)*_c110;
+    const double _c114 = 1 + p->m_w;
+    const double _c115 = p->a_w*_c53*_c110*_c114;
+    const double _c116 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c105*_c0*_c29*_c106*_c14*_c107*_c32*_c108*_c109;
+    const double _c117 = (_c79 + _c112)*_c110;
+    const double _c118 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c105*_c0*_c29*_c106*_c18*_c107*_c32*_c108*_c109;
+    const double _c119 = (_c59 + _c112)*_c110;
+    const double _c120 = (_c67 + _c112)*_c110;
+    const double _c121 = (1.0/(sqrt(_c5)));
+    const double _c122 = p->l_1*_c121*_c7;
+    const double _c123 = 1 - _c122;
+    const double _c124 = 3.141592653589793*p->l_1*_c2*_c123*_c4;
+    const double _c125 = 1 + _c122;
+    const double _c126 = 3.141592653589793*p->l_1*_c2*_c125*_c4;
+    const double _c127 = (1.0/(pow(_c13, 2)));
+    const double _c128 = p->l_1*_c4;
+    const double _c129 = _c3*_c121*_c7*_c4;
+    const double _c130 = _c128 + _c129;
+    const double _c131 = 3.141592653589793*p->R_g*p->T*_c2*_c127*_c130;
+    const double _c132 = (1.0/(pow(_c17, 2)));
+    const double _c133 = -_c128 + _c129;
+    const double _c134 = 3.141592653589793*p->R_g*p->T*_c2*_c132*_c133;
+    power[0] = 1.0/2.0*pow(z[0], 2)*p->R_g*p->T*_c0 + 1.0/2.0*_c15*_c1 + 1.0/2.0*_c19*_c16 + 1.0/2.0*_c15*_c20 + 1.0/2.0*_c19*_c21 + 1.0/2.0*pow(z[5], 2)*p->R_g*p->T*_c22 + (1.0/2.0*p->J_dyno + 1.0/2.0*p->J_e)*_c23;
+    power[1] = (u[3] - _c24)*_c50 + (_c24 - _c51)*((_c24 >= _c51) ? (
+   ((p->Pi_lin < _c62) ? (
+      (1 - _c62)*_c39
    )
    : (
-      ((_c37 < _c53) ? (
-         _c35*pow(_c53, _c31)*sqrt(_c33*(1 - pow(_c53, _c34)))
+      ((_c41 < _c62) ? (
+         (sqrt((1 - pow(_c62, _c34))*_c33)*pow(_c62, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   ))*_c63*_c61
 )
 : (
-   -_c69*_c73*((_c72 > p->Pi_lin) ? (
-      _c36*(1 - _c72)
+   -(3.141592653589793*((p->Pi_lin < _c65) ? (
+      (1 - _c65)*_c39
    )
    : (
-      ((_c37 < _c72) ? (
-         _c35*pow(_c72, _c31)*sqrt(_c33*(1 - pow(_c72, _c34)))
+      ((_c41 < _c65) ? (
+         (sqrt((1 - pow(_c65, _c34))*_c33)*pow(_c65, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
-)) + (-_c52 - _c75)*((_c28 >= _c75) ? (
-   _c48*_c80*((_c76 > p->Pi_lin) ? (
-      _c36*(1 - _c76)
+   )))*z[1]*p->C_Dv*p->D_iv*_c44*_c45*_c14*_c61
+)) + (_c24 - _c66)*((_c24 >= _c66) ? (
+   ((p->Pi_lin < _c69) ? (
+      (1 - _c69)*_c39
    )
    : (
-      ((_c37 < _c76) ? (
-         _c35*pow(_c76, _c31)*sqrt(_c33*(1 - pow(_c76, _c34)))
+      ((_c41 < _c69) ? (
+         (sqrt((1 - pow(_c69, _c34))*_c33)*pow(_c69, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   ))*_c63*_c68
 )
 : (
-   -_c80*_c84*((_c83 > p->Pi_lin) ? (
-      _c36*(1 - _c83)
+   -(3.141592653589793*((p->Pi_lin < _c71) ? (
+      (1 - _c71)*_c39
    )
    : (
-      ((_c37 < _c83) ? (
-         _c35*pow(_c83, _c31)*sqrt(_c33*(1 - pow(_c83, _c34)))
+      ((_c41 < _c71) ? (
+         (sqrt((1 - pow(_c71, _c34))*_c33)*pow(_c71, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
-)) + (-_c52 - _c86)*((_c28 >= _c86) ? (
-   _c48*_c91*((_c87 > p->Pi_lin) ? (
-      _c36*(1 - _c87)
+   )))*z[2]*p->C_Dv*p->D_iv*_c44*_c45*_c18*_c68
+)) + (_c24 - _c72)*((_c24 >= _c72) ? (
+   ((p->Pi_lin < _c75) ? (
+      (1 - _c75)*_c39
    )
    : (
-      ((_c37 < _c87) ? (
-         _c35*pow(_c87, _c31)*sqrt(_c33*(1 - pow(_c87, _c34)))
+      ((_c41 < _c75) ? (
+         (sqrt((1 - pow(_c75, _c34))*_c33)*pow(_c75, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   ))*_c63*_c74
 )
 : (
-   -_c91*_c94*((_c93 > p->Pi_lin) ? (
-      _c36*(1 - _c93)
+   -(3.141592653589793*((p->Pi_lin < _c77) ? (
+      (1 - _c77)*_c39
    )
    : (
-      ((_c37 < _c93) ? (
-         _c35*pow(_c93, _c31)*sqrt(_c33*(1 - pow(_c93, _c34)))
+      ((_c41 < _c77) ? (
+         (sqrt((1 - pow(_c77, _c34))*_c33)*pow(_c77, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
-)) + (-_c52 - _c96)*((_c28 >= _c96) ? (
-   _c101*_c48*((_c97 > p->Pi_lin) ? (
-      _c36*(1 - _c97)
+   )))*z[3]*p->C_Dv*p->D_iv*_c44*_c45*_c14*_c74
+)) + (_c24 - _c78)*((_c24 >= _c78) ? (
+   ((p->Pi_lin < _c81) ? (
+      (1 - _c81)*_c39
    )
    : (
-      ((_c37 < _c97) ? (
-         _c35*pow(_c97, _c31)*sqrt(_c33*(1 - pow(_c97, _c34)))
+      ((_c41 < _c81) ? (
+         (sqrt((1 - pow(_c81, _c34))*_c33)*pow(_c81, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   ))*_c63*_c80
 )
 : (
-   -_c101*_c104*((_c103 > p->Pi_lin) ? (
-      _c36*(1 - _c103)
+   -(3.141592653589793*((p->Pi_lin < _c83) ? (
+      (1 - _c83)*_c39
    )
    : (
-      ((_c103 > _c37) ? (
-         pow(_c103, _c31)*_c35*sqrt(_c33*(1 - pow(_c103, _c34)))
+      ((_c41 < _c83) ? (
+         (sqrt((1 - pow(_c83, _c34))*_c33)*pow(_c83, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
-)) + (_c107 + _c51)*((_c106 <= _c51) ? (
-   _c113*_c73*((_c109 > p->Pi_lin) ? (
-      _c36*(1 - _c109)
+   )))*z[4]*p->C_Dv*p->D_iv*_c44*_c45*_c18*_c80
+)) + (_c51 + _c85)*((_c84 <= _c51) ? (
+   (3.141592653589793*((p->Pi_lin < _c89) ? (
+      (1 - _c89)*_c39
    )
    : (
-      ((_c109 > _c37) ? (
-         pow(_c109, _c31)*_c35*sqrt(_c33*(1 - pow(_c109, _c34)))
+      ((_c41 < _c89) ? (
+         (sqrt((1 - pow(_c89, _c34))*_c33)*pow(_c89, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c14*_c88
 )
 : (
-   -_c113*_c116*((_c115 > p->Pi_lin) ? (
-      _c36*(1 - _c115)
+   -((p->Pi_lin < _c91) ? (
+      (1 - _c91)*_c39
    )
    : (
-      ((_c115 > _c37) ? (
-         pow(_c115, _c31)*_c35*sqrt(_c33*(1 - pow(_c115, _c34)))
+      ((_c41 < _c91) ? (
+         (sqrt((1 - pow(_c91, _c34))*_c33)*pow(_c91, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
-)) + (_c107 + _c75)*((_c106 <= _c75) ? (
-   _c119*_c84*((_c118 > p->Pi_lin) ? (
-      _c36*(1 - _c118)
+   ))*_c92*_c88
+)) + (_c66 + _c85)*((_c84 <= _c66) ? (
+   (3.141592653589793*((p->Pi_lin < _c94) ? (
+      (1 - _c94)*_c39
    )
    : (
-      ((_c118 > _c37) ? (
-         pow(_c118, _c31)*_c35*sqrt(_c33*(1 - pow(_c118, _c34)))
+      ((_c41 < _c94) ? (
+         (sqrt((1 - pow(_c94, _c34))*_c33)*pow(_c94, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c18*_c93
 )
 : (
-   -_c116*_c119*((_c120 > p->Pi_lin) ? (
-      _c36*(1 - _c120)
+   -((p->Pi_lin < _c95) ? (
+      (1 - _c95)*_c39
    )
    : (
-      ((_c120 > _c37) ? (
-         pow(_c120, _c31)*_c35*sqrt(_c33*(1 - pow(_c120, _c34)))
+      ((_c41 < _c95) ? (
+         (sqrt((1 - pow(_c95, _c34))*_c33)*pow(_c95, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
-)) + (_c107 + _c86)*((_c106 <= _c86) ? (
-   _c122*_c94*((_c121 > p->Pi_lin) ? (
-      _c36*(1 - _c121)
+   ))*_c92*_c93
+)) + (_c72 + _c85)*((_c84 <= _c72) ? (
+   (3.141592653589793*((p->Pi_lin < _c97) ? (
+      (1 - _c97)*_c39
    )
    : (
-      ((_c121 > _c37) ? (
-         pow(_c121, _c31)*_c35*sqrt(_c33*(1 - pow(_c121, _c34)))
+      ((_c41 < _c97) ? (
+         (sqrt((1 - pow(_c97, _c34))*_c33)*pow(_c97, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c14*_c96
 )
 : (
-   -_c116*_c122*((_c123 > p->Pi_lin) ? (
-      _c36*(1 - _c123)
+   -((p->Pi_lin < _c98) ? (
+      (1 - _c98)*_c39
    )
    : (
-      ((_c123 > _c37) ? (
-         pow(_c123, _c31)*_c35*sqrt(_c33*(1 - pow(_c123, _c34)))
+      ((_c41 < _c98) ? (
+         (sqrt((1 - pow(_c98, _c34))*_c33)*pow(_c98, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
-)) + (_c107 + _c96)*((_c106 <= _c96) ? (
-   _c104*_c125*((_c124 > p->Pi_lin) ? (
-      _c36*(1 - _c124)
+   ))*_c92*_c96
+)) + (_c78 + _c85)*((_c84 <= _c78) ? (
+   (3.141592653589793*((p->Pi_lin < _c100) ? (
+      (1 - _c100)*_c39
    )
    : (
-      ((_c124 > _c37) ? (
-         pow(_c124, _c31)*_c35*sqrt(_c33*(1 - pow(_c124, _c34)))
+      ((_c41 < _c100) ? (
+         (sqrt((1 - pow(_c100, _c34))*_c33)*pow(_c100, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
+   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c18*_c99
 )
 : (
-   -_c116*_c125*((_c126 > p->Pi_lin) ? (
-      _c36*(1 - _c126)
+   -((p->Pi_lin < _c101) ? (
+      (1 - _c101)*_c39
    )
    : (
-      ((_c126 > _c37) ? (
-         pow(_c126, _c31)*_c35*sqrt(_c33*(1 - pow(_c126, _c34)))
+      ((_c41 < _c101) ? (
+         (sqrt((1 - pow(_c101, _c34))*_c33)*pow(_c101, _c29))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))
-)) + _c129*(_c106 + _c26) + 50000*_c12*p->k_f*z[6]*((9.0/200000.0)*_c25/pow(3.141592653589793, 2) + (9.0/2000.0)*_c54*z[6] + 97.0/100.0)*tanh(z[6]);
-    power[2] = 0 + 0 - u[2]*z[6] + u[3]*(-_c129 + _c49) + _c135*_c50*((_c132 > 0 && _c132 < 3.0/2.0) ? (
-   pow(_c132, p->m_w)*_c134*exp(-pow(_c132, _c133)*p->a_w)
+   ))*_c92*_c99
+)) + (-u[3] + _c84)*_c104 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c53 + 9.0/200000.0*(1.0/(pow(3.141592653589793, 2)))*_c23)*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c2;
+    power[2] = 0 + 0 - z[6]*u[2] + (-_c104 + _c50)*u[3] + ((_c113 > 0 && _c113 < 3.0/2.0) ? (
+   180*(pow(_c113, p->m_w)*exp(-pow(_c113, _c114)*p->a_w))*_c115
 )
 : (
    0
-)) + _c135*_c74*((_c136 > 0 && _c136 < 3.0/2.0) ? (
-   _c134*pow(_c136, p->m_w)*exp(-pow(_c136, _c133)*p->a_w)
+))*_c116*z[1] + ((_c117 > 0 && _c117 < 3.0/2.0) ? (
+   180*(pow(_c117, p->m_w)*exp(-pow(_c117, _c114)*p->a_w))*_c115
 )
 : (
    0
-)) + _c135*_c85*((_c137 > 0 && _c137 < 3.0/2.0) ? (
-   _c134*pow(_c137, p->m_w)*exp(-pow(_c137, _c133)*p->a_w)
+))*_c118*z[2] + ((_c119 > 0 && _c119 < 3.0/2.0) ? (
+   180*(pow(_c119, p->m_w)*exp(-pow(_c119, _c114)*p->a_w))*_c115
 )
 : (
    0
-)) + _c135*_c95*((_c138 > 0 && _c138 < 3.0/2.0) ? (
-   _c134*pow(_c138, p->m_w)*exp(-pow(_c138, _c133)*p->a_w)
+))*_c116*z[3] + ((_c120 > 0 && _c120 < 3.0/2.0) ? (
+   180*(pow(_c120, p->m_w)*exp(-pow(_c120, _c114)*p->a_w))*_c115
 )
 : (
    0
-)) + z[6]*((1.0/4.0)*3.141592653589793*_c141*_c5*_c9*p->l_1*(_c26 + _c51) + (1.0/4.0)*3.141592653589793*_c141*_c5*_c9*p->l_1*(_c26 + _c86) - _c143*(_c26 + _c75) - _c143*(_c26 + _c96)) + z[6]*(-_c146*_c22 - _c146*_c3 - _c147*_c18 - _c147*_c23);
+))*_c118*z[4] + (-1.0/4.0*(-u[3] + _c66)*_c124 - 1.0/4.0*(-u[3] + _c78)*_c124 + 1.0/4.0*(-u[3] + _c51)*_c126 + 1.0/4.0*(-u[3] + _c72)*_c126)*z[6] + (-1.0/8.0*_c131*_c1 - 1.0/8.0*_c134*_c16 - 1.0/8.0*_c131*_c20 - 1.0/8.0*_c134*_c21)*z[6];
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -1422,455 +1414,463 @@ void engine_full_step_rk4(double t, double h, double *z, const double *u, const 
 static void engine_full_open_rhs(double t, const double *z, const double *e, const double *u,
                                   const engine_full_params *p, double *F)
 {
-    const double _c0 = 1.0/u[3];
-    const double _c1 = p->R_g*p->T;
-    const double _c2 = z[0]/p->V_i;
-    const double _c3 = _c1*_c2;
-    const double _c4 = _c0*_c3;
-    const double _c5 = 1.0/p->gamma;
-    const double _c6 = p->gamma - 1;
-    const double _c7 = 1.0/_c6;
-    const double _c8 = _c5*_c6;
-    const double _c9 = sqrt(2)*sqrt(p->gamma);
-    const double _c10 = _c9*pow(p->Pi_lin, _c5)*sqrt(_c7*(1 - pow(p->Pi_lin, _c8)))/(1 - p->Pi_lin);
-    const double _c11 = pow(2/(p->gamma + 1), _c7*p->gamma);
-    const double _c12 = pow(_c11, _c5)*_c9*sqrt(_c7*(1 - pow(_c11, _c8)));
-    const double _c13 = sqrt(p->R_g);
-    const double _c14 = sqrt(p->T);
-    const double _c15 = 1/(_c13*_c14);
-    const double _c16 = _c15*u[3];
-    const double _c17 = (1.0/180.0)*3.141592653589793;
-    const double _c18 = (1.0/4.0)*3.141592653589793;
-    const double _c19 = p->C_Dt*(_c18*pow(p->D_th, 2)*(1 - cos(_c17*fmin(90, fmax(p->a_0, u[0])))/cos(_c17*p->a_0)) + p->A_leak);
-    const double _c20 = 1/(p->R_g*p->T);
-    const double _c21 = _c20*p->V_i/z[0];
-    const double _c22 = _c21*u[3];
-    const double _c23 = _c13*_c14;
-    const double _c24 = _c2*_c23;
-    const double _c25 = 1.0/3.141592653589793;
-    const double _c26 = (1.0/2.0)*z[7];
-    const double _c27 = cos(_c26);
-    const double _c28 = -_c27;
-    const double _c29 = sin(_c26);
-    const double _c30 = atan2(_c28, _c29);
-    const double _c31 = -360*_c25*_c30;
-    const double _c32 = 2*3.141592653589793;
-    const double _c33 = _c32/(p->IVC - p->IVO);
-    const double _c34 = (1.0/2.0)*p->L_iv;
-    const double _c35 = 360*_c25;
-    const double _c36 = _c30*_c35;
-    const double _c37 = ((_c36 > p->IVO && _c36 < p->IVC) ? (
-   _c34*(1 - cos(_c33*(-_c31 - p->IVO)))
+    const double _c0 = sqrt(p->R_g);
+    const double _c1 = sqrt(p->T);
+    const double _c2 = (1.0/p->V_i);
+    const double _c3 = (1.0/(p->IVC - p->IVO));
+    const double _c4 = (1.0/3.141592653589793);
+    const double _c5 = 1.0/2.0*z[7];
+    const double _c6 = cos(_c5);
+    const double _c7 = -_c6;
+    const double _c8 = sin(_c5);
+    const double _c9 = 360*atan2(_c7, _c8)*_c4;
+    const double _c10 = 3.141592653589793*_c3;
+    const double _c11 = ((p->IVC > _c9 && p->IVO < _c9) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c9)*_c10))*p->L_iv
 )
 : (
    0
 ));
-    const double _c38 = _c3 - e[0];
-    const double _c39 = _c38 + e[4];
-    const double _c40 = _c21*_c39;
-    const double _c41 = 3.141592653589793*p->C_Dv;
-    const double _c42 = _c41*p->D_iv;
-    const double _c43 = _c24*_c42;
-    const double _c44 = _c3/_c39;
-    const double _c45 = _c15*_c42;
-    const double _c46 = ((_c3 >= _c39) ? (
-   _c37*_c43*((_c40 > p->Pi_lin) ? (
-      _c10*(1 - _c40)
+    const double _c12 = sqrt(2);
+    const double _c13 = (1.0/p->gamma);
+    const double _c14 = pow(p->Pi_lin, _c13);
+    const double _c15 = sqrt(p->gamma);
+    const double _c16 = -1 + p->gamma;
+    const double _c17 = (1.0/_c16);
+    const double _c18 = _c13*_c16;
+    const double _c19 = sqrt((1 - pow(p->Pi_lin, _c18))*_c17);
+    const double _c20 = (1.0/(1 - p->Pi_lin));
+    const double _c21 = (1.0/z[0]);
+    const double _c22 = (1.0/p->R_g);
+    const double _c23 = (1.0/p->T);
+    const double _c24 = z[0]*p->R_g*p->T*_c2;
+    const double _c25 = -e[0] + _c24;
+    const double _c26 = e[4] + _c25;
+    const double _c27 = p->V_i*_c21*_c22*_c23*_c26;
+    const double _c28 = _c12*_c14*_c15*_c19*_c20;
+    const double _c29 = _c12*_c15;
+    const double _c30 = pow(2/(1 + p->gamma), p->gamma*_c17);
+    const double _c31 = (pow(_c30, _c13)*sqrt((1 - pow(_c30, _c18))*_c17))*_c29;
+    const double _c32 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c0*_c1*_c2;
+    const double _c33 = (1.0/_c0);
+    const double _c34 = (1.0/_c1);
+    const double _c35 = (1.0/_c26);
+    const double _c36 = z[0]*p->R_g*p->T*_c2*_c35;
+    const double _c37 = 3.141592653589793*p->C_Dv*p->D_iv*_c33*_c34;
+    const double _c38 = ((_c24 >= _c26) ? (
+   ((p->Pi_lin < _c27) ? (
+      (1 - _c27)*_c28
    )
    : (
-      ((_c11 < _c40) ? (
-         pow(_c40, _c5)*_c9*sqrt(_c7*(1 - pow(_c40, _c8)))
+      ((_c30 < _c27) ? (
+         (sqrt((1 - pow(_c27, _c18))*_c17)*pow(_c27, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c32*_c11
 )
 : (
-   -_c37*_c39*_c45*((_c44 > p->Pi_lin) ? (
-      _c10*(1 - _c44)
+   -((p->Pi_lin < _c36) ? (
+      (1 - _c36)*_c28
    )
    : (
-      ((_c11 < _c44) ? (
-         pow(_c44, _c5)*_c9*sqrt(_c7*(1 - pow(_c44, _c8)))
+      ((_c30 < _c36) ? (
+         (sqrt((1 - pow(_c36, _c18))*_c17)*pow(_c36, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c37*_c26*_c11
 ));
-    const double _c47 = -_c29;
-    const double _c48 = atan2(_c47, _c28);
-    const double _c49 = -360*_c25*_c48;
-    const double _c50 = _c35*_c48;
-    const double _c51 = ((_c50 > p->IVO && _c50 < p->IVC) ? (
-   _c34*(1 - cos(_c33*(-_c49 - p->IVO)))
-)
-: (
-   0
-));
-    const double _c52 = _c38 + e[1];
-    const double _c53 = _c21*_c52;
-    const double _c54 = _c3/_c52;
-    const double _c55 = ((_c3 >= _c52) ? (
-   _c43*_c51*((_c53 > p->Pi_lin) ? (
-      _c10*(1 - _c53)
-   )
-   : (
-      ((_c11 < _c53) ? (
-         pow(_c53, _c5)*_c9*sqrt(_c7*(1 - pow(_c53, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-)
-: (
-   -_c45*_c51*_c52*((_c54 > p->Pi_lin) ? (
-      _c10*(1 - _c54)
-   )
-   : (
-      ((_c11 < _c54) ? (
-         pow(_c54, _c5)*_c9*sqrt(_c7*(1 - pow(_c54, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-));
-    const double _c56 = atan2(_c27, _c47);
-    const double _c57 = -360*_c25*_c56;
-    const double _c58 = _c35*_c56;
-    const double _c59 = ((_c58 > p->IVO && _c58 < p->IVC) ? (
-   _c34*(1 - cos(_c33*(-_c57 - p->IVO)))
+    const double _c39 = -_c8;
+    const double _c40 = 360*atan2(_c39, _c7)*_c4;
+    const double _c41 = ((p->IVC > _c40 && p->IVO < _c40) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c40)*_c10))*p->L_iv
 )
 : (
    0
 ));
-    const double _c60 = _c38 + e[2];
-    const double _c61 = _c21*_c60;
-    const double _c62 = _c3/_c60;
-    const double _c63 = ((_c3 >= _c60) ? (
-   _c43*_c59*((_c61 > p->Pi_lin) ? (
-      _c10*(1 - _c61)
+    const double _c42 = e[1] + _c25;
+    const double _c43 = p->V_i*_c21*_c22*_c23*_c42;
+    const double _c44 = (1.0/_c42);
+    const double _c45 = z[0]*p->R_g*p->T*_c2*_c44;
+    const double _c46 = ((_c24 >= _c42) ? (
+   ((p->Pi_lin < _c43) ? (
+      (1 - _c43)*_c28
    )
    : (
-      ((_c11 < _c61) ? (
-         pow(_c61, _c5)*_c9*sqrt(_c7*(1 - pow(_c61, _c8)))
+      ((_c30 < _c43) ? (
+         (sqrt((1 - pow(_c43, _c18))*_c17)*pow(_c43, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c32*_c41
 )
 : (
-   -_c45*_c59*_c60*((_c62 > p->Pi_lin) ? (
-      _c10*(1 - _c62)
+   -((p->Pi_lin < _c45) ? (
+      (1 - _c45)*_c28
    )
    : (
-      ((_c11 < _c62) ? (
-         pow(_c62, _c5)*_c9*sqrt(_c7*(1 - pow(_c62, _c8)))
+      ((_c30 < _c45) ? (
+         (sqrt((1 - pow(_c45, _c18))*_c17)*pow(_c45, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c37*_c42*_c41
 ));
-    const double _c64 = atan2(_c29, _c27);
-    const double _c65 = -360*_c25*_c64;
-    const double _c66 = _c35*_c64;
-    const double _c67 = ((_c66 > p->IVO && _c66 < p->IVC) ? (
-   _c34*(1 - cos(_c33*(-_c65 - p->IVO)))
-)
-: (
-   0
-));
-    const double _c68 = _c38 + e[3];
-    const double _c69 = _c21*_c68;
-    const double _c70 = _c3/_c68;
-    const double _c71 = ((_c3 >= _c68) ? (
-   _c43*_c67*((_c69 > p->Pi_lin) ? (
-      _c10*(1 - _c69)
-   )
-   : (
-      ((_c11 < _c69) ? (
-         pow(_c69, _c5)*_c9*sqrt(_c7*(1 - pow(_c69, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-)
-: (
-   -_c45*_c67*_c68*((_c70 > p->Pi_lin) ? (
-      _c10*(1 - _c70)
-   )
-   : (
-      ((_c11 < _c70) ? (
-         pow(_c70, _c5)*_c9*sqrt(_c7*(1 - pow(_c70, _c8)))
-      )
-      : (
-         _c12
-      ))
-   ))
-));
-    const double _c72 = z[5]/p->V_e;
-    const double _c73 = _c1*_c72;
-    const double _c74 = _c73 - e[5];
-    const double _c75 = _c74 + e[1];
-    const double _c76 = _c32/(p->EVC - p->EVO);
-    const double _c77 = (1.0/2.0)*p->L_ev;
-    const double _c78 = ((_c50 > p->EVO && _c50 < p->EVC) ? (
-   _c77*(1 - cos(_c76*(-_c49 - p->EVO)))
+    const double _c47 = 360*atan2(_c6, _c39)*_c4;
+    const double _c48 = ((p->IVC > _c47 && p->IVO < _c47) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c47)*_c10))*p->L_iv
 )
 : (
    0
 ));
-    const double _c79 = _c73/_c75;
-    const double _c80 = _c41*p->D_ev*p->k_ev;
-    const double _c81 = _c15*_c80;
-    const double _c82 = _c20*p->V_e/z[5];
-    const double _c83 = _c75*_c82;
-    const double _c84 = _c23*_c72;
-    const double _c85 = _c80*_c84;
-    const double _c86 = ((_c73 <= _c75) ? (
-   _c75*_c78*_c81*((_c79 > p->Pi_lin) ? (
-      _c10*(1 - _c79)
+    const double _c49 = e[2] + _c25;
+    const double _c50 = p->V_i*_c21*_c22*_c23*_c49;
+    const double _c51 = (1.0/_c49);
+    const double _c52 = z[0]*p->R_g*p->T*_c2*_c51;
+    const double _c53 = ((_c24 >= _c49) ? (
+   ((p->Pi_lin < _c50) ? (
+      (1 - _c50)*_c28
    )
    : (
-      ((_c11 < _c79) ? (
-         pow(_c79, _c5)*_c9*sqrt(_c7*(1 - pow(_c79, _c8)))
+      ((_c30 < _c50) ? (
+         (sqrt((1 - pow(_c50, _c18))*_c17)*pow(_c50, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c32*_c48
 )
 : (
-   -_c78*_c85*((_c83 > p->Pi_lin) ? (
-      _c10*(1 - _c83)
+   -((p->Pi_lin < _c52) ? (
+      (1 - _c52)*_c28
    )
    : (
-      ((_c11 < _c83) ? (
-         pow(_c83, _c5)*_c9*sqrt(_c7*(1 - pow(_c83, _c8)))
+      ((_c30 < _c52) ? (
+         (sqrt((1 - pow(_c52, _c18))*_c17)*pow(_c52, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c37*_c49*_c48
 ));
-    const double _c87 = 1.0/p->burn_deg;
-    const double _c88 = p->SOC_idle + (-p->SOC_idle + p->SOC_wot)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + (1.0/13.0)*u[0]));
-    const double _c89 = _c87*(-_c65 - _c88);
-    const double _c90 = p->m_w + 1;
-    const double _c91 = 180*_c25*_c87*_c90*p->a_w;
-    const double _c92 = pow(p->B, 2);
-    const double _c93 = _c92*p->l_1;
-    const double _c94 = (1.0/2.0)*3.141592653589793*_c93;
-    const double _c95 = _c94/(p->r_c - 1);
-    const double _c96 = _c2*_c20*_c8*p->Q_HV*p->eta_cb*p->eta_v*u[1]*z[6]*(1 - p->q_wall)*(_c94 + _c95)*((z[6] > (1.0/30.0)*3.141592653589793*p->n_cut && u[0] < p->a_0 + 1) ? (
+    const double _c54 = 360*atan2(_c8, _c6)*_c4;
+    const double _c55 = ((p->IVC > _c54 && p->IVO < _c54) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c54)*_c10))*p->L_iv
+)
+: (
+   0
+));
+    const double _c56 = e[3] + _c25;
+    const double _c57 = p->V_i*_c21*_c22*_c23*_c56;
+    const double _c58 = (1.0/_c56);
+    const double _c59 = z[0]*p->R_g*p->T*_c2*_c58;
+    const double _c60 = ((_c24 >= _c56) ? (
+   ((p->Pi_lin < _c57) ? (
+      (1 - _c57)*_c28
+   )
+   : (
+      ((_c30 < _c57) ? (
+         (sqrt((1 - pow(_c57, _c18))*_c17)*pow(_c57, _c13))*_c29
+      )
+      : (
+         _c31
+      ))
+   ))*_c32*_c55
+)
+: (
+   -((p->Pi_lin < _c59) ? (
+      (1 - _c59)*_c28
+   )
+   : (
+      ((_c30 < _c59) ? (
+         (sqrt((1 - pow(_c59, _c18))*_c17)*pow(_c59, _c13))*_c29
+      )
+      : (
+         _c31
+      ))
+   ))*_c37*_c56*_c55
+));
+    const double _c61 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
+    const double _c62 = (1.0/u[3]);
+    const double _c63 = z[0]*p->R_g*p->T*_c62*_c2;
+    const double _c64 = u[3]*_c33*_c34;
+    const double _c65 = u[3]*p->V_i*_c21*_c22*_c23;
+    const double _c66 = (1.0/p->V_e);
+    const double _c67 = z[5]*p->R_g*p->T*_c66;
+    const double _c68 = -e[5] + _c67;
+    const double _c69 = e[1] + _c68;
+    const double _c70 = (1.0/(p->EVC - p->EVO));
+    const double _c71 = 3.141592653589793*_c70;
+    const double _c72 = ((p->EVC > _c40 && p->EVO < _c40) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c40)*_c71))*p->L_ev
+)
+: (
+   0
+));
+    const double _c73 = (1.0/_c69);
+    const double _c74 = z[5]*p->R_g*p->T*_c66*_c73;
+    const double _c75 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c33*_c34;
+    const double _c76 = (1.0/z[5]);
+    const double _c77 = p->V_e*_c76*_c22*_c23*_c69;
+    const double _c78 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c66;
+    const double _c79 = ((_c67 <= _c69) ? (
+   ((p->Pi_lin < _c74) ? (
+      (1 - _c74)*_c28
+   )
+   : (
+      ((_c30 < _c74) ? (
+         (sqrt((1 - pow(_c74, _c18))*_c17)*pow(_c74, _c13))*_c29
+      )
+      : (
+         _c31
+      ))
+   ))*_c75*_c69*_c72
+)
+: (
+   -((p->Pi_lin < _c77) ? (
+      (1 - _c77)*_c28
+   )
+   : (
+      ((_c30 < _c77) ? (
+         (sqrt((1 - pow(_c77, _c18))*_c17)*pow(_c77, _c13))*_c29
+      )
+      : (
+         _c31
+      ))
+   ))*_c78*_c72
+));
+    const double _c80 = (1.0/p->AFR);
+    const double _c81 = (1.0/p->lambda_r);
+    const double _c82 = 1 - p->q_wall;
+    const double _c83 = pow(p->B, 2);
+    const double _c84 = 3.141592653589793*p->l_1*_c83;
+    const double _c85 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c84;
+    const double _c86 = 1.0/2.0*_c84 + _c85;
+    const double _c87 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && u[0] < 1 + p->a_0) ? (
    0
 )
 : (
    1
-))/(p->AFR*p->lambda_r);
-    const double _c97 = _c74 + e[2];
-    const double _c98 = ((_c58 > p->EVO && _c58 < p->EVC) ? (
-   _c77*(1 - cos(_c76*(-_c57 - p->EVO)))
+));
+    const double _c88 = (1.0/p->burn_deg);
+    const double _c89 = -(p->SOC_wot - p->SOC_idle)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + 1.0/13.0*u[0]));
+    const double _c90 = -p->SOC_idle + _c89;
+    const double _c91 = (_c54 + _c90)*_c88;
+    const double _c92 = 1 + p->m_w;
+    const double _c93 = p->a_w*_c4*_c88*_c92;
+    const double _c94 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c80*_c22*_c23*_c2*_c13*_c81*_c82*_c16*_c86*_c87;
+    const double _c95 = e[2] + _c68;
+    const double _c96 = ((p->EVC > _c47 && p->EVO < _c47) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c47)*_c71))*p->L_ev
 )
 : (
    0
 ));
-    const double _c99 = _c73/_c97;
-    const double _c100 = _c82*_c97;
-    const double _c101 = ((_c73 <= _c97) ? (
-   _c81*_c97*_c98*((_c99 > p->Pi_lin) ? (
-      _c10*(1 - _c99)
+    const double _c97 = (1.0/_c95);
+    const double _c98 = z[5]*p->R_g*p->T*_c66*_c97;
+    const double _c99 = p->V_e*_c76*_c22*_c23*_c95;
+    const double _c100 = ((_c67 <= _c95) ? (
+   ((p->Pi_lin < _c98) ? (
+      (1 - _c98)*_c28
    )
    : (
-      ((_c11 < _c99) ? (
-         _c9*pow(_c99, _c5)*sqrt(_c7*(1 - pow(_c99, _c8)))
+      ((_c30 < _c98) ? (
+         (sqrt((1 - pow(_c98, _c18))*_c17)*pow(_c98, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c75*_c95*_c96
 )
 : (
-   -_c85*_c98*((_c100 > p->Pi_lin) ? (
-      _c10*(1 - _c100)
+   -((p->Pi_lin < _c99) ? (
+      (1 - _c99)*_c28
    )
    : (
-      ((_c100 > _c11) ? (
-         pow(_c100, _c5)*_c9*sqrt(_c7*(1 - pow(_c100, _c8)))
+      ((_c30 < _c99) ? (
+         (sqrt((1 - pow(_c99, _c18))*_c17)*pow(_c99, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c78*_c96
 ));
-    const double _c102 = _c87*(-_c31 - _c88);
-    const double _c103 = _c74 + e[3];
-    const double _c104 = ((_c66 > p->EVO && _c66 < p->EVC) ? (
-   _c77*(1 - cos(_c76*(-_c65 - p->EVO)))
+    const double _c101 = (_c9 + _c90)*_c88;
+    const double _c102 = e[3] + _c68;
+    const double _c103 = ((p->EVC > _c54 && p->EVO < _c54) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c54)*_c71))*p->L_ev
 )
 : (
    0
 ));
-    const double _c105 = _c73/_c103;
-    const double _c106 = _c103*_c82;
-    const double _c107 = ((_c103 >= _c73) ? (
-   _c103*_c104*_c81*((_c105 > p->Pi_lin) ? (
-      _c10*(1 - _c105)
+    const double _c104 = (1.0/_c102);
+    const double _c105 = z[5]*p->R_g*p->T*_c66*_c104;
+    const double _c106 = p->V_e*_c76*_c22*_c23*_c102;
+    const double _c107 = ((_c67 <= _c102) ? (
+   ((p->Pi_lin < _c105) ? (
+      (1 - _c105)*_c28
    )
    : (
-      ((_c105 > _c11) ? (
-         pow(_c105, _c5)*_c9*sqrt(_c7*(1 - pow(_c105, _c8)))
+      ((_c30 < _c105) ? (
+         (sqrt((1 - pow(_c105, _c18))*_c17)*pow(_c105, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c75*_c102*_c103
 )
 : (
-   -_c104*_c85*((_c106 > p->Pi_lin) ? (
-      _c10*(1 - _c106)
+   -((p->Pi_lin < _c106) ? (
+      (1 - _c106)*_c28
    )
    : (
-      ((_c106 > _c11) ? (
-         pow(_c106, _c5)*_c9*sqrt(_c7*(1 - pow(_c106, _c8)))
+      ((_c30 < _c106) ? (
+         (sqrt((1 - pow(_c106, _c18))*_c17)*pow(_c106, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c78*_c103
 ));
-    const double _c108 = _c87*(-_c49 - _c88);
-    const double _c109 = _c74 + e[4];
-    const double _c110 = ((_c36 > p->EVO && _c36 < p->EVC) ? (
-   _c77*(1 - cos(_c76*(-_c31 - p->EVO)))
+    const double _c108 = (_c40 + _c90)*_c88;
+    const double _c109 = e[4] + _c68;
+    const double _c110 = ((p->EVC > _c9 && p->EVO < _c9) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c9)*_c71))*p->L_ev
 )
 : (
    0
 ));
-    const double _c111 = _c73/_c109;
-    const double _c112 = _c109*_c82;
-    const double _c113 = ((_c109 >= _c73) ? (
-   _c109*_c110*_c81*((_c111 > p->Pi_lin) ? (
-      _c10*(1 - _c111)
+    const double _c111 = (1.0/_c109);
+    const double _c112 = z[5]*p->R_g*p->T*_c66*_c111;
+    const double _c113 = p->V_e*_c76*_c22*_c23*_c109;
+    const double _c114 = ((_c67 <= _c109) ? (
+   ((p->Pi_lin < _c112) ? (
+      (1 - _c112)*_c28
    )
    : (
-      ((_c11 < _c111) ? (
-         pow(_c111, _c5)*_c9*sqrt(_c7*(1 - pow(_c111, _c8)))
+      ((_c30 < _c112) ? (
+         (sqrt((1 - pow(_c112, _c18))*_c17)*pow(_c112, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c75*_c109*_c110
 )
 : (
-   -_c110*_c85*((_c112 > p->Pi_lin) ? (
-      _c10*(1 - _c112)
+   -((p->Pi_lin < _c113) ? (
+      (1 - _c113)*_c28
    )
    : (
-      ((_c11 < _c112) ? (
-         pow(_c112, _c5)*_c9*sqrt(_c7*(1 - pow(_c112, _c8)))
+      ((_c30 < _c113) ? (
+         (sqrt((1 - pow(_c113, _c18))*_c17)*pow(_c113, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c78*_c110
 ));
-    const double _c114 = _c87*(-_c57 - _c88);
-    const double _c115 = _c82*u[3];
-    const double _c116 = _c0*_c73;
-    const double _c117 = sin(z[7]);
-    const double _c118 = sqrt(-pow(_c117, 2)*pow(p->l_1, 2) + pow(p->l_2, 2));
-    const double _c119 = p->l_1*cos(z[7]);
-    const double _c120 = _c119/_c118;
-    const double _c121 = _c120 + 1;
-    const double _c122 = -u[3];
-    const double _c123 = _c18*_c92;
-    const double _c124 = _c1/(_c123*(-_c118 - _c119 + p->l_1 + p->l_2) + _c95);
-    const double _c125 = _c1/(_c123*(-_c118 + _c119 + p->l_1 + p->l_2) + _c95);
-    const double _c126 = _c117*_c18*_c93*(1 - _c120);
-    F[0] = -_c46 - _c55 - _c63 - _c71 + ((_c3 <= u[3]) ? (
-   _c16*_c19*((_c4 > p->Pi_lin) ? (
-      _c10*(1 - _c4)
+    const double _c115 = (_c47 + _c90)*_c88;
+    const double _c116 = u[3]*p->V_e*_c76*_c22*_c23;
+    const double _c117 = z[5]*p->R_g*p->T*_c62*_c66;
+    const double _c118 = sin(z[7]);
+    const double _c119 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c118, 2);
+    const double _c120 = (1.0/(sqrt(_c119)));
+    const double _c121 = cos(z[7]);
+    const double _c122 = p->l_1*_c120*_c121;
+    const double _c123 = 1 - _c122;
+    const double _c124 = -sqrt(_c119);
+    const double _c125 = p->l_1*_c121;
+    const double _c126 = p->l_1 + p->l_2 + _c124;
+    const double _c127 = 3.141592653589793*_c83;
+    const double _c128 = (1.0/(1.0/4.0*(_c125 + _c126)*_c127 + _c85));
+    const double _c129 = p->R_g*p->T*_c128;
+    const double _c130 = 3.141592653589793*p->l_1*_c83*_c123*_c118;
+    const double _c131 = 1 + _c122;
+    const double _c132 = (1.0/(1.0/4.0*(-_c125 + _c126)*_c127 + _c85));
+    const double _c133 = p->R_g*p->T*_c132;
+    const double _c134 = 3.141592653589793*p->l_1*_c83*_c131*_c118;
+    F[0] = -_c38 - _c46 - _c53 - _c60 + ((u[3] >= _c24) ? (
+   ((p->Pi_lin < _c63) ? (
+      (1 - _c63)*_c28
    )
    : (
-      ((_c11 < _c4) ? (
-         pow(_c4, _c5)*_c9*sqrt(_c7*(1 - pow(_c4, _c8)))
+      ((_c63 > _c30) ? (
+         (sqrt((1 - pow(_c63, _c18))*_c17)*pow(_c63, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*_c64*p->C_Dt*_c61
 )
 : (
-   -_c19*_c24*((_c22 > p->Pi_lin) ? (
-      _c10*(1 - _c22)
+   -((p->Pi_lin < _c65) ? (
+      (1 - _c65)*_c28
    )
    : (
-      ((_c11 < _c22) ? (
-         pow(_c22, _c5)*_c9*sqrt(_c7*(1 - pow(_c22, _c8)))
+      ((_c65 > _c30) ? (
+         (sqrt((1 - pow(_c65, _c18))*_c17)*pow(_c65, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c61
 ));
-    F[1] = _c55 - _c86 + _c96*((_c89 > 0 && _c89 < 3.0/2.0) ? (
-   pow(_c89, p->m_w)*_c91*exp(-pow(_c89, _c90)*p->a_w)
+    F[1] = -_c79 + ((_c91 > 0 && _c91 < 3.0/2.0) ? (
+   180*(pow(_c91, p->m_w)*exp(-pow(_c91, _c92)*p->a_w))*_c93
 )
 : (
    0
-));
-    F[2] = -_c101 + _c63 + _c96*((_c102 > 0 && _c102 < 3.0/2.0) ? (
-   pow(_c102, p->m_w)*_c91*exp(-pow(_c102, _c90)*p->a_w)
+))*_c94 + _c46;
+    F[2] = -_c100 + ((_c101 > 0 && _c101 < 3.0/2.0) ? (
+   180*(pow(_c101, p->m_w)*exp(-pow(_c101, _c92)*p->a_w))*_c93
 )
 : (
    0
-));
-    F[3] = -_c107 + _c71 + _c96*((_c108 > 0 && _c108 < 3.0/2.0) ? (
-   pow(_c108, p->m_w)*_c91*exp(-pow(_c108, _c90)*p->a_w)
+))*_c94 + _c53;
+    F[3] = -_c107 + ((_c108 > 0 && _c108 < 3.0/2.0) ? (
+   180*(pow(_c108, p->m_w)*exp(-pow(_c108, _c92)*p->a_w))*_c93
 )
 : (
    0
-));
-    F[4] = -_c113 + _c46 + _c96*((_c114 > 0 && _c114 < 3.0/2.0) ? (
-   pow(_c114, p->m_w)*_c91*exp(-pow(_c114, _c90)*p->a_w)
+))*_c94 + _c60;
+    F[4] = -_c114 + ((_c115 > 0 && _c115 < 3.0/2.0) ? (
+   180*(pow(_c115, p->m_w)*exp(-pow(_c115, _c92)*p->a_w))*_c93
 )
 : (
    0
-));
-    F[5] = _c101 + _c107 + _c113 + _c86 - ((_c73 >= u[3]) ? (
-   _c84*p->A_tail*((_c115 > p->Pi_lin) ? (
-      _c10*(1 - _c115)
+))*_c94 + _c38;
+    F[5] = -((u[3] <= _c67) ? (
+   ((p->Pi_lin < _c116) ? (
+      (1 - _c116)*_c28
    )
    : (
-      ((_c11 < _c115) ? (
-         pow(_c115, _c5)*_c9*sqrt(_c7*(1 - pow(_c115, _c8)))
+      ((_c116 > _c30) ? (
+         (sqrt((1 - pow(_c116, _c18))*_c17)*pow(_c116, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
+   ))*z[5]*p->A_tail*_c0*_c1*_c66
 )
 : (
-   -_c16*p->A_tail*((_c116 > p->Pi_lin) ? (
-      _c10*(1 - _c116)
+   -((p->Pi_lin < _c117) ? (
+      (1 - _c117)*_c28
    )
    : (
-      ((_c11 < _c116) ? (
-         pow(_c116, _c5)*_c9*sqrt(_c7*(1 - pow(_c116, _c8)))
+      ((_c117 > _c30) ? (
+         (sqrt((1 - pow(_c117, _c18))*_c17)*pow(_c117, _c13))*_c29
       )
       : (
-         _c12
+         _c31
       ))
-   ))
-));
-    F[6] = (1.0/4.0)*3.141592653589793*_c117*_c121*_c92*p->l_1*(_c122 + _c124*z[1]) + (1.0/4.0)*3.141592653589793*_c117*_c121*_c92*p->l_1*(_c122 + _c124*z[3]) - _c126*(_c122 + _c125*z[2]) - _c126*(_c122 + _c125*z[4]) - 50000*_c93*p->k_f*((9.0/2000.0)*_c25*z[6] + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2) + 97.0/100.0)*tanh(z[6]) - u[2];
+   ))*_c64*p->A_tail
+)) + _c79 + _c100 + _c107 + _c114;
+    F[6] = -u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c4 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c83 - 1.0/4.0*(-u[3] + _c129*z[2])*_c130 - 1.0/4.0*(-u[3] + _c129*z[4])*_c130 + 1.0/4.0*(-u[3] + _c133*z[1])*_c134 + 1.0/4.0*(-u[3] + _c133*z[3])*_c134;
     F[7] = z[6];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -1879,478 +1879,485 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
 static void engine_full_open_power(double t, const double *z, const double *e, const double *u,
                                     const engine_full_params *p, double *out)
 {
-    const double _c0 = -u[3];
-    const double _c1 = 1.0/u[3];
-    const double _c2 = p->R_g*p->T;
-    const double _c3 = z[0]/p->V_i;
-    const double _c4 = _c2*_c3;
-    const double _c5 = _c1*_c4;
-    const double _c6 = 1.0/p->gamma;
-    const double _c7 = p->gamma - 1;
-    const double _c8 = 1.0/_c7;
-    const double _c9 = _c6*_c7;
-    const double _c10 = sqrt(2)*sqrt(p->gamma);
-    const double _c11 = _c10*pow(p->Pi_lin, _c6)*sqrt(_c8*(1 - pow(p->Pi_lin, _c9)))/(1 - p->Pi_lin);
-    const double _c12 = pow(2/(p->gamma + 1), _c8*p->gamma);
-    const double _c13 = _c10*pow(_c12, _c6)*sqrt(_c8*(1 - pow(_c12, _c9)));
-    const double _c14 = sqrt(p->R_g);
-    const double _c15 = sqrt(p->T);
-    const double _c16 = 1/(_c14*_c15);
-    const double _c17 = _c16*u[3];
-    const double _c18 = (1.0/180.0)*3.141592653589793;
-    const double _c19 = (1.0/4.0)*3.141592653589793;
-    const double _c20 = p->C_Dt*(_c19*pow(p->D_th, 2)*(1 - cos(_c18*fmin(90, fmax(p->a_0, u[0])))/cos(_c18*p->a_0)) + p->A_leak);
-    const double _c21 = 1/(p->R_g*p->T);
-    const double _c22 = _c21*u[3];
-    const double _c23 = p->V_i/z[0];
-    const double _c24 = _c22*_c23;
-    const double _c25 = _c14*_c15;
-    const double _c26 = _c25*_c3;
-    const double _c27 = ((_c4 <= u[3]) ? (
-   _c17*_c20*((_c5 > p->Pi_lin) ? (
-      _c11*(1 - _c5)
+    const double _c0 = (1.0/(sqrt(p->R_g)));
+    const double _c1 = (1.0/(sqrt(p->T)));
+    const double _c2 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
+    const double _c3 = sqrt(2);
+    const double _c4 = (1.0/p->gamma);
+    const double _c5 = pow(p->Pi_lin, _c4);
+    const double _c6 = sqrt(p->gamma);
+    const double _c7 = -1 + p->gamma;
+    const double _c8 = (1.0/_c7);
+    const double _c9 = _c4*_c7;
+    const double _c10 = sqrt((1 - pow(p->Pi_lin, _c9))*_c8);
+    const double _c11 = (1.0/(1 - p->Pi_lin));
+    const double _c12 = (1.0/u[3]);
+    const double _c13 = (1.0/p->V_i);
+    const double _c14 = z[0]*p->R_g*p->T*_c12*_c13;
+    const double _c15 = _c3*_c5*_c6*_c10*_c11;
+    const double _c16 = _c3*_c6;
+    const double _c17 = pow(2/(1 + p->gamma), p->gamma*_c8);
+    const double _c18 = (pow(_c17, _c4)*sqrt((1 - pow(_c17, _c9))*_c8))*_c16;
+    const double _c19 = u[3]*_c0*_c1;
+    const double _c20 = z[0]*p->R_g*p->T*_c13;
+    const double _c21 = sqrt(p->R_g);
+    const double _c22 = sqrt(p->T);
+    const double _c23 = (1.0/z[0]);
+    const double _c24 = (1.0/p->R_g);
+    const double _c25 = (1.0/p->T);
+    const double _c26 = u[3]*p->V_i*_c23*_c24*_c25;
+    const double _c27 = ((u[3] >= _c20) ? (
+   ((p->Pi_lin < _c14) ? (
+      (1 - _c14)*_c15
    )
    : (
-      ((_c12 < _c5) ? (
-         _c10*pow(_c5, _c6)*sqrt(_c8*(1 - pow(_c5, _c9)))
+      ((_c14 > _c17) ? (
+         (sqrt((1 - pow(_c14, _c9))*_c8)*pow(_c14, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c19*p->C_Dt*_c2
 )
 : (
-   -_c20*_c26*((_c24 > p->Pi_lin) ? (
-      _c11*(1 - _c24)
+   -((p->Pi_lin < _c26) ? (
+      (1 - _c26)*_c15
    )
    : (
-      ((_c12 < _c24) ? (
-         _c10*pow(_c24, _c6)*sqrt(_c8*(1 - pow(_c24, _c9)))
+      ((_c26 > _c17) ? (
+         (sqrt((1 - pow(_c26, _c9))*_c8)*pow(_c26, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*z[0]*p->C_Dt*_c21*_c22*_c13*_c2
 ));
-    const double _c28 = 1.0/3.141592653589793;
-    const double _c29 = (1.0/2.0)*z[7];
-    const double _c30 = sin(_c29);
-    const double _c31 = -_c30;
-    const double _c32 = cos(_c29);
-    const double _c33 = -_c32;
-    const double _c34 = atan2(_c31, _c33);
-    const double _c35 = -360*_c28*_c34;
-    const double _c36 = 2*3.141592653589793;
-    const double _c37 = _c36/(p->IVC - p->IVO);
-    const double _c38 = (1.0/2.0)*p->L_iv;
-    const double _c39 = 360*_c28;
-    const double _c40 = _c34*_c39;
-    const double _c41 = ((_c40 > p->IVO && _c40 < p->IVC) ? (
-   _c38*(1 - cos(_c37*(-_c35 - p->IVO)))
+    const double _c28 = (1.0/(p->IVC - p->IVO));
+    const double _c29 = (1.0/3.141592653589793);
+    const double _c30 = 1.0/2.0*z[7];
+    const double _c31 = sin(_c30);
+    const double _c32 = -_c31;
+    const double _c33 = cos(_c30);
+    const double _c34 = -_c33;
+    const double _c35 = 360*atan2(_c32, _c34)*_c29;
+    const double _c36 = 3.141592653589793*_c28;
+    const double _c37 = ((p->IVC > _c35 && p->IVO < _c35) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c35)*_c36))*p->L_iv
 )
 : (
    0
 ));
-    const double _c42 = _c4 - e[0];
-    const double _c43 = _c42 + e[1];
-    const double _c44 = _c21*_c23;
-    const double _c45 = _c43*_c44;
-    const double _c46 = 3.141592653589793*p->C_Dv;
-    const double _c47 = _c46*p->D_iv;
-    const double _c48 = _c26*_c47;
-    const double _c49 = _c4/_c43;
-    const double _c50 = _c16*_c47;
-    const double _c51 = atan2(_c32, _c31);
-    const double _c52 = -360*_c28*_c51;
-    const double _c53 = _c39*_c51;
-    const double _c54 = ((_c53 > p->IVO && _c53 < p->IVC) ? (
-   _c38*(1 - cos(_c37*(-_c52 - p->IVO)))
+    const double _c38 = -e[0] + _c20;
+    const double _c39 = e[1] + _c38;
+    const double _c40 = p->V_i*_c23*_c24*_c25*_c39;
+    const double _c41 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c21*_c22*_c13;
+    const double _c42 = (1.0/_c39);
+    const double _c43 = z[0]*p->R_g*p->T*_c13*_c42;
+    const double _c44 = 3.141592653589793*p->C_Dv*p->D_iv*_c0*_c1;
+    const double _c45 = 360*atan2(_c33, _c32)*_c29;
+    const double _c46 = ((p->IVC > _c45 && p->IVO < _c45) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c45)*_c36))*p->L_iv
 )
 : (
    0
 ));
-    const double _c55 = _c42 + e[2];
-    const double _c56 = _c44*_c55;
-    const double _c57 = _c4/_c55;
-    const double _c58 = atan2(_c30, _c32);
-    const double _c59 = -360*_c28*_c58;
-    const double _c60 = _c39*_c58;
-    const double _c61 = ((_c60 > p->IVO && _c60 < p->IVC) ? (
-   _c38*(1 - cos(_c37*(-_c59 - p->IVO)))
+    const double _c47 = e[2] + _c38;
+    const double _c48 = p->V_i*_c23*_c24*_c25*_c47;
+    const double _c49 = (1.0/_c47);
+    const double _c50 = z[0]*p->R_g*p->T*_c13*_c49;
+    const double _c51 = 360*atan2(_c31, _c33)*_c29;
+    const double _c52 = ((p->IVC > _c51 && p->IVO < _c51) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c51)*_c36))*p->L_iv
 )
 : (
    0
 ));
-    const double _c62 = _c42 + e[3];
-    const double _c63 = _c44*_c62;
-    const double _c64 = _c4/_c62;
-    const double _c65 = atan2(_c33, _c30);
-    const double _c66 = -360*_c28*_c65;
-    const double _c67 = _c39*_c65;
-    const double _c68 = ((_c67 > p->IVO && _c67 < p->IVC) ? (
-   _c38*(1 - cos(_c37*(-_c66 - p->IVO)))
+    const double _c53 = e[3] + _c38;
+    const double _c54 = p->V_i*_c23*_c24*_c25*_c53;
+    const double _c55 = (1.0/_c53);
+    const double _c56 = z[0]*p->R_g*p->T*_c13*_c55;
+    const double _c57 = 360*atan2(_c34, _c31)*_c29;
+    const double _c58 = ((p->IVC > _c57 && p->IVO < _c57) ? (
+   1.0/2.0*(1 - cos(2*(-p->IVO + _c57)*_c36))*p->L_iv
 )
 : (
    0
 ));
-    const double _c69 = _c42 + e[4];
-    const double _c70 = _c44*_c69;
-    const double _c71 = _c4/_c69;
-    const double _c72 = -e[5];
-    const double _c73 = _c72 + e[1];
-    const double _c74 = z[5]/p->V_e;
-    const double _c75 = _c2*_c74;
-    const double _c76 = _c73 + _c75;
-    const double _c77 = _c36/(p->EVC - p->EVO);
-    const double _c78 = (1.0/2.0)*p->L_ev;
-    const double _c79 = ((_c40 > p->EVO && _c40 < p->EVC) ? (
-   _c78*(1 - cos(_c77*(-_c35 - p->EVO)))
+    const double _c59 = e[4] + _c38;
+    const double _c60 = p->V_i*_c23*_c24*_c25*_c59;
+    const double _c61 = (1.0/_c59);
+    const double _c62 = z[0]*p->R_g*p->T*_c13*_c61;
+    const double _c63 = e[1] - e[5];
+    const double _c64 = (1.0/p->V_e);
+    const double _c65 = z[5]*p->R_g*p->T*_c64;
+    const double _c66 = _c65 + _c63;
+    const double _c67 = (1.0/(p->EVC - p->EVO));
+    const double _c68 = 3.141592653589793*_c67;
+    const double _c69 = ((p->EVC > _c35 && p->EVO < _c35) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c35)*_c68))*p->L_ev
 )
 : (
    0
 ));
-    const double _c80 = _c75/_c76;
-    const double _c81 = _c46*p->D_ev*p->k_ev;
-    const double _c82 = _c16*_c81;
-    const double _c83 = p->V_e/z[5];
-    const double _c84 = _c21*_c83;
-    const double _c85 = _c76*_c84;
-    const double _c86 = _c25*_c74;
-    const double _c87 = _c81*_c86;
-    const double _c88 = _c72 + e[2];
-    const double _c89 = _c75 + _c88;
-    const double _c90 = ((_c53 > p->EVO && _c53 < p->EVC) ? (
-   _c78*(1 - cos(_c77*(-_c52 - p->EVO)))
+    const double _c70 = (1.0/_c66);
+    const double _c71 = z[5]*p->R_g*p->T*_c64*_c70;
+    const double _c72 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1;
+    const double _c73 = (1.0/z[5]);
+    const double _c74 = p->V_e*_c73*_c24*_c25*_c66;
+    const double _c75 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c21*_c22*_c64;
+    const double _c76 = -e[5] + _c65;
+    const double _c77 = e[2] + _c76;
+    const double _c78 = ((p->EVC > _c45 && p->EVO < _c45) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c45)*_c68))*p->L_ev
 )
 : (
    0
 ));
-    const double _c91 = _c75/_c89;
-    const double _c92 = _c84*_c89;
-    const double _c93 = _c72 + e[3];
-    const double _c94 = _c75 + _c93;
-    const double _c95 = ((_c60 > p->EVO && _c60 < p->EVC) ? (
-   _c78*(1 - cos(_c77*(-_c59 - p->EVO)))
+    const double _c79 = (1.0/_c77);
+    const double _c80 = z[5]*p->R_g*p->T*_c64*_c79;
+    const double _c81 = p->V_e*_c73*_c24*_c25*_c77;
+    const double _c82 = e[3] + _c76;
+    const double _c83 = ((p->EVC > _c51 && p->EVO < _c51) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c51)*_c68))*p->L_ev
 )
 : (
    0
 ));
-    const double _c96 = _c75/_c94;
-    const double _c97 = _c84*_c94;
-    const double _c98 = _c72 + e[4];
-    const double _c99 = _c75 + _c98;
-    const double _c100 = ((_c67 > p->EVO && _c67 < p->EVC) ? (
-   _c78*(1 - cos(_c77*(-_c66 - p->EVO)))
+    const double _c84 = (1.0/_c82);
+    const double _c85 = z[5]*p->R_g*p->T*_c64*_c84;
+    const double _c86 = p->V_e*_c73*_c24*_c25*_c82;
+    const double _c87 = e[4] + _c76;
+    const double _c88 = ((p->EVC > _c57 && p->EVO < _c57) ? (
+   1.0/2.0*(1 - cos(2*(-p->EVO + _c57)*_c68))*p->L_ev
 )
 : (
    0
 ));
-    const double _c101 = _c75/_c99;
-    const double _c102 = _c84*_c99;
-    const double _c103 = _c22*_c83;
-    const double _c104 = _c1*_c75;
-    const double _c105 = ((_c75 >= u[3]) ? (
-   _c86*p->A_tail*((_c103 > p->Pi_lin) ? (
-      _c11*(1 - _c103)
+    const double _c89 = (1.0/_c87);
+    const double _c90 = z[5]*p->R_g*p->T*_c64*_c89;
+    const double _c91 = p->V_e*_c73*_c24*_c25*_c87;
+    const double _c92 = u[3]*p->V_e*_c73*_c24*_c25;
+    const double _c93 = z[5]*p->R_g*p->T*_c12*_c64;
+    const double _c94 = ((u[3] <= _c65) ? (
+   ((p->Pi_lin < _c92) ? (
+      (1 - _c92)*_c15
    )
    : (
-      ((_c103 > _c12) ? (
-         _c10*pow(_c103, _c6)*sqrt(_c8*(1 - pow(_c103, _c9)))
+      ((_c92 > _c17) ? (
+         (sqrt((1 - pow(_c92, _c9))*_c8)*pow(_c92, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*z[5]*p->A_tail*_c21*_c22*_c64
 )
 : (
-   -_c17*p->A_tail*((_c104 > p->Pi_lin) ? (
-      _c11*(1 - _c104)
+   -((p->Pi_lin < _c93) ? (
+      (1 - _c93)*_c15
    )
    : (
-      ((_c104 > _c12) ? (
-         _c10*pow(_c104, _c6)*sqrt(_c8*(1 - pow(_c104, _c9)))
+      ((_c93 > _c17) ? (
+         (sqrt((1 - pow(_c93, _c9))*_c8)*pow(_c93, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c19*p->A_tail
 ));
-    const double _c106 = pow(p->B, 2);
-    const double _c107 = _c106*p->l_1;
-    const double _c108 = 1.0/p->burn_deg;
-    const double _c109 = p->SOC_idle + (-p->SOC_idle + p->SOC_wot)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + (1.0/13.0)*u[0]));
-    const double _c110 = _c108*(-_c109 - _c59);
-    const double _c111 = p->m_w + 1;
-    const double _c112 = 180*_c108*_c111*_c28*p->a_w;
-    const double _c113 = (1.0/2.0)*3.141592653589793*_c107;
-    const double _c114 = _c113/(p->r_c - 1);
-    const double _c115 = _c21*_c3*_c9*p->Q_HV*p->eta_cb*p->eta_v*u[1]*z[6]*(1 - p->q_wall)*(_c113 + _c114)*((z[6] > (1.0/30.0)*3.141592653589793*p->n_cut && u[0] < p->a_0 + 1) ? (
+    const double _c95 = pow(p->B, 2);
+    const double _c96 = (1.0/p->AFR);
+    const double _c97 = (1.0/p->lambda_r);
+    const double _c98 = 1 - p->q_wall;
+    const double _c99 = 3.141592653589793*p->l_1*_c95;
+    const double _c100 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c99;
+    const double _c101 = 1.0/2.0*_c99 + _c100;
+    const double _c102 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && u[0] < 1 + p->a_0) ? (
    0
 )
 : (
    1
-))/(p->AFR*p->lambda_r);
-    const double _c116 = _c108*(-_c109 - _c66);
-    const double _c117 = _c108*(-_c109 - _c35);
-    const double _c118 = _c108*(-_c109 - _c52);
-    const double _c119 = pow(p->l_1, 2);
-    const double _c120 = sin(z[7]);
-    const double _c121 = sqrt(-_c119*pow(_c120, 2) + pow(p->l_2, 2));
-    const double _c122 = 1.0/_c121;
-    const double _c123 = cos(z[7]);
-    const double _c124 = _c123*p->l_1;
-    const double _c125 = _c122*_c124;
-    const double _c126 = _c125 + 1;
-    const double _c127 = _c106*_c19;
-    const double _c128 = _c114 + _c127*(-_c121 - _c124 + p->l_1 + p->l_2);
-    const double _c129 = _c2/_c128;
-    const double _c130 = _c114 + _c127*(-_c121 + _c124 + p->l_1 + p->l_2);
-    const double _c131 = _c2/_c130;
-    const double _c132 = _c120*p->l_1;
-    const double _c133 = _c127*_c132*(1 - _c125);
-    const double _c134 = _c119*_c120*_c122*_c123;
-    const double _c135 = (1.0/8.0)*3.141592653589793*_c106*_c2;
-    const double _c136 = _c135*(_c132 + _c134)/pow(_c128, 2);
-    const double _c137 = _c135*(-_c132 + _c134)/pow(_c130, 2);
-    out[0] = _c27*(-_c0 - e[0]) + (e[0] - e[1])*((_c4 >= _c43) ? (
-   _c41*_c48*((_c45 > p->Pi_lin) ? (
-      _c11*(1 - _c45)
+));
+    const double _c103 = (1.0/p->burn_deg);
+    const double _c104 = -(p->SOC_wot - p->SOC_idle)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + 1.0/13.0*u[0]));
+    const double _c105 = -p->SOC_idle + _c104;
+    const double _c106 = (_c51 + _c105)*_c103;
+    const double _c107 = 1 + p->m_w;
+    const double _c108 = p->a_w*_c29*_c103*_c107;
+    const double _c109 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c96*_c24*_c25*_c13*_c4*_c97*_c98*_c7*_c101*_c102;
+    const double _c110 = (_c57 + _c105)*_c103;
+    const double _c111 = (_c35 + _c105)*_c103;
+    const double _c112 = (_c45 + _c105)*_c103;
+    const double _c113 = pow(p->l_1, 2);
+    const double _c114 = sin(z[7]);
+    const double _c115 = pow(p->l_2, 2) - pow(_c114, 2)*_c113;
+    const double _c116 = (1.0/(sqrt(_c115)));
+    const double _c117 = cos(z[7]);
+    const double _c118 = p->l_1*_c116*_c117;
+    const double _c119 = 1 - _c118;
+    const double _c120 = -sqrt(_c115);
+    const double _c121 = p->l_1*_c117;
+    const double _c122 = p->l_1 + p->l_2 + _c120;
+    const double _c123 = 3.141592653589793*_c95;
+    const double _c124 = 1.0/4.0*(_c121 + _c122)*_c123 + _c100;
+    const double _c125 = (1.0/_c124);
+    const double _c126 = p->R_g*p->T*_c125;
+    const double _c127 = 3.141592653589793*p->l_1*_c95*_c119*_c114;
+    const double _c128 = 1 + _c118;
+    const double _c129 = 1.0/4.0*(-_c121 + _c122)*_c123 + _c100;
+    const double _c130 = (1.0/_c129);
+    const double _c131 = p->R_g*p->T*_c130;
+    const double _c132 = 3.141592653589793*p->l_1*_c95*_c128*_c114;
+    const double _c133 = (1.0/(pow(_c129, 2)));
+    const double _c134 = p->l_1*_c114;
+    const double _c135 = _c113*_c116*_c117*_c114;
+    const double _c136 = _c134 + _c135;
+    const double _c137 = 3.141592653589793*p->R_g*p->T*_c95*_c133*_c136;
+    const double _c138 = (1.0/(pow(_c124, 2)));
+    const double _c139 = -_c134 + _c135;
+    const double _c140 = 3.141592653589793*p->R_g*p->T*_c95*_c138*_c139;
+    out[0] = (u[3] - e[0])*_c27 + (e[0] - e[1])*((_c20 >= _c39) ? (
+   ((p->Pi_lin < _c40) ? (
+      (1 - _c40)*_c15
    )
    : (
-      ((_c12 < _c45) ? (
-         _c10*pow(_c45, _c6)*sqrt(_c8*(1 - pow(_c45, _c9)))
+      ((_c17 < _c40) ? (
+         (sqrt((1 - pow(_c40, _c9))*_c8)*pow(_c40, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c41*_c37
 )
 : (
-   -_c41*_c43*_c50*((_c49 > p->Pi_lin) ? (
-      _c11*(1 - _c49)
+   -((p->Pi_lin < _c43) ? (
+      (1 - _c43)*_c15
    )
    : (
-      ((_c12 < _c49) ? (
-         _c10*pow(_c49, _c6)*sqrt(_c8*(1 - pow(_c49, _c9)))
+      ((_c17 < _c43) ? (
+         (sqrt((1 - pow(_c43, _c9))*_c8)*pow(_c43, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
-)) + (e[0] - e[2])*((_c4 >= _c55) ? (
-   _c48*_c54*((_c56 > p->Pi_lin) ? (
-      _c11*(1 - _c56)
+   ))*_c44*_c39*_c37
+)) + (e[0] - e[2])*((_c20 >= _c47) ? (
+   ((p->Pi_lin < _c48) ? (
+      (1 - _c48)*_c15
    )
    : (
-      ((_c12 < _c56) ? (
-         _c10*pow(_c56, _c6)*sqrt(_c8*(1 - pow(_c56, _c9)))
+      ((_c17 < _c48) ? (
+         (sqrt((1 - pow(_c48, _c9))*_c8)*pow(_c48, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c41*_c46
 )
 : (
-   -_c50*_c54*_c55*((_c57 > p->Pi_lin) ? (
-      _c11*(1 - _c57)
+   -((p->Pi_lin < _c50) ? (
+      (1 - _c50)*_c15
    )
    : (
-      ((_c12 < _c57) ? (
-         _c10*pow(_c57, _c6)*sqrt(_c8*(1 - pow(_c57, _c9)))
+      ((_c17 < _c50) ? (
+         (sqrt((1 - pow(_c50, _c9))*_c8)*pow(_c50, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
-)) + (e[0] - e[3])*((_c4 >= _c62) ? (
-   _c48*_c61*((_c63 > p->Pi_lin) ? (
-      _c11*(1 - _c63)
+   ))*_c44*_c47*_c46
+)) + (e[0] - e[3])*((_c20 >= _c53) ? (
+   ((p->Pi_lin < _c54) ? (
+      (1 - _c54)*_c15
    )
    : (
-      ((_c12 < _c63) ? (
-         _c10*pow(_c63, _c6)*sqrt(_c8*(1 - pow(_c63, _c9)))
+      ((_c17 < _c54) ? (
+         (sqrt((1 - pow(_c54, _c9))*_c8)*pow(_c54, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c41*_c52
 )
 : (
-   -_c50*_c61*_c62*((_c64 > p->Pi_lin) ? (
-      _c11*(1 - _c64)
+   -((p->Pi_lin < _c56) ? (
+      (1 - _c56)*_c15
    )
    : (
-      ((_c12 < _c64) ? (
-         _c10*pow(_c64, _c6)*sqrt(_c8*(1 - pow(_c64, _c9)))
+      ((_c17 < _c56) ? (
+         (sqrt((1 - pow(_c56, _c9))*_c8)*pow(_c56, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
-)) + (e[0] - e[4])*((_c4 >= _c69) ? (
-   _c48*_c68*((_c70 > p->Pi_lin) ? (
-      _c11*(1 - _c70)
+   ))*_c44*_c53*_c52
+)) + (e[0] - e[4])*((_c20 >= _c59) ? (
+   ((p->Pi_lin < _c60) ? (
+      (1 - _c60)*_c15
    )
    : (
-      ((_c12 < _c70) ? (
-         _c10*pow(_c70, _c6)*sqrt(_c8*(1 - pow(_c70, _c9)))
+      ((_c17 < _c60) ? (
+         (sqrt((1 - pow(_c60, _c9))*_c8)*pow(_c60, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c41*_c58
 )
 : (
-   -_c50*_c68*_c69*((_c71 > p->Pi_lin) ? (
-      _c11*(1 - _c71)
+   -((p->Pi_lin < _c62) ? (
+      (1 - _c62)*_c15
    )
    : (
-      ((_c12 < _c71) ? (
-         _c10*pow(_c71, _c6)*sqrt(_c8*(1 - pow(_c71, _c9)))
+      ((_c17 < _c62) ? (
+         (sqrt((1 - pow(_c62, _c9))*_c8)*pow(_c62, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
-)) + _c73*((_c75 <= _c76) ? (
-   _c76*_c79*_c82*((_c80 > p->Pi_lin) ? (
-      _c11*(1 - _c80)
+   ))*_c44*_c59*_c58
+)) + ((_c65 <= _c66) ? (
+   ((p->Pi_lin < _c71) ? (
+      (1 - _c71)*_c15
    )
    : (
-      ((_c12 < _c80) ? (
-         _c10*pow(_c80, _c6)*sqrt(_c8*(1 - pow(_c80, _c9)))
+      ((_c17 < _c71) ? (
+         (sqrt((1 - pow(_c71, _c9))*_c8)*pow(_c71, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c72*_c66*_c69
 )
 : (
-   -_c79*_c87*((_c85 > p->Pi_lin) ? (
-      _c11*(1 - _c85)
+   -((p->Pi_lin < _c74) ? (
+      (1 - _c74)*_c15
    )
    : (
-      ((_c12 < _c85) ? (
-         _c10*pow(_c85, _c6)*sqrt(_c8*(1 - pow(_c85, _c9)))
+      ((_c17 < _c74) ? (
+         (sqrt((1 - pow(_c74, _c9))*_c8)*pow(_c74, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
-)) + _c88*((_c75 <= _c89) ? (
-   _c82*_c89*_c90*((_c91 > p->Pi_lin) ? (
-      _c11*(1 - _c91)
+   ))*_c75*_c69
+))*_c63 + (e[2] - e[5])*((_c65 <= _c77) ? (
+   ((p->Pi_lin < _c80) ? (
+      (1 - _c80)*_c15
    )
    : (
-      ((_c12 < _c91) ? (
-         _c10*pow(_c91, _c6)*sqrt(_c8*(1 - pow(_c91, _c9)))
+      ((_c17 < _c80) ? (
+         (sqrt((1 - pow(_c80, _c9))*_c8)*pow(_c80, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c72*_c77*_c78
 )
 : (
-   -_c87*_c90*((_c92 > p->Pi_lin) ? (
-      _c11*(1 - _c92)
+   -((p->Pi_lin < _c81) ? (
+      (1 - _c81)*_c15
    )
    : (
-      ((_c12 < _c92) ? (
-         _c10*pow(_c92, _c6)*sqrt(_c8*(1 - pow(_c92, _c9)))
+      ((_c17 < _c81) ? (
+         (sqrt((1 - pow(_c81, _c9))*_c8)*pow(_c81, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
-)) + _c93*((_c75 <= _c94) ? (
-   _c82*_c94*_c95*((_c96 > p->Pi_lin) ? (
-      _c11*(1 - _c96)
+   ))*_c75*_c78
+)) + (e[3] - e[5])*((_c65 <= _c82) ? (
+   ((p->Pi_lin < _c85) ? (
+      (1 - _c85)*_c15
    )
    : (
-      ((_c12 < _c96) ? (
-         _c10*pow(_c96, _c6)*sqrt(_c8*(1 - pow(_c96, _c9)))
+      ((_c17 < _c85) ? (
+         (sqrt((1 - pow(_c85, _c9))*_c8)*pow(_c85, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c72*_c82*_c83
 )
 : (
-   -_c87*_c95*((_c97 > p->Pi_lin) ? (
-      _c11*(1 - _c97)
+   -((p->Pi_lin < _c86) ? (
+      (1 - _c86)*_c15
    )
    : (
-      ((_c12 < _c97) ? (
-         _c10*pow(_c97, _c6)*sqrt(_c8*(1 - pow(_c97, _c9)))
+      ((_c17 < _c86) ? (
+         (sqrt((1 - pow(_c86, _c9))*_c8)*pow(_c86, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
-)) + _c98*((_c75 <= _c99) ? (
-   _c100*_c82*_c99*((_c101 > p->Pi_lin) ? (
-      _c11*(1 - _c101)
+   ))*_c75*_c83
+)) + (e[4] - e[5])*((_c65 <= _c87) ? (
+   ((p->Pi_lin < _c90) ? (
+      (1 - _c90)*_c15
    )
    : (
-      ((_c101 > _c12) ? (
-         _c10*pow(_c101, _c6)*sqrt(_c8*(1 - pow(_c101, _c9)))
+      ((_c17 < _c90) ? (
+         (sqrt((1 - pow(_c90, _c9))*_c8)*pow(_c90, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
+   ))*_c72*_c87*_c88
 )
 : (
-   -_c100*_c87*((_c102 > p->Pi_lin) ? (
-      _c11*(1 - _c102)
+   -((p->Pi_lin < _c91) ? (
+      (1 - _c91)*_c15
    )
    : (
-      ((_c102 > _c12) ? (
-         _c10*pow(_c102, _c6)*sqrt(_c8*(1 - pow(_c102, _c9)))
+      ((_c17 < _c91) ? (
+         (sqrt((1 - pow(_c91, _c9))*_c8)*pow(_c91, _c4))*_c16
       )
       : (
-         _c13
+         _c18
       ))
-   ))
-)) + _c105*(_c0 + e[5]) + 50000*_c107*p->k_f*z[6]*((9.0/2000.0)*_c28*z[6] + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2) + 97.0/100.0)*tanh(z[6]);
-    out[1] = 0 + 0 - u[2]*z[6] + u[3]*(-_c105 + _c27) + _c115*e[1]*((_c110 > 0 && _c110 < 3.0/2.0) ? (
-   pow(_c110, p->m_w)*_c112*exp(-pow(_c110, _c111)*p->a_w)
+   ))*_c75*_c88
+)) + (e[5] - u[3])*_c94 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c29 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c95;
+    out[1] = 0 + 0 - z[6]*u[2] + (-_c94 + _c27)*u[3] + ((_c106 > 0 && _c106 < 3.0/2.0) ? (
+   180*(pow(_c106, p->m_w)*exp(-pow(_c106, _c107)*p->a_w))*_c108
 )
 : (
    0
-)) + _c115*e[2]*((_c116 > 0 && _c116 < 3.0/2.0) ? (
-   _c112*pow(_c116, p->m_w)*exp(-pow(_c116, _c111)*p->a_w)
+))*_c109*e[1] + ((_c110 > 0 && _c110 < 3.0/2.0) ? (
+   180*(pow(_c110, p->m_w)*exp(-pow(_c110, _c107)*p->a_w))*_c108
 )
 : (
    0
-)) + _c115*e[3]*((_c117 > 0 && _c117 < 3.0/2.0) ? (
-   _c112*pow(_c117, p->m_w)*exp(-pow(_c117, _c111)*p->a_w)
+))*_c109*e[2] + ((_c111 > 0 && _c111 < 3.0/2.0) ? (
+   180*(pow(_c111, p->m_w)*exp(-pow(_c111, _c107)*p->a_w))*_c108
 )
 : (
    0
-)) + _c115*e[4]*((_c118 > 0 && _c118 < 3.0/2.0) ? (
-   _c112*pow(_c118, p->m_w)*exp(-pow(_c118, _c111)*p->a_w)
+))*_c109*e[3] + ((_c112 > 0 && _c112 < 3.0/2.0) ? (
+   180*(pow(_c112, p->m_w)*exp(-pow(_c112, _c107)*p->a_w))*_c108
 )
 : (
    0
-)) + z[6]*((1.0/4.0)*3.141592653589793*_c106*_c120*_c126*p->l_1*(_c0 + _c129*z[1]) + (1.0/4.0)*3.141592653589793*_c106*_c120*_c126*p->l_1*(_c0 + _c129*z[3]) - _c133*(_c0 + _c131*z[2]) - _c133*(_c0 + _c131*z[4])) + z[6]*(-_c136*pow(z[1], 2) - _c136*pow(z[3], 2) - _c137*pow(z[2], 2) - _c137*pow(z[4], 2));
+))*_c109*e[4] + (-1.0/4.0*(-u[3] + _c126*z[2])*_c127 - 1.0/4.0*(-u[3] + _c126*z[4])*_c127 + 1.0/4.0*(-u[3] + _c131*z[1])*_c132 + 1.0/4.0*(-u[3] + _c131*z[3])*_c132)*z[6] + (-1.0/8.0*pow(z[1], 2)*_c137 - 1.0/8.0*pow(z[2], 2)*_c140 - 1.0/8.0*pow(z[3], 2)*_c137 - 1.0/8.0*pow(z[4], 2)*_c140)*z[6];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 
 /* each store's energy E(q) */
 static void engine_full_energies(double t, const double *z, const engine_full_params *p, double *E)
 {
-    const double _c0 = (1.0/2.0)*p->R_g*p->T;
-    const double _c1 = sqrt(-pow(p->l_1, 2)*pow(sin(z[7]), 2) + pow(p->l_2, 2));
-    const double _c2 = p->l_1*cos(z[7]);
-    const double _c3 = 3.141592653589793*pow(p->B, 2);
-    const double _c4 = (1.0/4.0)*_c3;
-    const double _c5 = (1.0/2.0)*_c3*p->l_1/(p->r_c - 1);
-    const double _c6 = _c0/(_c4*(-_c1 - _c2 + p->l_1 + p->l_2) + _c5);
-    const double _c7 = _c0/(_c4*(-_c1 + _c2 + p->l_1 + p->l_2) + _c5);
-    E[0] = _c0*pow(z[0], 2)/p->V_i;
-    E[1] = _c6*pow(z[1], 2) + _c6*pow(z[3], 2) + _c7*pow(z[2], 2) + _c7*pow(z[4], 2);
-    E[2] = _c0*pow(z[5], 2)/p->V_e;
+    const double _c0 = p->R_g*p->T;
+    const double _c1 = pow(p->B, 2);
+    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[7]), 2));
+    const double _c3 = cos(z[7]);
+    const double _c4 = p->l_1*_c3;
+    const double _c5 = p->l_1 + p->l_2 + _c2;
+    const double _c6 = 3.141592653589793*_c1;
+    const double _c7 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c6*p->l_1;
+    const double _c8 = (1.0/(1.0/4.0*(-_c4 + _c5)*_c6 + _c7));
+    const double _c9 = p->R_g*p->T*_c8;
+    const double _c10 = (1.0/(1.0/4.0*(_c4 + _c5)*_c6 + _c7));
+    const double _c11 = p->R_g*p->T*_c10;
+    E[0] = 1.0/2.0*(pow(z[0], 2)/p->V_i)*_c0;
+    E[1] = 1.0/2.0*pow(z[1], 2)*_c9 + 1.0/2.0*pow(z[2], 2)*_c11 + 1.0/2.0*pow(z[3], 2)*_c9 + 1.0/2.0*pow(z[4], 2)*_c11;
+    E[2] = 1.0/2.0*(pow(z[5], 2)/p->V_e)*_c0;
     (void)t; (void)z; (void)p; (void)E;
 }
 
@@ -2358,19 +2365,23 @@ static void engine_full_energies(double t, const double *z, const engine_full_pa
 static void engine_full_gradients(double t, const double *z, const engine_full_params *p, double *e)
 {
     const double _c0 = p->R_g*p->T;
-    const double _c1 = sqrt(-pow(p->l_1, 2)*pow(sin(z[7]), 2) + pow(p->l_2, 2));
-    const double _c2 = p->l_1*cos(z[7]);
-    const double _c3 = 3.141592653589793*pow(p->B, 2);
-    const double _c4 = (1.0/4.0)*_c3;
-    const double _c5 = (1.0/2.0)*_c3*p->l_1/(p->r_c - 1);
-    const double _c6 = _c0/(_c4*(-_c1 - _c2 + p->l_1 + p->l_2) + _c5);
-    const double _c7 = _c0/(_c4*(-_c1 + _c2 + p->l_1 + p->l_2) + _c5);
-    e[0] = _c0*z[0]/p->V_i;
-    e[1] = _c6*z[1];
-    e[2] = _c7*z[2];
-    e[3] = _c6*z[3];
-    e[4] = _c7*z[4];
-    e[5] = _c0*z[5]/p->V_e;
+    const double _c1 = pow(p->B, 2);
+    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[7]), 2));
+    const double _c3 = cos(z[7]);
+    const double _c4 = p->l_1*_c3;
+    const double _c5 = p->l_1 + p->l_2 + _c2;
+    const double _c6 = 3.141592653589793*_c1;
+    const double _c7 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c6*p->l_1;
+    const double _c8 = (1.0/(1.0/4.0*(-_c4 + _c5)*_c6 + _c7));
+    const double _c9 = p->R_g*p->T*_c8;
+    const double _c10 = (1.0/(1.0/4.0*(_c4 + _c5)*_c6 + _c7));
+    const double _c11 = p->R_g*p->T*_c10;
+    e[0] = (1.0/p->V_i)*_c0*z[0];
+    e[1] = _c9*z[1];
+    e[2] = _c11*z[2];
+    e[3] = _c9*z[3];
+    e[4] = _c11*z[4];
+    e[5] = (1.0/p->V_e)*_c0*z[5];
     (void)t; (void)z; (void)p; (void)e;
 }
 
@@ -2502,7 +2513,7 @@ int engine_full_step_implicit(double t, double h, double *z, const double *u, co
         }
         /* converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
            state's size over the run, not of its value, which may be passing through zero */
-        if (change <= 1e-15 || (change <= 1e-10 && change >= previous)) {
+        if (change <= 1e-15 || (change <= 1e-8 && change >= previous)) {
             converged = 1;
             break;
         }
@@ -2511,7 +2522,7 @@ int engine_full_step_implicit(double t, double h, double *z, const double *u, co
     if (stalled != NULL) {
         *stalled = change;
     }
-    if (!converged && change > 1e-10) {
+    if (!converged && change > 1e-8) {
         return -2;
     }
     pogc_power_variables(t + h / 2, z, z1, &pm, scheme, w, zm, e);

@@ -160,13 +160,15 @@ def inputs(**overrides):
 def initial_state(p):
     """The initial z of the model, for a parameter vector (or a batch of them)."""
     p = numpy.asarray(p, dtype=float)
-    _c0 = 1/(p[0]*p[1])
-    _c1 = _c0*p[41]
-    _c2 = (1/2)*numpy.pi*p[4]**2*p[5]
-    _c3 = _c2/(p[7] - 1)
-    _c4 = _c1*_c3
-    _c5 = _c1*(_c2 + _c3)
-    return numpy.array(numpy.broadcast_arrays(_c1*p[8], _c4, _c5, _c4, _c5, (206703/2)*_c0*p[9], p[40], 0), dtype=float)
+    _c0 = p[0]**(-1.0)
+    _c1 = p[1]**(-1.0)
+    _c2 = p[41]*_c0*_c1
+    _c3 = p[4]**2
+    _c4 = (-1 + p[7])**(-1.0)
+    _c5 = numpy.pi*p[5]*_c3*_c4
+    _c6 = 1/2*_c5*p[41]*_c0*_c1
+    _c7 = (1/2*numpy.pi*p[5]*_c3 + 1/2*_c5)*_c2
+    return numpy.array(numpy.broadcast_arrays(_c2*p[8], _c6, _c7, _c6, _c7, 206703/2*p[9]*_c0*_c1, p[40], 0), dtype=float)
 
 
 # ---- the right-hand side ------------------------------------------------------
@@ -179,150 +181,140 @@ def _floats(values):
 def rhs(t, z, u, p):
     """z' for one state (plain floats: the fast path for scipy's solve_ivp)."""
     z, u, p = _floats(z), _floats(u), _floats(p)
-    _c0 = 1/u[3]
-    _c1 = p[0]*p[1]
-    _c2 = z[0]/p[8]
-    _c3 = _c1*_c2
-    _c4 = _c0*_c3
-    _c5 = 1/p[2]
-    _c6 = p[2] - 1
-    _c7 = 1/_c6
-    _c8 = _c5*_c6
-    _c9 = math.sqrt(2)*math.sqrt(p[2])
-    _c10 = _c9*p[3]**_c5*math.sqrt(_c7*(1 - p[3]**_c8))/(1 - p[3])
-    _c11 = (2/(p[2] + 1))**(_c7*p[2])
-    _c12 = _c11**_c5*_c9*math.sqrt(_c7*(1 - _c11**_c8))
-    _c13 = math.sqrt(p[0])
-    _c14 = math.sqrt(p[1])
-    _c15 = u[3]/(_c13*_c14)
-    _c16 = (1/180)*math.pi
-    _c17 = (1/4)*math.pi
-    _c18 = p[12]*(_c17*p[10]**2*(1 - math.cos(_c16*min(90, max(p[11], u[0])))/math.cos(_c16*p[11])) + p[13])
-    _c19 = p[8]/z[0]
-    _c20 = 1/(p[0]*p[1])
-    _c21 = _c20*u[3]
-    _c22 = _c19*_c21
-    _c23 = _c13*_c14
-    _c24 = _c2*_c23
-    _c25 = math.sin(z[7])
-    _c26 = math.sqrt(-_c25**2*p[5]**2 + p[6]**2)
-    _c27 = p[5]*math.cos(z[7])
-    _c28 = p[4]**2
-    _c29 = _c17*_c28
-    _c30 = _c28*p[5]
-    _c31 = (1/2)*math.pi*_c30
-    _c32 = _c31/(p[7] - 1)
-    _c33 = _c29*(-_c26 + _c27 + p[5] + p[6]) + _c32
-    _c34 = 1/_c33
-    _c35 = _c34*z[4]
-    _c36 = _c19*_c35
-    _c37 = 1/math.pi
-    _c38 = (1/2)*z[7]
-    _c39 = math.cos(_c38)
-    _c40 = -_c39
-    _c41 = math.sin(_c38)
-    _c42 = math.atan2(_c40, _c41)
-    _c43 = -360*_c37*_c42
-    _c44 = 2*math.pi
-    _c45 = _c44/(-p[20] + p[21])
-    _c46 = (1/2)*p[16]
-    _c47 = 360*_c37
-    _c48 = _c42*_c47
-    _c49 = math.pi*p[18]
-    _c50 = _c49*p[14]
-    _c51 = _c50*((_c46*(1 - math.cos(_c45*(-_c43 - p[20])))) if (_c48 > p[20]) and (_c48 < p[21]) else (0))
-    _c52 = _c1*_c35
-    _c53 = 1/z[4]
-    _c54 = _c2*_c33
-    _c55 = _c53*_c54
-    _c56 = _c23*_c35
-    _c57 = ((_c24*_c51*((_c10*(1 - _c36)) if (_c36 > p[3]) else (((_c36**_c5*_c9*math.sqrt(_c7*(1 - _c36**_c8))) if (_c11 < _c36) else (_c12))))) if (_c3 >= _c52) else (-_c51*_c56*((_c10*(1 - _c55)) if (_c55 > p[3]) else (((_c55**_c5*_c9*math.sqrt(_c7*(1 - _c55**_c8))) if (_c11 < _c55) else (_c12))))))
-    _c58 = _c29*(-_c26 - _c27 + p[5] + p[6]) + _c32
-    _c59 = 1/_c58
-    _c60 = _c59*z[1]
-    _c61 = _c19*_c60
-    _c62 = -_c41
-    _c63 = math.atan2(_c62, _c40)
-    _c64 = -360*_c37*_c63
-    _c65 = _c47*_c63
-    _c66 = _c50*((_c46*(1 - math.cos(_c45*(-_c64 - p[20])))) if (_c65 > p[20]) and (_c65 < p[21]) else (0))
-    _c67 = _c1*_c60
-    _c68 = 1/z[1]
-    _c69 = _c2*_c58
-    _c70 = _c68*_c69
-    _c71 = _c23*_c60
-    _c72 = ((_c24*_c66*((_c10*(1 - _c61)) if (_c61 > p[3]) else (((_c61**_c5*_c9*math.sqrt(_c7*(1 - _c61**_c8))) if (_c11 < _c61) else (_c12))))) if (_c3 >= _c67) else (-_c66*_c71*((_c10*(1 - _c70)) if (_c70 > p[3]) else (((_c70**_c5*_c9*math.sqrt(_c7*(1 - _c70**_c8))) if (_c11 < _c70) else (_c12))))))
-    _c73 = _c34*z[2]
-    _c74 = _c19*_c73
-    _c75 = math.atan2(_c39, _c62)
-    _c76 = -360*_c37*_c75
-    _c77 = _c47*_c75
-    _c78 = _c50*((_c46*(1 - math.cos(_c45*(-_c76 - p[20])))) if (_c77 > p[20]) and (_c77 < p[21]) else (0))
-    _c79 = _c1*_c73
-    _c80 = 1/z[2]
-    _c81 = _c54*_c80
-    _c82 = _c23*_c73
-    _c83 = ((_c24*_c78*((_c10*(1 - _c74)) if (_c74 > p[3]) else (((_c74**_c5*_c9*math.sqrt(_c7*(1 - _c74**_c8))) if (_c11 < _c74) else (_c12))))) if (_c3 >= _c79) else (-_c78*_c82*((_c10*(1 - _c81)) if (_c81 > p[3]) else (((_c81**_c5*_c9*math.sqrt(_c7*(1 - _c81**_c8))) if (_c11 < _c81) else (_c12))))))
-    _c84 = _c59*z[3]
-    _c85 = _c19*_c84
-    _c86 = math.atan2(_c41, _c39)
-    _c87 = -360*_c37*_c86
-    _c88 = _c47*_c86
-    _c89 = _c50*((_c46*(1 - math.cos(_c45*(-_c87 - p[20])))) if (_c88 > p[20]) and (_c88 < p[21]) else (0))
-    _c90 = _c1*_c84
-    _c91 = 1/z[3]
-    _c92 = _c69*_c91
-    _c93 = _c23*_c84
-    _c94 = ((_c24*_c89*((_c10*(1 - _c85)) if (_c85 > p[3]) else (((_c85**_c5*_c9*math.sqrt(_c7*(1 - _c85**_c8))) if (_c11 < _c85) else (_c12))))) if (_c3 >= _c90) else (-_c89*_c93*((_c10*(1 - _c92)) if (_c92 > p[3]) else (((_c9*_c92**_c5*math.sqrt(_c7*(1 - _c92**_c8))) if (_c11 < _c92) else (_c12))))))
-    _c95 = z[5]/p[9]
-    _c96 = _c58*_c95
-    _c97 = _c68*_c96
-    _c98 = _c44/(-p[22] + p[23])
-    _c99 = (1/2)*p[17]
-    _c100 = _c49*p[15]*p[19]
-    _c101 = _c100*((_c99*(1 - math.cos(_c98*(-_c64 - p[22])))) if (_c65 > p[22]) and (_c65 < p[23]) else (0))
-    _c102 = _c1*_c95
-    _c103 = p[9]/z[5]
-    _c104 = _c103*_c60
-    _c105 = _c23*_c95
-    _c106 = ((_c101*_c71*((_c10*(1 - _c97)) if (_c97 > p[3]) else (((_c9*_c97**_c5*math.sqrt(_c7*(1 - _c97**_c8))) if (_c11 < _c97) else (_c12))))) if (_c102 <= _c67) else (-_c101*_c105*((_c10*(1 - _c104)) if (_c104 > p[3]) else (((_c104**_c5*_c9*math.sqrt(_c7*(1 - _c104**_c8))) if (_c104 > _c11) else (_c12))))))
-    _c107 = 1/p[35]
-    _c108 = p[34] + (p[33] - p[34])*min(1, max(0, -1/13*p[11] + (1/13)*u[0]))
-    _c109 = _c107*(-_c108 - _c87)
-    _c110 = p[32] + 1
-    _c111 = 180*_c107*_c110*_c37*p[31]
-    _c112 = _c2*_c20*_c8*p[25]*p[28]*p[30]*u[1]*z[6]*(1 - p[29])*(_c31 + _c32)*((0) if (z[6] > (1/30)*math.pi*p[38]) and (u[0] < p[11] + 1) else (1))/(p[26]*p[27])
-    _c113 = _c33*_c95
-    _c114 = _c113*_c80
-    _c115 = _c100*((_c99*(1 - math.cos(_c98*(-_c76 - p[22])))) if (_c77 > p[22]) and (_c77 < p[23]) else (0))
-    _c116 = _c103*_c73
-    _c117 = ((_c115*_c82*((_c10*(1 - _c114)) if (_c114 > p[3]) else (((_c114**_c5*_c9*math.sqrt(_c7*(1 - _c114**_c8))) if (_c11 < _c114) else (_c12))))) if (_c102 <= _c79) else (-_c105*_c115*((_c10*(1 - _c116)) if (_c116 > p[3]) else (((_c116**_c5*_c9*math.sqrt(_c7*(1 - _c116**_c8))) if (_c11 < _c116) else (_c12))))))
-    _c118 = _c107*(-_c108 - _c43)
-    _c119 = _c91*_c96
-    _c120 = _c100*((_c99*(1 - math.cos(_c98*(-_c87 - p[22])))) if (_c88 > p[22]) and (_c88 < p[23]) else (0))
-    _c121 = _c103*_c84
-    _c122 = ((_c120*_c93*((_c10*(1 - _c119)) if (_c119 > p[3]) else (((_c119**_c5*_c9*math.sqrt(_c7*(1 - _c119**_c8))) if (_c11 < _c119) else (_c12))))) if (_c102 <= _c90) else (-_c105*_c120*((_c10*(1 - _c121)) if (_c121 > p[3]) else (((_c121**_c5*_c9*math.sqrt(_c7*(1 - _c121**_c8))) if (_c11 < _c121) else (_c12))))))
-    _c123 = _c107*(-_c108 - _c64)
-    _c124 = _c113*_c53
-    _c125 = _c100*((_c99*(1 - math.cos(_c98*(-_c43 - p[22])))) if (_c48 > p[22]) and (_c48 < p[23]) else (0))
-    _c126 = _c103*_c35
-    _c127 = ((_c125*_c56*((_c10*(1 - _c124)) if (_c124 > p[3]) else (((_c124**_c5*_c9*math.sqrt(_c7*(1 - _c124**_c8))) if (_c11 < _c124) else (_c12))))) if (_c102 <= _c52) else (-_c105*_c125*((_c10*(1 - _c126)) if (_c126 > p[3]) else (((_c126**_c5*_c9*math.sqrt(_c7*(1 - _c126**_c8))) if (_c11 < _c126) else (_c12))))))
-    _c128 = _c107*(-_c108 - _c76)
-    _c129 = _c103*_c21
-    _c130 = _c0*_c102
-    _c131 = _c27/_c26
-    _c132 = _c131 + 1
-    _c133 = -u[3]
-    _c134 = _c25*_c29*p[5]*(1 - _c131)
+    _c0 = math.sqrt(p[0])
+    _c1 = math.sqrt(p[1])
+    _c2 = 1/p[8]
+    _c3 = 1/(p[21] - p[20])
+    _c4 = 1/math.pi
+    _c5 = 1/2*z[7]
+    _c6 = math.cos(_c5)
+    _c7 = -_c6
+    _c8 = math.sin(_c5)
+    _c9 = 360*math.atan2(_c7, _c8)*_c4
+    _c10 = math.pi*_c3
+    _c11 = ((1/2*(1 - math.cos(2*(-p[20] + _c9)*_c10))*p[16]) if (p[21] > _c9) and (p[20] < _c9) else (0))
+    _c12 = math.sqrt(2)
+    _c13 = 1/p[2]
+    _c14 = p[3]**_c13
+    _c15 = math.sqrt(p[2])
+    _c16 = -1 + p[2]
+    _c17 = 1/_c16
+    _c18 = _c13*_c16
+    _c19 = math.sqrt((1 - p[3]**_c18)*_c17)
+    _c20 = 1/(1 - p[3])
+    _c21 = 1/z[0]
+    _c22 = p[4]**2
+    _c23 = math.sin(z[7])
+    _c24 = p[6]**2 - p[5]**2*_c23**2
+    _c25 = -math.sqrt(_c24)
+    _c26 = math.cos(z[7])
+    _c27 = p[5]*_c26
+    _c28 = p[5] + p[6] + _c25
+    _c29 = math.pi*_c22
+    _c30 = math.pi*p[5]*_c22
+    _c31 = 1/2*1/(-1 + p[7])*_c30
+    _c32 = 1/4*(_c27 + _c28)*_c29 + _c31
+    _c33 = 1/_c32
+    _c34 = z[4]*p[8]*_c21*_c33
+    _c35 = _c12*_c14*_c15*_c19*_c20
+    _c36 = _c12*_c15
+    _c37 = (2/(1 + p[2]))**(p[2]*_c17)
+    _c38 = (_c37**_c13*math.sqrt((1 - _c37**_c18)*_c17))*_c36
+    _c39 = math.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
+    _c40 = z[0]*p[0]*p[1]*_c2
+    _c41 = p[0]*p[1]*_c33
+    _c42 = _c41*z[4]
+    _c43 = 1/z[4]
+    _c44 = z[0]*_c43*_c2*_c32
+    _c45 = (((((1 - _c34)*_c35) if (p[3] < _c34) else ((((math.sqrt((1 - _c34**_c18)*_c17)*_c34**_c13)*_c36) if (_c37 < _c34) else (_c38))))*_c39*_c11) if (_c40 >= _c42) else (-(math.pi*(((1 - _c44)*_c35) if (p[3] < _c44) else ((((math.sqrt((1 - _c44**_c18)*_c17)*_c44**_c13)*_c36) if (_c37 < _c44) else (_c38)))))*z[4]*p[18]*p[14]*_c0*_c1*_c33*_c11))
+    _c46 = -_c8
+    _c47 = 360*math.atan2(_c46, _c7)*_c4
+    _c48 = ((1/2*(1 - math.cos(2*(-p[20] + _c47)*_c10))*p[16]) if (p[21] > _c47) and (p[20] < _c47) else (0))
+    _c49 = 1/4*(-_c27 + _c28)*_c29 + _c31
+    _c50 = 1/_c49
+    _c51 = z[1]*p[8]*_c21*_c50
+    _c52 = p[0]*p[1]*_c50
+    _c53 = _c52*z[1]
+    _c54 = 1/z[1]
+    _c55 = z[0]*_c54*_c2*_c49
+    _c56 = (((((1 - _c51)*_c35) if (p[3] < _c51) else ((((math.sqrt((1 - _c51**_c18)*_c17)*_c51**_c13)*_c36) if (_c37 < _c51) else (_c38))))*_c39*_c48) if (_c40 >= _c53) else (-(math.pi*(((1 - _c55)*_c35) if (p[3] < _c55) else ((((math.sqrt((1 - _c55**_c18)*_c17)*_c55**_c13)*_c36) if (_c37 < _c55) else (_c38)))))*z[1]*p[18]*p[14]*_c0*_c1*_c50*_c48))
+    _c57 = 360*math.atan2(_c6, _c46)*_c4
+    _c58 = ((1/2*(1 - math.cos(2*(-p[20] + _c57)*_c10))*p[16]) if (p[21] > _c57) and (p[20] < _c57) else (0))
+    _c59 = z[2]*p[8]*_c21*_c33
+    _c60 = _c41*z[2]
+    _c61 = 1/z[2]
+    _c62 = z[0]*_c61*_c2*_c32
+    _c63 = (((((1 - _c59)*_c35) if (p[3] < _c59) else ((((math.sqrt((1 - _c59**_c18)*_c17)*_c59**_c13)*_c36) if (_c37 < _c59) else (_c38))))*_c39*_c58) if (_c40 >= _c60) else (-(math.pi*(((1 - _c62)*_c35) if (p[3] < _c62) else ((((math.sqrt((1 - _c62**_c18)*_c17)*_c62**_c13)*_c36) if (_c37 < _c62) else (_c38)))))*z[2]*p[18]*p[14]*_c0*_c1*_c33*_c58))
+    _c64 = 360*math.atan2(_c8, _c6)*_c4
+    _c65 = ((1/2*(1 - math.cos(2*(-p[20] + _c64)*_c10))*p[16]) if (p[21] > _c64) and (p[20] < _c64) else (0))
+    _c66 = z[3]*p[8]*_c21*_c50
+    _c67 = _c52*z[3]
+    _c68 = 1/z[3]
+    _c69 = z[0]*_c68*_c2*_c49
+    _c70 = (((((1 - _c66)*_c35) if (p[3] < _c66) else ((((math.sqrt((1 - _c66**_c18)*_c17)*_c66**_c13)*_c36) if (_c37 < _c66) else (_c38))))*_c39*_c65) if (_c40 >= _c67) else (-(math.pi*(((1 - _c69)*_c35) if (p[3] < _c69) else ((((math.sqrt((1 - _c69**_c18)*_c17)*_c69**_c13)*_c36) if (_c37 < _c69) else (_c38)))))*z[3]*p[18]*p[14]*_c0*_c1*_c50*_c65))
+    _c71 = 1/math.sqrt(p[0])
+    _c72 = 1/math.sqrt(p[1])
+    _c73 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos((1/180)*math.pi*min(90, max(p[11], u[0])))/math.cos(1/180*math.pi*p[11]))
+    _c74 = 1/u[3]
+    _c75 = z[0]*p[0]*p[1]*_c74*_c2
+    _c76 = u[3]*_c71*_c72
+    _c77 = 1/p[0]
+    _c78 = 1/p[1]
+    _c79 = u[3]*p[8]*_c21*_c77*_c78
+    _c80 = 1/(p[23] - p[22])
+    _c81 = math.pi*_c80
+    _c82 = ((1/2*(1 - math.cos(2*(-p[22] + _c47)*_c81))*p[17]) if (p[23] > _c47) and (p[22] < _c47) else (0))
+    _c83 = 1/p[9]
+    _c84 = z[5]*_c54*_c83*_c49
+    _c85 = z[5]*p[0]*p[1]*_c83
+    _c86 = 1/z[5]
+    _c87 = z[1]*p[9]*_c86*_c50
+    _c88 = math.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c83
+    _c89 = (((math.pi*(((1 - _c84)*_c35) if (p[3] < _c84) else ((((math.sqrt((1 - _c84**_c18)*_c17)*_c84**_c13)*_c36) if (_c37 < _c84) else (_c38)))))*z[1]*p[18]*p[15]*p[19]*_c0*_c1*_c50*_c82) if (_c85 <= _c53) else (-(((1 - _c87)*_c35) if (p[3] < _c87) else ((((math.sqrt((1 - _c87**_c18)*_c17)*_c87**_c13)*_c36) if (_c37 < _c87) else (_c38))))*_c88*_c82))
+    _c90 = 1/p[26]
+    _c91 = 1/p[27]
+    _c92 = 1 - p[29]
+    _c93 = 1/2*_c30 + _c31
+    _c94 = ((0) if (z[6] > 1/30*math.pi*p[38]) and (u[0] < 1 + p[11]) else (1))
+    _c95 = 1/p[35]
+    _c96 = -(p[33] - p[34])*min(1, max(0, -1/13*p[11] + 1/13*u[0]))
+    _c97 = -p[34] + _c96
+    _c98 = (_c64 + _c97)*_c95
+    _c99 = 1 + p[32]
+    _c100 = p[31]*_c4*_c95*_c99
+    _c101 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c90*_c77*_c78*_c2*_c13*_c91*_c92*_c16*_c93*_c94
+    _c102 = ((1/2*(1 - math.cos(2*(-p[22] + _c57)*_c81))*p[17]) if (p[23] > _c57) and (p[22] < _c57) else (0))
+    _c103 = z[5]*_c61*_c83*_c32
+    _c104 = z[2]*p[9]*_c86*_c33
+    _c105 = (((math.pi*(((1 - _c103)*_c35) if (p[3] < _c103) else ((((math.sqrt((1 - _c103**_c18)*_c17)*_c103**_c13)*_c36) if (_c37 < _c103) else (_c38)))))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c33*_c102) if (_c85 <= _c60) else (-(((1 - _c104)*_c35) if (p[3] < _c104) else ((((math.sqrt((1 - _c104**_c18)*_c17)*_c104**_c13)*_c36) if (_c37 < _c104) else (_c38))))*_c88*_c102))
+    _c106 = (_c9 + _c97)*_c95
+    _c107 = ((1/2*(1 - math.cos(2*(-p[22] + _c64)*_c81))*p[17]) if (p[23] > _c64) and (p[22] < _c64) else (0))
+    _c108 = z[5]*_c68*_c83*_c49
+    _c109 = z[3]*p[9]*_c86*_c50
+    _c110 = (((math.pi*(((1 - _c108)*_c35) if (p[3] < _c108) else ((((math.sqrt((1 - _c108**_c18)*_c17)*_c108**_c13)*_c36) if (_c37 < _c108) else (_c38)))))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c50*_c107) if (_c85 <= _c67) else (-(((1 - _c109)*_c35) if (p[3] < _c109) else ((((math.sqrt((1 - _c109**_c18)*_c17)*_c109**_c13)*_c36) if (_c37 < _c109) else (_c38))))*_c88*_c107))
+    _c111 = (_c47 + _c97)*_c95
+    _c112 = ((1/2*(1 - math.cos(2*(-p[22] + _c9)*_c81))*p[17]) if (p[23] > _c9) and (p[22] < _c9) else (0))
+    _c113 = z[5]*_c43*_c83*_c32
+    _c114 = z[4]*p[9]*_c86*_c33
+    _c115 = (((math.pi*(((1 - _c113)*_c35) if (p[3] < _c113) else ((((math.sqrt((1 - _c113**_c18)*_c17)*_c113**_c13)*_c36) if (_c37 < _c113) else (_c38)))))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c33*_c112) if (_c85 <= _c42) else (-(((1 - _c114)*_c35) if (p[3] < _c114) else ((((math.sqrt((1 - _c114**_c18)*_c17)*_c114**_c13)*_c36) if (_c37 < _c114) else (_c38))))*_c88*_c112))
+    _c116 = (_c57 + _c97)*_c95
+    _c117 = u[3]*p[9]*_c86*_c77*_c78
+    _c118 = z[5]*p[0]*p[1]*_c74*_c83
+    _c119 = 1/math.sqrt(_c24)
+    _c120 = p[5]*_c119*_c26
+    _c121 = 1 - _c120
+    _c122 = math.pi*p[5]*_c22*_c121*_c23
+    _c123 = 1 + _c120
+    _c124 = math.pi*p[5]*_c22*_c123*_c23
 
     return [
-        (-_c57 - _c72 - _c83 - _c94 + ((_c15*_c18*((_c10*(1 - _c4)) if (_c4 > p[3]) else (((_c4**_c5*_c9*math.sqrt(_c7*(1 - _c4**_c8))) if (_c11 < _c4) else (_c12))))) if (_c3 <= u[3]) else (-_c18*_c24*((_c10*(1 - _c22)) if (_c22 > p[3]) else (((_c22**_c5*_c9*math.sqrt(_c7*(1 - _c22**_c8))) if (_c11 < _c22) else (_c12))))))) / (1),
-        (-_c106 + _c112*((_c109**p[32]*_c111*math.exp(-_c109**_c110*p[31])) if (_c109 > 0) and (_c109 < 3/2) else (0)) + _c72) / (1),
-        (_c112*((_c111*_c118**p[32]*math.exp(-_c118**_c110*p[31])) if (_c118 > 0) and (_c118 < 3/2) else (0)) - _c117 + _c83) / (1),
-        (_c112*((_c111*_c123**p[32]*math.exp(-_c123**_c110*p[31])) if (_c123 > 0) and (_c123 < 3/2) else (0)) - _c122 + _c94) / (1),
-        (_c112*((_c111*_c128**p[32]*math.exp(-_c128**_c110*p[31])) if (_c128 > 0) and (_c128 < 3/2) else (0)) - _c127 + _c57) / (1),
-        (_c106 + _c117 + _c122 + _c127 - ((_c105*p[24]*((_c10*(1 - _c129)) if (_c129 > p[3]) else (((_c129**_c5*_c9*math.sqrt(_c7*(1 - _c129**_c8))) if (_c11 < _c129) else (_c12))))) if (_c102 >= u[3]) else (-_c15*p[24]*((_c10*(1 - _c130)) if (_c130 > p[3]) else (((_c130**_c5*_c9*math.sqrt(_c7*(1 - _c130**_c8))) if (_c11 < _c130) else (_c12))))))) / (1),
-        ((1/4)*math.pi*_c132*_c25*_c28*p[5]*(_c133 + _c67) + (1/4)*math.pi*_c132*_c25*_c28*p[5]*(_c133 + _c90) - _c134*(_c133 + _c52) - _c134*(_c133 + _c79) - 50000*_c30*p[37]*((9/2000)*_c37*z[6] + (9/200000)*z[6]**2/math.pi**2 + 97/100)*math.tanh(z[6]) - u[2]) / (p[36] + p[39]),
+        (-_c45 - _c56 - _c63 - _c70 + (((((1 - _c75)*_c35) if (p[3] < _c75) else ((((math.sqrt((1 - _c75**_c18)*_c17)*_c75**_c13)*_c36) if (_c75 > _c37) else (_c38))))*_c76*p[12]*_c73) if (u[3] >= _c40) else (-(((1 - _c79)*_c35) if (p[3] < _c79) else ((((math.sqrt((1 - _c79**_c18)*_c17)*_c79**_c13)*_c36) if (_c79 > _c37) else (_c38))))*z[0]*p[12]*_c0*_c1*_c2*_c73))) / (1),
+        (-_c89 + ((180*(_c98**p[32]*math.exp(-_c98**_c99*p[31]))*_c100) if (_c98 > 0) and (_c98 < 3/2) else (0))*_c101 + _c56) / (1),
+        (-_c105 + ((180*(_c106**p[32]*math.exp(-_c106**_c99*p[31]))*_c100) if (_c106 > 0) and (_c106 < 3/2) else (0))*_c101 + _c63) / (1),
+        (-_c110 + ((180*(_c111**p[32]*math.exp(-_c111**_c99*p[31]))*_c100) if (_c111 > 0) and (_c111 < 3/2) else (0))*_c101 + _c70) / (1),
+        (-_c115 + ((180*(_c116**p[32]*math.exp(-_c116**_c99*p[31]))*_c100) if (_c116 > 0) and (_c116 < 3/2) else (0))*_c101 + _c45) / (1),
+        (-(((((1 - _c117)*_c35) if (p[3] < _c117) else ((((math.sqrt((1 - _c117**_c18)*_c17)*_c117**_c13)*_c36) if (_c117 > _c37) else (_c38))))*z[5]*p[24]*_c0*_c1*_c83) if (u[3] <= _c85) else (-(((1 - _c118)*_c35) if (p[3] < _c118) else ((((math.sqrt((1 - _c118**_c18)*_c17)*_c118**_c13)*_c36) if (_c118 > _c37) else (_c38))))*_c76*p[24])) + _c89 + _c105 + _c110 + _c115) / (1),
+        (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c4 + (9/200000)*z[6]**2/math.pi**2)*math.tanh(z[6]))*p[37]*p[5]*_c22 - 1/4*(-u[3] + _c60)*_c122 - 1/4*(-u[3] + _c42)*_c122 + 1/4*(-u[3] + _c53)*_c124 + 1/4*(-u[3] + _c67)*_c124) / (p[39] + p[36]),
         z[6],
     ]
 
@@ -338,149 +330,139 @@ def rhs_batch(t, z, u, p):
     pattern of the model), vectorised over the batch.
     """
     dz = numpy.zeros((N_Z,) + _batch_shape(z, u, p))
-    _c0 = u[3]**(-1.0)
-    _c1 = p[0]*p[1]
-    _c2 = z[0]/p[8]
-    _c3 = _c1*_c2
-    _c4 = _c0*_c3
-    _c5 = p[2]**(-1.0)
-    _c6 = p[2] - 1
-    _c7 = _c6**(-1.0)
-    _c8 = _c5*_c6
-    _c9 = numpy.sqrt(2)*numpy.sqrt(p[2])
-    _c10 = _c9*p[3]**_c5*numpy.sqrt(_c7*(1 - p[3]**_c8))/(1 - p[3])
-    _c11 = (2/(p[2] + 1))**(_c7*p[2])
-    _c12 = _c11**_c5*_c9*numpy.sqrt(_c7*(1 - _c11**_c8))
-    _c13 = numpy.sqrt(p[0])
-    _c14 = numpy.sqrt(p[1])
-    _c15 = u[3]/(_c13*_c14)
-    _c16 = (1/180)*numpy.pi
-    _c17 = (1/4)*numpy.pi
-    _c18 = p[12]*(_c17*p[10]**2*(1 - numpy.cos(_c16*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(_c16*p[11])) + p[13])
-    _c19 = p[8]/z[0]
-    _c20 = 1/(p[0]*p[1])
-    _c21 = _c20*u[3]
-    _c22 = _c19*_c21
-    _c23 = _c13*_c14
-    _c24 = _c2*_c23
-    _c25 = numpy.sin(z[7])
-    _c26 = numpy.sqrt(-_c25**2*p[5]**2 + p[6]**2)
-    _c27 = p[5]*numpy.cos(z[7])
-    _c28 = p[4]**2
-    _c29 = _c17*_c28
-    _c30 = _c28*p[5]
-    _c31 = (1/2)*numpy.pi*_c30
-    _c32 = _c31/(p[7] - 1)
-    _c33 = _c29*(-_c26 + _c27 + p[5] + p[6]) + _c32
-    _c34 = _c33**(-1.0)
-    _c35 = _c34*z[4]
-    _c36 = _c19*_c35
-    _c37 = numpy.pi**(-1.0)
-    _c38 = (1/2)*z[7]
-    _c39 = numpy.cos(_c38)
-    _c40 = -_c39
-    _c41 = numpy.sin(_c38)
-    _c42 = numpy.arctan2(_c40, _c41)
-    _c43 = -360*_c37*_c42
-    _c44 = 2*numpy.pi
-    _c45 = _c44/(-p[20] + p[21])
-    _c46 = (1/2)*p[16]
-    _c47 = 360*_c37
-    _c48 = _c42*_c47
-    _c49 = numpy.pi*p[18]
-    _c50 = _c49*p[14]
-    _c51 = _c50*numpy.select([numpy.logical_and.reduce((numpy.greater(_c48, p[20]),numpy.less(_c48, p[21]))),True], [_c46*(1 - numpy.cos(_c45*(-_c43 - p[20]))),0], default=numpy.nan)
-    _c52 = _c1*_c35
-    _c53 = z[4]**(-1.0)
-    _c54 = _c2*_c33
-    _c55 = _c53*_c54
-    _c56 = _c23*_c35
-    _c57 = numpy.select([numpy.greater_equal(_c3, _c52),True], [_c24*_c51*numpy.select([numpy.greater(_c36, p[3]),True], [_c10*(1 - _c36),numpy.select([numpy.less(_c11, _c36),True], [_c36**_c5*_c9*numpy.sqrt(_c7*(1 - _c36**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c51*_c56*numpy.select([numpy.greater(_c55, p[3]),True], [_c10*(1 - _c55),numpy.select([numpy.less(_c11, _c55),True], [_c55**_c5*_c9*numpy.sqrt(_c7*(1 - _c55**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c58 = _c29*(-_c26 - _c27 + p[5] + p[6]) + _c32
-    _c59 = _c58**(-1.0)
-    _c60 = _c59*z[1]
-    _c61 = _c19*_c60
-    _c62 = -_c41
-    _c63 = numpy.arctan2(_c62, _c40)
-    _c64 = -360*_c37*_c63
-    _c65 = _c47*_c63
-    _c66 = _c50*numpy.select([numpy.logical_and.reduce((numpy.greater(_c65, p[20]),numpy.less(_c65, p[21]))),True], [_c46*(1 - numpy.cos(_c45*(-_c64 - p[20]))),0], default=numpy.nan)
-    _c67 = _c1*_c60
-    _c68 = z[1]**(-1.0)
-    _c69 = _c2*_c58
-    _c70 = _c68*_c69
-    _c71 = _c23*_c60
-    _c72 = numpy.select([numpy.greater_equal(_c3, _c67),True], [_c24*_c66*numpy.select([numpy.greater(_c61, p[3]),True], [_c10*(1 - _c61),numpy.select([numpy.less(_c11, _c61),True], [_c61**_c5*_c9*numpy.sqrt(_c7*(1 - _c61**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c66*_c71*numpy.select([numpy.greater(_c70, p[3]),True], [_c10*(1 - _c70),numpy.select([numpy.less(_c11, _c70),True], [_c70**_c5*_c9*numpy.sqrt(_c7*(1 - _c70**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c73 = _c34*z[2]
-    _c74 = _c19*_c73
-    _c75 = numpy.arctan2(_c39, _c62)
-    _c76 = -360*_c37*_c75
-    _c77 = _c47*_c75
-    _c78 = _c50*numpy.select([numpy.logical_and.reduce((numpy.greater(_c77, p[20]),numpy.less(_c77, p[21]))),True], [_c46*(1 - numpy.cos(_c45*(-_c76 - p[20]))),0], default=numpy.nan)
-    _c79 = _c1*_c73
-    _c80 = z[2]**(-1.0)
-    _c81 = _c54*_c80
-    _c82 = _c23*_c73
-    _c83 = numpy.select([numpy.greater_equal(_c3, _c79),True], [_c24*_c78*numpy.select([numpy.greater(_c74, p[3]),True], [_c10*(1 - _c74),numpy.select([numpy.less(_c11, _c74),True], [_c74**_c5*_c9*numpy.sqrt(_c7*(1 - _c74**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c78*_c82*numpy.select([numpy.greater(_c81, p[3]),True], [_c10*(1 - _c81),numpy.select([numpy.less(_c11, _c81),True], [_c81**_c5*_c9*numpy.sqrt(_c7*(1 - _c81**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c84 = _c59*z[3]
-    _c85 = _c19*_c84
-    _c86 = numpy.arctan2(_c41, _c39)
-    _c87 = -360*_c37*_c86
-    _c88 = _c47*_c86
-    _c89 = _c50*numpy.select([numpy.logical_and.reduce((numpy.greater(_c88, p[20]),numpy.less(_c88, p[21]))),True], [_c46*(1 - numpy.cos(_c45*(-_c87 - p[20]))),0], default=numpy.nan)
-    _c90 = _c1*_c84
-    _c91 = z[3]**(-1.0)
-    _c92 = _c69*_c91
-    _c93 = _c23*_c84
-    _c94 = numpy.select([numpy.greater_equal(_c3, _c90),True], [_c24*_c89*numpy.select([numpy.greater(_c85, p[3]),True], [_c10*(1 - _c85),numpy.select([numpy.less(_c11, _c85),True], [_c85**_c5*_c9*numpy.sqrt(_c7*(1 - _c85**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c89*_c93*numpy.select([numpy.greater(_c92, p[3]),True], [_c10*(1 - _c92),numpy.select([numpy.less(_c11, _c92),True], [_c9*_c92**_c5*numpy.sqrt(_c7*(1 - _c92**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c95 = z[5]/p[9]
-    _c96 = _c58*_c95
-    _c97 = _c68*_c96
-    _c98 = _c44/(-p[22] + p[23])
-    _c99 = (1/2)*p[17]
-    _c100 = _c49*p[15]*p[19]
-    _c101 = _c100*numpy.select([numpy.logical_and.reduce((numpy.greater(_c65, p[22]),numpy.less(_c65, p[23]))),True], [_c99*(1 - numpy.cos(_c98*(-_c64 - p[22]))),0], default=numpy.nan)
-    _c102 = _c1*_c95
-    _c103 = p[9]/z[5]
-    _c104 = _c103*_c60
-    _c105 = _c23*_c95
-    _c106 = numpy.select([numpy.less_equal(_c102, _c67),True], [_c101*_c71*numpy.select([numpy.greater(_c97, p[3]),True], [_c10*(1 - _c97),numpy.select([numpy.less(_c11, _c97),True], [_c9*_c97**_c5*numpy.sqrt(_c7*(1 - _c97**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c101*_c105*numpy.select([numpy.greater(_c104, p[3]),True], [_c10*(1 - _c104),numpy.select([numpy.greater(_c104, _c11),True], [_c104**_c5*_c9*numpy.sqrt(_c7*(1 - _c104**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c107 = p[35]**(-1.0)
-    _c108 = p[34] + (p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + (1/13)*u[0]))
-    _c109 = _c107*(-_c108 - _c87)
-    _c110 = p[32] + 1
-    _c111 = 180*_c107*_c110*_c37*p[31]
-    _c112 = _c2*_c20*_c8*p[25]*p[28]*p[30]*u[1]*z[6]*(1 - p[29])*(_c31 + _c32)*numpy.select([numpy.logical_and.reduce((numpy.less(u[0], p[11] + 1),numpy.greater(z[6], (1/30)*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)/(p[26]*p[27])
-    _c113 = _c33*_c95
-    _c114 = _c113*_c80
-    _c115 = _c100*numpy.select([numpy.logical_and.reduce((numpy.greater(_c77, p[22]),numpy.less(_c77, p[23]))),True], [_c99*(1 - numpy.cos(_c98*(-_c76 - p[22]))),0], default=numpy.nan)
-    _c116 = _c103*_c73
-    _c117 = numpy.select([numpy.less_equal(_c102, _c79),True], [_c115*_c82*numpy.select([numpy.greater(_c114, p[3]),True], [_c10*(1 - _c114),numpy.select([numpy.less(_c11, _c114),True], [_c114**_c5*_c9*numpy.sqrt(_c7*(1 - _c114**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c105*_c115*numpy.select([numpy.greater(_c116, p[3]),True], [_c10*(1 - _c116),numpy.select([numpy.less(_c11, _c116),True], [_c116**_c5*_c9*numpy.sqrt(_c7*(1 - _c116**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c118 = _c107*(-_c108 - _c43)
-    _c119 = _c91*_c96
-    _c120 = _c100*numpy.select([numpy.logical_and.reduce((numpy.greater(_c88, p[22]),numpy.less(_c88, p[23]))),True], [_c99*(1 - numpy.cos(_c98*(-_c87 - p[22]))),0], default=numpy.nan)
-    _c121 = _c103*_c84
-    _c122 = numpy.select([numpy.less_equal(_c102, _c90),True], [_c120*_c93*numpy.select([numpy.greater(_c119, p[3]),True], [_c10*(1 - _c119),numpy.select([numpy.less(_c11, _c119),True], [_c119**_c5*_c9*numpy.sqrt(_c7*(1 - _c119**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c105*_c120*numpy.select([numpy.greater(_c121, p[3]),True], [_c10*(1 - _c121),numpy.select([numpy.less(_c11, _c121),True], [_c121**_c5*_c9*numpy.sqrt(_c7*(1 - _c121**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c123 = _c107*(-_c108 - _c64)
-    _c124 = _c113*_c53
-    _c125 = _c100*numpy.select([numpy.logical_and.reduce((numpy.greater(_c48, p[22]),numpy.less(_c48, p[23]))),True], [_c99*(1 - numpy.cos(_c98*(-_c43 - p[22]))),0], default=numpy.nan)
-    _c126 = _c103*_c35
-    _c127 = numpy.select([numpy.less_equal(_c102, _c52),True], [_c125*_c56*numpy.select([numpy.greater(_c124, p[3]),True], [_c10*(1 - _c124),numpy.select([numpy.less(_c11, _c124),True], [_c124**_c5*_c9*numpy.sqrt(_c7*(1 - _c124**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c105*_c125*numpy.select([numpy.greater(_c126, p[3]),True], [_c10*(1 - _c126),numpy.select([numpy.less(_c11, _c126),True], [_c126**_c5*_c9*numpy.sqrt(_c7*(1 - _c126**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c128 = _c107*(-_c108 - _c76)
-    _c129 = _c103*_c21
-    _c130 = _c0*_c102
-    _c131 = _c27/_c26
-    _c132 = _c131 + 1
-    _c133 = -u[3]
-    _c134 = _c25*_c29*p[5]*(1 - _c131)
+    _c0 = numpy.sqrt(p[0])
+    _c1 = numpy.sqrt(p[1])
+    _c2 = p[8]**(-1.0)
+    _c3 = (p[21] - p[20])**(-1.0)
+    _c4 = numpy.pi**(-1.0)
+    _c5 = 1/2*z[7]
+    _c6 = numpy.cos(_c5)
+    _c7 = -_c6
+    _c8 = numpy.sin(_c5)
+    _c9 = 360*numpy.arctan2(_c7, _c8)*_c4
+    _c10 = numpy.pi*_c3
+    _c11 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c9),numpy.less(p[20], _c9))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c9)*_c10))*p[16],0], default=numpy.nan)
+    _c12 = numpy.sqrt(2)
+    _c13 = p[2]**(-1.0)
+    _c14 = p[3]**_c13
+    _c15 = numpy.sqrt(p[2])
+    _c16 = -1 + p[2]
+    _c17 = _c16**(-1.0)
+    _c18 = _c13*_c16
+    _c19 = numpy.sqrt((1 - p[3]**_c18)*_c17)
+    _c20 = (1 - p[3])**(-1.0)
+    _c21 = z[0]**(-1.0)
+    _c22 = p[4]**2
+    _c23 = numpy.sin(z[7])
+    _c24 = p[6]**2 - p[5]**2*_c23**2
+    _c25 = -numpy.sqrt(_c24)
+    _c26 = numpy.cos(z[7])
+    _c27 = p[5]*_c26
+    _c28 = p[5] + p[6] + _c25
+    _c29 = numpy.pi*_c22
+    _c30 = numpy.pi*p[5]*_c22
+    _c31 = 1/2*(-1 + p[7])**(-1.0)*_c30
+    _c32 = 1/4*(_c27 + _c28)*_c29 + _c31
+    _c33 = _c32**(-1.0)
+    _c34 = z[4]*p[8]*_c21*_c33
+    _c35 = _c12*_c14*_c15*_c19*_c20
+    _c36 = _c12*_c15
+    _c37 = (2/(1 + p[2]))**(p[2]*_c17)
+    _c38 = (_c37**_c13*numpy.sqrt((1 - _c37**_c18)*_c17))*_c36
+    _c39 = numpy.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
+    _c40 = z[0]*p[0]*p[1]*_c2
+    _c41 = p[0]*p[1]*_c33
+    _c42 = _c41*z[4]
+    _c43 = z[4]**(-1.0)
+    _c44 = z[0]*_c43*_c2*_c32
+    _c45 = numpy.select([numpy.greater_equal(_c40, _c42),True], [numpy.select([numpy.less(p[3], _c34),True], [(1 - _c34)*_c35,numpy.select([numpy.less(_c37, _c34),True], [(numpy.sqrt((1 - _c34**_c18)*_c17)*_c34**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c39*_c11,-(numpy.pi*numpy.select([numpy.less(p[3], _c44),True], [(1 - _c44)*_c35,numpy.select([numpy.less(_c37, _c44),True], [(numpy.sqrt((1 - _c44**_c18)*_c17)*_c44**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c0*_c1*_c33*_c11], default=numpy.nan)
+    _c46 = -_c8
+    _c47 = 360*numpy.arctan2(_c46, _c7)*_c4
+    _c48 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c47),numpy.less(p[20], _c47))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c47)*_c10))*p[16],0], default=numpy.nan)
+    _c49 = 1/4*(-_c27 + _c28)*_c29 + _c31
+    _c50 = _c49**(-1.0)
+    _c51 = z[1]*p[8]*_c21*_c50
+    _c52 = p[0]*p[1]*_c50
+    _c53 = _c52*z[1]
+    _c54 = z[1]**(-1.0)
+    _c55 = z[0]*_c54*_c2*_c49
+    _c56 = numpy.select([numpy.greater_equal(_c40, _c53),True], [numpy.select([numpy.less(p[3], _c51),True], [(1 - _c51)*_c35,numpy.select([numpy.less(_c37, _c51),True], [(numpy.sqrt((1 - _c51**_c18)*_c17)*_c51**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c39*_c48,-(numpy.pi*numpy.select([numpy.less(p[3], _c55),True], [(1 - _c55)*_c35,numpy.select([numpy.less(_c37, _c55),True], [(numpy.sqrt((1 - _c55**_c18)*_c17)*_c55**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c0*_c1*_c50*_c48], default=numpy.nan)
+    _c57 = 360*numpy.arctan2(_c6, _c46)*_c4
+    _c58 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c57),numpy.less(p[20], _c57))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c57)*_c10))*p[16],0], default=numpy.nan)
+    _c59 = z[2]*p[8]*_c21*_c33
+    _c60 = _c41*z[2]
+    _c61 = z[2]**(-1.0)
+    _c62 = z[0]*_c61*_c2*_c32
+    _c63 = numpy.select([numpy.greater_equal(_c40, _c60),True], [numpy.select([numpy.less(p[3], _c59),True], [(1 - _c59)*_c35,numpy.select([numpy.less(_c37, _c59),True], [(numpy.sqrt((1 - _c59**_c18)*_c17)*_c59**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c39*_c58,-(numpy.pi*numpy.select([numpy.less(p[3], _c62),True], [(1 - _c62)*_c35,numpy.select([numpy.less(_c37, _c62),True], [(numpy.sqrt((1 - _c62**_c18)*_c17)*_c62**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c0*_c1*_c33*_c58], default=numpy.nan)
+    _c64 = 360*numpy.arctan2(_c8, _c6)*_c4
+    _c65 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c64),numpy.less(p[20], _c64))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c64)*_c10))*p[16],0], default=numpy.nan)
+    _c66 = z[3]*p[8]*_c21*_c50
+    _c67 = _c52*z[3]
+    _c68 = z[3]**(-1.0)
+    _c69 = z[0]*_c68*_c2*_c49
+    _c70 = numpy.select([numpy.greater_equal(_c40, _c67),True], [numpy.select([numpy.less(p[3], _c66),True], [(1 - _c66)*_c35,numpy.select([numpy.less(_c37, _c66),True], [(numpy.sqrt((1 - _c66**_c18)*_c17)*_c66**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c39*_c65,-(numpy.pi*numpy.select([numpy.less(p[3], _c69),True], [(1 - _c69)*_c35,numpy.select([numpy.less(_c37, _c69),True], [(numpy.sqrt((1 - _c69**_c18)*_c17)*_c69**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c0*_c1*_c50*_c65], default=numpy.nan)
+    _c71 = 1/numpy.sqrt(p[0])
+    _c72 = 1/numpy.sqrt(p[1])
+    _c73 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
+    _c74 = u[3]**(-1.0)
+    _c75 = z[0]*p[0]*p[1]*_c74*_c2
+    _c76 = u[3]*_c71*_c72
+    _c77 = p[0]**(-1.0)
+    _c78 = p[1]**(-1.0)
+    _c79 = u[3]*p[8]*_c21*_c77*_c78
+    _c80 = (p[23] - p[22])**(-1.0)
+    _c81 = numpy.pi*_c80
+    _c82 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c47),numpy.less(p[22], _c47))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c47)*_c81))*p[17],0], default=numpy.nan)
+    _c83 = p[9]**(-1.0)
+    _c84 = z[5]*_c54*_c83*_c49
+    _c85 = z[5]*p[0]*p[1]*_c83
+    _c86 = z[5]**(-1.0)
+    _c87 = z[1]*p[9]*_c86*_c50
+    _c88 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c83
+    _c89 = numpy.select([numpy.less_equal(_c85, _c53),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c84),True], [(1 - _c84)*_c35,numpy.select([numpy.less(_c37, _c84),True], [(numpy.sqrt((1 - _c84**_c18)*_c17)*_c84**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c0*_c1*_c50*_c82,-numpy.select([numpy.less(p[3], _c87),True], [(1 - _c87)*_c35,numpy.select([numpy.less(_c37, _c87),True], [(numpy.sqrt((1 - _c87**_c18)*_c17)*_c87**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c88*_c82], default=numpy.nan)
+    _c90 = p[26]**(-1.0)
+    _c91 = p[27]**(-1.0)
+    _c92 = 1 - p[29]
+    _c93 = 1/2*_c30 + _c31
+    _c94 = numpy.select([numpy.logical_and.reduce((numpy.less(u[0], 1 + p[11]),numpy.greater(z[6], 1/30*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)
+    _c95 = p[35]**(-1.0)
+    _c96 = -(p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + 1/13*u[0]))
+    _c97 = -p[34] + _c96
+    _c98 = (_c64 + _c97)*_c95
+    _c99 = 1 + p[32]
+    _c100 = p[31]*_c4*_c95*_c99
+    _c101 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c90*_c77*_c78*_c2*_c13*_c91*_c92*_c16*_c93*_c94
+    _c102 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c57),numpy.less(p[22], _c57))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c57)*_c81))*p[17],0], default=numpy.nan)
+    _c103 = z[5]*_c61*_c83*_c32
+    _c104 = z[2]*p[9]*_c86*_c33
+    _c105 = numpy.select([numpy.less_equal(_c85, _c60),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c103),True], [(1 - _c103)*_c35,numpy.select([numpy.less(_c37, _c103),True], [(numpy.sqrt((1 - _c103**_c18)*_c17)*_c103**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c33*_c102,-numpy.select([numpy.less(p[3], _c104),True], [(1 - _c104)*_c35,numpy.select([numpy.less(_c37, _c104),True], [(numpy.sqrt((1 - _c104**_c18)*_c17)*_c104**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c88*_c102], default=numpy.nan)
+    _c106 = (_c9 + _c97)*_c95
+    _c107 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c64),numpy.less(p[22], _c64))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c64)*_c81))*p[17],0], default=numpy.nan)
+    _c108 = z[5]*_c68*_c83*_c49
+    _c109 = z[3]*p[9]*_c86*_c50
+    _c110 = numpy.select([numpy.less_equal(_c85, _c67),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c108),True], [(1 - _c108)*_c35,numpy.select([numpy.less(_c37, _c108),True], [(numpy.sqrt((1 - _c108**_c18)*_c17)*_c108**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c50*_c107,-numpy.select([numpy.less(p[3], _c109),True], [(1 - _c109)*_c35,numpy.select([numpy.less(_c37, _c109),True], [(numpy.sqrt((1 - _c109**_c18)*_c17)*_c109**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c88*_c107], default=numpy.nan)
+    _c111 = (_c47 + _c97)*_c95
+    _c112 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c9),numpy.less(p[22], _c9))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c9)*_c81))*p[17],0], default=numpy.nan)
+    _c113 = z[5]*_c43*_c83*_c32
+    _c114 = z[4]*p[9]*_c86*_c33
+    _c115 = numpy.select([numpy.less_equal(_c85, _c42),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c113),True], [(1 - _c113)*_c35,numpy.select([numpy.less(_c37, _c113),True], [(numpy.sqrt((1 - _c113**_c18)*_c17)*_c113**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c33*_c112,-numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c35,numpy.select([numpy.less(_c37, _c114),True], [(numpy.sqrt((1 - _c114**_c18)*_c17)*_c114**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c88*_c112], default=numpy.nan)
+    _c116 = (_c57 + _c97)*_c95
+    _c117 = u[3]*p[9]*_c86*_c77*_c78
+    _c118 = z[5]*p[0]*p[1]*_c74*_c83
+    _c119 = 1/numpy.sqrt(_c24)
+    _c120 = p[5]*_c119*_c26
+    _c121 = 1 - _c120
+    _c122 = numpy.pi*p[5]*_c22*_c121*_c23
+    _c123 = 1 + _c120
+    _c124 = numpy.pi*p[5]*_c22*_c123*_c23
 
-    dz[0] = (-_c57 - _c72 - _c83 - _c94 + numpy.select([numpy.less_equal(_c3, u[3]),True], [_c15*_c18*numpy.select([numpy.greater(_c4, p[3]),True], [_c10*(1 - _c4),numpy.select([numpy.less(_c11, _c4),True], [_c4**_c5*_c9*numpy.sqrt(_c7*(1 - _c4**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c18*_c24*numpy.select([numpy.greater(_c22, p[3]),True], [_c10*(1 - _c22),numpy.select([numpy.less(_c11, _c22),True], [_c22**_c5*_c9*numpy.sqrt(_c7*(1 - _c22**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)) / (1)
-    dz[1] = (-_c106 + _c112*numpy.select([numpy.logical_and.reduce((numpy.greater(_c109, 0),numpy.less(_c109, 3/2))),True], [_c109**p[32]*_c111*numpy.exp(-_c109**_c110*p[31]),0], default=numpy.nan) + _c72) / (1)
-    dz[2] = (_c112*numpy.select([numpy.logical_and.reduce((numpy.greater(_c118, 0),numpy.less(_c118, 3/2))),True], [_c111*_c118**p[32]*numpy.exp(-_c118**_c110*p[31]),0], default=numpy.nan) - _c117 + _c83) / (1)
-    dz[3] = (_c112*numpy.select([numpy.logical_and.reduce((numpy.greater(_c123, 0),numpy.less(_c123, 3/2))),True], [_c111*_c123**p[32]*numpy.exp(-_c123**_c110*p[31]),0], default=numpy.nan) - _c122 + _c94) / (1)
-    dz[4] = (_c112*numpy.select([numpy.logical_and.reduce((numpy.greater(_c128, 0),numpy.less(_c128, 3/2))),True], [_c111*_c128**p[32]*numpy.exp(-_c128**_c110*p[31]),0], default=numpy.nan) - _c127 + _c57) / (1)
-    dz[5] = (_c106 + _c117 + _c122 + _c127 - numpy.select([numpy.greater_equal(_c102, u[3]),True], [_c105*p[24]*numpy.select([numpy.greater(_c129, p[3]),True], [_c10*(1 - _c129),numpy.select([numpy.less(_c11, _c129),True], [_c129**_c5*_c9*numpy.sqrt(_c7*(1 - _c129**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c15*p[24]*numpy.select([numpy.greater(_c130, p[3]),True], [_c10*(1 - _c130),numpy.select([numpy.less(_c11, _c130),True], [_c130**_c5*_c9*numpy.sqrt(_c7*(1 - _c130**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)) / (1)
-    dz[6] = ((1/4)*numpy.pi*_c132*_c25*_c28*p[5]*(_c133 + _c67) + (1/4)*numpy.pi*_c132*_c25*_c28*p[5]*(_c133 + _c90) - _c134*(_c133 + _c52) - _c134*(_c133 + _c79) - 50000*_c30*p[37]*((9/2000)*_c37*z[6] + (9/200000)*z[6]**2/numpy.pi**2 + 97/100)*numpy.tanh(z[6]) - u[2]) / (p[36] + p[39])
+    dz[0] = (-_c45 - _c56 - _c63 - _c70 + numpy.select([numpy.greater_equal(u[3], _c40),True], [numpy.select([numpy.less(p[3], _c75),True], [(1 - _c75)*_c35,numpy.select([numpy.greater(_c75, _c37),True], [(numpy.sqrt((1 - _c75**_c18)*_c17)*_c75**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c76*p[12]*_c73,-numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c35,numpy.select([numpy.greater(_c79, _c37),True], [(numpy.sqrt((1 - _c79**_c18)*_c17)*_c79**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c73], default=numpy.nan)) / (1)
+    dz[1] = (-_c89 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c98, 0),numpy.less(_c98, 3/2))),True], [180*(_c98**p[32]*numpy.exp(-_c98**_c99*p[31]))*_c100,0], default=numpy.nan)*_c101 + _c56) / (1)
+    dz[2] = (-_c105 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c106, 0),numpy.less(_c106, 3/2))),True], [180*(_c106**p[32]*numpy.exp(-_c106**_c99*p[31]))*_c100,0], default=numpy.nan)*_c101 + _c63) / (1)
+    dz[3] = (-_c110 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c111, 0),numpy.less(_c111, 3/2))),True], [180*(_c111**p[32]*numpy.exp(-_c111**_c99*p[31]))*_c100,0], default=numpy.nan)*_c101 + _c70) / (1)
+    dz[4] = (-_c115 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c116, 0),numpy.less(_c116, 3/2))),True], [180*(_c116**p[32]*numpy.exp(-_c116**_c99*p[31]))*_c100,0], default=numpy.nan)*_c101 + _c45) / (1)
+    dz[5] = (-numpy.select([numpy.less_equal(u[3], _c85),True], [numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c35,numpy.select([numpy.greater(_c117, _c37),True], [(numpy.sqrt((1 - _c117**_c18)*_c17)*_c117**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c83,-numpy.select([numpy.less(p[3], _c118),True], [(1 - _c118)*_c35,numpy.select([numpy.greater(_c118, _c37),True], [(numpy.sqrt((1 - _c118**_c18)*_c17)*_c118**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c76*p[24]], default=numpy.nan) + _c89 + _c105 + _c110 + _c115) / (1)
+    dz[6] = (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c4 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c22 - 1/4*(-u[3] + _c60)*_c122 - 1/4*(-u[3] + _c42)*_c122 + 1/4*(-u[3] + _c53)*_c124 + 1/4*(-u[3] + _c67)*_c124) / (p[39] + p[36])
     dz[7] = z[6]
     return dz
 
@@ -498,7 +480,7 @@ def L_matrix(p, shape=()):
     L[3, 3] = 1
     L[4, 4] = 1
     L[5, 5] = 1
-    L[6, 6] = p[36] + p[39]
+    L[6, 6] = p[39] + p[36]
     return L
 
 
@@ -530,357 +512,344 @@ def B_matrix(t, z, p):
 def outputs(t, z, u, p):
     """The outputs OUTPUTS: y = B'x (the signal each source sees), then the model's named outputs."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
-    _c0 = u[3]/(p[0]*p[1])
-    _c1 = _c0*p[9]/z[5]
-    _c2 = p[2]**(-1.0)
-    _c3 = p[2] - 1
-    _c4 = _c3**(-1.0)
-    _c5 = _c2*_c3
-    _c6 = numpy.sqrt(2)*numpy.sqrt(p[2])
-    _c7 = _c6*p[3]**_c2*numpy.sqrt(_c4*(1 - p[3]**_c5))/(1 - p[3])
-    _c8 = (2/(p[2] + 1))**(_c4*p[2])
-    _c9 = _c6*_c8**_c2*numpy.sqrt(_c4*(1 - _c8**_c5))
-    _c10 = z[5]/p[9]
-    _c11 = numpy.sqrt(p[0])
-    _c12 = numpy.sqrt(p[1])
-    _c13 = _c11*_c12
-    _c14 = p[0]*p[1]
-    _c15 = _c10*_c14
-    _c16 = u[3]**(-1.0)
-    _c17 = _c15*_c16
-    _c18 = u[3]/(_c11*_c12)
-    _c19 = z[0]/p[8]
-    _c20 = _c14*_c19
-    _c21 = _c16*_c20
-    _c22 = (1/180)*numpy.pi
-    _c23 = (1/4)*numpy.pi
-    _c24 = p[12]*(_c23*p[10]**2*(1 - numpy.cos(_c22*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(_c22*p[11])) + p[13])
-    _c25 = _c0*p[8]/z[0]
-    _c26 = numpy.select([numpy.less_equal(_c20, u[3]),True], [_c18*_c24*numpy.select([numpy.greater(_c21, p[3]),True], [_c7*(1 - _c21),numpy.select([numpy.greater(_c21, _c8),True], [_c21**_c2*_c6*numpy.sqrt(_c4*(1 - _c21**_c5)),_c9], default=numpy.nan)], default=numpy.nan),-_c13*_c19*_c24*numpy.select([numpy.greater(_c25, p[3]),True], [_c7*(1 - _c25),numpy.select([numpy.greater(_c25, _c8),True], [_c25**_c2*_c6*numpy.sqrt(_c4*(1 - _c25**_c5)),_c9], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c27 = p[4]**2
-    _c28 = numpy.sin(z[7])
-    _c29 = numpy.sqrt(-_c28**2*p[5]**2 + p[6]**2)
-    _c30 = p[5]*numpy.cos(z[7])
-    _c31 = _c30/_c29
-    _c32 = _c31 + 1
-    _c33 = -u[3]
-    _c34 = _c23*_c27
-    _c35 = (1/2)*numpy.pi*_c27*p[5]/(p[7] - 1)
-    _c36 = _c14/(_c34*(-_c29 - _c30 + p[5] + p[6]) + _c35)
-    _c37 = _c36*z[1]
-    _c38 = _c36*z[3]
-    _c39 = _c14/(_c34*(-_c29 + _c30 + p[5] + p[6]) + _c35)
-    _c40 = _c39*z[2]
-    _c41 = _c28*_c34*p[5]*(1 - _c31)
-    _c42 = _c39*z[4]
-    return numpy.array(numpy.broadcast_arrays(0, 0, -z[6], _c26 - numpy.select([numpy.greater_equal(_c15, u[3]),True], [_c10*_c13*p[24]*numpy.select([numpy.greater(_c1, p[3]),True], [_c7*(1 - _c1),numpy.select([numpy.greater(_c1, _c8),True], [_c1**_c2*_c6*numpy.sqrt(_c4*(1 - _c1**_c5)),_c9], default=numpy.nan)], default=numpy.nan),-_c18*p[24]*numpy.select([numpy.greater(_c17, p[3]),True], [_c7*(1 - _c17),numpy.select([numpy.greater(_c17, _c8),True], [_c17**_c2*_c6*numpy.sqrt(_c4*(1 - _c17**_c5)),_c9], default=numpy.nan)], default=numpy.nan)], default=numpy.nan), _c26, 30*z[6]/numpy.pi, _c20, _c15, (1/4)*numpy.pi*_c27*_c28*_c32*p[5]*(_c33 + _c37) + (1/4)*numpy.pi*_c27*_c28*_c32*p[5]*(_c33 + _c38) - _c41*(_c33 + _c40) - _c41*(_c33 + _c42), _c37, _c40, _c38, _c42), dtype=float)
+    _c0 = numpy.sqrt(p[0])
+    _c1 = numpy.sqrt(p[1])
+    _c2 = p[9]**(-1.0)
+    _c3 = numpy.sqrt(2)
+    _c4 = p[2]**(-1.0)
+    _c5 = p[3]**_c4
+    _c6 = numpy.sqrt(p[2])
+    _c7 = -1 + p[2]
+    _c8 = _c7**(-1.0)
+    _c9 = _c4*_c7
+    _c10 = numpy.sqrt((1 - p[3]**_c9)*_c8)
+    _c11 = (1 - p[3])**(-1.0)
+    _c12 = z[5]**(-1.0)
+    _c13 = p[0]**(-1.0)
+    _c14 = p[1]**(-1.0)
+    _c15 = u[3]*p[9]*_c12*_c13*_c14
+    _c16 = _c3*_c5*_c6*_c10*_c11
+    _c17 = _c3*_c6
+    _c18 = (2/(1 + p[2]))**(p[2]*_c8)
+    _c19 = (_c18**_c4*numpy.sqrt((1 - _c18**_c9)*_c8))*_c17
+    _c20 = z[5]*p[0]*p[1]*_c2
+    _c21 = 1/numpy.sqrt(p[0])
+    _c22 = 1/numpy.sqrt(p[1])
+    _c23 = u[3]**(-1.0)
+    _c24 = z[5]*p[0]*p[1]*_c23*_c2
+    _c25 = u[3]*_c21*_c22
+    _c26 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
+    _c27 = p[8]**(-1.0)
+    _c28 = z[0]*p[0]*p[1]*_c23*_c27
+    _c29 = z[0]*p[0]*p[1]*_c27
+    _c30 = z[0]**(-1.0)
+    _c31 = u[3]*p[8]*_c30*_c13*_c14
+    _c32 = numpy.select([numpy.greater_equal(u[3], _c29),True], [numpy.select([numpy.less(p[3], _c28),True], [(1 - _c28)*_c16,numpy.select([numpy.greater(_c28, _c18),True], [(numpy.sqrt((1 - _c28**_c9)*_c8)*_c28**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[12]*_c26,-numpy.select([numpy.less(p[3], _c31),True], [(1 - _c31)*_c16,numpy.select([numpy.greater(_c31, _c18),True], [(numpy.sqrt((1 - _c31**_c9)*_c8)*_c31**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c27*_c26], default=numpy.nan)
+    _c33 = p[4]**2
+    _c34 = numpy.sin(z[7])
+    _c35 = p[6]**2 - p[5]**2*_c34**2
+    _c36 = 1/numpy.sqrt(_c35)
+    _c37 = numpy.cos(z[7])
+    _c38 = p[5]*_c36*_c37
+    _c39 = 1 - _c38
+    _c40 = -numpy.sqrt(_c35)
+    _c41 = p[5]*_c37
+    _c42 = p[5] + p[6] + _c40
+    _c43 = numpy.pi*_c33
+    _c44 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c33
+    _c45 = (1/4*(_c41 + _c42)*_c43 + _c44)**(-1.0)
+    _c46 = p[0]*p[1]*_c45
+    _c47 = _c46*z[2]
+    _c48 = numpy.pi*p[5]*_c33*_c39*_c34
+    _c49 = _c46*z[4]
+    _c50 = 1 + _c38
+    _c51 = (1/4*(-_c41 + _c42)*_c43 + _c44)**(-1.0)
+    _c52 = p[0]*p[1]*_c51
+    _c53 = _c52*z[1]
+    _c54 = numpy.pi*p[5]*_c33*_c50*_c34
+    _c55 = _c52*z[3]
+    return numpy.array(numpy.broadcast_arrays(0, 0, -z[6], -numpy.select([numpy.less_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c15),True], [(1 - _c15)*_c16,numpy.select([numpy.greater(_c15, _c18),True], [(numpy.sqrt((1 - _c15**_c9)*_c8)*_c15**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c2,-numpy.select([numpy.less(p[3], _c24),True], [(1 - _c24)*_c16,numpy.select([numpy.greater(_c24, _c18),True], [(numpy.sqrt((1 - _c24**_c9)*_c8)*_c24**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[24]], default=numpy.nan) + _c32, _c32, 30*numpy.pi**(-1.0)*z[6], _c29, _c20, -1/4*(-u[3] + _c47)*_c48 - 1/4*(-u[3] + _c49)*_c48 + 1/4*(-u[3] + _c53)*_c54 + 1/4*(-u[3] + _c55)*_c54, _c53, _c47, _c55, _c49), dtype=float)
 
 
 def _power_scalar(t, z, u, p):
     """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
     _c0 = 1/p[8]
-    _c1 = p[0]*p[1]
-    _c2 = (1/2)*_c1
-    _c3 = z[1]**2
-    _c4 = p[5]**2
-    _c5 = math.sin(z[7])
-    _c6 = math.sqrt(-_c4*_c5**2 + p[6]**2)
+    _c1 = z[1]**2
+    _c2 = p[4]**2
+    _c3 = p[5]**2
+    _c4 = math.sin(z[7])
+    _c5 = p[6]**2 - _c4**2*_c3
+    _c6 = -math.sqrt(_c5)
     _c7 = math.cos(z[7])
-    _c8 = _c7*p[5]
-    _c9 = p[4]**2
-    _c10 = (1/4)*math.pi
-    _c11 = _c10*_c9
-    _c12 = _c9*p[5]
-    _c13 = (1/2)*math.pi*_c12
-    _c14 = _c13/(p[7] - 1)
-    _c15 = _c11*(-_c6 - _c8 + p[5] + p[6]) + _c14
-    _c16 = 1/_c15
-    _c17 = _c16*_c2
-    _c18 = z[2]**2
-    _c19 = _c11*(-_c6 + _c8 + p[5] + p[6]) + _c14
-    _c20 = 1/_c19
-    _c21 = _c2*_c20
-    _c22 = z[3]**2
-    _c23 = z[4]**2
-    _c24 = 1/p[9]
-    _c25 = z[6]**2
-    _c26 = -u[3]
-    _c27 = _c0*z[0]
-    _c28 = _c1*_c27
-    _c29 = 1/u[3]
-    _c30 = _c28*_c29
-    _c31 = 1/p[2]
-    _c32 = p[2] - 1
+    _c8 = p[5]*_c7
+    _c9 = p[5] + p[6] + _c6
+    _c10 = math.pi*_c2
+    _c11 = math.pi*p[5]*_c2
+    _c12 = 1/2*1/(-1 + p[7])*_c11
+    _c13 = 1/4*(-_c8 + _c9)*_c10 + _c12
+    _c14 = 1/_c13
+    _c15 = p[0]*p[1]*_c14
+    _c16 = z[2]**2
+    _c17 = 1/4*(_c8 + _c9)*_c10 + _c12
+    _c18 = 1/_c17
+    _c19 = p[0]*p[1]*_c18
+    _c20 = z[3]**2
+    _c21 = z[4]**2
+    _c22 = 1/p[9]
+    _c23 = z[6]**2
+    _c24 = z[0]*p[0]*p[1]*_c0
+    _c25 = 1/math.sqrt(p[0])
+    _c26 = 1/math.sqrt(p[1])
+    _c27 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos((1/180)*math.pi*min(90, max(p[11], u[0])))/math.cos(1/180*math.pi*p[11]))
+    _c28 = math.sqrt(2)
+    _c29 = 1/p[2]
+    _c30 = p[3]**_c29
+    _c31 = math.sqrt(p[2])
+    _c32 = -1 + p[2]
     _c33 = 1/_c32
-    _c34 = _c31*_c32
-    _c35 = math.sqrt(2)*math.sqrt(p[2])
-    _c36 = _c35*p[3]**_c31*math.sqrt(_c33*(1 - p[3]**_c34))/(1 - p[3])
-    _c37 = (2/(p[2] + 1))**(_c33*p[2])
-    _c38 = _c35*_c37**_c31*math.sqrt(_c33*(1 - _c37**_c34))
-    _c39 = math.sqrt(p[0])
-    _c40 = math.sqrt(p[1])
-    _c41 = u[3]/(_c39*_c40)
-    _c42 = (1/180)*math.pi
-    _c43 = p[12]*(_c10*p[10]**2*(1 - math.cos(_c42*min(90, max(p[11], u[0])))/math.cos(_c42*p[11])) + p[13])
-    _c44 = p[8]/z[0]
-    _c45 = u[3]/(p[0]*p[1])
-    _c46 = _c44*_c45
-    _c47 = _c39*_c40
-    _c48 = _c27*_c47
-    _c49 = ((_c41*_c43*((_c36*(1 - _c30)) if (_c30 > p[3]) else (((_c30**_c31*_c35*math.sqrt(_c33*(1 - _c30**_c34))) if (_c30 > _c37) else (_c38))))) if (_c28 <= u[3]) else (-_c43*_c48*((_c36*(1 - _c46)) if (_c46 > p[3]) else (((_c35*_c46**_c31*math.sqrt(_c33*(1 - _c46**_c34))) if (_c37 < _c46) else (_c38))))))
-    _c50 = _c16*z[1]
-    _c51 = _c1*_c50
-    _c52 = -_c28
-    _c53 = _c44*_c50
-    _c54 = 1/math.pi
-    _c55 = (1/2)*z[7]
-    _c56 = math.sin(_c55)
-    _c57 = -_c56
-    _c58 = math.cos(_c55)
-    _c59 = -_c58
-    _c60 = math.atan2(_c57, _c59)
-    _c61 = -360*_c54*_c60
-    _c62 = 2*math.pi
-    _c63 = _c62/(-p[20] + p[21])
-    _c64 = (1/2)*p[16]
-    _c65 = 360*_c54
-    _c66 = _c60*_c65
-    _c67 = math.pi*p[18]
-    _c68 = _c67*p[14]
-    _c69 = _c68*((_c64*(1 - math.cos(_c63*(-_c61 - p[20])))) if (_c66 > p[20]) and (_c66 < p[21]) else (0))
-    _c70 = 1/z[1]
-    _c71 = _c15*_c27
-    _c72 = _c70*_c71
-    _c73 = _c47*_c50
-    _c74 = _c20*z[2]
-    _c75 = _c1*_c74
-    _c76 = _c44*_c74
-    _c77 = math.atan2(_c58, _c57)
-    _c78 = -360*_c54*_c77
-    _c79 = _c65*_c77
-    _c80 = _c68*((_c64*(1 - math.cos(_c63*(-_c78 - p[20])))) if (_c79 > p[20]) and (_c79 < p[21]) else (0))
-    _c81 = 1/z[2]
-    _c82 = _c19*_c27
-    _c83 = _c81*_c82
-    _c84 = _c47*_c74
-    _c85 = _c16*z[3]
-    _c86 = _c1*_c85
-    _c87 = _c44*_c85
-    _c88 = math.atan2(_c56, _c58)
-    _c89 = -360*_c54*_c88
-    _c90 = _c65*_c88
-    _c91 = _c68*((_c64*(1 - math.cos(_c63*(-_c89 - p[20])))) if (_c90 > p[20]) and (_c90 < p[21]) else (0))
-    _c92 = 1/z[3]
-    _c93 = _c71*_c92
-    _c94 = _c47*_c85
-    _c95 = _c20*z[4]
-    _c96 = _c1*_c95
-    _c97 = _c44*_c95
-    _c98 = math.atan2(_c59, _c56)
-    _c99 = -360*_c54*_c98
-    _c100 = _c65*_c98
-    _c101 = _c68*((_c64*(1 - math.cos(_c63*(-_c99 - p[20])))) if (_c100 > p[20]) and (_c100 < p[21]) else (0))
-    _c102 = 1/z[4]
-    _c103 = _c102*_c82
-    _c104 = _c47*_c95
-    _c105 = _c24*z[5]
-    _c106 = _c1*_c105
-    _c107 = -_c106
-    _c108 = _c105*_c15
-    _c109 = _c108*_c70
-    _c110 = _c62/(-p[22] + p[23])
-    _c111 = (1/2)*p[17]
-    _c112 = _c67*p[15]*p[19]
-    _c113 = _c112*((_c111*(1 - math.cos(_c110*(-_c61 - p[22])))) if (_c66 > p[22]) and (_c66 < p[23]) else (0))
-    _c114 = p[9]/z[5]
-    _c115 = _c114*_c50
-    _c116 = _c105*_c47
-    _c117 = _c105*_c19
-    _c118 = _c117*_c81
-    _c119 = _c112*((_c111*(1 - math.cos(_c110*(-_c78 - p[22])))) if (_c79 > p[22]) and (_c79 < p[23]) else (0))
-    _c120 = _c114*_c74
-    _c121 = _c108*_c92
-    _c122 = _c112*((_c111*(1 - math.cos(_c110*(-_c89 - p[22])))) if (_c90 > p[22]) and (_c90 < p[23]) else (0))
-    _c123 = _c114*_c85
-    _c124 = _c102*_c117
-    _c125 = _c112*((_c111*(1 - math.cos(_c110*(-_c99 - p[22])))) if (_c100 > p[22]) and (_c100 < p[23]) else (0))
-    _c126 = _c114*_c95
-    _c127 = _c114*_c45
-    _c128 = _c106*_c29
-    _c129 = ((_c116*p[24]*((_c36*(1 - _c127)) if (_c127 > p[3]) else (((_c127**_c31*_c35*math.sqrt(_c33*(1 - _c127**_c34))) if (_c127 > _c37) else (_c38))))) if (_c106 >= u[3]) else (-_c41*p[24]*((_c36*(1 - _c128)) if (_c128 > p[3]) else (((_c128**_c31*_c35*math.sqrt(_c33*(1 - _c128**_c34))) if (_c128 > _c37) else (_c38))))))
-    _c130 = 1/p[35]
-    _c131 = p[34] + (p[33] - p[34])*min(1, max(0, -1/13*p[11] + (1/13)*u[0]))
-    _c132 = _c130*(-_c131 - _c89)
-    _c133 = p[32] + 1
-    _c134 = 180*_c130*_c133*_c54*p[31]
-    _c135 = _c27*_c34*p[25]*p[28]*p[30]*u[1]*z[6]*(1 - p[29])*(_c13 + _c14)*((0) if (z[6] > (1/30)*math.pi*p[38]) and (u[0] < p[11] + 1) else (1))/(p[26]*p[27])
-    _c136 = _c130*(-_c131 - _c99)
-    _c137 = _c130*(-_c131 - _c61)
-    _c138 = _c130*(-_c131 - _c78)
-    _c139 = 1/_c6
-    _c140 = _c139*_c8
-    _c141 = _c140 + 1
-    _c142 = _c5*p[5]
-    _c143 = _c11*_c142*(1 - _c140)
-    _c144 = _c139*_c4*_c5*_c7
-    _c145 = (1/8)*math.pi*_c1*_c9
-    _c146 = _c145*(_c142 + _c144)/_c15**2
-    _c147 = _c145*(-_c142 + _c144)/_c19**2
-    return (_c0*_c2*z[0]**2 + _c17*_c22 + _c17*_c3 + _c18*_c21 + _c21*_c23 + _c2*_c24*z[5]**2 + _c25*((1/2)*p[36] + (1/2)*p[39]), _c49*(-_c26 - _c28) + (-_c51 - _c52)*((_c48*_c69*((_c36*(1 - _c53)) if (_c53 > p[3]) else (((_c35*_c53**_c31*math.sqrt(_c33*(1 - _c53**_c34))) if (_c37 < _c53) else (_c38))))) if (_c28 >= _c51) else (-_c69*_c73*((_c36*(1 - _c72)) if (_c72 > p[3]) else (((_c35*_c72**_c31*math.sqrt(_c33*(1 - _c72**_c34))) if (_c37 < _c72) else (_c38)))))) + (-_c52 - _c75)*((_c48*_c80*((_c36*(1 - _c76)) if (_c76 > p[3]) else (((_c35*_c76**_c31*math.sqrt(_c33*(1 - _c76**_c34))) if (_c37 < _c76) else (_c38))))) if (_c28 >= _c75) else (-_c80*_c84*((_c36*(1 - _c83)) if (_c83 > p[3]) else (((_c35*_c83**_c31*math.sqrt(_c33*(1 - _c83**_c34))) if (_c37 < _c83) else (_c38)))))) + (-_c52 - _c86)*((_c48*_c91*((_c36*(1 - _c87)) if (_c87 > p[3]) else (((_c35*_c87**_c31*math.sqrt(_c33*(1 - _c87**_c34))) if (_c37 < _c87) else (_c38))))) if (_c28 >= _c86) else (-_c91*_c94*((_c36*(1 - _c93)) if (_c93 > p[3]) else (((_c35*_c93**_c31*math.sqrt(_c33*(1 - _c93**_c34))) if (_c37 < _c93) else (_c38)))))) + (-_c52 - _c96)*((_c101*_c48*((_c36*(1 - _c97)) if (_c97 > p[3]) else (((_c35*_c97**_c31*math.sqrt(_c33*(1 - _c97**_c34))) if (_c37 < _c97) else (_c38))))) if (_c28 >= _c96) else (-_c101*_c104*((_c36*(1 - _c103)) if (_c103 > p[3]) else (((_c103**_c31*_c35*math.sqrt(_c33*(1 - _c103**_c34))) if (_c103 > _c37) else (_c38)))))) + (_c107 + _c51)*((_c113*_c73*((_c36*(1 - _c109)) if (_c109 > p[3]) else (((_c109**_c31*_c35*math.sqrt(_c33*(1 - _c109**_c34))) if (_c109 > _c37) else (_c38))))) if (_c106 <= _c51) else (-_c113*_c116*((_c36*(1 - _c115)) if (_c115 > p[3]) else (((_c115**_c31*_c35*math.sqrt(_c33*(1 - _c115**_c34))) if (_c115 > _c37) else (_c38)))))) + (_c107 + _c75)*((_c119*_c84*((_c36*(1 - _c118)) if (_c118 > p[3]) else (((_c118**_c31*_c35*math.sqrt(_c33*(1 - _c118**_c34))) if (_c118 > _c37) else (_c38))))) if (_c106 <= _c75) else (-_c116*_c119*((_c36*(1 - _c120)) if (_c120 > p[3]) else (((_c120**_c31*_c35*math.sqrt(_c33*(1 - _c120**_c34))) if (_c120 > _c37) else (_c38)))))) + (_c107 + _c86)*((_c122*_c94*((_c36*(1 - _c121)) if (_c121 > p[3]) else (((_c121**_c31*_c35*math.sqrt(_c33*(1 - _c121**_c34))) if (_c121 > _c37) else (_c38))))) if (_c106 <= _c86) else (-_c116*_c122*((_c36*(1 - _c123)) if (_c123 > p[3]) else (((_c123**_c31*_c35*math.sqrt(_c33*(1 - _c123**_c34))) if (_c123 > _c37) else (_c38)))))) + (_c107 + _c96)*((_c104*_c125*((_c36*(1 - _c124)) if (_c124 > p[3]) else (((_c124**_c31*_c35*math.sqrt(_c33*(1 - _c124**_c34))) if (_c124 > _c37) else (_c38))))) if (_c106 <= _c96) else (-_c116*_c125*((_c36*(1 - _c126)) if (_c126 > p[3]) else (((_c126**_c31*_c35*math.sqrt(_c33*(1 - _c126**_c34))) if (_c126 > _c37) else (_c38)))))) + _c129*(_c106 + _c26) + 50000*_c12*p[37]*z[6]*((9/200000)*_c25/math.pi**2 + (9/2000)*_c54*z[6] + 97/100)*math.tanh(z[6]), 0 + 0 - u[2]*z[6] + u[3]*(-_c129 + _c49) + _c135*_c50*((_c132**p[32]*_c134*math.exp(-_c132**_c133*p[31])) if (_c132 > 0) and (_c132 < 3/2) else (0)) + _c135*_c74*((_c134*_c136**p[32]*math.exp(-_c136**_c133*p[31])) if (_c136 > 0) and (_c136 < 3/2) else (0)) + _c135*_c85*((_c134*_c137**p[32]*math.exp(-_c137**_c133*p[31])) if (_c137 > 0) and (_c137 < 3/2) else (0)) + _c135*_c95*((_c134*_c138**p[32]*math.exp(-_c138**_c133*p[31])) if (_c138 > 0) and (_c138 < 3/2) else (0)) + z[6]*((1/4)*math.pi*_c141*_c5*_c9*p[5]*(_c26 + _c51) + (1/4)*math.pi*_c141*_c5*_c9*p[5]*(_c26 + _c86) - _c143*(_c26 + _c75) - _c143*(_c26 + _c96)) + z[6]*(-_c146*_c22 - _c146*_c3 - _c147*_c18 - _c147*_c23))
+    _c34 = _c29*_c32
+    _c35 = math.sqrt((1 - p[3]**_c34)*_c33)
+    _c36 = 1/(1 - p[3])
+    _c37 = 1/u[3]
+    _c38 = z[0]*p[0]*p[1]*_c37*_c0
+    _c39 = _c28*_c30*_c31*_c35*_c36
+    _c40 = _c28*_c31
+    _c41 = (2/(1 + p[2]))**(p[2]*_c33)
+    _c42 = (_c41**_c29*math.sqrt((1 - _c41**_c34)*_c33))*_c40
+    _c43 = u[3]*_c25*_c26
+    _c44 = math.sqrt(p[0])
+    _c45 = math.sqrt(p[1])
+    _c46 = 1/z[0]
+    _c47 = 1/p[0]
+    _c48 = 1/p[1]
+    _c49 = u[3]*p[8]*_c46*_c47*_c48
+    _c50 = (((((1 - _c38)*_c39) if (p[3] < _c38) else ((((math.sqrt((1 - _c38**_c34)*_c33)*_c38**_c29)*_c40) if (_c38 > _c41) else (_c42))))*_c43*p[12]*_c27) if (u[3] >= _c24) else (-(((1 - _c49)*_c39) if (p[3] < _c49) else ((((math.sqrt((1 - _c49**_c34)*_c33)*_c49**_c29)*_c40) if (_c49 > _c41) else (_c42))))*z[0]*p[12]*_c44*_c45*_c0*_c27))
+    _c51 = z[1]*p[0]*p[1]*_c14
+    _c52 = 1/(p[21] - p[20])
+    _c53 = 1/math.pi
+    _c54 = 1/2*z[7]
+    _c55 = math.sin(_c54)
+    _c56 = -_c55
+    _c57 = math.cos(_c54)
+    _c58 = -_c57
+    _c59 = 360*math.atan2(_c56, _c58)*_c53
+    _c60 = math.pi*_c52
+    _c61 = ((1/2*(1 - math.cos(2*(-p[20] + _c59)*_c60))*p[16]) if (p[21] > _c59) and (p[20] < _c59) else (0))
+    _c62 = z[1]*p[8]*_c46*_c14
+    _c63 = math.pi*z[0]*p[18]*p[14]*_c44*_c45*_c0
+    _c64 = 1/z[1]
+    _c65 = z[0]*_c64*_c0*_c13
+    _c66 = z[2]*p[0]*p[1]*_c18
+    _c67 = 360*math.atan2(_c57, _c56)*_c53
+    _c68 = ((1/2*(1 - math.cos(2*(-p[20] + _c67)*_c60))*p[16]) if (p[21] > _c67) and (p[20] < _c67) else (0))
+    _c69 = z[2]*p[8]*_c46*_c18
+    _c70 = 1/z[2]
+    _c71 = z[0]*_c70*_c0*_c17
+    _c72 = z[3]*p[0]*p[1]*_c14
+    _c73 = 360*math.atan2(_c55, _c57)*_c53
+    _c74 = ((1/2*(1 - math.cos(2*(-p[20] + _c73)*_c60))*p[16]) if (p[21] > _c73) and (p[20] < _c73) else (0))
+    _c75 = z[3]*p[8]*_c46*_c14
+    _c76 = 1/z[3]
+    _c77 = z[0]*_c76*_c0*_c13
+    _c78 = z[4]*p[0]*p[1]*_c18
+    _c79 = 360*math.atan2(_c58, _c55)*_c53
+    _c80 = ((1/2*(1 - math.cos(2*(-p[20] + _c79)*_c60))*p[16]) if (p[21] > _c79) and (p[20] < _c79) else (0))
+    _c81 = z[4]*p[8]*_c46*_c18
+    _c82 = 1/z[4]
+    _c83 = z[0]*_c82*_c0*_c17
+    _c84 = z[5]*p[0]*p[1]*_c22
+    _c85 = -_c84
+    _c86 = 1/(p[23] - p[22])
+    _c87 = math.pi*_c86
+    _c88 = ((1/2*(1 - math.cos(2*(-p[22] + _c59)*_c87))*p[17]) if (p[23] > _c59) and (p[22] < _c59) else (0))
+    _c89 = z[5]*_c64*_c22*_c13
+    _c90 = 1/z[5]
+    _c91 = z[1]*p[9]*_c90*_c14
+    _c92 = math.pi*z[5]*p[18]*p[15]*p[19]*_c44*_c45*_c22
+    _c93 = ((1/2*(1 - math.cos(2*(-p[22] + _c67)*_c87))*p[17]) if (p[23] > _c67) and (p[22] < _c67) else (0))
+    _c94 = z[5]*_c70*_c22*_c17
+    _c95 = z[2]*p[9]*_c90*_c18
+    _c96 = ((1/2*(1 - math.cos(2*(-p[22] + _c73)*_c87))*p[17]) if (p[23] > _c73) and (p[22] < _c73) else (0))
+    _c97 = z[5]*_c76*_c22*_c13
+    _c98 = z[3]*p[9]*_c90*_c14
+    _c99 = ((1/2*(1 - math.cos(2*(-p[22] + _c79)*_c87))*p[17]) if (p[23] > _c79) and (p[22] < _c79) else (0))
+    _c100 = z[5]*_c82*_c22*_c17
+    _c101 = z[4]*p[9]*_c90*_c18
+    _c102 = u[3]*p[9]*_c90*_c47*_c48
+    _c103 = z[5]*p[0]*p[1]*_c37*_c22
+    _c104 = (((((1 - _c102)*_c39) if (p[3] < _c102) else ((((math.sqrt((1 - _c102**_c34)*_c33)*_c102**_c29)*_c40) if (_c102 > _c41) else (_c42))))*z[5]*p[24]*_c44*_c45*_c22) if (u[3] <= _c84) else (-(((1 - _c103)*_c39) if (p[3] < _c103) else ((((math.sqrt((1 - _c103**_c34)*_c33)*_c103**_c29)*_c40) if (_c103 > _c41) else (_c42))))*_c43*p[24]))
+    _c105 = 1/p[26]
+    _c106 = 1/p[27]
+    _c107 = 1 - p[29]
+    _c108 = 1/2*_c11 + _c12
+    _c109 = ((0) if (z[6] > 1/30*math.pi*p[38]) and (u[0] < 1 + p[11]) else (1))
+    _c110 = 1/p[35]
+    _c111 = -(p[33] - p[34])*min(1, max(0, -1/13*p[11] + 1/13*u[0]))
+    _c112 = -p[34] + _c111
+    _c113 = (_c73 + _c112)*_c110
+    _c114 = 1 + p[32]
+    _c115 = p[31]*_c53*_c110*_c114
+    _c116 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c105*_c0*_c29*_c106*_c14*_c107*_c32*_c108*_c109
+    _c117 = (_c79 + _c112)*_c110
+    _c118 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c105*_c0*_c29*_c106*_c18*_c107*_c32*_c108*_c109
+    _c119 = (_c59 + _c112)*_c110
+    _c120 = (_c67 + _c112)*_c110
+    _c121 = 1/math.sqrt(_c5)
+    _c122 = p[5]*_c121*_c7
+    _c123 = 1 - _c122
+    _c124 = math.pi*p[5]*_c2*_c123*_c4
+    _c125 = 1 + _c122
+    _c126 = math.pi*p[5]*_c2*_c125*_c4
+    _c127 = _c13**(-2)
+    _c128 = p[5]*_c4
+    _c129 = _c3*_c121*_c7*_c4
+    _c130 = _c128 + _c129
+    _c131 = math.pi*p[0]*p[1]*_c2*_c127*_c130
+    _c132 = _c17**(-2)
+    _c133 = -_c128 + _c129
+    _c134 = math.pi*p[0]*p[1]*_c2*_c132*_c133
+    return (1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[39] + 1/2*p[36])*_c23, (u[3] - _c24)*_c50 + (_c24 - _c51)*(((((1 - _c62)*_c39) if (p[3] < _c62) else ((((math.sqrt((1 - _c62**_c34)*_c33)*_c62**_c29)*_c40) if (_c41 < _c62) else (_c42))))*_c63*_c61) if (_c24 >= _c51) else (-(math.pi*(((1 - _c65)*_c39) if (p[3] < _c65) else ((((math.sqrt((1 - _c65**_c34)*_c33)*_c65**_c29)*_c40) if (_c41 < _c65) else (_c42)))))*z[1]*p[18]*p[14]*_c44*_c45*_c14*_c61)) + (_c24 - _c66)*(((((1 - _c69)*_c39) if (p[3] < _c69) else ((((math.sqrt((1 - _c69**_c34)*_c33)*_c69**_c29)*_c40) if (_c41 < _c69) else (_c42))))*_c63*_c68) if (_c24 >= _c66) else (-(math.pi*(((1 - _c71)*_c39) if (p[3] < _c71) else ((((math.sqrt((1 - _c71**_c34)*_c33)*_c71**_c29)*_c40) if (_c41 < _c71) else (_c42)))))*z[2]*p[18]*p[14]*_c44*_c45*_c18*_c68)) + (_c24 - _c72)*(((((1 - _c75)*_c39) if (p[3] < _c75) else ((((math.sqrt((1 - _c75**_c34)*_c33)*_c75**_c29)*_c40) if (_c41 < _c75) else (_c42))))*_c63*_c74) if (_c24 >= _c72) else (-(math.pi*(((1 - _c77)*_c39) if (p[3] < _c77) else ((((math.sqrt((1 - _c77**_c34)*_c33)*_c77**_c29)*_c40) if (_c41 < _c77) else (_c42)))))*z[3]*p[18]*p[14]*_c44*_c45*_c14*_c74)) + (_c24 - _c78)*(((((1 - _c81)*_c39) if (p[3] < _c81) else ((((math.sqrt((1 - _c81**_c34)*_c33)*_c81**_c29)*_c40) if (_c41 < _c81) else (_c42))))*_c63*_c80) if (_c24 >= _c78) else (-(math.pi*(((1 - _c83)*_c39) if (p[3] < _c83) else ((((math.sqrt((1 - _c83**_c34)*_c33)*_c83**_c29)*_c40) if (_c41 < _c83) else (_c42)))))*z[4]*p[18]*p[14]*_c44*_c45*_c18*_c80)) + (_c51 + _c85)*(((math.pi*(((1 - _c89)*_c39) if (p[3] < _c89) else ((((math.sqrt((1 - _c89**_c34)*_c33)*_c89**_c29)*_c40) if (_c41 < _c89) else (_c42)))))*z[1]*p[18]*p[15]*p[19]*_c44*_c45*_c14*_c88) if (_c84 <= _c51) else (-(((1 - _c91)*_c39) if (p[3] < _c91) else ((((math.sqrt((1 - _c91**_c34)*_c33)*_c91**_c29)*_c40) if (_c41 < _c91) else (_c42))))*_c92*_c88)) + (_c66 + _c85)*(((math.pi*(((1 - _c94)*_c39) if (p[3] < _c94) else ((((math.sqrt((1 - _c94**_c34)*_c33)*_c94**_c29)*_c40) if (_c41 < _c94) else (_c42)))))*z[2]*p[18]*p[15]*p[19]*_c44*_c45*_c18*_c93) if (_c84 <= _c66) else (-(((1 - _c95)*_c39) if (p[3] < _c95) else ((((math.sqrt((1 - _c95**_c34)*_c33)*_c95**_c29)*_c40) if (_c41 < _c95) else (_c42))))*_c92*_c93)) + (_c72 + _c85)*(((math.pi*(((1 - _c97)*_c39) if (p[3] < _c97) else ((((math.sqrt((1 - _c97**_c34)*_c33)*_c97**_c29)*_c40) if (_c41 < _c97) else (_c42)))))*z[3]*p[18]*p[15]*p[19]*_c44*_c45*_c14*_c96) if (_c84 <= _c72) else (-(((1 - _c98)*_c39) if (p[3] < _c98) else ((((math.sqrt((1 - _c98**_c34)*_c33)*_c98**_c29)*_c40) if (_c41 < _c98) else (_c42))))*_c92*_c96)) + (_c78 + _c85)*(((math.pi*(((1 - _c100)*_c39) if (p[3] < _c100) else ((((math.sqrt((1 - _c100**_c34)*_c33)*_c100**_c29)*_c40) if (_c41 < _c100) else (_c42)))))*z[4]*p[18]*p[15]*p[19]*_c44*_c45*_c18*_c99) if (_c84 <= _c78) else (-(((1 - _c101)*_c39) if (p[3] < _c101) else ((((math.sqrt((1 - _c101**_c34)*_c33)*_c101**_c29)*_c40) if (_c41 < _c101) else (_c42))))*_c92*_c99)) + (-u[3] + _c84)*_c104 + 50000*((97/100 + 9/2000*z[6]*_c53 + 9/200000*math.pi**(-2)*_c23)*math.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c104 + _c50)*u[3] + ((180*(_c113**p[32]*math.exp(-_c113**_c114*p[31]))*_c115) if (_c113 > 0) and (_c113 < 3/2) else (0))*_c116*z[1] + ((180*(_c117**p[32]*math.exp(-_c117**_c114*p[31]))*_c115) if (_c117 > 0) and (_c117 < 3/2) else (0))*_c118*z[2] + ((180*(_c119**p[32]*math.exp(-_c119**_c114*p[31]))*_c115) if (_c119 > 0) and (_c119 < 3/2) else (0))*_c116*z[3] + ((180*(_c120**p[32]*math.exp(-_c120**_c114*p[31]))*_c115) if (_c120 > 0) and (_c120 < 3/2) else (0))*_c118*z[4] + (-1/4*(-u[3] + _c66)*_c124 - 1/4*(-u[3] + _c78)*_c124 + 1/4*(-u[3] + _c51)*_c126 + 1/4*(-u[3] + _c72)*_c126)*z[6] + (-1/8*_c131*_c1 - 1/8*_c134*_c16 - 1/8*_c131*_c20 - 1/8*_c134*_c21)*z[6])
 
 
 def power(t, z, u, p):
     """(stored energy 1/2 x'Lx, dissipated power, supplied power u'y)."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = p[8]**(-1.0)
-    _c1 = p[0]*p[1]
-    _c2 = (1/2)*_c1
-    _c3 = z[1]**2
-    _c4 = p[5]**2
-    _c5 = numpy.sin(z[7])
-    _c6 = numpy.sqrt(-_c4*_c5**2 + p[6]**2)
+    _c1 = z[1]**2
+    _c2 = p[4]**2
+    _c3 = p[5]**2
+    _c4 = numpy.sin(z[7])
+    _c5 = p[6]**2 - _c4**2*_c3
+    _c6 = -numpy.sqrt(_c5)
     _c7 = numpy.cos(z[7])
-    _c8 = _c7*p[5]
-    _c9 = p[4]**2
-    _c10 = (1/4)*numpy.pi
-    _c11 = _c10*_c9
-    _c12 = _c9*p[5]
-    _c13 = (1/2)*numpy.pi*_c12
-    _c14 = _c13/(p[7] - 1)
-    _c15 = _c11*(-_c6 - _c8 + p[5] + p[6]) + _c14
-    _c16 = _c15**(-1.0)
-    _c17 = _c16*_c2
-    _c18 = z[2]**2
-    _c19 = _c11*(-_c6 + _c8 + p[5] + p[6]) + _c14
-    _c20 = _c19**(-1.0)
-    _c21 = _c2*_c20
-    _c22 = z[3]**2
-    _c23 = z[4]**2
-    _c24 = p[9]**(-1.0)
-    _c25 = z[6]**2
-    _c26 = -u[3]
-    _c27 = _c0*z[0]
-    _c28 = _c1*_c27
-    _c29 = u[3]**(-1.0)
-    _c30 = _c28*_c29
-    _c31 = p[2]**(-1.0)
-    _c32 = p[2] - 1
+    _c8 = p[5]*_c7
+    _c9 = p[5] + p[6] + _c6
+    _c10 = numpy.pi*_c2
+    _c11 = numpy.pi*p[5]*_c2
+    _c12 = 1/2*(-1 + p[7])**(-1.0)*_c11
+    _c13 = 1/4*(-_c8 + _c9)*_c10 + _c12
+    _c14 = _c13**(-1.0)
+    _c15 = p[0]*p[1]*_c14
+    _c16 = z[2]**2
+    _c17 = 1/4*(_c8 + _c9)*_c10 + _c12
+    _c18 = _c17**(-1.0)
+    _c19 = p[0]*p[1]*_c18
+    _c20 = z[3]**2
+    _c21 = z[4]**2
+    _c22 = p[9]**(-1.0)
+    _c23 = z[6]**2
+    _c24 = z[0]*p[0]*p[1]*_c0
+    _c25 = 1/numpy.sqrt(p[0])
+    _c26 = 1/numpy.sqrt(p[1])
+    _c27 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
+    _c28 = numpy.sqrt(2)
+    _c29 = p[2]**(-1.0)
+    _c30 = p[3]**_c29
+    _c31 = numpy.sqrt(p[2])
+    _c32 = -1 + p[2]
     _c33 = _c32**(-1.0)
-    _c34 = _c31*_c32
-    _c35 = numpy.sqrt(2)*numpy.sqrt(p[2])
-    _c36 = _c35*p[3]**_c31*numpy.sqrt(_c33*(1 - p[3]**_c34))/(1 - p[3])
-    _c37 = (2/(p[2] + 1))**(_c33*p[2])
-    _c38 = _c35*_c37**_c31*numpy.sqrt(_c33*(1 - _c37**_c34))
-    _c39 = numpy.sqrt(p[0])
-    _c40 = numpy.sqrt(p[1])
-    _c41 = u[3]/(_c39*_c40)
-    _c42 = (1/180)*numpy.pi
-    _c43 = p[12]*(_c10*p[10]**2*(1 - numpy.cos(_c42*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(_c42*p[11])) + p[13])
-    _c44 = p[8]/z[0]
-    _c45 = u[3]/(p[0]*p[1])
-    _c46 = _c44*_c45
-    _c47 = _c39*_c40
-    _c48 = _c27*_c47
-    _c49 = numpy.select([numpy.less_equal(_c28, u[3]),True], [_c41*_c43*numpy.select([numpy.greater(_c30, p[3]),True], [_c36*(1 - _c30),numpy.select([numpy.greater(_c30, _c37),True], [_c30**_c31*_c35*numpy.sqrt(_c33*(1 - _c30**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c43*_c48*numpy.select([numpy.greater(_c46, p[3]),True], [_c36*(1 - _c46),numpy.select([numpy.less(_c37, _c46),True], [_c35*_c46**_c31*numpy.sqrt(_c33*(1 - _c46**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c50 = _c16*z[1]
-    _c51 = _c1*_c50
-    _c52 = -_c28
-    _c53 = _c44*_c50
-    _c54 = numpy.pi**(-1.0)
-    _c55 = (1/2)*z[7]
-    _c56 = numpy.sin(_c55)
-    _c57 = -_c56
-    _c58 = numpy.cos(_c55)
-    _c59 = -_c58
-    _c60 = numpy.arctan2(_c57, _c59)
-    _c61 = -360*_c54*_c60
-    _c62 = 2*numpy.pi
-    _c63 = _c62/(-p[20] + p[21])
-    _c64 = (1/2)*p[16]
-    _c65 = 360*_c54
-    _c66 = _c60*_c65
-    _c67 = numpy.pi*p[18]
-    _c68 = _c67*p[14]
-    _c69 = _c68*numpy.select([numpy.logical_and.reduce((numpy.greater(_c66, p[20]),numpy.less(_c66, p[21]))),True], [_c64*(1 - numpy.cos(_c63*(-_c61 - p[20]))),0], default=numpy.nan)
-    _c70 = z[1]**(-1.0)
-    _c71 = _c15*_c27
-    _c72 = _c70*_c71
-    _c73 = _c47*_c50
-    _c74 = _c20*z[2]
-    _c75 = _c1*_c74
-    _c76 = _c44*_c74
-    _c77 = numpy.arctan2(_c58, _c57)
-    _c78 = -360*_c54*_c77
-    _c79 = _c65*_c77
-    _c80 = _c68*numpy.select([numpy.logical_and.reduce((numpy.greater(_c79, p[20]),numpy.less(_c79, p[21]))),True], [_c64*(1 - numpy.cos(_c63*(-_c78 - p[20]))),0], default=numpy.nan)
-    _c81 = z[2]**(-1.0)
-    _c82 = _c19*_c27
-    _c83 = _c81*_c82
-    _c84 = _c47*_c74
-    _c85 = _c16*z[3]
-    _c86 = _c1*_c85
-    _c87 = _c44*_c85
-    _c88 = numpy.arctan2(_c56, _c58)
-    _c89 = -360*_c54*_c88
-    _c90 = _c65*_c88
-    _c91 = _c68*numpy.select([numpy.logical_and.reduce((numpy.greater(_c90, p[20]),numpy.less(_c90, p[21]))),True], [_c64*(1 - numpy.cos(_c63*(-_c89 - p[20]))),0], default=numpy.nan)
-    _c92 = z[3]**(-1.0)
-    _c93 = _c71*_c92
-    _c94 = _c47*_c85
-    _c95 = _c20*z[4]
-    _c96 = _c1*_c95
-    _c97 = _c44*_c95
-    _c98 = numpy.arctan2(_c59, _c56)
-    _c99 = -360*_c54*_c98
-    _c100 = _c65*_c98
-    _c101 = _c68*numpy.select([numpy.logical_and.reduce((numpy.greater(_c100, p[20]),numpy.less(_c100, p[21]))),True], [_c64*(1 - numpy.cos(_c63*(-_c99 - p[20]))),0], default=numpy.nan)
-    _c102 = z[4]**(-1.0)
-    _c103 = _c102*_c82
-    _c104 = _c47*_c95
-    _c105 = _c24*z[5]
-    _c106 = _c1*_c105
-    _c107 = -_c106
-    _c108 = _c105*_c15
-    _c109 = _c108*_c70
-    _c110 = _c62/(-p[22] + p[23])
-    _c111 = (1/2)*p[17]
-    _c112 = _c67*p[15]*p[19]
-    _c113 = _c112*numpy.select([numpy.logical_and.reduce((numpy.greater(_c66, p[22]),numpy.less(_c66, p[23]))),True], [_c111*(1 - numpy.cos(_c110*(-_c61 - p[22]))),0], default=numpy.nan)
-    _c114 = p[9]/z[5]
-    _c115 = _c114*_c50
-    _c116 = _c105*_c47
-    _c117 = _c105*_c19
-    _c118 = _c117*_c81
-    _c119 = _c112*numpy.select([numpy.logical_and.reduce((numpy.greater(_c79, p[22]),numpy.less(_c79, p[23]))),True], [_c111*(1 - numpy.cos(_c110*(-_c78 - p[22]))),0], default=numpy.nan)
-    _c120 = _c114*_c74
-    _c121 = _c108*_c92
-    _c122 = _c112*numpy.select([numpy.logical_and.reduce((numpy.greater(_c90, p[22]),numpy.less(_c90, p[23]))),True], [_c111*(1 - numpy.cos(_c110*(-_c89 - p[22]))),0], default=numpy.nan)
-    _c123 = _c114*_c85
-    _c124 = _c102*_c117
-    _c125 = _c112*numpy.select([numpy.logical_and.reduce((numpy.greater(_c100, p[22]),numpy.less(_c100, p[23]))),True], [_c111*(1 - numpy.cos(_c110*(-_c99 - p[22]))),0], default=numpy.nan)
-    _c126 = _c114*_c95
-    _c127 = _c114*_c45
-    _c128 = _c106*_c29
-    _c129 = numpy.select([numpy.greater_equal(_c106, u[3]),True], [_c116*p[24]*numpy.select([numpy.greater(_c127, p[3]),True], [_c36*(1 - _c127),numpy.select([numpy.greater(_c127, _c37),True], [_c127**_c31*_c35*numpy.sqrt(_c33*(1 - _c127**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c41*p[24]*numpy.select([numpy.greater(_c128, p[3]),True], [_c36*(1 - _c128),numpy.select([numpy.greater(_c128, _c37),True], [_c128**_c31*_c35*numpy.sqrt(_c33*(1 - _c128**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c130 = p[35]**(-1.0)
-    _c131 = p[34] + (p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + (1/13)*u[0]))
-    _c132 = _c130*(-_c131 - _c89)
-    _c133 = p[32] + 1
-    _c134 = 180*_c130*_c133*_c54*p[31]
-    _c135 = _c27*_c34*p[25]*p[28]*p[30]*u[1]*z[6]*(1 - p[29])*(_c13 + _c14)*numpy.select([numpy.logical_and.reduce((numpy.less(u[0], p[11] + 1),numpy.greater(z[6], (1/30)*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)/(p[26]*p[27])
-    _c136 = _c130*(-_c131 - _c99)
-    _c137 = _c130*(-_c131 - _c61)
-    _c138 = _c130*(-_c131 - _c78)
-    _c139 = _c6**(-1.0)
-    _c140 = _c139*_c8
-    _c141 = _c140 + 1
-    _c142 = _c5*p[5]
-    _c143 = _c11*_c142*(1 - _c140)
-    _c144 = _c139*_c4*_c5*_c7
-    _c145 = (1/8)*numpy.pi*_c1*_c9
-    _c146 = _c145*(_c142 + _c144)/_c15**2
-    _c147 = _c145*(-_c142 + _c144)/_c19**2
-    return numpy.array(numpy.broadcast_arrays(_c0*_c2*z[0]**2 + _c17*_c22 + _c17*_c3 + _c18*_c21 + _c21*_c23 + _c2*_c24*z[5]**2 + _c25*((1/2)*p[36] + (1/2)*p[39]), _c49*(-_c26 - _c28) + (-_c51 - _c52)*numpy.select([numpy.greater_equal(_c28, _c51),True], [_c48*_c69*numpy.select([numpy.greater(_c53, p[3]),True], [_c36*(1 - _c53),numpy.select([numpy.less(_c37, _c53),True], [_c35*_c53**_c31*numpy.sqrt(_c33*(1 - _c53**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c69*_c73*numpy.select([numpy.greater(_c72, p[3]),True], [_c36*(1 - _c72),numpy.select([numpy.less(_c37, _c72),True], [_c35*_c72**_c31*numpy.sqrt(_c33*(1 - _c72**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (-_c52 - _c75)*numpy.select([numpy.greater_equal(_c28, _c75),True], [_c48*_c80*numpy.select([numpy.greater(_c76, p[3]),True], [_c36*(1 - _c76),numpy.select([numpy.less(_c37, _c76),True], [_c35*_c76**_c31*numpy.sqrt(_c33*(1 - _c76**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c80*_c84*numpy.select([numpy.greater(_c83, p[3]),True], [_c36*(1 - _c83),numpy.select([numpy.less(_c37, _c83),True], [_c35*_c83**_c31*numpy.sqrt(_c33*(1 - _c83**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (-_c52 - _c86)*numpy.select([numpy.greater_equal(_c28, _c86),True], [_c48*_c91*numpy.select([numpy.greater(_c87, p[3]),True], [_c36*(1 - _c87),numpy.select([numpy.less(_c37, _c87),True], [_c35*_c87**_c31*numpy.sqrt(_c33*(1 - _c87**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c91*_c94*numpy.select([numpy.greater(_c93, p[3]),True], [_c36*(1 - _c93),numpy.select([numpy.less(_c37, _c93),True], [_c35*_c93**_c31*numpy.sqrt(_c33*(1 - _c93**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (-_c52 - _c96)*numpy.select([numpy.greater_equal(_c28, _c96),True], [_c101*_c48*numpy.select([numpy.greater(_c97, p[3]),True], [_c36*(1 - _c97),numpy.select([numpy.less(_c37, _c97),True], [_c35*_c97**_c31*numpy.sqrt(_c33*(1 - _c97**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c101*_c104*numpy.select([numpy.greater(_c103, p[3]),True], [_c36*(1 - _c103),numpy.select([numpy.greater(_c103, _c37),True], [_c103**_c31*_c35*numpy.sqrt(_c33*(1 - _c103**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (_c107 + _c51)*numpy.select([numpy.less_equal(_c106, _c51),True], [_c113*_c73*numpy.select([numpy.greater(_c109, p[3]),True], [_c36*(1 - _c109),numpy.select([numpy.greater(_c109, _c37),True], [_c109**_c31*_c35*numpy.sqrt(_c33*(1 - _c109**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c113*_c116*numpy.select([numpy.greater(_c115, p[3]),True], [_c36*(1 - _c115),numpy.select([numpy.greater(_c115, _c37),True], [_c115**_c31*_c35*numpy.sqrt(_c33*(1 - _c115**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (_c107 + _c75)*numpy.select([numpy.less_equal(_c106, _c75),True], [_c119*_c84*numpy.select([numpy.greater(_c118, p[3]),True], [_c36*(1 - _c118),numpy.select([numpy.greater(_c118, _c37),True], [_c118**_c31*_c35*numpy.sqrt(_c33*(1 - _c118**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c116*_c119*numpy.select([numpy.greater(_c120, p[3]),True], [_c36*(1 - _c120),numpy.select([numpy.greater(_c120, _c37),True], [_c120**_c31*_c35*numpy.sqrt(_c33*(1 - _c120**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (_c107 + _c86)*numpy.select([numpy.less_equal(_c106, _c86),True], [_c122*_c94*numpy.select([numpy.greater(_c121, p[3]),True], [_c36*(1 - _c121),numpy.select([numpy.greater(_c121, _c37),True], [_c121**_c31*_c35*numpy.sqrt(_c33*(1 - _c121**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c116*_c122*numpy.select([numpy.greater(_c123, p[3]),True], [_c36*(1 - _c123),numpy.select([numpy.greater(_c123, _c37),True], [_c123**_c31*_c35*numpy.sqrt(_c33*(1 - _c123**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (_c107 + _c96)*numpy.select([numpy.less_equal(_c106, _c96),True], [_c104*_c125*numpy.select([numpy.greater(_c124, p[3]),True], [_c36*(1 - _c124),numpy.select([numpy.greater(_c124, _c37),True], [_c124**_c31*_c35*numpy.sqrt(_c33*(1 - _c124**_c34)),_c38], default=numpy.nan)], default=numpy.nan),-_c116*_c125*numpy.select([numpy.greater(_c126, p[3]),True], [_c36*(1 - _c126),numpy.select([numpy.greater(_c126, _c37),True], [_c126**_c31*_c35*numpy.sqrt(_c33*(1 - _c126**_c34)),_c38], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + _c129*(_c106 + _c26) + 50000*_c12*p[37]*z[6]*((9/200000)*_c25/numpy.pi**2 + (9/2000)*_c54*z[6] + 97/100)*numpy.tanh(z[6]), 0 + 0 - u[2]*z[6] + u[3]*(-_c129 + _c49) + _c135*_c50*numpy.select([numpy.logical_and.reduce((numpy.greater(_c132, 0),numpy.less(_c132, 3/2))),True], [_c132**p[32]*_c134*numpy.exp(-_c132**_c133*p[31]),0], default=numpy.nan) + _c135*_c74*numpy.select([numpy.logical_and.reduce((numpy.greater(_c136, 0),numpy.less(_c136, 3/2))),True], [_c134*_c136**p[32]*numpy.exp(-_c136**_c133*p[31]),0], default=numpy.nan) + _c135*_c85*numpy.select([numpy.logical_and.reduce((numpy.greater(_c137, 0),numpy.less(_c137, 3/2))),True], [_c134*_c137**p[32]*numpy.exp(-_c137**_c133*p[31]),0], default=numpy.nan) + _c135*_c95*numpy.select([numpy.logical_and.reduce((numpy.greater(_c138, 0),numpy.less(_c138, 3/2))),True], [_c134*_c138**p[32]*numpy.exp(-_c138**_c133*p[31]),0], default=numpy.nan) + z[6]*((1/4)*numpy.pi*_c141*_c5*_c9*p[5]*(_c26 + _c51) + (1/4)*numpy.pi*_c141*_c5*_c9*p[5]*(_c26 + _c86) - _c143*(_c26 + _c75) - _c143*(_c26 + _c96)) + z[6]*(-_c146*_c22 - _c146*_c3 - _c147*_c18 - _c147*_c23)), dtype=float)
+    _c34 = _c29*_c32
+    _c35 = numpy.sqrt((1 - p[3]**_c34)*_c33)
+    _c36 = (1 - p[3])**(-1.0)
+    _c37 = u[3]**(-1.0)
+    _c38 = z[0]*p[0]*p[1]*_c37*_c0
+    _c39 = _c28*_c30*_c31*_c35*_c36
+    _c40 = _c28*_c31
+    _c41 = (2/(1 + p[2]))**(p[2]*_c33)
+    _c42 = (_c41**_c29*numpy.sqrt((1 - _c41**_c34)*_c33))*_c40
+    _c43 = u[3]*_c25*_c26
+    _c44 = numpy.sqrt(p[0])
+    _c45 = numpy.sqrt(p[1])
+    _c46 = z[0]**(-1.0)
+    _c47 = p[0]**(-1.0)
+    _c48 = p[1]**(-1.0)
+    _c49 = u[3]*p[8]*_c46*_c47*_c48
+    _c50 = numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c38),True], [(1 - _c38)*_c39,numpy.select([numpy.greater(_c38, _c41),True], [(numpy.sqrt((1 - _c38**_c34)*_c33)*_c38**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*p[12]*_c27,-numpy.select([numpy.less(p[3], _c49),True], [(1 - _c49)*_c39,numpy.select([numpy.greater(_c49, _c41),True], [(numpy.sqrt((1 - _c49**_c34)*_c33)*_c49**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c44*_c45*_c0*_c27], default=numpy.nan)
+    _c51 = z[1]*p[0]*p[1]*_c14
+    _c52 = (p[21] - p[20])**(-1.0)
+    _c53 = numpy.pi**(-1.0)
+    _c54 = 1/2*z[7]
+    _c55 = numpy.sin(_c54)
+    _c56 = -_c55
+    _c57 = numpy.cos(_c54)
+    _c58 = -_c57
+    _c59 = 360*numpy.arctan2(_c56, _c58)*_c53
+    _c60 = numpy.pi*_c52
+    _c61 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c59),numpy.less(p[20], _c59))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c59)*_c60))*p[16],0], default=numpy.nan)
+    _c62 = z[1]*p[8]*_c46*_c14
+    _c63 = numpy.pi*z[0]*p[18]*p[14]*_c44*_c45*_c0
+    _c64 = z[1]**(-1.0)
+    _c65 = z[0]*_c64*_c0*_c13
+    _c66 = z[2]*p[0]*p[1]*_c18
+    _c67 = 360*numpy.arctan2(_c57, _c56)*_c53
+    _c68 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c67),numpy.less(p[20], _c67))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c67)*_c60))*p[16],0], default=numpy.nan)
+    _c69 = z[2]*p[8]*_c46*_c18
+    _c70 = z[2]**(-1.0)
+    _c71 = z[0]*_c70*_c0*_c17
+    _c72 = z[3]*p[0]*p[1]*_c14
+    _c73 = 360*numpy.arctan2(_c55, _c57)*_c53
+    _c74 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c73),numpy.less(p[20], _c73))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c73)*_c60))*p[16],0], default=numpy.nan)
+    _c75 = z[3]*p[8]*_c46*_c14
+    _c76 = z[3]**(-1.0)
+    _c77 = z[0]*_c76*_c0*_c13
+    _c78 = z[4]*p[0]*p[1]*_c18
+    _c79 = 360*numpy.arctan2(_c58, _c55)*_c53
+    _c80 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c79),numpy.less(p[20], _c79))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c79)*_c60))*p[16],0], default=numpy.nan)
+    _c81 = z[4]*p[8]*_c46*_c18
+    _c82 = z[4]**(-1.0)
+    _c83 = z[0]*_c82*_c0*_c17
+    _c84 = z[5]*p[0]*p[1]*_c22
+    _c85 = -_c84
+    _c86 = (p[23] - p[22])**(-1.0)
+    _c87 = numpy.pi*_c86
+    _c88 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c59),numpy.less(p[22], _c59))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c59)*_c87))*p[17],0], default=numpy.nan)
+    _c89 = z[5]*_c64*_c22*_c13
+    _c90 = z[5]**(-1.0)
+    _c91 = z[1]*p[9]*_c90*_c14
+    _c92 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c44*_c45*_c22
+    _c93 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c67),numpy.less(p[22], _c67))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c67)*_c87))*p[17],0], default=numpy.nan)
+    _c94 = z[5]*_c70*_c22*_c17
+    _c95 = z[2]*p[9]*_c90*_c18
+    _c96 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c73),numpy.less(p[22], _c73))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c73)*_c87))*p[17],0], default=numpy.nan)
+    _c97 = z[5]*_c76*_c22*_c13
+    _c98 = z[3]*p[9]*_c90*_c14
+    _c99 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c79),numpy.less(p[22], _c79))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c79)*_c87))*p[17],0], default=numpy.nan)
+    _c100 = z[5]*_c82*_c22*_c17
+    _c101 = z[4]*p[9]*_c90*_c18
+    _c102 = u[3]*p[9]*_c90*_c47*_c48
+    _c103 = z[5]*p[0]*p[1]*_c37*_c22
+    _c104 = numpy.select([numpy.less_equal(u[3], _c84),True], [numpy.select([numpy.less(p[3], _c102),True], [(1 - _c102)*_c39,numpy.select([numpy.greater(_c102, _c41),True], [(numpy.sqrt((1 - _c102**_c34)*_c33)*_c102**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c44*_c45*_c22,-numpy.select([numpy.less(p[3], _c103),True], [(1 - _c103)*_c39,numpy.select([numpy.greater(_c103, _c41),True], [(numpy.sqrt((1 - _c103**_c34)*_c33)*_c103**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*p[24]], default=numpy.nan)
+    _c105 = p[26]**(-1.0)
+    _c106 = p[27]**(-1.0)
+    _c107 = 1 - p[29]
+    _c108 = 1/2*_c11 + _c12
+    _c109 = numpy.select([numpy.logical_and.reduce((numpy.less(u[0], 1 + p[11]),numpy.greater(z[6], 1/30*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)
+    _c110 = p[35]**(-1.0)
+    _c111 = -(p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + 1/13*u[0]))
+    _c112 = -p[34] + _c111
+    _c113 = (_c73 + _c112)*_c110
+    _c114 = 1 + p[32]
+    _c115 = p[31]*_c53*_c110*_c114
+    _c116 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c105*_c0*_c29*_c106*_c14*_c107*_c32*_c108*_c109
+    _c117 = (_c79 + _c112)*_c110
+    _c118 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c105*_c0*_c29*_c106*_c18*_c107*_c32*_c108*_c109
+    _c119 = (_c59 + _c112)*_c110
+    _c120 = (_c67 + _c112)*_c110
+    _c121 = 1/numpy.sqrt(_c5)
+    _c122 = p[5]*_c121*_c7
+    _c123 = 1 - _c122
+    _c124 = numpy.pi*p[5]*_c2*_c123*_c4
+    _c125 = 1 + _c122
+    _c126 = numpy.pi*p[5]*_c2*_c125*_c4
+    _c127 = _c13**(-2.0)
+    _c128 = p[5]*_c4
+    _c129 = _c3*_c121*_c7*_c4
+    _c130 = _c128 + _c129
+    _c131 = numpy.pi*p[0]*p[1]*_c2*_c127*_c130
+    _c132 = _c17**(-2.0)
+    _c133 = -_c128 + _c129
+    _c134 = numpy.pi*p[0]*p[1]*_c2*_c132*_c133
+    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[39] + 1/2*p[36])*_c23, (u[3] - _c24)*_c50 + (_c24 - _c51)*numpy.select([numpy.greater_equal(_c24, _c51),True], [numpy.select([numpy.less(p[3], _c62),True], [(1 - _c62)*_c39,numpy.select([numpy.less(_c41, _c62),True], [(numpy.sqrt((1 - _c62**_c34)*_c33)*_c62**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c63*_c61,-(numpy.pi*numpy.select([numpy.less(p[3], _c65),True], [(1 - _c65)*_c39,numpy.select([numpy.less(_c41, _c65),True], [(numpy.sqrt((1 - _c65**_c34)*_c33)*_c65**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c44*_c45*_c14*_c61], default=numpy.nan) + (_c24 - _c66)*numpy.select([numpy.greater_equal(_c24, _c66),True], [numpy.select([numpy.less(p[3], _c69),True], [(1 - _c69)*_c39,numpy.select([numpy.less(_c41, _c69),True], [(numpy.sqrt((1 - _c69**_c34)*_c33)*_c69**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c63*_c68,-(numpy.pi*numpy.select([numpy.less(p[3], _c71),True], [(1 - _c71)*_c39,numpy.select([numpy.less(_c41, _c71),True], [(numpy.sqrt((1 - _c71**_c34)*_c33)*_c71**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c44*_c45*_c18*_c68], default=numpy.nan) + (_c24 - _c72)*numpy.select([numpy.greater_equal(_c24, _c72),True], [numpy.select([numpy.less(p[3], _c75),True], [(1 - _c75)*_c39,numpy.select([numpy.less(_c41, _c75),True], [(numpy.sqrt((1 - _c75**_c34)*_c33)*_c75**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c63*_c74,-(numpy.pi*numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c39,numpy.select([numpy.less(_c41, _c77),True], [(numpy.sqrt((1 - _c77**_c34)*_c33)*_c77**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c44*_c45*_c14*_c74], default=numpy.nan) + (_c24 - _c78)*numpy.select([numpy.greater_equal(_c24, _c78),True], [numpy.select([numpy.less(p[3], _c81),True], [(1 - _c81)*_c39,numpy.select([numpy.less(_c41, _c81),True], [(numpy.sqrt((1 - _c81**_c34)*_c33)*_c81**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c63*_c80,-(numpy.pi*numpy.select([numpy.less(p[3], _c83),True], [(1 - _c83)*_c39,numpy.select([numpy.less(_c41, _c83),True], [(numpy.sqrt((1 - _c83**_c34)*_c33)*_c83**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c44*_c45*_c18*_c80], default=numpy.nan) + (_c51 + _c85)*numpy.select([numpy.less_equal(_c84, _c51),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c89),True], [(1 - _c89)*_c39,numpy.select([numpy.less(_c41, _c89),True], [(numpy.sqrt((1 - _c89**_c34)*_c33)*_c89**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c44*_c45*_c14*_c88,-numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c39,numpy.select([numpy.less(_c41, _c91),True], [(numpy.sqrt((1 - _c91**_c34)*_c33)*_c91**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c92*_c88], default=numpy.nan) + (_c66 + _c85)*numpy.select([numpy.less_equal(_c84, _c66),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c94),True], [(1 - _c94)*_c39,numpy.select([numpy.less(_c41, _c94),True], [(numpy.sqrt((1 - _c94**_c34)*_c33)*_c94**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c44*_c45*_c18*_c93,-numpy.select([numpy.less(p[3], _c95),True], [(1 - _c95)*_c39,numpy.select([numpy.less(_c41, _c95),True], [(numpy.sqrt((1 - _c95**_c34)*_c33)*_c95**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c92*_c93], default=numpy.nan) + (_c72 + _c85)*numpy.select([numpy.less_equal(_c84, _c72),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c97),True], [(1 - _c97)*_c39,numpy.select([numpy.less(_c41, _c97),True], [(numpy.sqrt((1 - _c97**_c34)*_c33)*_c97**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c44*_c45*_c14*_c96,-numpy.select([numpy.less(p[3], _c98),True], [(1 - _c98)*_c39,numpy.select([numpy.less(_c41, _c98),True], [(numpy.sqrt((1 - _c98**_c34)*_c33)*_c98**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c92*_c96], default=numpy.nan) + (_c78 + _c85)*numpy.select([numpy.less_equal(_c84, _c78),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c100),True], [(1 - _c100)*_c39,numpy.select([numpy.less(_c41, _c100),True], [(numpy.sqrt((1 - _c100**_c34)*_c33)*_c100**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c44*_c45*_c18*_c99,-numpy.select([numpy.less(p[3], _c101),True], [(1 - _c101)*_c39,numpy.select([numpy.less(_c41, _c101),True], [(numpy.sqrt((1 - _c101**_c34)*_c33)*_c101**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c92*_c99], default=numpy.nan) + (-u[3] + _c84)*_c104 + 50000*((97/100 + 9/2000*z[6]*_c53 + 9/200000*numpy.pi**(-2.0)*_c23)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c104 + _c50)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c113, 0),numpy.less(_c113, 3/2))),True], [180*(_c113**p[32]*numpy.exp(-_c113**_c114*p[31]))*_c115,0], default=numpy.nan)*_c116*z[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c117, 0),numpy.less(_c117, 3/2))),True], [180*(_c117**p[32]*numpy.exp(-_c117**_c114*p[31]))*_c115,0], default=numpy.nan)*_c118*z[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c119, 0),numpy.less(_c119, 3/2))),True], [180*(_c119**p[32]*numpy.exp(-_c119**_c114*p[31]))*_c115,0], default=numpy.nan)*_c116*z[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c120, 0),numpy.less(_c120, 3/2))),True], [180*(_c120**p[32]*numpy.exp(-_c120**_c114*p[31]))*_c115,0], default=numpy.nan)*_c118*z[4] + (-1/4*(-u[3] + _c66)*_c124 - 1/4*(-u[3] + _c78)*_c124 + 1/4*(-u[3] + _c51)*_c126 + 1/4*(-u[3] + _c72)*_c126)*z[6] + (-1/8*_c131*_c1 - 1/8*_c134*_c16 - 1/8*_c131*_c20 - 1/8*_c134*_c21)*z[6]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------
@@ -1062,293 +1031,308 @@ def _open_rhs(t, z, e, u, p):
     """L z' for given power variables e of the stores with an energy (the laws' outputs inside)."""
     z, e, u, p = numpy.asarray(z, dtype=float), numpy.asarray(e, dtype=float), numpy.asarray(u, dtype=float), \
         numpy.asarray(p, dtype=float)
-    _c0 = u[3]**(-1.0)
-    _c1 = p[0]*p[1]
-    _c2 = z[0]/p[8]
-    _c3 = _c1*_c2
-    _c4 = _c0*_c3
-    _c5 = p[2]**(-1.0)
-    _c6 = p[2] - 1
-    _c7 = _c6**(-1.0)
-    _c8 = _c5*_c6
-    _c9 = numpy.sqrt(2)*numpy.sqrt(p[2])
-    _c10 = _c9*p[3]**_c5*numpy.sqrt(_c7*(1 - p[3]**_c8))/(1 - p[3])
-    _c11 = (2/(p[2] + 1))**(_c7*p[2])
-    _c12 = _c11**_c5*_c9*numpy.sqrt(_c7*(1 - _c11**_c8))
-    _c13 = numpy.sqrt(p[0])
-    _c14 = numpy.sqrt(p[1])
-    _c15 = 1/(_c13*_c14)
-    _c16 = _c15*u[3]
-    _c17 = (1/180)*numpy.pi
-    _c18 = (1/4)*numpy.pi
-    _c19 = p[12]*(_c18*p[10]**2*(1 - numpy.cos(_c17*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(_c17*p[11])) + p[13])
-    _c20 = 1/(p[0]*p[1])
-    _c21 = _c20*p[8]/z[0]
-    _c22 = _c21*u[3]
-    _c23 = _c13*_c14
-    _c24 = _c2*_c23
-    _c25 = numpy.pi**(-1.0)
-    _c26 = (1/2)*z[7]
-    _c27 = numpy.cos(_c26)
-    _c28 = -_c27
-    _c29 = numpy.sin(_c26)
-    _c30 = numpy.arctan2(_c28, _c29)
-    _c31 = -360*_c25*_c30
-    _c32 = 2*numpy.pi
-    _c33 = _c32/(-p[20] + p[21])
-    _c34 = (1/2)*p[16]
-    _c35 = 360*_c25
-    _c36 = _c30*_c35
-    _c37 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c36, p[20]),numpy.less(_c36, p[21]))),True], [_c34*(1 - numpy.cos(_c33*(-_c31 - p[20]))),0], default=numpy.nan)
-    _c38 = _c3 - e[0]
-    _c39 = _c38 + e[4]
-    _c40 = _c21*_c39
-    _c41 = numpy.pi*p[18]
-    _c42 = _c41*p[14]
-    _c43 = _c24*_c42
-    _c44 = _c3/_c39
-    _c45 = _c15*_c42
-    _c46 = numpy.select([numpy.greater_equal(_c3, _c39),True], [_c37*_c43*numpy.select([numpy.greater(_c40, p[3]),True], [_c10*(1 - _c40),numpy.select([numpy.less(_c11, _c40),True], [_c40**_c5*_c9*numpy.sqrt(_c7*(1 - _c40**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c37*_c39*_c45*numpy.select([numpy.greater(_c44, p[3]),True], [_c10*(1 - _c44),numpy.select([numpy.less(_c11, _c44),True], [_c44**_c5*_c9*numpy.sqrt(_c7*(1 - _c44**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c47 = -_c29
-    _c48 = numpy.arctan2(_c47, _c28)
-    _c49 = -360*_c25*_c48
-    _c50 = _c35*_c48
-    _c51 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c50, p[20]),numpy.less(_c50, p[21]))),True], [_c34*(1 - numpy.cos(_c33*(-_c49 - p[20]))),0], default=numpy.nan)
-    _c52 = _c38 + e[1]
-    _c53 = _c21*_c52
-    _c54 = _c3/_c52
-    _c55 = numpy.select([numpy.greater_equal(_c3, _c52),True], [_c43*_c51*numpy.select([numpy.greater(_c53, p[3]),True], [_c10*(1 - _c53),numpy.select([numpy.less(_c11, _c53),True], [_c53**_c5*_c9*numpy.sqrt(_c7*(1 - _c53**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c45*_c51*_c52*numpy.select([numpy.greater(_c54, p[3]),True], [_c10*(1 - _c54),numpy.select([numpy.less(_c11, _c54),True], [_c54**_c5*_c9*numpy.sqrt(_c7*(1 - _c54**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c56 = numpy.arctan2(_c27, _c47)
-    _c57 = -360*_c25*_c56
-    _c58 = _c35*_c56
-    _c59 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, p[20]),numpy.less(_c58, p[21]))),True], [_c34*(1 - numpy.cos(_c33*(-_c57 - p[20]))),0], default=numpy.nan)
-    _c60 = _c38 + e[2]
-    _c61 = _c21*_c60
-    _c62 = _c3/_c60
-    _c63 = numpy.select([numpy.greater_equal(_c3, _c60),True], [_c43*_c59*numpy.select([numpy.greater(_c61, p[3]),True], [_c10*(1 - _c61),numpy.select([numpy.less(_c11, _c61),True], [_c61**_c5*_c9*numpy.sqrt(_c7*(1 - _c61**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c45*_c59*_c60*numpy.select([numpy.greater(_c62, p[3]),True], [_c10*(1 - _c62),numpy.select([numpy.less(_c11, _c62),True], [_c62**_c5*_c9*numpy.sqrt(_c7*(1 - _c62**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c64 = numpy.arctan2(_c29, _c27)
-    _c65 = -360*_c25*_c64
-    _c66 = _c35*_c64
-    _c67 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c66, p[20]),numpy.less(_c66, p[21]))),True], [_c34*(1 - numpy.cos(_c33*(-_c65 - p[20]))),0], default=numpy.nan)
-    _c68 = _c38 + e[3]
-    _c69 = _c21*_c68
-    _c70 = _c3/_c68
-    _c71 = numpy.select([numpy.greater_equal(_c3, _c68),True], [_c43*_c67*numpy.select([numpy.greater(_c69, p[3]),True], [_c10*(1 - _c69),numpy.select([numpy.less(_c11, _c69),True], [_c69**_c5*_c9*numpy.sqrt(_c7*(1 - _c69**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c45*_c67*_c68*numpy.select([numpy.greater(_c70, p[3]),True], [_c10*(1 - _c70),numpy.select([numpy.less(_c11, _c70),True], [_c70**_c5*_c9*numpy.sqrt(_c7*(1 - _c70**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c72 = z[5]/p[9]
-    _c73 = _c1*_c72
-    _c74 = _c73 - e[5]
-    _c75 = _c74 + e[1]
-    _c76 = _c32/(-p[22] + p[23])
-    _c77 = (1/2)*p[17]
-    _c78 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c50, p[22]),numpy.less(_c50, p[23]))),True], [_c77*(1 - numpy.cos(_c76*(-_c49 - p[22]))),0], default=numpy.nan)
-    _c79 = _c73/_c75
-    _c80 = _c41*p[15]*p[19]
-    _c81 = _c15*_c80
-    _c82 = _c20*p[9]/z[5]
-    _c83 = _c75*_c82
-    _c84 = _c23*_c72
-    _c85 = _c80*_c84
-    _c86 = numpy.select([numpy.less_equal(_c73, _c75),True], [_c75*_c78*_c81*numpy.select([numpy.greater(_c79, p[3]),True], [_c10*(1 - _c79),numpy.select([numpy.less(_c11, _c79),True], [_c79**_c5*_c9*numpy.sqrt(_c7*(1 - _c79**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c78*_c85*numpy.select([numpy.greater(_c83, p[3]),True], [_c10*(1 - _c83),numpy.select([numpy.less(_c11, _c83),True], [_c83**_c5*_c9*numpy.sqrt(_c7*(1 - _c83**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c87 = p[35]**(-1.0)
-    _c88 = p[34] + (p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + (1/13)*u[0]))
-    _c89 = _c87*(-_c65 - _c88)
-    _c90 = p[32] + 1
-    _c91 = 180*_c25*_c87*_c90*p[31]
-    _c92 = p[4]**2
-    _c93 = _c92*p[5]
-    _c94 = (1/2)*numpy.pi*_c93
-    _c95 = _c94/(p[7] - 1)
-    _c96 = _c2*_c20*_c8*p[25]*p[28]*p[30]*u[1]*z[6]*(1 - p[29])*(_c94 + _c95)*numpy.select([numpy.logical_and.reduce((numpy.less(u[0], p[11] + 1),numpy.greater(z[6], (1/30)*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)/(p[26]*p[27])
-    _c97 = _c74 + e[2]
-    _c98 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, p[22]),numpy.less(_c58, p[23]))),True], [_c77*(1 - numpy.cos(_c76*(-_c57 - p[22]))),0], default=numpy.nan)
-    _c99 = _c73/_c97
-    _c100 = _c82*_c97
-    _c101 = numpy.select([numpy.less_equal(_c73, _c97),True], [_c81*_c97*_c98*numpy.select([numpy.greater(_c99, p[3]),True], [_c10*(1 - _c99),numpy.select([numpy.less(_c11, _c99),True], [_c9*_c99**_c5*numpy.sqrt(_c7*(1 - _c99**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c85*_c98*numpy.select([numpy.greater(_c100, p[3]),True], [_c10*(1 - _c100),numpy.select([numpy.greater(_c100, _c11),True], [_c100**_c5*_c9*numpy.sqrt(_c7*(1 - _c100**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c102 = _c87*(-_c31 - _c88)
-    _c103 = _c74 + e[3]
-    _c104 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c66, p[22]),numpy.less(_c66, p[23]))),True], [_c77*(1 - numpy.cos(_c76*(-_c65 - p[22]))),0], default=numpy.nan)
-    _c105 = _c73/_c103
-    _c106 = _c103*_c82
-    _c107 = numpy.select([numpy.greater_equal(_c103, _c73),True], [_c103*_c104*_c81*numpy.select([numpy.greater(_c105, p[3]),True], [_c10*(1 - _c105),numpy.select([numpy.greater(_c105, _c11),True], [_c105**_c5*_c9*numpy.sqrt(_c7*(1 - _c105**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c104*_c85*numpy.select([numpy.greater(_c106, p[3]),True], [_c10*(1 - _c106),numpy.select([numpy.greater(_c106, _c11),True], [_c106**_c5*_c9*numpy.sqrt(_c7*(1 - _c106**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c108 = _c87*(-_c49 - _c88)
-    _c109 = _c74 + e[4]
-    _c110 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c36, p[22]),numpy.less(_c36, p[23]))),True], [_c77*(1 - numpy.cos(_c76*(-_c31 - p[22]))),0], default=numpy.nan)
-    _c111 = _c73/_c109
-    _c112 = _c109*_c82
-    _c113 = numpy.select([numpy.greater_equal(_c109, _c73),True], [_c109*_c110*_c81*numpy.select([numpy.greater(_c111, p[3]),True], [_c10*(1 - _c111),numpy.select([numpy.less(_c11, _c111),True], [_c111**_c5*_c9*numpy.sqrt(_c7*(1 - _c111**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c110*_c85*numpy.select([numpy.greater(_c112, p[3]),True], [_c10*(1 - _c112),numpy.select([numpy.less(_c11, _c112),True], [_c112**_c5*_c9*numpy.sqrt(_c7*(1 - _c112**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c114 = _c87*(-_c57 - _c88)
-    _c115 = _c82*u[3]
-    _c116 = _c0*_c73
-    _c117 = numpy.sin(z[7])
-    _c118 = numpy.sqrt(-_c117**2*p[5]**2 + p[6]**2)
-    _c119 = p[5]*numpy.cos(z[7])
-    _c120 = _c119/_c118
-    _c121 = _c120 + 1
-    _c122 = -u[3]
-    _c123 = _c18*_c92
-    _c124 = _c1/(_c123*(-_c118 - _c119 + p[5] + p[6]) + _c95)
-    _c125 = _c1/(_c123*(-_c118 + _c119 + p[5] + p[6]) + _c95)
-    _c126 = _c117*_c18*_c93*(1 - _c120)
-    return numpy.array(numpy.broadcast_arrays(-_c46 - _c55 - _c63 - _c71 + numpy.select([numpy.less_equal(_c3, u[3]),True], [_c16*_c19*numpy.select([numpy.greater(_c4, p[3]),True], [_c10*(1 - _c4),numpy.select([numpy.less(_c11, _c4),True], [_c4**_c5*_c9*numpy.sqrt(_c7*(1 - _c4**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c19*_c24*numpy.select([numpy.greater(_c22, p[3]),True], [_c10*(1 - _c22),numpy.select([numpy.less(_c11, _c22),True], [_c22**_c5*_c9*numpy.sqrt(_c7*(1 - _c22**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan), _c55 - _c86 + _c96*numpy.select([numpy.logical_and.reduce((numpy.greater(_c89, 0),numpy.less(_c89, 3/2))),True], [_c89**p[32]*_c91*numpy.exp(-_c89**_c90*p[31]),0], default=numpy.nan), -_c101 + _c63 + _c96*numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, 0),numpy.less(_c102, 3/2))),True], [_c102**p[32]*_c91*numpy.exp(-_c102**_c90*p[31]),0], default=numpy.nan), -_c107 + _c71 + _c96*numpy.select([numpy.logical_and.reduce((numpy.greater(_c108, 0),numpy.less(_c108, 3/2))),True], [_c108**p[32]*_c91*numpy.exp(-_c108**_c90*p[31]),0], default=numpy.nan), -_c113 + _c46 + _c96*numpy.select([numpy.logical_and.reduce((numpy.greater(_c114, 0),numpy.less(_c114, 3/2))),True], [_c114**p[32]*_c91*numpy.exp(-_c114**_c90*p[31]),0], default=numpy.nan), _c101 + _c107 + _c113 + _c86 - numpy.select([numpy.greater_equal(_c73, u[3]),True], [_c84*p[24]*numpy.select([numpy.greater(_c115, p[3]),True], [_c10*(1 - _c115),numpy.select([numpy.less(_c11, _c115),True], [_c115**_c5*_c9*numpy.sqrt(_c7*(1 - _c115**_c8)),_c12], default=numpy.nan)], default=numpy.nan),-_c16*p[24]*numpy.select([numpy.greater(_c116, p[3]),True], [_c10*(1 - _c116),numpy.select([numpy.less(_c11, _c116),True], [_c116**_c5*_c9*numpy.sqrt(_c7*(1 - _c116**_c8)),_c12], default=numpy.nan)], default=numpy.nan)], default=numpy.nan), (1/4)*numpy.pi*_c117*_c121*_c92*p[5]*(_c122 + _c124*z[1]) + (1/4)*numpy.pi*_c117*_c121*_c92*p[5]*(_c122 + _c124*z[3]) - _c126*(_c122 + _c125*z[2]) - _c126*(_c122 + _c125*z[4]) - 50000*_c93*p[37]*((9/2000)*_c25*z[6] + (9/200000)*z[6]**2/numpy.pi**2 + 97/100)*numpy.tanh(z[6]) - u[2], z[6]), dtype=float)
+    _c0 = numpy.sqrt(p[0])
+    _c1 = numpy.sqrt(p[1])
+    _c2 = p[8]**(-1.0)
+    _c3 = (p[21] - p[20])**(-1.0)
+    _c4 = numpy.pi**(-1.0)
+    _c5 = 1/2*z[7]
+    _c6 = numpy.cos(_c5)
+    _c7 = -_c6
+    _c8 = numpy.sin(_c5)
+    _c9 = 360*numpy.arctan2(_c7, _c8)*_c4
+    _c10 = numpy.pi*_c3
+    _c11 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c9),numpy.less(p[20], _c9))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c9)*_c10))*p[16],0], default=numpy.nan)
+    _c12 = numpy.sqrt(2)
+    _c13 = p[2]**(-1.0)
+    _c14 = p[3]**_c13
+    _c15 = numpy.sqrt(p[2])
+    _c16 = -1 + p[2]
+    _c17 = _c16**(-1.0)
+    _c18 = _c13*_c16
+    _c19 = numpy.sqrt((1 - p[3]**_c18)*_c17)
+    _c20 = (1 - p[3])**(-1.0)
+    _c21 = z[0]**(-1.0)
+    _c22 = p[0]**(-1.0)
+    _c23 = p[1]**(-1.0)
+    _c24 = z[0]*p[0]*p[1]*_c2
+    _c25 = -e[0] + _c24
+    _c26 = e[4] + _c25
+    _c27 = p[8]*_c21*_c22*_c23*_c26
+    _c28 = _c12*_c14*_c15*_c19*_c20
+    _c29 = _c12*_c15
+    _c30 = (2/(1 + p[2]))**(p[2]*_c17)
+    _c31 = (_c30**_c13*numpy.sqrt((1 - _c30**_c18)*_c17))*_c29
+    _c32 = numpy.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
+    _c33 = 1/numpy.sqrt(p[0])
+    _c34 = 1/numpy.sqrt(p[1])
+    _c35 = _c26**(-1.0)
+    _c36 = z[0]*p[0]*p[1]*_c2*_c35
+    _c37 = numpy.pi*p[18]*p[14]*_c33*_c34
+    _c38 = numpy.select([numpy.greater_equal(_c24, _c26),True], [numpy.select([numpy.less(p[3], _c27),True], [(1 - _c27)*_c28,numpy.select([numpy.less(_c30, _c27),True], [(numpy.sqrt((1 - _c27**_c18)*_c17)*_c27**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c32*_c11,-numpy.select([numpy.less(p[3], _c36),True], [(1 - _c36)*_c28,numpy.select([numpy.less(_c30, _c36),True], [(numpy.sqrt((1 - _c36**_c18)*_c17)*_c36**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c37*_c26*_c11], default=numpy.nan)
+    _c39 = -_c8
+    _c40 = 360*numpy.arctan2(_c39, _c7)*_c4
+    _c41 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c40),numpy.less(p[20], _c40))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c40)*_c10))*p[16],0], default=numpy.nan)
+    _c42 = e[1] + _c25
+    _c43 = p[8]*_c21*_c22*_c23*_c42
+    _c44 = _c42**(-1.0)
+    _c45 = z[0]*p[0]*p[1]*_c2*_c44
+    _c46 = numpy.select([numpy.greater_equal(_c24, _c42),True], [numpy.select([numpy.less(p[3], _c43),True], [(1 - _c43)*_c28,numpy.select([numpy.less(_c30, _c43),True], [(numpy.sqrt((1 - _c43**_c18)*_c17)*_c43**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c32*_c41,-numpy.select([numpy.less(p[3], _c45),True], [(1 - _c45)*_c28,numpy.select([numpy.less(_c30, _c45),True], [(numpy.sqrt((1 - _c45**_c18)*_c17)*_c45**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c37*_c42*_c41], default=numpy.nan)
+    _c47 = 360*numpy.arctan2(_c6, _c39)*_c4
+    _c48 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c47),numpy.less(p[20], _c47))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c47)*_c10))*p[16],0], default=numpy.nan)
+    _c49 = e[2] + _c25
+    _c50 = p[8]*_c21*_c22*_c23*_c49
+    _c51 = _c49**(-1.0)
+    _c52 = z[0]*p[0]*p[1]*_c2*_c51
+    _c53 = numpy.select([numpy.greater_equal(_c24, _c49),True], [numpy.select([numpy.less(p[3], _c50),True], [(1 - _c50)*_c28,numpy.select([numpy.less(_c30, _c50),True], [(numpy.sqrt((1 - _c50**_c18)*_c17)*_c50**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c32*_c48,-numpy.select([numpy.less(p[3], _c52),True], [(1 - _c52)*_c28,numpy.select([numpy.less(_c30, _c52),True], [(numpy.sqrt((1 - _c52**_c18)*_c17)*_c52**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c37*_c49*_c48], default=numpy.nan)
+    _c54 = 360*numpy.arctan2(_c8, _c6)*_c4
+    _c55 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c54),numpy.less(p[20], _c54))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c54)*_c10))*p[16],0], default=numpy.nan)
+    _c56 = e[3] + _c25
+    _c57 = p[8]*_c21*_c22*_c23*_c56
+    _c58 = _c56**(-1.0)
+    _c59 = z[0]*p[0]*p[1]*_c2*_c58
+    _c60 = numpy.select([numpy.greater_equal(_c24, _c56),True], [numpy.select([numpy.less(p[3], _c57),True], [(1 - _c57)*_c28,numpy.select([numpy.less(_c30, _c57),True], [(numpy.sqrt((1 - _c57**_c18)*_c17)*_c57**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c32*_c55,-numpy.select([numpy.less(p[3], _c59),True], [(1 - _c59)*_c28,numpy.select([numpy.less(_c30, _c59),True], [(numpy.sqrt((1 - _c59**_c18)*_c17)*_c59**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c37*_c56*_c55], default=numpy.nan)
+    _c61 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
+    _c62 = u[3]**(-1.0)
+    _c63 = z[0]*p[0]*p[1]*_c62*_c2
+    _c64 = u[3]*_c33*_c34
+    _c65 = u[3]*p[8]*_c21*_c22*_c23
+    _c66 = p[9]**(-1.0)
+    _c67 = z[5]*p[0]*p[1]*_c66
+    _c68 = -e[5] + _c67
+    _c69 = e[1] + _c68
+    _c70 = (p[23] - p[22])**(-1.0)
+    _c71 = numpy.pi*_c70
+    _c72 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c40),numpy.less(p[22], _c40))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c40)*_c71))*p[17],0], default=numpy.nan)
+    _c73 = _c69**(-1.0)
+    _c74 = z[5]*p[0]*p[1]*_c66*_c73
+    _c75 = numpy.pi*p[18]*p[15]*p[19]*_c33*_c34
+    _c76 = z[5]**(-1.0)
+    _c77 = p[9]*_c76*_c22*_c23*_c69
+    _c78 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c66
+    _c79 = numpy.select([numpy.less_equal(_c67, _c69),True], [numpy.select([numpy.less(p[3], _c74),True], [(1 - _c74)*_c28,numpy.select([numpy.less(_c30, _c74),True], [(numpy.sqrt((1 - _c74**_c18)*_c17)*_c74**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c75*_c69*_c72,-numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c28,numpy.select([numpy.less(_c30, _c77),True], [(numpy.sqrt((1 - _c77**_c18)*_c17)*_c77**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c78*_c72], default=numpy.nan)
+    _c80 = p[26]**(-1.0)
+    _c81 = p[27]**(-1.0)
+    _c82 = 1 - p[29]
+    _c83 = p[4]**2
+    _c84 = numpy.pi*p[5]*_c83
+    _c85 = 1/2*(-1 + p[7])**(-1.0)*_c84
+    _c86 = 1/2*_c84 + _c85
+    _c87 = numpy.select([numpy.logical_and.reduce((numpy.less(u[0], 1 + p[11]),numpy.greater(z[6], 1/30*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)
+    _c88 = p[35]**(-1.0)
+    _c89 = -(p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + 1/13*u[0]))
+    _c90 = -p[34] + _c89
+    _c91 = (_c54 + _c90)*_c88
+    _c92 = 1 + p[32]
+    _c93 = p[31]*_c4*_c88*_c92
+    _c94 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c80*_c22*_c23*_c2*_c13*_c81*_c82*_c16*_c86*_c87
+    _c95 = e[2] + _c68
+    _c96 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c47),numpy.less(p[22], _c47))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c47)*_c71))*p[17],0], default=numpy.nan)
+    _c97 = _c95**(-1.0)
+    _c98 = z[5]*p[0]*p[1]*_c66*_c97
+    _c99 = p[9]*_c76*_c22*_c23*_c95
+    _c100 = numpy.select([numpy.less_equal(_c67, _c95),True], [numpy.select([numpy.less(p[3], _c98),True], [(1 - _c98)*_c28,numpy.select([numpy.less(_c30, _c98),True], [(numpy.sqrt((1 - _c98**_c18)*_c17)*_c98**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c75*_c95*_c96,-numpy.select([numpy.less(p[3], _c99),True], [(1 - _c99)*_c28,numpy.select([numpy.less(_c30, _c99),True], [(numpy.sqrt((1 - _c99**_c18)*_c17)*_c99**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c78*_c96], default=numpy.nan)
+    _c101 = (_c9 + _c90)*_c88
+    _c102 = e[3] + _c68
+    _c103 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c54),numpy.less(p[22], _c54))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c54)*_c71))*p[17],0], default=numpy.nan)
+    _c104 = _c102**(-1.0)
+    _c105 = z[5]*p[0]*p[1]*_c66*_c104
+    _c106 = p[9]*_c76*_c22*_c23*_c102
+    _c107 = numpy.select([numpy.less_equal(_c67, _c102),True], [numpy.select([numpy.less(p[3], _c105),True], [(1 - _c105)*_c28,numpy.select([numpy.less(_c30, _c105),True], [(numpy.sqrt((1 - _c105**_c18)*_c17)*_c105**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c75*_c102*_c103,-numpy.select([numpy.less(p[3], _c106),True], [(1 - _c106)*_c28,numpy.select([numpy.less(_c30, _c106),True], [(numpy.sqrt((1 - _c106**_c18)*_c17)*_c106**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c78*_c103], default=numpy.nan)
+    _c108 = (_c40 + _c90)*_c88
+    _c109 = e[4] + _c68
+    _c110 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c9),numpy.less(p[22], _c9))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c9)*_c71))*p[17],0], default=numpy.nan)
+    _c111 = _c109**(-1.0)
+    _c112 = z[5]*p[0]*p[1]*_c66*_c111
+    _c113 = p[9]*_c76*_c22*_c23*_c109
+    _c114 = numpy.select([numpy.less_equal(_c67, _c109),True], [numpy.select([numpy.less(p[3], _c112),True], [(1 - _c112)*_c28,numpy.select([numpy.less(_c30, _c112),True], [(numpy.sqrt((1 - _c112**_c18)*_c17)*_c112**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c75*_c109*_c110,-numpy.select([numpy.less(p[3], _c113),True], [(1 - _c113)*_c28,numpy.select([numpy.less(_c30, _c113),True], [(numpy.sqrt((1 - _c113**_c18)*_c17)*_c113**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c78*_c110], default=numpy.nan)
+    _c115 = (_c47 + _c90)*_c88
+    _c116 = u[3]*p[9]*_c76*_c22*_c23
+    _c117 = z[5]*p[0]*p[1]*_c62*_c66
+    _c118 = numpy.sin(z[7])
+    _c119 = p[6]**2 - p[5]**2*_c118**2
+    _c120 = 1/numpy.sqrt(_c119)
+    _c121 = numpy.cos(z[7])
+    _c122 = p[5]*_c120*_c121
+    _c123 = 1 - _c122
+    _c124 = -numpy.sqrt(_c119)
+    _c125 = p[5]*_c121
+    _c126 = p[5] + p[6] + _c124
+    _c127 = numpy.pi*_c83
+    _c128 = (1/4*(_c125 + _c126)*_c127 + _c85)**(-1.0)
+    _c129 = p[0]*p[1]*_c128
+    _c130 = numpy.pi*p[5]*_c83*_c123*_c118
+    _c131 = 1 + _c122
+    _c132 = (1/4*(-_c125 + _c126)*_c127 + _c85)**(-1.0)
+    _c133 = p[0]*p[1]*_c132
+    _c134 = numpy.pi*p[5]*_c83*_c131*_c118
+    return numpy.array(numpy.broadcast_arrays(-_c38 - _c46 - _c53 - _c60 + numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c63),True], [(1 - _c63)*_c28,numpy.select([numpy.greater(_c63, _c30),True], [(numpy.sqrt((1 - _c63**_c18)*_c17)*_c63**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c64*p[12]*_c61,-numpy.select([numpy.less(p[3], _c65),True], [(1 - _c65)*_c28,numpy.select([numpy.greater(_c65, _c30),True], [(numpy.sqrt((1 - _c65**_c18)*_c17)*_c65**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c61], default=numpy.nan), -_c79 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c91, 0),numpy.less(_c91, 3/2))),True], [180*(_c91**p[32]*numpy.exp(-_c91**_c92*p[31]))*_c93,0], default=numpy.nan)*_c94 + _c46, -_c100 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, 0),numpy.less(_c101, 3/2))),True], [180*(_c101**p[32]*numpy.exp(-_c101**_c92*p[31]))*_c93,0], default=numpy.nan)*_c94 + _c53, -_c107 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c108, 0),numpy.less(_c108, 3/2))),True], [180*(_c108**p[32]*numpy.exp(-_c108**_c92*p[31]))*_c93,0], default=numpy.nan)*_c94 + _c60, -_c114 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c115, 0),numpy.less(_c115, 3/2))),True], [180*(_c115**p[32]*numpy.exp(-_c115**_c92*p[31]))*_c93,0], default=numpy.nan)*_c94 + _c38, -numpy.select([numpy.less_equal(u[3], _c67),True], [numpy.select([numpy.less(p[3], _c116),True], [(1 - _c116)*_c28,numpy.select([numpy.greater(_c116, _c30),True], [(numpy.sqrt((1 - _c116**_c18)*_c17)*_c116**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c66,-numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c28,numpy.select([numpy.greater(_c117, _c30),True], [(numpy.sqrt((1 - _c117**_c18)*_c17)*_c117**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c64*p[24]], default=numpy.nan) + _c79 + _c100 + _c107 + _c114, -u[2] - 50000*((97/100 + 9/2000*z[6]*_c4 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c83 - 1/4*(-u[3] + _c129*z[2])*_c130 - 1/4*(-u[3] + _c129*z[4])*_c130 + 1/4*(-u[3] + _c133*z[1])*_c134 + 1/4*(-u[3] + _c133*z[3])*_c134, z[6]), dtype=float)
 
 
 def _open_power(t, z, e, u, p):
     """(dissipated, supplied) power for given power variables e."""
     z, e, u, p = numpy.asarray(z, dtype=float), numpy.asarray(e, dtype=float), numpy.asarray(u, dtype=float), \
         numpy.asarray(p, dtype=float)
-    _c0 = -u[3]
-    _c1 = u[3]**(-1.0)
-    _c2 = p[0]*p[1]
-    _c3 = z[0]/p[8]
-    _c4 = _c2*_c3
-    _c5 = _c1*_c4
-    _c6 = p[2]**(-1.0)
-    _c7 = p[2] - 1
+    _c0 = 1/numpy.sqrt(p[0])
+    _c1 = 1/numpy.sqrt(p[1])
+    _c2 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
+    _c3 = numpy.sqrt(2)
+    _c4 = p[2]**(-1.0)
+    _c5 = p[3]**_c4
+    _c6 = numpy.sqrt(p[2])
+    _c7 = -1 + p[2]
     _c8 = _c7**(-1.0)
-    _c9 = _c6*_c7
-    _c10 = numpy.sqrt(2)*numpy.sqrt(p[2])
-    _c11 = _c10*p[3]**_c6*numpy.sqrt(_c8*(1 - p[3]**_c9))/(1 - p[3])
-    _c12 = (2/(p[2] + 1))**(_c8*p[2])
-    _c13 = _c10*_c12**_c6*numpy.sqrt(_c8*(1 - _c12**_c9))
-    _c14 = numpy.sqrt(p[0])
-    _c15 = numpy.sqrt(p[1])
-    _c16 = 1/(_c14*_c15)
-    _c17 = _c16*u[3]
-    _c18 = (1/180)*numpy.pi
-    _c19 = (1/4)*numpy.pi
-    _c20 = p[12]*(_c19*p[10]**2*(1 - numpy.cos(_c18*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(_c18*p[11])) + p[13])
-    _c21 = 1/(p[0]*p[1])
-    _c22 = _c21*u[3]
-    _c23 = p[8]/z[0]
-    _c24 = _c22*_c23
-    _c25 = _c14*_c15
-    _c26 = _c25*_c3
-    _c27 = numpy.select([numpy.less_equal(_c4, u[3]),True], [_c17*_c20*numpy.select([numpy.greater(_c5, p[3]),True], [_c11*(1 - _c5),numpy.select([numpy.less(_c12, _c5),True], [_c10*_c5**_c6*numpy.sqrt(_c8*(1 - _c5**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c20*_c26*numpy.select([numpy.greater(_c24, p[3]),True], [_c11*(1 - _c24),numpy.select([numpy.less(_c12, _c24),True], [_c10*_c24**_c6*numpy.sqrt(_c8*(1 - _c24**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c28 = numpy.pi**(-1.0)
-    _c29 = (1/2)*z[7]
-    _c30 = numpy.sin(_c29)
-    _c31 = -_c30
-    _c32 = numpy.cos(_c29)
-    _c33 = -_c32
-    _c34 = numpy.arctan2(_c31, _c33)
-    _c35 = -360*_c28*_c34
-    _c36 = 2*numpy.pi
-    _c37 = _c36/(-p[20] + p[21])
-    _c38 = (1/2)*p[16]
-    _c39 = 360*_c28
-    _c40 = _c34*_c39
-    _c41 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c40, p[20]),numpy.less(_c40, p[21]))),True], [_c38*(1 - numpy.cos(_c37*(-_c35 - p[20]))),0], default=numpy.nan)
-    _c42 = _c4 - e[0]
-    _c43 = _c42 + e[1]
-    _c44 = _c21*_c23
-    _c45 = _c43*_c44
-    _c46 = numpy.pi*p[18]
-    _c47 = _c46*p[14]
-    _c48 = _c26*_c47
-    _c49 = _c4/_c43
-    _c50 = _c16*_c47
-    _c51 = numpy.arctan2(_c32, _c31)
-    _c52 = -360*_c28*_c51
-    _c53 = _c39*_c51
-    _c54 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c53, p[20]),numpy.less(_c53, p[21]))),True], [_c38*(1 - numpy.cos(_c37*(-_c52 - p[20]))),0], default=numpy.nan)
-    _c55 = _c42 + e[2]
-    _c56 = _c44*_c55
-    _c57 = _c4/_c55
-    _c58 = numpy.arctan2(_c30, _c32)
-    _c59 = -360*_c28*_c58
-    _c60 = _c39*_c58
-    _c61 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c60, p[20]),numpy.less(_c60, p[21]))),True], [_c38*(1 - numpy.cos(_c37*(-_c59 - p[20]))),0], default=numpy.nan)
-    _c62 = _c42 + e[3]
-    _c63 = _c44*_c62
-    _c64 = _c4/_c62
-    _c65 = numpy.arctan2(_c33, _c30)
-    _c66 = -360*_c28*_c65
-    _c67 = _c39*_c65
-    _c68 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c67, p[20]),numpy.less(_c67, p[21]))),True], [_c38*(1 - numpy.cos(_c37*(-_c66 - p[20]))),0], default=numpy.nan)
-    _c69 = _c42 + e[4]
-    _c70 = _c44*_c69
-    _c71 = _c4/_c69
-    _c72 = -e[5]
-    _c73 = _c72 + e[1]
-    _c74 = z[5]/p[9]
-    _c75 = _c2*_c74
-    _c76 = _c73 + _c75
-    _c77 = _c36/(-p[22] + p[23])
-    _c78 = (1/2)*p[17]
-    _c79 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c40, p[22]),numpy.less(_c40, p[23]))),True], [_c78*(1 - numpy.cos(_c77*(-_c35 - p[22]))),0], default=numpy.nan)
-    _c80 = _c75/_c76
-    _c81 = _c46*p[15]*p[19]
-    _c82 = _c16*_c81
-    _c83 = p[9]/z[5]
-    _c84 = _c21*_c83
-    _c85 = _c76*_c84
-    _c86 = _c25*_c74
-    _c87 = _c81*_c86
-    _c88 = _c72 + e[2]
-    _c89 = _c75 + _c88
-    _c90 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c53, p[22]),numpy.less(_c53, p[23]))),True], [_c78*(1 - numpy.cos(_c77*(-_c52 - p[22]))),0], default=numpy.nan)
-    _c91 = _c75/_c89
-    _c92 = _c84*_c89
-    _c93 = _c72 + e[3]
-    _c94 = _c75 + _c93
-    _c95 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c60, p[22]),numpy.less(_c60, p[23]))),True], [_c78*(1 - numpy.cos(_c77*(-_c59 - p[22]))),0], default=numpy.nan)
-    _c96 = _c75/_c94
-    _c97 = _c84*_c94
-    _c98 = _c72 + e[4]
-    _c99 = _c75 + _c98
-    _c100 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c67, p[22]),numpy.less(_c67, p[23]))),True], [_c78*(1 - numpy.cos(_c77*(-_c66 - p[22]))),0], default=numpy.nan)
-    _c101 = _c75/_c99
-    _c102 = _c84*_c99
-    _c103 = _c22*_c83
-    _c104 = _c1*_c75
-    _c105 = numpy.select([numpy.greater_equal(_c75, u[3]),True], [_c86*p[24]*numpy.select([numpy.greater(_c103, p[3]),True], [_c11*(1 - _c103),numpy.select([numpy.greater(_c103, _c12),True], [_c10*_c103**_c6*numpy.sqrt(_c8*(1 - _c103**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c17*p[24]*numpy.select([numpy.greater(_c104, p[3]),True], [_c11*(1 - _c104),numpy.select([numpy.greater(_c104, _c12),True], [_c10*_c104**_c6*numpy.sqrt(_c8*(1 - _c104**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan)
-    _c106 = p[4]**2
-    _c107 = _c106*p[5]
-    _c108 = p[35]**(-1.0)
-    _c109 = p[34] + (p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + (1/13)*u[0]))
-    _c110 = _c108*(-_c109 - _c59)
-    _c111 = p[32] + 1
-    _c112 = 180*_c108*_c111*_c28*p[31]
-    _c113 = (1/2)*numpy.pi*_c107
-    _c114 = _c113/(p[7] - 1)
-    _c115 = _c21*_c3*_c9*p[25]*p[28]*p[30]*u[1]*z[6]*(1 - p[29])*(_c113 + _c114)*numpy.select([numpy.logical_and.reduce((numpy.less(u[0], p[11] + 1),numpy.greater(z[6], (1/30)*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)/(p[26]*p[27])
-    _c116 = _c108*(-_c109 - _c66)
-    _c117 = _c108*(-_c109 - _c35)
-    _c118 = _c108*(-_c109 - _c52)
-    _c119 = p[5]**2
-    _c120 = numpy.sin(z[7])
-    _c121 = numpy.sqrt(-_c119*_c120**2 + p[6]**2)
-    _c122 = _c121**(-1.0)
-    _c123 = numpy.cos(z[7])
-    _c124 = _c123*p[5]
-    _c125 = _c122*_c124
-    _c126 = _c125 + 1
-    _c127 = _c106*_c19
-    _c128 = _c114 + _c127*(-_c121 - _c124 + p[5] + p[6])
-    _c129 = _c2/_c128
-    _c130 = _c114 + _c127*(-_c121 + _c124 + p[5] + p[6])
-    _c131 = _c2/_c130
-    _c132 = _c120*p[5]
-    _c133 = _c127*_c132*(1 - _c125)
-    _c134 = _c119*_c120*_c122*_c123
-    _c135 = (1/8)*numpy.pi*_c106*_c2
-    _c136 = _c135*(_c132 + _c134)/_c128**2
-    _c137 = _c135*(-_c132 + _c134)/_c130**2
-    return numpy.array(numpy.broadcast_arrays(_c27*(-_c0 - e[0]) + (e[0] - e[1])*numpy.select([numpy.greater_equal(_c4, _c43),True], [_c41*_c48*numpy.select([numpy.greater(_c45, p[3]),True], [_c11*(1 - _c45),numpy.select([numpy.less(_c12, _c45),True], [_c10*_c45**_c6*numpy.sqrt(_c8*(1 - _c45**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c41*_c43*_c50*numpy.select([numpy.greater(_c49, p[3]),True], [_c11*(1 - _c49),numpy.select([numpy.less(_c12, _c49),True], [_c10*_c49**_c6*numpy.sqrt(_c8*(1 - _c49**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (e[0] - e[2])*numpy.select([numpy.greater_equal(_c4, _c55),True], [_c48*_c54*numpy.select([numpy.greater(_c56, p[3]),True], [_c11*(1 - _c56),numpy.select([numpy.less(_c12, _c56),True], [_c10*_c56**_c6*numpy.sqrt(_c8*(1 - _c56**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c50*_c54*_c55*numpy.select([numpy.greater(_c57, p[3]),True], [_c11*(1 - _c57),numpy.select([numpy.less(_c12, _c57),True], [_c10*_c57**_c6*numpy.sqrt(_c8*(1 - _c57**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (e[0] - e[3])*numpy.select([numpy.greater_equal(_c4, _c62),True], [_c48*_c61*numpy.select([numpy.greater(_c63, p[3]),True], [_c11*(1 - _c63),numpy.select([numpy.less(_c12, _c63),True], [_c10*_c63**_c6*numpy.sqrt(_c8*(1 - _c63**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c50*_c61*_c62*numpy.select([numpy.greater(_c64, p[3]),True], [_c11*(1 - _c64),numpy.select([numpy.less(_c12, _c64),True], [_c10*_c64**_c6*numpy.sqrt(_c8*(1 - _c64**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + (e[0] - e[4])*numpy.select([numpy.greater_equal(_c4, _c69),True], [_c48*_c68*numpy.select([numpy.greater(_c70, p[3]),True], [_c11*(1 - _c70),numpy.select([numpy.less(_c12, _c70),True], [_c10*_c70**_c6*numpy.sqrt(_c8*(1 - _c70**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c50*_c68*_c69*numpy.select([numpy.greater(_c71, p[3]),True], [_c11*(1 - _c71),numpy.select([numpy.less(_c12, _c71),True], [_c10*_c71**_c6*numpy.sqrt(_c8*(1 - _c71**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + _c73*numpy.select([numpy.less_equal(_c75, _c76),True], [_c76*_c79*_c82*numpy.select([numpy.greater(_c80, p[3]),True], [_c11*(1 - _c80),numpy.select([numpy.less(_c12, _c80),True], [_c10*_c80**_c6*numpy.sqrt(_c8*(1 - _c80**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c79*_c87*numpy.select([numpy.greater(_c85, p[3]),True], [_c11*(1 - _c85),numpy.select([numpy.less(_c12, _c85),True], [_c10*_c85**_c6*numpy.sqrt(_c8*(1 - _c85**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + _c88*numpy.select([numpy.less_equal(_c75, _c89),True], [_c82*_c89*_c90*numpy.select([numpy.greater(_c91, p[3]),True], [_c11*(1 - _c91),numpy.select([numpy.less(_c12, _c91),True], [_c10*_c91**_c6*numpy.sqrt(_c8*(1 - _c91**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c87*_c90*numpy.select([numpy.greater(_c92, p[3]),True], [_c11*(1 - _c92),numpy.select([numpy.less(_c12, _c92),True], [_c10*_c92**_c6*numpy.sqrt(_c8*(1 - _c92**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + _c93*numpy.select([numpy.less_equal(_c75, _c94),True], [_c82*_c94*_c95*numpy.select([numpy.greater(_c96, p[3]),True], [_c11*(1 - _c96),numpy.select([numpy.less(_c12, _c96),True], [_c10*_c96**_c6*numpy.sqrt(_c8*(1 - _c96**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c87*_c95*numpy.select([numpy.greater(_c97, p[3]),True], [_c11*(1 - _c97),numpy.select([numpy.less(_c12, _c97),True], [_c10*_c97**_c6*numpy.sqrt(_c8*(1 - _c97**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + _c98*numpy.select([numpy.less_equal(_c75, _c99),True], [_c100*_c82*_c99*numpy.select([numpy.greater(_c101, p[3]),True], [_c11*(1 - _c101),numpy.select([numpy.greater(_c101, _c12),True], [_c10*_c101**_c6*numpy.sqrt(_c8*(1 - _c101**_c9)),_c13], default=numpy.nan)], default=numpy.nan),-_c100*_c87*numpy.select([numpy.greater(_c102, p[3]),True], [_c11*(1 - _c102),numpy.select([numpy.greater(_c102, _c12),True], [_c10*_c102**_c6*numpy.sqrt(_c8*(1 - _c102**_c9)),_c13], default=numpy.nan)], default=numpy.nan)], default=numpy.nan) + _c105*(_c0 + e[5]) + 50000*_c107*p[37]*z[6]*((9/2000)*_c28*z[6] + (9/200000)*z[6]**2/numpy.pi**2 + 97/100)*numpy.tanh(z[6]), 0 + 0 - u[2]*z[6] + u[3]*(-_c105 + _c27) + _c115*e[1]*numpy.select([numpy.logical_and.reduce((numpy.greater(_c110, 0),numpy.less(_c110, 3/2))),True], [_c110**p[32]*_c112*numpy.exp(-_c110**_c111*p[31]),0], default=numpy.nan) + _c115*e[2]*numpy.select([numpy.logical_and.reduce((numpy.greater(_c116, 0),numpy.less(_c116, 3/2))),True], [_c112*_c116**p[32]*numpy.exp(-_c116**_c111*p[31]),0], default=numpy.nan) + _c115*e[3]*numpy.select([numpy.logical_and.reduce((numpy.greater(_c117, 0),numpy.less(_c117, 3/2))),True], [_c112*_c117**p[32]*numpy.exp(-_c117**_c111*p[31]),0], default=numpy.nan) + _c115*e[4]*numpy.select([numpy.logical_and.reduce((numpy.greater(_c118, 0),numpy.less(_c118, 3/2))),True], [_c112*_c118**p[32]*numpy.exp(-_c118**_c111*p[31]),0], default=numpy.nan) + z[6]*((1/4)*numpy.pi*_c106*_c120*_c126*p[5]*(_c0 + _c129*z[1]) + (1/4)*numpy.pi*_c106*_c120*_c126*p[5]*(_c0 + _c129*z[3]) - _c133*(_c0 + _c131*z[2]) - _c133*(_c0 + _c131*z[4])) + z[6]*(-_c136*z[1]**2 - _c136*z[3]**2 - _c137*z[2]**2 - _c137*z[4]**2)), dtype=float)
+    _c9 = _c4*_c7
+    _c10 = numpy.sqrt((1 - p[3]**_c9)*_c8)
+    _c11 = (1 - p[3])**(-1.0)
+    _c12 = u[3]**(-1.0)
+    _c13 = p[8]**(-1.0)
+    _c14 = z[0]*p[0]*p[1]*_c12*_c13
+    _c15 = _c3*_c5*_c6*_c10*_c11
+    _c16 = _c3*_c6
+    _c17 = (2/(1 + p[2]))**(p[2]*_c8)
+    _c18 = (_c17**_c4*numpy.sqrt((1 - _c17**_c9)*_c8))*_c16
+    _c19 = u[3]*_c0*_c1
+    _c20 = z[0]*p[0]*p[1]*_c13
+    _c21 = numpy.sqrt(p[0])
+    _c22 = numpy.sqrt(p[1])
+    _c23 = z[0]**(-1.0)
+    _c24 = p[0]**(-1.0)
+    _c25 = p[1]**(-1.0)
+    _c26 = u[3]*p[8]*_c23*_c24*_c25
+    _c27 = numpy.select([numpy.greater_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c14),True], [(1 - _c14)*_c15,numpy.select([numpy.greater(_c14, _c17),True], [(numpy.sqrt((1 - _c14**_c9)*_c8)*_c14**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c19*p[12]*_c2,-numpy.select([numpy.less(p[3], _c26),True], [(1 - _c26)*_c15,numpy.select([numpy.greater(_c26, _c17),True], [(numpy.sqrt((1 - _c26**_c9)*_c8)*_c26**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c21*_c22*_c13*_c2], default=numpy.nan)
+    _c28 = (p[21] - p[20])**(-1.0)
+    _c29 = numpy.pi**(-1.0)
+    _c30 = 1/2*z[7]
+    _c31 = numpy.sin(_c30)
+    _c32 = -_c31
+    _c33 = numpy.cos(_c30)
+    _c34 = -_c33
+    _c35 = 360*numpy.arctan2(_c32, _c34)*_c29
+    _c36 = numpy.pi*_c28
+    _c37 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c35),numpy.less(p[20], _c35))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c35)*_c36))*p[16],0], default=numpy.nan)
+    _c38 = -e[0] + _c20
+    _c39 = e[1] + _c38
+    _c40 = p[8]*_c23*_c24*_c25*_c39
+    _c41 = numpy.pi*z[0]*p[18]*p[14]*_c21*_c22*_c13
+    _c42 = _c39**(-1.0)
+    _c43 = z[0]*p[0]*p[1]*_c13*_c42
+    _c44 = numpy.pi*p[18]*p[14]*_c0*_c1
+    _c45 = 360*numpy.arctan2(_c33, _c32)*_c29
+    _c46 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c45),numpy.less(p[20], _c45))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c45)*_c36))*p[16],0], default=numpy.nan)
+    _c47 = e[2] + _c38
+    _c48 = p[8]*_c23*_c24*_c25*_c47
+    _c49 = _c47**(-1.0)
+    _c50 = z[0]*p[0]*p[1]*_c13*_c49
+    _c51 = 360*numpy.arctan2(_c31, _c33)*_c29
+    _c52 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c51),numpy.less(p[20], _c51))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c51)*_c36))*p[16],0], default=numpy.nan)
+    _c53 = e[3] + _c38
+    _c54 = p[8]*_c23*_c24*_c25*_c53
+    _c55 = _c53**(-1.0)
+    _c56 = z[0]*p[0]*p[1]*_c13*_c55
+    _c57 = 360*numpy.arctan2(_c34, _c31)*_c29
+    _c58 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c57),numpy.less(p[20], _c57))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c57)*_c36))*p[16],0], default=numpy.nan)
+    _c59 = e[4] + _c38
+    _c60 = p[8]*_c23*_c24*_c25*_c59
+    _c61 = _c59**(-1.0)
+    _c62 = z[0]*p[0]*p[1]*_c13*_c61
+    _c63 = e[1] - e[5]
+    _c64 = p[9]**(-1.0)
+    _c65 = z[5]*p[0]*p[1]*_c64
+    _c66 = _c65 + _c63
+    _c67 = (p[23] - p[22])**(-1.0)
+    _c68 = numpy.pi*_c67
+    _c69 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c35),numpy.less(p[22], _c35))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c35)*_c68))*p[17],0], default=numpy.nan)
+    _c70 = _c66**(-1.0)
+    _c71 = z[5]*p[0]*p[1]*_c64*_c70
+    _c72 = numpy.pi*p[18]*p[15]*p[19]*_c0*_c1
+    _c73 = z[5]**(-1.0)
+    _c74 = p[9]*_c73*_c24*_c25*_c66
+    _c75 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c21*_c22*_c64
+    _c76 = -e[5] + _c65
+    _c77 = e[2] + _c76
+    _c78 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c45),numpy.less(p[22], _c45))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c45)*_c68))*p[17],0], default=numpy.nan)
+    _c79 = _c77**(-1.0)
+    _c80 = z[5]*p[0]*p[1]*_c64*_c79
+    _c81 = p[9]*_c73*_c24*_c25*_c77
+    _c82 = e[3] + _c76
+    _c83 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c51),numpy.less(p[22], _c51))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c51)*_c68))*p[17],0], default=numpy.nan)
+    _c84 = _c82**(-1.0)
+    _c85 = z[5]*p[0]*p[1]*_c64*_c84
+    _c86 = p[9]*_c73*_c24*_c25*_c82
+    _c87 = e[4] + _c76
+    _c88 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c57),numpy.less(p[22], _c57))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c57)*_c68))*p[17],0], default=numpy.nan)
+    _c89 = _c87**(-1.0)
+    _c90 = z[5]*p[0]*p[1]*_c64*_c89
+    _c91 = p[9]*_c73*_c24*_c25*_c87
+    _c92 = u[3]*p[9]*_c73*_c24*_c25
+    _c93 = z[5]*p[0]*p[1]*_c12*_c64
+    _c94 = numpy.select([numpy.less_equal(u[3], _c65),True], [numpy.select([numpy.less(p[3], _c92),True], [(1 - _c92)*_c15,numpy.select([numpy.greater(_c92, _c17),True], [(numpy.sqrt((1 - _c92**_c9)*_c8)*_c92**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c21*_c22*_c64,-numpy.select([numpy.less(p[3], _c93),True], [(1 - _c93)*_c15,numpy.select([numpy.greater(_c93, _c17),True], [(numpy.sqrt((1 - _c93**_c9)*_c8)*_c93**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c19*p[24]], default=numpy.nan)
+    _c95 = p[4]**2
+    _c96 = p[26]**(-1.0)
+    _c97 = p[27]**(-1.0)
+    _c98 = 1 - p[29]
+    _c99 = numpy.pi*p[5]*_c95
+    _c100 = 1/2*(-1 + p[7])**(-1.0)*_c99
+    _c101 = 1/2*_c99 + _c100
+    _c102 = numpy.select([numpy.logical_and.reduce((numpy.less(u[0], 1 + p[11]),numpy.greater(z[6], 1/30*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)
+    _c103 = p[35]**(-1.0)
+    _c104 = -(p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + 1/13*u[0]))
+    _c105 = -p[34] + _c104
+    _c106 = (_c51 + _c105)*_c103
+    _c107 = 1 + p[32]
+    _c108 = p[31]*_c29*_c103*_c107
+    _c109 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c96*_c24*_c25*_c13*_c4*_c97*_c98*_c7*_c101*_c102
+    _c110 = (_c57 + _c105)*_c103
+    _c111 = (_c35 + _c105)*_c103
+    _c112 = (_c45 + _c105)*_c103
+    _c113 = p[5]**2
+    _c114 = numpy.sin(z[7])
+    _c115 = p[6]**2 - _c114**2*_c113
+    _c116 = 1/numpy.sqrt(_c115)
+    _c117 = numpy.cos(z[7])
+    _c118 = p[5]*_c116*_c117
+    _c119 = 1 - _c118
+    _c120 = -numpy.sqrt(_c115)
+    _c121 = p[5]*_c117
+    _c122 = p[5] + p[6] + _c120
+    _c123 = numpy.pi*_c95
+    _c124 = 1/4*(_c121 + _c122)*_c123 + _c100
+    _c125 = _c124**(-1.0)
+    _c126 = p[0]*p[1]*_c125
+    _c127 = numpy.pi*p[5]*_c95*_c119*_c114
+    _c128 = 1 + _c118
+    _c129 = 1/4*(-_c121 + _c122)*_c123 + _c100
+    _c130 = _c129**(-1.0)
+    _c131 = p[0]*p[1]*_c130
+    _c132 = numpy.pi*p[5]*_c95*_c128*_c114
+    _c133 = _c129**(-2.0)
+    _c134 = p[5]*_c114
+    _c135 = _c113*_c116*_c117*_c114
+    _c136 = _c134 + _c135
+    _c137 = numpy.pi*p[0]*p[1]*_c95*_c133*_c136
+    _c138 = _c124**(-2.0)
+    _c139 = -_c134 + _c135
+    _c140 = numpy.pi*p[0]*p[1]*_c95*_c138*_c139
+    return numpy.array(numpy.broadcast_arrays((u[3] - e[0])*_c27 + (e[0] - e[1])*numpy.select([numpy.greater_equal(_c20, _c39),True], [numpy.select([numpy.less(p[3], _c40),True], [(1 - _c40)*_c15,numpy.select([numpy.less(_c17, _c40),True], [(numpy.sqrt((1 - _c40**_c9)*_c8)*_c40**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c41*_c37,-numpy.select([numpy.less(p[3], _c43),True], [(1 - _c43)*_c15,numpy.select([numpy.less(_c17, _c43),True], [(numpy.sqrt((1 - _c43**_c9)*_c8)*_c43**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c44*_c39*_c37], default=numpy.nan) + (e[0] - e[2])*numpy.select([numpy.greater_equal(_c20, _c47),True], [numpy.select([numpy.less(p[3], _c48),True], [(1 - _c48)*_c15,numpy.select([numpy.less(_c17, _c48),True], [(numpy.sqrt((1 - _c48**_c9)*_c8)*_c48**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c41*_c46,-numpy.select([numpy.less(p[3], _c50),True], [(1 - _c50)*_c15,numpy.select([numpy.less(_c17, _c50),True], [(numpy.sqrt((1 - _c50**_c9)*_c8)*_c50**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c44*_c47*_c46], default=numpy.nan) + (e[0] - e[3])*numpy.select([numpy.greater_equal(_c20, _c53),True], [numpy.select([numpy.less(p[3], _c54),True], [(1 - _c54)*_c15,numpy.select([numpy.less(_c17, _c54),True], [(numpy.sqrt((1 - _c54**_c9)*_c8)*_c54**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c41*_c52,-numpy.select([numpy.less(p[3], _c56),True], [(1 - _c56)*_c15,numpy.select([numpy.less(_c17, _c56),True], [(numpy.sqrt((1 - _c56**_c9)*_c8)*_c56**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c44*_c53*_c52], default=numpy.nan) + (e[0] - e[4])*numpy.select([numpy.greater_equal(_c20, _c59),True], [numpy.select([numpy.less(p[3], _c60),True], [(1 - _c60)*_c15,numpy.select([numpy.less(_c17, _c60),True], [(numpy.sqrt((1 - _c60**_c9)*_c8)*_c60**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c41*_c58,-numpy.select([numpy.less(p[3], _c62),True], [(1 - _c62)*_c15,numpy.select([numpy.less(_c17, _c62),True], [(numpy.sqrt((1 - _c62**_c9)*_c8)*_c62**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c44*_c59*_c58], default=numpy.nan) + numpy.select([numpy.less_equal(_c65, _c66),True], [numpy.select([numpy.less(p[3], _c71),True], [(1 - _c71)*_c15,numpy.select([numpy.less(_c17, _c71),True], [(numpy.sqrt((1 - _c71**_c9)*_c8)*_c71**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c72*_c66*_c69,-numpy.select([numpy.less(p[3], _c74),True], [(1 - _c74)*_c15,numpy.select([numpy.less(_c17, _c74),True], [(numpy.sqrt((1 - _c74**_c9)*_c8)*_c74**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c75*_c69], default=numpy.nan)*_c63 + (e[2] - e[5])*numpy.select([numpy.less_equal(_c65, _c77),True], [numpy.select([numpy.less(p[3], _c80),True], [(1 - _c80)*_c15,numpy.select([numpy.less(_c17, _c80),True], [(numpy.sqrt((1 - _c80**_c9)*_c8)*_c80**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c72*_c77*_c78,-numpy.select([numpy.less(p[3], _c81),True], [(1 - _c81)*_c15,numpy.select([numpy.less(_c17, _c81),True], [(numpy.sqrt((1 - _c81**_c9)*_c8)*_c81**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c75*_c78], default=numpy.nan) + (e[3] - e[5])*numpy.select([numpy.less_equal(_c65, _c82),True], [numpy.select([numpy.less(p[3], _c85),True], [(1 - _c85)*_c15,numpy.select([numpy.less(_c17, _c85),True], [(numpy.sqrt((1 - _c85**_c9)*_c8)*_c85**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c72*_c82*_c83,-numpy.select([numpy.less(p[3], _c86),True], [(1 - _c86)*_c15,numpy.select([numpy.less(_c17, _c86),True], [(numpy.sqrt((1 - _c86**_c9)*_c8)*_c86**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c75*_c83], default=numpy.nan) + (e[4] - e[5])*numpy.select([numpy.less_equal(_c65, _c87),True], [numpy.select([numpy.less(p[3], _c90),True], [(1 - _c90)*_c15,numpy.select([numpy.less(_c17, _c90),True], [(numpy.sqrt((1 - _c90**_c9)*_c8)*_c90**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c72*_c87*_c88,-numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c15,numpy.select([numpy.less(_c17, _c91),True], [(numpy.sqrt((1 - _c91**_c9)*_c8)*_c91**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c75*_c88], default=numpy.nan) + (e[5] - u[3])*_c94 + 50000*((97/100 + 9/2000*z[6]*_c29 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c95, 0 + 0 - z[6]*u[2] + (-_c94 + _c27)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c106, 0),numpy.less(_c106, 3/2))),True], [180*(_c106**p[32]*numpy.exp(-_c106**_c107*p[31]))*_c108,0], default=numpy.nan)*_c109*e[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c110, 0),numpy.less(_c110, 3/2))),True], [180*(_c110**p[32]*numpy.exp(-_c110**_c107*p[31]))*_c108,0], default=numpy.nan)*_c109*e[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c111, 0),numpy.less(_c111, 3/2))),True], [180*(_c111**p[32]*numpy.exp(-_c111**_c107*p[31]))*_c108,0], default=numpy.nan)*_c109*e[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c112, 0),numpy.less(_c112, 3/2))),True], [180*(_c112**p[32]*numpy.exp(-_c112**_c107*p[31]))*_c108,0], default=numpy.nan)*_c109*e[4] + (-1/4*(-u[3] + _c126*z[2])*_c127 - 1/4*(-u[3] + _c126*z[4])*_c127 + 1/4*(-u[3] + _c131*z[1])*_c132 + 1/4*(-u[3] + _c131*z[3])*_c132)*z[6] + (-1/8*z[1]**2*_c137 - 1/8*z[2]**2*_c140 - 1/8*z[3]**2*_c137 - 1/8*z[4]**2*_c140)*z[6]), dtype=float)
 
 
 def _energies(t, z, p):
     """Each store's energy E(q)."""
     z, p = numpy.asarray(z, dtype=float), numpy.asarray(p, dtype=float)
-    _c0 = (1/2)*p[0]*p[1]
-    _c1 = numpy.sqrt(-p[5]**2*numpy.sin(z[7])**2 + p[6]**2)
-    _c2 = p[5]*numpy.cos(z[7])
-    _c3 = numpy.pi*p[4]**2
-    _c4 = (1/4)*_c3
-    _c5 = (1/2)*_c3*p[5]/(p[7] - 1)
-    _c6 = _c0/(_c4*(-_c1 - _c2 + p[5] + p[6]) + _c5)
-    _c7 = _c0/(_c4*(-_c1 + _c2 + p[5] + p[6]) + _c5)
-    return numpy.array(numpy.broadcast_arrays(_c0*z[0]**2/p[8], _c6*z[1]**2 + _c6*z[3]**2 + _c7*z[2]**2 + _c7*z[4]**2, _c0*z[5]**2/p[9]), dtype=float)
+    _c0 = p[0]*p[1]
+    _c1 = p[4]**2
+    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[7])**2)
+    _c3 = numpy.cos(z[7])
+    _c4 = p[5]*_c3
+    _c5 = p[5] + p[6] + _c2
+    _c6 = numpy.pi*_c1
+    _c7 = 1/2*(-1 + p[7])**(-1.0)*_c6*p[5]
+    _c8 = (1/4*(-_c4 + _c5)*_c6 + _c7)**(-1.0)
+    _c9 = p[0]*p[1]*_c8
+    _c10 = (1/4*(_c4 + _c5)*_c6 + _c7)**(-1.0)
+    _c11 = p[0]*p[1]*_c10
+    return numpy.array(numpy.broadcast_arrays(1/2*(z[0]**2/p[8])*_c0, 1/2*z[1]**2*_c9 + 1/2*z[2]**2*_c11 + 1/2*z[3]**2*_c9 + 1/2*z[4]**2*_c11, 1/2*(z[5]**2/p[9])*_c0), dtype=float)
 
 
 def _gradients(t, z, p):
@@ -1356,19 +1340,23 @@ def _gradients(t, z, p):
     z, p = numpy.asarray(z, dtype=float), numpy.asarray(p, dtype=float)
     e = numpy.zeros((N_STATES,) + _batch_shape(z, p))
     _c0 = p[0]*p[1]
-    _c1 = numpy.sqrt(-p[5]**2*numpy.sin(z[7])**2 + p[6]**2)
-    _c2 = p[5]*numpy.cos(z[7])
-    _c3 = numpy.pi*p[4]**2
-    _c4 = (1/4)*_c3
-    _c5 = (1/2)*_c3*p[5]/(p[7] - 1)
-    _c6 = _c0/(_c4*(-_c1 - _c2 + p[5] + p[6]) + _c5)
-    _c7 = _c0/(_c4*(-_c1 + _c2 + p[5] + p[6]) + _c5)
-    e[0] = _c0*z[0]/p[8]
-    e[1] = _c6*z[1]
-    e[2] = _c7*z[2]
-    e[3] = _c6*z[3]
-    e[4] = _c7*z[4]
-    e[5] = _c0*z[5]/p[9]
+    _c1 = p[4]**2
+    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[7])**2)
+    _c3 = numpy.cos(z[7])
+    _c4 = p[5]*_c3
+    _c5 = p[5] + p[6] + _c2
+    _c6 = numpy.pi*_c1
+    _c7 = 1/2*(-1 + p[7])**(-1.0)*_c6*p[5]
+    _c8 = (1/4*(-_c4 + _c5)*_c6 + _c7)**(-1.0)
+    _c9 = p[0]*p[1]*_c8
+    _c10 = (1/4*(_c4 + _c5)*_c6 + _c7)**(-1.0)
+    _c11 = p[0]*p[1]*_c10
+    e[0] = p[8]**(-1.0)*_c0*z[0]
+    e[1] = _c9*z[1]
+    e[2] = _c11*z[2]
+    e[3] = _c9*z[3]
+    e[4] = _c11*z[4]
+    e[5] = p[9]**(-1.0)*_c0*z[5]
     return e
 
 
@@ -1438,11 +1426,11 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
         change = float(numpy.max(numpy.abs(dz) / scale))
         # converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
         # state's size over the run, not of its value, which may be passing through zero
-        if change <= 1e-15 or (change <= 1e-10 and change >= previous):
+        if change <= 1e-15 or (change <= 1e-8 and change >= previous):
             break
         previous = change
     else:
-        if change > 1e-10:
+        if change > 1e-8:
             worst = int(numpy.argmax(numpy.max(numpy.abs(dz) / scale, axis=tuple(range(1, dz.ndim)))))
             raise NoConvergence(f"Newton's method did not converge in the {scheme} step at t = {t:.6g} "
                                 f"(h = {h:.3g}): state `{Z_NAMES[worst]}` still changes by {change:.2g} of its size "

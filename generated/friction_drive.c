@@ -70,7 +70,7 @@ void friction_drive_rhs(double t, const double *z, const double *u, const fricti
 {
 
 
-    dz[0] = (-p->F_c*tanh(z[0]/p->v_s) - p->b*z[0] + u[0]) / (p->J);
+    dz[0] = (u[0] - z[0]*p->b - tanh((1.0/p->v_s)*z[0])*p->F_c) / (p->J);
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -107,8 +107,8 @@ void friction_drive_outputs(double t, const double *z, const double *u, const fr
 void friction_drive_power(double t, const double *z, const double *u, const friction_drive_params *p, double *power)
 {
 
-    power[0] = (1.0/2.0)*p->J*pow(z[0], 2);
-    power[1] = z[0]*(p->F_c*tanh(z[0]/p->v_s) + p->b*z[0]);
+    power[0] = 1.0/2.0*pow(z[0], 2)*p->J;
+    power[1] = (z[0]*p->b + tanh((1.0/p->v_s)*z[0])*p->F_c)*z[0];
     power[2] = u[0]*z[0];
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -206,7 +206,7 @@ static void friction_drive_open_rhs(double t, const double *z, const double *e, 
                                      const friction_drive_params *p, double *F)
 {
 
-    F[0] = -p->F_c*tanh(z[0]/p->v_s) - p->b*z[0] + u[0];
+    F[0] = u[0] - z[0]*p->b - tanh((1.0/p->v_s)*z[0])*p->F_c;
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 
@@ -215,7 +215,7 @@ static void friction_drive_open_power(double t, const double *z, const double *e
                                        const friction_drive_params *p, double *out)
 {
 
-    out[0] = z[0]*(p->F_c*tanh(z[0]/p->v_s) + p->b*z[0]);
+    out[0] = (z[0]*p->b + tanh((1.0/p->v_s)*z[0])*p->F_c)*z[0];
     out[1] = u[0]*z[0];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -360,7 +360,7 @@ int friction_drive_step_implicit(double t, double h, double *z, const double *u,
         }
         /* converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
            state's size over the run, not of its value, which may be passing through zero */
-        if (change <= 1e-15 || (change <= 1e-10 && change >= previous)) {
+        if (change <= 1e-15 || (change <= 1e-8 && change >= previous)) {
             converged = 1;
             break;
         }
@@ -369,7 +369,7 @@ int friction_drive_step_implicit(double t, double h, double *z, const double *u,
     if (stalled != NULL) {
         *stalled = change;
     }
-    if (!converged && change > 1e-10) {
+    if (!converged && change > 1e-8) {
         return -2;
     }
     pogc_power_variables(t + h / 2, z, z1, &pm, scheme, w, zm, e);

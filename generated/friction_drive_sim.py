@@ -87,7 +87,7 @@ def rhs(t, z, u, p):
 
 
     return [
-        (-p[1]*math.tanh(z[0]/p[2]) - p[3]*z[0] + u[0]) / (p[0]),
+        (u[0] - z[0]*p[3] - math.tanh(1/p[2]*z[0])*p[1]) / (p[0]),
     ]
 
 
@@ -104,7 +104,7 @@ def rhs_batch(t, z, u, p):
     dz = numpy.zeros((N_Z,) + _batch_shape(z, u, p))
 
 
-    dz[0] = (-p[1]*numpy.tanh(z[0]/p[2]) - p[3]*z[0] + u[0]) / (p[0])
+    dz[0] = (u[0] - z[0]*p[3] - numpy.tanh(p[2]**(-1.0)*z[0])*p[1]) / (p[0])
     return dz
 
 
@@ -154,14 +154,14 @@ def outputs(t, z, u, p):
 def _power_scalar(t, z, u, p):
     """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
 
-    return ((1/2)*p[0]*z[0]**2, z[0]*(p[1]*math.tanh(z[0]/p[2]) + p[3]*z[0]), u[0]*z[0])
+    return (1/2*z[0]**2*p[0], (z[0]*p[3] + math.tanh(1/p[2]*z[0])*p[1])*z[0], u[0]*z[0])
 
 
 def power(t, z, u, p):
     """(stored energy 1/2 x'Lx, dissipated power, supplied power u'y)."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
 
-    return numpy.array(numpy.broadcast_arrays((1/2)*p[0]*z[0]**2, z[0]*(p[1]*numpy.tanh(z[0]/p[2]) + p[3]*z[0]), u[0]*z[0]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*p[0], (z[0]*p[3] + numpy.tanh(p[2]**(-1.0)*z[0])*p[1])*z[0], u[0]*z[0]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------
@@ -344,7 +344,7 @@ def _open_rhs(t, z, e, u, p):
     z, e, u, p = numpy.asarray(z, dtype=float), numpy.asarray(e, dtype=float), numpy.asarray(u, dtype=float), \
         numpy.asarray(p, dtype=float)
 
-    return numpy.array(numpy.broadcast_arrays(-p[1]*numpy.tanh(z[0]/p[2]) - p[3]*z[0] + u[0]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(u[0] - z[0]*p[3] - numpy.tanh(p[2]**(-1.0)*z[0])*p[1]), dtype=float)
 
 
 def _open_power(t, z, e, u, p):
@@ -352,7 +352,7 @@ def _open_power(t, z, e, u, p):
     z, e, u, p = numpy.asarray(z, dtype=float), numpy.asarray(e, dtype=float), numpy.asarray(u, dtype=float), \
         numpy.asarray(p, dtype=float)
 
-    return numpy.array(numpy.broadcast_arrays(z[0]*(p[1]*numpy.tanh(z[0]/p[2]) + p[3]*z[0]), u[0]*z[0]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays((z[0]*p[3] + numpy.tanh(p[2]**(-1.0)*z[0])*p[1])*z[0], u[0]*z[0]), dtype=float)
 
 
 def _energies(t, z, p):
@@ -436,11 +436,11 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
         change = float(numpy.max(numpy.abs(dz) / scale))
         # converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
         # state's size over the run, not of its value, which may be passing through zero
-        if change <= 1e-15 or (change <= 1e-10 and change >= previous):
+        if change <= 1e-15 or (change <= 1e-8 and change >= previous):
             break
         previous = change
     else:
-        if change > 1e-10:
+        if change > 1e-8:
             worst = int(numpy.argmax(numpy.max(numpy.abs(dz) / scale, axis=tuple(range(1, dz.ndim)))))
             raise NoConvergence(f"Newton's method did not converge in the {scheme} step at t = {t:.6g} "
                                 f"(h = {h:.3g}): state `{Z_NAMES[worst]}` still changes by {change:.2g} of its size "

@@ -98,24 +98,24 @@ void ladder_initial_state(const ladder_params *p, double *z)
 
 void ladder_rhs(double t, const double *z, const double *u, const ladder_params *p, double *dz)
 {
-    const double _c0 = -z[8];
 
-    dz[0] = (-p->R0*z[0] + u[0] - z[1]) / (p->L0);
+
+    dz[0] = (u[0] - z[1] - z[0]*p->R0) / (p->L0);
     dz[1] = (z[0] - z[2]) / (p->C0);
-    dz[2] = (-p->R0*z[2] + z[1] - z[3]) / (p->L0);
+    dz[2] = (z[1] - z[3] - z[2]*p->R0) / (p->L0);
     dz[3] = (z[2] - z[4]) / (p->C0);
-    dz[4] = (-p->R0*z[4] + z[3] - z[5]) / (p->L0);
+    dz[4] = (z[3] - z[5] - z[4]*p->R0) / (p->L0);
     dz[5] = (z[4] - z[6]) / (p->C0);
-    dz[6] = (-p->R0*z[6] + z[5] - z[7]) / (p->L0);
-    dz[7] = (_c0 + z[6]) / (p->C0);
-    dz[8] = (-p->R0*z[8] + z[7] - z[9]) / (p->L0);
-    dz[9] = (-_c0 - z[10]) / (p->C0);
-    dz[10] = (-p->R0*z[10] - z[11] + z[9]) / (p->L0);
+    dz[6] = (z[5] - z[7] - z[6]*p->R0) / (p->L0);
+    dz[7] = (z[6] - z[8]) / (p->C0);
+    dz[8] = (z[7] - z[9] - z[8]*p->R0) / (p->L0);
+    dz[9] = (z[8] - z[10]) / (p->C0);
+    dz[10] = (z[9] - z[11] - z[10]*p->R0) / (p->L0);
     dz[11] = (z[10] - z[12]) / (p->C0);
-    dz[12] = (-p->R0*z[12] + z[11] - z[13]) / (p->L0);
+    dz[12] = (z[11] - z[13] - z[12]*p->R0) / (p->L0);
     dz[13] = (z[12] - z[14]) / (p->C0);
-    dz[14] = (-p->R0*z[14] + z[13] - z[15]) / (p->L0);
-    dz[15] = (z[14] - z[15]/p->R_load) / (p->C0);
+    dz[14] = (z[13] - z[15] - z[14]*p->R0) / (p->L0);
+    dz[15] = (z[14] - (1.0/p->R_load)*z[15]) / (p->C0);
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -145,43 +145,43 @@ void ladder_L(const ladder_params *p, double *L)
 void ladder_A(double t, const double *z, const ladder_params *p, double *A)
 {
     memset(A, 0, sizeof(double) * LADDER_N_STATES * LADDER_N_STATES);
-    const double _c0 = -p->R0;
-    A[0] = _c0;
+
+    A[0] = -p->R0;
     A[1] = -1;
     A[16] = 1;
     A[18] = -1;
     A[33] = 1;
-    A[34] = _c0;
+    A[34] = -p->R0;
     A[35] = -1;
     A[50] = 1;
     A[52] = -1;
     A[67] = 1;
-    A[68] = _c0;
+    A[68] = -p->R0;
     A[69] = -1;
     A[84] = 1;
     A[86] = -1;
     A[101] = 1;
-    A[102] = _c0;
+    A[102] = -p->R0;
     A[103] = -1;
     A[118] = 1;
     A[120] = -1;
     A[135] = 1;
-    A[136] = _c0;
+    A[136] = -p->R0;
     A[137] = -1;
     A[152] = 1;
     A[154] = -1;
     A[169] = 1;
-    A[170] = _c0;
+    A[170] = -p->R0;
     A[171] = -1;
     A[186] = 1;
     A[188] = -1;
     A[203] = 1;
-    A[204] = _c0;
+    A[204] = -p->R0;
     A[205] = -1;
     A[220] = 1;
     A[222] = -1;
     A[237] = 1;
-    A[238] = _c0;
+    A[238] = -p->R0;
     A[239] = -1;
     A[254] = 1;
     A[255] = -1/p->R_load;
@@ -206,18 +206,16 @@ void ladder_outputs(double t, const double *z, const double *u, const ladder_par
 void ladder_power(double t, const double *z, const double *u, const ladder_params *p, double *power)
 {
     const double _c0 = pow(z[0], 2);
-    const double _c1 = (1.0/2.0)*p->L0;
-    const double _c2 = (1.0/2.0)*p->C0;
-    const double _c3 = pow(z[2], 2);
-    const double _c4 = pow(z[4], 2);
-    const double _c5 = pow(z[6], 2);
-    const double _c6 = pow(z[8], 2);
-    const double _c7 = pow(z[10], 2);
-    const double _c8 = pow(z[12], 2);
-    const double _c9 = pow(z[14], 2);
-    const double _c10 = pow(z[15], 2);
-    power[0] = _c0*_c1 + _c2*pow(z[1], 2) + _c1*_c3 + _c2*pow(z[3], 2) + _c1*_c4 + _c2*pow(z[5], 2) + _c1*_c5 + _c2*pow(z[7], 2) + _c1*_c6 + _c2*pow(z[9], 2) + _c1*_c7 + _c2*pow(z[11], 2) + _c1*_c8 + _c2*pow(z[13], 2) + _c1*_c9 + _c10*_c2;
-    power[1] = _c0*p->R0 + _c3*p->R0 + _c4*p->R0 + _c5*p->R0 + _c6*p->R0 + _c7*p->R0 + _c8*p->R0 + _c9*p->R0 + _c10/p->R_load;
+    const double _c1 = pow(z[2], 2);
+    const double _c2 = pow(z[4], 2);
+    const double _c3 = pow(z[6], 2);
+    const double _c4 = pow(z[8], 2);
+    const double _c5 = pow(z[10], 2);
+    const double _c6 = pow(z[12], 2);
+    const double _c7 = pow(z[14], 2);
+    const double _c8 = pow(z[15], 2);
+    power[0] = 1.0/2.0*p->L0*_c0 + 1.0/2.0*pow(z[1], 2)*p->C0 + 1.0/2.0*p->L0*_c1 + 1.0/2.0*pow(z[3], 2)*p->C0 + 1.0/2.0*p->L0*_c2 + 1.0/2.0*pow(z[5], 2)*p->C0 + 1.0/2.0*p->L0*_c3 + 1.0/2.0*pow(z[7], 2)*p->C0 + 1.0/2.0*p->L0*_c4 + 1.0/2.0*pow(z[9], 2)*p->C0 + 1.0/2.0*p->L0*_c5 + 1.0/2.0*pow(z[11], 2)*p->C0 + 1.0/2.0*p->L0*_c6 + 1.0/2.0*pow(z[13], 2)*p->C0 + 1.0/2.0*p->L0*_c7 + 1.0/2.0*p->C0*_c8;
+    power[1] = p->R0*_c0 + p->R0*_c1 + p->R0*_c2 + p->R0*_c3 + p->R0*_c4 + p->R0*_c5 + p->R0*_c6 + p->R0*_c7 + (1.0/p->R_load)*_c8;
     power[2] = u[0]*z[0];
     (void)t; (void)z; (void)u; (void)p;
 }

@@ -69,8 +69,8 @@ void msd_rhs(double t, const double *z, const double *u, const msd_params *p, do
 {
 
 
-    dz[0] = (-p->c*z[0] + u[0] - z[1]) / (p->m);
-    dz[1] = (z[0]) / (1.0/p->k);
+    dz[0] = (u[0] - z[1] - z[0]*p->c) / (p->m);
+    dz[1] = (z[0]) / ((1.0/p->k));
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -79,7 +79,7 @@ void msd_L(const msd_params *p, double *L)
     memset(L, 0, sizeof(double) * MSD_N_STATES * MSD_N_STATES);
 
     L[0] = p->m;
-    L[3] = 1.0/p->k;
+    L[3] = (1.0/p->k);
     (void)p;
 }
 
@@ -112,8 +112,8 @@ void msd_outputs(double t, const double *z, const double *u, const msd_params *p
 void msd_power(double t, const double *z, const double *u, const msd_params *p, double *power)
 {
     const double _c0 = pow(z[0], 2);
-    power[0] = (1.0/2.0)*_c0*p->m + (1.0/2.0)*pow(z[1], 2)/p->k;
-    power[1] = _c0*p->c;
+    power[0] = 1.0/2.0*p->m*_c0 + (1.0/2.0)*pow(z[1], 2)/p->k;
+    power[1] = p->c*_c0;
     power[2] = u[0]*z[0];
     (void)t; (void)z; (void)u; (void)p;
 }

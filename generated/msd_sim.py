@@ -86,7 +86,7 @@ def rhs(t, z, u, p):
 
 
     return [
-        (-p[1]*z[0] + u[0] - z[1]) / (p[0]),
+        (u[0] - z[1] - z[0]*p[1]) / (p[0]),
         (z[0]) / (1/p[2]),
     ]
 
@@ -104,7 +104,7 @@ def rhs_batch(t, z, u, p):
     dz = numpy.zeros((N_Z,) + _batch_shape(z, u, p))
 
 
-    dz[0] = (-p[1]*z[0] + u[0] - z[1]) / (p[0])
+    dz[0] = (u[0] - z[1] - z[0]*p[1]) / (p[0])
     dz[1] = (z[0]) / (p[2]**(-1.0))
     return dz
 
@@ -160,14 +160,14 @@ def outputs(t, z, u, p):
 def _power_scalar(t, z, u, p):
     """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
     _c0 = z[0]**2
-    return ((1/2)*_c0*p[0] + (1/2)*z[1]**2/p[2], _c0*p[1], u[0]*z[0])
+    return (1/2*p[0]*_c0 + (1/2)*z[1]**2/p[2], p[1]*_c0, u[0]*z[0])
 
 
 def power(t, z, u, p):
     """(stored energy 1/2 x'Lx, dissipated power, supplied power u'y)."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = z[0]**2
-    return numpy.array(numpy.broadcast_arrays((1/2)*_c0*p[0] + (1/2)*z[1]**2/p[2], _c0*p[1], u[0]*z[0]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(1/2*p[0]*_c0 + (1/2)*z[1]**2/p[2], p[1]*_c0, u[0]*z[0]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------

@@ -83,32 +83,44 @@ void orifice_eq6_initial_state(const orifice_eq6_params *p, double *z)
 
 void orifice_eq6_rhs(double t, const double *z, const double *u, const orifice_eq6_params *p, double *dz)
 {
-    const double _c0 = fmax(z[0], z[1]);
-    const double _c1 = 1.0/p->gamma;
-    const double _c2 = p->gamma - 1;
-    const double _c3 = 1.0/_c2;
-    const double _c4 = _c1*_c2;
-    const double _c5 = fmin(z[0], z[1])/_c0;
-    const double _c6 = sqrt(2)*sqrt(p->gamma);
-    const double _c7 = fmax(_c5, pow(2/(p->gamma + 1), _c3*p->gamma));
-    const double _c8 = _c0*p->C_D*u[0]*((_c5 > p->Pi_lin) ? (
-   _c6*pow(p->Pi_lin, _c1)*sqrt(_c3*(1 - pow(p->Pi_lin, _c4)))*(1 - _c5)/(1 - p->Pi_lin)
+    const double _c0 = (1.0/(sqrt(p->R_air)));
+    const double _c1 = (1.0/(sqrt(p->T)));
+    const double _c2 = fmax(z[0], z[1]);
+    const double _c3 = sqrt(2);
+    const double _c4 = (1.0/p->gamma);
+    const double _c5 = sqrt(p->gamma);
+    const double _c6 = -1 + p->gamma;
+    const double _c7 = (1.0/_c6);
+    const double _c8 = _c4*_c6;
+    const double _c9 = (1.0/_c2);
+    const double _c10 = fmin(z[0], z[1]);
+    const double _c11 = _c9*_c10;
+    const double _c12 = _c3*_c5;
+    const double _c13 = fmax(_c11, pow(2/(1 + p->gamma), p->gamma*_c7));
+    const double _c14 = ((p->Pi_lin < _c11) ? (
+   (pow(p->Pi_lin, _c4)*sqrt((1 - pow(p->Pi_lin, _c8))*_c7)*(1 - _c11)/(1 - p->Pi_lin))*_c12
 )
 : (
-   _c6*pow(_c7, _c1)*sqrt(_c3*(1 - pow(_c7, _c4)))
-))*(((z[0] - z[1]) > 0) - ((z[0] - z[1]) < 0))/(sqrt(p->R_air)*sqrt(p->T));
-    const double _l0 = 1/(p->R_air*p->T);
-    dz[0] = (-_c8) / (_l0*p->V_1);
-    dz[1] = (_c8) / (_l0*p->V_2);
+   (sqrt((1 - pow(_c13, _c8))*_c7)*pow(_c13, _c4))*_c12
+));
+    const double _c15 = (((z[0] - z[1]) > 0) - ((z[0] - z[1]) < 0));
+    const double _c16 = u[0]*p->C_D*_c0*_c1*_c2*_c14*_c15;
+    const double _l0 = (1.0/p->R_air);
+    const double _l1 = (1.0/p->T);
+    const double _l2 = _l0*_l1;
+    dz[0] = (-_c16) / (_l2*p->V_1);
+    dz[1] = (_c16) / (_l2*p->V_2);
     (void)t; (void)z; (void)u; (void)p;
 }
 
 void orifice_eq6_L(const orifice_eq6_params *p, double *L)
 {
     memset(L, 0, sizeof(double) * ORIFICE_EQ6_N_STATES * ORIFICE_EQ6_N_STATES);
-    const double _l0 = 1/(p->R_air*p->T);
-    L[0] = _l0*p->V_1;
-    L[3] = _l0*p->V_2;
+    const double _l0 = (1.0/p->R_air);
+    const double _l1 = (1.0/p->T);
+    const double _l2 = _l0*_l1;
+    L[0] = _l2*p->V_1;
+    L[3] = _l2*p->V_2;
     (void)p;
 }
 
@@ -129,42 +141,52 @@ void orifice_eq6_B(double t, const double *z, const orifice_eq6_params *p, doubl
 void orifice_eq6_outputs(double t, const double *z, const double *u, const orifice_eq6_params *p, double *y)
 {
     const double _c0 = fmax(z[0], z[1]);
-    const double _c1 = 1.0/p->gamma;
-    const double _c2 = p->gamma - 1;
-    const double _c3 = 1.0/_c2;
-    const double _c4 = _c1*_c2;
-    const double _c5 = fmin(z[0], z[1])/_c0;
-    const double _c6 = sqrt(2)*sqrt(p->gamma);
-    const double _c7 = fmax(_c5, pow(2/(p->gamma + 1), _c3*p->gamma));
+    const double _c1 = sqrt(2);
+    const double _c2 = (1.0/p->gamma);
+    const double _c3 = sqrt(p->gamma);
+    const double _c4 = -1 + p->gamma;
+    const double _c5 = (1.0/_c4);
+    const double _c6 = _c2*_c4;
+    const double _c7 = (1.0/_c0);
+    const double _c8 = fmin(z[0], z[1]);
+    const double _c9 = _c7*_c8;
+    const double _c10 = _c1*_c3;
+    const double _c11 = fmax(_c9, pow(2/(1 + p->gamma), p->gamma*_c5));
     y[0] = 0;
-    y[1] = _c0*p->C_D*u[0]*((_c5 > p->Pi_lin) ? (
-   _c6*pow(p->Pi_lin, _c1)*sqrt(_c3*(1 - pow(p->Pi_lin, _c4)))*(1 - _c5)/(1 - p->Pi_lin)
+    y[1] = (((p->Pi_lin < _c9) ? (
+   (pow(p->Pi_lin, _c2)*sqrt((1 - pow(p->Pi_lin, _c6))*_c5)*(1 - _c9)/(1 - p->Pi_lin))*_c10
 )
 : (
-   _c6*pow(_c7, _c1)*sqrt(_c3*(1 - pow(_c7, _c4)))
-))/(sqrt(p->R_air)*sqrt(p->T));
+   (sqrt((1 - pow(_c11, _c6))*_c5)*pow(_c11, _c2))*_c10
+))/(sqrt(p->R_air)*sqrt(p->T)))*u[0]*p->C_D*_c0;
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 
 void orifice_eq6_power(double t, const double *z, const double *u, const orifice_eq6_params *p, double *power)
 {
-    const double _c0 = (1.0/2.0)/(p->R_air*p->T);
-    const double _c1 = z[0] - z[1];
-    const double _c2 = fmax(z[0], z[1]);
-    const double _c3 = 1.0/p->gamma;
-    const double _c4 = p->gamma - 1;
-    const double _c5 = 1.0/_c4;
-    const double _c6 = _c3*_c4;
-    const double _c7 = fmin(z[0], z[1])/_c2;
-    const double _c8 = sqrt(2)*sqrt(p->gamma);
-    const double _c9 = fmax(_c7, pow(2/(p->gamma + 1), _c5*p->gamma));
-    power[0] = _c0*p->V_1*pow(z[0], 2) + _c0*p->V_2*pow(z[1], 2);
-    power[1] = _c1*_c2*p->C_D*u[0]*((_c7 > p->Pi_lin) ? (
-   _c8*pow(p->Pi_lin, _c3)*sqrt(_c5*(1 - pow(p->Pi_lin, _c6)))*(1 - _c7)/(1 - p->Pi_lin)
+    const double _c0 = (1.0/p->R_air);
+    const double _c1 = (1.0/p->T);
+    const double _c2 = _c0*_c1;
+    const double _c3 = z[0] - z[1];
+    const double _c4 = fmax(z[0], z[1]);
+    const double _c5 = sqrt(2);
+    const double _c6 = (1.0/p->gamma);
+    const double _c7 = sqrt(p->gamma);
+    const double _c8 = -1 + p->gamma;
+    const double _c9 = (1.0/_c8);
+    const double _c10 = _c6*_c8;
+    const double _c11 = (1.0/_c4);
+    const double _c12 = fmin(z[0], z[1]);
+    const double _c13 = _c11*_c12;
+    const double _c14 = _c5*_c7;
+    const double _c15 = fmax(_c13, pow(2/(1 + p->gamma), p->gamma*_c9));
+    power[0] = 1.0/2.0*pow(z[0], 2)*_c2*p->V_1 + 1.0/2.0*pow(z[1], 2)*_c2*p->V_2;
+    power[1] = (((p->Pi_lin < _c13) ? (
+   (pow(p->Pi_lin, _c6)*sqrt((1 - pow(p->Pi_lin, _c10))*_c9)*(1 - _c13)/(1 - p->Pi_lin))*_c14
 )
 : (
-   _c8*pow(_c9, _c3)*sqrt(_c5*(1 - pow(_c9, _c6)))
-))*(((_c1) > 0) - ((_c1) < 0))/(sqrt(p->R_air)*sqrt(p->T));
+   (sqrt((1 - pow(_c15, _c10))*_c9)*pow(_c15, _c6))*_c14
+))*(((_c3) > 0) - ((_c3) < 0))/(sqrt(p->R_air)*sqrt(p->T)))*u[0]*p->C_D*_c3*_c4;
     power[2] = 0;
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -261,22 +283,30 @@ void orifice_eq6_step_rk4(double t, double h, double *z, const double *u, const 
 static void orifice_eq6_open_rhs(double t, const double *z, const double *e, const double *u,
                                   const orifice_eq6_params *p, double *F)
 {
-    const double _c0 = fmax(z[0], z[1]);
-    const double _c1 = 1.0/p->gamma;
-    const double _c2 = p->gamma - 1;
-    const double _c3 = 1.0/_c2;
-    const double _c4 = _c1*_c2;
-    const double _c5 = fmin(z[0], z[1])/_c0;
-    const double _c6 = sqrt(2)*sqrt(p->gamma);
-    const double _c7 = fmax(_c5, pow(2/(p->gamma + 1), _c3*p->gamma));
-    const double _c8 = _c0*p->C_D*u[0]*((_c5 > p->Pi_lin) ? (
-   _c6*pow(p->Pi_lin, _c1)*sqrt(_c3*(1 - pow(p->Pi_lin, _c4)))*(1 - _c5)/(1 - p->Pi_lin)
+    const double _c0 = (1.0/(sqrt(p->R_air)));
+    const double _c1 = (1.0/(sqrt(p->T)));
+    const double _c2 = fmax(z[0], z[1]);
+    const double _c3 = sqrt(2);
+    const double _c4 = (1.0/p->gamma);
+    const double _c5 = sqrt(p->gamma);
+    const double _c6 = -1 + p->gamma;
+    const double _c7 = (1.0/_c6);
+    const double _c8 = _c4*_c6;
+    const double _c9 = (1.0/_c2);
+    const double _c10 = fmin(z[0], z[1]);
+    const double _c11 = _c9*_c10;
+    const double _c12 = _c3*_c5;
+    const double _c13 = fmax(_c11, pow(2/(1 + p->gamma), p->gamma*_c7));
+    const double _c14 = ((p->Pi_lin < _c11) ? (
+   (pow(p->Pi_lin, _c4)*sqrt((1 - pow(p->Pi_lin, _c8))*_c7)*(1 - _c11)/(1 - p->Pi_lin))*_c12
 )
 : (
-   _c6*pow(_c7, _c1)*sqrt(_c3*(1 - pow(_c7, _c4)))
-))*(((z[0] - z[1]) > 0) - ((z[0] - z[1]) < 0))/(sqrt(p->R_air)*sqrt(p->T));
-    F[0] = -_c8;
-    F[1] = _c8;
+   (sqrt((1 - pow(_c13, _c8))*_c7)*pow(_c13, _c4))*_c12
+));
+    const double _c15 = (((z[0] - z[1]) > 0) - ((z[0] - z[1]) < 0));
+    const double _c16 = u[0]*p->C_D*_c0*_c1*_c2*_c14*_c15;
+    F[0] = -_c16;
+    F[1] = _c16;
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 
@@ -286,19 +316,23 @@ static void orifice_eq6_open_power(double t, const double *z, const double *e, c
 {
     const double _c0 = z[0] - z[1];
     const double _c1 = fmax(z[0], z[1]);
-    const double _c2 = 1.0/p->gamma;
-    const double _c3 = p->gamma - 1;
-    const double _c4 = 1.0/_c3;
-    const double _c5 = _c2*_c3;
-    const double _c6 = fmin(z[0], z[1])/_c1;
-    const double _c7 = sqrt(2)*sqrt(p->gamma);
-    const double _c8 = fmax(_c6, pow(2/(p->gamma + 1), _c4*p->gamma));
-    out[0] = _c0*_c1*p->C_D*u[0]*((_c6 > p->Pi_lin) ? (
-   _c7*pow(p->Pi_lin, _c2)*sqrt(_c4*(1 - pow(p->Pi_lin, _c5)))*(1 - _c6)/(1 - p->Pi_lin)
+    const double _c2 = sqrt(2);
+    const double _c3 = (1.0/p->gamma);
+    const double _c4 = sqrt(p->gamma);
+    const double _c5 = -1 + p->gamma;
+    const double _c6 = (1.0/_c5);
+    const double _c7 = _c3*_c5;
+    const double _c8 = (1.0/_c1);
+    const double _c9 = fmin(z[0], z[1]);
+    const double _c10 = _c8*_c9;
+    const double _c11 = _c2*_c4;
+    const double _c12 = fmax(_c10, pow(2/(1 + p->gamma), p->gamma*_c6));
+    out[0] = (((p->Pi_lin < _c10) ? (
+   (pow(p->Pi_lin, _c3)*sqrt((1 - pow(p->Pi_lin, _c7))*_c6)*(1 - _c10)/(1 - p->Pi_lin))*_c11
 )
 : (
-   _c7*pow(_c8, _c2)*sqrt(_c4*(1 - pow(_c8, _c5)))
-))*(((_c0) > 0) - ((_c0) < 0))/(sqrt(p->R_air)*sqrt(p->T));
+   (sqrt((1 - pow(_c12, _c7))*_c6)*pow(_c12, _c3))*_c11
+))*(((_c0) > 0) - ((_c0) < 0))/(sqrt(p->R_air)*sqrt(p->T)))*u[0]*p->C_D*_c0*_c1;
     out[1] = 0;
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -443,7 +477,7 @@ int orifice_eq6_step_implicit(double t, double h, double *z, const double *u, co
         }
         /* converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
            state's size over the run, not of its value, which may be passing through zero */
-        if (change <= 1e-15 || (change <= 1e-10 && change >= previous)) {
+        if (change <= 1e-15 || (change <= 1e-8 && change >= previous)) {
             converged = 1;
             break;
         }
@@ -452,7 +486,7 @@ int orifice_eq6_step_implicit(double t, double h, double *z, const double *u, co
     if (stalled != NULL) {
         *stalled = change;
     }
-    if (!converged && change > 1e-10) {
+    if (!converged && change > 1e-8) {
         return -2;
     }
     pogc_power_variables(t + h / 2, z, z1, &pm, scheme, w, zm, e);

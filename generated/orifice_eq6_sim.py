@@ -91,19 +91,29 @@ def _floats(values):
 def rhs(t, z, u, p):
     """z' for one state (plain floats: the fast path for scipy's solve_ivp)."""
     z, u, p = _floats(z), _floats(u), _floats(p)
-    _c0 = max(z[0], z[1])
-    _c1 = 1/p[0]
-    _c2 = p[0] - 1
-    _c3 = 1/_c2
-    _c4 = _c1*_c2
-    _c5 = min(z[0], z[1])/_c0
-    _c6 = math.sqrt(2)*math.sqrt(p[0])
-    _c7 = max(_c5, (2/(p[0] + 1))**(_c3*p[0]))
-    _c8 = _c0*p[3]*u[0]*((_c6*p[6]**_c1*math.sqrt(_c3*(1 - p[6]**_c4))*(1 - _c5)/(1 - p[6])) if (_c5 > p[6]) else (_c6*_c7**_c1*math.sqrt(_c3*(1 - _c7**_c4))))*(0.0 if z[0] - z[1] == 0 else math.copysign(1, z[0] - z[1]))/(math.sqrt(p[1])*math.sqrt(p[2]))
-    _l0 = 1/(p[1]*p[2])
+    _c0 = 1/math.sqrt(p[1])
+    _c1 = 1/math.sqrt(p[2])
+    _c2 = max(z[0], z[1])
+    _c3 = math.sqrt(2)
+    _c4 = 1/p[0]
+    _c5 = math.sqrt(p[0])
+    _c6 = -1 + p[0]
+    _c7 = 1/_c6
+    _c8 = _c4*_c6
+    _c9 = 1/_c2
+    _c10 = min(z[0], z[1])
+    _c11 = _c9*_c10
+    _c12 = _c3*_c5
+    _c13 = max(_c11, (2/(1 + p[0]))**(p[0]*_c7))
+    _c14 = (((p[6]**_c4*math.sqrt((1 - p[6]**_c8)*_c7)*(1 - _c11)/(1 - p[6]))*_c12) if (p[6] < _c11) else ((math.sqrt((1 - _c13**_c8)*_c7)*_c13**_c4)*_c12))
+    _c15 = (0.0 if z[0] - z[1] == 0 else math.copysign(1, z[0] - z[1]))
+    _c16 = u[0]*p[3]*_c0*_c1*_c2*_c14*_c15
+    _l0 = 1/p[1]
+    _l1 = 1/p[2]
+    _l2 = _l0*_l1
     return [
-        (-_c8) / (_l0*p[4]),
-        (_c8) / (_l0*p[5]),
+        (-_c16) / (_l2*p[4]),
+        (_c16) / (_l2*p[5]),
     ]
 
 
@@ -118,18 +128,28 @@ def rhs_batch(t, z, u, p):
     pattern of the model), vectorised over the batch.
     """
     dz = numpy.zeros((N_Z,) + _batch_shape(z, u, p))
-    _c0 = numpy.maximum(z[0], z[1])
-    _c1 = p[0]**(-1.0)
-    _c2 = p[0] - 1
-    _c3 = _c2**(-1.0)
-    _c4 = _c1*_c2
-    _c5 = numpy.minimum(z[0], z[1])/_c0
-    _c6 = numpy.sqrt(2)*numpy.sqrt(p[0])
-    _c7 = numpy.maximum(_c5, (2/(p[0] + 1))**(_c3*p[0]))
-    _c8 = _c0*p[3]*u[0]*numpy.select([numpy.greater(_c5, p[6]),True], [_c6*p[6]**_c1*numpy.sqrt(_c3*(1 - p[6]**_c4))*(1 - _c5)/(1 - p[6]),_c6*_c7**_c1*numpy.sqrt(_c3*(1 - _c7**_c4))], default=numpy.nan)*numpy.sign(z[0] - z[1])/(numpy.sqrt(p[1])*numpy.sqrt(p[2]))
-    _l0 = 1/(p[1]*p[2])
-    dz[0] = (-_c8) / (_l0*p[4])
-    dz[1] = (_c8) / (_l0*p[5])
+    _c0 = 1/numpy.sqrt(p[1])
+    _c1 = 1/numpy.sqrt(p[2])
+    _c2 = numpy.maximum(z[0], z[1])
+    _c3 = numpy.sqrt(2)
+    _c4 = p[0]**(-1.0)
+    _c5 = numpy.sqrt(p[0])
+    _c6 = -1 + p[0]
+    _c7 = _c6**(-1.0)
+    _c8 = _c4*_c6
+    _c9 = _c2**(-1.0)
+    _c10 = numpy.minimum(z[0], z[1])
+    _c11 = _c9*_c10
+    _c12 = _c3*_c5
+    _c13 = numpy.maximum(_c11, (2/(1 + p[0]))**(p[0]*_c7))
+    _c14 = numpy.select([numpy.less(p[6], _c11),True], [(p[6]**_c4*numpy.sqrt((1 - p[6]**_c8)*_c7)*(1 - _c11)/(1 - p[6]))*_c12,(numpy.sqrt((1 - _c13**_c8)*_c7)*_c13**_c4)*_c12], default=numpy.nan)
+    _c15 = numpy.sign(z[0] - z[1])
+    _c16 = u[0]*p[3]*_c0*_c1*_c2*_c14*_c15
+    _l0 = p[1]**(-1.0)
+    _l1 = p[2]**(-1.0)
+    _l2 = _l0*_l1
+    dz[0] = (-_c16) / (_l2*p[4])
+    dz[1] = (_c16) / (_l2*p[5])
     return dz
 
 
@@ -139,9 +159,11 @@ def L_matrix(p, shape=()):
     """The energy matrix L (N_STATES, N_STATES, *batch)."""
     p = numpy.asarray(p, dtype=float)
     L = numpy.zeros((N_STATES, N_STATES) + numpy.broadcast_shapes(shape, numpy.shape(p)[1:]))
-    _l0 = 1/(p[1]*p[2])
-    L[0, 0] = _l0*p[4]
-    L[1, 1] = _l0*p[5]
+    _l0 = p[1]**(-1.0)
+    _l1 = p[2]**(-1.0)
+    _l2 = _l0*_l1
+    L[0, 0] = _l2*p[4]
+    L[1, 1] = _l2*p[5]
     return L
 
 
@@ -173,45 +195,61 @@ def outputs(t, z, u, p):
     """The outputs OUTPUTS: y = B'x (the signal each source sees), then the model's named outputs."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = numpy.maximum(z[0], z[1])
-    _c1 = p[0]**(-1.0)
-    _c2 = p[0] - 1
-    _c3 = _c2**(-1.0)
-    _c4 = _c1*_c2
-    _c5 = numpy.minimum(z[0], z[1])/_c0
-    _c6 = numpy.sqrt(2)*numpy.sqrt(p[0])
-    _c7 = numpy.maximum(_c5, (2/(p[0] + 1))**(_c3*p[0]))
-    return numpy.array(numpy.broadcast_arrays(0, _c0*p[3]*u[0]*numpy.select([numpy.greater(_c5, p[6]),True], [_c6*p[6]**_c1*numpy.sqrt(_c3*(1 - p[6]**_c4))*(1 - _c5)/(1 - p[6]),_c6*_c7**_c1*numpy.sqrt(_c3*(1 - _c7**_c4))], default=numpy.nan)/(numpy.sqrt(p[1])*numpy.sqrt(p[2]))), dtype=float)
+    _c1 = numpy.sqrt(2)
+    _c2 = p[0]**(-1.0)
+    _c3 = numpy.sqrt(p[0])
+    _c4 = -1 + p[0]
+    _c5 = _c4**(-1.0)
+    _c6 = _c2*_c4
+    _c7 = _c0**(-1.0)
+    _c8 = numpy.minimum(z[0], z[1])
+    _c9 = _c7*_c8
+    _c10 = _c1*_c3
+    _c11 = numpy.maximum(_c9, (2/(1 + p[0]))**(p[0]*_c5))
+    return numpy.array(numpy.broadcast_arrays(0, (numpy.select([numpy.less(p[6], _c9),True], [(p[6]**_c2*numpy.sqrt((1 - p[6]**_c6)*_c5)*(1 - _c9)/(1 - p[6]))*_c10,(numpy.sqrt((1 - _c11**_c6)*_c5)*_c11**_c2)*_c10], default=numpy.nan)/(numpy.sqrt(p[1])*numpy.sqrt(p[2])))*u[0]*p[3]*_c0), dtype=float)
 
 
 def _power_scalar(t, z, u, p):
     """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
-    _c0 = (1/2)/(p[1]*p[2])
-    _c1 = z[0] - z[1]
-    _c2 = max(z[0], z[1])
-    _c3 = 1/p[0]
-    _c4 = p[0] - 1
-    _c5 = 1/_c4
-    _c6 = _c3*_c4
-    _c7 = min(z[0], z[1])/_c2
-    _c8 = math.sqrt(2)*math.sqrt(p[0])
-    _c9 = max(_c7, (2/(p[0] + 1))**(_c5*p[0]))
-    return (_c0*p[4]*z[0]**2 + _c0*p[5]*z[1]**2, _c1*_c2*p[3]*u[0]*((_c8*p[6]**_c3*math.sqrt(_c5*(1 - p[6]**_c6))*(1 - _c7)/(1 - p[6])) if (_c7 > p[6]) else (_c8*_c9**_c3*math.sqrt(_c5*(1 - _c9**_c6))))*(0.0 if _c1 == 0 else math.copysign(1, _c1))/(math.sqrt(p[1])*math.sqrt(p[2])), 0)
+    _c0 = 1/p[1]
+    _c1 = 1/p[2]
+    _c2 = _c0*_c1
+    _c3 = z[0] - z[1]
+    _c4 = max(z[0], z[1])
+    _c5 = math.sqrt(2)
+    _c6 = 1/p[0]
+    _c7 = math.sqrt(p[0])
+    _c8 = -1 + p[0]
+    _c9 = 1/_c8
+    _c10 = _c6*_c8
+    _c11 = 1/_c4
+    _c12 = min(z[0], z[1])
+    _c13 = _c11*_c12
+    _c14 = _c5*_c7
+    _c15 = max(_c13, (2/(1 + p[0]))**(p[0]*_c9))
+    return (1/2*z[0]**2*_c2*p[4] + 1/2*z[1]**2*_c2*p[5], ((((p[6]**_c6*math.sqrt((1 - p[6]**_c10)*_c9)*(1 - _c13)/(1 - p[6]))*_c14) if (p[6] < _c13) else ((math.sqrt((1 - _c15**_c10)*_c9)*_c15**_c6)*_c14))*(0.0 if _c3 == 0 else math.copysign(1, _c3))/(math.sqrt(p[1])*math.sqrt(p[2])))*u[0]*p[3]*_c3*_c4, 0)
 
 
 def power(t, z, u, p):
     """(stored energy 1/2 x'Lx, dissipated power, supplied power u'y)."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
-    _c0 = (1/2)/(p[1]*p[2])
-    _c1 = z[0] - z[1]
-    _c2 = numpy.maximum(z[0], z[1])
-    _c3 = p[0]**(-1.0)
-    _c4 = p[0] - 1
-    _c5 = _c4**(-1.0)
-    _c6 = _c3*_c4
-    _c7 = numpy.minimum(z[0], z[1])/_c2
-    _c8 = numpy.sqrt(2)*numpy.sqrt(p[0])
-    _c9 = numpy.maximum(_c7, (2/(p[0] + 1))**(_c5*p[0]))
-    return numpy.array(numpy.broadcast_arrays(_c0*p[4]*z[0]**2 + _c0*p[5]*z[1]**2, _c1*_c2*p[3]*u[0]*numpy.select([numpy.greater(_c7, p[6]),True], [_c8*p[6]**_c3*numpy.sqrt(_c5*(1 - p[6]**_c6))*(1 - _c7)/(1 - p[6]),_c8*_c9**_c3*numpy.sqrt(_c5*(1 - _c9**_c6))], default=numpy.nan)*numpy.sign(_c1)/(numpy.sqrt(p[1])*numpy.sqrt(p[2])), 0), dtype=float)
+    _c0 = p[1]**(-1.0)
+    _c1 = p[2]**(-1.0)
+    _c2 = _c0*_c1
+    _c3 = z[0] - z[1]
+    _c4 = numpy.maximum(z[0], z[1])
+    _c5 = numpy.sqrt(2)
+    _c6 = p[0]**(-1.0)
+    _c7 = numpy.sqrt(p[0])
+    _c8 = -1 + p[0]
+    _c9 = _c8**(-1.0)
+    _c10 = _c6*_c8
+    _c11 = _c4**(-1.0)
+    _c12 = numpy.minimum(z[0], z[1])
+    _c13 = _c11*_c12
+    _c14 = _c5*_c7
+    _c15 = numpy.maximum(_c13, (2/(1 + p[0]))**(p[0]*_c9))
+    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*_c2*p[4] + 1/2*z[1]**2*_c2*p[5], (numpy.select([numpy.less(p[6], _c13),True], [(p[6]**_c6*numpy.sqrt((1 - p[6]**_c10)*_c9)*(1 - _c13)/(1 - p[6]))*_c14,(numpy.sqrt((1 - _c15**_c10)*_c9)*_c15**_c6)*_c14], default=numpy.nan)*numpy.sign(_c3)/(numpy.sqrt(p[1])*numpy.sqrt(p[2])))*u[0]*p[3]*_c3*_c4, 0), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------
@@ -393,16 +431,24 @@ def _open_rhs(t, z, e, u, p):
     """L z' for given power variables e of the stores with an energy (the laws' outputs inside)."""
     z, e, u, p = numpy.asarray(z, dtype=float), numpy.asarray(e, dtype=float), numpy.asarray(u, dtype=float), \
         numpy.asarray(p, dtype=float)
-    _c0 = numpy.maximum(z[0], z[1])
-    _c1 = p[0]**(-1.0)
-    _c2 = p[0] - 1
-    _c3 = _c2**(-1.0)
-    _c4 = _c1*_c2
-    _c5 = numpy.minimum(z[0], z[1])/_c0
-    _c6 = numpy.sqrt(2)*numpy.sqrt(p[0])
-    _c7 = numpy.maximum(_c5, (2/(p[0] + 1))**(_c3*p[0]))
-    _c8 = _c0*p[3]*u[0]*numpy.select([numpy.greater(_c5, p[6]),True], [_c6*p[6]**_c1*numpy.sqrt(_c3*(1 - p[6]**_c4))*(1 - _c5)/(1 - p[6]),_c6*_c7**_c1*numpy.sqrt(_c3*(1 - _c7**_c4))], default=numpy.nan)*numpy.sign(z[0] - z[1])/(numpy.sqrt(p[1])*numpy.sqrt(p[2]))
-    return numpy.array(numpy.broadcast_arrays(-_c8, _c8), dtype=float)
+    _c0 = 1/numpy.sqrt(p[1])
+    _c1 = 1/numpy.sqrt(p[2])
+    _c2 = numpy.maximum(z[0], z[1])
+    _c3 = numpy.sqrt(2)
+    _c4 = p[0]**(-1.0)
+    _c5 = numpy.sqrt(p[0])
+    _c6 = -1 + p[0]
+    _c7 = _c6**(-1.0)
+    _c8 = _c4*_c6
+    _c9 = _c2**(-1.0)
+    _c10 = numpy.minimum(z[0], z[1])
+    _c11 = _c9*_c10
+    _c12 = _c3*_c5
+    _c13 = numpy.maximum(_c11, (2/(1 + p[0]))**(p[0]*_c7))
+    _c14 = numpy.select([numpy.less(p[6], _c11),True], [(p[6]**_c4*numpy.sqrt((1 - p[6]**_c8)*_c7)*(1 - _c11)/(1 - p[6]))*_c12,(numpy.sqrt((1 - _c13**_c8)*_c7)*_c13**_c4)*_c12], default=numpy.nan)
+    _c15 = numpy.sign(z[0] - z[1])
+    _c16 = u[0]*p[3]*_c0*_c1*_c2*_c14*_c15
+    return numpy.array(numpy.broadcast_arrays(-_c16, _c16), dtype=float)
 
 
 def _open_power(t, z, e, u, p):
@@ -411,14 +457,18 @@ def _open_power(t, z, e, u, p):
         numpy.asarray(p, dtype=float)
     _c0 = z[0] - z[1]
     _c1 = numpy.maximum(z[0], z[1])
-    _c2 = p[0]**(-1.0)
-    _c3 = p[0] - 1
-    _c4 = _c3**(-1.0)
-    _c5 = _c2*_c3
-    _c6 = numpy.minimum(z[0], z[1])/_c1
-    _c7 = numpy.sqrt(2)*numpy.sqrt(p[0])
-    _c8 = numpy.maximum(_c6, (2/(p[0] + 1))**(_c4*p[0]))
-    return numpy.array(numpy.broadcast_arrays(_c0*_c1*p[3]*u[0]*numpy.select([numpy.greater(_c6, p[6]),True], [_c7*p[6]**_c2*numpy.sqrt(_c4*(1 - p[6]**_c5))*(1 - _c6)/(1 - p[6]),_c7*_c8**_c2*numpy.sqrt(_c4*(1 - _c8**_c5))], default=numpy.nan)*numpy.sign(_c0)/(numpy.sqrt(p[1])*numpy.sqrt(p[2])), 0), dtype=float)
+    _c2 = numpy.sqrt(2)
+    _c3 = p[0]**(-1.0)
+    _c4 = numpy.sqrt(p[0])
+    _c5 = -1 + p[0]
+    _c6 = _c5**(-1.0)
+    _c7 = _c3*_c5
+    _c8 = _c1**(-1.0)
+    _c9 = numpy.minimum(z[0], z[1])
+    _c10 = _c8*_c9
+    _c11 = _c2*_c4
+    _c12 = numpy.maximum(_c10, (2/(1 + p[0]))**(p[0]*_c6))
+    return numpy.array(numpy.broadcast_arrays((numpy.select([numpy.less(p[6], _c10),True], [(p[6]**_c3*numpy.sqrt((1 - p[6]**_c7)*_c6)*(1 - _c10)/(1 - p[6]))*_c11,(numpy.sqrt((1 - _c12**_c7)*_c6)*_c12**_c3)*_c11], default=numpy.nan)*numpy.sign(_c0)/(numpy.sqrt(p[1])*numpy.sqrt(p[2])))*u[0]*p[3]*_c0*_c1, 0), dtype=float)
 
 
 def _energies(t, z, p):
@@ -502,11 +552,11 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
         change = float(numpy.max(numpy.abs(dz) / scale))
         # converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
         # state's size over the run, not of its value, which may be passing through zero
-        if change <= 1e-15 or (change <= 1e-10 and change >= previous):
+        if change <= 1e-15 or (change <= 1e-8 and change >= previous):
             break
         previous = change
     else:
-        if change > 1e-10:
+        if change > 1e-8:
             worst = int(numpy.argmax(numpy.max(numpy.abs(dz) / scale, axis=tuple(range(1, dz.ndim)))))
             raise NoConvergence(f"Newton's method did not converge in the {scheme} step at t = {t:.6g} "
                                 f"(h = {h:.3g}): state `{Z_NAMES[worst]}` still changes by {change:.2g} of its size "

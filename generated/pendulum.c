@@ -72,7 +72,7 @@ void pendulum_rhs(double t, const double *z, const double *u, const pendulum_par
 {
 
 
-    dz[0] = (-p->d*z[0] - p->g*p->l*p->m*sin(z[1]) + u[0]) / (pow(p->l, 2)*p->m);
+    dz[0] = (u[0] - z[0]*p->d - sin(z[1])*p->g*p->l*p->m) / (pow(p->l, 2)*p->m);
     dz[1] = (z[0]) / (1);
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -114,8 +114,8 @@ void pendulum_outputs(double t, const double *z, const double *u, const pendulum
 void pendulum_power(double t, const double *z, const double *u, const pendulum_params *p, double *power)
 {
     const double _c0 = pow(z[0], 2);
-    power[0] = (1.0/2.0)*_c0*pow(p->l, 2)*p->m + p->g*p->l*p->m*(1 - cos(z[1]));
-    power[1] = _c0*p->d;
+    power[0] = 1.0/2.0*pow(p->l, 2)*p->m*_c0 + (1 - cos(z[1]))*p->g*p->l*p->m;
+    power[1] = p->d*_c0;
     power[2] = u[0]*z[0];
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -213,7 +213,7 @@ static void pendulum_open_rhs(double t, const double *z, const double *e, const 
                                const pendulum_params *p, double *F)
 {
 
-    F[0] = -e[1] - p->d*z[0] + u[0];
+    F[0] = u[0] - e[1] - z[0]*p->d;
     F[1] = z[0];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -223,7 +223,7 @@ static void pendulum_open_power(double t, const double *z, const double *e, cons
                                  const pendulum_params *p, double *out)
 {
 
-    out[0] = p->d*pow(z[0], 2);
+    out[0] = pow(z[0], 2)*p->d;
     out[1] = u[0]*z[0];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -232,7 +232,7 @@ static void pendulum_open_power(double t, const double *z, const double *e, cons
 static void pendulum_energies(double t, const double *z, const pendulum_params *p, double *E)
 {
 
-    E[0] = p->g*p->l*p->m*(1 - cos(z[1]));
+    E[0] = (1 - cos(z[1]))*p->g*p->l*p->m;
     (void)t; (void)z; (void)p; (void)E;
 }
 
@@ -240,7 +240,7 @@ static void pendulum_energies(double t, const double *z, const pendulum_params *
 static void pendulum_gradients(double t, const double *z, const pendulum_params *p, double *e)
 {
 
-    e[1] = p->g*p->l*p->m*sin(z[1]);
+    e[1] = sin(z[1])*p->g*p->l*p->m;
     (void)t; (void)z; (void)p; (void)e;
 }
 
@@ -370,7 +370,7 @@ int pendulum_step_implicit(double t, double h, double *z, const double *u, const
         }
         /* converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
            state's size over the run, not of its value, which may be passing through zero */
-        if (change <= 1e-15 || (change <= 1e-10 && change >= previous)) {
+        if (change <= 1e-15 || (change <= 1e-8 && change >= previous)) {
             converged = 1;
             break;
         }
@@ -379,7 +379,7 @@ int pendulum_step_implicit(double t, double h, double *z, const double *u, const
     if (stalled != NULL) {
         *stalled = change;
     }
-    if (!converged && change > 1e-10) {
+    if (!converged && change > 1e-8) {
         return -2;
     }
     pogc_power_variables(t + h / 2, z, z1, &pm, scheme, w, zm, e);

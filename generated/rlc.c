@@ -69,7 +69,7 @@ void rlc_rhs(double t, const double *z, const double *u, const rlc_params *p, do
 {
 
 
-    dz[0] = (-p->R*z[0] + u[0] - z[1]) / (p->L);
+    dz[0] = (u[0] - z[1] - z[0]*p->R) / (p->L);
     dz[1] = (z[0]) / (p->C);
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -112,8 +112,8 @@ void rlc_outputs(double t, const double *z, const double *u, const rlc_params *p
 void rlc_power(double t, const double *z, const double *u, const rlc_params *p, double *power)
 {
     const double _c0 = pow(z[0], 2);
-    power[0] = (1.0/2.0)*_c0*p->L + (1.0/2.0)*p->C*pow(z[1], 2);
-    power[1] = _c0*p->R;
+    power[0] = 1.0/2.0*p->L*_c0 + 1.0/2.0*pow(z[1], 2)*p->C;
+    power[1] = p->R*_c0;
     power[2] = u[0]*z[0];
     (void)t; (void)z; (void)u; (void)p;
 }

@@ -75,7 +75,7 @@ void tank_orifice_rhs(double t, const double *z, const double *u, const tank_ori
 {
 
 
-    dz[0] = (-p->k*sqrt(fabs(z[0]))*(((z[0]) > 0) - ((z[0]) < 0)) + u[0]) / (p->A_t/(p->g*p->rho));
+    dz[0] = (u[0] - (sqrt(fabs(z[0]))*(((z[0]) > 0) - ((z[0]) < 0)))*p->k) / ((1/(p->g*p->rho))*p->A_t);
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -83,7 +83,7 @@ void tank_orifice_L(const tank_orifice_params *p, double *L)
 {
     memset(L, 0, sizeof(double) * TANK_ORIFICE_N_STATES * TANK_ORIFICE_N_STATES);
 
-    L[0] = p->A_t/(p->g*p->rho);
+    L[0] = (1/(p->g*p->rho))*p->A_t;
     (void)p;
 }
 
@@ -106,15 +106,15 @@ void tank_orifice_outputs(double t, const double *z, const double *u, const tank
 {
 
     y[0] = z[0];
-    y[1] = z[0]/(p->g*p->rho);
+    y[1] = (1/(p->g*p->rho))*z[0];
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 
 void tank_orifice_power(double t, const double *z, const double *u, const tank_orifice_params *p, double *power)
 {
 
-    power[0] = (1.0/2.0)*p->A_t*pow(z[0], 2)/(p->g*p->rho);
-    power[1] = p->k*z[0]*sqrt(fabs(z[0]))*(((z[0]) > 0) - ((z[0]) < 0));
+    power[0] = 1.0/2.0*(pow(z[0], 2)/(p->g*p->rho))*p->A_t;
+    power[1] = (sqrt(fabs(z[0]))*(((z[0]) > 0) - ((z[0]) < 0)))*z[0]*p->k;
     power[2] = u[0]*z[0];
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -212,7 +212,7 @@ static void tank_orifice_open_rhs(double t, const double *z, const double *e, co
                                    const tank_orifice_params *p, double *F)
 {
 
-    F[0] = -p->k*sqrt(fabs(z[0]))*(((z[0]) > 0) - ((z[0]) < 0)) + u[0];
+    F[0] = u[0] - (sqrt(fabs(z[0]))*(((z[0]) > 0) - ((z[0]) < 0)))*p->k;
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 
@@ -221,7 +221,7 @@ static void tank_orifice_open_power(double t, const double *z, const double *e, 
                                      const tank_orifice_params *p, double *out)
 {
 
-    out[0] = p->k*z[0]*sqrt(fabs(z[0]))*(((z[0]) > 0) - ((z[0]) < 0));
+    out[0] = (sqrt(fabs(z[0]))*(((z[0]) > 0) - ((z[0]) < 0)))*z[0]*p->k;
     out[1] = u[0]*z[0];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -366,7 +366,7 @@ int tank_orifice_step_implicit(double t, double h, double *z, const double *u, c
         }
         /* converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
            state's size over the run, not of its value, which may be passing through zero */
-        if (change <= 1e-15 || (change <= 1e-10 && change >= previous)) {
+        if (change <= 1e-15 || (change <= 1e-8 && change >= previous)) {
             converged = 1;
             break;
         }
@@ -375,7 +375,7 @@ int tank_orifice_step_implicit(double t, double h, double *z, const double *u, c
     if (stalled != NULL) {
         *stalled = change;
     }
-    if (!converged && change > 1e-10) {
+    if (!converged && change > 1e-8) {
         return -2;
     }
     pogc_power_variables(t + h / 2, z, z1, &pm, scheme, w, zm, e);

@@ -89,7 +89,7 @@ def rhs(t, z, u, p):
 
 
     return [
-        (-p[3]*math.sqrt(abs(z[0]))*(0.0 if z[0] == 0 else math.copysign(1, z[0])) + u[0]) / (p[0]/(p[1]*p[2])),
+        (u[0] - (math.sqrt(abs(z[0]))*(0.0 if z[0] == 0 else math.copysign(1, z[0])))*p[3]) / ((1/(p[2]*p[1]))*p[0]),
     ]
 
 
@@ -106,7 +106,7 @@ def rhs_batch(t, z, u, p):
     dz = numpy.zeros((N_Z,) + _batch_shape(z, u, p))
 
 
-    dz[0] = (-p[3]*numpy.sqrt(abs(z[0]))*numpy.sign(z[0]) + u[0]) / (p[0]/(p[1]*p[2]))
+    dz[0] = (u[0] - (numpy.sqrt(abs(z[0]))*numpy.sign(z[0]))*p[3]) / ((1/(p[2]*p[1]))*p[0])
     return dz
 
 
@@ -117,7 +117,7 @@ def L_matrix(p, shape=()):
     p = numpy.asarray(p, dtype=float)
     L = numpy.zeros((N_STATES, N_STATES) + numpy.broadcast_shapes(shape, numpy.shape(p)[1:]))
 
-    L[0, 0] = p[0]/(p[1]*p[2])
+    L[0, 0] = (1/(p[2]*p[1]))*p[0]
     return L
 
 
@@ -150,20 +150,20 @@ def outputs(t, z, u, p):
     """The outputs OUTPUTS: y = B'x (the signal each source sees), then the model's named outputs."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
 
-    return numpy.array(numpy.broadcast_arrays(z[0], z[0]/(p[1]*p[2])), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(z[0], (1/(p[2]*p[1]))*z[0]), dtype=float)
 
 
 def _power_scalar(t, z, u, p):
     """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
 
-    return ((1/2)*p[0]*z[0]**2/(p[1]*p[2]), p[3]*z[0]*math.sqrt(abs(z[0]))*(0.0 if z[0] == 0 else math.copysign(1, z[0])), u[0]*z[0])
+    return (1/2*(z[0]**2/(p[2]*p[1]))*p[0], (math.sqrt(abs(z[0]))*(0.0 if z[0] == 0 else math.copysign(1, z[0])))*z[0]*p[3], u[0]*z[0])
 
 
 def power(t, z, u, p):
     """(stored energy 1/2 x'Lx, dissipated power, supplied power u'y)."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
 
-    return numpy.array(numpy.broadcast_arrays((1/2)*p[0]*z[0]**2/(p[1]*p[2]), p[3]*z[0]*numpy.sqrt(abs(z[0]))*numpy.sign(z[0]), u[0]*z[0]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(1/2*(z[0]**2/(p[2]*p[1]))*p[0], (numpy.sqrt(abs(z[0]))*numpy.sign(z[0]))*z[0]*p[3], u[0]*z[0]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------
@@ -346,7 +346,7 @@ def _open_rhs(t, z, e, u, p):
     z, e, u, p = numpy.asarray(z, dtype=float), numpy.asarray(e, dtype=float), numpy.asarray(u, dtype=float), \
         numpy.asarray(p, dtype=float)
 
-    return numpy.array(numpy.broadcast_arrays(-p[3]*numpy.sqrt(abs(z[0]))*numpy.sign(z[0]) + u[0]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(u[0] - (numpy.sqrt(abs(z[0]))*numpy.sign(z[0]))*p[3]), dtype=float)
 
 
 def _open_power(t, z, e, u, p):
@@ -354,7 +354,7 @@ def _open_power(t, z, e, u, p):
     z, e, u, p = numpy.asarray(z, dtype=float), numpy.asarray(e, dtype=float), numpy.asarray(u, dtype=float), \
         numpy.asarray(p, dtype=float)
 
-    return numpy.array(numpy.broadcast_arrays(p[3]*z[0]*numpy.sqrt(abs(z[0]))*numpy.sign(z[0]), u[0]*z[0]), dtype=float)
+    return numpy.array(numpy.broadcast_arrays((numpy.sqrt(abs(z[0]))*numpy.sign(z[0]))*z[0]*p[3], u[0]*z[0]), dtype=float)
 
 
 def _energies(t, z, p):
@@ -438,11 +438,11 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
         change = float(numpy.max(numpy.abs(dz) / scale))
         # converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
         # state's size over the run, not of its value, which may be passing through zero
-        if change <= 1e-15 or (change <= 1e-10 and change >= previous):
+        if change <= 1e-15 or (change <= 1e-8 and change >= previous):
             break
         previous = change
     else:
-        if change > 1e-10:
+        if change > 1e-8:
             worst = int(numpy.argmax(numpy.max(numpy.abs(dz) / scale, axis=tuple(range(1, dz.ndim)))))
             raise NoConvergence(f"Newton's method did not converge in the {scheme} step at t = {t:.6g} "
                                 f"(h = {h:.3g}): state `{Z_NAMES[worst]}` still changes by {change:.2g} of its size "

@@ -12,11 +12,15 @@ the time.
 
 from __future__ import annotations
 
+import math
+import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.numpy import NumPyPrinter
+from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.pycode import PythonCodePrinter
 
 from ..language.expressions import TIME, is_matrix, substitute
@@ -73,24 +77,100 @@ def _float_literal(value: sp.Expr) -> str:
     return text if ("." in text or "e" in text or "inf" in text or "nan" in text) else text + ".0"
 
 
-def _symbol_map(model: Model, language: str) -> dict:
-    mapping = {}
+def _symbol_map(model: Model, language: str) -> dict[sp.Basic, str]:
+    """The generated code's variable for each of the model's symbols."""
+    mapping: dict[sp.Basic, str] = {}
     for k, symbol in enumerate(model.z):
-        mapping[symbol] = sp.Symbol(f"z[{k}]", real=True)
+        mapping[symbol] = f"z[{k}]"
     for k, symbol in enumerate(model.space.inputs):
-        mapping[symbol] = sp.Symbol(f"u[{k}]", real=True)
+        mapping[symbol] = f"u[{k}]"
     for k, param in enumerate(model.param_records):
-        mapping[param.symbol] = sp.Symbol(f"p->{identifier(param.name)}" if language == "c" else f"p[{k}]",
-                                          real=True)
-    mapping[TIME] = sp.Symbol("t", real=True)
+        mapping[param.symbol] = f"p->{identifier(param.name)}" if language == "c" else f"p[{k}]"
+    mapping[TIME] = "t"
     nonlinear = model.space.nonlinear
     for store in nonlinear.stores if nonlinear is not None else ():
         for k, variable in enumerate(store.power_variables):
-            mapping[variable] = sp.Symbol(f"e[{store.offset + k}]", real=True)
+            mapping[variable] = f"e[{store.offset + k}]"
     return mapping
 
 
-class _PortableC99(C99CodePrinter):
+class _Naming:
+    """A code printer that writes a named expression as its name, at print time.
+
+    The names are the generated code's variables for the model's symbols
+    (`z[0]`, `p->R`) and the temporaries of `_reduce`; substituting them while
+    printing, rather than rebuilding each expression with them first, is what
+    keeps generation linear and lean on a large model.  A printer's parts that
+    rebuild a subexpression (a quotient, a sign taken out) may meet a node that
+    was not in the expression: only the temporaries computed before the one
+    being printed are used for it, so no name is read before it is set; printing
+    a value instead of its name is the same number.
+    """
+
+    names: dict  # expression -> (the temporary's place, or -1 for a symbol; the name)
+    parts: dict  # see `_Reduced.parts`
+    _format_code: Callable[[list[str]], list[str]]  # the code printer's
+    _before: float = math.inf  # temporaries usable where the text goes: those with a smaller place
+
+    def text(self, expression: sp.Basic, place: float = math.inf) -> str:
+        """`expression` as code where the temporaries before `place` are set; strict, as `doprint`."""
+        self._not_supported: set = set()
+        self._number_symbols: set = set()
+        self._before = place
+        return "\n".join(self._format_code(self._print(expression).splitlines()))
+
+    def _name(self, expr) -> str | None:
+        if isinstance(expr, sp.Basic) and (found := self.names.get(expr)) is not None and found[0] < self._before:
+            return found[1]
+        return None
+
+    def _print(self, expr, **kwargs) -> str:
+        name = self._name(expr)
+        return name if name is not None else super()._print(expr, **kwargs)  # type: ignore[misc]
+
+    def parenthesize(self, item, level, strict=False) -> str:
+        name = self._name(item)
+        return name if name is not None else super().parenthesize(item, level, strict)  # type: ignore[misc]
+
+    def _part(self, expr) -> tuple[str, frozenset] | None:
+        """The name of the shared sum or product of some of `expr`'s operands, and those operands."""
+        found = self.parts.get(expr)
+        if found is None:
+            return None
+        name = self._name(found[0])
+        return None if name is None else (name, found[1])
+
+    def _print_Add(self, expr, order=None) -> str:
+        part = self._part(expr)
+        if part is None:
+            return super()._print_Add(expr, order)  # type: ignore[misc]
+        rest = sp.Add(*(a for a in expr.args if a not in part[1]))
+        return part[0] if rest == 0 else f"{self._print(rest)} + {part[0]}"
+
+    def _print_Mul(self, expr) -> str:
+        # sympy's printers write a factor with a negative power in the denominator, rebuilt with the
+        # opposite power, where its name would no longer be found: the named factors are kept apart
+        part = self._part(expr)
+        shared = part[1] if part is not None else frozenset()
+        named = [] if part is None else [part[0]]
+        rest = []
+        for factor in expr.args:
+            if factor not in shared:
+                name = self._name(factor)
+                named.append(name) if name is not None else rest.append(factor)
+        if not named:
+            return super()._print_Mul(expr)  # type: ignore[misc]
+        # the number apart too: sympy would spread it over a sum among the factors (2*(a + b) is 2*a + 2*b),
+        # a new sum whose shared parts are no longer found
+        number = sp.Mul(*(f for f in rest if f.is_Number))
+        others = sp.Mul(*(f for f in rest if not f.is_Number))
+        pieces = named if others == 1 else [self.parenthesize(others, PRECEDENCE["Mul"]), *named]
+        if number == -1:
+            return "-" + "*".join(pieces)
+        return "*".join(pieces if number == 1 else [self._print(number), *pieces])
+
+
+class _PortableC99(_Naming, C99CodePrinter):
     """C99 without the `M_PI`-style macros, which strict C99 (`-std=c99`) does not define."""
 
     def _print_NumberSymbol(self, expr) -> str:
@@ -99,8 +179,19 @@ class _PortableC99(C99CodePrinter):
     _print_Pi = _print_NumberSymbol
     _print_Exp1 = _print_NumberSymbol
 
+    def _print_Pow(self, expr) -> str:
+        # a negative power on its own (a shared 1/sqrt(x)) as the quotient it is: `pow(x, -1.0/2.0)` is a
+        # libm call that `1.0/sqrt(x)` is not
+        if expr.exp.is_Rational and expr.exp.is_negative:
+            return f"(1.0/{self.parenthesize(sp.Pow(expr.base, -expr.exp), PRECEDENCE['Pow'])})"
+        return super()._print_Pow(expr)
 
-class _NumPy(NumPyPrinter):
+
+class _Python(_Naming, PythonCodePrinter):
+    pass
+
+
+class _NumPy(_Naming, NumPyPrinter):
     """NumPy with `min`/`max` as nested `numpy.minimum`/`numpy.maximum` (sympy's own needs `functools`)."""
 
     def _fold(self, expr, function: str) -> str:
@@ -117,12 +208,21 @@ class _NumPy(NumPyPrinter):
         return self._fold(expr, "maximum")
 
 
-def _printer(language: str):
+# Sums and products are printed in the order of their arguments (sympy's canonical order, the same on
+# every run), not sorted again by the printer: sorting each sum by its monomials was a third of the time.
+_SETTINGS = {"strict": True, "order": "none"}
+
+
+def _printer(language: str, names: dict, parts: dict) -> _Naming:
+    printer: _Naming
     if language == "c":
-        return _PortableC99({"strict": True, "math_macros": {}})
-    if language == "numpy":
-        return _NumPy({"strict": True, "fully_qualified_modules": True})
-    return PythonCodePrinter({"strict": True, "fully_qualified_modules": True})
+        printer = _PortableC99({**_SETTINGS, "math_macros": {}})
+    elif language == "numpy":
+        printer = _NumPy({**_SETTINGS, "fully_qualified_modules": True})
+    else:
+        printer = _Python({**_SETTINGS, "fully_qualified_modules": True})
+    printer.names, printer.parts = names, parts
+    return printer
 
 
 @dataclass(frozen=True)
@@ -134,11 +234,12 @@ class Terms:
 
 @dataclass(frozen=True)
 class _Reduced:
-    """A block's expressions after cse, before printing: the same for every language of one symbol map."""
+    """A block's expressions and the subexpressions they share, before printing."""
 
-    temporaries: tuple[tuple[sp.Symbol, sp.Expr], ...]
-    reduced: tuple[sp.Expr, ...]
-    spans: tuple[tuple[int, int, bool], ...]  # per expression: first reduced entry, count, is a Terms
+    temporaries: tuple[tuple[str, sp.Expr], ...]  # in the order they are computed
+    expressions: tuple[sp.Expr, ...]
+    spans: tuple[tuple[int, int, bool], ...]  # per expression: first entry, count, is a Terms
+    parts: dict  # a sum or product -> (the shared sum or product of some of its operands, those operands)
 
 
 # The temporaries' prefix per block: `L` is printed in the same function as `f` (the rhs), so its
@@ -146,31 +247,137 @@ class _Reduced:
 _PREFIX = {"L": "_l"}
 
 
-def _reduce(expressions: list, mapping: dict, inline, prefix: str = "_c") -> _Reduced:
-    """cse over every expression (a `Terms` counts as its terms)."""
+def _worth_naming(node: sp.Basic) -> bool:
+    """A value a temporary may hold: a number-valued expression that costs more than its name to write."""
+    if not isinstance(node, sp.Expr):  # a condition, a piecewise pair, a tuple
+        return False
+    return not (node.is_Mul and len(node.args) == 2 and node.args[0] == -1 and node.args[1].is_Atom)
+
+
+def _walk(expressions) -> tuple[dict, list]:
+    """How often each compound subexpression occurs, and every one in an order where each follows its own.
+
+    Each distinct value is entered once (met again, it is only counted): linear
+    in the size of the expressions as a graph.  A subexpression found only
+    inside a repeated one is computed once, inside it, and is not repeated.
+    """
+    counts: dict = {}
+    order: list = []
+    for root in expressions:
+        stack: list = [(root, False)]
+        while stack:
+            node, entered = stack.pop()
+            if entered:
+                order.append(node)
+            elif node in counts:
+                counts[node] += 1
+                if not isinstance(node, sp.Expr):  # a condition or a piecewise pair is never named: what it
+                    stack.extend((arg, False) for arg in node.args if not arg.is_Atom)  # holds may be
+            else:
+                counts[node] = 1
+                stack.append((node, True))
+                stack.extend((arg, False) for arg in reversed(node.args) if not arg.is_Atom)
+    return counts, order
+
+
+def _operands(node: sp.Basic) -> frozenset:
+    return frozenset(a for a in node.args if not a.is_Number)
+
+
+# An operand in more sums (or products) than this does not make them candidates to share with one another:
+# the search stays linear when one parameter is in every row of a large model.
+_PARTNERS = 64
+
+
+def _shared_operands(order: list) -> dict:
+    """Sums and products that share two or more operands with another: each with the operands it shares.
+
+    `a*b*x` and `a*b*y` share `a*b`, which neither contains as a subexpression.
+    Candidates are found through an index of the operands, each product taking
+    the largest set it shares with another; a set is kept where at least two
+    took it.
+    """
+    chosen: dict = {}
+    for kind in (sp.Add, sp.Mul):
+        nodes = [node for node in order if type(node) is kind]
+        operand_sets = [_operands(node) for node in nodes]
+        holders: dict = {}
+        for k, operands in enumerate(operand_sets):
+            if len(operands) >= 2:
+                for operand in operands:
+                    holders.setdefault(operand, []).append(k)
+        for k, operands in enumerate(operand_sets):
+            if len(operands) < 2:
+                continue
+            partners = {j for operand in operands if len(holders[operand]) <= _PARTNERS for j in holders[operand]}
+            best: frozenset = frozenset()
+            for j in sorted(partners - {k}):
+                common = operands & operand_sets[j]
+                if len(common) > max(len(best), 1):
+                    best = common
+            if best:
+                chosen[nodes[k]] = (kind, best)
+    takers: dict = {}
+    for kind_and_set in chosen.values():
+        takers[kind_and_set] = takers.get(kind_and_set, 0) + 1
+    return {node: found for node, found in chosen.items() if takers[found] >= 2}
+
+
+def _reduce(expressions: list, inline, prefix: str = "_c") -> _Reduced:
+    """Common subexpression elimination over every expression (a `Terms` counts as its terms)."""
     spans: list[tuple[int, int, bool]] = []
     flat: list[sp.Expr] = []
     for expression in expressions:
         parts = expression.terms if isinstance(expression, Terms) else (expression,)
         spans.append((len(flat), len(parts), isinstance(expression, Terms)))
-        flat.extend(inline(sp.sympify(e)).xreplace(mapping) for e in parts)
-    # cse never names an atom (a number, a symbol), so only the rest is handed to it: the same result,
-    # without cse's per-expression cost on the many plain entries of a large model
-    compound = [k for k, e in enumerate(flat) if not e.is_Atom]
-    temporaries, found = sp.cse([flat[k] for k in compound], symbols=sp.numbered_symbols(prefix),
-                                optimizations=None, order="none")
-    reduced = list(flat)
-    for k, value in zip(compound, found):
-        reduced[k] = value
-    return _Reduced(tuple(temporaries), tuple(reduced), tuple(spans))
+        flat.extend(inline(sp.sympify(e)) for e in parts)
+    counts, order = _walk([e for e in flat if not e.is_Atom])
+    shared = _shared_operands(order)
+    values: list[sp.Expr] = []
+    placed: set = set()
+    pieces: dict = {}
+    for node in order:  # each shared set just before the first sum or product that has it, each after its own
+        if node in shared:
+            kind, operands = shared[node]
+            value = kind(*operands)
+            pieces[node] = (value, operands)
+            if value not in placed:
+                placed.add(value)
+                values.append(value)
+        if counts[node] > 1 and _worth_naming(node) and node not in placed:
+            placed.add(node)
+            values.append(node)
+    return _Reduced(tuple((f"{prefix}{k}", value) for k, value in enumerate(values)), tuple(flat), tuple(spans),
+                    pieces)
 
 
-def _print(block: _Reduced, language: str) -> Code:
-    printer = _printer(language)
-    reduced = block.reduced
-    results = tuple(sum_text(reduced[start:start + count], printer.doprint) if is_sum else printer.doprint(
-        reduced[start]) for start, count, is_sum in block.spans)
-    return Code(tuple((str(name), printer.doprint(value)) for name, value in block.temporaries), results)
+def _print(block: _Reduced, language: str, mapping: dict) -> Code:
+    names = {**{symbol: (-1, name) for symbol, name in mapping.items()},
+             **{value: (k, name) for k, (name, value) in enumerate(block.temporaries)}}
+    printer = _printer(language, names, block.parts)
+    flat = block.expressions
+    results = tuple(sum_text(flat[start:start + count], printer.text) if is_sum else printer.text(flat[start])
+                    for start, count, is_sum in block.spans)
+    temporaries = [(name, printer.text(value, k)) for k, (name, value) in enumerate(block.temporaries)]
+    return Code(_used(temporaries, results), results)
+
+
+_NAME = re.compile(r"(?<![\w>.])_[a-z]\d+\b")  # a temporary, not a parameter `p->_c1`
+
+
+def _used(temporaries: list[tuple[str, str]], results: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    """The temporaries the results read, directly or through one another (C compilers reject the rest).
+
+    A printer may write a shared subexpression out again where it rebuilds the
+    expression around it (see `_Naming`): its temporary is then left unread.
+    """
+    wanted = {name for text in results for name in _NAME.findall(text)}
+    kept = []
+    for name, value in reversed(temporaries):
+        if name in wanted:
+            kept.append((name, value))
+            wanted.update(_NAME.findall(value))
+    return tuple(reversed(kept))
 
 
 def _entries(matrix: Sparse) -> tuple[list[Entry], list]:
@@ -245,23 +452,20 @@ def spec_for(model: Model, language: str) -> SimulatorSpec:
 
 
 def specs_for(model: Model, *languages: str) -> tuple[SimulatorSpec, ...]:
-    """`spec_for` each language; cse runs once for the languages that share a symbol map (python, numpy)."""
+    """`spec_for` each language; the shared subexpressions are found once for all of them."""
     space = model.space
     l_entries, l_values = _entries(space.L)
     a_entries, a_values = _entries(space.A)
     b_entries, b_values = _entries(space.B)
     s_entries, s_values = _entries(space.A_s)
     blocks = {**blocks_of(model), "L": l_values, "A": a_values, "B": b_values, "A_s": s_values}
-    reduced: dict[str, dict[str, _Reduced]] = {}
+    reduced = {name: _reduce(values, model.inline, _PREFIX.get(name, "_c")) for name, values in blocks.items()}
     specs = []
     for language in languages:
         symbols = "c" if language == "c" else "python"
-        if symbols not in reduced:
-            mapping = _symbol_map(model, symbols)
-            reduced[symbols] = {name: _reduce(values, mapping, model.inline, _PREFIX.get(name, "_c"))
-                                for name, values in blocks.items()
-                                if name not in _UNUSED.get(symbols, ())}
-        code = {name: _print(block, language) for name, block in reduced[symbols].items()}
+        mapping = _symbol_map(model, symbols)
+        code = {name: _print(block, language, mapping) for name, block in reduced.items()
+                if name not in _UNUSED.get(symbols, ())}
         specs.append(_spec(model, code, l_entries, a_entries, b_entries, s_entries))
     return tuple(specs)
 
