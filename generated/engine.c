@@ -160,7 +160,7 @@ void engine_initial_state(const engine_params *p, double *z)
 void engine_rhs(double t, const double *z, const double *u, const engine_params *p, double *dz)
 {
     const double _c0 = sin(z[17]);
-    const double _c1 = (1.0/(sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c0, 2))));
+    const double _c1 = (1.0/sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c0, 2)));
     const double _c2 = cos(z[17]);
     const double _c3 = p->l_1*_c1*_c2;
     const double _c4 = 1 + _c3;
@@ -220,7 +220,7 @@ void engine_A(double t, const double *z, const engine_params *p, double *A)
 {
     memset(A, 0, sizeof(double) * ENGINE_N_STATES * ENGINE_N_STATES);
     const double _c0 = sin(z[17]);
-    const double _c1 = (1.0/(sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c0, 2))));
+    const double _c1 = (1.0/sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c0, 2)));
     const double _c2 = cos(z[17]);
     const double _c3 = p->l_1*_c1*_c2;
     const double _c4 = 1 + _c3;

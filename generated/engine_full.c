@@ -623,7 +623,7 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
     const double _c116 = (_c57 + _c97)*_c95;
     const double _c117 = u[3]*p->V_e*_c86*_c77*_c78;
     const double _c118 = z[5]*p->R_g*p->T*_c74*_c83;
-    const double _c119 = (1.0/(sqrt(_c24)));
+    const double _c119 = (1.0/sqrt(_c24));
     const double _c120 = p->l_1*_c119*_c26;
     const double _c121 = 1 - _c120;
     const double _c122 = 3.141592653589793*p->l_1*_c22*_c121*_c23;
@@ -803,7 +803,7 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
     const double _c33 = pow(p->B, 2);
     const double _c34 = sin(z[7]);
     const double _c35 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c34, 2);
-    const double _c36 = (1.0/(sqrt(_c35)));
+    const double _c36 = (1.0/sqrt(_c35));
     const double _c37 = cos(z[7]);
     const double _c38 = p->l_1*_c36*_c37;
     const double _c39 = 1 - _c38;
@@ -891,8 +891,8 @@ void engine_full_power(double t, const double *z, const double *u, const engine_
     const double _c22 = (1.0/p->V_e);
     const double _c23 = pow(z[6], 2);
     const double _c24 = z[0]*p->R_g*p->T*_c0;
-    const double _c25 = (1.0/(sqrt(p->R_g)));
-    const double _c26 = (1.0/(sqrt(p->T)));
+    const double _c25 = (1.0/sqrt(p->R_g));
+    const double _c26 = (1.0/sqrt(p->T));
     const double _c27 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
     const double _c28 = sqrt(2);
     const double _c29 = (1.0/p->gamma);
@@ -1082,18 +1082,18 @@ void engine_full_power(double t, const double *z, const double *u, const engine_
     const double _c118 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c105*_c0*_c29*_c106*_c18*_c107*_c32*_c108*_c109;
     const double _c119 = (_c59 + _c112)*_c110;
     const double _c120 = (_c67 + _c112)*_c110;
-    const double _c121 = (1.0/(sqrt(_c5)));
+    const double _c121 = (1.0/sqrt(_c5));
     const double _c122 = p->l_1*_c121*_c7;
     const double _c123 = 1 - _c122;
     const double _c124 = 3.141592653589793*p->l_1*_c2*_c123*_c4;
     const double _c125 = 1 + _c122;
     const double _c126 = 3.141592653589793*p->l_1*_c2*_c125*_c4;
-    const double _c127 = (1.0/(pow(_c13, 2)));
+    const double _c127 = (1.0/pow(_c13, 2));
     const double _c128 = p->l_1*_c4;
     const double _c129 = _c3*_c121*_c7*_c4;
     const double _c130 = _c128 + _c129;
     const double _c131 = 3.141592653589793*p->R_g*p->T*_c2*_c127*_c130;
-    const double _c132 = (1.0/(pow(_c17, 2)));
+    const double _c132 = (1.0/pow(_c17, 2));
     const double _c133 = -_c128 + _c129;
     const double _c134 = 3.141592653589793*p->R_g*p->T*_c2*_c132*_c133;
     power[0] = 1.0/2.0*pow(z[0], 2)*p->R_g*p->T*_c0 + 1.0/2.0*_c15*_c1 + 1.0/2.0*_c19*_c16 + 1.0/2.0*_c15*_c20 + 1.0/2.0*_c19*_c21 + 1.0/2.0*pow(z[5], 2)*p->R_g*p->T*_c22 + (1.0/2.0*p->J_dyno + 1.0/2.0*p->J_e)*_c23;
@@ -1297,7 +1297,7 @@ void engine_full_power(double t, const double *z, const double *u, const engine_
          _c42
       ))
    ))*_c92*_c99
-)) + (-u[3] + _c84)*_c104 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c53 + 9.0/200000.0*(1.0/(pow(3.141592653589793, 2)))*_c23)*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c2;
+)) + (-u[3] + _c84)*_c104 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c53 + 9.0/200000.0*(1.0/pow(3.141592653589793, 2))*_c23)*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c2;
     power[2] = 0 + 0 - z[6]*u[2] + (-_c104 + _c50)*u[3] + ((_c113 > 0 && _c113 < 3.0/2.0) ? (
    180*(pow(_c113, p->m_w)*exp(-pow(_c113, _c114)*p->a_w))*_c115
 )
@@ -1779,7 +1779,7 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
     const double _c117 = z[5]*p->R_g*p->T*_c62*_c66;
     const double _c118 = sin(z[7]);
     const double _c119 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c118, 2);
-    const double _c120 = (1.0/(sqrt(_c119)));
+    const double _c120 = (1.0/sqrt(_c119));
     const double _c121 = cos(z[7]);
     const double _c122 = p->l_1*_c120*_c121;
     const double _c123 = 1 - _c122;
@@ -1879,8 +1879,8 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
 static void engine_full_open_power(double t, const double *z, const double *e, const double *u,
                                     const engine_full_params *p, double *out)
 {
-    const double _c0 = (1.0/(sqrt(p->R_g)));
-    const double _c1 = (1.0/(sqrt(p->T)));
+    const double _c0 = (1.0/sqrt(p->R_g));
+    const double _c1 = (1.0/sqrt(p->T));
     const double _c2 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
     const double _c3 = sqrt(2);
     const double _c4 = (1.0/p->gamma);
@@ -2090,7 +2090,7 @@ static void engine_full_open_power(double t, const double *z, const double *e, c
     const double _c113 = pow(p->l_1, 2);
     const double _c114 = sin(z[7]);
     const double _c115 = pow(p->l_2, 2) - pow(_c114, 2)*_c113;
-    const double _c116 = (1.0/(sqrt(_c115)));
+    const double _c116 = (1.0/sqrt(_c115));
     const double _c117 = cos(z[7]);
     const double _c118 = p->l_1*_c116*_c117;
     const double _c119 = 1 - _c118;
@@ -2107,12 +2107,12 @@ static void engine_full_open_power(double t, const double *z, const double *e, c
     const double _c130 = (1.0/_c129);
     const double _c131 = p->R_g*p->T*_c130;
     const double _c132 = 3.141592653589793*p->l_1*_c95*_c128*_c114;
-    const double _c133 = (1.0/(pow(_c129, 2)));
+    const double _c133 = (1.0/pow(_c129, 2));
     const double _c134 = p->l_1*_c114;
     const double _c135 = _c113*_c116*_c117*_c114;
     const double _c136 = _c134 + _c135;
     const double _c137 = 3.141592653589793*p->R_g*p->T*_c95*_c133*_c136;
-    const double _c138 = (1.0/(pow(_c124, 2)));
+    const double _c138 = (1.0/pow(_c124, 2));
     const double _c139 = -_c134 + _c135;
     const double _c140 = 3.141592653589793*p->R_g*p->T*_c95*_c138*_c139;
     out[0] = (u[3] - e[0])*_c27 + (e[0] - e[1])*((_c20 >= _c39) ? (

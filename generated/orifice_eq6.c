@@ -83,8 +83,8 @@ void orifice_eq6_initial_state(const orifice_eq6_params *p, double *z)
 
 void orifice_eq6_rhs(double t, const double *z, const double *u, const orifice_eq6_params *p, double *dz)
 {
-    const double _c0 = (1.0/(sqrt(p->R_air)));
-    const double _c1 = (1.0/(sqrt(p->T)));
+    const double _c0 = (1.0/sqrt(p->R_air));
+    const double _c1 = (1.0/sqrt(p->T));
     const double _c2 = fmax(z[0], z[1]);
     const double _c3 = sqrt(2);
     const double _c4 = (1.0/p->gamma);
@@ -283,8 +283,8 @@ void orifice_eq6_step_rk4(double t, double h, double *z, const double *u, const 
 static void orifice_eq6_open_rhs(double t, const double *z, const double *e, const double *u,
                                   const orifice_eq6_params *p, double *F)
 {
-    const double _c0 = (1.0/(sqrt(p->R_air)));
-    const double _c1 = (1.0/(sqrt(p->T)));
+    const double _c0 = (1.0/sqrt(p->R_air));
+    const double _c1 = (1.0/sqrt(p->T));
     const double _c2 = fmax(z[0], z[1]);
     const double _c3 = sqrt(2);
     const double _c4 = (1.0/p->gamma);

@@ -183,7 +183,7 @@ class _PortableC99(_Naming, C99CodePrinter):
         # a negative power on its own (a shared 1/sqrt(x)) as the quotient it is: `pow(x, -1.0/2.0)` is a
         # libm call that `1.0/sqrt(x)` is not
         if expr.exp.is_Rational and expr.exp.is_negative:
-            return f"(1.0/{self.parenthesize(sp.Pow(expr.base, -expr.exp), PRECEDENCE['Pow'])})"
+            return f"(1.0/{self.parenthesize(sp.Pow(expr.base, -expr.exp), PRECEDENCE['Mul'])})"
         return super()._print_Pow(expr)
 
 
