@@ -19,15 +19,15 @@ class Limits:
     """Upper bounds; every field is a positive integer named on the command line with `-` for `_`."""
 
     source_size: int = 4_000_000         # bytes of one model file
-    statements: int = 20_000             # statements in one file
+    statements: int = 100_000            # statements in one file (a flat 10 000-state ladder has 25 004)
     expression_size: int = 100_000       # syntax nodes in one expression
     expression_depth: int = 100          # nesting of one expression, after `let`s are substituted
     number_digits: int = 100             # digits of a number literal
     number_exponent: int = 308           # |exponent| of a number literal (the double range)
     number_bits: int = 1024              # bits of an exact integer, numerator or denominator (2^1024: the double range)
-    dimension: int = 1000                # a `dim`, a `[n]`, a `range(n)`, a size given to ones/zeros/eye
+    dimension: int = 10_000              # a `dim`, a `[n]`, a `range(n)`, a `* n`, a size given to ones/zeros/eye
     matrix_entries: int = 1_000_000      # entries of one matrix, and multiplications of one matrix product
-    states: int = 1000                   # state variables of one model
+    states: int = 10_000                 # state variables of one model (10 000: derive and gen C in 20 s each)
     steps: int = 10_000_000              # steps of one simulation
     runs: int = 1_000_000                # simulations of one sweep (grid points or samples)
     run_memory: int = 1_000_000_000      # bytes the rows of one simulation's trajectory may take

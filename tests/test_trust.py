@@ -159,7 +159,7 @@ def test_csv_signals_refuse_nan_binary_and_devices(tmp_path, capsys):
 @pytest.mark.parametrize("statement, code", [
     ("dim n = 10^9", "P608"), ("let s = ones(10^9)", "P608"), ("let s = [k for k in range(10^7)]", "P608"),
     ("let s = eye(100000)", "P608"), ("let s = zeros(1e5, 1e5)", "P608"), ("dim n = 100000", "P608"),
-    ("let s = ones(1000, 1000) * ones(1000, 1000)", "P609"), ("block q[1000]: dynamic(1, state = across)", "P610"),
+    ("let s = ones(1000, 1000) * ones(1000, 1000)", "P609"), ("block q[10000]: dynamic(1, state = across)", "P610"),
 ])
 def test_sizes_beyond_the_limits_are_refused_before_the_work(statement, code):
     assert code in codes(BASE + statement + "\n")
@@ -167,11 +167,11 @@ def test_sizes_beyond_the_limits_are_refused_before_the_work(statement, code):
 
 def test_a_limit_can_be_raised_from_the_command_line(tmp_path, capsys):
     path = tmp_path / "wide.pog"
-    path.write_text(BASE + "dim n = 1500\nlet s = ones(n)\n")
+    path.write_text(BASE + "dim n = 15000\nlet s = ones(n)\n")
     assert main(["check", str(path)]) == 2
     assert "error[P608]" in capsys.readouterr().err
-    assert main(["check", str(path), "--limit", "dimension=2000"]) == 0
-    assert main(["check", str(path), "--limit", "dimensions=2000"]) == 2
+    assert main(["check", str(path), "--limit", "dimension=20000"]) == 0
+    assert main(["check", str(path), "--limit", "dimensions=20000"]) == 2
     assert "unknown limit `dimensions`" in capsys.readouterr().err
 
 
@@ -354,7 +354,7 @@ def test_a_markdown_report_banner_cannot_be_closed_by_the_file_name(tmp_path):
 # ---- findings of the long fuzzing run (bench/fuzz.py), by seed ---------------------------------
 
 def test_fuzz_2275_params_declared_after_blocks_past_the_state_limit_are_still_checked():
-    text = ("model vector\ndim n = 1000\nblock Q_i[n]: dynamic(L)\nparam L: positive = 1\ninput Q = 1\n"
+    text = ("model vector\ndim n = 10000\nblock Q_i[n]: dynamic(L)\nparam L: positive = 1\ninput Q = 1\n"
             "block P_i: dynamic(C)\nparam C: positive = 1\nchain { Q -> (1) P_i (2) Q_i (3) <- 0 }    # error: P301\n")
     assert codes(text) == ["P610"]
 
