@@ -180,6 +180,11 @@ XCOS_CASES = {"rlc": (0.05, 1e-5), "dc_motor": (0.05, 1e-5), "drivetrain": (0.2,
 XCOS_TOLERANCE = {"tank_orifice": 1e-5}
 
 
+DIALOGS_PRINTED = ['function message(t), mprintf("POGC-DIALOG %s\\n", strcat(string(t), " | ")), endfunction',
+                   'function messagebox(t, varargin), mprintf("POGC-DIALOG %s\\n", strcat(string(t), " | ")), '
+                   'endfunction']
+
+
 def _scilab_command():
     import shutil
     if shutil.which("scilab-adv-cli") and shutil.which("xvfb-run"):
@@ -196,7 +201,8 @@ def xcos_runs(tmp_path_factory):
     if command is None:
         pytest.skip("Scilab and xvfb are not installed (apt-get install scilab xvfb)")
     directory = tmp_path_factory.mktemp("xcos")
-    script = ["loadXcosLibs(); loadScicos();"]
+    # a Scilab dialog (an erroneous block parameter) waits for a click that never comes: its text is printed
+    script = ["loadXcosLibs(); loadScicos(); funcprot(0);", *DIALOGS_PRINTED]
     for stem, (t_end, _) in XCOS_CASES.items():
         model = load(stem)
         (name, text), = render(model, "xcos").items()
@@ -216,6 +222,31 @@ def xcos_runs(tmp_path_factory):
     (directory / "run.sce").write_text("\n".join(script) + "\n")
     run = subprocess.run([*command, str(directory / "run.sce")], capture_output=True, text=True, timeout=600)
     return directory, run.stdout + run.stderr
+
+
+def test_the_full_engine_diagram_loads_in_scilab(tmp_path):
+    """Scilab 6.1.1 stopped at 190 bare `pi` (its constant is `%pi`) and at `atan2`, which the EXPRESSION block
+    compiles but its dialog, evaluating the expression as Scilab first, does not know: each block's dialog
+    is evaluated when a simulation starts (a run of one microsecond here).  That run itself still fails (the
+    branches of an `if` are both evaluated, and the one not taken may be NaN: issue #27, item 1)."""
+    import subprocess
+
+    command = _scilab_command()
+    if command is None:
+        pytest.skip("Scilab and xvfb are not installed (apt-get install scilab xvfb)")
+    (name, text), = render(load("engine_full"), "xcos").items()
+    (tmp_path / name).write_text(text)
+    script = ["loadXcosLibs(); loadScicos(); funcprot(0);", *DIALOGS_PRINTED,
+              f'if importXcosDiagram("{tmp_path / name}") then mprintf("POGC-IMPORTED\\n"); end',
+              'mprintf("POGC-BLOCKS %d\\n", length(scs_m.objs));', "scs_m.props.tf = 1e-6;",
+              "try", "Info = scicos_simulate(scs_m, list(), 'nw');", "catch",
+              'mprintf("POGC-RUN-FAILED %s\\n", lasterror());', "end", "exit;"]
+    (tmp_path / "load.sce").write_text("\n".join(script) + "\n")
+    run = subprocess.run([*command, str(tmp_path / "load.sce")], capture_output=True, text=True, timeout=300)
+    output = run.stdout + run.stderr
+    assert "POGC-IMPORTED" in output and "POGC-DIALOG" not in output, output[-3000:]
+    assert "block parameters update" not in output, output[-3000:]
+    assert int(output.split("POGC-BLOCKS ")[1].split()[0]) > 100
 
 
 @pytest.mark.parametrize("stem", list(XCOS_CASES))
@@ -260,3 +291,33 @@ def test_min_and_max_reach_a_fcn_block_as_abs():
     block = type("FcnBlock", (), {"args": (x,), "value": sp.Max(x, 0) + sp.Min(x, 1)})()
     text = _fcn_matlab(block)
     assert "max" not in text and "min" not in text and "abs" in text
+
+
+def test_the_xcos_arctangent_is_atan2_in_every_quadrant_and_on_signed_zeros():
+    """The EXPRESSION block's `atan2`, written with the one-argument `atan` both Scilab and the block know,
+    evaluated here with IEEE doubles as the block's C evaluator does (`%pi` as pi, `atan` as arctan)."""
+    import sympy as sp
+
+    from pogc.targets.xcos import _scalar_scilab
+
+    y, x = sp.symbols("y x", real=True)
+    text = _scalar_scilab(sp.atan2(y, x))
+    assert "atan2" not in text and "%pi" in text
+    python = text.replace("%pi", "numpy.pi").replace("atan(", "numpy.arctan(")
+    points = [(a, b) for a in (1.0, -1.0, 0.0, -0.0, 1e-300, -3.5) for b in (1.0, -1.0, 0.0, -0.0, 2e300, -0.25)
+              if (a, b) not in ((0.0, 0.0),) and not (a == 0 and b == 0)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for a, b in points:
+            value = eval(python, {"numpy": np, "y": np.float64(a), "x": np.float64(b)})  # noqa: S307 (our output)
+            assert value == pytest.approx(np.arctan2(a, b), rel=1e-15, abs=1e-300), (a, b)
+
+
+def test_scilab_constants_are_its_own():
+    import sympy as sp
+
+    from pogc.targets.xcos import _scalar_scilab, _scilab
+
+    x = sp.Symbol("x", real=True)
+    assert _scilab(sp.pi / 4) == "%pi/4" and _scilab(sp.E) == "%e"
+    assert _scalar_scilab(sp.pi * x) == "%pi*x"
+    assert _scilab(sp.atan2(1, x)) == "atan(1, x)"  # evaluated by Scilab itself (a gain, the context)

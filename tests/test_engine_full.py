@@ -50,7 +50,7 @@ def test_the_tip_in_raises_air_flow_and_speed_and_the_tip_out_lowers_both(runs):
     assert during >= 1.5 * before and after < during
     speed = lambda time: float(np.interp(time, run.column("t"), run.column("speed_rpm")))  # noqa: E731
     assert speed(TIP_OUT) > speed(TIP_IN) and speed(T_END) < speed(TIP_OUT + 0.05)
-    # magnitudes of a real 1.8 l engine (ENGINE-FULL.md, section 6): tens of g/s of air at part load, an
+    # magnitudes of a real 1.8 l engine (docs/engine-data.md, "Magnitudes"): tens of g/s of air at part load, an
     # idle of about 1.5 g/s, hundreds of rpm of speed change
     assert 0.5e-3 < before < 4e-3 and 10e-3 < during < 60e-3
     assert speed(TIP_OUT) - speed(TIP_IN) > 300 and speed(TIP_OUT + 0.05) - speed(T_END) > 50
@@ -98,7 +98,7 @@ def test_the_noise_signal_is_reproducible_and_spread_as_asked():
 
 def test_wide_open_throttle_at_2800_rpm_has_the_cited_magnitudes():
     """Held at 2800 rpm (a huge inertia), wide open: about the 45 g/s of speed-density and, before friction,
-    a torque near the 175 N*m brake torque the engine is cited with (ENGINE-FULL.md, section 6)."""
+    a torque near the 175 N*m brake torque the engine is cited with (docs/engine-data.md, "Magnitudes")."""
     model = pogc.load(MODELS / "engine_full.pog", J_e=1e4, omega_0=2800 * np.pi / 30, alpha=90, p_i0=95000)
     run = pogc.simulate(model, "c", 0.6, DT, "rk4", every=5)
     theta = run.column("theta")

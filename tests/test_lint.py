@@ -65,3 +65,15 @@ def test_the_length_rule_sees_a_long_function(tmp_path):
     planted = tmp_path / "long.py"
     planted.write_text("def f():\n" + "    x = 1\n" * LONGEST_FUNCTION + "\n\ndef g():\n    return 1\n")
     assert long_functions([planted]) == [f"long.py:1 f ({LONGEST_FUNCTION + 1} lines)"]
+
+
+def test_the_product_cites_nothing_outside_it():
+    """A user of the package has its docs, models and sources, not the project's design notes beside it."""
+    outside = re.compile("|".join(("[.][.]/shared/(design|paper)", "ENGINE-FULL[.]md", "TARGETS-note[s]",
+                                   "STYLE[.]md")))
+    paths = [ROOT / "README.md", *(ROOT / "docs").rglob("*.md"), *(ROOT / "models").rglob("*.pog"),
+             *(ROOT / "pogc").rglob("*.py"), *(ROOT / "templates").rglob("*.j2"), *(ROOT / "tests").rglob("*.py"),
+             *(ROOT / "tests").rglob("*.pog")]
+    found = [f"{path.relative_to(ROOT)}:{n}" for path in paths
+             for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1) if outside.search(line)]
+    assert found == []

@@ -173,7 +173,7 @@ ORIFICE = dict(gamma=1.4, R_air=287.0, T=298.0, C_D=0.8, Pi_lin=0.97, A=2e-5)
 
 
 def eq6(p_1, p_2):
-    """The corrected eq. (6) (../shared/design/ENGINE-FULL.md, section 2), written out independently:
+    """The corrected eq. (6) (docs/engine-data.md, "Gas path"), written out independently:
     the choked branch as its own constant, the unchoked one with its square root, linear above Pi_lin."""
     g, Pi_lin = ORIFICE["gamma"], ORIFICE["Pi_lin"]
     p_us, p_ds = max(p_1, p_2), min(p_1, p_2)

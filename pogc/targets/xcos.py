@@ -8,10 +8,10 @@ import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 
 from ..kinds import DispatchTable
+from ..language.expressions import is_matrix
 from ..model import Model
 from .block_diagram import Block, Diagram, Level, build_diagram, nest
 from .registry import Comment, Target, visible
-from .simulink import matlab
 from .templates import escaper, render_template
 
 
@@ -49,12 +49,50 @@ CELLS = DispatchTable("the xcos target", over="diagram block", rules={
 TAGS = {"port_in": "ExplicitInBlock", "port_out": "ExplicitOutBlock"}
 
 
+class _ScilabPrinter(OctaveCodePrinter):
+    """Scilab: Octave's syntax but for its constants, `%pi` and `%e` (a bare `pi` is an undefined variable, and
+    the EXPRESSION block's dialog stops a batch run on it)."""
+
+    def _print_Pi(self, expr) -> str:
+        return "%pi"
+
+    def _print_Exp1(self, expr) -> str:
+        return "%e"
+
+    def _print_Infinity(self, expr) -> str:
+        return "%inf"
+
+    def _print_NegativeInfinity(self, expr) -> str:
+        return "-%inf"
+
+    def _print_NaN(self, expr) -> str:
+        return "%nan"
+
+    def _print_atan2(self, expr) -> str:
+        return f"atan({self._print(expr.args[0])}, {self._print(expr.args[1])})"  # Scilab's atan2
+
+
 def _scilab(value) -> str:
-    return matlab(value)
+    printer = _ScilabPrinter({"strict": True, "inline": True})
+    if is_matrix(value):
+        return "[" + "; ".join(", ".join(printer.doprint(sp.sympify(value[i, j])) for j in range(value.cols))
+                               for i in range(value.rows)) + "]"
+    return printer.doprint(sp.sympify(value))
 
 
-class _ScilabExpressionPrinter(OctaveCodePrinter):
-    """Scalar Scilab for the EXPRESSION block, whose evaluator knows no `sqrt`: powers of one half instead."""
+class _ScilabExpressionPrinter(_ScilabPrinter):
+    """Scalar Scilab for the EXPRESSION block, whose evaluator knows no `sqrt`: powers of one half instead.
+
+    Its dialog evaluates the expression as Scilab before compiling it, and the two
+    have no two-argument arctangent in common (Scilab's is `atan(y, x)`, the
+    block's `atan2`, which Scilab does not know): `atan2(y, x)` is written as
+    `atan(y/x)` moved to its quadrant, `+ pi` with the sign of `y` where `x < 0`,
+    the signs of zeros read as `1/x < 0` (true for `-0`), as IEEE's atan2 has it
+    everywhere but at the origin (NaN there, 0 for atan2)."""
+
+    def _print_atan2(self, expr) -> str:
+        y, x = (f"({self._print(a)})" for a in expr.args)
+        return f"(atan({y}/{x}) + %pi*(1/{x} < 0)*(1 - 2*(1/{y} < 0)))"
 
     def _print_Pow(self, expr):
         if expr.exp in (sp.S.Half, -sp.S.Half):
