@@ -182,7 +182,10 @@ def test_hostile_text_stays_inside_the_model_description(tmp_path):
             root = ElementTree.fromstring(archive.read("modelDescription.xml"))  # well-formed
             binary = archive.read("binaries/linux64/hostile.so")
         descriptions = [v.get("description") for v in root.iter("ScalarVariable") if v.get("name") == "R"]
-        assert descriptions and "\n" not in descriptions[0] and "\x00" not in descriptions[0], k
+        assert descriptions and "\x00" not in descriptions[0], k
+        # a doc string's lines are lines there too (`&#10;`), not an escape an importer shows as text
+        read = next(p.doc for p in model.param_records if p.name == "R")  # the string literal as read
+        assert ("\n" in descriptions[0]) == ("\n" in read) and "\\x0a" not in descriptions[0], k
         assert b"injected_symbol" not in binary
 
 
@@ -195,3 +198,55 @@ def test_no_model_name_can_take_an_fmu_variable_name(compile_text):
             compile_text("model clash\n" + text)
         assert [d.code for d in raised.value.diagnostics] in (["P202"], ["P203"])
         assert raised.value.diagnostics[0].span.line == 3, clash
+
+
+def _description(model) -> ElementTree.Element:
+    with zipfile.ZipFile(io.BytesIO(pogc.generate(model, ["fmu"])[f"{model.name}.fmu"])) as archive:
+        return ElementTree.fromstring(archive.read("modelDescription.xml"))
+
+
+def test_the_guid_does_not_depend_on_how_the_path_was_spelled(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    guids = {_description(pogc.load(path)).get("guid")
+             for path in ("models/rlc.pog", "./models/rlc.pog", str(ROOT / "models" / "rlc.pog"))}
+    assert len(guids) == 1
+    changed = _description(pogc.load("models/rlc.pog", R=3.5)).get("guid")
+    assert changed not in guids  # what the FMU computes still changes it
+
+
+def test_states_carry_nominal_values_and_signal_inputs_no_conjugate_output():
+    """The full engine's cylinder masses are about 1e-5 kg: with a nominal of 1 an importer's absolute tolerance
+    was rtol x 1.  And `alpha` (a throttle angle) and `burn` are signals: B'x has no entry for them."""
+    model = pogc.load(ROOT / "models" / "engine_full.pog")
+    root = _description(model)
+    variables = {v.get("name"): v for v in root.iter("ScalarVariable")}
+    nominals = {name: float(variables[name][0].get("nominal")) for name in model.states + model.kinematic_states}
+    assert all(value > 0 for value in nominals.values())
+    assert min(nominals.values()) < 1e-3 and max(nominals.values()) > 10  # the states' own sizes, not 1
+    outputs = [name for name, v in variables.items() if v.get("causality") == "output"]
+    assert "y_alpha" not in outputs and "y_burn" not in outputs and "y_tau_load" in outputs
+
+
+def test_the_nominals_reach_an_importer(tmp_path):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    model = pogc.load(ROOT / "models" / "engine_full.pog")
+    path = tmp_path / "engine_full.fmu"
+    path.write_bytes(pogc.generate(model, ["fmu"])["engine_full.fmu"])
+    description = read_model_description(str(path))
+    unzipped = extract(str(path))
+    fmu = FMU2Model(guid=description.guid, unzipDirectory=unzipped,
+                    modelIdentifier=description.modelExchange.modelIdentifier, instanceName="nominals")
+    import ctypes
+
+    count = len(model.states) + len(model.kinematic_states)
+    buffer = (ctypes.c_double * count)()
+    fmu.instantiate()
+    try:
+        fmu.getNominalsOfContinuousStates(buffer, count)
+    finally:
+        fmu.freeInstance()
+    reported = list(buffer)
+    declared = [float(v.nominal) for v in description.modelVariables if v.name in model.states + model.kinematic_states]
+    assert reported == declared

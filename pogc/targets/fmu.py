@@ -13,8 +13,10 @@ the compiler's, not pogc's alone), so `generated/` holds no FMU.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
+import math
 import platform
 import re
 import tempfile
@@ -22,6 +24,8 @@ import uuid
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+
+import sympy as sp
 
 from .. import toolchain
 from ..language.checked import Block
@@ -49,9 +53,10 @@ _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 @escaper("xml_attr")
 def xml_attribute(text: str) -> str:
-    """A quoted XML attribute value: one line, markup and quotes as entities."""
-    inert = visible(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-    return '"' + inert.replace('"', "&quot;") + '"'
+    """A quoted XML attribute value: markup and quotes as entities, a newline as `&#10;` (a reader's
+    normalisation would make a raw one a space; an importing tool shows the doc string's lines)."""
+    inert = visible(text, keep_newlines=True).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return '"' + inert.replace('"', "&quot;").replace("\n", "&#10;") + '"'
 
 
 @dataclass(frozen=True)
@@ -67,10 +72,22 @@ class Variable:
     description: str
     type: str = "Real"
     derivative: int = 0  # the index of the state this is the derivative of
+    nominal: str | None = None  # a state's typical magnitude, for an importer's absolute tolerance
 
 
 def _literal(value: float) -> str:
     return repr(float(value))
+
+
+def _nominal(initial, model: Model) -> float:
+    """A state's nominal value: the size of its initial value with the parameters' defaults (1 where that is
+    0 or not a finite number).  An importer's absolute tolerance is its relative one times this: with 1, a
+    cylinder's 1e-5 kg of gas was integrated to 5e-4 of its range."""
+    try:
+        value = abs(float(substitute(sp.sympify(initial), {p.symbol: p.default for p in model.param_records})))
+    except (TypeError, ValueError):
+        return 1.0
+    return value if math.isfinite(value) and value > 0 else 1.0
 
 
 def _owners(model: Model) -> dict[str, Block]:
@@ -109,7 +126,8 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
         state_index[name] = add(name=name, vr=k, causality="local", variability="continuous",
                                 initial="exact" if constant else "calculated",
                                 start=_literal(initial) if constant else None,
-                                unit=block.unit if block is not None else "", description=description).index
+                                unit=block.unit if block is not None else "", description=description,
+                                nominal=_literal(_nominal(initial, model))).index
     for k, name in enumerate(names):
         add(name=f"der({name})", vr=offsets["dz"] + k, causality="local", variability="continuous", initial="",
             start=None, unit="", description=f"the rate of {name}", derivative=state_index[name])
@@ -123,6 +141,8 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
         output = outputs.get(name.split("[")[0])
         if output is not None:
             unit, description = output.unit, output.doc
+        elif model.space.y[k] == 0:  # an input that is a signal (a throttle angle), no power port: no conjugate
+            continue
         else:
             unit, description = "", f"the power-conjugate output of input {name[2:]} (y = B'x)"
         add(name=name, vr=offsets["y"] + k, causality="output", variability="continuous", initial="",
@@ -202,9 +222,13 @@ def fmu_entries(model: Model) -> dict[str, bytes]:
     _check_names(model, variables)
     c_banner = TARGET.banner(model, ".c")
     model_sources = c.sources(model, spec, c_banner, c.LIBRARY)
-    guid = _guid(model_sources | {"variables": repr(variables)})
+    # of what the FMU computes and exposes, not of the path the model was named by on the command line
+    # (`models/m.pog` and `./models/m.pog` are one FMU): the sources without the banner, with the file's name
+    placeless = c.sources(model, dataclasses.replace(spec, source=Path(spec.source).name), "", c.LIBRARY)
+    guid = _guid(placeless | {"variables": repr(variables)})
+    nominals = [v.nominal for v in variables[:spec.n_z]]
     glue = render_template("fmu/fmi2.c.j2", s=spec, prefix=model.name, banner=c_banner, guid=guid, v=offsets,
-                           calculated=[str(flag) for flag in calculated])
+                           calculated=[str(flag) for flag in calculated], nominals=nominals)
     sources = model_sources | {"fmi2.c": glue}
     naming = "structured" if all(_STRUCTURED.fullmatch(v.name) or v.name.startswith("der(") for v in variables) \
         else "flat"
