@@ -74,10 +74,11 @@ def analyse(model: Model, trajectory: Trajectory | None = None,
 
 
 def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
-                fixed: Mapping[str, float] | None = None) -> Equilibrium:
+                fixed: Mapping[str, float] | None = None, guess: Mapping[str, float] | None = None) -> Equilibrium:
     """The states where `L x' = 0` and the kinematic rates vanish, at the given inputs (else their defaults),
-    with the states in `fixed` held."""
-    return solve_equilibrium(model, inputs, fixed)
+    with the states in `fixed` held; Newton starts from the initial state, or from `guess` for the states it
+    names.  The result says whether the point is stable (the eigenvalues of the linearisation there)."""
+    return solve_equilibrium(model, inputs, fixed, guess=guess)
 
 
 def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: Mapping[str, float] | None = None,

@@ -19,7 +19,7 @@ Jacobians before a point is put in.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -36,6 +36,8 @@ class Equilibrium:
     free: tuple[str, ...]  # states the equations leave undetermined (fixed at their initial value)
     inputs: Mapping[str, float]
     residual: float  # the largest |F| left, relative to the size of F's terms
+    eigenvalues: tuple[complex, ...] = ()  # of the linearisation there, slowest-growing first
+    stability: str = ""  # "stable", "unstable", "marginal" or "not determined", with why (`classify`)
 
 
 @dataclass(frozen=True)
@@ -97,35 +99,70 @@ def _initial_state(model: Model) -> list[float]:
 
 
 def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
-                fixed: Mapping[str, float] | None = None, iterations: int = 50) -> Equilibrium:
-    """The states where `L x' = 0` and the kinematic rates vanish, at the given inputs (else their defaults)."""
+                fixed: Mapping[str, float] | None = None, iterations: int = 50,
+                guess: Mapping[str, float] | None = None, classify: bool = True) -> Equilibrium:
+    """The states where `L x' = 0` and the kinematic rates vanish, at the given inputs (else their defaults).
+
+    Newton starts from the initial state, or from `guess` for the states it names; `classify` adds the
+    eigenvalues of the linearisation at the point and what they say of its stability."""
     names = model.states + model.kinematic_states
     fixed = dict(fixed or {})
-    unknown = sorted(set(fixed) - set(names))
-    if unknown:
-        raise _fail(f"the model has no state `{unknown[0]}` to fix", f"its states are {', '.join(names)}", "P503")
+    start = dict(guess or {})
+    for given, verb in ((fixed, "fix"), (start, "guess")):
+        unknown = sorted(set(given) - set(names))
+        if unknown:
+            raise _fail(f"the model has no state `{unknown[0]}` to {verb}", f"its states are {', '.join(names)}",
+                        "P503")
     u = _input_values(model, inputs)
     point = {**model.numeric_defaults, TIME: sp.Integer(0)}
     as_numbers = {symbol: sp.Float(value) for symbol, value in u.items()}  # sympy values: a row may be `u` itself
     rows = [sp.sympify(r).xreplace(point).xreplace(as_numbers) for r in _rows(model)]
     z = list(model.z)
     values = dict(zip(names, _initial_state(model)))
+    values.update({k: float(v) for k, v in start.items()})
     values.update({k: float(v) for k, v in fixed.items()})
     free_names = [n for n in names if n not in fixed]
     unknowns = [z[names.index(n)] for n in free_names]
     known = {z[names.index(n)]: sp.Float(values[n]) for n in names if n in fixed}
     rows = [r.xreplace(known) for r in rows]
     evaluate = sp.lambdify([unknowns], [rows, jacobian(rows, unknowns)], "numpy")
-    guess = np.array([values[n] for n in free_names], dtype=float)
+    solution = np.array([values[n] for n in free_names], dtype=float)
     with np.errstate(all="ignore"):  # a law without a derivative at a point is caught below as not finite
-        guess, free, residual = _newton(_System(evaluate, len(rows), len(free_names)), guess, free_names, iterations)
+        solution, free, residual = _newton(_System(evaluate, len(rows), len(free_names)), solution, free_names,
+                                           iterations)
     if not np.isfinite(residual) or residual > 1e-9:
-        raise _fail(f"no equilibrium of `{model.name}` found from the initial state: |F| is still {residual:.3g} "
-                    "of the size of its terms", "give other input values, or fix some states with --fix NAME=VALUE")
+        origin = "the guess" if start else "the initial state"
+        raise _fail(f"no equilibrium of `{model.name}` found from {origin}: |F| is still {residual:.3g} of the size "
+                    "of its terms", "start elsewhere with --guess NAME=VALUE (a state's value near the point), give "
+                    "other input values, or hold some states with --fix NAME=VALUE")
     # on a line of equilibria the point found is one of them: the least-squares steps do not move along the
     # free directions of a linear model (they keep their initial values); fix them to choose another
-    values.update(zip(free_names, (float(v) for v in guess)))
-    return Equilibrium(values, free, {n: u[s] for n, s in zip(model.inputs, model.space.inputs)}, residual)
+    values.update(zip(free_names, (float(v) for v in solution)))
+    used = {n: u[s] for n, s in zip(model.inputs, model.space.inputs)}
+    found = Equilibrium(values, free, used, residual)
+    return replace(found, **_stability(model, values, used)) if classify else found
+
+
+def _stability(model: Model, values: Mapping[str, float], inputs: Mapping[str, float]) -> dict:
+    """The eigenvalues of A at the point and their verdict (Lyapunov's indirect method)."""
+    try:
+        A = linearize(model, values, inputs).A
+    except PogError as error:
+        return {"stability": f"not determined: {error.diagnostics[0].message}"}
+    eigenvalues = sorted(np.linalg.eigvals(A).tolist(), key=lambda value: -value.real) if A.size else []
+    if not eigenvalues:
+        return {"stability": "not determined: no state"}
+    largest = eigenvalues[0].real
+    tolerance = 1e-9 * max(1.0, max(abs(value) for value in eigenvalues))
+    if largest > tolerance:
+        verdict = f"unstable: an eigenvalue of the linearisation has the real part {largest:.4g} > 0"
+    elif largest < -tolerance:
+        verdict = (f"stable: every eigenvalue of the linearisation has a negative real part (the slowest "
+                   f"{largest:.4g})")
+    else:
+        verdict = ("marginal: an eigenvalue of the linearisation is on the imaginary axis (a kinematic state, "
+                   "an undamped mode); the linearisation cannot tell")
+    return {"eigenvalues": tuple(complex(v) for v in eigenvalues), "stability": verdict}
 
 
 @dataclass(frozen=True)
@@ -259,7 +296,7 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
     u = _input_values(model, inputs)
     averaged = _averaged(model, average)
     if at == "equilibrium":
-        point_values = dict(equilibrium(model, inputs).states)
+        point_values = dict(equilibrium(model, inputs, classify=False).states)
     elif at == "initial":
         point_values = dict(zip(names, _initial_state(model)))
     elif isinstance(at, Mapping):

@@ -20,7 +20,12 @@ from .targets.printers import expr_text, readable
 
 def equilibrium_json(model: Model, point: Equilibrium) -> str:
     return json.dumps({"model": model.name, "states": point.states, "inputs": point.inputs,
-                       "free": list(point.free), "residual": point.residual}, indent=2) + "\n"
+                       "free": list(point.free), "residual": point.residual, "stability": point.stability,
+                       "eigenvalues": [[value.real, value.imag] for value in point.eigenvalues]}, indent=2) + "\n"
+
+
+def _eigenvalue(value: complex) -> str:
+    return f"{value.real:.4g}" if value.imag == 0 else f"{value.real:.4g} {'+-'[value.imag < 0]} {abs(value.imag):.4g}j"
 
 
 def equilibrium_text(model: Model, point: Equilibrium) -> str:
@@ -30,6 +35,12 @@ def equilibrium_text(model: Model, point: Equilibrium) -> str:
     if point.free:
         lines.append("a line (or more) of equilibria: " + ", ".join(point.free) + " are not determined by the "
                      "equations; they are shown at one point of it; hold them with --fix NAME=VALUE")
+    if point.stability:
+        lines.append(f"stability: {point.stability}")
+    if point.eigenvalues:
+        shown = ", ".join(_eigenvalue(v) for v in point.eigenvalues[:8])
+        lines.append(f"  eigenvalues: {shown}" + (f" (and {len(point.eigenvalues) - 8} more)"
+                                                   if len(point.eigenvalues) > 8 else ""))
     return "\n".join(lines) + "\n"
 
 

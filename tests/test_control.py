@@ -199,3 +199,33 @@ def test_an_init_that_calls_a_fn_linearizes_and_finds_its_equilibrium():
     assert lin.A[1, 0] == pytest.approx(1.0)
     found = equilibrium(model)
     assert abs(found.states["theta"]) < 1e-9 and abs(found.states["w"]) < 1e-9
+
+
+def _pendulum_roots(sign: float) -> np.ndarray:
+    """m l^2 s^2 + d s + sign m g l = 0: the pendulum linearised hanging (+) and upright (-), by hand."""
+    mass, length, g, d = 0.5, 0.8, 9.81, 0.01
+    return np.sort_complex(np.roots([mass * length ** 2, d, sign * mass * g * length]))
+
+
+def test_an_equilibrium_says_whether_it_is_stable():
+    model = pogc.load(MODELS / "pendulum.pog")
+    upright = pogc.equilibrium(model)  # Newton from theta = 2.5 goes up
+    hanging = pogc.equilibrium(model, guess={"theta": 0.3})
+    assert abs(upright.states["theta"] - np.pi) < 1e-12 and abs(hanging.states["theta"]) < 1e-12
+    assert upright.stability.startswith("unstable") and hanging.stability.startswith("stable")
+    for point, sign in ((hanging, 1.0), (upright, -1.0)):
+        found = np.sort_complex(np.array(point.eigenvalues))
+        assert np.allclose(found, _pendulum_roots(sign), rtol=1e-9, atol=0), (found, _pendulum_roots(sign))
+
+
+def test_a_guess_starts_newton_elsewhere_from_the_command_line(capsys):
+    assert main(["equilibrium", str(MODELS / "pendulum.pog"), "--guess", "theta=0.3"]) == 0
+    out = capsys.readouterr().out
+    assert "stability: stable" in out and "eigenvalues: -0.01563 + 3.502j" in out
+    assert main(["equilibrium", str(MODELS / "pendulum.pog"), "--guess", "phi=1"]) == 2
+    assert "error[P503]: the model has no state `phi` to guess" in capsys.readouterr().err
+
+
+def test_a_kinematic_state_makes_the_verdict_marginal():
+    point = pogc.equilibrium(pogc.load(MODELS / "engine.pog"))
+    assert point.stability.startswith("marginal") or point.stability.startswith("not determined"), point.stability
