@@ -178,9 +178,12 @@ class _System:
 
     def jacobian(self, z: np.ndarray, scale: np.ndarray) -> np.ndarray:
         """dF/dz at z; where a law has no derivative there (sqrt|p| at p = 0) at a point a little beside it, a
-        millionth of each state's scale away: the equations' slope near the point, which Newton needs."""
+        millionth of each state's scale away: the equations' slope near the point, which Newton needs.  Each
+        state moves by its own fraction of that (1 to 2 times it), so that a law of a difference (an orifice
+        between two tanks at one pressure) is moved off its kink too."""
+        spread = 1.0 + np.modf(0.6180339887498949 * np.arange(z.size))[0]
         for nudge in (0.0, 1e-6, 1e-3):
-            at = z + nudge * scale
+            at = z + nudge * scale * spread
             J = np.asarray(self.evaluate(at)[1], dtype=float).reshape(self.rows, self.unknowns)
             if np.isfinite(J).all():
                 return J

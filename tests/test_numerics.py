@@ -147,3 +147,21 @@ def test_an_adaptive_run_ends_a_step_at_each_point_of_a_signal(spec):
         reference[inside] = piece.y[0]
         start = solve_ivp(rate, (a, b), [start], rtol=1e-12, atol=1e-14, method="DOP853").y[0, -1]
     assert np.max(np.abs(speed - reference)) <= 1e-8 * span  # the tolerance's order (rtol 1e-8), not 2e-7
+
+
+@pytest.mark.parametrize("start", [(0.0, 0.0), (5000.0, 5000.0), (100.0, 3000.0)])
+def test_two_tanks_in_series_find_their_equilibrium_from_empty(start):
+    """From one pressure in both tanks the orifice between them is at the kink of its square root, and the
+    Jacobian taken beside the point moved every state by the same amount, which left it there: no
+    equilibrium (P507, as the issue found with p_1 = 2020.7, p_2 = 1399.0).  Each state now moves by its own
+    fraction.  Against the closed form and a long run of the C simulator."""
+    model = pogc.load(ROOT / "tests" / "models" / "two_tanks.pog", p_10=start[0], p_20=start[1])
+    q, k_1, k_2 = 1e-3, 4.0106e-5, 2.6736e-5
+    p_2 = (q / k_2) ** 2
+    p_1 = p_2 + (q / k_1) ** 2
+    point = pogc.equilibrium(model)
+    assert abs(point.states["p_1"] - p_1) <= 1e-9 * p_1 and abs(point.states["p_2"] - p_2) <= 1e-9 * p_2
+    assert point.stability.startswith("stable")
+    run = pogc.simulate(model, "c", 20000.0, 10.0, "adaptive", every=100)
+    assert np.ptp(run.column("p_1")) > 100  # it moved
+    assert abs(run.column("p_1")[-1] - p_1) <= 1e-6 * p_1 and abs(run.column("p_2")[-1] - p_2) <= 1e-6 * p_2
