@@ -12,12 +12,17 @@ from .language.diagnostics import Diagnostic, PogError
 NO_COMPILER_HINT = "install gcc or clang, or set CC"
 
 
+def find_compiler() -> str | None:
+    """The first of $CC, cc, gcc, clang found on the PATH, or None."""
+    return next((c for c in (os.environ.get("CC"), "cc", "gcc", "clang") if c and shutil.which(c)), None)
+
+
 def compiler(hint: str = NO_COMPILER_HINT) -> str:
     """The first of $CC, cc, gcc, clang found on the PATH; a P507 error naming what to do if none is."""
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return candidate
-    raise PogError([Diagnostic("P507", "no C compiler found", None, hints=(hint,))])
+    found = find_compiler()
+    if found is None:
+        raise PogError([Diagnostic("P507", "no C compiler found", None, hints=(hint,))])
+    return found
 
 
 def build(command: list[str], directory: Path, what: str, hint: str) -> None:

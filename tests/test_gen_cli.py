@@ -74,7 +74,7 @@ def test_simulate_writes_csv_and_plot(tmp_path, capsys, target):
     (["--input", "V=ramp(0.2, 0.1, 0, 1)"], "P506", "the ramp ends before it starts"),
     (["--input", "V=csv(nowhere.csv)"], "P506", "cannot read"),
     (["--set", "Q=1"], "P503", "cannot set `Q`"),
-    (["--plot-states", "w"], "P503", "not a dynamic block"),
+    (["--plot-states", "w"], "P503", "neither a block with a state nor an output"),
     (["--dt", "3e-4"], "P502", "not a whole number of steps"),
 ])
 def test_simulate_bad_options_are_clear_errors(args, code, fragment, capsys):
@@ -142,3 +142,15 @@ def test_a_simulation_csv_reads_with_a_plain_csv_reader_and_replaces_only_its_ow
     capsys.readouterr()
     assert main(other) == 2  # a pogc CSV of other columns is somebody's result: kept
     assert "error[P504]" in capsys.readouterr().err and "i,v" in path.read_text().splitlines()[0]
+
+
+def test_simulate_plots_named_outputs_and_runs_c_by_default(tmp_path, capsys):
+    """`--plot-states p_manifold,speed_rpm` was P503 (outputs could not be plotted), and a run without
+    `--target` took the Python simulator (184 cpu-s for what C runs in 2 s)."""
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    png = tmp_path / "rlc.png"
+    assert main(["simulate", "models/rlc.pog", "--t-end", "0.01", "--dt", "1e-4", "--plot", str(png),
+                 "--plot-states", "current,v"]) == 0
+    out = capsys.readouterr().out
+    assert "with rk4 (c)" in out and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -247,3 +247,36 @@ def test_a_sweep_table_opens_with_its_header_for_every_reader(tmp_path):
         mine.write_text(text)
         assert main(["sweep", str(MSD), "--t-end", "2", "--dt", "1e-3", "--grid", "k=2,4", "-o", str(mine)]) == 2
         assert mine.read_text() == text
+
+
+def test_a_sweep_table_is_remade_from_its_own_provenance(tmp_path, monkeypatch):
+    """The Parquet table records every option that decides it (it recorded the grid, t_end and dt only, not
+    --input, --set, --method, --metric, --target, --every): running the recorded command gives it again."""
+    import shlex
+
+    pyarrow = pytest.importorskip("pyarrow.parquet")
+    monkeypatch.chdir(tmp_path)
+    first = tmp_path / "first.parquet"
+    assert main(["sweep", str(MODELS / "rlc.pog"), "--t-end", "0.01", "--dt", "1e-4", "--grid", "R=1:3:3",
+                 "--metric", "max:i", "--metric", "final:v", "--input", "V=step(0.002, 0, 2)", "--set", "C=0.002",
+                 "--method", "midpoint", "--every", "2", "--workers", "1", "-o", str(first)]) == 0
+    recorded = pyarrow.read_table(first).schema.metadata[b"generated_by"].decode()
+    words = shlex.split(recorded.split(": ", 1)[1])
+    assert words[:2] == ["pogc", "sweep"]
+    for option in ("--input=V=step(0.002, 0, 2)", "--set=C=0.002", "--method=midpoint", "--every=2",
+                   "--metric=max:i", "--metric=final:v", "--target=c"):
+        assert option in words, option
+    again = tmp_path / "again.parquet"
+    assert main([*words[1:], "--workers", "1", "-o", str(again)]) == 0
+    a, b = (pyarrow.read_table(path).to_pydict() for path in (first, again))
+    assert a == b and len(set(a["max:i"])) == 3  # the same table, whose runs differ
+
+
+def test_a_fitted_file_records_the_run_it_was_fitted_with(tmp_path):
+    data = _measured(tmp_path, {"c": 0.55, "k": 3.2})
+    fitted = tmp_path / "fitted.pog"
+    assert main(["fit", str(MSD), "--data", str(data), "--params", "c", "--dt", "1e-3", "--method", "midpoint",
+                 "--input", "F=0", "-o", str(fitted)]) == 0
+    banner = fitted.read_text().splitlines()[0]
+    for option in ("--dt=0.001", "--method=midpoint", "--input=F=0", "--params=c", f"--data={data}"):
+        assert option in banner, (option, banner)

@@ -138,6 +138,9 @@ def test_what_the_warm_start_does_not_cover_runs_cold(project):
     args = ["simulate", "rlc.pog", "--target", "c", "--t-end", "0.01", "--dt", "1e-4"]
     assert _run(args, folder, cache)[2] == "cold"
     assert _run(args + ["--plot", "out.png"], folder, cache)[2] == "cold"
-    assert _run(["simulate", "rlc.pog", "--t-end", "0.01", "--dt", "1e-4"], folder, cache)[2] == "cold"  # python
+    python = ["simulate", "rlc.pog", "--target", "python", "--t-end", "0.01", "--dt", "1e-4"]
+    assert _run(python, folder, cache)[2] == "cold"
+    # without --target a machine with a C compiler runs C: the card of the same run
+    assert _run(["simulate", "rlc.pog", "--t-end", "0.01", "--dt", "1e-4"], folder, cache)[2] == "warm"
     status, _, err = _pogc(args + ["--no-such-option"], folder, cache)
     assert status == 2 and "error[P502]: unrecognized arguments: --no-such-option" in err  # the CLI's words

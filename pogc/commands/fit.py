@@ -15,7 +15,7 @@ from ..studies import override_file, read_measured
 from ..views import fit_text
 from ..writer import check_output, output_banner, said_written, write_output
 from .invocation import Invocation
-from .options import add_study_arguments, check_steps, names_of, positive
+from .options import STUDY_OPTIONS, add_study_arguments, check_steps, names_of, positive, provenance
 
 DESCRIPTION = ("Fit parameters so that the simulated columns match a measured CSV (a `t` column and columns named "
                "as the trajectory's), by nonlinear least squares; print the estimates with 95 % confidence "
@@ -66,7 +66,8 @@ def run(args, invocation: Invocation) -> int:
                  args.method, args.every, signals, invocation.limits)
     sys.stdout.write(fit_text(result, tuple(measured)))
     if args.output:
-        banner = output_banner(["pogc", "fit", args.file, "--data", args.data, "--params", args.params])
+        banner = output_banner(["pogc", "fit", args.file, *provenance(args, ("data", "params", "bounds")
+                                                                          + STUDY_OPTIONS)])
         write_output(Path(args.output), override_file(result, banner))
         said_written(args.output, f": use it with --set-file {args.output}")
     return 0

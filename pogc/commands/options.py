@@ -14,6 +14,7 @@ import sys
 from ..language.diagnostics import Diagnostic, PogError, terminal_text
 from ..limits import DEFAULT_LIMITS, DEFAULT_ROWS, LIMIT_NAMES, Limits, parse_limit
 from ..methods import method_help, method_names
+from ..toolchain import find_compiler
 
 SIMULATORS = ("python", "c")  # the generated simulators a run can use (targets `python` and `c`)
 
@@ -66,8 +67,14 @@ def add_signals(parser: argparse.ArgumentParser, brief: bool = False) -> None:
                         "(repeatable)")
 
 
-def add_simulator(parser: argparse.ArgumentParser, default: str, what: str = "simulator to run") -> None:
-    parser.add_argument("--target", choices=SIMULATORS, default=default, help=f"{what} (default: {default})")
+def add_simulator(parser: argparse.ArgumentParser, default: str | None = None, what: str = "simulator to run") -> None:
+    """--target; without a `default`, `c` where a C compiler is found (its runs are 10 to 100 times a Python
+    simulator's), else `python`."""
+    if default is None:
+        chosen, said = ("c" if find_compiler() else "python"), "c where a C compiler is found, else python"
+    else:
+        chosen, said = default, default
+    parser.add_argument("--target", choices=SIMULATORS, default=chosen, help=f"{what} (default: {said})")
 
 
 def add_method(parser: argparse.ArgumentParser, default: str, why: str = "") -> None:
@@ -89,14 +96,15 @@ def add_grid(parser: argparse.ArgumentParser, t_end_required: bool, every_defaul
 
 def add_simulate_arguments(sim: argparse.ArgumentParser) -> None:
     add_file(sim)
-    add_simulator(sim, "python")
+    add_simulator(sim)
     add_grid(sim, t_end_required=True, every_default=None)
     add_method(sim, "rk4")
     add_overrides(sim)
     add_signals(sim)
     sim.add_argument("--csv", metavar="OUT.csv", help="write the trajectory here")
     sim.add_argument("--plot", metavar="OUT.png", help="plot the main states and the power balance here")
-    sim.add_argument("--plot-states", metavar="NAMES", help="comma-separated blocks to plot (default: the first four)")
+    sim.add_argument("--plot-states", metavar="NAMES", help="comma-separated blocks with a state and outputs to "
+                     "plot, one axis each (default: the first four blocks)")
 
 
 def simulate_parser(kind: type[Parser] = Parser) -> Parser:
@@ -150,6 +158,23 @@ def add_study_arguments(parser: argparse.ArgumentParser) -> None:
     add_method(parser, "rk4")
     add_overrides(parser)
     add_signals(parser, brief=True)
+
+
+# The options of a sweep or a fit that decide its result (with the file and the command's own): what its
+# table or fitted file records, so that the command can be run again to remake it.
+STUDY_OPTIONS = ("t-end", "dt", "every", "target", "method", "set-file", "set", "input", "path", "root")
+
+
+def provenance(args: argparse.Namespace, names) -> list[str]:
+    """The options `names` of `args` as command-line words, `--name=value` (each value of a repeatable one;
+    a float as it reads back exactly), those not given left out."""
+    words = []
+    for name in names:
+        value = getattr(args, name.replace("-", "_"), None)
+        for item in value if isinstance(value, list) else [value]:
+            if item is not None and item is not False:
+                words.append(f"--{name}={repr(item) if isinstance(item, float) else item}")
+    return words
 
 
 def names_of(text: str | None) -> list[str] | None:

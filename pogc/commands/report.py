@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write here instead of stdout; the format follows the extension (repeatable)")
     add_overrides(parser)
     parser.add_argument("--simulate", action="store_true", help="add the energy books of a simulation")
-    add_simulator(parser, "python", "simulator for --simulate")
+    add_simulator(parser, what="simulator for --simulate")
     parser.add_argument("--t-end", type=float, metavar="T", help="end time of the simulation [s]")
     parser.add_argument("--dt", type=float, metavar="H", help="time step of the simulation [s]")
     add_method(parser, "midpoint", ", which keeps the balance exactly for quadratic energies; gradient does for any")

@@ -30,12 +30,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _plot_groups(model, text: str | None) -> list[str] | None:
+    """The blocks with a state and the named outputs to plot, one axis each."""
     groups = [g.strip() for g in text.split(",")] if text else None
-    known = {b.name for b in model.state_blocks}
+    blocks = {b.name for b in model.state_blocks}
+    outputs = {o.name for o in model.outputs}
     for group in groups or ():
-        if group not in known:
-            raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is not a dynamic block", None,
-                                       hints=("the dynamic blocks are " + ", ".join(sorted(known)),))])
+        if group not in blocks | outputs:
+            hint = "the blocks with a state are " + ", ".join(sorted(blocks))
+            raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is neither a block with a state nor an "
+                                       "output", None, hints=(hint + (", the outputs " + ", ".join(sorted(outputs))
+                                                                       if outputs else ""),))])
     return groups
 
 

@@ -13,7 +13,7 @@ from ..signals import parse_assignments
 from ..studies import Cluster, parse_distributions, parse_grid
 from ..writer import check_output, output_banner, said_written, write_output
 from .invocation import Invocation
-from .options import add_study_arguments, check_steps, positive
+from .options import STUDY_OPTIONS, add_study_arguments, check_steps, positive, provenance
 
 DESCRIPTION = ("Run the model for every point of a parameter grid (--grid) or for random samples (--samples, "
                "--dist) and write a table of metrics (CSV, or Parquet for a .parquet name).  Runs are batched (the "
@@ -83,9 +83,9 @@ def cluster_of(args) -> Cluster | None:
 
 
 def _banner(args) -> str:
-    design = [f"--grid={g}" for g in args.grid or ()] or [f"--samples={args.samples}", f"--seed={args.seed}",
-                                                           *(f"--dist={d}" for d in args.dist)]
-    return output_banner(["pogc", "sweep", args.file, f"--t-end={args.t_end:g}", f"--dt={args.dt:g}", *design])
+    """The command that remakes the table: every option that decides it, not only the design."""
+    design = ("grid",) if args.grid else ("samples", "seed", "dist")
+    return output_banner(["pogc", "sweep", args.file, *provenance(args, STUDY_OPTIONS + design + ("metric",))])
 
 
 def run(args, invocation: Invocation) -> int:

@@ -70,7 +70,7 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     import matplotlib.pyplot as plt
 
     groups = groups or default_groups(model)
-    units = {b.name: b.unit for b in model.blocks}
+    units = {**{b.name: b.unit for b in model.blocks}, **{o.name: o.unit for o in model.outputs}}
     t = trajectory.column("t")
     figure, axes = plt.subplots(len(groups) + 1, 1, figsize=(8, 2.2 * (len(groups) + 1)), sharex=True,
                                 layout="constrained")
@@ -91,7 +91,9 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     balance.plot(t, supplied, label="supplied energy", linestyle="--")
     balance.plot(t, dissipated, label="dissipated energy", linestyle=":")
     balance.plot(t, stored - supplied + dissipated, label="balance residual", color="black", linewidth=0.8)
-    balance.set_ylabel("energy [J in SI units]")
+    # the integral of each section's across x through: J where those are a force and a speed, a voltage and a
+    # current; in an analogy the product of its units (the full engine's Pa x kg/s x s)
+    balance.set_ylabel("energy [∫ across·through dt]")
     balance.set_xlabel("time [s]")
     balance.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     balance.grid(alpha=0.3)
