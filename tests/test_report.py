@@ -126,8 +126,8 @@ def test_every_format_renders(reports, style):
     if style == "md":
         assert "$\\frac{L i^{2}}{2}$" in out
     if style == "html":
-        # the scheme, four plots of the run and the frequency response
-        assert out.count("<svg") == 6 and "<script" not in out and "http" not in out.split("<svg")[0]
+        # the scheme, the run, four plots of its energy books and the frequency response
+        assert out.count("<svg") == 7 and "<script" not in out and "http" not in out.split("<svg")[0]
         assert "POG scheme of rlc" in out
 
 
@@ -185,7 +185,7 @@ def test_html_report_renders_in_headless_chromium(tmp_path, reports):
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000  # a rendered page, not a blank one
     dumped = subprocess.run([_chromium(), *flags[:-1], "--dump-dom", page.as_uri()], capture_output=True, text=True,
                             timeout=120)
-    assert dumped.stdout.count("<svg") == 6 and 'id="verdict"' in dumped.stdout  # with the Bode plot
+    assert dumped.stdout.count("<svg") == 7 and 'id="verdict"' in dumped.stdout  # with the Bode plot
 
 
 def _rendered_outside_math(markdown: str) -> tuple[list[str], str]:
@@ -247,3 +247,21 @@ def test_poles_past_the_double_range_leave_the_frequency_response_out_without_a_
         warnings.simplefilter("error")
         report = pogc.analyse(model)
     assert report.io is None and report.modal.modes  # the modes are still there
+
+
+def test_a_simulated_report_shows_the_run_and_what_drove_it():
+    """The engine's report had no trace of its tip-in: the energy figures, not the manoeuvre.  The run's first
+    figure now draws each signal that drove it, then the main states."""
+    from pogc.report.plots import report_figures
+    from pogc.signals import parse_signal
+
+    model = pogc.load(ROOT / "models" / "rlc.pog")
+    signals = {"V": parse_signal("step(0.01, 0, 2)", "--input")}
+    run = pogc.simulate(model, "python", 0.05, 1e-4, "midpoint", signals)
+    report = pogc.analyse(model, run, signals)
+    (name, values), = report.simulation.driven
+    times = report.simulation.times
+    assert name == "V" and values[times < 0.01].max() == 0 and values[times > 0.01].min() == 2
+    states = dict(report.simulation.states)
+    assert np.ptp(states["v"]) > 0.5  # the capacitor charged: something moved
+    assert [title for title, _ in report_figures(report)][0] == "The run"

@@ -114,6 +114,8 @@ class Simulation:
     residual: np.ndarray  # E - E0 - W_in + W_diss, from the integrator's own accounting
     relative_residual: float
     energy_scale: float
+    states: tuple[tuple[str, np.ndarray], ...] = ()  # every state (its column's name), over time
+    driven: tuple[tuple[str, np.ndarray], ...] = ()  # each input or parameter a signal drove, over time
 
     def ranking(self) -> list[tuple[str, float, float]]:
         """Elements by dissipated energy: (name, energy, share of the total)."""
@@ -814,5 +816,7 @@ def with_trajectory(report: Report, trajectory: Trajectory, signals: Mapping[str
         tuple((name, _cumulative(times, v)) for (name, _), v in zip(report.sources, supplied_values)),
         tuple((s.label, v) for s, v in zip(report.sections, section_values)),
         tuple((s.label, float(_cumulative(times, v)[-1] / span)) for s, v in zip(report.sections, section_values)),
-        residual, float(np.max(np.abs(residual)) / scale), scale)
+        residual, float(np.max(np.abs(residual)) / scale), scale,
+        tuple(zip(z_names, Z)), tuple((name, np.array([signal(t) for t in times], dtype=float))
+                                      for name, signal in sorted(signals.items())))
     return replace(report, simulation=simulation)

@@ -126,6 +126,34 @@ def bode_figure(report: Report) -> str | None:
     return text[text.index("<svg"):]
 
 
+def _run_figure(report: Report, plt, finish) -> None:
+    """The run itself: each signal that drove it (a tip-in), then the model's main states, one axis each."""
+    simulation = report.simulation
+    assert simulation is not None
+    states = dict(simulation.states)
+    model = report.model
+    units = {**{p.name: p.unit for p in model.param_records}, **{i.name: i.unit for i in model.input_records},
+             **{b.name: b.unit for b in model.blocks}}
+    panels = [(name, [(name, values)], units.get(name, "")) for name, values in simulation.driven]
+    for group in default_groups(report.model):
+        columns = [name for name in states if name == group or name.startswith(group + "[")]
+        panels.append((group, [(name, states[name]) for name in columns], units.get(group, "")))
+    figure, axes = plt.subplots(len(panels), 1, figsize=(8, 1.7 * len(panels) + 0.6), sharex=True,
+                                layout="constrained", squeeze=False)
+    for axis, (label, series, unit) in zip(axes[:, 0], panels):
+        traces = _merged(series)
+        for name, values in traces:
+            axis.plot(simulation.times, values, label=name, linewidth=1)
+        axis.set_ylabel(label + (f" [{unit}]" if unit else ""), fontsize="small")
+        if len(traces) > 1 or " = " in traces[0][0]:
+            axis.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+        axis.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time [s]")
+    axes[0, 0].set_title("the signals that drove the run, then the main states" if simulation.driven
+                         else "the main states")
+    finish(figure, "The run")
+
+
 def report_figures(report: Report) -> list[tuple[str, str]]:
     """The report's figures of a simulated run: (title, SVG text) each."""
     import matplotlib
@@ -146,33 +174,34 @@ def report_figures(report: Report) -> list[tuple[str, str]]:
         text = buffer.getvalue()
         figures.append((title, text[text.index("<svg"):]))
 
+    _run_figure(report, plt, finish)
     # the change, not the level: a store holding 1e10 (a volume at ambient pressure) would flatten the
     # others, and a stacked plot would hide how each one moves
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
     for name, values in _merged([(name, values - values[0]) for name, values in simulation.stored]):
         axis.plot(t, values, label=name)
-    axis.set(xlabel="time [s]", ylabel="E(t) − E(0) [J in SI units]", title="change of stored energy by block")
+    axis.set(xlabel="time [s]", ylabel="E(t) − E(0) [∫ across·through dt]", title="change of stored energy by block")
     axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     finish(figure, "Stored energy by block")
 
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
     for name, values in _merged(simulation.dissipated):
         axis.plot(t, values, label=name)
-    axis.set(xlabel="time [s]", ylabel="energy [J in SI units]", title="energy dissipated by element")
+    axis.set(xlabel="time [s]", ylabel="energy [∫ across·through dt]", title="energy dissipated by element")
     axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     finish(figure, "Dissipated energy by element")
 
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
     for name, values in _merged([(f"({label})", values) for label, values in simulation.section_power]):
         axis.plot(t, values, label=name, linewidth=0.8)
-    axis.set(xlabel="time [s]", ylabel="power [W in SI units]", title="power through each section")
+    axis.set(xlabel="time [s]", ylabel="power [across·through]", title="power through each section")
     axis.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0,
                 ncols=2 if len(simulation.section_power) > 10 else 1)
     finish(figure, "Power per section")
 
     figure, axis = plt.subplots(figsize=(8, 2.6), layout="constrained")
     axis.plot(t, simulation.residual, color="black", linewidth=0.8)
-    axis.set(xlabel="time [s]", ylabel="ΔE − supplied + dissipated [J]",
+    axis.set(xlabel="time [s]", ylabel="ΔE − supplied + dissipated",
              title=f"energy balance residual ({simulation.method})")
     finish(figure, "Balance residual")
     return figures
