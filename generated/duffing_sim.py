@@ -440,9 +440,21 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
             J[:, j] = (residual(shifted) - r) / delta
         dz = -numpy.moveaxis(numpy.linalg.solve(numpy.moveaxis(J, (0, 1), (-2, -1)),
                                                 numpy.moveaxis(r, 0, -1)[..., None])[..., 0], -1, 0)
+        # the change is of Newton's full step: a halved one (below) never makes a point look converged
+        scale = numpy.abs(z) + numpy.abs(z1 + dz) + size + 1e-300  # of each state's size
+        full = dz
+        change = float(numpy.max(numpy.abs(full) / scale))
+        # a step that undoes the last one at its size is Newton oscillating across a kink (sgn(q) sqrt|q| at 0,
+        # a tank just empty, maps q to -q): half of it lands between, on the root; across a jump, where there
+        # is none, the full steps stay large and the step still fails
+        before_scale = numpy.abs(z) + numpy.abs(z1) + size + 1e-300
+        scaled = dz / before_scale
+        if iteration > 0:
+            turning = (numpy.sum(scaled * last, axis=0) < 0) & \
+                (numpy.sum(scaled * scaled, axis=0) >= 0.25 * numpy.sum(last * last, axis=0))
+            dz = dz * numpy.where(turning, 0.5, 1.0)
+        last = dz / before_scale
         z1 = z1 + dz
-        scale = numpy.abs(z) + numpy.abs(z1) + size + 1e-300  # of each state's size
-        change = float(numpy.max(numpy.abs(dz) / scale))
         # converged, or at the floor of rounding (no progress once the change is tiny); the change is of each
         # state's size over the run, not of its value, which may be passing through zero
         if change <= 1e-15 or (change <= 1e-8 and change >= previous):
@@ -450,7 +462,7 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
         previous = change
     else:
         if change > 1e-8:
-            worst = int(numpy.argmax(numpy.max(numpy.abs(dz) / scale, axis=tuple(range(1, dz.ndim)))))
+            worst = int(numpy.argmax(numpy.max(numpy.abs(full) / scale, axis=tuple(range(1, full.ndim)))))
             raise NoConvergence(f"Newton's method did not converge in the {scheme} step at t = {t:.6g} "
                                 f"(h = {h:.3g}): state `{Z_NAMES[worst]}` still changes by {change:.2g} of its size "
                                 "after 50 iterations (a law without a derivative there?); try rk4 or adaptive")

@@ -218,35 +218,29 @@ def xcos_runs(tmp_path_factory):
                           f'"{directory / f"{stem}__{block.name}.csv"}");')
         script.append(f'mprintf("POGC-DONE {stem}\\n");')
         script.append(f'catch\n mprintf("POGC-FAILED {stem}: %s\\n", lasterror());\nend')
+    (name, text), = render(load("engine_full"), "xcos").items()  # loaded and its parameters evaluated, last
+    (directory / name).write_text(text)
+    script += ["try", f'if importXcosDiagram("{directory / name}") then mprintf("POGC-FULL-IMPORTED\\n"); end',
+               'mprintf("POGC-FULL-BLOCKS %d\\n", length(scs_m.objs));', "scs_m.props.tf = 1e-6;",
+               "Info = scicos_simulate(scs_m, list(), 'nw');", "catch",
+               'mprintf("POGC-FULL-RUN-FAILED %s\\n", lasterror());', "end"]
     script.append("exit;")
     (directory / "run.sce").write_text("\n".join(script) + "\n")
     run = subprocess.run([*command, str(directory / "run.sce")], capture_output=True, text=True, timeout=600)
     return directory, run.stdout + run.stderr
 
 
-def test_the_full_engine_diagram_loads_in_scilab(tmp_path):
+def test_the_full_engine_diagram_loads_in_scilab(xcos_runs):
     """Scilab 6.1.1 stopped at 190 bare `pi` (its constant is `%pi`) and at `atan2`, which the EXPRESSION block
     compiles but its dialog, evaluating the expression as Scilab first, does not know: each block's dialog
-    is evaluated when a simulation starts (a run of one microsecond here).  That run itself still fails (the
-    branches of an `if` are both evaluated, and the one not taken may be NaN: issue #27, item 1)."""
-    import subprocess
-
-    command = _scilab_command()
-    if command is None:
-        pytest.skip("Scilab and xvfb are not installed (apt-get install scilab xvfb)")
-    (name, text), = render(load("engine_full"), "xcos").items()
-    (tmp_path / name).write_text(text)
-    script = ["loadXcosLibs(); loadScicos(); funcprot(0);", *DIALOGS_PRINTED,
-              f'if importXcosDiagram("{tmp_path / name}") then mprintf("POGC-IMPORTED\\n"); end',
-              'mprintf("POGC-BLOCKS %d\\n", length(scs_m.objs));', "scs_m.props.tf = 1e-6;",
-              "try", "Info = scicos_simulate(scs_m, list(), 'nw');", "catch",
-              'mprintf("POGC-RUN-FAILED %s\\n", lasterror());', "end", "exit;"]
-    (tmp_path / "load.sce").write_text("\n".join(script) + "\n")
-    run = subprocess.run([*command, str(tmp_path / "load.sce")], capture_output=True, text=True, timeout=300)
-    output = run.stdout + run.stderr
-    assert "POGC-IMPORTED" in output and "POGC-DIALOG" not in output, output[-3000:]
-    assert "block parameters update" not in output, output[-3000:]
-    assert int(output.split("POGC-BLOCKS ")[1].split()[0]) > 100
+    is evaluated when a simulation starts (a run of one microsecond, last in the session of `xcos_runs`).
+    That run itself still fails (the branches of an `if` are both evaluated, and the one not taken may be
+    NaN: issue #27, item 1)."""
+    _, output = xcos_runs
+    assert "POGC-FULL-IMPORTED" in output, output[-3000:]
+    part = output.split("POGC-FULL-IMPORTED", 1)[1]
+    assert "POGC-DIALOG" not in part and "block parameters update" not in part, part[-3000:]
+    assert int(part.split("POGC-FULL-BLOCKS ")[1].split()[0]) > 100
 
 
 @pytest.mark.parametrize("stem", list(XCOS_CASES))

@@ -278,15 +278,37 @@ def test_a_source_of_the_states_supplies_energy_and_the_model_is_not_passive(com
 
 # ---- errors ------------------------------------------------------------------------------------------
 
+COULOMB = """model coulomb "a mass held by Coulomb friction below its breakaway force"
+param m: positive = 1
+param F_c: positive = 2
+input F: through = 1
+block v: dynamic(m, state = across, init = 0.5)
+block friction: static(law = F_c * sign(delta))
+chain { F -> (1) v (2) friction (3) <- 0 }
+"""
+
+
 @pytest.mark.parametrize("target", TARGETS)
 def test_newton_that_does_not_converge_is_an_error_naming_the_time_and_the_state(target):
-    model = load("orifice_eq6")
-    # a throttle opened to a square metre: the step 1e-4 s is far too long for the volumes to follow
-    signals = {"A": Signal((0.0, 0.002, 0.002), (2e-5, 2e-5, 1.0))}
+    """The mass stops at t = 0.5 s and stays: the midpoint equations have no root across the jump of sign(v)
+    (the halving of a step that undoes the last one does not make a point look converged there)."""
+    model = pogc.compile_source(COULOMB, "coulomb.pog")
     with pytest.raises(PogError) as raised:
-        pogc.simulate(model, target, 0.01, 1e-4, "midpoint", signals)
+        pogc.simulate(model, target, 2.0, 1e-2, "midpoint")
     message = raised.value.diagnostics[0].message
-    assert "did not converge" in message and "t = 0.002" in message and ("p_1" in message or "p_2" in message)
+    assert "did not converge" in message and "t = 0.5 " in message and "state `v`" in message
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_a_throttle_opened_at_once_is_stepped_through(target):
+    """A throttle opened to a square metre within one step of 1e-4 s was P507 (Newton oscillated across the
+    square root's kink as the pressures met); it is now a root of the midpoint equations: the books close."""
+    model = load("orifice_eq6")
+    signals = {"A": Signal((0.0, 0.002, 0.002), (2e-5, 2e-5, 1.0))}
+    run = pogc.simulate(model, target, 0.01, 1e-4, "midpoint", signals)
+    energy, w_in, w_diss = (run.column(name) for name in ("E", "W_in", "W_diss"))
+    assert np.ptp(run.column("p_1")) > 1e4  # the pressures met
+    assert abs(energy[-1] - energy[0] - w_in[-1] + w_diss[-1]) <= 1e-12 * np.ptp(energy)
 
 
 def test_cli_simulates_with_the_discrete_gradient(capsys, tmp_path):
@@ -318,3 +340,19 @@ def test_the_scheme_marks_nonlinear_blocks_with_a_double_border():
     # one box per elaboration block, and one more inside each nonlinear one
     assert tank.count('class="box"') == 3 and rlc.count('class="box"') == 2
     assert "∂E/∂q" in draw_scheme(load("duffing"))
+
+
+@pytest.mark.parametrize("target", ["c", "python"])
+@pytest.mark.parametrize("method,dt", [("midpoint", 0.5), ("midpoint", 0.05), ("gradient", 0.01)])
+def test_the_implicit_steps_drain_the_tank_to_empty(target, method, dt):
+    """Midpoint at 0.5 s stopped at t = 116.5 s (gradient at 0.01 s at 72.8 s) as the tank emptied: there the
+    step's root sits on the kink of sgn(p) sqrt|p|, where Newton maps p to -p and back.  A step that undoes
+    the last one at its size is halved.  Against sqrt(p) falling linearly (C sqrt(p)' = -k/2) to empty at
+    72 s, and staying there, to the methods' second order."""
+    model = pogc.load(MODELS / "tank_orifice.pog")
+    run = pogc.simulate(model, target, 200.0, dt, method, every=int(round(0.5 / dt)))
+    t, p = run.column("t"), run.column("p")
+    capacity, k, p0 = 0.5 / (1000 * 9.81), 2e-4, 2e4
+    exact = np.maximum(np.sqrt(p0) - k * t / (2 * capacity), 0.0) ** 2
+    assert exact[-1] == 0 and np.ptp(p) > 0.99 * p0  # it emptied
+    assert np.max(np.abs(p - exact)) <= 5e-5 * (dt / 0.5) ** 2 * p0
