@@ -195,7 +195,6 @@ def _scilab_command():
 @pytest.fixture(scope="module")
 def xcos_runs(tmp_path_factory):
     """Every model's .xcos imported and simulated by Scilab in one session; the states as CSV."""
-    import subprocess
 
     command = _scilab_command()
     if command is None:
@@ -226,8 +225,25 @@ def xcos_runs(tmp_path_factory):
                'mprintf("POGC-FULL-RUN-FAILED %s\\n", lasterror());', "end"]
     script.append("exit;")
     (directory / "run.sce").write_text("\n".join(script) + "\n")
-    run = subprocess.run([*command, str(directory / "run.sce")], capture_output=True, text=True, timeout=600)
-    return directory, run.stdout + run.stderr
+    return directory, _run_scilab([*command, str(directory / "run.sce")], 600)
+
+
+def _run_scilab(command: list[str], timeout: float) -> str:
+    """Its output; on a timeout the whole process group is killed (xvfb-run's Scilab outlived a plain
+    timeout, which kills xvfb-run alone, and held on for the next session)."""
+    import os
+    import signal
+    import subprocess
+
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                               text=True, start_new_session=True)
+    try:
+        output, _ = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        output, _ = process.communicate()
+        pytest.fail(f"Scilab did not finish in {timeout} s:\n{output[-3000:]}")
+    return output
 
 
 def test_the_full_engine_diagram_loads_in_scilab(xcos_runs):
@@ -315,3 +331,18 @@ def test_scilab_constants_are_its_own():
     assert _scilab(sp.pi / 4) == "%pi/4" and _scilab(sp.E) == "%e"
     assert _scalar_scilab(sp.pi * x) == "%pi*x"
     assert _scilab(sp.atan2(1, x)) == "atan(1, x)"  # evaluated by Scilab itself (a gain, the context)
+
+
+def test_the_full_engines_scheme_draws_the_coupling_of_its_source_terms():
+    """The gas path and the shaft were drawn unconnected: the crank torque is a source term on the shaft, and
+    the combustion's rate reads the shaft speed.  Each is a dashed signal line between the two rows."""
+    import xml.etree.ElementTree as ET
+
+    from pogc.targets.scheme import draw_scheme
+    root = ET.fromstring(draw_scheme(pogc.load(MODELS / "engine_full.pog")))
+    svg = "{http://www.w3.org/2000/svg}"
+    couplings = [p for p in root.iter(f"{svg}path") if p.get("class") == "coupling"]
+    labels = sorted(t.text for t in root.iter(f"{svg}text") if t.get("class") == "coupling-text")
+    assert len(couplings) == 2 and labels == ["source = tau_gas ← P_c", "source ← omega_m"]
+    # a model without a source term draws none
+    assert "coupling\"" not in draw_scheme(pogc.load(MODELS / "rlc.pog")).split("</style>")[1]
