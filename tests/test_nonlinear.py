@@ -356,3 +356,19 @@ def test_the_implicit_steps_drain_the_tank_to_empty(target, method, dt):
     exact = np.maximum(np.sqrt(p0) - k * t / (2 * capacity), 0.0) ** 2
     assert exact[-1] == 0 and np.ptp(p) > 0.99 * p0  # it emptied
     assert np.max(np.abs(p - exact)) <= 5e-5 * (dt / 0.5) ** 2 * p0
+
+
+def test_an_inertia_that_depends_on_an_angle_is_refused_with_the_energy_form_as_the_way():
+    """A cart-pendulum's mass matrix depends on its angle: `L(q) v' = ...` leaves out the force dM/dq v^2 / 2
+    (8 % off a reference in the angle), so pogc refuses it at the coefficient, pointing at the stored-energy
+    form, instead of compiling wrong physics."""
+    text = ('model inertia "an inertia that depends on the angle"\n'
+            "param m: positive = 0.5\nparam l: positive = 0.8\nparam g: positive = 9.81\ninput tau: through = 0\n"
+            "block w: dynamic(m * l^2 * (2 + cos(theta)), 0.01, state = across, init = 0)\n"
+            "block theta: dynamic(energy = m * g * l * (1 - cos(q)), state = through, init = 2.5)\n"
+            "chain { tau -> (1) w (2) theta (3) <- 0 }\n")
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(text, "inertia.pog")
+    (diagnostic,) = raised.value.diagnostics
+    assert diagnostic.code == "P408" and "depends on `theta`" in diagnostic.message
+    assert (diagnostic.span.line, diagnostic.span.column) == (6, 18) and "energy = " in diagnostic.hints[0]
