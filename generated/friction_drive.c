@@ -314,7 +314,7 @@ int friction_drive_step_implicit(double t, double h, double *z, const double *u,
 {
     enum { N = FRICTION_DRIVE_N_STATES, NZ = FRICTION_DRIVE_N_Z, NU = (FRICTION_DRIVE_N_INPUTS > 0 ? FRICTION_DRIVE_N_INPUTS : 1) };
     double um[NU], L[N * N], z1[NZ], r[NZ], shifted[NZ], r_shifted[NZ], J[NZ * NZ], dz[NZ], w[NZ];
-    double zm[NZ], e[N], books[2], last[NZ], previous = INFINITY, change = INFINITY;
+    double zm[NZ], e[N], books[2], last[NZ] = {0.0}, scaled_dz[NZ], previous = INFINITY, change = INFINITY;
     friction_drive_params pm;
     int i, j, iteration, converged = 0;
     for (i = 0; i < NZ; ++i) { /* each state's size: over the run when the caller keeps it, else its value */
@@ -350,7 +350,8 @@ int friction_drive_step_implicit(double t, double h, double *z, const double *u,
         change = 0.0; /* of Newton's full step: a halved one (below) never makes a point look converged */
         *worst = 0;
         for (i = 0; i < NZ; ++i) {
-            double scaled = fabs(dz[i]) / (fabs(z[i]) + fabs(z1[i] + dz[i]) + w[i] + 1e-300); /* of the state's size */
+            /* of the state's size */
+            double scaled = fabs(dz[i]) / (fabs(z[i]) + fabs(z1[i] + dz[i]) + w[i] + 1e-300);
             if (scaled > change) {
                 change = scaled;
                 *worst = i;
@@ -359,18 +360,17 @@ int friction_drive_step_implicit(double t, double h, double *z, const double *u,
         {   /* a step that undoes the last one at its size is Newton oscillating across a kink (sgn(q) sqrt|q|
                at 0, a tank just empty, maps q to -q): half of it lands between, on the root; across a jump,
                where there is none, the full steps stay large and the step still fails */
-            double turn = 0.0, now = 0.0, before = 0.0;
-            for (i = 0; iteration > 0 && i < NZ; ++i) {
-                double scaled = dz[i] / (fabs(z[i]) + fabs(z1[i]) + w[i] + 1e-300);
-                turn += scaled * last[i];
-                now += scaled * scaled;
+            double turn = 0.0, now = 0.0, before = 0.0, factor;
+            for (i = 0; i < NZ; ++i) {
+                scaled_dz[i] = dz[i] / (fabs(z[i]) + fabs(z1[i]) + w[i] + 1e-300);
+                turn += scaled_dz[i] * last[i];
+                now += scaled_dz[i] * scaled_dz[i];
                 before += last[i] * last[i];
             }
+            factor = iteration > 0 && turn < 0.0 && now >= 0.25 * before ? 0.5 : 1.0;
             for (i = 0; i < NZ; ++i) {
-                if (iteration > 0 && turn < 0.0 && now >= 0.25 * before) {
-                    dz[i] *= 0.5;
-                }
-                last[i] = dz[i] / (fabs(z[i]) + fabs(z1[i]) + w[i] + 1e-300);
+                dz[i] *= factor;
+                last[i] = factor * scaled_dz[i];
             }
         }
         for (i = 0; i < NZ; ++i) {

@@ -36,7 +36,7 @@ class Equilibrium:
     free: tuple[str, ...]  # states the equations leave undetermined (fixed at their initial value)
     inputs: Mapping[str, float]
     residual: float  # the largest |F| left, relative to the size of F's terms
-    eigenvalues: tuple[complex, ...] = ()  # of the linearisation there, slowest-growing first
+    eigenvalues: tuple[complex, ...] = ()  # of the linearisation there, the largest real part first
     stability: str = ""  # "stable", "unstable", "marginal" or "not determined", with why (`classify`)
 
 

@@ -37,9 +37,10 @@ def _plot_groups(model, text: str | None) -> list[str] | None:
     for group in groups or ():
         if group not in blocks | outputs:
             hint = "the blocks with a state are " + ", ".join(sorted(blocks))
+            if outputs:
+                hint += ", the outputs " + ", ".join(sorted(outputs))
             raise PogError([Diagnostic("P503", f"`{group}` in `--plot-states` is neither a block with a state nor an "
-                                       "output", None, hints=(hint + (", the outputs " + ", ".join(sorted(outputs))
-                                                                       if outputs else ""),))])
+                                       "output", None, hints=(hint,))])
     return groups
 
 

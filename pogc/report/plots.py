@@ -31,10 +31,17 @@ def default_groups(model, limit: int = 4) -> list[str]:
     return names[:limit]
 
 
-def _columns_for(group: str, trajectory: Trajectory) -> list[str]:
-    if group in trajectory.columns:
+def _columns_for(group: str, columns) -> list[str]:
+    """A block's or an output's columns among `columns`: its own name, or its entries `name[k]`."""
+    if group in columns:
         return [group]
-    return [c for c in trajectory.columns if c.startswith(group + "[")]
+    return [c for c in columns if c.startswith(group + "[")]
+
+
+def _units(model) -> dict[str, str]:
+    """The unit of every name an axis may show: parameters, inputs, blocks, outputs."""
+    return {**{p.name: p.unit for p in model.param_records}, **{i.name: i.unit for i in model.input_records},
+            **{b.name: b.unit for b in model.blocks}, **{o.name: o.unit for o in model.outputs}}
 
 
 def _distinct_traces(trajectory: Trajectory, columns: list[str]) -> list[tuple[str, Any]]:
@@ -70,12 +77,12 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     import matplotlib.pyplot as plt
 
     groups = groups or default_groups(model)
-    units = {**{b.name: b.unit for b in model.blocks}, **{o.name: o.unit for o in model.outputs}}
+    units = _units(model)
     t = trajectory.column("t")
     figure, axes = plt.subplots(len(groups) + 1, 1, figsize=(8, 2.2 * (len(groups) + 1)), sharex=True,
                                 layout="constrained")
     for axis, group in zip(axes, groups):
-        traces = _distinct_traces(trajectory, _columns_for(group, trajectory))
+        traces = _distinct_traces(trajectory, _columns_for(group, trajectory.columns))
         for label, values in traces:
             axis.plot(t, values, label=label, linewidth=1)
         unit = units.get(group, "")
@@ -131,13 +138,10 @@ def _run_figure(report: Report, plt, finish) -> None:
     simulation = report.simulation
     assert simulation is not None
     states = dict(simulation.states)
-    model = report.model
-    units = {**{p.name: p.unit for p in model.param_records}, **{i.name: i.unit for i in model.input_records},
-             **{b.name: b.unit for b in model.blocks}}
+    units = _units(report.model)
     panels = [(name, [(name, values)], units.get(name, "")) for name, values in simulation.driven]
     for group in default_groups(report.model):
-        columns = [name for name in states if name == group or name.startswith(group + "[")]
-        panels.append((group, [(name, states[name]) for name in columns], units.get(group, "")))
+        panels.append((group, [(name, states[name]) for name in _columns_for(group, states)], units.get(group, "")))
     figure, axes = plt.subplots(len(panels), 1, figsize=(8, 1.7 * len(panels) + 0.6), sharex=True,
                                 layout="constrained", squeeze=False)
     for axis, (label, series, unit) in zip(axes[:, 0], panels):

@@ -155,9 +155,13 @@ class _Naming:
         named = [] if part is None else [part[0]]
         rest = []
         for factor in expr.args:
-            if factor not in shared:
-                name = self._name(factor)
-                named.append(name) if name is not None else rest.append(factor)
+            if factor in shared:
+                continue
+            name = self._name(factor)
+            if name is None:
+                rest.append(factor)
+            else:
+                named.append(name)
         if not named:
             return super()._print_Mul(expr)  # type: ignore[misc]
         # the number apart too: sympy would spread it over a sum among the factors (2*(a + b) is 2*a + 2*b),
@@ -459,10 +463,11 @@ def specs_for(model: Model, *languages: str) -> tuple[SimulatorSpec, ...]:
     b_entries, b_values = _entries(space.B)
     s_entries, s_values = _entries(space.A_s)
     blocks = {**blocks_of(model), "L": l_values, "A": a_values, "B": b_values, "A_s": s_values}
-    reduced = {name: _reduce(values, model.inline, _PREFIX.get(name, "_c")) for name, values in blocks.items()}
+    symbol_maps = {language: "c" if language == "c" else "python" for language in languages}
+    wanted = [name for name in blocks if any(name not in _UNUSED.get(m, ()) for m in symbol_maps.values())]
+    reduced = {name: _reduce(blocks[name], model.inline, _PREFIX.get(name, "_c")) for name in wanted}
     specs = []
-    for language in languages:
-        symbols = "c" if language == "c" else "python"
+    for language, symbols in symbol_maps.items():
         mapping = _symbol_map(model, symbols)
         code = {name: _print(block, language, mapping) for name, block in reduced.items()
                 if name not in _UNUSED.get(symbols, ())}

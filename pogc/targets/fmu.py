@@ -81,8 +81,8 @@ def _literal(value: float) -> str:
 
 def _nominal(initial, model: Model) -> float:
     """A state's nominal value: the size of its initial value with the parameters' defaults (1 where that is
-    0 or not a finite number).  An importer's absolute tolerance is its relative one times this: with 1, a
-    cylinder's 1e-5 kg of gas was integrated to 5e-4 of its range."""
+    0 or not a finite number).  An importer's absolute tolerance is its relative one times this: with 1, the
+    full engine's states were integrated to 3.0e-4 of their range at CVode rtol 1e-9 (bench/fmu_me.py)."""
     try:
         value = abs(float(substitute(sp.sympify(initial), {p.symbol: p.default for p in model.param_records})))
     except (TypeError, ValueError):
