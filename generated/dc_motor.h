@@ -16,7 +16,7 @@
 
 /* The parameters, with the model's defaults from dc_motor_default_params. */
 typedef struct {
-    double R_a; /* [Ohm] armature resistance */
+    double R_a; /* [ohm] armature resistance */
     double L_a; /* [H] armature inductance */
     double K_m; /* [N*m/A] torque constant (= back-EMF constant) */
     double J; /* [kg*m^2] motor and load inertia */

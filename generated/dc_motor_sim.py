@@ -44,7 +44,7 @@ N_INPUTS = 2
 N_PARAMS = 5
 
 DEFAULT_PARAMS = {
-    "R_a": 1.2,  # [Ohm] armature resistance
+    "R_a": 1.2,  # [ohm] armature resistance
     "L_a": 0.0025,  # [H] armature inductance
     "K_m": 0.05,  # [N*m/A] torque constant (= back-EMF constant)
     "J": 0.0002,  # [kg*m^2] motor and load inertia

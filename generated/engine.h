@@ -16,18 +16,18 @@
 
 /* The parameters, with the model's defaults from engine_default_params. */
 typedef struct {
-    double R_f; /* [Ohm] air filter resistance (paper: R_f + R_t = 280, split evenly) */
-    double R_t; /* [Ohm] throttle resistance; its steps are the tip-in / tip-out */
+    double R_f; /* [ohm] air filter resistance (paper: R_f + R_t = 280, split evenly) */
+    double R_t; /* [ohm] throttle resistance; its steps are the tip-in / tip-out */
     double L_1; /* [H] inertia of the air column in filter and throttle body */
     double C_i; /* [m^3/Pa] intake manifold capacity (choice: 5.5 C_c, as 2.5 l of manifold to 0.45 l of cylinder) */
     double L_i; /* [H] intake valve inertia */
-    double R_i; /* [Ohm] intake valve resistance */
-    double C_c; /* [cm^3/Pa] cylinder capacity (the paper's 450, in its units) */
+    double R_i; /* [ohm] intake valve resistance */
+    double C_c; /* [m^3/Pa] cylinder capacity (the paper's 450, in its units) */
     double L_e; /* [H] exhaust valve inertia */
-    double R_e; /* [Ohm] exhaust valve resistance */
+    double R_e; /* [ohm] exhaust valve resistance */
     double C_e; /* [m^3/Pa] exhaust manifold capacity */
     double L_2; /* [H] inertia of the gas column in the muffler */
-    double R_m; /* [Ohm] muffler resistance */
+    double R_m; /* [ohm] muffler resistance */
     double J_m; /* [kg*m^2] motor (crank shaft) inertia */
     double A; /* [m^2] piston area */
     double l_1; /* [m] crank radius (choice) */

@@ -73,18 +73,18 @@ N_INPUTS = 2
 N_PARAMS = 17
 
 DEFAULT_PARAMS = {
-    "R_f": 140.0,  # [Ohm] air filter resistance (paper: R_f + R_t = 280, split evenly)
-    "R_t": 140.0,  # [Ohm] throttle resistance; its steps are the tip-in / tip-out
+    "R_f": 140.0,  # [ohm] air filter resistance (paper: R_f + R_t = 280, split evenly)
+    "R_t": 140.0,  # [ohm] throttle resistance; its steps are the tip-in / tip-out
     "L_1": 0.1,  # [H] inertia of the air column in filter and throttle body
     "C_i": 0.0025,  # [m^3/Pa] intake manifold capacity (choice: 5.5 C_c, as 2.5 l of manifold to 0.45 l of cylinder)
     "L_i": 0.01,  # [H] intake valve inertia
-    "R_i": 1.0,  # [Ohm] intake valve resistance
-    "C_c": 0.00045,  # [cm^3/Pa] cylinder capacity (the paper's 450, in its units)
+    "R_i": 1.0,  # [ohm] intake valve resistance
+    "C_c": 0.00045,  # [m^3/Pa] cylinder capacity (the paper's 450, in its units)
     "L_e": 0.01,  # [H] exhaust valve inertia
-    "R_e": 0.013,  # [Ohm] exhaust valve resistance
+    "R_e": 0.013,  # [ohm] exhaust valve resistance
     "C_e": 1.2,  # [m^3/Pa] exhaust manifold capacity
     "L_2": 0.01,  # [H] inertia of the gas column in the muffler
-    "R_m": 9.9,  # [Ohm] muffler resistance
+    "R_m": 9.9,  # [ohm] muffler resistance
     "J_m": 1.2987,  # [kg*m^2] motor (crank shaft) inertia
     "A": 0.0161,  # [m^2] piston area
     "l_1": 0.042,  # [m] crank radius (choice)

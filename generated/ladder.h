@@ -18,8 +18,8 @@
 typedef struct {
     double L0; /* [H] inductance per section */
     double C0; /* [F] capacitance per section */
-    double R0; /* [Ohm] series resistance per section */
-    double R_load; /* [Ohm] load, about the line's impedance sqrt(L0/C0) */
+    double R0; /* [ohm] series resistance per section */
+    double R_load; /* [ohm] load, about the line's impedance sqrt(L0/C0) */
 } ladder_params;
 
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */

@@ -58,8 +58,8 @@ N_PARAMS = 4
 DEFAULT_PARAMS = {
     "L0": 0.001,  # [H] inductance per section
     "C0": 0.0001,  # [F] capacitance per section
-    "R0": 0.05,  # [Ohm] series resistance per section
-    "R_load": 3.0,  # [Ohm] load, about the line's impedance sqrt(L0/C0)
+    "R0": 0.05,  # [ohm] series resistance per section
+    "R_load": 3.0,  # [ohm] load, about the line's impedance sqrt(L0/C0)
 }
 DEFAULT_INPUTS = {
     "V": 1.0,

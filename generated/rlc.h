@@ -16,7 +16,7 @@
 
 /* The parameters, with the model's defaults from rlc_default_params. */
 typedef struct {
-    double R; /* [Ohm] series resistance */
+    double R; /* [ohm] series resistance */
     double L; /* [H] inductance */
     double C; /* [F] capacitance */
 } rlc_params;

@@ -41,7 +41,7 @@ N_INPUTS = 1
 N_PARAMS = 3
 
 DEFAULT_PARAMS = {
-    "R": 10.0,  # [Ohm] series resistance
+    "R": 10.0,  # [ohm] series resistance
     "L": 0.1,  # [H] inductance
     "C": 0.001,  # [F] capacitance
 }

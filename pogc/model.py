@@ -15,6 +15,7 @@ from .language.derive import SectionSignals, StateBlock, StateSpace, source_coef
 from .language.expressions import NUMERIC_DIGITS, TIME, UserFunction, Value, substitute
 from .language.lower import Element, Graph, Section
 from .language.sparse import Sparse
+from .language.unit_check import UnitSummary
 
 _MATRICES = frozenset({"L", "A", "B", "A_s", "A_w", "C", "D", "D_s", "D_w"})
 
@@ -50,6 +51,7 @@ class Model:
     key: str = ""
     looked_at: tuple[str, ...] = ()  # every path its imports looked at (`Composed.looked_at`)
     origin: Origin | None = None
+    units: UnitSummary | None = None  # how much of it its units checked (None: not checked)
 
     @cached_property
     def memo(self) -> dict:

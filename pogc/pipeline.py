@@ -25,6 +25,7 @@ from .language.derive import derive
 from .language.diagnostics import Diagnostic, PogError, Span, shown_path
 from .language.lower import lower
 from .language.syntax import parse
+from .language.unit_check import check_units
 from .limits import DEFAULT_LIMITS, Limits
 from .model import Model, Origin
 from .targets import Files, reserved_names
@@ -32,23 +33,26 @@ from .targets import generate as files_of
 
 
 def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None,
-                   limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = (), root: str | None = None) -> Model:
+                   limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = (), root: str | None = None,
+                   units: str = "off") -> Model:
     """Compile the text of a `.pog` file; raises `PogError` with positioned diagnostics.
 
     `search_path`: directories where `import` looks after the importing file's
     own (then `$POGC_PATH`, then pogc's block library).  `root`: where the
     model's relative imports may lead (default: the file's directory; see
-    docs/trust.md).
+    docs/trust.md).  `units`: "off", "check" (the units a model declares are
+    checked, `Model.units` says how many) or "strict" (a quantity without one
+    is an error too); see docs/language.md, "Units".
     """
     try:
         module = parse(text, file, limits)
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, file: text}, error.omitted) from None
-    return _compile_module(module, text, file, overrides, limits, search_path, root)
+    return _compile_module(module, text, file, overrides, limits, search_path, root, units)
 
 
 def _compile_module(module, text: str, file: str, overrides, limits: Limits, search_path: Sequence[str],
-                    root: str | None = None) -> Model:
+                    root: str | None = None, units: str = "off") -> Model:
     """The stages after parse, on the parsed module of `text`."""
     sources = {file: text}
     try:
@@ -60,6 +64,7 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
         require_state(module, checked)
         graph = lower(checked)
         check_port_kinds(composed, lambda label: graph.section(label).kind)
+        summary = check_units(module, graph, units) if units != "off" else None
         space = derive(graph, limits)
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, **sources}, error.omitted) from None
@@ -67,7 +72,7 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
         raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
     origin = Origin(text, tuple(sorted((overrides or {}).items())), tuple(search_path), root)
     return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances,
-                 content_key(file, sources, overrides), composed.looked_at, origin)
+                 content_key(file, sources, overrides), composed.looked_at, origin, summary)
 
 
 _KEYED_VALUES = (bool, int, float, str, Fraction)
@@ -88,7 +93,7 @@ def content_key(file: str, sources: Mapping[str, str], overrides: Mapping[str, o
 
 
 def check_source(text: str, file: str, overrides: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS,
-                 search_path: Sequence[str] = (), root: str | None = None) -> Model | int:
+                 search_path: Sequence[str] = (), root: str | None = None, units: str = "off") -> Model | int:
     """What `pogc check` does with a file: a model is compiled (the `Model`); a library of subsystems has
     each subsystem checked (how many).  Parsed once; raises `PogError` with every problem."""
     try:
@@ -97,7 +102,7 @@ def check_source(text: str, file: str, overrides: Mapping[str, object] | None = 
         raise PogError(error.diagnostics, {**error.sources, file: text}, error.omitted) from None
     if _is_library(module):
         return _check_library(module, text, file, limits, search_path, root)
-    return _compile_module(module, text, file, overrides, limits, search_path, root)
+    return _compile_module(module, text, file, overrides, limits, search_path, root, units)
 
 
 def _is_library(module) -> bool:
@@ -153,10 +158,11 @@ def read_source(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> str:
 
 
 def load(path: str | Path, limits: Limits = DEFAULT_LIMITS, search_path: Sequence[str] = (), root: str | None = None,
-         **overrides) -> Model:
+         units: str = "off", **overrides) -> Model:
     """Load and compile a `.pog` file; keyword arguments override dims, params and input defaults
-    (an instance's parameter by its dotted name: `**{"intake.throttle.A": 2e-4}`)."""
-    return compile_source(read_source(path, limits), str(path), overrides, limits, search_path, root)
+    (an instance's parameter by its dotted name: `**{"intake.throttle.A": 2e-4}`).  `units`: as for
+    `compile_source` ("check" or "strict" check the model's units)."""
+    return compile_source(read_source(path, limits), str(path), overrides, limits, search_path, root, units)
 
 
 def unsupported(blocks: Sequence[Block], error: UnsupportedKind) -> PogError:

@@ -17,8 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # Lowest first.  A module is in the layer of the longest prefix that names it.
 LAYERS = (
-    ("the vocabulary", ("pogc.limits", "pogc.methods", "pogc.resources", "pogc.cache", "pogc.language.diagnostics",
-                        "pogc.language.numbers")),
+    ("the vocabulary", ("pogc.limits", "pogc.methods", "pogc.resources", "pogc.cache", "pogc.units",
+                        "pogc.language.diagnostics", "pogc.language.numbers")),
     ("the language and the writer", ("pogc.kinds", "pogc.language", "pogc.writer")),
     ("the model and its files", ("pogc.model", "pogc.targets", "pogc.pipeline", "pogc.overrides", "pogc.signals",
                                  "pogc.toolchain")),

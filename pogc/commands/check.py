@@ -9,11 +9,14 @@ from .invocation import Invocation
 from .options import add_overrides
 
 DESCRIPTION = "Parse and check each model, derive its state space, and report every error found, with its position."
-EPILOG = "example:\n  pogc check models/engine.pog models/rlc.pog"
+EPILOG = "examples:\n  pogc check models/engine.pog models/rlc.pog\n  pogc check --units strict models/rlc.pog"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", metavar="FILE", help="model files")
+    parser.add_argument("--units", choices=("off", "check", "strict"), default="off",
+                        help="check the units the model declares (check), and that every quantity has one "
+                             "(strict); see docs/language.md, \"Units\" (default: off)")
     add_overrides(parser)
 
 
@@ -27,7 +30,7 @@ def run(args, invocation: Invocation) -> int:
     status = 0
     for path in args.files:
         try:
-            model = invocation.check(path, settings)
+            model = invocation.check(path, settings, args.units)
         except PogError as error:
             invocation.report(error)
             status = 2
@@ -35,6 +38,7 @@ def run(args, invocation: Invocation) -> int:
         if isinstance(model, int):
             print(f"ok: {path}: a library of {_count(model, 'subsystem')}, each instantiated with its defaults")
         else:
+            units = f"; {model.units.text()}" if model.units is not None else ""
             print(f"ok: {path}: model `{model.name}`, {_count(len(model.states), 'state')}, "
-                  f"{_count(len(model.inputs), 'input')}")
+                  f"{_count(len(model.inputs), 'input')}{units}")
     return status

@@ -41,9 +41,9 @@ class Invocation:
     def compile(self, path: str, overrides: dict[str, Fraction]) -> Model:
         return compile_source(self.read(path), path, overrides, self.limits, self.search_path, self.root)
 
-    def check(self, path: str, overrides: dict[str, Fraction]) -> Model | int:
+    def check(self, path: str, overrides: dict[str, Fraction], units: str = "off") -> Model | int:
         """A model (compiled), or how many subsystems a library holds (each checked)."""
-        return check_source(self.read(path), path, overrides, self.limits, self.search_path, self.root)
+        return check_source(self.read(path), path, overrides, self.limits, self.search_path, self.root, units)
 
     def overrides(self, args) -> dict[str, Fraction]:
         """--set-file's values, then --set's over them."""

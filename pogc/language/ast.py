@@ -128,6 +128,7 @@ class ParamDecl:
     unit: str
     doc: str
     span: Span
+    unit_span: Span | None = None  # where the unit is written (for its errors)
 
 
 @dataclass(frozen=True)
@@ -139,6 +140,7 @@ class InputDecl:
     unit: str
     doc: str
     span: Span
+    unit_span: Span | None = None  # where the unit is written (for its errors)
 
 
 @dataclass(frozen=True)
@@ -148,12 +150,27 @@ class OutputDecl:
     unit: str
     doc: str
     span: Span
+    unit_span: Span | None = None  # where the unit is written (for its errors)
 
 
 @dataclass(frozen=True)
 class LetDecl:
     name: Name
     value: Expr
+    doc: str
+    span: Span
+    unit: str = ""
+    unit_span: Span | None = None
+
+
+@dataclass(frozen=True)
+class AnalogyDecl:
+    """`analogy [A] = [m^3/s]`: in this model the base unit on the left stands for the unit on the right."""
+
+    base: str
+    base_span: Span
+    meaning: str
+    meaning_span: Span
     doc: str
     span: Span
 
@@ -183,6 +200,7 @@ class BlockDecl:
     unit: str
     doc: str
     span: Span
+    unit_span: Span | None = None  # where the unit is written (for its errors)
 
 
 @dataclass(frozen=True)
@@ -253,7 +271,7 @@ class Repeated:
     span: Span
 
 
-Statement = (ModelDecl | DimDecl | ParamDecl | InputDecl | OutputDecl | LetDecl | FnDecl
+Statement = (ModelDecl | DimDecl | ParamDecl | InputDecl | OutputDecl | LetDecl | FnDecl | AnalogyDecl
              | BlockDecl | ChainDecl | SectionDecl | ImportDecl | SubsystemDecl | PortDecl | EndDecl)
 
 

@@ -71,6 +71,10 @@ CODES: dict[str, str] = {
     "P612": "signal file too large",
     "P613": "imports nested too deeply",
     "P614": "static network too large to eliminate",
+    "P701": "unknown or malformed unit",
+    "P702": "units disagree",
+    "P703": "quantity without a unit (`--units strict`)",
+    "P704": "analogy that cannot be read",
 }
 
 

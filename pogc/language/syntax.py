@@ -22,8 +22,8 @@ from . import ast, parser_tables
 from .diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
 from .numbers import number_problem
 
-STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "block", "chain", "section",
-                      "import", "subsystem", "port", "end")
+STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "analogy", "block", "chain",
+                      "section", "import", "subsystem", "port", "end")
 KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range", "and", "or", "not", "as"))
 
 _OPENERS = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
@@ -175,7 +175,7 @@ class _ToAst(Transformer_NonRecursive):
         return _string_value(items[0])
 
     def unit(self, meta, items):
-        return items[0].value[1:-1].strip()
+        return items[0].value[1:-1].strip(), _span(self.file, items[0])
 
     def attribute(self, meta, items):
         return self.name_of(items[0])
@@ -193,19 +193,27 @@ class _ToAst(Transformer_NonRecursive):
 
     def param_decl(self, meta, items):
         name, attribute, value, unit, doc = items
-        return ast.ParamDecl(self.name_of(name), attribute, value, unit or "", _doc(doc), self.sp(meta))
+        text, where = unit or ("", None)
+        return ast.ParamDecl(self.name_of(name), attribute, value, text, _doc(doc), self.sp(meta), where)
 
     def input_decl(self, meta, items):
         name, dims, attribute, value, unit, doc = items
-        return ast.InputDecl(self.name_of(name), dims, attribute, value, unit or "", _doc(doc), self.sp(meta))
+        text, where = unit or ("", None)
+        return ast.InputDecl(self.name_of(name), dims, attribute, value, text, _doc(doc), self.sp(meta), where)
 
     def output_decl(self, meta, items):
         name, value, unit, doc = items
-        return ast.OutputDecl(self.name_of(name), value, unit or "", _doc(doc), self.sp(meta))
+        text, where = unit or ("", None)
+        return ast.OutputDecl(self.name_of(name), value, text, _doc(doc), self.sp(meta), where)
 
     def let_decl(self, meta, items):
-        name, value, doc = items
-        return ast.LetDecl(self.name_of(name), value, _doc(doc), self.sp(meta))
+        name, value, unit, doc = items
+        text, where = unit or ("", None)
+        return ast.LetDecl(self.name_of(name), value, _doc(doc), self.sp(meta), text, where)
+
+    def analogy_decl(self, meta, items):
+        (base, base_span), (meaning, meaning_span), doc = items
+        return ast.AnalogyDecl(base, base_span, meaning, meaning_span, _doc(doc), self.sp(meta))
 
     def fn_decl(self, meta, items):
         name, *rest = items
@@ -217,10 +225,10 @@ class _ToAst(Transformer_NonRecursive):
     def block_decl(self, meta, items):
         name, dims, kind, *rest = items
         doc = rest.pop()
-        unit = rest.pop()
+        text, where = rest.pop() or ("", None)
         args = tuple(a for a in rest if a is not None)
-        return ast.BlockDecl(self.name_of(name), dims, self.name_of(kind), args, unit or "", _doc(doc),
-                             self.sp(meta))
+        return ast.BlockDecl(self.name_of(name), dims, self.name_of(kind), args, text, _doc(doc),
+                             self.sp(meta), where)
 
     def section_decl(self, meta, items):
         section, doc = items
