@@ -20,15 +20,11 @@ cache miss.
 from __future__ import annotations
 
 import contextlib
-import difflib
-import importlib.util
-import json
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from fractions import Fraction
+from typing import NamedTuple
 
 from .cache import private_cache
 from .language.diagnostics import Diagnostic, PogError
@@ -42,12 +38,15 @@ DIMENSIONLESS: Dimension = (Fraction(0),) * len(BASE)
 MAX_TEXT = 80
 _SCREEN = re.compile(r"[A-Za-z_0-9µμΩ°%*/^().\s+-]*")
 _NUMBER = re.compile(r"\d+(\.\d*)?|\.\d+")
-_STACKED_POWER = re.compile(r"\^[^*/()]*\^|\^\s*\(")
+# `m^2^3`, or an exponent in parentheses that is not a small fraction (`m^(1/2)` is one): pint would compute it
+_STACKED_POWER = re.compile(r"\^[^*/()]*\^|\^\s*\((?!\s*-?\d{1,3}(\s*/\s*\d{1,3})?\s*\))")
 _CACHE_VERSION = 2
+MAX_KEPT = 4096  # distinct unit texts kept in the cache: a hostile model cannot grow it without bound
+MAX_SUGGESTED = 20  # unknown units given pint's nearest names (each a search of pint's ~1000 names)
 
 
-@dataclass(frozen=True)
-class Unit:
+# NamedTuples, not dataclasses: every command imports this module, and a dataclass costs ~0.8 ms to create
+class Unit(NamedTuple):
     """A parsed unit: a value `v` in it is `v * factor + offset` in the coherent SI unit of `dimension`."""
 
     text: str
@@ -61,8 +60,7 @@ class Unit:
         return self.factor == 1 and self.offset == 0
 
 
-@dataclass(frozen=True)
-class UnitProblem:
+class UnitProblem(NamedTuple):
     """Why a unit text is not a unit: the message, and the names pint knows that are nearest to it."""
 
     message: str
@@ -105,8 +103,9 @@ def screen(text: str) -> UnitProblem | None:
         bad = next(c for c in text if not _SCREEN.fullmatch(c))
         return UnitProblem(f"`{bad}` cannot be part of a unit")
     normal = text.replace("**", "^")
-    if "*" * 2 in normal or _STACKED_POWER.search(normal):
-        return UnitProblem("a power of a power, or a power of a parenthesised exponent: write one exponent")
+    if _STACKED_POWER.search(normal):
+        return UnitProblem("a power of a power, or an exponent that is not a number or a fraction such as "
+                           "`(1/2)`")
     if any(len(m.group()) > 6 for m in _NUMBER.finditer(normal)):
         return UnitProblem("a number of more than six characters in a unit")
     return None
@@ -147,8 +146,10 @@ def parse_one(text: str) -> Unit | UnitProblem:
 def _ask_pint(texts: list[str]) -> dict[str, Unit | UnitProblem]:
     registry = _registry()
     answers: dict[str, Unit | UnitProblem] = {}
+    unknown = 0
     for text in texts:
-        answers[text] = _from_pint(registry, text)
+        answers[text] = _from_pint(registry, text, unknown < MAX_SUGGESTED)
+        unknown += isinstance(answers[text], UnitProblem)
     return answers
 
 
@@ -167,7 +168,7 @@ def _registry():
     return _REGISTRY[0]
 
 
-def _from_pint(registry, text: str) -> Unit | UnitProblem:
+def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
     import pint
 
     try:
@@ -175,7 +176,7 @@ def _from_pint(registry, text: str) -> Unit | UnitProblem:
     except pint.errors.UndefinedUnitError as error:
         names = error.unit_names if isinstance(error.unit_names, (list, tuple)) else [error.unit_names]
         name = str(names[0]) if names else text
-        return UnitProblem(f"unknown unit `{name}`", _nearest(registry, name))
+        return UnitProblem(f"unknown unit `{name}`", _nearest(registry, name) if suggest else ())
     except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError,
             ZeroDivisionError, OverflowError) as error:
         return UnitProblem(f"not a unit expression ({type(error).__name__}: {error})")
@@ -202,6 +203,8 @@ def _exact(value) -> Fraction:
 
 def _nearest(registry, name: str) -> tuple[str, ...]:
     """The unit names pint knows nearest to a misspelt one (case first: `Ohm` is pint's `ohm`)."""
+    import difflib
+
     known = sorted({str(n) for n in registry._units})  # pint keeps no public list of its unit names
     by_case = [n for n in known if n.lower() == name.lower()]
     plural = name[:-1] if name.endswith("s") else name
@@ -229,9 +232,12 @@ class _Store:
         return cls(path, key, _read(path, key))
 
     def keep(self, new: Mapping[str, Unit]) -> None:
-        if self.path is None or not new or not self.key:
-            return
+        import json
+        import tempfile
+
         units = {**self.units, **new}
+        if self.path is None or not new or not self.key or len(units) > MAX_KEPT:
+            return
         record = {"version": _CACHE_VERSION, "pint": self.key,
                   "units": {t: [[str(e) for e in u.dimension], str(u.factor), str(u.offset)]
                             for t, u in sorted(units.items())}}
@@ -246,6 +252,8 @@ class _Store:
 
 
 def _read(path, key: str) -> dict[str, Unit]:
+    import json
+
     try:
         if path.stat().st_size > 4_000_000:
             return {}
@@ -265,6 +273,8 @@ def _read(path, key: str) -> dict[str, Unit]:
 
 def _pint_key() -> str:
     """Which pint answered: its installed files' sizes and times (found without importing it)."""
+    import importlib.util
+
     try:
         spec = importlib.util.find_spec("pint")
     except (ImportError, ValueError):

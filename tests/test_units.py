@@ -55,7 +55,7 @@ def test_a_misspelt_unit_gets_pints_nearest_name():
     with pytest.raises(PogError) as raised:
         pogc.compile_source((INVALID / "unknown_unit.pog").read_text(), "u.pog", units="check")
     (diagnostic,) = raised.value.diagnostics
-    assert diagnostic.message == "unknown unit `Ohms` in the unit of `R`"
+    assert diagnostic.message == "the unit of `R`: unknown unit `Ohms`"
     assert diagnostic.hints[0].startswith("did you mean `[ohm]")
 
 
@@ -88,18 +88,20 @@ def test_a_unit_that_is_not_si_coherent_is_counted_as_taken_as_written():
     text = (ROOT / "models" / "rlc.pog").read_text().replace("= 0.1    [H]", "= 100    [mH]")
     model = pogc.compile_source(text, "rlc_mh.pog", units="check")
     assert model.units.unconverted == (("L", "mH"),)
-    assert "taken as written" in model.units.text() or "takes as written" in model.units.text()
+    assert model.units.text() == ("units: 7 of 7 quantities; 1 in mH, which pogc takes as written (it does not "
+                                  "convert units yet)")
 
 
 def test_pint_gives_exact_factors_and_dimensions():
-    found = units.parse(["mH", "cm^3/Pa", "deg", "degC", "m^3/(s*Pa^0.5)", "1"])
+    found = units.parse(["mH", "cm^3/Pa", "deg", "degC", "m^3/(s*Pa^0.5)", "1", "m^(1/2)"])
+    assert found["m^(1/2)"].dimension[1] == Fraction(1, 2)
     assert found["mH"].factor == Fraction(1, 1000) and found["cm^3/Pa"].factor == Fraction(1, 10**6)
     assert found["degC"].offset == Fraction(27315, 100) and found["deg"].dimension == units.DIMENSIONLESS
     assert units.dimension_text(found["m^3/(s*Pa^0.5)"].dimension) == "m^(7/2)/kg^(1/2)"
     assert found["1"].dimension == units.DIMENSIONLESS
 
 
-@pytest.mark.parametrize("text", ["9^9^9", "m^(2^80)", "m" * 200, "m; import os", "m^1234567"])
+@pytest.mark.parametrize("text", ["9^9^9", "m^(2^80)", "m^(9*9)", "m" * 200, "m; import os", "m^1234567"])
 def test_a_hostile_unit_is_refused_before_pint_sees_it(text):
     assert units.screen(text) is not None
 
@@ -133,3 +135,20 @@ def test_check_prints_the_summary_and_strict_fails_on_a_missing_unit():
     strict = subprocess.run([sys.executable, "-m", "pogc", "check", "--units", "strict",
                              "tests/models/crank.pog"], cwd=ROOT, capture_output=True, text=True)
     assert strict.returncode == 2 and "error[P703]" in strict.stderr and "Traceback" not in strict.stderr
+
+
+def test_fns_calling_fns_twice_are_inferred_once_per_argument_unit(monkeypatch):
+    """A hostile chain of fns, each calling the one before twice, would be 2^N walks without the memo."""
+    from pogc.language import unit_check
+
+    levels = 24
+    fns = "fn f0(x) = x\n" + "".join(f"fn f{k}(x) = f{k - 1}(x) + f{k - 1}(x)\n" for k in range(1, levels))
+    text = ("model chain_of_fns\nparam L: positive = 1 [H]\ninput V: across = 1 [V]\n" + fns
+            + "block i: dynamic(L, state = through) [A]\nchain { V -> (1) i (2) <- 0 }\n"
+            + f"output y = f{levels - 1}(V) [V]\n")
+    walks = []
+    original = unit_check._Units.infer
+    monkeypatch.setattr(unit_check._Units, "infer", lambda self, *a, **k: walks.append(1) or original(self, *a, **k))
+    model = pogc.compile_source(text, "fns.pog", units="check")
+    assert model.units.checked == model.units.quantities
+    assert len(walks) < 10 * levels

@@ -20,9 +20,8 @@ unit that is not the SI unit of its dimension (`deg`, `mH`) is counted as such.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any
+from typing import Any, NamedTuple
 
 from .. import units as U
 from ..kinds import KINDS, SOURCE, DispatchTable
@@ -44,8 +43,8 @@ MAX_FUNCTION_DEPTH = 32  # fns calling fns deeper than this are not checked (the
 STRICT = "strict"
 
 
-@dataclass(frozen=True)
-class UnitSummary:
+# NamedTuples, not dataclasses: every command imports this module, and a dataclass costs ~0.8 ms to create
+class UnitSummary(NamedTuple):
     """How much of a model its units checked."""
 
     quantities: int = 0
@@ -68,25 +67,23 @@ class UnitSummary:
         return said
 
 
-def _unit_text(dimension: U.Dimension) -> str:
-    return U.dimension_text(dimension)
+_unit_text = U.dimension_text
 
 
-@dataclass(frozen=True)
-class Origin:
+class Origin(NamedTuple):
     """Where a dimension came from, for the secondary labels of an error."""
 
     what: str
     span: Span | None
 
 
-@dataclass
 class _Signals:
     """The weighted union-find: dim(v) = dim(parent[v]) * offset[v]; a root may have a known dimension."""
 
-    parent: dict = field(default_factory=dict)
-    offset: dict = field(default_factory=dict)
-    known: dict = field(default_factory=dict)  # root -> (Dimension, Origin)
+    def __init__(self) -> None:
+        self.parent: dict = {}
+        self.offset: dict = {}
+        self.known: dict = {}  # root -> (Dimension, Origin)
 
     def find(self, v) -> tuple[object, U.Dimension]:
         path = []
@@ -156,6 +153,7 @@ class _Units:
         self.analogy_texts: list[tuple[str, str]] = []
         self.signals = _Signals()
         self.fn_depth = 0
+        self.calls: dict[tuple, Dim] = {}  # a fn's result by (name, its arguments' dimensions)
         self.laws: list[tuple[Element, object, object, str]] = []  # (block, its law's input, output, bound name)
         self.reported: set[tuple[str, Span | None]] = set()
 
@@ -178,7 +176,7 @@ class _Units:
             hints = [f"did you mean `{', '.join(f'[{s}]' for s in found.suggestions)}`?"] if found.suggestions else []
             hints.append("units are pint's (https://pint.readthedocs.io): `[Pa]`, `[kg/s]`, `[N*m]`, `[ohm]`, "
                          "`[m^3/s]`; `[1]` for a pure number")
-            self.error("P701", f"{found.message} in the unit of `{owner}`", span, "not a unit", hints)
+            self.error("P701", f"the unit of `{owner}`: {found.message}", span, "not a unit", hints)
             return None
         return found
 
@@ -240,9 +238,7 @@ class _Units:
         """Each name's dimension, in dependency order: declared, or found from its value."""
         def value_of(name: str) -> ast.Expr | None:
             decl = self.decls.get(name)
-            if isinstance(decl, (ast.ParamDecl, ast.LetDecl, ast.OutputDecl)):
-                return decl.value
-            if isinstance(decl, ast.InputDecl):
+            if isinstance(decl, (ast.ParamDecl, ast.LetDecl, ast.OutputDecl, ast.InputDecl)):
                 return decl.value
             return None
 
@@ -273,8 +269,7 @@ class _Units:
                                [("declared here", decl.unit_span)])
             elif isinstance(decl, ast.BlockDecl):
                 self.dims[name] = None
-            elif isinstance(found, tuple) and (isinstance(decl, (ast.LetDecl, ast.OutputDecl))
-                                               or not _is_number(value)):
+            elif isinstance(found, tuple):
                 self.dims[name] = found  # a let, an output, or a parameter computed from others
                 self.origins[name] = Origin(f"`{name}` is in {_unit_text(found)} by its value", decl.name.span)
             elif found == FREE and isinstance(decl, ast.LetDecl):
@@ -419,11 +414,14 @@ class _Units:
         function = self.fns.get(name)
         if function is None or self.fn_depth >= MAX_FUNCTION_DEPTH:
             return None
-        self.fn_depth += 1
-        try:
-            return self.infer(function.body, {p.id: a for p, a in zip(function.params, args)})
-        finally:
-            self.fn_depth -= 1
+        key = (name, tuple(args))
+        if key not in self.calls:  # once per fn and argument units: fns calling fns twice do not double the work
+            self.fn_depth += 1
+            try:
+                self.calls[key] = self.infer(function.body, {p.id: a for p, a in zip(function.params, args)})
+            finally:
+                self.fn_depth -= 1
+        return self.calls[key]
 
     # ---- the scheme -------------------------------------------------------------------
 
@@ -634,9 +632,8 @@ def _dynamic(check: _Units, element: Element) -> None:
                            "L times the state's rate")
     check.relation(element, check.slot(right, received), check.slot(left, received), U.DIMENSIONLESS,
                    "its summation, the same on both sides,")
-    resistance = check.arg_dim(element, "R")
-    if resistance not in (None, FREE) and check.arg(element, "energy") is None:
-        check.relation(element, check.slot(left, received), state, resistance, "R times the state")
+    if check.arg(element, "energy") is None:
+        check.relation(element, check.slot(left, received), state, check.arg_dim(element, "R"), "R times the state")
     source = check.arg_dim(element, "source")
     if isinstance(source, tuple):
         check.relation_fact(element, check.slot(left, received), source, f"the source of `{element.name}`")
@@ -680,14 +677,11 @@ def _connection(check: _Units, element: Element, swaps: bool) -> None:
                    "the gain K (transposed)")
 
 
-def _kinematic(check: _Units, element: Element) -> None:
-    raise AssertionError("a kinematic block is not placed in a chain")
-
-
+# a kinematic block is in no chain: `_check_kinematics` checks its rate
 RULES: DispatchTable[Callable[[_Units, Element], None]] = DispatchTable(
     "the unit check", {SOURCE: _source, "dynamic": _dynamic, "static": _static,
                        "connection": lambda c, e: _connection(c, e, False),
-                       "gyrator": lambda c, e: _connection(c, e, True), "kinematic": _kinematic})
+                       "gyrator": lambda c, e: _connection(c, e, True)}, applies_to=lambda kind: kind.in_chain)
 
 
 def _check_kinematics(check: _Units) -> None:
@@ -732,10 +726,6 @@ def _comprehension_indices(node: ast.Expr) -> set[str]:
     return found
 
 
-def _is_number(node: ast.Expr | None) -> bool:
-    return _constant(node) is not None
-
-
 def _constant(node: ast.Expr | None) -> Fraction | None:
     """The value of an exponent written as a number (`2`, `-1`, `0.5`, `1/3`), else None."""
     if isinstance(node, ast.Number):
@@ -763,7 +753,6 @@ def unit_texts(module: ast.Module) -> set[str]:
 def check_units(module: ast.Module, graph: Graph, mode: str = "check") -> UnitSummary:
     """The units of a composed module checked through its scheme; raises `PogError` with every mismatch."""
     check = _Units(module, graph, mode, U.parse(unit_texts(module)))
-    check.laws = []
     check.read_analogies()
     check.read_declarations()
     check.resolve_values()
