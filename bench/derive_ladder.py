@@ -8,6 +8,8 @@ alternating with capacitors, one time-modulated connection), written as a
   the path without pogc: the same L, A, B typed in as sympy matrices by hand
   (dense up to 400 states, as a user would; sparse dictionaries beyond), with
   A_s, A_w, the energy and the dissipation computed from them;
+* in this process, the unit check alone (`read_units` and `check_units`, best of
+  three; the composed ladder declares a unit on every quantity, the flat one none);
 * as a user runs it, whole processes: `pogc derive` (which prints the text),
   `pogc gen --target c`, and `pogc gen --target all` (every output format),
   with their wall time and peak memory.
@@ -110,6 +112,29 @@ def compile_time(n: int, composed: bool = False) -> tuple[float, int, int]:
     return elapsed, len(model.states), nonzeros
 
 
+def unit_check_time(n: int, composed: bool = False) -> float:
+    """Stage 2a and 3b alone (read the units, check them through the scheme), best of three, in this process."""
+    from pogc.language.compose import compose
+    from pogc.language.syntax import parse
+    from pogc.language.unit_check import check_units
+    from pogc.language.unit_table import read_units
+
+    limits = limits_for(n)
+    if composed:
+        text, file, overrides = COMPOSED.read_text(), str(COMPOSED), {"N": n // 2}
+    else:
+        text, file, overrides = ladder_source(n), "ladder.pog", {}
+    model = pogc.compile_source(text, file, overrides, limits)
+    module = compose(parse(text, file, limits), lambda source, name: parse(source, name, limits), (), overrides,
+                     limits).module
+    best = math.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        check_units(module, model.graph, read_units(module), "check")
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
 def run(command: list[str]) -> tuple[float, float]:
     """Wall time [s] and peak resident memory [MiB] of one process."""
     start = time.perf_counter()
@@ -143,7 +168,7 @@ def main() -> None:
     compile_time(10)  # the grammar is built once per process
     print(f"{'states':>7} {'nonzeros':>9} {'compile [s]':>12} {'by hand [s]':>12} {'ratio':>6} "
           f"{'derive [s]':>11} {'MiB':>6} {'gen c [s]':>10} {'MiB':>6} {'gen/derive':>10} "
-          f"{'floor [s]':>9} {'derive [floors]':>15} {'gen c [floors]':>14}"
+          f"{'floor [s]':>9} {'derive [floors]':>15} {'gen c [floors]':>14} {'units [s]':>9}"
           + ("" if args.no_all else f" {'gen all [s]':>12} {'MiB':>6} {'µs/nz':>6}"))
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
@@ -154,22 +179,25 @@ def main() -> None:
             if args.composed:
                 path, options = COMPOSED, options + ["--set", f"N={n // 2}"]
             elapsed, states, nonzeros = compile_time(n, args.composed)
+            units = unit_check_time(n, args.composed)
             by_hand = baseline(n)
             floor = statistics.median(run(FLOOR)[0] for _ in range(3))
             derive = run([*POGC, "derive", str(path), *options])
             gen_c = run([*POGC, "gen", str(path), "--target", "c", "-o", f"{scratch}/c{n}", *options])
             line = (f"{states:>7} {nonzeros:>9} {elapsed:>12.2f} {by_hand:>12.2f} {elapsed / by_hand:>6.2f} "
                     f"{derive[0]:>11.2f} {derive[1]:>6.0f} {gen_c[0]:>10.2f} {gen_c[1]:>6.0f} "
-                    f"{gen_c[0] / derive[0]:>10.2f} {floor:>9.3f} {derive[0] / floor:>15.1f} {gen_c[0] / floor:>14.1f}")
+                    f"{gen_c[0] / derive[0]:>10.2f} {floor:>9.3f} {derive[0] / floor:>15.1f} {gen_c[0] / floor:>14.1f} "
+                    f"{units:>9.3f}")
             every = None
             if not args.no_all:
                 every = run([*POGC, "gen", str(path), "--target", "all", "-o", f"{scratch}/all{n}", *options])
                 line += f" {every[0]:>12.2f} {every[1]:>6.0f} {1e6 * every[0] / nonzeros:>6.0f}"
             print(line, flush=True)
-            rows.append((n, derive[0], gen_c[0], every[0] if every else None))
+            rows.append((n, derive[0], gen_c[0], every[0] if every else None, units))
     if len(rows) < 2:
         return
-    for column, label in ((1, "pogc derive"), (2, "pogc gen --target c"), (3, "pogc gen --target all")):
+    for column, label in ((1, "pogc derive"), (2, "pogc gen --target c"), (3, "pogc gen --target all"),
+                          (4, "the unit check (read_units + check_units)")):
         if rows[0][column] is None:
             continue
         ratios = [f"{b[column] / a[column]:.2f}" for a, b in zip(rows, rows[1:])]

@@ -10,7 +10,7 @@ own part.  pogc's bytecode is compiled first, as an install does (this machine
 sets PYTHONDONTWRITEBYTECODE, so an edited checkout would otherwise be
 compiled from source in every process).
 
-    python bench/startup.py            # 21 rounds
+    python bench/startup.py            # 21 rounds (and the unit check's share: --units check against off)
     python bench/startup.py --rounds 41
     python bench/startup.py --against /tmp/base   # also another checkout (git worktree add /tmp/base REV)
 
@@ -48,6 +48,7 @@ COMMANDS = {
     "import sympy, numpy, lark": [sys.executable, "-c", "import sympy, numpy, lark"],
     "pogc check models/rlc.pog": [*POGC, "check", str(ROOT / "models" / "rlc.pog")],
     "pogc check models/engine.pog": [*POGC, "check", str(ROOT / "models" / "engine.pog")],
+    "pogc check --units off engine": [*POGC, "check", "--units", "off", str(ROOT / "models" / "engine.pog")],
 }
 
 
@@ -82,6 +83,29 @@ def parser_time(make) -> float:
     return min(times)
 
 
+def unit_stages(path: Path) -> tuple[float, float, float]:
+    """In this process, best of 20: reading the units (stage 2a), checking them (3b), and the whole compile."""
+    from pogc.language.compose import compose
+    from pogc.language.syntax import parse
+    from pogc.language.unit_check import check_units
+    from pogc.language.unit_table import read_units
+
+    text = path.read_text()
+    model = pogc.compile_source(text, str(path))
+    module = compose(parse(text, str(path)), lambda source, name: parse(source, name), ()).module
+    table = read_units(module)
+
+    def best(work, rounds: int = 20) -> float:
+        found = []
+        for _ in range(rounds):
+            start = time.perf_counter()
+            work()
+            found.append(time.perf_counter() - start)
+        return min(found)
+    return (best(lambda: read_units(module)), best(lambda: check_units(module, model.graph, table)),
+            best(lambda: pogc.compile_source(text, str(path)), 5))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rounds", type=int, default=21)
@@ -103,6 +127,15 @@ def main() -> None:
     for label in ("pogc check models/rlc.pog", "pogc check models/engine.pog"):
         check = statistics.median(times[label])
         print(f"{label}: {check / floor:.2f} x the floor, {1e3 * (check - floor):.0f} ms above it (medians)")
+    # `pogc check` checks units by default: what that costs, against pogc's own part above the floor
+    with_units, without = (statistics.median(times[label]) for label in ("pogc check models/engine.pog",
+                                                                          "pogc check --units off engine"))
+    print(f"the unit check of models/engine.pog: {1e3 * (with_units - without):.1f} ms, "
+          f"{100 * (with_units - without) / (with_units - floor):.1f} % of pogc check's part above the floor "
+          "(medians)")
+    read, checked, whole = unit_stages(ROOT / "models" / "engine.pog")
+    print(f"in this process (best of 20): reading the engine's units {1e3 * read:.1f} ms, checking them "
+          f"{1e3 * checked:.1f} ms; the whole compile (units off) {1e3 * whole:.1f} ms")
     if compared:
         mine, theirs = (statistics.median(times[label]) for label in compared)
         print(f"this tree / {args.against}: {mine / theirs:.3f} (medians), {1e3 * (mine - theirs):+.0f} ms")

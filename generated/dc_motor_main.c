@@ -278,7 +278,7 @@ static int run(const run_options *o, const dc_motor_params *params, double *u, d
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -286,14 +286,7 @@ static int run(const run_options *o, const dc_motor_params *params, double *u, d
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < DC_MOTOR_N_Z; ++k) {
-        fprintf(out, ",%s", dc_motor_z_names[k]);
-    }
-    for (k = 0; k < DC_MOTOR_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", dc_motor_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],i [A],w [rad/s],y_V,y_tau_L,speed [rad/s],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = dc_motor_run(params, u, signals, n_signals, o->t_end, o->dt,
                 strcmp(o->method, "rk4") == 0 ? DC_MOTOR_RK4
                 : strcmp(o->method, "midpoint") == 0 ? DC_MOTOR_MIDPOINT : DC_MOTOR_ADAPTIVE,

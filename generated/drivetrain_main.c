@@ -278,7 +278,7 @@ static int run(const run_options *o, const drivetrain_params *params, double *u,
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -286,14 +286,7 @@ static int run(const run_options *o, const drivetrain_params *params, double *u,
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < DRIVETRAIN_N_Z; ++k) {
-        fprintf(out, ",%s", drivetrain_z_names[k]);
-    }
-    for (k = 0; k < DRIVETRAIN_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", drivetrain_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],w_1 [rad/s],tau_s [N*m],w_2 [rad/s],y_tau_m,y_tau_L,twist_rate [rad/s],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = drivetrain_run(params, u, signals, n_signals, o->t_end, o->dt,
                   strcmp(o->method, "rk4") == 0 ? DRIVETRAIN_RK4
                   : strcmp(o->method, "midpoint") == 0 ? DRIVETRAIN_MIDPOINT : DRIVETRAIN_ADAPTIVE,

@@ -279,7 +279,7 @@ static int run(const run_options *o, const duffing_params *params, double *u, du
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -287,14 +287,7 @@ static int run(const run_options *o, const duffing_params *params, double *u, du
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < DUFFING_N_Z; ++k) {
-        fprintf(out, ",%s", duffing_z_names[k]);
-    }
-    for (k = 0; k < DUFFING_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", duffing_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],v [m/s],spring [m],y_F,force [N],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = duffing_run(params, u, signals, n_signals, o->t_end, o->dt,
                strcmp(o->method, "rk4") == 0 ? DUFFING_RK4
                : strcmp(o->method, "midpoint") == 0 ? DUFFING_MIDPOINT

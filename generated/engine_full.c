@@ -262,451 +262,478 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
     const double _c0 = sqrt(p->R_g);
     const double _c1 = sqrt(p->T);
     const double _c2 = (1.0/p->V_i);
-    const double _c3 = (1.0/(p->IVC - p->IVO));
-    const double _c4 = (1.0/3.141592653589793);
-    const double _c5 = 1.0/2.0*z[7];
-    const double _c6 = cos(_c5);
-    const double _c7 = -_c6;
-    const double _c8 = sin(_c5);
-    const double _c9 = 360*atan2(_c7, _c8)*_c4;
-    const double _c10 = 3.141592653589793*_c3;
-    const double _c11 = ((p->IVC > _c9 && p->IVO < _c9) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c9)*_c10))*p->L_iv
+    const double _c3 = 3.141592653589793*p->IVO;
+    const double _c4 = -1.0/180.0*_c3;
+    const double _c5 = 3.141592653589793*p->IVC;
+    const double _c6 = (1.0/(_c4 + 1.0/180.0*_c5));
+    const double _c7 = 1.0/2.0*z[7];
+    const double _c8 = cos(_c7);
+    const double _c9 = -_c8;
+    const double _c10 = sin(_c7);
+    const double _c11 = atan2(_c9, _c10);
+    const double _c12 = 2*_c11;
+    const double _c13 = 3.141592653589793*_c6;
+    const double _c14 = 360*_c11;
+    const double _c15 = ((_c5 > _c14 && _c3 < _c14) ? (
+   1.0/2.0*(1 - cos(2*(_c12 + _c4)*_c13))*p->L_iv
 )
 : (
    0
 ));
-    const double _c12 = sqrt(2);
-    const double _c13 = (1.0/p->gamma);
-    const double _c14 = pow(p->Pi_lin, _c13);
-    const double _c15 = sqrt(p->gamma);
-    const double _c16 = -1 + p->gamma;
-    const double _c17 = (1.0/_c16);
-    const double _c18 = _c13*_c16;
-    const double _c19 = sqrt((1 - pow(p->Pi_lin, _c18))*_c17);
-    const double _c20 = (1.0/(1 - p->Pi_lin));
-    const double _c21 = (1.0/z[0]);
-    const double _c22 = pow(p->B, 2);
-    const double _c23 = sin(z[7]);
-    const double _c24 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c23, 2);
-    const double _c25 = -sqrt(_c24);
-    const double _c26 = cos(z[7]);
-    const double _c27 = p->l_1*_c26;
-    const double _c28 = p->l_1 + p->l_2 + _c25;
-    const double _c29 = 3.141592653589793*_c22;
-    const double _c30 = 3.141592653589793*p->l_1*_c22;
-    const double _c31 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c30;
-    const double _c32 = 1.0/4.0*(_c27 + _c28)*_c29 + _c31;
-    const double _c33 = (1.0/_c32);
-    const double _c34 = z[4]*p->V_i*_c21*_c33;
-    const double _c35 = _c12*_c14*_c15*_c19*_c20;
-    const double _c36 = _c12*_c15;
-    const double _c37 = pow(2/(1 + p->gamma), p->gamma*_c17);
-    const double _c38 = (pow(_c37, _c13)*sqrt((1 - pow(_c37, _c18))*_c17))*_c36;
-    const double _c39 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c0*_c1*_c2;
-    const double _c40 = z[0]*p->R_g*p->T*_c2;
-    const double _c41 = p->R_g*p->T*_c33;
-    const double _c42 = _c41*z[4];
-    const double _c43 = (1.0/z[4]);
-    const double _c44 = z[0]*_c43*_c2*_c32;
-    const double _c45 = ((_c40 >= _c42) ? (
-   ((p->Pi_lin < _c34) ? (
-      (1 - _c34)*_c35
+    const double _c16 = sqrt(2);
+    const double _c17 = (1.0/p->gamma);
+    const double _c18 = pow(p->Pi_lin, _c17);
+    const double _c19 = sqrt(p->gamma);
+    const double _c20 = -1 + p->gamma;
+    const double _c21 = (1.0/_c20);
+    const double _c22 = _c17*_c20;
+    const double _c23 = sqrt((1 - pow(p->Pi_lin, _c22))*_c21);
+    const double _c24 = (1.0/(1 - p->Pi_lin));
+    const double _c25 = (1.0/z[0]);
+    const double _c26 = pow(p->B, 2);
+    const double _c27 = sin(z[7]);
+    const double _c28 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c27, 2);
+    const double _c29 = -sqrt(_c28);
+    const double _c30 = cos(z[7]);
+    const double _c31 = p->l_1*_c30;
+    const double _c32 = p->l_1 + p->l_2 + _c29;
+    const double _c33 = 3.141592653589793*_c26;
+    const double _c34 = 3.141592653589793*p->l_1*_c26;
+    const double _c35 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c34;
+    const double _c36 = 1.0/4.0*(_c31 + _c32)*_c33 + _c35;
+    const double _c37 = (1.0/_c36);
+    const double _c38 = z[4]*p->V_i*_c25*_c37;
+    const double _c39 = _c16*_c18*_c19*_c23*_c24;
+    const double _c40 = _c16*_c19;
+    const double _c41 = pow(2/(1 + p->gamma), p->gamma*_c21);
+    const double _c42 = (pow(_c41, _c17)*sqrt((1 - pow(_c41, _c22))*_c21))*_c40;
+    const double _c43 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c0*_c1*_c2;
+    const double _c44 = z[0]*p->R_g*p->T*_c2;
+    const double _c45 = p->R_g*p->T*_c37;
+    const double _c46 = _c45*z[4];
+    const double _c47 = (1.0/z[4]);
+    const double _c48 = z[0]*_c47*_c2*_c36;
+    const double _c49 = ((_c44 >= _c46) ? (
+   ((p->Pi_lin < _c38) ? (
+      (1 - _c38)*_c39
    )
    : (
-      ((_c37 < _c34) ? (
-         (sqrt((1 - pow(_c34, _c18))*_c17)*pow(_c34, _c13))*_c36
+      ((_c41 < _c38) ? (
+         (sqrt((1 - pow(_c38, _c22))*_c21)*pow(_c38, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*_c39*_c11
+   ))*_c43*_c15
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c44) ? (
-      (1 - _c44)*_c35
+   -(3.141592653589793*((p->Pi_lin < _c48) ? (
+      (1 - _c48)*_c39
    )
    : (
-      ((_c37 < _c44) ? (
-         (sqrt((1 - pow(_c44, _c18))*_c17)*pow(_c44, _c13))*_c36
+      ((_c41 < _c48) ? (
+         (sqrt((1 - pow(_c48, _c22))*_c21)*pow(_c48, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   )))*z[4]*p->C_Dv*p->D_iv*_c0*_c1*_c33*_c11
+   )))*z[4]*p->C_Dv*p->D_iv*_c0*_c1*_c37*_c15
 ));
-    const double _c46 = -_c8;
-    const double _c47 = 360*atan2(_c46, _c7)*_c4;
-    const double _c48 = ((p->IVC > _c47 && p->IVO < _c47) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c47)*_c10))*p->L_iv
-)
-: (
-   0
-));
-    const double _c49 = 1.0/4.0*(-_c27 + _c28)*_c29 + _c31;
-    const double _c50 = (1.0/_c49);
-    const double _c51 = z[1]*p->V_i*_c21*_c50;
-    const double _c52 = p->R_g*p->T*_c50;
-    const double _c53 = _c52*z[1];
-    const double _c54 = (1.0/z[1]);
-    const double _c55 = z[0]*_c54*_c2*_c49;
-    const double _c56 = ((_c40 >= _c53) ? (
-   ((p->Pi_lin < _c51) ? (
-      (1 - _c51)*_c35
-   )
-   : (
-      ((_c37 < _c51) ? (
-         (sqrt((1 - pow(_c51, _c18))*_c17)*pow(_c51, _c13))*_c36
-      )
-      : (
-         _c38
-      ))
-   ))*_c39*_c48
-)
-: (
-   -(3.141592653589793*((p->Pi_lin < _c55) ? (
-      (1 - _c55)*_c35
-   )
-   : (
-      ((_c37 < _c55) ? (
-         (sqrt((1 - pow(_c55, _c18))*_c17)*pow(_c55, _c13))*_c36
-      )
-      : (
-         _c38
-      ))
-   )))*z[1]*p->C_Dv*p->D_iv*_c0*_c1*_c50*_c48
-));
-    const double _c57 = 360*atan2(_c6, _c46)*_c4;
-    const double _c58 = ((p->IVC > _c57 && p->IVO < _c57) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c57)*_c10))*p->L_iv
+    const double _c50 = -_c10;
+    const double _c51 = atan2(_c50, _c9);
+    const double _c52 = 2*_c51;
+    const double _c53 = 360*_c51;
+    const double _c54 = ((_c5 > _c53 && _c3 < _c53) ? (
+   1.0/2.0*(1 - cos(2*(_c52 + _c4)*_c13))*p->L_iv
 )
 : (
    0
 ));
-    const double _c59 = z[2]*p->V_i*_c21*_c33;
-    const double _c60 = _c41*z[2];
-    const double _c61 = (1.0/z[2]);
-    const double _c62 = z[0]*_c61*_c2*_c32;
-    const double _c63 = ((_c40 >= _c60) ? (
-   ((p->Pi_lin < _c59) ? (
-      (1 - _c59)*_c35
+    const double _c55 = 1.0/4.0*(-_c31 + _c32)*_c33 + _c35;
+    const double _c56 = (1.0/_c55);
+    const double _c57 = z[1]*p->V_i*_c25*_c56;
+    const double _c58 = p->R_g*p->T*_c56;
+    const double _c59 = _c58*z[1];
+    const double _c60 = (1.0/z[1]);
+    const double _c61 = z[0]*_c60*_c2*_c55;
+    const double _c62 = ((_c44 >= _c59) ? (
+   ((p->Pi_lin < _c57) ? (
+      (1 - _c57)*_c39
    )
    : (
-      ((_c37 < _c59) ? (
-         (sqrt((1 - pow(_c59, _c18))*_c17)*pow(_c59, _c13))*_c36
+      ((_c41 < _c57) ? (
+         (sqrt((1 - pow(_c57, _c22))*_c21)*pow(_c57, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*_c39*_c58
+   ))*_c43*_c54
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c62) ? (
-      (1 - _c62)*_c35
+   -(3.141592653589793*((p->Pi_lin < _c61) ? (
+      (1 - _c61)*_c39
    )
    : (
-      ((_c37 < _c62) ? (
-         (sqrt((1 - pow(_c62, _c18))*_c17)*pow(_c62, _c13))*_c36
+      ((_c41 < _c61) ? (
+         (sqrt((1 - pow(_c61, _c22))*_c21)*pow(_c61, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   )))*z[2]*p->C_Dv*p->D_iv*_c0*_c1*_c33*_c58
+   )))*z[1]*p->C_Dv*p->D_iv*_c0*_c1*_c56*_c54
 ));
-    const double _c64 = 360*atan2(_c8, _c6)*_c4;
-    const double _c65 = ((p->IVC > _c64 && p->IVO < _c64) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c64)*_c10))*p->L_iv
-)
-: (
-   0
-));
-    const double _c66 = z[3]*p->V_i*_c21*_c50;
-    const double _c67 = _c52*z[3];
-    const double _c68 = (1.0/z[3]);
-    const double _c69 = z[0]*_c68*_c2*_c49;
-    const double _c70 = ((_c40 >= _c67) ? (
-   ((p->Pi_lin < _c66) ? (
-      (1 - _c66)*_c35
-   )
-   : (
-      ((_c37 < _c66) ? (
-         (sqrt((1 - pow(_c66, _c18))*_c17)*pow(_c66, _c13))*_c36
-      )
-      : (
-         _c38
-      ))
-   ))*_c39*_c65
-)
-: (
-   -(3.141592653589793*((p->Pi_lin < _c69) ? (
-      (1 - _c69)*_c35
-   )
-   : (
-      ((_c37 < _c69) ? (
-         (sqrt((1 - pow(_c69, _c18))*_c17)*pow(_c69, _c13))*_c36
-      )
-      : (
-         _c38
-      ))
-   )))*z[3]*p->C_Dv*p->D_iv*_c0*_c1*_c50*_c65
-));
-    const double _c71 = (1.0/_c0);
-    const double _c72 = (1.0/_c1);
-    const double _c73 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
-    const double _c74 = (1.0/u[3]);
-    const double _c75 = z[0]*p->R_g*p->T*_c74*_c2;
-    const double _c76 = u[3]*_c71*_c72;
-    const double _c77 = (1.0/p->R_g);
-    const double _c78 = (1.0/p->T);
-    const double _c79 = u[3]*p->V_i*_c21*_c77*_c78;
-    const double _c80 = (1.0/(p->EVC - p->EVO));
-    const double _c81 = 3.141592653589793*_c80;
-    const double _c82 = ((p->EVC > _c47 && p->EVO < _c47) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c47)*_c81))*p->L_ev
+    const double _c63 = atan2(_c8, _c50);
+    const double _c64 = 2*_c63;
+    const double _c65 = 360*_c63;
+    const double _c66 = ((_c5 > _c65 && _c3 < _c65) ? (
+   1.0/2.0*(1 - cos(2*(_c64 + _c4)*_c13))*p->L_iv
 )
 : (
    0
 ));
-    const double _c83 = (1.0/p->V_e);
-    const double _c84 = z[5]*_c54*_c83*_c49;
-    const double _c85 = z[5]*p->R_g*p->T*_c83;
-    const double _c86 = (1.0/z[5]);
-    const double _c87 = z[1]*p->V_e*_c86*_c50;
-    const double _c88 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c83;
-    const double _c89 = ((_c85 <= _c53) ? (
-   (3.141592653589793*((p->Pi_lin < _c84) ? (
-      (1 - _c84)*_c35
+    const double _c67 = z[2]*p->V_i*_c25*_c37;
+    const double _c68 = _c45*z[2];
+    const double _c69 = (1.0/z[2]);
+    const double _c70 = z[0]*_c69*_c2*_c36;
+    const double _c71 = ((_c44 >= _c68) ? (
+   ((p->Pi_lin < _c67) ? (
+      (1 - _c67)*_c39
    )
    : (
-      ((_c37 < _c84) ? (
-         (sqrt((1 - pow(_c84, _c18))*_c17)*pow(_c84, _c13))*_c36
+      ((_c41 < _c67) ? (
+         (sqrt((1 - pow(_c67, _c22))*_c21)*pow(_c67, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c50*_c82
+   ))*_c43*_c66
 )
 : (
-   -((p->Pi_lin < _c87) ? (
-      (1 - _c87)*_c35
+   -(3.141592653589793*((p->Pi_lin < _c70) ? (
+      (1 - _c70)*_c39
    )
    : (
-      ((_c37 < _c87) ? (
-         (sqrt((1 - pow(_c87, _c18))*_c17)*pow(_c87, _c13))*_c36
+      ((_c41 < _c70) ? (
+         (sqrt((1 - pow(_c70, _c22))*_c21)*pow(_c70, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*_c88*_c82
+   )))*z[2]*p->C_Dv*p->D_iv*_c0*_c1*_c37*_c66
 ));
-    const double _c90 = (1.0/p->AFR);
-    const double _c91 = (1.0/p->lambda_r);
-    const double _c92 = 1 - p->q_wall;
-    const double _c93 = 1.0/2.0*_c30 + _c31;
-    const double _c94 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && u[0] < 1 + p->a_0) ? (
+    const double _c72 = atan2(_c10, _c8);
+    const double _c73 = 2*_c72;
+    const double _c74 = 360*_c72;
+    const double _c75 = ((_c5 > _c74 && _c3 < _c74) ? (
+   1.0/2.0*(1 - cos(2*(_c73 + _c4)*_c13))*p->L_iv
+)
+: (
+   0
+));
+    const double _c76 = z[3]*p->V_i*_c25*_c56;
+    const double _c77 = _c58*z[3];
+    const double _c78 = (1.0/z[3]);
+    const double _c79 = z[0]*_c78*_c2*_c55;
+    const double _c80 = ((_c44 >= _c77) ? (
+   ((p->Pi_lin < _c76) ? (
+      (1 - _c76)*_c39
+   )
+   : (
+      ((_c41 < _c76) ? (
+         (sqrt((1 - pow(_c76, _c22))*_c21)*pow(_c76, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   ))*_c43*_c75
+)
+: (
+   -(3.141592653589793*((p->Pi_lin < _c79) ? (
+      (1 - _c79)*_c39
+   )
+   : (
+      ((_c41 < _c79) ? (
+         (sqrt((1 - pow(_c79, _c22))*_c21)*pow(_c79, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   )))*z[3]*p->C_Dv*p->D_iv*_c0*_c1*_c56*_c75
+));
+    const double _c81 = (1.0/_c0);
+    const double _c82 = (1.0/_c1);
+    const double _c83 = 3.141592653589793*p->a_0;
+    const double _c84 = 1.0/180.0*_c83;
+    const double _c85 = 3.141592653589793*u[0];
+    const double _c86 = 1.0/180.0*_c85;
+    const double _c87 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c84, _c86)))/cos(_c84));
+    const double _c88 = (1.0/u[3]);
+    const double _c89 = z[0]*p->R_g*p->T*_c88*_c2;
+    const double _c90 = u[3]*_c81*_c82;
+    const double _c91 = (1.0/p->R_g);
+    const double _c92 = (1.0/p->T);
+    const double _c93 = u[3]*p->V_i*_c25*_c91*_c92;
+    const double _c94 = 3.141592653589793*p->EVO;
+    const double _c95 = -1.0/180.0*_c94;
+    const double _c96 = 3.141592653589793*p->EVC;
+    const double _c97 = (1.0/(_c95 + 1.0/180.0*_c96));
+    const double _c98 = 3.141592653589793*_c97;
+    const double _c99 = ((_c96 > _c53 && _c94 < _c53) ? (
+   1.0/2.0*(1 - cos(2*(_c52 + _c95)*_c98))*p->L_ev
+)
+: (
+   0
+));
+    const double _c100 = (1.0/p->V_e);
+    const double _c101 = z[5]*_c60*_c100*_c55;
+    const double _c102 = z[5]*p->R_g*p->T*_c100;
+    const double _c103 = (1.0/z[5]);
+    const double _c104 = z[1]*p->V_e*_c103*_c56;
+    const double _c105 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c100;
+    const double _c106 = ((_c102 <= _c59) ? (
+   (3.141592653589793*((p->Pi_lin < _c101) ? (
+      (1 - _c101)*_c39
+   )
+   : (
+      ((_c41 < _c101) ? (
+         (sqrt((1 - pow(_c101, _c22))*_c21)*pow(_c101, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c56*_c99
+)
+: (
+   -((p->Pi_lin < _c104) ? (
+      (1 - _c104)*_c39
+   )
+   : (
+      ((_c41 < _c104) ? (
+         (sqrt((1 - pow(_c104, _c22))*_c21)*pow(_c104, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   ))*_c105*_c99
+));
+    const double _c107 = (1.0/p->AFR);
+    const double _c108 = (1.0/p->lambda_r);
+    const double _c109 = 1 - p->q_wall;
+    const double _c110 = 1.0/2.0*_c34 + _c35;
+    const double _c111 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && _c85 < 3.141592653589793 + _c83) ? (
    0
 )
 : (
    1
 ));
-    const double _c95 = (1.0/p->burn_deg);
-    const double _c96 = -(p->SOC_wot - p->SOC_idle)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + 1.0/13.0*u[0]));
-    const double _c97 = -p->SOC_idle + _c96;
-    const double _c98 = (_c64 + _c97)*_c95;
-    const double _c99 = 1 + p->m_w;
-    const double _c100 = p->a_w*_c4*_c95*_c99;
-    const double _c101 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c90*_c77*_c78*_c2*_c13*_c91*_c92*_c16*_c93*_c94;
-    const double _c102 = ((p->EVC > _c57 && p->EVO < _c57) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c57)*_c81))*p->L_ev
+    const double _c112 = (1.0/3.141592653589793);
+    const double _c113 = (1.0/p->burn_deg);
+    const double _c114 = -1.0/180.0*3.141592653589793*p->SOC_idle;
+    const double _c115 = -(_c114 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c83 + _c86)*_c112));
+    const double _c116 = _c115 + _c114;
+    const double _c117 = _c73 + _c116;
+    const double _c118 = _c112*_c113*_c117;
+    const double _c119 = 180*_c118;
+    const double _c120 = 1 + p->m_w;
+    const double _c121 = p->a_w*_c112*_c113*_c120;
+    const double _c122 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110*_c111;
+    const double _c123 = ((_c96 > _c65 && _c94 < _c65) ? (
+   1.0/2.0*(1 - cos(2*(_c64 + _c95)*_c98))*p->L_ev
 )
 : (
    0
 ));
-    const double _c103 = z[5]*_c61*_c83*_c32;
-    const double _c104 = z[2]*p->V_e*_c86*_c33;
-    const double _c105 = ((_c85 <= _c60) ? (
-   (3.141592653589793*((p->Pi_lin < _c103) ? (
-      (1 - _c103)*_c35
+    const double _c124 = z[5]*_c69*_c100*_c36;
+    const double _c125 = z[2]*p->V_e*_c103*_c37;
+    const double _c126 = ((_c102 <= _c68) ? (
+   (3.141592653589793*((p->Pi_lin < _c124) ? (
+      (1 - _c124)*_c39
    )
    : (
-      ((_c37 < _c103) ? (
-         (sqrt((1 - pow(_c103, _c18))*_c17)*pow(_c103, _c13))*_c36
+      ((_c41 < _c124) ? (
+         (sqrt((1 - pow(_c124, _c22))*_c21)*pow(_c124, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c33*_c102
+   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c37*_c123
 )
 : (
-   -((p->Pi_lin < _c104) ? (
-      (1 - _c104)*_c35
+   -((p->Pi_lin < _c125) ? (
+      (1 - _c125)*_c39
    )
    : (
-      ((_c37 < _c104) ? (
-         (sqrt((1 - pow(_c104, _c18))*_c17)*pow(_c104, _c13))*_c36
+      ((_c41 < _c125) ? (
+         (sqrt((1 - pow(_c125, _c22))*_c21)*pow(_c125, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*_c88*_c102
+   ))*_c105*_c123
 ));
-    const double _c106 = (_c9 + _c97)*_c95;
-    const double _c107 = ((p->EVC > _c64 && p->EVO < _c64) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c64)*_c81))*p->L_ev
-)
-: (
-   0
-));
-    const double _c108 = z[5]*_c68*_c83*_c49;
-    const double _c109 = z[3]*p->V_e*_c86*_c50;
-    const double _c110 = ((_c85 <= _c67) ? (
-   (3.141592653589793*((p->Pi_lin < _c108) ? (
-      (1 - _c108)*_c35
-   )
-   : (
-      ((_c37 < _c108) ? (
-         (sqrt((1 - pow(_c108, _c18))*_c17)*pow(_c108, _c13))*_c36
-      )
-      : (
-         _c38
-      ))
-   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c50*_c107
-)
-: (
-   -((p->Pi_lin < _c109) ? (
-      (1 - _c109)*_c35
-   )
-   : (
-      ((_c37 < _c109) ? (
-         (sqrt((1 - pow(_c109, _c18))*_c17)*pow(_c109, _c13))*_c36
-      )
-      : (
-         _c38
-      ))
-   ))*_c88*_c107
-));
-    const double _c111 = (_c47 + _c97)*_c95;
-    const double _c112 = ((p->EVC > _c9 && p->EVO < _c9) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c9)*_c81))*p->L_ev
+    const double _c127 = _c12 + _c116;
+    const double _c128 = _c112*_c113*_c127;
+    const double _c129 = 180*_c128;
+    const double _c130 = ((_c96 > _c74 && _c94 < _c74) ? (
+   1.0/2.0*(1 - cos(2*(_c73 + _c95)*_c98))*p->L_ev
 )
 : (
    0
 ));
-    const double _c113 = z[5]*_c43*_c83*_c32;
-    const double _c114 = z[4]*p->V_e*_c86*_c33;
-    const double _c115 = ((_c85 <= _c42) ? (
-   (3.141592653589793*((p->Pi_lin < _c113) ? (
-      (1 - _c113)*_c35
+    const double _c131 = z[5]*_c78*_c100*_c55;
+    const double _c132 = z[3]*p->V_e*_c103*_c56;
+    const double _c133 = ((_c102 <= _c77) ? (
+   (3.141592653589793*((p->Pi_lin < _c131) ? (
+      (1 - _c131)*_c39
    )
    : (
-      ((_c37 < _c113) ? (
-         (sqrt((1 - pow(_c113, _c18))*_c17)*pow(_c113, _c13))*_c36
+      ((_c41 < _c131) ? (
+         (sqrt((1 - pow(_c131, _c22))*_c21)*pow(_c131, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c33*_c112
+   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c56*_c130
 )
 : (
-   -((p->Pi_lin < _c114) ? (
-      (1 - _c114)*_c35
+   -((p->Pi_lin < _c132) ? (
+      (1 - _c132)*_c39
    )
    : (
-      ((_c37 < _c114) ? (
-         (sqrt((1 - pow(_c114, _c18))*_c17)*pow(_c114, _c13))*_c36
+      ((_c41 < _c132) ? (
+         (sqrt((1 - pow(_c132, _c22))*_c21)*pow(_c132, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*_c88*_c112
+   ))*_c105*_c130
 ));
-    const double _c116 = (_c57 + _c97)*_c95;
-    const double _c117 = u[3]*p->V_e*_c86*_c77*_c78;
-    const double _c118 = z[5]*p->R_g*p->T*_c74*_c83;
-    const double _c119 = (1.0/sqrt(_c24));
-    const double _c120 = p->l_1*_c119*_c26;
-    const double _c121 = 1 - _c120;
-    const double _c122 = 3.141592653589793*p->l_1*_c22*_c121*_c23;
-    const double _c123 = 1 + _c120;
-    const double _c124 = 3.141592653589793*p->l_1*_c22*_c123*_c23;
+    const double _c134 = _c52 + _c116;
+    const double _c135 = _c112*_c113*_c134;
+    const double _c136 = 180*_c135;
+    const double _c137 = ((_c96 > _c14 && _c94 < _c14) ? (
+   1.0/2.0*(1 - cos(2*(_c12 + _c95)*_c98))*p->L_ev
+)
+: (
+   0
+));
+    const double _c138 = z[5]*_c47*_c100*_c36;
+    const double _c139 = z[4]*p->V_e*_c103*_c37;
+    const double _c140 = ((_c102 <= _c46) ? (
+   (3.141592653589793*((p->Pi_lin < _c138) ? (
+      (1 - _c138)*_c39
+   )
+   : (
+      ((_c41 < _c138) ? (
+         (sqrt((1 - pow(_c138, _c22))*_c21)*pow(_c138, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c37*_c137
+)
+: (
+   -((p->Pi_lin < _c139) ? (
+      (1 - _c139)*_c39
+   )
+   : (
+      ((_c41 < _c139) ? (
+         (sqrt((1 - pow(_c139, _c22))*_c21)*pow(_c139, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   ))*_c105*_c137
+));
+    const double _c141 = _c64 + _c116;
+    const double _c142 = _c112*_c113*_c141;
+    const double _c143 = 180*_c142;
+    const double _c144 = u[3]*p->V_e*_c103*_c91*_c92;
+    const double _c145 = z[5]*p->R_g*p->T*_c88*_c100;
+    const double _c146 = (1.0/sqrt(_c28));
+    const double _c147 = p->l_1*_c146*_c30;
+    const double _c148 = 1 - _c147;
+    const double _c149 = 3.141592653589793*p->l_1*_c26*_c148*_c27;
+    const double _c150 = 1 + _c147;
+    const double _c151 = 3.141592653589793*p->l_1*_c26*_c150*_c27;
 
-    dz[0] = (-_c45 - _c56 - _c63 - _c70 + ((u[3] >= _c40) ? (
-   ((p->Pi_lin < _c75) ? (
-      (1 - _c75)*_c35
+    dz[0] = (-_c49 - _c62 - _c71 - _c80 + ((u[3] >= _c44) ? (
+   ((p->Pi_lin < _c89) ? (
+      (1 - _c89)*_c39
    )
    : (
-      ((_c75 > _c37) ? (
-         (sqrt((1 - pow(_c75, _c18))*_c17)*pow(_c75, _c13))*_c36
+      ((_c89 > _c41) ? (
+         (sqrt((1 - pow(_c89, _c22))*_c21)*pow(_c89, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*_c76*p->C_Dt*_c73
+   ))*_c90*p->C_Dt*_c87
 )
 : (
-   -((p->Pi_lin < _c79) ? (
-      (1 - _c79)*_c35
+   -((p->Pi_lin < _c93) ? (
+      (1 - _c93)*_c39
    )
    : (
-      ((_c79 > _c37) ? (
-         (sqrt((1 - pow(_c79, _c18))*_c17)*pow(_c79, _c13))*_c36
+      ((_c93 > _c41) ? (
+         (sqrt((1 - pow(_c93, _c22))*_c21)*pow(_c93, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c73
+   ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c87
 ))) / (1);
-    dz[1] = (-_c89 + ((_c98 > 0 && _c98 < 3.0/2.0) ? (
-   180*(pow(_c98, p->m_w)*exp(-pow(_c98, _c99)*p->a_w))*_c100
+    dz[1] = (-_c106 + ((_c118 > 0 && _c118 < 1.0/120.0) ? (
+   180*(pow(_c119, p->m_w)*exp(-pow(_c119, _c120)*p->a_w))*_c121
 )
 : (
    0
-))*_c101 + _c56) / (1);
-    dz[2] = (-_c105 + ((_c106 > 0 && _c106 < 3.0/2.0) ? (
-   180*(pow(_c106, p->m_w)*exp(-pow(_c106, _c99)*p->a_w))*_c100
+))*_c122 + _c62) / (1);
+    dz[2] = (-_c126 + ((_c128 > 0 && _c128 < 1.0/120.0) ? (
+   180*(pow(_c129, p->m_w)*exp(-pow(_c129, _c120)*p->a_w))*_c121
 )
 : (
    0
-))*_c101 + _c63) / (1);
-    dz[3] = (-_c110 + ((_c111 > 0 && _c111 < 3.0/2.0) ? (
-   180*(pow(_c111, p->m_w)*exp(-pow(_c111, _c99)*p->a_w))*_c100
+))*_c122 + _c71) / (1);
+    dz[3] = (-_c133 + ((_c135 > 0 && _c135 < 1.0/120.0) ? (
+   180*(pow(_c136, p->m_w)*exp(-pow(_c136, _c120)*p->a_w))*_c121
 )
 : (
    0
-))*_c101 + _c70) / (1);
-    dz[4] = (-_c115 + ((_c116 > 0 && _c116 < 3.0/2.0) ? (
-   180*(pow(_c116, p->m_w)*exp(-pow(_c116, _c99)*p->a_w))*_c100
+))*_c122 + _c80) / (1);
+    dz[4] = (-_c140 + ((_c142 > 0 && _c142 < 1.0/120.0) ? (
+   180*(pow(_c143, p->m_w)*exp(-pow(_c143, _c120)*p->a_w))*_c121
 )
 : (
    0
-))*_c101 + _c45) / (1);
-    dz[5] = (-((u[3] <= _c85) ? (
-   ((p->Pi_lin < _c117) ? (
-      (1 - _c117)*_c35
+))*_c122 + _c49) / (1);
+    dz[5] = (-((u[3] <= _c102) ? (
+   ((p->Pi_lin < _c144) ? (
+      (1 - _c144)*_c39
    )
    : (
-      ((_c117 > _c37) ? (
-         (sqrt((1 - pow(_c117, _c18))*_c17)*pow(_c117, _c13))*_c36
+      ((_c144 > _c41) ? (
+         (sqrt((1 - pow(_c144, _c22))*_c21)*pow(_c144, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*z[5]*p->A_tail*_c0*_c1*_c83
+   ))*z[5]*p->A_tail*_c0*_c1*_c100
 )
 : (
-   -((p->Pi_lin < _c118) ? (
-      (1 - _c118)*_c35
+   -((p->Pi_lin < _c145) ? (
+      (1 - _c145)*_c39
    )
    : (
-      ((_c118 > _c37) ? (
-         (sqrt((1 - pow(_c118, _c18))*_c17)*pow(_c118, _c13))*_c36
+      ((_c145 > _c41) ? (
+         (sqrt((1 - pow(_c145, _c22))*_c21)*pow(_c145, _c17))*_c40
       )
       : (
-         _c38
+         _c42
       ))
-   ))*_c76*p->A_tail
-)) + _c89 + _c105 + _c110 + _c115) / (1);
-    dz[6] = (-u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c4 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c22 - 1.0/4.0*(-u[3] + _c60)*_c122 - 1.0/4.0*(-u[3] + _c42)*_c122 + 1.0/4.0*(-u[3] + _c53)*_c124 + 1.0/4.0*(-u[3] + _c67)*_c124) / (p->J_dyno + p->J_e);
+   ))*_c90*p->A_tail
+)) + _c106 + _c126 + _c133 + _c140) / (1);
+    dz[6] = (-u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c112 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c26 - 1.0/4.0*(-u[3] + _c68)*_c149 - 1.0/4.0*(-u[3] + _c46)*_c149 + 1.0/4.0*(-u[3] + _c59)*_c151 + 1.0/4.0*(-u[3] + _c77)*_c151) / (p->J_dyno + p->J_e);
     dz[7] = z[6];
     (void)t; (void)z; (void)u; (void)p;
 }
@@ -768,61 +795,62 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
     const double _c23 = (1.0/u[3]);
     const double _c24 = z[5]*p->R_g*p->T*_c23*_c2;
     const double _c25 = u[3]*_c21*_c22;
-    const double _c26 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
-    const double _c27 = (1.0/p->V_i);
-    const double _c28 = z[0]*p->R_g*p->T*_c23*_c27;
-    const double _c29 = z[0]*p->R_g*p->T*_c27;
-    const double _c30 = (1.0/z[0]);
-    const double _c31 = u[3]*p->V_i*_c30*_c13*_c14;
-    const double _c32 = ((u[3] >= _c29) ? (
-   ((p->Pi_lin < _c28) ? (
-      (1 - _c28)*_c16
+    const double _c26 = 1.0/180.0*3.141592653589793*p->a_0;
+    const double _c27 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c26, 1.0/180.0*3.141592653589793*u[0])))/cos(_c26));
+    const double _c28 = (1.0/p->V_i);
+    const double _c29 = z[0]*p->R_g*p->T*_c23*_c28;
+    const double _c30 = z[0]*p->R_g*p->T*_c28;
+    const double _c31 = (1.0/z[0]);
+    const double _c32 = u[3]*p->V_i*_c31*_c13*_c14;
+    const double _c33 = ((u[3] >= _c30) ? (
+   ((p->Pi_lin < _c29) ? (
+      (1 - _c29)*_c16
    )
    : (
-      ((_c28 > _c18) ? (
-         (sqrt((1 - pow(_c28, _c9))*_c8)*pow(_c28, _c4))*_c17
+      ((_c29 > _c18) ? (
+         (sqrt((1 - pow(_c29, _c9))*_c8)*pow(_c29, _c4))*_c17
       )
       : (
          _c19
       ))
-   ))*_c25*p->C_Dt*_c26
+   ))*_c25*p->C_Dt*_c27
 )
 : (
-   -((p->Pi_lin < _c31) ? (
-      (1 - _c31)*_c16
+   -((p->Pi_lin < _c32) ? (
+      (1 - _c32)*_c16
    )
    : (
-      ((_c31 > _c18) ? (
-         (sqrt((1 - pow(_c31, _c9))*_c8)*pow(_c31, _c4))*_c17
+      ((_c32 > _c18) ? (
+         (sqrt((1 - pow(_c32, _c9))*_c8)*pow(_c32, _c4))*_c17
       )
       : (
          _c19
       ))
-   ))*z[0]*p->C_Dt*_c0*_c1*_c27*_c26
+   ))*z[0]*p->C_Dt*_c0*_c1*_c28*_c27
 ));
-    const double _c33 = pow(p->B, 2);
-    const double _c34 = sin(z[7]);
-    const double _c35 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c34, 2);
-    const double _c36 = (1.0/sqrt(_c35));
-    const double _c37 = cos(z[7]);
-    const double _c38 = p->l_1*_c36*_c37;
-    const double _c39 = 1 - _c38;
-    const double _c40 = -sqrt(_c35);
-    const double _c41 = p->l_1*_c37;
-    const double _c42 = p->l_1 + p->l_2 + _c40;
-    const double _c43 = 3.141592653589793*_c33;
-    const double _c44 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c33;
-    const double _c45 = (1.0/(1.0/4.0*(_c41 + _c42)*_c43 + _c44));
-    const double _c46 = p->R_g*p->T*_c45;
-    const double _c47 = _c46*z[2];
-    const double _c48 = 3.141592653589793*p->l_1*_c33*_c39*_c34;
-    const double _c49 = _c46*z[4];
-    const double _c50 = 1 + _c38;
-    const double _c51 = (1.0/(1.0/4.0*(-_c41 + _c42)*_c43 + _c44));
-    const double _c52 = p->R_g*p->T*_c51;
-    const double _c53 = _c52*z[1];
-    const double _c54 = 3.141592653589793*p->l_1*_c33*_c50*_c34;
-    const double _c55 = _c52*z[3];
+    const double _c34 = pow(p->B, 2);
+    const double _c35 = sin(z[7]);
+    const double _c36 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c35, 2);
+    const double _c37 = (1.0/sqrt(_c36));
+    const double _c38 = cos(z[7]);
+    const double _c39 = p->l_1*_c37*_c38;
+    const double _c40 = 1 - _c39;
+    const double _c41 = -sqrt(_c36);
+    const double _c42 = p->l_1*_c38;
+    const double _c43 = p->l_1 + p->l_2 + _c41;
+    const double _c44 = 3.141592653589793*_c34;
+    const double _c45 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c34;
+    const double _c46 = (1.0/(1.0/4.0*(_c42 + _c43)*_c44 + _c45));
+    const double _c47 = p->R_g*p->T*_c46;
+    const double _c48 = _c47*z[2];
+    const double _c49 = 3.141592653589793*p->l_1*_c34*_c40*_c35;
+    const double _c50 = _c47*z[4];
+    const double _c51 = 1 + _c39;
+    const double _c52 = (1.0/(1.0/4.0*(-_c42 + _c43)*_c44 + _c45));
+    const double _c53 = p->R_g*p->T*_c52;
+    const double _c54 = _c53*z[1];
+    const double _c55 = 3.141592653589793*p->l_1*_c34*_c51*_c35;
+    const double _c56 = _c53*z[3];
     y[0] = 0;
     y[1] = 0;
     y[2] = -z[6];
@@ -851,16 +879,16 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
          _c19
       ))
    ))*_c25*p->A_tail
-)) + _c32;
-    y[4] = _c32;
+)) + _c33;
+    y[4] = _c33;
     y[5] = 30*(1.0/3.141592653589793)*z[6];
-    y[6] = _c29;
+    y[6] = _c30;
     y[7] = _c20;
-    y[8] = -1.0/4.0*(-u[3] + _c47)*_c48 - 1.0/4.0*(-u[3] + _c49)*_c48 + 1.0/4.0*(-u[3] + _c53)*_c54 + 1.0/4.0*(-u[3] + _c55)*_c54;
-    y[9] = _c53;
-    y[10] = _c47;
-    y[11] = _c55;
-    y[12] = _c49;
+    y[8] = -1.0/4.0*(-u[3] + _c48)*_c49 - 1.0/4.0*(-u[3] + _c50)*_c49 + 1.0/4.0*(-u[3] + _c54)*_c55 + 1.0/4.0*(-u[3] + _c56)*_c55;
+    y[9] = _c54;
+    y[10] = _c48;
+    y[11] = _c56;
+    y[12] = _c50;
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 
@@ -893,432 +921,459 @@ void engine_full_power(double t, const double *z, const double *u, const engine_
     const double _c24 = z[0]*p->R_g*p->T*_c0;
     const double _c25 = (1.0/sqrt(p->R_g));
     const double _c26 = (1.0/sqrt(p->T));
-    const double _c27 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
-    const double _c28 = sqrt(2);
-    const double _c29 = (1.0/p->gamma);
-    const double _c30 = pow(p->Pi_lin, _c29);
-    const double _c31 = sqrt(p->gamma);
-    const double _c32 = -1 + p->gamma;
-    const double _c33 = (1.0/_c32);
-    const double _c34 = _c29*_c32;
-    const double _c35 = sqrt((1 - pow(p->Pi_lin, _c34))*_c33);
-    const double _c36 = (1.0/(1 - p->Pi_lin));
-    const double _c37 = (1.0/u[3]);
-    const double _c38 = z[0]*p->R_g*p->T*_c37*_c0;
-    const double _c39 = _c28*_c30*_c31*_c35*_c36;
-    const double _c40 = _c28*_c31;
-    const double _c41 = pow(2/(1 + p->gamma), p->gamma*_c33);
-    const double _c42 = (pow(_c41, _c29)*sqrt((1 - pow(_c41, _c34))*_c33))*_c40;
-    const double _c43 = u[3]*_c25*_c26;
-    const double _c44 = sqrt(p->R_g);
-    const double _c45 = sqrt(p->T);
-    const double _c46 = (1.0/z[0]);
-    const double _c47 = (1.0/p->R_g);
-    const double _c48 = (1.0/p->T);
-    const double _c49 = u[3]*p->V_i*_c46*_c47*_c48;
-    const double _c50 = ((u[3] >= _c24) ? (
-   ((p->Pi_lin < _c38) ? (
-      (1 - _c38)*_c39
+    const double _c27 = 3.141592653589793*p->a_0;
+    const double _c28 = 1.0/180.0*_c27;
+    const double _c29 = 3.141592653589793*u[0];
+    const double _c30 = 1.0/180.0*_c29;
+    const double _c31 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c28, _c30)))/cos(_c28));
+    const double _c32 = sqrt(2);
+    const double _c33 = (1.0/p->gamma);
+    const double _c34 = pow(p->Pi_lin, _c33);
+    const double _c35 = sqrt(p->gamma);
+    const double _c36 = -1 + p->gamma;
+    const double _c37 = (1.0/_c36);
+    const double _c38 = _c33*_c36;
+    const double _c39 = sqrt((1 - pow(p->Pi_lin, _c38))*_c37);
+    const double _c40 = (1.0/(1 - p->Pi_lin));
+    const double _c41 = (1.0/u[3]);
+    const double _c42 = z[0]*p->R_g*p->T*_c41*_c0;
+    const double _c43 = _c32*_c34*_c35*_c39*_c40;
+    const double _c44 = _c32*_c35;
+    const double _c45 = pow(2/(1 + p->gamma), p->gamma*_c37);
+    const double _c46 = (pow(_c45, _c33)*sqrt((1 - pow(_c45, _c38))*_c37))*_c44;
+    const double _c47 = u[3]*_c25*_c26;
+    const double _c48 = sqrt(p->R_g);
+    const double _c49 = sqrt(p->T);
+    const double _c50 = (1.0/z[0]);
+    const double _c51 = (1.0/p->R_g);
+    const double _c52 = (1.0/p->T);
+    const double _c53 = u[3]*p->V_i*_c50*_c51*_c52;
+    const double _c54 = ((u[3] >= _c24) ? (
+   ((p->Pi_lin < _c42) ? (
+      (1 - _c42)*_c43
    )
    : (
-      ((_c38 > _c41) ? (
-         (sqrt((1 - pow(_c38, _c34))*_c33)*pow(_c38, _c29))*_c40
+      ((_c42 > _c45) ? (
+         (sqrt((1 - pow(_c42, _c38))*_c37)*pow(_c42, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c43*p->C_Dt*_c27
+   ))*_c47*p->C_Dt*_c31
 )
 : (
-   -((p->Pi_lin < _c49) ? (
-      (1 - _c49)*_c39
+   -((p->Pi_lin < _c53) ? (
+      (1 - _c53)*_c43
    )
    : (
-      ((_c49 > _c41) ? (
-         (sqrt((1 - pow(_c49, _c34))*_c33)*pow(_c49, _c29))*_c40
+      ((_c53 > _c45) ? (
+         (sqrt((1 - pow(_c53, _c38))*_c37)*pow(_c53, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*z[0]*p->C_Dt*_c44*_c45*_c0*_c27
+   ))*z[0]*p->C_Dt*_c48*_c49*_c0*_c31
 ));
-    const double _c51 = z[1]*p->R_g*p->T*_c14;
-    const double _c52 = (1.0/(p->IVC - p->IVO));
-    const double _c53 = (1.0/3.141592653589793);
-    const double _c54 = 1.0/2.0*z[7];
-    const double _c55 = sin(_c54);
-    const double _c56 = -_c55;
-    const double _c57 = cos(_c54);
-    const double _c58 = -_c57;
-    const double _c59 = 360*atan2(_c56, _c58)*_c53;
-    const double _c60 = 3.141592653589793*_c52;
-    const double _c61 = ((p->IVC > _c59 && p->IVO < _c59) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c59)*_c60))*p->L_iv
+    const double _c55 = z[1]*p->R_g*p->T*_c14;
+    const double _c56 = 3.141592653589793*p->IVO;
+    const double _c57 = -1.0/180.0*_c56;
+    const double _c58 = 3.141592653589793*p->IVC;
+    const double _c59 = (1.0/(_c57 + 1.0/180.0*_c58));
+    const double _c60 = 1.0/2.0*z[7];
+    const double _c61 = sin(_c60);
+    const double _c62 = -_c61;
+    const double _c63 = cos(_c60);
+    const double _c64 = -_c63;
+    const double _c65 = atan2(_c62, _c64);
+    const double _c66 = 2*_c65;
+    const double _c67 = 3.141592653589793*_c59;
+    const double _c68 = 360*_c65;
+    const double _c69 = ((_c58 > _c68 && _c56 < _c68) ? (
+   1.0/2.0*(1 - cos(2*(_c66 + _c57)*_c67))*p->L_iv
 )
 : (
    0
 ));
-    const double _c62 = z[1]*p->V_i*_c46*_c14;
-    const double _c63 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c44*_c45*_c0;
-    const double _c64 = (1.0/z[1]);
-    const double _c65 = z[0]*_c64*_c0*_c13;
-    const double _c66 = z[2]*p->R_g*p->T*_c18;
-    const double _c67 = 360*atan2(_c57, _c56)*_c53;
-    const double _c68 = ((p->IVC > _c67 && p->IVO < _c67) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c67)*_c60))*p->L_iv
+    const double _c70 = z[1]*p->V_i*_c50*_c14;
+    const double _c71 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c48*_c49*_c0;
+    const double _c72 = (1.0/z[1]);
+    const double _c73 = z[0]*_c72*_c0*_c13;
+    const double _c74 = z[2]*p->R_g*p->T*_c18;
+    const double _c75 = atan2(_c63, _c62);
+    const double _c76 = 2*_c75;
+    const double _c77 = 360*_c75;
+    const double _c78 = ((_c58 > _c77 && _c56 < _c77) ? (
+   1.0/2.0*(1 - cos(2*(_c76 + _c57)*_c67))*p->L_iv
 )
 : (
    0
 ));
-    const double _c69 = z[2]*p->V_i*_c46*_c18;
-    const double _c70 = (1.0/z[2]);
-    const double _c71 = z[0]*_c70*_c0*_c17;
-    const double _c72 = z[3]*p->R_g*p->T*_c14;
-    const double _c73 = 360*atan2(_c55, _c57)*_c53;
-    const double _c74 = ((p->IVC > _c73 && p->IVO < _c73) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c73)*_c60))*p->L_iv
+    const double _c79 = z[2]*p->V_i*_c50*_c18;
+    const double _c80 = (1.0/z[2]);
+    const double _c81 = z[0]*_c80*_c0*_c17;
+    const double _c82 = z[3]*p->R_g*p->T*_c14;
+    const double _c83 = atan2(_c61, _c63);
+    const double _c84 = 2*_c83;
+    const double _c85 = 360*_c83;
+    const double _c86 = ((_c58 > _c85 && _c56 < _c85) ? (
+   1.0/2.0*(1 - cos(2*(_c84 + _c57)*_c67))*p->L_iv
 )
 : (
    0
 ));
-    const double _c75 = z[3]*p->V_i*_c46*_c14;
-    const double _c76 = (1.0/z[3]);
-    const double _c77 = z[0]*_c76*_c0*_c13;
-    const double _c78 = z[4]*p->R_g*p->T*_c18;
-    const double _c79 = 360*atan2(_c58, _c55)*_c53;
-    const double _c80 = ((p->IVC > _c79 && p->IVO < _c79) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c79)*_c60))*p->L_iv
+    const double _c87 = z[3]*p->V_i*_c50*_c14;
+    const double _c88 = (1.0/z[3]);
+    const double _c89 = z[0]*_c88*_c0*_c13;
+    const double _c90 = z[4]*p->R_g*p->T*_c18;
+    const double _c91 = atan2(_c64, _c61);
+    const double _c92 = 2*_c91;
+    const double _c93 = 360*_c91;
+    const double _c94 = ((_c58 > _c93 && _c56 < _c93) ? (
+   1.0/2.0*(1 - cos(2*(_c92 + _c57)*_c67))*p->L_iv
 )
 : (
    0
 ));
-    const double _c81 = z[4]*p->V_i*_c46*_c18;
-    const double _c82 = (1.0/z[4]);
-    const double _c83 = z[0]*_c82*_c0*_c17;
-    const double _c84 = z[5]*p->R_g*p->T*_c22;
-    const double _c85 = -_c84;
-    const double _c86 = (1.0/(p->EVC - p->EVO));
-    const double _c87 = 3.141592653589793*_c86;
-    const double _c88 = ((p->EVC > _c59 && p->EVO < _c59) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c59)*_c87))*p->L_ev
+    const double _c95 = z[4]*p->V_i*_c50*_c18;
+    const double _c96 = (1.0/z[4]);
+    const double _c97 = z[0]*_c96*_c0*_c17;
+    const double _c98 = z[5]*p->R_g*p->T*_c22;
+    const double _c99 = -_c98;
+    const double _c100 = 3.141592653589793*p->EVO;
+    const double _c101 = -1.0/180.0*_c100;
+    const double _c102 = 3.141592653589793*p->EVC;
+    const double _c103 = (1.0/(_c101 + 1.0/180.0*_c102));
+    const double _c104 = 3.141592653589793*_c103;
+    const double _c105 = ((_c102 > _c68 && _c100 < _c68) ? (
+   1.0/2.0*(1 - cos(2*(_c66 + _c101)*_c104))*p->L_ev
 )
 : (
    0
 ));
-    const double _c89 = z[5]*_c64*_c22*_c13;
-    const double _c90 = (1.0/z[5]);
-    const double _c91 = z[1]*p->V_e*_c90*_c14;
-    const double _c92 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c22;
-    const double _c93 = ((p->EVC > _c67 && p->EVO < _c67) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c67)*_c87))*p->L_ev
+    const double _c106 = z[5]*_c72*_c22*_c13;
+    const double _c107 = (1.0/z[5]);
+    const double _c108 = z[1]*p->V_e*_c107*_c14;
+    const double _c109 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c22;
+    const double _c110 = ((_c102 > _c77 && _c100 < _c77) ? (
+   1.0/2.0*(1 - cos(2*(_c76 + _c101)*_c104))*p->L_ev
 )
 : (
    0
 ));
-    const double _c94 = z[5]*_c70*_c22*_c17;
-    const double _c95 = z[2]*p->V_e*_c90*_c18;
-    const double _c96 = ((p->EVC > _c73 && p->EVO < _c73) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c73)*_c87))*p->L_ev
+    const double _c111 = z[5]*_c80*_c22*_c17;
+    const double _c112 = z[2]*p->V_e*_c107*_c18;
+    const double _c113 = ((_c102 > _c85 && _c100 < _c85) ? (
+   1.0/2.0*(1 - cos(2*(_c84 + _c101)*_c104))*p->L_ev
 )
 : (
    0
 ));
-    const double _c97 = z[5]*_c76*_c22*_c13;
-    const double _c98 = z[3]*p->V_e*_c90*_c14;
-    const double _c99 = ((p->EVC > _c79 && p->EVO < _c79) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c79)*_c87))*p->L_ev
+    const double _c114 = z[5]*_c88*_c22*_c13;
+    const double _c115 = z[3]*p->V_e*_c107*_c14;
+    const double _c116 = ((_c102 > _c93 && _c100 < _c93) ? (
+   1.0/2.0*(1 - cos(2*(_c92 + _c101)*_c104))*p->L_ev
 )
 : (
    0
 ));
-    const double _c100 = z[5]*_c82*_c22*_c17;
-    const double _c101 = z[4]*p->V_e*_c90*_c18;
-    const double _c102 = u[3]*p->V_e*_c90*_c47*_c48;
-    const double _c103 = z[5]*p->R_g*p->T*_c37*_c22;
-    const double _c104 = ((u[3] <= _c84) ? (
-   ((p->Pi_lin < _c102) ? (
-      (1 - _c102)*_c39
+    const double _c117 = z[5]*_c96*_c22*_c17;
+    const double _c118 = z[4]*p->V_e*_c107*_c18;
+    const double _c119 = u[3]*p->V_e*_c107*_c51*_c52;
+    const double _c120 = z[5]*p->R_g*p->T*_c41*_c22;
+    const double _c121 = ((u[3] <= _c98) ? (
+   ((p->Pi_lin < _c119) ? (
+      (1 - _c119)*_c43
    )
    : (
-      ((_c102 > _c41) ? (
-         (sqrt((1 - pow(_c102, _c34))*_c33)*pow(_c102, _c29))*_c40
+      ((_c119 > _c45) ? (
+         (sqrt((1 - pow(_c119, _c38))*_c37)*pow(_c119, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*z[5]*p->A_tail*_c44*_c45*_c22
+   ))*z[5]*p->A_tail*_c48*_c49*_c22
 )
 : (
-   -((p->Pi_lin < _c103) ? (
-      (1 - _c103)*_c39
+   -((p->Pi_lin < _c120) ? (
+      (1 - _c120)*_c43
    )
    : (
-      ((_c103 > _c41) ? (
-         (sqrt((1 - pow(_c103, _c34))*_c33)*pow(_c103, _c29))*_c40
+      ((_c120 > _c45) ? (
+         (sqrt((1 - pow(_c120, _c38))*_c37)*pow(_c120, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c43*p->A_tail
+   ))*_c47*p->A_tail
 ));
-    const double _c105 = (1.0/p->AFR);
-    const double _c106 = (1.0/p->lambda_r);
-    const double _c107 = 1 - p->q_wall;
-    const double _c108 = 1.0/2.0*_c11 + _c12;
-    const double _c109 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && u[0] < 1 + p->a_0) ? (
+    const double _c122 = (1.0/3.141592653589793);
+    const double _c123 = (1.0/p->AFR);
+    const double _c124 = (1.0/p->lambda_r);
+    const double _c125 = 1 - p->q_wall;
+    const double _c126 = 1.0/2.0*_c11 + _c12;
+    const double _c127 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && _c29 < 3.141592653589793 + _c27) ? (
    0
 )
 : (
    1
 ));
-    const double _c110 = (1.0/p->burn_deg);
-    const double _c111 = -(p->SOC_wot - p->SOC_idle)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + 1.0/13.0*u[0]));
-    const double _c112 = -p->SOC_idle + _c111;
-    const double _c113 = (_c73 + _c112)*_c110;
-    const double _c114 = 1 + p->m_w;
-    const double _c115 = p->a_w*_c53*_c110*_c114;
-    const double _c116 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c105*_c0*_c29*_c106*_c14*_c107*_c32*_c108*_c109;
-    const double _c117 = (_c79 + _c112)*_c110;
-    const double _c118 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c105*_c0*_c29*_c106*_c18*_c107*_c32*_c108*_c109;
-    const double _c119 = (_c59 + _c112)*_c110;
-    const double _c120 = (_c67 + _c112)*_c110;
-    const double _c121 = (1.0/sqrt(_c5));
-    const double _c122 = p->l_1*_c121*_c7;
-    const double _c123 = 1 - _c122;
-    const double _c124 = 3.141592653589793*p->l_1*_c2*_c123*_c4;
-    const double _c125 = 1 + _c122;
-    const double _c126 = 3.141592653589793*p->l_1*_c2*_c125*_c4;
-    const double _c127 = (1.0/pow(_c13, 2));
-    const double _c128 = p->l_1*_c4;
-    const double _c129 = _c3*_c121*_c7*_c4;
-    const double _c130 = _c128 + _c129;
-    const double _c131 = 3.141592653589793*p->R_g*p->T*_c2*_c127*_c130;
-    const double _c132 = (1.0/pow(_c17, 2));
-    const double _c133 = -_c128 + _c129;
-    const double _c134 = 3.141592653589793*p->R_g*p->T*_c2*_c132*_c133;
+    const double _c128 = (1.0/p->burn_deg);
+    const double _c129 = -1.0/180.0*3.141592653589793*p->SOC_idle;
+    const double _c130 = -(_c129 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c27 + _c30)*_c122));
+    const double _c131 = _c130 + _c129;
+    const double _c132 = _c84 + _c131;
+    const double _c133 = _c122*_c128*_c132;
+    const double _c134 = 180*_c133;
+    const double _c135 = 1 + p->m_w;
+    const double _c136 = p->a_w*_c122*_c128*_c135;
+    const double _c137 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c123*_c0*_c33*_c124*_c14*_c125*_c36*_c126*_c127;
+    const double _c138 = _c92 + _c131;
+    const double _c139 = _c122*_c128*_c138;
+    const double _c140 = 180*_c139;
+    const double _c141 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c123*_c0*_c33*_c124*_c18*_c125*_c36*_c126*_c127;
+    const double _c142 = _c66 + _c131;
+    const double _c143 = _c122*_c128*_c142;
+    const double _c144 = 180*_c143;
+    const double _c145 = _c76 + _c131;
+    const double _c146 = _c122*_c128*_c145;
+    const double _c147 = 180*_c146;
+    const double _c148 = (1.0/sqrt(_c5));
+    const double _c149 = p->l_1*_c148*_c7;
+    const double _c150 = 1 - _c149;
+    const double _c151 = 3.141592653589793*p->l_1*_c2*_c150*_c4;
+    const double _c152 = 1 + _c149;
+    const double _c153 = 3.141592653589793*p->l_1*_c2*_c152*_c4;
+    const double _c154 = (1.0/pow(_c13, 2));
+    const double _c155 = p->l_1*_c4;
+    const double _c156 = _c3*_c148*_c7*_c4;
+    const double _c157 = _c155 + _c156;
+    const double _c158 = 3.141592653589793*p->R_g*p->T*_c2*_c154*_c157;
+    const double _c159 = (1.0/pow(_c17, 2));
+    const double _c160 = -_c155 + _c156;
+    const double _c161 = 3.141592653589793*p->R_g*p->T*_c2*_c159*_c160;
     power[0] = 1.0/2.0*pow(z[0], 2)*p->R_g*p->T*_c0 + 1.0/2.0*_c15*_c1 + 1.0/2.0*_c19*_c16 + 1.0/2.0*_c15*_c20 + 1.0/2.0*_c19*_c21 + 1.0/2.0*pow(z[5], 2)*p->R_g*p->T*_c22 + (1.0/2.0*p->J_dyno + 1.0/2.0*p->J_e)*_c23;
-    power[1] = (u[3] - _c24)*_c50 + (_c24 - _c51)*((_c24 >= _c51) ? (
-   ((p->Pi_lin < _c62) ? (
-      (1 - _c62)*_c39
+    power[1] = (u[3] - _c24)*_c54 + (_c24 - _c55)*((_c24 >= _c55) ? (
+   ((p->Pi_lin < _c70) ? (
+      (1 - _c70)*_c43
    )
    : (
-      ((_c41 < _c62) ? (
-         (sqrt((1 - pow(_c62, _c34))*_c33)*pow(_c62, _c29))*_c40
+      ((_c45 < _c70) ? (
+         (sqrt((1 - pow(_c70, _c38))*_c37)*pow(_c70, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c63*_c61
+   ))*_c71*_c69
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c65) ? (
-      (1 - _c65)*_c39
+   -(3.141592653589793*((p->Pi_lin < _c73) ? (
+      (1 - _c73)*_c43
    )
    : (
-      ((_c41 < _c65) ? (
-         (sqrt((1 - pow(_c65, _c34))*_c33)*pow(_c65, _c29))*_c40
+      ((_c45 < _c73) ? (
+         (sqrt((1 - pow(_c73, _c38))*_c37)*pow(_c73, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   )))*z[1]*p->C_Dv*p->D_iv*_c44*_c45*_c14*_c61
-)) + (_c24 - _c66)*((_c24 >= _c66) ? (
-   ((p->Pi_lin < _c69) ? (
-      (1 - _c69)*_c39
+   )))*z[1]*p->C_Dv*p->D_iv*_c48*_c49*_c14*_c69
+)) + (_c24 - _c74)*((_c24 >= _c74) ? (
+   ((p->Pi_lin < _c79) ? (
+      (1 - _c79)*_c43
    )
    : (
-      ((_c41 < _c69) ? (
-         (sqrt((1 - pow(_c69, _c34))*_c33)*pow(_c69, _c29))*_c40
+      ((_c45 < _c79) ? (
+         (sqrt((1 - pow(_c79, _c38))*_c37)*pow(_c79, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c63*_c68
+   ))*_c71*_c78
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c71) ? (
-      (1 - _c71)*_c39
+   -(3.141592653589793*((p->Pi_lin < _c81) ? (
+      (1 - _c81)*_c43
    )
    : (
-      ((_c41 < _c71) ? (
-         (sqrt((1 - pow(_c71, _c34))*_c33)*pow(_c71, _c29))*_c40
+      ((_c45 < _c81) ? (
+         (sqrt((1 - pow(_c81, _c38))*_c37)*pow(_c81, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   )))*z[2]*p->C_Dv*p->D_iv*_c44*_c45*_c18*_c68
-)) + (_c24 - _c72)*((_c24 >= _c72) ? (
-   ((p->Pi_lin < _c75) ? (
-      (1 - _c75)*_c39
+   )))*z[2]*p->C_Dv*p->D_iv*_c48*_c49*_c18*_c78
+)) + (_c24 - _c82)*((_c24 >= _c82) ? (
+   ((p->Pi_lin < _c87) ? (
+      (1 - _c87)*_c43
    )
    : (
-      ((_c41 < _c75) ? (
-         (sqrt((1 - pow(_c75, _c34))*_c33)*pow(_c75, _c29))*_c40
+      ((_c45 < _c87) ? (
+         (sqrt((1 - pow(_c87, _c38))*_c37)*pow(_c87, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c63*_c74
+   ))*_c71*_c86
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c77) ? (
-      (1 - _c77)*_c39
+   -(3.141592653589793*((p->Pi_lin < _c89) ? (
+      (1 - _c89)*_c43
    )
    : (
-      ((_c41 < _c77) ? (
-         (sqrt((1 - pow(_c77, _c34))*_c33)*pow(_c77, _c29))*_c40
+      ((_c45 < _c89) ? (
+         (sqrt((1 - pow(_c89, _c38))*_c37)*pow(_c89, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   )))*z[3]*p->C_Dv*p->D_iv*_c44*_c45*_c14*_c74
-)) + (_c24 - _c78)*((_c24 >= _c78) ? (
-   ((p->Pi_lin < _c81) ? (
-      (1 - _c81)*_c39
+   )))*z[3]*p->C_Dv*p->D_iv*_c48*_c49*_c14*_c86
+)) + (_c24 - _c90)*((_c24 >= _c90) ? (
+   ((p->Pi_lin < _c95) ? (
+      (1 - _c95)*_c43
    )
    : (
-      ((_c41 < _c81) ? (
-         (sqrt((1 - pow(_c81, _c34))*_c33)*pow(_c81, _c29))*_c40
+      ((_c45 < _c95) ? (
+         (sqrt((1 - pow(_c95, _c38))*_c37)*pow(_c95, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c63*_c80
+   ))*_c71*_c94
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c83) ? (
-      (1 - _c83)*_c39
+   -(3.141592653589793*((p->Pi_lin < _c97) ? (
+      (1 - _c97)*_c43
    )
    : (
-      ((_c41 < _c83) ? (
-         (sqrt((1 - pow(_c83, _c34))*_c33)*pow(_c83, _c29))*_c40
+      ((_c45 < _c97) ? (
+         (sqrt((1 - pow(_c97, _c38))*_c37)*pow(_c97, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   )))*z[4]*p->C_Dv*p->D_iv*_c44*_c45*_c18*_c80
-)) + (_c51 + _c85)*((_c84 <= _c51) ? (
-   (3.141592653589793*((p->Pi_lin < _c89) ? (
-      (1 - _c89)*_c39
+   )))*z[4]*p->C_Dv*p->D_iv*_c48*_c49*_c18*_c94
+)) + (_c55 + _c99)*((_c98 <= _c55) ? (
+   (3.141592653589793*((p->Pi_lin < _c106) ? (
+      (1 - _c106)*_c43
    )
    : (
-      ((_c41 < _c89) ? (
-         (sqrt((1 - pow(_c89, _c34))*_c33)*pow(_c89, _c29))*_c40
+      ((_c45 < _c106) ? (
+         (sqrt((1 - pow(_c106, _c38))*_c37)*pow(_c106, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c14*_c88
+   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c14*_c105
 )
 : (
-   -((p->Pi_lin < _c91) ? (
-      (1 - _c91)*_c39
+   -((p->Pi_lin < _c108) ? (
+      (1 - _c108)*_c43
    )
    : (
-      ((_c41 < _c91) ? (
-         (sqrt((1 - pow(_c91, _c34))*_c33)*pow(_c91, _c29))*_c40
+      ((_c45 < _c108) ? (
+         (sqrt((1 - pow(_c108, _c38))*_c37)*pow(_c108, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c92*_c88
-)) + (_c66 + _c85)*((_c84 <= _c66) ? (
-   (3.141592653589793*((p->Pi_lin < _c94) ? (
-      (1 - _c94)*_c39
+   ))*_c109*_c105
+)) + (_c74 + _c99)*((_c98 <= _c74) ? (
+   (3.141592653589793*((p->Pi_lin < _c111) ? (
+      (1 - _c111)*_c43
    )
    : (
-      ((_c41 < _c94) ? (
-         (sqrt((1 - pow(_c94, _c34))*_c33)*pow(_c94, _c29))*_c40
+      ((_c45 < _c111) ? (
+         (sqrt((1 - pow(_c111, _c38))*_c37)*pow(_c111, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c18*_c93
+   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c18*_c110
 )
 : (
-   -((p->Pi_lin < _c95) ? (
-      (1 - _c95)*_c39
+   -((p->Pi_lin < _c112) ? (
+      (1 - _c112)*_c43
    )
    : (
-      ((_c41 < _c95) ? (
-         (sqrt((1 - pow(_c95, _c34))*_c33)*pow(_c95, _c29))*_c40
+      ((_c45 < _c112) ? (
+         (sqrt((1 - pow(_c112, _c38))*_c37)*pow(_c112, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c92*_c93
-)) + (_c72 + _c85)*((_c84 <= _c72) ? (
-   (3.141592653589793*((p->Pi_lin < _c97) ? (
-      (1 - _c97)*_c39
+   ))*_c109*_c110
+)) + (_c82 + _c99)*((_c98 <= _c82) ? (
+   (3.141592653589793*((p->Pi_lin < _c114) ? (
+      (1 - _c114)*_c43
    )
    : (
-      ((_c41 < _c97) ? (
-         (sqrt((1 - pow(_c97, _c34))*_c33)*pow(_c97, _c29))*_c40
+      ((_c45 < _c114) ? (
+         (sqrt((1 - pow(_c114, _c38))*_c37)*pow(_c114, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c14*_c96
+   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c14*_c113
 )
 : (
-   -((p->Pi_lin < _c98) ? (
-      (1 - _c98)*_c39
+   -((p->Pi_lin < _c115) ? (
+      (1 - _c115)*_c43
    )
    : (
-      ((_c41 < _c98) ? (
-         (sqrt((1 - pow(_c98, _c34))*_c33)*pow(_c98, _c29))*_c40
+      ((_c45 < _c115) ? (
+         (sqrt((1 - pow(_c115, _c38))*_c37)*pow(_c115, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c92*_c96
-)) + (_c78 + _c85)*((_c84 <= _c78) ? (
-   (3.141592653589793*((p->Pi_lin < _c100) ? (
-      (1 - _c100)*_c39
+   ))*_c109*_c113
+)) + (_c90 + _c99)*((_c98 <= _c90) ? (
+   (3.141592653589793*((p->Pi_lin < _c117) ? (
+      (1 - _c117)*_c43
    )
    : (
-      ((_c41 < _c100) ? (
-         (sqrt((1 - pow(_c100, _c34))*_c33)*pow(_c100, _c29))*_c40
+      ((_c45 < _c117) ? (
+         (sqrt((1 - pow(_c117, _c38))*_c37)*pow(_c117, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c44*_c45*_c18*_c99
+   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c18*_c116
 )
 : (
-   -((p->Pi_lin < _c101) ? (
-      (1 - _c101)*_c39
+   -((p->Pi_lin < _c118) ? (
+      (1 - _c118)*_c43
    )
    : (
-      ((_c41 < _c101) ? (
-         (sqrt((1 - pow(_c101, _c34))*_c33)*pow(_c101, _c29))*_c40
+      ((_c45 < _c118) ? (
+         (sqrt((1 - pow(_c118, _c38))*_c37)*pow(_c118, _c33))*_c44
       )
       : (
-         _c42
+         _c46
       ))
-   ))*_c92*_c99
-)) + (-u[3] + _c84)*_c104 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c53 + 9.0/200000.0*(1.0/pow(3.141592653589793, 2))*_c23)*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c2;
-    power[2] = 0 + 0 - z[6]*u[2] + (-_c104 + _c50)*u[3] + ((_c113 > 0 && _c113 < 3.0/2.0) ? (
-   180*(pow(_c113, p->m_w)*exp(-pow(_c113, _c114)*p->a_w))*_c115
-)
-: (
-   0
-))*_c116*z[1] + ((_c117 > 0 && _c117 < 3.0/2.0) ? (
-   180*(pow(_c117, p->m_w)*exp(-pow(_c117, _c114)*p->a_w))*_c115
+   ))*_c109*_c116
+)) + (-u[3] + _c98)*_c121 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c122 + 9.0/200000.0*(1.0/pow(3.141592653589793, 2))*_c23)*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c2;
+    power[2] = 0 + 0 - z[6]*u[2] + (-_c121 + _c54)*u[3] + ((_c133 > 0 && _c133 < 1.0/120.0) ? (
+   180*(pow(_c134, p->m_w)*exp(-pow(_c134, _c135)*p->a_w))*_c136
 )
 : (
    0
-))*_c118*z[2] + ((_c119 > 0 && _c119 < 3.0/2.0) ? (
-   180*(pow(_c119, p->m_w)*exp(-pow(_c119, _c114)*p->a_w))*_c115
+))*_c137*z[1] + ((_c139 > 0 && _c139 < 1.0/120.0) ? (
+   180*(pow(_c140, p->m_w)*exp(-pow(_c140, _c135)*p->a_w))*_c136
 )
 : (
    0
-))*_c116*z[3] + ((_c120 > 0 && _c120 < 3.0/2.0) ? (
-   180*(pow(_c120, p->m_w)*exp(-pow(_c120, _c114)*p->a_w))*_c115
+))*_c141*z[2] + ((_c143 > 0 && _c143 < 1.0/120.0) ? (
+   180*(pow(_c144, p->m_w)*exp(-pow(_c144, _c135)*p->a_w))*_c136
 )
 : (
    0
-))*_c118*z[4] + (-1.0/4.0*(-u[3] + _c66)*_c124 - 1.0/4.0*(-u[3] + _c78)*_c124 + 1.0/4.0*(-u[3] + _c51)*_c126 + 1.0/4.0*(-u[3] + _c72)*_c126)*z[6] + (-1.0/8.0*_c131*_c1 - 1.0/8.0*_c134*_c16 - 1.0/8.0*_c131*_c20 - 1.0/8.0*_c134*_c21)*z[6];
+))*_c137*z[3] + ((_c146 > 0 && _c146 < 1.0/120.0) ? (
+   180*(pow(_c147, p->m_w)*exp(-pow(_c147, _c135)*p->a_w))*_c136
+)
+: (
+   0
+))*_c141*z[4] + (-1.0/4.0*(-u[3] + _c74)*_c151 - 1.0/4.0*(-u[3] + _c90)*_c151 + 1.0/4.0*(-u[3] + _c55)*_c153 + 1.0/4.0*(-u[3] + _c82)*_c153)*z[6] + (-1.0/8.0*_c158*_c1 - 1.0/8.0*_c161*_c16 - 1.0/8.0*_c158*_c20 - 1.0/8.0*_c161*_c21)*z[6];
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -1417,460 +1472,487 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
     const double _c0 = sqrt(p->R_g);
     const double _c1 = sqrt(p->T);
     const double _c2 = (1.0/p->V_i);
-    const double _c3 = (1.0/(p->IVC - p->IVO));
-    const double _c4 = (1.0/3.141592653589793);
-    const double _c5 = 1.0/2.0*z[7];
-    const double _c6 = cos(_c5);
-    const double _c7 = -_c6;
-    const double _c8 = sin(_c5);
-    const double _c9 = 360*atan2(_c7, _c8)*_c4;
-    const double _c10 = 3.141592653589793*_c3;
-    const double _c11 = ((p->IVC > _c9 && p->IVO < _c9) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c9)*_c10))*p->L_iv
+    const double _c3 = 3.141592653589793*p->IVO;
+    const double _c4 = -1.0/180.0*_c3;
+    const double _c5 = 3.141592653589793*p->IVC;
+    const double _c6 = (1.0/(_c4 + 1.0/180.0*_c5));
+    const double _c7 = 1.0/2.0*z[7];
+    const double _c8 = cos(_c7);
+    const double _c9 = -_c8;
+    const double _c10 = sin(_c7);
+    const double _c11 = atan2(_c9, _c10);
+    const double _c12 = 2*_c11;
+    const double _c13 = 3.141592653589793*_c6;
+    const double _c14 = 360*_c11;
+    const double _c15 = ((_c5 > _c14 && _c3 < _c14) ? (
+   1.0/2.0*(1 - cos(2*(_c12 + _c4)*_c13))*p->L_iv
 )
 : (
    0
 ));
-    const double _c12 = sqrt(2);
-    const double _c13 = (1.0/p->gamma);
-    const double _c14 = pow(p->Pi_lin, _c13);
-    const double _c15 = sqrt(p->gamma);
-    const double _c16 = -1 + p->gamma;
-    const double _c17 = (1.0/_c16);
-    const double _c18 = _c13*_c16;
-    const double _c19 = sqrt((1 - pow(p->Pi_lin, _c18))*_c17);
-    const double _c20 = (1.0/(1 - p->Pi_lin));
-    const double _c21 = (1.0/z[0]);
-    const double _c22 = (1.0/p->R_g);
-    const double _c23 = (1.0/p->T);
-    const double _c24 = z[0]*p->R_g*p->T*_c2;
-    const double _c25 = -e[0] + _c24;
-    const double _c26 = e[4] + _c25;
-    const double _c27 = p->V_i*_c21*_c22*_c23*_c26;
-    const double _c28 = _c12*_c14*_c15*_c19*_c20;
-    const double _c29 = _c12*_c15;
-    const double _c30 = pow(2/(1 + p->gamma), p->gamma*_c17);
-    const double _c31 = (pow(_c30, _c13)*sqrt((1 - pow(_c30, _c18))*_c17))*_c29;
-    const double _c32 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c0*_c1*_c2;
-    const double _c33 = (1.0/_c0);
-    const double _c34 = (1.0/_c1);
-    const double _c35 = (1.0/_c26);
-    const double _c36 = z[0]*p->R_g*p->T*_c2*_c35;
-    const double _c37 = 3.141592653589793*p->C_Dv*p->D_iv*_c33*_c34;
-    const double _c38 = ((_c24 >= _c26) ? (
-   ((p->Pi_lin < _c27) ? (
-      (1 - _c27)*_c28
+    const double _c16 = sqrt(2);
+    const double _c17 = (1.0/p->gamma);
+    const double _c18 = pow(p->Pi_lin, _c17);
+    const double _c19 = sqrt(p->gamma);
+    const double _c20 = -1 + p->gamma;
+    const double _c21 = (1.0/_c20);
+    const double _c22 = _c17*_c20;
+    const double _c23 = sqrt((1 - pow(p->Pi_lin, _c22))*_c21);
+    const double _c24 = (1.0/(1 - p->Pi_lin));
+    const double _c25 = (1.0/z[0]);
+    const double _c26 = (1.0/p->R_g);
+    const double _c27 = (1.0/p->T);
+    const double _c28 = z[0]*p->R_g*p->T*_c2;
+    const double _c29 = -e[0] + _c28;
+    const double _c30 = e[4] + _c29;
+    const double _c31 = p->V_i*_c25*_c26*_c27*_c30;
+    const double _c32 = _c16*_c18*_c19*_c23*_c24;
+    const double _c33 = _c16*_c19;
+    const double _c34 = pow(2/(1 + p->gamma), p->gamma*_c21);
+    const double _c35 = (pow(_c34, _c17)*sqrt((1 - pow(_c34, _c22))*_c21))*_c33;
+    const double _c36 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c0*_c1*_c2;
+    const double _c37 = (1.0/_c0);
+    const double _c38 = (1.0/_c1);
+    const double _c39 = (1.0/_c30);
+    const double _c40 = z[0]*p->R_g*p->T*_c2*_c39;
+    const double _c41 = 3.141592653589793*p->C_Dv*p->D_iv*_c37*_c38;
+    const double _c42 = ((_c28 >= _c30) ? (
+   ((p->Pi_lin < _c31) ? (
+      (1 - _c31)*_c32
    )
    : (
-      ((_c30 < _c27) ? (
-         (sqrt((1 - pow(_c27, _c18))*_c17)*pow(_c27, _c13))*_c29
+      ((_c34 < _c31) ? (
+         (sqrt((1 - pow(_c31, _c22))*_c21)*pow(_c31, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c32*_c11
+   ))*_c36*_c15
 )
 : (
-   -((p->Pi_lin < _c36) ? (
-      (1 - _c36)*_c28
+   -((p->Pi_lin < _c40) ? (
+      (1 - _c40)*_c32
    )
    : (
-      ((_c30 < _c36) ? (
-         (sqrt((1 - pow(_c36, _c18))*_c17)*pow(_c36, _c13))*_c29
+      ((_c34 < _c40) ? (
+         (sqrt((1 - pow(_c40, _c22))*_c21)*pow(_c40, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c37*_c26*_c11
+   ))*_c41*_c30*_c15
 ));
-    const double _c39 = -_c8;
-    const double _c40 = 360*atan2(_c39, _c7)*_c4;
-    const double _c41 = ((p->IVC > _c40 && p->IVO < _c40) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c40)*_c10))*p->L_iv
-)
-: (
-   0
-));
-    const double _c42 = e[1] + _c25;
-    const double _c43 = p->V_i*_c21*_c22*_c23*_c42;
-    const double _c44 = (1.0/_c42);
-    const double _c45 = z[0]*p->R_g*p->T*_c2*_c44;
-    const double _c46 = ((_c24 >= _c42) ? (
-   ((p->Pi_lin < _c43) ? (
-      (1 - _c43)*_c28
-   )
-   : (
-      ((_c30 < _c43) ? (
-         (sqrt((1 - pow(_c43, _c18))*_c17)*pow(_c43, _c13))*_c29
-      )
-      : (
-         _c31
-      ))
-   ))*_c32*_c41
-)
-: (
-   -((p->Pi_lin < _c45) ? (
-      (1 - _c45)*_c28
-   )
-   : (
-      ((_c30 < _c45) ? (
-         (sqrt((1 - pow(_c45, _c18))*_c17)*pow(_c45, _c13))*_c29
-      )
-      : (
-         _c31
-      ))
-   ))*_c37*_c42*_c41
-));
-    const double _c47 = 360*atan2(_c6, _c39)*_c4;
-    const double _c48 = ((p->IVC > _c47 && p->IVO < _c47) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c47)*_c10))*p->L_iv
+    const double _c43 = -_c10;
+    const double _c44 = atan2(_c43, _c9);
+    const double _c45 = 2*_c44;
+    const double _c46 = 360*_c44;
+    const double _c47 = ((_c5 > _c46 && _c3 < _c46) ? (
+   1.0/2.0*(1 - cos(2*(_c45 + _c4)*_c13))*p->L_iv
 )
 : (
    0
 ));
-    const double _c49 = e[2] + _c25;
-    const double _c50 = p->V_i*_c21*_c22*_c23*_c49;
-    const double _c51 = (1.0/_c49);
-    const double _c52 = z[0]*p->R_g*p->T*_c2*_c51;
-    const double _c53 = ((_c24 >= _c49) ? (
-   ((p->Pi_lin < _c50) ? (
-      (1 - _c50)*_c28
+    const double _c48 = e[1] + _c29;
+    const double _c49 = p->V_i*_c25*_c26*_c27*_c48;
+    const double _c50 = (1.0/_c48);
+    const double _c51 = z[0]*p->R_g*p->T*_c2*_c50;
+    const double _c52 = ((_c28 >= _c48) ? (
+   ((p->Pi_lin < _c49) ? (
+      (1 - _c49)*_c32
    )
    : (
-      ((_c30 < _c50) ? (
-         (sqrt((1 - pow(_c50, _c18))*_c17)*pow(_c50, _c13))*_c29
+      ((_c34 < _c49) ? (
+         (sqrt((1 - pow(_c49, _c22))*_c21)*pow(_c49, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c32*_c48
+   ))*_c36*_c47
 )
 : (
-   -((p->Pi_lin < _c52) ? (
-      (1 - _c52)*_c28
+   -((p->Pi_lin < _c51) ? (
+      (1 - _c51)*_c32
    )
    : (
-      ((_c30 < _c52) ? (
-         (sqrt((1 - pow(_c52, _c18))*_c17)*pow(_c52, _c13))*_c29
+      ((_c34 < _c51) ? (
+         (sqrt((1 - pow(_c51, _c22))*_c21)*pow(_c51, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c37*_c49*_c48
+   ))*_c41*_c48*_c47
 ));
-    const double _c54 = 360*atan2(_c8, _c6)*_c4;
-    const double _c55 = ((p->IVC > _c54 && p->IVO < _c54) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c54)*_c10))*p->L_iv
-)
-: (
-   0
-));
-    const double _c56 = e[3] + _c25;
-    const double _c57 = p->V_i*_c21*_c22*_c23*_c56;
-    const double _c58 = (1.0/_c56);
-    const double _c59 = z[0]*p->R_g*p->T*_c2*_c58;
-    const double _c60 = ((_c24 >= _c56) ? (
-   ((p->Pi_lin < _c57) ? (
-      (1 - _c57)*_c28
-   )
-   : (
-      ((_c30 < _c57) ? (
-         (sqrt((1 - pow(_c57, _c18))*_c17)*pow(_c57, _c13))*_c29
-      )
-      : (
-         _c31
-      ))
-   ))*_c32*_c55
-)
-: (
-   -((p->Pi_lin < _c59) ? (
-      (1 - _c59)*_c28
-   )
-   : (
-      ((_c30 < _c59) ? (
-         (sqrt((1 - pow(_c59, _c18))*_c17)*pow(_c59, _c13))*_c29
-      )
-      : (
-         _c31
-      ))
-   ))*_c37*_c56*_c55
-));
-    const double _c61 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
-    const double _c62 = (1.0/u[3]);
-    const double _c63 = z[0]*p->R_g*p->T*_c62*_c2;
-    const double _c64 = u[3]*_c33*_c34;
-    const double _c65 = u[3]*p->V_i*_c21*_c22*_c23;
-    const double _c66 = (1.0/p->V_e);
-    const double _c67 = z[5]*p->R_g*p->T*_c66;
-    const double _c68 = -e[5] + _c67;
-    const double _c69 = e[1] + _c68;
-    const double _c70 = (1.0/(p->EVC - p->EVO));
-    const double _c71 = 3.141592653589793*_c70;
-    const double _c72 = ((p->EVC > _c40 && p->EVO < _c40) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c40)*_c71))*p->L_ev
+    const double _c53 = atan2(_c8, _c43);
+    const double _c54 = 2*_c53;
+    const double _c55 = 360*_c53;
+    const double _c56 = ((_c5 > _c55 && _c3 < _c55) ? (
+   1.0/2.0*(1 - cos(2*(_c54 + _c4)*_c13))*p->L_iv
 )
 : (
    0
 ));
-    const double _c73 = (1.0/_c69);
-    const double _c74 = z[5]*p->R_g*p->T*_c66*_c73;
-    const double _c75 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c33*_c34;
-    const double _c76 = (1.0/z[5]);
-    const double _c77 = p->V_e*_c76*_c22*_c23*_c69;
-    const double _c78 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c66;
-    const double _c79 = ((_c67 <= _c69) ? (
-   ((p->Pi_lin < _c74) ? (
-      (1 - _c74)*_c28
+    const double _c57 = e[2] + _c29;
+    const double _c58 = p->V_i*_c25*_c26*_c27*_c57;
+    const double _c59 = (1.0/_c57);
+    const double _c60 = z[0]*p->R_g*p->T*_c2*_c59;
+    const double _c61 = ((_c28 >= _c57) ? (
+   ((p->Pi_lin < _c58) ? (
+      (1 - _c58)*_c32
    )
    : (
-      ((_c30 < _c74) ? (
-         (sqrt((1 - pow(_c74, _c18))*_c17)*pow(_c74, _c13))*_c29
+      ((_c34 < _c58) ? (
+         (sqrt((1 - pow(_c58, _c22))*_c21)*pow(_c58, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c75*_c69*_c72
+   ))*_c36*_c56
 )
 : (
-   -((p->Pi_lin < _c77) ? (
-      (1 - _c77)*_c28
+   -((p->Pi_lin < _c60) ? (
+      (1 - _c60)*_c32
    )
    : (
-      ((_c30 < _c77) ? (
-         (sqrt((1 - pow(_c77, _c18))*_c17)*pow(_c77, _c13))*_c29
+      ((_c34 < _c60) ? (
+         (sqrt((1 - pow(_c60, _c22))*_c21)*pow(_c60, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c78*_c72
+   ))*_c41*_c57*_c56
 ));
-    const double _c80 = (1.0/p->AFR);
-    const double _c81 = (1.0/p->lambda_r);
-    const double _c82 = 1 - p->q_wall;
-    const double _c83 = pow(p->B, 2);
-    const double _c84 = 3.141592653589793*p->l_1*_c83;
-    const double _c85 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c84;
-    const double _c86 = 1.0/2.0*_c84 + _c85;
-    const double _c87 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && u[0] < 1 + p->a_0) ? (
+    const double _c62 = atan2(_c10, _c8);
+    const double _c63 = 2*_c62;
+    const double _c64 = 360*_c62;
+    const double _c65 = ((_c5 > _c64 && _c3 < _c64) ? (
+   1.0/2.0*(1 - cos(2*(_c63 + _c4)*_c13))*p->L_iv
+)
+: (
+   0
+));
+    const double _c66 = e[3] + _c29;
+    const double _c67 = p->V_i*_c25*_c26*_c27*_c66;
+    const double _c68 = (1.0/_c66);
+    const double _c69 = z[0]*p->R_g*p->T*_c2*_c68;
+    const double _c70 = ((_c28 >= _c66) ? (
+   ((p->Pi_lin < _c67) ? (
+      (1 - _c67)*_c32
+   )
+   : (
+      ((_c34 < _c67) ? (
+         (sqrt((1 - pow(_c67, _c22))*_c21)*pow(_c67, _c17))*_c33
+      )
+      : (
+         _c35
+      ))
+   ))*_c36*_c65
+)
+: (
+   -((p->Pi_lin < _c69) ? (
+      (1 - _c69)*_c32
+   )
+   : (
+      ((_c34 < _c69) ? (
+         (sqrt((1 - pow(_c69, _c22))*_c21)*pow(_c69, _c17))*_c33
+      )
+      : (
+         _c35
+      ))
+   ))*_c41*_c66*_c65
+));
+    const double _c71 = 3.141592653589793*p->a_0;
+    const double _c72 = 1.0/180.0*_c71;
+    const double _c73 = 3.141592653589793*u[0];
+    const double _c74 = 1.0/180.0*_c73;
+    const double _c75 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c72, _c74)))/cos(_c72));
+    const double _c76 = (1.0/u[3]);
+    const double _c77 = z[0]*p->R_g*p->T*_c76*_c2;
+    const double _c78 = u[3]*_c37*_c38;
+    const double _c79 = u[3]*p->V_i*_c25*_c26*_c27;
+    const double _c80 = (1.0/p->V_e);
+    const double _c81 = z[5]*p->R_g*p->T*_c80;
+    const double _c82 = -e[5] + _c81;
+    const double _c83 = e[1] + _c82;
+    const double _c84 = 3.141592653589793*p->EVO;
+    const double _c85 = -1.0/180.0*_c84;
+    const double _c86 = 3.141592653589793*p->EVC;
+    const double _c87 = (1.0/(_c85 + 1.0/180.0*_c86));
+    const double _c88 = 3.141592653589793*_c87;
+    const double _c89 = ((_c86 > _c46 && _c84 < _c46) ? (
+   1.0/2.0*(1 - cos(2*(_c45 + _c85)*_c88))*p->L_ev
+)
+: (
+   0
+));
+    const double _c90 = (1.0/_c83);
+    const double _c91 = z[5]*p->R_g*p->T*_c80*_c90;
+    const double _c92 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c37*_c38;
+    const double _c93 = (1.0/z[5]);
+    const double _c94 = p->V_e*_c93*_c26*_c27*_c83;
+    const double _c95 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c80;
+    const double _c96 = ((_c81 <= _c83) ? (
+   ((p->Pi_lin < _c91) ? (
+      (1 - _c91)*_c32
+   )
+   : (
+      ((_c34 < _c91) ? (
+         (sqrt((1 - pow(_c91, _c22))*_c21)*pow(_c91, _c17))*_c33
+      )
+      : (
+         _c35
+      ))
+   ))*_c92*_c83*_c89
+)
+: (
+   -((p->Pi_lin < _c94) ? (
+      (1 - _c94)*_c32
+   )
+   : (
+      ((_c34 < _c94) ? (
+         (sqrt((1 - pow(_c94, _c22))*_c21)*pow(_c94, _c17))*_c33
+      )
+      : (
+         _c35
+      ))
+   ))*_c95*_c89
+));
+    const double _c97 = (1.0/p->AFR);
+    const double _c98 = (1.0/p->lambda_r);
+    const double _c99 = 1 - p->q_wall;
+    const double _c100 = pow(p->B, 2);
+    const double _c101 = 3.141592653589793*p->l_1*_c100;
+    const double _c102 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c101;
+    const double _c103 = 1.0/2.0*_c101 + _c102;
+    const double _c104 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && _c73 < 3.141592653589793 + _c71) ? (
    0
 )
 : (
    1
 ));
-    const double _c88 = (1.0/p->burn_deg);
-    const double _c89 = -(p->SOC_wot - p->SOC_idle)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + 1.0/13.0*u[0]));
-    const double _c90 = -p->SOC_idle + _c89;
-    const double _c91 = (_c54 + _c90)*_c88;
-    const double _c92 = 1 + p->m_w;
-    const double _c93 = p->a_w*_c4*_c88*_c92;
-    const double _c94 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c80*_c22*_c23*_c2*_c13*_c81*_c82*_c16*_c86*_c87;
-    const double _c95 = e[2] + _c68;
-    const double _c96 = ((p->EVC > _c47 && p->EVO < _c47) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c47)*_c71))*p->L_ev
+    const double _c105 = (1.0/3.141592653589793);
+    const double _c106 = (1.0/p->burn_deg);
+    const double _c107 = -1.0/180.0*3.141592653589793*p->SOC_idle;
+    const double _c108 = -(_c107 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c71 + _c74)*_c105));
+    const double _c109 = _c108 + _c107;
+    const double _c110 = _c63 + _c109;
+    const double _c111 = _c105*_c106*_c110;
+    const double _c112 = 180*_c111;
+    const double _c113 = 1 + p->m_w;
+    const double _c114 = p->a_w*_c105*_c106*_c113;
+    const double _c115 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c97*_c26*_c27*_c2*_c17*_c98*_c99*_c20*_c103*_c104;
+    const double _c116 = e[2] + _c82;
+    const double _c117 = ((_c86 > _c55 && _c84 < _c55) ? (
+   1.0/2.0*(1 - cos(2*(_c54 + _c85)*_c88))*p->L_ev
 )
 : (
    0
 ));
-    const double _c97 = (1.0/_c95);
-    const double _c98 = z[5]*p->R_g*p->T*_c66*_c97;
-    const double _c99 = p->V_e*_c76*_c22*_c23*_c95;
-    const double _c100 = ((_c67 <= _c95) ? (
-   ((p->Pi_lin < _c98) ? (
-      (1 - _c98)*_c28
+    const double _c118 = (1.0/_c116);
+    const double _c119 = z[5]*p->R_g*p->T*_c80*_c118;
+    const double _c120 = p->V_e*_c93*_c26*_c27*_c116;
+    const double _c121 = ((_c81 <= _c116) ? (
+   ((p->Pi_lin < _c119) ? (
+      (1 - _c119)*_c32
    )
    : (
-      ((_c30 < _c98) ? (
-         (sqrt((1 - pow(_c98, _c18))*_c17)*pow(_c98, _c13))*_c29
+      ((_c34 < _c119) ? (
+         (sqrt((1 - pow(_c119, _c22))*_c21)*pow(_c119, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c75*_c95*_c96
+   ))*_c92*_c116*_c117
 )
 : (
-   -((p->Pi_lin < _c99) ? (
-      (1 - _c99)*_c28
+   -((p->Pi_lin < _c120) ? (
+      (1 - _c120)*_c32
    )
    : (
-      ((_c30 < _c99) ? (
-         (sqrt((1 - pow(_c99, _c18))*_c17)*pow(_c99, _c13))*_c29
+      ((_c34 < _c120) ? (
+         (sqrt((1 - pow(_c120, _c22))*_c21)*pow(_c120, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c78*_c96
+   ))*_c95*_c117
 ));
-    const double _c101 = (_c9 + _c90)*_c88;
-    const double _c102 = e[3] + _c68;
-    const double _c103 = ((p->EVC > _c54 && p->EVO < _c54) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c54)*_c71))*p->L_ev
+    const double _c122 = _c12 + _c109;
+    const double _c123 = _c105*_c106*_c122;
+    const double _c124 = 180*_c123;
+    const double _c125 = e[3] + _c82;
+    const double _c126 = ((_c86 > _c64 && _c84 < _c64) ? (
+   1.0/2.0*(1 - cos(2*(_c63 + _c85)*_c88))*p->L_ev
 )
 : (
    0
 ));
-    const double _c104 = (1.0/_c102);
-    const double _c105 = z[5]*p->R_g*p->T*_c66*_c104;
-    const double _c106 = p->V_e*_c76*_c22*_c23*_c102;
-    const double _c107 = ((_c67 <= _c102) ? (
-   ((p->Pi_lin < _c105) ? (
-      (1 - _c105)*_c28
+    const double _c127 = (1.0/_c125);
+    const double _c128 = z[5]*p->R_g*p->T*_c80*_c127;
+    const double _c129 = p->V_e*_c93*_c26*_c27*_c125;
+    const double _c130 = ((_c81 <= _c125) ? (
+   ((p->Pi_lin < _c128) ? (
+      (1 - _c128)*_c32
    )
    : (
-      ((_c30 < _c105) ? (
-         (sqrt((1 - pow(_c105, _c18))*_c17)*pow(_c105, _c13))*_c29
+      ((_c34 < _c128) ? (
+         (sqrt((1 - pow(_c128, _c22))*_c21)*pow(_c128, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c75*_c102*_c103
+   ))*_c92*_c125*_c126
 )
 : (
-   -((p->Pi_lin < _c106) ? (
-      (1 - _c106)*_c28
+   -((p->Pi_lin < _c129) ? (
+      (1 - _c129)*_c32
    )
    : (
-      ((_c30 < _c106) ? (
-         (sqrt((1 - pow(_c106, _c18))*_c17)*pow(_c106, _c13))*_c29
+      ((_c34 < _c129) ? (
+         (sqrt((1 - pow(_c129, _c22))*_c21)*pow(_c129, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c78*_c103
+   ))*_c95*_c126
 ));
-    const double _c108 = (_c40 + _c90)*_c88;
-    const double _c109 = e[4] + _c68;
-    const double _c110 = ((p->EVC > _c9 && p->EVO < _c9) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c9)*_c71))*p->L_ev
+    const double _c131 = _c45 + _c109;
+    const double _c132 = _c105*_c106*_c131;
+    const double _c133 = 180*_c132;
+    const double _c134 = e[4] + _c82;
+    const double _c135 = ((_c86 > _c14 && _c84 < _c14) ? (
+   1.0/2.0*(1 - cos(2*(_c12 + _c85)*_c88))*p->L_ev
 )
 : (
    0
 ));
-    const double _c111 = (1.0/_c109);
-    const double _c112 = z[5]*p->R_g*p->T*_c66*_c111;
-    const double _c113 = p->V_e*_c76*_c22*_c23*_c109;
-    const double _c114 = ((_c67 <= _c109) ? (
-   ((p->Pi_lin < _c112) ? (
-      (1 - _c112)*_c28
+    const double _c136 = (1.0/_c134);
+    const double _c137 = z[5]*p->R_g*p->T*_c80*_c136;
+    const double _c138 = p->V_e*_c93*_c26*_c27*_c134;
+    const double _c139 = ((_c81 <= _c134) ? (
+   ((p->Pi_lin < _c137) ? (
+      (1 - _c137)*_c32
    )
    : (
-      ((_c30 < _c112) ? (
-         (sqrt((1 - pow(_c112, _c18))*_c17)*pow(_c112, _c13))*_c29
+      ((_c34 < _c137) ? (
+         (sqrt((1 - pow(_c137, _c22))*_c21)*pow(_c137, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c75*_c109*_c110
+   ))*_c92*_c134*_c135
 )
 : (
-   -((p->Pi_lin < _c113) ? (
-      (1 - _c113)*_c28
+   -((p->Pi_lin < _c138) ? (
+      (1 - _c138)*_c32
    )
    : (
-      ((_c30 < _c113) ? (
-         (sqrt((1 - pow(_c113, _c18))*_c17)*pow(_c113, _c13))*_c29
+      ((_c34 < _c138) ? (
+         (sqrt((1 - pow(_c138, _c22))*_c21)*pow(_c138, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c78*_c110
+   ))*_c95*_c135
 ));
-    const double _c115 = (_c47 + _c90)*_c88;
-    const double _c116 = u[3]*p->V_e*_c76*_c22*_c23;
-    const double _c117 = z[5]*p->R_g*p->T*_c62*_c66;
-    const double _c118 = sin(z[7]);
-    const double _c119 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c118, 2);
-    const double _c120 = (1.0/sqrt(_c119));
-    const double _c121 = cos(z[7]);
-    const double _c122 = p->l_1*_c120*_c121;
-    const double _c123 = 1 - _c122;
-    const double _c124 = -sqrt(_c119);
-    const double _c125 = p->l_1*_c121;
-    const double _c126 = p->l_1 + p->l_2 + _c124;
-    const double _c127 = 3.141592653589793*_c83;
-    const double _c128 = (1.0/(1.0/4.0*(_c125 + _c126)*_c127 + _c85));
-    const double _c129 = p->R_g*p->T*_c128;
-    const double _c130 = 3.141592653589793*p->l_1*_c83*_c123*_c118;
-    const double _c131 = 1 + _c122;
-    const double _c132 = (1.0/(1.0/4.0*(-_c125 + _c126)*_c127 + _c85));
-    const double _c133 = p->R_g*p->T*_c132;
-    const double _c134 = 3.141592653589793*p->l_1*_c83*_c131*_c118;
-    F[0] = -_c38 - _c46 - _c53 - _c60 + ((u[3] >= _c24) ? (
-   ((p->Pi_lin < _c63) ? (
-      (1 - _c63)*_c28
+    const double _c140 = _c54 + _c109;
+    const double _c141 = _c105*_c106*_c140;
+    const double _c142 = 180*_c141;
+    const double _c143 = u[3]*p->V_e*_c93*_c26*_c27;
+    const double _c144 = z[5]*p->R_g*p->T*_c76*_c80;
+    const double _c145 = sin(z[7]);
+    const double _c146 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c145, 2);
+    const double _c147 = (1.0/sqrt(_c146));
+    const double _c148 = cos(z[7]);
+    const double _c149 = p->l_1*_c147*_c148;
+    const double _c150 = 1 - _c149;
+    const double _c151 = -sqrt(_c146);
+    const double _c152 = p->l_1*_c148;
+    const double _c153 = p->l_1 + p->l_2 + _c151;
+    const double _c154 = 3.141592653589793*_c100;
+    const double _c155 = (1.0/(1.0/4.0*(_c152 + _c153)*_c154 + _c102));
+    const double _c156 = p->R_g*p->T*_c155;
+    const double _c157 = 3.141592653589793*p->l_1*_c100*_c150*_c145;
+    const double _c158 = 1 + _c149;
+    const double _c159 = (1.0/(1.0/4.0*(-_c152 + _c153)*_c154 + _c102));
+    const double _c160 = p->R_g*p->T*_c159;
+    const double _c161 = 3.141592653589793*p->l_1*_c100*_c158*_c145;
+    F[0] = -_c42 - _c52 - _c61 - _c70 + ((u[3] >= _c28) ? (
+   ((p->Pi_lin < _c77) ? (
+      (1 - _c77)*_c32
    )
    : (
-      ((_c63 > _c30) ? (
-         (sqrt((1 - pow(_c63, _c18))*_c17)*pow(_c63, _c13))*_c29
+      ((_c77 > _c34) ? (
+         (sqrt((1 - pow(_c77, _c22))*_c21)*pow(_c77, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c64*p->C_Dt*_c61
+   ))*_c78*p->C_Dt*_c75
 )
 : (
-   -((p->Pi_lin < _c65) ? (
-      (1 - _c65)*_c28
+   -((p->Pi_lin < _c79) ? (
+      (1 - _c79)*_c32
    )
    : (
-      ((_c65 > _c30) ? (
-         (sqrt((1 - pow(_c65, _c18))*_c17)*pow(_c65, _c13))*_c29
+      ((_c79 > _c34) ? (
+         (sqrt((1 - pow(_c79, _c22))*_c21)*pow(_c79, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c61
+   ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c75
 ));
-    F[1] = -_c79 + ((_c91 > 0 && _c91 < 3.0/2.0) ? (
-   180*(pow(_c91, p->m_w)*exp(-pow(_c91, _c92)*p->a_w))*_c93
+    F[1] = -_c96 + ((_c111 > 0 && _c111 < 1.0/120.0) ? (
+   180*(pow(_c112, p->m_w)*exp(-pow(_c112, _c113)*p->a_w))*_c114
 )
 : (
    0
-))*_c94 + _c46;
-    F[2] = -_c100 + ((_c101 > 0 && _c101 < 3.0/2.0) ? (
-   180*(pow(_c101, p->m_w)*exp(-pow(_c101, _c92)*p->a_w))*_c93
+))*_c115 + _c52;
+    F[2] = -_c121 + ((_c123 > 0 && _c123 < 1.0/120.0) ? (
+   180*(pow(_c124, p->m_w)*exp(-pow(_c124, _c113)*p->a_w))*_c114
 )
 : (
    0
-))*_c94 + _c53;
-    F[3] = -_c107 + ((_c108 > 0 && _c108 < 3.0/2.0) ? (
-   180*(pow(_c108, p->m_w)*exp(-pow(_c108, _c92)*p->a_w))*_c93
+))*_c115 + _c61;
+    F[3] = -_c130 + ((_c132 > 0 && _c132 < 1.0/120.0) ? (
+   180*(pow(_c133, p->m_w)*exp(-pow(_c133, _c113)*p->a_w))*_c114
 )
 : (
    0
-))*_c94 + _c60;
-    F[4] = -_c114 + ((_c115 > 0 && _c115 < 3.0/2.0) ? (
-   180*(pow(_c115, p->m_w)*exp(-pow(_c115, _c92)*p->a_w))*_c93
+))*_c115 + _c70;
+    F[4] = -_c139 + ((_c141 > 0 && _c141 < 1.0/120.0) ? (
+   180*(pow(_c142, p->m_w)*exp(-pow(_c142, _c113)*p->a_w))*_c114
 )
 : (
    0
-))*_c94 + _c38;
-    F[5] = -((u[3] <= _c67) ? (
-   ((p->Pi_lin < _c116) ? (
-      (1 - _c116)*_c28
+))*_c115 + _c42;
+    F[5] = -((u[3] <= _c81) ? (
+   ((p->Pi_lin < _c143) ? (
+      (1 - _c143)*_c32
    )
    : (
-      ((_c116 > _c30) ? (
-         (sqrt((1 - pow(_c116, _c18))*_c17)*pow(_c116, _c13))*_c29
+      ((_c143 > _c34) ? (
+         (sqrt((1 - pow(_c143, _c22))*_c21)*pow(_c143, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*z[5]*p->A_tail*_c0*_c1*_c66
+   ))*z[5]*p->A_tail*_c0*_c1*_c80
 )
 : (
-   -((p->Pi_lin < _c117) ? (
-      (1 - _c117)*_c28
+   -((p->Pi_lin < _c144) ? (
+      (1 - _c144)*_c32
    )
    : (
-      ((_c117 > _c30) ? (
-         (sqrt((1 - pow(_c117, _c18))*_c17)*pow(_c117, _c13))*_c29
+      ((_c144 > _c34) ? (
+         (sqrt((1 - pow(_c144, _c22))*_c21)*pow(_c144, _c17))*_c33
       )
       : (
-         _c31
+         _c35
       ))
-   ))*_c64*p->A_tail
-)) + _c79 + _c100 + _c107 + _c114;
-    F[6] = -u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c4 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c83 - 1.0/4.0*(-u[3] + _c129*z[2])*_c130 - 1.0/4.0*(-u[3] + _c129*z[4])*_c130 + 1.0/4.0*(-u[3] + _c133*z[1])*_c134 + 1.0/4.0*(-u[3] + _c133*z[3])*_c134;
+   ))*_c78*p->A_tail
+)) + _c96 + _c121 + _c130 + _c139;
+    F[6] = -u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c105 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c100 - 1.0/4.0*(-u[3] + _c156*z[2])*_c157 - 1.0/4.0*(-u[3] + _c156*z[4])*_c157 + 1.0/4.0*(-u[3] + _c160*z[1])*_c161 + 1.0/4.0*(-u[3] + _c160*z[3])*_c161;
     F[7] = z[6];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
@@ -1881,462 +1963,489 @@ static void engine_full_open_power(double t, const double *z, const double *e, c
 {
     const double _c0 = (1.0/sqrt(p->R_g));
     const double _c1 = (1.0/sqrt(p->T));
-    const double _c2 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos((1.0/180.0)*3.141592653589793*fmin(90, fmax(p->a_0, u[0])))/cos(1.0/180.0*3.141592653589793*p->a_0));
-    const double _c3 = sqrt(2);
-    const double _c4 = (1.0/p->gamma);
-    const double _c5 = pow(p->Pi_lin, _c4);
-    const double _c6 = sqrt(p->gamma);
-    const double _c7 = -1 + p->gamma;
-    const double _c8 = (1.0/_c7);
-    const double _c9 = _c4*_c7;
-    const double _c10 = sqrt((1 - pow(p->Pi_lin, _c9))*_c8);
-    const double _c11 = (1.0/(1 - p->Pi_lin));
-    const double _c12 = (1.0/u[3]);
-    const double _c13 = (1.0/p->V_i);
-    const double _c14 = z[0]*p->R_g*p->T*_c12*_c13;
-    const double _c15 = _c3*_c5*_c6*_c10*_c11;
-    const double _c16 = _c3*_c6;
-    const double _c17 = pow(2/(1 + p->gamma), p->gamma*_c8);
-    const double _c18 = (pow(_c17, _c4)*sqrt((1 - pow(_c17, _c9))*_c8))*_c16;
-    const double _c19 = u[3]*_c0*_c1;
-    const double _c20 = z[0]*p->R_g*p->T*_c13;
-    const double _c21 = sqrt(p->R_g);
-    const double _c22 = sqrt(p->T);
-    const double _c23 = (1.0/z[0]);
-    const double _c24 = (1.0/p->R_g);
-    const double _c25 = (1.0/p->T);
-    const double _c26 = u[3]*p->V_i*_c23*_c24*_c25;
-    const double _c27 = ((u[3] >= _c20) ? (
-   ((p->Pi_lin < _c14) ? (
-      (1 - _c14)*_c15
+    const double _c2 = 3.141592653589793*p->a_0;
+    const double _c3 = 1.0/180.0*_c2;
+    const double _c4 = 3.141592653589793*u[0];
+    const double _c5 = 1.0/180.0*_c4;
+    const double _c6 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c3, _c5)))/cos(_c3));
+    const double _c7 = sqrt(2);
+    const double _c8 = (1.0/p->gamma);
+    const double _c9 = pow(p->Pi_lin, _c8);
+    const double _c10 = sqrt(p->gamma);
+    const double _c11 = -1 + p->gamma;
+    const double _c12 = (1.0/_c11);
+    const double _c13 = _c8*_c11;
+    const double _c14 = sqrt((1 - pow(p->Pi_lin, _c13))*_c12);
+    const double _c15 = (1.0/(1 - p->Pi_lin));
+    const double _c16 = (1.0/u[3]);
+    const double _c17 = (1.0/p->V_i);
+    const double _c18 = z[0]*p->R_g*p->T*_c16*_c17;
+    const double _c19 = _c7*_c9*_c10*_c14*_c15;
+    const double _c20 = _c7*_c10;
+    const double _c21 = pow(2/(1 + p->gamma), p->gamma*_c12);
+    const double _c22 = (pow(_c21, _c8)*sqrt((1 - pow(_c21, _c13))*_c12))*_c20;
+    const double _c23 = u[3]*_c0*_c1;
+    const double _c24 = z[0]*p->R_g*p->T*_c17;
+    const double _c25 = sqrt(p->R_g);
+    const double _c26 = sqrt(p->T);
+    const double _c27 = (1.0/z[0]);
+    const double _c28 = (1.0/p->R_g);
+    const double _c29 = (1.0/p->T);
+    const double _c30 = u[3]*p->V_i*_c27*_c28*_c29;
+    const double _c31 = ((u[3] >= _c24) ? (
+   ((p->Pi_lin < _c18) ? (
+      (1 - _c18)*_c19
    )
    : (
-      ((_c14 > _c17) ? (
-         (sqrt((1 - pow(_c14, _c9))*_c8)*pow(_c14, _c4))*_c16
+      ((_c18 > _c21) ? (
+         (sqrt((1 - pow(_c18, _c13))*_c12)*pow(_c18, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c19*p->C_Dt*_c2
+   ))*_c23*p->C_Dt*_c6
 )
 : (
-   -((p->Pi_lin < _c26) ? (
-      (1 - _c26)*_c15
+   -((p->Pi_lin < _c30) ? (
+      (1 - _c30)*_c19
    )
    : (
-      ((_c26 > _c17) ? (
-         (sqrt((1 - pow(_c26, _c9))*_c8)*pow(_c26, _c4))*_c16
+      ((_c30 > _c21) ? (
+         (sqrt((1 - pow(_c30, _c13))*_c12)*pow(_c30, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*z[0]*p->C_Dt*_c21*_c22*_c13*_c2
+   ))*z[0]*p->C_Dt*_c25*_c26*_c17*_c6
 ));
-    const double _c28 = (1.0/(p->IVC - p->IVO));
-    const double _c29 = (1.0/3.141592653589793);
-    const double _c30 = 1.0/2.0*z[7];
-    const double _c31 = sin(_c30);
-    const double _c32 = -_c31;
-    const double _c33 = cos(_c30);
-    const double _c34 = -_c33;
-    const double _c35 = 360*atan2(_c32, _c34)*_c29;
-    const double _c36 = 3.141592653589793*_c28;
-    const double _c37 = ((p->IVC > _c35 && p->IVO < _c35) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c35)*_c36))*p->L_iv
+    const double _c32 = 3.141592653589793*p->IVO;
+    const double _c33 = -1.0/180.0*_c32;
+    const double _c34 = 3.141592653589793*p->IVC;
+    const double _c35 = (1.0/(_c33 + 1.0/180.0*_c34));
+    const double _c36 = 1.0/2.0*z[7];
+    const double _c37 = sin(_c36);
+    const double _c38 = -_c37;
+    const double _c39 = cos(_c36);
+    const double _c40 = -_c39;
+    const double _c41 = atan2(_c38, _c40);
+    const double _c42 = 2*_c41;
+    const double _c43 = 3.141592653589793*_c35;
+    const double _c44 = 360*_c41;
+    const double _c45 = ((_c34 > _c44 && _c32 < _c44) ? (
+   1.0/2.0*(1 - cos(2*(_c42 + _c33)*_c43))*p->L_iv
 )
 : (
    0
 ));
-    const double _c38 = -e[0] + _c20;
-    const double _c39 = e[1] + _c38;
-    const double _c40 = p->V_i*_c23*_c24*_c25*_c39;
-    const double _c41 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c21*_c22*_c13;
-    const double _c42 = (1.0/_c39);
-    const double _c43 = z[0]*p->R_g*p->T*_c13*_c42;
-    const double _c44 = 3.141592653589793*p->C_Dv*p->D_iv*_c0*_c1;
-    const double _c45 = 360*atan2(_c33, _c32)*_c29;
-    const double _c46 = ((p->IVC > _c45 && p->IVO < _c45) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c45)*_c36))*p->L_iv
+    const double _c46 = -e[0] + _c24;
+    const double _c47 = e[1] + _c46;
+    const double _c48 = p->V_i*_c27*_c28*_c29*_c47;
+    const double _c49 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c25*_c26*_c17;
+    const double _c50 = (1.0/_c47);
+    const double _c51 = z[0]*p->R_g*p->T*_c17*_c50;
+    const double _c52 = 3.141592653589793*p->C_Dv*p->D_iv*_c0*_c1;
+    const double _c53 = atan2(_c39, _c38);
+    const double _c54 = 2*_c53;
+    const double _c55 = 360*_c53;
+    const double _c56 = ((_c34 > _c55 && _c32 < _c55) ? (
+   1.0/2.0*(1 - cos(2*(_c54 + _c33)*_c43))*p->L_iv
 )
 : (
    0
 ));
-    const double _c47 = e[2] + _c38;
-    const double _c48 = p->V_i*_c23*_c24*_c25*_c47;
-    const double _c49 = (1.0/_c47);
-    const double _c50 = z[0]*p->R_g*p->T*_c13*_c49;
-    const double _c51 = 360*atan2(_c31, _c33)*_c29;
-    const double _c52 = ((p->IVC > _c51 && p->IVO < _c51) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c51)*_c36))*p->L_iv
+    const double _c57 = e[2] + _c46;
+    const double _c58 = p->V_i*_c27*_c28*_c29*_c57;
+    const double _c59 = (1.0/_c57);
+    const double _c60 = z[0]*p->R_g*p->T*_c17*_c59;
+    const double _c61 = atan2(_c37, _c39);
+    const double _c62 = 2*_c61;
+    const double _c63 = 360*_c61;
+    const double _c64 = ((_c34 > _c63 && _c32 < _c63) ? (
+   1.0/2.0*(1 - cos(2*(_c62 + _c33)*_c43))*p->L_iv
 )
 : (
    0
 ));
-    const double _c53 = e[3] + _c38;
-    const double _c54 = p->V_i*_c23*_c24*_c25*_c53;
-    const double _c55 = (1.0/_c53);
-    const double _c56 = z[0]*p->R_g*p->T*_c13*_c55;
-    const double _c57 = 360*atan2(_c34, _c31)*_c29;
-    const double _c58 = ((p->IVC > _c57 && p->IVO < _c57) ? (
-   1.0/2.0*(1 - cos(2*(-p->IVO + _c57)*_c36))*p->L_iv
+    const double _c65 = e[3] + _c46;
+    const double _c66 = p->V_i*_c27*_c28*_c29*_c65;
+    const double _c67 = (1.0/_c65);
+    const double _c68 = z[0]*p->R_g*p->T*_c17*_c67;
+    const double _c69 = atan2(_c40, _c37);
+    const double _c70 = 2*_c69;
+    const double _c71 = 360*_c69;
+    const double _c72 = ((_c34 > _c71 && _c32 < _c71) ? (
+   1.0/2.0*(1 - cos(2*(_c70 + _c33)*_c43))*p->L_iv
 )
 : (
    0
 ));
-    const double _c59 = e[4] + _c38;
-    const double _c60 = p->V_i*_c23*_c24*_c25*_c59;
-    const double _c61 = (1.0/_c59);
-    const double _c62 = z[0]*p->R_g*p->T*_c13*_c61;
-    const double _c63 = e[1] - e[5];
-    const double _c64 = (1.0/p->V_e);
-    const double _c65 = z[5]*p->R_g*p->T*_c64;
-    const double _c66 = _c65 + _c63;
-    const double _c67 = (1.0/(p->EVC - p->EVO));
-    const double _c68 = 3.141592653589793*_c67;
-    const double _c69 = ((p->EVC > _c35 && p->EVO < _c35) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c35)*_c68))*p->L_ev
+    const double _c73 = e[4] + _c46;
+    const double _c74 = p->V_i*_c27*_c28*_c29*_c73;
+    const double _c75 = (1.0/_c73);
+    const double _c76 = z[0]*p->R_g*p->T*_c17*_c75;
+    const double _c77 = e[1] - e[5];
+    const double _c78 = (1.0/p->V_e);
+    const double _c79 = z[5]*p->R_g*p->T*_c78;
+    const double _c80 = _c79 + _c77;
+    const double _c81 = 3.141592653589793*p->EVO;
+    const double _c82 = -1.0/180.0*_c81;
+    const double _c83 = 3.141592653589793*p->EVC;
+    const double _c84 = (1.0/(_c82 + 1.0/180.0*_c83));
+    const double _c85 = 3.141592653589793*_c84;
+    const double _c86 = ((_c83 > _c44 && _c81 < _c44) ? (
+   1.0/2.0*(1 - cos(2*(_c42 + _c82)*_c85))*p->L_ev
 )
 : (
    0
 ));
-    const double _c70 = (1.0/_c66);
-    const double _c71 = z[5]*p->R_g*p->T*_c64*_c70;
-    const double _c72 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1;
-    const double _c73 = (1.0/z[5]);
-    const double _c74 = p->V_e*_c73*_c24*_c25*_c66;
-    const double _c75 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c21*_c22*_c64;
-    const double _c76 = -e[5] + _c65;
-    const double _c77 = e[2] + _c76;
-    const double _c78 = ((p->EVC > _c45 && p->EVO < _c45) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c45)*_c68))*p->L_ev
+    const double _c87 = (1.0/_c80);
+    const double _c88 = z[5]*p->R_g*p->T*_c78*_c87;
+    const double _c89 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1;
+    const double _c90 = (1.0/z[5]);
+    const double _c91 = p->V_e*_c90*_c28*_c29*_c80;
+    const double _c92 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c25*_c26*_c78;
+    const double _c93 = -e[5] + _c79;
+    const double _c94 = e[2] + _c93;
+    const double _c95 = ((_c83 > _c55 && _c81 < _c55) ? (
+   1.0/2.0*(1 - cos(2*(_c54 + _c82)*_c85))*p->L_ev
 )
 : (
    0
 ));
-    const double _c79 = (1.0/_c77);
-    const double _c80 = z[5]*p->R_g*p->T*_c64*_c79;
-    const double _c81 = p->V_e*_c73*_c24*_c25*_c77;
-    const double _c82 = e[3] + _c76;
-    const double _c83 = ((p->EVC > _c51 && p->EVO < _c51) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c51)*_c68))*p->L_ev
+    const double _c96 = (1.0/_c94);
+    const double _c97 = z[5]*p->R_g*p->T*_c78*_c96;
+    const double _c98 = p->V_e*_c90*_c28*_c29*_c94;
+    const double _c99 = e[3] + _c93;
+    const double _c100 = ((_c83 > _c63 && _c81 < _c63) ? (
+   1.0/2.0*(1 - cos(2*(_c62 + _c82)*_c85))*p->L_ev
 )
 : (
    0
 ));
-    const double _c84 = (1.0/_c82);
-    const double _c85 = z[5]*p->R_g*p->T*_c64*_c84;
-    const double _c86 = p->V_e*_c73*_c24*_c25*_c82;
-    const double _c87 = e[4] + _c76;
-    const double _c88 = ((p->EVC > _c57 && p->EVO < _c57) ? (
-   1.0/2.0*(1 - cos(2*(-p->EVO + _c57)*_c68))*p->L_ev
+    const double _c101 = (1.0/_c99);
+    const double _c102 = z[5]*p->R_g*p->T*_c78*_c101;
+    const double _c103 = p->V_e*_c90*_c28*_c29*_c99;
+    const double _c104 = e[4] + _c93;
+    const double _c105 = ((_c83 > _c71 && _c81 < _c71) ? (
+   1.0/2.0*(1 - cos(2*(_c70 + _c82)*_c85))*p->L_ev
 )
 : (
    0
 ));
-    const double _c89 = (1.0/_c87);
-    const double _c90 = z[5]*p->R_g*p->T*_c64*_c89;
-    const double _c91 = p->V_e*_c73*_c24*_c25*_c87;
-    const double _c92 = u[3]*p->V_e*_c73*_c24*_c25;
-    const double _c93 = z[5]*p->R_g*p->T*_c12*_c64;
-    const double _c94 = ((u[3] <= _c65) ? (
-   ((p->Pi_lin < _c92) ? (
-      (1 - _c92)*_c15
+    const double _c106 = (1.0/_c104);
+    const double _c107 = z[5]*p->R_g*p->T*_c78*_c106;
+    const double _c108 = p->V_e*_c90*_c28*_c29*_c104;
+    const double _c109 = u[3]*p->V_e*_c90*_c28*_c29;
+    const double _c110 = z[5]*p->R_g*p->T*_c16*_c78;
+    const double _c111 = ((u[3] <= _c79) ? (
+   ((p->Pi_lin < _c109) ? (
+      (1 - _c109)*_c19
    )
    : (
-      ((_c92 > _c17) ? (
-         (sqrt((1 - pow(_c92, _c9))*_c8)*pow(_c92, _c4))*_c16
+      ((_c109 > _c21) ? (
+         (sqrt((1 - pow(_c109, _c13))*_c12)*pow(_c109, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*z[5]*p->A_tail*_c21*_c22*_c64
+   ))*z[5]*p->A_tail*_c25*_c26*_c78
 )
 : (
-   -((p->Pi_lin < _c93) ? (
-      (1 - _c93)*_c15
+   -((p->Pi_lin < _c110) ? (
+      (1 - _c110)*_c19
    )
    : (
-      ((_c93 > _c17) ? (
-         (sqrt((1 - pow(_c93, _c9))*_c8)*pow(_c93, _c4))*_c16
+      ((_c110 > _c21) ? (
+         (sqrt((1 - pow(_c110, _c13))*_c12)*pow(_c110, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c19*p->A_tail
+   ))*_c23*p->A_tail
 ));
-    const double _c95 = pow(p->B, 2);
-    const double _c96 = (1.0/p->AFR);
-    const double _c97 = (1.0/p->lambda_r);
-    const double _c98 = 1 - p->q_wall;
-    const double _c99 = 3.141592653589793*p->l_1*_c95;
-    const double _c100 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c99;
-    const double _c101 = 1.0/2.0*_c99 + _c100;
-    const double _c102 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && u[0] < 1 + p->a_0) ? (
+    const double _c112 = pow(p->B, 2);
+    const double _c113 = (1.0/3.141592653589793);
+    const double _c114 = (1.0/p->AFR);
+    const double _c115 = (1.0/p->lambda_r);
+    const double _c116 = 1 - p->q_wall;
+    const double _c117 = 3.141592653589793*p->l_1*_c112;
+    const double _c118 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c117;
+    const double _c119 = 1.0/2.0*_c117 + _c118;
+    const double _c120 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && _c4 < 3.141592653589793 + _c2) ? (
    0
 )
 : (
    1
 ));
-    const double _c103 = (1.0/p->burn_deg);
-    const double _c104 = -(p->SOC_wot - p->SOC_idle)*fmin(1, fmax(0, -1.0/13.0*p->a_0 + 1.0/13.0*u[0]));
-    const double _c105 = -p->SOC_idle + _c104;
-    const double _c106 = (_c51 + _c105)*_c103;
-    const double _c107 = 1 + p->m_w;
-    const double _c108 = p->a_w*_c29*_c103*_c107;
-    const double _c109 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c96*_c24*_c25*_c13*_c4*_c97*_c98*_c7*_c101*_c102;
-    const double _c110 = (_c57 + _c105)*_c103;
-    const double _c111 = (_c35 + _c105)*_c103;
-    const double _c112 = (_c45 + _c105)*_c103;
-    const double _c113 = pow(p->l_1, 2);
-    const double _c114 = sin(z[7]);
-    const double _c115 = pow(p->l_2, 2) - pow(_c114, 2)*_c113;
-    const double _c116 = (1.0/sqrt(_c115));
-    const double _c117 = cos(z[7]);
-    const double _c118 = p->l_1*_c116*_c117;
-    const double _c119 = 1 - _c118;
-    const double _c120 = -sqrt(_c115);
-    const double _c121 = p->l_1*_c117;
-    const double _c122 = p->l_1 + p->l_2 + _c120;
-    const double _c123 = 3.141592653589793*_c95;
-    const double _c124 = 1.0/4.0*(_c121 + _c122)*_c123 + _c100;
-    const double _c125 = (1.0/_c124);
-    const double _c126 = p->R_g*p->T*_c125;
-    const double _c127 = 3.141592653589793*p->l_1*_c95*_c119*_c114;
-    const double _c128 = 1 + _c118;
-    const double _c129 = 1.0/4.0*(-_c121 + _c122)*_c123 + _c100;
-    const double _c130 = (1.0/_c129);
-    const double _c131 = p->R_g*p->T*_c130;
-    const double _c132 = 3.141592653589793*p->l_1*_c95*_c128*_c114;
-    const double _c133 = (1.0/pow(_c129, 2));
-    const double _c134 = p->l_1*_c114;
-    const double _c135 = _c113*_c116*_c117*_c114;
-    const double _c136 = _c134 + _c135;
-    const double _c137 = 3.141592653589793*p->R_g*p->T*_c95*_c133*_c136;
-    const double _c138 = (1.0/pow(_c124, 2));
-    const double _c139 = -_c134 + _c135;
-    const double _c140 = 3.141592653589793*p->R_g*p->T*_c95*_c138*_c139;
-    out[0] = (u[3] - e[0])*_c27 + (e[0] - e[1])*((_c20 >= _c39) ? (
-   ((p->Pi_lin < _c40) ? (
-      (1 - _c40)*_c15
-   )
-   : (
-      ((_c17 < _c40) ? (
-         (sqrt((1 - pow(_c40, _c9))*_c8)*pow(_c40, _c4))*_c16
-      )
-      : (
-         _c18
-      ))
-   ))*_c41*_c37
-)
-: (
-   -((p->Pi_lin < _c43) ? (
-      (1 - _c43)*_c15
-   )
-   : (
-      ((_c17 < _c43) ? (
-         (sqrt((1 - pow(_c43, _c9))*_c8)*pow(_c43, _c4))*_c16
-      )
-      : (
-         _c18
-      ))
-   ))*_c44*_c39*_c37
-)) + (e[0] - e[2])*((_c20 >= _c47) ? (
+    const double _c121 = (1.0/p->burn_deg);
+    const double _c122 = -1.0/180.0*3.141592653589793*p->SOC_idle;
+    const double _c123 = -(_c122 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c2 + _c5)*_c113));
+    const double _c124 = _c123 + _c122;
+    const double _c125 = _c62 + _c124;
+    const double _c126 = _c113*_c121*_c125;
+    const double _c127 = 180*_c126;
+    const double _c128 = 1 + p->m_w;
+    const double _c129 = p->a_w*_c113*_c121*_c128;
+    const double _c130 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c114*_c28*_c29*_c17*_c8*_c115*_c116*_c11*_c119*_c120;
+    const double _c131 = _c70 + _c124;
+    const double _c132 = _c113*_c121*_c131;
+    const double _c133 = 180*_c132;
+    const double _c134 = _c42 + _c124;
+    const double _c135 = _c113*_c121*_c134;
+    const double _c136 = 180*_c135;
+    const double _c137 = _c54 + _c124;
+    const double _c138 = _c113*_c121*_c137;
+    const double _c139 = 180*_c138;
+    const double _c140 = pow(p->l_1, 2);
+    const double _c141 = sin(z[7]);
+    const double _c142 = pow(p->l_2, 2) - pow(_c141, 2)*_c140;
+    const double _c143 = (1.0/sqrt(_c142));
+    const double _c144 = cos(z[7]);
+    const double _c145 = p->l_1*_c143*_c144;
+    const double _c146 = 1 - _c145;
+    const double _c147 = -sqrt(_c142);
+    const double _c148 = p->l_1*_c144;
+    const double _c149 = p->l_1 + p->l_2 + _c147;
+    const double _c150 = 3.141592653589793*_c112;
+    const double _c151 = 1.0/4.0*(_c148 + _c149)*_c150 + _c118;
+    const double _c152 = (1.0/_c151);
+    const double _c153 = p->R_g*p->T*_c152;
+    const double _c154 = 3.141592653589793*p->l_1*_c112*_c146*_c141;
+    const double _c155 = 1 + _c145;
+    const double _c156 = 1.0/4.0*(-_c148 + _c149)*_c150 + _c118;
+    const double _c157 = (1.0/_c156);
+    const double _c158 = p->R_g*p->T*_c157;
+    const double _c159 = 3.141592653589793*p->l_1*_c112*_c155*_c141;
+    const double _c160 = (1.0/pow(_c156, 2));
+    const double _c161 = p->l_1*_c141;
+    const double _c162 = _c140*_c143*_c144*_c141;
+    const double _c163 = _c161 + _c162;
+    const double _c164 = 3.141592653589793*p->R_g*p->T*_c112*_c160*_c163;
+    const double _c165 = (1.0/pow(_c151, 2));
+    const double _c166 = -_c161 + _c162;
+    const double _c167 = 3.141592653589793*p->R_g*p->T*_c112*_c165*_c166;
+    out[0] = (u[3] - e[0])*_c31 + (e[0] - e[1])*((_c24 >= _c47) ? (
    ((p->Pi_lin < _c48) ? (
-      (1 - _c48)*_c15
+      (1 - _c48)*_c19
    )
    : (
-      ((_c17 < _c48) ? (
-         (sqrt((1 - pow(_c48, _c9))*_c8)*pow(_c48, _c4))*_c16
+      ((_c21 < _c48) ? (
+         (sqrt((1 - pow(_c48, _c13))*_c12)*pow(_c48, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c41*_c46
+   ))*_c49*_c45
 )
 : (
-   -((p->Pi_lin < _c50) ? (
-      (1 - _c50)*_c15
+   -((p->Pi_lin < _c51) ? (
+      (1 - _c51)*_c19
    )
    : (
-      ((_c17 < _c50) ? (
-         (sqrt((1 - pow(_c50, _c9))*_c8)*pow(_c50, _c4))*_c16
+      ((_c21 < _c51) ? (
+         (sqrt((1 - pow(_c51, _c13))*_c12)*pow(_c51, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c44*_c47*_c46
-)) + (e[0] - e[3])*((_c20 >= _c53) ? (
-   ((p->Pi_lin < _c54) ? (
-      (1 - _c54)*_c15
+   ))*_c52*_c47*_c45
+)) + (e[0] - e[2])*((_c24 >= _c57) ? (
+   ((p->Pi_lin < _c58) ? (
+      (1 - _c58)*_c19
    )
    : (
-      ((_c17 < _c54) ? (
-         (sqrt((1 - pow(_c54, _c9))*_c8)*pow(_c54, _c4))*_c16
+      ((_c21 < _c58) ? (
+         (sqrt((1 - pow(_c58, _c13))*_c12)*pow(_c58, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c41*_c52
+   ))*_c49*_c56
 )
 : (
-   -((p->Pi_lin < _c56) ? (
-      (1 - _c56)*_c15
+   -((p->Pi_lin < _c60) ? (
+      (1 - _c60)*_c19
    )
    : (
-      ((_c17 < _c56) ? (
-         (sqrt((1 - pow(_c56, _c9))*_c8)*pow(_c56, _c4))*_c16
+      ((_c21 < _c60) ? (
+         (sqrt((1 - pow(_c60, _c13))*_c12)*pow(_c60, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c44*_c53*_c52
-)) + (e[0] - e[4])*((_c20 >= _c59) ? (
-   ((p->Pi_lin < _c60) ? (
-      (1 - _c60)*_c15
+   ))*_c52*_c57*_c56
+)) + (e[0] - e[3])*((_c24 >= _c65) ? (
+   ((p->Pi_lin < _c66) ? (
+      (1 - _c66)*_c19
    )
    : (
-      ((_c17 < _c60) ? (
-         (sqrt((1 - pow(_c60, _c9))*_c8)*pow(_c60, _c4))*_c16
+      ((_c21 < _c66) ? (
+         (sqrt((1 - pow(_c66, _c13))*_c12)*pow(_c66, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c41*_c58
+   ))*_c49*_c64
 )
 : (
-   -((p->Pi_lin < _c62) ? (
-      (1 - _c62)*_c15
+   -((p->Pi_lin < _c68) ? (
+      (1 - _c68)*_c19
    )
    : (
-      ((_c17 < _c62) ? (
-         (sqrt((1 - pow(_c62, _c9))*_c8)*pow(_c62, _c4))*_c16
+      ((_c21 < _c68) ? (
+         (sqrt((1 - pow(_c68, _c13))*_c12)*pow(_c68, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c44*_c59*_c58
-)) + ((_c65 <= _c66) ? (
-   ((p->Pi_lin < _c71) ? (
-      (1 - _c71)*_c15
+   ))*_c52*_c65*_c64
+)) + (e[0] - e[4])*((_c24 >= _c73) ? (
+   ((p->Pi_lin < _c74) ? (
+      (1 - _c74)*_c19
    )
    : (
-      ((_c17 < _c71) ? (
-         (sqrt((1 - pow(_c71, _c9))*_c8)*pow(_c71, _c4))*_c16
+      ((_c21 < _c74) ? (
+         (sqrt((1 - pow(_c74, _c13))*_c12)*pow(_c74, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c72*_c66*_c69
+   ))*_c49*_c72
 )
 : (
-   -((p->Pi_lin < _c74) ? (
-      (1 - _c74)*_c15
+   -((p->Pi_lin < _c76) ? (
+      (1 - _c76)*_c19
    )
    : (
-      ((_c17 < _c74) ? (
-         (sqrt((1 - pow(_c74, _c9))*_c8)*pow(_c74, _c4))*_c16
+      ((_c21 < _c76) ? (
+         (sqrt((1 - pow(_c76, _c13))*_c12)*pow(_c76, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c75*_c69
-))*_c63 + (e[2] - e[5])*((_c65 <= _c77) ? (
-   ((p->Pi_lin < _c80) ? (
-      (1 - _c80)*_c15
+   ))*_c52*_c73*_c72
+)) + ((_c79 <= _c80) ? (
+   ((p->Pi_lin < _c88) ? (
+      (1 - _c88)*_c19
    )
    : (
-      ((_c17 < _c80) ? (
-         (sqrt((1 - pow(_c80, _c9))*_c8)*pow(_c80, _c4))*_c16
+      ((_c21 < _c88) ? (
+         (sqrt((1 - pow(_c88, _c13))*_c12)*pow(_c88, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c72*_c77*_c78
-)
-: (
-   -((p->Pi_lin < _c81) ? (
-      (1 - _c81)*_c15
-   )
-   : (
-      ((_c17 < _c81) ? (
-         (sqrt((1 - pow(_c81, _c9))*_c8)*pow(_c81, _c4))*_c16
-      )
-      : (
-         _c18
-      ))
-   ))*_c75*_c78
-)) + (e[3] - e[5])*((_c65 <= _c82) ? (
-   ((p->Pi_lin < _c85) ? (
-      (1 - _c85)*_c15
-   )
-   : (
-      ((_c17 < _c85) ? (
-         (sqrt((1 - pow(_c85, _c9))*_c8)*pow(_c85, _c4))*_c16
-      )
-      : (
-         _c18
-      ))
-   ))*_c72*_c82*_c83
-)
-: (
-   -((p->Pi_lin < _c86) ? (
-      (1 - _c86)*_c15
-   )
-   : (
-      ((_c17 < _c86) ? (
-         (sqrt((1 - pow(_c86, _c9))*_c8)*pow(_c86, _c4))*_c16
-      )
-      : (
-         _c18
-      ))
-   ))*_c75*_c83
-)) + (e[4] - e[5])*((_c65 <= _c87) ? (
-   ((p->Pi_lin < _c90) ? (
-      (1 - _c90)*_c15
-   )
-   : (
-      ((_c17 < _c90) ? (
-         (sqrt((1 - pow(_c90, _c9))*_c8)*pow(_c90, _c4))*_c16
-      )
-      : (
-         _c18
-      ))
-   ))*_c72*_c87*_c88
+   ))*_c89*_c80*_c86
 )
 : (
    -((p->Pi_lin < _c91) ? (
-      (1 - _c91)*_c15
+      (1 - _c91)*_c19
    )
    : (
-      ((_c17 < _c91) ? (
-         (sqrt((1 - pow(_c91, _c9))*_c8)*pow(_c91, _c4))*_c16
+      ((_c21 < _c91) ? (
+         (sqrt((1 - pow(_c91, _c13))*_c12)*pow(_c91, _c8))*_c20
       )
       : (
-         _c18
+         _c22
       ))
-   ))*_c75*_c88
-)) + (e[5] - u[3])*_c94 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c29 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c95;
-    out[1] = 0 + 0 - z[6]*u[2] + (-_c94 + _c27)*u[3] + ((_c106 > 0 && _c106 < 3.0/2.0) ? (
-   180*(pow(_c106, p->m_w)*exp(-pow(_c106, _c107)*p->a_w))*_c108
+   ))*_c92*_c86
+))*_c77 + (e[2] - e[5])*((_c79 <= _c94) ? (
+   ((p->Pi_lin < _c97) ? (
+      (1 - _c97)*_c19
+   )
+   : (
+      ((_c21 < _c97) ? (
+         (sqrt((1 - pow(_c97, _c13))*_c12)*pow(_c97, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c89*_c94*_c95
+)
+: (
+   -((p->Pi_lin < _c98) ? (
+      (1 - _c98)*_c19
+   )
+   : (
+      ((_c21 < _c98) ? (
+         (sqrt((1 - pow(_c98, _c13))*_c12)*pow(_c98, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c92*_c95
+)) + (e[3] - e[5])*((_c79 <= _c99) ? (
+   ((p->Pi_lin < _c102) ? (
+      (1 - _c102)*_c19
+   )
+   : (
+      ((_c21 < _c102) ? (
+         (sqrt((1 - pow(_c102, _c13))*_c12)*pow(_c102, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c89*_c99*_c100
+)
+: (
+   -((p->Pi_lin < _c103) ? (
+      (1 - _c103)*_c19
+   )
+   : (
+      ((_c21 < _c103) ? (
+         (sqrt((1 - pow(_c103, _c13))*_c12)*pow(_c103, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c92*_c100
+)) + (e[4] - e[5])*((_c79 <= _c104) ? (
+   ((p->Pi_lin < _c107) ? (
+      (1 - _c107)*_c19
+   )
+   : (
+      ((_c21 < _c107) ? (
+         (sqrt((1 - pow(_c107, _c13))*_c12)*pow(_c107, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c89*_c104*_c105
+)
+: (
+   -((p->Pi_lin < _c108) ? (
+      (1 - _c108)*_c19
+   )
+   : (
+      ((_c21 < _c108) ? (
+         (sqrt((1 - pow(_c108, _c13))*_c12)*pow(_c108, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c92*_c105
+)) + (e[5] - u[3])*_c111 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c113 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c112;
+    out[1] = 0 + 0 - z[6]*u[2] + (-_c111 + _c31)*u[3] + ((_c126 > 0 && _c126 < 1.0/120.0) ? (
+   180*(pow(_c127, p->m_w)*exp(-pow(_c127, _c128)*p->a_w))*_c129
 )
 : (
    0
-))*_c109*e[1] + ((_c110 > 0 && _c110 < 3.0/2.0) ? (
-   180*(pow(_c110, p->m_w)*exp(-pow(_c110, _c107)*p->a_w))*_c108
+))*_c130*e[1] + ((_c132 > 0 && _c132 < 1.0/120.0) ? (
+   180*(pow(_c133, p->m_w)*exp(-pow(_c133, _c128)*p->a_w))*_c129
 )
 : (
    0
-))*_c109*e[2] + ((_c111 > 0 && _c111 < 3.0/2.0) ? (
-   180*(pow(_c111, p->m_w)*exp(-pow(_c111, _c107)*p->a_w))*_c108
+))*_c130*e[2] + ((_c135 > 0 && _c135 < 1.0/120.0) ? (
+   180*(pow(_c136, p->m_w)*exp(-pow(_c136, _c128)*p->a_w))*_c129
 )
 : (
    0
-))*_c109*e[3] + ((_c112 > 0 && _c112 < 3.0/2.0) ? (
-   180*(pow(_c112, p->m_w)*exp(-pow(_c112, _c107)*p->a_w))*_c108
+))*_c130*e[3] + ((_c138 > 0 && _c138 < 1.0/120.0) ? (
+   180*(pow(_c139, p->m_w)*exp(-pow(_c139, _c128)*p->a_w))*_c129
 )
 : (
    0
-))*_c109*e[4] + (-1.0/4.0*(-u[3] + _c126*z[2])*_c127 - 1.0/4.0*(-u[3] + _c126*z[4])*_c127 + 1.0/4.0*(-u[3] + _c131*z[1])*_c132 + 1.0/4.0*(-u[3] + _c131*z[3])*_c132)*z[6] + (-1.0/8.0*pow(z[1], 2)*_c137 - 1.0/8.0*pow(z[2], 2)*_c140 - 1.0/8.0*pow(z[3], 2)*_c137 - 1.0/8.0*pow(z[4], 2)*_c140)*z[6];
+))*_c130*e[4] + (-1.0/4.0*(-u[3] + _c153*z[2])*_c154 - 1.0/4.0*(-u[3] + _c153*z[4])*_c154 + 1.0/4.0*(-u[3] + _c158*z[1])*_c159 + 1.0/4.0*(-u[3] + _c158*z[3])*_c159)*z[6] + (-1.0/8.0*pow(z[1], 2)*_c164 - 1.0/8.0*pow(z[2], 2)*_c167 - 1.0/8.0*pow(z[3], 2)*_c164 - 1.0/8.0*pow(z[4], 2)*_c167)*z[6];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 

@@ -279,7 +279,7 @@ static int run(const run_options *o, const engine_full_params *params, double *u
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -287,14 +287,7 @@ static int run(const run_options *o, const engine_full_params *params, double *u
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < ENGINE_FULL_N_Z; ++k) {
-        fprintf(out, ",%s", engine_full_z_names[k]);
-    }
-    for (k = 0; k < ENGINE_FULL_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", engine_full_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],P_i [kg],P_c[0] [kg],P_c[1] [kg],P_c[2] [kg],P_c[3] [kg],P_e [kg],omega_m [rad/s],theta [rad],y_alpha,y_burn,y_tau_load,y_P_amb,air_flow [kg/s],speed_rpm [rpm],p_manifold [Pa],p_exhaust [Pa],torque [N*m],p_cylinder[0] [Pa],p_cylinder[1] [Pa],p_cylinder[2] [Pa],p_cylinder[3] [Pa],E,P_diss,P_in,W_in,W_diss" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = engine_full_run(params, u, signals, n_signals, o->t_end, o->dt,
                    strcmp(o->method, "rk4") == 0 ? ENGINE_FULL_RK4
                    : strcmp(o->method, "midpoint") == 0 ? ENGINE_FULL_MIDPOINT

@@ -184,137 +184,164 @@ def rhs(t, z, u, p):
     _c0 = math.sqrt(p[0])
     _c1 = math.sqrt(p[1])
     _c2 = 1/p[8]
-    _c3 = 1/(p[21] - p[20])
-    _c4 = 1/math.pi
-    _c5 = 1/2*z[7]
-    _c6 = math.cos(_c5)
-    _c7 = -_c6
-    _c8 = math.sin(_c5)
-    _c9 = 360*math.atan2(_c7, _c8)*_c4
-    _c10 = math.pi*_c3
-    _c11 = ((1/2*(1 - math.cos(2*(-p[20] + _c9)*_c10))*p[16]) if (p[21] > _c9) and (p[20] < _c9) else (0))
-    _c12 = math.sqrt(2)
-    _c13 = 1/p[2]
-    _c14 = p[3]**_c13
-    _c15 = math.sqrt(p[2])
-    _c16 = -1 + p[2]
-    _c17 = 1/_c16
-    _c18 = _c13*_c16
-    _c19 = math.sqrt((1 - p[3]**_c18)*_c17)
-    _c20 = 1/(1 - p[3])
-    _c21 = 1/z[0]
-    _c22 = p[4]**2
-    _c23 = math.sin(z[7])
-    _c24 = p[6]**2 - p[5]**2*_c23**2
-    _c25 = -math.sqrt(_c24)
-    _c26 = math.cos(z[7])
-    _c27 = p[5]*_c26
-    _c28 = p[5] + p[6] + _c25
-    _c29 = math.pi*_c22
-    _c30 = math.pi*p[5]*_c22
-    _c31 = 1/2*1/(-1 + p[7])*_c30
-    _c32 = 1/4*(_c27 + _c28)*_c29 + _c31
-    _c33 = 1/_c32
-    _c34 = z[4]*p[8]*_c21*_c33
-    _c35 = _c12*_c14*_c15*_c19*_c20
-    _c36 = _c12*_c15
-    _c37 = (2/(1 + p[2]))**(p[2]*_c17)
-    _c38 = (_c37**_c13*math.sqrt((1 - _c37**_c18)*_c17))*_c36
-    _c39 = math.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
-    _c40 = z[0]*p[0]*p[1]*_c2
-    _c41 = p[0]*p[1]*_c33
-    _c42 = _c41*z[4]
-    _c43 = 1/z[4]
-    _c44 = z[0]*_c43*_c2*_c32
-    _c45 = (((((1 - _c34)*_c35) if (p[3] < _c34) else ((((math.sqrt((1 - _c34**_c18)*_c17)*_c34**_c13)*_c36) if (_c37 < _c34) else (_c38))))*_c39*_c11) if (_c40 >= _c42) else (-(math.pi*(((1 - _c44)*_c35) if (p[3] < _c44) else ((((math.sqrt((1 - _c44**_c18)*_c17)*_c44**_c13)*_c36) if (_c37 < _c44) else (_c38)))))*z[4]*p[18]*p[14]*_c0*_c1*_c33*_c11))
-    _c46 = -_c8
-    _c47 = 360*math.atan2(_c46, _c7)*_c4
-    _c48 = ((1/2*(1 - math.cos(2*(-p[20] + _c47)*_c10))*p[16]) if (p[21] > _c47) and (p[20] < _c47) else (0))
-    _c49 = 1/4*(-_c27 + _c28)*_c29 + _c31
-    _c50 = 1/_c49
-    _c51 = z[1]*p[8]*_c21*_c50
-    _c52 = p[0]*p[1]*_c50
-    _c53 = _c52*z[1]
-    _c54 = 1/z[1]
-    _c55 = z[0]*_c54*_c2*_c49
-    _c56 = (((((1 - _c51)*_c35) if (p[3] < _c51) else ((((math.sqrt((1 - _c51**_c18)*_c17)*_c51**_c13)*_c36) if (_c37 < _c51) else (_c38))))*_c39*_c48) if (_c40 >= _c53) else (-(math.pi*(((1 - _c55)*_c35) if (p[3] < _c55) else ((((math.sqrt((1 - _c55**_c18)*_c17)*_c55**_c13)*_c36) if (_c37 < _c55) else (_c38)))))*z[1]*p[18]*p[14]*_c0*_c1*_c50*_c48))
-    _c57 = 360*math.atan2(_c6, _c46)*_c4
-    _c58 = ((1/2*(1 - math.cos(2*(-p[20] + _c57)*_c10))*p[16]) if (p[21] > _c57) and (p[20] < _c57) else (0))
-    _c59 = z[2]*p[8]*_c21*_c33
-    _c60 = _c41*z[2]
-    _c61 = 1/z[2]
-    _c62 = z[0]*_c61*_c2*_c32
-    _c63 = (((((1 - _c59)*_c35) if (p[3] < _c59) else ((((math.sqrt((1 - _c59**_c18)*_c17)*_c59**_c13)*_c36) if (_c37 < _c59) else (_c38))))*_c39*_c58) if (_c40 >= _c60) else (-(math.pi*(((1 - _c62)*_c35) if (p[3] < _c62) else ((((math.sqrt((1 - _c62**_c18)*_c17)*_c62**_c13)*_c36) if (_c37 < _c62) else (_c38)))))*z[2]*p[18]*p[14]*_c0*_c1*_c33*_c58))
-    _c64 = 360*math.atan2(_c8, _c6)*_c4
-    _c65 = ((1/2*(1 - math.cos(2*(-p[20] + _c64)*_c10))*p[16]) if (p[21] > _c64) and (p[20] < _c64) else (0))
-    _c66 = z[3]*p[8]*_c21*_c50
-    _c67 = _c52*z[3]
-    _c68 = 1/z[3]
-    _c69 = z[0]*_c68*_c2*_c49
-    _c70 = (((((1 - _c66)*_c35) if (p[3] < _c66) else ((((math.sqrt((1 - _c66**_c18)*_c17)*_c66**_c13)*_c36) if (_c37 < _c66) else (_c38))))*_c39*_c65) if (_c40 >= _c67) else (-(math.pi*(((1 - _c69)*_c35) if (p[3] < _c69) else ((((math.sqrt((1 - _c69**_c18)*_c17)*_c69**_c13)*_c36) if (_c37 < _c69) else (_c38)))))*z[3]*p[18]*p[14]*_c0*_c1*_c50*_c65))
-    _c71 = 1/math.sqrt(p[0])
-    _c72 = 1/math.sqrt(p[1])
-    _c73 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos((1/180)*math.pi*min(90, max(p[11], u[0])))/math.cos(1/180*math.pi*p[11]))
-    _c74 = 1/u[3]
-    _c75 = z[0]*p[0]*p[1]*_c74*_c2
-    _c76 = u[3]*_c71*_c72
-    _c77 = 1/p[0]
-    _c78 = 1/p[1]
-    _c79 = u[3]*p[8]*_c21*_c77*_c78
-    _c80 = 1/(p[23] - p[22])
-    _c81 = math.pi*_c80
-    _c82 = ((1/2*(1 - math.cos(2*(-p[22] + _c47)*_c81))*p[17]) if (p[23] > _c47) and (p[22] < _c47) else (0))
-    _c83 = 1/p[9]
-    _c84 = z[5]*_c54*_c83*_c49
-    _c85 = z[5]*p[0]*p[1]*_c83
-    _c86 = 1/z[5]
-    _c87 = z[1]*p[9]*_c86*_c50
-    _c88 = math.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c83
-    _c89 = (((math.pi*(((1 - _c84)*_c35) if (p[3] < _c84) else ((((math.sqrt((1 - _c84**_c18)*_c17)*_c84**_c13)*_c36) if (_c37 < _c84) else (_c38)))))*z[1]*p[18]*p[15]*p[19]*_c0*_c1*_c50*_c82) if (_c85 <= _c53) else (-(((1 - _c87)*_c35) if (p[3] < _c87) else ((((math.sqrt((1 - _c87**_c18)*_c17)*_c87**_c13)*_c36) if (_c37 < _c87) else (_c38))))*_c88*_c82))
-    _c90 = 1/p[26]
-    _c91 = 1/p[27]
-    _c92 = 1 - p[29]
-    _c93 = 1/2*_c30 + _c31
-    _c94 = ((0) if (z[6] > 1/30*math.pi*p[38]) and (u[0] < 1 + p[11]) else (1))
-    _c95 = 1/p[35]
-    _c96 = -(p[33] - p[34])*min(1, max(0, -1/13*p[11] + 1/13*u[0]))
-    _c97 = -p[34] + _c96
-    _c98 = (_c64 + _c97)*_c95
-    _c99 = 1 + p[32]
-    _c100 = p[31]*_c4*_c95*_c99
-    _c101 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c90*_c77*_c78*_c2*_c13*_c91*_c92*_c16*_c93*_c94
-    _c102 = ((1/2*(1 - math.cos(2*(-p[22] + _c57)*_c81))*p[17]) if (p[23] > _c57) and (p[22] < _c57) else (0))
-    _c103 = z[5]*_c61*_c83*_c32
-    _c104 = z[2]*p[9]*_c86*_c33
-    _c105 = (((math.pi*(((1 - _c103)*_c35) if (p[3] < _c103) else ((((math.sqrt((1 - _c103**_c18)*_c17)*_c103**_c13)*_c36) if (_c37 < _c103) else (_c38)))))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c33*_c102) if (_c85 <= _c60) else (-(((1 - _c104)*_c35) if (p[3] < _c104) else ((((math.sqrt((1 - _c104**_c18)*_c17)*_c104**_c13)*_c36) if (_c37 < _c104) else (_c38))))*_c88*_c102))
-    _c106 = (_c9 + _c97)*_c95
-    _c107 = ((1/2*(1 - math.cos(2*(-p[22] + _c64)*_c81))*p[17]) if (p[23] > _c64) and (p[22] < _c64) else (0))
-    _c108 = z[5]*_c68*_c83*_c49
-    _c109 = z[3]*p[9]*_c86*_c50
-    _c110 = (((math.pi*(((1 - _c108)*_c35) if (p[3] < _c108) else ((((math.sqrt((1 - _c108**_c18)*_c17)*_c108**_c13)*_c36) if (_c37 < _c108) else (_c38)))))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c50*_c107) if (_c85 <= _c67) else (-(((1 - _c109)*_c35) if (p[3] < _c109) else ((((math.sqrt((1 - _c109**_c18)*_c17)*_c109**_c13)*_c36) if (_c37 < _c109) else (_c38))))*_c88*_c107))
-    _c111 = (_c47 + _c97)*_c95
-    _c112 = ((1/2*(1 - math.cos(2*(-p[22] + _c9)*_c81))*p[17]) if (p[23] > _c9) and (p[22] < _c9) else (0))
-    _c113 = z[5]*_c43*_c83*_c32
-    _c114 = z[4]*p[9]*_c86*_c33
-    _c115 = (((math.pi*(((1 - _c113)*_c35) if (p[3] < _c113) else ((((math.sqrt((1 - _c113**_c18)*_c17)*_c113**_c13)*_c36) if (_c37 < _c113) else (_c38)))))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c33*_c112) if (_c85 <= _c42) else (-(((1 - _c114)*_c35) if (p[3] < _c114) else ((((math.sqrt((1 - _c114**_c18)*_c17)*_c114**_c13)*_c36) if (_c37 < _c114) else (_c38))))*_c88*_c112))
-    _c116 = (_c57 + _c97)*_c95
-    _c117 = u[3]*p[9]*_c86*_c77*_c78
-    _c118 = z[5]*p[0]*p[1]*_c74*_c83
-    _c119 = 1/math.sqrt(_c24)
-    _c120 = p[5]*_c119*_c26
-    _c121 = 1 - _c120
-    _c122 = math.pi*p[5]*_c22*_c121*_c23
-    _c123 = 1 + _c120
-    _c124 = math.pi*p[5]*_c22*_c123*_c23
+    _c3 = math.pi*p[20]
+    _c4 = -1/180*_c3
+    _c5 = math.pi*p[21]
+    _c6 = 1/(_c4 + 1/180*_c5)
+    _c7 = 1/2*z[7]
+    _c8 = math.cos(_c7)
+    _c9 = -_c8
+    _c10 = math.sin(_c7)
+    _c11 = math.atan2(_c9, _c10)
+    _c12 = 2*_c11
+    _c13 = math.pi*_c6
+    _c14 = 360*_c11
+    _c15 = ((1/2*(1 - math.cos(2*(_c12 + _c4)*_c13))*p[16]) if (_c5 > _c14) and (_c3 < _c14) else (0))
+    _c16 = math.sqrt(2)
+    _c17 = 1/p[2]
+    _c18 = p[3]**_c17
+    _c19 = math.sqrt(p[2])
+    _c20 = -1 + p[2]
+    _c21 = 1/_c20
+    _c22 = _c17*_c20
+    _c23 = math.sqrt((1 - p[3]**_c22)*_c21)
+    _c24 = 1/(1 - p[3])
+    _c25 = 1/z[0]
+    _c26 = p[4]**2
+    _c27 = math.sin(z[7])
+    _c28 = p[6]**2 - p[5]**2*_c27**2
+    _c29 = -math.sqrt(_c28)
+    _c30 = math.cos(z[7])
+    _c31 = p[5]*_c30
+    _c32 = p[5] + p[6] + _c29
+    _c33 = math.pi*_c26
+    _c34 = math.pi*p[5]*_c26
+    _c35 = 1/2*1/(-1 + p[7])*_c34
+    _c36 = 1/4*(_c31 + _c32)*_c33 + _c35
+    _c37 = 1/_c36
+    _c38 = z[4]*p[8]*_c25*_c37
+    _c39 = _c16*_c18*_c19*_c23*_c24
+    _c40 = _c16*_c19
+    _c41 = (2/(1 + p[2]))**(p[2]*_c21)
+    _c42 = (_c41**_c17*math.sqrt((1 - _c41**_c22)*_c21))*_c40
+    _c43 = math.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
+    _c44 = z[0]*p[0]*p[1]*_c2
+    _c45 = p[0]*p[1]*_c37
+    _c46 = _c45*z[4]
+    _c47 = 1/z[4]
+    _c48 = z[0]*_c47*_c2*_c36
+    _c49 = (((((1 - _c38)*_c39) if (p[3] < _c38) else ((((math.sqrt((1 - _c38**_c22)*_c21)*_c38**_c17)*_c40) if (_c41 < _c38) else (_c42))))*_c43*_c15) if (_c44 >= _c46) else (-(math.pi*(((1 - _c48)*_c39) if (p[3] < _c48) else ((((math.sqrt((1 - _c48**_c22)*_c21)*_c48**_c17)*_c40) if (_c41 < _c48) else (_c42)))))*z[4]*p[18]*p[14]*_c0*_c1*_c37*_c15))
+    _c50 = -_c10
+    _c51 = math.atan2(_c50, _c9)
+    _c52 = 2*_c51
+    _c53 = 360*_c51
+    _c54 = ((1/2*(1 - math.cos(2*(_c52 + _c4)*_c13))*p[16]) if (_c5 > _c53) and (_c3 < _c53) else (0))
+    _c55 = 1/4*(-_c31 + _c32)*_c33 + _c35
+    _c56 = 1/_c55
+    _c57 = z[1]*p[8]*_c25*_c56
+    _c58 = p[0]*p[1]*_c56
+    _c59 = _c58*z[1]
+    _c60 = 1/z[1]
+    _c61 = z[0]*_c60*_c2*_c55
+    _c62 = (((((1 - _c57)*_c39) if (p[3] < _c57) else ((((math.sqrt((1 - _c57**_c22)*_c21)*_c57**_c17)*_c40) if (_c41 < _c57) else (_c42))))*_c43*_c54) if (_c44 >= _c59) else (-(math.pi*(((1 - _c61)*_c39) if (p[3] < _c61) else ((((math.sqrt((1 - _c61**_c22)*_c21)*_c61**_c17)*_c40) if (_c41 < _c61) else (_c42)))))*z[1]*p[18]*p[14]*_c0*_c1*_c56*_c54))
+    _c63 = math.atan2(_c8, _c50)
+    _c64 = 2*_c63
+    _c65 = 360*_c63
+    _c66 = ((1/2*(1 - math.cos(2*(_c64 + _c4)*_c13))*p[16]) if (_c5 > _c65) and (_c3 < _c65) else (0))
+    _c67 = z[2]*p[8]*_c25*_c37
+    _c68 = _c45*z[2]
+    _c69 = 1/z[2]
+    _c70 = z[0]*_c69*_c2*_c36
+    _c71 = (((((1 - _c67)*_c39) if (p[3] < _c67) else ((((math.sqrt((1 - _c67**_c22)*_c21)*_c67**_c17)*_c40) if (_c41 < _c67) else (_c42))))*_c43*_c66) if (_c44 >= _c68) else (-(math.pi*(((1 - _c70)*_c39) if (p[3] < _c70) else ((((math.sqrt((1 - _c70**_c22)*_c21)*_c70**_c17)*_c40) if (_c41 < _c70) else (_c42)))))*z[2]*p[18]*p[14]*_c0*_c1*_c37*_c66))
+    _c72 = math.atan2(_c10, _c8)
+    _c73 = 2*_c72
+    _c74 = 360*_c72
+    _c75 = ((1/2*(1 - math.cos(2*(_c73 + _c4)*_c13))*p[16]) if (_c5 > _c74) and (_c3 < _c74) else (0))
+    _c76 = z[3]*p[8]*_c25*_c56
+    _c77 = _c58*z[3]
+    _c78 = 1/z[3]
+    _c79 = z[0]*_c78*_c2*_c55
+    _c80 = (((((1 - _c76)*_c39) if (p[3] < _c76) else ((((math.sqrt((1 - _c76**_c22)*_c21)*_c76**_c17)*_c40) if (_c41 < _c76) else (_c42))))*_c43*_c75) if (_c44 >= _c77) else (-(math.pi*(((1 - _c79)*_c39) if (p[3] < _c79) else ((((math.sqrt((1 - _c79**_c22)*_c21)*_c79**_c17)*_c40) if (_c41 < _c79) else (_c42)))))*z[3]*p[18]*p[14]*_c0*_c1*_c56*_c75))
+    _c81 = 1/math.sqrt(p[0])
+    _c82 = 1/math.sqrt(p[1])
+    _c83 = math.pi*p[11]
+    _c84 = 1/180*_c83
+    _c85 = math.pi*u[0]
+    _c86 = 1/180*_c85
+    _c87 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos(min((1/2)*math.pi, max(_c84, _c86)))/math.cos(_c84))
+    _c88 = 1/u[3]
+    _c89 = z[0]*p[0]*p[1]*_c88*_c2
+    _c90 = u[3]*_c81*_c82
+    _c91 = 1/p[0]
+    _c92 = 1/p[1]
+    _c93 = u[3]*p[8]*_c25*_c91*_c92
+    _c94 = math.pi*p[22]
+    _c95 = -1/180*_c94
+    _c96 = math.pi*p[23]
+    _c97 = 1/(_c95 + 1/180*_c96)
+    _c98 = math.pi*_c97
+    _c99 = ((1/2*(1 - math.cos(2*(_c52 + _c95)*_c98))*p[17]) if (_c96 > _c53) and (_c94 < _c53) else (0))
+    _c100 = 1/p[9]
+    _c101 = z[5]*_c60*_c100*_c55
+    _c102 = z[5]*p[0]*p[1]*_c100
+    _c103 = 1/z[5]
+    _c104 = z[1]*p[9]*_c103*_c56
+    _c105 = math.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c100
+    _c106 = (((math.pi*(((1 - _c101)*_c39) if (p[3] < _c101) else ((((math.sqrt((1 - _c101**_c22)*_c21)*_c101**_c17)*_c40) if (_c41 < _c101) else (_c42)))))*z[1]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c99) if (_c102 <= _c59) else (-(((1 - _c104)*_c39) if (p[3] < _c104) else ((((math.sqrt((1 - _c104**_c22)*_c21)*_c104**_c17)*_c40) if (_c41 < _c104) else (_c42))))*_c105*_c99))
+    _c107 = 1/p[26]
+    _c108 = 1/p[27]
+    _c109 = 1 - p[29]
+    _c110 = 1/2*_c34 + _c35
+    _c111 = ((0) if (z[6] > 1/30*math.pi*p[38]) and (_c85 < math.pi + _c83) else (1))
+    _c112 = 1/math.pi
+    _c113 = 1/p[35]
+    _c114 = -1/180*math.pi*p[34]
+    _c115 = -(_c114 + 1/180*math.pi*p[33])*min(1, max(0, 180/13*(-1/180*_c83 + _c86)*_c112))
+    _c116 = _c115 + _c114
+    _c117 = _c73 + _c116
+    _c118 = _c112*_c113*_c117
+    _c119 = 180*_c118
+    _c120 = 1 + p[32]
+    _c121 = p[31]*_c112*_c113*_c120
+    _c122 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110*_c111
+    _c123 = ((1/2*(1 - math.cos(2*(_c64 + _c95)*_c98))*p[17]) if (_c96 > _c65) and (_c94 < _c65) else (0))
+    _c124 = z[5]*_c69*_c100*_c36
+    _c125 = z[2]*p[9]*_c103*_c37
+    _c126 = (((math.pi*(((1 - _c124)*_c39) if (p[3] < _c124) else ((((math.sqrt((1 - _c124**_c22)*_c21)*_c124**_c17)*_c40) if (_c41 < _c124) else (_c42)))))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c123) if (_c102 <= _c68) else (-(((1 - _c125)*_c39) if (p[3] < _c125) else ((((math.sqrt((1 - _c125**_c22)*_c21)*_c125**_c17)*_c40) if (_c41 < _c125) else (_c42))))*_c105*_c123))
+    _c127 = _c12 + _c116
+    _c128 = _c112*_c113*_c127
+    _c129 = 180*_c128
+    _c130 = ((1/2*(1 - math.cos(2*(_c73 + _c95)*_c98))*p[17]) if (_c96 > _c74) and (_c94 < _c74) else (0))
+    _c131 = z[5]*_c78*_c100*_c55
+    _c132 = z[3]*p[9]*_c103*_c56
+    _c133 = (((math.pi*(((1 - _c131)*_c39) if (p[3] < _c131) else ((((math.sqrt((1 - _c131**_c22)*_c21)*_c131**_c17)*_c40) if (_c41 < _c131) else (_c42)))))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c130) if (_c102 <= _c77) else (-(((1 - _c132)*_c39) if (p[3] < _c132) else ((((math.sqrt((1 - _c132**_c22)*_c21)*_c132**_c17)*_c40) if (_c41 < _c132) else (_c42))))*_c105*_c130))
+    _c134 = _c52 + _c116
+    _c135 = _c112*_c113*_c134
+    _c136 = 180*_c135
+    _c137 = ((1/2*(1 - math.cos(2*(_c12 + _c95)*_c98))*p[17]) if (_c96 > _c14) and (_c94 < _c14) else (0))
+    _c138 = z[5]*_c47*_c100*_c36
+    _c139 = z[4]*p[9]*_c103*_c37
+    _c140 = (((math.pi*(((1 - _c138)*_c39) if (p[3] < _c138) else ((((math.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c40) if (_c41 < _c138) else (_c42)))))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c137) if (_c102 <= _c46) else (-(((1 - _c139)*_c39) if (p[3] < _c139) else ((((math.sqrt((1 - _c139**_c22)*_c21)*_c139**_c17)*_c40) if (_c41 < _c139) else (_c42))))*_c105*_c137))
+    _c141 = _c64 + _c116
+    _c142 = _c112*_c113*_c141
+    _c143 = 180*_c142
+    _c144 = u[3]*p[9]*_c103*_c91*_c92
+    _c145 = z[5]*p[0]*p[1]*_c88*_c100
+    _c146 = 1/math.sqrt(_c28)
+    _c147 = p[5]*_c146*_c30
+    _c148 = 1 - _c147
+    _c149 = math.pi*p[5]*_c26*_c148*_c27
+    _c150 = 1 + _c147
+    _c151 = math.pi*p[5]*_c26*_c150*_c27
 
     return [
-        (-_c45 - _c56 - _c63 - _c70 + (((((1 - _c75)*_c35) if (p[3] < _c75) else ((((math.sqrt((1 - _c75**_c18)*_c17)*_c75**_c13)*_c36) if (_c75 > _c37) else (_c38))))*_c76*p[12]*_c73) if (u[3] >= _c40) else (-(((1 - _c79)*_c35) if (p[3] < _c79) else ((((math.sqrt((1 - _c79**_c18)*_c17)*_c79**_c13)*_c36) if (_c79 > _c37) else (_c38))))*z[0]*p[12]*_c0*_c1*_c2*_c73))) / (1),
-        (-_c89 + ((180*(_c98**p[32]*math.exp(-_c98**_c99*p[31]))*_c100) if (_c98 > 0) and (_c98 < 3/2) else (0))*_c101 + _c56) / (1),
-        (-_c105 + ((180*(_c106**p[32]*math.exp(-_c106**_c99*p[31]))*_c100) if (_c106 > 0) and (_c106 < 3/2) else (0))*_c101 + _c63) / (1),
-        (-_c110 + ((180*(_c111**p[32]*math.exp(-_c111**_c99*p[31]))*_c100) if (_c111 > 0) and (_c111 < 3/2) else (0))*_c101 + _c70) / (1),
-        (-_c115 + ((180*(_c116**p[32]*math.exp(-_c116**_c99*p[31]))*_c100) if (_c116 > 0) and (_c116 < 3/2) else (0))*_c101 + _c45) / (1),
-        (-(((((1 - _c117)*_c35) if (p[3] < _c117) else ((((math.sqrt((1 - _c117**_c18)*_c17)*_c117**_c13)*_c36) if (_c117 > _c37) else (_c38))))*z[5]*p[24]*_c0*_c1*_c83) if (u[3] <= _c85) else (-(((1 - _c118)*_c35) if (p[3] < _c118) else ((((math.sqrt((1 - _c118**_c18)*_c17)*_c118**_c13)*_c36) if (_c118 > _c37) else (_c38))))*_c76*p[24])) + _c89 + _c105 + _c110 + _c115) / (1),
-        (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c4 + (9/200000)*z[6]**2/math.pi**2)*math.tanh(z[6]))*p[37]*p[5]*_c22 - 1/4*(-u[3] + _c60)*_c122 - 1/4*(-u[3] + _c42)*_c122 + 1/4*(-u[3] + _c53)*_c124 + 1/4*(-u[3] + _c67)*_c124) / (p[39] + p[36]),
+        (-_c49 - _c62 - _c71 - _c80 + (((((1 - _c89)*_c39) if (p[3] < _c89) else ((((math.sqrt((1 - _c89**_c22)*_c21)*_c89**_c17)*_c40) if (_c89 > _c41) else (_c42))))*_c90*p[12]*_c87) if (u[3] >= _c44) else (-(((1 - _c93)*_c39) if (p[3] < _c93) else ((((math.sqrt((1 - _c93**_c22)*_c21)*_c93**_c17)*_c40) if (_c93 > _c41) else (_c42))))*z[0]*p[12]*_c0*_c1*_c2*_c87))) / (1),
+        (-_c106 + ((180*(_c119**p[32]*math.exp(-_c119**_c120*p[31]))*_c121) if (_c118 > 0) and (_c118 < 1/120) else (0))*_c122 + _c62) / (1),
+        (-_c126 + ((180*(_c129**p[32]*math.exp(-_c129**_c120*p[31]))*_c121) if (_c128 > 0) and (_c128 < 1/120) else (0))*_c122 + _c71) / (1),
+        (-_c133 + ((180*(_c136**p[32]*math.exp(-_c136**_c120*p[31]))*_c121) if (_c135 > 0) and (_c135 < 1/120) else (0))*_c122 + _c80) / (1),
+        (-_c140 + ((180*(_c143**p[32]*math.exp(-_c143**_c120*p[31]))*_c121) if (_c142 > 0) and (_c142 < 1/120) else (0))*_c122 + _c49) / (1),
+        (-(((((1 - _c144)*_c39) if (p[3] < _c144) else ((((math.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c40) if (_c144 > _c41) else (_c42))))*z[5]*p[24]*_c0*_c1*_c100) if (u[3] <= _c102) else (-(((1 - _c145)*_c39) if (p[3] < _c145) else ((((math.sqrt((1 - _c145**_c22)*_c21)*_c145**_c17)*_c40) if (_c145 > _c41) else (_c42))))*_c90*p[24])) + _c106 + _c126 + _c133 + _c140) / (1),
+        (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c112 + (9/200000)*z[6]**2/math.pi**2)*math.tanh(z[6]))*p[37]*p[5]*_c26 - 1/4*(-u[3] + _c68)*_c149 - 1/4*(-u[3] + _c46)*_c149 + 1/4*(-u[3] + _c59)*_c151 + 1/4*(-u[3] + _c77)*_c151) / (p[39] + p[36]),
         z[6],
     ]
 
@@ -333,136 +360,163 @@ def rhs_batch(t, z, u, p):
     _c0 = numpy.sqrt(p[0])
     _c1 = numpy.sqrt(p[1])
     _c2 = p[8]**(-1.0)
-    _c3 = (p[21] - p[20])**(-1.0)
-    _c4 = numpy.pi**(-1.0)
-    _c5 = 1/2*z[7]
-    _c6 = numpy.cos(_c5)
-    _c7 = -_c6
-    _c8 = numpy.sin(_c5)
-    _c9 = 360*numpy.arctan2(_c7, _c8)*_c4
-    _c10 = numpy.pi*_c3
-    _c11 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c9),numpy.less(p[20], _c9))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c9)*_c10))*p[16],0], default=numpy.nan)
-    _c12 = numpy.sqrt(2)
-    _c13 = p[2]**(-1.0)
-    _c14 = p[3]**_c13
-    _c15 = numpy.sqrt(p[2])
-    _c16 = -1 + p[2]
-    _c17 = _c16**(-1.0)
-    _c18 = _c13*_c16
-    _c19 = numpy.sqrt((1 - p[3]**_c18)*_c17)
-    _c20 = (1 - p[3])**(-1.0)
-    _c21 = z[0]**(-1.0)
-    _c22 = p[4]**2
-    _c23 = numpy.sin(z[7])
-    _c24 = p[6]**2 - p[5]**2*_c23**2
-    _c25 = -numpy.sqrt(_c24)
-    _c26 = numpy.cos(z[7])
-    _c27 = p[5]*_c26
-    _c28 = p[5] + p[6] + _c25
-    _c29 = numpy.pi*_c22
-    _c30 = numpy.pi*p[5]*_c22
-    _c31 = 1/2*(-1 + p[7])**(-1.0)*_c30
-    _c32 = 1/4*(_c27 + _c28)*_c29 + _c31
-    _c33 = _c32**(-1.0)
-    _c34 = z[4]*p[8]*_c21*_c33
-    _c35 = _c12*_c14*_c15*_c19*_c20
-    _c36 = _c12*_c15
-    _c37 = (2/(1 + p[2]))**(p[2]*_c17)
-    _c38 = (_c37**_c13*numpy.sqrt((1 - _c37**_c18)*_c17))*_c36
-    _c39 = numpy.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
-    _c40 = z[0]*p[0]*p[1]*_c2
-    _c41 = p[0]*p[1]*_c33
-    _c42 = _c41*z[4]
-    _c43 = z[4]**(-1.0)
-    _c44 = z[0]*_c43*_c2*_c32
-    _c45 = numpy.select([numpy.greater_equal(_c40, _c42),True], [numpy.select([numpy.less(p[3], _c34),True], [(1 - _c34)*_c35,numpy.select([numpy.less(_c37, _c34),True], [(numpy.sqrt((1 - _c34**_c18)*_c17)*_c34**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c39*_c11,-(numpy.pi*numpy.select([numpy.less(p[3], _c44),True], [(1 - _c44)*_c35,numpy.select([numpy.less(_c37, _c44),True], [(numpy.sqrt((1 - _c44**_c18)*_c17)*_c44**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c0*_c1*_c33*_c11], default=numpy.nan)
-    _c46 = -_c8
-    _c47 = 360*numpy.arctan2(_c46, _c7)*_c4
-    _c48 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c47),numpy.less(p[20], _c47))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c47)*_c10))*p[16],0], default=numpy.nan)
-    _c49 = 1/4*(-_c27 + _c28)*_c29 + _c31
-    _c50 = _c49**(-1.0)
-    _c51 = z[1]*p[8]*_c21*_c50
-    _c52 = p[0]*p[1]*_c50
-    _c53 = _c52*z[1]
-    _c54 = z[1]**(-1.0)
-    _c55 = z[0]*_c54*_c2*_c49
-    _c56 = numpy.select([numpy.greater_equal(_c40, _c53),True], [numpy.select([numpy.less(p[3], _c51),True], [(1 - _c51)*_c35,numpy.select([numpy.less(_c37, _c51),True], [(numpy.sqrt((1 - _c51**_c18)*_c17)*_c51**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c39*_c48,-(numpy.pi*numpy.select([numpy.less(p[3], _c55),True], [(1 - _c55)*_c35,numpy.select([numpy.less(_c37, _c55),True], [(numpy.sqrt((1 - _c55**_c18)*_c17)*_c55**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c0*_c1*_c50*_c48], default=numpy.nan)
-    _c57 = 360*numpy.arctan2(_c6, _c46)*_c4
-    _c58 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c57),numpy.less(p[20], _c57))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c57)*_c10))*p[16],0], default=numpy.nan)
-    _c59 = z[2]*p[8]*_c21*_c33
-    _c60 = _c41*z[2]
-    _c61 = z[2]**(-1.0)
-    _c62 = z[0]*_c61*_c2*_c32
-    _c63 = numpy.select([numpy.greater_equal(_c40, _c60),True], [numpy.select([numpy.less(p[3], _c59),True], [(1 - _c59)*_c35,numpy.select([numpy.less(_c37, _c59),True], [(numpy.sqrt((1 - _c59**_c18)*_c17)*_c59**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c39*_c58,-(numpy.pi*numpy.select([numpy.less(p[3], _c62),True], [(1 - _c62)*_c35,numpy.select([numpy.less(_c37, _c62),True], [(numpy.sqrt((1 - _c62**_c18)*_c17)*_c62**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c0*_c1*_c33*_c58], default=numpy.nan)
-    _c64 = 360*numpy.arctan2(_c8, _c6)*_c4
-    _c65 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c64),numpy.less(p[20], _c64))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c64)*_c10))*p[16],0], default=numpy.nan)
-    _c66 = z[3]*p[8]*_c21*_c50
-    _c67 = _c52*z[3]
-    _c68 = z[3]**(-1.0)
-    _c69 = z[0]*_c68*_c2*_c49
-    _c70 = numpy.select([numpy.greater_equal(_c40, _c67),True], [numpy.select([numpy.less(p[3], _c66),True], [(1 - _c66)*_c35,numpy.select([numpy.less(_c37, _c66),True], [(numpy.sqrt((1 - _c66**_c18)*_c17)*_c66**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c39*_c65,-(numpy.pi*numpy.select([numpy.less(p[3], _c69),True], [(1 - _c69)*_c35,numpy.select([numpy.less(_c37, _c69),True], [(numpy.sqrt((1 - _c69**_c18)*_c17)*_c69**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c0*_c1*_c50*_c65], default=numpy.nan)
-    _c71 = 1/numpy.sqrt(p[0])
-    _c72 = 1/numpy.sqrt(p[1])
-    _c73 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
-    _c74 = u[3]**(-1.0)
-    _c75 = z[0]*p[0]*p[1]*_c74*_c2
-    _c76 = u[3]*_c71*_c72
-    _c77 = p[0]**(-1.0)
-    _c78 = p[1]**(-1.0)
-    _c79 = u[3]*p[8]*_c21*_c77*_c78
-    _c80 = (p[23] - p[22])**(-1.0)
-    _c81 = numpy.pi*_c80
-    _c82 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c47),numpy.less(p[22], _c47))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c47)*_c81))*p[17],0], default=numpy.nan)
-    _c83 = p[9]**(-1.0)
-    _c84 = z[5]*_c54*_c83*_c49
-    _c85 = z[5]*p[0]*p[1]*_c83
-    _c86 = z[5]**(-1.0)
-    _c87 = z[1]*p[9]*_c86*_c50
-    _c88 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c83
-    _c89 = numpy.select([numpy.less_equal(_c85, _c53),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c84),True], [(1 - _c84)*_c35,numpy.select([numpy.less(_c37, _c84),True], [(numpy.sqrt((1 - _c84**_c18)*_c17)*_c84**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c0*_c1*_c50*_c82,-numpy.select([numpy.less(p[3], _c87),True], [(1 - _c87)*_c35,numpy.select([numpy.less(_c37, _c87),True], [(numpy.sqrt((1 - _c87**_c18)*_c17)*_c87**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c88*_c82], default=numpy.nan)
-    _c90 = p[26]**(-1.0)
-    _c91 = p[27]**(-1.0)
-    _c92 = 1 - p[29]
-    _c93 = 1/2*_c30 + _c31
-    _c94 = numpy.select([numpy.logical_and.reduce((numpy.less(u[0], 1 + p[11]),numpy.greater(z[6], 1/30*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)
-    _c95 = p[35]**(-1.0)
-    _c96 = -(p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + 1/13*u[0]))
-    _c97 = -p[34] + _c96
-    _c98 = (_c64 + _c97)*_c95
-    _c99 = 1 + p[32]
-    _c100 = p[31]*_c4*_c95*_c99
-    _c101 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c90*_c77*_c78*_c2*_c13*_c91*_c92*_c16*_c93*_c94
-    _c102 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c57),numpy.less(p[22], _c57))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c57)*_c81))*p[17],0], default=numpy.nan)
-    _c103 = z[5]*_c61*_c83*_c32
-    _c104 = z[2]*p[9]*_c86*_c33
-    _c105 = numpy.select([numpy.less_equal(_c85, _c60),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c103),True], [(1 - _c103)*_c35,numpy.select([numpy.less(_c37, _c103),True], [(numpy.sqrt((1 - _c103**_c18)*_c17)*_c103**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c33*_c102,-numpy.select([numpy.less(p[3], _c104),True], [(1 - _c104)*_c35,numpy.select([numpy.less(_c37, _c104),True], [(numpy.sqrt((1 - _c104**_c18)*_c17)*_c104**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c88*_c102], default=numpy.nan)
-    _c106 = (_c9 + _c97)*_c95
-    _c107 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c64),numpy.less(p[22], _c64))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c64)*_c81))*p[17],0], default=numpy.nan)
-    _c108 = z[5]*_c68*_c83*_c49
-    _c109 = z[3]*p[9]*_c86*_c50
-    _c110 = numpy.select([numpy.less_equal(_c85, _c67),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c108),True], [(1 - _c108)*_c35,numpy.select([numpy.less(_c37, _c108),True], [(numpy.sqrt((1 - _c108**_c18)*_c17)*_c108**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c50*_c107,-numpy.select([numpy.less(p[3], _c109),True], [(1 - _c109)*_c35,numpy.select([numpy.less(_c37, _c109),True], [(numpy.sqrt((1 - _c109**_c18)*_c17)*_c109**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c88*_c107], default=numpy.nan)
-    _c111 = (_c47 + _c97)*_c95
-    _c112 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c9),numpy.less(p[22], _c9))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c9)*_c81))*p[17],0], default=numpy.nan)
-    _c113 = z[5]*_c43*_c83*_c32
-    _c114 = z[4]*p[9]*_c86*_c33
-    _c115 = numpy.select([numpy.less_equal(_c85, _c42),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c113),True], [(1 - _c113)*_c35,numpy.select([numpy.less(_c37, _c113),True], [(numpy.sqrt((1 - _c113**_c18)*_c17)*_c113**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c33*_c112,-numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c35,numpy.select([numpy.less(_c37, _c114),True], [(numpy.sqrt((1 - _c114**_c18)*_c17)*_c114**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c88*_c112], default=numpy.nan)
-    _c116 = (_c57 + _c97)*_c95
-    _c117 = u[3]*p[9]*_c86*_c77*_c78
-    _c118 = z[5]*p[0]*p[1]*_c74*_c83
-    _c119 = 1/numpy.sqrt(_c24)
-    _c120 = p[5]*_c119*_c26
-    _c121 = 1 - _c120
-    _c122 = numpy.pi*p[5]*_c22*_c121*_c23
-    _c123 = 1 + _c120
-    _c124 = numpy.pi*p[5]*_c22*_c123*_c23
+    _c3 = numpy.pi*p[20]
+    _c4 = -1/180*_c3
+    _c5 = numpy.pi*p[21]
+    _c6 = (_c4 + 1/180*_c5)**(-1.0)
+    _c7 = 1/2*z[7]
+    _c8 = numpy.cos(_c7)
+    _c9 = -_c8
+    _c10 = numpy.sin(_c7)
+    _c11 = numpy.arctan2(_c9, _c10)
+    _c12 = 2*_c11
+    _c13 = numpy.pi*_c6
+    _c14 = 360*_c11
+    _c15 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c14),numpy.less(_c3, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c4)*_c13))*p[16],0], default=numpy.nan)
+    _c16 = numpy.sqrt(2)
+    _c17 = p[2]**(-1.0)
+    _c18 = p[3]**_c17
+    _c19 = numpy.sqrt(p[2])
+    _c20 = -1 + p[2]
+    _c21 = _c20**(-1.0)
+    _c22 = _c17*_c20
+    _c23 = numpy.sqrt((1 - p[3]**_c22)*_c21)
+    _c24 = (1 - p[3])**(-1.0)
+    _c25 = z[0]**(-1.0)
+    _c26 = p[4]**2
+    _c27 = numpy.sin(z[7])
+    _c28 = p[6]**2 - p[5]**2*_c27**2
+    _c29 = -numpy.sqrt(_c28)
+    _c30 = numpy.cos(z[7])
+    _c31 = p[5]*_c30
+    _c32 = p[5] + p[6] + _c29
+    _c33 = numpy.pi*_c26
+    _c34 = numpy.pi*p[5]*_c26
+    _c35 = 1/2*(-1 + p[7])**(-1.0)*_c34
+    _c36 = 1/4*(_c31 + _c32)*_c33 + _c35
+    _c37 = _c36**(-1.0)
+    _c38 = z[4]*p[8]*_c25*_c37
+    _c39 = _c16*_c18*_c19*_c23*_c24
+    _c40 = _c16*_c19
+    _c41 = (2/(1 + p[2]))**(p[2]*_c21)
+    _c42 = (_c41**_c17*numpy.sqrt((1 - _c41**_c22)*_c21))*_c40
+    _c43 = numpy.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
+    _c44 = z[0]*p[0]*p[1]*_c2
+    _c45 = p[0]*p[1]*_c37
+    _c46 = _c45*z[4]
+    _c47 = z[4]**(-1.0)
+    _c48 = z[0]*_c47*_c2*_c36
+    _c49 = numpy.select([numpy.greater_equal(_c44, _c46),True], [numpy.select([numpy.less(p[3], _c38),True], [(1 - _c38)*_c39,numpy.select([numpy.less(_c41, _c38),True], [(numpy.sqrt((1 - _c38**_c22)*_c21)*_c38**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*_c15,-(numpy.pi*numpy.select([numpy.less(p[3], _c48),True], [(1 - _c48)*_c39,numpy.select([numpy.less(_c41, _c48),True], [(numpy.sqrt((1 - _c48**_c22)*_c21)*_c48**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c0*_c1*_c37*_c15], default=numpy.nan)
+    _c50 = -_c10
+    _c51 = numpy.arctan2(_c50, _c9)
+    _c52 = 2*_c51
+    _c53 = 360*_c51
+    _c54 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c53),numpy.less(_c3, _c53))),True], [1/2*(1 - numpy.cos(2*(_c52 + _c4)*_c13))*p[16],0], default=numpy.nan)
+    _c55 = 1/4*(-_c31 + _c32)*_c33 + _c35
+    _c56 = _c55**(-1.0)
+    _c57 = z[1]*p[8]*_c25*_c56
+    _c58 = p[0]*p[1]*_c56
+    _c59 = _c58*z[1]
+    _c60 = z[1]**(-1.0)
+    _c61 = z[0]*_c60*_c2*_c55
+    _c62 = numpy.select([numpy.greater_equal(_c44, _c59),True], [numpy.select([numpy.less(p[3], _c57),True], [(1 - _c57)*_c39,numpy.select([numpy.less(_c41, _c57),True], [(numpy.sqrt((1 - _c57**_c22)*_c21)*_c57**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*_c54,-(numpy.pi*numpy.select([numpy.less(p[3], _c61),True], [(1 - _c61)*_c39,numpy.select([numpy.less(_c41, _c61),True], [(numpy.sqrt((1 - _c61**_c22)*_c21)*_c61**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c0*_c1*_c56*_c54], default=numpy.nan)
+    _c63 = numpy.arctan2(_c8, _c50)
+    _c64 = 2*_c63
+    _c65 = 360*_c63
+    _c66 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c65),numpy.less(_c3, _c65))),True], [1/2*(1 - numpy.cos(2*(_c64 + _c4)*_c13))*p[16],0], default=numpy.nan)
+    _c67 = z[2]*p[8]*_c25*_c37
+    _c68 = _c45*z[2]
+    _c69 = z[2]**(-1.0)
+    _c70 = z[0]*_c69*_c2*_c36
+    _c71 = numpy.select([numpy.greater_equal(_c44, _c68),True], [numpy.select([numpy.less(p[3], _c67),True], [(1 - _c67)*_c39,numpy.select([numpy.less(_c41, _c67),True], [(numpy.sqrt((1 - _c67**_c22)*_c21)*_c67**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*_c66,-(numpy.pi*numpy.select([numpy.less(p[3], _c70),True], [(1 - _c70)*_c39,numpy.select([numpy.less(_c41, _c70),True], [(numpy.sqrt((1 - _c70**_c22)*_c21)*_c70**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c0*_c1*_c37*_c66], default=numpy.nan)
+    _c72 = numpy.arctan2(_c10, _c8)
+    _c73 = 2*_c72
+    _c74 = 360*_c72
+    _c75 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c74),numpy.less(_c3, _c74))),True], [1/2*(1 - numpy.cos(2*(_c73 + _c4)*_c13))*p[16],0], default=numpy.nan)
+    _c76 = z[3]*p[8]*_c25*_c56
+    _c77 = _c58*z[3]
+    _c78 = z[3]**(-1.0)
+    _c79 = z[0]*_c78*_c2*_c55
+    _c80 = numpy.select([numpy.greater_equal(_c44, _c77),True], [numpy.select([numpy.less(p[3], _c76),True], [(1 - _c76)*_c39,numpy.select([numpy.less(_c41, _c76),True], [(numpy.sqrt((1 - _c76**_c22)*_c21)*_c76**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*_c75,-(numpy.pi*numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c39,numpy.select([numpy.less(_c41, _c79),True], [(numpy.sqrt((1 - _c79**_c22)*_c21)*_c79**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c0*_c1*_c56*_c75], default=numpy.nan)
+    _c81 = 1/numpy.sqrt(p[0])
+    _c82 = 1/numpy.sqrt(p[1])
+    _c83 = numpy.pi*p[11]
+    _c84 = 1/180*_c83
+    _c85 = numpy.pi*u[0]
+    _c86 = 1/180*_c85
+    _c87 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c84, _c86)))/numpy.cos(_c84))
+    _c88 = u[3]**(-1.0)
+    _c89 = z[0]*p[0]*p[1]*_c88*_c2
+    _c90 = u[3]*_c81*_c82
+    _c91 = p[0]**(-1.0)
+    _c92 = p[1]**(-1.0)
+    _c93 = u[3]*p[8]*_c25*_c91*_c92
+    _c94 = numpy.pi*p[22]
+    _c95 = -1/180*_c94
+    _c96 = numpy.pi*p[23]
+    _c97 = (_c95 + 1/180*_c96)**(-1.0)
+    _c98 = numpy.pi*_c97
+    _c99 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c53),numpy.less(_c94, _c53))),True], [1/2*(1 - numpy.cos(2*(_c52 + _c95)*_c98))*p[17],0], default=numpy.nan)
+    _c100 = p[9]**(-1.0)
+    _c101 = z[5]*_c60*_c100*_c55
+    _c102 = z[5]*p[0]*p[1]*_c100
+    _c103 = z[5]**(-1.0)
+    _c104 = z[1]*p[9]*_c103*_c56
+    _c105 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c100
+    _c106 = numpy.select([numpy.less_equal(_c102, _c59),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c101),True], [(1 - _c101)*_c39,numpy.select([numpy.less(_c41, _c101),True], [(numpy.sqrt((1 - _c101**_c22)*_c21)*_c101**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c99,-numpy.select([numpy.less(p[3], _c104),True], [(1 - _c104)*_c39,numpy.select([numpy.less(_c41, _c104),True], [(numpy.sqrt((1 - _c104**_c22)*_c21)*_c104**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c99], default=numpy.nan)
+    _c107 = p[26]**(-1.0)
+    _c108 = p[27]**(-1.0)
+    _c109 = 1 - p[29]
+    _c110 = 1/2*_c34 + _c35
+    _c111 = numpy.select([numpy.logical_and.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.less(_c85, numpy.pi + _c83))),True], [0,1], default=numpy.nan)
+    _c112 = numpy.pi**(-1.0)
+    _c113 = p[35]**(-1.0)
+    _c114 = -1/180*numpy.pi*p[34]
+    _c115 = -(_c114 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c83 + _c86)*_c112))
+    _c116 = _c115 + _c114
+    _c117 = _c73 + _c116
+    _c118 = _c112*_c113*_c117
+    _c119 = 180*_c118
+    _c120 = 1 + p[32]
+    _c121 = p[31]*_c112*_c113*_c120
+    _c122 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110*_c111
+    _c123 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c65),numpy.less(_c94, _c65))),True], [1/2*(1 - numpy.cos(2*(_c64 + _c95)*_c98))*p[17],0], default=numpy.nan)
+    _c124 = z[5]*_c69*_c100*_c36
+    _c125 = z[2]*p[9]*_c103*_c37
+    _c126 = numpy.select([numpy.less_equal(_c102, _c68),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c124),True], [(1 - _c124)*_c39,numpy.select([numpy.less(_c41, _c124),True], [(numpy.sqrt((1 - _c124**_c22)*_c21)*_c124**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c123,-numpy.select([numpy.less(p[3], _c125),True], [(1 - _c125)*_c39,numpy.select([numpy.less(_c41, _c125),True], [(numpy.sqrt((1 - _c125**_c22)*_c21)*_c125**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c123], default=numpy.nan)
+    _c127 = _c12 + _c116
+    _c128 = _c112*_c113*_c127
+    _c129 = 180*_c128
+    _c130 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c74),numpy.less(_c94, _c74))),True], [1/2*(1 - numpy.cos(2*(_c73 + _c95)*_c98))*p[17],0], default=numpy.nan)
+    _c131 = z[5]*_c78*_c100*_c55
+    _c132 = z[3]*p[9]*_c103*_c56
+    _c133 = numpy.select([numpy.less_equal(_c102, _c77),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c131),True], [(1 - _c131)*_c39,numpy.select([numpy.less(_c41, _c131),True], [(numpy.sqrt((1 - _c131**_c22)*_c21)*_c131**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c130,-numpy.select([numpy.less(p[3], _c132),True], [(1 - _c132)*_c39,numpy.select([numpy.less(_c41, _c132),True], [(numpy.sqrt((1 - _c132**_c22)*_c21)*_c132**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c130], default=numpy.nan)
+    _c134 = _c52 + _c116
+    _c135 = _c112*_c113*_c134
+    _c136 = 180*_c135
+    _c137 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c14),numpy.less(_c94, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c95)*_c98))*p[17],0], default=numpy.nan)
+    _c138 = z[5]*_c47*_c100*_c36
+    _c139 = z[4]*p[9]*_c103*_c37
+    _c140 = numpy.select([numpy.less_equal(_c102, _c46),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c138),True], [(1 - _c138)*_c39,numpy.select([numpy.less(_c41, _c138),True], [(numpy.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c137,-numpy.select([numpy.less(p[3], _c139),True], [(1 - _c139)*_c39,numpy.select([numpy.less(_c41, _c139),True], [(numpy.sqrt((1 - _c139**_c22)*_c21)*_c139**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c137], default=numpy.nan)
+    _c141 = _c64 + _c116
+    _c142 = _c112*_c113*_c141
+    _c143 = 180*_c142
+    _c144 = u[3]*p[9]*_c103*_c91*_c92
+    _c145 = z[5]*p[0]*p[1]*_c88*_c100
+    _c146 = 1/numpy.sqrt(_c28)
+    _c147 = p[5]*_c146*_c30
+    _c148 = 1 - _c147
+    _c149 = numpy.pi*p[5]*_c26*_c148*_c27
+    _c150 = 1 + _c147
+    _c151 = numpy.pi*p[5]*_c26*_c150*_c27
 
-    dz[0] = (-_c45 - _c56 - _c63 - _c70 + numpy.select([numpy.greater_equal(u[3], _c40),True], [numpy.select([numpy.less(p[3], _c75),True], [(1 - _c75)*_c35,numpy.select([numpy.greater(_c75, _c37),True], [(numpy.sqrt((1 - _c75**_c18)*_c17)*_c75**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c76*p[12]*_c73,-numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c35,numpy.select([numpy.greater(_c79, _c37),True], [(numpy.sqrt((1 - _c79**_c18)*_c17)*_c79**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c73], default=numpy.nan)) / (1)
-    dz[1] = (-_c89 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c98, 0),numpy.less(_c98, 3/2))),True], [180*(_c98**p[32]*numpy.exp(-_c98**_c99*p[31]))*_c100,0], default=numpy.nan)*_c101 + _c56) / (1)
-    dz[2] = (-_c105 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c106, 0),numpy.less(_c106, 3/2))),True], [180*(_c106**p[32]*numpy.exp(-_c106**_c99*p[31]))*_c100,0], default=numpy.nan)*_c101 + _c63) / (1)
-    dz[3] = (-_c110 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c111, 0),numpy.less(_c111, 3/2))),True], [180*(_c111**p[32]*numpy.exp(-_c111**_c99*p[31]))*_c100,0], default=numpy.nan)*_c101 + _c70) / (1)
-    dz[4] = (-_c115 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c116, 0),numpy.less(_c116, 3/2))),True], [180*(_c116**p[32]*numpy.exp(-_c116**_c99*p[31]))*_c100,0], default=numpy.nan)*_c101 + _c45) / (1)
-    dz[5] = (-numpy.select([numpy.less_equal(u[3], _c85),True], [numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c35,numpy.select([numpy.greater(_c117, _c37),True], [(numpy.sqrt((1 - _c117**_c18)*_c17)*_c117**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c83,-numpy.select([numpy.less(p[3], _c118),True], [(1 - _c118)*_c35,numpy.select([numpy.greater(_c118, _c37),True], [(numpy.sqrt((1 - _c118**_c18)*_c17)*_c118**_c13)*_c36,_c38], default=numpy.nan)], default=numpy.nan)*_c76*p[24]], default=numpy.nan) + _c89 + _c105 + _c110 + _c115) / (1)
-    dz[6] = (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c4 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c22 - 1/4*(-u[3] + _c60)*_c122 - 1/4*(-u[3] + _c42)*_c122 + 1/4*(-u[3] + _c53)*_c124 + 1/4*(-u[3] + _c67)*_c124) / (p[39] + p[36])
+    dz[0] = (-_c49 - _c62 - _c71 - _c80 + numpy.select([numpy.greater_equal(u[3], _c44),True], [numpy.select([numpy.less(p[3], _c89),True], [(1 - _c89)*_c39,numpy.select([numpy.greater(_c89, _c41),True], [(numpy.sqrt((1 - _c89**_c22)*_c21)*_c89**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c90*p[12]*_c87,-numpy.select([numpy.less(p[3], _c93),True], [(1 - _c93)*_c39,numpy.select([numpy.greater(_c93, _c41),True], [(numpy.sqrt((1 - _c93**_c22)*_c21)*_c93**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c87], default=numpy.nan)) / (1)
+    dz[1] = (-_c106 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c118, 0),numpy.less(_c118, 1/120))),True], [180*(_c119**p[32]*numpy.exp(-_c119**_c120*p[31]))*_c121,0], default=numpy.nan)*_c122 + _c62) / (1)
+    dz[2] = (-_c126 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c128, 0),numpy.less(_c128, 1/120))),True], [180*(_c129**p[32]*numpy.exp(-_c129**_c120*p[31]))*_c121,0], default=numpy.nan)*_c122 + _c71) / (1)
+    dz[3] = (-_c133 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c135, 0),numpy.less(_c135, 1/120))),True], [180*(_c136**p[32]*numpy.exp(-_c136**_c120*p[31]))*_c121,0], default=numpy.nan)*_c122 + _c80) / (1)
+    dz[4] = (-_c140 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c142, 0),numpy.less(_c142, 1/120))),True], [180*(_c143**p[32]*numpy.exp(-_c143**_c120*p[31]))*_c121,0], default=numpy.nan)*_c122 + _c49) / (1)
+    dz[5] = (-numpy.select([numpy.less_equal(u[3], _c102),True], [numpy.select([numpy.less(p[3], _c144),True], [(1 - _c144)*_c39,numpy.select([numpy.greater(_c144, _c41),True], [(numpy.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c100,-numpy.select([numpy.less(p[3], _c145),True], [(1 - _c145)*_c39,numpy.select([numpy.greater(_c145, _c41),True], [(numpy.sqrt((1 - _c145**_c22)*_c21)*_c145**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c90*p[24]], default=numpy.nan) + _c106 + _c126 + _c133 + _c140) / (1)
+    dz[6] = (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c112 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c26 - 1/4*(-u[3] + _c68)*_c149 - 1/4*(-u[3] + _c46)*_c149 + 1/4*(-u[3] + _c59)*_c151 + 1/4*(-u[3] + _c77)*_c151) / (p[39] + p[36])
     dz[7] = z[6]
     return dz
 
@@ -538,37 +592,38 @@ def outputs(t, z, u, p):
     _c23 = u[3]**(-1.0)
     _c24 = z[5]*p[0]*p[1]*_c23*_c2
     _c25 = u[3]*_c21*_c22
-    _c26 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
-    _c27 = p[8]**(-1.0)
-    _c28 = z[0]*p[0]*p[1]*_c23*_c27
-    _c29 = z[0]*p[0]*p[1]*_c27
-    _c30 = z[0]**(-1.0)
-    _c31 = u[3]*p[8]*_c30*_c13*_c14
-    _c32 = numpy.select([numpy.greater_equal(u[3], _c29),True], [numpy.select([numpy.less(p[3], _c28),True], [(1 - _c28)*_c16,numpy.select([numpy.greater(_c28, _c18),True], [(numpy.sqrt((1 - _c28**_c9)*_c8)*_c28**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[12]*_c26,-numpy.select([numpy.less(p[3], _c31),True], [(1 - _c31)*_c16,numpy.select([numpy.greater(_c31, _c18),True], [(numpy.sqrt((1 - _c31**_c9)*_c8)*_c31**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c27*_c26], default=numpy.nan)
-    _c33 = p[4]**2
-    _c34 = numpy.sin(z[7])
-    _c35 = p[6]**2 - p[5]**2*_c34**2
-    _c36 = 1/numpy.sqrt(_c35)
-    _c37 = numpy.cos(z[7])
-    _c38 = p[5]*_c36*_c37
-    _c39 = 1 - _c38
-    _c40 = -numpy.sqrt(_c35)
-    _c41 = p[5]*_c37
-    _c42 = p[5] + p[6] + _c40
-    _c43 = numpy.pi*_c33
-    _c44 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c33
-    _c45 = (1/4*(_c41 + _c42)*_c43 + _c44)**(-1.0)
-    _c46 = p[0]*p[1]*_c45
-    _c47 = _c46*z[2]
-    _c48 = numpy.pi*p[5]*_c33*_c39*_c34
-    _c49 = _c46*z[4]
-    _c50 = 1 + _c38
-    _c51 = (1/4*(-_c41 + _c42)*_c43 + _c44)**(-1.0)
-    _c52 = p[0]*p[1]*_c51
-    _c53 = _c52*z[1]
-    _c54 = numpy.pi*p[5]*_c33*_c50*_c34
-    _c55 = _c52*z[3]
-    return numpy.array(numpy.broadcast_arrays(0, 0, -z[6], -numpy.select([numpy.less_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c15),True], [(1 - _c15)*_c16,numpy.select([numpy.greater(_c15, _c18),True], [(numpy.sqrt((1 - _c15**_c9)*_c8)*_c15**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c2,-numpy.select([numpy.less(p[3], _c24),True], [(1 - _c24)*_c16,numpy.select([numpy.greater(_c24, _c18),True], [(numpy.sqrt((1 - _c24**_c9)*_c8)*_c24**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[24]], default=numpy.nan) + _c32, _c32, 30*numpy.pi**(-1.0)*z[6], _c29, _c20, -1/4*(-u[3] + _c47)*_c48 - 1/4*(-u[3] + _c49)*_c48 + 1/4*(-u[3] + _c53)*_c54 + 1/4*(-u[3] + _c55)*_c54, _c53, _c47, _c55, _c49), dtype=float)
+    _c26 = 1/180*numpy.pi*p[11]
+    _c27 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c26, 1/180*numpy.pi*u[0])))/numpy.cos(_c26))
+    _c28 = p[8]**(-1.0)
+    _c29 = z[0]*p[0]*p[1]*_c23*_c28
+    _c30 = z[0]*p[0]*p[1]*_c28
+    _c31 = z[0]**(-1.0)
+    _c32 = u[3]*p[8]*_c31*_c13*_c14
+    _c33 = numpy.select([numpy.greater_equal(u[3], _c30),True], [numpy.select([numpy.less(p[3], _c29),True], [(1 - _c29)*_c16,numpy.select([numpy.greater(_c29, _c18),True], [(numpy.sqrt((1 - _c29**_c9)*_c8)*_c29**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[12]*_c27,-numpy.select([numpy.less(p[3], _c32),True], [(1 - _c32)*_c16,numpy.select([numpy.greater(_c32, _c18),True], [(numpy.sqrt((1 - _c32**_c9)*_c8)*_c32**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c28*_c27], default=numpy.nan)
+    _c34 = p[4]**2
+    _c35 = numpy.sin(z[7])
+    _c36 = p[6]**2 - p[5]**2*_c35**2
+    _c37 = 1/numpy.sqrt(_c36)
+    _c38 = numpy.cos(z[7])
+    _c39 = p[5]*_c37*_c38
+    _c40 = 1 - _c39
+    _c41 = -numpy.sqrt(_c36)
+    _c42 = p[5]*_c38
+    _c43 = p[5] + p[6] + _c41
+    _c44 = numpy.pi*_c34
+    _c45 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c34
+    _c46 = (1/4*(_c42 + _c43)*_c44 + _c45)**(-1.0)
+    _c47 = p[0]*p[1]*_c46
+    _c48 = _c47*z[2]
+    _c49 = numpy.pi*p[5]*_c34*_c40*_c35
+    _c50 = _c47*z[4]
+    _c51 = 1 + _c39
+    _c52 = (1/4*(-_c42 + _c43)*_c44 + _c45)**(-1.0)
+    _c53 = p[0]*p[1]*_c52
+    _c54 = _c53*z[1]
+    _c55 = numpy.pi*p[5]*_c34*_c51*_c35
+    _c56 = _c53*z[3]
+    return numpy.array(numpy.broadcast_arrays(0, 0, -z[6], -numpy.select([numpy.less_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c15),True], [(1 - _c15)*_c16,numpy.select([numpy.greater(_c15, _c18),True], [(numpy.sqrt((1 - _c15**_c9)*_c8)*_c15**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c2,-numpy.select([numpy.less(p[3], _c24),True], [(1 - _c24)*_c16,numpy.select([numpy.greater(_c24, _c18),True], [(numpy.sqrt((1 - _c24**_c9)*_c8)*_c24**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[24]], default=numpy.nan) + _c33, _c33, 30*numpy.pi**(-1.0)*z[6], _c30, _c20, -1/4*(-u[3] + _c48)*_c49 - 1/4*(-u[3] + _c50)*_c49 + 1/4*(-u[3] + _c54)*_c55 + 1/4*(-u[3] + _c56)*_c55, _c54, _c48, _c56, _c50), dtype=float)
 
 
 def _power_scalar(t, z, u, p):
@@ -600,115 +655,142 @@ def _power_scalar(t, z, u, p):
     _c24 = z[0]*p[0]*p[1]*_c0
     _c25 = 1/math.sqrt(p[0])
     _c26 = 1/math.sqrt(p[1])
-    _c27 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos((1/180)*math.pi*min(90, max(p[11], u[0])))/math.cos(1/180*math.pi*p[11]))
-    _c28 = math.sqrt(2)
-    _c29 = 1/p[2]
-    _c30 = p[3]**_c29
-    _c31 = math.sqrt(p[2])
-    _c32 = -1 + p[2]
-    _c33 = 1/_c32
-    _c34 = _c29*_c32
-    _c35 = math.sqrt((1 - p[3]**_c34)*_c33)
-    _c36 = 1/(1 - p[3])
-    _c37 = 1/u[3]
-    _c38 = z[0]*p[0]*p[1]*_c37*_c0
-    _c39 = _c28*_c30*_c31*_c35*_c36
-    _c40 = _c28*_c31
-    _c41 = (2/(1 + p[2]))**(p[2]*_c33)
-    _c42 = (_c41**_c29*math.sqrt((1 - _c41**_c34)*_c33))*_c40
-    _c43 = u[3]*_c25*_c26
-    _c44 = math.sqrt(p[0])
-    _c45 = math.sqrt(p[1])
-    _c46 = 1/z[0]
-    _c47 = 1/p[0]
-    _c48 = 1/p[1]
-    _c49 = u[3]*p[8]*_c46*_c47*_c48
-    _c50 = (((((1 - _c38)*_c39) if (p[3] < _c38) else ((((math.sqrt((1 - _c38**_c34)*_c33)*_c38**_c29)*_c40) if (_c38 > _c41) else (_c42))))*_c43*p[12]*_c27) if (u[3] >= _c24) else (-(((1 - _c49)*_c39) if (p[3] < _c49) else ((((math.sqrt((1 - _c49**_c34)*_c33)*_c49**_c29)*_c40) if (_c49 > _c41) else (_c42))))*z[0]*p[12]*_c44*_c45*_c0*_c27))
-    _c51 = z[1]*p[0]*p[1]*_c14
-    _c52 = 1/(p[21] - p[20])
-    _c53 = 1/math.pi
-    _c54 = 1/2*z[7]
-    _c55 = math.sin(_c54)
-    _c56 = -_c55
-    _c57 = math.cos(_c54)
-    _c58 = -_c57
-    _c59 = 360*math.atan2(_c56, _c58)*_c53
-    _c60 = math.pi*_c52
-    _c61 = ((1/2*(1 - math.cos(2*(-p[20] + _c59)*_c60))*p[16]) if (p[21] > _c59) and (p[20] < _c59) else (0))
-    _c62 = z[1]*p[8]*_c46*_c14
-    _c63 = math.pi*z[0]*p[18]*p[14]*_c44*_c45*_c0
-    _c64 = 1/z[1]
-    _c65 = z[0]*_c64*_c0*_c13
-    _c66 = z[2]*p[0]*p[1]*_c18
-    _c67 = 360*math.atan2(_c57, _c56)*_c53
-    _c68 = ((1/2*(1 - math.cos(2*(-p[20] + _c67)*_c60))*p[16]) if (p[21] > _c67) and (p[20] < _c67) else (0))
-    _c69 = z[2]*p[8]*_c46*_c18
-    _c70 = 1/z[2]
-    _c71 = z[0]*_c70*_c0*_c17
-    _c72 = z[3]*p[0]*p[1]*_c14
-    _c73 = 360*math.atan2(_c55, _c57)*_c53
-    _c74 = ((1/2*(1 - math.cos(2*(-p[20] + _c73)*_c60))*p[16]) if (p[21] > _c73) and (p[20] < _c73) else (0))
-    _c75 = z[3]*p[8]*_c46*_c14
-    _c76 = 1/z[3]
-    _c77 = z[0]*_c76*_c0*_c13
-    _c78 = z[4]*p[0]*p[1]*_c18
-    _c79 = 360*math.atan2(_c58, _c55)*_c53
-    _c80 = ((1/2*(1 - math.cos(2*(-p[20] + _c79)*_c60))*p[16]) if (p[21] > _c79) and (p[20] < _c79) else (0))
-    _c81 = z[4]*p[8]*_c46*_c18
-    _c82 = 1/z[4]
-    _c83 = z[0]*_c82*_c0*_c17
-    _c84 = z[5]*p[0]*p[1]*_c22
-    _c85 = -_c84
-    _c86 = 1/(p[23] - p[22])
-    _c87 = math.pi*_c86
-    _c88 = ((1/2*(1 - math.cos(2*(-p[22] + _c59)*_c87))*p[17]) if (p[23] > _c59) and (p[22] < _c59) else (0))
-    _c89 = z[5]*_c64*_c22*_c13
-    _c90 = 1/z[5]
-    _c91 = z[1]*p[9]*_c90*_c14
-    _c92 = math.pi*z[5]*p[18]*p[15]*p[19]*_c44*_c45*_c22
-    _c93 = ((1/2*(1 - math.cos(2*(-p[22] + _c67)*_c87))*p[17]) if (p[23] > _c67) and (p[22] < _c67) else (0))
-    _c94 = z[5]*_c70*_c22*_c17
-    _c95 = z[2]*p[9]*_c90*_c18
-    _c96 = ((1/2*(1 - math.cos(2*(-p[22] + _c73)*_c87))*p[17]) if (p[23] > _c73) and (p[22] < _c73) else (0))
-    _c97 = z[5]*_c76*_c22*_c13
-    _c98 = z[3]*p[9]*_c90*_c14
-    _c99 = ((1/2*(1 - math.cos(2*(-p[22] + _c79)*_c87))*p[17]) if (p[23] > _c79) and (p[22] < _c79) else (0))
-    _c100 = z[5]*_c82*_c22*_c17
-    _c101 = z[4]*p[9]*_c90*_c18
-    _c102 = u[3]*p[9]*_c90*_c47*_c48
-    _c103 = z[5]*p[0]*p[1]*_c37*_c22
-    _c104 = (((((1 - _c102)*_c39) if (p[3] < _c102) else ((((math.sqrt((1 - _c102**_c34)*_c33)*_c102**_c29)*_c40) if (_c102 > _c41) else (_c42))))*z[5]*p[24]*_c44*_c45*_c22) if (u[3] <= _c84) else (-(((1 - _c103)*_c39) if (p[3] < _c103) else ((((math.sqrt((1 - _c103**_c34)*_c33)*_c103**_c29)*_c40) if (_c103 > _c41) else (_c42))))*_c43*p[24]))
-    _c105 = 1/p[26]
-    _c106 = 1/p[27]
-    _c107 = 1 - p[29]
-    _c108 = 1/2*_c11 + _c12
-    _c109 = ((0) if (z[6] > 1/30*math.pi*p[38]) and (u[0] < 1 + p[11]) else (1))
-    _c110 = 1/p[35]
-    _c111 = -(p[33] - p[34])*min(1, max(0, -1/13*p[11] + 1/13*u[0]))
-    _c112 = -p[34] + _c111
-    _c113 = (_c73 + _c112)*_c110
-    _c114 = 1 + p[32]
-    _c115 = p[31]*_c53*_c110*_c114
-    _c116 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c105*_c0*_c29*_c106*_c14*_c107*_c32*_c108*_c109
-    _c117 = (_c79 + _c112)*_c110
-    _c118 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c105*_c0*_c29*_c106*_c18*_c107*_c32*_c108*_c109
-    _c119 = (_c59 + _c112)*_c110
-    _c120 = (_c67 + _c112)*_c110
-    _c121 = 1/math.sqrt(_c5)
-    _c122 = p[5]*_c121*_c7
-    _c123 = 1 - _c122
-    _c124 = math.pi*p[5]*_c2*_c123*_c4
-    _c125 = 1 + _c122
-    _c126 = math.pi*p[5]*_c2*_c125*_c4
-    _c127 = _c13**(-2)
-    _c128 = p[5]*_c4
-    _c129 = _c3*_c121*_c7*_c4
-    _c130 = _c128 + _c129
-    _c131 = math.pi*p[0]*p[1]*_c2*_c127*_c130
-    _c132 = _c17**(-2)
-    _c133 = -_c128 + _c129
-    _c134 = math.pi*p[0]*p[1]*_c2*_c132*_c133
-    return (1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[39] + 1/2*p[36])*_c23, (u[3] - _c24)*_c50 + (_c24 - _c51)*(((((1 - _c62)*_c39) if (p[3] < _c62) else ((((math.sqrt((1 - _c62**_c34)*_c33)*_c62**_c29)*_c40) if (_c41 < _c62) else (_c42))))*_c63*_c61) if (_c24 >= _c51) else (-(math.pi*(((1 - _c65)*_c39) if (p[3] < _c65) else ((((math.sqrt((1 - _c65**_c34)*_c33)*_c65**_c29)*_c40) if (_c41 < _c65) else (_c42)))))*z[1]*p[18]*p[14]*_c44*_c45*_c14*_c61)) + (_c24 - _c66)*(((((1 - _c69)*_c39) if (p[3] < _c69) else ((((math.sqrt((1 - _c69**_c34)*_c33)*_c69**_c29)*_c40) if (_c41 < _c69) else (_c42))))*_c63*_c68) if (_c24 >= _c66) else (-(math.pi*(((1 - _c71)*_c39) if (p[3] < _c71) else ((((math.sqrt((1 - _c71**_c34)*_c33)*_c71**_c29)*_c40) if (_c41 < _c71) else (_c42)))))*z[2]*p[18]*p[14]*_c44*_c45*_c18*_c68)) + (_c24 - _c72)*(((((1 - _c75)*_c39) if (p[3] < _c75) else ((((math.sqrt((1 - _c75**_c34)*_c33)*_c75**_c29)*_c40) if (_c41 < _c75) else (_c42))))*_c63*_c74) if (_c24 >= _c72) else (-(math.pi*(((1 - _c77)*_c39) if (p[3] < _c77) else ((((math.sqrt((1 - _c77**_c34)*_c33)*_c77**_c29)*_c40) if (_c41 < _c77) else (_c42)))))*z[3]*p[18]*p[14]*_c44*_c45*_c14*_c74)) + (_c24 - _c78)*(((((1 - _c81)*_c39) if (p[3] < _c81) else ((((math.sqrt((1 - _c81**_c34)*_c33)*_c81**_c29)*_c40) if (_c41 < _c81) else (_c42))))*_c63*_c80) if (_c24 >= _c78) else (-(math.pi*(((1 - _c83)*_c39) if (p[3] < _c83) else ((((math.sqrt((1 - _c83**_c34)*_c33)*_c83**_c29)*_c40) if (_c41 < _c83) else (_c42)))))*z[4]*p[18]*p[14]*_c44*_c45*_c18*_c80)) + (_c51 + _c85)*(((math.pi*(((1 - _c89)*_c39) if (p[3] < _c89) else ((((math.sqrt((1 - _c89**_c34)*_c33)*_c89**_c29)*_c40) if (_c41 < _c89) else (_c42)))))*z[1]*p[18]*p[15]*p[19]*_c44*_c45*_c14*_c88) if (_c84 <= _c51) else (-(((1 - _c91)*_c39) if (p[3] < _c91) else ((((math.sqrt((1 - _c91**_c34)*_c33)*_c91**_c29)*_c40) if (_c41 < _c91) else (_c42))))*_c92*_c88)) + (_c66 + _c85)*(((math.pi*(((1 - _c94)*_c39) if (p[3] < _c94) else ((((math.sqrt((1 - _c94**_c34)*_c33)*_c94**_c29)*_c40) if (_c41 < _c94) else (_c42)))))*z[2]*p[18]*p[15]*p[19]*_c44*_c45*_c18*_c93) if (_c84 <= _c66) else (-(((1 - _c95)*_c39) if (p[3] < _c95) else ((((math.sqrt((1 - _c95**_c34)*_c33)*_c95**_c29)*_c40) if (_c41 < _c95) else (_c42))))*_c92*_c93)) + (_c72 + _c85)*(((math.pi*(((1 - _c97)*_c39) if (p[3] < _c97) else ((((math.sqrt((1 - _c97**_c34)*_c33)*_c97**_c29)*_c40) if (_c41 < _c97) else (_c42)))))*z[3]*p[18]*p[15]*p[19]*_c44*_c45*_c14*_c96) if (_c84 <= _c72) else (-(((1 - _c98)*_c39) if (p[3] < _c98) else ((((math.sqrt((1 - _c98**_c34)*_c33)*_c98**_c29)*_c40) if (_c41 < _c98) else (_c42))))*_c92*_c96)) + (_c78 + _c85)*(((math.pi*(((1 - _c100)*_c39) if (p[3] < _c100) else ((((math.sqrt((1 - _c100**_c34)*_c33)*_c100**_c29)*_c40) if (_c41 < _c100) else (_c42)))))*z[4]*p[18]*p[15]*p[19]*_c44*_c45*_c18*_c99) if (_c84 <= _c78) else (-(((1 - _c101)*_c39) if (p[3] < _c101) else ((((math.sqrt((1 - _c101**_c34)*_c33)*_c101**_c29)*_c40) if (_c41 < _c101) else (_c42))))*_c92*_c99)) + (-u[3] + _c84)*_c104 + 50000*((97/100 + 9/2000*z[6]*_c53 + 9/200000*math.pi**(-2)*_c23)*math.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c104 + _c50)*u[3] + ((180*(_c113**p[32]*math.exp(-_c113**_c114*p[31]))*_c115) if (_c113 > 0) and (_c113 < 3/2) else (0))*_c116*z[1] + ((180*(_c117**p[32]*math.exp(-_c117**_c114*p[31]))*_c115) if (_c117 > 0) and (_c117 < 3/2) else (0))*_c118*z[2] + ((180*(_c119**p[32]*math.exp(-_c119**_c114*p[31]))*_c115) if (_c119 > 0) and (_c119 < 3/2) else (0))*_c116*z[3] + ((180*(_c120**p[32]*math.exp(-_c120**_c114*p[31]))*_c115) if (_c120 > 0) and (_c120 < 3/2) else (0))*_c118*z[4] + (-1/4*(-u[3] + _c66)*_c124 - 1/4*(-u[3] + _c78)*_c124 + 1/4*(-u[3] + _c51)*_c126 + 1/4*(-u[3] + _c72)*_c126)*z[6] + (-1/8*_c131*_c1 - 1/8*_c134*_c16 - 1/8*_c131*_c20 - 1/8*_c134*_c21)*z[6])
+    _c27 = math.pi*p[11]
+    _c28 = 1/180*_c27
+    _c29 = math.pi*u[0]
+    _c30 = 1/180*_c29
+    _c31 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos(min((1/2)*math.pi, max(_c28, _c30)))/math.cos(_c28))
+    _c32 = math.sqrt(2)
+    _c33 = 1/p[2]
+    _c34 = p[3]**_c33
+    _c35 = math.sqrt(p[2])
+    _c36 = -1 + p[2]
+    _c37 = 1/_c36
+    _c38 = _c33*_c36
+    _c39 = math.sqrt((1 - p[3]**_c38)*_c37)
+    _c40 = 1/(1 - p[3])
+    _c41 = 1/u[3]
+    _c42 = z[0]*p[0]*p[1]*_c41*_c0
+    _c43 = _c32*_c34*_c35*_c39*_c40
+    _c44 = _c32*_c35
+    _c45 = (2/(1 + p[2]))**(p[2]*_c37)
+    _c46 = (_c45**_c33*math.sqrt((1 - _c45**_c38)*_c37))*_c44
+    _c47 = u[3]*_c25*_c26
+    _c48 = math.sqrt(p[0])
+    _c49 = math.sqrt(p[1])
+    _c50 = 1/z[0]
+    _c51 = 1/p[0]
+    _c52 = 1/p[1]
+    _c53 = u[3]*p[8]*_c50*_c51*_c52
+    _c54 = (((((1 - _c42)*_c43) if (p[3] < _c42) else ((((math.sqrt((1 - _c42**_c38)*_c37)*_c42**_c33)*_c44) if (_c42 > _c45) else (_c46))))*_c47*p[12]*_c31) if (u[3] >= _c24) else (-(((1 - _c53)*_c43) if (p[3] < _c53) else ((((math.sqrt((1 - _c53**_c38)*_c37)*_c53**_c33)*_c44) if (_c53 > _c45) else (_c46))))*z[0]*p[12]*_c48*_c49*_c0*_c31))
+    _c55 = z[1]*p[0]*p[1]*_c14
+    _c56 = math.pi*p[20]
+    _c57 = -1/180*_c56
+    _c58 = math.pi*p[21]
+    _c59 = 1/(_c57 + 1/180*_c58)
+    _c60 = 1/2*z[7]
+    _c61 = math.sin(_c60)
+    _c62 = -_c61
+    _c63 = math.cos(_c60)
+    _c64 = -_c63
+    _c65 = math.atan2(_c62, _c64)
+    _c66 = 2*_c65
+    _c67 = math.pi*_c59
+    _c68 = 360*_c65
+    _c69 = ((1/2*(1 - math.cos(2*(_c66 + _c57)*_c67))*p[16]) if (_c58 > _c68) and (_c56 < _c68) else (0))
+    _c70 = z[1]*p[8]*_c50*_c14
+    _c71 = math.pi*z[0]*p[18]*p[14]*_c48*_c49*_c0
+    _c72 = 1/z[1]
+    _c73 = z[0]*_c72*_c0*_c13
+    _c74 = z[2]*p[0]*p[1]*_c18
+    _c75 = math.atan2(_c63, _c62)
+    _c76 = 2*_c75
+    _c77 = 360*_c75
+    _c78 = ((1/2*(1 - math.cos(2*(_c76 + _c57)*_c67))*p[16]) if (_c58 > _c77) and (_c56 < _c77) else (0))
+    _c79 = z[2]*p[8]*_c50*_c18
+    _c80 = 1/z[2]
+    _c81 = z[0]*_c80*_c0*_c17
+    _c82 = z[3]*p[0]*p[1]*_c14
+    _c83 = math.atan2(_c61, _c63)
+    _c84 = 2*_c83
+    _c85 = 360*_c83
+    _c86 = ((1/2*(1 - math.cos(2*(_c84 + _c57)*_c67))*p[16]) if (_c58 > _c85) and (_c56 < _c85) else (0))
+    _c87 = z[3]*p[8]*_c50*_c14
+    _c88 = 1/z[3]
+    _c89 = z[0]*_c88*_c0*_c13
+    _c90 = z[4]*p[0]*p[1]*_c18
+    _c91 = math.atan2(_c64, _c61)
+    _c92 = 2*_c91
+    _c93 = 360*_c91
+    _c94 = ((1/2*(1 - math.cos(2*(_c92 + _c57)*_c67))*p[16]) if (_c58 > _c93) and (_c56 < _c93) else (0))
+    _c95 = z[4]*p[8]*_c50*_c18
+    _c96 = 1/z[4]
+    _c97 = z[0]*_c96*_c0*_c17
+    _c98 = z[5]*p[0]*p[1]*_c22
+    _c99 = -_c98
+    _c100 = math.pi*p[22]
+    _c101 = -1/180*_c100
+    _c102 = math.pi*p[23]
+    _c103 = 1/(_c101 + 1/180*_c102)
+    _c104 = math.pi*_c103
+    _c105 = ((1/2*(1 - math.cos(2*(_c66 + _c101)*_c104))*p[17]) if (_c102 > _c68) and (_c100 < _c68) else (0))
+    _c106 = z[5]*_c72*_c22*_c13
+    _c107 = 1/z[5]
+    _c108 = z[1]*p[9]*_c107*_c14
+    _c109 = math.pi*z[5]*p[18]*p[15]*p[19]*_c48*_c49*_c22
+    _c110 = ((1/2*(1 - math.cos(2*(_c76 + _c101)*_c104))*p[17]) if (_c102 > _c77) and (_c100 < _c77) else (0))
+    _c111 = z[5]*_c80*_c22*_c17
+    _c112 = z[2]*p[9]*_c107*_c18
+    _c113 = ((1/2*(1 - math.cos(2*(_c84 + _c101)*_c104))*p[17]) if (_c102 > _c85) and (_c100 < _c85) else (0))
+    _c114 = z[5]*_c88*_c22*_c13
+    _c115 = z[3]*p[9]*_c107*_c14
+    _c116 = ((1/2*(1 - math.cos(2*(_c92 + _c101)*_c104))*p[17]) if (_c102 > _c93) and (_c100 < _c93) else (0))
+    _c117 = z[5]*_c96*_c22*_c17
+    _c118 = z[4]*p[9]*_c107*_c18
+    _c119 = u[3]*p[9]*_c107*_c51*_c52
+    _c120 = z[5]*p[0]*p[1]*_c41*_c22
+    _c121 = (((((1 - _c119)*_c43) if (p[3] < _c119) else ((((math.sqrt((1 - _c119**_c38)*_c37)*_c119**_c33)*_c44) if (_c119 > _c45) else (_c46))))*z[5]*p[24]*_c48*_c49*_c22) if (u[3] <= _c98) else (-(((1 - _c120)*_c43) if (p[3] < _c120) else ((((math.sqrt((1 - _c120**_c38)*_c37)*_c120**_c33)*_c44) if (_c120 > _c45) else (_c46))))*_c47*p[24]))
+    _c122 = 1/math.pi
+    _c123 = 1/p[26]
+    _c124 = 1/p[27]
+    _c125 = 1 - p[29]
+    _c126 = 1/2*_c11 + _c12
+    _c127 = ((0) if (z[6] > 1/30*math.pi*p[38]) and (_c29 < math.pi + _c27) else (1))
+    _c128 = 1/p[35]
+    _c129 = -1/180*math.pi*p[34]
+    _c130 = -(_c129 + 1/180*math.pi*p[33])*min(1, max(0, 180/13*(-1/180*_c27 + _c30)*_c122))
+    _c131 = _c130 + _c129
+    _c132 = _c84 + _c131
+    _c133 = _c122*_c128*_c132
+    _c134 = 180*_c133
+    _c135 = 1 + p[32]
+    _c136 = p[31]*_c122*_c128*_c135
+    _c137 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c123*_c0*_c33*_c124*_c14*_c125*_c36*_c126*_c127
+    _c138 = _c92 + _c131
+    _c139 = _c122*_c128*_c138
+    _c140 = 180*_c139
+    _c141 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c123*_c0*_c33*_c124*_c18*_c125*_c36*_c126*_c127
+    _c142 = _c66 + _c131
+    _c143 = _c122*_c128*_c142
+    _c144 = 180*_c143
+    _c145 = _c76 + _c131
+    _c146 = _c122*_c128*_c145
+    _c147 = 180*_c146
+    _c148 = 1/math.sqrt(_c5)
+    _c149 = p[5]*_c148*_c7
+    _c150 = 1 - _c149
+    _c151 = math.pi*p[5]*_c2*_c150*_c4
+    _c152 = 1 + _c149
+    _c153 = math.pi*p[5]*_c2*_c152*_c4
+    _c154 = _c13**(-2)
+    _c155 = p[5]*_c4
+    _c156 = _c3*_c148*_c7*_c4
+    _c157 = _c155 + _c156
+    _c158 = math.pi*p[0]*p[1]*_c2*_c154*_c157
+    _c159 = _c17**(-2)
+    _c160 = -_c155 + _c156
+    _c161 = math.pi*p[0]*p[1]*_c2*_c159*_c160
+    return (1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[39] + 1/2*p[36])*_c23, (u[3] - _c24)*_c54 + (_c24 - _c55)*(((((1 - _c70)*_c43) if (p[3] < _c70) else ((((math.sqrt((1 - _c70**_c38)*_c37)*_c70**_c33)*_c44) if (_c45 < _c70) else (_c46))))*_c71*_c69) if (_c24 >= _c55) else (-(math.pi*(((1 - _c73)*_c43) if (p[3] < _c73) else ((((math.sqrt((1 - _c73**_c38)*_c37)*_c73**_c33)*_c44) if (_c45 < _c73) else (_c46)))))*z[1]*p[18]*p[14]*_c48*_c49*_c14*_c69)) + (_c24 - _c74)*(((((1 - _c79)*_c43) if (p[3] < _c79) else ((((math.sqrt((1 - _c79**_c38)*_c37)*_c79**_c33)*_c44) if (_c45 < _c79) else (_c46))))*_c71*_c78) if (_c24 >= _c74) else (-(math.pi*(((1 - _c81)*_c43) if (p[3] < _c81) else ((((math.sqrt((1 - _c81**_c38)*_c37)*_c81**_c33)*_c44) if (_c45 < _c81) else (_c46)))))*z[2]*p[18]*p[14]*_c48*_c49*_c18*_c78)) + (_c24 - _c82)*(((((1 - _c87)*_c43) if (p[3] < _c87) else ((((math.sqrt((1 - _c87**_c38)*_c37)*_c87**_c33)*_c44) if (_c45 < _c87) else (_c46))))*_c71*_c86) if (_c24 >= _c82) else (-(math.pi*(((1 - _c89)*_c43) if (p[3] < _c89) else ((((math.sqrt((1 - _c89**_c38)*_c37)*_c89**_c33)*_c44) if (_c45 < _c89) else (_c46)))))*z[3]*p[18]*p[14]*_c48*_c49*_c14*_c86)) + (_c24 - _c90)*(((((1 - _c95)*_c43) if (p[3] < _c95) else ((((math.sqrt((1 - _c95**_c38)*_c37)*_c95**_c33)*_c44) if (_c45 < _c95) else (_c46))))*_c71*_c94) if (_c24 >= _c90) else (-(math.pi*(((1 - _c97)*_c43) if (p[3] < _c97) else ((((math.sqrt((1 - _c97**_c38)*_c37)*_c97**_c33)*_c44) if (_c45 < _c97) else (_c46)))))*z[4]*p[18]*p[14]*_c48*_c49*_c18*_c94)) + (_c55 + _c99)*(((math.pi*(((1 - _c106)*_c43) if (p[3] < _c106) else ((((math.sqrt((1 - _c106**_c38)*_c37)*_c106**_c33)*_c44) if (_c45 < _c106) else (_c46)))))*z[1]*p[18]*p[15]*p[19]*_c48*_c49*_c14*_c105) if (_c98 <= _c55) else (-(((1 - _c108)*_c43) if (p[3] < _c108) else ((((math.sqrt((1 - _c108**_c38)*_c37)*_c108**_c33)*_c44) if (_c45 < _c108) else (_c46))))*_c109*_c105)) + (_c74 + _c99)*(((math.pi*(((1 - _c111)*_c43) if (p[3] < _c111) else ((((math.sqrt((1 - _c111**_c38)*_c37)*_c111**_c33)*_c44) if (_c45 < _c111) else (_c46)))))*z[2]*p[18]*p[15]*p[19]*_c48*_c49*_c18*_c110) if (_c98 <= _c74) else (-(((1 - _c112)*_c43) if (p[3] < _c112) else ((((math.sqrt((1 - _c112**_c38)*_c37)*_c112**_c33)*_c44) if (_c45 < _c112) else (_c46))))*_c109*_c110)) + (_c82 + _c99)*(((math.pi*(((1 - _c114)*_c43) if (p[3] < _c114) else ((((math.sqrt((1 - _c114**_c38)*_c37)*_c114**_c33)*_c44) if (_c45 < _c114) else (_c46)))))*z[3]*p[18]*p[15]*p[19]*_c48*_c49*_c14*_c113) if (_c98 <= _c82) else (-(((1 - _c115)*_c43) if (p[3] < _c115) else ((((math.sqrt((1 - _c115**_c38)*_c37)*_c115**_c33)*_c44) if (_c45 < _c115) else (_c46))))*_c109*_c113)) + (_c90 + _c99)*(((math.pi*(((1 - _c117)*_c43) if (p[3] < _c117) else ((((math.sqrt((1 - _c117**_c38)*_c37)*_c117**_c33)*_c44) if (_c45 < _c117) else (_c46)))))*z[4]*p[18]*p[15]*p[19]*_c48*_c49*_c18*_c116) if (_c98 <= _c90) else (-(((1 - _c118)*_c43) if (p[3] < _c118) else ((((math.sqrt((1 - _c118**_c38)*_c37)*_c118**_c33)*_c44) if (_c45 < _c118) else (_c46))))*_c109*_c116)) + (-u[3] + _c98)*_c121 + 50000*((97/100 + 9/2000*z[6]*_c122 + 9/200000*math.pi**(-2)*_c23)*math.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c121 + _c54)*u[3] + ((180*(_c134**p[32]*math.exp(-_c134**_c135*p[31]))*_c136) if (_c133 > 0) and (_c133 < 1/120) else (0))*_c137*z[1] + ((180*(_c140**p[32]*math.exp(-_c140**_c135*p[31]))*_c136) if (_c139 > 0) and (_c139 < 1/120) else (0))*_c141*z[2] + ((180*(_c144**p[32]*math.exp(-_c144**_c135*p[31]))*_c136) if (_c143 > 0) and (_c143 < 1/120) else (0))*_c137*z[3] + ((180*(_c147**p[32]*math.exp(-_c147**_c135*p[31]))*_c136) if (_c146 > 0) and (_c146 < 1/120) else (0))*_c141*z[4] + (-1/4*(-u[3] + _c74)*_c151 - 1/4*(-u[3] + _c90)*_c151 + 1/4*(-u[3] + _c55)*_c153 + 1/4*(-u[3] + _c82)*_c153)*z[6] + (-1/8*_c158*_c1 - 1/8*_c161*_c16 - 1/8*_c158*_c20 - 1/8*_c161*_c21)*z[6])
 
 
 def power(t, z, u, p):
@@ -741,115 +823,142 @@ def power(t, z, u, p):
     _c24 = z[0]*p[0]*p[1]*_c0
     _c25 = 1/numpy.sqrt(p[0])
     _c26 = 1/numpy.sqrt(p[1])
-    _c27 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
-    _c28 = numpy.sqrt(2)
-    _c29 = p[2]**(-1.0)
-    _c30 = p[3]**_c29
-    _c31 = numpy.sqrt(p[2])
-    _c32 = -1 + p[2]
-    _c33 = _c32**(-1.0)
-    _c34 = _c29*_c32
-    _c35 = numpy.sqrt((1 - p[3]**_c34)*_c33)
-    _c36 = (1 - p[3])**(-1.0)
-    _c37 = u[3]**(-1.0)
-    _c38 = z[0]*p[0]*p[1]*_c37*_c0
-    _c39 = _c28*_c30*_c31*_c35*_c36
-    _c40 = _c28*_c31
-    _c41 = (2/(1 + p[2]))**(p[2]*_c33)
-    _c42 = (_c41**_c29*numpy.sqrt((1 - _c41**_c34)*_c33))*_c40
-    _c43 = u[3]*_c25*_c26
-    _c44 = numpy.sqrt(p[0])
-    _c45 = numpy.sqrt(p[1])
-    _c46 = z[0]**(-1.0)
-    _c47 = p[0]**(-1.0)
-    _c48 = p[1]**(-1.0)
-    _c49 = u[3]*p[8]*_c46*_c47*_c48
-    _c50 = numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c38),True], [(1 - _c38)*_c39,numpy.select([numpy.greater(_c38, _c41),True], [(numpy.sqrt((1 - _c38**_c34)*_c33)*_c38**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*p[12]*_c27,-numpy.select([numpy.less(p[3], _c49),True], [(1 - _c49)*_c39,numpy.select([numpy.greater(_c49, _c41),True], [(numpy.sqrt((1 - _c49**_c34)*_c33)*_c49**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c44*_c45*_c0*_c27], default=numpy.nan)
-    _c51 = z[1]*p[0]*p[1]*_c14
-    _c52 = (p[21] - p[20])**(-1.0)
-    _c53 = numpy.pi**(-1.0)
-    _c54 = 1/2*z[7]
-    _c55 = numpy.sin(_c54)
-    _c56 = -_c55
-    _c57 = numpy.cos(_c54)
-    _c58 = -_c57
-    _c59 = 360*numpy.arctan2(_c56, _c58)*_c53
-    _c60 = numpy.pi*_c52
-    _c61 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c59),numpy.less(p[20], _c59))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c59)*_c60))*p[16],0], default=numpy.nan)
-    _c62 = z[1]*p[8]*_c46*_c14
-    _c63 = numpy.pi*z[0]*p[18]*p[14]*_c44*_c45*_c0
-    _c64 = z[1]**(-1.0)
-    _c65 = z[0]*_c64*_c0*_c13
-    _c66 = z[2]*p[0]*p[1]*_c18
-    _c67 = 360*numpy.arctan2(_c57, _c56)*_c53
-    _c68 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c67),numpy.less(p[20], _c67))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c67)*_c60))*p[16],0], default=numpy.nan)
-    _c69 = z[2]*p[8]*_c46*_c18
-    _c70 = z[2]**(-1.0)
-    _c71 = z[0]*_c70*_c0*_c17
-    _c72 = z[3]*p[0]*p[1]*_c14
-    _c73 = 360*numpy.arctan2(_c55, _c57)*_c53
-    _c74 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c73),numpy.less(p[20], _c73))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c73)*_c60))*p[16],0], default=numpy.nan)
-    _c75 = z[3]*p[8]*_c46*_c14
-    _c76 = z[3]**(-1.0)
-    _c77 = z[0]*_c76*_c0*_c13
-    _c78 = z[4]*p[0]*p[1]*_c18
-    _c79 = 360*numpy.arctan2(_c58, _c55)*_c53
-    _c80 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c79),numpy.less(p[20], _c79))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c79)*_c60))*p[16],0], default=numpy.nan)
-    _c81 = z[4]*p[8]*_c46*_c18
-    _c82 = z[4]**(-1.0)
-    _c83 = z[0]*_c82*_c0*_c17
-    _c84 = z[5]*p[0]*p[1]*_c22
-    _c85 = -_c84
-    _c86 = (p[23] - p[22])**(-1.0)
-    _c87 = numpy.pi*_c86
-    _c88 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c59),numpy.less(p[22], _c59))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c59)*_c87))*p[17],0], default=numpy.nan)
-    _c89 = z[5]*_c64*_c22*_c13
-    _c90 = z[5]**(-1.0)
-    _c91 = z[1]*p[9]*_c90*_c14
-    _c92 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c44*_c45*_c22
-    _c93 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c67),numpy.less(p[22], _c67))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c67)*_c87))*p[17],0], default=numpy.nan)
-    _c94 = z[5]*_c70*_c22*_c17
-    _c95 = z[2]*p[9]*_c90*_c18
-    _c96 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c73),numpy.less(p[22], _c73))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c73)*_c87))*p[17],0], default=numpy.nan)
-    _c97 = z[5]*_c76*_c22*_c13
-    _c98 = z[3]*p[9]*_c90*_c14
-    _c99 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c79),numpy.less(p[22], _c79))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c79)*_c87))*p[17],0], default=numpy.nan)
-    _c100 = z[5]*_c82*_c22*_c17
-    _c101 = z[4]*p[9]*_c90*_c18
-    _c102 = u[3]*p[9]*_c90*_c47*_c48
-    _c103 = z[5]*p[0]*p[1]*_c37*_c22
-    _c104 = numpy.select([numpy.less_equal(u[3], _c84),True], [numpy.select([numpy.less(p[3], _c102),True], [(1 - _c102)*_c39,numpy.select([numpy.greater(_c102, _c41),True], [(numpy.sqrt((1 - _c102**_c34)*_c33)*_c102**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c44*_c45*_c22,-numpy.select([numpy.less(p[3], _c103),True], [(1 - _c103)*_c39,numpy.select([numpy.greater(_c103, _c41),True], [(numpy.sqrt((1 - _c103**_c34)*_c33)*_c103**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*p[24]], default=numpy.nan)
-    _c105 = p[26]**(-1.0)
-    _c106 = p[27]**(-1.0)
-    _c107 = 1 - p[29]
-    _c108 = 1/2*_c11 + _c12
-    _c109 = numpy.select([numpy.logical_and.reduce((numpy.less(u[0], 1 + p[11]),numpy.greater(z[6], 1/30*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)
-    _c110 = p[35]**(-1.0)
-    _c111 = -(p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + 1/13*u[0]))
-    _c112 = -p[34] + _c111
-    _c113 = (_c73 + _c112)*_c110
-    _c114 = 1 + p[32]
-    _c115 = p[31]*_c53*_c110*_c114
-    _c116 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c105*_c0*_c29*_c106*_c14*_c107*_c32*_c108*_c109
-    _c117 = (_c79 + _c112)*_c110
-    _c118 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c105*_c0*_c29*_c106*_c18*_c107*_c32*_c108*_c109
-    _c119 = (_c59 + _c112)*_c110
-    _c120 = (_c67 + _c112)*_c110
-    _c121 = 1/numpy.sqrt(_c5)
-    _c122 = p[5]*_c121*_c7
-    _c123 = 1 - _c122
-    _c124 = numpy.pi*p[5]*_c2*_c123*_c4
-    _c125 = 1 + _c122
-    _c126 = numpy.pi*p[5]*_c2*_c125*_c4
-    _c127 = _c13**(-2.0)
-    _c128 = p[5]*_c4
-    _c129 = _c3*_c121*_c7*_c4
-    _c130 = _c128 + _c129
-    _c131 = numpy.pi*p[0]*p[1]*_c2*_c127*_c130
-    _c132 = _c17**(-2.0)
-    _c133 = -_c128 + _c129
-    _c134 = numpy.pi*p[0]*p[1]*_c2*_c132*_c133
-    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[39] + 1/2*p[36])*_c23, (u[3] - _c24)*_c50 + (_c24 - _c51)*numpy.select([numpy.greater_equal(_c24, _c51),True], [numpy.select([numpy.less(p[3], _c62),True], [(1 - _c62)*_c39,numpy.select([numpy.less(_c41, _c62),True], [(numpy.sqrt((1 - _c62**_c34)*_c33)*_c62**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c63*_c61,-(numpy.pi*numpy.select([numpy.less(p[3], _c65),True], [(1 - _c65)*_c39,numpy.select([numpy.less(_c41, _c65),True], [(numpy.sqrt((1 - _c65**_c34)*_c33)*_c65**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c44*_c45*_c14*_c61], default=numpy.nan) + (_c24 - _c66)*numpy.select([numpy.greater_equal(_c24, _c66),True], [numpy.select([numpy.less(p[3], _c69),True], [(1 - _c69)*_c39,numpy.select([numpy.less(_c41, _c69),True], [(numpy.sqrt((1 - _c69**_c34)*_c33)*_c69**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c63*_c68,-(numpy.pi*numpy.select([numpy.less(p[3], _c71),True], [(1 - _c71)*_c39,numpy.select([numpy.less(_c41, _c71),True], [(numpy.sqrt((1 - _c71**_c34)*_c33)*_c71**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c44*_c45*_c18*_c68], default=numpy.nan) + (_c24 - _c72)*numpy.select([numpy.greater_equal(_c24, _c72),True], [numpy.select([numpy.less(p[3], _c75),True], [(1 - _c75)*_c39,numpy.select([numpy.less(_c41, _c75),True], [(numpy.sqrt((1 - _c75**_c34)*_c33)*_c75**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c63*_c74,-(numpy.pi*numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c39,numpy.select([numpy.less(_c41, _c77),True], [(numpy.sqrt((1 - _c77**_c34)*_c33)*_c77**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c44*_c45*_c14*_c74], default=numpy.nan) + (_c24 - _c78)*numpy.select([numpy.greater_equal(_c24, _c78),True], [numpy.select([numpy.less(p[3], _c81),True], [(1 - _c81)*_c39,numpy.select([numpy.less(_c41, _c81),True], [(numpy.sqrt((1 - _c81**_c34)*_c33)*_c81**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c63*_c80,-(numpy.pi*numpy.select([numpy.less(p[3], _c83),True], [(1 - _c83)*_c39,numpy.select([numpy.less(_c41, _c83),True], [(numpy.sqrt((1 - _c83**_c34)*_c33)*_c83**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c44*_c45*_c18*_c80], default=numpy.nan) + (_c51 + _c85)*numpy.select([numpy.less_equal(_c84, _c51),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c89),True], [(1 - _c89)*_c39,numpy.select([numpy.less(_c41, _c89),True], [(numpy.sqrt((1 - _c89**_c34)*_c33)*_c89**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c44*_c45*_c14*_c88,-numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c39,numpy.select([numpy.less(_c41, _c91),True], [(numpy.sqrt((1 - _c91**_c34)*_c33)*_c91**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c92*_c88], default=numpy.nan) + (_c66 + _c85)*numpy.select([numpy.less_equal(_c84, _c66),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c94),True], [(1 - _c94)*_c39,numpy.select([numpy.less(_c41, _c94),True], [(numpy.sqrt((1 - _c94**_c34)*_c33)*_c94**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c44*_c45*_c18*_c93,-numpy.select([numpy.less(p[3], _c95),True], [(1 - _c95)*_c39,numpy.select([numpy.less(_c41, _c95),True], [(numpy.sqrt((1 - _c95**_c34)*_c33)*_c95**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c92*_c93], default=numpy.nan) + (_c72 + _c85)*numpy.select([numpy.less_equal(_c84, _c72),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c97),True], [(1 - _c97)*_c39,numpy.select([numpy.less(_c41, _c97),True], [(numpy.sqrt((1 - _c97**_c34)*_c33)*_c97**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c44*_c45*_c14*_c96,-numpy.select([numpy.less(p[3], _c98),True], [(1 - _c98)*_c39,numpy.select([numpy.less(_c41, _c98),True], [(numpy.sqrt((1 - _c98**_c34)*_c33)*_c98**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c92*_c96], default=numpy.nan) + (_c78 + _c85)*numpy.select([numpy.less_equal(_c84, _c78),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c100),True], [(1 - _c100)*_c39,numpy.select([numpy.less(_c41, _c100),True], [(numpy.sqrt((1 - _c100**_c34)*_c33)*_c100**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c44*_c45*_c18*_c99,-numpy.select([numpy.less(p[3], _c101),True], [(1 - _c101)*_c39,numpy.select([numpy.less(_c41, _c101),True], [(numpy.sqrt((1 - _c101**_c34)*_c33)*_c101**_c29)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c92*_c99], default=numpy.nan) + (-u[3] + _c84)*_c104 + 50000*((97/100 + 9/2000*z[6]*_c53 + 9/200000*numpy.pi**(-2.0)*_c23)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c104 + _c50)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c113, 0),numpy.less(_c113, 3/2))),True], [180*(_c113**p[32]*numpy.exp(-_c113**_c114*p[31]))*_c115,0], default=numpy.nan)*_c116*z[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c117, 0),numpy.less(_c117, 3/2))),True], [180*(_c117**p[32]*numpy.exp(-_c117**_c114*p[31]))*_c115,0], default=numpy.nan)*_c118*z[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c119, 0),numpy.less(_c119, 3/2))),True], [180*(_c119**p[32]*numpy.exp(-_c119**_c114*p[31]))*_c115,0], default=numpy.nan)*_c116*z[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c120, 0),numpy.less(_c120, 3/2))),True], [180*(_c120**p[32]*numpy.exp(-_c120**_c114*p[31]))*_c115,0], default=numpy.nan)*_c118*z[4] + (-1/4*(-u[3] + _c66)*_c124 - 1/4*(-u[3] + _c78)*_c124 + 1/4*(-u[3] + _c51)*_c126 + 1/4*(-u[3] + _c72)*_c126)*z[6] + (-1/8*_c131*_c1 - 1/8*_c134*_c16 - 1/8*_c131*_c20 - 1/8*_c134*_c21)*z[6]), dtype=float)
+    _c27 = numpy.pi*p[11]
+    _c28 = 1/180*_c27
+    _c29 = numpy.pi*u[0]
+    _c30 = 1/180*_c29
+    _c31 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c28, _c30)))/numpy.cos(_c28))
+    _c32 = numpy.sqrt(2)
+    _c33 = p[2]**(-1.0)
+    _c34 = p[3]**_c33
+    _c35 = numpy.sqrt(p[2])
+    _c36 = -1 + p[2]
+    _c37 = _c36**(-1.0)
+    _c38 = _c33*_c36
+    _c39 = numpy.sqrt((1 - p[3]**_c38)*_c37)
+    _c40 = (1 - p[3])**(-1.0)
+    _c41 = u[3]**(-1.0)
+    _c42 = z[0]*p[0]*p[1]*_c41*_c0
+    _c43 = _c32*_c34*_c35*_c39*_c40
+    _c44 = _c32*_c35
+    _c45 = (2/(1 + p[2]))**(p[2]*_c37)
+    _c46 = (_c45**_c33*numpy.sqrt((1 - _c45**_c38)*_c37))*_c44
+    _c47 = u[3]*_c25*_c26
+    _c48 = numpy.sqrt(p[0])
+    _c49 = numpy.sqrt(p[1])
+    _c50 = z[0]**(-1.0)
+    _c51 = p[0]**(-1.0)
+    _c52 = p[1]**(-1.0)
+    _c53 = u[3]*p[8]*_c50*_c51*_c52
+    _c54 = numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c42),True], [(1 - _c42)*_c43,numpy.select([numpy.greater(_c42, _c45),True], [(numpy.sqrt((1 - _c42**_c38)*_c37)*_c42**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c47*p[12]*_c31,-numpy.select([numpy.less(p[3], _c53),True], [(1 - _c53)*_c43,numpy.select([numpy.greater(_c53, _c45),True], [(numpy.sqrt((1 - _c53**_c38)*_c37)*_c53**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c48*_c49*_c0*_c31], default=numpy.nan)
+    _c55 = z[1]*p[0]*p[1]*_c14
+    _c56 = numpy.pi*p[20]
+    _c57 = -1/180*_c56
+    _c58 = numpy.pi*p[21]
+    _c59 = (_c57 + 1/180*_c58)**(-1.0)
+    _c60 = 1/2*z[7]
+    _c61 = numpy.sin(_c60)
+    _c62 = -_c61
+    _c63 = numpy.cos(_c60)
+    _c64 = -_c63
+    _c65 = numpy.arctan2(_c62, _c64)
+    _c66 = 2*_c65
+    _c67 = numpy.pi*_c59
+    _c68 = 360*_c65
+    _c69 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, _c68),numpy.less(_c56, _c68))),True], [1/2*(1 - numpy.cos(2*(_c66 + _c57)*_c67))*p[16],0], default=numpy.nan)
+    _c70 = z[1]*p[8]*_c50*_c14
+    _c71 = numpy.pi*z[0]*p[18]*p[14]*_c48*_c49*_c0
+    _c72 = z[1]**(-1.0)
+    _c73 = z[0]*_c72*_c0*_c13
+    _c74 = z[2]*p[0]*p[1]*_c18
+    _c75 = numpy.arctan2(_c63, _c62)
+    _c76 = 2*_c75
+    _c77 = 360*_c75
+    _c78 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, _c77),numpy.less(_c56, _c77))),True], [1/2*(1 - numpy.cos(2*(_c76 + _c57)*_c67))*p[16],0], default=numpy.nan)
+    _c79 = z[2]*p[8]*_c50*_c18
+    _c80 = z[2]**(-1.0)
+    _c81 = z[0]*_c80*_c0*_c17
+    _c82 = z[3]*p[0]*p[1]*_c14
+    _c83 = numpy.arctan2(_c61, _c63)
+    _c84 = 2*_c83
+    _c85 = 360*_c83
+    _c86 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, _c85),numpy.less(_c56, _c85))),True], [1/2*(1 - numpy.cos(2*(_c84 + _c57)*_c67))*p[16],0], default=numpy.nan)
+    _c87 = z[3]*p[8]*_c50*_c14
+    _c88 = z[3]**(-1.0)
+    _c89 = z[0]*_c88*_c0*_c13
+    _c90 = z[4]*p[0]*p[1]*_c18
+    _c91 = numpy.arctan2(_c64, _c61)
+    _c92 = 2*_c91
+    _c93 = 360*_c91
+    _c94 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, _c93),numpy.less(_c56, _c93))),True], [1/2*(1 - numpy.cos(2*(_c92 + _c57)*_c67))*p[16],0], default=numpy.nan)
+    _c95 = z[4]*p[8]*_c50*_c18
+    _c96 = z[4]**(-1.0)
+    _c97 = z[0]*_c96*_c0*_c17
+    _c98 = z[5]*p[0]*p[1]*_c22
+    _c99 = -_c98
+    _c100 = numpy.pi*p[22]
+    _c101 = -1/180*_c100
+    _c102 = numpy.pi*p[23]
+    _c103 = (_c101 + 1/180*_c102)**(-1.0)
+    _c104 = numpy.pi*_c103
+    _c105 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, _c68),numpy.less(_c100, _c68))),True], [1/2*(1 - numpy.cos(2*(_c66 + _c101)*_c104))*p[17],0], default=numpy.nan)
+    _c106 = z[5]*_c72*_c22*_c13
+    _c107 = z[5]**(-1.0)
+    _c108 = z[1]*p[9]*_c107*_c14
+    _c109 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c48*_c49*_c22
+    _c110 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, _c77),numpy.less(_c100, _c77))),True], [1/2*(1 - numpy.cos(2*(_c76 + _c101)*_c104))*p[17],0], default=numpy.nan)
+    _c111 = z[5]*_c80*_c22*_c17
+    _c112 = z[2]*p[9]*_c107*_c18
+    _c113 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, _c85),numpy.less(_c100, _c85))),True], [1/2*(1 - numpy.cos(2*(_c84 + _c101)*_c104))*p[17],0], default=numpy.nan)
+    _c114 = z[5]*_c88*_c22*_c13
+    _c115 = z[3]*p[9]*_c107*_c14
+    _c116 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, _c93),numpy.less(_c100, _c93))),True], [1/2*(1 - numpy.cos(2*(_c92 + _c101)*_c104))*p[17],0], default=numpy.nan)
+    _c117 = z[5]*_c96*_c22*_c17
+    _c118 = z[4]*p[9]*_c107*_c18
+    _c119 = u[3]*p[9]*_c107*_c51*_c52
+    _c120 = z[5]*p[0]*p[1]*_c41*_c22
+    _c121 = numpy.select([numpy.less_equal(u[3], _c98),True], [numpy.select([numpy.less(p[3], _c119),True], [(1 - _c119)*_c43,numpy.select([numpy.greater(_c119, _c45),True], [(numpy.sqrt((1 - _c119**_c38)*_c37)*_c119**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c48*_c49*_c22,-numpy.select([numpy.less(p[3], _c120),True], [(1 - _c120)*_c43,numpy.select([numpy.greater(_c120, _c45),True], [(numpy.sqrt((1 - _c120**_c38)*_c37)*_c120**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c47*p[24]], default=numpy.nan)
+    _c122 = numpy.pi**(-1.0)
+    _c123 = p[26]**(-1.0)
+    _c124 = p[27]**(-1.0)
+    _c125 = 1 - p[29]
+    _c126 = 1/2*_c11 + _c12
+    _c127 = numpy.select([numpy.logical_and.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.less(_c29, numpy.pi + _c27))),True], [0,1], default=numpy.nan)
+    _c128 = p[35]**(-1.0)
+    _c129 = -1/180*numpy.pi*p[34]
+    _c130 = -(_c129 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c27 + _c30)*_c122))
+    _c131 = _c130 + _c129
+    _c132 = _c84 + _c131
+    _c133 = _c122*_c128*_c132
+    _c134 = 180*_c133
+    _c135 = 1 + p[32]
+    _c136 = p[31]*_c122*_c128*_c135
+    _c137 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c123*_c0*_c33*_c124*_c14*_c125*_c36*_c126*_c127
+    _c138 = _c92 + _c131
+    _c139 = _c122*_c128*_c138
+    _c140 = 180*_c139
+    _c141 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c123*_c0*_c33*_c124*_c18*_c125*_c36*_c126*_c127
+    _c142 = _c66 + _c131
+    _c143 = _c122*_c128*_c142
+    _c144 = 180*_c143
+    _c145 = _c76 + _c131
+    _c146 = _c122*_c128*_c145
+    _c147 = 180*_c146
+    _c148 = 1/numpy.sqrt(_c5)
+    _c149 = p[5]*_c148*_c7
+    _c150 = 1 - _c149
+    _c151 = numpy.pi*p[5]*_c2*_c150*_c4
+    _c152 = 1 + _c149
+    _c153 = numpy.pi*p[5]*_c2*_c152*_c4
+    _c154 = _c13**(-2.0)
+    _c155 = p[5]*_c4
+    _c156 = _c3*_c148*_c7*_c4
+    _c157 = _c155 + _c156
+    _c158 = numpy.pi*p[0]*p[1]*_c2*_c154*_c157
+    _c159 = _c17**(-2.0)
+    _c160 = -_c155 + _c156
+    _c161 = numpy.pi*p[0]*p[1]*_c2*_c159*_c160
+    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[39] + 1/2*p[36])*_c23, (u[3] - _c24)*_c54 + (_c24 - _c55)*numpy.select([numpy.greater_equal(_c24, _c55),True], [numpy.select([numpy.less(p[3], _c70),True], [(1 - _c70)*_c43,numpy.select([numpy.less(_c45, _c70),True], [(numpy.sqrt((1 - _c70**_c38)*_c37)*_c70**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c71*_c69,-(numpy.pi*numpy.select([numpy.less(p[3], _c73),True], [(1 - _c73)*_c43,numpy.select([numpy.less(_c45, _c73),True], [(numpy.sqrt((1 - _c73**_c38)*_c37)*_c73**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c48*_c49*_c14*_c69], default=numpy.nan) + (_c24 - _c74)*numpy.select([numpy.greater_equal(_c24, _c74),True], [numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c43,numpy.select([numpy.less(_c45, _c79),True], [(numpy.sqrt((1 - _c79**_c38)*_c37)*_c79**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c71*_c78,-(numpy.pi*numpy.select([numpy.less(p[3], _c81),True], [(1 - _c81)*_c43,numpy.select([numpy.less(_c45, _c81),True], [(numpy.sqrt((1 - _c81**_c38)*_c37)*_c81**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c48*_c49*_c18*_c78], default=numpy.nan) + (_c24 - _c82)*numpy.select([numpy.greater_equal(_c24, _c82),True], [numpy.select([numpy.less(p[3], _c87),True], [(1 - _c87)*_c43,numpy.select([numpy.less(_c45, _c87),True], [(numpy.sqrt((1 - _c87**_c38)*_c37)*_c87**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c71*_c86,-(numpy.pi*numpy.select([numpy.less(p[3], _c89),True], [(1 - _c89)*_c43,numpy.select([numpy.less(_c45, _c89),True], [(numpy.sqrt((1 - _c89**_c38)*_c37)*_c89**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c48*_c49*_c14*_c86], default=numpy.nan) + (_c24 - _c90)*numpy.select([numpy.greater_equal(_c24, _c90),True], [numpy.select([numpy.less(p[3], _c95),True], [(1 - _c95)*_c43,numpy.select([numpy.less(_c45, _c95),True], [(numpy.sqrt((1 - _c95**_c38)*_c37)*_c95**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c71*_c94,-(numpy.pi*numpy.select([numpy.less(p[3], _c97),True], [(1 - _c97)*_c43,numpy.select([numpy.less(_c45, _c97),True], [(numpy.sqrt((1 - _c97**_c38)*_c37)*_c97**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c48*_c49*_c18*_c94], default=numpy.nan) + (_c55 + _c99)*numpy.select([numpy.less_equal(_c98, _c55),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c106),True], [(1 - _c106)*_c43,numpy.select([numpy.less(_c45, _c106),True], [(numpy.sqrt((1 - _c106**_c38)*_c37)*_c106**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c48*_c49*_c14*_c105,-numpy.select([numpy.less(p[3], _c108),True], [(1 - _c108)*_c43,numpy.select([numpy.less(_c45, _c108),True], [(numpy.sqrt((1 - _c108**_c38)*_c37)*_c108**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c109*_c105], default=numpy.nan) + (_c74 + _c99)*numpy.select([numpy.less_equal(_c98, _c74),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c111),True], [(1 - _c111)*_c43,numpy.select([numpy.less(_c45, _c111),True], [(numpy.sqrt((1 - _c111**_c38)*_c37)*_c111**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c48*_c49*_c18*_c110,-numpy.select([numpy.less(p[3], _c112),True], [(1 - _c112)*_c43,numpy.select([numpy.less(_c45, _c112),True], [(numpy.sqrt((1 - _c112**_c38)*_c37)*_c112**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c109*_c110], default=numpy.nan) + (_c82 + _c99)*numpy.select([numpy.less_equal(_c98, _c82),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c43,numpy.select([numpy.less(_c45, _c114),True], [(numpy.sqrt((1 - _c114**_c38)*_c37)*_c114**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c48*_c49*_c14*_c113,-numpy.select([numpy.less(p[3], _c115),True], [(1 - _c115)*_c43,numpy.select([numpy.less(_c45, _c115),True], [(numpy.sqrt((1 - _c115**_c38)*_c37)*_c115**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c109*_c113], default=numpy.nan) + (_c90 + _c99)*numpy.select([numpy.less_equal(_c98, _c90),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c43,numpy.select([numpy.less(_c45, _c117),True], [(numpy.sqrt((1 - _c117**_c38)*_c37)*_c117**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c48*_c49*_c18*_c116,-numpy.select([numpy.less(p[3], _c118),True], [(1 - _c118)*_c43,numpy.select([numpy.less(_c45, _c118),True], [(numpy.sqrt((1 - _c118**_c38)*_c37)*_c118**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c109*_c116], default=numpy.nan) + (-u[3] + _c98)*_c121 + 50000*((97/100 + 9/2000*z[6]*_c122 + 9/200000*numpy.pi**(-2.0)*_c23)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c121 + _c54)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c133, 0),numpy.less(_c133, 1/120))),True], [180*(_c134**p[32]*numpy.exp(-_c134**_c135*p[31]))*_c136,0], default=numpy.nan)*_c137*z[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c139, 0),numpy.less(_c139, 1/120))),True], [180*(_c140**p[32]*numpy.exp(-_c140**_c135*p[31]))*_c136,0], default=numpy.nan)*_c141*z[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c143, 0),numpy.less(_c143, 1/120))),True], [180*(_c144**p[32]*numpy.exp(-_c144**_c135*p[31]))*_c136,0], default=numpy.nan)*_c137*z[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c146, 0),numpy.less(_c146, 1/120))),True], [180*(_c147**p[32]*numpy.exp(-_c147**_c135*p[31]))*_c136,0], default=numpy.nan)*_c141*z[4] + (-1/4*(-u[3] + _c74)*_c151 - 1/4*(-u[3] + _c90)*_c151 + 1/4*(-u[3] + _c55)*_c153 + 1/4*(-u[3] + _c82)*_c153)*z[6] + (-1/8*_c158*_c1 - 1/8*_c161*_c16 - 1/8*_c158*_c20 - 1/8*_c161*_c21)*z[6]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------
@@ -1034,139 +1143,166 @@ def _open_rhs(t, z, e, u, p):
     _c0 = numpy.sqrt(p[0])
     _c1 = numpy.sqrt(p[1])
     _c2 = p[8]**(-1.0)
-    _c3 = (p[21] - p[20])**(-1.0)
-    _c4 = numpy.pi**(-1.0)
-    _c5 = 1/2*z[7]
-    _c6 = numpy.cos(_c5)
-    _c7 = -_c6
-    _c8 = numpy.sin(_c5)
-    _c9 = 360*numpy.arctan2(_c7, _c8)*_c4
-    _c10 = numpy.pi*_c3
-    _c11 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c9),numpy.less(p[20], _c9))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c9)*_c10))*p[16],0], default=numpy.nan)
-    _c12 = numpy.sqrt(2)
-    _c13 = p[2]**(-1.0)
-    _c14 = p[3]**_c13
-    _c15 = numpy.sqrt(p[2])
-    _c16 = -1 + p[2]
-    _c17 = _c16**(-1.0)
-    _c18 = _c13*_c16
-    _c19 = numpy.sqrt((1 - p[3]**_c18)*_c17)
-    _c20 = (1 - p[3])**(-1.0)
-    _c21 = z[0]**(-1.0)
-    _c22 = p[0]**(-1.0)
-    _c23 = p[1]**(-1.0)
-    _c24 = z[0]*p[0]*p[1]*_c2
-    _c25 = -e[0] + _c24
-    _c26 = e[4] + _c25
-    _c27 = p[8]*_c21*_c22*_c23*_c26
-    _c28 = _c12*_c14*_c15*_c19*_c20
-    _c29 = _c12*_c15
-    _c30 = (2/(1 + p[2]))**(p[2]*_c17)
-    _c31 = (_c30**_c13*numpy.sqrt((1 - _c30**_c18)*_c17))*_c29
-    _c32 = numpy.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
-    _c33 = 1/numpy.sqrt(p[0])
-    _c34 = 1/numpy.sqrt(p[1])
-    _c35 = _c26**(-1.0)
-    _c36 = z[0]*p[0]*p[1]*_c2*_c35
-    _c37 = numpy.pi*p[18]*p[14]*_c33*_c34
-    _c38 = numpy.select([numpy.greater_equal(_c24, _c26),True], [numpy.select([numpy.less(p[3], _c27),True], [(1 - _c27)*_c28,numpy.select([numpy.less(_c30, _c27),True], [(numpy.sqrt((1 - _c27**_c18)*_c17)*_c27**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c32*_c11,-numpy.select([numpy.less(p[3], _c36),True], [(1 - _c36)*_c28,numpy.select([numpy.less(_c30, _c36),True], [(numpy.sqrt((1 - _c36**_c18)*_c17)*_c36**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c37*_c26*_c11], default=numpy.nan)
-    _c39 = -_c8
-    _c40 = 360*numpy.arctan2(_c39, _c7)*_c4
-    _c41 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c40),numpy.less(p[20], _c40))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c40)*_c10))*p[16],0], default=numpy.nan)
-    _c42 = e[1] + _c25
-    _c43 = p[8]*_c21*_c22*_c23*_c42
-    _c44 = _c42**(-1.0)
-    _c45 = z[0]*p[0]*p[1]*_c2*_c44
-    _c46 = numpy.select([numpy.greater_equal(_c24, _c42),True], [numpy.select([numpy.less(p[3], _c43),True], [(1 - _c43)*_c28,numpy.select([numpy.less(_c30, _c43),True], [(numpy.sqrt((1 - _c43**_c18)*_c17)*_c43**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c32*_c41,-numpy.select([numpy.less(p[3], _c45),True], [(1 - _c45)*_c28,numpy.select([numpy.less(_c30, _c45),True], [(numpy.sqrt((1 - _c45**_c18)*_c17)*_c45**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c37*_c42*_c41], default=numpy.nan)
-    _c47 = 360*numpy.arctan2(_c6, _c39)*_c4
-    _c48 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c47),numpy.less(p[20], _c47))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c47)*_c10))*p[16],0], default=numpy.nan)
-    _c49 = e[2] + _c25
-    _c50 = p[8]*_c21*_c22*_c23*_c49
-    _c51 = _c49**(-1.0)
-    _c52 = z[0]*p[0]*p[1]*_c2*_c51
-    _c53 = numpy.select([numpy.greater_equal(_c24, _c49),True], [numpy.select([numpy.less(p[3], _c50),True], [(1 - _c50)*_c28,numpy.select([numpy.less(_c30, _c50),True], [(numpy.sqrt((1 - _c50**_c18)*_c17)*_c50**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c32*_c48,-numpy.select([numpy.less(p[3], _c52),True], [(1 - _c52)*_c28,numpy.select([numpy.less(_c30, _c52),True], [(numpy.sqrt((1 - _c52**_c18)*_c17)*_c52**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c37*_c49*_c48], default=numpy.nan)
-    _c54 = 360*numpy.arctan2(_c8, _c6)*_c4
-    _c55 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c54),numpy.less(p[20], _c54))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c54)*_c10))*p[16],0], default=numpy.nan)
-    _c56 = e[3] + _c25
-    _c57 = p[8]*_c21*_c22*_c23*_c56
-    _c58 = _c56**(-1.0)
-    _c59 = z[0]*p[0]*p[1]*_c2*_c58
-    _c60 = numpy.select([numpy.greater_equal(_c24, _c56),True], [numpy.select([numpy.less(p[3], _c57),True], [(1 - _c57)*_c28,numpy.select([numpy.less(_c30, _c57),True], [(numpy.sqrt((1 - _c57**_c18)*_c17)*_c57**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c32*_c55,-numpy.select([numpy.less(p[3], _c59),True], [(1 - _c59)*_c28,numpy.select([numpy.less(_c30, _c59),True], [(numpy.sqrt((1 - _c59**_c18)*_c17)*_c59**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c37*_c56*_c55], default=numpy.nan)
-    _c61 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
-    _c62 = u[3]**(-1.0)
-    _c63 = z[0]*p[0]*p[1]*_c62*_c2
-    _c64 = u[3]*_c33*_c34
-    _c65 = u[3]*p[8]*_c21*_c22*_c23
-    _c66 = p[9]**(-1.0)
-    _c67 = z[5]*p[0]*p[1]*_c66
-    _c68 = -e[5] + _c67
-    _c69 = e[1] + _c68
-    _c70 = (p[23] - p[22])**(-1.0)
-    _c71 = numpy.pi*_c70
-    _c72 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c40),numpy.less(p[22], _c40))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c40)*_c71))*p[17],0], default=numpy.nan)
-    _c73 = _c69**(-1.0)
-    _c74 = z[5]*p[0]*p[1]*_c66*_c73
-    _c75 = numpy.pi*p[18]*p[15]*p[19]*_c33*_c34
-    _c76 = z[5]**(-1.0)
-    _c77 = p[9]*_c76*_c22*_c23*_c69
-    _c78 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c66
-    _c79 = numpy.select([numpy.less_equal(_c67, _c69),True], [numpy.select([numpy.less(p[3], _c74),True], [(1 - _c74)*_c28,numpy.select([numpy.less(_c30, _c74),True], [(numpy.sqrt((1 - _c74**_c18)*_c17)*_c74**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c75*_c69*_c72,-numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c28,numpy.select([numpy.less(_c30, _c77),True], [(numpy.sqrt((1 - _c77**_c18)*_c17)*_c77**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c78*_c72], default=numpy.nan)
-    _c80 = p[26]**(-1.0)
-    _c81 = p[27]**(-1.0)
-    _c82 = 1 - p[29]
-    _c83 = p[4]**2
-    _c84 = numpy.pi*p[5]*_c83
-    _c85 = 1/2*(-1 + p[7])**(-1.0)*_c84
-    _c86 = 1/2*_c84 + _c85
-    _c87 = numpy.select([numpy.logical_and.reduce((numpy.less(u[0], 1 + p[11]),numpy.greater(z[6], 1/30*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)
-    _c88 = p[35]**(-1.0)
-    _c89 = -(p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + 1/13*u[0]))
-    _c90 = -p[34] + _c89
-    _c91 = (_c54 + _c90)*_c88
-    _c92 = 1 + p[32]
-    _c93 = p[31]*_c4*_c88*_c92
-    _c94 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c80*_c22*_c23*_c2*_c13*_c81*_c82*_c16*_c86*_c87
-    _c95 = e[2] + _c68
-    _c96 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c47),numpy.less(p[22], _c47))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c47)*_c71))*p[17],0], default=numpy.nan)
-    _c97 = _c95**(-1.0)
-    _c98 = z[5]*p[0]*p[1]*_c66*_c97
-    _c99 = p[9]*_c76*_c22*_c23*_c95
-    _c100 = numpy.select([numpy.less_equal(_c67, _c95),True], [numpy.select([numpy.less(p[3], _c98),True], [(1 - _c98)*_c28,numpy.select([numpy.less(_c30, _c98),True], [(numpy.sqrt((1 - _c98**_c18)*_c17)*_c98**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c75*_c95*_c96,-numpy.select([numpy.less(p[3], _c99),True], [(1 - _c99)*_c28,numpy.select([numpy.less(_c30, _c99),True], [(numpy.sqrt((1 - _c99**_c18)*_c17)*_c99**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c78*_c96], default=numpy.nan)
-    _c101 = (_c9 + _c90)*_c88
-    _c102 = e[3] + _c68
-    _c103 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c54),numpy.less(p[22], _c54))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c54)*_c71))*p[17],0], default=numpy.nan)
-    _c104 = _c102**(-1.0)
-    _c105 = z[5]*p[0]*p[1]*_c66*_c104
-    _c106 = p[9]*_c76*_c22*_c23*_c102
-    _c107 = numpy.select([numpy.less_equal(_c67, _c102),True], [numpy.select([numpy.less(p[3], _c105),True], [(1 - _c105)*_c28,numpy.select([numpy.less(_c30, _c105),True], [(numpy.sqrt((1 - _c105**_c18)*_c17)*_c105**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c75*_c102*_c103,-numpy.select([numpy.less(p[3], _c106),True], [(1 - _c106)*_c28,numpy.select([numpy.less(_c30, _c106),True], [(numpy.sqrt((1 - _c106**_c18)*_c17)*_c106**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c78*_c103], default=numpy.nan)
-    _c108 = (_c40 + _c90)*_c88
-    _c109 = e[4] + _c68
-    _c110 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c9),numpy.less(p[22], _c9))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c9)*_c71))*p[17],0], default=numpy.nan)
-    _c111 = _c109**(-1.0)
-    _c112 = z[5]*p[0]*p[1]*_c66*_c111
-    _c113 = p[9]*_c76*_c22*_c23*_c109
-    _c114 = numpy.select([numpy.less_equal(_c67, _c109),True], [numpy.select([numpy.less(p[3], _c112),True], [(1 - _c112)*_c28,numpy.select([numpy.less(_c30, _c112),True], [(numpy.sqrt((1 - _c112**_c18)*_c17)*_c112**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c75*_c109*_c110,-numpy.select([numpy.less(p[3], _c113),True], [(1 - _c113)*_c28,numpy.select([numpy.less(_c30, _c113),True], [(numpy.sqrt((1 - _c113**_c18)*_c17)*_c113**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c78*_c110], default=numpy.nan)
-    _c115 = (_c47 + _c90)*_c88
-    _c116 = u[3]*p[9]*_c76*_c22*_c23
-    _c117 = z[5]*p[0]*p[1]*_c62*_c66
-    _c118 = numpy.sin(z[7])
-    _c119 = p[6]**2 - p[5]**2*_c118**2
-    _c120 = 1/numpy.sqrt(_c119)
-    _c121 = numpy.cos(z[7])
-    _c122 = p[5]*_c120*_c121
-    _c123 = 1 - _c122
-    _c124 = -numpy.sqrt(_c119)
-    _c125 = p[5]*_c121
-    _c126 = p[5] + p[6] + _c124
-    _c127 = numpy.pi*_c83
-    _c128 = (1/4*(_c125 + _c126)*_c127 + _c85)**(-1.0)
-    _c129 = p[0]*p[1]*_c128
-    _c130 = numpy.pi*p[5]*_c83*_c123*_c118
-    _c131 = 1 + _c122
-    _c132 = (1/4*(-_c125 + _c126)*_c127 + _c85)**(-1.0)
-    _c133 = p[0]*p[1]*_c132
-    _c134 = numpy.pi*p[5]*_c83*_c131*_c118
-    return numpy.array(numpy.broadcast_arrays(-_c38 - _c46 - _c53 - _c60 + numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c63),True], [(1 - _c63)*_c28,numpy.select([numpy.greater(_c63, _c30),True], [(numpy.sqrt((1 - _c63**_c18)*_c17)*_c63**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c64*p[12]*_c61,-numpy.select([numpy.less(p[3], _c65),True], [(1 - _c65)*_c28,numpy.select([numpy.greater(_c65, _c30),True], [(numpy.sqrt((1 - _c65**_c18)*_c17)*_c65**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c61], default=numpy.nan), -_c79 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c91, 0),numpy.less(_c91, 3/2))),True], [180*(_c91**p[32]*numpy.exp(-_c91**_c92*p[31]))*_c93,0], default=numpy.nan)*_c94 + _c46, -_c100 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, 0),numpy.less(_c101, 3/2))),True], [180*(_c101**p[32]*numpy.exp(-_c101**_c92*p[31]))*_c93,0], default=numpy.nan)*_c94 + _c53, -_c107 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c108, 0),numpy.less(_c108, 3/2))),True], [180*(_c108**p[32]*numpy.exp(-_c108**_c92*p[31]))*_c93,0], default=numpy.nan)*_c94 + _c60, -_c114 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c115, 0),numpy.less(_c115, 3/2))),True], [180*(_c115**p[32]*numpy.exp(-_c115**_c92*p[31]))*_c93,0], default=numpy.nan)*_c94 + _c38, -numpy.select([numpy.less_equal(u[3], _c67),True], [numpy.select([numpy.less(p[3], _c116),True], [(1 - _c116)*_c28,numpy.select([numpy.greater(_c116, _c30),True], [(numpy.sqrt((1 - _c116**_c18)*_c17)*_c116**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c66,-numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c28,numpy.select([numpy.greater(_c117, _c30),True], [(numpy.sqrt((1 - _c117**_c18)*_c17)*_c117**_c13)*_c29,_c31], default=numpy.nan)], default=numpy.nan)*_c64*p[24]], default=numpy.nan) + _c79 + _c100 + _c107 + _c114, -u[2] - 50000*((97/100 + 9/2000*z[6]*_c4 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c83 - 1/4*(-u[3] + _c129*z[2])*_c130 - 1/4*(-u[3] + _c129*z[4])*_c130 + 1/4*(-u[3] + _c133*z[1])*_c134 + 1/4*(-u[3] + _c133*z[3])*_c134, z[6]), dtype=float)
+    _c3 = numpy.pi*p[20]
+    _c4 = -1/180*_c3
+    _c5 = numpy.pi*p[21]
+    _c6 = (_c4 + 1/180*_c5)**(-1.0)
+    _c7 = 1/2*z[7]
+    _c8 = numpy.cos(_c7)
+    _c9 = -_c8
+    _c10 = numpy.sin(_c7)
+    _c11 = numpy.arctan2(_c9, _c10)
+    _c12 = 2*_c11
+    _c13 = numpy.pi*_c6
+    _c14 = 360*_c11
+    _c15 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c14),numpy.less(_c3, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c4)*_c13))*p[16],0], default=numpy.nan)
+    _c16 = numpy.sqrt(2)
+    _c17 = p[2]**(-1.0)
+    _c18 = p[3]**_c17
+    _c19 = numpy.sqrt(p[2])
+    _c20 = -1 + p[2]
+    _c21 = _c20**(-1.0)
+    _c22 = _c17*_c20
+    _c23 = numpy.sqrt((1 - p[3]**_c22)*_c21)
+    _c24 = (1 - p[3])**(-1.0)
+    _c25 = z[0]**(-1.0)
+    _c26 = p[0]**(-1.0)
+    _c27 = p[1]**(-1.0)
+    _c28 = z[0]*p[0]*p[1]*_c2
+    _c29 = -e[0] + _c28
+    _c30 = e[4] + _c29
+    _c31 = p[8]*_c25*_c26*_c27*_c30
+    _c32 = _c16*_c18*_c19*_c23*_c24
+    _c33 = _c16*_c19
+    _c34 = (2/(1 + p[2]))**(p[2]*_c21)
+    _c35 = (_c34**_c17*numpy.sqrt((1 - _c34**_c22)*_c21))*_c33
+    _c36 = numpy.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
+    _c37 = 1/numpy.sqrt(p[0])
+    _c38 = 1/numpy.sqrt(p[1])
+    _c39 = _c30**(-1.0)
+    _c40 = z[0]*p[0]*p[1]*_c2*_c39
+    _c41 = numpy.pi*p[18]*p[14]*_c37*_c38
+    _c42 = numpy.select([numpy.greater_equal(_c28, _c30),True], [numpy.select([numpy.less(p[3], _c31),True], [(1 - _c31)*_c32,numpy.select([numpy.less(_c34, _c31),True], [(numpy.sqrt((1 - _c31**_c22)*_c21)*_c31**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c36*_c15,-numpy.select([numpy.less(p[3], _c40),True], [(1 - _c40)*_c32,numpy.select([numpy.less(_c34, _c40),True], [(numpy.sqrt((1 - _c40**_c22)*_c21)*_c40**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c41*_c30*_c15], default=numpy.nan)
+    _c43 = -_c10
+    _c44 = numpy.arctan2(_c43, _c9)
+    _c45 = 2*_c44
+    _c46 = 360*_c44
+    _c47 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c46),numpy.less(_c3, _c46))),True], [1/2*(1 - numpy.cos(2*(_c45 + _c4)*_c13))*p[16],0], default=numpy.nan)
+    _c48 = e[1] + _c29
+    _c49 = p[8]*_c25*_c26*_c27*_c48
+    _c50 = _c48**(-1.0)
+    _c51 = z[0]*p[0]*p[1]*_c2*_c50
+    _c52 = numpy.select([numpy.greater_equal(_c28, _c48),True], [numpy.select([numpy.less(p[3], _c49),True], [(1 - _c49)*_c32,numpy.select([numpy.less(_c34, _c49),True], [(numpy.sqrt((1 - _c49**_c22)*_c21)*_c49**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c36*_c47,-numpy.select([numpy.less(p[3], _c51),True], [(1 - _c51)*_c32,numpy.select([numpy.less(_c34, _c51),True], [(numpy.sqrt((1 - _c51**_c22)*_c21)*_c51**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c41*_c48*_c47], default=numpy.nan)
+    _c53 = numpy.arctan2(_c8, _c43)
+    _c54 = 2*_c53
+    _c55 = 360*_c53
+    _c56 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c55),numpy.less(_c3, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c4)*_c13))*p[16],0], default=numpy.nan)
+    _c57 = e[2] + _c29
+    _c58 = p[8]*_c25*_c26*_c27*_c57
+    _c59 = _c57**(-1.0)
+    _c60 = z[0]*p[0]*p[1]*_c2*_c59
+    _c61 = numpy.select([numpy.greater_equal(_c28, _c57),True], [numpy.select([numpy.less(p[3], _c58),True], [(1 - _c58)*_c32,numpy.select([numpy.less(_c34, _c58),True], [(numpy.sqrt((1 - _c58**_c22)*_c21)*_c58**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c36*_c56,-numpy.select([numpy.less(p[3], _c60),True], [(1 - _c60)*_c32,numpy.select([numpy.less(_c34, _c60),True], [(numpy.sqrt((1 - _c60**_c22)*_c21)*_c60**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c41*_c57*_c56], default=numpy.nan)
+    _c62 = numpy.arctan2(_c10, _c8)
+    _c63 = 2*_c62
+    _c64 = 360*_c62
+    _c65 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c64),numpy.less(_c3, _c64))),True], [1/2*(1 - numpy.cos(2*(_c63 + _c4)*_c13))*p[16],0], default=numpy.nan)
+    _c66 = e[3] + _c29
+    _c67 = p[8]*_c25*_c26*_c27*_c66
+    _c68 = _c66**(-1.0)
+    _c69 = z[0]*p[0]*p[1]*_c2*_c68
+    _c70 = numpy.select([numpy.greater_equal(_c28, _c66),True], [numpy.select([numpy.less(p[3], _c67),True], [(1 - _c67)*_c32,numpy.select([numpy.less(_c34, _c67),True], [(numpy.sqrt((1 - _c67**_c22)*_c21)*_c67**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c36*_c65,-numpy.select([numpy.less(p[3], _c69),True], [(1 - _c69)*_c32,numpy.select([numpy.less(_c34, _c69),True], [(numpy.sqrt((1 - _c69**_c22)*_c21)*_c69**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c41*_c66*_c65], default=numpy.nan)
+    _c71 = numpy.pi*p[11]
+    _c72 = 1/180*_c71
+    _c73 = numpy.pi*u[0]
+    _c74 = 1/180*_c73
+    _c75 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c72, _c74)))/numpy.cos(_c72))
+    _c76 = u[3]**(-1.0)
+    _c77 = z[0]*p[0]*p[1]*_c76*_c2
+    _c78 = u[3]*_c37*_c38
+    _c79 = u[3]*p[8]*_c25*_c26*_c27
+    _c80 = p[9]**(-1.0)
+    _c81 = z[5]*p[0]*p[1]*_c80
+    _c82 = -e[5] + _c81
+    _c83 = e[1] + _c82
+    _c84 = numpy.pi*p[22]
+    _c85 = -1/180*_c84
+    _c86 = numpy.pi*p[23]
+    _c87 = (_c85 + 1/180*_c86)**(-1.0)
+    _c88 = numpy.pi*_c87
+    _c89 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c46),numpy.less(_c84, _c46))),True], [1/2*(1 - numpy.cos(2*(_c45 + _c85)*_c88))*p[17],0], default=numpy.nan)
+    _c90 = _c83**(-1.0)
+    _c91 = z[5]*p[0]*p[1]*_c80*_c90
+    _c92 = numpy.pi*p[18]*p[15]*p[19]*_c37*_c38
+    _c93 = z[5]**(-1.0)
+    _c94 = p[9]*_c93*_c26*_c27*_c83
+    _c95 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c80
+    _c96 = numpy.select([numpy.less_equal(_c81, _c83),True], [numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c32,numpy.select([numpy.less(_c34, _c91),True], [(numpy.sqrt((1 - _c91**_c22)*_c21)*_c91**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c83*_c89,-numpy.select([numpy.less(p[3], _c94),True], [(1 - _c94)*_c32,numpy.select([numpy.less(_c34, _c94),True], [(numpy.sqrt((1 - _c94**_c22)*_c21)*_c94**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c89], default=numpy.nan)
+    _c97 = p[26]**(-1.0)
+    _c98 = p[27]**(-1.0)
+    _c99 = 1 - p[29]
+    _c100 = p[4]**2
+    _c101 = numpy.pi*p[5]*_c100
+    _c102 = 1/2*(-1 + p[7])**(-1.0)*_c101
+    _c103 = 1/2*_c101 + _c102
+    _c104 = numpy.select([numpy.logical_and.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.less(_c73, numpy.pi + _c71))),True], [0,1], default=numpy.nan)
+    _c105 = numpy.pi**(-1.0)
+    _c106 = p[35]**(-1.0)
+    _c107 = -1/180*numpy.pi*p[34]
+    _c108 = -(_c107 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c71 + _c74)*_c105))
+    _c109 = _c108 + _c107
+    _c110 = _c63 + _c109
+    _c111 = _c105*_c106*_c110
+    _c112 = 180*_c111
+    _c113 = 1 + p[32]
+    _c114 = p[31]*_c105*_c106*_c113
+    _c115 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c97*_c26*_c27*_c2*_c17*_c98*_c99*_c20*_c103*_c104
+    _c116 = e[2] + _c82
+    _c117 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c55),numpy.less(_c84, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c85)*_c88))*p[17],0], default=numpy.nan)
+    _c118 = _c116**(-1.0)
+    _c119 = z[5]*p[0]*p[1]*_c80*_c118
+    _c120 = p[9]*_c93*_c26*_c27*_c116
+    _c121 = numpy.select([numpy.less_equal(_c81, _c116),True], [numpy.select([numpy.less(p[3], _c119),True], [(1 - _c119)*_c32,numpy.select([numpy.less(_c34, _c119),True], [(numpy.sqrt((1 - _c119**_c22)*_c21)*_c119**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c116*_c117,-numpy.select([numpy.less(p[3], _c120),True], [(1 - _c120)*_c32,numpy.select([numpy.less(_c34, _c120),True], [(numpy.sqrt((1 - _c120**_c22)*_c21)*_c120**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c117], default=numpy.nan)
+    _c122 = _c12 + _c109
+    _c123 = _c105*_c106*_c122
+    _c124 = 180*_c123
+    _c125 = e[3] + _c82
+    _c126 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c64),numpy.less(_c84, _c64))),True], [1/2*(1 - numpy.cos(2*(_c63 + _c85)*_c88))*p[17],0], default=numpy.nan)
+    _c127 = _c125**(-1.0)
+    _c128 = z[5]*p[0]*p[1]*_c80*_c127
+    _c129 = p[9]*_c93*_c26*_c27*_c125
+    _c130 = numpy.select([numpy.less_equal(_c81, _c125),True], [numpy.select([numpy.less(p[3], _c128),True], [(1 - _c128)*_c32,numpy.select([numpy.less(_c34, _c128),True], [(numpy.sqrt((1 - _c128**_c22)*_c21)*_c128**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c125*_c126,-numpy.select([numpy.less(p[3], _c129),True], [(1 - _c129)*_c32,numpy.select([numpy.less(_c34, _c129),True], [(numpy.sqrt((1 - _c129**_c22)*_c21)*_c129**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c126], default=numpy.nan)
+    _c131 = _c45 + _c109
+    _c132 = _c105*_c106*_c131
+    _c133 = 180*_c132
+    _c134 = e[4] + _c82
+    _c135 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c14),numpy.less(_c84, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c85)*_c88))*p[17],0], default=numpy.nan)
+    _c136 = _c134**(-1.0)
+    _c137 = z[5]*p[0]*p[1]*_c80*_c136
+    _c138 = p[9]*_c93*_c26*_c27*_c134
+    _c139 = numpy.select([numpy.less_equal(_c81, _c134),True], [numpy.select([numpy.less(p[3], _c137),True], [(1 - _c137)*_c32,numpy.select([numpy.less(_c34, _c137),True], [(numpy.sqrt((1 - _c137**_c22)*_c21)*_c137**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c134*_c135,-numpy.select([numpy.less(p[3], _c138),True], [(1 - _c138)*_c32,numpy.select([numpy.less(_c34, _c138),True], [(numpy.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c135], default=numpy.nan)
+    _c140 = _c54 + _c109
+    _c141 = _c105*_c106*_c140
+    _c142 = 180*_c141
+    _c143 = u[3]*p[9]*_c93*_c26*_c27
+    _c144 = z[5]*p[0]*p[1]*_c76*_c80
+    _c145 = numpy.sin(z[7])
+    _c146 = p[6]**2 - p[5]**2*_c145**2
+    _c147 = 1/numpy.sqrt(_c146)
+    _c148 = numpy.cos(z[7])
+    _c149 = p[5]*_c147*_c148
+    _c150 = 1 - _c149
+    _c151 = -numpy.sqrt(_c146)
+    _c152 = p[5]*_c148
+    _c153 = p[5] + p[6] + _c151
+    _c154 = numpy.pi*_c100
+    _c155 = (1/4*(_c152 + _c153)*_c154 + _c102)**(-1.0)
+    _c156 = p[0]*p[1]*_c155
+    _c157 = numpy.pi*p[5]*_c100*_c150*_c145
+    _c158 = 1 + _c149
+    _c159 = (1/4*(-_c152 + _c153)*_c154 + _c102)**(-1.0)
+    _c160 = p[0]*p[1]*_c159
+    _c161 = numpy.pi*p[5]*_c100*_c158*_c145
+    return numpy.array(numpy.broadcast_arrays(-_c42 - _c52 - _c61 - _c70 + numpy.select([numpy.greater_equal(u[3], _c28),True], [numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c32,numpy.select([numpy.greater(_c77, _c34),True], [(numpy.sqrt((1 - _c77**_c22)*_c21)*_c77**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c78*p[12]*_c75,-numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c32,numpy.select([numpy.greater(_c79, _c34),True], [(numpy.sqrt((1 - _c79**_c22)*_c21)*_c79**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c75], default=numpy.nan), -_c96 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c111, 0),numpy.less(_c111, 1/120))),True], [180*(_c112**p[32]*numpy.exp(-_c112**_c113*p[31]))*_c114,0], default=numpy.nan)*_c115 + _c52, -_c121 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c123, 0),numpy.less(_c123, 1/120))),True], [180*(_c124**p[32]*numpy.exp(-_c124**_c113*p[31]))*_c114,0], default=numpy.nan)*_c115 + _c61, -_c130 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c132, 0),numpy.less(_c132, 1/120))),True], [180*(_c133**p[32]*numpy.exp(-_c133**_c113*p[31]))*_c114,0], default=numpy.nan)*_c115 + _c70, -_c139 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c141, 0),numpy.less(_c141, 1/120))),True], [180*(_c142**p[32]*numpy.exp(-_c142**_c113*p[31]))*_c114,0], default=numpy.nan)*_c115 + _c42, -numpy.select([numpy.less_equal(u[3], _c81),True], [numpy.select([numpy.less(p[3], _c143),True], [(1 - _c143)*_c32,numpy.select([numpy.greater(_c143, _c34),True], [(numpy.sqrt((1 - _c143**_c22)*_c21)*_c143**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c80,-numpy.select([numpy.less(p[3], _c144),True], [(1 - _c144)*_c32,numpy.select([numpy.greater(_c144, _c34),True], [(numpy.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c78*p[24]], default=numpy.nan) + _c96 + _c121 + _c130 + _c139, -u[2] - 50000*((97/100 + 9/2000*z[6]*_c105 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c100 - 1/4*(-u[3] + _c156*z[2])*_c157 - 1/4*(-u[3] + _c156*z[4])*_c157 + 1/4*(-u[3] + _c160*z[1])*_c161 + 1/4*(-u[3] + _c160*z[3])*_c161, z[6]), dtype=float)
 
 
 def _open_power(t, z, e, u, p):
@@ -1175,146 +1311,173 @@ def _open_power(t, z, e, u, p):
         numpy.asarray(p, dtype=float)
     _c0 = 1/numpy.sqrt(p[0])
     _c1 = 1/numpy.sqrt(p[1])
-    _c2 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos((1/180)*numpy.pi*numpy.minimum(90, numpy.maximum(p[11], u[0])))/numpy.cos(1/180*numpy.pi*p[11]))
-    _c3 = numpy.sqrt(2)
-    _c4 = p[2]**(-1.0)
-    _c5 = p[3]**_c4
-    _c6 = numpy.sqrt(p[2])
-    _c7 = -1 + p[2]
-    _c8 = _c7**(-1.0)
-    _c9 = _c4*_c7
-    _c10 = numpy.sqrt((1 - p[3]**_c9)*_c8)
-    _c11 = (1 - p[3])**(-1.0)
-    _c12 = u[3]**(-1.0)
-    _c13 = p[8]**(-1.0)
-    _c14 = z[0]*p[0]*p[1]*_c12*_c13
-    _c15 = _c3*_c5*_c6*_c10*_c11
-    _c16 = _c3*_c6
-    _c17 = (2/(1 + p[2]))**(p[2]*_c8)
-    _c18 = (_c17**_c4*numpy.sqrt((1 - _c17**_c9)*_c8))*_c16
-    _c19 = u[3]*_c0*_c1
-    _c20 = z[0]*p[0]*p[1]*_c13
-    _c21 = numpy.sqrt(p[0])
-    _c22 = numpy.sqrt(p[1])
-    _c23 = z[0]**(-1.0)
-    _c24 = p[0]**(-1.0)
-    _c25 = p[1]**(-1.0)
-    _c26 = u[3]*p[8]*_c23*_c24*_c25
-    _c27 = numpy.select([numpy.greater_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c14),True], [(1 - _c14)*_c15,numpy.select([numpy.greater(_c14, _c17),True], [(numpy.sqrt((1 - _c14**_c9)*_c8)*_c14**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c19*p[12]*_c2,-numpy.select([numpy.less(p[3], _c26),True], [(1 - _c26)*_c15,numpy.select([numpy.greater(_c26, _c17),True], [(numpy.sqrt((1 - _c26**_c9)*_c8)*_c26**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c21*_c22*_c13*_c2], default=numpy.nan)
-    _c28 = (p[21] - p[20])**(-1.0)
-    _c29 = numpy.pi**(-1.0)
-    _c30 = 1/2*z[7]
-    _c31 = numpy.sin(_c30)
-    _c32 = -_c31
-    _c33 = numpy.cos(_c30)
-    _c34 = -_c33
-    _c35 = 360*numpy.arctan2(_c32, _c34)*_c29
-    _c36 = numpy.pi*_c28
-    _c37 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c35),numpy.less(p[20], _c35))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c35)*_c36))*p[16],0], default=numpy.nan)
-    _c38 = -e[0] + _c20
-    _c39 = e[1] + _c38
-    _c40 = p[8]*_c23*_c24*_c25*_c39
-    _c41 = numpy.pi*z[0]*p[18]*p[14]*_c21*_c22*_c13
-    _c42 = _c39**(-1.0)
-    _c43 = z[0]*p[0]*p[1]*_c13*_c42
-    _c44 = numpy.pi*p[18]*p[14]*_c0*_c1
-    _c45 = 360*numpy.arctan2(_c33, _c32)*_c29
-    _c46 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c45),numpy.less(p[20], _c45))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c45)*_c36))*p[16],0], default=numpy.nan)
-    _c47 = e[2] + _c38
-    _c48 = p[8]*_c23*_c24*_c25*_c47
-    _c49 = _c47**(-1.0)
-    _c50 = z[0]*p[0]*p[1]*_c13*_c49
-    _c51 = 360*numpy.arctan2(_c31, _c33)*_c29
-    _c52 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c51),numpy.less(p[20], _c51))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c51)*_c36))*p[16],0], default=numpy.nan)
-    _c53 = e[3] + _c38
-    _c54 = p[8]*_c23*_c24*_c25*_c53
-    _c55 = _c53**(-1.0)
-    _c56 = z[0]*p[0]*p[1]*_c13*_c55
-    _c57 = 360*numpy.arctan2(_c34, _c31)*_c29
-    _c58 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[21], _c57),numpy.less(p[20], _c57))),True], [1/2*(1 - numpy.cos(2*(-p[20] + _c57)*_c36))*p[16],0], default=numpy.nan)
-    _c59 = e[4] + _c38
-    _c60 = p[8]*_c23*_c24*_c25*_c59
-    _c61 = _c59**(-1.0)
-    _c62 = z[0]*p[0]*p[1]*_c13*_c61
-    _c63 = e[1] - e[5]
-    _c64 = p[9]**(-1.0)
-    _c65 = z[5]*p[0]*p[1]*_c64
-    _c66 = _c65 + _c63
-    _c67 = (p[23] - p[22])**(-1.0)
-    _c68 = numpy.pi*_c67
-    _c69 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c35),numpy.less(p[22], _c35))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c35)*_c68))*p[17],0], default=numpy.nan)
-    _c70 = _c66**(-1.0)
-    _c71 = z[5]*p[0]*p[1]*_c64*_c70
-    _c72 = numpy.pi*p[18]*p[15]*p[19]*_c0*_c1
-    _c73 = z[5]**(-1.0)
-    _c74 = p[9]*_c73*_c24*_c25*_c66
-    _c75 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c21*_c22*_c64
-    _c76 = -e[5] + _c65
-    _c77 = e[2] + _c76
-    _c78 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c45),numpy.less(p[22], _c45))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c45)*_c68))*p[17],0], default=numpy.nan)
-    _c79 = _c77**(-1.0)
-    _c80 = z[5]*p[0]*p[1]*_c64*_c79
-    _c81 = p[9]*_c73*_c24*_c25*_c77
-    _c82 = e[3] + _c76
-    _c83 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c51),numpy.less(p[22], _c51))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c51)*_c68))*p[17],0], default=numpy.nan)
-    _c84 = _c82**(-1.0)
-    _c85 = z[5]*p[0]*p[1]*_c64*_c84
-    _c86 = p[9]*_c73*_c24*_c25*_c82
-    _c87 = e[4] + _c76
-    _c88 = numpy.select([numpy.logical_and.reduce((numpy.greater(p[23], _c57),numpy.less(p[22], _c57))),True], [1/2*(1 - numpy.cos(2*(-p[22] + _c57)*_c68))*p[17],0], default=numpy.nan)
-    _c89 = _c87**(-1.0)
-    _c90 = z[5]*p[0]*p[1]*_c64*_c89
-    _c91 = p[9]*_c73*_c24*_c25*_c87
-    _c92 = u[3]*p[9]*_c73*_c24*_c25
-    _c93 = z[5]*p[0]*p[1]*_c12*_c64
-    _c94 = numpy.select([numpy.less_equal(u[3], _c65),True], [numpy.select([numpy.less(p[3], _c92),True], [(1 - _c92)*_c15,numpy.select([numpy.greater(_c92, _c17),True], [(numpy.sqrt((1 - _c92**_c9)*_c8)*_c92**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c21*_c22*_c64,-numpy.select([numpy.less(p[3], _c93),True], [(1 - _c93)*_c15,numpy.select([numpy.greater(_c93, _c17),True], [(numpy.sqrt((1 - _c93**_c9)*_c8)*_c93**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c19*p[24]], default=numpy.nan)
-    _c95 = p[4]**2
-    _c96 = p[26]**(-1.0)
-    _c97 = p[27]**(-1.0)
-    _c98 = 1 - p[29]
-    _c99 = numpy.pi*p[5]*_c95
-    _c100 = 1/2*(-1 + p[7])**(-1.0)*_c99
-    _c101 = 1/2*_c99 + _c100
-    _c102 = numpy.select([numpy.logical_and.reduce((numpy.less(u[0], 1 + p[11]),numpy.greater(z[6], 1/30*numpy.pi*p[38]))),True], [0,1], default=numpy.nan)
-    _c103 = p[35]**(-1.0)
-    _c104 = -(p[33] - p[34])*numpy.minimum(1, numpy.maximum(0, -1/13*p[11] + 1/13*u[0]))
-    _c105 = -p[34] + _c104
-    _c106 = (_c51 + _c105)*_c103
-    _c107 = 1 + p[32]
-    _c108 = p[31]*_c29*_c103*_c107
-    _c109 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c96*_c24*_c25*_c13*_c4*_c97*_c98*_c7*_c101*_c102
-    _c110 = (_c57 + _c105)*_c103
-    _c111 = (_c35 + _c105)*_c103
-    _c112 = (_c45 + _c105)*_c103
-    _c113 = p[5]**2
-    _c114 = numpy.sin(z[7])
-    _c115 = p[6]**2 - _c114**2*_c113
-    _c116 = 1/numpy.sqrt(_c115)
-    _c117 = numpy.cos(z[7])
-    _c118 = p[5]*_c116*_c117
-    _c119 = 1 - _c118
-    _c120 = -numpy.sqrt(_c115)
-    _c121 = p[5]*_c117
-    _c122 = p[5] + p[6] + _c120
-    _c123 = numpy.pi*_c95
-    _c124 = 1/4*(_c121 + _c122)*_c123 + _c100
-    _c125 = _c124**(-1.0)
-    _c126 = p[0]*p[1]*_c125
-    _c127 = numpy.pi*p[5]*_c95*_c119*_c114
-    _c128 = 1 + _c118
-    _c129 = 1/4*(-_c121 + _c122)*_c123 + _c100
-    _c130 = _c129**(-1.0)
-    _c131 = p[0]*p[1]*_c130
-    _c132 = numpy.pi*p[5]*_c95*_c128*_c114
-    _c133 = _c129**(-2.0)
-    _c134 = p[5]*_c114
-    _c135 = _c113*_c116*_c117*_c114
-    _c136 = _c134 + _c135
-    _c137 = numpy.pi*p[0]*p[1]*_c95*_c133*_c136
-    _c138 = _c124**(-2.0)
-    _c139 = -_c134 + _c135
-    _c140 = numpy.pi*p[0]*p[1]*_c95*_c138*_c139
-    return numpy.array(numpy.broadcast_arrays((u[3] - e[0])*_c27 + (e[0] - e[1])*numpy.select([numpy.greater_equal(_c20, _c39),True], [numpy.select([numpy.less(p[3], _c40),True], [(1 - _c40)*_c15,numpy.select([numpy.less(_c17, _c40),True], [(numpy.sqrt((1 - _c40**_c9)*_c8)*_c40**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c41*_c37,-numpy.select([numpy.less(p[3], _c43),True], [(1 - _c43)*_c15,numpy.select([numpy.less(_c17, _c43),True], [(numpy.sqrt((1 - _c43**_c9)*_c8)*_c43**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c44*_c39*_c37], default=numpy.nan) + (e[0] - e[2])*numpy.select([numpy.greater_equal(_c20, _c47),True], [numpy.select([numpy.less(p[3], _c48),True], [(1 - _c48)*_c15,numpy.select([numpy.less(_c17, _c48),True], [(numpy.sqrt((1 - _c48**_c9)*_c8)*_c48**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c41*_c46,-numpy.select([numpy.less(p[3], _c50),True], [(1 - _c50)*_c15,numpy.select([numpy.less(_c17, _c50),True], [(numpy.sqrt((1 - _c50**_c9)*_c8)*_c50**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c44*_c47*_c46], default=numpy.nan) + (e[0] - e[3])*numpy.select([numpy.greater_equal(_c20, _c53),True], [numpy.select([numpy.less(p[3], _c54),True], [(1 - _c54)*_c15,numpy.select([numpy.less(_c17, _c54),True], [(numpy.sqrt((1 - _c54**_c9)*_c8)*_c54**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c41*_c52,-numpy.select([numpy.less(p[3], _c56),True], [(1 - _c56)*_c15,numpy.select([numpy.less(_c17, _c56),True], [(numpy.sqrt((1 - _c56**_c9)*_c8)*_c56**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c44*_c53*_c52], default=numpy.nan) + (e[0] - e[4])*numpy.select([numpy.greater_equal(_c20, _c59),True], [numpy.select([numpy.less(p[3], _c60),True], [(1 - _c60)*_c15,numpy.select([numpy.less(_c17, _c60),True], [(numpy.sqrt((1 - _c60**_c9)*_c8)*_c60**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c41*_c58,-numpy.select([numpy.less(p[3], _c62),True], [(1 - _c62)*_c15,numpy.select([numpy.less(_c17, _c62),True], [(numpy.sqrt((1 - _c62**_c9)*_c8)*_c62**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c44*_c59*_c58], default=numpy.nan) + numpy.select([numpy.less_equal(_c65, _c66),True], [numpy.select([numpy.less(p[3], _c71),True], [(1 - _c71)*_c15,numpy.select([numpy.less(_c17, _c71),True], [(numpy.sqrt((1 - _c71**_c9)*_c8)*_c71**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c72*_c66*_c69,-numpy.select([numpy.less(p[3], _c74),True], [(1 - _c74)*_c15,numpy.select([numpy.less(_c17, _c74),True], [(numpy.sqrt((1 - _c74**_c9)*_c8)*_c74**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c75*_c69], default=numpy.nan)*_c63 + (e[2] - e[5])*numpy.select([numpy.less_equal(_c65, _c77),True], [numpy.select([numpy.less(p[3], _c80),True], [(1 - _c80)*_c15,numpy.select([numpy.less(_c17, _c80),True], [(numpy.sqrt((1 - _c80**_c9)*_c8)*_c80**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c72*_c77*_c78,-numpy.select([numpy.less(p[3], _c81),True], [(1 - _c81)*_c15,numpy.select([numpy.less(_c17, _c81),True], [(numpy.sqrt((1 - _c81**_c9)*_c8)*_c81**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c75*_c78], default=numpy.nan) + (e[3] - e[5])*numpy.select([numpy.less_equal(_c65, _c82),True], [numpy.select([numpy.less(p[3], _c85),True], [(1 - _c85)*_c15,numpy.select([numpy.less(_c17, _c85),True], [(numpy.sqrt((1 - _c85**_c9)*_c8)*_c85**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c72*_c82*_c83,-numpy.select([numpy.less(p[3], _c86),True], [(1 - _c86)*_c15,numpy.select([numpy.less(_c17, _c86),True], [(numpy.sqrt((1 - _c86**_c9)*_c8)*_c86**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c75*_c83], default=numpy.nan) + (e[4] - e[5])*numpy.select([numpy.less_equal(_c65, _c87),True], [numpy.select([numpy.less(p[3], _c90),True], [(1 - _c90)*_c15,numpy.select([numpy.less(_c17, _c90),True], [(numpy.sqrt((1 - _c90**_c9)*_c8)*_c90**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c72*_c87*_c88,-numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c15,numpy.select([numpy.less(_c17, _c91),True], [(numpy.sqrt((1 - _c91**_c9)*_c8)*_c91**_c4)*_c16,_c18], default=numpy.nan)], default=numpy.nan)*_c75*_c88], default=numpy.nan) + (e[5] - u[3])*_c94 + 50000*((97/100 + 9/2000*z[6]*_c29 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c95, 0 + 0 - z[6]*u[2] + (-_c94 + _c27)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c106, 0),numpy.less(_c106, 3/2))),True], [180*(_c106**p[32]*numpy.exp(-_c106**_c107*p[31]))*_c108,0], default=numpy.nan)*_c109*e[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c110, 0),numpy.less(_c110, 3/2))),True], [180*(_c110**p[32]*numpy.exp(-_c110**_c107*p[31]))*_c108,0], default=numpy.nan)*_c109*e[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c111, 0),numpy.less(_c111, 3/2))),True], [180*(_c111**p[32]*numpy.exp(-_c111**_c107*p[31]))*_c108,0], default=numpy.nan)*_c109*e[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c112, 0),numpy.less(_c112, 3/2))),True], [180*(_c112**p[32]*numpy.exp(-_c112**_c107*p[31]))*_c108,0], default=numpy.nan)*_c109*e[4] + (-1/4*(-u[3] + _c126*z[2])*_c127 - 1/4*(-u[3] + _c126*z[4])*_c127 + 1/4*(-u[3] + _c131*z[1])*_c132 + 1/4*(-u[3] + _c131*z[3])*_c132)*z[6] + (-1/8*z[1]**2*_c137 - 1/8*z[2]**2*_c140 - 1/8*z[3]**2*_c137 - 1/8*z[4]**2*_c140)*z[6]), dtype=float)
+    _c2 = numpy.pi*p[11]
+    _c3 = 1/180*_c2
+    _c4 = numpy.pi*u[0]
+    _c5 = 1/180*_c4
+    _c6 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c3, _c5)))/numpy.cos(_c3))
+    _c7 = numpy.sqrt(2)
+    _c8 = p[2]**(-1.0)
+    _c9 = p[3]**_c8
+    _c10 = numpy.sqrt(p[2])
+    _c11 = -1 + p[2]
+    _c12 = _c11**(-1.0)
+    _c13 = _c8*_c11
+    _c14 = numpy.sqrt((1 - p[3]**_c13)*_c12)
+    _c15 = (1 - p[3])**(-1.0)
+    _c16 = u[3]**(-1.0)
+    _c17 = p[8]**(-1.0)
+    _c18 = z[0]*p[0]*p[1]*_c16*_c17
+    _c19 = _c7*_c9*_c10*_c14*_c15
+    _c20 = _c7*_c10
+    _c21 = (2/(1 + p[2]))**(p[2]*_c12)
+    _c22 = (_c21**_c8*numpy.sqrt((1 - _c21**_c13)*_c12))*_c20
+    _c23 = u[3]*_c0*_c1
+    _c24 = z[0]*p[0]*p[1]*_c17
+    _c25 = numpy.sqrt(p[0])
+    _c26 = numpy.sqrt(p[1])
+    _c27 = z[0]**(-1.0)
+    _c28 = p[0]**(-1.0)
+    _c29 = p[1]**(-1.0)
+    _c30 = u[3]*p[8]*_c27*_c28*_c29
+    _c31 = numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c18),True], [(1 - _c18)*_c19,numpy.select([numpy.greater(_c18, _c21),True], [(numpy.sqrt((1 - _c18**_c13)*_c12)*_c18**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c23*p[12]*_c6,-numpy.select([numpy.less(p[3], _c30),True], [(1 - _c30)*_c19,numpy.select([numpy.greater(_c30, _c21),True], [(numpy.sqrt((1 - _c30**_c13)*_c12)*_c30**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c25*_c26*_c17*_c6], default=numpy.nan)
+    _c32 = numpy.pi*p[20]
+    _c33 = -1/180*_c32
+    _c34 = numpy.pi*p[21]
+    _c35 = (_c33 + 1/180*_c34)**(-1.0)
+    _c36 = 1/2*z[7]
+    _c37 = numpy.sin(_c36)
+    _c38 = -_c37
+    _c39 = numpy.cos(_c36)
+    _c40 = -_c39
+    _c41 = numpy.arctan2(_c38, _c40)
+    _c42 = 2*_c41
+    _c43 = numpy.pi*_c35
+    _c44 = 360*_c41
+    _c45 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c34, _c44),numpy.less(_c32, _c44))),True], [1/2*(1 - numpy.cos(2*(_c42 + _c33)*_c43))*p[16],0], default=numpy.nan)
+    _c46 = -e[0] + _c24
+    _c47 = e[1] + _c46
+    _c48 = p[8]*_c27*_c28*_c29*_c47
+    _c49 = numpy.pi*z[0]*p[18]*p[14]*_c25*_c26*_c17
+    _c50 = _c47**(-1.0)
+    _c51 = z[0]*p[0]*p[1]*_c17*_c50
+    _c52 = numpy.pi*p[18]*p[14]*_c0*_c1
+    _c53 = numpy.arctan2(_c39, _c38)
+    _c54 = 2*_c53
+    _c55 = 360*_c53
+    _c56 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c34, _c55),numpy.less(_c32, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c33)*_c43))*p[16],0], default=numpy.nan)
+    _c57 = e[2] + _c46
+    _c58 = p[8]*_c27*_c28*_c29*_c57
+    _c59 = _c57**(-1.0)
+    _c60 = z[0]*p[0]*p[1]*_c17*_c59
+    _c61 = numpy.arctan2(_c37, _c39)
+    _c62 = 2*_c61
+    _c63 = 360*_c61
+    _c64 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c34, _c63),numpy.less(_c32, _c63))),True], [1/2*(1 - numpy.cos(2*(_c62 + _c33)*_c43))*p[16],0], default=numpy.nan)
+    _c65 = e[3] + _c46
+    _c66 = p[8]*_c27*_c28*_c29*_c65
+    _c67 = _c65**(-1.0)
+    _c68 = z[0]*p[0]*p[1]*_c17*_c67
+    _c69 = numpy.arctan2(_c40, _c37)
+    _c70 = 2*_c69
+    _c71 = 360*_c69
+    _c72 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c34, _c71),numpy.less(_c32, _c71))),True], [1/2*(1 - numpy.cos(2*(_c70 + _c33)*_c43))*p[16],0], default=numpy.nan)
+    _c73 = e[4] + _c46
+    _c74 = p[8]*_c27*_c28*_c29*_c73
+    _c75 = _c73**(-1.0)
+    _c76 = z[0]*p[0]*p[1]*_c17*_c75
+    _c77 = e[1] - e[5]
+    _c78 = p[9]**(-1.0)
+    _c79 = z[5]*p[0]*p[1]*_c78
+    _c80 = _c79 + _c77
+    _c81 = numpy.pi*p[22]
+    _c82 = -1/180*_c81
+    _c83 = numpy.pi*p[23]
+    _c84 = (_c82 + 1/180*_c83)**(-1.0)
+    _c85 = numpy.pi*_c84
+    _c86 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c83, _c44),numpy.less(_c81, _c44))),True], [1/2*(1 - numpy.cos(2*(_c42 + _c82)*_c85))*p[17],0], default=numpy.nan)
+    _c87 = _c80**(-1.0)
+    _c88 = z[5]*p[0]*p[1]*_c78*_c87
+    _c89 = numpy.pi*p[18]*p[15]*p[19]*_c0*_c1
+    _c90 = z[5]**(-1.0)
+    _c91 = p[9]*_c90*_c28*_c29*_c80
+    _c92 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c25*_c26*_c78
+    _c93 = -e[5] + _c79
+    _c94 = e[2] + _c93
+    _c95 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c83, _c55),numpy.less(_c81, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c82)*_c85))*p[17],0], default=numpy.nan)
+    _c96 = _c94**(-1.0)
+    _c97 = z[5]*p[0]*p[1]*_c78*_c96
+    _c98 = p[9]*_c90*_c28*_c29*_c94
+    _c99 = e[3] + _c93
+    _c100 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c83, _c63),numpy.less(_c81, _c63))),True], [1/2*(1 - numpy.cos(2*(_c62 + _c82)*_c85))*p[17],0], default=numpy.nan)
+    _c101 = _c99**(-1.0)
+    _c102 = z[5]*p[0]*p[1]*_c78*_c101
+    _c103 = p[9]*_c90*_c28*_c29*_c99
+    _c104 = e[4] + _c93
+    _c105 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c83, _c71),numpy.less(_c81, _c71))),True], [1/2*(1 - numpy.cos(2*(_c70 + _c82)*_c85))*p[17],0], default=numpy.nan)
+    _c106 = _c104**(-1.0)
+    _c107 = z[5]*p[0]*p[1]*_c78*_c106
+    _c108 = p[9]*_c90*_c28*_c29*_c104
+    _c109 = u[3]*p[9]*_c90*_c28*_c29
+    _c110 = z[5]*p[0]*p[1]*_c16*_c78
+    _c111 = numpy.select([numpy.less_equal(u[3], _c79),True], [numpy.select([numpy.less(p[3], _c109),True], [(1 - _c109)*_c19,numpy.select([numpy.greater(_c109, _c21),True], [(numpy.sqrt((1 - _c109**_c13)*_c12)*_c109**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c25*_c26*_c78,-numpy.select([numpy.less(p[3], _c110),True], [(1 - _c110)*_c19,numpy.select([numpy.greater(_c110, _c21),True], [(numpy.sqrt((1 - _c110**_c13)*_c12)*_c110**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c23*p[24]], default=numpy.nan)
+    _c112 = p[4]**2
+    _c113 = numpy.pi**(-1.0)
+    _c114 = p[26]**(-1.0)
+    _c115 = p[27]**(-1.0)
+    _c116 = 1 - p[29]
+    _c117 = numpy.pi*p[5]*_c112
+    _c118 = 1/2*(-1 + p[7])**(-1.0)*_c117
+    _c119 = 1/2*_c117 + _c118
+    _c120 = numpy.select([numpy.logical_and.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.less(_c4, numpy.pi + _c2))),True], [0,1], default=numpy.nan)
+    _c121 = p[35]**(-1.0)
+    _c122 = -1/180*numpy.pi*p[34]
+    _c123 = -(_c122 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c2 + _c5)*_c113))
+    _c124 = _c123 + _c122
+    _c125 = _c62 + _c124
+    _c126 = _c113*_c121*_c125
+    _c127 = 180*_c126
+    _c128 = 1 + p[32]
+    _c129 = p[31]*_c113*_c121*_c128
+    _c130 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c114*_c28*_c29*_c17*_c8*_c115*_c116*_c11*_c119*_c120
+    _c131 = _c70 + _c124
+    _c132 = _c113*_c121*_c131
+    _c133 = 180*_c132
+    _c134 = _c42 + _c124
+    _c135 = _c113*_c121*_c134
+    _c136 = 180*_c135
+    _c137 = _c54 + _c124
+    _c138 = _c113*_c121*_c137
+    _c139 = 180*_c138
+    _c140 = p[5]**2
+    _c141 = numpy.sin(z[7])
+    _c142 = p[6]**2 - _c141**2*_c140
+    _c143 = 1/numpy.sqrt(_c142)
+    _c144 = numpy.cos(z[7])
+    _c145 = p[5]*_c143*_c144
+    _c146 = 1 - _c145
+    _c147 = -numpy.sqrt(_c142)
+    _c148 = p[5]*_c144
+    _c149 = p[5] + p[6] + _c147
+    _c150 = numpy.pi*_c112
+    _c151 = 1/4*(_c148 + _c149)*_c150 + _c118
+    _c152 = _c151**(-1.0)
+    _c153 = p[0]*p[1]*_c152
+    _c154 = numpy.pi*p[5]*_c112*_c146*_c141
+    _c155 = 1 + _c145
+    _c156 = 1/4*(-_c148 + _c149)*_c150 + _c118
+    _c157 = _c156**(-1.0)
+    _c158 = p[0]*p[1]*_c157
+    _c159 = numpy.pi*p[5]*_c112*_c155*_c141
+    _c160 = _c156**(-2.0)
+    _c161 = p[5]*_c141
+    _c162 = _c140*_c143*_c144*_c141
+    _c163 = _c161 + _c162
+    _c164 = numpy.pi*p[0]*p[1]*_c112*_c160*_c163
+    _c165 = _c151**(-2.0)
+    _c166 = -_c161 + _c162
+    _c167 = numpy.pi*p[0]*p[1]*_c112*_c165*_c166
+    return numpy.array(numpy.broadcast_arrays((u[3] - e[0])*_c31 + (e[0] - e[1])*numpy.select([numpy.greater_equal(_c24, _c47),True], [numpy.select([numpy.less(p[3], _c48),True], [(1 - _c48)*_c19,numpy.select([numpy.less(_c21, _c48),True], [(numpy.sqrt((1 - _c48**_c13)*_c12)*_c48**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c49*_c45,-numpy.select([numpy.less(p[3], _c51),True], [(1 - _c51)*_c19,numpy.select([numpy.less(_c21, _c51),True], [(numpy.sqrt((1 - _c51**_c13)*_c12)*_c51**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c52*_c47*_c45], default=numpy.nan) + (e[0] - e[2])*numpy.select([numpy.greater_equal(_c24, _c57),True], [numpy.select([numpy.less(p[3], _c58),True], [(1 - _c58)*_c19,numpy.select([numpy.less(_c21, _c58),True], [(numpy.sqrt((1 - _c58**_c13)*_c12)*_c58**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c49*_c56,-numpy.select([numpy.less(p[3], _c60),True], [(1 - _c60)*_c19,numpy.select([numpy.less(_c21, _c60),True], [(numpy.sqrt((1 - _c60**_c13)*_c12)*_c60**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c52*_c57*_c56], default=numpy.nan) + (e[0] - e[3])*numpy.select([numpy.greater_equal(_c24, _c65),True], [numpy.select([numpy.less(p[3], _c66),True], [(1 - _c66)*_c19,numpy.select([numpy.less(_c21, _c66),True], [(numpy.sqrt((1 - _c66**_c13)*_c12)*_c66**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c49*_c64,-numpy.select([numpy.less(p[3], _c68),True], [(1 - _c68)*_c19,numpy.select([numpy.less(_c21, _c68),True], [(numpy.sqrt((1 - _c68**_c13)*_c12)*_c68**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c52*_c65*_c64], default=numpy.nan) + (e[0] - e[4])*numpy.select([numpy.greater_equal(_c24, _c73),True], [numpy.select([numpy.less(p[3], _c74),True], [(1 - _c74)*_c19,numpy.select([numpy.less(_c21, _c74),True], [(numpy.sqrt((1 - _c74**_c13)*_c12)*_c74**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c49*_c72,-numpy.select([numpy.less(p[3], _c76),True], [(1 - _c76)*_c19,numpy.select([numpy.less(_c21, _c76),True], [(numpy.sqrt((1 - _c76**_c13)*_c12)*_c76**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c52*_c73*_c72], default=numpy.nan) + numpy.select([numpy.less_equal(_c79, _c80),True], [numpy.select([numpy.less(p[3], _c88),True], [(1 - _c88)*_c19,numpy.select([numpy.less(_c21, _c88),True], [(numpy.sqrt((1 - _c88**_c13)*_c12)*_c88**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c89*_c80*_c86,-numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c19,numpy.select([numpy.less(_c21, _c91),True], [(numpy.sqrt((1 - _c91**_c13)*_c12)*_c91**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c92*_c86], default=numpy.nan)*_c77 + (e[2] - e[5])*numpy.select([numpy.less_equal(_c79, _c94),True], [numpy.select([numpy.less(p[3], _c97),True], [(1 - _c97)*_c19,numpy.select([numpy.less(_c21, _c97),True], [(numpy.sqrt((1 - _c97**_c13)*_c12)*_c97**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c89*_c94*_c95,-numpy.select([numpy.less(p[3], _c98),True], [(1 - _c98)*_c19,numpy.select([numpy.less(_c21, _c98),True], [(numpy.sqrt((1 - _c98**_c13)*_c12)*_c98**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c92*_c95], default=numpy.nan) + (e[3] - e[5])*numpy.select([numpy.less_equal(_c79, _c99),True], [numpy.select([numpy.less(p[3], _c102),True], [(1 - _c102)*_c19,numpy.select([numpy.less(_c21, _c102),True], [(numpy.sqrt((1 - _c102**_c13)*_c12)*_c102**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c89*_c99*_c100,-numpy.select([numpy.less(p[3], _c103),True], [(1 - _c103)*_c19,numpy.select([numpy.less(_c21, _c103),True], [(numpy.sqrt((1 - _c103**_c13)*_c12)*_c103**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c92*_c100], default=numpy.nan) + (e[4] - e[5])*numpy.select([numpy.less_equal(_c79, _c104),True], [numpy.select([numpy.less(p[3], _c107),True], [(1 - _c107)*_c19,numpy.select([numpy.less(_c21, _c107),True], [(numpy.sqrt((1 - _c107**_c13)*_c12)*_c107**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c89*_c104*_c105,-numpy.select([numpy.less(p[3], _c108),True], [(1 - _c108)*_c19,numpy.select([numpy.less(_c21, _c108),True], [(numpy.sqrt((1 - _c108**_c13)*_c12)*_c108**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c92*_c105], default=numpy.nan) + (e[5] - u[3])*_c111 + 50000*((97/100 + 9/2000*z[6]*_c113 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c112, 0 + 0 - z[6]*u[2] + (-_c111 + _c31)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c126, 0),numpy.less(_c126, 1/120))),True], [180*(_c127**p[32]*numpy.exp(-_c127**_c128*p[31]))*_c129,0], default=numpy.nan)*_c130*e[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c132, 0),numpy.less(_c132, 1/120))),True], [180*(_c133**p[32]*numpy.exp(-_c133**_c128*p[31]))*_c129,0], default=numpy.nan)*_c130*e[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c135, 0),numpy.less(_c135, 1/120))),True], [180*(_c136**p[32]*numpy.exp(-_c136**_c128*p[31]))*_c129,0], default=numpy.nan)*_c130*e[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c138, 0),numpy.less(_c138, 1/120))),True], [180*(_c139**p[32]*numpy.exp(-_c139**_c128*p[31]))*_c129,0], default=numpy.nan)*_c130*e[4] + (-1/4*(-u[3] + _c153*z[2])*_c154 - 1/4*(-u[3] + _c153*z[4])*_c154 + 1/4*(-u[3] + _c158*z[1])*_c159 + 1/4*(-u[3] + _c158*z[3])*_c159)*z[6] + (-1/8*z[1]**2*_c164 - 1/8*z[2]**2*_c167 - 1/8*z[3]**2*_c164 - 1/8*z[4]**2*_c167)*z[6]), dtype=float)
 
 
 def _energies(t, z, p):

@@ -278,7 +278,7 @@ static int run(const run_options *o, const ladder_params *params, double *u, lad
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -286,14 +286,7 @@ static int run(const run_options *o, const ladder_params *params, double *u, lad
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < LADDER_N_Z; ++k) {
-        fprintf(out, ",%s", ladder_z_names[k]);
-    }
-    for (k = 0; k < LADDER_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", ladder_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],cell_1.i [A],cell_1.v [V],cell_2.i [A],cell_2.v [V],cell_3.i [A],cell_3.v [V],cell_4.i [A],cell_4.v [V],cell_5.i [A],cell_5.v [V],cell_6.i [A],cell_6.v [V],cell_7.i [A],cell_7.v [V],cell_8.i [A],cell_8.v [V],y_V,E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = ladder_run(params, u, signals, n_signals, o->t_end, o->dt,
               strcmp(o->method, "rk4") == 0 ? LADDER_RK4
               : strcmp(o->method, "midpoint") == 0 ? LADDER_MIDPOINT : LADDER_ADAPTIVE,

@@ -278,7 +278,7 @@ static int run(const run_options *o, const msd_params *params, double *u, msd_si
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -286,14 +286,7 @@ static int run(const run_options *o, const msd_params *params, double *u, msd_si
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < MSD_N_Z; ++k) {
-        fprintf(out, ",%s", msd_z_names[k]);
-    }
-    for (k = 0; k < MSD_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", msd_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],v [m/s],F_k [N],y_F,position_rate [m/s],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = msd_run(params, u, signals, n_signals, o->t_end, o->dt,
            strcmp(o->method, "rk4") == 0 ? MSD_RK4
            : strcmp(o->method, "midpoint") == 0 ? MSD_MIDPOINT : MSD_ADAPTIVE,

@@ -279,7 +279,7 @@ static int run(const run_options *o, const orifice_eq6_params *params, double *u
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -287,14 +287,7 @@ static int run(const run_options *o, const orifice_eq6_params *params, double *u
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < ORIFICE_EQ6_N_Z; ++k) {
-        fprintf(out, ",%s", orifice_eq6_z_names[k]);
-    }
-    for (k = 0; k < ORIFICE_EQ6_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", orifice_eq6_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],p_1 [Pa],p_2 [Pa],y_A,mass_flow [kg/s],E,P_diss,P_in,W_in,W_diss" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = orifice_eq6_run(params, u, signals, n_signals, o->t_end, o->dt,
                    strcmp(o->method, "rk4") == 0 ? ORIFICE_EQ6_RK4
                    : strcmp(o->method, "midpoint") == 0 ? ORIFICE_EQ6_MIDPOINT

@@ -279,7 +279,7 @@ static int run(const run_options *o, const pendulum_params *params, double *u, p
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -287,14 +287,7 @@ static int run(const run_options *o, const pendulum_params *params, double *u, p
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < PENDULUM_N_Z; ++k) {
-        fprintf(out, ",%s", pendulum_z_names[k]);
-    }
-    for (k = 0; k < PENDULUM_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", pendulum_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],w [rad/s],theta [rad],y_tau,E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = pendulum_run(params, u, signals, n_signals, o->t_end, o->dt,
                 strcmp(o->method, "rk4") == 0 ? PENDULUM_RK4
                 : strcmp(o->method, "midpoint") == 0 ? PENDULUM_MIDPOINT

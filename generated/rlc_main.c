@@ -278,7 +278,7 @@ static int run(const run_options *o, const rlc_params *params, double *u, rlc_si
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -286,14 +286,7 @@ static int run(const run_options *o, const rlc_params *params, double *u, rlc_si
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < RLC_N_Z; ++k) {
-        fprintf(out, ",%s", rlc_z_names[k]);
-    }
-    for (k = 0; k < RLC_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", rlc_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],i [A],v [V],y_V,current [A],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = rlc_run(params, u, signals, n_signals, o->t_end, o->dt,
            strcmp(o->method, "rk4") == 0 ? RLC_RK4
            : strcmp(o->method, "midpoint") == 0 ? RLC_MIDPOINT : RLC_ADAPTIVE,

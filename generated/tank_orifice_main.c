@@ -279,7 +279,7 @@ static int run(const run_options *o, const tank_orifice_params *params, double *
                int n_signals)
 {
     char message[512];
-    int k, status;
+    int status;
     FILE *out = stdout;
     if (o->csv != NULL) {
         out = fopen(o->csv, "w");
@@ -287,14 +287,7 @@ static int run(const run_options *o, const tank_orifice_params *params, double *
             return fail("cannot write", o->csv);
         }
     }
-    fprintf(out, "t");
-    for (k = 0; k < TANK_ORIFICE_N_Z; ++k) {
-        fprintf(out, ",%s", tank_orifice_z_names[k]);
-    }
-    for (k = 0; k < TANK_ORIFICE_N_OUTPUTS; ++k) {
-        fprintf(out, ",%s", tank_orifice_output_names[k]);
-    }
-    fprintf(out, ",E,P_diss,P_in,W_in,W_diss\n");
+    fputs("t [s],p [Pa],y_Q_in,level [m],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = tank_orifice_run(params, u, signals, n_signals, o->t_end, o->dt,
                     strcmp(o->method, "rk4") == 0 ? TANK_ORIFICE_RK4
                     : strcmp(o->method, "midpoint") == 0 ? TANK_ORIFICE_MIDPOINT

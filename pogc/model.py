@@ -4,18 +4,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import cached_property
 from types import MappingProxyType
 
 import sympy as sp
 
-from . import kinds
+from . import kinds, units
 from .language.checked import Block, CheckedModel, Input, Output, Param
 from .language.derive import SectionSignals, StateBlock, StateSpace, source_coefficients
+from .language.diagnostics import Diagnostic, PogError
 from .language.expressions import NUMERIC_DIGITS, TIME, UserFunction, Value, substitute
 from .language.lower import Element, Graph, Section
 from .language.sparse import Sparse
 from .language.unit_check import UnitSummary
+from .units import NO_UNITS, UnitTable
 
 _MATRICES = frozenset({"L", "A", "B", "A_s", "A_w", "C", "D", "D_s", "D_w"})
 
@@ -52,6 +55,7 @@ class Model:
     looked_at: tuple[str, ...] = ()  # every path its imports looked at (`Composed.looked_at`)
     origin: Origin | None = None
     units: UnitSummary | None = None  # how much of it its units checked (None: not checked)
+    unit_table: UnitTable = NO_UNITS  # every unit it writes, parsed, and its analogy
 
     @cached_property
     def memo(self) -> dict:
@@ -158,6 +162,24 @@ class Model:
     @property
     def outputs(self) -> tuple[Output, ...]:
         return self.checked.outputs
+
+    def unit(self, name: str) -> str:
+        """The unit `name` (a param, an input, a state's block, an output) is declared in: what its values are in,
+        on the command line, in the simulators and in every table pogc writes ("" when it has none)."""
+        base = name.split("[")[0]  # a vector state's entry, `P_c[0]`, is in its block's unit
+        records: tuple[Param | Input | Output | Block, ...] = (*self.checked.params, *self.checked.inputs,
+                                                               *self.checked.outputs, *self.checked.blocks)
+        return next((record.unit for record in records if record.name == base), "")
+
+    def conversion(self, name: str, given: str) -> tuple[Fraction, Fraction]:
+        """(a, b): a value v of `name` given in the unit `given` (`--input V=5 mV`) is `a v + b` in its declared
+        unit; P502 naming both units when they do not convert."""
+        try:
+            return units.conversion_into(self.unit_table, self.unit(name), given, name)
+        except ValueError as why:
+            raise PogError([Diagnostic("P502", f"the value given for `{name}` is not usable: {why}", None,
+                                       hints=("give a number in the declared unit, or one with a unit of the same "
+                                              "dimension after a space: `5 mV`, `1500 rpm`",))]) from None
 
     @property
     def lets(self) -> tuple[tuple[str, Value], ...]:

@@ -8,34 +8,60 @@ NumPy): `pogc check` reads them.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from fractions import Fraction
 
 from .language.diagnostics import Diagnostic, PogError, Span
 from .language.numbers import number_from_text
+from .units import UnitProblem, parse_one, screen, split_quantity
+
+_VALUES = ("values are finite numbers such as `6`, `0.25` or `4.5e-4`, in the declared unit, or with a unit after "
+           "a space: `250 kohm`, `2.5 l`, `1500 rpm`")
 
 
-def parse_setting(text: str) -> tuple[str, Fraction]:
-    """`NAME=VALUE` of `--set` (an instance's parameter by its dotted name, `c1.C_c`)."""
+def parse_setting(text: str, option: str = "--set") -> tuple[str, Fraction | str]:
+    """`NAME=VALUE` of `--set` (an instance's parameter by its dotted name, `c1.C_c`).  A value with a unit,
+    `R_t=250 kohm`, stays text (`250 kohm`): `check`, which knows the declared unit, converts it."""
     name, sep, value = text.partition("=")
     name = name.strip()
     if not sep or not _SETTING_NAME.fullmatch(name):
-        raise PogError([Diagnostic("P502", f"`--set {text}` is not of the form NAME=VALUE", None,
-                                   hints=("for example `--set n=6` or `--set R_t=250`",))])
+        raise PogError([Diagnostic("P502", f"`{option} {text}` is not of the form NAME=VALUE", None,
+                                   hints=("for example `--set n=6`, `--set R_t=250` or `--set R_t=250 kohm`",))])
+    number, unit = split_quantity(value)
     try:
-        return name, number_from_text(value)
+        exact = number_from_text(number)
     except (ValueError, ZeroDivisionError) as why:
-        raise PogError([Diagnostic("P502", f"{why} (in `--set {text}`)", None,
-                                   hints=("values are finite numbers such as `6`, `0.25` or `4.5e-4`",))]) from None
+        raise PogError([Diagnostic("P502", f"{why} (in `{option} {text}`)", None, hints=(_VALUES,))]) from None
+    if not unit:
+        return name, exact
+    problem = screen(unit)
+    if problem is not None:
+        raise PogError([Diagnostic("P502", f"`{unit[:40]}` is not a unit: {problem.message} (in `{option} {text}`)",
+                                   None, hints=(_VALUES,))])
+    return name, f"{number} {unit}"
 
 
-def settings(items) -> dict[str, Fraction]:
+def settings(items, option: str = "--set") -> dict[str, Fraction | str]:
     """Each `NAME=VALUE`, the last one of a name winning."""
-    return dict(parse_setting(text) for text in items or ())
+    return dict(parse_setting(text, option) for text in items or ())
 
 
-def values(items) -> dict[str, float]:
-    """`NAME=VALUE` items as floats (`--input` and `--fix` of equilibrium and linearize)."""
-    return {name: float(value) for name, value in settings(items).items()}
+def values(items, unit_of: Callable[[str, str], tuple[Fraction, Fraction]] | None = None,
+           option: str = "--input") -> dict[str, float]:
+    """`NAME=VALUE` items as floats (`--input`, `--fix` and `--guess` of equilibrium and linearize).  A value with
+    a unit is converted into the name's declared unit by `unit_of(name, unit)` (`Model.conversion`)."""
+    found = {}
+    for name, value in settings(items, option).items():
+        if isinstance(value, str):
+            number, unit = split_quantity(value)
+            if unit_of is None:
+                raise PogError([Diagnostic("P502", f"`{option} {name}={value}`: a unit is not taken here", None,
+                                           hints=("give the number in the declared unit",))])
+            a, b = unit_of(name, unit)
+            found[name] = float(number_from_text(number) * a + b)
+        else:
+            found[name] = float(value)
+    return found
 
 
 def override_lines(names, estimates, lower, upper, banner: str, summary: str) -> str:
@@ -75,11 +101,18 @@ def read_overrides(text: str, path: str) -> dict[str, str]:
                         "keep one line per name")
         after = content[content.index("=") + 1:]
         start = content.index("=") + 2 + len(after) - len(after.lstrip())  # the value's column
+        number_text, unit = split_quantity(value)
         try:
-            number_from_text(value)
+            number_from_text(number_text)
         except (ValueError, ZeroDivisionError) as why:
             short = value if len(value) <= 40 else value[:40] + "…"
             raise error(str(why).replace(value, short), number, start, start + len(value), "not a number",
-                        "values are finite numbers such as `6`, `0.25` or `4.5e-4`") from None
+                        _VALUES) from None
+        if unit:
+            problem = screen(unit) or parse_one(unit)
+            if isinstance(problem, UnitProblem):
+                at = content.rindex(unit) + 1
+                raise error(f"`{unit[:40]}` is not a unit: {problem.message}", number, at, at + len(unit),
+                            "not a unit", _VALUES)
         found[name] = value
     return found

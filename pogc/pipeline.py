@@ -1,6 +1,7 @@
 """The compiler in one place: source text to a `Model`, and a `Model` to generated files.
 
-    source text -parse-> ast.Module -compose-> ast.Module -check-> CheckedModel -lower-> Graph -derive-> StateSpace
+    source text -parse-> ast.Module -compose-> ast.Module (-read_units-> UnitTable)
+        -check-> CheckedModel -lower-> Graph (-check_units-> UnitSummary) -derive-> StateSpace
     Model -generate-> {path: text | bytes}        (pogc.targets)
 
 What is done with a model past that (simulate, analyse, equilibrium, linearize, sweep, fit, scheme) is
@@ -26,6 +27,7 @@ from .language.diagnostics import Diagnostic, PogError, Span, shown_path
 from .language.lower import lower
 from .language.syntax import parse
 from .language.unit_check import check_units
+from .language.unit_table import read_units
 from .limits import DEFAULT_LIMITS, Limits
 from .model import Model, Origin
 from .targets import Files, reserved_names
@@ -60,11 +62,12 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
                            overrides, limits, root)
         sources.update(composed.sources)
         module = composed.module
-        checked = check(module, overrides, reserved_names(), limits)
+        table = read_units(module)
+        checked = check(module, overrides, reserved_names(), limits, table)
         require_state(module, checked)
         graph = lower(checked)
         check_port_kinds(composed, lambda label: graph.section(label).kind)
-        summary = check_units(module, graph, units) if units != "off" else None
+        summary = check_units(module, graph, table, units) if units != "off" else None
         space = derive(graph, limits)
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, **sources}, error.omitted) from None
@@ -72,7 +75,7 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
         raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
     origin = Origin(text, tuple(sorted((overrides or {}).items())), tuple(search_path), root)
     return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances,
-                 content_key(file, sources, overrides), composed.looked_at, origin, summary)
+                 content_key(file, sources, overrides), composed.looked_at, origin, summary, table)
 
 
 _KEYED_VALUES = (bool, int, float, str, Fraction)
@@ -101,7 +104,7 @@ def check_source(text: str, file: str, overrides: Mapping[str, object] | None = 
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, file: text}, error.omitted) from None
     if _is_library(module):
-        return _check_library(module, text, file, limits, search_path, root)
+        return _check_library(module, text, file, limits, search_path, root, units)
     return _compile_module(module, text, file, overrides, limits, search_path, root, units)
 
 
@@ -119,12 +122,20 @@ def _is_library(module) -> bool:
 
 
 def _check_library(module, text: str, file: str, limits: Limits, search_path: Sequence[str],
-                   root: str | None = None) -> int:
+                   root: str | None = None, units: str = "off") -> int:
     """Every subsystem of a library, instantiated with its defaults between two sections, through compose and
-    check; every problem in the file it is in.  Returns how many subsystems it checked."""
+    check; every problem in the file it is in.  Returns how many subsystems it checked.  With `units="strict"`
+    a parameter without a unit is an error (P703): a library's parameters say what a value given without one
+    is in."""
     names = [s.name.id for s in module.statements if isinstance(s, ast.SubsystemDecl)]
     sources = {file: text}
     problems: list[Diagnostic] = []
+    if units == "strict":
+        problems += [Diagnostic("P703", f"parameter `{name.id}` of `{s.name.id}` has no unit", name.span, "no unit",
+                                ("write its unit after its default, `C: positive = 1 [m^3/Pa]`, or `[1]` for a "
+                                 "pure number",))
+                     for s in module.statements if isinstance(s, ast.SubsystemDecl)
+                     for name, default, _ in s.params if not isinstance(default, ast.Quantity)]
     for name in names:
         where = Span.point(file, 1, 1)
         probe = (ast.BlockDecl(ast.Name("probe", where), None, ast.Name(name, where), (), "", "", where),
@@ -135,7 +146,7 @@ def _check_library(module, text: str, file: str, limits: Limits, search_path: Se
                                lambda source, label: parse(source, label, limits), tuple(search_path), None, limits,
                                root)
             sources.update(composed.sources)
-            check(composed.module, None, reserved_names(), limits)
+            check(composed.module, None, reserved_names(), limits, read_units(composed.module))
         except PogError as error:
             sources.update(error.sources)
             problems.extend(d for d in error.diagnostics if d not in problems)

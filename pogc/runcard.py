@@ -19,7 +19,7 @@ from . import cache
 from .language.diagnostics import PogError
 from .runtime import Kernel
 
-CARD_HEADER = "pogc run card 1"
+CARD_HEADER = "pogc run card 2"  # 2: the columns' units
 _TARGET = "c"  # the warm start runs the C library; the Python target compiles every time
 
 
@@ -60,7 +60,7 @@ def record(args, model, kernel: Kernel) -> None:
             "library": [str(kernel.path), library], "names": list(model.inputs + tuple(model.params)),
             "kernel": {"name": kernel.name, "params": list(kernel.params), "inputs": list(kernel.inputs),
                        "n_energy": kernel.n_energy, "n_z": kernel.n_z, "columns": list(kernel.columns),
-                       "nonlinear": kernel.nonlinear}}
+                       "nonlinear": kernel.nonlinear, "units": list(kernel.units)}}
     cache.put(folder, card_key(args), json.dumps(card, indent=1) + "\n")
 
 
@@ -92,7 +92,8 @@ def _held(card: dict, root: Path) -> tuple[Kernel, tuple[str, ...]] | None:
         return None
     facts = card["kernel"]
     kernel = Kernel(str(facts["name"]), path, _names(facts["params"]), _names(facts["inputs"]),
-                    int(facts["n_energy"]), int(facts["n_z"]), _names(facts["columns"]), bool(facts["nonlinear"]))
+                    int(facts["n_energy"]), int(facts["n_z"]), _names(facts["columns"]), bool(facts["nonlinear"]),
+                    _names(facts["units"]))
     return kernel, _names(card["names"])
 
 

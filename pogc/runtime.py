@@ -18,11 +18,11 @@ import numpy as np
 
 from .language.diagnostics import Diagnostic, PogError
 from .methods import METHODS, scheme_for
+from .writer import CSV_BOOKS as BOOKS  # noqa: F401 - the energy books, every trajectory's last columns
+from .writer import header_with_units
 
 if TYPE_CHECKING:
     from .signals import Signal
-
-BOOKS = ("E", "P_diss", "P_in", "W_in", "W_diss")
 
 
 def fail(message: str, hint: str) -> PogError:
@@ -37,12 +37,17 @@ class Trajectory:
     method: str = ""
     t_end: float = float("nan")
     dt: float = float("nan")
+    units: tuple[str, ...] = ()  # each column's unit ("" where none), as `codegen.column_units` gives them
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]
 
+    def unit(self, name: str) -> str:
+        return self.units[self.columns.index(name)] if self.units else ""
+
     def to_csv(self, banner: str = "") -> str:
-        lines = ([banner] if banner else []) + [",".join(self.columns)]
+        """The rows under one header row that names each column's unit: `t [s],P_i [kg],...`."""
+        lines = ([banner] if banner else []) + [header_with_units(self.columns, self.units)]
         lines.extend(",".join(repr(float(v)) for v in row) for row in self.data)
         return "\n".join(lines) + "\n"
 
@@ -149,6 +154,7 @@ class Kernel:
     n_z: int  # energy and kinematic states
     columns: tuple[str, ...]
     nonlinear: bool
+    units: tuple[str, ...] = ()  # each column's unit
 
 
 @dataclass(frozen=True)
@@ -161,12 +167,13 @@ class Batch:
     method: str = ""
     t_end: float = float("nan")
     dt: float = float("nan")
+    units: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return self.data.shape[0]
 
     def run(self, k: int) -> Trajectory:
-        return Trajectory(self.columns, self.data[k], self.target, self.method, self.t_end, self.dt)
+        return Trajectory(self.columns, self.data[k], self.target, self.method, self.t_end, self.dt, self.units)
 
     def column(self, name: str) -> np.ndarray:
         """One column of every run: (runs, rows)."""
@@ -197,6 +204,7 @@ class Library:
         self.n_z = kernel.n_z
         self.params = kernel.params
         self.columns = kernel.columns
+        self.units = kernel.units
         self._step_limit: list[float | None] = []
 
     def defaults(self) -> np.ndarray:
@@ -265,7 +273,7 @@ class Library:
         progress = Progress()
         data = self.run_batch(t_end, dt, method, [self.defaults()], [signals], every,
                               progress=progress if progress.enabled else None)
-        return Trajectory(self.columns, data[0], "c", method, t_end, dt)
+        return Trajectory(self.columns, data[0], "c", method, t_end, dt, self.units)
 
     def _method_flags(self, method: str, books: bool) -> int:
         return METHODS[scheme_for(self.kernel.nonlinear, method)].c_code | (0 if books else _NO_BOOKS)

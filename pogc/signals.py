@@ -215,9 +215,20 @@ def _table(points, option: str) -> Signal:
 _FORMS = {"step": _step, "ramp": _ramp, "pwl": _pwl, "noise": _noise}
 
 
+# a spec's unit: after the number (`5 mV`) or after the call (`step(0.1, 140, 60) kPa`), past a space
+_UNIT_AFTER = re.compile(r"(.*?[\d.)])\s+([A-Za-z_µμΩ°%][^()]*)", re.S)
+
+
+def names_a_unit(item: str) -> bool:
+    """Whether a `NAME=SPEC` (or `NAME=VALUE`) gives its value with a unit (which only the model can convert)."""
+    return _UNIT_AFTER.fullmatch(item.partition("=")[2].strip()) is not None
+
+
 def parse_assignments(items, names: tuple[str, ...], base: Path | None = None,
-                      limits: Limits = DEFAULT_LIMITS) -> dict[str, Signal]:
-    """`NAME=SPEC` strings to signals; NAME must be one of `names` (inputs and parameters)."""
+                      limits: Limits = DEFAULT_LIMITS, unit_of=None) -> dict[str, Signal]:
+    """`NAME=SPEC` strings to signals; NAME must be one of `names` (inputs and parameters).  A unit after the
+    spec (`V=5 mV`, `alpha=pwl(0:7, 1:90) deg`) converts its values (not its times) into the name's declared
+    unit, by `unit_of(name, unit) -> (a, b)` (`Model.conversion`)."""
     signals = {}
     for item in items or ():
         name, sep, spec = item.partition("=")
@@ -230,5 +241,11 @@ def parse_assignments(items, names: tuple[str, ...], base: Path | None = None,
             raise PogError([Diagnostic("P503", f"`{name}` in `{option}` is not an input or parameter of the model",
                                        None, hints=(f"did you mean `{close[0]}`?" if close else
                                                     "the names are " + ", ".join(names),))])
-        signals[name] = parse_signal(spec, option, base, limits)
+        with_unit = _UNIT_AFTER.fullmatch(spec.strip())
+        if with_unit is None or unit_of is None:
+            signals[name] = parse_signal(spec, option, base, limits)
+            continue
+        a, b = unit_of(name, with_unit.group(2).strip())
+        signal = parse_signal(with_unit.group(1), option, base, limits)
+        signals[name] = Signal(signal.times, tuple(float(v * a + b) for v in signal.values))
     return signals

@@ -35,7 +35,7 @@ from .runtime import (  # what a run gives back, re-exported: pogc.simulation is
 )
 from .signals import Signal
 from .targets import TARGETS, Files, render
-from .targets.codegen import output_names
+from .targets.codegen import column_units, output_names
 
 NO_COMPILER = "install gcc or clang, set CC, or use --target python"
 C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
@@ -224,7 +224,8 @@ def simulate_python(model: Model, t_end: float, dt: float, method: str, signals:
         result = _python_run(model, module, t_end, dt, method, converted, every, None, progress)
     finally:
         progress.close()
-    return Trajectory(columns_of(model, module.OUTPUTS), _python_rows(result, None), "python", method, t_end, dt)
+    return Trajectory(columns_of(model, module.OUTPUTS), _python_rows(result, None), "python", method, t_end, dt,
+                      column_units(model))
 
 
 def compiler() -> str:
@@ -278,7 +279,7 @@ class CLibrary(Library):
 def kernel_of(model: Model) -> Kernel:
     """The model's library and the facts of the model that running it needs (a run card keeps them)."""
     return Kernel(model.name, build_library(model), tuple(p.name for p in model.param_records), model.inputs,
-                  len(model.states), len(model.z), columns_of(model), model.is_nonlinear_model)
+                  len(model.states), len(model.z), columns_of(model), model.is_nonlinear_model, column_units(model))
 
 
 def c_library(model: Model) -> CLibrary:
@@ -331,7 +332,7 @@ def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: s
     if target == "c":
         library = c_library(model)
         data = library.run_batch(t_end, dt, method, matrix, signal_runs, every)
-        return Batch(library.columns, data, "c", method, t_end, dt)
+        return Batch(library.columns, data, "c", method, t_end, dt, library.units)
     if target != "python":
         raise fail(f"there is no simulator for target `{target}`", "use python or c")
     module = load_simulator(model)
@@ -344,7 +345,7 @@ def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: s
         data = np.stack([_python_rows(_python_run(model, module, t_end, dt, method,
                                                   {key: module.Signal(s.times, s.values) for key, s in run.items()},
                                                   every, row), None) for row, run in zip(matrix, signal_runs)])
-    return Batch(columns, data, "python", method, t_end, dt)
+    return Batch(columns, data, "python", method, t_end, dt, column_units(model))
 
 
 def _parameter_defaults(model: Model) -> tuple[tuple[str, ...], np.ndarray]:

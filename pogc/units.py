@@ -24,6 +24,7 @@ import os
 import re
 from collections.abc import Iterable, Mapping
 from fractions import Fraction
+from functools import lru_cache
 from typing import NamedTuple
 
 from .cache import private_cache
@@ -32,15 +33,15 @@ from .language.diagnostics import Diagnostic, PogError
 BASE = ("kg", "m", "s", "A", "K", "mol", "cd")
 _PINT_BASE = ("[mass]", "[length]", "[time]", "[current]", "[temperature]", "[substance]", "[luminosity]")
 
-Dimension = tuple[Fraction, ...]  # the exponent of each unit of BASE
-DIMENSIONLESS: Dimension = (Fraction(0),) * len(BASE)
+Dimension = tuple[int | Fraction, ...]  # the exponent of each unit of BASE (an int where whole)
+DIMENSIONLESS: Dimension = (0,) * len(BASE)
 
 MAX_TEXT = 80
 _SCREEN = re.compile(r"[A-Za-z_0-9µμΩ°%*/^().\s+-]*")
 _NUMBER = re.compile(r"\d+(\.\d*)?|\.\d+")
 # `m^2^3`, or an exponent in parentheses that is not a small fraction (`m^(1/2)` is one): pint would compute it
 _STACKED_POWER = re.compile(r"\^[^*/()]*\^|\^\s*\((?!\s*-?\d{1,3}(\s*/\s*\d{1,3})?\s*\))")
-_CACHE_VERSION = 2
+_CACHE_VERSION = 3  # 3: each unit's radians
 MAX_KEPT = 4096  # distinct unit texts kept in the cache: a hostile model cannot grow it without bound
 MAX_SUGGESTED = 20  # unknown units given pint's nearest names (each a search of pint's ~1000 names)
 
@@ -53,6 +54,7 @@ class Unit(NamedTuple):
     dimension: Dimension
     factor: Fraction = Fraction(1)
     offset: Fraction = Fraction(0)
+    radians: Fraction = Fraction(0)  # the exponent of rad in its SI form (1 for `deg`, `rpm`): FMI counts rad
 
     @property
     def is_coherent(self) -> bool:
@@ -69,22 +71,38 @@ class UnitProblem(NamedTuple):
 
 # ---- the algebra of dimensions -------------------------------------------------------
 
+def exponent(value) -> int | Fraction:
+    """An exponent as an int where it is whole: the check adds thousands of them (a 1000-state ladder ~10^5),
+    and int arithmetic and hashing cost a tenth of Fraction's."""
+    value = Fraction(value)
+    return value.numerator if value.denominator == 1 else value
+
+
+def _whole(value):
+    return value.numerator if type(value) is Fraction and value.denominator == 1 else value
+
+
 def multiply(a: Dimension, b: Dimension) -> Dimension:
-    return tuple(x + y for x, y in zip(a, b))
+    if b == DIMENSIONLESS or a == DIMENSIONLESS:  # most links of the check's union-find are
+        return a if b == DIMENSIONLESS else b
+    return tuple(_whole(x + y) for x, y in zip(a, b))
 
 
 def divide(a: Dimension, b: Dimension) -> Dimension:
-    return tuple(x - y for x, y in zip(a, b))
+    if b == DIMENSIONLESS:
+        return a
+    return tuple(_whole(x - y) for x, y in zip(a, b))
 
 
-def power(a: Dimension, exponent: Fraction) -> Dimension:
-    return tuple(x * exponent for x in a)
+def power(a: Dimension, by: int | Fraction) -> Dimension:
+    return tuple(_whole(x * by) for x in a)
 
 
+@lru_cache(maxsize=1024)
 def dimension_text(dimension: Dimension) -> str:
     """`kg*m^2/s^3`, or `1` for a pure number."""
-    def factor(name: str, exponent: Fraction) -> str:
-        return name if exponent == 1 else f"{name}^{exponent}" if exponent.denominator == 1 else f"{name}^({exponent})"
+    def factor(name: str, by: int | Fraction) -> str:
+        return name if by == 1 else f"{name}^{by}" if by.denominator == 1 else f"{name}^({by})"
     above = [factor(n, e) for n, e in zip(BASE, dimension) if e > 0]
     below = [factor(n, -e) for n, e in zip(BASE, dimension) if e < 0]
     top = "*".join(above) or "1"
@@ -184,14 +202,15 @@ def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
         dimensionality = dict(unit.dimensionality)
         exponents = []
         for key in _PINT_BASE:
-            exponents.append(_exact(dimensionality.pop(key, 0)))
+            exponents.append(exponent(_exact(dimensionality.pop(key, 0))))
         if dimensionality:
             return UnitProblem(f"`{text}` is not a physical unit (its dimension has {', '.join(dimensionality)})")
         zero = registry.Quantity(Fraction(0), unit).to_base_units().magnitude
-        one = registry.Quantity(Fraction(1), unit).to_base_units().magnitude
+        base = registry.Quantity(Fraction(1), unit).to_base_units()
+        one, radians = base.magnitude, _exact(dict(base.units._units).get("radian", 0))
     except (pint.errors.PintError, ValueError, TypeError, OverflowError) as error:
         return UnitProblem(f"`{text}` cannot be converted to SI ({type(error).__name__}: {error})")
-    return Unit(text, tuple(exponents), _exact(one - zero), _exact(zero))
+    return Unit(text, tuple(exponents), _exact(one - zero), _exact(zero), radians)
 
 
 def _exact(value) -> Fraction:
@@ -210,8 +229,19 @@ def _nearest(registry, name: str) -> tuple[str, ...]:
     plural = name[:-1] if name.endswith("s") else name
     by_case += [n for n in known if n.lower() == plural.lower() and n not in by_case]
     lowered = {n.lower(): n for n in known}
+    # a prefix before a name in the wrong case: `kOhm` is pint's `kohm`, `mBar` its `mbar`
+    prefixed = [name[:i] + lowered[name[i:].lower()] for i in range(1, min(len(name), 6))
+                if name[i:].lower() in lowered and _is_unit(registry, name[:i] + lowered[name[i:].lower()])]
     close = [lowered[n] for n in difflib.get_close_matches(name.lower(), list(lowered), n=3, cutoff=0.75)]
-    return tuple(dict.fromkeys(by_case + close))[:3]
+    return tuple(dict.fromkeys(by_case + prefixed + close))[:3]
+
+
+def _is_unit(registry, text: str) -> bool:
+    try:
+        registry.parse_units(text)
+    except Exception:  # noqa: BLE001 - pint raises several kinds; any of them means "not a unit"
+        return False
+    return True
 
 
 class _Store:
@@ -239,7 +269,7 @@ class _Store:
         if self.path is None or not new or not self.key or len(units) > MAX_KEPT:
             return
         record = {"version": _CACHE_VERSION, "pint": self.key,
-                  "units": {t: [[str(e) for e in u.dimension], str(u.factor), str(u.offset)]
+                  "units": {t: [[str(e) for e in u.dimension], str(u.factor), str(u.offset), str(u.radians)]
                             for t, u in sorted(units.items())}}
         with contextlib.suppress(OSError):
             handle, temporary = tempfile.mkstemp(dir=self.path.parent, prefix=".units-")
@@ -261,11 +291,11 @@ def _read(path, key: str) -> dict[str, Unit]:
         if record.get("version") != _CACHE_VERSION or record.get("pint") != key or not key:
             return {}
         units = {}
-        for text, (dimension, factor, offset) in record["units"].items():
-            exponents = tuple(Fraction(e) for e in dimension)
+        for text, (dimension, factor, offset, radians) in record["units"].items():
+            exponents = tuple(exponent(e) for e in dimension)
             if len(exponents) != len(BASE) or screen(text) is not None:
                 return {}
-            units[text] = Unit(text, exponents, Fraction(factor), Fraction(offset))
+            units[text] = Unit(text, exponents, Fraction(factor), Fraction(offset), Fraction(radians))
         return units
     except (OSError, ValueError, TypeError, KeyError, AttributeError, ZeroDivisionError):
         return {}
@@ -290,3 +320,86 @@ def _pint_key() -> str:
             continue
         parts.append(f"{name}:{info.st_size}:{info.st_mtime_ns}")
     return f"{folder}|" + "|".join(parts)
+
+
+# ---- a model's units: the table every later stage reads -----------------------------------
+
+# pint's `pi` (its constants_en.txt): pint writes `deg` as pi/180 and `rpm` as pi/30 with this 50-digit pi, so a
+# factor that is a small fraction of it is that fraction of the true pi
+_PINT_PI = Fraction("3.1415926535897932384626433832795028841971693993751")
+
+
+def pi_multiple(factor: Fraction) -> tuple[Fraction, int]:
+    """`factor` as `r * pi^k`, k in (-1, 0, 1), with r a fraction of small terms where one exists."""
+    for power_of_pi in (0, 1, -1):
+        ratio = factor / _PINT_PI ** power_of_pi
+        if ratio.denominator <= 1_000_000 and abs(ratio.numerator) <= 10 ** 15:
+            return ratio, power_of_pi
+    return factor, 0
+
+
+WATT: Dimension = (1, 2, -3, 0, 0, 0, 0)
+
+
+class UnitTable(NamedTuple):
+    """Every unit a model writes, parsed, and its analogy (a base unit's index -> the dimension it stands for)."""
+
+    units: Mapping[str, Unit]
+    analogy: tuple[tuple[int, Dimension], ...] = ()
+    analogy_texts: tuple[tuple[str, str], ...] = ()  # (`A`, `m^3/s`) as written
+    pseudo_power: bool = False  # a chain carries a power that is not W (`chain gas [Pa*kg/s]`)
+
+    @property
+    def energies_in_joules(self) -> bool:
+        """Whether the energy books are in J and W: the model writes units, and every chain carries watts."""
+        return bool(self.units) and not self.pseudo_power
+
+    def get(self, text: str) -> Unit | None:
+        return self.units.get(text) if text else None
+
+    def dimension(self, unit: Unit) -> Dimension:
+        """A unit's dimension in the model's analogy (`[A] = [m^3/s]`: an ampere's exponent becomes m^3/s's)."""
+        dimension = unit.dimension
+        for index, meaning in self.analogy:
+            exponent = dimension[index]
+            if exponent:
+                base = tuple(0 if k == index else e for k, e in enumerate(dimension))
+                dimension = multiply(base, power(meaning, exponent))
+        return dimension
+
+    def conversion(self, given: Unit, declared: Unit) -> tuple[Fraction, Fraction] | None:
+        """(a, b) such that a value v in `given` is `a v + b` in `declared`; None when their dimensions differ."""
+        if self.dimension(given) != self.dimension(declared):
+            return None
+        return given.factor / declared.factor, (given.offset - declared.offset) / declared.factor
+
+
+NO_UNITS = UnitTable({})
+
+
+def conversion_into(table: UnitTable, declared_text: str, given_text: str, name: str) -> tuple[Fraction, Fraction]:
+    """(a, b): a value v given in `given_text` (a command line's `250 kohm`) is `a v + b` in the unit `name` is
+    declared in; ValueError naming both units when it is not a unit, `name` has none, or the dimensions differ."""
+    given = parse_one(given_text)
+    if isinstance(given, UnitProblem):
+        close = f"; did you mean {', '.join(f'`{s}`' for s in given.suggestions)}?" if given.suggestions else ""
+        raise ValueError(f"`{given_text}` is not a unit ({given.message}{close})")
+    declared = table.get(declared_text)
+    if declared is None:
+        raise ValueError(f"`{name}` is declared without a unit, so its value is a plain number (give it without "
+                         f"`{given_text}`, or declare the unit of `{name}`)")
+    found = table.conversion(given, declared)
+    if found is None:
+        raise ValueError(f"`{given_text}` is in {dimension_text(table.dimension(given))}, but `{name}` is declared "
+                         f"in [{declared.text}] ({dimension_text(table.dimension(declared))})")
+    return found
+
+
+def split_quantity(text: str) -> tuple[str, str]:
+    """`250 kohm` or `250 [kohm]` -> (`250`, `kohm`); `2.5e-3` -> (`2.5e-3`, ``): a number, then an optional unit
+    after a space (in brackets, as a model writes it, or bare)."""
+    number, _, unit = text.strip().partition(" ")
+    unit = unit.strip()
+    if unit.startswith("[") and unit.endswith("]"):
+        unit = unit[1:-1].strip()
+    return number, unit

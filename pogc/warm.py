@@ -10,7 +10,7 @@ from .commands.options import Parser, check_steps, limits_of, simulate_parser
 from .language.diagnostics import PogError, render_as
 from .runs import refuse_above_limits, simulate_and_write
 from .runtime import Library
-from .signals import parse_assignments
+from .signals import names_a_unit, parse_assignments
 from .writer import check_output
 
 
@@ -33,6 +33,8 @@ def warm(argv: list[str]) -> int | None:
         return None
     if args.target != "c" or args.plot or args.plot_states:
         return None
+    if any(names_a_unit(item) for item in (args.input or []) + (args.set or [])):
+        return None  # a value with a unit is converted by the model, which a warm start does not load
     found = runcard.find(args)
     if found is None:
         return None

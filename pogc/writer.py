@@ -80,17 +80,28 @@ def _same_size(path: Path, data: bytes) -> bool:
 CSV_BOOKS = ("E", "P_diss", "P_in", "W_in", "W_diss")
 
 
+def header_with_units(names, units) -> str:
+    """A CSV header that names each column's unit in it, `P_i [kg]` (none where a column has none): pandas',
+    numpy's and a spreadsheet's defaults read it as the one header row it is, where a second header row of
+    units would be read as data."""
+    units = tuple(units) or ("",) * len(names)
+    return ",".join(f"{name} [{unit}]" if unit else name for name, unit in zip(names, units))
+
+
 def csv_header(data: bytes) -> str:
     return data.split(b"\n", 1)[0].decode("utf-8", "replace").rstrip("\r")
 
 
 def is_pogc_csv(data: bytes, header: str | None = None) -> bool:
     """A trajectory pogc wrote (with exactly this header, if one is given)."""
-    first = csv_header(data)
-    if header is not None:
-        return first == header
-    columns = first.split(",")
+    columns = _names_of(csv_header(data))
+    if header is not None:  # the same columns, whatever units they were written with (older pogc wrote none)
+        return columns == _names_of(header)
     return columns[0] == "t" and tuple(columns[-len(CSV_BOOKS):]) == CSV_BOOKS
+
+
+def _names_of(header: str) -> list[str]:
+    return [column.split(" [", 1)[0] for column in header.split(",")]  # `E [J]` is the column `E`
 
 
 def output_banner(words: list[str]) -> str:

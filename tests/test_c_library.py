@@ -95,7 +95,8 @@ def test_the_command_line_driver_runs_the_same_code_as_the_library(method, tmp_p
     library = CLibrary(model)
     tables = {"R_t": Signal((0.0, 0.005, 0.005), (140.0, 140.0, 60.0))}
     from_library = library.run_batch(0.01, 1e-5, method, [library.defaults()], [tables], every=50)[0]
-    assert tuple(lines[0].split(",")) == library.columns
+    assert tuple(lines[0].split(",")) == tuple(f"{c} [{u}]" if u else c for c, u in zip(library.columns,
+                                                                                       library.units))
     assert np.array_equal(from_driver, from_library)  # %.17g reads back to the same doubles
 
 

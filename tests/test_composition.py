@@ -184,8 +184,8 @@ def test_every_library_subsystem_compiles_in_a_model_of_its_own():
                     # a kind this wrapper does not suit, or a law beside its load (no store between)
                     assert {d.code for d in error.diagnostics} <= {"P309", "P402", "P407"}, (name, error)
                     continue
-                assert any(s.startswith("x") for s in model.states) or name in ("restriction", "orifice", "fan",
-                                                                               "gear", "piston", "piston_crank")
+                stateless = ("restriction", "orifice", "fan", "gear", "crank", "piston", "piston_crank")
+                assert any(s.startswith("x") for s in model.states) or name in stateless
                 checked += 1
                 break
     assert checked >= 10

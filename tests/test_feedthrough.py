@@ -16,7 +16,7 @@ from pogc.report.analysis import PROVEN, analyse
 from pogc.signals import Signal
 
 RC_SOURCE = """model rc_source "a capacitor charged through the source's resistance"
-param R_s: positive = 2 [Ohm] "source resistance"
+param R_s: positive = 2 [ohm] "source resistance"
 param C: positive = 0.5 [F] "capacity"
 input V: across = 1 [V] "source voltage"
 block r: static(R = R_s) "the source's resistance"

@@ -176,7 +176,7 @@ def test_hostile_text_stays_inside_the_model_description(tmp_path):
     from test_injection import PAYLOADS, hostile_model
 
     for k, doc in enumerate(PAYLOADS):
-        model = pogc.compile_source(hostile_model(doc, "Ohm */ int injected_symbol = 1; /* "), "m/*/x.pog")
+        model = pogc.compile_source(hostile_model(doc, "ohm"), "m/*/x.pog")  # a hostile unit is P701 (test_injection)
         data = pogc.generate(model, ["fmu"])["hostile.fmu"]
         with zipfile.ZipFile(io.BytesIO(data)) as archive:
             root = ElementTree.fromstring(archive.read("modelDescription.xml"))  # well-formed

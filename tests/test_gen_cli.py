@@ -61,7 +61,9 @@ def test_simulate_writes_csv_and_plot(tmp_path, capsys, target):
     out = capsys.readouterr().out
     assert "simulated `rlc`" in out and "energy balance residual" in out
     header = csv.read_text().splitlines()[0].split(",")  # the header first, as CSV readers expect
-    assert header == ["t", "i", "v", "y_V", "current", "E", "P_diss", "P_in", "W_in", "W_diss"]
+    # each column's unit in the one header row (pandas' defaults read it; a second header row would be data)
+    assert header == ["t [s]", "i [A]", "v [V]", "y_V", "current [A]", "E [J]", "P_diss [W]", "P_in [W]", "W_in [J]",
+                      "W_diss [J]"]
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert data.shape == (501, len(header))
     assert data[50, 2] == 0 and data[-1, 2] > 0.5  # the step at 0.01 s charges the capacitor
@@ -136,12 +138,12 @@ def test_a_simulation_csv_reads_with_a_plain_csv_reader_and_replaces_only_its_ow
     assert main(command) == 0
     with open(path, newline="") as stream:
         rows = list(csv_module.DictReader(stream))  # a reader with its defaults: the header is the first line
-    assert len(rows) == 11 and float(rows[-1]["t"]) == pytest.approx(0.01)
+    assert len(rows) == 11 and float(rows[-1]["t [s]"]) == pytest.approx(0.01)
     assert main(command) == 0  # its own file, the same columns: replaced
     other = ["simulate", "models/msd.pog", "--t-end", "0.01", "--dt", "1e-3", "--csv", str(path)]
     capsys.readouterr()
     assert main(other) == 2  # a pogc CSV of other columns is somebody's result: kept
-    assert "error[P504]" in capsys.readouterr().err and "i,v" in path.read_text().splitlines()[0]
+    assert "error[P504]" in capsys.readouterr().err and "i [A],v [V]" in path.read_text().splitlines()[0]
 
 
 def test_simulate_plots_named_outputs_and_runs_c_by_default(tmp_path, capsys):

@@ -45,9 +45,17 @@ FILE_NAMES = ["models/hostile.pog", "models/evil\nraise SystemExit(79)\n.pog", "
 @pytest.fixture(params=range(len(PAYLOADS)), ids=lambda k: f"payload{k}")
 def hostile(request):
     doc = PAYLOADS[request.param]
-    unit = C_COMMENT if request.param == 0 else "Ohm"
     name = FILE_NAMES[request.param % len(FILE_NAMES)]
-    return pogc.compile_source(hostile_model(doc, unit), name)
+    return pogc.compile_source(hostile_model(doc, "ohm"), name)
+
+
+def test_a_unit_that_is_code_is_refused_at_its_span():
+    """Units are parsed (by pint) before anything is generated, so unit text that would close a C comment never
+    reaches a generated file: it is P701 where it is written."""
+    with pytest.raises(pogc.PogError) as raised:
+        pogc.compile_source(hostile_model("doc", C_COMMENT), "m/*/x.pog")
+    [problem] = raised.value.diagnostics
+    assert problem.code == "P701" and problem.span.line == 2 and problem.span.column == 23
 
 
 def test_generated_python_compiles_and_imports_without_running_the_payload(hostile, tmp_path):

@@ -79,7 +79,7 @@ def test_a_plain_run_is_clean_and_writes_every_row(rlc_driver):
     result = _run(rlc_driver, "--t-end", "0.01", "--dt", "1e-4", "--every", "1")
     assert result.returncode == 0
     rows = result.stdout.strip().split("\n")
-    assert rows[0].startswith("t,i,v") and len(rows) == 1 + 101
+    assert rows[0].startswith("t [s],i [A],v [V]") and len(rows) == 1 + 101
 
 
 @pytest.mark.parametrize(("args", "says"), [

@@ -13,10 +13,10 @@ from pogc.language.syntax import _statement_chunks, parse
 
 
 def test_parse_builds_frozen_nodes_with_spans():
-    module = parse("param R: positive = 1.5 [Ohm] \"doc\"\n", "a.pog")
+    module = parse("param R: positive = 1.5 [ohm] \"doc\"\n", "a.pog")
     (param,) = module.statements
     assert isinstance(param, ast.ParamDecl)
-    assert (param.name.id, param.attribute.id, param.unit, param.doc) == ("R", "positive", "Ohm", "doc")
+    assert (param.name.id, param.attribute.id, param.unit, param.doc) == ("R", "positive", "ohm", "doc")
     assert param.value.value == sp.Rational(3, 2)
     assert (param.name.span.line, param.name.span.column) == (1, 7)
     with pytest.raises(AttributeError):

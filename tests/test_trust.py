@@ -21,7 +21,7 @@ import pogc
 from pogc.cli import main
 
 BASE = """model m
-param R: positive = 2 [Ohm] "r"
+param R: positive = 2 [ohm] "r"
 input V: across = 1 [V] "v"
 block i: dynamic(1, R, state = through) [A] "i"
 chain { V -> (1) i (2) <- 0 }
@@ -101,7 +101,7 @@ def test_exact_numbers_beyond_the_double_range_are_P607(expression):
 
 
 def test_a_default_that_overflows_a_double_is_refused_at_check():
-    assert codes(BASE.replace("= 2 [Ohm]", "= 10^300*10^300 [Ohm]")) == ["P607"]
+    assert codes(BASE.replace("= 2 [ohm]", "= 10^300*10^300 [ohm]")) == ["P607"]
 
 
 @pytest.mark.parametrize("call", ["min(sqrt(-1), 1)", "max(1, log(-2))"])

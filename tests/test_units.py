@@ -10,20 +10,24 @@ import re
 import subprocess
 import sys
 from fractions import Fraction
+from math import pi
 from pathlib import Path
 
+import numpy as np
 import pytest
+import sympy as sp
 
 import pogc
 from pogc import units
 from pogc.language.diagnostics import PogError, render_json
+from pogc.pipeline import check_source
+from pogc.signals import Signal
 
 MARK = re.compile(r"#\s*error:\s*(P\d{3})")
 ROOT = Path(__file__).parent.parent
 INVALID = Path(__file__).parent / "invalid" / "units"
 GOLDEN = Path(__file__).parent / "golden" / "diagnostics" / "units"
-SHIPPED_CHECKED = ("rlc", "msd", "dc_motor", "drivetrain", "duffing", "engine", "friction_drive", "ladder",
-                   "pendulum", "tank_orifice")
+SHIPPED_CHECKED = tuple(sorted(p.stem for p in (ROOT / "models").glob("*.pog")))  # every one, strictly
 
 
 def expected_errors(text: str) -> set[tuple[int, str]]:
@@ -37,7 +41,9 @@ def mode_of(path: Path) -> str:
 @pytest.mark.parametrize("path", sorted(INVALID.glob("*.pog")), ids=lambda p: p.stem)
 def test_each_unit_error_is_reported_where_it_is_marked(path, update_generated):
     text = path.read_text()
-    pogc.compile_source(text, path.name)  # valid apart from its units: the check is what finds the error
+    # units are read and converted by every compile; the check is what finds the others
+    if not {code for _, code in expected_errors(text)} & {"P701", "P704", "P705"}:
+        pogc.compile_source(text, path.name)  # valid apart from its units: the check is what finds the error
     with pytest.raises(PogError) as raised:
         pogc.compile_source(text, f"tests/invalid/units/{path.name}", units=mode_of(path))
     found = {(d.span.line, d.code) for d in raised.value.diagnostics if d.span is not None}
@@ -84,12 +90,82 @@ def test_the_units_change_no_derived_matrix():
     assert plain.units is None
 
 
-def test_a_unit_that_is_not_si_coherent_is_counted_as_taken_as_written():
-    text = (ROOT / "models" / "rlc.pog").read_text().replace("= 0.1    [H]", "= 100    [mH]")
-    model = pogc.compile_source(text, "rlc_mh.pog", units="check")
-    assert model.units.unconverted == (("L", "mH"),)
-    assert model.units.text() == ("units: 7 of 7 quantities; 1 in mH, which pogc takes as written (it does not "
-                                  "convert units yet)")
+def test_a_value_in_mh_is_converted_into_henry_and_gives_the_same_physics():
+    """mH used where H is due is not an error but a conversion: the same RLC in mH derives L/1000 and runs
+    exactly as the one written in H."""
+    text = (ROOT / "models" / "rlc.pog").read_text()
+    in_mh = text.replace("= 0.1    [H]", "= 100    [mH]")
+    assert in_mh != text
+    henry, milli = pogc.compile_source(text, "rlc.pog"), pogc.compile_source(in_mh, "rlc_mh.pog", units="check")
+    assert milli.units.converted == (("L", "mH"),)
+    assert milli.units.text() == "units: 7 of 7 quantities; 1 converted from [mH] to SI"
+    L = next(p.symbol for p in milli.param_records if p.name == "L")
+    assert milli.space.L.matrix[0, 0] == L / 1000
+    assert next(p.default for p in milli.param_records if p.name == "L") == 100
+    assert milli.space.L.matrix.xreplace(milli.defaults) == henry.space.L.matrix.xreplace(henry.defaults)
+    runs = [pogc.simulate(m, "python", 0.02, 1e-4) for m in (henry, milli)]
+    moved = np.ptp(runs[0].data[:, 1])
+    assert moved > 0 and np.max(np.abs(runs[0].data - runs[1].data)) <= 1e-12 * moved
+
+
+def test_set_and_input_values_with_a_unit_convert_into_the_declared_unit(tmp_path):
+    path = tmp_path / "rl.pog"
+    path.write_text('model rl\nparam L: positive = 5 [mH]\nparam R: positive = 2 [ohm]\ninput V = 1 [V]\n'
+                    'block i: dynamic(L, R, state = through) [A]\nchain { V -> (1) i (2) <- 0 }\n'
+                    'output i_mA = i [mA]\n')
+    in_henry = pogc.load(path, L="0.005 H")
+    assert next(p.default for p in in_henry.param_records if p.name == "L") == 5
+    assert in_henry.conversion("V", "mV") == (Fraction(1, 1000), 0)
+    with pytest.raises(PogError) as raised:
+        pogc.load(path, L="5 kg")
+    assert "`kg` is in kg, but `L` is declared in [mH]" in raised.value.diagnostics[0].message
+    with pytest.raises(PogError) as raised:
+        pogc.load(path, L="5 kOhm")
+    assert "did you mean `kohm`" in raised.value.diagnostics[0].message
+    run = pogc.simulate(in_henry, "python", 0.05, 1e-4, signals={"V": Signal((0.0,), (0.5,))})
+    # 0.5 V over 2 ohm, shown in mA: the output is converted out of SI
+    assert abs(run.data[-1, run.columns.index("i_mA")] - 250) < 1e-3
+
+
+@pytest.mark.parametrize("unit, why", [("mA", "a block's state"), ("degC", "offset")])
+def test_a_state_in_a_scaled_unit_is_refused_with_the_si_unit_as_the_fix(unit, why):
+    text = ("model m\nparam C: positive = 1 [F]\ninput I: through = 1 [A]\n"
+            f"block v: dynamic(C, state = across) [V]\nchain {{ I -> (1) v (2) <- 0 }}\noutput o = v [{unit}]\n")
+    if why == "offset":
+        with pytest.raises(PogError) as raised:
+            pogc.compile_source(text.replace("[V]\nchain", "[V]\nchain").replace(f"[{unit}]", "[degC]"), "m.pog")
+        assert raised.value.diagnostics[0].code == "P705"
+        return
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(text.replace("across) [V]", f"across) [{unit}]").replace(f"o = v [{unit}]", "o = v [V]"),
+                            "m.pog")
+    [problem] = raised.value.diagnostics
+    assert problem.code == "P705" and why in problem.message and "[A]" in problem.hints[0]
+
+
+def test_an_instance_argument_in_litres_is_converted_into_the_parameters_cubic_metres(tmp_path):
+    (tmp_path / "lib.pog").write_text(
+        'subsystem tank(C: positive = 1 [m^3/Pa]) "a liquid tank"\n    port (a): through\n    port (b): across\n'
+        '    block self: dynamic(C, state = across) [Pa]\n    chain { (a) self (b) }\nend\n')
+    model = ('import "lib.pog" as lib\ninput q: through = 1 [m^3/s]\nblock p: lib.tank(C = VALUE)\n'
+             'chain { q -> (1) p (2) <- 0 }\n')
+    def energy_matrix(value):
+        path = tmp_path / "m.pog"
+        path.write_text(model.replace("VALUE", value))
+        found = pogc.load(path, units="check")
+        return found.space.L.matrix.xreplace(found.defaults)
+    assert energy_matrix("2.5 [l/Pa]") == energy_matrix("0.0025") == sp.Matrix([[sp.Rational(1, 400)]])
+    path = tmp_path / "m.pog"
+    path.write_text(model.replace("VALUE", "2.5 [kg]"))
+    with pytest.raises(PogError) as raised:
+        pogc.load(path, units="check")
+    assert {d.code for d in raised.value.diagnostics} == {"P702"}
+
+
+def test_the_full_engine_is_written_in_degrees_and_rpm_and_checks_strictly():
+    model = pogc.load(ROOT / "models" / "engine_full.pog", units="strict")
+    assert {unit for _, unit in model.units.converted} == {"deg", "rpm", "bar"}
+    assert model.units.checked == model.units.quantities
 
 
 def test_pint_gives_exact_factors_and_dimensions():
@@ -152,3 +228,72 @@ def test_fns_calling_fns_twice_are_inferred_once_per_argument_unit(monkeypatch):
     model = pogc.compile_source(text, "fns.pog", units="check")
     assert model.units.checked == model.units.quantities
     assert len(walks) < 10 * levels
+
+
+def test_every_output_carries_the_units_and_their_readers_get_them_back(tmp_path):
+    """The CSV header (read with pyarrow's defaults), the FMU's UnitDefinitions (read by fmpy) and the JSON
+    state space (read by json) name the units the model declares."""
+    from pogc.cli import main
+
+    csv_path = tmp_path / "rlc.csv"
+    assert main(["simulate", str(ROOT / "models" / "rlc.pog"), "--t-end", "0.01", "--dt", "1e-3", "--csv",
+                 str(csv_path)]) == 0
+    pyarrow_csv = pytest.importorskip("pyarrow.csv")
+    table = pyarrow_csv.read_csv(csv_path)
+    assert table.column_names[:3] == ["t [s]", "i [A]", "v [V]"] and table.column_names[-5:] == [
+        "E [J]", "P_diss [W]", "P_in [W]", "W_in [J]", "W_diss [J]"]
+    assert str(table.schema.field("i [A]").type) == "double" and table.num_rows == 11
+    model = pogc.load(ROOT / "models" / "engine_full.pog")
+    data = json.loads(pogc.generate(model, ["state-space"])["engine_full_state_space.json"])
+    assert data["symbols"]["omega_m"]["unit"] == "rad/s" and data["symbols"]["alpha"]["unit"] == "deg"
+    fmpy = pytest.importorskip("fmpy")
+    fmu = tmp_path / "engine_full.fmu"
+    fmu.write_bytes(pogc.generate(model, ["fmu"])["engine_full.fmu"])
+    description = fmpy.read_model_description(str(fmu))
+    defined = {u.name: u.baseUnit for u in description.unitDefinitions}
+    assert (defined["rpm"].rad, defined["rpm"].s) == (1, -1) and defined["rpm"].factor == pytest.approx(pi / 30)
+    assert (defined["Pa"].kg, defined["Pa"].m, defined["Pa"].s) == (1, -1, -2)
+    variables = {v.name: v for v in description.modelVariables}
+    assert variables["alpha"].unit == "deg" and variables["speed_rpm"].unit == "rpm"
+    assert variables["pogc.E"].unit is None  # its gas chain's pseudo-power: no joules to claim
+
+
+@pytest.mark.parametrize("library", ["fluid", "mechanical"])
+def test_the_block_library_declares_every_parameters_unit(library):
+    assert check_source((ROOT / "models" / "lib" / f"{library}.pog").read_text(), f"{library}.pog",
+                             units="strict") > 0
+
+
+def test_a_library_parameter_without_a_unit_is_an_error_under_strict():
+    text = 'subsystem s(A: positive = 1)\n    port (a)\n    port (b)\n    block self: static(A)\n' \
+           '    chain { (a) self (b) }\nend\n'
+    assert check_source(text, "lib.pog") == 1
+    with pytest.raises(PogError) as raised:
+        check_source(text, "lib.pog", units="strict")
+    [problem] = raised.value.diagnostics
+    assert problem.code == "P703" and (problem.span.line, problem.span.column) == (1, 13)
+
+
+def test_the_command_line_converts_values_with_units_and_refuses_the_wrong_dimension(tmp_path, capsys):
+    """As a user types it: `--set` and `--input` with a unit, cold and then warm (a warm start cannot convert,
+    so a value with a unit takes the cold path and gives the same rows)."""
+    from pogc.cli import main
+
+    model = tmp_path / "rl.pog"
+    model.write_text('model rl\nparam L: positive = 5 [mH]\nparam R: positive = 2 [ohm]\ninput V = 1 [V]\n'
+                     'block i: dynamic(L, R, state = through) [A]\nchain { V -> (1) i (2) <- 0 }\n')
+    tables = []
+    for _ in range(2):
+        out = tmp_path / "run.csv"
+        assert main(["simulate", str(model), "--t-end", "0.05", "--dt", "1e-4", "--set", "R=2000 mohm",
+                     "--input", "V=500 mV", "--csv", str(out)]) == 0
+        tables.append(out.read_text())
+    assert tables[0] == tables[1]
+    rows = tables[0].splitlines()
+    assert rows[0].startswith("t [s],i [A]") and float(rows[-1].split(",")[1]) == pytest.approx(0.25, rel=1e-4)
+    capsys.readouterr()
+    assert main(["check", str(model), "--set", "L=5 kg"]) == 2
+    err = capsys.readouterr().err
+    assert "error[P502]" in err and "`kg` is in kg, but `L` is declared in [mH]" in err and "Traceback" not in err
+    assert main(["simulate", str(model), "--t-end", "0.01", "--dt", "1e-4", "--input", "V=5 m"]) == 2
+    assert "`m` is in m, but `V` is declared in [V]" in capsys.readouterr().err

@@ -14,9 +14,10 @@ EPILOG = "examples:\n  pogc check models/engine.pog models/rlc.pog\n  pogc check
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", metavar="FILE", help="model files")
-    parser.add_argument("--units", choices=("off", "check", "strict"), default="off",
+    parser.add_argument("--units", choices=("off", "check", "strict"), default="check",
                         help="check the units the model declares (check), and that every quantity has one "
-                             "(strict); see docs/language.md, \"Units\" (default: off)")
+                             "(strict), or not at all (off; values written in a unit are converted either way); "
+                             "see docs/language.md, \"Units\" (default: check)")
     add_overrides(parser)
 
 

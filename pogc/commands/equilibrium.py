@@ -31,6 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args, invocation: Invocation) -> int:
     model = invocation.compile(args.file, invocation.overrides(args))
-    point = equilibrium(model, values(args.input), values(args.fix), values(args.guess))
+    point = equilibrium(model, values(args.input, model.conversion), values(args.fix, model.conversion, "--fix"),
+                        values(args.guess, model.conversion, "--guess"))
     sys.stdout.write(EQUILIBRIUM_FORMATS[args.format](model, point))
     return 0

@@ -38,16 +38,16 @@ class Invocation:
         self.sources[path] = text
         return text
 
-    def compile(self, path: str, overrides: dict[str, Fraction]) -> Model:
+    def compile(self, path: str, overrides: dict[str, Fraction | str]) -> Model:
         return compile_source(self.read(path), path, overrides, self.limits, self.search_path, self.root)
 
-    def check(self, path: str, overrides: dict[str, Fraction], units: str = "off") -> Model | int:
+    def check(self, path: str, overrides: dict[str, Fraction | str], units: str = "off") -> Model | int:
         """A model (compiled), or how many subsystems a library holds (each checked)."""
         return check_source(self.read(path), path, overrides, self.limits, self.search_path, self.root, units)
 
-    def overrides(self, args) -> dict[str, Fraction]:
+    def overrides(self, args) -> dict[str, Fraction | str]:
         """--set-file's values, then --set's over them."""
-        found: dict[str, Fraction] = {}
+        found: dict[str, Fraction | str] = {}
         path = getattr(args, "set_file", None)
         if path:
             # bounded and checked as a data file is: a regular file, at most the input-file-size limit, UTF-8

@@ -85,6 +85,7 @@ def run(args, invocation: Invocation) -> int:
     if args.symbolic:
         sys.stdout.write(SYMBOLIC_FORMATS[args.format](model, linearize_symbolic(model, inputs, outputs)))
         return 0
-    result = linearize(model, point(args, invocation), values(args.input), inputs, outputs, averages(args.average))
+    result = linearize(model, point(args, invocation), values(args.input, model.conversion), inputs, outputs,
+                       averages(args.average))
     sys.stdout.write(LINEARIZATION_FORMATS[args.format](model, result))
     return 0

@@ -77,7 +77,8 @@ def _check_options(args) -> None:
 def run(args, invocation: Invocation) -> int:
     _check_options(args)
     model = invocation.compile(args.file, invocation.overrides(args))
-    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits)
+    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits,
+                                model.conversion)
     trajectory = None
     if args.simulate:
         refuse_above_limits(args.t_end, args.dt, args.every, len(columns_of(model)), invocation.limits)

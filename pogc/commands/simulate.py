@@ -50,7 +50,8 @@ def run(args, invocation: Invocation) -> int:
         if path:
             check_output(Path(path))
     model = invocation.compile(args.file, invocation.overrides(args))
-    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits)
+    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits,
+                                model.conversion)
     groups = _plot_groups(model, args.plot_states)
     # before a simulator is built
     refuse_above_limits(args.t_end, args.dt, args.every, len(columns_of(model)), invocation.limits)

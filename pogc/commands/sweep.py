@@ -95,7 +95,8 @@ def run(args, invocation: Invocation) -> int:
     if args.output:
         check_output(Path(args.output))
     model = invocation.compile(args.file, invocation.overrides(args))
-    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits)
+    signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits,
+                                model.conversion)
     progress = Progress()
     try:
         result = sweep(model, args.t_end, args.dt, grid, args.samples if grid is None else None, distributions,

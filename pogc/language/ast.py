@@ -61,7 +61,18 @@ class Comprehension:
     span: Span
 
 
-Expr = Number | Name | Unary | Binary | Call | MatrixLiteral | Comprehension
+@dataclass(frozen=True)
+class Quantity:
+    """A value written in a unit, `2.5 [l]`: a named argument's (`volume(V = 2.5 [l])`) or a subsystem
+    parameter's default.  Its value is converted into SI units where it is evaluated."""
+
+    value: Expr
+    unit: str
+    unit_span: Span
+    span: Span
+
+
+Expr = Number | Name | Unary | Binary | Call | MatrixLiteral | Comprehension | Quantity
 
 # A left operand with the same precedence continues the chain `a + b - c + ...`
 # rather than nesting: the evaluator folds such a chain in a loop, so a sum of
@@ -81,6 +92,8 @@ def operands(node: Expr) -> tuple[Expr, ...]:
         return tuple(e for row in node.rows for e in row)
     if isinstance(node, Comprehension):
         return (node.body, node.count)
+    if isinstance(node, Quantity):
+        return (node.value,)
     return ()
 
 
@@ -224,6 +237,8 @@ class ChainDecl:
     blocks: tuple[Name | Repeated, ...]  # `compose` leaves only names
     right: EndSource | None
     span: Span
+    power: str = ""  # the unit of the power its sections carry, when not W (`chain gas [Pa*kg/s]`)
+    power_span: Span | None = None
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from typing import Any
 
 import sympy as sp
 
+from .. import units as U
 from ..kinds import KINDS
 from ..limits import DEFAULT_LIMITS, Limits, hint
 from . import ast
@@ -33,7 +34,7 @@ from .expressions import (
     unknown_name,
 )
 from .names import Names
-from .values import Values, override_number, to_fraction
+from .values import Values, numbers_only, to_fraction
 
 __all__ = ["Block", "CheckedModel", "check", "state_symbols", "to_fraction"]
 
@@ -48,9 +49,10 @@ def state_symbols(name: str, dim: int) -> tuple[sp.Symbol, ...]:
 
 class _Checker(Names, Values, Blocks):
     def __init__(self, module: ast.Module, overrides: Mapping[str, object], reserved: Mapping[str, str],
-                 limits: Limits):
+                 limits: Limits, table: U.UnitTable = U.NO_UNITS):
         self.module = module
         self.limits = limits
+        self.table = table
         self.overrides = dict(overrides)
         self.reserved = reserved
         self.sink = DiagnosticSink()
@@ -78,20 +80,25 @@ class _Checker(Names, Values, Blocks):
             if isinstance(decl, (ast.ParamDecl, ast.InputDecl)):
                 if name.id in self.failed:
                     raise Poisoned()
-                return self.symbols[name.id]
+                return self.to_si(name.id, self.symbols[name.id])  # its symbol holds it in its declared unit
             if isinstance(decl, ast.BlockDecl):
                 if name.id in self.symbols:  # its kind stores a state
                     return self.symbols[name.id]
                 raise fail("P204", f"`{name.id}` is a {decl.kind.id} block and has no value", name.span,
                            "not a value", ["only blocks that store a state (dynamic, kinematic) have a value"])
             if isinstance(decl, ast.LetDecl):
-                return self._guarded(name.id, lambda: evaluate(decl.value, scope))
+                return self._guarded(name.id, lambda: self.let_value(decl, scope))
             if isinstance(decl, ast.FnDecl):
                 return self._guarded(name.id, lambda: self.function(decl, scope))
             raise fail("P204", f"`{name.id}` is an output and cannot be used in an expression", name.span,
                        "an output", ["use a `let` for values shared by several expressions"])
-        scope = Scope(resolve, self.known_names, limits=self.limits)
+        scope = Scope(resolve, self.known_names, limits=self.limits, quantity=self.quantity_value)
         return scope
+
+    def let_value(self, decl: ast.LetDecl, scope: Scope):
+        """A let in SI units: numbers are written in its unit; a value computed from quantities already is SI."""
+        value = evaluate(decl.value, scope)
+        return self.to_si(decl.name.id, value) if numbers_only(decl.value, self.dim_names()) else value
 
     def function(self, decl: ast.FnDecl, scope: Scope) -> UserFunction:
         params = tuple(sp.Dummy(p.id, real=True) for p in decl.params)
@@ -186,7 +193,7 @@ class _Checker(Names, Values, Blocks):
             default: Value = sp.Integer(0) if dim == 1 else sp.ImmutableMatrix.zeros(dim, 1)
             if name in self.overrides:
                 try:
-                    number = override_number(self.overrides[name], self.limits)
+                    number = self.given(name)
                     default = number if dim == 1 else sp.ImmutableMatrix([number] * dim)
                 except (ValueError, ZeroDivisionError) as why:
                     self.sink.error("P502", f"the value given for `{name}` is not usable: {why}", decl.name.span,
@@ -199,6 +206,7 @@ class _Checker(Names, Values, Blocks):
                                     "not a constant", ["an input's default is made of numbers, `dim`s and `param`s"])
                     found = None
                 if found is not None:
+                    found = self.in_declared_unit(name, decl.value, found)
                     if not is_matrix(found) and dim > 1:
                         found = sp.ImmutableMatrix([found] * dim)
                     if (found.shape if is_matrix(found) else (1, 1)) != (dim, 1):
@@ -222,9 +230,35 @@ class _Checker(Names, Values, Blocks):
             except EvalError as error:
                 self.sink.items.append(error.diagnostic)
 
+    def check_scaled_units(self) -> None:
+        """Where a unit that is not SI's (`mA`, `bar`, `degC`) cannot be converted in the equations: a state, the
+        signal a block sends, an input that drives a section (they enter the state space as they are); an
+        offset (`degC`) on an input or output, which would make a linear model affine."""
+        sources = {end.name.id for chain in self.module.statements if isinstance(chain, ast.ChainDecl)
+                   for end in (chain.left, chain.right) if end is not None and end.name is not None}
+        for name, decl in self.decls.items():
+            unit = self.unit_of(name)
+            if unit is None or unit.is_coherent:
+                continue
+            si = U.dimension_text(self.table.dimension(unit))
+            if isinstance(decl, ast.BlockDecl) or (isinstance(decl, ast.InputDecl)
+                                                   and (decl.attribute is not None or name in sources)):
+                what = ("a block's state or signal" if isinstance(decl, ast.BlockDecl)
+                        else "an input that drives a section")
+                self.sink.error("P705", f"`{name}` is declared in [{decl.unit}], but {what} is computed in SI "
+                                        "units", decl.unit_span, "not an SI unit",
+                                [f"declare it in [{si}], and show it in [{decl.unit}] with an output: "
+                                 f"`output {name.split('.')[-1]}_shown = {name} [{decl.unit}]`"])
+            elif isinstance(decl, (ast.InputDecl, ast.OutputDecl)) and unit.offset:
+                self.sink.error("P705", f"`{name}` is declared in [{decl.unit}], a unit with an offset from SI's",
+                                decl.unit_span, "an offset unit",
+                                [f"declare it in [{si}]: an input or output with an offset would make the model "
+                                 "affine"])
+
     def run(self) -> CheckedModel:
         self.declare_names()
         self.check_override_names()
+        self.check_scaled_units()
         order = self.evaluation_order()
         self.warm([n for n in order if isinstance(self.decls[n], ast.DimDecl)], self.dim)
         self.warm([n for n in order if isinstance(self.decls[n], ast.ParamDecl)], self.default)
@@ -254,6 +288,7 @@ class _Checker(Names, Values, Blocks):
             elif isinstance(decl, ast.OutputDecl):
                 value = self.expression(decl.value, scope)
                 if value is not None:
+                    value = self.in_declared_unit(name, decl.value, value)
                     outputs.append(Output(name, value, decl.unit, decl.doc, decl.span))
             elif isinstance(decl, ast.LetDecl):
                 value = self.expression(ast.Name(name, decl.name.span), scope)
@@ -294,13 +329,14 @@ def _chain(chain: ast.ChainDecl) -> Chain:
 
 
 def check(module: ast.Module, overrides: Mapping[str, object] | None = None,
-          reserved: Mapping[str, str] | None = None, limits: Limits = DEFAULT_LIMITS) -> CheckedModel:
+          reserved: Mapping[str, str] | None = None, limits: Limits = DEFAULT_LIMITS,
+          units: U.UnitTable = U.NO_UNITS) -> CheckedModel:
     """Resolve and evaluate a parsed module; raises `PogError` with every problem found.
 
     `reserved` maps the names the generated languages reserve to who needs them
     (`pogc.targets.reserved_names()`); the language's own words are always refused.
     """
-    return _Checker(module, overrides or {}, reserved or {}, limits).run()
+    return _Checker(module, overrides or {}, reserved or {}, limits, units).run()
 
 
 def require_state(module: ast.Module, checked: CheckedModel) -> None:

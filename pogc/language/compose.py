@@ -538,19 +538,22 @@ class _Composer:
         constants = set(constants)
         for name, default, sign in header.params:
             target = ast.Name(f"{prefix}.{name.id}", name.span)
+            # `C: positive = 1 [m^3/Pa]`: the parameter's unit, which a value given without one is written in
+            unit, unit_span = (default.unit, default.unit_span) if isinstance(default, ast.Quantity) else ("", None)
+            if isinstance(default, ast.Quantity):
+                default = default.value
+            about = f"parameter `{name.id}` of `{prefix}`"
             if name.id in given:
                 # the value given, an expression of the outer scope, stands for the parameter (a `let`): the
                 # derivation shows the caller's symbols, and `--set` reaches the caller's parameters
-                statements.append(ast.LetDecl(target, given[name.id], f"parameter `{name.id}` of `{prefix}`",
-                                              given[name.id].span))
+                statements.append(ast.LetDecl(target, given[name.id], about, given[name.id].span, unit, unit_span))
                 continue
             value = rename.expr(default)
             if self.is_constant(value, constants):  # its own parameter: `--set p.L=...` reaches it
                 constants.add(target.id)
-                statements.append(ast.ParamDecl(target, sign, value, "", f"parameter `{name.id}` of `{prefix}`",
-                                                decl.span))
+                statements.append(ast.ParamDecl(target, sign, value, unit, about, decl.span, unit_span))
             else:
-                statements.append(ast.LetDecl(target, value, f"parameter `{name.id}` of `{prefix}`", decl.span))
+                statements.append(ast.LetDecl(target, value, about, decl.span, unit, unit_span))
         own = [s for s in body if isinstance(s, ast.BlockDecl) and s.name.id == "self"]
         if init is not None and not own:
             self.sink.error("P206", f"`init` sets the state of a subsystem's own block, and `{header.name.id}` has "
@@ -636,6 +639,8 @@ class _Renamer:
         if isinstance(node, ast.Comprehension):
             return replace(node, body=self.expr(node.body, bound | {node.index.id}),
                            count=self.expr(node.count, bound))
+        if isinstance(node, ast.Quantity):
+            return replace(node, value=self.expr(node.value, bound))
         raise TypeError(node)
 
     def binary(self, node: ast.Binary, bound: frozenset[str]) -> ast.Expr:

@@ -75,6 +75,7 @@ CODES: dict[str, str] = {
     "P702": "units disagree",
     "P703": "quantity without a unit (`--units strict`)",
     "P704": "analogy that cannot be read",
+    "P705": "unit that cannot be converted where it is written",
 }
 
 

@@ -192,14 +192,21 @@ class Scope:
     """Resolves names to values; `lookup` returns a Value, a UserFunction, or raises."""
 
     def __init__(self, resolve: Callable[[ast.Name], object], known_names: Callable[[], list[str]],
-                 locals_: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS):
+                 locals_: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS,
+                 quantity: Callable[[ast.Quantity, Value], Value] | None = None):
         self._resolve = resolve
         self._known = known_names
         self._locals = dict(locals_ or {})
         self.limits = limits
+        self._quantity = quantity  # a value written in a unit, `2.5 [l]`, in SI units
 
     def child(self, **bindings) -> Scope:
-        return Scope(self._resolve, self._known, {**self._locals, **bindings}, self.limits)
+        return Scope(self._resolve, self._known, {**self._locals, **bindings}, self.limits, self._quantity)
+
+    def quantity(self, node: ast.Quantity, value: Value) -> Value:
+        if self._quantity is None:
+            raise fail("P204", "a value with a unit cannot be used here", node.span, "a value with a unit")
+        return self._quantity(node, value)
 
     def lookup(self, name: ast.Name):
         if name.id in self._locals:
@@ -324,6 +331,8 @@ def _evaluate(node: ast.Expr, scope: Scope) -> Value:
         return _matrix(node, scope)
     if isinstance(node, ast.Comprehension):
         return _comprehension(node, scope)
+    if isinstance(node, ast.Quantity):
+        return scope.quantity(node, _evaluate(node.value, scope))
     raise TypeError(f"unknown expression node {node!r}")
 
 

@@ -133,6 +133,16 @@ def _doc(value) -> str:
     return value or ""
 
 
+def _quantity(value, unit):
+    """`2.5 [l]`: the value with its unit, or the bare value when no unit is written."""
+    if unit is None:
+        return value
+    text, where = unit
+    start = value.span
+    return ast.Quantity(value, text, where, Span(start.file, start.line, start.column, where.end_line,
+                                                 where.end_column))
+
+
 def _string_value(token: Token) -> str:
     text = token.value
     if text.startswith('"""'):
@@ -238,17 +248,19 @@ class _ToAst(Transformer_NonRecursive):
         return ast.Argument(None, items[0], self.sp(meta))
 
     def named(self, meta, items):
-        return ast.Argument(self.name_of(items[0]), items[1], self.sp(meta))
+        name, value, unit = items
+        return ast.Argument(self.name_of(name), _quantity(value, unit), self.sp(meta))
 
     # chains
     def chain_decl(self, meta, items):
-        if len(items) == 2:
-            name, body = items
+        if len(items) == 3:
+            name, unit, body = items
         else:
-            name, body = None, items[0]
+            name, unit, body = None, None, items[0]
         left, sections, blocks, right = body
+        power, where = unit or ("", None)
         return ast.ChainDecl(self.name_of(name) if name is not None else None, left, sections, blocks, right,
-                             self.sp(meta))
+                             self.sp(meta), power, where)
 
     def chain_body(self, meta, items):
         left, *middle, right = items
@@ -283,8 +295,8 @@ class _ToAst(Transformer_NonRecursive):
         return ast.SubsystemDecl(self.name_of(name), params, _doc(doc), self.sp(meta))
 
     def sub_param(self, meta, items):
-        name, attribute, value = items
-        return (self.name_of(name), value, attribute)
+        name, attribute, value, unit = items
+        return (self.name_of(name), _quantity(value, unit), attribute)
 
     def port_decl(self, meta, items):
         section, kind, doc = items

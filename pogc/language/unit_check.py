@@ -13,8 +13,9 @@ closed it, the two units and where each came from.
 
 What has no unit is not checked (it is counted, and `--units strict` makes
 it an error).  A number written in an expression adapts to the dimension
-around it.  pogc does not convert yet: a value is taken as written, and a
-unit that is not the SI unit of its dimension (`deg`, `mH`) is counted as such.
+around it.  What a value written in `mH` or `deg` is in SI units is
+`check`'s business (it converts with the same table, `unit_table`); this
+stage counts those conversions.
 """
 
 from __future__ import annotations
@@ -33,9 +34,9 @@ from .order import dependency_order
 FREE = "free"  # a number: takes the dimension it meets
 Dim = U.Dimension | str | None  # a dimension, FREE, or None (unknown: not checked)
 
-SECOND: U.Dimension = (Fraction(0), Fraction(0), Fraction(1)) + (Fraction(0),) * 4
-POWER: U.Dimension = (Fraction(1), Fraction(2), Fraction(-3)) + (Fraction(0),) * 4
-ENERGY: U.Dimension = (Fraction(1), Fraction(2), Fraction(-2)) + (Fraction(0),) * 4
+SECOND: U.Dimension = (0, 0, 1, 0, 0, 0, 0)
+POWER: U.Dimension = U.WATT
+ENERGY: U.Dimension = (1, 2, -2, 0, 0, 0, 0)
 _BOOLEAN_OPS = ("and", "or")
 _COMPARE_OPS = ("<", "<=", ">", ">=", "==", "!=")
 _PURE = ("sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "exp", "log")
@@ -50,7 +51,7 @@ class UnitSummary(NamedTuple):
     quantities: int = 0
     checked: int = 0
     missing: tuple[str, ...] = ()  # quantities with no unit, declared or found
-    unconverted: tuple[tuple[str, str], ...] = ()  # (name, unit) in a unit that is not SI-coherent
+    converted: tuple[tuple[str, str], ...] = ()  # (name, unit) declared in a unit that is not SI-coherent
     analogy: tuple[tuple[str, str], ...] = ()  # (base unit, what it stands for)
 
     def text(self) -> str:
@@ -60,10 +61,9 @@ class UnitSummary(NamedTuple):
         if self.missing:
             shown = ", ".join(self.missing[:5]) + (", ..." if len(self.missing) > 5 else "")
             said += f", {len(self.missing)} without a unit ({shown})"
-        if self.unconverted:
-            names = sorted({unit for _, unit in self.unconverted})
-            said += (f"; {len(self.unconverted)} in {', '.join(names)}, which pogc takes as written "
-                     "(it does not convert units yet)")
+        if self.converted:
+            names = sorted({unit for _, unit in self.converted})
+            said += f"; {len(self.converted)} converted from {', '.join(f'[{n}]' for n in names)} to SI"
         return said
 
 
@@ -138,19 +138,18 @@ class _Signals:
 
 
 class _Units:
-    def __init__(self, module: ast.Module, graph: Graph, mode: str, parsed: Mapping[str, U.Unit | U.UnitProblem]):
+    def __init__(self, module: ast.Module, graph: Graph, mode: str, table: U.UnitTable):
         self.module = module
         self.graph = graph
         self.mode = mode
-        self.parsed = parsed
+        self.table = table
         self.problems: list[Diagnostic] = []
         self.decls: dict[str, Any] = {}  # the declarations that hold a name (dims, params, ... blocks)
         self.fns: dict[str, ast.FnDecl] = {}
         self.dims: dict[str, Dim] = {}  # every name's dimension
         self.origins: dict[str, Origin] = {}
         self.declared: dict[str, U.Unit] = {}
-        self.analogy: dict[int, U.Dimension] = {}  # a base unit's index -> what it stands for
-        self.analogy_texts: list[tuple[str, str]] = []
+        self.power: dict[str, tuple[U.Dimension, Origin]] = {}  # a section's power, where it is not W
         self.signals = _Signals()
         self.fn_depth = 0
         self.calls: dict[tuple, Dim] = {}  # a fn's result by (name, its arguments' dimensions)
@@ -168,54 +167,45 @@ class _Units:
 
     # ---- declared units --------------------------------------------------------------
 
-    def unit_of(self, text: str, span: Span | None, owner: str) -> U.Unit | None:
-        if not text:
-            return None
-        found = self.parsed.get(text)
-        if isinstance(found, U.UnitProblem):
-            hints = [f"did you mean `{', '.join(f'[{s}]' for s in found.suggestions)}`?"] if found.suggestions else []
-            hints.append("units are pint's (https://pint.readthedocs.io): `[Pa]`, `[kg/s]`, `[N*m]`, `[ohm]`, "
-                         "`[m^3/s]`; `[1]` for a pure number")
-            self.error("P701", f"the unit of `{owner}`: {found.message}", span, "not a unit", hints)
-            return None
-        return found
-
     def dimension(self, unit: U.Unit) -> U.Dimension:
-        """A unit's dimension in the model's analogy (`[A] = [m^3/s]`: an ampere's exponent becomes m^3/s's)."""
-        dimension = unit.dimension
-        for index, meaning in self.analogy.items():
-            exponent = dimension[index]
-            if exponent:
-                base = tuple(Fraction(0) if k == index else e for k, e in enumerate(dimension))
-                dimension = U.multiply(base, U.power(meaning, exponent))
-        return dimension
+        return self.table.dimension(unit)
 
-    def read_analogies(self) -> None:
-        for decl in self.module.statements:
-            if not isinstance(decl, ast.AnalogyDecl):
+    def read_powers(self) -> None:
+        """Each section's power: W, or the pseudo-power a chain declares (`chain gas [Pa*kg/s]`), which reaches
+        every chain that shares a section with it (a subsystem's inner chains meet the outer one at its ports)."""
+        parent: dict[str, str] = {}
+
+        def find(label: str) -> str:
+            while parent.setdefault(label, label) != label:
+                parent[label] = parent[parent[label]]
+                label = parent[label]
+            return label
+
+        chains = [s for s in self.module.statements if isinstance(s, ast.ChainDecl)]
+        for chain in chains:
+            for ref in chain.sections[1:]:
+                parent[find(ref.label)] = find(chain.sections[0].label)
+        declared: dict[str, tuple[U.Dimension, Origin]] = {}
+        for chain in chains:
+            unit = self.table.get(chain.power)
+            if unit is None or not chain.sections:
                 continue
-            base = self.unit_of(decl.base, decl.base_span, "analogy")
-            meaning = self.unit_of(decl.meaning, decl.meaning_span, "analogy")
-            if base is None or meaning is None:
-                continue
-            index = next((k for k, e in enumerate(base.dimension) if e), None)
-            single = sum(1 for e in base.dimension if e) == 1 and index is not None and base.dimension[index] == 1
-            if not single or index is None or U.BASE[index] in ("kg", "m", "s") or not base.is_coherent:
-                self.error("P704", f"`[{decl.base}]` cannot stand for another unit", decl.base_span,
-                           "not an SI base unit of its own", [
-                               "an analogy renames one SI base unit that power does not involve: `[A]`, `[K]`, "
-                               "`[mol]` or `[cd]` (`analogy [A] = [m^3/s]`: currents are volume flows, so "
-                               "volts, W/A, are pressures); kg, m and s keep their meaning"])
-                continue
-            if index in self.analogy:
-                self.error("P704", f"a second analogy for `[{U.BASE[index]}]`", decl.span, "given again")
-                continue
-            if not meaning.is_coherent:
-                self.error("P704", f"`[{decl.meaning}]` is not an SI unit of its dimension", decl.meaning_span,
-                           "scaled", [f"write it in SI units: `[{_unit_text(meaning.dimension)}]`"])
-                continue
-            self.analogy[index] = meaning.dimension
-            self.analogy_texts.append((decl.base, decl.meaning))
+            root, power = find(chain.sections[0].label), self.dimension(unit)
+            origin = Origin(f"chain `{chain.name.id if chain.name else ''}` carries [{chain.power}]", chain.power_span)
+            before = declared.setdefault(root, (power, origin))
+            if before[0] != power:
+                self.error("P702", f"chains that share a section carry different powers: {_unit_text(power)} and "
+                                   f"{_unit_text(before[0])}", chain.power_span, "a second power",
+                           ["the chains that meet at a section carry one power: declare it once, on one of them"],
+                           [(before[1].what, before[1].span)])
+        for label in parent:
+            found = declared.get(find(label))
+            if found is not None:
+                self.power[label] = found
+
+    def power_of(self, label: str) -> U.Dimension:
+        found = self.power.get(label)
+        return POWER if found is None else found[0]
 
     # ---- the names and their dimensions ---------------------------------------------
 
@@ -226,7 +216,7 @@ class _Units:
             elif isinstance(decl, (ast.DimDecl, ast.ParamDecl, ast.InputDecl, ast.OutputDecl, ast.LetDecl,
                                    ast.BlockDecl)):
                 self.decls[decl.name.id] = decl
-                unit = self.unit_of(getattr(decl, "unit", ""), getattr(decl, "unit_span", None), decl.name.id)
+                unit = self.table.get(getattr(decl, "unit", ""))
                 if unit is not None:
                     self.declared[decl.name.id] = unit
 
@@ -324,6 +314,9 @@ class _Units:
             return operands[0]
         if isinstance(node, ast.Call):
             return self.call(node, operands)
+        if isinstance(node, ast.Quantity):  # `2.5 [l]` (check requires a number before the unit)
+            unit = self.table.get(node.unit)
+            return None if unit is None else self.dimension(unit)
         return None
 
     def agree(self, entries: list[tuple[Dim, ast.Expr]], node: ast.Expr, what: str) -> Dim:
@@ -464,13 +457,17 @@ class _Units:
         for section in self.graph.sections:
             across = self.signals.value(self.slot(section.label, "across"))
             through = self.signals.value(self.slot(section.label, "through"))
-            if across and through and U.multiply(across[0], through[0]) != POWER:
+            power = self.power_of(section.label)
+            if across and through and U.multiply(across[0], through[0]) != power:
                 product = U.multiply(across[0], through[0])
+                pseudo = section.label in self.power
                 self.error("P702", f"section ({section.label}) carries {_unit_text(across[0])} x "
-                                   f"{_unit_text(through[0])} = {_unit_text(product)}, which is not a power "
-                                   f"({_unit_text(POWER)})", section.span, "not a power section",
+                                   f"{_unit_text(through[0])} = {_unit_text(product)}, which is not "
+                                   f"{'its chain' + chr(39) + 's power' if pseudo else 'a power'} "
+                                   f"({_unit_text(power)})", section.span, "not a power section",
                            ["the across and through signals of a power section multiply to a power (W); in an "
-                            "electrical analogy, declare it: `analogy [A] = [m^3/s]`"],
+                            "electrical analogy, declare it: `analogy [A] = [m^3/s]`; a pseudo-power (pressure "
+                            "times mass flow) is declared on its chain: `chain gas [Pa*kg/s] {...}`"],
                            [(f"the across signal, from: {across[1].what}", across[1].span),
                             (f"the through signal, found through the scheme from: {through[1].what}",
                              through[1].span)])
@@ -495,9 +492,12 @@ class _Units:
                 energy = self.arg_dim(element, "energy", {"q": value[0]})
                 if not isinstance(energy, tuple):
                     continue
-                if energy != ENERGY:
-                    self.error("P702", f"the stored energy of `{element.name}` is in {_unit_text(energy)}, not an "
-                                       f"energy ({_unit_text(ENERGY)}, J)", _span_of(self.arg(element, "energy")),
+                due = U.multiply(self.power_of(element.left_section), SECOND)
+                if energy != due:
+                    what = "an energy" if due == ENERGY else "its chain's power times a second"
+                    self.error("P702", f"the stored energy of `{element.name}` is in {_unit_text(energy)}, not "
+                                       f"{what} ({_unit_text(due)}{', J' if due == ENERGY else ''})",
+                               _span_of(self.arg(element, "energy")),
                                "not an energy", ["E(q) is an energy: the state's unit times its section's other "
                                                  "signal's, times s"], [(value[1].what, value[1].span)])
                     continue
@@ -508,7 +508,8 @@ class _Units:
                 if (across is None) != (through is None):
                     known, other = (across, "through") if across else (through, "across")
                     assert known is not None
-                    self.signals.fact(self.slot(section.label, other), U.divide(POWER, known[0]),
+                    self.signals.fact(self.slot(section.label, other), U.divide(self.power_of(section.label),
+                                                                                  known[0]),
                                       Origin(f"the power of section ({section.label})", section.span))
                     progress = True
             if not progress:
@@ -538,7 +539,7 @@ class _Units:
     # ---- counting ------------------------------------------------------------------------
 
     def summary(self) -> UnitSummary:
-        quantities, missing, unconverted = 0, [], []
+        quantities, missing, converted = 0, [], []
         for name, decl in self.decls.items():
             if isinstance(decl, ast.DimDecl):
                 continue
@@ -555,15 +556,15 @@ class _Units:
                 missing.append(name)
             unit = self.declared.get(name)
             if unit is not None and not unit.is_coherent:
-                unconverted.append((name, unit.text))
+                converted.append((name, unit.text))
         if self.mode == STRICT:
             for name in missing:
                 decl = self.decls[name]
                 self.error("P703", f"`{name}` has no unit", decl.name.span, "no unit",
                            ["write its unit after its value, `[Pa]`, or `[1]` for a pure number (`--units "
                             "strict` asks every quantity for one)"])
-        return UnitSummary(quantities, quantities - len(missing), tuple(missing), tuple(unconverted),
-                           tuple(self.analogy_texts))
+        return UnitSummary(quantities, quantities - len(missing), tuple(missing), tuple(converted),
+                           self.table.analogy_texts)
 
 
 def _describe(var) -> str:
@@ -739,21 +740,11 @@ def _constant(node: ast.Expr | None) -> Fraction | None:
     return None
 
 
-def unit_texts(module: ast.Module) -> set[str]:
-    """Every unit text of a module, to parse in one batch."""
-    texts: set[str] = set()
-    for decl in module.statements:
-        if isinstance(decl, ast.AnalogyDecl):
-            texts.update((decl.base, decl.meaning))
-        elif getattr(decl, "unit", ""):
-            texts.add(decl.unit)  # type: ignore[union-attr]
-    return texts
-
-
-def check_units(module: ast.Module, graph: Graph, mode: str = "check") -> UnitSummary:
-    """The units of a composed module checked through its scheme; raises `PogError` with every mismatch."""
-    check = _Units(module, graph, mode, U.parse(unit_texts(module)))
-    check.read_analogies()
+def check_units(module: ast.Module, graph: Graph, table: U.UnitTable, mode: str = "check") -> UnitSummary:
+    """The units of a composed module checked through its scheme; raises `PogError` with every mismatch.
+    `table`: the module's units, read by `unit_table.read_units`."""
+    check = _Units(module, graph, mode, table)
+    check.read_powers()
     check.read_declarations()
     check.resolve_values()
     for decl in module.statements:  # what no name holds: block arguments are read by the rules

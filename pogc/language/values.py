@@ -14,10 +14,12 @@ from typing import Any
 
 import sympy as sp
 
+from .. import units as U
 from ..limits import DEFAULT_LIMITS, Limits
 from . import ast
 from .diagnostics import DiagnosticSink
 from .expressions import (
+    BUILTIN_FUNCTIONS,
     EvalError,
     Poisoned,
     Scope,
@@ -27,6 +29,7 @@ from .expressions import (
     fail,
     free_names,
     is_matrix,
+    normalise,
     unknown_name,
 )
 from .numbers import finite, number_from_text
@@ -58,10 +61,39 @@ def override_number(value, limits: Limits = DEFAULT_LIMITS) -> sp.Rational:
     return sp.Rational(fraction.numerator, fraction.denominator)
 
 
+def si_scale(unit: U.Unit) -> tuple[sp.Expr, sp.Expr]:
+    """(factor, offset) of a unit to SI as exact sympy numbers: `deg` is pi/180, not its float."""
+    ratio, power_of_pi = U.pi_multiple(unit.factor)
+    factor = sp.Rational(ratio.numerator, ratio.denominator) * sp.pi ** power_of_pi
+    return factor, sp.Rational(unit.offset.numerator, unit.offset.denominator)
+
+
+def numbers_only(node: ast.Expr, dims) -> bool:
+    """An expression of numbers (and `dim`s, `pi`, built-in functions): a magnitude in its declaration's unit.
+    One that reads a quantity (a param, a let, ...) is a quantity itself, computed in SI units."""
+    stack = [node]
+    while stack:
+        current = stack.pop()
+        if isinstance(current, ast.Name) and current.id != "pi" and current.id not in dims:
+            return False
+        if isinstance(current, ast.Call) and current.function.id not in BUILTIN_FUNCTIONS:
+            return False
+        if isinstance(current, ast.Quantity):
+            return False
+        if isinstance(current, ast.Comprehension):
+            stack.append(current.count)  # its index is a number
+            stack.append(current.body)
+            continue
+        stack.extend(ast.operands(current))
+    return True
+
+
 class Values:
     """The constant-evaluating part of the checker."""
 
     overrides: dict[str, object]
+    table: U.UnitTable
+    _dim_names: set[str] | None = None
     sink: DiagnosticSink
     decls: dict[str, Any]  # the named statements (not chains or sections)
     values: dict[str, object]
@@ -136,11 +168,65 @@ class Values:
             if isinstance(decl, ast.DimDecl):
                 return sp.Integer(self.dim(name.id))
             if isinstance(decl, ast.ParamDecl):
-                return self.default(name.id)
+                return self.to_si(name.id, self.default(name.id))
             raise fail("P204", f"`{name.id}` cannot be used in {what}", name.span, "not a constant",
                        ["only numbers, `dim`s and `param`s are allowed here"])
-        scope = Scope(resolve, self.known_names, limits=self.limits)
+        scope = Scope(resolve, self.known_names, limits=self.limits, quantity=self.quantity_value)
         return scope
+
+    # ---- units: a value written in a unit is converted into SI where it enters ----------------
+
+    def unit_of(self, name: str) -> U.Unit | None:
+        return self.table.get(getattr(self.decls.get(name), "unit", ""))
+
+    def to_si(self, name: str, value):
+        """A value of `name` in its declared unit, in SI units (the unit's factor put in the expression)."""
+        unit = self.unit_of(name)
+        if unit is None or unit.is_coherent:
+            return value
+        factor, offset = si_scale(unit)
+        return normalise(value * factor + offset) if offset else normalise(value * factor)
+
+    def from_si(self, name: str, value):
+        """A value in SI units, in the declared unit of `name`."""
+        unit = self.unit_of(name)
+        if unit is None or unit.is_coherent:
+            return value
+        factor, offset = si_scale(unit)
+        return normalise((value - offset) / factor) if offset else normalise(value / factor)
+
+    def in_declared_unit(self, name: str, node: ast.Expr, value):
+        """The value of a declaration: numbers are written in its unit, a value computed from quantities is in
+        SI units and converted into it."""
+        return value if numbers_only(node, self.dim_names()) else self.from_si(name, value)
+
+    def dim_names(self) -> set[str]:
+        found = self._dim_names  # once: every declaration asks (a ladder has thousands)
+        if found is None:
+            found = self._dim_names = {n for n, d in self.decls.items() if isinstance(d, ast.DimDecl)}
+        return found
+
+    def quantity_value(self, node: ast.Quantity, value):
+        """`2.5 [l]`, in SI units."""
+        unit = self.table.get(node.unit)
+        if not numbers_only(node.value, self.dim_names()):
+            raise fail("P705", "a value written with a unit is a number", node.value.span, "not a number",
+                       [f"write the number in [{node.unit}], `2.5 [{node.unit}]`, or the expression without a unit"])
+        if unit is None:  # not a unit: `read_units` reported it
+            raise Poisoned()
+        factor, offset = si_scale(unit)
+        return normalise(value * factor + offset)
+
+    def given(self, name: str):
+        """An override (`--set`, `--set-file`, a keyword of `pogc.load`) as an exact number in the declared unit
+        of `name`: a number means that unit; `250 kohm` is converted into it."""
+        value = self.overrides[name]
+        number, unit_text = U.split_quantity(value) if isinstance(value, str) else (value, "")
+        if not unit_text:
+            return override_number(number, self.limits)
+        exact = override_number(number, self.limits)
+        a, b = U.conversion_into(self.table, getattr(self.decls[name], "unit", ""), unit_text, name)
+        return normalise(exact * sp.Rational(a.numerator, a.denominator) + sp.Rational(b.numerator, b.denominator))
 
     def dim(self, name: str) -> int:
         key = "dim:" + name
@@ -173,11 +259,13 @@ class Values:
         def compute():
             if name in self.overrides:
                 try:
-                    return override_number(self.overrides[name], self.limits)
+                    return self.given(name)
                 except (ValueError, ZeroDivisionError) as why:
                     raise fail("P502", f"the value given for `{name}` is not usable: {why}", decl.name.span,
-                               hints=["values are finite numbers such as `6`, `0.25` or `4.5e-4`"]) from None
-            value = evaluate(decl.value, self.constant_scope("a parameter value"))
+                               hints=["values are finite numbers such as `6`, `0.25` or `4.5e-4`, in the "
+                                      "declared unit, or with a unit after a space: `250 kohm`"]) from None
+            value = self.in_declared_unit(name, decl.value,
+                                          evaluate(decl.value, self.constant_scope("a parameter value")))
             if is_matrix(value):
                 raise fail("P305", f"parameter `{name}` must be a scalar, not {describe_shape(value)}",
                            decl.value.span, "not a scalar", ["use `let` for vectors and matrices"])

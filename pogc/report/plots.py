@@ -38,12 +38,6 @@ def _columns_for(group: str, columns) -> list[str]:
     return [c for c in columns if c.startswith(group + "[")]
 
 
-def _units(model) -> dict[str, str]:
-    """The unit of every name an axis may show: parameters, inputs, blocks, outputs."""
-    return {**{p.name: p.unit for p in model.param_records}, **{i.name: i.unit for i in model.input_records},
-            **{b.name: b.unit for b in model.blocks}, **{o.name: o.unit for o in model.outputs}}
-
-
 def _distinct_traces(trajectory: Trajectory, columns: list[str]) -> list[tuple[str, Any]]:
     """The columns to draw, those that coincide drawn once and labelled together (`P_c[0] = P_c[2]`)."""
     return _merged([(column, trajectory.column(column)) for column in columns])
@@ -77,7 +71,6 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     import matplotlib.pyplot as plt
 
     groups = groups or default_groups(model)
-    units = _units(model)
     t = trajectory.column("t")
     figure, axes = plt.subplots(len(groups) + 1, 1, figsize=(8, 2.2 * (len(groups) + 1)), sharex=True,
                                 layout="constrained")
@@ -85,7 +78,7 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
         traces = _distinct_traces(trajectory, _columns_for(group, trajectory.columns))
         for label, values in traces:
             axis.plot(t, values, label=label, linewidth=1)
-        unit = units.get(group, "")
+        unit = model.unit(group)
         axis.set_ylabel(f"{group}" + (f" [{unit}]" if unit else ""))
         if len(traces) > 1 or " = " in traces[0][0]:  # beside the axes, not over the data
             axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
@@ -98,9 +91,9 @@ def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner:
     balance.plot(t, supplied, label="supplied energy", linestyle="--")
     balance.plot(t, dissipated, label="dissipated energy", linestyle=":")
     balance.plot(t, stored - supplied + dissipated, label="balance residual", color="black", linewidth=0.8)
-    # the integral of each section's across x through: J where those are a force and a speed, a voltage and a
-    # current; in an analogy the product of its units (the full engine's Pa x kg/s x s)
-    balance.set_ylabel("energy [∫ across·through dt]")
+    # the integral of each section's across x through: J where every chain carries watts, else (a pseudo-power,
+    # the full engine's Pa x kg/s x s) the integral itself
+    balance.set_ylabel("energy [J]" if model.unit_table.energies_in_joules else "energy [∫ across·through dt]")
     balance.set_xlabel("time [s]")
     balance.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     balance.grid(alpha=0.3)
@@ -138,10 +131,10 @@ def _run_figure(report: Report, plt, finish) -> None:
     simulation = report.simulation
     assert simulation is not None
     states = dict(simulation.states)
-    units = _units(report.model)
-    panels = [(name, [(name, values)], units.get(name, "")) for name, values in simulation.driven]
+    unit_of = report.model.unit
+    panels = [(name, [(name, values)], unit_of(name)) for name, values in simulation.driven]
     for group in default_groups(report.model):
-        panels.append((group, [(name, states[name]) for name in _columns_for(group, states)], units.get(group, "")))
+        panels.append((group, [(name, states[name]) for name in _columns_for(group, states)], unit_of(group)))
     figure, axes = plt.subplots(len(panels), 1, figsize=(8, 1.7 * len(panels) + 0.6), sharex=True,
                                 layout="constrained", squeeze=False)
     for axis, (label, series, unit) in zip(axes[:, 0], panels):

@@ -244,26 +244,28 @@ def _add_simulation(data: dict[str, Any], report: Report, style: str) -> None:
     """The energy books of the report's run: its table, the mean power of each section, each group's total."""
     simulation = report.simulation
     assert simulation is not None
+    # energies in J and powers in W where the model writes units and every chain carries watts
+    joule, watt = ("J", "W") if report.model.unit_table.energies_in_joules else ("", "")
     means = dict(simulation.section_mean)
     for row, section in zip(data["sections"], report.sections):
-        row["mean"] = _number(means[section.label])
+        row["mean"] = _number(means[section.label], watt)
     data["simulation"] = dict(
         target=simulation.target, method=simulation.method, t_end=_number(simulation.t_end, "s"),
         dt=_number(simulation.dt, "s"), rows=len(simulation.times),
-        residual=_number(float(simulation.residual[-1])), relative=f"{simulation.relative_residual:.2e}",
-        scale=_number(simulation.energy_scale),
-        stored=[dict(block=n, start=_number(float(v[0])), end=_number(float(v[-1])),
-                     change=_number(float(v[-1] - v[0]))) for n, v in simulation.stored],
-        ranking=[dict(element=n, energy=_number(v), share=f"{100 * share:.1f} %")
+        residual=_number(float(simulation.residual[-1]), joule), relative=f"{simulation.relative_residual:.2e}",
+        scale=_number(simulation.energy_scale, joule),
+        stored=[dict(block=n, start=_number(float(v[0]), joule), end=_number(float(v[-1]), joule),
+                     change=_number(float(v[-1] - v[0]), joule)) for n, v in simulation.stored],
+        ranking=[dict(element=n, energy=_number(v, joule), share=f"{100 * share:.1f} %")
                  for n, v, share in simulation.ranking()],
-        supplied=[dict(name=n, energy=_number(float(v[-1]))) for n, v in simulation.supplied],
+        supplied=[dict(name=n, energy=_number(float(v[-1]), joule)) for n, v in simulation.supplied],
         plots=report_figures(report) if style == "html" else [],
     )
     stored_end = {n: float(v[-1]) for n, v in simulation.stored}
     dissipated_end = {n: float(v[-1]) for n, v in simulation.dissipated}
     for row, group in zip(data["groups"], report.instances + report.subsystems):
-        row["final"] = (f"stored {_number(sum(stored_end[n] for n in group.stores))}, dissipated "
-                        f"{_number(sum(dissipated_end[n] for n in group.dissipators))}")
+        row["final"] = (f"stored {_number(sum(stored_end[n] for n in group.stores), joule)}, dissipated "
+                        f"{_number(sum(dissipated_end[n] for n in group.dissipators), joule)}")
 
 
 EXTENSIONS = {"text": "txt", "md": "md", "html": "html"}

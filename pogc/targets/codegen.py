@@ -27,6 +27,7 @@ from ..language.expressions import TIME, is_matrix, substitute
 from ..language.names import identifier
 from ..language.sparse import Sparse
 from ..model import Model
+from ..writer import CSV_BOOKS, header_with_units
 from .printers import sum_text
 
 
@@ -47,6 +48,7 @@ class Entry:
 
 @dataclass(frozen=True)
 class SimulatorSpec:
+    csv_header: str  # the header row of the CSV the generated program writes, with units
     model: str
     doc: str
     source: str
@@ -484,6 +486,21 @@ def output_names(model: Model) -> tuple[str, ...]:
     return outputs
 
 
+BOOK_UNITS = ("J", "W", "W", "J", "J")  # E, P_diss, P_in, W_in, W_diss
+
+
+def column_units(model: Model) -> tuple[str, ...]:
+    """The unit of each column of a trajectory (t, the states, `output_names`, the energy books), "" where the
+    model gives none: a state is in its block's unit, an output in its own; the books are in J and W when the
+    model writes units and every chain carries watts."""
+    outputs: tuple[str, ...] = tuple("" for _ in model.inputs)
+    for output in model.outputs:
+        outputs += (output.unit,) * (output.value.shape[0] if is_matrix(output.value) else 1)
+    books = BOOK_UNITS if model.unit_table.energies_in_joules else ("",) * len(BOOK_UNITS)
+    return (("s" if model.unit_table.units else ""),) + tuple(
+        model.unit(name) for name in model.states + model.kinematic_states) + outputs + books
+
+
 def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) -> SimulatorSpec:
     outputs = output_names(model)
     input_defaults = tuple(_float_literal(d) for d in model.numeric_input_defaults.values())
@@ -496,6 +513,8 @@ def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) 
         param_docs=tuple(p.doc for p in model.param_records),
         input_defaults=input_defaults,
         outputs=outputs,
+        csv_header=header_with_units(("t",) + model.states + model.kinematic_states + outputs + CSV_BOOKS,
+                                     column_units(model)),
         n_states=len(model.states), n_z=len(model.states) + len(model.kinematic_states),
         l_diagonal=all(e.row == e.col for e in l_entries),
         l_entries=tuple(l_entries), a_entries=tuple(a_entries), b_entries=tuple(b_entries),

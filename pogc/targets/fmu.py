@@ -27,7 +27,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from .. import toolchain
+from .. import toolchain, units
 from ..language.checked import Block
 from ..language.diagnostics import Diagnostic, PogError
 from ..language.expressions import substitute
@@ -147,11 +147,12 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
             unit, description = "", f"the power-conjugate output of input {name[2:]} (y = B'x)"
         add(name=name, vr=offsets["y"] + k, causality="output", variability="continuous", initial="",
             start=None, unit=unit, description=description)
-    for k, (name, description) in enumerate((
-            ("E", "stored energy 1/2 x'Lx (or the sum of the stores' E)"),
-            ("P_diss", "dissipated power"), ("P_in", "power supplied by the inputs"))):
+    joules = model.unit_table.energies_in_joules
+    for k, (name, unit, description) in enumerate((
+            ("E", "J", "stored energy 1/2 x'Lx (or the sum of the stores' E)"),
+            ("P_diss", "W", "dissipated power"), ("P_in", "W", "power supplied by the inputs"))):
         add(name=f"{TOOL}.{name}", vr=offsets["books"] + k, causality="local", variability="continuous",
-            initial="", start=None, unit="", description=description)
+            initial="", start=None, unit=unit if joules else "", description=description)
     for k, name in enumerate(spec.params):
         add(name=name, vr=offsets["p"] + k, causality="parameter", variability="fixed", initial="exact",
             start=spec.param_defaults[k], unit=spec.param_units[k], description=spec.param_docs[k])
@@ -161,6 +162,33 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
     add(name=f"{TOOL}.method", vr=0, causality="parameter", variability="fixed", initial="exact", start="0",
         unit="", description="Co-Simulation: 0 RK4, 1 the implicit midpoint rule", type="Integer")
     return variables, offsets, calculated
+
+
+_BASE_ATTRIBUTES = ("kg", "m", "s", "A", "K", "mol", "cd")
+
+
+def unit_definitions(model: Model, names) -> list[tuple[str, str | None]]:
+    """Each unit as FMI 2.0's `<Unit>` defines it: (name, the attributes of its `<BaseUnit>`), the exponents of
+    the SI base units and rad, the factor and offset to them, so that an importing tool can convert.  A unit
+    with a fractional exponent (`Pa^0.5`), which FMI's integers cannot say, is named without a BaseUnit."""
+    parsed = units.parse(names)
+    found: list[tuple[str, str | None]] = []
+    for name in sorted(names):
+        unit = parsed[name]
+        if not isinstance(unit, units.Unit):
+            found.append((name, None))
+            continue
+        exponents = list(zip(_BASE_ATTRIBUTES, unit.dimension)) + [("rad", unit.radians)]
+        if any(e.denominator != 1 for _, e in exponents):
+            found.append((name, None))
+            continue
+        attributes = [f'{key}="{int(e)}"' for key, e in exponents if e]
+        if unit.factor != 1:
+            attributes.append(f'factor="{float(unit.factor)!r}"')
+        if unit.offset:
+            attributes.append(f'offset="{float(unit.offset)!r}"')
+        found.append((name, " ".join(attributes)))
+    return found
 
 
 def _check_names(model: Model, variables: list[Variable]) -> None:
@@ -232,7 +260,7 @@ def fmu_entries(model: Model) -> dict[str, bytes]:
     sources = model_sources | {"fmi2.c": glue}
     naming = "structured" if all(_STRUCTURED.fullmatch(v.name) or v.name.startswith("der(") for v in variables) \
         else "flat"
-    units = sorted({v.unit for v in variables if v.unit})
+    units = unit_definitions(model, {v.unit for v in variables if v.unit})
     description = render_template("fmu/modelDescription.xml.j2", s=spec, prefix=model.name, guid=guid,
                                   banner=TARGET.banner(model, ".xml"), naming=naming,
                                   units=units, variables=variables,

@@ -184,8 +184,15 @@ def symbol_table(model: Model) -> dict[str, dict]:
     names = [s.name for s in symbols] + [f.name for f in functions] + [d.name for d in dummies]
     keys = symbol_keys(list(dict.fromkeys(names)))
     table: dict[str, dict] = {}
+    # a state, an input or a parameter holds its value in its declared unit; t is in seconds
+    declared = {s.name: model.unit(s.name) for s in symbols[:len(model.z) + len(model.space.inputs)
+                                                            + len(model.param_records)]}
+    declared[TIME.name] = "s" if model.unit_table.units else ""
     for symbol in symbols + dummies:
-        table.setdefault(keys[symbol.name], {"name": symbol.name, "assumptions": _assumptions(symbol)})
+        entry = {"name": symbol.name, "assumptions": _assumptions(symbol)}
+        if symbol.name in declared and symbol in symbols:
+            entry["unit"] = declared[symbol.name]
+        table.setdefault(keys[symbol.name], entry)
     for function in functions:
         table[keys[function.name]] = {"function": function.name, "assumptions": {"real": True}}
     return table

@@ -83,7 +83,7 @@ def _terminal(name: str, rng: random.Random, g: _Grammar, previous: str) -> str:
     if name == "STRING":
         return rng.choice(('"doc"', '""', '"""two\nlines"""', '"a \\"quote\\""', '"\\\\n"'))
     if name == "UNIT":
-        return rng.choice(("[Ohm]", "[kg*m^2]", "[]", "[Pa]"))
+        return rng.choice(("[ohm]", "[kg*m^2]", "[]", "[Pa]"))
     if name == "_NL":
         return "\n"
     return " "
