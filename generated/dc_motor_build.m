@@ -21,9 +21,13 @@ add_block('simulink/Sinks/Out1', [sys '/out_w'], 'Position', [720 420 760 460], 
 add_line(sys, 'w/1', 'motor_bwd/1', 'autorouting', 'on');
 add_line(sys, 'w/1', 'w_R/1', 'autorouting', 'on');
 add_line(sys, 'w/1', 'out_w/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/w'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'w [rad/s]');
 add_line(sys, 'i/1', 'i_R/1', 'autorouting', 'on');
 add_line(sys, 'i/1', 'motor_fwd/1', 'autorouting', 'on');
 add_line(sys, 'i/1', 'out_i/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/i'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'i [A]');
 add_line(sys, 'u_V/1', 'i_sum/1', 'autorouting', 'on');
 add_line(sys, 'motor_bwd/1', 'i_sum/2', 'autorouting', 'on');
 add_line(sys, 'i_R/1', 'i_sum/3', 'autorouting', 'on');

@@ -17,9 +17,13 @@ add_block('simulink/Sinks/Out1', [sys '/out_v'], 'Position', [200 420 240 460], 
 add_block('simulink/Sinks/Out1', [sys '/out_spring'], 'Position', [460 420 500 460], 'Port', '2');
 add_line(sys, 'spring/1', 'spring_x/1', 'autorouting', 'on');
 add_line(sys, 'spring/1', 'out_spring/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/spring'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'spring [m]');
 add_line(sys, 'v/1', 'v_R/1', 'autorouting', 'on');
 add_line(sys, 'v/1', 'spring_sum/1', 'autorouting', 'on');
 add_line(sys, 'v/1', 'out_v/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/v'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'v [m/s]');
 add_line(sys, 'u_F/1', 'v_sum/1', 'autorouting', 'on');
 add_line(sys, 'spring_x/1', 'v_sum/2', 'autorouting', 'on');
 add_line(sys, 'v_R/1', 'v_sum/3', 'autorouting', 'on');

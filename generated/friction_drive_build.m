@@ -18,6 +18,8 @@ add_line(sys, 'w_sum/1', 'w_invL/1', 'autorouting', 'on');
 add_line(sys, 'w_invL/1', 'w/1', 'autorouting', 'on');
 add_line(sys, 'w/1', 'friction_sum/1', 'autorouting', 'on');
 add_line(sys, 'w/1', 'out_w/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/w'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'w [rad/s]');
 add_line(sys, 'zero/1', 'friction_sum/2', 'autorouting', 'on');
 add_line(sys, 'friction_sum/1', 'friction_law/1', 'autorouting', 'on');
 set_param(sys, 'StopTime', '1');

@@ -18,9 +18,13 @@ add_block('simulink/Sinks/Out1', [sys '/out_F_k'], 'Position', [460 420 500 460]
 add_line(sys, 'v/1', 'v_R/1', 'autorouting', 'on');
 add_line(sys, 'v/1', 'F_k_sum/1', 'autorouting', 'on');
 add_line(sys, 'v/1', 'out_v/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/v'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'v [m/s]');
 add_line(sys, 'u_F/1', 'v_sum/1', 'autorouting', 'on');
 add_line(sys, 'F_k/1', 'v_sum/2', 'autorouting', 'on');
 add_line(sys, 'F_k/1', 'out_F_k/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/F_k'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'F_k [N]');
 add_line(sys, 'v_R/1', 'v_sum/3', 'autorouting', 'on');
 add_line(sys, 'v_sum/1', 'v_invL/1', 'autorouting', 'on');
 add_line(sys, 'v_invL/1', 'v/1', 'autorouting', 'on');

@@ -17,9 +17,13 @@ add_block('simulink/Sinks/Out1', [sys '/out_w'], 'Position', [200 420 240 460], 
 add_block('simulink/Sinks/Out1', [sys '/out_theta'], 'Position', [460 420 500 460], 'Port', '2');
 add_line(sys, 'theta/1', 'theta_x/1', 'autorouting', 'on');
 add_line(sys, 'theta/1', 'out_theta/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/theta'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'theta [rad]');
 add_line(sys, 'w/1', 'w_R/1', 'autorouting', 'on');
 add_line(sys, 'w/1', 'theta_sum/1', 'autorouting', 'on');
 add_line(sys, 'w/1', 'out_w/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/w'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'w [rad/s]');
 add_line(sys, 'u_tau/1', 'w_sum/1', 'autorouting', 'on');
 add_line(sys, 'theta_x/1', 'w_sum/2', 'autorouting', 'on');
 add_line(sys, 'w_R/1', 'w_sum/3', 'autorouting', 'on');

@@ -18,9 +18,13 @@ add_block('simulink/Sinks/Out1', [sys '/out_v'], 'Position', [460 420 500 460], 
 add_line(sys, 'i/1', 'i_R/1', 'autorouting', 'on');
 add_line(sys, 'i/1', 'v_sum/1', 'autorouting', 'on');
 add_line(sys, 'i/1', 'out_i/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/i'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'i [A]');
 add_line(sys, 'u_V/1', 'i_sum/1', 'autorouting', 'on');
 add_line(sys, 'v/1', 'i_sum/2', 'autorouting', 'on');
 add_line(sys, 'v/1', 'out_v/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/v'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'v [V]');
 add_line(sys, 'i_R/1', 'i_sum/3', 'autorouting', 'on');
 add_line(sys, 'i_sum/1', 'i_invL/1', 'autorouting', 'on');
 add_line(sys, 'i_invL/1', 'i/1', 'autorouting', 'on');

@@ -18,6 +18,8 @@ add_line(sys, 'p_sum/1', 'p_invL/1', 'autorouting', 'on');
 add_line(sys, 'p_invL/1', 'p/1', 'autorouting', 'on');
 add_line(sys, 'p/1', 'orifice_sum/1', 'autorouting', 'on');
 add_line(sys, 'p/1', 'out_p/1', 'autorouting', 'on');
+pogc_ports = get_param([sys '/p'], 'PortHandles');
+set_param(pogc_ports.Outport(1), 'Name', 'p [Pa]');
 add_line(sys, 'zero/1', 'orifice_sum/2', 'autorouting', 'on');
 add_line(sys, 'orifice_sum/1', 'orifice_law/1', 'autorouting', 'on');
 set_param(sys, 'StopTime', '1');

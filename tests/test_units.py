@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import pogc
 from pogc import units
@@ -297,3 +299,94 @@ def test_the_command_line_converts_values_with_units_and_refuses_the_wrong_dimen
     assert "error[P502]" in err and "`kg` is in kg, but `L` is declared in [mH]" in err and "Traceback" not in err
     assert main(["simulate", str(model), "--t-end", "0.01", "--dt", "1e-4", "--input", "V=5 m"]) == 2
     assert "`m` is in m, but `V` is declared in [V]" in capsys.readouterr().err
+
+
+# ---- a change of units changes no physics -------------------------------------------------------------
+
+_PARAM_LINE = re.compile(r"^(param\s+\w+\s*:\s*\w+\s*=\s*)([0-9.eE+-]+)(\s+\[)([^\]]+)(\].*)$", re.M)
+_PREFIXES = ("m", "k", "u", "M")
+RESCALED = ("rlc", "msd", "dc_motor", "drivetrain", "pendulum", "duffing", "ladder", "engine", "tank_orifice",
+            "friction_drive")
+
+
+def _rescaled_unit(unit: str, prefix: str) -> str | None:
+    """The unit with an SI prefix on its leading symbol (`N*s/m` -> `kN*s/m`, `kg*m^2` -> `g*m^2`), or None."""
+    if unit.startswith("kg"):
+        return "g" + unit[2:]
+    head = re.match(r"[A-Za-z]+", unit)
+    if head is None or head.group() in ("rad", "deg", "rpm") or len(head.group()) > 3 and head.group() != "ohm":
+        return None
+    candidate = prefix + unit
+    return candidate if isinstance(units.parse_one(candidate), units.Unit) else None
+
+
+def _rescale(text: str, choices: list[int]) -> tuple[str, int]:
+    """Every `param NAME: sign = VALUE [UNIT]` written in another unit of its dimension, its value converted
+    (exactly, as a decimal with 17 digits)."""
+    changed = 0
+
+    def one(match: re.Match) -> str:
+        nonlocal changed
+        new_unit = _rescaled_unit(match.group(4), _PREFIXES[choices[changed % len(choices)] % len(_PREFIXES)])
+        if new_unit is None:
+            return match.group(0)
+        old, new = units.parse_one(match.group(4)), units.parse_one(new_unit)
+        value = Fraction(match.group(2)) * old.factor / new.factor
+        changed += 1
+        return f"{match.group(1)}{float(value)!r}{match.group(3)}{new_unit}{match.group(5)}"
+    return _PARAM_LINE.sub(one, text), changed
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(RESCALED), choices=st.lists(st.integers(0, 3), min_size=1, max_size=6))
+def test_a_model_rescaled_into_other_units_gives_the_same_trajectories(name, choices):
+    """Every parameter of a shipped model written in another unit (mH for H, kN*s/m for N*s/m, g*m^2 for
+    kg*m^2), its value converted: the equations read the same SI values, so the states (in SI) and the
+    outputs (in their own units) are those of the original, to rounding of the range they sweep."""
+    path = ROOT / "models" / f"{name}.pog"
+    text = path.read_text()
+    rescaled, changed = _rescale(text, choices)
+    assert changed > 0 and rescaled != text
+    runs = []
+    for source in (text, rescaled):
+        model = pogc.compile_source(source, str(path), units="check")
+        runs.append(pogc.simulate(model, "python", 0.02, 1e-4, "rk4"))
+    original, other = runs
+    assert original.columns == other.columns
+    ranges = np.ptp(original.data, axis=0)
+    assert ranges[1:len(model.z) + 1].max() > 0  # the states moved
+    # rounding: a parameter's value converted and back is a few ulps off, so a column may differ by ulps of
+    # its size (the engine's E, 1.6e4 J, sweeps 8e-5 J in 20 ms) besides 1e-9 of what it sweeps
+    allowed = 1e-9 * ranges + 1e-13 * np.abs(original.data).max(axis=0)
+    assert np.all(np.abs(original.data - other.data) <= allowed)
+
+
+def test_the_diagrams_name_each_states_signal_with_its_unit():
+    model = pogc.load(ROOT / "models" / "rlc.pog")
+    files = pogc.generate(model, ["simulink", "xcos"])
+    assert re.search(r'Line \{\s+Name\s+"i \[A\]"\s+SrcBlock\s+"i"', files["rlc.mdl"])
+    assert "set_param(pogc_ports.Outport(1), 'Name', 'v [V]');" in files["rlc_build.m"]
+    assert 'value="i [A]"' in files["rlc.xcos"] and 'value="v [V]"' in files["rlc.xcos"]
+
+
+@pytest.mark.parametrize("name", ["rlc", "msd", "dc_motor", "tank_orifice", "pendulum"])
+def test_a_rescaled_model_has_the_same_equilibrium_and_the_gradient_method_the_same_balance(name):
+    """#32's property for declared units: the parameters written in other units (values converted) give the
+    same operating point and the same class of energy-balance residual for the discrete gradient."""
+    path = ROOT / "models" / f"{name}.pog"
+    text = path.read_text()
+    rescaled, changed = _rescale(text, [1, 0, 2, 3])
+    assert changed > 0
+    points, residuals = [], []
+    for source in (text, rescaled):
+        model = pogc.compile_source(source, str(path))
+        points.append(pogc.equilibrium(model))
+        run = pogc.simulate(model, "python", 0.05, 1e-3, "gradient")
+        energy, supplied, dissipated = (run.column(c) for c in ("E", "W_in", "W_diss"))
+        moved = max(np.ptp(energy), np.abs(supplied).max(), np.abs(dissipated).max())
+        residuals.append(abs(energy[-1] - energy[0] - supplied[-1] + dissipated[-1]) / moved)
+    first, second = points
+    assert first.states.keys() == second.states.keys() and first.stability == second.stability
+    for state, value in first.states.items():
+        assert second.states[state] == pytest.approx(value, rel=1e-9, abs=1e-12 * (1 + abs(value)))
+    assert max(residuals) < 1e-8  # the gradient method's balance (exact to its Newton tolerance), in both

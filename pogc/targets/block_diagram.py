@@ -47,6 +47,7 @@ class Block:
     position: tuple[int, int, int, int] = (0, 0, 30, 30)  # left, top, right, bottom (pixels, y down)
     label: str = ""
     group: str = ""  # the (dotted) instance whose subsystem holds it; "" the top level (see `instance_groups`)
+    unit: str = ""  # an integrator's: its state's declared unit, which the tools show on its signal
 
 
 @dataclass(frozen=True)
@@ -461,8 +462,9 @@ class _Builder:
         params = tuple((p.name, p.default, p.doc) for p in model.param_records)
         inputs = tuple((i.name, i.default) for i in model.input_records)
         groups = instance_groups(model)
-        blocks = tuple(replace(b, group=group_of(b.name, groups)) if b.kind != "outport" else b
-                       for b in self.blocks)
+        blocks = tuple(replace(b, group=group_of(b.name, groups),
+                               unit=model.unit(b.name) if b.kind == "integrator" else "") if b.kind != "outport"
+                       else b for b in self.blocks)
         return _as_identifiers(Diagram(model.name, model.file, blocks, tuple(self.lines), params, inputs,
                                        tuple(outputs), tuple((name, groups[name]) for name in groups)))
 

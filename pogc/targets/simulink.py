@@ -34,8 +34,9 @@ def mdl_string(text: str) -> str:
 COMMENT = Comment("% ", escape=comment)
 MDL_BANNER = Comment('Description\t\t"', open_ended=True, escape=mdl_string)
 # MATLAB's keywords (`iskeyword`): names become workspace variables.
+# MATLAB's keywords, and the build script's own variables (they live in the base workspace beside the parameters)
 RESERVED = frozenset("""break case catch classdef continue else elseif end enumeration events for function global
-if methods otherwise parfor persistent properties return spmd switch try while""".split())
+if methods otherwise parfor persistent properties return spmd switch try while sys pogc_ports""".split())
 
 LIBRARY = DispatchTable("the simulink target (library blocks)", over="diagram block", rules={
     "constant": "simulink/Sources/Constant", "clock": "simulink/Sources/Clock",
@@ -127,8 +128,10 @@ def _view(level: Level, port_of: dict[str, int], where: str | None = None) -> di
     grouped: dict[tuple[str, int], list[tuple[str, int]]] = {}
     for line in level.lines:
         grouped.setdefault((line.source, line.source_port), []).append((line.target, line.target_port))
+    # a state's signal is named with its unit, `i [A]`, as Simulink shows a line's name beside it
+    named = {b.name: f"{b.name} [{b.unit}]" for b in level.blocks if b.unit}
     return dict(name=level.name, where=where, blocks=blocks,
-                lines=[(source, port, targets) for (source, port), targets in grouped.items()])
+                lines=[(source, port, targets, named.get(source, "")) for (source, port), targets in grouped.items()])
 
 
 def _number(view: dict, sid: int = 0) -> int:

@@ -155,7 +155,8 @@ def _level_cells(level: Level, parent: str, next_id, buffer: int, outports: dict
         cells.append(dict(tag=TAGS.get(block.kind, "BasicBlock"), id=block_id, parent=parent, iface=iface,
                           simfun=simfun, simtype=simtype, btype=btype, dep_u=dep_u, dep_t=dep_t, exprs=exprs,
                           ipar=block.value if block.kind in TAGS else None, x=left, y=top, w=right - left,
-                          h=bottom - top, name=block.name, child=None))
+                          h=bottom - top, name=block.name, child=None,
+                          shown=f"{block.name} [{block.unit}]" if block.unit else block.name))  # its label
         ports[block.name] = _port_cells(cells, block_id, block.inputs,
                                         0 if block.kind in ("outport", "port_out") else 1, next_id)
         if block.kind == "outport":
