@@ -158,7 +158,7 @@ void orifice_eq6_outputs(double t, const double *z, const double *u, const orifi
 )
 : (
    (sqrt((1 - pow(_c11, _c6))*_c5)*pow(_c11, _c2))*_c10
-))/(sqrt(p->R_air)*sqrt(p->T)))*u[0]*p->C_D*_c0;
+))*(((z[0] - z[1]) > 0) - ((z[0] - z[1]) < 0))/(sqrt(p->R_air)*sqrt(p->T)))*u[0]*p->C_D*_c0;
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 

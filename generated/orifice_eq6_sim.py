@@ -206,7 +206,7 @@ def outputs(t, z, u, p):
     _c9 = _c7*_c8
     _c10 = _c1*_c3
     _c11 = numpy.maximum(_c9, (2/(1 + p[0]))**(p[0]*_c5))
-    return numpy.array(numpy.broadcast_arrays(0, (numpy.select([numpy.less(p[6], _c9),True], [(p[6]**_c2*numpy.sqrt((1 - p[6]**_c6)*_c5)*(1 - _c9)/(1 - p[6]))*_c10,(numpy.sqrt((1 - _c11**_c6)*_c5)*_c11**_c2)*_c10], default=numpy.nan)/(numpy.sqrt(p[1])*numpy.sqrt(p[2])))*u[0]*p[3]*_c0), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(0, (numpy.select([numpy.less(p[6], _c9),True], [(p[6]**_c2*numpy.sqrt((1 - p[6]**_c6)*_c5)*(1 - _c9)/(1 - p[6]))*_c10,(numpy.sqrt((1 - _c11**_c6)*_c5)*_c11**_c2)*_c10], default=numpy.nan)*numpy.sign(z[0] - z[1])/(numpy.sqrt(p[1])*numpy.sqrt(p[2])))*u[0]*p[3]*_c0), dtype=float)
 
 
 def _power_scalar(t, z, u, p):

@@ -118,13 +118,18 @@ def sweep(model: Model, t_end: float, dt: float, grid: Mapping[str, Sequence[flo
           seed: int = 0, metrics: Sequence[str] | None = None, target: str = "c", method: str = "rk4", every: int = 1,
           signals: Mapping[str, Signal] | None = None, workers: int | None = None,
           scheduler: str | Cluster | None = None,
-          progress: Callable[[int, int], None] | None = None, limits: Limits = DEFAULT_LIMITS) -> Sweep:
+          progress: Callable[[int, int], None] | None = None, limits: Limits = DEFAULT_LIMITS,
+          chunk_size: int | None = None) -> Sweep:
     """Run the model at every point of a full `grid` ({name: values}), or at `samples` random draws of
     `distributions` ({name: ("uniform" | "normal" | "lognormal", a, b)}), and take `metrics` ("KIND:COLUMN":
     final, max, min, mean or ptp; default the final states, outputs and energy books) of each run.
 
     The runs go to a process per core (`workers`), or to the Dask cluster of `scheduler` (an address, or a
-    `pogc.studies.Cluster` with TLS files and timeouts; pogc trusts it as Dask does: see docs/trust.md)."""
+    `pogc.studies.Cluster` with TLS files and timeouts; pogc trusts it as Dask does: see docs/trust.md), in
+    about four chunks per worker, or in chunks of `chunk_size` runs."""
+    if chunk_size is not None and chunk_size < 1:
+        raise PogError([Diagnostic("P502", f"a chunk of {chunk_size} runs is not a positive count", None,
+                                   hints=("chunk_size=50, or None for about four chunks per worker",))])
     if (grid is None) == (samples is None):
         raise PogError([Diagnostic("P502", "a sweep is over a grid or over samples, one of the two", None,
                                    hints=("give grid={name: values}, or samples=N with distributions",))])
@@ -140,7 +145,7 @@ def sweep(model: Model, t_end: float, dt: float, grid: Mapping[str, Sequence[flo
     columns = columns_of(model)
     chosen = parse_metrics(metrics, columns) if metrics else default_metrics(columns)
     plan = study(model, names, t_end, dt, target, method, every, signals, chosen, limits)
-    return Sweep(names, rows, chosen, run_study(plan, rows, workers, scheduler, progress))
+    return Sweep(names, rows, chosen, run_study(plan, rows, workers, scheduler, progress, chunk_size))
 
 
 def fit(model: Model, times: np.ndarray, measured: Mapping[str, np.ndarray], params: Sequence[str], dt: float,

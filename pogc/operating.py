@@ -51,13 +51,16 @@ class Linearization:
     D: np.ndarray
     point: Mapping[str, float]
     averaged: Mapping[str, float] = field(default_factory=dict)  # kinematic states averaged out, with their period
+    name: str = ""  # the model's
 
     def to_control(self):
-        """The linearisation as a `control.StateSpace` (python-control), named states, inputs and outputs."""
+        """The linearisation as a `control.StateSpace` (python-control), named after the model, with named
+        states, inputs and outputs (so that `control.interconnect` finds its signals)."""
         import control
 
+        named = {"name": self.name} if self.name else {}
         return control.ss(self.A, self.B, self.C, self.D, states=list(self.states), inputs=list(self.inputs),
-                          outputs=list(self.outputs))
+                          outputs=list(self.outputs), **named)
 
 
 def _fail(message: str, hint: str, code: str = "P507") -> PogError:
@@ -334,7 +337,7 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
                         "differentiable there (a sign or an absolute value at zero): choose another point")
     kept = tuple(names[k] for k in keep)
     return Linearization(kept, general.inputs, general.outputs, A, B, C, D,
-                         {k: v for k, v in point_values.items() if k in kept}, averaged)
+                         {k: v for k, v in point_values.items() if k in kept}, averaged, model.name)
 
 
 def _average(matrices: list[sp.Matrix], shapes, angle: sp.Symbol, period: float) -> list[np.ndarray]:

@@ -215,12 +215,12 @@ def _leave_interrupts_to_the_parent() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def chunks(rows: np.ndarray, workers: int, run_bytes: int = 0) -> list[np.ndarray]:
-    """About four chunks per worker (for an even load and a progress bar that moves), in order; no chunk
-    holds more trajectories than CHUNK_MEMORY allows (one run at least)."""
+def chunks(rows: np.ndarray, workers: int, run_bytes: int = 0, size: int | None = None) -> list[np.ndarray]:
+    """About four chunks per worker (for an even load and a progress bar that moves), or chunks of `size`
+    runs, in order; no chunk holds more trajectories than CHUNK_MEMORY allows (one run at least)."""
     if len(rows) == 0:
         return []
-    size = max(1, math.ceil(len(rows) / (4 * max(1, workers))))
+    size = size or max(1, math.ceil(len(rows) / (4 * max(1, workers))))
     if run_bytes > 0:
         size = max(1, min(size, CHUNK_MEMORY // run_bytes))
     return [rows[k:k + size] for k in range(0, len(rows), size)]
@@ -254,9 +254,10 @@ class Cluster:
 
 
 def run_study(study: Study, rows: np.ndarray, workers: int | None = None, scheduler: str | Cluster | None = None,
-              progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+              progress: Callable[[int, int], None] | None = None, chunk_size: int | None = None) -> np.ndarray:
     """The metrics of every row: here (a process per core; `workers=1` in this process) or on a Dask cluster
-    (in chunks for its worker threads, however many cores this machine has)."""
+    (in chunks for its worker threads, however many cores this machine has).  `chunk_size`: the runs of one
+    task (one batch call), instead of about four tasks per worker; memory still bounds it."""
     done = 0
 
     def advance(count: int) -> None:
@@ -267,9 +268,9 @@ def run_study(study: Study, rows: np.ndarray, workers: int | None = None, schedu
 
     if scheduler is not None:
         return _run_on_cluster(study, rows, scheduler if isinstance(scheduler, Cluster) else Cluster(scheduler),
-                               advance)
+                               advance, chunk_size)
     workers = workers or os.cpu_count() or 1
-    pieces = chunks(rows, workers, study.run_bytes)
+    pieces = chunks(rows, workers, study.run_bytes, chunk_size)
     results: list[np.ndarray | None] = [None] * len(pieces)
     if workers == 1 or len(pieces) <= 1:
         for k, piece in enumerate(pieces):
@@ -337,7 +338,8 @@ async def _probe(cluster: Cluster) -> None:
                          "not as a Dask scheduler")
 
 
-def _run_on_cluster(study: Study, rows: np.ndarray, cluster: Cluster, advance: Callable[[int], None]) -> np.ndarray:
+def _run_on_cluster(study: Study, rows: np.ndarray, cluster: Cluster, advance: Callable[[int], None],
+                    chunk_size: int | None = None) -> np.ndarray:
     """About four chunks per worker thread of the cluster, each one task (Dask retries a task whose worker
     died); a chunk that fails, a result that is not the chunk's table, or no chunk finishing for
     `chunk_timeout` seconds stops the sweep with the runs missing."""
@@ -347,7 +349,7 @@ def _run_on_cluster(study: Study, rows: np.ndarray, cluster: Cluster, advance: C
     client = _connect(cluster)
     try:
         threads = sum(client.nthreads().values())  # 400 runs on 64 workers were 8 chunks: the client's cores
-        pieces = chunks(rows, max(1, threads), study.run_bytes)
+        pieces = chunks(rows, max(1, threads), study.run_bytes, chunk_size)
         results: list[np.ndarray | None] = [None] * len(pieces)
         futures = [client.submit(run_chunk, study, piece, pure=False, retries=2) for piece in pieces]
         position = {future.key: k for k, future in enumerate(futures)}

@@ -57,7 +57,7 @@ def test_python_controls_step_response_matches_pogcs_simulation():
     control = pytest.importorskip("control")
     model = pogc.load(MODELS / "rlc.pog")  # at rest, with V = 1 from t = 0: a unit step
     system = linearize(model, at={"i": 0.0, "v": 0.0}).to_control()
-    assert isinstance(system, control.StateSpace) and system.state_labels == ["i", "v"]
+    assert isinstance(system, control.StateSpace) and system.state_labels == ["i", "v"] and system.name == "rlc"
     run = pogc.simulate(model, "python", 0.05, 1e-6, "rk4", every=500)
     times = run.column("t")
     response = control.forced_response(system, times, np.ones((1, len(times))), X0=[0.0, 0.0],

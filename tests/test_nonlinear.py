@@ -372,3 +372,16 @@ def test_an_inertia_that_depends_on_an_angle_is_refused_with_the_energy_form_as_
     (diagnostic,) = raised.value.diagnostics
     assert diagnostic.code == "P408" and "depends on `theta`" in diagnostic.message
     assert (diagnostic.span.line, diagnostic.span.column) == (6, 18) and "energy = " in diagnostic.hints[0]
+
+
+def test_the_orifice_models_mass_flow_output_has_the_sign_of_the_flow():
+    """#27 item 8: `mass_flow` was the flow's size whichever way the gas went; it is positive from volume 1 to 2."""
+    text = (MODELS / "orifice_eq6.pog").read_text()
+    forward = pogc.simulate(pogc.compile_source(text, "orifice_eq6.pog"), "python", 1e-4, 1e-5)
+    swapped = text.replace("init = 2e5", "init = TWO").replace("init = 1e5", "init = 2e5").replace("TWO", "1e5")
+    assert swapped != text
+    backward = pogc.simulate(pogc.compile_source(swapped, "orifice_eq6.pog"), "python", 1e-4, 1e-5)
+    flow_forward, flow_backward = forward.column("mass_flow")[0], backward.column("mass_flow")[0]
+    assert flow_forward > 0 > flow_backward
+    # the same pressure drop the other way: the same size (the volumes differ, the orifice does not)
+    assert flow_backward == pytest.approx(-flow_forward, rel=1e-12)

@@ -265,3 +265,18 @@ def test_a_simulated_report_shows_the_run_and_what_drove_it():
     states = dict(report.simulation.states)
     assert np.ptp(states["v"]) > 0.5  # the capacitor charged: something moved
     assert [title for title, _ in report_figures(report)][0] == "The run"
+
+
+def test_the_markdown_report_survives_a_renderer_without_math():
+    """#27 item 8: a display matrix's row that began with `- ` was a list item to a CommonMark renderer that
+    knows no `$$`, and the Dissipation heading carried the whole sum."""
+    text = (ROOT / "generated" / "engine_report.md").read_text()
+    headings = [line for line in text.splitlines() if line.startswith("#")]
+    assert headings and max(len(line) for line in headings) < 80
+    inside = False
+    for line in text.splitlines():
+        if line.strip() == "$$" or line.startswith("$$") and not line.rstrip().endswith("$$"):
+            inside = not inside
+        elif inside:
+            assert line.lstrip()[:2] not in ("- ", "+ ", "* "), line
+    assert "{-} R_{f} - R_{t}" in text  # the row that was a list item

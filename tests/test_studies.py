@@ -280,3 +280,21 @@ def test_a_fitted_file_records_the_run_it_was_fitted_with(tmp_path):
     banner = fitted.read_text().splitlines()[0]
     for option in ("--dt=0.001", "--method=midpoint", "--input=F=0", "--params=c", f"--data={data}"):
         assert option in banner, (option, banner)
+
+
+def test_a_chunk_size_sets_the_runs_of_each_task_and_changes_no_result(capsys):
+    """#27 item 5: `--chunk-size` (and `chunk_size=`) instead of about four chunks per worker; the same bits."""
+    from pogc.cli import main
+    from pogc.studies import chunks
+
+    rows = sample_sets(23, parse_distributions(["k=normal(4,0.4)"]), 1)[1]
+    assert [len(c) for c in chunks(rows, 2, size=5)] == [5, 5, 5, 5, 3]
+    assert [len(c) for c in chunks(rows, 2, run_bytes=10**8, size=5)] == [2] * 11 + [1]  # memory still bounds it
+    study = Study(MSD.read_text(), str(MSD), (), (), "c", 0.5, 1e-3, "rk4", 10, (), ("k",),
+                  (Metric("final", "v"), Metric("max", "F_k")))
+    calls: list[int] = []
+    chunked = run_study(study, rows, workers=1, progress=lambda done, total: calls.append(done), chunk_size=5)
+    assert calls == [5, 10, 15, 20, 23]
+    assert np.array_equal(chunked, run_study(study, rows, workers=1))
+    assert main(["sweep", str(MSD), "--t-end", "0.1", "--dt", "1e-3", "--grid", "k=1:2:3", "--chunk-size", "0"]) == 2
+    assert "`--chunk-size 0` is not a positive count" in capsys.readouterr().err

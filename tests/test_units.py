@@ -390,3 +390,16 @@ def test_a_rescaled_model_has_the_same_equilibrium_and_the_gradient_method_the_s
     for state, value in first.states.items():
         assert second.states[state] == pytest.approx(value, rel=1e-9, abs=1e-12 * (1 + abs(value)))
     assert max(residuals) < 1e-8  # the gradient method's balance (exact to its Newton tolerance), in both
+
+
+@pytest.mark.parametrize("value, written", [("5", True), ("2 * pi / 3", True), ("sqrt(2) * n", True),
+                                            ("[2 * k for k in range(n)]", True), ("2 * L", False),
+                                            ("[k * L for k in range(n)]", False), ("f(2)", False)])
+def test_a_value_of_numbers_is_written_in_its_unit_and_one_of_quantities_is_computed(value, written):
+    """The rule that decides whether a declaration's value is a magnitude in its unit (`5 [mH]`) or a
+    quantity computed in SI and shown in the unit (`2 * L [mH]`)."""
+    from pogc.language.syntax import parse
+    from pogc.language.values import numbers_only
+
+    (let,) = parse(f"let a = {value}\n", "t.pog").statements
+    assert numbers_only(let.value, {"n"}) is written

@@ -48,6 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seconds to reach the scheduler (default: 30)")
     parser.add_argument("--chunk-timeout", type=float, default=600.0, metavar="S",
                         help="stop when no chunk of runs finishes for this long (default: 600)")
+    parser.add_argument("--chunk-size", type=int, metavar="N",
+                        help="runs per task (one batch call); default: about four tasks per worker process, or "
+                             "per worker thread of the cluster")
 
 
 def _refuse(message: str, hint: str) -> PogError:
@@ -65,6 +68,9 @@ def _check_options(args) -> None:
                       "--samples 1000 --dist 'R_t=normal(140,10)'")
     if args.seed < 0 or args.seed >= 2 ** 128:
         raise _refuse(f"`--seed {args.seed}` is not a whole number from 0 to 2^128 - 1", "--seed 1")
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise _refuse(f"`--chunk-size {args.chunk_size}` is not a positive count",
+                      "--chunk-size 50, or leave it out for about four chunks per worker")
     if args.workers is not None and args.workers < 1:
         raise _refuse(f"`--workers {args.workers}` is not a positive count",
                       "--workers 4, or leave it out for one process per core")
@@ -101,7 +107,7 @@ def run(args, invocation: Invocation) -> int:
     try:
         result = sweep(model, args.t_end, args.dt, grid, args.samples if grid is None else None, distributions,
                        args.seed, args.metric, args.target, args.method, args.every, signals, args.workers,
-                       cluster_of(args), progress, invocation.limits)
+                       cluster_of(args), progress, invocation.limits, args.chunk_size)
     finally:
         progress.close()
     if args.output and args.output.endswith(".parquet"):  # the command that made it, in the table's metadata

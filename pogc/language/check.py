@@ -240,7 +240,7 @@ class _Checker(Names, Values, Blocks):
             unit = self.unit_of(name)
             if unit is None or unit.is_coherent:
                 continue
-            si = U.dimension_text(self.table.dimension(unit))
+            si = _si_name(unit, self.table)
             if isinstance(decl, ast.BlockDecl) or (isinstance(decl, ast.InputDecl)
                                                    and (decl.attribute is not None or name in sources)):
                 what = ("a block's state or signal" if isinstance(decl, ast.BlockDecl)
@@ -310,6 +310,17 @@ class _Checker(Names, Values, Blocks):
                             tuple(blocks), chains, section_docs, tuple(outputs), tuple(lets), tuple(functions))
 
 
+def _si_name(unit: U.Unit, table: U.UnitTable) -> str:
+    """The SI unit to suggest for a scaled one: `mV` -> `V`, `kPa` -> `Pa`; else its dimension in base units."""
+    for prefix in ("m", "k", "u", "µ", "n", "M", "G", "c", "d", "p"):
+        rest = unit.text[len(prefix):]
+        if unit.text.startswith(prefix) and rest and rest[0].isalpha():
+            found = U.parse_one(rest)
+            if isinstance(found, U.Unit) and found.is_coherent and table.dimension(found) == table.dimension(unit):
+                return rest
+    return U.dimension_text(table.dimension(unit))
+
+
 def _stem(file: str) -> str:
     base = file.replace("\\", "/").rsplit("/", 1)[-1]
     stem = base.rsplit(".", 1)[0] or "model"
@@ -334,7 +345,8 @@ def check(module: ast.Module, overrides: Mapping[str, object] | None = None,
     """Resolve and evaluate a parsed module; raises `PogError` with every problem found.
 
     `reserved` maps the names the generated languages reserve to who needs them
-    (`pogc.targets.reserved_names()`); the language's own words are always refused.
+    (`pogc.targets.reserved_names()`); the language's own words are always refused.  `units`: the module's
+    units (`unit_table.read_units`), with which values written in a scaled unit are converted into SI.
     """
     return _Checker(module, overrides or {}, reserved or {}, limits, units).run()
 

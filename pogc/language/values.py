@@ -71,20 +71,20 @@ def si_scale(unit: U.Unit) -> tuple[sp.Expr, sp.Expr]:
 def numbers_only(node: ast.Expr, dims) -> bool:
     """An expression of numbers (and `dim`s, `pi`, built-in functions): a magnitude in its declaration's unit.
     One that reads a quantity (a param, a let, ...) is a quantity itself, computed in SI units."""
-    stack = [node]
+    stack: list[tuple[ast.Expr, frozenset[str]]] = [(node, frozenset())]
     while stack:
-        current = stack.pop()
-        if isinstance(current, ast.Name) and current.id != "pi" and current.id not in dims:
+        current, indices = stack.pop()
+        if isinstance(current, ast.Name) and current.id != "pi" and current.id not in dims \
+                and current.id not in indices:
             return False
         if isinstance(current, ast.Call) and current.function.id not in BUILTIN_FUNCTIONS:
             return False
         if isinstance(current, ast.Quantity):
             return False
-        if isinstance(current, ast.Comprehension):
-            stack.append(current.count)  # its index is a number
-            stack.append(current.body)
+        if isinstance(current, ast.Comprehension):  # its index is a number
+            stack += [(current.count, indices), (current.body, indices | {current.index.id})]
             continue
-        stack.extend(ast.operands(current))
+        stack.extend((child, indices) for child in ast.operands(current))
     return True
 
 

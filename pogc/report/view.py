@@ -89,12 +89,21 @@ def markdown_math(latex: str) -> str:
     """LaTeX of the state space as display math that GitHub and Jupyter render: `$$ ... $$` blocks.
 
     The `%` comment lines go (Markdown would show them as text), an `equation`
-    is a `$$` block and a `gather` a `gathered` inside one.
+    is a `$$` block and a `gather` a `gathered` inside one.  A matrix row that starts with a minus starts
+    with `{-}` instead: a renderer that knows no math (GitHub's Markdown before its math support, a plain
+    CommonMark one) would take `  - R_f ...` for a list item and break the block.
     """
     replacements = {"\\begin{equation}": "$$", "\\end{equation}": "$$\n",
                     "\\begin{gather}": "$$\n\\begin{gathered}", "\\end{gather}": "\\end{gathered}\n$$\n"}
     lines = [replacements.get(line, line) for line in latex.splitlines() if not line.startswith("%")]
-    return "\n".join(lines) + "\n"
+    return "\n".join(_no_list_marker(line) for line in lines) + "\n"
+
+
+def _no_list_marker(line: str) -> str:
+    stripped = line.lstrip(" ")
+    if stripped[:2] in ("- ", "+ ", "* "):
+        return line[:len(line) - len(stripped)] + "{" + stripped[0] + "}" + stripped[1:]
+    return line
 
 
 def _number(value: float | None, unit: str = "") -> str:
