@@ -14,6 +14,7 @@ const char *const engine_full_z_names[ENGINE_FULL_N_Z] = {
     "P_c[3]",
     "P_e",
     "omega_m",
+    "fuel",
     "theta",
 };
 const char *const engine_full_input_names[ENGINE_FULL_N_INPUTS > 0 ? ENGINE_FULL_N_INPUTS : 1] = {
@@ -62,6 +63,8 @@ const char *const engine_full_param_names[ENGINE_FULL_N_PARAMS > 0 ? ENGINE_FULL
     "J_e",
     "k_f",
     "n_cut",
+    "n_resume",
+    "tau_fuel",
     "J_dyno",
     "omega_0",
     "p_i0",
@@ -76,6 +79,7 @@ const char *const engine_full_output_names[ENGINE_FULL_N_OUTPUTS > 0 ? ENGINE_FU
     "p_manifold",
     "p_exhaust",
     "torque",
+    "friction_torque",
     "p_cylinder[0]",
     "p_cylinder[1]",
     "p_cylinder[2]",
@@ -97,7 +101,7 @@ void engine_full_default_params(engine_full_params *p)
     p->D_th = 0.052;
     p->a_0 = 7.0;
     p->C_Dt = 0.8;
-    p->A_leak = 8e-06;
+    p->A_leak = 1.7e-05;
     p->D_iv = 0.036;
     p->D_ev = 0.03;
     p->L_iv = 0.0095;
@@ -118,14 +122,16 @@ void engine_full_default_params(engine_full_params *p)
     p->a_w = 5.0;
     p->m_w = 2.0;
     p->SOC_wot = -20.0;
-    p->SOC_idle = 8.0;
+    p->SOC_idle = 42.0;
     p->burn_deg = 50.0;
     p->J_e = 0.15;
     p->k_f = 0.8;
     p->n_cut = 1300.0;
+    p->n_resume = 1100.0;
+    p->tau_fuel = 0.01;
     p->J_dyno = 1.15;
-    p->omega_0 = 104.7;
-    p->p_i0 = 18000.0;
+    p->omega_0 = 800.0;
+    p->p_i0 = 31000.0;
     (void)p;
 }
 
@@ -180,9 +186,11 @@ int engine_full_set_param(engine_full_params *p, int index, double value)
     case 36: p->J_e = value; return 0;
     case 37: p->k_f = value; return 0;
     case 38: p->n_cut = value; return 0;
-    case 39: p->J_dyno = value; return 0;
-    case 40: p->omega_0 = value; return 0;
-    case 41: p->p_i0 = value; return 0;
+    case 39: p->n_resume = value; return 0;
+    case 40: p->tau_fuel = value; return 0;
+    case 41: p->J_dyno = value; return 0;
+    case 42: p->omega_0 = value; return 0;
+    case 43: p->p_i0 = value; return 0;
     default: (void)p; (void)value; return -1;
     }
 }
@@ -229,9 +237,11 @@ double engine_full_get_param(const engine_full_params *p, int index)
     case 36: return p->J_e;
     case 37: return p->k_f;
     case 38: return p->n_cut;
-    case 39: return p->J_dyno;
-    case 40: return p->omega_0;
-    case 41: return p->p_i0;
+    case 39: return p->n_resume;
+    case 40: return p->tau_fuel;
+    case 41: return p->J_dyno;
+    case 42: return p->omega_0;
+    case 43: return p->p_i0;
     default: (void)p; return NAN;
     }
 }
@@ -252,8 +262,9 @@ void engine_full_initial_state(const engine_full_params *p, double *z)
     z[3] = _c6;
     z[4] = _c7;
     z[5] = 206703.0/2.0*p->V_e*_c0*_c1;
-    z[6] = p->omega_0;
-    z[7] = 0;
+    z[6] = 1.0/30.0*3.141592653589793*p->omega_0;
+    z[7] = 1;
+    z[8] = 0;
     (void)p;
 }
 
@@ -266,7 +277,7 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
     const double _c4 = -1.0/180.0*_c3;
     const double _c5 = 3.141592653589793*p->IVC;
     const double _c6 = (1.0/(_c4 + 1.0/180.0*_c5));
-    const double _c7 = 1.0/2.0*z[7];
+    const double _c7 = 1.0/2.0*z[8];
     const double _c8 = cos(_c7);
     const double _c9 = -_c8;
     const double _c10 = sin(_c7);
@@ -291,10 +302,10 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
     const double _c24 = (1.0/(1 - p->Pi_lin));
     const double _c25 = (1.0/z[0]);
     const double _c26 = pow(p->B, 2);
-    const double _c27 = sin(z[7]);
+    const double _c27 = sin(z[8]);
     const double _c28 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c27, 2);
     const double _c29 = -sqrt(_c28);
-    const double _c30 = cos(z[7]);
+    const double _c30 = cos(z[8]);
     const double _c31 = p->l_1*_c30;
     const double _c32 = p->l_1 + p->l_2 + _c29;
     const double _c33 = 3.141592653589793*_c26;
@@ -520,33 +531,40 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
     const double _c108 = (1.0/p->lambda_r);
     const double _c109 = 1 - p->q_wall;
     const double _c110 = 1.0/2.0*_c34 + _c35;
-    const double _c111 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && _c85 < 3.141592653589793 + _c83) ? (
-   0
-)
-: (
-   1
-));
-    const double _c112 = (1.0/3.141592653589793);
-    const double _c113 = (1.0/p->burn_deg);
-    const double _c114 = -1.0/180.0*3.141592653589793*p->SOC_idle;
-    const double _c115 = -(_c114 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c83 + _c86)*_c112));
-    const double _c116 = _c115 + _c114;
-    const double _c117 = _c73 + _c116;
-    const double _c118 = _c112*_c113*_c117;
-    const double _c119 = 180*_c118;
-    const double _c120 = 1 + p->m_w;
-    const double _c121 = p->a_w*_c112*_c113*_c120;
-    const double _c122 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110*_c111;
-    const double _c123 = ((_c96 > _c65 && _c94 < _c65) ? (
+    const double _c111 = (1.0/3.141592653589793);
+    const double _c112 = (1.0/p->burn_deg);
+    const double _c113 = -1.0/180.0*3.141592653589793*p->SOC_idle;
+    const double _c114 = -(_c113 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c83 + _c86)*_c111));
+    const double _c115 = _c114 + _c113;
+    const double _c116 = _c73 + _c115;
+    const double _c117 = _c111*_c112*_c116;
+    const double _c118 = 180*_c117;
+    const double _c119 = 1 + p->m_w;
+    const double _c120 = p->a_w*_c111*_c112*_c119;
+    const double _c121 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110;
+    const double _c122 = ((_c96 > _c65 && _c94 < _c65) ? (
    1.0/2.0*(1 - cos(2*(_c64 + _c95)*_c98))*p->L_ev
 )
 : (
    0
 ));
-    const double _c124 = z[5]*_c69*_c100*_c36;
-    const double _c125 = z[2]*p->V_e*_c103*_c37;
-    const double _c126 = ((_c102 <= _c68) ? (
-   (3.141592653589793*((p->Pi_lin < _c124) ? (
+    const double _c123 = z[5]*_c69*_c100*_c36;
+    const double _c124 = z[2]*p->V_e*_c103*_c37;
+    const double _c125 = ((_c102 <= _c68) ? (
+   (3.141592653589793*((p->Pi_lin < _c123) ? (
+      (1 - _c123)*_c39
+   )
+   : (
+      ((_c41 < _c123) ? (
+         (sqrt((1 - pow(_c123, _c22))*_c21)*pow(_c123, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c37*_c122
+)
+: (
+   -((p->Pi_lin < _c124) ? (
       (1 - _c124)*_c39
    )
    : (
@@ -556,34 +574,34 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
       : (
          _c42
       ))
-   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c37*_c123
-)
-: (
-   -((p->Pi_lin < _c125) ? (
-      (1 - _c125)*_c39
-   )
-   : (
-      ((_c41 < _c125) ? (
-         (sqrt((1 - pow(_c125, _c22))*_c21)*pow(_c125, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c105*_c123
+   ))*_c105*_c122
 ));
-    const double _c127 = _c12 + _c116;
-    const double _c128 = _c112*_c113*_c127;
-    const double _c129 = 180*_c128;
-    const double _c130 = ((_c96 > _c74 && _c94 < _c74) ? (
+    const double _c126 = _c12 + _c115;
+    const double _c127 = _c111*_c112*_c126;
+    const double _c128 = 180*_c127;
+    const double _c129 = ((_c96 > _c74 && _c94 < _c74) ? (
    1.0/2.0*(1 - cos(2*(_c73 + _c95)*_c98))*p->L_ev
 )
 : (
    0
 ));
-    const double _c131 = z[5]*_c78*_c100*_c55;
-    const double _c132 = z[3]*p->V_e*_c103*_c56;
-    const double _c133 = ((_c102 <= _c77) ? (
-   (3.141592653589793*((p->Pi_lin < _c131) ? (
+    const double _c130 = z[5]*_c78*_c100*_c55;
+    const double _c131 = z[3]*p->V_e*_c103*_c56;
+    const double _c132 = ((_c102 <= _c77) ? (
+   (3.141592653589793*((p->Pi_lin < _c130) ? (
+      (1 - _c130)*_c39
+   )
+   : (
+      ((_c41 < _c130) ? (
+         (sqrt((1 - pow(_c130, _c22))*_c21)*pow(_c130, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c56*_c129
+)
+: (
+   -((p->Pi_lin < _c131) ? (
       (1 - _c131)*_c39
    )
    : (
@@ -593,34 +611,34 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
       : (
          _c42
       ))
-   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c56*_c130
-)
-: (
-   -((p->Pi_lin < _c132) ? (
-      (1 - _c132)*_c39
-   )
-   : (
-      ((_c41 < _c132) ? (
-         (sqrt((1 - pow(_c132, _c22))*_c21)*pow(_c132, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c105*_c130
+   ))*_c105*_c129
 ));
-    const double _c134 = _c52 + _c116;
-    const double _c135 = _c112*_c113*_c134;
-    const double _c136 = 180*_c135;
-    const double _c137 = ((_c96 > _c14 && _c94 < _c14) ? (
+    const double _c133 = _c52 + _c115;
+    const double _c134 = _c111*_c112*_c133;
+    const double _c135 = 180*_c134;
+    const double _c136 = ((_c96 > _c14 && _c94 < _c14) ? (
    1.0/2.0*(1 - cos(2*(_c12 + _c95)*_c98))*p->L_ev
 )
 : (
    0
 ));
-    const double _c138 = z[5]*_c47*_c100*_c36;
-    const double _c139 = z[4]*p->V_e*_c103*_c37;
-    const double _c140 = ((_c102 <= _c46) ? (
-   (3.141592653589793*((p->Pi_lin < _c138) ? (
+    const double _c137 = z[5]*_c47*_c100*_c36;
+    const double _c138 = z[4]*p->V_e*_c103*_c37;
+    const double _c139 = ((_c102 <= _c46) ? (
+   (3.141592653589793*((p->Pi_lin < _c137) ? (
+      (1 - _c137)*_c39
+   )
+   : (
+      ((_c41 < _c137) ? (
+         (sqrt((1 - pow(_c137, _c22))*_c21)*pow(_c137, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c37*_c136
+)
+: (
+   -((p->Pi_lin < _c138) ? (
       (1 - _c138)*_c39
    )
    : (
@@ -630,32 +648,19 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
       : (
          _c42
       ))
-   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c37*_c137
-)
-: (
-   -((p->Pi_lin < _c139) ? (
-      (1 - _c139)*_c39
-   )
-   : (
-      ((_c41 < _c139) ? (
-         (sqrt((1 - pow(_c139, _c22))*_c21)*pow(_c139, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c105*_c137
+   ))*_c105*_c136
 ));
-    const double _c141 = _c64 + _c116;
-    const double _c142 = _c112*_c113*_c141;
-    const double _c143 = 180*_c142;
-    const double _c144 = u[3]*p->V_e*_c103*_c91*_c92;
-    const double _c145 = z[5]*p->R_g*p->T*_c88*_c100;
-    const double _c146 = (1.0/sqrt(_c28));
-    const double _c147 = p->l_1*_c146*_c30;
-    const double _c148 = 1 - _c147;
-    const double _c149 = 3.141592653589793*p->l_1*_c26*_c148*_c27;
-    const double _c150 = 1 + _c147;
-    const double _c151 = 3.141592653589793*p->l_1*_c26*_c150*_c27;
+    const double _c140 = _c64 + _c115;
+    const double _c141 = _c111*_c112*_c140;
+    const double _c142 = 180*_c141;
+    const double _c143 = u[3]*p->V_e*_c103*_c91*_c92;
+    const double _c144 = z[5]*p->R_g*p->T*_c88*_c100;
+    const double _c145 = (1.0/sqrt(_c28));
+    const double _c146 = p->l_1*_c145*_c30;
+    const double _c147 = 1 - _c146;
+    const double _c148 = 3.141592653589793*p->l_1*_c26*_c147*_c27;
+    const double _c149 = 1 + _c146;
+    const double _c150 = 3.141592653589793*p->l_1*_c26*_c149*_c27;
 
     dz[0] = (-_c49 - _c62 - _c71 - _c80 + ((u[3] >= _c44) ? (
    ((p->Pi_lin < _c89) ? (
@@ -683,32 +688,45 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
       ))
    ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c87
 ))) / (1);
-    dz[1] = (-_c106 + ((_c118 > 0 && _c118 < 1.0/120.0) ? (
-   180*(pow(_c119, p->m_w)*exp(-pow(_c119, _c120)*p->a_w))*_c121
+    dz[1] = (-_c106 + ((_c117 > 0 && _c117 < 1.0/120.0) ? (
+   180*(pow(_c118, p->m_w)*exp(-pow(_c118, _c119)*p->a_w))*_c120
 )
 : (
    0
-))*_c122 + _c62) / (1);
-    dz[2] = (-_c126 + ((_c128 > 0 && _c128 < 1.0/120.0) ? (
-   180*(pow(_c129, p->m_w)*exp(-pow(_c129, _c120)*p->a_w))*_c121
+))*_c121 + _c62) / (1);
+    dz[2] = (-_c125 + ((_c127 > 0 && _c127 < 1.0/120.0) ? (
+   180*(pow(_c128, p->m_w)*exp(-pow(_c128, _c119)*p->a_w))*_c120
 )
 : (
    0
-))*_c122 + _c71) / (1);
-    dz[3] = (-_c133 + ((_c135 > 0 && _c135 < 1.0/120.0) ? (
-   180*(pow(_c136, p->m_w)*exp(-pow(_c136, _c120)*p->a_w))*_c121
+))*_c121 + _c71) / (1);
+    dz[3] = (-_c132 + ((_c134 > 0 && _c134 < 1.0/120.0) ? (
+   180*(pow(_c135, p->m_w)*exp(-pow(_c135, _c119)*p->a_w))*_c120
 )
 : (
    0
-))*_c122 + _c80) / (1);
-    dz[4] = (-_c140 + ((_c142 > 0 && _c142 < 1.0/120.0) ? (
-   180*(pow(_c143, p->m_w)*exp(-pow(_c143, _c120)*p->a_w))*_c121
+))*_c121 + _c80) / (1);
+    dz[4] = (-_c139 + ((_c141 > 0 && _c141 < 1.0/120.0) ? (
+   180*(pow(_c142, p->m_w)*exp(-pow(_c142, _c119)*p->a_w))*_c120
 )
 : (
    0
-))*_c122 + _c49) / (1);
+))*_c121 + _c49) / (1);
     dz[5] = (-((u[3] <= _c102) ? (
-   ((p->Pi_lin < _c144) ? (
+   ((p->Pi_lin < _c143) ? (
+      (1 - _c143)*_c39
+   )
+   : (
+      ((_c143 > _c41) ? (
+         (sqrt((1 - pow(_c143, _c22))*_c21)*pow(_c143, _c17))*_c40
+      )
+      : (
+         _c42
+      ))
+   ))*z[5]*p->A_tail*_c0*_c1*_c100
+)
+: (
+   -((p->Pi_lin < _c144) ? (
       (1 - _c144)*_c39
    )
    : (
@@ -718,23 +736,16 @@ void engine_full_rhs(double t, const double *z, const double *u, const engine_fu
       : (
          _c42
       ))
-   ))*z[5]*p->A_tail*_c0*_c1*_c100
+   ))*_c90*p->A_tail
+)) + _c106 + _c125 + _c132 + _c139) / (1);
+    dz[6] = (-u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c111 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c26 - 1.0/4.0*(-u[3] + _c68)*_c148 - 1.0/4.0*(-u[3] + _c46)*_c148 + 1.0/4.0*(-u[3] + _c59)*_c150 + 1.0/4.0*(-u[3] + _c77)*_c150) / (p->J_dyno + p->J_e);
+    dz[7] = (-z[7] + (((z[6] > 1.0/30.0*3.141592653589793*p->n_cut || (z[6] > 1.0/30.0*3.141592653589793*p->n_resume && z[7] < 1.0/2.0)) && _c85 < 3.141592653589793 + _c83) ? (
+   0
 )
 : (
-   -((p->Pi_lin < _c145) ? (
-      (1 - _c145)*_c39
-   )
-   : (
-      ((_c145 > _c41) ? (
-         (sqrt((1 - pow(_c145, _c22))*_c21)*pow(_c145, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c90*p->A_tail
-)) + _c106 + _c126 + _c133 + _c140) / (1);
-    dz[6] = (-u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c112 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c26 - 1.0/4.0*(-u[3] + _c68)*_c149 - 1.0/4.0*(-u[3] + _c46)*_c149 + 1.0/4.0*(-u[3] + _c59)*_c151 + 1.0/4.0*(-u[3] + _c77)*_c151) / (p->J_dyno + p->J_e);
-    dz[7] = z[6];
+   1
+)))/p->tau_fuel;
+    dz[8] = z[6];
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -828,29 +839,31 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
       ))
    ))*z[0]*p->C_Dt*_c0*_c1*_c28*_c27
 ));
-    const double _c34 = pow(p->B, 2);
-    const double _c35 = sin(z[7]);
-    const double _c36 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c35, 2);
-    const double _c37 = (1.0/sqrt(_c36));
-    const double _c38 = cos(z[7]);
-    const double _c39 = p->l_1*_c37*_c38;
-    const double _c40 = 1 - _c39;
-    const double _c41 = -sqrt(_c36);
-    const double _c42 = p->l_1*_c38;
-    const double _c43 = p->l_1 + p->l_2 + _c41;
-    const double _c44 = 3.141592653589793*_c34;
-    const double _c45 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c34;
-    const double _c46 = (1.0/(1.0/4.0*(_c42 + _c43)*_c44 + _c45));
-    const double _c47 = p->R_g*p->T*_c46;
-    const double _c48 = _c47*z[2];
-    const double _c49 = 3.141592653589793*p->l_1*_c34*_c40*_c35;
-    const double _c50 = _c47*z[4];
-    const double _c51 = 1 + _c39;
-    const double _c52 = (1.0/(1.0/4.0*(-_c42 + _c43)*_c44 + _c45));
-    const double _c53 = p->R_g*p->T*_c52;
-    const double _c54 = _c53*z[1];
-    const double _c55 = 3.141592653589793*p->l_1*_c34*_c51*_c35;
-    const double _c56 = _c53*z[3];
+    const double _c34 = (1.0/3.141592653589793);
+    const double _c35 = z[6]*_c34;
+    const double _c36 = pow(p->B, 2);
+    const double _c37 = sin(z[8]);
+    const double _c38 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c37, 2);
+    const double _c39 = (1.0/sqrt(_c38));
+    const double _c40 = cos(z[8]);
+    const double _c41 = p->l_1*_c39*_c40;
+    const double _c42 = 1 - _c41;
+    const double _c43 = -sqrt(_c38);
+    const double _c44 = p->l_1*_c40;
+    const double _c45 = p->l_1 + p->l_2 + _c43;
+    const double _c46 = 3.141592653589793*_c36;
+    const double _c47 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c36;
+    const double _c48 = (1.0/(1.0/4.0*(_c44 + _c45)*_c46 + _c47));
+    const double _c49 = p->R_g*p->T*_c48;
+    const double _c50 = _c49*z[2];
+    const double _c51 = 3.141592653589793*p->l_1*_c36*_c42*_c37;
+    const double _c52 = _c49*z[4];
+    const double _c53 = 1 + _c41;
+    const double _c54 = (1.0/(1.0/4.0*(-_c44 + _c45)*_c46 + _c47));
+    const double _c55 = p->R_g*p->T*_c54;
+    const double _c56 = _c55*z[1];
+    const double _c57 = 3.141592653589793*p->l_1*_c36*_c53*_c37;
+    const double _c58 = _c55*z[3];
     y[0] = 0;
     y[1] = 0;
     y[2] = -z[6];
@@ -881,14 +894,15 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
    ))*_c25*p->A_tail
 )) + _c33;
     y[4] = _c33;
-    y[5] = 30*(1.0/3.141592653589793)*z[6];
+    y[5] = 30*_c35;
     y[6] = _c30;
     y[7] = _c20;
-    y[8] = -1.0/4.0*(-u[3] + _c48)*_c49 - 1.0/4.0*(-u[3] + _c50)*_c49 + 1.0/4.0*(-u[3] + _c54)*_c55 + 1.0/4.0*(-u[3] + _c56)*_c55;
-    y[9] = _c54;
-    y[10] = _c48;
-    y[11] = _c56;
-    y[12] = _c50;
+    y[8] = -1.0/4.0*(-u[3] + _c50)*_c51 - 1.0/4.0*(-u[3] + _c52)*_c51 + 1.0/4.0*(-u[3] + _c56)*_c57 + 1.0/4.0*(-u[3] + _c58)*_c57;
+    y[9] = 50000*((97.0/100.0 + 9.0/2000.0*_c35 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c36;
+    y[10] = _c56;
+    y[11] = _c50;
+    y[12] = _c58;
+    y[13] = _c52;
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 
@@ -898,10 +912,10 @@ void engine_full_power(double t, const double *z, const double *u, const engine_
     const double _c1 = pow(z[1], 2);
     const double _c2 = pow(p->B, 2);
     const double _c3 = pow(p->l_1, 2);
-    const double _c4 = sin(z[7]);
+    const double _c4 = sin(z[8]);
     const double _c5 = pow(p->l_2, 2) - pow(_c4, 2)*_c3;
     const double _c6 = -sqrt(_c5);
-    const double _c7 = cos(z[7]);
+    const double _c7 = cos(z[8]);
     const double _c8 = p->l_1*_c7;
     const double _c9 = p->l_1 + p->l_2 + _c6;
     const double _c10 = 3.141592653589793*_c2;
@@ -923,457 +937,450 @@ void engine_full_power(double t, const double *z, const double *u, const engine_
     const double _c26 = (1.0/sqrt(p->T));
     const double _c27 = 3.141592653589793*p->a_0;
     const double _c28 = 1.0/180.0*_c27;
-    const double _c29 = 3.141592653589793*u[0];
-    const double _c30 = 1.0/180.0*_c29;
-    const double _c31 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c28, _c30)))/cos(_c28));
-    const double _c32 = sqrt(2);
-    const double _c33 = (1.0/p->gamma);
-    const double _c34 = pow(p->Pi_lin, _c33);
-    const double _c35 = sqrt(p->gamma);
-    const double _c36 = -1 + p->gamma;
-    const double _c37 = (1.0/_c36);
-    const double _c38 = _c33*_c36;
-    const double _c39 = sqrt((1 - pow(p->Pi_lin, _c38))*_c37);
-    const double _c40 = (1.0/(1 - p->Pi_lin));
-    const double _c41 = (1.0/u[3]);
-    const double _c42 = z[0]*p->R_g*p->T*_c41*_c0;
-    const double _c43 = _c32*_c34*_c35*_c39*_c40;
-    const double _c44 = _c32*_c35;
-    const double _c45 = pow(2/(1 + p->gamma), p->gamma*_c37);
-    const double _c46 = (pow(_c45, _c33)*sqrt((1 - pow(_c45, _c38))*_c37))*_c44;
-    const double _c47 = u[3]*_c25*_c26;
-    const double _c48 = sqrt(p->R_g);
-    const double _c49 = sqrt(p->T);
-    const double _c50 = (1.0/z[0]);
-    const double _c51 = (1.0/p->R_g);
-    const double _c52 = (1.0/p->T);
-    const double _c53 = u[3]*p->V_i*_c50*_c51*_c52;
-    const double _c54 = ((u[3] >= _c24) ? (
-   ((p->Pi_lin < _c42) ? (
-      (1 - _c42)*_c43
+    const double _c29 = 1.0/180.0*3.141592653589793*u[0];
+    const double _c30 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c28, _c29)))/cos(_c28));
+    const double _c31 = sqrt(2);
+    const double _c32 = (1.0/p->gamma);
+    const double _c33 = pow(p->Pi_lin, _c32);
+    const double _c34 = sqrt(p->gamma);
+    const double _c35 = -1 + p->gamma;
+    const double _c36 = (1.0/_c35);
+    const double _c37 = _c32*_c35;
+    const double _c38 = sqrt((1 - pow(p->Pi_lin, _c37))*_c36);
+    const double _c39 = (1.0/(1 - p->Pi_lin));
+    const double _c40 = (1.0/u[3]);
+    const double _c41 = z[0]*p->R_g*p->T*_c40*_c0;
+    const double _c42 = _c31*_c33*_c34*_c38*_c39;
+    const double _c43 = _c31*_c34;
+    const double _c44 = pow(2/(1 + p->gamma), p->gamma*_c36);
+    const double _c45 = (pow(_c44, _c32)*sqrt((1 - pow(_c44, _c37))*_c36))*_c43;
+    const double _c46 = u[3]*_c25*_c26;
+    const double _c47 = sqrt(p->R_g);
+    const double _c48 = sqrt(p->T);
+    const double _c49 = (1.0/z[0]);
+    const double _c50 = (1.0/p->R_g);
+    const double _c51 = (1.0/p->T);
+    const double _c52 = u[3]*p->V_i*_c49*_c50*_c51;
+    const double _c53 = ((u[3] >= _c24) ? (
+   ((p->Pi_lin < _c41) ? (
+      (1 - _c41)*_c42
    )
    : (
-      ((_c42 > _c45) ? (
-         (sqrt((1 - pow(_c42, _c38))*_c37)*pow(_c42, _c33))*_c44
+      ((_c41 > _c44) ? (
+         (sqrt((1 - pow(_c41, _c37))*_c36)*pow(_c41, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c47*p->C_Dt*_c31
+   ))*_c46*p->C_Dt*_c30
 )
 : (
-   -((p->Pi_lin < _c53) ? (
-      (1 - _c53)*_c43
+   -((p->Pi_lin < _c52) ? (
+      (1 - _c52)*_c42
    )
    : (
-      ((_c53 > _c45) ? (
-         (sqrt((1 - pow(_c53, _c38))*_c37)*pow(_c53, _c33))*_c44
+      ((_c52 > _c44) ? (
+         (sqrt((1 - pow(_c52, _c37))*_c36)*pow(_c52, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*z[0]*p->C_Dt*_c48*_c49*_c0*_c31
+   ))*z[0]*p->C_Dt*_c47*_c48*_c0*_c30
 ));
-    const double _c55 = z[1]*p->R_g*p->T*_c14;
-    const double _c56 = 3.141592653589793*p->IVO;
-    const double _c57 = -1.0/180.0*_c56;
-    const double _c58 = 3.141592653589793*p->IVC;
-    const double _c59 = (1.0/(_c57 + 1.0/180.0*_c58));
-    const double _c60 = 1.0/2.0*z[7];
-    const double _c61 = sin(_c60);
-    const double _c62 = -_c61;
-    const double _c63 = cos(_c60);
-    const double _c64 = -_c63;
-    const double _c65 = atan2(_c62, _c64);
-    const double _c66 = 2*_c65;
-    const double _c67 = 3.141592653589793*_c59;
-    const double _c68 = 360*_c65;
-    const double _c69 = ((_c58 > _c68 && _c56 < _c68) ? (
-   1.0/2.0*(1 - cos(2*(_c66 + _c57)*_c67))*p->L_iv
+    const double _c54 = z[1]*p->R_g*p->T*_c14;
+    const double _c55 = 3.141592653589793*p->IVO;
+    const double _c56 = -1.0/180.0*_c55;
+    const double _c57 = 3.141592653589793*p->IVC;
+    const double _c58 = (1.0/(_c56 + 1.0/180.0*_c57));
+    const double _c59 = 1.0/2.0*z[8];
+    const double _c60 = sin(_c59);
+    const double _c61 = -_c60;
+    const double _c62 = cos(_c59);
+    const double _c63 = -_c62;
+    const double _c64 = atan2(_c61, _c63);
+    const double _c65 = 2*_c64;
+    const double _c66 = 3.141592653589793*_c58;
+    const double _c67 = 360*_c64;
+    const double _c68 = ((_c57 > _c67 && _c55 < _c67) ? (
+   1.0/2.0*(1 - cos(2*(_c65 + _c56)*_c66))*p->L_iv
 )
 : (
    0
 ));
-    const double _c70 = z[1]*p->V_i*_c50*_c14;
-    const double _c71 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c48*_c49*_c0;
-    const double _c72 = (1.0/z[1]);
-    const double _c73 = z[0]*_c72*_c0*_c13;
-    const double _c74 = z[2]*p->R_g*p->T*_c18;
-    const double _c75 = atan2(_c63, _c62);
-    const double _c76 = 2*_c75;
-    const double _c77 = 360*_c75;
-    const double _c78 = ((_c58 > _c77 && _c56 < _c77) ? (
-   1.0/2.0*(1 - cos(2*(_c76 + _c57)*_c67))*p->L_iv
+    const double _c69 = z[1]*p->V_i*_c49*_c14;
+    const double _c70 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c47*_c48*_c0;
+    const double _c71 = (1.0/z[1]);
+    const double _c72 = z[0]*_c71*_c0*_c13;
+    const double _c73 = z[2]*p->R_g*p->T*_c18;
+    const double _c74 = atan2(_c62, _c61);
+    const double _c75 = 2*_c74;
+    const double _c76 = 360*_c74;
+    const double _c77 = ((_c57 > _c76 && _c55 < _c76) ? (
+   1.0/2.0*(1 - cos(2*(_c75 + _c56)*_c66))*p->L_iv
 )
 : (
    0
 ));
-    const double _c79 = z[2]*p->V_i*_c50*_c18;
-    const double _c80 = (1.0/z[2]);
-    const double _c81 = z[0]*_c80*_c0*_c17;
-    const double _c82 = z[3]*p->R_g*p->T*_c14;
-    const double _c83 = atan2(_c61, _c63);
-    const double _c84 = 2*_c83;
-    const double _c85 = 360*_c83;
-    const double _c86 = ((_c58 > _c85 && _c56 < _c85) ? (
-   1.0/2.0*(1 - cos(2*(_c84 + _c57)*_c67))*p->L_iv
+    const double _c78 = z[2]*p->V_i*_c49*_c18;
+    const double _c79 = (1.0/z[2]);
+    const double _c80 = z[0]*_c79*_c0*_c17;
+    const double _c81 = z[3]*p->R_g*p->T*_c14;
+    const double _c82 = atan2(_c60, _c62);
+    const double _c83 = 2*_c82;
+    const double _c84 = 360*_c82;
+    const double _c85 = ((_c57 > _c84 && _c55 < _c84) ? (
+   1.0/2.0*(1 - cos(2*(_c83 + _c56)*_c66))*p->L_iv
 )
 : (
    0
 ));
-    const double _c87 = z[3]*p->V_i*_c50*_c14;
-    const double _c88 = (1.0/z[3]);
-    const double _c89 = z[0]*_c88*_c0*_c13;
-    const double _c90 = z[4]*p->R_g*p->T*_c18;
-    const double _c91 = atan2(_c64, _c61);
-    const double _c92 = 2*_c91;
-    const double _c93 = 360*_c91;
-    const double _c94 = ((_c58 > _c93 && _c56 < _c93) ? (
-   1.0/2.0*(1 - cos(2*(_c92 + _c57)*_c67))*p->L_iv
+    const double _c86 = z[3]*p->V_i*_c49*_c14;
+    const double _c87 = (1.0/z[3]);
+    const double _c88 = z[0]*_c87*_c0*_c13;
+    const double _c89 = z[4]*p->R_g*p->T*_c18;
+    const double _c90 = atan2(_c63, _c60);
+    const double _c91 = 2*_c90;
+    const double _c92 = 360*_c90;
+    const double _c93 = ((_c57 > _c92 && _c55 < _c92) ? (
+   1.0/2.0*(1 - cos(2*(_c91 + _c56)*_c66))*p->L_iv
 )
 : (
    0
 ));
-    const double _c95 = z[4]*p->V_i*_c50*_c18;
-    const double _c96 = (1.0/z[4]);
-    const double _c97 = z[0]*_c96*_c0*_c17;
-    const double _c98 = z[5]*p->R_g*p->T*_c22;
-    const double _c99 = -_c98;
-    const double _c100 = 3.141592653589793*p->EVO;
-    const double _c101 = -1.0/180.0*_c100;
-    const double _c102 = 3.141592653589793*p->EVC;
-    const double _c103 = (1.0/(_c101 + 1.0/180.0*_c102));
-    const double _c104 = 3.141592653589793*_c103;
-    const double _c105 = ((_c102 > _c68 && _c100 < _c68) ? (
-   1.0/2.0*(1 - cos(2*(_c66 + _c101)*_c104))*p->L_ev
+    const double _c94 = z[4]*p->V_i*_c49*_c18;
+    const double _c95 = (1.0/z[4]);
+    const double _c96 = z[0]*_c95*_c0*_c17;
+    const double _c97 = z[5]*p->R_g*p->T*_c22;
+    const double _c98 = -_c97;
+    const double _c99 = 3.141592653589793*p->EVO;
+    const double _c100 = -1.0/180.0*_c99;
+    const double _c101 = 3.141592653589793*p->EVC;
+    const double _c102 = (1.0/(_c100 + 1.0/180.0*_c101));
+    const double _c103 = 3.141592653589793*_c102;
+    const double _c104 = ((_c101 > _c67 && _c99 < _c67) ? (
+   1.0/2.0*(1 - cos(2*(_c65 + _c100)*_c103))*p->L_ev
 )
 : (
    0
 ));
-    const double _c106 = z[5]*_c72*_c22*_c13;
-    const double _c107 = (1.0/z[5]);
-    const double _c108 = z[1]*p->V_e*_c107*_c14;
-    const double _c109 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c22;
-    const double _c110 = ((_c102 > _c77 && _c100 < _c77) ? (
-   1.0/2.0*(1 - cos(2*(_c76 + _c101)*_c104))*p->L_ev
+    const double _c105 = z[5]*_c71*_c22*_c13;
+    const double _c106 = (1.0/z[5]);
+    const double _c107 = z[1]*p->V_e*_c106*_c14;
+    const double _c108 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c22;
+    const double _c109 = ((_c101 > _c76 && _c99 < _c76) ? (
+   1.0/2.0*(1 - cos(2*(_c75 + _c100)*_c103))*p->L_ev
 )
 : (
    0
 ));
-    const double _c111 = z[5]*_c80*_c22*_c17;
-    const double _c112 = z[2]*p->V_e*_c107*_c18;
-    const double _c113 = ((_c102 > _c85 && _c100 < _c85) ? (
-   1.0/2.0*(1 - cos(2*(_c84 + _c101)*_c104))*p->L_ev
+    const double _c110 = z[5]*_c79*_c22*_c17;
+    const double _c111 = z[2]*p->V_e*_c106*_c18;
+    const double _c112 = ((_c101 > _c84 && _c99 < _c84) ? (
+   1.0/2.0*(1 - cos(2*(_c83 + _c100)*_c103))*p->L_ev
 )
 : (
    0
 ));
-    const double _c114 = z[5]*_c88*_c22*_c13;
-    const double _c115 = z[3]*p->V_e*_c107*_c14;
-    const double _c116 = ((_c102 > _c93 && _c100 < _c93) ? (
-   1.0/2.0*(1 - cos(2*(_c92 + _c101)*_c104))*p->L_ev
+    const double _c113 = z[5]*_c87*_c22*_c13;
+    const double _c114 = z[3]*p->V_e*_c106*_c14;
+    const double _c115 = ((_c101 > _c92 && _c99 < _c92) ? (
+   1.0/2.0*(1 - cos(2*(_c91 + _c100)*_c103))*p->L_ev
 )
 : (
    0
 ));
-    const double _c117 = z[5]*_c96*_c22*_c17;
-    const double _c118 = z[4]*p->V_e*_c107*_c18;
-    const double _c119 = u[3]*p->V_e*_c107*_c51*_c52;
-    const double _c120 = z[5]*p->R_g*p->T*_c41*_c22;
-    const double _c121 = ((u[3] <= _c98) ? (
-   ((p->Pi_lin < _c119) ? (
-      (1 - _c119)*_c43
+    const double _c116 = z[5]*_c95*_c22*_c17;
+    const double _c117 = z[4]*p->V_e*_c106*_c18;
+    const double _c118 = u[3]*p->V_e*_c106*_c50*_c51;
+    const double _c119 = z[5]*p->R_g*p->T*_c40*_c22;
+    const double _c120 = ((u[3] <= _c97) ? (
+   ((p->Pi_lin < _c118) ? (
+      (1 - _c118)*_c42
    )
    : (
-      ((_c119 > _c45) ? (
-         (sqrt((1 - pow(_c119, _c38))*_c37)*pow(_c119, _c33))*_c44
+      ((_c118 > _c44) ? (
+         (sqrt((1 - pow(_c118, _c37))*_c36)*pow(_c118, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*z[5]*p->A_tail*_c48*_c49*_c22
+   ))*z[5]*p->A_tail*_c47*_c48*_c22
 )
 : (
-   -((p->Pi_lin < _c120) ? (
-      (1 - _c120)*_c43
+   -((p->Pi_lin < _c119) ? (
+      (1 - _c119)*_c42
    )
    : (
-      ((_c120 > _c45) ? (
-         (sqrt((1 - pow(_c120, _c38))*_c37)*pow(_c120, _c33))*_c44
+      ((_c119 > _c44) ? (
+         (sqrt((1 - pow(_c119, _c37))*_c36)*pow(_c119, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c47*p->A_tail
+   ))*_c46*p->A_tail
 ));
-    const double _c122 = (1.0/3.141592653589793);
-    const double _c123 = (1.0/p->AFR);
-    const double _c124 = (1.0/p->lambda_r);
-    const double _c125 = 1 - p->q_wall;
-    const double _c126 = 1.0/2.0*_c11 + _c12;
-    const double _c127 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && _c29 < 3.141592653589793 + _c27) ? (
-   0
-)
-: (
-   1
-));
-    const double _c128 = (1.0/p->burn_deg);
-    const double _c129 = -1.0/180.0*3.141592653589793*p->SOC_idle;
-    const double _c130 = -(_c129 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c27 + _c30)*_c122));
-    const double _c131 = _c130 + _c129;
-    const double _c132 = _c84 + _c131;
-    const double _c133 = _c122*_c128*_c132;
-    const double _c134 = 180*_c133;
-    const double _c135 = 1 + p->m_w;
-    const double _c136 = p->a_w*_c122*_c128*_c135;
-    const double _c137 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c123*_c0*_c33*_c124*_c14*_c125*_c36*_c126*_c127;
-    const double _c138 = _c92 + _c131;
-    const double _c139 = _c122*_c128*_c138;
-    const double _c140 = 180*_c139;
-    const double _c141 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c123*_c0*_c33*_c124*_c18*_c125*_c36*_c126*_c127;
-    const double _c142 = _c66 + _c131;
-    const double _c143 = _c122*_c128*_c142;
-    const double _c144 = 180*_c143;
-    const double _c145 = _c76 + _c131;
-    const double _c146 = _c122*_c128*_c145;
-    const double _c147 = 180*_c146;
-    const double _c148 = (1.0/sqrt(_c5));
-    const double _c149 = p->l_1*_c148*_c7;
-    const double _c150 = 1 - _c149;
+    const double _c121 = (1.0/3.141592653589793);
+    const double _c122 = (1.0/p->AFR);
+    const double _c123 = (1.0/p->lambda_r);
+    const double _c124 = 1 - p->q_wall;
+    const double _c125 = 1.0/2.0*_c11 + _c12;
+    const double _c126 = (1.0/p->burn_deg);
+    const double _c127 = -1.0/180.0*3.141592653589793*p->SOC_idle;
+    const double _c128 = -(_c127 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c27 + _c29)*_c121));
+    const double _c129 = _c128 + _c127;
+    const double _c130 = _c83 + _c129;
+    const double _c131 = _c121*_c126*_c130;
+    const double _c132 = 180*_c131;
+    const double _c133 = 1 + p->m_w;
+    const double _c134 = p->a_w*_c121*_c126*_c133;
+    const double _c135 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c122*_c0*_c32*_c123*_c14*_c124*_c35*_c125;
+    const double _c136 = _c91 + _c129;
+    const double _c137 = _c121*_c126*_c136;
+    const double _c138 = 180*_c137;
+    const double _c139 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c122*_c0*_c32*_c123*_c18*_c124*_c35*_c125;
+    const double _c140 = _c65 + _c129;
+    const double _c141 = _c121*_c126*_c140;
+    const double _c142 = 180*_c141;
+    const double _c143 = _c75 + _c129;
+    const double _c144 = _c121*_c126*_c143;
+    const double _c145 = 180*_c144;
+    const double _c146 = (1.0/sqrt(_c5));
+    const double _c147 = p->l_1*_c146*_c7;
+    const double _c148 = 1 - _c147;
+    const double _c149 = 3.141592653589793*p->l_1*_c2*_c148*_c4;
+    const double _c150 = 1 + _c147;
     const double _c151 = 3.141592653589793*p->l_1*_c2*_c150*_c4;
-    const double _c152 = 1 + _c149;
-    const double _c153 = 3.141592653589793*p->l_1*_c2*_c152*_c4;
-    const double _c154 = (1.0/pow(_c13, 2));
-    const double _c155 = p->l_1*_c4;
-    const double _c156 = _c3*_c148*_c7*_c4;
-    const double _c157 = _c155 + _c156;
-    const double _c158 = 3.141592653589793*p->R_g*p->T*_c2*_c154*_c157;
-    const double _c159 = (1.0/pow(_c17, 2));
-    const double _c160 = -_c155 + _c156;
-    const double _c161 = 3.141592653589793*p->R_g*p->T*_c2*_c159*_c160;
+    const double _c152 = (1.0/pow(_c13, 2));
+    const double _c153 = p->l_1*_c4;
+    const double _c154 = _c3*_c146*_c7*_c4;
+    const double _c155 = _c153 + _c154;
+    const double _c156 = 3.141592653589793*p->R_g*p->T*_c2*_c152*_c155;
+    const double _c157 = (1.0/pow(_c17, 2));
+    const double _c158 = -_c153 + _c154;
+    const double _c159 = 3.141592653589793*p->R_g*p->T*_c2*_c157*_c158;
     power[0] = 1.0/2.0*pow(z[0], 2)*p->R_g*p->T*_c0 + 1.0/2.0*_c15*_c1 + 1.0/2.0*_c19*_c16 + 1.0/2.0*_c15*_c20 + 1.0/2.0*_c19*_c21 + 1.0/2.0*pow(z[5], 2)*p->R_g*p->T*_c22 + (1.0/2.0*p->J_dyno + 1.0/2.0*p->J_e)*_c23;
-    power[1] = (u[3] - _c24)*_c54 + (_c24 - _c55)*((_c24 >= _c55) ? (
-   ((p->Pi_lin < _c70) ? (
-      (1 - _c70)*_c43
+    power[1] = (u[3] - _c24)*_c53 + (_c24 - _c54)*((_c24 >= _c54) ? (
+   ((p->Pi_lin < _c69) ? (
+      (1 - _c69)*_c42
    )
    : (
-      ((_c45 < _c70) ? (
-         (sqrt((1 - pow(_c70, _c38))*_c37)*pow(_c70, _c33))*_c44
+      ((_c44 < _c69) ? (
+         (sqrt((1 - pow(_c69, _c37))*_c36)*pow(_c69, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c71*_c69
+   ))*_c70*_c68
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c73) ? (
-      (1 - _c73)*_c43
+   -(3.141592653589793*((p->Pi_lin < _c72) ? (
+      (1 - _c72)*_c42
    )
    : (
-      ((_c45 < _c73) ? (
-         (sqrt((1 - pow(_c73, _c38))*_c37)*pow(_c73, _c33))*_c44
+      ((_c44 < _c72) ? (
+         (sqrt((1 - pow(_c72, _c37))*_c36)*pow(_c72, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   )))*z[1]*p->C_Dv*p->D_iv*_c48*_c49*_c14*_c69
-)) + (_c24 - _c74)*((_c24 >= _c74) ? (
-   ((p->Pi_lin < _c79) ? (
-      (1 - _c79)*_c43
+   )))*z[1]*p->C_Dv*p->D_iv*_c47*_c48*_c14*_c68
+)) + (_c24 - _c73)*((_c24 >= _c73) ? (
+   ((p->Pi_lin < _c78) ? (
+      (1 - _c78)*_c42
    )
    : (
-      ((_c45 < _c79) ? (
-         (sqrt((1 - pow(_c79, _c38))*_c37)*pow(_c79, _c33))*_c44
+      ((_c44 < _c78) ? (
+         (sqrt((1 - pow(_c78, _c37))*_c36)*pow(_c78, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c71*_c78
+   ))*_c70*_c77
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c81) ? (
-      (1 - _c81)*_c43
+   -(3.141592653589793*((p->Pi_lin < _c80) ? (
+      (1 - _c80)*_c42
    )
    : (
-      ((_c45 < _c81) ? (
-         (sqrt((1 - pow(_c81, _c38))*_c37)*pow(_c81, _c33))*_c44
+      ((_c44 < _c80) ? (
+         (sqrt((1 - pow(_c80, _c37))*_c36)*pow(_c80, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   )))*z[2]*p->C_Dv*p->D_iv*_c48*_c49*_c18*_c78
-)) + (_c24 - _c82)*((_c24 >= _c82) ? (
-   ((p->Pi_lin < _c87) ? (
-      (1 - _c87)*_c43
+   )))*z[2]*p->C_Dv*p->D_iv*_c47*_c48*_c18*_c77
+)) + (_c24 - _c81)*((_c24 >= _c81) ? (
+   ((p->Pi_lin < _c86) ? (
+      (1 - _c86)*_c42
    )
    : (
-      ((_c45 < _c87) ? (
-         (sqrt((1 - pow(_c87, _c38))*_c37)*pow(_c87, _c33))*_c44
+      ((_c44 < _c86) ? (
+         (sqrt((1 - pow(_c86, _c37))*_c36)*pow(_c86, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c71*_c86
+   ))*_c70*_c85
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c89) ? (
-      (1 - _c89)*_c43
+   -(3.141592653589793*((p->Pi_lin < _c88) ? (
+      (1 - _c88)*_c42
    )
    : (
-      ((_c45 < _c89) ? (
-         (sqrt((1 - pow(_c89, _c38))*_c37)*pow(_c89, _c33))*_c44
+      ((_c44 < _c88) ? (
+         (sqrt((1 - pow(_c88, _c37))*_c36)*pow(_c88, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   )))*z[3]*p->C_Dv*p->D_iv*_c48*_c49*_c14*_c86
-)) + (_c24 - _c90)*((_c24 >= _c90) ? (
-   ((p->Pi_lin < _c95) ? (
-      (1 - _c95)*_c43
+   )))*z[3]*p->C_Dv*p->D_iv*_c47*_c48*_c14*_c85
+)) + (_c24 - _c89)*((_c24 >= _c89) ? (
+   ((p->Pi_lin < _c94) ? (
+      (1 - _c94)*_c42
    )
    : (
-      ((_c45 < _c95) ? (
-         (sqrt((1 - pow(_c95, _c38))*_c37)*pow(_c95, _c33))*_c44
+      ((_c44 < _c94) ? (
+         (sqrt((1 - pow(_c94, _c37))*_c36)*pow(_c94, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c71*_c94
+   ))*_c70*_c93
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c97) ? (
-      (1 - _c97)*_c43
+   -(3.141592653589793*((p->Pi_lin < _c96) ? (
+      (1 - _c96)*_c42
    )
    : (
-      ((_c45 < _c97) ? (
-         (sqrt((1 - pow(_c97, _c38))*_c37)*pow(_c97, _c33))*_c44
+      ((_c44 < _c96) ? (
+         (sqrt((1 - pow(_c96, _c37))*_c36)*pow(_c96, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   )))*z[4]*p->C_Dv*p->D_iv*_c48*_c49*_c18*_c94
-)) + (_c55 + _c99)*((_c98 <= _c55) ? (
-   (3.141592653589793*((p->Pi_lin < _c106) ? (
-      (1 - _c106)*_c43
+   )))*z[4]*p->C_Dv*p->D_iv*_c47*_c48*_c18*_c93
+)) + (_c54 + _c98)*((_c97 <= _c54) ? (
+   (3.141592653589793*((p->Pi_lin < _c105) ? (
+      (1 - _c105)*_c42
    )
    : (
-      ((_c45 < _c106) ? (
-         (sqrt((1 - pow(_c106, _c38))*_c37)*pow(_c106, _c33))*_c44
+      ((_c44 < _c105) ? (
+         (sqrt((1 - pow(_c105, _c37))*_c36)*pow(_c105, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c14*_c105
+   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c14*_c104
 )
 : (
-   -((p->Pi_lin < _c108) ? (
-      (1 - _c108)*_c43
+   -((p->Pi_lin < _c107) ? (
+      (1 - _c107)*_c42
    )
    : (
-      ((_c45 < _c108) ? (
-         (sqrt((1 - pow(_c108, _c38))*_c37)*pow(_c108, _c33))*_c44
+      ((_c44 < _c107) ? (
+         (sqrt((1 - pow(_c107, _c37))*_c36)*pow(_c107, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c109*_c105
-)) + (_c74 + _c99)*((_c98 <= _c74) ? (
-   (3.141592653589793*((p->Pi_lin < _c111) ? (
-      (1 - _c111)*_c43
+   ))*_c108*_c104
+)) + (_c73 + _c98)*((_c97 <= _c73) ? (
+   (3.141592653589793*((p->Pi_lin < _c110) ? (
+      (1 - _c110)*_c42
    )
    : (
-      ((_c45 < _c111) ? (
-         (sqrt((1 - pow(_c111, _c38))*_c37)*pow(_c111, _c33))*_c44
+      ((_c44 < _c110) ? (
+         (sqrt((1 - pow(_c110, _c37))*_c36)*pow(_c110, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c18*_c110
+   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c18*_c109
 )
 : (
-   -((p->Pi_lin < _c112) ? (
-      (1 - _c112)*_c43
+   -((p->Pi_lin < _c111) ? (
+      (1 - _c111)*_c42
    )
    : (
-      ((_c45 < _c112) ? (
-         (sqrt((1 - pow(_c112, _c38))*_c37)*pow(_c112, _c33))*_c44
+      ((_c44 < _c111) ? (
+         (sqrt((1 - pow(_c111, _c37))*_c36)*pow(_c111, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c109*_c110
-)) + (_c82 + _c99)*((_c98 <= _c82) ? (
-   (3.141592653589793*((p->Pi_lin < _c114) ? (
-      (1 - _c114)*_c43
+   ))*_c108*_c109
+)) + (_c81 + _c98)*((_c97 <= _c81) ? (
+   (3.141592653589793*((p->Pi_lin < _c113) ? (
+      (1 - _c113)*_c42
    )
    : (
-      ((_c45 < _c114) ? (
-         (sqrt((1 - pow(_c114, _c38))*_c37)*pow(_c114, _c33))*_c44
+      ((_c44 < _c113) ? (
+         (sqrt((1 - pow(_c113, _c37))*_c36)*pow(_c113, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c14*_c113
+   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c14*_c112
 )
 : (
-   -((p->Pi_lin < _c115) ? (
-      (1 - _c115)*_c43
+   -((p->Pi_lin < _c114) ? (
+      (1 - _c114)*_c42
    )
    : (
-      ((_c45 < _c115) ? (
-         (sqrt((1 - pow(_c115, _c38))*_c37)*pow(_c115, _c33))*_c44
+      ((_c44 < _c114) ? (
+         (sqrt((1 - pow(_c114, _c37))*_c36)*pow(_c114, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c109*_c113
-)) + (_c90 + _c99)*((_c98 <= _c90) ? (
-   (3.141592653589793*((p->Pi_lin < _c117) ? (
-      (1 - _c117)*_c43
+   ))*_c108*_c112
+)) + (_c89 + _c98)*((_c97 <= _c89) ? (
+   (3.141592653589793*((p->Pi_lin < _c116) ? (
+      (1 - _c116)*_c42
    )
    : (
-      ((_c45 < _c117) ? (
-         (sqrt((1 - pow(_c117, _c38))*_c37)*pow(_c117, _c33))*_c44
+      ((_c44 < _c116) ? (
+         (sqrt((1 - pow(_c116, _c37))*_c36)*pow(_c116, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c48*_c49*_c18*_c116
+   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c18*_c115
 )
 : (
-   -((p->Pi_lin < _c118) ? (
-      (1 - _c118)*_c43
+   -((p->Pi_lin < _c117) ? (
+      (1 - _c117)*_c42
    )
    : (
-      ((_c45 < _c118) ? (
-         (sqrt((1 - pow(_c118, _c38))*_c37)*pow(_c118, _c33))*_c44
+      ((_c44 < _c117) ? (
+         (sqrt((1 - pow(_c117, _c37))*_c36)*pow(_c117, _c32))*_c43
       )
       : (
-         _c46
+         _c45
       ))
-   ))*_c109*_c116
-)) + (-u[3] + _c98)*_c121 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c122 + 9.0/200000.0*(1.0/pow(3.141592653589793, 2))*_c23)*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c2;
-    power[2] = 0 + 0 - z[6]*u[2] + (-_c121 + _c54)*u[3] + ((_c133 > 0 && _c133 < 1.0/120.0) ? (
-   180*(pow(_c134, p->m_w)*exp(-pow(_c134, _c135)*p->a_w))*_c136
-)
-: (
-   0
-))*_c137*z[1] + ((_c139 > 0 && _c139 < 1.0/120.0) ? (
-   180*(pow(_c140, p->m_w)*exp(-pow(_c140, _c135)*p->a_w))*_c136
+   ))*_c108*_c115
+)) + (-u[3] + _c97)*_c120 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c121 + 9.0/200000.0*(1.0/pow(3.141592653589793, 2))*_c23)*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c2;
+    power[2] = 0 + 0 - z[6]*u[2] + (-_c120 + _c53)*u[3] + ((_c131 > 0 && _c131 < 1.0/120.0) ? (
+   180*(pow(_c132, p->m_w)*exp(-pow(_c132, _c133)*p->a_w))*_c134
 )
 : (
    0
-))*_c141*z[2] + ((_c143 > 0 && _c143 < 1.0/120.0) ? (
-   180*(pow(_c144, p->m_w)*exp(-pow(_c144, _c135)*p->a_w))*_c136
+))*_c135*z[1] + ((_c137 > 0 && _c137 < 1.0/120.0) ? (
+   180*(pow(_c138, p->m_w)*exp(-pow(_c138, _c133)*p->a_w))*_c134
 )
 : (
    0
-))*_c137*z[3] + ((_c146 > 0 && _c146 < 1.0/120.0) ? (
-   180*(pow(_c147, p->m_w)*exp(-pow(_c147, _c135)*p->a_w))*_c136
+))*_c139*z[2] + ((_c141 > 0 && _c141 < 1.0/120.0) ? (
+   180*(pow(_c142, p->m_w)*exp(-pow(_c142, _c133)*p->a_w))*_c134
 )
 : (
    0
-))*_c141*z[4] + (-1.0/4.0*(-u[3] + _c74)*_c151 - 1.0/4.0*(-u[3] + _c90)*_c151 + 1.0/4.0*(-u[3] + _c55)*_c153 + 1.0/4.0*(-u[3] + _c82)*_c153)*z[6] + (-1.0/8.0*_c158*_c1 - 1.0/8.0*_c161*_c16 - 1.0/8.0*_c158*_c20 - 1.0/8.0*_c161*_c21)*z[6];
+))*_c135*z[3] + ((_c144 > 0 && _c144 < 1.0/120.0) ? (
+   180*(pow(_c145, p->m_w)*exp(-pow(_c145, _c133)*p->a_w))*_c134
+)
+: (
+   0
+))*_c139*z[4] + (-1.0/4.0*(-u[3] + _c73)*_c149 - 1.0/4.0*(-u[3] + _c89)*_c149 + 1.0/4.0*(-u[3] + _c54)*_c151 + 1.0/4.0*(-u[3] + _c81)*_c151)*z[6] + (-1.0/8.0*_c156*_c1 - 1.0/8.0*_c159*_c16 - 1.0/8.0*_c156*_c20 - 1.0/8.0*_c159*_c21)*z[6];
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -1476,7 +1483,7 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
     const double _c4 = -1.0/180.0*_c3;
     const double _c5 = 3.141592653589793*p->IVC;
     const double _c6 = (1.0/(_c4 + 1.0/180.0*_c5));
-    const double _c7 = 1.0/2.0*z[7];
+    const double _c7 = 1.0/2.0*z[8];
     const double _c8 = cos(_c7);
     const double _c9 = -_c8;
     const double _c10 = sin(_c7);
@@ -1723,35 +1730,42 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
     const double _c101 = 3.141592653589793*p->l_1*_c100;
     const double _c102 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c101;
     const double _c103 = 1.0/2.0*_c101 + _c102;
-    const double _c104 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && _c73 < 3.141592653589793 + _c71) ? (
-   0
-)
-: (
-   1
-));
-    const double _c105 = (1.0/3.141592653589793);
-    const double _c106 = (1.0/p->burn_deg);
-    const double _c107 = -1.0/180.0*3.141592653589793*p->SOC_idle;
-    const double _c108 = -(_c107 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c71 + _c74)*_c105));
-    const double _c109 = _c108 + _c107;
-    const double _c110 = _c63 + _c109;
-    const double _c111 = _c105*_c106*_c110;
-    const double _c112 = 180*_c111;
-    const double _c113 = 1 + p->m_w;
-    const double _c114 = p->a_w*_c105*_c106*_c113;
-    const double _c115 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c97*_c26*_c27*_c2*_c17*_c98*_c99*_c20*_c103*_c104;
-    const double _c116 = e[2] + _c82;
-    const double _c117 = ((_c86 > _c55 && _c84 < _c55) ? (
+    const double _c104 = (1.0/3.141592653589793);
+    const double _c105 = (1.0/p->burn_deg);
+    const double _c106 = -1.0/180.0*3.141592653589793*p->SOC_idle;
+    const double _c107 = -(_c106 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c71 + _c74)*_c104));
+    const double _c108 = _c107 + _c106;
+    const double _c109 = _c63 + _c108;
+    const double _c110 = _c104*_c105*_c109;
+    const double _c111 = 180*_c110;
+    const double _c112 = 1 + p->m_w;
+    const double _c113 = p->a_w*_c104*_c105*_c112;
+    const double _c114 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c97*_c26*_c27*_c2*_c17*_c98*_c99*_c20*_c103;
+    const double _c115 = e[2] + _c82;
+    const double _c116 = ((_c86 > _c55 && _c84 < _c55) ? (
    1.0/2.0*(1 - cos(2*(_c54 + _c85)*_c88))*p->L_ev
 )
 : (
    0
 ));
-    const double _c118 = (1.0/_c116);
-    const double _c119 = z[5]*p->R_g*p->T*_c80*_c118;
-    const double _c120 = p->V_e*_c93*_c26*_c27*_c116;
-    const double _c121 = ((_c81 <= _c116) ? (
-   ((p->Pi_lin < _c119) ? (
+    const double _c117 = (1.0/_c115);
+    const double _c118 = z[5]*p->R_g*p->T*_c80*_c117;
+    const double _c119 = p->V_e*_c93*_c26*_c27*_c115;
+    const double _c120 = ((_c81 <= _c115) ? (
+   ((p->Pi_lin < _c118) ? (
+      (1 - _c118)*_c32
+   )
+   : (
+      ((_c34 < _c118) ? (
+         (sqrt((1 - pow(_c118, _c22))*_c21)*pow(_c118, _c17))*_c33
+      )
+      : (
+         _c35
+      ))
+   ))*_c92*_c115*_c116
+)
+: (
+   -((p->Pi_lin < _c119) ? (
       (1 - _c119)*_c32
    )
    : (
@@ -1761,36 +1775,36 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
       : (
          _c35
       ))
-   ))*_c92*_c116*_c117
-)
-: (
-   -((p->Pi_lin < _c120) ? (
-      (1 - _c120)*_c32
-   )
-   : (
-      ((_c34 < _c120) ? (
-         (sqrt((1 - pow(_c120, _c22))*_c21)*pow(_c120, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c95*_c117
+   ))*_c95*_c116
 ));
-    const double _c122 = _c12 + _c109;
-    const double _c123 = _c105*_c106*_c122;
-    const double _c124 = 180*_c123;
-    const double _c125 = e[3] + _c82;
-    const double _c126 = ((_c86 > _c64 && _c84 < _c64) ? (
+    const double _c121 = _c12 + _c108;
+    const double _c122 = _c104*_c105*_c121;
+    const double _c123 = 180*_c122;
+    const double _c124 = e[3] + _c82;
+    const double _c125 = ((_c86 > _c64 && _c84 < _c64) ? (
    1.0/2.0*(1 - cos(2*(_c63 + _c85)*_c88))*p->L_ev
 )
 : (
    0
 ));
-    const double _c127 = (1.0/_c125);
-    const double _c128 = z[5]*p->R_g*p->T*_c80*_c127;
-    const double _c129 = p->V_e*_c93*_c26*_c27*_c125;
-    const double _c130 = ((_c81 <= _c125) ? (
-   ((p->Pi_lin < _c128) ? (
+    const double _c126 = (1.0/_c124);
+    const double _c127 = z[5]*p->R_g*p->T*_c80*_c126;
+    const double _c128 = p->V_e*_c93*_c26*_c27*_c124;
+    const double _c129 = ((_c81 <= _c124) ? (
+   ((p->Pi_lin < _c127) ? (
+      (1 - _c127)*_c32
+   )
+   : (
+      ((_c34 < _c127) ? (
+         (sqrt((1 - pow(_c127, _c22))*_c21)*pow(_c127, _c17))*_c33
+      )
+      : (
+         _c35
+      ))
+   ))*_c92*_c124*_c125
+)
+: (
+   -((p->Pi_lin < _c128) ? (
       (1 - _c128)*_c32
    )
    : (
@@ -1800,36 +1814,36 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
       : (
          _c35
       ))
-   ))*_c92*_c125*_c126
-)
-: (
-   -((p->Pi_lin < _c129) ? (
-      (1 - _c129)*_c32
-   )
-   : (
-      ((_c34 < _c129) ? (
-         (sqrt((1 - pow(_c129, _c22))*_c21)*pow(_c129, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c95*_c126
+   ))*_c95*_c125
 ));
-    const double _c131 = _c45 + _c109;
-    const double _c132 = _c105*_c106*_c131;
-    const double _c133 = 180*_c132;
-    const double _c134 = e[4] + _c82;
-    const double _c135 = ((_c86 > _c14 && _c84 < _c14) ? (
+    const double _c130 = _c45 + _c108;
+    const double _c131 = _c104*_c105*_c130;
+    const double _c132 = 180*_c131;
+    const double _c133 = e[4] + _c82;
+    const double _c134 = ((_c86 > _c14 && _c84 < _c14) ? (
    1.0/2.0*(1 - cos(2*(_c12 + _c85)*_c88))*p->L_ev
 )
 : (
    0
 ));
-    const double _c136 = (1.0/_c134);
-    const double _c137 = z[5]*p->R_g*p->T*_c80*_c136;
-    const double _c138 = p->V_e*_c93*_c26*_c27*_c134;
-    const double _c139 = ((_c81 <= _c134) ? (
-   ((p->Pi_lin < _c137) ? (
+    const double _c135 = (1.0/_c133);
+    const double _c136 = z[5]*p->R_g*p->T*_c80*_c135;
+    const double _c137 = p->V_e*_c93*_c26*_c27*_c133;
+    const double _c138 = ((_c81 <= _c133) ? (
+   ((p->Pi_lin < _c136) ? (
+      (1 - _c136)*_c32
+   )
+   : (
+      ((_c34 < _c136) ? (
+         (sqrt((1 - pow(_c136, _c22))*_c21)*pow(_c136, _c17))*_c33
+      )
+      : (
+         _c35
+      ))
+   ))*_c92*_c133*_c134
+)
+: (
+   -((p->Pi_lin < _c137) ? (
       (1 - _c137)*_c32
    )
    : (
@@ -1839,43 +1853,30 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
       : (
          _c35
       ))
-   ))*_c92*_c134*_c135
-)
-: (
-   -((p->Pi_lin < _c138) ? (
-      (1 - _c138)*_c32
-   )
-   : (
-      ((_c34 < _c138) ? (
-         (sqrt((1 - pow(_c138, _c22))*_c21)*pow(_c138, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c95*_c135
+   ))*_c95*_c134
 ));
-    const double _c140 = _c54 + _c109;
-    const double _c141 = _c105*_c106*_c140;
-    const double _c142 = 180*_c141;
-    const double _c143 = u[3]*p->V_e*_c93*_c26*_c27;
-    const double _c144 = z[5]*p->R_g*p->T*_c76*_c80;
-    const double _c145 = sin(z[7]);
-    const double _c146 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c145, 2);
-    const double _c147 = (1.0/sqrt(_c146));
-    const double _c148 = cos(z[7]);
-    const double _c149 = p->l_1*_c147*_c148;
-    const double _c150 = 1 - _c149;
-    const double _c151 = -sqrt(_c146);
-    const double _c152 = p->l_1*_c148;
-    const double _c153 = p->l_1 + p->l_2 + _c151;
-    const double _c154 = 3.141592653589793*_c100;
-    const double _c155 = (1.0/(1.0/4.0*(_c152 + _c153)*_c154 + _c102));
-    const double _c156 = p->R_g*p->T*_c155;
-    const double _c157 = 3.141592653589793*p->l_1*_c100*_c150*_c145;
-    const double _c158 = 1 + _c149;
-    const double _c159 = (1.0/(1.0/4.0*(-_c152 + _c153)*_c154 + _c102));
-    const double _c160 = p->R_g*p->T*_c159;
-    const double _c161 = 3.141592653589793*p->l_1*_c100*_c158*_c145;
+    const double _c139 = _c54 + _c108;
+    const double _c140 = _c104*_c105*_c139;
+    const double _c141 = 180*_c140;
+    const double _c142 = u[3]*p->V_e*_c93*_c26*_c27;
+    const double _c143 = z[5]*p->R_g*p->T*_c76*_c80;
+    const double _c144 = sin(z[8]);
+    const double _c145 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c144, 2);
+    const double _c146 = (1.0/sqrt(_c145));
+    const double _c147 = cos(z[8]);
+    const double _c148 = p->l_1*_c146*_c147;
+    const double _c149 = 1 - _c148;
+    const double _c150 = -sqrt(_c145);
+    const double _c151 = p->l_1*_c147;
+    const double _c152 = p->l_1 + p->l_2 + _c150;
+    const double _c153 = 3.141592653589793*_c100;
+    const double _c154 = (1.0/(1.0/4.0*(_c151 + _c152)*_c153 + _c102));
+    const double _c155 = p->R_g*p->T*_c154;
+    const double _c156 = 3.141592653589793*p->l_1*_c100*_c149*_c144;
+    const double _c157 = 1 + _c148;
+    const double _c158 = (1.0/(1.0/4.0*(-_c151 + _c152)*_c153 + _c102));
+    const double _c159 = p->R_g*p->T*_c158;
+    const double _c160 = 3.141592653589793*p->l_1*_c100*_c157*_c144;
     F[0] = -_c42 - _c52 - _c61 - _c70 + ((u[3] >= _c28) ? (
    ((p->Pi_lin < _c77) ? (
       (1 - _c77)*_c32
@@ -1902,32 +1903,45 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
       ))
    ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c75
 ));
-    F[1] = -_c96 + ((_c111 > 0 && _c111 < 1.0/120.0) ? (
-   180*(pow(_c112, p->m_w)*exp(-pow(_c112, _c113)*p->a_w))*_c114
+    F[1] = -_c96 + ((_c110 > 0 && _c110 < 1.0/120.0) ? (
+   180*(pow(_c111, p->m_w)*exp(-pow(_c111, _c112)*p->a_w))*_c113
 )
 : (
    0
-))*_c115 + _c52;
-    F[2] = -_c121 + ((_c123 > 0 && _c123 < 1.0/120.0) ? (
-   180*(pow(_c124, p->m_w)*exp(-pow(_c124, _c113)*p->a_w))*_c114
+))*_c114 + _c52;
+    F[2] = -_c120 + ((_c122 > 0 && _c122 < 1.0/120.0) ? (
+   180*(pow(_c123, p->m_w)*exp(-pow(_c123, _c112)*p->a_w))*_c113
 )
 : (
    0
-))*_c115 + _c61;
-    F[3] = -_c130 + ((_c132 > 0 && _c132 < 1.0/120.0) ? (
-   180*(pow(_c133, p->m_w)*exp(-pow(_c133, _c113)*p->a_w))*_c114
+))*_c114 + _c61;
+    F[3] = -_c129 + ((_c131 > 0 && _c131 < 1.0/120.0) ? (
+   180*(pow(_c132, p->m_w)*exp(-pow(_c132, _c112)*p->a_w))*_c113
 )
 : (
    0
-))*_c115 + _c70;
-    F[4] = -_c139 + ((_c141 > 0 && _c141 < 1.0/120.0) ? (
-   180*(pow(_c142, p->m_w)*exp(-pow(_c142, _c113)*p->a_w))*_c114
+))*_c114 + _c70;
+    F[4] = -_c138 + ((_c140 > 0 && _c140 < 1.0/120.0) ? (
+   180*(pow(_c141, p->m_w)*exp(-pow(_c141, _c112)*p->a_w))*_c113
 )
 : (
    0
-))*_c115 + _c42;
+))*_c114 + _c42;
     F[5] = -((u[3] <= _c81) ? (
-   ((p->Pi_lin < _c143) ? (
+   ((p->Pi_lin < _c142) ? (
+      (1 - _c142)*_c32
+   )
+   : (
+      ((_c142 > _c34) ? (
+         (sqrt((1 - pow(_c142, _c22))*_c21)*pow(_c142, _c17))*_c33
+      )
+      : (
+         _c35
+      ))
+   ))*z[5]*p->A_tail*_c0*_c1*_c80
+)
+: (
+   -((p->Pi_lin < _c143) ? (
       (1 - _c143)*_c32
    )
    : (
@@ -1937,23 +1951,16 @@ static void engine_full_open_rhs(double t, const double *z, const double *e, con
       : (
          _c35
       ))
-   ))*z[5]*p->A_tail*_c0*_c1*_c80
+   ))*_c78*p->A_tail
+)) + _c96 + _c120 + _c129 + _c138;
+    F[6] = -u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c104 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c100 - 1.0/4.0*(-u[3] + _c155*z[2])*_c156 - 1.0/4.0*(-u[3] + _c155*z[4])*_c156 + 1.0/4.0*(-u[3] + _c159*z[1])*_c160 + 1.0/4.0*(-u[3] + _c159*z[3])*_c160;
+    F[7] = (-z[7] + (((z[6] > 1.0/30.0*3.141592653589793*p->n_cut || (z[6] > 1.0/30.0*3.141592653589793*p->n_resume && z[7] < 1.0/2.0)) && _c73 < 3.141592653589793 + _c71) ? (
+   0
 )
 : (
-   -((p->Pi_lin < _c144) ? (
-      (1 - _c144)*_c32
-   )
-   : (
-      ((_c144 > _c34) ? (
-         (sqrt((1 - pow(_c144, _c22))*_c21)*pow(_c144, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c78*p->A_tail
-)) + _c96 + _c121 + _c130 + _c139;
-    F[6] = -u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c105 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c100 - 1.0/4.0*(-u[3] + _c156*z[2])*_c157 - 1.0/4.0*(-u[3] + _c156*z[4])*_c157 + 1.0/4.0*(-u[3] + _c160*z[1])*_c161 + 1.0/4.0*(-u[3] + _c160*z[3])*_c161;
-    F[7] = z[6];
+   1
+)))/p->tau_fuel;
+    F[8] = z[6];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 
@@ -1965,487 +1972,480 @@ static void engine_full_open_power(double t, const double *z, const double *e, c
     const double _c1 = (1.0/sqrt(p->T));
     const double _c2 = 3.141592653589793*p->a_0;
     const double _c3 = 1.0/180.0*_c2;
-    const double _c4 = 3.141592653589793*u[0];
-    const double _c5 = 1.0/180.0*_c4;
-    const double _c6 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c3, _c5)))/cos(_c3));
-    const double _c7 = sqrt(2);
-    const double _c8 = (1.0/p->gamma);
-    const double _c9 = pow(p->Pi_lin, _c8);
-    const double _c10 = sqrt(p->gamma);
-    const double _c11 = -1 + p->gamma;
-    const double _c12 = (1.0/_c11);
-    const double _c13 = _c8*_c11;
-    const double _c14 = sqrt((1 - pow(p->Pi_lin, _c13))*_c12);
-    const double _c15 = (1.0/(1 - p->Pi_lin));
-    const double _c16 = (1.0/u[3]);
-    const double _c17 = (1.0/p->V_i);
-    const double _c18 = z[0]*p->R_g*p->T*_c16*_c17;
-    const double _c19 = _c7*_c9*_c10*_c14*_c15;
-    const double _c20 = _c7*_c10;
-    const double _c21 = pow(2/(1 + p->gamma), p->gamma*_c12);
-    const double _c22 = (pow(_c21, _c8)*sqrt((1 - pow(_c21, _c13))*_c12))*_c20;
-    const double _c23 = u[3]*_c0*_c1;
-    const double _c24 = z[0]*p->R_g*p->T*_c17;
-    const double _c25 = sqrt(p->R_g);
-    const double _c26 = sqrt(p->T);
-    const double _c27 = (1.0/z[0]);
-    const double _c28 = (1.0/p->R_g);
-    const double _c29 = (1.0/p->T);
-    const double _c30 = u[3]*p->V_i*_c27*_c28*_c29;
-    const double _c31 = ((u[3] >= _c24) ? (
-   ((p->Pi_lin < _c18) ? (
-      (1 - _c18)*_c19
+    const double _c4 = 1.0/180.0*3.141592653589793*u[0];
+    const double _c5 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c3, _c4)))/cos(_c3));
+    const double _c6 = sqrt(2);
+    const double _c7 = (1.0/p->gamma);
+    const double _c8 = pow(p->Pi_lin, _c7);
+    const double _c9 = sqrt(p->gamma);
+    const double _c10 = -1 + p->gamma;
+    const double _c11 = (1.0/_c10);
+    const double _c12 = _c7*_c10;
+    const double _c13 = sqrt((1 - pow(p->Pi_lin, _c12))*_c11);
+    const double _c14 = (1.0/(1 - p->Pi_lin));
+    const double _c15 = (1.0/u[3]);
+    const double _c16 = (1.0/p->V_i);
+    const double _c17 = z[0]*p->R_g*p->T*_c15*_c16;
+    const double _c18 = _c6*_c8*_c9*_c13*_c14;
+    const double _c19 = _c6*_c9;
+    const double _c20 = pow(2/(1 + p->gamma), p->gamma*_c11);
+    const double _c21 = (pow(_c20, _c7)*sqrt((1 - pow(_c20, _c12))*_c11))*_c19;
+    const double _c22 = u[3]*_c0*_c1;
+    const double _c23 = z[0]*p->R_g*p->T*_c16;
+    const double _c24 = sqrt(p->R_g);
+    const double _c25 = sqrt(p->T);
+    const double _c26 = (1.0/z[0]);
+    const double _c27 = (1.0/p->R_g);
+    const double _c28 = (1.0/p->T);
+    const double _c29 = u[3]*p->V_i*_c26*_c27*_c28;
+    const double _c30 = ((u[3] >= _c23) ? (
+   ((p->Pi_lin < _c17) ? (
+      (1 - _c17)*_c18
    )
    : (
-      ((_c18 > _c21) ? (
-         (sqrt((1 - pow(_c18, _c13))*_c12)*pow(_c18, _c8))*_c20
+      ((_c17 > _c20) ? (
+         (sqrt((1 - pow(_c17, _c12))*_c11)*pow(_c17, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c23*p->C_Dt*_c6
+   ))*_c22*p->C_Dt*_c5
 )
 : (
-   -((p->Pi_lin < _c30) ? (
-      (1 - _c30)*_c19
+   -((p->Pi_lin < _c29) ? (
+      (1 - _c29)*_c18
    )
    : (
-      ((_c30 > _c21) ? (
-         (sqrt((1 - pow(_c30, _c13))*_c12)*pow(_c30, _c8))*_c20
+      ((_c29 > _c20) ? (
+         (sqrt((1 - pow(_c29, _c12))*_c11)*pow(_c29, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*z[0]*p->C_Dt*_c25*_c26*_c17*_c6
+   ))*z[0]*p->C_Dt*_c24*_c25*_c16*_c5
 ));
-    const double _c32 = 3.141592653589793*p->IVO;
-    const double _c33 = -1.0/180.0*_c32;
-    const double _c34 = 3.141592653589793*p->IVC;
-    const double _c35 = (1.0/(_c33 + 1.0/180.0*_c34));
-    const double _c36 = 1.0/2.0*z[7];
-    const double _c37 = sin(_c36);
-    const double _c38 = -_c37;
-    const double _c39 = cos(_c36);
-    const double _c40 = -_c39;
-    const double _c41 = atan2(_c38, _c40);
-    const double _c42 = 2*_c41;
-    const double _c43 = 3.141592653589793*_c35;
-    const double _c44 = 360*_c41;
-    const double _c45 = ((_c34 > _c44 && _c32 < _c44) ? (
-   1.0/2.0*(1 - cos(2*(_c42 + _c33)*_c43))*p->L_iv
-)
-: (
-   0
-));
-    const double _c46 = -e[0] + _c24;
-    const double _c47 = e[1] + _c46;
-    const double _c48 = p->V_i*_c27*_c28*_c29*_c47;
-    const double _c49 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c25*_c26*_c17;
-    const double _c50 = (1.0/_c47);
-    const double _c51 = z[0]*p->R_g*p->T*_c17*_c50;
-    const double _c52 = 3.141592653589793*p->C_Dv*p->D_iv*_c0*_c1;
-    const double _c53 = atan2(_c39, _c38);
-    const double _c54 = 2*_c53;
-    const double _c55 = 360*_c53;
-    const double _c56 = ((_c34 > _c55 && _c32 < _c55) ? (
-   1.0/2.0*(1 - cos(2*(_c54 + _c33)*_c43))*p->L_iv
+    const double _c31 = 3.141592653589793*p->IVO;
+    const double _c32 = -1.0/180.0*_c31;
+    const double _c33 = 3.141592653589793*p->IVC;
+    const double _c34 = (1.0/(_c32 + 1.0/180.0*_c33));
+    const double _c35 = 1.0/2.0*z[8];
+    const double _c36 = sin(_c35);
+    const double _c37 = -_c36;
+    const double _c38 = cos(_c35);
+    const double _c39 = -_c38;
+    const double _c40 = atan2(_c37, _c39);
+    const double _c41 = 2*_c40;
+    const double _c42 = 3.141592653589793*_c34;
+    const double _c43 = 360*_c40;
+    const double _c44 = ((_c33 > _c43 && _c31 < _c43) ? (
+   1.0/2.0*(1 - cos(2*(_c41 + _c32)*_c42))*p->L_iv
 )
 : (
    0
 ));
-    const double _c57 = e[2] + _c46;
-    const double _c58 = p->V_i*_c27*_c28*_c29*_c57;
-    const double _c59 = (1.0/_c57);
-    const double _c60 = z[0]*p->R_g*p->T*_c17*_c59;
-    const double _c61 = atan2(_c37, _c39);
-    const double _c62 = 2*_c61;
-    const double _c63 = 360*_c61;
-    const double _c64 = ((_c34 > _c63 && _c32 < _c63) ? (
-   1.0/2.0*(1 - cos(2*(_c62 + _c33)*_c43))*p->L_iv
+    const double _c45 = -e[0] + _c23;
+    const double _c46 = e[1] + _c45;
+    const double _c47 = p->V_i*_c26*_c27*_c28*_c46;
+    const double _c48 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c24*_c25*_c16;
+    const double _c49 = (1.0/_c46);
+    const double _c50 = z[0]*p->R_g*p->T*_c16*_c49;
+    const double _c51 = 3.141592653589793*p->C_Dv*p->D_iv*_c0*_c1;
+    const double _c52 = atan2(_c38, _c37);
+    const double _c53 = 2*_c52;
+    const double _c54 = 360*_c52;
+    const double _c55 = ((_c33 > _c54 && _c31 < _c54) ? (
+   1.0/2.0*(1 - cos(2*(_c53 + _c32)*_c42))*p->L_iv
 )
 : (
    0
 ));
-    const double _c65 = e[3] + _c46;
-    const double _c66 = p->V_i*_c27*_c28*_c29*_c65;
-    const double _c67 = (1.0/_c65);
-    const double _c68 = z[0]*p->R_g*p->T*_c17*_c67;
-    const double _c69 = atan2(_c40, _c37);
-    const double _c70 = 2*_c69;
-    const double _c71 = 360*_c69;
-    const double _c72 = ((_c34 > _c71 && _c32 < _c71) ? (
-   1.0/2.0*(1 - cos(2*(_c70 + _c33)*_c43))*p->L_iv
+    const double _c56 = e[2] + _c45;
+    const double _c57 = p->V_i*_c26*_c27*_c28*_c56;
+    const double _c58 = (1.0/_c56);
+    const double _c59 = z[0]*p->R_g*p->T*_c16*_c58;
+    const double _c60 = atan2(_c36, _c38);
+    const double _c61 = 2*_c60;
+    const double _c62 = 360*_c60;
+    const double _c63 = ((_c33 > _c62 && _c31 < _c62) ? (
+   1.0/2.0*(1 - cos(2*(_c61 + _c32)*_c42))*p->L_iv
 )
 : (
    0
 ));
-    const double _c73 = e[4] + _c46;
-    const double _c74 = p->V_i*_c27*_c28*_c29*_c73;
-    const double _c75 = (1.0/_c73);
-    const double _c76 = z[0]*p->R_g*p->T*_c17*_c75;
-    const double _c77 = e[1] - e[5];
-    const double _c78 = (1.0/p->V_e);
-    const double _c79 = z[5]*p->R_g*p->T*_c78;
-    const double _c80 = _c79 + _c77;
-    const double _c81 = 3.141592653589793*p->EVO;
-    const double _c82 = -1.0/180.0*_c81;
-    const double _c83 = 3.141592653589793*p->EVC;
-    const double _c84 = (1.0/(_c82 + 1.0/180.0*_c83));
-    const double _c85 = 3.141592653589793*_c84;
-    const double _c86 = ((_c83 > _c44 && _c81 < _c44) ? (
-   1.0/2.0*(1 - cos(2*(_c42 + _c82)*_c85))*p->L_ev
+    const double _c64 = e[3] + _c45;
+    const double _c65 = p->V_i*_c26*_c27*_c28*_c64;
+    const double _c66 = (1.0/_c64);
+    const double _c67 = z[0]*p->R_g*p->T*_c16*_c66;
+    const double _c68 = atan2(_c39, _c36);
+    const double _c69 = 2*_c68;
+    const double _c70 = 360*_c68;
+    const double _c71 = ((_c33 > _c70 && _c31 < _c70) ? (
+   1.0/2.0*(1 - cos(2*(_c69 + _c32)*_c42))*p->L_iv
 )
 : (
    0
 ));
-    const double _c87 = (1.0/_c80);
-    const double _c88 = z[5]*p->R_g*p->T*_c78*_c87;
-    const double _c89 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1;
-    const double _c90 = (1.0/z[5]);
-    const double _c91 = p->V_e*_c90*_c28*_c29*_c80;
-    const double _c92 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c25*_c26*_c78;
-    const double _c93 = -e[5] + _c79;
-    const double _c94 = e[2] + _c93;
-    const double _c95 = ((_c83 > _c55 && _c81 < _c55) ? (
-   1.0/2.0*(1 - cos(2*(_c54 + _c82)*_c85))*p->L_ev
+    const double _c72 = e[4] + _c45;
+    const double _c73 = p->V_i*_c26*_c27*_c28*_c72;
+    const double _c74 = (1.0/_c72);
+    const double _c75 = z[0]*p->R_g*p->T*_c16*_c74;
+    const double _c76 = e[1] - e[5];
+    const double _c77 = (1.0/p->V_e);
+    const double _c78 = z[5]*p->R_g*p->T*_c77;
+    const double _c79 = _c78 + _c76;
+    const double _c80 = 3.141592653589793*p->EVO;
+    const double _c81 = -1.0/180.0*_c80;
+    const double _c82 = 3.141592653589793*p->EVC;
+    const double _c83 = (1.0/(_c81 + 1.0/180.0*_c82));
+    const double _c84 = 3.141592653589793*_c83;
+    const double _c85 = ((_c82 > _c43 && _c80 < _c43) ? (
+   1.0/2.0*(1 - cos(2*(_c41 + _c81)*_c84))*p->L_ev
 )
 : (
    0
 ));
-    const double _c96 = (1.0/_c94);
-    const double _c97 = z[5]*p->R_g*p->T*_c78*_c96;
-    const double _c98 = p->V_e*_c90*_c28*_c29*_c94;
-    const double _c99 = e[3] + _c93;
-    const double _c100 = ((_c83 > _c63 && _c81 < _c63) ? (
-   1.0/2.0*(1 - cos(2*(_c62 + _c82)*_c85))*p->L_ev
+    const double _c86 = (1.0/_c79);
+    const double _c87 = z[5]*p->R_g*p->T*_c77*_c86;
+    const double _c88 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1;
+    const double _c89 = (1.0/z[5]);
+    const double _c90 = p->V_e*_c89*_c27*_c28*_c79;
+    const double _c91 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c24*_c25*_c77;
+    const double _c92 = -e[5] + _c78;
+    const double _c93 = e[2] + _c92;
+    const double _c94 = ((_c82 > _c54 && _c80 < _c54) ? (
+   1.0/2.0*(1 - cos(2*(_c53 + _c81)*_c84))*p->L_ev
 )
 : (
    0
 ));
-    const double _c101 = (1.0/_c99);
-    const double _c102 = z[5]*p->R_g*p->T*_c78*_c101;
-    const double _c103 = p->V_e*_c90*_c28*_c29*_c99;
-    const double _c104 = e[4] + _c93;
-    const double _c105 = ((_c83 > _c71 && _c81 < _c71) ? (
-   1.0/2.0*(1 - cos(2*(_c70 + _c82)*_c85))*p->L_ev
+    const double _c95 = (1.0/_c93);
+    const double _c96 = z[5]*p->R_g*p->T*_c77*_c95;
+    const double _c97 = p->V_e*_c89*_c27*_c28*_c93;
+    const double _c98 = e[3] + _c92;
+    const double _c99 = ((_c82 > _c62 && _c80 < _c62) ? (
+   1.0/2.0*(1 - cos(2*(_c61 + _c81)*_c84))*p->L_ev
 )
 : (
    0
 ));
-    const double _c106 = (1.0/_c104);
-    const double _c107 = z[5]*p->R_g*p->T*_c78*_c106;
-    const double _c108 = p->V_e*_c90*_c28*_c29*_c104;
-    const double _c109 = u[3]*p->V_e*_c90*_c28*_c29;
-    const double _c110 = z[5]*p->R_g*p->T*_c16*_c78;
-    const double _c111 = ((u[3] <= _c79) ? (
-   ((p->Pi_lin < _c109) ? (
-      (1 - _c109)*_c19
-   )
-   : (
-      ((_c109 > _c21) ? (
-         (sqrt((1 - pow(_c109, _c13))*_c12)*pow(_c109, _c8))*_c20
-      )
-      : (
-         _c22
-      ))
-   ))*z[5]*p->A_tail*_c25*_c26*_c78
+    const double _c100 = (1.0/_c98);
+    const double _c101 = z[5]*p->R_g*p->T*_c77*_c100;
+    const double _c102 = p->V_e*_c89*_c27*_c28*_c98;
+    const double _c103 = e[4] + _c92;
+    const double _c104 = ((_c82 > _c70 && _c80 < _c70) ? (
+   1.0/2.0*(1 - cos(2*(_c69 + _c81)*_c84))*p->L_ev
 )
 : (
-   -((p->Pi_lin < _c110) ? (
-      (1 - _c110)*_c19
-   )
-   : (
-      ((_c110 > _c21) ? (
-         (sqrt((1 - pow(_c110, _c13))*_c12)*pow(_c110, _c8))*_c20
-      )
-      : (
-         _c22
-      ))
-   ))*_c23*p->A_tail
+   0
 ));
-    const double _c112 = pow(p->B, 2);
-    const double _c113 = (1.0/3.141592653589793);
-    const double _c114 = (1.0/p->AFR);
-    const double _c115 = (1.0/p->lambda_r);
-    const double _c116 = 1 - p->q_wall;
-    const double _c117 = 3.141592653589793*p->l_1*_c112;
-    const double _c118 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c117;
-    const double _c119 = 1.0/2.0*_c117 + _c118;
-    const double _c120 = ((z[6] > 1.0/30.0*3.141592653589793*p->n_cut && _c4 < 3.141592653589793 + _c2) ? (
-   0
+    const double _c105 = (1.0/_c103);
+    const double _c106 = z[5]*p->R_g*p->T*_c77*_c105;
+    const double _c107 = p->V_e*_c89*_c27*_c28*_c103;
+    const double _c108 = u[3]*p->V_e*_c89*_c27*_c28;
+    const double _c109 = z[5]*p->R_g*p->T*_c15*_c77;
+    const double _c110 = ((u[3] <= _c78) ? (
+   ((p->Pi_lin < _c108) ? (
+      (1 - _c108)*_c18
+   )
+   : (
+      ((_c108 > _c20) ? (
+         (sqrt((1 - pow(_c108, _c12))*_c11)*pow(_c108, _c7))*_c19
+      )
+      : (
+         _c21
+      ))
+   ))*z[5]*p->A_tail*_c24*_c25*_c77
 )
 : (
-   1
+   -((p->Pi_lin < _c109) ? (
+      (1 - _c109)*_c18
+   )
+   : (
+      ((_c109 > _c20) ? (
+         (sqrt((1 - pow(_c109, _c12))*_c11)*pow(_c109, _c7))*_c19
+      )
+      : (
+         _c21
+      ))
+   ))*_c22*p->A_tail
 ));
-    const double _c121 = (1.0/p->burn_deg);
-    const double _c122 = -1.0/180.0*3.141592653589793*p->SOC_idle;
-    const double _c123 = -(_c122 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c2 + _c5)*_c113));
-    const double _c124 = _c123 + _c122;
-    const double _c125 = _c62 + _c124;
-    const double _c126 = _c113*_c121*_c125;
-    const double _c127 = 180*_c126;
-    const double _c128 = 1 + p->m_w;
-    const double _c129 = p->a_w*_c113*_c121*_c128;
-    const double _c130 = z[0]*u[1]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c114*_c28*_c29*_c17*_c8*_c115*_c116*_c11*_c119*_c120;
-    const double _c131 = _c70 + _c124;
-    const double _c132 = _c113*_c121*_c131;
-    const double _c133 = 180*_c132;
-    const double _c134 = _c42 + _c124;
-    const double _c135 = _c113*_c121*_c134;
-    const double _c136 = 180*_c135;
-    const double _c137 = _c54 + _c124;
-    const double _c138 = _c113*_c121*_c137;
-    const double _c139 = 180*_c138;
-    const double _c140 = pow(p->l_1, 2);
-    const double _c141 = sin(z[7]);
-    const double _c142 = pow(p->l_2, 2) - pow(_c141, 2)*_c140;
-    const double _c143 = (1.0/sqrt(_c142));
-    const double _c144 = cos(z[7]);
-    const double _c145 = p->l_1*_c143*_c144;
-    const double _c146 = 1 - _c145;
-    const double _c147 = -sqrt(_c142);
-    const double _c148 = p->l_1*_c144;
-    const double _c149 = p->l_1 + p->l_2 + _c147;
-    const double _c150 = 3.141592653589793*_c112;
-    const double _c151 = 1.0/4.0*(_c148 + _c149)*_c150 + _c118;
-    const double _c152 = (1.0/_c151);
-    const double _c153 = p->R_g*p->T*_c152;
-    const double _c154 = 3.141592653589793*p->l_1*_c112*_c146*_c141;
-    const double _c155 = 1 + _c145;
-    const double _c156 = 1.0/4.0*(-_c148 + _c149)*_c150 + _c118;
-    const double _c157 = (1.0/_c156);
-    const double _c158 = p->R_g*p->T*_c157;
-    const double _c159 = 3.141592653589793*p->l_1*_c112*_c155*_c141;
-    const double _c160 = (1.0/pow(_c156, 2));
-    const double _c161 = p->l_1*_c141;
-    const double _c162 = _c140*_c143*_c144*_c141;
-    const double _c163 = _c161 + _c162;
-    const double _c164 = 3.141592653589793*p->R_g*p->T*_c112*_c160*_c163;
-    const double _c165 = (1.0/pow(_c151, 2));
-    const double _c166 = -_c161 + _c162;
-    const double _c167 = 3.141592653589793*p->R_g*p->T*_c112*_c165*_c166;
-    out[0] = (u[3] - e[0])*_c31 + (e[0] - e[1])*((_c24 >= _c47) ? (
-   ((p->Pi_lin < _c48) ? (
-      (1 - _c48)*_c19
+    const double _c111 = pow(p->B, 2);
+    const double _c112 = (1.0/3.141592653589793);
+    const double _c113 = (1.0/p->AFR);
+    const double _c114 = (1.0/p->lambda_r);
+    const double _c115 = 1 - p->q_wall;
+    const double _c116 = 3.141592653589793*p->l_1*_c111;
+    const double _c117 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c116;
+    const double _c118 = 1.0/2.0*_c116 + _c117;
+    const double _c119 = (1.0/p->burn_deg);
+    const double _c120 = -1.0/180.0*3.141592653589793*p->SOC_idle;
+    const double _c121 = -(_c120 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c2 + _c4)*_c112));
+    const double _c122 = _c121 + _c120;
+    const double _c123 = _c61 + _c122;
+    const double _c124 = _c112*_c119*_c123;
+    const double _c125 = 180*_c124;
+    const double _c126 = 1 + p->m_w;
+    const double _c127 = p->a_w*_c112*_c119*_c126;
+    const double _c128 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c113*_c27*_c28*_c16*_c7*_c114*_c115*_c10*_c118;
+    const double _c129 = _c69 + _c122;
+    const double _c130 = _c112*_c119*_c129;
+    const double _c131 = 180*_c130;
+    const double _c132 = _c41 + _c122;
+    const double _c133 = _c112*_c119*_c132;
+    const double _c134 = 180*_c133;
+    const double _c135 = _c53 + _c122;
+    const double _c136 = _c112*_c119*_c135;
+    const double _c137 = 180*_c136;
+    const double _c138 = pow(p->l_1, 2);
+    const double _c139 = sin(z[8]);
+    const double _c140 = pow(p->l_2, 2) - pow(_c139, 2)*_c138;
+    const double _c141 = (1.0/sqrt(_c140));
+    const double _c142 = cos(z[8]);
+    const double _c143 = p->l_1*_c141*_c142;
+    const double _c144 = 1 - _c143;
+    const double _c145 = -sqrt(_c140);
+    const double _c146 = p->l_1*_c142;
+    const double _c147 = p->l_1 + p->l_2 + _c145;
+    const double _c148 = 3.141592653589793*_c111;
+    const double _c149 = 1.0/4.0*(_c146 + _c147)*_c148 + _c117;
+    const double _c150 = (1.0/_c149);
+    const double _c151 = p->R_g*p->T*_c150;
+    const double _c152 = 3.141592653589793*p->l_1*_c111*_c144*_c139;
+    const double _c153 = 1 + _c143;
+    const double _c154 = 1.0/4.0*(-_c146 + _c147)*_c148 + _c117;
+    const double _c155 = (1.0/_c154);
+    const double _c156 = p->R_g*p->T*_c155;
+    const double _c157 = 3.141592653589793*p->l_1*_c111*_c153*_c139;
+    const double _c158 = (1.0/pow(_c154, 2));
+    const double _c159 = p->l_1*_c139;
+    const double _c160 = _c138*_c141*_c142*_c139;
+    const double _c161 = _c159 + _c160;
+    const double _c162 = 3.141592653589793*p->R_g*p->T*_c111*_c158*_c161;
+    const double _c163 = (1.0/pow(_c149, 2));
+    const double _c164 = -_c159 + _c160;
+    const double _c165 = 3.141592653589793*p->R_g*p->T*_c111*_c163*_c164;
+    out[0] = (u[3] - e[0])*_c30 + (e[0] - e[1])*((_c23 >= _c46) ? (
+   ((p->Pi_lin < _c47) ? (
+      (1 - _c47)*_c18
    )
    : (
-      ((_c21 < _c48) ? (
-         (sqrt((1 - pow(_c48, _c13))*_c12)*pow(_c48, _c8))*_c20
+      ((_c20 < _c47) ? (
+         (sqrt((1 - pow(_c47, _c12))*_c11)*pow(_c47, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c49*_c45
+   ))*_c48*_c44
 )
 : (
-   -((p->Pi_lin < _c51) ? (
-      (1 - _c51)*_c19
+   -((p->Pi_lin < _c50) ? (
+      (1 - _c50)*_c18
    )
    : (
-      ((_c21 < _c51) ? (
-         (sqrt((1 - pow(_c51, _c13))*_c12)*pow(_c51, _c8))*_c20
+      ((_c20 < _c50) ? (
+         (sqrt((1 - pow(_c50, _c12))*_c11)*pow(_c50, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c52*_c47*_c45
-)) + (e[0] - e[2])*((_c24 >= _c57) ? (
-   ((p->Pi_lin < _c58) ? (
-      (1 - _c58)*_c19
+   ))*_c51*_c46*_c44
+)) + (e[0] - e[2])*((_c23 >= _c56) ? (
+   ((p->Pi_lin < _c57) ? (
+      (1 - _c57)*_c18
    )
    : (
-      ((_c21 < _c58) ? (
-         (sqrt((1 - pow(_c58, _c13))*_c12)*pow(_c58, _c8))*_c20
+      ((_c20 < _c57) ? (
+         (sqrt((1 - pow(_c57, _c12))*_c11)*pow(_c57, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c49*_c56
+   ))*_c48*_c55
 )
 : (
-   -((p->Pi_lin < _c60) ? (
-      (1 - _c60)*_c19
+   -((p->Pi_lin < _c59) ? (
+      (1 - _c59)*_c18
    )
    : (
-      ((_c21 < _c60) ? (
-         (sqrt((1 - pow(_c60, _c13))*_c12)*pow(_c60, _c8))*_c20
+      ((_c20 < _c59) ? (
+         (sqrt((1 - pow(_c59, _c12))*_c11)*pow(_c59, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c52*_c57*_c56
-)) + (e[0] - e[3])*((_c24 >= _c65) ? (
-   ((p->Pi_lin < _c66) ? (
-      (1 - _c66)*_c19
+   ))*_c51*_c56*_c55
+)) + (e[0] - e[3])*((_c23 >= _c64) ? (
+   ((p->Pi_lin < _c65) ? (
+      (1 - _c65)*_c18
    )
    : (
-      ((_c21 < _c66) ? (
-         (sqrt((1 - pow(_c66, _c13))*_c12)*pow(_c66, _c8))*_c20
+      ((_c20 < _c65) ? (
+         (sqrt((1 - pow(_c65, _c12))*_c11)*pow(_c65, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c49*_c64
+   ))*_c48*_c63
 )
 : (
-   -((p->Pi_lin < _c68) ? (
-      (1 - _c68)*_c19
+   -((p->Pi_lin < _c67) ? (
+      (1 - _c67)*_c18
    )
    : (
-      ((_c21 < _c68) ? (
-         (sqrt((1 - pow(_c68, _c13))*_c12)*pow(_c68, _c8))*_c20
+      ((_c20 < _c67) ? (
+         (sqrt((1 - pow(_c67, _c12))*_c11)*pow(_c67, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c52*_c65*_c64
-)) + (e[0] - e[4])*((_c24 >= _c73) ? (
-   ((p->Pi_lin < _c74) ? (
-      (1 - _c74)*_c19
+   ))*_c51*_c64*_c63
+)) + (e[0] - e[4])*((_c23 >= _c72) ? (
+   ((p->Pi_lin < _c73) ? (
+      (1 - _c73)*_c18
    )
    : (
-      ((_c21 < _c74) ? (
-         (sqrt((1 - pow(_c74, _c13))*_c12)*pow(_c74, _c8))*_c20
+      ((_c20 < _c73) ? (
+         (sqrt((1 - pow(_c73, _c12))*_c11)*pow(_c73, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c49*_c72
+   ))*_c48*_c71
 )
 : (
-   -((p->Pi_lin < _c76) ? (
-      (1 - _c76)*_c19
+   -((p->Pi_lin < _c75) ? (
+      (1 - _c75)*_c18
    )
    : (
-      ((_c21 < _c76) ? (
-         (sqrt((1 - pow(_c76, _c13))*_c12)*pow(_c76, _c8))*_c20
+      ((_c20 < _c75) ? (
+         (sqrt((1 - pow(_c75, _c12))*_c11)*pow(_c75, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c52*_c73*_c72
-)) + ((_c79 <= _c80) ? (
-   ((p->Pi_lin < _c88) ? (
-      (1 - _c88)*_c19
+   ))*_c51*_c72*_c71
+)) + ((_c78 <= _c79) ? (
+   ((p->Pi_lin < _c87) ? (
+      (1 - _c87)*_c18
    )
    : (
-      ((_c21 < _c88) ? (
-         (sqrt((1 - pow(_c88, _c13))*_c12)*pow(_c88, _c8))*_c20
+      ((_c20 < _c87) ? (
+         (sqrt((1 - pow(_c87, _c12))*_c11)*pow(_c87, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c89*_c80*_c86
+   ))*_c88*_c79*_c85
 )
 : (
-   -((p->Pi_lin < _c91) ? (
-      (1 - _c91)*_c19
+   -((p->Pi_lin < _c90) ? (
+      (1 - _c90)*_c18
    )
    : (
-      ((_c21 < _c91) ? (
-         (sqrt((1 - pow(_c91, _c13))*_c12)*pow(_c91, _c8))*_c20
+      ((_c20 < _c90) ? (
+         (sqrt((1 - pow(_c90, _c12))*_c11)*pow(_c90, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c92*_c86
-))*_c77 + (e[2] - e[5])*((_c79 <= _c94) ? (
-   ((p->Pi_lin < _c97) ? (
-      (1 - _c97)*_c19
+   ))*_c91*_c85
+))*_c76 + (e[2] - e[5])*((_c78 <= _c93) ? (
+   ((p->Pi_lin < _c96) ? (
+      (1 - _c96)*_c18
    )
    : (
-      ((_c21 < _c97) ? (
-         (sqrt((1 - pow(_c97, _c13))*_c12)*pow(_c97, _c8))*_c20
+      ((_c20 < _c96) ? (
+         (sqrt((1 - pow(_c96, _c12))*_c11)*pow(_c96, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c89*_c94*_c95
+   ))*_c88*_c93*_c94
 )
 : (
-   -((p->Pi_lin < _c98) ? (
-      (1 - _c98)*_c19
+   -((p->Pi_lin < _c97) ? (
+      (1 - _c97)*_c18
    )
    : (
-      ((_c21 < _c98) ? (
-         (sqrt((1 - pow(_c98, _c13))*_c12)*pow(_c98, _c8))*_c20
+      ((_c20 < _c97) ? (
+         (sqrt((1 - pow(_c97, _c12))*_c11)*pow(_c97, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c92*_c95
-)) + (e[3] - e[5])*((_c79 <= _c99) ? (
-   ((p->Pi_lin < _c102) ? (
-      (1 - _c102)*_c19
+   ))*_c91*_c94
+)) + (e[3] - e[5])*((_c78 <= _c98) ? (
+   ((p->Pi_lin < _c101) ? (
+      (1 - _c101)*_c18
    )
    : (
-      ((_c21 < _c102) ? (
-         (sqrt((1 - pow(_c102, _c13))*_c12)*pow(_c102, _c8))*_c20
+      ((_c20 < _c101) ? (
+         (sqrt((1 - pow(_c101, _c12))*_c11)*pow(_c101, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c89*_c99*_c100
+   ))*_c88*_c98*_c99
 )
 : (
-   -((p->Pi_lin < _c103) ? (
-      (1 - _c103)*_c19
+   -((p->Pi_lin < _c102) ? (
+      (1 - _c102)*_c18
    )
    : (
-      ((_c21 < _c103) ? (
-         (sqrt((1 - pow(_c103, _c13))*_c12)*pow(_c103, _c8))*_c20
+      ((_c20 < _c102) ? (
+         (sqrt((1 - pow(_c102, _c12))*_c11)*pow(_c102, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c92*_c100
-)) + (e[4] - e[5])*((_c79 <= _c104) ? (
-   ((p->Pi_lin < _c107) ? (
-      (1 - _c107)*_c19
+   ))*_c91*_c99
+)) + (e[4] - e[5])*((_c78 <= _c103) ? (
+   ((p->Pi_lin < _c106) ? (
+      (1 - _c106)*_c18
    )
    : (
-      ((_c21 < _c107) ? (
-         (sqrt((1 - pow(_c107, _c13))*_c12)*pow(_c107, _c8))*_c20
+      ((_c20 < _c106) ? (
+         (sqrt((1 - pow(_c106, _c12))*_c11)*pow(_c106, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c89*_c104*_c105
+   ))*_c88*_c103*_c104
 )
 : (
-   -((p->Pi_lin < _c108) ? (
-      (1 - _c108)*_c19
+   -((p->Pi_lin < _c107) ? (
+      (1 - _c107)*_c18
    )
    : (
-      ((_c21 < _c108) ? (
-         (sqrt((1 - pow(_c108, _c13))*_c12)*pow(_c108, _c8))*_c20
+      ((_c20 < _c107) ? (
+         (sqrt((1 - pow(_c107, _c12))*_c11)*pow(_c107, _c7))*_c19
       )
       : (
-         _c22
+         _c21
       ))
-   ))*_c92*_c105
-)) + (e[5] - u[3])*_c111 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c113 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c112;
-    out[1] = 0 + 0 - z[6]*u[2] + (-_c111 + _c31)*u[3] + ((_c126 > 0 && _c126 < 1.0/120.0) ? (
-   180*(pow(_c127, p->m_w)*exp(-pow(_c127, _c128)*p->a_w))*_c129
-)
-: (
-   0
-))*_c130*e[1] + ((_c132 > 0 && _c132 < 1.0/120.0) ? (
-   180*(pow(_c133, p->m_w)*exp(-pow(_c133, _c128)*p->a_w))*_c129
-)
-: (
-   0
-))*_c130*e[2] + ((_c135 > 0 && _c135 < 1.0/120.0) ? (
-   180*(pow(_c136, p->m_w)*exp(-pow(_c136, _c128)*p->a_w))*_c129
-)
-: (
-   0
-))*_c130*e[3] + ((_c138 > 0 && _c138 < 1.0/120.0) ? (
-   180*(pow(_c139, p->m_w)*exp(-pow(_c139, _c128)*p->a_w))*_c129
+   ))*_c91*_c104
+)) + (e[5] - u[3])*_c110 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c112 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c111;
+    out[1] = 0 + 0 - z[6]*u[2] + (-_c110 + _c30)*u[3] + ((_c124 > 0 && _c124 < 1.0/120.0) ? (
+   180*(pow(_c125, p->m_w)*exp(-pow(_c125, _c126)*p->a_w))*_c127
 )
 : (
    0
-))*_c130*e[4] + (-1.0/4.0*(-u[3] + _c153*z[2])*_c154 - 1.0/4.0*(-u[3] + _c153*z[4])*_c154 + 1.0/4.0*(-u[3] + _c158*z[1])*_c159 + 1.0/4.0*(-u[3] + _c158*z[3])*_c159)*z[6] + (-1.0/8.0*pow(z[1], 2)*_c164 - 1.0/8.0*pow(z[2], 2)*_c167 - 1.0/8.0*pow(z[3], 2)*_c164 - 1.0/8.0*pow(z[4], 2)*_c167)*z[6];
+))*_c128*e[1] + ((_c130 > 0 && _c130 < 1.0/120.0) ? (
+   180*(pow(_c131, p->m_w)*exp(-pow(_c131, _c126)*p->a_w))*_c127
+)
+: (
+   0
+))*_c128*e[2] + ((_c133 > 0 && _c133 < 1.0/120.0) ? (
+   180*(pow(_c134, p->m_w)*exp(-pow(_c134, _c126)*p->a_w))*_c127
+)
+: (
+   0
+))*_c128*e[3] + ((_c136 > 0 && _c136 < 1.0/120.0) ? (
+   180*(pow(_c137, p->m_w)*exp(-pow(_c137, _c126)*p->a_w))*_c127
+)
+: (
+   0
+))*_c128*e[4] + (-1.0/4.0*(-u[3] + _c151*z[2])*_c152 - 1.0/4.0*(-u[3] + _c151*z[4])*_c152 + 1.0/4.0*(-u[3] + _c156*z[1])*_c157 + 1.0/4.0*(-u[3] + _c156*z[3])*_c157)*z[6] + (-1.0/8.0*pow(z[1], 2)*_c162 - 1.0/8.0*pow(z[2], 2)*_c165 - 1.0/8.0*pow(z[3], 2)*_c162 - 1.0/8.0*pow(z[4], 2)*_c165)*z[6];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 
@@ -2454,8 +2454,8 @@ static void engine_full_energies(double t, const double *z, const engine_full_pa
 {
     const double _c0 = p->R_g*p->T;
     const double _c1 = pow(p->B, 2);
-    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[7]), 2));
-    const double _c3 = cos(z[7]);
+    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[8]), 2));
+    const double _c3 = cos(z[8]);
     const double _c4 = p->l_1*_c3;
     const double _c5 = p->l_1 + p->l_2 + _c2;
     const double _c6 = 3.141592653589793*_c1;
@@ -2475,8 +2475,8 @@ static void engine_full_gradients(double t, const double *z, const engine_full_p
 {
     const double _c0 = p->R_g*p->T;
     const double _c1 = pow(p->B, 2);
-    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[7]), 2));
-    const double _c3 = cos(z[7]);
+    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[8]), 2));
+    const double _c3 = cos(z[8]);
     const double _c4 = p->l_1*_c3;
     const double _c5 = p->l_1 + p->l_2 + _c2;
     const double _c6 = 3.141592653589793*_c1;

@@ -9,10 +9,10 @@
 #define POGC_ENGINE_FULL_H
 
 #define ENGINE_FULL_N_STATES 7
-#define ENGINE_FULL_N_Z 8
+#define ENGINE_FULL_N_Z 9
 #define ENGINE_FULL_N_INPUTS 4
-#define ENGINE_FULL_N_PARAMS 42
-#define ENGINE_FULL_N_OUTPUTS 13
+#define ENGINE_FULL_N_PARAMS 44
+#define ENGINE_FULL_N_OUTPUTS 14
 
 /* The parameters, with the model's defaults from engine_full_default_params. */
 typedef struct {
@@ -29,7 +29,7 @@ typedef struct {
     double D_th; /* [m] throttle bore (choice) */
     double a_0; /* [deg] closed plate angle (choice) */
     double C_Dt; /* [1] throttle discharge coefficient (choice) */
-    double A_leak; /* [m^2] closed-throttle leak and idle bypass, effective (choice: the engine idles near 1000 rpm) */
+    double A_leak; /* [m^2] closed-throttle leak and idle bypass (choice: with C_Dt, the 13.6 mm^2 the idle air flow needs) */
     double D_iv; /* [m] intake valve head (choice) */
     double D_ev; /* [m] exhaust valve head (choice) */
     double L_iv; /* [m] intake valve lift (choice) */
@@ -50,13 +50,15 @@ typedef struct {
     double a_w; /* [1] Wiebe efficiency factor [S12][S13] */
     double m_w; /* [1] Wiebe form factor [S12][S13] */
     double SOC_wot; /* [deg] start of combustion from 20 deg open, before firing TDC (choice in [S5]) */
-    double SOC_idle; /* [deg] start of combustion at a closed throttle, retarded (choice) */
+    double SOC_idle; /* [deg] start of combustion at a closed throttle, retarded: the idle's torque reserve (choice: 800 rpm) */
     double burn_deg; /* [deg] combustion duration (choice) */
     double J_e; /* [kg*m^2] crank, flywheel and clutch, engine only (choice, from [S5][S6][S8]) */
     double k_f; /* [1] share of Heywood's fmep applied as rubbing friction (choice) */
     double n_cut; /* [rpm] overrun fuel cut-off: no fuel at a closed throttle above this speed (choice) */
+    double n_resume; /* [rpm] the fuel comes back below this speed, once cut (choice: the cut's hysteresis) */
+    double tau_fuel; /* [s] how fast the injectors stop and start (choice) */
     double J_dyno; /* [kg*m^2] dynamometer rotor on the crank (the paper's J_m = 1.2987 less the engine's) */
-    double omega_0; /* [rad/s] initial speed, 1000 rpm, near the closed-throttle balance (choice) */
+    double omega_0; /* [rpm] initial speed, the closed-throttle balance's (choice) */
     double p_i0; /* [Pa] initial manifold pressure, the closed-throttle balance's (choice) */
 } engine_full_params;
 

@@ -29,7 +29,8 @@ import numpy
 #   z[4] = P_c[3]
 #   z[5] = P_e
 #   z[6] = omega_m
-#   z[7] = theta
+#   z[7] = fuel
+#   z[8] = theta
 #   u[0] = alpha
 #   u[1] = burn
 #   u[2] = tau_load
@@ -73,21 +74,23 @@ import numpy
 #   p[36] = J_e
 #   p[37] = k_f
 #   p[38] = n_cut
-#   p[39] = J_dyno
-#   p[40] = omega_0
-#   p[41] = p_i0
+#   p[39] = n_resume
+#   p[40] = tau_fuel
+#   p[41] = J_dyno
+#   p[42] = omega_0
+#   p[43] = p_i0
 
 MODEL = "engine_full"
 STATES = ('P_i', 'P_c[0]', 'P_c[1]', 'P_c[2]', 'P_c[3]', 'P_e', 'omega_m')
-KINEMATIC = ('theta',)
+KINEMATIC = ('fuel', 'theta')
 Z_NAMES = STATES + KINEMATIC
 INPUTS = ('alpha', 'burn', 'tau_load', 'P_amb')
-PARAMS = ('R_g', 'T', 'gamma', 'Pi_lin', 'B', 'l_1', 'l_2', 'r_c', 'V_i', 'V_e', 'D_th', 'a_0', 'C_Dt', 'A_leak', 'D_iv', 'D_ev', 'L_iv', 'L_ev', 'C_Dv', 'k_ev', 'IVO', 'IVC', 'EVO', 'EVC', 'A_tail', 'Q_HV', 'AFR', 'lambda_r', 'eta_cb', 'q_wall', 'eta_v', 'a_w', 'm_w', 'SOC_wot', 'SOC_idle', 'burn_deg', 'J_e', 'k_f', 'n_cut', 'J_dyno', 'omega_0', 'p_i0')
-OUTPUTS = ('y_alpha', 'y_burn', 'y_tau_load', 'y_P_amb', 'air_flow', 'speed_rpm', 'p_manifold', 'p_exhaust', 'torque', 'p_cylinder[0]', 'p_cylinder[1]', 'p_cylinder[2]', 'p_cylinder[3]')
+PARAMS = ('R_g', 'T', 'gamma', 'Pi_lin', 'B', 'l_1', 'l_2', 'r_c', 'V_i', 'V_e', 'D_th', 'a_0', 'C_Dt', 'A_leak', 'D_iv', 'D_ev', 'L_iv', 'L_ev', 'C_Dv', 'k_ev', 'IVO', 'IVC', 'EVO', 'EVC', 'A_tail', 'Q_HV', 'AFR', 'lambda_r', 'eta_cb', 'q_wall', 'eta_v', 'a_w', 'm_w', 'SOC_wot', 'SOC_idle', 'burn_deg', 'J_e', 'k_f', 'n_cut', 'n_resume', 'tau_fuel', 'J_dyno', 'omega_0', 'p_i0')
+OUTPUTS = ('y_alpha', 'y_burn', 'y_tau_load', 'y_P_amb', 'air_flow', 'speed_rpm', 'p_manifold', 'p_exhaust', 'torque', 'friction_torque', 'p_cylinder[0]', 'p_cylinder[1]', 'p_cylinder[2]', 'p_cylinder[3]')
 N_STATES = 7
-N_Z = 8
+N_Z = 9
 N_INPUTS = 4
-N_PARAMS = 42
+N_PARAMS = 44
 
 DEFAULT_PARAMS = {
     "R_g": 287.0,  # [J/(kg*K)] gas constant of air [S6][S8]
@@ -103,7 +106,7 @@ DEFAULT_PARAMS = {
     "D_th": 0.052,  # [m] throttle bore (choice)
     "a_0": 7.0,  # [deg] closed plate angle (choice)
     "C_Dt": 0.8,  # [1] throttle discharge coefficient (choice)
-    "A_leak": 8e-06,  # [m^2] closed-throttle leak and idle bypass, effective (choice: the engine idles near 1000 rpm)
+    "A_leak": 1.7e-05,  # [m^2] closed-throttle leak and idle bypass (choice: with C_Dt, the 13.6 mm^2 the idle air flow needs)
     "D_iv": 0.036,  # [m] intake valve head (choice)
     "D_ev": 0.03,  # [m] exhaust valve head (choice)
     "L_iv": 0.0095,  # [m] intake valve lift (choice)
@@ -124,14 +127,16 @@ DEFAULT_PARAMS = {
     "a_w": 5.0,  # [1] Wiebe efficiency factor [S12][S13]
     "m_w": 2.0,  # [1] Wiebe form factor [S12][S13]
     "SOC_wot": -20.0,  # [deg] start of combustion from 20 deg open, before firing TDC (choice in [S5])
-    "SOC_idle": 8.0,  # [deg] start of combustion at a closed throttle, retarded (choice)
+    "SOC_idle": 42.0,  # [deg] start of combustion at a closed throttle, retarded: the idle's torque reserve (choice: 800 rpm)
     "burn_deg": 50.0,  # [deg] combustion duration (choice)
     "J_e": 0.15,  # [kg*m^2] crank, flywheel and clutch, engine only (choice, from [S5][S6][S8])
     "k_f": 0.8,  # [1] share of Heywood's fmep applied as rubbing friction (choice)
     "n_cut": 1300.0,  # [rpm] overrun fuel cut-off: no fuel at a closed throttle above this speed (choice)
+    "n_resume": 1100.0,  # [rpm] the fuel comes back below this speed, once cut (choice: the cut's hysteresis)
+    "tau_fuel": 0.01,  # [s] how fast the injectors stop and start (choice)
     "J_dyno": 1.15,  # [kg*m^2] dynamometer rotor on the crank (the paper's J_m = 1.2987 less the engine's)
-    "omega_0": 104.7,  # [rad/s] initial speed, 1000 rpm, near the closed-throttle balance (choice)
-    "p_i0": 18000.0,  # [Pa] initial manifold pressure, the closed-throttle balance's (choice)
+    "omega_0": 800.0,  # [rpm] initial speed, the closed-throttle balance's (choice)
+    "p_i0": 31000.0,  # [Pa] initial manifold pressure, the closed-throttle balance's (choice)
 }
 DEFAULT_INPUTS = {
     "alpha": 7.0,
@@ -162,13 +167,13 @@ def initial_state(p):
     p = numpy.asarray(p, dtype=float)
     _c0 = p[0]**(-1.0)
     _c1 = p[1]**(-1.0)
-    _c2 = p[41]*_c0*_c1
+    _c2 = p[43]*_c0*_c1
     _c3 = p[4]**2
     _c4 = (-1 + p[7])**(-1.0)
     _c5 = numpy.pi*p[5]*_c3*_c4
-    _c6 = 1/2*_c5*p[41]*_c0*_c1
+    _c6 = 1/2*_c5*p[43]*_c0*_c1
     _c7 = (1/2*numpy.pi*p[5]*_c3 + 1/2*_c5)*_c2
-    return numpy.array(numpy.broadcast_arrays(_c2*p[8], _c6, _c7, _c6, _c7, 206703/2*p[9]*_c0*_c1, p[40], 0), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(_c2*p[8], _c6, _c7, _c6, _c7, 206703/2*p[9]*_c0*_c1, 1/30*numpy.pi*p[42], 1, 0), dtype=float)
 
 
 # ---- the right-hand side ------------------------------------------------------
@@ -188,7 +193,7 @@ def rhs(t, z, u, p):
     _c4 = -1/180*_c3
     _c5 = math.pi*p[21]
     _c6 = 1/(_c4 + 1/180*_c5)
-    _c7 = 1/2*z[7]
+    _c7 = 1/2*z[8]
     _c8 = math.cos(_c7)
     _c9 = -_c8
     _c10 = math.sin(_c7)
@@ -208,10 +213,10 @@ def rhs(t, z, u, p):
     _c24 = 1/(1 - p[3])
     _c25 = 1/z[0]
     _c26 = p[4]**2
-    _c27 = math.sin(z[7])
+    _c27 = math.sin(z[8])
     _c28 = p[6]**2 - p[5]**2*_c27**2
     _c29 = -math.sqrt(_c28)
-    _c30 = math.cos(z[7])
+    _c30 = math.cos(z[8])
     _c31 = p[5]*_c30
     _c32 = p[5] + p[6] + _c29
     _c33 = math.pi*_c26
@@ -292,56 +297,56 @@ def rhs(t, z, u, p):
     _c108 = 1/p[27]
     _c109 = 1 - p[29]
     _c110 = 1/2*_c34 + _c35
-    _c111 = ((0) if (z[6] > 1/30*math.pi*p[38]) and (_c85 < math.pi + _c83) else (1))
-    _c112 = 1/math.pi
-    _c113 = 1/p[35]
-    _c114 = -1/180*math.pi*p[34]
-    _c115 = -(_c114 + 1/180*math.pi*p[33])*min(1, max(0, 180/13*(-1/180*_c83 + _c86)*_c112))
-    _c116 = _c115 + _c114
-    _c117 = _c73 + _c116
-    _c118 = _c112*_c113*_c117
-    _c119 = 180*_c118
-    _c120 = 1 + p[32]
-    _c121 = p[31]*_c112*_c113*_c120
-    _c122 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110*_c111
-    _c123 = ((1/2*(1 - math.cos(2*(_c64 + _c95)*_c98))*p[17]) if (_c96 > _c65) and (_c94 < _c65) else (0))
-    _c124 = z[5]*_c69*_c100*_c36
-    _c125 = z[2]*p[9]*_c103*_c37
-    _c126 = (((math.pi*(((1 - _c124)*_c39) if (p[3] < _c124) else ((((math.sqrt((1 - _c124**_c22)*_c21)*_c124**_c17)*_c40) if (_c41 < _c124) else (_c42)))))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c123) if (_c102 <= _c68) else (-(((1 - _c125)*_c39) if (p[3] < _c125) else ((((math.sqrt((1 - _c125**_c22)*_c21)*_c125**_c17)*_c40) if (_c41 < _c125) else (_c42))))*_c105*_c123))
-    _c127 = _c12 + _c116
-    _c128 = _c112*_c113*_c127
-    _c129 = 180*_c128
-    _c130 = ((1/2*(1 - math.cos(2*(_c73 + _c95)*_c98))*p[17]) if (_c96 > _c74) and (_c94 < _c74) else (0))
-    _c131 = z[5]*_c78*_c100*_c55
-    _c132 = z[3]*p[9]*_c103*_c56
-    _c133 = (((math.pi*(((1 - _c131)*_c39) if (p[3] < _c131) else ((((math.sqrt((1 - _c131**_c22)*_c21)*_c131**_c17)*_c40) if (_c41 < _c131) else (_c42)))))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c130) if (_c102 <= _c77) else (-(((1 - _c132)*_c39) if (p[3] < _c132) else ((((math.sqrt((1 - _c132**_c22)*_c21)*_c132**_c17)*_c40) if (_c41 < _c132) else (_c42))))*_c105*_c130))
-    _c134 = _c52 + _c116
-    _c135 = _c112*_c113*_c134
-    _c136 = 180*_c135
-    _c137 = ((1/2*(1 - math.cos(2*(_c12 + _c95)*_c98))*p[17]) if (_c96 > _c14) and (_c94 < _c14) else (0))
-    _c138 = z[5]*_c47*_c100*_c36
-    _c139 = z[4]*p[9]*_c103*_c37
-    _c140 = (((math.pi*(((1 - _c138)*_c39) if (p[3] < _c138) else ((((math.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c40) if (_c41 < _c138) else (_c42)))))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c137) if (_c102 <= _c46) else (-(((1 - _c139)*_c39) if (p[3] < _c139) else ((((math.sqrt((1 - _c139**_c22)*_c21)*_c139**_c17)*_c40) if (_c41 < _c139) else (_c42))))*_c105*_c137))
-    _c141 = _c64 + _c116
-    _c142 = _c112*_c113*_c141
-    _c143 = 180*_c142
-    _c144 = u[3]*p[9]*_c103*_c91*_c92
-    _c145 = z[5]*p[0]*p[1]*_c88*_c100
-    _c146 = 1/math.sqrt(_c28)
-    _c147 = p[5]*_c146*_c30
-    _c148 = 1 - _c147
-    _c149 = math.pi*p[5]*_c26*_c148*_c27
-    _c150 = 1 + _c147
-    _c151 = math.pi*p[5]*_c26*_c150*_c27
+    _c111 = 1/math.pi
+    _c112 = 1/p[35]
+    _c113 = -1/180*math.pi*p[34]
+    _c114 = -(_c113 + 1/180*math.pi*p[33])*min(1, max(0, 180/13*(-1/180*_c83 + _c86)*_c111))
+    _c115 = _c114 + _c113
+    _c116 = _c73 + _c115
+    _c117 = _c111*_c112*_c116
+    _c118 = 180*_c117
+    _c119 = 1 + p[32]
+    _c120 = p[31]*_c111*_c112*_c119
+    _c121 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110
+    _c122 = ((1/2*(1 - math.cos(2*(_c64 + _c95)*_c98))*p[17]) if (_c96 > _c65) and (_c94 < _c65) else (0))
+    _c123 = z[5]*_c69*_c100*_c36
+    _c124 = z[2]*p[9]*_c103*_c37
+    _c125 = (((math.pi*(((1 - _c123)*_c39) if (p[3] < _c123) else ((((math.sqrt((1 - _c123**_c22)*_c21)*_c123**_c17)*_c40) if (_c41 < _c123) else (_c42)))))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c122) if (_c102 <= _c68) else (-(((1 - _c124)*_c39) if (p[3] < _c124) else ((((math.sqrt((1 - _c124**_c22)*_c21)*_c124**_c17)*_c40) if (_c41 < _c124) else (_c42))))*_c105*_c122))
+    _c126 = _c12 + _c115
+    _c127 = _c111*_c112*_c126
+    _c128 = 180*_c127
+    _c129 = ((1/2*(1 - math.cos(2*(_c73 + _c95)*_c98))*p[17]) if (_c96 > _c74) and (_c94 < _c74) else (0))
+    _c130 = z[5]*_c78*_c100*_c55
+    _c131 = z[3]*p[9]*_c103*_c56
+    _c132 = (((math.pi*(((1 - _c130)*_c39) if (p[3] < _c130) else ((((math.sqrt((1 - _c130**_c22)*_c21)*_c130**_c17)*_c40) if (_c41 < _c130) else (_c42)))))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c129) if (_c102 <= _c77) else (-(((1 - _c131)*_c39) if (p[3] < _c131) else ((((math.sqrt((1 - _c131**_c22)*_c21)*_c131**_c17)*_c40) if (_c41 < _c131) else (_c42))))*_c105*_c129))
+    _c133 = _c52 + _c115
+    _c134 = _c111*_c112*_c133
+    _c135 = 180*_c134
+    _c136 = ((1/2*(1 - math.cos(2*(_c12 + _c95)*_c98))*p[17]) if (_c96 > _c14) and (_c94 < _c14) else (0))
+    _c137 = z[5]*_c47*_c100*_c36
+    _c138 = z[4]*p[9]*_c103*_c37
+    _c139 = (((math.pi*(((1 - _c137)*_c39) if (p[3] < _c137) else ((((math.sqrt((1 - _c137**_c22)*_c21)*_c137**_c17)*_c40) if (_c41 < _c137) else (_c42)))))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c136) if (_c102 <= _c46) else (-(((1 - _c138)*_c39) if (p[3] < _c138) else ((((math.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c40) if (_c41 < _c138) else (_c42))))*_c105*_c136))
+    _c140 = _c64 + _c115
+    _c141 = _c111*_c112*_c140
+    _c142 = 180*_c141
+    _c143 = u[3]*p[9]*_c103*_c91*_c92
+    _c144 = z[5]*p[0]*p[1]*_c88*_c100
+    _c145 = 1/math.sqrt(_c28)
+    _c146 = p[5]*_c145*_c30
+    _c147 = 1 - _c146
+    _c148 = math.pi*p[5]*_c26*_c147*_c27
+    _c149 = 1 + _c146
+    _c150 = math.pi*p[5]*_c26*_c149*_c27
 
     return [
         (-_c49 - _c62 - _c71 - _c80 + (((((1 - _c89)*_c39) if (p[3] < _c89) else ((((math.sqrt((1 - _c89**_c22)*_c21)*_c89**_c17)*_c40) if (_c89 > _c41) else (_c42))))*_c90*p[12]*_c87) if (u[3] >= _c44) else (-(((1 - _c93)*_c39) if (p[3] < _c93) else ((((math.sqrt((1 - _c93**_c22)*_c21)*_c93**_c17)*_c40) if (_c93 > _c41) else (_c42))))*z[0]*p[12]*_c0*_c1*_c2*_c87))) / (1),
-        (-_c106 + ((180*(_c119**p[32]*math.exp(-_c119**_c120*p[31]))*_c121) if (_c118 > 0) and (_c118 < 1/120) else (0))*_c122 + _c62) / (1),
-        (-_c126 + ((180*(_c129**p[32]*math.exp(-_c129**_c120*p[31]))*_c121) if (_c128 > 0) and (_c128 < 1/120) else (0))*_c122 + _c71) / (1),
-        (-_c133 + ((180*(_c136**p[32]*math.exp(-_c136**_c120*p[31]))*_c121) if (_c135 > 0) and (_c135 < 1/120) else (0))*_c122 + _c80) / (1),
-        (-_c140 + ((180*(_c143**p[32]*math.exp(-_c143**_c120*p[31]))*_c121) if (_c142 > 0) and (_c142 < 1/120) else (0))*_c122 + _c49) / (1),
-        (-(((((1 - _c144)*_c39) if (p[3] < _c144) else ((((math.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c40) if (_c144 > _c41) else (_c42))))*z[5]*p[24]*_c0*_c1*_c100) if (u[3] <= _c102) else (-(((1 - _c145)*_c39) if (p[3] < _c145) else ((((math.sqrt((1 - _c145**_c22)*_c21)*_c145**_c17)*_c40) if (_c145 > _c41) else (_c42))))*_c90*p[24])) + _c106 + _c126 + _c133 + _c140) / (1),
-        (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c112 + (9/200000)*z[6]**2/math.pi**2)*math.tanh(z[6]))*p[37]*p[5]*_c26 - 1/4*(-u[3] + _c68)*_c149 - 1/4*(-u[3] + _c46)*_c149 + 1/4*(-u[3] + _c59)*_c151 + 1/4*(-u[3] + _c77)*_c151) / (p[39] + p[36]),
+        (-_c106 + ((180*(_c118**p[32]*math.exp(-_c118**_c119*p[31]))*_c120) if (_c117 > 0) and (_c117 < 1/120) else (0))*_c121 + _c62) / (1),
+        (-_c125 + ((180*(_c128**p[32]*math.exp(-_c128**_c119*p[31]))*_c120) if (_c127 > 0) and (_c127 < 1/120) else (0))*_c121 + _c71) / (1),
+        (-_c132 + ((180*(_c135**p[32]*math.exp(-_c135**_c119*p[31]))*_c120) if (_c134 > 0) and (_c134 < 1/120) else (0))*_c121 + _c80) / (1),
+        (-_c139 + ((180*(_c142**p[32]*math.exp(-_c142**_c119*p[31]))*_c120) if (_c141 > 0) and (_c141 < 1/120) else (0))*_c121 + _c49) / (1),
+        (-(((((1 - _c143)*_c39) if (p[3] < _c143) else ((((math.sqrt((1 - _c143**_c22)*_c21)*_c143**_c17)*_c40) if (_c143 > _c41) else (_c42))))*z[5]*p[24]*_c0*_c1*_c100) if (u[3] <= _c102) else (-(((1 - _c144)*_c39) if (p[3] < _c144) else ((((math.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c40) if (_c144 > _c41) else (_c42))))*_c90*p[24])) + _c106 + _c125 + _c132 + _c139) / (1),
+        (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c111 + (9/200000)*z[6]**2/math.pi**2)*math.tanh(z[6]))*p[37]*p[5]*_c26 - 1/4*(-u[3] + _c68)*_c148 - 1/4*(-u[3] + _c46)*_c148 + 1/4*(-u[3] + _c59)*_c150 + 1/4*(-u[3] + _c77)*_c150) / (p[41] + p[36]),
+        (-z[7] + ((0) if ((z[6] > 1/30*math.pi*p[39]) and (z[7] < 1/2) or (z[6] > 1/30*math.pi*p[38])) and (_c85 < math.pi + _c83) else (1)))/p[40],
         z[6],
     ]
 
@@ -364,7 +369,7 @@ def rhs_batch(t, z, u, p):
     _c4 = -1/180*_c3
     _c5 = numpy.pi*p[21]
     _c6 = (_c4 + 1/180*_c5)**(-1.0)
-    _c7 = 1/2*z[7]
+    _c7 = 1/2*z[8]
     _c8 = numpy.cos(_c7)
     _c9 = -_c8
     _c10 = numpy.sin(_c7)
@@ -384,10 +389,10 @@ def rhs_batch(t, z, u, p):
     _c24 = (1 - p[3])**(-1.0)
     _c25 = z[0]**(-1.0)
     _c26 = p[4]**2
-    _c27 = numpy.sin(z[7])
+    _c27 = numpy.sin(z[8])
     _c28 = p[6]**2 - p[5]**2*_c27**2
     _c29 = -numpy.sqrt(_c28)
-    _c30 = numpy.cos(z[7])
+    _c30 = numpy.cos(z[8])
     _c31 = p[5]*_c30
     _c32 = p[5] + p[6] + _c29
     _c33 = numpy.pi*_c26
@@ -468,56 +473,56 @@ def rhs_batch(t, z, u, p):
     _c108 = p[27]**(-1.0)
     _c109 = 1 - p[29]
     _c110 = 1/2*_c34 + _c35
-    _c111 = numpy.select([numpy.logical_and.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.less(_c85, numpy.pi + _c83))),True], [0,1], default=numpy.nan)
-    _c112 = numpy.pi**(-1.0)
-    _c113 = p[35]**(-1.0)
-    _c114 = -1/180*numpy.pi*p[34]
-    _c115 = -(_c114 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c83 + _c86)*_c112))
-    _c116 = _c115 + _c114
-    _c117 = _c73 + _c116
-    _c118 = _c112*_c113*_c117
-    _c119 = 180*_c118
-    _c120 = 1 + p[32]
-    _c121 = p[31]*_c112*_c113*_c120
-    _c122 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110*_c111
-    _c123 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c65),numpy.less(_c94, _c65))),True], [1/2*(1 - numpy.cos(2*(_c64 + _c95)*_c98))*p[17],0], default=numpy.nan)
-    _c124 = z[5]*_c69*_c100*_c36
-    _c125 = z[2]*p[9]*_c103*_c37
-    _c126 = numpy.select([numpy.less_equal(_c102, _c68),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c124),True], [(1 - _c124)*_c39,numpy.select([numpy.less(_c41, _c124),True], [(numpy.sqrt((1 - _c124**_c22)*_c21)*_c124**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c123,-numpy.select([numpy.less(p[3], _c125),True], [(1 - _c125)*_c39,numpy.select([numpy.less(_c41, _c125),True], [(numpy.sqrt((1 - _c125**_c22)*_c21)*_c125**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c123], default=numpy.nan)
-    _c127 = _c12 + _c116
-    _c128 = _c112*_c113*_c127
-    _c129 = 180*_c128
-    _c130 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c74),numpy.less(_c94, _c74))),True], [1/2*(1 - numpy.cos(2*(_c73 + _c95)*_c98))*p[17],0], default=numpy.nan)
-    _c131 = z[5]*_c78*_c100*_c55
-    _c132 = z[3]*p[9]*_c103*_c56
-    _c133 = numpy.select([numpy.less_equal(_c102, _c77),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c131),True], [(1 - _c131)*_c39,numpy.select([numpy.less(_c41, _c131),True], [(numpy.sqrt((1 - _c131**_c22)*_c21)*_c131**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c130,-numpy.select([numpy.less(p[3], _c132),True], [(1 - _c132)*_c39,numpy.select([numpy.less(_c41, _c132),True], [(numpy.sqrt((1 - _c132**_c22)*_c21)*_c132**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c130], default=numpy.nan)
-    _c134 = _c52 + _c116
-    _c135 = _c112*_c113*_c134
-    _c136 = 180*_c135
-    _c137 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c14),numpy.less(_c94, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c95)*_c98))*p[17],0], default=numpy.nan)
-    _c138 = z[5]*_c47*_c100*_c36
-    _c139 = z[4]*p[9]*_c103*_c37
-    _c140 = numpy.select([numpy.less_equal(_c102, _c46),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c138),True], [(1 - _c138)*_c39,numpy.select([numpy.less(_c41, _c138),True], [(numpy.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c137,-numpy.select([numpy.less(p[3], _c139),True], [(1 - _c139)*_c39,numpy.select([numpy.less(_c41, _c139),True], [(numpy.sqrt((1 - _c139**_c22)*_c21)*_c139**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c137], default=numpy.nan)
-    _c141 = _c64 + _c116
-    _c142 = _c112*_c113*_c141
-    _c143 = 180*_c142
-    _c144 = u[3]*p[9]*_c103*_c91*_c92
-    _c145 = z[5]*p[0]*p[1]*_c88*_c100
-    _c146 = 1/numpy.sqrt(_c28)
-    _c147 = p[5]*_c146*_c30
-    _c148 = 1 - _c147
-    _c149 = numpy.pi*p[5]*_c26*_c148*_c27
-    _c150 = 1 + _c147
-    _c151 = numpy.pi*p[5]*_c26*_c150*_c27
+    _c111 = numpy.pi**(-1.0)
+    _c112 = p[35]**(-1.0)
+    _c113 = -1/180*numpy.pi*p[34]
+    _c114 = -(_c113 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c83 + _c86)*_c111))
+    _c115 = _c114 + _c113
+    _c116 = _c73 + _c115
+    _c117 = _c111*_c112*_c116
+    _c118 = 180*_c117
+    _c119 = 1 + p[32]
+    _c120 = p[31]*_c111*_c112*_c119
+    _c121 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110
+    _c122 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c65),numpy.less(_c94, _c65))),True], [1/2*(1 - numpy.cos(2*(_c64 + _c95)*_c98))*p[17],0], default=numpy.nan)
+    _c123 = z[5]*_c69*_c100*_c36
+    _c124 = z[2]*p[9]*_c103*_c37
+    _c125 = numpy.select([numpy.less_equal(_c102, _c68),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c123),True], [(1 - _c123)*_c39,numpy.select([numpy.less(_c41, _c123),True], [(numpy.sqrt((1 - _c123**_c22)*_c21)*_c123**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c122,-numpy.select([numpy.less(p[3], _c124),True], [(1 - _c124)*_c39,numpy.select([numpy.less(_c41, _c124),True], [(numpy.sqrt((1 - _c124**_c22)*_c21)*_c124**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c122], default=numpy.nan)
+    _c126 = _c12 + _c115
+    _c127 = _c111*_c112*_c126
+    _c128 = 180*_c127
+    _c129 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c74),numpy.less(_c94, _c74))),True], [1/2*(1 - numpy.cos(2*(_c73 + _c95)*_c98))*p[17],0], default=numpy.nan)
+    _c130 = z[5]*_c78*_c100*_c55
+    _c131 = z[3]*p[9]*_c103*_c56
+    _c132 = numpy.select([numpy.less_equal(_c102, _c77),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c130),True], [(1 - _c130)*_c39,numpy.select([numpy.less(_c41, _c130),True], [(numpy.sqrt((1 - _c130**_c22)*_c21)*_c130**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c129,-numpy.select([numpy.less(p[3], _c131),True], [(1 - _c131)*_c39,numpy.select([numpy.less(_c41, _c131),True], [(numpy.sqrt((1 - _c131**_c22)*_c21)*_c131**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c129], default=numpy.nan)
+    _c133 = _c52 + _c115
+    _c134 = _c111*_c112*_c133
+    _c135 = 180*_c134
+    _c136 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c14),numpy.less(_c94, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c95)*_c98))*p[17],0], default=numpy.nan)
+    _c137 = z[5]*_c47*_c100*_c36
+    _c138 = z[4]*p[9]*_c103*_c37
+    _c139 = numpy.select([numpy.less_equal(_c102, _c46),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c137),True], [(1 - _c137)*_c39,numpy.select([numpy.less(_c41, _c137),True], [(numpy.sqrt((1 - _c137**_c22)*_c21)*_c137**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c136,-numpy.select([numpy.less(p[3], _c138),True], [(1 - _c138)*_c39,numpy.select([numpy.less(_c41, _c138),True], [(numpy.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c136], default=numpy.nan)
+    _c140 = _c64 + _c115
+    _c141 = _c111*_c112*_c140
+    _c142 = 180*_c141
+    _c143 = u[3]*p[9]*_c103*_c91*_c92
+    _c144 = z[5]*p[0]*p[1]*_c88*_c100
+    _c145 = 1/numpy.sqrt(_c28)
+    _c146 = p[5]*_c145*_c30
+    _c147 = 1 - _c146
+    _c148 = numpy.pi*p[5]*_c26*_c147*_c27
+    _c149 = 1 + _c146
+    _c150 = numpy.pi*p[5]*_c26*_c149*_c27
 
     dz[0] = (-_c49 - _c62 - _c71 - _c80 + numpy.select([numpy.greater_equal(u[3], _c44),True], [numpy.select([numpy.less(p[3], _c89),True], [(1 - _c89)*_c39,numpy.select([numpy.greater(_c89, _c41),True], [(numpy.sqrt((1 - _c89**_c22)*_c21)*_c89**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c90*p[12]*_c87,-numpy.select([numpy.less(p[3], _c93),True], [(1 - _c93)*_c39,numpy.select([numpy.greater(_c93, _c41),True], [(numpy.sqrt((1 - _c93**_c22)*_c21)*_c93**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c87], default=numpy.nan)) / (1)
-    dz[1] = (-_c106 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c118, 0),numpy.less(_c118, 1/120))),True], [180*(_c119**p[32]*numpy.exp(-_c119**_c120*p[31]))*_c121,0], default=numpy.nan)*_c122 + _c62) / (1)
-    dz[2] = (-_c126 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c128, 0),numpy.less(_c128, 1/120))),True], [180*(_c129**p[32]*numpy.exp(-_c129**_c120*p[31]))*_c121,0], default=numpy.nan)*_c122 + _c71) / (1)
-    dz[3] = (-_c133 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c135, 0),numpy.less(_c135, 1/120))),True], [180*(_c136**p[32]*numpy.exp(-_c136**_c120*p[31]))*_c121,0], default=numpy.nan)*_c122 + _c80) / (1)
-    dz[4] = (-_c140 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c142, 0),numpy.less(_c142, 1/120))),True], [180*(_c143**p[32]*numpy.exp(-_c143**_c120*p[31]))*_c121,0], default=numpy.nan)*_c122 + _c49) / (1)
-    dz[5] = (-numpy.select([numpy.less_equal(u[3], _c102),True], [numpy.select([numpy.less(p[3], _c144),True], [(1 - _c144)*_c39,numpy.select([numpy.greater(_c144, _c41),True], [(numpy.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c100,-numpy.select([numpy.less(p[3], _c145),True], [(1 - _c145)*_c39,numpy.select([numpy.greater(_c145, _c41),True], [(numpy.sqrt((1 - _c145**_c22)*_c21)*_c145**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c90*p[24]], default=numpy.nan) + _c106 + _c126 + _c133 + _c140) / (1)
-    dz[6] = (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c112 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c26 - 1/4*(-u[3] + _c68)*_c149 - 1/4*(-u[3] + _c46)*_c149 + 1/4*(-u[3] + _c59)*_c151 + 1/4*(-u[3] + _c77)*_c151) / (p[39] + p[36])
-    dz[7] = z[6]
+    dz[1] = (-_c106 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c117, 0),numpy.less(_c117, 1/120))),True], [180*(_c118**p[32]*numpy.exp(-_c118**_c119*p[31]))*_c120,0], default=numpy.nan)*_c121 + _c62) / (1)
+    dz[2] = (-_c125 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c127, 0),numpy.less(_c127, 1/120))),True], [180*(_c128**p[32]*numpy.exp(-_c128**_c119*p[31]))*_c120,0], default=numpy.nan)*_c121 + _c71) / (1)
+    dz[3] = (-_c132 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c134, 0),numpy.less(_c134, 1/120))),True], [180*(_c135**p[32]*numpy.exp(-_c135**_c119*p[31]))*_c120,0], default=numpy.nan)*_c121 + _c80) / (1)
+    dz[4] = (-_c139 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c141, 0),numpy.less(_c141, 1/120))),True], [180*(_c142**p[32]*numpy.exp(-_c142**_c119*p[31]))*_c120,0], default=numpy.nan)*_c121 + _c49) / (1)
+    dz[5] = (-numpy.select([numpy.less_equal(u[3], _c102),True], [numpy.select([numpy.less(p[3], _c143),True], [(1 - _c143)*_c39,numpy.select([numpy.greater(_c143, _c41),True], [(numpy.sqrt((1 - _c143**_c22)*_c21)*_c143**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c100,-numpy.select([numpy.less(p[3], _c144),True], [(1 - _c144)*_c39,numpy.select([numpy.greater(_c144, _c41),True], [(numpy.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c90*p[24]], default=numpy.nan) + _c106 + _c125 + _c132 + _c139) / (1)
+    dz[6] = (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c111 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c26 - 1/4*(-u[3] + _c68)*_c148 - 1/4*(-u[3] + _c46)*_c148 + 1/4*(-u[3] + _c59)*_c150 + 1/4*(-u[3] + _c77)*_c150) / (p[41] + p[36])
+    dz[7] = (-z[7] + numpy.select([numpy.logical_and.reduce((numpy.less(_c85, numpy.pi + _c83),numpy.logical_or.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.logical_and.reduce((numpy.less(z[7], 1/2),numpy.greater(z[6], 1/30*numpy.pi*p[39]))))))),True], [0,1], default=numpy.nan))/p[40]
+    dz[8] = z[6]
     return dz
 
 
@@ -534,7 +539,7 @@ def L_matrix(p, shape=()):
     L[3, 3] = 1
     L[4, 4] = 1
     L[5, 5] = 1
-    L[6, 6] = p[39] + p[36]
+    L[6, 6] = p[41] + p[36]
     return L
 
 
@@ -600,30 +605,32 @@ def outputs(t, z, u, p):
     _c31 = z[0]**(-1.0)
     _c32 = u[3]*p[8]*_c31*_c13*_c14
     _c33 = numpy.select([numpy.greater_equal(u[3], _c30),True], [numpy.select([numpy.less(p[3], _c29),True], [(1 - _c29)*_c16,numpy.select([numpy.greater(_c29, _c18),True], [(numpy.sqrt((1 - _c29**_c9)*_c8)*_c29**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[12]*_c27,-numpy.select([numpy.less(p[3], _c32),True], [(1 - _c32)*_c16,numpy.select([numpy.greater(_c32, _c18),True], [(numpy.sqrt((1 - _c32**_c9)*_c8)*_c32**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c28*_c27], default=numpy.nan)
-    _c34 = p[4]**2
-    _c35 = numpy.sin(z[7])
-    _c36 = p[6]**2 - p[5]**2*_c35**2
-    _c37 = 1/numpy.sqrt(_c36)
-    _c38 = numpy.cos(z[7])
-    _c39 = p[5]*_c37*_c38
-    _c40 = 1 - _c39
-    _c41 = -numpy.sqrt(_c36)
-    _c42 = p[5]*_c38
-    _c43 = p[5] + p[6] + _c41
-    _c44 = numpy.pi*_c34
-    _c45 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c34
-    _c46 = (1/4*(_c42 + _c43)*_c44 + _c45)**(-1.0)
-    _c47 = p[0]*p[1]*_c46
-    _c48 = _c47*z[2]
-    _c49 = numpy.pi*p[5]*_c34*_c40*_c35
-    _c50 = _c47*z[4]
-    _c51 = 1 + _c39
-    _c52 = (1/4*(-_c42 + _c43)*_c44 + _c45)**(-1.0)
-    _c53 = p[0]*p[1]*_c52
-    _c54 = _c53*z[1]
-    _c55 = numpy.pi*p[5]*_c34*_c51*_c35
-    _c56 = _c53*z[3]
-    return numpy.array(numpy.broadcast_arrays(0, 0, -z[6], -numpy.select([numpy.less_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c15),True], [(1 - _c15)*_c16,numpy.select([numpy.greater(_c15, _c18),True], [(numpy.sqrt((1 - _c15**_c9)*_c8)*_c15**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c2,-numpy.select([numpy.less(p[3], _c24),True], [(1 - _c24)*_c16,numpy.select([numpy.greater(_c24, _c18),True], [(numpy.sqrt((1 - _c24**_c9)*_c8)*_c24**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[24]], default=numpy.nan) + _c33, _c33, 30*numpy.pi**(-1.0)*z[6], _c30, _c20, -1/4*(-u[3] + _c48)*_c49 - 1/4*(-u[3] + _c50)*_c49 + 1/4*(-u[3] + _c54)*_c55 + 1/4*(-u[3] + _c56)*_c55, _c54, _c48, _c56, _c50), dtype=float)
+    _c34 = numpy.pi**(-1.0)
+    _c35 = z[6]*_c34
+    _c36 = p[4]**2
+    _c37 = numpy.sin(z[8])
+    _c38 = p[6]**2 - p[5]**2*_c37**2
+    _c39 = 1/numpy.sqrt(_c38)
+    _c40 = numpy.cos(z[8])
+    _c41 = p[5]*_c39*_c40
+    _c42 = 1 - _c41
+    _c43 = -numpy.sqrt(_c38)
+    _c44 = p[5]*_c40
+    _c45 = p[5] + p[6] + _c43
+    _c46 = numpy.pi*_c36
+    _c47 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c36
+    _c48 = (1/4*(_c44 + _c45)*_c46 + _c47)**(-1.0)
+    _c49 = p[0]*p[1]*_c48
+    _c50 = _c49*z[2]
+    _c51 = numpy.pi*p[5]*_c36*_c42*_c37
+    _c52 = _c49*z[4]
+    _c53 = 1 + _c41
+    _c54 = (1/4*(-_c44 + _c45)*_c46 + _c47)**(-1.0)
+    _c55 = p[0]*p[1]*_c54
+    _c56 = _c55*z[1]
+    _c57 = numpy.pi*p[5]*_c36*_c53*_c37
+    _c58 = _c55*z[3]
+    return numpy.array(numpy.broadcast_arrays(0, 0, -z[6], -numpy.select([numpy.less_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c15),True], [(1 - _c15)*_c16,numpy.select([numpy.greater(_c15, _c18),True], [(numpy.sqrt((1 - _c15**_c9)*_c8)*_c15**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c2,-numpy.select([numpy.less(p[3], _c24),True], [(1 - _c24)*_c16,numpy.select([numpy.greater(_c24, _c18),True], [(numpy.sqrt((1 - _c24**_c9)*_c8)*_c24**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[24]], default=numpy.nan) + _c33, _c33, 30*_c35, _c30, _c20, -1/4*(-u[3] + _c50)*_c51 - 1/4*(-u[3] + _c52)*_c51 + 1/4*(-u[3] + _c56)*_c57 + 1/4*(-u[3] + _c58)*_c57, 50000*((97/100 + 9/2000*_c35 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c36, _c56, _c50, _c58, _c52), dtype=float)
 
 
 def _power_scalar(t, z, u, p):
@@ -632,10 +639,10 @@ def _power_scalar(t, z, u, p):
     _c1 = z[1]**2
     _c2 = p[4]**2
     _c3 = p[5]**2
-    _c4 = math.sin(z[7])
+    _c4 = math.sin(z[8])
     _c5 = p[6]**2 - _c4**2*_c3
     _c6 = -math.sqrt(_c5)
-    _c7 = math.cos(z[7])
+    _c7 = math.cos(z[8])
     _c8 = p[5]*_c7
     _c9 = p[5] + p[6] + _c6
     _c10 = math.pi*_c2
@@ -657,140 +664,138 @@ def _power_scalar(t, z, u, p):
     _c26 = 1/math.sqrt(p[1])
     _c27 = math.pi*p[11]
     _c28 = 1/180*_c27
-    _c29 = math.pi*u[0]
-    _c30 = 1/180*_c29
-    _c31 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos(min((1/2)*math.pi, max(_c28, _c30)))/math.cos(_c28))
-    _c32 = math.sqrt(2)
-    _c33 = 1/p[2]
-    _c34 = p[3]**_c33
-    _c35 = math.sqrt(p[2])
-    _c36 = -1 + p[2]
-    _c37 = 1/_c36
-    _c38 = _c33*_c36
-    _c39 = math.sqrt((1 - p[3]**_c38)*_c37)
-    _c40 = 1/(1 - p[3])
-    _c41 = 1/u[3]
-    _c42 = z[0]*p[0]*p[1]*_c41*_c0
-    _c43 = _c32*_c34*_c35*_c39*_c40
-    _c44 = _c32*_c35
-    _c45 = (2/(1 + p[2]))**(p[2]*_c37)
-    _c46 = (_c45**_c33*math.sqrt((1 - _c45**_c38)*_c37))*_c44
-    _c47 = u[3]*_c25*_c26
-    _c48 = math.sqrt(p[0])
-    _c49 = math.sqrt(p[1])
-    _c50 = 1/z[0]
-    _c51 = 1/p[0]
-    _c52 = 1/p[1]
-    _c53 = u[3]*p[8]*_c50*_c51*_c52
-    _c54 = (((((1 - _c42)*_c43) if (p[3] < _c42) else ((((math.sqrt((1 - _c42**_c38)*_c37)*_c42**_c33)*_c44) if (_c42 > _c45) else (_c46))))*_c47*p[12]*_c31) if (u[3] >= _c24) else (-(((1 - _c53)*_c43) if (p[3] < _c53) else ((((math.sqrt((1 - _c53**_c38)*_c37)*_c53**_c33)*_c44) if (_c53 > _c45) else (_c46))))*z[0]*p[12]*_c48*_c49*_c0*_c31))
-    _c55 = z[1]*p[0]*p[1]*_c14
-    _c56 = math.pi*p[20]
-    _c57 = -1/180*_c56
-    _c58 = math.pi*p[21]
-    _c59 = 1/(_c57 + 1/180*_c58)
-    _c60 = 1/2*z[7]
-    _c61 = math.sin(_c60)
-    _c62 = -_c61
-    _c63 = math.cos(_c60)
-    _c64 = -_c63
-    _c65 = math.atan2(_c62, _c64)
-    _c66 = 2*_c65
-    _c67 = math.pi*_c59
-    _c68 = 360*_c65
-    _c69 = ((1/2*(1 - math.cos(2*(_c66 + _c57)*_c67))*p[16]) if (_c58 > _c68) and (_c56 < _c68) else (0))
-    _c70 = z[1]*p[8]*_c50*_c14
-    _c71 = math.pi*z[0]*p[18]*p[14]*_c48*_c49*_c0
-    _c72 = 1/z[1]
-    _c73 = z[0]*_c72*_c0*_c13
-    _c74 = z[2]*p[0]*p[1]*_c18
-    _c75 = math.atan2(_c63, _c62)
-    _c76 = 2*_c75
-    _c77 = 360*_c75
-    _c78 = ((1/2*(1 - math.cos(2*(_c76 + _c57)*_c67))*p[16]) if (_c58 > _c77) and (_c56 < _c77) else (0))
-    _c79 = z[2]*p[8]*_c50*_c18
-    _c80 = 1/z[2]
-    _c81 = z[0]*_c80*_c0*_c17
-    _c82 = z[3]*p[0]*p[1]*_c14
-    _c83 = math.atan2(_c61, _c63)
-    _c84 = 2*_c83
-    _c85 = 360*_c83
-    _c86 = ((1/2*(1 - math.cos(2*(_c84 + _c57)*_c67))*p[16]) if (_c58 > _c85) and (_c56 < _c85) else (0))
-    _c87 = z[3]*p[8]*_c50*_c14
-    _c88 = 1/z[3]
-    _c89 = z[0]*_c88*_c0*_c13
-    _c90 = z[4]*p[0]*p[1]*_c18
-    _c91 = math.atan2(_c64, _c61)
-    _c92 = 2*_c91
-    _c93 = 360*_c91
-    _c94 = ((1/2*(1 - math.cos(2*(_c92 + _c57)*_c67))*p[16]) if (_c58 > _c93) and (_c56 < _c93) else (0))
-    _c95 = z[4]*p[8]*_c50*_c18
-    _c96 = 1/z[4]
-    _c97 = z[0]*_c96*_c0*_c17
-    _c98 = z[5]*p[0]*p[1]*_c22
-    _c99 = -_c98
-    _c100 = math.pi*p[22]
-    _c101 = -1/180*_c100
-    _c102 = math.pi*p[23]
-    _c103 = 1/(_c101 + 1/180*_c102)
-    _c104 = math.pi*_c103
-    _c105 = ((1/2*(1 - math.cos(2*(_c66 + _c101)*_c104))*p[17]) if (_c102 > _c68) and (_c100 < _c68) else (0))
-    _c106 = z[5]*_c72*_c22*_c13
-    _c107 = 1/z[5]
-    _c108 = z[1]*p[9]*_c107*_c14
-    _c109 = math.pi*z[5]*p[18]*p[15]*p[19]*_c48*_c49*_c22
-    _c110 = ((1/2*(1 - math.cos(2*(_c76 + _c101)*_c104))*p[17]) if (_c102 > _c77) and (_c100 < _c77) else (0))
-    _c111 = z[5]*_c80*_c22*_c17
-    _c112 = z[2]*p[9]*_c107*_c18
-    _c113 = ((1/2*(1 - math.cos(2*(_c84 + _c101)*_c104))*p[17]) if (_c102 > _c85) and (_c100 < _c85) else (0))
-    _c114 = z[5]*_c88*_c22*_c13
-    _c115 = z[3]*p[9]*_c107*_c14
-    _c116 = ((1/2*(1 - math.cos(2*(_c92 + _c101)*_c104))*p[17]) if (_c102 > _c93) and (_c100 < _c93) else (0))
-    _c117 = z[5]*_c96*_c22*_c17
-    _c118 = z[4]*p[9]*_c107*_c18
-    _c119 = u[3]*p[9]*_c107*_c51*_c52
-    _c120 = z[5]*p[0]*p[1]*_c41*_c22
-    _c121 = (((((1 - _c119)*_c43) if (p[3] < _c119) else ((((math.sqrt((1 - _c119**_c38)*_c37)*_c119**_c33)*_c44) if (_c119 > _c45) else (_c46))))*z[5]*p[24]*_c48*_c49*_c22) if (u[3] <= _c98) else (-(((1 - _c120)*_c43) if (p[3] < _c120) else ((((math.sqrt((1 - _c120**_c38)*_c37)*_c120**_c33)*_c44) if (_c120 > _c45) else (_c46))))*_c47*p[24]))
-    _c122 = 1/math.pi
-    _c123 = 1/p[26]
-    _c124 = 1/p[27]
-    _c125 = 1 - p[29]
-    _c126 = 1/2*_c11 + _c12
-    _c127 = ((0) if (z[6] > 1/30*math.pi*p[38]) and (_c29 < math.pi + _c27) else (1))
-    _c128 = 1/p[35]
-    _c129 = -1/180*math.pi*p[34]
-    _c130 = -(_c129 + 1/180*math.pi*p[33])*min(1, max(0, 180/13*(-1/180*_c27 + _c30)*_c122))
-    _c131 = _c130 + _c129
-    _c132 = _c84 + _c131
-    _c133 = _c122*_c128*_c132
-    _c134 = 180*_c133
-    _c135 = 1 + p[32]
-    _c136 = p[31]*_c122*_c128*_c135
-    _c137 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c123*_c0*_c33*_c124*_c14*_c125*_c36*_c126*_c127
-    _c138 = _c92 + _c131
-    _c139 = _c122*_c128*_c138
-    _c140 = 180*_c139
-    _c141 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c123*_c0*_c33*_c124*_c18*_c125*_c36*_c126*_c127
-    _c142 = _c66 + _c131
-    _c143 = _c122*_c128*_c142
-    _c144 = 180*_c143
-    _c145 = _c76 + _c131
-    _c146 = _c122*_c128*_c145
-    _c147 = 180*_c146
-    _c148 = 1/math.sqrt(_c5)
-    _c149 = p[5]*_c148*_c7
-    _c150 = 1 - _c149
+    _c29 = 1/180*math.pi*u[0]
+    _c30 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos(min((1/2)*math.pi, max(_c28, _c29)))/math.cos(_c28))
+    _c31 = math.sqrt(2)
+    _c32 = 1/p[2]
+    _c33 = p[3]**_c32
+    _c34 = math.sqrt(p[2])
+    _c35 = -1 + p[2]
+    _c36 = 1/_c35
+    _c37 = _c32*_c35
+    _c38 = math.sqrt((1 - p[3]**_c37)*_c36)
+    _c39 = 1/(1 - p[3])
+    _c40 = 1/u[3]
+    _c41 = z[0]*p[0]*p[1]*_c40*_c0
+    _c42 = _c31*_c33*_c34*_c38*_c39
+    _c43 = _c31*_c34
+    _c44 = (2/(1 + p[2]))**(p[2]*_c36)
+    _c45 = (_c44**_c32*math.sqrt((1 - _c44**_c37)*_c36))*_c43
+    _c46 = u[3]*_c25*_c26
+    _c47 = math.sqrt(p[0])
+    _c48 = math.sqrt(p[1])
+    _c49 = 1/z[0]
+    _c50 = 1/p[0]
+    _c51 = 1/p[1]
+    _c52 = u[3]*p[8]*_c49*_c50*_c51
+    _c53 = (((((1 - _c41)*_c42) if (p[3] < _c41) else ((((math.sqrt((1 - _c41**_c37)*_c36)*_c41**_c32)*_c43) if (_c41 > _c44) else (_c45))))*_c46*p[12]*_c30) if (u[3] >= _c24) else (-(((1 - _c52)*_c42) if (p[3] < _c52) else ((((math.sqrt((1 - _c52**_c37)*_c36)*_c52**_c32)*_c43) if (_c52 > _c44) else (_c45))))*z[0]*p[12]*_c47*_c48*_c0*_c30))
+    _c54 = z[1]*p[0]*p[1]*_c14
+    _c55 = math.pi*p[20]
+    _c56 = -1/180*_c55
+    _c57 = math.pi*p[21]
+    _c58 = 1/(_c56 + 1/180*_c57)
+    _c59 = 1/2*z[8]
+    _c60 = math.sin(_c59)
+    _c61 = -_c60
+    _c62 = math.cos(_c59)
+    _c63 = -_c62
+    _c64 = math.atan2(_c61, _c63)
+    _c65 = 2*_c64
+    _c66 = math.pi*_c58
+    _c67 = 360*_c64
+    _c68 = ((1/2*(1 - math.cos(2*(_c65 + _c56)*_c66))*p[16]) if (_c57 > _c67) and (_c55 < _c67) else (0))
+    _c69 = z[1]*p[8]*_c49*_c14
+    _c70 = math.pi*z[0]*p[18]*p[14]*_c47*_c48*_c0
+    _c71 = 1/z[1]
+    _c72 = z[0]*_c71*_c0*_c13
+    _c73 = z[2]*p[0]*p[1]*_c18
+    _c74 = math.atan2(_c62, _c61)
+    _c75 = 2*_c74
+    _c76 = 360*_c74
+    _c77 = ((1/2*(1 - math.cos(2*(_c75 + _c56)*_c66))*p[16]) if (_c57 > _c76) and (_c55 < _c76) else (0))
+    _c78 = z[2]*p[8]*_c49*_c18
+    _c79 = 1/z[2]
+    _c80 = z[0]*_c79*_c0*_c17
+    _c81 = z[3]*p[0]*p[1]*_c14
+    _c82 = math.atan2(_c60, _c62)
+    _c83 = 2*_c82
+    _c84 = 360*_c82
+    _c85 = ((1/2*(1 - math.cos(2*(_c83 + _c56)*_c66))*p[16]) if (_c57 > _c84) and (_c55 < _c84) else (0))
+    _c86 = z[3]*p[8]*_c49*_c14
+    _c87 = 1/z[3]
+    _c88 = z[0]*_c87*_c0*_c13
+    _c89 = z[4]*p[0]*p[1]*_c18
+    _c90 = math.atan2(_c63, _c60)
+    _c91 = 2*_c90
+    _c92 = 360*_c90
+    _c93 = ((1/2*(1 - math.cos(2*(_c91 + _c56)*_c66))*p[16]) if (_c57 > _c92) and (_c55 < _c92) else (0))
+    _c94 = z[4]*p[8]*_c49*_c18
+    _c95 = 1/z[4]
+    _c96 = z[0]*_c95*_c0*_c17
+    _c97 = z[5]*p[0]*p[1]*_c22
+    _c98 = -_c97
+    _c99 = math.pi*p[22]
+    _c100 = -1/180*_c99
+    _c101 = math.pi*p[23]
+    _c102 = 1/(_c100 + 1/180*_c101)
+    _c103 = math.pi*_c102
+    _c104 = ((1/2*(1 - math.cos(2*(_c65 + _c100)*_c103))*p[17]) if (_c101 > _c67) and (_c99 < _c67) else (0))
+    _c105 = z[5]*_c71*_c22*_c13
+    _c106 = 1/z[5]
+    _c107 = z[1]*p[9]*_c106*_c14
+    _c108 = math.pi*z[5]*p[18]*p[15]*p[19]*_c47*_c48*_c22
+    _c109 = ((1/2*(1 - math.cos(2*(_c75 + _c100)*_c103))*p[17]) if (_c101 > _c76) and (_c99 < _c76) else (0))
+    _c110 = z[5]*_c79*_c22*_c17
+    _c111 = z[2]*p[9]*_c106*_c18
+    _c112 = ((1/2*(1 - math.cos(2*(_c83 + _c100)*_c103))*p[17]) if (_c101 > _c84) and (_c99 < _c84) else (0))
+    _c113 = z[5]*_c87*_c22*_c13
+    _c114 = z[3]*p[9]*_c106*_c14
+    _c115 = ((1/2*(1 - math.cos(2*(_c91 + _c100)*_c103))*p[17]) if (_c101 > _c92) and (_c99 < _c92) else (0))
+    _c116 = z[5]*_c95*_c22*_c17
+    _c117 = z[4]*p[9]*_c106*_c18
+    _c118 = u[3]*p[9]*_c106*_c50*_c51
+    _c119 = z[5]*p[0]*p[1]*_c40*_c22
+    _c120 = (((((1 - _c118)*_c42) if (p[3] < _c118) else ((((math.sqrt((1 - _c118**_c37)*_c36)*_c118**_c32)*_c43) if (_c118 > _c44) else (_c45))))*z[5]*p[24]*_c47*_c48*_c22) if (u[3] <= _c97) else (-(((1 - _c119)*_c42) if (p[3] < _c119) else ((((math.sqrt((1 - _c119**_c37)*_c36)*_c119**_c32)*_c43) if (_c119 > _c44) else (_c45))))*_c46*p[24]))
+    _c121 = 1/math.pi
+    _c122 = 1/p[26]
+    _c123 = 1/p[27]
+    _c124 = 1 - p[29]
+    _c125 = 1/2*_c11 + _c12
+    _c126 = 1/p[35]
+    _c127 = -1/180*math.pi*p[34]
+    _c128 = -(_c127 + 1/180*math.pi*p[33])*min(1, max(0, 180/13*(-1/180*_c27 + _c29)*_c121))
+    _c129 = _c128 + _c127
+    _c130 = _c83 + _c129
+    _c131 = _c121*_c126*_c130
+    _c132 = 180*_c131
+    _c133 = 1 + p[32]
+    _c134 = p[31]*_c121*_c126*_c133
+    _c135 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c122*_c0*_c32*_c123*_c14*_c124*_c35*_c125
+    _c136 = _c91 + _c129
+    _c137 = _c121*_c126*_c136
+    _c138 = 180*_c137
+    _c139 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c122*_c0*_c32*_c123*_c18*_c124*_c35*_c125
+    _c140 = _c65 + _c129
+    _c141 = _c121*_c126*_c140
+    _c142 = 180*_c141
+    _c143 = _c75 + _c129
+    _c144 = _c121*_c126*_c143
+    _c145 = 180*_c144
+    _c146 = 1/math.sqrt(_c5)
+    _c147 = p[5]*_c146*_c7
+    _c148 = 1 - _c147
+    _c149 = math.pi*p[5]*_c2*_c148*_c4
+    _c150 = 1 + _c147
     _c151 = math.pi*p[5]*_c2*_c150*_c4
-    _c152 = 1 + _c149
-    _c153 = math.pi*p[5]*_c2*_c152*_c4
-    _c154 = _c13**(-2)
-    _c155 = p[5]*_c4
-    _c156 = _c3*_c148*_c7*_c4
-    _c157 = _c155 + _c156
-    _c158 = math.pi*p[0]*p[1]*_c2*_c154*_c157
-    _c159 = _c17**(-2)
-    _c160 = -_c155 + _c156
-    _c161 = math.pi*p[0]*p[1]*_c2*_c159*_c160
-    return (1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[39] + 1/2*p[36])*_c23, (u[3] - _c24)*_c54 + (_c24 - _c55)*(((((1 - _c70)*_c43) if (p[3] < _c70) else ((((math.sqrt((1 - _c70**_c38)*_c37)*_c70**_c33)*_c44) if (_c45 < _c70) else (_c46))))*_c71*_c69) if (_c24 >= _c55) else (-(math.pi*(((1 - _c73)*_c43) if (p[3] < _c73) else ((((math.sqrt((1 - _c73**_c38)*_c37)*_c73**_c33)*_c44) if (_c45 < _c73) else (_c46)))))*z[1]*p[18]*p[14]*_c48*_c49*_c14*_c69)) + (_c24 - _c74)*(((((1 - _c79)*_c43) if (p[3] < _c79) else ((((math.sqrt((1 - _c79**_c38)*_c37)*_c79**_c33)*_c44) if (_c45 < _c79) else (_c46))))*_c71*_c78) if (_c24 >= _c74) else (-(math.pi*(((1 - _c81)*_c43) if (p[3] < _c81) else ((((math.sqrt((1 - _c81**_c38)*_c37)*_c81**_c33)*_c44) if (_c45 < _c81) else (_c46)))))*z[2]*p[18]*p[14]*_c48*_c49*_c18*_c78)) + (_c24 - _c82)*(((((1 - _c87)*_c43) if (p[3] < _c87) else ((((math.sqrt((1 - _c87**_c38)*_c37)*_c87**_c33)*_c44) if (_c45 < _c87) else (_c46))))*_c71*_c86) if (_c24 >= _c82) else (-(math.pi*(((1 - _c89)*_c43) if (p[3] < _c89) else ((((math.sqrt((1 - _c89**_c38)*_c37)*_c89**_c33)*_c44) if (_c45 < _c89) else (_c46)))))*z[3]*p[18]*p[14]*_c48*_c49*_c14*_c86)) + (_c24 - _c90)*(((((1 - _c95)*_c43) if (p[3] < _c95) else ((((math.sqrt((1 - _c95**_c38)*_c37)*_c95**_c33)*_c44) if (_c45 < _c95) else (_c46))))*_c71*_c94) if (_c24 >= _c90) else (-(math.pi*(((1 - _c97)*_c43) if (p[3] < _c97) else ((((math.sqrt((1 - _c97**_c38)*_c37)*_c97**_c33)*_c44) if (_c45 < _c97) else (_c46)))))*z[4]*p[18]*p[14]*_c48*_c49*_c18*_c94)) + (_c55 + _c99)*(((math.pi*(((1 - _c106)*_c43) if (p[3] < _c106) else ((((math.sqrt((1 - _c106**_c38)*_c37)*_c106**_c33)*_c44) if (_c45 < _c106) else (_c46)))))*z[1]*p[18]*p[15]*p[19]*_c48*_c49*_c14*_c105) if (_c98 <= _c55) else (-(((1 - _c108)*_c43) if (p[3] < _c108) else ((((math.sqrt((1 - _c108**_c38)*_c37)*_c108**_c33)*_c44) if (_c45 < _c108) else (_c46))))*_c109*_c105)) + (_c74 + _c99)*(((math.pi*(((1 - _c111)*_c43) if (p[3] < _c111) else ((((math.sqrt((1 - _c111**_c38)*_c37)*_c111**_c33)*_c44) if (_c45 < _c111) else (_c46)))))*z[2]*p[18]*p[15]*p[19]*_c48*_c49*_c18*_c110) if (_c98 <= _c74) else (-(((1 - _c112)*_c43) if (p[3] < _c112) else ((((math.sqrt((1 - _c112**_c38)*_c37)*_c112**_c33)*_c44) if (_c45 < _c112) else (_c46))))*_c109*_c110)) + (_c82 + _c99)*(((math.pi*(((1 - _c114)*_c43) if (p[3] < _c114) else ((((math.sqrt((1 - _c114**_c38)*_c37)*_c114**_c33)*_c44) if (_c45 < _c114) else (_c46)))))*z[3]*p[18]*p[15]*p[19]*_c48*_c49*_c14*_c113) if (_c98 <= _c82) else (-(((1 - _c115)*_c43) if (p[3] < _c115) else ((((math.sqrt((1 - _c115**_c38)*_c37)*_c115**_c33)*_c44) if (_c45 < _c115) else (_c46))))*_c109*_c113)) + (_c90 + _c99)*(((math.pi*(((1 - _c117)*_c43) if (p[3] < _c117) else ((((math.sqrt((1 - _c117**_c38)*_c37)*_c117**_c33)*_c44) if (_c45 < _c117) else (_c46)))))*z[4]*p[18]*p[15]*p[19]*_c48*_c49*_c18*_c116) if (_c98 <= _c90) else (-(((1 - _c118)*_c43) if (p[3] < _c118) else ((((math.sqrt((1 - _c118**_c38)*_c37)*_c118**_c33)*_c44) if (_c45 < _c118) else (_c46))))*_c109*_c116)) + (-u[3] + _c98)*_c121 + 50000*((97/100 + 9/2000*z[6]*_c122 + 9/200000*math.pi**(-2)*_c23)*math.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c121 + _c54)*u[3] + ((180*(_c134**p[32]*math.exp(-_c134**_c135*p[31]))*_c136) if (_c133 > 0) and (_c133 < 1/120) else (0))*_c137*z[1] + ((180*(_c140**p[32]*math.exp(-_c140**_c135*p[31]))*_c136) if (_c139 > 0) and (_c139 < 1/120) else (0))*_c141*z[2] + ((180*(_c144**p[32]*math.exp(-_c144**_c135*p[31]))*_c136) if (_c143 > 0) and (_c143 < 1/120) else (0))*_c137*z[3] + ((180*(_c147**p[32]*math.exp(-_c147**_c135*p[31]))*_c136) if (_c146 > 0) and (_c146 < 1/120) else (0))*_c141*z[4] + (-1/4*(-u[3] + _c74)*_c151 - 1/4*(-u[3] + _c90)*_c151 + 1/4*(-u[3] + _c55)*_c153 + 1/4*(-u[3] + _c82)*_c153)*z[6] + (-1/8*_c158*_c1 - 1/8*_c161*_c16 - 1/8*_c158*_c20 - 1/8*_c161*_c21)*z[6])
+    _c152 = _c13**(-2)
+    _c153 = p[5]*_c4
+    _c154 = _c3*_c146*_c7*_c4
+    _c155 = _c153 + _c154
+    _c156 = math.pi*p[0]*p[1]*_c2*_c152*_c155
+    _c157 = _c17**(-2)
+    _c158 = -_c153 + _c154
+    _c159 = math.pi*p[0]*p[1]*_c2*_c157*_c158
+    return (1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[41] + 1/2*p[36])*_c23, (u[3] - _c24)*_c53 + (_c24 - _c54)*(((((1 - _c69)*_c42) if (p[3] < _c69) else ((((math.sqrt((1 - _c69**_c37)*_c36)*_c69**_c32)*_c43) if (_c44 < _c69) else (_c45))))*_c70*_c68) if (_c24 >= _c54) else (-(math.pi*(((1 - _c72)*_c42) if (p[3] < _c72) else ((((math.sqrt((1 - _c72**_c37)*_c36)*_c72**_c32)*_c43) if (_c44 < _c72) else (_c45)))))*z[1]*p[18]*p[14]*_c47*_c48*_c14*_c68)) + (_c24 - _c73)*(((((1 - _c78)*_c42) if (p[3] < _c78) else ((((math.sqrt((1 - _c78**_c37)*_c36)*_c78**_c32)*_c43) if (_c44 < _c78) else (_c45))))*_c70*_c77) if (_c24 >= _c73) else (-(math.pi*(((1 - _c80)*_c42) if (p[3] < _c80) else ((((math.sqrt((1 - _c80**_c37)*_c36)*_c80**_c32)*_c43) if (_c44 < _c80) else (_c45)))))*z[2]*p[18]*p[14]*_c47*_c48*_c18*_c77)) + (_c24 - _c81)*(((((1 - _c86)*_c42) if (p[3] < _c86) else ((((math.sqrt((1 - _c86**_c37)*_c36)*_c86**_c32)*_c43) if (_c44 < _c86) else (_c45))))*_c70*_c85) if (_c24 >= _c81) else (-(math.pi*(((1 - _c88)*_c42) if (p[3] < _c88) else ((((math.sqrt((1 - _c88**_c37)*_c36)*_c88**_c32)*_c43) if (_c44 < _c88) else (_c45)))))*z[3]*p[18]*p[14]*_c47*_c48*_c14*_c85)) + (_c24 - _c89)*(((((1 - _c94)*_c42) if (p[3] < _c94) else ((((math.sqrt((1 - _c94**_c37)*_c36)*_c94**_c32)*_c43) if (_c44 < _c94) else (_c45))))*_c70*_c93) if (_c24 >= _c89) else (-(math.pi*(((1 - _c96)*_c42) if (p[3] < _c96) else ((((math.sqrt((1 - _c96**_c37)*_c36)*_c96**_c32)*_c43) if (_c44 < _c96) else (_c45)))))*z[4]*p[18]*p[14]*_c47*_c48*_c18*_c93)) + (_c54 + _c98)*(((math.pi*(((1 - _c105)*_c42) if (p[3] < _c105) else ((((math.sqrt((1 - _c105**_c37)*_c36)*_c105**_c32)*_c43) if (_c44 < _c105) else (_c45)))))*z[1]*p[18]*p[15]*p[19]*_c47*_c48*_c14*_c104) if (_c97 <= _c54) else (-(((1 - _c107)*_c42) if (p[3] < _c107) else ((((math.sqrt((1 - _c107**_c37)*_c36)*_c107**_c32)*_c43) if (_c44 < _c107) else (_c45))))*_c108*_c104)) + (_c73 + _c98)*(((math.pi*(((1 - _c110)*_c42) if (p[3] < _c110) else ((((math.sqrt((1 - _c110**_c37)*_c36)*_c110**_c32)*_c43) if (_c44 < _c110) else (_c45)))))*z[2]*p[18]*p[15]*p[19]*_c47*_c48*_c18*_c109) if (_c97 <= _c73) else (-(((1 - _c111)*_c42) if (p[3] < _c111) else ((((math.sqrt((1 - _c111**_c37)*_c36)*_c111**_c32)*_c43) if (_c44 < _c111) else (_c45))))*_c108*_c109)) + (_c81 + _c98)*(((math.pi*(((1 - _c113)*_c42) if (p[3] < _c113) else ((((math.sqrt((1 - _c113**_c37)*_c36)*_c113**_c32)*_c43) if (_c44 < _c113) else (_c45)))))*z[3]*p[18]*p[15]*p[19]*_c47*_c48*_c14*_c112) if (_c97 <= _c81) else (-(((1 - _c114)*_c42) if (p[3] < _c114) else ((((math.sqrt((1 - _c114**_c37)*_c36)*_c114**_c32)*_c43) if (_c44 < _c114) else (_c45))))*_c108*_c112)) + (_c89 + _c98)*(((math.pi*(((1 - _c116)*_c42) if (p[3] < _c116) else ((((math.sqrt((1 - _c116**_c37)*_c36)*_c116**_c32)*_c43) if (_c44 < _c116) else (_c45)))))*z[4]*p[18]*p[15]*p[19]*_c47*_c48*_c18*_c115) if (_c97 <= _c89) else (-(((1 - _c117)*_c42) if (p[3] < _c117) else ((((math.sqrt((1 - _c117**_c37)*_c36)*_c117**_c32)*_c43) if (_c44 < _c117) else (_c45))))*_c108*_c115)) + (-u[3] + _c97)*_c120 + 50000*((97/100 + 9/2000*z[6]*_c121 + 9/200000*math.pi**(-2)*_c23)*math.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c120 + _c53)*u[3] + ((180*(_c132**p[32]*math.exp(-_c132**_c133*p[31]))*_c134) if (_c131 > 0) and (_c131 < 1/120) else (0))*_c135*z[1] + ((180*(_c138**p[32]*math.exp(-_c138**_c133*p[31]))*_c134) if (_c137 > 0) and (_c137 < 1/120) else (0))*_c139*z[2] + ((180*(_c142**p[32]*math.exp(-_c142**_c133*p[31]))*_c134) if (_c141 > 0) and (_c141 < 1/120) else (0))*_c135*z[3] + ((180*(_c145**p[32]*math.exp(-_c145**_c133*p[31]))*_c134) if (_c144 > 0) and (_c144 < 1/120) else (0))*_c139*z[4] + (-1/4*(-u[3] + _c73)*_c149 - 1/4*(-u[3] + _c89)*_c149 + 1/4*(-u[3] + _c54)*_c151 + 1/4*(-u[3] + _c81)*_c151)*z[6] + (-1/8*_c156*_c1 - 1/8*_c159*_c16 - 1/8*_c156*_c20 - 1/8*_c159*_c21)*z[6])
 
 
 def power(t, z, u, p):
@@ -800,10 +805,10 @@ def power(t, z, u, p):
     _c1 = z[1]**2
     _c2 = p[4]**2
     _c3 = p[5]**2
-    _c4 = numpy.sin(z[7])
+    _c4 = numpy.sin(z[8])
     _c5 = p[6]**2 - _c4**2*_c3
     _c6 = -numpy.sqrt(_c5)
-    _c7 = numpy.cos(z[7])
+    _c7 = numpy.cos(z[8])
     _c8 = p[5]*_c7
     _c9 = p[5] + p[6] + _c6
     _c10 = numpy.pi*_c2
@@ -825,140 +830,138 @@ def power(t, z, u, p):
     _c26 = 1/numpy.sqrt(p[1])
     _c27 = numpy.pi*p[11]
     _c28 = 1/180*_c27
-    _c29 = numpy.pi*u[0]
-    _c30 = 1/180*_c29
-    _c31 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c28, _c30)))/numpy.cos(_c28))
-    _c32 = numpy.sqrt(2)
-    _c33 = p[2]**(-1.0)
-    _c34 = p[3]**_c33
-    _c35 = numpy.sqrt(p[2])
-    _c36 = -1 + p[2]
-    _c37 = _c36**(-1.0)
-    _c38 = _c33*_c36
-    _c39 = numpy.sqrt((1 - p[3]**_c38)*_c37)
-    _c40 = (1 - p[3])**(-1.0)
-    _c41 = u[3]**(-1.0)
-    _c42 = z[0]*p[0]*p[1]*_c41*_c0
-    _c43 = _c32*_c34*_c35*_c39*_c40
-    _c44 = _c32*_c35
-    _c45 = (2/(1 + p[2]))**(p[2]*_c37)
-    _c46 = (_c45**_c33*numpy.sqrt((1 - _c45**_c38)*_c37))*_c44
-    _c47 = u[3]*_c25*_c26
-    _c48 = numpy.sqrt(p[0])
-    _c49 = numpy.sqrt(p[1])
-    _c50 = z[0]**(-1.0)
-    _c51 = p[0]**(-1.0)
-    _c52 = p[1]**(-1.0)
-    _c53 = u[3]*p[8]*_c50*_c51*_c52
-    _c54 = numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c42),True], [(1 - _c42)*_c43,numpy.select([numpy.greater(_c42, _c45),True], [(numpy.sqrt((1 - _c42**_c38)*_c37)*_c42**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c47*p[12]*_c31,-numpy.select([numpy.less(p[3], _c53),True], [(1 - _c53)*_c43,numpy.select([numpy.greater(_c53, _c45),True], [(numpy.sqrt((1 - _c53**_c38)*_c37)*_c53**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c48*_c49*_c0*_c31], default=numpy.nan)
-    _c55 = z[1]*p[0]*p[1]*_c14
-    _c56 = numpy.pi*p[20]
-    _c57 = -1/180*_c56
-    _c58 = numpy.pi*p[21]
-    _c59 = (_c57 + 1/180*_c58)**(-1.0)
-    _c60 = 1/2*z[7]
-    _c61 = numpy.sin(_c60)
-    _c62 = -_c61
-    _c63 = numpy.cos(_c60)
-    _c64 = -_c63
-    _c65 = numpy.arctan2(_c62, _c64)
-    _c66 = 2*_c65
-    _c67 = numpy.pi*_c59
-    _c68 = 360*_c65
-    _c69 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, _c68),numpy.less(_c56, _c68))),True], [1/2*(1 - numpy.cos(2*(_c66 + _c57)*_c67))*p[16],0], default=numpy.nan)
-    _c70 = z[1]*p[8]*_c50*_c14
-    _c71 = numpy.pi*z[0]*p[18]*p[14]*_c48*_c49*_c0
-    _c72 = z[1]**(-1.0)
-    _c73 = z[0]*_c72*_c0*_c13
-    _c74 = z[2]*p[0]*p[1]*_c18
-    _c75 = numpy.arctan2(_c63, _c62)
-    _c76 = 2*_c75
-    _c77 = 360*_c75
-    _c78 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, _c77),numpy.less(_c56, _c77))),True], [1/2*(1 - numpy.cos(2*(_c76 + _c57)*_c67))*p[16],0], default=numpy.nan)
-    _c79 = z[2]*p[8]*_c50*_c18
-    _c80 = z[2]**(-1.0)
-    _c81 = z[0]*_c80*_c0*_c17
-    _c82 = z[3]*p[0]*p[1]*_c14
-    _c83 = numpy.arctan2(_c61, _c63)
-    _c84 = 2*_c83
-    _c85 = 360*_c83
-    _c86 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, _c85),numpy.less(_c56, _c85))),True], [1/2*(1 - numpy.cos(2*(_c84 + _c57)*_c67))*p[16],0], default=numpy.nan)
-    _c87 = z[3]*p[8]*_c50*_c14
-    _c88 = z[3]**(-1.0)
-    _c89 = z[0]*_c88*_c0*_c13
-    _c90 = z[4]*p[0]*p[1]*_c18
-    _c91 = numpy.arctan2(_c64, _c61)
-    _c92 = 2*_c91
-    _c93 = 360*_c91
-    _c94 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c58, _c93),numpy.less(_c56, _c93))),True], [1/2*(1 - numpy.cos(2*(_c92 + _c57)*_c67))*p[16],0], default=numpy.nan)
-    _c95 = z[4]*p[8]*_c50*_c18
-    _c96 = z[4]**(-1.0)
-    _c97 = z[0]*_c96*_c0*_c17
-    _c98 = z[5]*p[0]*p[1]*_c22
-    _c99 = -_c98
-    _c100 = numpy.pi*p[22]
-    _c101 = -1/180*_c100
-    _c102 = numpy.pi*p[23]
-    _c103 = (_c101 + 1/180*_c102)**(-1.0)
-    _c104 = numpy.pi*_c103
-    _c105 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, _c68),numpy.less(_c100, _c68))),True], [1/2*(1 - numpy.cos(2*(_c66 + _c101)*_c104))*p[17],0], default=numpy.nan)
-    _c106 = z[5]*_c72*_c22*_c13
-    _c107 = z[5]**(-1.0)
-    _c108 = z[1]*p[9]*_c107*_c14
-    _c109 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c48*_c49*_c22
-    _c110 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, _c77),numpy.less(_c100, _c77))),True], [1/2*(1 - numpy.cos(2*(_c76 + _c101)*_c104))*p[17],0], default=numpy.nan)
-    _c111 = z[5]*_c80*_c22*_c17
-    _c112 = z[2]*p[9]*_c107*_c18
-    _c113 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, _c85),numpy.less(_c100, _c85))),True], [1/2*(1 - numpy.cos(2*(_c84 + _c101)*_c104))*p[17],0], default=numpy.nan)
-    _c114 = z[5]*_c88*_c22*_c13
-    _c115 = z[3]*p[9]*_c107*_c14
-    _c116 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c102, _c93),numpy.less(_c100, _c93))),True], [1/2*(1 - numpy.cos(2*(_c92 + _c101)*_c104))*p[17],0], default=numpy.nan)
-    _c117 = z[5]*_c96*_c22*_c17
-    _c118 = z[4]*p[9]*_c107*_c18
-    _c119 = u[3]*p[9]*_c107*_c51*_c52
-    _c120 = z[5]*p[0]*p[1]*_c41*_c22
-    _c121 = numpy.select([numpy.less_equal(u[3], _c98),True], [numpy.select([numpy.less(p[3], _c119),True], [(1 - _c119)*_c43,numpy.select([numpy.greater(_c119, _c45),True], [(numpy.sqrt((1 - _c119**_c38)*_c37)*_c119**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c48*_c49*_c22,-numpy.select([numpy.less(p[3], _c120),True], [(1 - _c120)*_c43,numpy.select([numpy.greater(_c120, _c45),True], [(numpy.sqrt((1 - _c120**_c38)*_c37)*_c120**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c47*p[24]], default=numpy.nan)
-    _c122 = numpy.pi**(-1.0)
-    _c123 = p[26]**(-1.0)
-    _c124 = p[27]**(-1.0)
-    _c125 = 1 - p[29]
-    _c126 = 1/2*_c11 + _c12
-    _c127 = numpy.select([numpy.logical_and.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.less(_c29, numpy.pi + _c27))),True], [0,1], default=numpy.nan)
-    _c128 = p[35]**(-1.0)
-    _c129 = -1/180*numpy.pi*p[34]
-    _c130 = -(_c129 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c27 + _c30)*_c122))
-    _c131 = _c130 + _c129
-    _c132 = _c84 + _c131
-    _c133 = _c122*_c128*_c132
-    _c134 = 180*_c133
-    _c135 = 1 + p[32]
-    _c136 = p[31]*_c122*_c128*_c135
-    _c137 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c123*_c0*_c33*_c124*_c14*_c125*_c36*_c126*_c127
-    _c138 = _c92 + _c131
-    _c139 = _c122*_c128*_c138
-    _c140 = 180*_c139
-    _c141 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c123*_c0*_c33*_c124*_c18*_c125*_c36*_c126*_c127
-    _c142 = _c66 + _c131
-    _c143 = _c122*_c128*_c142
-    _c144 = 180*_c143
-    _c145 = _c76 + _c131
-    _c146 = _c122*_c128*_c145
-    _c147 = 180*_c146
-    _c148 = 1/numpy.sqrt(_c5)
-    _c149 = p[5]*_c148*_c7
-    _c150 = 1 - _c149
+    _c29 = 1/180*numpy.pi*u[0]
+    _c30 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c28, _c29)))/numpy.cos(_c28))
+    _c31 = numpy.sqrt(2)
+    _c32 = p[2]**(-1.0)
+    _c33 = p[3]**_c32
+    _c34 = numpy.sqrt(p[2])
+    _c35 = -1 + p[2]
+    _c36 = _c35**(-1.0)
+    _c37 = _c32*_c35
+    _c38 = numpy.sqrt((1 - p[3]**_c37)*_c36)
+    _c39 = (1 - p[3])**(-1.0)
+    _c40 = u[3]**(-1.0)
+    _c41 = z[0]*p[0]*p[1]*_c40*_c0
+    _c42 = _c31*_c33*_c34*_c38*_c39
+    _c43 = _c31*_c34
+    _c44 = (2/(1 + p[2]))**(p[2]*_c36)
+    _c45 = (_c44**_c32*numpy.sqrt((1 - _c44**_c37)*_c36))*_c43
+    _c46 = u[3]*_c25*_c26
+    _c47 = numpy.sqrt(p[0])
+    _c48 = numpy.sqrt(p[1])
+    _c49 = z[0]**(-1.0)
+    _c50 = p[0]**(-1.0)
+    _c51 = p[1]**(-1.0)
+    _c52 = u[3]*p[8]*_c49*_c50*_c51
+    _c53 = numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c41),True], [(1 - _c41)*_c42,numpy.select([numpy.greater(_c41, _c44),True], [(numpy.sqrt((1 - _c41**_c37)*_c36)*_c41**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c46*p[12]*_c30,-numpy.select([numpy.less(p[3], _c52),True], [(1 - _c52)*_c42,numpy.select([numpy.greater(_c52, _c44),True], [(numpy.sqrt((1 - _c52**_c37)*_c36)*_c52**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c47*_c48*_c0*_c30], default=numpy.nan)
+    _c54 = z[1]*p[0]*p[1]*_c14
+    _c55 = numpy.pi*p[20]
+    _c56 = -1/180*_c55
+    _c57 = numpy.pi*p[21]
+    _c58 = (_c56 + 1/180*_c57)**(-1.0)
+    _c59 = 1/2*z[8]
+    _c60 = numpy.sin(_c59)
+    _c61 = -_c60
+    _c62 = numpy.cos(_c59)
+    _c63 = -_c62
+    _c64 = numpy.arctan2(_c61, _c63)
+    _c65 = 2*_c64
+    _c66 = numpy.pi*_c58
+    _c67 = 360*_c64
+    _c68 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c57, _c67),numpy.less(_c55, _c67))),True], [1/2*(1 - numpy.cos(2*(_c65 + _c56)*_c66))*p[16],0], default=numpy.nan)
+    _c69 = z[1]*p[8]*_c49*_c14
+    _c70 = numpy.pi*z[0]*p[18]*p[14]*_c47*_c48*_c0
+    _c71 = z[1]**(-1.0)
+    _c72 = z[0]*_c71*_c0*_c13
+    _c73 = z[2]*p[0]*p[1]*_c18
+    _c74 = numpy.arctan2(_c62, _c61)
+    _c75 = 2*_c74
+    _c76 = 360*_c74
+    _c77 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c57, _c76),numpy.less(_c55, _c76))),True], [1/2*(1 - numpy.cos(2*(_c75 + _c56)*_c66))*p[16],0], default=numpy.nan)
+    _c78 = z[2]*p[8]*_c49*_c18
+    _c79 = z[2]**(-1.0)
+    _c80 = z[0]*_c79*_c0*_c17
+    _c81 = z[3]*p[0]*p[1]*_c14
+    _c82 = numpy.arctan2(_c60, _c62)
+    _c83 = 2*_c82
+    _c84 = 360*_c82
+    _c85 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c57, _c84),numpy.less(_c55, _c84))),True], [1/2*(1 - numpy.cos(2*(_c83 + _c56)*_c66))*p[16],0], default=numpy.nan)
+    _c86 = z[3]*p[8]*_c49*_c14
+    _c87 = z[3]**(-1.0)
+    _c88 = z[0]*_c87*_c0*_c13
+    _c89 = z[4]*p[0]*p[1]*_c18
+    _c90 = numpy.arctan2(_c63, _c60)
+    _c91 = 2*_c90
+    _c92 = 360*_c90
+    _c93 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c57, _c92),numpy.less(_c55, _c92))),True], [1/2*(1 - numpy.cos(2*(_c91 + _c56)*_c66))*p[16],0], default=numpy.nan)
+    _c94 = z[4]*p[8]*_c49*_c18
+    _c95 = z[4]**(-1.0)
+    _c96 = z[0]*_c95*_c0*_c17
+    _c97 = z[5]*p[0]*p[1]*_c22
+    _c98 = -_c97
+    _c99 = numpy.pi*p[22]
+    _c100 = -1/180*_c99
+    _c101 = numpy.pi*p[23]
+    _c102 = (_c100 + 1/180*_c101)**(-1.0)
+    _c103 = numpy.pi*_c102
+    _c104 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, _c67),numpy.less(_c99, _c67))),True], [1/2*(1 - numpy.cos(2*(_c65 + _c100)*_c103))*p[17],0], default=numpy.nan)
+    _c105 = z[5]*_c71*_c22*_c13
+    _c106 = z[5]**(-1.0)
+    _c107 = z[1]*p[9]*_c106*_c14
+    _c108 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c47*_c48*_c22
+    _c109 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, _c76),numpy.less(_c99, _c76))),True], [1/2*(1 - numpy.cos(2*(_c75 + _c100)*_c103))*p[17],0], default=numpy.nan)
+    _c110 = z[5]*_c79*_c22*_c17
+    _c111 = z[2]*p[9]*_c106*_c18
+    _c112 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, _c84),numpy.less(_c99, _c84))),True], [1/2*(1 - numpy.cos(2*(_c83 + _c100)*_c103))*p[17],0], default=numpy.nan)
+    _c113 = z[5]*_c87*_c22*_c13
+    _c114 = z[3]*p[9]*_c106*_c14
+    _c115 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, _c92),numpy.less(_c99, _c92))),True], [1/2*(1 - numpy.cos(2*(_c91 + _c100)*_c103))*p[17],0], default=numpy.nan)
+    _c116 = z[5]*_c95*_c22*_c17
+    _c117 = z[4]*p[9]*_c106*_c18
+    _c118 = u[3]*p[9]*_c106*_c50*_c51
+    _c119 = z[5]*p[0]*p[1]*_c40*_c22
+    _c120 = numpy.select([numpy.less_equal(u[3], _c97),True], [numpy.select([numpy.less(p[3], _c118),True], [(1 - _c118)*_c42,numpy.select([numpy.greater(_c118, _c44),True], [(numpy.sqrt((1 - _c118**_c37)*_c36)*_c118**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c47*_c48*_c22,-numpy.select([numpy.less(p[3], _c119),True], [(1 - _c119)*_c42,numpy.select([numpy.greater(_c119, _c44),True], [(numpy.sqrt((1 - _c119**_c37)*_c36)*_c119**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c46*p[24]], default=numpy.nan)
+    _c121 = numpy.pi**(-1.0)
+    _c122 = p[26]**(-1.0)
+    _c123 = p[27]**(-1.0)
+    _c124 = 1 - p[29]
+    _c125 = 1/2*_c11 + _c12
+    _c126 = p[35]**(-1.0)
+    _c127 = -1/180*numpy.pi*p[34]
+    _c128 = -(_c127 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c27 + _c29)*_c121))
+    _c129 = _c128 + _c127
+    _c130 = _c83 + _c129
+    _c131 = _c121*_c126*_c130
+    _c132 = 180*_c131
+    _c133 = 1 + p[32]
+    _c134 = p[31]*_c121*_c126*_c133
+    _c135 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c122*_c0*_c32*_c123*_c14*_c124*_c35*_c125
+    _c136 = _c91 + _c129
+    _c137 = _c121*_c126*_c136
+    _c138 = 180*_c137
+    _c139 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c122*_c0*_c32*_c123*_c18*_c124*_c35*_c125
+    _c140 = _c65 + _c129
+    _c141 = _c121*_c126*_c140
+    _c142 = 180*_c141
+    _c143 = _c75 + _c129
+    _c144 = _c121*_c126*_c143
+    _c145 = 180*_c144
+    _c146 = 1/numpy.sqrt(_c5)
+    _c147 = p[5]*_c146*_c7
+    _c148 = 1 - _c147
+    _c149 = numpy.pi*p[5]*_c2*_c148*_c4
+    _c150 = 1 + _c147
     _c151 = numpy.pi*p[5]*_c2*_c150*_c4
-    _c152 = 1 + _c149
-    _c153 = numpy.pi*p[5]*_c2*_c152*_c4
-    _c154 = _c13**(-2.0)
-    _c155 = p[5]*_c4
-    _c156 = _c3*_c148*_c7*_c4
-    _c157 = _c155 + _c156
-    _c158 = numpy.pi*p[0]*p[1]*_c2*_c154*_c157
-    _c159 = _c17**(-2.0)
-    _c160 = -_c155 + _c156
-    _c161 = numpy.pi*p[0]*p[1]*_c2*_c159*_c160
-    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[39] + 1/2*p[36])*_c23, (u[3] - _c24)*_c54 + (_c24 - _c55)*numpy.select([numpy.greater_equal(_c24, _c55),True], [numpy.select([numpy.less(p[3], _c70),True], [(1 - _c70)*_c43,numpy.select([numpy.less(_c45, _c70),True], [(numpy.sqrt((1 - _c70**_c38)*_c37)*_c70**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c71*_c69,-(numpy.pi*numpy.select([numpy.less(p[3], _c73),True], [(1 - _c73)*_c43,numpy.select([numpy.less(_c45, _c73),True], [(numpy.sqrt((1 - _c73**_c38)*_c37)*_c73**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c48*_c49*_c14*_c69], default=numpy.nan) + (_c24 - _c74)*numpy.select([numpy.greater_equal(_c24, _c74),True], [numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c43,numpy.select([numpy.less(_c45, _c79),True], [(numpy.sqrt((1 - _c79**_c38)*_c37)*_c79**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c71*_c78,-(numpy.pi*numpy.select([numpy.less(p[3], _c81),True], [(1 - _c81)*_c43,numpy.select([numpy.less(_c45, _c81),True], [(numpy.sqrt((1 - _c81**_c38)*_c37)*_c81**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c48*_c49*_c18*_c78], default=numpy.nan) + (_c24 - _c82)*numpy.select([numpy.greater_equal(_c24, _c82),True], [numpy.select([numpy.less(p[3], _c87),True], [(1 - _c87)*_c43,numpy.select([numpy.less(_c45, _c87),True], [(numpy.sqrt((1 - _c87**_c38)*_c37)*_c87**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c71*_c86,-(numpy.pi*numpy.select([numpy.less(p[3], _c89),True], [(1 - _c89)*_c43,numpy.select([numpy.less(_c45, _c89),True], [(numpy.sqrt((1 - _c89**_c38)*_c37)*_c89**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c48*_c49*_c14*_c86], default=numpy.nan) + (_c24 - _c90)*numpy.select([numpy.greater_equal(_c24, _c90),True], [numpy.select([numpy.less(p[3], _c95),True], [(1 - _c95)*_c43,numpy.select([numpy.less(_c45, _c95),True], [(numpy.sqrt((1 - _c95**_c38)*_c37)*_c95**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c71*_c94,-(numpy.pi*numpy.select([numpy.less(p[3], _c97),True], [(1 - _c97)*_c43,numpy.select([numpy.less(_c45, _c97),True], [(numpy.sqrt((1 - _c97**_c38)*_c37)*_c97**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c48*_c49*_c18*_c94], default=numpy.nan) + (_c55 + _c99)*numpy.select([numpy.less_equal(_c98, _c55),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c106),True], [(1 - _c106)*_c43,numpy.select([numpy.less(_c45, _c106),True], [(numpy.sqrt((1 - _c106**_c38)*_c37)*_c106**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c48*_c49*_c14*_c105,-numpy.select([numpy.less(p[3], _c108),True], [(1 - _c108)*_c43,numpy.select([numpy.less(_c45, _c108),True], [(numpy.sqrt((1 - _c108**_c38)*_c37)*_c108**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c109*_c105], default=numpy.nan) + (_c74 + _c99)*numpy.select([numpy.less_equal(_c98, _c74),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c111),True], [(1 - _c111)*_c43,numpy.select([numpy.less(_c45, _c111),True], [(numpy.sqrt((1 - _c111**_c38)*_c37)*_c111**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c48*_c49*_c18*_c110,-numpy.select([numpy.less(p[3], _c112),True], [(1 - _c112)*_c43,numpy.select([numpy.less(_c45, _c112),True], [(numpy.sqrt((1 - _c112**_c38)*_c37)*_c112**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c109*_c110], default=numpy.nan) + (_c82 + _c99)*numpy.select([numpy.less_equal(_c98, _c82),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c43,numpy.select([numpy.less(_c45, _c114),True], [(numpy.sqrt((1 - _c114**_c38)*_c37)*_c114**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c48*_c49*_c14*_c113,-numpy.select([numpy.less(p[3], _c115),True], [(1 - _c115)*_c43,numpy.select([numpy.less(_c45, _c115),True], [(numpy.sqrt((1 - _c115**_c38)*_c37)*_c115**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c109*_c113], default=numpy.nan) + (_c90 + _c99)*numpy.select([numpy.less_equal(_c98, _c90),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c43,numpy.select([numpy.less(_c45, _c117),True], [(numpy.sqrt((1 - _c117**_c38)*_c37)*_c117**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c48*_c49*_c18*_c116,-numpy.select([numpy.less(p[3], _c118),True], [(1 - _c118)*_c43,numpy.select([numpy.less(_c45, _c118),True], [(numpy.sqrt((1 - _c118**_c38)*_c37)*_c118**_c33)*_c44,_c46], default=numpy.nan)], default=numpy.nan)*_c109*_c116], default=numpy.nan) + (-u[3] + _c98)*_c121 + 50000*((97/100 + 9/2000*z[6]*_c122 + 9/200000*numpy.pi**(-2.0)*_c23)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c121 + _c54)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c133, 0),numpy.less(_c133, 1/120))),True], [180*(_c134**p[32]*numpy.exp(-_c134**_c135*p[31]))*_c136,0], default=numpy.nan)*_c137*z[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c139, 0),numpy.less(_c139, 1/120))),True], [180*(_c140**p[32]*numpy.exp(-_c140**_c135*p[31]))*_c136,0], default=numpy.nan)*_c141*z[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c143, 0),numpy.less(_c143, 1/120))),True], [180*(_c144**p[32]*numpy.exp(-_c144**_c135*p[31]))*_c136,0], default=numpy.nan)*_c137*z[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c146, 0),numpy.less(_c146, 1/120))),True], [180*(_c147**p[32]*numpy.exp(-_c147**_c135*p[31]))*_c136,0], default=numpy.nan)*_c141*z[4] + (-1/4*(-u[3] + _c74)*_c151 - 1/4*(-u[3] + _c90)*_c151 + 1/4*(-u[3] + _c55)*_c153 + 1/4*(-u[3] + _c82)*_c153)*z[6] + (-1/8*_c158*_c1 - 1/8*_c161*_c16 - 1/8*_c158*_c20 - 1/8*_c161*_c21)*z[6]), dtype=float)
+    _c152 = _c13**(-2.0)
+    _c153 = p[5]*_c4
+    _c154 = _c3*_c146*_c7*_c4
+    _c155 = _c153 + _c154
+    _c156 = numpy.pi*p[0]*p[1]*_c2*_c152*_c155
+    _c157 = _c17**(-2.0)
+    _c158 = -_c153 + _c154
+    _c159 = numpy.pi*p[0]*p[1]*_c2*_c157*_c158
+    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[41] + 1/2*p[36])*_c23, (u[3] - _c24)*_c53 + (_c24 - _c54)*numpy.select([numpy.greater_equal(_c24, _c54),True], [numpy.select([numpy.less(p[3], _c69),True], [(1 - _c69)*_c42,numpy.select([numpy.less(_c44, _c69),True], [(numpy.sqrt((1 - _c69**_c37)*_c36)*_c69**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c70*_c68,-(numpy.pi*numpy.select([numpy.less(p[3], _c72),True], [(1 - _c72)*_c42,numpy.select([numpy.less(_c44, _c72),True], [(numpy.sqrt((1 - _c72**_c37)*_c36)*_c72**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c47*_c48*_c14*_c68], default=numpy.nan) + (_c24 - _c73)*numpy.select([numpy.greater_equal(_c24, _c73),True], [numpy.select([numpy.less(p[3], _c78),True], [(1 - _c78)*_c42,numpy.select([numpy.less(_c44, _c78),True], [(numpy.sqrt((1 - _c78**_c37)*_c36)*_c78**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c70*_c77,-(numpy.pi*numpy.select([numpy.less(p[3], _c80),True], [(1 - _c80)*_c42,numpy.select([numpy.less(_c44, _c80),True], [(numpy.sqrt((1 - _c80**_c37)*_c36)*_c80**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c47*_c48*_c18*_c77], default=numpy.nan) + (_c24 - _c81)*numpy.select([numpy.greater_equal(_c24, _c81),True], [numpy.select([numpy.less(p[3], _c86),True], [(1 - _c86)*_c42,numpy.select([numpy.less(_c44, _c86),True], [(numpy.sqrt((1 - _c86**_c37)*_c36)*_c86**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c70*_c85,-(numpy.pi*numpy.select([numpy.less(p[3], _c88),True], [(1 - _c88)*_c42,numpy.select([numpy.less(_c44, _c88),True], [(numpy.sqrt((1 - _c88**_c37)*_c36)*_c88**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c47*_c48*_c14*_c85], default=numpy.nan) + (_c24 - _c89)*numpy.select([numpy.greater_equal(_c24, _c89),True], [numpy.select([numpy.less(p[3], _c94),True], [(1 - _c94)*_c42,numpy.select([numpy.less(_c44, _c94),True], [(numpy.sqrt((1 - _c94**_c37)*_c36)*_c94**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c70*_c93,-(numpy.pi*numpy.select([numpy.less(p[3], _c96),True], [(1 - _c96)*_c42,numpy.select([numpy.less(_c44, _c96),True], [(numpy.sqrt((1 - _c96**_c37)*_c36)*_c96**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c47*_c48*_c18*_c93], default=numpy.nan) + (_c54 + _c98)*numpy.select([numpy.less_equal(_c97, _c54),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c105),True], [(1 - _c105)*_c42,numpy.select([numpy.less(_c44, _c105),True], [(numpy.sqrt((1 - _c105**_c37)*_c36)*_c105**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c47*_c48*_c14*_c104,-numpy.select([numpy.less(p[3], _c107),True], [(1 - _c107)*_c42,numpy.select([numpy.less(_c44, _c107),True], [(numpy.sqrt((1 - _c107**_c37)*_c36)*_c107**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c108*_c104], default=numpy.nan) + (_c73 + _c98)*numpy.select([numpy.less_equal(_c97, _c73),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c110),True], [(1 - _c110)*_c42,numpy.select([numpy.less(_c44, _c110),True], [(numpy.sqrt((1 - _c110**_c37)*_c36)*_c110**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c47*_c48*_c18*_c109,-numpy.select([numpy.less(p[3], _c111),True], [(1 - _c111)*_c42,numpy.select([numpy.less(_c44, _c111),True], [(numpy.sqrt((1 - _c111**_c37)*_c36)*_c111**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c108*_c109], default=numpy.nan) + (_c81 + _c98)*numpy.select([numpy.less_equal(_c97, _c81),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c113),True], [(1 - _c113)*_c42,numpy.select([numpy.less(_c44, _c113),True], [(numpy.sqrt((1 - _c113**_c37)*_c36)*_c113**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c47*_c48*_c14*_c112,-numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c42,numpy.select([numpy.less(_c44, _c114),True], [(numpy.sqrt((1 - _c114**_c37)*_c36)*_c114**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c108*_c112], default=numpy.nan) + (_c89 + _c98)*numpy.select([numpy.less_equal(_c97, _c89),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c116),True], [(1 - _c116)*_c42,numpy.select([numpy.less(_c44, _c116),True], [(numpy.sqrt((1 - _c116**_c37)*_c36)*_c116**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c47*_c48*_c18*_c115,-numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c42,numpy.select([numpy.less(_c44, _c117),True], [(numpy.sqrt((1 - _c117**_c37)*_c36)*_c117**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c108*_c115], default=numpy.nan) + (-u[3] + _c97)*_c120 + 50000*((97/100 + 9/2000*z[6]*_c121 + 9/200000*numpy.pi**(-2.0)*_c23)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c120 + _c53)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c131, 0),numpy.less(_c131, 1/120))),True], [180*(_c132**p[32]*numpy.exp(-_c132**_c133*p[31]))*_c134,0], default=numpy.nan)*_c135*z[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c137, 0),numpy.less(_c137, 1/120))),True], [180*(_c138**p[32]*numpy.exp(-_c138**_c133*p[31]))*_c134,0], default=numpy.nan)*_c139*z[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c141, 0),numpy.less(_c141, 1/120))),True], [180*(_c142**p[32]*numpy.exp(-_c142**_c133*p[31]))*_c134,0], default=numpy.nan)*_c135*z[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c144, 0),numpy.less(_c144, 1/120))),True], [180*(_c145**p[32]*numpy.exp(-_c145**_c133*p[31]))*_c134,0], default=numpy.nan)*_c139*z[4] + (-1/4*(-u[3] + _c73)*_c149 - 1/4*(-u[3] + _c89)*_c149 + 1/4*(-u[3] + _c54)*_c151 + 1/4*(-u[3] + _c81)*_c151)*z[6] + (-1/8*_c156*_c1 - 1/8*_c159*_c16 - 1/8*_c156*_c20 - 1/8*_c159*_c21)*z[6]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------
@@ -1147,7 +1150,7 @@ def _open_rhs(t, z, e, u, p):
     _c4 = -1/180*_c3
     _c5 = numpy.pi*p[21]
     _c6 = (_c4 + 1/180*_c5)**(-1.0)
-    _c7 = 1/2*z[7]
+    _c7 = 1/2*z[8]
     _c8 = numpy.cos(_c7)
     _c9 = -_c8
     _c10 = numpy.sin(_c7)
@@ -1244,65 +1247,64 @@ def _open_rhs(t, z, e, u, p):
     _c101 = numpy.pi*p[5]*_c100
     _c102 = 1/2*(-1 + p[7])**(-1.0)*_c101
     _c103 = 1/2*_c101 + _c102
-    _c104 = numpy.select([numpy.logical_and.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.less(_c73, numpy.pi + _c71))),True], [0,1], default=numpy.nan)
-    _c105 = numpy.pi**(-1.0)
-    _c106 = p[35]**(-1.0)
-    _c107 = -1/180*numpy.pi*p[34]
-    _c108 = -(_c107 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c71 + _c74)*_c105))
-    _c109 = _c108 + _c107
-    _c110 = _c63 + _c109
-    _c111 = _c105*_c106*_c110
-    _c112 = 180*_c111
-    _c113 = 1 + p[32]
-    _c114 = p[31]*_c105*_c106*_c113
-    _c115 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c97*_c26*_c27*_c2*_c17*_c98*_c99*_c20*_c103*_c104
-    _c116 = e[2] + _c82
-    _c117 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c55),numpy.less(_c84, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c85)*_c88))*p[17],0], default=numpy.nan)
-    _c118 = _c116**(-1.0)
-    _c119 = z[5]*p[0]*p[1]*_c80*_c118
-    _c120 = p[9]*_c93*_c26*_c27*_c116
-    _c121 = numpy.select([numpy.less_equal(_c81, _c116),True], [numpy.select([numpy.less(p[3], _c119),True], [(1 - _c119)*_c32,numpy.select([numpy.less(_c34, _c119),True], [(numpy.sqrt((1 - _c119**_c22)*_c21)*_c119**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c116*_c117,-numpy.select([numpy.less(p[3], _c120),True], [(1 - _c120)*_c32,numpy.select([numpy.less(_c34, _c120),True], [(numpy.sqrt((1 - _c120**_c22)*_c21)*_c120**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c117], default=numpy.nan)
-    _c122 = _c12 + _c109
-    _c123 = _c105*_c106*_c122
-    _c124 = 180*_c123
-    _c125 = e[3] + _c82
-    _c126 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c64),numpy.less(_c84, _c64))),True], [1/2*(1 - numpy.cos(2*(_c63 + _c85)*_c88))*p[17],0], default=numpy.nan)
-    _c127 = _c125**(-1.0)
-    _c128 = z[5]*p[0]*p[1]*_c80*_c127
-    _c129 = p[9]*_c93*_c26*_c27*_c125
-    _c130 = numpy.select([numpy.less_equal(_c81, _c125),True], [numpy.select([numpy.less(p[3], _c128),True], [(1 - _c128)*_c32,numpy.select([numpy.less(_c34, _c128),True], [(numpy.sqrt((1 - _c128**_c22)*_c21)*_c128**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c125*_c126,-numpy.select([numpy.less(p[3], _c129),True], [(1 - _c129)*_c32,numpy.select([numpy.less(_c34, _c129),True], [(numpy.sqrt((1 - _c129**_c22)*_c21)*_c129**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c126], default=numpy.nan)
-    _c131 = _c45 + _c109
-    _c132 = _c105*_c106*_c131
-    _c133 = 180*_c132
-    _c134 = e[4] + _c82
-    _c135 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c14),numpy.less(_c84, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c85)*_c88))*p[17],0], default=numpy.nan)
-    _c136 = _c134**(-1.0)
-    _c137 = z[5]*p[0]*p[1]*_c80*_c136
-    _c138 = p[9]*_c93*_c26*_c27*_c134
-    _c139 = numpy.select([numpy.less_equal(_c81, _c134),True], [numpy.select([numpy.less(p[3], _c137),True], [(1 - _c137)*_c32,numpy.select([numpy.less(_c34, _c137),True], [(numpy.sqrt((1 - _c137**_c22)*_c21)*_c137**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c134*_c135,-numpy.select([numpy.less(p[3], _c138),True], [(1 - _c138)*_c32,numpy.select([numpy.less(_c34, _c138),True], [(numpy.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c135], default=numpy.nan)
-    _c140 = _c54 + _c109
-    _c141 = _c105*_c106*_c140
-    _c142 = 180*_c141
-    _c143 = u[3]*p[9]*_c93*_c26*_c27
-    _c144 = z[5]*p[0]*p[1]*_c76*_c80
-    _c145 = numpy.sin(z[7])
-    _c146 = p[6]**2 - p[5]**2*_c145**2
-    _c147 = 1/numpy.sqrt(_c146)
-    _c148 = numpy.cos(z[7])
-    _c149 = p[5]*_c147*_c148
-    _c150 = 1 - _c149
-    _c151 = -numpy.sqrt(_c146)
-    _c152 = p[5]*_c148
-    _c153 = p[5] + p[6] + _c151
-    _c154 = numpy.pi*_c100
-    _c155 = (1/4*(_c152 + _c153)*_c154 + _c102)**(-1.0)
-    _c156 = p[0]*p[1]*_c155
-    _c157 = numpy.pi*p[5]*_c100*_c150*_c145
-    _c158 = 1 + _c149
-    _c159 = (1/4*(-_c152 + _c153)*_c154 + _c102)**(-1.0)
-    _c160 = p[0]*p[1]*_c159
-    _c161 = numpy.pi*p[5]*_c100*_c158*_c145
-    return numpy.array(numpy.broadcast_arrays(-_c42 - _c52 - _c61 - _c70 + numpy.select([numpy.greater_equal(u[3], _c28),True], [numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c32,numpy.select([numpy.greater(_c77, _c34),True], [(numpy.sqrt((1 - _c77**_c22)*_c21)*_c77**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c78*p[12]*_c75,-numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c32,numpy.select([numpy.greater(_c79, _c34),True], [(numpy.sqrt((1 - _c79**_c22)*_c21)*_c79**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c75], default=numpy.nan), -_c96 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c111, 0),numpy.less(_c111, 1/120))),True], [180*(_c112**p[32]*numpy.exp(-_c112**_c113*p[31]))*_c114,0], default=numpy.nan)*_c115 + _c52, -_c121 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c123, 0),numpy.less(_c123, 1/120))),True], [180*(_c124**p[32]*numpy.exp(-_c124**_c113*p[31]))*_c114,0], default=numpy.nan)*_c115 + _c61, -_c130 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c132, 0),numpy.less(_c132, 1/120))),True], [180*(_c133**p[32]*numpy.exp(-_c133**_c113*p[31]))*_c114,0], default=numpy.nan)*_c115 + _c70, -_c139 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c141, 0),numpy.less(_c141, 1/120))),True], [180*(_c142**p[32]*numpy.exp(-_c142**_c113*p[31]))*_c114,0], default=numpy.nan)*_c115 + _c42, -numpy.select([numpy.less_equal(u[3], _c81),True], [numpy.select([numpy.less(p[3], _c143),True], [(1 - _c143)*_c32,numpy.select([numpy.greater(_c143, _c34),True], [(numpy.sqrt((1 - _c143**_c22)*_c21)*_c143**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c80,-numpy.select([numpy.less(p[3], _c144),True], [(1 - _c144)*_c32,numpy.select([numpy.greater(_c144, _c34),True], [(numpy.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c78*p[24]], default=numpy.nan) + _c96 + _c121 + _c130 + _c139, -u[2] - 50000*((97/100 + 9/2000*z[6]*_c105 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c100 - 1/4*(-u[3] + _c156*z[2])*_c157 - 1/4*(-u[3] + _c156*z[4])*_c157 + 1/4*(-u[3] + _c160*z[1])*_c161 + 1/4*(-u[3] + _c160*z[3])*_c161, z[6]), dtype=float)
+    _c104 = numpy.pi**(-1.0)
+    _c105 = p[35]**(-1.0)
+    _c106 = -1/180*numpy.pi*p[34]
+    _c107 = -(_c106 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c71 + _c74)*_c104))
+    _c108 = _c107 + _c106
+    _c109 = _c63 + _c108
+    _c110 = _c104*_c105*_c109
+    _c111 = 180*_c110
+    _c112 = 1 + p[32]
+    _c113 = p[31]*_c104*_c105*_c112
+    _c114 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c97*_c26*_c27*_c2*_c17*_c98*_c99*_c20*_c103
+    _c115 = e[2] + _c82
+    _c116 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c55),numpy.less(_c84, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c85)*_c88))*p[17],0], default=numpy.nan)
+    _c117 = _c115**(-1.0)
+    _c118 = z[5]*p[0]*p[1]*_c80*_c117
+    _c119 = p[9]*_c93*_c26*_c27*_c115
+    _c120 = numpy.select([numpy.less_equal(_c81, _c115),True], [numpy.select([numpy.less(p[3], _c118),True], [(1 - _c118)*_c32,numpy.select([numpy.less(_c34, _c118),True], [(numpy.sqrt((1 - _c118**_c22)*_c21)*_c118**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c115*_c116,-numpy.select([numpy.less(p[3], _c119),True], [(1 - _c119)*_c32,numpy.select([numpy.less(_c34, _c119),True], [(numpy.sqrt((1 - _c119**_c22)*_c21)*_c119**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c116], default=numpy.nan)
+    _c121 = _c12 + _c108
+    _c122 = _c104*_c105*_c121
+    _c123 = 180*_c122
+    _c124 = e[3] + _c82
+    _c125 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c64),numpy.less(_c84, _c64))),True], [1/2*(1 - numpy.cos(2*(_c63 + _c85)*_c88))*p[17],0], default=numpy.nan)
+    _c126 = _c124**(-1.0)
+    _c127 = z[5]*p[0]*p[1]*_c80*_c126
+    _c128 = p[9]*_c93*_c26*_c27*_c124
+    _c129 = numpy.select([numpy.less_equal(_c81, _c124),True], [numpy.select([numpy.less(p[3], _c127),True], [(1 - _c127)*_c32,numpy.select([numpy.less(_c34, _c127),True], [(numpy.sqrt((1 - _c127**_c22)*_c21)*_c127**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c124*_c125,-numpy.select([numpy.less(p[3], _c128),True], [(1 - _c128)*_c32,numpy.select([numpy.less(_c34, _c128),True], [(numpy.sqrt((1 - _c128**_c22)*_c21)*_c128**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c125], default=numpy.nan)
+    _c130 = _c45 + _c108
+    _c131 = _c104*_c105*_c130
+    _c132 = 180*_c131
+    _c133 = e[4] + _c82
+    _c134 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c14),numpy.less(_c84, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c85)*_c88))*p[17],0], default=numpy.nan)
+    _c135 = _c133**(-1.0)
+    _c136 = z[5]*p[0]*p[1]*_c80*_c135
+    _c137 = p[9]*_c93*_c26*_c27*_c133
+    _c138 = numpy.select([numpy.less_equal(_c81, _c133),True], [numpy.select([numpy.less(p[3], _c136),True], [(1 - _c136)*_c32,numpy.select([numpy.less(_c34, _c136),True], [(numpy.sqrt((1 - _c136**_c22)*_c21)*_c136**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c133*_c134,-numpy.select([numpy.less(p[3], _c137),True], [(1 - _c137)*_c32,numpy.select([numpy.less(_c34, _c137),True], [(numpy.sqrt((1 - _c137**_c22)*_c21)*_c137**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c134], default=numpy.nan)
+    _c139 = _c54 + _c108
+    _c140 = _c104*_c105*_c139
+    _c141 = 180*_c140
+    _c142 = u[3]*p[9]*_c93*_c26*_c27
+    _c143 = z[5]*p[0]*p[1]*_c76*_c80
+    _c144 = numpy.sin(z[8])
+    _c145 = p[6]**2 - p[5]**2*_c144**2
+    _c146 = 1/numpy.sqrt(_c145)
+    _c147 = numpy.cos(z[8])
+    _c148 = p[5]*_c146*_c147
+    _c149 = 1 - _c148
+    _c150 = -numpy.sqrt(_c145)
+    _c151 = p[5]*_c147
+    _c152 = p[5] + p[6] + _c150
+    _c153 = numpy.pi*_c100
+    _c154 = (1/4*(_c151 + _c152)*_c153 + _c102)**(-1.0)
+    _c155 = p[0]*p[1]*_c154
+    _c156 = numpy.pi*p[5]*_c100*_c149*_c144
+    _c157 = 1 + _c148
+    _c158 = (1/4*(-_c151 + _c152)*_c153 + _c102)**(-1.0)
+    _c159 = p[0]*p[1]*_c158
+    _c160 = numpy.pi*p[5]*_c100*_c157*_c144
+    return numpy.array(numpy.broadcast_arrays(-_c42 - _c52 - _c61 - _c70 + numpy.select([numpy.greater_equal(u[3], _c28),True], [numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c32,numpy.select([numpy.greater(_c77, _c34),True], [(numpy.sqrt((1 - _c77**_c22)*_c21)*_c77**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c78*p[12]*_c75,-numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c32,numpy.select([numpy.greater(_c79, _c34),True], [(numpy.sqrt((1 - _c79**_c22)*_c21)*_c79**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c75], default=numpy.nan), -_c96 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c110, 0),numpy.less(_c110, 1/120))),True], [180*(_c111**p[32]*numpy.exp(-_c111**_c112*p[31]))*_c113,0], default=numpy.nan)*_c114 + _c52, -_c120 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c122, 0),numpy.less(_c122, 1/120))),True], [180*(_c123**p[32]*numpy.exp(-_c123**_c112*p[31]))*_c113,0], default=numpy.nan)*_c114 + _c61, -_c129 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c131, 0),numpy.less(_c131, 1/120))),True], [180*(_c132**p[32]*numpy.exp(-_c132**_c112*p[31]))*_c113,0], default=numpy.nan)*_c114 + _c70, -_c138 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c140, 0),numpy.less(_c140, 1/120))),True], [180*(_c141**p[32]*numpy.exp(-_c141**_c112*p[31]))*_c113,0], default=numpy.nan)*_c114 + _c42, -numpy.select([numpy.less_equal(u[3], _c81),True], [numpy.select([numpy.less(p[3], _c142),True], [(1 - _c142)*_c32,numpy.select([numpy.greater(_c142, _c34),True], [(numpy.sqrt((1 - _c142**_c22)*_c21)*_c142**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c80,-numpy.select([numpy.less(p[3], _c143),True], [(1 - _c143)*_c32,numpy.select([numpy.greater(_c143, _c34),True], [(numpy.sqrt((1 - _c143**_c22)*_c21)*_c143**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c78*p[24]], default=numpy.nan) + _c96 + _c120 + _c129 + _c138, -u[2] - 50000*((97/100 + 9/2000*z[6]*_c104 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c100 - 1/4*(-u[3] + _c155*z[2])*_c156 - 1/4*(-u[3] + _c155*z[4])*_c156 + 1/4*(-u[3] + _c159*z[1])*_c160 + 1/4*(-u[3] + _c159*z[3])*_c160, (-z[7] + numpy.select([numpy.logical_and.reduce((numpy.less(_c73, numpy.pi + _c71),numpy.logical_or.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.logical_and.reduce((numpy.less(z[7], 1/2),numpy.greater(z[6], 1/30*numpy.pi*p[39]))))))),True], [0,1], default=numpy.nan))/p[40], z[6]), dtype=float)
 
 
 def _open_power(t, z, e, u, p):
@@ -1313,171 +1315,169 @@ def _open_power(t, z, e, u, p):
     _c1 = 1/numpy.sqrt(p[1])
     _c2 = numpy.pi*p[11]
     _c3 = 1/180*_c2
-    _c4 = numpy.pi*u[0]
-    _c5 = 1/180*_c4
-    _c6 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c3, _c5)))/numpy.cos(_c3))
-    _c7 = numpy.sqrt(2)
-    _c8 = p[2]**(-1.0)
-    _c9 = p[3]**_c8
-    _c10 = numpy.sqrt(p[2])
-    _c11 = -1 + p[2]
-    _c12 = _c11**(-1.0)
-    _c13 = _c8*_c11
-    _c14 = numpy.sqrt((1 - p[3]**_c13)*_c12)
-    _c15 = (1 - p[3])**(-1.0)
-    _c16 = u[3]**(-1.0)
-    _c17 = p[8]**(-1.0)
-    _c18 = z[0]*p[0]*p[1]*_c16*_c17
-    _c19 = _c7*_c9*_c10*_c14*_c15
-    _c20 = _c7*_c10
-    _c21 = (2/(1 + p[2]))**(p[2]*_c12)
-    _c22 = (_c21**_c8*numpy.sqrt((1 - _c21**_c13)*_c12))*_c20
-    _c23 = u[3]*_c0*_c1
-    _c24 = z[0]*p[0]*p[1]*_c17
-    _c25 = numpy.sqrt(p[0])
-    _c26 = numpy.sqrt(p[1])
-    _c27 = z[0]**(-1.0)
-    _c28 = p[0]**(-1.0)
-    _c29 = p[1]**(-1.0)
-    _c30 = u[3]*p[8]*_c27*_c28*_c29
-    _c31 = numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c18),True], [(1 - _c18)*_c19,numpy.select([numpy.greater(_c18, _c21),True], [(numpy.sqrt((1 - _c18**_c13)*_c12)*_c18**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c23*p[12]*_c6,-numpy.select([numpy.less(p[3], _c30),True], [(1 - _c30)*_c19,numpy.select([numpy.greater(_c30, _c21),True], [(numpy.sqrt((1 - _c30**_c13)*_c12)*_c30**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c25*_c26*_c17*_c6], default=numpy.nan)
-    _c32 = numpy.pi*p[20]
-    _c33 = -1/180*_c32
-    _c34 = numpy.pi*p[21]
-    _c35 = (_c33 + 1/180*_c34)**(-1.0)
-    _c36 = 1/2*z[7]
-    _c37 = numpy.sin(_c36)
-    _c38 = -_c37
-    _c39 = numpy.cos(_c36)
-    _c40 = -_c39
-    _c41 = numpy.arctan2(_c38, _c40)
-    _c42 = 2*_c41
-    _c43 = numpy.pi*_c35
-    _c44 = 360*_c41
-    _c45 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c34, _c44),numpy.less(_c32, _c44))),True], [1/2*(1 - numpy.cos(2*(_c42 + _c33)*_c43))*p[16],0], default=numpy.nan)
-    _c46 = -e[0] + _c24
-    _c47 = e[1] + _c46
-    _c48 = p[8]*_c27*_c28*_c29*_c47
-    _c49 = numpy.pi*z[0]*p[18]*p[14]*_c25*_c26*_c17
-    _c50 = _c47**(-1.0)
-    _c51 = z[0]*p[0]*p[1]*_c17*_c50
-    _c52 = numpy.pi*p[18]*p[14]*_c0*_c1
-    _c53 = numpy.arctan2(_c39, _c38)
-    _c54 = 2*_c53
-    _c55 = 360*_c53
-    _c56 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c34, _c55),numpy.less(_c32, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c33)*_c43))*p[16],0], default=numpy.nan)
-    _c57 = e[2] + _c46
-    _c58 = p[8]*_c27*_c28*_c29*_c57
-    _c59 = _c57**(-1.0)
-    _c60 = z[0]*p[0]*p[1]*_c17*_c59
-    _c61 = numpy.arctan2(_c37, _c39)
-    _c62 = 2*_c61
-    _c63 = 360*_c61
-    _c64 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c34, _c63),numpy.less(_c32, _c63))),True], [1/2*(1 - numpy.cos(2*(_c62 + _c33)*_c43))*p[16],0], default=numpy.nan)
-    _c65 = e[3] + _c46
-    _c66 = p[8]*_c27*_c28*_c29*_c65
-    _c67 = _c65**(-1.0)
-    _c68 = z[0]*p[0]*p[1]*_c17*_c67
-    _c69 = numpy.arctan2(_c40, _c37)
-    _c70 = 2*_c69
-    _c71 = 360*_c69
-    _c72 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c34, _c71),numpy.less(_c32, _c71))),True], [1/2*(1 - numpy.cos(2*(_c70 + _c33)*_c43))*p[16],0], default=numpy.nan)
-    _c73 = e[4] + _c46
-    _c74 = p[8]*_c27*_c28*_c29*_c73
-    _c75 = _c73**(-1.0)
-    _c76 = z[0]*p[0]*p[1]*_c17*_c75
-    _c77 = e[1] - e[5]
-    _c78 = p[9]**(-1.0)
-    _c79 = z[5]*p[0]*p[1]*_c78
-    _c80 = _c79 + _c77
-    _c81 = numpy.pi*p[22]
-    _c82 = -1/180*_c81
-    _c83 = numpy.pi*p[23]
-    _c84 = (_c82 + 1/180*_c83)**(-1.0)
-    _c85 = numpy.pi*_c84
-    _c86 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c83, _c44),numpy.less(_c81, _c44))),True], [1/2*(1 - numpy.cos(2*(_c42 + _c82)*_c85))*p[17],0], default=numpy.nan)
-    _c87 = _c80**(-1.0)
-    _c88 = z[5]*p[0]*p[1]*_c78*_c87
-    _c89 = numpy.pi*p[18]*p[15]*p[19]*_c0*_c1
-    _c90 = z[5]**(-1.0)
-    _c91 = p[9]*_c90*_c28*_c29*_c80
-    _c92 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c25*_c26*_c78
-    _c93 = -e[5] + _c79
-    _c94 = e[2] + _c93
-    _c95 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c83, _c55),numpy.less(_c81, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c82)*_c85))*p[17],0], default=numpy.nan)
-    _c96 = _c94**(-1.0)
-    _c97 = z[5]*p[0]*p[1]*_c78*_c96
-    _c98 = p[9]*_c90*_c28*_c29*_c94
-    _c99 = e[3] + _c93
-    _c100 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c83, _c63),numpy.less(_c81, _c63))),True], [1/2*(1 - numpy.cos(2*(_c62 + _c82)*_c85))*p[17],0], default=numpy.nan)
-    _c101 = _c99**(-1.0)
-    _c102 = z[5]*p[0]*p[1]*_c78*_c101
-    _c103 = p[9]*_c90*_c28*_c29*_c99
-    _c104 = e[4] + _c93
-    _c105 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c83, _c71),numpy.less(_c81, _c71))),True], [1/2*(1 - numpy.cos(2*(_c70 + _c82)*_c85))*p[17],0], default=numpy.nan)
-    _c106 = _c104**(-1.0)
-    _c107 = z[5]*p[0]*p[1]*_c78*_c106
-    _c108 = p[9]*_c90*_c28*_c29*_c104
-    _c109 = u[3]*p[9]*_c90*_c28*_c29
-    _c110 = z[5]*p[0]*p[1]*_c16*_c78
-    _c111 = numpy.select([numpy.less_equal(u[3], _c79),True], [numpy.select([numpy.less(p[3], _c109),True], [(1 - _c109)*_c19,numpy.select([numpy.greater(_c109, _c21),True], [(numpy.sqrt((1 - _c109**_c13)*_c12)*_c109**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c25*_c26*_c78,-numpy.select([numpy.less(p[3], _c110),True], [(1 - _c110)*_c19,numpy.select([numpy.greater(_c110, _c21),True], [(numpy.sqrt((1 - _c110**_c13)*_c12)*_c110**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c23*p[24]], default=numpy.nan)
-    _c112 = p[4]**2
-    _c113 = numpy.pi**(-1.0)
-    _c114 = p[26]**(-1.0)
-    _c115 = p[27]**(-1.0)
-    _c116 = 1 - p[29]
-    _c117 = numpy.pi*p[5]*_c112
-    _c118 = 1/2*(-1 + p[7])**(-1.0)*_c117
-    _c119 = 1/2*_c117 + _c118
-    _c120 = numpy.select([numpy.logical_and.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.less(_c4, numpy.pi + _c2))),True], [0,1], default=numpy.nan)
-    _c121 = p[35]**(-1.0)
-    _c122 = -1/180*numpy.pi*p[34]
-    _c123 = -(_c122 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c2 + _c5)*_c113))
-    _c124 = _c123 + _c122
-    _c125 = _c62 + _c124
-    _c126 = _c113*_c121*_c125
-    _c127 = 180*_c126
-    _c128 = 1 + p[32]
-    _c129 = p[31]*_c113*_c121*_c128
-    _c130 = z[0]*u[1]*z[6]*p[25]*p[28]*p[30]*_c114*_c28*_c29*_c17*_c8*_c115*_c116*_c11*_c119*_c120
-    _c131 = _c70 + _c124
-    _c132 = _c113*_c121*_c131
-    _c133 = 180*_c132
-    _c134 = _c42 + _c124
-    _c135 = _c113*_c121*_c134
-    _c136 = 180*_c135
-    _c137 = _c54 + _c124
-    _c138 = _c113*_c121*_c137
-    _c139 = 180*_c138
-    _c140 = p[5]**2
-    _c141 = numpy.sin(z[7])
-    _c142 = p[6]**2 - _c141**2*_c140
-    _c143 = 1/numpy.sqrt(_c142)
-    _c144 = numpy.cos(z[7])
-    _c145 = p[5]*_c143*_c144
-    _c146 = 1 - _c145
-    _c147 = -numpy.sqrt(_c142)
-    _c148 = p[5]*_c144
-    _c149 = p[5] + p[6] + _c147
-    _c150 = numpy.pi*_c112
-    _c151 = 1/4*(_c148 + _c149)*_c150 + _c118
-    _c152 = _c151**(-1.0)
-    _c153 = p[0]*p[1]*_c152
-    _c154 = numpy.pi*p[5]*_c112*_c146*_c141
-    _c155 = 1 + _c145
-    _c156 = 1/4*(-_c148 + _c149)*_c150 + _c118
-    _c157 = _c156**(-1.0)
-    _c158 = p[0]*p[1]*_c157
-    _c159 = numpy.pi*p[5]*_c112*_c155*_c141
-    _c160 = _c156**(-2.0)
-    _c161 = p[5]*_c141
-    _c162 = _c140*_c143*_c144*_c141
-    _c163 = _c161 + _c162
-    _c164 = numpy.pi*p[0]*p[1]*_c112*_c160*_c163
-    _c165 = _c151**(-2.0)
-    _c166 = -_c161 + _c162
-    _c167 = numpy.pi*p[0]*p[1]*_c112*_c165*_c166
-    return numpy.array(numpy.broadcast_arrays((u[3] - e[0])*_c31 + (e[0] - e[1])*numpy.select([numpy.greater_equal(_c24, _c47),True], [numpy.select([numpy.less(p[3], _c48),True], [(1 - _c48)*_c19,numpy.select([numpy.less(_c21, _c48),True], [(numpy.sqrt((1 - _c48**_c13)*_c12)*_c48**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c49*_c45,-numpy.select([numpy.less(p[3], _c51),True], [(1 - _c51)*_c19,numpy.select([numpy.less(_c21, _c51),True], [(numpy.sqrt((1 - _c51**_c13)*_c12)*_c51**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c52*_c47*_c45], default=numpy.nan) + (e[0] - e[2])*numpy.select([numpy.greater_equal(_c24, _c57),True], [numpy.select([numpy.less(p[3], _c58),True], [(1 - _c58)*_c19,numpy.select([numpy.less(_c21, _c58),True], [(numpy.sqrt((1 - _c58**_c13)*_c12)*_c58**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c49*_c56,-numpy.select([numpy.less(p[3], _c60),True], [(1 - _c60)*_c19,numpy.select([numpy.less(_c21, _c60),True], [(numpy.sqrt((1 - _c60**_c13)*_c12)*_c60**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c52*_c57*_c56], default=numpy.nan) + (e[0] - e[3])*numpy.select([numpy.greater_equal(_c24, _c65),True], [numpy.select([numpy.less(p[3], _c66),True], [(1 - _c66)*_c19,numpy.select([numpy.less(_c21, _c66),True], [(numpy.sqrt((1 - _c66**_c13)*_c12)*_c66**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c49*_c64,-numpy.select([numpy.less(p[3], _c68),True], [(1 - _c68)*_c19,numpy.select([numpy.less(_c21, _c68),True], [(numpy.sqrt((1 - _c68**_c13)*_c12)*_c68**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c52*_c65*_c64], default=numpy.nan) + (e[0] - e[4])*numpy.select([numpy.greater_equal(_c24, _c73),True], [numpy.select([numpy.less(p[3], _c74),True], [(1 - _c74)*_c19,numpy.select([numpy.less(_c21, _c74),True], [(numpy.sqrt((1 - _c74**_c13)*_c12)*_c74**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c49*_c72,-numpy.select([numpy.less(p[3], _c76),True], [(1 - _c76)*_c19,numpy.select([numpy.less(_c21, _c76),True], [(numpy.sqrt((1 - _c76**_c13)*_c12)*_c76**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c52*_c73*_c72], default=numpy.nan) + numpy.select([numpy.less_equal(_c79, _c80),True], [numpy.select([numpy.less(p[3], _c88),True], [(1 - _c88)*_c19,numpy.select([numpy.less(_c21, _c88),True], [(numpy.sqrt((1 - _c88**_c13)*_c12)*_c88**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c89*_c80*_c86,-numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c19,numpy.select([numpy.less(_c21, _c91),True], [(numpy.sqrt((1 - _c91**_c13)*_c12)*_c91**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c92*_c86], default=numpy.nan)*_c77 + (e[2] - e[5])*numpy.select([numpy.less_equal(_c79, _c94),True], [numpy.select([numpy.less(p[3], _c97),True], [(1 - _c97)*_c19,numpy.select([numpy.less(_c21, _c97),True], [(numpy.sqrt((1 - _c97**_c13)*_c12)*_c97**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c89*_c94*_c95,-numpy.select([numpy.less(p[3], _c98),True], [(1 - _c98)*_c19,numpy.select([numpy.less(_c21, _c98),True], [(numpy.sqrt((1 - _c98**_c13)*_c12)*_c98**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c92*_c95], default=numpy.nan) + (e[3] - e[5])*numpy.select([numpy.less_equal(_c79, _c99),True], [numpy.select([numpy.less(p[3], _c102),True], [(1 - _c102)*_c19,numpy.select([numpy.less(_c21, _c102),True], [(numpy.sqrt((1 - _c102**_c13)*_c12)*_c102**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c89*_c99*_c100,-numpy.select([numpy.less(p[3], _c103),True], [(1 - _c103)*_c19,numpy.select([numpy.less(_c21, _c103),True], [(numpy.sqrt((1 - _c103**_c13)*_c12)*_c103**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c92*_c100], default=numpy.nan) + (e[4] - e[5])*numpy.select([numpy.less_equal(_c79, _c104),True], [numpy.select([numpy.less(p[3], _c107),True], [(1 - _c107)*_c19,numpy.select([numpy.less(_c21, _c107),True], [(numpy.sqrt((1 - _c107**_c13)*_c12)*_c107**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c89*_c104*_c105,-numpy.select([numpy.less(p[3], _c108),True], [(1 - _c108)*_c19,numpy.select([numpy.less(_c21, _c108),True], [(numpy.sqrt((1 - _c108**_c13)*_c12)*_c108**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c92*_c105], default=numpy.nan) + (e[5] - u[3])*_c111 + 50000*((97/100 + 9/2000*z[6]*_c113 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c112, 0 + 0 - z[6]*u[2] + (-_c111 + _c31)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c126, 0),numpy.less(_c126, 1/120))),True], [180*(_c127**p[32]*numpy.exp(-_c127**_c128*p[31]))*_c129,0], default=numpy.nan)*_c130*e[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c132, 0),numpy.less(_c132, 1/120))),True], [180*(_c133**p[32]*numpy.exp(-_c133**_c128*p[31]))*_c129,0], default=numpy.nan)*_c130*e[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c135, 0),numpy.less(_c135, 1/120))),True], [180*(_c136**p[32]*numpy.exp(-_c136**_c128*p[31]))*_c129,0], default=numpy.nan)*_c130*e[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c138, 0),numpy.less(_c138, 1/120))),True], [180*(_c139**p[32]*numpy.exp(-_c139**_c128*p[31]))*_c129,0], default=numpy.nan)*_c130*e[4] + (-1/4*(-u[3] + _c153*z[2])*_c154 - 1/4*(-u[3] + _c153*z[4])*_c154 + 1/4*(-u[3] + _c158*z[1])*_c159 + 1/4*(-u[3] + _c158*z[3])*_c159)*z[6] + (-1/8*z[1]**2*_c164 - 1/8*z[2]**2*_c167 - 1/8*z[3]**2*_c164 - 1/8*z[4]**2*_c167)*z[6]), dtype=float)
+    _c4 = 1/180*numpy.pi*u[0]
+    _c5 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c3, _c4)))/numpy.cos(_c3))
+    _c6 = numpy.sqrt(2)
+    _c7 = p[2]**(-1.0)
+    _c8 = p[3]**_c7
+    _c9 = numpy.sqrt(p[2])
+    _c10 = -1 + p[2]
+    _c11 = _c10**(-1.0)
+    _c12 = _c7*_c10
+    _c13 = numpy.sqrt((1 - p[3]**_c12)*_c11)
+    _c14 = (1 - p[3])**(-1.0)
+    _c15 = u[3]**(-1.0)
+    _c16 = p[8]**(-1.0)
+    _c17 = z[0]*p[0]*p[1]*_c15*_c16
+    _c18 = _c6*_c8*_c9*_c13*_c14
+    _c19 = _c6*_c9
+    _c20 = (2/(1 + p[2]))**(p[2]*_c11)
+    _c21 = (_c20**_c7*numpy.sqrt((1 - _c20**_c12)*_c11))*_c19
+    _c22 = u[3]*_c0*_c1
+    _c23 = z[0]*p[0]*p[1]*_c16
+    _c24 = numpy.sqrt(p[0])
+    _c25 = numpy.sqrt(p[1])
+    _c26 = z[0]**(-1.0)
+    _c27 = p[0]**(-1.0)
+    _c28 = p[1]**(-1.0)
+    _c29 = u[3]*p[8]*_c26*_c27*_c28
+    _c30 = numpy.select([numpy.greater_equal(u[3], _c23),True], [numpy.select([numpy.less(p[3], _c17),True], [(1 - _c17)*_c18,numpy.select([numpy.greater(_c17, _c20),True], [(numpy.sqrt((1 - _c17**_c12)*_c11)*_c17**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c22*p[12]*_c5,-numpy.select([numpy.less(p[3], _c29),True], [(1 - _c29)*_c18,numpy.select([numpy.greater(_c29, _c20),True], [(numpy.sqrt((1 - _c29**_c12)*_c11)*_c29**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c24*_c25*_c16*_c5], default=numpy.nan)
+    _c31 = numpy.pi*p[20]
+    _c32 = -1/180*_c31
+    _c33 = numpy.pi*p[21]
+    _c34 = (_c32 + 1/180*_c33)**(-1.0)
+    _c35 = 1/2*z[8]
+    _c36 = numpy.sin(_c35)
+    _c37 = -_c36
+    _c38 = numpy.cos(_c35)
+    _c39 = -_c38
+    _c40 = numpy.arctan2(_c37, _c39)
+    _c41 = 2*_c40
+    _c42 = numpy.pi*_c34
+    _c43 = 360*_c40
+    _c44 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c33, _c43),numpy.less(_c31, _c43))),True], [1/2*(1 - numpy.cos(2*(_c41 + _c32)*_c42))*p[16],0], default=numpy.nan)
+    _c45 = -e[0] + _c23
+    _c46 = e[1] + _c45
+    _c47 = p[8]*_c26*_c27*_c28*_c46
+    _c48 = numpy.pi*z[0]*p[18]*p[14]*_c24*_c25*_c16
+    _c49 = _c46**(-1.0)
+    _c50 = z[0]*p[0]*p[1]*_c16*_c49
+    _c51 = numpy.pi*p[18]*p[14]*_c0*_c1
+    _c52 = numpy.arctan2(_c38, _c37)
+    _c53 = 2*_c52
+    _c54 = 360*_c52
+    _c55 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c33, _c54),numpy.less(_c31, _c54))),True], [1/2*(1 - numpy.cos(2*(_c53 + _c32)*_c42))*p[16],0], default=numpy.nan)
+    _c56 = e[2] + _c45
+    _c57 = p[8]*_c26*_c27*_c28*_c56
+    _c58 = _c56**(-1.0)
+    _c59 = z[0]*p[0]*p[1]*_c16*_c58
+    _c60 = numpy.arctan2(_c36, _c38)
+    _c61 = 2*_c60
+    _c62 = 360*_c60
+    _c63 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c33, _c62),numpy.less(_c31, _c62))),True], [1/2*(1 - numpy.cos(2*(_c61 + _c32)*_c42))*p[16],0], default=numpy.nan)
+    _c64 = e[3] + _c45
+    _c65 = p[8]*_c26*_c27*_c28*_c64
+    _c66 = _c64**(-1.0)
+    _c67 = z[0]*p[0]*p[1]*_c16*_c66
+    _c68 = numpy.arctan2(_c39, _c36)
+    _c69 = 2*_c68
+    _c70 = 360*_c68
+    _c71 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c33, _c70),numpy.less(_c31, _c70))),True], [1/2*(1 - numpy.cos(2*(_c69 + _c32)*_c42))*p[16],0], default=numpy.nan)
+    _c72 = e[4] + _c45
+    _c73 = p[8]*_c26*_c27*_c28*_c72
+    _c74 = _c72**(-1.0)
+    _c75 = z[0]*p[0]*p[1]*_c16*_c74
+    _c76 = e[1] - e[5]
+    _c77 = p[9]**(-1.0)
+    _c78 = z[5]*p[0]*p[1]*_c77
+    _c79 = _c78 + _c76
+    _c80 = numpy.pi*p[22]
+    _c81 = -1/180*_c80
+    _c82 = numpy.pi*p[23]
+    _c83 = (_c81 + 1/180*_c82)**(-1.0)
+    _c84 = numpy.pi*_c83
+    _c85 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c82, _c43),numpy.less(_c80, _c43))),True], [1/2*(1 - numpy.cos(2*(_c41 + _c81)*_c84))*p[17],0], default=numpy.nan)
+    _c86 = _c79**(-1.0)
+    _c87 = z[5]*p[0]*p[1]*_c77*_c86
+    _c88 = numpy.pi*p[18]*p[15]*p[19]*_c0*_c1
+    _c89 = z[5]**(-1.0)
+    _c90 = p[9]*_c89*_c27*_c28*_c79
+    _c91 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c24*_c25*_c77
+    _c92 = -e[5] + _c78
+    _c93 = e[2] + _c92
+    _c94 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c82, _c54),numpy.less(_c80, _c54))),True], [1/2*(1 - numpy.cos(2*(_c53 + _c81)*_c84))*p[17],0], default=numpy.nan)
+    _c95 = _c93**(-1.0)
+    _c96 = z[5]*p[0]*p[1]*_c77*_c95
+    _c97 = p[9]*_c89*_c27*_c28*_c93
+    _c98 = e[3] + _c92
+    _c99 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c82, _c62),numpy.less(_c80, _c62))),True], [1/2*(1 - numpy.cos(2*(_c61 + _c81)*_c84))*p[17],0], default=numpy.nan)
+    _c100 = _c98**(-1.0)
+    _c101 = z[5]*p[0]*p[1]*_c77*_c100
+    _c102 = p[9]*_c89*_c27*_c28*_c98
+    _c103 = e[4] + _c92
+    _c104 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c82, _c70),numpy.less(_c80, _c70))),True], [1/2*(1 - numpy.cos(2*(_c69 + _c81)*_c84))*p[17],0], default=numpy.nan)
+    _c105 = _c103**(-1.0)
+    _c106 = z[5]*p[0]*p[1]*_c77*_c105
+    _c107 = p[9]*_c89*_c27*_c28*_c103
+    _c108 = u[3]*p[9]*_c89*_c27*_c28
+    _c109 = z[5]*p[0]*p[1]*_c15*_c77
+    _c110 = numpy.select([numpy.less_equal(u[3], _c78),True], [numpy.select([numpy.less(p[3], _c108),True], [(1 - _c108)*_c18,numpy.select([numpy.greater(_c108, _c20),True], [(numpy.sqrt((1 - _c108**_c12)*_c11)*_c108**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c24*_c25*_c77,-numpy.select([numpy.less(p[3], _c109),True], [(1 - _c109)*_c18,numpy.select([numpy.greater(_c109, _c20),True], [(numpy.sqrt((1 - _c109**_c12)*_c11)*_c109**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c22*p[24]], default=numpy.nan)
+    _c111 = p[4]**2
+    _c112 = numpy.pi**(-1.0)
+    _c113 = p[26]**(-1.0)
+    _c114 = p[27]**(-1.0)
+    _c115 = 1 - p[29]
+    _c116 = numpy.pi*p[5]*_c111
+    _c117 = 1/2*(-1 + p[7])**(-1.0)*_c116
+    _c118 = 1/2*_c116 + _c117
+    _c119 = p[35]**(-1.0)
+    _c120 = -1/180*numpy.pi*p[34]
+    _c121 = -(_c120 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c2 + _c4)*_c112))
+    _c122 = _c121 + _c120
+    _c123 = _c61 + _c122
+    _c124 = _c112*_c119*_c123
+    _c125 = 180*_c124
+    _c126 = 1 + p[32]
+    _c127 = p[31]*_c112*_c119*_c126
+    _c128 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c113*_c27*_c28*_c16*_c7*_c114*_c115*_c10*_c118
+    _c129 = _c69 + _c122
+    _c130 = _c112*_c119*_c129
+    _c131 = 180*_c130
+    _c132 = _c41 + _c122
+    _c133 = _c112*_c119*_c132
+    _c134 = 180*_c133
+    _c135 = _c53 + _c122
+    _c136 = _c112*_c119*_c135
+    _c137 = 180*_c136
+    _c138 = p[5]**2
+    _c139 = numpy.sin(z[8])
+    _c140 = p[6]**2 - _c139**2*_c138
+    _c141 = 1/numpy.sqrt(_c140)
+    _c142 = numpy.cos(z[8])
+    _c143 = p[5]*_c141*_c142
+    _c144 = 1 - _c143
+    _c145 = -numpy.sqrt(_c140)
+    _c146 = p[5]*_c142
+    _c147 = p[5] + p[6] + _c145
+    _c148 = numpy.pi*_c111
+    _c149 = 1/4*(_c146 + _c147)*_c148 + _c117
+    _c150 = _c149**(-1.0)
+    _c151 = p[0]*p[1]*_c150
+    _c152 = numpy.pi*p[5]*_c111*_c144*_c139
+    _c153 = 1 + _c143
+    _c154 = 1/4*(-_c146 + _c147)*_c148 + _c117
+    _c155 = _c154**(-1.0)
+    _c156 = p[0]*p[1]*_c155
+    _c157 = numpy.pi*p[5]*_c111*_c153*_c139
+    _c158 = _c154**(-2.0)
+    _c159 = p[5]*_c139
+    _c160 = _c138*_c141*_c142*_c139
+    _c161 = _c159 + _c160
+    _c162 = numpy.pi*p[0]*p[1]*_c111*_c158*_c161
+    _c163 = _c149**(-2.0)
+    _c164 = -_c159 + _c160
+    _c165 = numpy.pi*p[0]*p[1]*_c111*_c163*_c164
+    return numpy.array(numpy.broadcast_arrays((u[3] - e[0])*_c30 + (e[0] - e[1])*numpy.select([numpy.greater_equal(_c23, _c46),True], [numpy.select([numpy.less(p[3], _c47),True], [(1 - _c47)*_c18,numpy.select([numpy.less(_c20, _c47),True], [(numpy.sqrt((1 - _c47**_c12)*_c11)*_c47**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c48*_c44,-numpy.select([numpy.less(p[3], _c50),True], [(1 - _c50)*_c18,numpy.select([numpy.less(_c20, _c50),True], [(numpy.sqrt((1 - _c50**_c12)*_c11)*_c50**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c51*_c46*_c44], default=numpy.nan) + (e[0] - e[2])*numpy.select([numpy.greater_equal(_c23, _c56),True], [numpy.select([numpy.less(p[3], _c57),True], [(1 - _c57)*_c18,numpy.select([numpy.less(_c20, _c57),True], [(numpy.sqrt((1 - _c57**_c12)*_c11)*_c57**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c48*_c55,-numpy.select([numpy.less(p[3], _c59),True], [(1 - _c59)*_c18,numpy.select([numpy.less(_c20, _c59),True], [(numpy.sqrt((1 - _c59**_c12)*_c11)*_c59**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c51*_c56*_c55], default=numpy.nan) + (e[0] - e[3])*numpy.select([numpy.greater_equal(_c23, _c64),True], [numpy.select([numpy.less(p[3], _c65),True], [(1 - _c65)*_c18,numpy.select([numpy.less(_c20, _c65),True], [(numpy.sqrt((1 - _c65**_c12)*_c11)*_c65**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c48*_c63,-numpy.select([numpy.less(p[3], _c67),True], [(1 - _c67)*_c18,numpy.select([numpy.less(_c20, _c67),True], [(numpy.sqrt((1 - _c67**_c12)*_c11)*_c67**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c51*_c64*_c63], default=numpy.nan) + (e[0] - e[4])*numpy.select([numpy.greater_equal(_c23, _c72),True], [numpy.select([numpy.less(p[3], _c73),True], [(1 - _c73)*_c18,numpy.select([numpy.less(_c20, _c73),True], [(numpy.sqrt((1 - _c73**_c12)*_c11)*_c73**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c48*_c71,-numpy.select([numpy.less(p[3], _c75),True], [(1 - _c75)*_c18,numpy.select([numpy.less(_c20, _c75),True], [(numpy.sqrt((1 - _c75**_c12)*_c11)*_c75**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c51*_c72*_c71], default=numpy.nan) + numpy.select([numpy.less_equal(_c78, _c79),True], [numpy.select([numpy.less(p[3], _c87),True], [(1 - _c87)*_c18,numpy.select([numpy.less(_c20, _c87),True], [(numpy.sqrt((1 - _c87**_c12)*_c11)*_c87**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c88*_c79*_c85,-numpy.select([numpy.less(p[3], _c90),True], [(1 - _c90)*_c18,numpy.select([numpy.less(_c20, _c90),True], [(numpy.sqrt((1 - _c90**_c12)*_c11)*_c90**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c91*_c85], default=numpy.nan)*_c76 + (e[2] - e[5])*numpy.select([numpy.less_equal(_c78, _c93),True], [numpy.select([numpy.less(p[3], _c96),True], [(1 - _c96)*_c18,numpy.select([numpy.less(_c20, _c96),True], [(numpy.sqrt((1 - _c96**_c12)*_c11)*_c96**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c88*_c93*_c94,-numpy.select([numpy.less(p[3], _c97),True], [(1 - _c97)*_c18,numpy.select([numpy.less(_c20, _c97),True], [(numpy.sqrt((1 - _c97**_c12)*_c11)*_c97**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c91*_c94], default=numpy.nan) + (e[3] - e[5])*numpy.select([numpy.less_equal(_c78, _c98),True], [numpy.select([numpy.less(p[3], _c101),True], [(1 - _c101)*_c18,numpy.select([numpy.less(_c20, _c101),True], [(numpy.sqrt((1 - _c101**_c12)*_c11)*_c101**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c88*_c98*_c99,-numpy.select([numpy.less(p[3], _c102),True], [(1 - _c102)*_c18,numpy.select([numpy.less(_c20, _c102),True], [(numpy.sqrt((1 - _c102**_c12)*_c11)*_c102**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c91*_c99], default=numpy.nan) + (e[4] - e[5])*numpy.select([numpy.less_equal(_c78, _c103),True], [numpy.select([numpy.less(p[3], _c106),True], [(1 - _c106)*_c18,numpy.select([numpy.less(_c20, _c106),True], [(numpy.sqrt((1 - _c106**_c12)*_c11)*_c106**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c88*_c103*_c104,-numpy.select([numpy.less(p[3], _c107),True], [(1 - _c107)*_c18,numpy.select([numpy.less(_c20, _c107),True], [(numpy.sqrt((1 - _c107**_c12)*_c11)*_c107**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c91*_c104], default=numpy.nan) + (e[5] - u[3])*_c110 + 50000*((97/100 + 9/2000*z[6]*_c112 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c111, 0 + 0 - z[6]*u[2] + (-_c110 + _c30)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c124, 0),numpy.less(_c124, 1/120))),True], [180*(_c125**p[32]*numpy.exp(-_c125**_c126*p[31]))*_c127,0], default=numpy.nan)*_c128*e[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c130, 0),numpy.less(_c130, 1/120))),True], [180*(_c131**p[32]*numpy.exp(-_c131**_c126*p[31]))*_c127,0], default=numpy.nan)*_c128*e[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c133, 0),numpy.less(_c133, 1/120))),True], [180*(_c134**p[32]*numpy.exp(-_c134**_c126*p[31]))*_c127,0], default=numpy.nan)*_c128*e[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c136, 0),numpy.less(_c136, 1/120))),True], [180*(_c137**p[32]*numpy.exp(-_c137**_c126*p[31]))*_c127,0], default=numpy.nan)*_c128*e[4] + (-1/4*(-u[3] + _c151*z[2])*_c152 - 1/4*(-u[3] + _c151*z[4])*_c152 + 1/4*(-u[3] + _c156*z[1])*_c157 + 1/4*(-u[3] + _c156*z[3])*_c157)*z[6] + (-1/8*z[1]**2*_c162 - 1/8*z[2]**2*_c165 - 1/8*z[3]**2*_c162 - 1/8*z[4]**2*_c165)*z[6]), dtype=float)
 
 
 def _energies(t, z, p):
@@ -1485,8 +1485,8 @@ def _energies(t, z, p):
     z, p = numpy.asarray(z, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = p[0]*p[1]
     _c1 = p[4]**2
-    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[7])**2)
-    _c3 = numpy.cos(z[7])
+    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[8])**2)
+    _c3 = numpy.cos(z[8])
     _c4 = p[5]*_c3
     _c5 = p[5] + p[6] + _c2
     _c6 = numpy.pi*_c1
@@ -1504,8 +1504,8 @@ def _gradients(t, z, p):
     e = numpy.zeros((N_STATES,) + _batch_shape(z, p))
     _c0 = p[0]*p[1]
     _c1 = p[4]**2
-    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[7])**2)
-    _c3 = numpy.cos(z[7])
+    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[8])**2)
+    _c3 = numpy.cos(z[8])
     _c4 = p[5]*_c3
     _c5 = p[5] + p[6] + _c2
     _c6 = numpy.pi*_c1

@@ -105,3 +105,17 @@ def test_the_c_printer_writes_a_shared_inverse_square_root_as_a_quotient():
 def test_unread_temporaries_are_left_out():
     temporaries = [("_c0", "v[0] + 1"), ("_c1", "_c0*2"), ("_c2", "v[1]"), ("_l0", "p->_c2")]
     assert codegen._used(temporaries, ("_c1 + p->_c2",)) == (("_c0", "v[0] + 1"), ("_c1", "_c0*2"))
+
+
+def test_an_and_inside_an_or_is_parenthesised_for_the_c_compilers_warnings():
+    """`a && b || c` is right C, but gcc's -Wall warns (-Wparentheses), an error under -Werror: the full
+    engine's fuel relay, `if(closed and (fast or (cut and above)), ...)`, did not build."""
+    import pogc
+
+    text = ("model relay\ninput u = 1\nblock x: dynamic(1, 1, state = across)\nchain { u -> (1) x (2) <- 0 }\n"
+            "block s: kinematic(if(x > 0.1 and t > 0.5 or x < 0.5 and t < 0.2, 1, 0) - s, init = 0)\n")
+    model = pogc.compile_source(text, "relay.pog")
+    source = pogc.generate(model, ["c"])["relay.c"]
+    assert "&& " in source and "||" in source
+    run = pogc.simulate(model, "c", 1.0, 1e-3, "rk4")  # built with the project's flags: -Wall -Werror
+    assert run.column("s")[-1] > 0

@@ -99,7 +99,7 @@ def test_the_noise_signal_is_reproducible_and_spread_as_asked():
 def test_wide_open_throttle_at_2800_rpm_has_the_cited_magnitudes():
     """Held at 2800 rpm (a huge inertia), wide open: about the 45 g/s of speed-density and, before friction,
     a torque near the 175 N*m brake torque the engine is cited with (docs/engine-data.md, "Magnitudes")."""
-    model = pogc.load(MODELS / "engine_full.pog", J_e=1e4, omega_0=2800 * np.pi / 30, alpha=90, p_i0=95000)
+    model = pogc.load(MODELS / "engine_full.pog", J_e=1e4, omega_0="2800 rpm", alpha=90, p_i0=95000)
     run = pogc.simulate(model, "c", 0.6, DT, "rk4", every=5)
     theta = run.column("theta")
     last_cycle = theta >= theta[-1] - CYCLE
@@ -107,3 +107,39 @@ def test_wide_open_throttle_at_2800_rpm_has_the_cited_magnitudes():
     air = run.column("air_flow")[last_cycle].mean()
     assert 180 < torque < 215 and 42e-3 < air < 55e-3
     assert 0.95 * 101325 < run.column("p_manifold")[last_cycle].mean() < 101325
+
+
+def test_idle_and_wide_open_throttle_are_within_the_published_ranges():
+    """#27 item 6: the idle was half a real engine's (1.5 g/s, 18-20 kPa at 1050 rpm).  bench/engine_figures.py's
+    operating points, on shorter runs (3 s of idle, 0.3 s at a held speed), within every published range of
+    docs/engine-data.md; the wide-open manifold pressure, which the model's missing air filter puts above
+    the derived 95-99 kPa, is bounded in the test above."""
+    import sys
+
+    sys.path.insert(0, str(MODELS.parent / "bench"))
+    import engine_figures
+
+    points = engine_figures.operating_points(MODELS / "engine_full.pog", idle_seconds=3.0, held_seconds=0.3)
+    checked = 0
+    for point, quantity, _, _, span, _ in engine_figures.PUBLISHED:
+        if span is None or (point, quantity) == ("WOT, 2800 rpm", "manifold pressure"):
+            continue
+        assert span[0] <= points[point][quantity] <= span[1], (point, quantity, points[point][quantity])
+        checked += 1
+    assert checked == 7
+
+
+def test_the_fuel_cut_off_has_hysteresis():
+    """Closed throttle: the fuel stops above n_cut (1300 rpm) and comes back below n_resume (1100 rpm); between
+    the two it stays as it was (#27 item 6: the cut had no hysteresis, a jump of the right-hand side)."""
+    def run(rpm: str, seconds: float):
+        model = pogc.load(MODELS / "engine_full.pog", omega_0=rpm, J_dyno=0)  # the engine alone: a quick fall
+        return pogc.simulate(model, "c", seconds, DT, "rk4", every=50)
+
+    held = run("1200 rpm", 0.05)  # between the two speeds, fuel on: it stays on
+    assert held.column("fuel").min() > 0.99
+    falling = run("1500 rpm", 0.6)
+    t, speed, fuel = falling.column("t"), falling.column("speed_rpm"), falling.column("fuel")
+    between = (t > 0.05) & (speed > 1120) & (speed < 1280)
+    assert between.sum() > 10 and fuel[between].max() < 0.01  # cut, and still cut below n_cut
+    assert speed[-1] < 1100 and fuel[-1] > 0.99  # back below n_resume

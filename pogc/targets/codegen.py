@@ -192,6 +192,11 @@ class _PortableC99(_Naming, C99CodePrinter):
             return f"(1.0/{self.parenthesize(sp.Pow(expr.base, -expr.exp), PRECEDENCE['Mul'])})"
         return super()._print_Pow(expr)
 
+    def _print_Or(self, expr) -> str:
+        # `a && b || c` is right C, but -Wparentheses (in -Wall, an error under -Werror) asks for `(a && b) || c`
+        return " || ".join(f"({self._print(a)})" if isinstance(a, sp.And) else self.parenthesize(a, PRECEDENCE["Or"])
+                           for a in expr.args)
+
 
 class _Python(_Naming, PythonCodePrinter):
     pass

@@ -1,0 +1,117 @@
+"""The full engine against the published figures of its engine (docs/engine-data.md): idle, part load, WOT.
+
+    python bench/engine_figures.py            # prints the table docs/engine.md shows
+    python bench/engine_figures.py --write    # and puts it into docs/engine.md, between its markers
+
+Each operating point is a C run of models/engine_full.pog (RK4, 2e-5 s):
+
+* idle: throttle closed (7 degrees), the shaft free (engine and dynamometer inertia, no load), from the
+  closed-throttle balance of the model's defaults; the means over the last 1.5 s of `IDLE_SECONDS`;
+* part load and wide-open throttle: the shaft held at a speed (an inertia of 1e4 kg m^2 and a manifold
+  started near its pressure), the means over the last engine cycle of `HELD_SECONDS`.
+
+Brake torque is the pistons' indicated torque less the rubbing friction (the model's outputs `torque` and
+`friction_torque`); power is brake torque times speed; bmep is 4 pi times brake torque over the swept volume.
+tests/test_engine_full.py runs `operating_points` on shorter runs and holds the model to the published ranges.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import pogc  # noqa: E402
+
+DT = 2e-5
+IDLE_SECONDS = 8.0
+HELD_SECONDS = 0.6
+CYCLE = 4 * math.pi
+MARKERS = ("<!-- engine-figures: made by bench/engine_figures.py -->", "<!-- /engine-figures -->")
+
+# (operating point, quantity, unit, the published value as shown, its range (low, high) or None, source)
+PUBLISHED = [
+    ("idle", "speed", "rpm", "800 (780–1000)", (780, 1000), "[S1]"),
+    ("idle", "air flow", "g/s", "about 3 (2.5–4)", (2.5, 4.0), "[S10], derived"),
+    ("idle", "manifold pressure", "kPa", "30–40", (30, 40), "[S11]"),
+    ("part load, 15°, 2000 rpm", "air flow", "g/s", "—", None, ""),
+    ("part load, 15°, 2000 rpm", "manifold pressure", "kPa", "—", None, ""),
+    ("part load, 15°, 2000 rpm", "brake torque", "N m", "—", None, ""),
+    ("WOT, 2800 rpm", "air flow", "g/s", "about 45", (40, 50), "derived (speed-density)"),
+    ("WOT, 2800 rpm", "manifold pressure", "kPa", "95–99", (95, 99), "derived"),
+    ("WOT, 2800 rpm", "brake torque", "N m", "175", (175 * 0.9, 175 * 1.1), "[S3]"),
+    ("WOT, 2800 rpm", "bmep", "bar", "about 12.2", (11.0, 13.4), "[S3], derived"),
+    ("WOT, 5500 rpm", "power", "kW", "82", (82 * 0.85, 82 * 1.15), "[S3]"),
+]
+
+
+def _held(model_path: Path, alpha: float, rpm: float, seconds: float, manifold: float) -> dict[str, float]:
+    model = pogc.load(model_path, J_e=1e4, omega_0=f"{rpm} rpm", p_i0=manifold, alpha=alpha)
+    run = pogc.simulate(model, "c", seconds, DT, "rk4", every=5)
+    theta = run.column("theta")
+    last = theta >= theta[-1] - CYCLE
+    omega = run.column("omega_m")[last].mean()
+    brake = (run.column("torque") - run.column("friction_torque"))[last].mean()
+    swept = _swept_volume(model)
+    return {"air flow": 1e3 * run.column("air_flow")[last].mean(),
+            "manifold pressure": run.column("p_manifold")[last].mean() / 1e3,
+            "brake torque": brake, "power": brake * omega / 1e3,
+            "bmep": CYCLE * brake / swept / 1e5}
+
+
+def _swept_volume(model) -> float:
+    """The engine's displacement from its parameters: n pi B^2 / 4 * 2 l_1."""
+    values = {p.name: float(p.default) for p in model.param_records}
+    return model.dims["n"] * math.pi * values["B"] ** 2 / 4 * 2 * values["l_1"]
+
+
+def _idle(model_path: Path, seconds: float) -> dict[str, float]:
+    model = pogc.load(model_path)
+    run = pogc.simulate(model, "c", seconds, DT, "rk4", every=50)
+    last = run.column("t") >= seconds - 1.5
+    return {"speed": run.column("speed_rpm")[last].mean(), "air flow": 1e3 * run.column("air_flow")[last].mean(),
+            "manifold pressure": run.column("p_manifold")[last].mean() / 1e3}
+
+
+def operating_points(model_path: Path = ROOT / "models" / "engine_full.pog", idle_seconds: float = IDLE_SECONDS,
+                     held_seconds: float = HELD_SECONDS) -> dict[str, dict[str, float]]:
+    """The model's figures at each operating point of PUBLISHED."""
+    return {"idle": _idle(model_path, idle_seconds),
+            "part load, 15°, 2000 rpm": _held(model_path, 15, 2000, held_seconds, 50000),
+            "WOT, 2800 rpm": _held(model_path, 90, 2800, held_seconds, 95000),
+            "WOT, 5500 rpm": _held(model_path, 90, 5500, held_seconds, 95000)}
+
+
+def table(points: dict[str, dict[str, float]]) -> str:
+    lines = ["| operating point | quantity | model | published | source (engine-data.md) |", "|---|---|---:|---|---|"]
+    for point, quantity, unit, shown, _, source in PUBLISHED:
+        value = points[point][quantity]
+        lines.append(f"| {point} | {quantity} [{unit}] | {value:.3g} | {shown} | {source} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--write", action="store_true", help="put the table into docs/engine.md")
+    args = parser.parse_args()
+    points = operating_points()
+    text = table(points)
+    print(text, end="")
+    outside = [(point, quantity) for point, quantity, _, _, span, _ in PUBLISHED
+               if span is not None and not span[0] <= points[point][quantity] <= span[1]]
+    if outside:
+        print("outside the published range: " + ", ".join(f"{p}: {q}" for p, q in outside))
+    if args.write:
+        path = ROOT / "docs" / "engine.md"
+        doc = path.read_text()
+        start, end = doc.index(MARKERS[0]) + len(MARKERS[0]), doc.index(MARKERS[1])
+        command = "python bench/engine_figures.py --write"
+        path.write_text(doc[:start] + f"\n\n{text}\n(`{command}`, at the model's defaults.)\n\n" + doc[end:])
+
+
+if __name__ == "__main__":
+    main()
