@@ -403,3 +403,14 @@ def test_a_value_of_numbers_is_written_in_its_unit_and_one_of_quantities_is_comp
 
     (let,) = parse(f"let a = {value}\n", "t.pog").statements
     assert numbers_only(let.value, {"n"}) is written
+
+
+@pytest.mark.parametrize("document", ["README.md", "docs/language.md"])
+def test_the_documented_models_compile_and_check_their_units(document):
+    """A whole model shown in the docs is one a user may paste: it compiles, and its units check (the README's
+    RLC wrote `[Ohm]`, which is P701 since units are read by every compile)."""
+    blocks = re.findall(r"```pog\n(.*?)```", (ROOT / document).read_text(), re.S)
+    models = [block for block in blocks if block.startswith("model ")]
+    assert models
+    for text in models:
+        assert pogc.compile_source(text, "doc.pog", units="check").units.checked > 0
