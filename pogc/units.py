@@ -120,6 +120,13 @@ def screen(text: str) -> UnitProblem | None:
     if not _SCREEN.fullmatch(text):
         bad = next(c for c in text if not _SCREEN.fullmatch(c))
         return UnitProblem(f"`{bad}` cannot be part of a unit")
+    depth = 0
+    for character in text:  # pint's tokenizer raises its own error on an unclosed parenthesis
+        depth += {"(": 1, ")": -1}.get(character, 0)
+        if depth < 0:
+            break
+    if depth != 0:
+        return UnitProblem("unbalanced parentheses")
     normal = text.replace("**", "^")
     if _STACKED_POWER.search(normal):
         return UnitProblem("a power of a power, or an exponent that is not a number or a fraction such as "
@@ -187,6 +194,8 @@ def _registry():
 
 
 def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
+    import tokenize
+
     import pint
 
     try:
@@ -195,7 +204,7 @@ def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
         names = error.unit_names if isinstance(error.unit_names, (list, tuple)) else [error.unit_names]
         name = str(names[0]) if names else text
         return UnitProblem(f"unknown unit `{name}`", _nearest(registry, name) if suggest else ())
-    except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError,
+    except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError, tokenize.TokenError,
             ZeroDivisionError, OverflowError) as error:
         return UnitProblem(f"not a unit expression ({type(error).__name__}: {error})")
     try:

@@ -179,7 +179,8 @@ def test_pint_gives_exact_factors_and_dimensions():
     assert found["1"].dimension == units.DIMENSIONLESS
 
 
-@pytest.mark.parametrize("text", ["9^9^9", "m^(2^80)", "m^(9*9)", "m" * 200, "m; import os", "m^1234567"])
+@pytest.mark.parametrize("text", ["9^9^9", "m^(2^80)", "m^(9*9)", "m" * 200, "m; import os", "m^1234567", "(kg*m^2",
+                                  "kg)*(m"])
 def test_a_hostile_unit_is_refused_before_pint_sees_it(text):
     assert units.screen(text) is not None
 

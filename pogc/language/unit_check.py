@@ -529,12 +529,23 @@ class _Units:
             self.error("P702", f"units disagree at `{element.name}`: {what} gives {_describe(a)} "
                                f"{_unit_text(through_b)}, but it is {_unit_text(here)}", element.span,
                        "units disagree here", [_hint(element, what)],
-                       [(origin_b.what, origin_b.span), (origin_a.what, origin_a.span)])
+                       [(origin_b.what, origin_b.span), (origin_a.what, origin_a.span), self.instance_of(element)])
 
     def mismatch(self, element: Element, what: str, found: U.Dimension, known: U.Dimension, origin: Origin) -> None:
         self.error("P702", f"units disagree at `{element.name}`: {what} is in {_unit_text(found)}, but "
                            f"{_unit_text(known)} is needed", element.span, "units disagree here",
-                   [_hint(element, what)], [(origin.what, origin.span)])
+                   [_hint(element, what)], [(origin.what, origin.span), self.instance_of(element)])
+
+    def instance_of(self, element: Element) -> tuple[str, Span | None]:
+        """Where the block was declared, when that is not where it is placed: the instance of a subsystem, whose
+        ports join the sections of the model that uses it (no label otherwise)."""
+        decl = self.decls.get(element.name)
+        if not isinstance(decl, ast.BlockDecl) or decl.name.span is None or decl.span is None:
+            return ("", None)
+        name, body = decl.name.span, decl.span
+        # an instance's own block (`self`) takes the instance's name, whose span is outside the block's statement
+        inside = name.file == body.file and body.line <= name.line <= body.end_line
+        return ("", None) if inside else (f"instance `{element.name}`: its ports join these sections", name)
 
     # ---- counting ------------------------------------------------------------------------
 
