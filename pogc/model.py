@@ -166,10 +166,17 @@ class Model:
     def unit(self, name: str) -> str:
         """The unit `name` (a param, an input, a state's block, an output) is declared in: what its values are in,
         on the command line, in the simulators and in every table pogc writes ("" when it has none)."""
-        base = name.split("[")[0]  # a vector state's entry, `P_c[0]`, is in its block's unit
+        return self._declared_units.get(name.split("[")[0], "")  # `P_c[0]` is in its block's unit
+
+    @cached_property
+    def _declared_units(self) -> Mapping[str, str]:
+        """Each name's declared unit, once: every column of every run asks (a 1000-state ladder has thousands)."""
         records: tuple[Param | Input | Output | Block, ...] = (*self.checked.params, *self.checked.inputs,
                                                                *self.checked.outputs, *self.checked.blocks)
-        return next((record.unit for record in records if record.name == base), "")
+        found: dict[str, str] = {}
+        for record in records:
+            found.setdefault(record.name, record.unit)  # the first of a name, as a search in this order finds
+        return MappingProxyType(found)
 
     def conversion(self, name: str, given: str) -> tuple[Fraction, Fraction]:
         """(a, b): a value v of `name` given in the unit `given` (`--input V=5 mV`) is `a v + b` in its declared

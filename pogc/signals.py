@@ -215,8 +215,9 @@ def _table(points, option: str) -> Signal:
 _FORMS = {"step": _step, "ramp": _ramp, "pwl": _pwl, "noise": _noise}
 
 
-# a spec's unit: after the number (`5 mV`) or after the call (`step(0.1, 140, 60) kPa`), past a space
-_UNIT_AFTER = re.compile(r"(.*?[\d.)])\s+([A-Za-z_µμΩ°%][^()]*)", re.S)
+# a spec's unit: after the number (`5 mV`) or after the call (`step(0.1, 140, 60) kPa`), past a space, bare or
+# in brackets as a model writes it (`5 [mV]`), as `--set` takes it (`units.split_quantity`)
+_UNIT_AFTER = re.compile(r"(.*?[\d.)])\s+\[?\s*([A-Za-z_µμΩ°%][^()\[\]]*?)\s*\]?", re.S)
 
 
 def names_a_unit(item: str) -> bool:

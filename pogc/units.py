@@ -74,8 +74,7 @@ class UnitProblem(NamedTuple):
 def exponent(value) -> int | Fraction:
     """An exponent as an int where it is whole: the check adds thousands of them (a 1000-state ladder ~10^5),
     and int arithmetic and hashing cost a tenth of Fraction's."""
-    value = Fraction(value)
-    return value.numerator if value.denominator == 1 else value
+    return _whole(Fraction(value))
 
 
 def _whole(value):

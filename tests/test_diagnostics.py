@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 import pytest
+from support.golden import check_golden
 
 import pogc
 from pogc.language.diagnostics import CODES, Diagnostic, PogError, render_all
@@ -82,14 +83,8 @@ def test_rendered_diagnostics_match_their_golden_files(path, update_generated):
 
     with pytest.raises(PogError) as raised:
         pogc.compile_source(path.read_text(), f"tests/invalid/{path.name}")
-    rendered = {".txt": raised.value.render(), ".short": raised.value.render_short() + "\n",
-                ".json": render_json(raised.value.diagnostics) + "\n"}
-    for suffix, text in rendered.items():
-        golden = GOLDEN / (path.stem + suffix)
-        if update_generated:
-            golden.parent.mkdir(parents=True, exist_ok=True)
-            golden.write_text(text)
-        assert golden.read_text() == text, f"{golden} differs: refresh with `pytest --update-generated`"
+    check_golden(GOLDEN, path.stem, {".txt": raised.value.render(), ".short": raised.value.render_short() + "\n",
+                                     ".json": render_json(raised.value.diagnostics) + "\n"}, update_generated)
 
 
 def test_a_secondary_location_is_drawn_in_the_snippet_with_its_label():

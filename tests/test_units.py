@@ -18,6 +18,7 @@ import pytest
 import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support.golden import check_golden
 
 import pogc
 from pogc import units
@@ -50,13 +51,8 @@ def test_each_unit_error_is_reported_where_it_is_marked(path, update_generated):
         pogc.compile_source(text, f"tests/invalid/units/{path.name}", units=mode_of(path))
     found = {(d.span.line, d.code) for d in raised.value.diagnostics if d.span is not None}
     assert found == expected_errors(text)
-    rendered = {".txt": raised.value.render(), ".json": render_json(raised.value.diagnostics) + "\n"}
-    for suffix, body in rendered.items():
-        golden = GOLDEN / (path.stem + suffix)
-        if update_generated:
-            golden.parent.mkdir(parents=True, exist_ok=True)
-            golden.write_text(body)
-        assert golden.read_text() == body, f"{golden} differs: refresh with `pytest --update-generated`"
+    check_golden(GOLDEN, path.stem, {".txt": raised.value.render(),
+                                     ".json": render_json(raised.value.diagnostics) + "\n"}, update_generated)
 
 
 def test_a_misspelt_unit_gets_pints_nearest_name():
@@ -292,6 +288,10 @@ def test_the_command_line_converts_values_with_units_and_refuses_the_wrong_dimen
                      "--input", "V=500 mV", "--csv", str(out)]) == 0
         tables.append(out.read_text())
     assert tables[0] == tables[1]
+    out = tmp_path / "bracketed.csv"  # the unit in brackets, as a model writes it: the same run
+    assert main(["simulate", str(model), "--t-end", "0.05", "--dt", "1e-4", "--set", "R=2000 [mohm]",
+                 "--input", "V=500 [mV]", "--csv", str(out)]) == 0
+    assert out.read_text() == tables[0]
     rows = tables[0].splitlines()
     assert rows[0].startswith("t [s],i [A]") and float(rows[-1].split(",")[1]) == pytest.approx(0.25, rel=1e-4)
     capsys.readouterr()
