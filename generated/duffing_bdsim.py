@@ -31,7 +31,7 @@ def build(**overrides):
     bd = sim.blockdiagram()
     pogc_block0 = bd.INTEGRATOR(x0=0, name='v')
     pogc_block1 = bd.INTEGRATOR(x0=3/2, name='spring')
-    pogc_block2 = bd.FUNCTION(lambda v: (lambda u: P["k1"]*u[0] + P["k3"]*u[0]**3)(numpy.ravel(v)), nin=1, nout=1, name='spring_x')
+    pogc_block2 = bd.FUNCTION(lambda v: (lambda u: float(P["k1"]*u[0] + P["k3"]*u[0]**3))(numpy.ravel(v)), nin=1, nout=1, name='spring_x')
     pogc_block3 = bd.CONSTANT(P["F"], name='u_F')
     pogc_block4 = bd.GAIN(P["b"], name='v_R')
     pogc_block5 = bd.SUM('+--', name='v_sum')
@@ -56,9 +56,14 @@ def build(**overrides):
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
-    """Simulate; returns bdsim's result (t, x with names in xnames)."""
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=None, **overrides):
+    """Simulate; returns bdsim's result (t, x with names in xnames).  The absolute tolerance is `rtol` times
+    each state's nominal size unless given: its initial value's magnitude, 1 where that is 0 (an absolute
+    1e-10 is no tolerance at all on a state of 1e-5 kg)."""
     bd, sim = build(**overrides)
+    if atol is None:
+        size = numpy.abs(numpy.ravel(numpy.asarray(bd.getstate0(), dtype=float)))
+        atol = rtol * numpy.where(size > 0, size, 1.0)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

@@ -63,13 +63,13 @@ def build(**overrides):
     pogc_block17 = bd.GAIN(numpy.array([[P["R_i"], 0, 0, 0], [0, P["R_i"], 0, 0], [0, 0, P["R_i"], 0], [0, 0, 0, P["R_i"]]], dtype=float), premul=True, name='Q_i_R')
     pogc_block18 = bd.SUM('+--', name='Q_i_sum')
     pogc_block19 = bd.GAIN(numpy.array([[1/P["L_i"], 0, 0, 0], [0, 1/P["L_i"], 0, 0], [0, 0, 1/P["L_i"], 0], [0, 0, 0, 1/P["L_i"]]], dtype=float), premul=True, name='Q_i_invL')
-    pogc_block20 = bd.FUNCTION(lambda v: (lambda u: P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k0_0')
+    pogc_block20 = bd.FUNCTION(lambda v: (lambda u: float(P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0])))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k0_0')
     pogc_block21 = bd.PROD('**', name='crank_bwd_prod0')
-    pogc_block22 = bd.FUNCTION(lambda v: (lambda u: -P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k1_0')
+    pogc_block22 = bd.FUNCTION(lambda v: (lambda u: float(-P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0])))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k1_0')
     pogc_block23 = bd.PROD('**', name='crank_bwd_prod1')
-    pogc_block24 = bd.FUNCTION(lambda v: (lambda u: P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k2_0')
+    pogc_block24 = bd.FUNCTION(lambda v: (lambda u: float(P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0])))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k2_0')
     pogc_block25 = bd.PROD('**', name='crank_bwd_prod2')
-    pogc_block26 = bd.FUNCTION(lambda v: (lambda u: -P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k3_0')
+    pogc_block26 = bd.FUNCTION(lambda v: (lambda u: float(-P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0])))(numpy.ravel(v)), nin=1, nout=1, name='crank_bwd_k3_0')
     pogc_block27 = bd.PROD('**', name='crank_bwd_prod3')
     pogc_block28 = bd.MUX(4, name='crank_bwd_out')
     pogc_block29 = bd.GAIN(numpy.array([[P["A"], 0, 0, 0], [0, P["A"], 0, 0], [0, 0, P["A"], 0], [0, 0, 0, P["A"]]], dtype=float), premul=True, name='piston_bwd')
@@ -87,17 +87,17 @@ def build(**overrides):
     pogc_block41 = bd.SUM('+--', name='Q_out_sum')
     pogc_block42 = bd.GAIN(1/P["L_2"], name='Q_out_invL')
     pogc_block43 = bd.GAIN(numpy.array([[P["A"], 0, 0, 0], [0, P["A"], 0, 0], [0, 0, P["A"], 0], [0, 0, 0, P["A"]]], dtype=float), premul=True, name='piston_fwd')
-    pogc_block44 = bd.FUNCTION(lambda v: (lambda u: P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_0')
-    pogc_block45 = bd.FUNCTION(lambda v: (lambda u: -P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_1')
-    pogc_block46 = bd.FUNCTION(lambda v: (lambda u: P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_2')
-    pogc_block47 = bd.FUNCTION(lambda v: (lambda u: -P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_3')
+    pogc_block44 = bd.FUNCTION(lambda v: (lambda u: float(P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0])))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_0')
+    pogc_block45 = bd.FUNCTION(lambda v: (lambda u: float(-P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0])))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_1')
+    pogc_block46 = bd.FUNCTION(lambda v: (lambda u: float(P["l_1"]*(P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0])))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_2')
+    pogc_block47 = bd.FUNCTION(lambda v: (lambda u: float(-P["l_1"]*(-P["l_1"]*math.cos(u[0])/math.sqrt(-P["l_1"]**2*math.sin(u[0])**2 + P["l_2"]**2) + 1)*math.sin(u[0])))(numpy.ravel(v)), nin=1, nout=1, name='crank_fwd_k0_3')
     pogc_block48 = bd.MUX(4, name='crank_fwd_row0')
     pogc_block49 = bd.PROD('**', name='crank_fwd_prod0')
     pogc_block50 = bd.FUNCTION(lambda u: numpy.sum(u), nin=1, nout=1, name='crank_fwd_sum0')
     pogc_block51 = bd.CONSTANT(P["tau_e"], name='u_tau_e')
     pogc_block52 = bd.SUM('+-', name='omega_m_sum')
     pogc_block53 = bd.GAIN(1/P["J_m"], name='omega_m_invL')
-    pogc_block54 = bd.FUNCTION(lambda v: (lambda u: u[0])(numpy.ravel(v)), nin=1, nout=1, name='theta_rate')
+    pogc_block54 = bd.FUNCTION(lambda v: (lambda u: float(u[0]))(numpy.ravel(v)), nin=1, nout=1, name='theta_rate')
     pogc_block55 = bd.NULL(1, name='out_Q_in')
     pogc_block56 = bd.NULL(1, name='out_P_i')
     pogc_block57 = bd.NULL(1, name='out_Q_i')
@@ -197,9 +197,14 @@ def build(**overrides):
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
-    """Simulate; returns bdsim's result (t, x with names in xnames)."""
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=None, **overrides):
+    """Simulate; returns bdsim's result (t, x with names in xnames).  The absolute tolerance is `rtol` times
+    each state's nominal size unless given: its initial value's magnitude, 1 where that is 0 (an absolute
+    1e-10 is no tolerance at all on a state of 1e-5 kg)."""
     bd, sim = build(**overrides)
+    if atol is None:
+        size = numpy.abs(numpy.ravel(numpy.asarray(bd.getstate0(), dtype=float)))
+        atol = rtol * numpy.where(size > 0, size, 1.0)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

@@ -35,7 +35,7 @@ def build(**overrides):
     pogc_block3 = bd.GAIN(1/P["J"], name='w_invL')
     pogc_block4 = bd.SUM('+-', name='friction_sum')
     pogc_block5 = bd.CONSTANT(0, name='zero')
-    pogc_block6 = bd.FUNCTION(lambda v: (lambda u: P["F_c"]*math.tanh(u[0]/P["v_s"]) + P["b"]*u[0])(numpy.ravel(v)), nin=1, nout=1, name='friction_law')
+    pogc_block6 = bd.FUNCTION(lambda v: (lambda u: float(P["F_c"]*math.tanh(u[0]/P["v_s"]) + P["b"]*u[0]))(numpy.ravel(v)), nin=1, nout=1, name='friction_law')
     pogc_block7 = bd.NULL(1, name='out_w')
     bd.connect(pogc_block1[0], pogc_block2[0])
     bd.connect(pogc_block6[0], pogc_block2[1])
@@ -49,9 +49,14 @@ def build(**overrides):
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
-    """Simulate; returns bdsim's result (t, x with names in xnames)."""
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=None, **overrides):
+    """Simulate; returns bdsim's result (t, x with names in xnames).  The absolute tolerance is `rtol` times
+    each state's nominal size unless given: its initial value's magnitude, 1 where that is 0 (an absolute
+    1e-10 is no tolerance at all on a state of 1e-5 kg)."""
     bd, sim = build(**overrides)
+    if atol is None:
+        size = numpy.abs(numpy.ravel(numpy.asarray(bd.getstate0(), dtype=float)))
+        atol = rtol * numpy.where(size > 0, size, 1.0)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

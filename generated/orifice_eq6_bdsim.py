@@ -38,7 +38,7 @@ def build(**overrides):
     pogc_block3 = bd.SUM('+-', name='p_1_sum')
     pogc_block4 = bd.GAIN(P["R_air"]*P["T"]/P["V_1"], name='p_1_invL')
     pogc_block5 = bd.SUM('+-', name='throttle_sum')
-    pogc_block6 = bd.FUNCTION(lambda v: (lambda u: P["C_D"]*u[0]*((math.sqrt(2)*P["Pi_lin"]**(1/P["gamma"])*math.sqrt(P["gamma"])*math.sqrt((1 - P["Pi_lin"]**((P["gamma"] - 1)/P["gamma"]))/(P["gamma"] - 1))*(1 - min(u[1], u[2])/max(u[1], u[2]))/(1 - P["Pi_lin"])) if (P["Pi_lin"] < min(u[1], u[2])/max(u[1], u[2])) else (math.sqrt(2)*math.sqrt(P["gamma"])*math.sqrt((1 - max(min(u[1], u[2])/max(u[1], u[2]), (2/(P["gamma"] + 1))**(P["gamma"]/(P["gamma"] - 1)))**((P["gamma"] - 1)/P["gamma"]))/(P["gamma"] - 1))*max(min(u[1], u[2])/max(u[1], u[2]), (2/(P["gamma"] + 1))**(P["gamma"]/(P["gamma"] - 1)))**(1/P["gamma"])))*(0.0 if u[3] == 0 else math.copysign(1, u[3]))*max(u[1], u[2])/(math.sqrt(P["R_air"])*math.sqrt(P["T"])))(numpy.ravel(v)), nin=1, nout=1, name='throttle_law')
+    pogc_block6 = bd.FUNCTION(lambda v: (lambda u: float(P["C_D"]*u[0]*((math.sqrt(2)*P["Pi_lin"]**(1/P["gamma"])*math.sqrt(P["gamma"])*math.sqrt((1 - P["Pi_lin"]**((P["gamma"] - 1)/P["gamma"]))/(P["gamma"] - 1))*(1 - min(u[1], u[2])/max(u[1], u[2]))/(1 - P["Pi_lin"])) if (P["Pi_lin"] < min(u[1], u[2])/max(u[1], u[2])) else (math.sqrt(2)*math.sqrt(P["gamma"])*math.sqrt((1 - max(min(u[1], u[2])/max(u[1], u[2]), (2/(P["gamma"] + 1))**(P["gamma"]/(P["gamma"] - 1)))**((P["gamma"] - 1)/P["gamma"]))/(P["gamma"] - 1))*max(min(u[1], u[2])/max(u[1], u[2]), (2/(P["gamma"] + 1))**(P["gamma"]/(P["gamma"] - 1)))**(1/P["gamma"])))*(0.0 if u[3] == 0 else math.copysign(1, u[3]))*max(u[1], u[2])/(math.sqrt(P["R_air"])*math.sqrt(P["T"]))))(numpy.ravel(v)), nin=1, nout=1, name='throttle_law')
     pogc_block7 = bd.CONSTANT(P["A"], name='u_A')
     pogc_block8 = bd.MUX(4, name='throttle_law_in')
     pogc_block9 = bd.CONSTANT(0, name='zero_2')
@@ -67,9 +67,14 @@ def build(**overrides):
     return bd, sim
 
 
-def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=1e-10, **overrides):
-    """Simulate; returns bdsim's result (t, x with names in xnames)."""
+def run(t_end=1.0, dt=1e-3, rtol=1e-10, atol=None, **overrides):
+    """Simulate; returns bdsim's result (t, x with names in xnames).  The absolute tolerance is `rtol` times
+    each state's nominal size unless given: its initial value's magnitude, 1 where that is 0 (an absolute
+    1e-10 is no tolerance at all on a state of 1e-5 kg)."""
     bd, sim = build(**overrides)
+    if atol is None:
+        size = numpy.abs(numpy.ravel(numpy.asarray(bd.getstate0(), dtype=float)))
+        atol = rtol * numpy.where(size > 0, size, 1.0)
     return sim.run(bd, T=t_end, dt=dt, solver="DOP853", solver_args=dict(rtol=rtol, atol=atol, max_step=dt))
 
 

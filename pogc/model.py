@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from fractions import Fraction
@@ -84,6 +85,22 @@ class Model:
             known = dict(zip(self.z, values))
             values = tuple(substitute(v, known) if v.free_symbols & states else v for v in values)
         return values
+
+    @cached_property
+    def nominal_sizes(self) -> tuple[float, ...]:
+        """Each state's typical magnitude, for a solver's absolute tolerance (its relative one times this): the
+        size of its initial value at the defaults, 1 where that is 0 or not a number.  An absolute tolerance
+        of 1e-10 is none on the full engine's cylinder masses of 1e-5 kg (bench/fmu_me.py)."""
+        defaults = {**self.input_defaults, **{p.symbol: p.default for p in self.param_records}}
+        sizes = []
+        for value in self.z_initial:
+            try:
+                inlined = self.inline(sp.sympify(value))  # a cylinder's mass reads the model's `fn volume`
+                size = abs(float(substitute(substitute(inlined, self.input_defaults), defaults)))
+            except (TypeError, ValueError):
+                size = 1.0
+            sizes.append(size if math.isfinite(size) and size > 0 else 1.0)
+        return tuple(sizes)
 
     # the scheme
     @property

@@ -17,12 +17,26 @@ from pogc.targets.block_diagram import build_diagram
 
 CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), ("engine", 0.02),
          ("tank_orifice", 20.0), ("duffing", 5.0), ("friction_drive", 0.5), ("pendulum", 3.0),
-         ("orifice_eq6", 0.05), ("ladder", 2e-3)]
+         ("orifice_eq6", 0.05), ("ladder", 2e-3), ("engine_full", 0.02)]
+# RK4 steps of the reference: 2000 hold each model's to 1e-7 of its range but the full engine's, whose valve
+# lifts and orifice laws switch within a step (6e-7 of the range of a cylinder that hardly moves, against
+# 16 000 steps); 8000 hold it to 1e-8
+STEPS = {"engine_full": 8000}
 
 
 def reference(model, t_end):
-    """The generated Python simulator (RK4, 2000 steps), sampled every 100 steps."""
-    return simulate_python(model, t_end, t_end / 2000, "rk4", {}, every=100)
+    """The generated Python simulator (RK4, 2000 steps), sampled at 21 times."""
+    steps = STEPS.get(model.name, 2000)
+    return simulate_python(model, t_end, t_end / steps, "rk4", {}, every=steps // 20)
+
+
+def state_scales(model, integrators, expected) -> np.ndarray:
+    """Each integrator's entries' largest magnitude along the reference: the absolute tolerance of the
+    diagram's solver is relative to it (the full engine's masses are 1e-5 kg, whose 1e-10 kg would be
+    a millionth of a cylinder's range)."""
+    columns = {identifier(b.name): [s.name for s in model.checked.block(b.name).symbols] for b in model.space.blocks}
+    columns.update({identifier(name): [name] for name in model.kinematic_states})
+    return np.concatenate([[np.max(np.abs(expected.column(c))) for c in columns[name]] for name in integrators])
 
 
 def load(stem):
@@ -41,8 +55,8 @@ def moved(wanted):
     return np.maximum(np.ptp(wanted, axis=0), np.maximum(1e-9 * np.max(np.abs(wanted), axis=0), 1e-12))
 
 
-def compare(model, t_end, integrator_states, times):
-    expected = reference(model, t_end)
+def compare(model, t_end, integrator_states, times, expected=None):
+    expected = expected or reference(model, t_end)
     checked = 0
     for block in model.space.blocks:
         names = model.checked.block(block.name)
@@ -66,7 +80,35 @@ def test_mdl_parses_back_connects_every_port_once_and_simulates_like_pogc(stem, 
         assert source in names and target in names
     system = BlockSystem(blocks, lines, fcn)  # asserts every input port is connected exactly once
     times = np.linspace(0, t_end, 21)
-    compare(model, t_end, system.simulate(t_end, times), times)
+    expected = reference(model, t_end)
+    atol = 1e-10 * np.maximum(state_scales(model, system.integrators, expected), 1e-12)
+    compare(model, t_end, system.simulate(t_end, times, atol=atol), times, expected)
+
+
+def test_an_if_is_a_switch_in_simulink_since_a_fcn_evaluates_both_branches():
+    """Printed inline, `if(c, a, b)` is `(c)*(a) + (!(c))*(b)`: Simulink evaluates both, and the branch not
+    taken is NaN where it is out of its domain (0*NaN is NaN).  The full engine's diagram was NaN at its
+    initial state that way (issue #27); with Switch blocks every signal is finite there."""
+    from support.mdl import MatlabExpression
+
+    from pogc.targets import simulink
+    from pogc.targets.block_diagram import build_diagram
+
+    assert np.isnan(MatlabExpression("(u(1) > 0)*sqrt(u(1)) + (!(u(1) > 0))*0", fcn=True).evaluate({}, [-1.0]))
+    model = load("engine_full")
+
+    def derivative_at_start(diagram):
+        context = simulink.simulink_context(diagram, "", "")
+        files = {name: simulink.render_template(f"simulink/{template}", **context)
+                 for name, template in (("mdl", "model.mdl.j2"), ("init", "init.m.j2"))}
+        system = BlockSystem(*to_block_system(files["mdl"], files["init"]))
+        return system.derivative(0.0, system.initial()), system
+
+    inline, _ = derivative_at_start(build_diagram(model))
+    assert not np.all(np.isfinite(inline))  # the failure, reproduced
+    switched, system = derivative_at_start(build_diagram(model, "switch"))
+    assert np.all(np.isfinite(switched))
+    assert [kind for kind, _ in system.blocks.values()].count("switch") > 20
 
 
 @pytest.mark.parametrize("stem", ["rlc", "engine", "ladder"])
@@ -119,16 +161,38 @@ def test_bdsim_script_runs_and_matches_pogc(stem, t_end, tmp_path):
     spec.loader.exec_module(module)
     result = module.run(t_end=t_end, dt=t_end / 20)
     times = np.linspace(0, t_end, 21)
-    states = {}
-    diagram = build_diagram(model)
-    integrators = [b.name for b in diagram.blocks if b.kind == "integrator"]
-    offset = 0
-    for name in integrators:
+    compare(model, t_end, bdsim_states(result, build_diagram(model), times), times)
+
+
+def bdsim_states(result, diagram, times) -> dict:
+    """Each integrator's entries at `times`, from bdsim's result (its states in the integrators' order)."""
+    states, offset = {}, 0
+    for name in [b.name for b in diagram.blocks if b.kind == "integrator"]:
         width = diagram.block(name).width
         values = result.x[:, offset:offset + width]
         states[name] = np.array([np.interp(times, result.t, values[:, k]) for k in range(width)]).T
         offset += width
-    compare(model, t_end, states, times)
+    return states
+
+
+@pytest.mark.skipif(not _bdsim_available(), reason="bdsim is not installed (pip install bdsim)")
+def test_a_diagram_with_switches_runs_in_bdsim_too(tmp_path):
+    """bdsim's own diagram keeps Python's lazy `a if c else b`; its rule for a Switch block (every diagram
+    target has one for each primitive) runs a diagram built with them, guarded branches and all."""
+    from pogc.targets.bdsim import TARGET, bdsim_context
+    from pogc.targets.templates import render_template
+
+    model = load("orifice_eq6")
+    diagram = build_diagram(model, "switch")
+    assert any(b.kind == "switch" for b in diagram.blocks)
+    text = render_template("bdsim/diagram.py.j2", **bdsim_context(diagram, TARGET.banner(model, ".py")))
+    (tmp_path / "switched.py").write_text(text)
+    spec = importlib.util.spec_from_file_location("switched", tmp_path / "switched.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    result = module.run(t_end=0.05, dt=0.05 / 20)
+    times = np.linspace(0, 0.05, 21)
+    compare(model, 0.05, bdsim_states(result, diagram, times), times)
 
 
 def test_diagram_has_the_papers_three_kinds_of_block_per_dynamic_element():
@@ -172,7 +236,7 @@ def test_engine_scheme_has_the_mechanical_branch_below_the_cylinders():
 XCOS_CASES = {"rlc": (0.05, 1e-5), "dc_motor": (0.05, 1e-5), "drivetrain": (0.2, 1e-5), "msd": (2.0, 1e-4),
               "engine": (0.02, 1e-5), "tank_orifice": (2.0, 1e-3), "duffing": (1.0, 1e-3),
               "friction_drive": (0.5, 1e-4), "pendulum": (1.0, 1e-3), "orifice_eq6": (0.05, 1e-5),
-              "ladder": (0.02, 1e-6)}
+              "ladder": (0.02, 1e-6), "engine_full": (0.01, 2.5e-6)}
 # Scilab's own error, as a share of the range moved: 1e-6 everywhere but on the tank, whose Torricelli law
 # (`abs(u1)^(0.5)*sign(u1)` in an EXPRESSION block) Scilab integrates with a rate 1.75e-6 too high at any
 # horizon (measured by this test: 1.7e-6 at t = 2 s and 20 s, with the diagram's 1e-10 tolerances); pogc's
@@ -209,6 +273,7 @@ def xcos_runs(tmp_path_factory):
         # a Scilab error waits for input at its prompt: each model's run is caught, so that the session ends
         script.append("try")
         script.append(f'if ~importXcosDiagram("{directory / name}") then mprintf("IMPORT-FAILED {stem}\\n"); end')
+        script.append(f'mprintf("POGC-BLOCKS {stem} %d\\n", length(scs_m.objs));')
         script.append(f"scs_m.props.tf = {t_end!r};")
         script.append("Info = scicos_simulate(scs_m, list(), 'nw');")
         for block in model.space.blocks:
@@ -217,12 +282,6 @@ def xcos_runs(tmp_path_factory):
                           f'"{directory / f"{stem}__{block.name}.csv"}");')
         script.append(f'mprintf("POGC-DONE {stem}\\n");')
         script.append(f'catch\n mprintf("POGC-FAILED {stem}: %s\\n", lasterror());\nend')
-    (name, text), = render(load("engine_full"), "xcos").items()  # loaded and its parameters evaluated, last
-    (directory / name).write_text(text)
-    script += ["try", f'if importXcosDiagram("{directory / name}") then mprintf("POGC-FULL-IMPORTED\\n"); end',
-               'mprintf("POGC-FULL-BLOCKS %d\\n", length(scs_m.objs));', "scs_m.props.tf = 1e-6;",
-               "Info = scicos_simulate(scs_m, list(), 'nw');", "catch",
-               'mprintf("POGC-FULL-RUN-FAILED %s\\n", lasterror());', "end"]
     script.append("exit;")
     (directory / "run.sce").write_text("\n".join(script) + "\n")
     return directory, _run_scilab([*command, str(directory / "run.sce")], 600)
@@ -249,14 +308,12 @@ def _run_scilab(command: list[str], timeout: float) -> str:
 def test_the_full_engine_diagram_loads_in_scilab(xcos_runs):
     """Scilab 6.1.1 stopped at 190 bare `pi` (its constant is `%pi`) and at `atan2`, which the EXPRESSION block
     compiles but its dialog, evaluating the expression as Scilab first, does not know: each block's dialog
-    is evaluated when a simulation starts (a run of one microsecond, last in the session of `xcos_runs`).
-    That run itself still fails (the branches of an `if` are both evaluated, and the one not taken may be
-    NaN: issue #27, item 1)."""
+    is evaluated when a simulation starts, and a dialog's text is printed (`DIALOGS_PRINTED`).  Its run is
+    compared in `test_xcos_diagram_simulated_by_scilab_matches_pogc`: an `if` is a SWITCH2_m block, so
+    the branch not taken, NaN out of its domain, is not multiplied by 0 (issue #27, item 1)."""
     _, output = xcos_runs
-    assert "POGC-FULL-IMPORTED" in output, output[-3000:]
-    part = output.split("POGC-FULL-IMPORTED", 1)[1]
-    assert "POGC-DIALOG" not in part and "block parameters update" not in part, part[-3000:]
-    assert int(part.split("POGC-FULL-BLOCKS ")[1].split()[0]) > 100
+    assert "POGC-DIALOG" not in output and "block parameters update" not in output, output[-3000:]
+    assert int(output.split("POGC-BLOCKS engine_full ")[1].split()[0]) > 100, output[-3000:]
 
 
 @pytest.mark.parametrize("stem", list(XCOS_CASES))

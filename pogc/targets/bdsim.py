@@ -11,14 +11,19 @@ from sympy.printing.pycode import PythonCodePrinter
 from ..kinds import DispatchTable
 from ..language.expressions import is_matrix
 from ..model import Model
-from .block_diagram import Block, Diagram, build_diagram
+from .block_diagram import Block, Diagram, build_diagram, guard_text
 from .python import COMMENT
 from .registry import Target
 from .templates import render_template
 
 
+class _Printer(PythonCodePrinter):
+    def _print_Guard(self, expr) -> str:  # a diagram built with switches (see CALLS["switch"])
+        return guard_text(self, expr)
+
+
 def python(value) -> str:
-    printer = PythonCodePrinter({"strict": True, "fully_qualified_modules": True})
+    printer = _Printer({"strict": True, "fully_qualified_modules": True})
     if is_matrix(value):
         rows = ", ".join("[" + ", ".join(printer.doprint(sp.sympify(value[i, j])) for j in range(value.cols)) + "]"
                          for i in range(value.rows))
@@ -71,10 +76,14 @@ CALLS = DispatchTable("the bdsim target", over="diagram block", rules={
     "sum": _sum,
     "gain": _gain,
     "integrator": _integrator,
-    "fcn": lambda block: (f"bd.FUNCTION(lambda v: (lambda u: {_fcn_python(block)})(numpy.ravel(v)), nin=1, "
+    # a float: a condition's True is not a number to bdsim's MUX
+    "fcn": lambda block: (f"bd.FUNCTION(lambda v: (lambda u: float({_fcn_python(block)}))(numpy.ravel(v)), nin=1, "
                           f"nout=1, name={block.name!r})"),
     "mux": lambda block: f"bd.MUX({block.inputs}, name={block.name!r})",
     "product": lambda block: f"bd.PROD('**', name={block.name!r})",  # element-wise: the inputs are vectors
+    # a diagram built with switches (bdsim's own is built without: a Python conditional is lazy already)
+    "switch": lambda block: (f"bd.FUNCTION(lambda a, c, b: a if c else b, nin=3, nout=1, "
+                             f"name={block.name!r})"),
     "outport": lambda block: f"bd.NULL(1, name={block.name!r})",  # a sink: the integrators hold the states
 })
 

@@ -29,7 +29,7 @@ from ..model import Model
 
 # The diagram's own block kinds; every diagram target has a rule for each.  `port_in` and `port_out` are a
 # subsystem's boundary (see `nest`): a target that nests the diagram prints them, a flat one never sees them.
-PRIMITIVES = ("constant", "clock", "sum", "gain", "integrator", "fcn", "mux", "product", "outport")
+PRIMITIVES = ("constant", "clock", "sum", "gain", "integrator", "fcn", "mux", "product", "switch", "outport")
 PORTS = ("port_in", "port_out")
 
 
@@ -42,6 +42,7 @@ class Block:
     inputs: int
     width: int  # width of the output signal (outports: of the input)
     value: Any = None  # constant: expression; gain: matrix; integrator: initial vector; fcn: expression
+    # switch: its inputs are (the value if true, the condition as 1 or 0, the value if false): an `if`
     signs: str = ""  # sum: one sign per input ("" for a single input: the sum of its elements)
     args: tuple[sp.Symbol, ...] = ()  # fcn: the scalar signals muxed into its input u, in order
     position: tuple[int, int, int, int] = (0, 0, 30, 30)  # left, top, right, bottom (pixels, y down)
@@ -94,8 +95,12 @@ class ElementRule:
 
 
 class _Builder:
-    def __init__(self, model: Model):
+    def __init__(self, model: Model, conditionals: str = "inline"):
+        assert conditionals in CONDITIONALS, conditionals
         self.model = model
+        self.conditionals = conditionals
+        self.branches: dict[tuple, tuple[str, int]] = {}  # see `branch`
+        self.path: tuple[str, int] | None = None  # while a branch is built: the signal that it is taken (`switch`)
         self.blocks: list[Block] = []
         self.lines: list[Line] = []
         self.names: set[str] = {b.name for b in model.blocks} | {f"u_{i.name}" for i in model.input_records}
@@ -347,7 +352,15 @@ class _Builder:
                  signals: set | None = None):
         """An Fcn of the signals it reads (`signals`, the states, time and inputs by default; `given` maps
         the symbols that are no model value, a law's delta, to their signals), or a Constant of none."""
-        symbols = expression.free_symbols & ((self.signal_symbols if signals is None else signals) | set(given))
+        if self.conditionals == "switch" and expression.has(sp.Piecewise):
+            given = dict(given)
+            expression = self.lift_conditionals(expression, name, position, given, signals)
+        if self.path is not None and _has_domain(expression):
+            given = dict(given)
+            on_path = sp.Symbol("pogc_path", real=True)
+            given[on_path] = self.path
+            expression = guard(expression, on_path, self._signals(given, signals))
+        symbols = expression.free_symbols & self._signals(given, signals)
         if not symbols:
             return (self.add(Block(block_name or self.unique(name), "constant", 0, 1, expression,
                                    position=position)), 1)
@@ -363,6 +376,87 @@ class _Builder:
                 self.connect(source, mux, port)
             self.connect((mux, 1), block, 1)
         return (block, 1)
+
+    def lift_conditionals(self, expression: sp.Expr, name: str, position, given: dict, signals) -> sp.Expr:
+        """`expression` with each `if` (a Piecewise) read from a Switch block, innermost first.
+
+        A Fcn that holds `(c)*(a) + (!(c))*(b)` evaluates both branches, and the
+        one not taken may be out of its domain (`sqrt` of a negative, an `exp`
+        that overflows): 0*NaN is NaN.  A Switch passes the taken branch only.
+        Each branch and condition is a Fcn of its own, guarded (`guard`) by the
+        signal that says whether it is on the taken path: a tool whose Fcn stops
+        on a value that is not finite (Xcos's EXPRESSION) evaluates it too.
+        `given` gains the Switch's output as the signal of a new symbol that
+        stands for the `if`.
+        """
+        lifted: dict[sp.Basic, sp.Symbol] = {}
+
+        def lift(node):
+            if not node.args or not node.has(sp.Piecewise):
+                return node
+            if node in lifted:
+                return lifted[node]
+            if not isinstance(node, sp.Piecewise):
+                return node.func(*(lift(a) for a in node.args))
+            symbol = sp.Symbol(f"pogc_if{len(given)}", real=True)  # no model name starts with `pogc`
+            given[symbol] = self.switch(node, f"{name}_if{len(lifted)}", position, given, signals)
+            lifted[node] = symbol
+            return symbol
+
+        return lift(expression)
+
+    def switch(self, node: sp.Piecewise, name: str, position, given: dict, signals) -> tuple[str, int]:
+        """The value of a Piecewise as Switch blocks: the first pair whose condition holds, else the last.
+
+        Pair k is on the path where the path to the `if` is, its condition holds and
+        no condition before it does; condition k is evaluated on the path where no
+        condition before it holds (its own domain may need that)."""
+        pairs = list(node.args)
+        outer = self.path
+        tests: list[tuple[str, int]] = []
+        for k, (_, condition) in enumerate(pairs[:-1]):
+            self.path = self.path_signal(outer, [], tests, f"{name}_on{k}c", position)
+            if condition.free_symbols & self._signals(given, signals):
+                tests.append(self.branch(condition, f"{name}_cond{k}", position, given, signals))
+            else:  # of parameters only: a Constant of 1 or 0, whose inline branches are both finite
+                tests.append((self.add(Block(self.unique(f"{name}_cond{k}"), "constant", 0, 1,
+                                             sp.Piecewise((1, condition), (0, True)), position=position)), 1))
+        values = []
+        for k, (value, _) in enumerate(pairs):
+            self.path = self.path_signal(outer, tests[k:k + 1], tests[:k], f"{name}_on{k}", position)
+            values.append(self.branch(value, f"{name}_then{k}" if k < len(pairs) - 1 else f"{name}_else",
+                                      position, given, signals))
+        self.path = outer
+        taken = values[-1]
+        for k in range(len(pairs) - 2, -1, -1):
+            block = self.add(Block(self.unique(f"{name}_{k}" if k else name), "switch", 3, 1, position=position))
+            for port, source in enumerate((values[k], tests[k], taken), 1):
+                self.connect(source, block, port)
+            taken = (block, 1)
+        return taken
+
+    def path_signal(self, outer, holding, failing, name: str, position) -> tuple[str, int] | None:
+        """1 where `outer` (None: everywhere) and each of `holding` are 1 and each of `failing` is 0, else 0:
+        the product of the signals, or the one signal itself."""
+        factors = ([outer] if outer is not None else []) + list(holding)
+        if not factors and not failing:
+            return None
+        if len(factors) == 1 and not failing:
+            return factors[0]
+        symbols = [sp.Symbol(f"pogc_on{k}", real=True) for k in range(len(factors) + len(failing))]
+        value = sp.Mul(*symbols[:len(factors)]) * sp.Mul(*(1 - s for s in symbols[len(factors):]))
+        return self.function(value, name, position, dict(zip(symbols, factors + list(failing))), None, set())
+
+    def branch(self, expression, name: str, position, given: dict, signals) -> tuple[str, int]:
+        """A branch's or condition's signal, made once for each value of the same signals on the same path
+        (a law's `if`s often repeat a condition, such as the direction of a flow)."""
+        key = (expression, frozenset(given.items()), None if signals is None else frozenset(signals), self.path)
+        if key not in self.branches:
+            self.branches[key] = self.function(expression, name, position, given, None, signals)
+        return self.branches[key]
+
+    def _signals(self, given: dict, signals) -> set:
+        return (self.signal_symbols if signals is None else signals) | set(given)
 
     @cached_property
     def _owners(self) -> dict:
@@ -634,5 +728,64 @@ def _delta(k: int) -> sp.Symbol:
     return sp.Symbol(f"Δ{k}", real=True)
 
 
-def build_diagram(model: Model) -> Diagram:
-    return _Builder(model).build()
+def build_diagram(model: Model, conditionals: str = "inline") -> Diagram:
+    """The model's block diagram, its `if`s as `conditionals` says (see `CONDITIONALS`)."""
+    return _Builder(model, conditionals).build()
+
+
+# How a diagram holds an `if`, for its target's semantics.  A Fcn that holds `(c)*(a) + (!(c))*(b)` evaluates
+# both branches, and the one not taken may be out of its domain (`sqrt` of a negative, an `exp` that
+# overflows): 0*NaN is NaN.
+CONDITIONALS = {
+    "inline": "the Fcn's own conditional, for a target whose expressions are lazy (Python's `a if c else b`)",
+    "switch": "a Switch block, whose branches are Fcn blocks of their own, each kept finite where it is not "
+              "taken (`_Builder.lift_conditionals`)",
+}
+
+# operations with a domain, and the argument each is given where its branch is not taken
+_NEUTRAL = {sp.log: 1, sp.acosh: 1, sp.exp: 0, sp.sinh: 0, sp.cosh: 0, sp.asin: 0, sp.acos: 0, sp.atanh: 0}
+
+
+class Guard(sp.Function):
+    """`Guard(x, on, neutral)`: `x` where the signal `on` is 1, `neutral` where it is 0, printed
+    `(on)*(x) + (1 - (on))*(neutral)`: exactly `x` (x*1 + 0) or exactly `neutral` (for a finite x).  Not a
+    Piecewise, which sympy folds outwards (`sqrt(if(c, x, 1))` is `if(c, sqrt(x), 1)` to it)."""
+
+    nargs = 3
+    is_real = True
+
+
+def _restricted_power(node) -> bool:
+    return isinstance(node, sp.Pow) and not (node.exp.is_Integer and node.exp > 0)
+
+
+def _has_domain(expression) -> bool:
+    return any(_restricted_power(n) or type(n) in _NEUTRAL for n in sp.preorder_traversal(expression))
+
+
+def guard(expression, on: sp.Symbol, signals: set):
+    """`expression` with each operation that has a domain given `Guard(argument, on, neutral)`: its own
+    argument where `on` is 1, a point of its domain where it is 0 (1 for a power's base that is not raised
+    to a positive whole number, a divisor or a logarithm's argument; 0 for an exponential's or an inverse
+    sine's).  So, off its path, every operation of a branch is finite (its inputs are finite signals).  An
+    argument of parameters only is left as it is: it does not change along a run."""
+
+    def walk(node):
+        if not node.args or isinstance(node, Guard):
+            return node
+        args = [walk(a) for a in node.args]
+        if not args[0].free_symbols & signals:
+            return node.func(*args)
+        if _restricted_power(node):
+            return sp.Pow(Guard(args[0], on, sp.Integer(1)), args[1])
+        if type(node) in _NEUTRAL:
+            return node.func(Guard(args[0], on, sp.Integer(_NEUTRAL[type(node)])))
+        return node.func(*args)
+
+    return walk(expression)
+
+
+def guard_text(printer, expr: Guard) -> str:
+    """A printer's text of a Guard, in the operators every diagram tool's expressions share."""
+    value, on, neutral = (printer._print(a) for a in expr.args)
+    return f"(({on})*({value}) + (1 - ({on}))*({neutral}))"

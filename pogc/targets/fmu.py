@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import io
-import math
 import platform
 import re
 import tempfile
@@ -24,8 +23,6 @@ import uuid
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-
-import sympy as sp
 
 from .. import toolchain, units
 from ..language.checked import Block
@@ -79,17 +76,6 @@ def _literal(value: float) -> str:
     return repr(float(value))
 
 
-def _nominal(initial, model: Model) -> float:
-    """A state's nominal value: the size of its initial value with the parameters' defaults (1 where that is
-    0 or not a finite number).  An importer's absolute tolerance is its relative one times this: with 1, the
-    full engine's states were integrated to 3.0e-4 of their range at CVode rtol 1e-9 (bench/fmu_me.py)."""
-    try:
-        value = abs(float(substitute(sp.sympify(initial), {p.symbol: p.default for p in model.param_records})))
-    except (TypeError, ValueError):
-        return 1.0
-    return value if math.isfinite(value) and value > 0 else 1.0
-
-
 def _owners(model: Model) -> dict[str, Block]:
     return {str(symbol): block for block in model.blocks for symbol in block.symbols}
 
@@ -127,7 +113,7 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
                                 initial="exact" if constant else "calculated",
                                 start=_literal(initial) if constant else None,
                                 unit=block.unit if block is not None else "", description=description,
-                                nominal=_literal(_nominal(initial, model))).index
+                                nominal=_literal(model.nominal_sizes[k])).index
     for k, name in enumerate(names):
         add(name=f"der({name})", vr=offsets["dz"] + k, causality="local", variability="continuous", initial="",
             start=None, unit="", description=f"the rate of {name}", derivative=state_index[name])

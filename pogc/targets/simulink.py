@@ -14,7 +14,7 @@ from sympy.printing.octave import OctaveCodePrinter
 from ..kinds import DispatchTable
 from ..language.expressions import is_matrix
 from ..model import Model
-from .block_diagram import Block, Diagram, Level, build_diagram, nest
+from .block_diagram import Block, Diagram, Level, build_diagram, guard_text, nest
 from .registry import Comment, Target, banner_text, visible
 from .templates import escaper, render_template
 
@@ -43,16 +43,22 @@ LIBRARY = DispatchTable("the simulink target (library blocks)", over="diagram bl
     "sum": "simulink/Math Operations/Sum", "gain": "simulink/Math Operations/Gain",
     "integrator": "simulink/Continuous/Integrator", "fcn": "simulink/User-Defined Functions/Fcn",
     "mux": "simulink/Signal Routing/Mux", "product": "simulink/Math Operations/Product",
-    "outport": "simulink/Sinks/Out1", "port_in": "simulink/Sources/In1", "port_out": "simulink/Sinks/Out1",
+    "switch": "simulink/Signal Routing/Switch", "outport": "simulink/Sinks/Out1",
+    "port_in": "simulink/Sources/In1", "port_out": "simulink/Sinks/Out1",
 })
 TYPES = DispatchTable("the simulink target (block types)", over="diagram block", rules={
     "constant": "Constant", "clock": "Clock", "sum": "Sum", "gain": "Gain", "integrator": "Integrator",
-    "fcn": "Fcn", "mux": "Mux", "product": "Product", "outport": "Outport", "port_in": "Inport",
+    "fcn": "Fcn", "mux": "Mux", "product": "Product", "switch": "Switch", "outport": "Outport", "port_in": "Inport",
     "port_out": "Outport"})
 
 
+class _MatlabPrinter(OctaveCodePrinter):
+    def _print_Guard(self, expr) -> str:
+        return guard_text(self, expr)
+
+
 def matlab(value) -> str:
-    printer = OctaveCodePrinter({"strict": True, "inline": True})
+    printer = _MatlabPrinter({"strict": True, "inline": True})
     if is_matrix(value):
         rows = ["; ".join(", ".join(printer.doprint(sp.sympify(value[i, j])) for j in range(value.cols))
                           for i in range(value.rows))]
@@ -97,6 +103,9 @@ PARAMETERS = DispatchTable("the simulink target", over="diagram block", rules={
     "fcn": lambda block: [("Expr", _fcn_matlab(block))],
     "mux": lambda block: [("Inputs", str(block.inputs))],
     "product": lambda block: [("Inputs", "2"), ("Multiplication", "Element-wise(.*)")],
+    # without zero-crossing detection: a Switch that holds its branch between detected crossings would pass,
+    # within a step, a branch whose condition no longer holds (`sqrt` of a state just below zero)
+    "switch": lambda block: [("Criteria", "u2 ~= 0"), ("ZeroCross", "off")],
     "outport": lambda block: [],
     "port_in": lambda block: [("Port", str(block.value))],
     "port_out": lambda block: [("Port", str(block.value))],
@@ -154,7 +163,8 @@ def simulink_context(diagram: Diagram, banner_mdl: str, banner_m: str) -> dict:
 
 
 def _files(model: Model) -> dict[str, str | bytes]:
-    context = simulink_context(build_diagram(model), banner_text(model, "simulink"), TARGET.banner(model, ".m"))
+    context = simulink_context(build_diagram(model, "switch"), banner_text(model, "simulink"),
+                               TARGET.banner(model, ".m"))
     return {f"{model.name}.mdl": render_template("simulink/model.mdl.j2", **context),
             f"{model.name}_build.m": render_template("simulink/build.m.j2", **context),
             f"{model.name}_init.m": render_template("simulink/init.m.j2", **context)}

@@ -10,7 +10,7 @@ from sympy.printing.octave import OctaveCodePrinter
 from ..kinds import DispatchTable
 from ..language.expressions import is_matrix
 from ..model import Model
-from .block_diagram import Block, Diagram, Level, build_diagram, nest
+from .block_diagram import Block, Diagram, Level, build_diagram, guard_text, nest
 from .registry import Comment, Target, visible
 from .templates import escaper, render_template
 
@@ -40,6 +40,7 @@ CELLS = DispatchTable("the xcos target", over="diagram block", rules={
     "fcn": ("EXPRESSION", "evaluate_expr", "C_OR_FORTRAN", "c", 1, 0),
     "mux": ("MUX", "multiplex", "C_OR_FORTRAN", "c", 1, 0),
     "product": ("PRODUCT", "product", "C_OR_FORTRAN", "c", 1, 0),
+    "switch": ("SWITCH2_m", "switch2_m", "C_OR_FORTRAN", "c", 1, 0),
     "clock": ("TIME_f", "timblk", "DEFAULT", "c", 0, 1),
     "outport": ("TOWS_c", "tows_c", "C_OR_FORTRAN", "d", 0, 0),
     "port_in": ("IN_f", "input", "DEFAULT", "c", 0, 0),
@@ -94,6 +95,9 @@ class _ScilabExpressionPrinter(_ScilabPrinter):
         y, x = (f"({self._print(a)})" for a in expr.args)
         return f"(atan({y}/{x}) + %pi*(1/{x} < 0)*(1 - 2*(1/{y} < 0)))"
 
+    def _print_Guard(self, expr) -> str:
+        return guard_text(self, expr)
+
     def _print_Pow(self, expr):
         if expr.exp in (sp.S.Half, -sp.S.Half):
             return f"({self._print(expr.base)})^({'0.5' if expr.exp > 0 else '-0.5'})"
@@ -126,6 +130,8 @@ EXPRS = DispatchTable("the xcos target (dialog values)", over="diagram block", r
     "fcn": _fcn,
     "mux": lambda block, buffer, outports: [str(block.inputs)],
     "product": lambda block, buffer, outports: ["[1;1]"],
+    # real data, the first input passed where u2 ~= 0 (rule 2, threshold 0), no zero crossing (see simulink.py)
+    "switch": lambda block, buffer, outports: ["1", "2", "0", "0"],
     "clock": lambda block, buffer, outports: [],
     "outport": lambda block, buffer, outports: [str(buffer), f"x_{outports[block.name]}", "0"],
     "port_in": lambda block, buffer, outports: [str(block.value)],
@@ -189,7 +195,11 @@ def _number_links(cells: list[dict], links: list[dict], next_id) -> None:
             _number_links(cell["child"]["cells"], cell["child"]["links"], next_id)
 
 
-def xcos_context(diagram: Diagram, banner: str, buffer: int = 100001, period: str = "1e-3") -> dict:
+def xcos_context(diagram: Diagram, banner: str, buffer: int = 100001, period: str = "1e-3",
+                 smallest_state: float = 1.0) -> dict:
+    """The template's context; the diagram's one absolute tolerance is its relative one (1e-10) times the
+    `smallest_state`'s nominal size (`Model.nominal_sizes`), so that no state is integrated more loosely
+    than to 1e-10 of its size."""
     counter = count(1)
 
     def next_id() -> str:
@@ -209,11 +219,13 @@ def xcos_context(diagram: Diagram, banner: str, buffer: int = 100001, period: st
     context = [f"{name}={_scilab(value)}" for name, value, _ in diagram.params]
     context += [f"{name}={_scilab(value)}" for name, value in diagram.inputs]
     return dict(d=diagram, cells=cells, links=links, context=context, banner=banner,
+                absolute_tolerance=f"{1e-10 * min(smallest_state, 1.0):.3E}",
                 outputs=[(f"x_{state}", state, width) for _, state, width in diagram.outputs])
 
 
 def _files(model: Model) -> dict[str, str | bytes]:
-    context = xcos_context(build_diagram(model), TARGET.banner(model, ".xcos"))
+    context = xcos_context(build_diagram(model, "switch"), TARGET.banner(model, ".xcos"),
+                           smallest_state=min(model.nominal_sizes, default=1.0))
     return {f"{model.name}.xcos": render_template("xcos/diagram.xcos.j2", **context)}
 
 

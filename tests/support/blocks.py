@@ -1,5 +1,5 @@
 """A small block-diagram simulator for the checks: Constant, Clock, Sum, Gain, Integrator, Fcn, Mux,
-Product, Outport.  Independent of pogc's own simulators: it only follows the lines.
+Product, Switch, Outport.  Independent of pogc's own simulators: it only follows the lines.
 
 Blocks come as dicts {name: (kind, params)} with numeric params, lines as (src, port, dst, port).
 """
@@ -29,20 +29,35 @@ class BlockSystem:
     def initial(self) -> np.ndarray:
         return np.concatenate([np.ravel(np.asarray(self.blocks[n][1]["x0"], dtype=float)) for n in self.integrators])
 
+    def order(self) -> list[str]:
+        """The blocks that are not integrators, each after those it reads (found once: an algebraic loop
+        is an error)."""
+        if getattr(self, "_order", None) is None:
+            order, done, active = [], set(self.integrators), set()
+
+            def visit(name):
+                if name in done:
+                    return
+                if name in active:
+                    raise RuntimeError(f"algebraic loop at {name}")
+                active.add(name)
+                for port in sorted(self.inputs[name]):
+                    visit(self.inputs[name][port][0])
+                active.discard(name)
+                done.add(name)
+                order.append(name)
+            for name in self.blocks:
+                visit(name)
+            self._order = order
+        return self._order
+
     def evaluate(self, t: float, x: np.ndarray) -> dict:
         values = {}
         for k, name in enumerate(self.integrators):
             values[name] = x[self.offsets[k]:self.offsets[k + 1]]
-        active = set()
-
-        def out(name):
-            if name in values:
-                return values[name]
-            if name in active:
-                raise RuntimeError(f"algebraic loop at {name}")
-            active.add(name)
+        for name in self.order():
             kind, params = self.blocks[name]
-            ins = [np.atleast_1d(out(self.inputs[name][p][0])) for p in range(1, params.get("inputs", 0) + 1)]
+            ins = [values[self.inputs[name][p][0]] for p in range(1, params.get("inputs", 0) + 1)]
             if kind == "constant":
                 result = np.atleast_1d(np.asarray(params["value"], dtype=float)).ravel()
             elif kind == "clock":
@@ -62,16 +77,13 @@ class BlockSystem:
                 result = np.concatenate(ins)
             elif kind == "product":
                 result = ins[0] * ins[1]
+            elif kind == "switch":  # Simulink's `u2 ~= 0`: the first input where the second is not zero
+                result = ins[0] if ins[1][0] != 0 else ins[2]
             elif kind == "outport":
                 result = ins[0]
             else:
                 raise ValueError(kind)
             values[name] = np.atleast_1d(result).astype(float)
-            active.discard(name)
-            return values[name]
-
-        for name in self.blocks:
-            out(name)
         return values
 
     def derivative(self, t, x):

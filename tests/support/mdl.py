@@ -10,7 +10,6 @@ forms, unary minus, parentheses, function calls, `u(k)` and `[a, b; c, d]`.
 
 from __future__ import annotations
 
-import math
 import re
 
 import numpy as np
@@ -108,9 +107,13 @@ def blocks_and_lines(system, top: bool = True):
 
 
 class MatlabExpression:
+    # numpy's, so that a value follows IEEE arithmetic as Simulink's does: `sqrt(-1)` is NaN, `exp(1000)` is
+    # Inf, and NaN propagates (0*NaN is NaN)
     FUNCTIONS = {"sin": np.sin, "cos": np.cos, "tan": np.tan, "sqrt": np.sqrt, "exp": np.exp, "log": np.log,
-                 "abs": np.abs, "sgn": np.sign, "tanh": np.tanh, "sinh": np.sinh, "cosh": np.cosh, "atan": np.arctan,
-                 "asin": np.arcsin, "acos": np.arccos}
+                 "ln": np.log, "log10": np.log10, "abs": np.abs, "fabs": np.abs, "sgn": np.sign, "tanh": np.tanh,
+                 "sinh": np.sinh, "cosh": np.cosh, "atan": np.arctan, "asin": np.arcsin, "acos": np.arccos,
+                 "floor": np.floor, "ceil": np.ceil, "atan2": np.arctan2, "pow": np.power, "power": np.power,
+                 "hypot": np.hypot, "rem": np.fmod}
     TOKENS = re.compile(r"\s*(\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|[A-Za-z_]\w*|\.\*|\./|\.\^"
                         r"|==|!=|~=|<=|>=|&&|\|\||[-+*/^(),;\[\]<>!~&|])")
     COMPARE = {"==": np.equal, "!=": np.not_equal, "~=": np.not_equal, "<": np.less, "<=": np.less_equal,
@@ -125,6 +128,8 @@ class MatlabExpression:
         self.tokens = [t for t in self.TOKENS.findall(text)]
         assert "".join(self.tokens).replace(" ", "") == text.replace(" ", ""), f"cannot read {text!r}"
         self.text = text
+        self.compiled = None
+        self.fcn = fcn
         if fcn:  # what Simulink would reject in a Fcn block
             for token in self.tokens:
                 assert token not in (".*", "./", ".^", "[", "]", ";", "~", "&", "|"), \
@@ -134,10 +139,14 @@ class MatlabExpression:
             assert called <= self.FCN_FUNCTIONS | {"u"}, f"{called - self.FCN_FUNCTIONS} not in a Fcn: {text!r}"
 
     def evaluate(self, workspace: dict, u=None):
-        self.position, self.workspace, self.u = 0, workspace, u
-        value = self.disjunction()
-        assert self.position == len(self.tokens), f"trailing input in {self.text!r}"
-        return value
+        if self.compiled is None:  # translated once: a re-simulation evaluates each Fcn many times
+            self.position, self.constants = 0, []
+            source = self.disjunction()
+            assert self.position == len(self.tokens), f"trailing input in {self.text!r}"
+            scope = {"np": np, "F": self.FUNCTIONS, "c": self.constants, "times": self._times}
+            self.compiled = eval(f"lambda w, u: {source}", scope)  # noqa: S307 (the text this parser wrote)
+        with np.errstate(all="ignore"):
+            return self.compiled(workspace, u)
 
     def peek(self):
         return self.tokens[self.position] if self.position < len(self.tokens) else None
@@ -148,34 +157,34 @@ class MatlabExpression:
         self.position += 1
         return token
 
+    # Each rule returns the Python (numpy) text of what it read, `w` the workspace and `u` the Fcn's input.
     # Simulink's Fcn: || below &&, below the comparisons (which give 1 or 0), below + and -
     def disjunction(self):
         value = self.conjunction()
         while self.peek() in ("||", "|"):
             self.take()
-            right = self.conjunction()
-            value = np.logical_or(value, right).astype(float)
+            value = f"np.logical_or({value}, {self.conjunction()}).astype(float)"
         return value
 
     def conjunction(self):
         value = self.comparison()
         while self.peek() in ("&&", "&"):
             self.take()
-            right = self.comparison()
-            value = np.logical_and(value, right).astype(float)
+            value = f"np.logical_and({value}, {self.comparison()}).astype(float)"
         return value
 
     def comparison(self):
         value = self.sum()
         if self.peek() in self.COMPARE:
             operator = self.COMPARE[self.take()]
-            value = operator(value, self.sum()).astype(float)
+            value = f"np.{operator.__name__}({value}, {self.sum()}).astype(float)"
         return value
 
     def sum(self):
         value = self.product()
         while self.peek() in ("+", "-"):
-            value = value + self.product() if self.take() == "+" else value - self.product()
+            operator = self.take()
+            value = f"({value} {operator} {self.product()})"
         return value
 
     def product(self):
@@ -183,19 +192,23 @@ class MatlabExpression:
         while self.peek() in ("*", "/", ".*", "./"):
             op = self.take()
             right = self.unary()
-            if op == "*" and np.ndim(value) == 2 and np.ndim(right) == 2:
-                value = value @ right
+            if op == "*" and not self.fcn:  # a gain's `*` may be a matrix product; a Fcn's operands are scalars
+                value = f"times({value}, {right})"
             else:
-                value = value * right if op in ("*", ".*") else value / right
+                value = f"({value} {'*' if op in ('*', '.*') else '/'} {right})"
         return value
+
+    @staticmethod
+    def _times(a, b):
+        return a @ b if np.ndim(a) == 2 and np.ndim(b) == 2 else a * b
 
     def unary(self):
         if self.peek() in ("!", "~"):
             self.take()
-            return np.logical_not(self.unary()).astype(float)
+            return f"np.logical_not({self.unary()}).astype(float)"
         if self.peek() == "-":
             self.take()
-            return -self.unary()
+            return f"(-{self.unary()})"
         if self.peek() == "+":
             self.take()
             return self.unary()
@@ -205,7 +218,7 @@ class MatlabExpression:
         value = self.atom()
         if self.peek() in ("^", ".^"):
             self.take()
-            return value ** self.unary()
+            return f"({value} ** {self.unary()})"
         return value
 
     def atom(self):
@@ -223,19 +236,25 @@ class MatlabExpression:
                 row.append(self.sum())
             rows.append(row)
             self.take("]")
-            return np.array(rows, dtype=float)
+            return "np.array([" + ", ".join("[" + ", ".join(r) + "]" for r in rows) + "], dtype=float)"
         if re.match(r"[\d.]", token):
-            return float(token)
+            self.constants.append(np.float64(token))  # not a Python float: its 1/0 raises, (-1)^0.5 is complex
+            return f"c[{len(self.constants) - 1}]"
         if self.peek() == "(":
             self.take("(")
-            argument = self.sum()
+            arguments = [self.disjunction()]
+            while self.peek() == ",":
+                self.take(",")
+                arguments.append(self.disjunction())
             self.take(")")
             if token == "u":
-                return self.u[int(argument) - 1]
-            return self.FUNCTIONS[token](argument)
+                return f"u[int({arguments[0]}) - 1]"
+            assert token in self.FUNCTIONS, f"unknown function {token!r} in {self.text!r}"
+            return f"F[{token!r}]({', '.join(arguments)})"
         if token == "pi":
-            return math.pi
-        return self.workspace[token]
+            return "np.pi"
+        assert re.fullmatch(r"[A-Za-z_]\w*", token), f"cannot read {token!r} in {self.text!r}"
+        return f"w[{token!r}]"
 
 
 def read_init(text: str) -> dict:
@@ -250,7 +269,7 @@ def read_init(text: str) -> dict:
 
 
 KINDS = {"Constant": "constant", "Clock": "clock", "Sum": "sum", "Gain": "gain", "Integrator": "integrator",
-         "Fcn": "fcn", "Mux": "mux", "Product": "product", "Outport": "outport"}
+         "Fcn": "fcn", "Mux": "mux", "Product": "product", "Switch": "switch", "Outport": "outport"}
 
 
 def to_block_system(mdl_text: str, init_text: str):
@@ -274,6 +293,8 @@ def to_block_system(mdl_text: str, init_text: str):
             params["x0"] = np.ravel(MatlabExpression(block["InitialCondition"]).evaluate(workspace))
         elif kind == "fcn":
             params["expression"] = MatlabExpression(block["Expr"], fcn=True)
+        elif kind == "switch":  # the only criterion pogc writes; a Switch of another would be misread
+            assert block["Criteria"] == "u2 ~= 0" and block["ZeroCross"] == "off", block
         result[block["Name"]] = (kind, params)
     fcn = lambda params, u: float(params["expression"].evaluate(workspace, u))
     return result, lines, fcn
