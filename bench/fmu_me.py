@@ -34,14 +34,23 @@ def write_fmu(tree: Path, path: Path) -> None:
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)})
 
 
+def on_grid(times: np.ndarray, count: int) -> np.ndarray:
+    """The rows at the output times 0, INTERVAL, ...: fmpy also records a row on each side of an event."""
+    steps = np.round(times / INTERVAL)
+    last = {int(k): i for i, (k, t) in enumerate(zip(steps, times)) if abs(t - k * INTERVAL) < 1e-12}
+    assert all(k in last for k in range(count)), "an output time is missing"
+    return np.array([last[k] for k in range(count)])
+
+
 def worst_error(fmu: Path, model, reference: np.ndarray, rtol: float) -> float:
     result = simulate_fmu(str(fmu), fmi_type="ModelExchange", solver="CVode", relative_tolerance=rtol,
                           stop_time=T_END, output_interval=INTERVAL, output=list(model.states))
     columns = list(columns_of(model))
+    rows = on_grid(result["time"], len(reference))
     worst = 0.0
     for name in result.dtype.names[1:]:
         expected = reference[:, columns.index(name)]
-        got = result[name][:len(expected)]
+        got = result[name][rows]
         worst = max(worst, float(np.max(np.abs(got - expected)) / (np.ptp(expected) or 1.0)))
     return worst
 

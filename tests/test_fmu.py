@@ -223,6 +223,9 @@ def test_states_carry_nominal_values_and_signal_inputs_no_conjugate_output():
     nominals = {name: float(variables[name][0].get("nominal")) for name in model.states + model.kinematic_states}
     assert all(value > 0 for value in nominals.values())
     assert min(nominals.values()) < 1e-3 and max(nominals.values()) > 10  # the states' own sizes, not 1
+    start = pogc.simulate(model, "python", 1e-6, 1e-6, "rk4")  # its first row: the initial state
+    for name in model.states:  # the cylinders' too, whose initial masses read the model's `fn volume`
+        assert nominals[name] == pytest.approx(abs(start.column(name)[0]), rel=1e-12), name
     outputs = [name for name, v in variables.items() if v.get("causality") == "output"]
     assert "y_alpha" not in outputs and "y_burn" not in outputs and "y_tau_load" in outputs
 
@@ -250,3 +253,66 @@ def test_the_nominals_reach_an_importer(tmp_path):
     reported = list(buffer)
     declared = [float(v.nominal) for v in description.modelVariables if v.name in model.states + model.kinematic_states]
     assert reported == declared
+
+
+def _on_grid(times: np.ndarray, interval: float, count: int) -> np.ndarray:
+    """The rows of fmpy's result at the output times: it also records a row on each side of an event."""
+    steps = np.round(times / interval)
+    last = {int(k): i for i, (k, t) in enumerate(zip(steps, times)) if abs(t - k * interval) < 1e-12}
+    return np.array([last[k] for k in range(count)])
+
+
+def test_event_indicators_are_the_differences_of_the_laws_comparisons(tmp_path):
+    """orifice_eq6's flow switches with the sign of p_1 - p_2 and at two pressure ratios: three indicators,
+    which the importer reads as the FMU computes them; a model without a comparison has none."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    from pogc.targets.fmu import event_indicators
+
+    model = pogc.load(ROOT / "models" / "orifice_eq6.pog")
+    indicators = event_indicators(model)
+    assert len(indicators) == 3 and str(indicators[0]) == "p_1 - p_2"
+    assert int(_description(model).get("numberOfEventIndicators")) == 3
+    assert _description(pogc.load(ROOT / "models" / "rlc.pog")).get("numberOfEventIndicators") == "0"
+    path = tmp_path / "orifice_eq6.fmu"
+    path.write_bytes(pogc.generate(model, ["fmu"])["orifice_eq6.fmu"])
+    description = read_model_description(str(path))
+    fmu = FMU2Model(guid=description.guid, unzipDirectory=extract(str(path)),
+                    modelIdentifier=description.modelExchange.modelIdentifier, instanceName="events")
+    import ctypes
+
+    states, values = (ctypes.c_double * 2)(), (ctypes.c_double * 3)()
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.getContinuousStates(states, 2)
+        fmu.getEventIndicators(values, 3)
+    finally:
+        fmu.freeInstance()
+    p_1, p_2 = (states[model.states.index(name)] for name in ("p_1", "p_2"))
+    assert values[0] == p_1 - p_2 != 0
+
+
+def test_model_exchange_on_the_full_engine_within_its_range(tmp_path):
+    """CVode at rtol 1e-9 against pogc's adaptive run at rtol 1e-12, as a share of each state's range over
+    0.05 s: 3.0e-4 with every nominal 1, 1.9e-5 with the cylinders' nominals 1 (their initial masses read
+    a `fn` the nominal did not inline), 1.6e-6 now (python bench/fmu_me.py prints the same figure)."""
+    from pogc.simulation import c_library, columns_of
+
+    model = pogc.load(ROOT / "models" / "engine_full.pog")
+    path = tmp_path / "engine_full.fmu"
+    path.write_bytes(pogc.generate(model, ["fmu"])["engine_full.fmu"])
+    params = np.array([[float(p.default) for p in model.param_records]])
+    reference = c_library(model).run_batch(0.05, 1e-4, "adaptive", params, rtol=1e-12, atol=1e-16)[0]
+    result = simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-9,
+                          stop_time=0.05, output_interval=1e-4, output=list(model.states))
+    rows = _on_grid(result["time"], 1e-4, len(reference))
+    assert len(result) > len(reference)  # the importer stopped at events between the output times
+    columns = list(columns_of(model))
+    for name in model.states:
+        expected = reference[:, columns.index(name)]
+        assert np.ptp(expected) > 0
+        assert np.max(np.abs(result[name][rows] - expected)) < 3e-6 * np.ptp(expected), name

@@ -482,6 +482,12 @@ def specs_for(model: Model, *languages: str) -> tuple[SimulatorSpec, ...]:
     return tuple(specs)
 
 
+def code_for(model: Model, expressions: list, language: str, prefix: str) -> Code:
+    """Code of more expressions of the model's symbols, as a block of `spec_for` (a target's own function)."""
+    symbols = "c" if language == "c" else "python"
+    return _print(_reduce(expressions, model.inline, prefix), language, _symbol_map(model, symbols))
+
+
 def output_names(model: Model) -> tuple[str, ...]:
     """y_<input> for y = C x + D u, then the model's named outputs (a vector's entries as name[k])."""
     outputs = tuple(f"y_{name}" for name in model.inputs)

@@ -24,13 +24,15 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import sympy as sp
+
 from .. import toolchain, units
 from ..language.checked import Block
 from ..language.diagnostics import Diagnostic, PogError
-from ..language.expressions import substitute
+from ..language.expressions import TIME, substitute
 from ..model import Model
 from . import c
-from .codegen import SimulatorSpec, spec_for
+from .codegen import SimulatorSpec, blocks_of, code_for, spec_for
 from .registry import ZIP_MARKER, Target, banner_text, visible
 from .templates import escaper, render_template
 from .xcos import XML_BANNER
@@ -229,6 +231,34 @@ def _archive(entries: dict[str, bytes]) -> bytes:
     return buffer.getvalue()
 
 
+# functions whose kink is where their argument (or the difference of their two) crosses zero
+_KINKS = (sp.Abs, sp.sign, sp.Heaviside, sp.Max, sp.Min)
+
+
+def event_indicators(model: Model) -> list[sp.Expr]:
+    """Where the right-hand side has a jump or a kink, as functions that cross zero there: each comparison's
+    difference (`a - b` of `a < b`, in an `if` or a condition of it) and each `abs`, `sign`, `max`, `min`
+    argument, of the states, inputs or time (a comparison of parameters only does not change along a run).
+    An importer's solver stops at each crossing and restarts there, instead of stepping over the kink of a
+    valve law (its error stays of the step's order, not the tolerance's)."""
+    moving = set(model.z) | set(model.space.inputs) | {TIME}
+    found: dict[sp.Expr, None] = {}
+    for row in blocks_of(model)["f"]:
+        for node in sp.preorder_traversal(model.inline(sp.sympify(row))):
+            if isinstance(node, sp.core.relational.Relational):
+                differences = [node.lhs - node.rhs]
+            elif isinstance(node, (sp.Max, sp.Min)):
+                differences = [a - b for a, b in zip(node.args, node.args[1:])]
+            elif isinstance(node, _KINKS):
+                differences = [node.args[0]]
+            else:
+                continue
+            for difference in differences:
+                if difference.free_symbols & moving and difference not in found:
+                    found[difference] = None
+    return list(found)
+
+
 def fmu_entries(model: Model) -> dict[str, bytes]:
     """The FMU's entries by path (without `binaries/` on a platform FMI 2.0 has no name for)."""
     spec = spec_for(model, "c")
@@ -241,14 +271,16 @@ def fmu_entries(model: Model) -> dict[str, bytes]:
     placeless = c.sources(model, dataclasses.replace(spec, source=Path(spec.source).name), "", c.LIBRARY)
     guid = _guid(placeless | {"variables": repr(variables)})
     nominals = [v.nominal for v in variables[:spec.n_z]]
+    indicators = event_indicators(model)
     glue = render_template("fmu/fmi2.c.j2", s=spec, prefix=model.name, banner=c_banner, guid=guid, v=offsets,
-                           calculated=[str(flag) for flag in calculated], nominals=nominals)
+                           calculated=[str(flag) for flag in calculated], nominals=nominals,
+                           indicators=code_for(model, indicators, "c", "_g"), n_indicators=len(indicators))
     sources = model_sources | {"fmi2.c": glue}
     naming = "structured" if all(_STRUCTURED.fullmatch(v.name) or v.name.startswith("der(") for v in variables) \
         else "flat"
     units = unit_definitions(model, {v.unit for v in variables if v.unit})
     description = render_template("fmu/modelDescription.xml.j2", s=spec, prefix=model.name, guid=guid,
-                                  banner=TARGET.banner(model, ".xml"), naming=naming,
+                                  banner=TARGET.banner(model, ".xml"), naming=naming, n_indicators=len(indicators),
                                   units=units, variables=variables,
                                   sources=sorted(n for n in sources if n.endswith(".c")),
                                   **_structure(variables, calculated))
