@@ -97,4 +97,17 @@ int dc_motor_run_batch(long runs, const double *params, const double *u, const d
                       int n_signals, double t_end, double h, int method, long every, double rtol,
                       double atol, double *out, dc_motor_progress progress, long *failed, char *message,
                       int message_size);
+/* Metrics of each run, taken while it runs (no rows kept): metric m of run k is out[k * n_metrics + m], of
+   column columns[m] of the rows dc_motor_run would write, its kind kinds[m] one of the KIND_ values
+   (final, max, min, mean, ptp); a NaN in a column makes its max, min, mean and ptp NaN.  Returns as
+   dc_motor_run_batch. */
+#define DC_MOTOR_METRIC_FINAL 0
+#define DC_MOTOR_METRIC_MAX 1
+#define DC_MOTOR_METRIC_MIN 2
+#define DC_MOTOR_METRIC_MEAN 3
+#define DC_MOTOR_METRIC_PTP 4
+int dc_motor_run_metrics(long runs, const double *params, const double *u, const dc_motor_signal *signals,
+                        int n_signals, double t_end, double h, int method, long every, double rtol,
+                        double atol, int n_metrics, const int *kinds, const int *columns, double *out,
+                        dc_motor_progress progress, long *failed, char *message, int message_size);
 #endif

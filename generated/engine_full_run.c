@@ -537,3 +537,105 @@ int engine_full_run_batch(long runs, const double *params, const double *u, cons
     }
     return 0;
 }
+
+/* ---- metrics while the run streams: a sweep keeps a few numbers per run, not its rows ---- */
+
+typedef struct {
+    int n;
+    const int *kinds, *columns;
+    double *last, *high, *low, *sum, *carry; /* per metric; sum + carry: Neumaier's compensated sum */
+    long rows;
+} metrics_sink;
+
+static void into_metrics(void *context, const double *row)
+{
+    metrics_sink *sink = (metrics_sink *)context;
+    int m;
+    for (m = 0; m < sink->n; ++m) {
+        double v = row[sink->columns[m]], total;
+        if (sink->rows == 0 || isnan(v)) { /* a NaN stays, as numpy's max and min keep it */
+            sink->high[m] = sink->low[m] = v;
+            if (sink->rows == 0) {
+                sink->sum[m] = sink->carry[m] = 0.0;
+            }
+        } else if (!isnan(sink->high[m])) {
+            sink->high[m] = v > sink->high[m] ? v : sink->high[m];
+            sink->low[m] = v < sink->low[m] ? v : sink->low[m];
+        }
+        sink->last[m] = v;
+        total = sink->sum[m] + v;
+        sink->carry[m] += fabs(sink->sum[m]) >= fabs(v) ? (sink->sum[m] - total) + v : (v - total) + sink->sum[m];
+        sink->sum[m] = total;
+    }
+    sink->rows += 1;
+}
+
+static double metric_value(const metrics_sink *sink, int m)
+{
+    switch (sink->kinds[m]) {
+    case ENGINE_FULL_METRIC_FINAL:
+        return sink->last[m];
+    case ENGINE_FULL_METRIC_MAX:
+        return sink->high[m];
+    case ENGINE_FULL_METRIC_MIN:
+        return sink->low[m];
+    case ENGINE_FULL_METRIC_MEAN:
+        return (sink->sum[m] + sink->carry[m]) / (double)sink->rows;
+    default: /* ptp */
+        return sink->high[m] - sink->low[m];
+    }
+}
+
+int engine_full_run_metrics(long runs, const double *params, const double *u, const engine_full_signal *signals,
+                           int n_signals, double t_end, double h, int method, long every, double rtol,
+                           double atol, int n_metrics, const int *kinds, const int *columns, double *out,
+                           engine_full_progress progress, long *failed, char *message, int message_size)
+{
+    long run;
+    int m, status = 0;
+    double *space = (double *)malloc(sizeof(double) * 5 * (size_t)(n_metrics > 0 ? n_metrics : 1));
+    metrics_sink sink;
+    if (space == NULL) {
+        snprintf(message, (size_t)message_size, "out of memory for %d metrics", n_metrics);
+        *failed = 0;
+        return 1;
+    }
+    for (m = 0; m < n_metrics; ++m) {
+        if (kinds[m] < ENGINE_FULL_METRIC_FINAL || kinds[m] > ENGINE_FULL_METRIC_PTP
+            || columns[m] < 0 || columns[m] >= ENGINE_FULL_N_COLUMNS) {
+            snprintf(message, (size_t)message_size, "metric %d: no kind %d or column %d", m, kinds[m], columns[m]);
+            free(space);
+            *failed = 0;
+            return 1;
+        }
+    }
+    sink.n = n_metrics;
+    sink.kinds = kinds;
+    sink.columns = columns;
+    sink.last = space;
+    sink.high = space + n_metrics;
+    sink.low = space + 2 * n_metrics;
+    sink.sum = space + 3 * n_metrics;
+    sink.carry = space + 4 * n_metrics;
+    for (run = 0; run < runs && status == 0; ++run) {
+        engine_full_params p;
+        int k;
+        engine_full_default_params(&p);
+        for (k = 0; k < ENGINE_FULL_N_PARAMS; ++k) {
+            engine_full_set_param(&p, k, params[run * ENGINE_FULL_N_PARAMS + k]);
+        }
+        sink.rows = 0;
+        status = engine_full_run(&p, u + run * ENGINE_FULL_N_INPUTS, n_signals > 0 ? signals + run * n_signals : NULL,
+                         n_signals, t_end, h, method, every, rtol, atol, into_metrics, &sink, progress,
+                         message, message_size);
+        if (status != 0) {
+            *failed = run;
+        } else {
+            for (m = 0; m < n_metrics; ++m) {
+                out[run * n_metrics + m] = metric_value(&sink, m);
+            }
+        }
+    }
+    free(space);
+    return status;
+}

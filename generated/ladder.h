@@ -96,4 +96,17 @@ int ladder_run_batch(long runs, const double *params, const double *u, const lad
                     int n_signals, double t_end, double h, int method, long every, double rtol,
                     double atol, double *out, ladder_progress progress, long *failed, char *message,
                     int message_size);
+/* Metrics of each run, taken while it runs (no rows kept): metric m of run k is out[k * n_metrics + m], of
+   column columns[m] of the rows ladder_run would write, its kind kinds[m] one of the KIND_ values
+   (final, max, min, mean, ptp); a NaN in a column makes its max, min, mean and ptp NaN.  Returns as
+   ladder_run_batch. */
+#define LADDER_METRIC_FINAL 0
+#define LADDER_METRIC_MAX 1
+#define LADDER_METRIC_MIN 2
+#define LADDER_METRIC_MEAN 3
+#define LADDER_METRIC_PTP 4
+int ladder_run_metrics(long runs, const double *params, const double *u, const ladder_signal *signals,
+                      int n_signals, double t_end, double h, int method, long every, double rtol,
+                      double atol, int n_metrics, const int *kinds, const int *columns, double *out,
+                      ladder_progress progress, long *failed, char *message, int message_size);
 #endif

@@ -106,4 +106,17 @@ int tank_orifice_run_batch(long runs, const double *params, const double *u, con
                           int n_signals, double t_end, double h, int method, long every, double rtol,
                           double atol, double *out, tank_orifice_progress progress, long *failed, char *message,
                           int message_size);
+/* Metrics of each run, taken while it runs (no rows kept): metric m of run k is out[k * n_metrics + m], of
+   column columns[m] of the rows tank_orifice_run would write, its kind kinds[m] one of the KIND_ values
+   (final, max, min, mean, ptp); a NaN in a column makes its max, min, mean and ptp NaN.  Returns as
+   tank_orifice_run_batch. */
+#define TANK_ORIFICE_METRIC_FINAL 0
+#define TANK_ORIFICE_METRIC_MAX 1
+#define TANK_ORIFICE_METRIC_MIN 2
+#define TANK_ORIFICE_METRIC_MEAN 3
+#define TANK_ORIFICE_METRIC_PTP 4
+int tank_orifice_run_metrics(long runs, const double *params, const double *u, const tank_orifice_signal *signals,
+                            int n_signals, double t_end, double h, int method, long every, double rtol,
+                            double atol, int n_metrics, const int *kinds, const int *columns, double *out,
+                            tank_orifice_progress progress, long *failed, char *message, int message_size);
 #endif

@@ -96,9 +96,11 @@ def scheme(model: Model, command: str | None = None) -> str:
 
 def study(model: Model, names: Sequence[str], t_end: float, dt: float, target: str = "c", method: str = "rk4",
           every: int = 1, signals: Mapping[str, Signal] | None = None, metrics=(),
-          limits: Limits = DEFAULT_LIMITS) -> Study:
+          limits: Limits = DEFAULT_LIMITS, streamed: bool = False) -> Study:
     """The plain-data description of many runs of `model` that differ in the parameters `names` (what a sweep's
-    or a fit's workers run); refused above the step and memory limits, or for a name that is no parameter."""
+    or a fit's workers run); refused above the step and memory limits, or for a name that is no parameter.
+    `streamed`: only the metrics are kept (a sweep on the C simulator), so the rows' memory limit does not
+    apply."""
     unknown = [n for n in names if n not in model.params]
     if unknown:
         raise PogError([Diagnostic("P503", f"`{unknown[0]}` is not a parameter of `{model.name}`", None,
@@ -106,7 +108,7 @@ def study(model: Model, names: Sequence[str], t_end: float, dt: float, target: s
     if model.origin is None:
         raise PogError([Diagnostic("P502", f"`{model.name}` does not say what it was compiled from", None,
                                    hints=("compile it with pogc.load or pogc.compile_source",))])
-    run_bytes = refuse_above_limits(t_end, dt, every, len(columns_of(model)), limits)
+    run_bytes = refuse_above_limits(t_end, dt, every, len(columns_of(model)), limits, keeps_rows=not streamed)
     origin = model.origin
     return Study(origin.source, model.file, origin.overrides, origin.search_path, target, t_end, dt, method, every,
                  tuple((n, s.times, s.values) for n, s in (signals or {}).items()), tuple(names), tuple(metrics),
@@ -144,7 +146,7 @@ def sweep(model: Model, t_end: float, dt: float, grid: Mapping[str, Sequence[flo
         int(samples or 0), dict(distributions or {}), seed)
     columns = columns_of(model)
     chosen = parse_metrics(metrics, columns) if metrics else default_metrics(columns)
-    plan = study(model, names, t_end, dt, target, method, every, signals, chosen, limits)
+    plan = study(model, names, t_end, dt, target, method, every, signals, chosen, limits, streamed=target == "c")
     return Sweep(names, rows, chosen, run_study(plan, rows, workers, scheduler, progress, chunk_size))
 
 

@@ -45,10 +45,12 @@ def _steps_and_rows(t_end: float, dt: float, every: int) -> tuple[int, int]:
     return steps, steps // every + 1
 
 
-def refuse_above_limits(t_end: float, dt: float, every: int, columns: int, limits: Limits) -> int:
+def refuse_above_limits(t_end: float, dt: float, every: int, columns: int, limits: Limits,
+                        keeps_rows: bool = True) -> int:
     """P611 for a run of more steps than the limit, or whose rows would take more memory than its limit (every
-    command that simulates: simulate, report --simulate, sweep and fit, before a simulator is built).  Returns
-    the bytes the run's rows take."""
+    command that simulates: simulate, report --simulate, sweep and fit, before a simulator is built; a run that
+    `keeps_rows=False`, a sweep's on the C simulator, has no rows to hold).  Returns the bytes the run's rows
+    take (0 if it keeps none)."""
     steps, rows = _steps_and_rows(t_end, dt, every)
     size = rows * columns * 22  # bytes of CSV: a double's repr and its comma
     if steps > limits.steps:
@@ -57,7 +59,7 @@ def refuse_above_limits(t_end: float, dt: float, every: int, columns: int, limit
                                    hints=("a larger --dt (with --method midpoint, which is stable at any step), "
                                           "or a shorter --t-end",
                                           f"raise the limit with `--limit steps={steps}` if you mean it"))])
-    memory = rows * columns * 8
+    memory = rows * columns * 8 if keeps_rows else 0
     if memory > limits.run_memory:
         raise PogError([Diagnostic("P611", f"the {rows:_} rows of {columns} columns this run keeps would take "
                                    f"{_bytes(memory)}, more than the limit of {_bytes(limits.run_memory)}", None,

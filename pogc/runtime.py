@@ -199,6 +199,13 @@ class Library:
                                 ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_long, ctypes.c_double,
                                 ctypes.c_double, double_p, _PROGRESS, ctypes.POINTER(ctypes.c_long), ctypes.c_char_p,
                                 ctypes.c_int]
+        self._metrics = getattr(self.lib, f"{prefix}_run_metrics")
+        self._metrics.restype = ctypes.c_int
+        int_p = ctypes.POINTER(ctypes.c_int)
+        self._metrics.argtypes = [ctypes.c_long, double_p, double_p, ctypes.POINTER(_Signal), ctypes.c_int,
+                                  ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_long, ctypes.c_double,
+                                  ctypes.c_double, ctypes.c_int, int_p, int_p, double_p, _PROGRESS,
+                                  ctypes.POINTER(ctypes.c_long), ctypes.c_char_p, ctypes.c_int]
         self.n_params = len(kernel.params)
         self.n_inputs = len(kernel.inputs)
         self.n_z = kernel.n_z
@@ -285,6 +292,33 @@ class Library:
 
         `books=False` keeps no energy books (W_in, W_diss are NaN), sparing a power evaluation per step.
         """
+        runs, rows, arguments = self._arguments(t_end, dt, method, params, signals, every, inputs, rtol, atol, books)
+        out = np.empty((runs, rows, len(self.columns)))
+        double_p = ctypes.POINTER(ctypes.c_double)
+        self._call(self._batch, arguments, (out.ctypes.data_as(double_p),), method, dt, progress)
+        return out
+
+    def run_metrics(self, t_end: float, dt: float, method: str, params, kinds: list[int], columns: list[int],
+                    signals: list[dict[str, Signal]] | None = None, every: int = 1, inputs=None, progress=None,
+                    rtol: float = RTOL, atol: float = ATOL) -> np.ndarray:
+        """(runs, metrics): each run's metric m, of kind `kinds[m]` (a `METRIC_KINDS` index: final, max, min,
+        mean, ptp) over the column `columns[m]` of the rows `run_batch` would return, taken in C while the
+        run streams: a long run keeps no rows (memory by the metrics, not by the steps)."""
+        runs, _, arguments = self._arguments(t_end, dt, method, params, signals, every, inputs, rtol, atol, True)
+        if len(kinds) != len(columns):
+            raise fail(f"{len(kinds)} metric kinds but {len(columns)} columns", "give a column for each kind")
+        kind_array = np.ascontiguousarray(kinds, dtype=np.intc)
+        column_array = np.ascontiguousarray(columns, dtype=np.intc)
+        out = np.empty((runs, len(kinds)))
+        int_p, double_p = ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_double)
+        self._call(self._metrics, arguments, (len(kinds), kind_array.ctypes.data_as(int_p),
+                                              column_array.ctypes.data_as(int_p), out.ctypes.data_as(double_p)),
+                   method, dt, progress)
+        return out
+
+    def _arguments(self, t_end, dt, method, params, signals, every, inputs, rtol, atol, books) -> tuple:
+        """The runs, their rows, and the C arguments both entry points share (checked), with the arrays they
+        point into kept alive."""
         if method not in METHODS:
             raise PogError([Diagnostic("P502", f"unknown method `{method}`", None,
                                        hints=("use " + ", ".join(METHODS),))])
@@ -311,17 +345,20 @@ class Library:
         if rows <= 0:
             raise fail(f"t_end = {t_end} must be a positive whole number of steps dt = {dt}",
                         "choose --t-end as a multiple of --dt")
-        out = np.empty((runs, rows, len(self.columns)))
+        double_p = ctypes.POINTER(ctypes.c_double)
+        arguments = (runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p), tables, n_signals, t_end, dt,
+                     self._method_flags(method, books), every, rtol, atol)
+        return runs, rows, (arguments, (p, u, keep))
+
+    def _call(self, function, arguments: tuple, outputs: tuple, method: str, dt: float, progress) -> None:
+        values, kept = arguments
         failed = ctypes.c_long(-1)
         message = ctypes.create_string_buffer(512)
-        double_p = ctypes.POINTER(ctypes.c_double)
         callback = _PROGRESS(progress) if progress is not None else _PROGRESS()
         try:
-            status = self._batch(runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p), tables, n_signals,
-                                 t_end, dt, self._method_flags(method, books), every, rtol, atol,
-                                 out.ctypes.data_as(double_p), callback, ctypes.byref(failed), message, len(message))
+            status = function(*values, *outputs, callback, ctypes.byref(failed), message, len(message))
         finally:
-            del keep
+            del kept
             if progress is not None:
                 progress.close()
         text = message.value.decode("utf-8", "replace")
@@ -330,4 +367,3 @@ class Library:
         if status != 0:
             raise fail(f"the C simulator of `{self.name}` failed: {text}",
                         "try a smaller --dt or another --method")
-        return out

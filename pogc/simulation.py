@@ -348,6 +348,13 @@ def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: s
     return Batch(columns, data, "python", method, t_end, dt, column_units(model))
 
 
+def parameter_matrix(model: Model, params) -> np.ndarray:
+    """(runs, N_PARAMS): `params` as `simulate_batch` takes them (a list of {name: value} over the defaults,
+    or an array), in the order of the model's parameters."""
+    names, defaults = _parameter_defaults(model)
+    return _parameter_sets(params, names, defaults)
+
+
 def _parameter_defaults(model: Model) -> tuple[tuple[str, ...], np.ndarray]:
     """The parameters' names and defaults as doubles, kept with the model (a batch call asks each time)."""
     names, defaults = _kept(model, "parameter defaults", lambda: (

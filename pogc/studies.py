@@ -30,7 +30,7 @@ from .language.diagnostics import Diagnostic, PogError
 from .overrides import override_lines
 from .pipeline import compile_source
 from .signals import Signal, data_number
-from .simulation import simulate_batch
+from .simulation import c_library, parameter_matrix, simulate_batch
 from .writer import recognise
 
 METRIC_KINDS = ("final", "max", "min", "mean", "ptp")
@@ -195,10 +195,18 @@ def _compiled(source: str, file: str, settings: tuple[tuple[str, object], ...], 
 
 
 def run_chunk(study: Study, rows: np.ndarray) -> np.ndarray:
-    """The metrics of some runs of the study (one batch call), rows (runs, len(names))."""
+    """The metrics of some runs of the study (one batch call), rows (runs, len(names)).  The C simulator
+    takes them while each run streams (`Library.run_metrics`: no rows kept, so a run of 10^7 steps costs no
+    more memory than one of ten); the Python simulator's runs are kept whole and reduced after."""
     model = _compiled(study.source, study.file, study.settings, study.search_path, study.root)
     params = [dict(zip(study.names, (float(v) for v in row))) for row in rows]
     signals = {name: Signal(times, values) for name, times, values in study.signals}
+    if study.target == "c":
+        library = c_library(model)
+        matrix = parameter_matrix(model, params)
+        return library.run_metrics(study.t_end, study.dt, study.method, matrix,
+                                   [METRIC_KINDS.index(m.kind) for m in study.metrics],
+                                   [library.columns.index(m.column) for m in study.metrics], [signals], study.every)
     batch = simulate_batch(model, study.target, study.t_end, study.dt, study.method, params, [signals], study.every)
     return evaluate_metrics(batch.data, batch.columns, study.metrics)
 

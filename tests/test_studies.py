@@ -298,3 +298,43 @@ def test_a_chunk_size_sets_the_runs_of_each_task_and_changes_no_result(capsys):
     assert np.array_equal(chunked, run_study(study, rows, workers=1))
     assert main(["sweep", str(MSD), "--t-end", "0.1", "--dt", "1e-3", "--grid", "k=1:2:3", "--chunk-size", "0"]) == 2
     assert "`--chunk-size 0` is not a positive count" in capsys.readouterr().err
+
+
+def test_the_c_simulator_takes_the_metrics_while_the_run_streams():
+    """Every kind of metric, from `Library.run_metrics`, against the same reduction of the rows `run_batch`
+    returns: the same bits for final, max, min and ptp; the mean is a compensated sum, so within a few ulps."""
+    from pogc.simulation import c_library
+
+    model = pogc.load(MSD)
+    library = c_library(model)
+    params = np.array([library.defaults() * scale for scale in (1.0, 1.3)])
+    metrics = [Metric(kind, column) for kind in ("final", "max", "min", "mean", "ptp") for column in ("v", "F_k")]
+    kinds = [("final", "max", "min", "mean", "ptp").index(m.kind) for m in metrics]
+    columns = [library.columns.index(m.column) for m in metrics]
+    streamed = library.run_metrics(5.0, 1e-3, "rk4", params, kinds, columns, every=7)
+    rows = library.run_batch(5.0, 1e-3, "rk4", params, every=7)
+    expected = evaluate_metrics(rows, library.columns, metrics)
+    means = [k for k, m in enumerate(metrics) if m.kind == "mean"]
+    others = [k for k in range(len(metrics)) if k not in means]
+    assert np.array_equal(streamed[:, others], expected[:, others])
+    np.testing.assert_allclose(streamed[:, means], expected[:, means], rtol=1e-14)
+    assert streamed[0, 0] != streamed[1, 0] and np.ptp(streamed[0]) > 0  # something moved, and differs
+
+
+def test_a_long_sweep_run_keeps_no_rows():
+    """10^6 steps of every row would be 100 MB of rows in one array (the 867 MB of a 10^7-step sweep on main
+    came from them); the streamed metrics allocate a few numbers.  numpy reports its arrays to tracemalloc."""
+    import tracemalloc
+
+    names, rows = grid_sets(parse_grid(["c=0.2,0.4"]))
+    study = Study(MSD.read_text(), str(MSD), (), (), "c", 1000.0, 1e-3, "rk4", 1, (), names,
+                  (Metric("max", "v"), Metric("mean", "F_k")))
+    run_study(study, rows[:1], workers=1)  # the library built and loaded before measuring
+    tracemalloc.start()
+    try:
+        values = run_study(study, rows, workers=1)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert values.shape == (2, 2) and values[0, 0] != values[1, 0]
+    assert peak < 5_000_000, peak
