@@ -166,6 +166,23 @@ def _replace(target: Path, data: bytes) -> None:
         raise
 
 
+def rewrite_source(path: Path, text: str) -> None:
+    """A user's own source file rewritten in place (`pogc fmt`): written aside and renamed, so a reader never
+    sees half of it, with the file's own permissions (through a symbolic link, its target's)."""
+    target = path.resolve()
+    mode = target.stat().st_mode & 0o7777
+    handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=str(target.parent))
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(text.encode("utf-8"))
+        os.chmod(temporary, mode)
+        os.replace(temporary, target)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+
+
 def _replace_all(targets: list[tuple[Path, bytes]]) -> None:
     """All or none: every file written aside first (where a full disk or a quota fails), then each renamed
     into place; a failure before the renames leaves every target as it was."""

@@ -364,7 +364,7 @@ def test_fuzz_3581_a_model_with_only_a_kinematic_state_stores_no_energy():
 
 
 def test_fuzz_8567_an_exponent_beyond_the_bit_limit_is_refused_even_on_a_symbol():
-    text = (ROOT / "models/engine.pog").read_text().replace("l_1^2*sin(a)^2", "l_1^10^9*sin(a)^2")
+    text = (ROOT / "models/engine.pog").read_text().replace("l_1^2 * sin(a)^2", "l_1^10^9 * sin(a)^2")
     assert codes(text) == ["P607"]
 
 
@@ -466,7 +466,7 @@ def test_fuzz_an_energy_coefficient_that_is_a_state_is_refused(path, old, new):
 
 
 def test_fuzz_66058_an_input_default_that_uses_the_input_itself_is_refused():
-    text = (ROOT / "models/rlc.pog").read_text().replace("across = 1        [V]", "across = 1    *    [V]")
+    text = (ROOT / "models/rlc.pog").read_text().replace("across = 1 [V]", "across = 1    *    [V]")
     assert codes(text) == ["P204"]
 
 

@@ -92,7 +92,7 @@ def test_a_value_in_mh_is_converted_into_henry_and_gives_the_same_physics():
     """mH used where H is due is not an error but a conversion: the same RLC in mH derives L/1000 and runs
     exactly as the one written in H."""
     text = (ROOT / "models" / "rlc.pog").read_text()
-    in_mh = text.replace("= 0.1    [H]", "= 100    [mH]")
+    in_mh = text.replace("= 0.1  [H]", "= 100  [mH]")
     assert in_mh != text
     henry, milli = pogc.compile_source(text, "rlc.pog"), pogc.compile_source(in_mh, "rlc_mh.pog", units="check")
     assert milli.units.converted == (("L", "mH"),)

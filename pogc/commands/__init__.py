@@ -64,5 +64,6 @@ for _info in (
     CommandInfo("equilibrium", "an operating point: f(x, u) = 0", "pogc.commands.equilibrium"),
     CommandInfo("linearize", "the linearised model A, B, C, D at a point", "pogc.commands.linearize"),
     CommandInfo("scheme", "draw the POG scheme as SVG", "pogc.commands.scheme", ("diagram",)),
+    CommandInfo("fmt", "rewrite .pog files in the canonical layout", "pogc.commands.fmt"),
 ):
     register(_info)

@@ -76,6 +76,7 @@ CODES: dict[str, str] = {
     "P703": "quantity without a unit (`--units strict`)",
     "P704": "analogy that cannot be read",
     "P705": "unit that cannot be converted where it is written",
+    "P901": "pogc fmt would change a file's tokens (a bug of the formatter)",
 }
 
 

@@ -52,6 +52,8 @@ class _BracketPostLexer:
         self.previous: Token | None = None
         self.current: Token | None = None
 
+    recording: list[Token] | None = None  # every token the lexer gives, newlines in brackets too (`tokens`)
+
     def _remember(self, token: Token) -> None:
         self.previous, self.current = self.current, token
 
@@ -60,6 +62,8 @@ class _BracketPostLexer:
         last = None
         for token in stream:
             kind = token.type
+            if self.recording is not None:
+                self.recording.append(token)
             if kind in _OPENERS:
                 self.open_brackets.append(token)
             elif kind in _CLOSERS and self.open_brackets and self.open_brackets[-1].type == _CLOSERS[kind]:
@@ -601,6 +605,20 @@ def _bounds_errors(module: ast.Module, limits: Limits) -> list[Diagnostic]:
                                            f"{limits.expression_depth:_}", expression.span, "nested too deeply",
                                            ("name inner parts with `let`", hint("expression_depth"))))
     return problems
+
+
+def tokens(text: str, file: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> list[Token]:
+    """Every token of a text that parses, as the contextual lexer reads it (a unit `[mH]` and a matrix's `[`
+    apart), with the newlines inside brackets, which the parser does not see; comments and spaces are the
+    text between them.  Raises `PogError` as `parse` does."""
+    parse(text, file, limits)  # every problem reported first, as for any command
+    parser, postlexer = _parser()
+    postlexer.recording = []
+    try:
+        parser.parse(text)
+        return postlexer.recording
+    finally:
+        postlexer.recording = None
 
 
 def parse(text: str, file: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> ast.Module:

@@ -202,6 +202,30 @@ def _positioned(error, text: str) -> str:
     return ""
 
 
+def same_state_space(a, b) -> bool:
+    """Two compiled models with the same L, A, B, C, D, initial state and right-hand side."""
+    return all(getattr(a, m) == getattr(b, m) for m in ("L", "A", "B", "C", "D")) and \
+        a.z_initial == b.z_initial and a.space.rows == b.space.rows
+
+
+def formatting_problem(text: str, model=None) -> str:
+    """What is wrong with `pogc fmt` on a text that parses ("" if nothing): it must not fail, must be
+    idempotent, and the formatted model (when `model`, the text's, compiled) must derive the same state space."""
+    import pogc
+    from pogc.language.formatter import format_source
+
+    try:
+        formatted = format_source(text, FILE)
+        if format_source(formatted, FILE) != formatted:
+            return "pogc fmt is not idempotent on this text"
+        if model is not None and not same_state_space(
+                model, pogc.compile_source(formatted, FILE, search_path=(LIBRARY_ROOT,))):
+            return "the formatted text derives another state space"
+    except Exception:  # noqa: BLE001 - a PogError too: the text parsed, so fmt has no error to report
+        return traceback.format_exc()
+    return ""
+
+
 def run_case(text: str, generate: bool = True, simulate: tuple[str, ...] = ()) -> Outcome:
     """Compile; if that works, generate every target and the report, and run the given simulators briefly."""
     import pogc
@@ -209,6 +233,9 @@ def run_case(text: str, generate: bool = True, simulate: tuple[str, ...] = ()) -
     start = time.monotonic()
     try:
         model = pogc.compile_source(text, FILE, search_path=(LIBRARY_ROOT,))  # the engine imports models/lib
+        problem = formatting_problem(text, model)
+        if problem:
+            return Outcome("crash", time.monotonic() - start, problem)
         if generate:
             pogc.generate(model, ["all"])
             pogc.analyse(model)
@@ -292,6 +319,8 @@ def option_case(rng: random.Random, outputs: str = "OUT") -> list[str]:
     a case never names a file outside it but devices."""
     command = rng.choice(sorted(command_options()))
     argv = [command, str(ROOT / "models" / rng.choice(OPTION_MODELS))]
+    if command == "fmt":  # it rewrites its input: a shipped model is only ever checked
+        argv.append("--check")
     if command in ("simulate", "sweep", "fit", "report"):
         if rng.random() < 0.8:
             argv += ["--t-end", rng.choice(("0.01", "0.1", "1")), "--dt", rng.choice(("1e-3", "1e-2", "1e-4"))]
