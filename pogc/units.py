@@ -252,6 +252,9 @@ def _is_unit(registry, text: str) -> bool:
     return True
 
 
+_OPENED: dict[tuple[str, str], _Store] = {}  # each store this process read, by its file and pint (`_Store.open`)
+
+
 class _Store:
     """The answers pint gave, kept in pogc's private cache (a miss when anything about it is off)."""
 
@@ -262,12 +265,16 @@ class _Store:
 
     @classmethod
     def open(cls) -> _Store:
+        """The store, read from its file once per process (a language server parses units at every keystroke):
+        what this process adds is kept in it as it is written."""
         key = _pint_key()
         try:
             path = private_cache() / "units.json"
         except PogError:  # no usable cache: pint is asked every time
             return cls(None, key, {})
-        return cls(path, key, _read(path, key))
+        if (str(path), key) not in _OPENED:
+            _OPENED[(str(path), key)] = cls(path, key, _read(path, key))
+        return _OPENED[(str(path), key)]
 
     def keep(self, new: Mapping[str, Unit]) -> None:
         import json
@@ -276,6 +283,7 @@ class _Store:
         units = {**self.units, **new}
         if self.path is None or not new or not self.key or len(units) > MAX_KEPT:
             return
+        self.units = units
         record = {"version": _CACHE_VERSION, "pint": self.key,
                   "units": {t: [[str(e) for e in u.dimension], str(u.factor), str(u.offset), str(u.radians)]
                             for t, u in sorted(units.items())}}

@@ -65,5 +65,6 @@ for _info in (
     CommandInfo("linearize", "the linearised model A, B, C, D at a point", "pogc.commands.linearize"),
     CommandInfo("scheme", "draw the POG scheme as SVG", "pogc.commands.scheme", ("diagram",)),
     CommandInfo("fmt", "rewrite .pog files in the canonical layout", "pogc.commands.fmt"),
+    CommandInfo("lsp", "the language server for editors (stdio)", "pogc.commands.lsp"),
 ):
     register(_info)

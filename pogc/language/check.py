@@ -240,9 +240,9 @@ class _Checker(Names, Values, Blocks):
             unit = self.unit_of(name)
             if unit is None or unit.is_coherent:
                 continue
-            si = _si_name(unit, self.table)
             if isinstance(decl, ast.BlockDecl) or (isinstance(decl, ast.InputDecl)
                                                    and (decl.attribute is not None or name in sources)):
+                si = _si_name(unit, self.table)  # only for a hint: it parses units (deg, rpm, degC: 18 on the engine)
                 what = ("a block's state or signal" if isinstance(decl, ast.BlockDecl)
                         else "an input that drives a section")
                 self.sink.error("P705", f"`{name}` is declared in [{decl.unit}], but {what} is computed in SI "
@@ -252,8 +252,8 @@ class _Checker(Names, Values, Blocks):
             elif isinstance(decl, (ast.InputDecl, ast.OutputDecl)) and unit.offset:
                 self.sink.error("P705", f"`{name}` is declared in [{decl.unit}], a unit with an offset from SI's",
                                 decl.unit_span, "an offset unit",
-                                [f"declare it in [{si}]: an input or output with an offset would make the model "
-                                 "affine"])
+                                [f"declare it in [{_si_name(unit, self.table)}]: an input or output with an offset "
+                                 "would make the model affine"])
 
     def run(self) -> CheckedModel:
         self.declare_names()

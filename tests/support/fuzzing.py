@@ -281,6 +281,9 @@ HOSTILE_VALUES = (
 # Not drawn: a cluster's address (a network), the process count (set to 1 below), help (its text is
 # tested elsewhere), the import path and root (the trust tests' own subject, tests/test_trust.py).
 SKIPPED_OPTIONS = frozenset({"--scheduler", "--workers", "--help", "-h", "--path", "--root"})
+# `pogc lsp` serves its standard input until the client closes it (in this process: the test runner's);
+# tests/test_lsp.py drives it over a pipe, hostile models included
+SKIPPED_COMMANDS = frozenset({"lsp"})
 
 
 def _command_options() -> dict[str, list[tuple[str, bool, tuple[str, ...] | None]]]:
@@ -289,6 +292,8 @@ def _command_options() -> dict[str, list[tuple[str, bool, tuple[str, ...] | None
 
     found = {}
     for name, info in commands.COMMANDS.items():
+        if name in SKIPPED_COMMANDS:
+            continue
         parser = cli.build_parser(info, commands.load(info.module))
         sub = next(a for a in parser._actions if a.dest == "command").choices[name]
         found[name] = [(action.option_strings[-1], action.nargs != 0,
