@@ -112,6 +112,9 @@ def dimension_text(dimension: Dimension) -> str:
 
 # ---- parsing, through pint and the cache ----------------------------------------------
 
+_DANGLING = re.compile(r"[-+*/^]\s*(\)|$)")
+
+
 def screen(text: str) -> UnitProblem | None:
     """A unit text pint may be asked about: short, made of unit-expression characters, small exponents."""
     if len(text) > MAX_TEXT:
@@ -127,6 +130,8 @@ def screen(text: str) -> UnitProblem | None:
     if depth != 0:
         return UnitProblem("unbalanced parentheses")
     normal = text.replace("**", "^")
+    if _DANGLING.search(normal):  # pint's evaluator asserts (a traceback) on `kg/m^`, `kg*`, `m/(s*)`
+        return UnitProblem("an operator with nothing after it")
     if _STACKED_POWER.search(normal):
         return UnitProblem("a power of a power, or an exponent that is not a number or a fraction such as "
                            "`(1/2)`")
@@ -204,7 +209,8 @@ def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
         name = str(names[0]) if names else text
         return UnitProblem(f"unknown unit `{name}`", _nearest(registry, name) if suggest else ())
     except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError, tokenize.TokenError,
-            ZeroDivisionError, OverflowError) as error:
+            ZeroDivisionError, OverflowError, AssertionError, IndexError, KeyError) as error:
+        # pint's parser asserts and indexes where an expression is malformed: any of these is its "no"
         return UnitProblem(f"not a unit expression ({type(error).__name__}: {error})")
     try:
         dimensionality = dict(unit.dimensionality)

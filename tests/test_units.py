@@ -176,9 +176,11 @@ def test_pint_gives_exact_factors_and_dimensions():
 
 
 @pytest.mark.parametrize("text", ["9^9^9", "m^(2^80)", "m^(9*9)", "m" * 200, "m; import os", "m^1234567", "(kg*m^2",
-                                  "kg)*(m"])
+                                  "kg)*(m", "kg/m^", "kg*", "m/(s*)", "m^-", "kg**"])
 def test_a_hostile_unit_is_refused_before_pint_sees_it(text):
+    """`kg/m^` (a mutation of `kg/m^3` the property test found) made pint's evaluator assert: a traceback."""
     assert units.screen(text) is not None
+    assert isinstance(units.parse_one(text), units.UnitProblem)
 
 
 def test_a_unit_seen_before_is_read_from_the_cache_without_pint(tmp_path):
