@@ -15,6 +15,7 @@ Every verb of the command line is a function here (`pogc.pipeline`: compile and 
 
 from __future__ import annotations
 
+import sys
 from typing import TYPE_CHECKING
 
 from . import commands
@@ -49,6 +50,28 @@ def __getattr__(name: str):
     globals()[name] = value
     return value
 
+
+def register_notebook_display(shell) -> None:
+    """Show models and runs rich in IPython's `shell` (a Jupyter kernel): a `Model` as HTML (its scheme, its
+    state equations, its parameters) and LaTeX, a `Trajectory` as a table (pogc/notebook.py).  By type name,
+    so nothing is imported until one is shown; done when pogc is imported into a running IPython."""
+    formatters = shell.display_formatter.formatters
+
+    def view(name: str):
+        return lambda value: getattr(commands.load("pogc.notebook"), name)(value)
+    formatters["text/html"].for_type_by_name("pogc.model", "Model", view("model_html"))
+    formatters["text/latex"].for_type_by_name("pogc.model", "Model", view("model_latex"))
+    formatters["text/html"].for_type_by_name("pogc.runtime", "Trajectory", view("trajectory_html"))
+
+
+def _in_ipython() -> None:
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None and hasattr(ipython, "get_ipython") else None
+    if shell is not None and getattr(shell, "display_formatter", None) is not None:
+        register_notebook_display(shell)
+
+
+_in_ipython()
 
 __all__ = ["Diagnostic", "Model", "PogError", "Span", "analyse", "compile_source", "equilibrium", "fit", "generate",
            "linearize", "linearize_symbolic", "load", "scheme", "simulate", "simulate_batch", "sweep"]

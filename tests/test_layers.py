@@ -23,7 +23,7 @@ LAYERS = (
     ("the model and its files", ("pogc.model", "pogc.targets", "pogc.pipeline", "pogc.overrides", "pogc.signals",
                                  "pogc.toolchain")),
     ("running a model", ("pogc.runtime", "pogc.runs", "pogc.simulation", "pogc.runcard", "pogc.operating")),
-    ("studies, the report and the views", ("pogc.report", "pogc.studies", "pogc.views")),
+    ("studies, the report and the views", ("pogc.report", "pogc.studies", "pogc.views", "pogc.notebook")),
     ("the API", ("pogc.api",)),
     ("the commands", ("pogc.commands", "pogc.warm", "pogc.cli", "pogc.launch", "pogc", "pogc.__main__")),
 )
