@@ -272,7 +272,7 @@ def server(settings: Settings = Settings()) -> LanguageServer:
         uri = params.text_document.uri
         if uri in pending:
             pending[uri].cancel()
-        pending[uri] = asyncio.get_event_loop().create_task(later(uri))
+        pending[uri] = asyncio.get_running_loop().create_task(later(uri))
 
     @ls.feature(types.TEXT_DOCUMENT_DID_SAVE)
     def did_save(params: types.DidSaveTextDocumentParams) -> None:

@@ -96,7 +96,7 @@ class Model:
         for value in self.z_initial:
             try:
                 inlined = self.inline(sp.sympify(value))  # a cylinder's mass reads the model's `fn volume`
-                size = abs(float(substitute(substitute(inlined, self.input_defaults), defaults)))
+                size = abs(float(substitute(inlined, defaults)))
             except (TypeError, ValueError):
                 size = 1.0
             sizes.append(size if math.isfinite(size) and size > 0 else 1.0)

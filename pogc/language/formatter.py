@@ -42,7 +42,6 @@ class _Line:
     tokens: list[Token] = field(default_factory=list)
     text: str = ""  # the rendered tokens (a comment line: the comment)
     comment: str = ""  # a comment after the tokens
-    statement: int = -1  # the statement it belongs to (-1: none)
     single: bool = False  # the whole statement is on this line
 
 
@@ -79,7 +78,6 @@ def _lines(text: str, found: list[Token]) -> list[_Line]:
     blank lines between them (at most one blank line in a row), each statement's depth of `subsystem`."""
     lines: list[_Line] = []
     depth = 0  # inside a subsystem
-    count = 0
     previous_end = 0
     pending_blank = False
 
@@ -115,9 +113,8 @@ def _lines(text: str, found: list[Token]) -> list[_Line]:
         pending_blank = False
         statement_end = _statement_end(found, index)
         block = found[index:statement_end]
-        rendered = _statement(text, block, INDENT * depth, count, previous_end)
+        rendered = _statement(text, block, INDENT * depth, previous_end)
         lines.extend(rendered)
-        count += 1
         if token.type == "SUBSYSTEM":
             depth += 1
         previous_end = _end(block[-1])
@@ -154,7 +151,7 @@ def _statement_end(found: list[Token], start: int) -> int:
     return len(found)
 
 
-def _statement(text: str, block: list[Token], indent: str, number: int, start: int) -> list[_Line]:
+def _statement(text: str, block: list[Token], indent: str, start: int) -> list[_Line]:
     """A statement's lines: one per line of its text (breaks inside brackets are kept, and a backslash
     continuation), each indented under the bracket it continues."""
     physical: list[tuple[list[Token], list[str]]] = [([], [])]  # tokens, and comments, of each line
@@ -174,10 +171,11 @@ def _statement(text: str, block: list[Token], indent: str, number: int, start: i
         previous_end = _end(token)
     lines: list[_Line] = []
     opened: list[tuple[int, bool, int]] = []  # per open bracket: its column's continuation, hanging, line
+    before: Token | None = None  # the statement's last token so far (a comment line between has none)
     for row, (line_tokens, comments) in enumerate(physical):
         if not line_tokens:
             for comment in comments:  # a comment on a line of its own inside brackets
-                lines.append(_Line(_continuation(indent, opened), text=comment, statement=number))
+                lines.append(_Line(_continuation(indent, opened), text=comment))
             continue
         if row == 0:
             prefix = indent
@@ -185,17 +183,17 @@ def _statement(text: str, block: list[Token], indent: str, number: int, start: i
             prefix = lines[opened[-1][2]].indent if opened[-1][2] < len(lines) else indent
         else:
             prefix = _continuation(indent, opened)
-        before = physical[row - 1][0][-1] if row > 0 and physical[row - 1][0] else None
         rendered = _render(line_tokens, len(prefix), opened, len(lines), before, in_chain=block[0].type == "CHAIN")
-        line = _Line(prefix, line_tokens, rendered + (" \\" if row in continued else ""), statement=number)
+        line = _Line(prefix, line_tokens, rendered + (" \\" if row in continued else ""))
         if comments:
             line.comment = comments[0]
             extra = comments[1:]
         else:
             extra = []
         lines.append(line)
+        before = line_tokens[-1]
         for comment in extra:
-            lines.append(_Line(_continuation(indent, opened), text=comment, statement=number))
+            lines.append(_Line(_continuation(indent, opened), text=comment))
         # a bracket opened last on its line hangs: the next line is indented one level deeper
         opened[:] = [(column, hanging or (k == len(opened) - 1 and line_tokens[-1].type in _OPEN), where)
                      for k, (column, hanging, where) in enumerate(opened)]
