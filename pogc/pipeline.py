@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from pathlib import Path
 
@@ -21,7 +21,7 @@ from .kinds import UnsupportedKind
 from .language import ast
 from .language.check import check, require_state
 from .language.checked import Block
-from .language.compose import check_port_kinds, compose
+from .language.compose import Parser, Reader, check_port_kinds, compose
 from .language.derive import derive
 from .language.diagnostics import Diagnostic, PogError, Span, shown_path
 from .language.lower import lower
@@ -53,13 +53,21 @@ def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, ob
     return _compile_module(module, text, file, overrides, limits, search_path, root, units)
 
 
+@dataclass(frozen=True)
+class Imports:
+    """How compose reads and parses the files a model imports, after the import rule admitted them."""
+
+    parse: Parser
+    read: Reader | None = None
+
+
 def _compile_module(module, text: str, file: str, overrides, limits: Limits, search_path: Sequence[str],
-                    root: str | None = None, units: str = "off") -> Model:
+                    root: str | None = None, units: str = "off", imports: Imports | None = None) -> Model:
     """The stages after parse, on the parsed module of `text`."""
     sources = {file: text}
+    imports = imports or Imports(lambda source, name: parse(source, name, limits))
     try:
-        composed = compose(module, lambda source, name: parse(source, name, limits), tuple(search_path),
-                           overrides, limits, root)
+        composed = compose(module, imports.parse, tuple(search_path), overrides, limits, root, imports.read)
         sources.update(composed.sources)
         module = composed.module
         table = read_units(module)
@@ -96,16 +104,20 @@ def content_key(file: str, sources: Mapping[str, str], overrides: Mapping[str, o
 
 
 def check_source(text: str, file: str, overrides: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS,
-                 search_path: Sequence[str] = (), root: str | None = None, units: str = "off") -> Model | int:
+                 search_path: Sequence[str] = (), root: str | None = None, units: str = "off",
+                 imports: Imports | None = None) -> Model | int:
     """What `pogc check` does with a file: a model is compiled (the `Model`); a library of subsystems has
-    each subsystem checked (how many).  Parsed once; raises `PogError` with every problem."""
+    each subsystem checked (how many).  Parsed once; raises `PogError` with every problem.  `imports`: how
+    files are read and parsed, this one's text and its imports' (the language server's caches; by default
+    parsed each time, imports read from disk)."""
+    imports = imports or Imports(lambda source, name: parse(source, name, limits))
     try:
-        module = parse(text, file, limits)
+        module = imports.parse(text, file)
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, file: text}, error.omitted) from None
     if _is_library(module):
-        return _check_library(module, text, file, limits, search_path, root, units)
-    return _compile_module(module, text, file, overrides, limits, search_path, root, units)
+        return _check_library(module, text, file, limits, search_path, root, units, imports)
+    return _compile_module(module, text, file, overrides, limits, search_path, root, units, imports)
 
 
 def _is_library(module) -> bool:
@@ -122,7 +134,7 @@ def _is_library(module) -> bool:
 
 
 def _check_library(module, text: str, file: str, limits: Limits, search_path: Sequence[str],
-                   root: str | None = None, units: str = "off") -> int:
+                   root: str | None = None, units: str = "off", imports: Imports | None = None) -> int:
     """Every subsystem of a library, instantiated with its defaults between two sections, through compose and
     check; every problem in the file it is in.  Returns how many subsystems it checked.  With `units="strict"`
     a parameter without a unit is an error (P703): a library's parameters say what a value given without one
@@ -143,8 +155,8 @@ def _check_library(module, text: str, file: str, limits: Limits, search_path: Se
                                (ast.Name("probe", where),), None, where))
         try:
             composed = compose(replace(module, statements=module.statements + probe),
-                               lambda source, label: parse(source, label, limits), tuple(search_path), None, limits,
-                               root)
+                               imports.parse if imports else (lambda source, label: parse(source, label, limits)),
+                               tuple(search_path), None, limits, root, imports.read if imports else None)
             sources.update(composed.sources)
             check(composed.module, None, reserved_names(), limits, read_units(composed.module))
         except PogError as error:

@@ -74,12 +74,14 @@ class Composed:
 
 
 Parser = Callable[[str, str], ast.Module]
+Reader = Callable[[Path, int], bytes]  # (an admitted file, at most how many bytes) -> its bytes
 
 
 class _Composer:
     def __init__(self, parser: Parser, search_path: tuple[str, ...], overrides: Mapping[str, object],
-                 limits: Limits, root: Path):
+                 limits: Limits, root: Path, read: Reader | None = None):
         self.parse = parser
+        self.read = read or read_bytes
         self.search_path = search_path
         self.root = root  # where the model's own relative imports may lead (docs/trust.md)
         self.regions: dict[str, Path] = {}  # each imported file's region, by the name its spans carry
@@ -246,8 +248,7 @@ class _Composer:
             return
         if key not in self.loaded:
             try:
-                with open(found, "rb") as stream:
-                    data = stream.read(self.limits.source_size + 1)
+                data = self.read(found, self.limits.source_size + 1)
                 if len(data) > self.limits.source_size:
                     self.sink.error("P601", f"`{decl.path}` is larger than the limit of {self.limits.source_size:_} "
                                             "bytes", decl.span, "too large", [hint("source_size")])
@@ -709,20 +710,27 @@ def _keyword(statement: ast.Statement) -> str:
             ast.SubsystemDecl: "subsystem"}.get(type(statement), type(statement).__name__)
 
 
+def read_bytes(path: Path, most: int) -> bytes:
+    """At most `most` bytes of an imported file, as compose reads them unless told otherwise."""
+    with open(path, "rb") as stream:
+        return stream.read(most)
+
+
 def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (),
             overrides: Mapping[str, object] | None = None, limits: Limits = DEFAULT_LIMITS,
-            root: str | None = None) -> Composed:
+            root: str | None = None, read: Reader | None = None) -> Composed:
     """The module with its imports, subsystems, instances and repetitions expanded into plain statements.
 
     `root`: the directory the model's own relative imports may lead into (default: the model file's directory;
-    the working directory for text without a file)."""
+    the working directory for text without a file).  `read`: how an imported file's bytes are read, once the
+    import rule admitted it (the language server gives the editor's text of an open file, and caches)."""
     if not any(isinstance(s, (ast.ImportDecl, ast.SubsystemDecl, ast.PortDecl, ast.EndDecl)) for s in
                module.statements) and not any(isinstance(b, ast.Repeated) for s in module.statements
                                               if isinstance(s, ast.ChainDecl) for b in s.blocks):
         return Composed(module, {})  # nothing to compose: the same module, untouched
     if root is None:
         root = str(Path(module.file).parent) if module.file and not module.file.startswith("<") else "."
-    composer = _Composer(parser, search_path, overrides or {}, limits, Path(root))
+    composer = _Composer(parser, search_path, overrides or {}, limits, Path(root), read)
     composer.loading.append((str(Path(module.file).resolve()), None))
     try:
         scope, top = composer.file_scope(module, library=False)

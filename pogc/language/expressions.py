@@ -266,10 +266,18 @@ def _reason(error: Exception) -> str:
     return text if len(text) < 120 else text[:117] + "..."
 
 
+_DEPTHS: dict[Any, int] = {}  # sympy values are immutable: a depth once found holds (the cache is bounded)
+_DEPTHS_KEPT = 50_000
+
+
 def value_depth(value) -> int:
-    """The nesting depth of a sympy value (the deepest of its entries), without recursion."""
+    """The nesting depth of a sympy value (the deepest of its entries), without recursion.  A check measures
+    every value it evaluates, and a value is made of values measured before (a `let` in many expressions):
+    depths are kept across calls, so each sub-expression is walked once."""
     roots = list(value) if is_matrix(value) else [value]
-    depth: dict[Any, int] = {}
+    if len(_DEPTHS) > _DEPTHS_KEPT:
+        _DEPTHS.clear()
+    depth = _DEPTHS
     for root in roots:
         stack = [(root, False)]
         while stack:
