@@ -53,8 +53,9 @@ def __getattr__(name: str):
 
 def register_notebook_display(shell) -> None:
     """Show models and runs rich in IPython's `shell` (a Jupyter kernel): a `Model` as HTML (its scheme, its
-    state equations, its parameters) and LaTeX, a `Trajectory` as a table (pogc/notebook.py).  By type name,
-    so nothing is imported until one is shown; done when pogc is imported into a running IPython."""
+    state equations, its parameters) and LaTeX, a `Trajectory` as a table and a plot, a `Report` as its HTML
+    page and as Markdown (pogc/notebook.py).  By type name, so nothing is imported until one is shown; done
+    when pogc is imported into a running IPython."""
     formatters = shell.display_formatter.formatters
 
     def view(name: str):
@@ -62,6 +63,8 @@ def register_notebook_display(shell) -> None:
     formatters["text/html"].for_type_by_name("pogc.model", "Model", view("model_html"))
     formatters["text/latex"].for_type_by_name("pogc.model", "Model", view("model_latex"))
     formatters["text/html"].for_type_by_name("pogc.runtime", "Trajectory", view("trajectory_html"))
+    formatters["text/html"].for_type_by_name("pogc.report.analysis", "Report", view("report_html"))
+    formatters["text/markdown"].for_type_by_name("pogc.report.analysis", "Report", view("report_markdown"))
 
 
 def _in_ipython() -> None:

@@ -13,6 +13,31 @@ if TYPE_CHECKING:
     from .analysis import Report
 
 
+class _Figures:
+    """The two calls of pyplot's that pogc uses, without pyplot: a `Figure` made directly needs no backend, so
+    drawing a report in a notebook leaves the user's backend (and `plt.show()`) as it was."""
+
+    def __init__(self) -> None:
+        from matplotlib.figure import Figure
+
+        self.figure = Figure
+
+    def subplots(self, nrows: int = 1, ncols: int = 1, *, figsize=None, layout=None, sharex=False, squeeze=True):
+        figure = self.figure(figsize=figsize, layout=layout)
+        return figure, figure.subplots(nrows, ncols, sharex=sharex, squeeze=squeeze)
+
+    def close(self, figure) -> None:
+        """Nothing to release: no pyplot registry holds the figure."""
+
+
+def _save_svg(figure, stream) -> None:
+    """SVG with fixed element ids (a fixed hash salt), for the same bytes on every run; the user's settings kept."""
+    import matplotlib
+
+    with matplotlib.rc_context({"svg.hashsalt": "pogc"}):
+        figure.savefig(stream, format="svg", metadata={"Date": None, "Creator": "pogc"})
+
+
 def default_groups(model, limit: int = 4) -> list[str]:
     """Main states: the first two blocks, the first vector block storing an across variable, the last block.
 
@@ -65,11 +90,7 @@ def _merged(series) -> list[tuple[str, Any]]:
 
 def plot(model, trajectory: Trajectory, groups: list[str] | None = None, banner: str = "") -> bytes:
     """The plot as PNG bytes (the banner goes into the PNG's description)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _Figures()
     groups = groups or default_groups(model)
     t = trajectory.column("t")
     figure, axes = plt.subplots(len(groups) + 1, 1, figsize=(8, 2.2 * (len(groups) + 1)), sharex=True,
@@ -108,19 +129,14 @@ def bode_figure(report: Report) -> str | None:
     """The magnitude of the first input-output pairs' frequency response, as SVG text."""
     if report.io is None or not report.io.pairs:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    matplotlib.rcParams["svg.hashsalt"] = "pogc"
-    import matplotlib.pyplot as plt
-
+    plt = _Figures()
     figure, axis = plt.subplots(figsize=(8, 3.2), layout="constrained")
     for pair in report.io.pairs[:4]:
         axis.loglog(report.io.frequencies, pair.magnitude, label=f"{pair.input} → {pair.output}")
     axis.set(xlabel="frequency [rad/s]", ylabel="|G(jω)|", title="frequency response at the initial state")
     axis.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     buffer = io.StringIO()
-    figure.savefig(buffer, format="svg", metadata={"Date": None, "Creator": "pogc"})
+    _save_svg(figure, buffer)
     plt.close(figure)
     text = buffer.getvalue()
     return text[text.index("<svg"):]
@@ -153,12 +169,7 @@ def _run_figure(report: Report, plt, finish) -> None:
 
 def report_figures(report: Report) -> list[tuple[str, str]]:
     """The report's figures of a simulated run: (title, SVG text) each."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    matplotlib.rcParams["svg.hashsalt"] = "pogc"
-    import matplotlib.pyplot as plt
-
+    plt = _Figures()
     simulation = report.simulation
     assert simulation is not None, "report_figures draws a report with a run"
     t = simulation.times
@@ -166,7 +177,7 @@ def report_figures(report: Report) -> list[tuple[str, str]]:
 
     def finish(figure, title):
         buffer = io.StringIO()
-        figure.savefig(buffer, format="svg", metadata={"Date": None, "Creator": "pogc"})
+        _save_svg(figure, buffer)
         plt.close(figure)
         text = buffer.getvalue()
         figures.append((title, text[text.index("<svg"):]))
