@@ -52,11 +52,13 @@ async def test_every_shipped_model_opens_without_a_diagnostic(client: LanguageCl
 
 @pytest.mark.asyncio
 async def test_an_invalid_model_gets_the_diagnostics_pogc_check_prints(client: LanguageClient):
-    for path in INVALID[:12]:
+    checks = {path: subprocess.Popen([sys.executable, "-m", "pogc", "check", "--error-format", "json", str(path)],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+              for path in INVALID}  # every one, the command line's runs side by side with the server's
+    assert len(INVALID) > 20
+    for path in INVALID:
         _, found = await _opened(client, path)
-        checked = subprocess.run([sys.executable, "-m", "pogc", "check", "--error-format", "json", str(path)],
-                                 capture_output=True, text=True)
-        expected = json.loads(checked.stderr)
+        expected = json.loads(checks[path].communicate(timeout=120)[1])
         assert [d.code for d in found] == [e["code"] for e in expected], path.name
         for got, want in zip(found, expected):
             assert got.message.startswith(want["message"]) and got.source == "pogc"
