@@ -196,13 +196,31 @@ class _System:
 def _column_scales(F: np.ndarray, J: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Each unknown's size, in its own units: its value where it has one, else what the equations say it must
     be to balance their other terms (|F_i| / |dF_i/dz_j|: a tank's pressure from the supply's, a pipe's flow
-    from the pressure across its resistance), else 1."""
+    from the pressure across its resistance), then, along equations that hold at the start, what balances
+    the terms of unknowns already sized (a ladder's second cell from its first), else 1.  Only the last
+    depends on the units the model is written in."""
     scale = np.abs(z).astype(float)
+    magnitude = np.where(np.isfinite(J), np.abs(J), 0.0)
     for j in np.flatnonzero(scale == 0):
-        column = np.abs(J[:, j])
-        usable = np.isfinite(column) & (column > 0) & (np.abs(F) > 0)
-        scale[j] = float(np.max(np.abs(F[usable]) / column[usable])) if usable.any() else 1.0
-    return scale
+        column = magnitude[:, j]
+        usable = (column > 0) & (np.abs(F) > 0) & np.isfinite(F)
+        if usable.any():
+            scale[j] = float(np.max(np.abs(F[usable]) / column[usable]))
+    for _ in range(len(scale)):  # one more unknown sized per pass at least, or none is left to size
+        unsized = scale == 0
+        if not unsized.any():
+            break
+        terms = magnitude * np.where(unsized, 0.0, scale)[None, :]  # each row's terms of the sized unknowns
+        largest = np.max(terms, axis=1, initial=0.0)
+        found = False
+        for j in np.flatnonzero(unsized):
+            usable = (magnitude[:, j] > 0) & (largest > 0)
+            if usable.any():
+                scale[j] = float(np.max(largest[usable] / magnitude[usable, j]))
+                found = True
+        if not found:
+            break
+    return np.where(scale > 0, scale, 1.0)
 
 
 def _row_scales(F: np.ndarray, J: np.ndarray, scale: np.ndarray) -> np.ndarray:
