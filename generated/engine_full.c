@@ -68,6 +68,7 @@ const char *const engine_full_param_names[ENGINE_FULL_N_PARAMS > 0 ? ENGINE_FULL
     "J_dyno",
     "omega_0",
     "p_i0",
+    "p_e0",
 };
 const char *const engine_full_output_names[ENGINE_FULL_N_OUTPUTS > 0 ? ENGINE_FULL_N_OUTPUTS : 1] = {
     "y_alpha",
@@ -132,6 +133,7 @@ void engine_full_default_params(engine_full_params *p)
     p->J_dyno = 1.15;
     p->omega_0 = 800.0;
     p->p_i0 = 31000.0;
+    p->p_e0 = 103351.5;
     (void)p;
 }
 
@@ -191,6 +193,7 @@ int engine_full_set_param(engine_full_params *p, int index, double value)
     case 41: p->J_dyno = value; return 0;
     case 42: p->omega_0 = value; return 0;
     case 43: p->p_i0 = value; return 0;
+    case 44: p->p_e0 = value; return 0;
     default: (void)p; (void)value; return -1;
     }
 }
@@ -242,6 +245,7 @@ double engine_full_get_param(const engine_full_params *p, int index)
     case 41: return p->J_dyno;
     case 42: return p->omega_0;
     case 43: return p->p_i0;
+    case 44: return p->p_e0;
     default: (void)p; return NAN;
     }
 }
@@ -261,7 +265,7 @@ void engine_full_initial_state(const engine_full_params *p, double *z)
     z[2] = _c7;
     z[3] = _c6;
     z[4] = _c7;
-    z[5] = 206703.0/2.0*p->V_e*_c0*_c1;
+    z[5] = p->V_e*p->p_e0*_c0*_c1;
     z[6] = 1.0/30.0*3.141592653589793*p->omega_0;
     z[7] = 1;
     z[8] = 0;

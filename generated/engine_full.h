@@ -11,7 +11,7 @@
 #define ENGINE_FULL_N_STATES 7
 #define ENGINE_FULL_N_Z 9
 #define ENGINE_FULL_N_INPUTS 4
-#define ENGINE_FULL_N_PARAMS 44
+#define ENGINE_FULL_N_PARAMS 45
 #define ENGINE_FULL_N_OUTPUTS 14
 
 /* The parameters, with the model's defaults from engine_full_default_params. */
@@ -60,6 +60,7 @@ typedef struct {
     double J_dyno; /* [kg*m^2] dynamometer rotor on the crank (the paper's J_m = 1.2987 less the engine's) */
     double omega_0; /* [rpm] initial speed, the closed-throttle balance's (choice) */
     double p_i0; /* [Pa] initial manifold pressure, the closed-throttle balance's (choice) */
+    double p_e0; /* [Pa] initial exhaust manifold pressure, 2% over ambient (choice) */
 } engine_full_params;
 
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */

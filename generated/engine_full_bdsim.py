@@ -55,6 +55,7 @@ DEFAULTS = {
     "J_dyno": 23/20,  # dynamometer rotor on the crank (the paper's J_m = 1.2987 less the engine's)
     "omega_0": 800,  # initial speed, the closed-throttle balance's (choice)
     "p_i0": 31000,  # initial manifold pressure, the closed-throttle balance's (choice)
+    "p_e0": 206703/2,  # initial exhaust manifold pressure, 2% over ambient (choice)
     "alpha": 7,  # input
     "burn": 1,  # input
     "tau_load": 0,  # input
@@ -88,7 +89,7 @@ def build(**overrides):
     pogc_block13 = bd.GAIN(numpy.array([[0, 0, 0, 1]], dtype=float), premul=True, name='P_c_3')
     pogc_block14 = bd.MUX(2, name='P_c_x_3_in')
     pogc_block15 = bd.MUX(4, name='P_c_x')
-    pogc_block16 = bd.INTEGRATOR(x0=(206703/2)*P["V_e"]/(P["R_g"]*P["T"]), name='P_e')
+    pogc_block16 = bd.INTEGRATOR(x0=P["V_e"]*P["p_e0"]/(P["R_g"]*P["T"]), name='P_e')
     pogc_block17 = bd.FUNCTION(lambda v: (lambda u: float(P["R_g"]*P["T"]*u[0]/P["V_e"]))(numpy.ravel(v)), nin=1, nout=1, name='P_e_x')
     pogc_block18 = bd.INTEGRATOR(x0=(1/30)*math.pi*P["omega_0"], name='omega_m')
     pogc_block19 = bd.INTEGRATOR(x0=1, name='fuel')

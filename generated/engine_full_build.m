@@ -20,7 +20,7 @@ add_block('simulink/User-Defined Functions/Fcn', [sys '/P_c_x_3'], 'Position', [
 add_block('simulink/Math Operations/Gain', [sys '/P_c_3'], 'Position', [1310 180 1350 220], 'Gain', '[0, 0, 0, 1]', 'Multiplication', 'Matrix(K*u)');
 add_block('simulink/Signal Routing/Mux', [sys '/P_c_x_3_in'], 'Position', [1310 180 1350 220], 'Inputs', '2');
 add_block('simulink/Signal Routing/Mux', [sys '/P_c_x'], 'Position', [1310 180 1350 220], 'Inputs', '4');
-add_block('simulink/Continuous/Integrator', [sys '/P_e'], 'Position', [2020 180 2060 220], 'InitialCondition', '206703*V_e./(2*R_g.*T)');
+add_block('simulink/Continuous/Integrator', [sys '/P_e'], 'Position', [2020 180 2060 220], 'InitialCondition', 'V_e.*p_e0./(R_g.*T)');
 add_block('simulink/User-Defined Functions/Fcn', [sys '/P_e_x'], 'Position', [2090 180 2130 220], 'Expr', 'R_g*T*u(1)/V_e');
 add_block('simulink/Continuous/Integrator', [sys '/omega_m'], 'Position', [200 600 240 640], 'InitialCondition', 'pi*omega_0/30');
 add_block('simulink/Continuous/Integrator', [sys '/fuel'], 'Position', [10 110 40 140], 'InitialCondition', '1');

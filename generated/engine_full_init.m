@@ -44,6 +44,7 @@ tau_fuel = 1/100;  % how fast the injectors stop and start (choice)
 J_dyno = 23/20;  % dynamometer rotor on the crank (the paper's J_m = 1.2987 less the engine's)
 omega_0 = 800;  % initial speed, the closed-throttle balance's (choice)
 p_i0 = 31000;  % initial manifold pressure, the closed-throttle balance's (choice)
+p_e0 = 206703/2;  % initial exhaust manifold pressure, 2% over ambient (choice)
 alpha = 7;  % input
 burn = 1;  % input
 tau_load = 0;  % input

@@ -79,18 +79,19 @@ import numpy
 #   p[41] = J_dyno
 #   p[42] = omega_0
 #   p[43] = p_i0
+#   p[44] = p_e0
 
 MODEL = "engine_full"
 STATES = ('P_i', 'P_c[0]', 'P_c[1]', 'P_c[2]', 'P_c[3]', 'P_e', 'omega_m')
 KINEMATIC = ('fuel', 'theta')
 Z_NAMES = STATES + KINEMATIC
 INPUTS = ('alpha', 'burn', 'tau_load', 'P_amb')
-PARAMS = ('R_g', 'T', 'gamma', 'Pi_lin', 'B', 'l_1', 'l_2', 'r_c', 'V_i', 'V_e', 'D_th', 'a_0', 'C_Dt', 'A_leak', 'D_iv', 'D_ev', 'L_iv', 'L_ev', 'C_Dv', 'k_ev', 'IVO', 'IVC', 'EVO', 'EVC', 'A_tail', 'Q_HV', 'AFR', 'lambda_r', 'eta_cb', 'q_wall', 'eta_v', 'a_w', 'm_w', 'SOC_wot', 'SOC_idle', 'burn_deg', 'J_e', 'k_f', 'n_cut', 'n_resume', 'tau_fuel', 'J_dyno', 'omega_0', 'p_i0')
+PARAMS = ('R_g', 'T', 'gamma', 'Pi_lin', 'B', 'l_1', 'l_2', 'r_c', 'V_i', 'V_e', 'D_th', 'a_0', 'C_Dt', 'A_leak', 'D_iv', 'D_ev', 'L_iv', 'L_ev', 'C_Dv', 'k_ev', 'IVO', 'IVC', 'EVO', 'EVC', 'A_tail', 'Q_HV', 'AFR', 'lambda_r', 'eta_cb', 'q_wall', 'eta_v', 'a_w', 'm_w', 'SOC_wot', 'SOC_idle', 'burn_deg', 'J_e', 'k_f', 'n_cut', 'n_resume', 'tau_fuel', 'J_dyno', 'omega_0', 'p_i0', 'p_e0')
 OUTPUTS = ('y_alpha', 'y_burn', 'y_tau_load', 'y_P_amb', 'air_flow', 'speed_rpm', 'p_manifold', 'p_exhaust', 'torque', 'friction_torque', 'p_cylinder[0]', 'p_cylinder[1]', 'p_cylinder[2]', 'p_cylinder[3]')
 N_STATES = 7
 N_Z = 9
 N_INPUTS = 4
-N_PARAMS = 44
+N_PARAMS = 45
 
 DEFAULT_PARAMS = {
     "R_g": 287.0,  # [J/(kg*K)] gas constant of air [S6][S8]
@@ -137,6 +138,7 @@ DEFAULT_PARAMS = {
     "J_dyno": 1.15,  # [kg*m^2] dynamometer rotor on the crank (the paper's J_m = 1.2987 less the engine's)
     "omega_0": 800.0,  # [rpm] initial speed, the closed-throttle balance's (choice)
     "p_i0": 31000.0,  # [Pa] initial manifold pressure, the closed-throttle balance's (choice)
+    "p_e0": 103351.5,  # [Pa] initial exhaust manifold pressure, 2% over ambient (choice)
 }
 DEFAULT_INPUTS = {
     "alpha": 7.0,
@@ -173,7 +175,7 @@ def initial_state(p):
     _c5 = numpy.pi*p[5]*_c3*_c4
     _c6 = 1/2*_c5*p[43]*_c0*_c1
     _c7 = (1/2*numpy.pi*p[5]*_c3 + 1/2*_c5)*_c2
-    return numpy.array(numpy.broadcast_arrays(_c2*p[8], _c6, _c7, _c6, _c7, 206703/2*p[9]*_c0*_c1, 1/30*numpy.pi*p[42], 1, 0), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(_c2*p[8], _c6, _c7, _c6, _c7, p[9]*p[44]*_c0*_c1, 1/30*numpy.pi*p[42], 1, 0), dtype=float)
 
 
 # ---- the right-hand side ------------------------------------------------------

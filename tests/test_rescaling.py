@@ -1,9 +1,9 @@
 """#32's property: a model written in other units without saying so computes the same thing, scaled.
 
 Each shipped and test model is rewritten in other base units (the kilogram, metre, ampere and kelvin each
-10^k of themselves, the second kept so that times stay the same): every parameter and input default and
-every literal initial state becomes its number in the new units (its declared unit's dimension says by what
-power of ten), while the declared units stay, so pogc reads plain numbers of other sizes.  Then the states
+10^k of themselves, the second kept so that times stay the same): every parameter and input default,
+literal initial state and `let` quantity becomes its number in the new units (its declared unit's dimension
+says by what power of ten), while the declared units stay, so pogc reads plain numbers of other sizes.  Then the states
 are the original's times their own factor: the trajectories (RK4, to rounding), the equilibrium (to the
 Newton tolerance, relative to the sizes the state sweeps), the discrete gradient's energy balance (the same
 class), and the adaptive method's runs (to its tolerance: its absolute tolerance is not in the model's
@@ -27,6 +27,8 @@ ROOT = Path(__file__).resolve().parent.parent
 MODELS = sorted(p for p in (ROOT / "models").glob("*.pog") if p.stem != "engine_full") \
     + sorted((ROOT / "tests" / "models").glob("*.pog"))
 LIBRARY = str(ROOT / "models")
+_LITERAL_LET = re.compile(r"^(let\s+[A-Za-z_]\w*\s*=\s*)([0-9][0-9.]*(?:[eE][+-]?[0-9]+)?)(\s*\[([^\]\n]*)\])",
+                          re.MULTILINE)
 _LITERAL_INIT = re.compile(r"^(block\s+([A-Za-z_]\w*)\b.*?\binit\s*=\s*)([0-9][0-9.]*(?:[eE][+-]?[0-9]+)?)(\s*[,)])",
                            re.MULTILINE)
 
@@ -41,12 +43,14 @@ def factor(model, unit_text: str, exponents: tuple[int, ...]) -> float:
 
 
 def rescaled(path: Path, exponents: tuple[int, ...]):
-    """The model, and the same model with every number in the new units (overrides and literal inits)."""
+    """The model, and the same model with every number in the new units (overrides, literal inits and lets)."""
     text = path.read_text()
     model = pogc.compile_source(text, str(path), search_path=(LIBRARY,))
     inits = _LITERAL_INIT.sub(lambda m: f"{m.group(1)}"
                               f"{float(m.group(3)) * factor(model, model.unit(m.group(2)), exponents)!r}{m.group(4)}",
                               text)
+    inits = _LITERAL_LET.sub(lambda m: f"{m.group(1)}{float(m.group(2)) * factor(model, m.group(4), exponents)!r}"
+                             f"{m.group(3)}", inits)  # a quantity written in a `let` (`let p_fmep = 1 [bar]`)
     overrides = {}
     for record in (*model.checked.params, *model.checked.inputs):
         scale = factor(model, record.unit, exponents)
@@ -115,3 +119,32 @@ def test_a_model_in_other_units_has_the_same_equilibrium_and_balance_class(path)
             assert max(residuals) <= 10 * min(residuals), residuals  # the same inexact class
     else:
         assert residuals[0] == residuals[1]
+
+
+ENGINE_FULL = ROOT / "models" / "engine_full.pog"
+
+
+def test_the_full_engine_in_other_units_has_the_same_trajectories_scaled():
+    """The full engine too (a shorter run: it is the slowest model): its laws hold no number in SI units
+    that a change of units would leave behind (the exhaust manifold's initial pressure is a parameter)."""
+    model, other, scales = rescaled(ENGINE_FULL, (2, -3, 0, 3, 1))
+    count = len(model.states)
+    original, changed = (pogc.simulate(m, "python", 0.005, 1e-5, "rk4") for m in (model, other))
+    expected, found = _states(original, count) * scales, _states(changed, count)
+    moved = np.ptp(expected, axis=0)
+    assert moved.max() > 0
+    assert np.all(np.abs(found - expected) <= 1e-9 * moved + 1e-12 * np.abs(expected).max(axis=0))
+
+
+@pytest.mark.xfail(strict=True, reason="#32, open: from its initial state the full engine's equilibrium is not "
+                   "found in SI units (P507, |F| 1.7e-3) but is in other units; the solver still depends on them")
+def test_the_full_engine_in_other_units_has_the_same_equilibrium():
+    model, other, _ = rescaled(ENGINE_FULL, (2, -3, 0, 3, 1))
+    outcomes = []
+    for m in (model, other):
+        try:
+            pogc.equilibrium(m)
+            outcomes.append("found")
+        except pogc.PogError as error:
+            outcomes.append(error.diagnostics[0].code)
+    assert outcomes[0] == outcomes[1], outcomes
