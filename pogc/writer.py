@@ -292,8 +292,12 @@ def _write_stream(path: Path, data: bytes) -> None:
     try:
         if str(path) == STDOUT:
             sys.stdout.flush()
-            sys.stdout.buffer.write(data)
-            sys.stdout.buffer.flush()
+            binary = getattr(sys.stdout, "buffer", None)
+            if binary is None:  # a text stream without bytes under it (a notebook's, a redirected one): as text
+                sys.stdout.write(data.decode("utf-8", "replace"))
+                return
+            binary.write(data)
+            binary.flush()
             return
         with open(path, "wb") as stream:
             stream.write(data)

@@ -104,4 +104,5 @@ def test_every_command_line_the_long_run_found_is_now_answered_cleanly(found, tm
     # each was a traceback once (`was`: where and what); a NUL in a path, a name too long, 1e308 / 1e-320 steps
     outcome = run_option_case([arg.replace("models/", str(ROOT / "models") + "/", 1) if arg.startswith("models/")
                                else arg for arg in found["argv"]], str(tmp_path))
-    assert outcome.verdict == "error", f"{found['was']}: {outcome.detail}"
+    # an invalid command line is a clean error; a valid one that crashed (`answer`: ok) now simply works
+    assert outcome.verdict == found.get("answer", "error"), f"{found['was']}: {outcome.detail}"

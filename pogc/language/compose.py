@@ -577,7 +577,9 @@ class _Composer:
         if instance.dims is not None and block.dims is None:
             block = replace(block, dims=instance.dims)
         if block.name.id == instance.name.id:
-            block = replace(block, unit=instance.unit or block.unit, doc=instance.doc or block.doc,
+            # the unit's span goes with it: an error in the instance's unit points at the instance's text
+            unit, unit_span = (instance.unit, instance.unit_span) if instance.unit else (block.unit, block.unit_span)
+            block = replace(block, unit=unit, unit_span=unit_span, doc=instance.doc or block.doc,
                             name=replace(block.name, span=instance.name.span))
         return block
 
