@@ -201,9 +201,16 @@ def _column_scales(F: np.ndarray, J: np.ndarray, z: np.ndarray) -> np.ndarray:
     depends on the units the model is written in."""
     scale = np.abs(z).astype(float)
     magnitude = np.where(np.isfinite(J), np.abs(J), 0.0)
+    # Residuals and derivatives at the rounding of their equation's terms are zeros: their ratio would be
+    # noise (1e14 rad for a crank angle), and which of them round to exact zeros depends on the units.  So a
+    # row counts for an unknown where the unknown weighs in it (its derivative over the row's size) within
+    # 1e-8 of the row where it weighs most, a ratio the units do not change.
+    size = np.maximum(np.max(magnitude * scale[None, :], axis=1, initial=0.0), np.abs(np.where(np.isfinite(F), F, 0)))
+    significant = np.isfinite(F) & (np.abs(F) > 1e-12 * size)
     for j in np.flatnonzero(scale == 0):
-        column = magnitude[:, j]
-        usable = (column > 0) & (np.abs(F) > 0) & np.isfinite(F)
+        weight = np.where(size > 0, magnitude[:, j] / np.where(size > 0, size, 1.0), 0.0)
+        column = np.where(weight >= 1e-8 * np.max(weight, initial=0.0), magnitude[:, j], 0.0)
+        usable = (column > 0) & (np.abs(F) > 0) & significant
         if usable.any():
             scale[j] = float(np.max(np.abs(F[usable]) / column[usable]))
     for _ in range(len(scale)):  # one more unknown sized per pass at least, or none is left to size

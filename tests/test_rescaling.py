@@ -136,9 +136,10 @@ def test_the_full_engine_in_other_units_has_the_same_trajectories_scaled():
     assert np.all(np.abs(found - expected) <= 1e-9 * moved + 1e-12 * np.abs(expected).max(axis=0))
 
 
-@pytest.mark.xfail(strict=True, reason="#32, open: from its initial state the full engine's equilibrium is not "
-                   "found in SI units (P507, |F| 1.7e-3) but is in other units; the solver still depends on them")
-def test_the_full_engine_in_other_units_has_the_same_equilibrium():
+def test_the_full_engine_in_other_units_has_the_same_equilibrium_answer():
+    """It has none from its initial state in any units (a running engine; stopped, its equilibria are a line,
+    which --fix finds).  Before the unknowns' sizes ignored rounding-level derivatives, the crank angle was
+    sized 2.3 rad in SI but 1.5e14 in these units, and only these found a point."""
     model, other, _ = rescaled(ENGINE_FULL, (2, -3, 0, 3, 1))
     outcomes = []
     for m in (model, other):
