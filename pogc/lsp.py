@@ -33,7 +33,7 @@ from .language.compose import SEARCH_PATH_VARIABLE
 from .language.diagnostics import Diagnostic, PogError, Span, terminal_text
 from .language.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS
 from .language.formatter import format_source
-from .language.syntax import parse
+from .language.syntax import Reparser, parse
 from .limits import DEFAULT_LIMITS, LIMIT_NAMES, Limits
 from .model import Model
 from .pipeline import Imports, check_source
@@ -257,14 +257,16 @@ def _version() -> str:
 
 
 class Files:
-    """The texts the server reads besides the document: an open document's as the editor holds it, another
-    file's from disk, read again only when its size or time changed; each text parsed once (by name and text)."""
+    """The texts the server reads: an open document's as the editor holds it, another file's from disk, read
+    again only when its size or time changed; each text parsed once (by name and text), and a new text of a
+    file only in its statements that changed (`syntax.Reparser`)."""
 
     def __init__(self, open_text, limits):
         self.open_text = open_text  # resolved path -> the editor's text, or None
         self.limits = limits  # -> the limits now in force
         self.disk: dict[str, tuple[tuple[int, int], bytes]] = {}
         self.parsed: OrderedDict[tuple[str, str], ast.Module | PogError] = OrderedDict()
+        self.reparser = Reparser(limits())  # a keystroke's text: only its changed statements parsed again
         self.last_good: dict[str, ast.Module] = {}  # by name: the last text of it that parsed
         self.reads = 0  # files read from disk (tests count them)
 
@@ -287,8 +289,10 @@ class Files:
         key = (name, text)
         found = self.parsed.get(key)
         if found is None:
+            if self.reparser.limits != self.limits():
+                self.reparser = Reparser(self.limits())
             try:
-                found = parse(text, name, self.limits())
+                found = self.reparser.parse(text, name)
             except PogError as error:
                 found = error
             self.parsed[key] = found

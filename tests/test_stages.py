@@ -1,13 +1,17 @@
 """Unit tests of each stage on small inputs: parse, check, lower, derive."""
 
+import random
+
 import pytest
 import sympy as sp
 from conftest import ROOT
+from support.fuzzing import FILE, grammar_case, mutated_case
 
 from pogc.language import ast
 from pogc.language.check import check
+from pogc.language.diagnostics import PogError
 from pogc.language.lower import lower
-from pogc.language.syntax import _statement_chunks, parse
+from pogc.language.syntax import Reparser, _statement_chunks, parse
 
 # ---- parse -----------------------------------------------------------------
 
@@ -190,3 +194,45 @@ def test_inline_expands_calls_inside_calls_and_takes_the_derivative_of_a_call():
     assert sp.simplify(model.inline(model.A[0, 0]) + f + f ** 2 + a) == 0
     derivative = sp.Derivative(model.outputs[0].value, i).doit()  # d/di of i * volume(i): a Subs of volume'
     assert model.inline(derivative).free_symbols == {i} and sp.expand(model.inline(derivative)) == 1 + 3 * i ** 2
+
+
+def _parsed(parser, text: str, file: str):
+    """A parse's module, or its errors as data (code, message, span) and how many were left out."""
+    try:
+        return parser(text, file)
+    except PogError as error:
+        return ("errors", tuple((d.code, d.message, d.span) for d in error.diagnostics), error.omitted)
+
+
+def test_the_reparser_gives_parse_s_module_and_errors_on_every_file_and_edit():
+    """syntax.Reparser (the language server's) against parse: every shipped, test, invalid and fuzz-found
+    file, each fuzzed text of 300 seeds, and a model edited a statement at a time (inserted, changed and
+    removed lines) through one Reparser, so that kept statements meet new ones."""
+    files = sorted(ROOT.glob("models/**/*.pog")) + sorted(ROOT.glob("tests/*/*.pog"))
+    texts = [(p.read_text(encoding="utf-8", errors="replace"), str(p)) for p in files]
+    for seed in range(300):
+        rng = random.Random(seed)
+        texts.append((grammar_case(rng) if seed % 3 == 0 else mutated_case(rng), FILE))
+    assert len(texts) > 350
+    for text, file in texts:
+        assert _parsed(Reparser().parse, text, file) == _parsed(parse, text, file), file
+    kept = Reparser()
+    lines = (ROOT / "models" / "engine_full.pog").read_text().split("\n")
+    rng = random.Random(7)
+    reused = 0
+    for step in range(60):
+        k = rng.randrange(len(lines))
+        choice = step % 4
+        if choice == 0:
+            lines[k] = lines[k].replace("=", "= 1 +", 1)  # a changed value (or, on some lines, an error)
+        elif choice == 1:
+            lines.insert(k, f"param extra_{step} = 2")  # the statements below move
+        elif choice == 2 and lines[k].startswith("#"):
+            del lines[k]
+        else:
+            lines[k] = lines[k] + "  # a comment"
+        text = "\n".join(lines)
+        before = sum(len(kept_file) for kept_file in kept.kept.values())
+        assert _parsed(kept.parse, text, "edited.pog") == _parsed(parse, text, "edited.pog"), step
+        reused += before > 0
+    assert reused > 30  # the statements were kept and met the next texts

@@ -638,3 +638,45 @@ def parse(text: str, file: str = "<string>", limits: Limits = DEFAULT_LIMITS) ->
         raise PogError(sorted_diagnostics(problems[:limits.errors]), {file: text},
                        max(len(problems) - limits.errors, 0))
     return module
+
+
+class Reparser:
+    """`parse` for a text that changes a little at a time, as an editor's does: each statement is parsed on
+    its own, at its own lines, and kept, so that the statements of the next text that are unchanged and
+    where they were are not parsed again.  The module and the errors are `parse`'s: a text whose statements
+    do not all parse alone is parsed whole, and `tests/test_stages.py` compares the two on every model and
+    the fuzzer's texts.  What is kept is the last text's statements of each file (bounded by its size)."""
+
+    def __init__(self, limits: Limits = DEFAULT_LIMITS):
+        self.limits = limits
+        self.kept: dict[str, dict[tuple[int, str], tuple[tuple[ast.Statement, ...], tuple[Diagnostic, ...]]]] = {}
+
+    def parse(self, text: str, file: str = "<string>") -> ast.Module:
+        if _size_error(text, file, self.limits) is not None:
+            return parse(text, file, self.limits)
+        before = self.kept.get(file, {})
+        now: dict[tuple[int, str], tuple[tuple[ast.Statement, ...], tuple[Diagnostic, ...]]] = {}
+        lines = text.split("\n")
+        statements: list[ast.Statement] = []
+        problems: list[Diagnostic] = []
+        for start, end in _statement_chunks(text):
+            # the statement at its own lines: blank lines before it cost the lexer one token
+            key = (start, "\n".join(lines[start - 1:end]))
+            found = before.get(key) or now.get(key)
+            if found is None:
+                try:
+                    module, literal = _parse_text("\n" * (start - 1) + key[1] + "\n", file, self.limits)
+                except UnexpectedInput:
+                    self.kept.pop(file, None)
+                    return parse(text, file, self.limits)  # its errors as the whole file's parse finds them
+                found = (module.statements, tuple(literal))
+            now[key] = found
+            statements.extend(found[0])
+            problems.extend(found[1])
+        self.kept[file] = now
+        module = ast.Module(file, tuple(statements))
+        problems += _bounds_errors(module, self.limits)
+        if problems:
+            raise PogError(sorted_diagnostics(problems[:self.limits.errors]), {file: text},
+                           max(len(problems) - self.limits.errors, 0))
+        return module
