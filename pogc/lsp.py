@@ -60,20 +60,11 @@ _COMMON_UNITS = ("1", "s", "m", "kg", "A", "K", "mol", "N", "Pa", "J", "W", "V",
                  "mA", "mH", "uF", "rpm", "deg", "degC")
 _DECLARED = (ast.DimDecl, ast.ParamDecl, ast.InputDecl, ast.OutputDecl, ast.LetDecl, ast.FnDecl, ast.BlockDecl,
              ast.ChainDecl, ast.SubsystemDecl)
-_SYMBOL_KINDS = {ast.DimDecl: types.SymbolKind.Constant, ast.ParamDecl: types.SymbolKind.Constant,
-                 ast.InputDecl: types.SymbolKind.Variable, ast.OutputDecl: types.SymbolKind.Property,
-                 ast.LetDecl: types.SymbolKind.Variable, ast.FnDecl: types.SymbolKind.Function,
-                 ast.BlockDecl: types.SymbolKind.Class, ast.ChainDecl: types.SymbolKind.Event,
-                 ast.SubsystemDecl: types.SymbolKind.Module}
 _KIND_OF_WORD = {"dim": types.SymbolKind.Constant, "param": types.SymbolKind.Constant,
                  "input": types.SymbolKind.Variable, "output": types.SymbolKind.Property,
                  "let": types.SymbolKind.Variable, "fn": types.SymbolKind.Function, "block": types.SymbolKind.Class,
                  "chain": types.SymbolKind.Event, "subsystem": types.SymbolKind.Module,
                  "model": types.SymbolKind.Module, "import": types.SymbolKind.Namespace}
-_WORDS = {ast.DimDecl: "dim", ast.ParamDecl: "param", ast.InputDecl: "input", ast.OutputDecl: "output",
-          ast.LetDecl: "let", ast.FnDecl: "fn", ast.BlockDecl: "block", ast.ChainDecl: "chain",
-          ast.SubsystemDecl: "subsystem"}
-
 
 def _range(span: Span) -> types.Range:
     return types.Range(types.Position(span.line - 1, span.column - 1),
@@ -156,10 +147,6 @@ def check_document(text: str, path: str, settings: Settings = Settings(), import
     return Checked([], None, frozenset())
 
 
-def diagnostics_of(text: str, path: str, settings: Settings = Settings()) -> list[types.Diagnostic]:
-    return check_document(text, path, settings).diagnostics
-
-
 def _word_at(text: str, position: types.Position) -> str:
     lines = text.splitlines()
     if position.line >= len(lines):
@@ -195,9 +182,9 @@ def symbols_of(text: str, path: str) -> list[types.DocumentSymbol]:
     def symbol(declaration, children=()):
         name = declaration.name.id
         detail = getattr(declaration, "doc", "") or None
-        return types.DocumentSymbol(name=name, kind=_SYMBOL_KINDS[type(declaration)], range=_range(declaration.span),
-                                    selection_range=_range(declaration.name.span), detail=detail,
-                                    children=list(children) or None)
+        return types.DocumentSymbol(name=name, kind=_KIND_OF_WORD[navigation.word_of(declaration)],
+                                    range=_range(declaration.span), selection_range=_range(declaration.name.span),
+                                    detail=detail, children=list(children) or None)
 
     found: list[types.DocumentSymbol] = []
     inside: tuple[ast.SubsystemDecl, list] | None = None  # the statements up to `end` are a subsystem's
