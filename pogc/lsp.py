@@ -29,14 +29,15 @@ from pygls.lsp.server import LanguageServer
 
 from . import kinds
 from .language import ast, navigation
-from .language.compose import SEARCH_PATH_VARIABLE
+from .language.compose import import_places
 from .language.diagnostics import Diagnostic, PogError, Span, terminal_text
 from .language.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS
 from .language.formatter import format_source
-from .language.syntax import Reparser, parse
+from .language.syntax import Reparser
 from .limits import DEFAULT_LIMITS, LIMIT_NAMES, Limits
 from .model import Model
 from .pipeline import Imports, check_source
+from .report.view import md_code, md_text
 from .resources import library_root
 from .targets.state_space import equations
 
@@ -166,16 +167,8 @@ def _source_of(text: str, span: Span) -> str:
                       lines[span.end_line - 1][:span.end_column - 1]])
 
 
-def _module(text: str, path: str) -> ast.Module | None:
-    try:
-        return parse(text, path)
-    except PogError:
-        return None
-
-
-def symbols_of(text: str, path: str) -> list[types.DocumentSymbol]:
+def symbols_of(module: ast.Module | None) -> list[types.DocumentSymbol]:
     """The outline: each declaration, a subsystem's inside it."""
-    module = _module(text, path)
     if module is None:
         return []
 
@@ -226,8 +219,9 @@ def formatting_of(text: str) -> list[types.TextEdit] | None:
 
 def state_rows(model: Model, block: str) -> list[str]:
     """The derived state equations a block's states take part in: its own rows (`L_i*Q_in' = ...`)."""
-    mine = [k for k, state in enumerate(model.states)
-            if state == block or state.startswith((f"{block}.", f"{block}[", f"{block}_"))]
+    # its own state, its elements (`Q_i[2]`), an instance's states (`t1.p`) and a repeated one's (`cell_3.i`)
+    own = re.compile(re.escape(block) + r"(\[|\.|_\d+\.|$)")
+    mine = [k for k, state in enumerate(model.states) if own.match(state)]
     if not mine:
         return []
     lines = equations(model)
@@ -313,14 +307,6 @@ class Files:
             return None
 
 
-def _places(importer: str, settings: Settings) -> list[Path]:
-    """Where an import looks, in compose's order: beside the importing file, the search path, the library."""
-    variable = os.environ.get(SEARCH_PATH_VARIABLE, "")
-    library = library_root()
-    return ([Path(importer).parent] + [Path(d) for d in settings.search_path]
-            + [Path(d) for d in variable.split(os.pathsep) if d] + ([library] if library is not None else []))
-
-
 class Workspace:
     """The server's view of the files: what an import names, which files a rename or a search reads."""
 
@@ -330,17 +316,19 @@ class Workspace:
         self.roots: list[Path] = []
 
     def loader(self, decl: ast.ImportDecl, importer: str) -> tuple[str, ast.Module] | None:
-        """The file an import names, by the import rule's shape (a relative path to a regular `.pog` file that
-        stays inside the place it is found in); only parsed, never run."""
+        """The file an import names, looked for where compose looks (`import_places`), by the import rule's
+        shape (a relative path to a regular `.pog` file inside the region of the place it is found in); only
+        parsed, never run."""
         if os.path.isabs(decl.path) or decl.path.startswith("~") or not decl.path.endswith(".pog"):
             return None
-        for place in _places(importer, self.settings):
+        own_region = Path(self.settings.root) if self.settings.root else Path(importer).parent
+        for place, region in import_places(importer, self.settings.search_path, own_region):
             candidate = place / decl.path
             try:
                 if not candidate.exists():
                     continue
                 found = candidate.resolve()
-                if not found.is_relative_to(place.resolve()) or not stat.S_ISREG(found.stat().st_mode):
+                if not found.is_relative_to(region.resolve()) or not stat.S_ISREG(found.stat().st_mode):
                     return None
             except (OSError, RuntimeError):
                 return None
@@ -378,18 +366,25 @@ def _location(span: Span, path: str) -> types.Location:
     return types.Location(Path(path).as_uri(), _range(span))
 
 
+def _fenced(text: str, language: str = "") -> str:
+    """A Markdown code block that no run of backticks in the text can close."""
+    fence = "`" * max(3, 1 + max((len(run) for run in re.findall(r"`+", text)), default=0))
+    return f"{fence}{language}\n{text}\n{fence}"
+
+
 def _hover_markdown(statement: ast.Statement, text: str, word: str, rows: list[str]) -> str:
+    """The hover of a declaration; the model's text in it (the statement, its unit, its doc) stays text."""
     written = _source_of(text, statement.span) if text else ""
     kind = navigation.word_of(statement) or type(statement).__name__
-    parts = [f"**{kind}** `{word}`"] + ([f"```pog\n{written}\n```"] if written else [])
+    parts = [f"**{kind}** {md_code(word)}"] + ([_fenced(written, "pog")] if written else [])
     unit = getattr(statement, "unit", "")
     if unit:
-        parts.append(f"unit: `{unit}`")
+        parts.append(f"unit: {md_code(unit)}")
     doc = getattr(statement, "doc", "")
     if doc:
-        parts.append(doc)
+        parts.append(md_text(doc))
     if rows:
-        parts.append("state equation" + ("s" if len(rows) > 1 else "") + ":\n\n```\n" + "\n".join(rows) + "\n```")
+        parts.append("state equation" + ("s" if len(rows) > 1 else "") + ":\n\n" + _fenced("\n".join(rows)))
     return "\n\n".join(parts)
 
 
@@ -686,7 +681,8 @@ def server(settings: Settings = Settings()) -> LanguageServer:
         lambda params: session.rename(params.text_document.uri, params.position, params.new_name))
     ls.feature(T.WORKSPACE_SYMBOL)(lambda params: session.workspace_symbols(params.query))
     ls.feature(T.TEXT_DOCUMENT_DOCUMENT_SYMBOL)(
-        lambda params: symbols_of(session.text(params.text_document.uri), _path_of(params.text_document.uri)))
+        lambda params: symbols_of(session.files.document(session.text(params.text_document.uri),
+                                                         session.path(params.text_document.uri))))
     ls.feature(T.TEXT_DOCUMENT_COMPLETION, T.CompletionOptions(trigger_characters=[".", "[", "("]))(
         lambda params: T.CompletionList(is_incomplete=False,
                                         items=session.completion(params.text_document.uri, params.position)))

@@ -17,7 +17,7 @@ import sympy as sp
 from .model import Model
 from .report.analysis import Report
 from .report.view import render_report
-from .runtime import Trajectory
+from .runtime import BOOKS, Trajectory
 from .targets.scheme import draw_scheme
 from .targets.state_space import _latex, to_latex
 
@@ -88,7 +88,6 @@ def trajectory_html(run: Trajectory) -> str:
 
 PLOTTED = 6  # columns of a run drawn under its table (the states and outputs first; the energy books last)
 _POINTS = 600  # points of each drawn line at most (a long run is thinned, its extremes kept)
-_BOOKS = ("E", "P_diss", "P_in", "W_in", "W_diss")
 
 
 def _thinned(values: np.ndarray) -> np.ndarray:
@@ -109,7 +108,7 @@ def trajectory_svg(run: Trajectory) -> str:
     if "t" not in run.columns or len(run.data) < 2:
         return ""
     t = run.column("t")
-    names = [c for c in run.columns if c != "t" and c not in _BOOKS] + [c for c in _BOOKS if c in run.columns]
+    names = [c for c in run.columns if c != "t" and c not in BOOKS] + [c for c in BOOKS if c in run.columns]
     names = names[:PLOTTED]
     width, height, left, gap = 640, 64, 150, 10
     span = float(t[-1] - t[0]) or 1.0

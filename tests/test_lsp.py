@@ -13,6 +13,8 @@ pytest_lsp = pytest.importorskip("pytest_lsp")
 from lsprotocol import types  # noqa: E402
 from pytest_lsp import ClientServerConfig, LanguageClient, client_capabilities  # noqa: E402
 
+import pogc  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
 INVALID = sorted((ROOT / "tests" / "invalid").glob("*.pog"))
@@ -398,3 +400,24 @@ def test_imports_are_read_and_parsed_once_per_version(two_files):
     held[str((two_files / "parts.pog").resolve())] = PARTS  # now open in the editor: its text wins
     check_document(PLANT, plant, Settings(), files.imports())
     assert files.reads == 2
+
+
+def test_a_hover_keeps_model_text_as_text_and_names_only_the_blocks_own_rows():
+    from pogc.language.syntax import parse
+    from pogc.lsp import _hover_markdown, state_rows
+
+    text = 'param p = 1 [m`s]  "doc ``` <img src=x onerror=1> **bold** [link](http://x)"\n'
+    statement = parse(text, "x.pog").statements[0]
+    shown = _hover_markdown(statement, text, "p", [])
+    fences = [line for line in shown.splitlines() if line.startswith("```")]
+    assert fences[0] == "````pog" and fences[-1] == "````"  # longer than the doc's own run of three
+    doc = shown.split("\n\n")[-1]
+    assert "<img" not in doc and "\\*\\*bold\\*\\*" in doc and "\\[link\\]" in doc
+    assert "unit: `m's`" in shown
+
+    model = pogc.load(MODELS / "engine.pog")
+    assert [row.split(" = ")[0] for row in state_rows(model, "Q_i")] == [
+        f"L_i*Q_i[{k}]'" for k in range(4)]  # the valves' rows, not Q_in's
+    assert len(state_rows(model, "Q_in")) == 1 and state_rows(model, "Q") == []
+    ladder = pogc.load(MODELS / "ladder.pog")
+    assert len(state_rows(ladder, "cell")) == 16  # a repeated instance's states, cell_1.i ... cell_8.v

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import os
 import stat
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -164,15 +164,7 @@ class _Composer:
         scope.subsystems[name.id] = Subsystem(decl, ports, scope)
 
     def places(self, importer: str) -> list[tuple[Path, Path]]:
-        """Where an import of `importer` looks, in order, each with the region it must stay inside: the importing
-        file's directory (within the region that file was admitted under: the compilation root for the model),
-        each `--path` and `$POGC_PATH` directory, and the block library (each its own region)."""
-        own = Path(importer).parent if importer and not importer.startswith("<") else Path(".")
-        variable = os.environ.get(SEARCH_PATH_VARIABLE, "")
-        directories = [Path(d) for d in list(self.search_path) + [d for d in variable.split(os.pathsep) if d]]
-        library = library_root()
-        places = [(own, self.regions.get(importer, self.root))] + [(d, d) for d in directories]
-        return places + ([(library, library)] if library is not None else [])
+        return import_places(importer, self.search_path, self.regions.get(importer, self.root))
 
     def resolve(self, decl: ast.ImportDecl, importer: str) -> tuple[Path, Path] | None:
         """The file an import names and the region it was found in; None, with the error recorded, when there is
@@ -710,6 +702,18 @@ def _declared(statement: ast.Statement) -> str | None:
 def _keyword(statement: ast.Statement) -> str:
     return {ast.ModelDecl: "model", ast.InputDecl: "input", ast.ImportDecl: "import",
             ast.SubsystemDecl: "subsystem"}.get(type(statement), type(statement).__name__)
+
+
+def import_places(importer: str, search_path: Sequence[str], own_region: Path) -> list[tuple[Path, Path]]:
+    """Where an import of `importer` looks, in order, each with the region it must stay inside: the importing
+    file's directory (within `own_region`, the region that file was admitted under: the compilation root for
+    the model), each `--path` and `$POGC_PATH` directory, and the block library (each its own region)."""
+    own = Path(importer).parent if importer and not importer.startswith("<") else Path(".")
+    variable = os.environ.get(SEARCH_PATH_VARIABLE, "")
+    directories = [Path(d) for d in list(search_path) + [d for d in variable.split(os.pathsep) if d]]
+    library = library_root()
+    places = [(own, own_region)] + [(d, d) for d in directories]
+    return places + ([(library, library)] if library is not None else [])
 
 
 def read_bytes(path: Path, most: int) -> bytes:

@@ -246,9 +246,10 @@ class _Resolver:
         if block.dims is not None:
             yield from self.expression(scope, block.dims)
         target = self.subsystem(scope, block.kind)
-        if target is not None:
-            yield from self.name(scope, block.kind) if "." in block.kind.id else iter(
-                [Occurrence(target[0], block.kind.span, False)])
+        if target is not None and "." in block.kind.id:
+            yield from self.name(scope, block.kind)  # the namespace and the subsystem
+        elif target is not None:
+            yield Occurrence(target[0], block.kind.span, False)
         for argument in block.args:
             if argument.keyword is not None and target is not None:
                 param = target[1].scopes.get(target[0].name, _Scope()).symbols.get(argument.keyword.id)
