@@ -5,13 +5,18 @@ import random
 import pytest
 import sympy as sp
 from conftest import ROOT
+from lark import Lark, Token
+from lark.exceptions import UnexpectedInput
+from lark.lexer import ContextualLexer
 from support.fuzzing import FILE, grammar_case, mutated_case
 
-from pogc.language import ast
+from pogc.language import ast, parser_tables
 from pogc.language.check import check
 from pogc.language.diagnostics import PogError
+from pogc.language.lexer import RootFirstLexer
 from pogc.language.lower import lower
-from pogc.language.syntax import Reparser, _statement_chunks, parse
+from pogc.language.syntax import Reparser, _BracketPostLexer, _statement_chunks, parse
+from pogc.resources import grammar_text
 
 # ---- parse -----------------------------------------------------------------
 
@@ -194,6 +199,69 @@ def test_inline_expands_calls_inside_calls_and_takes_the_derivative_of_a_call():
     assert sp.simplify(model.inline(model.A[0, 0]) + f + f ** 2 + a) == 0
     derivative = sp.Derivative(model.outputs[0].value, i).doit()  # d/di of i * volume(i): a Subs of volume'
     assert model.inline(derivative).free_symbols == {i} and sp.expand(model.inline(derivative)) == 1 + 3 * i ** 2
+
+
+def _lark_outcome(parser, text: str):
+    """lark's parse tree with every token's type, text and place, or its error as data."""
+    def flat(node):
+        if isinstance(node, Token):
+            return (node.type, str(node), node.line, node.column, node.end_line, node.end_column, node.start_pos)
+        if node is None:
+            return None
+        return (node.data, tuple(flat(child) for child in node.children))
+    try:
+        return flat(parser.parse(text))
+    except UnexpectedInput as error:
+        token = getattr(error, "token", None)
+        return (type(error).__name__, error.line, error.column, sorted(getattr(error, "expected", None) or ()),
+                sorted(getattr(error, "allowed", None) or ()), token and (token.type, str(token)))
+
+
+def test_the_root_first_lexer_reads_every_text_as_lark_s_contextual_lexer():
+    """pogc.language.lexer against lark's own contextual lexer, with the bracket post-lexer of each: the
+    same tree, tokens and places, or the same error, on every shipped, test and invalid file and on 600
+    fuzzed texts; the shipped models are read without compiling any state's own scanner."""
+    ours = parser_tables.load(_BracketPostLexer())
+    theirs = Lark(grammar_text(), postlex=_BracketPostLexer(), **parser_tables.OPTIONS)
+    assert type(ours.parser.lexer.lexer).__name__ == "RootFirstLexer"
+    assert type(theirs.parser.lexer.lexer) is ContextualLexer
+    files = sorted(ROOT.glob("models/**/*.pog")) + sorted(ROOT.glob("tests/*/*.pog"))
+    texts = [p.read_text(encoding="utf-8", errors="replace") for p in files]
+    texts += [grammar_case(random.Random(seed)) if seed % 3 == 0 else mutated_case(random.Random(seed))
+              for seed in range(1000, 1600)]
+    outcomes = {"tree": 0, "error": 0}
+    for text in texts:
+        expected = _lark_outcome(theirs, text)
+        assert _lark_outcome(ours, text) == expected, text
+        outcomes["tree" if expected and expected[0] == "start" else "error"] += 1
+    assert min(outcomes.values()) > 100, outcomes
+    fresh = parser_tables.load(_BracketPostLexer())
+    for path in sorted(ROOT.glob("models/**/*.pog")):
+        fresh.parse(path.read_text(encoding="utf-8"))
+    state_lexers = set(fresh.parser.lexer.lexer.lexers.values())
+    assert len(state_lexers) > 40 and not [lexer for lexer in state_lexers if lexer._scanner is not None]
+
+
+_TOY_GRAMMAR = r"""
+start: NAME ":" item
+item: K | T
+K.2: "ab"
+NAME.2: /ab(?!c)|[d-z]+/
+T: /abc!/
+%ignore " "
+"""
+
+
+@pytest.mark.parametrize("text", ["x:abc!", "x: ab", "ab:ab", "x:abd", "x:"])
+def test_the_root_first_lexer_keeps_lark_s_answer_where_a_left_out_keyword_comes_first(text):
+    """Where the state after `:` has the keyword `ab` but not NAME, its scanner tries `ab` before T although
+    the whole scanner leaves `ab` to NAME (which fails here): "x:abc!" is `ab` and then an error, not T."""
+    def outcome(plugins):
+        try:
+            return Lark(_TOY_GRAMMAR, parser="lalr", lexer="contextual", _plugins=plugins).parse(text)
+        except UnexpectedInput as error:
+            return type(error).__name__, error.line, error.column
+    assert outcome({"ContextualLexer": RootFirstLexer}) == outcome({})
 
 
 def _parsed(parser, text: str, file: str):

@@ -22,9 +22,11 @@ from lark.grammar import Rule
 from lark.lexer import TerminalDef
 
 from ..resources import grammar_text, resource_dir
+from .lexer import RootFirstLexer
 
 OPTIONS = dict(parser="lalr", lexer="contextual", propagate_positions=True, maybe_placeholders=True)
 _HEADER = b"pogc parser tables\n"
+_PLUGINS = {"ContextualLexer": RootFirstLexer}  # the same tokens, from fewer compiled scanners (lexer.py)
 
 
 def tables_path():
@@ -48,12 +50,13 @@ def _head() -> bytes:
 
 
 def build(postlex) -> Lark:
-    return Lark(grammar_text(), postlex=postlex, **OPTIONS)
+    return Lark(grammar_text(), postlex=postlex, _plugins=_PLUGINS, **OPTIONS)
 
 
 def serialised(postlex) -> bytes:
     data, memo = build(postlex).memo_serialize([TerminalDef, Rule])
-    data["options"] = {k: v for k, v in data["options"].items() if k != "postlex"}  # given again on load
+    given_on_load = ("postlex", "_plugins")
+    data["options"] = {k: v for k, v in data["options"].items() if k not in given_on_load}
     return _head() + marshal.dumps({"data": data, "memo": memo})
 
 
@@ -67,7 +70,7 @@ def load(postlex) -> Lark:
     if not blob.startswith(head):
         return build(postlex)
     try:
-        return Lark.__new__(Lark)._load(marshal.loads(blob[len(head):]), postlex=postlex)
+        return Lark.__new__(Lark)._load(marshal.loads(blob[len(head):]), postlex=postlex, _plugins=_PLUGINS)
     except (ValueError, EOFError, TypeError, KeyError):
         return build(postlex)
 
