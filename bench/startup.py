@@ -39,12 +39,14 @@ from pogc.language.syntax import _BracketPostLexer
 ROOT = Path(__file__).resolve().parent.parent
 POGC = [found] if (found := shutil.which("pogc")) else [sys.executable, "-m", "pogc"]  # the console script a user types
 FLOOR = "import sympy, lark; sympy.Symbol('x') + sympy.Symbol('y')"
+FROZEN = "; import gc; gc.freeze()"  # as pogc's process ends (pogc/launch.py): no last collections over the heap
 
 COMMANDS = {
     "python -c pass": [sys.executable, "-c", "pass"],
     "import lark": [sys.executable, "-c", "import lark"],
     "import sympy": [sys.executable, "-c", "import sympy"],
     "floor: sympy, lark, one sum": [sys.executable, "-c", FLOOR],
+    "floor, heap frozen at exit": [sys.executable, "-c", FLOOR + FROZEN],
     "import sympy, numpy, lark": [sys.executable, "-c", "import sympy, numpy, lark"],
     "pogc check models/rlc.pog": [*POGC, "check", str(ROOT / "models" / "rlc.pog")],
     "pogc check models/engine.pog": [*POGC, "check", str(ROOT / "models" / "engine.pog")],
@@ -81,6 +83,29 @@ def parser_time(make) -> float:
         make(_BracketPostLexer())
         times.append(time.perf_counter() - start)
     return min(times)
+
+
+FIRST_PARSE = """
+import marshal, sys, time
+from lark import Lark
+from pogc.language import parser_tables
+from pogc.language.syntax import _BracketPostLexer
+blob = parser_tables.tables_path().read_bytes()
+plugins = parser_tables._PLUGINS if sys.argv[1] == "pogc" else {}
+parser = Lark.__new__(Lark)._load(marshal.loads(blob[len(parser_tables._head()):]), postlex=_BracketPostLexer(),
+                                  _plugins=plugins)
+text = open(sys.argv[2]).read()
+start = time.perf_counter()
+parser.parse(text)
+print(time.perf_counter() - start)
+"""
+
+
+def first_parse(lexer: str) -> float:
+    """A new process's first parse of the engine (its scanners compiled then), with lark's lexer or pogc's."""
+    found = subprocess.run([sys.executable, "-c", FIRST_PARSE, lexer, str(ROOT / "models" / "engine.pog")],
+                           check=True, capture_output=True, text=True)
+    return float(found.stdout)
 
 
 def unit_stages(path: Path) -> tuple[float, float, float]:
@@ -124,9 +149,11 @@ def main() -> None:
     for label, found in times.items():
         print(f"{label:<30} {statistics.median(found):>10.3f} {min(found):>9.3f}")
     floor = statistics.median(times["floor: sympy, lark, one sum"])
+    frozen = statistics.median(times["floor, heap frozen at exit"])
     for label in ("pogc check models/rlc.pog", "pogc check models/engine.pog"):
         check = statistics.median(times[label])
-        print(f"{label}: {check / floor:.2f} x the floor, {1e3 * (check - floor):.0f} ms above it (medians)")
+        print(f"{label}: {check / floor:.2f} x the floor, {1e3 * (check - floor):.0f} ms above it; "
+              f"{1e3 * (check - frozen):.0f} ms above the frozen floor (medians)")
     # `pogc check` checks units by default: what that costs, against pogc's own part above the floor
     with_units, without = (statistics.median(times[label]) for label in ("pogc check models/engine.pog",
                                                                           "pogc check --units off engine"))
@@ -141,6 +168,9 @@ def main() -> None:
         print(f"this tree / {args.against}: {mine / theirs:.3f} (medians), {1e3 * (mine - theirs):+.0f} ms")
     print(f"parser: loading the stored tables takes {1e3 * parser_time(parser_tables.load):.1f} ms, building "
           f"them from the grammar {1e3 * parser_time(parser_tables.build):.1f} ms (best of 5)")
+    lark_s, ours = (statistics.median(first_parse(lexer) for _ in range(5)) for lexer in ("lark", "pogc"))
+    print(f"lexer: a new process's first parse of models/engine.pog takes {1e3 * lark_s:.1f} ms with lark's "
+          f"contextual lexer, {1e3 * ours:.1f} ms with pogc's (pogc/language/lexer.py; median of 5)")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@
     >>> report = pogc.analyse(engine, run)                     # with the run's energy books
     >>> point = pogc.equilibrium(engine)                       # and pogc.linearize, sweep, fit, scheme
 
-Every verb of the command line is a function here (`pogc.pipeline`: compile and generate;
+Every verb of the command line is a function here (`pogc.pipeline`: compile; `pogc.targets`: generate;
 `pogc.api`: everything done with a compiled model), each returning a record.
 """
 
@@ -34,11 +34,13 @@ if TYPE_CHECKING:
         sweep,
     )
     from .model import Model
-    from .pipeline import compile_source, generate, load
+    from .pipeline import compile_source, load
+    from .targets import generate
 
 # The compiler (sympy, lark) and NumPy are imported when the API is first touched, not with the package: a
 # warm `pogc simulate` (pogc.launch) runs from the cache with none of it.
-_LAZY = {"Model": "pogc.model", **{name: "pogc.pipeline" for name in ("compile_source", "generate", "load")},
+_LAZY = {"Model": "pogc.model", "generate": "pogc.targets",
+         **{name: "pogc.pipeline" for name in ("compile_source", "load")},
          **{name: "pogc.api" for name in ("analyse", "equilibrium", "fit", "linearize", "linearize_symbolic",
                                           "scheme", "simulate", "simulate_batch", "sweep")}}
 

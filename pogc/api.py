@@ -28,7 +28,6 @@ from .model import Model
 from .operating import Equilibrium, Linearization, SymbolicLinearization, linearize_symbolic
 from .operating import equilibrium as solve_equilibrium
 from .operating import linearize as linearize_at
-from .pipeline import unsupported
 from .report.analysis import Report, with_trajectory
 from .report.analysis import analyse as structure
 from .runs import refuse_above_limits
@@ -67,7 +66,7 @@ def analyse(model: Model, trajectory: Trajectory | None = None,
     try:
         result = structure(model)
     except UnsupportedKind as error:
-        raise unsupported(model.blocks, error) from None
+        raise error.at_first_block(model.blocks) from None
     if trajectory is not None:
         result = with_trajectory(result, trajectory, dict(signals or {}))
     return result

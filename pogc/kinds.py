@@ -15,11 +15,13 @@ then an entry in each `DispatchTable` the tests name.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 import sympy as sp
+
+from .language.diagnostics import Diagnostic, PogError
 
 # The roles a kind can play in the scheme.
 ELABORATION = "elaboration"  # a summation and a transfer function between two sections
@@ -43,6 +45,8 @@ DELTA = sp.Symbol("Δ", real=True)
 
 @dataclass(frozen=True)
 class Argument:
+    """One argument a block kind takes: its shape, and what it binds."""
+
     name: str
     shape: str
     doc: str
@@ -263,6 +267,15 @@ class UnsupportedKind(Exception):
         self.owner = owner
         self.kind_name = kind_name
         self.what = what
+
+    def at_first_block(self, blocks: Sequence[Any]) -> PogError:
+        """The user's error: one P508 at the first of the model's blocks (checked ones) of this kind."""
+        block = next((b for b in blocks if b.kind == self.kind_name), None)
+        where = f"block `{block.name}` is of kind `{self.kind_name}`, but " if block else ""
+        return PogError([Diagnostic("P508", f"{where}{self}", block.span if block else None,
+                                    "no rule for this kind" if block else "",
+                                    hints=("this is a gap in pogc, not in the model: please report it; "
+                                           "docs/design.md says which tables a kind needs",))])
 
 
 @dataclass

@@ -9,6 +9,7 @@ parse, a card that does not hold) goes to `pogc.cli` from the start, which says 
 
 from __future__ import annotations
 
+import gc
 import sys
 
 from .commands import load
@@ -20,6 +21,9 @@ def entry_point() -> None:
     except KeyboardInterrupt:  # Ctrl-C: no traceback; every file is written whole or not at all (writer.py)
         sys.stderr.write("pogc: interrupted\n")
         status = 130
+    # The heap dies with the process: without this the interpreter's last collections walk every object of
+    # sympy's (60 ms of a 0.6 s `pogc check`).  Exit handlers still run and every file is already closed.
+    gc.freeze()
     raise SystemExit(status)
 
 

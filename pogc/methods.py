@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Method:
+    """One integration method: its name, its help, its code in the C library."""
+
     name: str
     summary: str  # one phrase of `--method` help
     c_code: int   # the `method` argument of the generated C library's run functions

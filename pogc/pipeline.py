@@ -1,11 +1,11 @@
-"""The compiler in one place: source text to a `Model`, and a `Model` to generated files.
+"""The compiler in one place: source text to a `Model`.
 
     source text -parse-> ast.Module -compose-> ast.Module (-read_units-> UnitTable)
         -check-> CheckedModel -lower-> Graph (-check_units-> UnitSummary) -derive-> StateSpace
-    Model -generate-> {path: text | bytes}        (pogc.targets)
+    Model -generate-> {path: text | bytes}        (pogc.targets.generate, which imports the code generators)
 
 What is done with a model past that (simulate, analyse, equilibrium, linearize, sweep, fit, scheme) is
-`pogc.api`, which imports NumPy; this module does not, so `pogc check` and `pogc derive` start light.
+`pogc.api`, which imports NumPy; this module does not, nor the targets, so `pogc check` starts light.
 Every command is arguments -> these functions (or pogc.api's) -> the writer.
 """
 
@@ -20,7 +20,6 @@ from pathlib import Path
 from .kinds import UnsupportedKind
 from .language import ast
 from .language.check import check, require_state
-from .language.checked import Block
 from .language.compose import Parser, Reader, check_port_kinds, compose
 from .language.derive import derive
 from .language.diagnostics import Diagnostic, PogError, Span, shown_path
@@ -30,8 +29,7 @@ from .language.unit_check import check_units
 from .language.unit_table import read_units
 from .limits import DEFAULT_LIMITS, Limits
 from .model import Model, Origin
-from .targets import Files, reserved_names
-from .targets import generate as files_of
+from .reserved import reserved_names
 
 
 def compile_source(text: str, file: str = "<string>", overrides: Mapping[str, object] | None = None,
@@ -80,7 +78,7 @@ def _compile_module(module, text: str, file: str, overrides, limits: Limits, sea
     except PogError as error:
         raise PogError(error.diagnostics, {**error.sources, **sources}, error.omitted) from None
     except UnsupportedKind as error:  # only after check: the kinds come from its blocks
-        raise PogError(unsupported(checked.blocks, error).diagnostics, sources) from None
+        raise PogError(error.at_first_block(checked.blocks).diagnostics, sources) from None
     origin = Origin(text, tuple(sorted((overrides or {}).items())), tuple(search_path), root)
     return Model(checked.name, checked.doc, file, checked, graph, space, composed.instances,
                  content_key(file, sources, overrides), composed.looked_at, origin, summary, table)
@@ -187,20 +185,3 @@ def load(path: str | Path, limits: Limits = DEFAULT_LIMITS, search_path: Sequenc
     `compile_source` ("check" or "strict" check the model's units)."""
     return compile_source(read_source(path, limits), str(path), overrides, limits, search_path, root, units)
 
-
-def unsupported(blocks: Sequence[Block], error: UnsupportedKind) -> PogError:
-    """A stage or back end without a rule for a kind the model uses: one error at the first block of that kind."""
-    block = next((b for b in blocks if b.kind == error.kind_name), None)
-    where = f"block `{block.name}` is of kind `{error.kind_name}`, but " if block else ""
-    return PogError([Diagnostic("P508", f"{where}{error}", block.span if block else None,
-                                "no rule for this kind" if block else "",
-                                hints=("this is a gap in pogc, not in the model: please report it; "
-                                       "docs/design.md says which tables a kind needs",))])
-
-
-def generate(model: Model, targets: Sequence[str]) -> Files:
-    """The files of the given targets (`all`: every registered one), by path relative to the output directory."""
-    try:
-        return files_of(model, targets)
-    except UnsupportedKind as error:
-        raise unsupported(model.blocks, error) from None

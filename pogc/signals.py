@@ -31,6 +31,8 @@ NOISE_HOLDS = 20_000  # values a `noise` signal draws; it holds the last one aft
 
 @dataclass(frozen=True)
 class Signal:
+    """A sampled signal: its times and its values."""
+
     times: tuple[float, ...]
     values: tuple[float, ...]
 

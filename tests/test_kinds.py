@@ -3,7 +3,7 @@
 import pytest
 
 import pogc
-from pogc import api, kinds, pipeline
+from pogc import api, kinds
 from pogc.kinds import KINDS, TABLES, Kind
 from pogc.language.diagnostics import PogError
 from pogc.report import analyse
@@ -29,7 +29,7 @@ def test_every_kind_table_has_a_rule_for_every_kind_it_covers():
 @pytest.mark.parametrize("kind", sorted(KINDS))
 def test_every_kind_through_every_target(kind, target):
     model = pogc.compile_source(KINDS[kind].example, f"{kind}.pog")
-    files = pipeline.generate(model, (target,))
+    files = pogc.generate(model, (target,))
     assert files and all(data for data in files.values())
 
 
@@ -65,8 +65,8 @@ def dummy_kind():
 
 
 @pytest.mark.parametrize("owner, run", [
-    ("the block diagram", lambda model: pipeline.generate(model, ("simulink",))),
-    ("the scheme drawing", lambda model: pipeline.generate(model, ("scheme",))),
+    ("the block diagram", lambda model: pogc.generate(model, ("simulink",))),
+    ("the scheme drawing", lambda model: pogc.generate(model, ("scheme",))),
     ("the report's dissipation table", lambda model: api.analyse(model)),
 ])
 def test_a_back_end_not_taught_a_kind_fails_naming_it(dummy_kind, owner, run):
@@ -91,7 +91,7 @@ def test_a_kind_taught_everywhere_works_everywhere(dummy_kind):
     model = dummy_kind(None)
     static = pogc.compile_source(KINDS["static"].example, "static.pog")
     assert model.A == static.A and model.B == static.B
-    assert len(pipeline.generate(model, ("all",))) == len(pipeline.generate(static, ("all",)))
+    assert len(pogc.generate(model, ("all",))) == len(pogc.generate(static, ("all",)))
     assert [d.element for d in analyse(model).dissipations] == ["r", "g"]
 
 

@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # Lowest first.  A module is in the layer of the longest prefix that names it.
 LAYERS = (
-    ("the vocabulary", ("pogc.limits", "pogc.methods", "pogc.resources", "pogc.cache", "pogc.units",
+    ("the vocabulary", ("pogc.limits", "pogc.methods", "pogc.resources", "pogc.cache", "pogc.units", "pogc.reserved",
                         "pogc.language.diagnostics", "pogc.language.numbers")),
     ("the language and the writer", ("pogc.kinds", "pogc.language", "pogc.writer")),
     ("the model and its files", ("pogc.model", "pogc.targets", "pogc.pipeline", "pogc.overrides", "pogc.signals",

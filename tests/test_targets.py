@@ -2,6 +2,8 @@
 
 import ast
 import io
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -65,6 +67,20 @@ def test_a_targets_reserved_words_are_refused_as_names(throwaway_target, compile
         compile_text("param repeat = 1\ninput V = 1\nblock i: dynamic(1)\nchain { V -> (1) i (2) <- 0 }\n")
     (diagnostic,) = raised.value.diagnostics
     assert diagnostic.code == "P203" and "the generated names code" in diagnostic.label
+
+
+
+def test_a_check_imports_no_target_and_refuses_the_same_words_as_with_every_target_loaded():
+    """`pogc check` loads no code generator: the built-in languages' reserved words are in pogc/reserved.py,
+    and are the very ones the built-in targets claim when they register (a new built-in language's list
+    left out of it would refuse nothing until a target is imported, and fails here)."""
+    code = ("import sys, pogc.reserved as r, pogc.commands.check, pogc.cli\n"
+            "before = r.reserved_names()\n"
+            "assert pogc.cli.main(['check', 'models/engine.pog']) == 0\n"
+            "assert not [m for m in sys.modules if m.startswith('pogc.targets')], 'a target was imported'\n"
+            "import pogc.targets\n"
+            "assert r.reserved_names() == before, set(r.reserved_names().items()) ^ set(before.items())\n")
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True)
 
 
 def test_a_binary_target_is_written_and_recognised_by_its_marker(zip_target, tmp_path, capsys):

@@ -21,6 +21,8 @@ from types import ModuleType
 
 @dataclass(frozen=True)
 class CommandInfo:
+    """One `pogc` command: its name, summary, module and aliases."""
+
     name: str
     summary: str  # one line of `pogc --help`
     module: str  # the absolute dotted name of the module that implements it

@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..language.diagnostics import Diagnostic, PogError
-from ..pipeline import generate
-from ..targets import TARGETS, Files, all_target_names, target_names
+from ..targets import TARGETS, Files, all_target_names, generate, target_names
 from ..writer import stale_files, write_files
 from .invocation import Invocation
 from .options import add_overrides

@@ -23,6 +23,8 @@ from .options import limits_of
 
 @dataclass(frozen=True)
 class Invocation:
+    """What every command shares of the command line: limits, paths, error format."""
+
     limits: Limits
     search_path: tuple[str, ...] = ()  # --path: where `import` looks after the importing file's directory
     root: str | None = None  # --root: where a model's relative imports may lead

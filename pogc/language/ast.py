@@ -14,6 +14,8 @@ from .diagnostics import Span
 
 @dataclass(frozen=True)
 class Number:
+    """A number literal: its exact value and its text as written."""
+
     value: Fraction
     text: str
     span: Span
@@ -21,12 +23,16 @@ class Number:
 
 @dataclass(frozen=True)
 class Name:
+    """A name as written: `R`, `fluid.orifice`, `t1.p`."""
+
     id: str
     span: Span
 
 
 @dataclass(frozen=True)
 class Unary:
+    """`-x`, `+x`, `x'` (transpose) or `not x`."""
+
     op: str  # "-" or "+" or "'" (transpose) or "not"
     operand: Expr
     span: Span
@@ -34,6 +40,8 @@ class Unary:
 
 @dataclass(frozen=True)
 class Binary:
+    """`left op right`: arithmetic, a comparison, `and` or `or`."""
+
     op: str  # + - * / ^, a comparison (< <= > >= == !=), `and` or `or`
     left: Expr
     right: Expr
@@ -42,6 +50,8 @@ class Binary:
 
 @dataclass(frozen=True)
 class Call:
+    """`f(a, b)`: a built-in or user function called with its arguments."""
+
     function: Name
     args: tuple[Expr, ...]
     span: Span
@@ -49,12 +59,16 @@ class Call:
 
 @dataclass(frozen=True)
 class MatrixLiteral:
+    """`[a, b; c, d]`: the rows of a matrix."""
+
     rows: tuple[tuple[Expr, ...], ...]
     span: Span
 
 
 @dataclass(frozen=True)
 class Comprehension:
+    """`[body for index in range(count)]`: a vector built element by element."""
+
     body: Expr
     index: Name
     count: Expr
@@ -120,6 +134,8 @@ def measure(node: Expr) -> tuple[int, int]:
 
 @dataclass(frozen=True)
 class ModelDecl:
+    """`model NAME "DOC"`: the model's name."""
+
     name: Name
     doc: str
     span: Span
@@ -127,6 +143,8 @@ class ModelDecl:
 
 @dataclass(frozen=True)
 class DimDecl:
+    """`dim NAME = VALUE`: a size (of vectors and matrices, and of repetitions)."""
+
     name: Name
     value: Expr
     doc: str
@@ -135,6 +153,8 @@ class DimDecl:
 
 @dataclass(frozen=True)
 class ParamDecl:
+    """`param NAME: ATTRIBUTE = VALUE [UNIT] "DOC"`: a parameter, overridable from outside."""
+
     name: Name
     attribute: Name | None  # positive | nonnegative | real
     value: Expr
@@ -146,6 +166,8 @@ class ParamDecl:
 
 @dataclass(frozen=True)
 class InputDecl:
+    """`input NAME[DIMS]: ATTRIBUTE = VALUE [UNIT]`: an external source and its default."""
+
     name: Name
     dims: Expr | None
     attribute: Name | None  # across | through
@@ -158,6 +180,8 @@ class InputDecl:
 
 @dataclass(frozen=True)
 class OutputDecl:
+    """`output NAME = VALUE [UNIT]`: a signal computed from the states and inputs."""
+
     name: Name
     value: Expr
     unit: str
@@ -168,6 +192,8 @@ class OutputDecl:
 
 @dataclass(frozen=True)
 class LetDecl:
+    """`let NAME = VALUE [UNIT]`: a named expression, inlined where used."""
+
     name: Name
     value: Expr
     doc: str
@@ -190,6 +216,8 @@ class AnalogyDecl:
 
 @dataclass(frozen=True)
 class FnDecl:
+    """`fn NAME(PARAMS) = BODY`: a user function, inlined where called."""
+
     name: Name
     params: tuple[Name, ...]
     body: Expr
@@ -199,6 +227,8 @@ class FnDecl:
 
 @dataclass(frozen=True)
 class Argument:
+    """One argument of a block or an instance: `VALUE` or `KEYWORD = VALUE`."""
+
     keyword: Name | None  # None for a positional argument
     value: Expr
     span: Span
@@ -206,6 +236,8 @@ class Argument:
 
 @dataclass(frozen=True)
 class BlockDecl:
+    """`block NAME[DIMS]: KIND(ARGS) [UNIT] "DOC"`: a block of the scheme."""
+
     name: Name
     dims: Expr | None
     kind: Name
@@ -218,12 +250,16 @@ class BlockDecl:
 
 @dataclass(frozen=True)
 class SectionRef:
+    """A power section as a chain names it: `(6)` or `(s_intake)`."""
+
     label: str  # "6" or "s_intake"
     span: Span
 
 
 @dataclass(frozen=True)
 class EndSource:
+    """A chain's end: an input with its sign, or `0` (an open end held at zero)."""
+
     sign: int  # +1 or -1
     name: Name | None  # None: the zero source (an open end held at zero)
     span: Span
@@ -231,6 +267,8 @@ class EndSource:
 
 @dataclass(frozen=True)
 class ChainDecl:
+    """`chain NAME [POWER] { SOURCE -> (s) block (s) ... <- SOURCE }`: blocks in series, and their sections."""
+
     name: Name | None
     left: EndSource | None
     sections: tuple[SectionRef, ...]  # len(blocks) + 1 of them
@@ -243,6 +281,8 @@ class ChainDecl:
 
 @dataclass(frozen=True)
 class SectionDecl:
+    """`section (LABEL) "DOC"`: a section's documentation."""
+
     section: SectionRef
     doc: str
     span: Span
@@ -250,6 +290,8 @@ class SectionDecl:
 
 @dataclass(frozen=True)
 class ImportDecl:
+    """`import "PATH" as ALIAS`: another file's subsystems, under a namespace."""
+
     path: str
     alias: Name
     span: Span
@@ -257,6 +299,8 @@ class ImportDecl:
 
 @dataclass(frozen=True)
 class SubsystemDecl:
+    """`subsystem NAME(PARAMS) "DOC" ... end`: a reusable part, with its parameters and body."""
+
     name: Name
     params: tuple[tuple[Name, Expr, Name | None], ...]  # each with its default and its sign (`positive`)
     doc: str
@@ -266,6 +310,8 @@ class SubsystemDecl:
 
 @dataclass(frozen=True)
 class PortDecl:
+    """`port (LABEL): KIND`: a subsystem's section that an instance connects outside."""
+
     section: SectionRef
     kind: Name | None
     doc: str
@@ -274,6 +320,8 @@ class PortDecl:
 
 @dataclass(frozen=True)
 class EndDecl:
+    """`end`: closes a subsystem."""
+
     span: Span
 
 
@@ -292,6 +340,8 @@ Statement = (ModelDecl | DimDecl | ParamDecl | InputDecl | OutputDecl | LetDecl 
 
 @dataclass(frozen=True)
 class Module:
+    """A parsed file: its statements in order."""
+
     file: str
     statements: tuple[Statement, ...]
 

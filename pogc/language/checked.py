@@ -20,6 +20,8 @@ from .expressions import UserFunction, Value, as_numbers, is_matrix
 
 @dataclass(frozen=True)
 class Dim:
+    """A size, evaluated to a whole number."""
+
     name: str
     value: int
     doc: str
@@ -28,6 +30,8 @@ class Dim:
 
 @dataclass(frozen=True)
 class Param:
+    """A parameter: its symbol, its default (in SI units), its sign and its declared unit."""
+
     name: str
     symbol: sp.Symbol
     default: sp.Expr
@@ -39,6 +43,8 @@ class Param:
 
 @dataclass(frozen=True)
 class Input:
+    """An external source: its symbols (one per element) and its default."""
+
     name: str
     dim: int
     kind: str | None
@@ -60,12 +66,16 @@ class Input:
 
 @dataclass(frozen=True)
 class Arg:
+    """One checked argument of a block: its value in SI units, where it was written."""
+
     value: Value
     span: Span
 
 
 @dataclass(frozen=True)
 class Block:
+    """A block of the scheme, its arguments checked against its kind."""
+
     name: str
     kind: str  # a key of `pogc.kinds.KINDS`
     dim: int
@@ -105,6 +115,8 @@ class Block:
 
 @dataclass(frozen=True)
 class Output:
+    """An output signal and the expression that computes it."""
+
     name: str
     value: Value
     unit: str
@@ -114,6 +126,8 @@ class Output:
 
 @dataclass(frozen=True)
 class SectionRef:
+    """A section as a chain names it."""
+
     label: str  # "6" or "intake"
     span: Span
 
@@ -138,6 +152,8 @@ class Placement:
 
 @dataclass(frozen=True)
 class Chain:
+    """A chain: its sections, the blocks between them and its two ends."""
+
     name: str | None
     sections: tuple[SectionRef, ...]  # one more than blocks
     blocks: tuple[Placement, ...]
@@ -147,6 +163,8 @@ class Chain:
 
 @dataclass(frozen=True)
 class SectionDoc:
+    """A section's documentation."""
+
     label: str
     doc: str
     span: Span
@@ -154,6 +172,8 @@ class SectionDoc:
 
 @dataclass(frozen=True)
 class CheckedModel:
+    """What check produces: every declaration resolved and checked, nothing of the syntax tree."""
+
     name: str
     doc: str
     file: str

@@ -41,6 +41,8 @@ BODY_STATEMENTS = (ast.ParamDecl, ast.LetDecl, ast.FnDecl, ast.BlockDecl, ast.Ch
 
 @dataclass(frozen=True)
 class Subsystem:
+    """A subsystem as compose uses it: its declaration, its ports and the file scope it sees."""
+
     decl: ast.SubsystemDecl
     ports: tuple[ast.PortDecl, ...]
     scope: FileScope  # the file it is declared in: what its instances of other subsystems resolve to
@@ -48,6 +50,8 @@ class Subsystem:
 
 @dataclass
 class FileScope:
+    """What one file declares for compose: its subsystems and its import aliases."""
+
     file: str
     subsystems: dict[str, Subsystem] = field(default_factory=dict)  # local names and `alias.name`
     aliases: dict[str, ast.ImportDecl] = field(default_factory=dict)
@@ -65,6 +69,8 @@ class PortKind:
 
 @dataclass(frozen=True)
 class Composed:
+    """The flat module, the sources read, the port kinds and instances to check later."""
+
     module: ast.Module
     sources: Mapping[str, str]  # every file read, by the name its spans carry
     port_kinds: tuple[PortKind, ...] = ()

@@ -49,6 +49,8 @@ class StateBlock:
 
 @dataclass(frozen=True)
 class SectionSignals:
+    """The signals of one section, in terms of the states and inputs."""
+
     label: str
     upper: sp.ImmutableMatrix  # left to right, as a function of x and u
     lower: sp.ImmutableMatrix  # right to left
@@ -132,6 +134,8 @@ class Nonlinear:
 
 @dataclass(frozen=True)
 class StateSpace:
+    """`L x' = A x + B u` (and the nonlinear terms), with its dissipative and skew parts."""
+
     states: tuple[sp.Symbol, ...]
     inputs: tuple[sp.Symbol, ...]
     blocks: tuple[StateBlock, ...]

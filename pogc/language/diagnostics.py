@@ -97,6 +97,8 @@ class Span:
 
 @dataclass(frozen=True)
 class Diagnostic:
+    """One problem: its code, message and span, a label, hints and notes."""
+
     code: str
     message: str
     span: Span | None = None

@@ -185,6 +185,8 @@ class UserFunction:
 
 @dataclass(frozen=True)
 class BuiltinFunction:
+    """A function the language provides, by name."""
+
     name: str
 
 

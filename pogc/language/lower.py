@@ -70,6 +70,8 @@ class Element:
 
 @dataclass(frozen=True)
 class Section:
+    """A power section: its size, its across/through kind and the elements on each side."""
+
     label: str
     dim: int
     kind: str | None  # kind of the upper-line signal: across, through, or unknown
@@ -81,6 +83,8 @@ class Section:
 
 @dataclass(frozen=True)
 class Graph:
+    """The scheme as sections and elements, what derive reads."""
+
     model: CheckedModel
     sections: tuple[Section, ...]
     elements: tuple[Element, ...]

@@ -20,6 +20,8 @@ Index = tuple[int, int]
 
 @dataclass(frozen=True, eq=False)
 class Sparse:
+    """A matrix as its nonzero entries, by (row, column)."""
+
     rows: int
     cols: int
     entries: Mapping[Index, sp.Expr]  # nonzero entries only

@@ -6,6 +6,7 @@ of `pogc gen --help` and of `--target all`.
 
 from __future__ import annotations
 
+from ..kinds import UnsupportedKind
 from ..model import Model
 from . import bdsim, c, fmu, python, scheme, simulink, state_space, xcos
 from .registry import (
@@ -17,7 +18,6 @@ from .registry import (
     banner_text,
     is_generated,
     register,
-    reserved_names,
     target_names,
     unregister,
 )
@@ -27,7 +27,7 @@ for _module in (python, c, fmu, state_space, simulink, xcos, bdsim, scheme):
     register(_module.TARGET)
 
 __all__ = ["BANNER_MARK", "TARGETS", "Files", "Target", "all_target_names", "banner_text", "generate",
-           "is_generated", "register", "render", "reserved_names", "target_names", "unregister"]
+           "is_generated", "register", "render", "target_names", "unregister"]
 
 
 def render(model: Model, target: str) -> Files:
@@ -41,9 +41,13 @@ def render(model: Model, target: str) -> Files:
 
 
 def generate(model: Model, targets) -> Files:
-    """The files of several targets; `all` means every registered one but those kept out of it (the FMU)."""
+    """The files of several targets, by path relative to the output directory; `all` means every registered
+    one but those kept out of it (the FMU).  A kind a target has no rule for is a `PogError` (P508)."""
     names = all_target_names() if "all" in targets else tuple(targets)
     files: Files = {}
-    for name in names:
-        files.update(render(model, name))
+    try:
+        for name in names:
+            files.update(render(model, name))
+    except UnsupportedKind as error:
+        raise error.at_first_block(model.blocks) from None
     return files

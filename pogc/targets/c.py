@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .. import reserved
 from ..limits import DEFAULT_ROWS
 from ..model import Model
 from .codegen import SimulatorSpec, spec_for
@@ -17,9 +18,7 @@ def comment(text: str) -> str:
 
 
 COMMENT = Comment("// ", escape=comment)
-RESERVED = frozenset("""auto break case char const continue default do double else enum extern float for
-goto if inline int long register restrict return short signed sizeof static struct switch typedef union
-unsigned void volatile while _Bool _Complex _Imaginary NAN INFINITY main errno""".split())
+RESERVED = reserved.C
 
 
 # The library's files (what the FMU wraps too), then the runs and the driver.

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import keyword
-
+from .. import reserved
 from ..model import Model
 from .codegen import specs_for
 from .registry import Comment, Target, visible
@@ -23,7 +22,7 @@ def docstring(text: str) -> str:
 
 
 COMMENT = Comment("# ", escape=comment)
-RESERVED = frozenset(keyword.kwlist)
+RESERVED = reserved.PYTHON
 
 
 def _files(model: Model) -> dict[str, str | bytes]:

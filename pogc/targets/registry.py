@@ -3,7 +3,7 @@
 Everything the command line and the writer know about targets comes from
 here: the `gen --target` choices and their help, `--target all`, the banner
 each file opens with, how pogc recognises a file it wrote (so it may replace
-it), and the names each generated language reserves (handed to `check`).
+it), and the names each generated language reserves (claimed in `pogc.reserved`, which `check` reads).
 A target is one module of this package that calls `register`; see
 docs/design.md, "Adding a target".
 """
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .. import reserved as reserved_words
 from ..language.diagnostics import visible
 from ..writer import recognise
 
@@ -92,11 +93,14 @@ def register(target: Target) -> Target:
     if target.name in TARGETS or target.name == "all":
         raise ValueError(f"target `{target.name}` is already registered")
     TARGETS[target.name] = target
+    if target.reserved:
+        reserved_words.claim(target.name, target.language or target.name, target.reserved)
     return target
 
 
 def unregister(name: str) -> None:
     TARGETS.pop(name)
+    reserved_words.release(name)
 
 
 def target_names() -> tuple[str, ...]:
@@ -106,15 +110,6 @@ def target_names() -> tuple[str, ...]:
 def all_target_names() -> tuple[str, ...]:
     """What `--target all` means: the targets whose files are pogc's alone (not the FMU, which holds a binary)."""
     return tuple(name for name, target in TARGETS.items() if target.in_all)
-
-
-def reserved_names() -> dict[str, str]:
-    """Every name a generated language reserves, with who reserves it (for `check`'s message)."""
-    found: dict[str, str] = {}
-    for target in TARGETS.values():
-        for word in sorted(target.reserved):
-            found.setdefault(word, f"the generated {target.language or target.name} code")
-    return found
 
 
 @recognise

@@ -11,6 +11,7 @@ import re
 import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 
+from .. import reserved
 from ..kinds import DispatchTable
 from ..language.expressions import is_matrix
 from ..model import Model
@@ -33,10 +34,7 @@ def mdl_string(text: str) -> str:
 
 COMMENT = Comment("% ", escape=comment)
 MDL_BANNER = Comment('Description\t\t"', open_ended=True, escape=mdl_string)
-# MATLAB's keywords (`iskeyword`): names become workspace variables.
-# MATLAB's keywords, and the build script's own variables (they live in the base workspace beside the parameters)
-RESERVED = frozenset("""break case catch classdef continue else elseif end enumeration events for function global
-if methods otherwise parfor persistent properties return spmd switch try while sys pogc_ports""".split())
+RESERVED = reserved.MATLAB
 
 LIBRARY = DispatchTable("the simulink target (library blocks)", over="diagram block", rules={
     "constant": "simulink/Sources/Constant", "clock": "simulink/Sources/Clock",

@@ -7,6 +7,7 @@ from itertools import count
 import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 
+from .. import reserved
 from ..kinds import DispatchTable
 from ..language.expressions import is_matrix
 from ..model import Model
@@ -27,9 +28,7 @@ def instruction(text: str) -> str:
 
 
 XML_BANNER = Comment("<?pogc ", " ?>", escape=instruction)
-# Scilab's keywords: parameters become variables of the diagram's context.
-RESERVED = frozenset("""abort break case catch continue do else elseif end endfunction for function if resume
-return select then try while""".split())
+RESERVED = reserved.SCILAB
 
 # interface function, simulation function, its type, block type, dependsOnU, dependsOnT
 CELLS = DispatchTable("the xcos target", over="diagram block", rules={

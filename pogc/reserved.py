@@ -1,0 +1,52 @@
+"""The identifiers the generated languages reserve, which no model name may take, and who reserves each.
+
+`check` refuses them (P203, naming who needs the word), so that every target can be generated from
+any model that checks.  The built-in targets' languages are here rather than in their modules so that
+checking a model does not import the code generators; a target registered at run time claims its
+own words when it registers (`pogc.targets.registry.register`), and they are refused from then on.
+"""
+
+from __future__ import annotations
+
+import keyword
+
+PYTHON = frozenset(keyword.kwlist)
+C = frozenset("""auto break case char const continue default do double else enum extern float for
+goto if inline int long register restrict return short signed sizeof static struct switch typedef union
+unsigned void volatile while _Bool _Complex _Imaginary NAN INFINITY main errno""".split())
+# MATLAB's keywords (`iskeyword`), and the Simulink build script's own variables (they live in the base
+# workspace beside the parameters)
+MATLAB = frozenset("""break case catch classdef continue else elseif end enumeration events for function global
+if methods otherwise parfor persistent properties return spmd switch try while sys pogc_ports""".split())
+# Scilab's keywords: parameters become variables of the Xcos diagram's context.
+SCILAB = frozenset("""abort break case catch continue do else elseif end endfunction for function if resume
+return select then try while""".split())
+
+
+def _who(language: str) -> str:
+    return f"the generated {language} code"
+
+
+# By target, in the order of the built-in targets: the first to claim a word is the one a message names.
+_CLAIMS: dict[str, tuple[str, frozenset[str]]] = {
+    "python": (_who("Python"), PYTHON), "c": (_who("C"), C), "fmu": (_who("C"), C),
+    "simulink": (_who("MATLAB"), MATLAB), "xcos": (_who("Scilab"), SCILAB),
+}
+
+
+def claim(target: str, language: str, words: frozenset[str]) -> None:
+    """Target `target` generates `language` (a name for messages), in which `words` are reserved."""
+    _CLAIMS[target] = (_who(language), frozenset(words))
+
+
+def release(target: str) -> None:
+    _CLAIMS.pop(target, None)
+
+
+def reserved_names() -> dict[str, str]:
+    """Every reserved word, with who reserves it (for `check`'s message)."""
+    found: dict[str, str] = {}
+    for who, words in _CLAIMS.values():
+        for word in sorted(words):
+            found.setdefault(word, who)
+    return found
