@@ -15,7 +15,9 @@ compiled from source in every process).
     python bench/startup.py --against /tmp/base   # also another checkout (git worktree add /tmp/base REV)
 
 With `--against`, `python -m pogc check models/engine.pog` of this checkout and of the other one run in
-the same turns, each with its own tree first on PYTHONPATH, and their ratio is printed.
+the same turns, each in its own tree and with it first on PYTHONPATH, and their ratio is printed.  (Until
+the session that added the frozen floor, both ran here, where `python -m` finds this checkout first: the
+ratio compared this tree with itself.)
 
 Then the parser: loaded from its stored LALR tables against built from the
 grammar, in this process.
@@ -55,11 +57,13 @@ COMMANDS = {
 
 
 ENVIRONMENTS: dict[str, dict[str, str]] = {}  # a command's environment, where it is not this process's
+DIRECTORIES: dict[str, Path] = {}  # where a command runs, where not here: `python -m` puts it first on sys.path
 
 
 def wall_time(label: str, command: list[str]) -> float:
     start = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, env=ENVIRONMENTS.get(label))
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, env=ENVIRONMENTS.get(label),
+                   cwd=DIRECTORIES.get(label))
     return time.perf_counter() - start
 
 
@@ -72,6 +76,7 @@ def add_comparison(other: Path) -> tuple[str, str]:
         label = f"python -m pogc check engine ({'this tree' if tree == ROOT else tree})"
         COMMANDS[label] = [sys.executable, "-m", "pogc", "check", str(ROOT / "models" / "engine.pog")]
         ENVIRONMENTS[label] = {**os.environ, "PYTHONPATH": str(tree)}
+        DIRECTORIES[label] = tree  # run from here, `-m pogc` would import this checkout's pogc whatever the path
         labels.append(label)
     return labels[0], labels[1]
 
