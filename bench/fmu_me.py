@@ -21,13 +21,15 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description, simulate_fmu
-from fmpy.simulation import instantiate_fmu
+from fmpy import simulate_fmu
 
 import pogc
 from pogc.simulation import c_library, columns_of
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+from support.fmi import with_fmi_absolute_tolerance  # noqa: E402  (the importer tests/test_fmu.py uses)
+
 MODEL = ROOT / "models" / "engine_full.pog"
 T_END, INTERVAL = 0.05, 1e-4
 
@@ -44,22 +46,6 @@ def on_grid(times: np.ndarray, count: int) -> np.ndarray:
     last = {int(k): i for i, (k, t) in enumerate(zip(steps, times)) if abs(t - k * INTERVAL) < 1e-12}
     assert all(k in last for k in range(count)), "an output time is missing"
     return np.array([last[k] for k in range(count)])
-
-
-def with_fmi_absolute_tolerance(fmu: Path, scratch: str):
-    """An instance of the FMU (unpacked in `scratch`) whose nominals reach the importer times 0.01: fmpy's
-    CVode then takes FMI 2.0's suggested absolute tolerance, nominal * tolerance * 0.01."""
-    description = read_model_description(str(fmu))
-    instance = instantiate_fmu(extract(str(fmu), unzipdir=scratch), description, "ModelExchange")
-    reported = instance.getNominalsOfContinuousStates
-
-    def scaled(nominals, count):
-        status = reported(nominals, count)
-        for k in range(count):
-            nominals[k] *= 0.01
-        return status
-    instance.getNominalsOfContinuousStates = scaled
-    return instance
 
 
 def worst_error(fmu: Path, model, reference: np.ndarray, rtol: float, fmi_atol: bool = False) -> float:

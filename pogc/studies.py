@@ -31,7 +31,7 @@ from .overrides import override_lines
 from .pipeline import compile_source
 from .signals import Signal, data_number
 from .simulation import c_library, parameter_matrix, simulate_batch
-from .writer import recognise
+from .writer import CSV_BOOKS, recognise
 
 METRIC_KINDS = ("final", "max", "min", "mean", "ptp")
 DISTRIBUTIONS = ("uniform", "normal", "lognormal")
@@ -151,8 +151,7 @@ def parse_metrics(specs: Sequence[str], columns: Sequence[str]) -> tuple[Metric,
 
 def default_metrics(columns: Sequence[str]) -> tuple[Metric, ...]:
     """The final value of every state and named output, and the energy books' totals."""
-    chosen = [c for c in columns[1:] if c not in ("E", "P_diss", "P_in", "W_in", "W_diss") and not
-              c.startswith("y_")]
+    chosen = [c for c in columns[1:] if c not in CSV_BOOKS and not c.startswith("y_")]
     return tuple(Metric("final", c) for c in chosen) + (Metric("final", "W_in"), Metric("final", "W_diss"))
 
 

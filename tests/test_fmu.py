@@ -296,31 +296,14 @@ def test_event_indicators_are_the_differences_of_the_laws_comparisons(tmp_path):
     assert values[0] == p_1 - p_2 != 0
 
 
-def _with_fmi_absolute_tolerance(path, scratch):
-    """An instance of the FMU whose nominals reach fmpy's CVode times 0.01, so that its absolute tolerance is
-    the one FMI 2.0 suggests, nominal * tolerance * 0.01 (fmpy's own is nominal * tolerance)."""
-    from fmpy import extract, read_model_description
-    from fmpy.simulation import instantiate_fmu
-
-    instance = instantiate_fmu(extract(str(path), unzipdir=str(scratch)), read_model_description(str(path)),
-                               "ModelExchange")
-    reported = instance.getNominalsOfContinuousStates
-
-    def scaled(nominals, count):
-        status = reported(nominals, count)
-        for k in range(count):
-            nominals[k] *= 0.01
-        return status
-    instance.getNominalsOfContinuousStates = scaled
-    return instance
-
-
 def test_model_exchange_on_the_full_engine_within_its_range(tmp_path):
     """CVode at rtol 1e-9 against pogc's adaptive run at rtol 1e-12, as a share of each state's range over
     0.05 s: 3.0e-4 with every nominal 1, 1.9e-5 with the cylinders' nominals 1 (their initial masses read
     a `fn` the nominal did not inline), 1.6e-6 now with fmpy's absolute tolerance (rtol * nominal) and 6.7e-7
     with the one FMI 2.0 suggests (rtol * nominal * 0.01); python bench/fmu_me.py prints the same figures.
     The nominals stay the states' sizes, as FMI defines them: how an importer uses them is its own."""
+    from support.fmi import with_fmi_absolute_tolerance
+
     from pogc.simulation import c_library, columns_of
 
     model = pogc.load(ROOT / "models" / "engine_full.pog")
@@ -329,7 +312,7 @@ def test_model_exchange_on_the_full_engine_within_its_range(tmp_path):
     params = np.array([[float(p.default) for p in model.param_records]])
     reference = c_library(model).run_batch(0.05, 1e-4, "adaptive", params, rtol=1e-12, atol=1e-16)[0]
     columns = list(columns_of(model))
-    for goal, instance in ((3e-6, None), (1e-6, _with_fmi_absolute_tolerance(path, tmp_path / "unpacked"))):
+    for goal, instance in ((3e-6, None), (1e-6, with_fmi_absolute_tolerance(path, tmp_path / "unpacked"))):
         try:
             result = simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-9,
                                   stop_time=0.05, output_interval=1e-4, output=list(model.states),
