@@ -38,6 +38,7 @@ from .limits import DEFAULT_LIMITS, LIMIT_NAMES, Limits
 from .model import Model
 from .pipeline import Imports, check_source
 from .report.view import md_code, md_text
+from .reserved import reserved_names
 from .resources import library_root
 from .targets.state_space import equations
 
@@ -559,6 +560,9 @@ class Session:
         if not _IDENTIFIER.fullmatch(new) or new in _RESERVED:
             raise ValueError(f"`{terminal_text(new)}` is not a name a declaration can have: a letter or `_`, then "
                              "letters, digits and `_`, and not a keyword, a kind or a built-in")
+        owner = reserved_names().get(new)
+        if owner is not None:  # what `pogc check` would refuse after the edit (P203)
+            raise ValueError(f"`{new}` is reserved by {owner}: pick another name")
         changes: dict[str, list[types.TextEdit]] = {}
         for path, occurrence in self.uses_of(found.symbol):
             changes.setdefault(Path(path).as_uri(), []).append(types.TextEdit(_range(occurrence.span), new))

@@ -288,8 +288,9 @@ async def test_rename_across_two_files_keeps_the_model_compiling(workspace_clien
 
     from pygls.exceptions import JsonRpcException
 
-    with pytest.raises(JsonRpcException):  # not a name: refused, nothing edited
-        await client.text_document_rename_async(types.RenameParams(ident, _at(PLANT, "R1", 0), "if"))
+    for bad in ("if", "switch"):  # not a name, or one the generated C and MATLAB reserve: refused, nothing edited
+        with pytest.raises(JsonRpcException):
+            await client.text_document_rename_async(types.RenameParams(ident, _at(PLANT, "R1", 0), bad))
     refused = await client.text_document_prepare_rename_async(types.PrepareRenameParams(ident, _at(PLANT, "(2)", 1)))
     assert refused is None  # a section label is not renamed
 
