@@ -22,7 +22,8 @@ def entry_point() -> None:
         sys.stderr.write("pogc: interrupted\n")
         status = 130
     # The heap dies with the process: without this the interpreter's last collections walk every object of
-    # sympy's (60 ms of a 0.6 s `pogc check`).  Exit handlers still run and every file is already closed.
+    # sympy's (the floor process of bench/startup.py pays 87 ms for them).  Exit handlers still run and every
+    # file is already closed.
     gc.freeze()
     raise SystemExit(status)
 
