@@ -25,7 +25,9 @@ a name where the grammar expects no keyword).  Where the state's scanner
 matches nothing, it runs itself, to raise lark's own error.
 
 `tests/test_stages.py` compares the tokens and the parse of every model, and
-of fuzzed texts, with lark's own contextual lexer.
+of fuzzed texts, with lark's own contextual lexer; it passes with lark 1.1.9,
+1.2.2 and 1.3.1 (pyproject allows 1.1 and later; before 1.3 a lexer state
+reads the whole string, from 1.3 a `TextSlice`).
 """
 
 from __future__ import annotations
@@ -104,17 +106,18 @@ class RootFirstLexer(ContextualLexer):
             self._states[position] = state
         return state
 
-    def _match(self, terminal: TerminalDef, text: Any, position: int) -> str | None:
+    def _match(self, terminal: TerminalDef, source: str, position: int, end: int) -> str | None:
         pattern = self._compiled.get(terminal.name)
         if pattern is None:
             pattern = self._compiled[terminal.name] = re.compile(terminal.pattern.to_regexp(), self._flags)
-        found = pattern.match(text.text, position, text.end)
+        found = pattern.match(source, position, end)
         return found.group(0) if found else None
 
-    def _scan(self, state: _State, text: Any, position: int) -> tuple[str, str] | None:
-        """The state's scanner at `position`: (text, terminal), or None where it matches nothing."""
+    def _scan(self, state: _State, source: str, position: int, end: int) -> tuple[str, str] | None:
+        """The state's scanner at `position` of `source[:end]`: (text, terminal), or None where it matches
+        nothing."""
         for expression in self._root_expressions:
-            found = expression.match(text.text, position, text.end)
+            found = expression.match(source, position, end)
             if found is not None:
                 break
         if found is not None and found.lastgroup in state.names:
@@ -124,12 +127,12 @@ class RootFirstLexer(ContextualLexer):
                 for extra in state.extras:  # in order: the first that matches comes before the root's answer
                     if self._rank[extra.name] > rank:
                         break
-                    value = self._match(extra, text, position)
+                    value = self._match(extra, source, position, end)
                     if value is not None:
                         return value, extra.name
             return found.group(0), kind
         for terminal in state.order:
-            value = self._match(terminal, text, position)
+            value = self._match(terminal, source, position, end)
             if value is not None:
                 return value, terminal.name
         return None
@@ -160,10 +163,11 @@ class RootFirstLexer(ContextualLexer):
     def _next_token(self, lexer_state: LexerState, parser_state: Any) -> Token | None:
         """As lark's `BasicLexer.next_token` of the state (ignored terminals skipped), or None on no match."""
         state = self._states.get(parser_state.position) or self._state(parser_state.position)
-        text, counter = lexer_state.text, lexer_state.line_ctr
+        source, end = _bounds(lexer_state.text)
+        counter = lexer_state.line_ctr
         newline_types, ignore_types = self._root.newline_types, self._root.ignore_types
-        while counter.char_pos < text.end:
-            found = self._scan(state, text, counter.char_pos)
+        while counter.char_pos < end:
+            found = self._scan(state, source, counter.char_pos, end)
             if found is None:
                 return None
             value, kind = found
@@ -178,6 +182,13 @@ class RootFirstLexer(ContextualLexer):
             lexer_state.last_token = token
             return token
         raise EOFError(self)
+
+def _bounds(text: Any) -> tuple[str, int]:
+    """The text a lexer state reads and where it ends: lark 1.3 gives a `TextSlice`, earlier ones the string."""
+    if isinstance(text, str):
+        return text, len(text)
+    return text.text, text.end
+
 
 def _whole(literal: TerminalDef, value: str, flags: int) -> bool:
     """Whether `value` is the literal (lark's keyword rule matches the literal's expression in full)."""
