@@ -107,6 +107,9 @@ class RootFirstLexer(ContextualLexer):
         return state
 
     def _match(self, terminal: TerminalDef, source: str, position: int, end: int) -> str | None:
+        if isinstance(terminal.pattern, PatternStr) and not terminal.pattern.flags and not self._flags:
+            value = terminal.pattern.value  # a keyword or a sign: no expression to compile
+            return value if position + len(value) <= end and source.startswith(value, position) else None
         pattern = self._compiled.get(terminal.name)
         if pattern is None:
             pattern = self._compiled[terminal.name] = re.compile(terminal.pattern.to_regexp(), self._flags)
