@@ -232,8 +232,13 @@ def source_is_linear(source, inputs) -> bool:
             continue
         if not sp.sympify(entry).free_symbols & wanted:
             return False  # no input in it: a constant, or a function of the states or of time (no diff needed)
-        coefficients = [sp.diff(entry, u) for u in inputs]
-        if not any(c != 0 for c in coefficients) or any(c.free_symbols & wanted for c in coefficients):
+        coefficients = []
+        for u in inputs:  # the first coefficient that holds an input settles it (a big source is slow to diff)
+            coefficient = sp.diff(entry, u)
+            if coefficient.free_symbols & wanted:
+                return False
+            coefficients.append(coefficient)
+        if not any(c != 0 for c in coefficients):
             return False
         if sp.expand(entry - sum((c * u for c, u in zip(coefficients, inputs)), sp.Integer(0))) != 0:
             return False
