@@ -31,8 +31,8 @@ from . import kinds
 from .language import ast, navigation
 from .language.compose import import_places
 from .language.diagnostics import Diagnostic, PogError, Span, terminal_text
-from .language.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS
 from .language.formatter import format_source
+from .language.names import why_reserved
 from .language.syntax import Reparser
 from .limits import DEFAULT_LIMITS, LIMIT_NAMES, Limits
 from .model import Model
@@ -50,9 +50,6 @@ PARSED_KEPT = 64  # parsed texts of imported files kept (each by its name and te
 WORKSPACE_FILES = 2_000  # .pog files read for references, rename and workspace symbols, at most
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*")
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-_KEYWORDS = frozenset({"model", "dim", "param", "input", "output", "let", "analogy", "fn", "block", "section",
-                       "import", "as", "subsystem", "port", "end", "chain", "and", "or", "not", "for", "in",
-                       "range", "positive", "nonnegative", "real", "across", "through", "self"})
 _SUGGESTION = re.compile(r"did you mean (.*)\?")
 _IMPORT_LINE = re.compile(r'^[ \t]*import[ \t]+"([^"\n]*)"[ \t]+as[ \t]+([A-Za-z_][A-Za-z0-9_]*)', re.MULTILINE)
 _LIMIT_HINT = re.compile(r"--limit ([a-z-]+)=N")
@@ -176,7 +173,7 @@ def symbols_of(module: ast.Module | None) -> list[types.DocumentSymbol]:
     def symbol(declaration, children=()):
         name = declaration.name.id
         detail = getattr(declaration, "doc", "") or None
-        return types.DocumentSymbol(name=name, kind=_KIND_OF_WORD[navigation.word_of(declaration)],
+        return types.DocumentSymbol(name=name, kind=_KIND_OF_WORD[ast.keyword_of(declaration)],
                                     range=_range(declaration.span), selection_range=_range(declaration.name.span),
                                     detail=detail, children=list(children) or None)
 
@@ -376,7 +373,7 @@ def _fenced(text: str, language: str = "") -> str:
 def _hover_markdown(statement: ast.Statement, text: str, word: str, rows: list[str]) -> str:
     """The hover of a declaration; the model's text in it (the statement, its unit, its doc) stays text."""
     written = _source_of(text, statement.span) if text else ""
-    kind = navigation.word_of(statement) or type(statement).__name__
+    kind = ast.keyword_of(statement)
     parts = [f"**{kind}** {md_code(word)}"] + ([_fenced(written, "pog")] if written else [])
     unit = getattr(statement, "unit", "")
     if unit:
@@ -393,7 +390,7 @@ def _declaration(module: ast.Module, symbol: navigation.Symbol) -> ast.Statement
     for scope, statement in navigation.scoped_statements(module):
         name = getattr(statement, "name", None)
         if (isinstance(name, ast.Name) and name.id == symbol.name and scope == symbol.scope
-                and navigation.word_of(statement) == symbol.kind):
+                and ast.keyword_of(statement) == symbol.kind):
             return statement
         if isinstance(statement, ast.SubsystemDecl) and statement.name.id == symbol.scope:
             for param, default, attribute in statement.params:
@@ -444,7 +441,7 @@ class Session:
         return str(Path(_path_of(uri)).resolve())
 
     def open_paths(self) -> dict[str, str]:
-        return {str(Path(_path_of(uri)).resolve()): uri for uri in self.ls.workspace.text_documents}
+        return {self.path(uri): uri for uri in self.ls.workspace.text_documents}
 
     def open_text(self, path: str) -> str | None:
         uri = self.open_paths().get(path)
@@ -465,7 +462,7 @@ class Session:
 
     def importers_of(self, uri: str) -> list[str]:
         """The other open documents whose last check read this one: they see its new text."""
-        path = str(Path(_path_of(uri)).resolve())
+        path = self.path(uri)
         return [other for other, seen in self.checked.items() if other != uri and path in seen.read
                 and other in self.ls.workspace.text_documents]
 
@@ -494,7 +491,7 @@ class Session:
 
     def under(self, uri: str, position: types.Position) -> tuple[str, navigation.Occurrence | None]:
         self.text(uri)
-        path = str(Path(_path_of(uri)).resolve())
+        path = self.path(uri)
         found = navigation.at(self.workspace.occurrences(path), position.line + 1, position.character + 1)
         return path, found
 
@@ -557,10 +554,9 @@ class Session:
         _, found = self.under(uri, position)
         if found is None or found.symbol.kind in _NOT_RENAMED:
             raise ValueError("only a declared name can be renamed (not a section label, a kind or a built-in)")
-        if not _IDENTIFIER.fullmatch(new) or new in _RESERVED:
-            raise ValueError(f"`{terminal_text(new)}` is not a name a declaration can have: a letter or `_`, then "
-                             "letters, digits and `_`, and not a keyword, a kind or a built-in")
-        owner = reserved_names().get(new)
+        if not _IDENTIFIER.fullmatch(new):
+            raise ValueError(f"`{terminal_text(new)}` is not a name: a letter or `_`, then letters, digits and `_`")
+        owner = why_reserved(new, reserved_names())
         if owner is not None:  # what `pogc check` would refuse after the edit (P203)
             raise ValueError(f"`{new}` is reserved by {owner}: pick another name")
         changes: dict[str, list[types.TextEdit]] = {}
@@ -661,7 +657,6 @@ class Session:
 
 LIMIT_COMMAND = "pogc.limit"
 _NOT_RENAMED = ("section", "model")
-_RESERVED = _KEYWORDS | BUILTIN_FUNCTIONS | frozenset(kinds.KINDS) | frozenset(BUILTIN_CONSTANTS)
 
 
 def server(settings: Settings = Settings()) -> LanguageServer:

@@ -288,7 +288,7 @@ async def test_rename_across_two_files_keeps_the_model_compiling(workspace_clien
 
     from pygls.exceptions import JsonRpcException
 
-    for bad in ("if", "switch"):  # not a name, or one the generated C and MATLAB reserve: refused, nothing edited
+    for bad in ("if", "switch", "pogc_t"):  # what pogc check refuses (P203): refused, nothing edited
         with pytest.raises(JsonRpcException):
             await client.text_document_rename_async(types.RenameParams(ident, _at(PLANT, "R1", 0), bad))
     refused = await client.text_document_prepare_rename_async(types.PrepareRenameParams(ident, _at(PLANT, "(2)", 1)))

@@ -346,6 +346,17 @@ class Module:
     statements: tuple[Statement, ...]
 
 
+_KEYWORDS: dict[type, str] = {ModelDecl: "model", DimDecl: "dim", ParamDecl: "param", InputDecl: "input",
+                              OutputDecl: "output", LetDecl: "let", FnDecl: "fn", AnalogyDecl: "analogy",
+                              BlockDecl: "block", ChainDecl: "chain", SectionDecl: "section", ImportDecl: "import",
+                              SubsystemDecl: "subsystem", PortDecl: "port", EndDecl: "end"}
+
+
+def keyword_of(statement: Statement) -> str:
+    """The word a statement opens with: `param`, `block`, `subsystem`, ..."""
+    return _KEYWORDS[type(statement)]
+
+
 def expressions_of(statement: Statement) -> tuple[Expr, ...]:
     """The expressions a statement holds, for the checks that bound them."""
     if isinstance(statement, (DimDecl, ParamDecl, OutputDecl, LetDecl)):

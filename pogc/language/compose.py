@@ -126,7 +126,8 @@ class _Composer:
                 if isinstance(statement, BODY_STATEMENTS):
                     body.append(statement)
                 else:
-                    self.sink.error("P209", f"`{_keyword(statement)}` cannot be inside a subsystem", statement.span,
+                    word = ast.keyword_of(statement)
+                    self.sink.error("P209", f"`{word}` cannot be inside a subsystem", statement.span,
                                     "not allowed here", ["a subsystem holds params, lets, fns, blocks, chains, "
                                                          "sections, outputs and ports; sources come in through "
                                                          "its ports, inputs through its parameters"])
@@ -703,11 +704,6 @@ def _declared(statement: ast.Statement) -> str | None:
                               ast.BlockDecl)):
         return statement.name.id
     return None
-
-
-def _keyword(statement: ast.Statement) -> str:
-    return {ast.ModelDecl: "model", ast.InputDecl: "input", ast.ImportDecl: "import",
-            ast.SubsystemDecl: "subsystem"}.get(type(statement), type(statement).__name__)
 
 
 def import_places(importer: str, search_path: Sequence[str], own_region: Path) -> list[tuple[Path, Path]]:

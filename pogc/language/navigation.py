@@ -44,15 +44,6 @@ class Occurrence:
 # what an import resolves to: (the imported file's key, its module), or None when it cannot be read
 Loader = Callable[[ast.ImportDecl, str], "tuple[str, ast.Module] | None"]
 
-_WORDS: dict[type, str] = {ast.DimDecl: "dim", ast.ParamDecl: "param", ast.InputDecl: "input",
-                           ast.OutputDecl: "output", ast.LetDecl: "let", ast.FnDecl: "fn", ast.BlockDecl: "block",
-                           ast.ChainDecl: "chain", ast.SubsystemDecl: "subsystem", ast.ModelDecl: "model"}
-
-
-def word_of(statement: ast.Statement) -> str:
-    return _WORDS.get(type(statement), "")
-
-
 def part_span(name: ast.Name, index: int) -> Span:
     """The span of the `index`-th dot-separated part of a (one-line) name."""
     parts = name.id.split(".")
@@ -119,8 +110,8 @@ class Index:
                 table.aliases.setdefault(statement.alias.id, (symbol, imported))
                 own.symbols.setdefault(statement.alias.id, symbol)
             name = getattr(statement, "name", None)
-            if isinstance(name, ast.Name) and word_of(statement):
-                own.symbols.setdefault(name.id, Symbol(key, scope, name.id, word_of(statement)))
+            if isinstance(name, ast.Name):
+                own.symbols.setdefault(name.id, Symbol(key, scope, name.id, ast.keyword_of(statement)))
                 if isinstance(statement, ast.BlockDecl):
                     own.kinds.setdefault(name.id, statement.kind)
         return table
@@ -216,9 +207,9 @@ class _Resolver:
         name = getattr(statement, "name", None)
         if isinstance(statement, ast.ImportDecl):
             yield Occurrence(self.table.aliases[statement.alias.id][0], statement.alias.span, True)
-        elif isinstance(name, ast.Name) and word_of(statement):
+        elif isinstance(name, ast.Name):
             own = self.table.scopes[scope].symbols.get(name.id)
-            if own is not None and own.kind == word_of(statement):
+            if own is not None and own.kind == ast.keyword_of(statement):
                 yield Occurrence(own, name.span, True)
         if isinstance(statement, ast.SubsystemDecl):
             for param, default, _ in statement.params:
