@@ -47,7 +47,7 @@ from pathlib import Path
 import sympy as sp
 
 import pogc
-from pogc.limits import DEFAULT_LIMITS, Limits
+from pogc.ground.limits import DEFAULT_LIMITS, Limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from support.networks import lc_ladder as ladder_source  # noqa: E402  (the ladder the scaling test counts)
@@ -114,10 +114,10 @@ def compile_time(n: int, composed: bool = False) -> tuple[float, int, int]:
 
 def unit_check_time(n: int, composed: bool = False) -> float:
     """Stage 2a and 3b alone (read the units, check them through the scheme), best of three, in this process."""
-    from pogc.language.compose import compose
-    from pogc.language.syntax import parse
-    from pogc.language.unit_check import check_units
-    from pogc.language.unit_table import read_units
+    from pogc.derivation.unit_check import check_units
+    from pogc.semantics.compose import compose
+    from pogc.semantics.unit_table import read_units
+    from pogc.source.syntax import parse
 
     limits = limits_for(n)
     if composed:

@@ -24,7 +24,7 @@ import numpy as np
 from fmpy import simulate_fmu
 
 import pogc
-from pogc.simulation import c_library, columns_of
+from pogc.running.simulation import c_library, columns_of
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))

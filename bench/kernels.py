@@ -47,7 +47,7 @@ def books() -> None:
     import numpy as np
 
     import pogc
-    from pogc.simulation import c_library
+    from pogc.running.simulation import c_library
 
     model = pogc.load(ROOT / "models" / "engine_full.pog")
     library = c_library(model)

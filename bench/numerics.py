@@ -57,7 +57,7 @@ def drifts(pogc, np) -> None:
 def signals(pogc, np) -> None:
     from scipy.integrate import solve_ivp
 
-    from pogc.signals import parse_signal
+    from pogc.running.signals import parse_signal
 
     inertia, coulomb, smooth, viscous = 0.01, 0.5, 0.05, 0.02
     model = pogc.load(ROOT / "models/friction_drive.pog")

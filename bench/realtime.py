@@ -5,7 +5,7 @@
 
 In a cache of its own, warmed first (one untimed run: the simulator rendered and compiled and the run card
 kept, as after a user's first run), the whole process is run N times; the median wall time gives the
-simulated seconds per second (above 1: faster than real time).  These runs start warm (pogc.launch: the run
+simulated seconds per second (above 1: faster than real time).  These runs start warm (pogc.front.launch: the run
 card's library, no compiler imported).  The same N rounds with the run cards removed first are the process
 as it was before the warm start: the model compiled in the process, the simulator found in the cache.  The
 baseline of the same run is the kernel alone: the same simulation through `Library.run_batch` in this
@@ -39,10 +39,10 @@ PHASES = r"""
 import json, sys, time
 marks = [("start", time.perf_counter())]
 from pathlib import Path
-from pogc import runcard
-from pogc.commands.options import simulate_parser
-from pogc.runtime import Library
-from pogc.signals import parse_assignments
+from pogc.running import runcard
+from pogc.front.commands.options import simulate_parser
+from pogc.running.runtime import Library
+from pogc.running.signals import parse_assignments
 marks.append(("imports", time.perf_counter()))
 args = simulate_parser().parse_args(sys.argv[1:])
 kernel, names = runcard.find(args)
@@ -83,8 +83,8 @@ def kernel_alone() -> float:
     """The same simulation through the kept C library, in this process (the bench's cache): the best of five
     runs."""
     import pogc
-    from pogc import simulation
-    from pogc.signals import parse_assignments
+    from pogc.running import simulation
+    from pogc.running.signals import parse_assignments
 
     model = pogc.load(ROOT / "models" / "engine_full.pog")
     library = simulation.c_library(model)

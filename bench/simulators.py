@@ -36,7 +36,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 import pogc
-from pogc.simulation import C_FLAGS, CLibrary, build_c, compiler
+from pogc.running.simulation import C_FLAGS, CLibrary, build_c, compiler
 from pogc.targets import render
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -35,8 +35,8 @@ import time
 from pathlib import Path
 
 import pogc
-from pogc.language import parser_tables
-from pogc.language.syntax import _BracketPostLexer
+from pogc.source import parser_tables
+from pogc.source.syntax import _BracketPostLexer
 
 ROOT = Path(__file__).resolve().parent.parent
 POGC = [found] if (found := shutil.which("pogc")) else [sys.executable, "-m", "pogc"]  # the console script a user types
@@ -93,8 +93,8 @@ def parser_time(make) -> float:
 FIRST_PARSE = """
 import marshal, sys, time
 from lark import Lark
-from pogc.language import parser_tables
-from pogc.language.syntax import _BracketPostLexer
+from pogc.source import parser_tables
+from pogc.source.syntax import _BracketPostLexer
 blob = parser_tables.tables_path().read_bytes()
 plugins = parser_tables._PLUGINS if sys.argv[1] == "pogc" else {}
 parser = Lark.__new__(Lark)._load(marshal.loads(blob[len(parser_tables._head()):]), postlex=_BracketPostLexer(),
@@ -115,10 +115,10 @@ def first_parse(lexer: str) -> float:
 
 def unit_stages(path: Path) -> tuple[float, float, float]:
     """In this process, best of 20: reading the units (stage 2a), checking them (3b), and the whole compile."""
-    from pogc.language.compose import compose
-    from pogc.language.syntax import parse
-    from pogc.language.unit_check import check_units
-    from pogc.language.unit_table import read_units
+    from pogc.derivation.unit_check import check_units
+    from pogc.semantics.compose import compose
+    from pogc.semantics.unit_table import read_units
+    from pogc.source.syntax import parse
 
     text = path.read_text()
     model = pogc.compile_source(text, str(path))
@@ -175,7 +175,7 @@ def main() -> None:
           f"them from the grammar {1e3 * parser_time(parser_tables.build):.1f} ms (best of 5)")
     lark_s, ours = (statistics.median(first_parse(lexer) for _ in range(5)) for lexer in ("lark", "pogc"))
     print(f"lexer: a new process's first parse of models/engine.pog takes {1e3 * lark_s:.1f} ms with lark's "
-          f"contextual lexer, {1e3 * ours:.1f} ms with pogc's (pogc/language/lexer.py; median of 5)")
+          f"contextual lexer, {1e3 * ours:.1f} ms with pogc's (pogc/source/lexer.py; median of 5)")
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ import sys, time
 sys.path.insert(0, {root!r})
 import sympy as sp
 import pogc
-from pogc.limits import DEFAULT_LIMITS
+from pogc.ground.limits import DEFAULT_LIMITS
 text = sys.stdin.read()
 start = time.perf_counter()
 model = pogc.compile_source(text, "s.pog", limits=DEFAULT_LIMITS.raised({{"static_network": 64}}))

@@ -9,8 +9,8 @@
     >>> report = pogc.analyse(engine, run)                     # with the run's energy books
     >>> point = pogc.equilibrium(engine)                       # and pogc.linearize, sweep, fit, scheme
 
-Every verb of the command line is a function here (`pogc.pipeline`: compile; `pogc.targets`: generate;
-`pogc.api`: everything done with a compiled model), each returning a record.
+Every verb of the command line is a function here (`pogc.compiler.pipeline`: compile; `pogc.targets`: generate;
+`pogc.front.api`: everything done with a compiled model), each returning a record.
 """
 
 from __future__ import annotations
@@ -18,11 +18,13 @@ from __future__ import annotations
 import sys
 from typing import TYPE_CHECKING
 
-from . import commands
-from .language.diagnostics import Diagnostic, PogError, Span
+from pogc.front import commands, moved
+from pogc.ground.diagnostics import Diagnostic, PogError, Span
 
 if TYPE_CHECKING:
-    from .api import (
+    from pogc.compiler.model import Model
+    from pogc.compiler.pipeline import compile_source, load
+    from pogc.front.api import (
         analyse,
         equilibrium,
         fit,
@@ -33,15 +35,13 @@ if TYPE_CHECKING:
         simulate_batch,
         sweep,
     )
-    from .model import Model
-    from .pipeline import compile_source, load
-    from .targets import generate
+    from pogc.targets import generate
 
 # The compiler (sympy, lark) and NumPy are imported when the API is first touched, not with the package: a
-# warm `pogc simulate` (pogc.launch) runs from the cache with none of it.
-_LAZY = {"Model": "pogc.model", "generate": "pogc.targets",
-         **{name: "pogc.pipeline" for name in ("compile_source", "load")},
-         **{name: "pogc.api" for name in ("analyse", "equilibrium", "fit", "linearize", "linearize_symbolic",
+# warm `pogc simulate` (pogc.front.launch) runs from the cache with none of it.
+_LAZY = {"Model": "pogc.compiler.model", "generate": "pogc.targets",
+         **{name: "pogc.compiler.pipeline" for name in ("compile_source", "load")},
+         **{name: "pogc.front.api" for name in ("analyse", "equilibrium", "fit", "linearize", "linearize_symbolic",
                                           "scheme", "simulate", "simulate_batch", "sweep")}}
 
 
@@ -61,10 +61,10 @@ def register_notebook_display(shell) -> None:
     formatters = shell.display_formatter.formatters
 
     def view(name: str):
-        return lambda value: getattr(commands.load("pogc.notebook"), name)(value)
-    formatters["text/html"].for_type_by_name("pogc.model", "Model", view("model_html"))
-    formatters["text/latex"].for_type_by_name("pogc.model", "Model", view("model_latex"))
-    formatters["text/html"].for_type_by_name("pogc.runtime", "Trajectory", view("trajectory_html"))
+        return lambda value: getattr(commands.load("pogc.front.notebook"), name)(value)
+    formatters["text/html"].for_type_by_name("pogc.compiler.model", "Model", view("model_html"))
+    formatters["text/latex"].for_type_by_name("pogc.compiler.model", "Model", view("model_latex"))
+    formatters["text/html"].for_type_by_name("pogc.running.runtime", "Trajectory", view("trajectory_html"))
     formatters["text/html"].for_type_by_name("pogc.report.analysis", "Report", view("report_html"))
     formatters["text/markdown"].for_type_by_name("pogc.report.analysis", "Report", view("report_markdown"))
 
@@ -76,6 +76,7 @@ def _in_ipython() -> None:
         register_notebook_display(shell)
 
 
+moved.install()
 _in_ipython()
 
 __all__ = ["Diagnostic", "Model", "PogError", "Span", "analyse", "compile_source", "equilibrium", "fit", "generate",

@@ -10,8 +10,8 @@ import pytest
 from test_simulators import needs_cc, relative_difference
 
 import pogc
-from pogc.signals import Signal
-from pogc.simulation import CLibrary, build_c, simulate_batch
+from pogc.running.signals import Signal
+from pogc.running.simulation import CLibrary, build_c, simulate_batch
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 STEMS = sorted(p.stem for p in MODELS.glob("*.pog"))
@@ -179,7 +179,7 @@ def test_the_adaptive_method_meets_its_tolerance_against_a_converged_reference()
     rows = {}
     for rtol in (1e-5, 1e-8):
         rows[rtol] = library.run_batch(0.05, 1e-3, "adaptive", [library.defaults()], rtol=rtol, atol=rtol * 1e-2)[0]
-    from pogc.simulation import load_simulator
+    from pogc.running.simulation import load_simulator
     module = load_simulator(model)
     p, u = module.params(), module.inputs()
     reference = solve_ivp(lambda t, z: module.rhs(t, z, u, p), (0, 0.05), module.initial_state(p), method="DOP853",

@@ -9,7 +9,7 @@ import sympy as sp
 from conftest import ROOT
 
 import pogc
-from pogc.cli import main
+from pogc.front.cli import main
 
 
 def run(*args, cwd=ROOT):

@@ -20,8 +20,8 @@ import pytest
 from conftest import MODELS
 
 import pogc
-from pogc.cli import main
-from pogc.studies import Cluster, Metric, Study, _checked_result, parse_distributions, run_study, sample_sets
+from pogc.analyses.studies import Cluster, Metric, Study, _checked_result, parse_distributions, run_study, sample_sets
+from pogc.front.cli import main
 
 distributed = pytest.importorskip("dask.distributed")
 
@@ -185,7 +185,7 @@ def test_the_cluster_options_are_checked_before_anything_runs(options, says, cap
 def test_the_chunks_follow_the_clusters_threads_not_this_machines_cores():
     """400 runs on 4 or 64 workers were 8 chunks (#27 item 5): `workers or os.cpu_count()`, the client's
     cores.  Now about four chunks per worker thread of the cluster."""
-    from pogc.studies import chunks
+    from pogc.analyses.studies import chunks
 
     rows = _rows(40)
     calls: list[int] = []

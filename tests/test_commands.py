@@ -10,14 +10,14 @@ import sys
 import pytest
 from conftest import ROOT
 
-from pogc.cli import main
-from pogc.commands import COMMANDS, CommandInfo, find, register, unregister
-from pogc.methods import method_names
+from pogc.front.cli import main
+from pogc.front.commands import COMMANDS, CommandInfo, find, register, unregister
+from pogc.ground.methods import method_names
 from pogc.targets import target_names
 
 THROWAWAY = '''"""`pogc hello FILE`: a command of one module."""
 
-from pogc.api import equilibrium
+from pogc.front.api import equilibrium
 
 DESCRIPTION = "Say hello to a model's states."
 EPILOG = "example:\\n  pogc hello models/rlc.pog"
@@ -67,13 +67,15 @@ def test_a_name_is_taken_once():
 
 
 def test_help_imports_no_command_and_no_numpy():
-    probe = ("import contextlib, io, sys\nfrom pogc.cli import main\n"
+    probe = ("import contextlib, io, sys\nfrom pogc.front.cli import main\n"
              "with contextlib.redirect_stdout(io.StringIO()):\n"
              "    try:\n        main(['--help'])\n    except SystemExit:\n        pass\n"
-             "print(sorted(m for m in sys.modules if m.startswith('pogc.commands.') or m in ('numpy', 'pogc.api')))")
+             "print(sorted(m for m in sys.modules\n"
+             "             if m.startswith('pogc.front.commands.') or m in ('numpy', 'pogc.front.api')))")
     result = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "['pogc.commands.invocation', 'pogc.commands.options']"  # shared, not commands
+    shared = "['pogc.front.commands.invocation', 'pogc.front.commands.options']"  # shared, not commands
+    assert result.stdout.strip() == shared
 
 
 def test_the_readme_and_the_design_name_every_command_target_and_method():

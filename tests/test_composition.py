@@ -14,8 +14,8 @@ from conftest import MODELS, ROOT
 from test_simulators import needs_cc, relative_difference
 
 import pogc
-from pogc.cli import main
-from pogc.language.diagnostics import PogError
+from pogc.front.cli import main
+from pogc.ground.diagnostics import PogError
 
 CELL = '''subsystem cell(L_c: positive = 1e-3, C_c: positive = 1e-6, R_c: positive = 0.5) "an LC section, a series R"
     port (a)
@@ -218,7 +218,7 @@ def test_the_library_drawings_are_current():
 
 
 def test_the_report_books_each_instance_and_each_subsystem():
-    from pogc.api import simulate
+    from pogc.front.api import simulate
     from pogc.report import analyse, with_trajectory
 
     model = pogc.load(MODELS / "ladder.pog", N=3)
@@ -251,7 +251,7 @@ def test_fuzz_a_block_declared_twice_once_as_an_instance_is_a_duplicate_name(com
 
 
 def test_an_instance_parameter_is_set_from_the_command_line(tmp_path, capsys):
-    from pogc.cli import main
+    from pogc.front.cli import main
 
     model = tmp_path / "inst.pog"
     model.write_text('model inst\nimport "lib/fluid.pog" as fluid\ninput V: across = 1\n'

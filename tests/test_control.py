@@ -11,10 +11,10 @@ import sympy as sp
 from conftest import MODELS
 
 import pogc
-from pogc.cli import main
-from pogc.language.diagnostics import PogError
-from pogc.operating import equilibrium, linearize
-from pogc.simulation import load_simulator
+from pogc.analyses.operating import equilibrium, linearize
+from pogc.front.cli import main
+from pogc.ground.diagnostics import PogError
+from pogc.running.simulation import load_simulator
 
 LINEAR = ["rlc", "dc_motor", "drivetrain", "msd", "ladder", "engine"]
 
@@ -122,7 +122,7 @@ def test_the_report_gives_dc_gains_and_zeros_of_each_input_output_pair():
 
 @pytest.mark.parametrize("stem", LINEAR)
 def test_the_symbolic_linearisation_of_a_linear_model_is_its_own_A_and_B(stem):
-    from pogc.operating import linearize_symbolic
+    from pogc.analyses.operating import linearize_symbolic
 
     model = pogc.load(MODELS / f"{stem}.pog")
     result = linearize_symbolic(model)
@@ -134,7 +134,7 @@ def test_the_symbolic_linearisation_of_a_linear_model_is_its_own_A_and_B(stem):
 
 @pytest.mark.parametrize("stem", ["duffing", "pendulum", "friction_drive", "orifice_eq6"])
 def test_the_symbolic_linearisation_at_the_initial_state_is_the_numeric_one(stem):
-    from pogc.operating import linearize_symbolic
+    from pogc.analyses.operating import linearize_symbolic
 
     model = pogc.load(MODELS / f"{stem}.pog")
     symbolic, numeric_ = linearize_symbolic(model), linearize(model)

@@ -11,7 +11,7 @@ import pytest
 from support.golden import check_golden
 
 import pogc
-from pogc.language.diagnostics import CODES, Diagnostic, PogError, render_all
+from pogc.ground.diagnostics import CODES, Diagnostic, PogError, render_all
 
 INVALID = Path(__file__).parent / "invalid"
 MARK = re.compile(r"#\s*error:\s*(P\d{3})")
@@ -79,7 +79,7 @@ GOLDEN = Path(__file__).parent / "golden" / "diagnostics"
 @pytest.mark.parametrize("path", sorted(INVALID.glob("*.pog")), ids=lambda p: p.stem)
 def test_rendered_diagnostics_match_their_golden_files(path, update_generated):
     """The full, short and JSON renderings of every invalid model, pinned (refresh: pytest --update-generated)."""
-    from pogc.language.diagnostics import render_json
+    from pogc.ground.diagnostics import render_json
 
     with pytest.raises(PogError) as raised:
         pogc.compile_source(path.read_text(), f"tests/invalid/{path.name}")
@@ -132,7 +132,7 @@ def test_model_text_reaches_the_terminal_as_text_in_every_form(stem, capsys):
     """A comment, a string or a token holding ESC sequences (retitle, clear, colour, a fake `ok`), BEL, C1, DEL,
     bidi overrides: each is shown as `\\u{1b}` in the full, short and JSON forms (#24), and the snippet's marks
     stay under the token they mark."""
-    from pogc.cli import main
+    from pogc.front.cli import main
 
     path = str(INVALID / f"{stem}.pog")
     for form in ("full", "short", "json"):
@@ -146,7 +146,7 @@ def test_model_text_reaches_the_terminal_as_text_in_every_form(stem, capsys):
 
 
 def test_terminal_text_keeps_text_and_shows_the_rest():
-    from pogc.language.diagnostics import terminal_text
+    from pogc.ground.diagnostics import terminal_text
 
     assert terminal_text("Ωmega ü `x`") == "Ωmega ü `x`"
     assert terminal_text("a\x1b[2Jb\u202e\u2028\x7f\x9b\n") == "a\\u{1b}[2Jb\\u{202e}\\u{2028}\\u{7f}\\u{9b}\\u{a}"

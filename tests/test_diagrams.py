@@ -10,8 +10,8 @@ from support.blocks import BlockSystem
 from support.mdl import levels, parse_mdl, system_of, to_block_system
 
 import pogc
-from pogc.language.names import identifier
-from pogc.simulation import simulate_python
+from pogc.running.simulation import simulate_python
+from pogc.semantics.names import identifier
 from pogc.targets import render
 from pogc.targets.block_diagram import build_diagram
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from pogc import kinds
-from pogc.language.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS
+from pogc.ground import kinds
+from pogc.semantics.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 EXTENSION = ROOT / "editors" / "vscode"

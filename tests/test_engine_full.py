@@ -5,7 +5,7 @@ import pytest
 from conftest import MODELS
 
 import pogc
-from pogc.signals import parse_signal
+from pogc.running.signals import parse_signal
 
 T_END, DT = 2.0, 2e-5
 TIP_IN, TIP_OUT = 0.3, 1.0

@@ -13,7 +13,7 @@ import sympy as sp
 
 import pogc
 from pogc.report.analysis import PROVEN, analyse
-from pogc.signals import Signal
+from pogc.running.signals import Signal
 
 RC_SOURCE = """model rc_source "a capacitor charged through the source's resistance"
 param R_s: positive = 2 [ohm] "source resistance"

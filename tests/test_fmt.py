@@ -9,9 +9,9 @@ import pytest
 from support.fuzzing import FILE, LIBRARY_ROOT, formatting_problem, grammar_case, mutated_case, same_state_space
 
 import pogc
-from pogc.language.diagnostics import PogError
-from pogc.language.formatter import format_source
-from pogc.language.syntax import parse
+from pogc.ground.diagnostics import PogError
+from pogc.source.formatter import format_source
+from pogc.source.syntax import parse
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted((ROOT / "models").glob("*.pog")) + sorted((ROOT / "models" / "lib").glob("*.pog"))

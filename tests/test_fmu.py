@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import pogc
-from pogc.cli import main
+from pogc.front.cli import main
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import simulate_fmu  # noqa: E402
@@ -304,7 +304,7 @@ def test_model_exchange_on_the_full_engine_within_its_range(tmp_path):
     The nominals stay the states' sizes, as FMI defines them: how an importer uses them is its own."""
     from support.fmi import with_fmi_absolute_tolerance
 
-    from pogc.simulation import c_library, columns_of
+    from pogc.running.simulation import c_library, columns_of
 
     model = pogc.load(ROOT / "models" / "engine_full.pog")
     path = tmp_path / "engine_full.fmu"

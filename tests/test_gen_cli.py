@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from pogc.cli import main
+from pogc.front.cli import main
 
 
 def test_gen_writes_banner_files_and_check_reports_stale_ones(tmp_path, capsys):

@@ -14,8 +14,8 @@ import pytest
 from conftest import MODELS, ROOT
 
 import pogc
+from pogc.ground.writer import write_files
 from pogc.targets import generate as render_all
-from pogc.writer import write_files
 
 GENERATED = ROOT / "generated"
 STEMS = [path.stem for path in sorted(MODELS.glob("*.pog"))]

@@ -3,9 +3,10 @@
 import pytest
 
 import pogc
-from pogc import api, kinds
-from pogc.kinds import KINDS, TABLES, Kind
-from pogc.language.diagnostics import PogError
+from pogc.front import api
+from pogc.ground import kinds
+from pogc.ground.diagnostics import PogError
+from pogc.ground.kinds import KINDS, TABLES, Kind
 from pogc.report import analyse
 from pogc.report.view import render_report
 from pogc.targets import TARGETS, target_names
@@ -106,7 +107,7 @@ def test_diagram_targets_cover_every_primitive():
 
 
 def test_a_diagram_primitive_without_a_rule_is_an_error_naming_target_and_primitive():
-    from pogc.kinds import UnsupportedKind
+    from pogc.ground.kinds import UnsupportedKind
     from pogc.targets.xcos import CELLS
 
     with pytest.raises(UnsupportedKind, match="the xcos target has no rule for diagram block `lookup`"):

@@ -2,7 +2,7 @@
 
 Every module of `pogc/` is in one layer; a module imports only from its own layer or the ones
 below; the module-level imports make no circle; and no function imports a first-party module:
-the one lazy import of the package is `pogc.commands.load` (the commands table's, which the lazy
+the one lazy import of the package is `pogc.front.commands.load` (the commands table's, which the lazy
 API and the warm start use too).  Each rule is shown failing on a planted package.
 """
 
@@ -15,19 +15,20 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Lowest first.  A module is in the layer of the longest prefix that names it.
+# Lowest first: the layers are pogc's packages (docs/design.md, "Layers"), each a folder of its own.  The
+# package itself (`pogc/__init__.py`, the lazy API) and `python -m pogc` stand with the front ends.
 LAYERS = (
-    ("the vocabulary", ("pogc.limits", "pogc.methods", "pogc.resources", "pogc.cache", "pogc.units", "pogc.reserved",
-                        "pogc.language.diagnostics", "pogc.language.numbers")),
-    ("the language and the writer", ("pogc.kinds", "pogc.language", "pogc.writer")),
-    ("the model and its files", ("pogc.model", "pogc.targets", "pogc.pipeline", "pogc.overrides", "pogc.signals",
-                                 "pogc.toolchain")),
-    ("running a model", ("pogc.runtime", "pogc.runs", "pogc.simulation", "pogc.runcard", "pogc.operating")),
-    ("studies, the report and the views", ("pogc.report", "pogc.studies", "pogc.views", "pogc.notebook")),
-    ("the API", ("pogc.api",)),
-    ("the commands", ("pogc.commands", "pogc.warm", "pogc.cli", "pogc.launch", "pogc", "pogc.__main__")),
+    ("the ground", ("pogc.ground",)),
+    ("the source text", ("pogc.source",)),
+    ("its meaning", ("pogc.semantics",)),
+    ("the derivation", ("pogc.derivation",)),
+    ("the compiler", ("pogc.compiler",)),
+    ("the targets", ("pogc.targets",)),
+    ("running a model", ("pogc.running",)),
+    ("analyses and the report", ("pogc.analyses", "pogc.report")),
+    ("the front ends", ("pogc.front", "pogc", "pogc.__main__")),
 )
-LAZY_LOADER = "pogc.commands"  # the module whose `load` is the package's one lazy import
+LAZY_LOADER = "pogc.front.commands"  # the module whose `load` is the package's one lazy import
 
 
 def modules_of(root: Path, package: str) -> dict[str, Path]:
@@ -135,6 +136,43 @@ def test_every_import_goes_down_the_layers():
     assert upward(graph) == []
 
 
+def test_every_module_is_in_a_layer_package():
+    """No module at pogc's top but the package's own two: a module's folder is its layer."""
+    loose = [name for name in modules_of(ROOT, "pogc") if name.count(".") < 2 and name not in ("pogc", "pogc.__main__")
+             and name not in {prefix for _, prefixes in LAYERS for prefix in prefixes}]
+    assert loose == []
+    packages = {path.parent.name for path in (ROOT / "pogc").glob("*/__init__.py")}
+    assert packages == {prefix.split(".")[1] for _, prefixes in LAYERS for prefix in prefixes if "." in prefix
+                        and prefix != "pogc.__main__"}
+
+
+def test_a_planted_upward_import_between_layer_packages_is_found(tmp_path):
+    """The real layers over a planted copy of two of their packages: the ground importing the compiler."""
+    root = _plant(tmp_path, {"__init__.py": "", "ground/__init__.py": "", "compiler/__init__.py": "",
+                             "ground/units.py": "from ..compiler import model\n",
+                             "compiler/model.py": "from ..ground import units\n"})
+    layers = tuple((name, tuple(prefix.replace("pogc", "planted", 1) for prefix in prefixes))
+                   for name, prefixes in LAYERS)
+    graph, _ = import_graph(root, "planted")
+    assert upward(graph, layers) == ["planted.ground.units (the ground) imports planted.compiler.model (the compiler)"]
+    assert circles(graph) == [["planted.compiler.model", "planted.ground.units"]]
+
+
+def test_every_old_module_name_is_the_module_it_became():
+    """`import pogc.model` (and every other name a module had before the layer packages) still works, and gives
+    the module itself, so that a patch of the old name patches what runs."""
+    import importlib
+
+    import pogc
+    from pogc.front.moved import MOVED
+    assert pogc.front.moved.MovedModules in {type(finder) for finder in __import__("sys").meta_path}
+    for old, new in MOVED.items():
+        assert importlib.import_module(old) is importlib.import_module(new), old
+        assert importlib.import_module(new).__spec__.name == new
+    # every module that moved is in the table (a module at an old place would be a file again)
+    assert not [old for old in MOVED if (ROOT / (old.replace(".", "/") + ".py")).exists()]
+
+
 def test_the_package_has_no_import_circle():
     graph, _ = import_graph(ROOT, "pogc")
     assert circles(graph) == []
@@ -179,3 +217,35 @@ def test_a_planted_upward_import_is_found(tmp_path):
     assert upward(graph, layers) == ["planted.low (low) imports planted.high (high)"]
     with pytest.raises(AssertionError, match="in no layer"):
         layer_of("planted.elsewhere", (("high", ("planted.high",)),))
+
+
+def test_the_design_names_every_module_under_its_package():
+    """docs/design.md's tree of the package lists each module under the folder it is in (a command's module is
+    in its table of commands)."""
+    design = (ROOT / "docs" / "design.md").read_text()
+    tree = design[design.index("## The package"):]
+    tree = tree[:tree.index("\n## ")]
+    package_lines = {line.split()[0].rstrip("/"): index for index, line in enumerate(tree.splitlines())
+                     if line.startswith("  ") and not line.startswith("   ") and line.split()[0].endswith("/")}
+    lines = tree.splitlines()
+    missing = []
+    for path in sorted((ROOT / "pogc").glob("*/*.py")):
+        package, module = path.parent.name, path.name
+        if module == "__init__.py":
+            continue
+        start = package_lines.get(package)
+        end = min([index for index in package_lines.values() if start is not None and index > start] or [len(lines)])
+        if start is None or not any(module in line.split() for line in lines[start + 1:end]):
+            missing.append(f"{package}/{module}")
+    assert missing == []
+    for path in sorted((ROOT / "pogc" / "front" / "commands").glob("*.py")):
+        assert path.name == "__init__.py" or f"commands/{path.name}" in design or path.stem in ("invocation", "options")
+
+
+def test_no_package_holds_a_quarter_of_the_code():
+    """A package past a quarter of pogc's lines is two concerns in one folder (docs/design.md, "Layers")."""
+    sizes = {path.name: sum(len(file.read_text().splitlines()) for file in path.rglob("*.py"))
+             for path in (ROOT / "pogc").iterdir() if (path / "__init__.py").exists()}
+    total = sum(len(file.read_text().splitlines()) for file in (ROOT / "pogc").rglob("*.py"))
+    assert len(sizes) >= 9
+    assert {name: size for name, size in sizes.items() if size > total / 4} == {}

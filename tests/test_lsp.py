@@ -382,7 +382,7 @@ async def test_an_edit_of_an_open_library_reaches_the_model_that_imports_it(work
 
 
 def test_imports_are_read_and_parsed_once_per_version(two_files):
-    from pogc.lsp import Files, Settings, check_document
+    from pogc.front.lsp import Files, Settings, check_document
 
     held: dict[str, str] = {}
     files = Files(held.get, lambda: Settings().limits)
@@ -404,8 +404,8 @@ def test_imports_are_read_and_parsed_once_per_version(two_files):
 
 
 def test_a_hover_keeps_model_text_as_text_and_names_only_the_blocks_own_rows():
-    from pogc.language.syntax import parse
-    from pogc.lsp import _hover_markdown, state_rows
+    from pogc.front.lsp import _hover_markdown, state_rows
+    from pogc.source.syntax import parse
 
     text = 'param p = 1 [m`s]  "doc ``` <img src=x onerror=1> **bold** [link](http://x)"\n'
     statement = parse(text, "x.pog").statements[0]

@@ -13,10 +13,10 @@ from scipy.integrate import solve_ivp
 from test_simulators import needs_cc, relative_difference
 
 import pogc
-from pogc.cli import main
-from pogc.language.diagnostics import PogError
+from pogc.front.cli import main
+from pogc.ground.diagnostics import PogError
 from pogc.report import DEFAULTS, NOT, PROVEN, analyse
-from pogc.signals import Signal
+from pogc.running.signals import Signal
 
 TARGETS = ["python", pytest.param("c", marks=needs_cc)]
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import pogc
-from pogc.notebook import _POINTS, model_html, model_latex, report_html, report_markdown, trajectory_html
-from pogc.runtime import Trajectory
+from pogc.front.notebook import _POINTS, model_html, model_latex, report_html, report_markdown, trajectory_html
+from pogc.running.runtime import Trajectory
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -61,12 +61,13 @@ def test_the_display_is_registered_in_ipython_by_type_name():
     shell = _Shell()
     pogc.register_notebook_display(shell)
     html = shell.display_formatter.formatters["text/html"].by_name
-    assert set(html) == {("pogc.model", "Model"), ("pogc.runtime", "Trajectory"), ("pogc.report.analysis", "Report")}
+    assert set(html) == {("pogc.compiler.model", "Model"), ("pogc.running.runtime", "Trajectory"),
+                         ("pogc.report.analysis", "Report")}
     markdown = shell.display_formatter.formatters["text/markdown"].by_name
     assert set(markdown) == {("pogc.report.analysis", "Report")}
     model = pogc.load(ROOT / "models" / "rlc.pog")
-    assert html[("pogc.model", "Model")](model) == model_html(model)
-    latex = shell.display_formatter.formatters["text/latex"].by_name[("pogc.model", "Model")]
+    assert html[("pogc.compiler.model", "Model")](model) == model_html(model)
+    latex = shell.display_formatter.formatters["text/latex"].by_name[("pogc.compiler.model", "Model")]
     assert latex(model) == model_latex(model)
 
 

@@ -118,7 +118,7 @@ def test_an_adaptive_run_ends_a_step_at_each_point_of_a_signal(spec):
     sees the signal's value before it, and the next one starts from z' after it."""
     from scipy.integrate import solve_ivp
 
-    from pogc.signals import parse_signal
+    from pogc.running.signals import parse_signal
 
     signal = parse_signal(spec, "--input")
     model = pogc.load(ROOT / "models" / "friction_drive.pog")

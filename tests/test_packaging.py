@@ -6,7 +6,7 @@ import pytest
 from conftest import ROOT
 
 import pogc
-from pogc.resources import resource_dir
+from pogc.ground.resources import resource_dir
 
 
 def test_grammar_and_templates_are_found():
@@ -22,7 +22,7 @@ def test_installed_package_carries_its_resources():
     tables = Path("grammars") / "pog.lark.tables"
     assert (package / tables).read_bytes() == (ROOT / tables).read_bytes()
     assert (package / "templates").is_dir()
-    from pogc.language import parser_tables, syntax
+    from pogc.source import parser_tables, syntax
     if (package / tables).read_bytes().split(b"\n")[2] == parser_tables.environment_key():
         assert syntax._parser()[0].source_path == "<deserialized>"  # the installed tables are used
 

@@ -11,11 +11,11 @@ import sympy as sp
 from conftest import MODELS, ROOT
 
 import pogc
-from pogc.api import simulate
-from pogc.cli import main
+from pogc.front.api import simulate
+from pogc.front.cli import main
 from pogc.report import DEFAULTS, NOT, PROVEN, analyse, with_trajectory
 from pogc.report.view import render_report
-from pogc.signals import Signal
+from pogc.running.signals import Signal
 
 P, R = dict(positive=True), dict(real=True)
 STEMS = [p.stem for p in sorted(MODELS.glob("*.pog"))]
@@ -253,7 +253,7 @@ def test_a_simulated_report_shows_the_run_and_what_drove_it():
     """The engine's report had no trace of its tip-in: the energy figures, not the manoeuvre.  The run's first
     figure now draws each signal that drove it, then the main states."""
     from pogc.report.plots import report_figures
-    from pogc.signals import parse_signal
+    from pogc.running.signals import parse_signal
 
     model = pogc.load(ROOT / "models" / "rlc.pog")
     signals = {"V": parse_signal("step(0.01, 0, 2)", "--input")}

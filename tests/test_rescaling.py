@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import pogc
-from pogc import units
+from pogc.ground import units
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = sorted(p for p in (ROOT / "models").glob("*.pog") if p.stem != "engine_full") \

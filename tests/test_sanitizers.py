@@ -200,7 +200,7 @@ def test_the_fmus_do_step_is_bounded(fmu_harness, max_step, step, statuses, says
 
 
 def test_the_library_refuses_a_tolerance_double_precision_cannot_meet():
-    from pogc.simulation import c_library
+    from pogc.running.simulation import c_library
 
     library = c_library(pogc.load(ROOT / "models" / "rlc.pog"))
     with pytest.raises(pogc.PogError) as raised:

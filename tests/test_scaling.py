@@ -101,9 +101,9 @@ HEAVY_LIBRARIES = {"numpy", "scipy", "matplotlib", "jinja2", "pandas"}
 def test_checking_and_deriving_import_no_numerical_or_template_library(command):
     """Start-up guard (#11): what `pogc check` and `pogc derive` import is sympy's and lark's floor and pogc;
     NumPy, SciPy, matplotlib and jinja2 only where a simulation, a plot or a template needs them."""
-    probe = ("import contextlib, io, sys\nimport pogc.cli\n"
+    probe = ("import contextlib, io, sys\nimport pogc.front.cli\n"
              "with contextlib.redirect_stdout(io.StringIO()):\n"
-             f"    status = pogc.cli.main({command!r})\n"
+             f"    status = pogc.front.cli.main({command!r})\n"
              "print(status, sorted({name.split('.')[0] for name in sys.modules}))")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT, check=True)
     status, loaded = done.stdout.split(" ", 1)
@@ -133,7 +133,7 @@ def test_compiling_and_generating_c_clears_no_sympy_cache(monkeypatch):
 def test_a_substitution_costs_its_expression_not_the_table(monkeypatch):
     """`substitute` is called once per state with the model's whole starting point: a copy (or a sympify) of
     the table per call made the composed ladder quadratic (bench/derive_ladder.py --composed, #29)."""
-    from pogc.language import expressions
+    from pogc.semantics import expressions
 
     x = sp.Symbol("x")
     calls = []

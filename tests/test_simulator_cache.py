@@ -13,8 +13,8 @@ import pytest
 from test_simulators import needs_cc
 
 import pogc
-from pogc import simulation
-from pogc.cli import main
+from pogc.front.cli import main
+from pogc.running import simulation
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"

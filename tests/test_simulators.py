@@ -10,8 +10,8 @@ from conftest import MODELS
 from scipy.integrate import solve_ivp
 
 import pogc
-from pogc.signals import Signal
-from pogc.simulation import build_c, simulate, simulate_python
+from pogc.running.signals import Signal
+from pogc.running.simulation import build_c, simulate, simulate_python
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                               reason="no C compiler on this machine")

@@ -10,13 +10,13 @@ from lark.exceptions import UnexpectedInput
 from lark.lexer import ContextualLexer
 from support.fuzzing import FILE, grammar_case, mutated_case
 
-from pogc.language import ast, parser_tables
-from pogc.language.check import check
-from pogc.language.diagnostics import PogError
-from pogc.language.lexer import RootFirstLexer
-from pogc.language.lower import lower
-from pogc.language.syntax import Reparser, _BracketPostLexer, _statement_chunks, parse
-from pogc.resources import grammar_text
+from pogc.derivation.lower import lower
+from pogc.ground.diagnostics import PogError
+from pogc.ground.resources import grammar_text
+from pogc.semantics.check import check
+from pogc.source import ast, parser_tables
+from pogc.source.lexer import RootFirstLexer
+from pogc.source.syntax import Reparser, _BracketPostLexer, _statement_chunks, parse
 
 # ---- parse -----------------------------------------------------------------
 
@@ -174,8 +174,8 @@ def test_section_power_is_the_product_of_its_two_signals():
 
 def test_the_stored_parser_tables_are_current(update_generated):
     """grammars/pog.lark.tables spares each process building the LALR tables (refresh: pytest --update-generated)."""
-    from pogc.language import parser_tables
-    from pogc.language.syntax import _BracketPostLexer
+    from pogc.source import parser_tables
+    from pogc.source.syntax import _BracketPostLexer
 
     if update_generated:
         parser_tables.write(_BracketPostLexer())
@@ -218,7 +218,7 @@ def _lark_outcome(parser, text: str):
 
 
 def test_the_root_first_lexer_reads_every_text_as_lark_s_contextual_lexer():
-    """pogc.language.lexer against lark's own contextual lexer, with the bracket post-lexer of each: the
+    """pogc.source.lexer against lark's own contextual lexer, with the bracket post-lexer of each: the
     same tree, tokens and places, or the same error, on every shipped, test and invalid file and on 600
     fuzzed texts; the shipped models are read without compiling any state's own scanner."""
     ours = parser_tables.load(_BracketPostLexer())

@@ -8,8 +8,7 @@ import pytest
 from conftest import MODELS, ROOT
 
 import pogc
-from pogc.cli import main
-from pogc.studies import (
+from pogc.analyses.studies import (
     Metric,
     Study,
     evaluate_metrics,
@@ -19,6 +18,7 @@ from pogc.studies import (
     run_study,
     sample_sets,
 )
+from pogc.front.cli import main
 
 MSD = MODELS / "msd.pog"
 
@@ -155,7 +155,7 @@ def test_a_file_name_with_a_newline_cannot_add_an_override(tmp_path, capsys):
     hostile.write_text(data.read_text())
     fitted = tmp_path / "fitted.pog"
     assert main(["fit", str(MSD), "--data", str(hostile), "--params", "c", "--dt", "1e-3", "-o", str(fitted)]) == 0
-    from pogc.overrides import read_overrides
+    from pogc.compiler.overrides import read_overrides
 
     assert set(read_overrides(fitted.read_text(), str(fitted))) == {"c"}
 
@@ -284,8 +284,8 @@ def test_a_fitted_file_records_the_run_it_was_fitted_with(tmp_path):
 
 def test_a_chunk_size_sets_the_runs_of_each_task_and_changes_no_result(capsys):
     """#27 item 5: `--chunk-size` (and `chunk_size=`) instead of about four chunks per worker; the same bits."""
-    from pogc.cli import main
-    from pogc.studies import chunks
+    from pogc.analyses.studies import chunks
+    from pogc.front.cli import main
 
     rows = sample_sets(23, parse_distributions(["k=normal(4,0.4)"]), 1)[1]
     assert [len(c) for c in chunks(rows, 2, size=5)] == [5, 5, 5, 5, 3]
@@ -303,7 +303,7 @@ def test_a_chunk_size_sets_the_runs_of_each_task_and_changes_no_result(capsys):
 def test_the_c_simulator_takes_the_metrics_while_the_run_streams():
     """Every kind of metric, from `Library.run_metrics`, against the same reduction of the rows `run_batch`
     returns: the same bits for final, max, min and ptp; the mean is a compensated sum, so within a few ulps."""
-    from pogc.simulation import c_library
+    from pogc.running.simulation import c_library
 
     model = pogc.load(MSD)
     library = c_library(model)

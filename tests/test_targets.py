@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from conftest import ROOT
 
-from pogc.cli import main
+from pogc.front.cli import main
 from pogc.targets import TARGETS, all_target_names, registry
 from pogc.targets.registry import ZIP_MARKER, Comment, Target, banner_text
 
@@ -61,7 +61,7 @@ def test_a_new_target_is_in_the_help_in_all_and_in_the_writers_banner_check(thro
 
 
 def test_a_targets_reserved_words_are_refused_as_names(throwaway_target, compile_text):
-    from pogc.language.diagnostics import PogError
+    from pogc.ground.diagnostics import PogError
 
     with pytest.raises(PogError) as raised:
         compile_text("param repeat = 1\ninput V = 1\nblock i: dynamic(1)\nchain { V -> (1) i (2) <- 0 }\n")
@@ -74,9 +74,9 @@ def test_a_check_imports_no_target_and_refuses_the_same_words_as_with_every_targ
     """`pogc check` loads no code generator: the built-in languages' reserved words are in pogc/reserved.py,
     and are the very ones the built-in targets claim when they register (a new built-in language's list
     left out of it would refuse nothing until a target is imported, and fails here)."""
-    code = ("import sys, pogc.reserved as r, pogc.commands.check, pogc.cli\n"
+    code = ("import sys, pogc.ground.reserved as r, pogc.front.commands.check, pogc.front.cli\n"
             "before = r.reserved_names()\n"
-            "assert pogc.cli.main(['check', 'models/engine.pog']) == 0\n"
+            "assert pogc.front.cli.main(['check', 'models/engine.pog']) == 0\n"
             "assert not [m for m in sys.modules if m.startswith('pogc.targets')], 'a target was imported'\n"
             "import pogc.targets\n"
             "assert r.reserved_names() == before, set(r.reserved_names().items()) ^ set(before.items())\n")
@@ -113,17 +113,20 @@ def _imports(path: Path) -> set[str]:
     return {name for name in found if name == "pogc" or name.startswith("pogc.")}
 
 
-def test_the_language_package_never_imports_a_target_or_the_report():
-    for path in sorted((ROOT / "pogc" / "language").glob("*.py")):
+def test_the_language_packages_never_import_a_target_or_the_report():
+    paths = sorted(path for package in ("source", "semantics", "derivation")
+                   for path in (ROOT / "pogc" / package).glob("*.py"))
+    assert len(paths) > 20
+    for path in paths:
         for module in _imports(path):
-            assert not module.startswith(("pogc.targets", "pogc.report", "pogc.simulation", "pogc.cli",
-                                          "pogc.pipeline", "pogc.model")), (path.name, module)
+            assert not module.startswith(("pogc.targets", "pogc.report", "pogc.running.simulation", "pogc.front.cli",
+                                          "pogc.compiler.pipeline", "pogc.compiler.model")), (path.name, module)
 
 
 def test_targets_never_import_the_report_the_cli_or_the_simulator():
     for path in sorted((ROOT / "pogc" / "targets").glob("*.py")):
         for module in _imports(path):
-            assert not module.startswith(("pogc.report", "pogc.cli", "pogc.simulation", "pogc.pipeline")), \
+            assert not module.startswith(("pogc.report", "pogc.front", "pogc.running", "pogc.compiler.pipeline")), \
                 (path.name, module)
 
 

@@ -18,7 +18,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import pogc
-from pogc.cli import main
+from pogc.front.cli import main
 
 BASE = """model m
 param R: positive = 2 [ohm] "r"
@@ -132,7 +132,7 @@ def test_signals_refuse_values_that_are_not_finite(spec, capsys):
 def test_a_signal_file_with_a_byte_order_mark_reads_as_without(tmp_path, capsys):
     (tmp_path / "bom.csv").write_bytes(b"\xef\xbb\xbf" + b"0,1\n0.005,2\n")
     (tmp_path / "plain.csv").write_bytes(b"0,1\n0.005,2\n")
-    from pogc.signals import parse_signal
+    from pogc.running.signals import parse_signal
 
     assert parse_signal("csv(bom.csv)", "--input", tmp_path) == parse_signal("csv(plain.csv)", "--input", tmp_path)
 
@@ -225,7 +225,7 @@ def test_a_step_above_the_rk4_stability_limit_is_a_warning_and_the_blow_up_an_er
 
 def test_the_generated_adaptive_simulator_takes_as_many_steps_as_one_interval_needs():
     model = pogc.load(ROOT / "models/rlc.pog")
-    from pogc.simulation import load_simulator
+    from pogc.running.simulation import load_simulator
 
     simulator = load_simulator(model)
     result = simulator.simulate(1.0, 1.0, "adaptive")
@@ -261,7 +261,7 @@ def test_an_altered_python_simulator_in_the_cache_is_never_run(tmp_path, monkeyp
 def test_an_altered_cache_entry_is_rebuilt_not_run(tmp_path, monkeypatch):
     monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
     model = pogc.load(ROOT / "models/rlc.pog")
-    from pogc.simulation import build_c
+    from pogc.running.simulation import build_c
 
     executable = build_c(model)
     reference = pogc.simulate(model, "c", 0.01, 0.001).data
@@ -277,7 +277,7 @@ def test_an_altered_cache_entry_is_rebuilt_not_run(tmp_path, monkeypatch):
 
 def _build_in_a_process(cache: str) -> str:
     os.environ["POGC_CACHE_DIR"] = cache
-    from pogc.simulation import build_library
+    from pogc.running.simulation import build_library
 
     return str(build_library(pogc.load(ROOT / "models/rlc.pog")))
 
@@ -295,7 +295,7 @@ def test_runs_building_one_cache_entry_at_once_each_get_a_whole_verified_library
     entry = Path(paths[0]).parent
     assert not [p.name for p in entry.iterdir() if p.name.endswith(".tmp")]  # no scratch file left behind
     monkeypatch.setenv("POGC_CACHE_DIR", cache)
-    from pogc.cache import verified
+    from pogc.ground.cache import verified
 
     assert verified(Path(paths[0]), Path(paths[0] + ".sha256"))
     model = pogc.load(ROOT / "models/rlc.pog")
@@ -419,7 +419,7 @@ def test_a_huge_power_inside_the_model_is_answered_by_every_command(text, tmp_pa
 
 
 def test_numbers_go_into_an_expression_as_floats_of_bounded_cost():
-    from pogc.language.expressions import as_numbers, substitute
+    from pogc.semantics.expressions import as_numbers, substitute
 
     x, y = sp.symbols("x y")
     assert substitute(2 * x + y ** 2, {x: 5, y: sp.Rational(1, 2)}) == sp.Rational(41, 4)  # exact where small
@@ -435,7 +435,7 @@ _PLAIN_STRINGS = (r'"""(.|\n)*?"""', r'"(\\.|[^"\\\n])*"')  # the obvious forms,
 
 @given(st.text(alphabet='"\\a\n', max_size=14))
 def test_the_grammar_string_patterns_match_exactly_what_the_plain_ones_match(text):
-    from pogc.language.syntax import _parser
+    from pogc.source.syntax import _parser
 
     parser, _ = _parser()
     (terminal,) = [t for t in parser.terminals if t.name == "STRING"]
@@ -628,7 +628,7 @@ def test_a_small_doubling_composition_still_compiles():
 def test_a_repetition_counts_in_the_bound_too():
     text = _doubling(4).replace("chain { V -> (1) top (2) c (3) <- 0 }", "chain { V -> (1) top * 2000 (2) c (3) <- 0 }")
     with pytest.raises(pogc.PogError) as raised:
-        pogc.compile_source(text, "deep.pog", limits=pogc.limits.DEFAULT_LIMITS.raised({"dimension": 10_000}))
+        pogc.compile_source(text, "deep.pog", limits=pogc.ground.limits.DEFAULT_LIMITS.raised({"dimension": 10_000}))
     assert [d.code for d in raised.value.diagnostics] == ["P602"]
 
 
@@ -649,7 +649,7 @@ def test_a_static_network_is_eliminated_fraction_free_and_bounded_by_a_limit(mon
     any elimination: the exact result itself grows quickly (16 in series still take minutes)."""
     from sympy.polys.matrices import DomainMatrix
 
-    from pogc.language import derive
+    from pogc.derivation import derive
 
     model = pogc.compile_source(_series_of_statics(8), "c.pog")
     (entry,) = model.A  # the eight statics alternate as a ladder: a rational function of all of them

@@ -17,9 +17,10 @@ from pathlib import Path
 import pytest
 from conftest import ROOT
 
-from pogc import cache, launch, writer
-from pogc.cli import main
-from pogc.language.diagnostics import PogError
+from pogc.front import launch
+from pogc.front.cli import main
+from pogc.ground import cache, writer
+from pogc.ground.diagnostics import PogError
 
 MSD = str(ROOT / "models" / "msd.pog")
 RLC = str(ROOT / "models" / "rlc.pog")
@@ -71,7 +72,7 @@ def test_sweeps_refuse_designs_above_the_runs_limit_and_bad_seeds_and_workers(ca
 
 
 def test_a_chunk_holds_no_more_trajectories_than_its_memory():
-    from pogc.studies import CHUNK_MEMORY, chunks
+    from pogc.analyses.studies import CHUNK_MEMORY, chunks
 
     rows = __import__("numpy").zeros((1000, 1))
     assert [len(c) for c in chunks(rows, 2)] == [125] * 8
@@ -194,7 +195,7 @@ def test_ctrl_c_ends_the_process_quietly_with_130(monkeypatch, capsys):
 
 
 def test_a_full_disk_while_compiling_is_the_machine_not_a_bug_in_pogc(tmp_path):
-    from pogc import toolchain
+    from pogc.ground import toolchain
 
     compiler = tmp_path / "cc"
     compiler.write_text("#!/bin/sh\necho 'cc1: fatal error: error writing to /tmp/ccX.s: No space left on device' >&2"

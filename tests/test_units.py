@@ -21,10 +21,10 @@ from hypothesis import strategies as st
 from support.golden import check_golden
 
 import pogc
-from pogc import units
-from pogc.language.diagnostics import PogError, render_json
-from pogc.pipeline import check_source
-from pogc.signals import Signal
+from pogc.compiler.pipeline import check_source
+from pogc.ground import units
+from pogc.ground.diagnostics import PogError, render_json
+from pogc.running.signals import Signal
 
 MARK = re.compile(r"#\s*error:\s*(P\d{3})")
 ROOT = Path(__file__).parent.parent
@@ -185,7 +185,7 @@ def test_a_hostile_unit_is_refused_before_pint_sees_it(text):
 
 def test_a_unit_seen_before_is_read_from_the_cache_without_pint(tmp_path):
     env = {**os.environ, "POGC_CACHE_DIR": str(tmp_path / "cache")}
-    program = ("import sys; from pogc import units; u = units.parse(['kg*m^2', 'ohm']); "
+    program = ("import sys; from pogc.ground import units; u = units.parse(['kg*m^2', 'ohm']); "
                "print(u['ohm'].dimension == units.parse_one('ohm').dimension, 'pint' in sys.modules)")
     first = subprocess.run([sys.executable, "-c", program], env=env, capture_output=True, text=True, check=True)
     second = subprocess.run([sys.executable, "-c", program], env=env, capture_output=True, text=True, check=True)
@@ -216,7 +216,7 @@ def test_check_prints_the_summary_and_strict_fails_on_a_missing_unit():
 
 def test_fns_calling_fns_twice_are_inferred_once_per_argument_unit(monkeypatch):
     """A hostile chain of fns, each calling the one before twice, would be 2^N walks without the memo."""
-    from pogc.language import unit_check
+    from pogc.derivation import unit_check
 
     levels = 24
     fns = "fn f0(x) = x\n" + "".join(f"fn f{k}(x) = f{k - 1}(x) + f{k - 1}(x)\n" for k in range(1, levels))
@@ -234,7 +234,7 @@ def test_fns_calling_fns_twice_are_inferred_once_per_argument_unit(monkeypatch):
 def test_every_output_carries_the_units_and_their_readers_get_them_back(tmp_path):
     """The CSV header (read with pyarrow's defaults), the FMU's UnitDefinitions (read by fmpy) and the JSON
     state space (read by json) name the units the model declares."""
-    from pogc.cli import main
+    from pogc.front.cli import main
 
     csv_path = tmp_path / "rlc.csv"
     assert main(["simulate", str(ROOT / "models" / "rlc.pog"), "--t-end", "0.01", "--dt", "1e-3", "--csv",
@@ -278,7 +278,7 @@ def test_a_library_parameter_without_a_unit_is_an_error_under_strict():
 def test_the_command_line_converts_values_with_units_and_refuses_the_wrong_dimension(tmp_path, capsys):
     """As a user types it: `--set` and `--input` with a unit, cold and then warm (a warm start cannot convert,
     so a value with a unit takes the cold path and gives the same rows)."""
-    from pogc.cli import main
+    from pogc.front.cli import main
 
     model = tmp_path / "rl.pog"
     model.write_text('model rl\nparam L: positive = 5 [mH]\nparam R: positive = 2 [ohm]\ninput V = 1 [V]\n'
@@ -401,8 +401,8 @@ def test_a_rescaled_model_has_the_same_equilibrium_and_the_gradient_method_the_s
 def test_a_value_of_numbers_is_written_in_its_unit_and_one_of_quantities_is_computed(value, written):
     """The rule that decides whether a declaration's value is a magnitude in its unit (`5 [mH]`) or a
     quantity computed in SI and shown in the unit (`2 * L [mH]`)."""
-    from pogc.language.syntax import parse
-    from pogc.language.values import numbers_only
+    from pogc.semantics.values import numbers_only
+    from pogc.source.syntax import parse
 
     (let,) = parse(f"let a = {value}\n", "t.pog").statements
     assert numbers_only(let.value, {"n"}) is written

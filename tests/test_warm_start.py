@@ -20,9 +20,9 @@ from test_simulators import needs_cc
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
 # a process as `pogc` starts it, that says at its end whether the compiler was imported
-DRIVER = ("import sys\nfrom pogc.launch import main\nstatus = main(sys.argv[1:])\n"
+DRIVER = ("import sys\nfrom pogc.front.launch import main\nstatus = main(sys.argv[1:])\n"
           "sys.stderr.write('[cold]' if 'sympy' in sys.modules else '[warm]')\nraise SystemExit(status)\n")
-COLD_CLI = ("import sys\nfrom pogc.cli import main\nraise SystemExit(main(sys.argv[1:]))\n")
+COLD_CLI = ("import sys\nfrom pogc.front.cli import main\nraise SystemExit(main(sys.argv[1:]))\n")
 
 pytestmark = needs_cc
 

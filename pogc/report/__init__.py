@@ -5,6 +5,6 @@ A report with the energy books of a run is `pogc.analyse(model, pogc.simulate(mo
 
 from __future__ import annotations
 
-from .analysis import DEFAULTS, NOT, PROVEN, Report, analyse, with_trajectory
+from pogc.report.analysis import DEFAULTS, NOT, PROVEN, Report, analyse, with_trajectory
 
 __all__ = ["DEFAULTS", "NOT", "PROVEN", "Report", "analyse", "with_trajectory"]

@@ -21,15 +21,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
-from ..kinds import DELTA, DispatchTable
-from ..language.diagnostics import Diagnostic, PogError
-from ..language.expressions import TIME, is_matrix, uniform_scalar
-from ..model import Model
-from ..operating import jacobian, linearize
+from pogc.analyses.operating import jacobian, linearize
+from pogc.compiler.model import Model
+from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.kinds import DELTA, DispatchTable
+from pogc.semantics.expressions import TIME, is_matrix, uniform_scalar
 
 if TYPE_CHECKING:
-    from ..signals import Signal
-    from ..simulation import Trajectory
+    from pogc.running.signals import Signal
+    from pogc.running.simulation import Trajectory
 
 PROVEN, DEFAULTS, NOT = "proven", "defaults", "not"
 

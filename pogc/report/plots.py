@@ -9,8 +9,8 @@ import io
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from ..simulation import Trajectory
-    from .analysis import Report
+    from pogc.report.analysis import Report
+    from pogc.running.simulation import Trajectory
 
 
 class _Figures:

@@ -11,13 +11,13 @@ from typing import Any
 
 import sympy as sp
 
-from ..targets.printers import readable
-from ..targets.registry import visible
-from ..targets.scheme import draw_scheme
-from ..targets.state_space import to_latex
-from ..targets.templates import environment, escaper
-from .analysis import DEFAULTS, NOT, PROVEN, Report, tidy
-from .plots import bode_figure, report_figures
+from pogc.report.analysis import DEFAULTS, NOT, PROVEN, Report, tidy
+from pogc.report.plots import bode_figure, report_figures
+from pogc.targets.printers import readable
+from pogc.targets.registry import visible
+from pogc.targets.scheme import draw_scheme
+from pogc.targets.state_space import to_latex
+from pogc.targets.templates import environment, escaper
 
 VERDICTS = {PROVEN: "passive (proven under the parameter assumptions)",
             DEFAULTS: "passive at the defaults (not proven)",

@@ -6,10 +6,10 @@ of `pogc gen --help` and of `--target all`.
 
 from __future__ import annotations
 
-from ..kinds import UnsupportedKind
-from ..model import Model
-from . import bdsim, c, fmu, python, scheme, simulink, state_space, xcos
-from .registry import (
+from pogc.compiler.model import Model
+from pogc.ground.kinds import UnsupportedKind
+from pogc.targets import bdsim, c, fmu, python, scheme, simulink, state_space, xcos
+from pogc.targets.registry import (
     BANNER_MARK,
     TARGETS,
     Files,

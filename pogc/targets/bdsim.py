@@ -8,13 +8,13 @@ from dataclasses import replace
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from ..kinds import DispatchTable
-from ..language.expressions import is_matrix
-from ..model import Model
-from .block_diagram import Block, Diagram, build_diagram, guard_text
-from .python import COMMENT
-from .registry import Target
-from .templates import render_template
+from pogc.compiler.model import Model
+from pogc.ground.kinds import DispatchTable
+from pogc.semantics.expressions import is_matrix
+from pogc.targets.block_diagram import Block, Diagram, build_diagram, guard_text
+from pogc.targets.python import COMMENT
+from pogc.targets.registry import Target
+from pogc.targets.templates import render_template
 
 
 class _Printer(PythonCodePrinter):

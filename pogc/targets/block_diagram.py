@@ -22,10 +22,10 @@ from typing import Any
 
 import sympy as sp
 
-from ..kinds import DELTA, DispatchTable
-from ..language.expressions import TIME, is_matrix
-from ..language.names import identifier
-from ..model import Model
+from pogc.compiler.model import Model
+from pogc.ground.kinds import DELTA, DispatchTable
+from pogc.semantics.expressions import TIME, is_matrix
+from pogc.semantics.names import identifier
 
 # The diagram's own block kinds; every diagram target has a rule for each.  `port_in` and `port_out` are a
 # subsystem's boundary (see `nest`): a target that nests the diagram prints them, a flat one never sees them.

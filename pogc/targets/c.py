@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from .. import reserved
-from ..limits import DEFAULT_ROWS
-from ..model import Model
-from .codegen import SimulatorSpec, spec_for
-from .registry import Comment, Target, visible
-from .templates import escaper, render_template
+from pogc.compiler.model import Model
+from pogc.ground import reserved
+from pogc.ground.limits import DEFAULT_ROWS
+from pogc.targets.codegen import SimulatorSpec, spec_for
+from pogc.targets.registry import Comment, Target, visible
+from pogc.targets.templates import escaper, render_template
 
 
 @escaper("c_comment")

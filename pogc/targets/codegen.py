@@ -23,12 +23,12 @@ from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.pycode import PythonCodePrinter
 
-from ..language.expressions import TIME, is_matrix, substitute
-from ..language.names import identifier
-from ..language.sparse import Sparse
-from ..model import Model
-from ..writer import CSV_BOOKS, header_with_units
-from .printers import sum_text
+from pogc.compiler.model import Model
+from pogc.derivation.sparse import Sparse
+from pogc.ground.writer import CSV_BOOKS, header_with_units
+from pogc.semantics.expressions import TIME, is_matrix, substitute
+from pogc.semantics.names import identifier
+from pogc.targets.printers import sum_text
 
 
 @dataclass(frozen=True)

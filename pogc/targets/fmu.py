@@ -26,16 +26,16 @@ from pathlib import Path
 
 import sympy as sp
 
-from .. import toolchain, units
-from ..language.checked import Block
-from ..language.diagnostics import Diagnostic, PogError
-from ..language.expressions import TIME, substitute
-from ..model import Model
-from . import c
-from .codegen import SimulatorSpec, blocks_of, code_for, spec_for
-from .registry import ZIP_MARKER, Target, banner_text, visible
-from .templates import escaper, render_template
-from .xcos import XML_BANNER
+from pogc.compiler.model import Model
+from pogc.ground import toolchain, units
+from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.semantics.checked import Block
+from pogc.semantics.expressions import TIME, substitute
+from pogc.targets import c
+from pogc.targets.codegen import SimulatorSpec, blocks_of, code_for, spec_for
+from pogc.targets.registry import ZIP_MARKER, Target, banner_text, visible
+from pogc.targets.templates import escaper, render_template
+from pogc.targets.xcos import XML_BANNER
 
 # pogc's own variables, next to the model's: only an instance named `pogc` could clash (a P202 here)
 TOOL = "pogc"

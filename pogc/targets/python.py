@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from .. import reserved
-from ..model import Model
-from .codegen import specs_for
-from .registry import Comment, Target, visible
-from .templates import escaper, render_template
+from pogc.compiler.model import Model
+from pogc.ground import reserved
+from pogc.targets.codegen import specs_for
+from pogc.targets.registry import Comment, Target, visible
+from pogc.targets.templates import escaper, render_template
 
 
 @escaper("py_comment")

@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 
 import sympy as sp
 
-from ..language.expressions import UNARY_FUNCTIONS, power_too_large
+from pogc.semantics.expressions import UNARY_FUNCTIONS, power_too_large
 
 MAX_TEXT = 1_000_000  # characters of one expression
 MAX_NODES = 200_000  # nodes of its syntax tree

@@ -3,7 +3,7 @@
 Everything the command line and the writer know about targets comes from
 here: the `gen --target` choices and their help, `--target all`, the banner
 each file opens with, how pogc recognises a file it wrote (so it may replace
-it), and the names each generated language reserves (claimed in `pogc.reserved`, which `check` reads).
+it), and the names each generated language reserves (claimed in `pogc.ground.reserved`, which `check` reads).
 A target is one module of this package that calls `register`; see
 docs/design.md, "Adding a target".
 """
@@ -18,12 +18,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .. import reserved as reserved_words
-from ..language.diagnostics import visible
-from ..writer import recognise
+from pogc.ground import reserved as reserved_words
+from pogc.ground.diagnostics import visible
+from pogc.ground.writer import recognise
 
 if TYPE_CHECKING:
-    from ..model import Model
+    from pogc.compiler.model import Model
 
 Files = dict[str, "str | bytes"]
 
@@ -113,7 +113,7 @@ def all_target_names() -> tuple[str, ...]:
 
 
 @recognise
-def _generated(path: Path, data: bytes) -> bool:  # what the writer asks (pogc.writer's recognisers)
+def _generated(path: Path, data: bytes) -> bool:  # what the writer asks (pogc.ground.writer's recognisers)
     return is_generated(str(path), data)
 
 

@@ -17,11 +17,11 @@ from html import escape
 
 import sympy as sp
 
-from ..kinds import DispatchTable
-from ..language.expressions import is_matrix, uniform_scalar
-from ..model import Model
-from .printers import named_factor, readable
-from .registry import Comment, Target
+from pogc.compiler.model import Model
+from pogc.ground.kinds import DispatchTable
+from pogc.semantics.expressions import is_matrix, uniform_scalar
+from pogc.targets.printers import named_factor, readable
+from pogc.targets.registry import Comment, Target
 
 ROW = 230  # vertical distance between chains
 GAP = 60  # distance between the upper and the lower line

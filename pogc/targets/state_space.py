@@ -12,14 +12,14 @@ import unicodedata
 
 import sympy as sp
 
-from ..kinds import DELTA
-from ..language.expressions import TIME, uniform_scalar
-from ..language.sparse import Sparse
-from ..model import Model
-from .printers import expr_text as printed
-from .printers import named_factor, readable, sum_text, symbol_keys
-from .reader import read
-from .registry import Target, visible
+from pogc.compiler.model import Model
+from pogc.derivation.sparse import Sparse
+from pogc.ground.kinds import DELTA
+from pogc.semantics.expressions import TIME, uniform_scalar
+from pogc.targets.printers import expr_text as printed
+from pogc.targets.printers import named_factor, readable, sum_text, symbol_keys
+from pogc.targets.reader import read
+from pogc.targets.registry import Target, visible
 
 
 def _term(coefficient, variable: str, first: bool) -> str:

@@ -10,13 +10,13 @@ from collections.abc import Callable
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
-from ..language.names import identifier
-from ..resources import resource_dir
+from pogc.ground.resources import resource_dir
+from pogc.semantics.names import identifier
 
 if TYPE_CHECKING:  # jinja2 is imported when a template is first rendered: `pogc check` needs none
     import jinja2
 
-    from .codegen import Code
+    from pogc.targets.codegen import Code
 
 
 def _code_lines(code: Code, indent: str, terminator: str = "", declare: str = "") -> str:

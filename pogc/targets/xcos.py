@@ -7,13 +7,13 @@ from itertools import count
 import sympy as sp
 from sympy.printing.octave import OctaveCodePrinter
 
-from .. import reserved
-from ..kinds import DispatchTable
-from ..language.expressions import is_matrix
-from ..model import Model
-from .block_diagram import Block, Diagram, Level, build_diagram, guard_text, nest
-from .registry import Comment, Target, visible
-from .templates import escaper, render_template
+from pogc.compiler.model import Model
+from pogc.ground import reserved
+from pogc.ground.kinds import DispatchTable
+from pogc.semantics.expressions import is_matrix
+from pogc.targets.block_diagram import Block, Diagram, Level, build_diagram, guard_text, nest
+from pogc.targets.registry import Comment, Target, visible
+from pogc.targets.templates import escaper, render_template
 
 
 @escaper("xml_comment")

@@ -52,7 +52,7 @@ class _Grammar:
 
 @lru_cache(maxsize=1)
 def grammar() -> _Grammar:
-    from pogc.language.syntax import _parser
+    from pogc.source.syntax import _parser
 
     parser, _ = _parser()
     rules: dict[str, list[tuple[str, ...]]] = {}
@@ -212,7 +212,7 @@ def formatting_problem(text: str, model=None) -> str:
     """What is wrong with `pogc fmt` on a text that parses ("" if nothing): it must not fail, must be
     idempotent, and the formatted model (when `model`, the text's, compiled) must derive the same state space."""
     import pogc
-    from pogc.language.formatter import format_source
+    from pogc.source.formatter import format_source
 
     try:
         formatted = format_source(text, FILE)
@@ -288,7 +288,7 @@ SKIPPED_COMMANDS = frozenset({"lsp"})
 
 def _command_options() -> dict[str, list[tuple[str, bool, tuple[str, ...] | None]]]:
     """Each command's options as (flag, takes a value, its choices), read from the command's own parser."""
-    from pogc import cli, commands
+    from pogc.front import cli, commands
 
     found = {}
     for name, info in commands.COMMANDS.items():
@@ -384,7 +384,7 @@ def run_option_case(argv: list[str], outputs: str) -> Outcome:
     import io
     import os
 
-    import pogc.cli
+    import pogc.front.cli
 
     _watch_processes()
     argv = [arg.replace("OUT", outputs) for arg in argv]
@@ -396,7 +396,7 @@ def run_option_case(argv: list[str], outputs: str) -> Outcome:
         os.chdir(outputs)
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
-                status = pogc.cli.main(argv)
+                status = pogc.front.cli.main(argv)
             except SystemExit as stop:  # argparse: --help (0) or a usage error (2)
                 status = stop.code if isinstance(stop.code, int) else 2
     except Exception:  # noqa: BLE001 - anything but an exit status is what is looked for

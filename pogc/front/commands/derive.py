@@ -1,0 +1,29 @@
+"""`pogc derive FILE`: print L x' = A x + B u and its split A = A_s + A_w."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from pogc.front.commands.invocation import Invocation
+from pogc.front.commands.options import add_file, add_overrides
+from pogc.targets.state_space import FORMATS
+
+DESCRIPTION = ("Derive L x' = A x + B u, the dissipation part A_s and the redistribution part A_w, and print "
+               "them.")
+EPILOG = ("examples:\n  pogc derive models/engine.pog\n"
+          "  pogc derive models/engine.pog --format latex --set n=6\n"
+          "  pogc derive models/rlc.pog --format json --set R=2.5")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_file(parser)
+    parser.add_argument("--format", choices=sorted(FORMATS), default="text",
+                        help="text for a terminal, latex for a paper, json for scripts (default: text)")
+    add_overrides(parser, ", e.g. --set n=6")
+
+
+def run(args, invocation: Invocation) -> int:
+    model = invocation.compile(args.file, invocation.overrides(args))
+    sys.stdout.write(FORMATS[args.format](model))
+    return 0

@@ -1,0 +1,61 @@
+"""`pogc gen FILE... --target T -o DIR`: write the generated files of each model, all or none."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pogc.front.commands.invocation import Invocation
+from pogc.front.commands.options import add_overrides
+from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.writer import stale_files, write_files
+from pogc.targets import TARGETS, Files, all_target_names, generate, target_names
+
+EPILOG = ("examples:\n  pogc gen models/engine.pog --target all -o generated\n"
+          "  pogc gen models/*.pog --target all -o generated --check")
+
+
+def description() -> str:
+    """The targets as the registry has them (a target registered at run time is listed too)."""
+    targets = "\n".join(f"  {name:<12} {target.summary}" for name, target in TARGETS.items())
+    return ("Write the generated files of each model for one target, or all of them.\n\ntargets:\n" + targets
+            + "\n  all          every target above but "
+            + ", ".join(n for n in target_names() if n not in all_target_names()))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.description = description()
+    parser.add_argument("files", nargs="+", metavar="FILE", help="model files")
+    parser.add_argument("--target", choices=target_names() + ("all",), default="all",
+                        help="what to generate (default: all)")
+    parser.add_argument("-o", "--output", default="generated", metavar="DIR",
+                        help="output directory (default: ./generated, relative to where pogc runs: in a project "
+                             "that keeps its own generated/ there, pass -o; pogc never overwrites a file it did not "
+                             "write)")
+    parser.add_argument("--check", action="store_true",
+                        help="write nothing; exit 1 and name the files that differ from what would be written")
+    add_overrides(parser)
+
+
+def run(args, invocation: Invocation) -> int:
+    settings = invocation.overrides(args)
+    files: Files = {}
+    seen: dict[str, str] = {}
+    for path in args.files:
+        model = invocation.compile(path, settings)
+        if model.name in seen:  # their files would have the same names: one would silently replace the other
+            raise PogError([Diagnostic("P509", f"`{seen[model.name]}` and `{path}` both declare model "
+                                               f"`{model.name}`", None,
+                                       hints=("rename one model, or generate them into different `-o` "
+                                              "directories",))])
+        seen[model.name] = path
+        files.update(generate(model, (args.target,)))
+    directory = Path(args.output)
+    if args.check:
+        stale = stale_files(files, directory)
+        for path in stale:
+            print(f"stale: {path}")
+        return 1 if stale else 0
+    for path in write_files(files, directory):
+        print(f"wrote {path}")
+    return 0
