@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from pogc.ground import kinds
+from pogc.network.elements import ELEMENTS
 from pogc.semantics.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -49,7 +50,8 @@ def test_the_grammar_knows_every_keyword_of_the_language():
 
 
 def test_the_grammar_knows_every_block_kind_function_and_constant():
-    assert set(kinds.KINDS) == _alternatives_scoped("support.type.kind.pog")
+    # the block kinds, and the words a network's elements are written with (pogc.network.elements)
+    assert set(kinds.KINDS) | set(ELEMENTS) == _alternatives_scoped("support.type.kind.pog")
     assert set(BUILTIN_FUNCTIONS) == _alternatives_scoped("support.function.builtin.pog")
     assert set(BUILTIN_CONSTANTS) == _alternatives_scoped("constant.language.pog")
 

@@ -23,7 +23,7 @@ MODELS = sorted(p.name for p in (ROOT / "models").glob("*.pog"))
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and not os.environ.get("CC"), reason="no C compiler")
 
 # (model, t_end, dt): every model with a step pogc's RK4 is stable at
-RUNS = {"engine.pog": (0.01, 1e-5), "engine_full.pog": (0.01, 2e-5),
+RUNS = {"engine.pog": (0.01, 1e-5), "engine_circuit.pog": (0.01, 1e-5), "engine_full.pog": (0.01, 2e-5),
         "msd.pog": (2.0, 1e-3), "rlc.pog": (0.02, 1e-5), "dc_motor.pog": (0.5, 1e-4),
         "drivetrain.pog": (1.0, 1e-3), "ladder.pog": (0.01, 1e-6), "duffing.pog": (5.0, 1e-3),
         "pendulum.pog": (3.0, 1e-3), "friction_drive.pog": (2.0, 1e-3), "tank_orifice.pog": (20.0, 1e-2),

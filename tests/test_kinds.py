@@ -31,6 +31,9 @@ def test_every_kind_table_has_a_rule_for_every_kind_it_covers():
 def test_every_kind_through_every_target(kind, target):
     model = pogc.compile_source(KINDS[kind].example, f"{kind}.pog")
     files = pogc.generate(model, (target,))
+    if target == "network":  # a model of chains has no network to draw (tests/test_networks.py draws them)
+        assert files == {}
+        return
     assert files and all(data for data in files.values())
 
 

@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = (
     ("the ground", ("pogc.ground",)),
     ("the source text", ("pogc.source",)),
+    ("the networks", ("pogc.network",)),
     ("its meaning", ("pogc.semantics",)),
     ("the derivation", ("pogc.derivation",)),
     ("the compiler", ("pogc.compiler",)),

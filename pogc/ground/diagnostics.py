@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 # Stable error codes.  P1xx syntax, P2xx names, P3xx structure and
 # dimensions, P4xx physics and algebra, P5xx command line and files, P6xx
-# limits on the work one model may ask for (pogc.ground.limits).
+# limits on the work one model may ask for (pogc.ground.limits), P7xx units, P8xx networks.
 CODES: dict[str, str] = {
     "P101": "unexpected token",
     "P102": "unexpected character",
@@ -76,6 +76,12 @@ CODES: dict[str, str] = {
     "P703": "quantity without a unit (`--units strict`)",
     "P704": "analogy that cannot be read",
     "P705": "unit that cannot be converted where it is written",
+    "P801": "network element with both ends on one node",
+    "P802": "floating network node",
+    "P803": "across sources in a loop",
+    "P804": "through source in series with nothing",
+    "P805": "network element that must be given an across it cannot have",
+    "P806": "a node of several nodes reached by parallel paths",
     "P901": "pogc fmt would change a file's tokens (a bug of the formatter)",
 }
 

@@ -29,6 +29,7 @@ from pathlib import Path
 from pogc.ground.diagnostics import Diagnostic, DiagnosticSink, PogError, Span
 from pogc.ground.limits import DEFAULT_LIMITS, Limits, hint
 from pogc.ground.resources import library_root
+from pogc.network.lower import lower_networks
 from pogc.semantics.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS, EvalError, Poisoned, Scope, evaluate, fail
 from pogc.semantics.values import override_number
 from pogc.source import ast
@@ -261,7 +262,7 @@ class _Composer:
             self.regions[display] = region
             self.sources[display] = text
             try:
-                module = self.parse(text, display)
+                module = lower_networks(self.parse(text, display))
             except PogError as error:
                 self.sink.items.extend(error.diagnostics)
                 self.sources.update(error.sources)
@@ -731,7 +732,9 @@ def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (
 
     `root`: the directory the model's own relative imports may lead into (default: the model file's directory;
     the working directory for text without a file).  `read`: how an imported file's bytes are read, once the
-    import rule admitted it (the language server gives the editor's text of an open file, and caches)."""
+    import rule admitted it (the language server gives the editor's text of an open file, and caches).  A
+    `network` becomes its blocks and chains first (`pogc.network`), in this file and in every imported one."""
+    module = lower_networks(module)
     if not any(isinstance(s, (ast.ImportDecl, ast.SubsystemDecl, ast.PortDecl, ast.EndDecl)) for s in
                module.statements) and not any(isinstance(b, ast.Repeated) for s in module.statements
                                               if isinstance(s, ast.ChainDecl) for b in s.blocks):

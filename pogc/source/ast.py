@@ -334,8 +334,72 @@ class Repeated:
     span: Span
 
 
+# ---- networks ----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Terminals:
+    """`(P, Q)`: the two nodes an element or a port sits between; its across is `v(P) - v(Q)` and its
+    through flows from P to Q through it.  `0` is the reference node."""
+
+    positive: Name
+    negative: Name
+    span: Span
+
+
+@dataclass(frozen=True)
+class NetworkNode:
+    """`node NAME[DIM] "DOC"`: a node that holds DIM nodes, one for each of DIM parallel branches."""
+
+    name: Name
+    dims: Expr
+    doc: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class NetworkElement:
+    """`NAME[DIM]: KIND(ARGS) (P, Q) [(P2, Q2)] [UNIT] "DOC"`: an element between nodes (a two-port: two pairs)."""
+
+    name: Name
+    dims: Expr | None
+    kind: Name
+    args: tuple[Argument, ...]
+    ports: tuple[Terminals, ...]
+    unit: str
+    doc: str
+    span: Span
+    unit_span: Span | None = None
+
+
+@dataclass(frozen=True)
+class NetworkSource:
+    """`NAME (P, Q) "DOC"`: an input placed between two nodes: an across source sets `v(P) - v(Q)`, a through
+    source drives its through from P to Q."""
+
+    name: Name
+    terminals: Terminals
+    doc: str
+    span: Span
+
+
+NetworkItem = NetworkNode | NetworkElement | NetworkSource
+
+
+@dataclass(frozen=True)
+class NetworkDecl:
+    """`network NAME [POWER] "DOC" { ITEMS }`: a physical network; `pogc.network` makes it blocks and chains."""
+
+    name: Name
+    items: tuple[NetworkItem, ...]
+    doc: str
+    span: Span
+    power: str = ""
+    power_span: Span | None = None
+
+
 Statement = (ModelDecl | DimDecl | ParamDecl | InputDecl | OutputDecl | LetDecl | FnDecl | AnalogyDecl
-             | BlockDecl | ChainDecl | SectionDecl | ImportDecl | SubsystemDecl | PortDecl | EndDecl)
+             | BlockDecl | ChainDecl | SectionDecl | ImportDecl | SubsystemDecl | PortDecl | EndDecl
+             | NetworkDecl)
 
 
 @dataclass(frozen=True)
@@ -349,7 +413,7 @@ class Module:
 _KEYWORDS: dict[type, str] = {ModelDecl: "model", DimDecl: "dim", ParamDecl: "param", InputDecl: "input",
                               OutputDecl: "output", LetDecl: "let", FnDecl: "fn", AnalogyDecl: "analogy",
                               BlockDecl: "block", ChainDecl: "chain", SectionDecl: "section", ImportDecl: "import",
-                              SubsystemDecl: "subsystem", PortDecl: "port", EndDecl: "end"}
+                              SubsystemDecl: "subsystem", PortDecl: "port", EndDecl: "end", NetworkDecl: "network"}
 
 
 def keyword_of(statement: Statement) -> str:
@@ -371,4 +435,14 @@ def expressions_of(statement: Statement) -> tuple[Expr, ...]:
         return tuple(value for _, value, _ in statement.params)
     if isinstance(statement, ChainDecl):
         return tuple(b.count for b in statement.blocks if isinstance(b, Repeated))
+    if isinstance(statement, NetworkDecl):
+        return tuple(e for item in statement.items for e in _network_expressions(item))
+    return ()
+
+
+def _network_expressions(item: NetworkItem) -> tuple[Expr, ...]:
+    if isinstance(item, NetworkNode):
+        return (item.dims,)
+    if isinstance(item, NetworkElement):
+        return tuple(e for e in (item.dims,) if e is not None) + tuple(a.value for a in item.args)
     return ()

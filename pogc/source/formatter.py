@@ -25,7 +25,8 @@ _OPEN = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 _CLOSE = set(_OPEN.values())
 # keywords written as words; a word after one of these and before `(` keeps its space (`section (1)`)
 _KEYWORDS = frozenset({"MODEL", "DIM", "PARAM", "INPUT", "OUTPUT", "LET", "FN", "ANALOGY", "BLOCK", "CHAIN",
-                       "SECTION", "IMPORT", "AS", "SUBSYSTEM", "PORT", "END", "AND", "OR", "NOT", "FOR", "IN"})
+                       "SECTION", "IMPORT", "AS", "SUBSYSTEM", "PORT", "END", "AND", "OR", "NOT", "FOR", "IN",
+                       "NETWORK", "NODE"})
 _BINARY = frozenset({"PLUS", "MINUS", "STAR", "SLASH", "EQUAL", "COMPARE", "__ANON_0", "__ANON_1", "AND", "OR"})
 # after these a `+` or `-` is a sign, not an operator
 _BEFORE_SIGN = _BINARY | {"LPAR", "LSQB", "LBRACE", "COMMA", "SEMICOLON", "COLON", "CIRCUMFLEX", "NOT", "IN"}
@@ -156,11 +157,15 @@ def _statement(text: str, block: list[Token], indent: str, start: int) -> list[_
     continuation), each indented under the bracket it continues."""
     physical: list[tuple[list[Token], list[str]]] = [([], [])]  # tokens, and comments, of each line
     continued: set[int] = set()  # the lines that end in a backslash
+    blank_after: set[int] = set()  # inside a network: the lines a blank line follows (at most one is kept)
+    network = bool(block) and block[0].type == "NETWORK"
     previous_end = start
     for token in block:
         gap = text[previous_end:_start(token)]
         if token.type == "_NL":
             physical[-1][1].extend(_gap_comments(gap))
+            if network and (token.value.count("\n") >= 2 or re.search(r"\n[ \t]*\n", gap + token.value)):
+                blank_after.add(len(physical) - 1)
             physical.append(([], []))
         else:
             if "\\" in gap and "\n" in gap:  # a line continuation outside brackets
@@ -183,7 +188,8 @@ def _statement(text: str, block: list[Token], indent: str, start: int) -> list[_
             prefix = lines[opened[-1][2]].indent if opened[-1][2] < len(lines) else indent
         else:
             prefix = _continuation(indent, opened)
-        rendered = _render(line_tokens, len(prefix), opened, len(lines), before, in_chain=block[0].type == "CHAIN")
+        rendered = _render(line_tokens, len(prefix), opened, len(lines), before, in_chain=block[0].type == "CHAIN",
+                           in_network=network)
         line = _Line(prefix, line_tokens, rendered + (" \\" if row in continued else ""))
         if comments:
             line.comment = comments[0]
@@ -194,14 +200,90 @@ def _statement(text: str, block: list[Token], indent: str, start: int) -> list[_
         before = line_tokens[-1]
         for comment in extra:
             lines.append(_Line(_continuation(indent, opened), text=comment))
+        if row in blank_after and row + 1 < len(physical) and physical[row + 1][0] \
+                and physical[row + 1][0][0].type != "RBRACE":
+            lines.append(_Line(""))
         # a bracket opened last on its line hangs: the next line is indented one level deeper
         opened[:] = [(column, hanging or (k == len(opened) - 1 and line_tokens[-1].type in _OPEN), where)
                      for k, (column, hanging, where) in enumerate(opened)]
     if len(lines) == 1:
         lines[0].single = True
+    elif network:
+        _network_columns(lines)
     elif block[0].type in _ALIGNED and block[-1].type == "STRING" and lines[-1].tokens:
         lines[-1].text = lines[-1].text[:-len(block[-1].value)] + " " + block[-1].value  # a doc: two spaces
     return lines
+
+
+def _network_cells(found: list[Token]) -> tuple[str, str, str, str, str] | None:
+    """(head, element, nodes, unit, doc) of one network item on one line, each rendered; None for a line that
+    is not one whole item (an item over several lines, the closing brace)."""
+    if not found or found[0].type not in ("NAME", "NODE"):
+        return None
+    end = len(found)
+    doc = unit = ""
+    if found[end - 1].type == "STRING":
+        doc, end = found[end - 1].value, end - 1
+    if end and found[end - 1].type == "UNIT":
+        unit, end = found[end - 1].value, end - 1
+    depth, colon = 0, None
+    for k, token in enumerate(found[:end]):
+        depth += token.type in _OPEN
+        depth -= token.type in _CLOSE
+        if depth < 0:
+            return None
+        if depth == 0 and token.type == "COLON" and colon is None:
+            colon = k
+    if depth != 0:
+        return None
+    if found[0].type == "NODE":
+        return _render(found[:end], 0, [], 0, None, False), "", "", unit, doc
+    if colon is None:  # a source: NAME (P, Q)
+        return found[0].value, "", _render(found[1:end], 0, [], 0, None, True), unit, doc
+    close = colon + 2  # the kind's `(` ... `)`
+    depth = 0
+    for k in range(colon + 1, end):
+        depth += found[k].type in _OPEN
+        depth -= found[k].type in _CLOSE
+        if depth == 0 and found[k].type == "RPAR":
+            close = k + 1
+            break
+    head = _render(found[:colon + 1], 0, [], 0, None, False)
+    element = _render(found[colon + 1:close], 0, [], 0, found[colon], False)
+    return head, element, _render(found[close:end], 0, [], 0, None, True), unit, doc
+
+
+def _network_columns(lines: list[_Line]) -> None:
+    """The items of a network set in columns (name, element, nodes, unit, doc), run by run between blank
+    lines, as the declarations of a file are."""
+    runs: list[list[tuple[_Line, tuple[str, str, str, str, str]]]] = [[]]
+    for line in lines:
+        cells = _network_cells(line.tokens) if line.tokens else None
+        if cells is None:
+            if not line.tokens and not line.text or line.tokens:
+                runs.append([])
+            continue
+        runs[-1].append((line, cells))
+    for run in runs:
+        if not run:
+            continue
+        head_width = max(len(cells[0]) for _, cells in run)
+        element_width = max(len(cells[1]) for _, cells in run)
+        nodes_width = max(len(cells[2]) for _, cells in run)
+        first = []
+        for _, (head, element, nodes, _, _) in run:
+            text = head.ljust(head_width)
+            if element_width:
+                text += " " + element.ljust(element_width)
+            if nodes_width:
+                text += " " + nodes.ljust(nodes_width)
+            first.append(text.rstrip())
+        unit_column = max((len(text) for text, (_, cells) in zip(first, run) if cells[3]), default=0)
+        second = [text.ljust(unit_column) + " " + cells[3] if cells[3] else text
+                  for text, (_, cells) in zip(first, run)]
+        doc_column = max((len(text) for text, (_, cells) in zip(second, run) if cells[4]), default=0)
+        for (line, cells), text in zip(run, second):
+            line.text = text.ljust(doc_column) + "  " + cells[4] if cells[4] else text
 
 
 def _continuation(indent: str, opened: list[tuple[int, bool, int]]) -> str:
@@ -214,7 +296,7 @@ def _continuation(indent: str, opened: list[tuple[int, bool, int]]) -> str:
 
 
 def _render(line_tokens: list[Token], column: int, opened: list, line_index: int, before: Token | None,
-            in_chain: bool) -> str:
+            in_chain: bool, in_network: bool = False) -> str:
     """The tokens of one line with the canonical spaces; `opened` tracks the brackets open at its end (with
     the column a continuation inside each would start at); `before` is the statement's token before the line
     (a `-` that starts a continuation line after an operand is an operator, not a sign)."""
@@ -230,6 +312,9 @@ def _render(line_tokens: list[Token], column: int, opened: list, line_index: int
             space = ""
         elif sign:
             space = "" if previous.type in ("LPAR", "LSQB") else " "
+        elif in_network and token.type == "LPAR" and previous.type == "NAME" and len(opened) == 1 \
+                and (len(parts) < 2 or line_tokens[len(parts) - 2].type != "COLON"):
+            space = " "  # a source's nodes, `V (a, 0)`, against an element's kind, `R1: resistor(`
         else:
             space = _space(previous, token, in_chain)
         parts.append(space + token.value)

@@ -23,8 +23,8 @@ from pogc.ground.numbers import number_problem
 from pogc.source import ast, parser_tables
 
 STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "analogy", "block", "chain",
-                      "section", "import", "subsystem", "port", "end")
-KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range", "and", "or", "not", "as"))
+                      "section", "import", "subsystem", "port", "end", "network")
+KEYWORDS = frozenset(STATEMENT_KEYWORDS + ("for", "in", "range", "and", "or", "not", "as", "node"))
 
 _OPENERS = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 _CLOSERS = {v: k for k, v in _OPENERS.items()}
@@ -188,6 +188,8 @@ class _ToAst(Transformer_NonRecursive):
     def doc(self, meta, items):
         return _string_value(items[0])
 
+    item_doc = doc
+
     def unit(self, meta, items):
         return items[0].value[1:-1].strip(), _span(self.file, items[0])
 
@@ -286,6 +288,40 @@ class _ToAst(Transformer_NonRecursive):
 
     def repeat_count(self, meta, items):
         return items[0]
+
+    # networks
+    def network_decl(self, meta, items):
+        name, unit, doc, *elements = items
+        power, where = unit or ("", None)
+        return ast.NetworkDecl(self.name_of(name), tuple(elements), _doc(doc), self.sp(meta), power, where)
+
+    def node_item(self, meta, items):
+        name, dims, doc = items
+        return ast.NetworkNode(self.name_of(name), dims, _doc(doc), self.sp(meta))
+
+    def element_item(self, meta, items):
+        name, dims, kind, *rest = items
+        doc = rest.pop()
+        text, where = rest.pop() or ("", None)
+        ports = tuple(p for p in rest if isinstance(p, ast.Terminals))
+        args = tuple(a for a in rest if isinstance(a, ast.Argument))
+        return ast.NetworkElement(self.name_of(name), dims, self.name_of(kind), args, ports, text, _doc(doc),
+                                  self.sp(meta), where)
+
+    def source_item(self, meta, items):
+        name, terminals, doc = items
+        return ast.NetworkSource(self.name_of(name), terminals, _doc(doc), self.sp(meta))
+
+    def terminals(self, meta, items):
+        return ast.Terminals(items[0], items[1], self.sp(meta))
+
+    def terminal(self, meta, items):
+        token = items[0]
+        if token.type == "NUMBER" and token.value != "0":
+            self.problems.append(Diagnostic("P204", f"`{token.value}` is not a node: name a node, or write 0 for the "
+                                                    "reference", _span(self.file, token), "a node here",
+                                            ("the reference node is `0`; every other node has a name",)))
+        return self.name_of(token)
 
     # composition
     def import_decl(self, meta, items):

@@ -35,3 +35,37 @@ def lc_ladder(n: int) -> str:
             chain.append(f"k{k} (m{k})")
     lines.append("chain { " + " ".join(chain) + " <- 0 }")
     return "\n".join(lines) + "\n"
+
+
+def network_ladder(elements: int) -> str:
+    """A voltage source through `elements` elements written as a network: series inductors (with their
+    resistance) and shunt capacitors alternating, a load resistor at the end."""
+    lines = ['model network_ladder "an LC ladder, as a network"', "input V: across = 1", "network ladder {",
+             "    V (n0, 0)"]
+    node = 0
+    for k in range(elements - 1):
+        if k % 2 == 0:
+            lines.append(f"    L{k}: inductor({1 + k % 3}e-3, R = 0.1) (n{node}, n{node + 1})")
+            node += 1
+        else:
+            lines.append(f"    C{k}: capacitor({1 + k % 5}e-6) (n{node}, 0)")
+    lines.append(f"    R_load: resistor(50) (n{node}, 0)")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def rc_grid(side: int) -> str:
+    """A `side` x `side` grid of nodes, each with a capacitor to the reference, resistors between
+    neighbours, driven at a corner through a resistor: a mesh, not series-parallel."""
+    lines = ['model rc_grid "a resistor-capacitor grid, as a network"', "input V: across = 1", "network grid {",
+             "    V (source, 0)", "    R_in: resistor(10) (source, g0_0)"]
+    for row in range(side):
+        for column in range(side):
+            here = f"g{row}_{column}"
+            lines.append(f"    C{row}_{column}: capacitor({1 + (row + column) % 4}e-6) ({here}, 0)")
+            if column + 1 < side:
+                lines.append(f"    Rh{row}_{column}: resistor({10 + (row * column) % 7}) ({here}, g{row}_{column + 1})")
+            if row + 1 < side:
+                lines.append(f"    Rv{row}_{column}: resistor({12 + (row + column) % 5}) ({here}, g{row + 1}_{column})")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
