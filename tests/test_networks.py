@@ -330,3 +330,57 @@ def test_the_readmes_network_is_the_readmes_chain_model():
     for name in ("L", "A", "B"):
         assert sp.Matrix(getattr(model, name)) == sp.Matrix(getattr(chains, name))
     assert "chain { V -> (1) i (2) v (3) <- 0 }" in pog_text(network, "README.md")
+
+
+LINE_LIBRARY = """
+subsystem lc(L: positive = 1e-3, C: positive = 1e-6, R: nonnegative = 0) "one LC section, as its circuit"
+    port (a): across  "from the source side"
+    port (b): across  "to the load side"
+    network section {
+        (a)                        (in, 0)
+        i: inductor(L, R = R)      (in, out) [A]  "series current"
+        v: capacitor(C)            (out, 0)  [V]  "shunt voltage"
+        (b)                        (out, 0)
+    }
+end
+"""
+
+LINE = """
+model ladder "models/ladder.pog's line, its section a network in an imported library"
+import "sections.pog" as lib
+analogy [A] = [m^3/s] "an ampere stands for a volume flow, so a volt for a pascal"
+dim N = 8
+param L0:     positive = 1e-3 [H]
+param C0:     positive = 1e-4 [F]
+param R0:     positive = 0.05 [ohm]
+param R_load: positive = 3    [ohm]
+input V: across = 1 [V]
+block cell: lib.lc(L = L0, C = C0, R = R0)
+block load: static(R = R_load)
+chain line { V -> (1) cell * N (2) load (3) <- 0 }
+"""
+
+
+def test_a_network_as_a_subsystem_imported_and_repeated_is_the_chain_subsystem(tmp_path):
+    """A network is a subsystem's body (its ports placed between nodes), in an imported file, repeated
+    `cell * N`: the same model as models/ladder.pog, whose section is written as chains."""
+    (tmp_path / "sections.pog").write_text(LINE_LIBRARY)
+    (tmp_path / "line.pog").write_text(LINE)
+    for n in (1, 3, 8):
+        network = pogc.load(tmp_path / "line.pog", N=n)
+        chains = pogc.load(MODELS / "ladder.pog", N=n)
+        assert network.states == chains.states
+        for name in ("L", "A", "B"):
+            assert sp.Matrix(getattr(network, name)) == sp.Matrix(getattr(chains, name))
+    text = pog_text(LINE_LIBRARY, "sections.pog")
+    assert "chain { (a) i (1) v (b) }" in text  # the section's spine, from port to port
+
+
+def test_a_port_placed_in_a_network_needs_its_kind_and_to_be_a_port():
+    text = LINE_LIBRARY.replace("port (a): across", "port (a)").replace("(b)                        (out, 0)",
+                                                                        "(c)                        (out, 0)")
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(text + "model m\ninput V: across = 1\nblock c: lc()\nchain { V -> (1) c (2) <- 0 }\n",
+                            "m.pog")
+    codes = sorted(d.code for d in raised.value.diagnostics)
+    assert codes == ["P204", "P309"]

@@ -52,10 +52,23 @@ class Branch:
     dims_expr: ast.Expr | None
     span: Span
     in_tree: bool = False
+    section: str | None = None  # a subsystem's port: its section, the one section it is written with
+    side: str | None = None  # and which side that is: "out" or "in" (an across port), "near" or "far" (through)
 
     @property
     def label(self) -> str:
+        if self.section is not None:
+            return f"port ({self.section})"
         return self.element if self.port == 0 and self.role not in ("T", "G") else f"{self.element}.{self.port + 1}"
+
+    @property
+    def in_only(self) -> bool:
+        """A tree branch with an in section only: a transformer's tree port, a right port of through kind."""
+        return self.role == "T" or self.side == "in"
+
+    @property
+    def out_only(self) -> bool:
+        return self.side == "out"
 
 
 @dataclass
@@ -98,8 +111,9 @@ class NetworkLowering:
     """One `network` statement, turned into the blocks and chains of its POG."""
 
     def __init__(self, decl: ast.NetworkDecl, inputs: dict[str, ast.InputDecl], taken_names: set[str],
-                 taken_sections: set[str], sink: DiagnosticSink):
+                 taken_sections: set[str], sink: DiagnosticSink, ports: tuple[ast.PortDecl, ...] = ()):
         self.decl = decl
+        self.ports = ports  # the ports of the subsystem the network is the body of, left then right
         self.inputs = inputs
         self.taken_names = taken_names
         self.taken_sections = taken_sections
@@ -115,6 +129,7 @@ class NetworkLowering:
         self.order: list[tuple[int, int]] = []  # each segment's place in the written order
         self.current_item = 0
         self.placed = 0
+        self.port_labels: set[str] = set()
 
     # ---- reading the items ------------------------------------------------------------------------------
     def read(self) -> None:
@@ -135,8 +150,39 @@ class NetworkLowering:
                     continue
                 declared[item.name.id] = item.name.span
                 self.read_element(item)
+            elif isinstance(item, ast.NetworkPort):
+                self.read_port(item)
             else:
                 self.read_source(item)
+
+    def read_port(self, item: ast.NetworkPort) -> None:
+        """A subsystem's port between two nodes.  The left port receives its kind's signal from outside on
+        the upper line, the right one on the lower line: a left across port or a right through one is an
+        across source (a tree branch), the other two a through source."""
+        label = item.section.label
+        found = [k for k, port in enumerate(self.ports) if port.section.label == label]
+        if not found:
+            self.sink.error("P204", f"`({label})` is not a port of the subsystem this network is the body of",
+                            item.section.span, "not a port",
+                            (f"a network places its subsystem's ports: declare `port ({label}): across` (or "
+                             "`through`) in the subsystem",))
+            return
+        port = self.ports[found[0]]
+        kind = port.kind.id if port.kind is not None else None
+        if kind not in ("across", "through"):
+            self.sink.error("P309", f"port `({label})` placed in a network needs its kind", item.section.span,
+                            "across or through?", (f"declare `port ({label}): across` (it brings a voltage, a "
+                                                   "pressure) or `through` (a current, a flow)",),
+                            notes=(("declared here", port.span),))
+            return
+        left = found[0] == 0
+        side = {(True, "across"): "out", (True, "through"): "far", (False, "across"): "near",
+                (False, "through"): "in"}[(left, kind)]
+        role = "V" if side in ("out", "in") else "I"
+        before = len(self.branches)
+        self.add_branch(f"port_{label}", 0, role, item.terminals, self.port_dims(item.terminals), item.span)
+        if len(self.branches) > before:
+            self.branches[-1].section, self.branches[-1].side = label, side
 
     def read_source(self, item: ast.NetworkSource) -> None:
         decl = self.inputs.get(item.name.id)
@@ -558,18 +604,16 @@ class NetworkLowering:
             link = self.branches[index]
             if link.role in ("T", "G"):
                 continue
-            near, far = self.split(entries, None)
-            if near and all(t.dims == link.dims for t, _ in near):
+            near, far = self.split(entries, self.only_side(link))
+            if near and all(t.dims == link.dims and f > 0 and not t.in_only for t, f in near):
                 keys["near"][index] = frozenset(t.index for t, _ in near)
-            if far and all(f < 0 and t.dims == link.dims and t.role != "T" for t, f in far):
+            if far and all(f < 0 and t.dims == link.dims and not t.out_only and t.role != "T" for t, f in far):
                 keys["far"][index] = frozenset(t.index for t, _ in far)
         found: dict[tuple[str, int], str] = {}
         for side, side_keys in keys.items():
             attached: dict[int, set[int]] = {}
             for index, entries in columns.items():
-                near, far = self.split(entries, "a" if self.branches[index].role == "G" and
-                                       self.branches[index].port == 0 else
-                                       "b" if self.branches[index].role in ("T", "G") else None)
+                near, far = self.split(entries, self.only_side(self.branches[index]))
                 for tree, _ in (near if side == "near" else far):
                     attached.setdefault(tree.index, set()).add(index)
             changed = True
@@ -579,19 +623,44 @@ class NetworkLowering:
                 for index, key in side_keys.items():
                     members.setdefault(key, set()).add(index)
                 for key, group in members.items():
-                    if len(key) > 1 and any(attached.get(t, set()) != group for t in key):
+                    ports = [i for i in (*group, *key) if self.branches[i].section is not None]
+                    if (len(key) > 1 and any(attached.get(t, set()) != group for t in key)) or len(ports) > 1:
                         for index in group:
                             del side_keys[index]
                         changed = True
+            sharing: dict[frozenset[int], list[int]] = {}
+            for index, key in side_keys.items():
+                sharing.setdefault(key, []).append(index)
             for index, key in side_keys.items():
                 anchor = ("near" if side == "near" else "far", min(key))
                 if anchor not in found:
-                    stem = self.branches[min(key)].element
-                    found[anchor] = self.section(f"{stem}_{'out' if side == 'near' else 'in'}")
+                    port = next((self.branches[i].section for i in (*key, *sharing[key])
+                                 if self.branches[i].section is not None), None)
+                    if port is not None:
+                        found[anchor] = self.port_section(port)
+                    else:
+                        stem = self.branches[min(key)].element
+                        found[anchor] = self.section(f"{stem}_{'out' if side == 'near' else 'in'}")
                     for tree_index in key:
                         found[(side, tree_index)] = found[anchor]
                 found[(side, index)] = found[anchor]
         return found
+
+    def only_side(self, branch: Branch) -> str | None:
+        """The one side a co-tree branch is written with, where it has only one: a gyrator's port 1 and a
+        right port of across kind read their across on the near side; a transformer's co-tree port, a
+        gyrator's port 2 and a left port of through kind send their through on the far side."""
+        if (branch.role == "G" and branch.port == 0) or branch.side == "near":
+            return "a"
+        if branch.role in ("T", "G") or branch.side == "far":
+            return "b"
+        return None
+
+    def port_section(self, label: str) -> str:
+        """A subsystem's port section, by its own label (what the outside joins on its other side)."""
+        self.section_uses.setdefault(label, [0, 0])
+        self.port_labels.add(label)
+        return label
 
     def two_ports(self) -> dict[str, list[Branch]]:
         found: dict[str, list[Branch]] = {}
@@ -604,6 +673,14 @@ class NetworkLowering:
         stem = branch.element if branch.port == 0 else f"{branch.element}_{branch.port + 1}"
         if branch.role == "T":
             return self.section(f"{stem}_in"), None  # a transformer's tree port: the block sits on its right
+        if branch.side == "out":  # a left port of across kind: the outside sends its across in from the left
+            label = self.port_section(branch.section)  # type: ignore[arg-type]
+            self.section_uses[label][0] += 1
+            return None, label
+        if branch.side == "in":  # a right port of through kind: the outside sends its across from the right
+            label = self.port_section(branch.section)  # type: ignore[arg-type]
+            self.section_uses[label][1] += 1
+            return label, None
         inner = shared.get(("far", branch.index)) or self.section(f"{stem}_in")
         outer = shared.get(("near", branch.index)) or self.section(f"{stem}_out")
         if branch.role != "V":
@@ -617,8 +694,8 @@ class NetworkLowering:
             return entries, []
         if only == "b":
             return [], entries
-        near = [(t, f) for t, f in entries if f > 0 and t.role != "T"]
-        far = [(t, f) for t, f in entries if not (f > 0 and t.role != "T")]
+        near = [(t, f) for t, f in entries if (f > 0 and not t.in_only) or t.out_only]
+        far = [(t, f) for t, f in entries if not ((f > 0 and not t.in_only) or t.out_only)]
         return near, far
 
     def near_side(self, branch: Branch, near: list, sides, stem: str) -> tuple[str, int]:
@@ -627,7 +704,7 @@ class NetworkLowering:
         if len(near) == 1 and near[0][0].dims == branch.dims and branch.role in ("T", "G"):
             tree, sign = near[0]
             return sides[tree.index][1], sign
-        label = self.section(f"{stem}_a")
+        label = self.port_section(branch.section) if branch.section is not None else self.section(f"{stem}_a")
         for tree, sign in near:
             out = sides[tree.index][1]
             if out is None:  # a gyrator's port across a transformer's tree port: no section to read from
@@ -644,16 +721,21 @@ class NetworkLowering:
         if len(far) == 1 and far[0][0].dims == branch.dims and branch.role in ("T", "G"):
             tree, sign = far[0]
             return sides[tree.index][0], -sign
-        label = self.section(f"{stem}_b")
+        label = self.port_section(branch.section) if branch.section is not None else self.section(f"{stem}_b")
         for tree, sign in far:
             inner = sides[tree.index][0]
+            if inner is None:  # a left port of across kind has no in section
+                self.sink.error("P805", f"`{branch.label}` sends its through into {tree.label}, which pogc "
+                                        "cannot chain", branch.span, "not supported",
+                                ("put a capacitor or a resistor across the port",))
+                continue
             name = self.connection(f"{branch.element}_to_{tree.element}", self.shape(tree, branch, -sign, True),
                                    branch.span, f"the network's loop: `{branch.label}` to `{tree.label}`")
             self.place(label, name, inner, branch.span)
         return label, 1
 
     def write_link(self, branch: Branch, entries, sides, shared) -> None:
-        near, far = self.split(entries, None)
+        near, far = self.split(entries, self.only_side(branch))
         stem = branch.element
         left = shared.get(("near", branch.index))
         right = shared.get(("far", branch.index))
@@ -661,6 +743,12 @@ class NetworkLowering:
             left = self.near_side(branch, near, sides, stem)[0]
         if right is None and far:
             right = self.far_side(branch, far, sides, stem)[0]
+        if branch.section is not None:  # a port: the outside sends its through in on its free side
+            label = left if branch.side == "near" else right
+            if label is None:
+                label = self.port_section(branch.section)
+            self.section_uses[label][1 if branch.side == "near" else 0] += 1
+            return
         if branch.role == "I":
             end = self.source_end(branch.element, branch.span)
             if left is not None:
@@ -708,6 +796,8 @@ class NetworkLowering:
             if not branch.in_tree:
                 continue
             inner, outer = sides[branch.index]
+            if branch.section is not None:
+                continue  # a port: the outside is its source
             if branch.role == "V":
                 end = self.source_end(branch.element, branch.span)
                 if outer is not None and self.section_uses[outer][1]:
@@ -781,7 +871,9 @@ class NetworkLowering:
         next_number = 1
         for chain in chains:
             for ref in chain.sections:
-                if ref.label not in numbers:
+                if ref.label in self.port_labels:
+                    numbers[ref.label] = ref.label
+                elif ref.label not in numbers:
                     while str(next_number) in self.taken_sections:
                         next_number += 1
                     numbers[ref.label] = str(next_number)
@@ -830,7 +922,8 @@ def _declared_names(module: ast.Module) -> set[str]:
         if isinstance(name, ast.Name):
             names.add(name.id)
         if isinstance(statement, ast.NetworkDecl):
-            names.update(item.name.id for item in statement.items if not isinstance(item, ast.NetworkNode))
+            names.update(item.name.id for item in statement.items
+                         if isinstance(item, (ast.NetworkElement, ast.NetworkSource)))
     return names
 
 
@@ -843,6 +936,21 @@ def has_networks(module: ast.Module) -> bool:
     return any(isinstance(statement, ast.NetworkDecl) for statement in module.statements)
 
 
+def _ports_by_region(module: ast.Module) -> dict[int, tuple[ast.PortDecl, ...]]:
+    """The ports of each subsystem (numbered from 1 in the order written; 0 is the file outside them)."""
+    found: dict[int, list[ast.PortDecl]] = {}
+    region = inside = 0
+    for statement in module.statements:
+        if isinstance(statement, ast.SubsystemDecl):
+            region += 1
+            inside = region
+        elif isinstance(statement, ast.EndDecl):
+            inside = 0
+        elif isinstance(statement, ast.PortDecl) and inside:
+            found.setdefault(inside, []).append(statement)
+    return {key: tuple(value) for key, value in found.items()}
+
+
 def lowered_statements(module: ast.Module) -> list[tuple[ast.Statement, list[ast.Statement]]]:
     """Each statement of the module with what it becomes: a `network`, the blocks and chains of its POG; any
     other statement, itself.  A network that is not a POG (a floating node, dependent stores, ...) is a
@@ -852,9 +960,14 @@ def lowered_statements(module: ast.Module) -> list[tuple[ast.Statement, list[ast
     taken_sections = _section_labels(module)
     sink = DiagnosticSink()
     result: list[tuple[ast.Statement, list[ast.Statement]]] = []
+    ports = _ports_by_region(module)
+    region = 0
     for statement in module.statements:
+        if isinstance(statement, ast.SubsystemDecl):
+            region += 1
         if isinstance(statement, ast.NetworkDecl):
-            lowering = NetworkLowering(statement, inputs, taken_names, taken_sections, sink)
+            lowering = NetworkLowering(statement, inputs, taken_names, taken_sections, sink,
+                                       ports.get(region, ()))
             written = lowering.run()
             taken_sections.update(lowering.section_uses)
             result.append((statement, written))

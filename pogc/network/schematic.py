@@ -92,10 +92,12 @@ def _symbol(canvas: _Canvas, kind: str, x1, y1, x2, y2) -> None:
             canvas.path([at(half + 3, -5), at(half + 9, 0), at(half + 3, 5)])
     else:  # a box: a two-port's port, a store given by its energy, a law
         canvas.path([at(0, -14), at(SYMBOL, -14), at(SYMBOL, 14), at(0, 14)], closed=True)
-        canvas.text(mx, my + 4, {"T": "T", "G": "G"}.get(kind, "f"), "sign")
+        canvas.text(mx, my + 4, {"T": "T", "G": "G", "P": "⇄"}.get(kind, "f"), "sign")
 
 
 def _kind_of(item: ast.NetworkItem, inputs: dict[str, ast.InputDecl]) -> str:
+    if isinstance(item, ast.NetworkPort):
+        return "P"
     if isinstance(item, ast.NetworkSource):
         decl = inputs.get(item.name.id)
         return "I" if decl is not None and decl.attribute is not None and decl.attribute.id == "through" else "V"
@@ -123,7 +125,7 @@ def draw_network(network: ast.NetworkDecl, inputs: dict[str, ast.InputDecl], ban
     """The schematic of one network, as an SVG document."""
     pieces: list[tuple[ast.NetworkItem, int, ast.Terminals]] = []  # (item, port, its nodes)
     for item in network.items:
-        if isinstance(item, ast.NetworkSource):
+        if isinstance(item, (ast.NetworkSource, ast.NetworkPort)):
             pieces.append((item, 0, item.terminals))
         elif isinstance(item, ast.NetworkElement):
             pieces.extend((item, port, terminals) for port, terminals in enumerate(item.ports))
@@ -206,6 +208,9 @@ def _piece_kind(item: ast.NetworkItem, port: int, inputs) -> str:
 
 
 def _label(canvas: _Canvas, item: ast.NetworkItem, port: int, x: float, y: float) -> None:
+    if isinstance(item, ast.NetworkPort):
+        canvas.text(x, y, f"port ({item.section.label})", "label", "start" if y > RAIL else "middle")
+        return
     name = item.name.id + (f" ({port + 1})" if isinstance(item, ast.NetworkElement) and len(item.ports) == 2 else "")
     if isinstance(item, ast.NetworkElement) and item.dims is not None:
         name += f"[{expression_text(item.dims)}]"

@@ -382,7 +382,18 @@ class NetworkSource:
     span: Span
 
 
-NetworkItem = NetworkNode | NetworkElement | NetworkSource
+@dataclass(frozen=True)
+class NetworkPort:
+    """`(LABEL) (P, Q) "DOC"`: in a subsystem, one of its ports placed between two nodes: what the outside
+    sends into the port drives the network there, as a source would."""
+
+    section: SectionRef
+    terminals: Terminals
+    doc: str
+    span: Span
+
+
+NetworkItem = NetworkNode | NetworkElement | NetworkSource | NetworkPort
 
 
 @dataclass(frozen=True)

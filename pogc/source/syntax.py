@@ -312,6 +312,10 @@ class _ToAst(Transformer_NonRecursive):
         name, terminals, doc = items
         return ast.NetworkSource(self.name_of(name), terminals, _doc(doc), self.sp(meta))
 
+    def port_item(self, meta, items):
+        section, terminals, doc = items
+        return ast.NetworkPort(section, terminals, _doc(doc), self.sp(meta))
+
     def terminals(self, meta, items):
         return ast.Terminals(items[0], items[1], self.sp(meta))
 
