@@ -384,3 +384,80 @@ def test_a_port_placed_in_a_network_needs_its_kind_and_to_be_a_port():
                             "m.pog")
     codes = sorted(d.code for d in raised.value.diagnostics)
     assert codes == ["P204", "P309"]
+
+
+def test_every_verb_takes_a_network_model():
+    """A network is an ordinary model once lowered: the report books each element by its own name, the
+    equilibrium is the hand-derived steady speed, and a sweep and a fit run on the DC motor's circuit."""
+    from pogc.report.view import render_report
+
+    model = pogc.compile_source(DC_MOTOR, "motor.pog", units="check")
+    run = pogc.simulate(model, "c", 0.05, 1e-5, "rk4")
+    text = render_report(pogc.analyse(model, run), "text", "pogc report")
+    for name in ("R", "friction", "i", "w"):
+        assert f"`{name}`" in text or f" {name} " in text, name
+    point = pogc.equilibrium(model)
+    # L i' = V - R i - K w = 0, J w' = K i - b w = 0:  w = K V / (K^2 + R b)
+    assert point.states["w"] == pytest.approx(0.05 * 12 / (0.05**2 + 1 * 1e-4), rel=1e-9)
+    assert np.array(pogc.linearize(model, "equilibrium").A, dtype=float).shape == (2, 2)
+    sweep = pogc.sweep(model, 0.02, 1e-5, grid={"K_m": [0.04, 0.05, 0.06]}, workers=1)
+    assert len(sweep.rows) == 3 and np.ptp(sweep.values) > 0
+    heavier = pogc.compile_source(DC_MOTOR, "motor.pog", {"b": 3e-4})
+    measured = pogc.simulate(heavier, "c", 0.05, 1e-5, "rk4")
+    result = pogc.fit(model, measured.column("t"), {"w": measured.column("w")}, ["b"], 1e-5, t_end=0.05)
+    assert result.estimates[0] == pytest.approx(3e-4, rel=1e-4)
+
+
+def test_a_network_beside_chains_and_read_by_them():
+    """A network and a chain in one model: the chain's source reads the network's capacitor (its sections
+    keep their numbers; the network's skip them)."""
+    text = """
+model mixed
+param C1: positive = 1e-3 [F]
+param R1: positive = 10 [ohm]
+input V: across = 1 [V]
+network circuit {
+    V                   (a, 0)
+    R: resistor(R1)     (a, b)
+    cap: capacitor(C1)  (b, 0)  [V]
+}
+block m: dynamic(1, 0.5, state = through, source = 2 * cap)
+chain { 0 -> (1) m (2) <- 0 }
+"""
+    model = pogc.compile_source(text, "mixed.pog")
+    assert_equations(model, {"cap": ("C1", "(V - cap)/R1"), "m": ("1", "-m/2")})  # and N: the source 2 cap
+    from pogc.targets.state_space import to_text
+    assert "m' = -m/2 + 2*cap" in to_text(model).replace("1*m'", "m'")
+    assert "chain { V -> (3) R (4) cap (5) <- 0 }" in pog_text(text, "mixed.pog")
+
+
+STORE = """
+model nonlinear_network
+param k: positive = 2 [V/C^3]
+param R1: positive = 10 [ohm]
+input V: across = 1 [V]
+network circuit {
+    V                                                     (a, 0)
+    R: resistor(R1)                                       (a, b)
+    q: dynamic(energy = k * q^4 / 4, state = across, init = 0.1)  (b, 0)  [C]
+}
+"""
+
+
+def test_a_store_given_by_its_energy_in_a_network_is_the_chains_store():
+    chains = """
+model nonlinear_chains
+param k: positive = 2 [V/C^3]
+param R1: positive = 10 [ohm]
+input V: across = 1 [V]
+block R: static(R = R1)
+block q: dynamic(energy = k * q^4 / 4, state = across, init = 0.1) [C]
+chain { V -> (1) R (2) q (3) <- 0 }
+"""
+    network, written = (pogc.compile_source(text, "s.pog") for text in (STORE, chains))
+    assert network.states == written.states
+    a = pogc.simulate(network, "python", 0.5, 1e-3, "rk4")
+    b = pogc.simulate(written, "python", 0.5, 1e-3, "rk4")
+    moved = np.ptp(b.column("q"))
+    assert moved > 1e-3
+    assert np.max(np.abs(a.column("q") - b.column("q"))) <= 1e-12 * moved
