@@ -461,3 +461,32 @@ chain { V -> (1) R (2) q (3) <- 0 }
     moved = np.ptp(b.column("q"))
     assert moved > 1e-3
     assert np.max(np.abs(a.column("q") - b.column("q"))) <= 1e-12 * moved
+
+
+def test_the_language_server_finds_a_network_element_where_it_is_declared():
+    """Navigation knows networks: `omega_m` in an output refers to the element of that name in the network,
+    a source placed between nodes refers to its input, and every use of an element is found."""
+    from pogc.semantics import navigation
+    from pogc.source.syntax import parse
+
+    text = (MODELS / "engine_circuit.pog").read_text()
+    module = parse(text, "engine_circuit.pog")
+    found = navigation.occurrences(navigation.Index(lambda decl, key: None), "engine_circuit.pog", module)
+    lines = text.splitlines()
+    declared = {o.symbol.name: o.span.line for o in found if o.declares and o.symbol.kind == "block"}
+    assert lines[declared["omega_m"] - 1].strip().startswith("omega_m: inertia(")
+    uses = [o for o in found if o.symbol.name == "omega_m" and not o.declares]
+    assert {lines[o.span.line - 1].split()[0] for o in uses} >= {"output", "block"}  # the output, the crank angle
+    sources = [o for o in found if o.symbol.name == "P_a" and not o.declares]
+    assert sum(1 for o in sources if lines[o.span.line - 1].strip().startswith("P_a ")) == 2
+
+
+def test_hover_shows_a_network_element_as_the_block_it_is():
+    from pogc.front.lsp import _declaration
+    from pogc.semantics import navigation
+    from pogc.source import ast
+    from pogc.source.syntax import parse
+
+    module = parse((MODELS / "engine_circuit.pog").read_text(), "engine_circuit.pog")
+    shown = _declaration(module, navigation.Symbol("engine_circuit.pog", "", "P_i", "block"))
+    assert isinstance(shown, ast.BlockDecl) and shown.kind.id == "capacitor" and shown.doc == "intake manifold"

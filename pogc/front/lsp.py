@@ -399,6 +399,11 @@ def _declaration(module: ast.Module, symbol: navigation.Symbol) -> ast.Statement
                     return ast.ParamDecl(param, attribute, default, "", "", param.span)
         if isinstance(statement, ast.ImportDecl) and statement.alias.id == symbol.name and symbol.kind == "import":
             return statement
+        if isinstance(statement, ast.NetworkDecl) and symbol.kind == "block" and scope == symbol.scope:
+            for item in statement.items:  # a network's element is its block (pogc.network), shown as one
+                if isinstance(item, ast.NetworkElement) and item.name.id == symbol.name:
+                    return ast.BlockDecl(item.name, item.dims, item.kind, item.args, item.unit, item.doc, item.span,
+                                         item.unit_span)
     return None
 
 

@@ -114,6 +114,10 @@ class Index:
                 own.symbols.setdefault(name.id, Symbol(key, scope, name.id, ast.keyword_of(statement)))
                 if isinstance(statement, ast.BlockDecl):
                     own.kinds.setdefault(name.id, statement.kind)
+            if isinstance(statement, ast.NetworkDecl):  # each element is a block of the model (pogc.network)
+                for item in statement.items:
+                    if isinstance(item, ast.NetworkElement):
+                        own.symbols.setdefault(item.name.id, Symbol(key, scope, item.name.id, "block"))
         return table
 
 
@@ -223,6 +227,8 @@ class _Resolver:
         if isinstance(statement, ast.BlockDecl):
             yield from self.block(scope, statement)
             return
+        if isinstance(statement, ast.NetworkDecl):
+            yield from self.network(scope, statement)
         if isinstance(statement, ast.ChainDecl):
             for placed in statement.blocks:
                 yield from self.name(scope, placed.name if isinstance(placed, ast.Repeated) else placed)
@@ -232,6 +238,17 @@ class _Resolver:
         if not isinstance(statement, ast.SubsystemDecl):
             for expression in ast.expressions_of(statement):
                 yield from self.expression(scope, expression)
+
+    def network(self, scope: str, network: ast.NetworkDecl) -> Iterator[Occurrence]:
+        """An element declares its block; a source placed between nodes uses its input (the arguments are
+        the statement's expressions, read below)."""
+        for item in network.items:
+            if isinstance(item, ast.NetworkElement):
+                own = self.table.scopes[scope].symbols.get(item.name.id)
+                if own is not None and own.kind == "block":
+                    yield Occurrence(own, item.name.span, True)
+            elif isinstance(item, ast.NetworkSource):
+                yield from self.name(scope, item.name)
 
     def block(self, scope: str, block: ast.BlockDecl) -> Iterator[Occurrence]:
         if block.dims is not None:
