@@ -92,6 +92,7 @@ def test_random_networks_simulate_as_ngspice_does(tmp_path_factory, drawn):
     assert moved >= 1
 
 
+@pytest.mark.filterwarnings("ignore:Removing voltage source:UserWarning")  # lcapy's: the source is the input
 @settings(max_examples=8, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(networks)
