@@ -81,6 +81,78 @@ def test_an_rc_ladder_of_static_blocks_costs_linear_work():
     assert _quadratic_share(rc_ladder, 25) < 0.1
 
 
+SYMPY = str(Path(sp.__file__).parent)
+
+
+def _equalities(work) -> int:
+    """Calls of sympy's `__eq__`, from anywhere: what `symbol in a_list` costs, which no pogc call shows (#50)."""
+    count = 0
+
+    def profile(frame, event, arg):
+        nonlocal count
+        if event == "call" and frame.f_code.co_name == "__eq__" and frame.f_code.co_filename.startswith(SYMPY):
+            count += 1
+
+    sp.core.cache.clear_cache()
+    sys.setprofile(profile)
+    try:
+        work()
+    finally:
+        sys.setprofile(None)
+    return count
+
+
+def _quadratic_equalities(ladder, n: int, write) -> float:
+    """The quadratic share (as `_quadratic_share`) of sympy's equality tests made by one writer, the model
+    compiled outside the count."""
+    counts = []
+    for k in (1, 2, 4):
+        model = pogc.compile_source(ladder(k * n), "ladder.pog")
+        counts.append(_equalities(lambda: write(model)))
+    c1, c2, c4 = counts
+    b = (c4 - 3 * c2 + 2 * c1) / (6 * n * n)
+    a = max((c1 - b * n * n) / n, 1.0)
+    return b * SCALE / a
+
+
+def _every_target(model) -> None:
+    from pogc.targets import generate
+    generate(model, ["all"])
+
+
+def _report(model) -> None:
+    from pogc.report.view import render_report
+    render_report(pogc.analyse(model), "html", "pogc report")
+
+
+WRITERS = {"json": state_space.to_json, "text": state_space.to_text, "latex": state_space.to_latex,
+           "every target": _every_target, "report": _report, "scheme": lambda model: pogc.scheme(model)}
+# The report shows dense matrices (its HTML tables of N x N cells, the linearisation's Jacobians, L's inverse):
+# quadratic by what it prints, a share of about 250 at 10 000 states; strict, so that the day it is not, the mark
+# goes.  Open in #50.
+DENSE = {"report"}
+
+
+@pytest.mark.parametrize("writer", [pytest.param(name, marks=pytest.mark.xfail(
+    strict=True, reason="the report prints dense matrices (#50)")) if name in DENSE else name
+    for name in sorted(WRITERS)])
+def test_every_writer_makes_linear_equality_tests(writer):
+    """Each output format, counted by sympy's equality tests at N, 2N, 4N states: the JSON symbol table's
+    `symbol in symbols` on a list was 32 million of them at 3 200 states (#50), a quadratic share of 2 800 at
+    10 000 states here; the linear writers measure -0.5 to 0.2 (the counts at these sizes move with sympy's
+    cache), so the bound is 1: a quadratic term at most the linear work at 10 000 states."""
+    assert _quadratic_equalities(lc_ladder, 40, WRITERS[writer]) < 1
+
+
+def test_the_equality_guard_catches_a_linear_search_per_symbol():
+    def quadratic(model) -> None:
+        symbols = list(model.z)
+        for symbol in symbols:
+            assert symbol in symbols
+
+    assert _quadratic_equalities(lc_ladder, 40, quadratic) > 1
+
+
 def test_the_guard_catches_a_quadratic_loop():
     """One dictionary look-up for every column of every row, as `equations()` walked them, is caught."""
     def quadratic(source: str) -> None:

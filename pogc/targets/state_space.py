@@ -188,9 +188,10 @@ def symbol_table(model: Model) -> dict[str, dict]:
     declared = {s.name: model.unit(s.name) for s in symbols[:len(model.z) + len(model.space.inputs)
                                                             + len(model.param_records)]}
     declared[TIME.name] = "s" if model.unit_table.units else ""
+    listed = set(symbols)  # a set: `in` on the list was a linear search per symbol, quadratic in all (#50)
     for symbol in symbols + dummies:
         entry = {"name": symbol.name, "assumptions": _assumptions(symbol)}
-        if symbol.name in declared and symbol in symbols:
+        if symbol.name in declared and symbol in listed:
             entry["unit"] = declared[symbol.name]
         table.setdefault(keys[symbol.name], entry)
     for function in functions:
