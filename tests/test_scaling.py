@@ -10,6 +10,7 @@ of N terms did too.  (Timings are in `bench/derive_ladder.py`, not here.)
 from __future__ import annotations
 
 import ast
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -170,14 +171,25 @@ HEAVY_LIBRARIES = {"numpy", "scipy", "matplotlib", "jinja2", "pandas"}
 
 
 @pytest.mark.parametrize("command", [["check", "models/engine.pog"], ["derive", "models/engine.pog"]])
-def test_checking_and_deriving_import_no_numerical_or_template_library(command):
+def test_checking_and_deriving_import_no_numerical_or_template_library(command, tmp_path):
     """Start-up guard (#11): what `pogc check` and `pogc derive` import is sympy's and lark's floor and pogc;
-    NumPy, SciPy, matplotlib and jinja2 only where a simulation, a plot or a template needs them."""
+    NumPy, SciPy, matplotlib and jinja2 only where a simulation, a plot or a template needs them.
+
+    In a cache of its own, warmed by one run, with another install's unit stores planted beside this one's (a
+    second virtual environment on the machine, #48): they are not this install's, so they change nothing."""
+    import json
+
+    env = {**os.environ, "POGC_CACHE_DIR": str(tmp_path / "cache")}
     probe = ("import contextlib, io, sys\nimport pogc.front.cli\n"
              "with contextlib.redirect_stdout(io.StringIO()):\n"
              f"    status = pogc.front.cli.main({command!r})\n"
              "print(status, sorted({name.split('.')[0] for name in sys.modules}))")
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT, check=True)
+    subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT, check=True, env=env)
+    foreign = {"version": 1, "pint": "/elsewhere/venv/site-packages/pint|__init__.py:1:2", "units": {}}
+    for name in ("units.json", "units-0123456789abcdef01234567.json"):
+        (tmp_path / "cache" / name).write_text(json.dumps(foreign))
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT, check=True,
+                          env=env)
     status, loaded = done.stdout.split(" ", 1)
     assert status == "0"
     assert "sympy" in loaded and "lark" in loaded  # the probe sees the imports

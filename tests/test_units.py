@@ -191,14 +191,15 @@ def test_a_unit_seen_before_is_read_from_the_cache_without_pint(tmp_path):
     second = subprocess.run([sys.executable, "-c", program], env=env, capture_output=True, text=True, check=True)
     assert first.stdout.split() == ["True", "True"]
     assert second.stdout.split() == ["True", "False"]
-    record = json.loads((tmp_path / "cache" / "units.json").read_text())
+    (stored,) = (tmp_path / "cache").glob("units-*.json")
+    record = json.loads(stored.read_text())
     assert set(record["units"]) == {"kg*m^2", "ohm"}
 
 
 def test_a_tampered_cache_is_a_miss(tmp_path, monkeypatch):
     monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path))
     units.parse(["ohm"])
-    path = tmp_path / "units.json"
+    path = units.store_path()
     record = json.loads(path.read_text())
     record["units"]["ohm"] = [["x"], "1", "0"]
     path.write_text(json.dumps(record))

@@ -5,7 +5,7 @@ this module asks pint for the unit's dimension (exponents of the seven SI base
 units) and its factor and offset to the coherent SI unit of that dimension,
 and keeps the answer.  Importing pint and building its registry costs about
 0.5 s, more than the whole of `pogc check`, so the answers are kept in
-pogc's private cache (`units.json`, keyed by pint's installed files): a model
+pogc's private cache (`units-DIGEST.json`, one per pint and pogc install): a model
 whose units were seen before on this machine is checked without importing
 pint.  A unit pint does not know is never kept, so its hint (the nearest
 names pint knows) always comes from pint itself.
@@ -275,7 +275,7 @@ class _Store:
         what this process adds is kept in it as it is written."""
         key = _pint_key()
         try:
-            path = private_cache() / "units.json"
+            path = store_path(key)
         except PogError:  # no usable cache: pint is asked every time
             return cls(None, key, {})
         if (str(path), key) not in _OPENED:
@@ -323,8 +323,19 @@ def _read(path, key: str) -> dict[str, Unit]:
         return {}
 
 
+def store_path(key: str | None = None):
+    """The store of this install: one file per pint install and pogc install (`units-DIGEST.json`), so that
+    two virtual environments on one machine, which share the private cache, never read each other's store
+    as a miss and rewrite it in turn (#48: a `pogc check` then imported pint)."""
+    import hashlib
+
+    digest = hashlib.sha256((key if key is not None else _pint_key()).encode("utf-8", "surrogatepass")).hexdigest()
+    return private_cache() / f"units-{digest[:24]}.json"
+
+
 def _pint_key() -> str:
-    """Which pint answered: its installed files' sizes and times (found without importing it)."""
+    """Which pint answered, for which pogc: pint's installed files' sizes and times (found without importing
+    it) and pogc's own folder."""
     import importlib.util
 
     try:
@@ -341,7 +352,7 @@ def _pint_key() -> str:
         except OSError:
             continue
         parts.append(f"{name}:{info.st_size}:{info.st_mtime_ns}")
-    return f"{folder}|" + "|".join(parts)
+    return f"{folder}|" + "|".join(parts) + f"|pogc:{os.path.dirname(os.path.dirname(os.path.abspath(__file__)))}"
 
 
 # ---- a model's units: the table every later stage reads -----------------------------------
