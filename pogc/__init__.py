@@ -53,6 +53,11 @@ def __getattr__(name: str):
     return value
 
 
+def __dir__() -> list[str]:
+    """What `pogc.<TAB>` completes: the lazy API's names too, before any of them was used (#48)."""
+    return sorted({*globals(), *_LAZY})
+
+
 def register_notebook_display(shell) -> None:
     """Show models and runs rich in IPython's `shell` (a Jupyter kernel): a `Model` as HTML (its scheme, its
     state equations, its parameters) and LaTeX, a `Trajectory` as a table and a plot, a `Report` as its HTML

@@ -128,3 +128,44 @@ def test_the_adaptive_method_runs_from_the_command_line_on_both_targets(tmp_path
         assert f"with adaptive ({target}): 101 rows" in capsys.readouterr().out
     python, c = ((tmp_path / f"{t}.csv").read_text().splitlines()[-1] for t in ("python", "c"))
     assert python.split(",")[0] == c.split(",")[0] == "1.0"
+
+
+def test_version_is_printed_as_a_user_asks(capsys):
+    """`pogc --version` (#48 item 16): the installed distribution's version, exit 0."""
+    import importlib.metadata
+
+    from pogc.front.cli import main
+
+    with pytest.raises(SystemExit) as exited:
+        main(["--version"])
+    assert exited.value.code == 0
+    try:
+        expected = importlib.metadata.version("pogc")
+    except importlib.metadata.PackageNotFoundError:
+        expected = "(not installed"
+    assert capsys.readouterr().out.startswith(f"pogc {expected}")
+
+
+def test_the_lazy_api_completes_in_a_notebook():
+    """`pogc.<TAB>` (#48 item 13): dir() lists the verbs before any of them was used."""
+    import pogc
+
+    assert {"load", "simulate", "sweep", "Model", "PogError"} <= set(dir(pogc))
+
+
+def test_the_readmes_c_files_build_the_driver(tmp_path):
+    """The README names the C files the driver is built from (#48 item 3); built as it says, it links."""
+    import re
+    import shutil
+    import subprocess
+
+    readme = (ROOT / "README.md").read_text()
+    (command,) = re.findall(r"`(cc -O2 NAME\.c[^`]*)`", readme)
+    compiler = shutil.which("cc")
+    if compiler is None:
+        pytest.skip("no C compiler")
+    for suffix in (".c", ".h", "_run.c", "_main.c"):
+        shutil.copy(ROOT / "generated" / f"rlc{suffix}", tmp_path)
+    words = command.replace("NAME", "rlc").split()
+    done = subprocess.run([compiler, *words[1:], "-o", "driver"], cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

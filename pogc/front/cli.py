@@ -20,11 +20,29 @@ from pogc.ground.limits import DEFAULT_LIMITS
 DESCRIPTION = "pogc compiles Power-Oriented Graphs (.pog files) into their state space L x' = A x + B u."
 
 
+class _Version(argparse.Action):
+    """`pogc --version`: the installed distribution's version, looked up only when asked."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, help="print pogc's version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import importlib.metadata
+
+        try:
+            version = importlib.metadata.version("pogc")
+        except importlib.metadata.PackageNotFoundError:
+            version = "(not installed: a source checkout)"
+        sys.stdout.write(f"pogc {version}\n")
+        parser.exit(0)
+
+
 def build_parser(chosen: CommandInfo | None = None, module: ModuleType | None = None) -> Parser:
     """The parser of `pogc`: every command of the table by its summary; the `chosen` one with its arguments
     (from its `module`)."""
     parser = Parser(prog="pogc", description=DESCRIPTION, epilog="run `pogc COMMAND --help` for each command",
                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action=_Version)
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     commands.required = True
     common = common_options()
