@@ -178,3 +178,37 @@ def test_the_side_effect_watch_sees_what_it_watches(tmp_path):
     finally:
         seen, _effects = _effects, None
     assert [event for event, _ in seen] == ["open", "subprocess.Popen", "os.mkdir"]
+
+
+def hostile_network(doc: str) -> str:
+    return (f'model hostile "{doc}"\n'
+            f'input V: across = 1 [V] "{doc}"\n'
+            f'network circuit "{doc}" {{\n'
+            f'    V                     (a, 0)  "{doc}"\n'
+            f'    R: resistor(2)        (a, b)  "{doc}"\n'
+            f'    C: capacitor(1)       (b, 0)  [V]  "{doc}"\n'
+            f'}}\n')
+
+
+@pytest.mark.parametrize("index", range(len(PAYLOADS)), ids=lambda k: f"payload{k}")
+def test_a_hostile_network_stays_text_in_its_schematic_its_pog_and_the_terminal(index, capsys, tmp_path):
+    """The network target's SVG is well-formed XML, its .pog compiles back to the same model with the same
+    docs, and `derive --format pog` prints no control character, whatever the doc strings hold."""
+    import xml.etree.ElementTree as ElementTree
+
+    from pogc.front.cli import main
+
+    model = pogc.compile_source(hostile_network(PAYLOADS[index]), "models/hostile.pog")
+    files = pogc.generate(model, ["network"])
+    assert set(files) == {"hostile_network.svg", "hostile_pog.pog"}
+    ElementTree.fromstring(files["hostile_network.svg"].encode())
+    svg = files["hostile_network.svg"]
+    assert "\x00" not in svg and "\u2028" not in svg and "\r" not in svg
+    # the .pog is the model's own language: its docs are the model's, written so that they read back the same
+    again = pogc.compile_source(files["hostile_pog.pog"], "models/hostile.pog")
+    assert again.states == model.states and again.block("R").doc == model.block("R").doc
+    path = tmp_path / "hostile.pog"
+    path.write_text(hostile_network(PAYLOADS[index]))
+    assert main(["derive", str(path), "--format", "pog"]) == 0
+    printed = capsys.readouterr().out
+    assert not any(0 < ord(c) < 32 and c != "\n" or 0x7f <= ord(c) < 0xa0 for c in printed)

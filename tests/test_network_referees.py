@@ -1,11 +1,12 @@
-"""Networks against referees no one here wrote: ngspice's transient runs and lcapy's state space.
+"""Networks against referees no one here wrote: ngspice's transient runs and lcapy's transfer functions.
 
 Random linear RLC networks with a voltage source and sometimes a current source, 3 to 40 elements,
 series-parallel or not (tests/support/networks_random.py), are written as a `.pog` network and as a SPICE
 netlist of the same circuit.  pogc's C simulator (RK4, a step well inside the fastest mode) and ngspice
-(the trapezoidal rule, tolerances tightened and a step of 20 ns: with gear and 1 µs ngspice itself is
-3e-6 of range from a tight reference on an RC filter under a ramp, pogc 5e-8; an undamped LC loop needs
-the 20 ns for 1e-7 of range, where pogc is the same at its step and a quarter of it) must agree within
+(the trapezoidal rule, tolerances tightened and a step of 20 ns: with gear and 1 µs ngspice itself was
+3e-6 of range from scipy's solve_ivp at rtol 1e-13 on an RC filter under a ramp, pogc 5e-8; an undamped
+LC loop needed the 20 ns for 1e-7 of range, where pogc was the same at its step and a quarter of it; both
+ad hoc, found on failing draws of this test) must agree within
 1e-6 of each state's range; lcapy (sympy underneath) must give the same transfer functions from the
 source to each capacitor, which no choice of states changes.  A failing draw is kept
 as its two files under $TMPDIR/pogc-network-failures, named in the assertion.

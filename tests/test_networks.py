@@ -490,3 +490,19 @@ def test_hover_shows_a_network_element_as_the_block_it_is():
     module = parse((MODELS / "engine_circuit.pog").read_text(), "engine_circuit.pog")
     shown = _declaration(module, navigation.Symbol("engine_circuit.pog", "", "P_i", "block"))
     assert isinstance(shown, ast.BlockDecl) and shown.kind.id == "capacitor" and shown.doc == "intake manifold"
+
+
+def test_a_port_placed_outside_any_subsystem_is_not_a_port():
+    """A network after a subsystem's `end` is the file's own: the subsystem's ports are not its ports."""
+    text = LINE_LIBRARY + """
+model m
+input V: across = 1
+network top {
+    V                   (a, 0)
+    (a)                 (a, 0)
+    R: resistor(1)      (a, 0)
+}
+"""
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(text, "m.pog")
+    assert [d.code for d in raised.value.diagnostics] == ["P204"]

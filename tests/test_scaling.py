@@ -27,26 +27,44 @@ ROOT = Path(__file__).resolve().parent.parent
 HERE = __file__
 
 
-def _calls(work) -> int:
-    """Calls of pogc's functions, and of builtins from them (a dict look-up in a loop counts).
-
-    sympy's own calls are left out: their number depends on how much its cache
-    holds, which changes with the size of the model but is not pogc's work.
-    """
+def _counted(work, counts) -> int:
+    """How many profiler events `counts(frame, event)` accepts while `work()` runs, from a cleared sympy
+    cache (the same cache state at every size)."""
     count = 0
 
     def profile(frame, event, arg):
         nonlocal count
-        if event in ("call", "c_call") and frame.f_code.co_filename.startswith((POGC, HERE)):
+        if counts(frame, event):
             count += 1
 
-    sp.core.cache.clear_cache()  # the same cache state for both sizes
+    sp.core.cache.clear_cache()
     sys.setprofile(profile)
     try:
         work()
     finally:
         sys.setprofile(None)
     return count
+
+
+def _calls(work) -> int:
+    """Calls of pogc's functions, and of builtins from them (a dict look-up in a loop counts).
+
+    sympy's own calls are left out: their number depends on how much its cache
+    holds, which changes with the size of the model but is not pogc's work.
+    """
+    return _counted(work, lambda frame, event: event in ("call", "c_call")
+                    and frame.f_code.co_filename.startswith((POGC, HERE)))
+
+
+def _share(c1: float, c2: float, c4: float, n: int) -> float:
+    """Counts at n, 2n, 4n fitted as a*N + b*N**2: the share b*N/a the quadratic term would have at SCALE.
+
+    c(4n) - 3 c(2n) + 2 c(n) = 6 b n**2 exactly for such a count (an N log N
+    term adds only a multiple of n), so b is isolated from the linear work.
+    """
+    b = (c4 - 3 * c2 + 2 * c1) / (6 * n * n)
+    a = max((c1 - b * n * n) / n, 1.0)
+    return b * SCALE / a
 
 
 def _compile_and_print(source: str) -> None:
@@ -61,15 +79,9 @@ SCALE = 10_000  # states: the size the performance goals are set for
 
 
 def _quadratic_share(ladder, n: int, work=_compile_and_print) -> float:
-    """Counts at n, 2n, 4n fitted as a*N + b*N**2: the share b*N/a the quadratic term would have at SCALE.
-
-    c(4n) - 3 c(2n) + 2 c(n) = 6 b n**2 exactly for such a count (an N log N
-    term adds only a multiple of n), so b is isolated from the linear work.
-    """
+    """The quadratic share (`_share`) of pogc's calls in `work` of ladders of n, 2n and 4n states."""
     c1, c2, c4 = (_calls(lambda: work(ladder(k * n))) for k in (1, 2, 4))
-    b = (c4 - 3 * c2 + 2 * c1) / (6 * n * n)
-    a = (c1 - b * n * n) / n
-    return b * SCALE / a
+    return _share(c1, c2, c4, n)
 
 
 def test_an_lc_ladder_costs_linear_work_in_its_states():
@@ -87,33 +99,18 @@ SYMPY = str(Path(sp.__file__).parent)
 
 def _equalities(work) -> int:
     """Calls of sympy's `__eq__`, from anywhere: what `symbol in a_list` costs, which no pogc call shows (#50)."""
-    count = 0
-
-    def profile(frame, event, arg):
-        nonlocal count
-        if event == "call" and frame.f_code.co_name == "__eq__" and frame.f_code.co_filename.startswith(SYMPY):
-            count += 1
-
-    sp.core.cache.clear_cache()
-    sys.setprofile(profile)
-    try:
-        work()
-    finally:
-        sys.setprofile(None)
-    return count
+    return _counted(work, lambda frame, event: event == "call" and frame.f_code.co_name == "__eq__"
+                    and frame.f_code.co_filename.startswith(SYMPY))
 
 
 def _quadratic_equalities(ladder, n: int, write) -> float:
-    """The quadratic share (as `_quadratic_share`) of sympy's equality tests made by one writer, the model
-    compiled outside the count."""
+    """The quadratic share (`_share`) of sympy's equality tests made by one writer, the model compiled
+    outside the count."""
     counts = []
     for k in (1, 2, 4):
         model = pogc.compile_source(ladder(k * n), "ladder.pog")
         counts.append(_equalities(lambda: write(model)))
-    c1, c2, c4 = counts
-    b = (c4 - 3 * c2 + 2 * c1) / (6 * n * n)
-    a = max((c1 - b * n * n) / n, 1.0)
-    return b * SCALE / a
+    return _share(*counts, n)
 
 
 def _every_target(model) -> None:

@@ -16,7 +16,7 @@ from pogc.front.commands import load
 
 # The process's young collections come every 100 000 allocations, not every 700: a large model is a large
 # live heap of syntax trees and sympy values, which every collection walks again, so the default made parsing a
-# network of 20 000 elements 2.1x slower than without the collector (4.8 s against 2.2 s, and growing faster
+# network of 20 000 elements 2.1x slower than without the collector (4.8 s against 2.2 s, ad hoc, and growing faster
 # than the model; docs/performance.md, "Networks").  Cycles are still collected, less often (mypy does the same).
 GC_THRESHOLD = (100_000, 50, 100)
 

@@ -13,7 +13,7 @@ In the POG each tree element `t` sits between two sections, `(t_in) t (t_out)`: 
 the left and leaves `t_out` to the right is the through it receives, and it sends `v_t` back on both.  A
 co-tree element `c` sits between `(c_a) c (c_b)`: it receives `Σ F v_t` and sends `i_c`.  An entry F = +1
 is `c_a` = `t_out` (the element placed right after the tree element), F = -1 is `c_b` = `t_in` (placed
-right before it): a ladder becomes one chain, `V -> (V_out) L1 (C1_in) C1 (C1_out) L2 ...`.  Any other
+right before it): a ladder becomes one chain, `V -> (1) L1 (2) C1 (3) L2 ...`.  Any other
 entry (a loop through several tree elements, a fan-out from a scalar node to `n` parallel branches) is a
 connection block of gain F (or `ones(n)`), so a bridge or a mesh is chains joined by connection gains.  A
 transformer is a connection block from the section of its tree port to its co-tree port's, a gyrator a
@@ -121,7 +121,6 @@ class NetworkLowering:
         self.node_dims: dict[str, tuple[str, ast.Expr]] = {}
         self.branches: list[Branch] = []
         self.element_blocks: dict[str, ast.BlockDecl] = {}
-        self.element_kinds: dict[str, ElementKind] = {}
         self.gains: dict[str, ast.Expr] = {}  # a two-port's K
         self.out: _Lowered = _Lowered()
         self.section_uses: dict[str, list[int]] = {}  # label -> [blocks on its left, blocks on its right]
@@ -130,6 +129,7 @@ class NetworkLowering:
         self.current_item = 0
         self.placed = 0
         self.port_labels: set[str] = set()
+        self.tree: dict[str, list[Branch]] = {}  # the normal tree's branches by node (build_tree)
 
     # ---- reading the items ------------------------------------------------------------------------------
     def read(self) -> None:
@@ -222,7 +222,6 @@ class NetworkLowering:
         role = self.role(item, kind, arguments)
         if role is None:
             return
-        self.element_kinds[item.name.id] = kind
         if role in ("T", "G"):
             if item.dims is not None:
                 self.sink.error("P304", f"a {kind.name} takes its size from its nodes", item.dims.span,
@@ -333,10 +332,11 @@ class NetworkLowering:
                                  "one (the reference is `0`)",))
 
     def build_tree(self) -> bool:
+        """Each branch marked in the tree or not; `self.tree` the tree's branches by node."""
         joined = _UnionFind()
         for branch in self.branches:
             joined.find(branch.p), joined.find(branch.q)
-        tree_adjacency: dict[str, list[Branch]] = {}
+        tree_adjacency: dict[str, list[Branch]] = self.tree
         transformers: dict[str, list[Branch]] = {}
         for branch in self.branches:
             if branch.role == "T":
@@ -566,7 +566,7 @@ class NetworkLowering:
                                              (ast.Argument(ast.Name("K", span), gain, span),), "", doc, span))
         return block
 
-    def write(self, tree: dict[str, list[Branch]]) -> None:
+    def write(self) -> None:
         first: dict[str, int] = {}
         for branch in self.branches:
             first.setdefault(branch.element, branch.index)
@@ -830,10 +830,11 @@ class NetworkLowering:
         for index, (left, _, _, _) in enumerate(self.out.segments):
             starting.setdefault(left, []).append(index)
         used = [False] * len(self.out.segments)
-        left_ends = {label: [end for lab, end in self.out.left_ends if lab == label]
-                     for label, _ in self.out.left_ends}
-        right_ends = {label: [end for lab, end in self.out.right_ends if lab == label]
-                      for label, _ in self.out.right_ends}
+        left_ends: dict[str, list[ast.EndSource]] = {}
+        right_ends: dict[str, list[ast.EndSource]] = {}
+        for grouped, listed in ((left_ends, self.out.left_ends), (right_ends, self.out.right_ends)):
+            for label, source in listed:
+                grouped.setdefault(label, []).append(source)
         chains: list[ast.ChainDecl] = []
         power, where = self.decl.power, self.decl.power_span
         for index, (left, _, _, span) in enumerate(self.out.segments):
@@ -895,13 +896,8 @@ class NetworkLowering:
         self.check_floating()
         if len(self.sink.items) > errors or not self.build_tree():
             return []
-        tree: dict[str, list[Branch]] = {}
-        for branch in self.branches:
-            if branch.in_tree:
-                tree.setdefault(branch.p, []).append(branch)
-                tree.setdefault(branch.q, []).append(branch)
-        self.root_tree(tree)
-        self.write(tree)
+        self.root_tree(self.tree)
+        self.write()
         if len(self.sink.items) > errors:
             return []
         return [*self.out.blocks, *self.chains()]
@@ -936,19 +932,22 @@ def has_networks(module: ast.Module) -> bool:
     return any(isinstance(statement, ast.NetworkDecl) for statement in module.statements)
 
 
-def _ports_by_region(module: ast.Module) -> dict[int, tuple[ast.PortDecl, ...]]:
-    """The ports of each subsystem (numbered from 1 in the order written; 0 is the file outside them)."""
+def _ports_around(module: ast.Module) -> list[tuple[ast.PortDecl, ...]]:
+    """For each statement, the ports of the subsystem it is in (none outside a subsystem): the ports a
+    network in a subsystem's body may place, wherever in the body they are declared."""
+    regions: list[int] = []  # each statement's subsystem, counted from 1; 0 outside them
     found: dict[int, list[ast.PortDecl]] = {}
-    region = inside = 0
+    count = inside = 0
     for statement in module.statements:
         if isinstance(statement, ast.SubsystemDecl):
-            region += 1
-            inside = region
+            count += 1
+            inside = count
         elif isinstance(statement, ast.EndDecl):
             inside = 0
         elif isinstance(statement, ast.PortDecl) and inside:
             found.setdefault(inside, []).append(statement)
-    return {key: tuple(value) for key, value in found.items()}
+        regions.append(inside)
+    return [tuple(found.get(region, ())) for region in regions]
 
 
 def lowered_statements(module: ast.Module) -> list[tuple[ast.Statement, list[ast.Statement]]]:
@@ -960,14 +959,9 @@ def lowered_statements(module: ast.Module) -> list[tuple[ast.Statement, list[ast
     taken_sections = _section_labels(module)
     sink = DiagnosticSink()
     result: list[tuple[ast.Statement, list[ast.Statement]]] = []
-    ports = _ports_by_region(module)
-    region = 0
-    for statement in module.statements:
-        if isinstance(statement, ast.SubsystemDecl):
-            region += 1
+    for statement, ports in zip(module.statements, _ports_around(module)):
         if isinstance(statement, ast.NetworkDecl):
-            lowering = NetworkLowering(statement, inputs, taken_names, taken_sections, sink,
-                                       ports.get(region, ()))
+            lowering = NetworkLowering(statement, inputs, taken_names, taken_sections, sink, ports)
             written = lowering.run()
             taken_sections.update(lowering.section_uses)
             result.append((statement, written))

@@ -79,10 +79,10 @@ def _pieces(node: ast.Expr) -> list[ast.Expr | str]:
 
 
 def _string(text: str) -> str:
-    """A doc string as the grammar reads it: one line when it can be, else a triple-quoted one."""
-    if "\n" not in text and '"' not in text and "\\" not in text:
-        return f'"{text}"'
-    return '"""' + text.replace('"""', '" " "') + '"""'
+    """A doc string as the grammar reads it back to the same text: one line, with `\\`, `\"`, `\n` and `\t`
+    escaped (a triple-quoted string cannot hold every text: not one that ends in a quote)."""
+    escaped = text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t")
+    return f'"{escaped}"'
 
 
 def _argument(argument: ast.Argument) -> str:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from html import escape
 
+from pogc.ground.diagnostics import visible
 from pogc.network.printer import expression_text
 from pogc.source import ast
 
@@ -44,7 +45,8 @@ class _Canvas:
         self.items.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="{r}" fill="{fill}"/>')
 
     def text(self, x, y, text: str, css: str = "label", anchor: str = "middle") -> None:
-        self.items.append(f'<text x="{x:.1f}" y="{y:.1f}" class="{css}" text-anchor="{anchor}">{escape(text)}</text>')
+        shown = escape(visible(text))  # model text: control characters are not even valid XML
+        self.items.append(f'<text x="{x:.1f}" y="{y:.1f}" class="{css}" text-anchor="{anchor}">{shown}</text>')
 
 
 def _symbol(canvas: _Canvas, kind: str, x1, y1, x2, y2) -> None:
@@ -160,7 +162,7 @@ def draw_network(network: ast.NetworkDecl, inputs: dict[str, ast.InputDecl], ban
         for k, (item, port, terminals) in enumerate(hanging[node]):
             column = left + COLUMN * k
             down = terminals.negative.id == "0"  # its first node is the rail: drawn from the rail down
-            _symbol(canvas, _piece_kind(item, port, inputs), column, RAIL if down else GROUND, column,
+            _symbol(canvas, _kind_of(item, inputs), column, RAIL if down else GROUND, column,
                     GROUND if down else RAIL)
             _label(canvas, item, port, column + 22, (RAIL + GROUND) / 2 - 6)
         label = node + (f"[{sized[node]}]" if node in sized else "")
@@ -182,7 +184,7 @@ def draw_network(network: ast.NetworkDecl, inputs: dict[str, ast.InputDecl], ban
         if level:
             canvas.line(x1, RAIL, x1, y)
             canvas.line(x2, RAIL, x2, y)
-        _symbol(canvas, _piece_kind(item, port, inputs), x1, y, x2, y)
+        _symbol(canvas, _kind_of(item, inputs), x1, y, x2, y)
         _label(canvas, item, port, (x1 + x2) / 2, y - 22)
     highest = max((level - 1 for level in levels.values()), default=0)  # the levels above the rail in use
     top = RAIL - LEVEL * highest - 30
@@ -199,12 +201,8 @@ def draw_network(network: ast.NetworkDecl, inputs: dict[str, ast.InputDecl], ban
              ".sign{font-size:13px}.title{font-size:15px}")
     body = "\n".join(canvas.items)
     return (f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 {top - 40:.0f} {width:.0f} {height:.0f}" '
-            f'width="{width:.0f}" height="{height:.0f}">\n<desc>{escape(banner)}</desc>\n'
+            f'width="{width:.0f}" height="{height:.0f}">\n<desc>{escape(visible(banner))}</desc>\n'
             f"<style>{style}</style>\n{body}\n</svg>\n")
-
-
-def _piece_kind(item: ast.NetworkItem, port: int, inputs) -> str:
-    return _kind_of(item, inputs)
 
 
 def _label(canvas: _Canvas, item: ast.NetworkItem, port: int, x: float, y: float) -> None:

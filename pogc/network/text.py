@@ -1,10 +1,13 @@
-"""A model's text with each network replaced by the POG it became: `pogc derive --format pog`, `--target pog`.
+"""A model's text with each network replaced by the POG it became: `pogc derive --format pog`, `--target network`.
 
 Everything else in the file stays as written; the result is laid out by `pogc fmt` and derives the same
 L, A, B as the network (tests/test_networks.py)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+from pogc.ground.limits import DEFAULT_LIMITS, Limits
 from pogc.network.lower import has_networks, lowered_statements
 from pogc.network.printer import statement_text
 from pogc.source import ast
@@ -16,9 +19,14 @@ def _comment(text: str) -> str:
     return " ".join(text.split())
 
 
-def pog_text(source: str, file: str) -> str | None:
-    """The chain text of a model written with networks (None for a model without any)."""
-    module = parse(source, file)
+def pog_text(source: str, file: str, limits: Limits | None = None) -> str | None:
+    """The chain text of a model written with networks (None for a model without any).  `limits`: those the
+    model was compiled under; by default, the defaults raised to this text's own size and lines, which a
+    compile that made a model of it accepted already."""
+    if limits is None:
+        limits = replace(DEFAULT_LIMITS, source_size=max(DEFAULT_LIMITS.source_size, len(source.encode("utf-8"))),
+                         statements=max(DEFAULT_LIMITS.statements, source.count("\n") + 1))
+    module = parse(source, file, limits)
     if not has_networks(module):
         return None
     lines = source.split("\n")

@@ -7,7 +7,7 @@ import sys
 
 from pogc.front.commands.invocation import Invocation
 from pogc.front.commands.options import add_file, add_overrides
-from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.diagnostics import Diagnostic, PogError, terminal_text
 from pogc.network.text import pog_text
 from pogc.targets.state_space import FORMATS
 
@@ -31,11 +31,12 @@ def run(args, invocation: Invocation) -> int:
     model = invocation.compile(args.file, invocation.overrides(args))
     if args.format == "pog":
         assert model.origin is not None, "a compiled model keeps its source"
-        text = pog_text(model.origin.source, model.file)
+        text = pog_text(model.origin.source, model.file, invocation.limits)
         if text is None:
             raise PogError([Diagnostic("P502", f"`{args.file}` has no network: its chains are its POG already", None,
                                        hints=("`--format pog` prints the chains a `network` statement became",))])
-        sys.stdout.write(text)
+        # model text: no control character reaches the terminal (a file without any prints as it is)
+        sys.stdout.write("\n".join(terminal_text(line) for line in text.split("\n")))
         return 0
     sys.stdout.write(FORMATS[args.format](model))
     return 0
