@@ -506,3 +506,12 @@ network top {
     with pytest.raises(PogError) as raised:
         pogc.compile_source(text, "m.pog")
     assert [d.code for d in raised.value.diagnostics] == ["P204"]
+
+
+def test_a_transformer_whose_tree_port_needs_its_matrix_inverted_says_so():
+    text = ("model m\ninput V: across = 1\nnetwork k {\n T: transformer([1, 2; 3, 4]) (a, 0) (b, 0)\n"
+            " C: capacitor(1) (a, 0)\n L: inductor(1) (b, 0)\n}\n")
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(text, "m.pog")
+    (diagnostic,) = raised.value.diagnostics
+    assert diagnostic.code == "P805" and "inverse of its matrix gain" in diagnostic.message

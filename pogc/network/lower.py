@@ -379,12 +379,18 @@ class NetworkLowering:
     def take_transformer(self, ports: list[Branch], joined: _UnionFind, adjacency) -> bool:
         for branch in ports:
             if joined.find(branch.p) != joined.find(branch.q):
-                if branch.port == 1 and not self.scalar_gain(branch.element):
-                    continue
-                joined.union(branch.p, branch.q)
+                refused = branch.port == 1 and not self.scalar_gain(branch.element)
+                joined.union(branch.p, branch.q)  # (refused or not: so that nothing else is blamed for it)
                 branch.in_tree = True
                 adjacency.setdefault(branch.p, []).append(branch)
                 adjacency.setdefault(branch.q, []).append(branch)
+                if refused:
+                    self.sink.error("P805", f"transformer `{branch.element}`'s port 1 closes a loop of stores or "
+                                            "sources, and port 2 could take the tree's place only by the inverse "
+                                            "of its matrix gain", branch.span, "a matrix gain, port 1 tied",
+                                    ("swap the transformer's ports and write the inverse gain, or put an "
+                                     "inductor or a resistor in series with port 1",))
+                    return False
                 return True
         element = ports[0].element
         self.sink.error("P402", f"dependent states: both ports of transformer `{element}` close loops of stores or "
