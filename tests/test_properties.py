@@ -185,13 +185,15 @@ def test_random_nonlinear_schemes_keep_the_power_balance_and_are_passive(text):
     space = model.space
     x, rows = list(space.power_variables), space.rows
     # the power into the stores, x' (A x + B u + N), against the books, at random points
+    # (and each store's own power: the balance cancels them, so its rounding is relative to their size)
+    powers = [space.closed(xi * row) for xi, row in zip(x, rows)]
     parts = [space.closed(sp.Add(*[xi * row for xi, row in zip(x, rows)])), space.closed(space.supplied),
-             space.closed(space.dissipated)]
+             space.closed(space.dissipated), *powers]
     rng = np.random.default_rng(3)
     symbols = sorted(set().union(*(p.free_symbols for p in parts)) - set(model.defaults), key=lambda s: s.name)
     function = sp.lambdify(symbols, [model.inline(p).xreplace(model.defaults) for p in parts], "numpy")
     for _ in range(5):
-        stored, supplied, dissipated = (float(v) for v in function(*rng.uniform(-2, 2, len(symbols))))
-        scale = abs(stored) + abs(supplied) + abs(dissipated) + 1e-300
+        stored, supplied, dissipated, *each = (float(v) for v in function(*rng.uniform(-2, 2, len(symbols))))
+        scale = abs(stored) + abs(supplied) + abs(dissipated) + sum(map(abs, each)) + 1e-300
         assert abs(stored - (supplied - dissipated)) < 1e-12 * scale, text
     assert analyse(model).passivity.verdict == PROVEN, text
