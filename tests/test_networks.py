@@ -515,3 +515,51 @@ def test_a_transformer_whose_tree_port_needs_its_matrix_inverted_says_so():
         pogc.compile_source(text, "m.pog")
     (diagnostic,) = raised.value.diagnostics
     assert diagnostic.code == "P805" and "inverse of its matrix gain" in diagnostic.message
+
+
+COUPLED = """model coupled_pair "a source, a resistor, two coupled coils and a load"
+param k = 0.9
+input V: across = 1 [V]
+network n {
+    V                                          (in, 0)
+    R1: resistor(10)                           (in, a)
+    K1: coupled(L1 = 1e-3, L2 = 4e-3, k = k, init1 = 0.5) (a, 0) (b, 0) [A]
+    R2: resistor(50)                           (b, 0)
+}
+"""
+
+
+def test_coupled_inductors_are_one_store_of_two_currents_with_the_mutual_inductance():
+    model = pogc.compile_source(COUPLED, "coupled.pog")
+    assert model.states == ("K1[0]", "K1[1]")
+    k = sp.Symbol("k", real=True)
+    mutual = k * sp.sqrt(sp.Rational(1, 1000) * sp.Rational(4, 1000))
+    expected_L = sp.Matrix([[sp.Rational(1, 1000), mutual], [mutual, sp.Rational(4, 1000)]])
+    names = {s.name: s for s in sp.Matrix(model.L).free_symbols}
+    assert sp.simplify(sp.Matrix(model.L).subs(names.get("k", k), k) - expected_L) == sp.zeros(2, 2)
+    assert sp.Matrix(model.A) == sp.Matrix([[-10, 0], [0, -50]])  # v1 = V - 10 i1, v2 = -50 i2
+    assert sp.Matrix(model.B) == sp.Matrix([[1], [0]])
+    assert [float(v) for v in model.z_initial] == [0.5, 0.0]
+
+
+def test_coupled_inductors_refuse_a_unit_a_missing_value_and_a_cut_set():
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(COUPLED.replace("L1 = 1e-3", "L1 = 1 [mH]"), "coupled.pog")
+    assert [d.code for d in raised.value.diagnostics] == ["P705"]
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(COUPLED.replace(", k = k", ""), "coupled.pog")
+    assert [d.code for d in raised.value.diagnostics] == ["P205"]
+    cut = COUPLED.replace("(a, 0) (b, 0)", "(a, m) (m, 0)").replace("R2: resistor(50)                           (b, 0)",
+                                                                     "R2: resistor(50)    (in, 0)")
+    with pytest.raises(PogError) as raised:
+        pogc.compile_source(cut, "coupled.pog")
+    assert [d.code for d in raised.value.diagnostics] == ["P402"]
+    assert "`K1.1` and `K1.2` form a cut-set" in raised.value.diagnostics[0].message
+
+
+def test_a_coupled_pair_is_drawn_and_written_back_as_chains():
+    model = pogc.compile_source(COUPLED, "coupled.pog")
+    files = pogc.generate(model, ["network"])
+    assert "<svg" in files["coupled_pair_network.svg"]
+    again = pogc.compile_source(files["coupled_pair_pog.pog"], "again.pog")
+    assert again.L == model.L and again.A == model.A and again.B == model.B

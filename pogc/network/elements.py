@@ -14,6 +14,8 @@ Roles, in the order a normal tree takes them (docs/language.md, "Networks"):
         a function of the across: an orifice)
     T   a transformer (two ports): `across(port 1) = K across(port 2)`, `through(port 2) = -K' through(port 1)`
     G   a gyrator (two ports): `through(port 1) = K across(port 2)`, `through(port 2) = -K' across(port 1)`
+    M   coupled inductors (two ports, each L-like): one store of two throughs with the inductance matrix
+        `[L1, M; M, L2]`, `M = k sqrt(L1 L2)` (SPICE's `K` card)
 """
 
 from __future__ import annotations
@@ -74,6 +76,10 @@ ELEMENTS: dict[str, ElementKind] = {kind.name: kind for kind in (
                 summary="across(port 1) = K · across(port 2), through(port 2) = -K' · through(port 1)"),
     ElementKind("gyrator", "G", "gyrator", ("K",), {"K": "K"},
                 summary="through(port 1) = K · across(port 2), through(port 2) = -K' · across(port 1)"),
+    ElementKind("coupled", "M", "dynamic", ("L1", "L2", "k"),
+                {"L1": "L1", "L2": "L2", "k": "k", "R1": "R1", "R2": "R2", "init1": "init1", "init2": "init2"},
+                summary="two inductors L1 (port 1) and L2 (port 2) coupled by k (0 < k <= 1): `M = k sqrt(L1 L2)`; "
+                        "`R1`, `R2` their windings, `init1`, `init2` their currents"),
     ElementKind("dynamic", "?", "dynamic", ("L", "R"),
                 {"L": "L", "R": "R", "init": "init", "energy": "energy", "source": "source", "state": "state"},
                 summary="a store as a block: `state = across` is C-like, `state = through` L-like"),
@@ -83,4 +89,4 @@ ELEMENTS: dict[str, ElementKind] = {kind.name: kind for kind in (
 
 
 def ports_of(kind: ElementKind) -> int:
-    return 2 if kind.role in ("T", "G") else 1
+    return 2 if kind.role in ("T", "G", "M") else 1

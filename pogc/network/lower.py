@@ -52,6 +52,7 @@ class Branch:
     dims_expr: ast.Expr | None
     span: Span
     in_tree: bool = False
+    coupled: bool = False  # a port of coupled inductors: an L-like branch of a two-port store
     section: str | None = None  # a subsystem's port: its section, the one section it is written with
     side: str | None = None  # and which side that is: "out" or "in" (an across port), "near" or "far" (through)
 
@@ -59,7 +60,8 @@ class Branch:
     def label(self) -> str:
         if self.section is not None:
             return f"port ({self.section})"
-        return self.element if self.port == 0 and self.role not in ("T", "G") else f"{self.element}.{self.port + 1}"
+        single = self.port == 0 and self.role not in ("T", "G") and not self.coupled
+        return self.element if single else f"{self.element}.{self.port + 1}"
 
     @property
     def in_only(self) -> bool:
@@ -130,6 +132,7 @@ class NetworkLowering:
         self.placed = 0
         self.port_labels: set[str] = set()
         self.tree: dict[str, list[Branch]] = {}  # the normal tree's branches by node (build_tree)
+        self.coupled: dict[str, list[tuple[str, str]]] = {}  # coupled inductors: each port's (near, far) sections
 
     # ---- reading the items ------------------------------------------------------------------------------
     def read(self) -> None:
@@ -219,6 +222,9 @@ class NetworkLowering:
         arguments = self.arguments(item, kind)
         if arguments is None:
             return
+        if kind.role == "M":
+            self.read_coupled(item, arguments)
+            return
         role = self.role(item, kind, arguments)
         if role is None:
             return
@@ -241,6 +247,49 @@ class NetworkLowering:
                                                           item.unit, item.doc, item.span, item.unit_span)
         dims = (expression_text(item.dims), item.dims) if item.dims is not None else (None, None)
         self.add_branch(item.name.id, 0, role, item.ports[0], dims, item.span)
+
+    def read_coupled(self, item: ast.NetworkElement, arguments: list[ast.Argument]) -> None:
+        """Coupled inductors: one block of two through states, `dynamic(L = [L1, M; M, L2], state = through)`
+        with `M = k sqrt(L1 L2)`, whose two ports are L-like branches (`write_coupled` joins them)."""
+        named = {a.keyword.id: a.value for a in arguments if a.keyword is not None}
+        span = item.kind.span
+        missing = [name for name in ("L1", "L2", "k") if name not in named]
+        if missing:
+            self.sink.error("P205", f"coupled inductors `{item.name.id}` need {_names(missing)}", span,
+                            "missing", ("write `coupled(L1, L2, k)`: the two inductances and the coupling "
+                                        "coefficient, 0 < k <= 1",))
+            return
+        if item.dims is not None:
+            self.sink.error("P304", "coupled inductors are one pair", item.dims.span, "no size here",
+                            ("write one `coupled` element per pair",))
+            return
+        quantity = next((a for a in arguments if isinstance(a.value, ast.Quantity)), None)
+        if quantity is not None and quantity.keyword is not None:
+            self.sink.error("P705", f"`{quantity.keyword.id}` of coupled inductors cannot carry a unit",
+                            quantity.value.span, "a unit here",
+                            ("the pair's values sit in one matrix, where no unit can be written: give the number "
+                             "in SI units (H, A), or a parameter that carries the unit",))
+            return
+        mutual = ast.Binary("*", named["k"], ast.Call(ast.Name("sqrt", span),
+                                                      (ast.Binary("*", named["L1"], named["L2"], span),), span), span)
+        block_args = [ast.Argument(ast.Name("L", span),
+                                   ast.MatrixLiteral(((named["L1"], mutual), (mutual, named["L2"])), span), span)]
+        zero = ast.Number(Fraction(0), "0", span)
+        for block_name, pair in (("R", ("R1", "R2")), ("init", ("init1", "init2"))):
+            if any(name in named for name in pair):
+                column = tuple((named.get(name, zero),) for name in pair)
+                block_args.append(ast.Argument(ast.Name(block_name, span), ast.MatrixLiteral(column, span), span))
+        block_args.append(ast.Argument(ast.Name("state", span), ast.Name("through", span), span))
+        two = ast.Number(Fraction(2), "2", span)
+        self.element_blocks[item.name.id] = ast.BlockDecl(item.name, two, ast.Name("dynamic", span),
+                                                          tuple(block_args), item.unit, item.doc, item.span,
+                                                          item.unit_span)
+        self.coupled[item.name.id] = []
+        for port, terminals in enumerate(item.ports):
+            before = len(self.branches)
+            self.add_branch(item.name.id, port, "L", terminals, (None, None), item.span)
+            if len(self.branches) > before:
+                self.branches[-1].coupled = True
 
     def arguments(self, item: ast.NetworkElement, kind: ElementKind) -> list[ast.Argument] | None:
         """The element's arguments as the block's: positional ones named, names mapped, values converted."""
@@ -764,7 +813,29 @@ class NetworkLowering:
                 self.out.left_ends.append((right, end))
                 self.section_uses[right][0] += 1
             return
+        if branch.coupled:
+            port = f"{stem}_{branch.port + 1}"
+            self.coupled[stem].append((left or self.section(f"{port}_a"), right or self.section(f"{port}_b")))
+            if len(self.coupled[stem]) == 2:
+                self.write_coupled(stem, branch.span)
+            return
         self.place(left or self.section(f"{stem}_a"), branch.element, right or self.section(f"{stem}_b"), branch.span)
+
+    def write_coupled(self, element: str, span: Span) -> None:
+        """The pair's store between two sections of two entries, each port's sections joined to its entry by a
+        connection of gain `[1; 0]` or `[0; 1]` (its transpose on the far side): the store reads `[v1; v2]`
+        and sends `[i1; i2]`, each port what it would as a single inductor."""
+        near, far = self.section(f"{element}_a"), self.section(f"{element}_b")
+        one, zero = ast.Number(Fraction(1), "1", span), ast.Number(Fraction(0), "0", span)
+        for port, (left, right) in enumerate(self.coupled[element]):
+            column = ast.MatrixLiteral(((one,), (zero,)) if port == 0 else ((zero,), (one,)), span)
+            into = self.connection(f"{element}_{port + 1}_in", column, span,
+                                   f"port {port + 1} of `{element}`: its across into the pair")
+            self.place(left, into, near, span)
+            out = self.connection(f"{element}_{port + 1}_out", ast.Unary("'", column, span), span,
+                                  f"port {port + 1} of `{element}`: its through out of the pair")
+            self.place(far, out, right, span)
+        self.place(near, element, far, span)
 
     def write_two_port(self, element: str, ports: list[Branch], sides) -> None:
         gain = self.gains[element]

@@ -25,7 +25,7 @@ SYMBOL = 56  # an element symbol's length along its wire
 
 _WORDS = {"capacitor": "C", "mass": "C", "inertia": "C", "volume": "C", "inductor": "L", "inertance": "L",
           "spring": "L", "resistor": "R", "conductance": "R", "damper": "R", "static": "R", "transformer": "T",
-          "gyrator": "G"}
+          "gyrator": "G", "coupled": "L"}
 
 
 class _Canvas:
