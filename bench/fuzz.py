@@ -1,11 +1,13 @@
 """The long fuzzing run: many hostile inputs, each with a time and a memory bound.
 
     python bench/fuzz.py --cases 100000 --minutes 70 --jobs 2 --out /tmp/pogc-fuzz
+    python bench/fuzz.py --only netlist --cases 20000 --jobs 2 --out /tmp/pogc-fuzz-netlists
 
 Case k is `tests/support/fuzzing.any_case(k)`: for 7 seeds in 10 a model text
 (`case(random.Random(k))`), for 2 a command line of any command with hostile
 option values (`option_case`, run in the worker's process as `pogc ARGV`), for
-1 keyword overrides of `pogc.load` (`override_case`); any finding is
+1 in 20 keyword overrides of `pogc.load` (`override_case`) and for 1 in 20 a
+mutated netlist or POG Modeler scheme for `pogc import` (`netlist_case`); any finding is
 reproduced from its seed alone.  Each worker process runs cases in turn and
 reports, per case, the verdict (ok, a clean error, a crash), the seconds it
 took and the peak memory of the process after it; a case that pushes the peak
@@ -55,7 +57,7 @@ def worker(seeds: list[int], budget: float, memory_mb: float, simulate_every: in
     import shutil
     import tempfile
 
-    from support.fuzzing import any_case, run_case, run_option_case, run_override_case
+    from support.fuzzing import any_case, run_case, run_netlist_case, run_option_case, run_override_case
 
     # a safety net well above the bound, so a runaway case cannot take the machine with it
     limit = int(4 * memory_mb * 2**20) + 2**31
@@ -76,6 +78,8 @@ def worker(seeds: list[int], budget: float, memory_mb: float, simulate_every: in
                 shutil.rmtree(outputs, ignore_errors=True)
             elif kind == "overrides":
                 outcome = run_override_case(*payload)
+            elif kind == "netlist":
+                outcome = run_netlist_case(*payload)
             else:
                 outcome = run_case(payload)
                 targets: tuple[str, ...] = ()
@@ -125,6 +129,8 @@ def main() -> int:
     parser.add_argument("--simulate-every", type=int, default=20, help="simulate every N-th case that compiles")
     parser.add_argument("--chunk", type=int, default=500, help="cases handed to a worker at a time")
     parser.add_argument("--out", type=Path, default=Path("fuzz-findings"))
+    parser.add_argument("--only", choices=("model", "options", "overrides", "netlist"), default=None,
+                        help="run only the cases of one kind (their seeds as in the mixed run)")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -140,6 +146,8 @@ def run(args) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     deadline = time.monotonic() + 60 * args.minutes if args.minutes else float("inf")
     pending = list(range(args.first_seed + args.cases - 1, args.first_seed - 1, -1))  # popped from the end
+    if args.only:
+        pending = [seed for seed in _seeds_of(args.only, args.first_seed, args.cases)][::-1]
     lock = threading.Lock()
     counts: Counter[str] = Counter()
     kinds: Counter[str] = Counter()
@@ -196,6 +204,19 @@ def run(args) -> int:
                       "slowest_case_s": totals["slowest"], "peak_memory_mb": totals["peak"], "findings": findings,
                       "budget_s": args.budget, "memory_bound_mb": args.memory_mb}, indent=2))
     return 1 if findings else 0
+
+
+def _seeds_of(kind: str, first: int, count: int) -> list[int]:
+    """The first `count` seeds from `first` whose case is of `kind` (the mixed run's own seeds)."""
+    found: list[int] = []
+    seed = first
+    while len(found) < count:
+        tens = seed % 10
+        of = "model" if tens < 7 else "options" if tens < 9 else "netlist" if (seed // 10) % 2 else "overrides"
+        if of == kind:
+            found.append(seed)
+        seed += 1
+    return found
 
 
 def _progress(done: int, counts: Counter, start: float) -> None:

@@ -28,6 +28,7 @@ if TYPE_CHECKING:
         analyse,
         equilibrium,
         fit,
+        import_network,
         linearize,
         linearize_symbolic,
         scheme,
@@ -41,8 +42,8 @@ if TYPE_CHECKING:
 # warm `pogc simulate` (pogc.front.launch) runs from the cache with none of it.
 _LAZY = {"Model": "pogc.compiler.model", "generate": "pogc.targets",
          **{name: "pogc.compiler.pipeline" for name in ("compile_source", "load")},
-         **{name: "pogc.front.api" for name in ("analyse", "equilibrium", "fit", "linearize", "linearize_symbolic",
-                                          "scheme", "simulate", "simulate_batch", "sweep")}}
+         **{name: "pogc.front.api" for name in ("analyse", "equilibrium", "fit", "import_network", "linearize",
+                                          "linearize_symbolic", "scheme", "simulate", "simulate_batch", "sweep")}}
 
 
 def __getattr__(name: str):
@@ -85,4 +86,4 @@ moved.install()
 _in_ipython()
 
 __all__ = ["Diagnostic", "Model", "PogError", "Span", "analyse", "compile_source", "equilibrium", "fit", "generate",
-           "linearize", "linearize_symbolic", "load", "scheme", "simulate", "simulate_batch", "sweep"]
+           "import_network", "linearize", "linearize_symbolic", "load", "scheme", "simulate", "simulate_batch", "sweep"]

@@ -82,9 +82,9 @@ def test_the_readme_and_the_design_name_every_command_target_and_method():
     readme = (ROOT / "README.md").read_text()
     commands = readme[readme.index("## Commands"):]
     design = (ROOT / "docs" / "design.md").read_text()
-    for name in COMMANDS:
+    for name, info in COMMANDS.items():
         assert f"`pogc {name} " in commands, name
-        assert f"commands/{name}.py" in design, name
+        assert f"commands/{info.module.rsplit('.', 1)[1]}.py" in design, name  # `import_.py`: `import` is a keyword
     (targets,) = re.findall(r"`pogc gen FILE… \[--target ([a-z|-]+)\]", readme)
     assert targets.split("|") == [*target_names(), "all"]
     (methods,) = re.findall(r"\[--method ([a-z0-9|]+)\]", readme)

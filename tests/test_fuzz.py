@@ -69,7 +69,7 @@ def test_the_option_fuzzer_reaches_commands_that_run(tmp_path):
     # every command is drawn, and some command lines get past their checks to a result
     cases = [option_case(random.Random(seed)) for seed in range(400)]
     assert {argv[0] for argv in cases} == {"check", "derive", "gen", "simulate", "report", "sweep", "fit",
-                                           "equilibrium", "linearize", "scheme", "fmt"}
+                                           "equilibrium", "linearize", "scheme", "fmt", "import"}
     verdicts = [run_option_case(argv, str(tmp_path)).verdict for argv in cases[:40]]
     assert verdicts.count("ok") >= 3 and verdicts.count("error") >= 10
 
@@ -106,3 +106,15 @@ def test_every_command_line_the_long_run_found_is_now_answered_cleanly(found, tm
                                else arg for arg in found["argv"]], str(tmp_path))
     # an invalid command line is a clean error; a valid one that crashed (`answer`: ok) now simply works
     assert outcome.verdict == found.get("answer", "error"), f"{found['was']}: {outcome.detail}"
+
+
+def test_mutated_netlists_and_schemes_import_or_fail_at_a_position():
+    """`pogc import` under the fuzzer: 300 mutated corpus netlists and schemes, no traceback, no unpositioned
+    error, and some of them still import (bench/fuzz.py runs many more)."""
+    from support.fuzzing import netlist_case, run_netlist_case
+
+    outcomes = [run_netlist_case(*netlist_case(random.Random(seed))) for seed in range(300)]
+    crashes = [o.detail for o in outcomes if o.verdict == "crash"]
+    assert crashes == []
+    verdicts = [o.verdict for o in outcomes]
+    assert verdicts.count("ok") >= 20 and verdicts.count("error") >= 20

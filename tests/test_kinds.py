@@ -30,6 +30,10 @@ def test_every_kind_table_has_a_rule_for_every_kind_it_covers():
 @pytest.mark.parametrize("kind", sorted(KINDS))
 def test_every_kind_through_every_target(kind, target):
     model = pogc.compile_source(KINDS[kind].example, f"{kind}.pog")
+    if target == "spice":  # a model of chains has no netlist: refused (tests/test_importing.py writes networks)
+        with pytest.raises(pogc.PogError, match="no network"):
+            pogc.generate(model, (target,))
+        return
     files = pogc.generate(model, (target,))
     if target == "network":  # a model of chains has no network to draw (tests/test_networks.py draws them)
         assert files == {}

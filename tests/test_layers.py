@@ -21,6 +21,7 @@ LAYERS = (
     ("the ground", ("pogc.ground",)),
     ("the source text", ("pogc.source",)),
     ("the networks", ("pogc.network",)),
+    ("the importers", ("pogc.importing",)),
     ("its meaning", ("pogc.semantics",)),
     ("the derivation", ("pogc.derivation",)),
     ("the compiler", ("pogc.compiler",)),

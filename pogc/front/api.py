@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -37,9 +38,12 @@ from pogc.analyses.studies import (
 )
 from pogc.analyses.studies import fit as least_squares
 from pogc.compiler.model import Model
+from pogc.compiler.pipeline import compile_source
 from pogc.ground.diagnostics import Diagnostic, PogError
 from pogc.ground.kinds import UnsupportedKind
 from pogc.ground.limits import DEFAULT_LIMITS, Limits
+from pogc.importing.circuit import Circuit
+from pogc.importing.load import import_file
 from pogc.report.analysis import Report, with_trajectory
 from pogc.report.analysis import analyse as structure
 from pogc.running.runs import refuse_above_limits
@@ -49,8 +53,33 @@ from pogc.running.simulation import simulate as run
 from pogc.running.simulation import simulate_batch as run_batch
 from pogc.targets.scheme import draw_scheme
 
-__all__ = ["Equilibrium", "FitResult", "Linearization", "SymbolicLinearization", "Sweep", "analyse", "equilibrium",
+__all__ = ["NetworkImport", "import_network",
+           "Equilibrium", "FitResult", "Linearization", "SymbolicLinearization", "Sweep", "analyse", "equilibrium",
            "fit", "linearize", "linearize_symbolic", "scheme", "simulate", "simulate_batch", "sweep"]
+
+
+@dataclass(frozen=True)
+class NetworkImport:
+    """An imported circuit: the compiled model, its `.pog` text, the signals of its time-varying sources
+    (by input name, for `simulate`) and the netlist's `.tran` (step, end), if it has one."""
+
+    model: Model
+    text: str
+    signals: dict[str, Signal]
+    transient: tuple[float, float] | None
+    circuit: Circuit
+
+
+def import_network(path, fmt: str | None = None, limits: Limits = DEFAULT_LIMITS, root=None) -> NetworkImport:
+    """A SPICE netlist or a POG Modeler scheme as a model (`pogc import`); `fmt`: "spice" or "pog-modeler"
+    (by default told from the file)."""
+    imported = import_file(path, fmt, limits, root)
+    name = f"{imported.circuit.name}.pog"
+    model = compile_source(imported.text, name, {}, limits)
+    signals = {s.name: Signal(*s.signal) for s in imported.circuit.sources if s.signal is not None}
+    run_card = imported.circuit.transient
+    return NetworkImport(model, imported.text, signals, (run_card.step, run_card.end) if run_card else None,
+                         imported.circuit)
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",

@@ -71,6 +71,9 @@ CODES: dict[str, str] = {
     "P612": "signal file too large",
     "P613": "imports nested too deeply",
     "P614": "static network too large to eliminate",
+    "P615": "line of an imported file too long",
+    "P616": "subcircuits nested or expanded too far",
+    "P617": "signal of an imported source with too many points",
     "P701": "unknown or malformed unit",
     "P702": "units disagree",
     "P703": "quantity without a unit (`--units strict`)",
@@ -82,6 +85,10 @@ CODES: dict[str, str] = {
     "P804": "through source in series with nothing",
     "P805": "network element that must be given an across it cannot have",
     "P806": "a node of several nodes reached by parallel paths",
+    "P811": "card or element of an imported file that pogc does not take",
+    "P812": "malformed card or value in an imported file",
+    "P813": "name an imported card refers to that is not defined",
+    "P814": "subcircuit defined or used wrongly (pins, nesting, recursion)",
     "P901": "pogc fmt would change a file's tokens (a bug of the formatter)",
 }
 

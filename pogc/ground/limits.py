@@ -34,6 +34,9 @@ class Limits:
     input_file_size: int = 100_000_000   # bytes of one CSV signal file
     static_network: int = 12             # static blocks coupled in one network, eliminated exactly together
     import_depth: int = 100              # files importing files importing files ... (each level is a frame)
+    line_length: int = 100_000           # characters of one line (a card with its continuations) of an imported file
+    subcircuit_depth: int = 50           # subcircuits instantiated inside subcircuits, in an imported netlist
+    signal_points: int = 1_000_000       # points of the signals an import writes (a PULSE's periods, a SIN's samples)
     errors: int = 50                     # syntax errors reported before the rest are only counted
 
     def raised(self, settings: dict[str, int]) -> Limits:

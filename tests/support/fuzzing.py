@@ -469,12 +469,93 @@ def run_override_case(model: str, overrides: dict) -> Outcome:
     return Outcome(verdict, time.monotonic() - start)
 
 
+# ---- netlists and POG Modeler schemes ----------------------------------------------------------------
+#
+# `pogc import`'s input is untrusted as a model is: a mutated corpus netlist or scheme must give an import,
+# or one PogError positioned in the file (or, for a circuit that is not a POG, in the `.pog` it became),
+# within its time and memory — never a traceback.
+
+NETLIST_CORPUS = ROOT / "tests" / "netlists"
+NETLIST_TOKENS = (".subckt s a b", ".ends", "X1 a b s", "X1 a b s L=1", ".param R=1k", "{", "}", "{R*2}", "'",
+                  "K1 L1 L2 0.5", "PULSE(0 1 0 1n 1n 1 2)", "PULSE(0 1 0 0 0 1e-300 1e-300)", "SIN(0 1 1e12)",
+                  "PWL(0 0 1 1 1 2)", "+", "*", ";", "$ ", "(", ")", "=", "1e999meg", "1e-999", "9" * 80, "µ",
+                  ".include \"../../etc/passwd\"", ".include \"parts.lib\"", ".tran 1u 1m uic", ".tran 1e-300 1",
+                  ".end", ".control", ".model d D", "E1 a 0 b 0 1", "D1 a 0 d", "IC=", "gnd", "0", "\x00",
+                  "\x1b[31m", "--, a, b", "CB, [1; 2], [0; 0], Kn, F2=K*F1", "eC, 1, 0, Kn, C=1, En, v=0", "**",
+                  "Kn, -R=1", "En, [a; b]", "mM, 1, 0, Kn, m=1e400", "%")
+
+
+@cache
+def netlist_seeds() -> tuple[tuple[str, str], ...]:
+    paths = sorted([*NETLIST_CORPUS.glob("*.cir"), *NETLIST_CORPUS.glob("*.txt")])
+    return tuple((p.suffix, p.read_bytes().decode("latin-1")) for p in paths)
+
+
+def netlist_case(rng: random.Random) -> tuple[str, str]:
+    suffix, text = rng.choice(netlist_seeds())
+    for _ in range(rng.choice((1, 1, 2, 3, 5))):
+        at = rng.randrange(len(text) + 1)
+        choice = rng.randrange(6)
+        if choice == 0:
+            text = text[:at] + rng.choice(NETLIST_TOKENS) + text[at:]
+        elif choice == 1:
+            text = text[:at] + "\n" + rng.choice(NETLIST_TOKENS) + " " + rng.choice(NETLIST_TOKENS) + text[at:]
+        elif choice == 2:
+            text = text[:at] + text[at + rng.randint(1, 30):]
+        elif choice == 3:
+            piece = text[at:at + rng.randint(1, 60)]
+            text = text[:at] + piece * rng.randint(2, 5) + text[at:]
+        elif choice == 4:
+            lines = text.split("\n")
+            a, b = rng.randrange(len(lines)), rng.randrange(len(lines))
+            lines[a], lines[b] = lines[b], lines[a]
+            text = "\n".join(lines)
+        else:
+            text = text[:at] + chr(rng.randrange(1, 0x3000)) + text[at:]
+    return suffix, text
+
+
+def run_netlist_case(suffix: str, text: str) -> Outcome:
+    """Import the text (from a scratch folder that holds the corpus's library) and compile what it became."""
+    import shutil
+    import tempfile
+
+    import pogc
+    from pogc.importing.load import import_file
+
+    start = time.monotonic()
+    folder = Path(tempfile.mkdtemp(prefix="pogc-netlist-"))
+    try:
+        for library in NETLIST_CORPUS.glob("*.lib"):
+            shutil.copy(library, folder / library.name)
+        path = folder / f"case{suffix}"
+        path.write_bytes(text.encode("utf-8", "surrogatepass"))
+        try:
+            imported = import_file(path, "pog-modeler" if suffix == ".txt" else "spice")
+            pogc.compile_source(imported.text, "case.pog")
+        except pogc.PogError as error:
+            for d in error.diagnostics:
+                inside = d.span is not None and d.span.line >= 1 and d.span.column >= 1 and (
+                    d.span.file.endswith(("case" + suffix, "parts.lib")) or d.span.file == "case.pog")
+                if not inside and d.code not in ("P501", "P601", "P211"):  # a file's own problems have no line
+                    return Outcome("crash", time.monotonic() - start, f"unpositioned: {d.code} {d.message} {d.span}")
+            return Outcome("error", time.monotonic() - start)
+        except Exception:  # noqa: BLE001 - any other exception is exactly what is being looked for
+            return Outcome("crash", time.monotonic() - start, traceback.format_exc())
+        return Outcome("ok", time.monotonic() - start)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def any_case(seed: int) -> tuple[str, object]:
-    """Case `seed` of the long run: a model text (7 in 10), a command line (2 in 10) or overrides (1 in 10)."""
+    """Case `seed` of the long run: a model text (7 in 10), a command line (2 in 10), overrides (1 in 20) or
+    a netlist or scheme for `pogc import` (1 in 20)."""
     rng = random.Random(seed)
     kind = seed % 10
     if kind < 7:
         return "model", case(rng)
     if kind < 9:
         return "options", option_case(rng)
+    if (seed // 10) % 2:
+        return "netlist", netlist_case(rng)
     return "overrides", override_case(rng)
