@@ -2,7 +2,8 @@
 
 The corpus (tests/netlists/) holds circuits of our own in the styles of ngspice, LTspice (CRLF lines, a
 Latin-1 `µ`, `;` comments, `.tran TSTOP`) and a KiCad export (`.title`, `/in`, `Net-(C1-Pad1)`, an
-`.include`d library): each is imported, simulated by pogc (C, RK4) and by ngspice on the same circuit cards
+`.include`d library) and a transformer and a gyrator as controlled-source pairs:
+each is imported, simulated by pogc (C, RK4) and by ngspice on the same circuit cards
 (trapezoidal, tolerances tightened, a 5 ns step), and must agree within 1e-6 of each state's range.  The three
 POG Modeler examples of docs/importing.md must give the hand-derived state space (eigenvalues, and the
 transfer function between named variables at 20 frequencies).  Import → gen spice → import is a fixed
@@ -259,3 +260,18 @@ def test_gen_spice_refuses_what_a_netlist_cannot_say():
     with pytest.raises(PogError) as raised:
         generate(pogc.load(HERE.parent / "models" / "rlc.pog"), ["spice"])
     assert "no network" in raised.value.diagnostics[0].message
+
+
+def test_controlled_sources_pair_only_when_they_conserve_power(tmp_path):
+    head = "pairs\nV1 in 0 DC 1\nR1 in p 10\nC1 s 0 1u\nR2 s 0 100\n"
+    transformer = "Exf p x s 0 {2*n}\nVxf x 0 DC 0\nFxf s 0 Vxf {-n*2}\n.param n=1.5\n.end\n"
+    (tmp_path / "good.cir").write_text(head + transformer)
+    assert "xf: transformer(K = 2 * n)" in import_file(tmp_path / "good.cir").text
+    for broken in (transformer.replace("{-n*2}", "{-n*3}"),       # gains that are not opposite
+                   transformer.replace("Fxf s 0", "Fxf 0 s"),      # F on the control nodes the other way round
+                   transformer.replace("Vxf x 0 DC 0", "Vxf x 0 DC 1"),  # a sense source that is not 0 V
+                   transformer + "R9 x 0 1k\n"):                   # something else drawing on the sense node
+        (tmp_path / "bad.cir").write_text(head + broken.replace(".end\n", "") + ".end\n")
+        with pytest.raises(PogError) as raised:
+            import_file(tmp_path / "bad.cir")
+        assert raised.value.diagnostics[0].code == "P811", broken

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 
+import sympy as sp
+
 from pogc.ground.diagnostics import Diagnostic, PogError, Span
 from pogc.ground.limits import Limits, hint
 from pogc.network.printer import expression_text
@@ -242,6 +244,36 @@ def number_text(value: Decimal) -> str:
         text = ("-" if sign else "") + f"{shown}e{exponent + len(mantissa) - 1}"
     return text
 
+
+
+def symbolic(tree: ast.Expr):
+    """The tree as a sympy expression, built node by node (never from text): names are plain symbols."""
+    functions = {"sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log, "sin": sp.sin, "cos": sp.cos, "tan": sp.tan,
+                 "atan": sp.atan, "abs": sp.Abs, "min": sp.Min, "max": sp.Max, "sinh": sp.sinh, "cosh": sp.cosh,
+                 "tanh": sp.tanh}
+
+    def build(node: ast.Expr):
+        if isinstance(node, ast.Number):
+            return sp.Rational(node.value.numerator, node.value.denominator)
+        if isinstance(node, ast.Name):
+            return sp.pi if node.id == "pi" else sp.Symbol(node.id)
+        if isinstance(node, ast.Unary):
+            return -build(node.operand)
+        if isinstance(node, ast.Binary):
+            left, right = build(node.left), build(node.right)
+            operations = {"+": lambda: left + right, "-": lambda: left - right, "*": lambda: left * right,
+                          "/": lambda: left / right, "^": lambda: left ** right}
+            return operations[node.op]()
+        if isinstance(node, ast.Call):
+            return functions[node.function.id](*(build(a) for a in node.args))
+        raise TypeError(type(node).__name__)
+    return build(tree)
+
+
+def cancel(one: ast.Expr, other: ast.Expr) -> bool:
+    """Whether two expressions are each other's negative: their sum simplifies to 0."""
+    total = symbolic(one) + symbolic(other)
+    return bool(total == 0 or total.expand() == 0 or sp.simplify(total) == 0)
 
 
 def text_of(tree: ast.Expr) -> str:

@@ -31,6 +31,7 @@ from pogc.importing.expressions import (
     PREFIX_SUFFIX,
     ExpressionReader,
     Number,
+    cancel,
     number_node,
     number_text,
     read_number,
@@ -501,6 +502,8 @@ class NetlistReader:
         and its coupled inductors joined."""
         inductors: dict[str, tuple[Card, Part, int]] = {}  # by name: its card, its part, its slot in the parts
         couplings: list[Card] = []
+        controlled: list[Card] = []  # E F G H: read in the pairs that make a transformer or a gyrator
+        slots: dict[int, int] = {}
         if scope.depth:
             self.parameter_cards(cards, scope, global_scope=False)
         for card in cards:
@@ -525,6 +528,10 @@ class NetlistReader:
                 couplings.append(card)
             elif letter == "x":
                 self.subcircuit_instance(card, scope)
+            elif letter in CONTROLLED:
+                controlled.append(card)
+                slots[id(card)] = len(self.out.parts)  # the two-port it opens takes its place
+                self.out.parts.append(None)
             elif letter in REFUSED:
                 self.refuse_element(card, letter)
             else:
@@ -533,6 +540,7 @@ class NetlistReader:
         coupled: set[str] = set()
         for card in couplings:
             self.coupling(card, scope, inductors, coupled)
+        self.controlled_pairs(controlled, scope, slots)
 
     def dot_card(self, card: Card, scope: _Scope) -> None:
         word = card.word
@@ -549,13 +557,109 @@ class NetlistReader:
                      "unknown card", ("pogc reads .param, .subckt/.ends, .include, .tran and .end; it ignores the "
                                       "analysis and output cards (.op, .ac, .print, ...)",))
 
+    # ---- controlled sources in pairs -------------------------------------------------------------------
+    def controlled_pairs(self, cards: list[Card], scope: _Scope, slots: dict[int, int]) -> None:
+        """The controlled sources of one level, read where they pair into a power-conserving two-port: an E
+        with a 0 V sense source in series and an F of the opposite gain on its control nodes (an ideal
+        transformer), or two G of opposite gains on each other's nodes (a gyrator).  Any other is refused."""
+        pending = list(cards)
+        for card in [c for c in cards if c.word[0] == "e"]:
+            partner = self.transformer(card, [c for c in pending if c.word[0] == "f"], scope, slots[id(card)])
+            if partner is not None:
+                pending = [c for c in pending if c is not card and c is not partner]
+        for card in [c for c in cards if c.word[0] == "g"]:
+            if card not in pending:
+                continue
+            partner = self.gyrator(card, [c for c in pending if c.word[0] == "g" and c is not card], scope,
+                                   slots[id(card)])
+            if partner is not None:
+                pending = [c for c in pending if c is not card and c is not partner]
+        if pending:
+            self.refuse_element(pending[0], pending[0].word[0])
+
+    def gain_tree(self, token: Token, scope: _Scope) -> ast.Expr:
+        if token.kind == "expr":
+            return self.expression(token, scope)
+        number = read_number(token.text) if token.kind == "word" else None
+        if number is None:
+            raise _error("P811", f"`{token.text}` is not a gain pogc reads", token.span, "not a linear gain",
+                         ("a linear controlled source has a number or an `{expression}` as its gain",))
+        return number_node(number.value, token.span)
+
+    def opposite(self, one: Token, other: Token, scope: _Scope) -> bool:
+        """Whether two gains are each other's negative (as expressions, their sum simplifies to 0)."""
+        return cancel(self.gain_tree(one, scope), self.gain_tree(other, scope))
+
+    def two_port_name(self, card: Card, scope: _Scope, ending: str = "") -> str:
+        """A two-port read from controlled sources is named as the netlist pogc writes names its cards:
+        `Exf` and `Fxf` are transformer `xf`, `Ggy_1` and `Ggy_2` gyrator `gy`."""
+        text = card.tokens[0].text[1:]
+        if ending and text.endswith(ending):
+            text = text[:-len(ending)]
+        if not text or not (text[0].isalpha() or text[0] == "_"):
+            text = card.tokens[0].text
+        suffix = "".join(f"_{name}" for name in scope.names)
+        return self.names.identifier(f"{text}{suffix}", "e")
+
+    def transformer(self, card: Card, candidates: list[Card], scope: _Scope, slot: int) -> Card | None:
+        tokens = card.tokens
+        if len(tokens) != 6 or any(t.kind != "word" for t in tokens[1:5]):
+            return None
+        p1, middle, c1, c2 = (self.node(t, scope) for t in tokens[1:5])
+        sense = next((s for s in self.out.sources if s.kind == "across" and s.nodes[0] == middle and s.signal is None
+                      and s.default.text == "0"), None)
+        if sense is None or middle == "0":
+            return None
+        uses = sum(middle in port for part in self.out.parts if part is not None for port in part.ports)
+        uses += sum(middle in source.nodes for source in self.out.sources)
+        if uses != 1:  # the sense source alone: nothing else may draw on the node between it and the E
+            return None
+        for other in candidates:
+            words = other.tokens
+            if len(words) != 5 or any(t.kind != "word" for t in words[1:4]):
+                continue
+            if (self.node(words[1], scope), self.node(words[2], scope)) != (c1, c2):
+                continue
+            if self.names.identifier(f"{words[3].text}{''.join(f'_{n}' for n in scope.names)}", "e") != sense.name:
+                continue
+            if not self.opposite(tokens[5], words[4], scope):
+                continue
+            self.out.sources.remove(sense)
+            gain = Value(text_of(self.gain_tree(tokens[5], scope)))
+            origin = f"{self.origin(card)} ({sense.name} {sense.origin}, {words[0].text} {self.origin(other)})"
+            self.out.parts[slot] = Part(self.two_port_name(card, scope), "transformer", (("K", gain),),
+                                        ((p1, sense.nodes[1]), (c1, c2)), "", origin)
+            return other
+        return None
+
+    def gyrator(self, card: Card, candidates: list[Card], scope: _Scope, slot: int) -> Card | None:
+        tokens = card.tokens
+        if len(tokens) != 6 or any(t.kind != "word" for t in tokens[1:5]):
+            return None
+        p1, q1, p2, q2 = (self.node(t, scope) for t in tokens[1:5])
+        for other in candidates:
+            words = other.tokens
+            if len(words) != 6 or any(t.kind != "word" for t in words[1:5]):
+                continue
+            if tuple(self.node(t, scope) for t in words[1:5]) != (p2, q2, p1, q1):
+                continue
+            if not self.opposite(tokens[5], words[5], scope):
+                continue
+            gain = Value(text_of(self.gain_tree(tokens[5], scope)))
+            origin = f"{self.origin(card)} ({words[0].text} {self.origin(other)})"
+            self.out.parts[slot] = Part(self.two_port_name(card, scope, "_1"), "gyrator", (("K", gain),),
+                                        ((p1, q1), (p2, q2)), "", origin)
+            return other
+        return None
+
     def refuse_element(self, card: Card, letter: str) -> None:
         what = REFUSED[letter]
         hints: tuple[str, ...]
         if letter in CONTROLLED:
-            hints = ("a controlled source neither stores nor dissipates the power it gives, so it is not a POG "
-                     "element; an ideal transformer (an E and F pair) is `transformer(K)` and a gyrator "
-                     "`gyrator(K)` in a .pog network",)
+            hints = ("a controlled source alone neither stores nor dissipates the power it gives, so it is not a "
+                     "POG element; pogc reads the pairs that conserve it: an E with a 0 V sense source in series "
+                     "and an F of the opposite gain on its control nodes (an ideal transformer), or two G of "
+                     "opposite gains on each other's nodes (a gyrator)",)
         else:
             hints = ("pogc imports linear networks: R, L, C, K, V, I and subcircuits of them; replace the device "
                      "by its linear equivalent",)

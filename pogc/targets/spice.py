@@ -231,6 +231,7 @@ class _Writer:
         negative = f"{{-({k.strip('{}')})}}"
         (p1, q1), (p2, q2) = (_nodes(t) for t in item.ports)
         name = item.name.id
+        # the cards' names open with their letter and then the element's, which the importer reads back
         if kind == "transformer":  # across(1) = K across(2): E at port 1; through(2) = -K through(1): F at port 2
             sense = self.name(f"V{name}_sense", "V", item.span)
             self.lines.append(f"{self.name(f'E{name}', 'E', item.span)} {p1} {name}_sense {p2} {q2} {k}")
