@@ -35,6 +35,7 @@ if TYPE_CHECKING:
         simulate,
         simulate_batch,
         sweep,
+        transfer,
     )
     from pogc.targets import generate
 
@@ -43,7 +44,8 @@ if TYPE_CHECKING:
 _LAZY = {"Model": "pogc.compiler.model", "generate": "pogc.targets",
          **{name: "pogc.compiler.pipeline" for name in ("compile_source", "load")},
          **{name: "pogc.front.api" for name in ("analyse", "equilibrium", "fit", "import_network", "linearize",
-                                          "linearize_symbolic", "scheme", "simulate", "simulate_batch", "sweep")}}
+                                          "linearize_symbolic", "scheme", "simulate", "simulate_batch", "sweep",
+                                          "transfer")}}
 
 
 def __getattr__(name: str):
@@ -86,4 +88,5 @@ moved.install()
 _in_ipython()
 
 __all__ = ["Diagnostic", "Model", "PogError", "Span", "analyse", "compile_source", "equilibrium", "fit", "generate",
-           "import_network", "linearize", "linearize_symbolic", "load", "scheme", "simulate", "simulate_batch", "sweep"]
+           "import_network", "linearize", "linearize_symbolic", "load", "scheme", "simulate", "simulate_batch", "sweep",
+           "transfer"]

@@ -49,6 +49,12 @@ def _run_python(expressions: list) -> list[float]:
     return [eval(text, namespace) for text in code.results]  # noqa: S307
 
 
+def _ill_conditioned(expression) -> bool:
+    """A periodic function of an argument so large that its double rounds away the period's digits."""
+    trig = expression.atoms(sp.sin, sp.cos, sp.tan)
+    return any(abs(float(sp.sympify(f.args[0]).subs(VALUES).evalf(30))) > 1e6 for f in trig)
+
+
 def _value(expression) -> float:
     return float(sp.sympify(expression).subs(VALUES).evalf(30))
 
@@ -59,6 +65,8 @@ def test_the_printed_code_computes_each_expression(expressions):
     # reuse pieces across the list so that there is something to share
     expressions = expressions + [e * expressions[0] for e in expressions[1:]]
     for printed, expression in zip(_run_python(expressions), expressions):
+        if _ill_conditioned(expression):
+            continue  # cos(pi**27): a double holds the argument to 1e-3, so no printing of it agrees to 1e-9
         expected = _value(expression)
         assert math.isclose(printed, expected, rel_tol=1e-9, abs_tol=1e-9 * (1 + abs(expected))), expression
 

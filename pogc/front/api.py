@@ -37,6 +37,8 @@ from pogc.analyses.studies import (
     sample_sets,
 )
 from pogc.analyses.studies import fit as least_squares
+from pogc.analyses.transfer import TransferMatrix
+from pogc.analyses.transfer import transfer as transfer_matrix
 from pogc.compiler.model import Model
 from pogc.compiler.pipeline import compile_source
 from pogc.ground.diagnostics import Diagnostic, PogError
@@ -53,7 +55,7 @@ from pogc.running.simulation import simulate as run
 from pogc.running.simulation import simulate_batch as run_batch
 from pogc.targets.scheme import draw_scheme
 
-__all__ = ["NetworkImport", "import_network",
+__all__ = ["NetworkImport", "TransferMatrix", "import_network", "transfer",
            "Equilibrium", "FitResult", "Linearization", "SymbolicLinearization", "Sweep", "analyse", "equilibrium",
            "fit", "linearize", "linearize_symbolic", "scheme", "simulate", "simulate_batch", "sweep"]
 
@@ -80,6 +82,13 @@ def import_network(path, fmt: str | None = None, limits: Limits = DEFAULT_LIMITS
     run_card = imported.circuit.transient
     return NetworkImport(model, imported.text, signals, (run_card.step, run_card.end) if run_card else None,
                          imported.circuit)
+
+
+def transfer(model: Model, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None,
+             at: Mapping[str, float] | str | None = None, numeric: bool = False) -> TransferMatrix:
+    """H(s) = C (s L - A)⁻¹ B + D from `inputs` to `outputs` (`pogc transfer`): symbolic in the parameters for a
+    linear model, of the linearisation at `at` for a nonlinear one; poles, zeros and DC gains at the defaults."""
+    return transfer_matrix(model, inputs, outputs, at, numeric)
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",

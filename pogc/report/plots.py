@@ -213,3 +213,33 @@ def report_figures(report: Report) -> list[tuple[str, str]]:
              title=f"energy balance residual ({simulation.method})")
     finish(figure, "Balance residual")
     return figures
+
+
+def bode(matrix, banner: str = "") -> bytes:
+    """A Bode plot (magnitude in dB, phase in degrees) of each entry of a `TransferMatrix`, at the defaults,
+    over the decades its poles and zeros span; PNG bytes with the banner in the description."""
+    import numpy as np
+
+    plt = _Figures()
+    corners = [abs(r) for e in matrix.entries for r in (*e.poles, *e.zeros) if abs(r) > 0]
+    low = 10 ** (np.floor(np.log10(min(corners))) - 1) if corners else 1e-2
+    high = 10 ** (np.ceil(np.log10(max(corners))) + 1) if corners else 1e2
+    omega = np.logspace(np.log10(low), np.log10(high), 600)
+    figure, (magnitude, phase) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, layout="constrained")
+    for entry in matrix.entries:
+        response = entry.response(omega)
+        label = f"{entry.input} → {entry.output}"
+        with np.errstate(divide="ignore"):
+            magnitude.semilogx(omega, 20 * np.log10(np.abs(response)), label=label, linewidth=1)
+        phase.semilogx(omega, np.degrees(np.unwrap(np.angle(response))), label=label, linewidth=1)
+    magnitude.set_ylabel("magnitude [dB]")
+    phase.set_ylabel("phase [deg]")
+    phase.set_xlabel("angular frequency [rad/s]")
+    for axis in (magnitude, phase):
+        axis.grid(alpha=0.3, which="both")
+    magnitude.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    figure.suptitle(f"{matrix.model}: transfer functions (at the defaults)")
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110, metadata={"Description": banner, "Software": "pogc"})
+    plt.close(figure)
+    return buffer.getvalue()

@@ -65,6 +65,7 @@ for _info in (
     CommandInfo("fit", "calibrate parameters against a measured trajectory", "pogc.front.commands.fit"),
     CommandInfo("equilibrium", "an operating point: f(x, u) = 0", "pogc.front.commands.equilibrium"),
     CommandInfo("linearize", "the linearised model A, B, C, D at a point", "pogc.front.commands.linearize"),
+    CommandInfo("transfer", "transfer functions H(s) between inputs and outputs", "pogc.front.commands.transfer"),
     CommandInfo("scheme", "draw the POG scheme as SVG", "pogc.front.commands.scheme", ("diagram",)),
     CommandInfo("import", "a SPICE netlist or POG Modeler scheme as a .pog network", "pogc.front.commands.import_"),
     CommandInfo("fmt", "rewrite .pog files in the canonical layout", "pogc.front.commands.fmt"),
