@@ -114,9 +114,8 @@ def test_the_imported_file_is_laid_out_and_keeps_names_values_and_lines():
     assert text == pogc.compile_source(text, "rc_ladder.pog").origin.source
     from pogc.source.formatter import format_source
     assert format_source(text, "rc_ladder.pog") == text
-    assert re.search(r"C3: +capacitor\(C = 4\.7 \[nF\]\) +\(out, 0\) +\[V\] +# tests/netlists/rc_ladder\.cir:10|"
-                     r"C3: +capacitor\(C = 4\.7 \[nF\]\) +\(out, 0\) +\[V\] +# .*rc_ladder\.cir:10", text)
-    assert "param Rs   = 1000" in text or "param Rs = 1000" in text
+    assert re.search(r"C3: +capacitor\(C = 4\.7 \[nF\]\) +\(out, 0\) +\[V\] +# .*rc_ladder\.cir:10", text)
+    assert re.search(r"param Rs +\= 1000 ", text)
     assert "Rload: resistor(R = 100 [kohm])" in text
 
 
@@ -246,9 +245,12 @@ def test_the_command_writes_the_model_and_its_signals_and_refuses_a_foreign_file
     assert main(["import", str(tmp_path / "rc.cir"), "-o", str(tmp_path / "mine.pog")]) == 2
     assert (tmp_path / "mine.pog").read_text() == "model mine\n"
     (tmp_path / "loop.cir").write_text("loop\nV1 a 0 DC 1\nC1 a 0 1u\n.end\n")
+    capsys.readouterr()
     assert main(["import", str(tmp_path / "loop.cir")]) == 2  # not a POG: nothing written
     assert not (tmp_path / "loop.pog").exists()
-    assert "P803" in capsys.readouterr().err or True
+    error = capsys.readouterr().err
+    assert "error[P402]" in error and "`C1` and `V1` form a loop" in error
+    assert "read from this line" in error and "loop.cir:3" in error  # the netlist's own line, as a note
 
 
 def test_gen_spice_refuses_what_a_netlist_cannot_say():

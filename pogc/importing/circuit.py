@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import bisect
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from pogc.ground.diagnostics import visible
 from pogc.ground.reserved import reserved_names
@@ -75,7 +75,6 @@ class Parameter:
     value: Value
     origin: str
     doc: str = ""
-    kind: str = "param"  # or "let": a value of one subcircuit instance
 
 
 @dataclass(frozen=True)
@@ -100,7 +99,6 @@ class Circuit:
     transient: Transient | None = None
     transfer: tuple[str, str] | None = None  # POG Modeler's Hs_In, Hs_Out
     command: tuple[str, ...] = ()  # the command line that imports it again
-    extra_outputs: tuple[tuple[str, str, str], ...] = field(default_factory=tuple)  # (name, expression, unit)
 
 
 _NOT_NAME = re.compile(r"[^A-Za-z0-9_]+")
@@ -123,6 +121,10 @@ class Names:
 
     def key(self, name: str) -> str:
         return name if self.case_sensitive else name.lower()
+
+    def find(self, name: str) -> str | None:
+        """The identifier already given to `name`, without giving one."""
+        return self.given.get(self.key(name))
 
     def identifier(self, name: str, prefix: str = "n") -> str:
         key = self.key(name)
@@ -193,7 +195,7 @@ def pog_text(circuit: Circuit, signals_file: str | None = None) -> str:
     lines += ["", f"model {circuit.name} {pog_string(circuit.title or circuit.name)}", ""]
     for parameter in circuit.parameters:
         doc = f" {pog_string(parameter.doc)}" if parameter.doc else ""
-        lines.append(f"{parameter.kind} {parameter.name} = {parameter.value.pog()}{doc}  # {parameter.origin}")
+        lines.append(f"param {parameter.name} = {parameter.value.pog()}{doc}  # {parameter.origin}")
     if circuit.parameters:
         lines.append("")
     for source in circuit.sources:
@@ -212,8 +214,6 @@ def pog_text(circuit: Circuit, signals_file: str | None = None) -> str:
         items.append((f"{part.name}: {part.kind}({_arguments(part)}) {ports}{unit}{doc}", part.origin))
     lines += [f"    {text}  # {origin}" for text, origin in items]
     lines.append("}")
-    for name, expression, unit in circuit.extra_outputs:
-        lines.append(f"output {name} = {expression}" + (f" [{unit}]" if unit else ""))
     return format_source("\n".join(lines) + "\n", f"{circuit.name}.pog")
 
 

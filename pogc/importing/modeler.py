@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from decimal import Decimal
 from pathlib import Path
 
 from pogc.ground.diagnostics import Diagnostic, PogError, Span
@@ -332,4 +331,4 @@ def read_scheme(path: Path, text: str, shown: str, limits: Limits = DEFAULT_LIMI
         raise PogError(error.diagnostics, {shown: text}) from None
 
 
-__all__ = ["Decimal", "read_scheme"]
+__all__ = ["read_scheme"]

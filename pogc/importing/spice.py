@@ -28,7 +28,6 @@ from pogc.ground.diagnostics import Diagnostic, DiagnosticSink, PogError, Span, 
 from pogc.ground.limits import DEFAULT_LIMITS, Limits, hint
 from pogc.importing.circuit import Circuit, Names, Parameter, Part, Source, Transient, Value, node_text
 from pogc.importing.expressions import (
-    PREFIX_SUFFIX,
     ExpressionReader,
     Number,
     cancel,
@@ -371,7 +370,7 @@ class NetlistReader:
                 if index < len(tokens) and tokens[index].text == ":":
                     index += 1
                 continue
-            if index + 2 < len(tokens) + 0 and tokens[index + 1].kind == "=":
+            if index + 2 < len(tokens) and tokens[index + 1].kind == "=":
                 defaults.append((token, tokens[index + 2]))
                 index += 3
                 continue
@@ -598,8 +597,7 @@ class NetlistReader:
             text = text[:-len(ending)]
         if not text or not (text[0].isalpha() or text[0] == "_"):
             text = card.tokens[0].text
-        suffix = "".join(f"_{name}" for name in scope.names)
-        return self.names.identifier(f"{text}{suffix}", "e")
+        return self.names.identifier(_scoped(text, scope), "e")
 
     def transformer(self, card: Card, candidates: list[Card], scope: _Scope, slot: int) -> Card | None:
         tokens = card.tokens
@@ -620,7 +618,7 @@ class NetlistReader:
                 continue
             if (self.node(words[1], scope), self.node(words[2], scope)) != (c1, c2):
                 continue
-            if self.names.identifier(f"{words[3].text}{''.join(f'_{n}' for n in scope.names)}", "e") != sense.name:
+            if self.names.find(_scoped(words[3].text, scope)) != sense.name:
                 continue
             if not self.opposite(tokens[5], words[4], scope):
                 continue
@@ -695,8 +693,7 @@ class NetlistReader:
     def element_name(self, card: Card, scope: _Scope) -> str:
         """`R1`, and `Lx_X1` for `Lx` inside instance `X1`: the name still opens with its card's letter, so the
         netlist pogc writes back names it alike."""
-        suffix = "".join(f"_{name}" for name in scope.names)
-        return self.names.identifier(f"{card.tokens[0].text}{suffix}", "e")
+        return self.names.identifier(_scoped(card.tokens[0].text, scope), "e")
 
     def two_terminal(self, card: Card, scope: _Scope, letter: str) -> Part:
         tokens = card.tokens
@@ -909,6 +906,11 @@ class NetlistReader:
         self.instance(definition.cards, inner)
 
 
+def _scoped(name: str, scope: _Scope) -> str:
+    """A card's name inside its instances: `Lx` in `X1` is `Lx_X1`."""
+    return name + "".join(f"_{instance}" for instance in scope.names)
+
+
 def _difference(p: str, q: str) -> str:
     """`v(p)-v(q)` as ngspice writes it: the reference has no vector of its own."""
     if q == "0":
@@ -1020,4 +1022,4 @@ def read_netlist(path: Path, text: str, shown: str, limits: Limits = DEFAULT_LIM
         raise PogError(error.diagnostics, reader.sources_text) from None
 
 
-__all__ = ["PREFIX_SUFFIX", "number_node", "read_netlist"]
+__all__ = ["read_netlist"]

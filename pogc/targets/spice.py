@@ -109,7 +109,7 @@ class _Writer:
         return _number(node.value.value * parsed.factor)
 
     # ---- the cards --------------------------------------------------------------------------------------
-    def header(self, inputs: dict[str, ast.InputDecl]) -> None:
+    def header(self) -> None:
         self.lines.append(_title(self.model))
         self.lines.append(f"* the networks of `{_comment(self.model.name)}`, by the mobility analogy where they are "
                           "not electrical: across = voltage, through = current")
@@ -294,7 +294,7 @@ def _files(model: Model) -> dict[str, str | bytes]:
                                 "import a netlist with `pogc import`")
     writer = _Writer(model, module)
     inputs = {s.name.id: s for s in module.statements if isinstance(s, ast.InputDecl)}
-    writer.header(inputs)
+    writer.header()
     for statement in module.statements:
         if isinstance(statement, ast.NetworkDecl):
             writer.network(statement, inputs)

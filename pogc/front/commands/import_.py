@@ -56,14 +56,15 @@ def with_origin(diagnostic, shown: str, text: str, sources: dict[str, str]):
 
 def run(args, invocation: Invocation) -> int:
     source = Path(args.file)
+    to_stdout = args.output == STDOUT
     output = Path(args.output) if args.output else source.with_suffix(".pog")
-    if output.resolve() == source.resolve() if args.output != STDOUT else False:
+    if not to_stdout and output.resolve() == source.resolve():  # a netlist named `x.pog` is never written over
         output = source.with_name(source.name + ".pog")
-    signals_path = output.with_name(f"{output.stem}.signals.csv") if args.output != STDOUT else None
+    signals_path = None if to_stdout else output.with_name(f"{output.stem}.signals.csv")
     imported = import_file(source, args.format, invocation.limits, invocation.root,
                            signals_path.name if signals_path is not None else None)
     invocation.sources.update(imported.sources)
-    shown = str(output) if args.output != STDOUT else f"{imported.circuit.name}.pog"
+    shown = f"{imported.circuit.name}.pog" if to_stdout else str(output)
     invocation.sources[shown] = imported.text
     try:
         compile_source(imported.text, shown, {}, invocation.limits, invocation.search_path, invocation.root)
@@ -75,7 +76,7 @@ def run(args, invocation: Invocation) -> int:
         check_output(signals_path)
         write_output(signals_path, imported.signals)
     write_output(output, imported.text)
-    if args.output != STDOUT:
+    if not to_stdout:
         print(f"wrote {output}" + (f" and {signals_path}" if imported.signals is not None else ""))
         for note in imported.circuit.notes:
             print(f"note: {note}", file=sys.stderr)
