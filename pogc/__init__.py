@@ -29,13 +29,16 @@ if TYPE_CHECKING:
         equilibrium,
         fit,
         import_network,
+        invert,
         linearize,
         linearize_symbolic,
+        reduce,
         scheme,
         simulate,
         simulate_batch,
         sweep,
         transfer,
+        transform,
     )
     from pogc.targets import generate
 
@@ -43,9 +46,9 @@ if TYPE_CHECKING:
 # warm `pogc simulate` (pogc.front.launch) runs from the cache with none of it.
 _LAZY = {"Model": "pogc.compiler.model", "generate": "pogc.targets",
          **{name: "pogc.compiler.pipeline" for name in ("compile_source", "load")},
-         **{name: "pogc.front.api" for name in ("analyse", "equilibrium", "fit", "import_network", "linearize",
-                                          "linearize_symbolic", "scheme", "simulate", "simulate_batch", "sweep",
-                                          "transfer")}}
+         **{name: "pogc.front.api" for name in ("analyse", "equilibrium", "fit", "import_network", "invert",
+                                          "linearize", "linearize_symbolic", "reduce", "scheme", "simulate",
+                                          "simulate_batch", "sweep", "transfer", "transform")}}
 
 
 def __getattr__(name: str):
@@ -88,5 +91,5 @@ moved.install()
 _in_ipython()
 
 __all__ = ["Diagnostic", "Model", "PogError", "Span", "analyse", "compile_source", "equilibrium", "fit", "generate",
-           "import_network", "linearize", "linearize_symbolic", "load", "scheme", "simulate", "simulate_batch", "sweep",
-           "transfer"]
+           "import_network", "invert", "linearize", "linearize_symbolic", "load", "reduce", "scheme", "simulate",
+           "simulate_batch", "sweep", "transfer", "transform"]

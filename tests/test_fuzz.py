@@ -69,7 +69,8 @@ def test_the_option_fuzzer_reaches_commands_that_run(tmp_path):
     # every command is drawn, and some command lines get past their checks to a result
     cases = [option_case(random.Random(seed)) for seed in range(400)]
     assert {argv[0] for argv in cases} == {"check", "derive", "gen", "simulate", "report", "sweep", "fit",
-                                           "equilibrium", "linearize", "scheme", "fmt", "import", "transfer"}
+                                           "equilibrium", "linearize", "scheme", "fmt", "import", "transfer", "reduce",
+                                           "invert"}
     verdicts = [run_option_case(argv, str(tmp_path)).verdict for argv in cases[:40]]
     assert verdicts.count("ok") >= 3 and verdicts.count("error") >= 10
 

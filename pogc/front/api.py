@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pogc.analyses import congruence
 from pogc.analyses.operating import Equilibrium, Linearization, SymbolicLinearization, linearize_symbolic
 from pogc.analyses.operating import equilibrium as solve_equilibrium
 from pogc.analyses.operating import linearize as linearize_at
@@ -55,7 +56,7 @@ from pogc.running.simulation import simulate as run
 from pogc.running.simulation import simulate_batch as run_batch
 from pogc.targets.scheme import draw_scheme
 
-__all__ = ["NetworkImport", "TransferMatrix", "import_network", "transfer",
+__all__ = ["NetworkImport", "TransferMatrix", "import_network", "invert", "reduce", "transfer", "transform",
            "Equilibrium", "FitResult", "Linearization", "SymbolicLinearization", "Sweep", "analyse", "equilibrium",
            "fit", "linearize", "linearize_symbolic", "scheme", "simulate", "simulate_batch", "sweep"]
 
@@ -89,6 +90,24 @@ def transfer(model: Model, inputs: Sequence[str] | None = None, outputs: Sequenc
     """H(s) = C (s L - A)⁻¹ B + D from `inputs` to `outputs` (`pogc transfer`): symbolic in the parameters for a
     linear model, of the linearisation at `at` for a nonlinear one; poles, zeros and DC gains at the defaults."""
     return transfer_matrix(model, inputs, outputs, at, numeric)
+
+
+def transform(model: Model, T, Tu=None, names: Sequence[str] | None = None) -> Model:
+    """The model in the coordinates `x = T z + Tu u` (T invertible, symbolic or numbers): Lt = Tᵀ L T,
+    At = Tᵀ A T, Bt = Tᵀ (B + A Tu), its old states as outputs.  Its `.pog` text is `origin.source`."""
+    return congruence.transform(model, T, Tu, names).model
+
+
+def reduce(model: Model, rigid: Sequence[str]) -> Model:
+    """`rigid` stores (springs taken as rigid, inductances as negligible) eliminated by the congruent
+    transformation that ties the states they joined (`pogc reduce`).  Its `.pog` text is `origin.source`."""
+    return congruence.reduce(model, rigid).model
+
+
+def invert(model: Model, input_name: str, output_name: str) -> Model:
+    """The model driven by its output `output_name`, giving the input `input_name` it needs (`pogc invert`).
+    Its `.pog` text is `origin.source`."""
+    return congruence.invert(model, input_name, output_name).model
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",

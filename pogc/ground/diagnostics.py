@@ -89,6 +89,11 @@ CODES: dict[str, str] = {
     "P812": "malformed card or value in an imported file",
     "P813": "name an imported card refers to that is not defined",
     "P814": "subcircuit defined or used wrongly (pins, nesting, recursion)",
+    "P820": "operation (transform, reduce, invert) on a model it does not take",
+    "P821": "result of an operation that the language cannot write",
+    "P822": "transformation matrix of the wrong shape or singular",
+    "P823": "element that cannot be taken as rigid",
+    "P824": "input and output that cannot be inverted",
     "P901": "pogc fmt would change a file's tokens (a bug of the formatter)",
 }
 

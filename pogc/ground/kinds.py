@@ -33,6 +33,9 @@ SOURCE = "source"
 
 # How an argument is brought to its canonical shape by `check`.
 SQUARE = "square"  # DIM x DIM: a scalar means c*I, a vector a diagonal, a matrix must be symmetric
+# DIM x DIM likewise, but any square matrix: a store's internal `R` whose skew part redistributes energy among
+# its entries (a rotating frame's cross-coupling, a gyroscopic term); only its symmetric part dissipates
+SQUARE_ANY = "square, any"
 PER_ELEMENT = "per-element"  # DIM x 1: a scalar is repeated
 GAIN = "gain"  # as written: the section dimensions follow from it
 SIGNAL_KIND = "signal-kind"  # the word `across` or `through`
@@ -114,7 +117,7 @@ register(Kind(
     ELABORATION,
     (Argument("L", SQUARE, "energy coefficient"),
      Argument("energy", LAW, "stored energy E(q) of the energy variable q", binds="q"),
-     Argument("R", SQUARE, "internal resistance"),
+     Argument("R", SQUARE_ANY, "internal resistance"),
      Argument("init", PER_ELEMENT, "initial state"), Argument("state", SIGNAL_KIND, "kind of the stored variable"),
      Argument("source", PER_ELEMENT, "source inside the summation")),
     positional=("L", "R"), required=(), exactly_one_of=("L", "energy"), stores_state=True, stores_energy=True,

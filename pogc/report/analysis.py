@@ -22,6 +22,7 @@ import numpy as np
 import sympy as sp
 
 from pogc.analyses.operating import jacobian, linearize
+from pogc.analyses.transfer import TransferMatrix
 from pogc.compiler.model import Model
 from pogc.ground.diagnostics import Diagnostic, PogError
 from pogc.ground.kinds import DELTA, DispatchTable
@@ -172,6 +173,7 @@ class Report:
     instances: tuple[Group, ...] = ()  # a composed model's books per instance
     subsystems: tuple[Group, ...] = ()  # and per subsystem
     io: InputOutput | None = None  # the input-output view of the linearisation (None: not finite there)
+    transfer: TransferMatrix | None = None  # H(s), symbolic, when asked (`pogc report --transfer`)
 
 
 # ---- structure --------------------------------------------------------------------

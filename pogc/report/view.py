@@ -233,6 +233,7 @@ def view(report: Report, style: str) -> dict[str, Any]:
                    for t in report.io.pairs],
             plot=bode_figure(report) if style == "html" else None),
         "simulation": None,
+        "transfer": _transfer(report.transfer, style),
         "units": units,
         "where": [dict(name=_expr(symbol, style), value=_expr(base, style)) for base, symbol in named.items()],
     }
@@ -247,6 +248,18 @@ def view(report: Report, style: str) -> dict[str, Any]:
     if report.simulation is not None:
         _add_simulation(data, report, style)
     return data
+
+
+def _transfer(matrix, style: str) -> dict[str, Any] | None:
+    """H(s) entry by entry, as `pogc transfer` prints it (LaTeX for Markdown), with its poles at the defaults."""
+    if matrix is None:
+        return None
+    show = (lambda expr: sp.latex(expr)) if style == "md" else (lambda expr: readable(expr))
+    entries = [dict(input=e.input, output=e.output, numerator=show(e.numerator), denominator=show(e.denominator),
+                    poles=", ".join(_complex(p) for p in e.poles if p.imag >= 0 or  # a pair once, as ±
+                                    abs(p.imag) < 1e-12 * max(abs(p), 1.0)) or "none",
+                    dc=_number(e.dc_gain)) for e in matrix.entries]
+    return dict(point=matrix.point, symbolic=matrix.symbolic, determinant=show(matrix.determinant), entries=entries)
 
 
 def _add_simulation(data: dict[str, Any], report: Report, style: str) -> None:

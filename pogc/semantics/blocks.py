@@ -169,13 +169,13 @@ class Blocks:
         key = spec.name
         if spec.shape == kinds.GAIN:
             return value
-        if spec.shape == kinds.SQUARE:
+        if spec.shape in (kinds.SQUARE, kinds.SQUARE_ANY):
             if not is_matrix(value):
                 return sp.ImmutableMatrix(sp.eye(dim) * value) if dim > 1 else value
             if value.shape in ((dim, 1), (1, dim)) and dim > 1:
                 return sp.ImmutableMatrix(sp.diag(*value))
             if value.shape == (dim, dim):
-                if (value - value.T).applyfunc(sp.expand) != sp.zeros(dim, dim):
+                if spec.shape == kinds.SQUARE and (value - value.T).applyfunc(sp.expand) != sp.zeros(dim, dim):
                     self.sink.error("P305", f"`{key}` of `{name}` must be symmetric", span, "not symmetric",
                                     ["energy and dissipation matrices are symmetric: use `(M + M')/2`"])
                     return None

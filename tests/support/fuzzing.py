@@ -326,6 +326,8 @@ def option_case(rng: random.Random, outputs: str = "OUT") -> list[str]:
     argv = [command, str(ROOT / "models" / rng.choice(OPTION_MODELS))]
     if command == "fmt":  # it rewrites its input: a shipped model is only ever checked
         argv.append("--check")
+    if command in ("reduce", "invert"):  # they write beside their input by default: never into models/
+        argv += ["-o", f"{outputs}/operated.pog"]
     if command in ("simulate", "sweep", "fit", "report"):
         if rng.random() < 0.8:
             argv += ["--t-end", rng.choice(("0.01", "0.1", "1")), "--dt", rng.choice(("1e-3", "1e-2", "1e-4"))]

@@ -66,6 +66,8 @@ for _info in (
     CommandInfo("equilibrium", "an operating point: f(x, u) = 0", "pogc.front.commands.equilibrium"),
     CommandInfo("linearize", "the linearised model A, B, C, D at a point", "pogc.front.commands.linearize"),
     CommandInfo("transfer", "transfer functions H(s) between inputs and outputs", "pogc.front.commands.transfer"),
+    CommandInfo("reduce", "eliminate rigid springs and negligible inductances", "pogc.front.commands.reduce"),
+    CommandInfo("invert", "swap an input and an output: the input an output needs", "pogc.front.commands.invert"),
     CommandInfo("scheme", "draw the POG scheme as SVG", "pogc.front.commands.scheme", ("diagram",)),
     CommandInfo("import", "a SPICE netlist or POG Modeler scheme as a .pog network", "pogc.front.commands.import_"),
     CommandInfo("fmt", "rewrite .pog files in the canonical layout", "pogc.front.commands.fmt"),

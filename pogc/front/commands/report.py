@@ -6,9 +6,10 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from dataclasses import replace
 from pathlib import Path
 
-from pogc.front.api import analyse
+from pogc.front.api import analyse, transfer
 from pogc.front.commands.invocation import Invocation
 from pogc.front.commands.options import add_file, add_method, add_overrides, add_signals, add_simulator, check_steps
 from pogc.ground.diagnostics import Diagnostic, PogError
@@ -43,6 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--every", type=int, default=None, metavar="K",
                         help=f"keep every K-th step (default: at most {DEFAULT_ROWS:_} rows)")
     add_signals(parser, brief=True)
+    parser.add_argument("--transfer", action="store_true",
+                        help="add the transfer functions H(s) from every input to every output (`pogc transfer`)")
 
 
 def command_line(args) -> str:
@@ -50,6 +53,8 @@ def command_line(args) -> str:
     parts = ["pogc", "report", args.file]
     for item in args.set or ():
         parts += ["--set", item]
+    if args.transfer:
+        parts.append("--transfer")
     if args.simulate:
         parts += ["--simulate", "--target", args.target, "--t-end", f"{args.t_end:g}", "--dt", f"{args.dt:g}",
                   "--method", args.method, "--every", str(args.every)]
@@ -86,6 +91,8 @@ def run(args, invocation: Invocation) -> int:
         plan(simulator, args, signals)
         trajectory = simulator.run(args.t_end, args.dt, args.method, signals, args.every)
     report = analyse(model, trajectory, signals)
+    if args.transfer:
+        report = replace(report, transfer=transfer(model))
     command = command_line(args)
     if not args.output:
         sys.stdout.write(render_report(report, args.format or "text", command))
