@@ -272,3 +272,15 @@ def test_written_expressions_read_back_as_themselves(expression):
     names = {s.name: s for s in _PARAMS}
     back = value.xreplace({s: names[s.name] for s in value.free_symbols if s.name in names})
     assert sp.simplify(back - expression) == 0, text
+
+
+def test_a_stores_R_may_be_any_square_matrix_its_skew_part_redistributing():
+    source = ('model frame "a rotating frame"\nparam w: positive = 3\ninput u = 1\n'
+              'block x[2]: dynamic(L = [2, 0; 0, 2], R = [1, -w; w, 1])\nblock k: connection([1; 0])\n'
+              'chain { u -> (1) k (2) x (3) <- 0 }\n')
+    model = pogc.compile_source(source, "frame.pog")
+    w = model.symbols["w"]
+    assert sp.Matrix(model.A_s) == sp.Matrix([[-1, 0], [0, -1]])
+    assert sp.Matrix(model.A_w) == sp.Matrix([[0, w], [-w, 0]])
+    with pytest.raises(pogc.PogError, match="must be symmetric"):
+        pogc.compile_source(source.replace("L = [2, 0; 0, 2]", "L = [2, 1; 0, 2]"), "frame.pog")
