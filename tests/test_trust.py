@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
-from conftest import ROOT
+from conftest import MODELS, ROOT
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -669,3 +669,14 @@ def test_a_static_network_is_eliminated_fraction_free_and_bounded_by_a_limit(mon
     with pytest.raises(pogc.PogError) as raised:
         pogc.compile_source(_doubling(10), "deep.pog")
     assert [d.code for d in raised.value.diagnostics] == ["P614"]
+
+
+@pytest.mark.parametrize("word", ["NULL", "HUGE_VAL", "FP_NAN", "EOF", "M_PI", "stdout", "DBL_MAX", "isnan"])
+def test_a_c_macro_cannot_name_a_parameter(word):
+    # before #47 these passed check and then failed in the C compiler (P507, "a bug in pogc")
+    source = (MODELS / "rlc.pog").read_text().replace("param R:", f"param {word}:").replace("(R)", f"({word})")
+    source = re.sub(r"\bR\b", word, source)
+    with pytest.raises(pogc.PogError, match="P203") as raised:
+        pogc.compile_source(source, "rlc.pog")
+    assert "the generated C code" in str(raised.value.diagnostics[0].message) + "".join(
+        raised.value.diagnostics[0].hints) + str(raised.value.diagnostics[0].label)
