@@ -238,10 +238,16 @@ def test_reduce_and_invert_from_the_command_line(tmp_path):
 
 
 def test_doc_strings_are_escaped_in_the_written_model():
-    source = (MODELS / "rlc.pog").read_text().replace('model rlc "', 'model rlc "a \\"quoted\\" \\\\ doc ')
+    hostile = 'a \\"quoted\\" \\\\ doc \\"\\"\\" */ </script> '
+    source = (MODELS / "rlc.pog").read_text().replace('model rlc "', f'model rlc "{hostile}')
     model = pogc.compile_source(source, "rlc.pog")
     operated = transform(model, sp.eye(2))
-    assert pogc.compile_source(operated.text, "again.pog").doc == model.doc
+    assert '"""' in model.doc and "*/" in model.doc
+    again = pogc.compile_source(operated.text, "again.pog")
+    assert again.doc == model.doc
+    for name, text in pogc.generate(again, ["python"]).items():  # it stays text where it lands
+        if name.endswith(".py"):
+            compile(text, name, "exec")
 
 
 _PARAMS = sp.symbols("a b c", positive=True)
@@ -284,3 +290,16 @@ def test_a_stores_R_may_be_any_square_matrix_its_skew_part_redistributing():
     assert sp.Matrix(model.A_w) == sp.Matrix([[0, w], [-w, 0]])
     with pytest.raises(pogc.PogError, match="must be symmetric"):
         pogc.compile_source(source.replace("L = [2, 0; 0, 2]", "L = [2, 1; 0, 2]"), "frame.pog")
+
+
+def test_python_control_sees_the_inverse_undo_the_forward_model():
+    # a referee no one here wrote: python-control's frequency responses of the two linearisations multiply to 1
+    model = pogc.compile_source(DC_MOTOR_WITH_V_L, "dc_motor_v_L.pog")
+    inverse = invert(model, "V", "v_L").model
+    forward = pogc.linearize(model, input_names=["V"], output_names=["v_L"]).to_control()
+    backward = pogc.linearize(inverse, input_names=["v_L"], output_names=["V"]).to_control()
+    omega = np.logspace(-1, 5, 20)
+    there = np.ravel(forward(1j * omega))
+    back = np.ravel(backward(1j * omega))
+    assert np.ptp(np.abs(there)) > 0.1  # the forward response moves over the band
+    assert np.max(np.abs(there * back - 1)) < 1e-9

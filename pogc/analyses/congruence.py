@@ -37,11 +37,10 @@ from pogc.semantics.expressions import is_matrix
 
 @dataclass(frozen=True)
 class Operated:
-    """What an operation gives: the model it compiled, its `.pog` text, and the state space it wrote."""
+    """What an operation gives: the model it compiled and its `.pog` text."""
 
     model: Model
     text: str
-    form: Realizable
     notes: tuple[str, ...] = ()  # what the user should hear (an output left out, an initial value tied)
 
 
@@ -86,33 +85,48 @@ def _space(model: Model, operation: str) -> _Space:
     return _Space(x, u, L, A, B, C.reshape(len(u), len(x)), D.reshape(len(u), len(u)), initial, tuple(outputs))
 
 
+def _scale(model: Model, unit: str) -> tuple[sp.Rational, sp.Rational]:
+    """(factor, offset): a value v in `unit` is `v factor + offset` in SI units ((1, 0) without a unit)."""
+    parsed = model.unit_table.get(unit)
+    if parsed is None:
+        return sp.Integer(1), sp.Integer(0)
+    return sp.Rational(parsed.factor), sp.Rational(parsed.offset)
+
+
 def _unconverted(model: Model) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
     found = []
     records = [((p.symbol,), p.unit) for p in model.param_records] + [(i.symbols, i.unit) for i in model.input_records]
     for symbols, unit in records:
-        parsed = model.unit_table.get(unit)
-        if parsed is None or (parsed.factor == 1 and parsed.offset == 0):
-            continue
-        factor, offset = sp.Rational(parsed.factor), sp.Rational(parsed.offset)
-        found += [(symbol, (symbol - offset) / factor) for symbol in symbols]
+        factor, offset = _scale(model, unit)
+        if (factor, offset) != (1, 0):
+            found += [(symbol, (symbol - offset) / factor) for symbol in symbols]
     return tuple(found)
 
 
 def _in_si(model: Model, value: sp.Expr, unit: str) -> sp.Expr:
     """An output as its declaration computes it (in SI units, shown in its unit): the model keeps it
     converted, `1000*i` for `[mA]`."""
-    parsed = model.unit_table.get(unit)
-    if parsed is None or (parsed.factor == 1 and parsed.offset == 0):
-        return value
-    return value * sp.Rational(parsed.factor) + sp.Rational(parsed.offset)
+    factor, offset = _scale(model, unit)
+    return value * factor + offset
 
 
 def _declared(model: Model, value: sp.Expr, unit: str) -> sp.Expr:
     """An SI value in the unit `unit`: what a default written in it must say."""
-    parsed = model.unit_table.get(unit)
-    if parsed is None or (parsed.factor == 1 and parsed.offset == 0):
-        return value
-    return (value - sp.Rational(parsed.offset)) / sp.Rational(parsed.factor)
+    factor, offset = _scale(model, unit)
+    return (value - offset) / factor
+
+
+def _registry(model: Model, taken: Sequence[str] = ()) -> Names:
+    """Identifiers for the new model's names, none of them its parameters', inputs' or kinematic states'."""
+    registry = Names(case_sensitive=True)
+    for name in [p.name for p in model.param_records] + list(model.inputs) + list(model.kinematic_states) + \
+            list(taken):
+        registry.identifier(name)
+    return registry
+
+
+def _input_defaults(model: Model, space: _Space) -> sp.Matrix:
+    return sp.Matrix([model.input_defaults[s] for s in space.u])
 
 
 def _params(model: Model) -> tuple[ParamEntry, ...]:
@@ -174,12 +188,13 @@ def _tidy(value: sp.Expr) -> sp.Expr:
     return sp.Integer(0) if sp.cancel(value) == 0 else sp.expand(value)
 
 
-def _congruent(space: _Space, T: sp.Matrix, Tu: sp.Matrix):
-    """Lt, At, Bt, and the substitution x -> T z + Tu u over new symbols z."""
+def _congruent(space: _Space, T: sp.Matrix, Tu: sp.Matrix, z: tuple[sp.Symbol, ...]):
+    """Lt, At, Bt, and x = T z + Tu u (entry by entry) with the substitution x -> it."""
     Lt = (T.T * space.L * T).applyfunc(_tidy)
     At = (T.T * space.A * T).applyfunc(_tidy)
     Bt = (T.T * (space.B + space.A * Tu)).applyfunc(_tidy)
-    return Lt, At, Bt
+    x_of_z = T * sp.Matrix(z) + Tu * sp.Matrix(space.u)
+    return Lt, At, Bt, x_of_z, dict(zip(space.x, x_of_z))
 
 
 def transform(model: Model, T, Tu=None, names: Sequence[str] | None = None,
@@ -195,21 +210,16 @@ def transform(model: Model, T, Tu=None, names: Sequence[str] | None = None,
     if determinant == 0:
         raise _fail("T is singular: the new coordinates do not determine the states",
                     "give an invertible T (its columns the new coordinates' directions in the old states)", "P822")
-    registry = Names(case_sensitive=True)
-    for taken in [p.name for p in model.param_records] + list(model.inputs) + list(model.kinematic_states):
-        registry.identifier(taken)
+    registry = _registry(model)
     chosen = list(names) if names is not None else [f"z_{k + 1}" for k in range(n)]
     if len(chosen) != n:
         raise _fail(f"{len(chosen)} names for {n} states", "give one name per column of T", "P822")
     state_names = [_identifier(registry, name) for name in chosen]
     z = tuple(sp.Symbol(f"__z{k}") for k in range(n))
-    Lt, At, Bt = _congruent(space, T, Tu)
+    Lt, At, Bt, x_of_z, substitution = _congruent(space, T, Tu, z)
     u = sp.Matrix(space.u)
-    x_of_z = T * sp.Matrix(z) + Tu * u
-    substitution = dict(zip(space.x, x_of_z))
-    x0 = sp.Matrix(space.initial)
-    u0 = sp.Matrix([d for i in model.input_records for d in i.default_entries])
-    z0 = (T.inv() * (x0 - Tu * u0)).applyfunc(sp.cancel) if n else sp.Matrix()
+    z0 = (T.inv() * (sp.Matrix(space.initial) - Tu * _input_defaults(model, space))).applyfunc(sp.cancel) if n \
+        else sp.Matrix()
     states = tuple(StateEntry(name, "", f"new coordinate {k + 1}", z0[k]) for k, name in enumerate(state_names))
     outputs = [(o, sp.expand(v.xreplace(substitution)), unit, doc) for o, v, unit, doc, _ in space.outputs
                if o.split("[")[0] not in state_names]
@@ -228,8 +238,7 @@ def transform(model: Model, T, Tu=None, names: Sequence[str] | None = None,
                       _params(model), tuple(_inputs(model)), states, z, sp.ImmutableMatrix(Lt),
                       sp.ImmutableMatrix(At), sp.ImmutableMatrix(Bt), _kinematic(model, substitution),
                       _grouped(outputs), _unconverted(model), "z")
-    compiled, text = _compile(form)
-    return Operated(compiled, text, form)
+    return Operated(*_compile(form))
 
 
 def _rigid_rows(model: Model, space: _Space, rigid: Sequence[str]) -> list[int]:
@@ -294,18 +303,13 @@ def reduce(model: Model, rigid: Sequence[str], command: Sequence[str] = ("pogc.r
     space = _space(model, "reduce")
     rows = _rigid_rows(model, space, rigid)
     T, Tu, kept, tied = _tie(space, rows, rigid)
-    if sp.cancel((T.T * space.L * Tu).applyfunc(sp.cancel)) != sp.zeros(len(kept), space.B.cols):
+    if (T.T * space.L * Tu).applyfunc(sp.cancel) != sp.zeros(len(kept), space.B.cols):
         raise _fail("a rigid element ties a store to an input, so the reduced model would need the input's "
                     "derivative", "keep that element, or drive the store with the other kind of source", "P823")
-    registry = Names(case_sensitive=True)
-    for taken in [p.name for p in model.param_records] + list(model.inputs) + list(model.kinematic_states):
-        registry.identifier(taken)
+    registry = _registry(model)
     state_names = [_identifier(registry, model.states[k]) for k in kept]
     z = tuple(sp.Symbol(f"__z{k}") for k in range(len(kept)))
-    Lt, At, Bt = _congruent(space, T, Tu)
-    u = sp.Matrix(space.u)
-    x_of_z = T * sp.Matrix(z) + Tu * u
-    substitution = dict(zip(space.x, x_of_z))
+    Lt, At, Bt, x_of_z, substitution = _congruent(space, T, Tu, z)
     notes = []
     states = []
     for c, k in enumerate(kept):
@@ -313,13 +317,11 @@ def reduce(model: Model, rigid: Sequence[str], command: Sequence[str] = ("pogc.r
         partners = [model.states[j] for j in tied if T[j, c] != 0]
         suffix = f" (carries {', '.join(partners)})" if partners else ""
         states.append(StateEntry(state_names[c], unit, doc + suffix, space.initial[k]))
-    u0 = sp.Matrix([d for i in model.input_records for d in i.default_entries])
-    x0 = sp.Matrix(space.initial)
-    tied_initial = T * sp.Matrix([space.initial[k] for k in kept]) + Tu * u0
+    tied_initial = T * sp.Matrix([space.initial[k] for k in kept]) + Tu * _input_defaults(model, space)
     for j in tied:
-        if sp.cancel(tied_initial[j] - x0[j]) != 0:
+        if sp.cancel(tied_initial[j] - space.initial[j]) != 0:
             notes.append(f"`{model.states[j]}` starts at {tied_initial[j]} (tied), not at its own initial value "
-                         f"{x0[j]}")
+                         f"{space.initial[j]}")
     eliminated = {space.x[k] for k in rows}
     outputs = []
     for name, value, unit, doc, _span in space.outputs:
@@ -337,8 +339,7 @@ def reduce(model: Model, rigid: Sequence[str], command: Sequence[str] = ("pogc.r
     form = Realizable(f"{model.name}_reduced", model.doc, header, _params(model), tuple(_inputs(model)),
                       tuple(states), z, sp.ImmutableMatrix(Lt), sp.ImmutableMatrix(At), sp.ImmutableMatrix(Bt),
                       _kinematic(model, substitution), _grouped(outputs), _unconverted(model))
-    compiled, text = _compile(form)
-    return Operated(compiled, text, form, tuple(notes))
+    return Operated(*_compile(form), tuple(notes))
 
 
 def _relative_degree(model: Model, space: _Space, c: sp.Matrix, column: int) -> int | None:
@@ -397,8 +398,7 @@ def invert(model: Model, input_name: str, output_name: str,
     if model.input(input_name).dim != 1:
         raise _fail(f"`{input_name}` is a vector input", "invert one scalar input at a time", "P824",
                     model.input(input_name).span)
-    column = list(model.inputs).index(input_name)
-    column = sum(model.input(name).dim for name in model.inputs[:column])
+    column = sum(model.input(name).dim for name in model.inputs[:list(model.inputs).index(input_name)])
     known = _invertible_outputs(model, space)
     if output_name not in known:
         raise _fail(f"the model has no output `{output_name}`", "an output is y_<input> (what a source sees) or a "
@@ -415,25 +415,15 @@ def invert(model: Model, input_name: str, output_name: str,
         raise _no_feedthrough(model, space, c, column, input_name, output_name, span)
     u_symbol = space.u[column]
     new_symbol = sp.Symbol(f"__y_{output_name}")
-    others = sp.Matrix([s for k, s in enumerate(u) if k != column])
-    d_others = sp.Matrix([[d[k] for k in range(len(u)) if k != column]])
     # u = (y - c x - d_w w) / d: the input as the new model computes it
-    solved = sp.expand((new_symbol - (c * sp.Matrix(x))[0] - (d_others * others)[0] if others.rows else
-                        new_symbol - (c * sp.Matrix(x))[0]) / gain)
+    others = sum((d[k] * s for k, s in enumerate(u) if k != column), sp.Integer(0))
+    solved = sp.expand((new_symbol - (c * sp.Matrix(x))[0] - others) / gain)
     substitution = {u_symbol: solved}
     B_u = space.B[:, column]
-    Ai = (space.A - B_u * c / gain).applyfunc(sp.cancel)
-    Bi_columns = []
-    for k in range(len(u)):
-        if k == column:
-            Bi_columns.append((B_u / gain).applyfunc(sp.cancel))
-        else:
-            Bi_columns.append((space.B[:, k] - B_u * d[k] / gain).applyfunc(sp.cancel))
-    Bi = sp.Matrix.hstack(*Bi_columns) if Bi_columns else sp.zeros(len(x), 0)
-    registry = Names(case_sensitive=True)
-    for taken in [p.name for p in model.param_records] + [n for n in model.inputs if n != input_name] + \
-            list(model.kinematic_states) + [input_name]:
-        registry.identifier(taken)
+    Ai = (space.A - B_u * c / gain).applyfunc(_tidy)
+    Bi = sp.Matrix.hstack(*[(B_u / gain if k == column else space.B[:, k] - B_u * d[k] / gain).applyfunc(_tidy)
+                            for k in range(len(u))])
+    registry = _registry(model)
     new_input = _identifier(registry, output_name)
     z = tuple(space.x)
     states = []
@@ -442,8 +432,7 @@ def invert(model: Model, input_name: str, output_name: str,
         states.append(StateEntry(_identifier(registry, model.states[k]), unit_k, doc_k, space.initial[k]))
     inputs = _inputs(model)
     old = inputs[list(model.inputs).index(input_name)]
-    u0 = {s: dv for i in model.input_records for s, dv in zip(i.symbols, i.default_entries)}
-    start = {**dict(zip(space.x, space.initial)), **u0}
+    start = {**dict(zip(space.x, space.initial)), **model.input_defaults}
     inputs[list(model.inputs).index(input_name)] = InputEntry(
         new_input, (new_symbol,), (_declared(model, sp.expand(value.xreplace(start)), unit),), unit,
         f"{doc or output_name}: what drives the inverse (its default: the output at the initial state)")
@@ -455,5 +444,4 @@ def invert(model: Model, input_name: str, output_name: str,
                       _params(model), tuple(inputs), tuple(states), z, sp.ImmutableMatrix(space.L),
                       sp.ImmutableMatrix(Ai), sp.ImmutableMatrix(Bi), _kinematic(model, substitution),
                       _grouped(outputs), _unconverted(model))
-    compiled, text = _compile(form)
-    return Operated(compiled, text, form)
+    return Operated(*_compile(form))

@@ -27,6 +27,7 @@ from decimal import Decimal, localcontext
 import sympy as sp
 
 from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.reserved import fresh_name
 from pogc.importing.circuit import comment_text, pog_string
 from pogc.importing.expressions import number_text
 from pogc.source.formatter import format_source
@@ -242,7 +243,6 @@ class _Writer:
         names[sp.Symbol("t")] = "t"
         self.write = ExpressionWriter(names)
         self.unconverted = dict(form.unconverted)
-        self.lines: list[str] = []
         self.chains: list[str] = []
 
     @staticmethod
@@ -251,23 +251,17 @@ class _Writer:
         return "([" + ", ".join("1" if j == k else "0" for j in range(n)) + f"] * {vector})"
 
     def fresh(self, stem: str) -> str:
-        chosen, count = stem, 1
-        while chosen in self.taken:
-            count += 1
-            chosen = f"{stem}_{count}"
-        self.taken.add(chosen)
-        return chosen
+        return fresh_name(stem, self.taken)
 
     def expression(self, value) -> str:
-        try:
-            return self.write.text(sp.sympify(value).xreplace(self.unconverted))
-        except Unwritable as unwritable:
-            raise _fail(f"the result cannot be written as a .pog model: it holds {unwritable}",
-                        "the language writes + - * / ^, its built-in functions and `pi`") from None
+        return self._written(self.write.text, sp.sympify(value))
 
     def matrix(self, value: sp.MatrixBase) -> str:
+        return self._written(self.write.matrix, sp.Matrix(value))
+
+    def _written(self, write, value) -> str:
         try:
-            return self.write.matrix(sp.Matrix(value).xreplace(self.unconverted))
+            return write(value.xreplace(self.unconverted))
         except Unwritable as unwritable:
             raise _fail(f"the result cannot be written as a .pog model: it holds {unwritable}",
                         "the language writes + - * / ^, its built-in functions and `pi`") from None
@@ -300,9 +294,9 @@ class _Writer:
             lines.append(f"output {output.name} = {value}{_unit(output.unit)}{_doc(output.doc)}")
         return format_source("\n".join(lines) + "\n", f"{form.name}.pog")
 
-    def input_branches(self, target_section) -> list[str]:
-        """Each input on its section, a connection of gain B_iu to each state it reaches."""
-        form, lines = self.form, []
+    def input_branches(self, target_section) -> tuple[list[str], set[int]]:
+        """Each input on its section, a connection of gain B_iu to each state it reaches; and which those are."""
+        form, lines, fed = self.form, [], set()
         column = 0
         for entry in form.inputs:
             width = len(entry.symbols)
@@ -312,13 +306,14 @@ class _Writer:
             reached = [i for i in range(gains.rows) if any(g != 0 for g in gains[i, :])]
             if self.vector and reached:
                 reached = [0]
+            fed.update(reached)
             for i in reached:
                 gain = gains if self.vector else gains[i, :]
                 block = self.fresh(f"{entry.name}_to_{'x' if self.vector else form.states[i].name}")
                 lines.append(f"block {block}: connection({self.gain(gain)}){_doc(f'how {entry.name} enters')}")
                 source = f"{entry.name} -> " if i == reached[0] else ""  # the source once: its branches share it
                 self.chains.append(f"chain {{ {source}({section}) {block} ({target_section(i)}) }}")
-        return lines
+        return lines, fed
 
     def gain(self, value: sp.MatrixBase) -> str:
         return self.expression(value[0, 0]) if value.shape == (1, 1) else self.matrix(value)
@@ -336,7 +331,7 @@ class _Writer:
         if any(v != 0 for v in initial):
             arguments += f", init = {self.matrix(initial)}"
         lines = [f"block {self.block}[{n}]: dynamic({arguments}){_doc(f'the states {listing}')}"]
-        lines += self.input_branches(lambda i: left)
+        lines += self.input_branches(lambda i: left)[0]
         self.chains.insert(0, f"chain {{ ({left}) {self.block} ({right}) <- 0 }}")
         return lines
 
@@ -376,8 +371,8 @@ class _Writer:
                 self.chains.append(f"chain {{ ({sections[i][1]}) {block} ({sections[j][0]}) }}")
             fed_right.add(i)
             fed_left.add(j)
-        lines += self.input_branches(lambda i: sections[i][0])
-        reached = self._input_reached()
+        branches, reached = self.input_branches(lambda i: sections[i][0])
+        lines += branches
         own = []
         for i, state in enumerate(form.states):
             start = "" if (i in fed_left or i in reached) else "0 -> "
@@ -385,10 +380,6 @@ class _Writer:
             own.append(f"chain {{ {start}({sections[i][0]}) {state.name} ({sections[i][1]}){end} }}")
         self.chains[:0] = own
         return lines
-
-    def _input_reached(self) -> set[int]:
-        B = sp.Matrix(self.form.B)
-        return {i for i in range(B.rows) if any(v != 0 for v in B[i, :])}
 
 
 def pog_text(form: Realizable) -> str:

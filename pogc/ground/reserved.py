@@ -61,3 +61,14 @@ def reserved_names() -> dict[str, str]:
         for word in sorted(words):
             found.setdefault(word, who)
     return found
+
+
+def fresh_name(stem: str, taken: set[str], first: int = 2) -> str:
+    """`stem`, or `stem_2`, `stem_3`, ... (from `first`): the first not in `taken`, which it joins.  How every
+    writer of names pogc makes (a lowered network's blocks, a diagram's, a realised model's) keeps them apart."""
+    chosen, count = stem, first - 1
+    while chosen in taken:
+        count += 1
+        chosen = f"{stem}_{count}"
+    taken.add(chosen)
+    return chosen

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 from fractions import Fraction
 
 from pogc.ground.diagnostics import DiagnosticSink, PogError, Span
+from pogc.ground.reserved import fresh_name
 from pogc.network.elements import ELEMENTS, ElementKind, ports_of
 from pogc.network.printer import expression_text
 from pogc.source import ast
@@ -583,12 +584,7 @@ class NetworkLowering:
         return label
 
     def block_name(self, wanted: str) -> str:
-        name, count = wanted, 0
-        while name in self.taken_names:
-            count += 1
-            name = f"{wanted}_{count}"
-        self.taken_names.add(name)
-        return name
+        return fresh_name(wanted, self.taken_names, first=1)
 
     def place(self, left: str, block: str, right: str, span: Span) -> None:
         """A block between two sections, in the order of the network's items (a link's connections on its near

@@ -24,6 +24,7 @@ import sympy as sp
 
 from pogc.compiler.model import Model
 from pogc.ground.kinds import DELTA, DispatchTable
+from pogc.ground.reserved import fresh_name
 from pogc.semantics.expressions import TIME, is_matrix
 from pogc.semantics.names import identifier
 
@@ -137,12 +138,7 @@ class _Builder:
     # ---- blocks and lines -------------------------------------------------------------
 
     def unique(self, name: str) -> str:
-        candidate, k = name, 1
-        while candidate in self.names:
-            k += 1
-            candidate = f"{name}_{k}"
-        self.names.add(candidate)
-        return candidate
+        return fresh_name(name, self.names)
 
     def add(self, block: Block) -> str:
         self.blocks.append(block)

@@ -11,7 +11,7 @@ from pathlib import Path
 from pogc.analyses.congruence import reduce
 from pogc.front.commands.invocation import Invocation
 from pogc.front.commands.options import add_file, add_overrides
-from pogc.ground.writer import STDOUT, check_output, said_written, write_output
+from pogc.ground.writer import check_output, said_written, write_output
 
 DESCRIPTION = ("Eliminate stiff couplings: each --rigid store (a spring taken as rigid, an inductance as "
                "negligible) leaves the constraint it wrote (two inertias across a rigid shaft turn together), and "
@@ -41,11 +41,9 @@ def destination(args, suffix: str) -> Path:
 
 
 def write_model(path: Path, operated) -> int:
-    """The operation's model text, written whole once it compiled (`pogc.analyses.congruence` compiled it)."""
-    check_output(path)
+    """The operation's model text (compiled already by `pogc.analyses.congruence`), written whole."""
     write_output(path, operated.text)
-    if str(path) != STDOUT:
-        said_written(str(path))
+    said_written(str(path))
     for note in operated.notes:
         print(f"note: {note}", file=sys.stderr)
     return 0
