@@ -16,19 +16,23 @@ answers with an error; the server goes on.
 from __future__ import annotations
 
 import asyncio
+import errno
 import os
 import re
 import stat
+import sys
 from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lsprotocol import types
+from pygls.exceptions import JsonRpcException
 from pygls.lsp.server import LanguageServer
 
 from pogc.compiler.model import Model
 from pogc.compiler.pipeline import Imports, check_source
+from pogc.front.framing import Frames
 from pogc.ground import kinds
 from pogc.ground.diagnostics import Diagnostic, PogError, Span, terminal_text
 from pogc.ground.limits import DEFAULT_LIMITS, LIMIT_NAMES, Limits
@@ -48,6 +52,7 @@ from pogc.targets.state_space import equations
 # check its predecessor scheduled, so only the last of them is checked.
 DEBOUNCE = 0.0
 PARSED_KEPT = 64  # parsed texts of imported files kept (each by its name and text)
+DISK_KEPT = 256  # files' bytes kept as read from disk
 WORKSPACE_FILES = 2_000  # .pog files read for references, rename and workspace symbols, at most
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*")
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -244,25 +249,37 @@ class Files:
     def __init__(self, open_text, limits):
         self.open_text = open_text  # resolved path -> the editor's text, or None
         self.limits = limits  # -> the limits now in force
-        self.disk: dict[str, tuple[tuple[int, int], bytes]] = {}
+        self.disk: dict[str, tuple[tuple[int, ...], bytes]] = {}
         self.parsed: OrderedDict[tuple[str, str], ast.Module | PogError] = OrderedDict()
         self.reparser = Reparser(limits())  # a keystroke's text: only its changed statements parsed again
         self.last_good: dict[str, ast.Module] = {}  # by name: the last text of it that parsed
         self.reads = 0  # files read from disk (tests count them)
 
     def read(self, path: Path, most: int) -> bytes:
+        """At most `most` bytes of a regular file (a FIFO or a device is never opened: it would block), kept
+        while its stamp holds.  The stamp is what the kernel changes on every write, the change time and the
+        inode with the size and modification time: a file rewritten with the same size and a restored
+        modification time still changes its change time, which no user can set."""
         key = str(path.resolve())
         held = self.open_text(key)
         if held is not None:
             return held.encode("utf-8")[:most]
         status = os.stat(key)
-        stamp = (status.st_mtime_ns, status.st_size)
+        if not stat.S_ISREG(status.st_mode):
+            raise OSError(errno.EINVAL, "not a regular file", key)
+        stamp = (status.st_mtime_ns, status.st_ctime_ns, status.st_size, status.st_ino, status.st_dev)
         kept = self.disk.get(key)
         if kept is None or kept[0] != stamp or len(kept[1]) > most:
-            with open(key, "rb") as stream:
+            # O_NONBLOCK: a regular file swapped for a FIFO between the stat and the open does not block
+            handle = os.open(key, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+            with os.fdopen(handle, "rb") as stream:
+                if not stat.S_ISREG(os.fstat(stream.fileno()).st_mode):
+                    raise OSError(errno.EINVAL, "not a regular file", key)
                 self.reads += 1
                 kept = (stamp, stream.read(most))
             self.disk[key] = kept
+            while len(self.disk) > DISK_KEPT:
+                self.disk.pop(next(iter(self.disk)))
         return kept[1][:most]
 
     def parse(self, text: str, name: str) -> ast.Module:
@@ -354,11 +371,24 @@ class Workspace:
             for directory, subdirectories, names in os.walk(root):
                 subdirectories[:] = sorted(d for d in subdirectories if not d.startswith(".") and d != "node_modules")
                 for name in sorted(names):
-                    if name.endswith(".pog"):
-                        found.setdefault(str((Path(directory) / name).resolve()))
+                    path = _inside(Path(directory) / name, root) if name.endswith(".pog") else None
+                    if path is not None:
+                        found.setdefault(path)
                         if len(found) >= WORKSPACE_FILES:
                             return list(found)
         return list(found)
+
+
+def _inside(path: Path, root: Path) -> str | None:
+    """A file a search may read, as the import rule has it: a regular file that stays inside the folder it was
+    found under once symbolic links are followed (a link to a file elsewhere is not the workspace's)."""
+    try:
+        found = path.resolve()
+        if found.is_relative_to(root.resolve()) and stat.S_ISREG(found.stat().st_mode):
+            return str(found)
+    except (OSError, RuntimeError, ValueError):
+        pass
+    return None
 
 
 def _location(span: Span, path: str) -> types.Location:
@@ -479,9 +509,18 @@ class Session:
             self.publish(other)
 
     def schedule(self, uri: str) -> None:
+        self.forget_finished()
         if uri in self.pending:
             self.pending[uri].cancel()
         self.pending[uri] = asyncio.get_running_loop().create_task(self.later(uri))
+
+    def forget_finished(self) -> None:
+        """Drop the finished futures pygls keeps of notifications (each under a fresh id, never removed: 2 MB a
+        thousand edits).  A request's is removed when it is answered; a finished one is nobody's."""
+        futures = getattr(self.ls.protocol, "_request_futures", None)
+        if isinstance(futures, dict) and len(futures) > 64:
+            for key in [key for key, future in futures.items() if future.done()]:
+                futures.pop(key, None)
 
     def closed(self, uri: str) -> None:
         self.checked.pop(uri, None)
@@ -557,18 +596,32 @@ class Session:
         return _range(found.span)
 
     def rename(self, uri: str, position: types.Position, new: str) -> types.WorkspaceEdit:
+        """The edits of a rename, or a refusal (a JSON-RPC error with pogc's message) where `pogc check` would
+        refuse the renamed model: not a name (P203), a reserved one (P203), one its scope has (P202)."""
         _, found = self.under(uri, position)
         if found is None or found.symbol.kind in _NOT_RENAMED:
-            raise ValueError("only a declared name can be renamed (not a section label, a kind or a built-in)")
+            raise Refused("only a declared name can be renamed (not a section label, a kind or a built-in)")
         if not _IDENTIFIER.fullmatch(new):
-            raise ValueError(f"`{terminal_text(new)}` is not a name: a letter or `_`, then letters, digits and `_`")
+            raise Refused(f"`{terminal_text(new)}` is not a name: a letter or `_`, then letters, digits and `_`")
         owner = why_reserved(new, reserved_names())
-        if owner is not None:  # what `pogc check` would refuse after the edit (P203)
-            raise ValueError(f"`{new}` is reserved by {owner}: pick another name")
+        if owner is not None:
+            raise Refused(f"`{new}` is reserved by {owner}: pick another name")
+        if new != found.symbol.name and self.taken(found.symbol, new):
+            raise Refused(f"`{new}` is already declared where `{found.symbol.name}` is: the renamed model would have "
+                          "two of it (P202); pick another name")
         changes: dict[str, list[types.TextEdit]] = {}
         for path, occurrence in self.uses_of(found.symbol):
             changes.setdefault(Path(path).as_uri(), []).append(types.TextEdit(_range(occurrence.span), new))
         return types.WorkspaceEdit(changes=changes)
+
+    def taken(self, symbol: navigation.Symbol, name: str) -> bool:
+        """Whether `name` is declared in the scope of `symbol` (or is an import's namespace there)."""
+        module = self.files.module(symbol.file)
+        if module is None:
+            return False
+        table = self.workspace.index().table(symbol.file, module)
+        scope = table.scopes.get(symbol.scope)
+        return (scope is not None and name in scope.symbols) or (not symbol.scope and name in table.aliases)
 
     def workspace_symbols(self, query: str) -> list[types.SymbolInformation]:
         index = self.workspace.index()
@@ -655,10 +708,16 @@ class Session:
     def raise_limit(self, arguments: list) -> None:
         field, value = (arguments + [None, None])[:2]
         if field not in LIMIT_NAMES.values() or not isinstance(value, int) or value <= 0:
-            raise ValueError(f"{LIMIT_COMMAND} takes a limit's name and a positive whole number")
+            raise Refused(f"{LIMIT_COMMAND} takes a limit's name and a positive whole number")
         self.settings = replace(self.settings, limits=replace(self.settings.limits, **{field: value}))
         for uri in list(self.ls.workspace.text_documents):
             self.publish(uri)
+
+
+class Refused(JsonRpcException):
+    """A request pogc refuses, answered with its message (LSP's RequestFailed), never an internal error."""
+
+    CODE = -32803
 
 
 LIMIT_COMMAND = "pogc.limit"
@@ -707,5 +766,6 @@ def _flat(arguments: tuple) -> list:
 
 
 def main(settings: Settings = Settings()) -> int:
-    server(settings).start_io()
+    # pygls reads whole frames only: a client's wrong Content-Length costs one message, not the session
+    server(settings).start_io(Frames(sys.stdin.buffer), sys.stdout.buffer)  # type: ignore[arg-type]
     return 0
