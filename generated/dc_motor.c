@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long dc_motor_shape[5] = {DC_MOTOR_N_STATES, DC_MOTOR_N_Z, DC_MOTOR_N_INPUTS, DC_MOTOR_N_PARAMS, DC_MOTOR_N_OUTPUTS};
+
 const char *const dc_motor_z_names[DC_MOTOR_N_Z] = {
     "i",
     "w",
@@ -53,6 +55,18 @@ int dc_motor_set_param(dc_motor_params *p, int index, double value)
     case 3: p->J = value; return 0;
     case 4: p->b = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int dc_motor_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    case 4: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -26,6 +26,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*dc_motor_drive)(double t, void *context, double *u, dc_motor_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long dc_motor_shape[5];
 extern const char *const dc_motor_z_names[DC_MOTOR_N_Z];
 extern const char *const dc_motor_input_names[DC_MOTOR_N_INPUTS > 0 ? DC_MOTOR_N_INPUTS : 1];
 extern const char *const dc_motor_param_names[DC_MOTOR_N_PARAMS > 0 ? DC_MOTOR_N_PARAMS : 1];
@@ -35,6 +37,8 @@ void dc_motor_default_params(dc_motor_params *p);
 void dc_motor_default_inputs(double *u);
 /* Set parameter number `index` (the order of dc_motor_param_names); returns 0, or -1 if out of range. */
 int dc_motor_set_param(dc_motor_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int dc_motor_param_allows(int index, double value);
 double dc_motor_get_param(const dc_motor_params *p, int index);
 void dc_motor_initial_state(const dc_motor_params *p, double *z);
 

@@ -203,6 +203,11 @@ static int start(const dc_motor_params *params, const double *base, signal_set *
         return 3;
     }
     dc_motor_power(0.0, z, u_t, p_t, power);
+    if (!all_finite(power, 3)) {
+        snprintf(message, (size_t)message_size, "the stored energy or a power is not finite at the start (t = 0): "
+                 "the initial state is outside where the model's energy is defined");
+        return 3;
+    }
     emit(0.0, z, u_t, p_t, w, w, sink, context);
     return 0;
 }

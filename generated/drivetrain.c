@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long drivetrain_shape[5] = {DRIVETRAIN_N_STATES, DRIVETRAIN_N_Z, DRIVETRAIN_N_INPUTS, DRIVETRAIN_N_PARAMS, DRIVETRAIN_N_OUTPUTS};
+
 const char *const drivetrain_z_names[DRIVETRAIN_N_Z] = {
     "w_1",
     "tau_s",
@@ -57,6 +59,19 @@ int drivetrain_set_param(drivetrain_params *p, int index, double value)
     case 4: p->J_2 = value; return 0;
     case 5: p->b_2 = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int drivetrain_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    case 4: return value > 0.0 && isfinite(value);
+    case 5: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -27,6 +27,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*drivetrain_drive)(double t, void *context, double *u, drivetrain_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long drivetrain_shape[5];
 extern const char *const drivetrain_z_names[DRIVETRAIN_N_Z];
 extern const char *const drivetrain_input_names[DRIVETRAIN_N_INPUTS > 0 ? DRIVETRAIN_N_INPUTS : 1];
 extern const char *const drivetrain_param_names[DRIVETRAIN_N_PARAMS > 0 ? DRIVETRAIN_N_PARAMS : 1];
@@ -36,6 +38,8 @@ void drivetrain_default_params(drivetrain_params *p);
 void drivetrain_default_inputs(double *u);
 /* Set parameter number `index` (the order of drivetrain_param_names); returns 0, or -1 if out of range. */
 int drivetrain_set_param(drivetrain_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int drivetrain_param_allows(int index, double value);
 double drivetrain_get_param(const drivetrain_params *p, int index);
 void drivetrain_initial_state(const drivetrain_params *p, double *z);
 

@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long duffing_shape[5] = {DUFFING_N_STATES, DUFFING_N_Z, DUFFING_N_INPUTS, DUFFING_N_PARAMS, DUFFING_N_OUTPUTS};
+
 const char *const duffing_z_names[DUFFING_N_Z] = {
     "v",
     "spring",
@@ -47,6 +49,17 @@ int duffing_set_param(duffing_params *p, int index, double value)
     case 2: p->k1 = value; return 0;
     case 3: p->k3 = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int duffing_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

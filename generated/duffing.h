@@ -25,6 +25,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*duffing_drive)(double t, void *context, double *u, duffing_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long duffing_shape[5];
 extern const char *const duffing_z_names[DUFFING_N_Z];
 extern const char *const duffing_input_names[DUFFING_N_INPUTS > 0 ? DUFFING_N_INPUTS : 1];
 extern const char *const duffing_param_names[DUFFING_N_PARAMS > 0 ? DUFFING_N_PARAMS : 1];
@@ -34,6 +36,8 @@ void duffing_default_params(duffing_params *p);
 void duffing_default_inputs(double *u);
 /* Set parameter number `index` (the order of duffing_param_names); returns 0, or -1 if out of range. */
 int duffing_set_param(duffing_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int duffing_param_allows(int index, double value);
 double duffing_get_param(const duffing_params *p, int index);
 void duffing_initial_state(const duffing_params *p, double *z);
 

@@ -504,6 +504,9 @@ def _simulate(t_end, dt, method, p, z0, u, signals, every, ivp_method, rtol, ato
                 raise ValueError(f"`{name}` is not a finite number")
     if not numpy.isfinite(z).all():
         raise NotFinite(_not_finite(0.0, dt, z, drive))
+    if not numpy.isfinite(power(0.0, z, u_start, p_start)).all():
+        raise NotFinite("the stored energy or a power is not finite at the start (t = 0): the initial state is "
+                        "outside where the model's energy is defined")
     steps = int(round(t_end / dt))
     if steps < 1 or abs(steps * dt - t_end) > 1e-9 * max(1.0, abs(t_end)):
         raise ValueError(f"t_end = {t_end} must be a positive whole number of steps dt = {dt}")

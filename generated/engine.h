@@ -38,6 +38,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*engine_drive)(double t, void *context, double *u, engine_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long engine_shape[5];
 extern const char *const engine_z_names[ENGINE_N_Z];
 extern const char *const engine_input_names[ENGINE_N_INPUTS > 0 ? ENGINE_N_INPUTS : 1];
 extern const char *const engine_param_names[ENGINE_N_PARAMS > 0 ? ENGINE_N_PARAMS : 1];
@@ -47,6 +49,8 @@ void engine_default_params(engine_params *p);
 void engine_default_inputs(double *u);
 /* Set parameter number `index` (the order of engine_param_names); returns 0, or -1 if out of range. */
 int engine_set_param(engine_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int engine_param_allows(int index, double value);
 double engine_get_param(const engine_params *p, int index);
 void engine_initial_state(const engine_params *p, double *z);
 

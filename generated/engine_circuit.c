@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long engine_circuit_shape[5] = {ENGINE_CIRCUIT_N_STATES, ENGINE_CIRCUIT_N_Z, ENGINE_CIRCUIT_N_INPUTS, ENGINE_CIRCUIT_N_PARAMS, ENGINE_CIRCUIT_N_OUTPUTS};
+
 const char *const engine_circuit_z_names[ENGINE_CIRCUIT_N_Z] = {
     "Q_in",
     "P_i",
@@ -106,6 +108,30 @@ int engine_circuit_set_param(engine_circuit_params *p, int index, double value)
     case 15: p->l_2 = value; return 0;
     case 16: p->omega_0 = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int engine_circuit_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    case 4: return value > 0.0 && isfinite(value);
+    case 5: return value > 0.0 && isfinite(value);
+    case 6: return value > 0.0 && isfinite(value);
+    case 7: return value > 0.0 && isfinite(value);
+    case 8: return value > 0.0 && isfinite(value);
+    case 9: return value > 0.0 && isfinite(value);
+    case 10: return value > 0.0 && isfinite(value);
+    case 11: return value > 0.0 && isfinite(value);
+    case 12: return value > 0.0 && isfinite(value);
+    case 13: return value > 0.0 && isfinite(value);
+    case 14: return value > 0.0 && isfinite(value);
+    case 15: return value > 0.0 && isfinite(value);
+    case 16: return value >= 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

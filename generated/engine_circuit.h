@@ -38,6 +38,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*engine_circuit_drive)(double t, void *context, double *u, engine_circuit_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long engine_circuit_shape[5];
 extern const char *const engine_circuit_z_names[ENGINE_CIRCUIT_N_Z];
 extern const char *const engine_circuit_input_names[ENGINE_CIRCUIT_N_INPUTS > 0 ? ENGINE_CIRCUIT_N_INPUTS : 1];
 extern const char *const engine_circuit_param_names[ENGINE_CIRCUIT_N_PARAMS > 0 ? ENGINE_CIRCUIT_N_PARAMS : 1];
@@ -47,6 +49,8 @@ void engine_circuit_default_params(engine_circuit_params *p);
 void engine_circuit_default_inputs(double *u);
 /* Set parameter number `index` (the order of engine_circuit_param_names); returns 0, or -1 if out of range. */
 int engine_circuit_set_param(engine_circuit_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int engine_circuit_param_allows(int index, double value);
 double engine_circuit_get_param(const engine_circuit_params *p, int index);
 void engine_circuit_initial_state(const engine_circuit_params *p, double *z);
 

@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long engine_full_shape[5] = {ENGINE_FULL_N_STATES, ENGINE_FULL_N_Z, ENGINE_FULL_N_INPUTS, ENGINE_FULL_N_PARAMS, ENGINE_FULL_N_OUTPUTS};
+
 const char *const engine_full_z_names[ENGINE_FULL_N_Z] = {
     "P_i",
     "P_c[0]",
@@ -195,6 +197,52 @@ int engine_full_set_param(engine_full_params *p, int index, double value)
     case 43: p->p_i0 = value; return 0;
     case 44: p->p_e0 = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int engine_full_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    case 4: return value > 0.0 && isfinite(value);
+    case 5: return value > 0.0 && isfinite(value);
+    case 6: return value > 0.0 && isfinite(value);
+    case 7: return value > 0.0 && isfinite(value);
+    case 8: return value > 0.0 && isfinite(value);
+    case 9: return value > 0.0 && isfinite(value);
+    case 10: return value > 0.0 && isfinite(value);
+    case 11: return value > 0.0 && isfinite(value);
+    case 12: return value > 0.0 && isfinite(value);
+    case 13: return value > 0.0 && isfinite(value);
+    case 14: return value > 0.0 && isfinite(value);
+    case 15: return value > 0.0 && isfinite(value);
+    case 16: return value > 0.0 && isfinite(value);
+    case 17: return value > 0.0 && isfinite(value);
+    case 18: return value > 0.0 && isfinite(value);
+    case 19: return value > 0.0 && isfinite(value);
+    case 24: return value > 0.0 && isfinite(value);
+    case 25: return value > 0.0 && isfinite(value);
+    case 26: return value > 0.0 && isfinite(value);
+    case 27: return value > 0.0 && isfinite(value);
+    case 28: return value > 0.0 && isfinite(value);
+    case 29: return value >= 0.0 && isfinite(value);
+    case 30: return value > 0.0 && isfinite(value);
+    case 31: return value > 0.0 && isfinite(value);
+    case 32: return value > 0.0 && isfinite(value);
+    case 35: return value > 0.0 && isfinite(value);
+    case 36: return value > 0.0 && isfinite(value);
+    case 37: return value > 0.0 && isfinite(value);
+    case 38: return value > 0.0 && isfinite(value);
+    case 39: return value > 0.0 && isfinite(value);
+    case 40: return value > 0.0 && isfinite(value);
+    case 41: return value >= 0.0 && isfinite(value);
+    case 42: return value > 0.0 && isfinite(value);
+    case 43: return value > 0.0 && isfinite(value);
+    case 44: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -66,6 +66,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*engine_full_drive)(double t, void *context, double *u, engine_full_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long engine_full_shape[5];
 extern const char *const engine_full_z_names[ENGINE_FULL_N_Z];
 extern const char *const engine_full_input_names[ENGINE_FULL_N_INPUTS > 0 ? ENGINE_FULL_N_INPUTS : 1];
 extern const char *const engine_full_param_names[ENGINE_FULL_N_PARAMS > 0 ? ENGINE_FULL_N_PARAMS : 1];
@@ -75,6 +77,8 @@ void engine_full_default_params(engine_full_params *p);
 void engine_full_default_inputs(double *u);
 /* Set parameter number `index` (the order of engine_full_param_names); returns 0, or -1 if out of range. */
 int engine_full_set_param(engine_full_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int engine_full_param_allows(int index, double value);
 double engine_full_get_param(const engine_full_params *p, int index);
 void engine_full_initial_state(const engine_full_params *p, double *z);
 

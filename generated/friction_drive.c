@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long friction_drive_shape[5] = {FRICTION_DRIVE_N_STATES, FRICTION_DRIVE_N_Z, FRICTION_DRIVE_N_INPUTS, FRICTION_DRIVE_N_PARAMS, FRICTION_DRIVE_N_OUTPUTS};
+
 const char *const friction_drive_z_names[FRICTION_DRIVE_N_Z] = {
     "w",
 };
@@ -45,6 +47,17 @@ int friction_drive_set_param(friction_drive_params *p, int index, double value)
     case 2: p->v_s = value; return 0;
     case 3: p->b = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int friction_drive_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -25,6 +25,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*friction_drive_drive)(double t, void *context, double *u, friction_drive_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long friction_drive_shape[5];
 extern const char *const friction_drive_z_names[FRICTION_DRIVE_N_Z];
 extern const char *const friction_drive_input_names[FRICTION_DRIVE_N_INPUTS > 0 ? FRICTION_DRIVE_N_INPUTS : 1];
 extern const char *const friction_drive_param_names[FRICTION_DRIVE_N_PARAMS > 0 ? FRICTION_DRIVE_N_PARAMS : 1];
@@ -34,6 +36,8 @@ void friction_drive_default_params(friction_drive_params *p);
 void friction_drive_default_inputs(double *u);
 /* Set parameter number `index` (the order of friction_drive_param_names); returns 0, or -1 if out of range. */
 int friction_drive_set_param(friction_drive_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int friction_drive_param_allows(int index, double value);
 double friction_drive_get_param(const friction_drive_params *p, int index);
 void friction_drive_initial_state(const friction_drive_params *p, double *z);
 

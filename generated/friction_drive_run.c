@@ -203,6 +203,11 @@ static int start(const friction_drive_params *params, const double *base, signal
         return 3;
     }
     friction_drive_power(0.0, z, u_t, p_t, power);
+    if (!all_finite(power, 3)) {
+        snprintf(message, (size_t)message_size, "the stored energy or a power is not finite at the start (t = 0): "
+                 "the initial state is outside where the model's energy is defined");
+        return 3;
+    }
     emit(0.0, z, u_t, p_t, w, w, sink, context);
     return 0;
 }

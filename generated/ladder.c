@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long ladder_shape[5] = {LADDER_N_STATES, LADDER_N_Z, LADDER_N_INPUTS, LADDER_N_PARAMS, LADDER_N_OUTPUTS};
+
 const char *const ladder_z_names[LADDER_N_Z] = {
     "cell_1.i",
     "cell_1.v",
@@ -60,6 +62,17 @@ int ladder_set_param(ladder_params *p, int index, double value)
     case 2: p->R0 = value; return 0;
     case 3: p->R_load = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int ladder_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -25,6 +25,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*ladder_drive)(double t, void *context, double *u, ladder_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long ladder_shape[5];
 extern const char *const ladder_z_names[LADDER_N_Z];
 extern const char *const ladder_input_names[LADDER_N_INPUTS > 0 ? LADDER_N_INPUTS : 1];
 extern const char *const ladder_param_names[LADDER_N_PARAMS > 0 ? LADDER_N_PARAMS : 1];
@@ -34,6 +36,8 @@ void ladder_default_params(ladder_params *p);
 void ladder_default_inputs(double *u);
 /* Set parameter number `index` (the order of ladder_param_names); returns 0, or -1 if out of range. */
 int ladder_set_param(ladder_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int ladder_param_allows(int index, double value);
 double ladder_get_param(const ladder_params *p, int index);
 void ladder_initial_state(const ladder_params *p, double *z);
 

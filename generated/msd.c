@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long msd_shape[5] = {MSD_N_STATES, MSD_N_Z, MSD_N_INPUTS, MSD_N_PARAMS, MSD_N_OUTPUTS};
+
 const char *const msd_z_names[MSD_N_Z] = {
     "v",
     "F_k",
@@ -44,6 +46,16 @@ int msd_set_param(msd_params *p, int index, double value)
     case 1: p->c = value; return 0;
     case 2: p->k = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int msd_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -24,6 +24,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*msd_drive)(double t, void *context, double *u, msd_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long msd_shape[5];
 extern const char *const msd_z_names[MSD_N_Z];
 extern const char *const msd_input_names[MSD_N_INPUTS > 0 ? MSD_N_INPUTS : 1];
 extern const char *const msd_param_names[MSD_N_PARAMS > 0 ? MSD_N_PARAMS : 1];
@@ -33,6 +35,8 @@ void msd_default_params(msd_params *p);
 void msd_default_inputs(double *u);
 /* Set parameter number `index` (the order of msd_param_names); returns 0, or -1 if out of range. */
 int msd_set_param(msd_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int msd_param_allows(int index, double value);
 double msd_get_param(const msd_params *p, int index);
 void msd_initial_state(const msd_params *p, double *z);
 

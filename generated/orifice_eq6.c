@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long orifice_eq6_shape[5] = {ORIFICE_EQ6_N_STATES, ORIFICE_EQ6_N_Z, ORIFICE_EQ6_N_INPUTS, ORIFICE_EQ6_N_PARAMS, ORIFICE_EQ6_N_OUTPUTS};
+
 const char *const orifice_eq6_z_names[ORIFICE_EQ6_N_Z] = {
     "p_1",
     "p_2",
@@ -56,6 +58,20 @@ int orifice_eq6_set_param(orifice_eq6_params *p, int index, double value)
     case 5: p->V_2 = value; return 0;
     case 6: p->Pi_lin = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int orifice_eq6_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    case 4: return value > 0.0 && isfinite(value);
+    case 5: return value > 0.0 && isfinite(value);
+    case 6: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -28,6 +28,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*orifice_eq6_drive)(double t, void *context, double *u, orifice_eq6_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long orifice_eq6_shape[5];
 extern const char *const orifice_eq6_z_names[ORIFICE_EQ6_N_Z];
 extern const char *const orifice_eq6_input_names[ORIFICE_EQ6_N_INPUTS > 0 ? ORIFICE_EQ6_N_INPUTS : 1];
 extern const char *const orifice_eq6_param_names[ORIFICE_EQ6_N_PARAMS > 0 ? ORIFICE_EQ6_N_PARAMS : 1];
@@ -37,6 +39,8 @@ void orifice_eq6_default_params(orifice_eq6_params *p);
 void orifice_eq6_default_inputs(double *u);
 /* Set parameter number `index` (the order of orifice_eq6_param_names); returns 0, or -1 if out of range. */
 int orifice_eq6_set_param(orifice_eq6_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int orifice_eq6_param_allows(int index, double value);
 double orifice_eq6_get_param(const orifice_eq6_params *p, int index);
 void orifice_eq6_initial_state(const orifice_eq6_params *p, double *z);
 

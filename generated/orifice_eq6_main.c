@@ -193,6 +193,9 @@ static int parse_assignment(const char *option, const char *value, orifice_eq6_p
         if (parse_number(equals + 1, &number) != 0) {
             return fail("not a number", equals + 1);
         }
+        if (!orifice_eq6_param_allows(index, number)) {
+            return fail("a value its declaration does not allow (positive, nonnegative, finite) for", name);
+        }
         orifice_eq6_set_param(params, index, number);
         return 0;
     }
@@ -206,6 +209,14 @@ static int parse_assignment(const char *option, const char *value, orifice_eq6_p
     }
     if (read_table(equals + 1, table, &why) != 0) {
         return fail(why, equals + 1);
+    }
+    if (input < 0) {
+        long k;
+        for (k = 0; k < table->count; ++k) {
+            if (!orifice_eq6_param_allows(param, table->values[k])) {
+                return fail("a value its declaration does not allow (positive, nonnegative, finite) for", name);
+            }
+        }
     }
     signals[*n_signals].is_input = input >= 0;
     signals[*n_signals].index = input >= 0 ? input : param;

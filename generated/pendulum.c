@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long pendulum_shape[5] = {PENDULUM_N_STATES, PENDULUM_N_Z, PENDULUM_N_INPUTS, PENDULUM_N_PARAMS, PENDULUM_N_OUTPUTS};
+
 const char *const pendulum_z_names[PENDULUM_N_Z] = {
     "w",
     "theta",
@@ -46,6 +48,17 @@ int pendulum_set_param(pendulum_params *p, int index, double value)
     case 2: p->g = value; return 0;
     case 3: p->d = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int pendulum_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value >= 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -25,6 +25,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*pendulum_drive)(double t, void *context, double *u, pendulum_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long pendulum_shape[5];
 extern const char *const pendulum_z_names[PENDULUM_N_Z];
 extern const char *const pendulum_input_names[PENDULUM_N_INPUTS > 0 ? PENDULUM_N_INPUTS : 1];
 extern const char *const pendulum_param_names[PENDULUM_N_PARAMS > 0 ? PENDULUM_N_PARAMS : 1];
@@ -34,6 +36,8 @@ void pendulum_default_params(pendulum_params *p);
 void pendulum_default_inputs(double *u);
 /* Set parameter number `index` (the order of pendulum_param_names); returns 0, or -1 if out of range. */
 int pendulum_set_param(pendulum_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int pendulum_param_allows(int index, double value);
 double pendulum_get_param(const pendulum_params *p, int index);
 void pendulum_initial_state(const pendulum_params *p, double *z);
 

@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long rlc_shape[5] = {RLC_N_STATES, RLC_N_Z, RLC_N_INPUTS, RLC_N_PARAMS, RLC_N_OUTPUTS};
+
 const char *const rlc_z_names[RLC_N_Z] = {
     "i",
     "v",
@@ -44,6 +46,16 @@ int rlc_set_param(rlc_params *p, int index, double value)
     case 1: p->L = value; return 0;
     case 2: p->C = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int rlc_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

@@ -24,6 +24,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*rlc_drive)(double t, void *context, double *u, rlc_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long rlc_shape[5];
 extern const char *const rlc_z_names[RLC_N_Z];
 extern const char *const rlc_input_names[RLC_N_INPUTS > 0 ? RLC_N_INPUTS : 1];
 extern const char *const rlc_param_names[RLC_N_PARAMS > 0 ? RLC_N_PARAMS : 1];
@@ -33,6 +35,8 @@ void rlc_default_params(rlc_params *p);
 void rlc_default_inputs(double *u);
 /* Set parameter number `index` (the order of rlc_param_names); returns 0, or -1 if out of range. */
 int rlc_set_param(rlc_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int rlc_param_allows(int index, double value);
 double rlc_get_param(const rlc_params *p, int index);
 void rlc_initial_state(const rlc_params *p, double *z);
 

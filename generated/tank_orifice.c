@@ -6,6 +6,8 @@
 
 static int pogc_solve(double *M, double *b, int n);
 
+const long tank_orifice_shape[5] = {TANK_ORIFICE_N_STATES, TANK_ORIFICE_N_Z, TANK_ORIFICE_N_INPUTS, TANK_ORIFICE_N_PARAMS, TANK_ORIFICE_N_OUTPUTS};
+
 const char *const tank_orifice_z_names[TANK_ORIFICE_N_Z] = {
     "p",
 };
@@ -49,6 +51,18 @@ int tank_orifice_set_param(tank_orifice_params *p, int index, double value)
     case 3: p->k = value; return 0;
     case 4: p->p_0 = value; return 0;
     default: (void)p; (void)value; return -1;
+    }
+}
+
+int tank_orifice_param_allows(int index, double value)
+{
+    switch (index) {
+    case 0: return value > 0.0 && isfinite(value);
+    case 1: return value > 0.0 && isfinite(value);
+    case 2: return value > 0.0 && isfinite(value);
+    case 3: return value > 0.0 && isfinite(value);
+    case 4: return value > 0.0 && isfinite(value);
+    default: return isfinite(value);
     }
 }
 

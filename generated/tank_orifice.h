@@ -26,6 +26,8 @@ typedef struct {
 /* Time-varying inputs and parameters: fill u and p for time t (both start as the base values). */
 typedef void (*tank_orifice_drive)(double t, void *context, double *u, tank_orifice_params *p);
 
+/* N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS: what a caller that did not compile this header checks. */
+extern const long tank_orifice_shape[5];
 extern const char *const tank_orifice_z_names[TANK_ORIFICE_N_Z];
 extern const char *const tank_orifice_input_names[TANK_ORIFICE_N_INPUTS > 0 ? TANK_ORIFICE_N_INPUTS : 1];
 extern const char *const tank_orifice_param_names[TANK_ORIFICE_N_PARAMS > 0 ? TANK_ORIFICE_N_PARAMS : 1];
@@ -35,6 +37,8 @@ void tank_orifice_default_params(tank_orifice_params *p);
 void tank_orifice_default_inputs(double *u);
 /* Set parameter number `index` (the order of tank_orifice_param_names); returns 0, or -1 if out of range. */
 int tank_orifice_set_param(tank_orifice_params *p, int index, double value);
+/* 1 when parameter `index` may take `value`: finite, and of the sign it is declared with. */
+int tank_orifice_param_allows(int index, double value);
 double tank_orifice_get_param(const tank_orifice_params *p, int index);
 void tank_orifice_initial_state(const tank_orifice_params *p, double *z);
 

@@ -326,3 +326,28 @@ def test_model_exchange_on_the_full_engine_within_its_range(tmp_path):
             expected = reference[:, columns.index(name)]
             assert np.ptp(expected) > 0
             assert np.max(np.abs(result[name][rows] - expected)) < goal * np.ptp(expected), name
+
+
+def test_a_positive_parameter_refuses_a_negative_or_infinite_value_and_declares_its_minimum(tmp_path):
+    """#47 item 10: fmi2SetReal took R = -1 and inf; the model description now says min = 0 where the sign is."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    model = pogc.load(ROOT / "models" / "rlc.pog")
+    path = _fmu(model, tmp_path)
+    description = read_model_description(str(path))
+    minimum = {v.name: v.min for v in description.modelVariables if v.causality == "parameter"}
+    assert minimum["R"] == "0.0" and minimum["L"] == "0.0" and minimum["C"] == "0.0"
+    references = {v.name: v.valueReference for v in description.modelVariables}
+    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path), unzipdir=str(tmp_path / "x")),
+                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="signs")
+    fmu.instantiate()
+    try:
+        for bad in (-1.0, 0.0, float("inf"), float("nan")):
+            with pytest.raises(FMICallException):
+                fmu.setReal([references["R"]], [bad])
+        fmu.setReal([references["R"]], [5.0])
+        assert fmu.getReal([references["R"]]) == [5.0]
+    finally:
+        fmu.freeInstance()

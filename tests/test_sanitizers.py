@@ -119,7 +119,7 @@ def test_a_long_line_and_a_bad_value_in_a_signal_file(rlc_driver, tmp_path):
     result = _run(rlc_driver, "--t-end", "0.01", "--dt", "1e-4", "--signal", f"V={signal}")
     assert result.returncode == 0 and len(result.stdout.split("\n")) > 100
     result = _run(rlc_driver, "--t-end", "0.01", "--dt", "1e-4", "--set", "R=nan")
-    assert result.returncode == 3 and "not a number" in result.stderr
+    assert result.returncode == 2 and "does not allow" in result.stderr  # R is positive, and finite
 
 
 def test_the_nonlinear_methods_run_clean(orifice_driver):

@@ -202,11 +202,14 @@ def test_syntax_errors_are_listed_up_to_the_cap_then_counted():
 
 # ---- simulation guards ------------------------------------------------------------------------
 
-def test_an_energy_coefficient_driven_to_zero_stops_the_run_naming_it(capsys):
+def test_an_energy_coefficient_driven_to_zero_stops_the_run_naming_it(capsys, tmp_path):
+    # a `positive` C is refused a signal that reaches 0 before the run (#47 item 10): here C is only `real`
+    model = tmp_path / "rlc.pog"
+    model.write_text((ROOT / "models" / "rlc.pog").read_text().replace("param C: positive =", "param C: real ="))
     for target in ("python", "c"):
         if target == "c" and shutil.which("cc") is None:
             continue
-        status = main(["simulate", "models/rlc.pog", "--target", target, "--t-end", "0.02", "--dt", "1e-4",
+        status = main(["simulate", str(model), "--target", target, "--t-end", "0.02", "--dt", "1e-4",
                        "--input", "C=ramp(0, 0.01, 1e-3, 0)"])
         err = capsys.readouterr().err
         assert status == 2 and "error[P510]" in err, err

@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 from test_simulators import needs_cc
 
+from pogc.running import runcard
+
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
 # a process as `pogc` starts it, that says at its end whether the compiler was imported
@@ -106,14 +108,40 @@ def test_a_tampered_card_or_library_is_a_miss_not_an_input(project):
     assert _run(args, folder, cache)[2] == "cold"
     expected = (folder / "out.csv").read_bytes()
     (card,) = (cache / "cards").iterdir()
-    facts = json.loads(card.read_text())
+    whole = json.loads(card.read_text())
+    facts = whole["body"]
     library = Path(facts["library"][0])
-    for garbage in ("{", "[]", json.dumps({**facts, "kernel": {**facts["kernel"], "n_z": "two"}})):
+    for garbage in ("{", "[]", json.dumps({**whole, "body": {**facts, "kernel": {**facts["kernel"], "n_z": "two"}}})):
         card.write_text(garbage)
         assert _run(args, folder, cache)[2] == "cold"  # no traceback: the CLI ran it from the start
     assert _run(args, folder, cache)[2] == "warm"
     library.write_bytes(library.read_bytes() + b"\0")  # not the library the card recorded
     assert _run(args, folder, cache)[2] == "cold"
+    assert (folder / "out.csv").read_bytes() == expected
+
+
+def _damaged(card: Path, change, digest: bool) -> None:
+    """The card with `change` made to its kernel facts, its digest left as it was or made to match."""
+    whole = json.loads(card.read_text())
+    change(whole["body"]["kernel"])
+    if digest:
+        whole["digest"] = runcard._digest(whole["body"])
+    card.write_text(json.dumps(whole))
+
+
+@pytest.mark.parametrize("change", [lambda k: k["columns"].pop(1), lambda k: k.update(n_z=k["n_z"] + 1),
+                                    lambda k: k.update(n_energy=0), lambda k: k["params"].reverse()],
+                         ids=["a column removed", "one state more", "no energy state", "parameters reordered"])
+@pytest.mark.parametrize("digest", [False, True], ids=["digest stale", "digest made to match"])
+def test_a_damaged_card_is_a_miss_whether_or_not_its_digest_was_remade(project, change, digest):
+    """#47 item 16: a card whose facts are not its library's ran it with buffers of the wrong size (exit 139)."""
+    folder, cache = project
+    args = ["simulate", "rlc.pog", "--target", "c", "--t-end", "0.01", "--dt", "1e-4", "--csv", "out.csv"]
+    assert _run(args, folder, cache)[2] == "cold"
+    expected = (folder / "out.csv").read_bytes()
+    (card,) = (cache / "cards").iterdir()
+    _damaged(card, change, digest)
+    assert _run(args, folder, cache)[2] == "cold"  # exit 0 (`_run` checks), the card a miss
     assert (folder / "out.csv").read_bytes() == expected
 
 
@@ -123,7 +151,8 @@ def test_a_warm_run_refuses_what_the_cold_run_refuses_in_the_same_words(project)
     assert _run(args, folder, cache)[2] == "cold"
     (folder / "mine.csv").write_text("my own data\n")
     for bad in (["--input", "nothing=1"], ["--input", "V=pwl(0:1"], ["--every", "0"], ["--dt", "3e-4"],
-                ["--input", "nothing=1", "--error-format", "json"], ["--csv", "mine.csv"]):
+                ["--input", "nothing=1", "--error-format", "json"], ["--csv", "mine.csv"], ["--input", "R=-1"],
+                ["--input", "L=pwl(0:0.1, 0.005:-0.1)"]):
         status, _, err = _pogc(args + bad, folder, cache)
         cold_status, _, cold_err = _pogc(args + bad, folder, cache, COLD_CLI)
         if bad[0] != "--csv":  # a file pogc did not write is told by every target's banner: those are imported

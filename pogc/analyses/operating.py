@@ -130,9 +130,14 @@ def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
     rows = [r.xreplace(known) for r in rows]
     evaluate = sp.lambdify([unknowns], [rows, jacobian(rows, unknowns)], "numpy")
     solution = np.array([values[n] for n in free_names], dtype=float)
+    system = _System(evaluate, len(rows), len(free_names))
     with np.errstate(all="ignore"):  # a law without a derivative at a point is caught below as not finite
-        solution, free, residual = _newton(_System(evaluate, len(rows), len(free_names)), solution, free_names,
-                                           iterations)
+        if not np.isfinite(system.residual(solution)).all():
+            origin = "the guess" if start else "the initial state"
+            raise _fail(f"the equations of `{model.name}` are not finite at {origin}: a law or an energy is not "
+                        "defined there (a log or a division at zero)", "start elsewhere with --guess NAME=VALUE",
+                        "P510")
+        solution, free, residual = _newton(system, solution, free_names, iterations)
     if not np.isfinite(residual) or residual > 1e-9:
         origin = "the guess" if start else "the initial state"
         raise _fail(f"no equilibrium of `{model.name}` found from {origin}: |F| is still {residual:.3g} of the size "
@@ -254,6 +259,8 @@ def _newton(system: _System, guess: np.ndarray, names: Sequence[str], iterations
             break
         rows = np.maximum(rows, _row_scales(F, J, scale))
         scaled = J * scale[None, :] / rows[:, None]
+        if not (np.isfinite(scaled).all() and np.isfinite(F / rows).all()):
+            break  # a point far out (a guess of 1e308): LAPACK would print and fail on what overflowed
         step, _, rank, _ = np.linalg.lstsq(scaled, -F / rows, rcond=None)
         if rank < len(names):
             free = _free_states(scaled, names)
@@ -352,17 +359,26 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
         symbolic, keep = _average(symbolic, shapes, z[names.index(name)], period), \
             [k for k, other in enumerate(names) if other != name]
     else:
-        symbolic = [np.array(m.evalf(), dtype=float).reshape(shape) for m, shape in zip(symbolic, shapes)]
+        symbolic = [_real_array(m, shape) for m, shape in zip(symbolic, shapes)]
         keep = list(range(len(names)))
     A, B, C, D = symbolic
     A, B, C = A[np.ix_(keep, keep)], B[keep, :], C[:, keep]
     for matrix, what in ((A, "A"), (B, "B"), (C, "C"), (D, "D")):
         if not np.isfinite(matrix).all():
             raise _fail(f"the linearisation's {what} is not finite at this point", "a law or an energy is not "
-                        "differentiable there (a sign or an absolute value at zero): choose another point")
+                        "differentiable there (a sign or an absolute value at zero): choose another point", "P510")
     kept = tuple(names[k] for k in keep)
     return Linearization(kept, general.inputs, general.outputs, A, B, C, D,
                          {k: v for k, v in point_values.items() if k in kept}, averaged, model.name)
+
+
+def _real_array(matrix: sp.MatrixBase, shape) -> np.ndarray:
+    """A matrix of numbers as floats; an entry that is not a real number (`log(0)`, `1/0`, a complex value)
+    is nan, which the caller refuses as not finite."""
+    def real(entry: sp.Expr) -> float:
+        value = entry.evalf()
+        return float(value) if value.is_real and value.is_finite else float("nan")
+    return np.array([real(entry) for entry in matrix], dtype=float).reshape(shape)
 
 
 def _average(matrices: list[sp.Matrix], shapes, angle: sp.Symbol, period: float) -> list[np.ndarray]:

@@ -17,6 +17,7 @@ from pogc.derivation.sparse import Sparse
 from pogc.derivation.unit_check import UnitSummary
 from pogc.ground import kinds, units
 from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.numbers import Bound
 from pogc.ground.units import NO_UNITS, UnitTable
 from pogc.semantics.checked import Block, CheckedModel, Input, Output, Param
 from pogc.semantics.expressions import NUMERIC_DIGITS, TIME, UserFunction, Value, substitute
@@ -193,6 +194,19 @@ class Model:
         found: dict[str, str] = {}
         for record in records:
             found.setdefault(record.name, record.unit)  # the first of a name, as a search in this order finds
+        return MappingProxyType(found)
+
+    @cached_property
+    def value_bounds(self) -> Mapping[str, Bound]:
+        """What a value given for a parameter or an input (a signal, a setting) may be: its sign and the
+        conversion from its declared unit into SI, where a value must still be a double."""
+        found: dict[str, Bound] = {}
+        records: tuple[tuple[str, str, str], ...] = (*((p.name, p.sign, p.unit) for p in self.checked.params),
+                                                     *((i.name, "real", i.unit) for i in self.checked.inputs))
+        for name, sign, unit_text in records:
+            unit = self.unit_table.get(unit_text)
+            factor, offset = (float(unit.factor), float(unit.offset)) if unit is not None else (1.0, 0.0)
+            found.setdefault(name, Bound(sign, factor, offset))
         return MappingProxyType(found)
 
     def conversion(self, name: str, given: str) -> tuple[Fraction, Fraction]:

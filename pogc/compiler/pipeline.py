@@ -171,7 +171,7 @@ def read_source(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> str:
         with open(path, "rb") as stream:
             data = stream.read(limits.source_size + 1)
         # past the limit the text is cut, maybe inside a character; `parse` refuses it by its size anyway
-        return data.decode("utf-8", "replace" if len(data) > limits.source_size else "strict")
+        return data.decode("utf-8", "replace" if len(data) > limits.source_size else "strict").removeprefix("\ufeff")
     except (OSError, UnicodeDecodeError, ValueError) as error:  # ValueError: a NUL in the path
         reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
         raise PogError([Diagnostic("P501", f"cannot read `{shown_path(path)}`: {reason}", None,

@@ -11,7 +11,7 @@ arithmetic on sparse entries; no whole-matrix `simplify`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
@@ -347,29 +347,52 @@ class _Deriver:
         return self._signal(label, "lower")
 
     def _signal(self, label: str, line: str) -> Form:
+        """The signal on one line of a section: what its own side's elements send, and what each connection
+        block there passes on from the section beyond it.  Walked with a stack of its own, not recursion: a
+        chain of thousands of connection blocks is thousands of sections deep."""
         memo = self.upper_memo if line == "upper" else self.lower_memo
-        if label in memo:
-            return memo[label]
+        stack: list[tuple[str, Element | None]] = [(label, None)]  # (section, the connection it was reached by)
+        while stack:
+            current, via = stack[-1]
+            missing = None if current in memo else next(
+                ((e, beyond) for e, beyond in self._connections(current, line) if beyond not in memo), None)
+            if missing is None:
+                if current not in memo:
+                    memo[current] = self._sum(current, line)
+                stack.pop()
+                if via is not None:
+                    self.active.discard((via.id, line))
+                continue
+            element, beyond = missing
+            if (element.id, line) in self.active:
+                others = sorted({self.graph.element(e) for e, _ in self.active if e != element.id},
+                                key=lambda e: (e.span.line, e.span.column))
+                raise _AlgebraicLoop(element, others)
+            self.active.add((element.id, line))
+            stack.append((beyond, element))
+        return memo[label]
+
+    def _connections(self, label: str, line: str) -> Iterator[tuple[Element, str]]:
+        """The connection blocks on a section's sending side, each with the section it passes a signal from."""
+        section = self.graph.section(label)
+        for element_id in (section.left if line == "upper" else section.right):
+            element = self.graph.element(element_id)
+            if not element.is_source and SENDS[element.kind] is None:
+                yield element, element.left_section if line == "upper" else element.right_section
+
+    def _sum(self, label: str, line: str) -> Form:
+        """A section's signal once the sections its connection blocks read from are known."""
         section = self.graph.section(label)
         total: Form = {}
         for element_id in (section.left if line == "upper" else section.right):
             element = self.graph.element(element_id)
             if not element.is_source and SENDS[element.kind] is None:
-                if (element.id, line) in self.active:
-                    others = sorted({self.graph.element(e) for e, _ in self.active if e != element.id},
-                                    key=lambda e: (e.span.line, e.span.column))
-                    raise _AlgebraicLoop(element, others)
-                self.active.add((element.id, line))
-                try:
-                    if line == "upper":
-                        _add_into(total, _scaled(element.connection_gain, self.upper(element.left_section)))
-                    else:
-                        _add_into(total, _scaled(element.connection_gain.T, self.lower(element.right_section)))
-                finally:
-                    self.active.discard((element.id, line))
+                if line == "upper":
+                    _add_into(total, _scaled(element.connection_gain, self.upper_memo[element.left_section]))
+                else:
+                    _add_into(total, _scaled(element.connection_gain.T, self.lower_memo[element.right_section]))
             else:
                 _add_into(total, self._own(element, section.dim))
-        memo[label] = total
         return total
 
     def drive(self, element: Element) -> Form:

@@ -38,13 +38,13 @@ def warm(argv: list[str]) -> int | None:
     found = runcard.find(args)
     if found is None:
         return None
-    kernel, names = found
+    kernel, names, bounds = found
     try:
         args.every = check_steps(args.t_end, args.dt, args.every)
         if args.csv:
             check_output(Path(args.csv))
         limits = limits_of(args)
-        signals = parse_assignments(args.input, names, Path.cwd(), limits)
+        signals = parse_assignments(args.input, names, Path.cwd(), limits, bounds=bounds)
         refuse_above_limits(args.t_end, args.dt, args.every, len(kernel.columns), limits)
         return simulate_and_write(Library(kernel), args, signals)
     except PogError as error:

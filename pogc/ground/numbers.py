@@ -6,9 +6,11 @@ is imported.
 
 from __future__ import annotations
 
+import math
 import re
 import sys
 from fractions import Fraction
+from typing import NamedTuple
 
 from pogc.ground.limits import DEFAULT_LIMITS, Limits
 
@@ -36,7 +38,12 @@ def number_problem(text: str, limits: Limits) -> tuple[str, str, str, str] | Non
         return None  # zero, however written
     leading = len(whole.lstrip("0")) - 1 if whole.lstrip("0") else -(len(fraction) - len(fraction.lstrip("0")) + 1)
     magnitude = int(exponent_text) + leading
-    if abs(magnitude) > limits.number_exponent:
+    if magnitude < -limits.number_exponent:
+        if float(text) != 0.0:
+            return None  # a subnormal double (down to 4.9e-324): small, but a double
+        return ("P606", f"number literal of magnitude 1e{magnitude} is below the smallest double: it would be 0",
+                "too small for a double", "number_exponent")
+    if magnitude > limits.number_exponent:
         return ("P606", f"number literal of magnitude 1e{magnitude} is beyond the double range",
                 "cannot be a double", "number_exponent")
     return None
@@ -75,3 +82,24 @@ def finite(value: Fraction, text: str = "") -> Fraction:
     if abs(value) > Fraction(sys.float_info.max):
         raise ValueError(f"`{text or value}` is beyond the double range")
     return value
+
+
+class Bound(NamedTuple):
+    """What a parameter's (or an input's) value may be: its declared sign (`positive`, `nonnegative`, `real`),
+    and `factor`, `offset` that take a value in its declared unit into SI, where it must still be a double."""
+
+    sign: str = "real"
+    factor: float = 1.0
+    offset: float = 0.0
+
+    def problem(self, value: float) -> str | None:
+        """Why `value` (in the declared unit) is refused, or None."""
+        if not math.isfinite(value):
+            return f"{value:g} is not a finite number"
+        if not math.isfinite(value * self.factor + self.offset):
+            return f"{value:g} is beyond the double range once in SI units"
+        if self.sign == "positive" and not value > 0:  # the sign of the value as declared, as `--set` checks it
+            return f"it is declared `positive`, and {value:g} is not"
+        if self.sign == "nonnegative" and value < 0:
+            return f"it is declared `nonnegative`, and {value:g} is negative"
+        return None

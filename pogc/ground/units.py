@@ -137,7 +137,21 @@ def screen(text: str) -> UnitProblem | None:
                            "`(1/2)`")
     if any(len(m.group()) > 6 for m in _NUMBER.finditer(normal)):
         return UnitProblem("a number of more than six characters in a unit")
+    if _LONG_EXPONENT.search(normal):  # `ohm^1e400`: pint would raise to a power of 400 digits
+        return UnitProblem("a number in exponent notation beyond e99 in a unit")
+    if _BIG_POWER.search(normal):
+        return UnitProblem("a power above 99 in a unit")
+    if _ZERO_POWER.search(normal):  # pint drops the unit and then looks it up (a KeyError)
+        return UnitProblem("a power of zero in a unit: leave the unit out")
+    if _NOT_A_NUMBER.search(normal):  # pint reads these as floats, which no unit converts
+        return UnitProblem("`nan` and `inf` are not units")
     return None
+
+
+_LONG_EXPONENT = re.compile(r"[0-9.][eE][+-]?\d{3}")
+_BIG_POWER = re.compile(r"\^\s*\(?\s*[+-]?\s*\d{3}")
+_ZERO_POWER = re.compile(r"\^\s*\(?\s*[+-]?\s*0+(\.0*)?\s*\)?(?![\d.])")
+_NOT_A_NUMBER = re.compile(r"(?<![A-Za-z_])(nan|inf|infinity)(?![A-Za-z_0-9])", re.IGNORECASE)
 
 
 def parse(texts: Iterable[str]) -> dict[str, Unit | UnitProblem]:
@@ -209,9 +223,9 @@ def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
         name = str(names[0]) if names else text
         return UnitProblem(f"unknown unit `{name}`", _nearest(registry, name) if suggest else ())
     except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError, tokenize.TokenError,
-            ZeroDivisionError, OverflowError, AssertionError, IndexError, KeyError) as error:
+            ZeroDivisionError, OverflowError, MemoryError, AssertionError, IndexError, KeyError) as error:
         # pint's parser asserts and indexes where an expression is malformed: any of these is its "no"
-        return UnitProblem(f"not a unit expression ({type(error).__name__}: {error})")
+        return UnitProblem(f"not a unit expression{_why(error)}")
     try:
         dimensionality = dict(unit.dimensionality)
         exponents = []
@@ -222,9 +236,18 @@ def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
         zero = registry.Quantity(Fraction(0), unit).to_base_units().magnitude
         base = registry.Quantity(Fraction(1), unit).to_base_units()
         one, radians = base.magnitude, _exact(dict(base.units._units).get("radian", 0))
-    except (pint.errors.PintError, ValueError, TypeError, OverflowError) as error:
-        return UnitProblem(f"`{text}` cannot be converted to SI ({type(error).__name__}: {error})")
+    except (pint.errors.PintError, ValueError, TypeError, OverflowError, ZeroDivisionError, MemoryError) as error:
+        return UnitProblem(f"`{text}` cannot be converted to SI{_why(error)}")
     return Unit(text, tuple(exponents), _exact(one - zero), _exact(zero), radians)
+
+
+def _why(error: BaseException) -> str:
+    """What pint's exception means, in pogc's words (its own text names Python's internals)."""
+    if isinstance(error, ZeroDivisionError):
+        return ": it divides by zero"
+    if isinstance(error, (OverflowError, MemoryError)):
+        return ": its numbers are too large"
+    return ""
 
 
 def _exact(value) -> Fraction:

@@ -152,9 +152,51 @@ def stale_files(files: Mapping[str, str | bytes], directory: Path) -> list[str]:
             or _read(directory / relative) != payload(files[relative])]
 
 
+# A temporary file beside its target: `.NAME.pogc-PID-XXXX.tmp`.  A run killed before its rename (SIGKILL, a
+# power cut) leaves one; the next run that writes NAME there removes those of processes no longer alive.
+_LEFTOVER = re.compile(r"\.(?P<name>.+)\.pogc-(?P<pid>[0-9]+)-[A-Za-z0-9_]+\.tmp")
+
+
+def _temporary(target: Path) -> tuple[int, str]:
+    """A new temporary file beside `target` (its descriptor and path), once this user's leftovers of dead runs
+    that wrote `target` are gone."""
+    _remove_leftovers(target)
+    return tempfile.mkstemp(prefix=f".{target.name}.pogc-{os.getpid()}-", suffix=".tmp", dir=str(target.parent))
+
+
+def _remove_leftovers(target: Path) -> None:
+    try:
+        names = os.listdir(target.parent)
+    except OSError:
+        return
+    for name in names:
+        found = _LEFTOVER.fullmatch(name)
+        if found is None or found["name"] != target.name or _alive(int(found["pid"])):
+            continue
+        path = target.parent / name
+        try:
+            status = os.lstat(path)
+            if stat.S_ISREG(status.st_mode) and status.st_uid == os.getuid():
+                os.unlink(path)
+        except OSError:
+            pass  # another run removed it first, or it is not ours to remove
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # another user's process, or a number no process has: left alone
+    return True
+
+
 def _replace(target: Path, data: bytes) -> None:
     """Write through a temporary file in the same directory and rename it: a reader never sees half a file."""
-    handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=str(target.parent))
+    handle, temporary = _temporary(target)
     try:
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
@@ -170,17 +212,27 @@ def rewrite_source(path: Path, text: str) -> None:
     """A user's own source file rewritten in place (`pogc fmt`): written aside and renamed, so a reader never
     sees half of it, with the file's own permissions (through a symbolic link, its target's)."""
     target = path.resolve()
-    mode = target.stat().st_mode & 0o7777
-    handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=str(target.parent))
+    try:
+        mode = target.stat().st_mode & 0o7777
+        handle, temporary = _temporary(target)
+    except OSError as error:  # a read-only directory, a quota: the file is as it was
+        raise _unwritable(path, error) from None
     try:
         with os.fdopen(handle, "wb") as stream:
             stream.write(text.encode("utf-8"))
         os.chmod(temporary, mode)
         os.replace(temporary, target)
-    except BaseException:
+    except BaseException as error:
         if os.path.exists(temporary):
             os.unlink(temporary)
+        if isinstance(error, OSError):
+            raise _unwritable(path, error) from None
         raise
+
+
+def _unwritable(path: Path, error: OSError) -> PogError:
+    return PogError([Diagnostic("P505", f"cannot rewrite `{shown_path(str(path))}`: {error.strerror or error}", None,
+                                hints=("the file is unchanged; check the directory's permissions and free space",))])
 
 
 def _replace_all(targets: list[tuple[Path, bytes]]) -> None:
@@ -190,7 +242,7 @@ def _replace_all(targets: list[tuple[Path, bytes]]) -> None:
     try:
         for target, data in targets:
             target.parent.mkdir(parents=True, exist_ok=True)
-            handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=str(target.parent))
+            handle, temporary = _temporary(target)
             staged.append((temporary, target))
             with os.fdopen(handle, "wb") as stream:
                 stream.write(data)

@@ -157,6 +157,24 @@ class Kernel:
     units: tuple[str, ...] = ()  # each column's unit
 
 
+def library_facts(path: Path, name: str) -> tuple[tuple[int, ...], tuple[tuple[str, ...], ...]] | None:
+    """What a model's built library says of itself: (N_STATES, N_Z, N_INPUTS, N_PARAMS, N_OUTPUTS) and the names
+    of its states, inputs, parameters and outputs; None when it is not such a library.  A run card's facts
+    are checked against these before the library is run with buffers of the card's sizes."""
+    try:
+        lib = ctypes.CDLL(str(path))
+        shape = tuple(int(n) for n in (ctypes.c_long * 5).in_dll(lib, f"{name}_shape"))
+        if any(n < 0 or n > 10_000_000 for n in shape):
+            return None
+        names = []
+        for what, count in (("z", shape[1]), ("input", shape[2]), ("param", shape[3]), ("output", shape[4])):
+            table = (ctypes.c_char_p * max(1, count)).in_dll(lib, f"{name}_{what}_names")
+            names.append(tuple((table[k] or b"").decode("utf-8", "replace") for k in range(count)))
+    except (OSError, ValueError, AttributeError):
+        return None
+    return shape, tuple(names)
+
+
 @dataclass(frozen=True)
 class Batch:
     """Many runs of one model on the same time grid: data[run, row, column]."""

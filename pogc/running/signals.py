@@ -18,12 +18,13 @@ import csv
 import difflib
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from pogc.ground.diagnostics import Diagnostic, PogError, shown_path
 from pogc.ground.limits import DEFAULT_LIMITS, Limits, hint
-from pogc.ground.numbers import number_from_text
+from pogc.ground.numbers import Bound, number_from_text
 
 KINDS = ("step", "ramp", "pwl", "csv", "noise")
 NOISE_HOLDS = 20_000  # values a `noise` signal draws; it holds the last one after them
@@ -219,7 +220,7 @@ _FORMS = {"step": _step, "ramp": _ramp, "pwl": _pwl, "noise": _noise}
 
 # a spec's unit: after the number (`5 mV`) or after the call (`step(0.1, 140, 60) kPa`), past a space, bare or
 # in brackets as a model writes it (`5 [mV]`), as `--set` takes it (`units.split_quantity`)
-_UNIT_AFTER = re.compile(r"(.*?[\d.)])\s+\[?\s*([A-Za-z_µμΩ°%][^()\[\]]*?)\s*\]?", re.S)
+_UNIT_AFTER = re.compile(r"(.*?[\d.)])\s+\[?\s*((?:1\s*/\s*)?[A-Za-z_µμΩ°%][^()\[\]]*?)\s*\]?", re.S)
 
 
 def names_a_unit(item: str) -> bool:
@@ -227,28 +228,43 @@ def names_a_unit(item: str) -> bool:
     return _UNIT_AFTER.fullmatch(item.partition("=")[2].strip()) is not None
 
 
-def parse_assignments(items, names: tuple[str, ...], base: Path | None = None,
-                      limits: Limits = DEFAULT_LIMITS, unit_of=None) -> dict[str, Signal]:
+def parse_assignments(items, names: tuple[str, ...], base: Path | None = None, limits: Limits = DEFAULT_LIMITS,
+                      unit_of=None, bounds: Mapping[str, Bound] | None = None) -> dict[str, Signal]:
     """`NAME=SPEC` strings to signals; NAME must be one of `names` (inputs and parameters).  A unit after the
     spec (`V=5 mV`, `alpha=pwl(0:7, 1:90) deg`) converts its values (not its times) into the name's declared
-    unit, by `unit_of(name, unit) -> (a, b)` (`Model.conversion`)."""
+    unit, by `unit_of(name, unit) -> (a, b)` (`Model.conversion`).  Every value must be what `bounds` allows the
+    name (`Model.value_bounds`: a `positive` parameter stays positive, as `--set` has it)."""
     signals = {}
     for item in items or ():
-        name, sep, spec = item.partition("=")
-        name = name.strip()
-        option = f"--input {item}"
-        if not sep:
-            raise _error(option, "expected NAME=SPEC", "for example `--input R_t=step(0.1, 140, 60)`")
-        if name not in names:
-            close = difflib.get_close_matches(name, names, n=1)
-            raise PogError([Diagnostic("P503", f"`{name}` in `{option}` is not an input or parameter of the model",
-                                       None, hints=(f"did you mean `{close[0]}`?" if close else
-                                                    "the names are " + ", ".join(names),))])
-        with_unit = _UNIT_AFTER.fullmatch(spec.strip())
-        if with_unit is None or unit_of is None:
-            signals[name] = parse_signal(spec, option, base, limits)
-            continue
-        a, b = unit_of(name, with_unit.group(2).strip())
-        signal = parse_signal(with_unit.group(1), option, base, limits)
-        signals[name] = Signal(signal.times, tuple(float(v * a + b) for v in signal.values))
+        name, signal = _assignment(item, names, base, limits, unit_of)
+        bound = (bounds or {}).get(name, Bound())
+        for time, value in zip(signal.times, signal.values):
+            problem = bound.problem(value)
+            if problem is not None:
+                raise _error(f"--input {item}", f"`{name}` would be {value:g} at t = {time:g}: {problem}",
+                             "give values its declaration allows, in its declared unit")
+        signals[name] = signal
     return signals
+
+
+def _assignment(item: str, names: tuple[str, ...], base: Path | None, limits: Limits, unit_of) -> tuple[str, Signal]:
+    name, sep, spec = item.partition("=")
+    name = name.strip()
+    option = f"--input {item}"
+    if not sep:
+        raise _error(option, "expected NAME=SPEC", "for example `--input R_t=step(0.1, 140, 60)`")
+    if name not in names:
+        close = difflib.get_close_matches(name, names, n=1)
+        raise PogError([Diagnostic("P503", f"`{name}` in `{option}` is not an input or parameter of the model",
+                                   None, hints=(f"did you mean `{close[0]}`?" if close else
+                                                "the names are " + ", ".join(names),))])
+    with_unit = _UNIT_AFTER.fullmatch(spec.strip())
+    if with_unit is None or unit_of is None:
+        return name, parse_signal(spec, option, base, limits)
+    a, b = unit_of(name, with_unit.group(2).strip())
+    signal = parse_signal(with_unit.group(1), option, base, limits)
+    values = tuple(float(v * a + b) for v in signal.values)
+    if not all(map(math.isfinite, values)):
+        raise _error(option, f"a value is beyond the double range once in the declared unit of `{name}`",
+                     "give a smaller value")
+    return name, Signal(signal.times, values)

@@ -203,7 +203,7 @@ class Blocks:
             bound = self.symbols[name]
         else:
             bound = kinds.DELTA
-        value = self.expression(argument.value, scope.child(**{spec.binds: bound}))
+        value = self.expression(argument.value, scope.child({spec.binds: bound}))
         if value is None:
             return None
         span = argument.value.span

@@ -119,7 +119,7 @@ class _Checker(Names, Values, Blocks):
             if p.id in seen:
                 raise fail("P202", f"argument `{p.id}` appears twice in `{decl.name.id}`", p.span)
             seen.add(p.id)
-        body = evaluate(decl.body, scope.child(**{p.id: s for p, s in zip(decl.params, params)}))
+        body = evaluate(decl.body, scope.child({p.id: s for p, s in zip(decl.params, params)}))
         if is_matrix(body):
             raise fail("P305", f"function `{decl.name.id}` must return a scalar, not {describe_shape(body)}",
                        decl.body.span, "not a scalar")

@@ -28,9 +28,19 @@ from pathlib import Path
 
 from pogc.ground.diagnostics import Diagnostic, DiagnosticSink, PogError, Span
 from pogc.ground.limits import DEFAULT_LIMITS, Limits, hint
+from pogc.ground.order import dependency_order
 from pogc.ground.resources import library_root
 from pogc.network.lower import lower_networks
-from pogc.semantics.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS, EvalError, Poisoned, Scope, evaluate, fail
+from pogc.semantics.expressions import (
+    BUILTIN_CONSTANTS,
+    BUILTIN_FUNCTIONS,
+    EvalError,
+    Poisoned,
+    Scope,
+    evaluate,
+    fail,
+    free_names,
+)
 from pogc.semantics.values import override_number
 from pogc.source import ast
 
@@ -181,7 +191,7 @@ class _Composer:
         Nothing is read here, and a refused file is never read: no byte of it can reach a message."""
         path = decl.path
         if os.path.isabs(path) or path.startswith("~"):
-            self.refuse(decl, f"`{path}` is an absolute path", "import by a path relative to the importing file, "
+            self.refuse(decl, f"`{path}`: it is an absolute path", "import by a path relative to the importing file, "
                         "or put the library's directory on the search path with --path DIR")
             return None
         for directory, region in self.places(importer):
@@ -197,13 +207,13 @@ class _Composer:
                                 decl.span, "unreadable")
                 return None
             if not found.is_relative_to(inside):
-                self.refuse(decl, f"`{path}` leads outside `{region}`, where imports of this file may look",
+                self.refuse(decl, f"`{path}`: it leads outside `{region}`, where imports of this file may look",
                             "keep imported files inside the model's directory tree, or widen it with --root DIR "
                             "or add the directory with --path DIR")
             elif not stat.S_ISREG(mode):
-                self.refuse(decl, f"`{path}` is not a regular file", "import a `.pog` file")
+                self.refuse(decl, f"`{path}`: it is not a regular file", "import a `.pog` file")
             elif found.suffix != ".pog":
-                self.refuse(decl, f"`{path}` is not a `.pog` file", "import a model library, a file ending in .pog")
+                self.refuse(decl, f"`{path}`: it is not a `.pog` file", "import a model library, a file ending in .pog")
             else:
                 return candidate, region
             return None
@@ -253,7 +263,7 @@ class _Composer:
                     self.sink.error("P601", f"`{decl.path}` is larger than the limit of {self.limits.source_size:_} "
                                             "bytes", decl.span, "too large", [hint("source_size")])
                     return
-                text = data.decode("utf-8")
+                text = data.decode("utf-8").removeprefix("\ufeff")  # a byte-order mark is not text
             except (OSError, UnicodeDecodeError) as error:
                 reason = error.strerror if isinstance(error, OSError) and error.strerror else "not UTF-8 text"
                 self.sink.error("P501", f"cannot import `{decl.path}`: {reason}", decl.span, "unreadable")
@@ -466,21 +476,36 @@ class _Composer:
     def count(self, node: ast.Expr, statements) -> int | None:
         """A repetition count: a whole number >= 1 of numbers and dims (which `--set` may change)."""
         dims = {s.name.id: s for s in statements if isinstance(s, ast.DimDecl)}
+        known: dict[str, object] = {}  # each dim's value, computed after the dims it reads (`dependency_order`)
 
         def resolve(name: ast.Name):
             if name.id not in dims:
                 raise fail("P304", f"a repetition count is a number or a `dim`, and `{name.id}` is neither",
                            name.span, "not a dim", ["declare `dim N = ...` and repeat `cell * N`"])
-            if name.id in self.overrides:  # never sympify: an override string from the API is not code
+            if name.id not in known:  # in a cycle, or after one of its dims failed
+                raise fail("P207", f"`{name.id}` is defined in terms of itself", dims[name.id].name.span,
+                           "circular definition", ["break the cycle with a numeric value"])
+            return known[name.id]
+
+        def value_of(name: str):
+            if name in self.overrides:  # never sympify: an override string from the API is not code
                 try:
-                    return override_number(self.overrides[name.id], self.limits)
+                    return override_number(self.overrides[name], self.limits)
                 except (ValueError, ZeroDivisionError) as why:
-                    raise fail("P502", f"the value given for `{name.id}` is not usable: {why}",
-                               dims[name.id].name.span, "set here",
+                    raise fail("P502", f"the value given for `{name}` is not usable: {why}",
+                               dims[name].name.span, "set here",
                                ["a dim is a whole number such as `3` or `20`"]) from None
-            return evaluate(dims[name.id].value, scope)
+            return evaluate(dims[name].value, scope)
+
+        def reads(name: str) -> set[str]:
+            return set() if name in self.overrides else {n for n in free_names(dims[name].value) if n in dims}
         scope = Scope(resolve, lambda: list(dims), limits=self.limits)
+        cyclic: set[str] = set()
         try:
+            for name in dependency_order(sorted(n for n in free_names(node) if n in dims), reads,
+                                         lambda start, path: cyclic.update(path[path.index(start):])):
+                if name not in cyclic:
+                    known[name] = value_of(name)
             value = evaluate(node, scope)
         except EvalError as error:
             self.sink.items.append(error.diagnostic)

@@ -202,7 +202,8 @@ class Scope:
         self.limits = limits
         self._quantity = quantity  # a value written in a unit, `2.5 [l]`, in SI units
 
-    def child(self, **bindings) -> Scope:
+    def child(self, bindings: Mapping[str, object]) -> Scope:
+        # a mapping, not keywords: a function's parameter may be named `self` (or anything else)
         return Scope(self._resolve, self._known, {**self._locals, **bindings}, self.limits, self._quantity)
 
     def quantity(self, node: ast.Quantity, value: Value) -> Value:
@@ -399,16 +400,29 @@ def _binary(node: ast.Binary, left, right, limits: Limits):
                 node.right, "span") else node.span, "divisor must be a scalar")
         if right == 0:
             raise fail("P405", "division by zero", node.span, "this divides by zero")
-        return normalise(left / right)
+        return _finite(normalise(left / right), node)
     if op == "^":
         if is_matrix(left) or is_matrix(right):
             raise fail("P305", "`^` takes scalars only", node.span, "not a scalar",
                        ["for a matrix product use `*`"])
         if left == 0 and right.is_negative:
             raise fail("P405", "zero raised to a negative power", node.span)
+        if left == 0 and right.is_positive is not True:  # 0^(1/u): zero, or a division by zero, as u goes
+            raise fail("P405", "zero raised to a power that may not be positive", node.span, "zero to this power",
+                       ["write the power's value, or a positive parameter, as the exponent"])
         _check_power(node, left, right, limits)
-        return left ** right
+        return _finite(left ** right, node)
     raise TypeError(op)
+
+
+_NOT_FINITE = (sp.zoo, sp.nan, sp.oo, -sp.oo)
+
+
+def _finite(value, node: ast.Binary):
+    """A quotient or a power, unless sympy made it infinite or undefined (`1/0^(1/u)` is `zoo^(1/u)`)."""
+    if value.has(*_NOT_FINITE):
+        raise fail("P405", "this is not a finite value (it divides by zero)", node.span, "not finite")
+    return value
 
 
 def _multiplications(left, right) -> int:
@@ -591,7 +605,7 @@ def _comprehension(node: ast.Comprehension, scope: Scope):
     count = _size(node.count, scope, "the count in `range`")
     entries = []
     for k in range(count):
-        value = _evaluate(node.body, scope.child(**{node.index.id: sp.Integer(k)}))
+        value = _evaluate(node.body, scope.child({node.index.id: sp.Integer(k)}))
         if is_matrix(value):
             raise fail("P305", "each entry of `[... for k in range(n)]` must be a scalar", node.body.span)
         entries.append(value)

@@ -187,6 +187,11 @@ class Values:
         factor, offset = si_scale(unit)
         return normalise(value * factor + offset) if offset else normalise(value * factor)
 
+    def fits_in_si(self, name: str, value) -> bool:
+        """Whether a number in the declared unit of `name` is still a double in SI units (`1e308 [kohm]` is not:
+        the simulators would compute with inf)."""
+        return bool(abs(self.to_si(name, value)) <= sys.float_info.max)
+
     def from_si(self, name: str, value):
         """A value in SI units, in the declared unit of `name`."""
         unit = self.unit_of(name)
@@ -259,11 +264,15 @@ class Values:
         def compute():
             if name in self.overrides:
                 try:
-                    return self.given(name)
+                    given = self.given(name)
                 except (ValueError, ZeroDivisionError) as why:
                     raise fail("P502", f"the value given for `{name}` is not usable: {why}", decl.name.span,
                                hints=["values are finite numbers such as `6`, `0.25` or `4.5e-4`, in the "
                                       "declared unit, or with a unit after a space: `250 kohm`"]) from None
+                if not self.fits_in_si(name, given):
+                    raise fail("P502", f"the value given for `{name}` is beyond the double range once in SI "
+                               f"units", decl.name.span, hints=["give a smaller value"])
+                return given
             value = self.in_declared_unit(name, decl.value,
                                           evaluate(decl.value, self.constant_scope("a parameter value")))
             if is_matrix(value):
@@ -274,6 +283,9 @@ class Values:
             if abs(value) > sys.float_info.max:
                 raise fail("P405", f"the value of `{name}` is beyond the double range", decl.value.span,
                            "too large for a double")
+            if not self.fits_in_si(name, value):
+                raise fail("P405", f"the value of `{name}` is beyond the double range once in SI units",
+                           decl.value.span, "too large for a double in SI units")
             return value
         return self._guarded(name, compute)
 

@@ -661,8 +661,13 @@ def tokens(text: str, file: str = "<string>", limits: Limits = DEFAULT_LIMITS) -
         postlexer.recording = None
 
 
+BOM = "\ufeff"  # a byte-order mark: Notepad saves UTF-8 with one
+
+
 def parse(text: str, file: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> ast.Module:
-    """Parse a `.pog` source text; raises `PogError` listing every syntax error."""
+    """Parse a `.pog` source text; raises `PogError` listing every syntax error.  A leading byte-order mark (a
+    Windows editor's) is not part of the text."""
+    text = text.removeprefix(BOM)
     too_large = _size_error(text, file, limits)
     if too_large is not None:
         raise PogError([too_large], {file: text})
@@ -692,6 +697,7 @@ class Reparser:
         self.kept: dict[str, dict[tuple[int, str], tuple[tuple[ast.Statement, ...], tuple[Diagnostic, ...]]]] = {}
 
     def parse(self, text: str, file: str = "<string>") -> ast.Module:
+        text = text.removeprefix(BOM)
         if _size_error(text, file, self.limits) is not None:
             return parse(text, file, self.limits)
         before = self.kept.get(file, {})

@@ -59,6 +59,7 @@ class SimulatorSpec:
     param_defaults: tuple[str, ...]  # as float literals
     param_units: tuple[str, ...]
     param_docs: tuple[str, ...]
+    param_signs: tuple[str, ...]  # positive, nonnegative or real
     input_defaults: tuple[str, ...]
     outputs: tuple[str, ...]  # y_<input> for y = B'x, then the model's named outputs
     n_states: int
@@ -184,6 +185,12 @@ class _PortableC99(_Naming, C99CodePrinter):
 
     _print_Pi = _print_NumberSymbol
     _print_Exp1 = _print_NumberSymbol
+
+    def _print_Integer(self, expr) -> str:
+        # past an int's range a C integer constant is an error (`1e19` as `10000000000000000000`): a double
+        if abs(int(expr)) >= 2 ** 31:
+            return _float_literal(expr)
+        return super()._print_Integer(expr)
 
     def _print_Pow(self, expr) -> str:
         # a negative power on its own (a shared 1/sqrt(x)) as the quotient it is: `pow(x, -1.0/2.0)` is a
@@ -522,6 +529,7 @@ def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) 
         param_defaults=tuple(_float_literal(p.default) for p in model.param_records),
         param_units=tuple(p.unit for p in model.param_records),
         param_docs=tuple(p.doc for p in model.param_records),
+        param_signs=tuple(p.sign for p in model.param_records),
         input_defaults=input_defaults,
         outputs=outputs,
         csv_header=header_with_units(("t",) + model.states + model.kinematic_states + outputs + CSV_BOOKS,

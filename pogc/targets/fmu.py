@@ -72,6 +72,7 @@ class Variable:
     type: str = "Real"
     derivative: int = 0  # the index of the state this is the derivative of
     nominal: str | None = None  # a state's typical magnitude, for an importer's absolute tolerance
+    minimum: str | None = None  # a parameter declared positive or nonnegative: 0 (fmi2SetReal refuses below)
 
 
 def _literal(value: float) -> str:
@@ -143,7 +144,8 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
             initial="", start=None, unit=unit if joules else "", description=description)
     for k, name in enumerate(spec.params):
         add(name=name, vr=offsets["p"] + k, causality="parameter", variability="fixed", initial="exact",
-            start=spec.param_defaults[k], unit=spec.param_units[k], description=spec.param_docs[k])
+            start=spec.param_defaults[k], unit=spec.param_units[k], description=spec.param_docs[k],
+            minimum="0.0" if spec.param_signs[k] in ("positive", "nonnegative") else None)
     add(name=f"{TOOL}.max_step", vr=offsets["max_step"], causality="parameter", variability="fixed",
         initial="exact", start="0.0", unit="s",
         description="Co-Simulation: the longest step inside a communication step (0: one step per communication step)")

@@ -121,9 +121,10 @@ def is_generated(path: str, data: bytes) -> bool:
     """Whether pogc wrote this file (so that it may be replaced): its banner, or a zip's marker entry."""
     if data.startswith(b"PK\x03\x04"):
         try:
-            with zipfile.ZipFile(io.BytesIO(data)) as archive:
-                return archive.read(ZIP_MARKER).decode("utf-8", "replace").startswith(BANNER_MARK)
-        except (zipfile.BadZipFile, KeyError, OSError):
+            with zipfile.ZipFile(io.BytesIO(data)) as archive, archive.open(ZIP_MARKER) as marker:
+                # the marker's head only: a planted zip may inflate its entry to gigabytes (a zip bomb)
+                return marker.read(len(BANNER_MARK)).decode("utf-8", "replace").startswith(BANNER_MARK)
+        except (zipfile.BadZipFile, KeyError, OSError, ValueError, EOFError, NotImplementedError, RuntimeError):
             return False
     head = "\n".join(data[:16384].decode("utf-8", "replace").splitlines()[:HEAD_LINES])
     return any(target.owns(path, head) for target in TARGETS.values())

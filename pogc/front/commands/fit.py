@@ -61,7 +61,7 @@ def run(args, invocation: Invocation) -> int:
         args.t_end = math.ceil(times[-1] / args.dt - 1e-9) * args.dt
     args.every = check_steps(args.t_end, args.dt, args.every)
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits,
-                                model.conversion)
+                                model.conversion, model.value_bounds)
     names = names_of(args.params) or []
     result = fit(model, times, measured, names, args.dt, args.t_end, parse_bounds(args.bounds), args.target,
                  args.method, args.every, signals, invocation.limits)

@@ -83,7 +83,7 @@ def run(args, invocation: Invocation) -> int:
     _check_options(args)
     model = invocation.compile(args.file, invocation.overrides(args))
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits,
-                                model.conversion)
+                                model.conversion, model.value_bounds)
     trajectory = None
     if args.simulate:
         refuse_above_limits(args.t_end, args.dt, args.every, len(columns_of(model)), invocation.limits)

@@ -51,7 +51,7 @@ def run(args, invocation: Invocation) -> int:
             check_output(Path(path))
     model = invocation.compile(args.file, invocation.overrides(args))
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits,
-                                model.conversion)
+                                model.conversion, model.value_bounds)
     groups = _plot_groups(model, args.plot_states)
     # before a simulator is built
     refuse_above_limits(args.t_end, args.dt, args.every, len(columns_of(model)), invocation.limits)
