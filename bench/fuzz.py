@@ -5,10 +5,13 @@
 
 Case k is `tests/support/fuzzing.any_case(k)`: for 7 seeds in 10 a model text
 (`case(random.Random(k))`), for 2 a command line of any command with hostile
-option values (`option_case`, run in the worker's process as `pogc ARGV`), for
-1 in 20 keyword overrides of `pogc.load` (`override_case`) and for 1 in 20 a
-mutated netlist or POG Modeler scheme for `pogc import` (`netlist_case`); any finding is
-reproduced from its seed alone.  Each worker process runs cases in turn and
+option values (`option_case`, run in the worker's process as `pogc ARGV`), and for
+1 in 10 one of the other surfaces, 1 in 50 each: keyword overrides of `pogc.load`
+(`override_case`), a mutated netlist or POG Modeler scheme for `pogc import`
+(`netlist_case`), language-server frames of the wrong length (`frames_case`), a
+unit string in a model and on `--set` (`units_case`), and a damaged run card
+(`cards_case`, tests/support/fuzzing_surfaces.py); any finding is reproduced from
+its seed alone.  Each worker process runs cases in turn and
 reports, per case, the verdict (ok, a clean error, a crash), the seconds it
 took and the peak memory of the process after it; a case that pushes the peak
 past `--memory-mb` or runs past `--budget` seconds is a finding too, and its
@@ -40,6 +43,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
 
 
+KINDS = ("model", "options", "overrides", "netlist", "frames", "units", "cards")
+
+
 class _Overtime(Exception):
     pass
 
@@ -58,6 +64,7 @@ def worker(seeds: list[int], budget: float, memory_mb: float, simulate_every: in
     import tempfile
 
     from support.fuzzing import any_case, run_case, run_netlist_case, run_option_case, run_override_case
+    from support.fuzzing_surfaces import run_cards_case, run_frames_case, run_units_case
 
     # a safety net well above the bound, so a runaway case cannot take the machine with it
     limit = int(4 * memory_mb * 2**20) + 2**31
@@ -80,6 +87,12 @@ def worker(seeds: list[int], budget: float, memory_mb: float, simulate_every: in
                 outcome = run_override_case(*payload)
             elif kind == "netlist":
                 outcome = run_netlist_case(*payload)
+            elif kind == "frames":
+                outcome = run_frames_case(payload, seed)
+            elif kind == "units":
+                outcome = run_units_case(*payload)
+            elif kind == "cards":
+                outcome = run_cards_case(payload, seed)
             else:
                 outcome = run_case(payload)
                 targets: tuple[str, ...] = ()
@@ -129,7 +142,7 @@ def main() -> int:
     parser.add_argument("--simulate-every", type=int, default=20, help="simulate every N-th case that compiles")
     parser.add_argument("--chunk", type=int, default=500, help="cases handed to a worker at a time")
     parser.add_argument("--out", type=Path, default=Path("fuzz-findings"))
-    parser.add_argument("--only", choices=("model", "options", "overrides", "netlist"), default=None,
+    parser.add_argument("--only", choices=KINDS, default=None,
                         help="run only the cases of one kind (their seeds as in the mixed run)")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -208,12 +221,12 @@ def run(args) -> int:
 
 def _seeds_of(kind: str, first: int, count: int) -> list[int]:
     """The first `count` seeds from `first` whose case is of `kind` (the mixed run's own seeds)."""
+    from support.fuzzing import kind_of
+
     found: list[int] = []
     seed = first
     while len(found) < count:
-        tens = seed % 10
-        of = "model" if tens < 7 else "options" if tens < 9 else "netlist" if (seed // 10) % 2 else "overrides"
-        if of == kind:
+        if kind_of(seed) == kind:
             found.append(seed)
         seed += 1
     return found

@@ -119,3 +119,19 @@ def test_mutated_netlists_and_schemes_import_or_fail_at_a_position():
     assert crashes == []
     verdicts = [o.verdict for o in outcomes]
     assert verdicts.count("ok") >= 20 and verdicts.count("error") >= 20
+
+
+@pytest.mark.parametrize("kind", ["frames", "units", "cards"])
+def test_the_fourth_rounds_surfaces_answer_cleanly_under_the_fuzzer(kind):
+    """Language-server frames of the wrong length, unit strings, damaged run cards (#47): 150 cases each, no
+    finding (bench/fuzz.py --only KIND runs many more)."""
+    from support import fuzzing_surfaces as surfaces
+    from support.fuzzing import kind_of
+
+    seeds = [seed for seed in range(20_000) if kind_of(seed) == kind][:150]
+    draw = getattr(surfaces, f"{kind}_case")
+    run = getattr(surfaces, f"run_{kind}_case")
+    outcomes = [run(*draw(random.Random(seed))) if kind == "units" else run(draw(random.Random(seed)), seed)
+                for seed in seeds]
+    assert [o.detail for o in outcomes if o.verdict == "crash"] == []
+    assert len(outcomes) == 150

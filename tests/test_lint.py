@@ -33,7 +33,8 @@ def test_no_test_asserts_on_wall_clock_time():
     """Timed assertions fail on a busy machine (three fuzz cases at 10 s each did, #31): bound work by counts
     or by pogc's own limits, and keep time budgets in bench/."""
     offenders = [f"{path.relative_to(ROOT)}:{number}: {line.strip()}"
-                 for path in sorted((ROOT / "tests").rglob("*.py")) if path.name not in ("fuzzing.py", "test_lint.py")
+                 for path in sorted((ROOT / "tests").rglob("*.py"))
+                 if path.name not in ("fuzzing.py", "fuzzing_surfaces.py", "test_lint.py")
                  for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
                  if _CLOCKS.search(line)]
     assert offenders == []

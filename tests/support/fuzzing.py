@@ -549,15 +549,26 @@ def run_netlist_case(suffix: str, text: str) -> Outcome:
         shutil.rmtree(folder, ignore_errors=True)
 
 
+KINDS_OF_TEN = ("overrides", "netlist", "frames", "units", "cards")  # the tenth of the seeds, shared five ways
+
+
+def kind_of(seed: int) -> str:
+    """What case `seed` is: a model text (7 in 10), a command line (2 in 10), or one of the other surfaces (1 in 50
+    each): overrides, a netlist or scheme, language-server frames, a unit string, a damaged run card."""
+    tens = seed % 10
+    if tens < 7:
+        return "model"
+    if tens < 9:
+        return "options"
+    return KINDS_OF_TEN[(seed // 10) % len(KINDS_OF_TEN)]
+
+
 def any_case(seed: int) -> tuple[str, object]:
-    """Case `seed` of the long run: a model text (7 in 10), a command line (2 in 10), overrides (1 in 20) or
-    a netlist or scheme for `pogc import` (1 in 20)."""
+    """Case `seed` of the long run, of the kind `kind_of(seed)` says."""
+    from support import fuzzing_surfaces as surfaces
+
     rng = random.Random(seed)
-    kind = seed % 10
-    if kind < 7:
-        return "model", case(rng)
-    if kind < 9:
-        return "options", option_case(rng)
-    if (seed // 10) % 2:
-        return "netlist", netlist_case(rng)
-    return "overrides", override_case(rng)
+    kind = kind_of(seed)
+    drawn = {"model": case, "options": option_case, "overrides": override_case, "netlist": netlist_case,
+             "frames": surfaces.frames_case, "units": surfaces.units_case, "cards": surfaces.cards_case}[kind]
+    return kind, drawn(rng)
