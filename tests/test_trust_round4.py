@@ -272,3 +272,20 @@ def test_a_model_saved_with_a_byte_order_mark_reads_as_without(tmp_path):
     model = pogc.load(path)
     assert model.states == pogc.load(RLC).states
     assert model.L == pogc.load(RLC).L and model.A == pogc.load(RLC).A
+
+
+@pytest.mark.parametrize("unit", ["kg**+1e31", "kg0.5**1e30", "m^1E5"])
+def test_a_power_in_exponent_notation_is_refused_before_pint_computes_it(tmp_path, capsys, unit):
+    """Found by the fuzzer (seeds 1 140 039 and 1 309 189): pint raised `kg` to 10^31, 30 s and 2.7 GB."""
+    err = refused(capsys, ["check", _rlc_with(tmp_path, "= 10   [ohm]", f"= 10 [{unit}]")], "P701")
+    assert "a power above 99" in err
+
+
+def test_the_report_of_a_store_whose_energy_is_a_log_over_parameters_is_written(tmp_path, capsys):
+    """#47 item 14, second half (`Can't calculate derivative wrt 200000`): not reproduced on this code; kept."""
+    path = _model(tmp_path, "model m\nparam R: positive = 8.314\nparam T: positive = 300\ninput P = 1e5\n"
+                            "block q: dynamic(energy = log(q)/(R*T), init = 200000)\nblock r: static(R)\n"
+                            "chain { P -> (1) q (2) r (3) <- 0 }\n")
+    for extra in ([], ["--transfer"]):
+        assert main(["report", path, "-o", str(tmp_path / "r.md"), *extra]) == 0
+        assert "q" in (tmp_path / "r.md").read_text()

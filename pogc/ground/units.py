@@ -149,7 +149,7 @@ def screen(text: str) -> UnitProblem | None:
 
 
 _LONG_EXPONENT = re.compile(r"[0-9.][eE][+-]?\d{3}")
-_BIG_POWER = re.compile(r"\^\s*\(?\s*[+-]?\s*\d{3}")
+_BIG_POWER = re.compile(r"\^\s*\(?\s*[+-]?\s*(\d{3}|[0-9.]*[eE])")  # `^100`, `^1e31`: a power above 99
 _ZERO_POWER = re.compile(r"\^\s*\(?\s*[+-]?\s*0+(\.0*)?\s*\)?(?![\d.])")
 _NOT_A_NUMBER = re.compile(r"(?<![A-Za-z_])(nan|inf|infinity)(?![A-Za-z_0-9])", re.IGNORECASE)
 

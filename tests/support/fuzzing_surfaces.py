@@ -4,6 +4,7 @@ answered with a `fuzzing.Outcome`: "ok", "error" (a clean, positioned PogError) 
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import os
@@ -111,17 +112,19 @@ def run_units_case(unit: str, number: str) -> Outcome:
     start = time.monotonic()
     text = ("model m\n" f"param R: positive = 2 [{unit}]\n" "block i: dynamic(1, R, state = through)\n"
             "chain { 0 -> (1) i (2) <- 0 }\n")
+    verdict = "ok"
     for overrides in ({}, {"R": f"{number} {unit}"}):
         try:
             pogc.compile_source(text, FILE, overrides, units="check")
         except pogc.PogError as error:
+            verdict = "error"
             problem = _positioned(error, text) if not overrides else ""
             words = next((d.message for d in error.diagnostics if _PYTHON_WORDS.search(d.message)), "")
             if problem or words:
                 return Outcome("crash", time.monotonic() - start, problem or f"Python's words: {words}")
         except Exception:  # noqa: BLE001
             return Outcome("crash", time.monotonic() - start, traceback.format_exc())
-    return Outcome("ok", time.monotonic() - start)
+    return Outcome(verdict, time.monotonic() - start)
 
 
 # ---- damaged run cards -------------------------------------------------------------------------------
@@ -200,7 +203,7 @@ def run_cards_case(edits: list[tuple[str, object]], seed: int = 0) -> Outcome:
         return Outcome("crash", time.monotonic() - start, "the whole card was a miss")
     if trusted_wrongly:
         return Outcome("crash", time.monotonic() - start, f"a damaged card was trusted: {edits}")
-    return Outcome("ok", time.monotonic() - start)
+    return Outcome("error" if found is None else "ok", time.monotonic() - start)  # "error": a miss, run cold
 
 
 def _card() -> tuple[Path, object, str]:
@@ -217,7 +220,10 @@ def _card() -> tuple[Path, object, str]:
         argv = ["simulate", str(ROOT / "models" / "rlc.pog"), "--target", "c", "--t-end", "0.001", "--dt", "1e-4",
                 "--csv", str(cache / "out.csv")]
         try:
-            if main(argv) != 0:
+            # the run's summary is not the fuzz worker's (its standard output is one JSON line per case)
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+                status = main(argv)
+            if status != 0:
                 raise RuntimeError("the cold run failed")
         finally:
             _restore("POGC_CACHE_DIR", before)
