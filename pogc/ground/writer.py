@@ -20,7 +20,7 @@ import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
-from pogc.ground.diagnostics import Diagnostic, PogError, shown_path, visible
+from pogc.ground.diagnostics import Diagnostic, PogError, shown_path, terminal_text, visible
 
 # The banners of the outputs that are not `gen` targets, each a whole line in the place pogc writes it:
 # the first line of a text report or a CSV file, of a Markdown report, or the second of an HTML one.
@@ -361,4 +361,4 @@ def _write_stream(path: Path, data: bytes) -> None:
 def said_written(path: str | None, what: str = "") -> None:
     """`wrote PATH` on standard output, unless the output itself went there (`-`) or there was none."""
     if path and path != STDOUT:
-        print(f"wrote {path}{what}")
+        print(f"wrote {terminal_text(path)}{what}")  # a path with ESC in it prints as text

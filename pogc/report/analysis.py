@@ -275,13 +275,16 @@ def _law_sign(model: Model, law: sp.Expr, power: sp.Expr) -> tuple[str, str]:
     cases = [(sign * magnitude) * law.xreplace({DELTA: sign * magnitude}) for sign in (1, -1)]
     if all(model.inline(case).is_nonnegative for case in cases):
         return PROVEN, "proven for Δ > 0 and Δ < 0 under the parameter assumptions"
-    if not (law.free_symbols - {DELTA}) - set(model.defaults):
-        found = _negative_point(model, DELTA * law, {DELTA: _DELTAS})
-        where = "at 400 values of Δ, |Δ| from 1e-6 to 1e6, the parameters at their defaults"
-    else:
-        found = _negative_point(model, power, _neighbourhood(model, power))
-        where = ("at 400 points with each state within [x0/2, 2 x0] of its initial value x0 (±1 where x0 = 0), "
-                 "each input likewise about its default, t in [0, 10], the parameters at their defaults")
+    try:
+        if not (law.free_symbols - {DELTA}) - set(model.defaults):
+            found = _negative_point(model, DELTA * law, {DELTA: _DELTAS})
+            where = "at 400 values of Δ, |Δ| from 1e-6 to 1e6, the parameters at their defaults"
+        else:
+            found = _negative_point(model, power, _neighbourhood(model, power))
+            where = ("at 400 points with each state within [x0/2, 2 x0] of its initial value x0 (±1 where x0 = 0), "
+                     "each input likewise about its default, t in [0, 10], the parameters at their defaults")
+    except (ValueError, TypeError):  # sympy cannot order a value that is not real (fuzz seed 4050526)
+        return NOT, "Δ·f(Δ) is not a real number at the parameters' defaults (a min or max of a complex value)"
     if found is not None:
         return NOT, f"Δ·f(Δ) < 0 at {found}"
     return DEFAULTS, f"sampled: Δ·f(Δ) ≥ 0 {where}"
@@ -519,8 +522,22 @@ def _port_form(model: Model) -> sp.Matrix:
 # ---- numbers at a point ---------------------------------------------------------------
 
 def _numeric(matrix, model: Model, point, what: str = "the state space") -> np.ndarray:
-    dense = model.inline(sp.Matrix(matrix)).xreplace(point)
+    inlined = model.inline(sp.Matrix(matrix))
+    try:
+        dense = inlined.xreplace(point)
+    except (TypeError, ValueError):  # a min or max of a value that is not real there (fuzz seed 4050526)
+        row = next((i for i in range(inlined.rows) if any(_unordered(inlined[i, j], point)
+                                                           for j in range(inlined.cols))), 0)
+        raise _not_finite(model, what, row) from None
     return _floats(dense, model, what)
+
+
+def _unordered(entry: sp.Expr, point) -> bool:
+    try:
+        entry.xreplace(point)
+    except (TypeError, ValueError):
+        return True
+    return False
 
 
 def _floats(matrix, model: Model, what: str) -> np.ndarray:

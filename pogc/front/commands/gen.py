@@ -7,7 +7,7 @@ from pathlib import Path
 
 from pogc.front.commands.invocation import Invocation
 from pogc.front.commands.options import add_overrides
-from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.diagnostics import Diagnostic, PogError, terminal_text
 from pogc.ground.writer import stale_files, write_files
 from pogc.targets import TARGETS, Files, all_target_names, generate, target_names
 
@@ -54,8 +54,8 @@ def run(args, invocation: Invocation) -> int:
     if args.check:
         stale = stale_files(files, directory)
         for path in stale:
-            print(f"stale: {path}")
+            print(f"stale: {terminal_text(path)}")
         return 1 if stale else 0
     for path in write_files(files, directory):
-        print(f"wrote {path}")
+        print(f"wrote {terminal_text(path)}")
     return 0

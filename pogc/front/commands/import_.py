@@ -15,8 +15,8 @@ from pathlib import Path
 
 from pogc.compiler.pipeline import compile_source
 from pogc.front.commands.invocation import Invocation
-from pogc.ground.diagnostics import PogError, Span
-from pogc.ground.writer import STDOUT, check_output, write_output
+from pogc.ground.diagnostics import PogError, Span, terminal_text
+from pogc.ground.writer import STDOUT, check_output, usable, write_output
 from pogc.importing.load import FORMATS, import_file
 
 DESCRIPTION = ("Read a SPICE netlist (ngspice, LTspice, a KiCad export) or a POG Modeler scheme and write it as "
@@ -57,7 +57,7 @@ def with_origin(diagnostic, shown: str, text: str, sources: dict[str, str]):
 def run(args, invocation: Invocation) -> int:
     source = Path(args.file)
     to_stdout = args.output == STDOUT
-    output = Path(args.output) if args.output else source.with_suffix(".pog")
+    output = usable(Path(args.output)) if args.output else source.with_suffix(".pog")  # a NUL: P502
     if not to_stdout and output.resolve() == source.resolve():  # a netlist named `x.pog` is never written over
         output = source.with_name(source.name + ".pog")
     signals_path = None if to_stdout else output.with_name(f"{output.stem}.signals.csv")
@@ -77,7 +77,8 @@ def run(args, invocation: Invocation) -> int:
         write_output(signals_path, imported.signals)
     write_output(output, imported.text)
     if not to_stdout:
-        print(f"wrote {output}" + (f" and {signals_path}" if imported.signals is not None else ""))
+        print(f"wrote {terminal_text(str(output))}"
+              + (f" and {terminal_text(str(signals_path))}" if imported.signals is not None else ""))
         for note in imported.circuit.notes:
             print(f"note: {note}", file=sys.stderr)
     return 0

@@ -15,6 +15,7 @@ from pogc.front.api import transfer
 from pogc.front.commands.invocation import Invocation
 from pogc.front.commands.linearize import point
 from pogc.front.commands.options import add_file, add_overrides
+from pogc.ground.diagnostics import terminal_text
 from pogc.ground.writer import check_output, output_banner, write_output
 from pogc.report.plots import bode
 
@@ -94,5 +95,5 @@ def run(args, invocation: Invocation) -> int:
     sys.stdout.write(rendered if rendered.endswith("\n") else rendered + "\n")
     if args.plot:
         write_output(Path(args.plot), bode(matrix, output_banner(["pogc", "transfer", args.file])))
-        print(f"wrote {args.plot}", file=sys.stderr)
+        print(f"wrote {terminal_text(args.plot)}", file=sys.stderr)
     return 0
