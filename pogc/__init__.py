@@ -19,6 +19,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from pogc.front import commands, moved
+from pogc.ground import display
 from pogc.ground.diagnostics import Diagnostic, PogError, Span
 
 if TYPE_CHECKING:
@@ -88,6 +89,8 @@ def _in_ipython() -> None:
 
 
 moved.install()
+# `_repr_html_` and its kin on the records, for the notebook front ends that are not IPython (#48)
+display.set_views(lambda: commands.load("pogc.front.notebook"))
 _in_ipython()
 
 __all__ = ["Diagnostic", "Model", "PogError", "Span", "analyse", "compile_source", "equilibrium", "fit", "generate",

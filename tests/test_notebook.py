@@ -121,3 +121,24 @@ def test_the_tutorial_runs_in_a_real_kernel_and_each_cell_shows_what_it_says():
     html = [o.data["text/html"] for cell in code for o in cell.outputs if "text/html" in o.get("data", {})]
     assert any("pogc-trajectory" in h and "<polyline" in h for h in html)  # a run: its table and its plot
     assert any("pogc-report" in h for h in html) and any("pogc-model" in h and "<svg" in h for h in html)
+
+
+def test_records_show_themselves_by_the_display_protocol_without_ipython():
+    """#48 item 14: marimo, Quarto and VS Code's renderers read `_repr_html_` and its kin, not IPython's
+    formatters.  In a fresh interpreter without IPython: each record's views, as the notebook module draws
+    them, and IPython still not imported."""
+    import subprocess
+    import sys
+
+    probe = ("import sys\nimport pogc\n"
+             "m = pogc.load('models/rlc.pog')\nrun = pogc.simulate(m, 'python', 0.01, 1e-3)\n"
+             "report = pogc.analyse(m)\nfrom pogc.front import notebook\n"
+             "assert m._repr_html_() == notebook.model_html(m) and '<svg' in m._repr_html_()\n"
+             "assert m._repr_latex_() == notebook.model_latex(m) and m._repr_latex_().startswith('$$')\n"
+             "assert run._repr_html_() == notebook.trajectory_html(run) and 'P_diss' in run._repr_html_()\n"
+             "assert report._repr_html_() == notebook.report_html(report)\n"
+             "assert report._repr_markdown_() == notebook.report_markdown(report)\n"
+             "print('IPython' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"

@@ -17,6 +17,7 @@ from pogc.derivation.sparse import Sparse
 from pogc.derivation.unit_check import UnitSummary
 from pogc.ground import kinds, units
 from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.display import shown
 from pogc.ground.numbers import Bound
 from pogc.ground.units import NO_UNITS, UnitTable
 from pogc.semantics.checked import Block, CheckedModel, Input, Output, Param
@@ -43,6 +44,14 @@ class Model:
     need answered are the methods and properties below.  The three forms
     (`checked`, `graph`, `space`) stay reachable for tests and scripts.
     """
+
+    # a notebook front end's display protocol (pogc.ground.display): the views import only when shown
+    def _repr_html_(self) -> str | None:
+        return shown("model_html", self)
+
+    def _repr_latex_(self) -> str | None:
+        return shown("model_latex", self)
+
 
     name: str
     doc: str

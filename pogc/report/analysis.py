@@ -25,6 +25,7 @@ from pogc.analyses.operating import jacobian, linearize
 from pogc.analyses.transfer import TransferMatrix
 from pogc.compiler.model import Model
 from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.display import shown
 from pogc.ground.kinds import DELTA, DispatchTable
 from pogc.semantics.expressions import TIME, is_matrix, uniform_scalar
 
@@ -175,11 +176,19 @@ class Report:
     io: InputOutput | None = None  # the input-output view of the linearisation (None: not finite there)
     transfer: TransferMatrix | None = None  # H(s), symbolic, when asked (`pogc report --transfer`)
 
+    # a notebook front end's display protocol (pogc.ground.display)
+    def _repr_html_(self) -> str | None:
+        return shown("report_html", self)
+
+    def _repr_markdown_(self) -> str | None:
+        return shown("report_markdown", self)
+
 
 # ---- structure --------------------------------------------------------------------
 
 def _uniform(value):
     """The coefficient of a vector block as `c` when it is `c * I`."""
+
     scalar = uniform_scalar(value)
     return value if scalar is None else scalar
 

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pogc.ground.diagnostics import Diagnostic, PogError
+from pogc.ground.display import shown
 from pogc.ground.methods import METHODS, scheme_for
 from pogc.ground.writer import CSV_BOOKS as BOOKS  # noqa: F401 - the energy books, every trajectory's last columns
 from pogc.ground.writer import header_with_units
@@ -50,6 +51,9 @@ class Trajectory:
         lines = ([banner] if banner else []) + [header_with_units(self.columns, self.units)]
         lines.extend(",".join(repr(float(v)) for v in row) for row in self.data)
         return "\n".join(lines) + "\n"
+
+    def _repr_html_(self) -> str | None:  # a notebook's display protocol (pogc.ground.display)
+        return shown("trajectory_html", self)
 
 
 class Progress:
