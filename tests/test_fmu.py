@@ -68,7 +68,7 @@ def test_co_simulation_equals_pogc_rk4_with_the_same_step(built, name):
     ours = pogc.simulate(model, "c", t_end, dt, "rk4")
     names = list(model.states + model.kinematic_states)
     theirs = simulate_fmu(str(fmus[name]), fmi_type="CoSimulation", stop_time=t_end, output_interval=dt,
-                          output=names)
+                          start_values={"pogc.max_step": dt}, output=names)  # one step per communication step
     assert len(theirs) == len(ours.data)
     moved = False
     for state in names:
@@ -351,3 +351,25 @@ def test_a_positive_parameter_refuses_a_negative_or_infinite_value_and_declares_
         assert fmu.getReal([references["R"]]) == [5.0]
     finally:
         fmu.freeInstance()
+
+
+def test_co_simulation_at_an_importers_usual_interval_substeps_to_the_stable_step(built):
+    """#48 item 15: `simulate_fmu(..., fmi_type="CoSimulation", output_interval=0.01)` on the ladder took one
+    RK4 step per communication step and blew up (fmi2DoStep status 3).  With pogc.max_step at its default the
+    FMU takes RK4's stable step, estimated when initialisation ends, and agrees with a fine pogc run."""
+    from fmpy.fmi1 import FMICallException
+
+    models, fmus = built
+    model = models["ladder.pog"]
+    state = model.states[-1]
+    fine = pogc.simulate(model, "c", 0.05, 1e-6, "rk4", every=10_000)
+    theirs = simulate_fmu(str(fmus["ladder.pog"]), fmi_type="CoSimulation", stop_time=0.05, output_interval=1e-2,
+                          output=[state])
+    spread = float(np.ptp(fine.column(state)))
+    assert spread > 0.1 and np.max(np.abs(theirs[state] - fine.column(state))) <= 1e-2 * spread
+    try:  # one step per communication step, as before: unstable, it blows up or ends far off
+        before = simulate_fmu(str(fmus["ladder.pog"]), fmi_type="CoSimulation", stop_time=0.05,
+                              output_interval=1e-2, start_values={"pogc.max_step": 1e-2}, output=[state])
+        assert not np.max(np.abs(before[state] - fine.column(state))) <= spread
+    except FMICallException:
+        pass

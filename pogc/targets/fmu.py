@@ -148,7 +148,8 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
             minimum="0.0" if spec.param_signs[k] in ("positive", "nonnegative") else None)
     add(name=f"{TOOL}.max_step", vr=offsets["max_step"], causality="parameter", variability="fixed",
         initial="exact", start="0.0", unit="s",
-        description="Co-Simulation: the longest step inside a communication step (0: one step per communication step)")
+        description="Co-Simulation: the longest step inside a communication step (0: RK4's stable step, "
+                    "estimated when initialisation ends; the midpoint rule then takes one step)")
     add(name=f"{TOOL}.method", vr=0, causality="parameter", variability="fixed", initial="exact", start="0",
         unit="", description="Co-Simulation: 0 RK4, 1 the implicit midpoint rule", type="Integer")
     return variables, offsets, calculated
