@@ -317,8 +317,9 @@ class _Lowerer:
             self.sink.error("P402", f"dependent states: {other_origin.split(' ')[0]} and {origin.split(' ')[0]} both "
                                     f"store {_article(stored)} state{joined}", span,
                             "their states are tied algebraically",
-                            ["merge them into one block, or put a static (dissipative) block or a store of the "
-                             "other kind between them"], [("the other store", other_span)])
+                            ["merge them into one block, or put a static (dissipative) block, a store of the "
+                             "other kind, or a `gyrator(...)` (which turns across into through) between them"],
+                            [("the other store", other_span)])
             return
         gyrators = [e for e in between if e.kind == "gyrator"]
         if gyrators:

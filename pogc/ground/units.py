@@ -221,7 +221,11 @@ def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
     except pint.errors.UndefinedUnitError as error:
         names = error.unit_names if isinstance(error.unit_names, (list, tuple)) else [error.unit_names]
         name = str(names[0]) if names else text
-        return UnitProblem(f"unknown unit `{name}`", _nearest(registry, name) if suggest else ())
+        nearest = _nearest(registry, name) if suggest else ()
+        # each suggestion as the whole unit it makes: `kN/mm` for `kN/mmm`, not `mm`
+        within = re.compile(rf"(?<![A-Za-z_]){re.escape(name)}(?![A-Za-z_0-9])")
+        whole = tuple(within.sub(lambda _, near=near: near, text, count=1) for near in nearest)
+        return UnitProblem(f"unknown unit `{name}`", whole)
     except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError, tokenize.TokenError,
             ZeroDivisionError, OverflowError, MemoryError, AssertionError, IndexError, KeyError) as error:
         # pint's parser asserts and indexes where an expression is malformed: any of these is its "no"
@@ -270,7 +274,10 @@ def _nearest(registry, name: str) -> tuple[str, ...]:
     prefixed = [name[:i] + lowered[name[i:].lower()] for i in range(1, min(len(name), 6))
                 if name[i:].lower() in lowered and _is_unit(registry, name[:i] + lowered[name[i:].lower()])]
     close = [lowered[n] for n in difflib.get_close_matches(name.lower(), list(lowered), n=3, cutoff=0.75)]
-    return tuple(dict.fromkeys(by_case + prefixed + close))[:3]
+    # a letter typed twice or one too many, a prefix before it included: `mmm` is `mm`, `kgg` is `kg`
+    shorter = [name[:k] + name[k + 1:] for k in range(len(name))] if len(name) <= 12 else []
+    shorter = [n for n in dict.fromkeys(shorter) if n and _is_unit(registry, n)]
+    return tuple(dict.fromkeys(by_case + prefixed + close + shorter))[:3]
 
 
 def _is_unit(registry, text: str) -> bool:

@@ -88,8 +88,10 @@ class Blocks:
             else:
                 key = argument.keyword.id
                 if key not in kind.allowed:
+                    close = difflib.get_close_matches(key, kind.allowed, n=1)
                     self.sink.error("P206", f"`{kind.name}` has no argument `{key}`", argument.keyword.span,
-                                    "unknown argument", [f"its arguments are {', '.join(kind.allowed)}"])
+                                    "unknown argument", ([f"did you mean `{close[0]}`?"] if close else [])
+                                    + [f"its arguments are {', '.join(kind.allowed)}"])
                     ok = False
                     continue
             if key in raw:
