@@ -224,7 +224,7 @@ def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
         nearest = _nearest(registry, name) if suggest else ()
         # each suggestion as the whole unit it makes: `kN/mm` for `kN/mmm`, not `mm`
         within = re.compile(rf"(?<![A-Za-z_]){re.escape(name)}(?![A-Za-z_0-9])")
-        whole = tuple(within.sub(lambda _, near=near: near, text, count=1) for near in nearest)
+        whole = tuple(within.sub(near.replace("\\", "\\\\"), text, count=1) for near in nearest)
         return UnitProblem(f"unknown unit `{name}`", whole)
     except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError, tokenize.TokenError,
             ZeroDivisionError, OverflowError, MemoryError, AssertionError, IndexError, KeyError) as error:
