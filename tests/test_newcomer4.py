@@ -39,3 +39,18 @@ def test_dependent_states_name_the_gyrator_among_the_fixes(tmp_path, capsys):
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
     assert "error[P402]" in err and "gyrator(...)" in err
+
+
+def test_the_rk4_warning_of_a_nonlinear_model_says_it_is_an_estimate_at_the_start(tmp_path, capsys):
+    """#48 item 4: an orifice starting at zero pressure difference is at its steepest there; the limit found at
+    the start (0.025 s here) is said to be the start's, not a likely blow-up, and the run at 20 times it works."""
+    path = tmp_path / "tank.pog"
+    path.write_text("model tank\nparam A: positive = 1\nparam k: positive = 0.1\ninput Q_in: through = 0.01\n"
+                    "block h: dynamic(A, state = across)\n"
+                    "block out: static(law = k * sign(delta) * sqrt(abs(delta)))\n"
+                    "chain { Q_in -> (1) h (2) out (3) <- 0 }\n")
+    assert main(["simulate", str(path), "--t-end", "5", "--dt", "0.5", "--csv", str(tmp_path / "h.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "at its initial state" in err and "if the run blows up" in err and "will likely blow up" not in err
+    levels = [float(line.split(",")[1]) for line in (tmp_path / "h.csv").read_text().splitlines()[2:]]
+    assert max(levels) > 1e-3  # the tank filled: the run moved, and stayed finite

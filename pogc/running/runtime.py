@@ -128,10 +128,16 @@ def jacobian_step_limit(rates, z0: np.ndarray, n: int) -> float | None:
     return RK4_REACH / largest if np.isfinite(largest) and largest > 0 else None
 
 
-def rk4_warning(name: str, method: str, dt: float, limit: float | None) -> str | None:
-    """A warning when a fixed RK4 step is above the stability limit of the model's fastest mode."""
+def rk4_warning(name: str, method: str, dt: float, limit: float | None, nonlinear: bool = False) -> str | None:
+    """A warning when a fixed RK4 step is above the stability limit of the model's fastest mode.  For a
+    nonlinear model the limit is the one at the initial state, which the run leaves (an orifice starting at
+    zero pressure difference is at its steepest there, #48): said as such, not as a likely blow-up."""
     if method != "rk4" or limit is None or dt <= limit:
         return None  # the implicit midpoint rule is stable at any step; the adaptive one picks its own
+    if nonlinear:
+        return (f"--dt {dt:g} is above the RK4 stability limit of about {limit:.3g} s of `{name}` at its initial "
+                "state (a nonlinear model: the limit moves as the run leaves it); if the run blows up, use "
+                f"--dt {limit / 2:.2g} or --method midpoint")
     return (f"--dt {dt:g} is above the RK4 stability limit of about {limit:.3g} s for the fastest mode of "
             f"`{name}` (at its defaults): the run will likely blow up; use --dt {limit / 2:.2g} or "
             "--method midpoint")
@@ -268,7 +274,8 @@ class Library:
         return self._step_limit[0]
 
     def step_warning(self, method: str, dt: float) -> str | None:
-        return rk4_warning(self.name, method, dt, self.step_limit() if method == "rk4" else None)
+        return rk4_warning(self.name, method, dt, self.step_limit() if method == "rk4" else None,
+                           self.kernel.nonlinear)
 
     def default_inputs(self) -> np.ndarray:
         return np.array(self._default_buffer("inputs", self.n_inputs)[:self.n_inputs], dtype=float)

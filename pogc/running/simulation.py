@@ -158,7 +158,7 @@ def step_warning(model: Model, method: str, dt: float, target: str = "c") -> str
     defaults (`rk4_step_limit`, on the simulator that will run)."""
     if method != "rk4":
         return None
-    return rk4_warning(model.name, method, dt, rk4_step_limit(model, target))
+    return rk4_warning(model.name, method, dt, rk4_step_limit(model, target), model.space.nonlinear is not None)
 
 
 def rk4_step_limit(model: Model, target: str = "c") -> float | None:
