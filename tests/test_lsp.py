@@ -422,3 +422,23 @@ def test_a_hover_keeps_model_text_as_text_and_names_only_the_blocks_own_rows():
     assert len(state_rows(model, "Q_in")) == 1 and state_rows(model, "Q") == []
     ladder = pogc.load(MODELS / "ladder.pog")
     assert len(state_rows(ladder, "cell")) == 16  # a repeated instance's states, cell_1.i ... cell_8.v
+
+
+@pytest.mark.asyncio
+async def test_an_error_in_a_library_placed_four_times_is_one_diagnostic_at_its_import(
+        workspace_client: LanguageClient, two_files):
+    """#48 item 12: the error of an open library's subsystem was shown once per instance, four times at 1:1;
+    it is one diagnostic on the import statement, with the library's own position as related information."""
+    client, folder = workspace_client, two_files
+    four = PLANT.replace("block t1:    parts.tank(C = C1)                 \"the tank\"",
+                         "\n".join([f"block t{k}: parts.tank(C = C1)" for k in range(1, 5)]
+                                   + [f"block r{k}: fluid.restriction(R = R1)" for k in range(1, 4)]))
+    four = four.replace("chain { P -> (1) inlet (2) t1 (3) out (4) <- 0 }",
+                        "chain { P -> (1) inlet (2) t1 (3) r1 (4) t2 (5) r2 (6) t3 (7) r3 (8) t4 (9) out (10) <- 0 }")
+    (folder / "parts.pog").write_text(PARTS.replace("dynamic(C, state", "dynamic(Cx, state"))
+    uri, found = await _opened(client, folder / "plant.pog", four)
+    assert [d.code for d in found] == ["P201"], [d.message for d in found]
+    (diagnostic,) = found
+    assert diagnostic.range.start == _at(four, 'import "parts.pog"')
+    assert any(Path(_path_of_uri(r.location.uri)).name == "parts.pog" and r.location.range.start.line == 5
+               for r in diagnostic.related_information or [])

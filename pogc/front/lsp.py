@@ -95,13 +95,14 @@ def _fixes(diagnostic: Diagnostic) -> dict:
     return found
 
 
-def to_lsp(diagnostic: Diagnostic, path: str) -> types.Diagnostic:
-    """One of pogc's diagnostics for the document at `path`: its primary span there (or the file's first line
-    when it is in a file this one imports, whose position is then said in the message), its labels as related
-    information, its hints after its message, the mechanical fixes its hints name as its `data`."""
+def to_lsp(diagnostic: Diagnostic, path: str, imported_at: types.Range | None = None) -> types.Diagnostic:
+    """One of pogc's diagnostics for the document at `path`: its primary span there (or, when it is in a file
+    this one imports, the import statement `imported_at`, else the first line, with its own position said in
+    the message and given as related information), its labels as related information, its hints after its
+    message, the mechanical fixes its hints name as its `data`."""
     here = diagnostic.span is not None and Path(diagnostic.span.file).resolve() == Path(path).resolve()
-    where = _range(diagnostic.span) if here and diagnostic.span else types.Range(types.Position(0, 0),
-                                                                                  types.Position(0, 0))
+    where = _range(diagnostic.span) if here and diagnostic.span else (
+        imported_at or types.Range(types.Position(0, 0), types.Position(0, 0)))
     # model text (a name, a doc string) in a message is escaped as the command line escapes it
     message = terminal_text(diagnostic.message)
     if diagnostic.span is not None and not here:
@@ -109,8 +110,11 @@ def to_lsp(diagnostic: Diagnostic, path: str) -> types.Diagnostic:
     if diagnostic.label:
         message += f" ({terminal_text(diagnostic.label)})"
     message += "".join(f"\nhelp: {terminal_text(hint)}" for hint in diagnostic.hints)
+    notes = list(diagnostic.notes)
+    if diagnostic.span is not None and not here:
+        notes.insert(0, ("where the imported file says it", diagnostic.span))
     related = [types.DiagnosticRelatedInformation(types.Location(Path(span.file).resolve().as_uri(), _range(span)),
-                                                  terminal_text(note)) for note, span in diagnostic.notes]
+                                                  terminal_text(note)) for note, span in notes]
     fixes = _fixes(diagnostic)
     if "replace" in fixes and not here:
         del fixes["replace"]  # the span is in another file
@@ -145,11 +149,45 @@ def check_document(text: str, path: str, settings: Settings = Settings(), import
                              imports=imports)
     except PogError as error:
         read = frozenset(str(Path(f).resolve()) for f in error.sources if not f.startswith("<"))
-        return Checked([to_lsp(d, path) for d in error.diagnostics], None, read)
+        imports_at = _import_ranges(text, path, settings.search_path)
+        found_lsp: list[types.Diagnostic] = []
+        for d in error.diagnostics:
+            other = Path(d.span.file).resolve() if d.span is not None else None
+            shown = to_lsp(d, path, imports_at.get(str(other)) if other is not None else None)
+            # an error in a library placed by 4 instances is one error, said once at its import
+            if not any(_same(shown, earlier) for earlier in found_lsp):
+                found_lsp.append(shown)
+        return Checked(found_lsp, None, read)
     if isinstance(found, Model):
         read = frozenset(str(Path(f).resolve()) for f in found.looked_at if os.path.exists(f))
         return Checked([], found, read)
     return Checked([], None, frozenset())
+
+
+def _same(a: types.Diagnostic, b: types.Diagnostic) -> bool:
+    return (a.code, a.message, a.range) == (b.code, b.message, b.range)
+
+
+def _import_ranges(text: str, path: str, search_path: tuple[str, ...] = ()) -> dict[str, types.Range]:
+    """Each file this document's imports may name, with the range of its import statement: the path resolved
+    in each place an import looks (beside the document, the search path, the block library)."""
+    found: dict[str, types.Range] = {}
+    lines = text.split("\n")
+    for match in _IMPORT_LINE.finditer(text):
+        line = text.count("\n", 0, match.start())
+        start = len(lines[line]) - len(lines[line].lstrip())
+        where = types.Range(types.Position(line, start), types.Position(line, len(lines[line].rstrip())))
+        for place in (Path(path).parent, *map(Path, search_path), *map(Path, _library_places())):
+            try:
+                found.setdefault(str((place / match.group(1)).resolve()), where)
+            except (OSError, RuntimeError, ValueError):
+                continue
+    return found
+
+
+def _library_places() -> list[str]:
+    library = library_root()
+    return [str(library)] if library else []
 
 
 def _word_at(text: str, position: types.Position) -> str:
