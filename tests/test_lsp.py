@@ -442,3 +442,27 @@ async def test_an_error_in_a_library_placed_four_times_is_one_diagnostic_at_its_
     assert diagnostic.range.start == _at(four, 'import "parts.pog"')
     assert any(Path(_path_of_uri(r.location.uri)).name == "parts.pog" and r.location.range.start.line == 5
                for r in diagnostic.related_information or [])
+
+
+@pytest.mark.asyncio
+async def test_signature_help_inside_a_kind_and_a_library_subsystem(workspace_client: LanguageClient, two_files):
+    """#48 item 11, in part: inside `dynamic(` and `fluid.pipe(`, the arguments, the one being typed active."""
+    client, folder = workspace_client, two_files
+    typing = PLANT.replace('block out:   fluid.restriction(R = R1)          "outlet"',
+                           'block out:   fluid.restriction(R = R1)          "outlet"\n'
+                           "block half: dynamic(1, state = \nblock p2: fluid.pipe(L = 1, R")
+    uri, _ = await _opened(client, folder / "plant.pog", typing)
+    ident = types.TextDocumentIdentifier(uri)
+    end_of = {text: _at(typing, text, len(text)) for text in ("dynamic(1, state = ", "fluid.pipe(L = 1, R")}
+    help_at = client.text_document_signature_help_async
+    kind = await help_at(types.SignatureHelpParams(ident, end_of["dynamic(1, state = "]))
+    (signature,) = kind.signatures
+    labels = [signature.label[start:end] for start, end in (p.label for p in signature.parameters)]
+    assert signature.label.startswith("dynamic(") and "state" in labels
+    assert labels[kind.active_parameter] == "state"  # the keyword being typed, not the second position
+    pipe = await help_at(types.SignatureHelpParams(ident, end_of["fluid.pipe(L = 1, R"]))
+    (signature,) = pipe.signatures
+    labels = [signature.label[start:end] for start, end in (p.label for p in signature.parameters)]
+    assert labels == ["L = ...", "R = ..."] and pipe.active_parameter == 1
+    outside = await help_at(types.SignatureHelpParams(ident, types.Position(0, 0)))
+    assert outside is None

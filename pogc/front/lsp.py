@@ -494,6 +494,33 @@ def _completion_context(text: str, position: types.Position) -> tuple[str, str]:
     return "name", ""
 
 
+def _open_call(text: str, position: types.Position) -> tuple[str, str] | None:
+    """The call the cursor is inside on its line (`fluid.pipe`, and what is written after its `(`), or None."""
+    lines = text.splitlines()
+    line = lines[position.line][:position.character] if position.line < len(lines) else ""
+    depth = 0
+    for k in range(len(line) - 1, -1, -1):
+        if line[k] == ")":
+            depth += 1
+        elif line[k] == "(":
+            if depth == 0:
+                name = re.search(r"([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)?)\s*$", line[:k])
+                return (name.group(1), line[k + 1:]) if name else None
+            depth -= 1
+    return None
+
+
+def _top_level_split(inside: str) -> list[str]:
+    """What is written after a call's `(`, split at its own commas (not those of a nested call or matrix)."""
+    pieces, depth, start = [], 0, 0
+    for k, character in enumerate(inside):
+        depth += {"(": 1, "[": 1, ")": -1, "]": -1}.get(character, 0)
+        if character == "," and depth == 0:
+            pieces.append(inside[start:k])
+            start = k + 1
+    return pieces + [inside[start:]]
+
+
 class Session:
     """One editor's session: the last check of each document, the caches, the limits now in force."""
 
@@ -724,6 +751,59 @@ class Session:
                 for _, s in (navigation.scoped_statements(module) if module is not None else ())
                 if isinstance(s, ast.SubsystemDecl)]
 
+    # ---- signature help ---------------------------------------------------------------------
+
+    def signature_help(self, uri: str, position: types.Position) -> types.SignatureHelp | None:
+        """Inside `dynamic(`, `fluid.pipe(` or a local subsystem's `(`: its arguments, the one being typed
+        active (the keyword written before the cursor, else the count of commas)."""
+        text = self.text(uri)
+        call = _open_call(text, position)
+        if call is None:
+            return None
+        name, inside = call
+        found = self.signature_of(name, text, self.path(uri))
+        if found is None:
+            return None
+        signature, names = found
+        pieces = _top_level_split(inside)
+        keyword = re.match(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*=", pieces[-1])
+        active = names.index(keyword.group(1)) if keyword and keyword.group(1) in names else len(pieces) - 1
+        return types.SignatureHelp([signature], active_signature=0, active_parameter=min(active, len(names)))
+
+    def signature_of(self, name: str, text: str,
+                     path: str) -> tuple[types.SignatureInformation, list[str]] | None:
+        """A kind's or a subsystem's signature (each parameter by its offsets in the label) and its names."""
+        if name in kinds.KINDS:
+            kind = kinds.KINDS[name]
+            names, docs, written = list(kind.allowed), [a.doc for a in kind.arguments], list(kind.allowed)
+            doc = kind.doc
+        else:
+            namespace, _, member = name.rpartition(".")
+            declaration = self.subsystem_named(member, text, path, namespace)
+            if declaration is None:
+                return None
+            names = [p.id for p, _, _ in declaration.params]
+            docs, written, doc = [""] * len(names), [f"{n} = ..." for n in names], declaration.doc
+        label, offsets = f"{name}(", []
+        for k, piece in enumerate(written):
+            label += ", " if k else ""
+            offsets.append((len(label), len(label) + len(piece)))
+            label += piece
+        parameters = [types.ParameterInformation(offset, d or None) for offset, d in zip(offsets, docs)]
+        return types.SignatureInformation(label + ")", doc or None, parameters), names
+
+    def subsystem_named(self, name: str, text: str, path: str, namespace: str) -> ast.SubsystemDecl | None:
+        """The subsystem `name` of the file imported as `namespace` (or of this document when none)."""
+        if namespace:
+            found = next((self.workspace.loader(ast.ImportDecl(m.group(1), ast.Name(namespace, Span.point(path, 1, 1)),
+                                                               Span.point(path, 1, 1)), path)
+                          for m in _IMPORT_LINE.finditer(text) if m.group(2) == namespace), None)
+            module = found[1] if found is not None else None
+        else:
+            module = self.files.document(text, path)
+        return next((s for _, s in (navigation.scoped_statements(module) if module is not None else ())
+                     if isinstance(s, ast.SubsystemDecl) and s.name.id == name), None)
+
     def code_actions(self, uri: str, diagnostics: list[types.Diagnostic]) -> list[types.CodeAction | types.Command]:
         actions: list[types.CodeAction | types.Command] = []
         for diagnostic in diagnostics:
@@ -791,6 +871,8 @@ def server(settings: Settings = Settings()) -> LanguageServer:
     ls.feature(T.TEXT_DOCUMENT_CODE_ACTION, T.CodeActionOptions(code_action_kinds=[T.CodeActionKind.QuickFix]))(
         lambda params: session.code_actions(params.text_document.uri, list(params.context.diagnostics)))
     ls.command(LIMIT_COMMAND)(lambda *arguments: session.raise_limit(_flat(arguments)))
+    ls.feature(T.TEXT_DOCUMENT_SIGNATURE_HELP, T.SignatureHelpOptions(trigger_characters=["(", ","]))(
+        lambda params: session.signature_help(params.text_document.uri, params.position))
     ls.feature(T.TEXT_DOCUMENT_FORMATTING)(
         lambda params: formatting_of(session.text(params.text_document.uri)))
     return ls
