@@ -466,3 +466,27 @@ async def test_signature_help_inside_a_kind_and_a_library_subsystem(workspace_cl
     assert labels == ["L = ...", "R = ..."] and pipe.active_parameter == 1
     outside = await help_at(types.SignatureHelpParams(ident, types.Position(0, 0)))
     assert outside is None
+
+
+@pytest.mark.asyncio
+async def test_hover_on_a_section_a_bound_name_and_a_parameter_in_a_converting_unit(client: LanguageClient,
+                                                                                    tmp_path):
+    """#48 item 11, in part: hover on `(2)`, on `delta` in a law, and a parameter's default in SI units."""
+    text = ("model m\nparam L: positive = 100 [mH]  \"inductance\"\nparam k: positive = 2\n"
+            "block i: dynamic(L, state = through) [A]\nblock r: static(law = k * delta) [V]\n"
+            "chain { 0 -> (1) i (2) r (3) <- 0 }\n")
+    path = tmp_path / "m.pog"
+    path.write_text(text)
+    uri, found = await _opened(client, path, text)
+    assert found == []
+    ident = types.TextDocumentIdentifier(uri)
+
+    async def hover(needle: str, offset: int = 0) -> str:
+        shown = await client.text_document_hover_async(types.HoverParams(ident, _at(text, needle, offset)))
+        assert shown is not None, needle
+        return shown.contents.value
+
+    section = await hover("(2)", 1)
+    assert "**section** `(2)`" in section and "`i` (left)" in section and "`r` (right)" in section
+    assert "bound name** `delta`" in await hover("delta")
+    assert "default in SI units: 0.1" in await hover("param L", 6)

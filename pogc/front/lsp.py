@@ -22,7 +22,7 @@ import re
 import stat
 import sys
 from collections import OrderedDict
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -439,7 +439,8 @@ def _fenced(text: str, language: str = "") -> str:
     return f"{fence}{language}\n{text}\n{fence}"
 
 
-def _hover_markdown(statement: ast.Statement, text: str, word: str, rows: list[str]) -> str:
+def _hover_markdown(statement: ast.Statement, text: str, word: str, rows: list[str],
+                    notes: Sequence[str] = ()) -> str:
     """The hover of a declaration; the model's text in it (the statement, its unit, its doc) stays text."""
     written = _source_of(text, statement.span) if text else ""
     kind = ast.keyword_of(statement)
@@ -450,9 +451,50 @@ def _hover_markdown(statement: ast.Statement, text: str, word: str, rows: list[s
     doc = getattr(statement, "doc", "")
     if doc:
         parts.append(md_text(doc))
+    parts.extend(notes)
     if rows:
         parts.append("state equation" + ("s" if len(rows) > 1 else "") + ":\n\n" + _fenced("\n".join(rows)))
     return "\n\n".join(parts)
+
+
+def _kind_hover(word: str) -> str:
+    kind = kinds.KINDS[word]
+    return f"**block kind** `{word}`\n\n{kind.doc}\n\n```pog\n{kind.example.strip()}\n```"
+
+
+def _bound_hover(word: str) -> str:
+    """`delta` and `q`, the names a kind's argument binds (inside `law`, `energy`): what they stand for."""
+    bound = [(kind.name, argument) for kind in kinds.KINDS.values() for argument in kind.arguments
+             if argument.binds == word]
+    if not bound:
+        return ""
+    inside = ", ".join(f"`{argument.name}` of `{kind}`" for kind, argument in bound)
+    return f"**bound name** `{word}`, inside {inside}\n\n" + md_text(bound[0][1].doc)
+
+
+def _section_hover(model: Model | None, label: str, top: bool) -> str:
+    """A power section: its kind and the blocks on each side, from the document's last check that compiled."""
+    label = label.removeprefix("(").removesuffix(")")  # the symbol is named as written, `(2)`
+    text = f"**section** `({label})`: a power section, the pair of signals whose product is the power there"
+    if model is None or not top:
+        return text
+    try:
+        section = model.graph.section(label)
+    except KeyError:
+        return text
+    sides = [", ".join(f"`{model.graph.element(e).name}`" for e in ids) or "nothing" for ids in
+             (section.left, section.right)]
+    kind = f"; its upper signal is the {section.kind} one" if section.kind else ""
+    return f"{text}{kind}\n\nbetween {sides[0]} (left) and {sides[1]} (right), {section.dim} wide"
+
+
+def _in_si(model: Model, name: str) -> list[str]:
+    """A parameter's default in SI units, where its unit converts (`1 [mH]` is 0.001)."""
+    bound = model.value_bounds.get(name)
+    record = next((p for p in model.param_records if p.name == name), None)
+    if bound is None or record is None or (bound.factor, bound.offset) == (1.0, 0.0):
+        return []
+    return [f"default in SI units: {float(record.default) * bound.factor + bound.offset:.6g}"]
 
 
 def _declaration(module: ast.Module, symbol: navigation.Symbol) -> ast.Statement | None:
@@ -618,28 +660,30 @@ class Session:
 
     def hover(self, uri: str, position: types.Position) -> types.Hover | None:
         path, found = self.under(uri, position)
+        last = self.checked.get(uri)
+        model = last.model if last is not None else None
         if found is None:
             word = _word_at(self.text(uri), position)
-            if word not in kinds.KINDS:
-                return None
-            kind = kinds.KINDS[word]
-            return types.Hover(types.MarkupContent(types.MarkupKind.Markdown, (
-                f"**block kind** `{word}`\n\n{kind.doc}\n\n```pog\n{kind.example.strip()}\n```")))
+            shown = _kind_hover(word) if word in kinds.KINDS else _bound_hover(word)
+            return types.Hover(types.MarkupContent(types.MarkupKind.Markdown, shown)) if shown else None
         symbol = found.symbol
+        if symbol.kind == "section":
+            return types.Hover(types.MarkupContent(types.MarkupKind.Markdown,
+                                                   _section_hover(model, symbol.name, not symbol.scope)))
         module = self.files.module(symbol.file)
         statement = _declaration(module, symbol) if module is not None else None
         if statement is None:
             return None
-        last = self.checked.get(uri)
-        model = last.model if last is not None else None
         rows = state_rows(model, symbol.name) if (model is not None and symbol.kind == "block"
                                                    and symbol.file == path and not symbol.scope) else []
+        notes = _in_si(model, symbol.name) if (model is not None and symbol.kind == "param" and symbol.file == path
+                                               and not symbol.scope) else []
         source = self.open_text(symbol.file)
         if source is None:
             source = self.files.read(Path(symbol.file), self.settings.limits.source_size + 1).decode("utf-8",
                                                                                                      "replace")
         return types.Hover(types.MarkupContent(types.MarkupKind.Markdown,
-                                               _hover_markdown(statement, source, symbol.name, rows)))
+                                               _hover_markdown(statement, source, symbol.name, rows, notes)))
 
     def definition(self, uri: str, position: types.Position) -> types.Location | None:
         _, found = self.under(uri, position)
