@@ -50,6 +50,7 @@ from pogc.importing.load import import_file
 from pogc.report.analysis import Report, with_trajectory
 from pogc.report.analysis import analyse as structure
 from pogc.running.runs import refuse_above_limits
+from pogc.running.runtime import ATOL, RTOL
 from pogc.running.signals import Signal
 from pogc.running.simulation import Batch, Trajectory, columns_of
 from pogc.running.simulation import simulate as run
@@ -111,9 +112,11 @@ def invert(model: Model, input_name: str, output_name: str) -> Model:
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
-             signals: Mapping[str, Signal] | None = None, every: int = 1) -> Trajectory:
-    """Run the model's generated simulator (`python` or `c`)."""
-    return run(model, target, t_end, dt, method, dict(signals or {}), every)
+             signals: Mapping[str, Signal] | None = None, every: int = 1, rtol: float = RTOL,
+             atol: float = ATOL) -> Trajectory:
+    """Run the model's generated simulator (`python` or `c`); `rtol` and `atol` are the adaptive method's
+    tolerances of each step (`atol` in each state's unit)."""
+    return run(model, target, t_end, dt, method, dict(signals or {}), every, rtol, atol)
 
 
 def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: str = "rk4", params=None,

@@ -18,6 +18,7 @@ import numpy as np
 from pogc.ground.diagnostics import Diagnostic, PogError
 from pogc.ground.limits import Limits
 from pogc.ground.writer import STDOUT, is_pogc_csv, said_written, write_output
+from pogc.running.runtime import ATOL, RTOL
 
 if TYPE_CHECKING:
     from pogc.running.runtime import Trajectory
@@ -36,8 +37,13 @@ class Runner(Protocol):
 
     def step_warning(self, method: str, dt: float) -> str | None: ...
 
-    def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1
-            ) -> Trajectory: ...
+    def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1,
+            rtol: float = RTOL, atol: float = ATOL) -> Trajectory: ...
+
+
+def tolerances(args) -> dict[str, float]:
+    """The adaptive method's `--rtol` and `--atol` where the command line gives them."""
+    return {name: value for name in ("rtol", "atol") if (value := getattr(args, name, None)) is not None}
 
 
 def _steps_and_rows(t_end: float, dt: float, every: int) -> tuple[int, int]:
@@ -107,7 +113,7 @@ def simulate_and_write(runner: Runner, args, signals: dict[str, Signal],
     """`pogc simulate` after its model and `refuse_above_limits`: the run, its checks, its CSV (and the plot
     `plot` draws)."""
     plan(runner, args, signals)
-    trajectory = runner.run(args.t_end, args.dt, args.method, signals, args.every)
+    trajectory = runner.run(args.t_end, args.dt, args.method, signals, args.every, **tolerances(args))
     check_balance(trajectory)
     if args.csv:
         text = trajectory.to_csv()  # the header first: pandas, spreadsheets and numpy read it as it is

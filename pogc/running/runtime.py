@@ -304,11 +304,12 @@ class Library:
                 entry.values = values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         return tables, len(names), keep
 
-    def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1) -> Trajectory:
+    def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1,
+            rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
         """One run at the default parameters; a progress bar on a terminal (called back about 200 times)."""
         progress = Progress()
         data = self.run_batch(t_end, dt, method, [self.defaults()], [signals], every,
-                              progress=progress if progress.enabled else None)
+                              progress=progress if progress.enabled else None, rtol=rtol, atol=atol)
         return Trajectory(self.columns, data[0], "c", method, t_end, dt, self.units)
 
     def _method_flags(self, method: str, books: bool) -> int:

@@ -22,7 +22,9 @@ from pogc.ground import cache, toolchain
 from pogc.ground.diagnostics import PogError
 from pogc.ground.methods import scheme_for
 from pogc.running.runtime import (  # what a run gives back, re-exported: pogc.running.simulation is where users look
+    ATOL,
     BOOKS,
+    RTOL,
     Batch,
     Kernel,
     Library,
@@ -216,12 +218,12 @@ def _cached_module(model: Model):
 
 
 def simulate_python(model: Model, t_end: float, dt: float, method: str, signals: dict[str, Signal],
-                    every: int = 1) -> Trajectory:
+                    every: int = 1, rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
     module = load_simulator(model)
     converted = {key: module.Signal(s.times, s.values) for key, s in signals.items()}
     progress = Progress()
     try:
-        result = _python_run(model, module, t_end, dt, method, converted, every, None, progress)
+        result = _python_run(model, module, t_end, dt, method, converted, every, None, progress, rtol, atol)
     finally:
         progress.close()
     return Trajectory(columns_of(model, module.OUTPUTS), _python_rows(result, None), "python", method, t_end, dt,
@@ -288,9 +290,9 @@ def c_library(model: Model) -> CLibrary:
 
 
 def simulate_c(model: Model, t_end: float, dt: float, method: str, signals: dict[str, Signal],
-               every: int = 1) -> Trajectory:
+               every: int = 1, rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
     """One run of the C simulator, called in this process through ctypes (no CSV in between)."""
-    return c_library(model).run(t_end, dt, method, signals, every)
+    return c_library(model).run(t_end, dt, method, signals, every, rtol, atol)
 
 
 class PythonRunner:
@@ -304,8 +306,9 @@ class PythonRunner:
     def step_warning(self, method: str, dt: float) -> str | None:
         return step_warning(self.model, method, dt, "python")
 
-    def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1) -> Trajectory:
-        return simulate_python(self.model, t_end, dt, method, signals, every)
+    def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1,
+            rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
+        return simulate_python(self.model, t_end, dt, method, signals, every, rtol, atol)
 
 
 def runner(model: Model, target: str) -> CLibrary | PythonRunner:
@@ -382,10 +385,10 @@ def scheme(model: Model, method: str) -> str:
 
 
 def _python_run(model: Model, module, t_end: float, dt: float, method: str, signals: dict, every: int, p,
-                progress=None):
+                progress=None, rtol: float = RTOL, atol: float = ATOL):
     try:
         return module.simulate(t_end, dt, scheme(model, method), p=p, signals=signals, every=every,
-                               progress=progress)
+                               progress=progress, rtol=rtol, atol=atol)
     except module.NotFinite as error:
         raise not_finite(model, str(error), method, dt, "python") from None
     except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError) as error:
@@ -405,6 +408,7 @@ def _python_rows(result: dict, k: int | None) -> np.ndarray:
 
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
-             signals: dict[str, Signal] | None = None, every: int = 1) -> Trajectory:
+             signals: dict[str, Signal] | None = None, every: int = 1, rtol: float = RTOL,
+             atol: float = ATOL) -> Trajectory:
     run = {"python": simulate_python, "c": simulate_c}[target]
-    return run(model, t_end, dt, method, dict(signals or {}), every)
+    return run(model, t_end, dt, method, dict(signals or {}), every, rtol, atol)

@@ -101,6 +101,10 @@ def add_simulate_arguments(sim: argparse.ArgumentParser) -> None:
     add_method(sim, "rk4")
     add_overrides(sim)
     add_signals(sim)
+    sim.add_argument("--rtol", type=float, default=None, metavar="R",
+                     help="with --method adaptive: the relative tolerance of each step (default 1e-8)")
+    sim.add_argument("--atol", type=float, default=None, metavar="A",
+                     help="with --method adaptive: the absolute tolerance, in each state's unit (default 1e-10)")
     sim.add_argument("--csv", metavar="OUT.csv", help="write the trajectory here")
     sim.add_argument("--plot", metavar="OUT.png", help="plot the main states and the power balance here")
     sim.add_argument("--plot-states", metavar="NAMES", help="comma-separated blocks with a state and outputs to "
