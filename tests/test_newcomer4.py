@@ -25,7 +25,7 @@ def test_a_misspelt_argument_of_a_kind_gets_a_did_you_mean(tmp_path, capsys):
     assert "`dynamic` has no argument `stat`" in err and "did you mean `state`?" in err
 
 
-@pytest.mark.parametrize("unit, meant", [("kN/mmm", "kN/mm"), ("kgg*m", "kg*m"), ("Ohm", "ohm")])
+@pytest.mark.parametrize("unit, meant", [("kN/mmm", "kN/mm"), ("kgg*m", "kg*m"), ("OHM", "ohm")])
 def test_a_misspelt_unit_is_suggested_whole(tmp_path, capsys, unit, meant):
     """The suggestion is the unit the fix makes (a code action replaces the whole `[...]` with it)."""
     err = _error(tmp_path, capsys, "= 10   [ohm]", f"= 10 [{unit}]")

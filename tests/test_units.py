@@ -118,7 +118,7 @@ def test_set_and_input_values_with_a_unit_convert_into_the_declared_unit(tmp_pat
         pogc.load(path, L="5 kg")
     assert "`kg` is in kg, but `L` is declared in [mH]" in raised.value.diagnostics[0].message
     with pytest.raises(PogError) as raised:
-        pogc.load(path, L="5 kOhm")
+        pogc.load(path, L="5 kOHM")  # (`kOhm` is Modelica's spelling, read as `kohm`)
     assert "did you mean `kohm`" in raised.value.diagnostics[0].message
     run = pogc.simulate(in_henry, "python", 0.05, 1e-4, signals={"V": Signal((0.0,), (0.5,))})
     # 0.5 V over 2 ohm, shown in mA: the output is converted out of SI
@@ -418,3 +418,17 @@ def test_the_documented_models_compile_and_check_their_units(document):
     assert models
     for text in models:
         assert pogc.compile_source(text, "doc.pog", units="check").units.checked > 0
+
+
+@pytest.mark.parametrize("modelica, pint_spelling", [("N.m", "N*m"), ("m/s2", "m/s^2"), ("kg.m2", "kg*m^2"),
+                                                     ("s-1", "1/s"), ("Ohm", "ohm"), ("kOhm", "kohm"),
+                                                     ("m3/s", "m^3/s")])
+def test_modelica_unit_strings_read_as_pints_spelling(modelica, pint_spelling):
+    """#49 item 4, in part: the field's convention (Modelica, FMI) beside pint's: the same dimension and factor,
+    the text kept as the user wrote it."""
+    from pogc.ground.units import parse
+
+    found = parse([modelica, pint_spelling])
+    assert found[modelica].text == modelica
+    assert (found[modelica].dimension, found[modelica].factor) == (found[pint_spelling].dimension,
+                                                                 found[pint_spelling].factor)

@@ -211,7 +211,36 @@ def _registry():
     return _REGISTRY[0]
 
 
+# Modelica's (and FMI's) unit strings, the field's convention: factors joined by `.`, integer exponents after the
+# name (`N.m`, `m/s2`, `kg.m2`, `s-1`), `Ohm` for the ohm.  Read as pint's spelling when pint's own fails.
+_MODELICA = re.compile(r"[A-Za-z_°%]+(?:-?[0-9]+)?(?:[./][A-Za-z_°%]+(?:-?[0-9]+)?)*|1/[A-Za-z_°%]+(?:-?[0-9]+)?")
+_MODELICA_FACTOR = re.compile(r"([A-Za-z_°%]+)(-?[0-9]+)?")
+
+
+def modelica_spelling(text: str) -> str | None:
+    """pint's spelling of a Modelica unit string (`N.m` -> `N*m`, `m/s2` -> `m/s^2`, `kOhm` -> `kohm`), or None
+    when the text is not one or reads the same."""
+    if not _MODELICA.fullmatch(text):
+        return None
+
+    def factor(found: re.Match) -> str:
+        name = re.sub(r"Ohm$", "ohm", found.group(1))
+        return name + (f"^{found.group(2)}" if found.group(2) else "")
+    spelled = _MODELICA_FACTOR.sub(factor, text).replace(".", "*")
+    return spelled if spelled != text else None
+
+
 def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
+    found = _from_pint_spelling(registry, text, suggest)
+    alternative = modelica_spelling(text) if isinstance(found, UnitProblem) else None
+    if alternative is not None:
+        unit = _from_pint_spelling(registry, alternative, False)
+        if isinstance(unit, Unit):
+            return unit._replace(text=text)
+    return found
+
+
+def _from_pint_spelling(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
     import tokenize
 
     import pint
