@@ -5,7 +5,6 @@ own, since the framing bugs are there."""
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import sys
@@ -16,7 +15,7 @@ import pytest
 from conftest import ROOT
 
 pytest.importorskip("pygls")
-from support.rawlsp import RawServer, frame  # noqa: E402
+from support.rawlsp import Chunked, RawServer, frame  # noqa: E402
 
 from pogc.front import framing  # noqa: E402
 from pogc.front.lsp import Files, Settings, server  # noqa: E402
@@ -67,25 +66,13 @@ def test_frames_split_anywhere_and_joined_anyhow_read_as_written():
                 for k in range(5)]
     data = b"".join(frame(m) for m in messages)
     for size in (1, 7, 64, len(data)):
-        stream = _Chunked(data, size)
+        stream = Chunked(data, size)
         frames = framing.Frames(stream, log=lambda text: None)
         read = []
         while (line := frames.readline()) != b"":
             if line == b"\r\n":
                 read.append(json.loads(frames.read()))
         assert read == messages, size
-
-
-class _Chunked(io.RawIOBase):
-    def __init__(self, data: bytes, size: int):
-        self.data, self.size = data, size
-
-    def read1(self, n: int = -1) -> bytes:
-        piece, self.data = self.data[:self.size], self.data[self.size:]
-        return piece
-
-    def fileno(self) -> int:
-        raise OSError("not a file")
 
 
 def _workspace(tmp_path: Path) -> Path:

@@ -169,8 +169,9 @@ def test_a_chain_of_2000_connection_blocks_derives_without_recursion(tmp_path):
     assert model.states == ("a", "b")
 
 
-@pytest.mark.parametrize("law", ["1/0^(1/u)*delta", "delta/0^u", "0^(u - 3)*delta"])
-def test_zero_to_a_power_of_unknown_sign_is_P405_at_check(tmp_path, capsys, law):
+@pytest.mark.parametrize("law", ["1/0^(1/u)*delta", "delta/0^u", "0^(u - 3)*delta", "log(0)*delta",
+                                 "tan(pi/2)*delta"])
+def test_zero_to_a_power_of_unknown_sign_or_a_function_at_a_pole_is_P405_at_check(tmp_path, capsys, law):
     text = (f"model m\ninput u = 2\nblock q: dynamic(1)\nblock r: static(law = {law})\n"
             "chain { 0 -> (1) q (2) r (3) <- 0 }\n")
     refused(capsys, ["check", _model(tmp_path, text)], "P405")
@@ -185,25 +186,22 @@ def test_an_equilibrium_guess_of_1e308_is_one_error_and_lapack_prints_nothing(tm
 
 # ---- 17-19: files ---------------------------------------------------------------------------------
 
-def test_fmt_in_a_directory_it_cannot_write_is_P505_and_the_file_is_whole(tmp_path, capsys, monkeypatch):
+def _failing(error: OSError):
+    def fail(*args, **kwargs):
+        raise error
+    return fail
+
+
+@pytest.mark.parametrize("where, error", [("tempfile.mkstemp", PermissionError(13, "Permission denied")),
+                                          ("os.replace", OSError(28, "No space left on device"))],
+                         ids=["a read-only directory", "a full disk"])
+def test_fmt_that_cannot_write_is_P505_the_file_whole_and_no_temporary_left(tmp_path, capsys, monkeypatch,
+                                                                           where, error):
     path = _model(tmp_path, "model   m\nblock x: dynamic(1)\nchain { 0 -> (1) x (2) <- 0 }\n")
     before = Path(path).read_bytes()
-
-    def read_only(*args, **kwargs):
-        raise PermissionError(13, "Permission denied")
-    monkeypatch.setattr(writer.tempfile, "mkstemp", read_only)
+    module, name = where.split(".")
+    monkeypatch.setattr(getattr(writer, module), name, _failing(error))
     assert "cannot rewrite" in refused(capsys, ["fmt", path], "P505")
-    assert Path(path).read_bytes() == before
-
-
-def test_a_full_disk_during_fmt_is_P505_and_leaves_no_temporary(tmp_path, capsys, monkeypatch):
-    path = _model(tmp_path, "model   m\nblock x: dynamic(1)\nchain { 0 -> (1) x (2) <- 0 }\n")
-    before = Path(path).read_bytes()
-
-    def full(*args, **kwargs):
-        raise OSError(28, "No space left on device")
-    monkeypatch.setattr(writer.os, "replace", full)
-    refused(capsys, ["fmt", path], "P505")
     assert Path(path).read_bytes() == before and sorted(os.listdir(tmp_path)) == ["m.pog"]
 
 

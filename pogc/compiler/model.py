@@ -45,14 +45,6 @@ class Model:
     (`checked`, `graph`, `space`) stay reachable for tests and scripts.
     """
 
-    # a notebook front end's display protocol (pogc.ground.display): the views import only when shown
-    def _repr_html_(self) -> str | None:
-        return shown("model_html", self)
-
-    def _repr_latex_(self) -> str | None:
-        return shown("model_latex", self)
-
-
     name: str
     doc: str
     file: str
@@ -204,6 +196,13 @@ class Model:
         for record in records:
             found.setdefault(record.name, record.unit)  # the first of a name, as a search in this order finds
         return MappingProxyType(found)
+
+    # a notebook front end's display protocol (pogc.ground.display): the views import only when shown
+    def _repr_html_(self) -> str | None:
+        return shown("model_html", self)
+
+    def _repr_latex_(self) -> str | None:
+        return shown("model_latex", self)
 
     @cached_property
     def value_bounds(self) -> Mapping[str, Bound]:

@@ -170,24 +170,20 @@ def _same(a: types.Diagnostic, b: types.Diagnostic) -> bool:
 
 def _import_ranges(text: str, path: str, search_path: tuple[str, ...] = ()) -> dict[str, types.Range]:
     """Each file this document's imports may name, with the range of its import statement: the path resolved
-    in each place an import looks (beside the document, the search path, the block library)."""
+    in each place compose looks (`import_places`: beside the document, the search path, the block library)."""
     found: dict[str, types.Range] = {}
     lines = text.split("\n")
+    places = [place for place, _ in import_places(path, search_path, Path(path).parent)]
     for match in _IMPORT_LINE.finditer(text):
         line = text.count("\n", 0, match.start())
         start = len(lines[line]) - len(lines[line].lstrip())
         where = types.Range(types.Position(line, start), types.Position(line, len(lines[line].rstrip())))
-        for place in (Path(path).parent, *map(Path, search_path), *map(Path, _library_places())):
+        for place in places:
             try:
                 found.setdefault(str((place / match.group(1)).resolve()), where)
             except (OSError, RuntimeError, ValueError):
                 continue
     return found
-
-
-def _library_places() -> list[str]:
-    library = library_root()
-    return [str(library)] if library else []
 
 
 def _word_at(text: str, position: types.Position) -> str:

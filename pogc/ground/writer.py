@@ -189,8 +189,8 @@ def _alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except (PermissionError, OverflowError, OSError):
-        return True  # another user's process, or a number no process has: left alone
+    except (OverflowError, OSError):  # PermissionError among them: another user's process, left alone
+        return True
     return True
 
 

@@ -188,7 +188,6 @@ class Report:
 
 def _uniform(value):
     """The coefficient of a vector block as `c` when it is `c * I`."""
-
     scalar = uniform_scalar(value)
     return value if scalar is None else scalar
 

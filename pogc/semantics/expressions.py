@@ -418,10 +418,12 @@ def _binary(node: ast.Binary, left, right, limits: Limits):
 _NOT_FINITE = (sp.zoo, sp.nan, sp.oo, -sp.oo)
 
 
-def _finite(value, node: ast.Binary):
-    """A quotient or a power, unless sympy made it infinite or undefined (`1/0^(1/u)` is `zoo^(1/u)`)."""
+def _finite(value, node: ast.Binary | ast.Call):
+    """A quotient, a power or a function's value, unless sympy made it infinite or undefined (`1/0^(1/u)` is
+    `zoo^(1/u)`, `log(0)` and `tan(pi/2)` are `zoo`): a generator has no code for those."""
     if value.has(*_NOT_FINITE):
-        raise fail("P405", "this is not a finite value (it divides by zero)", node.span, "not finite")
+        raise fail("P405", "this is not a finite value (a division by zero, or a function at a pole)", node.span,
+                   "not finite")
     return value
 
 
@@ -514,7 +516,7 @@ def _call_builtin(node: ast.Call, scope: Scope):
     name = node.function.id
     if name in UNARY_FUNCTIONS:
         _arity(node, 1)
-        return normalise(_elementwise(UNARY_FUNCTIONS[name])(_evaluate(node.args[0], scope)))
+        return _finite(normalise(_elementwise(UNARY_FUNCTIONS[name])(_evaluate(node.args[0], scope))), node)
     if name in ("min", "max", "atan2"):
         _arity(node, 2)
         a, b = (_evaluate(arg, scope) for arg in node.args)

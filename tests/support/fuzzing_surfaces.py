@@ -15,6 +15,7 @@ import traceback
 from pathlib import Path
 
 from support.fuzzing import FILE, Outcome, _positioned
+from support.rawlsp import Chunked
 
 ROOT = Path(__file__).resolve().parents[2]
 # Python's words, which a message of pogc's never quotes (`Fraction(1, 0)`, `KeyError: 'ohm'`)
@@ -58,7 +59,7 @@ def run_frames_case(messages: list[tuple[dict, str]], seed: int = 0) -> Outcome:
     data = b"".join(_framed(m, framing, rng) for m, framing in messages)
     sent = [json.dumps(m, ensure_ascii=False).encode("utf-8") for m, _ in messages]
     try:
-        frames = Frames(_Stream(data, rng.choice((1, 3, 64, 1 << 16))), log=lambda text: None)
+        frames = Frames(Chunked(data, rng.choice((1, 3, 64, 1 << 16))), log=lambda text: None)
         read = []
         for _ in range(4 * len(messages) + 8):  # a bound: each message gives at most its two header lines
             line = frames.readline()
@@ -76,20 +77,6 @@ def run_frames_case(messages: list[tuple[dict, str]], seed: int = 0) -> Outcome:
     if not read or read[-1].strip() != sent[-1]:
         return Outcome("crash", time.monotonic() - start, "the last message, framed right, was not read")
     return Outcome("ok", time.monotonic() - start)
-
-
-class _Stream(io.RawIOBase):
-    """Bytes arriving `size` at a time, not a file descriptor (so no pause is ever seen)."""
-
-    def __init__(self, data: bytes, size: int):
-        self.data, self.size = data, size
-
-    def read1(self, n: int = -1) -> bytes:
-        piece, self.data = self.data[:self.size], self.data[self.size:]
-        return piece
-
-    def fileno(self) -> int:
-        raise OSError("not a file")
 
 
 # ---- unit strings ------------------------------------------------------------------------------------

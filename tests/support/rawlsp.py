@@ -3,6 +3,7 @@ own client, so that a frame's `Content-Length` can be wrong."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import queue
@@ -83,3 +84,18 @@ class RawServer:
         self.process.kill()
         _, err = self.process.communicate(timeout=30)
         return err.decode("utf-8", "replace")
+
+
+class Chunked(io.RawIOBase):
+    """Bytes arriving `size` at a time from a stream that is no file descriptor (so a pause is never seen): the
+    server's reader fed as a slow pipe would feed it."""
+
+    def __init__(self, data: bytes, size: int):
+        self.data, self.size = data, size
+
+    def read1(self, n: int = -1) -> bytes:
+        piece, self.data = self.data[:self.size], self.data[self.size:]
+        return piece
+
+    def fileno(self) -> int:
+        raise OSError("not a file")
