@@ -67,7 +67,7 @@ class UnitSummary(NamedTuple):
         return said
 
 
-_unit_text = U.dimension_text
+_unit_text = U.named_text
 
 
 class Origin(NamedTuple):
@@ -84,6 +84,14 @@ class _Signals:
         self.parent: dict = {}
         self.offset: dict = {}
         self.known: dict = {}  # root -> (Dimension, Origin)
+        # the roots a reported contradiction joined: what follows from them repeats that error, and is not said
+        self.poisoned: set = set()
+
+    def poison(self, *nodes) -> None:
+        self.poisoned.update(self.find(v)[0] for v in nodes)
+
+    def is_poisoned(self, *nodes) -> bool:
+        return any(self.find(v)[0] in self.poisoned for v in nodes)
 
     def find(self, v) -> tuple[object, U.Dimension]:
         path = []
@@ -125,6 +133,8 @@ class _Signals:
             return self._contradiction(a, b, ratio)
         self.parent[ra], self.offset[ra] = rb, link
         self.parent.setdefault(rb, rb)
+        if ra in self.poisoned:
+            self.poisoned.add(rb)
         if kb is None and ka is not None:
             self.known[rb] = (U.divide(ka[0], link), ka[1])
         self.known.pop(ra, None)
@@ -162,8 +172,8 @@ class _Units:
         if (message, span) in self.reported:
             return
         self.reported.add((message, span))
-        self.problems.append(Diagnostic(code, message, span, label, tuple(hints),
-                                        tuple((what, where) for what, where in notes if where is not None)))
+        kept = tuple(dict.fromkeys((what, where) for what, where in notes if where is not None))
+        self.problems.append(Diagnostic(code, message, span, label, tuple(hints), kept))
 
     # ---- declared units --------------------------------------------------------------
 
@@ -253,9 +263,9 @@ class _Units:
                 self.dims[name] = declared
                 self.origins[name] = Origin(f"`{name}` is declared in [{decl.unit}]", decl.unit_span)
                 if isinstance(found, tuple) and found != declared and value is not None:
-                    self.error("P702", f"`{name}` is declared in [{decl.unit}] ({_unit_text(declared)}), but its "
+                    self.error("P702", f"`{name}` is declared in [{decl.unit}] ({U.dimension_text(declared)}), but its "
                                        f"value is in {_unit_text(found)}", _span_of(value), "this value",
-                               [f"declare it in [{_unit_text(found)}], or change the value"],
+                               [f"declare it in [{U.dimension_text(found)}], or change the value"],
                                [("declared here", decl.unit_span)])
             elif isinstance(decl, ast.BlockDecl):
                 self.dims[name] = None
@@ -431,6 +441,11 @@ class _Units:
             return positional[kind.positional.index(name)].value
         return None
 
+    def called(self, element: Element, name: str) -> str:
+        """An argument as a message names it: `R`, or `R = b` where it is one name."""
+        value = self.arg(element, name)
+        return f"{name} = `{value.id}`" if isinstance(value, ast.Name) and value.id != name else name
+
     def arg_dim(self, element: Element, name: str, local: Mapping[str, Dim] | None = None) -> Dim:
         return self.infer(self.arg(element, name), local)
 
@@ -458,13 +473,15 @@ class _Units:
             across = self.signals.value(self.slot(section.label, "across"))
             through = self.signals.value(self.slot(section.label, "through"))
             power = self.power_of(section.label)
-            if across and through and U.multiply(across[0], through[0]) != power:
+            if across and through and U.multiply(across[0], through[0]) != power \
+                    and not self.signals.is_poisoned(self.slot(section.label, "across"),
+                                                     self.slot(section.label, "through")):
                 product = U.multiply(across[0], through[0])
                 pseudo = section.label in self.power
                 self.error("P702", f"section ({section.label}) carries {_unit_text(across[0])} x "
                                    f"{_unit_text(through[0])} = {_unit_text(product)}, which is not "
-                                   f"{'its chain' + chr(39) + 's power' if pseudo else 'a power'} "
-                                   f"({_unit_text(power)})", section.span, "not a power section",
+                                   f"{'its chain' + chr(39) + 's power' if pseudo else 'a power'}, "
+                                   f"{_unit_text(power)}", section.span, "not a power section",
                            ["the across and through signals of a power section multiply to a power (W); in an "
                             "electrical analogy, declare it: `analogy [A] = [m^3/s]`; a pseudo-power (pressure "
                             "times mass flow) is declared on its chain: `chain gas [Pa*kg/s] {...}`"],
@@ -495,8 +512,9 @@ class _Units:
                 due = U.multiply(self.power_of(element.left_section), SECOND)
                 if energy != due:
                     what = "an energy" if due == ENERGY else "its chain's power times a second"
+                    needed = f"J ({U.dimension_text(due)})" if due == ENERGY else _unit_text(due)
                     self.error("P702", f"the stored energy of `{element.name}` is in {_unit_text(energy)}, not "
-                                       f"{what} ({_unit_text(due)}{', J' if due == ENERGY else ''})",
+                                       f"{what}, {needed}",
                                _span_of(self.arg(element, "energy")),
                                "not an energy", ["E(q) is an energy: the state's unit times its section's other "
                                                  "signal's, times s"], [(value[1].what, value[1].span)])
@@ -516,25 +534,51 @@ class _Units:
                 return
 
     def relation_fact(self, element: Element, var, dimension: U.Dimension, what: str) -> None:
+        if self.signals.is_poisoned(var):
+            return
         clash = self.signals.fact(var, dimension, Origin(what, element.span))
         if clash is not None:
+            self.signals.poison(var)
             self.mismatch(element, what, dimension, clash[0], clash[1])
 
-    def relation(self, element: Element, a, b, ratio: Dim, what: str) -> None:
+    def relation(self, element: Element, a, b, ratio: Dim, what: str, argument: str | None = None) -> None:
+        """dim(a) = dim(b) * ratio, said by `what` (the block's `argument`, where the ratio is one)."""
         if not isinstance(ratio, tuple):
             return  # unknown, or a number written in place (it adapts: nothing to check)
+        if self.signals.is_poisoned(a, b):
+            self.signals.relate(a, b, ratio)  # joined still, so that what follows from it stays unsaid
+            self.signals.poison(a, b)
+            return
         clash = self.signals.relate(a, b, ratio)
         if clash is not None:
+            self.signals.poison(a, b)
             here, through_b, origin_a, origin_b = clash
+            hints = [_hint(element, what)]
+            if argument is not None:
+                needed = U.divide(U.multiply(ratio, here), through_b)
+                hints.append(f"with the other units as they are, {self.called(element, argument)} would be in "
+                             f"[{U.spelled(needed)}]")
             self.error("P702", f"units disagree at `{element.name}`: {what} gives {_describe(a)} "
                                f"{_unit_text(through_b)}, but it is {_unit_text(here)}", element.span,
-                       "units disagree here", [_hint(element, what)],
-                       [(origin_b.what, origin_b.span), (origin_a.what, origin_a.span), self.instance_of(element)])
+                       "units disagree here", hints,
+                       [*self.argument_units(element), (origin_b.what, origin_b.span), (origin_a.what, origin_a.span),
+                        self.instance_of(element)])
 
     def mismatch(self, element: Element, what: str, found: U.Dimension, known: U.Dimension, origin: Origin) -> None:
         self.error("P702", f"units disagree at `{element.name}`: {what} is in {_unit_text(found)}, but "
                            f"{_unit_text(known)} is needed", element.span, "units disagree here",
-                   [_hint(element, what)], [(origin.what, origin.span), self.instance_of(element)])
+                   [_hint(element, what)],
+                   [*self.argument_units(element), (origin.what, origin.span), self.instance_of(element)])
+
+    def argument_units(self, element: Element) -> list[tuple[str, Span | None]]:
+        """A label at the unit of each parameter, input or let the block's arguments name: one of them is
+        likeliest the unit that is wrong."""
+        decl = self.decls.get(element.name)
+        if not isinstance(decl, ast.BlockDecl):
+            return []
+        named = sorted({name for argument in decl.args for name in _names_in(argument.value)} & set(self.origins))
+        return [(self.origins[name].what, self.origins[name].span) for name in named
+                if not isinstance(self.decls.get(name), ast.BlockDecl)]
 
     def instance_of(self, element: Element) -> tuple[str, Span | None]:
         """Where the block was declared, when that is not where it is placed: the instance of a subsystem, whose
@@ -614,8 +658,11 @@ def _source(check: _Units, element: Element) -> None:
     if kind is None:
         return
     origin = check.origins.get(element.name, Origin(f"input `{element.name}`", element.span))
+    if check.signals.is_poisoned(check.slot(section.label, kind)):
+        return
     clash = check.signals.fact(check.slot(section.label, kind), dim, origin)
     if clash is not None:
+        check.signals.poison(check.slot(section.label, kind))
         check.error("P702", f"units disagree at source `{element.name}`: it gives the {kind} signal of section "
                             f"({section.label}) {_unit_text(dim)}, but it is {_unit_text(clash[0])}", element.span,
                     "units disagree here", ["the input's unit is that of the signal it drives"],
@@ -641,11 +688,12 @@ def _dynamic(check: _Units, element: Element) -> None:
         coefficient = check.arg_dim(element, "L")
         if isinstance(coefficient, tuple):
             check.relation(element, check.slot(left, received), state, U.divide(coefficient, SECOND),
-                           "L times the state's rate")
+                           f"{check.called(element, 'L')} times the state's rate", "L")
     check.relation(element, check.slot(right, received), check.slot(left, received), U.DIMENSIONLESS,
                    "its summation, the same on both sides,")
     if check.arg(element, "energy") is None:
-        check.relation(element, check.slot(left, received), state, check.arg_dim(element, "R"), "R times the state")
+        check.relation(element, check.slot(left, received), state, check.arg_dim(element, "R"),
+                       f"{check.called(element, 'R')} times the state", "R")
     source = check.arg_dim(element, "source")
     if isinstance(source, tuple):
         check.relation_fact(element, check.slot(left, received), source, f"the source of `{element.name}`")
@@ -659,10 +707,10 @@ def _static(check: _Units, element: Element) -> None:
     resistance, conductance = check.arg_dim(element, "R"), check.arg_dim(element, "G")
     if isinstance(resistance, tuple):
         check.relation(element, check.slot(left, "across"), check.slot(left, "through"), resistance,
-                       "R (across = R through)")
+                       f"{check.called(element, 'R')} (across = R through)", "R")
     if isinstance(conductance, tuple):
         check.relation(element, check.slot(left, "through"), check.slot(left, "across"), conductance,
-                       "G (through = G across)")
+                       f"{check.called(element, 'G')} (through = G across)", "G")
     received = _received(check, element)
     if received is None:
         return
@@ -684,9 +732,10 @@ def _connection(check: _Units, element: Element, swaps: bool) -> None:
     left, right = element.left_section, element.right_section
     lower = _other(upper)
     upper_right = lower if swaps else upper
-    check.relation(element, check.slot(right, upper_right), check.slot(left, upper), gain, "the gain K")
+    check.relation(element, check.slot(right, upper_right), check.slot(left, upper), gain,
+                   f"the gain {check.called(element, 'K')}", "K")
     check.relation(element, check.slot(left, lower), check.slot(right, _other(upper_right)), gain,
-                   "the gain K (transposed)")
+                   f"the gain {check.called(element, 'K')} (transposed)")
 
 
 # a kinematic block is in no chain: `_check_kinematics` checks its rate

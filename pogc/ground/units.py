@@ -110,6 +110,46 @@ def dimension_text(dimension: Dimension) -> str:
     return f"{top}/{below[0]}" if len(below) == 1 else f"{top}/({'*'.join(below)})"
 
 
+def _dim(kg: int = 0, m: int = 0, s: int = 0, a: int = 0) -> Dimension:
+    return (kg, m, s, a, 0, 0, 0)
+
+
+# the SI units with names, as a reader says them (a torque and an energy share a dimension)
+_NAMED: dict[Dimension, str] = {
+    _dim(1, 1, -2): "N", _dim(1, 2, -2): "N*m or J", _dim(1, 2, -3): "W", _dim(1, -1, -2): "Pa",
+    _dim(1, 2, -3, -1): "V", _dim(0, 0, 1, 1): "C", _dim(1, 2, -3, -2): "ohm", _dim(-1, -2, 3, 2): "S",
+    _dim(1, 2, -2, -2): "H", _dim(-1, -2, 4, 2): "F", _dim(1, 2, -2, -1): "Wb", _dim(1, 0, -2, -1): "T",
+}
+# a named unit over or times one of these reads as a reader writes it: N*s/m, N*m*s/rad, Pa*s, m^3/Pa
+_FACTORS = (("s", _dim(s=1)), ("m", _dim(m=1)), ("m^2", _dim(m=2)), ("m^3", _dim(m=3)))
+
+
+def spelled(dimension: Dimension) -> str:
+    """A unit a model may be written in, for a hint: its named SI unit where there is one (`ohm`, `N*m`)."""
+    text = named_text(dimension)
+    return text.split()[0] if text.endswith(")") else text
+
+
+def named_text(dimension: Dimension) -> str:
+    """`kg*m^2/s^2`, with the named SI unit it is where there is one: `N*m or J (kg*m^2/s^2)`, `Pa*s (kg/(m*s))`."""
+    base = dimension_text(dimension)
+    name = _NAMED.get(dimension)
+    plain = base in BASE  # `A`, `m`: nothing reads better than the base unit itself
+    for factor, by in () if name is not None or plain else _FACTORS:
+        over, times, under = (_NAMED.get(multiply(dimension, by)), _NAMED.get(divide(dimension, by)),
+                              _NAMED.get(divide(by, dimension)))
+        # in a product the torque's name reads better than the energy's: N*m*s, not J*s
+        if over is not None:
+            name = f"{over.split()[0]}/{factor}"
+        elif times is not None and not times.split()[0].endswith(factor[0]):  # N*m^2, not N*m*m
+            name = f"{times.split()[0]}*{factor}"
+        elif under is not None and " " not in under:
+            name = f"{factor}/{under}"
+        if name is not None:
+            break
+    return base if name is None else f"{name} ({base})"
+
+
 # ---- parsing, through pint and the cache ----------------------------------------------
 
 _DANGLING = re.compile(r"[-+*/^]\s*(\)|$)")

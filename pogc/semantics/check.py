@@ -96,6 +96,8 @@ class _Checker(Names, Values, Blocks):
             if isinstance(decl, ast.BlockDecl):
                 if name.id in self.symbols:  # its kind stores a state
                     return self.symbols[name.id]
+                if decl.kind.id not in KINDS:  # P206 says so: whether it has a value is not known
+                    raise Poisoned()
                 raise fail("P204", f"`{name.id}` is a {decl.kind.id} block and has no value", name.span,
                            "not a value", ["only blocks that store a state (dynamic, kinematic) have a value"])
             if isinstance(decl, ast.LetDecl):

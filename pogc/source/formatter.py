@@ -21,6 +21,9 @@ from pogc.ground.diagnostics import Diagnostic, PogError
 from pogc.source.syntax import tokens as lex
 
 INDENT = "    "
+# the width the formatter keeps its own layout within: the code of a line, before its doc string and comment
+# (an author's text, never broken)
+WIDTH = 100
 _OPEN = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 _CLOSE = set(_OPEN.values())
 # keywords written as words; a word after one of these and before `(` keeps its space (`section (1)`)
@@ -49,13 +52,78 @@ class _Line:
 def format_source(text: str, file: str = "<string>") -> str:
     """`text` in the canonical layout; raises `PogError` (the syntax errors) for a text that does not parse."""
     found = lex(text, file)
-    lines = _lines(text, found)
+    broken = _break_long_statements(text, found)
+    if broken != text:
+        text, relexed = broken, lex(broken, file)
+    else:
+        relexed = found
+    lines = _lines(text, relexed)
     _align(lines)
     result = _join(lines)
     if _signature(lex(result, file)) != _signature(found):  # a bug of this module, never a changed model
         raise PogError([Diagnostic("P901", "pogc fmt would change the meaning of this file; it is left as it is",
                                    None, hints=("report this as a bug of pogc fmt, with the file",))])
     return result
+
+
+def _break_long_statements(text: str, found: list[Token]) -> str:
+    """`text` with line breaks after the commas of one argument list in each statement that is on one line and
+    whose code, laid out alone, passes `WIDTH`, where that brings each of its lines within it: the layout then
+    keeps those breaks, so formatting again changes nothing."""
+    cuts: list[int] = []
+    index = depth = 0
+    while index < len(found):
+        end = _statement_end(found, index)
+        block = found[index:end]
+        if block and block[0].type == "END":
+            depth = max(0, depth - 1)
+        if block and all(token.type != "_NL" for token in block) and not _continued(text, block):
+            cuts.extend(_cuts(block[:-1] if block[-1].type == "STRING" else block, len(INDENT) * depth))
+        if block and block[0].type == "SUBSYSTEM":
+            depth += 1
+        index = end + 1
+    for cut in sorted(cuts, reverse=True):
+        text = text[:cut] + "\n" + text[cut:]
+    return text
+
+
+def _continued(text: str, block: list[Token]) -> bool:
+    """A backslash continuation between two of the statement's tokens."""
+    return any("\\" in text[_end(a):_start(b)] for a, b in zip(block, block[1:]))
+
+
+def _cuts(code: list[Token], indent: int) -> list[int]:
+    """Where to break a one-line statement's `code` (source offsets after commas): the widest argument list
+    whose commas, broken, bring every line within `WIDTH`; none when the line fits or no list does."""
+    columns: list[int] = []
+    rendered = _render(code, indent, [], 0, None, bool(code) and code[0].type == "CHAIN", columns=columns)
+    if indent + len(rendered) <= WIDTH:
+        return []
+    line_end = indent + len(rendered)
+    for opening, commas in _argument_lists(code, columns)[:64]:
+        continuation = columns[opening] + 1
+        # the first line ends after the first comma; each next one starts under the bracket
+        ends = [columns[k] + 1 for k in commas] + [line_end]
+        widths = [ends[0]] + [continuation + end - columns[k + 1] for k, end in zip(commas, ends[1:])]
+        if max(widths) <= WIDTH:
+            return [_end(code[k]) for k in commas]
+    return []
+
+
+def _argument_lists(code: list[Token], columns: list[int]) -> list[tuple[int, list[int]]]:
+    """Each bracket holding commas (or a matrix's semicolons) directly: its index and theirs, widest first."""
+    stack: list[tuple[int, list[int]]] = []
+    found: list[tuple[int, int, list[int]]] = []
+    for k, token in enumerate(code):
+        if token.type in _OPEN:
+            stack.append((k, []))
+        elif token.type in _CLOSE and stack:
+            opening, commas = stack.pop()
+            if commas:
+                found.append((columns[opening] - columns[k], opening, commas))
+        elif token.type in ("COMMA", "SEMICOLON") and stack and k + 1 < len(code):
+            stack[-1][1].append(k)
+    return [(opening, commas) for _, opening, commas in sorted(found, key=lambda item: (item[0], item[1]))]
 
 
 def _start(token: Token) -> int:
@@ -296,7 +364,7 @@ def _continuation(indent: str, opened: list[tuple[int, bool, int]]) -> str:
 
 
 def _render(line_tokens: list[Token], column: int, opened: list, line_index: int, before: Token | None,
-            in_chain: bool, in_network: bool = False) -> str:
+            in_chain: bool, in_network: bool = False, columns: list[int] | None = None) -> str:
     """The tokens of one line with the canonical spaces; `opened` tracks the brackets open at its end (with
     the column a continuation inside each would start at); `before` is the statement's token before the line
     (a `-` that starts a continuation line after an operand is an operator, not a sign)."""
@@ -318,6 +386,8 @@ def _render(line_tokens: list[Token], column: int, opened: list, line_index: int
         else:
             space = _space(previous, token, in_chain)
         parts.append(space + token.value)
+        if columns is not None:
+            columns.append(position + len(space))
         position += len(space) + len(token.value)
         if token.type in _OPEN:
             opened.append((position + (1 if token.type == "LBRACE" else 0), False, line_index))
@@ -409,14 +479,38 @@ def _head_end(found: list[Token]) -> int:
 
 
 def _columns(run: list[_Line]) -> None:
+    """The run's declarations in columns, but for the widest ones, set alone, where the columns would carry a
+    line's code (all before its doc string) past `WIDTH`."""
     cells = [_cells(line) for line in run]
+    indent = len(run[0].indent)
+    by_width = sorted(range(len(run)), key=lambda k: (-len(" ".join(filter(None, cells[k][:3]))), k))
+
+    def fits(skipped: int) -> bool:
+        kept = sorted(by_width[skipped:])
+        return all(indent + width <= WIDTH for width in _laid_out([cells[k] for k in kept])[1])
+
+    low, high = 0, len(run)  # the fewest set alone for the rest to fit: fitting only gets easier with fewer
+    while low < high:
+        middle = (low + high) // 2
+        low, high = (low, middle) if fits(middle) else (middle + 1, high)
+    kept = sorted(by_width[low:])
+    for k, text in zip(kept, _laid_out([cells[k] for k in kept])[0]):
+        run[k].text = text
+    for k in by_width[:low]:
+        run[k].text = _laid_out([cells[k]])[0][0]
+
+
+def _laid_out(cells: list[tuple[str, str, str, str]]) -> tuple[list[str], list[int]]:
+    """The lines of declarations set in columns, and the width of each one's code (to its doc string)."""
+    if not cells:
+        return [], []
     width = max(len(head) for head, body, _, _ in cells if body) if any(body for _, body, _, _ in cells) else 0
     first = [head.ljust(width) + " " + body if body else head for head, body, _, _ in cells]
     unit_column = max((len(text) for text, (_, _, unit, _) in zip(first, cells) if unit), default=0)
     second = [text.ljust(unit_column) + " " + unit if unit else text for text, (_, _, unit, _) in zip(first, cells)]
     doc_column = max((len(text) for text, (_, _, _, doc) in zip(second, cells) if doc), default=0)
-    for line, text, (_, _, _, doc) in zip(run, second, cells):
-        line.text = text.ljust(doc_column) + "  " + doc if doc else text
+    texts = [text.ljust(doc_column) + "  " + doc if doc else text for text, (_, _, _, doc) in zip(second, cells)]
+    return texts, [doc_column if doc else len(text) for text, (_, _, _, doc) in zip(second, cells)]
 
 
 def _join(lines: list[_Line]) -> str:

@@ -64,9 +64,8 @@ def equations(model: Model) -> list[str]:
         text = _linear_combination(rhs)
         extra = nonlinear.N.get(k, 0) if nonlinear is not None else 0
         if extra != 0:
-            shown = readable(extra)
-            text = shown if text == "0" else (f"{text} - {shown[1:]}" if shown.startswith("-") and " " not in
-                                              shown else f"{text} + {shown}")
+            extras = extra.as_ordered_terms() if isinstance(extra, sp.Add) else [extra]
+            text = sum_text(([] if text == "0" else [text]) + [readable(term) for term in extras], str)
         lines.append(f"{lhs} = {text}")
     return lines
 

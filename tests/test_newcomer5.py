@@ -1,0 +1,125 @@
+"""What a new user hits first, round four (#48), the rest of its items: each as the user met it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from conftest import ROOT
+from support.fuzzing import same_state_space
+
+import pogc
+from pogc.front.cli import main
+from pogc.source.formatter import WIDTH, format_source
+
+DC_MOTOR = (ROOT / "models" / "dc_motor.pog").read_text()
+
+
+def _check(tmp_path: Path, capsys, text: str, name: str = "model.pog") -> str:
+    path = tmp_path / name
+    path.write_text(text)
+    assert main(["check", str(path)]) == 2
+    return capsys.readouterr().err
+
+
+# ---- item 16: the derived text, a misspelt kind, the formatter's width -----------------------------------------
+
+TWO_LOADS = """model two "an inertia against two nonlinear loads and a damper"
+param J: positive = 0.01 [kg*m^2]
+param c: positive = 0.5 [N*m]
+param b: positive = 0.5 [N*m*s]
+input tau: through = 1 [N*m]
+block w: dynamic(J, b, state = across, init = 0) [rad/s]
+block load: static(law = c * tanh(delta)) [N*m]
+block brake: static(law = c * delta^3) [N*m]
+chain { tau -> (1) w (2) load (3) <- 0 }
+chain { (2) brake (3) }
+"""
+
+
+def test_a_state_equation_with_two_nonlinear_terms_reads_as_a_sum(tmp_path, capsys):
+    path = tmp_path / "two.pog"
+    path.write_text(TWO_LOADS)
+    assert main(["derive", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "J*w' = -b*w + tau - y_{brake} - y_{load}" in out
+    assert "+ -" not in out
+
+
+@pytest.mark.parametrize("old, new", [("dynamic(J, b, state = across)", "dinamic(J, b, state = across)"),
+                                      ("dynamic(L_a, R_a, state = through)", "dynamc(L_a, R_a, state = through)"),
+                                      ("connection(K_m)", "conection(K_m)")])
+def test_a_misspelt_kind_is_one_error_not_a_cascade(tmp_path, capsys, old, new):
+    """`output speed = w` used to add "`w` is a dinamic block and has no value" to the unknown kind."""
+    assert old in DC_MOTOR
+    err = _check(tmp_path, capsys, DC_MOTOR.replace(old, new))
+    assert "error[P206]" in err and err.count("error[") == 1, err
+
+
+def _code_width(line: str) -> int:
+    """A line's width before its doc string (the author's text, which the formatter never breaks)."""
+    return len(line.split(' "')[0]) if '"' in line else len(line)
+
+
+LONG = """model long
+param k1: positive = 1 [N/m]
+param k3: positive = 1 [N/m^3]
+fn lift(x, open, close, L) = if(x > open and x < close, L / 2 * (1 - cos(2 * pi * (x - open) / (close - open))), 0)
+block spring: dynamic(energy = k1 * q^2 / 2 + k3 * q^4 / 4 + k1 * q^6 / 6 + k3 * q^8 / 8, state = through, init = 0) [N]
+param a: positive = 1 [m] "short"
+param very_long_name_for_a_parameter_that_goes_on_and_on: positive = 1234567890.123456789 [kg*m^2/s^2] "long"
+param c: positive = 3 [m] "c"
+chain { 0 -> (1) spring (2) <- 0 }
+"""
+
+
+def test_the_formatter_keeps_its_layout_within_its_width():
+    out = format_source(LONG)
+    assert max(_code_width(line) for line in out.splitlines() if "very_long" not in line) <= WIDTH
+    assert format_source(out) == out
+    # the widest argument list that brings every line within the width is broken, each argument under its bracket
+    assert "fn lift(x, open, close, L) = if(x > open and x < close,\n" in out
+    assert "\n" + " " * (out.splitlines()[3].index("if(") + 3) + "L / 2 *" in out
+    assert "block spring: dynamic(energy = k1 * q^2 / 2 + k3 * q^4 / 4 + k1 * q^6 / 6 + k3 * q^8 / 8,\n" in out
+    # a declaration the columns cannot hold within the width is set alone; the rest of its run in columns
+    lines = out.splitlines()
+    assert 'param a: positive = 1 [m]  "short"' in lines and 'param c: positive = 3 [m]  "c"' in lines
+    assert same_state_space(pogc.compile_source(out, "long.pog"), pogc.compile_source(LONG, "long.pog"))
+
+
+def test_a_line_no_argument_list_can_bring_within_the_width_is_left_alone():
+    text = ("model m\nparam p_1 = 1\nparam p_2 = 2\nlet y = sin(p_1 - p_2) * p_1 * p_2 / sqrt(p_1 * p_2) * "
+            "exp(min(p_1, p_2) / max(p_1, p_2)) * cos(p_1 * p_2 * p_1 * p_2 * p_1)\n")
+    assert format_source(text) == text
+
+
+# ---- item 9: a unit error names the parameter and the unit ---------------------------------------------------------
+
+def test_a_wrong_unit_is_one_error_that_labels_the_parameters_and_names_the_units(tmp_path, capsys):
+    old = "2e-4   [kg*m^2]"
+    assert old in DC_MOTOR
+    err = _check(tmp_path, capsys, DC_MOTOR.replace(old, "2e-4   [kg*m]"))
+    assert err.count("error[") == 1, err  # not the four that follow from it
+    assert "R = `b` times the state gives the through signal of section (3) N*m or J (kg*m^2/s^2)" in err
+    assert "but it is N (kg*m/s^2)" in err
+    assert "`J` is declared in [kg*m]" in err and "`b` is declared in [N*m*s/rad]" in err
+    assert err.count("`w` is declared in [rad/s]") == 1
+
+
+def test_the_hint_gives_the_unit_the_argument_would_need(tmp_path, capsys):
+    old = "1.2    [ohm]"
+    assert old in DC_MOTOR
+    err = _check(tmp_path, capsys, DC_MOTOR.replace(old, "1.2    [H]"))
+    assert "`R_a` is declared in [H]" in err
+    assert "with the other units as they are, R = `R_a` would be in [ohm]" in err
+    assert "Wb (kg*m^2/(s^2*A)), but it is V (kg*m^2/(s^3*A))" in err
+
+
+@pytest.mark.parametrize("dimension, text", [((1, 2, -2), "N*m or J (kg*m^2/s^2)"), ((1, 2, -3), "W (kg*m^2/s^3)"),
+                                             ((1, 1, -2), "N (kg*m/s^2)"), ((1, -1, -2), "Pa (kg/(m*s^2))"),
+                                             ((1, 2, -1), "N*m*s (kg*m^2/s)"), ((1, 0, -2), "N/m (kg/s^2)"),
+                                             ((1, 3, -2), "N*m^2 (kg*m^3/s^2)"), ((-1, 4, 2), "m^3/Pa (m^4*s^2/kg)"),
+                                             ((0, 3, -1), "m^3/s"), ((0, 0, 0, 1), "A"), ((0, 1), "m")])
+def test_units_are_said_by_their_names(dimension, text):
+    from pogc.ground.units import named_text
+    assert named_text(tuple(dimension) + (0,) * (7 - len(dimension))) == text
