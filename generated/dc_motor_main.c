@@ -298,7 +298,7 @@ static int run(const run_options *o, const dc_motor_params *params, double *u, d
         }
     }
     fputs("t [s],i [A],w [rad/s],y_V,y_tau_L,speed [rad/s],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = dc_motor_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = dc_motor_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
                 strcmp(o->method, "rk4") == 0 ? DC_MOTOR_RK4
                 : strcmp(o->method, "midpoint") == 0 ? DC_MOTOR_MIDPOINT : DC_MOTOR_ADAPTIVE,
                 o->every, o->rtol, o->atol, write_row, out, o->progress ? print_progress : NULL, message,

@@ -298,7 +298,7 @@ static int run(const run_options *o, const drivetrain_params *params, double *u,
         }
     }
     fputs("t [s],w_1 [rad/s],tau_s [N*m],w_2 [rad/s],y_tau_m,y_tau_L,twist_rate [rad/s],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = drivetrain_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = drivetrain_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
                   strcmp(o->method, "rk4") == 0 ? DRIVETRAIN_RK4
                   : strcmp(o->method, "midpoint") == 0 ? DRIVETRAIN_MIDPOINT : DRIVETRAIN_ADAPTIVE,
                   o->every, o->rtol, o->atol, write_row, out, o->progress ? print_progress : NULL, message,

@@ -191,13 +191,17 @@ static void power_at(double t, const double *z, const double *base, const drivet
 }
 
 /* The start of every run: the initial state at t = 0 (with the signals applied), checked, its powers
-   and the first row.  Returns 0, or 3 if the initial state is not finite. */
-static int start(const drivetrain_params *params, const double *base, signal_set *set, double h, double w,
-                 double *z, double *u_t, drivetrain_params *p_t, double *power, drivetrain_sink sink,
-                 void *context, char *message, int message_size)
+   and the first row.  Returns 0, or 3 if the initial state is not finite.  z0, where not NULL, is the initial state. */
+static int start(const drivetrain_params *params, const double *base, signal_set *set, const double *z0,
+                 double h, double w, double *z, double *u_t, drivetrain_params *p_t, double *power,
+                 drivetrain_sink sink, void *context, char *message, int message_size)
 {
+    int k;
     inputs_at(0.0, base, params, set, u_t, p_t);
     drivetrain_initial_state(p_t, z);
+    for (k = 0; z0 != NULL && k < DRIVETRAIN_N_Z; ++k) { /* the caller's initial state (an equilibrium, a file's) */
+        z[k] = z0[k];
+    }
     if (!all_finite(z, DRIVETRAIN_N_Z)) {
         explain_not_finite(0.0, h, z, u_t, p_t, message, message_size);
         return 3;
@@ -229,7 +233,8 @@ static const double DP_D[7] = {-12715105075.0 / 11282082432.0, 0, 87487479700.0 
                                -10690763975.0 / 1880347072.0, 701980252875.0 / 199316789632.0,
                                -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0};
 
-static int run_adaptive(const drivetrain_params *params, const double *base, signal_set *set, double t_end,
+static int run_adaptive(const drivetrain_params *params, const double *base, signal_set *set, const double *z0,
+                        double t_end,
                         double dt, long every, double rtol, double atol, int books, drivetrain_sink sink,
                         void *context,
                         drivetrain_progress progress, char *message, int message_size)
@@ -244,7 +249,8 @@ static int run_adaptive(const drivetrain_params *params, const double *base, sig
     if (!books) {
         w_in = w_diss = NAN;
     }
-    if (start(params, base, set, dt, w_in, z, u_t, &p_t, previous, sink, context, message, message_size) != 0) {
+    if (start(params, base, set, z0, dt, w_in, z, u_t, &p_t, previous, sink, context, message, message_size)
+        != 0) {
         return 3;
     }
     rhs_at(0.0, z, base, params, set, k[0]);
@@ -406,10 +412,10 @@ long drivetrain_rows(double t_end, double h, long every)
     return 1 + steps / every + (steps % every != 0);
 }
 
-int drivetrain_run(const drivetrain_params *params, const double *u, const drivetrain_signal *signals,
-                  int n_signals, double t_end, double h, int method, long every, double rtol, double atol,
-                  drivetrain_sink sink, void *context, drivetrain_progress progress, char *message,
-                  int message_size)
+int drivetrain_run(const drivetrain_params *params, const double *u, const double *z0,
+                  const drivetrain_signal *signals, int n_signals, double t_end, double h, int method, long every,
+                  double rtol, double atol, drivetrain_sink sink, void *context, drivetrain_progress progress,
+                  char *message, int message_size)
 {
     signal_set set;
     double z[DRIVETRAIN_N_Z], base[DRIVETRAIN_N_INPUTS > 0 ? DRIVETRAIN_N_INPUTS : 1], u_t[DRIVETRAIN_N_INPUTS > 0 ? DRIVETRAIN_N_INPUTS : 1];
@@ -438,14 +444,14 @@ int drivetrain_run(const drivetrain_params *params, const double *u, const drive
                      "the machine epsilon: less cannot be met in double precision) and atol > 0");
             return 1;
         }
-        return run_adaptive(params, u, &set, t_end, h, every, rtol, atol, books, sink, context, progress, message,
-                            message_size);
+        return run_adaptive(params, u, &set, z0, t_end, h, every, rtol, atol, books, sink, context, progress,
+                            message, message_size);
     }
     for (k = 0; k < DRIVETRAIN_N_INPUTS; ++k) {
         base[k] = u[k];
     }
-    if (start(&base_params, base, &set, h, w_in, z, u_t, &p_t, previous, sink, context, message, message_size)
-        != 0) {
+    if (start(&base_params, base, &set, z0, h, w_in, z, u_t, &p_t, previous, sink, context, message,
+              message_size) != 0) {
         return 3;
     }
     for (step = 0; step < steps; ++step) {
@@ -498,10 +504,10 @@ static void into_array(void *context, const double *row)
     sink->next += DRIVETRAIN_N_COLUMNS;
 }
 
-int drivetrain_run_batch(long runs, const double *params, const double *u, const drivetrain_signal *signals,
-                        int n_signals, double t_end, double h, int method, long every, double rtol,
-                        double atol, double *out, drivetrain_progress progress, long *failed, char *message,
-                        int message_size)
+int drivetrain_run_batch(long runs, const double *params, const double *u, const double *z0,
+                        const drivetrain_signal *signals, int n_signals, double t_end, double h, int method,
+                        long every, double rtol, double atol, double *out, drivetrain_progress progress,
+                        long *failed, char *message, int message_size)
 {
     long rows = drivetrain_rows(t_end, h, every), run;
     for (run = 0; run < runs; ++run) {
@@ -513,9 +519,9 @@ int drivetrain_run_batch(long runs, const double *params, const double *u, const
             drivetrain_set_param(&p, k, params[run * DRIVETRAIN_N_PARAMS + k]);
         }
         sink.next = out + run * rows * DRIVETRAIN_N_COLUMNS;
-        status = drivetrain_run(&p, u + run * DRIVETRAIN_N_INPUTS, n_signals > 0 ? signals + run * n_signals : NULL,
-                        n_signals, t_end, h, method, every, rtol, atol, into_array, &sink, progress,
-                        message, message_size);
+        status = drivetrain_run(&p, u + run * DRIVETRAIN_N_INPUTS, z0 != NULL ? z0 + run * DRIVETRAIN_N_Z : NULL,
+                        n_signals > 0 ? signals + run * n_signals : NULL, n_signals, t_end, h, method, every,
+                        rtol, atol, into_array, &sink, progress, message, message_size);
         if (status != 0) {
             *failed = run;
             return status;
@@ -572,10 +578,11 @@ static double metric_value(const metrics_sink *sink, int m)
     }
 }
 
-int drivetrain_run_metrics(long runs, const double *params, const double *u, const drivetrain_signal *signals,
-                          int n_signals, double t_end, double h, int method, long every, double rtol,
-                          double atol, int n_metrics, const int *kinds, const int *columns, double *out,
-                          drivetrain_progress progress, long *failed, char *message, int message_size)
+int drivetrain_run_metrics(long runs, const double *params, const double *u, const double *z0,
+                          const drivetrain_signal *signals, int n_signals, double t_end, double h, int method,
+                          long every, double rtol, double atol, int n_metrics, const int *kinds, const int *columns,
+                          double *out, drivetrain_progress progress, long *failed, char *message,
+                          int message_size)
 {
     long run;
     int m, status = 0;
@@ -611,9 +618,9 @@ int drivetrain_run_metrics(long runs, const double *params, const double *u, con
             drivetrain_set_param(&p, k, params[run * DRIVETRAIN_N_PARAMS + k]);
         }
         sink.rows = 0;
-        status = drivetrain_run(&p, u + run * DRIVETRAIN_N_INPUTS, n_signals > 0 ? signals + run * n_signals : NULL,
-                        n_signals, t_end, h, method, every, rtol, atol, into_metrics, &sink, progress,
-                        message, message_size);
+        status = drivetrain_run(&p, u + run * DRIVETRAIN_N_INPUTS, z0 != NULL ? z0 + run * DRIVETRAIN_N_Z : NULL,
+                        n_signals > 0 ? signals + run * n_signals : NULL, n_signals, t_end, h, method, every,
+                        rtol, atol, into_metrics, &sink, progress, message, message_size);
         if (status != 0) {
             *failed = run;
         } else {

@@ -299,7 +299,7 @@ static int run(const run_options *o, const duffing_params *params, double *u, du
         }
     }
     fputs("t [s],v [m/s],spring [m],y_F,force [N],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = duffing_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = duffing_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
                strcmp(o->method, "rk4") == 0 ? DUFFING_RK4
                : strcmp(o->method, "midpoint") == 0 ? DUFFING_MIDPOINT
                : strcmp(o->method, "gradient") == 0 ? DUFFING_GRADIENT : DUFFING_ADAPTIVE,

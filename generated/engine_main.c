@@ -298,7 +298,7 @@ static int run(const run_options *o, const engine_params *params, double *u, eng
         }
     }
     fputs("t [s],Q_in [m^3/s],P_i [Pa],Q_i[0] [m^3/s],Q_i[1] [m^3/s],Q_i[2] [m^3/s],Q_i[3] [m^3/s],P_c[0] [Pa],P_c[1] [Pa],P_c[2] [Pa],P_c[3] [Pa],Q_e[0] [m^3/s],Q_e[1] [m^3/s],Q_e[2] [m^3/s],Q_e[3] [m^3/s],P_e [Pa],Q_out [m^3/s],omega_m [rad/s],theta [rad],y_P_a,y_tau_e,Q_throttle [m^3/s],speed [rad/s],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = engine_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = engine_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
               strcmp(o->method, "rk4") == 0 ? ENGINE_RK4
               : strcmp(o->method, "midpoint") == 0 ? ENGINE_MIDPOINT : ENGINE_ADAPTIVE,
               o->every, o->rtol, o->atol, write_row, out, o->progress ? print_progress : NULL, message,

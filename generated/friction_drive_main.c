@@ -299,7 +299,7 @@ static int run(const run_options *o, const friction_drive_params *params, double
         }
     }
     fputs("t [s],w [rad/s],y_tau,E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = friction_drive_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = friction_drive_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
                       strcmp(o->method, "rk4") == 0 ? FRICTION_DRIVE_RK4
                       : strcmp(o->method, "midpoint") == 0 ? FRICTION_DRIVE_MIDPOINT
                       : strcmp(o->method, "gradient") == 0 ? FRICTION_DRIVE_GRADIENT : FRICTION_DRIVE_ADAPTIVE,

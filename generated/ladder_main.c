@@ -298,7 +298,7 @@ static int run(const run_options *o, const ladder_params *params, double *u, lad
         }
     }
     fputs("t [s],cell_1.i [A],cell_1.v [V],cell_2.i [A],cell_2.v [V],cell_3.i [A],cell_3.v [V],cell_4.i [A],cell_4.v [V],cell_5.i [A],cell_5.v [V],cell_6.i [A],cell_6.v [V],cell_7.i [A],cell_7.v [V],cell_8.i [A],cell_8.v [V],y_V,E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = ladder_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = ladder_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
               strcmp(o->method, "rk4") == 0 ? LADDER_RK4
               : strcmp(o->method, "midpoint") == 0 ? LADDER_MIDPOINT : LADDER_ADAPTIVE,
               o->every, o->rtol, o->atol, write_row, out, o->progress ? print_progress : NULL, message,

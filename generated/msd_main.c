@@ -298,7 +298,7 @@ static int run(const run_options *o, const msd_params *params, double *u, msd_si
         }
     }
     fputs("t [s],v [m/s],F_k [N],y_F,position_rate [m/s],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = msd_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = msd_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
            strcmp(o->method, "rk4") == 0 ? MSD_RK4
            : strcmp(o->method, "midpoint") == 0 ? MSD_MIDPOINT : MSD_ADAPTIVE,
            o->every, o->rtol, o->atol, write_row, out, o->progress ? print_progress : NULL, message,

@@ -299,7 +299,7 @@ static int run(const run_options *o, const orifice_eq6_params *params, double *u
         }
     }
     fputs("t [s],p_1 [Pa],p_2 [Pa],y_A,mass_flow [kg/s],E,P_diss,P_in,W_in,W_diss" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = orifice_eq6_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = orifice_eq6_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
                    strcmp(o->method, "rk4") == 0 ? ORIFICE_EQ6_RK4
                    : strcmp(o->method, "midpoint") == 0 ? ORIFICE_EQ6_MIDPOINT
                    : strcmp(o->method, "gradient") == 0 ? ORIFICE_EQ6_GRADIENT : ORIFICE_EQ6_ADAPTIVE,

@@ -299,7 +299,7 @@ static int run(const run_options *o, const pendulum_params *params, double *u, p
         }
     }
     fputs("t [s],w [rad/s],theta [rad],y_tau,E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = pendulum_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = pendulum_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
                 strcmp(o->method, "rk4") == 0 ? PENDULUM_RK4
                 : strcmp(o->method, "midpoint") == 0 ? PENDULUM_MIDPOINT
                 : strcmp(o->method, "gradient") == 0 ? PENDULUM_GRADIENT : PENDULUM_ADAPTIVE,

@@ -298,7 +298,7 @@ static int run(const run_options *o, const rlc_params *params, double *u, rlc_si
         }
     }
     fputs("t [s],i [A],v [V],y_V,current [A],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = rlc_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = rlc_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
            strcmp(o->method, "rk4") == 0 ? RLC_RK4
            : strcmp(o->method, "midpoint") == 0 ? RLC_MIDPOINT : RLC_ADAPTIVE,
            o->every, o->rtol, o->atol, write_row, out, o->progress ? print_progress : NULL, message,

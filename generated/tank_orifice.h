@@ -93,23 +93,25 @@ enum { TANK_ORIFICE_RK4 = 0, TANK_ORIFICE_MIDPOINT = 1, TANK_ORIFICE_ADAPTIVE = 
 /* The rows a run writes: t = 0, every `every`-th step, and the last step; 0 if t_end is not a whole
    number of steps h. */
 long tank_orifice_rows(double t_end, double h, long every);
-/* Runs from t = 0 to t_end with steps h from the initial state, handing each output row to sink.  With
+/* Runs from t = 0 to t_end with steps h from the initial state (z0, the N_Z values of z at t = 0, or NULL for
+   the model's own), handing each output row to sink.  With
    TANK_ORIFICE_ADAPTIVE, h is the output interval and Dormand-Prince 5(4) chooses its own steps, each within
    atol + rtol |z| per state (rtol and atol are ignored by the fixed-step methods); the rows come from its
    dense output.  Returns 0; 1 if the arguments are wrong (or the adaptive step collapses), 2 if the
    midpoint system is singular, 3 if a value is not finite (then `message` says where and why).  progress
    (may be NULL) is called about 200 times. */
-int tank_orifice_run(const tank_orifice_params *params, const double *u, const tank_orifice_signal *signals,
-                    int n_signals, double t_end, double h, int method, long every, double rtol, double atol,
-                    tank_orifice_sink sink, void *context, tank_orifice_progress progress, char *message,
-                    int message_size);
+int tank_orifice_run(const tank_orifice_params *params, const double *u, const double *z0,
+                    const tank_orifice_signal *signals, int n_signals, double t_end, double h, int method, long every,
+                    double rtol, double atol, tank_orifice_sink sink, void *context, tank_orifice_progress progress,
+                    char *message, int message_size);
 /* `runs` runs, the loop in C: run k takes params[k * N_PARAMS ...], u[k * N_INPUTS ...] and
-   signals[k * n_signals ...], and writes its rows at out[k * rows * N_COLUMNS].  Returns as tank_orifice_run
-   for the first run that fails, whose number is then in *failed.  progress (may be NULL) as for one run. */
-int tank_orifice_run_batch(long runs, const double *params, const double *u, const tank_orifice_signal *signals,
-                          int n_signals, double t_end, double h, int method, long every, double rtol,
-                          double atol, double *out, tank_orifice_progress progress, long *failed, char *message,
-                          int message_size);
+   signals[k * n_signals ...], starts at z0[k * N_Z ...] unless z0 is NULL, and writes its rows at
+   out[k * rows * N_COLUMNS].  Returns as tank_orifice_run for the first run that fails, whose number is then
+   in *failed.  progress (may be NULL) as for one run. */
+int tank_orifice_run_batch(long runs, const double *params, const double *u, const double *z0,
+                          const tank_orifice_signal *signals, int n_signals, double t_end, double h, int method,
+                          long every, double rtol, double atol, double *out, tank_orifice_progress progress,
+                          long *failed, char *message, int message_size);
 /* Metrics of each run, taken while it runs (no rows kept): metric m of run k is out[k * n_metrics + m], of
    column columns[m] of the rows tank_orifice_run would write, its kind kinds[m] one of the KIND_ values
    (final, max, min, mean, ptp); a NaN in a column makes its max, min, mean and ptp NaN.  Returns as
@@ -119,8 +121,9 @@ int tank_orifice_run_batch(long runs, const double *params, const double *u, con
 #define TANK_ORIFICE_METRIC_MIN 2
 #define TANK_ORIFICE_METRIC_MEAN 3
 #define TANK_ORIFICE_METRIC_PTP 4
-int tank_orifice_run_metrics(long runs, const double *params, const double *u, const tank_orifice_signal *signals,
-                            int n_signals, double t_end, double h, int method, long every, double rtol,
-                            double atol, int n_metrics, const int *kinds, const int *columns, double *out,
-                            tank_orifice_progress progress, long *failed, char *message, int message_size);
+int tank_orifice_run_metrics(long runs, const double *params, const double *u, const double *z0,
+                            const tank_orifice_signal *signals, int n_signals, double t_end, double h, int method,
+                            long every, double rtol, double atol, int n_metrics, const int *kinds, const int *columns,
+                            double *out, tank_orifice_progress progress, long *failed, char *message,
+                            int message_size);
 #endif

@@ -299,7 +299,7 @@ static int run(const run_options *o, const tank_orifice_params *params, double *
         }
     }
     fputs("t [s],p [Pa],y_Q_in,level [m],E [J],P_diss [W],P_in [W],W_in [J],W_diss [J]" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
-    status = tank_orifice_run(params, u, signals, n_signals, o->t_end, o->dt,
+    status = tank_orifice_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
                     strcmp(o->method, "rk4") == 0 ? TANK_ORIFICE_RK4
                     : strcmp(o->method, "midpoint") == 0 ? TANK_ORIFICE_MIDPOINT
                     : strcmp(o->method, "gradient") == 0 ? TANK_ORIFICE_GRADIENT : TANK_ORIFICE_ADAPTIVE,

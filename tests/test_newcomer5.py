@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import ROOT
 from support.fuzzing import same_state_space
@@ -123,3 +124,103 @@ def test_the_hint_gives_the_unit_the_argument_would_need(tmp_path, capsys):
 def test_units_are_said_by_their_names(dimension, text):
     from pogc.ground.units import named_text
     assert named_text(tuple(dimension) + (0,) * (7 - len(dimension))) == text
+
+
+# ---- item 5: a run that starts at an equilibrium, a file's point or a given state --------------------------------
+
+QUARTER = """model quarter "a quarter car in g, kN/mm and N*s/mm, resting under gravity"
+param m_s: positive = 400000 [g]    "sprung mass"
+param k_s: positive = 0.02 [kN/mm]  "suspension spring"
+param d_s: positive = 1.5 [N*s/mm]  "suspension damper"
+param g: positive = 9.81 [m/s^2]
+input F: through = -m_s * g [N]  "weight"
+block v: dynamic(m_s, state = across, init = 0) [m/s]  "body speed"
+block spring: dynamic(1 / k_s, state = through, init = 0) [N]  "spring force"
+block damper: static(G = d_s) [N]
+chain { F -> (1) v (2) spring (3) <- 0 }
+chain { (2) damper (3) }
+"""
+
+
+@pytest.fixture(scope="module")
+def quarter(tmp_path_factory):
+    path = tmp_path_factory.mktemp("quarter") / "quarter.pog"
+    path.write_text(QUARTER)
+    return path
+
+
+@pytest.mark.parametrize("target", ["c", "python"])
+def test_a_run_from_the_equilibrium_rests_where_the_default_start_sags(quarter, target):
+    model = pogc.load(quarter)
+    sags = pogc.simulate(model, target, 1.0, 1e-3)
+    rests = pogc.simulate(model, target, 1.0, 1e-3, initial="equilibrium")
+    weight = 400 * 9.81
+    assert np.ptp(sags.column("spring")) > 0.1 * weight  # it moved: the spring takes up the weight
+    assert rests.column("spring")[0] == pytest.approx(-weight, rel=1e-12)
+    assert np.ptp(rests.column("spring")) <= 1e-9 * weight and np.ptp(rests.column("v")) <= 1e-9
+
+
+def test_the_command_line_starts_at_an_equilibrium_a_file_and_a_state(quarter, tmp_path, capsys):
+    assert main(["equilibrium", str(quarter), "--format", "json"]) == 0
+    point = tmp_path / "point.json"
+    point.write_text(capsys.readouterr().out)
+    out = tmp_path / "run.csv"
+    common = ["simulate", str(quarter), "--t-end", "0.5", "--dt", "1e-3", "--csv", str(out)]
+    assert main([*common, "--init", "equilibrium"]) == 0
+    assert "warning" not in capsys.readouterr().err  # a run at rest closes its books to rounding
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert rows[0, 2] == pytest.approx(-3924.0) and np.ptp(rows[:, 2]) < 1e-6
+    # a file's point, then one state overriding it, with a unit converted into the state's
+    assert main([*common, "--init", str(point), "--init", "v=36 km/h", "--target", "python"]) == 0
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert rows[0, 1] == pytest.approx(10.0) and rows[0, 2] == pytest.approx(-3924.0)
+    assert np.ptp(rows[:, 1]) > 1.0
+
+
+@pytest.mark.parametrize("init, code, said", [
+    ("x=1", "P503", "`x` is not a state of `quarter`"),
+    ("nothing", "P502", "is neither `equilibrium`, a .json file nor NAME=VALUE"),
+    ("bad.json", "P501", "is not JSON"),
+    ("inf.json", "P502", "the initial value of `v` in"),
+    ("deep.json", "P501", "nests or spells its values past what is read"),
+    ("missing.json", "P501", "cannot read"),
+])
+def test_a_bad_initial_state_is_one_error(quarter, tmp_path, capsys, monkeypatch, init, code, said):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bad.json").write_text('{"states": {"v": 1,}}')
+    (tmp_path / "inf.json").write_text('{"states": {"v": 1e999}}')
+    (tmp_path / "deep.json").write_text("[" * 100_000)
+    assert main(["simulate", str(quarter), "--t-end", "0.1", "--dt", "1e-3", "--init", init]) == 2
+    err = capsys.readouterr().err
+    assert f"error[{code}]" in err and said in err and "Traceback" not in err
+    if init == "bad.json":
+        assert "bad.json:1:20" in err
+
+
+# ---- item 6: the discrete gradient's balance does not depend on a state's unit ------------------------------------
+
+def _loop_in_units(scale: float) -> str:
+    """An undamped inductor and nonlinear capacitor, the charge counted in units of `scale` coulomb (the
+    current into the capacitor through a gain 1 / scale)."""
+    return f"""model loop "a lossless loop, the charge in units of {scale!r} C"
+param L: positive = 0.5
+param C: positive = 0.1
+param k: positive = 2
+param s: positive = {scale!r}
+block i: dynamic(L, state = through, init = 0)
+block scale: connection(1 / s)
+block q: dynamic(energy = (s * q)^2 / (2 * C) + k * (s * q)^4 / 4, state = across, init = 1.5 / s)
+chain {{ 0 -> (1) i (2) scale (3) q (4) <- 0 }}
+"""
+
+
+@pytest.mark.parametrize("target", ["c", "python"])
+def test_the_discrete_gradient_keeps_the_energy_in_any_unit_of_the_state(target):
+    drift = {}
+    for scale in (1.0, 1e-2, 1e-4):
+        model = pogc.compile_source(_loop_in_units(scale), "loop.pog")
+        run = pogc.simulate(model, target, 20.0, 0.01, "gradient")
+        energy = run.column("E")
+        assert np.ptp(run.column("q")) * scale == pytest.approx(3.0, rel=1e-5)  # the same swing of charge
+        drift[scale] = float(np.max(np.abs(energy - energy[0])) / energy[0])
+    assert max(drift.values()) <= 1e-13, drift  # the midpoint rule drifts 1.2e-4 here, in every unit

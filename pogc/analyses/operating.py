@@ -95,7 +95,7 @@ def _input_values(model: Model, inputs: Mapping[str, float] | None) -> dict[sp.S
     return values
 
 
-def _initial_state(model: Model) -> list[float]:
+def initial_values(model: Model) -> list[float]:
     """Every state's and kinematic state's initial value at the defaults."""
     numbers = {**model.numeric_input_defaults, **model.numeric_defaults}
     return [float(model.inline(sp.sympify(v)).xreplace(numbers)) for v in model.z_initial]  # an init may call a fn
@@ -121,7 +121,7 @@ def equilibrium(model: Model, inputs: Mapping[str, float] | None = None,
     as_numbers = {symbol: sp.Float(value) for symbol, value in u.items()}  # sympy values: a row may be `u` itself
     rows = [sp.sympify(r).xreplace(point).xreplace(as_numbers) for r in _rows(model)]
     z = list(model.z)
-    values = dict(zip(names, _initial_state(model)))
+    values = dict(zip(names, initial_values(model)))
     values.update({k: float(v) for k, v in start.items()})
     values.update({k: float(v) for k, v in fixed.items()})
     free_names = [n for n in names if n not in fixed]
@@ -336,7 +336,7 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
     if at == "equilibrium":
         point_values = dict(equilibrium(model, inputs, classify=False).states)
     elif at == "initial":
-        point_values = dict(zip(names, _initial_state(model)))
+        point_values = dict(zip(names, initial_values(model)))
     elif isinstance(at, Mapping):
         missing = [n for n in names if n not in at and n not in averaged]
         if missing:

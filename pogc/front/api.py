@@ -26,6 +26,7 @@ from pogc.analyses import congruence
 from pogc.analyses.operating import Equilibrium, Linearization, SymbolicLinearization, linearize_symbolic
 from pogc.analyses.operating import equilibrium as solve_equilibrium
 from pogc.analyses.operating import linearize as linearize_at
+from pogc.analyses.starting import Initial, initial_state
 from pogc.analyses.studies import (
     Cluster,
     FitResult,
@@ -113,10 +114,13 @@ def invert(model: Model, input_name: str, output_name: str) -> Model:
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
              signals: Mapping[str, Signal] | None = None, every: int = 1, rtol: float = RTOL,
-             atol: float = ATOL) -> Trajectory:
+             atol: float = ATOL, initial: Initial | None = None) -> Trajectory:
     """Run the model's generated simulator (`python` or `c`); `rtol` and `atol` are the adaptive method's
-    tolerances of each step (`atol` in each state's unit)."""
-    return run(model, target, t_end, dt, method, dict(signals or {}), every, rtol, atol)
+    tolerances of each step (`atol` in each state's unit).  `initial` is where it starts, if not at the
+    model's initial state: `"equilibrium"` (at the inputs' values at t = 0), a `.json` file's states,
+    `{state: value}`, z itself, or a list of these (`pogc simulate --init`)."""
+    signals = dict(signals or {})
+    return run(model, target, t_end, dt, method, signals, every, rtol, atol, initial_state(model, initial, signals))
 
 
 def simulate_batch(model: Model, target: str, t_end: float, dt: float, method: str = "rk4", params=None,

@@ -31,8 +31,8 @@ def warm(argv: list[str]) -> int | None:
         args = simulate_parser(_Quiet).parse_args(argv)
     except _NotWarm:
         return None
-    if args.target != "c" or args.plot or args.plot_states:
-        return None
+    if args.target != "c" or args.plot or args.plot_states or args.init:
+        return None  # an initial state is the model's to read (an equilibrium, a state's unit)
     if any(names_a_unit(item) for item in (args.input or []) + (args.set or [])):
         return None  # a value with a unit is converted by the model, which a warm start does not load
     found = runcard.find(args)

@@ -38,7 +38,7 @@ class Runner(Protocol):
     def step_warning(self, method: str, dt: float) -> str | None: ...
 
     def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1,
-            rtol: float = RTOL, atol: float = ATOL) -> Trajectory: ...
+            rtol: float = RTOL, atol: float = ATOL, initial: np.ndarray | None = None) -> Trajectory: ...
 
 
 def tolerances(args) -> dict[str, float]:
@@ -102,18 +102,20 @@ def check_balance(trajectory: Trajectory) -> None:
     energy, w_in, w_diss = (trajectory.column(name) for name in ("E", "W_in", "W_diss"))
     moved = max(float(np.ptp(energy)), float(np.max(np.abs(w_in))), float(np.max(np.abs(w_diss))), 1e-300)
     residual = abs(energy[-1] - energy[0] - w_in[-1] + w_diss[-1])
-    if not residual <= 1e-3 * moved:
+    # a run at rest moves nothing: there the books are held to the rounding of the energy stored
+    if not residual <= max(1e-3 * moved, 1e-12 * float(np.max(np.abs(energy)))):
         sys.stderr.write(f"warning: the energy balance residual {residual:.3g} is {residual / moved:.2g} of the "
                          "energy moved: the step is too large for this method, or the model is stiff; try a "
                          "smaller --dt or --method midpoint\n")
 
 
 def simulate_and_write(runner: Runner, args, signals: dict[str, Signal],
-                       plot: Callable[[Trajectory], bytes] | None = None) -> int:
-    """`pogc simulate` after its model and `refuse_above_limits`: the run, its checks, its CSV (and the plot
-    `plot` draws)."""
+                       plot: Callable[[Trajectory], bytes] | None = None, initial: np.ndarray | None = None) -> int:
+    """`pogc simulate` after its model and `refuse_above_limits`: the run (from `initial`, z at t = 0, where
+    given), its checks, its CSV (and the plot `plot` draws)."""
     plan(runner, args, signals)
-    trajectory = runner.run(args.t_end, args.dt, args.method, signals, args.every, **tolerances(args))
+    trajectory = runner.run(args.t_end, args.dt, args.method, signals, args.every, **tolerances(args),
+                            initial=initial)
     check_balance(trajectory)
     if args.csv:
         text = trajectory.to_csv()  # the header first: pandas, spreadsheets and numpy read it as it is

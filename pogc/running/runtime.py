@@ -223,14 +223,14 @@ class Library:
         self._batch = getattr(self.lib, f"{prefix}_run_batch")
         self._batch.restype = ctypes.c_int
         double_p = ctypes.POINTER(ctypes.c_double)
-        self._batch.argtypes = [ctypes.c_long, double_p, double_p, ctypes.POINTER(_Signal), ctypes.c_int,
+        self._batch.argtypes = [ctypes.c_long, double_p, double_p, double_p, ctypes.POINTER(_Signal), ctypes.c_int,
                                 ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_long, ctypes.c_double,
                                 ctypes.c_double, double_p, _PROGRESS, ctypes.POINTER(ctypes.c_long), ctypes.c_char_p,
                                 ctypes.c_int]
         self._metrics = getattr(self.lib, f"{prefix}_run_metrics")
         self._metrics.restype = ctypes.c_int
         int_p = ctypes.POINTER(ctypes.c_int)
-        self._metrics.argtypes = [ctypes.c_long, double_p, double_p, ctypes.POINTER(_Signal), ctypes.c_int,
+        self._metrics.argtypes = [ctypes.c_long, double_p, double_p, double_p, ctypes.POINTER(_Signal), ctypes.c_int,
                                   ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_long, ctypes.c_double,
                                   ctypes.c_double, ctypes.c_int, int_p, int_p, double_p, _PROGRESS,
                                   ctypes.POINTER(ctypes.c_long), ctypes.c_char_p, ctypes.c_int]
@@ -305,11 +305,13 @@ class Library:
         return tables, len(names), keep
 
     def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1,
-            rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
-        """One run at the default parameters; a progress bar on a terminal (called back about 200 times)."""
+            rtol: float = RTOL, atol: float = ATOL, initial: np.ndarray | None = None) -> Trajectory:
+        """One run at the default parameters, from `initial` (z at t = 0) or the model's initial state; a
+        progress bar on a terminal (called back about 200 times)."""
         progress = Progress()
         data = self.run_batch(t_end, dt, method, [self.defaults()], [signals], every,
-                              progress=progress if progress.enabled else None, rtol=rtol, atol=atol)
+                              progress=progress if progress.enabled else None, rtol=rtol, atol=atol,
+                              initial=None if initial is None else [initial])
         return Trajectory(self.columns, data[0], "c", method, t_end, dt, self.units)
 
     def _method_flags(self, method: str, books: bool) -> int:
@@ -317,12 +319,14 @@ class Library:
 
     def run_batch(self, t_end: float, dt: float, method: str, params, signals: list[dict[str, Signal]] | None = None,
                   every: int = 1, inputs=None, progress=None, rtol: float = RTOL, atol: float = ATOL,
-                  books: bool = True) -> np.ndarray:
-        """(runs, rows, columns): one run per row of `params` (runs, N_PARAMS), the loop in C.
+                  books: bool = True, initial=None) -> np.ndarray:
+        """(runs, rows, columns): one run per row of `params` (runs, N_PARAMS), the loop in C; each from the row
+        of `initial` (runs, N_Z), or one for them all, where given.
 
         `books=False` keeps no energy books (W_in, W_diss are NaN), sparing a power evaluation per step.
         """
-        runs, rows, arguments = self._arguments(t_end, dt, method, params, signals, every, inputs, rtol, atol, books)
+        runs, rows, arguments = self._arguments(t_end, dt, method, params, signals, every, inputs, rtol, atol, books,
+                                                initial)
         out = np.empty((runs, rows, len(self.columns)))
         double_p = ctypes.POINTER(ctypes.c_double)
         self._call(self._batch, arguments, (out.ctypes.data_as(double_p),), method, dt, progress)
@@ -346,7 +350,8 @@ class Library:
                    method, dt, progress)
         return out
 
-    def _arguments(self, t_end, dt, method, params, signals, every, inputs, rtol, atol, books) -> tuple:
+    def _arguments(self, t_end, dt, method, params, signals, every, inputs, rtol, atol, books,
+                   initial=None) -> tuple:
         """The runs, their rows, and the C arguments both entry points share (checked), with the arrays they
         point into kept alive."""
         if method not in METHODS:
@@ -376,9 +381,18 @@ class Library:
             raise fail(f"t_end = {t_end} must be a positive whole number of steps dt = {dt}",
                         "choose --t-end as a multiple of --dt")
         double_p = ctypes.POINTER(ctypes.c_double)
-        arguments = (runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p), tables, n_signals, t_end, dt,
+        z0 = None if initial is None else self._initial_states(initial, runs)
+        arguments = (runs, p.ctypes.data_as(double_p), u.ctypes.data_as(double_p),
+                     None if z0 is None else z0.ctypes.data_as(double_p), tables, n_signals, t_end, dt,
                      self._method_flags(method, books), every, rtol, atol)
-        return runs, rows, (arguments, (p, u, keep))
+        return runs, rows, (arguments, (p, u, z0, keep))
+
+    def _initial_states(self, initial, runs: int) -> np.ndarray:
+        z0 = np.asarray(initial, dtype=float)
+        if z0.shape[-1:] != (self.n_z,) or not np.isfinite(z0).all():
+            raise fail(f"an initial state of `{self.name}` is {self.n_z} finite values, one per state (z)",
+                        "give the values in the order of the model's states")
+        return np.ascontiguousarray(np.broadcast_to(z0, (runs, self.n_z)))
 
     def _call(self, function, arguments: tuple, outputs: tuple, method: str, dt: float, progress) -> None:
         values, kept = arguments

@@ -218,12 +218,14 @@ def _cached_module(model: Model):
 
 
 def simulate_python(model: Model, t_end: float, dt: float, method: str, signals: dict[str, Signal],
-                    every: int = 1, rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
+                    every: int = 1, rtol: float = RTOL, atol: float = ATOL,
+                    initial: np.ndarray | None = None) -> Trajectory:
     module = load_simulator(model)
     converted = {key: module.Signal(s.times, s.values) for key, s in signals.items()}
     progress = Progress()
     try:
-        result = _python_run(model, module, t_end, dt, method, converted, every, None, progress, rtol, atol)
+        result = _python_run(model, module, t_end, dt, method, converted, every, None, progress, rtol, atol,
+                             initial)
     finally:
         progress.close()
     return Trajectory(columns_of(model, module.OUTPUTS), _python_rows(result, None), "python", method, t_end, dt,
@@ -290,9 +292,10 @@ def c_library(model: Model) -> CLibrary:
 
 
 def simulate_c(model: Model, t_end: float, dt: float, method: str, signals: dict[str, Signal],
-               every: int = 1, rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
+               every: int = 1, rtol: float = RTOL, atol: float = ATOL,
+               initial: np.ndarray | None = None) -> Trajectory:
     """One run of the C simulator, called in this process through ctypes (no CSV in between)."""
-    return c_library(model).run(t_end, dt, method, signals, every, rtol, atol)
+    return c_library(model).run(t_end, dt, method, signals, every, rtol, atol, initial)
 
 
 class PythonRunner:
@@ -307,8 +310,8 @@ class PythonRunner:
         return step_warning(self.model, method, dt, "python")
 
     def run(self, t_end: float, dt: float, method: str, signals: dict[str, Signal], every: int = 1,
-            rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
-        return simulate_python(self.model, t_end, dt, method, signals, every, rtol, atol)
+            rtol: float = RTOL, atol: float = ATOL, initial: np.ndarray | None = None) -> Trajectory:
+        return simulate_python(self.model, t_end, dt, method, signals, every, rtol, atol, initial)
 
 
 def runner(model: Model, target: str) -> CLibrary | PythonRunner:
@@ -385,10 +388,10 @@ def scheme(model: Model, method: str) -> str:
 
 
 def _python_run(model: Model, module, t_end: float, dt: float, method: str, signals: dict, every: int, p,
-                progress=None, rtol: float = RTOL, atol: float = ATOL):
+                progress=None, rtol: float = RTOL, atol: float = ATOL, initial: np.ndarray | None = None):
     try:
         return module.simulate(t_end, dt, scheme(model, method), p=p, signals=signals, every=every,
-                               progress=progress, rtol=rtol, atol=atol)
+                               progress=progress, rtol=rtol, atol=atol, z0=initial)
     except module.NotFinite as error:
         raise not_finite(model, str(error), method, dt, "python") from None
     except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError) as error:
@@ -409,6 +412,6 @@ def _python_rows(result: dict, k: int | None) -> np.ndarray:
 
 def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "rk4",
              signals: dict[str, Signal] | None = None, every: int = 1, rtol: float = RTOL,
-             atol: float = ATOL) -> Trajectory:
+             atol: float = ATOL, initial: np.ndarray | None = None) -> Trajectory:
     run = {"python": simulate_python, "c": simulate_c}[target]
-    return run(model, t_end, dt, method, dict(signals or {}), every, rtol, atol)
+    return run(model, t_end, dt, method, dict(signals or {}), every, rtol, atol, initial)

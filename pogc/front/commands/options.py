@@ -105,6 +105,10 @@ def add_simulate_arguments(sim: argparse.ArgumentParser) -> None:
                      help="with --method adaptive: the relative tolerance of each step (default 1e-8)")
     sim.add_argument("--atol", type=float, default=None, metavar="A",
                      help="with --method adaptive: the absolute tolerance, in each state's unit (default 1e-10)")
+    sim.add_argument("--init", action="append", metavar="equilibrium|FILE.json|NAME=VALUE",
+                     help="start elsewhere than the model's initial state (repeatable, a later one overriding): at "
+                          "the equilibrium at the inputs' values at t = 0, at the states of a JSON file (as `pogc "
+                          "equilibrium --format json` writes it), or with one state at a value")
     sim.add_argument("--csv", metavar="OUT.csv", help="write the trajectory here")
     sim.add_argument("--plot", metavar="OUT.png", help="plot the main states and the power balance here")
     sim.add_argument("--plot-states", metavar="NAMES", help="comma-separated blocks with a state and outputs to "

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pogc.analyses.starting import initial_state
 from pogc.front.commands.invocation import Invocation
 from pogc.front.commands.options import add_simulate_arguments, check_steps
 from pogc.ground.diagnostics import Diagnostic, PogError
@@ -22,7 +23,8 @@ DESCRIPTION = ("Generate the model's simulator, build it (C) or import it (Pytho
                "trajectory as CSV and/or a plot.")
 EPILOG = ("examples:\n  pogc simulate models/rlc.pog --t-end 0.5 --dt 1e-4 --csv rlc.csv --plot rlc.png\n"
           "  pogc simulate models/engine.pog --target c --t-end 1 --dt 1e-5 --method midpoint \\\n"
-          "      --input 'R_t=pwl(0:140, 0.3:140, 0.3:40, 0.6:40, 0.6:140)' --csv engine.csv --plot engine.png")
+          "      --input 'R_t=pwl(0:140, 0.3:140, 0.3:40, 0.6:40, 0.6:140)' --csv engine.csv --plot engine.png\n"
+          "  pogc simulate models/dc_motor.pog --t-end 0.1 --dt 1e-4 --init equilibrium --input tau_L=0.01")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -53,10 +55,12 @@ def run(args, invocation: Invocation) -> int:
     signals = parse_assignments(args.input, model.inputs + tuple(model.params), Path.cwd(), invocation.limits,
                                 model.conversion, model.value_bounds)
     groups = _plot_groups(model, args.plot_states)
+    initial = initial_state(model, args.init, signals, invocation.limits)
     # before a simulator is built
     refuse_above_limits(args.t_end, args.dt, args.every, len(columns_of(model)), invocation.limits)
     simulator = runner(model, args.target)
     if isinstance(simulator, CLibrary):
         runcard.record(args, model, simulator.kernel)  # the next run of this command line starts warm
     banner = output_banner(["pogc", "simulate", args.file])
-    return simulate_and_write(simulator, args, signals, lambda trajectory: plot(model, trajectory, groups, banner))
+    return simulate_and_write(simulator, args, signals, lambda trajectory: plot(model, trajectory, groups, banner),
+                              initial)
