@@ -224,3 +224,8 @@ def test_the_discrete_gradient_keeps_the_energy_in_any_unit_of_the_state(target)
         assert np.ptp(run.column("q")) * scale == pytest.approx(3.0, rel=1e-5)  # the same swing of charge
         drift[scale] = float(np.max(np.abs(energy - energy[0])) / energy[0])
     assert max(drift.values()) <= 1e-13, drift  # the midpoint rule drifts 1.2e-4 here, in every unit
+
+
+def test_setting_a_state_points_at_init(quarter, capsys):
+    assert main(["simulate", str(quarter), "--t-end", "0.1", "--dt", "1e-3", "--set", "v=1"]) == 2
+    assert "pogc simulate --init v=VALUE" in capsys.readouterr().err

@@ -120,5 +120,8 @@ class Names:
                 continue
             close = difflib.get_close_matches(name, settable, n=1)
             hint = [f"did you mean `{close[0]}`?"] if close else ["only `dim`, `param` and `input` values can be set"]
+            if isinstance(self.decls.get(name), ast.BlockDecl):  # a state: where a run starts is not the model's
+                hint = [f"`{name}` is a block: start a run elsewhere with `pogc simulate --init {name}=VALUE` (or "
+                        "`--init equilibrium`), or set the parameter its `init` reads"]
             self.sink.error("P503", f"cannot set `{name}`: the model has no dim, param or input of that name",
                             None, hints=hint)
