@@ -116,10 +116,16 @@ async def test_hover_definition_outline_completion_and_formatting(client: Langua
     assert {"N", "L0", "V", "lc", "cell", "load", "line"} <= set(names)
     assert {c.name for c in next(s for s in outline if s.name == "lc").children} >= {"i", "v"}
 
+    # inside the instance's call: the names its values may read, not the block kinds (#48 item 10)
     completion = await client.text_document_completion_async(types.CompletionParams(
         types.TextDocumentIdentifier(uri), types.Position(use, len(lines[use]) - 1)))
     labels = {item.label for item in completion.items}
-    assert {"dynamic", "static", "connection", "L0", "cell", "fluid"} <= labels
+    assert {"L0", "cell", "N"} <= labels and not labels & {"dynamic", "static", "line"}
+    # after `block cell: `: the kinds, the subsystems and the namespaces
+    completion = await client.text_document_completion_async(types.CompletionParams(
+        types.TextDocumentIdentifier(uri), types.Position(use, lines[use].index(":") + 2)))
+    labels = {item.label for item in completion.items}
+    assert {"dynamic", "static", "connection", "lc", "fluid"} <= labels and "L0" not in labels
     dynamic = next(item for item in completion.items if item.label == "dynamic")
     assert dynamic.insert_text.startswith("dynamic(${1:")
 
@@ -326,7 +332,8 @@ async def test_hover_shows_a_blocks_state_equation_and_completion_knows_the_cont
     assert {"Pa", "m^3/s", "kg"} <= {i.label for i in found.items}
     row = text.splitlines().index(next(r for r in text.splitlines() if r.startswith("chain")))
     found = await client.text_document_completion_async(types.CompletionParams(ident, types.Position(row, 12)))
-    assert {"(1)", "(4)", "inlet", "dynamic"} <= {i.label for i in found.items}
+    assert {"(1)", "(4)", "inlet"} <= {i.label for i in found.items}
+    assert "dynamic" not in {i.label for i in found.items}  # a chain places blocks, not kinds
 
 
 @pytest.mark.asyncio

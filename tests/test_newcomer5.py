@@ -229,3 +229,27 @@ def test_the_discrete_gradient_keeps_the_energy_in_any_unit_of_the_state(target)
 def test_setting_a_state_points_at_init(quarter, capsys):
     assert main(["simulate", str(quarter), "--t-end", "0.1", "--dt", "1e-3", "--set", "v=1"]) == 2
     assert "pogc simulate --init v=VALUE" in capsys.readouterr().err
+
+
+# ---- item 7: the last copy of a repetition, named whatever N is ---------------------------------------------------
+
+LADDER = ((ROOT / "models" / "ladder.pog").read_text()
+          + "output v_end = cell_last.v [V]\noutput i_in = cell_first.i [A]\n")
+
+
+@pytest.mark.parametrize("count", [3, 8, 20])
+def test_the_last_and_first_copies_are_named_whatever_n_is(count):
+    model = pogc.compile_source(LADDER, str(ROOT / "models" / "ladder_end.pog"), {"N": count})
+    outputs = {o.name: str(o.value) for o in model.outputs}
+    assert outputs["v_end"] == f"cell_{count}.v" and outputs["i_in"] == "cell_1.i"
+    run = pogc.simulate(model, "c", 0.01, 1e-5)
+    assert np.array_equal(run.column("v_end"), run.column(f"cell_{count}.v"))
+    assert np.ptp(run.column("v_end")) > 0.01  # the line's end moved
+
+
+def test_a_block_declared_with_a_copys_name_keeps_it(tmp_path):
+    text = (ROOT / "models" / "ladder.pog").read_text()
+    text = text.replace("block load:", "block cell_last: fluid.restriction(R = R_load)\nblock load:")
+    model = pogc.compile_source(text.replace("(2) load (3)", "(2) load (3) cell_last (4)"),
+                                str(ROOT / "models" / "x.pog"))
+    assert "cell_last" in {b.name for b in model.blocks}

@@ -41,6 +41,7 @@ from pogc.ground.resources import library_root
 from pogc.report.view import md_code, md_text
 from pogc.semantics import navigation
 from pogc.semantics.compose import import_places
+from pogc.semantics.expressions import BUILTIN_FUNCTIONS
 from pogc.semantics.names import why_reserved
 from pogc.source import ast
 from pogc.source.formatter import format_source
@@ -514,22 +515,116 @@ def _declaration(module: ast.Module, symbol: navigation.Symbol) -> ast.Statement
 
 
 def _completion_context(text: str, position: types.Position) -> tuple[str, str]:
-    """What is being typed: ("unit", ...) inside `[...]` after a value, ("member", namespace) after `ns.`,
-    ("chain", ...) inside a chain, else ("name", ...)."""
+    """What is being typed: ("import", what is written) inside `import "`, ("unit", ...) inside `[...]` after a
+    value, ("member", namespace) after `ns.`, ("kind", ...) after `block NAME:`, ("chain", ...) inside a chain,
+    ("constant", ...) in a dim's or a parameter's value, ("expression", ...) in another declaration's value,
+    else ("name", ...)."""
     lines = text.splitlines()
     line = lines[position.line][:position.character] if position.line < len(lines) else ""
+    written = re.match(r'\s*import\s+"([^"]*)$', line)
+    if written:
+        return "import", written.group(1)
     member = re.search(r"([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z0-9_]*)$", line)
     if member:
         return "member", member.group(1)
+    if re.match(r"\s*block\s+[A-Za-z_][A-Za-z0-9_]*\s*(\[[^\]]*\])?\s*:\s*[A-Za-z0-9_]*$", line):
+        return "kind", ""
     bracket = line.rfind("[")
     if bracket >= 0 and "]" not in line[bracket:] and re.search(r"[\w)\"]\s+$", line[:bracket]):
         return "unit", ""
+    declared = re.match(r"\s*(dim|param|let|output|input)\b[^=]*=", line)
+    if declared and '"' not in line[declared.end():]:
+        return ("constant" if declared.group(1) in ("dim", "param") else "expression"), ""
     before = "\n".join(lines[:position.line] + [line])
     opened = before.rfind("{")
     if re.match(r"\s*chain\b", line) or (opened >= 0 and "}" not in before[opened:]
                                          and re.search(r"\bchain\b[^{}]*$", before[:opened])):
         return "chain", ""
     return "name", ""
+
+
+_MOST_LISTED = 500  # entries of one folder an import's completion lists
+# the semantic token types the server sends, and what each kind of name is sent as
+SEMANTIC_TYPES = ("variable", "parameter", "property", "function", "namespace", "event", "enumMember", "type",
+                  "macro")
+SEMANTIC_MODIFIERS = ("declaration",)
+_TOKEN_OF = {"block": "variable", "param": "parameter", "dim": "parameter", "input": "property", "fn": "function",
+             "subsystem": "namespace", "import": "namespace", "output": "event", "section": "enumMember",
+             "let": "macro"}
+
+
+def _encoded(found: list[tuple[Span, int, int]]) -> list[int]:
+    """Tokens as LSP encodes them: five numbers each, relative to the token before (one-line spans only)."""
+    data: list[int] = []
+    line = column = 0
+    tokens = sorted({(span.line - 1, span.column - 1, span.end_column - span.column, kind, modifiers)
+                     for span, kind, modifiers in found
+                     if span.line == span.end_line and span.end_column > span.column})
+    for this_line, this_column, length, kind, modifiers in tokens:
+        if data and (this_line, this_column) == (line, column):
+            continue  # one token per place: tokens may not overlap
+        data += [this_line - line, this_column - column if this_line == line else this_column, length, kind,
+                 modifiers]
+        line, column = this_line, this_column
+    return data
+
+
+# what may stand in an expression, by the kind of the name (no block kinds, chains, outputs or the model)
+_IN_EXPRESSIONS = ("param", "dim", "input", "block", "let", "fn")
+_IN_CONSTANTS = ("param", "dim", "fn")
+
+
+def _kind_items() -> list[types.CompletionItem]:
+    return [types.CompletionItem(label=name, kind=types.CompletionItemKind.Class, detail=kind.doc,
+                                 insert_text=_snippet(kind), insert_text_format=types.InsertTextFormat.Snippet)
+            for name, kind in sorted(kinds.KINDS.items())]
+
+
+def _names(table: navigation.FileTable | None, scopes: tuple[str, str],
+           kinds_of: tuple[str, ...]) -> list[types.CompletionItem]:
+    """The names of these kinds in the file's scope and the subsystem the cursor is in."""
+    items: list[types.CompletionItem] = []
+    for scope in dict.fromkeys(scopes):
+        found = table.scopes.get(scope) if table is not None else None
+        for name, symbol in (found.symbols.items() if found is not None else ()):
+            if symbol.kind in kinds_of:
+                kind = (types.CompletionItemKind.Module if symbol.kind in ("import", "subsystem") else
+                        types.CompletionItemKind.Function if symbol.kind == "fn" else types.CompletionItemKind.Variable)
+                items.append(types.CompletionItem(label=name, kind=kind, detail=symbol.kind))
+    return items
+
+
+def _expression_items(table: navigation.FileTable | None, scopes: tuple[str, str], law: bool,
+                      constant: bool = False) -> list[types.CompletionItem]:
+    """The names an expression may read: the model's (a constant one's: parameters, dims and fns), `pi` and
+    the built-in functions, `t` where time may be read, a law's `delta` and an energy's `q`."""
+    items = _names(table, scopes, _IN_CONSTANTS if constant else _IN_EXPRESSIONS)
+    items += [types.CompletionItem(label=name, kind=types.CompletionItemKind.Function, detail="built-in")
+              for name in sorted(BUILTIN_FUNCTIONS)]
+    items.append(types.CompletionItem(label="pi", kind=types.CompletionItemKind.Constant, detail="built-in"))
+    if not constant:
+        items.append(types.CompletionItem(label="t", kind=types.CompletionItemKind.Variable, detail="time [s]"))
+    if law:
+        items += [types.CompletionItem(label=name, kind=types.CompletionItemKind.Variable, detail=what)
+                  for name, what in (("delta", "a law's input"), ("q", "an energy's state"))]
+    return items
+
+
+def _in_law(inside: str) -> bool:
+    """The cursor is in a `law = ...` or an `energy = ...` argument, where `delta` and `q` are bound."""
+    return bool(re.match(r"\s*(law|energy)\s*=", _top_level_split(inside)[-1]))
+
+
+def _enclosing_subsystem(text: str, line: int) -> str:
+    """The subsystem whose body holds the line, or "" at the top level."""
+    inside = ""
+    for written in text.splitlines()[:line + 1]:
+        opened = re.match(r"\s*subsystem\s+([A-Za-z_][A-Za-z0-9_]*)", written)
+        if opened:
+            inside = opened.group(1)
+        elif re.match(r"\s*end\b", written):
+            inside = ""
+    return inside
 
 
 def _open_call(text: str, position: types.Position) -> tuple[str, str] | None:
@@ -643,6 +738,19 @@ class Session:
         found = navigation.at(self.workspace.occurrences(path), position.line + 1, position.character + 1)
         return path, found
 
+    def semantic_tokens(self, uri: str) -> types.SemanticTokens:
+        """Each name coloured by what it is (`SEMANTIC_LEGEND`): states, parameters, inputs, lets, functions,
+        subsystems and namespaces, outputs, sections and the block kinds; a declaration marked as one."""
+        self.text(uri)
+        path = self.path(uri)
+        module = self.files.module(path)
+        found = [(o.span, SEMANTIC_TYPES.index(_TOKEN_OF[o.symbol.kind]), int(o.declares))
+                 for o in self.workspace.occurrences(path) if o.symbol.kind in _TOKEN_OF and o.span.file == path]
+        for _, statement in navigation.scoped_statements(module) if module is not None else ():
+            if isinstance(statement, ast.BlockDecl) and statement.kind.id in kinds.KINDS:
+                found.append((statement.kind.span, SEMANTIC_TYPES.index("type"), 0))
+        return types.SemanticTokens(data=_encoded(found))
+
     def declaration_of(self, symbol: navigation.Symbol) -> navigation.Occurrence | None:
         return next((o for o in self.workspace.occurrences(symbol.file) if o.symbol == symbol and o.declares), None)
 
@@ -744,30 +852,78 @@ class Session:
     # ---- completion and code actions ------------------------------------------------------
 
     def completion(self, uri: str, position: types.Position) -> list[types.CompletionItem]:
+        """What may stand where the cursor is (`_completion_context`): a file to import, a unit, a namespace's
+        subsystems, a block kind, a call's named arguments and the names its values may read, the names of an
+        expression (a constant one in a dim's or a parameter's), or anything a statement may name."""
         text = self.text(uri)
         path = self.path(uri)
-        context, namespace = _completion_context(text, position)
+        context, written = _completion_context(text, position)
         if context == "unit":
             return [types.CompletionItem(label=unit, kind=types.CompletionItemKind.Unit) for unit in _COMMON_UNITS]
+        if context == "import":
+            return self.importable(path, written)
         module = self.files.document(text, path)
         index = self.workspace.index()
         table = index.table(path, module) if module is not None else None
         if context == "member":
-            return self.members(text, path, namespace, table)
+            return self.members(text, path, written, table)
+        scopes = ("", _enclosing_subsystem(text, position.line))
+        if context == "kind":
+            return _kind_items() + _names(table, scopes, ("subsystem", "import"))
+        call = _open_call(text, position) if context != "chain" else None
+        if call is not None and (call[0] in kinds.KINDS or self.signature_of(call[0], text, path) is not None):
+            return self.argument_items(call, text, path) + _expression_items(table, scopes, _in_law(call[1]))
+        if context in ("constant", "expression"):
+            return _expression_items(table, scopes, False, constant=context == "constant")
         items: list[types.CompletionItem] = []
         if context == "chain" and module is not None:
             labels = {o.symbol.name for o in navigation.occurrences(index, path, module) if o.symbol.kind == "section"}
             items += [types.CompletionItem(label=label, kind=types.CompletionItemKind.Reference, detail="section")
                       for label in sorted(labels, key=lambda label: (len(label), label))]
-        items += [types.CompletionItem(label=name, kind=types.CompletionItemKind.Class, detail=kind.doc,
-                                       insert_text=_snippet(kind), insert_text_format=types.InsertTextFormat.Snippet)
-                  for name, kind in sorted(kinds.KINDS.items())]
+            return items + _names(table, scopes, ("block", "input"))
+        items += _kind_items()
         for scope in table.scopes.values() if table is not None else ():
             for name, symbol in scope.symbols.items():
                 kind = (types.CompletionItemKind.Module if symbol.kind in ("import", "subsystem")
                         else types.CompletionItemKind.Variable)
                 items.append(types.CompletionItem(label=name, kind=kind, detail=symbol.kind))
         return items
+
+    def argument_items(self, call: tuple[str, str], text: str, path: str) -> list[types.CompletionItem]:
+        """Inside `dynamic(` or `mech.dc_motor(`: its arguments not yet written, as `NAME = `."""
+        found = self.signature_of(call[0], text, path)
+        if found is None:
+            return []
+        given = {m.group(1) for piece in _top_level_split(call[1])
+                 if (m := re.match(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*=", piece))}
+        information, names = found
+        docs = [p.documentation for p in information.parameters or ()]
+        return [types.CompletionItem(label=f"{name} =", kind=types.CompletionItemKind.Property,
+                                     detail=str(doc) if isinstance(doc, str) else None, insert_text=f"{name} = ",
+                                     sort_text=f"0{k:03d}")
+                for k, (name, doc) in enumerate(zip(names, docs + [None] * len(names))) if name not in given]
+
+    def importable(self, path: str, written: str) -> list[types.CompletionItem]:
+        """The `.pog` files an import may name from this file: beside it, on the search path, in the library."""
+        folder, _, _ = written.rpartition("/")
+        seen: dict[str, str] = {}
+        for place, _ in import_places(path, self.settings.search_path, Path(path).parent):
+            base = place / folder if folder else place
+            try:
+                entries = sorted(base.iterdir())[:_MOST_LISTED]
+            except OSError:
+                continue
+            for entry in entries:
+                relative = f"{folder}/{entry.name}" if folder else entry.name
+                if entry.name.startswith(".") or relative in seen or Path(path).resolve() == entry.resolve():
+                    continue
+                if entry.is_dir():
+                    seen[relative + "/"] = "folder"
+                elif entry.suffix == ".pog":
+                    seen[relative] = str(place)
+        return [types.CompletionItem(label=name, kind=(types.CompletionItemKind.Folder if where == "folder" else
+                                                       types.CompletionItemKind.File), detail=where)
+                for name, where in seen.items() if name.startswith(written)]
 
     def members(self, text: str, path: str, namespace: str,
                 table: navigation.FileTable | None) -> list[types.CompletionItem]:
@@ -905,7 +1061,7 @@ def server(settings: Settings = Settings()) -> LanguageServer:
     ls.feature(T.TEXT_DOCUMENT_DOCUMENT_SYMBOL)(
         lambda params: symbols_of(session.files.document(session.text(params.text_document.uri),
                                                          session.path(params.text_document.uri))))
-    ls.feature(T.TEXT_DOCUMENT_COMPLETION, T.CompletionOptions(trigger_characters=[".", "[", "("]))(
+    ls.feature(T.TEXT_DOCUMENT_COMPLETION, T.CompletionOptions(trigger_characters=[".", "[", "(", '"', "/"]))(
         lambda params: T.CompletionList(is_incomplete=False,
                                         items=session.completion(params.text_document.uri, params.position)))
     ls.feature(T.TEXT_DOCUMENT_CODE_ACTION, T.CodeActionOptions(code_action_kinds=[T.CodeActionKind.QuickFix]))(
@@ -915,6 +1071,9 @@ def server(settings: Settings = Settings()) -> LanguageServer:
         lambda params: session.signature_help(params.text_document.uri, params.position))
     ls.feature(T.TEXT_DOCUMENT_FORMATTING)(
         lambda params: formatting_of(session.text(params.text_document.uri)))
+    ls.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL,
+               T.SemanticTokensLegend(token_types=list(SEMANTIC_TYPES), token_modifiers=list(SEMANTIC_MODIFIERS)))(
+        lambda params: session.semantic_tokens(params.text_document.uri))
     return ls
 
 

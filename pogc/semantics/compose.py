@@ -455,7 +455,10 @@ class _Composer:
                 result.append(self.unrolled_chain(statement, counts))
             else:
                 result.append(statement)
-        return result
+        declared = {found for s in result if (found := _declared(s)) is not None}
+        aliases = {f"{name}_{which}": f"{name}_{k}" for name, count in counts.items()
+                   for which, k in (("first", 1), ("last", count)) if f"{name}_{which}" not in declared}
+        return [_Copies(aliases, self.sink).statement(s, {}) if isinstance(s, _ALIASED) else s for s in result]
 
     def unrolled_chain(self, chain: ast.ChainDecl, counts: dict[str, int]) -> ast.ChainDecl:
         sections: list[ast.SectionRef] = [chain.sections[0]]
@@ -712,6 +715,31 @@ class _Renamer:
         if isinstance(statement, ast.SectionDecl):
             return replace(statement, section=self.section(statement.section, ports))
         raise TypeError(statement)
+
+
+class _Copies(_Renamer):
+    """`cell_last.v` and `cell_first.v` as the copies `cell * N` placed, `cell_8.v` and `cell_1.v`: a name of
+    the last copy that does not change with N (`--set N=3`).  Declared names, sections and the other
+    references stay as they are."""
+
+    def __init__(self, aliases: Mapping[str, str], sink: DiagnosticSink):
+        super().__init__("", set(), "", sink)
+        self.aliases = aliases
+
+    def name(self, name: ast.Name) -> ast.Name:
+        return name
+
+    def reference(self, name: ast.Name, bound: frozenset[str]) -> ast.Name:
+        head, dot, rest = name.id.partition(".")
+        found = self.aliases.get(head) if name.id not in bound else None
+        return name if found is None else replace(name, id=found + dot + rest)
+
+    def section(self, ref: ast.SectionRef, ports) -> ast.SectionRef:
+        return ref
+
+
+# the statements whose expressions may name a copy of a repetition
+_ALIASED = (ast.ParamDecl, ast.LetDecl, ast.DimDecl, ast.OutputDecl, ast.FnDecl, ast.BlockDecl)
 
 
 def _spine(body: list[ast.Statement], where) -> ast.ChainDecl | None:

@@ -16,8 +16,9 @@ that applies the command line's rule).
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from pogc.ground.diagnostics import Span
 from pogc.semantics.expressions import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS
@@ -147,6 +148,10 @@ def _names_in(expression: ast.Expr, bound: frozenset[str]) -> Iterator[ast.Name]
         stack.extend((child, local) for child in ast.operands(node))
 
 
+# the suffix of a copy's name: `cell_4`, `cell_first`, `cell_last` of `cell * N`
+_COPY = re.compile(r"_(?:[1-9][0-9]*|first|last)$")
+
+
 class _Resolver:
     def __init__(self, index: Index, table: FileTable):
         self.index = index
@@ -179,8 +184,14 @@ class _Resolver:
         if len(parts) == 1 or name.span.line != name.span.end_line:
             if len(parts) == 1 and name.id not in BUILTIN_CONSTANTS:
                 symbol = self.lookup(scope, name.id)
+                span = name.span
+                if symbol is None:  # a copy of a repeated block, `c_4`: its base is the block's name
+                    base = _COPY.sub("", name.id)
+                    symbol = self.lookup(scope, base)
+                    symbol = symbol if symbol is not None and symbol.kind == "block" and base != name.id else None
+                    span = replace(span, end_column=span.column + len(base))
                 if symbol is not None:
-                    yield Occurrence(symbol, name.span, False)
+                    yield Occurrence(symbol, span, False)
             return
         if parts[0] in self.table.aliases and self.lookup(scope, parts[0]) == self.table.aliases[parts[0]][0]:
             alias, imported = self.table.aliases[parts[0]]
@@ -194,9 +205,15 @@ class _Resolver:
         for index, part in enumerate(parts):
             resolver = _Resolver(self.index, table)
             symbol = resolver.lookup(where, part) if index == 0 else table.scopes.get(where, _Scope()).symbols.get(part)
+            span = part_span(name, index)
+            if symbol is None and index == 0:  # `cell_4.v`, `cell_last.v`: a copy of the repeated `cell`
+                base = _COPY.sub("", part)
+                symbol = resolver.lookup(where, base)
+                symbol = symbol if symbol is not None and symbol.kind == "block" and base != part else None
+                part, span = base, replace(span, end_column=span.column + len(base))  # a rename keeps `_4`
             if symbol is None:
                 return
-            yield Occurrence(symbol, part_span(name, index), False)
+            yield Occurrence(symbol, span, False)
             kind = table.scopes.get(symbol.scope, _Scope()).kinds.get(part)
             target = resolver.subsystem(symbol.scope, kind) if kind is not None else None
             if target is None:
