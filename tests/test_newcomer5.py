@@ -253,3 +253,15 @@ def test_a_block_declared_with_a_copys_name_keeps_it(tmp_path):
     model = pogc.compile_source(text.replace("(2) load (3)", "(2) load (3) cell_last (4)"),
                                 str(ROOT / "models" / "x.pog"))
     assert "cell_last" in {b.name for b in model.blocks}
+
+
+# ---- item 8: the did-you-mean of an instance's state -----------------------------------------------------------
+
+def test_a_member_of_an_instance_that_is_its_own_state_suggests_the_instance(tmp_path, capsys):
+    """The library's one-block elements are named `self`: a shaft instance's state is `st_4`, not `st_4.w`."""
+    text = ('model st "a library shaft repeated"\nimport "lib/mechanical.pog" as mech\ndim N = 4\n'
+            "input tau: through = 1 [N*m]\nblock st: mech.shaft(J = 0.1, b = 0.01)\n"
+            "block load: static(G = 1) [N*m]\nchain { tau -> (1) st * N (2) load (3) <- 0 }\n"
+            "output w_end = st_4.w [rad/s]\n")
+    err = _check(tmp_path, capsys, text)
+    assert "unknown name `st_4.w`" in err and "did you mean `st_4`?" in err and "st_4.b" not in err

@@ -222,7 +222,11 @@ class Scope:
 
     def suggestions(self, name: str) -> list[str]:
         candidates = list(self._locals) + list(BUILTIN_CONSTANTS) + self._known()
-        return difflib.get_close_matches(name, candidates, n=1)
+        # `st_4.w` of an instance whose one block is its own state, `st_4`: the instance, not a near spelling
+        # of one of its parameters (`st_4.b`)
+        known = set(candidates)
+        prefixes = [name[:k] for k in range(len(name) - 1, 0, -1) if name[k] == "." and name[:k] in known]
+        return prefixes[:1] or difflib.get_close_matches(name, candidates, n=1)
 
 
 def unknown_name(name: ast.Name, scope: Scope, what: str = "name") -> EvalError:
