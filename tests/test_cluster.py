@@ -3,8 +3,8 @@
 A scheduler that answers garbage, never answers, or announces a frame of 2^62 bytes is a P505 within the
 connection timeout; a TLS cluster is reached with its certificate files and refused without them; a worker
 killed mid-sweep has its chunks run again (the table equals the local one bit for bit), and when Dask
-gives up on it the error names the runs that are missing; a cluster without workers stops after the chunk
-timeout, naming every run; a result that is not the chunk's table is refused.
+gives up on it the error names the runs that are missing; a cluster without workers says that it is waited
+for and stops after the connection timeout; a result that is not the chunk's table is refused.
 """
 
 from __future__ import annotations
@@ -85,12 +85,27 @@ def test_a_peer_that_is_no_scheduler_is_an_error_within_the_timeout(reply):
     assert diagnostic.code == "P505" and fake.address in diagnostic.message
 
 
-def test_a_cluster_without_workers_stops_at_the_chunk_timeout_naming_every_run():
+def test_a_cluster_without_workers_says_it_waits_and_stops_at_the_connection_timeout(capsys):
+    """#49 item 11: it used to wait silently until the chunk timeout (600 s by default)."""
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
         with pytest.raises(pogc.PogError) as raised:
-            run_study(_study(), _rows(12), workers=2, scheduler=Cluster(cluster.scheduler_address, chunk_timeout=2))
+            run_study(_study(), _rows(12), workers=2,
+                      scheduler=Cluster(cluster.scheduler_address, connect_timeout=2, chunk_timeout=600))
     message = raised.value.diagnostics[0].message
-    assert raised.value.diagnostics[0].code == "P505" and "within 2 s" in message and "runs 0-" in message
+    assert raised.value.diagnostics[0].code == "P505" and "has no worker after 2 s" in message
+    assert "has no worker yet; waiting up to 2 s" in capsys.readouterr().err
+
+
+def test_a_refused_address_is_not_said_to_have_been_waited_for():
+    free = socket.socket()
+    free.bind(("127.0.0.1", 0))
+    port = free.getsockname()[1]
+    free.close()  # nothing listens there: the connection is refused at once
+    with pytest.raises(pogc.PogError) as raised:
+        run_study(_study(), _rows(4), scheduler=Cluster(f"tcp://127.0.0.1:{port}", connect_timeout=20))
+    message = raised.value.diagnostics[0].message
+    assert raised.value.diagnostics[0].code == "P505" and f"127.0.0.1:{port}" in message
+    assert "within" not in message
 
 
 def _worker_pids(cluster) -> list[int]:

@@ -76,7 +76,7 @@ def test_the_cli_writes_csv_and_parquet_and_refuses_a_file_it_did_not_write(tmp_
     assert main(["sweep", str(MSD), "--t-end", "2", "--dt", "1e-3", "--grid", "c=0.2:0.8:3",
                  "--metric", "max:v", "-o", str(table), "--workers", "1"]) == 0
     lines = table.read_text().splitlines()
-    assert lines[0] == "run,c,max:v" and len(lines) == 4  # the header first: what every CSV reader expects
+    assert lines[0] == "run,c [N*s/m],max:v [m/s]" and len(lines) == 4  # the header first, units in it
     assert main(["sweep", str(MSD), "--t-end", "2", "--dt", "1e-3", "--grid", "c=0.2:0.8:3",
                  "--metric", "max:v", "-o", str(table), "--workers", "1"]) == 0  # its own: replaced
     pyarrow = pytest.importorskip("pyarrow.parquet")
@@ -85,6 +85,8 @@ def test_the_cli_writes_csv_and_parquet_and_refuses_a_file_it_did_not_write(tmp_
                  "k=normal(4,0.4)", "--seed", "3", "-o", str(parquet), "--workers", "1"]) == 0
     read = pyarrow.read_table(parquet)
     assert read.num_rows == 6 and "final:v" in read.column_names
+    assert read.schema.field("final:v").metadata == {b"unit": b"m/s"}  # the unit beside the plain name
+    assert read.schema.field("k").metadata == {b"unit": b"N/m"}
     foreign = tmp_path / "mine.csv"
     foreign.write_text("my data\n")
     capsys.readouterr()
@@ -235,11 +237,11 @@ def test_a_sweep_table_opens_with_its_header_for_every_reader(tmp_path):
     assert main(["sweep", str(MSD), "--t-end", "2", "--dt", "1e-3", "--samples", "5", "--dist", "k=normal(4,0.4)",
                  "--metric", "max:v", "-o", str(table), "--workers", "1"]) == 0
     rows = list(csv.reader(table.read_text().splitlines()))
-    assert rows[0] == ["run", "k", "max:v"] and [r[0] for r in rows[1:]] == ["0", "1", "2", "3", "4"]
+    assert rows[0] == ["run", "k [N/m]", "max:v [m/s]"] and [r[0] for r in rows[1:]] == ["0", "1", "2", "3", "4"]
     pyarrow_csv = pytest.importorskip("pyarrow.csv")
     read = pyarrow_csv.read_csv(table)  # pyarrow's defaults: the first row is the header
-    assert read.column_names == ["run", "k", "max:v"] and read.num_rows == 5
-    assert float(np.ptp(read.column("max:v").to_numpy())) > 0  # the stiffness moved the peak speed
+    assert read.column_names == ["run", "k [N/m]", "max:v [m/s]"] and read.num_rows == 5  # #49 item 10: units
+    assert float(np.ptp(read.column("max:v [m/s]").to_numpy())) > 0  # the stiffness moved the peak speed
     assert main(["sweep", str(MSD), "--t-end", "2", "--dt", "1e-3", "--samples", "5", "--dist", "k=normal(4,0.4)",
                  "--metric", "max:v", "-o", str(table), "--workers", "1"]) == 0  # its own: replaced
     for text in ("run,k,max:v\n7,1,2\n", "run,k\n0,1\n", "run,notes\n0,mine\n"):  # not pogc's rows

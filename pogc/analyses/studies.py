@@ -20,8 +20,11 @@ import itertools
 import math
 import os
 import re
+import socket
+import sys
+import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +32,7 @@ import numpy as np
 from pogc.compiler.overrides import override_lines
 from pogc.compiler.pipeline import compile_source
 from pogc.ground.diagnostics import Diagnostic, PogError
-from pogc.ground.writer import CSV_BOOKS, recognise
+from pogc.ground.writer import CSV_BOOKS, header_with_units, recognise
 from pogc.running.signals import Signal, data_number
 from pogc.running.simulation import c_library, parameter_matrix, simulate_batch
 
@@ -313,17 +316,39 @@ def _connect(cluster: Cluster):
     except ImportError:
         raise _fail("P502", "`--scheduler` needs Dask's distributed scheduler",
                     "pip install 'dask[distributed]' (or pogc[cluster])") from None
+    started = time.monotonic()
     try:
         # Dask's Client waits without a bound for a peer that accepts and never answers: ask first, bounded
         asyncio.run(_probe(cluster))
-        return Client(cluster.address, timeout=cluster.connect_timeout, security=cluster.security(),
-                      set_as_default=False)
+        client = Client(cluster.address, timeout=cluster.connect_timeout, security=cluster.security(),
+                        set_as_default=False)
     except (Exception, MemoryError) as error:  # noqa: BLE001 - whatever a peer that is no scheduler makes Dask raise
         why = "no answer" if isinstance(error, TimeoutError) else f"{type(error).__name__}: {str(error)[:300]}"
-        raise _fail("P505", f"cannot reach the Dask scheduler `{cluster.address}` within "
-                    f"{cluster.connect_timeout:g} s: {why}",
+        waited = time.monotonic() - started
+        # a refusal comes at once: "within 30 s" would say it was waited for
+        within = f" within {cluster.connect_timeout:g} s" if waited >= 0.9 * cluster.connect_timeout else ""
+        raise _fail("P505", f"cannot reach the Dask scheduler `{cluster.address}`{within}: {why}",
                     "give the address it prints, e.g. tcp://10.0.0.5:8786 (tls://... with --tls-ca, --tls-cert "
                     "and --tls-key for a secured one)") from None
+    _await_workers(client, cluster)
+    return client
+
+
+def _await_workers(client, cluster: Cluster) -> None:
+    """A scheduler with no worker would hold the sweep's chunks for ever: say that it is waited for, and stop
+    after the connection timeout."""
+    if client.nthreads():
+        return
+    sys.stderr.write(f"pogc: the Dask scheduler `{cluster.address}` has no worker yet; waiting up to "
+                     f"{cluster.connect_timeout:g} s for one (--connect-timeout)\n")
+    try:
+        client.wait_for_workers(1, timeout=cluster.connect_timeout)
+    except (TimeoutError, OSError) as error:
+        client.close()
+        raise _fail("P505", f"the Dask scheduler `{cluster.address}` has no worker after "
+                    f"{cluster.connect_timeout:g} s ({type(error).__name__})",
+                    "start one (`dask worker ADDRESS` where pogc is installed), or give a longer "
+                    "--connect-timeout") from None
 
 
 async def _probe(cluster: Cluster) -> None:
@@ -333,6 +358,7 @@ async def _probe(cluster: Cluster) -> None:
     from distributed.security import Security
 
     security = cluster.security() or Security()  # None: Dask's configuration
+    _refused_at_once(cluster)
     comm = await asyncio.wait_for(connect(cluster.address, timeout=cluster.connect_timeout,
                                           **security.get_connection_args("client")), cluster.connect_timeout)
     try:
@@ -343,6 +369,21 @@ async def _probe(cluster: Cluster) -> None:
     if not (isinstance(answer, dict) and answer.get("type") == "Scheduler"):
         raise ValueError(f"it answered as {str(answer.get('type') if isinstance(answer, dict) else answer)[:60]!r}, "
                          "not as a Dask scheduler")
+
+
+def _refused_at_once(cluster: Cluster) -> None:
+    """A TCP address nothing listens at is refused at once; Dask's `connect` would retry it for the whole
+    connection timeout."""
+    found = re.fullmatch(r"(?:tcp|tls)://\[?([^\]/]+?)\]?:(\d+)/?", cluster.address)
+    if found is None:
+        return
+    try:
+        with socket.create_connection((found.group(1), int(found.group(2))), timeout=cluster.connect_timeout):
+            return
+    except ConnectionRefusedError:
+        raise ConnectionRefusedError("the connection was refused: nothing listens there") from None
+    except OSError:
+        return  # unreachable, unresolved, slow: Dask's own connect says what it finds, within the timeout
 
 
 def _run_on_cluster(study: Study, rows: np.ndarray, cluster: Cluster, advance: Callable[[int], None],
@@ -414,18 +455,23 @@ class Sweep:
     rows: np.ndarray
     metrics: tuple[Metric, ...]
     values: np.ndarray  # (runs, len(metrics))
+    units: Mapping[str, str] = field(default_factory=dict)  # each parameter's and each metric's column's unit
 
     def csv(self) -> str:
-        return table_csv(self.names, self.rows, self.metrics, self.values)
+        return table_csv(self.names, self.rows, self.metrics, self.values, self.units)
 
     def parquet(self, banner: str) -> bytes:
-        return table_parquet(self.names, self.rows, self.metrics, self.values, banner)
+        return table_parquet(self.names, self.rows, self.metrics, self.values, banner, self.units)
 
 
-def table_csv(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metric], values: np.ndarray) -> str:
+def table_csv(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metric], values: np.ndarray,
+              units: Mapping[str, str] | None = None) -> str:
     """The header row first, as every CSV reader's defaults expect (pandas, pyarrow, a spreadsheet): pogc knows
-    its own table by that header (`run`, the parameters, `KIND:COLUMN` metrics), not by a banner line."""
-    header = ",".join(["run", *names, *(m.name for m in metrics)])
+    its own table by that header (`run`, the parameters, `KIND:COLUMN` metrics), not by a banner line.  Each
+    column names its unit as the simulate CSV's do: `k [N/m]`, `max:v [m/s]`."""
+    known = dict(units or {})
+    header = header_with_units(["run", *names, *(m.name for m in metrics)],
+                               ["", *(known.get(n, "") for n in names), *(known.get(m.column, "") for m in metrics)])
     lines = [header]
     for k, (row, result) in enumerate(zip(rows, values)):
         lines.append(",".join([str(k), *(repr(float(v)) for v in row), *(repr(float(v)) for v in result)]))
@@ -436,7 +482,9 @@ PARQUET_KEY = b"generated_by"
 
 
 def table_parquet(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metric], values: np.ndarray,
-                  banner: str) -> bytes:
+                  banner: str, units: Mapping[str, str] | None = None) -> bytes:
+    """The table as Parquet: the columns named as the CSV's without their units, each unit in its field's
+    metadata (`unit`)."""
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -447,13 +495,19 @@ def table_parquet(names: Sequence[str], rows: np.ndarray, metrics: Sequence[Metr
     columns = {"run": pa.array(np.arange(len(rows)), type=pa.int64())}
     columns.update({name: pa.array(rows[:, k], type=pa.float64()) for k, name in enumerate(names)})
     columns.update({m.name: pa.array(values[:, k], type=pa.float64()) for k, m in enumerate(metrics)})
-    table = pa.table(columns).replace_schema_metadata({PARQUET_KEY: banner.encode("utf-8")})
+    known = dict(units or {})
+    of = {**{n: known.get(n, "") for n in names}, **{m.name: known.get(m.column, "") for m in metrics}}
+    table = pa.table(columns)
+    schema = pa.schema([field.with_metadata({b"unit": of[field.name].encode("utf-8")}) if of.get(field.name)
+                        else field for field in table.schema], metadata={PARQUET_KEY: banner.encode("utf-8")})
+    table = table.cast(schema)
     buffer = io.BytesIO()
     pq.write_table(table, buffer, compression="zstd")
     return buffer.getvalue()
 
 
-_SWEEP_HEADER = re.compile(r"run(,[A-Za-z_][\w.]*)*(,(?:" + "|".join(METRIC_KINDS) + r"):[^,:\s]+)+")
+_SWEEP_HEADER = re.compile(r"run(,[A-Za-z_][\w.]*( \[[^\],]*\])?)*(,(?:" + "|".join(METRIC_KINDS)
+                           + r"):[^,:\s]+( \[[^\],]*\])?)+")
 
 
 @recognise

@@ -56,6 +56,7 @@ from pogc.running.signals import Signal
 from pogc.running.simulation import Batch, Trajectory, columns_of
 from pogc.running.simulation import simulate as run
 from pogc.running.simulation import simulate_batch as run_batch
+from pogc.targets.codegen import column_units
 from pogc.targets.scheme import draw_scheme
 
 __all__ = ["NetworkImport", "TransferMatrix", "import_network", "invert", "reduce", "transfer", "transform",
@@ -220,7 +221,8 @@ def sweep(model: Model, t_end: float, dt: float, grid: Mapping[str, Sequence[flo
     columns = columns_of(model)
     chosen = parse_metrics(metrics, columns) if metrics else default_metrics(columns)
     plan = study(model, names, t_end, dt, target, method, every, signals, chosen, limits, streamed=target == "c")
-    return Sweep(names, rows, chosen, run_study(plan, rows, workers, scheduler, progress, chunk_size))
+    units = {**dict(zip(columns, column_units(model))), **{name: model.unit(name) for name in names}}
+    return Sweep(names, rows, chosen, run_study(plan, rows, workers, scheduler, progress, chunk_size), units)
 
 
 def fit(model: Model, times: np.ndarray, measured: Mapping[str, np.ndarray], params: Sequence[str], dt: float,

@@ -51,6 +51,12 @@ def md_cell(text: str) -> str:
     return md_text(str(text).replace("\n", " "))
 
 
+@escaper("md_pipe")
+def md_pipe(text: str) -> str:
+    """A table cell's math or figures: a `|` of its own (`\\right|_{...}`, `|Δ|`) would end the cell."""
+    return str(text).replace("|", "\\|")
+
+
 @escaper("md_code")
 def md_code(text: str) -> str:
     """A code span: nothing in it is markup, and a backtick (which would end it) becomes a quote."""

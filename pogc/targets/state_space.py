@@ -445,8 +445,10 @@ def to_latex(model: Model) -> str:
     nonlinear = model.space.nonlinear
     if nonlinear is not None:
         out[1] = out[1].replace("= A x + B u", "= A x + B u + N") + " (A acts on the power variables)"
-        terms = _vector([_latex(nonlinear.N.get(k, 0)) for k in range(len(model.states))])
-        out += ["\\begin{equation}", f"\\mathbf{{N}} = {terms}", "\\end{equation}"]
+        # a column, one state's terms to a line: a row of them runs off the page
+        terms = " \\\\\n  ".join(_latex(nonlinear.N.get(k, 0)) for k in range(len(model.states)))
+        out += ["\\begin{equation}", f"\\mathbf{{N}} = \\begin{{bmatrix}}\n  {terms}\n\\end{{bmatrix}}",
+                "\\end{equation}"]
         delta = sp.Symbol("Delta")
         for store in nonlinear.stores:
             where.append(f"E_{{{_latex(sp.Symbol(store.name))}}} = {_latex(store.energy)}")

@@ -40,7 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_simulator(parser, what="simulator for --simulate")
     parser.add_argument("--t-end", type=float, metavar="T", help="end time of the simulation [s]")
     parser.add_argument("--dt", type=float, metavar="H", help="time step of the simulation [s]")
-    add_method(parser, "midpoint", ", which keeps the balance exactly for quadratic energies; gradient does for any")
+    add_method(parser, "rk4", ", as pogc simulate: the run it reports is the run simulate makes; midpoint keeps the "
+                              "balance exactly for quadratic energies, gradient for any")
     parser.add_argument("--every", type=int, default=None, metavar="K",
                         help=f"keep every K-th step (default: at most {DEFAULT_ROWS:_} rows)")
     add_signals(parser, brief=True)

@@ -1,0 +1,54 @@
+"""#49 items 8-10: the report's Markdown tables keep their cells, the report's run is simulate's run, the N
+vector stays on the page, and sweep tables name their units (tests/test_studies.py reads them)."""
+
+from __future__ import annotations
+
+import re
+
+from conftest import MODELS
+
+import pogc
+from pogc.front.cli import build_parser, main
+from pogc.front.commands import COMMANDS, load
+from pogc.report.view import render_report
+from pogc.targets.state_space import to_latex
+
+
+def _cells(row: str) -> int:
+    return len(re.findall(r"(?<!\\)\|", row))
+
+
+def test_every_markdown_table_row_has_its_headers_cells():
+    """`\\right|_{...}` in the power balance and `|Δ|` in the dissipation signs cut their rows (item 8)."""
+    text = render_report(pogc.analyse(pogc.load(MODELS / "engine_full.pog")), "md", "pogc report")
+    rows = checked = 0
+    header = None
+    for line in text.splitlines():
+        if not line.startswith("|"):
+            header = None
+            continue
+        rows += 1
+        if header is None:
+            header = _cells(line)
+        else:
+            assert _cells(line) == header, line[:120]
+            checked += 1
+    assert checked > 40 and "\\|Δ\\|" in text and "\\right\\|" in text
+
+
+def test_the_report_runs_as_simulate_runs():
+    """One default method (item 9): a report's run is the run `pogc simulate` makes with the same options."""
+    def parsed(name: str, *argv: str):
+        info = COMMANDS[name]
+        return build_parser(info, load(info.module)).parse_args([name, "m.pog", *argv])
+    report = parsed("report", "--simulate", "--t-end", "1", "--dt", "0.1")
+    simulate = parsed("simulate", "--t-end", "1", "--dt", "0.1")
+    assert report.method == simulate.method == "rk4"
+
+
+def test_the_n_vector_is_a_column(capsys):
+    latex = to_latex(pogc.load(MODELS / "friction_drive.pog"))
+    assert "\\mathbf{N} = \\begin{bmatrix}\n  " in latex and "^{T}" not in latex.split("\\mathbf{N}")[1]
+    assert main(["report", str(MODELS / "engine_full.pog"), "--format", "html"]) == 0
+    html = capsys.readouterr().out
+    assert ".expr { overflow-wrap: anywhere; }" in html and '<div class="wide"><table class="matrix">' in html
