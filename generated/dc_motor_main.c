@@ -9,7 +9,8 @@
  * `pogc simulate` does); --every 1 writes every step.
  * A signal file holds "time,value" lines (linear between them, constant outside,
  * a repeated time is a step); NAME is an input or a parameter.  With --method adaptive, --dt is the
- * output interval and Dormand-Prince 5(4) keeps each step within --atol + --rtol |z| (1e-10, 1e-8).
+ * output interval and Dormand-Prince 5(4) keeps each step within --atol s + --rtol |z| (1e-10, 1e-8), s each
+ * state's nominal size.
  */
 #include "dc_motor.h"
 

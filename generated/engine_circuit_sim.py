@@ -69,6 +69,9 @@ PARAMS = ('R_f', 'R_t', 'L_1', 'C_i', 'L_i', 'R_i', 'C_c', 'L_e', 'R_e', 'C_e', 
 OUTPUTS = ('y_P_a', 'y_tau_e', 'Q_throttle', 'speed')
 N_STATES = 17
 N_Z = 18
+# each state's nominal size (its initial value's magnitude at the defaults, 1 where that is 0): the adaptive
+# method's atol is relative to it
+NOMINAL = numpy.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 157.0, 1.0], dtype=float)
 N_INPUTS = 2
 N_PARAMS = 17
 
@@ -544,7 +547,7 @@ def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, eve
 
     method: "rk4" (fixed step `dt`), "midpoint" (fixed step, keeps the discrete
     power balance exactly) or "adaptive" (output every `dt`: Dormand-Prince 5(4)
-    with each step within atol + rtol |z|, the same method as the generated C's;
+    with each step within atol NOMINAL + rtol |z|, the same method as the generated C's;
     or `ivp_method="LSODA"`, scipy's stiff-capable solver, or another solve_ivp method).  `p` (N_PARAMS,) or (N_PARAMS, n) for a batch of n runs;
     `z0` defaults to the model's initial state; `u` to the default inputs;
     `signals` maps input or parameter names to `Signal`s.  Returns a dict of
@@ -741,7 +744,7 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
     w_in = w_diss = 0.0
     k = numpy.zeros((7, N_Z))
     k[0] = f(0.0, z)
-    scale = atol + rtol * numpy.abs(z)
+    scale = atol * NOMINAL + rtol * numpy.abs(z)
     d0, d1 = float(numpy.sum((z / scale) ** 2)), float(numpy.sum((k[0] / scale) ** 2))
     h = 1e-6 if d0 < 1e-10 or d1 < 1e-10 else 0.01 * math.sqrt(d0 / d1)
     h = min(h, dt * every)
@@ -764,7 +767,7 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
             if j == 6:
                 y1 = stage
             k[j] = f(end if _DP_C[j] == 1.0 else t + _DP_C[j] * h, stage)
-        scale = atol + rtol * numpy.maximum(numpy.abs(z), numpy.abs(y1))
+        scale = atol * NOMINAL + rtol * numpy.maximum(numpy.abs(z), numpy.abs(y1))
         with numpy.errstate(all="ignore"):
             error = math.sqrt(float(numpy.sum((h * (_DP_E @ k) / scale) ** 2)) / N_Z)
         if not error <= 1.0:  # rejected (a NaN too): a smaller step
@@ -840,11 +843,12 @@ def _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every):
     if ivp_method == "LSODA":
         # the same LSODA as solve_ivp's, driven from Fortran: half the overhead per step.  Its
         # default of 500 steps per output interval is too few when one interval is the whole run.
-        states, info = odeint(fun, z, grid, tfirst=True, rtol=rtol, atol=atol, full_output=True, mxstep=1_000_000)
+        states, info = odeint(fun, z, grid, tfirst=True, rtol=rtol, atol=atol * NOMINAL, full_output=True,
+                              mxstep=1_000_000)
         if info["message"] != "Integration successful.":
             raise RuntimeError(f"LSODA failed: {info['message']}")
     else:
-        solution = solve_ivp(fun, (0.0, grid[-1]), z, method=ivp_method, t_eval=grid, rtol=rtol, atol=atol)
+        solution = solve_ivp(fun, (0.0, grid[-1]), z, method=ivp_method, t_eval=grid, rtol=rtol, atol=atol * NOMINAL)
         if not solution.success:
             raise RuntimeError(f"solve_ivp failed: {solution.message}")
         states = solution.y.T

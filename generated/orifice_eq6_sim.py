@@ -41,6 +41,9 @@ PARAMS = ('gamma', 'R_air', 'T', 'C_D', 'V_1', 'V_2', 'Pi_lin')
 OUTPUTS = ('y_A', 'mass_flow')
 N_STATES = 2
 N_Z = 2
+# each state's nominal size (its initial value's magnitude at the defaults, 1 where that is 0): the adaptive
+# method's atol is relative to it
+NOMINAL = numpy.array([200000.0, 100000.0], dtype=float)
 N_INPUTS = 1
 N_PARAMS = 7
 
@@ -584,7 +587,7 @@ def simulate(t_end, dt, method="rk4", p=None, z0=None, u=None, signals=None, eve
 
     method: "rk4" (fixed step `dt`), "midpoint" (fixed step, keeps the discrete
     power balance exactly) or "adaptive" (output every `dt`: Dormand-Prince 5(4)
-    with each step within atol + rtol |z|, the same method as the generated C's;
+    with each step within atol NOMINAL + rtol |z|, the same method as the generated C's;
     or `ivp_method="LSODA"`, scipy's stiff-capable solver, or another solve_ivp method).  `p` (N_PARAMS,) or (N_PARAMS, n) for a batch of n runs;
     `z0` defaults to the model's initial state; `u` to the default inputs;
     `signals` maps input or parameter names to `Signal`s.  Returns a dict of
@@ -782,7 +785,7 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
     w_in = w_diss = 0.0
     k = numpy.zeros((7, N_Z))
     k[0] = f(0.0, z)
-    scale = atol + rtol * numpy.abs(z)
+    scale = atol * NOMINAL + rtol * numpy.abs(z)
     d0, d1 = float(numpy.sum((z / scale) ** 2)), float(numpy.sum((k[0] / scale) ** 2))
     h = 1e-6 if d0 < 1e-10 or d1 < 1e-10 else 0.01 * math.sqrt(d0 / d1)
     h = min(h, dt * every)
@@ -805,7 +808,7 @@ def _dopri5(t_end, dt, z, drive, rtol, atol, every, progress):
             if j == 6:
                 y1 = stage
             k[j] = f(end if _DP_C[j] == 1.0 else t + _DP_C[j] * h, stage)
-        scale = atol + rtol * numpy.maximum(numpy.abs(z), numpy.abs(y1))
+        scale = atol * NOMINAL + rtol * numpy.maximum(numpy.abs(z), numpy.abs(y1))
         with numpy.errstate(all="ignore"):
             error = math.sqrt(float(numpy.sum((h * (_DP_E @ k) / scale) ** 2)) / N_Z)
         if not error <= 1.0:  # rejected (a NaN too): a smaller step
@@ -881,11 +884,12 @@ def _adaptive(t_end, dt, z, drive, ivp_method, rtol, atol, every):
     if ivp_method == "LSODA":
         # the same LSODA as solve_ivp's, driven from Fortran: half the overhead per step.  Its
         # default of 500 steps per output interval is too few when one interval is the whole run.
-        states, info = odeint(fun, z, grid, tfirst=True, rtol=rtol, atol=atol, full_output=True, mxstep=1_000_000)
+        states, info = odeint(fun, z, grid, tfirst=True, rtol=rtol, atol=atol * NOMINAL, full_output=True,
+                              mxstep=1_000_000)
         if info["message"] != "Integration successful.":
             raise RuntimeError(f"LSODA failed: {info['message']}")
     else:
-        solution = solve_ivp(fun, (0.0, grid[-1]), z, method=ivp_method, t_eval=grid, rtol=rtol, atol=atol)
+        solution = solve_ivp(fun, (0.0, grid[-1]), z, method=ivp_method, t_eval=grid, rtol=rtol, atol=atol * NOMINAL)
         if not solution.success:
             raise RuntimeError(f"solve_ivp failed: {solution.message}")
         states = solution.y.T

@@ -161,7 +161,11 @@ static void emit(double t, const double *z, const double *u, const tank_orifice_
     sink(context, row);
 }
 
-/* ---- the adaptive method: Dormand-Prince 5(4), error per step within atol + rtol |z|, dense output ---- */
+/* ---- the adaptive method: Dormand-Prince 5(4), error per step within atol s + rtol |z|, dense output ---- */
+
+/* each state's nominal size s (its initial value's magnitude at the defaults, 1 where that is 0): atol is
+   relative to it, so that a state of 1e-5 kg is held as closely as one of 1e5 Pa */
+static const double pogc_nominal[TANK_ORIFICE_N_Z] = { 20000.0 };
 
 static void inputs_at(double t, const double *base, const tank_orifice_params *params, signal_set *set,
                       double *u_t, tank_orifice_params *p_t)
@@ -255,7 +259,7 @@ static int run_adaptive(const tank_orifice_params *params, const double *base, s
     }
     rhs_at(0.0, z, base, params, set, k[0]);
     for (i = 0; i < TANK_ORIFICE_N_Z; ++i) { /* the first step from the sizes of z and z' (Hairer's estimate) */
-        double scale = atol + rtol * fabs(z[i]);
+        double scale = atol * pogc_nominal[i] + rtol * fabs(z[i]);
         d0 += (z[i] / scale) * (z[i] / scale);
         d1 += (k[0][i] / scale) * (k[0][i] / scale);
     }
@@ -298,7 +302,8 @@ static int run_adaptive(const tank_orifice_params *params, const double *base, s
                    params, set, k[j]);
         }
         for (i = 0; i < TANK_ORIFICE_N_Z; ++i) {
-            double estimate = 0.0, scale = atol + rtol * (fabs(z[i]) > fabs(y1[i]) ? fabs(z[i]) : fabs(y1[i]));
+            double estimate = 0.0, scale = atol * pogc_nominal[i] + rtol * (fabs(z[i]) > fabs(y1[i]) ? fabs(z[i])
+                                                                                                 : fabs(y1[i]));
             int m;
             for (m = 0; m < 7; ++m) {
                 estimate += DP_E[m] * k[m][i];

@@ -34,8 +34,12 @@ def _driven(model) -> tuple[str, float]:
 # (the switch to the midpoint rule is relative to each quantity's size, #32; it was absolute, so these masses
 # always had the midpoint rule), and a quotient of energies over a change a millionth of the mass carries
 # the rounding of libm's and NumPy's exp and pow amplified: 2.3e-9 between the two targets.
+# With the adaptive method 1e-7: its absolute tolerance is relative to each state's size (#49 item 3), so the
+# cylinders' 1e-5 kg are stepped as closely as the rest, and near t = 0.04 s, where a valve's law switches, the
+# two simulators' steps land a rounding apart: 1e-13 of range before, 5e-9 and 1.5e-8 (the two parameter
+# sets) after; the method's own error there is 1e-5 of range against a run at rtol 1e-12.
 HORIZON = {"engine_full": (0.001, 5)}
-TOLERANCE = {"engine_full": 1e-10, ("engine_full", "gradient"): 1e-8}
+TOLERANCE = {"engine_full": 1e-10, ("engine_full", "gradient"): 1e-8, ("engine_full", "adaptive"): 1e-7}
 SINGLE_RUNS = {"engine_full": (0,)}
 
 
@@ -164,7 +168,8 @@ def test_the_adaptive_method_is_the_same_in_c_and_python(stem):
     python = simulate_batch(model, "python", 0.05, 1e-3, "adaptive", sets)
     assert c.data.shape == python.data.shape == (2, 51, len(c.columns))
     for k in range(2):
-        assert relative_difference(c.data[k], python.data[k]) < TOLERANCE.get(stem, 1e-12)
+        assert relative_difference(c.data[k], python.data[k]) < TOLERANCE.get((stem, "adaptive"),
+                                                                              TOLERANCE.get(stem, 1e-12))
     single = pogc.simulate(model, "c", 0.05, 1e-3, "adaptive")
     assert relative_difference(single.data, c.data[0]) < 1e-12
     assert np.ptp(single.data[:, 1:1 + len(model.states)], axis=0).max() > 0

@@ -117,9 +117,9 @@ def simulate(model: Model, target: str, t_end: float, dt: float, method: str = "
              signals: Mapping[str, Signal] | None = None, every: int = 1, rtol: float = RTOL,
              atol: float = ATOL, initial: Initial | None = None) -> Trajectory:
     """Run the model's generated simulator (`python` or `c`); `rtol` and `atol` are the adaptive method's
-    tolerances of each step (`atol` in each state's unit).  `initial` is where it starts, if not at the
-    model's initial state: `"equilibrium"` (at the inputs' values at t = 0), a `.json` file's states,
-    `{state: value}`, z itself, or a list of these (`pogc simulate --init`)."""
+    tolerances of each step (`atol` relative to each state's nominal size, `Model.nominal_sizes`).  `initial`
+    is where it starts, if not at the model's initial state: `"equilibrium"` (at the inputs' values at t = 0),
+    a `.json` file's states, `{state: value}`, z itself, or a list of these (`pogc simulate --init`)."""
     signals = dict(signals or {})
     return run(model, target, t_end, dt, method, signals, every, rtol, atol, initial_state(model, initial, signals))
 

@@ -72,6 +72,7 @@ class SimulatorSpec:
     code: dict  # block name -> Code, for one language
     nonlinear: bool = False  # a nonlinear model: the implicit steps use Newton (`_implicit_blocks`)
     stores: tuple[StoreSpec, ...] = ()  # its stores with `energy`
+    nominal: tuple[str, ...] = ()  # each state's typical size (float literals): what the adaptive atol scales
 
 
 def _float_literal(value: sp.Expr) -> str:
@@ -539,4 +540,5 @@ def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) 
         l_entries=tuple(l_entries), a_entries=tuple(a_entries), b_entries=tuple(b_entries),
         a_sym_entries=tuple(s_entries), code=code, nonlinear=model.space.nonlinear is not None,
         stores=tuple(StoreSpec(store.offset, len(store.gradient), k)
-                     for k, store in enumerate(model.space.nonlinear.stores)) if model.space.nonlinear else ())
+                     for k, store in enumerate(model.space.nonlinear.stores)) if model.space.nonlinear else (),
+        nominal=tuple(_float_literal(size) for size in model.nominal_sizes))

@@ -104,7 +104,8 @@ def add_simulate_arguments(sim: argparse.ArgumentParser) -> None:
     sim.add_argument("--rtol", type=float, default=None, metavar="R",
                      help="with --method adaptive: the relative tolerance of each step (default 1e-8)")
     sim.add_argument("--atol", type=float, default=None, metavar="A",
-                     help="with --method adaptive: the absolute tolerance, in each state's unit (default 1e-10)")
+                     help="with --method adaptive: the absolute tolerance, relative to each state's nominal size "
+                          "(its initial value's magnitude, 1 where that is 0; default 1e-10)")
     sim.add_argument("--init", action="append", metavar="equilibrium|FILE.json|NAME=VALUE",
                      help="start elsewhere than the model's initial state (repeatable, a later one overriding): at "
                           "the equilibrium at the inputs' values at t = 0, at the states of a JSON file (as `pogc "
