@@ -214,9 +214,10 @@ def test_the_guid_does_not_depend_on_how_the_path_was_spelled(tmp_path, monkeypa
     assert changed not in guids  # what the FMU computes still changes it
 
 
-def test_states_carry_nominal_values_and_signal_inputs_no_conjugate_output():
+def test_states_carry_nominal_values_and_signal_inputs_a_zero_conjugate_output():
     """The full engine's cylinder masses are about 1e-5 kg: with a nominal of 1 an importer's absolute tolerance
-    was rtol x 1.  And `alpha` (a throttle angle) and `burn` are signals: B'x has no entry for them."""
+    was rtol x 1.  And `alpha` (a throttle angle) and `burn` are signals: B'x has no entry for them, and their
+    y is 0, an output as in every other target (#49 item 6), described as such."""
     model = pogc.load(ROOT / "models" / "engine_full.pog")
     root = _description(model)
     variables = {v.get("name"): v for v in root.iter("ScalarVariable")}
@@ -227,7 +228,8 @@ def test_states_carry_nominal_values_and_signal_inputs_no_conjugate_output():
     for name in model.states:  # the cylinders' too, whose initial masses read the model's `fn volume`
         assert nominals[name] == pytest.approx(abs(start.column(name)[0]), rel=1e-12), name
     outputs = [name for name, v in variables.items() if v.get("causality") == "output"]
-    assert "y_alpha" not in outputs and "y_burn" not in outputs and "y_tau_load" in outputs
+    assert {"y_alpha", "y_burn", "y_tau_load"} <= set(outputs)
+    assert variables["y_alpha"].get("description").startswith("0: input alpha is a signal at no power port")
 
 
 def test_the_nominals_reach_an_importer(tmp_path):

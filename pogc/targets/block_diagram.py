@@ -285,8 +285,10 @@ class _Builder:
         return (mux, 1)
 
     def fcn(self, expression: sp.Expr, name: str, position) -> tuple[str, int]:
-        """A scalar function of the states and time: an Fcn fed by a Mux of the scalars it uses."""
-        return self.function(expression, name, position, {}, None, self.dynamic_symbols)
+        """A scalar function of the states, time and inputs: an Fcn fed by a Mux of the scalars it uses (an
+        input is its source block's signal, so a kinematic rate reading the throttle follows the throttle
+        the diagram is driven with, not its default)."""
+        return self.function(expression, name, position, {}, None, self.signal_symbols)
 
     def scalar(self, symbol: sp.Symbol, position) -> tuple[str, int]:
         if symbol == TIME:

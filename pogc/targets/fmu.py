@@ -130,8 +130,8 @@ def _variables(model: Model, spec: SimulatorSpec) -> tuple[list[Variable], dict[
         output = outputs.get(name.split("[")[0])
         if output is not None:
             unit, description = output.unit, output.doc
-        elif model.space.y[k] == 0:  # an input that is a signal (a throttle angle), no power port: no conjugate
-            continue
+        elif model.space.y[k] == 0:  # kept, as every target keeps it: the outputs are the same everywhere
+            unit, description = "", f"0: input {name[2:]} is a signal at no power port, with no conjugate (y = B'x)"
         else:
             unit, description = "", f"the power-conjugate output of input {name[2:]} (y = B'x)"
         add(name=name, vr=offsets["y"] + k, causality="output", variability="continuous", initial="",
