@@ -13,6 +13,8 @@ import pytest
 
 import pogc
 from pogc.front.cli import main
+from pogc.ground.units import in_modelica_spelling
+from pogc.ground.units import parse as parse_units
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import simulate_fmu  # noqa: E402
@@ -123,13 +125,33 @@ def test_model_description_lists_every_variable_with_units_and_descriptions(buil
     assert {n for n, c in causality.items() if c == "parameter"} == {p.name for p in model.param_records} | {
         "pogc.max_step", "pogc.method"}
     assert {f"der({s})" for s in model.states + model.kinematic_states} <= set(variables)
-    for record in model.param_records:
+    for record in model.param_records:  # each unit as Modelica spells it, the convention of FMI's importers
         variable = variables[record.name]
-        assert variable.find("Real").get("unit", "") == record.unit
+        assert variable.find("Real").get("unit", "") == in_modelica_spelling(record.unit)
         assert variable.get("description", "") == record.doc
     units = {u.get("name") for u in root.iter("Unit")}
-    assert {p.unit for p in model.param_records if p.unit} <= units
+    assert {in_modelica_spelling(p.unit) for p in model.param_records if p.unit} <= units
+    assert {"Ohm", "m3/s", "m3/Pa"} <= units and not {"ohm", "m^3/s"} & units
     assert {"sources/engine.c", "sources/engine.h", "sources/fmi2.c", "binaries/linux64/engine.so"} <= listed
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_every_fmu_unit_reads_back_as_its_base_units_say(built, name):
+    """#49 item 4: the names are Modelica's (`N.m`, `kg.m2`, `Ohm`), and pogc reads each back to the exponents
+    and factor its BaseUnit gives."""
+    _, fmus = built
+    with zipfile.ZipFile(fmus[name]) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    written = [(u.get("name"), u.find("BaseUnit")) for u in root.iter("Unit")]
+    assert written and all("*" not in n and "^" not in n for n, _ in written if "(" not in n)
+    parsed = parse_units([n for n, _ in written])
+    for unit_name, base in written:
+        if base is None:
+            continue
+        unit = parsed[unit_name]
+        exponents = dict(zip(("kg", "m", "s", "A", "K", "mol", "cd"), unit.dimension))
+        assert all(int(base.get(k, "0")) == e for k, e in exponents.items()), unit_name
+        assert float(base.get("factor", "1")) == pytest.approx(float(unit.factor), rel=1e-15), unit_name
 
 
 def test_the_fmu_is_the_same_bytes_on_every_build():

@@ -270,6 +270,25 @@ def modelica_spelling(text: str) -> str | None:
     return spelled if spelled != text else None
 
 
+_PINT_PRODUCT = re.compile(r"(?:1|[A-Za-z_][A-Za-z0-9_]*(?:\^-?[0-9]+)?)(?:[*/][A-Za-z_][A-Za-z0-9_]*(?:\^-?[0-9]+)?)*")
+_PINT_FACTOR = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\^(-?[0-9]+))?")
+_MODELICA_NAMES = {"ohm": "Ohm", "kohm": "kOhm", "Mohm": "MOhm", "mohm": "mOhm"}
+
+
+def in_modelica_spelling(text: str) -> str:
+    """A unit as Modelica, and so FMI's importers, write it (`N*m` -> `N.m`, `m^3/s` -> `m3/s`, `ohm` ->
+    `Ohm`); a unit that spelling cannot say (parentheses, a fractional power) as it is.  `modelica_spelling`
+    reads it back."""
+    if _MODELICA.fullmatch(text) and modelica_spelling(text) is None and "*" not in text and "^" not in text:
+        return _MODELICA_NAMES.get(text, text)  # `V`, `rad/s`: the same in both
+    if not _PINT_PRODUCT.fullmatch(text):
+        return text
+
+    def factor(found: re.Match) -> str:
+        return _MODELICA_NAMES.get(found.group(1), found.group(1)) + (found.group(2) or "")
+    return _PINT_FACTOR.sub(factor, text).replace("*", ".")
+
+
 def _from_pint(registry, text: str, suggest: bool = True) -> Unit | UnitProblem:
     found = _from_pint_spelling(registry, text, suggest)
     alternative = modelica_spelling(text) if isinstance(found, UnitProblem) else None

@@ -21,7 +21,7 @@ import re
 import tempfile
 import uuid
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import sympy as sp
@@ -281,10 +281,14 @@ def fmu_entries(model: Model) -> dict[str, bytes]:
     sources = model_sources | {"fmi2.c": glue}
     naming = "structured" if all(_STRUCTURED.fullmatch(v.name) or v.name.startswith("der(") for v in variables) \
         else "flat"
-    units = unit_definitions(model, {v.unit for v in variables if v.unit})
+    # each unit as Modelica writes it, the convention FMI's importers read (`N.m`, `m3/s`, `Ohm`)
+    written = {v.unit: units.in_modelica_spelling(v.unit) for v in variables if v.unit}
+    definitions = dict((written[name], base) for name, base in unit_definitions(model, set(written)))
+    variables = [replace(v, unit=written.get(v.unit, v.unit)) for v in variables]
+    units_used = sorted(definitions.items())
     description = render_template("fmu/modelDescription.xml.j2", s=spec, prefix=model.name, guid=guid,
                                   banner=TARGET.banner(model, ".xml"), naming=naming, n_indicators=len(indicators),
-                                  units=units, variables=variables,
+                                  units=units_used, variables=variables,
                                   sources=sorted(n for n in sources if n.endswith(".c")),
                                   **_structure(variables, calculated))
     entries = {"modelDescription.xml": description.encode("utf-8"),
