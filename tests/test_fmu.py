@@ -65,11 +65,14 @@ def test_every_model_has_a_comparison_run():
 @pytest.mark.parametrize("name", MODELS)
 def test_co_simulation_equals_pogc_rk4_with_the_same_step(built, name):
     models, fmus = built
-    model = models[name]
-    t_end, dt = RUNS[name]
+    assert_co_simulation_is_pogc_rk4(models[name], fmus[name], *RUNS[name])
+
+
+def assert_co_simulation_is_pogc_rk4(model, fmu: Path, t_end: float, dt: float) -> None:
+    """The FMU's Co-Simulation, one step per communication step, is pogc's RK4 (`test_fmu3` asks it too)."""
     ours = pogc.simulate(model, "c", t_end, dt, "rk4")
     names = list(model.states + model.kinematic_states)
-    theirs = simulate_fmu(str(fmus[name]), fmi_type="CoSimulation", stop_time=t_end, output_interval=dt,
+    theirs = simulate_fmu(str(fmu), fmi_type="CoSimulation", stop_time=t_end, output_interval=dt,
                           start_values={"pogc.max_step": dt}, output=names)  # one step per communication step
     assert len(theirs) == len(ours.data)
     moved = False

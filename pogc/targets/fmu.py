@@ -70,7 +70,7 @@ class Variable:
     unit: str
     description: str
     type: str = "Real"
-    derivative: int = 0  # the index of the state this is the derivative of
+    derivative: int | None = None  # the state this is the derivative of: its index (FMI 2.0), its reference (3.0)
     nominal: str | None = None  # a state's typical magnitude, for an importer's absolute tolerance
     minimum: str | None = None  # a parameter declared positive or nonnegative: 0 (fmi2SetReal refuses below)
 
@@ -262,43 +262,74 @@ def event_indicators(model: Model) -> list[sp.Expr]:
     return list(found)
 
 
-def fmu_entries(model: Model) -> dict[str, bytes]:
-    """The FMU's entries by path (without `binaries/` on a platform FMI 2.0 has no name for)."""
+@dataclass(frozen=True)
+class FmuParts:
+    """What every FMI version's unit of a model is made of: its variables and C sources, before the version's
+    own interface and model description."""
+
+    spec: SimulatorSpec
+    variables: list[Variable]
+    offsets: dict[str, int]
+    calculated: list[int]
+    model_sources: dict[str, str]
+    guid: str
+    indicators: list[sp.Expr]
+    naming: str
+    units: list[tuple[str, str | None]]
+    c_banner: str
+
+    def glue(self, model: Model, template: str, offsets: dict[str, int]) -> str:
+        """The version's C interface over the model's library (`core.c.j2` inside it)."""
+        return render_template(template, s=self.spec, prefix=model.name, banner=self.c_banner, guid=self.guid,
+                               v=offsets, calculated=[str(flag) for flag in self.calculated],
+                               nominals=[v.nominal for v in self.variables[:self.spec.n_z]],
+                               indicators=code_for(model, self.indicators, "c", "_g"),
+                               n_indicators=len(self.indicators))
+
+
+def parts_of(model: Model, target: Target) -> FmuParts:
     spec = spec_for(model, "c")
     variables, offsets, calculated = _variables(model, spec)
     _check_names(model, variables)
-    c_banner = TARGET.banner(model, ".c")
+    c_banner = target.banner(model, ".c")
     model_sources = c.sources(model, spec, c_banner, c.LIBRARY)
     # of what the FMU computes and exposes, not of the path the model was named by on the command line
     # (`models/m.pog` and `./models/m.pog` are one FMU): the sources without the banner, with the file's name
     placeless = c.sources(model, dataclasses.replace(spec, source=Path(spec.source).name), "", c.LIBRARY)
-    guid = _guid(placeless | {"variables": repr(variables)})
-    nominals = [v.nominal for v in variables[:spec.n_z]]
-    indicators = event_indicators(model)
-    glue = render_template("fmu/fmi2.c.j2", s=spec, prefix=model.name, banner=c_banner, guid=guid, v=offsets,
-                           calculated=[str(flag) for flag in calculated], nominals=nominals,
-                           indicators=code_for(model, indicators, "c", "_g"), n_indicators=len(indicators))
-    sources = model_sources | {"fmi2.c": glue}
+    guid = _guid(placeless | {"variables": repr(variables), "target": target.name})
     naming = "structured" if all(_STRUCTURED.fullmatch(v.name) or v.name.startswith("der(") for v in variables) \
         else "flat"
     # each unit as Modelica writes it, the convention FMI's importers read (`N.m`, `m3/s`, `Ohm`)
     written = {v.unit: units.in_modelica_spelling(v.unit) for v in variables if v.unit}
     definitions = dict((written[name], base) for name, base in unit_definitions(model, set(written)))
     variables = [replace(v, unit=written.get(v.unit, v.unit)) for v in variables]
-    units_used = sorted(definitions.items())
-    description = render_template("fmu/modelDescription.xml.j2", s=spec, prefix=model.name, guid=guid,
-                                  banner=TARGET.banner(model, ".xml"), naming=naming, n_indicators=len(indicators),
-                                  units=units_used, variables=variables,
-                                  sources=sorted(n for n in sources if n.endswith(".c")),
-                                  **_structure(variables, calculated))
+    return FmuParts(spec, variables, offsets, calculated, model_sources, guid, event_indicators(model), naming,
+                sorted(definitions.items()), c_banner)
+
+
+def packed(model: Model, description: str, sources: dict[str, str], directory: str | None, suffix: str,
+           target: Target) -> dict[str, bytes]:
+    """The entries of an FMU: its model description, sources, and a binary for this platform (`directory`
+    None: the version has no name for it)."""
     entries = {"modelDescription.xml": description.encode("utf-8"),
-               ZIP_MARKER: (banner_text(model, "fmu") + "\n").encode("utf-8")}
+               ZIP_MARKER: (banner_text(model, target.name) + "\n").encode("utf-8")}
     entries.update({f"sources/{name}": text.encode("utf-8") for name, text in sources.items()})
-    where = _platform()
-    if where is not None:
-        directory, suffix = where
+    if directory is not None:
         entries[f"binaries/{directory}/{model.name}{suffix}"] = _build(model, sources, suffix)
     return entries
+
+
+def fmu_entries(model: Model) -> dict[str, bytes]:
+    """The FMU's entries by path (without `binaries/` on a platform FMI 2.0 has no name for)."""
+    unit = parts_of(model, TARGET)
+    sources = unit.model_sources | {"fmi2.c": unit.glue(model, "fmu/fmi2.c.j2", unit.offsets)}
+    description = render_template("fmu/modelDescription.xml.j2", s=unit.spec, prefix=model.name, guid=unit.guid,
+                                  banner=TARGET.banner(model, ".xml"), naming=unit.naming,
+                                  n_indicators=len(unit.indicators), units=unit.units, variables=unit.variables,
+                                  sources=sorted(n for n in sources if n.endswith(".c")),
+                                  **_structure(unit.variables, unit.calculated))
+    where = _platform()
+    return packed(model, description, sources, where[0] if where else None, where[1] if where else "", TARGET)
 
 
 def _files(model: Model) -> dict[str, str | bytes]:
