@@ -85,7 +85,7 @@ def test_the_readme_and_the_design_name_every_command_target_and_method():
     for name, info in COMMANDS.items():
         assert f"`pogc {name} " in commands, name
         assert f"commands/{info.module.rsplit('.', 1)[1]}.py" in design, name  # `import_.py`: `import` is a keyword
-    (targets,) = re.findall(r"`pogc gen FILE… \[--target ([a-z|-]+)\]", readme)
+    (targets,) = re.findall(r"`pogc gen FILE… \[--target ([a-z0-9|-]+)\]", readme)
     assert targets.split("|") == [*target_names(), "all"]
     (methods,) = re.findall(r"\[--method ([a-z0-9|]+)\]", readme)
     assert tuple(methods.split("|")) == method_names()
