@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
 from conftest import MODELS
 
 import pogc
@@ -52,3 +53,24 @@ def test_the_n_vector_is_a_column(capsys):
     assert main(["report", str(MODELS / "engine_full.pog"), "--format", "html"]) == 0
     html = capsys.readouterr().out
     assert ".expr { overflow-wrap: anywhere; }" in html and '<div class="wide"><table class="matrix">' in html
+
+
+def test_a_large_matrix_is_listed_by_its_nonzero_entries_and_a_linear_model_linearises_sparsely():
+    """#50: the report's N x N tables and the linearisation's dense symbolic matrices were quadratic in the
+    states (tests/test_scaling.py counts sympy's work); a matrix past 40 rows is its nonzero entries, and a
+    linear model's linearisation is read from them, equal to the dense route's."""
+    from pogc.analyses.operating import linearize
+    from pogc.report.view import MAX_TABLE
+
+    ladder = MODELS / "ladder.pog"
+    model = pogc.load(ladder, N=30)  # 60 states
+    assert len(model.states) > MAX_TABLE
+    html = render_report(pogc.analyse(model), "html", "pogc report")
+    assert f"nonzero entries of {len(model.states)} x {len(model.states)}" in html
+    small = pogc.load(ladder, N=3)
+    assert "nonzero entries of" not in render_report(pogc.analyse(small), "html", "pogc report")
+    lin = linearize(small, "initial")
+    defaults = dict(small.numeric_defaults)
+    L = np.array(small.L.xreplace(defaults).evalf(), dtype=float)
+    A = np.array(small.A.xreplace(defaults).evalf(), dtype=float)
+    assert np.allclose(lin.A, np.linalg.solve(L, A), rtol=1e-13, atol=0) and np.ptp(lin.A) > 0

@@ -125,10 +125,10 @@ def _report(model) -> None:
 
 WRITERS = {"json": state_space.to_json, "text": state_space.to_text, "latex": state_space.to_latex,
            "every target": _every_target, "report": _report, "scheme": lambda model: pogc.scheme(model)}
-# The report shows dense matrices (its HTML tables of N x N cells, the linearisation's Jacobians, L's inverse):
-# quadratic by what it prints, a share of about 250 at 10 000 states; strict, so that the day it is not, the mark
-# goes.  Open in #50.
-DENSE = {"report"}
+# The report showed dense matrices (its HTML tables of N x N cells, the linearisation's Jacobians, L's inverse):
+# a quadratic share of about 250 at 10 000 states, until it read a linear model's matrices by their nonzero
+# entries and listed a large one's (#50).  None is dense now; a writer that is again goes here, marked strict.
+DENSE: set[str] = set()
 
 
 @pytest.mark.parametrize("writer", [pytest.param(name, marks=pytest.mark.xfail(

@@ -345,11 +345,13 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
         point_values = {n: float(at.get(n, 0.0)) for n in names}
     else:
         raise _fail(f"unknown point `{at}`", "use initial, equilibrium or a state file", "P502")
-    general = linearize_symbolic(model, input_names, output_names)
     z = list(model.z)
     point = {**{s: sp.Float(point_values[n]) for s, n in zip(z, names) if n not in averaged},
              **{k: sp.Float(v) for k, v in u.items()}, **model.numeric_defaults,
              TIME: sp.Integer(0)}
+    if model.space.nonlinear is None and not model.kinematic_states:
+        return _linear_linearization(model, point, point_values, input_names, output_names)
+    general = linearize_symbolic(model, input_names, output_names)
     scale = general.L.xreplace(point).inv()  # L is constant (P408), the kinematic rows have 1
     symbolic = [scale * general.A.xreplace(point), scale * general.B.xreplace(point), general.C.xreplace(point),
                 general.D.xreplace(point)]
@@ -370,6 +372,43 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
     kept = tuple(names[k] for k in keep)
     return Linearization(kept, general.inputs, general.outputs, A, B, C, D,
                          {k: v for k, v in point_values.items() if k in kept}, averaged, model.name)
+
+
+def _linear_linearization(model: Model, point: Mapping, point_values: Mapping[str, float],
+                          input_names: Sequence[str] | None, output_names: Sequence[str] | None) -> Linearization:
+    """A linear model's linearisation, `L^-1 A`, `L^-1 B` and its outputs' C, D, from the nonzero entries of its
+    matrices: no dense symbolic matrix of N x N zeros is built (quadratic in the states, #50)."""
+    chosen_inputs, chosen_outputs, known_outputs = _chosen(model, input_names, output_names)
+    columns = [model.inputs.index(n) for n in chosen_inputs]
+    L, A, B_all = (_sparse_numbers(model, name, point) for name in ("L", "A", "B"))
+    B = B_all[:, columns]
+    z = list(model.z)
+    u_symbols = [model.space.inputs[k] for k in columns]
+    y = [model.inline(known_outputs[name]) for name in chosen_outputs]
+    C = _real_array(jacobian(y, z).xreplace(point), (len(y), len(z)))
+    D = _real_array(jacobian(y, u_symbols).xreplace(point), (len(y), len(u_symbols)))
+    try:
+        A, B = np.linalg.solve(L, A), np.linalg.solve(L, B)
+    except np.linalg.LinAlgError:
+        raise _fail("the energy matrix L is singular at this point", "check the energy coefficients' values",
+                    "P510") from None
+    for matrix, what in ((A, "A"), (B, "B"), (C, "C"), (D, "D")):
+        if not np.isfinite(matrix).all():
+            raise _fail(f"the linearisation's {what} is not finite at this point", "a parameter's value overflows a "
+                        "double there: rescale the units", "P510")
+    names = model.states
+    return Linearization(names, tuple(chosen_inputs), tuple(chosen_outputs), A, B, C, D,
+                         {k: v for k, v in point_values.items() if k in names}, {}, model.name)
+
+
+def _sparse_numbers(model: Model, name: str, point: Mapping) -> np.ndarray:
+    """One of the model's matrices at a point as doubles, from its nonzero entries (nan where an entry is not
+    a finite real, refused by the caller)."""
+    sparse = model.sparse(name)
+    numeric = np.zeros(sparse.shape)
+    for i, j, value in sparse.nonzeros:
+        numeric[i, j] = _real_array(sp.Matrix([[model.inline(sp.sympify(value)).xreplace(point)]]), (1, 1))[0, 0]
+    return numeric
 
 
 def _real_array(matrix: sp.MatrixBase, shape) -> np.ndarray:

@@ -540,6 +540,22 @@ def _numeric(matrix, model: Model, point, what: str = "the state space") -> np.n
     return _floats(dense, model, what)
 
 
+def _numeric_sparse(name: str, model: Model, point, what: str = "the state space") -> np.ndarray:
+    """One of the model's matrices at a point as doubles, from its nonzero entries only (a dense matrix of
+    sympy zeros is quadratic in the states to build and to substitute)."""
+    sparse = model.sparse(name)
+    numeric = np.zeros(sparse.shape)
+    for i, j, value in sparse.nonzeros:
+        try:
+            entry = complex(model.inline(value).xreplace(point).evalf())
+        except (TypeError, ValueError):  # not a number there: a min or max of a value that is not real
+            raise _not_finite(model, what, i) from None
+        if entry.imag != 0 or not np.isfinite(entry.real):
+            raise _not_finite(model, what, i)
+        numeric[i, j] = entry.real
+    return numeric
+
+
 def _unordered(entry: sp.Expr, point) -> bool:
     try:
         entry.xreplace(point)
@@ -588,11 +604,11 @@ def _modal(model: Model) -> Modal:
     point = model.operating_point()
     if model.is_nonlinear_model:  # the modes of the linearisation at the initial state
         try:
-            L, A = _numeric(model.L, model, point), _numeric(_jacobian(model), model, point, "the linearisation")
+            L, A = _numeric_sparse("L", model, point), _numeric(_jacobian(model), model, point, "the linearisation")
         except PogError:
             return Modal("the initial state, where the nonlinear model has no finite linearisation", (), None, None)
     else:
-        L, A = _numeric(model.L, model, point), _numeric(model.A, model, point)
+        L, A = _numeric_sparse("L", model, point), _numeric_sparse("A", model, point)
     try:
         eigenvalues = np.linalg.eigvals(_finite(np.linalg.solve(L, A), model, "L^-1 A")) if L.size else np.array([])
     except np.linalg.LinAlgError:  # derive checks L at the start; a parameter's signal can still make it singular

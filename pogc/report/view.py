@@ -136,12 +136,23 @@ def _expr(expr, style: str) -> str:
     return html.escape(text) if style == "html" else text
 
 
+# a matrix with more rows or columns than this is listed by its nonzero entries: N x N cells would be
+# quadratic in the states, to print and to read
+MAX_TABLE = 40
+
+
 def _matrix_html(matrix, rows, cols) -> str:
+    """A `Sparse` matrix as an HTML table, or, larger than `MAX_TABLE`, as the list of its nonzero entries."""
+    if len(rows) > MAX_TABLE or len(cols) > MAX_TABLE:
+        listed = "".join(f"<tr><td>{html.escape(rows[i])}</td><td>{html.escape(cols[j])}</td>"
+                         f"<td>{html.escape(readable(value))}</td></tr>" for i, j, value in matrix.nonzeros)
+        return (f'<table class="matrix"><tr><th>row</th><th>column</th><th>entry</th></tr>{listed}</table>'
+                f"<p>{matrix.nnz()} nonzero entries of {len(rows)} x {len(cols)}</p>")
     head = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
     body = []
     for i, name in enumerate(rows):
-        cells = "".join(f"<td>{'' if matrix[i, j] == 0 else html.escape(readable(matrix[i, j]))}</td>"
-                        for j in range(matrix.cols))
+        cells = "".join(f"<td>{html.escape(readable(matrix.entries[(i, j)])) if (i, j) in matrix.entries else ''}"
+                        "</td>" for j in range(len(cols)))
         body.append(f"<tr><th>{html.escape(name)}</th>{cells}</tr>")
     return f'<table class="matrix"><tr><th></th>{head}</tr>{"".join(body)}</table>'
 
@@ -246,9 +257,8 @@ def view(report: Report, style: str) -> dict[str, Any]:
     if style == "html":
         scheme = draw_scheme(model)
         data["scheme"] = scheme[scheme.index("<svg"):]
-        data["matrices"] = [("L", _matrix_html(model.L, model.states, model.states)),
-                            ("A", _matrix_html(model.A, model.states, model.states)),
-                            ("B", _matrix_html(model.B, model.states, model.inputs))]
+        data["matrices"] = [(name, _matrix_html(model.sparse(name), model.states, columns))
+                            for name, columns in (("L", model.states), ("A", model.states), ("B", model.inputs))]
     if style == "md":
         data["latex"] = markdown_math(to_latex(model))
     if report.simulation is not None:
