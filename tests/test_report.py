@@ -109,7 +109,7 @@ def test_midpoint_balances_the_books_and_rk4_shows_its_residual(reports):
     assert midpoint.relative_residual < 1e-10
     assert rk4.relative_residual > 10 * midpoint.relative_residual
     ranking = midpoint.ranking()
-    assert {name for name, _, _ in ranking} == {"w_1", "w_2", "damping"}
+    assert {name for name, _, _, _ in ranking} == {"w_1", "w_2", "damping"}
     assert ranking[0][1] >= ranking[-1][1] > 0
     supplied = dict(midpoint.supplied)["tau_m"][-1]
     dissipated = sum(values[-1] for _, values in midpoint.dissipated)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pytest
 from conftest import MODELS
 
 import pogc
@@ -74,3 +75,20 @@ def test_a_large_matrix_is_listed_by_its_nonzero_entries_and_a_linear_model_line
     L = np.array(small.L.xreplace(defaults).evalf(), dtype=float)
     A = np.array(small.A.xreplace(defaults).evalf(), dtype=float)
     assert np.allclose(lin.A, np.linalg.solve(L, A), rtol=1e-13, atol=0) and np.ptp(lin.A) > 0
+
+
+def test_the_gas_paths_books_keep_their_unit_apart_from_the_joules():
+    """#49 item 7, in part: the full engine's ranking added the gas path's Pa*kg (`chain gas [Pa*kg/s]`) to the
+    friction's joules in one share column; each unit is now its own total, and says its unit."""
+    from pogc.report.analysis import energy_units, with_trajectory
+
+    model = pogc.load(MODELS / "engine_full.pog")
+    report = with_trajectory(pogc.analyse(model), pogc.simulate(model, "c", 0.02, 1e-5, "rk4"), {})
+    units = energy_units(model, report.dissipations)
+    assert units and set(units.values()) == {"Pa*kg"} and "friction" not in units
+    ranking = report.simulation.ranking(units)
+    for unit in {"", "Pa*kg"}:
+        shares = [share for _, _, share, of in ranking if of == unit]
+        assert shares and sum(shares) == pytest.approx(1.0)
+    text = render_report(report, "text", "pogc report")
+    assert "of [Pa*kg]" in text and "Pa*kg" in text

@@ -27,6 +27,7 @@ from pogc.compiler.model import Model
 from pogc.ground.diagnostics import Diagnostic, PogError
 from pogc.ground.display import shown
 from pogc.ground.kinds import DELTA, DispatchTable
+from pogc.ground.units import WATT
 from pogc.semantics.expressions import TIME, is_matrix, uniform_scalar
 
 if TYPE_CHECKING:
@@ -119,11 +120,16 @@ class Simulation:
     states: tuple[tuple[str, np.ndarray], ...] = ()  # every state (its column's name), over time
     driven: tuple[tuple[str, np.ndarray], ...] = ()  # each input or parameter a signal drove, over time
 
-    def ranking(self) -> list[tuple[str, float, float]]:
-        """Elements by dissipated energy: (name, energy, share of the total)."""
-        finals = [(name, float(values[-1])) for name, values in self.dissipated]
-        total = sum(v for _, v in finals) or 1.0
-        return sorted(((n, v, v / total) for n, v in finals), key=lambda item: -item[1])
+    def ranking(self, units: Mapping[str, str] | None = None) -> list[tuple[str, float, float, str]]:
+        """Elements by dissipated energy: (name, energy, share, unit), each share of the total of the elements
+        whose energy is in the same unit (`units`: an element's, where its chain carries a pseudo-power, as the
+        gas path's Pa*kg; J, or none, otherwise): a share of Pa*kg and J together is no share of any energy."""
+        of = dict(units or {})
+        finals = [(name, float(values[-1]), of.get(name, "")) for name, values in self.dissipated]
+        totals: dict[str, float] = {}
+        for _, value, unit in finals:
+            totals[unit] = totals.get(unit, 0.0) + value
+        return sorted(((n, v, v / (totals[u] or 1.0), u) for n, v, u in finals), key=lambda item: (item[3], -item[1]))
 
 
 @dataclass(frozen=True)
@@ -554,6 +560,32 @@ def _numeric_sparse(name: str, model: Model, point, what: str = "the state space
             raise _not_finite(model, what, i)
         numeric[i, j] = entry.real
     return numeric
+
+
+def energy_units(model: Model, dissipations) -> dict[str, str]:
+    """The unit of each element's dissipated energy whose chain carries a pseudo-power (`chain gas [Pa*kg/s]`:
+    Pa*kg), through every chain that shares a section with a declaring one; the others' are left out."""
+    parent: dict[str, str] = {}
+
+    def find(label: str) -> str:
+        while parent.setdefault(label, label) != label:
+            parent[label] = parent[parent[label]]
+            label = parent[label]
+        return label
+
+    chains = model.checked.chains
+    for chain in chains:
+        for ref in chain.sections[1:]:
+            parent[find(ref.label)] = find(chain.sections[0].label)
+    declared = {find(chain.sections[0].label): chain.power for chain in chains if chain.power and chain.sections
+                and (unit := model.unit_table.get(chain.power)) is not None
+                and model.unit_table.dimension(unit) != WATT}
+    found = {}
+    for dissipation in dissipations:
+        power = declared.get(find(dissipation.sections[0])) if dissipation.sections else None
+        if power is not None:
+            found[dissipation.element] = power[:-2] if power.endswith("/s") else f"{power}*s"
+    return found
 
 
 def _unordered(entry: sp.Expr, point) -> bool:

@@ -11,7 +11,7 @@ from typing import Any
 
 import sympy as sp
 
-from pogc.report.analysis import DEFAULTS, NOT, PROVEN, Report, tidy
+from pogc.report.analysis import DEFAULTS, NOT, PROVEN, Report, energy_units, tidy
 from pogc.report.plots import bode_figure, report_figures
 from pogc.targets.printers import readable
 from pogc.targets.registry import visible
@@ -294,8 +294,10 @@ def _add_simulation(data: dict[str, Any], report: Report, style: str) -> None:
         scale=_number(simulation.energy_scale, joule),
         stored=[dict(block=n, start=_number(float(v[0]), joule), end=_number(float(v[-1]), joule),
                      change=_number(float(v[-1] - v[0]), joule)) for n, v in simulation.stored],
-        ranking=[dict(element=n, energy=_number(v, joule), share=f"{100 * share:.1f} %")
-                 for n, v, share in simulation.ranking()],
+        # an element on a chain of watts books joules where the model writes units, beside a gas path's Pa*kg
+        ranking=[dict(element=n, energy=_number(v, unit or ("J" if report.model.unit_table.units else "")),
+                      share=f"{100 * share:.1f} %" + (f" of [{unit}]" if unit else ""))
+                 for n, v, share, unit in simulation.ranking(energy_units(report.model, report.dissipations))],
         supplied=[dict(name=n, energy=_number(float(v[-1]), joule)) for n, v in simulation.supplied],
         plots=report_figures(report) if style == "html" else [],
     )

@@ -350,7 +350,7 @@ def _end(end: ast.EndSource | None) -> ChainEnd | None:
 def _chain(chain: ast.ChainDecl) -> Chain:
     return Chain(chain.name.id if chain.name else None, tuple(SectionRef(s.label, s.span) for s in chain.sections),
                  tuple(Placement(b.id, b.span) for b in chain.blocks if isinstance(b, ast.Name)),
-                 _end(chain.left), _end(chain.right))
+                 _end(chain.left), _end(chain.right), chain.power or "")
 
 
 def check(module: ast.Module, overrides: Mapping[str, object] | None = None,

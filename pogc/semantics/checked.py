@@ -159,6 +159,7 @@ class Chain:
     blocks: tuple[Placement, ...]
     left: ChainEnd | None
     right: ChainEnd | None
+    power: str = ""  # the power it declares, as written (`chain gas [Pa*kg/s]`), "" for W
 
 
 @dataclass(frozen=True)
