@@ -265,3 +265,12 @@ def test_a_member_of_an_instance_that_is_its_own_state_suggests_the_instance(tmp
             "output w_end = st_4.w [rad/s]\n")
     err = _check(tmp_path, capsys, text)
     assert "unknown name `st_4.w`" in err and "did you mean `st_4`?" in err and "st_4.b" not in err
+
+
+def test_a_long_matrix_is_broken_a_row_to_a_line():
+    text = ("model m\nlet K = [1.0000001, 2.0000002, 3.0000003, 4.0000004, 5.0000005; "
+            "6.0000006, 7.0000007, 8.0000008, 9.0000009, 10.000001]\n")
+    out = format_source(text)
+    assert out == ("model m\nlet K = [1.0000001, 2.0000002, 3.0000003, 4.0000004, 5.0000005;\n"
+                   "         6.0000006, 7.0000007, 8.0000008, 9.0000009, 10.000001]\n")
+    assert format_source(out) == out

@@ -111,18 +111,20 @@ def _cuts(code: list[Token], indent: int) -> list[int]:
 
 
 def _argument_lists(code: list[Token], columns: list[int]) -> list[tuple[int, list[int]]]:
-    """Each bracket holding commas (or a matrix's semicolons) directly: its index and theirs, widest first."""
-    stack: list[tuple[int, list[int]]] = []
+    """Each bracket holding commas directly: its index and theirs, widest first; a matrix with rows is cut at
+    its semicolons only, a row to a line."""
+    stack: list[tuple[int, list[int], list[int]]] = []
     found: list[tuple[int, int, list[int]]] = []
     for k, token in enumerate(code):
         if token.type in _OPEN:
-            stack.append((k, []))
+            stack.append((k, [], []))
         elif token.type in _CLOSE and stack:
-            opening, commas = stack.pop()
-            if commas:
-                found.append((columns[opening] - columns[k], opening, commas))
+            opening, commas, semicolons = stack.pop()
+            if commas or semicolons:
+                found.append((columns[opening] - columns[k], opening, semicolons or commas))
         elif token.type in ("COMMA", "SEMICOLON") and stack and k + 1 < len(code):
-            stack[-1][1].append(k)
+            _, commas, semicolons = stack[-1]
+            (commas if token.type == "COMMA" else semicolons).append(k)
     return [(opening, commas) for _, opening, commas in sorted(found, key=lambda item: (item[0], item[1]))]
 
 
