@@ -96,10 +96,10 @@ enum { ORIFICE_EQ6_RK4 = 0, ORIFICE_EQ6_MIDPOINT = 1, ORIFICE_EQ6_ADAPTIVE = 2,
    number of steps h. */
 long orifice_eq6_rows(double t_end, double h, long every);
 /* Runs from t = 0 to t_end with steps h from the initial state (z0, the N_Z values of z at t = 0, or NULL for
-   the model's own), handing each output row to sink.  With
-   ORIFICE_EQ6_ADAPTIVE, h is the output interval and Dormand-Prince 5(4) chooses its own steps, each within
-   atol + rtol |z| per state (rtol and atol are ignored by the fixed-step methods); the rows come from its
-   dense output.  Returns 0; 1 if the arguments are wrong (or the adaptive step collapses), 2 if the
+   the model's own), handing each output row to sink.  With ORIFICE_EQ6_ADAPTIVE, h is the output
+   interval and Dormand-Prince 5(4) chooses its own steps, each within atol s + rtol |z| per state, s its
+   nominal size (rtol and atol are ignored by the fixed-step methods); the rows come from its dense
+   output.  Returns 0; 1 if the arguments are wrong (or the adaptive step collapses), 2 if the
    midpoint system is singular, 3 if a value is not finite (then `message` says where and why).  progress
    (may be NULL) is called about 200 times. */
 int orifice_eq6_run(const orifice_eq6_params *params, const double *u, const double *z0,

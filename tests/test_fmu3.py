@@ -132,3 +132,19 @@ def test_the_fmi3_unit_is_the_same_bytes_on_every_build():
     assert pogc.generate(model, ["fmu3"])["rlc_fmi3.fmu"] == first
     with zipfile.ZipFile(io.BytesIO(first)) as archive:
         assert "binaries/x86_64-linux/rlc.so" in archive.namelist() or os.uname().machine != "x86_64"
+
+
+def test_hostile_text_stays_inside_the_fmi3_model_description():
+    """The FMI 3.0 description and interface carry model text as the FMI 2.0 ones do: a doc string that closes
+    a comment, a string or an element stays text (well-formed XML, the C built with no injected symbol)."""
+    from test_injection import PAYLOADS, hostile_model
+
+    for k, doc in enumerate(PAYLOADS):
+        model = pogc.compile_source(hostile_model(doc, "ohm"), "m/*/x.pog")
+        data = pogc.generate(model, ["fmu3"])["hostile_fmi3.fmu"]
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            root = ElementTree.fromstring(archive.read("modelDescription.xml"))  # well-formed
+            binaries = [archive.read(n) for n in archive.namelist() if n.startswith("binaries/")]
+        described = [v.get("description") for v in root.find("ModelVariables") if v.get("name") == "R"]
+        assert described and "\x00" not in described[0], k
+        assert all(b"injected_symbol" not in binary for binary in binaries), k

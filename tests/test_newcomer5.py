@@ -274,3 +274,13 @@ def test_a_long_matrix_is_broken_a_row_to_a_line():
     assert out == ("model m\nlet K = [1.0000001, 2.0000002, 3.0000003, 4.0000004, 5.0000005;\n"
                    "         6.0000006, 7.0000007, 8.0000008, 9.0000009, 10.000001]\n")
     assert format_source(out) == out
+
+
+def test_the_api_takes_z_itself_and_refuses_what_is_no_initial_state(quarter):
+    model = pogc.load(quarter)
+    run = pogc.simulate(model, "c", 0.01, 1e-3, initial=[0.5, -3924.0])
+    assert run.column("v")[0] == 0.5 and run.column("spring")[0] == -3924.0
+    for bad in ([0.5], 3.0, {"v": "fast"}, [0.5, object()]):
+        with pytest.raises(pogc.PogError) as raised:
+            pogc.simulate(model, "c", 0.01, 1e-3, initial=bad)
+        assert raised.value.diagnostics[0].code == "P502", bad

@@ -365,10 +365,8 @@ def linearize(model: Model, at: Mapping[str, float] | str = "initial", inputs: M
         keep = list(range(len(names)))
     A, B, C, D = symbolic
     A, B, C = A[np.ix_(keep, keep)], B[keep, :], C[:, keep]
-    for matrix, what in ((A, "A"), (B, "B"), (C, "C"), (D, "D")):
-        if not np.isfinite(matrix).all():
-            raise _fail(f"the linearisation's {what} is not finite at this point", "a law or an energy is not "
-                        "differentiable there (a sign or an absolute value at zero): choose another point", "P510")
+    _refuse_not_finite({"A": A, "B": B, "C": C, "D": D}, "a law or an energy is not differentiable there (a sign "
+                       "or an absolute value at zero): choose another point")
     kept = tuple(names[k] for k in keep)
     return Linearization(kept, general.inputs, general.outputs, A, B, C, D,
                          {k: v for k, v in point_values.items() if k in kept}, averaged, model.name)
@@ -380,44 +378,56 @@ def _linear_linearization(model: Model, point: Mapping, point_values: Mapping[st
     matrices: no dense symbolic matrix of N x N zeros is built (quadratic in the states, #50)."""
     chosen_inputs, chosen_outputs, known_outputs = _chosen(model, input_names, output_names)
     columns = [model.inputs.index(n) for n in chosen_inputs]
-    L, A, B_all = (_sparse_numbers(model, name, point) for name in ("L", "A", "B"))
+    L, A, B_all = (sparse_numbers(model, name, point) for name in ("L", "A", "B"))
     B = B_all[:, columns]
     z = list(model.z)
     u_symbols = [model.space.inputs[k] for k in columns]
     y = [model.inline(known_outputs[name]) for name in chosen_outputs]
     C = _real_array(jacobian(y, z).xreplace(point), (len(y), len(z)))
     D = _real_array(jacobian(y, u_symbols).xreplace(point), (len(y), len(u_symbols)))
+    _refuse_not_finite({"L": L, "A": A, "B": B, "C": C, "D": D}, "a parameter's value is not a finite real there (it "
+                       "overflows a double, or a root or a logarithm of a negative value): rescale the units")
     try:
         A, B = np.linalg.solve(L, A), np.linalg.solve(L, B)
     except np.linalg.LinAlgError:
         raise _fail("the energy matrix L is singular at this point", "check the energy coefficients' values",
                     "P510") from None
-    for matrix, what in ((A, "A"), (B, "B"), (C, "C"), (D, "D")):
-        if not np.isfinite(matrix).all():
-            raise _fail(f"the linearisation's {what} is not finite at this point", "a parameter's value overflows a "
-                        "double there: rescale the units", "P510")
+    _refuse_not_finite({"A": A, "B": B}, "a parameter's value overflows a double there: rescale the units")
     names = model.states
     return Linearization(names, tuple(chosen_inputs), tuple(chosen_outputs), A, B, C, D,
                          {k: v for k, v in point_values.items() if k in names}, {}, model.name)
 
 
-def _sparse_numbers(model: Model, name: str, point: Mapping) -> np.ndarray:
-    """One of the model's matrices at a point as doubles, from its nonzero entries (nan where an entry is not
-    a finite real, refused by the caller)."""
+def _refuse_not_finite(matrices: Mapping[str, np.ndarray], hint: str) -> None:
+    """P510 for the first of the named matrices with an entry that is not finite."""
+    for what, matrix in matrices.items():
+        if not np.isfinite(matrix).all():
+            raise _fail(f"the linearisation's {what} is not finite at this point", hint, "P510")
+
+
+def sparse_numbers(model: Model, name: str, point: Mapping) -> np.ndarray:
+    """One of the model's matrices at a point as doubles, from its nonzero entries only (a dense matrix of
+    sympy zeros is quadratic in the states to build and to substitute); nan where an entry is not a finite
+    real there, for the caller to refuse."""
     sparse = model.sparse(name)
     numeric = np.zeros(sparse.shape)
     for i, j, value in sparse.nonzeros:
-        numeric[i, j] = _real_array(sp.Matrix([[model.inline(sp.sympify(value)).xreplace(point)]]), (1, 1))[0, 0]
+        try:
+            numeric[i, j] = _real(model.inline(sp.sympify(value)).xreplace(point))
+        except (TypeError, ValueError):  # a min or max of a value that is not real there
+            numeric[i, j] = float("nan")
     return numeric
+
+
+def _real(entry: sp.Expr) -> float:
+    value = entry.evalf()
+    return float(value) if value.is_real and value.is_finite else float("nan")
 
 
 def _real_array(matrix: sp.MatrixBase, shape) -> np.ndarray:
     """A matrix of numbers as floats; an entry that is not a real number (`log(0)`, `1/0`, a complex value)
     is nan, which the caller refuses as not finite."""
-    def real(entry: sp.Expr) -> float:
-        value = entry.evalf()
-        return float(value) if value.is_real and value.is_finite else float("nan")
-    return np.array([real(entry) for entry in matrix], dtype=float).reshape(shape)
+    return np.array([_real(entry) for entry in matrix], dtype=float).reshape(shape)
 
 
 def _average(matrices: list[sp.Matrix], shapes, angle: sp.Symbol, period: float) -> list[np.ndarray]:

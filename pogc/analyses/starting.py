@@ -19,6 +19,7 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TypeGuard
 
 import numpy as np
 
@@ -40,19 +41,23 @@ def initial_state(model: Model, initial: Initial | None, inputs: Mapping[str, Si
     if initial is None:
         return None
     names = model.states + model.kinematic_states
-    if isinstance(initial, np.ndarray):
-        return _checked(model, np.asarray(initial, dtype=float).reshape(-1), option)
-    words: Sequence[str | Mapping[str, float]] = [initial] if isinstance(initial, (str, Mapping)) else initial
+    if isinstance(initial, np.ndarray) or (isinstance(initial, Sequence) and not isinstance(initial, str)
+                                           and all(_is_number(v) for v in initial)):
+        return _checked(model, np.asarray(initial, dtype=float).reshape(-1), option)  # z itself
+    words: Sequence = initial if isinstance(initial, Sequence) and not isinstance(initial, str) else [initial]
     z = dict(zip(names, initial_values(model)))
     for word in words:
         z.update(_states_of(model, word, inputs or {}, limits, option))
     return _checked(model, np.array([z[name] for name in names], dtype=float), option)
 
 
-def _states_of(model: Model, word: str | Mapping[str, float], inputs: Mapping[str, Signal], limits: Limits,
+def _states_of(model: Model, word: object, inputs: Mapping[str, Signal], limits: Limits,
                option: str) -> dict[str, float]:
     if isinstance(word, Mapping):
         return _named(model, {str(k): v for k, v in word.items()}, option)
+    if not isinstance(word, str):
+        raise _error(f"an initial state is given as {type(word).__name__}", f"give `{EQUILIBRIUM}`, a .json file, "
+                     "NAME=VALUE, {state: value}, or z itself (one number per state)", "P502")
     if word == EQUILIBRIUM:
         at = {name: float(signal(0.0)) for name, signal in inputs.items() if name in model.inputs}
         return dict(equilibrium(model, at, classify=False).states)
@@ -92,11 +97,15 @@ def _named(model: Model, given: Mapping[str, object], option: str, source: str =
         if name not in names:
             raise _error(f"`{name}`{where} is not a state of `{model.name}`", f"its states are {', '.join(names)}",
                          "P503")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        if not _is_number(value) or not math.isfinite(float(value)):
             raise _error(f"the initial value of `{name}`{where} is not a finite number: {str(value)[:40]}",
                          "give a number", "P502")
         found[name] = float(value)
     return found
+
+
+def _is_number(value: object) -> TypeGuard[float]:
+    return isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
 
 
 def _checked(model: Model, z: np.ndarray, option: str) -> np.ndarray:

@@ -319,6 +319,7 @@ def _connect(cluster: Cluster):
     started = time.monotonic()
     try:
         # Dask's Client waits without a bound for a peer that accepts and never answers: ask first, bounded
+        _refused_at_once(cluster)
         asyncio.run(_probe(cluster))
         client = Client(cluster.address, timeout=cluster.connect_timeout, security=cluster.security(),
                         set_as_default=False)
@@ -358,7 +359,6 @@ async def _probe(cluster: Cluster) -> None:
     from distributed.security import Security
 
     security = cluster.security() or Security()  # None: Dask's configuration
-    _refused_at_once(cluster)
     comm = await asyncio.wait_for(connect(cluster.address, timeout=cluster.connect_timeout,
                                           **security.get_connection_args("client")), cluster.connect_timeout)
     try:
@@ -372,8 +372,8 @@ async def _probe(cluster: Cluster) -> None:
 
 
 def _refused_at_once(cluster: Cluster) -> None:
-    """A TCP address nothing listens at is refused at once; Dask's `connect` would retry it for the whole
-    connection timeout."""
+    """A TCP address nothing listens at is refused at once, and one that does not answer within the connection
+    timeout is TimeoutError; Dask's `connect` would retry a refused one for the whole timeout."""
     found = re.fullmatch(r"(?:tcp|tls)://\[?([^\]/]+?)\]?:(\d+)/?", cluster.address)
     if found is None:
         return
@@ -382,8 +382,10 @@ def _refused_at_once(cluster: Cluster) -> None:
             return
     except ConnectionRefusedError:
         raise ConnectionRefusedError("the connection was refused: nothing listens there") from None
+    except TimeoutError:
+        raise  # the timeout spent here is not spent again by Dask's connect
     except OSError:
-        return  # unreachable, unresolved, slow: Dask's own connect says what it finds, within the timeout
+        return  # unreachable, unresolved: Dask's own connect says what it finds, within the timeout
 
 
 def _run_on_cluster(study: Study, rows: np.ndarray, cluster: Cluster, advance: Callable[[int], None],

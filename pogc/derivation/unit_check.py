@@ -20,7 +20,7 @@ stage counts those conversions.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from fractions import Fraction
 from typing import Any, NamedTuple
 
@@ -183,18 +183,8 @@ class _Units:
     def read_powers(self) -> None:
         """Each section's power: W, or the pseudo-power a chain declares (`chain gas [Pa*kg/s]`), which reaches
         every chain that shares a section with it (a subsystem's inner chains meet the outer one at its ports)."""
-        parent: dict[str, str] = {}
-
-        def find(label: str) -> str:
-            while parent.setdefault(label, label) != label:
-                parent[label] = parent[parent[label]]
-                label = parent[label]
-            return label
-
         chains = [s for s in self.module.statements if isinstance(s, ast.ChainDecl)]
-        for chain in chains:
-            for ref in chain.sections[1:]:
-                parent[find(ref.label)] = find(chain.sections[0].label)
+        find, labels = joined_sections(chains)
         declared: dict[str, tuple[U.Dimension, Origin]] = {}
         for chain in chains:
             unit = self.table.get(chain.power)
@@ -208,7 +198,7 @@ class _Units:
                                    f"{_unit_text(before[0])}", chain.power_span, "a second power",
                            ["the chains that meet at a section carry one power: declare it once, on one of them"],
                            [(before[1].what, before[1].span)])
-        for label in parent:
+        for label in labels:
             found = declared.get(find(label))
             if found is not None:
                 self.power[label] = found
@@ -620,6 +610,24 @@ class _Units:
                             "strict` asks every quantity for one)"])
         return UnitSummary(quantities, quantities - len(missing), tuple(missing), tuple(converted),
                            self.table.analogy_texts)
+
+
+def joined_sections(chains) -> tuple[Callable[[str], str], Iterable[str]]:
+    """The sections of chains that share one, joined: (each section's representative, every section's label).
+    A chain's power reaches every section joined to its own (a subsystem's inner chains meet the outer one at
+    its ports); `chains` are the syntax tree's or the checked model's, whatever has `.sections` of `.label`."""
+    parent: dict[str, str] = {}
+
+    def find(label: str) -> str:
+        while parent.setdefault(label, label) != label:
+            parent[label] = parent[parent[label]]
+            label = parent[label]
+        return label
+
+    for chain in chains:
+        for ref in chain.sections[1:]:
+            parent[find(ref.label)] = find(chain.sections[0].label)
+    return find, parent
 
 
 def _describe(var) -> str:

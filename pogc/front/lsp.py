@@ -580,18 +580,32 @@ def _kind_items() -> list[types.CompletionItem]:
             for name, kind in sorted(kinds.KINDS.items())]
 
 
-def _names(table: navigation.FileTable | None, scopes: tuple[str, str],
-           kinds_of: tuple[str, ...]) -> list[types.CompletionItem]:
-    """The names of these kinds in the file's scope and the subsystem the cursor is in."""
+def _names(table: navigation.FileTable | None, scopes: tuple[str, ...],
+           kinds_of: tuple[str, ...] | None) -> list[types.CompletionItem]:
+    """The names of these kinds (None: of any) in these scopes: the file's, the subsystem the cursor is in."""
     items: list[types.CompletionItem] = []
     for scope in dict.fromkeys(scopes):
         found = table.scopes.get(scope) if table is not None else None
         for name, symbol in (found.symbols.items() if found is not None else ()):
-            if symbol.kind in kinds_of:
+            if kinds_of is None or symbol.kind in kinds_of:
                 kind = (types.CompletionItemKind.Module if symbol.kind in ("import", "subsystem") else
                         types.CompletionItemKind.Function if symbol.kind == "fn" else types.CompletionItemKind.Variable)
                 items.append(types.CompletionItem(label=name, kind=kind, detail=symbol.kind))
     return items
+
+
+def _argument_items(signature: tuple[types.SignatureInformation, list[str]], inside: str
+                    ) -> list[types.CompletionItem]:
+    """Inside `dynamic(` or `mech.dc_motor(`: its arguments not yet written (`inside`: what follows the `(`),
+    as `NAME = `."""
+    given = {m.group(1) for piece in _top_level_split(inside)
+             if (m := re.match(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*=", piece))}
+    information, names = signature
+    docs = [p.documentation for p in information.parameters or ()]
+    return [types.CompletionItem(label=f"{name} =", kind=types.CompletionItemKind.Property,
+                                 detail=doc if isinstance(doc, str) else None, insert_text=f"{name} = ",
+                                 sort_text=f"0{k:03d}")
+            for k, (name, doc) in enumerate(zip(names, docs + [None] * len(names))) if name not in given]
 
 
 def _expression_items(table: navigation.FileTable | None, scopes: tuple[str, str], law: bool,
@@ -739,8 +753,8 @@ class Session:
         return path, found
 
     def semantic_tokens(self, uri: str) -> types.SemanticTokens:
-        """Each name coloured by what it is (`SEMANTIC_LEGEND`): states, parameters, inputs, lets, functions,
-        subsystems and namespaces, outputs, sections and the block kinds; a declaration marked as one."""
+        """Each name coloured by what it is (`SEMANTIC_TYPES`, `_TOKEN_OF`): states, parameters, inputs, lets,
+        functions, subsystems and namespaces, outputs, sections and the block kinds; a declaration marked."""
         self.text(uri)
         path = self.path(uri)
         module = self.files.module(path)
@@ -871,8 +885,9 @@ class Session:
         if context == "kind":
             return _kind_items() + _names(table, scopes, ("subsystem", "import"))
         call = _open_call(text, position) if context != "chain" else None
-        if call is not None and (call[0] in kinds.KINDS or self.signature_of(call[0], text, path) is not None):
-            return self.argument_items(call, text, path) + _expression_items(table, scopes, _in_law(call[1]))
+        signature = self.signature_of(call[0], text, path) if call is not None else None
+        if call is not None and signature is not None:
+            return _argument_items(signature, call[1]) + _expression_items(table, scopes, _in_law(call[1]))
         if context in ("constant", "expression"):
             return _expression_items(table, scopes, False, constant=context == "constant")
         items: list[types.CompletionItem] = []
@@ -881,32 +896,13 @@ class Session:
             items += [types.CompletionItem(label=label, kind=types.CompletionItemKind.Reference, detail="section")
                       for label in sorted(labels, key=lambda label: (len(label), label))]
             return items + _names(table, scopes, ("block", "input"))
-        items += _kind_items()
-        for scope in table.scopes.values() if table is not None else ():
-            for name, symbol in scope.symbols.items():
-                kind = (types.CompletionItemKind.Module if symbol.kind in ("import", "subsystem")
-                        else types.CompletionItemKind.Variable)
-                items.append(types.CompletionItem(label=name, kind=kind, detail=symbol.kind))
-        return items
-
-    def argument_items(self, call: tuple[str, str], text: str, path: str) -> list[types.CompletionItem]:
-        """Inside `dynamic(` or `mech.dc_motor(`: its arguments not yet written, as `NAME = `."""
-        found = self.signature_of(call[0], text, path)
-        if found is None:
-            return []
-        given = {m.group(1) for piece in _top_level_split(call[1])
-                 if (m := re.match(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*=", piece))}
-        information, names = found
-        docs = [p.documentation for p in information.parameters or ()]
-        return [types.CompletionItem(label=f"{name} =", kind=types.CompletionItemKind.Property,
-                                     detail=str(doc) if isinstance(doc, str) else None, insert_text=f"{name} = ",
-                                     sort_text=f"0{k:03d}")
-                for k, (name, doc) in enumerate(zip(names, docs + [None] * len(names))) if name not in given]
+        return items + _kind_items() + _names(table, tuple(table.scopes) if table is not None else (), None)
 
     def importable(self, path: str, written: str) -> list[types.CompletionItem]:
         """The `.pog` files an import may name from this file: beside it, on the search path, in the library."""
         folder, _, _ = written.rpartition("/")
         seen: dict[str, str] = {}
+        itself = Path(path).resolve()
         for place, _ in import_places(path, self.settings.search_path, Path(path).parent):
             base = place / folder if folder else place
             try:
@@ -915,7 +911,7 @@ class Session:
                 continue
             for entry in entries:
                 relative = f"{folder}/{entry.name}" if folder else entry.name
-                if entry.name.startswith(".") or relative in seen or Path(path).resolve() == entry.resolve():
+                if entry.name.startswith(".") or relative in seen or entry.resolve() == itself:
                     continue
                 if entry.is_dir():
                     seen[relative + "/"] = "folder"

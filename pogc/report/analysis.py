@@ -21,9 +21,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
-from pogc.analyses.operating import jacobian, linearize
+from pogc.analyses.operating import jacobian, linearize, sparse_numbers
 from pogc.analyses.transfer import TransferMatrix
 from pogc.compiler.model import Model
+from pogc.derivation.unit_check import joined_sections
 from pogc.ground.diagnostics import Diagnostic, PogError
 from pogc.ground.display import shown
 from pogc.ground.kinds import DELTA, DispatchTable
@@ -547,36 +548,16 @@ def _numeric(matrix, model: Model, point, what: str = "the state space") -> np.n
 
 
 def _numeric_sparse(name: str, model: Model, point, what: str = "the state space") -> np.ndarray:
-    """One of the model's matrices at a point as doubles, from its nonzero entries only (a dense matrix of
-    sympy zeros is quadratic in the states to build and to substitute)."""
-    sparse = model.sparse(name)
-    numeric = np.zeros(sparse.shape)
-    for i, j, value in sparse.nonzeros:
-        try:
-            entry = complex(model.inline(value).xreplace(point).evalf())
-        except (TypeError, ValueError):  # not a number there: a min or max of a value that is not real
-            raise _not_finite(model, what, i) from None
-        if entry.imag != 0 or not np.isfinite(entry.real):
-            raise _not_finite(model, what, i)
-        numeric[i, j] = entry.real
-    return numeric
+    """One of the model's matrices at a point as doubles, read by its nonzero entries; P405 at the block of
+    the first row with an entry that is not a finite real."""
+    return _finite(sparse_numbers(model, name, point), model, what)
 
 
 def energy_units(model: Model, dissipations) -> dict[str, str]:
     """The unit of each element's dissipated energy whose chain carries a pseudo-power (`chain gas [Pa*kg/s]`:
     Pa*kg), through every chain that shares a section with a declaring one; the others' are left out."""
-    parent: dict[str, str] = {}
-
-    def find(label: str) -> str:
-        while parent.setdefault(label, label) != label:
-            parent[label] = parent[parent[label]]
-            label = parent[label]
-        return label
-
     chains = model.checked.chains
-    for chain in chains:
-        for ref in chain.sections[1:]:
-            parent[find(ref.label)] = find(chain.sections[0].label)
+    find, _ = joined_sections(chains)
     declared = {find(chain.sections[0].label): chain.power for chain in chains if chain.power and chain.sections
                 and (unit := model.unit_table.get(chain.power)) is not None
                 and model.unit_table.dimension(unit) != WATT}

@@ -222,7 +222,7 @@ def _build(model: Model, sources: dict[str, str], suffix: str) -> bytes:
         return product.read_bytes()
 
 
-def _archive(entries: dict[str, bytes]) -> bytes:
+def archive(entries: dict[str, bytes]) -> bytes:
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
         for name in sorted(entries, key=lambda n: (n != "modelDescription.xml", n)):
@@ -333,7 +333,7 @@ def fmu_entries(model: Model) -> dict[str, bytes]:
 
 
 def _files(model: Model) -> dict[str, str | bytes]:
-    return {f"{model.name}.fmu": _archive(fmu_entries(model))}
+    return {f"{model.name}.fmu": archive(fmu_entries(model))}
 
 
 TARGET = Target("fmu", "an FMI 2.0 FMU (Model Exchange and Co-Simulation; sources and a binary for this platform)",

@@ -10,11 +10,11 @@ FMI 3.0's platform names, and `fmi3.c`.  Not part of `--target all` (its binary 
 from __future__ import annotations
 
 import platform
+from dataclasses import replace
 
 from pogc.compiler.model import Model
 from pogc.targets import c
-from pogc.targets.fmu import TOOL, Variable, packed, parts_of
-from pogc.targets.fmu import _archive as archive
+from pogc.targets.fmu import TOOL, Variable, archive, packed, parts_of
 from pogc.targets.registry import Target
 from pogc.targets.templates import render_template
 from pogc.targets.xcos import XML_BANNER
@@ -34,13 +34,9 @@ def _variables(parts) -> tuple[list[Variable], dict[str, int]]:
     found = [Variable(index=0, name="time", vr=offsets["time"], causality="independent", variability="continuous",
                       initial="", start=None, unit="s", description="time", type="Float64")]
     for v in parts.variables:
-        vr = offsets["method"] if v.name == f"{TOOL}.method" else v.vr
-        initial = "" if v.causality == "output" or v.name.startswith("der(") or v.initial == "" else v.initial
-        found.append(Variable(index=len(found), name=v.name, vr=vr, causality=v.causality,
-                              variability=v.variability, initial=initial, start=v.start, unit=v.unit,
-                              description=v.description, type=_TYPES[v.type],
-                              derivative=by_index[v.derivative].vr if v.derivative else None, nominal=v.nominal,
-                              minimum=v.minimum))
+        found.append(replace(v, index=len(found), vr=offsets["method"] if v.name == f"{TOOL}.method" else v.vr,
+                             initial="" if v.causality == "output" or v.name.startswith("der(") else v.initial,
+                             type=_TYPES[v.type], derivative=by_index[v.derivative].vr if v.derivative else None))
     for k in range(len(parts.indicators)):
         found.append(Variable(index=len(found), name=f"{TOOL}.indicator[{k}]", vr=offsets["g"] + k,
                               causality="local", variability="continuous", initial="", start=None, unit="",
