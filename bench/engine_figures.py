@@ -10,9 +10,14 @@ Each operating point is a C run of models/engine_full.pog (RK4, 2e-5 s):
 * part load and wide-open throttle: the shaft held at a speed (an inertia of 1e4 kg m^2 and a manifold
   started near its pressure), the means over the last engine cycle of `HELD_SECONDS`.
 
+* the idle's settling: from 1200 rpm, throttle closed, the time after which the speed stays within
+  `SETTLED_RPM` of where it ends (`SETTLE_SECONDS` on).
+
 Brake torque is the pistons' indicated torque less the rubbing friction (the model's outputs `torque` and
 `friction_torque`); power is brake torque times speed; bmep is 4 pi times brake torque over the swept volume.
-tests/test_engine_full.py runs `operating_points` on shorter runs and holds the model to the published ranges.
+Then the full-load curve and its checks against the ratings (bench/full_load.py), which `--write` puts
+into docs/engine.md as well.  tests/test_engine_full.py runs `operating_points` on shorter runs and holds
+the model to the published ranges.
 """
 
 from __future__ import annotations
@@ -25,12 +30,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import full_load  # noqa: E402
+import numpy as np  # noqa: E402
+
 import pogc  # noqa: E402
 
 DT = 2e-5
 IDLE_SECONDS = 8.0
 HELD_SECONDS = 0.6
 CYCLE = 4 * math.pi
+SETTLE_SECONDS = 12.0
+SETTLED_RPM = 20.0
 MARKERS = ("<!-- engine-figures: made by bench/engine_figures.py -->", "<!-- /engine-figures -->")
 
 # (operating point, quantity, unit, the published value as shown, its range (low, high) or None, source)
@@ -46,6 +56,8 @@ PUBLISHED = [
     ("WOT, 2800 rpm", "brake torque", "N m", "175", (175 * 0.9, 175 * 1.1), "[S3]"),
     ("WOT, 2800 rpm", "bmep", "bar", "about 12.2", (11.0, 13.4), "[S3], derived"),
     ("WOT, 5500 rpm", "power", "kW", "82", (82 * 0.85, 82 * 1.15), "[S3]"),
+    ("idle, from 1200 rpm", "settled within 20 rpm [s]", "s", "a few seconds", (0, 6),
+     "choice (an ECU's idle control)"),
 ]
 
 
@@ -77,10 +89,22 @@ def _idle(model_path: Path, seconds: float) -> dict[str, float]:
             "manifold pressure": run.column("p_manifold")[last].mean() / 1e3}
 
 
+def _settling(model_path: Path, seconds: float) -> dict[str, float]:
+    """From 1200 rpm at a closed throttle: when the speed last leaves the band of SETTLED_RPM around its end."""
+    model = pogc.load(model_path, omega_0="1200 rpm")
+    run = pogc.simulate(model, "c", seconds, DT, "rk4", every=100)
+    t, speed = run.column("t"), run.column("speed_rpm")
+    final = speed[t > seconds - 1].mean()
+    outside = np.nonzero(np.abs(speed - final) > SETTLED_RPM)[0]
+    return {"settled within 20 rpm [s]": float(t[outside[-1]]) if len(outside) else 0.0}
+
+
 def operating_points(model_path: Path = ROOT / "models" / "engine_full.pog", idle_seconds: float = IDLE_SECONDS,
-                     held_seconds: float = HELD_SECONDS) -> dict[str, dict[str, float]]:
+                     held_seconds: float = HELD_SECONDS, settle_seconds: float = SETTLE_SECONDS,
+                     ) -> dict[str, dict[str, float]]:
     """The model's figures at each operating point of PUBLISHED."""
     return {"idle": _idle(model_path, idle_seconds),
+            "idle, from 1200 rpm": _settling(model_path, settle_seconds),
             "part load, 15°, 2000 rpm": _held(model_path, 15, 2000, held_seconds, 50000),
             "WOT, 2800 rpm": _held(model_path, 90, 2800, held_seconds, 95000),
             "WOT, 5500 rpm": _held(model_path, 90, 5500, held_seconds, 95000)}
@@ -90,7 +114,8 @@ def table(points: dict[str, dict[str, float]]) -> str:
     lines = ["| operating point | quantity | model | published | source (engine-data.md) |", "|---|---|---:|---|---|"]
     for point, quantity, unit, shown, _, source in PUBLISHED:
         value = points[point][quantity]
-        lines.append(f"| {point} | {quantity} [{unit}] | {value:.3g} | {shown} | {source} |")
+        label = quantity if quantity.endswith("]") else f"{quantity} [{unit}]"
+        lines.append(f"| {point} | {label} | {value:.3g} | {shown} | {source} |")
     return "\n".join(lines) + "\n"
 
 
@@ -101,16 +126,23 @@ def main() -> None:
     points = operating_points()
     text = table(points)
     print(text, end="")
-    outside = [(point, quantity) for point, quantity, _, _, span, _ in PUBLISHED
+    outside = [f"{point}: {quantity}" for point, quantity, _, _, span, _ in PUBLISHED
                if span is not None and not span[0] <= points[point][quantity] <= span[1]]
+    curve = full_load.curve(full_load.held_model())
+    rows = full_load.checks(curve)
+    print("\nfull load (bench/full_load.py):\n" + full_load.table(curve) + "\n" + full_load.check_table(rows), end="")
+    outside += [what for what, _, ok in rows if not ok]
     if outside:
-        print("outside the published range: " + ", ".join(f"{p}: {q}" for p, q in outside))
+        print("outside the published range: " + ", ".join(outside))
     if args.write:
+        full_load.write(curve, rows)
         path = ROOT / "docs" / "engine.md"
         doc = path.read_text()
         start, end = doc.index(MARKERS[0]) + len(MARKERS[0]), doc.index(MARKERS[1])
         command = "python bench/engine_figures.py --write"
         path.write_text(doc[:start] + f"\n\n{text}\n(`{command}`, at the model's defaults.)\n\n" + doc[end:])
+    if outside:
+        sys.exit(1)
 
 
 if __name__ == "__main__":

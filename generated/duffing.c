@@ -338,12 +338,16 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
                                 double *supplied, double *dissipated, int *worst, double *stalled)
 {
     enum { N = DUFFING_N_STATES, NZ = DUFFING_N_Z, NU = (DUFFING_N_INPUTS > 0 ? DUFFING_N_INPUTS : 1) };
-    double um[NU], L[N * N], z1[NZ], r[NZ], shifted[NZ], r_shifted[NZ], J[NZ * NZ], dz[NZ], w[NZ];
+    /* each state's nominal size, the least a difference and a change are of: a flow that starts at 0 holds
+       rounding (1e-20) after a step, and neither a difference of that nor a change relative to it means anything */
+    static const double nominal[NZ] = { 1.0, 1.5 };
+    double um[NU], L[N * N], z1[NZ], r[NZ], shifted[NZ], r_shifted[NZ], J[NZ * NZ], dz[NZ], w[NZ], reach[NZ];
     double zm[NZ], e[N], books[2], last[NZ] = {0.0}, scaled_dz[NZ], previous = INFINITY, change = INFINITY;
     duffing_params pm;
     int i, j, iteration, converged = 0;
     for (i = 0; i < NZ; ++i) { /* each state's size: over the run when the caller keeps it, else its value */
         w[i] = size != NULL && size[i] > fabs(z[i]) ? size[i] : fabs(z[i]);
+        reach[i] = w[i] > nominal[i] ? w[i] : nominal[i]; /* what a difference and a change are of */
     }
     pogc_drive_at(t + h / 2, u, p, drive, context, um, &pm);
     duffing_L(&pm, L);
@@ -354,9 +358,9 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
     for (iteration = 0; iteration < 50; ++iteration) {
         pogc_residual(t + h / 2, h, z, z1, um, &pm, L, scheme, w, r);
         for (j = 0; j < NZ; ++j) {
-            /* a difference of sqrt(eps) of the state's size (1 only for a state that has been 0 all along) */
-            double typical = fabs(z1[j]) > w[j] ? fabs(z1[j]) : w[j];
-            double delta = 1.4901161193847656e-08 * (typical > 0.0 ? typical : 1.0);
+            /* a difference of sqrt(eps) of the state's size */
+            double typical = fabs(z1[j]) > reach[j] ? fabs(z1[j]) : reach[j];
+            double delta = 1.4901161193847656e-08 * typical;
             for (i = 0; i < NZ; ++i) {
                 shifted[i] = z1[i];
             }
@@ -376,7 +380,7 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
         *worst = 0;
         for (i = 0; i < NZ; ++i) {
             /* of the state's size */
-            double scaled = fabs(dz[i]) / (fabs(z[i]) + fabs(z1[i] + dz[i]) + w[i] + 1e-300);
+            double scaled = fabs(dz[i]) / (fabs(z[i]) + fabs(z1[i] + dz[i]) + reach[i] + 1e-300);
             if (scaled > change) {
                 change = scaled;
                 *worst = i;
@@ -387,7 +391,7 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
                where there is none, the full steps stay large and the step still fails */
             double turn = 0.0, now = 0.0, before = 0.0, factor;
             for (i = 0; i < NZ; ++i) {
-                scaled_dz[i] = dz[i] / (fabs(z[i]) + fabs(z1[i]) + w[i] + 1e-300);
+                scaled_dz[i] = dz[i] / (fabs(z[i]) + fabs(z1[i]) + reach[i] + 1e-300);
                 turn += scaled_dz[i] * last[i];
                 now += scaled_dz[i] * scaled_dz[i];
                 before += last[i] * last[i];

@@ -10,6 +10,14 @@ const long engine_full_shape[5] = {ENGINE_FULL_N_STATES, ENGINE_FULL_N_Z, ENGINE
 
 const char *const engine_full_z_names[ENGINE_FULL_N_Z] = {
     "P_i",
+    "runner[0]",
+    "runner[1]",
+    "runner[2]",
+    "runner[3]",
+    "P_p[0]",
+    "P_p[1]",
+    "P_p[2]",
+    "P_p[3]",
     "P_c[0]",
     "P_c[1]",
     "P_c[2]",
@@ -18,6 +26,10 @@ const char *const engine_full_z_names[ENGINE_FULL_N_Z] = {
     "omega_m",
     "fuel",
     "theta",
+    "air[0]",
+    "air[1]",
+    "air[2]",
+    "air[3]",
 };
 const char *const engine_full_input_names[ENGINE_FULL_N_INPUTS > 0 ? ENGINE_FULL_N_INPUTS : 1] = {
     "alpha",
@@ -40,6 +52,7 @@ const char *const engine_full_param_names[ENGINE_FULL_N_PARAMS > 0 ? ENGINE_FULL
     "a_0",
     "C_Dt",
     "A_leak",
+    "A_filter",
     "D_iv",
     "D_ev",
     "L_iv",
@@ -51,16 +64,24 @@ const char *const engine_full_param_names[ENGINE_FULL_N_PARAMS > 0 ? ENGINE_FULL
     "EVO",
     "EVC",
     "A_tail",
+    "l_run",
+    "D_run",
+    "R_run",
+    "V_port",
     "Q_HV",
     "AFR",
     "lambda_r",
     "eta_cb",
     "q_wall",
-    "eta_v",
+    "x_heat",
+    "w_heat",
+    "k_reset",
     "a_w",
     "m_w",
     "SOC_wot",
     "SOC_idle",
+    "n_idle",
+    "k_spark",
     "burn_deg",
     "J_e",
     "k_f",
@@ -87,6 +108,7 @@ const char *const engine_full_output_names[ENGINE_FULL_N_OUTPUTS > 0 ? ENGINE_FU
     "p_cylinder[1]",
     "p_cylinder[2]",
     "p_cylinder[3]",
+    "pumping_power",
 };
 
 void engine_full_default_params(engine_full_params *p)
@@ -105,30 +127,39 @@ void engine_full_default_params(engine_full_params *p)
     p->a_0 = 7.0;
     p->C_Dt = 0.8;
     p->A_leak = 1.7e-05;
-    p->D_iv = 0.036;
+    p->A_filter = 0.00061;
+    p->D_iv = 0.035;
     p->D_ev = 0.03;
     p->L_iv = 0.0095;
     p->L_ev = 0.0085;
     p->C_Dv = 0.65;
-    p->k_ev = 3.0;
+    p->k_ev = 5.2;
     p->IVO = -12.0;
-    p->IVC = 220.0;
+    p->IVC = 251.0;
     p->EVO = -225.0;
     p->EVC = 12.0;
     p->A_tail = 0.004;
+    p->l_run = 0.255;
+    p->D_run = 0.04;
+    p->R_run = 48500.0;
+    p->V_port = 0.00015;
     p->Q_HV = 44000000.0;
     p->AFR = 14.7;
     p->lambda_r = 1.0;
     p->eta_cb = 0.95;
-    p->q_wall = 0.3;
-    p->eta_v = 0.85;
+    p->q_wall = 0.309;
+    p->x_heat = 0.19;
+    p->w_heat = 2800.0;
+    p->k_reset = 20.0;
     p->a_w = 5.0;
     p->m_w = 2.0;
     p->SOC_wot = -20.0;
-    p->SOC_idle = 42.0;
+    p->SOC_idle = 24.0;
+    p->n_idle = 800.0;
+    p->k_spark = 0.5;
     p->burn_deg = 50.0;
     p->J_e = 0.15;
-    p->k_f = 0.8;
+    p->k_f = 0.815;
     p->n_cut = 1300.0;
     p->n_resume = 1100.0;
     p->tau_fuel = 0.01;
@@ -165,37 +196,46 @@ int engine_full_set_param(engine_full_params *p, int index, double value)
     case 11: p->a_0 = value; return 0;
     case 12: p->C_Dt = value; return 0;
     case 13: p->A_leak = value; return 0;
-    case 14: p->D_iv = value; return 0;
-    case 15: p->D_ev = value; return 0;
-    case 16: p->L_iv = value; return 0;
-    case 17: p->L_ev = value; return 0;
-    case 18: p->C_Dv = value; return 0;
-    case 19: p->k_ev = value; return 0;
-    case 20: p->IVO = value; return 0;
-    case 21: p->IVC = value; return 0;
-    case 22: p->EVO = value; return 0;
-    case 23: p->EVC = value; return 0;
-    case 24: p->A_tail = value; return 0;
-    case 25: p->Q_HV = value; return 0;
-    case 26: p->AFR = value; return 0;
-    case 27: p->lambda_r = value; return 0;
-    case 28: p->eta_cb = value; return 0;
-    case 29: p->q_wall = value; return 0;
-    case 30: p->eta_v = value; return 0;
-    case 31: p->a_w = value; return 0;
-    case 32: p->m_w = value; return 0;
-    case 33: p->SOC_wot = value; return 0;
-    case 34: p->SOC_idle = value; return 0;
-    case 35: p->burn_deg = value; return 0;
-    case 36: p->J_e = value; return 0;
-    case 37: p->k_f = value; return 0;
-    case 38: p->n_cut = value; return 0;
-    case 39: p->n_resume = value; return 0;
-    case 40: p->tau_fuel = value; return 0;
-    case 41: p->J_dyno = value; return 0;
-    case 42: p->omega_0 = value; return 0;
-    case 43: p->p_i0 = value; return 0;
-    case 44: p->p_e0 = value; return 0;
+    case 14: p->A_filter = value; return 0;
+    case 15: p->D_iv = value; return 0;
+    case 16: p->D_ev = value; return 0;
+    case 17: p->L_iv = value; return 0;
+    case 18: p->L_ev = value; return 0;
+    case 19: p->C_Dv = value; return 0;
+    case 20: p->k_ev = value; return 0;
+    case 21: p->IVO = value; return 0;
+    case 22: p->IVC = value; return 0;
+    case 23: p->EVO = value; return 0;
+    case 24: p->EVC = value; return 0;
+    case 25: p->A_tail = value; return 0;
+    case 26: p->l_run = value; return 0;
+    case 27: p->D_run = value; return 0;
+    case 28: p->R_run = value; return 0;
+    case 29: p->V_port = value; return 0;
+    case 30: p->Q_HV = value; return 0;
+    case 31: p->AFR = value; return 0;
+    case 32: p->lambda_r = value; return 0;
+    case 33: p->eta_cb = value; return 0;
+    case 34: p->q_wall = value; return 0;
+    case 35: p->x_heat = value; return 0;
+    case 36: p->w_heat = value; return 0;
+    case 37: p->k_reset = value; return 0;
+    case 38: p->a_w = value; return 0;
+    case 39: p->m_w = value; return 0;
+    case 40: p->SOC_wot = value; return 0;
+    case 41: p->SOC_idle = value; return 0;
+    case 42: p->n_idle = value; return 0;
+    case 43: p->k_spark = value; return 0;
+    case 44: p->burn_deg = value; return 0;
+    case 45: p->J_e = value; return 0;
+    case 46: p->k_f = value; return 0;
+    case 47: p->n_cut = value; return 0;
+    case 48: p->n_resume = value; return 0;
+    case 49: p->tau_fuel = value; return 0;
+    case 50: p->J_dyno = value; return 0;
+    case 51: p->omega_0 = value; return 0;
+    case 52: p->p_i0 = value; return 0;
+    case 53: p->p_e0 = value; return 0;
     default: (void)p; (void)value; return -1;
     }
 }
@@ -223,25 +263,34 @@ int engine_full_param_allows(int index, double value)
     case 17: return value > 0.0 && isfinite(value);
     case 18: return value > 0.0 && isfinite(value);
     case 19: return value > 0.0 && isfinite(value);
-    case 24: return value > 0.0 && isfinite(value);
+    case 20: return value > 0.0 && isfinite(value);
     case 25: return value > 0.0 && isfinite(value);
     case 26: return value > 0.0 && isfinite(value);
     case 27: return value > 0.0 && isfinite(value);
-    case 28: return value > 0.0 && isfinite(value);
-    case 29: return value >= 0.0 && isfinite(value);
+    case 28: return value >= 0.0 && isfinite(value);
+    case 29: return value > 0.0 && isfinite(value);
     case 30: return value > 0.0 && isfinite(value);
     case 31: return value > 0.0 && isfinite(value);
     case 32: return value > 0.0 && isfinite(value);
-    case 35: return value > 0.0 && isfinite(value);
+    case 33: return value > 0.0 && isfinite(value);
+    case 34: return value >= 0.0 && isfinite(value);
+    case 35: return value >= 0.0 && isfinite(value);
     case 36: return value > 0.0 && isfinite(value);
     case 37: return value > 0.0 && isfinite(value);
     case 38: return value > 0.0 && isfinite(value);
     case 39: return value > 0.0 && isfinite(value);
-    case 40: return value > 0.0 && isfinite(value);
-    case 41: return value >= 0.0 && isfinite(value);
     case 42: return value > 0.0 && isfinite(value);
-    case 43: return value > 0.0 && isfinite(value);
+    case 43: return value >= 0.0 && isfinite(value);
     case 44: return value > 0.0 && isfinite(value);
+    case 45: return value > 0.0 && isfinite(value);
+    case 46: return value > 0.0 && isfinite(value);
+    case 47: return value > 0.0 && isfinite(value);
+    case 48: return value > 0.0 && isfinite(value);
+    case 49: return value > 0.0 && isfinite(value);
+    case 50: return value >= 0.0 && isfinite(value);
+    case 51: return value > 0.0 && isfinite(value);
+    case 52: return value > 0.0 && isfinite(value);
+    case 53: return value > 0.0 && isfinite(value);
     default: return isfinite(value);
     }
 }
@@ -263,37 +312,46 @@ double engine_full_get_param(const engine_full_params *p, int index)
     case 11: return p->a_0;
     case 12: return p->C_Dt;
     case 13: return p->A_leak;
-    case 14: return p->D_iv;
-    case 15: return p->D_ev;
-    case 16: return p->L_iv;
-    case 17: return p->L_ev;
-    case 18: return p->C_Dv;
-    case 19: return p->k_ev;
-    case 20: return p->IVO;
-    case 21: return p->IVC;
-    case 22: return p->EVO;
-    case 23: return p->EVC;
-    case 24: return p->A_tail;
-    case 25: return p->Q_HV;
-    case 26: return p->AFR;
-    case 27: return p->lambda_r;
-    case 28: return p->eta_cb;
-    case 29: return p->q_wall;
-    case 30: return p->eta_v;
-    case 31: return p->a_w;
-    case 32: return p->m_w;
-    case 33: return p->SOC_wot;
-    case 34: return p->SOC_idle;
-    case 35: return p->burn_deg;
-    case 36: return p->J_e;
-    case 37: return p->k_f;
-    case 38: return p->n_cut;
-    case 39: return p->n_resume;
-    case 40: return p->tau_fuel;
-    case 41: return p->J_dyno;
-    case 42: return p->omega_0;
-    case 43: return p->p_i0;
-    case 44: return p->p_e0;
+    case 14: return p->A_filter;
+    case 15: return p->D_iv;
+    case 16: return p->D_ev;
+    case 17: return p->L_iv;
+    case 18: return p->L_ev;
+    case 19: return p->C_Dv;
+    case 20: return p->k_ev;
+    case 21: return p->IVO;
+    case 22: return p->IVC;
+    case 23: return p->EVO;
+    case 24: return p->EVC;
+    case 25: return p->A_tail;
+    case 26: return p->l_run;
+    case 27: return p->D_run;
+    case 28: return p->R_run;
+    case 29: return p->V_port;
+    case 30: return p->Q_HV;
+    case 31: return p->AFR;
+    case 32: return p->lambda_r;
+    case 33: return p->eta_cb;
+    case 34: return p->q_wall;
+    case 35: return p->x_heat;
+    case 36: return p->w_heat;
+    case 37: return p->k_reset;
+    case 38: return p->a_w;
+    case 39: return p->m_w;
+    case 40: return p->SOC_wot;
+    case 41: return p->SOC_idle;
+    case 42: return p->n_idle;
+    case 43: return p->k_spark;
+    case 44: return p->burn_deg;
+    case 45: return p->J_e;
+    case 46: return p->k_f;
+    case 47: return p->n_cut;
+    case 48: return p->n_resume;
+    case 49: return p->tau_fuel;
+    case 50: return p->J_dyno;
+    case 51: return p->omega_0;
+    case 52: return p->p_i0;
+    case 53: return p->p_e0;
     default: (void)p; return NAN;
     }
 }
@@ -303,515 +361,582 @@ void engine_full_initial_state(const engine_full_params *p, double *z)
     const double _c0 = (1.0/p->R_g);
     const double _c1 = (1.0/p->T);
     const double _c2 = p->p_i0*_c0*_c1;
-    const double _c3 = pow(p->B, 2);
-    const double _c4 = (1.0/(-1 + p->r_c));
-    const double _c5 = 3.141592653589793*p->l_1*_c3*_c4;
-    const double _c6 = 1.0/2.0*_c5*p->p_i0*_c0*_c1;
-    const double _c7 = (1.0/2.0*3.141592653589793*p->l_1*_c3 + 1.0/2.0*_c5)*_c2;
+    const double _c3 = _c2*p->V_port;
+    const double _c4 = pow(p->B, 2);
+    const double _c5 = (1.0/(-1 + p->r_c));
+    const double _c6 = 3.141592653589793*p->l_1*p->p_i0*_c4*_c0*_c1;
+    const double _c7 = 1.0/2.0*_c6*_c5;
+    const double _c8 = (1.0/2.0*3.141592653589793*p->l_1*_c4 + 1.0/2.0*3.141592653589793*p->l_1*_c4*_c5)*_c2;
+    const double _c9 = 1.0/2.0*_c6;
     z[0] = _c2*p->V_i;
-    z[1] = _c6;
-    z[2] = _c7;
-    z[3] = _c6;
-    z[4] = _c7;
-    z[5] = p->V_e*p->p_e0*_c0*_c1;
-    z[6] = 1.0/30.0*3.141592653589793*p->omega_0;
-    z[7] = 1;
-    z[8] = 0;
+    z[1] = 0;
+    z[2] = 0;
+    z[3] = 0;
+    z[4] = 0;
+    z[5] = _c3;
+    z[6] = _c3;
+    z[7] = _c3;
+    z[8] = _c3;
+    z[9] = _c7;
+    z[10] = _c8;
+    z[11] = _c7;
+    z[12] = _c8;
+    z[13] = p->V_e*p->p_e0*_c0*_c1;
+    z[14] = 1.0/30.0*3.141592653589793*p->omega_0;
+    z[15] = 1;
+    z[16] = 0;
+    z[17] = _c9;
+    z[18] = _c9;
+    z[19] = _c9;
+    z[20] = _c9;
     (void)p;
 }
 
 void engine_full_rhs(double t, const double *z, const double *u, const engine_full_params *p, double *dz)
 {
-    const double _c0 = sqrt(p->R_g);
-    const double _c1 = sqrt(p->T);
-    const double _c2 = (1.0/p->V_i);
-    const double _c3 = 3.141592653589793*p->IVO;
-    const double _c4 = -1.0/180.0*_c3;
-    const double _c5 = 3.141592653589793*p->IVC;
-    const double _c6 = (1.0/(_c4 + 1.0/180.0*_c5));
-    const double _c7 = 1.0/2.0*z[8];
-    const double _c8 = cos(_c7);
-    const double _c9 = -_c8;
-    const double _c10 = sin(_c7);
-    const double _c11 = atan2(_c9, _c10);
-    const double _c12 = 2*_c11;
-    const double _c13 = 3.141592653589793*_c6;
-    const double _c14 = 360*_c11;
-    const double _c15 = ((_c5 > _c14 && _c3 < _c14) ? (
-   1.0/2.0*(1 - cos(2*(_c12 + _c4)*_c13))*p->L_iv
+    const double _c0 = (1.0/sqrt(p->R_g));
+    const double _c1 = (1.0/sqrt(p->T));
+    const double _c2 = 3.141592653589793*p->a_0;
+    const double _c3 = 1.0/180.0*_c2;
+    const double _c4 = 3.141592653589793*u[0];
+    const double _c5 = 1.0/180.0*_c4;
+    const double _c6 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c3, _c5)))/cos(_c3));
+    const double _c7 = (1.0/sqrt(pow(p->A_filter, 2) + pow(p->C_Dt, 2)*pow(_c6, 2)));
+    const double _c8 = sqrt(2);
+    const double _c9 = (1.0/p->gamma);
+    const double _c10 = pow(p->Pi_lin, _c9);
+    const double _c11 = sqrt(p->gamma);
+    const double _c12 = -1 + p->gamma;
+    const double _c13 = (1.0/_c12);
+    const double _c14 = _c9*_c12;
+    const double _c15 = sqrt((1 - pow(p->Pi_lin, _c14))*_c13);
+    const double _c16 = (1.0/(1 - p->Pi_lin));
+    const double _c17 = (1.0/u[3]);
+    const double _c18 = (1.0/p->V_i);
+    const double _c19 = z[0]*p->R_g*p->T*_c17*_c18;
+    const double _c20 = _c8*_c10*_c11*_c15*_c16;
+    const double _c21 = _c8*_c11;
+    const double _c22 = pow(2/(1 + p->gamma), p->gamma*_c13);
+    const double _c23 = (pow(_c22, _c9)*sqrt((1 - pow(_c22, _c14))*_c13))*_c21;
+    const double _c24 = p->A_filter*p->C_Dt*_c7*_c6;
+    const double _c25 = z[0]*p->R_g*p->T*_c18;
+    const double _c26 = sqrt(p->R_g);
+    const double _c27 = sqrt(p->T);
+    const double _c28 = (1.0/z[0]);
+    const double _c29 = (1.0/p->R_g);
+    const double _c30 = (1.0/p->T);
+    const double _c31 = u[3]*p->V_i*_c28*_c29*_c30;
+    const double _c32 = (1.0/p->V_port);
+    const double _c33 = z[5]*p->R_g*p->T*_c32;
+    const double _c34 = z[6]*p->R_g*p->T*_c32;
+    const double _c35 = z[7]*p->R_g*p->T*_c32;
+    const double _c36 = z[8]*p->R_g*p->T*_c32;
+    const double _c37 = 3.141592653589793*p->IVO;
+    const double _c38 = -1.0/180.0*_c37;
+    const double _c39 = 3.141592653589793*p->IVC;
+    const double _c40 = (1.0/(_c38 + 1.0/180.0*_c39));
+    const double _c41 = 1.0/2.0*z[16];
+    const double _c42 = sin(_c41);
+    const double _c43 = -_c42;
+    const double _c44 = cos(_c41);
+    const double _c45 = -_c44;
+    const double _c46 = atan2(_c43, _c45);
+    const double _c47 = 2*_c46;
+    const double _c48 = 3.141592653589793*_c40;
+    const double _c49 = 360*_c46;
+    const double _c50 = ((_c39 > _c49 && _c37 < _c49) ? (
+   1.0/2.0*(1 - cos(2*(_c47 + _c38)*_c48))*p->L_iv
 )
 : (
    0
 ));
-    const double _c16 = sqrt(2);
-    const double _c17 = (1.0/p->gamma);
-    const double _c18 = pow(p->Pi_lin, _c17);
-    const double _c19 = sqrt(p->gamma);
-    const double _c20 = -1 + p->gamma;
-    const double _c21 = (1.0/_c20);
-    const double _c22 = _c17*_c20;
-    const double _c23 = sqrt((1 - pow(p->Pi_lin, _c22))*_c21);
-    const double _c24 = (1.0/(1 - p->Pi_lin));
-    const double _c25 = (1.0/z[0]);
-    const double _c26 = pow(p->B, 2);
-    const double _c27 = sin(z[8]);
-    const double _c28 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c27, 2);
-    const double _c29 = -sqrt(_c28);
-    const double _c30 = cos(z[8]);
-    const double _c31 = p->l_1*_c30;
-    const double _c32 = p->l_1 + p->l_2 + _c29;
-    const double _c33 = 3.141592653589793*_c26;
-    const double _c34 = 3.141592653589793*p->l_1*_c26;
-    const double _c35 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c34;
-    const double _c36 = 1.0/4.0*(_c31 + _c32)*_c33 + _c35;
-    const double _c37 = (1.0/_c36);
-    const double _c38 = z[4]*p->V_i*_c25*_c37;
-    const double _c39 = _c16*_c18*_c19*_c23*_c24;
-    const double _c40 = _c16*_c19;
-    const double _c41 = pow(2/(1 + p->gamma), p->gamma*_c21);
-    const double _c42 = (pow(_c41, _c17)*sqrt((1 - pow(_c41, _c22))*_c21))*_c40;
-    const double _c43 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c0*_c1*_c2;
-    const double _c44 = z[0]*p->R_g*p->T*_c2;
-    const double _c45 = p->R_g*p->T*_c37;
-    const double _c46 = _c45*z[4];
-    const double _c47 = (1.0/z[4]);
-    const double _c48 = z[0]*_c47*_c2*_c36;
-    const double _c49 = ((_c44 >= _c46) ? (
-   ((p->Pi_lin < _c38) ? (
-      (1 - _c38)*_c39
+    const double _c51 = (1.0/z[5]);
+    const double _c52 = pow(p->B, 2);
+    const double _c53 = sin(z[16]);
+    const double _c54 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c53, 2);
+    const double _c55 = -sqrt(_c54);
+    const double _c56 = cos(z[16]);
+    const double _c57 = p->l_1*_c56;
+    const double _c58 = p->l_1 + p->l_2 + _c55;
+    const double _c59 = 3.141592653589793*_c52;
+    const double _c60 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c52;
+    const double _c61 = 1.0/4.0*(-_c57 + _c58)*_c59 + _c60;
+    const double _c62 = (1.0/_c61);
+    const double _c63 = z[9]*p->V_port*_c51*_c62;
+    const double _c64 = 3.141592653589793*p->C_Dv*p->D_iv*_c26*_c27*_c50;
+    const double _c65 = p->R_g*p->T*_c62;
+    const double _c66 = _c65*z[9];
+    const double _c67 = (1.0/z[9]);
+    const double _c68 = z[5]*_c67*_c32*_c61;
+    const double _c69 = ((_c33 >= _c66) ? (
+   ((p->Pi_lin < _c63) ? (
+      (1 - _c63)*_c20
    )
    : (
-      ((_c41 < _c38) ? (
-         (sqrt((1 - pow(_c38, _c22))*_c21)*pow(_c38, _c17))*_c40
+      ((_c22 < _c63) ? (
+         (sqrt((1 - pow(_c63, _c14))*_c13)*pow(_c63, _c9))*_c21
       )
       : (
-         _c42
+         _c23
       ))
-   ))*_c43*_c15
+   ))*_c64*z[5]*_c32
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c48) ? (
-      (1 - _c48)*_c39
+   -((p->Pi_lin < _c68) ? (
+      (1 - _c68)*_c20
    )
    : (
-      ((_c41 < _c48) ? (
-         (sqrt((1 - pow(_c48, _c22))*_c21)*pow(_c48, _c17))*_c40
+      ((_c22 < _c68) ? (
+         (sqrt((1 - pow(_c68, _c14))*_c13)*pow(_c68, _c9))*_c21
       )
       : (
-         _c42
+         _c23
       ))
-   )))*z[4]*p->C_Dv*p->D_iv*_c0*_c1*_c37*_c15
+   ))*_c64*z[9]*_c62
 ));
-    const double _c50 = -_c10;
-    const double _c51 = atan2(_c50, _c9);
-    const double _c52 = 2*_c51;
-    const double _c53 = 360*_c51;
-    const double _c54 = ((_c5 > _c53 && _c3 < _c53) ? (
-   1.0/2.0*(1 - cos(2*(_c52 + _c4)*_c13))*p->L_iv
+    const double _c70 = atan2(_c44, _c43);
+    const double _c71 = 2*_c70;
+    const double _c72 = 360*_c70;
+    const double _c73 = ((_c39 > _c72 && _c37 < _c72) ? (
+   1.0/2.0*(1 - cos(2*(_c71 + _c38)*_c48))*p->L_iv
 )
 : (
    0
 ));
-    const double _c55 = 1.0/4.0*(-_c31 + _c32)*_c33 + _c35;
-    const double _c56 = (1.0/_c55);
-    const double _c57 = z[1]*p->V_i*_c25*_c56;
-    const double _c58 = p->R_g*p->T*_c56;
-    const double _c59 = _c58*z[1];
-    const double _c60 = (1.0/z[1]);
-    const double _c61 = z[0]*_c60*_c2*_c55;
-    const double _c62 = ((_c44 >= _c59) ? (
-   ((p->Pi_lin < _c57) ? (
-      (1 - _c57)*_c39
+    const double _c74 = (1.0/z[6]);
+    const double _c75 = 1.0/4.0*(_c57 + _c58)*_c59 + _c60;
+    const double _c76 = (1.0/_c75);
+    const double _c77 = z[10]*p->V_port*_c74*_c76;
+    const double _c78 = 3.141592653589793*p->C_Dv*p->D_iv*_c26*_c27*_c32;
+    const double _c79 = p->R_g*p->T*_c76;
+    const double _c80 = _c79*z[10];
+    const double _c81 = (1.0/z[10]);
+    const double _c82 = z[6]*_c81*_c32*_c75;
+    const double _c83 = ((_c34 >= _c80) ? (
+   ((p->Pi_lin < _c77) ? (
+      (1 - _c77)*_c20
    )
    : (
-      ((_c41 < _c57) ? (
-         (sqrt((1 - pow(_c57, _c22))*_c21)*pow(_c57, _c17))*_c40
+      ((_c22 < _c77) ? (
+         (sqrt((1 - pow(_c77, _c14))*_c13)*pow(_c77, _c9))*_c21
       )
       : (
-         _c42
+         _c23
       ))
-   ))*_c43*_c54
+   ))*_c78*z[6]*_c73
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c61) ? (
-      (1 - _c61)*_c39
+   -(3.141592653589793*((p->Pi_lin < _c82) ? (
+      (1 - _c82)*_c20
    )
    : (
-      ((_c41 < _c61) ? (
-         (sqrt((1 - pow(_c61, _c22))*_c21)*pow(_c61, _c17))*_c40
+      ((_c22 < _c82) ? (
+         (sqrt((1 - pow(_c82, _c14))*_c13)*pow(_c82, _c9))*_c21
       )
       : (
-         _c42
+         _c23
       ))
-   )))*z[1]*p->C_Dv*p->D_iv*_c0*_c1*_c56*_c54
+   )))*z[10]*p->C_Dv*p->D_iv*_c26*_c27*_c76*_c73
 ));
-    const double _c63 = atan2(_c8, _c50);
-    const double _c64 = 2*_c63;
-    const double _c65 = 360*_c63;
-    const double _c66 = ((_c5 > _c65 && _c3 < _c65) ? (
-   1.0/2.0*(1 - cos(2*(_c64 + _c4)*_c13))*p->L_iv
-)
-: (
-   0
-));
-    const double _c67 = z[2]*p->V_i*_c25*_c37;
-    const double _c68 = _c45*z[2];
-    const double _c69 = (1.0/z[2]);
-    const double _c70 = z[0]*_c69*_c2*_c36;
-    const double _c71 = ((_c44 >= _c68) ? (
-   ((p->Pi_lin < _c67) ? (
-      (1 - _c67)*_c39
-   )
-   : (
-      ((_c41 < _c67) ? (
-         (sqrt((1 - pow(_c67, _c22))*_c21)*pow(_c67, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c43*_c66
-)
-: (
-   -(3.141592653589793*((p->Pi_lin < _c70) ? (
-      (1 - _c70)*_c39
-   )
-   : (
-      ((_c41 < _c70) ? (
-         (sqrt((1 - pow(_c70, _c22))*_c21)*pow(_c70, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   )))*z[2]*p->C_Dv*p->D_iv*_c0*_c1*_c37*_c66
-));
-    const double _c72 = atan2(_c10, _c8);
-    const double _c73 = 2*_c72;
-    const double _c74 = 360*_c72;
-    const double _c75 = ((_c5 > _c74 && _c3 < _c74) ? (
-   1.0/2.0*(1 - cos(2*(_c73 + _c4)*_c13))*p->L_iv
+    const double _c84 = atan2(_c42, _c44);
+    const double _c85 = 2*_c84;
+    const double _c86 = 360*_c84;
+    const double _c87 = ((_c39 > _c86 && _c37 < _c86) ? (
+   1.0/2.0*(1 - cos(2*(_c85 + _c38)*_c48))*p->L_iv
 )
 : (
    0
 ));
-    const double _c76 = z[3]*p->V_i*_c25*_c56;
-    const double _c77 = _c58*z[3];
-    const double _c78 = (1.0/z[3]);
-    const double _c79 = z[0]*_c78*_c2*_c55;
-    const double _c80 = ((_c44 >= _c77) ? (
-   ((p->Pi_lin < _c76) ? (
-      (1 - _c76)*_c39
-   )
-   : (
-      ((_c41 < _c76) ? (
-         (sqrt((1 - pow(_c76, _c22))*_c21)*pow(_c76, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c43*_c75
-)
-: (
-   -(3.141592653589793*((p->Pi_lin < _c79) ? (
-      (1 - _c79)*_c39
-   )
-   : (
-      ((_c41 < _c79) ? (
-         (sqrt((1 - pow(_c79, _c22))*_c21)*pow(_c79, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   )))*z[3]*p->C_Dv*p->D_iv*_c0*_c1*_c56*_c75
-));
-    const double _c81 = (1.0/_c0);
-    const double _c82 = (1.0/_c1);
-    const double _c83 = 3.141592653589793*p->a_0;
-    const double _c84 = 1.0/180.0*_c83;
-    const double _c85 = 3.141592653589793*u[0];
-    const double _c86 = 1.0/180.0*_c85;
-    const double _c87 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c84, _c86)))/cos(_c84));
-    const double _c88 = (1.0/u[3]);
-    const double _c89 = z[0]*p->R_g*p->T*_c88*_c2;
-    const double _c90 = u[3]*_c81*_c82;
-    const double _c91 = (1.0/p->R_g);
-    const double _c92 = (1.0/p->T);
-    const double _c93 = u[3]*p->V_i*_c25*_c91*_c92;
-    const double _c94 = 3.141592653589793*p->EVO;
-    const double _c95 = -1.0/180.0*_c94;
-    const double _c96 = 3.141592653589793*p->EVC;
-    const double _c97 = (1.0/(_c95 + 1.0/180.0*_c96));
-    const double _c98 = 3.141592653589793*_c97;
-    const double _c99 = ((_c96 > _c53 && _c94 < _c53) ? (
-   1.0/2.0*(1 - cos(2*(_c52 + _c95)*_c98))*p->L_ev
-)
-: (
-   0
-));
-    const double _c100 = (1.0/p->V_e);
-    const double _c101 = z[5]*_c60*_c100*_c55;
-    const double _c102 = z[5]*p->R_g*p->T*_c100;
-    const double _c103 = (1.0/z[5]);
-    const double _c104 = z[1]*p->V_e*_c103*_c56;
-    const double _c105 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c100;
-    const double _c106 = ((_c102 <= _c59) ? (
-   (3.141592653589793*((p->Pi_lin < _c101) ? (
-      (1 - _c101)*_c39
-   )
-   : (
-      ((_c41 < _c101) ? (
-         (sqrt((1 - pow(_c101, _c22))*_c21)*pow(_c101, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c56*_c99
-)
-: (
-   -((p->Pi_lin < _c104) ? (
-      (1 - _c104)*_c39
-   )
-   : (
-      ((_c41 < _c104) ? (
-         (sqrt((1 - pow(_c104, _c22))*_c21)*pow(_c104, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c105*_c99
-));
-    const double _c107 = (1.0/p->AFR);
-    const double _c108 = (1.0/p->lambda_r);
-    const double _c109 = 1 - p->q_wall;
-    const double _c110 = 1.0/2.0*_c34 + _c35;
-    const double _c111 = (1.0/3.141592653589793);
-    const double _c112 = (1.0/p->burn_deg);
-    const double _c113 = -1.0/180.0*3.141592653589793*p->SOC_idle;
-    const double _c114 = -(_c113 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c83 + _c86)*_c111));
-    const double _c115 = _c114 + _c113;
-    const double _c116 = _c73 + _c115;
-    const double _c117 = _c111*_c112*_c116;
-    const double _c118 = 180*_c117;
-    const double _c119 = 1 + p->m_w;
-    const double _c120 = p->a_w*_c111*_c112*_c119;
-    const double _c121 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110;
-    const double _c122 = ((_c96 > _c65 && _c94 < _c65) ? (
-   1.0/2.0*(1 - cos(2*(_c64 + _c95)*_c98))*p->L_ev
-)
-: (
-   0
-));
-    const double _c123 = z[5]*_c69*_c100*_c36;
-    const double _c124 = z[2]*p->V_e*_c103*_c37;
-    const double _c125 = ((_c102 <= _c68) ? (
-   (3.141592653589793*((p->Pi_lin < _c123) ? (
-      (1 - _c123)*_c39
-   )
-   : (
-      ((_c41 < _c123) ? (
-         (sqrt((1 - pow(_c123, _c22))*_c21)*pow(_c123, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c37*_c122
-)
-: (
-   -((p->Pi_lin < _c124) ? (
-      (1 - _c124)*_c39
-   )
-   : (
-      ((_c41 < _c124) ? (
-         (sqrt((1 - pow(_c124, _c22))*_c21)*pow(_c124, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c105*_c122
-));
-    const double _c126 = _c12 + _c115;
-    const double _c127 = _c111*_c112*_c126;
-    const double _c128 = 180*_c127;
-    const double _c129 = ((_c96 > _c74 && _c94 < _c74) ? (
-   1.0/2.0*(1 - cos(2*(_c73 + _c95)*_c98))*p->L_ev
-)
-: (
-   0
-));
-    const double _c130 = z[5]*_c78*_c100*_c55;
-    const double _c131 = z[3]*p->V_e*_c103*_c56;
-    const double _c132 = ((_c102 <= _c77) ? (
-   (3.141592653589793*((p->Pi_lin < _c130) ? (
-      (1 - _c130)*_c39
-   )
-   : (
-      ((_c41 < _c130) ? (
-         (sqrt((1 - pow(_c130, _c22))*_c21)*pow(_c130, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c56*_c129
-)
-: (
-   -((p->Pi_lin < _c131) ? (
-      (1 - _c131)*_c39
-   )
-   : (
-      ((_c41 < _c131) ? (
-         (sqrt((1 - pow(_c131, _c22))*_c21)*pow(_c131, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c105*_c129
-));
-    const double _c133 = _c52 + _c115;
-    const double _c134 = _c111*_c112*_c133;
-    const double _c135 = 180*_c134;
-    const double _c136 = ((_c96 > _c14 && _c94 < _c14) ? (
-   1.0/2.0*(1 - cos(2*(_c12 + _c95)*_c98))*p->L_ev
-)
-: (
-   0
-));
-    const double _c137 = z[5]*_c47*_c100*_c36;
-    const double _c138 = z[4]*p->V_e*_c103*_c37;
-    const double _c139 = ((_c102 <= _c46) ? (
-   (3.141592653589793*((p->Pi_lin < _c137) ? (
-      (1 - _c137)*_c39
-   )
-   : (
-      ((_c41 < _c137) ? (
-         (sqrt((1 - pow(_c137, _c22))*_c21)*pow(_c137, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c37*_c136
-)
-: (
-   -((p->Pi_lin < _c138) ? (
-      (1 - _c138)*_c39
-   )
-   : (
-      ((_c41 < _c138) ? (
-         (sqrt((1 - pow(_c138, _c22))*_c21)*pow(_c138, _c17))*_c40
-      )
-      : (
-         _c42
-      ))
-   ))*_c105*_c136
-));
-    const double _c140 = _c64 + _c115;
-    const double _c141 = _c111*_c112*_c140;
-    const double _c142 = 180*_c141;
-    const double _c143 = u[3]*p->V_e*_c103*_c91*_c92;
-    const double _c144 = z[5]*p->R_g*p->T*_c88*_c100;
-    const double _c145 = (1.0/sqrt(_c28));
-    const double _c146 = p->l_1*_c145*_c30;
-    const double _c147 = 1 - _c146;
-    const double _c148 = 3.141592653589793*p->l_1*_c26*_c147*_c27;
-    const double _c149 = 1 + _c146;
-    const double _c150 = 3.141592653589793*p->l_1*_c26*_c149*_c27;
-
-    dz[0] = (-_c49 - _c62 - _c71 - _c80 + ((u[3] >= _c44) ? (
+    const double _c88 = (1.0/z[7]);
+    const double _c89 = z[11]*p->V_port*_c88*_c62;
+    const double _c90 = _c65*z[11];
+    const double _c91 = (1.0/z[11]);
+    const double _c92 = z[7]*_c91*_c32*_c61;
+    const double _c93 = ((_c35 >= _c90) ? (
    ((p->Pi_lin < _c89) ? (
-      (1 - _c89)*_c39
+      (1 - _c89)*_c20
    )
    : (
-      ((_c89 > _c41) ? (
-         (sqrt((1 - pow(_c89, _c22))*_c21)*pow(_c89, _c17))*_c40
+      ((_c22 < _c89) ? (
+         (sqrt((1 - pow(_c89, _c14))*_c13)*pow(_c89, _c9))*_c21
       )
       : (
-         _c42
+         _c23
       ))
-   ))*_c90*p->C_Dt*_c87
+   ))*_c78*z[7]*_c87
 )
 : (
-   -((p->Pi_lin < _c93) ? (
-      (1 - _c93)*_c39
+   -(3.141592653589793*((p->Pi_lin < _c92) ? (
+      (1 - _c92)*_c20
    )
    : (
-      ((_c93 > _c41) ? (
-         (sqrt((1 - pow(_c93, _c22))*_c21)*pow(_c93, _c17))*_c40
+      ((_c22 < _c92) ? (
+         (sqrt((1 - pow(_c92, _c14))*_c13)*pow(_c92, _c9))*_c21
       )
       : (
-         _c42
+         _c23
       ))
-   ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c87
+   )))*z[11]*p->C_Dv*p->D_iv*_c26*_c27*_c62*_c87
+));
+    const double _c94 = atan2(_c45, _c42);
+    const double _c95 = 2*_c94;
+    const double _c96 = 360*_c94;
+    const double _c97 = ((_c39 > _c96 && _c37 < _c96) ? (
+   1.0/2.0*(1 - cos(2*(_c95 + _c38)*_c48))*p->L_iv
+)
+: (
+   0
+));
+    const double _c98 = (1.0/z[8]);
+    const double _c99 = z[12]*p->V_port*_c98*_c76;
+    const double _c100 = _c79*z[12];
+    const double _c101 = (1.0/z[12]);
+    const double _c102 = z[8]*_c101*_c32*_c75;
+    const double _c103 = ((_c36 >= _c100) ? (
+   ((p->Pi_lin < _c99) ? (
+      (1 - _c99)*_c20
+   )
+   : (
+      ((_c22 < _c99) ? (
+         (sqrt((1 - pow(_c99, _c14))*_c13)*pow(_c99, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c78*z[8]*_c97
+)
+: (
+   -(3.141592653589793*((p->Pi_lin < _c102) ? (
+      (1 - _c102)*_c20
+   )
+   : (
+      ((_c22 < _c102) ? (
+         (sqrt((1 - pow(_c102, _c14))*_c13)*pow(_c102, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[12]*p->C_Dv*p->D_iv*_c26*_c27*_c76*_c97
+));
+    const double _c104 = 3.141592653589793*p->EVO;
+    const double _c105 = -1.0/180.0*_c104;
+    const double _c106 = 3.141592653589793*p->EVC;
+    const double _c107 = (1.0/(_c105 + 1.0/180.0*_c106));
+    const double _c108 = 3.141592653589793*_c107;
+    const double _c109 = ((_c106 > _c49 && _c104 < _c49) ? (
+   1.0/2.0*(1 - cos(2*(_c47 + _c105)*_c108))*p->L_ev
+)
+: (
+   0
+));
+    const double _c110 = (1.0/p->V_e);
+    const double _c111 = z[13]*_c67*_c110*_c61;
+    const double _c112 = z[13]*p->R_g*p->T*_c110;
+    const double _c113 = (1.0/z[13]);
+    const double _c114 = z[9]*p->V_e*_c113*_c62;
+    const double _c115 = 3.141592653589793*z[13]*p->C_Dv*p->D_ev*p->k_ev*_c26*_c27*_c110;
+    const double _c116 = ((_c112 <= _c66) ? (
+   (3.141592653589793*((p->Pi_lin < _c111) ? (
+      (1 - _c111)*_c20
+   )
+   : (
+      ((_c22 < _c111) ? (
+         (sqrt((1 - pow(_c111, _c14))*_c13)*pow(_c111, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[9]*p->C_Dv*p->D_ev*p->k_ev*_c26*_c27*_c62*_c109
+)
+: (
+   -((p->Pi_lin < _c114) ? (
+      (1 - _c114)*_c20
+   )
+   : (
+      ((_c22 < _c114) ? (
+         (sqrt((1 - pow(_c114, _c14))*_c13)*pow(_c114, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c115*_c109
+));
+    const double _c117 = (1.0/p->AFR);
+    const double _c118 = (1.0/p->lambda_r);
+    const double _c119 = 3.141592653589793*p->w_heat;
+    const double _c120 = 1 - pow(1.0/30.0*(1.0/fmax(z[14], 1.0/300.0*_c119))*_c119, p->x_heat)*p->q_wall;
+    const double _c121 = (1.0/3.141592653589793);
+    const double _c122 = (1.0/p->burn_deg);
+    const double _c123 = -fmin((5.0/18.0)*3.141592653589793, fmax(0, 1.0/6.0*(z[14] - 1.0/30.0*3.141592653589793*p->n_idle)*p->k_spark + 1.0/180.0*3.141592653589793*p->SOC_idle));
+    const double _c124 = -(_c123 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c2 + _c5)*_c121));
+    const double _c125 = _c123 + _c124;
+    const double _c126 = _c85 + _c125;
+    const double _c127 = _c121*_c122*_c126;
+    const double _c128 = 180*_c127;
+    const double _c129 = 1 + p->m_w;
+    const double _c130 = p->a_w*_c121*_c122*_c129;
+    const double _c131 = u[1]*z[15]*z[14]*p->Q_HV*p->eta_cb*_c117*_c29*_c30*_c9*_c118*_c120*_c12;
+    const double _c132 = ((_c106 > _c72 && _c104 < _c72) ? (
+   1.0/2.0*(1 - cos(2*(_c71 + _c105)*_c108))*p->L_ev
+)
+: (
+   0
+));
+    const double _c133 = z[13]*_c81*_c110*_c75;
+    const double _c134 = z[10]*p->V_e*_c113*_c76;
+    const double _c135 = ((_c112 <= _c80) ? (
+   (3.141592653589793*((p->Pi_lin < _c133) ? (
+      (1 - _c133)*_c20
+   )
+   : (
+      ((_c22 < _c133) ? (
+         (sqrt((1 - pow(_c133, _c14))*_c13)*pow(_c133, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[10]*p->C_Dv*p->D_ev*p->k_ev*_c26*_c27*_c76*_c132
+)
+: (
+   -((p->Pi_lin < _c134) ? (
+      (1 - _c134)*_c20
+   )
+   : (
+      ((_c22 < _c134) ? (
+         (sqrt((1 - pow(_c134, _c14))*_c13)*pow(_c134, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c115*_c132
+));
+    const double _c136 = _c95 + _c125;
+    const double _c137 = _c121*_c122*_c136;
+    const double _c138 = 180*_c137;
+    const double _c139 = ((_c106 > _c86 && _c104 < _c86) ? (
+   1.0/2.0*(1 - cos(2*(_c85 + _c105)*_c108))*p->L_ev
+)
+: (
+   0
+));
+    const double _c140 = z[13]*_c91*_c110*_c61;
+    const double _c141 = z[11]*p->V_e*_c113*_c62;
+    const double _c142 = ((_c112 <= _c90) ? (
+   (3.141592653589793*((p->Pi_lin < _c140) ? (
+      (1 - _c140)*_c20
+   )
+   : (
+      ((_c22 < _c140) ? (
+         (sqrt((1 - pow(_c140, _c14))*_c13)*pow(_c140, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[11]*p->C_Dv*p->D_ev*p->k_ev*_c26*_c27*_c62*_c139
+)
+: (
+   -((p->Pi_lin < _c141) ? (
+      (1 - _c141)*_c20
+   )
+   : (
+      ((_c22 < _c141) ? (
+         (sqrt((1 - pow(_c141, _c14))*_c13)*pow(_c141, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c115*_c139
+));
+    const double _c143 = _c47 + _c125;
+    const double _c144 = _c121*_c122*_c143;
+    const double _c145 = 180*_c144;
+    const double _c146 = ((_c106 > _c96 && _c104 < _c96) ? (
+   1.0/2.0*(1 - cos(2*(_c95 + _c105)*_c108))*p->L_ev
+)
+: (
+   0
+));
+    const double _c147 = z[13]*_c101*_c110*_c75;
+    const double _c148 = z[12]*p->V_e*_c113*_c76;
+    const double _c149 = ((_c112 <= _c100) ? (
+   (3.141592653589793*((p->Pi_lin < _c147) ? (
+      (1 - _c147)*_c20
+   )
+   : (
+      ((_c22 < _c147) ? (
+         (sqrt((1 - pow(_c147, _c14))*_c13)*pow(_c147, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[12]*p->C_Dv*p->D_ev*p->k_ev*_c26*_c27*_c76*_c146
+)
+: (
+   -((p->Pi_lin < _c148) ? (
+      (1 - _c148)*_c20
+   )
+   : (
+      ((_c22 < _c148) ? (
+         (sqrt((1 - pow(_c148, _c14))*_c13)*pow(_c148, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c115*_c146
+));
+    const double _c150 = _c71 + _c125;
+    const double _c151 = _c121*_c122*_c150;
+    const double _c152 = 180*_c151;
+    const double _c153 = u[3]*p->V_e*_c113*_c29*_c30;
+    const double _c154 = z[13]*p->R_g*p->T*_c17*_c110;
+    const double _c155 = (1.0/sqrt(_c54));
+    const double _c156 = p->l_1*_c155*_c56;
+    const double _c157 = 1 - _c156;
+    const double _c158 = 3.141592653589793*p->l_1*_c52*_c157*_c53;
+    const double _c159 = 1 + _c156;
+    const double _c160 = 3.141592653589793*p->l_1*_c52*_c159*_c53;
+    const double _c161 = (2.0/5.0)*3.141592653589793;
+    const double _c162 = -1.0/2.0*3.141592653589793;
+    const double _c163 = -1.0/12.0*3.141592653589793;
+    const double _l0 = 4*(1/(3.141592653589793*pow(p->D_run, 2)))*p->l_run;
+    dz[0] = (-z[1] - z[2] - z[3] - z[4] + ((u[3] >= _c25) ? (
+   ((p->Pi_lin < _c19) ? (
+      (1 - _c19)*_c20
+   )
+   : (
+      ((_c19 > _c22) ? (
+         (sqrt((1 - pow(_c19, _c14))*_c13)*pow(_c19, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c24*u[3]*_c0*_c1
+)
+: (
+   -((p->Pi_lin < _c31) ? (
+      (1 - _c31)*_c20
+   )
+   : (
+      ((_c31 > _c22) ? (
+         (sqrt((1 - pow(_c31, _c14))*_c13)*pow(_c31, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c24*z[0]*_c26*_c27*_c18
 ))) / (1);
-    dz[1] = (-_c106 + ((_c117 > 0 && _c117 < 1.0/120.0) ? (
-   180*(pow(_c118, p->m_w)*exp(-pow(_c118, _c119)*p->a_w))*_c120
+    dz[1] = (-z[1]*p->R_run + _c25 - _c33) / (_l0);
+    dz[2] = (-z[2]*p->R_run + _c25 - _c34) / (_l0);
+    dz[3] = (-z[3]*p->R_run + _c25 - _c35) / (_l0);
+    dz[4] = (-z[4]*p->R_run + _c25 - _c36) / (_l0);
+    dz[5] = (z[1] - _c69) / (1);
+    dz[6] = (z[2] - _c83) / (1);
+    dz[7] = (z[3] - _c93) / (1);
+    dz[8] = (z[4] - _c103) / (1);
+    dz[9] = (-_c116 + ((_c127 > 0 && _c127 < 1.0/120.0) ? (
+   180*(pow(_c128, p->m_w)*exp(-pow(_c128, _c129)*p->a_w))*_c130
 )
 : (
    0
-))*_c121 + _c62) / (1);
-    dz[2] = (-_c125 + ((_c127 > 0 && _c127 < 1.0/120.0) ? (
-   180*(pow(_c128, p->m_w)*exp(-pow(_c128, _c119)*p->a_w))*_c120
+))*_c131*z[17] + _c69) / (1);
+    dz[10] = (-_c135 + ((_c137 > 0 && _c137 < 1.0/120.0) ? (
+   180*(pow(_c138, p->m_w)*exp(-pow(_c138, _c129)*p->a_w))*_c130
 )
 : (
    0
-))*_c121 + _c71) / (1);
-    dz[3] = (-_c132 + ((_c134 > 0 && _c134 < 1.0/120.0) ? (
-   180*(pow(_c135, p->m_w)*exp(-pow(_c135, _c119)*p->a_w))*_c120
+))*_c131*z[18] + _c83) / (1);
+    dz[11] = (-_c142 + ((_c144 > 0 && _c144 < 1.0/120.0) ? (
+   180*(pow(_c145, p->m_w)*exp(-pow(_c145, _c129)*p->a_w))*_c130
 )
 : (
    0
-))*_c121 + _c80) / (1);
-    dz[4] = (-_c139 + ((_c141 > 0 && _c141 < 1.0/120.0) ? (
-   180*(pow(_c142, p->m_w)*exp(-pow(_c142, _c119)*p->a_w))*_c120
+))*_c131*z[19] + _c93) / (1);
+    dz[12] = (-_c149 + ((_c151 > 0 && _c151 < 1.0/120.0) ? (
+   180*(pow(_c152, p->m_w)*exp(-pow(_c152, _c129)*p->a_w))*_c130
 )
 : (
    0
-))*_c121 + _c49) / (1);
-    dz[5] = (-((u[3] <= _c102) ? (
-   ((p->Pi_lin < _c143) ? (
-      (1 - _c143)*_c39
+))*_c131*z[20] + _c103) / (1);
+    dz[13] = (-((u[3] <= _c112) ? (
+   ((p->Pi_lin < _c153) ? (
+      (1 - _c153)*_c20
    )
    : (
-      ((_c143 > _c41) ? (
-         (sqrt((1 - pow(_c143, _c22))*_c21)*pow(_c143, _c17))*_c40
+      ((_c153 > _c22) ? (
+         (sqrt((1 - pow(_c153, _c14))*_c13)*pow(_c153, _c9))*_c21
       )
       : (
-         _c42
+         _c23
       ))
-   ))*z[5]*p->A_tail*_c0*_c1*_c100
+   ))*z[13]*p->A_tail*_c26*_c27*_c110
 )
 : (
-   -((p->Pi_lin < _c144) ? (
-      (1 - _c144)*_c39
+   -((p->Pi_lin < _c154) ? (
+      (1 - _c154)*_c20
    )
    : (
-      ((_c144 > _c41) ? (
-         (sqrt((1 - pow(_c144, _c22))*_c21)*pow(_c144, _c17))*_c40
+      ((_c154 > _c22) ? (
+         (sqrt((1 - pow(_c154, _c14))*_c13)*pow(_c154, _c9))*_c21
       )
       : (
-         _c42
+         _c23
       ))
-   ))*_c90*p->A_tail
-)) + _c106 + _c125 + _c132 + _c139) / (1);
-    dz[6] = (-u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c111 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c26 - 1.0/4.0*(-u[3] + _c68)*_c148 - 1.0/4.0*(-u[3] + _c46)*_c148 + 1.0/4.0*(-u[3] + _c59)*_c150 + 1.0/4.0*(-u[3] + _c77)*_c150) / (p->J_dyno + p->J_e);
-    dz[7] = (-z[7] + (((z[6] > 1.0/30.0*3.141592653589793*p->n_cut || (z[6] > 1.0/30.0*3.141592653589793*p->n_resume && z[7] < 1.0/2.0)) && _c85 < 3.141592653589793 + _c83) ? (
+   ))*u[3]*p->A_tail*_c0*_c1
+)) + _c116 + _c135 + _c142 + _c149) / (1);
+    dz[14] = (-u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[14]*_c121 + (9.0/200000.0)*pow(z[14], 2)/pow(3.141592653589793, 2))*tanh(z[14]))*p->k_f*p->l_1*_c52 - 1.0/4.0*(-u[3] + _c80)*_c158 - 1.0/4.0*(-u[3] + _c100)*_c158 + 1.0/4.0*(-u[3] + _c66)*_c160 + 1.0/4.0*(-u[3] + _c90)*_c160) / (p->J_dyno + p->J_e);
+    dz[15] = (-z[15] + (((z[14] > 1.0/30.0*3.141592653589793*p->n_cut || (z[14] > 1.0/30.0*3.141592653589793*p->n_resume && z[15] < 1.0/2.0)) && _c4 < 3.141592653589793 + _c2) ? (
    0
 )
 : (
    1
 )))/p->tau_fuel;
-    dz[8] = z[6];
+    dz[16] = z[14];
+    dz[17] = -((_c46 > _c162 && _c46 < _c163) ? (
+   1.0/2.0 - 1.0/2.0*cos(_c161 + 24.0/5.0*_c46)
+)
+: (
+   0
+))*z[17]*z[14]*p->k_reset + _c69;
+    dz[18] = -((_c70 > _c162 && _c70 < _c163) ? (
+   1.0/2.0 - 1.0/2.0*cos(_c161 + 24.0/5.0*_c70)
+)
+: (
+   0
+))*z[18]*z[14]*p->k_reset + _c83;
+    dz[19] = -((_c84 > _c162 && _c84 < _c163) ? (
+   1.0/2.0 - 1.0/2.0*cos(_c161 + 24.0/5.0*_c84)
+)
+: (
+   0
+))*z[19]*z[14]*p->k_reset + _c93;
+    dz[20] = -((_c94 > _c162 && _c94 < _c163) ? (
+   1.0/2.0 - 1.0/2.0*cos(_c161 + 24.0/5.0*_c94)
+)
+: (
+   0
+))*z[20]*z[14]*p->k_reset + _c103;
     (void)t; (void)z; (void)u; (void)p;
 }
 
 void engine_full_L(const engine_full_params *p, double *L)
 {
     memset(L, 0, sizeof(double) * ENGINE_FULL_N_STATES * ENGINE_FULL_N_STATES);
-
+    const double _l0 = 4*(1/(3.141592653589793*pow(p->D_run, 2)))*p->l_run;
     L[0] = 1;
-    L[8] = 1;
-    L[16] = 1;
-    L[24] = 1;
-    L[32] = 1;
-    L[40] = 1;
-    L[48] = p->J_dyno + p->J_e;
+    L[16] = _l0;
+    L[32] = _l0;
+    L[48] = _l0;
+    L[64] = _l0;
+    L[80] = 1;
+    L[96] = 1;
+    L[112] = 1;
+    L[128] = 1;
+    L[144] = 1;
+    L[160] = 1;
+    L[176] = 1;
+    L[192] = 1;
+    L[208] = 1;
+    L[224] = p->J_dyno + p->J_e;
     (void)p;
 }
 
@@ -819,6 +944,26 @@ void engine_full_A(double t, const double *z, const engine_full_params *p, doubl
 {
     memset(A, 0, sizeof(double) * ENGINE_FULL_N_STATES * ENGINE_FULL_N_STATES);
 
+    A[1] = -1;
+    A[2] = -1;
+    A[3] = -1;
+    A[4] = -1;
+    A[15] = 1;
+    A[16] = -p->R_run;
+    A[20] = -1;
+    A[30] = 1;
+    A[32] = -p->R_run;
+    A[36] = -1;
+    A[45] = 1;
+    A[48] = -p->R_run;
+    A[52] = -1;
+    A[60] = 1;
+    A[64] = -p->R_run;
+    A[68] = -1;
+    A[76] = 1;
+    A[92] = 1;
+    A[108] = 1;
+    A[124] = 1;
     (void)t; (void)z; (void)p;
 }
 
@@ -826,7 +971,7 @@ void engine_full_B(double t, const double *z, const engine_full_params *p, doubl
 {
     memset(B, 0, sizeof(double) * ENGINE_FULL_N_STATES * (ENGINE_FULL_N_INPUTS > 0 ? ENGINE_FULL_N_INPUTS : 1));
 
-    B[26] = -1;
+    B[58] = -1;
     (void)t; (void)z; (void)p;
 }
 
@@ -844,7 +989,7 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
     const double _c9 = _c4*_c7;
     const double _c10 = sqrt((1 - pow(p->Pi_lin, _c9))*_c8);
     const double _c11 = (1.0/(1 - p->Pi_lin));
-    const double _c12 = (1.0/z[5]);
+    const double _c12 = (1.0/z[13]);
     const double _c13 = (1.0/p->R_g);
     const double _c14 = (1.0/p->T);
     const double _c15 = u[3]*p->V_e*_c12*_c13*_c14;
@@ -852,73 +997,91 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
     const double _c17 = _c3*_c6;
     const double _c18 = pow(2/(1 + p->gamma), p->gamma*_c8);
     const double _c19 = (pow(_c18, _c4)*sqrt((1 - pow(_c18, _c9))*_c8))*_c17;
-    const double _c20 = z[5]*p->R_g*p->T*_c2;
+    const double _c20 = z[13]*p->R_g*p->T*_c2;
     const double _c21 = (1.0/_c0);
     const double _c22 = (1.0/_c1);
     const double _c23 = (1.0/u[3]);
-    const double _c24 = z[5]*p->R_g*p->T*_c23*_c2;
-    const double _c25 = u[3]*_c21*_c22;
-    const double _c26 = 1.0/180.0*3.141592653589793*p->a_0;
-    const double _c27 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c26, 1.0/180.0*3.141592653589793*u[0])))/cos(_c26));
-    const double _c28 = (1.0/p->V_i);
-    const double _c29 = z[0]*p->R_g*p->T*_c23*_c28;
-    const double _c30 = z[0]*p->R_g*p->T*_c28;
-    const double _c31 = (1.0/z[0]);
-    const double _c32 = u[3]*p->V_i*_c31*_c13*_c14;
-    const double _c33 = ((u[3] >= _c30) ? (
-   ((p->Pi_lin < _c29) ? (
-      (1 - _c29)*_c16
+    const double _c24 = z[13]*p->R_g*p->T*_c23*_c2;
+    const double _c25 = 1.0/180.0*3.141592653589793*p->a_0;
+    const double _c26 = (1.0/2.0)*3.141592653589793;
+    const double _c27 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin(_c26, fmax(_c25, 1.0/180.0*3.141592653589793*u[0])))/cos(_c25));
+    const double _c28 = (1.0/sqrt(pow(p->A_filter, 2) + pow(p->C_Dt, 2)*pow(_c27, 2)));
+    const double _c29 = (1.0/p->V_i);
+    const double _c30 = z[0]*p->R_g*p->T*_c23*_c29;
+    const double _c31 = p->A_filter*p->C_Dt*_c28*_c27;
+    const double _c32 = z[0]*p->R_g*p->T*_c29;
+    const double _c33 = (1.0/z[0]);
+    const double _c34 = u[3]*p->V_i*_c33*_c13*_c14;
+    const double _c35 = ((u[3] >= _c32) ? (
+   ((p->Pi_lin < _c30) ? (
+      (1 - _c30)*_c16
    )
    : (
-      ((_c29 > _c18) ? (
-         (sqrt((1 - pow(_c29, _c9))*_c8)*pow(_c29, _c4))*_c17
+      ((_c30 > _c18) ? (
+         (sqrt((1 - pow(_c30, _c9))*_c8)*pow(_c30, _c4))*_c17
       )
       : (
          _c19
       ))
-   ))*_c25*p->C_Dt*_c27
+   ))*_c31*u[3]*_c21*_c22
 )
 : (
-   -((p->Pi_lin < _c32) ? (
-      (1 - _c32)*_c16
+   -((p->Pi_lin < _c34) ? (
+      (1 - _c34)*_c16
    )
    : (
-      ((_c32 > _c18) ? (
-         (sqrt((1 - pow(_c32, _c9))*_c8)*pow(_c32, _c4))*_c17
+      ((_c34 > _c18) ? (
+         (sqrt((1 - pow(_c34, _c9))*_c8)*pow(_c34, _c4))*_c17
       )
       : (
          _c19
       ))
-   ))*z[0]*p->C_Dt*_c0*_c1*_c28*_c27
+   ))*_c31*z[0]*_c0*_c1*_c29
 ));
-    const double _c34 = (1.0/3.141592653589793);
-    const double _c35 = z[6]*_c34;
-    const double _c36 = pow(p->B, 2);
-    const double _c37 = sin(z[8]);
-    const double _c38 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c37, 2);
-    const double _c39 = (1.0/sqrt(_c38));
-    const double _c40 = cos(z[8]);
-    const double _c41 = p->l_1*_c39*_c40;
-    const double _c42 = 1 - _c41;
-    const double _c43 = -sqrt(_c38);
-    const double _c44 = p->l_1*_c40;
-    const double _c45 = p->l_1 + p->l_2 + _c43;
-    const double _c46 = 3.141592653589793*_c36;
-    const double _c47 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c36;
-    const double _c48 = (1.0/(1.0/4.0*(_c44 + _c45)*_c46 + _c47));
-    const double _c49 = p->R_g*p->T*_c48;
-    const double _c50 = _c49*z[2];
-    const double _c51 = 3.141592653589793*p->l_1*_c36*_c42*_c37;
-    const double _c52 = _c49*z[4];
-    const double _c53 = 1 + _c41;
-    const double _c54 = (1.0/(1.0/4.0*(-_c44 + _c45)*_c46 + _c47));
-    const double _c55 = p->R_g*p->T*_c54;
-    const double _c56 = _c55*z[1];
-    const double _c57 = 3.141592653589793*p->l_1*_c36*_c53*_c37;
-    const double _c58 = _c55*z[3];
+    const double _c36 = (1.0/3.141592653589793);
+    const double _c37 = z[14]*_c36;
+    const double _c38 = pow(p->B, 2);
+    const double _c39 = sin(z[16]);
+    const double _c40 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c39, 2);
+    const double _c41 = (1.0/sqrt(_c40));
+    const double _c42 = cos(z[16]);
+    const double _c43 = p->l_1*_c41*_c42;
+    const double _c44 = 1 - _c43;
+    const double _c45 = -sqrt(_c40);
+    const double _c46 = p->l_1*_c42;
+    const double _c47 = p->l_1 + p->l_2 + _c45;
+    const double _c48 = 3.141592653589793*_c38;
+    const double _c49 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c38;
+    const double _c50 = (1.0/(1.0/4.0*(_c46 + _c47)*_c48 + _c49));
+    const double _c51 = p->R_g*p->T*_c50;
+    const double _c52 = _c51*z[10];
+    const double _c53 = -u[3] + _c52;
+    const double _c54 = 3.141592653589793*p->l_1*_c38*_c44*_c53*_c39;
+    const double _c55 = _c51*z[12];
+    const double _c56 = -u[3] + _c55;
+    const double _c57 = 3.141592653589793*p->l_1*_c38*_c44*_c56*_c39;
+    const double _c58 = 1 + _c43;
+    const double _c59 = (1.0/(1.0/4.0*(-_c46 + _c47)*_c48 + _c49));
+    const double _c60 = p->R_g*p->T*_c59;
+    const double _c61 = _c60*z[9];
+    const double _c62 = -u[3] + _c61;
+    const double _c63 = 3.141592653589793*p->l_1*_c38*_c58*_c62*_c39;
+    const double _c64 = _c60*z[11];
+    const double _c65 = -u[3] + _c64;
+    const double _c66 = 3.141592653589793*p->l_1*_c38*_c58*_c65*_c39;
+    const double _c67 = 1.0/2.0*z[16];
+    const double _c68 = cos(_c67);
+    const double _c69 = sin(_c67);
+    const double _c70 = -_c69;
+    const double _c71 = atan2(_c68, _c70);
+    const double _c72 = -1.0/2.0*3.141592653589793;
+    const double _c73 = -_c68;
+    const double _c74 = atan2(_c73, _c69);
+    const double _c75 = atan2(_c70, _c73);
+    const double _c76 = atan2(_c69, _c68);
     y[0] = 0;
     y[1] = 0;
-    y[2] = -z[6];
+    y[2] = -z[14];
     y[3] = -((u[3] <= _c20) ? (
    ((p->Pi_lin < _c15) ? (
       (1 - _c15)*_c16
@@ -930,7 +1093,7 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
       : (
          _c19
       ))
-   ))*z[5]*p->A_tail*_c0*_c1*_c2
+   ))*z[13]*p->A_tail*_c0*_c1*_c2
 )
 : (
    -((p->Pi_lin < _c24) ? (
@@ -943,496 +1106,534 @@ void engine_full_outputs(double t, const double *z, const double *u, const engin
       : (
          _c19
       ))
-   ))*_c25*p->A_tail
-)) + _c33;
-    y[4] = _c33;
-    y[5] = 30*_c35;
-    y[6] = _c30;
+   ))*u[3]*p->A_tail*_c21*_c22
+)) + _c35;
+    y[4] = _c35;
+    y[5] = 30*_c37;
+    y[6] = _c32;
     y[7] = _c20;
-    y[8] = -1.0/4.0*(-u[3] + _c50)*_c51 - 1.0/4.0*(-u[3] + _c52)*_c51 + 1.0/4.0*(-u[3] + _c56)*_c57 + 1.0/4.0*(-u[3] + _c58)*_c57;
-    y[9] = 50000*((97.0/100.0 + 9.0/2000.0*_c35 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c36;
-    y[10] = _c56;
-    y[11] = _c50;
-    y[12] = _c58;
-    y[13] = _c52;
+    y[8] = -1.0/4.0*_c54 - 1.0/4.0*_c57 + 1.0/4.0*_c63 + 1.0/4.0*_c66;
+    y[9] = 50000*((97.0/100.0 + 9.0/2000.0*_c37 + (9.0/200000.0)*pow(z[14], 2)/pow(3.141592653589793, 2))*tanh(z[14]))*p->k_f*p->l_1*_c38;
+    y[10] = _c61;
+    y[11] = _c52;
+    y[12] = _c64;
+    y[13] = _c55;
+    y[14] = -1.0/4.0*((_c71 > _c72 && _c71 < _c26) ? (
+   1
+)
+: (
+   0
+))*_c54*z[14] - 1.0/4.0*((_c74 > _c72 && _c74 < _c26) ? (
+   1
+)
+: (
+   0
+))*_c57*z[14] + 1.0/4.0*((_c75 > _c72 && _c75 < _c26) ? (
+   1
+)
+: (
+   0
+))*_c63*z[14] + 1.0/4.0*((_c76 > _c72 && _c76 < _c26) ? (
+   1
+)
+: (
+   0
+))*_c66*z[14];
     (void)t; (void)z; (void)u; (void)p; (void)y;
 }
 
 void engine_full_power(double t, const double *z, const double *u, const engine_full_params *p, double *power)
 {
     const double _c0 = (1.0/p->V_i);
-    const double _c1 = pow(z[1], 2);
-    const double _c2 = pow(p->B, 2);
-    const double _c3 = pow(p->l_1, 2);
-    const double _c4 = sin(z[8]);
-    const double _c5 = pow(p->l_2, 2) - pow(_c4, 2)*_c3;
-    const double _c6 = -sqrt(_c5);
-    const double _c7 = cos(z[8]);
-    const double _c8 = p->l_1*_c7;
-    const double _c9 = p->l_1 + p->l_2 + _c6;
-    const double _c10 = 3.141592653589793*_c2;
-    const double _c11 = 3.141592653589793*p->l_1*_c2;
-    const double _c12 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c11;
-    const double _c13 = 1.0/4.0*(-_c8 + _c9)*_c10 + _c12;
-    const double _c14 = (1.0/_c13);
-    const double _c15 = p->R_g*p->T*_c14;
-    const double _c16 = pow(z[2], 2);
-    const double _c17 = 1.0/4.0*(_c8 + _c9)*_c10 + _c12;
-    const double _c18 = (1.0/_c17);
-    const double _c19 = p->R_g*p->T*_c18;
-    const double _c20 = pow(z[3], 2);
-    const double _c21 = pow(z[4], 2);
-    const double _c22 = (1.0/p->V_e);
-    const double _c23 = pow(z[6], 2);
-    const double _c24 = z[0]*p->R_g*p->T*_c0;
-    const double _c25 = (1.0/sqrt(p->R_g));
-    const double _c26 = (1.0/sqrt(p->T));
-    const double _c27 = 3.141592653589793*p->a_0;
-    const double _c28 = 1.0/180.0*_c27;
-    const double _c29 = 1.0/180.0*3.141592653589793*u[0];
-    const double _c30 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c28, _c29)))/cos(_c28));
-    const double _c31 = sqrt(2);
-    const double _c32 = (1.0/p->gamma);
-    const double _c33 = pow(p->Pi_lin, _c32);
-    const double _c34 = sqrt(p->gamma);
-    const double _c35 = -1 + p->gamma;
-    const double _c36 = (1.0/_c35);
-    const double _c37 = _c32*_c35;
-    const double _c38 = sqrt((1 - pow(p->Pi_lin, _c37))*_c36);
-    const double _c39 = (1.0/(1 - p->Pi_lin));
-    const double _c40 = (1.0/u[3]);
-    const double _c41 = z[0]*p->R_g*p->T*_c40*_c0;
-    const double _c42 = _c31*_c33*_c34*_c38*_c39;
-    const double _c43 = _c31*_c34;
-    const double _c44 = pow(2/(1 + p->gamma), p->gamma*_c36);
-    const double _c45 = (pow(_c44, _c32)*sqrt((1 - pow(_c44, _c37))*_c36))*_c43;
-    const double _c46 = u[3]*_c25*_c26;
-    const double _c47 = sqrt(p->R_g);
-    const double _c48 = sqrt(p->T);
-    const double _c49 = (1.0/z[0]);
-    const double _c50 = (1.0/p->R_g);
-    const double _c51 = (1.0/p->T);
-    const double _c52 = u[3]*p->V_i*_c49*_c50*_c51;
-    const double _c53 = ((u[3] >= _c24) ? (
-   ((p->Pi_lin < _c41) ? (
-      (1 - _c41)*_c42
+    const double _c1 = (1.0/3.141592653589793);
+    const double _c2 = pow(z[1], 2);
+    const double _c3 = (1.0/pow(p->D_run, 2));
+    const double _c4 = p->l_run*_c1*_c3;
+    const double _c5 = pow(z[2], 2);
+    const double _c6 = pow(z[3], 2);
+    const double _c7 = pow(z[4], 2);
+    const double _c8 = (1.0/p->V_port);
+    const double _c9 = p->R_g*p->T*_c8;
+    const double _c10 = pow(z[9], 2);
+    const double _c11 = pow(p->B, 2);
+    const double _c12 = pow(p->l_1, 2);
+    const double _c13 = sin(z[16]);
+    const double _c14 = pow(p->l_2, 2) - pow(_c13, 2)*_c12;
+    const double _c15 = -sqrt(_c14);
+    const double _c16 = cos(z[16]);
+    const double _c17 = p->l_1*_c16;
+    const double _c18 = p->l_1 + p->l_2 + _c15;
+    const double _c19 = 3.141592653589793*_c11;
+    const double _c20 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c11;
+    const double _c21 = 1.0/4.0*(-_c17 + _c18)*_c19 + _c20;
+    const double _c22 = (1.0/_c21);
+    const double _c23 = p->R_g*p->T*_c22;
+    const double _c24 = pow(z[10], 2);
+    const double _c25 = 1.0/4.0*(_c17 + _c18)*_c19 + _c20;
+    const double _c26 = (1.0/_c25);
+    const double _c27 = p->R_g*p->T*_c26;
+    const double _c28 = pow(z[11], 2);
+    const double _c29 = pow(z[12], 2);
+    const double _c30 = (1.0/p->V_e);
+    const double _c31 = pow(z[14], 2);
+    const double _c32 = z[0]*p->R_g*p->T*_c0;
+    const double _c33 = (1.0/sqrt(p->R_g));
+    const double _c34 = (1.0/sqrt(p->T));
+    const double _c35 = 3.141592653589793*p->a_0;
+    const double _c36 = 1.0/180.0*_c35;
+    const double _c37 = 1.0/180.0*3.141592653589793*u[0];
+    const double _c38 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c36, _c37)))/cos(_c36));
+    const double _c39 = (1.0/sqrt(pow(p->A_filter, 2) + pow(p->C_Dt, 2)*pow(_c38, 2)));
+    const double _c40 = sqrt(2);
+    const double _c41 = (1.0/p->gamma);
+    const double _c42 = pow(p->Pi_lin, _c41);
+    const double _c43 = sqrt(p->gamma);
+    const double _c44 = -1 + p->gamma;
+    const double _c45 = (1.0/_c44);
+    const double _c46 = _c41*_c44;
+    const double _c47 = sqrt((1 - pow(p->Pi_lin, _c46))*_c45);
+    const double _c48 = (1.0/(1 - p->Pi_lin));
+    const double _c49 = (1.0/u[3]);
+    const double _c50 = z[0]*p->R_g*p->T*_c49*_c0;
+    const double _c51 = _c40*_c42*_c43*_c47*_c48;
+    const double _c52 = _c40*_c43;
+    const double _c53 = pow(2/(1 + p->gamma), p->gamma*_c45);
+    const double _c54 = (pow(_c53, _c41)*sqrt((1 - pow(_c53, _c46))*_c45))*_c52;
+    const double _c55 = p->A_filter*p->C_Dt*_c39*_c38;
+    const double _c56 = sqrt(p->R_g);
+    const double _c57 = sqrt(p->T);
+    const double _c58 = (1.0/z[0]);
+    const double _c59 = (1.0/p->R_g);
+    const double _c60 = (1.0/p->T);
+    const double _c61 = u[3]*p->V_i*_c58*_c59*_c60;
+    const double _c62 = ((u[3] >= _c32) ? (
+   ((p->Pi_lin < _c50) ? (
+      (1 - _c50)*_c51
    )
    : (
-      ((_c41 > _c44) ? (
-         (sqrt((1 - pow(_c41, _c37))*_c36)*pow(_c41, _c32))*_c43
+      ((_c50 > _c53) ? (
+         (sqrt((1 - pow(_c50, _c46))*_c45)*pow(_c50, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c46*p->C_Dt*_c30
+   ))*_c55*u[3]*_c33*_c34
 )
 : (
-   -((p->Pi_lin < _c52) ? (
-      (1 - _c52)*_c42
+   -((p->Pi_lin < _c61) ? (
+      (1 - _c61)*_c51
    )
    : (
-      ((_c52 > _c44) ? (
-         (sqrt((1 - pow(_c52, _c37))*_c36)*pow(_c52, _c32))*_c43
+      ((_c61 > _c53) ? (
+         (sqrt((1 - pow(_c61, _c46))*_c45)*pow(_c61, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*z[0]*p->C_Dt*_c47*_c48*_c0*_c30
+   ))*_c55*z[0]*_c56*_c57*_c0
 ));
-    const double _c54 = z[1]*p->R_g*p->T*_c14;
-    const double _c55 = 3.141592653589793*p->IVO;
-    const double _c56 = -1.0/180.0*_c55;
-    const double _c57 = 3.141592653589793*p->IVC;
-    const double _c58 = (1.0/(_c56 + 1.0/180.0*_c57));
-    const double _c59 = 1.0/2.0*z[8];
-    const double _c60 = sin(_c59);
-    const double _c61 = -_c60;
-    const double _c62 = cos(_c59);
-    const double _c63 = -_c62;
-    const double _c64 = atan2(_c61, _c63);
-    const double _c65 = 2*_c64;
-    const double _c66 = 3.141592653589793*_c58;
-    const double _c67 = 360*_c64;
-    const double _c68 = ((_c57 > _c67 && _c55 < _c67) ? (
-   1.0/2.0*(1 - cos(2*(_c65 + _c56)*_c66))*p->L_iv
-)
-: (
-   0
-));
-    const double _c69 = z[1]*p->V_i*_c49*_c14;
-    const double _c70 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c47*_c48*_c0;
-    const double _c71 = (1.0/z[1]);
-    const double _c72 = z[0]*_c71*_c0*_c13;
-    const double _c73 = z[2]*p->R_g*p->T*_c18;
-    const double _c74 = atan2(_c62, _c61);
+    const double _c63 = _c9*z[5];
+    const double _c64 = z[9]*p->R_g*p->T*_c22;
+    const double _c65 = 3.141592653589793*p->IVO;
+    const double _c66 = -1.0/180.0*_c65;
+    const double _c67 = 3.141592653589793*p->IVC;
+    const double _c68 = (1.0/(_c66 + 1.0/180.0*_c67));
+    const double _c69 = 1.0/2.0*z[16];
+    const double _c70 = sin(_c69);
+    const double _c71 = -_c70;
+    const double _c72 = cos(_c69);
+    const double _c73 = -_c72;
+    const double _c74 = atan2(_c71, _c73);
     const double _c75 = 2*_c74;
-    const double _c76 = 360*_c74;
-    const double _c77 = ((_c57 > _c76 && _c55 < _c76) ? (
-   1.0/2.0*(1 - cos(2*(_c75 + _c56)*_c66))*p->L_iv
+    const double _c76 = 3.141592653589793*_c68;
+    const double _c77 = 360*_c74;
+    const double _c78 = ((_c67 > _c77 && _c65 < _c77) ? (
+   1.0/2.0*(1 - cos(2*(_c75 + _c66)*_c76))*p->L_iv
 )
 : (
    0
 ));
-    const double _c78 = z[2]*p->V_i*_c49*_c18;
-    const double _c79 = (1.0/z[2]);
-    const double _c80 = z[0]*_c79*_c0*_c17;
-    const double _c81 = z[3]*p->R_g*p->T*_c14;
-    const double _c82 = atan2(_c60, _c62);
-    const double _c83 = 2*_c82;
-    const double _c84 = 360*_c82;
-    const double _c85 = ((_c57 > _c84 && _c55 < _c84) ? (
-   1.0/2.0*(1 - cos(2*(_c83 + _c56)*_c66))*p->L_iv
+    const double _c79 = (1.0/z[5]);
+    const double _c80 = z[9]*p->V_port*_c79*_c22;
+    const double _c81 = 3.141592653589793*p->C_Dv*p->D_iv*_c56*_c57*_c78;
+    const double _c82 = (1.0/z[9]);
+    const double _c83 = z[5]*_c82*_c8*_c21;
+    const double _c84 = _c9*z[6];
+    const double _c85 = z[10]*p->R_g*p->T*_c26;
+    const double _c86 = atan2(_c72, _c71);
+    const double _c87 = 2*_c86;
+    const double _c88 = 360*_c86;
+    const double _c89 = ((_c67 > _c88 && _c65 < _c88) ? (
+   1.0/2.0*(1 - cos(2*(_c87 + _c66)*_c76))*p->L_iv
 )
 : (
    0
 ));
-    const double _c86 = z[3]*p->V_i*_c49*_c14;
-    const double _c87 = (1.0/z[3]);
-    const double _c88 = z[0]*_c87*_c0*_c13;
-    const double _c89 = z[4]*p->R_g*p->T*_c18;
-    const double _c90 = atan2(_c63, _c60);
-    const double _c91 = 2*_c90;
-    const double _c92 = 360*_c90;
-    const double _c93 = ((_c57 > _c92 && _c55 < _c92) ? (
-   1.0/2.0*(1 - cos(2*(_c91 + _c56)*_c66))*p->L_iv
+    const double _c90 = (1.0/z[6]);
+    const double _c91 = z[10]*p->V_port*_c90*_c26;
+    const double _c92 = 3.141592653589793*p->C_Dv*p->D_iv*_c56*_c57*_c8;
+    const double _c93 = (1.0/z[10]);
+    const double _c94 = z[6]*_c93*_c8*_c25;
+    const double _c95 = _c9*z[7];
+    const double _c96 = z[11]*p->R_g*p->T*_c22;
+    const double _c97 = atan2(_c70, _c72);
+    const double _c98 = 2*_c97;
+    const double _c99 = 360*_c97;
+    const double _c100 = ((_c67 > _c99 && _c65 < _c99) ? (
+   1.0/2.0*(1 - cos(2*(_c98 + _c66)*_c76))*p->L_iv
 )
 : (
    0
 ));
-    const double _c94 = z[4]*p->V_i*_c49*_c18;
-    const double _c95 = (1.0/z[4]);
-    const double _c96 = z[0]*_c95*_c0*_c17;
-    const double _c97 = z[5]*p->R_g*p->T*_c22;
-    const double _c98 = -_c97;
-    const double _c99 = 3.141592653589793*p->EVO;
-    const double _c100 = -1.0/180.0*_c99;
-    const double _c101 = 3.141592653589793*p->EVC;
-    const double _c102 = (1.0/(_c100 + 1.0/180.0*_c101));
-    const double _c103 = 3.141592653589793*_c102;
-    const double _c104 = ((_c101 > _c67 && _c99 < _c67) ? (
-   1.0/2.0*(1 - cos(2*(_c65 + _c100)*_c103))*p->L_ev
+    const double _c101 = (1.0/z[7]);
+    const double _c102 = z[11]*p->V_port*_c101*_c22;
+    const double _c103 = (1.0/z[11]);
+    const double _c104 = z[7]*_c103*_c8*_c21;
+    const double _c105 = _c9*z[8];
+    const double _c106 = z[12]*p->R_g*p->T*_c26;
+    const double _c107 = atan2(_c73, _c70);
+    const double _c108 = 2*_c107;
+    const double _c109 = 360*_c107;
+    const double _c110 = ((_c67 > _c109 && _c65 < _c109) ? (
+   1.0/2.0*(1 - cos(2*(_c108 + _c66)*_c76))*p->L_iv
 )
 : (
    0
 ));
-    const double _c105 = z[5]*_c71*_c22*_c13;
-    const double _c106 = (1.0/z[5]);
-    const double _c107 = z[1]*p->V_e*_c106*_c14;
-    const double _c108 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c22;
-    const double _c109 = ((_c101 > _c76 && _c99 < _c76) ? (
-   1.0/2.0*(1 - cos(2*(_c75 + _c100)*_c103))*p->L_ev
+    const double _c111 = (1.0/z[8]);
+    const double _c112 = z[12]*p->V_port*_c111*_c26;
+    const double _c113 = (1.0/z[12]);
+    const double _c114 = z[8]*_c113*_c8*_c25;
+    const double _c115 = z[13]*p->R_g*p->T*_c30;
+    const double _c116 = -_c115;
+    const double _c117 = 3.141592653589793*p->EVO;
+    const double _c118 = -1.0/180.0*_c117;
+    const double _c119 = 3.141592653589793*p->EVC;
+    const double _c120 = (1.0/(_c118 + 1.0/180.0*_c119));
+    const double _c121 = 3.141592653589793*_c120;
+    const double _c122 = ((_c119 > _c77 && _c117 < _c77) ? (
+   1.0/2.0*(1 - cos(2*(_c75 + _c118)*_c121))*p->L_ev
 )
 : (
    0
 ));
-    const double _c110 = z[5]*_c79*_c22*_c17;
-    const double _c111 = z[2]*p->V_e*_c106*_c18;
-    const double _c112 = ((_c101 > _c84 && _c99 < _c84) ? (
-   1.0/2.0*(1 - cos(2*(_c83 + _c100)*_c103))*p->L_ev
+    const double _c123 = z[13]*_c82*_c30*_c21;
+    const double _c124 = (1.0/z[13]);
+    const double _c125 = z[9]*p->V_e*_c124*_c22;
+    const double _c126 = 3.141592653589793*z[13]*p->C_Dv*p->D_ev*p->k_ev*_c56*_c57*_c30;
+    const double _c127 = ((_c119 > _c88 && _c117 < _c88) ? (
+   1.0/2.0*(1 - cos(2*(_c87 + _c118)*_c121))*p->L_ev
 )
 : (
    0
 ));
-    const double _c113 = z[5]*_c87*_c22*_c13;
-    const double _c114 = z[3]*p->V_e*_c106*_c14;
-    const double _c115 = ((_c101 > _c92 && _c99 < _c92) ? (
-   1.0/2.0*(1 - cos(2*(_c91 + _c100)*_c103))*p->L_ev
+    const double _c128 = z[13]*_c93*_c30*_c25;
+    const double _c129 = z[10]*p->V_e*_c124*_c26;
+    const double _c130 = ((_c119 > _c99 && _c117 < _c99) ? (
+   1.0/2.0*(1 - cos(2*(_c98 + _c118)*_c121))*p->L_ev
 )
 : (
    0
 ));
-    const double _c116 = z[5]*_c95*_c22*_c17;
-    const double _c117 = z[4]*p->V_e*_c106*_c18;
-    const double _c118 = u[3]*p->V_e*_c106*_c50*_c51;
-    const double _c119 = z[5]*p->R_g*p->T*_c40*_c22;
-    const double _c120 = ((u[3] <= _c97) ? (
-   ((p->Pi_lin < _c118) ? (
-      (1 - _c118)*_c42
-   )
-   : (
-      ((_c118 > _c44) ? (
-         (sqrt((1 - pow(_c118, _c37))*_c36)*pow(_c118, _c32))*_c43
-      )
-      : (
-         _c45
-      ))
-   ))*z[5]*p->A_tail*_c47*_c48*_c22
+    const double _c131 = z[13]*_c103*_c30*_c21;
+    const double _c132 = z[11]*p->V_e*_c124*_c22;
+    const double _c133 = ((_c119 > _c109 && _c117 < _c109) ? (
+   1.0/2.0*(1 - cos(2*(_c108 + _c118)*_c121))*p->L_ev
 )
 : (
-   -((p->Pi_lin < _c119) ? (
-      (1 - _c119)*_c42
-   )
-   : (
-      ((_c119 > _c44) ? (
-         (sqrt((1 - pow(_c119, _c37))*_c36)*pow(_c119, _c32))*_c43
-      )
-      : (
-         _c45
-      ))
-   ))*_c46*p->A_tail
+   0
 ));
-    const double _c121 = (1.0/3.141592653589793);
-    const double _c122 = (1.0/p->AFR);
-    const double _c123 = (1.0/p->lambda_r);
-    const double _c124 = 1 - p->q_wall;
-    const double _c125 = 1.0/2.0*_c11 + _c12;
-    const double _c126 = (1.0/p->burn_deg);
-    const double _c127 = -1.0/180.0*3.141592653589793*p->SOC_idle;
-    const double _c128 = -(_c127 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c27 + _c29)*_c121));
-    const double _c129 = _c128 + _c127;
-    const double _c130 = _c83 + _c129;
-    const double _c131 = _c121*_c126*_c130;
-    const double _c132 = 180*_c131;
-    const double _c133 = 1 + p->m_w;
-    const double _c134 = p->a_w*_c121*_c126*_c133;
-    const double _c135 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c122*_c0*_c32*_c123*_c14*_c124*_c35*_c125;
-    const double _c136 = _c91 + _c129;
-    const double _c137 = _c121*_c126*_c136;
-    const double _c138 = 180*_c137;
-    const double _c139 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c122*_c0*_c32*_c123*_c18*_c124*_c35*_c125;
-    const double _c140 = _c65 + _c129;
-    const double _c141 = _c121*_c126*_c140;
-    const double _c142 = 180*_c141;
-    const double _c143 = _c75 + _c129;
-    const double _c144 = _c121*_c126*_c143;
-    const double _c145 = 180*_c144;
-    const double _c146 = (1.0/sqrt(_c5));
-    const double _c147 = p->l_1*_c146*_c7;
-    const double _c148 = 1 - _c147;
-    const double _c149 = 3.141592653589793*p->l_1*_c2*_c148*_c4;
-    const double _c150 = 1 + _c147;
-    const double _c151 = 3.141592653589793*p->l_1*_c2*_c150*_c4;
-    const double _c152 = (1.0/pow(_c13, 2));
-    const double _c153 = p->l_1*_c4;
-    const double _c154 = _c3*_c146*_c7*_c4;
-    const double _c155 = _c153 + _c154;
-    const double _c156 = 3.141592653589793*p->R_g*p->T*_c2*_c152*_c155;
-    const double _c157 = (1.0/pow(_c17, 2));
-    const double _c158 = -_c153 + _c154;
-    const double _c159 = 3.141592653589793*p->R_g*p->T*_c2*_c157*_c158;
-    power[0] = 1.0/2.0*pow(z[0], 2)*p->R_g*p->T*_c0 + 1.0/2.0*_c15*_c1 + 1.0/2.0*_c19*_c16 + 1.0/2.0*_c15*_c20 + 1.0/2.0*_c19*_c21 + 1.0/2.0*pow(z[5], 2)*p->R_g*p->T*_c22 + (1.0/2.0*p->J_dyno + 1.0/2.0*p->J_e)*_c23;
-    power[1] = (u[3] - _c24)*_c53 + (_c24 - _c54)*((_c24 >= _c54) ? (
-   ((p->Pi_lin < _c69) ? (
-      (1 - _c69)*_c42
+    const double _c134 = z[13]*_c113*_c30*_c25;
+    const double _c135 = z[12]*p->V_e*_c124*_c26;
+    const double _c136 = u[3]*p->V_e*_c124*_c59*_c60;
+    const double _c137 = z[13]*p->R_g*p->T*_c49*_c30;
+    const double _c138 = ((u[3] <= _c115) ? (
+   ((p->Pi_lin < _c136) ? (
+      (1 - _c136)*_c51
    )
    : (
-      ((_c44 < _c69) ? (
-         (sqrt((1 - pow(_c69, _c37))*_c36)*pow(_c69, _c32))*_c43
+      ((_c136 > _c53) ? (
+         (sqrt((1 - pow(_c136, _c46))*_c45)*pow(_c136, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c70*_c68
+   ))*z[13]*p->A_tail*_c56*_c57*_c30
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c72) ? (
-      (1 - _c72)*_c42
+   -((p->Pi_lin < _c137) ? (
+      (1 - _c137)*_c51
    )
    : (
-      ((_c44 < _c72) ? (
-         (sqrt((1 - pow(_c72, _c37))*_c36)*pow(_c72, _c32))*_c43
+      ((_c137 > _c53) ? (
+         (sqrt((1 - pow(_c137, _c46))*_c45)*pow(_c137, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   )))*z[1]*p->C_Dv*p->D_iv*_c47*_c48*_c14*_c68
-)) + (_c24 - _c73)*((_c24 >= _c73) ? (
-   ((p->Pi_lin < _c78) ? (
-      (1 - _c78)*_c42
+   ))*u[3]*p->A_tail*_c33*_c34
+));
+    const double _c139 = (1.0/p->AFR);
+    const double _c140 = (1.0/p->lambda_r);
+    const double _c141 = 3.141592653589793*p->w_heat;
+    const double _c142 = 1 - pow(1.0/30.0*(1.0/fmax(z[14], 1.0/300.0*_c141))*_c141, p->x_heat)*p->q_wall;
+    const double _c143 = (1.0/p->burn_deg);
+    const double _c144 = -fmin((5.0/18.0)*3.141592653589793, fmax(0, 1.0/6.0*(z[14] - 1.0/30.0*3.141592653589793*p->n_idle)*p->k_spark + 1.0/180.0*3.141592653589793*p->SOC_idle));
+    const double _c145 = -(_c144 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c35 + _c37)*_c1));
+    const double _c146 = _c144 + _c145;
+    const double _c147 = _c98 + _c146;
+    const double _c148 = _c1*_c143*_c147;
+    const double _c149 = 180*_c148;
+    const double _c150 = 1 + p->m_w;
+    const double _c151 = p->a_w*_c1*_c143*_c150;
+    const double _c152 = u[1]*z[15]*z[14]*p->Q_HV*p->eta_cb*_c139*_c41*_c140*_c22*_c142*_c44;
+    const double _c153 = _c108 + _c146;
+    const double _c154 = _c1*_c143*_c153;
+    const double _c155 = 180*_c154;
+    const double _c156 = u[1]*z[15]*z[14]*p->Q_HV*p->eta_cb*_c139*_c41*_c140*_c26*_c142*_c44;
+    const double _c157 = _c75 + _c146;
+    const double _c158 = _c1*_c143*_c157;
+    const double _c159 = 180*_c158;
+    const double _c160 = _c87 + _c146;
+    const double _c161 = _c1*_c143*_c160;
+    const double _c162 = 180*_c161;
+    const double _c163 = (1.0/sqrt(_c14));
+    const double _c164 = p->l_1*_c163*_c16;
+    const double _c165 = 1 - _c164;
+    const double _c166 = 3.141592653589793*p->l_1*_c11*_c165*_c13;
+    const double _c167 = 1 + _c164;
+    const double _c168 = 3.141592653589793*p->l_1*_c11*_c167*_c13;
+    const double _c169 = (1.0/pow(_c21, 2));
+    const double _c170 = p->l_1*_c13;
+    const double _c171 = _c12*_c163*_c16*_c13;
+    const double _c172 = _c170 + _c171;
+    const double _c173 = 3.141592653589793*p->R_g*p->T*_c11*_c169*_c172;
+    const double _c174 = (1.0/pow(_c25, 2));
+    const double _c175 = -_c170 + _c171;
+    const double _c176 = 3.141592653589793*p->R_g*p->T*_c11*_c174*_c175;
+    power[0] = 1.0/2.0*pow(z[0], 2)*p->R_g*p->T*_c0 + 2*_c4*_c2 + 2*_c4*_c5 + 2*_c4*_c6 + 2*_c4*_c7 + 1.0/2.0*(pow(z[5], 2) + pow(z[6], 2) + pow(z[7], 2) + pow(z[8], 2))*_c9 + 1.0/2.0*_c23*_c10 + 1.0/2.0*_c27*_c24 + 1.0/2.0*_c23*_c28 + 1.0/2.0*_c27*_c29 + 1.0/2.0*pow(z[13], 2)*p->R_g*p->T*_c30 + (1.0/2.0*p->J_dyno + 1.0/2.0*p->J_e)*_c31;
+    power[1] = p->R_run*_c2 + p->R_run*_c5 + p->R_run*_c6 + p->R_run*_c7 + (u[3] - _c32)*_c62 + (_c63 - _c64)*((_c63 >= _c64) ? (
+   ((p->Pi_lin < _c80) ? (
+      (1 - _c80)*_c51
    )
    : (
-      ((_c44 < _c78) ? (
-         (sqrt((1 - pow(_c78, _c37))*_c36)*pow(_c78, _c32))*_c43
+      ((_c53 < _c80) ? (
+         (sqrt((1 - pow(_c80, _c46))*_c45)*pow(_c80, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c70*_c77
+   ))*_c81*z[5]*_c8
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c80) ? (
-      (1 - _c80)*_c42
+   -((p->Pi_lin < _c83) ? (
+      (1 - _c83)*_c51
    )
    : (
-      ((_c44 < _c80) ? (
-         (sqrt((1 - pow(_c80, _c37))*_c36)*pow(_c80, _c32))*_c43
+      ((_c53 < _c83) ? (
+         (sqrt((1 - pow(_c83, _c46))*_c45)*pow(_c83, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   )))*z[2]*p->C_Dv*p->D_iv*_c47*_c48*_c18*_c77
-)) + (_c24 - _c81)*((_c24 >= _c81) ? (
-   ((p->Pi_lin < _c86) ? (
-      (1 - _c86)*_c42
+   ))*_c81*z[9]*_c22
+)) + (_c84 - _c85)*((_c84 >= _c85) ? (
+   ((p->Pi_lin < _c91) ? (
+      (1 - _c91)*_c51
    )
    : (
-      ((_c44 < _c86) ? (
-         (sqrt((1 - pow(_c86, _c37))*_c36)*pow(_c86, _c32))*_c43
+      ((_c53 < _c91) ? (
+         (sqrt((1 - pow(_c91, _c46))*_c45)*pow(_c91, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c70*_c85
+   ))*_c92*z[6]*_c89
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c88) ? (
-      (1 - _c88)*_c42
+   -(3.141592653589793*((p->Pi_lin < _c94) ? (
+      (1 - _c94)*_c51
    )
    : (
-      ((_c44 < _c88) ? (
-         (sqrt((1 - pow(_c88, _c37))*_c36)*pow(_c88, _c32))*_c43
+      ((_c53 < _c94) ? (
+         (sqrt((1 - pow(_c94, _c46))*_c45)*pow(_c94, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   )))*z[3]*p->C_Dv*p->D_iv*_c47*_c48*_c14*_c85
-)) + (_c24 - _c89)*((_c24 >= _c89) ? (
-   ((p->Pi_lin < _c94) ? (
-      (1 - _c94)*_c42
+   )))*z[10]*p->C_Dv*p->D_iv*_c56*_c57*_c26*_c89
+)) + (_c95 - _c96)*((_c95 >= _c96) ? (
+   ((p->Pi_lin < _c102) ? (
+      (1 - _c102)*_c51
    )
    : (
-      ((_c44 < _c94) ? (
-         (sqrt((1 - pow(_c94, _c37))*_c36)*pow(_c94, _c32))*_c43
+      ((_c53 < _c102) ? (
+         (sqrt((1 - pow(_c102, _c46))*_c45)*pow(_c102, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c70*_c93
+   ))*_c92*z[7]*_c100
 )
 : (
-   -(3.141592653589793*((p->Pi_lin < _c96) ? (
-      (1 - _c96)*_c42
+   -(3.141592653589793*((p->Pi_lin < _c104) ? (
+      (1 - _c104)*_c51
    )
    : (
-      ((_c44 < _c96) ? (
-         (sqrt((1 - pow(_c96, _c37))*_c36)*pow(_c96, _c32))*_c43
+      ((_c53 < _c104) ? (
+         (sqrt((1 - pow(_c104, _c46))*_c45)*pow(_c104, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   )))*z[4]*p->C_Dv*p->D_iv*_c47*_c48*_c18*_c93
-)) + (_c54 + _c98)*((_c97 <= _c54) ? (
-   (3.141592653589793*((p->Pi_lin < _c105) ? (
-      (1 - _c105)*_c42
+   )))*z[11]*p->C_Dv*p->D_iv*_c56*_c57*_c22*_c100
+)) + (_c105 - _c106)*((_c105 >= _c106) ? (
+   ((p->Pi_lin < _c112) ? (
+      (1 - _c112)*_c51
    )
    : (
-      ((_c44 < _c105) ? (
-         (sqrt((1 - pow(_c105, _c37))*_c36)*pow(_c105, _c32))*_c43
+      ((_c53 < _c112) ? (
+         (sqrt((1 - pow(_c112, _c46))*_c45)*pow(_c112, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   )))*z[1]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c14*_c104
+   ))*_c92*z[8]*_c110
 )
 : (
-   -((p->Pi_lin < _c107) ? (
-      (1 - _c107)*_c42
+   -(3.141592653589793*((p->Pi_lin < _c114) ? (
+      (1 - _c114)*_c51
    )
    : (
-      ((_c44 < _c107) ? (
-         (sqrt((1 - pow(_c107, _c37))*_c36)*pow(_c107, _c32))*_c43
+      ((_c53 < _c114) ? (
+         (sqrt((1 - pow(_c114, _c46))*_c45)*pow(_c114, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c108*_c104
-)) + (_c73 + _c98)*((_c97 <= _c73) ? (
-   (3.141592653589793*((p->Pi_lin < _c110) ? (
-      (1 - _c110)*_c42
+   )))*z[12]*p->C_Dv*p->D_iv*_c56*_c57*_c26*_c110
+)) + (_c64 + _c116)*((_c115 <= _c64) ? (
+   (3.141592653589793*((p->Pi_lin < _c123) ? (
+      (1 - _c123)*_c51
    )
    : (
-      ((_c44 < _c110) ? (
-         (sqrt((1 - pow(_c110, _c37))*_c36)*pow(_c110, _c32))*_c43
+      ((_c53 < _c123) ? (
+         (sqrt((1 - pow(_c123, _c46))*_c45)*pow(_c123, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   )))*z[2]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c18*_c109
+   )))*z[9]*p->C_Dv*p->D_ev*p->k_ev*_c56*_c57*_c22*_c122
 )
 : (
-   -((p->Pi_lin < _c111) ? (
-      (1 - _c111)*_c42
+   -((p->Pi_lin < _c125) ? (
+      (1 - _c125)*_c51
    )
    : (
-      ((_c44 < _c111) ? (
-         (sqrt((1 - pow(_c111, _c37))*_c36)*pow(_c111, _c32))*_c43
+      ((_c53 < _c125) ? (
+         (sqrt((1 - pow(_c125, _c46))*_c45)*pow(_c125, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c108*_c109
-)) + (_c81 + _c98)*((_c97 <= _c81) ? (
-   (3.141592653589793*((p->Pi_lin < _c113) ? (
-      (1 - _c113)*_c42
+   ))*_c126*_c122
+)) + (_c85 + _c116)*((_c115 <= _c85) ? (
+   (3.141592653589793*((p->Pi_lin < _c128) ? (
+      (1 - _c128)*_c51
    )
    : (
-      ((_c44 < _c113) ? (
-         (sqrt((1 - pow(_c113, _c37))*_c36)*pow(_c113, _c32))*_c43
+      ((_c53 < _c128) ? (
+         (sqrt((1 - pow(_c128, _c46))*_c45)*pow(_c128, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   )))*z[3]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c14*_c112
+   )))*z[10]*p->C_Dv*p->D_ev*p->k_ev*_c56*_c57*_c26*_c127
 )
 : (
-   -((p->Pi_lin < _c114) ? (
-      (1 - _c114)*_c42
+   -((p->Pi_lin < _c129) ? (
+      (1 - _c129)*_c51
    )
    : (
-      ((_c44 < _c114) ? (
-         (sqrt((1 - pow(_c114, _c37))*_c36)*pow(_c114, _c32))*_c43
+      ((_c53 < _c129) ? (
+         (sqrt((1 - pow(_c129, _c46))*_c45)*pow(_c129, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c108*_c112
-)) + (_c89 + _c98)*((_c97 <= _c89) ? (
-   (3.141592653589793*((p->Pi_lin < _c116) ? (
-      (1 - _c116)*_c42
+   ))*_c126*_c127
+)) + (_c96 + _c116)*((_c115 <= _c96) ? (
+   (3.141592653589793*((p->Pi_lin < _c131) ? (
+      (1 - _c131)*_c51
    )
    : (
-      ((_c44 < _c116) ? (
-         (sqrt((1 - pow(_c116, _c37))*_c36)*pow(_c116, _c32))*_c43
+      ((_c53 < _c131) ? (
+         (sqrt((1 - pow(_c131, _c46))*_c45)*pow(_c131, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   )))*z[4]*p->C_Dv*p->D_ev*p->k_ev*_c47*_c48*_c18*_c115
+   )))*z[11]*p->C_Dv*p->D_ev*p->k_ev*_c56*_c57*_c22*_c130
 )
 : (
-   -((p->Pi_lin < _c117) ? (
-      (1 - _c117)*_c42
+   -((p->Pi_lin < _c132) ? (
+      (1 - _c132)*_c51
    )
    : (
-      ((_c44 < _c117) ? (
-         (sqrt((1 - pow(_c117, _c37))*_c36)*pow(_c117, _c32))*_c43
+      ((_c53 < _c132) ? (
+         (sqrt((1 - pow(_c132, _c46))*_c45)*pow(_c132, _c41))*_c52
       )
       : (
-         _c45
+         _c54
       ))
-   ))*_c108*_c115
-)) + (-u[3] + _c97)*_c120 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c121 + 9.0/200000.0*(1.0/pow(3.141592653589793, 2))*_c23)*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c2;
-    power[2] = 0 + 0 - z[6]*u[2] + (-_c120 + _c53)*u[3] + ((_c131 > 0 && _c131 < 1.0/120.0) ? (
-   180*(pow(_c132, p->m_w)*exp(-pow(_c132, _c133)*p->a_w))*_c134
+   ))*_c126*_c130
+)) + (_c106 + _c116)*((_c115 <= _c106) ? (
+   (3.141592653589793*((p->Pi_lin < _c134) ? (
+      (1 - _c134)*_c51
+   )
+   : (
+      ((_c53 < _c134) ? (
+         (sqrt((1 - pow(_c134, _c46))*_c45)*pow(_c134, _c41))*_c52
+      )
+      : (
+         _c54
+      ))
+   )))*z[12]*p->C_Dv*p->D_ev*p->k_ev*_c56*_c57*_c26*_c133
+)
+: (
+   -((p->Pi_lin < _c135) ? (
+      (1 - _c135)*_c51
+   )
+   : (
+      ((_c53 < _c135) ? (
+         (sqrt((1 - pow(_c135, _c46))*_c45)*pow(_c135, _c41))*_c52
+      )
+      : (
+         _c54
+      ))
+   ))*_c126*_c133
+)) + (-u[3] + _c115)*_c138 + 50000*((97.0/100.0 + 9.0/2000.0*z[14]*_c1 + 9.0/200000.0*(1.0/pow(3.141592653589793, 2))*_c31)*tanh(z[14]))*z[14]*p->k_f*p->l_1*_c11;
+    power[2] = 0 + 0 - z[14]*u[2] + (-_c138 + _c62)*u[3] + ((_c148 > 0 && _c148 < 1.0/120.0) ? (
+   180*(pow(_c149, p->m_w)*exp(-pow(_c149, _c150)*p->a_w))*_c151
 )
 : (
    0
-))*_c135*z[1] + ((_c137 > 0 && _c137 < 1.0/120.0) ? (
-   180*(pow(_c138, p->m_w)*exp(-pow(_c138, _c133)*p->a_w))*_c134
+))*_c152*z[9]*z[17] + ((_c154 > 0 && _c154 < 1.0/120.0) ? (
+   180*(pow(_c155, p->m_w)*exp(-pow(_c155, _c150)*p->a_w))*_c151
 )
 : (
    0
-))*_c139*z[2] + ((_c141 > 0 && _c141 < 1.0/120.0) ? (
-   180*(pow(_c142, p->m_w)*exp(-pow(_c142, _c133)*p->a_w))*_c134
+))*_c156*z[10]*z[18] + ((_c158 > 0 && _c158 < 1.0/120.0) ? (
+   180*(pow(_c159, p->m_w)*exp(-pow(_c159, _c150)*p->a_w))*_c151
 )
 : (
    0
-))*_c135*z[3] + ((_c144 > 0 && _c144 < 1.0/120.0) ? (
-   180*(pow(_c145, p->m_w)*exp(-pow(_c145, _c133)*p->a_w))*_c134
+))*_c152*z[11]*z[19] + ((_c161 > 0 && _c161 < 1.0/120.0) ? (
+   180*(pow(_c162, p->m_w)*exp(-pow(_c162, _c150)*p->a_w))*_c151
 )
 : (
    0
-))*_c139*z[4] + (-1.0/4.0*(-u[3] + _c73)*_c149 - 1.0/4.0*(-u[3] + _c89)*_c149 + 1.0/4.0*(-u[3] + _c54)*_c151 + 1.0/4.0*(-u[3] + _c81)*_c151)*z[6] + (-1.0/8.0*_c156*_c1 - 1.0/8.0*_c159*_c16 - 1.0/8.0*_c156*_c20 - 1.0/8.0*_c159*_c21)*z[6];
+))*_c156*z[12]*z[20] + (-1.0/4.0*(-u[3] + _c85)*_c166 - 1.0/4.0*(-u[3] + _c106)*_c166 + 1.0/4.0*(-u[3] + _c64)*_c168 + 1.0/4.0*(-u[3] + _c96)*_c168)*z[14] + (-1.0/8.0*_c173*_c10 - 1.0/8.0*_c176*_c24 - 1.0/8.0*_c173*_c28 - 1.0/8.0*_c176*_c29)*z[14];
     (void)t; (void)z; (void)u; (void)p;
 }
 
@@ -1528,491 +1729,649 @@ void engine_full_step_rk4(double t, double h, double *z, const double *u, const 
 static void engine_full_open_rhs(double t, const double *z, const double *e, const double *u,
                                   const engine_full_params *p, double *F)
 {
-    const double _c0 = sqrt(p->R_g);
-    const double _c1 = sqrt(p->T);
-    const double _c2 = (1.0/p->V_i);
-    const double _c3 = 3.141592653589793*p->IVO;
-    const double _c4 = -1.0/180.0*_c3;
-    const double _c5 = 3.141592653589793*p->IVC;
-    const double _c6 = (1.0/(_c4 + 1.0/180.0*_c5));
-    const double _c7 = 1.0/2.0*z[8];
-    const double _c8 = cos(_c7);
-    const double _c9 = -_c8;
-    const double _c10 = sin(_c7);
-    const double _c11 = atan2(_c9, _c10);
-    const double _c12 = 2*_c11;
-    const double _c13 = 3.141592653589793*_c6;
-    const double _c14 = 360*_c11;
-    const double _c15 = ((_c5 > _c14 && _c3 < _c14) ? (
-   1.0/2.0*(1 - cos(2*(_c12 + _c4)*_c13))*p->L_iv
-)
-: (
-   0
-));
-    const double _c16 = sqrt(2);
-    const double _c17 = (1.0/p->gamma);
-    const double _c18 = pow(p->Pi_lin, _c17);
-    const double _c19 = sqrt(p->gamma);
-    const double _c20 = -1 + p->gamma;
-    const double _c21 = (1.0/_c20);
-    const double _c22 = _c17*_c20;
-    const double _c23 = sqrt((1 - pow(p->Pi_lin, _c22))*_c21);
-    const double _c24 = (1.0/(1 - p->Pi_lin));
-    const double _c25 = (1.0/z[0]);
-    const double _c26 = (1.0/p->R_g);
-    const double _c27 = (1.0/p->T);
-    const double _c28 = z[0]*p->R_g*p->T*_c2;
-    const double _c29 = -e[0] + _c28;
-    const double _c30 = e[4] + _c29;
-    const double _c31 = p->V_i*_c25*_c26*_c27*_c30;
-    const double _c32 = _c16*_c18*_c19*_c23*_c24;
-    const double _c33 = _c16*_c19;
-    const double _c34 = pow(2/(1 + p->gamma), p->gamma*_c21);
-    const double _c35 = (pow(_c34, _c17)*sqrt((1 - pow(_c34, _c22))*_c21))*_c33;
-    const double _c36 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c0*_c1*_c2;
-    const double _c37 = (1.0/_c0);
-    const double _c38 = (1.0/_c1);
-    const double _c39 = (1.0/_c30);
-    const double _c40 = z[0]*p->R_g*p->T*_c2*_c39;
-    const double _c41 = 3.141592653589793*p->C_Dv*p->D_iv*_c37*_c38;
-    const double _c42 = ((_c28 >= _c30) ? (
-   ((p->Pi_lin < _c31) ? (
-      (1 - _c31)*_c32
-   )
-   : (
-      ((_c34 < _c31) ? (
-         (sqrt((1 - pow(_c31, _c22))*_c21)*pow(_c31, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c36*_c15
-)
-: (
-   -((p->Pi_lin < _c40) ? (
-      (1 - _c40)*_c32
-   )
-   : (
-      ((_c34 < _c40) ? (
-         (sqrt((1 - pow(_c40, _c22))*_c21)*pow(_c40, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c41*_c30*_c15
-));
-    const double _c43 = -_c10;
-    const double _c44 = atan2(_c43, _c9);
-    const double _c45 = 2*_c44;
-    const double _c46 = 360*_c44;
-    const double _c47 = ((_c5 > _c46 && _c3 < _c46) ? (
-   1.0/2.0*(1 - cos(2*(_c45 + _c4)*_c13))*p->L_iv
-)
-: (
-   0
-));
-    const double _c48 = e[1] + _c29;
-    const double _c49 = p->V_i*_c25*_c26*_c27*_c48;
-    const double _c50 = (1.0/_c48);
-    const double _c51 = z[0]*p->R_g*p->T*_c2*_c50;
-    const double _c52 = ((_c28 >= _c48) ? (
-   ((p->Pi_lin < _c49) ? (
-      (1 - _c49)*_c32
-   )
-   : (
-      ((_c34 < _c49) ? (
-         (sqrt((1 - pow(_c49, _c22))*_c21)*pow(_c49, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c36*_c47
-)
-: (
-   -((p->Pi_lin < _c51) ? (
-      (1 - _c51)*_c32
-   )
-   : (
-      ((_c34 < _c51) ? (
-         (sqrt((1 - pow(_c51, _c22))*_c21)*pow(_c51, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c41*_c48*_c47
-));
-    const double _c53 = atan2(_c8, _c43);
+    const double _c0 = (1.0/sqrt(p->R_g));
+    const double _c1 = (1.0/sqrt(p->T));
+    const double _c2 = 3.141592653589793*p->a_0;
+    const double _c3 = 1.0/180.0*_c2;
+    const double _c4 = 3.141592653589793*u[0];
+    const double _c5 = 1.0/180.0*_c4;
+    const double _c6 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c3, _c5)))/cos(_c3));
+    const double _c7 = (1.0/sqrt(pow(p->A_filter, 2) + pow(p->C_Dt, 2)*pow(_c6, 2)));
+    const double _c8 = sqrt(2);
+    const double _c9 = (1.0/p->gamma);
+    const double _c10 = pow(p->Pi_lin, _c9);
+    const double _c11 = sqrt(p->gamma);
+    const double _c12 = -1 + p->gamma;
+    const double _c13 = (1.0/_c12);
+    const double _c14 = _c9*_c12;
+    const double _c15 = sqrt((1 - pow(p->Pi_lin, _c14))*_c13);
+    const double _c16 = (1.0/(1 - p->Pi_lin));
+    const double _c17 = (1.0/u[3]);
+    const double _c18 = (1.0/p->V_i);
+    const double _c19 = z[0]*p->R_g*p->T*_c17*_c18;
+    const double _c20 = _c8*_c10*_c11*_c15*_c16;
+    const double _c21 = _c8*_c11;
+    const double _c22 = pow(2/(1 + p->gamma), p->gamma*_c13);
+    const double _c23 = (pow(_c22, _c9)*sqrt((1 - pow(_c22, _c14))*_c13))*_c21;
+    const double _c24 = p->A_filter*p->C_Dt*_c7*_c6;
+    const double _c25 = sqrt(p->R_g);
+    const double _c26 = sqrt(p->T);
+    const double _c27 = (1.0/z[0]);
+    const double _c28 = (1.0/p->R_g);
+    const double _c29 = (1.0/p->T);
+    const double _c30 = u[3]*p->V_i*_c27*_c28*_c29;
+    const double _c31 = pow(p->B, 2);
+    const double _c32 = sin(z[16]);
+    const double _c33 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c32, 2);
+    const double _c34 = -sqrt(_c33);
+    const double _c35 = cos(z[16]);
+    const double _c36 = p->l_1*_c35;
+    const double _c37 = p->l_1 + p->l_2 + _c34;
+    const double _c38 = 3.141592653589793*_c31;
+    const double _c39 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c31;
+    const double _c40 = 1.0/4.0*(-_c36 + _c37)*_c38 + _c39;
+    const double _c41 = (1.0/_c40);
+    const double _c42 = z[9]*p->R_g*p->T*_c41;
+    const double _c43 = e[5] - e[9] + _c42;
+    const double _c44 = 3.141592653589793*p->IVO;
+    const double _c45 = -1.0/180.0*_c44;
+    const double _c46 = 3.141592653589793*p->IVC;
+    const double _c47 = (1.0/(_c45 + 1.0/180.0*_c46));
+    const double _c48 = 1.0/2.0*z[16];
+    const double _c49 = sin(_c48);
+    const double _c50 = -_c49;
+    const double _c51 = cos(_c48);
+    const double _c52 = -_c51;
+    const double _c53 = atan2(_c50, _c52);
     const double _c54 = 2*_c53;
-    const double _c55 = 360*_c53;
-    const double _c56 = ((_c5 > _c55 && _c3 < _c55) ? (
-   1.0/2.0*(1 - cos(2*(_c54 + _c4)*_c13))*p->L_iv
+    const double _c55 = 3.141592653589793*_c47;
+    const double _c56 = 360*_c53;
+    const double _c57 = ((_c46 > _c56 && _c44 < _c56) ? (
+   1.0/2.0*(1 - cos(2*(_c54 + _c45)*_c55))*p->L_iv
 )
 : (
    0
 ));
-    const double _c57 = e[2] + _c29;
-    const double _c58 = p->V_i*_c25*_c26*_c27*_c57;
-    const double _c59 = (1.0/_c57);
-    const double _c60 = z[0]*p->R_g*p->T*_c2*_c59;
-    const double _c61 = ((_c28 >= _c57) ? (
-   ((p->Pi_lin < _c58) ? (
-      (1 - _c58)*_c32
+    const double _c58 = (1.0/_c43);
+    const double _c59 = z[9]*p->R_g*p->T*_c41*_c58;
+    const double _c60 = 3.141592653589793*p->C_Dv*p->D_iv*_c0*_c1;
+    const double _c61 = (1.0/z[9]);
+    const double _c62 = _c61*_c28*_c29*_c40*_c43;
+    const double _c63 = 3.141592653589793*z[9]*p->C_Dv*p->D_iv*_c25*_c26*_c41*_c57;
+    const double _c64 = ((_c42 <= _c43) ? (
+   ((p->Pi_lin < _c59) ? (
+      (1 - _c59)*_c20
    )
    : (
-      ((_c34 < _c58) ? (
-         (sqrt((1 - pow(_c58, _c22))*_c21)*pow(_c58, _c17))*_c33
+      ((_c22 < _c59) ? (
+         (sqrt((1 - pow(_c59, _c14))*_c13)*pow(_c59, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c36*_c56
+   ))*_c60*_c43*_c57
 )
 : (
-   -((p->Pi_lin < _c60) ? (
-      (1 - _c60)*_c32
+   -((p->Pi_lin < _c62) ? (
+      (1 - _c62)*_c20
    )
    : (
-      ((_c34 < _c60) ? (
-         (sqrt((1 - pow(_c60, _c22))*_c21)*pow(_c60, _c17))*_c33
+      ((_c22 < _c62) ? (
+         (sqrt((1 - pow(_c62, _c14))*_c13)*pow(_c62, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c41*_c57*_c56
+   ))*_c63
 ));
-    const double _c62 = atan2(_c10, _c8);
-    const double _c63 = 2*_c62;
-    const double _c64 = 360*_c62;
-    const double _c65 = ((_c5 > _c64 && _c3 < _c64) ? (
-   1.0/2.0*(1 - cos(2*(_c63 + _c4)*_c13))*p->L_iv
+    const double _c65 = 1.0/4.0*(_c36 + _c37)*_c38 + _c39;
+    const double _c66 = (1.0/_c65);
+    const double _c67 = z[10]*p->R_g*p->T*_c66;
+    const double _c68 = e[6] - e[10] + _c67;
+    const double _c69 = atan2(_c51, _c50);
+    const double _c70 = 2*_c69;
+    const double _c71 = 360*_c69;
+    const double _c72 = ((_c46 > _c71 && _c44 < _c71) ? (
+   1.0/2.0*(1 - cos(2*(_c70 + _c45)*_c55))*p->L_iv
 )
 : (
    0
 ));
-    const double _c66 = e[3] + _c29;
-    const double _c67 = p->V_i*_c25*_c26*_c27*_c66;
-    const double _c68 = (1.0/_c66);
-    const double _c69 = z[0]*p->R_g*p->T*_c2*_c68;
-    const double _c70 = ((_c28 >= _c66) ? (
-   ((p->Pi_lin < _c67) ? (
-      (1 - _c67)*_c32
+    const double _c73 = (1.0/_c68);
+    const double _c74 = z[10]*p->R_g*p->T*_c66*_c73;
+    const double _c75 = (1.0/z[10]);
+    const double _c76 = _c75*_c28*_c29*_c65*_c68;
+    const double _c77 = 3.141592653589793*z[10]*p->C_Dv*p->D_iv*_c25*_c26*_c66*_c72;
+    const double _c78 = ((_c67 <= _c68) ? (
+   ((p->Pi_lin < _c74) ? (
+      (1 - _c74)*_c20
    )
    : (
-      ((_c34 < _c67) ? (
-         (sqrt((1 - pow(_c67, _c22))*_c21)*pow(_c67, _c17))*_c33
+      ((_c22 < _c74) ? (
+         (sqrt((1 - pow(_c74, _c14))*_c13)*pow(_c74, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c36*_c65
+   ))*_c60*_c68*_c72
 )
 : (
-   -((p->Pi_lin < _c69) ? (
-      (1 - _c69)*_c32
+   -((p->Pi_lin < _c76) ? (
+      (1 - _c76)*_c20
    )
    : (
-      ((_c34 < _c69) ? (
-         (sqrt((1 - pow(_c69, _c22))*_c21)*pow(_c69, _c17))*_c33
+      ((_c22 < _c76) ? (
+         (sqrt((1 - pow(_c76, _c14))*_c13)*pow(_c76, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c41*_c66*_c65
+   ))*_c77
 ));
-    const double _c71 = 3.141592653589793*p->a_0;
-    const double _c72 = 1.0/180.0*_c71;
-    const double _c73 = 3.141592653589793*u[0];
-    const double _c74 = 1.0/180.0*_c73;
-    const double _c75 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c72, _c74)))/cos(_c72));
-    const double _c76 = (1.0/u[3]);
-    const double _c77 = z[0]*p->R_g*p->T*_c76*_c2;
-    const double _c78 = u[3]*_c37*_c38;
-    const double _c79 = u[3]*p->V_i*_c25*_c26*_c27;
-    const double _c80 = (1.0/p->V_e);
-    const double _c81 = z[5]*p->R_g*p->T*_c80;
-    const double _c82 = -e[5] + _c81;
-    const double _c83 = e[1] + _c82;
-    const double _c84 = 3.141592653589793*p->EVO;
-    const double _c85 = -1.0/180.0*_c84;
-    const double _c86 = 3.141592653589793*p->EVC;
-    const double _c87 = (1.0/(_c85 + 1.0/180.0*_c86));
-    const double _c88 = 3.141592653589793*_c87;
-    const double _c89 = ((_c86 > _c46 && _c84 < _c46) ? (
-   1.0/2.0*(1 - cos(2*(_c45 + _c85)*_c88))*p->L_ev
+    const double _c79 = z[11]*p->R_g*p->T*_c41;
+    const double _c80 = e[7] - e[11] + _c79;
+    const double _c81 = atan2(_c49, _c51);
+    const double _c82 = 2*_c81;
+    const double _c83 = 360*_c81;
+    const double _c84 = ((_c46 > _c83 && _c44 < _c83) ? (
+   1.0/2.0*(1 - cos(2*(_c82 + _c45)*_c55))*p->L_iv
 )
 : (
    0
 ));
-    const double _c90 = (1.0/_c83);
-    const double _c91 = z[5]*p->R_g*p->T*_c80*_c90;
-    const double _c92 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c37*_c38;
-    const double _c93 = (1.0/z[5]);
-    const double _c94 = p->V_e*_c93*_c26*_c27*_c83;
-    const double _c95 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1*_c80;
-    const double _c96 = ((_c81 <= _c83) ? (
-   ((p->Pi_lin < _c91) ? (
-      (1 - _c91)*_c32
+    const double _c85 = (1.0/_c80);
+    const double _c86 = z[11]*p->R_g*p->T*_c41*_c85;
+    const double _c87 = (1.0/z[11]);
+    const double _c88 = _c87*_c28*_c29*_c40*_c80;
+    const double _c89 = 3.141592653589793*z[11]*p->C_Dv*p->D_iv*_c25*_c26*_c41*_c84;
+    const double _c90 = ((_c79 <= _c80) ? (
+   ((p->Pi_lin < _c86) ? (
+      (1 - _c86)*_c20
    )
    : (
-      ((_c34 < _c91) ? (
-         (sqrt((1 - pow(_c91, _c22))*_c21)*pow(_c91, _c17))*_c33
+      ((_c22 < _c86) ? (
+         (sqrt((1 - pow(_c86, _c14))*_c13)*pow(_c86, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c92*_c83*_c89
+   ))*_c60*_c80*_c84
 )
 : (
-   -((p->Pi_lin < _c94) ? (
-      (1 - _c94)*_c32
+   -((p->Pi_lin < _c88) ? (
+      (1 - _c88)*_c20
    )
    : (
-      ((_c34 < _c94) ? (
-         (sqrt((1 - pow(_c94, _c22))*_c21)*pow(_c94, _c17))*_c33
+      ((_c22 < _c88) ? (
+         (sqrt((1 - pow(_c88, _c14))*_c13)*pow(_c88, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c95*_c89
+   ))*_c89
 ));
-    const double _c97 = (1.0/p->AFR);
-    const double _c98 = (1.0/p->lambda_r);
-    const double _c99 = 1 - p->q_wall;
-    const double _c100 = pow(p->B, 2);
-    const double _c101 = 3.141592653589793*p->l_1*_c100;
-    const double _c102 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c101;
-    const double _c103 = 1.0/2.0*_c101 + _c102;
-    const double _c104 = (1.0/3.141592653589793);
-    const double _c105 = (1.0/p->burn_deg);
-    const double _c106 = -1.0/180.0*3.141592653589793*p->SOC_idle;
-    const double _c107 = -(_c106 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c71 + _c74)*_c104));
-    const double _c108 = _c107 + _c106;
-    const double _c109 = _c63 + _c108;
-    const double _c110 = _c104*_c105*_c109;
-    const double _c111 = 180*_c110;
-    const double _c112 = 1 + p->m_w;
-    const double _c113 = p->a_w*_c104*_c105*_c112;
-    const double _c114 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c97*_c26*_c27*_c2*_c17*_c98*_c99*_c20*_c103;
-    const double _c115 = e[2] + _c82;
-    const double _c116 = ((_c86 > _c55 && _c84 < _c55) ? (
-   1.0/2.0*(1 - cos(2*(_c54 + _c85)*_c88))*p->L_ev
+    const double _c91 = z[12]*p->R_g*p->T*_c66;
+    const double _c92 = e[8] - e[12] + _c91;
+    const double _c93 = atan2(_c52, _c49);
+    const double _c94 = 2*_c93;
+    const double _c95 = 360*_c93;
+    const double _c96 = ((_c46 > _c95 && _c44 < _c95) ? (
+   1.0/2.0*(1 - cos(2*(_c94 + _c45)*_c55))*p->L_iv
 )
 : (
    0
 ));
-    const double _c117 = (1.0/_c115);
-    const double _c118 = z[5]*p->R_g*p->T*_c80*_c117;
-    const double _c119 = p->V_e*_c93*_c26*_c27*_c115;
-    const double _c120 = ((_c81 <= _c115) ? (
-   ((p->Pi_lin < _c118) ? (
-      (1 - _c118)*_c32
+    const double _c97 = (1.0/_c92);
+    const double _c98 = z[12]*p->R_g*p->T*_c66*_c97;
+    const double _c99 = (1.0/z[12]);
+    const double _c100 = _c99*_c28*_c29*_c65*_c92;
+    const double _c101 = 3.141592653589793*z[12]*p->C_Dv*p->D_iv*_c25*_c26*_c66*_c96;
+    const double _c102 = ((_c91 <= _c92) ? (
+   ((p->Pi_lin < _c98) ? (
+      (1 - _c98)*_c20
    )
    : (
-      ((_c34 < _c118) ? (
-         (sqrt((1 - pow(_c118, _c22))*_c21)*pow(_c118, _c17))*_c33
+      ((_c22 < _c98) ? (
+         (sqrt((1 - pow(_c98, _c14))*_c13)*pow(_c98, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c92*_c115*_c116
+   ))*_c60*_c92*_c96
 )
 : (
-   -((p->Pi_lin < _c119) ? (
-      (1 - _c119)*_c32
+   -((p->Pi_lin < _c100) ? (
+      (1 - _c100)*_c20
    )
    : (
-      ((_c34 < _c119) ? (
-         (sqrt((1 - pow(_c119, _c22))*_c21)*pow(_c119, _c17))*_c33
+      ((_c22 < _c100) ? (
+         (sqrt((1 - pow(_c100, _c14))*_c13)*pow(_c100, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c95*_c116
+   ))*_c101
 ));
-    const double _c121 = _c12 + _c108;
-    const double _c122 = _c104*_c105*_c121;
-    const double _c123 = 180*_c122;
-    const double _c124 = e[3] + _c82;
-    const double _c125 = ((_c86 > _c64 && _c84 < _c64) ? (
-   1.0/2.0*(1 - cos(2*(_c63 + _c85)*_c88))*p->L_ev
+    const double _c103 = (1.0/p->V_e);
+    const double _c104 = z[13]*p->R_g*p->T*_c103;
+    const double _c105 = -e[13] + _c104;
+    const double _c106 = e[9] + _c105;
+    const double _c107 = 3.141592653589793*p->EVO;
+    const double _c108 = -1.0/180.0*_c107;
+    const double _c109 = 3.141592653589793*p->EVC;
+    const double _c110 = (1.0/(_c108 + 1.0/180.0*_c109));
+    const double _c111 = 3.141592653589793*_c110;
+    const double _c112 = ((_c109 > _c56 && _c107 < _c56) ? (
+   1.0/2.0*(1 - cos(2*(_c54 + _c108)*_c111))*p->L_ev
 )
 : (
    0
 ));
-    const double _c126 = (1.0/_c124);
-    const double _c127 = z[5]*p->R_g*p->T*_c80*_c126;
-    const double _c128 = p->V_e*_c93*_c26*_c27*_c124;
-    const double _c129 = ((_c81 <= _c124) ? (
-   ((p->Pi_lin < _c127) ? (
-      (1 - _c127)*_c32
+    const double _c113 = (1.0/_c106);
+    const double _c114 = z[13]*p->R_g*p->T*_c103*_c113;
+    const double _c115 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1;
+    const double _c116 = (1.0/z[13]);
+    const double _c117 = p->V_e*_c116*_c28*_c29*_c106;
+    const double _c118 = 3.141592653589793*z[13]*p->C_Dv*p->D_ev*p->k_ev*_c25*_c26*_c103;
+    const double _c119 = ((_c104 <= _c106) ? (
+   ((p->Pi_lin < _c114) ? (
+      (1 - _c114)*_c20
    )
    : (
-      ((_c34 < _c127) ? (
-         (sqrt((1 - pow(_c127, _c22))*_c21)*pow(_c127, _c17))*_c33
+      ((_c22 < _c114) ? (
+         (sqrt((1 - pow(_c114, _c14))*_c13)*pow(_c114, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c92*_c124*_c125
+   ))*_c115*_c106*_c112
 )
 : (
-   -((p->Pi_lin < _c128) ? (
-      (1 - _c128)*_c32
+   -((p->Pi_lin < _c117) ? (
+      (1 - _c117)*_c20
    )
    : (
-      ((_c34 < _c128) ? (
-         (sqrt((1 - pow(_c128, _c22))*_c21)*pow(_c128, _c17))*_c33
+      ((_c22 < _c117) ? (
+         (sqrt((1 - pow(_c117, _c14))*_c13)*pow(_c117, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c95*_c125
+   ))*_c118*_c112
 ));
-    const double _c130 = _c45 + _c108;
-    const double _c131 = _c104*_c105*_c130;
-    const double _c132 = 180*_c131;
-    const double _c133 = e[4] + _c82;
-    const double _c134 = ((_c86 > _c14 && _c84 < _c14) ? (
-   1.0/2.0*(1 - cos(2*(_c12 + _c85)*_c88))*p->L_ev
+    const double _c120 = (1.0/p->AFR);
+    const double _c121 = (1.0/p->lambda_r);
+    const double _c122 = 3.141592653589793*p->w_heat;
+    const double _c123 = 1 - pow(1.0/30.0*(1.0/fmax(z[14], 1.0/300.0*_c122))*_c122, p->x_heat)*p->q_wall;
+    const double _c124 = (1.0/3.141592653589793);
+    const double _c125 = (1.0/p->burn_deg);
+    const double _c126 = -fmin((5.0/18.0)*3.141592653589793, fmax(0, 1.0/6.0*(z[14] - 1.0/30.0*3.141592653589793*p->n_idle)*p->k_spark + 1.0/180.0*3.141592653589793*p->SOC_idle));
+    const double _c127 = -(_c126 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c2 + _c5)*_c124));
+    const double _c128 = _c126 + _c127;
+    const double _c129 = _c82 + _c128;
+    const double _c130 = _c124*_c125*_c129;
+    const double _c131 = 180*_c130;
+    const double _c132 = 1 + p->m_w;
+    const double _c133 = p->a_w*_c124*_c125*_c132;
+    const double _c134 = u[1]*z[15]*z[14]*p->Q_HV*p->eta_cb*_c120*_c28*_c29*_c9*_c121*_c123*_c12;
+    const double _c135 = e[10] + _c105;
+    const double _c136 = ((_c109 > _c71 && _c107 < _c71) ? (
+   1.0/2.0*(1 - cos(2*(_c70 + _c108)*_c111))*p->L_ev
 )
 : (
    0
 ));
-    const double _c135 = (1.0/_c133);
-    const double _c136 = z[5]*p->R_g*p->T*_c80*_c135;
-    const double _c137 = p->V_e*_c93*_c26*_c27*_c133;
-    const double _c138 = ((_c81 <= _c133) ? (
-   ((p->Pi_lin < _c136) ? (
-      (1 - _c136)*_c32
+    const double _c137 = (1.0/_c135);
+    const double _c138 = z[13]*p->R_g*p->T*_c103*_c137;
+    const double _c139 = p->V_e*_c116*_c28*_c29*_c135;
+    const double _c140 = ((_c104 <= _c135) ? (
+   ((p->Pi_lin < _c138) ? (
+      (1 - _c138)*_c20
    )
    : (
-      ((_c34 < _c136) ? (
-         (sqrt((1 - pow(_c136, _c22))*_c21)*pow(_c136, _c17))*_c33
+      ((_c22 < _c138) ? (
+         (sqrt((1 - pow(_c138, _c14))*_c13)*pow(_c138, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c92*_c133*_c134
+   ))*_c115*_c135*_c136
 )
 : (
-   -((p->Pi_lin < _c137) ? (
-      (1 - _c137)*_c32
+   -((p->Pi_lin < _c139) ? (
+      (1 - _c139)*_c20
    )
    : (
-      ((_c34 < _c137) ? (
-         (sqrt((1 - pow(_c137, _c22))*_c21)*pow(_c137, _c17))*_c33
+      ((_c22 < _c139) ? (
+         (sqrt((1 - pow(_c139, _c14))*_c13)*pow(_c139, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c95*_c134
+   ))*_c118*_c136
 ));
-    const double _c139 = _c54 + _c108;
-    const double _c140 = _c104*_c105*_c139;
-    const double _c141 = 180*_c140;
-    const double _c142 = u[3]*p->V_e*_c93*_c26*_c27;
-    const double _c143 = z[5]*p->R_g*p->T*_c76*_c80;
-    const double _c144 = sin(z[8]);
-    const double _c145 = pow(p->l_2, 2) - pow(p->l_1, 2)*pow(_c144, 2);
-    const double _c146 = (1.0/sqrt(_c145));
-    const double _c147 = cos(z[8]);
-    const double _c148 = p->l_1*_c146*_c147;
-    const double _c149 = 1 - _c148;
-    const double _c150 = -sqrt(_c145);
-    const double _c151 = p->l_1*_c147;
-    const double _c152 = p->l_1 + p->l_2 + _c150;
-    const double _c153 = 3.141592653589793*_c100;
-    const double _c154 = (1.0/(1.0/4.0*(_c151 + _c152)*_c153 + _c102));
-    const double _c155 = p->R_g*p->T*_c154;
-    const double _c156 = 3.141592653589793*p->l_1*_c100*_c149*_c144;
-    const double _c157 = 1 + _c148;
-    const double _c158 = (1.0/(1.0/4.0*(-_c151 + _c152)*_c153 + _c102));
-    const double _c159 = p->R_g*p->T*_c158;
-    const double _c160 = 3.141592653589793*p->l_1*_c100*_c157*_c144;
-    F[0] = -_c42 - _c52 - _c61 - _c70 + ((u[3] >= _c28) ? (
-   ((p->Pi_lin < _c77) ? (
-      (1 - _c77)*_c32
-   )
-   : (
-      ((_c77 > _c34) ? (
-         (sqrt((1 - pow(_c77, _c22))*_c21)*pow(_c77, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*_c78*p->C_Dt*_c75
+    const double _c141 = _c94 + _c128;
+    const double _c142 = _c124*_c125*_c141;
+    const double _c143 = 180*_c142;
+    const double _c144 = e[11] + _c105;
+    const double _c145 = ((_c109 > _c83 && _c107 < _c83) ? (
+   1.0/2.0*(1 - cos(2*(_c82 + _c108)*_c111))*p->L_ev
 )
 : (
-   -((p->Pi_lin < _c79) ? (
-      (1 - _c79)*_c32
-   )
-   : (
-      ((_c79 > _c34) ? (
-         (sqrt((1 - pow(_c79, _c22))*_c21)*pow(_c79, _c17))*_c33
-      )
-      : (
-         _c35
-      ))
-   ))*z[0]*p->C_Dt*_c0*_c1*_c2*_c75
+   0
 ));
-    F[1] = -_c96 + ((_c110 > 0 && _c110 < 1.0/120.0) ? (
-   180*(pow(_c111, p->m_w)*exp(-pow(_c111, _c112)*p->a_w))*_c113
-)
-: (
-   0
-))*_c114 + _c52;
-    F[2] = -_c120 + ((_c122 > 0 && _c122 < 1.0/120.0) ? (
-   180*(pow(_c123, p->m_w)*exp(-pow(_c123, _c112)*p->a_w))*_c113
-)
-: (
-   0
-))*_c114 + _c61;
-    F[3] = -_c129 + ((_c131 > 0 && _c131 < 1.0/120.0) ? (
-   180*(pow(_c132, p->m_w)*exp(-pow(_c132, _c112)*p->a_w))*_c113
-)
-: (
-   0
-))*_c114 + _c70;
-    F[4] = -_c138 + ((_c140 > 0 && _c140 < 1.0/120.0) ? (
-   180*(pow(_c141, p->m_w)*exp(-pow(_c141, _c112)*p->a_w))*_c113
-)
-: (
-   0
-))*_c114 + _c42;
-    F[5] = -((u[3] <= _c81) ? (
-   ((p->Pi_lin < _c142) ? (
-      (1 - _c142)*_c32
+    const double _c146 = (1.0/_c144);
+    const double _c147 = z[13]*p->R_g*p->T*_c103*_c146;
+    const double _c148 = p->V_e*_c116*_c28*_c29*_c144;
+    const double _c149 = ((_c104 <= _c144) ? (
+   ((p->Pi_lin < _c147) ? (
+      (1 - _c147)*_c20
    )
    : (
-      ((_c142 > _c34) ? (
-         (sqrt((1 - pow(_c142, _c22))*_c21)*pow(_c142, _c17))*_c33
+      ((_c22 < _c147) ? (
+         (sqrt((1 - pow(_c147, _c14))*_c13)*pow(_c147, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*z[5]*p->A_tail*_c0*_c1*_c80
+   ))*_c115*_c144*_c145
 )
 : (
-   -((p->Pi_lin < _c143) ? (
-      (1 - _c143)*_c32
+   -((p->Pi_lin < _c148) ? (
+      (1 - _c148)*_c20
    )
    : (
-      ((_c143 > _c34) ? (
-         (sqrt((1 - pow(_c143, _c22))*_c21)*pow(_c143, _c17))*_c33
+      ((_c22 < _c148) ? (
+         (sqrt((1 - pow(_c148, _c14))*_c13)*pow(_c148, _c9))*_c21
       )
       : (
-         _c35
+         _c23
       ))
-   ))*_c78*p->A_tail
-)) + _c96 + _c120 + _c129 + _c138;
-    F[6] = -u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c104 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*p->k_f*p->l_1*_c100 - 1.0/4.0*(-u[3] + _c155*z[2])*_c156 - 1.0/4.0*(-u[3] + _c155*z[4])*_c156 + 1.0/4.0*(-u[3] + _c159*z[1])*_c160 + 1.0/4.0*(-u[3] + _c159*z[3])*_c160;
-    F[7] = (-z[7] + (((z[6] > 1.0/30.0*3.141592653589793*p->n_cut || (z[6] > 1.0/30.0*3.141592653589793*p->n_resume && z[7] < 1.0/2.0)) && _c73 < 3.141592653589793 + _c71) ? (
+   ))*_c118*_c145
+));
+    const double _c150 = _c54 + _c128;
+    const double _c151 = _c124*_c125*_c150;
+    const double _c152 = 180*_c151;
+    const double _c153 = e[12] + _c105;
+    const double _c154 = ((_c109 > _c95 && _c107 < _c95) ? (
+   1.0/2.0*(1 - cos(2*(_c94 + _c108)*_c111))*p->L_ev
+)
+: (
+   0
+));
+    const double _c155 = (1.0/_c153);
+    const double _c156 = z[13]*p->R_g*p->T*_c103*_c155;
+    const double _c157 = p->V_e*_c116*_c28*_c29*_c153;
+    const double _c158 = ((_c104 <= _c153) ? (
+   ((p->Pi_lin < _c156) ? (
+      (1 - _c156)*_c20
+   )
+   : (
+      ((_c22 < _c156) ? (
+         (sqrt((1 - pow(_c156, _c14))*_c13)*pow(_c156, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c115*_c153*_c154
+)
+: (
+   -((p->Pi_lin < _c157) ? (
+      (1 - _c157)*_c20
+   )
+   : (
+      ((_c22 < _c157) ? (
+         (sqrt((1 - pow(_c157, _c14))*_c13)*pow(_c157, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c118*_c154
+));
+    const double _c159 = _c70 + _c128;
+    const double _c160 = _c124*_c125*_c159;
+    const double _c161 = 180*_c160;
+    const double _c162 = u[3]*p->V_e*_c116*_c28*_c29;
+    const double _c163 = z[13]*p->R_g*p->T*_c17*_c103;
+    const double _c164 = (1.0/sqrt(_c33));
+    const double _c165 = p->l_1*_c164*_c35;
+    const double _c166 = 1 - _c165;
+    const double _c167 = 3.141592653589793*p->l_1*_c31*_c166*_c32;
+    const double _c168 = 1 + _c165;
+    const double _c169 = 3.141592653589793*p->l_1*_c31*_c168*_c32;
+    const double _c170 = (2.0/5.0)*3.141592653589793;
+    const double _c171 = -1.0/2.0*3.141592653589793;
+    const double _c172 = -1.0/12.0*3.141592653589793;
+    const double _c173 = (1.0/p->V_port);
+    const double _c174 = (1.0/z[5]);
+    const double _c175 = z[9]*p->V_port*_c174*_c41;
+    const double _c176 = p->R_g*p->T*_c173;
+    const double _c177 = z[5]*_c61*_c173*_c40;
+    const double _c178 = (1.0/z[6]);
+    const double _c179 = z[10]*p->V_port*_c178*_c66;
+    const double _c180 = z[6]*_c75*_c173*_c65;
+    const double _c181 = (1.0/z[7]);
+    const double _c182 = z[11]*p->V_port*_c181*_c41;
+    const double _c183 = z[7]*_c87*_c173*_c40;
+    const double _c184 = (1.0/z[8]);
+    const double _c185 = z[12]*p->V_port*_c184*_c66;
+    const double _c186 = z[8]*_c99*_c173*_c65;
+    F[0] = -z[1] - z[2] - z[3] - z[4] + ((u[3] >= z[0]*p->R_g*p->T*_c18) ? (
+   ((p->Pi_lin < _c19) ? (
+      (1 - _c19)*_c20
+   )
+   : (
+      ((_c19 > _c22) ? (
+         (sqrt((1 - pow(_c19, _c14))*_c13)*pow(_c19, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c24*u[3]*_c0*_c1
+)
+: (
+   -((p->Pi_lin < _c30) ? (
+      (1 - _c30)*_c20
+   )
+   : (
+      ((_c30 > _c22) ? (
+         (sqrt((1 - pow(_c30, _c14))*_c13)*pow(_c30, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c24*z[0]*_c25*_c26*_c18
+));
+    F[1] = e[0] - e[5] - z[1]*p->R_run;
+    F[2] = e[0] - e[6] - z[2]*p->R_run;
+    F[3] = e[0] - e[7] - z[3]*p->R_run;
+    F[4] = e[0] - e[8] - z[4]*p->R_run;
+    F[5] = z[1] - _c64;
+    F[6] = z[2] - _c78;
+    F[7] = z[3] - _c90;
+    F[8] = z[4] - _c102;
+    F[9] = -_c119 + ((_c130 > 0 && _c130 < 1.0/120.0) ? (
+   180*(pow(_c131, p->m_w)*exp(-pow(_c131, _c132)*p->a_w))*_c133
+)
+: (
+   0
+))*_c134*z[17] + _c64;
+    F[10] = -_c140 + ((_c142 > 0 && _c142 < 1.0/120.0) ? (
+   180*(pow(_c143, p->m_w)*exp(-pow(_c143, _c132)*p->a_w))*_c133
+)
+: (
+   0
+))*_c134*z[18] + _c78;
+    F[11] = -_c149 + ((_c151 > 0 && _c151 < 1.0/120.0) ? (
+   180*(pow(_c152, p->m_w)*exp(-pow(_c152, _c132)*p->a_w))*_c133
+)
+: (
+   0
+))*_c134*z[19] + _c90;
+    F[12] = -_c158 + ((_c160 > 0 && _c160 < 1.0/120.0) ? (
+   180*(pow(_c161, p->m_w)*exp(-pow(_c161, _c132)*p->a_w))*_c133
+)
+: (
+   0
+))*_c134*z[20] + _c102;
+    F[13] = -((u[3] <= _c104) ? (
+   ((p->Pi_lin < _c162) ? (
+      (1 - _c162)*_c20
+   )
+   : (
+      ((_c162 > _c22) ? (
+         (sqrt((1 - pow(_c162, _c14))*_c13)*pow(_c162, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*z[13]*p->A_tail*_c25*_c26*_c103
+)
+: (
+   -((p->Pi_lin < _c163) ? (
+      (1 - _c163)*_c20
+   )
+   : (
+      ((_c163 > _c22) ? (
+         (sqrt((1 - pow(_c163, _c14))*_c13)*pow(_c163, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*u[3]*p->A_tail*_c0*_c1
+)) + _c119 + _c140 + _c149 + _c158;
+    F[14] = -u[2] - 50000*((97.0/100.0 + 9.0/2000.0*z[14]*_c124 + (9.0/200000.0)*pow(z[14], 2)/pow(3.141592653589793, 2))*tanh(z[14]))*p->k_f*p->l_1*_c31 - 1.0/4.0*(-u[3] + _c67)*_c167 - 1.0/4.0*(-u[3] + _c91)*_c167 + 1.0/4.0*(-u[3] + _c42)*_c169 + 1.0/4.0*(-u[3] + _c79)*_c169;
+    F[15] = (-z[15] + (((z[14] > 1.0/30.0*3.141592653589793*p->n_cut || (z[14] > 1.0/30.0*3.141592653589793*p->n_resume && z[15] < 1.0/2.0)) && _c4 < 3.141592653589793 + _c2) ? (
    0
 )
 : (
    1
 )))/p->tau_fuel;
-    F[8] = z[6];
+    F[16] = z[14];
+    F[17] = -((_c53 > _c171 && _c53 < _c172) ? (
+   1.0/2.0 - 1.0/2.0*cos(_c170 + 24.0/5.0*_c53)
+)
+: (
+   0
+))*z[17]*z[14]*p->k_reset + ((_c176*z[5] >= _c42) ? (
+   (3.141592653589793*((p->Pi_lin < _c175) ? (
+      (1 - _c175)*_c20
+   )
+   : (
+      ((_c22 < _c175) ? (
+         (sqrt((1 - pow(_c175, _c14))*_c13)*pow(_c175, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[5]*p->C_Dv*p->D_iv*_c25*_c26*_c173*_c57
+)
+: (
+   -((p->Pi_lin < _c177) ? (
+      (1 - _c177)*_c20
+   )
+   : (
+      ((_c22 < _c177) ? (
+         (sqrt((1 - pow(_c177, _c14))*_c13)*pow(_c177, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c63
+));
+    F[18] = -((_c69 > _c171 && _c69 < _c172) ? (
+   1.0/2.0 - 1.0/2.0*cos(_c170 + 24.0/5.0*_c69)
+)
+: (
+   0
+))*z[18]*z[14]*p->k_reset + ((_c176*z[6] >= _c67) ? (
+   (3.141592653589793*((p->Pi_lin < _c179) ? (
+      (1 - _c179)*_c20
+   )
+   : (
+      ((_c22 < _c179) ? (
+         (sqrt((1 - pow(_c179, _c14))*_c13)*pow(_c179, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[6]*p->C_Dv*p->D_iv*_c25*_c26*_c173*_c72
+)
+: (
+   -((p->Pi_lin < _c180) ? (
+      (1 - _c180)*_c20
+   )
+   : (
+      ((_c22 < _c180) ? (
+         (sqrt((1 - pow(_c180, _c14))*_c13)*pow(_c180, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c77
+));
+    F[19] = -((_c81 > _c171 && _c81 < _c172) ? (
+   1.0/2.0 - 1.0/2.0*cos(_c170 + 24.0/5.0*_c81)
+)
+: (
+   0
+))*z[19]*z[14]*p->k_reset + ((_c176*z[7] >= _c79) ? (
+   (3.141592653589793*((p->Pi_lin < _c182) ? (
+      (1 - _c182)*_c20
+   )
+   : (
+      ((_c22 < _c182) ? (
+         (sqrt((1 - pow(_c182, _c14))*_c13)*pow(_c182, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[7]*p->C_Dv*p->D_iv*_c25*_c26*_c173*_c84
+)
+: (
+   -((p->Pi_lin < _c183) ? (
+      (1 - _c183)*_c20
+   )
+   : (
+      ((_c22 < _c183) ? (
+         (sqrt((1 - pow(_c183, _c14))*_c13)*pow(_c183, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c89
+));
+    F[20] = -((_c93 > _c171 && _c93 < _c172) ? (
+   1.0/2.0 - 1.0/2.0*cos(_c170 + 24.0/5.0*_c93)
+)
+: (
+   0
+))*z[20]*z[14]*p->k_reset + ((_c176*z[8] >= _c91) ? (
+   (3.141592653589793*((p->Pi_lin < _c185) ? (
+      (1 - _c185)*_c20
+   )
+   : (
+      ((_c22 < _c185) ? (
+         (sqrt((1 - pow(_c185, _c14))*_c13)*pow(_c185, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   )))*z[8]*p->C_Dv*p->D_iv*_c25*_c26*_c173*_c96
+)
+: (
+   -((p->Pi_lin < _c186) ? (
+      (1 - _c186)*_c20
+   )
+   : (
+      ((_c22 < _c186) ? (
+         (sqrt((1 - pow(_c186, _c14))*_c13)*pow(_c186, _c9))*_c21
+      )
+      : (
+         _c23
+      ))
+   ))*_c101
+));
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 
@@ -2026,478 +2385,487 @@ static void engine_full_open_power(double t, const double *z, const double *e, c
     const double _c3 = 1.0/180.0*_c2;
     const double _c4 = 1.0/180.0*3.141592653589793*u[0];
     const double _c5 = p->A_leak + (1.0/4.0)*3.141592653589793*pow(p->D_th, 2)*(1 - cos(fmin((1.0/2.0)*3.141592653589793, fmax(_c3, _c4)))/cos(_c3));
-    const double _c6 = sqrt(2);
-    const double _c7 = (1.0/p->gamma);
-    const double _c8 = pow(p->Pi_lin, _c7);
-    const double _c9 = sqrt(p->gamma);
-    const double _c10 = -1 + p->gamma;
-    const double _c11 = (1.0/_c10);
-    const double _c12 = _c7*_c10;
-    const double _c13 = sqrt((1 - pow(p->Pi_lin, _c12))*_c11);
-    const double _c14 = (1.0/(1 - p->Pi_lin));
-    const double _c15 = (1.0/u[3]);
-    const double _c16 = (1.0/p->V_i);
-    const double _c17 = z[0]*p->R_g*p->T*_c15*_c16;
-    const double _c18 = _c6*_c8*_c9*_c13*_c14;
-    const double _c19 = _c6*_c9;
-    const double _c20 = pow(2/(1 + p->gamma), p->gamma*_c11);
-    const double _c21 = (pow(_c20, _c7)*sqrt((1 - pow(_c20, _c12))*_c11))*_c19;
-    const double _c22 = u[3]*_c0*_c1;
-    const double _c23 = z[0]*p->R_g*p->T*_c16;
+    const double _c6 = (1.0/sqrt(pow(p->A_filter, 2) + pow(p->C_Dt, 2)*pow(_c5, 2)));
+    const double _c7 = sqrt(2);
+    const double _c8 = (1.0/p->gamma);
+    const double _c9 = pow(p->Pi_lin, _c8);
+    const double _c10 = sqrt(p->gamma);
+    const double _c11 = -1 + p->gamma;
+    const double _c12 = (1.0/_c11);
+    const double _c13 = _c8*_c11;
+    const double _c14 = sqrt((1 - pow(p->Pi_lin, _c13))*_c12);
+    const double _c15 = (1.0/(1 - p->Pi_lin));
+    const double _c16 = (1.0/u[3]);
+    const double _c17 = (1.0/p->V_i);
+    const double _c18 = z[0]*p->R_g*p->T*_c16*_c17;
+    const double _c19 = _c7*_c9*_c10*_c14*_c15;
+    const double _c20 = _c7*_c10;
+    const double _c21 = pow(2/(1 + p->gamma), p->gamma*_c12);
+    const double _c22 = (pow(_c21, _c8)*sqrt((1 - pow(_c21, _c13))*_c12))*_c20;
+    const double _c23 = p->A_filter*p->C_Dt*_c6*_c5;
     const double _c24 = sqrt(p->R_g);
     const double _c25 = sqrt(p->T);
     const double _c26 = (1.0/z[0]);
     const double _c27 = (1.0/p->R_g);
     const double _c28 = (1.0/p->T);
     const double _c29 = u[3]*p->V_i*_c26*_c27*_c28;
-    const double _c30 = ((u[3] >= _c23) ? (
-   ((p->Pi_lin < _c17) ? (
-      (1 - _c17)*_c18
+    const double _c30 = ((u[3] >= z[0]*p->R_g*p->T*_c17) ? (
+   ((p->Pi_lin < _c18) ? (
+      (1 - _c18)*_c19
    )
    : (
-      ((_c17 > _c20) ? (
-         (sqrt((1 - pow(_c17, _c12))*_c11)*pow(_c17, _c7))*_c19
+      ((_c18 > _c21) ? (
+         (sqrt((1 - pow(_c18, _c13))*_c12)*pow(_c18, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c22*p->C_Dt*_c5
+   ))*_c23*u[3]*_c0*_c1
 )
 : (
    -((p->Pi_lin < _c29) ? (
-      (1 - _c29)*_c18
+      (1 - _c29)*_c19
    )
    : (
-      ((_c29 > _c20) ? (
-         (sqrt((1 - pow(_c29, _c12))*_c11)*pow(_c29, _c7))*_c19
+      ((_c29 > _c21) ? (
+         (sqrt((1 - pow(_c29, _c13))*_c12)*pow(_c29, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*z[0]*p->C_Dt*_c24*_c25*_c16*_c5
+   ))*_c23*z[0]*_c24*_c25*_c17
 ));
-    const double _c31 = 3.141592653589793*p->IVO;
-    const double _c32 = -1.0/180.0*_c31;
-    const double _c33 = 3.141592653589793*p->IVC;
-    const double _c34 = (1.0/(_c32 + 1.0/180.0*_c33));
-    const double _c35 = 1.0/2.0*z[8];
-    const double _c36 = sin(_c35);
-    const double _c37 = -_c36;
-    const double _c38 = cos(_c35);
-    const double _c39 = -_c38;
-    const double _c40 = atan2(_c37, _c39);
-    const double _c41 = 2*_c40;
-    const double _c42 = 3.141592653589793*_c34;
-    const double _c43 = 360*_c40;
-    const double _c44 = ((_c33 > _c43 && _c31 < _c43) ? (
-   1.0/2.0*(1 - cos(2*(_c41 + _c32)*_c42))*p->L_iv
+    const double _c31 = e[5] - e[9];
+    const double _c32 = pow(p->B, 2);
+    const double _c33 = pow(p->l_1, 2);
+    const double _c34 = sin(z[16]);
+    const double _c35 = pow(p->l_2, 2) - pow(_c34, 2)*_c33;
+    const double _c36 = -sqrt(_c35);
+    const double _c37 = cos(z[16]);
+    const double _c38 = p->l_1*_c37;
+    const double _c39 = p->l_1 + p->l_2 + _c36;
+    const double _c40 = 3.141592653589793*_c32;
+    const double _c41 = 1.0/2.0*(3.141592653589793/(-1 + p->r_c))*p->l_1*_c32;
+    const double _c42 = 1.0/4.0*(-_c38 + _c39)*_c40 + _c41;
+    const double _c43 = (1.0/_c42);
+    const double _c44 = z[9]*p->R_g*p->T*_c43;
+    const double _c45 = _c44 + _c31;
+    const double _c46 = 3.141592653589793*p->IVO;
+    const double _c47 = -1.0/180.0*_c46;
+    const double _c48 = 3.141592653589793*p->IVC;
+    const double _c49 = (1.0/(_c47 + 1.0/180.0*_c48));
+    const double _c50 = 1.0/2.0*z[16];
+    const double _c51 = sin(_c50);
+    const double _c52 = -_c51;
+    const double _c53 = cos(_c50);
+    const double _c54 = -_c53;
+    const double _c55 = atan2(_c52, _c54);
+    const double _c56 = 2*_c55;
+    const double _c57 = 3.141592653589793*_c49;
+    const double _c58 = 360*_c55;
+    const double _c59 = ((_c48 > _c58 && _c46 < _c58) ? (
+   1.0/2.0*(1 - cos(2*(_c56 + _c47)*_c57))*p->L_iv
 )
 : (
    0
 ));
-    const double _c45 = -e[0] + _c23;
-    const double _c46 = e[1] + _c45;
-    const double _c47 = p->V_i*_c26*_c27*_c28*_c46;
-    const double _c48 = 3.141592653589793*z[0]*p->C_Dv*p->D_iv*_c24*_c25*_c16;
-    const double _c49 = (1.0/_c46);
-    const double _c50 = z[0]*p->R_g*p->T*_c16*_c49;
-    const double _c51 = 3.141592653589793*p->C_Dv*p->D_iv*_c0*_c1;
-    const double _c52 = atan2(_c38, _c37);
-    const double _c53 = 2*_c52;
-    const double _c54 = 360*_c52;
-    const double _c55 = ((_c33 > _c54 && _c31 < _c54) ? (
-   1.0/2.0*(1 - cos(2*(_c53 + _c32)*_c42))*p->L_iv
+    const double _c60 = (1.0/_c45);
+    const double _c61 = z[9]*p->R_g*p->T*_c43*_c60;
+    const double _c62 = 3.141592653589793*p->C_Dv*p->D_iv*_c0*_c1;
+    const double _c63 = (1.0/z[9]);
+    const double _c64 = _c63*_c27*_c28*_c42*_c45;
+    const double _c65 = 3.141592653589793*p->C_Dv*p->D_iv*_c24*_c25*_c43;
+    const double _c66 = e[6] - e[10];
+    const double _c67 = 1.0/4.0*(_c38 + _c39)*_c40 + _c41;
+    const double _c68 = (1.0/_c67);
+    const double _c69 = z[10]*p->R_g*p->T*_c68;
+    const double _c70 = _c69 + _c66;
+    const double _c71 = atan2(_c53, _c52);
+    const double _c72 = 2*_c71;
+    const double _c73 = 360*_c71;
+    const double _c74 = ((_c48 > _c73 && _c46 < _c73) ? (
+   1.0/2.0*(1 - cos(2*(_c72 + _c47)*_c57))*p->L_iv
 )
 : (
    0
 ));
-    const double _c56 = e[2] + _c45;
-    const double _c57 = p->V_i*_c26*_c27*_c28*_c56;
-    const double _c58 = (1.0/_c56);
-    const double _c59 = z[0]*p->R_g*p->T*_c16*_c58;
-    const double _c60 = atan2(_c36, _c38);
-    const double _c61 = 2*_c60;
-    const double _c62 = 360*_c60;
-    const double _c63 = ((_c33 > _c62 && _c31 < _c62) ? (
-   1.0/2.0*(1 - cos(2*(_c61 + _c32)*_c42))*p->L_iv
+    const double _c75 = (1.0/_c70);
+    const double _c76 = z[10]*p->R_g*p->T*_c68*_c75;
+    const double _c77 = (1.0/z[10]);
+    const double _c78 = _c77*_c27*_c28*_c67*_c70;
+    const double _c79 = 3.141592653589793*p->C_Dv*p->D_iv*_c24*_c25*_c68;
+    const double _c80 = e[7] - e[11];
+    const double _c81 = z[11]*p->R_g*p->T*_c43;
+    const double _c82 = _c81 + _c80;
+    const double _c83 = atan2(_c51, _c53);
+    const double _c84 = 2*_c83;
+    const double _c85 = 360*_c83;
+    const double _c86 = ((_c48 > _c85 && _c46 < _c85) ? (
+   1.0/2.0*(1 - cos(2*(_c84 + _c47)*_c57))*p->L_iv
 )
 : (
    0
 ));
-    const double _c64 = e[3] + _c45;
-    const double _c65 = p->V_i*_c26*_c27*_c28*_c64;
-    const double _c66 = (1.0/_c64);
-    const double _c67 = z[0]*p->R_g*p->T*_c16*_c66;
-    const double _c68 = atan2(_c39, _c36);
-    const double _c69 = 2*_c68;
-    const double _c70 = 360*_c68;
-    const double _c71 = ((_c33 > _c70 && _c31 < _c70) ? (
-   1.0/2.0*(1 - cos(2*(_c69 + _c32)*_c42))*p->L_iv
+    const double _c87 = (1.0/_c82);
+    const double _c88 = z[11]*p->R_g*p->T*_c43*_c87;
+    const double _c89 = (1.0/z[11]);
+    const double _c90 = _c89*_c27*_c28*_c42*_c82;
+    const double _c91 = e[8] - e[12];
+    const double _c92 = z[12]*p->R_g*p->T*_c68;
+    const double _c93 = _c92 + _c91;
+    const double _c94 = atan2(_c54, _c51);
+    const double _c95 = 2*_c94;
+    const double _c96 = 360*_c94;
+    const double _c97 = ((_c48 > _c96 && _c46 < _c96) ? (
+   1.0/2.0*(1 - cos(2*(_c95 + _c47)*_c57))*p->L_iv
 )
 : (
    0
 ));
-    const double _c72 = e[4] + _c45;
-    const double _c73 = p->V_i*_c26*_c27*_c28*_c72;
-    const double _c74 = (1.0/_c72);
-    const double _c75 = z[0]*p->R_g*p->T*_c16*_c74;
-    const double _c76 = e[1] - e[5];
-    const double _c77 = (1.0/p->V_e);
-    const double _c78 = z[5]*p->R_g*p->T*_c77;
-    const double _c79 = _c78 + _c76;
-    const double _c80 = 3.141592653589793*p->EVO;
-    const double _c81 = -1.0/180.0*_c80;
-    const double _c82 = 3.141592653589793*p->EVC;
-    const double _c83 = (1.0/(_c81 + 1.0/180.0*_c82));
-    const double _c84 = 3.141592653589793*_c83;
-    const double _c85 = ((_c82 > _c43 && _c80 < _c43) ? (
-   1.0/2.0*(1 - cos(2*(_c41 + _c81)*_c84))*p->L_ev
+    const double _c98 = (1.0/_c93);
+    const double _c99 = z[12]*p->R_g*p->T*_c68*_c98;
+    const double _c100 = (1.0/z[12]);
+    const double _c101 = _c100*_c27*_c28*_c67*_c93;
+    const double _c102 = e[9] - e[13];
+    const double _c103 = (1.0/p->V_e);
+    const double _c104 = z[13]*p->R_g*p->T*_c103;
+    const double _c105 = _c104 + _c102;
+    const double _c106 = 3.141592653589793*p->EVO;
+    const double _c107 = -1.0/180.0*_c106;
+    const double _c108 = 3.141592653589793*p->EVC;
+    const double _c109 = (1.0/(_c107 + 1.0/180.0*_c108));
+    const double _c110 = 3.141592653589793*_c109;
+    const double _c111 = ((_c108 > _c58 && _c106 < _c58) ? (
+   1.0/2.0*(1 - cos(2*(_c56 + _c107)*_c110))*p->L_ev
 )
 : (
    0
 ));
-    const double _c86 = (1.0/_c79);
-    const double _c87 = z[5]*p->R_g*p->T*_c77*_c86;
-    const double _c88 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1;
-    const double _c89 = (1.0/z[5]);
-    const double _c90 = p->V_e*_c89*_c27*_c28*_c79;
-    const double _c91 = 3.141592653589793*z[5]*p->C_Dv*p->D_ev*p->k_ev*_c24*_c25*_c77;
-    const double _c92 = -e[5] + _c78;
-    const double _c93 = e[2] + _c92;
-    const double _c94 = ((_c82 > _c54 && _c80 < _c54) ? (
-   1.0/2.0*(1 - cos(2*(_c53 + _c81)*_c84))*p->L_ev
+    const double _c112 = (1.0/_c105);
+    const double _c113 = z[13]*p->R_g*p->T*_c103*_c112;
+    const double _c114 = 3.141592653589793*p->C_Dv*p->D_ev*p->k_ev*_c0*_c1;
+    const double _c115 = (1.0/z[13]);
+    const double _c116 = p->V_e*_c115*_c27*_c28*_c105;
+    const double _c117 = 3.141592653589793*z[13]*p->C_Dv*p->D_ev*p->k_ev*_c24*_c25*_c103;
+    const double _c118 = -e[13] + _c104;
+    const double _c119 = e[10] + _c118;
+    const double _c120 = ((_c108 > _c73 && _c106 < _c73) ? (
+   1.0/2.0*(1 - cos(2*(_c72 + _c107)*_c110))*p->L_ev
 )
 : (
    0
 ));
-    const double _c95 = (1.0/_c93);
-    const double _c96 = z[5]*p->R_g*p->T*_c77*_c95;
-    const double _c97 = p->V_e*_c89*_c27*_c28*_c93;
-    const double _c98 = e[3] + _c92;
-    const double _c99 = ((_c82 > _c62 && _c80 < _c62) ? (
-   1.0/2.0*(1 - cos(2*(_c61 + _c81)*_c84))*p->L_ev
+    const double _c121 = (1.0/_c119);
+    const double _c122 = z[13]*p->R_g*p->T*_c103*_c121;
+    const double _c123 = p->V_e*_c115*_c27*_c28*_c119;
+    const double _c124 = e[11] + _c118;
+    const double _c125 = ((_c108 > _c85 && _c106 < _c85) ? (
+   1.0/2.0*(1 - cos(2*(_c84 + _c107)*_c110))*p->L_ev
 )
 : (
    0
 ));
-    const double _c100 = (1.0/_c98);
-    const double _c101 = z[5]*p->R_g*p->T*_c77*_c100;
-    const double _c102 = p->V_e*_c89*_c27*_c28*_c98;
-    const double _c103 = e[4] + _c92;
-    const double _c104 = ((_c82 > _c70 && _c80 < _c70) ? (
-   1.0/2.0*(1 - cos(2*(_c69 + _c81)*_c84))*p->L_ev
+    const double _c126 = (1.0/_c124);
+    const double _c127 = z[13]*p->R_g*p->T*_c103*_c126;
+    const double _c128 = p->V_e*_c115*_c27*_c28*_c124;
+    const double _c129 = e[12] + _c118;
+    const double _c130 = ((_c108 > _c96 && _c106 < _c96) ? (
+   1.0/2.0*(1 - cos(2*(_c95 + _c107)*_c110))*p->L_ev
 )
 : (
    0
 ));
-    const double _c105 = (1.0/_c103);
-    const double _c106 = z[5]*p->R_g*p->T*_c77*_c105;
-    const double _c107 = p->V_e*_c89*_c27*_c28*_c103;
-    const double _c108 = u[3]*p->V_e*_c89*_c27*_c28;
-    const double _c109 = z[5]*p->R_g*p->T*_c15*_c77;
-    const double _c110 = ((u[3] <= _c78) ? (
-   ((p->Pi_lin < _c108) ? (
-      (1 - _c108)*_c18
+    const double _c131 = (1.0/_c129);
+    const double _c132 = z[13]*p->R_g*p->T*_c103*_c131;
+    const double _c133 = p->V_e*_c115*_c27*_c28*_c129;
+    const double _c134 = u[3]*p->V_e*_c115*_c27*_c28;
+    const double _c135 = z[13]*p->R_g*p->T*_c16*_c103;
+    const double _c136 = ((u[3] <= _c104) ? (
+   ((p->Pi_lin < _c134) ? (
+      (1 - _c134)*_c19
    )
    : (
-      ((_c108 > _c20) ? (
-         (sqrt((1 - pow(_c108, _c12))*_c11)*pow(_c108, _c7))*_c19
+      ((_c134 > _c21) ? (
+         (sqrt((1 - pow(_c134, _c13))*_c12)*pow(_c134, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*z[5]*p->A_tail*_c24*_c25*_c77
+   ))*z[13]*p->A_tail*_c24*_c25*_c103
 )
 : (
-   -((p->Pi_lin < _c109) ? (
-      (1 - _c109)*_c18
+   -((p->Pi_lin < _c135) ? (
+      (1 - _c135)*_c19
    )
    : (
-      ((_c109 > _c20) ? (
-         (sqrt((1 - pow(_c109, _c12))*_c11)*pow(_c109, _c7))*_c19
+      ((_c135 > _c21) ? (
+         (sqrt((1 - pow(_c135, _c13))*_c12)*pow(_c135, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c22*p->A_tail
+   ))*u[3]*p->A_tail*_c0*_c1
 ));
-    const double _c111 = pow(p->B, 2);
-    const double _c112 = (1.0/3.141592653589793);
-    const double _c113 = (1.0/p->AFR);
-    const double _c114 = (1.0/p->lambda_r);
-    const double _c115 = 1 - p->q_wall;
-    const double _c116 = 3.141592653589793*p->l_1*_c111;
-    const double _c117 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c116;
-    const double _c118 = 1.0/2.0*_c116 + _c117;
-    const double _c119 = (1.0/p->burn_deg);
-    const double _c120 = -1.0/180.0*3.141592653589793*p->SOC_idle;
-    const double _c121 = -(_c120 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c2 + _c4)*_c112));
-    const double _c122 = _c121 + _c120;
-    const double _c123 = _c61 + _c122;
-    const double _c124 = _c112*_c119*_c123;
-    const double _c125 = 180*_c124;
-    const double _c126 = 1 + p->m_w;
-    const double _c127 = p->a_w*_c112*_c119*_c126;
-    const double _c128 = z[0]*u[1]*z[7]*z[6]*p->Q_HV*p->eta_cb*p->eta_v*_c113*_c27*_c28*_c16*_c7*_c114*_c115*_c10*_c118;
-    const double _c129 = _c69 + _c122;
-    const double _c130 = _c112*_c119*_c129;
-    const double _c131 = 180*_c130;
-    const double _c132 = _c41 + _c122;
-    const double _c133 = _c112*_c119*_c132;
-    const double _c134 = 180*_c133;
-    const double _c135 = _c53 + _c122;
-    const double _c136 = _c112*_c119*_c135;
-    const double _c137 = 180*_c136;
-    const double _c138 = pow(p->l_1, 2);
-    const double _c139 = sin(z[8]);
-    const double _c140 = pow(p->l_2, 2) - pow(_c139, 2)*_c138;
-    const double _c141 = (1.0/sqrt(_c140));
-    const double _c142 = cos(z[8]);
-    const double _c143 = p->l_1*_c141*_c142;
-    const double _c144 = 1 - _c143;
-    const double _c145 = -sqrt(_c140);
-    const double _c146 = p->l_1*_c142;
-    const double _c147 = p->l_1 + p->l_2 + _c145;
-    const double _c148 = 3.141592653589793*_c111;
-    const double _c149 = 1.0/4.0*(_c146 + _c147)*_c148 + _c117;
-    const double _c150 = (1.0/_c149);
-    const double _c151 = p->R_g*p->T*_c150;
-    const double _c152 = 3.141592653589793*p->l_1*_c111*_c144*_c139;
-    const double _c153 = 1 + _c143;
-    const double _c154 = 1.0/4.0*(-_c146 + _c147)*_c148 + _c117;
-    const double _c155 = (1.0/_c154);
-    const double _c156 = p->R_g*p->T*_c155;
-    const double _c157 = 3.141592653589793*p->l_1*_c111*_c153*_c139;
-    const double _c158 = (1.0/pow(_c154, 2));
-    const double _c159 = p->l_1*_c139;
-    const double _c160 = _c138*_c141*_c142*_c139;
-    const double _c161 = _c159 + _c160;
-    const double _c162 = 3.141592653589793*p->R_g*p->T*_c111*_c158*_c161;
-    const double _c163 = (1.0/pow(_c149, 2));
-    const double _c164 = -_c159 + _c160;
-    const double _c165 = 3.141592653589793*p->R_g*p->T*_c111*_c163*_c164;
-    out[0] = (u[3] - e[0])*_c30 + (e[0] - e[1])*((_c23 >= _c46) ? (
-   ((p->Pi_lin < _c47) ? (
-      (1 - _c47)*_c18
+    const double _c137 = (1.0/3.141592653589793);
+    const double _c138 = (1.0/p->AFR);
+    const double _c139 = (1.0/p->lambda_r);
+    const double _c140 = 3.141592653589793*p->w_heat;
+    const double _c141 = 1 - pow(1.0/30.0*(1.0/fmax(z[14], 1.0/300.0*_c140))*_c140, p->x_heat)*p->q_wall;
+    const double _c142 = (1.0/p->burn_deg);
+    const double _c143 = -fmin((5.0/18.0)*3.141592653589793, fmax(0, 1.0/6.0*(z[14] - 1.0/30.0*3.141592653589793*p->n_idle)*p->k_spark + 1.0/180.0*3.141592653589793*p->SOC_idle));
+    const double _c144 = -(_c143 + 1.0/180.0*3.141592653589793*p->SOC_wot)*fmin(1, fmax(0, 180.0/13.0*(-1.0/180.0*_c2 + _c4)*_c137));
+    const double _c145 = _c143 + _c144;
+    const double _c146 = _c84 + _c145;
+    const double _c147 = _c137*_c142*_c146;
+    const double _c148 = 180*_c147;
+    const double _c149 = 1 + p->m_w;
+    const double _c150 = p->a_w*_c137*_c142*_c149;
+    const double _c151 = u[1]*z[15]*z[14]*p->Q_HV*p->eta_cb*_c138*_c27*_c28*_c8*_c139*_c141*_c11;
+    const double _c152 = _c95 + _c145;
+    const double _c153 = _c137*_c142*_c152;
+    const double _c154 = 180*_c153;
+    const double _c155 = _c56 + _c145;
+    const double _c156 = _c137*_c142*_c155;
+    const double _c157 = 180*_c156;
+    const double _c158 = _c72 + _c145;
+    const double _c159 = _c137*_c142*_c158;
+    const double _c160 = 180*_c159;
+    const double _c161 = (1.0/sqrt(_c35));
+    const double _c162 = p->l_1*_c161*_c37;
+    const double _c163 = 1 - _c162;
+    const double _c164 = 3.141592653589793*p->l_1*_c32*_c163*_c34;
+    const double _c165 = 1 + _c162;
+    const double _c166 = 3.141592653589793*p->l_1*_c32*_c165*_c34;
+    const double _c167 = (1.0/pow(_c42, 2));
+    const double _c168 = p->l_1*_c34;
+    const double _c169 = _c33*_c161*_c37*_c34;
+    const double _c170 = _c168 + _c169;
+    const double _c171 = 3.141592653589793*p->R_g*p->T*_c32*_c167*_c170;
+    const double _c172 = (1.0/pow(_c67, 2));
+    const double _c173 = -_c168 + _c169;
+    const double _c174 = 3.141592653589793*p->R_g*p->T*_c32*_c172*_c173;
+    out[0] = pow(z[1], 2)*p->R_run + pow(z[2], 2)*p->R_run + pow(z[3], 2)*p->R_run + pow(z[4], 2)*p->R_run + (u[3] - e[0])*_c30 + ((_c44 <= _c45) ? (
+   ((p->Pi_lin < _c61) ? (
+      (1 - _c61)*_c19
    )
    : (
-      ((_c20 < _c47) ? (
-         (sqrt((1 - pow(_c47, _c12))*_c11)*pow(_c47, _c7))*_c19
+      ((_c21 < _c61) ? (
+         (sqrt((1 - pow(_c61, _c13))*_c12)*pow(_c61, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c48*_c44
+   ))*_c62*_c45*_c59
 )
 : (
-   -((p->Pi_lin < _c50) ? (
-      (1 - _c50)*_c18
+   -((p->Pi_lin < _c64) ? (
+      (1 - _c64)*_c19
    )
    : (
-      ((_c20 < _c50) ? (
-         (sqrt((1 - pow(_c50, _c12))*_c11)*pow(_c50, _c7))*_c19
+      ((_c21 < _c64) ? (
+         (sqrt((1 - pow(_c64, _c13))*_c12)*pow(_c64, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c51*_c46*_c44
-)) + (e[0] - e[2])*((_c23 >= _c56) ? (
-   ((p->Pi_lin < _c57) ? (
-      (1 - _c57)*_c18
+   ))*_c65*z[9]*_c59
+))*_c31 + ((_c69 <= _c70) ? (
+   ((p->Pi_lin < _c76) ? (
+      (1 - _c76)*_c19
    )
    : (
-      ((_c20 < _c57) ? (
-         (sqrt((1 - pow(_c57, _c12))*_c11)*pow(_c57, _c7))*_c19
+      ((_c21 < _c76) ? (
+         (sqrt((1 - pow(_c76, _c13))*_c12)*pow(_c76, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c48*_c55
+   ))*_c62*_c70*_c74
 )
 : (
-   -((p->Pi_lin < _c59) ? (
-      (1 - _c59)*_c18
+   -((p->Pi_lin < _c78) ? (
+      (1 - _c78)*_c19
    )
    : (
-      ((_c20 < _c59) ? (
-         (sqrt((1 - pow(_c59, _c12))*_c11)*pow(_c59, _c7))*_c19
+      ((_c21 < _c78) ? (
+         (sqrt((1 - pow(_c78, _c13))*_c12)*pow(_c78, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c51*_c56*_c55
-)) + (e[0] - e[3])*((_c23 >= _c64) ? (
-   ((p->Pi_lin < _c65) ? (
-      (1 - _c65)*_c18
+   ))*_c79*z[10]*_c74
+))*_c66 + ((_c81 <= _c82) ? (
+   ((p->Pi_lin < _c88) ? (
+      (1 - _c88)*_c19
    )
    : (
-      ((_c20 < _c65) ? (
-         (sqrt((1 - pow(_c65, _c12))*_c11)*pow(_c65, _c7))*_c19
+      ((_c21 < _c88) ? (
+         (sqrt((1 - pow(_c88, _c13))*_c12)*pow(_c88, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c48*_c63
-)
-: (
-   -((p->Pi_lin < _c67) ? (
-      (1 - _c67)*_c18
-   )
-   : (
-      ((_c20 < _c67) ? (
-         (sqrt((1 - pow(_c67, _c12))*_c11)*pow(_c67, _c7))*_c19
-      )
-      : (
-         _c21
-      ))
-   ))*_c51*_c64*_c63
-)) + (e[0] - e[4])*((_c23 >= _c72) ? (
-   ((p->Pi_lin < _c73) ? (
-      (1 - _c73)*_c18
-   )
-   : (
-      ((_c20 < _c73) ? (
-         (sqrt((1 - pow(_c73, _c12))*_c11)*pow(_c73, _c7))*_c19
-      )
-      : (
-         _c21
-      ))
-   ))*_c48*_c71
-)
-: (
-   -((p->Pi_lin < _c75) ? (
-      (1 - _c75)*_c18
-   )
-   : (
-      ((_c20 < _c75) ? (
-         (sqrt((1 - pow(_c75, _c12))*_c11)*pow(_c75, _c7))*_c19
-      )
-      : (
-         _c21
-      ))
-   ))*_c51*_c72*_c71
-)) + ((_c78 <= _c79) ? (
-   ((p->Pi_lin < _c87) ? (
-      (1 - _c87)*_c18
-   )
-   : (
-      ((_c20 < _c87) ? (
-         (sqrt((1 - pow(_c87, _c12))*_c11)*pow(_c87, _c7))*_c19
-      )
-      : (
-         _c21
-      ))
-   ))*_c88*_c79*_c85
+   ))*_c62*_c82*_c86
 )
 : (
    -((p->Pi_lin < _c90) ? (
-      (1 - _c90)*_c18
+      (1 - _c90)*_c19
    )
    : (
-      ((_c20 < _c90) ? (
-         (sqrt((1 - pow(_c90, _c12))*_c11)*pow(_c90, _c7))*_c19
+      ((_c21 < _c90) ? (
+         (sqrt((1 - pow(_c90, _c13))*_c12)*pow(_c90, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c91*_c85
-))*_c76 + (e[2] - e[5])*((_c78 <= _c93) ? (
-   ((p->Pi_lin < _c96) ? (
-      (1 - _c96)*_c18
+   ))*_c65*z[11]*_c86
+))*_c80 + ((_c92 <= _c93) ? (
+   ((p->Pi_lin < _c99) ? (
+      (1 - _c99)*_c19
    )
    : (
-      ((_c20 < _c96) ? (
-         (sqrt((1 - pow(_c96, _c12))*_c11)*pow(_c96, _c7))*_c19
+      ((_c21 < _c99) ? (
+         (sqrt((1 - pow(_c99, _c13))*_c12)*pow(_c99, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c88*_c93*_c94
+   ))*_c62*_c93*_c97
 )
 : (
-   -((p->Pi_lin < _c97) ? (
-      (1 - _c97)*_c18
+   -((p->Pi_lin < _c101) ? (
+      (1 - _c101)*_c19
    )
    : (
-      ((_c20 < _c97) ? (
-         (sqrt((1 - pow(_c97, _c12))*_c11)*pow(_c97, _c7))*_c19
+      ((_c21 < _c101) ? (
+         (sqrt((1 - pow(_c101, _c13))*_c12)*pow(_c101, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c91*_c94
-)) + (e[3] - e[5])*((_c78 <= _c98) ? (
-   ((p->Pi_lin < _c101) ? (
-      (1 - _c101)*_c18
+   ))*_c79*z[12]*_c97
+))*_c91 + ((_c104 <= _c105) ? (
+   ((p->Pi_lin < _c113) ? (
+      (1 - _c113)*_c19
    )
    : (
-      ((_c20 < _c101) ? (
-         (sqrt((1 - pow(_c101, _c12))*_c11)*pow(_c101, _c7))*_c19
+      ((_c21 < _c113) ? (
+         (sqrt((1 - pow(_c113, _c13))*_c12)*pow(_c113, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c88*_c98*_c99
+   ))*_c114*_c105*_c111
 )
 : (
-   -((p->Pi_lin < _c102) ? (
-      (1 - _c102)*_c18
+   -((p->Pi_lin < _c116) ? (
+      (1 - _c116)*_c19
    )
    : (
-      ((_c20 < _c102) ? (
-         (sqrt((1 - pow(_c102, _c12))*_c11)*pow(_c102, _c7))*_c19
+      ((_c21 < _c116) ? (
+         (sqrt((1 - pow(_c116, _c13))*_c12)*pow(_c116, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c91*_c99
-)) + (e[4] - e[5])*((_c78 <= _c103) ? (
-   ((p->Pi_lin < _c106) ? (
-      (1 - _c106)*_c18
+   ))*_c117*_c111
+))*_c102 + (e[10] - e[13])*((_c104 <= _c119) ? (
+   ((p->Pi_lin < _c122) ? (
+      (1 - _c122)*_c19
    )
    : (
-      ((_c20 < _c106) ? (
-         (sqrt((1 - pow(_c106, _c12))*_c11)*pow(_c106, _c7))*_c19
+      ((_c21 < _c122) ? (
+         (sqrt((1 - pow(_c122, _c13))*_c12)*pow(_c122, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c88*_c103*_c104
+   ))*_c114*_c119*_c120
 )
 : (
-   -((p->Pi_lin < _c107) ? (
-      (1 - _c107)*_c18
+   -((p->Pi_lin < _c123) ? (
+      (1 - _c123)*_c19
    )
    : (
-      ((_c20 < _c107) ? (
-         (sqrt((1 - pow(_c107, _c12))*_c11)*pow(_c107, _c7))*_c19
+      ((_c21 < _c123) ? (
+         (sqrt((1 - pow(_c123, _c13))*_c12)*pow(_c123, _c8))*_c20
       )
       : (
-         _c21
+         _c22
       ))
-   ))*_c91*_c104
-)) + (e[5] - u[3])*_c110 + 50000*((97.0/100.0 + 9.0/2000.0*z[6]*_c112 + (9.0/200000.0)*pow(z[6], 2)/pow(3.141592653589793, 2))*tanh(z[6]))*z[6]*p->k_f*p->l_1*_c111;
-    out[1] = 0 + 0 - z[6]*u[2] + (-_c110 + _c30)*u[3] + ((_c124 > 0 && _c124 < 1.0/120.0) ? (
-   180*(pow(_c125, p->m_w)*exp(-pow(_c125, _c126)*p->a_w))*_c127
+   ))*_c117*_c120
+)) + (e[11] - e[13])*((_c104 <= _c124) ? (
+   ((p->Pi_lin < _c127) ? (
+      (1 - _c127)*_c19
+   )
+   : (
+      ((_c21 < _c127) ? (
+         (sqrt((1 - pow(_c127, _c13))*_c12)*pow(_c127, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c114*_c124*_c125
+)
+: (
+   -((p->Pi_lin < _c128) ? (
+      (1 - _c128)*_c19
+   )
+   : (
+      ((_c21 < _c128) ? (
+         (sqrt((1 - pow(_c128, _c13))*_c12)*pow(_c128, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c117*_c125
+)) + (e[12] - e[13])*((_c104 <= _c129) ? (
+   ((p->Pi_lin < _c132) ? (
+      (1 - _c132)*_c19
+   )
+   : (
+      ((_c21 < _c132) ? (
+         (sqrt((1 - pow(_c132, _c13))*_c12)*pow(_c132, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c114*_c129*_c130
+)
+: (
+   -((p->Pi_lin < _c133) ? (
+      (1 - _c133)*_c19
+   )
+   : (
+      ((_c21 < _c133) ? (
+         (sqrt((1 - pow(_c133, _c13))*_c12)*pow(_c133, _c8))*_c20
+      )
+      : (
+         _c22
+      ))
+   ))*_c117*_c130
+)) + (e[13] - u[3])*_c136 + 50000*((97.0/100.0 + 9.0/2000.0*z[14]*_c137 + (9.0/200000.0)*pow(z[14], 2)/pow(3.141592653589793, 2))*tanh(z[14]))*z[14]*p->k_f*p->l_1*_c32;
+    out[1] = 0 + 0 - z[14]*u[2] + (-_c136 + _c30)*u[3] + ((_c147 > 0 && _c147 < 1.0/120.0) ? (
+   180*(pow(_c148, p->m_w)*exp(-pow(_c148, _c149)*p->a_w))*_c150
 )
 : (
    0
-))*_c128*e[1] + ((_c130 > 0 && _c130 < 1.0/120.0) ? (
-   180*(pow(_c131, p->m_w)*exp(-pow(_c131, _c126)*p->a_w))*_c127
+))*_c151*z[17]*e[9] + ((_c153 > 0 && _c153 < 1.0/120.0) ? (
+   180*(pow(_c154, p->m_w)*exp(-pow(_c154, _c149)*p->a_w))*_c150
 )
 : (
    0
-))*_c128*e[2] + ((_c133 > 0 && _c133 < 1.0/120.0) ? (
-   180*(pow(_c134, p->m_w)*exp(-pow(_c134, _c126)*p->a_w))*_c127
+))*_c151*z[18]*e[10] + ((_c156 > 0 && _c156 < 1.0/120.0) ? (
+   180*(pow(_c157, p->m_w)*exp(-pow(_c157, _c149)*p->a_w))*_c150
 )
 : (
    0
-))*_c128*e[3] + ((_c136 > 0 && _c136 < 1.0/120.0) ? (
-   180*(pow(_c137, p->m_w)*exp(-pow(_c137, _c126)*p->a_w))*_c127
+))*_c151*z[19]*e[11] + ((_c159 > 0 && _c159 < 1.0/120.0) ? (
+   180*(pow(_c160, p->m_w)*exp(-pow(_c160, _c149)*p->a_w))*_c150
 )
 : (
    0
-))*_c128*e[4] + (-1.0/4.0*(-u[3] + _c151*z[2])*_c152 - 1.0/4.0*(-u[3] + _c151*z[4])*_c152 + 1.0/4.0*(-u[3] + _c156*z[1])*_c157 + 1.0/4.0*(-u[3] + _c156*z[3])*_c157)*z[6] + (-1.0/8.0*pow(z[1], 2)*_c162 - 1.0/8.0*pow(z[2], 2)*_c165 - 1.0/8.0*pow(z[3], 2)*_c162 - 1.0/8.0*pow(z[4], 2)*_c165)*z[6];
+))*_c151*z[20]*e[12] + (-1.0/4.0*(-u[3] + _c69)*_c164 - 1.0/4.0*(-u[3] + _c92)*_c164 + 1.0/4.0*(-u[3] + _c44)*_c166 + 1.0/4.0*(-u[3] + _c81)*_c166)*z[14] + (-1.0/8.0*pow(z[9], 2)*_c171 - 1.0/8.0*pow(z[10], 2)*_c174 - 1.0/8.0*pow(z[11], 2)*_c171 - 1.0/8.0*pow(z[12], 2)*_c174)*z[14];
     (void)t; (void)z; (void)e; (void)u; (void)p;
 }
 
@@ -2506,8 +2874,8 @@ static void engine_full_energies(double t, const double *z, const engine_full_pa
 {
     const double _c0 = p->R_g*p->T;
     const double _c1 = pow(p->B, 2);
-    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[8]), 2));
-    const double _c3 = cos(z[8]);
+    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[16]), 2));
+    const double _c3 = cos(z[16]);
     const double _c4 = p->l_1*_c3;
     const double _c5 = p->l_1 + p->l_2 + _c2;
     const double _c6 = 3.141592653589793*_c1;
@@ -2517,8 +2885,9 @@ static void engine_full_energies(double t, const double *z, const engine_full_pa
     const double _c10 = (1.0/(1.0/4.0*(_c4 + _c5)*_c6 + _c7));
     const double _c11 = p->R_g*p->T*_c10;
     E[0] = 1.0/2.0*(pow(z[0], 2)/p->V_i)*_c0;
-    E[1] = 1.0/2.0*pow(z[1], 2)*_c9 + 1.0/2.0*pow(z[2], 2)*_c11 + 1.0/2.0*pow(z[3], 2)*_c9 + 1.0/2.0*pow(z[4], 2)*_c11;
-    E[2] = 1.0/2.0*(pow(z[5], 2)/p->V_e)*_c0;
+    E[1] = 1.0/2.0*((pow(z[5], 2) + pow(z[6], 2) + pow(z[7], 2) + pow(z[8], 2))/p->V_port)*_c0;
+    E[2] = 1.0/2.0*pow(z[9], 2)*_c9 + 1.0/2.0*pow(z[10], 2)*_c11 + 1.0/2.0*pow(z[11], 2)*_c9 + 1.0/2.0*pow(z[12], 2)*_c11;
+    E[3] = 1.0/2.0*(pow(z[13], 2)/p->V_e)*_c0;
     (void)t; (void)z; (void)p; (void)E;
 }
 
@@ -2526,33 +2895,40 @@ static void engine_full_energies(double t, const double *z, const engine_full_pa
 static void engine_full_gradients(double t, const double *z, const engine_full_params *p, double *e)
 {
     const double _c0 = p->R_g*p->T;
-    const double _c1 = pow(p->B, 2);
-    const double _c2 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[8]), 2));
-    const double _c3 = cos(z[8]);
-    const double _c4 = p->l_1*_c3;
-    const double _c5 = p->l_1 + p->l_2 + _c2;
-    const double _c6 = 3.141592653589793*_c1;
-    const double _c7 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c6*p->l_1;
-    const double _c8 = (1.0/(1.0/4.0*(-_c4 + _c5)*_c6 + _c7));
-    const double _c9 = p->R_g*p->T*_c8;
-    const double _c10 = (1.0/(1.0/4.0*(_c4 + _c5)*_c6 + _c7));
+    const double _c1 = (1.0/p->V_port);
+    const double _c2 = p->R_g*p->T*_c1;
+    const double _c3 = pow(p->B, 2);
+    const double _c4 = -sqrt(pow(p->l_2, 2) - pow(p->l_1, 2)*pow(sin(z[16]), 2));
+    const double _c5 = cos(z[16]);
+    const double _c6 = p->l_1*_c5;
+    const double _c7 = p->l_1 + p->l_2 + _c4;
+    const double _c8 = 3.141592653589793*_c3;
+    const double _c9 = 1.0/2.0*(1.0/(-1 + p->r_c))*_c8*p->l_1;
+    const double _c10 = (1.0/(1.0/4.0*(-_c6 + _c7)*_c8 + _c9));
     const double _c11 = p->R_g*p->T*_c10;
+    const double _c12 = (1.0/(1.0/4.0*(_c6 + _c7)*_c8 + _c9));
+    const double _c13 = p->R_g*p->T*_c12;
     e[0] = (1.0/p->V_i)*_c0*z[0];
-    e[1] = _c9*z[1];
-    e[2] = _c11*z[2];
-    e[3] = _c9*z[3];
-    e[4] = _c11*z[4];
-    e[5] = (1.0/p->V_e)*_c0*z[5];
+    e[5] = _c2*z[5];
+    e[6] = _c2*z[6];
+    e[7] = _c2*z[7];
+    e[8] = _c2*z[8];
+    e[9] = _c11*z[9];
+    e[10] = _c13*z[10];
+    e[11] = _c11*z[11];
+    e[12] = _c13*z[12];
+    e[13] = (1.0/p->V_e)*_c0*z[13];
     (void)t; (void)z; (void)p; (void)e;
 }
 
 /* The stores with a stored energy: first state, entries, index in engine_full_energies. */
 static const int pogc_stores[][3] = {
     { 0, 1, 0 },
-    { 1, 4, 1 },
-    { 5, 1, 2 },
+    { 5, 4, 1 },
+    { 9, 4, 2 },
+    { 13, 1, 3 },
 };
-enum { POGC_N_STORES = 3, POGC_N_ENERGIES = 3 > 0 ? 3 : 1 };
+enum { POGC_N_STORES = 4, POGC_N_ENERGIES = 4 > 0 ? 4 : 1 };
 
 /* The midpoint and the stores' power variables over a step: dE/dq at the midpoint (scheme 0), or the
    discrete gradient (scheme 1; Itoh-Abe: one entry of q at a time, exact for E(q1) - E(q0)). */
@@ -2627,12 +3003,16 @@ int engine_full_step_implicit(double t, double h, double *z, const double *u, co
                                     double *supplied, double *dissipated, int *worst, double *stalled)
 {
     enum { N = ENGINE_FULL_N_STATES, NZ = ENGINE_FULL_N_Z, NU = (ENGINE_FULL_N_INPUTS > 0 ? ENGINE_FULL_N_INPUTS : 1) };
-    double um[NU], L[N * N], z1[NZ], r[NZ], shifted[NZ], r_shifted[NZ], J[NZ * NZ], dz[NZ], w[NZ];
+    /* each state's nominal size, the least a difference and a change are of: a flow that starts at 0 holds
+       rounding (1e-20) after a step, and neither a difference of that nor a change relative to it means anything */
+    static const double nominal[NZ] = { 0.0009061571919650165, 0.02, 0.02, 0.02, 0.02, 5.436943151790099e-05, 5.436943151790099e-05, 5.436943151790099e-05, 5.436943151790099e-05, 1.7127349301099984e-05, 0.00017983716766154984, 1.7127349301099984e-05, 0.00017983716766154984, 0.0018126330004910787, 83.77580409572782, 1.0, 1.0, 0.00016270981836044986, 0.00016270981836044986, 0.00016270981836044986, 0.00016270981836044986 };
+    double um[NU], L[N * N], z1[NZ], r[NZ], shifted[NZ], r_shifted[NZ], J[NZ * NZ], dz[NZ], w[NZ], reach[NZ];
     double zm[NZ], e[N], books[2], last[NZ] = {0.0}, scaled_dz[NZ], previous = INFINITY, change = INFINITY;
     engine_full_params pm;
     int i, j, iteration, converged = 0;
     for (i = 0; i < NZ; ++i) { /* each state's size: over the run when the caller keeps it, else its value */
         w[i] = size != NULL && size[i] > fabs(z[i]) ? size[i] : fabs(z[i]);
+        reach[i] = w[i] > nominal[i] ? w[i] : nominal[i]; /* what a difference and a change are of */
     }
     pogc_drive_at(t + h / 2, u, p, drive, context, um, &pm);
     engine_full_L(&pm, L);
@@ -2643,9 +3023,9 @@ int engine_full_step_implicit(double t, double h, double *z, const double *u, co
     for (iteration = 0; iteration < 50; ++iteration) {
         pogc_residual(t + h / 2, h, z, z1, um, &pm, L, scheme, w, r);
         for (j = 0; j < NZ; ++j) {
-            /* a difference of sqrt(eps) of the state's size (1 only for a state that has been 0 all along) */
-            double typical = fabs(z1[j]) > w[j] ? fabs(z1[j]) : w[j];
-            double delta = 1.4901161193847656e-08 * (typical > 0.0 ? typical : 1.0);
+            /* a difference of sqrt(eps) of the state's size */
+            double typical = fabs(z1[j]) > reach[j] ? fabs(z1[j]) : reach[j];
+            double delta = 1.4901161193847656e-08 * typical;
             for (i = 0; i < NZ; ++i) {
                 shifted[i] = z1[i];
             }
@@ -2665,7 +3045,7 @@ int engine_full_step_implicit(double t, double h, double *z, const double *u, co
         *worst = 0;
         for (i = 0; i < NZ; ++i) {
             /* of the state's size */
-            double scaled = fabs(dz[i]) / (fabs(z[i]) + fabs(z1[i] + dz[i]) + w[i] + 1e-300);
+            double scaled = fabs(dz[i]) / (fabs(z[i]) + fabs(z1[i] + dz[i]) + reach[i] + 1e-300);
             if (scaled > change) {
                 change = scaled;
                 *worst = i;
@@ -2676,7 +3056,7 @@ int engine_full_step_implicit(double t, double h, double *z, const double *u, co
                where there is none, the full steps stay large and the step still fails */
             double turn = 0.0, now = 0.0, before = 0.0, factor;
             for (i = 0; i < NZ; ++i) {
-                scaled_dz[i] = dz[i] / (fabs(z[i]) + fabs(z1[i]) + w[i] + 1e-300);
+                scaled_dz[i] = dz[i] / (fabs(z[i]) + fabs(z1[i]) + reach[i] + 1e-300);
                 turn += scaled_dz[i] * last[i];
                 now += scaled_dz[i] * scaled_dz[i];
                 before += last[i] * last[i];

@@ -8,11 +8,11 @@
 #ifndef POGC_ENGINE_FULL_H
 #define POGC_ENGINE_FULL_H
 
-#define ENGINE_FULL_N_STATES 7
-#define ENGINE_FULL_N_Z 9
+#define ENGINE_FULL_N_STATES 15
+#define ENGINE_FULL_N_Z 21
 #define ENGINE_FULL_N_INPUTS 4
-#define ENGINE_FULL_N_PARAMS 45
-#define ENGINE_FULL_N_OUTPUTS 14
+#define ENGINE_FULL_N_PARAMS 54
+#define ENGINE_FULL_N_OUTPUTS 15
 
 /* The parameters, with the model's defaults from engine_full_default_params. */
 typedef struct {
@@ -30,6 +30,7 @@ typedef struct {
     double a_0; /* [deg] closed plate angle (choice) */
     double C_Dt; /* [1] throttle discharge coefficient (choice) */
     double A_leak; /* [m^2] closed-throttle leak and idle bypass (choice: with C_Dt, the 13.6 mm^2 the idle air flow needs) */
+    double A_filter; /* [m^2] air filter and intake duct, effective orifice area (bench/full_load.py) */
     double D_iv; /* [m] intake valve head (choice) */
     double D_ev; /* [m] exhaust valve head (choice) */
     double L_iv; /* [m] intake valve lift (choice) */
@@ -37,23 +38,31 @@ typedef struct {
     double C_Dv; /* [1] valve discharge coefficient on the curtain area (choice) */
     double k_ev; /* [1] exhaust valve area factor for the combustion's equivalent mass (choice, below) */
     double IVO; /* [deg] intake opens, 12 deg before gas-exchange TDC (choice in [S9]) */
-    double IVC; /* [deg] intake closes, 40 deg after BDC (choice in [S9]) */
+    double IVC; /* [deg] intake closes, 71 deg after BDC (bench/full_load.py; [S9]: 40-70) */
     double EVO; /* [deg] exhaust opens, 45 deg before BDC (choice in [S9]) */
     double EVC; /* [deg] exhaust closes, 12 deg after gas-exchange TDC (choice in [S9]) */
     double A_tail; /* [m^2] tailpipe and muffler, effective area (choice) */
+    double l_run; /* [m] intake runner length (bench/full_load.py) */
+    double D_run; /* [m] intake runner bore (choice) */
+    double R_run; /* [Pa*s/kg] intake runner wall friction, linearised (bench/full_load.py) */
+    double V_port; /* [m^3] intake port volume behind the valve (choice) */
     double Q_HV; /* [J/kg] fuel lower heating value [S12] */
     double AFR; /* [1] stoichiometric air-fuel ratio [S8] */
     double lambda_r; /* [1] relative air-fuel ratio (choice: stoichiometric) */
     double eta_cb; /* [1] combustion efficiency [S14] */
-    double q_wall; /* [1] share of the heat lost to the walls, eq. (8)'s h terms (choice) */
-    double eta_v; /* [1] volumetric efficiency of the trapped charge (choice in [S10]) */
+    double q_wall; /* [1] share of the heat lost to the walls at w_heat, eq. (8)'s h terms (pogc fit: bench/full_load.py --fit) */
+    double x_heat; /* [1] the fall of the wall heat share with speed, (w_heat / omega)^x_heat (bench/full_load.py; Woschni: h ~ w^0.8 over a cycle ~ 1/w gives 0.2) */
+    double w_heat; /* [rpm] speed at which the wall heat share is q_wall */
+    double k_reset; /* [1] how fast a cylinder's count of drawn air empties in the exhaust stroke, per radian (choice) */
     double a_w; /* [1] Wiebe efficiency factor [S12][S13] */
     double m_w; /* [1] Wiebe form factor [S12][S13] */
     double SOC_wot; /* [deg] start of combustion from 20 deg open, before firing TDC (choice in [S5]) */
     double SOC_idle; /* [deg] start of combustion at a closed throttle, retarded: the idle's torque reserve (choice: 800 rpm) */
+    double n_idle; /* [rpm] idle speed the ECU holds (choice: [S1]) */
+    double k_spark; /* [deg/rpm] idle speed control: spark retard per rpm above n_idle (choice) */
     double burn_deg; /* [deg] combustion duration (choice) */
     double J_e; /* [kg*m^2] crank, flywheel and clutch, engine only (choice, from [S5][S6][S8]) */
-    double k_f; /* [1] share of Heywood's fmep applied as rubbing friction (choice) */
+    double k_f; /* [1] share of Heywood's fmep applied as rubbing friction (pogc fit: bench/full_load.py --fit) */
     double n_cut; /* [rpm] overrun fuel cut-off: no fuel at a closed throttle above this speed (choice) */
     double n_resume; /* [rpm] the fuel comes back below this speed, once cut (choice: the cut's hysteresis) */
     double tau_fuel; /* [s] how fast the injectors stop and start (choice) */

@@ -299,7 +299,7 @@ static int run(const run_options *o, const engine_full_params *params, double *u
             return fail("cannot write", o->csv);
         }
     }
-    fputs("t [s],P_i [kg],P_c[0] [kg],P_c[1] [kg],P_c[2] [kg],P_c[3] [kg],P_e [kg],omega_m [rad/s],fuel [1],theta [rad],y_alpha,y_burn,y_tau_load,y_P_amb,air_flow [kg/s],speed_rpm [rpm],p_manifold [Pa],p_exhaust [Pa],torque [N*m],friction_torque [N*m],p_cylinder[0] [Pa],p_cylinder[1] [Pa],p_cylinder[2] [Pa],p_cylinder[3] [Pa],E,P_diss,P_in,W_in,W_diss" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
+    fputs("t [s],P_i [kg],runner[0] [kg/s],runner[1] [kg/s],runner[2] [kg/s],runner[3] [kg/s],P_p[0] [kg],P_p[1] [kg],P_p[2] [kg],P_p[3] [kg],P_c[0] [kg],P_c[1] [kg],P_c[2] [kg],P_c[3] [kg],P_e [kg],omega_m [rad/s],fuel [1],theta [rad],air[0] [kg],air[1] [kg],air[2] [kg],air[3] [kg],y_alpha,y_burn,y_tau_load,y_P_amb,air_flow [kg/s],speed_rpm [rpm],p_manifold [Pa],p_exhaust [Pa],torque [N*m],friction_torque [N*m],p_cylinder[0] [Pa],p_cylinder[1] [Pa],p_cylinder[2] [Pa],p_cylinder[3] [Pa],pumping_power [W],E,P_diss,P_in,W_in,W_diss" "\n", out);  /* each column's unit in the header, as pogc simulate writes it */
     status = engine_full_run(params, u, NULL, signals, n_signals, o->t_end, o->dt,
                    strcmp(o->method, "rk4") == 0 ? ENGINE_FULL_RK4
                    : strcmp(o->method, "midpoint") == 0 ? ENGINE_FULL_MIDPOINT

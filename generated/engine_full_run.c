@@ -165,7 +165,7 @@ static void emit(double t, const double *z, const double *u, const engine_full_p
 
 /* each state's nominal size s (its initial value's magnitude at the defaults, 1 where that is 0): atol is
    relative to it, so that a state of 1e-5 kg is held as closely as one of 1e5 Pa */
-static const double pogc_nominal[ENGINE_FULL_N_Z] = { 0.0009061571919650165, 1.7127349301099984e-05, 0.00017983716766154984, 1.7127349301099984e-05, 0.00017983716766154984, 0.0018126330004910787, 83.77580409572782, 1.0, 1.0 };
+static const double pogc_nominal[ENGINE_FULL_N_Z] = { 0.0009061571919650165, 0.02, 0.02, 0.02, 0.02, 5.436943151790099e-05, 5.436943151790099e-05, 5.436943151790099e-05, 5.436943151790099e-05, 1.7127349301099984e-05, 0.00017983716766154984, 1.7127349301099984e-05, 0.00017983716766154984, 0.0018126330004910787, 83.77580409572782, 1.0, 1.0, 0.00016270981836044986, 0.00016270981836044986, 0.00016270981836044986, 0.00016270981836044986 };
 
 static void inputs_at(double t, const double *base, const engine_full_params *params, signal_set *set,
                       double *u_t, engine_full_params *p_t)

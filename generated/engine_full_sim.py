@@ -23,14 +23,26 @@ import numpy
 
 # Layout of the vectors used below:
 #   z[0] = P_i
-#   z[1] = P_c[0]
-#   z[2] = P_c[1]
-#   z[3] = P_c[2]
-#   z[4] = P_c[3]
-#   z[5] = P_e
-#   z[6] = omega_m
-#   z[7] = fuel
-#   z[8] = theta
+#   z[1] = runner[0]
+#   z[2] = runner[1]
+#   z[3] = runner[2]
+#   z[4] = runner[3]
+#   z[5] = P_p[0]
+#   z[6] = P_p[1]
+#   z[7] = P_p[2]
+#   z[8] = P_p[3]
+#   z[9] = P_c[0]
+#   z[10] = P_c[1]
+#   z[11] = P_c[2]
+#   z[12] = P_c[3]
+#   z[13] = P_e
+#   z[14] = omega_m
+#   z[15] = fuel
+#   z[16] = theta
+#   z[17] = air[0]
+#   z[18] = air[1]
+#   z[19] = air[2]
+#   z[20] = air[3]
 #   u[0] = alpha
 #   u[1] = burn
 #   u[2] = tau_load
@@ -49,52 +61,61 @@ import numpy
 #   p[11] = a_0
 #   p[12] = C_Dt
 #   p[13] = A_leak
-#   p[14] = D_iv
-#   p[15] = D_ev
-#   p[16] = L_iv
-#   p[17] = L_ev
-#   p[18] = C_Dv
-#   p[19] = k_ev
-#   p[20] = IVO
-#   p[21] = IVC
-#   p[22] = EVO
-#   p[23] = EVC
-#   p[24] = A_tail
-#   p[25] = Q_HV
-#   p[26] = AFR
-#   p[27] = lambda_r
-#   p[28] = eta_cb
-#   p[29] = q_wall
-#   p[30] = eta_v
-#   p[31] = a_w
-#   p[32] = m_w
-#   p[33] = SOC_wot
-#   p[34] = SOC_idle
-#   p[35] = burn_deg
-#   p[36] = J_e
-#   p[37] = k_f
-#   p[38] = n_cut
-#   p[39] = n_resume
-#   p[40] = tau_fuel
-#   p[41] = J_dyno
-#   p[42] = omega_0
-#   p[43] = p_i0
-#   p[44] = p_e0
+#   p[14] = A_filter
+#   p[15] = D_iv
+#   p[16] = D_ev
+#   p[17] = L_iv
+#   p[18] = L_ev
+#   p[19] = C_Dv
+#   p[20] = k_ev
+#   p[21] = IVO
+#   p[22] = IVC
+#   p[23] = EVO
+#   p[24] = EVC
+#   p[25] = A_tail
+#   p[26] = l_run
+#   p[27] = D_run
+#   p[28] = R_run
+#   p[29] = V_port
+#   p[30] = Q_HV
+#   p[31] = AFR
+#   p[32] = lambda_r
+#   p[33] = eta_cb
+#   p[34] = q_wall
+#   p[35] = x_heat
+#   p[36] = w_heat
+#   p[37] = k_reset
+#   p[38] = a_w
+#   p[39] = m_w
+#   p[40] = SOC_wot
+#   p[41] = SOC_idle
+#   p[42] = n_idle
+#   p[43] = k_spark
+#   p[44] = burn_deg
+#   p[45] = J_e
+#   p[46] = k_f
+#   p[47] = n_cut
+#   p[48] = n_resume
+#   p[49] = tau_fuel
+#   p[50] = J_dyno
+#   p[51] = omega_0
+#   p[52] = p_i0
+#   p[53] = p_e0
 
 MODEL = "engine_full"
-STATES = ('P_i', 'P_c[0]', 'P_c[1]', 'P_c[2]', 'P_c[3]', 'P_e', 'omega_m')
-KINEMATIC = ('fuel', 'theta')
+STATES = ('P_i', 'runner[0]', 'runner[1]', 'runner[2]', 'runner[3]', 'P_p[0]', 'P_p[1]', 'P_p[2]', 'P_p[3]', 'P_c[0]', 'P_c[1]', 'P_c[2]', 'P_c[3]', 'P_e', 'omega_m')
+KINEMATIC = ('fuel', 'theta', 'air[0]', 'air[1]', 'air[2]', 'air[3]')
 Z_NAMES = STATES + KINEMATIC
 INPUTS = ('alpha', 'burn', 'tau_load', 'P_amb')
-PARAMS = ('R_g', 'T', 'gamma', 'Pi_lin', 'B', 'l_1', 'l_2', 'r_c', 'V_i', 'V_e', 'D_th', 'a_0', 'C_Dt', 'A_leak', 'D_iv', 'D_ev', 'L_iv', 'L_ev', 'C_Dv', 'k_ev', 'IVO', 'IVC', 'EVO', 'EVC', 'A_tail', 'Q_HV', 'AFR', 'lambda_r', 'eta_cb', 'q_wall', 'eta_v', 'a_w', 'm_w', 'SOC_wot', 'SOC_idle', 'burn_deg', 'J_e', 'k_f', 'n_cut', 'n_resume', 'tau_fuel', 'J_dyno', 'omega_0', 'p_i0', 'p_e0')
-OUTPUTS = ('y_alpha', 'y_burn', 'y_tau_load', 'y_P_amb', 'air_flow', 'speed_rpm', 'p_manifold', 'p_exhaust', 'torque', 'friction_torque', 'p_cylinder[0]', 'p_cylinder[1]', 'p_cylinder[2]', 'p_cylinder[3]')
-N_STATES = 7
-N_Z = 9
+PARAMS = ('R_g', 'T', 'gamma', 'Pi_lin', 'B', 'l_1', 'l_2', 'r_c', 'V_i', 'V_e', 'D_th', 'a_0', 'C_Dt', 'A_leak', 'A_filter', 'D_iv', 'D_ev', 'L_iv', 'L_ev', 'C_Dv', 'k_ev', 'IVO', 'IVC', 'EVO', 'EVC', 'A_tail', 'l_run', 'D_run', 'R_run', 'V_port', 'Q_HV', 'AFR', 'lambda_r', 'eta_cb', 'q_wall', 'x_heat', 'w_heat', 'k_reset', 'a_w', 'm_w', 'SOC_wot', 'SOC_idle', 'n_idle', 'k_spark', 'burn_deg', 'J_e', 'k_f', 'n_cut', 'n_resume', 'tau_fuel', 'J_dyno', 'omega_0', 'p_i0', 'p_e0')
+OUTPUTS = ('y_alpha', 'y_burn', 'y_tau_load', 'y_P_amb', 'air_flow', 'speed_rpm', 'p_manifold', 'p_exhaust', 'torque', 'friction_torque', 'p_cylinder[0]', 'p_cylinder[1]', 'p_cylinder[2]', 'p_cylinder[3]', 'pumping_power')
+N_STATES = 15
+N_Z = 21
 # each state's nominal size (its initial value's magnitude at the defaults, 1 where that is 0): the adaptive
 # method's atol is relative to it
-NOMINAL = numpy.array([0.0009061571919650165, 1.7127349301099984e-05, 0.00017983716766154984, 1.7127349301099984e-05, 0.00017983716766154984, 0.0018126330004910787, 83.77580409572782, 1.0, 1.0], dtype=float)
+NOMINAL = numpy.array([0.0009061571919650165, 0.02, 0.02, 0.02, 0.02, 5.436943151790099e-05, 5.436943151790099e-05, 5.436943151790099e-05, 5.436943151790099e-05, 1.7127349301099984e-05, 0.00017983716766154984, 1.7127349301099984e-05, 0.00017983716766154984, 0.0018126330004910787, 83.77580409572782, 1.0, 1.0, 0.00016270981836044986, 0.00016270981836044986, 0.00016270981836044986, 0.00016270981836044986], dtype=float)
 N_INPUTS = 4
-N_PARAMS = 45
+N_PARAMS = 54
 
 DEFAULT_PARAMS = {
     "R_g": 287.0,  # [J/(kg*K)] gas constant of air [S6][S8]
@@ -111,30 +132,39 @@ DEFAULT_PARAMS = {
     "a_0": 7.0,  # [deg] closed plate angle (choice)
     "C_Dt": 0.8,  # [1] throttle discharge coefficient (choice)
     "A_leak": 1.7e-05,  # [m^2] closed-throttle leak and idle bypass (choice: with C_Dt, the 13.6 mm^2 the idle air flow needs)
-    "D_iv": 0.036,  # [m] intake valve head (choice)
+    "A_filter": 0.00061,  # [m^2] air filter and intake duct, effective orifice area (bench/full_load.py)
+    "D_iv": 0.035,  # [m] intake valve head (choice)
     "D_ev": 0.03,  # [m] exhaust valve head (choice)
     "L_iv": 0.0095,  # [m] intake valve lift (choice)
     "L_ev": 0.0085,  # [m] exhaust valve lift (choice)
     "C_Dv": 0.65,  # [1] valve discharge coefficient on the curtain area (choice)
-    "k_ev": 3.0,  # [1] exhaust valve area factor for the combustion's equivalent mass (choice, below)
+    "k_ev": 5.2,  # [1] exhaust valve area factor for the combustion's equivalent mass (choice, below)
     "IVO": -12.0,  # [deg] intake opens, 12 deg before gas-exchange TDC (choice in [S9])
-    "IVC": 220.0,  # [deg] intake closes, 40 deg after BDC (choice in [S9])
+    "IVC": 251.0,  # [deg] intake closes, 71 deg after BDC (bench/full_load.py; [S9]: 40-70)
     "EVO": -225.0,  # [deg] exhaust opens, 45 deg before BDC (choice in [S9])
     "EVC": 12.0,  # [deg] exhaust closes, 12 deg after gas-exchange TDC (choice in [S9])
     "A_tail": 0.004,  # [m^2] tailpipe and muffler, effective area (choice)
+    "l_run": 0.255,  # [m] intake runner length (bench/full_load.py)
+    "D_run": 0.04,  # [m] intake runner bore (choice)
+    "R_run": 48500.0,  # [Pa*s/kg] intake runner wall friction, linearised (bench/full_load.py)
+    "V_port": 0.00015,  # [m^3] intake port volume behind the valve (choice)
     "Q_HV": 44000000.0,  # [J/kg] fuel lower heating value [S12]
     "AFR": 14.7,  # [1] stoichiometric air-fuel ratio [S8]
     "lambda_r": 1.0,  # [1] relative air-fuel ratio (choice: stoichiometric)
     "eta_cb": 0.95,  # [1] combustion efficiency [S14]
-    "q_wall": 0.3,  # [1] share of the heat lost to the walls, eq. (8)'s h terms (choice)
-    "eta_v": 0.85,  # [1] volumetric efficiency of the trapped charge (choice in [S10])
+    "q_wall": 0.309,  # [1] share of the heat lost to the walls at w_heat, eq. (8)'s h terms (pogc fit: bench/full_load.py --fit)
+    "x_heat": 0.19,  # [1] the fall of the wall heat share with speed, (w_heat / omega)^x_heat (bench/full_load.py; Woschni: h ~ w^0.8 over a cycle ~ 1/w gives 0.2)
+    "w_heat": 2800.0,  # [rpm] speed at which the wall heat share is q_wall
+    "k_reset": 20.0,  # [1] how fast a cylinder's count of drawn air empties in the exhaust stroke, per radian (choice)
     "a_w": 5.0,  # [1] Wiebe efficiency factor [S12][S13]
     "m_w": 2.0,  # [1] Wiebe form factor [S12][S13]
     "SOC_wot": -20.0,  # [deg] start of combustion from 20 deg open, before firing TDC (choice in [S5])
-    "SOC_idle": 42.0,  # [deg] start of combustion at a closed throttle, retarded: the idle's torque reserve (choice: 800 rpm)
+    "SOC_idle": 24.0,  # [deg] start of combustion at a closed throttle, retarded: the idle's torque reserve (choice: 800 rpm)
+    "n_idle": 800.0,  # [rpm] idle speed the ECU holds (choice: [S1])
+    "k_spark": 0.5,  # [deg/rpm] idle speed control: spark retard per rpm above n_idle (choice)
     "burn_deg": 50.0,  # [deg] combustion duration (choice)
     "J_e": 0.15,  # [kg*m^2] crank, flywheel and clutch, engine only (choice, from [S5][S6][S8])
-    "k_f": 0.8,  # [1] share of Heywood's fmep applied as rubbing friction (choice)
+    "k_f": 0.815,  # [1] share of Heywood's fmep applied as rubbing friction (pogc fit: bench/full_load.py --fit)
     "n_cut": 1300.0,  # [rpm] overrun fuel cut-off: no fuel at a closed throttle above this speed (choice)
     "n_resume": 1100.0,  # [rpm] the fuel comes back below this speed, once cut (choice: the cut's hysteresis)
     "tau_fuel": 0.01,  # [s] how fast the injectors stop and start (choice)
@@ -172,13 +202,15 @@ def initial_state(p):
     p = numpy.asarray(p, dtype=float)
     _c0 = p[0]**(-1.0)
     _c1 = p[1]**(-1.0)
-    _c2 = p[43]*_c0*_c1
-    _c3 = p[4]**2
-    _c4 = (-1 + p[7])**(-1.0)
-    _c5 = numpy.pi*p[5]*_c3*_c4
-    _c6 = 1/2*_c5*p[43]*_c0*_c1
-    _c7 = (1/2*numpy.pi*p[5]*_c3 + 1/2*_c5)*_c2
-    return numpy.array(numpy.broadcast_arrays(_c2*p[8], _c6, _c7, _c6, _c7, p[9]*p[44]*_c0*_c1, 1/30*numpy.pi*p[42], 1, 0), dtype=float)
+    _c2 = p[52]*_c0*_c1
+    _c3 = _c2*p[29]
+    _c4 = p[4]**2
+    _c5 = (-1 + p[7])**(-1.0)
+    _c6 = numpy.pi*p[5]*p[52]*_c4*_c0*_c1
+    _c7 = 1/2*_c6*_c5
+    _c8 = (1/2*numpy.pi*p[5]*_c4 + 1/2*numpy.pi*p[5]*_c4*_c5)*_c2
+    _c9 = 1/2*_c6
+    return numpy.array(numpy.broadcast_arrays(_c2*p[8], 0, 0, 0, 0, _c3, _c3, _c3, _c3, _c7, _c8, _c7, _c8, p[9]*p[53]*_c0*_c1, 1/30*numpy.pi*p[51], 1, 0, _c9, _c9, _c9, _c9), dtype=float)
 
 
 # ---- the right-hand side ------------------------------------------------------
@@ -191,168 +223,193 @@ def _floats(values):
 def rhs(t, z, u, p):
     """z' for one state (plain floats: the fast path for scipy's solve_ivp)."""
     z, u, p = _floats(z), _floats(u), _floats(p)
-    _c0 = math.sqrt(p[0])
-    _c1 = math.sqrt(p[1])
-    _c2 = 1/p[8]
-    _c3 = math.pi*p[20]
-    _c4 = -1/180*_c3
-    _c5 = math.pi*p[21]
-    _c6 = 1/(_c4 + 1/180*_c5)
-    _c7 = 1/2*z[8]
-    _c8 = math.cos(_c7)
-    _c9 = -_c8
-    _c10 = math.sin(_c7)
-    _c11 = math.atan2(_c9, _c10)
-    _c12 = 2*_c11
-    _c13 = math.pi*_c6
-    _c14 = 360*_c11
-    _c15 = ((1/2*(1 - math.cos(2*(_c12 + _c4)*_c13))*p[16]) if (_c5 > _c14) and (_c3 < _c14) else (0))
-    _c16 = math.sqrt(2)
-    _c17 = 1/p[2]
-    _c18 = p[3]**_c17
-    _c19 = math.sqrt(p[2])
-    _c20 = -1 + p[2]
-    _c21 = 1/_c20
-    _c22 = _c17*_c20
-    _c23 = math.sqrt((1 - p[3]**_c22)*_c21)
-    _c24 = 1/(1 - p[3])
-    _c25 = 1/z[0]
-    _c26 = p[4]**2
-    _c27 = math.sin(z[8])
-    _c28 = p[6]**2 - p[5]**2*_c27**2
-    _c29 = -math.sqrt(_c28)
-    _c30 = math.cos(z[8])
-    _c31 = p[5]*_c30
-    _c32 = p[5] + p[6] + _c29
-    _c33 = math.pi*_c26
-    _c34 = math.pi*p[5]*_c26
-    _c35 = 1/2*1/(-1 + p[7])*_c34
-    _c36 = 1/4*(_c31 + _c32)*_c33 + _c35
-    _c37 = 1/_c36
-    _c38 = z[4]*p[8]*_c25*_c37
-    _c39 = _c16*_c18*_c19*_c23*_c24
-    _c40 = _c16*_c19
-    _c41 = (2/(1 + p[2]))**(p[2]*_c21)
-    _c42 = (_c41**_c17*math.sqrt((1 - _c41**_c22)*_c21))*_c40
-    _c43 = math.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
-    _c44 = z[0]*p[0]*p[1]*_c2
-    _c45 = p[0]*p[1]*_c37
-    _c46 = _c45*z[4]
-    _c47 = 1/z[4]
-    _c48 = z[0]*_c47*_c2*_c36
-    _c49 = (((((1 - _c38)*_c39) if (p[3] < _c38) else ((((math.sqrt((1 - _c38**_c22)*_c21)*_c38**_c17)*_c40) if (_c41 < _c38) else (_c42))))*_c43*_c15) if (_c44 >= _c46) else (-(math.pi*(((1 - _c48)*_c39) if (p[3] < _c48) else ((((math.sqrt((1 - _c48**_c22)*_c21)*_c48**_c17)*_c40) if (_c41 < _c48) else (_c42)))))*z[4]*p[18]*p[14]*_c0*_c1*_c37*_c15))
-    _c50 = -_c10
-    _c51 = math.atan2(_c50, _c9)
-    _c52 = 2*_c51
-    _c53 = 360*_c51
-    _c54 = ((1/2*(1 - math.cos(2*(_c52 + _c4)*_c13))*p[16]) if (_c5 > _c53) and (_c3 < _c53) else (0))
-    _c55 = 1/4*(-_c31 + _c32)*_c33 + _c35
-    _c56 = 1/_c55
-    _c57 = z[1]*p[8]*_c25*_c56
-    _c58 = p[0]*p[1]*_c56
-    _c59 = _c58*z[1]
-    _c60 = 1/z[1]
-    _c61 = z[0]*_c60*_c2*_c55
-    _c62 = (((((1 - _c57)*_c39) if (p[3] < _c57) else ((((math.sqrt((1 - _c57**_c22)*_c21)*_c57**_c17)*_c40) if (_c41 < _c57) else (_c42))))*_c43*_c54) if (_c44 >= _c59) else (-(math.pi*(((1 - _c61)*_c39) if (p[3] < _c61) else ((((math.sqrt((1 - _c61**_c22)*_c21)*_c61**_c17)*_c40) if (_c41 < _c61) else (_c42)))))*z[1]*p[18]*p[14]*_c0*_c1*_c56*_c54))
-    _c63 = math.atan2(_c8, _c50)
-    _c64 = 2*_c63
-    _c65 = 360*_c63
-    _c66 = ((1/2*(1 - math.cos(2*(_c64 + _c4)*_c13))*p[16]) if (_c5 > _c65) and (_c3 < _c65) else (0))
-    _c67 = z[2]*p[8]*_c25*_c37
-    _c68 = _c45*z[2]
-    _c69 = 1/z[2]
-    _c70 = z[0]*_c69*_c2*_c36
-    _c71 = (((((1 - _c67)*_c39) if (p[3] < _c67) else ((((math.sqrt((1 - _c67**_c22)*_c21)*_c67**_c17)*_c40) if (_c41 < _c67) else (_c42))))*_c43*_c66) if (_c44 >= _c68) else (-(math.pi*(((1 - _c70)*_c39) if (p[3] < _c70) else ((((math.sqrt((1 - _c70**_c22)*_c21)*_c70**_c17)*_c40) if (_c41 < _c70) else (_c42)))))*z[2]*p[18]*p[14]*_c0*_c1*_c37*_c66))
-    _c72 = math.atan2(_c10, _c8)
-    _c73 = 2*_c72
-    _c74 = 360*_c72
-    _c75 = ((1/2*(1 - math.cos(2*(_c73 + _c4)*_c13))*p[16]) if (_c5 > _c74) and (_c3 < _c74) else (0))
-    _c76 = z[3]*p[8]*_c25*_c56
-    _c77 = _c58*z[3]
-    _c78 = 1/z[3]
-    _c79 = z[0]*_c78*_c2*_c55
-    _c80 = (((((1 - _c76)*_c39) if (p[3] < _c76) else ((((math.sqrt((1 - _c76**_c22)*_c21)*_c76**_c17)*_c40) if (_c41 < _c76) else (_c42))))*_c43*_c75) if (_c44 >= _c77) else (-(math.pi*(((1 - _c79)*_c39) if (p[3] < _c79) else ((((math.sqrt((1 - _c79**_c22)*_c21)*_c79**_c17)*_c40) if (_c41 < _c79) else (_c42)))))*z[3]*p[18]*p[14]*_c0*_c1*_c56*_c75))
-    _c81 = 1/math.sqrt(p[0])
-    _c82 = 1/math.sqrt(p[1])
-    _c83 = math.pi*p[11]
-    _c84 = 1/180*_c83
-    _c85 = math.pi*u[0]
-    _c86 = 1/180*_c85
-    _c87 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos(min((1/2)*math.pi, max(_c84, _c86)))/math.cos(_c84))
-    _c88 = 1/u[3]
-    _c89 = z[0]*p[0]*p[1]*_c88*_c2
-    _c90 = u[3]*_c81*_c82
-    _c91 = 1/p[0]
-    _c92 = 1/p[1]
-    _c93 = u[3]*p[8]*_c25*_c91*_c92
-    _c94 = math.pi*p[22]
-    _c95 = -1/180*_c94
-    _c96 = math.pi*p[23]
-    _c97 = 1/(_c95 + 1/180*_c96)
-    _c98 = math.pi*_c97
-    _c99 = ((1/2*(1 - math.cos(2*(_c52 + _c95)*_c98))*p[17]) if (_c96 > _c53) and (_c94 < _c53) else (0))
-    _c100 = 1/p[9]
-    _c101 = z[5]*_c60*_c100*_c55
-    _c102 = z[5]*p[0]*p[1]*_c100
-    _c103 = 1/z[5]
-    _c104 = z[1]*p[9]*_c103*_c56
-    _c105 = math.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c100
-    _c106 = (((math.pi*(((1 - _c101)*_c39) if (p[3] < _c101) else ((((math.sqrt((1 - _c101**_c22)*_c21)*_c101**_c17)*_c40) if (_c41 < _c101) else (_c42)))))*z[1]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c99) if (_c102 <= _c59) else (-(((1 - _c104)*_c39) if (p[3] < _c104) else ((((math.sqrt((1 - _c104**_c22)*_c21)*_c104**_c17)*_c40) if (_c41 < _c104) else (_c42))))*_c105*_c99))
-    _c107 = 1/p[26]
-    _c108 = 1/p[27]
-    _c109 = 1 - p[29]
-    _c110 = 1/2*_c34 + _c35
-    _c111 = 1/math.pi
-    _c112 = 1/p[35]
-    _c113 = -1/180*math.pi*p[34]
-    _c114 = -(_c113 + 1/180*math.pi*p[33])*min(1, max(0, 180/13*(-1/180*_c83 + _c86)*_c111))
-    _c115 = _c114 + _c113
-    _c116 = _c73 + _c115
-    _c117 = _c111*_c112*_c116
-    _c118 = 180*_c117
-    _c119 = 1 + p[32]
-    _c120 = p[31]*_c111*_c112*_c119
-    _c121 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110
-    _c122 = ((1/2*(1 - math.cos(2*(_c64 + _c95)*_c98))*p[17]) if (_c96 > _c65) and (_c94 < _c65) else (0))
-    _c123 = z[5]*_c69*_c100*_c36
-    _c124 = z[2]*p[9]*_c103*_c37
-    _c125 = (((math.pi*(((1 - _c123)*_c39) if (p[3] < _c123) else ((((math.sqrt((1 - _c123**_c22)*_c21)*_c123**_c17)*_c40) if (_c41 < _c123) else (_c42)))))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c122) if (_c102 <= _c68) else (-(((1 - _c124)*_c39) if (p[3] < _c124) else ((((math.sqrt((1 - _c124**_c22)*_c21)*_c124**_c17)*_c40) if (_c41 < _c124) else (_c42))))*_c105*_c122))
-    _c126 = _c12 + _c115
-    _c127 = _c111*_c112*_c126
+    _c0 = 1/math.sqrt(p[0])
+    _c1 = 1/math.sqrt(p[1])
+    _c2 = math.pi*p[11]
+    _c3 = 1/180*_c2
+    _c4 = math.pi*u[0]
+    _c5 = 1/180*_c4
+    _c6 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos(min((1/2)*math.pi, max(_c3, _c5)))/math.cos(_c3))
+    _c7 = 1/math.sqrt(p[14]**2 + p[12]**2*_c6**2)
+    _c8 = math.sqrt(2)
+    _c9 = 1/p[2]
+    _c10 = p[3]**_c9
+    _c11 = math.sqrt(p[2])
+    _c12 = -1 + p[2]
+    _c13 = 1/_c12
+    _c14 = _c9*_c12
+    _c15 = math.sqrt((1 - p[3]**_c14)*_c13)
+    _c16 = 1/(1 - p[3])
+    _c17 = 1/u[3]
+    _c18 = 1/p[8]
+    _c19 = z[0]*p[0]*p[1]*_c17*_c18
+    _c20 = _c8*_c10*_c11*_c15*_c16
+    _c21 = _c8*_c11
+    _c22 = (2/(1 + p[2]))**(p[2]*_c13)
+    _c23 = (_c22**_c9*math.sqrt((1 - _c22**_c14)*_c13))*_c21
+    _c24 = p[14]*p[12]*_c7*_c6
+    _c25 = z[0]*p[0]*p[1]*_c18
+    _c26 = math.sqrt(p[0])
+    _c27 = math.sqrt(p[1])
+    _c28 = 1/z[0]
+    _c29 = 1/p[0]
+    _c30 = 1/p[1]
+    _c31 = u[3]*p[8]*_c28*_c29*_c30
+    _c32 = 1/p[29]
+    _c33 = z[5]*p[0]*p[1]*_c32
+    _c34 = z[6]*p[0]*p[1]*_c32
+    _c35 = z[7]*p[0]*p[1]*_c32
+    _c36 = z[8]*p[0]*p[1]*_c32
+    _c37 = math.pi*p[21]
+    _c38 = -1/180*_c37
+    _c39 = math.pi*p[22]
+    _c40 = 1/(_c38 + 1/180*_c39)
+    _c41 = 1/2*z[16]
+    _c42 = math.sin(_c41)
+    _c43 = -_c42
+    _c44 = math.cos(_c41)
+    _c45 = -_c44
+    _c46 = math.atan2(_c43, _c45)
+    _c47 = 2*_c46
+    _c48 = math.pi*_c40
+    _c49 = 360*_c46
+    _c50 = ((1/2*(1 - math.cos(2*(_c47 + _c38)*_c48))*p[17]) if (_c39 > _c49) and (_c37 < _c49) else (0))
+    _c51 = 1/z[5]
+    _c52 = p[4]**2
+    _c53 = math.sin(z[16])
+    _c54 = p[6]**2 - p[5]**2*_c53**2
+    _c55 = -math.sqrt(_c54)
+    _c56 = math.cos(z[16])
+    _c57 = p[5]*_c56
+    _c58 = p[5] + p[6] + _c55
+    _c59 = math.pi*_c52
+    _c60 = 1/2*(math.pi/(-1 + p[7]))*p[5]*_c52
+    _c61 = 1/4*(-_c57 + _c58)*_c59 + _c60
+    _c62 = 1/_c61
+    _c63 = z[9]*p[29]*_c51*_c62
+    _c64 = math.pi*p[19]*p[15]*_c26*_c27*_c50
+    _c65 = p[0]*p[1]*_c62
+    _c66 = _c65*z[9]
+    _c67 = 1/z[9]
+    _c68 = z[5]*_c67*_c32*_c61
+    _c69 = (((((1 - _c63)*_c20) if (p[3] < _c63) else ((((math.sqrt((1 - _c63**_c14)*_c13)*_c63**_c9)*_c21) if (_c22 < _c63) else (_c23))))*_c64*z[5]*_c32) if (_c33 >= _c66) else (-(((1 - _c68)*_c20) if (p[3] < _c68) else ((((math.sqrt((1 - _c68**_c14)*_c13)*_c68**_c9)*_c21) if (_c22 < _c68) else (_c23))))*_c64*z[9]*_c62))
+    _c70 = math.atan2(_c44, _c43)
+    _c71 = 2*_c70
+    _c72 = 360*_c70
+    _c73 = ((1/2*(1 - math.cos(2*(_c71 + _c38)*_c48))*p[17]) if (_c39 > _c72) and (_c37 < _c72) else (0))
+    _c74 = 1/z[6]
+    _c75 = 1/4*(_c57 + _c58)*_c59 + _c60
+    _c76 = 1/_c75
+    _c77 = z[10]*p[29]*_c74*_c76
+    _c78 = math.pi*p[19]*p[15]*_c26*_c27*_c32
+    _c79 = p[0]*p[1]*_c76
+    _c80 = _c79*z[10]
+    _c81 = 1/z[10]
+    _c82 = z[6]*_c81*_c32*_c75
+    _c83 = (((((1 - _c77)*_c20) if (p[3] < _c77) else ((((math.sqrt((1 - _c77**_c14)*_c13)*_c77**_c9)*_c21) if (_c22 < _c77) else (_c23))))*_c78*z[6]*_c73) if (_c34 >= _c80) else (-(math.pi*(((1 - _c82)*_c20) if (p[3] < _c82) else ((((math.sqrt((1 - _c82**_c14)*_c13)*_c82**_c9)*_c21) if (_c22 < _c82) else (_c23)))))*z[10]*p[19]*p[15]*_c26*_c27*_c76*_c73))
+    _c84 = math.atan2(_c42, _c44)
+    _c85 = 2*_c84
+    _c86 = 360*_c84
+    _c87 = ((1/2*(1 - math.cos(2*(_c85 + _c38)*_c48))*p[17]) if (_c39 > _c86) and (_c37 < _c86) else (0))
+    _c88 = 1/z[7]
+    _c89 = z[11]*p[29]*_c88*_c62
+    _c90 = _c65*z[11]
+    _c91 = 1/z[11]
+    _c92 = z[7]*_c91*_c32*_c61
+    _c93 = (((((1 - _c89)*_c20) if (p[3] < _c89) else ((((math.sqrt((1 - _c89**_c14)*_c13)*_c89**_c9)*_c21) if (_c22 < _c89) else (_c23))))*_c78*z[7]*_c87) if (_c35 >= _c90) else (-(math.pi*(((1 - _c92)*_c20) if (p[3] < _c92) else ((((math.sqrt((1 - _c92**_c14)*_c13)*_c92**_c9)*_c21) if (_c22 < _c92) else (_c23)))))*z[11]*p[19]*p[15]*_c26*_c27*_c62*_c87))
+    _c94 = math.atan2(_c45, _c42)
+    _c95 = 2*_c94
+    _c96 = 360*_c94
+    _c97 = ((1/2*(1 - math.cos(2*(_c95 + _c38)*_c48))*p[17]) if (_c39 > _c96) and (_c37 < _c96) else (0))
+    _c98 = 1/z[8]
+    _c99 = z[12]*p[29]*_c98*_c76
+    _c100 = _c79*z[12]
+    _c101 = 1/z[12]
+    _c102 = z[8]*_c101*_c32*_c75
+    _c103 = (((((1 - _c99)*_c20) if (p[3] < _c99) else ((((math.sqrt((1 - _c99**_c14)*_c13)*_c99**_c9)*_c21) if (_c22 < _c99) else (_c23))))*_c78*z[8]*_c97) if (_c36 >= _c100) else (-(math.pi*(((1 - _c102)*_c20) if (p[3] < _c102) else ((((math.sqrt((1 - _c102**_c14)*_c13)*_c102**_c9)*_c21) if (_c22 < _c102) else (_c23)))))*z[12]*p[19]*p[15]*_c26*_c27*_c76*_c97))
+    _c104 = math.pi*p[23]
+    _c105 = -1/180*_c104
+    _c106 = math.pi*p[24]
+    _c107 = 1/(_c105 + 1/180*_c106)
+    _c108 = math.pi*_c107
+    _c109 = ((1/2*(1 - math.cos(2*(_c47 + _c105)*_c108))*p[18]) if (_c106 > _c49) and (_c104 < _c49) else (0))
+    _c110 = 1/p[9]
+    _c111 = z[13]*_c67*_c110*_c61
+    _c112 = z[13]*p[0]*p[1]*_c110
+    _c113 = 1/z[13]
+    _c114 = z[9]*p[9]*_c113*_c62
+    _c115 = math.pi*z[13]*p[19]*p[16]*p[20]*_c26*_c27*_c110
+    _c116 = (((math.pi*(((1 - _c111)*_c20) if (p[3] < _c111) else ((((math.sqrt((1 - _c111**_c14)*_c13)*_c111**_c9)*_c21) if (_c22 < _c111) else (_c23)))))*z[9]*p[19]*p[16]*p[20]*_c26*_c27*_c62*_c109) if (_c112 <= _c66) else (-(((1 - _c114)*_c20) if (p[3] < _c114) else ((((math.sqrt((1 - _c114**_c14)*_c13)*_c114**_c9)*_c21) if (_c22 < _c114) else (_c23))))*_c115*_c109))
+    _c117 = 1/p[31]
+    _c118 = 1/p[32]
+    _c119 = math.pi*p[36]
+    _c120 = 1 - (1/30*1/max(z[14], 1/300*_c119)*_c119)**p[35]*p[34]
+    _c121 = 1/math.pi
+    _c122 = 1/p[44]
+    _c123 = -min((5/18)*math.pi, max(0, 1/6*(z[14] - 1/30*math.pi*p[42])*p[43] + 1/180*math.pi*p[41]))
+    _c124 = -(_c123 + 1/180*math.pi*p[40])*min(1, max(0, 180/13*(-1/180*_c2 + _c5)*_c121))
+    _c125 = _c123 + _c124
+    _c126 = _c85 + _c125
+    _c127 = _c121*_c122*_c126
     _c128 = 180*_c127
-    _c129 = ((1/2*(1 - math.cos(2*(_c73 + _c95)*_c98))*p[17]) if (_c96 > _c74) and (_c94 < _c74) else (0))
-    _c130 = z[5]*_c78*_c100*_c55
-    _c131 = z[3]*p[9]*_c103*_c56
-    _c132 = (((math.pi*(((1 - _c130)*_c39) if (p[3] < _c130) else ((((math.sqrt((1 - _c130**_c22)*_c21)*_c130**_c17)*_c40) if (_c41 < _c130) else (_c42)))))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c129) if (_c102 <= _c77) else (-(((1 - _c131)*_c39) if (p[3] < _c131) else ((((math.sqrt((1 - _c131**_c22)*_c21)*_c131**_c17)*_c40) if (_c41 < _c131) else (_c42))))*_c105*_c129))
-    _c133 = _c52 + _c115
-    _c134 = _c111*_c112*_c133
-    _c135 = 180*_c134
-    _c136 = ((1/2*(1 - math.cos(2*(_c12 + _c95)*_c98))*p[17]) if (_c96 > _c14) and (_c94 < _c14) else (0))
-    _c137 = z[5]*_c47*_c100*_c36
-    _c138 = z[4]*p[9]*_c103*_c37
-    _c139 = (((math.pi*(((1 - _c137)*_c39) if (p[3] < _c137) else ((((math.sqrt((1 - _c137**_c22)*_c21)*_c137**_c17)*_c40) if (_c41 < _c137) else (_c42)))))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c136) if (_c102 <= _c46) else (-(((1 - _c138)*_c39) if (p[3] < _c138) else ((((math.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c40) if (_c41 < _c138) else (_c42))))*_c105*_c136))
-    _c140 = _c64 + _c115
-    _c141 = _c111*_c112*_c140
-    _c142 = 180*_c141
-    _c143 = u[3]*p[9]*_c103*_c91*_c92
-    _c144 = z[5]*p[0]*p[1]*_c88*_c100
-    _c145 = 1/math.sqrt(_c28)
-    _c146 = p[5]*_c145*_c30
-    _c147 = 1 - _c146
-    _c148 = math.pi*p[5]*_c26*_c147*_c27
-    _c149 = 1 + _c146
-    _c150 = math.pi*p[5]*_c26*_c149*_c27
-
+    _c129 = 1 + p[39]
+    _c130 = p[38]*_c121*_c122*_c129
+    _c131 = u[1]*z[15]*z[14]*p[30]*p[33]*_c117*_c29*_c30*_c9*_c118*_c120*_c12
+    _c132 = ((1/2*(1 - math.cos(2*(_c71 + _c105)*_c108))*p[18]) if (_c106 > _c72) and (_c104 < _c72) else (0))
+    _c133 = z[13]*_c81*_c110*_c75
+    _c134 = z[10]*p[9]*_c113*_c76
+    _c135 = (((math.pi*(((1 - _c133)*_c20) if (p[3] < _c133) else ((((math.sqrt((1 - _c133**_c14)*_c13)*_c133**_c9)*_c21) if (_c22 < _c133) else (_c23)))))*z[10]*p[19]*p[16]*p[20]*_c26*_c27*_c76*_c132) if (_c112 <= _c80) else (-(((1 - _c134)*_c20) if (p[3] < _c134) else ((((math.sqrt((1 - _c134**_c14)*_c13)*_c134**_c9)*_c21) if (_c22 < _c134) else (_c23))))*_c115*_c132))
+    _c136 = _c95 + _c125
+    _c137 = _c121*_c122*_c136
+    _c138 = 180*_c137
+    _c139 = ((1/2*(1 - math.cos(2*(_c85 + _c105)*_c108))*p[18]) if (_c106 > _c86) and (_c104 < _c86) else (0))
+    _c140 = z[13]*_c91*_c110*_c61
+    _c141 = z[11]*p[9]*_c113*_c62
+    _c142 = (((math.pi*(((1 - _c140)*_c20) if (p[3] < _c140) else ((((math.sqrt((1 - _c140**_c14)*_c13)*_c140**_c9)*_c21) if (_c22 < _c140) else (_c23)))))*z[11]*p[19]*p[16]*p[20]*_c26*_c27*_c62*_c139) if (_c112 <= _c90) else (-(((1 - _c141)*_c20) if (p[3] < _c141) else ((((math.sqrt((1 - _c141**_c14)*_c13)*_c141**_c9)*_c21) if (_c22 < _c141) else (_c23))))*_c115*_c139))
+    _c143 = _c47 + _c125
+    _c144 = _c121*_c122*_c143
+    _c145 = 180*_c144
+    _c146 = ((1/2*(1 - math.cos(2*(_c95 + _c105)*_c108))*p[18]) if (_c106 > _c96) and (_c104 < _c96) else (0))
+    _c147 = z[13]*_c101*_c110*_c75
+    _c148 = z[12]*p[9]*_c113*_c76
+    _c149 = (((math.pi*(((1 - _c147)*_c20) if (p[3] < _c147) else ((((math.sqrt((1 - _c147**_c14)*_c13)*_c147**_c9)*_c21) if (_c22 < _c147) else (_c23)))))*z[12]*p[19]*p[16]*p[20]*_c26*_c27*_c76*_c146) if (_c112 <= _c100) else (-(((1 - _c148)*_c20) if (p[3] < _c148) else ((((math.sqrt((1 - _c148**_c14)*_c13)*_c148**_c9)*_c21) if (_c22 < _c148) else (_c23))))*_c115*_c146))
+    _c150 = _c71 + _c125
+    _c151 = _c121*_c122*_c150
+    _c152 = 180*_c151
+    _c153 = u[3]*p[9]*_c113*_c29*_c30
+    _c154 = z[13]*p[0]*p[1]*_c17*_c110
+    _c155 = 1/math.sqrt(_c54)
+    _c156 = p[5]*_c155*_c56
+    _c157 = 1 - _c156
+    _c158 = math.pi*p[5]*_c52*_c157*_c53
+    _c159 = 1 + _c156
+    _c160 = math.pi*p[5]*_c52*_c159*_c53
+    _c161 = (2/5)*math.pi
+    _c162 = -1/2*math.pi
+    _c163 = -1/12*math.pi
+    _l0 = 4*(1/(math.pi*p[27]**2))*p[26]
     return [
-        (-_c49 - _c62 - _c71 - _c80 + (((((1 - _c89)*_c39) if (p[3] < _c89) else ((((math.sqrt((1 - _c89**_c22)*_c21)*_c89**_c17)*_c40) if (_c89 > _c41) else (_c42))))*_c90*p[12]*_c87) if (u[3] >= _c44) else (-(((1 - _c93)*_c39) if (p[3] < _c93) else ((((math.sqrt((1 - _c93**_c22)*_c21)*_c93**_c17)*_c40) if (_c93 > _c41) else (_c42))))*z[0]*p[12]*_c0*_c1*_c2*_c87))) / (1),
-        (-_c106 + ((180*(_c118**p[32]*math.exp(-_c118**_c119*p[31]))*_c120) if (_c117 > 0) and (_c117 < 1/120) else (0))*_c121 + _c62) / (1),
-        (-_c125 + ((180*(_c128**p[32]*math.exp(-_c128**_c119*p[31]))*_c120) if (_c127 > 0) and (_c127 < 1/120) else (0))*_c121 + _c71) / (1),
-        (-_c132 + ((180*(_c135**p[32]*math.exp(-_c135**_c119*p[31]))*_c120) if (_c134 > 0) and (_c134 < 1/120) else (0))*_c121 + _c80) / (1),
-        (-_c139 + ((180*(_c142**p[32]*math.exp(-_c142**_c119*p[31]))*_c120) if (_c141 > 0) and (_c141 < 1/120) else (0))*_c121 + _c49) / (1),
-        (-(((((1 - _c143)*_c39) if (p[3] < _c143) else ((((math.sqrt((1 - _c143**_c22)*_c21)*_c143**_c17)*_c40) if (_c143 > _c41) else (_c42))))*z[5]*p[24]*_c0*_c1*_c100) if (u[3] <= _c102) else (-(((1 - _c144)*_c39) if (p[3] < _c144) else ((((math.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c40) if (_c144 > _c41) else (_c42))))*_c90*p[24])) + _c106 + _c125 + _c132 + _c139) / (1),
-        (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c111 + (9/200000)*z[6]**2/math.pi**2)*math.tanh(z[6]))*p[37]*p[5]*_c26 - 1/4*(-u[3] + _c68)*_c148 - 1/4*(-u[3] + _c46)*_c148 + 1/4*(-u[3] + _c59)*_c150 + 1/4*(-u[3] + _c77)*_c150) / (p[41] + p[36]),
-        (-z[7] + ((0) if ((z[6] > 1/30*math.pi*p[39]) and (z[7] < 1/2) or (z[6] > 1/30*math.pi*p[38])) and (_c85 < math.pi + _c83) else (1)))/p[40],
-        z[6],
+        (-z[1] - z[2] - z[3] - z[4] + (((((1 - _c19)*_c20) if (p[3] < _c19) else ((((math.sqrt((1 - _c19**_c14)*_c13)*_c19**_c9)*_c21) if (_c19 > _c22) else (_c23))))*_c24*u[3]*_c0*_c1) if (u[3] >= _c25) else (-(((1 - _c31)*_c20) if (p[3] < _c31) else ((((math.sqrt((1 - _c31**_c14)*_c13)*_c31**_c9)*_c21) if (_c31 > _c22) else (_c23))))*_c24*z[0]*_c26*_c27*_c18))) / (1),
+        (-z[1]*p[28] + _c25 - _c33) / (_l0),
+        (-z[2]*p[28] + _c25 - _c34) / (_l0),
+        (-z[3]*p[28] + _c25 - _c35) / (_l0),
+        (-z[4]*p[28] + _c25 - _c36) / (_l0),
+        (z[1] - _c69) / (1),
+        (z[2] - _c83) / (1),
+        (z[3] - _c93) / (1),
+        (z[4] - _c103) / (1),
+        (-_c116 + ((180*(_c128**p[39]*math.exp(-_c128**_c129*p[38]))*_c130) if (_c127 > 0) and (_c127 < 1/120) else (0))*_c131*z[17] + _c69) / (1),
+        (-_c135 + ((180*(_c138**p[39]*math.exp(-_c138**_c129*p[38]))*_c130) if (_c137 > 0) and (_c137 < 1/120) else (0))*_c131*z[18] + _c83) / (1),
+        (-_c142 + ((180*(_c145**p[39]*math.exp(-_c145**_c129*p[38]))*_c130) if (_c144 > 0) and (_c144 < 1/120) else (0))*_c131*z[19] + _c93) / (1),
+        (-_c149 + ((180*(_c152**p[39]*math.exp(-_c152**_c129*p[38]))*_c130) if (_c151 > 0) and (_c151 < 1/120) else (0))*_c131*z[20] + _c103) / (1),
+        (-(((((1 - _c153)*_c20) if (p[3] < _c153) else ((((math.sqrt((1 - _c153**_c14)*_c13)*_c153**_c9)*_c21) if (_c153 > _c22) else (_c23))))*z[13]*p[25]*_c26*_c27*_c110) if (u[3] <= _c112) else (-(((1 - _c154)*_c20) if (p[3] < _c154) else ((((math.sqrt((1 - _c154**_c14)*_c13)*_c154**_c9)*_c21) if (_c154 > _c22) else (_c23))))*u[3]*p[25]*_c0*_c1)) + _c116 + _c135 + _c142 + _c149) / (1),
+        (-u[2] - 50000*((97/100 + 9/2000*z[14]*_c121 + (9/200000)*z[14]**2/math.pi**2)*math.tanh(z[14]))*p[46]*p[5]*_c52 - 1/4*(-u[3] + _c80)*_c158 - 1/4*(-u[3] + _c100)*_c158 + 1/4*(-u[3] + _c66)*_c160 + 1/4*(-u[3] + _c90)*_c160) / (p[50] + p[45]),
+        (-z[15] + ((0) if ((z[14] > 1/30*math.pi*p[48]) and (z[15] < 1/2) or (z[14] > 1/30*math.pi*p[47])) and (_c4 < math.pi + _c2) else (1)))/p[49],
+        z[14],
+        -((1/2 - 1/2*math.cos(_c161 + 24/5*_c46)) if (_c46 > _c162) and (_c46 < _c163) else (0))*z[17]*z[14]*p[37] + _c69,
+        -((1/2 - 1/2*math.cos(_c161 + 24/5*_c70)) if (_c70 > _c162) and (_c70 < _c163) else (0))*z[18]*z[14]*p[37] + _c83,
+        -((1/2 - 1/2*math.cos(_c161 + 24/5*_c84)) if (_c84 > _c162) and (_c84 < _c163) else (0))*z[19]*z[14]*p[37] + _c93,
+        -((1/2 - 1/2*math.cos(_c161 + 24/5*_c94)) if (_c94 > _c162) and (_c94 < _c163) else (0))*z[20]*z[14]*p[37] + _c103,
     ]
 
 
@@ -367,167 +424,192 @@ def rhs_batch(t, z, u, p):
     pattern of the model), vectorised over the batch.
     """
     dz = numpy.zeros((N_Z,) + _batch_shape(z, u, p))
-    _c0 = numpy.sqrt(p[0])
-    _c1 = numpy.sqrt(p[1])
-    _c2 = p[8]**(-1.0)
-    _c3 = numpy.pi*p[20]
-    _c4 = -1/180*_c3
-    _c5 = numpy.pi*p[21]
-    _c6 = (_c4 + 1/180*_c5)**(-1.0)
-    _c7 = 1/2*z[8]
-    _c8 = numpy.cos(_c7)
-    _c9 = -_c8
-    _c10 = numpy.sin(_c7)
-    _c11 = numpy.arctan2(_c9, _c10)
-    _c12 = 2*_c11
-    _c13 = numpy.pi*_c6
-    _c14 = 360*_c11
-    _c15 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c14),numpy.less(_c3, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c4)*_c13))*p[16],0], default=numpy.nan)
-    _c16 = numpy.sqrt(2)
-    _c17 = p[2]**(-1.0)
-    _c18 = p[3]**_c17
-    _c19 = numpy.sqrt(p[2])
-    _c20 = -1 + p[2]
-    _c21 = _c20**(-1.0)
-    _c22 = _c17*_c20
-    _c23 = numpy.sqrt((1 - p[3]**_c22)*_c21)
-    _c24 = (1 - p[3])**(-1.0)
-    _c25 = z[0]**(-1.0)
-    _c26 = p[4]**2
-    _c27 = numpy.sin(z[8])
-    _c28 = p[6]**2 - p[5]**2*_c27**2
-    _c29 = -numpy.sqrt(_c28)
-    _c30 = numpy.cos(z[8])
-    _c31 = p[5]*_c30
-    _c32 = p[5] + p[6] + _c29
-    _c33 = numpy.pi*_c26
-    _c34 = numpy.pi*p[5]*_c26
-    _c35 = 1/2*(-1 + p[7])**(-1.0)*_c34
-    _c36 = 1/4*(_c31 + _c32)*_c33 + _c35
-    _c37 = _c36**(-1.0)
-    _c38 = z[4]*p[8]*_c25*_c37
-    _c39 = _c16*_c18*_c19*_c23*_c24
-    _c40 = _c16*_c19
-    _c41 = (2/(1 + p[2]))**(p[2]*_c21)
-    _c42 = (_c41**_c17*numpy.sqrt((1 - _c41**_c22)*_c21))*_c40
-    _c43 = numpy.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
-    _c44 = z[0]*p[0]*p[1]*_c2
-    _c45 = p[0]*p[1]*_c37
-    _c46 = _c45*z[4]
-    _c47 = z[4]**(-1.0)
-    _c48 = z[0]*_c47*_c2*_c36
-    _c49 = numpy.select([numpy.greater_equal(_c44, _c46),True], [numpy.select([numpy.less(p[3], _c38),True], [(1 - _c38)*_c39,numpy.select([numpy.less(_c41, _c38),True], [(numpy.sqrt((1 - _c38**_c22)*_c21)*_c38**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*_c15,-(numpy.pi*numpy.select([numpy.less(p[3], _c48),True], [(1 - _c48)*_c39,numpy.select([numpy.less(_c41, _c48),True], [(numpy.sqrt((1 - _c48**_c22)*_c21)*_c48**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c0*_c1*_c37*_c15], default=numpy.nan)
-    _c50 = -_c10
-    _c51 = numpy.arctan2(_c50, _c9)
-    _c52 = 2*_c51
-    _c53 = 360*_c51
-    _c54 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c53),numpy.less(_c3, _c53))),True], [1/2*(1 - numpy.cos(2*(_c52 + _c4)*_c13))*p[16],0], default=numpy.nan)
-    _c55 = 1/4*(-_c31 + _c32)*_c33 + _c35
-    _c56 = _c55**(-1.0)
-    _c57 = z[1]*p[8]*_c25*_c56
-    _c58 = p[0]*p[1]*_c56
-    _c59 = _c58*z[1]
-    _c60 = z[1]**(-1.0)
-    _c61 = z[0]*_c60*_c2*_c55
-    _c62 = numpy.select([numpy.greater_equal(_c44, _c59),True], [numpy.select([numpy.less(p[3], _c57),True], [(1 - _c57)*_c39,numpy.select([numpy.less(_c41, _c57),True], [(numpy.sqrt((1 - _c57**_c22)*_c21)*_c57**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*_c54,-(numpy.pi*numpy.select([numpy.less(p[3], _c61),True], [(1 - _c61)*_c39,numpy.select([numpy.less(_c41, _c61),True], [(numpy.sqrt((1 - _c61**_c22)*_c21)*_c61**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c0*_c1*_c56*_c54], default=numpy.nan)
-    _c63 = numpy.arctan2(_c8, _c50)
-    _c64 = 2*_c63
-    _c65 = 360*_c63
-    _c66 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c65),numpy.less(_c3, _c65))),True], [1/2*(1 - numpy.cos(2*(_c64 + _c4)*_c13))*p[16],0], default=numpy.nan)
-    _c67 = z[2]*p[8]*_c25*_c37
-    _c68 = _c45*z[2]
-    _c69 = z[2]**(-1.0)
-    _c70 = z[0]*_c69*_c2*_c36
-    _c71 = numpy.select([numpy.greater_equal(_c44, _c68),True], [numpy.select([numpy.less(p[3], _c67),True], [(1 - _c67)*_c39,numpy.select([numpy.less(_c41, _c67),True], [(numpy.sqrt((1 - _c67**_c22)*_c21)*_c67**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*_c66,-(numpy.pi*numpy.select([numpy.less(p[3], _c70),True], [(1 - _c70)*_c39,numpy.select([numpy.less(_c41, _c70),True], [(numpy.sqrt((1 - _c70**_c22)*_c21)*_c70**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c0*_c1*_c37*_c66], default=numpy.nan)
-    _c72 = numpy.arctan2(_c10, _c8)
-    _c73 = 2*_c72
-    _c74 = 360*_c72
-    _c75 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c74),numpy.less(_c3, _c74))),True], [1/2*(1 - numpy.cos(2*(_c73 + _c4)*_c13))*p[16],0], default=numpy.nan)
-    _c76 = z[3]*p[8]*_c25*_c56
-    _c77 = _c58*z[3]
-    _c78 = z[3]**(-1.0)
-    _c79 = z[0]*_c78*_c2*_c55
-    _c80 = numpy.select([numpy.greater_equal(_c44, _c77),True], [numpy.select([numpy.less(p[3], _c76),True], [(1 - _c76)*_c39,numpy.select([numpy.less(_c41, _c76),True], [(numpy.sqrt((1 - _c76**_c22)*_c21)*_c76**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c43*_c75,-(numpy.pi*numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c39,numpy.select([numpy.less(_c41, _c79),True], [(numpy.sqrt((1 - _c79**_c22)*_c21)*_c79**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c0*_c1*_c56*_c75], default=numpy.nan)
-    _c81 = 1/numpy.sqrt(p[0])
-    _c82 = 1/numpy.sqrt(p[1])
-    _c83 = numpy.pi*p[11]
-    _c84 = 1/180*_c83
-    _c85 = numpy.pi*u[0]
-    _c86 = 1/180*_c85
-    _c87 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c84, _c86)))/numpy.cos(_c84))
-    _c88 = u[3]**(-1.0)
-    _c89 = z[0]*p[0]*p[1]*_c88*_c2
-    _c90 = u[3]*_c81*_c82
-    _c91 = p[0]**(-1.0)
-    _c92 = p[1]**(-1.0)
-    _c93 = u[3]*p[8]*_c25*_c91*_c92
-    _c94 = numpy.pi*p[22]
-    _c95 = -1/180*_c94
-    _c96 = numpy.pi*p[23]
-    _c97 = (_c95 + 1/180*_c96)**(-1.0)
-    _c98 = numpy.pi*_c97
-    _c99 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c53),numpy.less(_c94, _c53))),True], [1/2*(1 - numpy.cos(2*(_c52 + _c95)*_c98))*p[17],0], default=numpy.nan)
-    _c100 = p[9]**(-1.0)
-    _c101 = z[5]*_c60*_c100*_c55
-    _c102 = z[5]*p[0]*p[1]*_c100
-    _c103 = z[5]**(-1.0)
-    _c104 = z[1]*p[9]*_c103*_c56
-    _c105 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c100
-    _c106 = numpy.select([numpy.less_equal(_c102, _c59),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c101),True], [(1 - _c101)*_c39,numpy.select([numpy.less(_c41, _c101),True], [(numpy.sqrt((1 - _c101**_c22)*_c21)*_c101**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c99,-numpy.select([numpy.less(p[3], _c104),True], [(1 - _c104)*_c39,numpy.select([numpy.less(_c41, _c104),True], [(numpy.sqrt((1 - _c104**_c22)*_c21)*_c104**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c99], default=numpy.nan)
-    _c107 = p[26]**(-1.0)
-    _c108 = p[27]**(-1.0)
-    _c109 = 1 - p[29]
-    _c110 = 1/2*_c34 + _c35
-    _c111 = numpy.pi**(-1.0)
-    _c112 = p[35]**(-1.0)
-    _c113 = -1/180*numpy.pi*p[34]
-    _c114 = -(_c113 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c83 + _c86)*_c111))
-    _c115 = _c114 + _c113
-    _c116 = _c73 + _c115
-    _c117 = _c111*_c112*_c116
-    _c118 = 180*_c117
-    _c119 = 1 + p[32]
-    _c120 = p[31]*_c111*_c112*_c119
-    _c121 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c107*_c91*_c92*_c2*_c17*_c108*_c109*_c20*_c110
-    _c122 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c65),numpy.less(_c94, _c65))),True], [1/2*(1 - numpy.cos(2*(_c64 + _c95)*_c98))*p[17],0], default=numpy.nan)
-    _c123 = z[5]*_c69*_c100*_c36
-    _c124 = z[2]*p[9]*_c103*_c37
-    _c125 = numpy.select([numpy.less_equal(_c102, _c68),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c123),True], [(1 - _c123)*_c39,numpy.select([numpy.less(_c41, _c123),True], [(numpy.sqrt((1 - _c123**_c22)*_c21)*_c123**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c122,-numpy.select([numpy.less(p[3], _c124),True], [(1 - _c124)*_c39,numpy.select([numpy.less(_c41, _c124),True], [(numpy.sqrt((1 - _c124**_c22)*_c21)*_c124**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c122], default=numpy.nan)
-    _c126 = _c12 + _c115
-    _c127 = _c111*_c112*_c126
+    _c0 = 1/numpy.sqrt(p[0])
+    _c1 = 1/numpy.sqrt(p[1])
+    _c2 = numpy.pi*p[11]
+    _c3 = 1/180*_c2
+    _c4 = numpy.pi*u[0]
+    _c5 = 1/180*_c4
+    _c6 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c3, _c5)))/numpy.cos(_c3))
+    _c7 = 1/numpy.sqrt(p[14]**2 + p[12]**2*_c6**2)
+    _c8 = numpy.sqrt(2)
+    _c9 = p[2]**(-1.0)
+    _c10 = p[3]**_c9
+    _c11 = numpy.sqrt(p[2])
+    _c12 = -1 + p[2]
+    _c13 = _c12**(-1.0)
+    _c14 = _c9*_c12
+    _c15 = numpy.sqrt((1 - p[3]**_c14)*_c13)
+    _c16 = (1 - p[3])**(-1.0)
+    _c17 = u[3]**(-1.0)
+    _c18 = p[8]**(-1.0)
+    _c19 = z[0]*p[0]*p[1]*_c17*_c18
+    _c20 = _c8*_c10*_c11*_c15*_c16
+    _c21 = _c8*_c11
+    _c22 = (2/(1 + p[2]))**(p[2]*_c13)
+    _c23 = (_c22**_c9*numpy.sqrt((1 - _c22**_c14)*_c13))*_c21
+    _c24 = p[14]*p[12]*_c7*_c6
+    _c25 = z[0]*p[0]*p[1]*_c18
+    _c26 = numpy.sqrt(p[0])
+    _c27 = numpy.sqrt(p[1])
+    _c28 = z[0]**(-1.0)
+    _c29 = p[0]**(-1.0)
+    _c30 = p[1]**(-1.0)
+    _c31 = u[3]*p[8]*_c28*_c29*_c30
+    _c32 = p[29]**(-1.0)
+    _c33 = z[5]*p[0]*p[1]*_c32
+    _c34 = z[6]*p[0]*p[1]*_c32
+    _c35 = z[7]*p[0]*p[1]*_c32
+    _c36 = z[8]*p[0]*p[1]*_c32
+    _c37 = numpy.pi*p[21]
+    _c38 = -1/180*_c37
+    _c39 = numpy.pi*p[22]
+    _c40 = (_c38 + 1/180*_c39)**(-1.0)
+    _c41 = 1/2*z[16]
+    _c42 = numpy.sin(_c41)
+    _c43 = -_c42
+    _c44 = numpy.cos(_c41)
+    _c45 = -_c44
+    _c46 = numpy.arctan2(_c43, _c45)
+    _c47 = 2*_c46
+    _c48 = numpy.pi*_c40
+    _c49 = 360*_c46
+    _c50 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c39, _c49),numpy.less(_c37, _c49))),True], [1/2*(1 - numpy.cos(2*(_c47 + _c38)*_c48))*p[17],0], default=numpy.nan)
+    _c51 = z[5]**(-1.0)
+    _c52 = p[4]**2
+    _c53 = numpy.sin(z[16])
+    _c54 = p[6]**2 - p[5]**2*_c53**2
+    _c55 = -numpy.sqrt(_c54)
+    _c56 = numpy.cos(z[16])
+    _c57 = p[5]*_c56
+    _c58 = p[5] + p[6] + _c55
+    _c59 = numpy.pi*_c52
+    _c60 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c52
+    _c61 = 1/4*(-_c57 + _c58)*_c59 + _c60
+    _c62 = _c61**(-1.0)
+    _c63 = z[9]*p[29]*_c51*_c62
+    _c64 = numpy.pi*p[19]*p[15]*_c26*_c27*_c50
+    _c65 = p[0]*p[1]*_c62
+    _c66 = _c65*z[9]
+    _c67 = z[9]**(-1.0)
+    _c68 = z[5]*_c67*_c32*_c61
+    _c69 = numpy.select([numpy.greater_equal(_c33, _c66),True], [numpy.select([numpy.less(p[3], _c63),True], [(1 - _c63)*_c20,numpy.select([numpy.less(_c22, _c63),True], [(numpy.sqrt((1 - _c63**_c14)*_c13)*_c63**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c64*z[5]*_c32,-numpy.select([numpy.less(p[3], _c68),True], [(1 - _c68)*_c20,numpy.select([numpy.less(_c22, _c68),True], [(numpy.sqrt((1 - _c68**_c14)*_c13)*_c68**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c64*z[9]*_c62], default=numpy.nan)
+    _c70 = numpy.arctan2(_c44, _c43)
+    _c71 = 2*_c70
+    _c72 = 360*_c70
+    _c73 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c39, _c72),numpy.less(_c37, _c72))),True], [1/2*(1 - numpy.cos(2*(_c71 + _c38)*_c48))*p[17],0], default=numpy.nan)
+    _c74 = z[6]**(-1.0)
+    _c75 = 1/4*(_c57 + _c58)*_c59 + _c60
+    _c76 = _c75**(-1.0)
+    _c77 = z[10]*p[29]*_c74*_c76
+    _c78 = numpy.pi*p[19]*p[15]*_c26*_c27*_c32
+    _c79 = p[0]*p[1]*_c76
+    _c80 = _c79*z[10]
+    _c81 = z[10]**(-1.0)
+    _c82 = z[6]*_c81*_c32*_c75
+    _c83 = numpy.select([numpy.greater_equal(_c34, _c80),True], [numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c20,numpy.select([numpy.less(_c22, _c77),True], [(numpy.sqrt((1 - _c77**_c14)*_c13)*_c77**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c78*z[6]*_c73,-(numpy.pi*numpy.select([numpy.less(p[3], _c82),True], [(1 - _c82)*_c20,numpy.select([numpy.less(_c22, _c82),True], [(numpy.sqrt((1 - _c82**_c14)*_c13)*_c82**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[10]*p[19]*p[15]*_c26*_c27*_c76*_c73], default=numpy.nan)
+    _c84 = numpy.arctan2(_c42, _c44)
+    _c85 = 2*_c84
+    _c86 = 360*_c84
+    _c87 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c39, _c86),numpy.less(_c37, _c86))),True], [1/2*(1 - numpy.cos(2*(_c85 + _c38)*_c48))*p[17],0], default=numpy.nan)
+    _c88 = z[7]**(-1.0)
+    _c89 = z[11]*p[29]*_c88*_c62
+    _c90 = _c65*z[11]
+    _c91 = z[11]**(-1.0)
+    _c92 = z[7]*_c91*_c32*_c61
+    _c93 = numpy.select([numpy.greater_equal(_c35, _c90),True], [numpy.select([numpy.less(p[3], _c89),True], [(1 - _c89)*_c20,numpy.select([numpy.less(_c22, _c89),True], [(numpy.sqrt((1 - _c89**_c14)*_c13)*_c89**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c78*z[7]*_c87,-(numpy.pi*numpy.select([numpy.less(p[3], _c92),True], [(1 - _c92)*_c20,numpy.select([numpy.less(_c22, _c92),True], [(numpy.sqrt((1 - _c92**_c14)*_c13)*_c92**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[11]*p[19]*p[15]*_c26*_c27*_c62*_c87], default=numpy.nan)
+    _c94 = numpy.arctan2(_c45, _c42)
+    _c95 = 2*_c94
+    _c96 = 360*_c94
+    _c97 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c39, _c96),numpy.less(_c37, _c96))),True], [1/2*(1 - numpy.cos(2*(_c95 + _c38)*_c48))*p[17],0], default=numpy.nan)
+    _c98 = z[8]**(-1.0)
+    _c99 = z[12]*p[29]*_c98*_c76
+    _c100 = _c79*z[12]
+    _c101 = z[12]**(-1.0)
+    _c102 = z[8]*_c101*_c32*_c75
+    _c103 = numpy.select([numpy.greater_equal(_c36, _c100),True], [numpy.select([numpy.less(p[3], _c99),True], [(1 - _c99)*_c20,numpy.select([numpy.less(_c22, _c99),True], [(numpy.sqrt((1 - _c99**_c14)*_c13)*_c99**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c78*z[8]*_c97,-(numpy.pi*numpy.select([numpy.less(p[3], _c102),True], [(1 - _c102)*_c20,numpy.select([numpy.less(_c22, _c102),True], [(numpy.sqrt((1 - _c102**_c14)*_c13)*_c102**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[12]*p[19]*p[15]*_c26*_c27*_c76*_c97], default=numpy.nan)
+    _c104 = numpy.pi*p[23]
+    _c105 = -1/180*_c104
+    _c106 = numpy.pi*p[24]
+    _c107 = (_c105 + 1/180*_c106)**(-1.0)
+    _c108 = numpy.pi*_c107
+    _c109 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c106, _c49),numpy.less(_c104, _c49))),True], [1/2*(1 - numpy.cos(2*(_c47 + _c105)*_c108))*p[18],0], default=numpy.nan)
+    _c110 = p[9]**(-1.0)
+    _c111 = z[13]*_c67*_c110*_c61
+    _c112 = z[13]*p[0]*p[1]*_c110
+    _c113 = z[13]**(-1.0)
+    _c114 = z[9]*p[9]*_c113*_c62
+    _c115 = numpy.pi*z[13]*p[19]*p[16]*p[20]*_c26*_c27*_c110
+    _c116 = numpy.select([numpy.less_equal(_c112, _c66),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c111),True], [(1 - _c111)*_c20,numpy.select([numpy.less(_c22, _c111),True], [(numpy.sqrt((1 - _c111**_c14)*_c13)*_c111**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[9]*p[19]*p[16]*p[20]*_c26*_c27*_c62*_c109,-numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c20,numpy.select([numpy.less(_c22, _c114),True], [(numpy.sqrt((1 - _c114**_c14)*_c13)*_c114**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c115*_c109], default=numpy.nan)
+    _c117 = p[31]**(-1.0)
+    _c118 = p[32]**(-1.0)
+    _c119 = numpy.pi*p[36]
+    _c120 = 1 - (1/30*numpy.maximum(z[14], 1/300*_c119)**(-1.0)*_c119)**p[35]*p[34]
+    _c121 = numpy.pi**(-1.0)
+    _c122 = p[44]**(-1.0)
+    _c123 = -numpy.minimum((5/18)*numpy.pi, numpy.maximum(0, 1/6*(z[14] - 1/30*numpy.pi*p[42])*p[43] + 1/180*numpy.pi*p[41]))
+    _c124 = -(_c123 + 1/180*numpy.pi*p[40])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c2 + _c5)*_c121))
+    _c125 = _c123 + _c124
+    _c126 = _c85 + _c125
+    _c127 = _c121*_c122*_c126
     _c128 = 180*_c127
-    _c129 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c74),numpy.less(_c94, _c74))),True], [1/2*(1 - numpy.cos(2*(_c73 + _c95)*_c98))*p[17],0], default=numpy.nan)
-    _c130 = z[5]*_c78*_c100*_c55
-    _c131 = z[3]*p[9]*_c103*_c56
-    _c132 = numpy.select([numpy.less_equal(_c102, _c77),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c130),True], [(1 - _c130)*_c39,numpy.select([numpy.less(_c41, _c130),True], [(numpy.sqrt((1 - _c130**_c22)*_c21)*_c130**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c0*_c1*_c56*_c129,-numpy.select([numpy.less(p[3], _c131),True], [(1 - _c131)*_c39,numpy.select([numpy.less(_c41, _c131),True], [(numpy.sqrt((1 - _c131**_c22)*_c21)*_c131**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c129], default=numpy.nan)
-    _c133 = _c52 + _c115
-    _c134 = _c111*_c112*_c133
-    _c135 = 180*_c134
-    _c136 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c96, _c14),numpy.less(_c94, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c95)*_c98))*p[17],0], default=numpy.nan)
-    _c137 = z[5]*_c47*_c100*_c36
-    _c138 = z[4]*p[9]*_c103*_c37
-    _c139 = numpy.select([numpy.less_equal(_c102, _c46),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c137),True], [(1 - _c137)*_c39,numpy.select([numpy.less(_c41, _c137),True], [(numpy.sqrt((1 - _c137**_c22)*_c21)*_c137**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c0*_c1*_c37*_c136,-numpy.select([numpy.less(p[3], _c138),True], [(1 - _c138)*_c39,numpy.select([numpy.less(_c41, _c138),True], [(numpy.sqrt((1 - _c138**_c22)*_c21)*_c138**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c105*_c136], default=numpy.nan)
-    _c140 = _c64 + _c115
-    _c141 = _c111*_c112*_c140
-    _c142 = 180*_c141
-    _c143 = u[3]*p[9]*_c103*_c91*_c92
-    _c144 = z[5]*p[0]*p[1]*_c88*_c100
-    _c145 = 1/numpy.sqrt(_c28)
-    _c146 = p[5]*_c145*_c30
-    _c147 = 1 - _c146
-    _c148 = numpy.pi*p[5]*_c26*_c147*_c27
-    _c149 = 1 + _c146
-    _c150 = numpy.pi*p[5]*_c26*_c149*_c27
-
-    dz[0] = (-_c49 - _c62 - _c71 - _c80 + numpy.select([numpy.greater_equal(u[3], _c44),True], [numpy.select([numpy.less(p[3], _c89),True], [(1 - _c89)*_c39,numpy.select([numpy.greater(_c89, _c41),True], [(numpy.sqrt((1 - _c89**_c22)*_c21)*_c89**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c90*p[12]*_c87,-numpy.select([numpy.less(p[3], _c93),True], [(1 - _c93)*_c39,numpy.select([numpy.greater(_c93, _c41),True], [(numpy.sqrt((1 - _c93**_c22)*_c21)*_c93**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c87], default=numpy.nan)) / (1)
-    dz[1] = (-_c106 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c117, 0),numpy.less(_c117, 1/120))),True], [180*(_c118**p[32]*numpy.exp(-_c118**_c119*p[31]))*_c120,0], default=numpy.nan)*_c121 + _c62) / (1)
-    dz[2] = (-_c125 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c127, 0),numpy.less(_c127, 1/120))),True], [180*(_c128**p[32]*numpy.exp(-_c128**_c119*p[31]))*_c120,0], default=numpy.nan)*_c121 + _c71) / (1)
-    dz[3] = (-_c132 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c134, 0),numpy.less(_c134, 1/120))),True], [180*(_c135**p[32]*numpy.exp(-_c135**_c119*p[31]))*_c120,0], default=numpy.nan)*_c121 + _c80) / (1)
-    dz[4] = (-_c139 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c141, 0),numpy.less(_c141, 1/120))),True], [180*(_c142**p[32]*numpy.exp(-_c142**_c119*p[31]))*_c120,0], default=numpy.nan)*_c121 + _c49) / (1)
-    dz[5] = (-numpy.select([numpy.less_equal(u[3], _c102),True], [numpy.select([numpy.less(p[3], _c143),True], [(1 - _c143)*_c39,numpy.select([numpy.greater(_c143, _c41),True], [(numpy.sqrt((1 - _c143**_c22)*_c21)*_c143**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c100,-numpy.select([numpy.less(p[3], _c144),True], [(1 - _c144)*_c39,numpy.select([numpy.greater(_c144, _c41),True], [(numpy.sqrt((1 - _c144**_c22)*_c21)*_c144**_c17)*_c40,_c42], default=numpy.nan)], default=numpy.nan)*_c90*p[24]], default=numpy.nan) + _c106 + _c125 + _c132 + _c139) / (1)
-    dz[6] = (-u[2] - 50000*((97/100 + 9/2000*z[6]*_c111 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c26 - 1/4*(-u[3] + _c68)*_c148 - 1/4*(-u[3] + _c46)*_c148 + 1/4*(-u[3] + _c59)*_c150 + 1/4*(-u[3] + _c77)*_c150) / (p[41] + p[36])
-    dz[7] = (-z[7] + numpy.select([numpy.logical_and.reduce((numpy.less(_c85, numpy.pi + _c83),numpy.logical_or.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.logical_and.reduce((numpy.less(z[7], 1/2),numpy.greater(z[6], 1/30*numpy.pi*p[39]))))))),True], [0,1], default=numpy.nan))/p[40]
-    dz[8] = z[6]
+    _c129 = 1 + p[39]
+    _c130 = p[38]*_c121*_c122*_c129
+    _c131 = u[1]*z[15]*z[14]*p[30]*p[33]*_c117*_c29*_c30*_c9*_c118*_c120*_c12
+    _c132 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c106, _c72),numpy.less(_c104, _c72))),True], [1/2*(1 - numpy.cos(2*(_c71 + _c105)*_c108))*p[18],0], default=numpy.nan)
+    _c133 = z[13]*_c81*_c110*_c75
+    _c134 = z[10]*p[9]*_c113*_c76
+    _c135 = numpy.select([numpy.less_equal(_c112, _c80),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c133),True], [(1 - _c133)*_c20,numpy.select([numpy.less(_c22, _c133),True], [(numpy.sqrt((1 - _c133**_c14)*_c13)*_c133**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[10]*p[19]*p[16]*p[20]*_c26*_c27*_c76*_c132,-numpy.select([numpy.less(p[3], _c134),True], [(1 - _c134)*_c20,numpy.select([numpy.less(_c22, _c134),True], [(numpy.sqrt((1 - _c134**_c14)*_c13)*_c134**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c115*_c132], default=numpy.nan)
+    _c136 = _c95 + _c125
+    _c137 = _c121*_c122*_c136
+    _c138 = 180*_c137
+    _c139 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c106, _c86),numpy.less(_c104, _c86))),True], [1/2*(1 - numpy.cos(2*(_c85 + _c105)*_c108))*p[18],0], default=numpy.nan)
+    _c140 = z[13]*_c91*_c110*_c61
+    _c141 = z[11]*p[9]*_c113*_c62
+    _c142 = numpy.select([numpy.less_equal(_c112, _c90),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c140),True], [(1 - _c140)*_c20,numpy.select([numpy.less(_c22, _c140),True], [(numpy.sqrt((1 - _c140**_c14)*_c13)*_c140**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[11]*p[19]*p[16]*p[20]*_c26*_c27*_c62*_c139,-numpy.select([numpy.less(p[3], _c141),True], [(1 - _c141)*_c20,numpy.select([numpy.less(_c22, _c141),True], [(numpy.sqrt((1 - _c141**_c14)*_c13)*_c141**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c115*_c139], default=numpy.nan)
+    _c143 = _c47 + _c125
+    _c144 = _c121*_c122*_c143
+    _c145 = 180*_c144
+    _c146 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c106, _c96),numpy.less(_c104, _c96))),True], [1/2*(1 - numpy.cos(2*(_c95 + _c105)*_c108))*p[18],0], default=numpy.nan)
+    _c147 = z[13]*_c101*_c110*_c75
+    _c148 = z[12]*p[9]*_c113*_c76
+    _c149 = numpy.select([numpy.less_equal(_c112, _c100),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c147),True], [(1 - _c147)*_c20,numpy.select([numpy.less(_c22, _c147),True], [(numpy.sqrt((1 - _c147**_c14)*_c13)*_c147**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[12]*p[19]*p[16]*p[20]*_c26*_c27*_c76*_c146,-numpy.select([numpy.less(p[3], _c148),True], [(1 - _c148)*_c20,numpy.select([numpy.less(_c22, _c148),True], [(numpy.sqrt((1 - _c148**_c14)*_c13)*_c148**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c115*_c146], default=numpy.nan)
+    _c150 = _c71 + _c125
+    _c151 = _c121*_c122*_c150
+    _c152 = 180*_c151
+    _c153 = u[3]*p[9]*_c113*_c29*_c30
+    _c154 = z[13]*p[0]*p[1]*_c17*_c110
+    _c155 = 1/numpy.sqrt(_c54)
+    _c156 = p[5]*_c155*_c56
+    _c157 = 1 - _c156
+    _c158 = numpy.pi*p[5]*_c52*_c157*_c53
+    _c159 = 1 + _c156
+    _c160 = numpy.pi*p[5]*_c52*_c159*_c53
+    _c161 = (2/5)*numpy.pi
+    _c162 = -1/2*numpy.pi
+    _c163 = -1/12*numpy.pi
+    _l0 = 4*(1/(numpy.pi*p[27]**2))*p[26]
+    dz[0] = (-z[1] - z[2] - z[3] - z[4] + numpy.select([numpy.greater_equal(u[3], _c25),True], [numpy.select([numpy.less(p[3], _c19),True], [(1 - _c19)*_c20,numpy.select([numpy.greater(_c19, _c22),True], [(numpy.sqrt((1 - _c19**_c14)*_c13)*_c19**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c24*u[3]*_c0*_c1,-numpy.select([numpy.less(p[3], _c31),True], [(1 - _c31)*_c20,numpy.select([numpy.greater(_c31, _c22),True], [(numpy.sqrt((1 - _c31**_c14)*_c13)*_c31**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c24*z[0]*_c26*_c27*_c18], default=numpy.nan)) / (1)
+    dz[1] = (-z[1]*p[28] + _c25 - _c33) / (_l0)
+    dz[2] = (-z[2]*p[28] + _c25 - _c34) / (_l0)
+    dz[3] = (-z[3]*p[28] + _c25 - _c35) / (_l0)
+    dz[4] = (-z[4]*p[28] + _c25 - _c36) / (_l0)
+    dz[5] = (z[1] - _c69) / (1)
+    dz[6] = (z[2] - _c83) / (1)
+    dz[7] = (z[3] - _c93) / (1)
+    dz[8] = (z[4] - _c103) / (1)
+    dz[9] = (-_c116 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c127, 0),numpy.less(_c127, 1/120))),True], [180*(_c128**p[39]*numpy.exp(-_c128**_c129*p[38]))*_c130,0], default=numpy.nan)*_c131*z[17] + _c69) / (1)
+    dz[10] = (-_c135 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c137, 0),numpy.less(_c137, 1/120))),True], [180*(_c138**p[39]*numpy.exp(-_c138**_c129*p[38]))*_c130,0], default=numpy.nan)*_c131*z[18] + _c83) / (1)
+    dz[11] = (-_c142 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c144, 0),numpy.less(_c144, 1/120))),True], [180*(_c145**p[39]*numpy.exp(-_c145**_c129*p[38]))*_c130,0], default=numpy.nan)*_c131*z[19] + _c93) / (1)
+    dz[12] = (-_c149 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c151, 0),numpy.less(_c151, 1/120))),True], [180*(_c152**p[39]*numpy.exp(-_c152**_c129*p[38]))*_c130,0], default=numpy.nan)*_c131*z[20] + _c103) / (1)
+    dz[13] = (-numpy.select([numpy.less_equal(u[3], _c112),True], [numpy.select([numpy.less(p[3], _c153),True], [(1 - _c153)*_c20,numpy.select([numpy.greater(_c153, _c22),True], [(numpy.sqrt((1 - _c153**_c14)*_c13)*_c153**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*z[13]*p[25]*_c26*_c27*_c110,-numpy.select([numpy.less(p[3], _c154),True], [(1 - _c154)*_c20,numpy.select([numpy.greater(_c154, _c22),True], [(numpy.sqrt((1 - _c154**_c14)*_c13)*_c154**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*u[3]*p[25]*_c0*_c1], default=numpy.nan) + _c116 + _c135 + _c142 + _c149) / (1)
+    dz[14] = (-u[2] - 50000*((97/100 + 9/2000*z[14]*_c121 + (9/200000)*z[14]**2/numpy.pi**2)*numpy.tanh(z[14]))*p[46]*p[5]*_c52 - 1/4*(-u[3] + _c80)*_c158 - 1/4*(-u[3] + _c100)*_c158 + 1/4*(-u[3] + _c66)*_c160 + 1/4*(-u[3] + _c90)*_c160) / (p[50] + p[45])
+    dz[15] = (-z[15] + numpy.select([numpy.logical_and.reduce((numpy.less(_c4, numpy.pi + _c2),numpy.logical_or.reduce((numpy.greater(z[14], 1/30*numpy.pi*p[47]),numpy.logical_and.reduce((numpy.less(z[15], 1/2),numpy.greater(z[14], 1/30*numpy.pi*p[48]))))))),True], [0,1], default=numpy.nan))/p[49]
+    dz[16] = z[14]
+    dz[17] = -numpy.select([numpy.logical_and.reduce((numpy.greater(_c46, _c162),numpy.less(_c46, _c163))),True], [1/2 - 1/2*numpy.cos(_c161 + 24/5*_c46),0], default=numpy.nan)*z[17]*z[14]*p[37] + _c69
+    dz[18] = -numpy.select([numpy.logical_and.reduce((numpy.greater(_c70, _c162),numpy.less(_c70, _c163))),True], [1/2 - 1/2*numpy.cos(_c161 + 24/5*_c70),0], default=numpy.nan)*z[18]*z[14]*p[37] + _c83
+    dz[19] = -numpy.select([numpy.logical_and.reduce((numpy.greater(_c84, _c162),numpy.less(_c84, _c163))),True], [1/2 - 1/2*numpy.cos(_c161 + 24/5*_c84),0], default=numpy.nan)*z[19]*z[14]*p[37] + _c93
+    dz[20] = -numpy.select([numpy.logical_and.reduce((numpy.greater(_c94, _c162),numpy.less(_c94, _c163))),True], [1/2 - 1/2*numpy.cos(_c161 + 24/5*_c94),0], default=numpy.nan)*z[20]*z[14]*p[37] + _c103
     return dz
 
 
@@ -537,14 +619,22 @@ def L_matrix(p, shape=()):
     """The energy matrix L (N_STATES, N_STATES, *batch)."""
     p = numpy.asarray(p, dtype=float)
     L = numpy.zeros((N_STATES, N_STATES) + numpy.broadcast_shapes(shape, numpy.shape(p)[1:]))
-
+    _l0 = 4*(1/(numpy.pi*p[27]**2))*p[26]
     L[0, 0] = 1
-    L[1, 1] = 1
-    L[2, 2] = 1
-    L[3, 3] = 1
-    L[4, 4] = 1
+    L[1, 1] = _l0
+    L[2, 2] = _l0
+    L[3, 3] = _l0
+    L[4, 4] = _l0
     L[5, 5] = 1
-    L[6, 6] = p[41] + p[36]
+    L[6, 6] = 1
+    L[7, 7] = 1
+    L[8, 8] = 1
+    L[9, 9] = 1
+    L[10, 10] = 1
+    L[11, 11] = 1
+    L[12, 12] = 1
+    L[13, 13] = 1
+    L[14, 14] = p[50] + p[45]
     return L
 
 
@@ -553,6 +643,26 @@ def A_matrix(t, z, p):
     z, p = numpy.asarray(z, dtype=float), numpy.asarray(p, dtype=float)
     A = numpy.zeros((N_STATES, N_STATES) + _batch_shape(z, p))
 
+    A[0, 1] = -1
+    A[0, 2] = -1
+    A[0, 3] = -1
+    A[0, 4] = -1
+    A[1, 0] = 1
+    A[1, 1] = -p[28]
+    A[1, 5] = -1
+    A[2, 0] = 1
+    A[2, 2] = -p[28]
+    A[2, 6] = -1
+    A[3, 0] = 1
+    A[3, 3] = -p[28]
+    A[3, 7] = -1
+    A[4, 0] = 1
+    A[4, 4] = -p[28]
+    A[4, 8] = -1
+    A[5, 1] = 1
+    A[6, 2] = 1
+    A[7, 3] = 1
+    A[8, 4] = 1
     return A
 
 
@@ -561,6 +671,10 @@ def A_s_matrix(t, z, p):
     z, p = numpy.asarray(z, dtype=float), numpy.asarray(p, dtype=float)
     A_s = numpy.zeros((N_STATES, N_STATES) + _batch_shape(z, p))
 
+    A_s[1, 1] = -p[28]
+    A_s[2, 2] = -p[28]
+    A_s[3, 3] = -p[28]
+    A_s[4, 4] = -p[28]
     return A_s
 
 
@@ -569,7 +683,7 @@ def B_matrix(t, z, p):
     z, p = numpy.asarray(z, dtype=float), numpy.asarray(p, dtype=float)
     B = numpy.zeros((N_STATES, N_INPUTS) + _batch_shape(z, p))
 
-    B[6, 2] = -1
+    B[14, 2] = -1
     return B
 
 
@@ -588,7 +702,7 @@ def outputs(t, z, u, p):
     _c9 = _c4*_c7
     _c10 = numpy.sqrt((1 - p[3]**_c9)*_c8)
     _c11 = (1 - p[3])**(-1.0)
-    _c12 = z[5]**(-1.0)
+    _c12 = z[13]**(-1.0)
     _c13 = p[0]**(-1.0)
     _c14 = p[1]**(-1.0)
     _c15 = u[3]*p[9]*_c12*_c13*_c14
@@ -596,377 +710,429 @@ def outputs(t, z, u, p):
     _c17 = _c3*_c6
     _c18 = (2/(1 + p[2]))**(p[2]*_c8)
     _c19 = (_c18**_c4*numpy.sqrt((1 - _c18**_c9)*_c8))*_c17
-    _c20 = z[5]*p[0]*p[1]*_c2
+    _c20 = z[13]*p[0]*p[1]*_c2
     _c21 = 1/numpy.sqrt(p[0])
     _c22 = 1/numpy.sqrt(p[1])
     _c23 = u[3]**(-1.0)
-    _c24 = z[5]*p[0]*p[1]*_c23*_c2
-    _c25 = u[3]*_c21*_c22
-    _c26 = 1/180*numpy.pi*p[11]
-    _c27 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c26, 1/180*numpy.pi*u[0])))/numpy.cos(_c26))
-    _c28 = p[8]**(-1.0)
-    _c29 = z[0]*p[0]*p[1]*_c23*_c28
-    _c30 = z[0]*p[0]*p[1]*_c28
-    _c31 = z[0]**(-1.0)
-    _c32 = u[3]*p[8]*_c31*_c13*_c14
-    _c33 = numpy.select([numpy.greater_equal(u[3], _c30),True], [numpy.select([numpy.less(p[3], _c29),True], [(1 - _c29)*_c16,numpy.select([numpy.greater(_c29, _c18),True], [(numpy.sqrt((1 - _c29**_c9)*_c8)*_c29**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[12]*_c27,-numpy.select([numpy.less(p[3], _c32),True], [(1 - _c32)*_c16,numpy.select([numpy.greater(_c32, _c18),True], [(numpy.sqrt((1 - _c32**_c9)*_c8)*_c32**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c28*_c27], default=numpy.nan)
-    _c34 = numpy.pi**(-1.0)
-    _c35 = z[6]*_c34
-    _c36 = p[4]**2
-    _c37 = numpy.sin(z[8])
-    _c38 = p[6]**2 - p[5]**2*_c37**2
-    _c39 = 1/numpy.sqrt(_c38)
-    _c40 = numpy.cos(z[8])
-    _c41 = p[5]*_c39*_c40
-    _c42 = 1 - _c41
-    _c43 = -numpy.sqrt(_c38)
-    _c44 = p[5]*_c40
-    _c45 = p[5] + p[6] + _c43
-    _c46 = numpy.pi*_c36
-    _c47 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c36
-    _c48 = (1/4*(_c44 + _c45)*_c46 + _c47)**(-1.0)
-    _c49 = p[0]*p[1]*_c48
-    _c50 = _c49*z[2]
-    _c51 = numpy.pi*p[5]*_c36*_c42*_c37
-    _c52 = _c49*z[4]
-    _c53 = 1 + _c41
-    _c54 = (1/4*(-_c44 + _c45)*_c46 + _c47)**(-1.0)
-    _c55 = p[0]*p[1]*_c54
-    _c56 = _c55*z[1]
-    _c57 = numpy.pi*p[5]*_c36*_c53*_c37
-    _c58 = _c55*z[3]
-    return numpy.array(numpy.broadcast_arrays(0, 0, -z[6], -numpy.select([numpy.less_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c15),True], [(1 - _c15)*_c16,numpy.select([numpy.greater(_c15, _c18),True], [(numpy.sqrt((1 - _c15**_c9)*_c8)*_c15**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c2,-numpy.select([numpy.less(p[3], _c24),True], [(1 - _c24)*_c16,numpy.select([numpy.greater(_c24, _c18),True], [(numpy.sqrt((1 - _c24**_c9)*_c8)*_c24**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c25*p[24]], default=numpy.nan) + _c33, _c33, 30*_c35, _c30, _c20, -1/4*(-u[3] + _c50)*_c51 - 1/4*(-u[3] + _c52)*_c51 + 1/4*(-u[3] + _c56)*_c57 + 1/4*(-u[3] + _c58)*_c57, 50000*((97/100 + 9/2000*_c35 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c36, _c56, _c50, _c58, _c52), dtype=float)
+    _c24 = z[13]*p[0]*p[1]*_c23*_c2
+    _c25 = 1/180*numpy.pi*p[11]
+    _c26 = (1/2)*numpy.pi
+    _c27 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum(_c26, numpy.maximum(_c25, 1/180*numpy.pi*u[0])))/numpy.cos(_c25))
+    _c28 = 1/numpy.sqrt(p[14]**2 + p[12]**2*_c27**2)
+    _c29 = p[8]**(-1.0)
+    _c30 = z[0]*p[0]*p[1]*_c23*_c29
+    _c31 = p[14]*p[12]*_c28*_c27
+    _c32 = z[0]*p[0]*p[1]*_c29
+    _c33 = z[0]**(-1.0)
+    _c34 = u[3]*p[8]*_c33*_c13*_c14
+    _c35 = numpy.select([numpy.greater_equal(u[3], _c32),True], [numpy.select([numpy.less(p[3], _c30),True], [(1 - _c30)*_c16,numpy.select([numpy.greater(_c30, _c18),True], [(numpy.sqrt((1 - _c30**_c9)*_c8)*_c30**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c31*u[3]*_c21*_c22,-numpy.select([numpy.less(p[3], _c34),True], [(1 - _c34)*_c16,numpy.select([numpy.greater(_c34, _c18),True], [(numpy.sqrt((1 - _c34**_c9)*_c8)*_c34**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*_c31*z[0]*_c0*_c1*_c29], default=numpy.nan)
+    _c36 = numpy.pi**(-1.0)
+    _c37 = z[14]*_c36
+    _c38 = p[4]**2
+    _c39 = numpy.sin(z[16])
+    _c40 = p[6]**2 - p[5]**2*_c39**2
+    _c41 = 1/numpy.sqrt(_c40)
+    _c42 = numpy.cos(z[16])
+    _c43 = p[5]*_c41*_c42
+    _c44 = 1 - _c43
+    _c45 = -numpy.sqrt(_c40)
+    _c46 = p[5]*_c42
+    _c47 = p[5] + p[6] + _c45
+    _c48 = numpy.pi*_c38
+    _c49 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c38
+    _c50 = (1/4*(_c46 + _c47)*_c48 + _c49)**(-1.0)
+    _c51 = p[0]*p[1]*_c50
+    _c52 = _c51*z[10]
+    _c53 = -u[3] + _c52
+    _c54 = numpy.pi*p[5]*_c38*_c44*_c53*_c39
+    _c55 = _c51*z[12]
+    _c56 = -u[3] + _c55
+    _c57 = numpy.pi*p[5]*_c38*_c44*_c56*_c39
+    _c58 = 1 + _c43
+    _c59 = (1/4*(-_c46 + _c47)*_c48 + _c49)**(-1.0)
+    _c60 = p[0]*p[1]*_c59
+    _c61 = _c60*z[9]
+    _c62 = -u[3] + _c61
+    _c63 = numpy.pi*p[5]*_c38*_c58*_c62*_c39
+    _c64 = _c60*z[11]
+    _c65 = -u[3] + _c64
+    _c66 = numpy.pi*p[5]*_c38*_c58*_c65*_c39
+    _c67 = 1/2*z[16]
+    _c68 = numpy.cos(_c67)
+    _c69 = numpy.sin(_c67)
+    _c70 = -_c69
+    _c71 = numpy.arctan2(_c68, _c70)
+    _c72 = -1/2*numpy.pi
+    _c73 = -_c68
+    _c74 = numpy.arctan2(_c73, _c69)
+    _c75 = numpy.arctan2(_c70, _c73)
+    _c76 = numpy.arctan2(_c69, _c68)
+    return numpy.array(numpy.broadcast_arrays(0, 0, -z[14], -numpy.select([numpy.less_equal(u[3], _c20),True], [numpy.select([numpy.less(p[3], _c15),True], [(1 - _c15)*_c16,numpy.select([numpy.greater(_c15, _c18),True], [(numpy.sqrt((1 - _c15**_c9)*_c8)*_c15**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*z[13]*p[25]*_c0*_c1*_c2,-numpy.select([numpy.less(p[3], _c24),True], [(1 - _c24)*_c16,numpy.select([numpy.greater(_c24, _c18),True], [(numpy.sqrt((1 - _c24**_c9)*_c8)*_c24**_c4)*_c17,_c19], default=numpy.nan)], default=numpy.nan)*u[3]*p[25]*_c21*_c22], default=numpy.nan) + _c35, _c35, 30*_c37, _c32, _c20, -1/4*_c54 - 1/4*_c57 + 1/4*_c63 + 1/4*_c66, 50000*((97/100 + 9/2000*_c37 + (9/200000)*z[14]**2/numpy.pi**2)*numpy.tanh(z[14]))*p[46]*p[5]*_c38, _c61, _c52, _c64, _c55, -1/4*numpy.select([numpy.logical_and.reduce((numpy.greater(_c71, _c72),numpy.less(_c71, _c26))),True], [1,0], default=numpy.nan)*_c54*z[14] - 1/4*numpy.select([numpy.logical_and.reduce((numpy.greater(_c74, _c72),numpy.less(_c74, _c26))),True], [1,0], default=numpy.nan)*_c57*z[14] + 1/4*numpy.select([numpy.logical_and.reduce((numpy.greater(_c75, _c72),numpy.less(_c75, _c26))),True], [1,0], default=numpy.nan)*_c63*z[14] + 1/4*numpy.select([numpy.logical_and.reduce((numpy.greater(_c76, _c72),numpy.less(_c76, _c26))),True], [1,0], default=numpy.nan)*_c66*z[14]), dtype=float)
 
 
 def _power_scalar(t, z, u, p):
     """`power` of one state, in plain floats (the single-run RK4 loop's books)."""
     _c0 = 1/p[8]
-    _c1 = z[1]**2
-    _c2 = p[4]**2
-    _c3 = p[5]**2
-    _c4 = math.sin(z[8])
-    _c5 = p[6]**2 - _c4**2*_c3
-    _c6 = -math.sqrt(_c5)
-    _c7 = math.cos(z[8])
-    _c8 = p[5]*_c7
-    _c9 = p[5] + p[6] + _c6
-    _c10 = math.pi*_c2
-    _c11 = math.pi*p[5]*_c2
-    _c12 = 1/2*1/(-1 + p[7])*_c11
-    _c13 = 1/4*(-_c8 + _c9)*_c10 + _c12
-    _c14 = 1/_c13
-    _c15 = p[0]*p[1]*_c14
-    _c16 = z[2]**2
-    _c17 = 1/4*(_c8 + _c9)*_c10 + _c12
-    _c18 = 1/_c17
-    _c19 = p[0]*p[1]*_c18
-    _c20 = z[3]**2
-    _c21 = z[4]**2
-    _c22 = 1/p[9]
-    _c23 = z[6]**2
-    _c24 = z[0]*p[0]*p[1]*_c0
-    _c25 = 1/math.sqrt(p[0])
-    _c26 = 1/math.sqrt(p[1])
-    _c27 = math.pi*p[11]
-    _c28 = 1/180*_c27
-    _c29 = 1/180*math.pi*u[0]
-    _c30 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos(min((1/2)*math.pi, max(_c28, _c29)))/math.cos(_c28))
-    _c31 = math.sqrt(2)
-    _c32 = 1/p[2]
-    _c33 = p[3]**_c32
-    _c34 = math.sqrt(p[2])
-    _c35 = -1 + p[2]
-    _c36 = 1/_c35
-    _c37 = _c32*_c35
-    _c38 = math.sqrt((1 - p[3]**_c37)*_c36)
-    _c39 = 1/(1 - p[3])
-    _c40 = 1/u[3]
-    _c41 = z[0]*p[0]*p[1]*_c40*_c0
-    _c42 = _c31*_c33*_c34*_c38*_c39
-    _c43 = _c31*_c34
-    _c44 = (2/(1 + p[2]))**(p[2]*_c36)
-    _c45 = (_c44**_c32*math.sqrt((1 - _c44**_c37)*_c36))*_c43
-    _c46 = u[3]*_c25*_c26
-    _c47 = math.sqrt(p[0])
-    _c48 = math.sqrt(p[1])
-    _c49 = 1/z[0]
-    _c50 = 1/p[0]
-    _c51 = 1/p[1]
-    _c52 = u[3]*p[8]*_c49*_c50*_c51
-    _c53 = (((((1 - _c41)*_c42) if (p[3] < _c41) else ((((math.sqrt((1 - _c41**_c37)*_c36)*_c41**_c32)*_c43) if (_c41 > _c44) else (_c45))))*_c46*p[12]*_c30) if (u[3] >= _c24) else (-(((1 - _c52)*_c42) if (p[3] < _c52) else ((((math.sqrt((1 - _c52**_c37)*_c36)*_c52**_c32)*_c43) if (_c52 > _c44) else (_c45))))*z[0]*p[12]*_c47*_c48*_c0*_c30))
-    _c54 = z[1]*p[0]*p[1]*_c14
-    _c55 = math.pi*p[20]
-    _c56 = -1/180*_c55
-    _c57 = math.pi*p[21]
-    _c58 = 1/(_c56 + 1/180*_c57)
-    _c59 = 1/2*z[8]
-    _c60 = math.sin(_c59)
-    _c61 = -_c60
-    _c62 = math.cos(_c59)
-    _c63 = -_c62
-    _c64 = math.atan2(_c61, _c63)
-    _c65 = 2*_c64
-    _c66 = math.pi*_c58
-    _c67 = 360*_c64
-    _c68 = ((1/2*(1 - math.cos(2*(_c65 + _c56)*_c66))*p[16]) if (_c57 > _c67) and (_c55 < _c67) else (0))
-    _c69 = z[1]*p[8]*_c49*_c14
-    _c70 = math.pi*z[0]*p[18]*p[14]*_c47*_c48*_c0
-    _c71 = 1/z[1]
-    _c72 = z[0]*_c71*_c0*_c13
-    _c73 = z[2]*p[0]*p[1]*_c18
-    _c74 = math.atan2(_c62, _c61)
+    _c1 = 1/math.pi
+    _c2 = z[1]**2
+    _c3 = p[27]**(-2)
+    _c4 = p[26]*_c1*_c3
+    _c5 = z[2]**2
+    _c6 = z[3]**2
+    _c7 = z[4]**2
+    _c8 = 1/p[29]
+    _c9 = p[0]*p[1]*_c8
+    _c10 = z[9]**2
+    _c11 = p[4]**2
+    _c12 = p[5]**2
+    _c13 = math.sin(z[16])
+    _c14 = p[6]**2 - _c13**2*_c12
+    _c15 = -math.sqrt(_c14)
+    _c16 = math.cos(z[16])
+    _c17 = p[5]*_c16
+    _c18 = p[5] + p[6] + _c15
+    _c19 = math.pi*_c11
+    _c20 = 1/2*(math.pi/(-1 + p[7]))*p[5]*_c11
+    _c21 = 1/4*(-_c17 + _c18)*_c19 + _c20
+    _c22 = 1/_c21
+    _c23 = p[0]*p[1]*_c22
+    _c24 = z[10]**2
+    _c25 = 1/4*(_c17 + _c18)*_c19 + _c20
+    _c26 = 1/_c25
+    _c27 = p[0]*p[1]*_c26
+    _c28 = z[11]**2
+    _c29 = z[12]**2
+    _c30 = 1/p[9]
+    _c31 = z[14]**2
+    _c32 = z[0]*p[0]*p[1]*_c0
+    _c33 = 1/math.sqrt(p[0])
+    _c34 = 1/math.sqrt(p[1])
+    _c35 = math.pi*p[11]
+    _c36 = 1/180*_c35
+    _c37 = 1/180*math.pi*u[0]
+    _c38 = p[13] + (1/4)*math.pi*p[10]**2*(1 - math.cos(min((1/2)*math.pi, max(_c36, _c37)))/math.cos(_c36))
+    _c39 = 1/math.sqrt(p[14]**2 + p[12]**2*_c38**2)
+    _c40 = math.sqrt(2)
+    _c41 = 1/p[2]
+    _c42 = p[3]**_c41
+    _c43 = math.sqrt(p[2])
+    _c44 = -1 + p[2]
+    _c45 = 1/_c44
+    _c46 = _c41*_c44
+    _c47 = math.sqrt((1 - p[3]**_c46)*_c45)
+    _c48 = 1/(1 - p[3])
+    _c49 = 1/u[3]
+    _c50 = z[0]*p[0]*p[1]*_c49*_c0
+    _c51 = _c40*_c42*_c43*_c47*_c48
+    _c52 = _c40*_c43
+    _c53 = (2/(1 + p[2]))**(p[2]*_c45)
+    _c54 = (_c53**_c41*math.sqrt((1 - _c53**_c46)*_c45))*_c52
+    _c55 = p[14]*p[12]*_c39*_c38
+    _c56 = math.sqrt(p[0])
+    _c57 = math.sqrt(p[1])
+    _c58 = 1/z[0]
+    _c59 = 1/p[0]
+    _c60 = 1/p[1]
+    _c61 = u[3]*p[8]*_c58*_c59*_c60
+    _c62 = (((((1 - _c50)*_c51) if (p[3] < _c50) else ((((math.sqrt((1 - _c50**_c46)*_c45)*_c50**_c41)*_c52) if (_c50 > _c53) else (_c54))))*_c55*u[3]*_c33*_c34) if (u[3] >= _c32) else (-(((1 - _c61)*_c51) if (p[3] < _c61) else ((((math.sqrt((1 - _c61**_c46)*_c45)*_c61**_c41)*_c52) if (_c61 > _c53) else (_c54))))*_c55*z[0]*_c56*_c57*_c0))
+    _c63 = _c9*z[5]
+    _c64 = z[9]*p[0]*p[1]*_c22
+    _c65 = math.pi*p[21]
+    _c66 = -1/180*_c65
+    _c67 = math.pi*p[22]
+    _c68 = 1/(_c66 + 1/180*_c67)
+    _c69 = 1/2*z[16]
+    _c70 = math.sin(_c69)
+    _c71 = -_c70
+    _c72 = math.cos(_c69)
+    _c73 = -_c72
+    _c74 = math.atan2(_c71, _c73)
     _c75 = 2*_c74
-    _c76 = 360*_c74
-    _c77 = ((1/2*(1 - math.cos(2*(_c75 + _c56)*_c66))*p[16]) if (_c57 > _c76) and (_c55 < _c76) else (0))
-    _c78 = z[2]*p[8]*_c49*_c18
-    _c79 = 1/z[2]
-    _c80 = z[0]*_c79*_c0*_c17
-    _c81 = z[3]*p[0]*p[1]*_c14
-    _c82 = math.atan2(_c60, _c62)
-    _c83 = 2*_c82
-    _c84 = 360*_c82
-    _c85 = ((1/2*(1 - math.cos(2*(_c83 + _c56)*_c66))*p[16]) if (_c57 > _c84) and (_c55 < _c84) else (0))
-    _c86 = z[3]*p[8]*_c49*_c14
-    _c87 = 1/z[3]
-    _c88 = z[0]*_c87*_c0*_c13
-    _c89 = z[4]*p[0]*p[1]*_c18
-    _c90 = math.atan2(_c63, _c60)
-    _c91 = 2*_c90
-    _c92 = 360*_c90
-    _c93 = ((1/2*(1 - math.cos(2*(_c91 + _c56)*_c66))*p[16]) if (_c57 > _c92) and (_c55 < _c92) else (0))
-    _c94 = z[4]*p[8]*_c49*_c18
-    _c95 = 1/z[4]
-    _c96 = z[0]*_c95*_c0*_c17
-    _c97 = z[5]*p[0]*p[1]*_c22
-    _c98 = -_c97
-    _c99 = math.pi*p[22]
-    _c100 = -1/180*_c99
-    _c101 = math.pi*p[23]
-    _c102 = 1/(_c100 + 1/180*_c101)
-    _c103 = math.pi*_c102
-    _c104 = ((1/2*(1 - math.cos(2*(_c65 + _c100)*_c103))*p[17]) if (_c101 > _c67) and (_c99 < _c67) else (0))
-    _c105 = z[5]*_c71*_c22*_c13
-    _c106 = 1/z[5]
-    _c107 = z[1]*p[9]*_c106*_c14
-    _c108 = math.pi*z[5]*p[18]*p[15]*p[19]*_c47*_c48*_c22
-    _c109 = ((1/2*(1 - math.cos(2*(_c75 + _c100)*_c103))*p[17]) if (_c101 > _c76) and (_c99 < _c76) else (0))
-    _c110 = z[5]*_c79*_c22*_c17
-    _c111 = z[2]*p[9]*_c106*_c18
-    _c112 = ((1/2*(1 - math.cos(2*(_c83 + _c100)*_c103))*p[17]) if (_c101 > _c84) and (_c99 < _c84) else (0))
-    _c113 = z[5]*_c87*_c22*_c13
-    _c114 = z[3]*p[9]*_c106*_c14
-    _c115 = ((1/2*(1 - math.cos(2*(_c91 + _c100)*_c103))*p[17]) if (_c101 > _c92) and (_c99 < _c92) else (0))
-    _c116 = z[5]*_c95*_c22*_c17
-    _c117 = z[4]*p[9]*_c106*_c18
-    _c118 = u[3]*p[9]*_c106*_c50*_c51
-    _c119 = z[5]*p[0]*p[1]*_c40*_c22
-    _c120 = (((((1 - _c118)*_c42) if (p[3] < _c118) else ((((math.sqrt((1 - _c118**_c37)*_c36)*_c118**_c32)*_c43) if (_c118 > _c44) else (_c45))))*z[5]*p[24]*_c47*_c48*_c22) if (u[3] <= _c97) else (-(((1 - _c119)*_c42) if (p[3] < _c119) else ((((math.sqrt((1 - _c119**_c37)*_c36)*_c119**_c32)*_c43) if (_c119 > _c44) else (_c45))))*_c46*p[24]))
-    _c121 = 1/math.pi
-    _c122 = 1/p[26]
-    _c123 = 1/p[27]
-    _c124 = 1 - p[29]
-    _c125 = 1/2*_c11 + _c12
-    _c126 = 1/p[35]
-    _c127 = -1/180*math.pi*p[34]
-    _c128 = -(_c127 + 1/180*math.pi*p[33])*min(1, max(0, 180/13*(-1/180*_c27 + _c29)*_c121))
-    _c129 = _c128 + _c127
-    _c130 = _c83 + _c129
-    _c131 = _c121*_c126*_c130
-    _c132 = 180*_c131
-    _c133 = 1 + p[32]
-    _c134 = p[31]*_c121*_c126*_c133
-    _c135 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c122*_c0*_c32*_c123*_c14*_c124*_c35*_c125
-    _c136 = _c91 + _c129
-    _c137 = _c121*_c126*_c136
-    _c138 = 180*_c137
-    _c139 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c122*_c0*_c32*_c123*_c18*_c124*_c35*_c125
-    _c140 = _c65 + _c129
-    _c141 = _c121*_c126*_c140
-    _c142 = 180*_c141
-    _c143 = _c75 + _c129
-    _c144 = _c121*_c126*_c143
-    _c145 = 180*_c144
-    _c146 = 1/math.sqrt(_c5)
-    _c147 = p[5]*_c146*_c7
-    _c148 = 1 - _c147
-    _c149 = math.pi*p[5]*_c2*_c148*_c4
-    _c150 = 1 + _c147
-    _c151 = math.pi*p[5]*_c2*_c150*_c4
-    _c152 = _c13**(-2)
-    _c153 = p[5]*_c4
-    _c154 = _c3*_c146*_c7*_c4
-    _c155 = _c153 + _c154
-    _c156 = math.pi*p[0]*p[1]*_c2*_c152*_c155
-    _c157 = _c17**(-2)
-    _c158 = -_c153 + _c154
-    _c159 = math.pi*p[0]*p[1]*_c2*_c157*_c158
-    return (1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[41] + 1/2*p[36])*_c23, (u[3] - _c24)*_c53 + (_c24 - _c54)*(((((1 - _c69)*_c42) if (p[3] < _c69) else ((((math.sqrt((1 - _c69**_c37)*_c36)*_c69**_c32)*_c43) if (_c44 < _c69) else (_c45))))*_c70*_c68) if (_c24 >= _c54) else (-(math.pi*(((1 - _c72)*_c42) if (p[3] < _c72) else ((((math.sqrt((1 - _c72**_c37)*_c36)*_c72**_c32)*_c43) if (_c44 < _c72) else (_c45)))))*z[1]*p[18]*p[14]*_c47*_c48*_c14*_c68)) + (_c24 - _c73)*(((((1 - _c78)*_c42) if (p[3] < _c78) else ((((math.sqrt((1 - _c78**_c37)*_c36)*_c78**_c32)*_c43) if (_c44 < _c78) else (_c45))))*_c70*_c77) if (_c24 >= _c73) else (-(math.pi*(((1 - _c80)*_c42) if (p[3] < _c80) else ((((math.sqrt((1 - _c80**_c37)*_c36)*_c80**_c32)*_c43) if (_c44 < _c80) else (_c45)))))*z[2]*p[18]*p[14]*_c47*_c48*_c18*_c77)) + (_c24 - _c81)*(((((1 - _c86)*_c42) if (p[3] < _c86) else ((((math.sqrt((1 - _c86**_c37)*_c36)*_c86**_c32)*_c43) if (_c44 < _c86) else (_c45))))*_c70*_c85) if (_c24 >= _c81) else (-(math.pi*(((1 - _c88)*_c42) if (p[3] < _c88) else ((((math.sqrt((1 - _c88**_c37)*_c36)*_c88**_c32)*_c43) if (_c44 < _c88) else (_c45)))))*z[3]*p[18]*p[14]*_c47*_c48*_c14*_c85)) + (_c24 - _c89)*(((((1 - _c94)*_c42) if (p[3] < _c94) else ((((math.sqrt((1 - _c94**_c37)*_c36)*_c94**_c32)*_c43) if (_c44 < _c94) else (_c45))))*_c70*_c93) if (_c24 >= _c89) else (-(math.pi*(((1 - _c96)*_c42) if (p[3] < _c96) else ((((math.sqrt((1 - _c96**_c37)*_c36)*_c96**_c32)*_c43) if (_c44 < _c96) else (_c45)))))*z[4]*p[18]*p[14]*_c47*_c48*_c18*_c93)) + (_c54 + _c98)*(((math.pi*(((1 - _c105)*_c42) if (p[3] < _c105) else ((((math.sqrt((1 - _c105**_c37)*_c36)*_c105**_c32)*_c43) if (_c44 < _c105) else (_c45)))))*z[1]*p[18]*p[15]*p[19]*_c47*_c48*_c14*_c104) if (_c97 <= _c54) else (-(((1 - _c107)*_c42) if (p[3] < _c107) else ((((math.sqrt((1 - _c107**_c37)*_c36)*_c107**_c32)*_c43) if (_c44 < _c107) else (_c45))))*_c108*_c104)) + (_c73 + _c98)*(((math.pi*(((1 - _c110)*_c42) if (p[3] < _c110) else ((((math.sqrt((1 - _c110**_c37)*_c36)*_c110**_c32)*_c43) if (_c44 < _c110) else (_c45)))))*z[2]*p[18]*p[15]*p[19]*_c47*_c48*_c18*_c109) if (_c97 <= _c73) else (-(((1 - _c111)*_c42) if (p[3] < _c111) else ((((math.sqrt((1 - _c111**_c37)*_c36)*_c111**_c32)*_c43) if (_c44 < _c111) else (_c45))))*_c108*_c109)) + (_c81 + _c98)*(((math.pi*(((1 - _c113)*_c42) if (p[3] < _c113) else ((((math.sqrt((1 - _c113**_c37)*_c36)*_c113**_c32)*_c43) if (_c44 < _c113) else (_c45)))))*z[3]*p[18]*p[15]*p[19]*_c47*_c48*_c14*_c112) if (_c97 <= _c81) else (-(((1 - _c114)*_c42) if (p[3] < _c114) else ((((math.sqrt((1 - _c114**_c37)*_c36)*_c114**_c32)*_c43) if (_c44 < _c114) else (_c45))))*_c108*_c112)) + (_c89 + _c98)*(((math.pi*(((1 - _c116)*_c42) if (p[3] < _c116) else ((((math.sqrt((1 - _c116**_c37)*_c36)*_c116**_c32)*_c43) if (_c44 < _c116) else (_c45)))))*z[4]*p[18]*p[15]*p[19]*_c47*_c48*_c18*_c115) if (_c97 <= _c89) else (-(((1 - _c117)*_c42) if (p[3] < _c117) else ((((math.sqrt((1 - _c117**_c37)*_c36)*_c117**_c32)*_c43) if (_c44 < _c117) else (_c45))))*_c108*_c115)) + (-u[3] + _c97)*_c120 + 50000*((97/100 + 9/2000*z[6]*_c121 + 9/200000*math.pi**(-2)*_c23)*math.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c120 + _c53)*u[3] + ((180*(_c132**p[32]*math.exp(-_c132**_c133*p[31]))*_c134) if (_c131 > 0) and (_c131 < 1/120) else (0))*_c135*z[1] + ((180*(_c138**p[32]*math.exp(-_c138**_c133*p[31]))*_c134) if (_c137 > 0) and (_c137 < 1/120) else (0))*_c139*z[2] + ((180*(_c142**p[32]*math.exp(-_c142**_c133*p[31]))*_c134) if (_c141 > 0) and (_c141 < 1/120) else (0))*_c135*z[3] + ((180*(_c145**p[32]*math.exp(-_c145**_c133*p[31]))*_c134) if (_c144 > 0) and (_c144 < 1/120) else (0))*_c139*z[4] + (-1/4*(-u[3] + _c73)*_c149 - 1/4*(-u[3] + _c89)*_c149 + 1/4*(-u[3] + _c54)*_c151 + 1/4*(-u[3] + _c81)*_c151)*z[6] + (-1/8*_c156*_c1 - 1/8*_c159*_c16 - 1/8*_c156*_c20 - 1/8*_c159*_c21)*z[6])
+    _c76 = math.pi*_c68
+    _c77 = 360*_c74
+    _c78 = ((1/2*(1 - math.cos(2*(_c75 + _c66)*_c76))*p[17]) if (_c67 > _c77) and (_c65 < _c77) else (0))
+    _c79 = 1/z[5]
+    _c80 = z[9]*p[29]*_c79*_c22
+    _c81 = math.pi*p[19]*p[15]*_c56*_c57*_c78
+    _c82 = 1/z[9]
+    _c83 = z[5]*_c82*_c8*_c21
+    _c84 = _c9*z[6]
+    _c85 = z[10]*p[0]*p[1]*_c26
+    _c86 = math.atan2(_c72, _c71)
+    _c87 = 2*_c86
+    _c88 = 360*_c86
+    _c89 = ((1/2*(1 - math.cos(2*(_c87 + _c66)*_c76))*p[17]) if (_c67 > _c88) and (_c65 < _c88) else (0))
+    _c90 = 1/z[6]
+    _c91 = z[10]*p[29]*_c90*_c26
+    _c92 = math.pi*p[19]*p[15]*_c56*_c57*_c8
+    _c93 = 1/z[10]
+    _c94 = z[6]*_c93*_c8*_c25
+    _c95 = _c9*z[7]
+    _c96 = z[11]*p[0]*p[1]*_c22
+    _c97 = math.atan2(_c70, _c72)
+    _c98 = 2*_c97
+    _c99 = 360*_c97
+    _c100 = ((1/2*(1 - math.cos(2*(_c98 + _c66)*_c76))*p[17]) if (_c67 > _c99) and (_c65 < _c99) else (0))
+    _c101 = 1/z[7]
+    _c102 = z[11]*p[29]*_c101*_c22
+    _c103 = 1/z[11]
+    _c104 = z[7]*_c103*_c8*_c21
+    _c105 = _c9*z[8]
+    _c106 = z[12]*p[0]*p[1]*_c26
+    _c107 = math.atan2(_c73, _c70)
+    _c108 = 2*_c107
+    _c109 = 360*_c107
+    _c110 = ((1/2*(1 - math.cos(2*(_c108 + _c66)*_c76))*p[17]) if (_c67 > _c109) and (_c65 < _c109) else (0))
+    _c111 = 1/z[8]
+    _c112 = z[12]*p[29]*_c111*_c26
+    _c113 = 1/z[12]
+    _c114 = z[8]*_c113*_c8*_c25
+    _c115 = z[13]*p[0]*p[1]*_c30
+    _c116 = -_c115
+    _c117 = math.pi*p[23]
+    _c118 = -1/180*_c117
+    _c119 = math.pi*p[24]
+    _c120 = 1/(_c118 + 1/180*_c119)
+    _c121 = math.pi*_c120
+    _c122 = ((1/2*(1 - math.cos(2*(_c75 + _c118)*_c121))*p[18]) if (_c119 > _c77) and (_c117 < _c77) else (0))
+    _c123 = z[13]*_c82*_c30*_c21
+    _c124 = 1/z[13]
+    _c125 = z[9]*p[9]*_c124*_c22
+    _c126 = math.pi*z[13]*p[19]*p[16]*p[20]*_c56*_c57*_c30
+    _c127 = ((1/2*(1 - math.cos(2*(_c87 + _c118)*_c121))*p[18]) if (_c119 > _c88) and (_c117 < _c88) else (0))
+    _c128 = z[13]*_c93*_c30*_c25
+    _c129 = z[10]*p[9]*_c124*_c26
+    _c130 = ((1/2*(1 - math.cos(2*(_c98 + _c118)*_c121))*p[18]) if (_c119 > _c99) and (_c117 < _c99) else (0))
+    _c131 = z[13]*_c103*_c30*_c21
+    _c132 = z[11]*p[9]*_c124*_c22
+    _c133 = ((1/2*(1 - math.cos(2*(_c108 + _c118)*_c121))*p[18]) if (_c119 > _c109) and (_c117 < _c109) else (0))
+    _c134 = z[13]*_c113*_c30*_c25
+    _c135 = z[12]*p[9]*_c124*_c26
+    _c136 = u[3]*p[9]*_c124*_c59*_c60
+    _c137 = z[13]*p[0]*p[1]*_c49*_c30
+    _c138 = (((((1 - _c136)*_c51) if (p[3] < _c136) else ((((math.sqrt((1 - _c136**_c46)*_c45)*_c136**_c41)*_c52) if (_c136 > _c53) else (_c54))))*z[13]*p[25]*_c56*_c57*_c30) if (u[3] <= _c115) else (-(((1 - _c137)*_c51) if (p[3] < _c137) else ((((math.sqrt((1 - _c137**_c46)*_c45)*_c137**_c41)*_c52) if (_c137 > _c53) else (_c54))))*u[3]*p[25]*_c33*_c34))
+    _c139 = 1/p[31]
+    _c140 = 1/p[32]
+    _c141 = math.pi*p[36]
+    _c142 = 1 - (1/30*1/max(z[14], 1/300*_c141)*_c141)**p[35]*p[34]
+    _c143 = 1/p[44]
+    _c144 = -min((5/18)*math.pi, max(0, 1/6*(z[14] - 1/30*math.pi*p[42])*p[43] + 1/180*math.pi*p[41]))
+    _c145 = -(_c144 + 1/180*math.pi*p[40])*min(1, max(0, 180/13*(-1/180*_c35 + _c37)*_c1))
+    _c146 = _c144 + _c145
+    _c147 = _c98 + _c146
+    _c148 = _c1*_c143*_c147
+    _c149 = 180*_c148
+    _c150 = 1 + p[39]
+    _c151 = p[38]*_c1*_c143*_c150
+    _c152 = u[1]*z[15]*z[14]*p[30]*p[33]*_c139*_c41*_c140*_c22*_c142*_c44
+    _c153 = _c108 + _c146
+    _c154 = _c1*_c143*_c153
+    _c155 = 180*_c154
+    _c156 = u[1]*z[15]*z[14]*p[30]*p[33]*_c139*_c41*_c140*_c26*_c142*_c44
+    _c157 = _c75 + _c146
+    _c158 = _c1*_c143*_c157
+    _c159 = 180*_c158
+    _c160 = _c87 + _c146
+    _c161 = _c1*_c143*_c160
+    _c162 = 180*_c161
+    _c163 = 1/math.sqrt(_c14)
+    _c164 = p[5]*_c163*_c16
+    _c165 = 1 - _c164
+    _c166 = math.pi*p[5]*_c11*_c165*_c13
+    _c167 = 1 + _c164
+    _c168 = math.pi*p[5]*_c11*_c167*_c13
+    _c169 = _c21**(-2)
+    _c170 = p[5]*_c13
+    _c171 = _c12*_c163*_c16*_c13
+    _c172 = _c170 + _c171
+    _c173 = math.pi*p[0]*p[1]*_c11*_c169*_c172
+    _c174 = _c25**(-2)
+    _c175 = -_c170 + _c171
+    _c176 = math.pi*p[0]*p[1]*_c11*_c174*_c175
+    return (1/2*z[0]**2*p[0]*p[1]*_c0 + 2*_c4*_c2 + 2*_c4*_c5 + 2*_c4*_c6 + 2*_c4*_c7 + 1/2*(z[5]**2 + z[6]**2 + z[7]**2 + z[8]**2)*_c9 + 1/2*_c23*_c10 + 1/2*_c27*_c24 + 1/2*_c23*_c28 + 1/2*_c27*_c29 + 1/2*z[13]**2*p[0]*p[1]*_c30 + (1/2*p[50] + 1/2*p[45])*_c31, p[28]*_c2 + p[28]*_c5 + p[28]*_c6 + p[28]*_c7 + (u[3] - _c32)*_c62 + (_c63 - _c64)*(((((1 - _c80)*_c51) if (p[3] < _c80) else ((((math.sqrt((1 - _c80**_c46)*_c45)*_c80**_c41)*_c52) if (_c53 < _c80) else (_c54))))*_c81*z[5]*_c8) if (_c63 >= _c64) else (-(((1 - _c83)*_c51) if (p[3] < _c83) else ((((math.sqrt((1 - _c83**_c46)*_c45)*_c83**_c41)*_c52) if (_c53 < _c83) else (_c54))))*_c81*z[9]*_c22)) + (_c84 - _c85)*(((((1 - _c91)*_c51) if (p[3] < _c91) else ((((math.sqrt((1 - _c91**_c46)*_c45)*_c91**_c41)*_c52) if (_c53 < _c91) else (_c54))))*_c92*z[6]*_c89) if (_c84 >= _c85) else (-(math.pi*(((1 - _c94)*_c51) if (p[3] < _c94) else ((((math.sqrt((1 - _c94**_c46)*_c45)*_c94**_c41)*_c52) if (_c53 < _c94) else (_c54)))))*z[10]*p[19]*p[15]*_c56*_c57*_c26*_c89)) + (_c95 - _c96)*(((((1 - _c102)*_c51) if (p[3] < _c102) else ((((math.sqrt((1 - _c102**_c46)*_c45)*_c102**_c41)*_c52) if (_c53 < _c102) else (_c54))))*_c92*z[7]*_c100) if (_c95 >= _c96) else (-(math.pi*(((1 - _c104)*_c51) if (p[3] < _c104) else ((((math.sqrt((1 - _c104**_c46)*_c45)*_c104**_c41)*_c52) if (_c53 < _c104) else (_c54)))))*z[11]*p[19]*p[15]*_c56*_c57*_c22*_c100)) + (_c105 - _c106)*(((((1 - _c112)*_c51) if (p[3] < _c112) else ((((math.sqrt((1 - _c112**_c46)*_c45)*_c112**_c41)*_c52) if (_c53 < _c112) else (_c54))))*_c92*z[8]*_c110) if (_c105 >= _c106) else (-(math.pi*(((1 - _c114)*_c51) if (p[3] < _c114) else ((((math.sqrt((1 - _c114**_c46)*_c45)*_c114**_c41)*_c52) if (_c53 < _c114) else (_c54)))))*z[12]*p[19]*p[15]*_c56*_c57*_c26*_c110)) + (_c64 + _c116)*(((math.pi*(((1 - _c123)*_c51) if (p[3] < _c123) else ((((math.sqrt((1 - _c123**_c46)*_c45)*_c123**_c41)*_c52) if (_c53 < _c123) else (_c54)))))*z[9]*p[19]*p[16]*p[20]*_c56*_c57*_c22*_c122) if (_c115 <= _c64) else (-(((1 - _c125)*_c51) if (p[3] < _c125) else ((((math.sqrt((1 - _c125**_c46)*_c45)*_c125**_c41)*_c52) if (_c53 < _c125) else (_c54))))*_c126*_c122)) + (_c85 + _c116)*(((math.pi*(((1 - _c128)*_c51) if (p[3] < _c128) else ((((math.sqrt((1 - _c128**_c46)*_c45)*_c128**_c41)*_c52) if (_c53 < _c128) else (_c54)))))*z[10]*p[19]*p[16]*p[20]*_c56*_c57*_c26*_c127) if (_c115 <= _c85) else (-(((1 - _c129)*_c51) if (p[3] < _c129) else ((((math.sqrt((1 - _c129**_c46)*_c45)*_c129**_c41)*_c52) if (_c53 < _c129) else (_c54))))*_c126*_c127)) + (_c96 + _c116)*(((math.pi*(((1 - _c131)*_c51) if (p[3] < _c131) else ((((math.sqrt((1 - _c131**_c46)*_c45)*_c131**_c41)*_c52) if (_c53 < _c131) else (_c54)))))*z[11]*p[19]*p[16]*p[20]*_c56*_c57*_c22*_c130) if (_c115 <= _c96) else (-(((1 - _c132)*_c51) if (p[3] < _c132) else ((((math.sqrt((1 - _c132**_c46)*_c45)*_c132**_c41)*_c52) if (_c53 < _c132) else (_c54))))*_c126*_c130)) + (_c106 + _c116)*(((math.pi*(((1 - _c134)*_c51) if (p[3] < _c134) else ((((math.sqrt((1 - _c134**_c46)*_c45)*_c134**_c41)*_c52) if (_c53 < _c134) else (_c54)))))*z[12]*p[19]*p[16]*p[20]*_c56*_c57*_c26*_c133) if (_c115 <= _c106) else (-(((1 - _c135)*_c51) if (p[3] < _c135) else ((((math.sqrt((1 - _c135**_c46)*_c45)*_c135**_c41)*_c52) if (_c53 < _c135) else (_c54))))*_c126*_c133)) + (-u[3] + _c115)*_c138 + 50000*((97/100 + 9/2000*z[14]*_c1 + 9/200000*math.pi**(-2)*_c31)*math.tanh(z[14]))*z[14]*p[46]*p[5]*_c11, 0 + 0 - z[14]*u[2] + (-_c138 + _c62)*u[3] + ((180*(_c149**p[39]*math.exp(-_c149**_c150*p[38]))*_c151) if (_c148 > 0) and (_c148 < 1/120) else (0))*_c152*z[9]*z[17] + ((180*(_c155**p[39]*math.exp(-_c155**_c150*p[38]))*_c151) if (_c154 > 0) and (_c154 < 1/120) else (0))*_c156*z[10]*z[18] + ((180*(_c159**p[39]*math.exp(-_c159**_c150*p[38]))*_c151) if (_c158 > 0) and (_c158 < 1/120) else (0))*_c152*z[11]*z[19] + ((180*(_c162**p[39]*math.exp(-_c162**_c150*p[38]))*_c151) if (_c161 > 0) and (_c161 < 1/120) else (0))*_c156*z[12]*z[20] + (-1/4*(-u[3] + _c85)*_c166 - 1/4*(-u[3] + _c106)*_c166 + 1/4*(-u[3] + _c64)*_c168 + 1/4*(-u[3] + _c96)*_c168)*z[14] + (-1/8*_c173*_c10 - 1/8*_c176*_c24 - 1/8*_c173*_c28 - 1/8*_c176*_c29)*z[14])
 
 
 def power(t, z, u, p):
     """(stored energy 1/2 x'Lx, dissipated power, supplied power u'y)."""
     z, u, p = numpy.asarray(z, dtype=float), numpy.asarray(u, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = p[8]**(-1.0)
-    _c1 = z[1]**2
-    _c2 = p[4]**2
-    _c3 = p[5]**2
-    _c4 = numpy.sin(z[8])
-    _c5 = p[6]**2 - _c4**2*_c3
-    _c6 = -numpy.sqrt(_c5)
-    _c7 = numpy.cos(z[8])
-    _c8 = p[5]*_c7
-    _c9 = p[5] + p[6] + _c6
-    _c10 = numpy.pi*_c2
-    _c11 = numpy.pi*p[5]*_c2
-    _c12 = 1/2*(-1 + p[7])**(-1.0)*_c11
-    _c13 = 1/4*(-_c8 + _c9)*_c10 + _c12
-    _c14 = _c13**(-1.0)
-    _c15 = p[0]*p[1]*_c14
-    _c16 = z[2]**2
-    _c17 = 1/4*(_c8 + _c9)*_c10 + _c12
-    _c18 = _c17**(-1.0)
-    _c19 = p[0]*p[1]*_c18
-    _c20 = z[3]**2
-    _c21 = z[4]**2
-    _c22 = p[9]**(-1.0)
-    _c23 = z[6]**2
-    _c24 = z[0]*p[0]*p[1]*_c0
-    _c25 = 1/numpy.sqrt(p[0])
-    _c26 = 1/numpy.sqrt(p[1])
-    _c27 = numpy.pi*p[11]
-    _c28 = 1/180*_c27
-    _c29 = 1/180*numpy.pi*u[0]
-    _c30 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c28, _c29)))/numpy.cos(_c28))
-    _c31 = numpy.sqrt(2)
-    _c32 = p[2]**(-1.0)
-    _c33 = p[3]**_c32
-    _c34 = numpy.sqrt(p[2])
-    _c35 = -1 + p[2]
-    _c36 = _c35**(-1.0)
-    _c37 = _c32*_c35
-    _c38 = numpy.sqrt((1 - p[3]**_c37)*_c36)
-    _c39 = (1 - p[3])**(-1.0)
-    _c40 = u[3]**(-1.0)
-    _c41 = z[0]*p[0]*p[1]*_c40*_c0
-    _c42 = _c31*_c33*_c34*_c38*_c39
-    _c43 = _c31*_c34
-    _c44 = (2/(1 + p[2]))**(p[2]*_c36)
-    _c45 = (_c44**_c32*numpy.sqrt((1 - _c44**_c37)*_c36))*_c43
-    _c46 = u[3]*_c25*_c26
-    _c47 = numpy.sqrt(p[0])
-    _c48 = numpy.sqrt(p[1])
-    _c49 = z[0]**(-1.0)
-    _c50 = p[0]**(-1.0)
-    _c51 = p[1]**(-1.0)
-    _c52 = u[3]*p[8]*_c49*_c50*_c51
-    _c53 = numpy.select([numpy.greater_equal(u[3], _c24),True], [numpy.select([numpy.less(p[3], _c41),True], [(1 - _c41)*_c42,numpy.select([numpy.greater(_c41, _c44),True], [(numpy.sqrt((1 - _c41**_c37)*_c36)*_c41**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c46*p[12]*_c30,-numpy.select([numpy.less(p[3], _c52),True], [(1 - _c52)*_c42,numpy.select([numpy.greater(_c52, _c44),True], [(numpy.sqrt((1 - _c52**_c37)*_c36)*_c52**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c47*_c48*_c0*_c30], default=numpy.nan)
-    _c54 = z[1]*p[0]*p[1]*_c14
-    _c55 = numpy.pi*p[20]
-    _c56 = -1/180*_c55
-    _c57 = numpy.pi*p[21]
-    _c58 = (_c56 + 1/180*_c57)**(-1.0)
-    _c59 = 1/2*z[8]
-    _c60 = numpy.sin(_c59)
-    _c61 = -_c60
-    _c62 = numpy.cos(_c59)
-    _c63 = -_c62
-    _c64 = numpy.arctan2(_c61, _c63)
-    _c65 = 2*_c64
-    _c66 = numpy.pi*_c58
-    _c67 = 360*_c64
-    _c68 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c57, _c67),numpy.less(_c55, _c67))),True], [1/2*(1 - numpy.cos(2*(_c65 + _c56)*_c66))*p[16],0], default=numpy.nan)
-    _c69 = z[1]*p[8]*_c49*_c14
-    _c70 = numpy.pi*z[0]*p[18]*p[14]*_c47*_c48*_c0
-    _c71 = z[1]**(-1.0)
-    _c72 = z[0]*_c71*_c0*_c13
-    _c73 = z[2]*p[0]*p[1]*_c18
-    _c74 = numpy.arctan2(_c62, _c61)
+    _c1 = numpy.pi**(-1.0)
+    _c2 = z[1]**2
+    _c3 = p[27]**(-2.0)
+    _c4 = p[26]*_c1*_c3
+    _c5 = z[2]**2
+    _c6 = z[3]**2
+    _c7 = z[4]**2
+    _c8 = p[29]**(-1.0)
+    _c9 = p[0]*p[1]*_c8
+    _c10 = z[9]**2
+    _c11 = p[4]**2
+    _c12 = p[5]**2
+    _c13 = numpy.sin(z[16])
+    _c14 = p[6]**2 - _c13**2*_c12
+    _c15 = -numpy.sqrt(_c14)
+    _c16 = numpy.cos(z[16])
+    _c17 = p[5]*_c16
+    _c18 = p[5] + p[6] + _c15
+    _c19 = numpy.pi*_c11
+    _c20 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c11
+    _c21 = 1/4*(-_c17 + _c18)*_c19 + _c20
+    _c22 = _c21**(-1.0)
+    _c23 = p[0]*p[1]*_c22
+    _c24 = z[10]**2
+    _c25 = 1/4*(_c17 + _c18)*_c19 + _c20
+    _c26 = _c25**(-1.0)
+    _c27 = p[0]*p[1]*_c26
+    _c28 = z[11]**2
+    _c29 = z[12]**2
+    _c30 = p[9]**(-1.0)
+    _c31 = z[14]**2
+    _c32 = z[0]*p[0]*p[1]*_c0
+    _c33 = 1/numpy.sqrt(p[0])
+    _c34 = 1/numpy.sqrt(p[1])
+    _c35 = numpy.pi*p[11]
+    _c36 = 1/180*_c35
+    _c37 = 1/180*numpy.pi*u[0]
+    _c38 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c36, _c37)))/numpy.cos(_c36))
+    _c39 = 1/numpy.sqrt(p[14]**2 + p[12]**2*_c38**2)
+    _c40 = numpy.sqrt(2)
+    _c41 = p[2]**(-1.0)
+    _c42 = p[3]**_c41
+    _c43 = numpy.sqrt(p[2])
+    _c44 = -1 + p[2]
+    _c45 = _c44**(-1.0)
+    _c46 = _c41*_c44
+    _c47 = numpy.sqrt((1 - p[3]**_c46)*_c45)
+    _c48 = (1 - p[3])**(-1.0)
+    _c49 = u[3]**(-1.0)
+    _c50 = z[0]*p[0]*p[1]*_c49*_c0
+    _c51 = _c40*_c42*_c43*_c47*_c48
+    _c52 = _c40*_c43
+    _c53 = (2/(1 + p[2]))**(p[2]*_c45)
+    _c54 = (_c53**_c41*numpy.sqrt((1 - _c53**_c46)*_c45))*_c52
+    _c55 = p[14]*p[12]*_c39*_c38
+    _c56 = numpy.sqrt(p[0])
+    _c57 = numpy.sqrt(p[1])
+    _c58 = z[0]**(-1.0)
+    _c59 = p[0]**(-1.0)
+    _c60 = p[1]**(-1.0)
+    _c61 = u[3]*p[8]*_c58*_c59*_c60
+    _c62 = numpy.select([numpy.greater_equal(u[3], _c32),True], [numpy.select([numpy.less(p[3], _c50),True], [(1 - _c50)*_c51,numpy.select([numpy.greater(_c50, _c53),True], [(numpy.sqrt((1 - _c50**_c46)*_c45)*_c50**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c55*u[3]*_c33*_c34,-numpy.select([numpy.less(p[3], _c61),True], [(1 - _c61)*_c51,numpy.select([numpy.greater(_c61, _c53),True], [(numpy.sqrt((1 - _c61**_c46)*_c45)*_c61**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c55*z[0]*_c56*_c57*_c0], default=numpy.nan)
+    _c63 = _c9*z[5]
+    _c64 = z[9]*p[0]*p[1]*_c22
+    _c65 = numpy.pi*p[21]
+    _c66 = -1/180*_c65
+    _c67 = numpy.pi*p[22]
+    _c68 = (_c66 + 1/180*_c67)**(-1.0)
+    _c69 = 1/2*z[16]
+    _c70 = numpy.sin(_c69)
+    _c71 = -_c70
+    _c72 = numpy.cos(_c69)
+    _c73 = -_c72
+    _c74 = numpy.arctan2(_c71, _c73)
     _c75 = 2*_c74
-    _c76 = 360*_c74
-    _c77 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c57, _c76),numpy.less(_c55, _c76))),True], [1/2*(1 - numpy.cos(2*(_c75 + _c56)*_c66))*p[16],0], default=numpy.nan)
-    _c78 = z[2]*p[8]*_c49*_c18
-    _c79 = z[2]**(-1.0)
-    _c80 = z[0]*_c79*_c0*_c17
-    _c81 = z[3]*p[0]*p[1]*_c14
-    _c82 = numpy.arctan2(_c60, _c62)
-    _c83 = 2*_c82
-    _c84 = 360*_c82
-    _c85 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c57, _c84),numpy.less(_c55, _c84))),True], [1/2*(1 - numpy.cos(2*(_c83 + _c56)*_c66))*p[16],0], default=numpy.nan)
-    _c86 = z[3]*p[8]*_c49*_c14
-    _c87 = z[3]**(-1.0)
-    _c88 = z[0]*_c87*_c0*_c13
-    _c89 = z[4]*p[0]*p[1]*_c18
-    _c90 = numpy.arctan2(_c63, _c60)
-    _c91 = 2*_c90
-    _c92 = 360*_c90
-    _c93 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c57, _c92),numpy.less(_c55, _c92))),True], [1/2*(1 - numpy.cos(2*(_c91 + _c56)*_c66))*p[16],0], default=numpy.nan)
-    _c94 = z[4]*p[8]*_c49*_c18
-    _c95 = z[4]**(-1.0)
-    _c96 = z[0]*_c95*_c0*_c17
-    _c97 = z[5]*p[0]*p[1]*_c22
-    _c98 = -_c97
-    _c99 = numpy.pi*p[22]
-    _c100 = -1/180*_c99
-    _c101 = numpy.pi*p[23]
-    _c102 = (_c100 + 1/180*_c101)**(-1.0)
-    _c103 = numpy.pi*_c102
-    _c104 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, _c67),numpy.less(_c99, _c67))),True], [1/2*(1 - numpy.cos(2*(_c65 + _c100)*_c103))*p[17],0], default=numpy.nan)
-    _c105 = z[5]*_c71*_c22*_c13
-    _c106 = z[5]**(-1.0)
-    _c107 = z[1]*p[9]*_c106*_c14
-    _c108 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c47*_c48*_c22
-    _c109 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, _c76),numpy.less(_c99, _c76))),True], [1/2*(1 - numpy.cos(2*(_c75 + _c100)*_c103))*p[17],0], default=numpy.nan)
-    _c110 = z[5]*_c79*_c22*_c17
-    _c111 = z[2]*p[9]*_c106*_c18
-    _c112 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, _c84),numpy.less(_c99, _c84))),True], [1/2*(1 - numpy.cos(2*(_c83 + _c100)*_c103))*p[17],0], default=numpy.nan)
-    _c113 = z[5]*_c87*_c22*_c13
-    _c114 = z[3]*p[9]*_c106*_c14
-    _c115 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c101, _c92),numpy.less(_c99, _c92))),True], [1/2*(1 - numpy.cos(2*(_c91 + _c100)*_c103))*p[17],0], default=numpy.nan)
-    _c116 = z[5]*_c95*_c22*_c17
-    _c117 = z[4]*p[9]*_c106*_c18
-    _c118 = u[3]*p[9]*_c106*_c50*_c51
-    _c119 = z[5]*p[0]*p[1]*_c40*_c22
-    _c120 = numpy.select([numpy.less_equal(u[3], _c97),True], [numpy.select([numpy.less(p[3], _c118),True], [(1 - _c118)*_c42,numpy.select([numpy.greater(_c118, _c44),True], [(numpy.sqrt((1 - _c118**_c37)*_c36)*_c118**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c47*_c48*_c22,-numpy.select([numpy.less(p[3], _c119),True], [(1 - _c119)*_c42,numpy.select([numpy.greater(_c119, _c44),True], [(numpy.sqrt((1 - _c119**_c37)*_c36)*_c119**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c46*p[24]], default=numpy.nan)
-    _c121 = numpy.pi**(-1.0)
-    _c122 = p[26]**(-1.0)
-    _c123 = p[27]**(-1.0)
-    _c124 = 1 - p[29]
-    _c125 = 1/2*_c11 + _c12
-    _c126 = p[35]**(-1.0)
-    _c127 = -1/180*numpy.pi*p[34]
-    _c128 = -(_c127 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c27 + _c29)*_c121))
-    _c129 = _c128 + _c127
-    _c130 = _c83 + _c129
-    _c131 = _c121*_c126*_c130
-    _c132 = 180*_c131
-    _c133 = 1 + p[32]
-    _c134 = p[31]*_c121*_c126*_c133
-    _c135 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c122*_c0*_c32*_c123*_c14*_c124*_c35*_c125
-    _c136 = _c91 + _c129
-    _c137 = _c121*_c126*_c136
-    _c138 = 180*_c137
-    _c139 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c122*_c0*_c32*_c123*_c18*_c124*_c35*_c125
-    _c140 = _c65 + _c129
-    _c141 = _c121*_c126*_c140
-    _c142 = 180*_c141
-    _c143 = _c75 + _c129
-    _c144 = _c121*_c126*_c143
-    _c145 = 180*_c144
-    _c146 = 1/numpy.sqrt(_c5)
-    _c147 = p[5]*_c146*_c7
-    _c148 = 1 - _c147
-    _c149 = numpy.pi*p[5]*_c2*_c148*_c4
-    _c150 = 1 + _c147
-    _c151 = numpy.pi*p[5]*_c2*_c150*_c4
-    _c152 = _c13**(-2.0)
-    _c153 = p[5]*_c4
-    _c154 = _c3*_c146*_c7*_c4
-    _c155 = _c153 + _c154
-    _c156 = numpy.pi*p[0]*p[1]*_c2*_c152*_c155
-    _c157 = _c17**(-2.0)
-    _c158 = -_c153 + _c154
-    _c159 = numpy.pi*p[0]*p[1]*_c2*_c157*_c158
-    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*p[0]*p[1]*_c0 + 1/2*_c15*_c1 + 1/2*_c19*_c16 + 1/2*_c15*_c20 + 1/2*_c19*_c21 + 1/2*z[5]**2*p[0]*p[1]*_c22 + (1/2*p[41] + 1/2*p[36])*_c23, (u[3] - _c24)*_c53 + (_c24 - _c54)*numpy.select([numpy.greater_equal(_c24, _c54),True], [numpy.select([numpy.less(p[3], _c69),True], [(1 - _c69)*_c42,numpy.select([numpy.less(_c44, _c69),True], [(numpy.sqrt((1 - _c69**_c37)*_c36)*_c69**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c70*_c68,-(numpy.pi*numpy.select([numpy.less(p[3], _c72),True], [(1 - _c72)*_c42,numpy.select([numpy.less(_c44, _c72),True], [(numpy.sqrt((1 - _c72**_c37)*_c36)*_c72**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[14]*_c47*_c48*_c14*_c68], default=numpy.nan) + (_c24 - _c73)*numpy.select([numpy.greater_equal(_c24, _c73),True], [numpy.select([numpy.less(p[3], _c78),True], [(1 - _c78)*_c42,numpy.select([numpy.less(_c44, _c78),True], [(numpy.sqrt((1 - _c78**_c37)*_c36)*_c78**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c70*_c77,-(numpy.pi*numpy.select([numpy.less(p[3], _c80),True], [(1 - _c80)*_c42,numpy.select([numpy.less(_c44, _c80),True], [(numpy.sqrt((1 - _c80**_c37)*_c36)*_c80**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[14]*_c47*_c48*_c18*_c77], default=numpy.nan) + (_c24 - _c81)*numpy.select([numpy.greater_equal(_c24, _c81),True], [numpy.select([numpy.less(p[3], _c86),True], [(1 - _c86)*_c42,numpy.select([numpy.less(_c44, _c86),True], [(numpy.sqrt((1 - _c86**_c37)*_c36)*_c86**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c70*_c85,-(numpy.pi*numpy.select([numpy.less(p[3], _c88),True], [(1 - _c88)*_c42,numpy.select([numpy.less(_c44, _c88),True], [(numpy.sqrt((1 - _c88**_c37)*_c36)*_c88**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[14]*_c47*_c48*_c14*_c85], default=numpy.nan) + (_c24 - _c89)*numpy.select([numpy.greater_equal(_c24, _c89),True], [numpy.select([numpy.less(p[3], _c94),True], [(1 - _c94)*_c42,numpy.select([numpy.less(_c44, _c94),True], [(numpy.sqrt((1 - _c94**_c37)*_c36)*_c94**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c70*_c93,-(numpy.pi*numpy.select([numpy.less(p[3], _c96),True], [(1 - _c96)*_c42,numpy.select([numpy.less(_c44, _c96),True], [(numpy.sqrt((1 - _c96**_c37)*_c36)*_c96**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[14]*_c47*_c48*_c18*_c93], default=numpy.nan) + (_c54 + _c98)*numpy.select([numpy.less_equal(_c97, _c54),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c105),True], [(1 - _c105)*_c42,numpy.select([numpy.less(_c44, _c105),True], [(numpy.sqrt((1 - _c105**_c37)*_c36)*_c105**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[1]*p[18]*p[15]*p[19]*_c47*_c48*_c14*_c104,-numpy.select([numpy.less(p[3], _c107),True], [(1 - _c107)*_c42,numpy.select([numpy.less(_c44, _c107),True], [(numpy.sqrt((1 - _c107**_c37)*_c36)*_c107**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c108*_c104], default=numpy.nan) + (_c73 + _c98)*numpy.select([numpy.less_equal(_c97, _c73),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c110),True], [(1 - _c110)*_c42,numpy.select([numpy.less(_c44, _c110),True], [(numpy.sqrt((1 - _c110**_c37)*_c36)*_c110**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[2]*p[18]*p[15]*p[19]*_c47*_c48*_c18*_c109,-numpy.select([numpy.less(p[3], _c111),True], [(1 - _c111)*_c42,numpy.select([numpy.less(_c44, _c111),True], [(numpy.sqrt((1 - _c111**_c37)*_c36)*_c111**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c108*_c109], default=numpy.nan) + (_c81 + _c98)*numpy.select([numpy.less_equal(_c97, _c81),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c113),True], [(1 - _c113)*_c42,numpy.select([numpy.less(_c44, _c113),True], [(numpy.sqrt((1 - _c113**_c37)*_c36)*_c113**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[3]*p[18]*p[15]*p[19]*_c47*_c48*_c14*_c112,-numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c42,numpy.select([numpy.less(_c44, _c114),True], [(numpy.sqrt((1 - _c114**_c37)*_c36)*_c114**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c108*_c112], default=numpy.nan) + (_c89 + _c98)*numpy.select([numpy.less_equal(_c97, _c89),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c116),True], [(1 - _c116)*_c42,numpy.select([numpy.less(_c44, _c116),True], [(numpy.sqrt((1 - _c116**_c37)*_c36)*_c116**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan))*z[4]*p[18]*p[15]*p[19]*_c47*_c48*_c18*_c115,-numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c42,numpy.select([numpy.less(_c44, _c117),True], [(numpy.sqrt((1 - _c117**_c37)*_c36)*_c117**_c32)*_c43,_c45], default=numpy.nan)], default=numpy.nan)*_c108*_c115], default=numpy.nan) + (-u[3] + _c97)*_c120 + 50000*((97/100 + 9/2000*z[6]*_c121 + 9/200000*numpy.pi**(-2.0)*_c23)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c2, 0 + 0 - z[6]*u[2] + (-_c120 + _c53)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c131, 0),numpy.less(_c131, 1/120))),True], [180*(_c132**p[32]*numpy.exp(-_c132**_c133*p[31]))*_c134,0], default=numpy.nan)*_c135*z[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c137, 0),numpy.less(_c137, 1/120))),True], [180*(_c138**p[32]*numpy.exp(-_c138**_c133*p[31]))*_c134,0], default=numpy.nan)*_c139*z[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c141, 0),numpy.less(_c141, 1/120))),True], [180*(_c142**p[32]*numpy.exp(-_c142**_c133*p[31]))*_c134,0], default=numpy.nan)*_c135*z[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c144, 0),numpy.less(_c144, 1/120))),True], [180*(_c145**p[32]*numpy.exp(-_c145**_c133*p[31]))*_c134,0], default=numpy.nan)*_c139*z[4] + (-1/4*(-u[3] + _c73)*_c149 - 1/4*(-u[3] + _c89)*_c149 + 1/4*(-u[3] + _c54)*_c151 + 1/4*(-u[3] + _c81)*_c151)*z[6] + (-1/8*_c156*_c1 - 1/8*_c159*_c16 - 1/8*_c156*_c20 - 1/8*_c159*_c21)*z[6]), dtype=float)
+    _c76 = numpy.pi*_c68
+    _c77 = 360*_c74
+    _c78 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c67, _c77),numpy.less(_c65, _c77))),True], [1/2*(1 - numpy.cos(2*(_c75 + _c66)*_c76))*p[17],0], default=numpy.nan)
+    _c79 = z[5]**(-1.0)
+    _c80 = z[9]*p[29]*_c79*_c22
+    _c81 = numpy.pi*p[19]*p[15]*_c56*_c57*_c78
+    _c82 = z[9]**(-1.0)
+    _c83 = z[5]*_c82*_c8*_c21
+    _c84 = _c9*z[6]
+    _c85 = z[10]*p[0]*p[1]*_c26
+    _c86 = numpy.arctan2(_c72, _c71)
+    _c87 = 2*_c86
+    _c88 = 360*_c86
+    _c89 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c67, _c88),numpy.less(_c65, _c88))),True], [1/2*(1 - numpy.cos(2*(_c87 + _c66)*_c76))*p[17],0], default=numpy.nan)
+    _c90 = z[6]**(-1.0)
+    _c91 = z[10]*p[29]*_c90*_c26
+    _c92 = numpy.pi*p[19]*p[15]*_c56*_c57*_c8
+    _c93 = z[10]**(-1.0)
+    _c94 = z[6]*_c93*_c8*_c25
+    _c95 = _c9*z[7]
+    _c96 = z[11]*p[0]*p[1]*_c22
+    _c97 = numpy.arctan2(_c70, _c72)
+    _c98 = 2*_c97
+    _c99 = 360*_c97
+    _c100 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c67, _c99),numpy.less(_c65, _c99))),True], [1/2*(1 - numpy.cos(2*(_c98 + _c66)*_c76))*p[17],0], default=numpy.nan)
+    _c101 = z[7]**(-1.0)
+    _c102 = z[11]*p[29]*_c101*_c22
+    _c103 = z[11]**(-1.0)
+    _c104 = z[7]*_c103*_c8*_c21
+    _c105 = _c9*z[8]
+    _c106 = z[12]*p[0]*p[1]*_c26
+    _c107 = numpy.arctan2(_c73, _c70)
+    _c108 = 2*_c107
+    _c109 = 360*_c107
+    _c110 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c67, _c109),numpy.less(_c65, _c109))),True], [1/2*(1 - numpy.cos(2*(_c108 + _c66)*_c76))*p[17],0], default=numpy.nan)
+    _c111 = z[8]**(-1.0)
+    _c112 = z[12]*p[29]*_c111*_c26
+    _c113 = z[12]**(-1.0)
+    _c114 = z[8]*_c113*_c8*_c25
+    _c115 = z[13]*p[0]*p[1]*_c30
+    _c116 = -_c115
+    _c117 = numpy.pi*p[23]
+    _c118 = -1/180*_c117
+    _c119 = numpy.pi*p[24]
+    _c120 = (_c118 + 1/180*_c119)**(-1.0)
+    _c121 = numpy.pi*_c120
+    _c122 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c119, _c77),numpy.less(_c117, _c77))),True], [1/2*(1 - numpy.cos(2*(_c75 + _c118)*_c121))*p[18],0], default=numpy.nan)
+    _c123 = z[13]*_c82*_c30*_c21
+    _c124 = z[13]**(-1.0)
+    _c125 = z[9]*p[9]*_c124*_c22
+    _c126 = numpy.pi*z[13]*p[19]*p[16]*p[20]*_c56*_c57*_c30
+    _c127 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c119, _c88),numpy.less(_c117, _c88))),True], [1/2*(1 - numpy.cos(2*(_c87 + _c118)*_c121))*p[18],0], default=numpy.nan)
+    _c128 = z[13]*_c93*_c30*_c25
+    _c129 = z[10]*p[9]*_c124*_c26
+    _c130 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c119, _c99),numpy.less(_c117, _c99))),True], [1/2*(1 - numpy.cos(2*(_c98 + _c118)*_c121))*p[18],0], default=numpy.nan)
+    _c131 = z[13]*_c103*_c30*_c21
+    _c132 = z[11]*p[9]*_c124*_c22
+    _c133 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c119, _c109),numpy.less(_c117, _c109))),True], [1/2*(1 - numpy.cos(2*(_c108 + _c118)*_c121))*p[18],0], default=numpy.nan)
+    _c134 = z[13]*_c113*_c30*_c25
+    _c135 = z[12]*p[9]*_c124*_c26
+    _c136 = u[3]*p[9]*_c124*_c59*_c60
+    _c137 = z[13]*p[0]*p[1]*_c49*_c30
+    _c138 = numpy.select([numpy.less_equal(u[3], _c115),True], [numpy.select([numpy.less(p[3], _c136),True], [(1 - _c136)*_c51,numpy.select([numpy.greater(_c136, _c53),True], [(numpy.sqrt((1 - _c136**_c46)*_c45)*_c136**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*z[13]*p[25]*_c56*_c57*_c30,-numpy.select([numpy.less(p[3], _c137),True], [(1 - _c137)*_c51,numpy.select([numpy.greater(_c137, _c53),True], [(numpy.sqrt((1 - _c137**_c46)*_c45)*_c137**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*u[3]*p[25]*_c33*_c34], default=numpy.nan)
+    _c139 = p[31]**(-1.0)
+    _c140 = p[32]**(-1.0)
+    _c141 = numpy.pi*p[36]
+    _c142 = 1 - (1/30*numpy.maximum(z[14], 1/300*_c141)**(-1.0)*_c141)**p[35]*p[34]
+    _c143 = p[44]**(-1.0)
+    _c144 = -numpy.minimum((5/18)*numpy.pi, numpy.maximum(0, 1/6*(z[14] - 1/30*numpy.pi*p[42])*p[43] + 1/180*numpy.pi*p[41]))
+    _c145 = -(_c144 + 1/180*numpy.pi*p[40])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c35 + _c37)*_c1))
+    _c146 = _c144 + _c145
+    _c147 = _c98 + _c146
+    _c148 = _c1*_c143*_c147
+    _c149 = 180*_c148
+    _c150 = 1 + p[39]
+    _c151 = p[38]*_c1*_c143*_c150
+    _c152 = u[1]*z[15]*z[14]*p[30]*p[33]*_c139*_c41*_c140*_c22*_c142*_c44
+    _c153 = _c108 + _c146
+    _c154 = _c1*_c143*_c153
+    _c155 = 180*_c154
+    _c156 = u[1]*z[15]*z[14]*p[30]*p[33]*_c139*_c41*_c140*_c26*_c142*_c44
+    _c157 = _c75 + _c146
+    _c158 = _c1*_c143*_c157
+    _c159 = 180*_c158
+    _c160 = _c87 + _c146
+    _c161 = _c1*_c143*_c160
+    _c162 = 180*_c161
+    _c163 = 1/numpy.sqrt(_c14)
+    _c164 = p[5]*_c163*_c16
+    _c165 = 1 - _c164
+    _c166 = numpy.pi*p[5]*_c11*_c165*_c13
+    _c167 = 1 + _c164
+    _c168 = numpy.pi*p[5]*_c11*_c167*_c13
+    _c169 = _c21**(-2.0)
+    _c170 = p[5]*_c13
+    _c171 = _c12*_c163*_c16*_c13
+    _c172 = _c170 + _c171
+    _c173 = numpy.pi*p[0]*p[1]*_c11*_c169*_c172
+    _c174 = _c25**(-2.0)
+    _c175 = -_c170 + _c171
+    _c176 = numpy.pi*p[0]*p[1]*_c11*_c174*_c175
+    return numpy.array(numpy.broadcast_arrays(1/2*z[0]**2*p[0]*p[1]*_c0 + 2*_c4*_c2 + 2*_c4*_c5 + 2*_c4*_c6 + 2*_c4*_c7 + 1/2*(z[5]**2 + z[6]**2 + z[7]**2 + z[8]**2)*_c9 + 1/2*_c23*_c10 + 1/2*_c27*_c24 + 1/2*_c23*_c28 + 1/2*_c27*_c29 + 1/2*z[13]**2*p[0]*p[1]*_c30 + (1/2*p[50] + 1/2*p[45])*_c31, p[28]*_c2 + p[28]*_c5 + p[28]*_c6 + p[28]*_c7 + (u[3] - _c32)*_c62 + (_c63 - _c64)*numpy.select([numpy.greater_equal(_c63, _c64),True], [numpy.select([numpy.less(p[3], _c80),True], [(1 - _c80)*_c51,numpy.select([numpy.less(_c53, _c80),True], [(numpy.sqrt((1 - _c80**_c46)*_c45)*_c80**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c81*z[5]*_c8,-numpy.select([numpy.less(p[3], _c83),True], [(1 - _c83)*_c51,numpy.select([numpy.less(_c53, _c83),True], [(numpy.sqrt((1 - _c83**_c46)*_c45)*_c83**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c81*z[9]*_c22], default=numpy.nan) + (_c84 - _c85)*numpy.select([numpy.greater_equal(_c84, _c85),True], [numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c51,numpy.select([numpy.less(_c53, _c91),True], [(numpy.sqrt((1 - _c91**_c46)*_c45)*_c91**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c92*z[6]*_c89,-(numpy.pi*numpy.select([numpy.less(p[3], _c94),True], [(1 - _c94)*_c51,numpy.select([numpy.less(_c53, _c94),True], [(numpy.sqrt((1 - _c94**_c46)*_c45)*_c94**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan))*z[10]*p[19]*p[15]*_c56*_c57*_c26*_c89], default=numpy.nan) + (_c95 - _c96)*numpy.select([numpy.greater_equal(_c95, _c96),True], [numpy.select([numpy.less(p[3], _c102),True], [(1 - _c102)*_c51,numpy.select([numpy.less(_c53, _c102),True], [(numpy.sqrt((1 - _c102**_c46)*_c45)*_c102**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c92*z[7]*_c100,-(numpy.pi*numpy.select([numpy.less(p[3], _c104),True], [(1 - _c104)*_c51,numpy.select([numpy.less(_c53, _c104),True], [(numpy.sqrt((1 - _c104**_c46)*_c45)*_c104**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan))*z[11]*p[19]*p[15]*_c56*_c57*_c22*_c100], default=numpy.nan) + (_c105 - _c106)*numpy.select([numpy.greater_equal(_c105, _c106),True], [numpy.select([numpy.less(p[3], _c112),True], [(1 - _c112)*_c51,numpy.select([numpy.less(_c53, _c112),True], [(numpy.sqrt((1 - _c112**_c46)*_c45)*_c112**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c92*z[8]*_c110,-(numpy.pi*numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c51,numpy.select([numpy.less(_c53, _c114),True], [(numpy.sqrt((1 - _c114**_c46)*_c45)*_c114**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan))*z[12]*p[19]*p[15]*_c56*_c57*_c26*_c110], default=numpy.nan) + (_c64 + _c116)*numpy.select([numpy.less_equal(_c115, _c64),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c123),True], [(1 - _c123)*_c51,numpy.select([numpy.less(_c53, _c123),True], [(numpy.sqrt((1 - _c123**_c46)*_c45)*_c123**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan))*z[9]*p[19]*p[16]*p[20]*_c56*_c57*_c22*_c122,-numpy.select([numpy.less(p[3], _c125),True], [(1 - _c125)*_c51,numpy.select([numpy.less(_c53, _c125),True], [(numpy.sqrt((1 - _c125**_c46)*_c45)*_c125**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c126*_c122], default=numpy.nan) + (_c85 + _c116)*numpy.select([numpy.less_equal(_c115, _c85),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c128),True], [(1 - _c128)*_c51,numpy.select([numpy.less(_c53, _c128),True], [(numpy.sqrt((1 - _c128**_c46)*_c45)*_c128**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan))*z[10]*p[19]*p[16]*p[20]*_c56*_c57*_c26*_c127,-numpy.select([numpy.less(p[3], _c129),True], [(1 - _c129)*_c51,numpy.select([numpy.less(_c53, _c129),True], [(numpy.sqrt((1 - _c129**_c46)*_c45)*_c129**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c126*_c127], default=numpy.nan) + (_c96 + _c116)*numpy.select([numpy.less_equal(_c115, _c96),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c131),True], [(1 - _c131)*_c51,numpy.select([numpy.less(_c53, _c131),True], [(numpy.sqrt((1 - _c131**_c46)*_c45)*_c131**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan))*z[11]*p[19]*p[16]*p[20]*_c56*_c57*_c22*_c130,-numpy.select([numpy.less(p[3], _c132),True], [(1 - _c132)*_c51,numpy.select([numpy.less(_c53, _c132),True], [(numpy.sqrt((1 - _c132**_c46)*_c45)*_c132**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c126*_c130], default=numpy.nan) + (_c106 + _c116)*numpy.select([numpy.less_equal(_c115, _c106),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c134),True], [(1 - _c134)*_c51,numpy.select([numpy.less(_c53, _c134),True], [(numpy.sqrt((1 - _c134**_c46)*_c45)*_c134**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan))*z[12]*p[19]*p[16]*p[20]*_c56*_c57*_c26*_c133,-numpy.select([numpy.less(p[3], _c135),True], [(1 - _c135)*_c51,numpy.select([numpy.less(_c53, _c135),True], [(numpy.sqrt((1 - _c135**_c46)*_c45)*_c135**_c41)*_c52,_c54], default=numpy.nan)], default=numpy.nan)*_c126*_c133], default=numpy.nan) + (-u[3] + _c115)*_c138 + 50000*((97/100 + 9/2000*z[14]*_c1 + 9/200000*numpy.pi**(-2.0)*_c31)*numpy.tanh(z[14]))*z[14]*p[46]*p[5]*_c11, 0 + 0 - z[14]*u[2] + (-_c138 + _c62)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c148, 0),numpy.less(_c148, 1/120))),True], [180*(_c149**p[39]*numpy.exp(-_c149**_c150*p[38]))*_c151,0], default=numpy.nan)*_c152*z[9]*z[17] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c154, 0),numpy.less(_c154, 1/120))),True], [180*(_c155**p[39]*numpy.exp(-_c155**_c150*p[38]))*_c151,0], default=numpy.nan)*_c156*z[10]*z[18] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c158, 0),numpy.less(_c158, 1/120))),True], [180*(_c159**p[39]*numpy.exp(-_c159**_c150*p[38]))*_c151,0], default=numpy.nan)*_c152*z[11]*z[19] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c161, 0),numpy.less(_c161, 1/120))),True], [180*(_c162**p[39]*numpy.exp(-_c162**_c150*p[38]))*_c151,0], default=numpy.nan)*_c156*z[12]*z[20] + (-1/4*(-u[3] + _c85)*_c166 - 1/4*(-u[3] + _c106)*_c166 + 1/4*(-u[3] + _c64)*_c168 + 1/4*(-u[3] + _c96)*_c168)*z[14] + (-1/8*_c173*_c10 - 1/8*_c176*_c24 - 1/8*_c173*_c28 - 1/8*_c176*_c29)*z[14]), dtype=float)
 
 
 # ---- signals ------------------------------------------------------------------
@@ -1137,7 +1303,7 @@ def _midpoint_step(t, h, z, drive, tolerance=1e-14, iterations=50):
 # ---- implicit steps of a nonlinear model: Newton on the step's equations --------
 
 # The stores with a stored energy E(q): (first state, entries, index in _energies).
-STORES = ((0, 1, 0), (1, 4, 1), (5, 1, 2), )
+STORES = ((0, 1, 0), (5, 4, 1), (9, 4, 2), (13, 1, 3), )
 
 
 class NoConvergence(ArithmeticError):
@@ -1148,168 +1314,194 @@ def _open_rhs(t, z, e, u, p):
     """L z' for given power variables e of the stores with an energy (the laws' outputs inside)."""
     z, e, u, p = numpy.asarray(z, dtype=float), numpy.asarray(e, dtype=float), numpy.asarray(u, dtype=float), \
         numpy.asarray(p, dtype=float)
-    _c0 = numpy.sqrt(p[0])
-    _c1 = numpy.sqrt(p[1])
-    _c2 = p[8]**(-1.0)
-    _c3 = numpy.pi*p[20]
-    _c4 = -1/180*_c3
-    _c5 = numpy.pi*p[21]
-    _c6 = (_c4 + 1/180*_c5)**(-1.0)
-    _c7 = 1/2*z[8]
-    _c8 = numpy.cos(_c7)
-    _c9 = -_c8
-    _c10 = numpy.sin(_c7)
-    _c11 = numpy.arctan2(_c9, _c10)
-    _c12 = 2*_c11
-    _c13 = numpy.pi*_c6
-    _c14 = 360*_c11
-    _c15 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c14),numpy.less(_c3, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c4)*_c13))*p[16],0], default=numpy.nan)
-    _c16 = numpy.sqrt(2)
-    _c17 = p[2]**(-1.0)
-    _c18 = p[3]**_c17
-    _c19 = numpy.sqrt(p[2])
-    _c20 = -1 + p[2]
-    _c21 = _c20**(-1.0)
-    _c22 = _c17*_c20
-    _c23 = numpy.sqrt((1 - p[3]**_c22)*_c21)
-    _c24 = (1 - p[3])**(-1.0)
-    _c25 = z[0]**(-1.0)
-    _c26 = p[0]**(-1.0)
-    _c27 = p[1]**(-1.0)
-    _c28 = z[0]*p[0]*p[1]*_c2
-    _c29 = -e[0] + _c28
-    _c30 = e[4] + _c29
-    _c31 = p[8]*_c25*_c26*_c27*_c30
-    _c32 = _c16*_c18*_c19*_c23*_c24
-    _c33 = _c16*_c19
-    _c34 = (2/(1 + p[2]))**(p[2]*_c21)
-    _c35 = (_c34**_c17*numpy.sqrt((1 - _c34**_c22)*_c21))*_c33
-    _c36 = numpy.pi*z[0]*p[18]*p[14]*_c0*_c1*_c2
-    _c37 = 1/numpy.sqrt(p[0])
-    _c38 = 1/numpy.sqrt(p[1])
-    _c39 = _c30**(-1.0)
-    _c40 = z[0]*p[0]*p[1]*_c2*_c39
-    _c41 = numpy.pi*p[18]*p[14]*_c37*_c38
-    _c42 = numpy.select([numpy.greater_equal(_c28, _c30),True], [numpy.select([numpy.less(p[3], _c31),True], [(1 - _c31)*_c32,numpy.select([numpy.less(_c34, _c31),True], [(numpy.sqrt((1 - _c31**_c22)*_c21)*_c31**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c36*_c15,-numpy.select([numpy.less(p[3], _c40),True], [(1 - _c40)*_c32,numpy.select([numpy.less(_c34, _c40),True], [(numpy.sqrt((1 - _c40**_c22)*_c21)*_c40**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c41*_c30*_c15], default=numpy.nan)
-    _c43 = -_c10
-    _c44 = numpy.arctan2(_c43, _c9)
-    _c45 = 2*_c44
-    _c46 = 360*_c44
-    _c47 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c46),numpy.less(_c3, _c46))),True], [1/2*(1 - numpy.cos(2*(_c45 + _c4)*_c13))*p[16],0], default=numpy.nan)
-    _c48 = e[1] + _c29
-    _c49 = p[8]*_c25*_c26*_c27*_c48
-    _c50 = _c48**(-1.0)
-    _c51 = z[0]*p[0]*p[1]*_c2*_c50
-    _c52 = numpy.select([numpy.greater_equal(_c28, _c48),True], [numpy.select([numpy.less(p[3], _c49),True], [(1 - _c49)*_c32,numpy.select([numpy.less(_c34, _c49),True], [(numpy.sqrt((1 - _c49**_c22)*_c21)*_c49**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c36*_c47,-numpy.select([numpy.less(p[3], _c51),True], [(1 - _c51)*_c32,numpy.select([numpy.less(_c34, _c51),True], [(numpy.sqrt((1 - _c51**_c22)*_c21)*_c51**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c41*_c48*_c47], default=numpy.nan)
-    _c53 = numpy.arctan2(_c8, _c43)
+    _c0 = 1/numpy.sqrt(p[0])
+    _c1 = 1/numpy.sqrt(p[1])
+    _c2 = numpy.pi*p[11]
+    _c3 = 1/180*_c2
+    _c4 = numpy.pi*u[0]
+    _c5 = 1/180*_c4
+    _c6 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c3, _c5)))/numpy.cos(_c3))
+    _c7 = 1/numpy.sqrt(p[14]**2 + p[12]**2*_c6**2)
+    _c8 = numpy.sqrt(2)
+    _c9 = p[2]**(-1.0)
+    _c10 = p[3]**_c9
+    _c11 = numpy.sqrt(p[2])
+    _c12 = -1 + p[2]
+    _c13 = _c12**(-1.0)
+    _c14 = _c9*_c12
+    _c15 = numpy.sqrt((1 - p[3]**_c14)*_c13)
+    _c16 = (1 - p[3])**(-1.0)
+    _c17 = u[3]**(-1.0)
+    _c18 = p[8]**(-1.0)
+    _c19 = z[0]*p[0]*p[1]*_c17*_c18
+    _c20 = _c8*_c10*_c11*_c15*_c16
+    _c21 = _c8*_c11
+    _c22 = (2/(1 + p[2]))**(p[2]*_c13)
+    _c23 = (_c22**_c9*numpy.sqrt((1 - _c22**_c14)*_c13))*_c21
+    _c24 = p[14]*p[12]*_c7*_c6
+    _c25 = numpy.sqrt(p[0])
+    _c26 = numpy.sqrt(p[1])
+    _c27 = z[0]**(-1.0)
+    _c28 = p[0]**(-1.0)
+    _c29 = p[1]**(-1.0)
+    _c30 = u[3]*p[8]*_c27*_c28*_c29
+    _c31 = p[4]**2
+    _c32 = numpy.sin(z[16])
+    _c33 = p[6]**2 - p[5]**2*_c32**2
+    _c34 = -numpy.sqrt(_c33)
+    _c35 = numpy.cos(z[16])
+    _c36 = p[5]*_c35
+    _c37 = p[5] + p[6] + _c34
+    _c38 = numpy.pi*_c31
+    _c39 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c31
+    _c40 = 1/4*(-_c36 + _c37)*_c38 + _c39
+    _c41 = _c40**(-1.0)
+    _c42 = z[9]*p[0]*p[1]*_c41
+    _c43 = e[5] - e[9] + _c42
+    _c44 = numpy.pi*p[21]
+    _c45 = -1/180*_c44
+    _c46 = numpy.pi*p[22]
+    _c47 = (_c45 + 1/180*_c46)**(-1.0)
+    _c48 = 1/2*z[16]
+    _c49 = numpy.sin(_c48)
+    _c50 = -_c49
+    _c51 = numpy.cos(_c48)
+    _c52 = -_c51
+    _c53 = numpy.arctan2(_c50, _c52)
     _c54 = 2*_c53
-    _c55 = 360*_c53
-    _c56 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c55),numpy.less(_c3, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c4)*_c13))*p[16],0], default=numpy.nan)
-    _c57 = e[2] + _c29
-    _c58 = p[8]*_c25*_c26*_c27*_c57
-    _c59 = _c57**(-1.0)
-    _c60 = z[0]*p[0]*p[1]*_c2*_c59
-    _c61 = numpy.select([numpy.greater_equal(_c28, _c57),True], [numpy.select([numpy.less(p[3], _c58),True], [(1 - _c58)*_c32,numpy.select([numpy.less(_c34, _c58),True], [(numpy.sqrt((1 - _c58**_c22)*_c21)*_c58**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c36*_c56,-numpy.select([numpy.less(p[3], _c60),True], [(1 - _c60)*_c32,numpy.select([numpy.less(_c34, _c60),True], [(numpy.sqrt((1 - _c60**_c22)*_c21)*_c60**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c41*_c57*_c56], default=numpy.nan)
-    _c62 = numpy.arctan2(_c10, _c8)
-    _c63 = 2*_c62
-    _c64 = 360*_c62
-    _c65 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c5, _c64),numpy.less(_c3, _c64))),True], [1/2*(1 - numpy.cos(2*(_c63 + _c4)*_c13))*p[16],0], default=numpy.nan)
-    _c66 = e[3] + _c29
-    _c67 = p[8]*_c25*_c26*_c27*_c66
-    _c68 = _c66**(-1.0)
-    _c69 = z[0]*p[0]*p[1]*_c2*_c68
-    _c70 = numpy.select([numpy.greater_equal(_c28, _c66),True], [numpy.select([numpy.less(p[3], _c67),True], [(1 - _c67)*_c32,numpy.select([numpy.less(_c34, _c67),True], [(numpy.sqrt((1 - _c67**_c22)*_c21)*_c67**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c36*_c65,-numpy.select([numpy.less(p[3], _c69),True], [(1 - _c69)*_c32,numpy.select([numpy.less(_c34, _c69),True], [(numpy.sqrt((1 - _c69**_c22)*_c21)*_c69**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c41*_c66*_c65], default=numpy.nan)
-    _c71 = numpy.pi*p[11]
-    _c72 = 1/180*_c71
-    _c73 = numpy.pi*u[0]
-    _c74 = 1/180*_c73
-    _c75 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c72, _c74)))/numpy.cos(_c72))
-    _c76 = u[3]**(-1.0)
-    _c77 = z[0]*p[0]*p[1]*_c76*_c2
-    _c78 = u[3]*_c37*_c38
-    _c79 = u[3]*p[8]*_c25*_c26*_c27
-    _c80 = p[9]**(-1.0)
-    _c81 = z[5]*p[0]*p[1]*_c80
-    _c82 = -e[5] + _c81
-    _c83 = e[1] + _c82
-    _c84 = numpy.pi*p[22]
-    _c85 = -1/180*_c84
-    _c86 = numpy.pi*p[23]
-    _c87 = (_c85 + 1/180*_c86)**(-1.0)
-    _c88 = numpy.pi*_c87
-    _c89 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c46),numpy.less(_c84, _c46))),True], [1/2*(1 - numpy.cos(2*(_c45 + _c85)*_c88))*p[17],0], default=numpy.nan)
-    _c90 = _c83**(-1.0)
-    _c91 = z[5]*p[0]*p[1]*_c80*_c90
-    _c92 = numpy.pi*p[18]*p[15]*p[19]*_c37*_c38
-    _c93 = z[5]**(-1.0)
-    _c94 = p[9]*_c93*_c26*_c27*_c83
-    _c95 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c0*_c1*_c80
-    _c96 = numpy.select([numpy.less_equal(_c81, _c83),True], [numpy.select([numpy.less(p[3], _c91),True], [(1 - _c91)*_c32,numpy.select([numpy.less(_c34, _c91),True], [(numpy.sqrt((1 - _c91**_c22)*_c21)*_c91**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c83*_c89,-numpy.select([numpy.less(p[3], _c94),True], [(1 - _c94)*_c32,numpy.select([numpy.less(_c34, _c94),True], [(numpy.sqrt((1 - _c94**_c22)*_c21)*_c94**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c89], default=numpy.nan)
-    _c97 = p[26]**(-1.0)
-    _c98 = p[27]**(-1.0)
-    _c99 = 1 - p[29]
-    _c100 = p[4]**2
-    _c101 = numpy.pi*p[5]*_c100
-    _c102 = 1/2*(-1 + p[7])**(-1.0)*_c101
-    _c103 = 1/2*_c101 + _c102
-    _c104 = numpy.pi**(-1.0)
-    _c105 = p[35]**(-1.0)
-    _c106 = -1/180*numpy.pi*p[34]
-    _c107 = -(_c106 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c71 + _c74)*_c104))
-    _c108 = _c107 + _c106
-    _c109 = _c63 + _c108
-    _c110 = _c104*_c105*_c109
-    _c111 = 180*_c110
-    _c112 = 1 + p[32]
-    _c113 = p[31]*_c104*_c105*_c112
-    _c114 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c97*_c26*_c27*_c2*_c17*_c98*_c99*_c20*_c103
-    _c115 = e[2] + _c82
-    _c116 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c55),numpy.less(_c84, _c55))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c85)*_c88))*p[17],0], default=numpy.nan)
-    _c117 = _c115**(-1.0)
-    _c118 = z[5]*p[0]*p[1]*_c80*_c117
-    _c119 = p[9]*_c93*_c26*_c27*_c115
-    _c120 = numpy.select([numpy.less_equal(_c81, _c115),True], [numpy.select([numpy.less(p[3], _c118),True], [(1 - _c118)*_c32,numpy.select([numpy.less(_c34, _c118),True], [(numpy.sqrt((1 - _c118**_c22)*_c21)*_c118**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c115*_c116,-numpy.select([numpy.less(p[3], _c119),True], [(1 - _c119)*_c32,numpy.select([numpy.less(_c34, _c119),True], [(numpy.sqrt((1 - _c119**_c22)*_c21)*_c119**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c116], default=numpy.nan)
-    _c121 = _c12 + _c108
-    _c122 = _c104*_c105*_c121
-    _c123 = 180*_c122
-    _c124 = e[3] + _c82
-    _c125 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c64),numpy.less(_c84, _c64))),True], [1/2*(1 - numpy.cos(2*(_c63 + _c85)*_c88))*p[17],0], default=numpy.nan)
-    _c126 = _c124**(-1.0)
-    _c127 = z[5]*p[0]*p[1]*_c80*_c126
-    _c128 = p[9]*_c93*_c26*_c27*_c124
-    _c129 = numpy.select([numpy.less_equal(_c81, _c124),True], [numpy.select([numpy.less(p[3], _c127),True], [(1 - _c127)*_c32,numpy.select([numpy.less(_c34, _c127),True], [(numpy.sqrt((1 - _c127**_c22)*_c21)*_c127**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c124*_c125,-numpy.select([numpy.less(p[3], _c128),True], [(1 - _c128)*_c32,numpy.select([numpy.less(_c34, _c128),True], [(numpy.sqrt((1 - _c128**_c22)*_c21)*_c128**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c125], default=numpy.nan)
-    _c130 = _c45 + _c108
-    _c131 = _c104*_c105*_c130
-    _c132 = 180*_c131
-    _c133 = e[4] + _c82
-    _c134 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c86, _c14),numpy.less(_c84, _c14))),True], [1/2*(1 - numpy.cos(2*(_c12 + _c85)*_c88))*p[17],0], default=numpy.nan)
-    _c135 = _c133**(-1.0)
-    _c136 = z[5]*p[0]*p[1]*_c80*_c135
-    _c137 = p[9]*_c93*_c26*_c27*_c133
-    _c138 = numpy.select([numpy.less_equal(_c81, _c133),True], [numpy.select([numpy.less(p[3], _c136),True], [(1 - _c136)*_c32,numpy.select([numpy.less(_c34, _c136),True], [(numpy.sqrt((1 - _c136**_c22)*_c21)*_c136**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c92*_c133*_c134,-numpy.select([numpy.less(p[3], _c137),True], [(1 - _c137)*_c32,numpy.select([numpy.less(_c34, _c137),True], [(numpy.sqrt((1 - _c137**_c22)*_c21)*_c137**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c95*_c134], default=numpy.nan)
-    _c139 = _c54 + _c108
-    _c140 = _c104*_c105*_c139
-    _c141 = 180*_c140
-    _c142 = u[3]*p[9]*_c93*_c26*_c27
-    _c143 = z[5]*p[0]*p[1]*_c76*_c80
-    _c144 = numpy.sin(z[8])
-    _c145 = p[6]**2 - p[5]**2*_c144**2
-    _c146 = 1/numpy.sqrt(_c145)
-    _c147 = numpy.cos(z[8])
-    _c148 = p[5]*_c146*_c147
-    _c149 = 1 - _c148
-    _c150 = -numpy.sqrt(_c145)
-    _c151 = p[5]*_c147
-    _c152 = p[5] + p[6] + _c150
-    _c153 = numpy.pi*_c100
-    _c154 = (1/4*(_c151 + _c152)*_c153 + _c102)**(-1.0)
-    _c155 = p[0]*p[1]*_c154
-    _c156 = numpy.pi*p[5]*_c100*_c149*_c144
-    _c157 = 1 + _c148
-    _c158 = (1/4*(-_c151 + _c152)*_c153 + _c102)**(-1.0)
-    _c159 = p[0]*p[1]*_c158
-    _c160 = numpy.pi*p[5]*_c100*_c157*_c144
-    return numpy.array(numpy.broadcast_arrays(-_c42 - _c52 - _c61 - _c70 + numpy.select([numpy.greater_equal(u[3], _c28),True], [numpy.select([numpy.less(p[3], _c77),True], [(1 - _c77)*_c32,numpy.select([numpy.greater(_c77, _c34),True], [(numpy.sqrt((1 - _c77**_c22)*_c21)*_c77**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c78*p[12]*_c75,-numpy.select([numpy.less(p[3], _c79),True], [(1 - _c79)*_c32,numpy.select([numpy.greater(_c79, _c34),True], [(numpy.sqrt((1 - _c79**_c22)*_c21)*_c79**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c0*_c1*_c2*_c75], default=numpy.nan), -_c96 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c110, 0),numpy.less(_c110, 1/120))),True], [180*(_c111**p[32]*numpy.exp(-_c111**_c112*p[31]))*_c113,0], default=numpy.nan)*_c114 + _c52, -_c120 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c122, 0),numpy.less(_c122, 1/120))),True], [180*(_c123**p[32]*numpy.exp(-_c123**_c112*p[31]))*_c113,0], default=numpy.nan)*_c114 + _c61, -_c129 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c131, 0),numpy.less(_c131, 1/120))),True], [180*(_c132**p[32]*numpy.exp(-_c132**_c112*p[31]))*_c113,0], default=numpy.nan)*_c114 + _c70, -_c138 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c140, 0),numpy.less(_c140, 1/120))),True], [180*(_c141**p[32]*numpy.exp(-_c141**_c112*p[31]))*_c113,0], default=numpy.nan)*_c114 + _c42, -numpy.select([numpy.less_equal(u[3], _c81),True], [numpy.select([numpy.less(p[3], _c142),True], [(1 - _c142)*_c32,numpy.select([numpy.greater(_c142, _c34),True], [(numpy.sqrt((1 - _c142**_c22)*_c21)*_c142**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c0*_c1*_c80,-numpy.select([numpy.less(p[3], _c143),True], [(1 - _c143)*_c32,numpy.select([numpy.greater(_c143, _c34),True], [(numpy.sqrt((1 - _c143**_c22)*_c21)*_c143**_c17)*_c33,_c35], default=numpy.nan)], default=numpy.nan)*_c78*p[24]], default=numpy.nan) + _c96 + _c120 + _c129 + _c138, -u[2] - 50000*((97/100 + 9/2000*z[6]*_c104 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*p[37]*p[5]*_c100 - 1/4*(-u[3] + _c155*z[2])*_c156 - 1/4*(-u[3] + _c155*z[4])*_c156 + 1/4*(-u[3] + _c159*z[1])*_c160 + 1/4*(-u[3] + _c159*z[3])*_c160, (-z[7] + numpy.select([numpy.logical_and.reduce((numpy.less(_c73, numpy.pi + _c71),numpy.logical_or.reduce((numpy.greater(z[6], 1/30*numpy.pi*p[38]),numpy.logical_and.reduce((numpy.less(z[7], 1/2),numpy.greater(z[6], 1/30*numpy.pi*p[39]))))))),True], [0,1], default=numpy.nan))/p[40], z[6]), dtype=float)
+    _c55 = numpy.pi*_c47
+    _c56 = 360*_c53
+    _c57 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c46, _c56),numpy.less(_c44, _c56))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c45)*_c55))*p[17],0], default=numpy.nan)
+    _c58 = _c43**(-1.0)
+    _c59 = z[9]*p[0]*p[1]*_c41*_c58
+    _c60 = numpy.pi*p[19]*p[15]*_c0*_c1
+    _c61 = z[9]**(-1.0)
+    _c62 = _c61*_c28*_c29*_c40*_c43
+    _c63 = numpy.pi*z[9]*p[19]*p[15]*_c25*_c26*_c41*_c57
+    _c64 = numpy.select([numpy.less_equal(_c42, _c43),True], [numpy.select([numpy.less(p[3], _c59),True], [(1 - _c59)*_c20,numpy.select([numpy.less(_c22, _c59),True], [(numpy.sqrt((1 - _c59**_c14)*_c13)*_c59**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c60*_c43*_c57,-numpy.select([numpy.less(p[3], _c62),True], [(1 - _c62)*_c20,numpy.select([numpy.less(_c22, _c62),True], [(numpy.sqrt((1 - _c62**_c14)*_c13)*_c62**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c63], default=numpy.nan)
+    _c65 = 1/4*(_c36 + _c37)*_c38 + _c39
+    _c66 = _c65**(-1.0)
+    _c67 = z[10]*p[0]*p[1]*_c66
+    _c68 = e[6] - e[10] + _c67
+    _c69 = numpy.arctan2(_c51, _c50)
+    _c70 = 2*_c69
+    _c71 = 360*_c69
+    _c72 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c46, _c71),numpy.less(_c44, _c71))),True], [1/2*(1 - numpy.cos(2*(_c70 + _c45)*_c55))*p[17],0], default=numpy.nan)
+    _c73 = _c68**(-1.0)
+    _c74 = z[10]*p[0]*p[1]*_c66*_c73
+    _c75 = z[10]**(-1.0)
+    _c76 = _c75*_c28*_c29*_c65*_c68
+    _c77 = numpy.pi*z[10]*p[19]*p[15]*_c25*_c26*_c66*_c72
+    _c78 = numpy.select([numpy.less_equal(_c67, _c68),True], [numpy.select([numpy.less(p[3], _c74),True], [(1 - _c74)*_c20,numpy.select([numpy.less(_c22, _c74),True], [(numpy.sqrt((1 - _c74**_c14)*_c13)*_c74**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c60*_c68*_c72,-numpy.select([numpy.less(p[3], _c76),True], [(1 - _c76)*_c20,numpy.select([numpy.less(_c22, _c76),True], [(numpy.sqrt((1 - _c76**_c14)*_c13)*_c76**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c77], default=numpy.nan)
+    _c79 = z[11]*p[0]*p[1]*_c41
+    _c80 = e[7] - e[11] + _c79
+    _c81 = numpy.arctan2(_c49, _c51)
+    _c82 = 2*_c81
+    _c83 = 360*_c81
+    _c84 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c46, _c83),numpy.less(_c44, _c83))),True], [1/2*(1 - numpy.cos(2*(_c82 + _c45)*_c55))*p[17],0], default=numpy.nan)
+    _c85 = _c80**(-1.0)
+    _c86 = z[11]*p[0]*p[1]*_c41*_c85
+    _c87 = z[11]**(-1.0)
+    _c88 = _c87*_c28*_c29*_c40*_c80
+    _c89 = numpy.pi*z[11]*p[19]*p[15]*_c25*_c26*_c41*_c84
+    _c90 = numpy.select([numpy.less_equal(_c79, _c80),True], [numpy.select([numpy.less(p[3], _c86),True], [(1 - _c86)*_c20,numpy.select([numpy.less(_c22, _c86),True], [(numpy.sqrt((1 - _c86**_c14)*_c13)*_c86**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c60*_c80*_c84,-numpy.select([numpy.less(p[3], _c88),True], [(1 - _c88)*_c20,numpy.select([numpy.less(_c22, _c88),True], [(numpy.sqrt((1 - _c88**_c14)*_c13)*_c88**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c89], default=numpy.nan)
+    _c91 = z[12]*p[0]*p[1]*_c66
+    _c92 = e[8] - e[12] + _c91
+    _c93 = numpy.arctan2(_c52, _c49)
+    _c94 = 2*_c93
+    _c95 = 360*_c93
+    _c96 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c46, _c95),numpy.less(_c44, _c95))),True], [1/2*(1 - numpy.cos(2*(_c94 + _c45)*_c55))*p[17],0], default=numpy.nan)
+    _c97 = _c92**(-1.0)
+    _c98 = z[12]*p[0]*p[1]*_c66*_c97
+    _c99 = z[12]**(-1.0)
+    _c100 = _c99*_c28*_c29*_c65*_c92
+    _c101 = numpy.pi*z[12]*p[19]*p[15]*_c25*_c26*_c66*_c96
+    _c102 = numpy.select([numpy.less_equal(_c91, _c92),True], [numpy.select([numpy.less(p[3], _c98),True], [(1 - _c98)*_c20,numpy.select([numpy.less(_c22, _c98),True], [(numpy.sqrt((1 - _c98**_c14)*_c13)*_c98**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c60*_c92*_c96,-numpy.select([numpy.less(p[3], _c100),True], [(1 - _c100)*_c20,numpy.select([numpy.less(_c22, _c100),True], [(numpy.sqrt((1 - _c100**_c14)*_c13)*_c100**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c101], default=numpy.nan)
+    _c103 = p[9]**(-1.0)
+    _c104 = z[13]*p[0]*p[1]*_c103
+    _c105 = -e[13] + _c104
+    _c106 = e[9] + _c105
+    _c107 = numpy.pi*p[23]
+    _c108 = -1/180*_c107
+    _c109 = numpy.pi*p[24]
+    _c110 = (_c108 + 1/180*_c109)**(-1.0)
+    _c111 = numpy.pi*_c110
+    _c112 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c109, _c56),numpy.less(_c107, _c56))),True], [1/2*(1 - numpy.cos(2*(_c54 + _c108)*_c111))*p[18],0], default=numpy.nan)
+    _c113 = _c106**(-1.0)
+    _c114 = z[13]*p[0]*p[1]*_c103*_c113
+    _c115 = numpy.pi*p[19]*p[16]*p[20]*_c0*_c1
+    _c116 = z[13]**(-1.0)
+    _c117 = p[9]*_c116*_c28*_c29*_c106
+    _c118 = numpy.pi*z[13]*p[19]*p[16]*p[20]*_c25*_c26*_c103
+    _c119 = numpy.select([numpy.less_equal(_c104, _c106),True], [numpy.select([numpy.less(p[3], _c114),True], [(1 - _c114)*_c20,numpy.select([numpy.less(_c22, _c114),True], [(numpy.sqrt((1 - _c114**_c14)*_c13)*_c114**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c115*_c106*_c112,-numpy.select([numpy.less(p[3], _c117),True], [(1 - _c117)*_c20,numpy.select([numpy.less(_c22, _c117),True], [(numpy.sqrt((1 - _c117**_c14)*_c13)*_c117**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c118*_c112], default=numpy.nan)
+    _c120 = p[31]**(-1.0)
+    _c121 = p[32]**(-1.0)
+    _c122 = numpy.pi*p[36]
+    _c123 = 1 - (1/30*numpy.maximum(z[14], 1/300*_c122)**(-1.0)*_c122)**p[35]*p[34]
+    _c124 = numpy.pi**(-1.0)
+    _c125 = p[44]**(-1.0)
+    _c126 = -numpy.minimum((5/18)*numpy.pi, numpy.maximum(0, 1/6*(z[14] - 1/30*numpy.pi*p[42])*p[43] + 1/180*numpy.pi*p[41]))
+    _c127 = -(_c126 + 1/180*numpy.pi*p[40])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c2 + _c5)*_c124))
+    _c128 = _c126 + _c127
+    _c129 = _c82 + _c128
+    _c130 = _c124*_c125*_c129
+    _c131 = 180*_c130
+    _c132 = 1 + p[39]
+    _c133 = p[38]*_c124*_c125*_c132
+    _c134 = u[1]*z[15]*z[14]*p[30]*p[33]*_c120*_c28*_c29*_c9*_c121*_c123*_c12
+    _c135 = e[10] + _c105
+    _c136 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c109, _c71),numpy.less(_c107, _c71))),True], [1/2*(1 - numpy.cos(2*(_c70 + _c108)*_c111))*p[18],0], default=numpy.nan)
+    _c137 = _c135**(-1.0)
+    _c138 = z[13]*p[0]*p[1]*_c103*_c137
+    _c139 = p[9]*_c116*_c28*_c29*_c135
+    _c140 = numpy.select([numpy.less_equal(_c104, _c135),True], [numpy.select([numpy.less(p[3], _c138),True], [(1 - _c138)*_c20,numpy.select([numpy.less(_c22, _c138),True], [(numpy.sqrt((1 - _c138**_c14)*_c13)*_c138**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c115*_c135*_c136,-numpy.select([numpy.less(p[3], _c139),True], [(1 - _c139)*_c20,numpy.select([numpy.less(_c22, _c139),True], [(numpy.sqrt((1 - _c139**_c14)*_c13)*_c139**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c118*_c136], default=numpy.nan)
+    _c141 = _c94 + _c128
+    _c142 = _c124*_c125*_c141
+    _c143 = 180*_c142
+    _c144 = e[11] + _c105
+    _c145 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c109, _c83),numpy.less(_c107, _c83))),True], [1/2*(1 - numpy.cos(2*(_c82 + _c108)*_c111))*p[18],0], default=numpy.nan)
+    _c146 = _c144**(-1.0)
+    _c147 = z[13]*p[0]*p[1]*_c103*_c146
+    _c148 = p[9]*_c116*_c28*_c29*_c144
+    _c149 = numpy.select([numpy.less_equal(_c104, _c144),True], [numpy.select([numpy.less(p[3], _c147),True], [(1 - _c147)*_c20,numpy.select([numpy.less(_c22, _c147),True], [(numpy.sqrt((1 - _c147**_c14)*_c13)*_c147**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c115*_c144*_c145,-numpy.select([numpy.less(p[3], _c148),True], [(1 - _c148)*_c20,numpy.select([numpy.less(_c22, _c148),True], [(numpy.sqrt((1 - _c148**_c14)*_c13)*_c148**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c118*_c145], default=numpy.nan)
+    _c150 = _c54 + _c128
+    _c151 = _c124*_c125*_c150
+    _c152 = 180*_c151
+    _c153 = e[12] + _c105
+    _c154 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c109, _c95),numpy.less(_c107, _c95))),True], [1/2*(1 - numpy.cos(2*(_c94 + _c108)*_c111))*p[18],0], default=numpy.nan)
+    _c155 = _c153**(-1.0)
+    _c156 = z[13]*p[0]*p[1]*_c103*_c155
+    _c157 = p[9]*_c116*_c28*_c29*_c153
+    _c158 = numpy.select([numpy.less_equal(_c104, _c153),True], [numpy.select([numpy.less(p[3], _c156),True], [(1 - _c156)*_c20,numpy.select([numpy.less(_c22, _c156),True], [(numpy.sqrt((1 - _c156**_c14)*_c13)*_c156**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c115*_c153*_c154,-numpy.select([numpy.less(p[3], _c157),True], [(1 - _c157)*_c20,numpy.select([numpy.less(_c22, _c157),True], [(numpy.sqrt((1 - _c157**_c14)*_c13)*_c157**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c118*_c154], default=numpy.nan)
+    _c159 = _c70 + _c128
+    _c160 = _c124*_c125*_c159
+    _c161 = 180*_c160
+    _c162 = u[3]*p[9]*_c116*_c28*_c29
+    _c163 = z[13]*p[0]*p[1]*_c17*_c103
+    _c164 = 1/numpy.sqrt(_c33)
+    _c165 = p[5]*_c164*_c35
+    _c166 = 1 - _c165
+    _c167 = numpy.pi*p[5]*_c31*_c166*_c32
+    _c168 = 1 + _c165
+    _c169 = numpy.pi*p[5]*_c31*_c168*_c32
+    _c170 = (2/5)*numpy.pi
+    _c171 = -1/2*numpy.pi
+    _c172 = -1/12*numpy.pi
+    _c173 = p[29]**(-1.0)
+    _c174 = z[5]**(-1.0)
+    _c175 = z[9]*p[29]*_c174*_c41
+    _c176 = p[0]*p[1]*_c173
+    _c177 = z[5]*_c61*_c173*_c40
+    _c178 = z[6]**(-1.0)
+    _c179 = z[10]*p[29]*_c178*_c66
+    _c180 = z[6]*_c75*_c173*_c65
+    _c181 = z[7]**(-1.0)
+    _c182 = z[11]*p[29]*_c181*_c41
+    _c183 = z[7]*_c87*_c173*_c40
+    _c184 = z[8]**(-1.0)
+    _c185 = z[12]*p[29]*_c184*_c66
+    _c186 = z[8]*_c99*_c173*_c65
+    return numpy.array(numpy.broadcast_arrays(-z[1] - z[2] - z[3] - z[4] + numpy.select([numpy.greater_equal(u[3], z[0]*p[0]*p[1]*_c18),True], [numpy.select([numpy.less(p[3], _c19),True], [(1 - _c19)*_c20,numpy.select([numpy.greater(_c19, _c22),True], [(numpy.sqrt((1 - _c19**_c14)*_c13)*_c19**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c24*u[3]*_c0*_c1,-numpy.select([numpy.less(p[3], _c30),True], [(1 - _c30)*_c20,numpy.select([numpy.greater(_c30, _c22),True], [(numpy.sqrt((1 - _c30**_c14)*_c13)*_c30**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c24*z[0]*_c25*_c26*_c18], default=numpy.nan), e[0] - e[5] - z[1]*p[28], e[0] - e[6] - z[2]*p[28], e[0] - e[7] - z[3]*p[28], e[0] - e[8] - z[4]*p[28], z[1] - _c64, z[2] - _c78, z[3] - _c90, z[4] - _c102, -_c119 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c130, 0),numpy.less(_c130, 1/120))),True], [180*(_c131**p[39]*numpy.exp(-_c131**_c132*p[38]))*_c133,0], default=numpy.nan)*_c134*z[17] + _c64, -_c140 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c142, 0),numpy.less(_c142, 1/120))),True], [180*(_c143**p[39]*numpy.exp(-_c143**_c132*p[38]))*_c133,0], default=numpy.nan)*_c134*z[18] + _c78, -_c149 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c151, 0),numpy.less(_c151, 1/120))),True], [180*(_c152**p[39]*numpy.exp(-_c152**_c132*p[38]))*_c133,0], default=numpy.nan)*_c134*z[19] + _c90, -_c158 + numpy.select([numpy.logical_and.reduce((numpy.greater(_c160, 0),numpy.less(_c160, 1/120))),True], [180*(_c161**p[39]*numpy.exp(-_c161**_c132*p[38]))*_c133,0], default=numpy.nan)*_c134*z[20] + _c102, -numpy.select([numpy.less_equal(u[3], _c104),True], [numpy.select([numpy.less(p[3], _c162),True], [(1 - _c162)*_c20,numpy.select([numpy.greater(_c162, _c22),True], [(numpy.sqrt((1 - _c162**_c14)*_c13)*_c162**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*z[13]*p[25]*_c25*_c26*_c103,-numpy.select([numpy.less(p[3], _c163),True], [(1 - _c163)*_c20,numpy.select([numpy.greater(_c163, _c22),True], [(numpy.sqrt((1 - _c163**_c14)*_c13)*_c163**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*u[3]*p[25]*_c0*_c1], default=numpy.nan) + _c119 + _c140 + _c149 + _c158, -u[2] - 50000*((97/100 + 9/2000*z[14]*_c124 + (9/200000)*z[14]**2/numpy.pi**2)*numpy.tanh(z[14]))*p[46]*p[5]*_c31 - 1/4*(-u[3] + _c67)*_c167 - 1/4*(-u[3] + _c91)*_c167 + 1/4*(-u[3] + _c42)*_c169 + 1/4*(-u[3] + _c79)*_c169, (-z[15] + numpy.select([numpy.logical_and.reduce((numpy.less(_c4, numpy.pi + _c2),numpy.logical_or.reduce((numpy.greater(z[14], 1/30*numpy.pi*p[47]),numpy.logical_and.reduce((numpy.less(z[15], 1/2),numpy.greater(z[14], 1/30*numpy.pi*p[48]))))))),True], [0,1], default=numpy.nan))/p[49], z[14], -numpy.select([numpy.logical_and.reduce((numpy.greater(_c53, _c171),numpy.less(_c53, _c172))),True], [1/2 - 1/2*numpy.cos(_c170 + 24/5*_c53),0], default=numpy.nan)*z[17]*z[14]*p[37] + numpy.select([numpy.greater_equal(_c176*z[5], _c42),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c175),True], [(1 - _c175)*_c20,numpy.select([numpy.less(_c22, _c175),True], [(numpy.sqrt((1 - _c175**_c14)*_c13)*_c175**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[5]*p[19]*p[15]*_c25*_c26*_c173*_c57,-numpy.select([numpy.less(p[3], _c177),True], [(1 - _c177)*_c20,numpy.select([numpy.less(_c22, _c177),True], [(numpy.sqrt((1 - _c177**_c14)*_c13)*_c177**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c63], default=numpy.nan), -numpy.select([numpy.logical_and.reduce((numpy.greater(_c69, _c171),numpy.less(_c69, _c172))),True], [1/2 - 1/2*numpy.cos(_c170 + 24/5*_c69),0], default=numpy.nan)*z[18]*z[14]*p[37] + numpy.select([numpy.greater_equal(_c176*z[6], _c67),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c179),True], [(1 - _c179)*_c20,numpy.select([numpy.less(_c22, _c179),True], [(numpy.sqrt((1 - _c179**_c14)*_c13)*_c179**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[6]*p[19]*p[15]*_c25*_c26*_c173*_c72,-numpy.select([numpy.less(p[3], _c180),True], [(1 - _c180)*_c20,numpy.select([numpy.less(_c22, _c180),True], [(numpy.sqrt((1 - _c180**_c14)*_c13)*_c180**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c77], default=numpy.nan), -numpy.select([numpy.logical_and.reduce((numpy.greater(_c81, _c171),numpy.less(_c81, _c172))),True], [1/2 - 1/2*numpy.cos(_c170 + 24/5*_c81),0], default=numpy.nan)*z[19]*z[14]*p[37] + numpy.select([numpy.greater_equal(_c176*z[7], _c79),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c182),True], [(1 - _c182)*_c20,numpy.select([numpy.less(_c22, _c182),True], [(numpy.sqrt((1 - _c182**_c14)*_c13)*_c182**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[7]*p[19]*p[15]*_c25*_c26*_c173*_c84,-numpy.select([numpy.less(p[3], _c183),True], [(1 - _c183)*_c20,numpy.select([numpy.less(_c22, _c183),True], [(numpy.sqrt((1 - _c183**_c14)*_c13)*_c183**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c89], default=numpy.nan), -numpy.select([numpy.logical_and.reduce((numpy.greater(_c93, _c171),numpy.less(_c93, _c172))),True], [1/2 - 1/2*numpy.cos(_c170 + 24/5*_c93),0], default=numpy.nan)*z[20]*z[14]*p[37] + numpy.select([numpy.greater_equal(_c176*z[8], _c91),True], [(numpy.pi*numpy.select([numpy.less(p[3], _c185),True], [(1 - _c185)*_c20,numpy.select([numpy.less(_c22, _c185),True], [(numpy.sqrt((1 - _c185**_c14)*_c13)*_c185**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan))*z[8]*p[19]*p[15]*_c25*_c26*_c173*_c96,-numpy.select([numpy.less(p[3], _c186),True], [(1 - _c186)*_c20,numpy.select([numpy.less(_c22, _c186),True], [(numpy.sqrt((1 - _c186**_c14)*_c13)*_c186**_c9)*_c21,_c23], default=numpy.nan)], default=numpy.nan)*_c101], default=numpy.nan)), dtype=float)
 
 
 def _open_power(t, z, e, u, p):
@@ -1322,167 +1514,176 @@ def _open_power(t, z, e, u, p):
     _c3 = 1/180*_c2
     _c4 = 1/180*numpy.pi*u[0]
     _c5 = p[13] + (1/4)*numpy.pi*p[10]**2*(1 - numpy.cos(numpy.minimum((1/2)*numpy.pi, numpy.maximum(_c3, _c4)))/numpy.cos(_c3))
-    _c6 = numpy.sqrt(2)
-    _c7 = p[2]**(-1.0)
-    _c8 = p[3]**_c7
-    _c9 = numpy.sqrt(p[2])
-    _c10 = -1 + p[2]
-    _c11 = _c10**(-1.0)
-    _c12 = _c7*_c10
-    _c13 = numpy.sqrt((1 - p[3]**_c12)*_c11)
-    _c14 = (1 - p[3])**(-1.0)
-    _c15 = u[3]**(-1.0)
-    _c16 = p[8]**(-1.0)
-    _c17 = z[0]*p[0]*p[1]*_c15*_c16
-    _c18 = _c6*_c8*_c9*_c13*_c14
-    _c19 = _c6*_c9
-    _c20 = (2/(1 + p[2]))**(p[2]*_c11)
-    _c21 = (_c20**_c7*numpy.sqrt((1 - _c20**_c12)*_c11))*_c19
-    _c22 = u[3]*_c0*_c1
-    _c23 = z[0]*p[0]*p[1]*_c16
+    _c6 = 1/numpy.sqrt(p[14]**2 + p[12]**2*_c5**2)
+    _c7 = numpy.sqrt(2)
+    _c8 = p[2]**(-1.0)
+    _c9 = p[3]**_c8
+    _c10 = numpy.sqrt(p[2])
+    _c11 = -1 + p[2]
+    _c12 = _c11**(-1.0)
+    _c13 = _c8*_c11
+    _c14 = numpy.sqrt((1 - p[3]**_c13)*_c12)
+    _c15 = (1 - p[3])**(-1.0)
+    _c16 = u[3]**(-1.0)
+    _c17 = p[8]**(-1.0)
+    _c18 = z[0]*p[0]*p[1]*_c16*_c17
+    _c19 = _c7*_c9*_c10*_c14*_c15
+    _c20 = _c7*_c10
+    _c21 = (2/(1 + p[2]))**(p[2]*_c12)
+    _c22 = (_c21**_c8*numpy.sqrt((1 - _c21**_c13)*_c12))*_c20
+    _c23 = p[14]*p[12]*_c6*_c5
     _c24 = numpy.sqrt(p[0])
     _c25 = numpy.sqrt(p[1])
     _c26 = z[0]**(-1.0)
     _c27 = p[0]**(-1.0)
     _c28 = p[1]**(-1.0)
     _c29 = u[3]*p[8]*_c26*_c27*_c28
-    _c30 = numpy.select([numpy.greater_equal(u[3], _c23),True], [numpy.select([numpy.less(p[3], _c17),True], [(1 - _c17)*_c18,numpy.select([numpy.greater(_c17, _c20),True], [(numpy.sqrt((1 - _c17**_c12)*_c11)*_c17**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c22*p[12]*_c5,-numpy.select([numpy.less(p[3], _c29),True], [(1 - _c29)*_c18,numpy.select([numpy.greater(_c29, _c20),True], [(numpy.sqrt((1 - _c29**_c12)*_c11)*_c29**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*z[0]*p[12]*_c24*_c25*_c16*_c5], default=numpy.nan)
-    _c31 = numpy.pi*p[20]
-    _c32 = -1/180*_c31
-    _c33 = numpy.pi*p[21]
-    _c34 = (_c32 + 1/180*_c33)**(-1.0)
-    _c35 = 1/2*z[8]
-    _c36 = numpy.sin(_c35)
-    _c37 = -_c36
-    _c38 = numpy.cos(_c35)
-    _c39 = -_c38
-    _c40 = numpy.arctan2(_c37, _c39)
-    _c41 = 2*_c40
-    _c42 = numpy.pi*_c34
-    _c43 = 360*_c40
-    _c44 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c33, _c43),numpy.less(_c31, _c43))),True], [1/2*(1 - numpy.cos(2*(_c41 + _c32)*_c42))*p[16],0], default=numpy.nan)
-    _c45 = -e[0] + _c23
-    _c46 = e[1] + _c45
-    _c47 = p[8]*_c26*_c27*_c28*_c46
-    _c48 = numpy.pi*z[0]*p[18]*p[14]*_c24*_c25*_c16
-    _c49 = _c46**(-1.0)
-    _c50 = z[0]*p[0]*p[1]*_c16*_c49
-    _c51 = numpy.pi*p[18]*p[14]*_c0*_c1
-    _c52 = numpy.arctan2(_c38, _c37)
-    _c53 = 2*_c52
-    _c54 = 360*_c52
-    _c55 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c33, _c54),numpy.less(_c31, _c54))),True], [1/2*(1 - numpy.cos(2*(_c53 + _c32)*_c42))*p[16],0], default=numpy.nan)
-    _c56 = e[2] + _c45
-    _c57 = p[8]*_c26*_c27*_c28*_c56
-    _c58 = _c56**(-1.0)
-    _c59 = z[0]*p[0]*p[1]*_c16*_c58
-    _c60 = numpy.arctan2(_c36, _c38)
-    _c61 = 2*_c60
-    _c62 = 360*_c60
-    _c63 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c33, _c62),numpy.less(_c31, _c62))),True], [1/2*(1 - numpy.cos(2*(_c61 + _c32)*_c42))*p[16],0], default=numpy.nan)
-    _c64 = e[3] + _c45
-    _c65 = p[8]*_c26*_c27*_c28*_c64
-    _c66 = _c64**(-1.0)
-    _c67 = z[0]*p[0]*p[1]*_c16*_c66
-    _c68 = numpy.arctan2(_c39, _c36)
-    _c69 = 2*_c68
-    _c70 = 360*_c68
-    _c71 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c33, _c70),numpy.less(_c31, _c70))),True], [1/2*(1 - numpy.cos(2*(_c69 + _c32)*_c42))*p[16],0], default=numpy.nan)
-    _c72 = e[4] + _c45
-    _c73 = p[8]*_c26*_c27*_c28*_c72
-    _c74 = _c72**(-1.0)
-    _c75 = z[0]*p[0]*p[1]*_c16*_c74
-    _c76 = e[1] - e[5]
-    _c77 = p[9]**(-1.0)
-    _c78 = z[5]*p[0]*p[1]*_c77
-    _c79 = _c78 + _c76
-    _c80 = numpy.pi*p[22]
-    _c81 = -1/180*_c80
-    _c82 = numpy.pi*p[23]
-    _c83 = (_c81 + 1/180*_c82)**(-1.0)
-    _c84 = numpy.pi*_c83
-    _c85 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c82, _c43),numpy.less(_c80, _c43))),True], [1/2*(1 - numpy.cos(2*(_c41 + _c81)*_c84))*p[17],0], default=numpy.nan)
-    _c86 = _c79**(-1.0)
-    _c87 = z[5]*p[0]*p[1]*_c77*_c86
-    _c88 = numpy.pi*p[18]*p[15]*p[19]*_c0*_c1
-    _c89 = z[5]**(-1.0)
-    _c90 = p[9]*_c89*_c27*_c28*_c79
-    _c91 = numpy.pi*z[5]*p[18]*p[15]*p[19]*_c24*_c25*_c77
-    _c92 = -e[5] + _c78
-    _c93 = e[2] + _c92
-    _c94 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c82, _c54),numpy.less(_c80, _c54))),True], [1/2*(1 - numpy.cos(2*(_c53 + _c81)*_c84))*p[17],0], default=numpy.nan)
-    _c95 = _c93**(-1.0)
-    _c96 = z[5]*p[0]*p[1]*_c77*_c95
-    _c97 = p[9]*_c89*_c27*_c28*_c93
-    _c98 = e[3] + _c92
-    _c99 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c82, _c62),numpy.less(_c80, _c62))),True], [1/2*(1 - numpy.cos(2*(_c61 + _c81)*_c84))*p[17],0], default=numpy.nan)
-    _c100 = _c98**(-1.0)
-    _c101 = z[5]*p[0]*p[1]*_c77*_c100
-    _c102 = p[9]*_c89*_c27*_c28*_c98
-    _c103 = e[4] + _c92
-    _c104 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c82, _c70),numpy.less(_c80, _c70))),True], [1/2*(1 - numpy.cos(2*(_c69 + _c81)*_c84))*p[17],0], default=numpy.nan)
-    _c105 = _c103**(-1.0)
-    _c106 = z[5]*p[0]*p[1]*_c77*_c105
-    _c107 = p[9]*_c89*_c27*_c28*_c103
-    _c108 = u[3]*p[9]*_c89*_c27*_c28
-    _c109 = z[5]*p[0]*p[1]*_c15*_c77
-    _c110 = numpy.select([numpy.less_equal(u[3], _c78),True], [numpy.select([numpy.less(p[3], _c108),True], [(1 - _c108)*_c18,numpy.select([numpy.greater(_c108, _c20),True], [(numpy.sqrt((1 - _c108**_c12)*_c11)*_c108**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*z[5]*p[24]*_c24*_c25*_c77,-numpy.select([numpy.less(p[3], _c109),True], [(1 - _c109)*_c18,numpy.select([numpy.greater(_c109, _c20),True], [(numpy.sqrt((1 - _c109**_c12)*_c11)*_c109**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c22*p[24]], default=numpy.nan)
-    _c111 = p[4]**2
-    _c112 = numpy.pi**(-1.0)
-    _c113 = p[26]**(-1.0)
-    _c114 = p[27]**(-1.0)
-    _c115 = 1 - p[29]
-    _c116 = numpy.pi*p[5]*_c111
-    _c117 = 1/2*(-1 + p[7])**(-1.0)*_c116
-    _c118 = 1/2*_c116 + _c117
-    _c119 = p[35]**(-1.0)
-    _c120 = -1/180*numpy.pi*p[34]
-    _c121 = -(_c120 + 1/180*numpy.pi*p[33])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c2 + _c4)*_c112))
-    _c122 = _c121 + _c120
-    _c123 = _c61 + _c122
-    _c124 = _c112*_c119*_c123
-    _c125 = 180*_c124
-    _c126 = 1 + p[32]
-    _c127 = p[31]*_c112*_c119*_c126
-    _c128 = z[0]*u[1]*z[7]*z[6]*p[25]*p[28]*p[30]*_c113*_c27*_c28*_c16*_c7*_c114*_c115*_c10*_c118
-    _c129 = _c69 + _c122
-    _c130 = _c112*_c119*_c129
-    _c131 = 180*_c130
-    _c132 = _c41 + _c122
-    _c133 = _c112*_c119*_c132
-    _c134 = 180*_c133
-    _c135 = _c53 + _c122
-    _c136 = _c112*_c119*_c135
-    _c137 = 180*_c136
-    _c138 = p[5]**2
-    _c139 = numpy.sin(z[8])
-    _c140 = p[6]**2 - _c139**2*_c138
-    _c141 = 1/numpy.sqrt(_c140)
-    _c142 = numpy.cos(z[8])
-    _c143 = p[5]*_c141*_c142
-    _c144 = 1 - _c143
-    _c145 = -numpy.sqrt(_c140)
-    _c146 = p[5]*_c142
-    _c147 = p[5] + p[6] + _c145
-    _c148 = numpy.pi*_c111
-    _c149 = 1/4*(_c146 + _c147)*_c148 + _c117
-    _c150 = _c149**(-1.0)
-    _c151 = p[0]*p[1]*_c150
-    _c152 = numpy.pi*p[5]*_c111*_c144*_c139
-    _c153 = 1 + _c143
-    _c154 = 1/4*(-_c146 + _c147)*_c148 + _c117
-    _c155 = _c154**(-1.0)
-    _c156 = p[0]*p[1]*_c155
-    _c157 = numpy.pi*p[5]*_c111*_c153*_c139
-    _c158 = _c154**(-2.0)
-    _c159 = p[5]*_c139
-    _c160 = _c138*_c141*_c142*_c139
-    _c161 = _c159 + _c160
-    _c162 = numpy.pi*p[0]*p[1]*_c111*_c158*_c161
-    _c163 = _c149**(-2.0)
-    _c164 = -_c159 + _c160
-    _c165 = numpy.pi*p[0]*p[1]*_c111*_c163*_c164
-    return numpy.array(numpy.broadcast_arrays((u[3] - e[0])*_c30 + (e[0] - e[1])*numpy.select([numpy.greater_equal(_c23, _c46),True], [numpy.select([numpy.less(p[3], _c47),True], [(1 - _c47)*_c18,numpy.select([numpy.less(_c20, _c47),True], [(numpy.sqrt((1 - _c47**_c12)*_c11)*_c47**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c48*_c44,-numpy.select([numpy.less(p[3], _c50),True], [(1 - _c50)*_c18,numpy.select([numpy.less(_c20, _c50),True], [(numpy.sqrt((1 - _c50**_c12)*_c11)*_c50**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c51*_c46*_c44], default=numpy.nan) + (e[0] - e[2])*numpy.select([numpy.greater_equal(_c23, _c56),True], [numpy.select([numpy.less(p[3], _c57),True], [(1 - _c57)*_c18,numpy.select([numpy.less(_c20, _c57),True], [(numpy.sqrt((1 - _c57**_c12)*_c11)*_c57**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c48*_c55,-numpy.select([numpy.less(p[3], _c59),True], [(1 - _c59)*_c18,numpy.select([numpy.less(_c20, _c59),True], [(numpy.sqrt((1 - _c59**_c12)*_c11)*_c59**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c51*_c56*_c55], default=numpy.nan) + (e[0] - e[3])*numpy.select([numpy.greater_equal(_c23, _c64),True], [numpy.select([numpy.less(p[3], _c65),True], [(1 - _c65)*_c18,numpy.select([numpy.less(_c20, _c65),True], [(numpy.sqrt((1 - _c65**_c12)*_c11)*_c65**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c48*_c63,-numpy.select([numpy.less(p[3], _c67),True], [(1 - _c67)*_c18,numpy.select([numpy.less(_c20, _c67),True], [(numpy.sqrt((1 - _c67**_c12)*_c11)*_c67**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c51*_c64*_c63], default=numpy.nan) + (e[0] - e[4])*numpy.select([numpy.greater_equal(_c23, _c72),True], [numpy.select([numpy.less(p[3], _c73),True], [(1 - _c73)*_c18,numpy.select([numpy.less(_c20, _c73),True], [(numpy.sqrt((1 - _c73**_c12)*_c11)*_c73**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c48*_c71,-numpy.select([numpy.less(p[3], _c75),True], [(1 - _c75)*_c18,numpy.select([numpy.less(_c20, _c75),True], [(numpy.sqrt((1 - _c75**_c12)*_c11)*_c75**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c51*_c72*_c71], default=numpy.nan) + numpy.select([numpy.less_equal(_c78, _c79),True], [numpy.select([numpy.less(p[3], _c87),True], [(1 - _c87)*_c18,numpy.select([numpy.less(_c20, _c87),True], [(numpy.sqrt((1 - _c87**_c12)*_c11)*_c87**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c88*_c79*_c85,-numpy.select([numpy.less(p[3], _c90),True], [(1 - _c90)*_c18,numpy.select([numpy.less(_c20, _c90),True], [(numpy.sqrt((1 - _c90**_c12)*_c11)*_c90**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c91*_c85], default=numpy.nan)*_c76 + (e[2] - e[5])*numpy.select([numpy.less_equal(_c78, _c93),True], [numpy.select([numpy.less(p[3], _c96),True], [(1 - _c96)*_c18,numpy.select([numpy.less(_c20, _c96),True], [(numpy.sqrt((1 - _c96**_c12)*_c11)*_c96**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c88*_c93*_c94,-numpy.select([numpy.less(p[3], _c97),True], [(1 - _c97)*_c18,numpy.select([numpy.less(_c20, _c97),True], [(numpy.sqrt((1 - _c97**_c12)*_c11)*_c97**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c91*_c94], default=numpy.nan) + (e[3] - e[5])*numpy.select([numpy.less_equal(_c78, _c98),True], [numpy.select([numpy.less(p[3], _c101),True], [(1 - _c101)*_c18,numpy.select([numpy.less(_c20, _c101),True], [(numpy.sqrt((1 - _c101**_c12)*_c11)*_c101**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c88*_c98*_c99,-numpy.select([numpy.less(p[3], _c102),True], [(1 - _c102)*_c18,numpy.select([numpy.less(_c20, _c102),True], [(numpy.sqrt((1 - _c102**_c12)*_c11)*_c102**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c91*_c99], default=numpy.nan) + (e[4] - e[5])*numpy.select([numpy.less_equal(_c78, _c103),True], [numpy.select([numpy.less(p[3], _c106),True], [(1 - _c106)*_c18,numpy.select([numpy.less(_c20, _c106),True], [(numpy.sqrt((1 - _c106**_c12)*_c11)*_c106**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c88*_c103*_c104,-numpy.select([numpy.less(p[3], _c107),True], [(1 - _c107)*_c18,numpy.select([numpy.less(_c20, _c107),True], [(numpy.sqrt((1 - _c107**_c12)*_c11)*_c107**_c7)*_c19,_c21], default=numpy.nan)], default=numpy.nan)*_c91*_c104], default=numpy.nan) + (e[5] - u[3])*_c110 + 50000*((97/100 + 9/2000*z[6]*_c112 + (9/200000)*z[6]**2/numpy.pi**2)*numpy.tanh(z[6]))*z[6]*p[37]*p[5]*_c111, 0 + 0 - z[6]*u[2] + (-_c110 + _c30)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c124, 0),numpy.less(_c124, 1/120))),True], [180*(_c125**p[32]*numpy.exp(-_c125**_c126*p[31]))*_c127,0], default=numpy.nan)*_c128*e[1] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c130, 0),numpy.less(_c130, 1/120))),True], [180*(_c131**p[32]*numpy.exp(-_c131**_c126*p[31]))*_c127,0], default=numpy.nan)*_c128*e[2] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c133, 0),numpy.less(_c133, 1/120))),True], [180*(_c134**p[32]*numpy.exp(-_c134**_c126*p[31]))*_c127,0], default=numpy.nan)*_c128*e[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c136, 0),numpy.less(_c136, 1/120))),True], [180*(_c137**p[32]*numpy.exp(-_c137**_c126*p[31]))*_c127,0], default=numpy.nan)*_c128*e[4] + (-1/4*(-u[3] + _c151*z[2])*_c152 - 1/4*(-u[3] + _c151*z[4])*_c152 + 1/4*(-u[3] + _c156*z[1])*_c157 + 1/4*(-u[3] + _c156*z[3])*_c157)*z[6] + (-1/8*z[1]**2*_c162 - 1/8*z[2]**2*_c165 - 1/8*z[3]**2*_c162 - 1/8*z[4]**2*_c165)*z[6]), dtype=float)
+    _c30 = numpy.select([numpy.greater_equal(u[3], z[0]*p[0]*p[1]*_c17),True], [numpy.select([numpy.less(p[3], _c18),True], [(1 - _c18)*_c19,numpy.select([numpy.greater(_c18, _c21),True], [(numpy.sqrt((1 - _c18**_c13)*_c12)*_c18**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c23*u[3]*_c0*_c1,-numpy.select([numpy.less(p[3], _c29),True], [(1 - _c29)*_c19,numpy.select([numpy.greater(_c29, _c21),True], [(numpy.sqrt((1 - _c29**_c13)*_c12)*_c29**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c23*z[0]*_c24*_c25*_c17], default=numpy.nan)
+    _c31 = e[5] - e[9]
+    _c32 = p[4]**2
+    _c33 = p[5]**2
+    _c34 = numpy.sin(z[16])
+    _c35 = p[6]**2 - _c34**2*_c33
+    _c36 = -numpy.sqrt(_c35)
+    _c37 = numpy.cos(z[16])
+    _c38 = p[5]*_c37
+    _c39 = p[5] + p[6] + _c36
+    _c40 = numpy.pi*_c32
+    _c41 = 1/2*(numpy.pi/(-1 + p[7]))*p[5]*_c32
+    _c42 = 1/4*(-_c38 + _c39)*_c40 + _c41
+    _c43 = _c42**(-1.0)
+    _c44 = z[9]*p[0]*p[1]*_c43
+    _c45 = _c44 + _c31
+    _c46 = numpy.pi*p[21]
+    _c47 = -1/180*_c46
+    _c48 = numpy.pi*p[22]
+    _c49 = (_c47 + 1/180*_c48)**(-1.0)
+    _c50 = 1/2*z[16]
+    _c51 = numpy.sin(_c50)
+    _c52 = -_c51
+    _c53 = numpy.cos(_c50)
+    _c54 = -_c53
+    _c55 = numpy.arctan2(_c52, _c54)
+    _c56 = 2*_c55
+    _c57 = numpy.pi*_c49
+    _c58 = 360*_c55
+    _c59 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c48, _c58),numpy.less(_c46, _c58))),True], [1/2*(1 - numpy.cos(2*(_c56 + _c47)*_c57))*p[17],0], default=numpy.nan)
+    _c60 = _c45**(-1.0)
+    _c61 = z[9]*p[0]*p[1]*_c43*_c60
+    _c62 = numpy.pi*p[19]*p[15]*_c0*_c1
+    _c63 = z[9]**(-1.0)
+    _c64 = _c63*_c27*_c28*_c42*_c45
+    _c65 = numpy.pi*p[19]*p[15]*_c24*_c25*_c43
+    _c66 = e[6] - e[10]
+    _c67 = 1/4*(_c38 + _c39)*_c40 + _c41
+    _c68 = _c67**(-1.0)
+    _c69 = z[10]*p[0]*p[1]*_c68
+    _c70 = _c69 + _c66
+    _c71 = numpy.arctan2(_c53, _c52)
+    _c72 = 2*_c71
+    _c73 = 360*_c71
+    _c74 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c48, _c73),numpy.less(_c46, _c73))),True], [1/2*(1 - numpy.cos(2*(_c72 + _c47)*_c57))*p[17],0], default=numpy.nan)
+    _c75 = _c70**(-1.0)
+    _c76 = z[10]*p[0]*p[1]*_c68*_c75
+    _c77 = z[10]**(-1.0)
+    _c78 = _c77*_c27*_c28*_c67*_c70
+    _c79 = numpy.pi*p[19]*p[15]*_c24*_c25*_c68
+    _c80 = e[7] - e[11]
+    _c81 = z[11]*p[0]*p[1]*_c43
+    _c82 = _c81 + _c80
+    _c83 = numpy.arctan2(_c51, _c53)
+    _c84 = 2*_c83
+    _c85 = 360*_c83
+    _c86 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c48, _c85),numpy.less(_c46, _c85))),True], [1/2*(1 - numpy.cos(2*(_c84 + _c47)*_c57))*p[17],0], default=numpy.nan)
+    _c87 = _c82**(-1.0)
+    _c88 = z[11]*p[0]*p[1]*_c43*_c87
+    _c89 = z[11]**(-1.0)
+    _c90 = _c89*_c27*_c28*_c42*_c82
+    _c91 = e[8] - e[12]
+    _c92 = z[12]*p[0]*p[1]*_c68
+    _c93 = _c92 + _c91
+    _c94 = numpy.arctan2(_c54, _c51)
+    _c95 = 2*_c94
+    _c96 = 360*_c94
+    _c97 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c48, _c96),numpy.less(_c46, _c96))),True], [1/2*(1 - numpy.cos(2*(_c95 + _c47)*_c57))*p[17],0], default=numpy.nan)
+    _c98 = _c93**(-1.0)
+    _c99 = z[12]*p[0]*p[1]*_c68*_c98
+    _c100 = z[12]**(-1.0)
+    _c101 = _c100*_c27*_c28*_c67*_c93
+    _c102 = e[9] - e[13]
+    _c103 = p[9]**(-1.0)
+    _c104 = z[13]*p[0]*p[1]*_c103
+    _c105 = _c104 + _c102
+    _c106 = numpy.pi*p[23]
+    _c107 = -1/180*_c106
+    _c108 = numpy.pi*p[24]
+    _c109 = (_c107 + 1/180*_c108)**(-1.0)
+    _c110 = numpy.pi*_c109
+    _c111 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c108, _c58),numpy.less(_c106, _c58))),True], [1/2*(1 - numpy.cos(2*(_c56 + _c107)*_c110))*p[18],0], default=numpy.nan)
+    _c112 = _c105**(-1.0)
+    _c113 = z[13]*p[0]*p[1]*_c103*_c112
+    _c114 = numpy.pi*p[19]*p[16]*p[20]*_c0*_c1
+    _c115 = z[13]**(-1.0)
+    _c116 = p[9]*_c115*_c27*_c28*_c105
+    _c117 = numpy.pi*z[13]*p[19]*p[16]*p[20]*_c24*_c25*_c103
+    _c118 = -e[13] + _c104
+    _c119 = e[10] + _c118
+    _c120 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c108, _c73),numpy.less(_c106, _c73))),True], [1/2*(1 - numpy.cos(2*(_c72 + _c107)*_c110))*p[18],0], default=numpy.nan)
+    _c121 = _c119**(-1.0)
+    _c122 = z[13]*p[0]*p[1]*_c103*_c121
+    _c123 = p[9]*_c115*_c27*_c28*_c119
+    _c124 = e[11] + _c118
+    _c125 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c108, _c85),numpy.less(_c106, _c85))),True], [1/2*(1 - numpy.cos(2*(_c84 + _c107)*_c110))*p[18],0], default=numpy.nan)
+    _c126 = _c124**(-1.0)
+    _c127 = z[13]*p[0]*p[1]*_c103*_c126
+    _c128 = p[9]*_c115*_c27*_c28*_c124
+    _c129 = e[12] + _c118
+    _c130 = numpy.select([numpy.logical_and.reduce((numpy.greater(_c108, _c96),numpy.less(_c106, _c96))),True], [1/2*(1 - numpy.cos(2*(_c95 + _c107)*_c110))*p[18],0], default=numpy.nan)
+    _c131 = _c129**(-1.0)
+    _c132 = z[13]*p[0]*p[1]*_c103*_c131
+    _c133 = p[9]*_c115*_c27*_c28*_c129
+    _c134 = u[3]*p[9]*_c115*_c27*_c28
+    _c135 = z[13]*p[0]*p[1]*_c16*_c103
+    _c136 = numpy.select([numpy.less_equal(u[3], _c104),True], [numpy.select([numpy.less(p[3], _c134),True], [(1 - _c134)*_c19,numpy.select([numpy.greater(_c134, _c21),True], [(numpy.sqrt((1 - _c134**_c13)*_c12)*_c134**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*z[13]*p[25]*_c24*_c25*_c103,-numpy.select([numpy.less(p[3], _c135),True], [(1 - _c135)*_c19,numpy.select([numpy.greater(_c135, _c21),True], [(numpy.sqrt((1 - _c135**_c13)*_c12)*_c135**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*u[3]*p[25]*_c0*_c1], default=numpy.nan)
+    _c137 = numpy.pi**(-1.0)
+    _c138 = p[31]**(-1.0)
+    _c139 = p[32]**(-1.0)
+    _c140 = numpy.pi*p[36]
+    _c141 = 1 - (1/30*numpy.maximum(z[14], 1/300*_c140)**(-1.0)*_c140)**p[35]*p[34]
+    _c142 = p[44]**(-1.0)
+    _c143 = -numpy.minimum((5/18)*numpy.pi, numpy.maximum(0, 1/6*(z[14] - 1/30*numpy.pi*p[42])*p[43] + 1/180*numpy.pi*p[41]))
+    _c144 = -(_c143 + 1/180*numpy.pi*p[40])*numpy.minimum(1, numpy.maximum(0, 180/13*(-1/180*_c2 + _c4)*_c137))
+    _c145 = _c143 + _c144
+    _c146 = _c84 + _c145
+    _c147 = _c137*_c142*_c146
+    _c148 = 180*_c147
+    _c149 = 1 + p[39]
+    _c150 = p[38]*_c137*_c142*_c149
+    _c151 = u[1]*z[15]*z[14]*p[30]*p[33]*_c138*_c27*_c28*_c8*_c139*_c141*_c11
+    _c152 = _c95 + _c145
+    _c153 = _c137*_c142*_c152
+    _c154 = 180*_c153
+    _c155 = _c56 + _c145
+    _c156 = _c137*_c142*_c155
+    _c157 = 180*_c156
+    _c158 = _c72 + _c145
+    _c159 = _c137*_c142*_c158
+    _c160 = 180*_c159
+    _c161 = 1/numpy.sqrt(_c35)
+    _c162 = p[5]*_c161*_c37
+    _c163 = 1 - _c162
+    _c164 = numpy.pi*p[5]*_c32*_c163*_c34
+    _c165 = 1 + _c162
+    _c166 = numpy.pi*p[5]*_c32*_c165*_c34
+    _c167 = _c42**(-2.0)
+    _c168 = p[5]*_c34
+    _c169 = _c33*_c161*_c37*_c34
+    _c170 = _c168 + _c169
+    _c171 = numpy.pi*p[0]*p[1]*_c32*_c167*_c170
+    _c172 = _c67**(-2.0)
+    _c173 = -_c168 + _c169
+    _c174 = numpy.pi*p[0]*p[1]*_c32*_c172*_c173
+    return numpy.array(numpy.broadcast_arrays(z[1]**2*p[28] + z[2]**2*p[28] + z[3]**2*p[28] + z[4]**2*p[28] + (u[3] - e[0])*_c30 + numpy.select([numpy.less_equal(_c44, _c45),True], [numpy.select([numpy.less(p[3], _c61),True], [(1 - _c61)*_c19,numpy.select([numpy.less(_c21, _c61),True], [(numpy.sqrt((1 - _c61**_c13)*_c12)*_c61**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c62*_c45*_c59,-numpy.select([numpy.less(p[3], _c64),True], [(1 - _c64)*_c19,numpy.select([numpy.less(_c21, _c64),True], [(numpy.sqrt((1 - _c64**_c13)*_c12)*_c64**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c65*z[9]*_c59], default=numpy.nan)*_c31 + numpy.select([numpy.less_equal(_c69, _c70),True], [numpy.select([numpy.less(p[3], _c76),True], [(1 - _c76)*_c19,numpy.select([numpy.less(_c21, _c76),True], [(numpy.sqrt((1 - _c76**_c13)*_c12)*_c76**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c62*_c70*_c74,-numpy.select([numpy.less(p[3], _c78),True], [(1 - _c78)*_c19,numpy.select([numpy.less(_c21, _c78),True], [(numpy.sqrt((1 - _c78**_c13)*_c12)*_c78**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c79*z[10]*_c74], default=numpy.nan)*_c66 + numpy.select([numpy.less_equal(_c81, _c82),True], [numpy.select([numpy.less(p[3], _c88),True], [(1 - _c88)*_c19,numpy.select([numpy.less(_c21, _c88),True], [(numpy.sqrt((1 - _c88**_c13)*_c12)*_c88**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c62*_c82*_c86,-numpy.select([numpy.less(p[3], _c90),True], [(1 - _c90)*_c19,numpy.select([numpy.less(_c21, _c90),True], [(numpy.sqrt((1 - _c90**_c13)*_c12)*_c90**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c65*z[11]*_c86], default=numpy.nan)*_c80 + numpy.select([numpy.less_equal(_c92, _c93),True], [numpy.select([numpy.less(p[3], _c99),True], [(1 - _c99)*_c19,numpy.select([numpy.less(_c21, _c99),True], [(numpy.sqrt((1 - _c99**_c13)*_c12)*_c99**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c62*_c93*_c97,-numpy.select([numpy.less(p[3], _c101),True], [(1 - _c101)*_c19,numpy.select([numpy.less(_c21, _c101),True], [(numpy.sqrt((1 - _c101**_c13)*_c12)*_c101**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c79*z[12]*_c97], default=numpy.nan)*_c91 + numpy.select([numpy.less_equal(_c104, _c105),True], [numpy.select([numpy.less(p[3], _c113),True], [(1 - _c113)*_c19,numpy.select([numpy.less(_c21, _c113),True], [(numpy.sqrt((1 - _c113**_c13)*_c12)*_c113**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c114*_c105*_c111,-numpy.select([numpy.less(p[3], _c116),True], [(1 - _c116)*_c19,numpy.select([numpy.less(_c21, _c116),True], [(numpy.sqrt((1 - _c116**_c13)*_c12)*_c116**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c117*_c111], default=numpy.nan)*_c102 + (e[10] - e[13])*numpy.select([numpy.less_equal(_c104, _c119),True], [numpy.select([numpy.less(p[3], _c122),True], [(1 - _c122)*_c19,numpy.select([numpy.less(_c21, _c122),True], [(numpy.sqrt((1 - _c122**_c13)*_c12)*_c122**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c114*_c119*_c120,-numpy.select([numpy.less(p[3], _c123),True], [(1 - _c123)*_c19,numpy.select([numpy.less(_c21, _c123),True], [(numpy.sqrt((1 - _c123**_c13)*_c12)*_c123**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c117*_c120], default=numpy.nan) + (e[11] - e[13])*numpy.select([numpy.less_equal(_c104, _c124),True], [numpy.select([numpy.less(p[3], _c127),True], [(1 - _c127)*_c19,numpy.select([numpy.less(_c21, _c127),True], [(numpy.sqrt((1 - _c127**_c13)*_c12)*_c127**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c114*_c124*_c125,-numpy.select([numpy.less(p[3], _c128),True], [(1 - _c128)*_c19,numpy.select([numpy.less(_c21, _c128),True], [(numpy.sqrt((1 - _c128**_c13)*_c12)*_c128**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c117*_c125], default=numpy.nan) + (e[12] - e[13])*numpy.select([numpy.less_equal(_c104, _c129),True], [numpy.select([numpy.less(p[3], _c132),True], [(1 - _c132)*_c19,numpy.select([numpy.less(_c21, _c132),True], [(numpy.sqrt((1 - _c132**_c13)*_c12)*_c132**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c114*_c129*_c130,-numpy.select([numpy.less(p[3], _c133),True], [(1 - _c133)*_c19,numpy.select([numpy.less(_c21, _c133),True], [(numpy.sqrt((1 - _c133**_c13)*_c12)*_c133**_c8)*_c20,_c22], default=numpy.nan)], default=numpy.nan)*_c117*_c130], default=numpy.nan) + (e[13] - u[3])*_c136 + 50000*((97/100 + 9/2000*z[14]*_c137 + (9/200000)*z[14]**2/numpy.pi**2)*numpy.tanh(z[14]))*z[14]*p[46]*p[5]*_c32, 0 + 0 - z[14]*u[2] + (-_c136 + _c30)*u[3] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c147, 0),numpy.less(_c147, 1/120))),True], [180*(_c148**p[39]*numpy.exp(-_c148**_c149*p[38]))*_c150,0], default=numpy.nan)*_c151*z[17]*e[9] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c153, 0),numpy.less(_c153, 1/120))),True], [180*(_c154**p[39]*numpy.exp(-_c154**_c149*p[38]))*_c150,0], default=numpy.nan)*_c151*z[18]*e[10] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c156, 0),numpy.less(_c156, 1/120))),True], [180*(_c157**p[39]*numpy.exp(-_c157**_c149*p[38]))*_c150,0], default=numpy.nan)*_c151*z[19]*e[11] + numpy.select([numpy.logical_and.reduce((numpy.greater(_c159, 0),numpy.less(_c159, 1/120))),True], [180*(_c160**p[39]*numpy.exp(-_c160**_c149*p[38]))*_c150,0], default=numpy.nan)*_c151*z[20]*e[12] + (-1/4*(-u[3] + _c69)*_c164 - 1/4*(-u[3] + _c92)*_c164 + 1/4*(-u[3] + _c44)*_c166 + 1/4*(-u[3] + _c81)*_c166)*z[14] + (-1/8*z[9]**2*_c171 - 1/8*z[10]**2*_c174 - 1/8*z[11]**2*_c171 - 1/8*z[12]**2*_c174)*z[14]), dtype=float)
 
 
 def _energies(t, z, p):
@@ -1490,8 +1691,8 @@ def _energies(t, z, p):
     z, p = numpy.asarray(z, dtype=float), numpy.asarray(p, dtype=float)
     _c0 = p[0]*p[1]
     _c1 = p[4]**2
-    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[8])**2)
-    _c3 = numpy.cos(z[8])
+    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[16])**2)
+    _c3 = numpy.cos(z[16])
     _c4 = p[5]*_c3
     _c5 = p[5] + p[6] + _c2
     _c6 = numpy.pi*_c1
@@ -1500,7 +1701,7 @@ def _energies(t, z, p):
     _c9 = p[0]*p[1]*_c8
     _c10 = (1/4*(_c4 + _c5)*_c6 + _c7)**(-1.0)
     _c11 = p[0]*p[1]*_c10
-    return numpy.array(numpy.broadcast_arrays(1/2*(z[0]**2/p[8])*_c0, 1/2*z[1]**2*_c9 + 1/2*z[2]**2*_c11 + 1/2*z[3]**2*_c9 + 1/2*z[4]**2*_c11, 1/2*(z[5]**2/p[9])*_c0), dtype=float)
+    return numpy.array(numpy.broadcast_arrays(1/2*(z[0]**2/p[8])*_c0, 1/2*((z[5]**2 + z[6]**2 + z[7]**2 + z[8]**2)/p[29])*_c0, 1/2*z[9]**2*_c9 + 1/2*z[10]**2*_c11 + 1/2*z[11]**2*_c9 + 1/2*z[12]**2*_c11, 1/2*(z[13]**2/p[9])*_c0), dtype=float)
 
 
 def _gradients(t, z, p):
@@ -1508,23 +1709,29 @@ def _gradients(t, z, p):
     z, p = numpy.asarray(z, dtype=float), numpy.asarray(p, dtype=float)
     e = numpy.zeros((N_STATES,) + _batch_shape(z, p))
     _c0 = p[0]*p[1]
-    _c1 = p[4]**2
-    _c2 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[8])**2)
-    _c3 = numpy.cos(z[8])
-    _c4 = p[5]*_c3
-    _c5 = p[5] + p[6] + _c2
-    _c6 = numpy.pi*_c1
-    _c7 = 1/2*(-1 + p[7])**(-1.0)*_c6*p[5]
-    _c8 = (1/4*(-_c4 + _c5)*_c6 + _c7)**(-1.0)
-    _c9 = p[0]*p[1]*_c8
-    _c10 = (1/4*(_c4 + _c5)*_c6 + _c7)**(-1.0)
+    _c1 = p[29]**(-1.0)
+    _c2 = p[0]*p[1]*_c1
+    _c3 = p[4]**2
+    _c4 = -numpy.sqrt(p[6]**2 - p[5]**2*numpy.sin(z[16])**2)
+    _c5 = numpy.cos(z[16])
+    _c6 = p[5]*_c5
+    _c7 = p[5] + p[6] + _c4
+    _c8 = numpy.pi*_c3
+    _c9 = 1/2*(-1 + p[7])**(-1.0)*_c8*p[5]
+    _c10 = (1/4*(-_c6 + _c7)*_c8 + _c9)**(-1.0)
     _c11 = p[0]*p[1]*_c10
+    _c12 = (1/4*(_c6 + _c7)*_c8 + _c9)**(-1.0)
+    _c13 = p[0]*p[1]*_c12
     e[0] = p[8]**(-1.0)*_c0*z[0]
-    e[1] = _c9*z[1]
-    e[2] = _c11*z[2]
-    e[3] = _c9*z[3]
-    e[4] = _c11*z[4]
-    e[5] = p[9]**(-1.0)*_c0*z[5]
+    e[5] = _c2*z[5]
+    e[6] = _c2*z[6]
+    e[7] = _c2*z[7]
+    e[8] = _c2*z[8]
+    e[9] = _c11*z[9]
+    e[10] = _c13*z[10]
+    e[11] = _c11*z[11]
+    e[12] = _c13*z[12]
+    e[13] = p[9]**(-1.0)*_c0*z[13]
     return e
 
 
@@ -1565,6 +1772,9 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
     n = N_STATES
 
     size = numpy.maximum(size, numpy.abs(z))
+    # what a difference and a change are of: the state's size, at least its nominal one (a flow that starts at 0
+    # holds rounding, 1e-20, after a step: neither a difference of that nor a change relative to it means anything)
+    reach = numpy.maximum(size, NOMINAL.reshape((-1,) + (1,) * (z.ndim - 1)))
 
     def residual(z1):
         zm, e = _power_variables(t + h / 2, z, z1, pm, scheme, size)
@@ -1581,22 +1791,22 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
         r = residual(z1)
         J = numpy.zeros((N_Z, N_Z) + r.shape[1:])
         for j in range(N_Z):
-            # sqrt(eps) of the state's size (1 only for a state that has been 0 all along)
-            typical = numpy.maximum(numpy.abs(z1[j]), size[j])
-            delta = 1.4901161193847656e-08 * numpy.where(typical > 0, typical, 1.0)
+            # sqrt(eps) of the state's size
+            typical = numpy.maximum(numpy.abs(z1[j]), reach[j])
+            delta = 1.4901161193847656e-08 * typical
             shifted = numpy.array(z1, copy=True)
             shifted[j] = z1[j] + delta
             J[:, j] = (residual(shifted) - r) / delta
         dz = -numpy.moveaxis(numpy.linalg.solve(numpy.moveaxis(J, (0, 1), (-2, -1)),
                                                 numpy.moveaxis(r, 0, -1)[..., None])[..., 0], -1, 0)
         # the change is of Newton's full step: a halved one (below) never makes a point look converged
-        scale = numpy.abs(z) + numpy.abs(z1 + dz) + size + 1e-300  # of each state's size
+        scale = numpy.abs(z) + numpy.abs(z1 + dz) + reach + 1e-300  # of each state's size
         full = dz
         change = float(numpy.max(numpy.abs(full) / scale))
         # a step that undoes the last one at its size is Newton oscillating across a kink (sgn(q) sqrt|q| at 0,
         # a tank just empty, maps q to -q): half of it lands between, on the root; across a jump, where there
         # is none, the full steps stay large and the step still fails
-        before_scale = numpy.abs(z) + numpy.abs(z1) + size + 1e-300
+        before_scale = numpy.abs(z) + numpy.abs(z1) + reach + 1e-300
         scaled = dz / before_scale
         if iteration > 0:
             turning = (numpy.sum(scaled * last, axis=0) < 0) & \

@@ -419,6 +419,9 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
     n = N_STATES
 
     size = numpy.maximum(size, numpy.abs(z))
+    # what a difference and a change are of: the state's size, at least its nominal one (a flow that starts at 0
+    # holds rounding, 1e-20, after a step: neither a difference of that nor a change relative to it means anything)
+    reach = numpy.maximum(size, NOMINAL.reshape((-1,) + (1,) * (z.ndim - 1)))
 
     def residual(z1):
         zm, e = _power_variables(t + h / 2, z, z1, pm, scheme, size)
@@ -435,22 +438,22 @@ def _newton_step(t, h, z, drive, scheme, size, iterations=50):
         r = residual(z1)
         J = numpy.zeros((N_Z, N_Z) + r.shape[1:])
         for j in range(N_Z):
-            # sqrt(eps) of the state's size (1 only for a state that has been 0 all along)
-            typical = numpy.maximum(numpy.abs(z1[j]), size[j])
-            delta = 1.4901161193847656e-08 * numpy.where(typical > 0, typical, 1.0)
+            # sqrt(eps) of the state's size
+            typical = numpy.maximum(numpy.abs(z1[j]), reach[j])
+            delta = 1.4901161193847656e-08 * typical
             shifted = numpy.array(z1, copy=True)
             shifted[j] = z1[j] + delta
             J[:, j] = (residual(shifted) - r) / delta
         dz = -numpy.moveaxis(numpy.linalg.solve(numpy.moveaxis(J, (0, 1), (-2, -1)),
                                                 numpy.moveaxis(r, 0, -1)[..., None])[..., 0], -1, 0)
         # the change is of Newton's full step: a halved one (below) never makes a point look converged
-        scale = numpy.abs(z) + numpy.abs(z1 + dz) + size + 1e-300  # of each state's size
+        scale = numpy.abs(z) + numpy.abs(z1 + dz) + reach + 1e-300  # of each state's size
         full = dz
         change = float(numpy.max(numpy.abs(full) / scale))
         # a step that undoes the last one at its size is Newton oscillating across a kink (sgn(q) sqrt|q| at 0,
         # a tank just empty, maps q to -q): half of it lands between, on the root; across a jump, where there
         # is none, the full steps stay large and the step still fails
-        before_scale = numpy.abs(z) + numpy.abs(z1) + size + 1e-300
+        before_scale = numpy.abs(z) + numpy.abs(z1) + reach + 1e-300
         scaled = dz / before_scale
         if iteration > 0:
             turning = (numpy.sum(scaled * last, axis=0) < 0) & \

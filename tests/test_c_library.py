@@ -38,8 +38,13 @@ def _driven(model) -> tuple[str, float]:
 # cylinders' 1e-5 kg are stepped as closely as the rest, and near t = 0.04 s, where a valve's law switches, the
 # two simulators' steps land a rounding apart: 1e-13 of range before, 5e-9 and 1.5e-8 (the two parameter
 # sets) after; the method's own error there is 1e-5 of range against a run at rtol 1e-12.
+# Since the engine breathes through runners and ports and counts each cylinder's air (#49 item 12), its states
+# switch more often (a window empties each count; the ports' small volumes follow the valves): the gradient
+# method's two simulators are 1.1e-6 of range apart over the first millisecond (P_c[1], whose range there is
+# small), the adaptive ones 1.6e-6 (runner[0] at 0.048 s), each a hundredth of the method's own error on the
+# same run (3.6e-4 of range against h / 4; 1.3e-4 against rtol = atol = 1e-12): 5e-6 for both.
 HORIZON = {"engine_full": (0.001, 5)}
-TOLERANCE = {"engine_full": 1e-10, ("engine_full", "gradient"): 1e-8, ("engine_full", "adaptive"): 1e-7}
+TOLERANCE = {"engine_full": 1e-10, ("engine_full", "gradient"): 5e-6, ("engine_full", "adaptive"): 5e-6}
 SINGLE_RUNS = {"engine_full": (0,)}
 
 

@@ -13,7 +13,7 @@ import pogc
 from pogc.running.simulation import simulate_python
 from pogc.semantics.names import identifier
 from pogc.targets import render
-from pogc.targets.block_diagram import build_diagram
+from pogc.targets.block_diagram import build_diagram, diagram_name
 
 CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), ("engine", 0.02),
          ("tank_orifice", 20.0), ("duffing", 5.0), ("friction_drive", 0.5), ("pendulum", 3.0),
@@ -22,6 +22,10 @@ CASES = [("rlc", 0.05), ("dc_motor", 0.05), ("drivetrain", 0.2), ("msd", 2.0), (
 # lifts and orifice laws switch within a step (6e-7 of the range of a cylinder that hardly moves, against
 # 16 000 steps); 8000 hold it to 1e-8
 STEPS = {"engine_full": 8000}
+# The diagram's own solver (DOP853) at rtol 1e-10 but the full engine's, whose runners, ports and air counts
+# (#49 item 12) switch often enough that 1e-10 leaves its exhaust manifold 2.8e-6 of its small range off the
+# reference; at 1e-12 2.3e-9
+DIAGRAM_RTOL = {"engine_full": 1e-12}
 
 
 def reference(model, t_end):
@@ -35,7 +39,7 @@ def state_scales(model, integrators, expected) -> np.ndarray:
     diagram's solver is relative to it (the full engine's masses are 1e-5 kg, whose 1e-10 kg would be
     a millionth of a cylinder's range)."""
     columns = {identifier(b.name): [s.name for s in model.checked.block(b.name).symbols] for b in model.space.blocks}
-    columns.update({identifier(name): [name] for name in model.kinematic_states})
+    columns.update({diagram_name(name): [name] for name in model.kinematic_states})
     return np.concatenate([[np.max(np.abs(expected.column(c))) for c in columns[name]] for name in integrators])
 
 
@@ -81,8 +85,9 @@ def test_mdl_parses_back_connects_every_port_once_and_simulates_like_pogc(stem, 
     system = BlockSystem(blocks, lines, fcn)  # asserts every input port is connected exactly once
     times = np.linspace(0, t_end, 21)
     expected = reference(model, t_end)
-    atol = 1e-10 * np.maximum(state_scales(model, system.integrators, expected), 1e-12)
-    compare(model, t_end, system.simulate(t_end, times, atol=atol), times, expected)
+    rtol = DIAGRAM_RTOL.get(stem, 1e-10)
+    atol = rtol * np.maximum(state_scales(model, system.integrators, expected), 1e-12)
+    compare(model, t_end, system.simulate(t_end, times, rtol=rtol, atol=atol), times, expected)
 
 
 def test_an_if_is_a_switch_in_simulink_since_a_fcn_evaluates_both_branches():

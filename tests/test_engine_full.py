@@ -111,22 +111,23 @@ def test_wide_open_throttle_at_2800_rpm_has_the_cited_magnitudes():
 
 def test_idle_and_wide_open_throttle_are_within_the_published_ranges():
     """#27 item 6: the idle was half a real engine's (1.5 g/s, 18-20 kPa at 1050 rpm).  bench/engine_figures.py's
-    operating points, on shorter runs (3 s of idle, 0.3 s at a held speed), within every published range of
-    docs/engine-data.md; the wide-open manifold pressure, which the model's missing air filter puts above
-    the derived 95-99 kPa, is bounded in the test above."""
+    operating points, on shorter runs (3 s of idle, 0.3 s at a held speed, 8 s from 1200 rpm), within every
+    published range of docs/engine-data.md; since #49 item 12 (the air filter) the wide-open manifold pressure
+    too, which had been above the derived 95-99 kPa."""
     import sys
 
     sys.path.insert(0, str(MODELS.parent / "bench"))
     import engine_figures
 
-    points = engine_figures.operating_points(MODELS / "engine_full.pog", idle_seconds=3.0, held_seconds=0.3)
+    points = engine_figures.operating_points(MODELS / "engine_full.pog", idle_seconds=3.0, held_seconds=0.3,
+                                             settle_seconds=8.0)
     checked = 0
     for point, quantity, _, _, span, _ in engine_figures.PUBLISHED:
-        if span is None or (point, quantity) == ("WOT, 2800 rpm", "manifold pressure"):
+        if span is None:
             continue
         assert span[0] <= points[point][quantity] <= span[1], (point, quantity, points[point][quantity])
         checked += 1
-    assert checked == 7
+    assert checked == 9
 
 
 def test_the_fuel_cut_off_has_hysteresis():

@@ -251,7 +251,10 @@ def test_states_carry_nominal_values_and_signal_inputs_a_zero_conjugate_output()
     assert min(nominals.values()) < 1e-3 and max(nominals.values()) > 10  # the states' own sizes, not 1
     start = pogc.simulate(model, "python", 1e-6, 1e-6, "rk4")  # its first row: the initial state
     for name in model.states:  # the cylinders' too, whose initial masses read the model's `fn volume`
-        assert nominals[name] == pytest.approx(abs(start.column(name)[0]), rel=1e-12), name
+        if name.startswith("runner["):  # a flow that starts at rest declares its size, `nominal = 0.02 [kg/s]`
+            assert nominals[name] == 0.02 and start.column(name)[0] == 0, name
+        else:
+            assert nominals[name] == pytest.approx(abs(start.column(name)[0]), rel=1e-12), name
     outputs = [name for name, v in variables.items() if v.get("causality") == "output"]
     assert {"y_alpha", "y_burn", "y_tau_load"} <= set(outputs)
     assert variables["y_alpha"].get("description").startswith("0: input alpha is a signal at no power port")
@@ -326,9 +329,11 @@ def test_event_indicators_are_the_differences_of_the_laws_comparisons(tmp_path):
 def test_model_exchange_on_the_full_engine_within_its_range(tmp_path):
     """CVode at rtol 1e-9 against pogc's adaptive run at rtol 1e-12, as a share of each state's range over
     0.05 s: 3.0e-4 with every nominal 1, 1.9e-5 with the cylinders' nominals 1 (their initial masses read
-    a `fn` the nominal did not inline), 1.6e-6 now with fmpy's absolute tolerance (rtol * nominal) and 6.7e-7
+    a `fn` the nominal did not inline), 1.6e-6 with fmpy's absolute tolerance (rtol * nominal) and 6.7e-7
     with the one FMI 2.0 suggests (rtol * nominal * 0.01); python bench/fmu_me.py prints the same figures.
-    The nominals stay the states' sizes, as FMI defines them: how an importer uses them is its own."""
+    Since the engine breathes through runners (#49 item 12) 2.9e-6 (the first runner's flow, a nominal of
+    0.02 kg/s) and 7.6e-7.  The nominals stay the states' sizes, as FMI defines them: how an importer uses them
+    is its own."""
     from support.fmi import with_fmi_absolute_tolerance
 
     from pogc.running.simulation import c_library, columns_of
@@ -339,7 +344,7 @@ def test_model_exchange_on_the_full_engine_within_its_range(tmp_path):
     params = np.array([[float(p.default) for p in model.param_records]])
     reference = c_library(model).run_batch(0.05, 1e-4, "adaptive", params, rtol=1e-12, atol=1e-16)[0]
     columns = list(columns_of(model))
-    for goal, instance in ((3e-6, None), (1e-6, with_fmi_absolute_tolerance(path, tmp_path / "unpacked"))):
+    for goal, instance in ((5e-6, None), (1e-6, with_fmi_absolute_tolerance(path, tmp_path / "unpacked"))):
         try:
             result = simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-9,
                                   stop_time=0.05, output_interval=1e-4, output=list(model.states),

@@ -40,7 +40,7 @@ def test_a_model_shows_its_scheme_equations_and_parameters():
     pendulum = model_latex(pogc.load(ROOT / "models" / "pendulum.pog"))
     assert "\\sin" in pendulum and "\\dot{\\theta} &= w" in pendulum  # a nonlinear law, a kinematic state
     named = model_latex(pogc.load(ROOT / "models" / "engine_full.pog"))
-    assert named.startswith("$\\text{7 state equations of") and len(named) < 200  # too long to typeset
+    assert named.startswith("$\\text{15 state equations of") and len(named) < 200  # too long to typeset
 
 
 def test_model_text_is_escaped_for_html():

@@ -17,6 +17,7 @@ from support.mdl import to_block_system
 import pogc
 from pogc.running.simulation import columns_of, load_simulator
 from pogc.targets import render
+from pogc.targets.block_diagram import diagram_name
 from pogc.targets.codegen import output_names
 
 STEMS = sorted(p.stem for p in MODELS.glob("*.pog"))
@@ -58,15 +59,17 @@ def test_the_full_engines_diagram_follows_a_throttle_given_to_its_input_block():
     z[names.index("omega_m")] = 2000 * 2 * np.pi / 60 if model.unit("omega_m") == "rad/s" else 2000.0
     x = system.initial()
     offsets = dict(zip(system.integrators, zip(system.offsets[:-1], system.offsets[1:])))
-    for name in system.integrators:  # the diagram's states in its integrators' order
+    for name in system.integrators:  # the diagram's states in its integrators' order (`air[0]` is `air_0`)
         start, end = offsets[name]
-        columns = [k for k, n in enumerate(names) if n == name or n.startswith(f"{name}[")]
+        columns = [k for k, n in enumerate(names) if diagram_name(n) == name or n.startswith(f"{name}[")]
         x[start:end] = z[columns]
     got = system.derivative(0.0, x)
-    wanted = np.concatenate([np.asarray(module.rhs(0.0, z, u, module.params()))[
-        [k for k, n in enumerate(names) if n == name or n.startswith(f"{name}[")]] for name in system.integrators])
-    at_default = np.concatenate([np.asarray(module.rhs(0.0, z, module.inputs(), module.params()))[
-        [k for k, n in enumerate(names) if n == name or n.startswith(f"{name}[")]] for name in system.integrators])
+
+    def rates(inputs):
+        values = np.asarray(module.rhs(0.0, z, inputs, module.params()))
+        return np.concatenate([values[[k for k, n in enumerate(names) if diagram_name(n) == name
+                                       or n.startswith(f"{name}[")]] for name in system.integrators])
+    wanted, at_default = rates(u), rates(module.inputs())
     assert np.max(np.abs(wanted - at_default)) > 0  # the angle matters at this state
     assert np.allclose(got, wanted, rtol=1e-10, atol=1e-12 * np.max(np.abs(wanted)))
 

@@ -162,7 +162,7 @@ def test_an_instance_argument_in_litres_is_converted_into_the_parameters_cubic_m
 
 def test_the_full_engine_is_written_in_degrees_and_rpm_and_checks_strictly():
     model = pogc.load(ROOT / "models" / "engine_full.pog", units="strict")
-    assert {unit for _, unit in model.units.converted} == {"deg", "rpm", "bar"}
+    assert {unit for _, unit in model.units.converted} == {"deg", "rpm", "bar", "deg/rpm"}
     assert model.units.checked == model.units.quantities
 
 

@@ -21,7 +21,7 @@ from pogc.ground.display import shown
 from pogc.ground.numbers import Bound
 from pogc.ground.units import NO_UNITS, UnitTable
 from pogc.semantics.checked import Block, CheckedModel, Input, Output, Param
-from pogc.semantics.expressions import NUMERIC_DIGITS, TIME, UserFunction, Value, substitute
+from pogc.semantics.expressions import NUMERIC_DIGITS, TIME, UserFunction, Value, is_matrix, substitute
 
 _MATRICES = frozenset({"L", "A", "B", "A_s", "A_w", "C", "D", "D_s", "D_w"})
 
@@ -90,12 +90,15 @@ class Model:
 
     @cached_property
     def nominal_sizes(self) -> tuple[float, ...]:
-        """Each state's typical magnitude, for a solver's absolute tolerance (its relative one times this): the
-        size of its initial value at the defaults, 1 where that is 0 or not a number.  An absolute tolerance
-        of 1e-10 is none on the full engine's cylinder masses of 1e-5 kg (bench/fmu_me.py)."""
+        """Each state's typical magnitude, for a solver's absolute tolerance (its relative one times this): its
+        block's `nominal` where it declares one, else the size of its initial value at the defaults, 1 where
+        that is 0 or not a number.  An absolute tolerance of 1e-10 is none on the full engine's cylinder masses
+        of 1e-5 kg (bench/fmu_me.py); an intake runner's flow starts at 0 and swings by 0.05 kg/s."""
         defaults = {**self.input_defaults, **{p.symbol: p.default for p in self.param_records}}
+        declared = self._declared_nominals()
         sizes = []
-        for value in self.z_initial:
+        for name, initial in zip(self.states + self.kinematic_states, self.z_initial):
+            value = declared.get(name, initial)
             try:
                 inlined = self.inline(sp.sympify(value))  # a cylinder's mass reads the model's `fn volume`
                 size = abs(float(substitute(inlined, defaults)))
@@ -103,6 +106,17 @@ class Model:
                 size = 1.0
             sizes.append(size if math.isfinite(size) and size > 0 else 1.0)
         return tuple(sizes)
+
+    def _declared_nominals(self) -> dict[str, sp.Expr]:
+        """The `nominal` of each state whose block declares one, by the state's name."""
+        found: dict[str, sp.Expr] = {}
+        for block in self.checked.blocks:
+            nominal = block.arg("nominal")
+            if nominal is None:
+                continue
+            entries = list(nominal.value) if is_matrix(nominal.value) else [nominal.value] * len(block.symbols)
+            found.update((symbol.name, value) for symbol, value in zip(block.symbols, entries))
+        return found
 
     # the scheme
     @property

@@ -542,6 +542,23 @@ class _Deriver:
             if len(waiting) == len(pending):
                 break
             pending = waiting
+        self.check_nominals()
+
+    def check_nominals(self) -> None:
+        """A `nominal` is a positive finite number at the parameters' defaults (P405): a solver's absolute
+        tolerance is its relative one times it."""
+        numbers = self.model.numeric_defaults
+        for block in self.model.blocks:
+            nominal = block.arg("nominal")
+            if nominal is None:
+                continue
+            values = list(nominal.value) if is_matrix(nominal.value) else [nominal.value]
+            numeric = [sp.sympify(v).xreplace(numbers).evalf(NUMERIC_DIGITS) for v in values]
+            if not all(v.is_number and _finite_real(v) and float(v) > 0 for v in numeric):
+                self.sink.error("P405", f"the nominal size of `{block.name}` is not a positive finite number at the "
+                                "parameters' defaults", nominal.span, "not a positive number",
+                                ["`nominal` is the state's typical magnitude (a solver's absolute tolerance is its "
+                                 "relative one times it): give it in parameters, as `nominal = 0.05 [kg/s]`"])
 
     @cached_property
     def starting_point(self) -> dict:

@@ -404,6 +404,8 @@ class _Units:
             return self.agree(pairs[1:], node, "the two branches of `if`")
         if name in ("ones", "zeros", "eye"):
             return FREE
+        if name == "entry":
+            return args[0] if args else None
         function = self.fns.get(name)
         if function is None or self.fn_depth >= MAX_FUNCTION_DEPTH:
             return None

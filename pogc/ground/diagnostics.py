@@ -139,6 +139,10 @@ class PogError(Exception):
         self.omitted = omitted  # errors found but not listed (past `--limit errors`)
         super().__init__(self.render_short())
 
+    def __reduce__(self):
+        # A process pool or a Dask worker sends an error back pickled; the default rebuilds it from its message.
+        return (type(self), (self.diagnostics, self.sources, self.omitted))
+
     def render_short(self) -> str:
         lines = [render_short(d) for d in self.diagnostics]
         if self.omitted:

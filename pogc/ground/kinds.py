@@ -119,7 +119,8 @@ register(Kind(
      Argument("energy", LAW, "stored energy E(q) of the energy variable q", binds="q"),
      Argument("R", SQUARE_ANY, "internal resistance"),
      Argument("init", PER_ELEMENT, "initial state"), Argument("state", SIGNAL_KIND, "kind of the stored variable"),
-     Argument("source", PER_ELEMENT, "source inside the summation")),
+     Argument("source", PER_ELEMENT, "source inside the summation"),
+     Argument("nominal", PER_ELEMENT, "typical size of the state, for solvers' absolute tolerances")),
     positional=("L", "R"), required=(), exactly_one_of=("L", "energy"), stores_state=True, stores_energy=True,
     swaps=True,
     example=_EXAMPLE_HEAD.format(name="dynamic_example", kind="dynamic")
@@ -151,7 +152,8 @@ register(Kind(
 
 register(Kind(
     "kinematic", "kinematic state that stores no energy: x' = rate", AUXILIARY,
-    (Argument("rate", PER_ELEMENT, "rate of the state"), Argument("init", PER_ELEMENT, "initial state")),
+    (Argument("rate", PER_ELEMENT, "rate of the state"), Argument("init", PER_ELEMENT, "initial state"),
+     Argument("nominal", PER_ELEMENT, "typical size of the state, for solvers' absolute tolerances")),
     positional=("rate",), required=("rate",), stores_state=True,
     example=_EXAMPLE_HEAD.format(name="kinematic_example", kind="kinematic")
     + "block i: dynamic(a, 1, state = through)\nblock theta: kinematic(i)\nblock k: connection(cos(theta))\n"

@@ -22,7 +22,7 @@ from pogc.source.syntax import KEYWORDS
 # Names a model may not give (the language's words, its built-ins) beside the generated languages' words.
 _BUILT_INS = frozenset({"pi", "t", "delta", "q", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh",
                         "tanh", "exp", "log", "sqrt", "abs", "sign", "min", "max", "atan2", "ones", "zeros",
-                        "eye", "diag", "if", "sat", "across", "through", "e"})
+                        "eye", "diag", "if", "sat", "entry", "across", "through", "e"})
 
 
 @dataclass(frozen=True)

@@ -120,6 +120,7 @@ class Simulation:
     energy_scale: float
     states: tuple[tuple[str, np.ndarray], ...] = ()  # every state (its column's name), over time
     driven: tuple[tuple[str, np.ndarray], ...] = ()  # each input or parameter a signal drove, over time
+    works: tuple[tuple[str, np.ndarray], ...] = ()  # cumulative J of each output declared in a power unit
 
     def ranking(self, units: Mapping[str, str] | None = None) -> list[tuple[str, float, float, str]]:
         """Elements by dissipated energy: (name, energy, share, unit), each share of the total of the elements
@@ -840,6 +841,27 @@ def _evaluator(model: Model, expressions):
     return evaluate
 
 
+def power_outputs(model: Model) -> tuple[tuple[str, float], ...]:
+    """The outputs declared in a unit of power (W, kW, ...) with the factor to watts: the report books the work
+    of each, a power the model names that no element carries (the pistons' pumping work, a shaft's output)."""
+    found = []
+    for output in model.outputs:
+        unit = model.unit_table.get(output.unit) if output.unit else None
+        if unit is not None and unit.offset == 0 and model.unit_table.dimension(unit) == WATT:
+            found.append((output.name, float(unit.factor)))
+    return tuple(found)
+
+
+def _works(model: Model, trajectory: Trajectory) -> tuple[tuple[str, np.ndarray], ...]:
+    times = trajectory.column("t")
+    works = []
+    for name, factor in power_outputs(model):
+        for column in trajectory.columns:  # a vector output is a column per entry, `name[k]`
+            if column == name or (column.startswith(name + "[") and column.endswith("]")):
+                works.append((column, _cumulative(times, factor * trajectory.column(column))))
+    return tuple(works)
+
+
 def _cumulative(times: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.diff(times) * (values[1:] + values[:-1]) / 2)])
 
@@ -874,5 +896,5 @@ def with_trajectory(report: Report, trajectory: Trajectory, signals: Mapping[str
         tuple((s.label, float(_cumulative(times, v)[-1] / span)) for s, v in zip(report.sections, section_values)),
         residual, float(np.max(np.abs(residual)) / scale), scale,
         tuple(zip(z_names, Z)), tuple((name, np.array([signal(t) for t in times], dtype=float))
-                                      for name, signal in sorted(signals.items())))
+                                      for name, signal in sorted(signals.items())), _works(model, trajectory))
     return replace(report, simulation=simulation)

@@ -278,6 +278,16 @@ def _transfer(matrix, style: str) -> dict[str, Any] | None:
     return dict(point=matrix.point, symbolic=matrix.symbolic, determinant=show(matrix.determinant), entries=entries)
 
 
+def _rankings(report: Report, simulation) -> list[tuple[str, list[dict[str, str]]]]:
+    """The elements by dissipated energy, one list per unit of their books ("" for joules, or no units)."""
+    joules = "J" if report.model.unit_table.units else ""
+    groups: dict[str, list[dict[str, str]]] = {}
+    for name, value, share, unit in simulation.ranking(energy_units(report.model, report.dissipations)):
+        groups.setdefault(unit, []).append(dict(element=name, energy=_number(value, unit or joules),
+                                                share=f"{100 * share:.1f} %" + (f" of [{unit}]" if unit else "")))
+    return sorted(groups.items(), key=lambda item: item[0] != "")
+
+
 def _add_simulation(data: dict[str, Any], report: Report, style: str) -> None:
     """The energy books of the report's run: its table, the mean power of each section, each group's total."""
     simulation = report.simulation
@@ -287,6 +297,7 @@ def _add_simulation(data: dict[str, Any], report: Report, style: str) -> None:
     means = dict(simulation.section_mean)
     for row, section in zip(data["sections"], report.sections):
         row["mean"] = _number(means[section.label], watt)
+    rankings = _rankings(report, simulation)
     data["simulation"] = dict(
         target=simulation.target, method=simulation.method, t_end=_number(simulation.t_end, "s"),
         dt=_number(simulation.dt, "s"), rows=len(simulation.times),
@@ -294,11 +305,12 @@ def _add_simulation(data: dict[str, Any], report: Report, style: str) -> None:
         scale=_number(simulation.energy_scale, joule),
         stored=[dict(block=n, start=_number(float(v[0]), joule), end=_number(float(v[-1]), joule),
                      change=_number(float(v[-1] - v[0]), joule)) for n, v in simulation.stored],
-        # an element on a chain of watts books joules where the model writes units, beside a gas path's Pa*kg
-        ranking=[dict(element=n, energy=_number(v, unit or ("J" if report.model.unit_table.units else "")),
-                      share=f"{100 * share:.1f} %" + (f" of [{unit}]" if unit else ""))
-                 for n, v, share, unit in simulation.ranking(energy_units(report.model, report.dissipations))],
+        # an element on a chain of watts books joules where the model writes units; a gas path's Pa*kg, which is
+        # no energy, are a table of their own (`apart`)
+        ranking=[row for unit, rows in rankings for row in rows if not unit],
+        apart=[dict(unit=unit, rows=rows) for unit, rows in rankings if unit],
         supplied=[dict(name=n, energy=_number(float(v[-1]), joule)) for n, v in simulation.supplied],
+        works=[dict(name=n, energy=_number(float(v[-1]), "J")) for n, v in simulation.works],
         plots=report_figures(report) if style == "html" else [],
     )
     stored_end = {n: float(v[-1]) for n, v in simulation.stored}

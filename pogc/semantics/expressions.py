@@ -164,7 +164,7 @@ UNARY_FUNCTIONS: dict[str, Callable] = {
     "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh, "exp": sp.exp, "log": sp.log,
     "sqrt": sp.sqrt, "abs": sp.Abs, "sign": sp.sign,
 }
-OTHER_FUNCTIONS = ("min", "max", "atan2", "ones", "zeros", "eye", "diag", "if", "sat")
+OTHER_FUNCTIONS = ("min", "max", "atan2", "ones", "zeros", "eye", "diag", "if", "sat", "entry")
 BUILTIN_FUNCTIONS = frozenset(UNARY_FUNCTIONS) | frozenset(OTHER_FUNCTIONS)
 BUILTIN_CONSTANTS = {"pi": sp.pi, "t": TIME}
 
@@ -548,6 +548,8 @@ def _call_builtin(node: ast.Call, scope: Scope):
         size = _size(node.args[0], scope, "the size in `eye`")
         _check_entries(size * size, node.span, scope.limits)
         return normalise(sp.eye(size))
+    if name == "entry":
+        return _entry(node, scope)
     if name == "diag":
         if not node.args:
             raise fail("P205", "`diag` needs at least one argument", node.span)
@@ -563,6 +565,21 @@ def _call_builtin(node: ast.Call, scope: Scope):
         _check_entries(len(entries) ** 2, node.span, scope.limits)
         return normalise(sp.diag(*entries))
     raise TypeError(name)
+
+
+def _entry(node: ast.Call, scope: Scope):
+    """`entry(v, k)`: entry k (from 0, as `range` counts) of a vector, the element of a comprehension's `k`."""
+    _arity(node, 2)
+    vector = _evaluate(node.args[0], scope)
+    if not is_matrix(vector) or 1 not in vector.shape:
+        raise fail("P305", f"`entry` takes a vector, got {describe_shape(vector)}", node.args[0].span, "not a vector",
+                   ["`entry(v, k)` is entry k of a column or a row `v`"])
+    index = _integer(node.args[1], scope, "the index of `entry`")
+    size = max(vector.shape)
+    if not 0 <= index < size:
+        raise fail("P304", f"`entry` index {index} is outside the vector's {size} entries (0 to {size - 1})",
+                   node.args[1].span, "out of range", ["count from 0, as `range(n)` does"])
+    return vector[index]
 
 
 def _scalar_argument(node: ast.Expr, scope: Scope, function: str):

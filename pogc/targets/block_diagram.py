@@ -592,18 +592,26 @@ def group_of(name: str, groups: dict[str, str]) -> str:
     return ""
 
 
+def diagram_name(name: str) -> str:
+    """A name as the diagram languages' identifiers: `cell_1.i` as `cell_1_i`, a vector kinematic state's
+    element `air[0]` as `air_0` (Scilab reads `x_air[0]` as an index)."""
+    return identifier(name).replace("[", "_").replace("]", "")
+
+
 def _as_identifiers(diagram: Diagram) -> Diagram:
-    """An instance's dotted names (`cell_1.i`) as the identifiers the diagram languages take (`cell_1_i`):
-    workspace variables, context variables, block names.  A model without instances is returned as it is."""
+    """An instance's dotted names (`cell_1.i`) and a vector kinematic state's elements (`air[0]`) as the
+    identifiers the diagram languages take (`cell_1_i`, `air_0`): workspace variables, context variables,
+    block names.  A model with neither is returned as it is."""
     names = [b.name for b in diagram.blocks] + [n for n, _, _ in diagram.params] + [n for n, _ in diagram.inputs]
-    if not any("." in name for name in names):
+    if not any("." in name or "[" in name for name in names):
         return diagram
+    identifier = diagram_name
 
     def value(v):
         if v is None or not isinstance(v, (sp.Basic, sp.MatrixBase)):
             return v
         dotted = {s: sp.Symbol(identifier(s.name), **s.assumptions0) for s in v.free_symbols
-                  if isinstance(s, sp.Symbol) and "." in s.name}
+                  if isinstance(s, sp.Symbol) and ("." in s.name or "[" in s.name)}
         return v.xreplace(dotted) if dotted else v
 
     blocks = tuple(replace(b, name=identifier(b.name), value=value(b.value),
