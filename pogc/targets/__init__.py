@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pogc.compiler.model import Model
 from pogc.ground.kinds import UnsupportedKind
-from pogc.targets import bdsim, c, fmu, fmu3, network, python, scheme, simulink, spice, state_space, xcos
+from pogc.targets import bdsim, c, fmu, fmu3, javascript, network, python, scheme, simulink, spice, state_space, xcos
 from pogc.targets.registry import (
     BANNER_MARK,
     TARGETS,
@@ -23,7 +23,7 @@ from pogc.targets.registry import (
 )
 
 # The built-in targets, in the order of `pogc gen --help` and `--target all`.
-for _module in (python, c, fmu, fmu3, state_space, simulink, xcos, bdsim, scheme, network, spice):
+for _module in (python, c, javascript, fmu, fmu3, state_space, simulink, xcos, bdsim, scheme, network, spice):
     register(_module.TARGET)
 
 __all__ = ["BANNER_MARK", "TARGETS", "Files", "Target", "all_target_names", "banner_text", "generate",

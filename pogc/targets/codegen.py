@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
+from sympy.printing.jscode import JavascriptCodePrinter
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.pycode import PythonCodePrinter
@@ -227,6 +228,40 @@ class _NumPy(_Naming, NumPyPrinter):
         return self._fold(expr, "maximum")
 
 
+class _JavaScript(_Naming, JavascriptCodePrinter):
+    """ECMAScript's Math, written as the C printer writes the same expression (a quotient for a negative power,
+    a number for pi), so that the two simulators do the same arithmetic, libm apart."""
+
+    def _print_NumberSymbol(self, expr) -> str:
+        return repr(float(expr))
+
+    _print_Pi = _print_NumberSymbol
+    _print_Exp1 = _print_NumberSymbol
+
+    def _print_Integer(self, expr) -> str:
+        if abs(int(expr)) >= 2 ** 53:  # past a double's integers: the double the C code has
+            return _float_literal(expr)
+        return super()._print_Integer(expr)
+
+    def _print_Pow(self, expr) -> str:
+        if expr.exp.is_Rational and expr.exp.is_negative:
+            return f"(1.0/{self.parenthesize(sp.Pow(expr.base, -expr.exp), PRECEDENCE['Mul'])})"
+        return super()._print_Pow(expr)
+
+    def _print_Piecewise(self, expr) -> str:
+        # one line, nested: (c1) ? (a) : ((c2) ? (b) : (z)), the last branch's condition True
+        text = self._print(expr.args[-1].expr)
+        for value, condition in reversed(expr.args[:-1]):
+            text = f"(({self._print(condition)}) ? ({self._print(value)}) : ({text}))"
+        return text
+
+    def _print_Or(self, expr) -> str:
+        return " || ".join(f"({self._print(a)})" for a in expr.args)
+
+    def _print_And(self, expr) -> str:
+        return " && ".join(f"({self._print(a)})" for a in expr.args)
+
+
 # Sums and products are printed in the order of their arguments (sympy's canonical order, the same on
 # every run), not sorted again by the printer: sorting each sum by its monomials was a third of the time.
 _SETTINGS = {"strict": True, "order": "none"}
@@ -236,6 +271,8 @@ def _printer(language: str, names: dict, parts: dict) -> _Naming:
     printer: _Naming
     if language == "c":
         printer = _PortableC99({**_SETTINGS, "math_macros": {}})
+    elif language == "js":
+        printer = _JavaScript(dict(_SETTINGS))
     elif language == "numpy":
         printer = _NumPy({**_SETTINGS, "fully_qualified_modules": True})
     else:
@@ -466,7 +503,7 @@ _UNUSED = {"c": frozenset({"A_s"})}
 
 
 def spec_for(model: Model, language: str) -> SimulatorSpec:
-    """Everything a template for `language` (`c`, `python` or `numpy`) needs."""
+    """Everything a template for `language` (`c`, `python`, `numpy` or `js`) needs."""
     return specs_for(model, language)[0]
 
 
