@@ -123,3 +123,32 @@ def test_model_text_stays_text_in_the_module(tmp_path, name):
     assert done.returncode == 0, done.stderr
     doc_read, source, param_docs, pwned = json.loads(done.stdout)
     assert pwned is None and doc_read == model.doc and source == model.file and param_docs[0] == model.doc
+
+
+@needs_node
+@needs_cc
+@pytest.mark.parametrize("stem", STEMS)
+def test_the_js_modules_adaptive_method_is_the_c_librarys(tmp_path, stem):
+    """Dormand-Prince 5(4) with the C library's step control and dense output; a signal's point is landed on."""
+    model = pogc.load(MODELS / f"{stem}.pog", **({"P_a": 0} if stem == "engine" else {}))
+    t_end, _ = HORIZON.get(stem, (0.01, 1000))
+    dt = t_end / 50
+    options = {"tEnd": t_end, "dt": dt, "method": "adaptive", "rtol": 1e-8, "atol": 1e-10}
+    signals = {}
+    if model.inputs:  # a step in the first input at a fifth of the run
+        level = float(model.input_defaults[model.space.inputs[0]].xreplace(model.defaults))
+        signals = {model.inputs[0]: Signal((0.0, t_end / 5, t_end / 5), (level, level, 2 * level if level else 1.0))}
+        options["signals"] = {name: {"times": list(s.times), "values": list(s.values)} for name, s in signals.items()}
+    if stem == "engine":
+        options["u"] = {"P_a": 0}
+    columns, rows = run_node(tmp_path, model, options)
+    c = pogc.simulate(model, "c", t_end, dt, "adaptive", signals, rtol=1e-8, atol=1e-10)
+    assert rows.shape == c.data.shape
+    assert np.max(np.ptp(c.data[:, 1:1 + len(model.states)], axis=0)) > 0
+    assert _worst(rows, c.data) < ADAPTIVE_TOLERANCE.get(stem, 1e-10)
+
+
+# the step control's pow(error, -0.2) is libm's in C and V8's in node: a step a rounding apart moves the run by
+# the method's own sensitivity (measured: 0 on most models, 8e-12 on the Duffing oscillator; as between the C and
+# Python simulators on the full engine, tests/test_c_library.py)
+ADAPTIVE_TOLERANCE = {"engine_full": 5e-6}
