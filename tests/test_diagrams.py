@@ -287,9 +287,37 @@ def xcos_runs(tmp_path_factory):
                           f'"{directory / f"{stem}__{block.name}.csv"}");')
         script.append(f'mprintf("POGC-DONE {stem}\\n");')
         script.append(f'catch\n mprintf("POGC-FAILED {stem}: %s\\n", lasterror());\nend')
+    script.extend(_driven_engine(directory))
     script.append("exit;")
     (directory / "run.sce").write_text("\n".join(script) + "\n")
     return directory, _run_scilab([*command, str(directory / "run.sce")], 600)
+
+
+# #49 item 5: the full engine's diagram driven through its throttle's block, as a user drives it, over the
+# README's tip-in and tip-out (bench/xcos_drive.py prints the same comparison; Scilab takes about a minute)
+DRIVEN_THROTTLE = "7 + 23*(min(max((u1 - 0.3)/0.05, 0), 1) - min(max((u1 - 1)/0.05, 0), 1))"
+DRIVEN = "pwl(0:7, 0.3:7, 0.35:30, 1.0:30, 1.05:7)"
+DRIVEN_T_END = 2.0
+
+
+def _driven_model():
+    return pogc.load(MODELS / "engine_full.pog")
+
+
+def _driven_engine(directory) -> list[str]:
+    from support.xcos_drive import drive_input
+
+    model = _driven_model()
+    (name, text), = render(model, "xcos").items()
+    path = directory / f"driven_{name}"
+    path.write_text(drive_input(text, "alpha", DRIVEN_THROTTLE))
+    lines = ["try", f'if ~importXcosDiagram("{path}") then mprintf("IMPORT-FAILED driven\\n"); end',
+             f"scs_m.props.tf = {DRIVEN_T_END!r};", "Info = scicos_simulate(scs_m, list(), 'nw');"]
+    for block in model.space.blocks:
+        variable = f"x_{identifier(block.name)}"
+        lines.append(f'csvWrite([{variable}.time, {variable}.values], "{directory / f"driven__{block.name}.csv"}");')
+    return lines + ['mprintf("POGC-DONE driven\\n");',
+                    'catch\n mprintf("POGC-FAILED driven: %s\\n", lasterror());\nend']
 
 
 def _run_scilab(command: list[str], timeout: float) -> str:
@@ -343,6 +371,35 @@ def test_xcos_diagram_simulated_by_scilab_matches_pogc(stem, xcos_runs):
         assert np.max(np.abs(got - wanted) / moved(wanted)) < XCOS_TOLERANCE.get(stem, 1e-6), block.name
         compared += int(np.ptp(wanted) > 0)
     assert compared > 0, "every compared trajectory is constant: a silent zero would pass"
+
+
+def test_the_full_engines_xcos_diagram_follows_a_throttle_driven_through_its_block(xcos_runs):
+    """#49 item 5: the fuel relay read `alpha` from the context, so a throttle driven through `u_alpha` (the
+    diagram's only way to run a tip-in) cut the fuel at an open throttle once the engine passed 1300 rpm: 1479
+    rpm against 1721 at 0.2 s.  Driven through the block (an EXPRESSION of the time in place of the constant)
+    over the README's whole 2 s, every store is within 1e-5 of its range of pogc's run with the same signal
+    (4.7e-6 measured, the first runner's flow), the tip-in's speed and the fuel cut after the tip-out alike."""
+    from pogc.running.signals import parse_signal
+
+    directory, output = xcos_runs
+    assert "POGC-DONE driven" in output and "IMPORT-FAILED driven" not in output, output[-2000:]
+    model = _driven_model()
+    # the relay's condition switches inside a step as the throttle passes 8 degrees: RK4 needs 2.5e-7 s to be
+    # within 1e-7 of the fuel's range (at 2.5e-6 s, 6e-5, and 6.8e-5 of the runners' over the manoeuvre)
+    dt = 2.5e-7
+    expected = pogc.simulate(model, "c", DRIVEN_T_END, dt, "rk4", {"alpha": parse_signal(DRIVEN, "--input")},
+                             every=int(round(1e-3 / dt)))
+    keys = {round(t / 1e-3): k for k, t in enumerate(expected.column("t"))}
+    for block in model.space.blocks:
+        data = np.loadtxt(directory / f"driven__{block.name}.csv", delimiter=",", ndmin=2)
+        rows = [(keys[round(t / 1e-3)], k) for k, t in enumerate(data[:, 0]) if round(t / 1e-3) in keys]
+        assert len(rows) >= 1900
+        columns = [s.name for s in model.checked.block(block.name).symbols]
+        wanted = np.column_stack([expected.column(c) for c in columns])[[r for r, _ in rows]]
+        assert np.max(np.abs(data[[k for _, k in rows], 1:] - wanted) / moved(wanted)) < 1e-5, block.name
+    t, speed, fuel = expected.column("t"), expected.column("speed_rpm"), expected.column("fuel")
+    assert speed[np.searchsorted(t, 1.0)] > speed[0] + 500  # the tip-in, fuel on above 1300 rpm
+    assert fuel[np.searchsorted(t, 1.0)] > 0.99 and fuel[-1] < 0.01  # cut after the tip-out
 
 
 @pytest.mark.parametrize("text", ["u(1).*2", "u(1)./2", "u(1).^2", "max(u(1), 0)", "sign(u(1))", "[u(1); 1]"])
