@@ -263,6 +263,102 @@ export function rhs(t, z, u, p) {
   return dz;
 }
 
+/** L, row by row (15 x 15). */
+export function L_matrix(p) {
+  const L = new Array(225).fill(0);
+  const _l0 = 4*(1/(3.141592653589793*Math.pow(p[27], 2)))*p[26];
+  L[0] = 1;
+  L[16] = _l0;
+  L[32] = _l0;
+  L[48] = _l0;
+  L[64] = _l0;
+  L[80] = 1;
+  L[96] = 1;
+  L[112] = 1;
+  L[128] = 1;
+  L[144] = 1;
+  L[160] = 1;
+  L[176] = 1;
+  L[192] = 1;
+  L[208] = 1;
+  L[224] = p[50] + p[45];
+  return L;
+}
+
+// Gaussian elimination with partial pivoting, as the C library's: solves M x = b in place.
+function solve(M, b, n) {
+  for (let k = 0; k < n; ++k) {
+    let pivot = k;
+    let best = Math.abs(M[k * n + k]);
+    for (let i = k + 1; i < n; ++i) {
+      if (Math.abs(M[i * n + k]) > best) {
+        best = Math.abs(M[i * n + k]);
+        pivot = i;
+      }
+    }
+    if (best === 0) {
+      throw new RangeError("the energy matrix L is singular");
+    }
+    if (pivot !== k) {
+      for (let j = 0; j < n; ++j) {
+        [M[k * n + j], M[pivot * n + j]] = [M[pivot * n + j], M[k * n + j]];
+      }
+      [b[k], b[pivot]] = [b[pivot], b[k]];
+    }
+    for (let i = k + 1; i < n; ++i) {
+      const factor = M[i * n + k] / M[k * n + k];
+      if (factor !== 0) {
+        for (let j = k; j < n; ++j) {
+          M[i * n + j] -= factor * M[k * n + j];
+        }
+        b[i] -= factor * b[k];
+      }
+    }
+  }
+  for (let i = n - 1; i >= 0; --i) {
+    let sum = b[i];
+    for (let j = i + 1; j < n; ++j) {
+      sum -= M[i * n + j] * b[j];
+    }
+    b[i] = sum / M[i * n + i];
+  }
+}
+
+/** A(t, z), row by row (15 x 15). */
+export function A_matrix(t, z, p) {
+  const A = new Array(225).fill(0);
+
+  A[1] = -1;
+  A[2] = -1;
+  A[3] = -1;
+  A[4] = -1;
+  A[15] = 1;
+  A[16] = -p[28];
+  A[20] = -1;
+  A[30] = 1;
+  A[32] = -p[28];
+  A[36] = -1;
+  A[45] = 1;
+  A[48] = -p[28];
+  A[52] = -1;
+  A[60] = 1;
+  A[64] = -p[28];
+  A[68] = -1;
+  A[76] = 1;
+  A[92] = 1;
+  A[108] = 1;
+  A[124] = 1;
+  return A;
+}
+
+/** B(t, z), row by row (15 x 4). */
+export function B_matrix(t, z, p) {
+  const B = new Array(60).fill(0);
+
+  B[58] = -1;
+  return B;
+}
+
 /** The outputs y at (t, z, u, p), in OUTPUTS' order. */
 export function outputs(t, z, u, p) {
   const _c0 = Math.sqrt(p[0]);
@@ -751,8 +847,9 @@ function notFinite(t, z) {
  */
 export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, signals = {}, every = 1,
                           rtol = 1e-8, atol = 1e-10} = {}) {
-  if (method !== "rk4" && method !== "adaptive") {
-    throw new RangeError(`the method \`${method}\` is not in this simulator: rk4 or adaptive`);
+  const methods = ["rk4", "adaptive"];
+  if (!methods.includes(method)) {
+    throw new RangeError(`the method \`${method}\` is not in this simulator: ${methods.join(", ")}`);
   }
   if (method === "adaptive" && !(rtol >= 100 * Number.EPSILON && atol > 0 && Number.isFinite(rtol)
                                  && Number.isFinite(atol))) {
@@ -783,12 +880,15 @@ export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, s
   for (let step = 0; step < steps; ++step) {
     const t = step * dt;
     const tNext = (step + 1) * dt;
-    z = rk4Step(t, dt, z, base, values, driven);
-    [ut, pt] = at(tNext, base, values, driven);
-    const next = power(tNext, z, ut, pt);
-    wIn += dt / 2 * (previous[2] + next[2]);
-    wDiss += dt / 2 * (previous[1] + next[1]);
-    previous = next;
+    let next;
+    {
+      z = rk4Step(t, dt, z, base, values, driven);
+      [ut, pt] = at(tNext, base, values, driven);
+      next = power(tNext, z, ut, pt);
+      wIn += dt / 2 * (previous[2] + next[2]);
+      wDiss += dt / 2 * (previous[1] + next[1]);
+      previous = next;
+    }
     if (!z.every(Number.isFinite)) {
       throw notFinite(tNext, z);
     }

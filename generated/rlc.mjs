@@ -72,6 +72,72 @@ export function rhs(t, z, u, p) {
   return dz;
 }
 
+/** L, row by row (2 x 2). */
+export function L_matrix(p) {
+  const L = new Array(4).fill(0);
+
+  L[0] = p[1];
+  L[3] = p[2];
+  return L;
+}
+
+// Gaussian elimination with partial pivoting, as the C library's: solves M x = b in place.
+function solve(M, b, n) {
+  for (let k = 0; k < n; ++k) {
+    let pivot = k;
+    let best = Math.abs(M[k * n + k]);
+    for (let i = k + 1; i < n; ++i) {
+      if (Math.abs(M[i * n + k]) > best) {
+        best = Math.abs(M[i * n + k]);
+        pivot = i;
+      }
+    }
+    if (best === 0) {
+      throw new RangeError("the energy matrix L is singular");
+    }
+    if (pivot !== k) {
+      for (let j = 0; j < n; ++j) {
+        [M[k * n + j], M[pivot * n + j]] = [M[pivot * n + j], M[k * n + j]];
+      }
+      [b[k], b[pivot]] = [b[pivot], b[k]];
+    }
+    for (let i = k + 1; i < n; ++i) {
+      const factor = M[i * n + k] / M[k * n + k];
+      if (factor !== 0) {
+        for (let j = k; j < n; ++j) {
+          M[i * n + j] -= factor * M[k * n + j];
+        }
+        b[i] -= factor * b[k];
+      }
+    }
+  }
+  for (let i = n - 1; i >= 0; --i) {
+    let sum = b[i];
+    for (let j = i + 1; j < n; ++j) {
+      sum -= M[i * n + j] * b[j];
+    }
+    b[i] = sum / M[i * n + i];
+  }
+}
+
+/** A(t, z), row by row (2 x 2). */
+export function A_matrix(t, z, p) {
+  const A = new Array(4).fill(0);
+
+  A[0] = -p[0];
+  A[1] = -1;
+  A[2] = 1;
+  return A;
+}
+
+/** B(t, z), row by row (2 x 1). */
+export function B_matrix(t, z, p) {
+  const B = new Array(2).fill(0);
+
+  B[0] = 1;
+  return B;
+}
+
 /** The outputs y at (t, z, u, p), in OUTPUTS' order. */
 export function outputs(t, z, u, p) {
 
@@ -288,6 +354,64 @@ function adaptive(tEnd, dt, every, rtol, atol, z, base, p, driven, rows) {
   }
 }
 
+// The implicit midpoint rule of a linear scheme, as the C library's: (L - h/2 A_m)(x1 - x0) = h (A_m x0 + B u_m),
+// A_m at the midpoint, iterated where A depends on a kinematic state; its books with the same A_m.
+function midpointStep(t, h, z, base, p, driven) {
+  const n = 2;
+  const nu = 1;
+  const [um, pm] = at(t + h / 2, base, p, driven);
+  const L = L_matrix(pm);
+  let mid = rhs(t, z, um, pm).map((rate, i) => z[i] + h / 2 * rate);
+  let A = null;
+  let B = null;
+  let x1 = null;
+  let z1 = null;
+  for (let iteration = 0; iteration < 50; ++iteration) {
+    A = A_matrix(t + h / 2, mid, pm);
+    B = B_matrix(t + h / 2, mid, pm);
+    const K = new Array(n * n);
+    x1 = new Array(n);
+    for (let i = 0; i < n; ++i) {
+      let sum = 0;
+      let driveTerm = 0;
+      for (let j = 0; j < n; ++j) {
+        K[i * n + j] = L[i * n + j] - h / 2 * A[i * n + j];
+        sum += A[i * n + j] * z[j];
+      }
+      for (let k = 0; k < nu; ++k) driveTerm += B[i * nu + k] * um[k];
+      x1[i] = h * sum + h * driveTerm;
+    }
+    solve(K, x1, n);
+    for (let i = 0; i < n; ++i) x1[i] = z[i] + x1[i];
+    z1 = z.map((value, i) => (i < n ? x1[i] : value));
+    if (z.length > n) {
+      const dz = rhs(t + h / 2, z.map((value, i) => (value + z1[i]) / 2), um, pm);
+      for (let i = n; i < z.length; ++i) z1[i] = z[i] + h * dz[i];
+    }
+    let change = 0;
+    let scale = 1;
+    const next = z.map((value, i) => (value + z1[i]) / 2);
+    for (let i = 0; i < z.length; ++i) {
+      change = Math.max(change, Math.abs(next[i] - mid[i]));
+      scale = Math.max(scale, Math.abs(next[i]));
+    }
+    mid = next;
+    if (change <= 1e-14 * scale) break;
+  }
+  let energyIn = 0;
+  let energyOut = 0;
+  const xm = x1.map((value, i) => (z[i] + value) / 2);
+  for (let i = 0; i < n; ++i) {
+    let rowA = 0;
+    let rowB = 0;
+    for (let j = 0; j < n; ++j) rowA += (A[i * n + j] + A[j * n + i]) / 2 * xm[j]; // x' A_m x = x' A_s x
+    for (let k = 0; k < nu; ++k) rowB += B[i * nu + k] * um[k];
+    energyOut -= xm[i] * rowA;
+    energyIn += xm[i] * rowB;
+  }
+  return [z1, h * energyIn, h * energyOut];
+}
+
 function row(t, z, u, p, books, wIn, wDiss) {
   return Float64Array.from([t, ...z, ...outputs(t, z, u, p), ...books, wIn, wDiss]);
 }
@@ -308,8 +432,9 @@ function notFinite(t, z) {
  */
 export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, signals = {}, every = 1,
                           rtol = 1e-8, atol = 1e-10} = {}) {
-  if (method !== "rk4" && method !== "adaptive") {
-    throw new RangeError(`the method \`${method}\` is not in this simulator: rk4 or adaptive`);
+  const methods = ["rk4", "midpoint", "adaptive"];
+  if (!methods.includes(method)) {
+    throw new RangeError(`the method \`${method}\` is not in this simulator: ${methods.join(", ")}`);
   }
   if (method === "adaptive" && !(rtol >= 100 * Number.EPSILON && atol > 0 && Number.isFinite(rtol)
                                  && Number.isFinite(atol))) {
@@ -340,12 +465,23 @@ export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, s
   for (let step = 0; step < steps; ++step) {
     const t = step * dt;
     const tNext = (step + 1) * dt;
-    z = rk4Step(t, dt, z, base, values, driven);
-    [ut, pt] = at(tNext, base, values, driven);
-    const next = power(tNext, z, ut, pt);
-    wIn += dt / 2 * (previous[2] + next[2]);
-    wDiss += dt / 2 * (previous[1] + next[1]);
-    previous = next;
+    let next;
+    if (method === "midpoint") {
+      const [z1, supplied, dissipated] = midpointStep(t, dt, z, base, values, driven);
+      z = z1;
+      wIn += supplied;
+      wDiss += dissipated;
+      [ut, pt] = at(tNext, base, values, driven);
+      next = power(tNext, z, ut, pt);
+    } else
+    {
+      z = rk4Step(t, dt, z, base, values, driven);
+      [ut, pt] = at(tNext, base, values, driven);
+      next = power(tNext, z, ut, pt);
+      wIn += dt / 2 * (previous[2] + next[2]);
+      wDiss += dt / 2 * (previous[1] + next[1]);
+      previous = next;
+    }
     if (!z.every(Number.isFinite)) {
       throw notFinite(tNext, z);
     }

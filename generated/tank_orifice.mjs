@@ -71,6 +71,68 @@ export function rhs(t, z, u, p) {
   return dz;
 }
 
+/** L, row by row (1 x 1). */
+export function L_matrix(p) {
+  const L = new Array(1).fill(0);
+
+  L[0] = (1/(p[2]*p[1]))*p[0];
+  return L;
+}
+
+// Gaussian elimination with partial pivoting, as the C library's: solves M x = b in place.
+function solve(M, b, n) {
+  for (let k = 0; k < n; ++k) {
+    let pivot = k;
+    let best = Math.abs(M[k * n + k]);
+    for (let i = k + 1; i < n; ++i) {
+      if (Math.abs(M[i * n + k]) > best) {
+        best = Math.abs(M[i * n + k]);
+        pivot = i;
+      }
+    }
+    if (best === 0) {
+      throw new RangeError("the energy matrix L is singular");
+    }
+    if (pivot !== k) {
+      for (let j = 0; j < n; ++j) {
+        [M[k * n + j], M[pivot * n + j]] = [M[pivot * n + j], M[k * n + j]];
+      }
+      [b[k], b[pivot]] = [b[pivot], b[k]];
+    }
+    for (let i = k + 1; i < n; ++i) {
+      const factor = M[i * n + k] / M[k * n + k];
+      if (factor !== 0) {
+        for (let j = k; j < n; ++j) {
+          M[i * n + j] -= factor * M[k * n + j];
+        }
+        b[i] -= factor * b[k];
+      }
+    }
+  }
+  for (let i = n - 1; i >= 0; --i) {
+    let sum = b[i];
+    for (let j = i + 1; j < n; ++j) {
+      sum -= M[i * n + j] * b[j];
+    }
+    b[i] = sum / M[i * n + i];
+  }
+}
+
+/** A(t, z), row by row (1 x 1). */
+export function A_matrix(t, z, p) {
+  const A = new Array(1).fill(0);
+
+  return A;
+}
+
+/** B(t, z), row by row (1 x 1). */
+export function B_matrix(t, z, p) {
+  const B = new Array(1).fill(0);
+
+  B[0] = 1;
+  return B;
+}
+
 /** The outputs y at (t, z, u, p), in OUTPUTS' order. */
 export function outputs(t, z, u, p) {
 
@@ -307,8 +369,9 @@ function notFinite(t, z) {
  */
 export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, signals = {}, every = 1,
                           rtol = 1e-8, atol = 1e-10} = {}) {
-  if (method !== "rk4" && method !== "adaptive") {
-    throw new RangeError(`the method \`${method}\` is not in this simulator: rk4 or adaptive`);
+  const methods = ["rk4", "adaptive"];
+  if (!methods.includes(method)) {
+    throw new RangeError(`the method \`${method}\` is not in this simulator: ${methods.join(", ")}`);
   }
   if (method === "adaptive" && !(rtol >= 100 * Number.EPSILON && atol > 0 && Number.isFinite(rtol)
                                  && Number.isFinite(atol))) {
@@ -339,12 +402,15 @@ export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, s
   for (let step = 0; step < steps; ++step) {
     const t = step * dt;
     const tNext = (step + 1) * dt;
-    z = rk4Step(t, dt, z, base, values, driven);
-    [ut, pt] = at(tNext, base, values, driven);
-    const next = power(tNext, z, ut, pt);
-    wIn += dt / 2 * (previous[2] + next[2]);
-    wDiss += dt / 2 * (previous[1] + next[1]);
-    previous = next;
+    let next;
+    {
+      z = rk4Step(t, dt, z, base, values, driven);
+      [ut, pt] = at(tNext, base, values, driven);
+      next = power(tNext, z, ut, pt);
+      wIn += dt / 2 * (previous[2] + next[2]);
+      wDiss += dt / 2 * (previous[1] + next[1]);
+      previous = next;
+    }
     if (!z.every(Number.isFinite)) {
       throw notFinite(tNext, z);
     }
