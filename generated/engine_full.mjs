@@ -827,6 +827,533 @@ function adaptive(tEnd, dt, every, rtol, atol, z, base, p, driven, rows) {
   }
 }
 
+// ---- the implicit steps of a nonlinear scheme: Newton on the step's equations, as the C library's ----
+
+function openRhs(t, z, e, u, p) {
+  const _c0 = (1.0/Math.sqrt(p[0]));
+  const _c1 = (1.0/Math.sqrt(p[1]));
+  const _c2 = 3.141592653589793*p[11];
+  const _c3 = 1/180*_c2;
+  const _c4 = 3.141592653589793*u[0];
+  const _c5 = 1/180*_c4;
+  const _c6 = p[13] + (1/4)*3.141592653589793*Math.pow(p[10], 2)*(1 - Math.cos(Math.min((1/2)*3.141592653589793, Math.max(_c3, _c5)))/Math.cos(_c3));
+  const _c7 = (1.0/Math.sqrt(Math.pow(p[14], 2) + Math.pow(p[12], 2)*Math.pow(_c6, 2)));
+  const _c8 = Math.sqrt(2);
+  const _c9 = (1.0/p[2]);
+  const _c10 = Math.pow(p[3], _c9);
+  const _c11 = Math.sqrt(p[2]);
+  const _c12 = -1 + p[2];
+  const _c13 = (1.0/_c12);
+  const _c14 = _c9*_c12;
+  const _c15 = Math.sqrt((1 - Math.pow(p[3], _c14))*_c13);
+  const _c16 = (1.0/(1 - p[3]));
+  const _c17 = (1.0/u[3]);
+  const _c18 = (1.0/p[8]);
+  const _c19 = z[0]*p[0]*p[1]*_c17*_c18;
+  const _c20 = _c8*_c10*_c11*_c15*_c16;
+  const _c21 = _c8*_c11;
+  const _c22 = Math.pow(2/(1 + p[2]), p[2]*_c13);
+  const _c23 = (Math.pow(_c22, _c9)*Math.sqrt((1 - Math.pow(_c22, _c14))*_c13))*_c21;
+  const _c24 = p[14]*p[12]*_c7*_c6;
+  const _c25 = Math.sqrt(p[0]);
+  const _c26 = Math.sqrt(p[1]);
+  const _c27 = (1.0/z[0]);
+  const _c28 = (1.0/p[0]);
+  const _c29 = (1.0/p[1]);
+  const _c30 = u[3]*p[8]*_c27*_c28*_c29;
+  const _c31 = Math.pow(p[4], 2);
+  const _c32 = Math.sin(z[16]);
+  const _c33 = Math.pow(p[6], 2) - Math.pow(p[5], 2)*Math.pow(_c32, 2);
+  const _c34 = -Math.sqrt(_c33);
+  const _c35 = Math.cos(z[16]);
+  const _c36 = p[5]*_c35;
+  const _c37 = p[5] + p[6] + _c34;
+  const _c38 = 3.141592653589793*_c31;
+  const _c39 = 1/2*(3.141592653589793/(-1 + p[7]))*p[5]*_c31;
+  const _c40 = 1/4*(-_c36 + _c37)*_c38 + _c39;
+  const _c41 = (1.0/_c40);
+  const _c42 = z[9]*p[0]*p[1]*_c41;
+  const _c43 = e[5] - e[9] + _c42;
+  const _c44 = 3.141592653589793*p[21];
+  const _c45 = -1/180*_c44;
+  const _c46 = 3.141592653589793*p[22];
+  const _c47 = (1.0/(_c45 + 1/180*_c46));
+  const _c48 = 1/2*z[16];
+  const _c49 = Math.sin(_c48);
+  const _c50 = -_c49;
+  const _c51 = Math.cos(_c48);
+  const _c52 = -_c51;
+  const _c53 = Math.atan2(_c50, _c52);
+  const _c54 = 2*_c53;
+  const _c55 = 3.141592653589793*_c47;
+  const _c56 = 360*_c53;
+  const _c57 = (((_c46 > _c56) && (_c44 < _c56)) ? (1/2*(1 - Math.cos(2*(_c54 + _c45)*_c55))*p[17]) : (0));
+  const _c58 = (1.0/_c43);
+  const _c59 = z[9]*p[0]*p[1]*_c41*_c58;
+  const _c60 = 3.141592653589793*p[19]*p[15]*_c0*_c1;
+  const _c61 = (1.0/z[9]);
+  const _c62 = _c61*_c28*_c29*_c40*_c43;
+  const _c63 = 3.141592653589793*z[9]*p[19]*p[15]*_c25*_c26*_c41*_c57;
+  const _c64 = ((_c42 <= _c43) ? (((p[3] < _c59) ? ((1 - _c59)*_c20) : (((_c22 < _c59) ? ((Math.sqrt((1 - Math.pow(_c59, _c14))*_c13)*Math.pow(_c59, _c9))*_c21) : (_c23))))*_c60*_c43*_c57) : (-((p[3] < _c62) ? ((1 - _c62)*_c20) : (((_c22 < _c62) ? ((Math.sqrt((1 - Math.pow(_c62, _c14))*_c13)*Math.pow(_c62, _c9))*_c21) : (_c23))))*_c63));
+  const _c65 = 1/4*(_c36 + _c37)*_c38 + _c39;
+  const _c66 = (1.0/_c65);
+  const _c67 = z[10]*p[0]*p[1]*_c66;
+  const _c68 = e[6] - e[10] + _c67;
+  const _c69 = Math.atan2(_c51, _c50);
+  const _c70 = 2*_c69;
+  const _c71 = 360*_c69;
+  const _c72 = (((_c46 > _c71) && (_c44 < _c71)) ? (1/2*(1 - Math.cos(2*(_c70 + _c45)*_c55))*p[17]) : (0));
+  const _c73 = (1.0/_c68);
+  const _c74 = z[10]*p[0]*p[1]*_c66*_c73;
+  const _c75 = (1.0/z[10]);
+  const _c76 = _c75*_c28*_c29*_c65*_c68;
+  const _c77 = 3.141592653589793*z[10]*p[19]*p[15]*_c25*_c26*_c66*_c72;
+  const _c78 = ((_c67 <= _c68) ? (((p[3] < _c74) ? ((1 - _c74)*_c20) : (((_c22 < _c74) ? ((Math.sqrt((1 - Math.pow(_c74, _c14))*_c13)*Math.pow(_c74, _c9))*_c21) : (_c23))))*_c60*_c68*_c72) : (-((p[3] < _c76) ? ((1 - _c76)*_c20) : (((_c22 < _c76) ? ((Math.sqrt((1 - Math.pow(_c76, _c14))*_c13)*Math.pow(_c76, _c9))*_c21) : (_c23))))*_c77));
+  const _c79 = z[11]*p[0]*p[1]*_c41;
+  const _c80 = e[7] - e[11] + _c79;
+  const _c81 = Math.atan2(_c49, _c51);
+  const _c82 = 2*_c81;
+  const _c83 = 360*_c81;
+  const _c84 = (((_c46 > _c83) && (_c44 < _c83)) ? (1/2*(1 - Math.cos(2*(_c82 + _c45)*_c55))*p[17]) : (0));
+  const _c85 = (1.0/_c80);
+  const _c86 = z[11]*p[0]*p[1]*_c41*_c85;
+  const _c87 = (1.0/z[11]);
+  const _c88 = _c87*_c28*_c29*_c40*_c80;
+  const _c89 = 3.141592653589793*z[11]*p[19]*p[15]*_c25*_c26*_c41*_c84;
+  const _c90 = ((_c79 <= _c80) ? (((p[3] < _c86) ? ((1 - _c86)*_c20) : (((_c22 < _c86) ? ((Math.sqrt((1 - Math.pow(_c86, _c14))*_c13)*Math.pow(_c86, _c9))*_c21) : (_c23))))*_c60*_c80*_c84) : (-((p[3] < _c88) ? ((1 - _c88)*_c20) : (((_c22 < _c88) ? ((Math.sqrt((1 - Math.pow(_c88, _c14))*_c13)*Math.pow(_c88, _c9))*_c21) : (_c23))))*_c89));
+  const _c91 = z[12]*p[0]*p[1]*_c66;
+  const _c92 = e[8] - e[12] + _c91;
+  const _c93 = Math.atan2(_c52, _c49);
+  const _c94 = 2*_c93;
+  const _c95 = 360*_c93;
+  const _c96 = (((_c46 > _c95) && (_c44 < _c95)) ? (1/2*(1 - Math.cos(2*(_c94 + _c45)*_c55))*p[17]) : (0));
+  const _c97 = (1.0/_c92);
+  const _c98 = z[12]*p[0]*p[1]*_c66*_c97;
+  const _c99 = (1.0/z[12]);
+  const _c100 = _c99*_c28*_c29*_c65*_c92;
+  const _c101 = 3.141592653589793*z[12]*p[19]*p[15]*_c25*_c26*_c66*_c96;
+  const _c102 = ((_c91 <= _c92) ? (((p[3] < _c98) ? ((1 - _c98)*_c20) : (((_c22 < _c98) ? ((Math.sqrt((1 - Math.pow(_c98, _c14))*_c13)*Math.pow(_c98, _c9))*_c21) : (_c23))))*_c60*_c92*_c96) : (-((p[3] < _c100) ? ((1 - _c100)*_c20) : (((_c22 < _c100) ? ((Math.sqrt((1 - Math.pow(_c100, _c14))*_c13)*Math.pow(_c100, _c9))*_c21) : (_c23))))*_c101));
+  const _c103 = (1.0/p[9]);
+  const _c104 = z[13]*p[0]*p[1]*_c103;
+  const _c105 = -e[13] + _c104;
+  const _c106 = e[9] + _c105;
+  const _c107 = 3.141592653589793*p[23];
+  const _c108 = -1/180*_c107;
+  const _c109 = 3.141592653589793*p[24];
+  const _c110 = (1.0/(_c108 + 1/180*_c109));
+  const _c111 = 3.141592653589793*_c110;
+  const _c112 = (((_c109 > _c56) && (_c107 < _c56)) ? (1/2*(1 - Math.cos(2*(_c54 + _c108)*_c111))*p[18]) : (0));
+  const _c113 = (1.0/_c106);
+  const _c114 = z[13]*p[0]*p[1]*_c103*_c113;
+  const _c115 = 3.141592653589793*p[19]*p[16]*p[20]*_c0*_c1;
+  const _c116 = (1.0/z[13]);
+  const _c117 = p[9]*_c116*_c28*_c29*_c106;
+  const _c118 = 3.141592653589793*z[13]*p[19]*p[16]*p[20]*_c25*_c26*_c103;
+  const _c119 = ((_c104 <= _c106) ? (((p[3] < _c114) ? ((1 - _c114)*_c20) : (((_c22 < _c114) ? ((Math.sqrt((1 - Math.pow(_c114, _c14))*_c13)*Math.pow(_c114, _c9))*_c21) : (_c23))))*_c115*_c106*_c112) : (-((p[3] < _c117) ? ((1 - _c117)*_c20) : (((_c22 < _c117) ? ((Math.sqrt((1 - Math.pow(_c117, _c14))*_c13)*Math.pow(_c117, _c9))*_c21) : (_c23))))*_c118*_c112));
+  const _c120 = (1.0/p[31]);
+  const _c121 = (1.0/p[32]);
+  const _c122 = 3.141592653589793*p[36];
+  const _c123 = 1 - Math.pow(1/30*(1.0/Math.max(z[14], 1/300*_c122))*_c122, p[35])*p[34];
+  const _c124 = (1.0/3.141592653589793);
+  const _c125 = (1.0/p[44]);
+  const _c126 = -Math.min((5/18)*3.141592653589793, Math.max(0, 1/6*(z[14] - 1/30*3.141592653589793*p[42])*p[43] + 1/180*3.141592653589793*p[41]));
+  const _c127 = -(_c126 + 1/180*3.141592653589793*p[40])*Math.min(1, Math.max(0, 180/13*(-1/180*_c2 + _c5)*_c124));
+  const _c128 = _c126 + _c127;
+  const _c129 = _c82 + _c128;
+  const _c130 = _c124*_c125*_c129;
+  const _c131 = 180*_c130;
+  const _c132 = 1 + p[39];
+  const _c133 = p[38]*_c124*_c125*_c132;
+  const _c134 = u[1]*z[15]*z[14]*p[30]*p[33]*_c120*_c28*_c29*_c9*_c121*_c123*_c12;
+  const _c135 = e[10] + _c105;
+  const _c136 = (((_c109 > _c71) && (_c107 < _c71)) ? (1/2*(1 - Math.cos(2*(_c70 + _c108)*_c111))*p[18]) : (0));
+  const _c137 = (1.0/_c135);
+  const _c138 = z[13]*p[0]*p[1]*_c103*_c137;
+  const _c139 = p[9]*_c116*_c28*_c29*_c135;
+  const _c140 = ((_c104 <= _c135) ? (((p[3] < _c138) ? ((1 - _c138)*_c20) : (((_c22 < _c138) ? ((Math.sqrt((1 - Math.pow(_c138, _c14))*_c13)*Math.pow(_c138, _c9))*_c21) : (_c23))))*_c115*_c135*_c136) : (-((p[3] < _c139) ? ((1 - _c139)*_c20) : (((_c22 < _c139) ? ((Math.sqrt((1 - Math.pow(_c139, _c14))*_c13)*Math.pow(_c139, _c9))*_c21) : (_c23))))*_c118*_c136));
+  const _c141 = _c94 + _c128;
+  const _c142 = _c124*_c125*_c141;
+  const _c143 = 180*_c142;
+  const _c144 = e[11] + _c105;
+  const _c145 = (((_c109 > _c83) && (_c107 < _c83)) ? (1/2*(1 - Math.cos(2*(_c82 + _c108)*_c111))*p[18]) : (0));
+  const _c146 = (1.0/_c144);
+  const _c147 = z[13]*p[0]*p[1]*_c103*_c146;
+  const _c148 = p[9]*_c116*_c28*_c29*_c144;
+  const _c149 = ((_c104 <= _c144) ? (((p[3] < _c147) ? ((1 - _c147)*_c20) : (((_c22 < _c147) ? ((Math.sqrt((1 - Math.pow(_c147, _c14))*_c13)*Math.pow(_c147, _c9))*_c21) : (_c23))))*_c115*_c144*_c145) : (-((p[3] < _c148) ? ((1 - _c148)*_c20) : (((_c22 < _c148) ? ((Math.sqrt((1 - Math.pow(_c148, _c14))*_c13)*Math.pow(_c148, _c9))*_c21) : (_c23))))*_c118*_c145));
+  const _c150 = _c54 + _c128;
+  const _c151 = _c124*_c125*_c150;
+  const _c152 = 180*_c151;
+  const _c153 = e[12] + _c105;
+  const _c154 = (((_c109 > _c95) && (_c107 < _c95)) ? (1/2*(1 - Math.cos(2*(_c94 + _c108)*_c111))*p[18]) : (0));
+  const _c155 = (1.0/_c153);
+  const _c156 = z[13]*p[0]*p[1]*_c103*_c155;
+  const _c157 = p[9]*_c116*_c28*_c29*_c153;
+  const _c158 = ((_c104 <= _c153) ? (((p[3] < _c156) ? ((1 - _c156)*_c20) : (((_c22 < _c156) ? ((Math.sqrt((1 - Math.pow(_c156, _c14))*_c13)*Math.pow(_c156, _c9))*_c21) : (_c23))))*_c115*_c153*_c154) : (-((p[3] < _c157) ? ((1 - _c157)*_c20) : (((_c22 < _c157) ? ((Math.sqrt((1 - Math.pow(_c157, _c14))*_c13)*Math.pow(_c157, _c9))*_c21) : (_c23))))*_c118*_c154));
+  const _c159 = _c70 + _c128;
+  const _c160 = _c124*_c125*_c159;
+  const _c161 = 180*_c160;
+  const _c162 = u[3]*p[9]*_c116*_c28*_c29;
+  const _c163 = z[13]*p[0]*p[1]*_c17*_c103;
+  const _c164 = (1.0/Math.sqrt(_c33));
+  const _c165 = p[5]*_c164*_c35;
+  const _c166 = 1 - _c165;
+  const _c167 = 3.141592653589793*p[5]*_c31*_c166*_c32;
+  const _c168 = 1 + _c165;
+  const _c169 = 3.141592653589793*p[5]*_c31*_c168*_c32;
+  const _c170 = (2/5)*3.141592653589793;
+  const _c171 = -1/2*3.141592653589793;
+  const _c172 = -1/12*3.141592653589793;
+  const _c173 = (1.0/p[29]);
+  const _c174 = (1.0/z[5]);
+  const _c175 = z[9]*p[29]*_c174*_c41;
+  const _c176 = p[0]*p[1]*_c173;
+  const _c177 = z[5]*_c61*_c173*_c40;
+  const _c178 = (1.0/z[6]);
+  const _c179 = z[10]*p[29]*_c178*_c66;
+  const _c180 = z[6]*_c75*_c173*_c65;
+  const _c181 = (1.0/z[7]);
+  const _c182 = z[11]*p[29]*_c181*_c41;
+  const _c183 = z[7]*_c87*_c173*_c40;
+  const _c184 = (1.0/z[8]);
+  const _c185 = z[12]*p[29]*_c184*_c66;
+  const _c186 = z[8]*_c99*_c173*_c65;
+  return [-z[1] - z[2] - z[3] - z[4] + ((u[3] >= z[0]*p[0]*p[1]*_c18) ? (((p[3] < _c19) ? ((1 - _c19)*_c20) : (((_c19 > _c22) ? ((Math.sqrt((1 - Math.pow(_c19, _c14))*_c13)*Math.pow(_c19, _c9))*_c21) : (_c23))))*_c24*u[3]*_c0*_c1) : (-((p[3] < _c30) ? ((1 - _c30)*_c20) : (((_c30 > _c22) ? ((Math.sqrt((1 - Math.pow(_c30, _c14))*_c13)*Math.pow(_c30, _c9))*_c21) : (_c23))))*_c24*z[0]*_c25*_c26*_c18)), e[0] - e[5] - z[1]*p[28], e[0] - e[6] - z[2]*p[28], e[0] - e[7] - z[3]*p[28], e[0] - e[8] - z[4]*p[28], z[1] - _c64, z[2] - _c78, z[3] - _c90, z[4] - _c102, -_c119 + (((_c130 > 0) && (_c130 < 1/120)) ? (180*(Math.pow(_c131, p[39])*Math.exp(-Math.pow(_c131, _c132)*p[38]))*_c133) : (0))*_c134*z[17] + _c64, -_c140 + (((_c142 > 0) && (_c142 < 1/120)) ? (180*(Math.pow(_c143, p[39])*Math.exp(-Math.pow(_c143, _c132)*p[38]))*_c133) : (0))*_c134*z[18] + _c78, -_c149 + (((_c151 > 0) && (_c151 < 1/120)) ? (180*(Math.pow(_c152, p[39])*Math.exp(-Math.pow(_c152, _c132)*p[38]))*_c133) : (0))*_c134*z[19] + _c90, -_c158 + (((_c160 > 0) && (_c160 < 1/120)) ? (180*(Math.pow(_c161, p[39])*Math.exp(-Math.pow(_c161, _c132)*p[38]))*_c133) : (0))*_c134*z[20] + _c102, -((u[3] <= _c104) ? (((p[3] < _c162) ? ((1 - _c162)*_c20) : (((_c162 > _c22) ? ((Math.sqrt((1 - Math.pow(_c162, _c14))*_c13)*Math.pow(_c162, _c9))*_c21) : (_c23))))*z[13]*p[25]*_c25*_c26*_c103) : (-((p[3] < _c163) ? ((1 - _c163)*_c20) : (((_c163 > _c22) ? ((Math.sqrt((1 - Math.pow(_c163, _c14))*_c13)*Math.pow(_c163, _c9))*_c21) : (_c23))))*u[3]*p[25]*_c0*_c1)) + _c119 + _c140 + _c149 + _c158, -u[2] - 50000*((97/100 + 9/2000*z[14]*_c124 + (9/200000)*Math.pow(z[14], 2)/Math.pow(3.141592653589793, 2))*Math.tanh(z[14]))*p[46]*p[5]*_c31 - 1/4*(-u[3] + _c67)*_c167 - 1/4*(-u[3] + _c91)*_c167 + 1/4*(-u[3] + _c42)*_c169 + 1/4*(-u[3] + _c79)*_c169, (-z[15] + (((_c4 < 3.141592653589793 + _c2) && ((z[14] > 1/30*3.141592653589793*p[47]) || ((z[15] < 1/2) && (z[14] > 1/30*3.141592653589793*p[48])))) ? (0) : (1)))/p[49], z[14], -(((_c53 > _c171) && (_c53 < _c172)) ? (1/2 - 1/2*Math.cos(_c170 + 24/5*_c53)) : (0))*z[17]*z[14]*p[37] + ((_c176*z[5] >= _c42) ? ((3.141592653589793*((p[3] < _c175) ? ((1 - _c175)*_c20) : (((_c22 < _c175) ? ((Math.sqrt((1 - Math.pow(_c175, _c14))*_c13)*Math.pow(_c175, _c9))*_c21) : (_c23)))))*z[5]*p[19]*p[15]*_c25*_c26*_c173*_c57) : (-((p[3] < _c177) ? ((1 - _c177)*_c20) : (((_c22 < _c177) ? ((Math.sqrt((1 - Math.pow(_c177, _c14))*_c13)*Math.pow(_c177, _c9))*_c21) : (_c23))))*_c63)), -(((_c69 > _c171) && (_c69 < _c172)) ? (1/2 - 1/2*Math.cos(_c170 + 24/5*_c69)) : (0))*z[18]*z[14]*p[37] + ((_c176*z[6] >= _c67) ? ((3.141592653589793*((p[3] < _c179) ? ((1 - _c179)*_c20) : (((_c22 < _c179) ? ((Math.sqrt((1 - Math.pow(_c179, _c14))*_c13)*Math.pow(_c179, _c9))*_c21) : (_c23)))))*z[6]*p[19]*p[15]*_c25*_c26*_c173*_c72) : (-((p[3] < _c180) ? ((1 - _c180)*_c20) : (((_c22 < _c180) ? ((Math.sqrt((1 - Math.pow(_c180, _c14))*_c13)*Math.pow(_c180, _c9))*_c21) : (_c23))))*_c77)), -(((_c81 > _c171) && (_c81 < _c172)) ? (1/2 - 1/2*Math.cos(_c170 + 24/5*_c81)) : (0))*z[19]*z[14]*p[37] + ((_c176*z[7] >= _c79) ? ((3.141592653589793*((p[3] < _c182) ? ((1 - _c182)*_c20) : (((_c22 < _c182) ? ((Math.sqrt((1 - Math.pow(_c182, _c14))*_c13)*Math.pow(_c182, _c9))*_c21) : (_c23)))))*z[7]*p[19]*p[15]*_c25*_c26*_c173*_c84) : (-((p[3] < _c183) ? ((1 - _c183)*_c20) : (((_c22 < _c183) ? ((Math.sqrt((1 - Math.pow(_c183, _c14))*_c13)*Math.pow(_c183, _c9))*_c21) : (_c23))))*_c89)), -(((_c93 > _c171) && (_c93 < _c172)) ? (1/2 - 1/2*Math.cos(_c170 + 24/5*_c93)) : (0))*z[20]*z[14]*p[37] + ((_c176*z[8] >= _c91) ? ((3.141592653589793*((p[3] < _c185) ? ((1 - _c185)*_c20) : (((_c22 < _c185) ? ((Math.sqrt((1 - Math.pow(_c185, _c14))*_c13)*Math.pow(_c185, _c9))*_c21) : (_c23)))))*z[8]*p[19]*p[15]*_c25*_c26*_c173*_c96) : (-((p[3] < _c186) ? ((1 - _c186)*_c20) : (((_c22 < _c186) ? ((Math.sqrt((1 - Math.pow(_c186, _c14))*_c13)*Math.pow(_c186, _c9))*_c21) : (_c23))))*_c101))];
+}
+
+// [dissipated, supplied] power for given power variables e
+function openPower(t, z, e, u, p) {
+  const _c0 = (1.0/Math.sqrt(p[0]));
+  const _c1 = (1.0/Math.sqrt(p[1]));
+  const _c2 = 3.141592653589793*p[11];
+  const _c3 = 1/180*_c2;
+  const _c4 = 1/180*3.141592653589793*u[0];
+  const _c5 = p[13] + (1/4)*3.141592653589793*Math.pow(p[10], 2)*(1 - Math.cos(Math.min((1/2)*3.141592653589793, Math.max(_c3, _c4)))/Math.cos(_c3));
+  const _c6 = (1.0/Math.sqrt(Math.pow(p[14], 2) + Math.pow(p[12], 2)*Math.pow(_c5, 2)));
+  const _c7 = Math.sqrt(2);
+  const _c8 = (1.0/p[2]);
+  const _c9 = Math.pow(p[3], _c8);
+  const _c10 = Math.sqrt(p[2]);
+  const _c11 = -1 + p[2];
+  const _c12 = (1.0/_c11);
+  const _c13 = _c8*_c11;
+  const _c14 = Math.sqrt((1 - Math.pow(p[3], _c13))*_c12);
+  const _c15 = (1.0/(1 - p[3]));
+  const _c16 = (1.0/u[3]);
+  const _c17 = (1.0/p[8]);
+  const _c18 = z[0]*p[0]*p[1]*_c16*_c17;
+  const _c19 = _c7*_c9*_c10*_c14*_c15;
+  const _c20 = _c7*_c10;
+  const _c21 = Math.pow(2/(1 + p[2]), p[2]*_c12);
+  const _c22 = (Math.pow(_c21, _c8)*Math.sqrt((1 - Math.pow(_c21, _c13))*_c12))*_c20;
+  const _c23 = p[14]*p[12]*_c6*_c5;
+  const _c24 = Math.sqrt(p[0]);
+  const _c25 = Math.sqrt(p[1]);
+  const _c26 = (1.0/z[0]);
+  const _c27 = (1.0/p[0]);
+  const _c28 = (1.0/p[1]);
+  const _c29 = u[3]*p[8]*_c26*_c27*_c28;
+  const _c30 = ((u[3] >= z[0]*p[0]*p[1]*_c17) ? (((p[3] < _c18) ? ((1 - _c18)*_c19) : (((_c18 > _c21) ? ((Math.sqrt((1 - Math.pow(_c18, _c13))*_c12)*Math.pow(_c18, _c8))*_c20) : (_c22))))*_c23*u[3]*_c0*_c1) : (-((p[3] < _c29) ? ((1 - _c29)*_c19) : (((_c29 > _c21) ? ((Math.sqrt((1 - Math.pow(_c29, _c13))*_c12)*Math.pow(_c29, _c8))*_c20) : (_c22))))*_c23*z[0]*_c24*_c25*_c17));
+  const _c31 = e[5] - e[9];
+  const _c32 = Math.pow(p[4], 2);
+  const _c33 = Math.pow(p[5], 2);
+  const _c34 = Math.sin(z[16]);
+  const _c35 = Math.pow(p[6], 2) - Math.pow(_c34, 2)*_c33;
+  const _c36 = -Math.sqrt(_c35);
+  const _c37 = Math.cos(z[16]);
+  const _c38 = p[5]*_c37;
+  const _c39 = p[5] + p[6] + _c36;
+  const _c40 = 3.141592653589793*_c32;
+  const _c41 = 1/2*(3.141592653589793/(-1 + p[7]))*p[5]*_c32;
+  const _c42 = 1/4*(-_c38 + _c39)*_c40 + _c41;
+  const _c43 = (1.0/_c42);
+  const _c44 = z[9]*p[0]*p[1]*_c43;
+  const _c45 = _c44 + _c31;
+  const _c46 = 3.141592653589793*p[21];
+  const _c47 = -1/180*_c46;
+  const _c48 = 3.141592653589793*p[22];
+  const _c49 = (1.0/(_c47 + 1/180*_c48));
+  const _c50 = 1/2*z[16];
+  const _c51 = Math.sin(_c50);
+  const _c52 = -_c51;
+  const _c53 = Math.cos(_c50);
+  const _c54 = -_c53;
+  const _c55 = Math.atan2(_c52, _c54);
+  const _c56 = 2*_c55;
+  const _c57 = 3.141592653589793*_c49;
+  const _c58 = 360*_c55;
+  const _c59 = (((_c48 > _c58) && (_c46 < _c58)) ? (1/2*(1 - Math.cos(2*(_c56 + _c47)*_c57))*p[17]) : (0));
+  const _c60 = (1.0/_c45);
+  const _c61 = z[9]*p[0]*p[1]*_c43*_c60;
+  const _c62 = 3.141592653589793*p[19]*p[15]*_c0*_c1;
+  const _c63 = (1.0/z[9]);
+  const _c64 = _c63*_c27*_c28*_c42*_c45;
+  const _c65 = 3.141592653589793*p[19]*p[15]*_c24*_c25*_c43;
+  const _c66 = e[6] - e[10];
+  const _c67 = 1/4*(_c38 + _c39)*_c40 + _c41;
+  const _c68 = (1.0/_c67);
+  const _c69 = z[10]*p[0]*p[1]*_c68;
+  const _c70 = _c69 + _c66;
+  const _c71 = Math.atan2(_c53, _c52);
+  const _c72 = 2*_c71;
+  const _c73 = 360*_c71;
+  const _c74 = (((_c48 > _c73) && (_c46 < _c73)) ? (1/2*(1 - Math.cos(2*(_c72 + _c47)*_c57))*p[17]) : (0));
+  const _c75 = (1.0/_c70);
+  const _c76 = z[10]*p[0]*p[1]*_c68*_c75;
+  const _c77 = (1.0/z[10]);
+  const _c78 = _c77*_c27*_c28*_c67*_c70;
+  const _c79 = 3.141592653589793*p[19]*p[15]*_c24*_c25*_c68;
+  const _c80 = e[7] - e[11];
+  const _c81 = z[11]*p[0]*p[1]*_c43;
+  const _c82 = _c81 + _c80;
+  const _c83 = Math.atan2(_c51, _c53);
+  const _c84 = 2*_c83;
+  const _c85 = 360*_c83;
+  const _c86 = (((_c48 > _c85) && (_c46 < _c85)) ? (1/2*(1 - Math.cos(2*(_c84 + _c47)*_c57))*p[17]) : (0));
+  const _c87 = (1.0/_c82);
+  const _c88 = z[11]*p[0]*p[1]*_c43*_c87;
+  const _c89 = (1.0/z[11]);
+  const _c90 = _c89*_c27*_c28*_c42*_c82;
+  const _c91 = e[8] - e[12];
+  const _c92 = z[12]*p[0]*p[1]*_c68;
+  const _c93 = _c92 + _c91;
+  const _c94 = Math.atan2(_c54, _c51);
+  const _c95 = 2*_c94;
+  const _c96 = 360*_c94;
+  const _c97 = (((_c48 > _c96) && (_c46 < _c96)) ? (1/2*(1 - Math.cos(2*(_c95 + _c47)*_c57))*p[17]) : (0));
+  const _c98 = (1.0/_c93);
+  const _c99 = z[12]*p[0]*p[1]*_c68*_c98;
+  const _c100 = (1.0/z[12]);
+  const _c101 = _c100*_c27*_c28*_c67*_c93;
+  const _c102 = e[9] - e[13];
+  const _c103 = (1.0/p[9]);
+  const _c104 = z[13]*p[0]*p[1]*_c103;
+  const _c105 = _c104 + _c102;
+  const _c106 = 3.141592653589793*p[23];
+  const _c107 = -1/180*_c106;
+  const _c108 = 3.141592653589793*p[24];
+  const _c109 = (1.0/(_c107 + 1/180*_c108));
+  const _c110 = 3.141592653589793*_c109;
+  const _c111 = (((_c108 > _c58) && (_c106 < _c58)) ? (1/2*(1 - Math.cos(2*(_c56 + _c107)*_c110))*p[18]) : (0));
+  const _c112 = (1.0/_c105);
+  const _c113 = z[13]*p[0]*p[1]*_c103*_c112;
+  const _c114 = 3.141592653589793*p[19]*p[16]*p[20]*_c0*_c1;
+  const _c115 = (1.0/z[13]);
+  const _c116 = p[9]*_c115*_c27*_c28*_c105;
+  const _c117 = 3.141592653589793*z[13]*p[19]*p[16]*p[20]*_c24*_c25*_c103;
+  const _c118 = -e[13] + _c104;
+  const _c119 = e[10] + _c118;
+  const _c120 = (((_c108 > _c73) && (_c106 < _c73)) ? (1/2*(1 - Math.cos(2*(_c72 + _c107)*_c110))*p[18]) : (0));
+  const _c121 = (1.0/_c119);
+  const _c122 = z[13]*p[0]*p[1]*_c103*_c121;
+  const _c123 = p[9]*_c115*_c27*_c28*_c119;
+  const _c124 = e[11] + _c118;
+  const _c125 = (((_c108 > _c85) && (_c106 < _c85)) ? (1/2*(1 - Math.cos(2*(_c84 + _c107)*_c110))*p[18]) : (0));
+  const _c126 = (1.0/_c124);
+  const _c127 = z[13]*p[0]*p[1]*_c103*_c126;
+  const _c128 = p[9]*_c115*_c27*_c28*_c124;
+  const _c129 = e[12] + _c118;
+  const _c130 = (((_c108 > _c96) && (_c106 < _c96)) ? (1/2*(1 - Math.cos(2*(_c95 + _c107)*_c110))*p[18]) : (0));
+  const _c131 = (1.0/_c129);
+  const _c132 = z[13]*p[0]*p[1]*_c103*_c131;
+  const _c133 = p[9]*_c115*_c27*_c28*_c129;
+  const _c134 = u[3]*p[9]*_c115*_c27*_c28;
+  const _c135 = z[13]*p[0]*p[1]*_c16*_c103;
+  const _c136 = ((u[3] <= _c104) ? (((p[3] < _c134) ? ((1 - _c134)*_c19) : (((_c134 > _c21) ? ((Math.sqrt((1 - Math.pow(_c134, _c13))*_c12)*Math.pow(_c134, _c8))*_c20) : (_c22))))*z[13]*p[25]*_c24*_c25*_c103) : (-((p[3] < _c135) ? ((1 - _c135)*_c19) : (((_c135 > _c21) ? ((Math.sqrt((1 - Math.pow(_c135, _c13))*_c12)*Math.pow(_c135, _c8))*_c20) : (_c22))))*u[3]*p[25]*_c0*_c1));
+  const _c137 = (1.0/3.141592653589793);
+  const _c138 = (1.0/p[31]);
+  const _c139 = (1.0/p[32]);
+  const _c140 = 3.141592653589793*p[36];
+  const _c141 = 1 - Math.pow(1/30*(1.0/Math.max(z[14], 1/300*_c140))*_c140, p[35])*p[34];
+  const _c142 = (1.0/p[44]);
+  const _c143 = -Math.min((5/18)*3.141592653589793, Math.max(0, 1/6*(z[14] - 1/30*3.141592653589793*p[42])*p[43] + 1/180*3.141592653589793*p[41]));
+  const _c144 = -(_c143 + 1/180*3.141592653589793*p[40])*Math.min(1, Math.max(0, 180/13*(-1/180*_c2 + _c4)*_c137));
+  const _c145 = _c143 + _c144;
+  const _c146 = _c84 + _c145;
+  const _c147 = _c137*_c142*_c146;
+  const _c148 = 180*_c147;
+  const _c149 = 1 + p[39];
+  const _c150 = p[38]*_c137*_c142*_c149;
+  const _c151 = u[1]*z[15]*z[14]*p[30]*p[33]*_c138*_c27*_c28*_c8*_c139*_c141*_c11;
+  const _c152 = _c95 + _c145;
+  const _c153 = _c137*_c142*_c152;
+  const _c154 = 180*_c153;
+  const _c155 = _c56 + _c145;
+  const _c156 = _c137*_c142*_c155;
+  const _c157 = 180*_c156;
+  const _c158 = _c72 + _c145;
+  const _c159 = _c137*_c142*_c158;
+  const _c160 = 180*_c159;
+  const _c161 = (1.0/Math.sqrt(_c35));
+  const _c162 = p[5]*_c161*_c37;
+  const _c163 = 1 - _c162;
+  const _c164 = 3.141592653589793*p[5]*_c32*_c163*_c34;
+  const _c165 = 1 + _c162;
+  const _c166 = 3.141592653589793*p[5]*_c32*_c165*_c34;
+  const _c167 = (1.0/Math.pow(_c42, 2));
+  const _c168 = p[5]*_c34;
+  const _c169 = _c33*_c161*_c37*_c34;
+  const _c170 = _c168 + _c169;
+  const _c171 = 3.141592653589793*p[0]*p[1]*_c32*_c167*_c170;
+  const _c172 = (1.0/Math.pow(_c67, 2));
+  const _c173 = -_c168 + _c169;
+  const _c174 = 3.141592653589793*p[0]*p[1]*_c32*_c172*_c173;
+  return [Math.pow(z[1], 2)*p[28] + Math.pow(z[2], 2)*p[28] + Math.pow(z[3], 2)*p[28] + Math.pow(z[4], 2)*p[28] + (u[3] - e[0])*_c30 + ((_c44 <= _c45) ? (((p[3] < _c61) ? ((1 - _c61)*_c19) : (((_c21 < _c61) ? ((Math.sqrt((1 - Math.pow(_c61, _c13))*_c12)*Math.pow(_c61, _c8))*_c20) : (_c22))))*_c62*_c45*_c59) : (-((p[3] < _c64) ? ((1 - _c64)*_c19) : (((_c21 < _c64) ? ((Math.sqrt((1 - Math.pow(_c64, _c13))*_c12)*Math.pow(_c64, _c8))*_c20) : (_c22))))*_c65*z[9]*_c59))*_c31 + ((_c69 <= _c70) ? (((p[3] < _c76) ? ((1 - _c76)*_c19) : (((_c21 < _c76) ? ((Math.sqrt((1 - Math.pow(_c76, _c13))*_c12)*Math.pow(_c76, _c8))*_c20) : (_c22))))*_c62*_c70*_c74) : (-((p[3] < _c78) ? ((1 - _c78)*_c19) : (((_c21 < _c78) ? ((Math.sqrt((1 - Math.pow(_c78, _c13))*_c12)*Math.pow(_c78, _c8))*_c20) : (_c22))))*_c79*z[10]*_c74))*_c66 + ((_c81 <= _c82) ? (((p[3] < _c88) ? ((1 - _c88)*_c19) : (((_c21 < _c88) ? ((Math.sqrt((1 - Math.pow(_c88, _c13))*_c12)*Math.pow(_c88, _c8))*_c20) : (_c22))))*_c62*_c82*_c86) : (-((p[3] < _c90) ? ((1 - _c90)*_c19) : (((_c21 < _c90) ? ((Math.sqrt((1 - Math.pow(_c90, _c13))*_c12)*Math.pow(_c90, _c8))*_c20) : (_c22))))*_c65*z[11]*_c86))*_c80 + ((_c92 <= _c93) ? (((p[3] < _c99) ? ((1 - _c99)*_c19) : (((_c21 < _c99) ? ((Math.sqrt((1 - Math.pow(_c99, _c13))*_c12)*Math.pow(_c99, _c8))*_c20) : (_c22))))*_c62*_c93*_c97) : (-((p[3] < _c101) ? ((1 - _c101)*_c19) : (((_c21 < _c101) ? ((Math.sqrt((1 - Math.pow(_c101, _c13))*_c12)*Math.pow(_c101, _c8))*_c20) : (_c22))))*_c79*z[12]*_c97))*_c91 + ((_c104 <= _c105) ? (((p[3] < _c113) ? ((1 - _c113)*_c19) : (((_c21 < _c113) ? ((Math.sqrt((1 - Math.pow(_c113, _c13))*_c12)*Math.pow(_c113, _c8))*_c20) : (_c22))))*_c114*_c105*_c111) : (-((p[3] < _c116) ? ((1 - _c116)*_c19) : (((_c21 < _c116) ? ((Math.sqrt((1 - Math.pow(_c116, _c13))*_c12)*Math.pow(_c116, _c8))*_c20) : (_c22))))*_c117*_c111))*_c102 + (e[10] - e[13])*((_c104 <= _c119) ? (((p[3] < _c122) ? ((1 - _c122)*_c19) : (((_c21 < _c122) ? ((Math.sqrt((1 - Math.pow(_c122, _c13))*_c12)*Math.pow(_c122, _c8))*_c20) : (_c22))))*_c114*_c119*_c120) : (-((p[3] < _c123) ? ((1 - _c123)*_c19) : (((_c21 < _c123) ? ((Math.sqrt((1 - Math.pow(_c123, _c13))*_c12)*Math.pow(_c123, _c8))*_c20) : (_c22))))*_c117*_c120)) + (e[11] - e[13])*((_c104 <= _c124) ? (((p[3] < _c127) ? ((1 - _c127)*_c19) : (((_c21 < _c127) ? ((Math.sqrt((1 - Math.pow(_c127, _c13))*_c12)*Math.pow(_c127, _c8))*_c20) : (_c22))))*_c114*_c124*_c125) : (-((p[3] < _c128) ? ((1 - _c128)*_c19) : (((_c21 < _c128) ? ((Math.sqrt((1 - Math.pow(_c128, _c13))*_c12)*Math.pow(_c128, _c8))*_c20) : (_c22))))*_c117*_c125)) + (e[12] - e[13])*((_c104 <= _c129) ? (((p[3] < _c132) ? ((1 - _c132)*_c19) : (((_c21 < _c132) ? ((Math.sqrt((1 - Math.pow(_c132, _c13))*_c12)*Math.pow(_c132, _c8))*_c20) : (_c22))))*_c114*_c129*_c130) : (-((p[3] < _c133) ? ((1 - _c133)*_c19) : (((_c21 < _c133) ? ((Math.sqrt((1 - Math.pow(_c133, _c13))*_c12)*Math.pow(_c133, _c8))*_c20) : (_c22))))*_c117*_c130)) + (e[13] - u[3])*_c136 + 50000*((97/100 + 9/2000*z[14]*_c137 + (9/200000)*Math.pow(z[14], 2)/Math.pow(3.141592653589793, 2))*Math.tanh(z[14]))*z[14]*p[46]*p[5]*_c32, 0 + 0 - z[14]*u[2] + (-_c136 + _c30)*u[3] + (((_c147 > 0) && (_c147 < 1/120)) ? (180*(Math.pow(_c148, p[39])*Math.exp(-Math.pow(_c148, _c149)*p[38]))*_c150) : (0))*_c151*z[17]*e[9] + (((_c153 > 0) && (_c153 < 1/120)) ? (180*(Math.pow(_c154, p[39])*Math.exp(-Math.pow(_c154, _c149)*p[38]))*_c150) : (0))*_c151*z[18]*e[10] + (((_c156 > 0) && (_c156 < 1/120)) ? (180*(Math.pow(_c157, p[39])*Math.exp(-Math.pow(_c157, _c149)*p[38]))*_c150) : (0))*_c151*z[19]*e[11] + (((_c159 > 0) && (_c159 < 1/120)) ? (180*(Math.pow(_c160, p[39])*Math.exp(-Math.pow(_c160, _c149)*p[38]))*_c150) : (0))*_c151*z[20]*e[12] + (-1/4*(-u[3] + _c69)*_c164 - 1/4*(-u[3] + _c92)*_c164 + 1/4*(-u[3] + _c44)*_c166 + 1/4*(-u[3] + _c81)*_c166)*z[14] + (-1/8*Math.pow(z[9], 2)*_c171 - 1/8*Math.pow(z[10], 2)*_c174 - 1/8*Math.pow(z[11], 2)*_c171 - 1/8*Math.pow(z[12], 2)*_c174)*z[14]];
+}
+
+// each store's energy E(q)
+function energies(t, z, p) {
+  const _c0 = p[0]*p[1];
+  const _c1 = Math.pow(p[4], 2);
+  const _c2 = -Math.sqrt(Math.pow(p[6], 2) - Math.pow(p[5], 2)*Math.pow(Math.sin(z[16]), 2));
+  const _c3 = Math.cos(z[16]);
+  const _c4 = p[5]*_c3;
+  const _c5 = p[5] + p[6] + _c2;
+  const _c6 = 3.141592653589793*_c1;
+  const _c7 = 1/2*(1.0/(-1 + p[7]))*_c6*p[5];
+  const _c8 = (1.0/(1/4*(-_c4 + _c5)*_c6 + _c7));
+  const _c9 = p[0]*p[1]*_c8;
+  const _c10 = (1.0/(1/4*(_c4 + _c5)*_c6 + _c7));
+  const _c11 = p[0]*p[1]*_c10;
+  return [1/2*(Math.pow(z[0], 2)/p[8])*_c0, 1/2*((Math.pow(z[5], 2) + Math.pow(z[6], 2) + Math.pow(z[7], 2) + Math.pow(z[8], 2))/p[29])*_c0, 1/2*Math.pow(z[9], 2)*_c9 + 1/2*Math.pow(z[10], 2)*_c11 + 1/2*Math.pow(z[11], 2)*_c9 + 1/2*Math.pow(z[12], 2)*_c11, 1/2*(Math.pow(z[13], 2)/p[9])*_c0];
+}
+
+// dE/dq of every store with an energy, into the power variables e (the other rows untouched)
+function gradients(t, z, p, e) {
+  const _c0 = p[0]*p[1];
+  const _c1 = (1.0/p[29]);
+  const _c2 = p[0]*p[1]*_c1;
+  const _c3 = Math.pow(p[4], 2);
+  const _c4 = -Math.sqrt(Math.pow(p[6], 2) - Math.pow(p[5], 2)*Math.pow(Math.sin(z[16]), 2));
+  const _c5 = Math.cos(z[16]);
+  const _c6 = p[5]*_c5;
+  const _c7 = p[5] + p[6] + _c4;
+  const _c8 = 3.141592653589793*_c3;
+  const _c9 = 1/2*(1.0/(-1 + p[7]))*_c8*p[5];
+  const _c10 = (1.0/(1/4*(-_c6 + _c7)*_c8 + _c9));
+  const _c11 = p[0]*p[1]*_c10;
+  const _c12 = (1.0/(1/4*(_c6 + _c7)*_c8 + _c9));
+  const _c13 = p[0]*p[1]*_c12;
+  e[0] = (1.0/p[8])*_c0*z[0];
+  e[5] = _c2*z[5];
+  e[6] = _c2*z[6];
+  e[7] = _c2*z[7];
+  e[8] = _c2*z[8];
+  e[9] = _c11*z[9];
+  e[10] = _c13*z[10];
+  e[11] = _c11*z[11];
+  e[12] = _c13*z[12];
+  e[13] = (1.0/p[9])*_c0*z[13];
+  return e;
+}
+
+// The stores with a stored energy: [first state, entries, index in energies()].
+const STORES = [[0, 1, 0], [5, 4, 1], [9, 4, 2], [13, 1, 3]];
+
+// The midpoint and the stores' power variables over a step: dE/dq at the midpoint ("midpoint"), or the
+// discrete gradient ("gradient"; Itoh-Abe: one entry of q at a time, exact for E(q1) - E(q0)).
+function powerVariables(t, z0, z1, p, scheme, size) {
+  const zm = z0.map((value, i) => (value + z1[i]) / 2);
+  const e = gradients(t, zm, p, new Array(15).fill(0));
+  if (scheme !== "gradient") return [zm, e];
+  for (const [offset, dim, index] of STORES) {
+    for (let i = 0; i < dim; ++i) {
+      const k = offset + i;
+      const dq = z1[k] - z0[k];
+      const before = zm.slice();
+      const after = zm.slice();
+      for (let j = offset; j < offset + dim; ++j) {
+        before[j] = j < k ? z1[j] : z0[j];
+        after[j] = j <= k ? z1[j] : z0[j];
+      }
+      // a difference quotient loses its digits as dq -> 0: there the gradient at the middle, "small" relative
+      // to the quantity's own size over the run
+      if (Math.abs(dq) <= 1e-7 * (Math.abs(z0[k]) + Math.abs(z1[k]) + size[k])) {
+        const middle = before.map((value, j) => (value + after[j]) / 2);
+        e[k] = gradients(t, middle, p, new Array(15).fill(0))[k];
+      } else {
+        e[k] = (energies(t, after, p)[index] - energies(t, before, p)[index]) / dq;
+      }
+    }
+  }
+  return [zm, e];
+}
+
+// L (x1 - x0) - h F(z_m, e, u_m) on the energy rows, z1 - z0 - h rate(z_m) on the kinematic ones
+function residual(t, h, z0, z1, um, pm, L, scheme, size) {
+  const [zm, e] = powerVariables(t, z0, z1, pm, scheme, size);
+  const F = openRhs(t, zm, e, um, pm);
+  return F.map((value, i) => {
+    let left = 0;
+    if (i < 15) {
+      for (let j = 0; j < 15; ++j) left += L[i * 15 + j] * (z1[j] - z0[j]);
+    } else {
+      left = z1[i] - z0[i];
+    }
+    return -h * value + left;
+  });
+}
+
+function implicitStep(t, h, z, base, p, driven, scheme, size) {
+  const nz = z.length;
+  const w = z.map((value, i) => Math.max(size[i], Math.abs(value)));
+  const reach = w.map((value, i) => Math.max(value, NOMINAL[i])); // what a difference and a change are of
+  const [um, pm] = at(t + h / 2, base, p, driven);
+  const L = L_matrix(pm);
+  let z1 = rhs(t + h / 2, z, um, pm).map((rate, i) => z[i] + h * rate);
+  let last = new Array(nz).fill(0);
+  let previous = Infinity;
+  let change = Infinity;
+  let worst = 0;
+  let converged = false;
+  for (let iteration = 0; iteration < 50; ++iteration) {
+    const r = residual(t + h / 2, h, z, z1, um, pm, L, scheme, w);
+    const J = new Array(nz * nz);
+    for (let j = 0; j < nz; ++j) {
+      const delta = 1.4901161193847656e-08 * Math.max(Math.abs(z1[j]), reach[j]); // sqrt(eps) of its size
+      const shifted = z1.slice();
+      shifted[j] = z1[j] + delta;
+      const moved = residual(t + h / 2, h, z, shifted, um, pm, L, scheme, w);
+      for (let i = 0; i < nz; ++i) J[i * nz + j] = (moved[i] - r[i]) / delta;
+    }
+    const dz = r.map((value) => -value);
+    try {
+      solve(J, dz, nz);
+    } catch (error) {
+      throw new RangeError(`singular Jacobian in the implicit step at t = ${t.toPrecision(6)}`);
+    }
+    change = 0; // of Newton's full step: a halved one never makes a point look converged
+    worst = 0;
+    for (let i = 0; i < nz; ++i) {
+      const scaled = Math.abs(dz[i]) / (Math.abs(z[i]) + Math.abs(z1[i] + dz[i]) + reach[i] + 1e-300);
+      if (scaled > change) { change = scaled; worst = i; }
+    }
+    // a step that undoes the last one at its size is Newton oscillating across a kink: half of it
+    let turn = 0;
+    let now = 0;
+    let before = 0;
+    const scaledDz = dz.map((value, i) => value / (Math.abs(z[i]) + Math.abs(z1[i]) + reach[i] + 1e-300));
+    for (let i = 0; i < nz; ++i) {
+      turn += scaledDz[i] * last[i];
+      now += scaledDz[i] * scaledDz[i];
+      before += last[i] * last[i];
+    }
+    const factor = iteration > 0 && turn < 0 && now >= 0.25 * before ? 0.5 : 1;
+    last = scaledDz.map((value) => factor * value);
+    z1 = z1.map((value, i) => value + dz[i] * factor);
+    if (change <= 1e-15 || (change <= 1e-8 && change >= previous)) { converged = true; break; }
+    previous = change;
+  }
+  if (!converged && change > 1e-8) {
+    throw new RangeError(`Newton's method did not converge in the ${scheme} step at t = ${t.toPrecision(6)} `
+                         + `(h = ${h.toPrecision(3)}): state \`${Z_NAMES[worst]}\` still changes by `
+                         + `${change.toPrecision(2)} of its size after 50 iterations (a law without a derivative `
+                         + "there?); try rk4 or adaptive");
+  }
+  const [zm, e] = powerVariables(t + h / 2, z, z1, pm, scheme, w);
+  const books = openPower(t + h / 2, zm, e, um, pm);
+  return [z1, h * books[1], h * books[0]];
+}
+
 function row(t, z, u, p, books, wIn, wDiss) {
   return Float64Array.from([t, ...z, ...outputs(t, z, u, p), ...books, wIn, wDiss]);
 }
@@ -847,7 +1374,7 @@ function notFinite(t, z) {
  */
 export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, signals = {}, every = 1,
                           rtol = 1e-8, atol = 1e-10} = {}) {
-  const methods = ["rk4", "adaptive"];
+  const methods = ["rk4", "midpoint", "gradient", "adaptive"];
   if (!methods.includes(method)) {
     throw new RangeError(`the method \`${method}\` is not in this simulator: ${methods.join(", ")}`);
   }
@@ -877,10 +1404,20 @@ export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, s
     adaptive(tEnd, dt, every, rtol, atol, z, base, values, driven, rows);
     return {columns: COLUMNS, rows};
   }
+  const size = z.map(Math.abs); // each state's largest |value| so far: the implicit steps' scale
   for (let step = 0; step < steps; ++step) {
     const t = step * dt;
     const tNext = (step + 1) * dt;
     let next;
+    if (method === "midpoint" || method === "gradient") {
+      const [z1, supplied, dissipated] = implicitStep(t, dt, z, base, values, driven, method, size);
+      z = z1;
+      for (let i = 0; i < z.length; ++i) size[i] = Math.max(size[i], Math.abs(z[i])); // each state's size so far
+      wIn += supplied;
+      wDiss += dissipated;
+      [ut, pt] = at(tNext, base, values, driven);
+      next = power(tNext, z, ut, pt);
+    } else
     {
       z = rk4Step(t, dt, z, base, values, driven);
       [ut, pt] = at(tNext, base, values, driven);

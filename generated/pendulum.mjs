@@ -354,6 +354,140 @@ function adaptive(tEnd, dt, every, rtol, atol, z, base, p, driven, rows) {
   }
 }
 
+// ---- the implicit steps of a nonlinear scheme: Newton on the step's equations, as the C library's ----
+
+function openRhs(t, z, e, u, p) {
+
+  return [u[0] - e[1] - z[0]*p[3], z[0]];
+}
+
+// [dissipated, supplied] power for given power variables e
+function openPower(t, z, e, u, p) {
+
+  return [Math.pow(z[0], 2)*p[3], u[0]*z[0]];
+}
+
+// each store's energy E(q)
+function energies(t, z, p) {
+
+  return [(1 - Math.cos(z[1]))*p[2]*p[1]*p[0]];
+}
+
+// dE/dq of every store with an energy, into the power variables e (the other rows untouched)
+function gradients(t, z, p, e) {
+
+  e[1] = Math.sin(z[1])*p[2]*p[1]*p[0];
+  return e;
+}
+
+// The stores with a stored energy: [first state, entries, index in energies()].
+const STORES = [[1, 1, 0]];
+
+// The midpoint and the stores' power variables over a step: dE/dq at the midpoint ("midpoint"), or the
+// discrete gradient ("gradient"; Itoh-Abe: one entry of q at a time, exact for E(q1) - E(q0)).
+function powerVariables(t, z0, z1, p, scheme, size) {
+  const zm = z0.map((value, i) => (value + z1[i]) / 2);
+  const e = gradients(t, zm, p, new Array(2).fill(0));
+  if (scheme !== "gradient") return [zm, e];
+  for (const [offset, dim, index] of STORES) {
+    for (let i = 0; i < dim; ++i) {
+      const k = offset + i;
+      const dq = z1[k] - z0[k];
+      const before = zm.slice();
+      const after = zm.slice();
+      for (let j = offset; j < offset + dim; ++j) {
+        before[j] = j < k ? z1[j] : z0[j];
+        after[j] = j <= k ? z1[j] : z0[j];
+      }
+      // a difference quotient loses its digits as dq -> 0: there the gradient at the middle, "small" relative
+      // to the quantity's own size over the run
+      if (Math.abs(dq) <= 1e-7 * (Math.abs(z0[k]) + Math.abs(z1[k]) + size[k])) {
+        const middle = before.map((value, j) => (value + after[j]) / 2);
+        e[k] = gradients(t, middle, p, new Array(2).fill(0))[k];
+      } else {
+        e[k] = (energies(t, after, p)[index] - energies(t, before, p)[index]) / dq;
+      }
+    }
+  }
+  return [zm, e];
+}
+
+// L (x1 - x0) - h F(z_m, e, u_m) on the energy rows, z1 - z0 - h rate(z_m) on the kinematic ones
+function residual(t, h, z0, z1, um, pm, L, scheme, size) {
+  const [zm, e] = powerVariables(t, z0, z1, pm, scheme, size);
+  const F = openRhs(t, zm, e, um, pm);
+  return F.map((value, i) => {
+    let left = 0;
+    if (i < 2) {
+      for (let j = 0; j < 2; ++j) left += L[i * 2 + j] * (z1[j] - z0[j]);
+    } else {
+      left = z1[i] - z0[i];
+    }
+    return -h * value + left;
+  });
+}
+
+function implicitStep(t, h, z, base, p, driven, scheme, size) {
+  const nz = z.length;
+  const w = z.map((value, i) => Math.max(size[i], Math.abs(value)));
+  const reach = w.map((value, i) => Math.max(value, NOMINAL[i])); // what a difference and a change are of
+  const [um, pm] = at(t + h / 2, base, p, driven);
+  const L = L_matrix(pm);
+  let z1 = rhs(t + h / 2, z, um, pm).map((rate, i) => z[i] + h * rate);
+  let last = new Array(nz).fill(0);
+  let previous = Infinity;
+  let change = Infinity;
+  let worst = 0;
+  let converged = false;
+  for (let iteration = 0; iteration < 50; ++iteration) {
+    const r = residual(t + h / 2, h, z, z1, um, pm, L, scheme, w);
+    const J = new Array(nz * nz);
+    for (let j = 0; j < nz; ++j) {
+      const delta = 1.4901161193847656e-08 * Math.max(Math.abs(z1[j]), reach[j]); // sqrt(eps) of its size
+      const shifted = z1.slice();
+      shifted[j] = z1[j] + delta;
+      const moved = residual(t + h / 2, h, z, shifted, um, pm, L, scheme, w);
+      for (let i = 0; i < nz; ++i) J[i * nz + j] = (moved[i] - r[i]) / delta;
+    }
+    const dz = r.map((value) => -value);
+    try {
+      solve(J, dz, nz);
+    } catch (error) {
+      throw new RangeError(`singular Jacobian in the implicit step at t = ${t.toPrecision(6)}`);
+    }
+    change = 0; // of Newton's full step: a halved one never makes a point look converged
+    worst = 0;
+    for (let i = 0; i < nz; ++i) {
+      const scaled = Math.abs(dz[i]) / (Math.abs(z[i]) + Math.abs(z1[i] + dz[i]) + reach[i] + 1e-300);
+      if (scaled > change) { change = scaled; worst = i; }
+    }
+    // a step that undoes the last one at its size is Newton oscillating across a kink: half of it
+    let turn = 0;
+    let now = 0;
+    let before = 0;
+    const scaledDz = dz.map((value, i) => value / (Math.abs(z[i]) + Math.abs(z1[i]) + reach[i] + 1e-300));
+    for (let i = 0; i < nz; ++i) {
+      turn += scaledDz[i] * last[i];
+      now += scaledDz[i] * scaledDz[i];
+      before += last[i] * last[i];
+    }
+    const factor = iteration > 0 && turn < 0 && now >= 0.25 * before ? 0.5 : 1;
+    last = scaledDz.map((value) => factor * value);
+    z1 = z1.map((value, i) => value + dz[i] * factor);
+    if (change <= 1e-15 || (change <= 1e-8 && change >= previous)) { converged = true; break; }
+    previous = change;
+  }
+  if (!converged && change > 1e-8) {
+    throw new RangeError(`Newton's method did not converge in the ${scheme} step at t = ${t.toPrecision(6)} `
+                         + `(h = ${h.toPrecision(3)}): state \`${Z_NAMES[worst]}\` still changes by `
+                         + `${change.toPrecision(2)} of its size after 50 iterations (a law without a derivative `
+                         + "there?); try rk4 or adaptive");
+  }
+  const [zm, e] = powerVariables(t + h / 2, z, z1, pm, scheme, w);
+  const books = openPower(t + h / 2, zm, e, um, pm);
+  return [z1, h * books[1], h * books[0]];
+}
+
 function row(t, z, u, p, books, wIn, wDiss) {
   return Float64Array.from([t, ...z, ...outputs(t, z, u, p), ...books, wIn, wDiss]);
 }
@@ -374,7 +508,7 @@ function notFinite(t, z) {
  */
 export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, signals = {}, every = 1,
                           rtol = 1e-8, atol = 1e-10} = {}) {
-  const methods = ["rk4", "adaptive"];
+  const methods = ["rk4", "midpoint", "gradient", "adaptive"];
   if (!methods.includes(method)) {
     throw new RangeError(`the method \`${method}\` is not in this simulator: ${methods.join(", ")}`);
   }
@@ -404,10 +538,20 @@ export function simulate({tEnd, dt, method = "rk4", p = {}, u = {}, z0 = null, s
     adaptive(tEnd, dt, every, rtol, atol, z, base, values, driven, rows);
     return {columns: COLUMNS, rows};
   }
+  const size = z.map(Math.abs); // each state's largest |value| so far: the implicit steps' scale
   for (let step = 0; step < steps; ++step) {
     const t = step * dt;
     const tNext = (step + 1) * dt;
     let next;
+    if (method === "midpoint" || method === "gradient") {
+      const [z1, supplied, dissipated] = implicitStep(t, dt, z, base, values, driven, method, size);
+      z = z1;
+      for (let i = 0; i < z.length; ++i) size[i] = Math.max(size[i], Math.abs(z[i])); // each state's size so far
+      wIn += supplied;
+      wDiss += dissipated;
+      [ut, pt] = at(tNext, base, values, driven);
+      next = power(tNext, z, ut, pt);
+    } else
     {
       z = rk4Step(t, dt, z, base, values, driven);
       [ut, pt] = at(tNext, base, values, driven);

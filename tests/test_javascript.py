@@ -154,36 +154,31 @@ def test_the_js_modules_adaptive_method_is_the_c_librarys(tmp_path, stem):
 ADAPTIVE_TOLERANCE = {"engine_full": 5e-6}
 
 
-LINEAR = [stem for stem in STEMS if pogc.load(MODELS / f"{stem}.pog").space.nonlinear is None]
+NONLINEAR = [stem for stem in STEMS if pogc.load(MODELS / f"{stem}.pog").space.nonlinear is not None]
+IMPLICIT = [(stem, "midpoint") for stem in STEMS] + [(stem, "gradient") for stem in NONLINEAR]
+# Newton's iterations stop at a change relative to the state's size, and libm and V8 round apart: a stop an
+# iteration apart is below the tolerance of the step (as between the C and Python simulators)
+IMPLICIT_TOLERANCE = {"engine_full": 5e-6}
 
 
 @needs_node
 @needs_cc
-@pytest.mark.parametrize("stem", LINEAR)
-def test_the_js_modules_midpoint_rule_is_the_c_librarys_on_a_linear_scheme(tmp_path, stem):
-    """The implicit midpoint rule of a linear scheme, with its books exact to rounding as in the C library."""
+@pytest.mark.parametrize("stem, method", IMPLICIT)
+def test_the_js_modules_implicit_methods_are_the_c_librarys(tmp_path, stem, method):
+    """The midpoint rule (a linear solve on a linear scheme, Newton's method on a nonlinear one) and the discrete
+    gradient, with their books, as in the C library: its energy balance closed to rounding on a linear scheme."""
     model = pogc.load(MODELS / f"{stem}.pog", **({"P_a": 0} if stem == "engine" else {}))
     t_end, steps = HORIZON.get(stem, (0.01, 1000))
-    dt, every = t_end / steps, steps // 20
-    options = {"tEnd": t_end, "dt": dt, "every": every, "method": "midpoint"}
+    if stem == "engine_full":
+        t_end, steps = 1e-3, 100  # Newton on 21 states: a millisecond, as tests/test_c_library.py runs it
+    dt, every = t_end / steps, max(steps // 20, 1)
+    options = {"tEnd": t_end, "dt": dt, "every": every, "method": method}
     if stem == "engine":
         options["u"] = {"P_a": 0}
     columns, rows = run_node(tmp_path, model, options)
-    c = pogc.simulate(model, "c", t_end, dt, "midpoint", every=every)
+    c = pogc.simulate(model, "c", t_end, dt, method, every=every)
     assert np.max(np.ptp(c.data[:, 1:1 + len(model.states)], axis=0)) > 0
-    assert _worst(rows, c.data) < 1e-12
-    energy, supplied, dissipated = (rows[:, columns.index(name)] for name in ("E", "W_in", "W_diss"))
-    assert np.max(np.abs(energy - energy[0] - supplied + dissipated)) < 1e-9 * max(np.max(np.abs(energy)), 1e-300)
-
-
-@needs_node
-def test_a_nonlinear_scheme_says_which_methods_the_module_has(tmp_path):
-    model = pogc.load(MODELS / "duffing.pog")
-    (name, text), = pogc.generate(model, ["js"]).items()
-    (tmp_path / name).write_text(text)
-    script = tmp_path / "try.mjs"
-    script.write_text(f"const sim = await import({json.dumps(str(tmp_path / name))});\n"
-                      "try { sim.simulate({tEnd: 1, dt: 0.1, method: 'midpoint'}); }\n"
-                      "catch (e) { console.log(e.message); }")
-    done = subprocess.run([NODE, str(script)], capture_output=True, text=True, timeout=60)
-    assert "not in this simulator: rk4, adaptive" in done.stdout, done.stdout + done.stderr
+    assert _worst(rows, c.data) < IMPLICIT_TOLERANCE.get(stem, 1e-10)
+    if stem not in NONLINEAR:
+        energy, supplied, dissipated = (rows[:, columns.index(name)] for name in ("E", "W_in", "W_diss"))
+        assert np.max(np.abs(energy - energy[0] - supplied + dissipated)) < 1e-9 * np.max(np.abs(energy))

@@ -36,5 +36,6 @@ def _files(model: Model) -> dict[str, str | bytes]:
     return {f"{model.name}.mjs": text}
 
 
-TARGET = Target("js", "an ECMAScript module simulator, for node and the browser (RK4, adaptive, midpoint)", _files,
+TARGET = Target("js", "an ECMAScript module simulator for node and the browser (RK4, midpoint, gradient, adaptive)",
+                _files,
                 {".mjs": COMMENT}, frozenset(), "JavaScript")
