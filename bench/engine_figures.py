@@ -2,6 +2,7 @@
 
     python bench/engine_figures.py            # prints the table docs/engine.md shows
     python bench/engine_figures.py --write    # and puts it into docs/engine.md, between its markers
+    python bench/engine_figures.py --model OLD.pog --settle-seconds 40   # an earlier version of the model
 
 Each operating point is a C run of models/engine_full.pog (RK4, 2e-5 s):
 
@@ -68,17 +69,11 @@ def _held(model_path: Path, alpha: float, rpm: float, seconds: float, manifold: 
     last = theta >= theta[-1] - CYCLE
     omega = run.column("omega_m")[last].mean()
     brake = (run.column("torque") - run.column("friction_torque"))[last].mean()
-    swept = _swept_volume(model)
+    swept = full_load.swept_volume(model)
     return {"air flow": 1e3 * run.column("air_flow")[last].mean(),
             "manifold pressure": run.column("p_manifold")[last].mean() / 1e3,
             "brake torque": brake, "power": brake * omega / 1e3,
             "bmep": CYCLE * brake / swept / 1e5}
-
-
-def _swept_volume(model) -> float:
-    """The engine's displacement from its parameters: n pi B^2 / 4 * 2 l_1."""
-    values = {p.name: float(p.default) for p in model.param_records}
-    return model.dims["n"] * math.pi * values["B"] ** 2 / 4 * 2 * values["l_1"]
 
 
 def _idle(model_path: Path, seconds: float) -> dict[str, float]:
@@ -122,13 +117,19 @@ def table(points: dict[str, dict[str, float]]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--write", action="store_true", help="put the table into docs/engine.md")
+    parser.add_argument("--model", type=Path, default=ROOT / "models" / "engine_full.pog",
+                        help="another version of the engine (`git show REV:models/engine_full.pog > F`)")
+    parser.add_argument("--settle-seconds", type=float, default=SETTLE_SECONDS,
+                        help=f"the run from 1200 rpm whose end the idle settles to (default {SETTLE_SECONDS:g})")
     args = parser.parse_args()
-    points = operating_points()
+    if args.write and args.model != ROOT / "models" / "engine_full.pog":
+        parser.error("--write writes the model's own figures: no --model with it")
+    points = operating_points(args.model, settle_seconds=args.settle_seconds)
     text = table(points)
     print(text, end="")
     outside = [f"{point}: {quantity}" for point, quantity, _, _, span, _ in PUBLISHED
                if span is not None and not span[0] <= points[point][quantity] <= span[1]]
-    curve = full_load.curve(full_load.held_model())
+    curve = full_load.curve(full_load.held_model(args.model))
     rows = full_load.checks(curve)
     print("\nfull load (bench/full_load.py):\n" + full_load.table(curve) + "\n" + full_load.check_table(rows), end="")
     outside += [what for what, _, ok in rows if not ok]

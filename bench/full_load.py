@@ -218,11 +218,11 @@ FIT_SHIFT = 0.1       # s the dynamometer takes from one speed to the other
 FIT_SAMPLES = 8       # readings over the last cycles of each plateau
 
 
-def dynamometer_run(path: Path = MODEL):
-    """A copy of the model with the reading, held at 2800 rpm, then moved to 5500 rpm: (file, signals, data)."""
-    text = path.read_text() + METER
-    copy = Path(tempfile.mkdtemp(prefix="pogc-dyno-")) / path.name
-    copy.write_text(text)
+def dynamometer_run(path: Path, directory: Path):
+    """A copy of the model with the reading, in `directory`, held at 2800 rpm, then moved to 5500 rpm:
+    (file, the load's signal, the measured times and readings)."""
+    copy = directory / path.name
+    copy.write_text(path.read_text() + METER)
     low, high = TORQUE_RATING[0] * RPM, POWER_RATING[0] * RPM
     drive = -HELD_INERTIA * (high - low) / FIT_SHIFT
     start, end = FIT_PLATEAU, FIT_PLATEAU + FIT_SHIFT
@@ -236,11 +236,12 @@ def dynamometer_run(path: Path = MODEL):
 
 
 def fit_levels(path: Path, out: Path | None) -> None:
-    copy, load, times, readings = dynamometer_run(path)
-    model = pogc.load(copy, J_e=HELD_INERTIA, alpha=90, omega_0=f"{TORQUE_RATING[0]} rpm", p_i0=WOT_MANIFOLD)
-    signals = {"tau_load": parse_signal(load, "--input")}
-    result = pogc.fit(model, times, {"brake_reading": readings}, ["q_wall", "k_f"], DT,
-                      bounds={"q_wall": (0.05, 0.6), "k_f": (0.3, 1.5)}, signals=signals)
+    with tempfile.TemporaryDirectory(prefix="pogc-dyno-") as scratch:
+        copy, load, times, readings = dynamometer_run(path, Path(scratch))
+        model = pogc.load(copy, J_e=HELD_INERTIA, alpha=90, omega_0=f"{TORQUE_RATING[0]} rpm", p_i0=WOT_MANIFOLD)
+        signals = {"tau_load": parse_signal(load, "--input")}
+        result = pogc.fit(model, times, {"brake_reading": readings}, ["q_wall", "k_f"], DT,
+                          bounds={"q_wall": (0.05, 0.6), "k_f": (0.3, 1.5)}, signals=signals)
     print(fit_text(result, ("brake_reading",)), end="")
     if out is not None:
         out.write_text(override_file(result, f"python bench/full_load.py --fit -o {out.name}"))

@@ -262,19 +262,25 @@ export function power(t, z, u, p) {
   return [1/2*p[2]*_c0 + 1/2*Math.pow(z[1], 2)*p[3] + 1/2*p[4]*_c1 + 1/2*p[4]*_c2 + 1/2*p[4]*_c3 + 1/2*p[4]*_c4 + 1/2*Math.pow(z[6], 2)*p[6] + 1/2*Math.pow(z[7], 2)*p[6] + 1/2*Math.pow(z[8], 2)*p[6] + 1/2*Math.pow(z[9], 2)*p[6] + 1/2*p[7]*_c5 + 1/2*p[7]*_c6 + 1/2*p[7]*_c7 + 1/2*p[7]*_c8 + 1/2*Math.pow(z[14], 2)*p[9] + 1/2*p[10]*_c9 + 1/2*Math.pow(z[16], 2)*p[12], -(-p[0] - p[1])*_c0 + p[5]*_c1 + p[5]*_c2 + p[5]*_c3 + p[5]*_c4 + p[8]*_c5 + p[8]*_c6 + p[8]*_c7 + p[8]*_c8 + p[11]*_c9, (z[0] - z[15])*u[0] - z[16]*u[1]];
 }
 
-// A signal {times, values}: linear between its points, held before the first and after the last (the C
-// library's `signal_value`).
-function signalValue(signal, t) {
+// The index of a signal's first point after t (its number of points if none), by bisection.
+function firstAfter(times, t) {
   let lo = 0;
-  let hi = signal.times.length;
+  let hi = times.length;
   while (lo < hi) {
     const mid = lo + ((hi - lo) >> 1);
-    if (signal.times[mid] <= t) {
+    if (times[mid] <= t) {
       lo = mid + 1;
     } else {
       hi = mid;
     }
   }
+  return lo;
+}
+
+// A signal {times, values}: linear between its points, held before the first and after the last (the C
+// library's `signal_value`).
+function signalValue(signal, t) {
+  const lo = firstAfter(signal.times, t);
   if (lo === 0) {
     return signal.values[0];
   }
@@ -353,8 +359,8 @@ function below(x) {
 function nextBreakpoint(driven, t) {
   let found = Infinity;
   for (const d of driven) {
-    const next = d.times.find((time) => time > t);
-    if (next !== undefined && next < found) found = next;
+    const k = firstAfter(d.times, t);
+    if (k < d.times.length && d.times[k] < found) found = d.times[k];
   }
   return found;
 }

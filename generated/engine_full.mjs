@@ -623,19 +623,25 @@ export function power(t, z, u, p) {
   return [1/2*Math.pow(z[0], 2)*p[0]*p[1]*_c0 + 2*_c4*_c2 + 2*_c4*_c5 + 2*_c4*_c6 + 2*_c4*_c7 + 1/2*(Math.pow(z[5], 2) + Math.pow(z[6], 2) + Math.pow(z[7], 2) + Math.pow(z[8], 2))*_c9 + 1/2*_c23*_c10 + 1/2*_c27*_c24 + 1/2*_c23*_c28 + 1/2*_c27*_c29 + 1/2*Math.pow(z[13], 2)*p[0]*p[1]*_c30 + (1/2*p[50] + 1/2*p[45])*_c31, p[28]*_c2 + p[28]*_c5 + p[28]*_c6 + p[28]*_c7 + (u[3] - _c32)*_c62 + (_c63 - _c64)*((_c63 >= _c64) ? (((p[3] < _c80) ? ((1 - _c80)*_c51) : (((_c53 < _c80) ? ((Math.sqrt((1 - Math.pow(_c80, _c46))*_c45)*Math.pow(_c80, _c41))*_c52) : (_c54))))*_c81*z[5]*_c8) : (-((p[3] < _c83) ? ((1 - _c83)*_c51) : (((_c53 < _c83) ? ((Math.sqrt((1 - Math.pow(_c83, _c46))*_c45)*Math.pow(_c83, _c41))*_c52) : (_c54))))*_c81*z[9]*_c22)) + (_c84 - _c85)*((_c84 >= _c85) ? (((p[3] < _c91) ? ((1 - _c91)*_c51) : (((_c53 < _c91) ? ((Math.sqrt((1 - Math.pow(_c91, _c46))*_c45)*Math.pow(_c91, _c41))*_c52) : (_c54))))*_c92*z[6]*_c89) : (-(3.141592653589793*((p[3] < _c94) ? ((1 - _c94)*_c51) : (((_c53 < _c94) ? ((Math.sqrt((1 - Math.pow(_c94, _c46))*_c45)*Math.pow(_c94, _c41))*_c52) : (_c54)))))*z[10]*p[19]*p[15]*_c56*_c57*_c26*_c89)) + (_c95 - _c96)*((_c95 >= _c96) ? (((p[3] < _c102) ? ((1 - _c102)*_c51) : (((_c53 < _c102) ? ((Math.sqrt((1 - Math.pow(_c102, _c46))*_c45)*Math.pow(_c102, _c41))*_c52) : (_c54))))*_c92*z[7]*_c100) : (-(3.141592653589793*((p[3] < _c104) ? ((1 - _c104)*_c51) : (((_c53 < _c104) ? ((Math.sqrt((1 - Math.pow(_c104, _c46))*_c45)*Math.pow(_c104, _c41))*_c52) : (_c54)))))*z[11]*p[19]*p[15]*_c56*_c57*_c22*_c100)) + (_c105 - _c106)*((_c105 >= _c106) ? (((p[3] < _c112) ? ((1 - _c112)*_c51) : (((_c53 < _c112) ? ((Math.sqrt((1 - Math.pow(_c112, _c46))*_c45)*Math.pow(_c112, _c41))*_c52) : (_c54))))*_c92*z[8]*_c110) : (-(3.141592653589793*((p[3] < _c114) ? ((1 - _c114)*_c51) : (((_c53 < _c114) ? ((Math.sqrt((1 - Math.pow(_c114, _c46))*_c45)*Math.pow(_c114, _c41))*_c52) : (_c54)))))*z[12]*p[19]*p[15]*_c56*_c57*_c26*_c110)) + (_c64 + _c116)*((_c115 <= _c64) ? ((3.141592653589793*((p[3] < _c123) ? ((1 - _c123)*_c51) : (((_c53 < _c123) ? ((Math.sqrt((1 - Math.pow(_c123, _c46))*_c45)*Math.pow(_c123, _c41))*_c52) : (_c54)))))*z[9]*p[19]*p[16]*p[20]*_c56*_c57*_c22*_c122) : (-((p[3] < _c125) ? ((1 - _c125)*_c51) : (((_c53 < _c125) ? ((Math.sqrt((1 - Math.pow(_c125, _c46))*_c45)*Math.pow(_c125, _c41))*_c52) : (_c54))))*_c126*_c122)) + (_c85 + _c116)*((_c115 <= _c85) ? ((3.141592653589793*((p[3] < _c128) ? ((1 - _c128)*_c51) : (((_c53 < _c128) ? ((Math.sqrt((1 - Math.pow(_c128, _c46))*_c45)*Math.pow(_c128, _c41))*_c52) : (_c54)))))*z[10]*p[19]*p[16]*p[20]*_c56*_c57*_c26*_c127) : (-((p[3] < _c129) ? ((1 - _c129)*_c51) : (((_c53 < _c129) ? ((Math.sqrt((1 - Math.pow(_c129, _c46))*_c45)*Math.pow(_c129, _c41))*_c52) : (_c54))))*_c126*_c127)) + (_c96 + _c116)*((_c115 <= _c96) ? ((3.141592653589793*((p[3] < _c131) ? ((1 - _c131)*_c51) : (((_c53 < _c131) ? ((Math.sqrt((1 - Math.pow(_c131, _c46))*_c45)*Math.pow(_c131, _c41))*_c52) : (_c54)))))*z[11]*p[19]*p[16]*p[20]*_c56*_c57*_c22*_c130) : (-((p[3] < _c132) ? ((1 - _c132)*_c51) : (((_c53 < _c132) ? ((Math.sqrt((1 - Math.pow(_c132, _c46))*_c45)*Math.pow(_c132, _c41))*_c52) : (_c54))))*_c126*_c130)) + (_c106 + _c116)*((_c115 <= _c106) ? ((3.141592653589793*((p[3] < _c134) ? ((1 - _c134)*_c51) : (((_c53 < _c134) ? ((Math.sqrt((1 - Math.pow(_c134, _c46))*_c45)*Math.pow(_c134, _c41))*_c52) : (_c54)))))*z[12]*p[19]*p[16]*p[20]*_c56*_c57*_c26*_c133) : (-((p[3] < _c135) ? ((1 - _c135)*_c51) : (((_c53 < _c135) ? ((Math.sqrt((1 - Math.pow(_c135, _c46))*_c45)*Math.pow(_c135, _c41))*_c52) : (_c54))))*_c126*_c133)) + (-u[3] + _c115)*_c138 + 50000*((97/100 + 9/2000*z[14]*_c1 + 9/200000*(1.0/Math.pow(3.141592653589793, 2))*_c31)*Math.tanh(z[14]))*z[14]*p[46]*p[5]*_c11, 0 + 0 - z[14]*u[2] + (-_c138 + _c62)*u[3] + (((_c148 > 0) && (_c148 < 1/120)) ? (180*(Math.pow(_c149, p[39])*Math.exp(-Math.pow(_c149, _c150)*p[38]))*_c151) : (0))*_c152*z[9]*z[17] + (((_c154 > 0) && (_c154 < 1/120)) ? (180*(Math.pow(_c155, p[39])*Math.exp(-Math.pow(_c155, _c150)*p[38]))*_c151) : (0))*_c156*z[10]*z[18] + (((_c158 > 0) && (_c158 < 1/120)) ? (180*(Math.pow(_c159, p[39])*Math.exp(-Math.pow(_c159, _c150)*p[38]))*_c151) : (0))*_c152*z[11]*z[19] + (((_c161 > 0) && (_c161 < 1/120)) ? (180*(Math.pow(_c162, p[39])*Math.exp(-Math.pow(_c162, _c150)*p[38]))*_c151) : (0))*_c156*z[12]*z[20] + (-1/4*(-u[3] + _c85)*_c166 - 1/4*(-u[3] + _c106)*_c166 + 1/4*(-u[3] + _c64)*_c168 + 1/4*(-u[3] + _c96)*_c168)*z[14] + (-1/8*_c173*_c10 - 1/8*_c176*_c24 - 1/8*_c173*_c28 - 1/8*_c176*_c29)*z[14]];
 }
 
-// A signal {times, values}: linear between its points, held before the first and after the last (the C
-// library's `signal_value`).
-function signalValue(signal, t) {
+// The index of a signal's first point after t (its number of points if none), by bisection.
+function firstAfter(times, t) {
   let lo = 0;
-  let hi = signal.times.length;
+  let hi = times.length;
   while (lo < hi) {
     const mid = lo + ((hi - lo) >> 1);
-    if (signal.times[mid] <= t) {
+    if (times[mid] <= t) {
       lo = mid + 1;
     } else {
       hi = mid;
     }
   }
+  return lo;
+}
+
+// A signal {times, values}: linear between its points, held before the first and after the last (the C
+// library's `signal_value`).
+function signalValue(signal, t) {
+  const lo = firstAfter(signal.times, t);
   if (lo === 0) {
     return signal.values[0];
   }
@@ -714,8 +720,8 @@ function below(x) {
 function nextBreakpoint(driven, t) {
   let found = Infinity;
   for (const d of driven) {
-    const next = d.times.find((time) => time > t);
-    if (next !== undefined && next < found) found = next;
+    const k = firstAfter(d.times, t);
+    if (k < d.times.length && d.times[k] < found) found = d.times[k];
   }
   return found;
 }

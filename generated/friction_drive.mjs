@@ -145,19 +145,25 @@ export function power(t, z, u, p) {
   return [1/2*Math.pow(z[0], 2)*p[0], (z[0]*p[3] + Math.tanh((1.0/p[2])*z[0])*p[1])*z[0], u[0]*z[0]];
 }
 
-// A signal {times, values}: linear between its points, held before the first and after the last (the C
-// library's `signal_value`).
-function signalValue(signal, t) {
+// The index of a signal's first point after t (its number of points if none), by bisection.
+function firstAfter(times, t) {
   let lo = 0;
-  let hi = signal.times.length;
+  let hi = times.length;
   while (lo < hi) {
     const mid = lo + ((hi - lo) >> 1);
-    if (signal.times[mid] <= t) {
+    if (times[mid] <= t) {
       lo = mid + 1;
     } else {
       hi = mid;
     }
   }
+  return lo;
+}
+
+// A signal {times, values}: linear between its points, held before the first and after the last (the C
+// library's `signal_value`).
+function signalValue(signal, t) {
+  const lo = firstAfter(signal.times, t);
   if (lo === 0) {
     return signal.values[0];
   }
@@ -236,8 +242,8 @@ function below(x) {
 function nextBreakpoint(driven, t) {
   let found = Infinity;
   for (const d of driven) {
-    const next = d.times.find((time) => time > t);
-    if (next !== undefined && next < found) found = next;
+    const k = firstAfter(d.times, t);
+    if (k < d.times.length && d.times[k] < found) found = d.times[k];
   }
   return found;
 }

@@ -192,19 +192,25 @@ export function power(t, z, u, p) {
   return [1/2*Math.pow(z[0], 2)*_c2*p[4] + 1/2*Math.pow(z[1], 2)*_c2*p[5], (((p[6] < _c13) ? ((Math.pow(p[6], _c6)*Math.sqrt((1 - Math.pow(p[6], _c10))*_c9)*(1 - _c13)/(1 - p[6]))*_c14) : ((Math.sqrt((1 - Math.pow(_c15, _c10))*_c9)*Math.pow(_c15, _c6))*_c14))*Math.sign(_c3)/(Math.sqrt(p[1])*Math.sqrt(p[2])))*u[0]*p[3]*_c3*_c4, 0];
 }
 
-// A signal {times, values}: linear between its points, held before the first and after the last (the C
-// library's `signal_value`).
-function signalValue(signal, t) {
+// The index of a signal's first point after t (its number of points if none), by bisection.
+function firstAfter(times, t) {
   let lo = 0;
-  let hi = signal.times.length;
+  let hi = times.length;
   while (lo < hi) {
     const mid = lo + ((hi - lo) >> 1);
-    if (signal.times[mid] <= t) {
+    if (times[mid] <= t) {
       lo = mid + 1;
     } else {
       hi = mid;
     }
   }
+  return lo;
+}
+
+// A signal {times, values}: linear between its points, held before the first and after the last (the C
+// library's `signal_value`).
+function signalValue(signal, t) {
+  const lo = firstAfter(signal.times, t);
   if (lo === 0) {
     return signal.values[0];
   }
@@ -283,8 +289,8 @@ function below(x) {
 function nextBreakpoint(driven, t) {
   let found = Infinity;
   for (const d of driven) {
-    const next = d.times.find((time) => time > t);
-    if (next !== undefined && next < found) found = next;
+    const k = firstAfter(d.times, t);
+    if (k < d.times.length && d.times[k] < found) found = d.times[k];
   }
   return found;
 }

@@ -11,7 +11,7 @@ from types import MappingProxyType
 
 import sympy as sp
 
-from pogc.derivation.derive import SectionSignals, StateBlock, StateSpace, source_coefficients
+from pogc.derivation.derive import SectionSignals, StateBlock, StateSpace, per_element, source_coefficients
 from pogc.derivation.lower import Element, Graph, Section
 from pogc.derivation.sparse import Sparse
 from pogc.derivation.unit_check import UnitSummary
@@ -21,7 +21,7 @@ from pogc.ground.display import shown
 from pogc.ground.numbers import Bound
 from pogc.ground.units import NO_UNITS, UnitTable
 from pogc.semantics.checked import Block, CheckedModel, Input, Output, Param
-from pogc.semantics.expressions import NUMERIC_DIGITS, TIME, UserFunction, Value, is_matrix, substitute
+from pogc.semantics.expressions import NUMERIC_DIGITS, TIME, UserFunction, Value, substitute
 
 _MATRICES = frozenset({"L", "A", "B", "A_s", "A_w", "C", "D", "D_s", "D_w"})
 
@@ -111,11 +111,9 @@ class Model:
         """The `nominal` of each state whose block declares one, by the state's name."""
         found: dict[str, sp.Expr] = {}
         for block in self.checked.blocks:
-            nominal = block.arg("nominal")
-            if nominal is None:
-                continue
-            entries = list(nominal.value) if is_matrix(nominal.value) else [nominal.value] * len(block.symbols)
-            found.update((symbol.name, value) for symbol, value in zip(block.symbols, entries))
+            entries = per_element(block, "nominal")
+            if entries is not None:
+                found.update((symbol.name, value) for symbol, value in zip(block.symbols, entries))
         return found
 
     # the scheme

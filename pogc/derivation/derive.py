@@ -552,7 +552,7 @@ class _Deriver:
             nominal = block.arg("nominal")
             if nominal is None:
                 continue
-            values = list(nominal.value) if is_matrix(nominal.value) else [nominal.value]
+            values = per_element(block, "nominal") or []
             numeric = [sp.sympify(v).xreplace(numbers).evalf(NUMERIC_DIGITS) for v in values]
             if not all(v.is_number and _finite_real(v) and float(v) > 0 for v in numeric):
                 self.sink.error("P405", f"the nominal size of `{block.name}` is not a positive finite number at the "
@@ -974,13 +974,19 @@ def derive(graph: Graph, limits: Limits = DEFAULT_LIMITS) -> StateSpace:
     return _Deriver(graph, limits).run()
 
 
+def per_element(block: Block, argument: str) -> list | None:
+    """A per-element argument's value for each element (`init`, `nominal`; the checker has made a vector block's
+    scalar a column), or None where the block does not give it."""
+    value = block.arg(argument)
+    if value is None:
+        return None
+    return list(value.value) if is_matrix(value.value) else [value.value]
+
+
 def _initial_entries(block: Block) -> list:
-    """A block's initial value per element (0 where it has no `init`; the checker has made a vector block's
-    scalar `init` a column)."""
-    init = block.arg("init")
-    if init is None:
-        return [sp.Integer(0)] * block.dim
-    return list(init.value) if is_matrix(init.value) else [init.value]
+    """A block's initial value per element (0 where it has no `init`)."""
+    entries = per_element(block, "init")
+    return [sp.Integer(0)] * block.dim if entries is None else entries
 
 
 def _smallest_eigenvalue(matrix: sp.MatrixBase) -> float:

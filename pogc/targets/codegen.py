@@ -179,8 +179,12 @@ class _Naming:
         return "*".join(pieces if number == 1 else [self._print(number), *pieces])
 
 
-class _PortableC99(_Naming, C99CodePrinter):
-    """C99 without the `M_PI`-style macros, which strict C99 (`-std=c99`) does not define."""
+class _DoubleArithmetic:
+    """What the C and JavaScript printers write alike, so that their simulators do the same arithmetic: a
+    constant as its double, an integer past the language's exact ones as a double, a negative power as the
+    quotient it is (`pow(x, -1.0/2.0)` is a libm call that `1.0/sqrt(x)` is not)."""
+
+    LARGEST_INTEGER = 2 ** 31
 
     def _print_NumberSymbol(self, expr) -> str:
         return repr(float(expr))  # the shortest literal that reads back as the same double
@@ -189,17 +193,19 @@ class _PortableC99(_Naming, C99CodePrinter):
     _print_Exp1 = _print_NumberSymbol
 
     def _print_Integer(self, expr) -> str:
-        # past an int's range a C integer constant is an error (`1e19` as `10000000000000000000`): a double
-        if abs(int(expr)) >= 2 ** 31:
+        if abs(int(expr)) >= self.LARGEST_INTEGER:
             return _float_literal(expr)
-        return super()._print_Integer(expr)
+        return super()._print_Integer(expr)  # type: ignore[misc]
 
     def _print_Pow(self, expr) -> str:
-        # a negative power on its own (a shared 1/sqrt(x)) as the quotient it is: `pow(x, -1.0/2.0)` is a
-        # libm call that `1.0/sqrt(x)` is not
         if expr.exp.is_Rational and expr.exp.is_negative:
-            return f"(1.0/{self.parenthesize(sp.Pow(expr.base, -expr.exp), PRECEDENCE['Mul'])})"
-        return super()._print_Pow(expr)
+            return f"(1.0/{self.parenthesize(sp.Pow(expr.base, -expr.exp), PRECEDENCE['Mul'])})"  # type: ignore[attr-defined]
+        return super()._print_Pow(expr)  # type: ignore[misc]
+
+
+class _PortableC99(_DoubleArithmetic, _Naming, C99CodePrinter):
+    """C99 without the `M_PI`-style macros, which strict C99 (`-std=c99`) does not define; past an int's range a
+    C integer constant is an error (`1e19` as `10000000000000000000`): a double."""
 
     def _print_Or(self, expr) -> str:
         # `a && b || c` is right C, but -Wparentheses (in -Wall, an error under -Werror) asks for `(a && b) || c`
@@ -228,30 +234,18 @@ class _NumPy(_Naming, NumPyPrinter):
         return self._fold(expr, "maximum")
 
 
-class _JavaScript(_Naming, JavascriptCodePrinter):
-    """ECMAScript's Math, written as the C printer writes the same expression (a quotient for a negative power,
-    a number for pi), so that the two simulators do the same arithmetic, libm apart."""
+class _JavaScript(_DoubleArithmetic, _Naming, JavascriptCodePrinter):
+    """ECMAScript's Math, written as the C printer writes the same expression, libm apart."""
 
-    def _print_NumberSymbol(self, expr) -> str:
-        return repr(float(expr))
-
-    _print_Pi = _print_NumberSymbol
-    _print_Exp1 = _print_NumberSymbol
-
-    def _print_Integer(self, expr) -> str:
-        if abs(int(expr)) >= 2 ** 53:  # past a double's integers: the double the C code has
-            return _float_literal(expr)
-        return super()._print_Integer(expr)
-
-    def _print_Pow(self, expr) -> str:
-        if expr.exp.is_Rational and expr.exp.is_negative:
-            return f"(1.0/{self.parenthesize(sp.Pow(expr.base, -expr.exp), PRECEDENCE['Mul'])})"
-        return super()._print_Pow(expr)
+    LARGEST_INTEGER = 2 ** 53  # past a double's integers: the double the C code has
 
     def _print_Piecewise(self, expr) -> str:
-        # one line, nested: (c1) ? (a) : ((c2) ? (b) : (z)), the last branch's condition True
-        text = self._print(expr.args[-1].expr)
-        for value, condition in reversed(expr.args[:-1]):
+        # one line, nested: (c1) ? (a) : ((c2) ? (b) : (z)); without a `True` branch sympy's refusal, as in C
+        if expr.args[-1].cond != sp.true:
+            return super()._print_Piecewise(expr)
+        pieces = list(expr.args)
+        text = self._print(pieces.pop().expr)
+        for value, condition in reversed(pieces):
             text = f"(({self._print(condition)}) ? ({self._print(value)}) : ({text}))"
         return text
 
