@@ -1,5 +1,6 @@
 """The energy-dissipation report: its terms against hand derivations, its verdicts, its formats."""
 
+import json
 import shlex
 import shutil
 import subprocess
@@ -280,3 +281,47 @@ def test_the_markdown_report_survives_a_renderer_without_math():
         elif inside:
             assert line.lstrip()[:2] not in ("- ", "+ ", "* "), line
     assert "{-} R_{f} - R_{t}" in text  # the row that was a list item
+
+
+def _script_blocks(page: str) -> list[str]:
+    """The text of every <script> element, as an HTML parser splits it (a `</script` ends one)."""
+    import re
+
+    return re.findall(r"<script[^>]*>(.*?)</script", page, flags=re.S | re.I)
+
+
+def test_the_interactive_report_embeds_the_js_simulator_and_the_reports_run(tmp_path):
+    from pogc.report.view import interactive_view
+
+    page = tmp_path / "rlc.html"
+    assert main(["report", "models/rlc.pog", "--simulate", "--t-end", "0.2", "--dt", "1e-4", "--every", "4",
+                 "--input", "V=pwl(0:0, 0.1:1)", "--interactive", "-o", str(page)]) == 0
+    text = page.read_text()
+    assert "--interactive" in text.splitlines()[1]  # the banner's command regenerates this page
+    blocks = _script_blocks(text)
+    module, run, signals = (json.loads(b) for b in blocks[:3])
+    model = pogc.load("models/rlc.pog")
+    assert module == pogc.generate(model, ["js"])["rlc.mjs"]
+    assert run == {"tEnd": 0.2, "dt": 1e-4, "method": "rk4", "every": 4}
+    assert signals == {"V": {"times": [0.0, 0.1], "values": [0.0, 1.0]}}
+    # without a run of its own, the page starts from five of the slowest mode's time constants
+    started = json.loads(interactive_view(analyse(model))["run"])
+    assert started["method"] == "adaptive" and 0 < started["tEnd"] < 10
+
+
+def test_interactive_needs_an_html_report(capsys):
+    assert main(["report", "models/rlc.pog", "--interactive"]) == 2
+    assert "`--interactive` makes an HTML page" in capsys.readouterr().err
+    assert main(["report", "models/rlc.pog", "--interactive", "-o", "x.md"]) == 2
+
+
+def test_model_text_cannot_close_the_interactive_reports_scripts(tmp_path):
+    from test_injection import hostile_model
+
+    source = tmp_path / "hostile.pog"
+    source.write_text(hostile_model("</script><script>alert(1)</script><!--", "ohm"))
+    page = tmp_path / "hostile.html"
+    assert main(["report", str(source), "--interactive", "-o", str(page)]) == 0
+    blocks = _script_blocks(page.read_text())
+    assert len(blocks) == 4  # the module, the run, the signals and the page's own script: no fifth
+    assert "alert(1)" in json.loads(blocks[0])  # the doc is in the module, as data

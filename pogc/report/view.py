@@ -7,17 +7,24 @@
 from __future__ import annotations
 
 import html
-from typing import Any
+import json
+import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import sympy as sp
 
 from pogc.report.analysis import DEFAULTS, NOT, PROVEN, Report, energy_units, tidy
 from pogc.report.plots import bode_figure, report_figures
+from pogc.targets import render
 from pogc.targets.printers import readable
 from pogc.targets.registry import visible
 from pogc.targets.scheme import draw_scheme
 from pogc.targets.state_space import to_latex
 from pogc.targets.templates import environment, escaper
+
+if TYPE_CHECKING:
+    from pogc.running.signals import Signal
 
 VERDICTS = {PROVEN: "passive (proven under the parameter assumptions)",
             DEFAULTS: "passive at the defaults (not proven)",
@@ -323,6 +330,42 @@ def _add_simulation(data: dict[str, Any], report: Report, style: str) -> None:
 EXTENSIONS = {"text": "txt", "md": "md", "html": "html"}
 
 
-def render_report(report: Report, style: str, command: str) -> str:
+INTERACTIVE_ROWS = 2000  # rows the page's run keeps, whatever its step: a plot has no use for more
+
+
+def script_json(value) -> str:
+    """JSON for the inside of a `<script type="application/json">`: no `<`, `>` or `&` that could end it."""
+    return json.dumps(value, ensure_ascii=True).replace("<", "\\u003c").replace(">", "\\u003e").replace(
+        "&", "\\u0026")
+
+
+def _interactive_run(report: Report) -> dict[str, Any]:
+    """The run the page starts from: the report's own when it simulated, else five of the slowest mode's time
+    constants (1 s without one) by the adaptive method."""
+    simulation = report.simulation
+    if simulation is not None:
+        steps = round(simulation.t_end / simulation.dt)
+        every = max(1, round(steps / max(len(simulation.times) - 1, 1)))
+        return {"tEnd": simulation.t_end, "dt": simulation.dt, "method": simulation.method,
+                "every": max(every, math.ceil(steps / INTERACTIVE_ROWS))}
+    constants = [m.time_constant for m in report.modal.modes if m.time_constant and math.isfinite(m.time_constant)]
+    t_end = float(f"{5 * max(constants):.2g}") if constants else 1.0
+    return {"tEnd": t_end, "dt": t_end / INTERACTIVE_ROWS, "method": "adaptive", "every": 1}
+
+
+def interactive_view(report: Report, signals: Mapping[str, Signal] | None = None) -> dict[str, str]:
+    """What `--interactive` embeds: the `js` target's module, the run to start from and the signals that drove
+    the report's run (in the model's units, as the simulators take them), each as script-safe JSON."""
+    model = report.model
+    module = render(model, "js")[f"{model.name}.mjs"]
+    driven = {name: {"times": list(s.times), "values": list(s.values)} for name, s in (signals or {}).items()}
+    return {"module": script_json(module), "run": script_json(_interactive_run(report)),
+            "signals": script_json(driven)}
+
+
+def render_report(report: Report, style: str, command: str, interactive: dict[str, str] | None = None) -> str:
+    """The report in `style`; `interactive` (html only, from `interactive_view`) adds the page's own simulator."""
     template = environment().get_template(f"report/report.{EXTENSIONS[style]}.j2")
-    return template.render(r=view(report, style), command=command)
+    data = view(report, style)
+    data["interactive"] = interactive if style == "html" else None
+    return template.render(r=data, command=command)

@@ -15,7 +15,7 @@ from pogc.front.commands.options import add_file, add_method, add_overrides, add
 from pogc.ground.diagnostics import Diagnostic, PogError
 from pogc.ground.limits import DEFAULT_ROWS
 from pogc.ground.writer import check_output, said_written, write_output
-from pogc.report.view import render_report
+from pogc.report.view import interactive_view, render_report
 from pogc.running.runs import plan, refuse_above_limits
 from pogc.running.signals import parse_assignments
 from pogc.running.simulation import columns_of, runner
@@ -47,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_signals(parser, brief=True)
     parser.add_argument("--transfer", action="store_true",
                         help="add the transfer functions H(s) from every input to every output (`pogc transfer`)")
+    parser.add_argument("--interactive", action="store_true",
+                        help="html only: embed the model's JavaScript simulator, with a slider per parameter and "
+                             "input, so that a reader reruns the model in the page, offline")
 
 
 def command_line(args) -> str:
@@ -56,6 +59,8 @@ def command_line(args) -> str:
         parts += ["--set", item]
     if args.transfer:
         parts.append("--transfer")
+    if args.interactive:
+        parts.append("--interactive")
     if args.simulate:
         parts += ["--simulate", "--target", args.target, "--t-end", f"{args.t_end:g}", "--dt", f"{args.dt:g}",
                   "--method", args.method, "--every", str(args.every)]
@@ -71,6 +76,12 @@ def _check_options(args) -> None:
         if Path(path).suffix.lower() not in FORMATS and not args.format:
             raise PogError([Diagnostic("P502", f"cannot tell the format of `{path}` from its extension", None,
                                        hints=("use .txt, .md or .html, or give --format",))])
+    if args.interactive:
+        styles = [args.format] if args.format else [FORMATS.get(Path(p).suffix.lower()) for p in args.output or ()]
+        if not styles or any(style != "html" for style in styles):
+            raise PogError([Diagnostic("P502", "`--interactive` makes an HTML page, and this report is not one", None,
+                                       hints=("give `--format html` or an output ending in .html, such as "
+                                              "`-o report.html`",))])
     if args.simulate:
         if args.t_end is None or args.dt is None:
             raise PogError([Diagnostic("P502", "`--simulate` needs `--t-end` and `--dt`", None,
@@ -95,10 +106,12 @@ def run(args, invocation: Invocation) -> int:
     if args.transfer:
         report = replace(report, transfer=transfer(model))
     command = command_line(args)
+    page = interactive_view(report, signals) if args.interactive else None
     if not args.output:
-        sys.stdout.write(render_report(report, args.format or "text", command))
+        sys.stdout.write(render_report(report, args.format or "text", command, page))
         return 0
     for path in args.output:
-        write_output(Path(path), render_report(report, args.format or FORMATS[Path(path).suffix.lower()], command))
+        style = args.format or FORMATS[Path(path).suffix.lower()]
+        write_output(Path(path), render_report(report, style, command, page))
         said_written(path)
     return 0
