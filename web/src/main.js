@@ -54,6 +54,9 @@ function requestCheck(text) {
 
 // ---- the editor ---------------------------------------------------------------------------------
 
+// the pause in the typing after which the text is checked; `?debounce=0` (bench/playground_latency.py) checks
+// every keystroke, as `pogc lsp` does
+const pause = Number(new URLSearchParams(location.search).get("debounce") ?? 150);
 let debounce = null;
 const editor = new EditorView({
   parent: $("#editor"),
@@ -65,7 +68,7 @@ const editor = new EditorView({
       EditorView.updateListener.of((update) => {
         if (!update.docChanged) return;
         clearTimeout(debounce);
-        debounce = setTimeout(() => edited(update.state.doc.toString()), 150);
+        debounce = setTimeout(() => edited(update.state.doc.toString()), pause);
       }),
     ],
   }),

@@ -40,10 +40,18 @@ const ready = (async () => {
 
 let pending = null; // the latest text not yet checked: keystrokes that arrive during a check coalesce
 let busy = false;
+// The panes (the derivation's LaTeX, the scheme, the simulator's code) take longer than a check: they are built
+// once the typing pauses this long, so that a keystroke's diagnostics never wait behind the last one's panes.
+const PANES_AFTER_MS = 300;
+let wake = null; // ends the pause early: a new text has arrived
+const pause = (ms) => new Promise((resolve) => {
+  const timer = setTimeout(resolve, ms);
+  wake = () => { clearTimeout(timer); resolve(); };
+});
 
 async function work() {
-  const playground = await ready;
   busy = true;
+  const playground = await ready;
   while (pending !== null) {
     const {id, text} = pending;
     pending = null;
@@ -52,6 +60,7 @@ async function work() {
       const checked = playground.check(text);
       postMessage({kind: "checked", id, result: checked.json, milliseconds: performance.now() - start});
       const model = checked.model;
+      if (model !== undefined && model !== null) await pause(PANES_AFTER_MS);
       if (model !== undefined && model !== null && pending === null) {
         start = performance.now();
         const views = playground.views(model);
@@ -69,6 +78,7 @@ async function work() {
 onmessage = (event) => {
   if (event.data.kind === "check") {
     pending = {id: event.data.id, text: event.data.text};
+    if (wake) wake();
     if (!busy) work();
   }
 };

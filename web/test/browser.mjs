@@ -4,7 +4,7 @@
 //
 //   node web/test/browser.mjs playground URL SCENARIO.json ARTEFACTS/
 //   node web/test/browser.mjs report FILE.html ARTEFACTS/
-//   node web/test/browser.mjs latency URL MODEL.pog ROUNDS        (bench/playground_latency.py)
+//   node web/test/browser.mjs latency URL MODEL.pog MARKER ROUNDS   (bench/playground_latency.py)
 import {readFileSync} from "node:fs";
 import {chromium} from "playwright-core";
 
@@ -147,9 +147,9 @@ async function report(file, artefacts) {
   return {name, rows, before, after, ...seen};
 }
 
-// load to the first diagnostic, then keystrokes (a character typed at the end of a comment, and removed) to
-// their diagnostics, on one model
-async function latency(url, model, rounds) {
+// load to the first diagnostic; then keystrokes to their diagnostics, each a new value of one parameter as
+// bench/lsp_latency.py's edits are (a digit typed after `marker`, then removed)
+async function latency(url, model, marker, rounds) {
   const {browser, page, seen} = await open();
   const started = Date.now();
   await page.goto(url);
@@ -158,19 +158,21 @@ async function latency(url, model, rounds) {
   const before = await lastCheck(page);
   await replaceText(page, model);
   await settled(page, before);
+  const at = model.indexOf(marker) + marker.length;
+  await page.evaluate((offset) => window.playground.editor.dispatch({selection: {anchor: offset}}), at);
   const times = [];
   for (let k = 0; k < rounds; k++) {
-    await page.evaluate(() => window.playground.editor.dispatch(
-      {selection: {anchor: window.playground.editor.state.doc.length}}));
-    const before = await page.evaluate(() => window.playground.checkId);
+    const sent = await lastCheck(page);
     const start = Date.now();
-    if (k % 2 === 0) await page.keyboard.type("#");
+    if (k % 2 === 0) await page.keyboard.type("1");
     else await page.keyboard.press("Backspace");
-    await wait(page, (id) => window.playground.shownId > id, before);
+    await wait(page, (id) => window.playground.shownId > id, sent);
     times.push(Date.now() - start);
   }
+  const diagnostics = await page.evaluate(() => window.playground.diagnostics.length);
+  const python = await page.evaluate((n) => window.playground.timings.slice(-n).map((t) => t.python), rounds);
   await browser.close();
-  return {firstDiagnostic, keystrokes: times, ...seen};
+  return {firstDiagnostic, keystrokes: times, python, diagnostics, ...seen};
 }
 
 let result;
@@ -179,7 +181,7 @@ if (mode === "playground") {
 } else if (mode === "report") {
   result = await report(target, rest[0]);
 } else if (mode === "latency") {
-  result = await latency(target, readFileSync(rest[0], "utf8"), Number(rest[1] || 10));
+  result = await latency(target, readFileSync(rest[0], "utf8"), rest[1], Number(rest[2] || 10));
 } else {
   throw new Error(`unknown mode ${mode}: playground, report or latency`);
 }
