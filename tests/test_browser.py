@@ -41,7 +41,9 @@ pytestmark = pytest.mark.skipif(
 @pytest.fixture(scope="session")
 def built(tmp_path_factory) -> Path:
     """The playground, built once for the session (the parallel workers share it, under a lock)."""
-    shared = tmp_path_factory.getbasetemp().parent
+    # under xdist each worker's folder is inside the session's own: their parent is this session's, and no other's
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
     out = shared / "playground"
     with open(shared / "playground.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
