@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from conftest import MODELS, ROOT
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from test_engine import paper_matrices
 
@@ -269,6 +269,8 @@ def _grow(children):
 @settings(max_examples=60, deadline=None)
 @given(st.recursive(_leaves, _grow, max_leaves=8))
 def test_written_expressions_read_back_as_themselves(expression):
+    # 0 ** -1 is sympy's complex infinity, and zoo * 0 is nan: no model's expression, and refused as Unwritable
+    assume(not expression.has(sp.nan, sp.zoo, sp.oo, -sp.oo))
     text = ExpressionWriter({s: s.name for s in _PARAMS}).text(expression)
     source = ("model e \"e\"\nparam a: positive = 1.5\nparam b: positive = 2\nparam c: positive = 3\n"
               "input u = 0\nblock x: dynamic(1)\nchain { u -> (1) x (2) <- 0 }\n"
