@@ -2,6 +2,7 @@
 #include "dc_motor.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -46,40 +47,48 @@ void dc_motor_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[DC_MOTOR_N_PARAMS > 0 ? DC_MOTOR_N_PARAMS : 1] = {
+    offsetof(dc_motor_params, R_a),
+    offsetof(dc_motor_params, L_a),
+    offsetof(dc_motor_params, K_m),
+    offsetof(dc_motor_params, J),
+    offsetof(dc_motor_params, b),
+};
+static const signed char pogc_param_signs[DC_MOTOR_N_PARAMS > 0 ? DC_MOTOR_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+    1,
+};
+
 int dc_motor_set_param(dc_motor_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->R_a = value; return 0;
-    case 1: p->L_a = value; return 0;
-    case 2: p->K_m = value; return 0;
-    case 3: p->J = value; return 0;
-    case 4: p->b = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= DC_MOTOR_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int dc_motor_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    case 4: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= DC_MOTOR_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double dc_motor_get_param(const dc_motor_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->R_a;
-    case 1: return p->L_a;
-    case 2: return p->K_m;
-    case 3: return p->J;
-    case 4: return p->b;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= DC_MOTOR_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void dc_motor_initial_state(const dc_motor_params *p, double *z)

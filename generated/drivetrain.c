@@ -2,6 +2,7 @@
 #include "drivetrain.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -49,43 +50,50 @@ void drivetrain_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[DRIVETRAIN_N_PARAMS > 0 ? DRIVETRAIN_N_PARAMS : 1] = {
+    offsetof(drivetrain_params, J_1),
+    offsetof(drivetrain_params, b_1),
+    offsetof(drivetrain_params, k_s),
+    offsetof(drivetrain_params, d_s),
+    offsetof(drivetrain_params, J_2),
+    offsetof(drivetrain_params, b_2),
+};
+static const signed char pogc_param_signs[DRIVETRAIN_N_PARAMS > 0 ? DRIVETRAIN_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+};
+
 int drivetrain_set_param(drivetrain_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->J_1 = value; return 0;
-    case 1: p->b_1 = value; return 0;
-    case 2: p->k_s = value; return 0;
-    case 3: p->d_s = value; return 0;
-    case 4: p->J_2 = value; return 0;
-    case 5: p->b_2 = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= DRIVETRAIN_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int drivetrain_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    case 4: return value > 0.0 && isfinite(value);
-    case 5: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= DRIVETRAIN_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double drivetrain_get_param(const drivetrain_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->J_1;
-    case 1: return p->b_1;
-    case 2: return p->k_s;
-    case 3: return p->d_s;
-    case 4: return p->J_2;
-    case 5: return p->b_2;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= DRIVETRAIN_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void drivetrain_initial_state(const drivetrain_params *p, double *z)

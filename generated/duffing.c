@@ -2,6 +2,7 @@
 #include "duffing.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -41,37 +42,46 @@ void duffing_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[DUFFING_N_PARAMS > 0 ? DUFFING_N_PARAMS : 1] = {
+    offsetof(duffing_params, m),
+    offsetof(duffing_params, b),
+    offsetof(duffing_params, k1),
+    offsetof(duffing_params, k3),
+};
+static const signed char pogc_param_signs[DUFFING_N_PARAMS > 0 ? DUFFING_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+};
+
 int duffing_set_param(duffing_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->m = value; return 0;
-    case 1: p->b = value; return 0;
-    case 2: p->k1 = value; return 0;
-    case 3: p->k3 = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= DUFFING_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int duffing_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= DUFFING_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double duffing_get_param(const duffing_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->m;
-    case 1: return p->b;
-    case 2: return p->k1;
-    case 3: return p->k3;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= DUFFING_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void duffing_initial_state(const duffing_params *p, double *z)

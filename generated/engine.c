@@ -2,6 +2,7 @@
 #include "engine.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -87,76 +88,72 @@ void engine_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[ENGINE_N_PARAMS > 0 ? ENGINE_N_PARAMS : 1] = {
+    offsetof(engine_params, R_f),
+    offsetof(engine_params, R_t),
+    offsetof(engine_params, L_1),
+    offsetof(engine_params, C_i),
+    offsetof(engine_params, L_i),
+    offsetof(engine_params, R_i),
+    offsetof(engine_params, C_c),
+    offsetof(engine_params, L_e),
+    offsetof(engine_params, R_e),
+    offsetof(engine_params, C_e),
+    offsetof(engine_params, L_2),
+    offsetof(engine_params, R_m),
+    offsetof(engine_params, J_m),
+    offsetof(engine_params, A),
+    offsetof(engine_params, l_1),
+    offsetof(engine_params, l_2),
+    offsetof(engine_params, omega_0),
+};
+static const signed char pogc_param_signs[ENGINE_N_PARAMS > 0 ? ENGINE_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    2,
+};
+
 int engine_set_param(engine_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->R_f = value; return 0;
-    case 1: p->R_t = value; return 0;
-    case 2: p->L_1 = value; return 0;
-    case 3: p->C_i = value; return 0;
-    case 4: p->L_i = value; return 0;
-    case 5: p->R_i = value; return 0;
-    case 6: p->C_c = value; return 0;
-    case 7: p->L_e = value; return 0;
-    case 8: p->R_e = value; return 0;
-    case 9: p->C_e = value; return 0;
-    case 10: p->L_2 = value; return 0;
-    case 11: p->R_m = value; return 0;
-    case 12: p->J_m = value; return 0;
-    case 13: p->A = value; return 0;
-    case 14: p->l_1 = value; return 0;
-    case 15: p->l_2 = value; return 0;
-    case 16: p->omega_0 = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= ENGINE_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int engine_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    case 4: return value > 0.0 && isfinite(value);
-    case 5: return value > 0.0 && isfinite(value);
-    case 6: return value > 0.0 && isfinite(value);
-    case 7: return value > 0.0 && isfinite(value);
-    case 8: return value > 0.0 && isfinite(value);
-    case 9: return value > 0.0 && isfinite(value);
-    case 10: return value > 0.0 && isfinite(value);
-    case 11: return value > 0.0 && isfinite(value);
-    case 12: return value > 0.0 && isfinite(value);
-    case 13: return value > 0.0 && isfinite(value);
-    case 14: return value > 0.0 && isfinite(value);
-    case 15: return value > 0.0 && isfinite(value);
-    case 16: return value >= 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= ENGINE_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double engine_get_param(const engine_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->R_f;
-    case 1: return p->R_t;
-    case 2: return p->L_1;
-    case 3: return p->C_i;
-    case 4: return p->L_i;
-    case 5: return p->R_i;
-    case 6: return p->C_c;
-    case 7: return p->L_e;
-    case 8: return p->R_e;
-    case 9: return p->C_e;
-    case 10: return p->L_2;
-    case 11: return p->R_m;
-    case 12: return p->J_m;
-    case 13: return p->A;
-    case 14: return p->l_1;
-    case 15: return p->l_2;
-    case 16: return p->omega_0;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= ENGINE_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void engine_initial_state(const engine_params *p, double *z)

@@ -2,6 +2,7 @@
 #include "engine_full.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -179,181 +180,146 @@ void engine_full_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[ENGINE_FULL_N_PARAMS > 0 ? ENGINE_FULL_N_PARAMS : 1] = {
+    offsetof(engine_full_params, R_g),
+    offsetof(engine_full_params, T),
+    offsetof(engine_full_params, gamma),
+    offsetof(engine_full_params, Pi_lin),
+    offsetof(engine_full_params, B),
+    offsetof(engine_full_params, l_1),
+    offsetof(engine_full_params, l_2),
+    offsetof(engine_full_params, r_c),
+    offsetof(engine_full_params, V_i),
+    offsetof(engine_full_params, V_e),
+    offsetof(engine_full_params, D_th),
+    offsetof(engine_full_params, a_0),
+    offsetof(engine_full_params, C_Dt),
+    offsetof(engine_full_params, A_leak),
+    offsetof(engine_full_params, A_filter),
+    offsetof(engine_full_params, D_iv),
+    offsetof(engine_full_params, D_ev),
+    offsetof(engine_full_params, L_iv),
+    offsetof(engine_full_params, L_ev),
+    offsetof(engine_full_params, C_Dv),
+    offsetof(engine_full_params, k_ev),
+    offsetof(engine_full_params, IVO),
+    offsetof(engine_full_params, IVC),
+    offsetof(engine_full_params, EVO),
+    offsetof(engine_full_params, EVC),
+    offsetof(engine_full_params, A_tail),
+    offsetof(engine_full_params, l_run),
+    offsetof(engine_full_params, D_run),
+    offsetof(engine_full_params, R_run),
+    offsetof(engine_full_params, V_port),
+    offsetof(engine_full_params, Q_HV),
+    offsetof(engine_full_params, AFR),
+    offsetof(engine_full_params, lambda_r),
+    offsetof(engine_full_params, eta_cb),
+    offsetof(engine_full_params, q_wall),
+    offsetof(engine_full_params, x_heat),
+    offsetof(engine_full_params, w_heat),
+    offsetof(engine_full_params, k_reset),
+    offsetof(engine_full_params, a_w),
+    offsetof(engine_full_params, m_w),
+    offsetof(engine_full_params, SOC_wot),
+    offsetof(engine_full_params, SOC_idle),
+    offsetof(engine_full_params, n_idle),
+    offsetof(engine_full_params, k_spark),
+    offsetof(engine_full_params, burn_deg),
+    offsetof(engine_full_params, J_e),
+    offsetof(engine_full_params, k_f),
+    offsetof(engine_full_params, n_cut),
+    offsetof(engine_full_params, n_resume),
+    offsetof(engine_full_params, tau_fuel),
+    offsetof(engine_full_params, J_dyno),
+    offsetof(engine_full_params, omega_0),
+    offsetof(engine_full_params, p_i0),
+    offsetof(engine_full_params, p_e0),
+};
+static const signed char pogc_param_signs[ENGINE_FULL_N_PARAMS > 0 ? ENGINE_FULL_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    0,
+    0,
+    0,
+    0,
+    1,
+    1,
+    1,
+    2,
+    1,
+    1,
+    1,
+    1,
+    1,
+    2,
+    2,
+    1,
+    1,
+    1,
+    1,
+    0,
+    0,
+    1,
+    2,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    2,
+    1,
+    1,
+    1,
+};
+
 int engine_full_set_param(engine_full_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->R_g = value; return 0;
-    case 1: p->T = value; return 0;
-    case 2: p->gamma = value; return 0;
-    case 3: p->Pi_lin = value; return 0;
-    case 4: p->B = value; return 0;
-    case 5: p->l_1 = value; return 0;
-    case 6: p->l_2 = value; return 0;
-    case 7: p->r_c = value; return 0;
-    case 8: p->V_i = value; return 0;
-    case 9: p->V_e = value; return 0;
-    case 10: p->D_th = value; return 0;
-    case 11: p->a_0 = value; return 0;
-    case 12: p->C_Dt = value; return 0;
-    case 13: p->A_leak = value; return 0;
-    case 14: p->A_filter = value; return 0;
-    case 15: p->D_iv = value; return 0;
-    case 16: p->D_ev = value; return 0;
-    case 17: p->L_iv = value; return 0;
-    case 18: p->L_ev = value; return 0;
-    case 19: p->C_Dv = value; return 0;
-    case 20: p->k_ev = value; return 0;
-    case 21: p->IVO = value; return 0;
-    case 22: p->IVC = value; return 0;
-    case 23: p->EVO = value; return 0;
-    case 24: p->EVC = value; return 0;
-    case 25: p->A_tail = value; return 0;
-    case 26: p->l_run = value; return 0;
-    case 27: p->D_run = value; return 0;
-    case 28: p->R_run = value; return 0;
-    case 29: p->V_port = value; return 0;
-    case 30: p->Q_HV = value; return 0;
-    case 31: p->AFR = value; return 0;
-    case 32: p->lambda_r = value; return 0;
-    case 33: p->eta_cb = value; return 0;
-    case 34: p->q_wall = value; return 0;
-    case 35: p->x_heat = value; return 0;
-    case 36: p->w_heat = value; return 0;
-    case 37: p->k_reset = value; return 0;
-    case 38: p->a_w = value; return 0;
-    case 39: p->m_w = value; return 0;
-    case 40: p->SOC_wot = value; return 0;
-    case 41: p->SOC_idle = value; return 0;
-    case 42: p->n_idle = value; return 0;
-    case 43: p->k_spark = value; return 0;
-    case 44: p->burn_deg = value; return 0;
-    case 45: p->J_e = value; return 0;
-    case 46: p->k_f = value; return 0;
-    case 47: p->n_cut = value; return 0;
-    case 48: p->n_resume = value; return 0;
-    case 49: p->tau_fuel = value; return 0;
-    case 50: p->J_dyno = value; return 0;
-    case 51: p->omega_0 = value; return 0;
-    case 52: p->p_i0 = value; return 0;
-    case 53: p->p_e0 = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= ENGINE_FULL_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int engine_full_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    case 4: return value > 0.0 && isfinite(value);
-    case 5: return value > 0.0 && isfinite(value);
-    case 6: return value > 0.0 && isfinite(value);
-    case 7: return value > 0.0 && isfinite(value);
-    case 8: return value > 0.0 && isfinite(value);
-    case 9: return value > 0.0 && isfinite(value);
-    case 10: return value > 0.0 && isfinite(value);
-    case 11: return value > 0.0 && isfinite(value);
-    case 12: return value > 0.0 && isfinite(value);
-    case 13: return value > 0.0 && isfinite(value);
-    case 14: return value > 0.0 && isfinite(value);
-    case 15: return value > 0.0 && isfinite(value);
-    case 16: return value > 0.0 && isfinite(value);
-    case 17: return value > 0.0 && isfinite(value);
-    case 18: return value > 0.0 && isfinite(value);
-    case 19: return value > 0.0 && isfinite(value);
-    case 20: return value > 0.0 && isfinite(value);
-    case 25: return value > 0.0 && isfinite(value);
-    case 26: return value > 0.0 && isfinite(value);
-    case 27: return value > 0.0 && isfinite(value);
-    case 28: return value >= 0.0 && isfinite(value);
-    case 29: return value > 0.0 && isfinite(value);
-    case 30: return value > 0.0 && isfinite(value);
-    case 31: return value > 0.0 && isfinite(value);
-    case 32: return value > 0.0 && isfinite(value);
-    case 33: return value > 0.0 && isfinite(value);
-    case 34: return value >= 0.0 && isfinite(value);
-    case 35: return value >= 0.0 && isfinite(value);
-    case 36: return value > 0.0 && isfinite(value);
-    case 37: return value > 0.0 && isfinite(value);
-    case 38: return value > 0.0 && isfinite(value);
-    case 39: return value > 0.0 && isfinite(value);
-    case 42: return value > 0.0 && isfinite(value);
-    case 43: return value >= 0.0 && isfinite(value);
-    case 44: return value > 0.0 && isfinite(value);
-    case 45: return value > 0.0 && isfinite(value);
-    case 46: return value > 0.0 && isfinite(value);
-    case 47: return value > 0.0 && isfinite(value);
-    case 48: return value > 0.0 && isfinite(value);
-    case 49: return value > 0.0 && isfinite(value);
-    case 50: return value >= 0.0 && isfinite(value);
-    case 51: return value > 0.0 && isfinite(value);
-    case 52: return value > 0.0 && isfinite(value);
-    case 53: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= ENGINE_FULL_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double engine_full_get_param(const engine_full_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->R_g;
-    case 1: return p->T;
-    case 2: return p->gamma;
-    case 3: return p->Pi_lin;
-    case 4: return p->B;
-    case 5: return p->l_1;
-    case 6: return p->l_2;
-    case 7: return p->r_c;
-    case 8: return p->V_i;
-    case 9: return p->V_e;
-    case 10: return p->D_th;
-    case 11: return p->a_0;
-    case 12: return p->C_Dt;
-    case 13: return p->A_leak;
-    case 14: return p->A_filter;
-    case 15: return p->D_iv;
-    case 16: return p->D_ev;
-    case 17: return p->L_iv;
-    case 18: return p->L_ev;
-    case 19: return p->C_Dv;
-    case 20: return p->k_ev;
-    case 21: return p->IVO;
-    case 22: return p->IVC;
-    case 23: return p->EVO;
-    case 24: return p->EVC;
-    case 25: return p->A_tail;
-    case 26: return p->l_run;
-    case 27: return p->D_run;
-    case 28: return p->R_run;
-    case 29: return p->V_port;
-    case 30: return p->Q_HV;
-    case 31: return p->AFR;
-    case 32: return p->lambda_r;
-    case 33: return p->eta_cb;
-    case 34: return p->q_wall;
-    case 35: return p->x_heat;
-    case 36: return p->w_heat;
-    case 37: return p->k_reset;
-    case 38: return p->a_w;
-    case 39: return p->m_w;
-    case 40: return p->SOC_wot;
-    case 41: return p->SOC_idle;
-    case 42: return p->n_idle;
-    case 43: return p->k_spark;
-    case 44: return p->burn_deg;
-    case 45: return p->J_e;
-    case 46: return p->k_f;
-    case 47: return p->n_cut;
-    case 48: return p->n_resume;
-    case 49: return p->tau_fuel;
-    case 50: return p->J_dyno;
-    case 51: return p->omega_0;
-    case 52: return p->p_i0;
-    case 53: return p->p_e0;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= ENGINE_FULL_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void engine_full_initial_state(const engine_full_params *p, double *z)

@@ -2,6 +2,7 @@
 #include "friction_drive.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -39,37 +40,46 @@ void friction_drive_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[FRICTION_DRIVE_N_PARAMS > 0 ? FRICTION_DRIVE_N_PARAMS : 1] = {
+    offsetof(friction_drive_params, J),
+    offsetof(friction_drive_params, F_c),
+    offsetof(friction_drive_params, v_s),
+    offsetof(friction_drive_params, b),
+};
+static const signed char pogc_param_signs[FRICTION_DRIVE_N_PARAMS > 0 ? FRICTION_DRIVE_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+};
+
 int friction_drive_set_param(friction_drive_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->J = value; return 0;
-    case 1: p->F_c = value; return 0;
-    case 2: p->v_s = value; return 0;
-    case 3: p->b = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= FRICTION_DRIVE_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int friction_drive_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= FRICTION_DRIVE_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double friction_drive_get_param(const friction_drive_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->J;
-    case 1: return p->F_c;
-    case 2: return p->v_s;
-    case 3: return p->b;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= FRICTION_DRIVE_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void friction_drive_initial_state(const friction_drive_params *p, double *z)

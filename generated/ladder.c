@@ -2,6 +2,7 @@
 #include "ladder.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -54,37 +55,46 @@ void ladder_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[LADDER_N_PARAMS > 0 ? LADDER_N_PARAMS : 1] = {
+    offsetof(ladder_params, L0),
+    offsetof(ladder_params, C0),
+    offsetof(ladder_params, R0),
+    offsetof(ladder_params, R_load),
+};
+static const signed char pogc_param_signs[LADDER_N_PARAMS > 0 ? LADDER_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+};
+
 int ladder_set_param(ladder_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->L0 = value; return 0;
-    case 1: p->C0 = value; return 0;
-    case 2: p->R0 = value; return 0;
-    case 3: p->R_load = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= LADDER_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int ladder_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= LADDER_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double ladder_get_param(const ladder_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->L0;
-    case 1: return p->C0;
-    case 2: return p->R0;
-    case 3: return p->R_load;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= LADDER_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void ladder_initial_state(const ladder_params *p, double *z)

@@ -2,6 +2,7 @@
 #include "msd.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -39,34 +40,44 @@ void msd_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[MSD_N_PARAMS > 0 ? MSD_N_PARAMS : 1] = {
+    offsetof(msd_params, m),
+    offsetof(msd_params, c),
+    offsetof(msd_params, k),
+};
+static const signed char pogc_param_signs[MSD_N_PARAMS > 0 ? MSD_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+};
+
 int msd_set_param(msd_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->m = value; return 0;
-    case 1: p->c = value; return 0;
-    case 2: p->k = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= MSD_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int msd_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= MSD_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double msd_get_param(const msd_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->m;
-    case 1: return p->c;
-    case 2: return p->k;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= MSD_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void msd_initial_state(const msd_params *p, double *z)

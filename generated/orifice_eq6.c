@@ -2,6 +2,7 @@
 #include "orifice_eq6.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -47,46 +48,52 @@ void orifice_eq6_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[ORIFICE_EQ6_N_PARAMS > 0 ? ORIFICE_EQ6_N_PARAMS : 1] = {
+    offsetof(orifice_eq6_params, gamma),
+    offsetof(orifice_eq6_params, R_air),
+    offsetof(orifice_eq6_params, T),
+    offsetof(orifice_eq6_params, C_D),
+    offsetof(orifice_eq6_params, V_1),
+    offsetof(orifice_eq6_params, V_2),
+    offsetof(orifice_eq6_params, Pi_lin),
+};
+static const signed char pogc_param_signs[ORIFICE_EQ6_N_PARAMS > 0 ? ORIFICE_EQ6_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+    1,
+};
+
 int orifice_eq6_set_param(orifice_eq6_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->gamma = value; return 0;
-    case 1: p->R_air = value; return 0;
-    case 2: p->T = value; return 0;
-    case 3: p->C_D = value; return 0;
-    case 4: p->V_1 = value; return 0;
-    case 5: p->V_2 = value; return 0;
-    case 6: p->Pi_lin = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= ORIFICE_EQ6_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int orifice_eq6_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    case 4: return value > 0.0 && isfinite(value);
-    case 5: return value > 0.0 && isfinite(value);
-    case 6: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= ORIFICE_EQ6_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double orifice_eq6_get_param(const orifice_eq6_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->gamma;
-    case 1: return p->R_air;
-    case 2: return p->T;
-    case 3: return p->C_D;
-    case 4: return p->V_1;
-    case 5: return p->V_2;
-    case 6: return p->Pi_lin;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= ORIFICE_EQ6_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void orifice_eq6_initial_state(const orifice_eq6_params *p, double *z)

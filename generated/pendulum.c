@@ -2,6 +2,7 @@
 #include "pendulum.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -40,37 +41,46 @@ void pendulum_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[PENDULUM_N_PARAMS > 0 ? PENDULUM_N_PARAMS : 1] = {
+    offsetof(pendulum_params, m),
+    offsetof(pendulum_params, l),
+    offsetof(pendulum_params, g),
+    offsetof(pendulum_params, d),
+};
+static const signed char pogc_param_signs[PENDULUM_N_PARAMS > 0 ? PENDULUM_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    2,
+};
+
 int pendulum_set_param(pendulum_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->m = value; return 0;
-    case 1: p->l = value; return 0;
-    case 2: p->g = value; return 0;
-    case 3: p->d = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= PENDULUM_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int pendulum_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value >= 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= PENDULUM_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double pendulum_get_param(const pendulum_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->m;
-    case 1: return p->l;
-    case 2: return p->g;
-    case 3: return p->d;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= PENDULUM_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void pendulum_initial_state(const pendulum_params *p, double *z)

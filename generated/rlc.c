@@ -2,6 +2,7 @@
 #include "rlc.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -39,34 +40,44 @@ void rlc_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[RLC_N_PARAMS > 0 ? RLC_N_PARAMS : 1] = {
+    offsetof(rlc_params, R),
+    offsetof(rlc_params, L),
+    offsetof(rlc_params, C),
+};
+static const signed char pogc_param_signs[RLC_N_PARAMS > 0 ? RLC_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+};
+
 int rlc_set_param(rlc_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->R = value; return 0;
-    case 1: p->L = value; return 0;
-    case 2: p->C = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= RLC_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int rlc_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= RLC_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double rlc_get_param(const rlc_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->R;
-    case 1: return p->L;
-    case 2: return p->C;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= RLC_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void rlc_initial_state(const rlc_params *p, double *z)

@@ -2,6 +2,7 @@
 #include "tank_orifice.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -42,40 +43,48 @@ void tank_orifice_default_inputs(double *u)
     (void)u;
 }
 
+/* where each parameter is in the struct, and its sign (1 positive, 2 nonnegative): tables, not switches,
+   whose compile time grows with their length squared */
+static const size_t pogc_param_offsets[TANK_ORIFICE_N_PARAMS > 0 ? TANK_ORIFICE_N_PARAMS : 1] = {
+    offsetof(tank_orifice_params, A_t),
+    offsetof(tank_orifice_params, rho),
+    offsetof(tank_orifice_params, g),
+    offsetof(tank_orifice_params, k),
+    offsetof(tank_orifice_params, p_0),
+};
+static const signed char pogc_param_signs[TANK_ORIFICE_N_PARAMS > 0 ? TANK_ORIFICE_N_PARAMS : 1] = {
+    1,
+    1,
+    1,
+    1,
+    1,
+};
+
 int tank_orifice_set_param(tank_orifice_params *p, int index, double value)
 {
-    switch (index) {
-    case 0: p->A_t = value; return 0;
-    case 1: p->rho = value; return 0;
-    case 2: p->g = value; return 0;
-    case 3: p->k = value; return 0;
-    case 4: p->p_0 = value; return 0;
-    default: (void)p; (void)value; return -1;
+    if (index < 0 || index >= TANK_ORIFICE_N_PARAMS) {
+        return -1;
     }
+    memcpy((char *)p + pogc_param_offsets[index], &value, sizeof value);
+    return 0;
 }
 
 int tank_orifice_param_allows(int index, double value)
 {
-    switch (index) {
-    case 0: return value > 0.0 && isfinite(value);
-    case 1: return value > 0.0 && isfinite(value);
-    case 2: return value > 0.0 && isfinite(value);
-    case 3: return value > 0.0 && isfinite(value);
-    case 4: return value > 0.0 && isfinite(value);
-    default: return isfinite(value);
+    if (index < 0 || index >= TANK_ORIFICE_N_PARAMS || pogc_param_signs[index] == 0) {
+        return isfinite(value);
     }
+    return (pogc_param_signs[index] == 1 ? value > 0.0 : value >= 0.0) && isfinite(value);
 }
 
 double tank_orifice_get_param(const tank_orifice_params *p, int index)
 {
-    switch (index) {
-    case 0: return p->A_t;
-    case 1: return p->rho;
-    case 2: return p->g;
-    case 3: return p->k;
-    case 4: return p->p_0;
-    default: (void)p; return NAN;
+    double value;
+    if (index < 0 || index >= TANK_ORIFICE_N_PARAMS) {
+        return NAN;
     }
+    memcpy(&value, (const char *)p + pogc_param_offsets[index], sizeof value);
+    return value;
 }
 
 void tank_orifice_initial_state(const tank_orifice_params *p, double *z)

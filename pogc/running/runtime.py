@@ -111,12 +111,51 @@ def central_differences(rates, z0: np.ndarray, n: int) -> np.ndarray | None:
     return jacobian if np.isfinite(jacobian).all() else None
 
 
+# Past this many states the fastest mode comes from ARPACK on Jacobian-vector products (each two calls of
+# `rates`, linear in the model), not from the dense Jacobian's eigenvalues (n^2 memory, n^3 time: hours at
+# 12 500 states, 80 GB at 100 000).
+DENSE_MOST = 1000
+
+
+def largest_by_products(rates, z0: np.ndarray, n: int) -> float | None:
+    """|lambda|max of d(rates)/dz over the first n entries of z at z0, by Arnoldi iteration (scipy's ARPACK) on
+    central-difference products J v; None when it does not converge or a value is not finite."""
+    from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, LinearOperator, eigs
+
+    scale = float(np.linalg.norm(z0[:n])) / np.sqrt(n) or 1.0
+
+    def product(v: np.ndarray) -> np.ndarray:
+        v = np.asarray(v, dtype=float).ravel()
+        size = float(np.linalg.norm(v))
+        if size == 0:
+            return np.zeros(n)
+        h = 1e-6 * scale / size
+        up, down = z0.copy(), z0.copy()
+        up[:n] += h * v
+        down[:n] -= h * v
+        return (np.asarray(rates(up), dtype=float)[:n] - np.asarray(rates(down), dtype=float)[:n]) / (2 * h)
+
+    operator = LinearOperator((n, n), matvec=product, dtype=float)
+    try:
+        values = eigs(operator, k=1, which="LM", tol=1e-4, maxiter=200, return_eigenvectors=False)
+    except ArpackNoConvergence as partial:
+        values = partial.eigenvalues
+    except (ArpackError, ArithmeticError, ValueError):
+        return None
+    found = np.abs(np.asarray(values))
+    return float(found.max()) if found.size and np.isfinite(found).all() else None
+
+
 def jacobian_step_limit(rates, z0: np.ndarray, n: int) -> float | None:
     """The largest stable RK4 step (with a margin) for the fastest eigenvalue of d(rates)/dz over the first n
-    entries of z at z0, by central differences (2n calls of `rates`); None when there is no finite mode."""
+    entries of z at z0, by central differences (2n calls of `rates`; past `DENSE_MOST` states, Arnoldi
+    iteration on products instead); None when there is no finite mode."""
     if n == 0:
         return None
     with np.errstate(all="ignore"):
+        if n > DENSE_MOST:
+            largest = largest_by_products(rates, z0, n)
+            return RK4_REACH / largest if largest is not None and largest > 0 else None
         jacobian = central_differences(rates, z0, n)
         if jacobian is None:
             return None
