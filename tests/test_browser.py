@@ -4,7 +4,8 @@ Debian's Chromium, driven by playwright-core from web/package.json with the syst
 downloaded), through web/test/browser.mjs.  The playground is built by web/build.py into the session's
 temporary folder (its npm packages and wheels from the registries) and served by a static server on the
 loopback; every other request is refused, so a page that reached for a CDN would fail here.  Screenshots are
-kept in test-artifacts/browser/.  Skipped, with the reason, where Chromium, node or npm is missing.
+kept in test-artifacts/browser/.  Skipped, with the reason, where Chromium, node or npm is missing, or where the
+registries cannot be reached to build the playground.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pogc.front.cli import main
 ROOT = Path(__file__).resolve().parent.parent
 WEB = ROOT / "web"
 ARTEFACTS = ROOT / "test-artifacts" / "browser"
+FETCH_FAILED = 3  # web/build.py's exit status when a registry could not be reached
 CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser") if shutil.which(n)), None)
 NODE, NPM = shutil.which("node"), shutil.which("npm")
 
@@ -50,6 +52,8 @@ def built(tmp_path_factory) -> Path:
         if not (out / "index.html").exists():
             done = subprocess.run([sys.executable, str(WEB / "build.py"), "-o", str(out)], capture_output=True,
                                   text=True, timeout=900)
+            if done.returncode == FETCH_FAILED:  # no registry here: nothing to build the page from
+                pytest.skip(done.stderr.strip().splitlines()[-1])
             assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return out
 

@@ -52,16 +52,29 @@ EXAMPLE_RUNS = {
 DEFAULT_RUN = {"t_end": 1, "dt": 1e-3, "method": "adaptive"}
 
 
+FETCH_FAILED = 3  # the exit status when a registry could not be reached (the browser test skips on it)
+
+
 def run(command: list[str], cwd: Path = ROOT, env: dict | None = None) -> None:
     print("+", " ".join(command), flush=True)
     subprocess.run(command, cwd=cwd, check=True, env=env)
+
+
+def fetch(command: list[str], cwd: Path = ROOT, env: dict | None = None) -> None:
+    """A step that downloads from the npm registry or PyPI: its failure is said as such."""
+    try:
+        run(command, cwd, env)
+    except subprocess.CalledProcessError:
+        print(f"could not fetch packages: `{' '.join(command)}` failed (is the registry reachable?)",
+              file=sys.stderr)
+        raise SystemExit(FETCH_FAILED) from None
 
 
 def node_packages() -> None:
     """npm ci when web/node_modules is missing or older than the lock file."""
     marker = WEB / "node_modules" / ".package-lock.json"
     if not marker.exists() or marker.stat().st_mtime < (WEB / "package-lock.json").stat().st_mtime:
-        run(["npm", "ci", "--no-audit", "--no-fund"], cwd=WEB)
+        fetch(["npm", "ci", "--no-audit", "--no-fund"], cwd=WEB)
 
 
 def bundle(out: Path) -> None:
@@ -77,11 +90,12 @@ def wheels(out: Path) -> list[str]:
     folder = out / "wheels"
     folder.mkdir()
     pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--quiet"]
-    run([*pip, "download", "--no-deps", "--only-binary", ":all:", "-d", str(folder), *WHEELS])
+    fetch([*pip, "download", "--no-deps", "--only-binary", ":all:", "-d", str(folder), *WHEELS])
     no_compiler = {**os.environ, "CC": "/bin/false", "CXX": "/bin/false"}
-    run([*pip, "wheel", "--no-deps", "--no-binary", ":all:", "-w", str(folder), *BUILT_FROM_SOURCE], env=no_compiler)
-    with tempfile.TemporaryDirectory() as scratch:  # pogc's wheel from a copy, so the checkout gets no build/
-        run([*pip, "wheel", "--no-deps", "-w", str(folder), str(ROOT)], cwd=Path(scratch))
+    fetch([*pip, "wheel", "--no-deps", "--no-binary", ":all:", "-w", str(folder), *BUILT_FROM_SOURCE],
+          env=no_compiler)
+    with tempfile.TemporaryDirectory() as scratch:  # pogc's wheel (its build backend from PyPI) from the checkout
+        fetch([*pip, "wheel", "--no-deps", "-w", str(folder), str(ROOT)], cwd=Path(scratch))
     built = sorted(p.name for p in folder.glob("*.whl"))
     impure = [name for name in built if not name.endswith("-none-any.whl")]
     if impure:
