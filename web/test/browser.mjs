@@ -117,9 +117,10 @@ async function playground(url, scenario, artefacts) {
 
   // the page's address holds the model: a second page opened on it shows the same text
   const link = page.url();
+  // (the text is in the editor before Python has started: no need to wait for it)
   const second = await context.newPage();
   await second.goto(link);
-  await wait(second, () => window.playground.model !== null);
+  await wait(second, () => window.playground.editor.state.doc.length > 0);
   const reopened = await second.evaluate(() => window.playground.editor.state.doc.toString());
 
   await browser.close();
