@@ -39,7 +39,9 @@ BUILT_FROM_SOURCE = ["markupsafe==3.0.2"]
 
 PYODIDE_FILES = ["pyodide.js", "pyodide.asm.js", "pyodide.asm.wasm", "python_stdlib.zip", "pyodide-lock.json"]
 
-# The run each example opens with: the horizons and methods of the README's and the docs' commands.
+# The run each example opens with: the horizon, step and method of the README's and the docs' commands where
+# there is one (rlc, dc_motor, duffing, engine; engine_full's first 0.2 s of its 2 s), short runs that show
+# the model move otherwise.
 EXAMPLE_RUNS = {
     "rlc": {"t_end": 0.5, "dt": 1e-4, "method": "rk4"},
     "msd": {"t_end": 10, "dt": 1e-3, "method": "rk4"},
