@@ -4,11 +4,12 @@ says of a model's text, checked here in CPython; the page itself is tests/test_b
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 
 import pytest
-from conftest import MODELS
+from conftest import MODELS, ROOT
 
 import pogc
 from pogc.front import playground
@@ -90,3 +91,32 @@ def test_hostile_text_in_a_diagnostic_is_data():
     text = 'model m "</script><img src=x onerror=alert(1)>"\nblock x: dynamic(L_nope)\nchain { x <- 0 }\n'
     result = json.loads(playground.check(text).json)
     assert result["diagnostics"]  # JSON strings: the page shows them with textContent, never as markup
+
+
+LINK_CHECK = """
+const {encodeModel, decodeModel, MOST_BYTES} = await import(process.argv[2]);
+const text = process.argv[3];
+const hash = await encodeModel(text);
+const back = await decodeModel(hash);
+const bomb = await encodeModel("#".repeat(MOST_BYTES + 1));
+let refused = null;
+try { await decodeModel(bomb); } catch (error) { refused = `${error.name}: ${error.message}`; }
+process.stdout.write(JSON.stringify({hash: hash.slice(0, 4), back, bombLength: bomb.length, refused,
+                                     other: await decodeModel("x=1")}));
+"""
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="node is not installed")
+def test_the_link_holds_the_model_and_refuses_one_that_unpacks_past_the_limit(tmp_path):
+    """web/src/link.js under node (its CompressionStream, Blob and atob are the browser's): a model through
+    the page's address and back, and a 40 kB link that would unpack to 4 MB of text refused as it unpacks."""
+    script = tmp_path / "link_check.mjs"
+    script.write_text(LINK_CHECK)
+    text = (MODELS / "engine.pog").read_text() + "# 𝄞 é\n"
+    done = subprocess.run(["node", str(script), str(ROOT / "web" / "src" / "link.js"), text], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout)
+    assert seen["hash"] == "src=" and seen["back"] == text and seen["other"] is None
+    assert seen["bombLength"] < 50_000 and seen["refused"] == "RangeError: the model in the link is larger than " \
+                                                               "4000000 bytes"
