@@ -112,8 +112,8 @@ def central_differences(rates, z0: np.ndarray, n: int) -> np.ndarray | None:
 
 
 # Past this many states the fastest mode comes from ARPACK on Jacobian-vector products (each two calls of
-# `rates`, linear in the model), not from the dense Jacobian's eigenvalues (n^2 memory, n^3 time: hours at
-# 12 500 states, 80 GB at 100 000).
+# `rates`, linear in the model), not from the dense Jacobian's eigenvalues (n^2 memory, n^3 time: 1.25 GB
+# at 12 500 states, 80 GB at 100 000).
 DENSE_MOST = 1000
 
 

@@ -2,8 +2,8 @@
 
 GCC's optimiser is superlinear in the length of a function: a 12 500-state
 ladder's right-hand side, its A and its L (each a straight run of one
-assignment per entry) took `gcc -O2` 517 s and 3.4 GB, where the same file
-at `-O0` takes 29 s.  A function whose body is a straight run of more than
+assignment per entry) took `gcc -O2` 517 s and 3.4 GB (docs/performance.md,
+`bench/c_compile.py`).  A function whose body is a straight run of more than
 `MOST` simple statements is rewritten here as parts of at most `MOST`
 statements each, `static` functions with the same parameters, called in turn.
 Its temporaries (`const double _c3 = ...;`) cross the parts in an array the
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import re
 
-MOST = 400  # statements per part: gcc -O2's time per statement is flat up to here
+MOST = 400  # statements per part (bench/c_compile.py: linear time per doubling with it)
 
 _SIGNATURE = re.compile(r"^(?P<head>(?:static )?(?:void|int|double) (?P<name>\w+)\()(?P<params>[^)]*)\)$")
 _TEMPORARY = re.compile(r"^const double (?P<name>_\w+) = (?P<value>.*);$")
