@@ -42,6 +42,9 @@ PARAMS = ('J_1', 'b_1', 'k_s', 'd_s', 'J_2', 'b_2')
 OUTPUTS = ('y_tau_m', 'y_tau_L', 'twist_rate')
 N_STATES = 3
 N_Z = 3
+# past 1000 states the matrices are scipy.sparse arrays of one point and the midpoint step solves them
+# sparsely (a dense one is 8 N_STATES^2 bytes)
+SPARSE = False
 # each state's nominal size (its initial value's magnitude at the defaults, 1 where that is 0): the adaptive
 # method's atol is relative to it
 NOMINAL = numpy.array([1.0, 1.0, 1.0], dtype=float)
@@ -269,10 +272,11 @@ def _not_finite(t, h, z, drive):
         if names:
             return f"{message}: input or parameter `{names[0]}` is not a number at t = {max(when, 0.0):.6g}"
         L = numpy.reshape(L_matrix(p_t), (N_STATES, N_STATES, -1))
+        diagonal = L[numpy.arange(N_STATES), numpy.arange(N_STATES)]
         for k in range(N_STATES):
-            if not (numpy.isfinite(L[k, k]).all() and (L[k, k] > 0).all()):
+            if not (numpy.isfinite(diagonal[k]).all() and (diagonal[k] > 0).all()):
                 return (f"{message}: the energy coefficient of `{STATES[k]}` (L[{k},{k}]) reaches "
-                        f"{float(numpy.min(L[k, k])):.3g} at t = {max(when, 0.0):.6g}; it must stay above zero")
+                        f"{float(numpy.min(diagonal[k])):.3g} at t = {max(when, 0.0):.6g}; it must stay above zero")
     return f"{message}: the step dt = {h:.6g} is probably above the stability limit of the method"
 
 

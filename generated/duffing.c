@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -351,10 +352,33 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
     /* each state's nominal size, the least a difference and a change are of: a flow that starts at 0 holds
        rounding (1e-20) after a step, and neither a difference of that nor a change relative to it means anything */
     static const double nominal[NZ] = { 1.0, 1.5 };
-    double um[NU], L[N * N], z1[NZ], r[NZ], shifted[NZ], r_shifted[NZ], J[NZ * NZ], dz[NZ], w[NZ], reach[NZ];
-    double zm[NZ], e[N], books[2], last[NZ] = {0.0}, scaled_dz[NZ], previous = INFINITY, change = INFINITY;
+    double um[NU], books[2], previous = INFINITY, change = INFINITY;
+    /* every array on the heap: a stack of 8 MB holds L and the Jacobian only to about 700 states */
+    double *L, *J, *z1, *r, *shifted, *r_shifted, *dz, *w, *reach, *zm, *e, *last, *scaled_dz;
     duffing_params pm;
     int i, j, iteration, converged = 0;
+    if (NZ > 1000) {
+        return -3; /* the dense system: 8 N^2 bytes, N^3/3 operations a solve */
+    }
+    L = malloc(sizeof(double) * ((size_t)N * N + (size_t)NZ * NZ + 11 * (size_t)NZ));
+    if (L == NULL) {
+        return -3;
+    }
+    J = L + (size_t)N * N;
+    z1 = J + (size_t)NZ * NZ;
+    r = z1 + NZ;
+    shifted = r + NZ;
+    r_shifted = shifted + NZ;
+    dz = r_shifted + NZ;
+    w = dz + NZ;
+    reach = w + NZ;
+    zm = reach + NZ;
+    e = zm + NZ;
+    last = e + NZ;
+    scaled_dz = last + NZ;
+    for (i = 0; i < NZ; ++i) {
+        last[i] = 0.0;
+    }
     for (i = 0; i < NZ; ++i) { /* each state's size: over the run when the caller keeps it, else its value */
         w[i] = size != NULL && size[i] > fabs(z[i]) ? size[i] : fabs(z[i]);
         reach[i] = w[i] > nominal[i] ? w[i] : nominal[i]; /* what a difference and a change are of */
@@ -384,6 +408,7 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
             dz[i] = -r[i];
         }
         if (pogc_solve(J, dz, NZ) != 0) {
+            free(L);
             return -1;
         }
         change = 0.0; /* of Newton's full step: a halved one (below) never makes a point look converged */
@@ -427,6 +452,7 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
         *stalled = change;
     }
     if (!converged && change > 1e-8) {
+        free(L);
         return -2;
     }
     pogc_power_variables(t + h / 2, z, z1, &pm, scheme, w, zm, e);
@@ -434,6 +460,7 @@ int duffing_step_implicit(double t, double h, double *z, const double *u, const 
     for (i = 0; i < NZ; ++i) {
         z[i] = z1[i];
     }
+    free(L);
     *dissipated = h * books[0];
     *supplied = h * books[1];
     return 0;

@@ -111,6 +111,9 @@ PARAMS = ('R_g', 'T', 'gamma', 'Pi_lin', 'B', 'l_1', 'l_2', 'r_c', 'V_i', 'V_e',
 OUTPUTS = ('y_alpha', 'y_burn', 'y_tau_load', 'y_P_amb', 'air_flow', 'speed_rpm', 'p_manifold', 'p_exhaust', 'torque', 'friction_torque', 'p_cylinder[0]', 'p_cylinder[1]', 'p_cylinder[2]', 'p_cylinder[3]', 'pumping_power')
 N_STATES = 15
 N_Z = 21
+# past 1000 states the matrices are scipy.sparse arrays of one point and the midpoint step solves them
+# sparsely (a dense one is 8 N_STATES^2 bytes)
+SPARSE = False
 # each state's nominal size (its initial value's magnitude at the defaults, 1 where that is 0): the adaptive
 # method's atol is relative to it
 NOMINAL = numpy.array([0.0009061571919650165, 0.02, 0.02, 0.02, 0.02, 5.436943151790099e-05, 5.436943151790099e-05, 5.436943151790099e-05, 5.436943151790099e-05, 1.7127349301099984e-05, 0.00017983716766154984, 1.7127349301099984e-05, 0.00017983716766154984, 0.0018126330004910787, 83.77580409572782, 1.0, 1.0, 0.00016270981836044986, 0.00016270981836044986, 0.00016270981836044986, 0.00016270981836044986], dtype=float)
@@ -1208,10 +1211,11 @@ def _not_finite(t, h, z, drive):
         if names:
             return f"{message}: input or parameter `{names[0]}` is not a number at t = {max(when, 0.0):.6g}"
         L = numpy.reshape(L_matrix(p_t), (N_STATES, N_STATES, -1))
+        diagonal = L[numpy.arange(N_STATES), numpy.arange(N_STATES)]
         for k in range(N_STATES):
-            if not (numpy.isfinite(L[k, k]).all() and (L[k, k] > 0).all()):
+            if not (numpy.isfinite(diagonal[k]).all() and (diagonal[k] > 0).all()):
                 return (f"{message}: the energy coefficient of `{STATES[k]}` (L[{k},{k}]) reaches "
-                        f"{float(numpy.min(L[k, k])):.3g} at t = {max(when, 0.0):.6g}; it must stay above zero")
+                        f"{float(numpy.min(diagonal[k])):.3g} at t = {max(when, 0.0):.6g}; it must stay above zero")
     return f"{message}: the step dt = {h:.6g} is probably above the stability limit of the method"
 
 

@@ -17,6 +17,11 @@ typedef struct {
     int count;
 } signal_set;
 
+/* what an implicit step that returns -3 says: its dense system does not fit */
+#define TOO_LARGE_FOR_DENSE "the %s method of the C simulator solves a dense system of 18 states, " \
+    "which it does only to 1000 states (or no memory was left): use rk4 or adaptive, or the " \
+    "Python target, which solves it sparsely"
+
 static double signal_value(const engine_signal *signal, double t)
 {
     long lo = 0, hi = signal->count;
@@ -475,8 +480,13 @@ int engine_run(const engine_params *params, const double *u, const double *z0,
             }
         } else {
             double supplied, dissipated;
-            if (engine_step_midpoint(t, h, z, base, &base_params, apply_signals, &set, &supplied,
-                      &dissipated) != 0) {
+            int status = engine_step_midpoint(t, h, z, base, &base_params, apply_signals, &set, &supplied,
+                      &dissipated);
+            if (status == -3) {
+                snprintf(message, (size_t)message_size, TOO_LARGE_FOR_DENSE, "midpoint");
+                return 2;
+            }
+            if (status != 0) {
                 snprintf(message, (size_t)message_size, "singular midpoint system at t = %.6g", t);
                 return 2;
             }

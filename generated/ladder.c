@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
 #include <string.h>
 
 static int pogc_solve(double *M, double *b, int n);
@@ -336,11 +337,28 @@ int ladder_step_midpoint(double t, double h, double *z, const double *u, const l
                                ladder_drive drive, void *context, double *supplied, double *dissipated)
 {
     enum { N = LADDER_N_STATES, NZ = LADDER_N_Z, NU = (LADDER_N_INPUTS > 0 ? LADDER_N_INPUTS : 1) };
-    double um[NU], L[N * N], A[N * N], B[N * NU], K[N * N], x1[N];
-    double mid[NZ], z1[NZ], next[NZ], dz[NZ], xm[N];
+    double um[NU];
+    /* every array on the heap: a stack of 8 MB holds L, A and K only to about 570 states */
+    double *L, *A, *K, *B, *x1, *xm, *mid, *z1, *next, *dz;
     ladder_params pm;
     int i, j, k, iteration;
     double energy_in = 0.0, energy_out = 0.0;
+    if (NZ > 1000) {
+        return -3; /* the dense system: 8 N^2 bytes, N^3/3 operations a solve */
+    }
+    L = malloc(sizeof(double) * (3 * (size_t)N * N + (size_t)N * NU + 2 * (size_t)N + 4 * (size_t)NZ));
+    if (L == NULL) {
+        return -3;
+    }
+    A = L + (size_t)N * N;
+    K = A + (size_t)N * N;
+    B = K + (size_t)N * N;
+    x1 = B + (size_t)N * NU;
+    xm = x1 + N;
+    mid = xm + N;
+    z1 = mid + NZ;
+    next = z1 + NZ;
+    dz = next + NZ;
     pogc_drive_at(t + h / 2, u, p, drive, context, um, &pm);
     ladder_L(&pm, L);
     ladder_rhs(t, z, um, &pm, dz);
@@ -364,6 +382,7 @@ int ladder_step_midpoint(double t, double h, double *z, const double *u, const l
             x1[i] = h * sum + h * drive_term;
         }
         if (pogc_solve(K, x1, N) != 0) {
+            free(L);
             return -1;
         }
         for (i = 0; i < N; ++i) {
@@ -412,6 +431,7 @@ int ladder_step_midpoint(double t, double h, double *z, const double *u, const l
     for (i = 0; i < NZ; ++i) {
         z[i] = z1[i];
     }
+    free(L);
     *supplied = h * energy_in;
     *dissipated = h * energy_out;
     return 0;

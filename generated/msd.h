@@ -55,7 +55,9 @@ void msd_power(double t, const double *z, const double *u, const msd_params *p, 
 void msd_step_rk4(double t, double h, double *z, const double *u, const msd_params *p,
                        msd_drive drive, void *context);
 /* One implicit midpoint step: (L - h/2 A_m) x1 = (L + h/2 A_m) x0 + h B u_m.  Stores the energy supplied
-   and dissipated over the step (with the same A_m, so the balance closes); returns 0, or -1 if singular. */
+   and dissipated over the step (with the same A_m, so the balance closes); returns 0, -1 if singular, or -3
+   where the dense system does not fit: past 1000 states (8 N^2 bytes, N^3/3 operations a solve) or
+   when no memory is left. */
 int msd_step_midpoint(double t, double h, double *z, const double *u, const msd_params *p,
                             msd_drive drive, void *context, double *supplied, double *dissipated);
 

@@ -59,14 +59,16 @@ void orifice_eq6_power(double t, const double *z, const double *u, const orifice
 void orifice_eq6_step_rk4(double t, double h, double *z, const double *u, const orifice_eq6_params *p,
                                orifice_eq6_drive drive, void *context);
 /* One implicit midpoint step: (L - h/2 A_m) x1 = (L + h/2 A_m) x0 + h B u_m.  Stores the energy supplied
-   and dissipated over the step (with the same A_m, so the balance closes); returns 0, or -1 if singular. */
+   and dissipated over the step (with the same A_m, so the balance closes); returns 0, -1 if singular, or -3
+   where the dense system does not fit: past 1000 states (8 N^2 bytes, N^3/3 operations a solve) or
+   when no memory is left. */
 int orifice_eq6_step_midpoint(double t, double h, double *z, const double *u, const orifice_eq6_params *p,
                                     orifice_eq6_drive drive, void *context, double *supplied, double *dissipated);
 /* One implicit step of a nonlinear model, solved by Newton's method (finite-difference Jacobian): scheme 0
    the midpoint rule, 1 the discrete gradient (the energy balance closes to rounding).  `size` (or NULL):
    each state's size so far in the run, which its tests are relative to.  Returns 0, -1 if the Jacobian is
    singular, -2 if Newton does not converge (*worst is then the state that still moves, *stalled its last
-   change relative to its size). */
+   change relative to its size), -3 where the dense system does not fit (as for the midpoint step). */
 int orifice_eq6_step_implicit(double t, double h, double *z, const double *u, const orifice_eq6_params *p,
                                     orifice_eq6_drive drive, void *context, int scheme, const double *size,
                                     double *supplied, double *dissipated, int *worst, double *stalled);

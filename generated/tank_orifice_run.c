@@ -17,6 +17,11 @@ typedef struct {
     int count;
 } signal_set;
 
+/* what an implicit step that returns -3 says: its dense system does not fit */
+#define TOO_LARGE_FOR_DENSE "the %s method of the C simulator solves a dense system of 1 states, " \
+    "which it does only to 1000 states (or no memory was left): use rk4 or adaptive, or the " \
+    "Python target, which solves it sparsely"
+
 static double signal_value(const tank_orifice_signal *signal, double t)
 {
     long lo = 0, hi = signal->count;
@@ -484,6 +489,11 @@ int tank_orifice_run(const tank_orifice_params *params, const double *u, const d
             int worst = 0, status = tank_orifice_step_implicit(t, h, z, base, &base_params, apply_signals, &set,
                             method == TANK_ORIFICE_GRADIENT, size, &supplied, &dissipated, &worst,
                             &stalled);
+            if (status == -3) {
+                snprintf(message, (size_t)message_size, TOO_LARGE_FOR_DENSE,
+                         method == TANK_ORIFICE_GRADIENT ? "gradient" : "midpoint");
+                return 2;
+            }
             if (status == -2) {
                 snprintf(message, (size_t)message_size, "Newton's method did not converge in the %s step at "
                          "t = %.6g (h = %.3g): state `%s` still changes by %.2g of its size after 50 iterations "

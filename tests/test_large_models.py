@@ -106,3 +106,100 @@ def test_products_find_the_largest_eigenvalue_of_a_sparse_matrix():
     wanted = float(np.abs(np.linalg.eigvals(matrix)).max())
     found = largest_by_products(lambda z: matrix @ z[:n], np.ones(n + 1), n)
     assert found is not None and abs(found - wanted) <= 1e-4 * wanted
+
+
+COUPLED = ('model coupled "two stores with a full L, one kinematic state"\nparam M: positive = 0.5\n'
+           'param w: positive = 3\ninput u = 1\n'
+           'block x[2]: dynamic(L = [2, M; M, 1], R = [1, -w; w, 1])\nblock k: connection([1; 0.5])\n'
+           'chain { u -> (1) k (2) x (3) <- 0 }\n')
+
+
+def _sparse(monkeypatch, tmp_path, most: int = 1) -> None:
+    """Every model past the dense bound: a simulator cache of its own (its key is the model's, not the bound)."""
+    from pogc.running import runtime
+    from pogc.targets import codegen
+
+    monkeypatch.setattr(codegen, "DENSE_MOST", most)
+    monkeypatch.setattr(runtime, "DENSE_MOST", most)
+    monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
+
+
+def _model(source: str):
+    if source.endswith(".pog"):
+        return pogc.load(MODELS / source)
+    return pogc.compile_source(source, "model.pog")
+
+
+@pytest.mark.parametrize("source", ["rlc.pog", "engine.pog", "ladder.pog", COUPLED])
+def test_the_sparse_python_simulator_runs_as_the_dense_one(monkeypatch, tmp_path, source):
+    """#50 item 4: past DENSE_MOST states the Python target's matrices are scipy.sparse and its midpoint step
+    solves them with SuperLU; it runs as the dense module does (a full L, a kinematic state, a modulated A,
+    a batch), to rounding of what moves."""
+    dense_model = _model(source)
+    params = [{}, {record.name: 1.5 * float(record.default) for record in dense_model.param_records[:1]}]
+    runs = {m: pogc.simulate(dense_model, "python", 0.02, 1e-4, m, every=20) for m in ("rk4", "midpoint", "adaptive")}
+    batch = pogc.simulate_batch(dense_model, "python", 0.02, 1e-4, "midpoint", params=params, every=20)
+    _sparse(monkeypatch, tmp_path)
+    model = _model(source)
+    module = pogc.running.simulation.load_simulator(model)
+    assert module.SPARSE and hasattr(module.L_matrix(module.params()), "tocsc")
+    for method, run in runs.items():
+        sparse = pogc.simulate(model, "python", 0.02, 1e-4, method, every=20)
+        moved = np.ptp(run.data[:, 1:1 + len(model.states)], axis=0).max()
+        assert moved > 0, "nothing moved"
+        assert np.abs(sparse.data - run.data).max() <= 1e-9 * max(moved, np.abs(run.data).max()), method
+    again = pogc.simulate_batch(model, "python", 0.02, 1e-4, "midpoint", params=params, every=20)
+    for k in range(len(params)):
+        assert np.abs(again.run(k).data - batch.run(k).data).max() <= 1e-9 * np.abs(batch.run(k).data).max()
+    assert not np.array_equal(batch.run(0).data, batch.run(1).data)
+
+
+def test_a_sparse_matrix_is_of_one_point(monkeypatch, tmp_path):
+    _sparse(monkeypatch, tmp_path)
+    module = pogc.running.simulation.load_simulator(_model(COUPLED))
+    p = module.params()
+    assert module.L_matrix(p).toarray().tolist() == [[2.0, 0.5], [0.5, 1.0]]
+    with pytest.raises(ValueError, match="sparse, of one point"):
+        module.A_matrix(0.0, np.zeros((module.N_Z, 3)), p)
+
+
+def test_past_the_dense_bound_the_implicit_steps_of_a_nonlinear_python_model_are_refused(monkeypatch, tmp_path):
+    _sparse(monkeypatch, tmp_path)
+    model = pogc.load(MODELS / "duffing.pog")
+    for method in ("midpoint", "gradient"):
+        with pytest.raises(pogc.PogError, match="dense Jacobian") as error:
+            pogc.simulate(model, "python", 0.01, 1e-3, method)
+        assert error.value.diagnostics[0].code == "P502"
+    assert np.isfinite(pogc.simulate(model, "python", 0.01, 1e-3, "rk4").data).all()
+
+
+@needs_cc
+def test_past_the_dense_bound_the_c_implicit_steps_are_refused_and_the_library_says_so(monkeypatch, tmp_path):
+    """The runtime refuses before the run (P502); a caller of the library that asks anyway gets -3 and the
+    reason, not a stack overflow."""
+    from pogc.targets import codegen
+
+    _sparse(monkeypatch, tmp_path)
+    model = pogc.load(MODELS / "rlc.pog")
+    with pytest.raises(pogc.PogError, match="only to 1 states") as error:
+        pogc.simulate(model, "c", 0.01, 1e-3, "midpoint")
+    assert error.value.diagnostics[0].code == "P502"
+    from pogc.running import runtime
+
+    monkeypatch.setattr(runtime, "DENSE_MOST", 1000)  # the runtime lets it through: the library answers
+    assert codegen.DENSE_MOST == 1
+    with pytest.raises(pogc.PogError, match="which it does only to 1 states"):
+        pogc.simulate(_model(COUPLED.replace("coupled", "coupled_c")), "c", 0.01, 1e-3, "midpoint")
+
+
+@needs_cc
+def test_the_c_implicit_step_of_a_thousand_states_runs_off_the_stack():
+    """#50 item 4: the dense implicit steps keep their matrices on the heap; at 1 000 states they were 24 MB
+    of stack, past the 8 MB a thread has, and the run died of a segmentation fault."""
+    from support.networks import lc_ladder
+
+    model = pogc.compile_source(lc_ladder(1000), "ladder.pog")
+    c = pogc.simulate(model, "c", 3e-3, 1e-3, "midpoint")
+    python = pogc.simulate(model, "python", 3e-3, 1e-3, "midpoint")
+    moved = np.ptp(python.data[:, 1:1001], axis=0).max()
+    assert moved > 0 and np.abs(c.data - python.data).max() <= 1e-9 * np.abs(python.data).max()

@@ -21,6 +21,7 @@ from pogc.ground.display import shown
 from pogc.ground.methods import METHODS, scheme_for
 from pogc.ground.writer import CSV_BOOKS as BOOKS  # noqa: F401 - the energy books, every trajectory's last columns
 from pogc.ground.writer import header_with_units
+from pogc.targets.codegen import DENSE_MOST
 
 if TYPE_CHECKING:
     from pogc.running.signals import Signal
@@ -111,10 +112,9 @@ def central_differences(rates, z0: np.ndarray, n: int) -> np.ndarray | None:
     return jacobian if np.isfinite(jacobian).all() else None
 
 
-# Past this many states the fastest mode comes from ARPACK on Jacobian-vector products (each two calls of
-# `rates`, linear in the model), not from the dense Jacobian's eigenvalues (n^2 memory, n^3 time: 1.25 GB
-# at 12 500 states, 80 GB at 100 000).
-DENSE_MOST = 1000
+# Past DENSE_MOST states (the targets' bound on dense matrices) the fastest mode comes from ARPACK on
+# Jacobian-vector products (each two calls of `rates`, linear in the model), not from the dense Jacobian's
+# eigenvalues (n^2 memory, n^3 time: 1.25 GB at 12 500 states, 80 GB at 100 000).
 
 
 def largest_by_products(rates, z0: np.ndarray, n: int) -> float | None:
@@ -165,6 +165,12 @@ def jacobian_step_limit(rates, z0: np.ndarray, n: int) -> float | None:
             return None
     largest = float(np.max(np.abs(eigenvalues)))
     return RK4_REACH / largest if np.isfinite(largest) and largest > 0 else None
+
+
+def too_large_for_dense(what: str, n_z: int, hint: str) -> PogError:
+    """A method refused for a model past `DENSE_MOST` states: `what` it would solve, what to use instead."""
+    return PogError([Diagnostic("P502", f"{what} of the {n_z:_} states, which it does only to {DENSE_MOST:_} "
+                                f"states ({8 * n_z ** 2 / 1e9:.3g} GB a matrix here)", None, hints=(hint,))])
 
 
 def rk4_warning(name: str, method: str, dt: float, limit: float | None, nonlinear: bool = False) -> str | None:
@@ -401,6 +407,10 @@ class Library:
                                        f"positive atol, not rtol={rtol:g}, atol={atol:g}", None,
                                        hints=("a relative tolerance below 100 times the machine epsilon cannot be "
                                               "met in double precision",))])
+        if method in ("midpoint", "gradient") and self.n_z > DENSE_MOST:
+            raise too_large_for_dense(f"the {method} method of the C simulator solves a dense system", self.n_z,
+                                      "use --method rk4 or adaptive, or --target python, whose midpoint method "
+                                      "solves a linear model's system sparsely")
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=float)))
         runs = p.shape[0]
         if p.shape[1] != self.n_params:

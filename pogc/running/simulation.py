@@ -21,6 +21,7 @@ from pogc.compiler.model import Model
 from pogc.ground import cache, toolchain
 from pogc.ground.diagnostics import PogError
 from pogc.ground.methods import scheme_for
+from pogc.running import runtime
 from pogc.running.runtime import (  # what a run gives back, re-exported: pogc.running.simulation is where users look
     ATOL,
     BOOKS,
@@ -389,6 +390,10 @@ def scheme(model: Model, method: str) -> str:
 
 def _python_run(model: Model, module, t_end: float, dt: float, method: str, signals: dict, every: int, p,
                 progress=None, rtol: float = RTOL, atol: float = ATOL, initial: np.ndarray | None = None):
+    n_z = len(model.z)
+    if model.is_nonlinear_model and method in ("midpoint", "gradient") and n_z > runtime.DENSE_MOST:
+        raise runtime.too_large_for_dense(f"the {method} method of a nonlinear model solves Newton's dense "
+                                          "Jacobian", n_z, "use --method rk4 or adaptive")
     try:
         return module.simulate(t_end, dt, scheme(model, method), p=p, signals=signals, every=every,
                                progress=progress, rtol=rtol, atol=atol, z0=initial)
