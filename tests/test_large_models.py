@@ -203,3 +203,34 @@ def test_the_c_implicit_step_of_a_thousand_states_runs_off_the_stack():
     python = pogc.simulate(model, "python", 3e-3, 1e-3, "midpoint")
     moved = np.ptp(python.data[:, 1:1001], axis=0).max()
     assert moved > 0 and np.abs(c.data - python.data).max() <= 1e-9 * np.abs(python.data).max()
+
+
+def test_a_long_sum_outside_c_is_accumulated_in_partial_sums_in_its_order():
+    from pogc.targets import codegen
+
+    partials: list[tuple[str, str]] = []
+    terms = [f"t{k}" for k in range(450)]
+    last = codegen._accumulated(terms, lambda term: "-x" if term == "t200" else term, "_c_s", partials)
+    assert [name for name, _ in partials] == ["_c_s0", "_c_s1"]
+    assert partials[0][1] == " + ".join(terms[:200])
+    assert partials[1][1].startswith("_c_s0 - x + t201 + ") and partials[1][1].endswith(" + t399")
+    assert last == "_c_s1 + " + " + ".join(terms[400:])
+
+
+@pytest.mark.parametrize("stem", ["engine", "engine_full"])
+def test_the_partial_sums_compute_what_the_whole_sum_did(monkeypatch, tmp_path, stem):
+    """#50 item 4: Python's compiler recurses once per `+` of a sum, and a 12 500-state model's energy
+    overflowed it (RecursionError while importing its module); the sums are now accumulated SUM_MOST terms
+    at a time.  With SUM_MOST = 3 every book is, the runs equal bit for bit."""
+    from pogc.targets import codegen
+
+    model = pogc.load(MODELS / f"{stem}.pog")
+    whole = pogc.simulate(model, "python", 0.01, 1e-4, "rk4", every=10)
+    monkeypatch.setattr(codegen, "SUM_MOST", 3)
+    monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
+    model = pogc.load(MODELS / f"{stem}.pog")
+    text = pogc.generate(model, ["python"])[f"{model.name}_sim.py"]
+    assert "_c_s0 = " in text
+    parts = pogc.simulate(model, "python", 0.01, 1e-4, "rk4", every=10)
+    assert np.ptp(whole.data[:, -5], axis=0) > 0, "no energy moved"
+    assert np.array_equal(parts.data, whole.data)

@@ -302,6 +302,7 @@ class _Reduced:
     expressions: tuple[sp.Expr, ...]
     spans: tuple[tuple[int, int, bool], ...]  # per expression: first entry, count, is a Terms
     parts: dict  # a sum or product -> (the shared sum or product of some of its operands, those operands)
+    prefix: str = "_c"  # of its temporaries' names
 
 
 # The temporaries' prefix per block: `L` is printed in the same function as `f` (the rhs), so its
@@ -410,7 +411,14 @@ def _reduce(expressions: list, inline, prefix: str = "_c") -> _Reduced:
             placed.add(node)
             values.append(node)
     return _Reduced(tuple((f"{prefix}{k}", value) for k, value in enumerate(values)), tuple(flat), tuple(spans),
-                    pieces)
+                    pieces, prefix)
+
+
+# The most terms a sum is printed with in one expression outside C.  Python's compiler recurses once per
+# operator of `a + b + ...` (a sum of 12 500 terms overflows its stack); past this the sum is accumulated in
+# temporaries of SUM_MOST terms each, in its order, so it rounds as the one expression would.  (The C
+# target's long sums are cut by `chunks`, after printing.)
+SUM_MOST = 200
 
 
 def _print(block: _Reduced, language: str, mapping: dict) -> Code:
@@ -418,10 +426,33 @@ def _print(block: _Reduced, language: str, mapping: dict) -> Code:
              **{value: (k, name) for k, (name, value) in enumerate(block.temporaries)}}
     printer = _printer(language, names, block.parts)
     flat = block.expressions
-    results = tuple(sum_text(flat[start:start + count], printer.text) if is_sum else printer.text(flat[start])
-                    for start, count, is_sum in block.spans)
+    partials: list[tuple[str, str]] = []
+    results = []
+    for start, count, is_sum in block.spans:
+        if not is_sum:
+            results.append(printer.text(flat[start]))
+        elif language == "c" or count <= SUM_MOST:
+            results.append(sum_text(flat[start:start + count], printer.text))
+        else:
+            results.append(_accumulated(flat[start:start + count], printer.text, f"{block.prefix}_s", partials))
     temporaries = [(name, printer.text(value, k)) for k, (name, value) in enumerate(block.temporaries)]
-    return Code(_used(temporaries, results), results)
+    read = tuple(results) + tuple(text for _, text in partials)  # the partial sums read temporaries too
+    return Code(_used(temporaries, read) + tuple(partials), tuple(results))
+
+
+def _accumulated(terms, print_term, stem: str, partials: list[tuple[str, str]]) -> str:
+    """A long sum as partial sums of `SUM_MOST` terms, each the previous one plus the next terms (appended to
+    `partials`, named `stem` and a number); the last partial sum plus the last terms is returned."""
+    total = ""
+    for first in range(0, len(terms), SUM_MOST):
+        text = sum_text(terms[first:first + SUM_MOST], print_term)
+        if total:
+            text = total + (" - " + text[1:] if text.startswith("-") else " + " + text)
+        if first + SUM_MOST >= len(terms):
+            return text
+        total = f"{stem}{len(partials)}"
+        partials.append((total, text))
+    return total or "0"
 
 
 _NAME = re.compile(r"(?<![\w>.])_[a-z]\d+\b")  # a temporary, not a parameter `p->_c1`
