@@ -11,9 +11,9 @@ arithmetic on sparse entries; no whole-matrix `simplify`.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from types import MappingProxyType
 
 import sympy as sp
@@ -154,9 +154,15 @@ class StateSpace:
     kinematic: tuple[tuple[sp.Symbol, sp.Expr], ...]
     initial: tuple[sp.Expr, ...]
     kinematic_initial: tuple[sp.Expr, ...]
-    sections: tuple[SectionSignals, ...]
+    # the signals of every section, made when first read (by the report): two sums per section that a
+    # derivation, a simulator or a diagram does not need
+    section_maker: Callable[[], tuple[SectionSignals, ...]] = field(compare=False, repr=False)
     static_outputs: tuple[tuple[str, sp.ImmutableMatrix], ...]
     nonlinear: Nonlinear | None = None  # None: a linear model, whose books are the quadratic forms above
+
+    @cached_property
+    def sections(self) -> tuple[SectionSignals, ...]:
+        return self.section_maker()
 
     # The quadratic forms are kept as terms in the order of the states so that printers can write a
     # sum of 10 000 terms as it is, without sympy's term ordering (quadratic in the number of symbols).
@@ -244,13 +250,22 @@ def _symbols(name: str, dim: int) -> tuple[sp.Symbol, ...]:
     return tuple(sp.Symbol(f"{name}[{k}]", real=True) for k in range(dim))
 
 
+@lru_cache(maxsize=64)
 def _identity(n: int) -> sp.ImmutableMatrix:
+    """Immutable, so one per size serves every element: building a sympy matrix costs more than the sums it
+    takes part in (a fifth of a ladder's derivation went into identities)."""
     return sp.ImmutableMatrix(sp.eye(n))
+
+
+@lru_cache(maxsize=4096)
+def _negative(coefficient: sp.ImmutableMatrix) -> sp.ImmutableMatrix:
+    """-coefficient, remembered: a model's coefficients repeat (identities, a cell's gains, `cell * N`)."""
+    return -coefficient
 
 
 def _add_into(total: Form, form: Form, sign: int = 1) -> None:
     for key, coefficient in form.items():
-        term = coefficient if sign == 1 else -coefficient
+        term = coefficient if sign == 1 else _negative(coefficient)
         total[key] = total[key] + term if key in total else term
 
 
@@ -322,6 +337,7 @@ class _Deriver:
         self.upper_memo: dict[str, Form] = {}
         self.lower_memo: dict[str, Form] = {}
         self.active: set[tuple[str, str]] = set()
+        self.smallest_memo: dict[sp.MatrixBase, float | None] = {}
         self.dims = {s.label: s.dim for s in graph.sections}
         self.laws = {b.name for b in self.model.blocks if b.arg("law") is not None}
         self.input_symbols = [s for i in self.model.inputs for s in i.symbols]
@@ -334,7 +350,8 @@ class _Deriver:
         if element.is_source:
             if element.name == "0":
                 return {}
-            return {("u", element.name): sp.ImmutableMatrix(_identity(dim) * element.sign)}
+            identity = _identity(dim)
+            return {("u", element.name): identity if element.sign == 1 else _negative(identity)}
         if element.name in self.laws:  # a static block with a law sends its output, kept as a symbol
             return {("n", element.name): _identity(dim)}
         return SENDS[element.kind](element, dim)
@@ -492,24 +509,44 @@ class _Deriver:
 
     def check_energy_coefficient(self, block: Block, matrix: sp.MatrixBase, defaults) -> None:
         argument = block.required("L")
-        # where every simulation starts: the defaults, t = 0 and the initial state
-        numeric = substitute(matrix, self.starting_point).xreplace(defaults)
-        if numeric.free_symbols:
+        smallest = self._smallest_at_start(matrix, defaults)
+        if smallest is None:
             return
-        if not all(_finite_real(entry) for entry in numeric):
+        if math.isnan(smallest):
             self.sink.error("P403", f"energy {'coefficient' if block.dim == 1 else 'matrix'} of `{block.name}` is "
                             "not a finite real number at the defaults", argument.span, "not finite",
                             ["an energy coefficient (inductance, capacity, mass, inertia) is a positive number: "
                              "check the expression and the parameters' values"])
-            return
-        smallest = _smallest_eigenvalue(numeric)
-        if smallest <= 0:
+        elif smallest <= 0:
             shown = f"{smallest:g}" if block.dim == 1 else f"has eigenvalue {smallest:g}"
             message = (f"energy coefficient of `{block.name}` is {shown} at the defaults"
                        if block.dim == 1 else f"energy matrix of `{block.name}` {shown} at the defaults")
             self.sink.error("P403", message + "; it must be positive", argument.span, "not positive",
                             ["an energy coefficient (inductance, capacity, mass, inertia) is positive: "
                              "check the sign and the parameter's value"])
+
+    def _smallest_at_start(self, matrix: sp.MatrixBase, defaults) -> float | None:
+        """The smallest eigenvalue of an energy matrix where every simulation starts (the defaults, t = 0, the
+        initial state); NaN where it is not finite and real there, None where it is not a number there.
+        Remembered by the matrix: the cells of `cell * N` share theirs."""
+        found = self.smallest_memo.get(matrix, False)
+        if found is not False:
+            return found
+        entry = matrix[0, 0] if matrix.shape == (1, 1) else None
+        if entry is not None and entry.is_Symbol and entry not in self.starting_point and entry in defaults \
+                and defaults[entry].is_Number:  # a parameter (an inductance, a capacity): its value
+            value = float(defaults[entry])
+            found = self.smallest_memo[matrix] = value if math.isfinite(value) else math.nan
+            return found
+        numeric = substitute(matrix, self.starting_point).xreplace(defaults)
+        if numeric.free_symbols:
+            found = None
+        elif not all(_finite_real(entry) for entry in numeric):
+            found = math.nan
+        else:
+            found = _smallest_eigenvalue(numeric)
+        self.smallest_memo[matrix] = found
+        return found
 
     def check_starting_values(self) -> None:
         """Every input's default and every initial state is a finite real number at the defaults (P405): each
@@ -738,7 +775,9 @@ class _Deriver:
                                       for c_row, d_row, extra in zip(C.by_row, D.by_row, y_extra)])
         kinematic, kinematic_initial = self._kinematic()
         initial = tuple(value for b in layout.blocks for value in _initial_entries(self.model.block(b.name)))
-        sections = tuple(self.section_signals(section.label, layout) for section in self.graph.sections)
+        def sections() -> tuple[SectionSignals, ...]:
+            return tuple(self.section_signals(section.label, layout) for section in self.graph.sections)
+
         static_outputs = tuple((name, self.to_vector(form, layout, self.model.block(name).dim))
                                for name, form in layout.statics.items())
         nonlinear = self._nonlinear(layout, assembly, stores, y_extra)
@@ -925,12 +964,19 @@ def _split(n: int, entries) -> tuple[Sparse, Sparse]:
     """A_s = (A + A')/2 and A_w = (A - A')/2, entry by entry, exactly."""
     symmetric, skew = {}, {}
     for (i, j) in set(entries) | {(j, i) for (i, j) in entries}:
-        a, b = entries.get((i, j), sp.Integer(0)), entries.get((j, i), sp.Integer(0))
-        s, w = HALF * (a + b), HALF * (a - b)
-        if s != 0 and sp.expand(s) == 0:
-            s = sp.Integer(0)
-        if w != 0 and sp.expand(w) == 0:
-            w = sp.Integer(0)
+        a, b = entries.get((i, j), ZERO), entries.get((j, i), ZERO)
+        if i == j:  # (a + a)/2 is a, (a - a)/2 is 0
+            s, w = a, ZERO
+        elif b is ZERO or a is ZERO:  # a + 0 and a - 0 are a: one product, not two sums and two products
+            s = HALF * (a if b is ZERO else b)
+            w = s if b is ZERO else -s
+        else:
+            s, w = HALF * (a + b), HALF * (a - b)
+        # a number is zero or not as it stands; a sum may be zero only once expanded
+        if s != 0 and not s.is_Number and sp.expand(s) == 0:
+            s = ZERO
+        if w != 0 and not w.is_Number and sp.expand(w) == 0:
+            w = ZERO
         if s != 0:
             symmetric[(i, j)] = s
         if w != 0:
@@ -939,6 +985,7 @@ def _split(n: int, entries) -> tuple[Sparse, Sparse]:
 
 
 ONE = sp.Integer(1)
+ZERO = sp.Integer(0)
 
 
 def _quadratic_terms(entries: Mapping, states, scale: sp.Expr = ONE) -> tuple[sp.Expr, ...]:
@@ -951,9 +998,12 @@ def _quadratic_terms(entries: Mapping, states, scale: sp.Expr = ONE) -> tuple[sp
     for (i, j), value in sorted(entries.items()):
         if i > j and (j, i) in entries:
             continue  # added with (j, i)
-        term = scale * value * states[i] * states[j]
+        # one product of the factors, as the chain of products would give it (sympy's canonical form)
+        pair = (sp.Pow(states[i], 2),) if i == j else (states[i], states[j])
+        term = sp.Mul(value if scale is ONE else scale * value, *pair)
         if i != j and (j, i) in entries:
-            term = sp.Add(term, scale * entries[(j, i)] * states[j] * states[i])
+            term = sp.Add(term, sp.Mul(entries[(j, i)] if scale is ONE else scale * entries[(j, i)], states[j],
+                                       states[i]))
         if term != 0:
             terms.append(term)
     return tuple(terms)
