@@ -26,6 +26,7 @@ it would be on a quiet one (the floor takes 0.36-0.48 s there).
     python bench/derive_ladder.py --no-all 1000      # skip `gen --target all`
     python bench/derive_ladder.py --composed --no-all   # models/ladder.pog --set N=n/2 (subsystems, imports,
                                                         # `cell * N`): the composed path, n states
+    python bench/derive_ladder.py --processes-only 6250 12500 25000 50000 100000   # the whole processes only
 
 pogc's bytecode is compiled first, as an install does.  Start-up (`pogc check`
 against the imports it cannot avoid) is `bench/startup.py`.
@@ -158,6 +159,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("sizes", type=int, nargs="*", default=[625, 1250, 2500, 5000, 10000])
     parser.add_argument("--no-all", action="store_true", help="skip `pogc gen --target all`")
+    parser.add_argument("--processes-only", action="store_true",
+                        help="only the whole processes (derive, gen c, gen all): no in-process compile, unit "
+                             "check or baseline, which take three more compilations a size")
     parser.add_argument("--composed", action="store_true",
                         help="models/ladder.pog with --set N=n/2 (the composed path) instead of a flat ladder")
     args = parser.parse_args()
@@ -178,27 +182,32 @@ def main() -> None:
             options = limit_options(n)
             if args.composed:
                 path, options = COMPOSED, options + ["--set", f"N={n // 2}"]
-            elapsed, states, nonzeros = compile_time(n, args.composed)
-            units = unit_check_time(n, args.composed)
-            by_hand = baseline(n)
+            if args.processes_only:
+                elapsed = units = by_hand = math.nan
+                states, nonzeros = n, 0  # counted in process only
+            else:
+                elapsed, states, nonzeros = compile_time(n, args.composed)
+                units = unit_check_time(n, args.composed)
+                by_hand = baseline(n)
             floor = statistics.median(run(FLOOR)[0] for _ in range(3))
             derive = run([*POGC, "derive", str(path), *options])
             gen_c = run([*POGC, "gen", str(path), "--target", "c", "-o", f"{scratch}/c{n}", *options])
-            line = (f"{states:>7} {nonzeros:>9} {elapsed:>12.2f} {by_hand:>12.2f} {elapsed / by_hand:>6.2f} "
+            line = (f"{states:>7} {nonzeros or '-':>9} {elapsed:>12.2f} {by_hand:>12.2f} {elapsed / by_hand:>6.2f} "
                     f"{derive[0]:>11.2f} {derive[1]:>6.0f} {gen_c[0]:>10.2f} {gen_c[1]:>6.0f} "
                     f"{gen_c[0] / derive[0]:>10.2f} {floor:>9.3f} {derive[0] / floor:>15.1f} {gen_c[0] / floor:>14.1f} "
                     f"{units:>9.3f}")
             every = None
             if not args.no_all:
                 every = run([*POGC, "gen", str(path), "--target", "all", "-o", f"{scratch}/all{n}", *options])
-                line += f" {every[0]:>12.2f} {every[1]:>6.0f} {1e6 * every[0] / nonzeros:>6.0f}"
+                per_nonzero = 1e6 * every[0] / nonzeros if nonzeros else math.nan
+                line += f" {every[0]:>12.2f} {every[1]:>6.0f} {per_nonzero:>6.0f}"
             print(line, flush=True)
             rows.append((n, derive[0], gen_c[0], every[0] if every else None, units))
     if len(rows) < 2:
         return
     for column, label in ((1, "pogc derive"), (2, "pogc gen --target c"), (3, "pogc gen --target all"),
                           (4, "the unit check (read_units + check_units)")):
-        if rows[0][column] is None:
+        if rows[0][column] is None or math.isnan(rows[0][column]):
             continue
         ratios = [f"{b[column] / a[column]:.2f}" for a, b in zip(rows, rows[1:])]
         exponent = fitted_exponent([r[0] for r in rows], [r[column] for r in rows])

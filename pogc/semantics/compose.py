@@ -23,7 +23,7 @@ from __future__ import annotations
 import os
 import stat
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from pogc.ground.diagnostics import Diagnostic, DiagnosticSink, PogError, Span
@@ -131,7 +131,7 @@ class _Composer:
                 if header is None or body is None:
                     self.sink.error("P209", "`end` without a subsystem", statement.span, "nothing to end")
                     continue
-                self.define(scope, replace(header, body=tuple(body)))
+                self.define(scope, ast.replaced(header, body=tuple(body)))
                 header, body = None, None
             elif body is not None:
                 if isinstance(statement, BODY_STATEMENTS):
@@ -421,14 +421,14 @@ class _Composer:
                 sections.extend(spine.sections[1:-1])
                 sections.append(chain.sections[k + 1])
             elif block.id in instances:
-                pieces.append(replace(chain, left=left, sections=tuple(sections), blocks=tuple(blocks), right=None))
+                pieces.append(ast.replaced(chain, left=left, sections=tuple(sections), blocks=tuple(blocks), right=None))
                 sections, blocks, left = [chain.sections[k + 1]], [], None
             else:
                 blocks.append(block)
                 sections.append(chain.sections[k + 1])
-        pieces.append(replace(chain, left=left, sections=tuple(sections), blocks=tuple(blocks), right=chain.right))
+        pieces.append(ast.replaced(chain, left=left, sections=tuple(sections), blocks=tuple(blocks), right=chain.right))
         kept = [p for p in pieces if p.blocks or p.left is not None or p.right is not None]
-        return [replace(p, name=chain.name if k == 0 else None) for k, p in enumerate(kept)]
+        return [ast.replaced(p, name=chain.name if k == 0 else None) for k, p in enumerate(kept)]
 
     def unroll(self, statements: list[ast.Statement]) -> list[ast.Statement]:
         """`cell * N` as N copies of `cell`'s declaration in series."""
@@ -450,7 +450,7 @@ class _Composer:
         for statement in statements:
             if isinstance(statement, ast.BlockDecl) and statement.name.id in repeated:
                 for k in range(1, counts.get(statement.name.id, 0) + 1):
-                    result.append(replace(statement, name=replace(statement.name, id=f"{statement.name.id}_{k}")))
+                    result.append(ast.replaced(statement, name=ast.replaced(statement.name, id=f"{statement.name.id}_{k}")))
             elif isinstance(statement, ast.ChainDecl):
                 result.append(self.unrolled_chain(statement, counts))
             else:
@@ -474,7 +474,7 @@ class _Composer:
                 blocks.append(ast.Name(name, block.name.span))
                 sections.append(chain.sections[k + 1] if copy == n else
                                  ast.SectionRef(f"{name}|{block.name.id}_{copy + 1}", block.span))
-        return replace(chain, sections=tuple(sections), blocks=tuple(blocks))
+        return ast.replaced(chain, sections=tuple(sections), blocks=tuple(blocks))
 
     def count(self, node: ast.Expr, statements) -> int | None:
         """A repetition count: a whole number >= 1 of numbers and dims (which `--set` may change)."""
@@ -594,7 +594,7 @@ class _Composer:
             if isinstance(renamed, ast.BlockDecl):
                 renamed = self.as_part_of(renamed, decl)
                 if init is not None and renamed.name.id == prefix:
-                    renamed = replace(renamed, args=tuple(a for a in renamed.args if a.keyword is None
+                    renamed = ast.replaced(renamed, args=tuple(a for a in renamed.args if a.keyword is None
                                                           or a.keyword.id != "init") + (init,))
             statements.append(renamed)
         return self.expand(statements, subsystem.scope, depth + 1)
@@ -603,12 +603,12 @@ class _Composer:
     def as_part_of(block: ast.BlockDecl, instance: ast.BlockDecl) -> ast.BlockDecl:
         """An instance `p[n]` makes its blocks vectors of n; its own block (`self`) takes its unit and doc."""
         if instance.dims is not None and block.dims is None:
-            block = replace(block, dims=instance.dims)
+            block = ast.replaced(block, dims=instance.dims)
         if block.name.id == instance.name.id:
             # the unit's span goes with it: an error in the instance's unit points at the instance's text
             unit, unit_span = (instance.unit, instance.unit_span) if instance.unit else (block.unit, block.unit_span)
-            block = replace(block, unit=unit, unit_span=unit_span, doc=instance.doc or block.doc,
-                            name=replace(block.name, span=instance.name.span))
+            block = ast.replaced(block, unit=unit, unit_span=unit_span, doc=instance.doc or block.doc,
+                            name=ast.replaced(block.name, span=instance.name.span))
         return block
 
     def is_constant(self, value: ast.Expr, constants: set[str]) -> bool:
@@ -637,8 +637,8 @@ class _Renamer:
 
     def name(self, name: ast.Name) -> ast.Name:
         if name.id == "self":
-            return replace(name, id=self.prefix)
-        return replace(name, id=f"{self.prefix}.{name.id}")
+            return ast.replaced(name, id=self.prefix)
+        return ast.replaced(name, id=f"{self.prefix}.{name.id}")
 
     def reference(self, name: ast.Name, bound: frozenset[str]) -> ast.Name:
         if name.id in bound or name.id in BUILTIN_CONSTANTS or name.id in BUILTIN_FUNCTIONS:
@@ -658,20 +658,20 @@ class _Renamer:
         if isinstance(node, ast.Number):
             return node
         if isinstance(node, ast.Unary):
-            return replace(node, operand=self.expr(node.operand, bound))
+            return ast.replaced(node, operand=self.expr(node.operand, bound))
         if isinstance(node, ast.Binary):
             return self.binary(node, bound)
         if isinstance(node, ast.Call):
             function = node.function
             renamed = function if function.id in BUILTIN_FUNCTIONS else self.reference(function, bound)
-            return replace(node, function=renamed, args=tuple(self.expr(a, bound) for a in node.args))
+            return ast.replaced(node, function=renamed, args=tuple(self.expr(a, bound) for a in node.args))
         if isinstance(node, ast.MatrixLiteral):
-            return replace(node, rows=tuple(tuple(self.expr(e, bound) for e in row) for row in node.rows))
+            return ast.replaced(node, rows=tuple(tuple(self.expr(e, bound) for e in row) for row in node.rows))
         if isinstance(node, ast.Comprehension):
-            return replace(node, body=self.expr(node.body, bound | {node.index.id}),
+            return ast.replaced(node, body=self.expr(node.body, bound | {node.index.id}),
                            count=self.expr(node.count, bound))
         if isinstance(node, ast.Quantity):
-            return replace(node, value=self.expr(node.value, bound))
+            return ast.replaced(node, value=self.expr(node.value, bound))
         raise TypeError(node)
 
     def binary(self, node: ast.Binary, bound: frozenset[str]) -> ast.Expr:
@@ -680,20 +680,20 @@ class _Renamer:
             links.append(links[-1].left)
         value = self.expr(links[-1].left, bound)
         for link in reversed(links):
-            value = replace(link, left=value, right=self.expr(link.right, bound))
+            value = ast.replaced(link, left=value, right=self.expr(link.right, bound))
         return value
 
     def section(self, ref: ast.SectionRef, ports) -> ast.SectionRef:
         if ref.label in ports:
             return ports[ref.label]
-        return replace(ref, label=f"{self.prefix}.{ref.label}")
+        return ast.replaced(ref, label=f"{self.prefix}.{ref.label}")
 
     def statement(self, statement: ast.Statement, ports) -> ast.Statement:
         if isinstance(statement, (ast.ParamDecl, ast.LetDecl, ast.DimDecl, ast.OutputDecl)):
-            return replace(statement, name=self.name(statement.name), value=self.expr(statement.value))
+            return ast.replaced(statement, name=self.name(statement.name), value=self.expr(statement.value))
         if isinstance(statement, ast.FnDecl):
             bound = frozenset(p.id for p in statement.params)
-            return replace(statement, name=self.name(statement.name), body=self.expr(statement.body, bound))
+            return ast.replaced(statement, name=self.name(statement.name), body=self.expr(statement.body, bound))
         if isinstance(statement, ast.BlockDecl):
             args = []
             for argument in statement.args:
@@ -703,17 +703,17 @@ class _Renamer:
                 if argument.keyword is not None and argument.keyword.id == "state":
                     args.append(argument)
                 else:
-                    args.append(replace(argument, value=self.expr(argument.value, bound)))
+                    args.append(ast.replaced(argument, value=self.expr(argument.value, bound)))
             kind = statement.kind  # a kind, or a subsystem resolved in the subsystem's own file
-            return replace(statement, name=self.name(statement.name), kind=kind, args=tuple(args),
+            return ast.replaced(statement, name=self.name(statement.name), kind=kind, args=tuple(args),
                            dims=self.expr(statement.dims) if statement.dims is not None else None)
         if isinstance(statement, ast.ChainDecl):
-            blocks = tuple(self.name(b) if isinstance(b, ast.Name) else replace(b, name=self.name(b.name))
+            blocks = tuple(self.name(b) if isinstance(b, ast.Name) else ast.replaced(b, name=self.name(b.name))
                            for b in statement.blocks)
-            return replace(statement, name=self.name(statement.name) if statement.name else None,
+            return ast.replaced(statement, name=self.name(statement.name) if statement.name else None,
                            sections=tuple(self.section(s, ports) for s in statement.sections), blocks=blocks)
         if isinstance(statement, ast.SectionDecl):
-            return replace(statement, section=self.section(statement.section, ports))
+            return ast.replaced(statement, section=self.section(statement.section, ports))
         raise TypeError(statement)
 
 
@@ -732,7 +732,7 @@ class _Copies(_Renamer):
     def reference(self, name: ast.Name, bound: frozenset[str]) -> ast.Name:
         head, dot, rest = name.id.partition(".")
         found = self.aliases.get(head) if name.id not in bound else None
-        return name if found is None else replace(name, id=found + dot + rest)
+        return name if found is None else ast.replaced(name, id=found + dot + rest)
 
     def section(self, ref: ast.SectionRef, ports) -> ast.SectionRef:
         return ref
@@ -812,7 +812,7 @@ def compose(module: ast.Module, parser: Parser, search_path: tuple[str, ...] = (
     statements = composer.expand(top, scope) if not composer.sink.items else top
     if composer.sink.items:
         raise PogError(composer.sink.items, composer.sources)
-    return Composed(replace(module, statements=tuple(statements)), composer.sources, tuple(composer.port_kinds),
+    return Composed(ast.replaced(module, statements=tuple(statements)), composer.sources, tuple(composer.port_kinds),
                     tuple(composer.instances), tuple(composer.looked_at))
 
 

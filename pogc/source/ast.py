@@ -7,10 +7,29 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any, TypeVar
 
 from pogc.ground.diagnostics import Span
 
 # ---- expressions -----------------------------------------------------------
+
+Node = TypeVar("Node")
+
+
+def replaced(node: Node, **changes: Any) -> Node:
+    """`dataclasses.replace` for a syntax node, without its cost: it reads the class's fields and calls
+    `__init__` each time, a third of composing a `cell * N` of 50 000 cells.  A node is a frozen dataclass
+    with nothing but its fields in its `__dict__` (no `__post_init__`, no cached value), so a copy of that
+    with the changes is the node `replace` would build; a name that is not a field is refused as it would be."""
+    fields = type(node).__dataclass_fields__  # type: ignore[attr-defined]
+    for name in changes:
+        if name not in fields:
+            raise TypeError(f"{type(node).__name__} has no field {name!r}")
+    copy = object.__new__(type(node))
+    copy.__dict__.update(node.__dict__)
+    copy.__dict__.update(changes)
+    return copy
+
 
 @dataclass(frozen=True)
 class Number:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 from fractions import Fraction
-from functools import lru_cache
+from functools import lru_cache, partial
 
 from lark import Lark, Token, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
@@ -174,6 +174,14 @@ class _ToAst(Transformer_NonRecursive):
         self.file = file
         self.limits = limits
         self.problems: list[Diagnostic] = []
+        # lark's `v_args` wrapper builds a bound copy of itself (with functools.update_wrapper) at every lookup of
+        # a rule's method, once per tree node: a tenth of parsing a large file.  Each is bound once here, as an
+        # attribute of the instance, which a lookup finds first; a callable with `visit_wrapper` is what lark's
+        # Transformer calls a wrapped method through.
+        for name, (function, visit_wrapper) in _RULE_METHODS.items():
+            bound = partial(function, self)
+            bound.visit_wrapper = visit_wrapper  # type: ignore[attr-defined]
+            self.__dict__[name] = bound
 
     def sp(self, m) -> Span:
         return _span(self.file, m)
@@ -425,6 +433,12 @@ class _ToAst(Transformer_NonRecursive):
 
 
 # ---- errors -------------------------------------------------------------------
+
+# Each rule's method of `_ToAst` and its `v_args` calling convention, where lark's wrapper exposes them (else
+# lark's own lookup is used).
+_RULE_METHODS = {name: (value.base_func, value.visit_wrapper) for name, value in vars(_ToAst).items()
+                 if callable(getattr(value, "base_func", None)) and callable(getattr(value, "visit_wrapper", None))}
+
 
 def _line_end_span(file: str, text: str, line: int) -> Span:
     source_line = _line(text, line)
