@@ -421,7 +421,8 @@ class _Composer:
                 sections.extend(spine.sections[1:-1])
                 sections.append(chain.sections[k + 1])
             elif block.id in instances:
-                pieces.append(ast.replaced(chain, left=left, sections=tuple(sections), blocks=tuple(blocks), right=None))
+                pieces.append(ast.replaced(chain, left=left, sections=tuple(sections), blocks=tuple(blocks),
+                                           right=None))
                 sections, blocks, left = [chain.sections[k + 1]], [], None
             else:
                 blocks.append(block)
@@ -450,7 +451,8 @@ class _Composer:
         for statement in statements:
             if isinstance(statement, ast.BlockDecl) and statement.name.id in repeated:
                 for k in range(1, counts.get(statement.name.id, 0) + 1):
-                    result.append(ast.replaced(statement, name=ast.replaced(statement.name, id=f"{statement.name.id}_{k}")))
+                    name = ast.replaced(statement.name, id=f"{statement.name.id}_{k}")
+                    result.append(ast.replaced(statement, name=name))
             elif isinstance(statement, ast.ChainDecl):
                 result.append(self.unrolled_chain(statement, counts))
             else:
