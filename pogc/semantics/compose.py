@@ -451,8 +451,8 @@ class _Composer:
         for statement in statements:
             if isinstance(statement, ast.BlockDecl) and statement.name.id in repeated:
                 for k in range(1, counts.get(statement.name.id, 0) + 1):
-                    name = ast.replaced(statement.name, id=f"{statement.name.id}_{k}")
-                    result.append(ast.replaced(statement, name=name))
+                    numbered = ast.replaced(statement.name, id=f"{statement.name.id}_{k}")
+                    result.append(ast.replaced(statement, name=numbered))
             elif isinstance(statement, ast.ChainDecl):
                 result.append(self.unrolled_chain(statement, counts))
             else:
