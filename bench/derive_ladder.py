@@ -61,13 +61,14 @@ def limits_for(n: int) -> Limits:
     """The default limits, raised where a ladder of n states passes them."""
     return dataclasses.replace(DEFAULT_LIMITS, states=max(DEFAULT_LIMITS.states, n),
                                statements=max(DEFAULT_LIMITS.statements, 8 * n),  # a composed cell is ~11
-                               dimension=max(DEFAULT_LIMITS.dimension, n))
+                               dimension=max(DEFAULT_LIMITS.dimension, n),
+                               source_size=max(DEFAULT_LIMITS.source_size, 128 * n))  # the flat text: 106 B a state
 
 
 def limit_options(n: int) -> list[str]:
     limits = limits_for(n)
     return ["--limit", f"states={limits.states}", "--limit", f"statements={limits.statements}",
-            "--limit", f"dimension={limits.dimension}"]
+            "--limit", f"dimension={limits.dimension}", "--limit", f"source-size={limits.source_size}"]
 
 
 def baseline(n: int) -> float:

@@ -116,10 +116,10 @@ COUPLED = ('model coupled "two stores with a full L, one kinematic state"\nparam
 
 def _sparse(monkeypatch, tmp_path, most: int = 1) -> None:
     """Every model past the dense bound: a simulator cache of its own (its key is the model's, not the bound)."""
+    from pogc.ground import methods
     from pogc.running import runtime
-    from pogc.targets import codegen
 
-    monkeypatch.setattr(codegen, "DENSE_MOST", most)
+    monkeypatch.setattr(methods, "DENSE_MOST", most)
     monkeypatch.setattr(runtime, "DENSE_MOST", most)
     monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
 
@@ -177,7 +177,7 @@ def test_past_the_dense_bound_the_implicit_steps_of_a_nonlinear_python_model_are
 def test_past_the_dense_bound_the_c_implicit_steps_are_refused_and_the_library_says_so(monkeypatch, tmp_path):
     """The runtime refuses before the run (P502); a caller of the library that asks anyway gets -3 and the
     reason, not a stack overflow."""
-    from pogc.targets import codegen
+    from pogc.ground import methods
 
     _sparse(monkeypatch, tmp_path)
     model = pogc.load(MODELS / "rlc.pog")
@@ -187,7 +187,7 @@ def test_past_the_dense_bound_the_c_implicit_steps_are_refused_and_the_library_s
     from pogc.running import runtime
 
     monkeypatch.setattr(runtime, "DENSE_MOST", 1000)  # the runtime lets it through: the library answers
-    assert codegen.DENSE_MOST == 1
+    assert methods.DENSE_MOST == 1
     with pytest.raises(pogc.PogError, match="which it does only to 1 states"):
         pogc.simulate(_model(COUPLED.replace("coupled", "coupled_c")), "c", 0.01, 1e-3, "midpoint")
 
@@ -234,3 +234,43 @@ def test_the_partial_sums_compute_what_the_whole_sum_did(monkeypatch, tmp_path, 
     parts = pogc.simulate(model, "python", 0.01, 1e-4, "rk4", every=10)
     assert np.ptp(whole.data[:, -5], axis=0) > 0, "no energy moved"
     assert np.array_equal(parts.data, whole.data)
+
+
+@needs_cc
+def test_past_the_stack_bound_a_c_run_is_on_a_thread_of_its_own_with_the_same_result(monkeypatch):
+    """#50 item 4: the generated C keeps its work arrays on the stack, some 25 arrays of the states on the
+    adaptive method's path: 20 MB at 100 000 states, past the 8 MB of the main thread (that run died of a
+    segmentation fault).  Past STACK_MOST a run is called on a thread with a stack sized to the model."""
+    import threading
+
+    from pogc.running import runtime
+
+    model = pogc.load(MODELS / "engine.pog")
+    direct = {m: pogc.simulate(model, "c", 0.01, 1e-5, m, every=50) for m in ("rk4", "adaptive")}
+    threads = []
+    real = runtime.on_a_stack_for
+
+    def watched(n_z, call):
+        return real(n_z, lambda: threads.append(threading.current_thread().name) or call())
+
+    monkeypatch.setattr(runtime, "STACK_MOST", 1)
+    monkeypatch.setattr(runtime, "on_a_stack_for", watched)
+    for method, run in direct.items():
+        again = pogc.simulate(model, "c", 0.01, 1e-5, method, every=50)
+        assert np.ptp(run.data[:, 1], axis=0) > 0 and np.array_equal(again.data, run.data), method
+    assert threads == ["pogc-run", "pogc-run"]  # and never the step check's calls of the right-hand side
+    assert runtime.stack_bytes(100_000) >= 8 * 25 * 100_000 + 8 * 2 ** 20
+    with pytest.raises(pogc.PogError, match="is not finite at t = ") as error:
+        pogc.simulate(model, "c", 1.0, 1e-2, "rk4")  # the run's own stop (status 3), through the thread
+    assert error.value.diagnostics[0].code == "P510" and threads[-1] == "pogc-run"
+
+
+def test_an_error_on_the_run_thread_is_raised_in_the_caller():
+    from pogc.running import runtime
+
+    def failing():
+        raise ArithmeticError("from the thread")
+
+    with pytest.raises(ArithmeticError, match="from the thread"):
+        runtime.on_a_stack_for(runtime.STACK_MOST + 1, failing)
+    assert runtime.on_a_stack_for(runtime.STACK_MOST + 1, lambda: 42) == 42

@@ -30,6 +30,19 @@ METHODS: dict[str, Method] = {method.name: method for method in (
 )}
 
 
+# The most states (energy and kinematic) whose simulators solve dense N x N systems: the Python target's matrices
+# and linear solves, the C target's implicit steps, the RK4 step check's Jacobian.  A dense matrix is 8 N^2 bytes
+# (80 GB at 100 000 states) and its LU N^3/3 operations; past this the Python target's matrices are
+# scipy.sparse and its midpoint step solves them sparsely, the C target's implicit steps refuse, and the step
+# check takes Jacobian-vector products (docs/simulators.md, "Large models").
+DENSE_MOST = 1000
+
+# The most states whose C runs fit a thread's usual stack (8 MB): the generated C keeps its work arrays there
+# (some 25 arrays of the states on the deepest path, the adaptive method's), so past this `pogc` calls a run on
+# a thread of its own with a stack sized to the model.
+STACK_MOST = 10_000
+
+
 def method_names() -> tuple[str, ...]:
     return tuple(METHODS)
 

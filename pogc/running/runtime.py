@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,10 +19,9 @@ import numpy as np
 
 from pogc.ground.diagnostics import Diagnostic, PogError
 from pogc.ground.display import shown
-from pogc.ground.methods import METHODS, scheme_for
+from pogc.ground.methods import DENSE_MOST, METHODS, STACK_MOST, scheme_for
 from pogc.ground.writer import CSV_BOOKS as BOOKS  # noqa: F401 - the energy books, every trajectory's last columns
 from pogc.ground.writer import header_with_units
-from pogc.targets.codegen import DENSE_MOST
 
 if TYPE_CHECKING:
     from pogc.running.signals import Signal
@@ -165,6 +165,39 @@ def jacobian_step_limit(rates, z0: np.ndarray, n: int) -> float | None:
             return None
     largest = float(np.max(np.abs(eigenvalues)))
     return RK4_REACH / largest if np.isfinite(largest) and largest > 0 else None
+
+
+def stack_bytes(n_z: int) -> int:
+    """The stack a C run of `n_z` states is given past `STACK_MOST`: 64 doubles a state (the deepest path holds
+    some 25 arrays of them, and a long function's temporaries) and 16 MB, in whole pages."""
+    wanted = 16 * 2 ** 20 + 64 * 8 * n_z
+    return -(-wanted // 65536) * 65536
+
+
+def on_a_stack_for(n_z: int, call):
+    """`call()`, on a thread of its own with a stack sized to the model past `STACK_MOST` states (the 8 MB of
+    the main thread overflow: a 100 000-state run died of a segmentation fault); its result, or its error."""
+    if n_z <= STACK_MOST:
+        return call()
+    outcome: list = []
+
+    def run() -> None:
+        try:
+            outcome.append((True, call()))
+        except BaseException as error:  # handed to the caller's thread, as a direct call would raise it
+            outcome.append((False, error))
+
+    previous = threading.stack_size(stack_bytes(n_z))
+    try:
+        thread = threading.Thread(target=run, name="pogc-run", daemon=True)  # Ctrl-C need not wait for it
+        thread.start()
+    finally:
+        threading.stack_size(previous)
+    thread.join()
+    succeeded, value = outcome[0]
+    if not succeeded:
+        raise value
+    return value
 
 
 def too_large_for_dense(what: str, n_z: int, hint: str) -> PogError:
@@ -449,7 +482,8 @@ class Library:
         message = ctypes.create_string_buffer(512)
         callback = _PROGRESS(progress) if progress is not None else _PROGRESS()
         try:
-            status = function(*values, *outputs, callback, ctypes.byref(failed), message, len(message))
+            status = on_a_stack_for(self.n_z, lambda: function(*values, *outputs, callback, ctypes.byref(failed),
+                                                                message, len(message)))
         finally:
             del kept
             if progress is not None:

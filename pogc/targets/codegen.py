@@ -26,16 +26,11 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from pogc.compiler.model import Model
 from pogc.derivation.sparse import Sparse
+from pogc.ground import methods
 from pogc.ground.writer import CSV_BOOKS, header_with_units
 from pogc.semantics.expressions import TIME, is_matrix, substitute
 from pogc.semantics.names import identifier
 from pogc.targets.printers import sum_text
-
-# The most states (energy and kinematic) whose simulators solve dense N x N systems: the Python target's
-# matrices and linear solves, the C target's implicit steps.  A dense matrix is 8 N^2 bytes (80 GB at 100 000
-# states) and its LU N^3/3 operations; past this the Python target's matrices are scipy.sparse and its
-# midpoint step solves them sparsely, and the C target's implicit steps refuse (docs/simulators.md).
-DENSE_MOST = 1000
 
 
 @dataclass(frozen=True)
@@ -80,11 +75,11 @@ class SimulatorSpec:
     nonlinear: bool = False  # a nonlinear model: the implicit steps use Newton (`_implicit_blocks`)
     stores: tuple[StoreSpec, ...] = ()  # its stores with `energy`
     nominal: tuple[str, ...] = ()  # each state's typical size (float literals): what the adaptive atol scales
-    dense_most: int = DENSE_MOST
+    dense_most: int = methods.DENSE_MOST
 
     @property
     def sparse(self) -> bool:
-        """Past `DENSE_MOST` states: sparse matrices (Python), no dense implicit step (C)."""
+        """Past `methods.DENSE_MOST` states: sparse matrices (Python), no dense implicit step (C)."""
         return self.n_z > self.dense_most
 
 
@@ -615,4 +610,4 @@ def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) 
         a_sym_entries=tuple(s_entries), code=code, nonlinear=model.space.nonlinear is not None,
         stores=tuple(StoreSpec(store.offset, len(store.gradient), k)
                      for k, store in enumerate(model.space.nonlinear.stores)) if model.space.nonlinear else (),
-        nominal=tuple(_float_literal(size) for size in model.nominal_sizes), dense_most=DENSE_MOST)
+        nominal=tuple(_float_literal(size) for size in model.nominal_sizes), dense_most=methods.DENSE_MOST)
