@@ -67,7 +67,9 @@ def stages(tree: Path, n: int, composed: bool) -> dict[str, float]:
     environment = {**os.environ, "PYTHONPATH": str(tree)}
     result = subprocess.run([sys.executable, "-c", CHILD, str(n), "composed" if composed else "flat",
                              str(HERE.parent / "tests"), str(HERE.parent / "models" / "ladder.pog")],
-                            env=environment, capture_output=True, text=True, check=True)
+                            env=environment, cwd=tree, capture_output=True, text=True, check=True)
+    # cwd: `python -c` puts the working directory first on sys.path, before PYTHONPATH, so a process started in
+    # one tree would import that tree's pogc whatever PYTHONPATH says
     return json.loads(result.stdout.strip().splitlines()[-1])
 
 
