@@ -115,8 +115,6 @@ def central_differences(rates, z0: np.ndarray, n: int) -> np.ndarray | None:
 # Past DENSE_MOST states (the targets' bound on dense matrices) the fastest mode comes from ARPACK on
 # Jacobian-vector products (each two calls of `rates`, linear in the model), not from the dense Jacobian's
 # eigenvalues (n^2 memory, n^3 time: 1.25 GB at 12 500 states, 80 GB at 100 000).
-
-
 def largest_by_products(rates, z0: np.ndarray, n: int) -> float | None:
     """|lambda|max of d(rates)/dz over the first n entries of z at z0, by Arnoldi iteration (scipy's ARPACK) on
     central-difference products J v; None when it does not converge or a value is not finite."""

@@ -18,7 +18,7 @@ Node = TypeVar("Node")
 
 def replaced(node: Node, **changes: Any) -> Node:
     """`dataclasses.replace` for a syntax node, without its cost: it reads the class's fields and calls
-    `__init__` each time, a third of composing a `cell * N` of 50 000 cells.  A node is a frozen dataclass
+    `__init__` each time, and composing a `cell * N` copies every node of a cell.  A node is a frozen dataclass
     with nothing but its fields in its `__dict__` (no `__post_init__`, no cached value), so a copy of that
     with the changes is the node `replace` would build; a name that is not a field is refused as it would be."""
     fields = type(node).__dataclass_fields__  # type: ignore[attr-defined]

@@ -447,7 +447,7 @@ def _accumulated(terms, print_term, stem: str, partials: list[tuple[str, str]]) 
             return text
         total = f"{stem}{len(partials)}"
         partials.append((total, text))
-    return total or "0"
+    return "0"  # no terms at all
 
 
 _NAME = re.compile(r"(?<![\w>.])_[a-z]\d+\b")  # a temporary, not a parameter `p->_c1`
