@@ -405,3 +405,25 @@ def test_co_simulation_at_an_importers_usual_interval_substeps_to_the_stable_ste
         assert not np.max(np.abs(before[state] - fine.column(state))) <= spread
     except FMICallException:
         pass
+
+
+def test_an_fmu_of_parts_lists_their_files_builds_them_and_runs_as_the_whole(monkeypatch, tmp_path):
+    """#50 item 4: a large model's C is in several files (`targets.chunks`); the FMU ships, lists and builds
+    them all, and its Co-Simulation is still pogc's RK4."""
+    from pogc.targets import chunks
+
+    monkeypatch.setattr(chunks, "MOST", 3)
+    monkeypatch.setattr(chunks, "FILE_MOST", 6)
+    monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
+    model = pogc.load(ROOT / "models" / "engine.pog")
+    fmu = _fmu(model, tmp_path)
+    with zipfile.ZipFile(fmu) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+        listed = set(archive.namelist())
+    parts = {name for name in listed if name.startswith("sources/engine_part")}
+    assert {"sources/engine_part0.c", "sources/engine_part1.c"} <= parts
+    for kind in ("ModelExchange", "CoSimulation"):
+        files = {f.get("name") for f in root.find(kind).iter("File")}
+        assert {name.removeprefix("sources/") for name in parts} <= files
+    assert validate_fmu(str(fmu)) == []
+    assert_co_simulation_is_pogc_rk4(model, fmu, *RUNS["engine.pog"])

@@ -4,6 +4,7 @@ function did, bit for bit; and the RK4 step check by products past DENSE_MOST st
 
 from __future__ import annotations
 
+import ctypes
 import re
 
 import numpy as np
@@ -27,19 +28,40 @@ FUNCTION = """void m_rhs(double t, const double *z, const double *u, const m_par
 
 
 def test_a_long_function_becomes_parts_with_its_temporaries_in_an_array():
-    text = chunks.split_long_functions(FUNCTION, most=2)
-    assert text.count("POGC_PART m_rhs_part") == 3 and text.count("#define POGC_PART") == 2  # GCC's, others'
-    assert "__attribute__((noinline))" in text
-    assert "_w[0] = cos(t);" in text and "_w[1] = _w[0]*p->_c0 + z[0];" in text  # a member is not a temporary
-    assert "dz[0] = _w[1] + _w[0];" in text and "dz[2] = LADDER_N_Z*_c10;" in text
-    calls = re.findall(r"^    (m_rhs_part\d)\(t, z, u, p, dz, _w\);$", text, flags=re.M)
-    assert calls == ["m_rhs_part0", "m_rhs_part1", "m_rhs_part2"]
-    assert chunks.split_long_functions(FUNCTION, most=10) == FUNCTION  # short enough: untouched
+    cut = chunks.cut_long_functions(FUNCTION, most=2)
+    bodies = {part.name: part.body for part in cut.parts}
+    assert list(bodies) == ["m_rhs_part0", "m_rhs_part1", "m_rhs_part2", "m_rhs_part3"]  # 1, 2, 2, 1 + 1 terms
+    assert bodies["m_rhs_part0"] == ("    _w[0] = cos(t);",)
+    assert bodies["m_rhs_part1"] == ("    _w[1] = _w[0]*p->_c0 + z[0];",)  # a member is not a temporary
+    assert bodies["m_rhs_part3"] == ("    dz[1] = z[1]*_w[1];", "    dz[2] = LADDER_N_Z*_c10;")
+    assert [part.cost for part in cut.parts] == [1, 2, 2, 2]
+    table = re.findall(r"^        (m_rhs_part\d),$", cut.text, flags=re.M)  # called in turn from a table
+    assert table == list(bodies) and "    double _w[2];" in cut.text
+    assert "for (int k = 0; k < 4; ++k) {\n        parts[k](t, z, u, p, dz, _w);\n    }" in cut.text
+    assert chunks.cut_long_functions(FUNCTION, most=10) == chunks.Cut(FUNCTION, ())  # short enough: untouched
+
+
+def test_the_parts_leave_the_translation_unit_in_files_of_a_bounded_size(monkeypatch):
+    source = '// banner\n#include "m.h"\n#include <math.h>\n\n' + FUNCTION + "\n"
+    files = chunks.split_unit("m", source, "// banner", most=2, file_most=4)
+    assert list(files) == ["m.c", "m_part0.c", "m_part1.c"]  # parts of 1 + 2 terms, 2 + 2
+    prototype = ("void m_rhs_part0(double t, const double *z, const double *u, const m_params *p, double *dz, "
+                 "double *_w);")
+    assert files["m.c"].index(prototype) < files["m.c"].index("void m_rhs(") < files["m.c"].index("  m_rhs_part0,\n")
+    for name in ("m_part0.c", "m_part1.c"):
+        assert files[name].startswith('// banner\n#include "m.h"\n#include <math.h>\n\n')
+    assert files["m_part1.c"].count("{") == 2 and "(void)p; (void)dz; (void)_w;" in files["m_part1.c"]
+    assert prototype in files["m_part0.c"] and prototype not in files["m_part1.c"]  # each file its own
+    assert chunks.unit_sources("m.c", reversed([*files, "m_run.c", "m_part10.c"])) == [
+        "m.c", "m_part0.c", "m_part1.c", "m_part10.c"]
+    assert chunks.split_unit("m", source, "// banner", most=10) == {"m.c": source}
+    monkeypatch.setattr(chunks, "FILES", 2)  # the number of files is bounded: each parses the model's header
+    assert list(chunks.split_unit("m", source, "", most=1, file_most=1)) == ["m.c", "m_part0.c", "m_part1.c"]
 
 
 def test_a_function_with_a_block_is_never_cut():
     looped = FUNCTION.replace("    dz[1] = z[1]*_c1;", "    for (int i = 0; i < 2; ++i) {\n        dz[i] = 0;\n    }")
-    assert chunks.split_long_functions(looped, most=1) == looped
+    assert chunks.cut_long_functions(looped, most=1).text == looped
 
 
 def test_no_shipped_model_is_cut():
@@ -55,23 +77,25 @@ def test_the_parts_run_as_the_whole_functions_bit_for_bit(monkeypatch, tmp_path,
     method = "gradient" if model.is_nonlinear_model else "midpoint"
     whole = {m: pogc.simulate(model, "c", 0.01, 1e-5, m, every=50) for m in ("rk4", method, "adaptive")}
     monkeypatch.setattr(chunks, "MOST", 3)
+    monkeypatch.setattr(chunks, "FILE_MOST", 6)  # several files of parts, built in parallel
     # a cache of its own: the simulator cache finds a model it has built by its key, which MOST is not part of
     monkeypatch.setenv("POGC_CACHE_DIR", str(tmp_path / "cache"))
     model = pogc.load(MODELS / f"{stem}.pog")  # a model keeps the simulator it was built with
-    assert "_part0(" in pogc.generate(model, ["c"])[f"{model.name}.c"]
+    files = pogc.generate(model, ["c"])
+    assert "_part0(" in files[f"{model.name}.c"] and f"{model.name}_part1.c" in files
     for m, run in whole.items():
         parts = pogc.simulate(model, "c", 0.01, 1e-5, m, every=50)
         assert np.ptp(run.data[:, 1:1 + len(model.states)], axis=0).max() > 0, "nothing moved"
         assert np.array_equal(parts.data, run.data), m
-    built = list((tmp_path / "cache").rglob("*.c"))
-    assert built and all("_part0(" in path.read_text() for path in built if path.name == f"{model.name}.c")
+    built = {path.name for path in (tmp_path / "cache").rglob("*.c")}
+    assert {f"{model.name}.c", f"{model.name}_part0.c", f"{model.name}_part1.c"} <= built
 
 
 def test_a_long_sum_is_accumulated_in_its_order():
     function = ("void m_power(const double *z, double *power)\n{\n"
                 "    power[0] = z[0] + (z[1] - z[2]) - -z[3] + z[4]*z[5] - z[6];\n    (void)z;\n}")
-    text = chunks.split_long_functions(function, most=2)
-    assert re.findall(r"^    power\[0\] = .*;$", text, flags=re.M) == [
+    cut = chunks.cut_long_functions(function, most=2)
+    assert [line for part in cut.parts for line in part.body] == [
         "    power[0] = z[0] + (z[1] - z[2]);", "    power[0] = power[0] - -z[3] + z[4]*z[5];",
         "    power[0] = power[0] - z[6];"]
 
@@ -274,3 +298,21 @@ def test_an_error_on_the_run_thread_is_raised_in_the_caller():
     with pytest.raises(ArithmeticError, match="from the thread"):
         runtime.on_a_stack_for(runtime.STACK_MOST + 1, failing)
     assert runtime.on_a_stack_for(runtime.STACK_MOST + 1, lambda: 42) == 42
+
+
+@needs_cc
+def test_a_build_of_several_files_links_them_and_a_rejected_one_is_one_error(tmp_path):
+    from pogc.ground import toolchain
+    from pogc.ground.diagnostics import PogError
+
+    (tmp_path / "a.c").write_text("int b(void);\nint a(void) { return b() + 1; }\n")
+    (tmp_path / "b.c").write_text("int b(void) { return 41; }\n")
+    product = tmp_path / "lib.so"
+    toolchain.build_program("cc", ("-O2",), ["a.c", "b.c"], product, True, tmp_path, "the test", "")
+    assert ctypes.CDLL(str(product)).a() == 42
+    (tmp_path / "b.c").write_text("int b(void) { return x; }\n")
+    with pytest.raises(PogError) as raised:
+        toolchain.build_program("cc", ("-O2",), ["a.c", "b.c"], tmp_path / "other.so", True, tmp_path, "the test", "")
+    assert raised.value.diagnostics[0].code == "P507" and "b.c" in raised.value.diagnostics[0].message
+    assert not (tmp_path / "other.so").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.c", "b.c", "lib.so"]  # no object left behind

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from pogc.ground.diagnostics import Diagnostic, PogError
@@ -38,6 +40,22 @@ def build(command: list[str], directory: Path, what: str, hint: str) -> None:
                                        None, hints=("free some space, or set POGC_CACHE_DIR to another disk",))])
         raise PogError([Diagnostic("P507", f"the C compiler rejected {what}:\n{built.stderr[:20_000]}", None,
                                    hints=("this is a bug in pogc: please report it with the model",))])
+
+
+def build_program(cc: str, flags: tuple[str, ...], sources: list[str], product: Path, shared: bool,
+                  directory: Path, what: str, hint: str) -> None:
+    """Compile each of `sources` (in `directory`) to an object, on as many processes as this machine has
+    cores, then link them into `product` (a shared library if `shared`); errors as `build`'s.  A large
+    model's library is many files (`targets.chunks`): one compiler call would build them one after another."""
+    position = ("-fPIC",) if shared else ()
+    with tempfile.TemporaryDirectory(prefix=".objects-", dir=directory) as scratch:
+        objects = [str(Path(scratch) / f"{k}-{Path(source).stem}.o") for k, source in enumerate(sources)]
+        commands = [[cc, *flags, *position, "-c", source, "-o", built] for source, built in zip(sources, objects)]
+        with ThreadPoolExecutor(max_workers=max(1, min(len(commands), len(os.sched_getaffinity(0))))) as pool:
+            for finished in [pool.submit(build, command, directory, what, hint) for command in commands]:
+                finished.result()  # the first file's error in their order, after every compiler has stopped
+        link = ("-shared", *position) if shared else ()
+        build([cc, *flags, *link, "-o", str(product), *objects, "-lm"], directory, what, hint)
 
 
 def _out_of_space(errors: str) -> bool:

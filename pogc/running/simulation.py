@@ -38,6 +38,7 @@ from pogc.running.runtime import (  # what a run gives back, re-exported: pogc.r
 )
 from pogc.running.signals import Signal
 from pogc.targets import TARGETS, Files, render
+from pogc.targets.chunks import unit_sources
 from pogc.targets.codegen import column_units, output_names
 
 NO_COMPILER = "install gcc or clang, set CC, or use --target python"
@@ -239,16 +240,15 @@ def compiler() -> str:
 
 def build_c(model: Model, flags: tuple[str, ...] = C_FLAGS) -> Path:
     """Compile the C simulator and its driver; returns the executable (cached by source)."""
-    return _build(model, f"{model.name}_sim", ("-o",), (f"{model.name}_main.c",), flags)
+    return _build(model, f"{model.name}_sim", False, (f"{model.name}_main.c",), flags)
 
 
 def build_library(model: Model, flags: tuple[str, ...] = C_FLAGS) -> Path:
     """Compile the C simulator and its runs into a shared library for ctypes (cached by source)."""
-    return _build(model, f"lib{model.name}.so", ("-shared", "-fPIC", "-o"), (), flags)
+    return _build(model, f"lib{model.name}.so", True, (), flags)
 
 
-def _build(model: Model, product: str, output: tuple[str, ...], extra: tuple[str, ...],
-           flags: tuple[str, ...]) -> Path:
+def _build(model: Model, product: str, shared: bool, extra: tuple[str, ...], flags: tuple[str, ...]) -> Path:
     cc = compiler()
     directory = rendered(model, "c", " ".join((cc,) + flags))
     target = directory / product
@@ -258,10 +258,11 @@ def _build(model: Model, product: str, output: tuple[str, ...], extra: tuple[str
         # tests) must not write into one file, and each puts a whole file in place
         scratch = f".{os.getpid()}-{secrets.token_hex(4)}.tmp"
         built, digest = Path(str(target) + scratch), Path(str(recorded) + scratch)
-        sources = [f"{model.name}.c", f"{model.name}_run.c", *extra]
-        command = [cc, *flags, *output, str(built), *sources, "-lm"]
+        names = [path.name for path in directory.iterdir()]
+        sources = [s for file in (f"{model.name}.c", f"{model.name}_run.c", *extra) for s in unit_sources(file, names)]
         try:
-            toolchain.build(command, directory, f"the generated simulator of `{model.name}`", NO_COMPILER)
+            toolchain.build_program(cc, flags, sources, built, shared, directory,
+                                    f"the generated simulator of `{model.name}`", NO_COMPILER)
             digest.write_text(cache.digest(built.read_bytes()) + "\n", encoding="ascii")
             os.replace(built, target)
             os.replace(digest, recorded)

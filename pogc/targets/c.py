@@ -5,7 +5,7 @@ from __future__ import annotations
 from pogc.compiler.model import Model
 from pogc.ground import reserved
 from pogc.ground.limits import DEFAULT_ROWS
-from pogc.targets.chunks import split_long_functions
+from pogc.targets.chunks import split_unit
 from pogc.targets.codegen import SimulatorSpec, spec_for
 from pogc.targets.registry import Comment, Target, visible
 from pogc.targets.templates import escaper, render_template
@@ -28,10 +28,14 @@ PROGRAM = (("c/run.c.j2", "_run.c"), ("c/main.c.j2", "_main.c"))
 
 
 def sources(model: Model, spec: SimulatorSpec, banner: str, templates=LIBRARY + PROGRAM) -> dict[str, str]:
-    """The C files of `model` from these templates, by file name (a long function cut into parts: `chunks`)."""
+    """The C files of `model` from these templates, by file name (a long function cut into parts, in files of
+    their own: `chunks`)."""
     context = dict(s=spec, c=spec.code, prefix=model.name, banner=banner, default_rows=DEFAULT_ROWS)
-    files = {f"{model.name}{suffix}": render_template(template, **context) for template, suffix in templates}
-    return {name: split_long_functions(text) if name.endswith(".c") else text for name, text in files.items()}
+    files: dict[str, str] = {}
+    for template, suffix in templates:
+        name, text = f"{model.name}{suffix}", render_template(template, **context)
+        files.update(split_unit(name[:-2], text, banner) if name.endswith(".c") else {name: text})
+    return files
 
 
 def _files(model: Model) -> dict[str, str | bytes]:

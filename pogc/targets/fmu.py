@@ -40,8 +40,7 @@ from pogc.targets.xcos import XML_BANNER
 # pogc's own variables, next to the model's: only an instance named `pogc` could clash (a P202 here)
 TOOL = "pogc"
 NO_COMPILER = "install gcc or clang, or set CC: the FMU carries a binary built with it"
-BUILD_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-shared", "-fPIC",
-               "-fvisibility=hidden")
+BUILD_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-fvisibility=hidden")  # and -fPIC
 # FMI 2.0's names of the platforms, and each one's shared-library suffix
 PLATFORMS = {("Linux", "x86_64"): ("linux64", ".so"), ("Linux", "i686"): ("linux32", ".so"),
              ("Darwin", "x86_64"): ("darwin64", ".dylib"), ("Darwin", "arm64"): ("darwin64", ".dylib"),
@@ -217,8 +216,8 @@ def _build(model: Model, sources: dict[str, str], suffix: str) -> bytes:
         for name, text in sources.items():
             (root / name).write_text(text, encoding="utf-8")
         product = root / f"{model.name}{suffix}"
-        command = [cc, *BUILD_FLAGS, "-o", str(product), *sorted(n for n in sources if n.endswith(".c")), "-lm"]
-        toolchain.build(command, root, f"the FMU of `{model.name}`", NO_COMPILER)
+        toolchain.build_program(cc, BUILD_FLAGS, sorted(n for n in sources if n.endswith(".c")), product, True, root,
+                                f"the FMU of `{model.name}`", NO_COMPILER)
         return product.read_bytes()
 
 
