@@ -33,27 +33,29 @@ from pogc.running.simulation import C_FLAGS  # noqa: E402
 from pogc.targets import chunks  # noqa: E402
 from pogc.targets.chunks import unit_sources  # noqa: E402
 
-BUILD = """import sys
+BUILD = """import resource, sys
 from pathlib import Path
 from pogc.ground import toolchain
 folder, name, flags, sources = Path(sys.argv[1]), sys.argv[2], sys.argv[3].split(), sys.argv[4:]
 toolchain.build_program("gcc", tuple(flags), sources, folder / f"lib{name}.so", True, folder, "the ladder", "")
+print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
 """
 
 
 def build(folder: Path, files: dict[str, str], name: str) -> tuple[float, float, float]:
-    """Wall time, CPU time and peak memory of the build, in a small process of its own: the memory of a
-    process forked from this one (2 GB at 100 000 states) would count as a compiler's."""
+    """Wall time, CPU time and the largest compiler's peak memory, the build in a small process of its own:
+    a process forked from this one starts with its memory (2 GB at 100 000 states), which would count."""
     for file, text in files.items():
         (folder / file).write_text(text)
     sources = [s for file in (f"{name}.c", f"{name}_run.c") for s in unit_sources(file, files)]
     start = time.perf_counter()
     process = subprocess.Popen([sys.executable, "-c", BUILD, str(folder), name, " ".join(C_FLAGS), *sources],
-                               env={**os.environ, "PYTHONPATH": str(ROOT)})
+                               env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE, text=True)
+    printed = process.stdout.read() if process.stdout else ""
     _, status, usage = os.wait4(process.pid, 0)  # the process and the compilers it waited for
     if os.waitstatus_to_exitcode(status) != 0:
         raise SystemExit(f"building {name} failed")
-    return time.perf_counter() - start, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
+    return time.perf_counter() - start, usage.ru_utime + usage.ru_stime, int(printed.split()[-1]) / 1024
 
 
 def main() -> None:

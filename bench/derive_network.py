@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -45,15 +44,24 @@ def limits_options(elements: int) -> list[str]:
             "--limit", f"source-size={max(DEFAULT_LIMITS.source_size, 200 * elements)}"]
 
 
+# the command run from a small process of its own, which prints the command's peak memory: a process forked from
+# this one starts with this one's memory (1.2 GB after the 100 000-element ladder), which wait4 would count
+LAUNCH = """import resource, subprocess, sys
+done = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+sys.stderr.write(done.stderr)
+print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+sys.exit(done.returncode)
+"""
+
+
 def run(command: list[str]) -> tuple[float, float]:
     """Wall time [s] and peak resident memory [MiB] of one process."""
     start = time.perf_counter()
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(process.pid, 0)
+    done = subprocess.run([sys.executable, "-c", LAUNCH, *command], capture_output=True, text=True)
     elapsed = time.perf_counter() - start
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"{' '.join(command)} failed: {process.stderr.read().decode() if process.stderr else ''}")
-    return elapsed, usage.ru_maxrss / 1024
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} failed: {done.stderr}")
+    return elapsed, int(done.stdout.split()[-1]) / 1024
 
 
 def network_stage(text: str, elements: int) -> float:

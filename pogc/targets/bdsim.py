@@ -40,10 +40,12 @@ def _table_names(diagram: Diagram) -> frozenset[str]:
     return frozenset({name for name, _, _ in diagram.params} | {name for name, _ in diagram.inputs})
 
 
-def _in_table(names: frozenset[str], value):
-    """Parameters and inputs read from the script's table `P`, so no model name shadows a name of the script."""
+def _in_table(names: frozenset[str], value, arguments: frozenset[str] = frozenset()):
+    """Parameters and inputs read from the script's table `P`, so no model name shadows a name of the script;
+    but not `arguments`, the block's input signals."""
     value = sp.sympify(value) if not is_matrix(value) else value
-    mapping = {s: sp.Symbol(f'P["{s.name}"]') for s in value.free_symbols if s.name in names}
+    mapping = {s: sp.Symbol(f'P["{s.name}"]') for s in value.free_symbols
+               if s.name in names and s.name not in arguments}
     return value.xreplace(mapping)
 
 
@@ -93,8 +95,9 @@ def bdsim_context(diagram: Diagram, banner: str) -> dict:
     names = _table_names(diagram)
     for block in diagram.blocks:
         if block.value is not None:
-            # a Fcn's arguments are its input signals, even an input's name
-            block = replace(block, value=_in_table(names - {a.name for a in block.args}, block.value))
+            # a Fcn's arguments are its input signals, even an input's name (not `names - arguments`: a copy of
+            # the table per block, which made the script of a 25 000-state ladder 3.8 times the 12 500's)
+            block = replace(block, value=_in_table(names, block.value, frozenset(a.name for a in block.args)))
         # `pogc...` names are reserved in models, so these cannot shadow a parameter
         blocks.append(dict(name=block.name, call=CALLS[block.kind](block), variable=f"pogc_block{len(blocks)}"))
     variables = {b["name"]: b["variable"] for b in blocks}

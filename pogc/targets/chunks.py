@@ -10,10 +10,9 @@ parameters, called in turn.  Its temporaries (`const double _c3 = ...;`) cross t
 function owns, `_w[k]`.
 
 The parts leave the translation unit: `STEM_part0.c`, `STEM_part1.c`, ... of about `FILE_MOST` terms each
-and at most `FILES` of them, built in parallel.  Whole, the 100 000-state ladder's `NAME.c` took gcc 14 minutes
-and 3 GB.  A
-function of the models this project ships is far shorter, so their generated code is untouched.
-(docs/simulators.md, "Large models".)
+and at most `FILES` of them, built in parallel.  Whole, the 100 000-state ladder's `NAME.c` took gcc 14
+minutes and 3 GB.  A function of the models this project ships is far shorter, so their generated code is
+untouched.  (docs/simulators.md, "Large models".)
 """
 
 from __future__ import annotations
