@@ -20,6 +20,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TypeVar
 
 MOST = 100  # terms per part (bench/c_compile.py: gcc's passes over a function's stores grow with its length)
 FILE_MOST = 40_000  # terms per file of parts, in at most FILES files: each file parses the model's header,
@@ -28,6 +29,7 @@ FILES = 16  # whose parameters' struct grows with the model, so a number of file
 _SIGNATURE = re.compile(r"^(?P<head>(?:static )?(?:void|int|double) (?P<name>\w+)\()(?P<params>[^)]*)\)$")
 _TEMPORARY = re.compile(r"^const double (?P<name>_\w+) = (?P<value>.*);$")
 _CAST = re.compile(r"^\(void\)\w+;(?: \(void\)\w+;)*$")
+T = TypeVar("T")
 _ASSIGNMENT = re.compile(r"^(?P<target>[\w\[\]>.-]+) = (?P<value>.*);$")
 
 
@@ -127,19 +129,16 @@ def _statements(body: list[str], most: int) -> tuple[list[tuple[str, int]], int]
     return statements, len(names)
 
 
-def _grouped(statements: list[tuple[str, int]], most: int) -> list[tuple[list[str], int]]:
-    """Consecutive statements in groups of at most `most` terms (a statement of more is a group alone)."""
-    groups: list[tuple[list[str], int]] = []
-    lines: list[str] = []
-    cost = 0
-    for line, terms in statements:
-        if lines and cost + terms > most:
-            groups.append((lines, cost))
-            lines, cost = [], 0
-        lines.append(line)
-        cost += terms
-    if lines:
-        groups.append((lines, cost))
+def _grouped(items: list[tuple[T, int]], most: int) -> list[tuple[list[T], int]]:
+    """Consecutive (item, terms) in groups of at most `most` terms (an item of more is a group alone), each
+    with its terms."""
+    groups: list[tuple[list[T], int]] = []
+    for item, terms in items:
+        if not groups or groups[-1][1] + terms > most:
+            groups.append(([], 0))
+        group, cost = groups[-1]
+        group.append(item)
+        groups[-1] = (group, cost + terms)
     return groups
 
 
@@ -188,15 +187,7 @@ def cut_long_functions(text: str, most: int | None = None) -> Cut:
 def _files_of(parts: tuple[Part, ...], most: int) -> list[list[Part]]:
     """The parts in order, in at most `FILES` files of at least `most` terms each where there are that many."""
     most = max(most, -(-sum(part.cost for part in parts) // FILES))
-    files: list[list[Part]] = []
-    cost = most
-    for part in parts:
-        if cost + part.cost > most:
-            files.append([])
-            cost = 0
-        files[-1].append(part)
-        cost += part.cost
-    return files
+    return [group for group, _ in _grouped([(part, part.cost) for part in parts], most)]
 
 
 def split_unit(stem: str, text: str, banner: str, most: int | None = None,
