@@ -13,9 +13,9 @@ import re
 from fractions import Fraction
 from functools import lru_cache, partial
 
-from lark import Lark, Token, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
-from lark.visitors import Transformer_NonRecursive
+from lark import Lark, Token, Tree
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.parse_tree_builder import PropagatePositions
 
 from pogc.ground.diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
 from pogc.ground.limits import DEFAULT_LIMITS, Limits, hint
@@ -85,7 +85,9 @@ class _BracketPostLexer:
 @lru_cache(maxsize=1)
 def _parser() -> tuple[Lark, _BracketPostLexer]:
     postlexer = _BracketPostLexer()
-    return parser_tables.load(postlexer), postlexer
+    parser = parser_tables.load(postlexer)
+    _build_while_parsing(parser)
+    return parser, postlexer
 
 
 def terminal_names() -> dict[str, str]:
@@ -161,27 +163,22 @@ def _binary(op: str):
     return build
 
 
-@v_args(meta=True)
-class _ToAst(Transformer_NonRecursive):
-    """Parse tree -> AST, without recursion (a hostile file may nest ten thousand deep).
+class _ToAst:
+    """The AST of one text, built rule by rule as the parser reduces (`_Reduce`): no parse tree is made.
 
-    Problems found on the way (a number too long to hold) are collected in
-    `problems` and the node is replaced by a harmless one, so one pass finds them all.
+    Each method is a rule of the grammar (or its alias): it is given the rule's
+    position (`_Built`, where lark's `propagate_positions` puts a node's meta)
+    and its children, tokens or what the methods of the rules inside gave.  The
+    parser is LALR, a loop over a stack, so a file nested ten thousand deep
+    recurses nowhere.  Problems found on the way (a number too long to hold)
+    are collected in `problems` and the node is replaced by a harmless one, so
+    one pass finds them all.
     """
 
     def __init__(self, file: str, limits: Limits):
-        super().__init__(visit_tokens=False)
         self.file = file
         self.limits = limits
         self.problems: list[Diagnostic] = []
-        # lark's `v_args` wrapper builds a bound copy of itself (with functools.update_wrapper) at every lookup of
-        # a rule's method, once per tree node: a tenth of parsing a large file.  Each is bound once here, as an
-        # attribute of the instance, which a lookup finds first; a callable with `visit_wrapper` is what lark's
-        # Transformer calls a wrapped method through.
-        for name, (function, visit_wrapper) in _RULE_METHODS.items():
-            bound = partial(function, self)
-            bound.visit_wrapper = visit_wrapper  # type: ignore[attr-defined]
-            self.__dict__[name] = bound
 
     def sp(self, m) -> Span:
         return _span(self.file, m)
@@ -434,10 +431,84 @@ class _ToAst(Transformer_NonRecursive):
 
 # ---- errors -------------------------------------------------------------------
 
-# Each rule's method of `_ToAst` and its `v_args` calling convention, where lark's wrapper exposes them (else
-# lark's own lookup is used).
-_RULE_METHODS = {name: (value.base_func, value.visit_wrapper) for name, value in vars(_ToAst).items()
-                 if callable(getattr(value, "base_func", None)) and callable(getattr(value, "visit_wrapper", None))}
+class _Built:
+    """What a rule gave (`value`), with where its text is: from the start of its first child to the end of its
+    last, the tokens the tree leaves out (keywords, brackets) included, as lark's `propagate_positions` computes
+    a node's container."""
+
+    __slots__ = ("value", "line", "column", "end_line", "end_column")
+
+    def __init__(self, value, line, column, end_line, end_column):
+        self.value, self.line, self.column, self.end_line, self.end_column = value, line, column, end_line, end_column
+
+    @property
+    def children(self):  # an inlined rule (`_statement`, a repetition): lark's child filter splices these in
+        return self.value.children
+
+
+class _Reduce:
+    """The parser's callbacks, one a rule: each finds its rule's position, then calls the rule's method of the
+    `_ToAst` being built (`builder`); lark's own wrappers keep their work (placeholders, inlined rules, `?rule`s
+    of one child), only the tree and its positions are ours."""
+
+    def __init__(self, parser: Lark):
+        self.builder: _ToAst | None = None
+        self.where: _Built | None = None
+        self.callbacks = dict(parser._callbacks)
+        for rule, wrappers in parser._parse_tree_builder.rule_builders:
+            name = rule.alias or rule.options.template_source or rule.origin.name
+            method = getattr(_ToAst, name, None)
+            callback = self._calling(method) if callable(method) else partial(Tree, name)
+            for wrapper in wrappers:
+                callback = self._placing(callback) if wrapper is PropagatePositions else wrapper(callback)
+            self.callbacks[rule] = callback
+
+    def _calling(self, method):
+        def call(children):
+            values = [child.value if child.__class__ is _Built else child for child in children]
+            return method(self.builder, self.where, values)
+        return call
+
+    def _placing(self, inner):
+        def place(children):
+            if len(children) == 1:  # most reductions: a `?rule` of an expression passing its one child up
+                self.where = children[0]
+                result = inner(children)
+                if result is children[0]:
+                    return result
+                where = _position(children)
+            else:
+                where = self.where = _position(children)
+                result = inner(children)
+            if result.__class__ is _Built:  # a `?rule`'s only child: its own span stays, its container grows
+                return _Built(result.value, where.line, where.column, where.end_line, where.end_column)
+            if isinstance(result, Token):
+                return result
+            return _Built(result, where.line, where.column, where.end_line, where.end_column)
+        return place
+
+
+def _position(children) -> _Built:
+    """From the first child with a position to the last (lark's rule: a child without text has none)."""
+    first = last = None
+    for child in children:
+        if child.__class__ is not _Built or child.line is not None:
+            first = child
+            break
+    for child in reversed(children):
+        if child.__class__ is not _Built or child.line is not None:
+            last = child
+            break
+    if first is None or last is None:
+        return _Built(None, None, None, None, None)
+    return _Built(None, first.line, first.column, last.end_line, last.end_column)
+
+
+def _build_while_parsing(parser: Lark) -> None:
+    """Make the parser build pogc's AST as it reduces, instead of a tree to transform after (half its time)."""
+    reduce = _Reduce(parser)
+    parser.parser.parser.parser.callbacks = reduce.callbacks
+    parser._pogc_reduce = reduce  # type: ignore[attr-defined]
 
 
 def _line_end_span(file: str, text: str, line: int) -> Span:
@@ -571,13 +642,13 @@ def _statement_chunks(text: str) -> list[tuple[int, int]]:
 def _parse_text(text: str, file: str, limits: Limits) -> tuple[ast.Module, list[Diagnostic]]:
     """The module and the problems its literals have; lark's `UnexpectedInput` when it does not parse."""
     parser, _ = _parser()
-    tree = parser.parse(text)
-    builder = _ToAst(file, limits)
+    reduce: _Reduce = parser._pogc_reduce  # type: ignore[attr-defined]
+    builder = reduce.builder = _ToAst(file, limits)
     try:
-        module = builder.transform(tree)
-    except VisitError as wrapped:  # lark wraps exceptions raised inside a Transformer
-        raise wrapped.orig_exc from None
-    return module, builder.problems
+        built: _Built = parser.parse(text)  # type: ignore[assignment]  # what `_Reduce` gave for `start`
+    finally:
+        reduce.builder = reduce.where = None
+    return built.value, builder.problems
 
 
 def _errors_of(text: str, file: str, limits: Limits) -> list[Diagnostic]:
@@ -666,10 +737,10 @@ def tokens(text: str, file: str = "<string>", limits: Limits = DEFAULT_LIMITS) -
     apart), with the newlines inside brackets, which the parser does not see; comments and spaces are the
     text between them.  Raises `PogError` as `parse` does."""
     parse(text, file, limits)  # every problem reported first, as for any command
-    parser, postlexer = _parser()
+    _, postlexer = _parser()
     postlexer.recording = []
     try:
-        parser.parse(text)
+        _parse_text(text, file, limits)
         return postlexer.recording
     finally:
         postlexer.recording = None

@@ -81,22 +81,25 @@ def _renamed(line: str, names: dict[str, int]) -> str:
                   line)
 
 
+# What `_terms` reads: a bracket with no bracket inside (`x[12]`, which leaves the depth as it is), a bracket
+# alone, and where an operator starts.
+_TERM_MARKS = re.compile(r"\[[^()\[\]]*\]|\([^()\[\]]*\)|[()\[\]]|(?= [+-] )")
+
+
 def _terms(expression: str) -> list[str]:
     """A sum cut at its top-level ` + ` and ` - ` (the printers' binary operators; a unary minus has no space
     after it), each piece after the first with its operator."""
-    pieces, depth, start, k = [], 0, 0, 0
-    while k < len(expression):
-        character = expression[k]
-        if character in "([":
-            depth += 1
-        elif character in ")]":
-            depth -= 1
-        elif depth == 0 and expression.startswith((" + ", " - "), k) and k > start:
-            pieces.append(expression[start:k])
-            start = k
-            k += 3
+    pieces, depth, start, after = [], 0, 0, 0
+    for mark in _TERM_MARKS.finditer(expression):
+        at = mark.start()
+        text = mark.group()
+        if len(text) == 1:
+            depth += 1 if text in "([" else -1
+        elif text:
             continue
-        k += 1
+        elif depth == 0 and at > start and at >= after:  # an operator just cut ends at `after`
+            pieces.append(expression[start:at])
+            start, after = at, at + 3
     pieces.append(expression[start:])
     return pieces
 
