@@ -197,3 +197,35 @@ def test_random_nonlinear_schemes_keep_the_power_balance_and_are_passive(text):
         scale = abs(stored) + abs(supplied) + abs(dissipated) + sum(map(abs, each)) + 1e-300
         assert abs(stored - (supplied - dissipated)) < 1e-12 * scale, text
     assert analyse(model).passivity.verdict == PROVEN, text
+
+
+_SYMBOLS = [sp.Symbol("L0", positive=True), sp.Symbol("R2", positive=True), sp.Symbol("x0", real=True),
+            sp.Symbol("x1", real=True), sp.Symbol("k"), sp.Symbol("C_{a}", positive=True), sp.Symbol("t", real=True)]
+_FACTORS = st.one_of(
+    st.sampled_from(_SYMBOLS),
+    st.builds(sp.Rational, st.integers(-5, 5), st.integers(1, 4)),
+    st.builds(lambda s, e: s ** e, st.sampled_from(_SYMBOLS), st.integers(-3, 3)),
+    st.builds(lambda s: s + 1, st.sampled_from(_SYMBOLS)),  # a sum: sympy's rules, not the shortcut
+    st.builds(lambda s: sp.cos(s), st.sampled_from(_SYMBOLS)),
+    st.just(sp.Float(0.5)))
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(st.lists(_FACTORS, min_size=1, max_size=3).map(lambda fs: sp.Mul(*fs)), min_size=1, max_size=4))
+def test_the_product_shortcut_is_sympys_product_args_in_order(factors):
+    from pogc.derivation.products import product
+
+    built = product(factors)
+    if built is not None:
+        expected = sp.Mul(*factors)
+        assert built == expected and built.args == expected.args and sp.srepr(built) == sp.srepr(expected)
+
+
+def test_the_product_shortcut_takes_an_energy_and_a_dissipation_term():
+    from pogc.derivation.products import product
+
+    L0, R2, x0 = _SYMBOLS[0], _SYMBOLS[1], _SYMBOLS[2]
+    assert product((sp.Rational(1, 2), L0, x0 ** 2)) == L0 * x0 ** 2 / 2
+    assert product((-R2, x0 ** 2)) == -R2 * x0 ** 2
+    assert product((L0, x0 ** 2, x0)) is None  # a base twice: sympy's rules combine it
+    assert product((sp.Integer(0), L0)) == 0

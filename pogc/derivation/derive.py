@@ -21,6 +21,7 @@ from sympy.polys.matrices import DomainMatrix
 from sympy.polys.matrices.exceptions import DMNonInvertibleMatrixError
 
 from pogc.derivation.lower import Element, Graph
+from pogc.derivation.products import is_product, product, times
 from pogc.derivation.sparse import Sparse
 from pogc.ground import kinds
 from pogc.ground.diagnostics import DiagnosticSink, Span
@@ -257,10 +258,18 @@ def _identity(n: int) -> sp.ImmutableMatrix:
     return sp.ImmutableMatrix(sp.eye(n))
 
 
+def _one_by_one(value: sp.Expr) -> sp.ImmutableMatrix:
+    """`ImmutableMatrix([[value]])`, a third of its cost: a scalar block's coefficient as the derivation's
+    matrices (sympy's `_new` takes the entries as they are, without reading a nested list's shape)."""
+    return sp.ImmutableMatrix._new(1, 1, [sp.sympify(value)], copy=False)
+
+
 @lru_cache(maxsize=4096)
 def _negative(coefficient: sp.ImmutableMatrix) -> sp.ImmutableMatrix:
-    """-coefficient, remembered: a model's coefficients repeat (identities, a cell's gains, `cell * N`)."""
-    return -coefficient
+    """-coefficient, remembered: a model's coefficients repeat (identities, a cell's gains, `cell * N`); entry by
+    entry as sympy negates one (`-1*v`), a product without sympy's flatten (`products`)."""
+    return sp.ImmutableMatrix._new(coefficient.rows, coefficient.cols, [times(NEGATIVE_ONE, v) for v in coefficient],
+                                   copy=False)
 
 
 def _add_into(total: Form, form: Form, sign: int = 1) -> None:
@@ -563,10 +572,11 @@ class _Deriver:
                                  "expression and the parameters it reads"])
         pending = [(block, list(zip(block.symbols, _initial_entries(block))))
                    for block in self.model.blocks if block.facts.stores_state]
+        rationals: dict = {}  # a number's value is itself, whatever the others are: 0, most often
         for _ in range(len(pending) + 1):
             waiting = []
             for block, entries in pending:
-                values = [(s, sp.sympify(v).xreplace(numbers).evalf(NUMERIC_DIGITS)) for s, v in entries]
+                values = [(s, _at(v, numbers, rationals)) for s, v in entries]
                 if any(not v.is_number for _, v in values):
                     waiting.append((block, entries))
                     continue
@@ -682,7 +692,7 @@ class _Deriver:
         if block.arg("energy") is not None:
             return sp.ImmutableMatrix(_identity(block.dim))
         energy = block.required("L").value
-        energy = energy if is_matrix(energy) else sp.ImmutableMatrix([[energy]])
+        energy = energy if is_matrix(energy) else _one_by_one(energy)
         self.check_energy_coefficient(block, energy, self.model.numeric_defaults)
         return energy
 
@@ -694,7 +704,7 @@ class _Deriver:
         resistance = block.arg("R")
         if resistance is not None:
             value = resistance.value
-            value = value if is_matrix(value) else sp.ImmutableMatrix([[value]])
+            value = value if is_matrix(value) else _one_by_one(value)
             _add_into(summation, {("x", block.name): sp.ImmutableMatrix(value)}, -1)
         _add_into(summation, self.source_form(block))
         return summation
@@ -968,14 +978,14 @@ def _split(n: int, entries) -> tuple[Sparse, Sparse]:
         if i == j:  # (a + a)/2 is a, (a - a)/2 is 0
             s, w = a, ZERO
         elif b is ZERO or a is ZERO:  # a + 0 and a - 0 are a: one product, not two sums and two products
-            s = HALF * (a if b is ZERO else b)
-            w = s if b is ZERO else -s
+            s = times(HALF, a if b is ZERO else b)
+            w = s if b is ZERO else times(NEGATIVE_ONE, s)
         else:
             s, w = HALF * (a + b), HALF * (a - b)
-        # a number is zero or not as it stands; a sum may be zero only once expanded
-        if s != 0 and not s.is_Number and sp.expand(s) == 0:
+        # a number or a product of symbols is zero or not as it stands; a sum may be zero only once expanded
+        if s != 0 and not is_product(s) and sp.expand(s) == 0:
             s = ZERO
-        if w != 0 and not w.is_Number and sp.expand(w) == 0:
+        if w != 0 and not is_product(w) and sp.expand(w) == 0:
             w = ZERO
         if s != 0:
             symmetric[(i, j)] = s
@@ -986,6 +996,7 @@ def _split(n: int, entries) -> tuple[Sparse, Sparse]:
 
 ONE = sp.Integer(1)
 ZERO = sp.Integer(0)
+NEGATIVE_ONE = sp.Integer(-1)
 
 
 def _quadratic_terms(entries: Mapping, states, scale: sp.Expr = ONE) -> tuple[sp.Expr, ...]:
@@ -1000,7 +1011,9 @@ def _quadratic_terms(entries: Mapping, states, scale: sp.Expr = ONE) -> tuple[sp
             continue  # added with (j, i)
         # one product of the factors, as the chain of products would give it (sympy's canonical form)
         pair = (sp.Pow(states[i], 2),) if i == j else (states[i], states[j])
-        term = sp.Mul(value if scale is ONE else scale * value, *pair)
+        term = product((scale, value, *pair))
+        if term is None:
+            term = sp.Mul(value if scale is ONE else scale * value, *pair)
         if i != j and (j, i) in entries:
             term = sp.Add(term, sp.Mul(entries[(j, i)] if scale is ONE else scale * entries[(j, i)], states[j],
                                        states[i]))
@@ -1048,6 +1061,17 @@ def _smallest_eigenvalue(matrix: sp.MatrixBase) -> float:
     import numpy as np
 
     return float(np.min(np.linalg.eigvalsh(np.array(matrix.evalf(), dtype=float))))
+
+
+def _at(value, numbers: dict, rationals: dict) -> sp.Expr:
+    """`value` at these numbers, as a Float of `NUMERIC_DIGITS` digits; a rational's remembered in `rationals`."""
+    value = sp.sympify(value)
+    if not value.is_Rational:
+        return value.xreplace(numbers).evalf(NUMERIC_DIGITS)
+    found = rationals.get(value)
+    if found is None:
+        found = rationals[value] = value.evalf(NUMERIC_DIGITS)
+    return found
 
 
 def _finite_real(value: sp.Expr) -> bool:

@@ -55,6 +55,17 @@ def to_fraction(value, limits: Limits = DEFAULT_LIMITS) -> Fraction:
     raise ValueError(f"{value!r} is not a number")
 
 
+_LARGEST_DOUBLE = Fraction(sys.float_info.max)
+
+
+def beyond_double(value) -> bool:
+    """|value| > the largest double, as sympy compares them; a rational compared exactly in Python (sympy makes a
+    Float of the bound for each comparison)."""
+    if isinstance(value, sp.Rational):
+        return abs(Fraction(int(value.p), int(value.q))) > _LARGEST_DOUBLE
+    return bool(abs(value) > sys.float_info.max)
+
+
 def override_number(value, limits: Limits = DEFAULT_LIMITS) -> sp.Rational:
     """An override as an exact sympy rational; `ValueError` or `ZeroDivisionError` when it is not a number."""
     fraction = to_fraction(value, limits)
@@ -190,7 +201,7 @@ class Values:
     def fits_in_si(self, name: str, value) -> bool:
         """Whether a number in the declared unit of `name` is still a double in SI units (`1e308 [kohm]` is not:
         the simulators would compute with inf)."""
-        return bool(abs(self.to_si(name, value)) <= sys.float_info.max)
+        return not beyond_double(self.to_si(name, value))
 
     def from_si(self, name: str, value):
         """A value in SI units, in the declared unit of `name`."""
@@ -280,7 +291,7 @@ class Values:
                            decl.value.span, "not a scalar", ["use `let` for vectors and matrices"])
             if not value.is_number or not value.is_real or not value.is_finite:
                 raise fail("P405", f"the value of `{name}` is not a finite real number", decl.value.span)
-            if abs(value) > sys.float_info.max:
+            if beyond_double(value):
                 raise fail("P405", f"the value of `{name}` is beyond the double range", decl.value.span,
                            "too large for a double")
             if not self.fits_in_si(name, value):

@@ -123,13 +123,21 @@ class _Naming:
     parts: dict  # see `_Reduced.parts`
     _format_code: Callable[[list[str]], list[str]]  # the code printer's
     _before: float = math.inf  # temporaries usable where the text goes: those with a smaller place
+    _atoms: dict  # atom -> its text
 
     def text(self, expression: sp.Basic, place: float = math.inf) -> str:
-        """`expression` as code where the temporaries before `place` are set; strict, as `doprint`."""
+        """`expression` as code where the temporaries before `place` are set; strict, as `doprint`.  An atom
+        (a number, a symbol: most entries of L, A and B) is printed once, as no temporary stands for one."""
+        atom = isinstance(expression, sp.Atom)
+        if atom and (found := self._atoms.get(expression)) is not None:
+            return found
         self._not_supported: set = set()
         self._number_symbols: set = set()
         self._before = place
-        return "\n".join(self._format_code(self._print(expression).splitlines()))
+        text = "\n".join(self._format_code(self._print(expression).splitlines()))
+        if atom:
+            self._atoms[expression] = text
+        return text
 
     def _name(self, expr) -> str | None:
         if isinstance(expr, sp.Basic) and (found := self.names.get(expr)) is not None and found[0] < self._before:
@@ -278,7 +286,7 @@ def _printer(language: str, names: dict, parts: dict) -> _Naming:
         printer = _NumPy({**_SETTINGS, "fully_qualified_modules": True})
     else:
         printer = _Python({**_SETTINGS, "fully_qualified_modules": True})
-    printer.names, printer.parts = names, parts
+    printer.names, printer.parts, printer._atoms = names, parts, {}
     return printer
 
 
