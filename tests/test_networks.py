@@ -563,3 +563,23 @@ def test_a_coupled_pair_is_drawn_and_written_back_as_chains():
     assert "<svg" in files["coupled_pair_network.svg"]
     again = pogc.compile_source(files["coupled_pair_pog.pog"], "again.pog")
     assert again.L == model.L and again.A == model.A and again.B == model.B
+
+
+def test_a_text_past_the_default_size_limit_writes_its_network_files_and_a_chain_model_none():
+    """The network and SPICE targets read the model's text again: under the limits its compile passed (a
+    5 MB text is past the default 4 MB), and, for a model with no line starting `network`, not at all."""
+    import dataclasses
+
+    from pogc.compiler.model import Origin
+    from pogc.network.text import may_have_networks
+    from pogc.targets import render
+
+    padding = ("#" + "p" * 9_998 + "\n") * 410  # 4.1 MB of comments
+    motor = pogc.compile_source(DC_MOTOR, "motor.pog")
+    large = dataclasses.replace(motor, origin=Origin(DC_MOTOR + padding))
+    assert {path.rsplit(".", 1)[1] for path in render(large, "network")} == {"svg", "pog"}
+    assert render(large, "spice")
+    chains = pogc.compile_source((MODELS / "rlc.pog").read_text(), "rlc.pog")
+    assert render(dataclasses.replace(chains, origin=Origin(chains.origin.source + padding)), "network") == {}
+    assert not may_have_networks("model m\n# network x\nlet networks = 1\n")
+    assert may_have_networks("model m\n  network n {\n}\n") and may_have_networks("\ufeffnetwork n {\n}\n")

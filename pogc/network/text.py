@@ -5,6 +5,7 @@ L, A, B as the network (tests/test_networks.py)."""
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 from pogc.ground.limits import DEFAULT_LIMITS, Limits
@@ -19,13 +20,30 @@ def _comment(text: str) -> str:
     return " ".join(text.split())
 
 
+# Where a statement may start with `network`: a line's first word (after a byte-order mark, or spaces).  A
+# text without one has no network statement; one with it is parsed to know.
+_NETWORK_AT_LINE_START = re.compile(r"^\ufeff?[\t \f]*network\b", re.MULTILINE)
+
+
+def may_have_networks(source: str) -> bool:
+    """False only for a text with no `network` statement, found without parsing it (a large model's parse is
+    seconds)."""
+    return _NETWORK_AT_LINE_START.search(source) is not None
+
+
+def source_limits(source: str, limits: Limits = DEFAULT_LIMITS) -> Limits:
+    """`limits` raised to a text's own size and lines: a text a compile made a model of already passed the
+    limits it was compiled under, and is read again under these (so is the text made from it)."""
+    return replace(limits, source_size=max(limits.source_size, len(source.encode("utf-8"))),
+                   statements=max(limits.statements, source.count("\n") + 1))
+
+
 def pog_text(source: str, file: str, limits: Limits | None = None) -> str | None:
     """The chain text of a model written with networks (None for a model without any).  `limits`: those the
-    model was compiled under; by default, the defaults raised to this text's own size and lines, which a
-    compile that made a model of it accepted already."""
-    if limits is None:
-        limits = replace(DEFAULT_LIMITS, source_size=max(DEFAULT_LIMITS.source_size, len(source.encode("utf-8"))),
-                         statements=max(DEFAULT_LIMITS.statements, source.count("\n") + 1))
+    model was compiled under; by default `source_limits`."""
+    if not may_have_networks(source):
+        return None
+    limits = source_limits(source, DEFAULT_LIMITS if limits is None else limits)
     module = parse(source, file, limits)
     if not has_networks(module):
         return None
@@ -41,4 +59,5 @@ def pog_text(source: str, file: str, limits: Limits | None = None) -> str | None
         replacements.append((statement.span.line, statement.span.end_line, body))
     for first, last, body in reversed(replacements):
         lines[first - 1:last] = body
-    return format_source("\n".join(lines), file)
+    text = "\n".join(lines)
+    return format_source(text, file, source_limits(text, limits))
