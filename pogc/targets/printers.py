@@ -108,3 +108,26 @@ def named_factor(block, named) -> tuple[sp.Expr, str, bool] | None:
     return None
 
 
+
+
+class AtomsOnce:
+    """One code printer for every value a writer prints (sympy's `doprint` starts each text afresh), and the
+    text of each atom kept: a diagram of 10 000 blocks prints the same few gains and names again and again,
+    and building a printer per value was a tenth of the writer."""
+
+    KEPT = 100_000  # atoms' texts held at most (then forgotten, and printed again as met)
+
+    def __init__(self, printer) -> None:
+        self.printer = printer
+        self.atoms: dict = {}
+
+    def text(self, value) -> str:
+        value = sp.sympify(value)
+        if not isinstance(value, sp.Atom):
+            return self.printer.doprint(value)
+        found = self.atoms.get(value)
+        if found is None:
+            if len(self.atoms) >= self.KEPT:
+                self.atoms.clear()
+            found = self.atoms[value] = self.printer.doprint(value)
+        return found

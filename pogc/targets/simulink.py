@@ -16,6 +16,7 @@ from pogc.ground import reserved
 from pogc.ground.kinds import DispatchTable
 from pogc.semantics.expressions import is_matrix
 from pogc.targets.block_diagram import Block, Diagram, Level, build_diagram, guard_text, nest
+from pogc.targets.printers import AtomsOnce
 from pogc.targets.registry import Comment, Target, banner_text, visible
 from pogc.targets.templates import escaper, render_template
 
@@ -55,13 +56,15 @@ class _MatlabPrinter(OctaveCodePrinter):
         return guard_text(self, expr)
 
 
+_MATLAB = AtomsOnce(_MatlabPrinter({"strict": True, "inline": True}))
+
+
 def matlab(value) -> str:
-    printer = _MatlabPrinter({"strict": True, "inline": True})
     if is_matrix(value):
-        rows = ["; ".join(", ".join(printer.doprint(sp.sympify(value[i, j])) for j in range(value.cols))
+        rows = ["; ".join(", ".join(_MATLAB.text(value[i, j]) for j in range(value.cols))
                           for i in range(value.rows))]
         return f"[{rows[0]}]"
-    return printer.doprint(sp.sympify(value))
+    return _MATLAB.text(value)
 
 
 def _fcn_matlab(block: Block) -> str:

@@ -12,6 +12,7 @@ from pogc.ground import reserved
 from pogc.ground.kinds import DispatchTable
 from pogc.semantics.expressions import is_matrix
 from pogc.targets.block_diagram import Block, Diagram, Level, build_diagram, guard_text, nest
+from pogc.targets.printers import AtomsOnce
 from pogc.targets.registry import Comment, Target, visible
 from pogc.targets.templates import escaper, render_template
 
@@ -72,12 +73,14 @@ class _ScilabPrinter(OctaveCodePrinter):
         return f"atan({self._print(expr.args[0])}, {self._print(expr.args[1])})"  # Scilab's atan2
 
 
+_SCILAB = AtomsOnce(_ScilabPrinter({"strict": True, "inline": True}))
+
+
 def _scilab(value) -> str:
-    printer = _ScilabPrinter({"strict": True, "inline": True})
     if is_matrix(value):
-        return "[" + "; ".join(", ".join(printer.doprint(sp.sympify(value[i, j])) for j in range(value.cols))
+        return "[" + "; ".join(", ".join(_SCILAB.text(value[i, j]) for j in range(value.cols))
                                for i in range(value.rows)) + "]"
-    return printer.doprint(sp.sympify(value))
+    return _SCILAB.text(value)
 
 
 class _ScilabExpressionPrinter(_ScilabPrinter):
