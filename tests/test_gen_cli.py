@@ -157,3 +157,36 @@ def test_simulate_plots_named_outputs_and_runs_c_by_default(tmp_path, capsys):
                  "--plot-states", "current,v"]) == 0
     out = capsys.readouterr().out
     assert "with rk4 (c)" in out and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_gen_removes_the_part_files_a_smaller_model_no_longer_has_and_none_of_a_users(tmp_path, capsys,
+                                                                                      monkeypatch):
+    """A C unit cut into part files (`chunks`), generated again into fewer: the parts left over would be
+    linked by a build of the directory's `*.c` (their functions defined twice).  `--check` names them,
+    `gen` removes them; a file of the same name pogc did not write stays."""
+    import sys
+
+    from pogc.targets import chunks
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from support.networks import lc_ladder
+
+    source = tmp_path / "ladder.pog"
+    source.write_text(lc_ladder(300))
+    out = tmp_path / "out"
+    monkeypatch.setattr(chunks, "FILE_MOST", 60)  # parts of 100 terms in files of ~60: a file a part
+    assert main(["gen", str(source), "--target", "c", "-o", str(out)]) == 0
+    many = sorted(p.name for p in out.glob("ladder_part*.c"))
+    monkeypatch.setattr(chunks, "FILE_MOST", 40_000)
+    assert main(["gen", str(source), "--target", "c", "-o", str(out), "--check"]) == 1
+    assert f"stale: {out / many[-1]}" in capsys.readouterr().out
+    assert main(["gen", str(source), "--target", "c", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    kept = sorted(p.name for p in out.glob("ladder_part*.c"))
+    assert len(kept) < len(many) and set(kept) < set(many)
+    assert f"removed {out / many[-1]} (no longer generated)" in printed
+    assert main(["gen", str(source), "--target", "c", "-o", str(out), "--check"]) == 0
+    users = out / many[-1]
+    users.write_text("/* my own part */\n")  # not pogc's: neither stale nor removed
+    assert main(["gen", str(source), "--target", "c", "-o", str(out)]) == 0
+    assert users.read_text() == "/* my own part */\n"

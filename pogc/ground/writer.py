@@ -306,6 +306,22 @@ def write_files(files: Mapping[str, str | bytes], directory: Path) -> list[str]:
     return changed
 
 
+def remove_generated(paths: list[Path]) -> list[str]:
+    """Remove these files, each only if pogc wrote it (asked again here); the paths removed."""
+    removed = []
+    for path in paths:
+        current = _read(path)
+        if current is not None and written_by_pogc(path, current):
+            try:
+                os.unlink(path)
+            except OSError as error:
+                raise PogError([Diagnostic("P505", f"cannot remove `{path}`, which pogc no longer generates: "
+                                           f"{error.strerror or error}", None,
+                                           hints=("check that the directory is writable",))]) from None
+            removed.append(str(path))
+    return removed
+
+
 def check_output(path: Path) -> None:
     """Refuse, before any work is done, to replace a file pogc did not write (or to write into a directory)."""
     if str(path) == STDOUT or not _exists(path) or _is_stream(path):

@@ -217,3 +217,13 @@ def unit_sources(file: str, names: Iterable[str]) -> list[str]:
     pattern = re.compile(re.escape(stem) + r"_part(\d+)\.c")
     numbered = sorted((int(found.group(1)), name) for name in names if (found := pattern.fullmatch(name)))
     return [file] + [name for _, name in numbered]
+
+
+def is_obsolete_part(name: str, head: str, names: Iterable[str]) -> bool:
+    """Whether a file `name` (its first lines `head`) is the part file of a C unit among `names` that `names`
+    no longer has: a model generated again with fewer parts, whose last part files would stay behind (and a
+    build of the directory's `*.c` would link them).  A part file includes its unit's header; a model whose
+    name ends in `_partK` has a header of its own."""
+    found = re.fullmatch(r"(?P<stem>.+)_part\d+\.c", name)
+    return (found is not None and name not in names and f"{found.group('stem')}.c" in names
+            and f'#include "{found.group("stem").rsplit("/", 1)[-1]}.h"' in head.split("\n")[:3])

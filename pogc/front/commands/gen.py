@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import glob
 from pathlib import Path
 
 from pogc.front.commands.invocation import Invocation
 from pogc.front.commands.options import add_overrides
 from pogc.ground.diagnostics import Diagnostic, PogError, terminal_text
-from pogc.ground.writer import stale_files, write_files
+from pogc.ground.writer import remove_generated, stale_files, write_files
 from pogc.targets import TARGETS, Files, all_target_names, generate, target_names
+from pogc.targets.chunks import is_obsolete_part
 
 EPILOG = ("examples:\n  pogc gen models/engine.pog --target all -o generated\n"
           "  pogc gen models/*.pog --target all -o generated --check")
@@ -51,11 +53,31 @@ def run(args, invocation: Invocation) -> int:
         seen[model.name] = path
         files.update(generate(model, (args.target,)))
     directory = Path(args.output)
+    obsolete = _obsolete_parts(files, directory)
     if args.check:
-        stale = stale_files(files, directory)
+        stale = stale_files(files, directory) + [str(path) for path in obsolete]
         for path in stale:
             print(f"stale: {terminal_text(path)}")
         return 1 if stale else 0
     for path in write_files(files, directory):
         print(f"wrote {terminal_text(path)}")
+    for path in remove_generated(obsolete):
+        print(f"removed {terminal_text(path)} (no longer generated)")
     return 0
+
+
+def _obsolete_parts(files: Files, directory: Path) -> list[Path]:
+    """The part files of the C units being written that the directory holds and these files no longer have."""
+    found = []
+    for name in sorted(files):
+        if not name.endswith(".c") or not (directory / name).parent.is_dir():
+            continue
+        for path in sorted((directory / name).parent.glob(glob.escape(Path(name).name[:-2]) + "_part*.c")):
+            relative = path.relative_to(directory).as_posix()
+            try:
+                head = path.read_bytes()[:4096].decode("utf-8", "replace")
+            except OSError:
+                continue
+            if is_obsolete_part(relative, head, files):
+                found.append(path)
+    return found
