@@ -54,7 +54,8 @@ def main() -> None:
             elapsed = time.perf_counter() - start
             total += elapsed
             size = sum(len(text) for text in files.values()) / 1e6
-            print(f"  {name:<12} {elapsed:>7.2f} {elapsed / compiled:>9.2f} {size:>7.1f} {peak_mib():>9.0f}", flush=True)
+            print(f"  {name:<12} {elapsed:>7.2f} {elapsed / compiled:>9.2f} {size:>7.1f} {peak_mib():>9.0f}",
+                  flush=True)
         print(f"  {'every one':<12} {total:>7.2f} {total / compiled:>9.2f}")
 
 

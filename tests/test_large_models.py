@@ -59,6 +59,19 @@ def test_the_parts_leave_the_translation_unit_in_files_of_a_bounded_size(monkeyp
     assert list(chunks.split_unit("m", source, "", most=1, file_most=1)) == ["m.c", "m_part0.c", "m_part1.c"]
 
 
+def test_the_parts_of_any_costs_fit_in_the_files_allowed(monkeypatch):
+    """Parts of uneven costs packed in order: never more than `FILES` files, as full as the bound lets."""
+    import random
+
+    rng = random.Random(7)
+    for files in (1, 2, 5, 16):
+        monkeypatch.setattr(chunks, "FILES", files)
+        for _ in range(200):
+            parts = tuple(chunks.Part(f"p{k}", "void", (), rng.randint(1, 100)) for k in range(rng.randint(1, 400)))
+            grouped = chunks._files_of(parts, rng.choice([1, 50, 1000]))
+            assert 1 <= len(grouped) <= files and [p for group in grouped for p in group] == list(parts)
+
+
 def test_a_function_with_a_block_is_never_cut():
     looped = FUNCTION.replace("    dz[1] = z[1]*_c1;", "    for (int i = 0; i < 2; ++i) {\n        dz[i] = 0;\n    }")
     assert chunks.cut_long_functions(looped, most=1).text == looped

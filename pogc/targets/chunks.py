@@ -188,9 +188,13 @@ def cut_long_functions(text: str, most: int | None = None) -> Cut:
 
 
 def _files_of(parts: tuple[Part, ...], most: int) -> list[list[Part]]:
-    """The parts in order, in at most `FILES` files of at least `most` terms each where there are that many."""
-    most = max(most, -(-sum(part.cost for part in parts) // FILES))
-    return [group for group, _ in _grouped([(part, part.cost) for part in parts], most)]
+    """The parts in order, in at most `FILES` files of at least `most` terms each where there are that many.
+
+    A file is closed when the next part would pass its bound, so a closed file holds more than the bound less
+    one part: with the bound the total's share of a file plus the largest part, `FILES` files hold them all
+    (with the share alone, 18 files of a 100 000-state ladder)."""
+    share = -(-sum(part.cost for part in parts) // FILES) + max((part.cost for part in parts), default=0)
+    return [group for group, _ in _grouped([(part, part.cost) for part in parts], max(most, share))]
 
 
 def split_unit(stem: str, text: str, banner: str, most: int | None = None,
