@@ -60,3 +60,17 @@ def test_output_does_not_depend_on_hash_seed_or_model_order():
                                 check=True, env={"PYTHONHASHSEED": seed, "PATH": ""})
         runs.add(result.stdout)
     assert len(runs) == 1
+
+
+def test_the_generated_files_do_not_depend_on_sympys_global_printing_settings(monkeypatch):
+    """Another library in the process may set sympy's printers' global settings: lcapy's import sets `order`
+    to 'lex' (`1 - cos(theta)` printed `-cos(theta) + 1`), which changed the pendulum's and the orifice's
+    files in a test worker that had run the lcapy referee.  Every printer of pogc gives its own."""
+    from sympy.printing.printer import Printer
+
+    monkeypatch.setattr(Printer, "_global_settings", {"order": "lex"})
+    for stem in ("pendulum", "orifice_eq6"):
+        source = f"models/{stem}.pog"
+        files = render_all(pogc.compile_source((ROOT / source).read_text(), source), ["all"])
+        for name, text in files.items():
+            assert (GENERATED / name).read_text() == text, name

@@ -45,6 +45,15 @@ class Limits:
 
 DEFAULT_LIMITS = Limits()
 
+
+def fitting(text: str, limits: Limits = DEFAULT_LIMITS) -> Limits:
+    """`limits` raised to a text's own size and lines, for reading again a text pogc has read or written:
+    a model's source a compile accepted (under the limits it was compiled under), a layout or a model pogc made
+    from one (which may be longer)."""
+    return dataclasses.replace(limits, source_size=max(limits.source_size,
+                                                       len(text.encode("utf-8", "surrogatepass"))),
+                               statements=max(limits.statements, text.count("\n") + 1))
+
 # The rows a run writes unless `--every` says otherwise (`pogc simulate` and the generated C driver alike):
 # what a plot resolves, and a CSV of a few MB.  Not a limit: a default cadence, which --every overrides.
 DEFAULT_ROWS = 10_000

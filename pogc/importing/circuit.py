@@ -14,6 +14,7 @@ import re
 from dataclasses import dataclass
 
 from pogc.ground.diagnostics import visible
+from pogc.ground.limits import fitting
 from pogc.ground.reserved import reserved_names
 from pogc.ground.writer import output_banner
 from pogc.source.formatter import format_source
@@ -214,7 +215,8 @@ def pog_text(circuit: Circuit, signals_file: str | None = None) -> str:
         items.append((f"{part.name}: {part.kind}({_arguments(part)}) {ports}{unit}{doc}", part.origin))
     lines += [f"    {text}  # {origin}" for text, origin in items]
     lines.append("}")
-    return format_source("\n".join(lines) + "\n", f"{circuit.name}.pog")
+    text = "\n".join(lines) + "\n"
+    return format_source(text, f"{circuit.name}.pog", fitting(text))  # pogc's own text, as large as the netlist
 
 
 def signals_csv(circuit: Circuit) -> str | None:

@@ -6,9 +6,8 @@ L, A, B as the network (tests/test_networks.py)."""
 from __future__ import annotations
 
 import re
-from dataclasses import replace
 
-from pogc.ground.limits import DEFAULT_LIMITS, Limits
+from pogc.ground.limits import DEFAULT_LIMITS, Limits, fitting
 from pogc.network.lower import has_networks, lowered_statements
 from pogc.network.printer import statement_text
 from pogc.source import ast
@@ -31,19 +30,12 @@ def may_have_networks(source: str) -> bool:
     return _NETWORK_AT_LINE_START.search(source) is not None
 
 
-def source_limits(source: str, limits: Limits = DEFAULT_LIMITS) -> Limits:
-    """`limits` raised to a text's own size and lines: a text a compile made a model of already passed the
-    limits it was compiled under, and is read again under these (so is the text made from it)."""
-    return replace(limits, source_size=max(limits.source_size, len(source.encode("utf-8"))),
-                   statements=max(limits.statements, source.count("\n") + 1))
-
-
 def pog_text(source: str, file: str, limits: Limits | None = None) -> str | None:
     """The chain text of a model written with networks (None for a model without any).  `limits`: those the
-    model was compiled under; by default `source_limits`."""
+    model was compiled under, by default the defaults; raised to this text's size (`ground.limits.fitting`)."""
     if not may_have_networks(source):
         return None
-    limits = source_limits(source, DEFAULT_LIMITS if limits is None else limits)
+    limits = fitting(source, DEFAULT_LIMITS if limits is None else limits)
     module = parse(source, file, limits)
     if not has_networks(module):
         return None
@@ -60,4 +52,4 @@ def pog_text(source: str, file: str, limits: Limits | None = None) -> str | None
     for first, last, body in reversed(replacements):
         lines[first - 1:last] = body
     text = "\n".join(lines)
-    return format_source(text, file, source_limits(text, limits))
+    return format_source(text, file, fitting(text, limits))

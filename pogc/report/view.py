@@ -17,7 +17,7 @@ import sympy as sp
 from pogc.report.analysis import DEFAULTS, NOT, PROVEN, Report, energy_units, tidy
 from pogc.report.plots import bode_figure, report_figures
 from pogc.targets import render
-from pogc.targets.printers import readable
+from pogc.targets.printers import OWN_SETTINGS, readable
 from pogc.targets.registry import visible
 from pogc.targets.scheme import draw_scheme
 from pogc.targets.state_space import to_latex
@@ -138,7 +138,7 @@ def _sections(labels) -> str:
 
 def _expr(expr, style: str) -> str:
     if style == "md":
-        return f"${sp.latex(expr)}$"
+        return f"${sp.latex(expr, **OWN_SETTINGS)}$"
     text = readable(expr)
     return html.escape(text) if style == "html" else text
 
@@ -277,7 +277,7 @@ def _transfer(matrix, style: str) -> dict[str, Any] | None:
     """H(s) entry by entry, as `pogc transfer` prints it (LaTeX for Markdown), with its poles at the defaults."""
     if matrix is None:
         return None
-    show = (lambda expr: sp.latex(expr)) if style == "md" else (lambda expr: readable(expr))
+    show = (lambda expr: sp.latex(expr, **OWN_SETTINGS)) if style == "md" else (lambda expr: readable(expr))
     entries = [dict(input=e.input, output=e.output, numerator=show(e.numerator), denominator=show(e.denominator),
                     poles=", ".join(_complex(p) for p in e.poles if p.imag >= 0 or  # a pair once, as ±
                                     abs(p.imag) < 1e-12 * max(abs(p), 1.0)) or "none",

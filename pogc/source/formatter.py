@@ -13,12 +13,12 @@ model.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from lark import Token
 
 from pogc.ground.diagnostics import Diagnostic, PogError
-from pogc.ground.limits import DEFAULT_LIMITS, Limits
+from pogc.ground.limits import DEFAULT_LIMITS, Limits, fitting
 from pogc.source.syntax import tokens as lex
 
 INDENT = "    "
@@ -50,27 +50,20 @@ class _Line:
     single: bool = False  # the whole statement is on this line
 
 
-def _grown(limits: Limits, layout: str) -> Limits:
-    """The limits for reading back this module's own layout of a text that passed them: it may be longer (the
-    spaces and lines it adds)."""
-    return replace(limits, source_size=max(limits.source_size, len(layout.encode("utf-8", "surrogatepass"))),
-                   statements=max(limits.statements, layout.count("\n") + 1))
-
-
 def format_source(text: str, file: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> str:
     """`text` in the canonical layout; raises `PogError` (the syntax errors, a limit passed) for a text that does
     not parse under `limits`."""
     found = lex(text, file, limits)
     broken = _break_long_statements(text, found)
     if broken != text:
-        text, relexed = broken, lex(broken, file, _grown(limits, broken))
+        text, relexed = broken, lex(broken, file, fitting(broken, limits))
     else:
         relexed = found
     lines = _lines(text, relexed)
     _align(lines)
     result = _join(lines)
     # a bug of this module, never a changed model
-    if _signature(lex(result, file, _grown(limits, result))) != _signature(found):
+    if _signature(lex(result, file, fitting(result, limits))) != _signature(found):
         raise PogError([Diagnostic("P901", "pogc fmt would change the meaning of this file; it is left as it is",
                                    None, hints=("report this as a bug of pogc fmt, with the file",))])
     return result

@@ -12,6 +12,7 @@ from pogc.compiler.model import Model
 from pogc.ground.kinds import DispatchTable
 from pogc.semantics.expressions import is_matrix
 from pogc.targets.block_diagram import Block, Diagram, build_diagram, guard_text
+from pogc.targets.printers import OWN_SETTINGS
 from pogc.targets.python import COMMENT
 from pogc.targets.registry import Target
 from pogc.targets.templates import render_template
@@ -23,7 +24,7 @@ class _Printer(PythonCodePrinter):
 
 
 def python(value) -> str:
-    printer = _Printer({"strict": True, "fully_qualified_modules": True})
+    printer = _Printer({**OWN_SETTINGS, "strict": True, "fully_qualified_modules": True})
     if is_matrix(value):
         rows = ", ".join("[" + ", ".join(printer.doprint(sp.sympify(value[i, j])) for j in range(value.cols)) + "]"
                          for i in range(value.rows))

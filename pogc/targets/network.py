@@ -6,9 +6,10 @@ from __future__ import annotations
 import re
 
 from pogc.compiler.model import Model
+from pogc.ground.limits import fitting
 from pogc.network.lower import has_networks
 from pogc.network.schematic import draw_network
-from pogc.network.text import may_have_networks, pog_text, source_limits
+from pogc.network.text import may_have_networks, pog_text
 from pogc.source import ast
 from pogc.source.syntax import parse
 from pogc.targets.registry import Comment, Target, _banner_pattern, banner_text
@@ -26,7 +27,7 @@ def _source(model: Model) -> str:
 def _files(model: Model) -> dict[str, str | bytes]:
     if not may_have_networks(_source(model)):
         return {}
-    module = parse(_source(model), model.file, source_limits(_source(model)))
+    module = parse(_source(model), model.file, fitting(_source(model)))
     if not has_networks(module):
         return {}
     inputs = {s.name.id: s for s in module.statements if isinstance(s, ast.InputDecl)}

@@ -7,6 +7,11 @@ import re
 import sympy as sp
 from sympy.printing.str import StrPrinter
 
+# What every printer of pogc is given, over sympy's global settings: another library in the process may set
+# those (lcapy's import sets `order` to 'lex', and `1 - cos(x)` printed as `-cos(x) + 1`), and generated files do
+# not depend on what else was imported.
+OWN_SETTINGS = {"order": None}
+
 
 class _ParseablePrinter(StrPrinter):
     """sympy's str printer, with every symbol and function written as its key in a symbol table.
@@ -69,7 +74,7 @@ class _ReadablePrinter(StrPrinter):
 
 
 def readable(expr) -> str:
-    return _ReadablePrinter().doprint(expr)
+    return _ReadablePrinter(dict(OWN_SETTINGS)).doprint(expr)
 
 
 def sum_text(terms, print_term, zero: str = "0") -> str:

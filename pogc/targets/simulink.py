@@ -16,7 +16,7 @@ from pogc.ground import reserved
 from pogc.ground.kinds import DispatchTable
 from pogc.semantics.expressions import is_matrix
 from pogc.targets.block_diagram import Block, Diagram, Level, build_diagram, guard_text, nest
-from pogc.targets.printers import AtomsOnce
+from pogc.targets.printers import OWN_SETTINGS, AtomsOnce
 from pogc.targets.registry import Comment, Target, banner_text, visible
 from pogc.targets.templates import escaper, render_template
 
@@ -56,7 +56,7 @@ class _MatlabPrinter(OctaveCodePrinter):
         return guard_text(self, expr)
 
 
-_MATLAB = AtomsOnce(_MatlabPrinter({"strict": True, "inline": True}))
+_MATLAB = AtomsOnce(_MatlabPrinter({**OWN_SETTINGS, "strict": True, "inline": True}))
 
 
 def matlab(value) -> str:

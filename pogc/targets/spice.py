@@ -22,10 +22,10 @@ import sympy as sp
 from pogc.compiler.model import Model
 from pogc.ground import units
 from pogc.ground.diagnostics import Diagnostic, PogError, Span
+from pogc.ground.limits import fitting
 from pogc.importing.expressions import PREFIX_SUFFIX, number_text, read_number
 from pogc.network.lower import has_networks
 from pogc.network.printer import expression_text
-from pogc.network.text import source_limits
 from pogc.source import ast
 from pogc.source.syntax import parse
 from pogc.targets.registry import Comment, Target, banner_text
@@ -288,7 +288,7 @@ def _title(model: Model) -> str:
 
 def _files(model: Model) -> dict[str, str | bytes]:
     assert model.origin is not None, "a compiled model keeps its source"
-    module = parse(model.origin.source, model.file, source_limits(model.origin.source))
+    module = parse(model.origin.source, model.file, fitting(model.origin.source))
     if not has_networks(module):
         raise _refuse(f"model `{model.name}` has no network: a netlist is written from a `network` statement",
                       None, "", "write the model's circuit as a `network` (docs/language.md, \"Networks\"), or "

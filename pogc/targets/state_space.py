@@ -16,8 +16,8 @@ from pogc.compiler.model import Model
 from pogc.derivation.sparse import Sparse
 from pogc.ground.kinds import DELTA
 from pogc.semantics.expressions import TIME, uniform_scalar
+from pogc.targets.printers import OWN_SETTINGS, named_factor, readable, sum_text, symbol_keys
 from pogc.targets.printers import expr_text as printed
-from pogc.targets.printers import named_factor, readable, sum_text, symbol_keys
 from pogc.targets.reader import read
 from pogc.targets.registry import Target, visible
 
@@ -296,7 +296,7 @@ def _escape_invisible(match: re.Match) -> str:
 # ---- LaTeX ---------------------------------------------------------------------
 
 def _latex(expr) -> str:
-    return sp.latex(expr)
+    return sp.latex(expr, **OWN_SETTINGS)
 
 
 def bold_name(name: str) -> str:

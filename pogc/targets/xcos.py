@@ -12,7 +12,7 @@ from pogc.ground import reserved
 from pogc.ground.kinds import DispatchTable
 from pogc.semantics.expressions import is_matrix
 from pogc.targets.block_diagram import Block, Diagram, Level, build_diagram, guard_text, nest
-from pogc.targets.printers import AtomsOnce
+from pogc.targets.printers import OWN_SETTINGS, AtomsOnce
 from pogc.targets.registry import Comment, Target, visible
 from pogc.targets.templates import escaper, render_template
 
@@ -73,7 +73,7 @@ class _ScilabPrinter(OctaveCodePrinter):
         return f"atan({self._print(expr.args[0])}, {self._print(expr.args[1])})"  # Scilab's atan2
 
 
-_SCILAB = AtomsOnce(_ScilabPrinter({"strict": True, "inline": True}))
+_SCILAB = AtomsOnce(_ScilabPrinter({**OWN_SETTINGS, "strict": True, "inline": True}))
 
 
 def _scilab(value) -> str:
@@ -107,7 +107,7 @@ class _ScilabExpressionPrinter(_ScilabPrinter):
 
 
 def _scalar_scilab(expression) -> str:
-    text = _ScilabExpressionPrinter({"strict": True, "inline": True}).doprint(sp.sympify(expression))
+    text = _ScilabExpressionPrinter({**OWN_SETTINGS, "strict": True, "inline": True}).doprint(sp.sympify(expression))
     return text.replace(".*", "*").replace("./", "/").replace(".^", "^")
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import glob
+import os
 from pathlib import Path
 
 from pogc.front.commands.invocation import Invocation
@@ -70,7 +71,9 @@ def _obsolete_parts(files: Files, directory: Path) -> list[Path]:
     """The part files of the C units being written that the directory holds and these files no longer have."""
     found = []
     for name in sorted(files):
-        if not name.endswith(".c") or not (directory / name).parent.is_dir():
+        # os.path.isdir: a path the system cannot stat (a name too long) is no directory here; writing there
+        # is what reports it (P505)
+        if not name.endswith(".c") or not os.path.isdir((directory / name).parent):
             continue
         for path in sorted((directory / name).parent.glob(glob.escape(Path(name).name[:-2]) + "_part*.c")):
             relative = path.relative_to(directory).as_posix()
