@@ -190,3 +190,22 @@ def test_gen_removes_the_part_files_a_smaller_model_no_longer_has_and_none_of_a_
     users.write_text("/* my own part */\n")  # not pogc's: neither stale nor removed
     assert main(["gen", str(source), "--target", "c", "-o", str(out)]) == 0
     assert users.read_text() == "/* my own part */\n"
+
+
+def test_gen_takes_several_targets_from_one_compile(tmp_path, capsys, monkeypatch):
+    """`--target c --target state-space`: both targets' files, the model compiled once (a large model's compile
+    is most of either command); `all` with the FMU adds the FMU; a target named twice is written once."""
+    import pogc.front.commands.invocation as invocation
+
+    compiles = []
+    original = invocation.Invocation.compile
+    monkeypatch.setattr(invocation.Invocation, "compile",
+                        lambda self, *args, **kwargs: compiles.append(args) or original(self, *args, **kwargs))
+    assert main(["gen", "models/rlc.pog", "--target", "c", "--target", "state-space", "--target", "c",
+                 "-o", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["rlc.c", "rlc.h", "rlc_main.c", "rlc_run.c", "rlc_state_space.json", "rlc_state_space.tex",
+         "rlc_state_space.txt"])
+    assert len(compiles) == 1
+    assert main(["gen", "models/rlc.pog", "--target", "all", "--target", "fmu", "-o", str(tmp_path / "all")]) == 0
+    assert (tmp_path / "all" / "rlc.fmu").exists() and (tmp_path / "all" / "rlc.xcos").exists()

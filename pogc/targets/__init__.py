@@ -42,8 +42,11 @@ def render(model: Model, target: str) -> Files:
 
 def generate(model: Model, targets) -> Files:
     """The files of several targets, by path relative to the output directory; `all` means every registered
-    one but those kept out of it (the FMU).  A kind a target has no rule for is a `PogError` (P508)."""
-    names = all_target_names() if "all" in targets else tuple(targets)
+    one but those kept out of it (the FMU); a target named twice is rendered once.  A kind a target has no rule
+    for is a `PogError` (P508)."""
+    names: list[str] = []
+    for target in targets:
+        names += [name for name in (all_target_names() if target == "all" else (target,)) if name not in names]
     files: Files = {}
     try:
         for name in names:

@@ -15,6 +15,7 @@ from pogc.targets import TARGETS, Files, all_target_names, generate, target_name
 from pogc.targets.chunks import is_obsolete_part
 
 EPILOG = ("examples:\n  pogc gen models/engine.pog --target all -o generated\n"
+          "  pogc gen models/engine.pog --target c --target state-space -o out\n"
           "  pogc gen models/*.pog --target all -o generated --check")
 
 
@@ -29,8 +30,9 @@ def description() -> str:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.description = description()
     parser.add_argument("files", nargs="+", metavar="FILE", help="model files")
-    parser.add_argument("--target", choices=target_names() + ("all",), default="all",
-                        help="what to generate (default: all)")
+    parser.add_argument("--target", choices=target_names() + ("all",), action="append",
+                        help="what to generate (default: all); given more than once, each of them from one compile "
+                             "(`--target c --target state-space`: a large model is compiled once, not twice)")
     parser.add_argument("-o", "--output", default="generated", metavar="DIR",
                         help="output directory (default: ./generated, relative to where pogc runs: in a project "
                              "that keeps its own generated/ there, pass -o; pogc never overwrites a file it did not "
@@ -52,7 +54,7 @@ def run(args, invocation: Invocation) -> int:
                                        hints=("rename one model, or generate them into different `-o` "
                                               "directories",))])
         seen[model.name] = path
-        files.update(generate(model, (args.target,)))
+        files.update(generate(model, tuple(args.target or ["all"])))
     directory = Path(args.output)
     obsolete = _obsolete_parts(files, directory)
     if args.check:
