@@ -69,7 +69,7 @@ def test_the_generated_files_do_not_depend_on_sympys_global_printing_settings(mo
     from sympy.printing.printer import Printer
 
     monkeypatch.setattr(Printer, "_global_settings", {"order": "lex"})
-    for stem in ("pendulum", "orifice_eq6"):
+    for stem in STEMS:
         source = f"models/{stem}.pog"
         files = render_all(pogc.compile_source((ROOT / source).read_text(), source), ["all"])
         for name, text in files.items():

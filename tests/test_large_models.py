@@ -10,6 +10,8 @@ import re
 import numpy as np
 import pytest
 from conftest import MODELS
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from test_simulators import needs_cc
 
 import pogc
@@ -329,3 +331,36 @@ def test_a_build_of_several_files_links_them_and_a_rejected_one_is_one_error(tmp
     assert raised.value.diagnostics[0].code == "P507" and "b.c" in raised.value.diagnostics[0].message
     assert not (tmp_path / "other.so").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.c", "b.c", "lib.so"]  # no object left behind
+
+
+def _terms_by_character(expression: str) -> list[str]:
+    """`chunks._terms` as a loop over every character: the oracle for the expression it reads its marks with."""
+    pieces, depth, start, k = [], 0, 0, 0
+    while k < len(expression):
+        if expression[k] in "([":
+            depth += 1
+        elif expression[k] in ")]":
+            depth -= 1
+        elif depth == 0 and expression.startswith((" + ", " - "), k) and k > start:
+            pieces.append(expression[start:k])
+            start, k = k, k + 3
+            continue
+        k += 1
+    pieces.append(expression[start:])
+    return pieces
+
+
+def _balanced(text: str) -> bool:
+    depth = 0
+    for character in text:
+        depth += (character in "([") - (character in ")]")
+        if depth < 0:
+            return False
+    return True
+
+
+@settings(max_examples=2000, deadline=None)
+@given(st.lists(st.sampled_from(["a", " + ", " - ", "(", ")", "[", "]", " ", "+", "-", "x1", "p->R"]), max_size=16)
+       .map("".join).filter(_balanced))
+def test_a_sum_is_cut_where_a_loop_over_its_characters_cuts_it(expression):
+    assert chunks._terms(expression) == _terms_by_character(expression)

@@ -21,7 +21,7 @@ from sympy.polys.matrices import DomainMatrix
 from sympy.polys.matrices.exceptions import DMNonInvertibleMatrixError
 
 from pogc.derivation.lower import Element, Graph
-from pogc.derivation.products import is_product, product, times
+from pogc.derivation.products import NEGATIVE_ONE, ONE, ZERO, is_product, product, times
 from pogc.derivation.sparse import Sparse
 from pogc.ground import kinds
 from pogc.ground.diagnostics import DiagnosticSink, Span
@@ -259,7 +259,7 @@ def _identity(n: int) -> sp.ImmutableMatrix:
 
 
 def _one_by_one(value: sp.Expr) -> sp.ImmutableMatrix:
-    """`ImmutableMatrix([[value]])`, a third of its cost: a scalar block's coefficient as the derivation's
+    """`ImmutableMatrix([[value]])`, twice as fast (bench/products.py): a scalar block's coefficient as the derivation's
     matrices (sympy's `_new` takes the entries as they are, without reading a nested list's shape)."""
     return sp.ImmutableMatrix._new(1, 1, [sp.sympify(value)], copy=False)
 
@@ -562,8 +562,9 @@ class _Deriver:
         simulation starts there, and the generated code writes them as doubles.  Evaluated in Floats
         (`expressions.as_numbers`), an `init` that reads another state once that state's value is known."""
         numbers: dict = {**self.model.numeric_defaults, TIME: sp.Integer(0)}
+        rationals: dict = {}  # a number's value is itself, whatever the others are: 0, most often
         for record in self.model.inputs:
-            values = [sp.sympify(d).xreplace(numbers).evalf(NUMERIC_DIGITS) for d in record.default_entries]
+            values = [_at(d, numbers, rationals) for d in record.default_entries]
             numbers.update(zip(record.symbols, values))
             if any(not _finite_real(v) for v in values if v.is_number):
                 self.sink.error("P405", f"the default of input `{record.name}` is not a finite real number at the "
@@ -572,7 +573,6 @@ class _Deriver:
                                  "expression and the parameters it reads"])
         pending = [(block, list(zip(block.symbols, _initial_entries(block))))
                    for block in self.model.blocks if block.facts.stores_state]
-        rationals: dict = {}  # a number's value is itself, whatever the others are: 0, most often
         for _ in range(len(pending) + 1):
             waiting = []
             for block, entries in pending:
@@ -600,7 +600,7 @@ class _Deriver:
             if nominal is None:
                 continue
             values = per_element(block, "nominal") or []
-            numeric = [sp.sympify(v).xreplace(numbers).evalf(NUMERIC_DIGITS) for v in values]
+            numeric = [_at(v, numbers, {}) for v in values]
             if not all(v.is_number and _finite_real(v) and float(v) > 0 for v in numeric):
                 self.sink.error("P405", f"the nominal size of `{block.name}` is not a positive finite number at the "
                                 "parameters' defaults", nominal.span, "not a positive number",
@@ -994,11 +994,6 @@ def _split(n: int, entries) -> tuple[Sparse, Sparse]:
     return Sparse.of(n, n, symmetric), Sparse.of(n, n, skew)
 
 
-ONE = sp.Integer(1)
-ZERO = sp.Integer(0)
-NEGATIVE_ONE = sp.Integer(-1)
-
-
 def _quadratic_terms(entries: Mapping, states, scale: sp.Expr = ONE) -> tuple[sp.Expr, ...]:
     """scale x' M x as its terms, one per pair {i, j} in the order of the states.
 
@@ -1063,7 +1058,7 @@ def _smallest_eigenvalue(matrix: sp.MatrixBase) -> float:
     return float(np.min(np.linalg.eigvalsh(np.array(matrix.evalf(), dtype=float))))
 
 
-def _at(value, numbers: dict, rationals: dict) -> sp.Expr:
+def _at(value, numbers: Mapping, rationals: dict) -> sp.Expr:
     """`value` at these numbers, as a Float of `NUMERIC_DIGITS` digits; a rational's remembered in `rationals`."""
     value = sp.sympify(value)
     if not value.is_Rational:

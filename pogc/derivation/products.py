@@ -3,13 +3,13 @@
 Most of a large linear network's expressions are such products: `L0*x0**2/2`
 in the energy, `-R2*x2**2` in the dissipation.  sympy's `Mul` reaches them
 through a flatten that looks for every rule it knows (powers of one base to
-combine, a number to spread over a sum, non-commutative factors), some 60 µs
-a product; where none of them applies, its result is the rational coefficient
-first and the other factors sorted by sympy's own order (`_args_sortkey`, as
-its `_mulsort`).  `product` builds that object directly, about five times
-faster, and answers None wherever a rule might apply, for the caller to ask
-sympy.  `tests/test_properties.py` checks that it equals `Mul`'s result, args
-in the same order, on random factors.
+combine, a number to spread over a sum, non-commutative factors); where none
+of them applies, its result is the rational coefficient first and the other
+factors sorted by sympy's own order (`_args_sortkey`, as its `_mulsort`).
+`product` builds that object directly, 8-11 times faster for an energy term
+(bench/products.py), and answers None wherever a rule might apply, for the
+caller to ask sympy.  `tests/test_properties.py` checks that it equals
+`Mul`'s result, args in the same order, on random factors.
 """
 
 from __future__ import annotations
@@ -19,6 +19,12 @@ from sympy.core.basic import _args_sortkey
 
 ONE = sp.Integer(1)
 ZERO = sp.Integer(0)
+NEGATIVE_ONE = sp.Integer(-1)
+
+
+def _plain(item: sp.Expr) -> bool:
+    """A factor no rule of `Mul` changes by itself: a rational number, a symbol, a symbol to an integer power."""
+    return item.is_Rational or item.is_Symbol or (item.is_Pow and item.base.is_Symbol and item.exp.is_Integer)
 
 
 def product(factors) -> sp.Expr | None:
@@ -29,15 +35,12 @@ def product(factors) -> sp.Expr | None:
     bases: set[sp.Symbol] = set()
     for factor in factors:
         for item in factor.args if factor.is_Mul else (factor,):
+            if not _plain(item):
+                return None
             if item.is_Rational:
                 coefficient = coefficient * item
                 continue
-            if item.is_Symbol:
-                base = item
-            elif item.is_Pow and item.base.is_Symbol and item.exp.is_Integer:
-                base = item.base
-            else:
-                return None
+            base = item if item.is_Symbol else item.base
             if base in bases or not base.is_commutative:
                 return None
             bases.add(base)
@@ -57,5 +60,4 @@ def times(*factors) -> sp.Expr:
 
 def is_product(value: sp.Expr) -> bool:
     """Whether `value` is a product `product` builds (a nonzero one of these is not zero once expanded)."""
-    return all(item.is_Rational or item.is_Symbol or (item.is_Pow and item.base.is_Symbol and item.exp.is_Integer)
-               for item in (value.args if value.is_Mul else (value,)))
+    return all(_plain(item) for item in (value.args if value.is_Mul else (value,)))

@@ -304,17 +304,16 @@ def value_depth(value) -> int:
 
 def _bounded(value, node: ast.Expr, limits: Limits):
     """The value, if its exact numbers fit the limit on their size and it nests no deeper than allowed."""
-    if isinstance(value, sp.Rational):  # a number as written (most parameters' values): one size, no depth
-        numbers: Any = (value,)
-    else:
-        numbers = value.atoms(sp.Rational) if isinstance(value, (sp.Basic, sp.MatrixBase)) else ()
+    written = isinstance(value, sp.Rational)  # a number as written (most parameters' values): one size, no depth
+    walked = not written and isinstance(value, (sp.Basic, sp.MatrixBase))
+    numbers = (value,) if written else value.atoms(sp.Rational) if walked else ()
     for number in numbers:
         bits = max(abs(int(number.p)).bit_length(), int(number.q).bit_length())
         if bits > limits.number_bits:
             raise fail("P607", f"this reaches an exact number of {bits:_} bits, more than the limit of "
                        f"{limits.number_bits:_} (a double holds up to 2^1024)", node.span, "number too large",
                        [hint("number_bits")])
-    if isinstance(value, (sp.Basic, sp.MatrixBase)) and not isinstance(value, sp.Rational):
+    if walked:
         depth = value_depth(value)
         if depth > limits.expression_depth:
             raise fail("P604", f"this value nests {depth:_} deep once the `let`s and functions it uses are "

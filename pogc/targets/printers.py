@@ -113,8 +113,6 @@ def named_factor(block, named) -> tuple[sp.Expr, str, bool] | None:
     return None
 
 
-
-
 class AtomsOnce:
     """One code printer for every value a writer prints (sympy's `doprint` starts each text afresh), and the
     text of each atom kept: a diagram of 10 000 blocks prints the same few gains and names again and again,
