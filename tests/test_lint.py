@@ -68,6 +68,53 @@ def test_the_length_rule_sees_a_long_function(tmp_path):
     assert long_functions([planted]) == [f"long.py:1 f ({LONGEST_FUNCTION + 1} lines)"]
 
 
+def _tuple_names(function) -> set[str]:
+    """The names a function binds to a tuple: annotated `tuple[...]`, or given `()`, `(a, b)` or `tuple(...)`."""
+    def is_tuple(value) -> bool:
+        return isinstance(value, ast.Tuple) or (
+            isinstance(value, ast.Call) and getattr(value.func, "id", "") == "tuple")
+    names = set()
+    for node in ast.walk(function):
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and (
+                ast.unparse(node.annotation).startswith("tuple") or (node.value is not None and is_tuple(node.value))):
+            names.add(node.target.id)
+        if isinstance(node, ast.Assign) and is_tuple(node.value):
+            names.update(target.id for target in node.targets if isinstance(target, ast.Name))
+    return names
+
+
+def tuples_grown_in_loops(paths) -> list[str]:
+    """`t += ...` on a tuple inside a loop: each step copies the whole tuple, a quadratic no call count sees
+    (the energy terms at 100 000 states spent 18 s in one, #50)."""
+    found = []
+
+    def visit(node, names, in_loop, path):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+                continue
+            if (in_loop and isinstance(child, ast.AugAssign) and isinstance(child.op, ast.Add)
+                    and isinstance(child.target, ast.Name) and child.target.id in names):
+                found.append(f"{path.name}:{child.lineno} {ast.unparse(child)[:60]}")
+            visit(child, names, in_loop or isinstance(child, (ast.For, ast.While)), path)
+
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                visit(node, _tuple_names(node), False, path)
+    return found
+
+
+def test_no_tuple_of_the_package_grows_in_a_loop():
+    assert tuples_grown_in_loops(sorted((ROOT / "pogc").rglob("*.py"))) == []
+
+
+def test_the_growth_rule_sees_a_growing_tuple(tmp_path):
+    planted = tmp_path / "grow.py"
+    planted.write_text("def f(xs):\n    t: tuple[int, ...] = ()\n    for x in xs:\n        t += (x,)\n"
+                       "    return t\n\n\ndef g(xs):\n    t = []\n    for x in xs:\n        t += [x]\n    return t\n")
+    assert tuples_grown_in_loops([planted]) == ["grow.py:4 t += (x,)"]
+
+
 def test_the_product_cites_nothing_outside_it():
     """A user of the package has its docs, models and sources, not the project's design notes beside it."""
     outside = re.compile("|".join(("[.][.]/shared/(design|paper)", "ENGINE-FULL[.]md", "TARGETS-note[s]",

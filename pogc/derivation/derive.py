@@ -739,13 +739,13 @@ class _Deriver:
 
     def _energy_terms(self, layout: _Layout, assembly: _Assembly, stores: tuple[Store, ...]) -> tuple[sp.Expr, ...]:
         energies = {store.name: store.energy for store in stores}
-        terms: tuple[sp.Expr, ...] = ()
+        terms: list[sp.Expr] = []  # a list: a tuple grown by += copies itself at every block
         for state_block in layout.blocks:  # L is block-diagonal: block by block is the order of the states
             if state_block.name in energies:
-                terms += (energies[state_block.name],)
+                terms.append(energies[state_block.name])
             else:
-                terms += _quadratic_terms(assembly.l_by_block[state_block.name], layout.states, HALF)
-        return terms
+                terms.extend(_quadratic_terms(assembly.l_by_block[state_block.name], layout.states, HALF))
+        return tuple(terms)
 
     def _kinematic(self) -> tuple[tuple[tuple[sp.Symbol, sp.Expr], ...], tuple[sp.Expr, ...]]:
         """The kinematic states (x' = rate, outside every chain) and their initial values."""

@@ -575,11 +575,11 @@ def code_for(model: Model, expressions: list, language: str, prefix: str) -> Cod
 
 def output_names(model: Model) -> tuple[str, ...]:
     """y_<input> for y = C x + D u, then the model's named outputs (a vector's entries as name[k])."""
-    outputs = tuple(f"y_{name}" for name in model.inputs)
+    outputs = [f"y_{name}" for name in model.inputs]
     for output in model.outputs:
         dim = output.value.shape[0] if is_matrix(output.value) else 1
-        outputs += (output.name,) if dim == 1 else tuple(f"{output.name}[{k}]" for k in range(dim))
-    return outputs
+        outputs.extend([output.name] if dim == 1 else [f"{output.name}[{k}]" for k in range(dim)])
+    return tuple(outputs)
 
 
 BOOK_UNITS = ("J", "W", "W", "J", "J")  # E, P_diss, P_in, W_in, W_diss
@@ -589,12 +589,12 @@ def column_units(model: Model) -> tuple[str, ...]:
     """The unit of each column of a trajectory (t, the states, `output_names`, the energy books), "" where the
     model gives none: a state is in its block's unit, an output in its own; the books are in J and W when the
     model writes units and every chain carries watts."""
-    outputs: tuple[str, ...] = tuple("" for _ in model.inputs)
+    outputs = ["" for _ in model.inputs]
     for output in model.outputs:
-        outputs += (output.unit,) * (output.value.shape[0] if is_matrix(output.value) else 1)
+        outputs.extend([output.unit] * (output.value.shape[0] if is_matrix(output.value) else 1))
     books = BOOK_UNITS if model.unit_table.energies_in_joules else ("",) * len(BOOK_UNITS)
     return (("s" if model.unit_table.units else ""),) + tuple(
-        model.unit(name) for name in model.states + model.kinematic_states) + outputs + books
+        model.unit(name) for name in model.states + model.kinematic_states) + tuple(outputs) + books
 
 
 def _spec(model: Model, code: dict, l_entries, a_entries, b_entries, s_entries) -> SimulatorSpec:
