@@ -1,9 +1,10 @@
-"""What one product and one 1x1 coefficient matrix cost the derivation, pogc's way against sympy's, in one run.
+"""What one product, one 1x1 coefficient matrix and one printed term cost, pogc's way against sympy's, in one run.
 
 An energy term `L_k*x_k**2/2` of a ladder, n of them with fresh symbols each
 round (sympy caches what it built: a product met again costs nothing), built
-by sympy's `Mul` and by `derivation.products.product`; and a scalar block's
-coefficient as `ImmutableMatrix([[R_k]])` and as the derivation makes it.
+by sympy's `Mul` and by `derivation.products.product`; a scalar block's
+coefficient as `ImmutableMatrix([[R_k]])` and as the derivation makes it; and
+the energy term's text, by sympy's str printer and by `printers.readable`.
 Each result is checked equal to sympy's, args in order, before it is timed.
 
     python bench/products.py            # 5 000 of each, best of 5 rounds
@@ -19,6 +20,7 @@ import sympy as sp
 
 from pogc.derivation.derive import _one_by_one
 from pogc.derivation.products import product
+from pogc.targets.printers import OWN_SETTINGS, _ReadablePrinter, readable
 
 HALF = sp.Rational(1, 2)
 
@@ -45,6 +47,10 @@ def _energy_inputs(round_: int, n: int) -> list[tuple[sp.Symbol, sp.Expr]]:
     return [(coefficient, state ** 2) for coefficient, state in pairs]
 
 
+def _energy_terms(round_: int, n: int) -> list[sp.Expr]:
+    return [sp.Mul(HALF * coefficient, square) for coefficient, square in _energy_inputs(round_, n)]
+
+
 def _resistance_inputs(round_: int, n: int) -> list[sp.Symbol]:
     return _symbols(round_, n, "R", positive=True)
 
@@ -56,9 +62,11 @@ def main() -> None:
         built, expected = product((HALF, coefficient, square)), sp.Mul(HALF * coefficient, square)
         assert built == expected and built.args == expected.args
         assert _one_by_one(coefficient) == sp.ImmutableMatrix([[coefficient]])
+        assert readable(expected) == _ReadablePrinter(dict(OWN_SETTINGS)).doprint(expected)
     cases = (("energy term", _energy_inputs, lambda item: sp.Mul(HALF * item[0], item[1]),
               lambda item: product((HALF, *item))),
-             ("1x1 matrix", _resistance_inputs, lambda value: sp.ImmutableMatrix([[value]]), _one_by_one))
+             ("1x1 matrix", _resistance_inputs, lambda value: sp.ImmutableMatrix([[value]]), _one_by_one),
+             ("term text", _energy_terms, lambda term: _ReadablePrinter(dict(OWN_SETTINGS)).doprint(term), readable))
     for number, (name, inputs, theirs, ours) in enumerate(cases):
         by_sympy = _best(theirs, inputs, rounds, n, 1000 * (2 * number + 1))
         by_pogc = _best(ours, inputs, rounds, n, 1000 * (2 * number + 2))

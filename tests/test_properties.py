@@ -221,6 +221,42 @@ def test_the_product_shortcut_is_sympys_product_args_in_order(factors):
         assert built == expected and built.args == expected.args and sp.srepr(built) == sp.srepr(expected)
 
 
+_NAMED = [*_SYMBOLS, sp.Symbol("k", positive=True), sp.Symbol("x10", real=True), sp.Symbol("Q_i[0]"), sp.Dummy("d"),
+          sp.Symbol("a", commutative=False)]
+_PRINTED_FACTORS = st.one_of(
+    st.sampled_from(_NAMED),
+    st.builds(sp.Rational, st.integers(-5, 5), st.integers(1, 4)),
+    st.builds(lambda s, e: s ** e, st.sampled_from(_NAMED), st.integers(-3, 3)),
+    st.builds(lambda s: s + 1, st.sampled_from(_NAMED)),
+    st.builds(lambda s: sp.cos(s), st.sampled_from(_NAMED)),
+    st.just(sp.Float(0.5)))
+
+
+@settings(max_examples=600, deadline=None)
+@given(st.lists(_PRINTED_FACTORS, min_size=1, max_size=5), st.booleans())
+def test_a_product_is_written_as_sympys_printer_writes_it(factors, evaluate):
+    """`readable` and the state equations' terms write a product of numbers and symbols' powers themselves; the
+    text is the one sympy's printer and `fraction` give, evaluated products and unevaluated ones alike."""
+    from pogc.targets.printers import OWN_SETTINGS, _ReadablePrinter, readable
+    from pogc.targets.state_space import _term, _term_by_sympy
+
+    value = sp.Mul(*factors, evaluate=evaluate) if len(factors) > 1 else factors[0]
+    assert readable(value) == _ReadablePrinter(dict(OWN_SETTINGS)).doprint(value)
+    if evaluate and value != 0:
+        for first in (True, False):
+            assert _term(value, "v'", first) == _term_by_sympy(value, "v'", first)
+
+
+def test_the_printing_shortcut_takes_the_terms_of_a_network():
+    from pogc.targets.printers import product_parts, readable
+
+    L0, R2, x0, x1 = _SYMBOLS[:4]
+    for value, text in [(L0 * x0 ** 2 / 2, "L0*x0**2/2"), (-R2 * x0 ** 2, "-R2*x0**2"), (x1 / (2 * L0), "x1/(2*L0)"),
+                        (-sp.Rational(3, 4), "-3/4"), (x0, "x0"), (-x0 / R2 ** 2, "-x0/R2**2"), (2 / L0, "2/L0")]:
+        assert product_parts(value) is not None and readable(value) == text
+    assert product_parts(1 / L0) is None and product_parts(sp.cos(x0)) is None
+
+
 def test_the_product_shortcut_takes_an_energy_and_a_dissipation_term():
     from pogc.derivation.products import product
 

@@ -74,7 +74,55 @@ class _ReadablePrinter(StrPrinter):
 
 
 def readable(expr) -> str:
+    parts = product_parts(expr)
+    if parts is not None:
+        negative, numerator, denominator = parts
+        return ("-" if negative else "") + "*".join(numerator or ["1"]) + over(denominator)
     return _ReadablePrinter(dict(OWN_SETTINGS)).doprint(expr)
+
+
+def over(denominator: list[str]) -> str:
+    """The division by a denominator's factors, as sympy's str printer writes it (none: nothing)."""
+    if not denominator:
+        return ""
+    return "/" + denominator[0] if len(denominator) == 1 else "/(" + "*".join(denominator) + ")"
+
+
+def product_parts(expr) -> tuple[bool, list[str], list[str]] | None:
+    """A product of a rational number and symbols' nonzero integer powers (`-R2*x2**2`, `L0*x0**2/2`), as
+    sympy's str printer writes it: (its sign, the numerator's factors, the denominator's), each factor's text
+    in the printer's order (the number first, then the symbols by name); None for anything else, and for a
+    lone symbol's negative power (which the printer writes its own way).
+
+    Most coefficients of a large network are such products: sympy's printer sorts their factors by their
+    general sort keys and asks each its precedence, 12 of the 79 s of a 100 000-state `derive` (#50).
+    `tests/test_properties.py` holds the texts equal to the printer's on random products."""
+    coefficient = None
+    factors: list[tuple[str, int]] = []
+    for position, item in enumerate(expr.args if expr.__class__ is sp.Mul else (expr,)):
+        if isinstance(item, sp.Rational):
+            if position or item is sp.S.One and expr.__class__ is sp.Mul:
+                return None  # a number after the first factor, or a 1: an unevaluated product, printed as built
+            coefficient = item
+        elif item.__class__ is sp.Symbol and item.is_commutative:
+            factors.append((item.name, 1))
+        elif (item.__class__ is sp.Pow and item.base.__class__ is sp.Symbol and isinstance(item.exp, sp.Integer)
+              and item.exp is not sp.S.Zero and item.base.is_commutative):
+            factors.append((item.base.name, int(item.exp)))
+        else:
+            return None
+    if coefficient is None:
+        if len(factors) == 1 and factors[0][1] < 0:
+            return None
+        p, q = 1, 1
+    else:
+        p, q = coefficient.p, coefficient.q
+    factors.sort()  # by name, then exponent: the order of their sort keys
+    numerator = ([str(abs(p))] if abs(p) != 1 else []) + [
+        name if exponent == 1 else f"{name}**{exponent}" for name, exponent in factors if exponent > 0]
+    denominator = ([str(q)] if q != 1 else []) + [
+        name if exponent == -1 else f"{name}**{-exponent}" for name, exponent in factors if exponent < 0]
+    return p < 0, numerator, denominator
 
 
 def sum_text(terms, print_term, zero: str = "0") -> str:

@@ -16,13 +16,24 @@ from pogc.compiler.model import Model
 from pogc.derivation.sparse import Sparse
 from pogc.ground.kinds import DELTA
 from pogc.semantics.expressions import TIME, uniform_scalar
-from pogc.targets.printers import OWN_SETTINGS, named_factor, readable, sum_text, symbol_keys
+from pogc.targets.printers import OWN_SETTINGS, named_factor, over, product_parts, readable, sum_text, symbol_keys
 from pogc.targets.printers import expr_text as printed
 from pogc.targets.reader import read
 from pogc.targets.registry import Target, visible
 
 
 def _term(coefficient, variable: str, first: bool) -> str:
+    parts = product_parts(coefficient)
+    if parts is None:
+        return _term_by_sympy(coefficient, variable, first)
+    negative, numerator, denominator = parts  # as sympy's `fraction` and printer give them, without their cost
+    body = "*".join([*numerator, variable]) + over(denominator)
+    if first:
+        return f"-{body}" if negative else body
+    return f" - {body}" if negative else f" + {body}"
+
+
+def _term_by_sympy(coefficient, variable: str, first: bool) -> str:
     negative = coefficient.could_extract_minus_sign()
     magnitude = -coefficient if negative else coefficient
     numerator, denominator = sp.fraction(magnitude)
