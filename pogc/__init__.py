@@ -15,7 +15,9 @@ Every verb of the command line is a function here (`pogc.compiler.pipeline`: com
 
 from __future__ import annotations
 
+import functools
 import sys
+import types
 from typing import TYPE_CHECKING
 
 from pogc.front import commands, moved
@@ -56,8 +58,23 @@ def __getattr__(name: str):
     if name not in _LAZY:
         raise AttributeError(f"module 'pogc' has no attribute {name!r}")
     value = getattr(commands.load(_LAZY[name]), name)
+    if isinstance(value, types.FunctionType):
+        value = _under_sympy_defaults(value)
     globals()[name] = value
     return value
+
+
+def _under_sympy_defaults(verb):
+    """`verb` run with sympy's global `evaluate` and `distribute` as sympy starts them: a caller inside
+    `with sympy.evaluate(False):` (a notebook's, for display) would otherwise get a model built of
+    unevaluated expressions, and other files (the printers' own settings are `printers.OWN_SETTINGS`)."""
+    @functools.wraps(verb)
+    def call(*args, **kwargs):
+        from sympy.core.parameters import distribute, evaluate  # here: `import pogc` loads no sympy
+
+        with evaluate(True), distribute(True):
+            return verb(*args, **kwargs)
+    return call
 
 
 def __dir__() -> list[str]:

@@ -74,3 +74,19 @@ def test_the_generated_files_do_not_depend_on_sympys_global_printing_settings(mo
         files = render_all(pogc.compile_source((ROOT / source).read_text(), source), ["all"])
         for name, text in files.items():
             assert (GENERATED / name).read_text() == text, name
+
+
+def test_the_api_builds_the_same_model_inside_a_callers_evaluate_false():
+    """A notebook may call pogc inside `with sympy.evaluate(False):` (to display an expression as written):
+    sympy's constructors then build unevaluated expressions, which gave the models other equations and
+    files.  The API's verbs run under sympy's defaults; the caller's setting is back after each."""
+    import sympy
+    from sympy.core.parameters import distribute, global_parameters
+
+    with sympy.evaluate(False), distribute(False):
+        for stem in STEMS:
+            source = f"models/{stem}.pog"
+            files = pogc.generate(pogc.compile_source((ROOT / source).read_text(), source), ["state-space", "c"])
+            for name, text in files.items():
+                assert (GENERATED / name).read_text() == text, name
+        assert global_parameters.evaluate is False and global_parameters.distribute is False
