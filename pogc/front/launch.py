@@ -18,16 +18,14 @@ from pogc.front.commands import load
 # live heap of syntax trees and sympy values, which every collection walks again, so the default made parsing a
 # network of 20 000 elements 2.1x slower than without the collector (4.8 s against 2.2 s, ad hoc, and growing faster
 # than the model; docs/performance.md, "Networks").  Cycles are still collected, less often (mypy does the same).
-# A command that ends when its job does leaves the middle generation alone: it collected the survivors of every
-# 50 young collections, each a walk over up to 5 million objects that a compile keeps anyway (5 s of a 100 000-
-# state `derive`, docs/performance.md, "A tuple grown in a loop").  The language server lives for a session, so
-# it keeps collecting its older objects.
-GC_THRESHOLD = (100_000, 1000, 100)
-SERVER_GC_THRESHOLD = (100_000, 50, 100)
+# The middle generation is collected too: leaving it alone (a threshold of 1000) saved 5 s of a 100 000-state
+# `derive`, but the cycles it frees stayed, and `gen --target all` peaked 15 % higher (docs/performance.md, "A tuple
+# grown in a loop").
+GC_THRESHOLD = (100_000, 50, 100)
 
 
 def entry_point() -> None:
-    gc.set_threshold(*(SERVER_GC_THRESHOLD if sys.argv[1:2] == ["lsp"] else GC_THRESHOLD))
+    gc.set_threshold(*GC_THRESHOLD)
     try:
         status = main(sys.argv[1:])
     except KeyboardInterrupt:  # Ctrl-C: no traceback; every file is written whole or not at all (writer.py)
