@@ -13,13 +13,13 @@ shortcut turned off, so that every coefficient goes through sympy's printer and
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
 from pathlib import Path
 
+from derive_ladder import limits_for  # bench/, beside this file: the limits a ladder of n states needs
+
 import pogc
-from pogc.ground.limits import DEFAULT_LIMITS
 from pogc.targets import printers, state_space
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
@@ -49,11 +49,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("sizes", type=int, nargs="*", default=[25000])
     for n in parser.parse_args().sizes:
-        limits = dataclasses.replace(DEFAULT_LIMITS, states=max(DEFAULT_LIMITS.states, n),
-                                     statements=max(DEFAULT_LIMITS.statements, 8 * n),
-                                     dimension=max(DEFAULT_LIMITS.dimension, n),
-                                     source_size=max(DEFAULT_LIMITS.source_size, 128 * n))
-        model = pogc.compile_source(lc_ladder(n), f"ladder{n}.pog", limits=limits)
+        model = pogc.compile_source(lc_ladder(n), f"ladder{n}.pog", limits=limits_for(n))
         ours, text = _best(lambda: state_space.to_text(model))
         theirs, expected = _best(lambda: _without_shortcut(model))
         assert text == expected, "the shortcut changed the text"

@@ -95,7 +95,8 @@ def product_parts(expr) -> tuple[bool, list[str], list[str]] | None:
     lone symbol's negative power (which the printer writes its own way).
 
     Most coefficients of a large network are such products: sympy's printer sorts their factors by their
-    general sort keys and asks each its precedence, 12 of the 79 s of a 100 000-state `derive` (#50).
+    general sort keys and asks each its precedence (`to_text` of 25 000 states 5.2 times slower,
+    bench/equations_text.py).
     `tests/test_properties.py` holds the texts equal to the printer's on random products."""
     coefficient = None
     factors: list[tuple[str, int]] = []
