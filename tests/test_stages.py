@@ -14,9 +14,9 @@ from pogc.derivation.lower import lower
 from pogc.ground.diagnostics import PogError
 from pogc.ground.resources import grammar_text
 from pogc.semantics.check import check
-from pogc.source import ast, parser_tables
+from pogc.source import ast, driver, parser_tables
 from pogc.source.lexer import RootFirstLexer
-from pogc.source.syntax import Reparser, _BracketPostLexer, _statement_chunks, parse
+from pogc.source.syntax import Reparser, _BracketPostLexer, _parser, _statement_chunks, parse
 
 # ---- parse -----------------------------------------------------------------
 
@@ -270,6 +270,32 @@ def _parsed(parser, text: str, file: str):
         return parser(text, file)
     except PogError as error:
         return ("errors", tuple((d.code, d.message, d.span) for d in error.diagnostics), error.omitted)
+
+
+def test_the_driver_builds_what_lark_s_own_loop_builds():
+    """pogc.source.driver (lark's tables run by pogc's loop, the `?rule`s' steps skipped) against lark's own
+    loop on the same parser: the same module, or the same errors at the same places, on every shipped, test,
+    invalid and fuzz-found file and on 600 fuzzed texts."""
+    files = sorted(ROOT.glob("models/**/*.pog")) + sorted(ROOT.glob("tests/*/*.pog"))
+    texts = [(p.read_text(encoding="utf-8", errors="replace"), str(p)) for p in files]
+    for seed in range(2000, 2600):
+        rng = random.Random(seed)
+        texts.append((grammar_case(rng) if seed % 3 == 0 else mutated_case(rng), FILE))
+    ours = [_parsed(parse, text, file) for text, file in texts]
+    parser, _ = _parser()
+    lalr = parser.parser.parser.parser
+    assert "parse_from_state" in vars(lalr)  # the driver is installed on the parser `parse` uses
+    facts = driver.rule_facts(parser, lalr.callbacks)
+    assert sum(passes for *_, passes in facts.values()) >= 10  # the precedence levels' `?rule`s are skipped
+    loop = vars(lalr).pop("parse_from_state")
+    try:
+        theirs = [_parsed(parse, text, file) for text, file in texts]
+    finally:
+        lalr.parse_from_state = loop
+    assert sum(isinstance(outcome, ast.Module) for outcome in ours) > 300
+    assert sum(not isinstance(outcome, ast.Module) for outcome in ours) > 200
+    for outcome, expected, (_, file) in zip(ours, theirs, texts):
+        assert outcome == expected, file
 
 
 def test_the_reparser_gives_parse_s_module_and_errors_on_every_file_and_edit():

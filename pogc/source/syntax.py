@@ -20,7 +20,7 @@ from lark.parse_tree_builder import PropagatePositions
 from pogc.ground.diagnostics import Diagnostic, PogError, Span, sorted_diagnostics
 from pogc.ground.limits import DEFAULT_LIMITS, Limits, hint
 from pogc.ground.numbers import number_problem
-from pogc.source import ast, parser_tables
+from pogc.source import ast, driver, parser_tables
 
 STATEMENT_KEYWORDS = ("model", "dim", "param", "input", "output", "let", "fn", "analogy", "block", "chain",
                       "section", "import", "subsystem", "port", "end", "network")
@@ -480,11 +480,14 @@ class _Reduce:
             else:
                 where = self.where = _position(children)
                 result = inner(children)
+            # `where` is this reduction's own (the rule's method has read it), so it carries the result
             if result.__class__ is _Built:  # a `?rule`'s only child: its own span stays, its container grows
-                return _Built(result.value, where.line, where.column, where.end_line, where.end_column)
+                where.value = result.value
+                return where
             if isinstance(result, Token):
                 return result
-            return _Built(result, where.line, where.column, where.end_line, where.end_column)
+            where.value = result
+            return where
         return place
 
 
@@ -508,6 +511,7 @@ def _build_while_parsing(parser: Lark) -> None:
     """Make the parser build pogc's AST as it reduces, instead of a tree to transform after (half its time)."""
     reduce = _Reduce(parser)
     parser.parser.parser.parser.callbacks = reduce.callbacks
+    driver.install(parser, reduce.callbacks)  # and the tables run by a loop that skips the `?rule`s' steps
     parser._pogc_reduce = reduce  # type: ignore[attr-defined]
 
 
