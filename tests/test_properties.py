@@ -221,6 +221,34 @@ def test_the_product_shortcut_is_sympys_product_args_in_order(factors):
         assert built == expected and built.args == expected.args and sp.srepr(built) == sp.srepr(expected)
 
 
+@settings(max_examples=400, deadline=None)
+@given(st.lists(st.lists(_FACTORS, min_size=1, max_size=3).map(lambda fs: sp.Mul(*fs)), min_size=0, max_size=5))
+def test_the_sum_shortcut_is_sympys_sum_args_in_order(terms):
+    """`total` against `Add` on random terms (products, numbers, sums, functions, floats, terms that differ
+    only in their number): the same sum, args in the same order; and it takes the sums a row of A x is."""
+    from pogc.derivation.products import total
+
+    built, expected = total(terms), sp.Add(*terms)
+    assert built == expected and built.args == expected.args and sp.srepr(built) == sp.srepr(expected)
+
+
+def test_the_sum_shortcut_takes_a_row_and_leaves_what_collects_to_sympy():
+    from pogc.derivation import products
+
+    L0, R2, x0, x1 = _SYMBOLS[:4]
+    row = [-R2 * x0 / L0, x1 / L0, -x0]
+    expected = sp.Add(*row)
+    calls = []
+    flatten = vars(sp.Add)["flatten"]
+    try:
+        sp.Add.flatten = classmethod(lambda cls, seq: calls.append(seq) or flatten.__func__(cls, seq))
+        assert products.total(row).args == expected.args
+        assert not calls  # the row was built without sympy's flatten
+        assert products.total([x0, 2 * x0]) == 3 * x0 and calls  # these collect: sympy's
+    finally:
+        sp.Add.flatten = flatten
+
+
 _NAMED = [*_SYMBOLS, sp.Symbol("k", positive=True), sp.Symbol("x10", real=True), sp.Symbol("Q_i[0]"), sp.Dummy("d"),
           sp.Symbol("a", commutative=False)]
 _PRINTED_FACTORS = st.one_of(

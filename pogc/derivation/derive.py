@@ -21,7 +21,7 @@ from sympy.polys.matrices import DomainMatrix
 from sympy.polys.matrices.exceptions import DMNonInvertibleMatrixError
 
 from pogc.derivation.lower import Element, Graph
-from pogc.derivation.products import NEGATIVE_ONE, ONE, ZERO, is_product, product, times
+from pogc.derivation.products import NEGATIVE_ONE, ONE, ZERO, is_product, product, times, total
 from pogc.derivation.sparse import Sparse
 from pogc.ground import kinds
 from pogc.ground.diagnostics import DiagnosticSink, Span
@@ -220,8 +220,10 @@ class StateSpace:
         nonlinear model) the laws' outputs: what the simulators, the linearisation and the report evaluate."""
         x, u = self.power_variables, self.inputs
         N = self.nonlinear.N if self.nonlinear is not None else None
-        return tuple(sp.Add(*[v * x[j] for j, v in a_row], *[v * u[j] for j, v in b_row],
-                            *([N.get(i, 0)] if N is not None else []))
+        # a linear row's terms are products of parameters and one state or input each: `total` and `times`
+        # build them without sympy's flatten (the same expressions), a fifth of `gen c` at 25 000 states
+        return tuple(total([*[times(v, x[j]) for j, v in a_row], *[times(v, u[j]) for j, v in b_row],
+                            *([N.get(i, 0)] if N is not None else [])])
                      for i, (a_row, b_row) in enumerate(zip(self.A.by_row, self.B.by_row)))
 
     @property

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import sympy as sp
 from sympy.core.basic import _args_sortkey
+from sympy.core.sympify import _sympify
 
 ONE = sp.Integer(1)
 ZERO = sp.Integer(0)
@@ -56,6 +57,26 @@ def times(*factors) -> sp.Expr:
     """`sp.Mul(*factors)`: by `product` where it can, else by sympy."""
     built = product(factors)
     return sp.Mul(*factors) if built is None else built
+
+
+def total(terms) -> sp.Expr:
+    """`sp.Add(*terms)`, without its flatten where each term is a product `product` builds with a symbol in it and
+    no two terms differ only in their number: there `Add` collects nothing, and its result is the terms in
+    sympy's own order (`_args_sortkey`, as its `_addsort`).  Anything else (a number, a float, a function, two
+    terms `x` and `2*x`) is sympy's."""
+    terms = [term if isinstance(term, sp.Basic) else _sympify(term) for term in terms]  # a 0 of a dict's get
+    seen: set = set()
+    for term in terms:
+        if term.is_Number or not is_product(term):
+            return sp.Add(*terms)
+        rest = term.as_coeff_Mul()[1]
+        if rest in seen or not rest.is_commutative:
+            return sp.Add(*terms)
+        seen.add(rest)
+    if len(terms) < 2:
+        return terms[0] if terms else ZERO
+    terms.sort(key=_args_sortkey)
+    return sp.Add._from_args(terms, True)
 
 
 def is_product(value: sp.Expr) -> bool:
