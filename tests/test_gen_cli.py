@@ -209,3 +209,56 @@ def test_gen_takes_several_targets_from_one_compile(tmp_path, capsys, monkeypatc
     assert len(compiles) == 1
     assert main(["gen", "models/rlc.pog", "--target", "all", "--target", "fmu", "-o", str(tmp_path / "all")]) == 0
     assert (tmp_path / "all" / "rlc.fmu").exists() and (tmp_path / "all" / "rlc.xcos").exists()
+
+
+def test_gen_with_jobs_writes_the_bytes_one_process_writes(tmp_path, capsys):
+    """`--jobs 2`: the targets rendered in forked workers, the files those of one process (generated/), for
+    every model; `--jobs 0` is a positioned refusal, not a traceback."""
+    from pogc.targets.forked import can_fork
+
+    assert can_fork()  # on Linux: the workers are forked, not only asked for
+    files = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "models").glob("*.pog"))
+    assert main(["gen", *files, "--target", "all", "--jobs", "2", "-o", str(tmp_path)]) == 0
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert len(written) > 150
+    for name in written:
+        assert (tmp_path / name).read_bytes() == (ROOT / "generated" / name).read_bytes(), name
+    # and none missing: generated/ holds the reports too, so ask `--check`, which names a missing file as stale
+    assert main(["gen", *files, "--target", "all", "--jobs", "2", "-o", str(ROOT / "generated"), "--check"]) == 0
+    capsys.readouterr()
+    assert main(["gen", "models/rlc.pog", "--jobs", "0", "-o", str(tmp_path)]) == 2
+    assert "`--jobs 0` is not a positive count" in capsys.readouterr().err
+
+
+def test_forked_workers_render_the_targets_and_send_back_the_users_error(tmp_path):
+    """Each target is rendered in a worker process (a target registered here says where it ran), the files in
+    the order of the targets; a kind a target has no rule for comes back as the user's P508 at the block."""
+    import os
+
+    from pogc import load
+    from pogc.ground.diagnostics import PogError
+    from pogc.ground.kinds import UnsupportedKind
+    from pogc.targets import registry
+    from pogc.targets.forked import generate_forked
+    from pogc.targets.registry import Target
+
+    def where(model):
+        return {f"{model.name}_pid.txt": str(os.getpid())}
+
+    def refuse(model):
+        raise UnsupportedKind("the refusing target", model.blocks[0].kind)
+
+    model = load(ROOT / "models" / "rlc.pog")
+    registry.register(Target("where", "the process that rendered it", where, {}, in_all=False))
+    registry.register(Target("refusing", "no rule for any kind", refuse, {}, in_all=False))
+    try:
+        files = generate_forked(model, ("state-space", "where"), 2)
+        assert list(files) == [*generate_forked(model, ("state-space",), 1), "rlc_pid.txt"]
+        assert files["rlc_pid.txt"] != str(os.getpid())
+        with pytest.raises(PogError) as raised:
+            generate_forked(model, ("state-space", "refusing"), 2)
+        assert raised.value.diagnostics[0].code == "P508"
+        assert raised.value.diagnostics[0].span == model.blocks[0].span
+    finally:
+        registry.unregister("where")
+        registry.unregister("refusing")

@@ -27,7 +27,7 @@ for _module in (python, c, javascript, fmu, fmu3, state_space, simulink, xcos, b
     register(_module.TARGET)
 
 __all__ = ["BANNER_MARK", "TARGETS", "Files", "Target", "all_target_names", "banner_text", "generate",
-           "is_generated", "register", "render", "target_names", "unregister"]
+           "is_generated", "register", "render", "target_list", "target_names", "unregister"]
 
 
 def render(model: Model, target: str) -> Files:
@@ -44,13 +44,18 @@ def generate(model: Model, targets) -> Files:
     """The files of several targets, by path relative to the output directory; `all` means every registered
     one but those kept out of it (the FMU); a target named twice is rendered once.  A kind a target has no rule
     for is a `PogError` (P508)."""
-    names: list[str] = []
-    for target in targets:
-        names += [name for name in (all_target_names() if target == "all" else (target,)) if name not in names]
     files: Files = {}
     try:
-        for name in names:
+        for name in target_list(targets):
             files.update(render(model, name))
     except UnsupportedKind as error:
         raise error.at_first_block(model.blocks) from None
     return files
+
+
+def target_list(targets) -> list[str]:
+    """The registered targets these names mean, in order, each once (`all`: every one `all` takes)."""
+    names: list[str] = []
+    for target in targets:
+        names += [name for name in (all_target_names() if target == "all" else (target,)) if name not in names]
+    return names

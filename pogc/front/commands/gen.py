@@ -11,11 +11,13 @@ from pogc.front.commands.invocation import Invocation
 from pogc.front.commands.options import add_overrides
 from pogc.ground.diagnostics import Diagnostic, PogError, terminal_text
 from pogc.ground.writer import remove_generated, stale_files, write_files
-from pogc.targets import TARGETS, Files, all_target_names, generate, target_names
+from pogc.targets import TARGETS, Files, all_target_names, target_names
 from pogc.targets.chunks import is_obsolete_part
+from pogc.targets.forked import generate_forked
 
 EPILOG = ("examples:\n  pogc gen models/engine.pog --target all -o generated\n"
           "  pogc gen models/engine.pog --target c --target state-space -o out\n"
+          "  pogc gen big.pog --target all --jobs 2 -o out\n"
           "  pogc gen models/*.pog --target all -o generated --check")
 
 
@@ -37,12 +39,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output directory (default: ./generated, relative to where pogc runs: in a project "
                              "that keeps its own generated/ there, pass -o; pogc never overwrites a file it did not "
                              "write)")
+    parser.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
+                        help="render the targets in N processes forked from the one that compiled the model "
+                             "(default 1; where the system cannot fork, 1): `--target all` of a large model in "
+                             "about half the time on two cores, each process holding its own copy of what it "
+                             "reads of the model")
     parser.add_argument("--check", action="store_true",
                         help="write nothing; exit 1 and name the files that differ from what would be written")
     add_overrides(parser)
 
 
 def run(args, invocation: Invocation) -> int:
+    if args.jobs < 1:
+        raise PogError([Diagnostic("P502", f"`--jobs {args.jobs}` is not a positive count", None,
+                                   hints=("--jobs 2, or leave it out for one process",))])
     settings = invocation.overrides(args)
     files: Files = {}
     seen: dict[str, str] = {}
@@ -54,7 +64,7 @@ def run(args, invocation: Invocation) -> int:
                                        hints=("rename one model, or generate them into different `-o` "
                                               "directories",))])
         seen[model.name] = path
-        files.update(generate(model, tuple(args.target or ["all"])))
+        files.update(generate_forked(model, tuple(args.target or ["all"]), args.jobs))
     directory = Path(args.output)
     obsolete = _obsolete_parts(files, directory)
     if args.check:
