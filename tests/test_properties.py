@@ -276,13 +276,16 @@ def test_a_product_is_written_as_sympys_printer_writes_it(factors, evaluate):
 
 
 def test_the_printing_shortcut_takes_the_terms_of_a_network():
-    from pogc.targets.printers import product_parts, readable
+    from pogc.targets.printers import OWN_SETTINGS, _ReadablePrinter, product_parts, readable
 
     L0, R2, x0, x1 = _SYMBOLS[:4]
     for value, text in [(L0 * x0 ** 2 / 2, "L0*x0**2/2"), (-R2 * x0 ** 2, "-R2*x0**2"), (x1 / (2 * L0), "x1/(2*L0)"),
                         (-sp.Rational(3, 4), "-3/4"), (x0, "x0"), (-x0 / R2 ** 2, "-x0/R2**2"), (2 / L0, "2/L0")]:
         assert product_parts(value) is not None and readable(value) == text
     assert product_parts(1 / L0) is None and product_parts(sp.cos(x0)) is None
+    k, positive_k = sp.Symbol("k"), sp.Symbol("k", positive=True)  # one name, two symbols (hypothesis found it)
+    assert product_parts(1 / k * positive_k ** -2) is None
+    assert readable(1 / k * positive_k ** -2) == _ReadablePrinter(dict(OWN_SETTINGS)).doprint(1 / k * positive_k ** -2)
 
 
 def test_the_product_shortcut_takes_an_energy_and_a_dissipation_term():

@@ -91,8 +91,8 @@ def over(denominator: list[str]) -> str:
 def product_parts(expr) -> tuple[bool, list[str], list[str]] | None:
     """A product of a rational number and symbols' nonzero integer powers (`-R2*x2**2`, `L0*x0**2/2`), as
     sympy's str printer writes it: (its sign, the numerator's factors, the denominator's), each factor's text
-    in the printer's order (the number first, then the symbols by name); None for anything else, and for a
-    lone symbol's negative power (which the printer writes its own way).
+    in the printer's order (the number first, then the symbols by name); None for anything else, for a
+    lone symbol's negative power (which the printer writes its own way), and for two symbols of one name.
 
     Most coefficients of a large network are such products: sympy's printer sorts their factors by their
     general sort keys and asks each its precedence (`to_text` of 25 000 states 5.2 times slower,
@@ -119,6 +119,8 @@ def product_parts(expr) -> tuple[bool, list[str], list[str]] | None:
     else:
         p, q = coefficient.p, coefficient.q
     factors.sort()  # by name, then exponent: the order of their sort keys
+    if any(a[0] == b[0] for a, b in zip(factors, factors[1:])):
+        return None  # two symbols of one name (`k` and a positive `k`): their sort keys differ in more than it
     numerator = ([str(abs(p))] if abs(p) != 1 else []) + [
         name if exponent == 1 else f"{name}**{exponent}" for name, exponent in factors if exponent > 0]
     denominator = ([str(q)] if q != 1 else []) + [
