@@ -211,22 +211,17 @@ def test_gen_takes_several_targets_from_one_compile(tmp_path, capsys, monkeypatc
     assert (tmp_path / "all" / "rlc.fmu").exists() and (tmp_path / "all" / "rlc.xcos").exists()
 
 
-def test_gen_with_jobs_writes_the_bytes_one_process_writes(tmp_path, capsys):
-    """`--jobs 2`: the targets rendered in forked workers, the files those of one process (generated/), for
-    every model; `--jobs 0` is a positioned refusal, not a traceback."""
+def test_gen_with_jobs_writes_the_bytes_one_process_writes(capsys):
+    """`--jobs 2`: the targets rendered in forked workers, the files those of one process: `--check` against
+    generated/ names any file that differs or is missing, for every model; `--jobs 0` is a refusal with
+    its hint, not a traceback."""
     from pogc.targets.forked import can_fork
 
     assert can_fork()  # on Linux: the workers are forked, not only asked for
     files = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "models").glob("*.pog"))
-    assert main(["gen", *files, "--target", "all", "--jobs", "2", "-o", str(tmp_path)]) == 0
-    written = sorted(p.name for p in tmp_path.iterdir())
-    assert len(written) > 150
-    for name in written:
-        assert (tmp_path / name).read_bytes() == (ROOT / "generated" / name).read_bytes(), name
-    # and none missing: generated/ holds the reports too, so ask `--check`, which names a missing file as stale
     assert main(["gen", *files, "--target", "all", "--jobs", "2", "-o", str(ROOT / "generated"), "--check"]) == 0
     capsys.readouterr()
-    assert main(["gen", "models/rlc.pog", "--jobs", "0", "-o", str(tmp_path)]) == 2
+    assert main(["gen", "models/rlc.pog", "--jobs", "0", "--check"]) == 2
     assert "`--jobs 0` is not a positive count" in capsys.readouterr().err
 
 
