@@ -225,7 +225,7 @@ def test_the_product_shortcut_is_sympys_product_args_in_order(factors):
 @given(st.lists(st.lists(_FACTORS, min_size=1, max_size=3).map(lambda fs: sp.Mul(*fs)), min_size=0, max_size=5))
 def test_the_sum_shortcut_is_sympys_sum_args_in_order(terms):
     """`total` against `Add` on random terms (products, numbers, sums, functions, floats, terms that differ
-    only in their number): the same sum, args in the same order; and it takes the sums a row of A x is."""
+    only in their number): the same sum, args in the same order."""
     from pogc.derivation.products import total
 
     built, expected = total(terms), sp.Add(*terms)

@@ -35,7 +35,7 @@ def _passes_child_up(expansion, wrappers) -> bool:
     return len(expansion) == 1 and list(wrappers) == [ExpandSingleChild, PropagatePositions]
 
 
-def rule_facts(parser: Lark, callbacks: dict) -> dict:
+def rule_facts(parser: Lark, callbacks: dict) -> dict[Any, RuleFacts]:
     """Each rule's `RuleFacts`, from lark's tree builder (which wrappers a rule's callback has)."""
     return {rule: (len(rule.expansion), rule.origin.name, callbacks[rule], _passes_child_up(rule.expansion, wrappers))
             for rule, wrappers in parser._parse_tree_builder.rule_builders}
@@ -59,7 +59,7 @@ def install(parser: Lark, callbacks: dict) -> None:
     lalr.parse_from_state = parse_from_state
 
 
-def run(state, states: dict, facts: dict, last_token: Token | None = None):
+def run(state, states: dict, facts: dict[Any, RuleFacts], last_token: Token | None = None):
     """lark's `parse_from_state`, the same actions: each token shifted after the reductions it makes."""
     state_stack: list = state.state_stack
     value_stack: list = state.value_stack

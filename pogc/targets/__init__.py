@@ -27,7 +27,7 @@ for _module in (python, c, javascript, fmu, fmu3, state_space, simulink, xcos, b
     register(_module.TARGET)
 
 __all__ = ["BANNER_MARK", "TARGETS", "Files", "Target", "all_target_names", "banner_text", "generate",
-           "is_generated", "register", "render", "target_list", "target_names", "unregister"]
+           "is_generated", "register", "render", "render_checked", "target_list", "target_names", "unregister"]
 
 
 def render(model: Model, target: str) -> Files:
@@ -45,12 +45,17 @@ def generate(model: Model, targets) -> Files:
     one but those kept out of it (the FMU); a target named twice is rendered once.  A kind a target has no rule
     for is a `PogError` (P508)."""
     files: Files = {}
+    for name in target_list(targets):
+        files.update(render_checked(model, name))
+    return files
+
+
+def render_checked(model: Model, target: str) -> Files:
+    """`render`, a kind the target has no rule for made the user's error (P508) at the first such block."""
     try:
-        for name in target_list(targets):
-            files.update(render(model, name))
+        return render(model, target)
     except UnsupportedKind as error:
         raise error.at_first_block(model.blocks) from None
-    return files
 
 
 def target_list(targets) -> list[str]:

@@ -19,8 +19,7 @@ import multiprocessing
 import signal
 
 from pogc.compiler.model import Model
-from pogc.ground.kinds import UnsupportedKind
-from pogc.targets import Files, generate, render, target_list
+from pogc.targets import Files, generate, render_checked, target_list
 
 # The model the workers render: set in the parent just before they are forked, so that each inherits it.
 _MODEL: Model | None = None
@@ -58,9 +57,5 @@ def _start_worker() -> None:
 
 
 def _render(name: str) -> Files:
-    model = _MODEL
-    assert model is not None, "a forked worker renders the model its parent set"
-    try:
-        return render(model, name)
-    except UnsupportedKind as error:  # made the user's error here, where the model is: P508 at its block
-        raise error.at_first_block(model.blocks) from None
+    assert _MODEL is not None, "a forked worker renders the model its parent set"
+    return render_checked(_MODEL, name)  # P508 made here, where the model is, and sent back pickled

@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
                         help="render the targets in N processes forked from the one that compiled the model "
                              "(default 1; where the system cannot fork, 1): `--target all` of a large model in "
-                             "about half the time on two cores, each process holding its own copy of what it "
+                             "about 0.6 of the time on two cores, each process holding its own copy of what it "
                              "reads of the model")
     parser.add_argument("--check", action="store_true",
                         help="write nothing; exit 1 and name the files that differ from what would be written")
